@@ -1,0 +1,94 @@
+cmake_minimum_required(VERSION 3.18)
+# The version is defined here once; pyproject.toml reads it from this line.
+project(pkmsens VERSION 0.1.0 LANGUAGES CXX)
+
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(PKMSENS_TOP_LEVEL ON)
+else()
+  set(PKMSENS_TOP_LEVEL OFF)
+endif()
+
+option(PKMSENS_BUILD_TESTS "Build the Catch2 tests and register the pytest suite" ${PKMSENS_TOP_LEVEL})
+option(PKMSENS_BUILD_PYTHON "Build the pybind11 extension pkmsens._core" OFF)
+option(PKMSENS_BUILD_BENCH "Build the C++ benchmarks in bench/" ${PKMSENS_TOP_LEVEL})
+option(PKMSENS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+if(SKBUILD)
+  set(PKMSENS_BUILD_PYTHON ON)
+  set(PKMSENS_BUILD_TESTS OFF)
+  set(PKMSENS_BUILD_BENCH OFF)
+endif()
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+find_package(Boost 1.70 REQUIRED)                 # Boost.Math, header-only
+find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
+
+include(GNUInstallDirs)
+
+file(GLOB PKMSENS_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cpp)
+add_library(pkmsens ${PKMSENS_SOURCES})
+add_library(pkmsens::pkmsens ALIAS pkmsens)
+target_compile_features(pkmsens PUBLIC cxx_std_17)
+target_include_directories(pkmsens PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/generated>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_include_directories(pkmsens PRIVATE ${RANDOM123_INCLUDE_DIR})
+target_link_libraries(pkmsens PUBLIC Eigen3::Eigen Threads::Threads PRIVATE Boost::headers)
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_compile_options(pkmsens PRIVATE -Wall -Wextra)
+endif()
+if(PKMSENS_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+  target_compile_options(pkmsens PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(pkmsens PUBLIC -fsanitize=address,undefined)
+endif()
+
+# ---- install and package config (find_package(pkmsens)) ----
+install(TARGETS pkmsens EXPORT pkmsensTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+if(NOT SKBUILD)
+  install(DIRECTORY include/pkmsens DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(DIRECTORY generated/pkmsens DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  include(CMakePackageConfigHelpers)
+  set(PKMSENS_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/pkmsens)
+  install(EXPORT pkmsensTargets NAMESPACE pkmsens:: DESTINATION ${PKMSENS_CMAKE_DIR})
+  configure_package_config_file(cmake/pkmsensConfig.cmake.in
+    ${CMAKE_CURRENT_BINARY_DIR}/pkmsensConfig.cmake INSTALL_DESTINATION ${PKMSENS_CMAKE_DIR})
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/pkmsensConfigVersion.cmake
+    VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/pkmsensConfig.cmake
+                ${CMAKE_CURRENT_BINARY_DIR}/pkmsensConfigVersion.cmake
+          DESTINATION ${PKMSENS_CMAKE_DIR})
+endif()
+
+# ---- Python extension ----
+if(PKMSENS_BUILD_PYTHON)
+  find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+  if(NOT pybind11_DIR)
+    execute_process(COMMAND ${Python_EXECUTABLE} -m pybind11 --cmakedir
+      OUTPUT_VARIABLE pybind11_DIR OUTPUT_STRIP_TRAILING_WHITESPACE)
+  endif()
+  find_package(pybind11 CONFIG REQUIRED)
+  file(GLOB PKMSENS_BINDINGS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/python/src/*.cpp)
+  pybind11_add_module(_core ${PKMSENS_BINDINGS})
+  target_link_libraries(_core PRIVATE pkmsens)
+  target_compile_definitions(_core PRIVATE PKMSENS_VERSION="${PROJECT_VERSION}")
+  install(TARGETS _core LIBRARY DESTINATION pkmsens)
+endif()
+
+# ---- tests ----
+if(PKMSENS_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(PKMSENS_BUILD_BENCH AND EXISTS ${PROJECT_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()

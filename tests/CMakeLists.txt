@@ -1,0 +1,16 @@
+find_package(Catch2 2 REQUIRED)
+file(GLOB PKMSENS_CPP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/*.cpp)
+add_executable(pkmsens_tests ${PKMSENS_CPP_TESTS})
+target_link_libraries(pkmsens_tests PRIVATE pkmsens::pkmsens Catch2::Catch2 Boost::headers)
+target_include_directories(pkmsens_tests PRIVATE ${RANDOM123_INCLUDE_DIR})
+include(Catch)
+catch_discover_tests(pkmsens_tests)
+
+# The pytest suite runs against the installed Python package (scripts/test.sh installs it
+# into .venv first); PKMSENS_PYTHON names that interpreter.
+if(PKMSENS_PYTHON)
+  add_test(NAME pytest
+    COMMAND ${PKMSENS_PYTHON} -m pytest -q -W error ${CMAKE_CURRENT_SOURCE_DIR}/python
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(pytest PROPERTIES TIMEOUT 1800)
+endif()
