@@ -1,0 +1,97 @@
+"""python -m derive: regenerate generated/pkmsens/gen from machines/*.toml.
+
+  python -m derive                 regenerate every machine into generated/pkmsens/gen
+  python -m derive --check         regenerate into a temporary folder and diff (exit 1 if stale)
+  python -m derive --out DIR       write elsewhere
+  python -m derive --machines a.toml b.toml   only these machine files
+"""
+from __future__ import annotations
+
+import argparse
+import difflib
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from . import emit, machine
+
+ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_OUT = ROOT / "generated" / "pkmsens" / "gen"
+DEFAULT_MACHINES = ROOT / "machines"
+
+
+def generate(files, out: Path, verbose=True) -> list[Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    machines = [machine.load(f) for f in files]
+    names = [m.name for m in machines]
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise machine.MachineFileError(f"machine.name used by more than one file: {sorted(dup)}")
+    written = []
+    for m, f in zip(machines, files):
+        try:
+            source = Path(f).resolve().relative_to(ROOT).as_posix()
+        except ValueError:
+            source = Path(f).name
+        text, stats = emit.machine_header(m, source)
+        target = out / f"{m.name}.hpp"
+        target.write_text(text)
+        written.append(target)
+        if verbose:
+            ops = sum(stats["ops"].values())
+            print(f"{m.name}: {stats['seconds']:.1f} s, {stats['bytes'] / 1024:.0f} KiB, "
+                  f"{ops} operations ({', '.join(f'{k} {v}' for k, v in stats['ops'].items())})")
+    target = out / "machines.hpp"
+    target.write_text(emit.registry_header(machines))
+    written.append(target)
+    return written
+
+
+def check(files, committed: Path) -> int:
+    with tempfile.TemporaryDirectory() as tmp:
+        fresh = generate(files, Path(tmp), verbose=False)
+        fresh_names = {p.name for p in fresh}
+        old_names = {p.name for p in committed.glob("*.hpp")} if committed.exists() else set()
+        stale = False
+        for name in sorted(fresh_names | old_names):
+            new = (Path(tmp) / name).read_text() if name in fresh_names else ""
+            old = (committed / name).read_text() if name in old_names else ""
+            if new != old:
+                stale = True
+                sys.stdout.writelines(difflib.unified_diff(
+                    old.splitlines(True), new.splitlines(True),
+                    f"committed/{name}", f"regenerated/{name}", n=2))
+    if stale:
+        print("\ngenerated/ is stale: run `python -m derive` from the repository root and commit.")
+        return 1
+    print("generated/ is up to date.")
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m derive", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--machines", nargs="*", type=Path,
+                    help="machine files (default: every machines/*.toml)")
+    ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder")
+    ap.add_argument("--check", action="store_true",
+                    help="regenerate into a temporary folder and fail with a diff if --out differs")
+    args = ap.parse_args(argv)
+    files = args.machines or machine.machine_files(DEFAULT_MACHINES)
+    if not files:
+        ap.error("no machine files found")
+    try:
+        if args.check:
+            return check(files, args.out)
+        t0 = time.perf_counter()
+        generate(files, args.out)
+        print(f"wrote {args.out} in {time.perf_counter() - t0:.1f} s")
+    except machine.MachineFileError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

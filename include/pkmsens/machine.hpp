@@ -1,0 +1,100 @@
+#pragma once
+// pkmsens::Machine: one Delta-linear machine (its generated code plus run-time dimensions)
+// and every kinematic and sensitivity quantity of SPEC 1-3 at a pose.
+#include <map>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include <pkmsens/machine_code.hpp>
+
+namespace pkmsens {
+
+// Results of the differential vector method at one pose (SPEC 3.3).
+struct DvmResult {
+  Mat3x33 J;              // delta p = J eps_q (closed form)
+  Mat3x18 J_theta;        // delta theta = J_tt eps_theta (closed form)
+  Mat3x21 J_pp;           // F^-1 G
+  Mat3x18 J_ptheta;       // F^-1 H J_tt
+  Mat3x60 J_raw;          // from the generated linearisation: delta p per raw error
+  Mat3x60 J_theta_raw;    // from the generated linearisation: delta theta per raw error
+};
+
+// The exact pose error for given raw errors (SPEC 3.2).
+struct PoseError {
+  Vec3 dp;         // P - P_target (mm)
+  Vec3 theta;      // rotation vector of the platform (rad, base frame)
+  int iterations;  // Newton iterations used
+  double residual; // final max |g_ij| (mm)
+};
+
+struct NewtonOptions {
+  double tolerance = 1e-12;  // on max |g_ij| (mm)
+  int max_iterations = 30;
+};
+
+class Machine {
+ public:
+  // dims: by name; missing ones take the machine file's default (or derived default).
+  explicit Machine(const MachineCode& code, const std::map<std::string, double>& dims = {});
+  // A machine by name ("orthoglide", ...), from the generated registry.
+  static Machine create(const std::string& name, const std::map<std::string, double>& dims = {});
+  // Every generated machine.
+  static std::vector<const MachineCode*> available();
+
+  const MachineCode& code() const { return *code_; }
+  const std::string& name() const { return name_; }
+  const std::vector<double>& dims() const { return dims_; }
+  double dim(const std::string& name) const;
+
+  const Mat3& leg_frame(int leg) const { return R_[leg]; }
+  Vec3 guide_direction(int leg) const { return R_[leg].col(0); }
+  // Leg vectors in the leg frame (column i = leg i).
+  const Mat3& a0() const { return a0_; }
+  const Mat3& c0() const { return c0_; }
+
+  // Kinematics (SPEC 1).
+  Vec3 inverse_kinematics(const Vec3& p) const;   // throws UnreachablePose
+  Vec3 forward_kinematics(const Vec3& rho) const; // throws UnreachablePose
+  Vec3 velocity_transmission_factors(const Vec3& p) const;  // singular values of dP/drho, descending
+  // w_i (columns): unit bar directions (C_i - B_i)/L at the nominal pose.
+  Mat3 bar_directions(const Vec3& p, const Vec3& rho) const;
+
+  // Linkage method (SPEC 2): C = -A^-1 B (3x18).
+  Mat3x18 linkage_sensitivity(const Vec3& p) const;
+
+  // Differential vector method (SPEC 3.3) in both routes.
+  DvmResult dvm(const Vec3& p) const;
+  // Generated route only: rows 0-2 J_raw, rows 3-5 J_theta_raw (6x60).
+  Mat6x60 raw_jacobian(const Vec3& p) const;
+  // Closed-form route only (fills J, J_theta, J_pp, J_ptheta; leaves the raw ones untouched).
+  void closed_form(const Vec3& p, DvmResult* out) const;
+
+  // Sensitivity indices (SPEC 3.4).
+  Eigen::Matrix<double, 11, 1> mu(const Vec3& p) const;
+  Eigen::Matrix<double, 6, 1> nu(const Vec3& p) const;
+  Eigen::Matrix<double, 6, 1> nu_small_angle(const Vec3& p) const;
+  static Eigen::Matrix<double, 11, 1> mu_from(const Mat3x33& J);
+  static Eigen::Matrix<double, 6, 1> nu_from(const Mat3x18& J_theta);
+  static Eigen::Matrix<double, 6, 1> nu_small_angle_from(const Mat3x18& J_theta);
+
+  // Exact pose error for raw errors (60, SPEC 3.1 order): Newton on the generated residual.
+  // Throws SingularPose (with the condition number) or NotConverged.
+  PoseError pose_error(const Vec3& p, const Vec60& errors, const NewtonOptions& options = {}) const;
+  // The same with the nominal joint coordinates already known (rho = inverse_kinematics(p)).
+  PoseError pose_error(const Vec3& p, const Vec3& rho, const Vec60& errors,
+                       const NewtonOptions& options) const;
+
+  // Checks that p is finite, reachable and not singular; returns rho. Used by every method.
+  Vec3 checked_joints(const Vec3& p) const;
+
+ private:
+  const MachineCode* code_;
+  std::string name_;
+  std::vector<double> dims_;
+  Mat3 R_[3];
+  Mat3 a0_, c0_;
+};
+
+}  // namespace pkmsens

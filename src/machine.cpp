@@ -1,0 +1,338 @@
+#include <pkmsens/machine.hpp>
+
+#include <cmath>
+#include <sstream>
+
+#include <Eigen/Dense>
+
+#include <pkmsens/errors.hpp>
+#include <pkmsens/gen/machines.hpp>
+#include <pkmsens/rotation.hpp>
+
+namespace pkmsens {
+namespace {
+
+// Matrices whose Frobenius condition estimate exceeds this are treated as singular.
+constexpr double kMaxCondition = 1e12;
+
+std::string fmt(const Vec3& v) {
+  std::ostringstream s;
+  s.precision(10);
+  s << "(" << v.x() << ", " << v.y() << ", " << v.z() << ")";
+  return s.str();
+}
+
+template <int N>
+Eigen::Matrix<double, N, N> checked_inverse(const Eigen::Matrix<double, N, N>& M, const char* what,
+                                            const Vec3& p) {
+  Eigen::Matrix<double, N, N> inv;
+  double cond = INFINITY;
+  if (M.allFinite()) {
+    const Eigen::FullPivLU<Eigen::Matrix<double, N, N>> lu(M);
+    if (lu.isInvertible()) {
+      inv = lu.inverse();
+      cond = M.norm() * inv.norm();
+    }
+  }
+  if (!(cond < kMaxCondition)) {
+    std::ostringstream s;
+    s << "p = " << fmt(p) << " is a singular pose: " << what << " has condition number " << cond
+      << " (limit " << kMaxCondition << ")";
+    throw SingularPose(s.str());
+  }
+  return inv;
+}
+
+}  // namespace
+
+Machine::Machine(const MachineCode& code, const std::map<std::string, double>& dims)
+    : code_(&code), name_(code.name), dims_(code.num_dims, NAN) {
+  for (const auto& [key, value] : dims) {
+    int index = -1;
+    for (int k = 0; k < code.num_dims; ++k)
+      if (key == code.dims[k].name) index = k;
+    if (index < 0) {
+      std::string allowed;
+      for (int k = 0; k < code.num_dims; ++k) allowed += std::string(k ? ", " : "") + code.dims[k].name;
+      throw InvalidArgument("unknown dimension '" + key + "' for machine '" + name_ +
+                            "'; allowed: " + allowed);
+    }
+    if (!std::isfinite(value) || value <= 0)
+      throw InvalidArgument("dimension " + key + " must be a finite number > 0 (mm), got " +
+                            std::to_string(value));
+    dims_[index] = value;
+  }
+  // Plain defaults first, then derived ones (which may read the others).
+  for (int k = 0; k < code.num_dims; ++k)
+    if (std::isnan(dims_[k]) && !code.dims[k].has_derived_default) dims_[k] = code.dims[k].default_value;
+  for (int k = 0; k < code.num_dims; ++k)
+    if (std::isnan(dims_[k])) {
+      dims_[k] = code.derived_default(k, dims_.data());
+      if (!std::isfinite(dims_[k]) || dims_[k] <= 0)
+        throw InvalidArgument(std::string("the derived default of dimension ") + code.dims[k].name +
+                              " is not > 0 for these dimensions; give it explicitly");
+    }
+  for (int i = 0; i < 3; ++i)
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) R_[i](r, c) = code.leg_frames[i][r][c];
+  code.leg_vectors(dims_.data(), &a0_, &c0_);
+}
+
+Machine Machine::create(const std::string& name, const std::map<std::string, double>& dims) {
+  std::string allowed;
+  for (const MachineCode* c : gen::all_machines()) {
+    if (name == c->name) return Machine(*c, dims);
+    allowed += std::string(allowed.empty() ? "" : ", ") + c->name;
+  }
+  throw InvalidArgument("unknown machine '" + name + "'; available: " + allowed);
+}
+
+std::vector<const MachineCode*> Machine::available() {
+  const auto& list = gen::all_machines();
+  return {list.begin(), list.end()};
+}
+
+double Machine::dim(const std::string& key) const {
+  for (int k = 0; k < code_->num_dims; ++k)
+    if (key == code_->dims[k].name) return dims_[k];
+  throw InvalidArgument("unknown dimension '" + key + "' for machine '" + name_ + "'");
+}
+
+Vec3 Machine::checked_joints(const Vec3& p) const {
+  if (!p.allFinite()) throw InvalidArgument("pose p = " + fmt(p) + " must be finite");
+  Vec3 rho, disc;
+  code_->inverse_kinematics(p, dims_.data(), &rho, &disc);
+  const double L2 = dims_[0] * dims_[0];
+  for (int i = 0; i < 3; ++i)
+    if (!(disc(i) > 1e-12 * L2))
+      throw UnreachablePose("pose p = " + fmt(p) + " is unreachable: leg " + std::to_string(i + 1) +
+                            " cannot reach it with bars of length L = " + std::to_string(dims_[0]) +
+                            " (the platform joint is too far from the guide axis)");
+  return rho;
+}
+
+Vec3 Machine::inverse_kinematics(const Vec3& p) const { return checked_joints(p); }
+
+Vec3 Machine::forward_kinematics(const Vec3& rho) const {
+  if (!rho.allFinite()) throw InvalidArgument("joint coordinates rho = " + fmt(rho) + " must be finite");
+  const double L = dims_[0];
+  // Sphere centres: P lies at distance L from S_i = A_i + rho_i u_i - R_i c0.
+  Vec3 S[3];
+  for (int i = 0; i < 3; ++i) S[i] = R_[i] * (a0_.col(i) + rho(i) * Vec3::UnitX() - c0_.col(i));
+  // Subtracting sphere 1 from spheres 2, 3 gives two planes; P = P0 + t n on their line.
+  Eigen::Matrix<double, 2, 3> M;
+  M.row(0) = 2 * (S[1] - S[0]).transpose();
+  M.row(1) = 2 * (S[2] - S[0]).transpose();
+  const Eigen::Vector2d b(S[1].squaredNorm() - S[0].squaredNorm(), S[2].squaredNorm() - S[0].squaredNorm());
+  const Vec3 n = (S[1] - S[0]).cross(S[2] - S[0]);
+  const double scale = (S[1] - S[0]).norm() * (S[2] - S[0]).norm();
+  if (!(n.norm() > 1e-12 * scale))
+    throw UnreachablePose("forward kinematics: the sphere centres for rho = " + fmt(rho) +
+                          " are collinear (singular configuration)");
+  const Vec3 P0 = M.transpose() * (M * M.transpose()).inverse() * b;  // minimum-norm point
+  const Vec3 q = P0 - S[0];
+  const double A = n.squaredNorm(), B = 2 * n.dot(q), C = q.squaredNorm() - L * L;
+  const double disc = B * B - 4 * A * C;
+  if (!(disc >= 0))
+    throw UnreachablePose("forward kinematics: no assembly exists for rho = " + fmt(rho) +
+                          " (the three spheres of radius L do not meet)");
+  const double sq = std::sqrt(disc);
+  const double roots[2] = {(-B + sq) / (2 * A), (-B - sq) / (2 * A)};
+  // Keep the branch of the machine file: sign(w_i . u_i) = -branch_i for all legs.
+  for (double t : roots) {
+    const Vec3 P = P0 + t * n;
+    bool ok = true;
+    for (int i = 0; i < 3; ++i) ok = ok && (P - S[i]).dot(guide_direction(i)) * code_->branch[i] < 0;
+    if (ok) return P;
+  }
+  throw UnreachablePose("forward kinematics: neither assembly for rho = " + fmt(rho) +
+                        " is on the machine's working branch");
+}
+
+Mat3 Machine::bar_directions(const Vec3& p, const Vec3& rho) const {
+  Mat3 w;
+  for (int i = 0; i < 3; ++i)
+    w.col(i) = (p + R_[i] * c0_.col(i) - R_[i] * (a0_.col(i) + rho(i) * Vec3::UnitX())) / dims_[0];
+  return w;
+}
+
+Vec3 Machine::velocity_transmission_factors(const Vec3& p) const {
+  const Vec3 rho = checked_joints(p);
+  const Mat3 w = bar_directions(p, rho);
+  // rho_dot_i = (w_i . P_dot) / (w_i . u_i)  =>  dP/drho = F^-1 diag(w_i . u_i).
+  Mat3 F = w.transpose();
+  const Mat3 Finv = checked_inverse<3>(F, "the kinematic Jacobian F = [w_1 w_2 w_3]^T", p);
+  Vec3 wu;
+  for (int i = 0; i < 3; ++i) wu(i) = w.col(i).dot(guide_direction(i));
+  const Mat3 dP_drho = Finv * wu.asDiagonal();
+  return Eigen::JacobiSVD<Mat3>(dP_drho).singularValues();
+}
+
+Mat3x18 Machine::linkage_sensitivity(const Vec3& p) const {
+  const Vec3 rho = checked_joints(p);
+  Mat3 A;
+  Mat3x18 B;
+  code_->linkage(p, rho, dims_.data(), nullptr, &A, &B);
+  return -checked_inverse<3>(A, "the linkage matrix A = dF/dP", p) * B;
+}
+
+Mat6x60 Machine::raw_jacobian(const Vec3& p) const {
+  const Vec3 rho = checked_joints(p);
+  Mat6 Jx;
+  Mat6x60 Je;
+  code_->linearization(p, rho, dims_.data(), &Jx, &Je);
+  const Mat6 Jx_inv = checked_inverse<6>(Jx, "the closure Jacobian dg/d(P, theta)", p);
+  // The two bars of leg i depend only on leg i's 20 errors: dg/de is block diagonal.
+  Mat6x60 X;
+  for (int i = 0; i < 3; ++i)
+    X.middleCols<20>(20 * i).noalias() =
+        -Jx_inv.middleCols<2>(2 * i) * Je.block<2, 20>(2 * i, 20 * i);
+  return X;
+}
+
+void Machine::closed_form(const Vec3& p, DvmResult* out) const {
+  const Vec3 rho = checked_joints(p);
+  const Mat3 w = bar_directions(p, rho);
+  const double d = dims_[1];
+  Mat3 D, F, H;
+  Eigen::Matrix<double, 3, 24> E = Eigen::Matrix<double, 3, 24>::Zero();
+  Eigen::Matrix<double, 3, 21> G = Eigen::Matrix<double, 3, 21>::Zero();
+  for (int i = 0; i < 3; ++i) {
+    const Mat3& R = R_[i];
+    const Vec3 wi = w.col(i);
+    const Vec3 n = R.col(2).cross(wi);  // n_i = R_i e_2 x w_i
+    D.row(i) = d * n.transpose();
+    E(i, 8 * i) = 1;
+    E(i, 8 * i + 1) = wi.dot(R.col(2));
+    E.block<1, 3>(i, 8 * i + 2) = d * n.transpose() * R;
+    E.block<1, 3>(i, 8 * i + 5) = d * n.transpose() * R;
+    F.row(i) = wi.transpose();
+    G(i, 7 * i) = 1;
+    G.block<1, 3>(i, 7 * i + 1) = wi.transpose() * R;
+    G.block<1, 3>(i, 7 * i + 4) = rho(i) * R.col(0).cross(wi).transpose() * R;
+    H.row(i) = -(R * c0_.col(i)).cross(wi).transpose();
+  }
+  const Mat3 Dinv = checked_inverse<3>(D, "the orientation matrix D", p);
+  const Mat3 Finv = checked_inverse<3>(F, "the kinematic Jacobian F = [w_1 w_2 w_3]^T", p);
+  const Eigen::Matrix<double, 3, 24> Jtt24 = Dinv * E;
+  // Drop the dthAz and dgz columns (no effect on the orientation): keep dl dm dthAx dthAy dgx dgy.
+  static constexpr int keep[6] = {0, 1, 2, 3, 5, 6};
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 6; ++k) out->J_theta.col(6 * i + k) = Jtt24.col(8 * i + keep[k]);
+  out->J_pp = Finv * G;
+  out->J_ptheta = Finv * H * out->J_theta;
+  for (int i = 0; i < 3; ++i) {
+    auto Ji = out->J.middleCols<11>(11 * i);
+    Ji.leftCols<7>() = out->J_pp.middleCols<7>(7 * i);      // dL, de (3), dthA (3)
+    Ji.col(4) += out->J_ptheta.col(6 * i + 2);              // dthAx: both routes
+    Ji.col(5) += out->J_ptheta.col(6 * i + 3);              // dthAy
+    Ji.col(7) = out->J_ptheta.col(6 * i + 0);               // dl
+    Ji.col(8) = out->J_ptheta.col(6 * i + 1);               // dm
+    Ji.col(9) = out->J_ptheta.col(6 * i + 4);               // dgx
+    Ji.col(10) = out->J_ptheta.col(6 * i + 5);              // dgy
+  }
+}
+
+DvmResult Machine::dvm(const Vec3& p) const {
+  DvmResult r;
+  closed_form(p, &r);
+  const Mat6x60 X = raw_jacobian(p);
+  r.J_raw = X.topRows<3>();
+  r.J_theta_raw = X.bottomRows<3>();
+  return r;
+}
+
+Eigen::Matrix<double, 11, 1> Machine::mu_from(const Mat3x33& J) {
+  Eigen::Matrix<double, 11, 1> mu;
+  for (int k = 0; k < 11; ++k)
+    mu(k) = std::sqrt(J.col(k).squaredNorm() + J.col(11 + k).squaredNorm() + J.col(22 + k).squaredNorm());
+  return mu;
+}
+
+Eigen::Matrix<double, 6, 1> Machine::nu_from(const Mat3x18& Jt) {
+  Eigen::Matrix<double, 6, 1> nu;
+  for (int r = 0; r < 6; ++r) {
+    Vec3 v;  // nu_xr, nu_yr, nu_zr
+    for (int row = 0; row < 3; ++row)
+      v(row) = std::sqrt(Jt(row, r) * Jt(row, r) + Jt(row, 6 + r) * Jt(row, 6 + r) +
+                         Jt(row, 12 + r) * Jt(row, 12 + r));
+    // Q_r = Rz(nu_z) Ry(nu_y) Rx(nu_x), the paper's matrix; nu_r = its rotation angle.
+    const Mat3 Q = (Eigen::AngleAxisd(v.z(), Vec3::UnitZ()) * Eigen::AngleAxisd(v.y(), Vec3::UnitY()) *
+                    Eigen::AngleAxisd(v.x(), Vec3::UnitX()))
+                       .toRotationMatrix();
+    nu(r) = rotation_angle(Q);
+  }
+  return nu;
+}
+
+Eigen::Matrix<double, 6, 1> Machine::nu_small_angle_from(const Mat3x18& Jt) {
+  Eigen::Matrix<double, 6, 1> nu;
+  for (int r = 0; r < 6; ++r)
+    nu(r) = std::sqrt(Jt.col(r).squaredNorm() + Jt.col(6 + r).squaredNorm() + Jt.col(12 + r).squaredNorm());
+  return nu;
+}
+
+Eigen::Matrix<double, 11, 1> Machine::mu(const Vec3& p) const {
+  DvmResult r;
+  closed_form(p, &r);
+  return mu_from(r.J);
+}
+
+Eigen::Matrix<double, 6, 1> Machine::nu(const Vec3& p) const {
+  DvmResult r;
+  closed_form(p, &r);
+  return nu_from(r.J_theta);
+}
+
+Eigen::Matrix<double, 6, 1> Machine::nu_small_angle(const Vec3& p) const {
+  DvmResult r;
+  closed_form(p, &r);
+  return nu_small_angle_from(r.J_theta);
+}
+
+PoseError Machine::pose_error(const Vec3& p, const Vec60& errors, const NewtonOptions& options) const {
+  return pose_error(p, checked_joints(p), errors, options);
+}
+
+PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& errors,
+                              const NewtonOptions& options) const {
+  if (!errors.allFinite()) throw InvalidArgument("errors must be 60 finite numbers (SPEC 3.1 order)");
+  Mat3 rot[9];
+  for (int i = 0; i < 3; ++i) {
+    rot[3 * i + 0] = rotation_from_vector(errors.segment<3>(20 * i + raw::dthA));
+    rot[3 * i + 1] = rotation_from_vector(errors.segment<3>(20 * i + raw::dthB));
+    rot[3 * i + 2] = rotation_from_vector(errors.segment<3>(20 * i + raw::dthC));
+  }
+  Vec3 P = p;
+  Mat3 Rp = Mat3::Identity();
+  Vec6 g;
+  Mat6 J;
+  double res = INFINITY;
+  for (int it = 0; it <= options.max_iterations; ++it) {
+    code_->residual(P, Rp, rho, errors, rot, dims_.data(), &g, &J);
+    res = g.cwiseAbs().maxCoeff();
+    if (!std::isfinite(res)) break;
+    if (res <= options.tolerance) {
+      // Stay on the machine's working branch.
+      return PoseError{P - p, rotation_to_vector(Rp), it, res};
+    }
+    const Eigen::PartialPivLU<Mat6> lu(J);
+    const Vec6 step = -lu.solve(g);
+    const double cond = J.norm() * lu.inverse().norm();
+    if (!(cond < kMaxCondition)) {
+      std::ostringstream s;
+      s << "pose error at p = " << fmt(p) << ": the closure Jacobian dg/d(P, theta) is singular "
+        << "(condition number " << cond << ")";
+      throw SingularPose(s.str());
+    }
+    P += step.head<3>();
+    Rp = rotation_from_vector(step.tail<3>()) * Rp;
+  }
+  std::ostringstream s;
+  s << "pose error at p = " << fmt(p) << ": Newton did not converge in " << options.max_iterations
+    << " iterations (max |g| = " << res << " mm, tolerance " << options.tolerance
+    << "); are the errors too large for this pose?";
+  throw NotConverged(s.str());
+}
+
+}  // namespace pkmsens
