@@ -30,7 +30,10 @@ find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 
 include(GNUInstallDirs)
 
-file(GLOB PKMSENS_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cpp)
+set(PKMSENS_SOURCES
+  src/machine.cpp
+  src/parameters.cpp
+  src/rotation.cpp)
 add_library(pkmsens ${PKMSENS_SOURCES})
 add_library(pkmsens::pkmsens ALIAS pkmsens)
 target_compile_features(pkmsens PUBLIC cxx_std_17)
@@ -77,8 +80,7 @@ if(PKMSENS_BUILD_PYTHON)
       OUTPUT_VARIABLE pybind11_DIR OUTPUT_STRIP_TRAILING_WHITESPACE)
   endif()
   find_package(pybind11 CONFIG REQUIRED)
-  file(GLOB PKMSENS_BINDINGS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/python/src/*.cpp)
-  pybind11_add_module(_core ${PKMSENS_BINDINGS})
+  pybind11_add_module(_core python/src/bindings.cpp python/src/bind_tolerance.cpp)
   target_link_libraries(_core PRIVATE pkmsens)
   target_compile_definitions(_core PRIVATE PKMSENS_VERSION="${PROJECT_VERSION}")
   install(TARGETS _core LIBRARY DESTINATION pkmsens)

@@ -1,6 +1,7 @@
 find_package(Catch2 2 REQUIRED)
-file(GLOB PKMSENS_CPP_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/*.cpp)
-add_executable(pkmsens_tests ${PKMSENS_CPP_TESTS})
+add_executable(pkmsens_tests
+  cpp/main.cpp
+  cpp/test_machine.cpp)
 target_link_libraries(pkmsens_tests PRIVATE pkmsens::pkmsens Catch2::Catch2 Boost::headers)
 target_include_directories(pkmsens_tests PRIVATE ${RANDOM123_INCLUDE_DIR})
 include(Catch)

@@ -1,0 +1,29 @@
+"""pkmsens: sensitivity and tolerance analysis of Delta-linear parallel kinematic machines.
+
+>>> import pkmsens
+>>> m = pkmsens.Orthoglide()
+>>> C = m.linkage_sensitivity(m.Q2)      # (3, 18), columns pkmsens.LINKAGE_PARAMETERS
+
+Lengths are millimetres and angles radians throughout.
+"""
+from . import _core
+from ._machine import DvmResult, Machine, Orthoglide
+
+__version__ = _core.__version__
+
+LINKAGE_PARAMETERS: tuple = tuple(_core.LINKAGE_PARAMETERS)
+RAW_PARAMETERS: tuple = tuple(_core.RAW_PARAMETERS)
+POSITION_PARAMETERS: tuple = tuple(_core.POSITION_PARAMETERS)
+ORIENTATION_PARAMETERS: tuple = tuple(_core.ORIENTATION_PARAMETERS)
+M33 = _core.M33
+M18 = _core.M18
+M33.setflags(write=False)
+M18.setflags(write=False)
+
+__all__ = ["Machine", "Orthoglide", "DvmResult", "LINKAGE_PARAMETERS", "RAW_PARAMETERS",
+           "POSITION_PARAMETERS", "ORIENTATION_PARAMETERS", "M33", "M18", "machines"]
+
+
+def machines() -> list[dict]:
+    """Information on every available machine (name, class, dimensions, workspace, points)."""
+    return _core.machines()

@@ -1,0 +1,169 @@
+"""The machines: a pure-Python face over the C++ core (pkmsens._core)."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _core
+from . import _validate as v
+
+
+@dataclass(frozen=True)
+class DvmResult:
+    """Differential vector method at a pose (SPEC 3.3); a batch adds a leading N axis.
+
+    J (3, 33): delta p = J eps_q (closed form); J_theta (3, 18): delta theta = J_tt eps_theta;
+    J_pp (3, 21) = F^-1 G; J_ptheta (3, 18) = F^-1 H J_tt; J_raw, J_theta_raw (3, 60): the
+    same maps on the 60 raw errors, from the generated linearisation of the exact model.
+    """
+
+    J: np.ndarray
+    J_theta: np.ndarray
+    J_pp: np.ndarray
+    J_ptheta: np.ndarray
+    J_raw: np.ndarray
+    J_theta_raw: np.ndarray
+
+
+class Machine:
+    """A 3-DOF Delta-linear machine with given dimensions (mm).
+
+    Every pose argument accepts one pose (3,) or a batch (N, 3); a batch adds a leading N
+    axis to every result and runs in C++ with the GIL released. Lengths are mm, angles rad.
+    """
+
+    _machine_name: str = ""
+
+    def __init__(self, **dims):
+        info = {m["name"]: m for m in _core.machines()}[self._machine_name]
+        names = [d["name"] for d in info["dimensions"]]
+        given = {}
+        for key, value in dims.items():
+            if key not in names:
+                raise TypeError(f"unknown dimension {key!r} for {info['class_name']}; allowed: {', '.join(names)}")
+            allow_none = next(d["derived"] for d in info["dimensions"] if d["name"] == key)
+            value = v.positive(value, key, allow_none=allow_none)
+            if value is not None:
+                given[key] = value
+        self._core = _core.Machine(self._machine_name, given)
+        self._info = info
+        self._dims = self._core.dims
+        self._points = {k: np.array(p, dtype=float) for k, p in info["points"].items()}
+
+    # ---- description -------------------------------------------------------------------
+    @property
+    def name(self) -> str:
+        return self._info["name"]
+
+    @property
+    def dimensions(self) -> dict[str, float]:
+        """The dimensions in use (mm), by name."""
+        return dict(self._dims)
+
+    @property
+    def points(self) -> dict[str, np.ndarray]:
+        """Named points of the workspace (from the machine file)."""
+        return {k: p.copy() for k, p in self._points.items()}
+
+    @property
+    def workspace(self):
+        """(lo, hi) corners of the workspace's bounding box (a box workspace is exactly that)."""
+        ws = self._info["workspace"]
+        return np.array(ws["lo"], dtype=float), np.array(ws["hi"], dtype=float)
+
+    @property
+    def workspace_info(self) -> dict:
+        """Type ('box' or 'cylinder'), bounds and radius of the workspace."""
+        return dict(self._info["workspace"])
+
+    @property
+    def leg_frames(self) -> np.ndarray:
+        """(3, 3, 3): R_i, leg frame to base frame."""
+        return np.array(self._core.leg_frames)
+
+    def __getattr__(self, key):
+        # Dimensions (m.L) and named points (m.Q1) as attributes.
+        if key.startswith("_"):
+            raise AttributeError(key)
+        if key in self._dims:
+            return self._dims[key]
+        if key in self._points:
+            return self._points[key].copy()
+        raise AttributeError(f"{type(self).__name__} has no attribute {key!r}")
+
+    def __repr__(self):
+        dims = ", ".join(f"{k}={val:g}" for k, val in self._dims.items())
+        return f"{type(self).__name__}({dims})"
+
+    # ---- kinematics ----------------------------------------------------------------------
+    @staticmethod
+    def _out(res, single):
+        return res[0] if single else res
+
+    def inverse_kinematics(self, p):
+        """Joint coordinates rho (3,) of pose p; ValueError if unreachable."""
+        P, single = v.poses(p)
+        return self._out(self._core.inverse_kinematics(P), single)
+
+    def forward_kinematics(self, rho):
+        """Platform position (3,) for joint coordinates rho (the machine's working branch)."""
+        R, single = v.poses(rho, "rho")
+        return self._out(self._core.forward_kinematics(R), single)
+
+    def velocity_transmission_factors(self, p):
+        """Singular values of dP/drho (3,), descending."""
+        P, single = v.poses(p)
+        return self._out(self._core.velocity_transmission_factors(P), single)
+
+    # ---- sensitivity -----------------------------------------------------------------------
+    def linkage_sensitivity(self, p):
+        """C = -A^-1 B (3, 18) of the linkage method; columns LINKAGE_PARAMETERS."""
+        P, single = v.poses(p)
+        return self._out(self._core.linkage_sensitivity(P), single)
+
+    def dvm(self, p) -> DvmResult:
+        """Differential vector method: J, J_theta, J_pp, J_ptheta, J_raw, J_theta_raw."""
+        P, single = v.poses(p)
+        d = self._core.dvm(P)
+        return DvmResult(**{k: (a[0] if single else a) for k, a in d.items()})
+
+    def raw_jacobian(self, p):
+        """(6, 60): rows J_raw then J_theta_raw, from the generated linearisation."""
+        P, single = v.poses(p)
+        return self._out(self._core.raw_jacobian(P), single)
+
+    def mu(self, p):
+        """Position sensitivity indices mu_k (11,), k over POSITION_PARAMETERS of one leg."""
+        P, single = v.poses(p)
+        return self._out(self._core.mu(P), single)
+
+    def nu(self, p):
+        """Orientation sensitivity indices nu_r (6,) (rad per unit error), via the paper's Q_r."""
+        P, single = v.poses(p)
+        return self._out(self._core.nu(P), single)
+
+    def nu_small_angle(self, p):
+        """sqrt(nu_x^2 + nu_y^2 + nu_z^2) (6,), the small-angle form of nu."""
+        P, single = v.poses(p)
+        return self._out(self._core.nu_small_angle(P), single)
+
+    def pose_error(self, p, errors):
+        """Exact pose error (dp (3,), theta (3,)) for raw errors (60,) in RAW_PARAMETERS order
+        (mm and rad), by Newton on the exact closure; errors may be (N, 60) with a batch of p."""
+        P, single = v.poses(p)
+        E, _ = v.poses(errors, "errors", width=60)
+        if E.shape[0] not in (1, P.shape[0]):
+            raise ValueError(f"errors must have shape (60,) or ({P.shape[0]}, 60), got {E.shape}")
+        dp, theta = self._core.pose_error(P, E)
+        return (dp[0], theta[0]) if single else (dp, theta)
+
+
+class Orthoglide(Machine):
+    """The Orthoglide (SPEC 1): L bar length, d parallelogram width, r = |P C_i|, a = |O A_i|
+    (None: the start of the stroke that covers the workspace cube, a = r + L + 73.21)."""
+
+    _machine_name = "orthoglide"
+
+    def __init__(self, L: float = 310.58, d: float = 80.0, r: float = 31.0, a: float | None = None):
+        super().__init__(L=L, d=d, r=r, a=a)

@@ -1,0 +1,85 @@
+"""Argument checking for the public API: every bad input becomes a ValueError or TypeError
+whose message names the argument and says what is allowed."""
+from __future__ import annotations
+
+import numbers
+
+import numpy as np
+
+
+def _numeric_array(value, name: str) -> np.ndarray:
+    if isinstance(value, (str, bytes)) or value is None:
+        raise TypeError(f"{name} must be an array of real numbers, got {type(value).__name__}")
+    try:
+        arr = np.asarray(value)
+    except Exception as exc:  # ragged lists and the like
+        raise ValueError(f"{name} must be an array of real numbers: {exc}") from None
+    if arr.dtype == object:
+        try:
+            arr = arr.astype(np.float64)
+        except (TypeError, ValueError):
+            raise TypeError(f"{name} must be an array of real numbers, got elements of other types") from None
+    if arr.dtype.kind == "b":
+        raise TypeError(f"{name} must be an array of real numbers, got booleans")
+    if arr.dtype.kind == "c":
+        raise TypeError(f"{name} must be real, got complex numbers")
+    if arr.dtype.kind not in "iuf":
+        raise TypeError(f"{name} must be an array of real numbers, got dtype {arr.dtype}")
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite (no NaN or inf)")
+    return arr
+
+
+def poses(value, name: str = "p", width: int = 3) -> tuple[np.ndarray, bool]:
+    """(N, width) float64 C-contiguous array and whether the input was a single vector."""
+    arr = _numeric_array(value, name)
+    if arr.ndim == 1 and arr.shape[0] == width:
+        return arr.reshape(1, width), True
+    if arr.ndim == 2 and arr.shape[1] == width:
+        return arr, False
+    raise ValueError(f"{name} must have shape ({width},) or (N, {width}), got shape {arr.shape}")
+
+
+def vector(value, name: str, length: int) -> np.ndarray:
+    arr = _numeric_array(value, name)
+    if arr.shape != (length,):
+        raise ValueError(f"{name} must have shape ({length},), got shape {arr.shape}")
+    return arr
+
+
+def positive(value, name: str, allow_none: bool = False):
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a real number > 0, got {type(value).__name__}")
+    value = float(value)
+    if not np.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be a finite number > 0, got {value}")
+    return value
+
+
+def nonnegative(value, name: str, allow_none: bool = False):
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a real number >= 0, got {type(value).__name__}")
+    value = float(value)
+    if not np.isfinite(value) or value < 0:
+        raise ValueError(f"{name} must be a finite number >= 0, got {value}")
+    return value
+
+
+def integer(value, name: str, minimum: int | None = None):
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be an integer, got {type(value).__name__}")
+    value = int(value)
+    if minimum is not None and value < minimum:
+        raise ValueError(f"{name} must be >= {minimum}, got {value}")
+    return value
+
+
+def choice(value, name: str, allowed):
+    if not isinstance(value, str) or value not in allowed:
+        raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {value!r}")
+    return value
