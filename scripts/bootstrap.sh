@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# Installs what pkmsens needs, idempotently, and builds the Python package into .venv:
+#  - Debian packages (g++, cmake, Eigen, Catch2 v2, Random123, Boost, python3-venv) when missing;
+#  - Python packages from requirements-dev.txt into the local virtual environment .venv;
+#  - pkmsens itself (pip install of this checkout; the CMake build folder is kept, so a
+#    second run only recompiles what changed).
+# Sourced or run by scripts/run.sh and scripts/test.sh.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+PY="${PKMSENS_PYTHON_BIN:-python3}"
+
+log() { printf '[bootstrap] %s\n' "$*" >&2; }
+
+missing=()
+command -v g++ >/dev/null 2>&1 || missing+=(g++)
+command -v make >/dev/null 2>&1 || missing+=(make)
+command -v git >/dev/null 2>&1 || missing+=(git)
+if ! command -v cmake >/dev/null 2>&1; then missing+=(cmake); fi
+[ -f /usr/include/eigen3/Eigen/Core ] || missing+=(libeigen3-dev)
+[ -f /usr/include/catch2/catch.hpp ] || missing+=(catch2)
+[ -f /usr/include/Random123/philox.h ] || missing+=(librandom123-dev)
+[ -f /usr/include/boost/math/quadrature/gauss_kronrod.hpp ] || missing+=(libboost-dev)
+command -v "$PY" >/dev/null 2>&1 || missing+=(python3)
+if command -v "$PY" >/dev/null 2>&1 && ! "$PY" -c "import venv, ensurepip" >/dev/null 2>&1; then
+  missing+=(python3-venv)
+fi
+if [ ${#missing[@]} -gt 0 ]; then
+  log "installing Debian packages: ${missing[*]}"
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+VENV="$ROOT/.venv"
+if [ ! -x "$VENV/bin/python" ]; then
+  log "creating the virtual environment $VENV"
+  "$PY" -m venv "$VENV"
+fi
+REQ_HASH="$(sha256sum "$ROOT/requirements-dev.txt" | cut -d' ' -f1)"
+STAMP="$VENV/.pkmsens-requirements"
+if [ ! -f "$STAMP" ] || [ "$(cat "$STAMP")" != "$REQ_HASH" ]; then
+  log "installing Python packages (requirements-dev.txt)"
+  "$VENV/bin/python" -m pip install -q --upgrade pip
+  "$VENV/bin/python" -m pip install -q -r "$ROOT/requirements-dev.txt"
+  echo "$REQ_HASH" > "$STAMP"
+fi
+
+log "building and installing pkmsens into .venv"
+( cd "$ROOT" && "$VENV/bin/python" -m pip install -q --no-build-isolation --no-deps . )
