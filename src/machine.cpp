@@ -28,10 +28,15 @@ Eigen::Matrix<double, N, N> checked_inverse(const Eigen::Matrix<double, N, N>& M
   Eigen::Matrix<double, N, N> inv;
   double cond = INFINITY;
   if (M.allFinite()) {
-    const Eigen::FullPivLU<Eigen::Matrix<double, N, N>> lu(M);
-    if (lu.isInvertible()) {
-      inv = lu.inverse();
-      cond = M.norm() * inv.norm();
+    // Frobenius-norm condition estimate |M| |M^-1| (within a factor N of the 2-norm one).
+    if constexpr (N <= 4) {
+      double det;
+      bool invertible;
+      M.computeInverseAndDetWithCheck(inv, det, invertible, 0.0);
+      if (invertible) cond = M.norm() * inv.norm();
+    } else {
+      inv = Eigen::PartialPivLU<Eigen::Matrix<double, N, N>>(M).inverse();
+      if (inv.allFinite()) cond = M.norm() * inv.norm();
     }
   }
   if (!(cond < kMaxCondition)) {

@@ -1,0 +1,3 @@
+# Benchmarks: never run as tests; each prints timings and ratios measured in the same run.
+add_executable(bench_kinematics bench_kinematics.cpp)
+target_link_libraries(bench_kinematics PRIVATE pkmsens::pkmsens)
