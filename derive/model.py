@@ -99,11 +99,11 @@ def linkage(machine: Machine, x: Inputs):
     return F, A, B
 
 
-def bar_residuals(machine: Machine, x: Inputs, Rp, rot):
-    """The six exact closure residuals g_ij = |C_ij - B_ij| - (L + dL_ij) (SPEC 3.2).
-    Rp: platform rotation; rot[i] = (Rot(dthA_i), Rot(dthB_i), Rot(dthC_i))."""
+def bar_vectors(machine: Machine, x: Inputs, Rp, rot):
+    """The six bar vectors v_ij = C_ij - B_ij of the perturbed machine (SPEC 3.2) and the bar
+    lengths L + dL_ij. Rp: platform rotation; rot[i] = (Rot(dthA_i), Rot(dthB_i), Rot(dthC_i))."""
     L, d = x.dims["L"], x.dims["d"]
-    g = []
+    bars = []
     for i, leg in enumerate(machine.legs):
         e = dict(zip(RAW_NAMES, x.errors[i]))
         RA, RB, RC = rot[i]
@@ -116,9 +116,13 @@ def bar_residuals(machine: Machine, x: Inputs, Rp, rot):
         for j, xi in enumerate(XI):
             Bij = Bi + Ra * (xi * (d + e["db"]) / 2) * (RB * E2)
             Cij = Ci + Rp * leg.R * (xi * (d + e["dc"]) / 2) * (RC * E2)
-            v = Cij - Bij
-            g.append(sp.sqrt((v.T * v)[0]) - (L + e["dL1" if j == 0 else "dL2"]))
-    return sp.Matrix(g)
+            bars.append((Cij - Bij, L + e["dL1" if j == 0 else "dL2"]))
+    return bars
+
+
+def bar_residuals(machine: Machine, x: Inputs, Rp, rot):
+    """The six exact closure residuals g_ij = |C_ij - B_ij| - (L + dL_ij) (SPEC 3.2)."""
+    return sp.Matrix([sp.sqrt((v.T * v)[0]) - length for v, length in bar_vectors(machine, x, Rp, rot)])
 
 
 def residual(machine: Machine, x: Inputs):
@@ -134,20 +138,27 @@ def residual(machine: Machine, x: Inputs):
 
 def linearization(machine: Machine, x: Inputs):
     """dg/d(P, theta) (6x6) and dg/d(errors) (6x60) at zero error, nominal pose.
-    Rotations are I + [v]x to first order (exact for derivatives at zero)."""
+    Rotations are I + [v]x to first order (exact for derivatives at zero). With v the bar
+    vector, dg/ds = v0 . (dv/ds)_0 / |v0| - d(dL)/ds: only polynomials are differentiated."""
     rot = []
     for i in range(3):
         e = x.errors[i]
         rot.append(tuple(sp.eye(3) + skew(sp.Matrix(e[o:o + 3])) for o in ANGLE_BLOCKS.values()))
-    g = bar_residuals(machine, x, sp.eye(3) + skew(x.delta), rot)
+    bars = bar_vectors(machine, x, sp.eye(3) + skew(x.delta), rot)
     flat_errors = [s for leg in x.errors for s in leg]
     at_zero = {s: 0 for s in flat_errors + list(x.delta)}
-    dg_dx = g.jacobian(list(x.p) + list(x.delta)).subs(at_zero)
+    unknowns = list(x.p) + list(x.delta)
+    dg_dx = sp.zeros(6, 6)
     dg_de = sp.zeros(6, 60)
-    for i in range(3):  # bar residuals of leg i depend only on leg i's errors
-        for r in (2 * i, 2 * i + 1):
-            for k, s in enumerate(x.errors[i]):
-                dg_de[r, 20 * i + k] = sp.diff(g[r], s).subs(at_zero)
+    for r, (v, length) in enumerate(bars):
+        i = r // 2  # bar r belongs to leg i and depends only on leg i's errors
+        v0 = v.subs(at_zero)
+        norm = sp.sqrt((v0.T * v0)[0])
+        variables = unknowns + list(x.errors[i])
+        Jv = v.jacobian(variables).subs(at_zero)
+        row = (v0.T * Jv) / norm - sp.Matrix([[sp.diff(length, s) for s in variables]])
+        dg_dx[r, :] = row[:, :6]
+        dg_de[r, 20 * i:20 * i + 20] = row[:, 6:]
     return dg_dx, dg_de
 
 

@@ -81,6 +81,8 @@ Machine::Machine(const MachineCode& code, const std::map<std::string, double>& d
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) R_[i](r, c) = code.leg_frames[i][r][c];
   code.leg_vectors(dims_.data(), &a0_, &c0_);
+  L_ = dim("L");
+  d_ = dim("d");
 }
 
 Machine Machine::create(const std::string& name, const std::map<std::string, double>& dims) {
@@ -107,11 +109,11 @@ Vec3 Machine::checked_joints(const Vec3& p) const {
   if (!p.allFinite()) throw InvalidArgument("pose p = " + fmt(p) + " must be finite");
   Vec3 rho, disc;
   code_->inverse_kinematics(p, dims_.data(), &rho, &disc);
-  const double L2 = dims_[0] * dims_[0];
+  const double L2 = L_ * L_;
   for (int i = 0; i < 3; ++i)
     if (!(disc(i) > 1e-12 * L2))
       throw UnreachablePose("pose p = " + fmt(p) + " is unreachable: leg " + std::to_string(i + 1) +
-                            " cannot reach it with bars of length L = " + std::to_string(dims_[0]) +
+                            " cannot reach it with bars of length L = " + std::to_string(L_) +
                             " (the platform joint is too far from the guide axis)");
   return rho;
 }
@@ -120,7 +122,7 @@ Vec3 Machine::inverse_kinematics(const Vec3& p) const { return checked_joints(p)
 
 Vec3 Machine::forward_kinematics(const Vec3& rho) const {
   if (!rho.allFinite()) throw InvalidArgument("joint coordinates rho = " + fmt(rho) + " must be finite");
-  const double L = dims_[0];
+  const double L = L_;
   // Sphere centres: P lies at distance L from S_i = A_i + rho_i u_i - R_i c0.
   Vec3 S[3];
   for (int i = 0; i < 3; ++i) S[i] = R_[i] * (a0_.col(i) + rho(i) * Vec3::UnitX() - c0_.col(i));
@@ -157,7 +159,7 @@ Vec3 Machine::forward_kinematics(const Vec3& rho) const {
 Mat3 Machine::bar_directions(const Vec3& p, const Vec3& rho) const {
   Mat3 w;
   for (int i = 0; i < 3; ++i)
-    w.col(i) = (p + R_[i] * c0_.col(i) - R_[i] * (a0_.col(i) + rho(i) * Vec3::UnitX())) / dims_[0];
+    w.col(i) = (p + R_[i] * c0_.col(i) - R_[i] * (a0_.col(i) + rho(i) * Vec3::UnitX())) / L_;
   return w;
 }
 
@@ -198,7 +200,7 @@ Mat6x60 Machine::raw_jacobian(const Vec3& p) const {
 void Machine::closed_form(const Vec3& p, DvmResult* out) const {
   const Vec3 rho = checked_joints(p);
   const Mat3 w = bar_directions(p, rho);
-  const double d = dims_[1];
+  const double d = d_;
   Mat3 D, F, H;
   Eigen::Matrix<double, 3, 24> E = Eigen::Matrix<double, 3, 24>::Zero();
   Eigen::Matrix<double, 3, 21> G = Eigen::Matrix<double, 3, 21>::Zero();

@@ -95,6 +95,7 @@ class Machine {
   std::vector<double> dims_;
   Mat3 R_[3];
   Mat3 a0_, c0_;
+  double L_ = 0, d_ = 0;  // bar length and parallelogram width (every machine has them)
 };
 
 }  // namespace pkmsens

@@ -7,7 +7,7 @@
 Lengths are millimetres and angles radians throughout.
 """
 from . import _core
-from ._machine import DvmResult, Machine, Orthoglide
+from ._machine import DvmResult, LinearDelta, Machine, Orthoglide
 
 __version__ = _core.__version__
 
@@ -20,7 +20,7 @@ M18 = _core.M18
 M33.setflags(write=False)
 M18.setflags(write=False)
 
-__all__ = ["Machine", "Orthoglide", "DvmResult", "LINKAGE_PARAMETERS", "RAW_PARAMETERS",
+__all__ = ["Machine", "Orthoglide", "LinearDelta", "DvmResult", "LINKAGE_PARAMETERS", "RAW_PARAMETERS",
            "POSITION_PARAMETERS", "ORIENTATION_PARAMETERS", "M33", "M18", "machines"]
 
 

@@ -167,3 +167,14 @@ class Orthoglide(Machine):
 
     def __init__(self, L: float = 310.58, d: float = 80.0, r: float = 31.0, a: float | None = None):
         super().__init__(L=L, d=d, r=r, a=a)
+
+
+class LinearDelta(Machine):
+    """The linear Delta / Kossel-type machine (SPEC 6.1): towers at 210, 330, 90 degrees with
+    vertical guides; L rod length, R_a carriage-joint radius, r_e effector-joint radius
+    (firmware delta_radius = R_a - r_e), d rod spacing (an assumption, not a firmware value)."""
+
+    _machine_name = "linear_delta"
+
+    def __init__(self, L: float = 269.0, R_a: float = 164.4, r_e: float = 30.0, d: float = 50.0):
+        super().__init__(L=L, R_a=R_a, r_e=r_e, d=d)

@@ -7,19 +7,21 @@
 
 #include <array>
 
+#include <pkmsens/gen/linear_delta.hpp>
 #include <pkmsens/gen/orthoglide.hpp>
 
 // X(name, ClassName) for every generated machine.
 #define PKMSENS_FOR_EACH_MACHINE(X) \
+  X(linear_delta, LinearDelta) \
   X(orthoglide, Orthoglide)
 
 namespace pkmsens {
 namespace gen {
 
-inline constexpr int kNumMachines = 1;
+inline constexpr int kNumMachines = 2;
 
 inline const std::array<const MachineCode*, kNumMachines>& all_machines() {
-  static const std::array<const MachineCode*, kNumMachines> list = {&gen::orthoglide::code()};
+  static const std::array<const MachineCode*, kNumMachines> list = {&gen::linear_delta::code(), &gen::orthoglide::code()};
   return list;
 }
 
