@@ -7,7 +7,7 @@
 Lengths are millimetres and angles radians throughout.
 """
 from . import _core
-from ._machine import DvmResult, LinearDelta, Machine, Orthoglide
+from ._machine import DvmResult, LinearDelta, Machine, Orthoglide, machine
 
 __version__ = _core.__version__
 
@@ -21,7 +21,7 @@ M33.setflags(write=False)
 M18.setflags(write=False)
 
 __all__ = ["Machine", "Orthoglide", "LinearDelta", "DvmResult", "LINKAGE_PARAMETERS", "RAW_PARAMETERS",
-           "POSITION_PARAMETERS", "ORIENTATION_PARAMETERS", "M33", "M18", "machines"]
+           "POSITION_PARAMETERS", "ORIENTATION_PARAMETERS", "M33", "M18", "machines", "machine"]
 
 
 def machines() -> list[dict]:

@@ -178,3 +178,20 @@ class LinearDelta(Machine):
 
     def __init__(self, L: float = 269.0, R_a: float = 164.4, r_e: float = 30.0, d: float = 50.0):
         super().__init__(L=L, R_a=R_a, r_e=r_e, d=d)
+
+
+def machine(name: str, **dims) -> Machine:
+    """Any generated machine by name (see ``pkmsens.machines()``), with dimensions by keyword.
+
+    The registered classes (Orthoglide, LinearDelta) are returned for their machines; a machine
+    added by a user (a new file in machines/, regenerated and rebuilt) gets a Machine subclass
+    named after its class_name."""
+    infos = {m["name"]: m for m in _core.machines()}
+    if not isinstance(name, str) or name not in infos:
+        raise ValueError(f"unknown machine {name!r}; available: {', '.join(infos)}")
+    for cls in Machine.__subclasses__():
+        if cls._machine_name == name:
+            return cls(**dims)
+    cls = type(infos[name]["class_name"], (Machine,), {"_machine_name": name,
+                                                        "__doc__": infos[name]["description"]})
+    return cls(**dims)
