@@ -145,13 +145,23 @@ Vec3 Machine::forward_kinematics(const Vec3& rho) const {
                           " (the three spheres of radius L do not meet)");
   const double sq = std::sqrt(disc);
   const double roots[2] = {(-B + sq) / (2 * A), (-B - sq) / (2 * A)};
-  // Keep the branch of the machine file: sign(w_i . u_i) = -branch_i for all legs.
+  // Keep the branch of the machine file: sign(w_i . u_i) = -branch_i for all legs. Far outside
+  // the workspace both assemblies may satisfy it; then take the one whose bars are most
+  // aligned with their working direction (largest min_i of -branch_i w_i . u_i), the one
+  // continuously connected to the nominal configurations.
+  double best = 0;
+  Vec3 chosen;
   for (double t : roots) {
     const Vec3 P = P0 + t * n;
-    bool ok = true;
-    for (int i = 0; i < 3; ++i) ok = ok && (P - S[i]).dot(guide_direction(i)) * code_->branch[i] < 0;
-    if (ok) return P;
+    double worst = INFINITY;
+    for (int i = 0; i < 3; ++i)
+      worst = std::min(worst, -code_->branch[i] * (P - S[i]).dot(guide_direction(i)) / L);
+    if (worst > best) {
+      best = worst;
+      chosen = P;
+    }
   }
+  if (best > 0) return chosen;
   throw UnreachablePose("forward kinematics: neither assembly for rho = " + fmt(rho) +
                         " is on the machine's working branch");
 }
@@ -304,6 +314,10 @@ PoseError Machine::pose_error(const Vec3& p, const Vec60& errors, const NewtonOp
 PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& errors,
                               const NewtonOptions& options) const {
   if (!errors.allFinite()) throw InvalidArgument("errors must be 60 finite numbers (SPEC 3.1 order)");
+  if (!p.allFinite()) throw InvalidArgument("pose p = " + fmt(p) + " must be finite");
+  if (!rho.allFinite()) throw InvalidArgument("joint coordinates rho = " + fmt(rho) + " must be finite");
+  if (!(options.tolerance > 0) || !std::isfinite(options.tolerance) || options.max_iterations < 0)
+    throw InvalidArgument("Newton options need a finite tolerance > 0 and max_iterations >= 0");
   Mat3 rot[9];
   for (int i = 0; i < 3; ++i) {
     rot[3 * i + 0] = rotation_from_vector(errors.segment<3>(20 * i + raw::dthA));
@@ -317,8 +331,11 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
   double res = INFINITY;
   for (int it = 0; it <= options.max_iterations; ++it) {
     code_->residual(P, Rp, rho, errors, rot, dims_.data(), &g, &J);
+    if (!g.allFinite() || !J.allFinite()) {
+      res = NAN;
+      break;
+    }
     res = g.cwiseAbs().maxCoeff();
-    if (!std::isfinite(res)) break;
     if (res <= options.tolerance) {
       // Stay on the machine's working branch.
       return PoseError{P - p, rotation_to_vector(Rp), it, res};
