@@ -31,9 +31,14 @@ find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 include(GNUInstallDirs)
 
 set(PKMSENS_SOURCES
+  src/gchisq.cpp
   src/machine.cpp
+  src/monte_carlo.cpp
+  src/monte_carlo_draw.cpp
   src/parameters.cpp
-  src/rotation.cpp)
+  src/rotation.cpp
+  src/tolerance.cpp
+  src/worst_case.cpp)
 add_library(pkmsens ${PKMSENS_SOURCES})
 add_library(pkmsens::pkmsens ALIAS pkmsens)
 target_compile_features(pkmsens PUBLIC cxx_std_17)

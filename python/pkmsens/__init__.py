@@ -8,6 +8,7 @@ Lengths are millimetres and angles radians throughout.
 """
 from . import _core
 from ._machine import DvmResult, LinearDelta, Machine, Orthoglide, machine
+from ._tolerance import MonteCarloResult, Tolerances, WorstCase
 
 __version__ = _core.__version__
 
@@ -20,7 +21,7 @@ M18 = _core.M18
 M33.setflags(write=False)
 M18.setflags(write=False)
 
-__all__ = ["Machine", "Orthoglide", "LinearDelta", "DvmResult", "LINKAGE_PARAMETERS", "RAW_PARAMETERS",
+__all__ = ["Machine", "Orthoglide", "LinearDelta", "Tolerances", "WorstCase", "MonteCarloResult", "DvmResult", "LINKAGE_PARAMETERS", "RAW_PARAMETERS",
            "POSITION_PARAMETERS", "ORIENTATION_PARAMETERS", "M33", "M18", "machines", "machine"]
 
 

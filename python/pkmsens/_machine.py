@@ -7,6 +7,7 @@ import numpy as np
 
 from . import _core
 from . import _validate as v
+from ._tolerance import MODELS, MonteCarloResult, WorstCase, _check_tol
 
 
 @dataclass(frozen=True)
@@ -157,6 +158,81 @@ class Machine:
             raise ValueError(f"errors must have shape (60,) or ({P.shape[0]}, 60), got {E.shape}")
         dp, theta = self._core.pose_error(P, E)
         return (dp[0], theta[0]) if single else (dp, theta)
+
+    # ---- tolerance analysis -----------------------------------------------------------------
+    def worst_case(self, p, tol) -> WorstCase:
+        """Exact worst-case |dp| (mm) and |dtheta| (rad) over the tolerance box of tol, with the
+        two cheap bounds (SPEC 4)."""
+        tol = _check_tol(tol)
+        P, single = v.poses(p)
+        d = _core.worst_case(self._core, P, *tol._args())
+        if single:
+            d = {k: a[0] for k, a in d.items()}
+            d["position"], d["orientation"] = float(d["position"]), float(d["orientation"])
+        return WorstCase(**d)
+
+    def probability(self, p, tol, position=0.3, orientation=np.deg2rad(0.25)):
+        """Closed-form (P(|dp| <= position), P(|dtheta| <= orientation)) for normal errors on
+        the linear model: generalized chi-square CDFs (thresholds in mm and rad)."""
+        tol = _check_tol(tol)
+        P, single = v.poses(p)
+        tp = v.nonnegative(position, "position")
+        to = v.nonnegative(orientation, "orientation")
+        if tol.distribution != "normal":
+            raise ValueError(f"the closed-form probability needs distribution='normal', got "
+                             f"{tol.distribution!r}; use monte_carlo for other distributions")
+        out = _core.probability(self._core, P, *tol._args(), tp, to)
+        return (float(out[0, 0]), float(out[0, 1])) if single else (out[:, 0], out[:, 1])
+
+    def monte_carlo(self, p, tol, n=1_000_000, seed=0, threads=0, model="linear", position=0.3,
+                    orientation=np.deg2rad(0.25), bins=200, keep_samples=False, progress=False,
+                    gaussian_shortcut=True):
+        """Monte Carlo of the pose error at p for errors drawn from tol.
+
+        model: "linear" (J_raw / J_theta_raw, or J / J_theta for paper parameters) or "exact"
+        (a Newton solve of the exact closure per sample; raw parameters only). Thresholds
+        position (mm) and orientation (rad) may be None. Same seed -> bit-identical results
+        for any thread count (threads=0: all cores). progress=True shows a progress bar;
+        Ctrl-C stops the run (KeyboardInterrupt). For normal errors on the linear model the
+        exact 6-D Gaussian shortcut is used unless gaussian_shortcut=False (then 60 draws per
+        sample, as for the other distributions). A batch of poses returns a list of results."""
+        tol = _check_tol(tol)
+        P, single = v.poses(p)
+        n = v.integer(n, "n", minimum=1)
+        seed = v.integer(seed, "seed", minimum=0)
+        if seed >= 2 ** 64:
+            raise ValueError("seed must be < 2**64")
+        threads = v.integer(threads, "threads", minimum=0)
+        bins = v.integer(bins, "bins", minimum=1)
+        v.choice(model, "model", MODELS)
+        tp = v.nonnegative(position, "position", allow_none=True)
+        to = v.nonnegative(orientation, "orientation", allow_none=True)
+        if model == "exact" and tol.parameters != "raw":
+            raise ValueError("model='exact' needs Tolerances(parameters='raw'): the exact model is driven by the raw errors")
+        results = []
+        for k, pose in enumerate(P):
+            bar = None
+            callback = None
+            if progress:
+                from tqdm.auto import tqdm
+                bar = tqdm(total=n, unit="samples", unit_scale=True, leave=False,
+                           desc=f"Monte Carlo ({model})" + ("" if single else f" p[{k}]"))
+
+                def callback(done, total, bar=bar):
+                    bar.update(done - bar.n)
+            try:
+                raw = _core.monte_carlo(self._core, pose, *tol._args(), model, n, seed, threads,
+                                        np.nan if tp is None else tp, np.nan if to is None else to,
+                                        bins, bool(keep_samples), callback, bool(gaussian_shortcut))
+            except ValueError as exc:
+                if single:
+                    raise
+                raise ValueError(f"p[{k}]: {exc}") from None
+            finally:
+                if bar is not None:
+                    bar.close()
+            results.append(MonteCarloResult(raw, model, pose.copy(), tol))
+        return results[0] if single else results
 
 
 class Orthoglide(Machine):

@@ -1,0 +1,281 @@
+"""Matplotlib figures of the report (Agg backend, PNG). Each function draws one figure from arrays
+it is given and saves it; the same arrays are written as CSV by the caller."""
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.colors import LogNorm  # noqa: E402
+
+DPI = 120
+LEG_COLORS = ("#1f77b4", "#d62728", "#2ca02c")
+STYLES = [dict(ls="-", marker="o"), dict(ls="--", marker="s"), dict(ls=":", marker="^"),
+          dict(ls="-.", marker="D"), dict(ls=(0, (5, 1, 1, 1)), marker="v"), dict(ls=(0, (1, 1)), marker="x")]
+
+plt.rcParams.update({"font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 10,
+                     "xtick.labelsize": 10, "ytick.labelsize": 10, "axes.grid": True, "grid.alpha": 0.3,
+                     "savefig.bbox": "tight", "figure.dpi": DPI})
+
+
+def _save(fig, path):
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+
+
+def _mark_poses(ax, s_points):
+    """Vertical lines and labels at Q1, O, Q2 on a diagonal plot (s = p_x = p_y = p_z)."""
+    for name, s in s_points.items():
+        ax.axvline(s, color="0.45", lw=0.8, ls=":", zorder=0)
+        ax.text(s, 1.01, name, transform=ax.get_xaxis_transform(), ha="center", va="bottom", fontsize=10,
+                color="0.25")
+
+
+DIAG_XLABEL = "position along Q1Q2: p_x = p_y = p_z (mm)"
+
+
+def diagonal_lines(path, s, curves, ylabel, title, s_points, coincide_note="", secondary=None, logy=False,
+                   extra=None):
+    """curves: list of (label, y) drawn with distinct line styles so coinciding curves stay visible."""
+    fig, ax = plt.subplots(figsize=(8, 4.6))
+    n = len(s)
+    every = max(1, n // 12)
+    for i, (label, y) in enumerate(curves):
+        st = STYLES[i % len(STYLES)]
+        ax.plot(s, y, ls=st["ls"], marker=st["marker"], markevery=(i * max(1, every // len(curves)) % every, every),
+                ms=5, lw=1.8, label=label, color=f"C{i}")
+    if extra:
+        extra(ax)
+    ax.set_xlabel(DIAG_XLABEL)
+    ax.set_ylabel(ylabel)
+    if logy:
+        ax.set_yscale("log")
+    _mark_poses(ax, s_points)
+    ax.set_title(title, pad=18)
+    ax.legend(loc="best", framealpha=0.9, ncol=2 if len(curves) > 4 else 1)
+    if secondary is not None:
+        f, finv, lab = secondary
+        sec = ax.secondary_yaxis("right", functions=(f, finv))
+        sec.set_ylabel(lab)
+    if coincide_note:
+        ax.text(0.01, 0.98, coincide_note, transform=ax.transAxes, ha="left", va="top", fontsize=9,
+                bbox=dict(fc="white", ec="0.7", alpha=0.9))
+    _save(fig, path)
+
+
+def parameter_bars(path, labels, values, ylabel, title, note=""):
+    """18 bars, coloured by leg (labels end with the leg number), value printed on each bar."""
+    fig, ax = plt.subplots(figsize=(9, 4.4))
+    x = np.arange(len(labels))
+    colors = [LEG_COLORS[int(lab[-1]) - 1] for lab in labels]
+    ax.bar(x, values, color=colors, edgecolor="black", lw=0.5)
+    top = max(float(np.max(values)), 1e-12)
+    for xi, v in zip(x, values):
+        ax.text(xi, v + 0.015 * top, f"{v:.3g}" if abs(v) >= 5e-4 else "0", ha="center", va="bottom",
+                fontsize=8, rotation=90)
+    ax.set_xticks(x)
+    ax.set_xticklabels(labels, rotation=0)
+    ax.set_ylim(0, top * 1.22)
+    ax.set_xlabel("design parameter q_k (legs 1, 2, 3)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    for leg in range(3):
+        ax.bar([], [], color=LEG_COLORS[leg], label=f"leg {leg + 1}")
+    ax.legend(loc="upper right", ncol=3, framealpha=0.9)
+    ax.grid(axis="x", visible=False)
+    if note:
+        ax.text(0.01, 0.98, note, transform=ax.transAxes, ha="left", va="top", fontsize=9,
+                bbox=dict(fc="white", ec="0.7", alpha=0.9))
+    _save(fig, path)
+
+
+def machine_3d(path, geoms, titles, lo, hi, points):
+    """Schematic 3-D view: guides, sliders, parallelogram bars, platform; cube C_u; Q1, O, Q2."""
+    fig = plt.figure(figsize=(12, 5.8))
+    for k, (g, title) in enumerate(zip(geoms, titles)):
+        ax = fig.add_subplot(1, len(geoms), k + 1, projection="3d")
+        # cube C_u
+        c = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        for i in range(8):
+            for j in range(i + 1, 8):
+                if np.sum(c[i] != c[j]) == 1:
+                    ax.plot(*zip(c[i], c[j]), color="0.55", lw=0.8)
+        ax.plot(*zip(points["Q1"], points["Q2"]), color="0.4", ls="--", lw=1.0)
+        for name, pnt in points.items():
+            ax.scatter(*pnt, color="k", s=18, depthshade=False)
+            ax.text(*(pnt + np.array([8, 8, 8])), name, fontsize=10)
+        for i in range(3):
+            col = LEG_COLORS[i]
+            A, B = g["A"][i], g["B"][i]
+            u = (B - A) / max(np.linalg.norm(B - A), 1e-9)
+            end = A + u * (np.linalg.norm(B - A) + 120.0)
+            ax.plot(*zip(A, end), color=col, lw=1.2, alpha=0.6)            # guide
+            ax.scatter(*A, color=col, marker="s", s=25, depthshade=False)
+            ax.text(*(A + np.array([0, 0, 12.0])), f"A{i + 1}", fontsize=9, color=col)
+            ax.scatter(*B, color=col, marker="o", s=28, depthshade=False)
+            ax.text(*(B + np.array([0, 0, -30.0])), f"B{i + 1}", fontsize=9, color=col)
+            (b1, b2), (c1, c2) = g["Bj"][i], g["Cj"][i]
+            ax.plot(*zip(b1, b2), color=col, lw=2.5)
+            ax.plot(*zip(c1, c2), color=col, lw=2.5)
+            ax.plot(*zip(b1, c1), color=col, lw=1.6)
+            ax.plot(*zip(b2, c2), color=col, lw=1.6)
+            ax.plot(*zip(g["C"][i], g["P"]), color="k", lw=2.0)            # platform
+        ax.scatter(*g["P"], color="m", s=40, depthshade=False)
+        ax.text(*(g["P"] + np.array([-10, -10, -35.0])), "P", color="m", fontsize=10)
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+        ax.set_zlabel("z (mm)")
+        ax.set_title(title)
+        allpts = np.vstack([c] + [np.array(g["A"])] + [np.array(g["B"])])
+        m0, m1 = allpts.min(0), allpts.max(0)
+        span = (m1 - m0).max() / 2
+        mid = (m0 + m1) / 2
+        ax.set_xlim(mid[0] - span, mid[0] + span)
+        ax.set_ylim(mid[1] - span, mid[1] + span)
+        ax.set_zlim(mid[2] - span, mid[2] + span)
+        ax.view_init(elev=22, azim=-58)
+        try:
+            ax.set_box_aspect((1, 1, 1))
+        except Exception:  # pragma: no cover - very old matplotlib
+            pass
+    for i in range(3):
+        fig.axes[-1].plot([], [], color=LEG_COLORS[i], lw=2, label=f"leg {i + 1} (guide, slider, parallelogram)")
+    fig.axes[-1].plot([], [], color="k", lw=2, label="platform C_i-P")
+    fig.axes[-1].plot([], [], color="0.55", lw=1, label="workspace cube C_u")
+    fig.legend(loc="lower center", ncol=5, fontsize=9, frameon=False)
+    _save(fig, path)
+
+
+def worst_case_diagonal(path, s, curves, ylabel, title, s_points, paper_value=None, paper_label=""):
+    fig, ax = plt.subplots(figsize=(8, 4.6))
+    for label, y, style in curves:
+        ax.plot(s, y, label=label, **style)
+    if paper_value is not None:
+        ax.plot([s_points["Q2"]], [paper_value], marker="*", ms=16, color="gold", mec="k", ls="none",
+                label=paper_label, zorder=5)
+    ax.set_xlabel(DIAG_XLABEL)
+    ax.set_ylabel(ylabel)
+    _mark_poses(ax, s_points)
+    ax.set_title(title, pad=18)
+    ax.set_ylim(bottom=0)
+    ax.legend(loc="upper left", framealpha=0.9)
+    _save(fig, path)
+
+
+def pdf_panel(path, series, xlabel, title, threshold, threshold_label):
+    """series: list of (label, hist edges, hist density, cf grid, cf pdf, color)."""
+    fig, ax = plt.subplots(figsize=(7.2, 4.4))
+    xmax = 0.0
+    for label, edges, dens, g, pdf, color in series:
+        ax.stairs(dens, edges, fill=True, alpha=0.28, color=color, label=f"{label}: Monte Carlo histogram")
+        ax.plot(g, pdf, color=color, lw=2.0, label=f"{label}: closed form (dP/dt)")
+        xmax = max(xmax, float(g[-1]))
+    ax.axvline(threshold, color="k", ls="--", lw=1.2, label=threshold_label)
+    ax.set_xlim(0, max(xmax, threshold * 1.08))
+    ax.set_ylim(bottom=0)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("probability density (1/" + xlabel.split("(")[-1].rstrip(")") + ")")
+    ax.set_title(title)
+    ax.legend(loc="upper right", fontsize=8.5, framealpha=0.9)
+    _save(fig, path)
+
+
+def convention_curves(path, x, panels, xlabel, suptitle, vline=None, vline_label=""):
+    """panels: list of (title, ylabel, curves [(label, y, style)], hlines [(y, label, band)])."""
+    n = len(panels)
+    cols = min(n, 3)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols + 0.6, 3.9 * rows + 0.4), squeeze=False)
+    for ax, (title, ylabel, curves, hlines) in zip(axes.ravel(), panels):
+        for label, y, style in curves:
+            ax.plot(x, y, label=label, **style)
+        for y, label, band in hlines:
+            ax.axhline(y, color="goldenrod", lw=2.0, ls="-", label=label)
+            if band:
+                ax.axhspan(y - band, y + band, color="gold", alpha=0.25)
+        if vline is not None:
+            ax.axvline(vline, color="0.4", ls=":", lw=1.2, label=vline_label)
+        ax.set_title(title)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel)
+    for ax in axes.ravel()[n:]:
+        ax.axis("off")
+    handles, labels = axes.ravel()[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=min(4, len(labels)), fontsize=9, frameon=False,
+               bbox_to_anchor=(0.5, -0.02 - 0.035 * ((len(labels) - 1) // 4)))
+    fig.suptitle(suptitle)
+    fig.tight_layout(rect=(0, 0.06 + 0.03 * ((len(labels) - 1) // 4), 1, 1))
+    _save(fig, path)
+
+
+def heatmaps(path, x, y, grids, row_titles, col_titles, cbar_labels, suptitle, log=False, marks=None,
+             xlabel="x (mm)", ylabel="y (mm)", best=None, vmin=None):
+    """grids: list (rows) of lists (cols) of 2-D arrays indexed [ix, iy]; one colour bar per row."""
+    rows, cols = len(grids), len(grids[0])
+    fig, axes = plt.subplots(rows, cols, figsize=(4.3 * cols + 1.0, 3.7 * rows + 0.5), squeeze=False)
+    for r in range(rows):
+        vals = np.concatenate([np.ravel(g) for g in grids[r]])
+        fin = vals[np.isfinite(vals)]
+        if log:
+            pos = fin[fin > 0]
+            lo_ = max(pos.min() if pos.size else 1e-12, vmin if vmin else 0) or 1e-12
+            hi_ = max(pos.max() if pos.size else 1.0, lo_ * 10)
+            norm = LogNorm(vmin=lo_, vmax=hi_)
+        else:
+            norm = None
+        im = None
+        for c in range(cols):
+            ax = axes[r, c]
+            g = np.array(grids[r][c], float)
+            if log:
+                g = np.clip(g, norm.vmin, None)
+            im = ax.pcolormesh(x, y, g.T, shading="nearest", cmap="viridis", norm=norm,
+                               vmin=None if log else fin.min(), vmax=None if log else fin.max())
+            ax.set_title(f"{row_titles[r]}\n{col_titles[c]}", fontsize=10)
+            ax.set_xlabel(xlabel)
+            ax.set_ylabel(ylabel)
+            ax.set_aspect("equal")
+            ax.grid(False)
+            if marks:
+                for name, (cc, px, py) in marks.items():
+                    if cc == c:
+                        ax.plot(px, py, "w*", ms=12, mec="k")
+                        ax.annotate(name, (px, py), xytext=(5, 5), textcoords="offset points", color="w",
+                                    fontsize=10, fontweight="bold")
+        cb = fig.colorbar(im, ax=list(axes[r]), shrink=0.9)
+        cb.set_label(cbar_labels[r])
+    fig.suptitle(suptitle)
+    _save(fig, path)
+
+
+def distance_maps(path, a, k, grids, titles, best_marks, suptitle, cbar_label):
+    """Distance to the paper's Table 1 on the (a, k_sigma) plane, one panel per parameter set."""
+    fig, axes = plt.subplots(1, len(grids), figsize=(5.4 * len(grids) + 0.8, 4.2), squeeze=False)
+    allv = np.concatenate([np.ravel(g) for g in grids])
+    norm = LogNorm(vmin=max(allv.min(), 1e-4), vmax=allv.max())
+    im = None
+    for ax, g, t, bm in zip(axes[0], grids, titles, best_marks):
+        im = ax.pcolormesh(a, k, g, shading="nearest", cmap="magma_r", norm=norm)
+        if bm is not None:
+            ax.plot(bm[0], bm[1], "c*", ms=15, mec="k", label=f"closest: a={bm[0]:g} mm, k={bm[1]:g}")
+            ax.legend(loc="upper right", fontsize=9)
+        ax.set_xlabel("a, guide origin |OA_i| (mm)")
+        ax.set_ylabel("k_sigma (sigma = t / k_sigma)")
+        ax.set_title(t)
+        ax.grid(False)
+    cb = fig.colorbar(im, ax=list(axes[0]))
+    cb.set_label(cbar_label)
+    fig.suptitle(suptitle)
+    _save(fig, path)
+
+
+def loglog_lines(path, x, curves, xlabel, ylabel, title):
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    for label, y, style in curves:
+        ax.loglog(x, np.maximum(np.abs(y), 1e-16), label=label, **style)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.legend(fontsize=9, ncol=2)
+    _save(fig, path)

@@ -1,0 +1,376 @@
+// Counter-based random draws for the Monte Carlo engine: Philox4x64-10 + a vectorised
+// Box-Muller transform with its own log / sin / cos kernels (fdlibm polynomials), written with
+// GCC/Clang vector extensions so that it is SIMD at -O2 without -march flags.
+//
+// Stream layout (key = (seed, kStreamTag)); counter words (c0, c1, c2, c3):
+//   (i, j, 0, 0)        main draws of sample i, call j = 0, 1, ...: 4 words per call.
+//                        Normals: pair p = 2j + h uses words (2h, 2h + 1); normal 2p = r cos,
+//                        normal 2p + 1 = r sin. Uniforms: parameter k uses word k % 4 of call k / 4.
+//   (i, k, 1, attempt)  truncnormal redraws of parameter k (normal proposals), 2 per call.
+//   (i, k, 2, attempt)  truncnormal draws of parameter k (uniform proposals), 2 per call.
+#include "pkmsens/errors.hpp"
+#include "pkmsens/monte_carlo.hpp"
+
+#include <Random123/philox.h>
+
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
+namespace pkmsens {
+
+Distribution parse_distribution(const std::string& name) {
+  if (name == "normal") return Distribution::normal;
+  if (name == "uniform") return Distribution::uniform;
+  if (name == "truncnormal") return Distribution::truncnormal;
+  throw InvalidArgument("distribution must be \"normal\", \"uniform\" or \"truncnormal\", got \"" + name + "\"");
+}
+
+std::string to_string(Distribution distribution) {
+  switch (distribution) {
+    case Distribution::normal: return "normal";
+    case Distribution::uniform: return "uniform";
+    case Distribution::truncnormal: return "truncnormal";
+  }
+  throw InvalidArgument("distribution: not a valid Distribution value");
+}
+
+void ErrorSpec::validate() const {
+  if (tolerance.size() < 1) throw InvalidArgument("ErrorSpec.tolerance must have at least one entry");
+  for (Eigen::Index k = 0; k < tolerance.size(); ++k) {
+    const double t = tolerance[k];
+    if (!std::isfinite(t) || t < 0)
+      throw InvalidArgument("ErrorSpec.tolerance[" + std::to_string(k) + "] must be finite and >= 0, got " +
+                            std::to_string(t));
+  }
+  if (distribution != Distribution::normal && distribution != Distribution::uniform &&
+      distribution != Distribution::truncnormal)
+    throw InvalidArgument("ErrorSpec.distribution must be normal, uniform or truncnormal");
+  if (!std::isfinite(k_sigma) || !(k_sigma > 0))
+    throw InvalidArgument("ErrorSpec.k_sigma must be finite and > 0, got " + std::to_string(k_sigma));
+}
+
+Eigen::VectorXd ErrorSpec::sigma() const { return tolerance / k_sigma; }
+
+namespace detail {
+namespace {
+
+using r123::Philox4x64;
+
+inline Philox4x64::ctr_type philox(std::uint64_t seed, std::uint64_t c0, std::uint64_t c1, std::uint64_t c2,
+                                   std::uint64_t c3) {
+  const Philox4x64::ctr_type ctr = {{c0, c1, c2, c3}};
+  const Philox4x64::key_type key = {{seed, kStreamTag}};
+  return Philox4x64()(ctr, key);
+}
+
+// ---- SIMD kernels (2 doubles per vector; lanes compute identically) ----
+typedef double v2d __attribute__((vector_size(16)));
+typedef std::uint64_t v2u __attribute__((vector_size(16)));
+typedef std::int64_t v2i __attribute__((vector_size(16)));
+
+// Vector casts between same-size vector types reinterpret the bits (GCC/Clang semantics).
+inline v2d as_d(v2u x) { return (v2d)x; }
+inline v2u as_u(v2d x) { return (v2u)x; }
+#define splat(x) (v2d{(x), (x)})
+#define splatu(x) (v2u{(x), (x)})
+
+inline v2d vsqrt(v2d x) {
+#if defined(__SSE2__)
+  return (v2d)_mm_sqrt_pd((__m128d)x);
+#else
+  return v2d{std::sqrt(x[0]), std::sqrt(x[1])};
+#endif
+}
+
+// Exact conversion of integers < 2^52 held in v2u to double (magic-number trick).
+inline v2d u52_to_d(v2u x) { return as_d(x | splatu(0x4330000000000000ULL)) - splat(0x1p52); }
+
+// ln(x) for positive normal x (fdlibm e_log.c polynomial, < 1 ulp).
+inline v2d vlog(v2d x) {
+  const double Lg1 = 6.666666666666735130e-01, Lg2 = 3.999999999940941908e-01, Lg3 = 2.857142874366239149e-01,
+               Lg4 = 2.222219843214978396e-01, Lg5 = 1.818357216161805012e-01, Lg6 = 1.531383769920937332e-01,
+               Lg7 = 1.479819860511658591e-01;
+  const double ln2_hi = 6.93147180369123816490e-01, ln2_lo = 1.90821492927058770002e-10;
+  const v2u bits = as_u(x);
+  const v2u eb = bits >> 52;  // biased exponent
+  v2d m = as_d((bits & splatu(0x000fffffffffffffULL)) | splatu(0x3ff0000000000000ULL));  // [1, 2)
+  const v2i big = m > splat(1.41421356237309504880);
+  const v2u bigu = (v2u)big;
+  m = as_d((as_u(m * splat(0.5)) & bigu) | (as_u(m) & ~bigu));  // [sqrt(1/2), sqrt(2))
+  const v2d k = u52_to_d(eb - bigu) - splat(1023.0);              // eb + 1 where big
+  const v2d f = m - splat(1.0);
+  const v2d s = f / (splat(2.0) + f);
+  const v2d z = s * s;
+  const v2d w = z * z;
+  const v2d t1 = w * (splat(Lg2) + w * (splat(Lg4) + w * splat(Lg6)));
+  const v2d t2 = z * (splat(Lg1) + w * (splat(Lg3) + w * (splat(Lg5) + w * splat(Lg7))));
+  const v2d R = t2 + t1;
+  const v2d hfsq = splat(0.5) * f * f;
+  return k * splat(ln2_hi) - ((hfsq - (s * (hfsq + R) + k * splat(ln2_lo))) - f);
+}
+
+// sin and cos of y, |y| <= pi/4 (fdlibm k_sin.c / k_cos.c, < 1 ulp).
+inline void vsincos(v2d y, v2d& sn, v2d& cs) {
+  const double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
+               S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
+               S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
+  const double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
+               C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
+               C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
+  const v2d z = y * y;
+  const v2d w = z * z;
+  const v2d rs = splat(S2) + z * (splat(S3) + z * splat(S4)) + z * w * (splat(S5) + z * splat(S6));
+  const v2d v = z * y;
+  sn = y + v * (splat(S1) + z * rs);
+  const v2d rc = z * (splat(C1) + z * (splat(C2) + z * splat(C3))) + w * w * (splat(C4) + z * (splat(C5) + z * splat(C6)));
+  const v2d hz = splat(0.5) * z;
+  const v2d ww = splat(1.0) - hz;
+  cs = ww + (((splat(1.0) - ww) - hz) + z * rc);
+}
+
+__attribute__((always_inline)) inline void vbox_muller(v2u a, v2u b, v2d& z0, v2d& z1) {
+  // u in (0, 1]: (hi + (lo + 1/2) 2^-32) 2^-32 from the 64 bits of a (full resolution near 0).
+  const v2d hi = u52_to_d(a >> 32);
+  const v2d lo = u52_to_d(a & splatu(0xffffffffULL));
+  const v2d u = (hi + (lo + splat(0.5)) * splat(0x1p-32)) * splat(0x1p-32);
+  const v2d r = vsqrt(splat(-2.0) * vlog(u));
+  // theta = q pi/2 + y, q = top 2 bits of b, y = (f - 1/2) pi/2 with f in [0, 1) from 52 bits.
+  const v2u q = b >> 62;
+  const v2d f = as_d(((b >> 10) & splatu(0x000fffffffffffffULL)) | splatu(0x3ff0000000000000ULL));
+  const v2d y = (f - splat(1.5)) * splat(1.57079632679489661923);
+  v2d s, c;
+  vsincos(y, s, c);
+  const v2u swap = splatu(0) - (q & splatu(1));  // all ones for q = 1, 3
+  v2u x_bits = (as_u(c) & ~swap) | (as_u(s) & swap);
+  v2u y_bits = (as_u(s) & ~swap) | (as_u(c) & swap);
+  x_bits ^= (((q + splatu(1)) >> 1) & splatu(1)) << 63;  // cos theta < 0 part: q = 1, 2
+  y_bits ^= (q >> 1) << 63;                               // sin theta sign: q = 2, 3
+  z0 = r * as_d(x_bits);
+  z1 = r * as_d(y_bits);
+}
+
+inline v2u load_u(const std::uint64_t* p) {
+  v2u x;
+  std::memcpy(&x, p, sizeof x);
+  return x;
+}
+inline void store_d(double* p, v2d x) { std::memcpy(p, &x, sizeof x); }
+
+// ---- sample-level generators ----
+
+constexpr int kTilePairs = 512;  // pairs per tile (buffers stay in L1)
+
+// Standard normals z (k per sample) for samples [first, first + count); calls
+// sink(column j, row r, z) for every value. Rows are filled in increasing order per column.
+template <class Sink>
+void normals_tiled(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index count, Sink&& sink) {
+  const int P = (k + 1) / 2;  // pairs per sample
+  const int calls = (P + 1) / 2;
+  const Eigen::Index S = std::max<Eigen::Index>(1, kTilePairs / P);  // samples per tile
+  alignas(64) std::uint64_t A[kTilePairs + 4], B[kTilePairs + 4];
+  alignas(64) double Z0[kTilePairs + 4], Z1[kTilePairs + 4];
+  std::vector<std::uint64_t> bigA, bigB;  // only when one sample has more than kTilePairs pairs
+  std::vector<double> bigZ0, bigZ1;
+  std::uint64_t* pa = A;
+  std::uint64_t* pb = B;
+  double* pz0 = Z0;
+  double* pz1 = Z1;
+  if (P > kTilePairs) {
+    bigA.resize(P + 4);
+    bigB.resize(P + 4);
+    bigZ0.resize(P + 4);
+    bigZ1.resize(P + 4);
+    pa = bigA.data();
+    pb = bigB.data();
+    pz0 = bigZ0.data();
+    pz1 = bigZ1.data();
+  }
+  for (Eigen::Index t0 = 0; t0 < count; t0 += S) {
+    const Eigen::Index ns = std::min(S, count - t0);
+    for (Eigen::Index s = 0; s < ns; ++s) {
+      const std::uint64_t i = first + static_cast<std::uint64_t>(t0 + s);
+      std::uint64_t* a = pa + s * P;
+      std::uint64_t* b = pb + s * P;
+      for (int j = 0; j < calls; ++j) {
+        const auto r = philox(seed, i, static_cast<std::uint64_t>(j), 0, 0);
+        a[2 * j] = r[0];
+        b[2 * j] = r[1];
+        if (2 * j + 1 < P) {
+          a[2 * j + 1] = r[2];
+          b[2 * j + 1] = r[3];
+        }
+      }
+    }
+    box_muller(pa, pb, pz0, pz1, static_cast<std::size_t>(ns * P));
+    for (Eigen::Index s = 0; s < ns; ++s) {
+      const double* z0 = pz0 + s * P;
+      const double* z1 = pz1 + s * P;
+      for (int p = 0; p < P; ++p) {
+        sink(t0 + s, 2 * p, z0[p]);
+        if (2 * p + 1 < k) sink(t0 + s, 2 * p + 1, z1[p]);
+      }
+    }
+  }
+}
+
+// Truncated standard normal on [-a, a], a >= sqrt(pi/2): normal proposals from (i, k, 1, attempt).
+double trunc_redraw_normal(std::uint64_t seed, std::uint64_t i, int k, double a) {
+  for (std::uint64_t attempt = 0; attempt < 100000; ++attempt) {
+    const auto r = philox(seed, i, static_cast<std::uint64_t>(k), 1, attempt);
+    const std::uint64_t wa[2] = {r[0], r[2]}, wb[2] = {r[1], r[3]};
+    double z0[2], z1[2];
+    box_muller(wa, wb, z0, z1, 2);
+    const double cand[4] = {z0[0], z1[0], z0[1], z1[1]};
+    for (double z : cand)
+      if (std::abs(z) <= a) return z;
+  }
+  throw std::runtime_error("truncnormal rejection sampling did not terminate");
+}
+
+// Truncated standard normal on [-a, a], a < sqrt(pi/2): uniform proposals x = a v, accepted
+// with probability exp(-x^2 / 2), from (i, k, 2, attempt).
+double trunc_draw_uniform(std::uint64_t seed, std::uint64_t i, int k, double a) {
+  for (std::uint64_t attempt = 0; attempt < 100000; ++attempt) {
+    const auto r = philox(seed, i, static_cast<std::uint64_t>(k), 2, attempt);
+    for (int h = 0; h < 2; ++h) {
+      const double x = a * uneg11(r[2 * h]);
+      if (u01(r[2 * h + 1]) <= std::exp(-0.5 * x * x)) return x;
+    }
+  }
+  throw std::runtime_error("truncnormal rejection sampling did not terminate");
+}
+
+const double kSqrtHalfPi = 1.25331413731550025121;
+
+}  // namespace
+
+void philox_block(std::uint64_t seed, std::uint64_t c0, std::uint64_t c1, std::uint64_t c2, std::uint64_t c3,
+                std::uint64_t out[4]) {
+  const auto r = philox(seed, c0, c1, c2, c3);
+  for (int w = 0; w < 4; ++w) out[w] = r[w];
+}
+
+void box_muller(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n) {
+  std::size_t p = 0;
+  for (; p + 4 <= n; p += 4) {
+    v2d x0, y0, x1, y1;
+    vbox_muller(load_u(a + p), load_u(b + p), x0, y0);
+    vbox_muller(load_u(a + p + 2), load_u(b + p + 2), x1, y1);
+    store_d(z0 + p, x0);
+    store_d(z1 + p, y0);
+    store_d(z0 + p + 2, x1);
+    store_d(z1 + p + 2, y1);
+  }
+  if (p < n) {  // tail: pad with copies of the first tail pair, same lane arithmetic
+    std::uint64_t ta[4], tb[4];
+    double tz0[4], tz1[4];
+    for (std::size_t q = 0; q < 4; ++q) {
+      ta[q] = a[p + (p + q < n ? q : 0)];
+      tb[q] = b[p + (p + q < n ? q : 0)];
+    }
+    v2d x0, y0, x1, y1;
+    vbox_muller(load_u(ta), load_u(tb), x0, y0);
+    vbox_muller(load_u(ta + 2), load_u(tb + 2), x1, y1);
+    store_d(tz0, x0);
+    store_d(tz1, y0);
+    store_d(tz0 + 2, x1);
+    store_d(tz1 + 2, y1);
+    for (std::size_t q = 0; p + q < n; ++q) {
+      z0[p + q] = tz0[q];
+      z1[p + q] = tz1[q];
+    }
+  }
+}
+
+double log_kernel(double x) {
+  const v2d r = vlog(splat(x));
+  return r[0];
+}
+
+void sincos_kernel(double x, double* s, double* c) {
+  v2d vs, vc;
+  vsincos(splat(x), vs, vc);
+  *s = vs[0];
+  *c = vc[0];
+}
+
+ErrorDrawer::ErrorDrawer(const ErrorSpec& spec) : dist_(spec.distribution), a_(spec.k_sigma) {
+  spec.validate();
+  scale_ = dist_ == Distribution::uniform ? spec.tolerance : spec.sigma();
+}
+
+void ErrorDrawer::draw(std::uint64_t seed, std::uint64_t first, Eigen::Ref<Eigen::MatrixXd> E) const {
+  const int m = size();
+  if (E.rows() != m)
+    throw InvalidArgument("E must have " + std::to_string(m) + " rows (one per tolerance), got " +
+                          std::to_string(E.rows()));
+  const Eigen::Index count = E.cols();
+  if (count == 0) return;
+  const double* sc = scale_.data();
+  double* base = E.data();
+  const Eigen::Index ld = E.outerStride();
+  switch (dist_) {
+    case Distribution::normal:
+      normals_tiled(m, seed, first, count,
+                    [&](Eigen::Index j, int r, double z) { base[j * ld + r] = sc[r] * z; });
+      break;
+    case Distribution::truncnormal:
+      if (a_ >= kSqrtHalfPi) {
+        const double a = a_;
+        normals_tiled(m, seed, first, count, [&](Eigen::Index j, int r, double z) {
+          if (!(std::abs(z) <= a)) z = trunc_redraw_normal(seed, first + static_cast<std::uint64_t>(j), r, a);
+          base[j * ld + r] = sc[r] * z;
+        });
+      } else {
+        for (Eigen::Index j = 0; j < count; ++j) {
+          const std::uint64_t i = first + static_cast<std::uint64_t>(j);
+          for (int r = 0; r < m; ++r) base[j * ld + r] = sc[r] * trunc_draw_uniform(seed, i, r, a_);
+        }
+      }
+      break;
+    case Distribution::uniform: {
+      const int calls = (m + 3) / 4;
+      for (Eigen::Index j = 0; j < count; ++j) {
+        const std::uint64_t i = first + static_cast<std::uint64_t>(j);
+        double* col = base + j * ld;
+        for (int c = 0; c < calls; ++c) {
+          const auto r = philox(seed, i, static_cast<std::uint64_t>(c), 0, 0);
+          for (int w = 0; w < 4 && 4 * c + w < m; ++w) col[4 * c + w] = sc[4 * c + w] * uneg11(r[w]);
+        }
+      }
+      break;
+    }
+  }
+}
+
+}  // namespace detail
+
+void draw_errors(const ErrorSpec& spec, std::uint64_t seed, std::uint64_t sample_index, double* out) {
+  if (out == nullptr) throw InvalidArgument("draw_errors: out must not be null");
+  const detail::ErrorDrawer drawer(spec);
+  drawer.draw(seed, sample_index, Eigen::Map<Eigen::MatrixXd>(out, drawer.size(), 1));
+}
+
+void draw_errors_block(const ErrorSpec& spec, std::uint64_t seed, std::uint64_t first,
+                       Eigen::Ref<Eigen::MatrixXd> E) {
+  const detail::ErrorDrawer drawer(spec);
+  drawer.draw(seed, first, E);
+}
+
+void draw_normals_block(int k, std::uint64_t seed, std::uint64_t first, Eigen::Ref<Eigen::MatrixXd> Z) {
+  if (k < 1) throw InvalidArgument("draw_normals_block: k must be >= 1, got " + std::to_string(k));
+  if (Z.rows() != k)
+    throw InvalidArgument("draw_normals_block: Z must have k = " + std::to_string(k) + " rows, got " +
+                          std::to_string(Z.rows()));
+  if (Z.cols() == 0) return;
+  double* base = Z.data();
+  const Eigen::Index ld = Z.outerStride();
+  detail::normals_tiled(k, seed, first, Z.cols(), [&](Eigen::Index j, int r, double z) { base[j * ld + r] = z; });
+}
+
+}  // namespace pkmsens

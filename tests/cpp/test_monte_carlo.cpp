@@ -1,0 +1,632 @@
+// Tests of the generic Monte Carlo engine (include/pkmsens/monte_carlo.hpp).
+#include <catch2/catch.hpp>
+
+#include "pkmsens/errors.hpp"
+#include "pkmsens/monte_carlo.hpp"
+
+#include <boost/math/special_functions/gamma.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <stdexcept>
+#include <thread>
+
+using namespace pkmsens;
+
+namespace {
+
+const double kPi = 3.14159265358979323846;
+
+ErrorSpec make_spec(int m, Distribution d, double t = 0.01, double k_sigma = 3.0) {
+  ErrorSpec s;
+  s.tolerance = Eigen::VectorXd::Constant(m, t);
+  s.distribution = d;
+  s.k_sigma = k_sigma;
+  return s;
+}
+
+Eigen::Matrix<double, 6, Eigen::Dynamic> random_jacobian(int m, unsigned seed) {
+  std::mt19937_64 g(seed);
+  std::normal_distribution<double> nd;
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J(6, m);
+  for (int i = 0; i < 6; ++i)
+    for (int k = 0; k < m; ++k) J(i, k) = nd(g);
+  return J;
+}
+
+// Bitwise equality of doubles (NaN == NaN of the same payload).
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+template <class M>
+bool same_bits(const M& a, const M& b) {
+  if (a.rows() != b.rows() || a.cols() != b.cols()) return false;
+  return a.size() == 0 || std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<std::size_t>(a.size())) == 0;
+}
+
+void require_identical(const NormStats& a, const NormStats& b) {
+  REQUIRE(same_bits(a.mean, b.mean));
+  REQUIRE(same_bits(a.std, b.std));
+  REQUIRE(same_bits(a.min, b.min));
+  REQUIRE(same_bits(a.max, b.max));
+  REQUIRE(a.count_le == b.count_le);
+  REQUIRE(same_bits(a.p, b.p));
+  REQUIRE(same_bits(a.se, b.se));
+  REQUIRE(same_bits(a.hist_edges, b.hist_edges));
+  REQUIRE(same_bits(a.hist_density, b.hist_density));
+  REQUIRE(a.overflow == b.overflow);
+  REQUIRE(a.n_ok == b.n_ok);
+  REQUIRE(a.fine_counts == b.fine_counts);
+  for (double q : {0.0, 0.01, 0.25, 0.5, 0.9, 0.999, 1.0}) REQUIRE(same_bits(a.quantile(q), b.quantile(q)));
+}
+
+void require_identical(const McResult& a, const McResult& b) {
+  REQUIRE(a.n == b.n);
+  REQUIRE(a.n_ok == b.n_ok);
+  REQUIRE(a.n_failed == b.n_failed);
+  REQUIRE(a.failed_indices == b.failed_indices);
+  REQUIRE(a.cancelled == b.cancelled);
+  require_identical(a.position, b.position);
+  require_identical(a.orientation, b.orientation);
+  REQUIRE(same_bits(a.samples, b.samples));
+}
+
+McOptions base_options(std::uint64_t n, double range_p, double range_o) {
+  McOptions o;
+  o.n = n;
+  o.seed = 20240601;
+  o.position_range = range_p;
+  o.orientation_range = range_o;
+  return o;
+}
+
+// Standard normal CDF.
+double Phi(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
+double phi(double x) { return std::exp(-0.5 * x * x) / std::sqrt(2 * kPi); }
+
+// Sample mean and variance of all entries of E.
+void moments(const Eigen::MatrixXd& E, double& mean, double& var) {
+  mean = E.mean();
+  var = (E.array() - mean).square().sum() / static_cast<double>(E.size() - 1);
+}
+
+}  // namespace
+
+TEST_CASE("mc: parse_distribution and ErrorSpec validation", "[monte_carlo]") {
+  REQUIRE(parse_distribution("normal") == Distribution::normal);
+  REQUIRE(parse_distribution("uniform") == Distribution::uniform);
+  REQUIRE(parse_distribution("truncnormal") == Distribution::truncnormal);
+  for (auto d : {Distribution::normal, Distribution::uniform, Distribution::truncnormal})
+    REQUIRE(parse_distribution(to_string(d)) == d);
+  REQUIRE_THROWS_AS(parse_distribution("gauss"), InvalidArgument);
+  REQUIRE_THROWS_WITH(parse_distribution("Normal"), Catch::Contains("distribution"));
+
+  ErrorSpec s = make_spec(4, Distribution::normal);
+  REQUIRE_NOTHROW(s.validate());
+  s.tolerance[2] = 0;  // zero tolerance is allowed
+  REQUIRE_NOTHROW(s.validate());
+  s.tolerance[2] = -1e-3;
+  REQUIRE_THROWS_WITH(s.validate(), Catch::Contains("tolerance[2]"));
+  s.tolerance[2] = std::numeric_limits<double>::quiet_NaN();
+  REQUIRE_THROWS_AS(s.validate(), InvalidArgument);
+  s.tolerance[2] = std::numeric_limits<double>::infinity();
+  REQUIRE_THROWS_AS(s.validate(), InvalidArgument);
+  s.tolerance[2] = 1;
+  s.k_sigma = 0;
+  REQUIRE_THROWS_WITH(s.validate(), Catch::Contains("k_sigma"));
+  s.k_sigma = std::numeric_limits<double>::infinity();
+  REQUIRE_THROWS_AS(s.validate(), InvalidArgument);
+  ErrorSpec empty;
+  REQUIRE_THROWS_AS(empty.validate(), InvalidArgument);
+  // draws validate too
+  double out[4];
+  REQUIRE_THROWS_AS(draw_errors(s, 0, 0, out), InvalidArgument);
+  Eigen::MatrixXd E(3, 5);
+  REQUIRE_THROWS_WITH(draw_errors_block(make_spec(4, Distribution::normal), 0, 0, E), Catch::Contains("rows"));
+  REQUIRE_THROWS_AS(draw_normals_block(0, 0, 0, E), InvalidArgument);
+  REQUIRE_THROWS_AS(draw_normals_block(4, 0, 0, E), InvalidArgument);
+}
+
+TEST_CASE("mc: log / sin / cos kernels are accurate to ~1 ulp", "[monte_carlo]") {
+  std::mt19937_64 g(3);
+  std::uniform_real_distribution<double> mant(0.5, 1.0), ang(-kPi / 4, kPi / 4);
+  double worst_log = 0, worst_sin = 0, worst_cos = 0;
+  for (int i = 0; i < 200000; ++i) {
+    const double x = std::ldexp(mant(g), -static_cast<int>(g() % 70));
+    const double ref = static_cast<double>(std::log(static_cast<long double>(x)));
+    if (ref != 0) worst_log = std::max(worst_log, std::abs(detail::log_kernel(x) - ref) / std::abs(ref));
+    const double y = ang(g);
+    double s, c;
+    detail::sincos_kernel(y, &s, &c);
+    const double rs = static_cast<double>(std::sin(static_cast<long double>(y)));
+    const double rc = static_cast<double>(std::cos(static_cast<long double>(y)));
+    if (rs != 0) worst_sin = std::max(worst_sin, std::abs(s - rs) / std::abs(rs));
+    worst_cos = std::max(worst_cos, std::abs(c - rc) / std::abs(rc));
+  }
+  REQUIRE(worst_log < 2.3e-16);
+  REQUIRE(worst_sin < 2.3e-16);
+  REQUIRE(worst_cos < 2.3e-16);
+  REQUIRE(detail::log_kernel(1.0) == 0.0);
+  REQUIRE(detail::log_kernel(std::ldexp(1.0, -65)) == Approx(-65 * std::log(2.0)).epsilon(1e-15));
+  // uniforms: open, symmetric, exact
+  REQUIRE(detail::u01(0) == 0x1p-53);
+  REQUIRE(detail::u01(~0ULL) == 1 - 0x1p-53);
+  REQUIRE(detail::uneg11(0) == -(1 - 0x1p-52));
+  REQUIRE(detail::uneg11(~0ULL) == 1 - 0x1p-52);
+}
+
+TEST_CASE("mc: Box-Muller normals have the standard normal distribution", "[monte_carlo]") {
+  const int k = 8, count = 100000;  // 800k normals
+  Eigen::MatrixXd Z(k, count);
+  draw_normals_block(k, 11, 0, Z);
+  double mean, var;
+  moments(Z, mean, var);
+  const double N = static_cast<double>(Z.size());
+  REQUIRE(std::abs(mean) < 4 / std::sqrt(N));
+  REQUIRE(std::abs(var - 1) < 4 * std::sqrt(2 / N));
+  const double m4 = Z.array().pow(4).mean();
+  REQUIRE(std::abs(m4 - 3) < 4 * std::sqrt(96 / N));
+  // CDF at a few points (binomial error) -- catches quadrant / sign mistakes in sin/cos
+  for (double x : {-2.5, -1.0, -0.3, 0.0, 0.7, 1.5, 3.0}) {
+    const double p = (Z.array() <= x).cast<double>().mean();
+    const double pe = Phi(x);
+    REQUIRE(std::abs(p - pe) < 4 * std::sqrt(pe * (1 - pe) / N) + 1e-6);
+  }
+  // each row (normal index) separately, and the (cos, sin) pair is uncorrelated
+  for (int r = 0; r < k; ++r) {
+    REQUIRE(std::abs(Z.row(r).mean()) < 4 / std::sqrt(static_cast<double>(count)));
+  }
+  const double corr = (Z.row(0).array() * Z.row(1).array()).mean();
+  REQUIRE(std::abs(corr) < 4 / std::sqrt(static_cast<double>(count)));
+  // sign symmetry of the angle quadrants: P(z0 > 0, z1 > 0) = 1/4
+  const double q1 = ((Z.row(0).array() > 0) && (Z.row(1).array() > 0)).cast<double>().mean();
+  REQUIRE(std::abs(q1 - 0.25) < 4 * std::sqrt(0.1875 / count));
+}
+
+TEST_CASE("mc: raw error draws have the right moments", "[monte_carlo]") {
+  const int m = 6, count = 60000;
+  const double t = 0.02;
+  Eigen::MatrixXd E(m, count);
+  const double N = static_cast<double>(m) * count;
+  double mean, var;
+
+  SECTION("normal: mean 0, variance (t/k)^2") {
+    ErrorSpec s = make_spec(m, Distribution::normal, t, 3.0);
+    s.tolerance[1] = 0.06;
+    draw_errors_block(s, 5, 0, E);
+    for (int r = 0; r < m; ++r) {
+      const double sig = s.tolerance[r] / 3.0;
+      const Eigen::MatrixXd row = E.row(r);
+      moments(row, mean, var);
+      REQUIRE(std::abs(mean) < 4 * sig / std::sqrt(static_cast<double>(count)));
+      REQUIRE(std::abs(var / (sig * sig) - 1) < 4 * std::sqrt(2.0 / count));
+    }
+  }
+  SECTION("uniform: on [-t, t], variance t^2/3") {
+    draw_errors_block(make_spec(m, Distribution::uniform, t), 5, 0, E);
+    REQUIRE(E.cwiseAbs().maxCoeff() < t);
+    REQUIRE(E.cwiseAbs().maxCoeff() > 0.999 * t);
+    moments(E, mean, var);
+    REQUIRE(std::abs(mean) < 4 * t / std::sqrt(3 * N));
+    // var of the sample variance of U(-t,t): (m4 - s^4)/N = (t^4/5 - t^4/9)/N
+    REQUIRE(std::abs(var - t * t / 3) < 4 * t * t * std::sqrt((1.0 / 5 - 1.0 / 9) / N));
+  }
+  SECTION("truncnormal: within [-t, t], known variance, both proposal schemes") {
+    for (double a : {3.0, 2.0, 1.3, 1.0, 0.5, 0.1}) {  // k_sigma = truncation point in sigmas
+      CAPTURE(a);
+      draw_errors_block(make_spec(m, Distribution::truncnormal, t, a), 9, 0, E);
+      REQUIRE(E.cwiseAbs().maxCoeff() <= t);
+      const double sig = t / a;
+      const double Z = 2 * Phi(a) - 1;
+      const double v = sig * sig * (1 - 2 * a * phi(a) / Z);      // variance
+      const double m4 = std::pow(sig, 4) * (3 - (2 * a * a * a + 6 * a) * phi(a) / Z);  // 4th moment
+      moments(E, mean, var);
+      REQUIRE(std::abs(mean) < 4 * std::sqrt(v / N));
+      REQUIRE(std::abs(var - v) < 4 * std::sqrt((m4 - v * v) / N));
+      // tail mass near the truncation point matches the truncated density
+      const double b = 0.8 * a;
+      const double frac = (E.array().abs() > b * sig).cast<double>().mean();
+      const double pe = (2 * (Phi(a) - Phi(b))) / Z;
+      REQUIRE(std::abs(frac - pe) < 4 * std::sqrt(pe * (1 - pe) / N) + 1e-9);
+    }
+  }
+}
+
+TEST_CASE("mc: sample i does not depend on its block position, seed and index change it", "[monte_carlo]") {
+  const int m = 13;  // odd: exercises the pair/word padding
+  for (auto d : {Distribution::normal, Distribution::uniform, Distribution::truncnormal}) {
+    for (double ks : {3.0, 0.7}) {
+      CAPTURE(to_string(d), ks);
+      const ErrorSpec s = make_spec(m, d, 0.05, ks);
+      const std::uint64_t first = 1000003;
+      Eigen::MatrixXd E(m, 301), E2(m, 50);
+      draw_errors_block(s, 77, first, E);
+      draw_errors_block(s, 77, first + 123, E2);  // overlapping block at another offset
+      std::vector<double> e(m);
+      for (int j : {0, 1, 2, 57, 122, 123, 124, 172, 300}) {
+        draw_errors(s, 77, first + j, e.data());
+        REQUIRE(std::memcmp(e.data(), E.col(j).data(), sizeof(double) * m) == 0);
+      }
+      REQUIRE(same_bits(Eigen::MatrixXd(E2), Eigen::MatrixXd(E.middleCols(123, 50))));
+      // a different seed or sample gives different numbers
+      draw_errors(s, 78, first, e.data());
+      REQUIRE(std::memcmp(e.data(), E.col(0).data(), sizeof(double) * m) != 0);
+      REQUIRE(std::memcmp(E.col(1).data(), E.col(0).data(), sizeof(double) * m) != 0);
+    }
+  }
+  // more than one tile of pairs per sample (m > 1024), and a strided target (block of a bigger matrix)
+  {
+    const ErrorSpec big = make_spec(2101, Distribution::normal, 0.05);
+    Eigen::MatrixXd host = Eigen::MatrixXd::Zero(2105, 3);
+    draw_errors_block(big, 3, 40, host.middleRows(2, 2101));
+    std::vector<double> e(2101);
+    draw_errors(big, 3, 42, e.data());
+    REQUIRE(std::memcmp(e.data(), host.col(2).data() + 2, sizeof(double) * 2101) == 0);
+    REQUIRE(host.row(0).isZero());
+    REQUIRE(host.row(2104).isZero());
+  }
+  // draw_normals_block rows = normal spec draws with sigma = 1, any block split
+  Eigen::MatrixXd Z(m, 40), Z1(m, 1), En(m, 40);
+  draw_normals_block(m, 5, 999, Z);
+  draw_normals_block(m, 5, 999 + 17, Z1);
+  REQUIRE(same_bits(Eigen::MatrixXd(Z1), Eigen::MatrixXd(Z.col(17))));
+  draw_errors_block(make_spec(m, Distribution::normal, 3.0, 3.0), 5, 999, En);
+  REQUIRE(same_bits(Z, En));
+  // k = 6 (the Gaussian shortcut) is a prefix-consistent stream: first 6 of k = 13
+  Eigen::MatrixXd Z6(6, 40);
+  draw_normals_block(6, 5, 999, Z6);
+  REQUIRE(same_bits(Z6, Eigen::MatrixXd(Z.topRows(6))));
+}
+
+TEST_CASE("mc: GaussianModel factor reproduces the covariance, also when singular", "[monte_carlo]") {
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J = random_jacobian(2, 4);  // rank 2
+  ErrorSpec s = make_spec(2, Distribution::normal, 0.03);
+  const GaussianModel g(J, s);
+  const Eigen::Matrix<double, 6, 6> C = J * (s.sigma().array().square().matrix().asDiagonal()) * J.transpose();
+  REQUIRE((g.covariance() - C).cwiseAbs().maxCoeff() <= 1e-15 * C.cwiseAbs().maxCoeff());
+  REQUIRE((g.factor() * g.factor().transpose() - C).cwiseAbs().maxCoeff() <= 1e-13 * C.cwiseAbs().maxCoeff());
+  const GaussianModel g2 = GaussianModel::from_covariance(C);
+  REQUIRE((g2.factor() * g2.factor().transpose() - C).cwiseAbs().maxCoeff() <= 1e-13 * C.cwiseAbs().maxCoeff());
+  Eigen::Matrix<double, 6, 6> bad = C;
+  bad(0, 0) = -1;
+  REQUIRE_THROWS_WITH(GaussianModel::from_covariance(bad), Catch::Contains("semi-definite"));
+  bad = C;
+  bad(0, 1) += 1;
+  REQUIRE_THROWS_WITH(GaussianModel::from_covariance(bad), Catch::Contains("symmetric"));
+  REQUIRE_THROWS_WITH(GaussianModel(J, make_spec(2, Distribution::uniform)), Catch::Contains("normal"));
+  REQUIRE_THROWS_WITH(GaussianModel(J, make_spec(3, Distribution::normal)), Catch::Contains("columns"));
+  REQUIRE_THROWS_WITH(LinearModel(J, make_spec(3, Distribution::normal)), Catch::Contains("columns"));
+  Eigen::Matrix<double, 6, Eigen::Dynamic> Jn = J;
+  Jn(0, 0) = std::numeric_limits<double>::quiet_NaN();
+  REQUIRE_THROWS_AS(LinearModel(Jn, s), InvalidArgument);
+  REQUIRE_THROWS_AS(FunctionModel(s, FunctionModel::Function()), InvalidArgument);
+  // a run with a singular covariance works (rank 2: orientation may be anything)
+  McOptions o = base_options(20000, 1.0, 1.0);
+  o.threads = 1;
+  const McResult r = run_monte_carlo(g, o);
+  REQUIRE(r.n_ok == 20000);
+  REQUIRE(std::isfinite(r.position.mean));
+}
+
+TEST_CASE("mc: bit-identical results for 1, 2, 4, 8 threads (all three models)", "[monte_carlo]") {
+  const int m = 60;
+  const auto J = random_jacobian(m, 1);
+  const ErrorSpec s = make_spec(m, Distribution::normal, 0.01);
+  const LinearModel lin(J, s);
+  const GaussianModel gau(J, s);
+  const ErrorSpec su = make_spec(m, Distribution::truncnormal, 0.01, 2.0);
+  // FunctionModel: a nonlinear map that fails for some samples
+  const FunctionModel fun(su, [&](const double* e, double* out6) {
+    Eigen::Map<const Eigen::VectorXd> ev(e, m);
+    Eigen::Map<Eigen::Matrix<double, 6, 1>> o(out6);
+    o = J * ev;
+    o.head<3>() += 0.5 * o.tail<3>().cwiseAbs2();
+    return e[0] < 0.8 * 0.01 / 2.0;  // fails when e_0 > 0.8 sigma (~ 21 %)
+  });
+  const double sd = std::sqrt(gau.covariance().topLeftCorner<3, 3>().trace());
+  const double sdo = std::sqrt(gau.covariance().bottomRightCorner<3, 3>().trace());
+  McOptions o = base_options(8 * kChunkSize + 1234, 3 * sd, 3 * sdo);  // 9 chunks, last one partial
+  o.position_threshold = sd;
+  o.orientation_threshold = sdo;
+  o.bins = 37;
+  o.keep_samples = true;
+  const SampleModel* models[3] = {&lin, &gau, &fun};
+  for (int mi = 0; mi < 3; ++mi) {
+    CAPTURE(mi);
+    o.threads = 1;
+    const McResult r1 = run_monte_carlo(*models[mi], o);
+    REQUIRE(r1.n == o.n);
+    REQUIRE(r1.n_ok + r1.n_failed == o.n);
+    REQUIRE(r1.samples.cols() == static_cast<Eigen::Index>(o.n));
+    if (mi == 2) {
+      REQUIRE(r1.n_failed > o.n / 10);
+      REQUIRE(r1.failed_indices.size() == kMaxFailedIndices);
+    } else {
+      REQUIRE(r1.n_failed == 0);
+    }
+    for (int threads : {2, 4, 8}) {
+      CAPTURE(threads);
+      o.threads = threads;
+      const McResult rt = run_monte_carlo(*models[mi], o);
+      REQUIRE(rt.threads == threads);
+      require_identical(r1, rt);
+    }
+    // and without keeping samples, the statistics are the same bits again
+    McOptions o2 = o;
+    o2.keep_samples = false;
+    o2.threads = 2;
+    const McResult r2 = run_monte_carlo(*models[mi], o2);
+    REQUIRE(r2.samples.size() == 0);
+    require_identical(r1.position, r2.position);
+    require_identical(r1.orientation, r2.orientation);
+    REQUIRE(r1.failed_indices == r2.failed_indices);
+  }
+}
+
+TEST_CASE("mc: LinearModel and GaussianModel agree in distribution", "[monte_carlo]") {
+  const int m = 60;
+  const auto J = random_jacobian(m, 99);
+  ErrorSpec s = make_spec(m, Distribution::normal, 0.01);
+  for (int k = 0; k < m; k += 3) s.tolerance[k] = 0.03;  // unequal tolerances
+  const LinearModel lin(J, s);
+  const GaussianModel gau(J, s);
+  const double sd = std::sqrt(gau.covariance().topLeftCorner<3, 3>().trace());
+  const double sdo = std::sqrt(gau.covariance().bottomRightCorner<3, 3>().trace());
+  McOptions o = base_options(200000, 4 * sd, 4 * sdo);
+  o.threads = 2;
+  o.position_threshold = 0.8 * sd;
+  o.orientation_threshold = 1.1 * sdo;
+  const McResult a = run_monte_carlo(lin, o);
+  o.seed += 1;
+  o.n = 400000;
+  const McResult b = run_monte_carlo(gau, o);
+  for (auto pr : {std::make_pair(&a.position, &b.position), std::make_pair(&a.orientation, &b.orientation)}) {
+    const NormStats& x = *pr.first;
+    const NormStats& y = *pr.second;
+    REQUIRE(x.p > 0.1);
+    REQUIRE(x.p < 0.9);
+    REQUIRE(std::abs(x.p - y.p) < 4 * std::hypot(x.se, y.se));
+    REQUIRE(std::abs(x.mean - y.mean) < 4 * std::hypot(x.std / std::sqrt(200000.0), y.std / std::sqrt(400000.0)));
+    REQUIRE(x.std == Approx(y.std).epsilon(0.01));
+  }
+  // E|dp|^2 = trace of the position covariance
+  REQUIRE(a.position.mean * a.position.mean + a.position.std * a.position.std == Approx(sd * sd).epsilon(0.01));
+}
+
+TEST_CASE("mc: p, se, quantiles and histogram against the chi(3) distribution", "[monte_carlo]") {
+  // |dp| = |z| with z ~ N(0, I_3): |dp|^2 ~ chi-square(3). Orientation: sigma 0.01 rad.
+  Eigen::Matrix<double, 6, 6> C = Eigen::Matrix<double, 6, 6>::Zero();
+  C.diagonal() << 1, 1, 1, 1e-4, 1e-4, 1e-4;
+  const GaussianModel g = GaussianModel::from_covariance(C);
+  const std::uint64_t n = 1000000;
+  McOptions o = base_options(n, 3.0, 0.05);  // P(|z| > 3) ~ 2.9 %: overflow exists
+  o.position_threshold = 1.5;
+  o.orientation_threshold = 0.02;
+  const McResult r = run_monte_carlo(g, o);
+  REQUIRE(r.n_ok == n);
+  const double N = static_cast<double>(n);
+
+  const double pe = boost::math::gamma_p(1.5, 1.5 * 1.5 / 2);
+  REQUIRE(r.position.count_le == static_cast<std::uint64_t>(std::llround(r.position.p * N)));
+  REQUIRE(r.position.se == Approx(std::sqrt(r.position.p * (1 - r.position.p) / N)).epsilon(1e-12));
+  REQUIRE(std::abs(r.position.p - pe) < 4 * r.position.se);
+  const double peo = boost::math::gamma_p(1.5, 2.0 * 2.0 / 2);  // 0.02 / 0.01 = 2 sigma
+  REQUIRE(std::abs(r.orientation.p - peo) < 4 * r.orientation.se);
+
+  // mean and std of chi(3)
+  const double mu = 2 * std::sqrt(2 / kPi), sd = std::sqrt(3 - mu * mu);
+  REQUIRE(std::abs(r.position.mean - mu) < 4 * sd / std::sqrt(N));
+  REQUIRE(r.position.std == Approx(sd).epsilon(4 * std::sqrt(2.0 / N) * 2));
+  REQUIRE(std::abs(r.orientation.mean - 0.01 * mu) < 4 * 0.01 * sd / std::sqrt(N));
+
+  // quantiles: median and 90 %; error = sampling (sqrt(q(1-q)/N) / pdf) + histogram resolution
+  auto chi3_pdf = [](double x) { return std::sqrt(2 / kPi) * x * x * std::exp(-x * x / 2); };
+  for (double q : {0.5, 0.9}) {
+    const double xq = std::sqrt(2 * boost::math::gamma_p_inv(1.5, q));
+    const double tol = 4 * std::sqrt(q * (1 - q) / N) / chi3_pdf(xq) + 3.0 / 16384;
+    REQUIRE(std::abs(r.position.quantile(q) - xq) < tol);
+  }
+  REQUIRE(r.position.quantile(0) == r.position.min);
+  REQUIRE(r.position.quantile(1) == r.position.max);
+  REQUIRE(r.position.min >= 0);
+  REQUIRE(r.position.max > 3.0);
+  // a quantile in the overflow region lies in (range, max]
+  const double q999 = r.position.quantile(0.9999);
+  REQUIRE(q999 > 3.0);
+  REQUIRE(q999 <= r.position.max);
+  REQUIRE_THROWS_AS(r.position.quantile(1.5), InvalidArgument);
+  REQUIRE_THROWS_AS(r.position.quantile(std::numeric_limits<double>::quiet_NaN()), InvalidArgument);
+  REQUIRE(r.position.fine_counts.size() >= 16384);
+
+  // histogram: integrates to the in-range fraction; density ~ chi(3) pdf
+  const NormStats& h = r.position;
+  REQUIRE(h.hist_edges.size() == o.bins + 1);
+  REQUIRE(h.hist_density.size() == o.bins);
+  REQUIRE(h.hist_edges[0] == 0);
+  REQUIRE(h.hist_edges[o.bins] == 3.0);
+  double integral = 0;
+  for (int b = 0; b < o.bins; ++b) integral += h.hist_density[b] * (h.hist_edges[b + 1] - h.hist_edges[b]);
+  const double inrange = static_cast<double>(n - h.overflow) / N;
+  REQUIRE(integral == Approx(inrange).epsilon(1e-12));
+  REQUIRE(static_cast<double>(h.overflow) / N == Approx(1 - boost::math::gamma_p(1.5, 4.5)).margin(4e-4));
+  const double w = 3.0 / o.bins;
+  for (int b : {10, 50, 100, 150}) {
+    const double lo = h.hist_edges[b], hi = h.hist_edges[b + 1];
+    const double pb = boost::math::gamma_p(1.5, hi * hi / 2) - boost::math::gamma_p(1.5, lo * lo / 2);
+    REQUIRE(std::abs(h.hist_density[b] * w - pb) < 4 * std::sqrt(pb / N));
+  }
+}
+
+TEST_CASE("mc: memory does not depend on n", "[monte_carlo]") {
+  const GaussianModel g = GaussianModel::from_covariance(Eigen::Matrix<double, 6, 6>::Identity());
+  McOptions o = base_options(10000, 4.0, 4.0);
+  o.threads = 2;
+  o.position_threshold = 1.0;
+  const McResult small = run_monte_carlo(g, o);
+  o.n = 1500000;  // 150x more samples, 184 chunks for 2 threads and a 12-slot ring
+  const McResult big = run_monte_carlo(g, o);
+  REQUIRE(big.n == o.n);
+  REQUIRE(small.samples.size() == 0);
+  REQUIRE(big.samples.size() == 0);
+  REQUIRE(big.working_bytes == small.working_bytes);
+  REQUIRE(big.working_bytes < 2u << 20);
+  REQUIRE(big.failed_indices.capacity() <= kMaxFailedIndices);
+  REQUIRE(big.position.fine_counts.size() == small.position.fine_counts.size());
+  REQUIRE(big.position.hist_density.size() == small.position.hist_density.size());
+}
+
+TEST_CASE("mc: failures are counted, reported and excluded", "[monte_carlo]") {
+  const int m = 5;
+  const ErrorSpec s = make_spec(m, Distribution::uniform, 1.0);
+  // fail when e_0 > 0.9 (5 %), NaN output when e_1 > 0.95 (2.5 %); else out = (e_0..e_2, e_3, e_4, 0)
+  const FunctionModel f(s, [](const double* e, double* out6) {
+    for (int r = 0; r < 5; ++r) out6[r] = e[r];
+    out6[5] = 0;
+    if (e[1] > 0.95) out6[2] = std::numeric_limits<double>::quiet_NaN();
+    return !(e[0] > 0.9);
+  });
+  const std::uint64_t n = 30000;
+  McOptions o = base_options(n, 2.0, 2.0);
+  o.threads = 2;
+  o.keep_samples = true;
+  const McResult r = run_monte_carlo(f, o);
+  // reference by direct draws
+  std::vector<std::uint64_t> expected;
+  double e[m];
+  double sum = 0, mx = 0;
+  for (std::uint64_t i = 0; i < n; ++i) {
+    draw_errors(s, o.seed, i, e);
+    if (e[0] > 0.9 || e[1] > 0.95) {
+      expected.push_back(i);
+    } else {
+      const double a = std::sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+      sum += a;
+      mx = std::max(mx, a);
+    }
+  }
+  REQUIRE(r.n_failed == expected.size());
+  REQUIRE(r.n_ok == n - expected.size());
+  REQUIRE(r.position.n_ok == r.n_ok);
+  REQUIRE(r.failed_indices.size() == std::min<std::size_t>(kMaxFailedIndices, expected.size()));
+  REQUIRE(std::equal(r.failed_indices.begin(), r.failed_indices.end(), expected.begin()));
+  for (std::uint64_t i : r.failed_indices) REQUIRE(std::isnan(r.samples(0, static_cast<Eigen::Index>(i))));
+  REQUIRE(r.samples.col(1).allFinite() == (expected[0] != 1 && expected[1] != 1));
+  REQUIRE(std::isfinite(r.position.mean));
+  REQUIRE(r.position.max == mx);
+  REQUIRE(r.position.mean == Approx(sum / static_cast<double>(r.n_ok)).epsilon(1e-12));
+
+  // every sample failing: statistics NaN, counts right
+  const FunctionModel all_fail(s, [](const double*, double*) { return false; });
+  o.keep_samples = false;
+  o.n = 5000;
+  o.position_threshold = 0.1;
+  const McResult z = run_monte_carlo(all_fail, o);
+  REQUIRE(z.n_ok == 0);
+  REQUIRE(z.n_failed == 5000);
+  REQUIRE(z.failed_indices.size() == 1000);
+  REQUIRE(z.failed_indices.back() == 999);
+  REQUIRE(std::isnan(z.position.mean));
+  REQUIRE(std::isnan(z.position.p));
+  REQUIRE(std::isnan(z.position.quantile(0.5)));
+  REQUIRE(z.position.hist_density.isZero());
+}
+
+TEST_CASE("mc: progress, cancellation and exceptions from workers", "[monte_carlo]") {
+  const ErrorSpec s = make_spec(3, Distribution::normal, 1.0);
+  // a slow model: ~20 us per sample -> a full run would take ~10 s on 2 threads
+  const FunctionModel slow(s, [](const double* e, double* out6) {
+    const auto t0 = std::chrono::steady_clock::now();
+    while (std::chrono::steady_clock::now() - t0 < std::chrono::microseconds(20)) {
+    }
+    for (int r = 0; r < 6; ++r) out6[r] = e[r % 3];
+    return true;
+  });
+  McOptions o = base_options(1000000, 5.0, 5.0);
+  o.threads = 2;
+
+  SECTION("cancel") {
+    int calls = 0;
+    o.progress = [&](std::uint64_t done, std::uint64_t total) {
+      REQUIRE(total == 1000000);
+      REQUIRE(done <= total);
+      return ++calls < 2;  // cancel at the second call (~200 ms)
+    };
+    const auto t0 = std::chrono::steady_clock::now();
+    const McResult r = run_monte_carlo(slow, o);
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    REQUIRE(r.cancelled);
+    REQUIRE(calls == 2);
+    REQUIRE(r.n > 0);
+    REQUIRE(r.n < o.n);
+    REQUIRE(r.n == r.n_ok + r.n_failed);
+    REQUIRE(r.position.n_ok == r.n_ok);
+    REQUIRE(elapsed < 1.5);  // 2 calls at ~100 ms + at most one 256-sample block (~5 ms) per thread
+  }
+  SECTION("progress is monotone and ends with done == total") {
+    const FunctionModel fast(s, [](const double* e, double* out6) {
+      for (int r = 0; r < 6; ++r) out6[r] = e[r % 3];
+      return true;
+    });
+    std::vector<std::uint64_t> seen;
+    o.n = 300000;
+    o.progress = [&](std::uint64_t done, std::uint64_t) {
+      seen.push_back(done);
+      return true;
+    };
+    const McResult r = run_monte_carlo(fast, o);
+    REQUIRE_FALSE(r.cancelled);
+    REQUIRE(!seen.empty());
+    REQUIRE(seen.back() == o.n);
+    REQUIRE(std::is_sorted(seen.begin(), seen.end()));
+  }
+  SECTION("an exception in a worker reaches the caller") {
+    const FunctionModel thrower(s, [](const double* e, double* out6) {
+      if (e[0] > 3.5 / 3) throw std::runtime_error("model blew up");  // z > 3.5: p ~ 2.3e-4 per sample
+      for (int r = 0; r < 6; ++r) out6[r] = e[r % 3];
+      return true;
+    });
+    o.n = 200000;
+    for (int threads : {1, 2, 3}) {
+      o.threads = threads;
+      REQUIRE_THROWS_WITH(run_monte_carlo(thrower, o), "model blew up");
+    }
+  }
+  SECTION("an exception in the progress callback reaches the caller") {
+    o.progress = [](std::uint64_t, std::uint64_t) -> bool { throw std::logic_error("progress failed"); };
+    const auto t0 = std::chrono::steady_clock::now();
+    REQUIRE_THROWS_AS(run_monte_carlo(slow, o), std::logic_error);
+    REQUIRE(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < 1.5);
+  }
+}
+
+TEST_CASE("mc: bad options throw InvalidArgument naming the option", "[monte_carlo]") {
+  const GaussianModel g = GaussianModel::from_covariance(Eigen::Matrix<double, 6, 6>::Identity());
+  const McOptions good = base_options(100, 1.0, 1.0);
+  REQUIRE_NOTHROW(run_monte_carlo(g, good));
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  auto bad = [&](auto&& edit, const char* word) {
+    McOptions o = good;
+    edit(o);
+    REQUIRE_THROWS_AS(run_monte_carlo(g, o), InvalidArgument);
+    REQUIRE_THROWS_WITH(run_monte_carlo(g, o), Catch::Contains(word));
+  };
+  bad([](McOptions& o) { o.n = 0; }, "n");
+  bad([](McOptions& o) { o.threads = -1; }, "threads");
+  bad([](McOptions& o) { o.bins = 0; }, "bins");
+  bad([](McOptions& o) { o.position_threshold = -0.1; }, "position_threshold");
+  bad([&](McOptions& o) { o.orientation_threshold = inf; }, "orientation_threshold");
+  bad([](McOptions& o) { o.position_range = 0; }, "position_range");
+  bad([&](McOptions& o) { o.position_range = nan; }, "position_range");
+  bad([&](McOptions& o) { o.orientation_range = inf; }, "orientation_range");
+  bad([](McOptions& o) { o.orientation_range = -1; }, "orientation_range");
+  McOptions o = good;
+  o.threads = 0;  // all hardware threads
+  o.position_threshold = 0;  // threshold 0 is allowed
+  const McResult r = run_monte_carlo(g, o);
+  REQUIRE(r.threads >= 1);
+  REQUIRE(r.position.count_le == 0);
+  REQUIRE(r.position.p == 0);
+  REQUIRE(std::isnan(r.orientation.p));  // no orientation threshold asked
+}
