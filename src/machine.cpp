@@ -342,7 +342,9 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
     }
     const Eigen::PartialPivLU<Mat6> lu(J);
     const Vec6 step = -lu.solve(g);
-    const double cond = J.norm() * lu.inverse().norm();
+    // The Jacobian barely changes between iterations: estimate its conditioning once (and
+    // whenever the step is not finite).
+    const double cond = (it == 0 || !step.allFinite()) ? 1.0 / lu.rcond() : 1.0;
     if (!(cond < kMaxCondition)) {
       std::ostringstream s;
       s << "pose error at p = " << fmt(p) << ": the closure Jacobian dg/d(P, theta) is singular "
