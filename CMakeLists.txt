@@ -47,7 +47,8 @@ target_include_directories(pkmsens PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/generated>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_include_directories(pkmsens PRIVATE ${RANDOM123_INCLUDE_DIR})
-target_link_libraries(pkmsens PUBLIC Eigen3::Eigen Threads::Threads PRIVATE Boost::headers)
+# Boost.Math and Random123 are header-only and used only inside src/: consumers need neither.
+target_link_libraries(pkmsens PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:Boost::headers>)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(pkmsens PRIVATE -Wall -Wextra)
 endif()
@@ -58,11 +59,11 @@ if(PKMSENS_SANITIZE)
   target_link_options(pkmsens PUBLIC -fsanitize=address,undefined)
 endif()
 
-# ---- install and package config (find_package(pkmsens)) ----
-install(TARGETS pkmsens EXPORT pkmsensTargets
-  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+# ---- install and package config (find_package(pkmsens)); not part of the Python wheel ----
 if(NOT SKBUILD)
+  install(TARGETS pkmsens EXPORT pkmsensTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
   install(DIRECTORY include/pkmsens DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   install(DIRECTORY generated/pkmsens DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   include(CMakePackageConfigHelpers)

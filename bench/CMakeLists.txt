@@ -1,3 +1,5 @@
 # Benchmarks: never run as tests; each prints timings and ratios measured in the same run.
 add_executable(bench_kinematics bench_kinematics.cpp)
 target_link_libraries(bench_kinematics PRIVATE pkmsens::pkmsens)
+add_executable(bench_mc_engine bench_mc_engine.cpp)
+target_link_libraries(bench_mc_engine PRIVATE pkmsens::pkmsens)

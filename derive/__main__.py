@@ -21,13 +21,26 @@ DEFAULT_OUT = ROOT / "generated" / "pkmsens" / "gen"
 DEFAULT_MACHINES = ROOT / "machines"
 
 
+def _registry_machines(files, out: Path):
+    """The machines the registry lists: the given files, plus, when writing to the default
+    folder, every other file of machines/ (so deriving one machine keeps the others built)."""
+    files = [Path(f) for f in files]
+    if out.resolve() == DEFAULT_OUT.resolve():
+        given = {f.resolve() for f in files}
+        files = files + [f for f in machine.machine_files(DEFAULT_MACHINES) if f.resolve() not in given]
+    return files
+
+
 def generate(files, out: Path, verbose=True) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     machines = [machine.load(f) for f in files]
-    names = [m.name for m in machines]
-    dup = {n for n in names if names.count(n) > 1}
-    if dup:
-        raise machine.MachineFileError(f"machine.name used by more than one file: {sorted(dup)}")
+    listed = [machine.load(f) if Path(f) not in files else machines[files.index(f)]
+              for f in _registry_machines(files, out)]
+    for attr, what in (("name", "machine.name"), ("class_name", "machine.class_name")):
+        values = [getattr(m, attr) for m in listed]
+        dup = {n for n in values if values.count(n) > 1}
+        if dup:
+            raise machine.MachineFileError(f"{what} used by more than one machine file: {sorted(dup)}")
     written = []
     for m, f in zip(machines, files):
         try:
@@ -43,14 +56,19 @@ def generate(files, out: Path, verbose=True) -> list[Path]:
             print(f"{m.name}: {stats['seconds']:.1f} s, {stats['bytes'] / 1024:.0f} KiB, "
                   f"{ops} operations ({', '.join(f'{k} {v}' for k, v in stats['ops'].items())})")
     target = out / "machines.hpp"
-    target.write_text(emit.registry_header(machines))
+    target.write_text(emit.registry_header(sorted(listed, key=lambda m: m.name)))
     written.append(target)
+    # Headers of machines that no longer exist are removed (only generated ones).
+    keep = {f"{m.name}.hpp" for m in listed} | {"machines.hpp"}
+    for old in out.glob("*.hpp"):
+        if old.name not in keep and emit.GENERATOR in old.read_text()[:400]:
+            old.unlink()
     return written
 
 
 def check(files, committed: Path) -> int:
     with tempfile.TemporaryDirectory() as tmp:
-        fresh = generate(files, Path(tmp), verbose=False)
+        fresh = generate(_registry_machines(files, committed), Path(tmp), verbose=False)
         fresh_names = {p.name for p in fresh}
         old_names = {p.name for p in committed.glob("*.hpp")} if committed.exists() else set()
         stale = False
@@ -78,7 +96,7 @@ def main(argv=None) -> int:
     ap.add_argument("--check", action="store_true",
                     help="regenerate into a temporary folder and fail with a diff if --out differs")
     args = ap.parse_args(argv)
-    files = args.machines or machine.machine_files(DEFAULT_MACHINES)
+    files = [Path(f) for f in (args.machines or machine.machine_files(DEFAULT_MACHINES))]
     if not files:
         ap.error("no machine files found")
     try:

@@ -33,7 +33,7 @@ class ScalarPrinter(CXX17CodePrinter):
     """Prints expressions templated on Scalar, with input symbols mapped to C++ accessors."""
 
     def __init__(self, symbol_map):
-        super().__init__({"math_macros": {}})
+        super().__init__({"math_macros": {}, "inline": True})
         self.symbol_map = symbol_map
 
     def _print_Symbol(self, expr):
@@ -49,6 +49,9 @@ class ScalarPrinter(CXX17CodePrinter):
 
     def _print_Float(self, expr):
         return f"Scalar({float(expr)!r})"
+
+    def _print_Pi(self, expr):
+        return f"Scalar({float(sp.pi)!r})"
 
     def _print_Pow(self, expr):
         base, exp = expr.as_base_exp()

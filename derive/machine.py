@@ -20,6 +20,17 @@ WORKSPACE_TYPES = ("box", "cylinder")
 REQUIRED_DIMENSIONS = ("L", "d")
 _IDENT = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 _CXX_RESERVED = {"e", "p", "rho", "dims", "Rp", "rot", "S", "I", "E", "N", "O", "Q", "pi"}
+_CXX_KEYWORDS = set("""alignas alignof and and_eq asm auto bitand bitor bool break case catch char char16_t
+char32_t char8_t class compl concept const consteval constexpr constinit const_cast continue co_await
+co_return co_yield decltype default delete do double dynamic_cast else enum explicit export extern false
+float for friend goto if inline int long mutable namespace new noexcept not not_eq nullptr operator or
+or_eq private protected public register reinterpret_cast requires return short signed sizeof static
+static_assert static_cast struct switch template this thread_local throw true try typedef typeid
+typename union unsigned using virtual void volatile wchar_t while xor xor_eq std pkmsens gen detail
+Eigen""".split())
+# Expression strings are parsed by sympy; only these names may appear in them.
+_FUNCTIONS = {"sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sqrt", "pi", "Rational"}
+_EXPR_CHARS = re.compile(r"^[0-9A-Za-z_+\-*/().,\s]*$")
 
 
 class MachineFileError(ValueError):
@@ -100,19 +111,37 @@ def _expr(value, path, key, symbols, allow_symbols=True):
     if isinstance(value, int):
         return sp.Integer(value)
     if isinstance(value, float):
+        if value != value or value in (float("inf"), float("-inf")):
+            raise _err(path, key, f"must be finite, got {value!r}")
         return sp.nsimplify(value, rational=True) if value == int(value) else sp.Float(value, 17)
     if not isinstance(value, str):
         raise _err(path, key, f"must be a number or an expression string, got {value!r}")
+    names = set(re.findall(r"[A-Za-z_][A-Za-z0-9_]*", value))
+    allowed_names = _FUNCTIONS | (set(symbols) if allow_symbols else set())
+    if not _EXPR_CHARS.match(value) or names - allowed_names:
+        bad = sorted(names - allowed_names)
+        allowed = ", ".join(sorted(allowed_names))
+        if bad:
+            raise _err(path, key, f"unknown symbol(s) {bad} in {value!r}; allowed names: {allowed}")
+        raise _err(path, key, f"expression {value!r} may only use numbers, + - * / ( ) , and the names {allowed}")
     local = dict(symbols) if allow_symbols else {}
     try:
         expr = sp.sympify(value, locals=local, rational=True)
-    except (sp.SympifyError, SyntaxError, TypeError) as exc:
+    except (sp.SympifyError, SyntaxError, TypeError, ValueError, ZeroDivisionError) as exc:
         raise _err(path, key, f"cannot parse expression {value!r}: {exc}") from None
     unknown = {s.name for s in expr.free_symbols} - (set(local) if allow_symbols else set())
     if unknown:
         allowed = ", ".join(local) if allow_symbols else "none (numbers only)"
         raise _err(path, key, f"unknown symbol(s) {sorted(unknown)} in {value!r}; allowed: {allowed}")
+    if expr.has(sp.zoo, sp.oo, -sp.oo, sp.nan):
+        raise _err(path, key, f"expression {value!r} is not finite")
     return expr
+
+
+def _only(table, allowed, path, where):
+    for key in table:
+        if key not in allowed:
+            raise _err(path, f"{where}.{key}", f"unknown key; allowed: {', '.join(allowed)}")
 
 
 def _vector(value, path, key, symbols, allow_symbols=True):
@@ -144,12 +173,13 @@ def load(path: str | Path) -> Machine:
 
     meta = _get(data, "machine", path, "", dict)
     name = _get(meta, "name", path, "machine", str)
-    if not re.fullmatch(r"[a-z][a-z0-9_]*", name):
-        raise _err(path, "machine.name", f"must be a lower-case identifier, got {name!r}")
+    if not re.fullmatch(r"[a-z][a-z0-9_]*", name) or name in _CXX_KEYWORDS:
+        raise _err(path, "machine.name", f"must be a lower-case identifier and not a C++ keyword, got {name!r}")
     class_name = _get(meta, "class_name", path, "machine", str)
-    if not re.fullmatch(r"[A-Z][A-Za-z0-9]*", class_name):
+    if not re.fullmatch(r"[A-Z][A-Za-z0-9]*", class_name) or class_name in _CXX_KEYWORDS | {"Machine"}:
         raise _err(path, "machine.class_name", f"must be a CamelCase identifier, got {class_name!r}")
     description = meta.get("description", "")
+    _only(meta, ("name", "class_name", "description"), path, "machine")
 
     dims_table = _get(data, "dimensions", path, "", dict)
     names = list(dims_table)
@@ -167,16 +197,19 @@ def load(path: str | Path) -> Machine:
         where = f"dimensions.{nm}"
         if not isinstance(entry, dict):
             raise _err(path, where, "must be a table {default = ..., doc = ...}")
+        _only(entry, ("default", "doc", "derived"), path, where)
         default = _number(_get(entry, "default", path, where), path, f"{where}.default")
         if default <= 0:
             raise _err(path, f"{where}.default", f"must be > 0, got {default}")
         derived = None
         if "derived" in entry:
-            others = {k: v for k, v in symbols.items() if k != nm}
+            # Derived defaults read only dimensions that are not derived themselves.
+            others = {k: v for k, v in symbols.items() if k != nm and "derived" not in dims_table[k]}
             derived = _expr(_get(entry, "derived", path, where, str), path, f"{where}.derived", others)
         dimensions.append(Dimension(nm, default, str(entry.get("doc", "")), derived))
 
     link = _get(data, "linkage", path, "", dict)
+    _only(link, ("a", "r"), path, "linkage")
     linkage = {}
     for key in ("a", "r"):
         value = _get(link, key, path, "linkage", str)
@@ -224,6 +257,8 @@ def load(path: str | Path) -> Machine:
     if wtype not in WORKSPACE_TYPES:
         raise _err(path, "workspace.type", f"unknown workspace type {wtype!r}; allowed: "
                    + ", ".join(WORKSPACE_TYPES))
+    _only(ws, ("type", "lo", "hi", "points") if wtype == "box" else ("type", "radius", "z", "points"),
+          path, "workspace")
     if wtype == "box":
         lo = _point(_get(ws, "lo", path, "workspace"), path, "workspace.lo")
         hi = _point(_get(ws, "hi", path, "workspace"), path, "workspace.hi")

@@ -266,7 +266,7 @@ def machine(name: str, **dims) -> Machine:
     if not isinstance(name, str) or name not in infos:
         raise ValueError(f"unknown machine {name!r}; available: {', '.join(infos)}")
     for cls in Machine.__subclasses__():
-        if cls._machine_name == name:
+        if cls._machine_name == name and cls.__name__ == infos[name]["class_name"]:
             return cls(**dims)
     cls = type(infos[name]["class_name"], (Machine,), {"_machine_name": name,
                                                         "__doc__": infos[name]["description"]})

@@ -16,14 +16,8 @@ from . import _machine as mach
 from . import _core
 
 
-def machine_classes() -> dict[str, type]:
-    """Machine name -> Python class, for every generated machine."""
-    out = {}
-    for info in _core.machines():
-        cls = getattr(mach, info["class_name"], None)
-        if cls is not None:
-            out[info["name"]] = cls
-    return out
+def machine_names() -> list[str]:
+    return [info["name"] for info in _core.machines()]
 
 
 def parse_pose(text: str, machine) -> np.ndarray:
@@ -51,10 +45,9 @@ def _table(title, row_labels, col_labels, data, fmt="{:10.4f}") -> str:
 def cmd_sensitivity(args) -> int:
     from . import LINKAGE_PARAMETERS, ORIENTATION_PARAMETERS, POSITION_PARAMETERS
 
-    classes = machine_classes()
-    if args.machine not in classes:
-        raise SystemExit(f"error: unknown machine {args.machine!r}; available: {', '.join(classes)}")
-    m = classes[args.machine]()
+    if args.machine not in machine_names():
+        raise SystemExit(f"error: unknown machine {args.machine!r}; available: {', '.join(machine_names())}")
+    m = mach.machine(args.machine)
     p = parse_pose(args.pose, m)
     try:
         C = m.linkage_sensitivity(p)
@@ -82,10 +75,10 @@ def cmd_sensitivity(args) -> int:
 
 
 def cmd_machines(args) -> int:
-    classes = machine_classes()
     for info in _core.machines():
-        cls = classes.get(info["name"])
-        print(f"{info['name']}  (pkmsens.{info['class_name']}{'' if cls else ', no Python class'})")
+        cls = getattr(mach, info["class_name"], None)
+        how = f"pkmsens.{info['class_name']}()" if cls else f"pkmsens.machine({info['name']!r})"
+        print(f"{info['name']}  ({how})")
         print(f"  {info['description']}")
         print(f"  machine file: {info['source']}")
         dims = ", ".join(f"{d['name']}={d['default']:g}{' (derived)' if d['derived'] else ''}"

@@ -39,14 +39,15 @@ class Settings:
     mc_n: int = 1_000_000       # Monte Carlo samples per pose (Table 1, pdfs)
     mc_bins: int = 200
     pdf_points: int = 121       # thresholds at which the closed-form CDF is differentiated
-    a_values: np.ndarray = field(default_factory=lambda: np.arange(350.0, 600.1, 10.0))
+    # a (guide origin, the pivot of the guide angle errors dthA): 414.79 is the start of the stroke over C_u,
+    # 341.58 puts rho_i = 0 at O, 162.6 puts rho_i = 0 at Q2 (see named_a); the paper gives none.
+    a_values: np.ndarray = field(default_factory=lambda: np.arange(160.0, 650.1, 10.0))
     k_sigmas: tuple = (1.0, 2.0, 3.0)
     k_fine: np.ndarray = field(default_factory=lambda: np.round(np.arange(0.8, 3.001, 0.1), 2))
-    a_fine: np.ndarray = field(default_factory=lambda: np.arange(350.0, 600.1, 25.0))
     cube_n: int = 21            # worst case / closed form over the cube: points per axis
     slice_n: int = 41           # points per axis of the map slices z = lo, 0, hi
-    lin_slice_n: int = 9        # linearisation map: points per axis of each slice
-    lin_samples: int = 2000     # samples per pose of the linearisation map
+    lin_slice_n: int = 11       # linearisation map: points per axis of each slice
+    lin_samples: int = 4000     # samples per pose of the linearisation map
     lin_scales: tuple = (1.0, 3.0, 10.0, 30.0, 100.0)
 
     @classmethod
@@ -54,8 +55,8 @@ class Settings:
         if not quick:
             return cls(quick=False, seed=seed, threads=threads, progress=progress)
         return cls(quick=True, seed=seed, threads=threads, progress=progress, grid_n=7, diag_n=21,
-                   mc_n=20_000, mc_bins=60, pdf_points=31, a_values=np.array([350.0, 414.79, 500.0, 600.0]),
-                   k_fine=np.array([1.0, 1.5, 2.0, 3.0]), a_fine=np.array([350.0, 475.0, 600.0]),
+                   mc_n=20_000, mc_bins=60, pdf_points=31, a_values=np.array([160.0, 341.58, 414.79, 500.0, 650.0]),
+                   k_fine=np.array([1.0, 1.5, 2.0, 3.0]),
                    cube_n=5, slice_n=7, lin_slice_n=3, lin_samples=200, lin_scales=(1.0, 10.0))
 
 
@@ -96,8 +97,8 @@ def slices(m, n):
     """Three slices z = lo, 0, hi of the cube: (z levels, x axis, y axis, poses (3, n*n, 3))."""
     lo, hi = m.workspace
     zs = (lo[2], 0.0, hi[2])
-    x = np.linspace(lo[0], hi[0], n)
-    y = np.linspace(lo[1], hi[1], n)
+    x = np.union1d(np.linspace(lo[0], hi[0], n), [0.0])      # O lies on the middle slice
+    y = np.union1d(np.linspace(lo[1], hi[1], n), [0.0])
     X, Y = np.meshgrid(x, y, indexing="ij")
     poses = np.stack([np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)]) for z in zs])
     return zs, x, y, poses
@@ -116,18 +117,30 @@ def geometry(m, p):
     a, r, d = m.a, m.r, m.d
     rho = m.inverse_kinematics(p)
     e1, e2 = np.array([1.0, 0, 0]), np.array([0, 0, 1.0])
-    out = {"P": np.asarray(p, float), "A": [], "B": [], "Bj": [], "C": [], "Cj": [], "rho": rho}
+    out = {"P": np.asarray(p, float), "A": [], "B": [], "Bj": [], "C": [], "Cj": [], "u": [], "w": [], "rho": rho,
+           "stroke": stroke(m)[1]}
     for i in range(3):
         A = R[i] @ np.array([-a, 0, 0])
         u, z = R[i] @ e1, R[i] @ e2
         B = A + rho[i] * u
         C = p + R[i] @ np.array([-r, 0, 0])
+        out["u"].append(u)
+        out["w"].append((C - B) / m.L)
         out["A"].append(A)
         out["B"].append(B)
         out["C"].append(C)
         out["Bj"].append((B + d / 2 * z, B - d / 2 * z))
         out["Cj"].append((C + d / 2 * z, C - d / 2 * z))
     return out
+
+
+def named_a(m):
+    """Values of a with a meaning: the start of the stroke over C_u (our default), rho_i = 0 at O (joint
+    coordinates measured from the isotropic pose), rho_i = 0 at Q2 (guide pivot at the slider at Q2)."""
+    r_o = float(m.inverse_kinematics(m.O)[0])
+    r_q2 = float(m.inverse_kinematics(m.Q2)[0])
+    return {"start of stroke (default)": float(m.a), "rho_i = 0 at O": float(m.a) - r_o,
+            "rho_i = 0 at Q2": float(m.a) - r_q2}
 
 
 def stroke(m):
@@ -212,9 +225,9 @@ def table1(m, S: Settings, tol, label):
         cp, co = m.probability(p, tol, position=tp, orientation=to)
         ep, dp_ = r.histogram_position
         eo, do_ = r.histogram_orientation
-        qp, qo = r.quantile(0.9995)
-        gp = np.linspace(0.0, max(float(ep[-1]), 1.2 * qp), S.pdf_points)
-        go = np.linspace(0.0, max(float(eo[-1]), 1.2 * qo), S.pdf_points)
+        qp, qo = r.quantile(0.9999)
+        gp = np.linspace(0.0, 1.15 * qp, S.pdf_points)
+        go = np.linspace(0.0, 1.15 * qo, S.pdf_points)
         Fp, Fo = closed_form_cdf(m, p, tol, gp, go)
         out["poses"][k] = {
             "mc_p_position": r.p_position, "mc_se_position": r.se_position,
@@ -247,11 +260,21 @@ def item7_over_a(S: Settings):
         for i in (1, 2, 3):
             e3[col(f"dthAy{i}")] = DEG
         dp3, _ = m.pose_error(q2, e3)
+        # statement 6 against a: are dthAy, dthAz the two largest angular mu along the diagonal?
+        s, D = diagonal(m, S.diag_n)
+        mu_d = m.mu(D)[:, [MU_NAMES.index(n) for n in MU_ANGULAR]]
+        nz = np.abs(s) > 1e-9
+        top2 = np.sort(np.argsort(-mu_d, axis=1)[:, :2], axis=1)
+        want = sorted([MU_ANGULAR.index("dthAy"), MU_ANGULAR.index("dthAz")])
+        frac = float(np.mean(np.all(top2[nz] == want, axis=1)))
+        mq1 = m.mu(m.Q1)
         rows.append((float(a), mu * DEG, one_leg_linear, float(np.linalg.norm(dp1)), float(np.linalg.norm(dp3)),
-                     float(m.inverse_kinematics(q2)[0])))
+                     float(m.inverse_kinematics(q2)[0]), frac, mq1[MU_NAMES.index("dthAz")],
+                     mq1[MU_NAMES.index("dgy")], float(m.inverse_kinematics(m.Q1)[0])))
     arr = np.array(rows)
     return {"a": arr[:, 0], "mu_1deg": arr[:, 1], "one_leg_linear": arr[:, 2], "one_leg_exact": arr[:, 3],
-            "three_legs_exact": arr[:, 4], "rho_q2": arr[:, 5]}
+            "three_legs_exact": arr[:, 4], "rho_q2": arr[:, 5], "frac_top2": arr[:, 6],
+            "mu_dthAz_q1": arr[:, 7], "mu_dgy_q1": arr[:, 8], "rho_q1": arr[:, 9]}
 
 
 def crossing(x, y, target):
@@ -307,11 +330,19 @@ def item9_grid(S: Settings, a_values, k_values):
     out["rms_orientation"] = np.sqrt(np.mean(diff[..., 3:] ** 2, axis=-1))
     se = np.sqrt(ref * (1 - ref) / paper.TABLE1_SAMPLES)    # binomial SE of the paper's own sampling
     out["chi2"] = np.sum((diff / se) ** 2, axis=-1)
-    js, jk, ia = np.unravel_index(np.argmin(out["rms"]), out["rms"].shape)
-    out["best"] = {"set": out["sets"][js], "k_sigma": float(k_values[jk]), "a": float(a_values[ia]),
-                   "rms": float(out["rms"][js, jk, ia]), "P": P[js, jk, ia].copy(),
-                   "chi2": float(out["chi2"][js, jk, ia])}
+    out["within_2se"] = np.sum(np.all(np.abs(diff / se) <= 2, axis=-1))     # conventions matching all six
+    out["best"] = _best(out, "rms")
+    out["best_position"] = _best(out, "rms_position")
+    out["best_orientation"] = _best(out, "rms_orientation")
     return out
+
+
+def _best(G, key):
+    js, jk, ia = np.unravel_index(np.argmin(G[key]), G[key].shape)
+    return {"set": G["sets"][js], "k_sigma": float(G["k"][jk]), "a": float(G["a"][ia]),
+            "rms": float(G["rms"][js, jk, ia]), key: float(G[key][js, jk, ia]), "P": G["P"][js, jk, ia].copy(),
+            "chi2": float(G["chi2"][js, jk, ia]),
+            "at_range_edge": bool(ia in (0, len(G["a"]) - 1) and G["a"].size > 1)}
 
 
 # ---- beyond the paper ---------------------------------------------------------------------------
@@ -332,9 +363,8 @@ def linearisation_map(m, S: Settings, bar=None):
             n_failed += d["n_failed"]
             if bar is not None:
                 bar.update(1)
-    n = S.lin_slice_n
     out = {"z": zs, "x": x, "y": y, "poses": poses, "n_failed": n_failed, "samples": S.lin_samples}
-    out.update({k: v.reshape(3, n, n) for k, v in res.items()})
+    out.update({k: v.reshape(3, len(x), len(y)) for k, v in res.items()})
     return out
 
 
@@ -369,25 +399,26 @@ def linearisation_scaling(m, S: Settings):
     return out
 
 
-def cube_maps(m, S: Settings, tol_closest):
+def cube_maps(m, m_closest, S: Settings, tol_closest):
     """Worst case (raw parameters) and closed-form probabilities over the whole cube: a 3-D grid for
     the extremes and three slices z = lo, 0, hi for the maps. Closed form for the default
-    convention and for the convention closest to the paper's Table 1."""
+    convention (machine m) and for the convention closest to the paper's Table 1 (m_closest: its a)."""
     tp, to = threshold_position(), threshold_orientation()
     axes, G = cube_grid(m, S.cube_n)
     zs, x, y, SP = slices(m, S.slice_n)
     flat = SP.reshape(-1, 3)
-    allp = np.vstack([G, flat])
+    named = np.stack([m.points[k] for k in POSES])
+    allp = np.vstack([G, named, flat])
+    n0 = len(G) + len(named)
     tol = tolerances("raw")
     w = m.worst_case(allp, tol)
     pd, od = m.probability(allp, tol, position=tp, orientation=to)
-    pc, oc = m.probability(allp, tol_closest, position=tp, orientation=to)
+    pc, oc = m_closest.probability(allp, tol_closest, position=tp, orientation=to)
     fields = {"wc_position": np.asarray(w.position), "wc_orientation_deg": np.asarray(w.orientation) / DEG,
               "p_position_default": np.asarray(pd), "p_orientation_default": np.asarray(od),
               "p_position_closest": np.asarray(pc), "p_orientation_closest": np.asarray(oc)}
-    n = S.slice_n
-    out = {"z": zs, "x": x, "y": y, "cube_n": S.cube_n, "slice_n": n, "extremes": {}, "maps": {}}
+    out = {"z": zs, "x": x, "y": y, "cube_n": S.cube_n, "slice_n": len(x), "extremes": {}, "maps": {}}
     for k, v in fields.items():
-        out["maps"][k] = v[len(G):].reshape(3, n, n)
+        out["maps"][k] = v[n0:].reshape(3, len(x), len(y))
         out["extremes"][k] = argext(v, allp)
     return out

@@ -8,6 +8,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
+from matplotlib.patches import Patch  # noqa: E402
 
 DPI = 120
 LEG_COLORS = ("#1f77b4", "#d62728", "#2ca02c")
@@ -53,14 +54,18 @@ def diagonal_lines(path, s, curves, ylabel, title, s_points, coincide_note="", s
         ax.set_yscale("log")
     _mark_poses(ax, s_points)
     ax.set_title(title, pad=18)
-    ax.legend(loc="best", framealpha=0.9, ncol=2 if len(curves) > 4 else 1)
+    x_leg = 1.02
     if secondary is not None:
         f, finv, lab = secondary
         sec = ax.secondary_yaxis("right", functions=(f, finv))
         sec.set_ylabel(lab)
+        x_leg = 1.16
+    leg = ax.legend(loc="upper left", bbox_to_anchor=(x_leg, 1.0), framealpha=0.9, borderaxespad=0)
     if coincide_note:
-        ax.text(0.01, 0.98, coincide_note, transform=ax.transAxes, ha="left", va="top", fontsize=9,
+        note = coincide_note.replace("coinciding curves: ", "coinciding curves:\n").replace("; ", "\n")
+        ax.text(x_leg, 0.0, note, transform=ax.transAxes, ha="left", va="bottom", fontsize=9,
                 bbox=dict(fc="white", ec="0.7", alpha=0.9))
+    del leg
     _save(fig, path)
 
 
@@ -80,9 +85,8 @@ def parameter_bars(path, labels, values, ylabel, title, note=""):
     ax.set_xlabel("design parameter q_k (legs 1, 2, 3)")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
-    for leg in range(3):
-        ax.bar([], [], color=LEG_COLORS[leg], label=f"leg {leg + 1}")
-    ax.legend(loc="upper right", ncol=3, framealpha=0.9)
+    ax.legend(handles=[Patch(color=LEG_COLORS[leg], label=f"leg {leg + 1}") for leg in range(3)],
+              loc="upper right", ncol=3, framealpha=0.9)
     ax.grid(axis="x", visible=False)
     if note:
         ax.text(0.01, 0.98, note, transform=ax.transAxes, ha="left", va="top", fontsize=9,
@@ -91,7 +95,8 @@ def parameter_bars(path, labels, values, ylabel, title, note=""):
 
 
 def machine_3d(path, geoms, titles, lo, hi, points):
-    """Schematic 3-D view: guides, sliders, parallelogram bars, platform; cube C_u; Q1, O, Q2."""
+    """Schematic 3-D view: guides (over the stroke), sliders, parallelogram bars, platform; cube C_u;
+    Q1, O, Q2. geoms: from analysis.geometry (with 'u' and 'stroke')."""
     fig = plt.figure(figsize=(12, 5.8))
     for k, (g, title) in enumerate(zip(geoms, titles)):
         ax = fig.add_subplot(1, len(geoms), k + 1, projection="3d")
@@ -100,7 +105,7 @@ def machine_3d(path, geoms, titles, lo, hi, points):
         for i in range(8):
             for j in range(i + 1, 8):
                 if np.sum(c[i] != c[j]) == 1:
-                    ax.plot(*zip(c[i], c[j]), color="0.55", lw=0.8)
+                    ax.plot(*zip(c[i], c[j]), color="0.35", lw=1.1)
         ax.plot(*zip(points["Q1"], points["Q2"]), color="0.4", ls="--", lw=1.0)
         for name, pnt in points.items():
             ax.scatter(*pnt, color="k", s=18, depthshade=False)
@@ -108,9 +113,8 @@ def machine_3d(path, geoms, titles, lo, hi, points):
         for i in range(3):
             col = LEG_COLORS[i]
             A, B = g["A"][i], g["B"][i]
-            u = (B - A) / max(np.linalg.norm(B - A), 1e-9)
-            end = A + u * (np.linalg.norm(B - A) + 120.0)
-            ax.plot(*zip(A, end), color=col, lw=1.2, alpha=0.6)            # guide
+            u = g["u"][i]
+            ax.plot(*zip(A, A + u * g["stroke"]), color=col, lw=4.0, alpha=0.25, solid_capstyle="butt")  # guide
             ax.scatter(*A, color=col, marker="s", s=25, depthshade=False)
             ax.text(*(A + np.array([0, 0, 12.0])), f"A{i + 1}", fontsize=9, color=col)
             ax.scatter(*B, color=col, marker="o", s=28, depthshade=False)
@@ -134,7 +138,7 @@ def machine_3d(path, geoms, titles, lo, hi, points):
         ax.set_xlim(mid[0] - span, mid[0] + span)
         ax.set_ylim(mid[1] - span, mid[1] + span)
         ax.set_zlim(mid[2] - span, mid[2] + span)
-        ax.view_init(elev=22, azim=-58)
+        ax.view_init(elev=25, azim=35)
         try:
             ax.set_box_aspect((1, 1, 1))
         except Exception:  # pragma: no cover - very old matplotlib
@@ -142,7 +146,7 @@ def machine_3d(path, geoms, titles, lo, hi, points):
     for i in range(3):
         fig.axes[-1].plot([], [], color=LEG_COLORS[i], lw=2, label=f"leg {i + 1} (guide, slider, parallelogram)")
     fig.axes[-1].plot([], [], color="k", lw=2, label="platform C_i-P")
-    fig.axes[-1].plot([], [], color="0.55", lw=1, label="workspace cube C_u")
+    fig.axes[-1].plot([], [], color="0.35", lw=1, label="workspace cube C_u")
     fig.legend(loc="lower center", ncol=5, fontsize=9, frameon=False)
     _save(fig, path)
 
@@ -165,11 +169,11 @@ def worst_case_diagonal(path, s, curves, ylabel, title, s_points, paper_value=No
 
 def pdf_panel(path, series, xlabel, title, threshold, threshold_label):
     """series: list of (label, hist edges, hist density, cf grid, cf pdf, color)."""
-    fig, ax = plt.subplots(figsize=(7.2, 4.4))
+    fig, ax = plt.subplots(figsize=(8, 4.6))
     xmax = 0.0
     for label, edges, dens, g, pdf, color in series:
         ax.stairs(dens, edges, fill=True, alpha=0.28, color=color, label=f"{label}: Monte Carlo histogram")
-        ax.plot(g, pdf, color=color, lw=2.0, label=f"{label}: closed form (dP/dt)")
+        ax.plot(g, pdf, color=color, lw=2.0, label=f"{label}: closed form")
         xmax = max(xmax, float(g[-1]))
     ax.axvline(threshold, color="k", ls="--", lw=1.2, label=threshold_label)
     ax.set_xlim(0, max(xmax, threshold * 1.08))
@@ -177,16 +181,18 @@ def pdf_panel(path, series, xlabel, title, threshold, threshold_label):
     ax.set_xlabel(xlabel)
     ax.set_ylabel("probability density (1/" + xlabel.split("(")[-1].rstrip(")") + ")")
     ax.set_title(title)
-    ax.legend(loc="upper right", fontsize=8.5, framealpha=0.9)
+    ax.legend(loc="upper right", fontsize=9, framealpha=0.92)
     _save(fig, path)
 
 
-def convention_curves(path, x, panels, xlabel, suptitle, vline=None, vline_label=""):
-    """panels: list of (title, ylabel, curves [(label, y, style)], hlines [(y, label, band)])."""
+def convention_curves(path, x, panels, xlabel, suptitle, vlines=()):
+    """panels: list of (title, ylabel, curves [(label, y, style)], hlines [(y, label, band)]);
+    vlines: [(x, label)] marked on every panel (named values of a)."""
     n = len(panels)
     cols = min(n, 3)
     rows = int(np.ceil(n / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols + 0.6, 3.9 * rows + 0.4), squeeze=False)
+    size = (8.5, 4.8) if n == 1 else (4.6 * cols + 0.6, 3.9 * rows + 0.4)
+    fig, axes = plt.subplots(rows, cols, figsize=size, squeeze=False)
     for ax, (title, ylabel, curves, hlines) in zip(axes.ravel(), panels):
         for label, y, style in curves:
             ax.plot(x, y, label=label, **style)
@@ -194,57 +200,78 @@ def convention_curves(path, x, panels, xlabel, suptitle, vline=None, vline_label
             ax.axhline(y, color="goldenrod", lw=2.0, ls="-", label=label)
             if band:
                 ax.axhspan(y - band, y + band, color="gold", alpha=0.25)
-        if vline is not None:
-            ax.axvline(vline, color="0.4", ls=":", lw=1.2, label=vline_label)
+        for (xv, lab), ls, col in zip(vlines, (":", "-.", "--"), ("0.2", "C4", "C5")):
+            ax.axvline(xv, color=col, ls=ls, lw=1.3, label=lab)
         ax.set_title(title)
         ax.set_xlabel(xlabel)
         ax.set_ylabel(ylabel)
     for ax in axes.ravel()[n:]:
         ax.axis("off")
     handles, labels = axes.ravel()[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=min(4, len(labels)), fontsize=9, frameon=False,
-               bbox_to_anchor=(0.5, -0.02 - 0.035 * ((len(labels) - 1) // 4)))
     fig.suptitle(suptitle)
-    fig.tight_layout(rect=(0, 0.06 + 0.03 * ((len(labels) - 1) // 4), 1, 1))
+    fig.tight_layout()
+    if n == 1:
+        axes[0, 0].legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=9.5,
+                          borderaxespad=0)
+    else:
+        fig.legend(handles, labels, loc="upper center", ncol=min(4, len(labels)), fontsize=9.5, frameon=False,
+                   bbox_to_anchor=(0.5, 0.0))
     _save(fig, path)
 
 
-def heatmaps(path, x, y, grids, row_titles, col_titles, cbar_labels, suptitle, log=False, marks=None,
-             xlabel="x (mm)", ylabel="y (mm)", best=None, vmin=None):
-    """grids: list (rows) of lists (cols) of 2-D arrays indexed [ix, iy]; one colour bar per row."""
+def heatmaps(path, x, y, grids, row_labels, col_titles, suptitle, log=False, marks=None, xlabel="x (mm)",
+             ylabel="y (mm)", vmin=None):
+    """grids: list (rows) of lists (cols) of 2-D arrays indexed [ix, iy]; one colour bar per row, labelled
+    row_labels[r] (quantity and unit); columns titled col_titles."""
     rows, cols = len(grids), len(grids[0])
-    fig, axes = plt.subplots(rows, cols, figsize=(4.3 * cols + 1.0, 3.7 * rows + 0.5), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.0 * cols + 1.6, 3.6 * rows + 0.6), squeeze=False,
+                             sharex=True, sharey=True, layout="constrained")
     for r in range(rows):
         vals = np.concatenate([np.ravel(g) for g in grids[r]])
         fin = vals[np.isfinite(vals)]
-        if log:
+        norm = None
+        use_log = log
+        if log == "auto":
             pos = fin[fin > 0]
-            lo_ = max(pos.min() if pos.size else 1e-12, vmin if vmin else 0) or 1e-12
-            hi_ = max(pos.max() if pos.size else 1.0, lo_ * 10)
+            use_log = bool(pos.size and pos.max() / pos.min() > 20)
+        if use_log:
+            pos = fin[fin > 0]
+            lo_ = pos.min() if pos.size else 1e-12
+            if vmin:
+                lo_ = max(lo_, vmin)
+            hi_ = pos.max() if pos.size else 1.0
+            if hi_ <= lo_:
+                hi_ = lo_ * 10
             norm = LogNorm(vmin=lo_, vmax=hi_)
-        else:
-            norm = None
         im = None
         for c in range(cols):
             ax = axes[r, c]
             g = np.array(grids[r][c], float)
-            if log:
+            if use_log:
                 g = np.clip(g, norm.vmin, None)
-            im = ax.pcolormesh(x, y, g.T, shading="nearest", cmap="viridis", norm=norm,
-                               vmin=None if log else fin.min(), vmax=None if log else fin.max())
-            ax.set_title(f"{row_titles[r]}\n{col_titles[c]}", fontsize=10)
-            ax.set_xlabel(xlabel)
-            ax.set_ylabel(ylabel)
+                im = ax.pcolormesh(x, y, g.T, shading="nearest", cmap="viridis", norm=norm)
+            else:
+                im = ax.pcolormesh(x, y, g.T, shading="nearest", cmap="viridis", vmin=fin.min(), vmax=fin.max())
+            ax.set_title(col_titles[c], fontsize=10)
+            if r == rows - 1:
+                ax.set_xlabel(xlabel)
+            if c == 0:
+                ax.set_ylabel(ylabel)
             ax.set_aspect("equal")
             ax.grid(False)
             if marks:
+                xm, ym = (x[0] + x[-1]) / 2, (y[0] + y[-1]) / 2
                 for name, (cc, px, py) in marks.items():
                     if cc == c:
-                        ax.plot(px, py, "w*", ms=12, mec="k")
-                        ax.annotate(name, (px, py), xytext=(5, 5), textcoords="offset points", color="w",
-                                    fontsize=10, fontweight="bold")
-        cb = fig.colorbar(im, ax=list(axes[r]), shrink=0.9)
-        cb.set_label(cbar_labels[r])
+                        ax.plot(px, py, "w*", ms=13, mec="k", clip_on=False, zorder=5)
+                        dx = 6 if px <= xm else -6
+                        dy = 6 if py <= ym else -6
+                        ax.annotate(name, (px, py), xytext=(dx, dy), textcoords="offset points", color="w",
+                                    fontsize=10, fontweight="bold", ha="left" if dx > 0 else "right",
+                                    va="bottom" if dy > 0 else "top",
+                                    bbox=dict(fc="k", alpha=0.45, lw=0, pad=1))
+        cb = fig.colorbar(im, ax=list(axes[r]), shrink=0.92)
+        cb.set_label(row_labels[r])
     fig.suptitle(suptitle)
     _save(fig, path)
 

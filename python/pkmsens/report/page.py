@@ -46,6 +46,7 @@ class Verdict:
     verdict: str            # "holds", "partly holds", "differs"
     evidence: list          # list of text lines (ours, with numbers)
     why: str = ""
+    headline: str = ""      # one line for the summary table (ours against the paper's)
 
     @property
     def anchor(self) -> str:
@@ -208,7 +209,7 @@ def render_html(title: str, subtitle: str, sections: list) -> str:
     body = [f"<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'><title>{html.escape(title)}</title>",
             f"<style>{CSS}</style></head><body>",
             f"<h1>{html.escape(title)}</h1><p>{inline_html(subtitle)}</p>",
-            "<nav><h2 id='contents'>Contents</h2><ul>" + "".join(toc) + "</ul></nav>"]
+            '<nav><h2 id="contents">Contents</h2><ul>' + "".join(toc) + "</ul></nav>"]
     for s in sections:
         body.append(f'<h{s.level} id="{s.id}">{inline_html(s.title)}</h{s.level}>')
         for kind, *rest in (b if isinstance(b, tuple) else ("obj", b) for b in s.blocks):

@@ -27,6 +27,11 @@ def _fmt_pose(p):
     return "(" + ", ".join(f"{v:.2f}" for v in p) + ")"
 
 
+def _head(v, text):
+    v.headline = text
+    return v
+
+
 def item1(L):
     C = L["at"]["O"]
     own = np.zeros((3, 18))
@@ -37,22 +42,24 @@ def item1(L):
     hk = [LK.index(f"{n}{i}") for n in "hk" for i in (1, 2, 3)]
     hk_max = float(np.max(np.abs(C[:, hk])))
     ok = dev_own < 1e-6 and other < 1e-6 and hk_max < 1e-6
-    return Verdict(
+    return _head(Verdict(
         "1", "at O the coefficients are 1, the legs decoupled, h and k without effect",
         "At the isotropic configuration the coefficients equal 1 (variations neither amplified nor "
         "compensated), p_x depends only on leg 1 (p_y on leg 2, p_z on leg 3), and h_i, k_i have no effect "
         "(Figs. 12-13).",
         "holds" if ok else "differs",
-        [f"Row i of C at O is (a, h, k, rho, L, r) = ({', '.join(f'{v:+.0f}' for v in C[0, :6])}) on leg i: "
+        [f"Row i of C at O is (a, h, k, rho, L, r) = ({', '.join(f'{v + 0.0:g}' for v in np.round(C[0, :6], 12))}) on leg i: "
          f"max deviation from (-1, 0, 0, 1, 1, 1) = {dev_own:.1e}. |C_mk| = 1 for a, rho, L, r; the a "
          "coefficient is -1 (moving A_i back moves P back).",
          f"Largest coefficient of p_m to the parameters of the other legs: {other:.1e} (decoupled).",
          f"Largest |coefficient| of h_i, k_i: {hk_max:.1e}."],
         "At O every bar is along its guide (w_i = u_i), so A and B are diagonal and C = -A^-1 B has the "
-        "unit, sign-exact entries above.")
+        "unit, sign-exact entries above."),
+        f"C at O: row i = (-1, 0, 0, 1, 1, 1) on leg i, 0 elsewhere (max deviation {max(dev_own, other, hk_max):.0e}); "
+        "paper: 1, decoupled, no h/k effect")
 
 
-def item2(L, grid_max):
+def item2(L, grid_max, wu_q2, vtf_q2):
     C = L["at"]["Q2"]
     cx = float(C[0, LK.index("L1")])
     cn = float(np.linalg.norm(C[:, LK.index("L1")]))
@@ -61,7 +68,7 @@ def item2(L, grid_max):
     gmax, gpose = grid_max
     names = ", ".join(f"{n} {v:.3f}" for n, v in zip(A.LEG1, norms))
     closest = min(abs(cx - paper.L1_COEFFICIENT_Q2), abs(cn - paper.L1_COEFFICIENT_Q2))
-    return Verdict(
+    return _head(Verdict(
         "2", "at Q2 the coefficients are coupled and close to 2 (L_1: 1.9)",
         f"At Q2, p_x, p_y, p_z are coupled; the coefficients of p are close to "
         f"{paper.COEFFICIENTS_Q2_CLOSE_TO:g}; the coefficient of L_1 is {paper.L1_COEFFICIENT_Q2:g}, so "
@@ -77,8 +84,11 @@ def item2(L, grid_max):
          f"(e.g. dp_x/dL_2 = {C[0, LK.index('L2')]:.4f}).",
          f"Over the {L['grid_n']}^3 grid of C_u the largest |C|_F is {gmax:.3f} at {_fmt_pose(gpose)}: "
          "Q2 is the most sensitive point of the grid."],
-        "Near Q2 the bars are far from their guides (w_i . u_i = 0.5 for the leg that limits the "
-        "workspace), so A^-1 amplifies: the velocity transmission factors reach 2 there.")
+        f"At Q2 the bars are inclined to their guides (w_i . u_i = {', '.join(f'{v:.3f}' for v in wu_q2)}; 1 at O), "
+        f"so A^-1 amplifies and mixes the legs: the velocity transmission factors there are "
+        f"{', '.join(f'{v:.3f}' for v in vtf_q2)}."),
+        f"dp_x/dL_1 = {cx:.3f}, |dp/dL_1| = {cn:.3f} (paper 1.9); cross-leg coefficients up to {coupling:.3f}; "
+        f"largest |C|_F over C_u at {_fmt_pose(gpose)}")
 
 
 def _extrema_check(s, curves, s_points, rel=1e-9):
@@ -100,7 +110,7 @@ def _extrema_check(s, curves, s_points, rel=1e-9):
     return n, bad
 
 
-def item3(L, D, W, s_points):
+def item3(L, D, W, s_points, vtf):
     s = L["s"]
     Cd = L["C_diag"]
     curves = []
@@ -133,13 +143,16 @@ def item3(L, D, W, s_points):
               f"that stays large there ({100 * nu[i_o] / nu[-1]:.0f} % of its Q2 value).")
     ev.append("Zero-valued curves at O count as minima there (h, k and the angular mu vanish at O).")
     verdict = "holds" if not bad else ("partly holds" if len(bad) <= 3 else "differs")
-    return Verdict(
+    return _head(Verdict(
         "3", "all sensitivities are smallest at O and largest at Q2 along Q1Q2",
         "All sensitivity coefficients are a minimum when P = O and a maximum when P = Q2 (Figs. 8-11, 21-23); "
         "'except for dl' (differential vector method).",
         verdict, ev,
-        "O is the isotropic point (all velocity transmission factors 1); Q2 is the point of the diagonal "
-        "closest to the singularities (factors 1/2, 2, 2).")
+        f"O is the isotropic point (velocity transmission factors {', '.join(f'{v:.3f}' for v in vtf['O'])}); Q2 is "
+        f"the point of the diagonal closest to the singularities (factors {', '.join(f'{v:.3f}' for v in vtf['Q2'])}; "
+        f"Q1: {', '.join(f'{v:.3f}' for v in vtf['Q1'])})."),
+        f"minimum at O and maximum at Q2 for {n_link - len(bad_link)}/{n_link} linkage curves, "
+        f"{n_dvm - len(bad_dvm)}/{n_dvm} indices mu, nu" + (f", {nw - len(bad_w)}/{nw} worst cases" if nw else ""))
 
 
 def item4(L, G_J, G_Jt):
@@ -155,7 +168,7 @@ def item4(L, G_J, G_Jt):
     spread_j = float(np.max(np.ptp(jn, axis=0) / np.maximum(np.max(jn, axis=0), 1e-300)))
     spread_jt = float(np.max(np.ptp(jt, axis=0) / np.maximum(np.max(jt, axis=0), 1e-300)))
     ok = max(spread_own, spread_norm, spread_j, spread_jt) < 1e-6
-    return Verdict(
+    return _head(Verdict(
         "4", "same-type parameters of different legs have the same effect (symmetry)",
         "Variations in design parameters of the same type from one leg to another have the same influence "
         "on the location of the end-effector (Figs. 4-7, 12-15); p_x (p_y, p_z) is very sensitive to leg 1 "
@@ -171,7 +184,9 @@ def item4(L, G_J, G_Jt):
          f"of |J_theta_:k| (18 columns): spread {spread_jt:.1e}.",
          "Pointwise the legs differ (except on the diagonal); the equality holds for the cube means because C_u "
          "is invariant under the coordinate permutation that maps leg 1 to legs 2 and 3."],
-        "The three legs are the same leg turned by the permutation x -> y -> z, and so is the cube.")
+        "The three legs are the same leg turned by the permutation x -> y -> z, and so is the cube."),
+        f"means over C_u equal from leg to leg to {max(spread_own, spread_norm, spread_j, spread_jt):.0e} "
+        "(linkage and differential vector method)")
 
 
 def item5(D):
@@ -182,7 +197,7 @@ def item5(D):
     nu_zero = max(abs(v) for n, v in zip(A.NU_NAMES, nu) if n not in ("dl", "dthAy", "dgy"))
     ok = ({s.split(" ")[0] for s in mu_nz} == {"dL", "dex"} and
           {s.split(" ")[0] for s in nu_nz} == {"dl", "dthAy", "dgy"})
-    return Verdict(
+    return _head(Verdict(
         "5", "at O, position depends only on dL, dex; orientation only on dl, dthAy, dgy",
         "In the isotropic configuration only dL_i and de_ix move the end-effector; only dl_i, dthAiy and "
         "dgamma_iy turn it (the paper says 'two kinds' and lists three).",
@@ -190,13 +205,15 @@ def item5(D):
         [f"Non-zero mu_k at O: {', '.join(mu_nz)} (sqrt 3 = {np.sqrt(3):.4f}: one unit per leg, three legs); "
          f"largest of the other nine: {mu_zero:.1e}.",
          f"Non-zero nu_r at O: {', '.join(nu_nz)}; largest of the other three: {nu_zero:.1e}.",
-         "nu_dthAy = nu_dgy = 1.3328 is the paper's Q_r index of three 1-rad components (arccos of a rotation "
-         "composed of nu_x, nu_y, nu_z); the small-angle form is sqrt(3) = 1.7321."],
+         f"nu_dthAy = {nu[A.NU_NAMES.index('dthAy')]:.4f} is the paper's index arccos((tr Q_r - 1)/2) of the rotation "
+         f"composed of the three components nu_x, nu_y, nu_z; the small-angle form sqrt(nu_x^2 + nu_y^2 + nu_z^2) is "
+         f"{D['nu_small'][int(np.argmin(np.abs(D['s']))), A.NU_NAMES.index('dthAy')]:.4f} (Fig. 22b, dotted)."],
         "At O, w_i = u_i: the lever arms rho_i (u_i x w_i) and r (c0 x w_i) vanish, so angles do not move "
-        "P, and only rotations about the normal of each parallelogram plane turn the platform.")
+        "P, and only rotations about the normal of each parallelogram plane turn the platform."),
+        f"non-zero at O: mu of {', '.join(x.split(' ')[0] for x in mu_nz)}; nu of {', '.join(x.split(' ')[0] for x in nu_nz)}")
 
 
-def item6(D, a_scan=None):
+def item6(D, I7=None, a_default=None):
     s, mu, nu = D["s"], D["mu"], D["nu"]
     ndl, ndm = nu[:, A.NU_NAMES.index("dl")], nu[:, A.NU_NAMES.index("dm")]
     ratio = ndl / np.where(ndm > 0, ndm, np.nan)
@@ -228,21 +245,34 @@ def item6(D, a_scan=None):
           f"{_pct(_rel(10 * mu_dl_q1, paper.DL_10UM_Q1_UM))}); nu_dl(Q1) x 10 um = {1e-2 * nu_dl_q1 * 1e6:.0f} urad "
           f"= {np.degrees(1e-2 * nu_dl_q1):.4f} deg of orientation error (Fig. 22a). The stated 3 um matches "
           "neither well; the position reading (2.2 um) is the nearer."]
-    if a_scan is not None and fail_s.size:
-        ev.append(a_scan)
+    why_a = ""
+    if I7 is not None:
+        a = I7["a"]
+        full = a[I7["frac_top2"] > 0.999]
+        cr = A.crossing(a, I7["mu_dthAz_q1"] - I7["mu_dgy_q1"], 0.0)
+        off = float(np.mean(I7["a"] - I7["rho_q1"]))
+        ev.append(f"Against a (the paper gives none): dthAy, dthAz are the top two on the whole diagonal "
+                  + (f"for a >= {full.min():.0f} mm" if full.size else "for no explored a")
+                  + f" (explored {a.min():.0f}-{a.max():.0f} mm); at our a = {a_default:.2f} mm on {100 * frac:.0f} % of it."
+                  + (f" At Q1, mu_dthAz = mu_dgy at a = {', '.join(f'{c:.0f}' for c in cr)} mm." if cr else ""))
+        why_a = (f" The lever arm at Q1 is rho_1(Q1) = a - {off:.1f} mm: it vanishes near our default a, so a guide "
+                 "pivot further back (larger a) makes dthAz the second angular error everywhere.")
     verdict = "holds" if frac > 0.999 else "partly holds"
-    return Verdict(
+    return _head(Verdict(
         "6", "dl matters more than dm for orientation; dthAy, dthAz are the most influential angular errors "
         "on position",
         "dl_i influences the orientation more than dm_i (Fig. 22a); dthAiy and dthAiz are the most influential "
         "angular errors on the position (Fig. 21b); dl_i, dm_i have a low influence on the position.",
         verdict, ev,
-        "dthAy and dthAz act through the lever arm rho_i (the slider's distance from A_i), which grows from Q1 "
-        "to Q2; near Q1 the lever arm is short and the parallelogram angle dgy (lever arm d/2 and the bar "
-        "length) ranks second. The ranking near Q1 therefore depends on a, which the paper does not give.")
+        "The guide angles dthAy, dthAz act through the lever arm rho_i (the slider's distance from A_i), which is "
+        f"short near Q1 ({I7['rho_q1'][int(np.argmin(np.abs(I7['a'] - a_default)))]:.0f} mm at our a) and long near Q2; "
+        "dgy does not depend on rho_i. So near Q1 the ranking depends on a." + why_a if I7 is not None else
+        "The guide angles act through the lever arm rho_i, which depends on a (not given by the paper)."),
+        f"nu_dl/nu_dm >= {np.nanmin(ratio):.2f} on Q1Q2 (holds); dthAy, dthAz the top two angular mu on "
+        f"{100 * frac:.0f} % of Q1Q2 (near Q1 dgy is second)")
 
 
-def item7(I7, a_default):
+def item7(I7, a_default, named):
     a = I7["a"]
     i = int(np.argmin(np.abs(a - a_default)))
     target = paper.DTHAY_1DEG_Q2_MM
@@ -255,19 +285,40 @@ def item7(I7, a_default):
         where = (f"equals 4.8 mm at a = {', '.join(f'{c:.0f}' for c in cr)} mm" if cr
                  else f"does not reach 4.8 mm for a in [{a.min():.0f}, {a.max():.0f}] mm")
         ev.append(f"{k}: {v[i]:.2f} mm ({_pct(_rel(v[i], target))}); {where}.")
-    ev.append("The curves over a are in the section on conventions (Fig. E1).")
+    for nk, a_ in named.items():
+        if abs(a_ - a_default) > 1e-6:
+            ev.append(f"At a = {a_:.2f} mm ({nk}): " + "; ".join(
+                f"{k.split(' (')[0]} {float(np.interp(a_, a, v)):.2f} mm" for k, v in rows.items()) + ".")
+    ev.append("The curves over a: Fig. E1 and Table E1.")
     mu_i = I7["mu_1deg"][i]
     ok = abs(_rel(mu_i, target)) < 0.1
-    return Verdict(
+    cr_mu = A.crossing(a, I7["mu_1deg"], target)
+    cr_1 = A.crossing(a, I7["one_leg_exact"], target)
+    return _head(Verdict(
         "7", "dthAy = 1 deg gives about 4.8 mm at Q2",
         "If dthAiy = 1 degree, the position error is about 4.8 mm at Q2, read off Fig. 21b.",
         "holds" if ok else "differs", ev,
-        "The error is rho_i times the angle (plus the platform rotation it causes), so it grows linearly with "
-        "a, which the paper does not give. Reading Fig. 21b (mu, all three legs) at our default a gives more "
-        "than 4.8 mm; a single leg's effect gives less. Either matches 4.8 mm for some a in the explored range.")
+        "The error is mostly rho_i times the angle, so it grows linearly with a, which the paper does not give; "
+        "nor does it say whether it read the index mu (three legs combined, as Fig. 21b shows) or the effect of "
+        "one leg's dthAy. " + _why7(rows, i, a)),
+        f"{mu_i:.2f} mm (index mu, 3 legs) / {I7['one_leg_exact'][i]:.2f} mm (one leg, exact) at our a, paper 4.8 mm; "
+        f"4.8 mm at a = {', '.join(f'{c:.0f}' for c in cr_mu) or '-'} / {', '.join(f'{c:.0f}' for c in cr_1) or '-'} mm")
 
 
-def item8(W, I8, a_default):
+def _why7(rows, i, a):
+    lo = min(v[i] for v in rows.values())
+    hi = max(v[i] for v in rows.values())
+    t = paper.DTHAY_1DEG_Q2_MM
+    if lo < t < hi:
+        txt = f"At our a the readings span {lo:.2f}-{hi:.2f} mm, around the paper's 4.8 mm"
+    else:
+        txt = f"At our a every reading is {'above' if lo > t else 'below'} 4.8 mm ({lo:.2f}-{hi:.2f} mm)"
+    cr = {k: A.crossing(a, v, t) for k, v in rows.items()}
+    got = [f"{k.split(' (')[0]} at a = {', '.join(f'{c:.0f}' for c in c_)} mm" for k, c_ in cr.items() if c_]
+    return txt + ("; 4.8 mm is met by " + "; ".join(got) + "." if got else "; none meets 4.8 mm in the explored a.")
+
+
+def item8(W, I8, a_default, named):
     i = int(np.argmin(np.abs(I8["a"] - a_default)))
     ev = []
     for ps in ("raw", "paper"):
@@ -291,23 +342,35 @@ def item8(W, I8, a_default):
             d = abs(yo[i] - paper.WORST_ORIENTATION_Q2_DEG)
             if best is None or d < best[0]:
                 best = (d, ps, lab, yo[i])
+    for ps in ("raw", "paper"):
+        y = I8[ps]["position"]
+        if not A.crossing(I8["a"], y, paper.WORST_POSITION_Q2_MM):
+            j = int(np.argmin(y))
+            ev.append(f"{ps}, exact: the position worst case at Q2 stays above 0.7 mm for every explored a "
+                      f"({I8['a'].min():.0f}-{I8['a'].max():.0f} mm); its minimum is {y[j]:.3f} mm at a = {I8['a'][j]:.0f} mm.")
+    for nk, a_ in named.items():
+        if abs(a_ - a_default) > 1e-6:
+            ev.append(f"At a = {a_:.2f} mm ({nk}): exact position worst case at Q2 " + ", ".join(
+                f"{float(np.interp(a_, I8['a'], I8[ps]['position'])):.3f} mm ({ps})" for ps in ("raw", "paper")) + ".")
     ev.append(f"Orientation does not depend on a. Closest to 0.4 deg: {best[1]} parameters, {best[2]}: "
               f"{best[3]:.3f} deg.")
     ev.append("Minimum at O and maximum at Q2 along Q1Q2: see statement 3.")
     pos = W["raw"]["position"][-1]
     ori = np.degrees(W["raw"]["orientation"][-1])
     ok = abs(_rel(pos, 0.7)) < 0.15 and abs(_rel(ori, 0.4)) < 0.15
-    return Verdict(
+    pp_, po_ = W["paper"]["position"][-1], np.degrees(W["paper"]["orientation"][-1])
+    return _head(Verdict(
         "8", "worst case along Q1Q2 with 0.05 mm / 0.03 deg: 0.7 mm and 0.4 deg at Q2",
         "With length and angular tolerances of 0.05 mm and 0.03 deg, the maximum position and orientation "
         "errors (worst case) are a minimum at O and a maximum at Q2, where they equal 0.7 mm and 0.4 deg.",
         "holds" if ok else "differs", ev,
         "The paper gives neither its parameter set nor how it maximised (exact vertex of the zonotope or a "
         "sum of absolute contributions), nor a; the position worst case moves with all three, the "
-        "orientation worst case with the first two.")
+        "orientation worst case with the first two."),
+        f"{pos:.3f} mm / {ori:.3f} deg (raw), {pp_:.3f} mm / {po_:.3f} deg (paper's 33) at Q2; paper 0.7 mm / 0.4 deg")
 
 
-def item9(T_default, T_best, G):
+def item9(T_default, T_best, G, Gf, Gn, named):
     ev = []
     for T in (T_default, T_best):
         cells = []
@@ -316,12 +379,32 @@ def item9(T_default, T_best, G):
             cells.append(f"{k}: {r['cf_p_position']:.4f} (paper {pp:.4f}) / {r['cf_p_orientation']:.4f} "
                          f"(paper {po:.4f})")
         ev.append(f"{T['label']}: P(|dp| <= 0.3 mm) / P(dtheta <= 0.25 deg), closed form: " + "; ".join(cells) + ".")
-    b = G["best"]
-    ev.append(f"Over the explored conventions (parameter set raw/paper, k_sigma in "
-              f"{', '.join(f'{k:g}' for k in G['k'])}, a in [{G['a'].min():.0f}, {G['a'].max():.0f}] mm) the "
-              f"closest to the paper's six numbers is: {b['set']} parameters, k_sigma = {b['k_sigma']:g}, "
-              f"a = {b['a']:.0f} mm, RMS difference {b['rms']:.4f} (chi^2 = {b['chi2']:.0f} for 6 values with the "
-              f"binomial SE of {paper.TABLE1_SAMPLES} samples).")
+    same = (G["best"]["set"], G["best"]["k_sigma"], G["best"]["a"]) == (Gf["best"]["set"], Gf["best"]["k_sigma"],
+                                                                          Gf["best"]["a"])
+    for GG, what in ((G, f"k_sigma in {{{', '.join(f'{k:g}' for k in G['k'])}}}"
+                         + (" (a finer k_sigma grid, 0.8-3 in steps of 0.1, finds the same)" if same else "")),
+                     (Gf, f"k_sigma from {Gf['k'].min():g} to {Gf['k'].max():g} in steps of "
+                          f"{(Gf['k'][1] - Gf['k'][0]) if len(Gf['k']) > 1 else 0:.2g}")):
+        if same and GG is Gf:
+            continue
+        b = GG["best"]
+        ev.append(f"Closest to the paper's six numbers for parameter set raw/paper, {what}, a from "
+                  f"{GG['a'].min():.0f} to {GG['a'].max():.0f} mm: {b['set']} parameters, k_sigma = {b['k_sigma']:g}, "
+                  f"a = {b['a']:.0f} mm{' (an end of the explored range)' if b['at_range_edge'] else ''}: RMS "
+                  f"difference {b['rms']:.4f}, chi^2 = {b['chi2']:.0f} for the 6 values with the binomial SE of "
+                  f"{paper.TABLE1_SAMPLES} samples; ({', '.join(f'{v:.4f}' for v in b['P'])}).")
+    for ia, (nk, a_) in enumerate(named.items()):
+        cand = [(Gn["rms"][js, jk, ia], js, jk) for js in range(2) for jk in range(len(Gn["k"]))]
+        r_, js, jk = min(cand)
+        ev.append(f"At a = {a_:.2f} mm ({nk}) the closest is {Gn['sets'][js]} parameters, k_sigma = {Gn['k'][jk]:g}: "
+                  f"RMS {r_:.4f} ({', '.join(f'{v:.4f}' for v in Gn['P'][js, jk, ia])}).")
+    bp, bo = Gf["best_position"], Gf["best_orientation"]
+    ev.append(f"The three position values alone are matched best by {bp['set']}, k_sigma = {bp['k_sigma']:g}, "
+              f"a = {bp['a']:.0f} mm (RMS {bp['rms_position']:.4f}: {', '.join(f'{v:.4f}' for v in bp['P'][:3])}); "
+              f"the three orientation values alone by {bo['set']}, k_sigma = {bo['k_sigma']:g} (RMS "
+              f"{bo['rms_orientation']:.4f}: {', '.join(f'{v:.4f}' for v in bo['P'][3:])}; independent of a).")
+    ev.append(f"Conventions of the fine grid that match all six values within two standard errors of the paper's "
+              f"sampling: {int(Gf['within_2se'])} of {Gf['rms'].size}.")
     r = T_best["poses"]
     po = [r[k]["cf_p_position"] for k in A.POSES]
     pr = [r[k]["cf_p_orientation"] for k in A.POSES]
@@ -331,13 +414,25 @@ def item9(T_default, T_best, G):
               f"paper's 0.0001).")
     d = T_default["poses"]
     dev = max(abs(d[k]["cf_p_position"] - pp) for k, pp in zip(A.POSES, paper.TABLE1_POSITION))
-    return Verdict(
+    b = Gf["best"]
+    if Gf["within_2se"]:
+        tail = (f"{int(Gf['within_2se'])} explored conventions reproduce all six values within the paper's "
+                "sampling error.")
+    else:
+        po = bo["P"][3:]
+        tail = (f"No explored convention reproduces all six values within the paper's sampling error; the closest "
+                f"still misses by RMS {b['rms']:.3f}. The paper's orientation row has nearly equal values at Q1, O "
+                f"and Q2 ({', '.join(f'{v:.4f}' for v in paper.TABLE1_ORIENTATION)}); ours, with sigma chosen to fit "
+                f"that row, gives {', '.join(f'{v:.4f}' for v in po)}: our orientation error grows much more from "
+                f"O to Q2 than the paper's, so one sigma cannot fit all three.")
+    return _head(Verdict(
         "9", "Table 1: P(|dp| <= 0.3 mm) and P(dtheta <= 0.25 deg) at Q1, O, Q2",
         f"P(|dp| <= 0.3 mm) = {', '.join(f'{v:.4f}' for v in paper.TABLE1_POSITION)} and P(dtheta <= 0.25 deg) "
         f"= {', '.join(f'{v:.4f}' for v in paper.TABLE1_ORIENTATION)} at Q1, O, Q2, from 'more than three "
         "thousand' normally distributed sets of variations.",
         "holds" if dev < 0.02 else "differs", ev,
-        "The paper does not state sigma, a or the sampled parameter set. With sigma = t/3 (a tolerance as a "
-        "3-sigma bound) the errors are far inside the thresholds and every probability is close to 1; only "
-        "much wider distributions (sigma near t) bring the numbers down to the paper's range, and no explored "
-        "convention reproduces all six values (in particular the paper's equal Q1/O orientation values).")
+        "The paper does not state sigma, a or the sampled parameter set. With sigma = t/3 (a tolerance read as a "
+        f"3-sigma bound) our probabilities are {', '.join(f'{d[k][c]:.4f}' for c in ('cf_p_position', 'cf_p_orientation') for k in A.POSES)}: "
+        "the errors sit far inside the thresholds. " + tail),
+        f"sigma = t/3: {', '.join(f'{d[k][c]:.4f}' for c in ('cf_p_position', 'cf_p_orientation') for k in A.POSES)}; "
+        f"closest ({b['set']}, k_sigma = {b['k_sigma']:g}, a = {b['a']:.0f} mm): RMS {b['rms']:.3f} from the paper")
