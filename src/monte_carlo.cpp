@@ -88,7 +88,7 @@ void jacobi_eigen6(const Eigen::Matrix<double, 6, 6>& A0, Eigen::Matrix<double, 
 // ---------------- models ----------------
 
 LinearModel::LinearModel(const Eigen::Matrix<double, 6, Eigen::Dynamic>& J6, const ErrorSpec& spec)
-    : J6_(J6), spec_(spec) {
+    : J6_(J6), spec_(spec), drawer_(spec) {
   check_jacobian(J6_, spec_, "LinearModel");
 }
 
@@ -97,7 +97,7 @@ void LinearModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, E
   if (count <= 0) return;
   const Eigen::Index m = J6_.cols();
   Eigen::Map<Eigen::MatrixXd> E(scratch(static_cast<std::size_t>(m) * count), m, count);
-  draw_errors_block(spec_, seed, first, E);
+  drawer_.draw(seed, first, E);
   out.leftCols(count).noalias() = J6_ * E;
   std::fill(ok, ok + count, static_cast<unsigned char>(1));
 }
@@ -148,8 +148,8 @@ void GaussianModel::evaluate(std::uint64_t seed, std::uint64_t first, int count,
   std::fill(ok, ok + count, static_cast<unsigned char>(1));
 }
 
-FunctionModel::FunctionModel(const ErrorSpec& spec, Function fn) : spec_(spec), fn_(std::move(fn)) {
-  spec_.validate();
+FunctionModel::FunctionModel(const ErrorSpec& spec, Function fn)
+    : spec_(spec), drawer_(spec), fn_(std::move(fn)) {
   if (!fn_) throw InvalidArgument("FunctionModel: fn must not be empty");
 }
 
@@ -158,7 +158,7 @@ void FunctionModel::evaluate(std::uint64_t seed, std::uint64_t first, int count,
   if (count <= 0) return;
   const Eigen::Index m = spec_.size();
   Eigen::Map<Eigen::MatrixXd> E(scratch(static_cast<std::size_t>(m) * count), m, count);
-  draw_errors_block(spec_, seed, first, E);
+  drawer_.draw(seed, first, E);
   for (int j = 0; j < count; ++j) ok[j] = fn_(E.col(j).data(), out.col(j).data()) ? 1 : 0;
 }
 

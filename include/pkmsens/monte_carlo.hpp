@@ -62,6 +62,22 @@ void draw_errors_block(const ErrorSpec& spec, std::uint64_t seed, std::uint64_t 
 // with sigma = 1 (so the streams are shared: z_r(i) depends only on (seed, i, r)).
 void draw_normals_block(int k, std::uint64_t seed, std::uint64_t first, Eigen::Ref<Eigen::MatrixXd> Z);
 
+namespace detail {
+// Precomputed drawer for one spec (validated at construction); the models keep one.
+class ErrorDrawer {
+ public:
+  explicit ErrorDrawer(const ErrorSpec& spec);  // throws InvalidArgument
+  int size() const { return static_cast<int>(scale_.size()); }
+  // E: size() x count, column j = sample first + j.
+  void draw(std::uint64_t seed, std::uint64_t first, Eigen::Ref<Eigen::MatrixXd> E) const;
+
+ private:
+  Distribution dist_;
+  double a_;               // k_sigma (truncation point in standard units)
+  Eigen::VectorXd scale_;  // sigma_k (normal, truncnormal) or t_k (uniform)
+};
+}  // namespace detail
+
 using Output6 = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 
 // A model evaluates a block of samples [first, first + count): writes out (6 x count; rows
@@ -90,6 +106,7 @@ class LinearModel : public SampleModel {
  private:
   Eigen::Matrix<double, 6, Eigen::Dynamic> J6_;
   ErrorSpec spec_;
+  detail::ErrorDrawer drawer_;
 };
 
 // 6-D Gaussian shortcut for a normal spec on the linear model: out = L z, z = 6 standard
@@ -125,6 +142,7 @@ class FunctionModel : public SampleModel {
 
  private:
   ErrorSpec spec_;
+  detail::ErrorDrawer drawer_;
   Function fn_;
 };
 
@@ -208,19 +226,6 @@ void box_muller(const std::uint64_t* a, const std::uint64_t* b, double* z0, doub
 // numbers; sin and cos of x in [-pi/4, pi/4].
 double log_kernel(double x);
 void sincos_kernel(double x, double* s, double* c);
-// Precomputed drawer for one spec (validated at construction); the models keep one.
-class ErrorDrawer {
- public:
-  explicit ErrorDrawer(const ErrorSpec& spec);  // throws InvalidArgument
-  int size() const { return static_cast<int>(scale_.size()); }
-  // E: size() x count, column j = sample first + j.
-  void draw(std::uint64_t seed, std::uint64_t first, Eigen::Ref<Eigen::MatrixXd> E) const;
-
- private:
-  Distribution dist_;
-  double a_;               // k_sigma (truncation point in standard units)
-  Eigen::VectorXd scale_;  // sigma_k (normal, truncnormal) or t_k (uniform)
-};
 // Uniforms from the top 52 bits of one 64-bit word, exact, open at both ends, symmetric:
 // u01 = (k + 1/2) 2^-52 in (0, 1); uneg11 = (2k + 1 - 2^52) 2^-52 in (-1, 1).
 inline double u01(std::uint64_t w) { return (static_cast<double>(w >> 12) + 0.5) * 0x1p-52; }
