@@ -9,6 +9,13 @@ target_include_directories(pkmsens_tests PRIVATE ${RANDOM123_INCLUDE_DIR})
 include(Catch)
 catch_discover_tests(pkmsens_tests)
 
+# The installed package works for an outside CMake project (find_package), and
+# add_subdirectory works too.
+if(NOT PKMSENS_SANITIZE)
+  add_test(NAME cxx_consumer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR})
+  set_tests_properties(cxx_consumer PROPERTIES TIMEOUT 900)
+endif()
+
 # The pytest suite runs against the installed Python package (scripts/test.sh installs it
 # into .venv first); PKMSENS_PYTHON names that interpreter.
 if(PKMSENS_PYTHON)

@@ -1,0 +1,11 @@
+# pkmsens consumed with add_subdirectory: its tests, benchmarks and Python module stay off.
+cmake_minimum_required(VERSION 3.18)
+project(pkmsens_subdir_consumer LANGUAGES CXX)
+add_subdirectory(../.. pkmsens)
+foreach(t pkmsens_tests bench_kinematics _core)
+  if(TARGET ${t})
+    message(FATAL_ERROR "add_subdirectory(pkmsens) must not build ${t} by default")
+  endif()
+endforeach()
+add_executable(subdir_consumer ../consumer/main.cpp)
+target_link_libraries(subdir_consumer PRIVATE pkmsens::pkmsens)
