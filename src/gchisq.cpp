@@ -11,10 +11,11 @@
 //                                                     -1/(2 lambda_max) < c < 0,
 // the second because moving the line across the pole at p = 0 (residue 1) turns F into
 // F - 1. Imhof's formula is the c -> 0 principal-value form of the same integral. On a
-// vertical line the integrand decays only like |p|^(-1 - r/2) while oscillating, which
-// is what limits Imhof-type codes to about 1e-6 and makes them fail in the tails.
+// vertical line the integrand decays only like |p|^(-1 - r/2) while oscillating, so a
+// truncated Imhof integral reaches 1e-9 only slowly, and not at all in relative terms
+// in the tails (where it computes 1 - (1 - tail)).
 //
-// Here, as in Rice (1980, SIAM J. Sci. Stat. Comput. 1:438) and Helstrom (1983):
+// Here, as in S. O. Rice, SIAM J. Sci. Stat. Comput. 1 (1980) 438-448:
 //   * c is the saddle point of phi(p) = p x - sum_j (m_j/2) log(1 + 2 lambda_j p) - log|p|
 //     on the side (c > 0 for F, c < 0 for S) whose saddle-point estimate is smaller, so
 //     that the smaller of F and S is obtained with a small relative error and the other

@@ -26,7 +26,9 @@
 //     guarantees the returned s is at least locally optimal.
 //
 // Cost: O(n m) merging, then m^2/2 pairs with an O(m) classification each (O(m^3),
-// ~0.1-0.2 ms for m = 60 in general position), plus O(|S| log |S|) per degenerate facet.
+// ~0.2 ms for m = 60 in general position; a few microseconds for the Orthoglide's
+// Jacobians, which have many zero and parallel columns), plus O(|S| log |S|) per
+// degenerate facet.
 #include <pkmsens/errors.hpp>
 #include <pkmsens/worst_case.hpp>
 
@@ -270,16 +272,18 @@ ZonotopeMax zonotope_max_norm(const Eigen::Ref<const Eigen::MatrixXd>& G) {
 
   const Eigen::Index n = G.cols();
   ZonotopeMax out;
+  // Zero columns do not move G s; they get +1 so that signs (times the tolerances) is
+  // always a vertex of the box.
   out.signs = Eigen::VectorXd::Ones(n);
   if (n == 0) return out;
-  out.bound_sum = G.colwise().norm().sum();
-  out.bound_abs = G.cwiseAbs().rowwise().sum().norm();
   const double scale = G.cwiseAbs().maxCoeff();
   if (scale == 0.0) return out;
 
   // Work on G / scale: the decisions are scale-free, and this avoids overflow or
-  // underflow in norms and cross products for extreme units.
+  // underflow in norms and cross products for extreme units (the bounds likewise).
   const Eigen::MatrixXd Gs = G / scale;
+  out.bound_sum = scale * Gs.colwise().norm().sum();
+  out.bound_abs = scale * Gs.cwiseAbs().rowwise().sum().norm();
   const detail::Generators gen = detail::merge_parallel(Gs);
   const std::vector<double> sigma = detail::farthest_vertex(gen);
   for (Eigen::Index k = 0; k < n; ++k) {
@@ -306,6 +310,8 @@ ZonotopeMax zonotope_max_norm(const Eigen::Ref<const Eigen::MatrixXd>& G) {
 
   out.point = G * out.signs;
   out.value = out.point.norm();
+  // |point|^2 under- or overflows for extreme units: use the scaled norm there.
+  if (!(out.value > 1e-150 && out.value < 1e150)) out.value = out.point.stableNorm();
   return out;
 }
 

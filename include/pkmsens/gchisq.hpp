@@ -1,5 +1,5 @@
 #pragma once
-// Distribution of a positive-definite quadratic form in Gaussian variables
+// Distribution of a positive semi-definite quadratic form in Gaussian variables
 // ("generalized chi-square", central case), used for the closed-form tolerance
 // probabilities of SPEC section 4: for normal errors on the linear model the pose
 // error X = J e is Gaussian, and |X|_2^2 = sum_k lambda_k Z_k^2 with lambda_k the
@@ -15,14 +15,15 @@ namespace pkmsens {
 // x: any value but NaN. x <= 0 gives 0, except that when every weight is 0 the form is
 //   identically 0 and the result is 1 for x >= 0. x = +inf gives 1.
 //
-// Accuracy: better than 1e-9 absolute over the whole range (in practice ~1e-14), and
+// Accuracy: better than 1e-9 absolute over the whole range (in testing < 3e-13), and
 // the smaller of P(Q <= x) and P(Q > x) is obtained with a small relative error (~1e-12;
-// see detail::gchisq_tails); a tail below 1e-100 is returned as exactly 0.
+// see detail::gchisq_tails); a tail below 1e-60 is returned as exactly 0.
 //
 // Method: a single distinct nonzero weight (possibly repeated m times) is a scaled
 // chi-square(m): regularized incomplete gamma function. Otherwise the Laplace
 // (Gil-Pelaez) inversion integral is evaluated along a contour through the saddle point
-// (see src/gchisq.cpp), ~10-40 us per call. Throws pkmsens::InvalidArgument for an empty
+// (see src/gchisq.cpp): 5-25 us per call for 2-6 weights (under 1 us for the
+// chi-square case). Throws pkmsens::InvalidArgument for an empty
 // weight vector, a negative, infinite or NaN weight, or NaN x; std::runtime_error if the
 // quadrature fails its error check (not observed in testing).
 double gchisq_cdf(const Eigen::Ref<const Eigen::VectorXd>& weights, double x);
