@@ -21,13 +21,9 @@ import pkmsens
 ROOT = Path(__file__).resolve().parents[1]
 
 
+
 def best(fn, repeats=3):
-    t = float("inf")
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        t = min(t, time.perf_counter() - t0)
-    return t
+    return nb._best(fn, repeats)
 
 
 def main(argv=None):

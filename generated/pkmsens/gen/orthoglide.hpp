@@ -694,22 +694,6 @@ inline const NamedPoint kPoints[] = {
     {"O", {0.0, 0.0, 0.0}},
     {"Q2", {126.79, 126.79, 126.79}}};
 
-inline void leg_vectors_d(const double* dims, Mat3* a0, Mat3* c0) { leg_vectors<double>(dims, a0, c0); }
-inline void inverse_kinematics_d(const Vec3& p, const double* dims, Vec3* rho, Vec3* disc) {
-  inverse_kinematics<double>(p, dims, rho, disc);
-}
-inline void linkage_d(const Vec3& p, const Vec3& rho, const double* dims, Vec3* F, Mat3* A, Mat3x18* B) {
-  linkage<double>(p, rho, dims, F, A, B);
-}
-inline void residual_d(const Vec3& p, const Mat3& Rp, const Vec3& rho, const Vec60& e, const Mat3* rot,
-                       const double* dims, Vec6* g, Mat6* dg_dx) {
-  residual<double>(p, Rp, rho, e, rot, dims, g, dg_dx);
-}
-inline void linearization_d(const Vec3& p, const Vec3& rho, const double* dims, Mat6* dg_dx, Mat6x60* dg_de) {
-  linearization<double>(p, rho, dims, dg_dx, dg_de);
-}
-inline double derived_default_d(int index, const double* dims) { return derived_default<double>(index, dims); }
-
 // The table the core uses (pkmsens::Machine).
 inline const MachineCode& code() {
   static const MachineCode table = {
@@ -721,8 +705,8 @@ inline const MachineCode& code() {
       3, kPoints,
       {{{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}}, {{0.0, 0.0, -1.0}, {1.0, 0.0, 0.0}, {0.0, -1.0, 0.0}}, {{0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}, {1.0, 0.0, 0.0}}},
       {-1, -1, -1},
-      &derived_default_d, &leg_vectors_d, &inverse_kinematics_d, &linkage_d, &residual_d,
-      &linearization_d};
+      &derived_default<double>, &leg_vectors<double>, &inverse_kinematics<double>, &linkage<double>,
+      &residual<double>, &linearization<double>};
   return table;
 }
 
