@@ -73,4 +73,5 @@ def probability(machine: Machine, p: Poses, values: npt.NDArray[np.float64], dis
 def monte_carlo(machine: Machine, p: npt.NDArray[np.float64], values: npt.NDArray[np.float64], distribution: str,
                 k_sigma: float, parameters: str, model: str, n: int, seed: int, threads: int, position: float,
                 orientation: float, bins: int, keep_samples: bool,
-                progress: Optional[Callable[[int, int], None]], gaussian_shortcut: bool) -> McResult: ...
+                progress: Optional[Callable[[int, int], None]], gaussian_shortcut: bool,
+                position_range: float = 0.0, orientation_range: float = 0.0) -> McResult: ...

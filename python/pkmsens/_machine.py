@@ -37,7 +37,11 @@ class Machine:
     _machine_name: str = ""
 
     def __init__(self, **dims):
-        info = {m["name"]: m for m in _core.machines()}[self._machine_name]
+        infos = {m["name"]: m for m in _core.machines()}
+        if self._machine_name not in infos:
+            raise TypeError("pkmsens.Machine is the base class: use pkmsens.Orthoglide(), pkmsens.LinearDelta() "
+                            f"or pkmsens.machine(name) with a name from {', '.join(infos)}")
+        info = infos[self._machine_name]
         names = [d["name"] for d in info["dimensions"]]
         given = {}
         for key, value in dims.items():
@@ -186,7 +190,7 @@ class Machine:
 
     def monte_carlo(self, p, tol, n=1_000_000, seed=0, threads=0, model="linear", position=0.3,
                     orientation=np.deg2rad(0.25), bins=200, keep_samples=False, progress=False,
-                    gaussian_shortcut=True):
+                    gaussian_shortcut=True, histogram_range=None):
         """Monte Carlo of the pose error at p for errors drawn from tol.
 
         model: "linear" (J_raw / J_theta_raw, or J / J_theta for paper parameters) or "exact"
@@ -195,7 +199,9 @@ class Machine:
         for any thread count (threads=0: all cores). progress=True shows a progress bar;
         Ctrl-C stops the run (KeyboardInterrupt). For normal errors on the linear model the
         exact 6-D Gaussian shortcut is used unless gaussian_shortcut=False (then 60 draws per
-        sample, as for the other distributions). A batch of poses returns a list of results."""
+        sample, as for the other distributions). histogram_range=(position mm, orientation rad)
+        fixes the histogram ranges [0, .] (default: chosen automatically, see README). A batch
+        of poses returns a list of results."""
         tol = _check_tol(tol)
         P, single = v.poses(p)
         n = v.integer(n, "n", minimum=1)
@@ -209,6 +215,12 @@ class Machine:
         to = v.nonnegative(orientation, "orientation", allow_none=True)
         if model == "exact" and tol.parameters != "raw":
             raise ValueError("model='exact' needs Tolerances(parameters='raw'): the exact model is driven by the raw errors")
+        ranges = (0.0, 0.0)
+        if histogram_range is not None:
+            if not isinstance(histogram_range, (tuple, list)) or len(histogram_range) != 2:
+                raise TypeError("histogram_range must be a pair (position mm, orientation rad) or None")
+            ranges = (v.positive(histogram_range[0], "histogram_range[0]"),
+                      v.positive(histogram_range[1], "histogram_range[1]"))
         results = []
         for k, pose in enumerate(P):
             bar = None
@@ -223,7 +235,7 @@ class Machine:
             try:
                 raw = _core.monte_carlo(self._core, pose, *tol._args(), model, n, seed, threads,
                                         np.nan if tp is None else tp, np.nan if to is None else to,
-                                        bins, bool(keep_samples), callback, bool(gaussian_shortcut))
+                                        bins, bool(keep_samples), callback, bool(gaussian_shortcut), *ranges)
             except ValueError as exc:
                 if single:
                     raise

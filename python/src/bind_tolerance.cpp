@@ -128,7 +128,7 @@ void bind_tolerance(py::module_& m) {
                           const std::string& model, std::uint64_t n, std::uint64_t seed, int threads,
                           double position, double orientation, int bins, bool keep_samples,
                           std::optional<std::function<void(std::uint64_t, std::uint64_t)>> progress,
-                          bool gaussian_shortcut) {
+                          bool gaussian_shortcut, double position_range, double orientation_range) {
     const ToleranceSpec spec = make_spec(values, distribution, k_sigma, parameters);
     const ErrorModel em = parse_error_model(model);
     McOptions opt;
@@ -139,6 +139,8 @@ void bind_tolerance(py::module_& m) {
     opt.orientation_threshold = orientation;
     opt.bins = bins;
     opt.keep_samples = keep_samples;
+    opt.position_range = position_range;  // 0: automatic
+    opt.orientation_range = orientation_range;
     bool interrupted = false;
     // Runs on the calling thread while the workers compute: checks Ctrl-C, reports progress.
     opt.progress = [&](std::uint64_t done, std::uint64_t total) {
@@ -169,5 +171,6 @@ void bind_tolerance(py::module_& m) {
   py::arg("machine"), py::arg("p"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"),
   py::arg("parameters"), py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"),
   py::arg("position"), py::arg("orientation"), py::arg("bins"), py::arg("keep_samples"),
-  py::arg("progress"), py::arg("gaussian_shortcut"));
+  py::arg("progress"), py::arg("gaussian_shortcut"), py::arg("position_range") = 0.0,
+  py::arg("orientation_range") = 0.0);
 }

@@ -1051,9 +1051,9 @@ TEST_CASE("bad input throws pkmsens::InvalidArgument naming the argument", "[mac
 }
 
 // =========================================================================================
-// Defects found while writing these tests (kept here, [!mayfail], so that they are reported
-// without failing the suite; remove the tag once fixed).
-TEST_CASE("BUG: pose_error(p, rho, errors, options) accepts non-finite rho / p / options",
+// Defects found while writing these tests, fixed since; kept as regression tests.
+
+TEST_CASE("pose_error(p, rho, errors, options) rejects non-finite rho / p / options",
           "[machine][errors]") {
   const Machine m = Machine::create("orthoglide");
   const pkmsens::NewtonOptions opt;
