@@ -328,31 +328,40 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
   Mat3 Rp = Mat3::Identity();
   Vec6 g;
   Mat6 J;
-  double res = INFINITY;
+  Eigen::PartialPivLU<Mat6> lu;
+  double res = INFINITY, previous = INFINITY;
+  bool refresh = true;  // evaluate and factorise the Jacobian at this iterate
+  // Newton with a frozen Jacobian (chord method): for small errors the Jacobian barely changes,
+  // so each step still gains several digits at a fraction of the cost; it is refreshed whenever
+  // the residual stops falling fast (or fails to fall).
   for (int it = 0; it <= options.max_iterations; ++it) {
-    code_->residual(P, Rp, rho, errors, rot, dims_.data(), &g, &J);
-    if (!g.allFinite() || !J.allFinite()) {
+    code_->residual(P, Rp, rho, errors, rot, dims_.data(), &g, refresh ? &J : nullptr);
+    if (!g.allFinite() || (refresh && !J.allFinite())) {
       res = NAN;
       break;
     }
     res = g.cwiseAbs().maxCoeff();
-    if (res <= options.tolerance) {
-      // Stay on the machine's working branch.
-      return PoseError{P - p, rotation_to_vector(Rp), it, res};
+    if (res <= options.tolerance) return PoseError{P - p, rotation_to_vector(Rp), it, res};
+    if (!refresh && !(res < 1e-3 * previous)) {
+      code_->residual(P, Rp, rho, errors, rot, dims_.data(), nullptr, &J);
+      refresh = true;
     }
-    const Eigen::PartialPivLU<Mat6> lu(J);
+    if (refresh) {
+      lu.compute(J);
+      // Singular when the pivots of the LU collapse; then report the condition number.
+      const auto piv = lu.matrixLU().diagonal().cwiseAbs();
+      if (!(piv.minCoeff() > 1e-13 * piv.maxCoeff())) {
+        std::ostringstream msg;
+        msg << "pose error at p = " << fmt(p) << ": the closure Jacobian dg/d(P, theta) is singular "
+            << "(condition number " << 1.0 / lu.rcond() << ")";
+        throw SingularPose(msg.str());
+      }
+      refresh = false;
+    }
     const Vec6 step = -lu.solve(g);
-    // The Jacobian barely changes between iterations: estimate its conditioning once (and
-    // whenever the step is not finite).
-    const double cond = (it == 0 || !step.allFinite()) ? 1.0 / lu.rcond() : 1.0;
-    if (!(cond < kMaxCondition)) {
-      std::ostringstream s;
-      s << "pose error at p = " << fmt(p) << ": the closure Jacobian dg/d(P, theta) is singular "
-        << "(condition number " << cond << ")";
-      throw SingularPose(s.str());
-    }
     P += step.head<3>();
     Rp = rotation_from_vector(step.tail<3>()) * Rp;
+    previous = res;
   }
   std::ostringstream s;
   s << "pose error at p = " << fmt(p) << ": Newton did not converge in " << options.max_iterations

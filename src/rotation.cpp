@@ -16,9 +16,10 @@ Eigen::Matrix3d rotation_from_vector(const Eigen::Vector3d& v) {
   const double t2 = v.squaredNorm();
   const Eigen::Matrix3d K = skew(v);
   double a, b;  // sin(t)/t and (1 - cos t)/t^2
-  if (t2 < 1e-8) {
-    a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0);
-    b = 0.5 - t2 / 24.0 * (1.0 - t2 / 30.0);
+  if (t2 < 1e-3) {
+    // Taylor series to t^6: the first omitted terms are t^8/9! and t^8/10! (< 1e-17 here).
+    a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0));
+    b = 0.5 - t2 / 24.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0));
   } else {
     const double t = std::sqrt(t2);
     a = std::sin(t) / t;
