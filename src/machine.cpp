@@ -62,8 +62,8 @@ Machine::Machine(const MachineCode& code, const std::map<std::string, double>& d
       throw InvalidArgument("unknown dimension '" + key + "' for machine '" + name_ +
                             "'; allowed: " + allowed);
     }
-    if (!std::isfinite(value) || value <= 0)
-      throw InvalidArgument("dimension " + key + " must be a finite number > 0 (mm), got " +
+    if (!std::isfinite(value) || value <= 0 || value > 1e9)
+      throw InvalidArgument("dimension " + key + " must be a number in (0, 1e9] (mm), got " +
                             std::to_string(value));
     dims_[index] = value;
   }

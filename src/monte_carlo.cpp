@@ -248,6 +248,9 @@ struct alignas(128) ThreadState {
 
 void validate_options(const McOptions& o) {
   if (o.n < 1) throw InvalidArgument("McOptions.n must be >= 1, got 0");
+  if (o.n > kMaxSamples)
+    throw InvalidArgument("McOptions.n must be <= 2^53 (" + std::to_string(kMaxSamples) + "), got " +
+                          std::to_string(o.n));
   if (o.threads < 0) throw InvalidArgument("McOptions.threads must be >= 0 (0 = all hardware threads), got " +
                                            std::to_string(o.threads));
   if (o.bins < 1 || o.bins > 1000000)

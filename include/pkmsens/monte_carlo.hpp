@@ -212,6 +212,7 @@ McResult run_monte_carlo(const SampleModel& model, const McOptions& options);
 constexpr int kChunkSize = 8192;        // samples per work unit (fixed, independent of threads)
 constexpr int kEvalBlock = 256;         // samples per model.evaluate() call inside a chunk
 constexpr std::size_t kMaxFailedIndices = 1000;
+constexpr std::uint64_t kMaxSamples = std::uint64_t(1) << 53;  // n is exact as a double up to here
 
 namespace detail {
 // Philox4x64-10 key words and counter layout used by all draws.

@@ -205,10 +205,14 @@ class Machine:
         tol = _check_tol(tol)
         P, single = v.poses(p)
         n = v.integer(n, "n", minimum=1)
+        if n > 2 ** 53:
+            raise ValueError(f"n must be <= 2**53, got {n}")
         seed = v.integer(seed, "seed", minimum=0)
         if seed >= 2 ** 64:
             raise ValueError("seed must be < 2**64")
         threads = v.integer(threads, "threads", minimum=0)
+        if threads > 4096:
+            raise ValueError(f"threads must be <= 4096 (0: all cores), got {threads}")
         bins = v.integer(bins, "bins", minimum=1)
         v.choice(model, "model", MODELS)
         tp = v.nonnegative(position, "position", allow_none=True)
@@ -243,6 +247,9 @@ class Machine:
             finally:
                 if bar is not None:
                     bar.close()
+            if raw.n_ok == 0:
+                raise ValueError(f"every one of the {raw.n} samples failed (Newton did not converge): the "
+                                 "tolerances are too large for the exact model at this pose")
             results.append(MonteCarloResult(raw, model, pose.copy(), tol))
         return results[0] if single else results
 

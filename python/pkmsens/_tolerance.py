@@ -11,6 +11,7 @@ from . import _validate as v
 DISTRIBUTIONS = ("normal", "uniform", "truncnormal")
 PARAMETER_SETS = ("raw", "paper")
 MODELS = ("linear", "exact")
+MAX_TOLERANCE = 1e6  # mm or rad: far beyond any machine, and keeps every product finite
 
 
 def _is_angle(parameters: str) -> np.ndarray:
@@ -48,6 +49,12 @@ class Tolerances:
             self.length = v.nonnegative(length, "length")
             self.angle = v.nonnegative(angle, "angle")
             self.values = np.where(_is_angle(parameters), self.angle, self.length)
+        if np.any(self.values > MAX_TOLERANCE):
+            raise ValueError(f"tolerances must be <= {MAX_TOLERANCE:g} (mm or rad), got {self.values.max():g}")
+        with np.errstate(over="ignore"):
+            sigma = self.values / self.k_sigma
+        if not np.all(np.isfinite(sigma)):
+            raise ValueError(f"k_sigma = {self.k_sigma:g} is too small: sigma = t / k_sigma overflows")
         self.values.setflags(write=False)
 
     @property
@@ -115,7 +122,8 @@ class MonteCarloResult:
         self.p_position, self.p_orientation = pos.p, ori.p
         self.se_position, self.se_orientation = pos.se, ori.se
         self.mean = (pos.mean, ori.mean)
-        self.std = (pos.std, ori.std)
+        # The sample standard deviation of a single sample is taken as 0 (never NaN).
+        self.std = (pos.std if raw.n_ok > 1 else 0.0, ori.std if raw.n_ok > 1 else 0.0)
         self.max = (pos.max, ori.max)
         self.histogram_position = (np.array(pos.hist_edges), np.array(pos.hist_density))
         self.histogram_orientation = (np.array(ori.hist_edges), np.array(ori.hist_density))

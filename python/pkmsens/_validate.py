@@ -12,11 +12,15 @@ def _numeric_array(value, name: str) -> np.ndarray:
         raise TypeError(f"{name} must be an array of real numbers, got {type(value).__name__}")
     try:
         arr = np.asarray(value)
+    except OverflowError:
+        raise ValueError(f"{name} must be finite numbers, got an integer too large for a float") from None
     except Exception as exc:  # ragged lists and the like
         raise ValueError(f"{name} must be an array of real numbers: {exc}") from None
     if arr.dtype == object:
         try:
             arr = arr.astype(np.float64)
+        except OverflowError:
+            raise ValueError(f"{name} must be finite numbers, got an integer too large for a float") from None
         except (TypeError, ValueError):
             raise TypeError(f"{name} must be an array of real numbers, got elements of other types") from None
     if arr.dtype.kind == "b":
@@ -25,15 +29,25 @@ def _numeric_array(value, name: str) -> np.ndarray:
         raise TypeError(f"{name} must be real, got complex numbers")
     if arr.dtype.kind not in "iuf":
         raise TypeError(f"{name} must be an array of real numbers, got dtype {arr.dtype}")
-    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    with np.errstate(over="ignore", invalid="ignore"):
+        arr = np.ascontiguousarray(arr, dtype=np.float64)
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite (no NaN or inf)")
     return arr
 
 
+def _to_float(value, name: str) -> float:
+    try:
+        return float(value)
+    except OverflowError:
+        raise ValueError(f"{name} must be finite, got an integer too large for a float") from None
+
+
 def poses(value, name: str = "p", width: int = 3) -> tuple[np.ndarray, bool]:
     """(N, width) float64 C-contiguous array and whether the input was a single vector."""
     arr = _numeric_array(value, name)
+    if arr.ndim == 0:
+        raise ValueError(f"{name} must have shape ({width},) or (N, {width}), got a scalar")
     if arr.ndim == 1 and arr.shape[0] == width:
         return arr.reshape(1, width), True
     if arr.ndim == 2 and arr.shape[1] == width:
@@ -44,6 +58,8 @@ def poses(value, name: str = "p", width: int = 3) -> tuple[np.ndarray, bool]:
 def vector(value, name: str, length: int) -> np.ndarray:
     arr = _numeric_array(value, name)
     if arr.shape != (length,):
+        if arr.ndim == 0:
+            raise ValueError(f"{name} must have shape ({length},), got a scalar")
         raise ValueError(f"{name} must have shape ({length},), got shape {arr.shape}")
     return arr
 
@@ -53,7 +69,7 @@ def positive(value, name: str, allow_none: bool = False):
         return None
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise TypeError(f"{name} must be a real number > 0, got {type(value).__name__}")
-    value = float(value)
+    value = _to_float(value, name)
     if not np.isfinite(value) or value <= 0:
         raise ValueError(f"{name} must be a finite number > 0, got {value}")
     return value
@@ -64,7 +80,7 @@ def nonnegative(value, name: str, allow_none: bool = False):
         return None
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise TypeError(f"{name} must be a real number >= 0, got {type(value).__name__}")
-    value = float(value)
+    value = _to_float(value, name)
     if not np.isfinite(value) or value < 0:
         raise ValueError(f"{name} must be a finite number >= 0, got {value}")
     return value

@@ -49,6 +49,8 @@ py::array_t<double> batch(const Array& p, F&& f) {
     for (py::ssize_t i = 0; i < n; ++i) {
       try {
         const Eigen::Matrix<double, R, C> m = f(Vec3(in[3 * i], in[3 * i + 1], in[3 * i + 2]));
+        if (!m.allFinite())
+          throw InvalidArgument("the result overflows at this pose (dimensions or pose too extreme)");
         Eigen::Map<Eigen::Matrix<double, R, C, (C == 1 ? Eigen::ColMajor : Eigen::RowMajor)>>(
             o + i * R * C) = m;
       } catch (const std::exception& e) {
@@ -152,6 +154,8 @@ PYBIND11_MODULE(_core, m) {
           for (py::ssize_t i = 0; i < n; ++i) {
             try {
               const DvmResult r = self.dvm(Vec3(in[3 * i], in[3 * i + 1], in[3 * i + 2]));
+              if (!r.J.allFinite() || !r.J_theta.allFinite() || !r.J_raw.allFinite() || !r.J_theta_raw.allFinite())
+                throw InvalidArgument("the result overflows at this pose (dimensions or pose too extreme)");
               Eigen::Map<Eigen::Matrix<double, 3, 33, RM>>(oJ + i * 99) = r.J;
               Eigen::Map<Eigen::Matrix<double, 3, 18, RM>>(oJt + i * 54) = r.J_theta;
               Eigen::Map<Eigen::Matrix<double, 3, 21, RM>>(oJpp + i * 63) = r.J_pp;
