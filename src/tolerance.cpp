@@ -1,5 +1,6 @@
 #include <pkmsens/tolerance.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <memory>
 
@@ -150,9 +151,11 @@ McResult monte_carlo(const Machine& machine, const Vec3& p, const ToleranceSpec&
       rp = wc.position * (1 + 1e-9);
       ro = wc.orientation * (1 + 1e-9);
     }
-    // A zero map (nothing moves) still needs a valid histogram range.
-    if (options.position_range <= 0) options.position_range = rp > 0 ? margin * rp : 1e-12;
-    if (options.orientation_range <= 0) options.orientation_range = ro > 0 ? margin * ro : 1e-12;
+    // A zero map (nothing moves) still needs a valid histogram range, and a range below
+    // kMinRange would make the bin widths (and the densities) overflow.
+    constexpr double kMinRange = 1e-250;
+    if (options.position_range <= 0) options.position_range = std::max(margin * rp, kMinRange);
+    if (options.orientation_range <= 0) options.orientation_range = std::max(margin * ro, kMinRange);
   }
   std::unique_ptr<SampleModel> sampler;
   if (model == ErrorModel::linear) {

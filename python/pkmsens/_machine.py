@@ -225,6 +225,8 @@ class Machine:
                 raise TypeError("histogram_range must be a pair (position mm, orientation rad) or None")
             ranges = (v.positive(histogram_range[0], "histogram_range[0]"),
                       v.positive(histogram_range[1], "histogram_range[1]"))
+            if min(ranges) < 1e-250:
+                raise ValueError(f"histogram_range must be >= 1e-250, got {histogram_range}")
         results = []
         for k, pose in enumerate(P):
             bar = None

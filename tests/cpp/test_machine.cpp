@@ -1022,11 +1022,11 @@ TEST_CASE("bad input throws pkmsens::InvalidArgument naming the argument", "[mac
         CHECK_THAT(msg, Catch::Contains(name));
       }
   }
-  SECTION("a derived default that is not a finite positive number") {
+  SECTION("dimensions beyond 1e9 mm (whose derived defaults could overflow)") {
     const std::string msg = thrown_message<InvalidArgument>(
         [] { Machine::create("orthoglide", {{"L", 1.7e308}, {"r", 1.7e308}}); });
-    CHECK_THAT(msg, Catch::Contains("a"));
-    CHECK_THAT(msg, Catch::Contains("explicitly"));
+    CHECK_THAT(msg, Catch::Contains("dimension"));
+    CHECK_THAT(msg, Catch::Contains("1e9"));
   }
   SECTION("unknown machine name") {
     const std::string msg = thrown_message<InvalidArgument>([] { Machine::create("tripteron"); });
