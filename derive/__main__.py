@@ -31,6 +31,21 @@ def _registry_machines(files, out: Path):
     return files
 
 
+def is_generated(path: Path) -> bool:
+    """Whether a file was written by derive (its banner names the generator)."""
+    try:
+        with open(path, "rb") as f:
+            return emit.GENERATOR.encode() in f.read(400)
+    except OSError:
+        return False
+
+
+def _write(target: Path, text: str):
+    if target.exists() and not is_generated(target):
+        raise machine.MachineFileError(f"{target}: exists and was not written by derive; refusing to overwrite it")
+    target.write_text(text)
+
+
 def generate(files, out: Path, verbose=True) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     machines = [machine.load(f) for f in files]
@@ -49,19 +64,19 @@ def generate(files, out: Path, verbose=True) -> list[Path]:
             source = Path(f).name
         text, stats = emit.machine_header(m, source)
         target = out / f"{m.name}.hpp"
-        target.write_text(text)
+        _write(target, text)
         written.append(target)
         if verbose:
             ops = sum(stats["ops"].values())
             print(f"{m.name}: {stats['seconds']:.1f} s, {stats['bytes'] / 1024:.0f} KiB, "
                   f"{ops} operations ({', '.join(f'{k} {v}' for k, v in stats['ops'].items())})")
     target = out / "machines.hpp"
-    target.write_text(emit.registry_header(sorted(listed, key=lambda m: m.name)))
+    _write(target, emit.registry_header(sorted(listed, key=lambda m: m.name)))
     written.append(target)
     # Headers of machines that no longer exist are removed (only generated ones).
     keep = {f"{m.name}.hpp" for m in listed} | {"machines.hpp"}
     for old in out.glob("*.hpp"):
-        if old.name not in keep and emit.GENERATOR in old.read_text()[:400]:
+        if old.name not in keep and is_generated(old):
             old.unlink()
     return written
 
@@ -70,7 +85,8 @@ def check(files, committed: Path) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         fresh = generate(_registry_machines(files, committed), Path(tmp), verbose=False)
         fresh_names = {p.name for p in fresh}
-        old_names = {p.name for p in committed.glob("*.hpp")} if committed.exists() else set()
+        # Hand-written headers that may sit beside the generated ones are not derive's business.
+        old_names = {p.name for p in committed.glob("*.hpp") if is_generated(p)} if committed.exists() else set()
         stale = False
         for name in sorted(fresh_names | old_names):
             new = (Path(tmp) / name).read_text() if name in fresh_names else ""
@@ -81,9 +97,9 @@ def check(files, committed: Path) -> int:
                     old.splitlines(True), new.splitlines(True),
                     f"committed/{name}", f"regenerated/{name}", n=2))
     if stale:
-        print("\ngenerated/ is stale: run `python -m derive` from the repository root and commit.")
+        print(f"\n{committed} is stale: run `python -m derive` from the repository root and commit.")
         return 1
-    print("generated/ is up to date.")
+    print(f"{committed} is up to date.")
     return 0
 
 

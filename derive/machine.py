@@ -173,8 +173,9 @@ def load(path: str | Path) -> Machine:
 
     meta = _get(data, "machine", path, "", dict)
     name = _get(meta, "name", path, "machine", str)
-    if not re.fullmatch(r"[a-z][a-z0-9_]*", name) or name in _CXX_KEYWORDS:
-        raise _err(path, "machine.name", f"must be a lower-case identifier and not a C++ keyword, got {name!r}")
+    if not re.fullmatch(r"[a-z][a-z0-9_]*", name) or name in _CXX_KEYWORDS or name == "machines":
+        raise _err(path, "machine.name", "must be a lower-case identifier, not a C++ keyword and not "
+                   f"'machines' (the registry's file name), got {name!r}")
     class_name = _get(meta, "class_name", path, "machine", str)
     if not re.fullmatch(r"[A-Z][A-Za-z0-9]*", class_name) or class_name in _CXX_KEYWORDS | {"Machine"}:
         raise _err(path, "machine.class_name", f"must be a CamelCase identifier, got {class_name!r}")

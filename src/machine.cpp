@@ -1,6 +1,8 @@
 #include <pkmsens/machine.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include <Eigen/Dense>
@@ -133,6 +135,8 @@ Vec3 Machine::forward_kinematics(const Vec3& rho) const {
   const Eigen::Vector2d b(S[1].squaredNorm() - S[0].squaredNorm(), S[2].squaredNorm() - S[0].squaredNorm());
   const Vec3 n = (S[1] - S[0]).cross(S[2] - S[0]);
   const double scale = (S[1] - S[0]).norm() * (S[2] - S[0]).norm();
+  if (!n.allFinite() || !std::isfinite(scale))
+    throw InvalidArgument("forward kinematics: rho = " + fmt(rho) + " is too large (the computation overflows)");
   if (!(n.norm() > 1e-12 * scale))
     throw UnreachablePose("forward kinematics: the sphere centres for rho = " + fmt(rho) +
                           " are collinear (singular configuration)");
@@ -329,6 +333,10 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
   Vec6 g;
   Mat6 J;
   Eigen::PartialPivLU<Mat6> lu;
+  // The residual cannot be computed more accurately than a few ulps of the lengths involved:
+  // the tolerance is never set below that floor (it matters only for very large machines).
+  const double tolerance =
+      std::max(options.tolerance, 8 * std::numeric_limits<double>::epsilon() * (L_ + p.norm()));
   double res = INFINITY, previous = INFINITY;
   bool refresh = true;  // evaluate and factorise the Jacobian at this iterate
   // Newton with a frozen Jacobian (chord method): for small errors the Jacobian barely changes,
@@ -341,27 +349,40 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
       break;
     }
     res = g.cwiseAbs().maxCoeff();
-    if (res <= options.tolerance) return PoseError{P - p, rotation_to_vector(Rp), it, res};
+    if (res <= tolerance && it > 0) return PoseError{P - p, rotation_to_vector(Rp), it, res};
     if (!refresh && !(res < 1e-3 * previous)) {
       code_->residual(P, Rp, rho, errors, rot, dims_.data(), nullptr, &J);
       refresh = true;
     }
     if (refresh) {
       lu.compute(J);
-      // Singular when the pivots of the LU collapse; then report the condition number.
+      // Condition estimate at the start (where the pose is judged); on later refreshes a cheap
+      // screen on the LU pivots decides whether the estimate is needed.
       const auto piv = lu.matrixLU().diagonal().cwiseAbs();
-      if (!(piv.minCoeff() > 1e-13 * piv.maxCoeff())) {
+      if (((it == 0 && options.check_conditioning) || !(piv.minCoeff() > 1e-6 * piv.maxCoeff())) &&
+          !(1.0 / lu.rcond() < kMaxCondition)) {
         std::ostringstream msg;
         msg << "pose error at p = " << fmt(p) << ": the closure Jacobian dg/d(P, theta) is singular "
-            << "(condition number " << 1.0 / lu.rcond() << ")";
+            << "(condition number " << 1.0 / lu.rcond() << ", limit " << kMaxCondition << ")";
         throw SingularPose(msg.str());
       }
       refresh = false;
     }
+    // The Jacobian has been checked at the starting pose; zero errors stop here.
+    if (res <= tolerance) return PoseError{P - p, rotation_to_vector(Rp), it, res};
+    if (it == options.max_iterations) break;
     const Vec6 step = -lu.solve(g);
     P += step.head<3>();
     Rp = rotation_from_vector(step.tail<3>()) * Rp;
     previous = res;
+    // Small errors move the platform a little: a jump by a tenth of the bar length means Newton
+    // is heading for another assembly of the machine, not the perturbed pose.
+    if (!((P - p).norm() < 0.1 * L_)) {
+      std::ostringstream msg;
+      msg << "pose error at p = " << fmt(p) << ": Newton left the neighbourhood of the nominal pose (|dp| = "
+          << (P - p).norm() << " mm); the errors are too large, or the pose is close to a singularity";
+      throw NotConverged(msg.str());
+    }
   }
   std::ostringstream s;
   s << "pose error at p = " << fmt(p) << ": Newton did not converge in " << options.max_iterations

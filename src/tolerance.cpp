@@ -164,7 +164,8 @@ McResult monte_carlo(const Machine& machine, const Vec3& p, const ToleranceSpec&
     else
       sampler = std::make_unique<LinearModel>(X, spec.errors);
   } else {
-    const NewtonOptions newton;
+    NewtonOptions newton;
+    newton.check_conditioning = false;  // error_map above has checked the pose's conditioning
     sampler = std::make_unique<FunctionModel>(spec.errors, [&machine, p, rho, newton](const double* e, double* out) {
       try {
         const PoseError r = machine.pose_error(p, rho, Eigen::Map<const Vec60>(e), newton);

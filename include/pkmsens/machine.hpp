@@ -30,8 +30,12 @@ struct PoseError {
 };
 
 struct NewtonOptions {
-  double tolerance = 1e-12;  // on max |g_ij| (mm)
+  double tolerance = 1e-12;  // on max |g_ij| (mm); never below the rounding floor of the lengths
   int max_iterations = 30;
+  // Estimate the condition number of the closure Jacobian at the start (SingularPose above
+  // 1e12). A caller that has checked the pose already (the Monte Carlo, via raw_jacobian) may
+  // turn this off; a cheap pivot screen and the jump guard remain.
+  bool check_conditioning = true;
 };
 
 class Machine {

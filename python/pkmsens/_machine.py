@@ -227,6 +227,8 @@ class Machine:
                       v.positive(histogram_range[1], "histogram_range[1]"))
             if min(ranges) < 1e-250:
                 raise ValueError(f"histogram_range must be >= 1e-250, got {histogram_range}")
+        if not single:
+            self._core.inverse_kinematics(P)  # every pose reachable before any long run starts
         results = []
         for k, pose in enumerate(P):
             bar = None
@@ -250,8 +252,9 @@ class Machine:
                 if bar is not None:
                     bar.close()
             if raw.n_ok == 0:
-                raise ValueError(f"every one of the {raw.n} samples failed (Newton did not converge): the "
-                                 "tolerances are too large for the exact model at this pose")
+                where = "" if single else f"p[{k}]: "
+                raise ValueError(f"{where}every one of the {raw.n} samples failed ({'Newton did not converge' if model == 'exact' else 'non-finite output'}): "
+                                 f"the tolerances are too large for the {model} model at this pose")
             results.append(MonteCarloResult(raw, model, pose.copy(), tol))
         return results[0] if single else results
 

@@ -40,7 +40,7 @@ class Tolerances:
         self.k_sigma = v.positive(k_sigma, "k_sigma")
         count = 60 if parameters == "raw" else 33
         if values is not None:
-            vals = v.vector(values, "values", count)
+            vals = np.array(v.vector(values, "values", count), copy=True)  # never freeze the caller's array
             if np.any(vals < 0):
                 raise ValueError(f"values must be >= 0 (tolerances in mm and rad), got a minimum of {vals.min()}")
             self.values = vals

@@ -258,3 +258,28 @@ def test_same_drho_on_one_leg_at_O_moves_along_its_axis(og):
     second = np.sqrt(og.L ** 2 - 0.01 ** 2) - og.L
     np.testing.assert_allclose(dp, [second, 0.01, second], rtol=1e-9, atol=1e-13)
     assert np.abs(th).max() < 1e-14
+
+
+def test_exact_model_converges_for_large_machines():
+    """The Newton tolerance never sits below the rounding floor of the lengths (30x machine)."""
+    s = 30
+    m = pkmsens.Orthoglide(L=310.58 * s, d=80.0 * s, r=31.0 * s)
+    rng = np.random.default_rng(4)
+    lo, hi = -73.21 * s, 126.79 * s
+    for p in rng.uniform(lo, hi, size=(20, 3)):
+        try:
+            m.inverse_kinematics(p)
+        except ValueError:
+            continue
+        dp, th = m.pose_error(p, np.zeros(60))
+        assert np.abs(dp).max() < 1e-9 and np.abs(th).max() < 1e-12
+
+
+def test_pose_error_near_a_singularity_raises_instead_of_jumping(og):
+    """At a parallel singularity of the Orthoglide (det F ~ 1e-16, outside C_u) the exact model
+    must not return another assembly of the machine."""
+    p = [113.3187677, 286.9960314, -35.38461879]
+    with pytest.raises(ValueError, match="singular"):
+        og.pose_error(p, np.zeros(60))
+    with pytest.raises(ValueError, match="singular|neighbourhood"):
+        og.pose_error(p, np.full(60, 1e-9))

@@ -339,3 +339,30 @@ def test_readme_documents_the_format():
                 '"box"', '"cylinder"', "lo", "hi", "radius", "z = [z_min, z_max]", "[workspace.points]",
                 "python -m derive", "pkmsens.machine(", "Machine::create("):
         assert key in section, key
+
+
+def test_derive_never_overwrites_or_checks_hand_written_headers(tmp_path):
+    """A hand-written header in the output folder is neither overwritten, deleted nor diffed."""
+    out = tmp_path / "gen"
+    out.mkdir()
+    (out / "my_helper.hpp").write_text("// mine\n")
+    (out / "machines.hpp").write_text("// also mine\n")
+    src = ROOT / "machines" / "orthoglide.toml"
+    proc = subprocess.run([sys.executable, "-m", "derive", "--machines", str(src), "--out", str(out)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode != 0 and "refusing to overwrite" in proc.stderr
+    assert (out / "machines.hpp").read_text() == "// also mine\n"
+    (out / "machines.hpp").unlink()
+    proc = subprocess.run([sys.executable, "-m", "derive", "--machines", str(src), "--out", str(out)],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert (out / "my_helper.hpp").read_text() == "// mine\n"
+    proc = subprocess.run([sys.executable, "-m", "derive", "--machines", str(src), "--out", str(out), "--check"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stdout
+
+
+def test_machine_named_like_the_registry_is_rejected(tmp_path):
+    path = _malformed_file(tmp_path, _set(["machine", "name"], "machines"))
+    with pytest.raises(mf.MachineFileError, match=re.escape("[machine.name]")):
+        mf.load(path)

@@ -254,7 +254,18 @@ def test_bad_probability_and_worst_case_arguments(m):
 
 
 def test_absurd_tolerances_on_exact_model_report_failures(m):
-    r = m.monte_carlo(m.Q2, pkmsens.Tolerances(length=200.0, angle=0.5), n=200, seed=0, model="exact")
+    r = m.monte_carlo(m.Q2, pkmsens.Tolerances(length=20.0, angle=0.05), n=200, seed=0, model="exact")
     assert r.n_failed > 0 and r.n_failed + r.n_ok == 200
     assert len(r.failed_indices) == r.n_failed
     assert np.isfinite(r.mean[0])
+    with pytest.raises(ValueError, match="every one of the"):
+        m.monte_carlo(m.Q2, pkmsens.Tolerances(length=500.0, angle=1.0), n=20, seed=0, model="exact")
+
+
+def test_tolerances_copy_the_callers_values():
+    vals = np.full(60, 0.01)
+    tol = pkmsens.Tolerances(values=vals)
+    vals[0] = 1.0  # the caller's array stays writable and does not alias the spec
+    assert tol.values[0] == 0.01
+    with pytest.raises(ValueError):
+        tol.values[1] = 2.0
