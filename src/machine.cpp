@@ -339,6 +339,16 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
       std::max(options.tolerance, 8 * std::numeric_limits<double>::epsilon() * (L_ + p.norm()));
   double res = INFINITY, previous = INFINITY;
   bool refresh = true;  // evaluate and factorise the Jacobian at this iterate
+  double lengths = 0, angles = 0;
+  for (int i = 0; i < 3; ++i) {
+    const auto leg = errors.segment<kRawPerLeg>(kRawPerLeg * i).cwiseAbs();
+    const double a = leg.segment<3>(raw::dthA).sum() + leg.segment<3>(raw::dthB).sum() + leg.segment<3>(raw::dthC).sum();
+    angles += a;
+    lengths += leg.sum() - a;
+  }
+  const double lever = L_ + a0_.colwise().norm().maxCoeff() + c0_.colwise().norm().maxCoeff() +
+                       rho.cwiseAbs().maxCoeff() + p.norm();
+  const double jump_limit = 1e3 * (lengths + lever * angles) + 1e-9 * L_;
   // Newton with a frozen Jacobian (chord method): for small errors the Jacobian barely changes,
   // so each step still gains several digits at a fraction of the cost; it is refreshed whenever
   // the residual stops falling fast (or fails to fall).
@@ -375,9 +385,9 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
     P += step.head<3>();
     Rp = rotation_from_vector(step.tail<3>()) * Rp;
     previous = res;
-    // Small errors move the platform a little: a jump by a tenth of the bar length means Newton
-    // is heading for another assembly of the machine, not the perturbed pose.
-    if (!((P - p).norm() < 0.1 * L_)) {
+    // The errors move the platform by at most about |J| |e|: a jump far beyond that (1000 times
+    // a generous bound on |J| |e|) means Newton is heading for another assembly of the machine.
+    if (!((P - p).norm() <= jump_limit)) {
       std::ostringstream msg;
       msg << "pose error at p = " << fmt(p) << ": Newton left the neighbourhood of the nominal pose (|dp| = "
           << (P - p).norm() << " mm); the errors are too large, or the pose is close to a singularity";
