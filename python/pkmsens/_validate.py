@@ -64,26 +64,25 @@ def vector(value, name: str, length: int) -> np.ndarray:
     return arr
 
 
-def positive(value, name: str, allow_none: bool = False):
+def _real(value, name: str, allow_none: bool, strict: bool):
+    """A finite real number > 0 (strict) or >= 0, or None when allowed."""
     if value is None and allow_none:
         return None
+    bound = ">" if strict else ">="
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a real number > 0, got {type(value).__name__}")
+        raise TypeError(f"{name} must be a real number {bound} 0, got {type(value).__name__}")
     value = _to_float(value, name)
-    if not np.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value}")
+    if not np.isfinite(value) or value < 0 or (strict and value == 0):
+        raise ValueError(f"{name} must be a finite number {bound} 0, got {value}")
     return value
+
+
+def positive(value, name: str, allow_none: bool = False):
+    return _real(value, name, allow_none, strict=True)
 
 
 def nonnegative(value, name: str, allow_none: bool = False):
-    if value is None and allow_none:
-        return None
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a real number >= 0, got {type(value).__name__}")
-    value = _to_float(value, name)
-    if not np.isfinite(value) or value < 0:
-        raise ValueError(f"{name} must be a finite number >= 0, got {value}")
-    return value
+    return _real(value, name, allow_none, strict=False)
 
 
 def integer(value, name: str, minimum: int | None = None):

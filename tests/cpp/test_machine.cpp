@@ -22,15 +22,15 @@
 namespace {
 
 using pkmsens::Machine;
-using Mat3 = Eigen::Matrix3d;
-using Vec3 = Eigen::Vector3d;
-using Vec6 = Eigen::Matrix<double, 6, 1>;
-using Mat6 = Eigen::Matrix<double, 6, 6>;
-using Vec60 = Eigen::Matrix<double, 60, 1>;
-using Mat3x18 = Eigen::Matrix<double, 3, 18>;
-using Mat3x33 = Eigen::Matrix<double, 3, 33>;
-using Mat3x60 = Eigen::Matrix<double, 3, 60>;
-using Mat6x60 = Eigen::Matrix<double, 6, 60>;
+using pkmsens::Mat3;
+using pkmsens::Mat3x18;
+using pkmsens::Mat3x33;
+using pkmsens::Mat3x60;
+using pkmsens::Mat6;
+using pkmsens::Mat6x60;
+using pkmsens::Vec3;
+using pkmsens::Vec6;
+using pkmsens::Vec60;
 
 constexpr double kLo = -73.21, kHi = 126.79;
 const Vec3 kQ1(kLo, kLo, kLo);
