@@ -14,7 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from . import emit, machine
+from . import emit, expr, machine
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = ROOT / "generated" / "pkmsens" / "gen"
@@ -46,7 +46,10 @@ def _write(target: Path, text: str):
     target.write_text(text)
 
 
-def generate(files, out: Path, verbose=True) -> list[Path]:
+DERIVE_TIME_LIMIT = 600.0  # seconds per machine (deriving one takes 5-10 s)
+
+
+def generate(files, out: Path, verbose=True, time_limit: float = DERIVE_TIME_LIMIT) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     machines = [machine.load(f) for f in files]
     listed = [machine.load(f) if Path(f) not in files else machines[files.index(f)]
@@ -62,7 +65,17 @@ def generate(files, out: Path, verbose=True) -> list[Path]:
             source = Path(f).resolve().relative_to(ROOT).as_posix()
         except ValueError:
             source = Path(f).name
-        text, stats = emit.machine_header(m, source)
+        try:
+            with expr.time_limit(time_limit):
+                text, stats = emit.machine_header(m, source)
+        except expr.Timeout:
+            raise machine.MachineFileError(f"{machine.printable(f)}: [machine] deriving the models took longer "
+                                           f"than {time_limit:g} s; simplify the machine's expressions") from None
+        except (RecursionError, MemoryError, ArithmeticError, TypeError, ValueError) as exc:
+            if isinstance(exc, machine.MachineFileError):
+                raise
+            raise machine.MachineFileError(f"{machine.printable(f)}: [machine] the models cannot be derived "
+                                           f"({type(exc).__name__}: {machine.printable(exc)})") from None
         target = out / f"{m.name}.hpp"
         _write(target, text)
         written.append(target)
@@ -124,6 +137,9 @@ def main(argv=None) -> int:
     except machine.MachineFileError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # the output folder cannot be written
+        print(f"error: {machine.printable(exc)}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -15,22 +15,25 @@ from pathlib import Path
 
 import sympy as sp
 
+from . import expr
+from . import names as cxx_names
+
 BRANCHES = {"behind": -1, "ahead": +1}
 WORKSPACE_TYPES = ("box", "cylinder")
 REQUIRED_DIMENSIONS = ("L", "d")
-_IDENT = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
+_IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]*")  # used with fullmatch (re's $ accepts a final newline)
+# Names of the symbols and arguments of the generated functions, and sympy's one-letter names.
 _CXX_RESERVED = {"e", "p", "rho", "dims", "Rp", "rot", "S", "I", "E", "N", "O", "Q", "pi"}
-_CXX_KEYWORDS = set("""alignas alignof and and_eq asm auto bitand bitor bool break case catch char char16_t
-char32_t char8_t class compl concept const consteval constexpr constinit const_cast continue co_await
-co_return co_yield decltype default delete do double dynamic_cast else enum explicit export extern false
-float for friend goto if inline int long mutable namespace new noexcept not not_eq nullptr operator or
-or_eq private protected public register reinterpret_cast requires return short signed sizeof static
-static_assert static_cast struct switch template this thread_local throw true try typedef typeid
-typename union unsigned using virtual void volatile wchar_t while xor xor_eq std pkmsens gen detail
-Eigen""".split())
-# Expression strings are parsed by sympy; only these names may appear in them.
-_FUNCTIONS = {"sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sqrt", "pi", "Rational"}
-_EXPR_CHARS = re.compile(r"^[0-9A-Za-z_+\-*/().,\s]*$")
+MAX_FILE_BYTES = 1 << 20   # a machine file is a few KiB
+MAX_NAME = 64              # characters of an identifier
+MAX_TEXT = 400             # characters of a description or doc string
+MAX_DIMENSIONS = 32
+MAX_POINTS = 64
+
+
+def printable(text: str) -> str:
+    """`text` with every character that is not printable ASCII escaped (for messages)."""
+    return "".join(c if " " <= c <= "~" else c.encode("unicode_escape").decode("ascii") for c in str(text))
 
 
 class MachineFileError(ValueError):
@@ -82,7 +85,28 @@ class Machine:
 
 
 def _err(path, key, msg):
-    return MachineFileError(f"{path}: [{key}] {msg}")
+    return MachineFileError(f"{printable(path)}: [{printable(key)}] {printable(msg)}")
+
+
+def _text(value, path, key):
+    """A description or doc string: one line of printable characters (it is written into C++)."""
+    if not isinstance(value, str):
+        raise _err(path, key, f"must be a string, got {type(value).__name__}")
+    if len(value) > MAX_TEXT:
+        raise _err(path, key, f"must be at most {MAX_TEXT} characters, got {len(value)}")
+    if not all(c.isprintable() for c in value):
+        raise _err(path, key, "must be a single line of printable characters (no newline, tab or control "
+                   f"character), got {printable(value)!r}")
+    return value
+
+
+def _identifier(value, path, key, pattern, what):
+    if not isinstance(value, str) or len(value) > MAX_NAME or not re.fullmatch(pattern, value):
+        raise _err(path, key, f"must be {what} of at most {MAX_NAME} characters, got {printable(value)!r}")
+    why = cxx_names.why_forbidden(value)
+    if why:
+        raise _err(path, key, f"must be {what}, not {why}, got {value!r}")
+    return value
 
 
 def _get(table, key, path, where, kind=None):
@@ -101,41 +125,44 @@ def _number(value, path, key):
         raise _err(path, key, f"must be a number, got {value!r}")
     if value != value or value in (float("inf"), float("-inf")):
         raise _err(path, key, "must be finite")
+    if abs(value) > expr.MAX_LITERAL:
+        raise _err(path, key, f"must be at most {expr.MAX_LITERAL:g} in magnitude (mm), got {str(value)[:30]}")
     return float(value)
 
 
 def _expr(value, path, key, symbols, allow_symbols=True):
-    """A number or an expression string (sympy syntax) in the dimension symbols."""
+    """A number or an expression string in the dimension symbols, parsed by whitelist
+    (:mod:`derive.expr`; machine files are untrusted, nothing in them is evaluated by Python)."""
     if isinstance(value, bool):
         raise _err(path, key, f"must be a number or an expression string, got {value!r}")
     if isinstance(value, int):
+        if abs(value) > expr.MAX_LITERAL:
+            raise _err(path, key, f"number out of range (magnitude at most {expr.MAX_LITERAL:g})")
         return sp.Integer(value)
     if isinstance(value, float):
         if value != value or value in (float("inf"), float("-inf")):
             raise _err(path, key, f"must be finite, got {value!r}")
+        if abs(value) > expr.MAX_LITERAL:
+            raise _err(path, key, f"number out of range (magnitude at most {expr.MAX_LITERAL:g})")
         return sp.nsimplify(value, rational=True) if value == int(value) else sp.Float(value, 17)
     if not isinstance(value, str):
-        raise _err(path, key, f"must be a number or an expression string, got {value!r}")
-    names = set(re.findall(r"[A-Za-z_][A-Za-z0-9_]*", value))
-    allowed_names = _FUNCTIONS | (set(symbols) if allow_symbols else set())
-    if not _EXPR_CHARS.match(value) or names - allowed_names:
-        bad = sorted(names - allowed_names)
-        allowed = ", ".join(sorted(allowed_names))
-        if bad:
-            raise _err(path, key, f"unknown symbol(s) {bad} in {value!r}; allowed names: {allowed}")
-        raise _err(path, key, f"expression {value!r} may only use numbers, + - * / ( ) , and the names {allowed}")
+        raise _err(path, key, f"must be a number or an expression string, got {type(value).__name__}")
     local = dict(symbols) if allow_symbols else {}
     try:
-        expr = sp.sympify(value, locals=local, rational=True)
-    except (sp.SympifyError, SyntaxError, TypeError, ValueError, ZeroDivisionError) as exc:
-        raise _err(path, key, f"cannot parse expression {value!r}: {exc}") from None
-    unknown = {s.name for s in expr.free_symbols} - (set(local) if allow_symbols else set())
-    if unknown:
-        allowed = ", ".join(local) if allow_symbols else "none (numbers only)"
-        raise _err(path, key, f"unknown symbol(s) {sorted(unknown)} in {value!r}; allowed: {allowed}")
-    if expr.has(sp.zoo, sp.oo, -sp.oo, sp.nan):
-        raise _err(path, key, f"expression {value!r} is not finite")
-    return expr
+        return expr.parse(value, local)
+    except expr.ExprError as exc:
+        msg = str(exc)
+        if "unknown symbol" in msg:
+            msg += "; allowed names: " + ", ".join(sorted(set(expr.FUNCTIONS) | set(expr.CONSTANTS) | set(local)))
+        raise _err(path, key, msg) from None
+
+
+def _real(value, path, key, defaults):
+    """The value of an entry at the default dimensions: a finite real number, or exit 2."""
+    try:
+        return expr.real_value(value, defaults)
+    except expr.ExprError as exc:
+        raise _err(path, key, f"{exc} at the default dimensions") from None
 
 
 def _only(table, allowed, path, where):
@@ -160,11 +187,23 @@ def load(path: str | Path) -> Machine:
     """Read and validate a machine file."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        raw = path.read_bytes() if path.stat().st_size <= MAX_FILE_BYTES else None
     except FileNotFoundError:
-        raise MachineFileError(f"{path}: no such machine file") from None
+        raise MachineFileError(f"{printable(path)}: no such machine file") from None
+    except OSError as exc:
+        raise MachineFileError(f"{printable(path)}: cannot read: {printable(exc.strerror or exc)}") from None
+    if raw is None:
+        raise MachineFileError(f"{printable(path)}: larger than {MAX_FILE_BYTES} bytes; not a machine file")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise MachineFileError(f"{printable(path)}: not UTF-8 text (byte {exc.start})") from None
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise MachineFileError(f"{path}: not valid TOML: {exc}") from None
+        raise MachineFileError(f"{printable(path)}: not valid TOML: {printable(exc)}") from None
+    except (RecursionError, MemoryError):
+        raise MachineFileError(f"{printable(path)}: not valid TOML: nested too deeply") from None
 
     known_top = {"machine", "dimensions", "linkage", "legs", "workspace"}
     for key in data:
@@ -173,41 +212,58 @@ def load(path: str | Path) -> Machine:
 
     meta = _get(data, "machine", path, "", dict)
     name = _get(meta, "name", path, "machine", str)
-    if not re.fullmatch(r"[a-z][a-z0-9_]*", name) or name in _CXX_KEYWORDS or name == "machines":
+    if not re.fullmatch(r"[a-z][a-z0-9_]*", name) or name == "machines":
         raise _err(path, "machine.name", "must be a lower-case identifier, not a C++ keyword and not "
-                   f"'machines' (the registry's file name), got {name!r}")
+                   f"'machines' (the registry's file name), got {printable(name)!r}")
+    _identifier(name, path, "machine.name", r"[a-z][a-z0-9_]*",
+                "a lower-case identifier (a C++ namespace and the header's file name)")
     class_name = _get(meta, "class_name", path, "machine", str)
-    if not re.fullmatch(r"[A-Z][A-Za-z0-9]*", class_name) or class_name in _CXX_KEYWORDS | {"Machine"}:
-        raise _err(path, "machine.class_name", f"must be a CamelCase identifier, got {class_name!r}")
-    description = meta.get("description", "")
+    if not re.fullmatch(r"[A-Z][A-Za-z0-9]*", class_name):
+        raise _err(path, "machine.class_name", f"must be a CamelCase identifier, got {printable(class_name)!r}")
+    _identifier(class_name, path, "machine.class_name", r"[A-Z][A-Za-z0-9]*", "a CamelCase identifier")
+    description = _text(meta.get("description", ""), path, "machine.description")
     _only(meta, ("name", "class_name", "description"), path, "machine")
 
     dims_table = _get(data, "dimensions", path, "", dict)
     names = list(dims_table)
+    if len(names) > MAX_DIMENSIONS:
+        raise _err(path, "dimensions", f"at most {MAX_DIMENSIONS} dimensions, got {len(names)}")
     for req in REQUIRED_DIMENSIONS:
         if req not in names:
             raise _err(path, f"dimensions.{req}", "missing required dimension (every machine has L and d)")
     for nm in names:
-        if not _IDENT.match(nm) or nm in _CXX_RESERVED:
-            raise _err(path, f"dimensions.{nm}", "must be an identifier and not one of "
-                       + ", ".join(sorted(_CXX_RESERVED)))
+        if len(nm) > MAX_NAME or not _IDENT.fullmatch(nm) or nm in _CXX_RESERVED:
+            raise _err(path, f"dimensions.{nm}", f"must be an identifier of at most {MAX_NAME} characters and "
+                       "not one of " + ", ".join(sorted(_CXX_RESERVED)))
+        if nm in expr.SHADOWED:
+            raise _err(path, f"dimensions.{nm}", "must be an identifier that is not the name of an expression "
+                       "function or constant, a Python keyword, builtin or attribute, or a sympy name")
+        _identifier(nm, path, f"dimensions.{nm}", r"[A-Za-z][A-Za-z0-9_]*", "an identifier")
+        if not isinstance(dims_table[nm], dict):
+            raise _err(path, f"dimensions.{nm}", "must be a table {default = ..., doc = ...}")
     symbols = {nm: sp.Symbol(nm, positive=True) for nm in names}
-    dimensions = []
+    defaults = {}
     for nm in names:
         entry = dims_table[nm]
         where = f"dimensions.{nm}"
-        if not isinstance(entry, dict):
-            raise _err(path, where, "must be a table {default = ..., doc = ...}")
         _only(entry, ("default", "doc", "derived"), path, where)
         default = _number(_get(entry, "default", path, where), path, f"{where}.default")
         if default <= 0:
             raise _err(path, f"{where}.default", f"must be > 0, got {default}")
+        defaults[symbols[nm]] = default
+    dimensions = []
+    for nm in names:
+        entry = dims_table[nm]
+        where = f"dimensions.{nm}"
         derived = None
         if "derived" in entry:
             # Derived defaults read only dimensions that are not derived themselves.
             others = {k: v for k, v in symbols.items() if k != nm and "derived" not in dims_table[k]}
             derived = _expr(_get(entry, "derived", path, where, str), path, f"{where}.derived", others)
-        dimensions.append(Dimension(nm, default, str(entry.get("doc", "")), derived))
+            if _real(derived, path, f"{where}.derived", defaults) <= 0:
+                raise _err(path, f"{where}.derived", "must be > 0 at the default dimensions")
+        doc = _text(entry.get("doc", ""), path, f"{where}.doc")
+        dimensions.append(Dimension(nm, defaults[symbols[nm]], doc, derived))
 
     link = _get(data, "linkage", path, "", dict)
     _only(link, ("a", "r"), path, "linkage")
@@ -231,6 +287,9 @@ def load(path: str | Path) -> Machine:
             raise _err(path, f"{where}.R", "must be 3 rows of 3 entries")
         R = sp.Matrix([_vector(row, path, f"{where}.R[{j}]", symbols, allow_symbols=False).T
                        for j, row in enumerate(rows)])
+        for j in range(3):
+            for c in range(3):
+                _real(R[j, c], path, f"{where}.R[{j}][{c}]", {})
         Rn = R.evalf(30)
         ortho = max(abs(float(v)) for v in (Rn.T * Rn - sp.eye(3)))
         if ortho > 1e-12:
@@ -244,11 +303,16 @@ def load(path: str | Path) -> Machine:
         h = _vector(_get(leg, "h", path, where), path, f"{where}.h", symbols, allow_symbols=False)
         k = _vector(_get(leg, "k", path, where), path, f"{where}.k", symbols, allow_symbols=False)
         for key, vec in (("h", h), ("k", k)):
+            for j in range(3):
+                _real(vec[j], path, f"{where}.{key}[{j}]", {})
             if abs(float(vec.norm().evalf()) - 1) > 1e-12:
                 raise _err(path, f"{where}.{key}", "must be a unit vector")
-        legs.append(Leg(R, _vector(_get(leg, "a0", path, where), path, f"{where}.a0", symbols),
-                        _vector(_get(leg, "c0", path, where), path, f"{where}.c0", symbols),
-                        BRANCHES[branch_name], h, k))
+        a0 = _vector(_get(leg, "a0", path, where), path, f"{where}.a0", symbols)
+        c0 = _vector(_get(leg, "c0", path, where), path, f"{where}.c0", symbols)
+        for key, vec in (("a0", a0), ("c0", c0)):
+            for j in range(3):
+                _real(vec[j], path, f"{where}.{key}[{j}]", defaults)
+        legs.append(Leg(R, a0, c0, BRANCHES[branch_name], h, k))
         for key in leg:
             if key not in ("R", "a0", "c0", "branch", "h", "k"):
                 raise _err(path, f"{where}.{key}", "unknown key; allowed: R, a0, c0, branch, h, k")
@@ -277,14 +341,16 @@ def load(path: str | Path) -> Machine:
         lo, hi = (-radius, -radius, zmin), (radius, radius, zmax)
     pts = _get(ws, "points", path, "workspace", dict)
     points = {}
+    if len(pts) > MAX_POINTS:
+        raise _err(path, "workspace.points", f"at most {MAX_POINTS} named points, got {len(pts)}")
     for pname, value in pts.items():
-        if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", pname):
+        if len(pname) > MAX_NAME or not _IDENT.fullmatch(pname):
             raise _err(path, f"workspace.points.{pname}", "point names must be identifiers")
         points[pname] = _point(value, path, f"workspace.points.{pname}")
     if not points:
         raise _err(path, "workspace.points", "give at least one named point")
 
-    return Machine(path, name, class_name, str(description), tuple(dimensions),
+    return Machine(path, name, class_name, description, tuple(dimensions),
                    linkage["a"], linkage["r"], tuple(legs), Workspace(wtype, lo, hi, radius, points))
 
 
