@@ -3,7 +3,8 @@ numpy implementation of the same SPEC formulas (bench/numpy_baseline.py), in one
 
     python bench/bench_foundation.py [--n 100000] [--cpp build/cpp/bench/bench_kinematics]
 
-Prints seconds per pose and the ratios; asserts nothing.
+Prints CPU seconds per pose (interleaved rounds, min and median; numpy on one BLAS thread)
+and the ratios; asserts nothing.
 """
 from __future__ import annotations
 
@@ -13,17 +14,20 @@ import subprocess
 import time
 from pathlib import Path
 
-import numpy as np
+import sys
 
-import numpy_baseline as nb
-import pkmsens
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import timing  # noqa: E402
+
+timing.pin_blas()
+
+import numpy as np  # noqa: E402
+
+import numpy_baseline as nb  # noqa: E402
+import pkmsens  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
-
-
-def best(fn, repeats=3):
-    return nb._best(fn, repeats)
 
 
 def main(argv=None):
@@ -35,11 +39,14 @@ def main(argv=None):
     P = rng.uniform(-73.21, 126.79, size=(args.n, 3))
     m = pkmsens.Orthoglide()
 
-    t_np = best(lambda: nb.batch_jacobians(P)) / args.n
-    t_py = best(lambda: (m.linkage_sensitivity(P), m.raw_jacobian(P))) / args.n
     one = P[:1]
-    t_np_one = best(lambda: [nb.batch_jacobians(one) for _ in range(200)]) / 200
-    t_py_one = best(lambda: [(m.linkage_sensitivity(one[0]), m.raw_jacobian(one[0])) for _ in range(2000)]) / 2000
+    r = timing.interleaved({
+        "np": (lambda: nb.batch_jacobians(P), args.n),
+        "py": (lambda: (m.linkage_sensitivity(P), m.raw_jacobian(P)), args.n),
+        "np_one": (lambda: [nb.batch_jacobians(one) for _ in range(200)], 200),
+        "py_one": (lambda: [(m.linkage_sensitivity(one[0]), m.raw_jacobian(one[0])) for _ in range(2000)], 2000),
+    }, rounds=3)
+    t_np, t_py, t_np_one, t_py_one = (r[k]["cpu_min"] for k in ("np", "py", "np_one", "py_one"))
     res = {"n": args.n, "numpy_batch_s_per_pose": t_np, "pkmsens_python_batch_s_per_pose": t_py,
            "numpy_one_pose_s": t_np_one, "pkmsens_python_one_pose_s": t_py_one}
     if args.cpp.exists():

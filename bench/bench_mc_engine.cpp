@@ -3,53 +3,22 @@
 //   - LinearModel::evaluate alone (m = 60, draws + 6 x 60 GEMM), single thread,
 //   - run_monte_carlo with GaussianModel (6 normals/sample) and LinearModel (m = 60),
 //     with 1 and 2 threads (full engine: norms, histograms, moments).
-// Build: g++ -std=c++17 -O2 -pthread -I include -I /usr/include/eigen3 src/monte_carlo*.cpp
-//        bench/bench_mc_engine.cpp -o build-h2/bench_mc && build-h2/bench_mc [n]
+// CPU time (thread, or process for the engine runs), interleaved rounds, min and median.
+// Usage: bench_mc_engine [n = 2e6] [rounds = 5]
 #include "pkmsens/monte_carlo.hpp"
 
-#include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <random>
-#include <time.h>
+
+#include "bench_timer.hpp"
 
 using namespace pkmsens;
 
-namespace {
-
-double seconds_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-double process_cpu_seconds() {
-  timespec ts;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-  return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
-
-// Best wall time of reps runs; cpu = process CPU time of that run. On a shared (loaded)
-// machine, n / cpu is the rate per busy core, which the wall time hides.
-double last_cpu = 0;
-template <class F>
-double best_of(int reps, F&& f) {
-  double best = 1e300;
-  for (int r = 0; r < reps; ++r) {
-    const double c0 = process_cpu_seconds();
-    const auto t0 = std::chrono::steady_clock::now();
-    f();
-    const double w = seconds_since(t0);
-    if (w < best) {
-      best = w;
-      last_cpu = process_cpu_seconds() - c0;
-    }
-  }
-  return best;
-}
-
-}  // namespace
-
 int main(int argc, char** argv) {
-  const std::uint64_t n = argc > 1 ? std::strtoull(argv[1], nullptr, 10) : 4000000;
+  const std::uint64_t n = argc > 1 ? std::strtoull(argv[1], nullptr, 10) : 2000000;
+  const int rounds = argc > 2 ? std::atoi(argv[2]) : 5;
   const int m = 60;
   std::mt19937_64 gen(7);
   std::normal_distribution<double> nd;
@@ -69,37 +38,28 @@ int main(int argc, char** argv) {
   std::vector<unsigned char> ok(block);
   volatile double sink = 0;
   const std::uint64_t nb = n / 4;
-
-  auto bench_draw = [&](const ErrorSpec& s, const char* name) {
-    const double t = best_of(3, [&] {
+  std::vector<bench::Case> cases;
+  auto draw = [&](const ErrorSpec& s) {
+    return [&, s] {
       for (std::uint64_t i = 0; i < nb; i += block) draw_errors_block(s, 1, i, E);
       sink = sink + E(0, 0);
-    });
-    std::printf("draw_errors_block %-12s m=%d, 1 thread: %8.3f M samples/s (%.3f per CPU-s)\n", name, m, nb / t / 1e6,
-                nb / last_cpu / 1e6);
-    return nb / t;
+    };
   };
-  const double draw_rate = bench_draw(spec, "normal");
-  bench_draw(spec_u, "uniform");
-  bench_draw(spec_t, "truncnormal");
-  {
-    Eigen::MatrixXd Z(6, block);
-    const double t = best_of(3, [&] {
-      for (std::uint64_t i = 0; i < nb; i += block) draw_normals_block(6, 1, i, Z);
-      sink = sink + Z(0, 0);
-    });
-    std::printf("draw_normals_block k=6, 1 thread:            %8.3f M samples/s (%.3f per CPU-s)\n", nb / t / 1e6,
-                nb / last_cpu / 1e6);
-  }
+  cases.push_back({"draw_errors_block normal m=60", draw(spec), double(nb)});
+  cases.push_back({"draw_errors_block uniform m=60", draw(spec_u), double(nb)});
+  cases.push_back({"draw_errors_block truncnormal m=60", draw(spec_t), double(nb)});
+  Eigen::MatrixXd Z(6, block);
+  cases.push_back({"draw_normals_block k=6", [&] {
+                     for (std::uint64_t i = 0; i < n; i += block) draw_normals_block(6, 1, i, Z);
+                     sink = sink + Z(0, 0);
+                   },
+                   double(n)});
   const LinearModel lin(J, spec);
-  {
-    const double t = best_of(3, [&] {
-      for (std::uint64_t i = 0; i < nb; i += block) lin.evaluate(1, i, block, out, ok.data());
-      sink = sink + out(0, 0);
-    });
-    std::printf("LinearModel::evaluate m=%d, 1 thread:        %8.3f M samples/s (%.3f per CPU-s; %.2fx the bare draw time)\n",
-                m, nb / t / 1e6, nb / last_cpu / 1e6, draw_rate / (nb / t));
-  }
+  cases.push_back({"LinearModel::evaluate m=60", [&] {
+                     for (std::uint64_t i = 0; i < nb; i += block) lin.evaluate(1, i, block, out, ok.data());
+                     sink = sink + out(0, 0);
+                   },
+                   double(nb)});
   const GaussianModel gau(J, spec);
   McOptions o;
   o.n = n;
@@ -108,32 +68,28 @@ int main(int argc, char** argv) {
   o.orientation_range = 5 * std::sqrt(gau.covariance().bottomRightCorner<3, 3>().trace());
   o.position_threshold = 0.5 * o.position_range;
   o.orientation_threshold = 0.5 * o.orientation_range;
+  const FunctionModel fm(spec, [](const double* e, double* o6) {
+    for (int r = 0; r < 6; ++r) o6[r] = e[r];
+    return true;
+  });
   for (int threads : {1, 2}) {
-    o.threads = threads;
-    const double tg = best_of(3, [&] { sink = sink + run_monte_carlo(gau, o).position.mean; });
-    std::printf("run_monte_carlo GaussianModel, %d thread(s):  %8.3f M samples/s (%.3f per CPU-s)\n", threads,
-                n / tg / 1e6, n / last_cpu / 1e6);
-    const std::uint64_t nl = n / 4;
-    McOptions ol = o;
-    ol.n = nl;
-    const double tl = best_of(3, [&] { sink = sink + run_monte_carlo(lin, ol).position.mean; });
-    std::printf("run_monte_carlo LinearModel m=%d, %d thread(s): %8.3f M samples/s (%.3f per CPU-s)\n", m, threads,
-                nl / tl / 1e6, nl / last_cpu / 1e6);
+    McOptions og = o, ol = o;
+    og.threads = ol.threads = threads;
+    ol.n = nb;
+    const std::string t = ", " + std::to_string(threads) + " thread(s)";
+    cases.push_back({"run_monte_carlo GaussianModel" + t, [&sink, &gau, og] { sink = sink + run_monte_carlo(gau, og).position.mean; },
+                     double(n), true});
+    cases.push_back({"run_monte_carlo LinearModel m=60" + t, [&sink, &lin, ol] { sink = sink + run_monte_carlo(lin, ol).position.mean; },
+                     double(nb), true});
+    cases.push_back({"run_monte_carlo FunctionModel(copy) m=60" + t,
+                     [&sink, &fm, ol] { sink = sink + run_monte_carlo(fm, ol).position.mean; }, double(nb), true});
   }
-  {
-    McOptions ob = o;
-    ob.n = nb;
-    for (int threads : {1, 2}) {
-      ob.threads = threads;
-      // the bare draw through the engine (FunctionModel that only copies 6 raw errors)
-      const FunctionModel fm(spec, [](const double* e, double* o6) {
-        for (int r = 0; r < 6; ++r) o6[r] = e[r];
-        return true;
-      });
-      const double tf = best_of(3, [&] { sink = sink + run_monte_carlo(fm, ob).position.mean; });
-      std::printf("run_monte_carlo FunctionModel(copy) m=%d, %d thread(s): %8.3f M samples/s (%.3f per CPU-s)\n", m,
-                  threads, nb / tf / 1e6, nb / last_cpu / 1e6);
-    }
-  }
+  bench::run_interleaved(cases, rounds);
+  std::printf("CPU time per sample, %d interleaved rounds (min / median); M samples per CPU-second from the min\n", rounds);
+  for (const auto& c : cases)
+    std::printf("%-52s %9.2f / %9.2f ns  %8.3f M samples/s\n", c.name.c_str(), c.min() * 1e9, c.median() * 1e9,
+                1e-6 / c.min());
+  const double bare = cases[0].min(), linear = cases[4].min();
+  std::printf("LinearModel::evaluate costs %.2fx the bare draw of its 60 normals\n", linear / bare);
   return 0;
 }

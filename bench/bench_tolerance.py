@@ -1,102 +1,151 @@
-"""Benchmark of the tolerance analysis, every ratio measured in this one run:
+"""Benchmark of the tolerance analysis; every ratio is measured in this one run.
 
-* linear Monte Carlo with 60 normal raw parameters per sample, one thread, against the numpy
-  vectorised implementation of the same model and n, and against the bare cost of drawing the
-  60 normals (C++ micro-benchmark bench_mc_engine, when built);
-* the 6-D Gaussian shortcut (6 normals per sample);
-* exact Monte Carlo (a Newton solve per sample) against scipy.optimize on the same model;
-* 1 against 2 threads;
-* peak memory (max RSS of a fresh process) at n = 1e6 and n = 1e8.
+For each Monte Carlo path it times, on one thread, in CPU time (process CPU seconds, so a
+loaded machine does not make a run look slower than the work it did), with interleaved rounds
+(every case once per round) and the min and median over the rounds:
 
-    python bench/bench_tolerance.py [--quick]
+* pkmsens;
+* numpy running the *same* algorithm (chunked, the same statistics: counts, moments,
+  extremes, fine histogram);
+* numpy as a notebook user would write it (all samples at once, np.linalg.norm, np.histogram),
+  or for the exact model scipy.optimize per sample;
 
-Prints the figures; asserts nothing.
+and prints both ratios (same algorithm / pkmsens, naive / pkmsens). Paths: linear with 60
+normal draws per sample, the 6-D Gaussian shortcut (numpy: 6 normals through the Cholesky
+factor), the exact model (numpy: Newton vectorised over all samples, batched residuals and
+np.linalg.solve on (n, 6, 6)). Then 1 against 2 threads (wall and CPU time), the fixed cost of
+a call, and the peak memory (VmHWM of a fresh child process) against n.
+
+    python bench/bench_tolerance.py [--quick] [--rounds 3] [--json out.json]
+
+numpy runs on one BLAS thread. Asserts nothing. On a shared machine figures are noisy: compare
+ratios from the same run, and the medians with the minima.
 """
 from __future__ import annotations
 
 import argparse
 import json
-import re
-import resource
-import subprocess
+import statistics
 import sys
-import time
 from pathlib import Path
 
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import timing  # noqa: E402
 
-import numpy_baseline as nb
-import pkmsens
+timing.pin_blas()
 
-ROOT = Path(__file__).resolve().parents[1]
+import numpy as np  # noqa: E402
+
+import numpy_baseline as nb  # noqa: E402
+import pkmsens  # noqa: E402
+
+T_P, T_O = 0.3, float(np.deg2rad(0.25))
 
 
-
-def best(fn, repeats=3):
-    return nb._best(fn, repeats)
-
-
-def peak_rss_mb(n: int) -> float:
-    code = (f"import resource, pkmsens; m = pkmsens.Orthoglide(); "
-            f"m.monte_carlo(m.Q2, pkmsens.Tolerances(), n={n}, seed=0); "
-            f"print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    return float(out.stdout.strip())
+def table(rows, res):
+    """rows: (label, pkmsens key, same key, naive key)."""
+    print(f"{'path':34s} {'pkmsens us/sample':>19s} {'numpy same':>12s} {'numpy naive':>12s} "
+          f"{'same/pk':>8s} {'naive/pk':>9s}")
+    print(f"{'':34s} {'min / median':>19s} {'min':>12s} {'min':>12s} {'(min)':>8s} {'(min)':>9s}")
+    out = {}
+    for label, kp, ks, kn in rows:
+        a, s, nv = res[kp], res[ks], res[kn]
+        r_same, r_naive = s["cpu_min"] / a["cpu_min"], nv["cpu_min"] / a["cpu_min"]
+        r_same_med, r_naive_med = s["cpu_med"] / a["cpu_med"], nv["cpu_med"] / a["cpu_med"]
+        print(f"{label:34s} {a['cpu_min'] * 1e6:8.4f} / {a['cpu_med'] * 1e6:8.4f} {s['cpu_min'] * 1e6:12.4f} "
+              f"{nv['cpu_min'] * 1e6:12.4f} {r_same:7.2f}x {r_naive:8.1f}x   (medians: {r_same_med:.2f}x, "
+              f"{r_naive_med:.1f}x)")
+        out[label] = {"same_over_pkmsens": r_same, "naive_over_pkmsens": r_naive,
+                      "same_over_pkmsens_median": r_same_med, "naive_over_pkmsens_median": r_naive_med}
+    return out
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="smaller n (a rough run)")
-    ap.add_argument("--engine", type=Path, default=ROOT / "build" / "cpp" / "bench" / "bench_mc_engine")
+    ap.add_argument("--rounds", type=int, default=3, help="interleaved rounds (>= 3)")
+    ap.add_argument("--json", type=Path, help="also write the figures to this file")
     args = ap.parse_args(argv)
-    n = 200_000 if args.quick else 2_000_000
-    n_exact = 20_000 if args.quick else 200_000
+    rounds = max(3, args.rounds)
+    q = 10 if args.quick else 1
+    n60, n6, nex = 1_000_000 // q, 4_000_000 // q, 100_000 // q
+    n_np_ex, n_scipy = 20_000 // q, 300 // q
     m = pkmsens.Orthoglide()
     tol = pkmsens.Tolerances()
     p = m.Q2
-    res = {}
-
-    run = lambda **kw: m.monte_carlo(p, tol, seed=0, **kw)  # noqa: E731
-    res["linear60_1t"] = n / best(lambda: run(n=n, threads=1, gaussian_shortcut=False))
-    res["linear60_2t"] = n / best(lambda: run(n=n, threads=2, gaussian_shortcut=False))
-    res["gauss6_1t"] = 5 * n / best(lambda: run(n=5 * n, threads=1))
-    res["gauss6_2t"] = 5 * n / best(lambda: run(n=5 * n, threads=2))
-    J6 = np.vstack(m.dvm(p).J_raw[None], ) if False else np.vstack([m.dvm(p).J_raw, m.dvm(p).J_theta_raw])
+    d = m.dvm(p)
+    J6 = np.vstack([d.J_raw, d.J_theta_raw])
     sigma = tol.sigma
-    res["numpy_linear60"] = n / best(lambda: nb.linear_mc(J6, sigma, n, 0.3, np.deg2rad(0.25), seed=0), repeats=2)
-    res["exact_1t"] = n_exact / best(lambda: run(n=n_exact, threads=1, model="exact"), repeats=2)
-    res["exact_2t"] = n_exact / best(lambda: run(n=n_exact, threads=2, model="exact"), repeats=2)
-    n_scipy = 30 if args.quick else 200
-    res["scipy_exact"] = n_scipy / best(lambda: nb.exact_mc(p, sigma, n_scipy, 0.3, np.deg2rad(0.25), seed=0), repeats=1)
-    if args.engine.exists():
-        out = subprocess.run([str(args.engine), str(n)], capture_output=True, text=True).stdout
-        mt = re.search(r"draw_errors_block normal\s+m=60, 1 thread:\s+([0-9.]+) M samples/s", out)
-        if mt:
-            res["bare_draw60_1t"] = float(mt.group(1)) * 1e6
-    res["rss_mb_1e6"] = peak_rss_mb(10 ** 6)
-    res["rss_mb_1e8"] = peak_rss_mb(10 ** 7 if args.quick else 10 ** 8)
+    ranges = m.monte_carlo(p, tol, n=1000, seed=0).histogram_position[0][-1], \
+        m.monte_carlo(p, tol, n=1000, seed=0).histogram_orientation[0][-1]
 
-    M = 1e6
-    print(f"Monte Carlo at Q2, paper tolerances (0.05 mm, 0.03 deg), normal, sigma = t/3")
-    print(f"  linear, 60 raw draws/sample, 1 thread   {res['linear60_1t'] / M:8.2f} M samples/s")
-    print(f"  linear, 60 raw draws/sample, 2 threads  {res['linear60_2t'] / M:8.2f} M samples/s "
-          f"(x{res['linear60_2t'] / res['linear60_1t']:.2f})")
-    print(f"  numpy vectorised, same model            {res['numpy_linear60'] / M:8.2f} M samples/s "
-          f"-> pkmsens (1 thread) is {res['linear60_1t'] / res['numpy_linear60']:.1f}x numpy")
-    if "bare_draw60_1t" in res:
-        print(f"  bare draw of 60 normals (C++), 1 thread {res['bare_draw60_1t'] / M:8.2f} M samples/s "
-              f"-> linear MC costs {res['bare_draw60_1t'] / res['linear60_1t']:.2f}x the bare draw")
-    print(f"  6-D Gaussian shortcut, 1 thread         {res['gauss6_1t'] / M:8.2f} M samples/s")
-    print(f"  6-D Gaussian shortcut, 2 threads        {res['gauss6_2t'] / M:8.2f} M samples/s "
-          f"(x{res['gauss6_2t'] / res['gauss6_1t']:.2f})")
-    print(f"  exact model, 1 thread                   {res['exact_1t'] / 1e3:8.1f} k samples/s")
-    print(f"  exact model, 2 threads                  {res['exact_2t'] / 1e3:8.1f} k samples/s "
-          f"(x{res['exact_2t'] / res['exact_1t']:.2f})")
-    print(f"  scipy.optimize exact baseline           {res['scipy_exact'] / 1e3:8.3f} k samples/s "
-          f"-> pkmsens (1 thread) is {res['exact_1t'] / res['scipy_exact']:.0f}x scipy")
-    print(f"  peak RSS: n=1e6 {res['rss_mb_1e6']:.0f} MB, n={'1e7' if args.quick else '1e8'} {res['rss_mb_1e8']:.0f} MB")
-    print(json.dumps(res))
-    return res
+    def mc(n, **kw):
+        return lambda: m.monte_carlo(p, tol, n=n, seed=0, position=T_P, orientation=T_O, **kw)
+
+    cases = {
+        "pk_linear60": (mc(n60, threads=1, gaussian_shortcut=False), n60),
+        "np_linear60_same": (lambda: nb.linear_mc_same(J6, sigma, n60, T_P, T_O, ranges), n60),
+        "np_linear60_naive": (lambda: nb.linear_mc_naive(J6, sigma, n60, T_P, T_O), n60),
+        "pk_gauss6": (mc(n6, threads=1), n6),
+        "np_gauss6_same": (lambda: nb.gauss6_same(J6, sigma, n6 // 4, T_P, T_O, ranges), n6 // 4),
+        "pk_exact": (mc(nex, threads=1, model="exact"), nex),
+        "np_exact_same": (lambda: nb.exact_mc_vectorised(p, sigma, n_np_ex, T_P, T_O), n_np_ex),
+        "scipy_exact_naive": (lambda: nb.exact_mc(p, sigma, n_scipy, T_P, T_O), n_scipy),
+    }
+    res = timing.interleaved(cases, rounds=rounds)
+    res["np_gauss6_naive"] = res["np_linear60_naive"]  # a notebook user draws the 60 raw errors
+
+    print(f"Monte Carlo at Q2 of the Orthoglide, paper tolerances (0.05 mm, 0.03 deg), normal, sigma = t/3")
+    print(f"CPU time per sample, one thread, {rounds} interleaved rounds (numpy on one BLAS thread)")
+    ratios = table([("linear, 60 draws/sample", "pk_linear60", "np_linear60_same", "np_linear60_naive"),
+                    ("6-D Gaussian shortcut", "pk_gauss6", "np_gauss6_same", "np_gauss6_naive"),
+                    ("exact model (Newton per sample)", "pk_exact", "np_exact_same", "scipy_exact_naive")], res)
+    print("  naive for the 6-D path = numpy's 60-draw notebook code (a better algorithm against a naive one);"
+          " naive for the exact path = scipy.optimize per sample")
+
+    # Threads: wall and CPU time per sample, 1 against 2.
+    thr = timing.interleaved({
+        "gauss6_1t": (mc(n6, threads=1), n6), "gauss6_2t": (mc(n6, threads=2), n6),
+        "linear60_1t": (mc(n60, threads=1, gaussian_shortcut=False), n60),
+        "linear60_2t": (mc(n60, threads=2, gaussian_shortcut=False), n60),
+        "exact_1t": (mc(nex, threads=1, model="exact"), nex), "exact_2t": (mc(nex, threads=2, model="exact"), nex),
+    }, rounds=rounds)
+    print("\nThreads (wall speed-up 2 vs 1; CPU time per sample should stay equal; the machine is shared,"
+          " so the wall figure is only meaningful when it is idle)")
+    for path in ("gauss6", "linear60", "exact"):
+        a, b = thr[f"{path}_1t"], thr[f"{path}_2t"]
+        print(f"  {path:9s} wall x{a['wall_min'] / b['wall_min']:.2f} (median x{a['wall_med'] / b['wall_med']:.2f}),"
+              f" CPU/sample 2t/1t = {b['cpu_min'] / a['cpu_min']:.2f}")
+
+    # Fixed cost of a call and batches of poses.
+    rng = np.random.default_rng(0)
+    poses = rng.uniform(-73.21, 126.79, size=(200 // (1 if not args.quick else 4), 3))
+    fixed = timing.interleaved({
+        "n1": (mc(1, threads=1), 1),
+        "n1000": (mc(1000, threads=1), 1),
+        "batch_poses_x1000": (lambda: m.monte_carlo(poses, tol, n=1000, seed=0, threads=1), len(poses) * 1000),
+        "one_pose_big": (mc(len(poses) * 1000, threads=1), len(poses) * 1000),
+    }, rounds=max(rounds, 5))
+    per_sample = res["pk_gauss6"]["cpu_min"]
+    print("\nFixed cost of a call (Gaussian path, 1 thread)")
+    print(f"  n = 1: {fixed['n1']['cpu_min'] * 1e6:.1f} us (median {fixed['n1']['cpu_med'] * 1e6:.1f}); n = 1000: "
+          f"{fixed['n1000']['cpu_min'] * 1e6:.1f} us = {fixed['n1000']['cpu_min'] * 1e6 - 1000 * per_sample * 1e6:.1f} us"
+          f" beyond its samples")
+    print(f"  {len(poses)} poses x 1000 samples: {fixed['batch_poses_x1000']['cpu_min'] * 1e9:.1f} ns/sample vs one pose x "
+          f"{len(poses) * 1000}: {fixed['one_pose_big']['cpu_min'] * 1e9:.1f} ns/sample "
+          f"(x{fixed['batch_poses_x1000']['cpu_min'] / fixed['one_pose_big']['cpu_min']:.2f})")
+
+    # Peak memory of a fresh process (VmHWM) against n.
+    mem = {}
+    for n in (10**5, 10**6, 10**7 if args.quick else 10**8):
+        mem[n] = timing.vmhwm_mb(f"import pkmsens; m = pkmsens.Orthoglide(); "
+                                 f"m.monte_carlo(m.Q2, pkmsens.Tolerances(), n={n}, seed=0, threads=1)")
+    print("\nPeak memory (VmHWM of a fresh process, Gaussian path): " +
+          ", ".join(f"n={n:.0e} {v:.0f} MB" for n, v in mem.items()))
+    out = {"per_sample": res, "ratios": ratios, "threads": thr, "fixed": fixed, "vmhwm_mb": mem}
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=1, default=float))
+    return out
 
 
 if __name__ == "__main__":

@@ -9,7 +9,9 @@ batch of poses); this module only drives them at scale and times them:
 * ``linear_mc``        - linear Monte Carlo: n x 60 normal raw errors mapped through J6;
 * ``exact_mc``         - exact Monte Carlo: one scipy.optimize solve of the exact model
   (SPEC 3.2) per sample;
-* ``time_*``           - wall-clock timings (time.perf_counter, best of repeats).
+* ``linear_mc_same`` / ``gauss6_same`` / ``exact_mc_vectorised`` - numpy running pkmsens'
+  own algorithms (chunked, same statistics; the vectorised Newton over all samples);
+* ``time_*``           - CPU-time timings (time.process_time, best of repeats).
 
 Run ``python bench/numpy_baseline.py --help``. Benchmarks never assert timings.
 """
@@ -105,17 +107,178 @@ def exact_mc(p, sigma, n, t_p, t_o, seed=0, dims=None):
     return inside_p / n, inside_o / n
 
 
+
+# ---------------------------------------------------------------------------------------
+# Statistics as pkmsens streams them (norms, counts, moments, extremes, histogram)
+# ---------------------------------------------------------------------------------------
+
+class NormStats:
+    """What the pkmsens engine accumulates for one norm: count <= threshold, sum, sum of
+    squares, min, max and a fine histogram on [0, range] (np.bincount). Chunked updates."""
+
+    def __init__(self, threshold, hist_range, bins=16400):
+        self.t, self.r, self.bins = threshold, hist_range, bins
+        self.n = self.le = 0
+        self.s = self.s2 = 0.0
+        self.lo, self.hi = np.inf, -np.inf
+        self.hist = np.zeros(bins + 1, dtype=np.int64)
+
+    def add(self, x):
+        self.n += len(x)
+        self.le += np.count_nonzero(x <= self.t)
+        self.s += x.sum()
+        self.s2 += np.dot(x, x)
+        self.lo, self.hi = min(self.lo, x.min()), max(self.hi, x.max())
+        idx = np.minimum((x * (self.bins / self.r)).astype(np.int64), self.bins)
+        self.hist += np.bincount(idx, minlength=self.bins + 1)
+
+    def p(self):
+        return self.le / self.n
+
+
+def _norm_stats_of(y, sp, so):
+    sp.add(np.sqrt(np.einsum("ij,ij->i", y[:, :3], y[:, :3])))
+    so.add(np.sqrt(np.einsum("ij,ij->i", y[:, 3:], y[:, 3:])))
+
+
+def linear_mc_same(J6, sigma, n, t_p, t_o, ranges, seed=0, k=None, chunk=1 << 14):
+    """pkmsens' linear algorithm in numpy: per chunk, z (chunk, 60) standard normals, y = z M
+    (GEMM), both norms, counts, moments, extremes and a fine histogram; memory flat in n.
+    With k = 6 and J6 replaced by the covariance factor, the 6-D Gaussian shortcut."""
+    M = (np.asarray(J6, float) * np.asarray(sigma, float)).T  # (m, 6)
+    m = M.shape[0]
+    rng = np.random.default_rng(seed)
+    sp, so = NormStats(t_p, ranges[0]), NormStats(t_o, ranges[1])
+    for start in range(0, n, chunk):
+        c = min(chunk, n - start)
+        _norm_stats_of(rng.standard_normal((c, m)) @ M, sp, so)
+    return sp.p(), so.p()
+
+
+def gauss6_same(J6, sigma, n, t_p, t_o, ranges, seed=0):
+    """The 6-D Gaussian shortcut in numpy: y = z L^T with L the Cholesky factor of
+    C = J6 S J6^T, z (n, 6) standard normals, then the same statistics."""
+    J6 = np.asarray(J6, float)
+    C = (J6 * np.asarray(sigma, float) ** 2) @ J6.T
+    Lc = np.linalg.cholesky(C + 1e-300 * np.eye(6))
+    return linear_mc_same(Lc, np.ones(6), n, t_p, t_o, ranges, seed)
+
+
+def linear_mc_naive(J6, sigma, n, t_p, t_o, seed=0):
+    """What a notebook user writes: all samples at once (memory grows with n)."""
+    rng = np.random.default_rng(seed)
+    e = rng.normal(0.0, sigma, size=(n, len(sigma)))
+    y = e @ np.asarray(J6, float).T
+    dp = np.linalg.norm(y[:, :3], axis=1)
+    dt = np.linalg.norm(y[:, 3:], axis=1)
+    np.histogram(dp, bins=200)
+    np.histogram(dt, bins=200)
+    return np.mean(dp <= t_p), np.mean(dt <= t_o), dp.mean(), dp.std(), dt.mean(), dt.std()
+
+
+def _rot_batch(v):
+    """Rot(v) for v (..., 3): Rodrigues, series below 1e-4 rad."""
+    th2 = np.einsum("...i,...i->...", v, v)
+    th = np.sqrt(th2)
+    small = th < 1e-4
+    ths = np.where(small, 1.0, th)
+    a = np.where(small, 1 - th2 / 6, np.sin(ths) / ths)
+    b = np.where(small, 0.5 - th2 / 24, (1 - np.cos(ths)) / ths**2)
+    K = np.zeros(v.shape[:-1] + (3, 3))
+    K[..., 0, 1], K[..., 0, 2], K[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    K[..., 1, 0], K[..., 2, 0], K[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    return np.eye(3) + a[..., None, None] * K + b[..., None, None] * (K @ K)
+
+
+def _log_batch(R):
+    """Rotation vectors of rotation matrices R (..., 3, 3) (angles < pi)."""
+    w = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], -1) / 2
+    s = np.linalg.norm(w, axis=-1)
+    c = (np.trace(R, axis1=-2, axis2=-1) - 1) / 2
+    th = np.arctan2(s, c)
+    f = np.where(s < 1e-12, 1.0, th / np.where(s < 1e-12, 1.0, s))
+    return w * f[..., None]
+
+
+def exact_points_batch(p, errors, dims=None):
+    """Batched bar geometry of the exact model for errors (n, 60): B (n, 3, 2, 3) base joint
+    points, Cp (n, 3, 2, 3) platform points relative to P, lengths (n, 3, 2)."""
+    dm = ref.as_dims(dims)
+    e = np.asarray(errors, float).reshape(-1, 3, 20)
+    n = e.shape[0]
+    rho = ref.inverse_kinematics(np.asarray(p, float), dm.L, dm.r, dm.a)
+    B = np.empty((n, 3, 2, 3))
+    Cp = np.empty((n, 3, 2, 3))
+    for i in range(3):
+        Ri = ref.R_LEGS[i]
+        Ra = Ri @ _rot_batch(e[:, i, 4:7])                          # (n, 3, 3)
+        Ai = (ref.a0_vec(dm.a) + e[:, i, 0:3]) @ Ri.T
+        Bi = Ai + Ra[..., 0] * (rho[i] + e[:, i, 3])[:, None]        # Ra e1
+        side = (Ra @ _rot_batch(e[:, i, 8:11]))[..., 2] * ((dm.d + e[:, i, 7]) / 2)[:, None]
+        Ci = (ref.c0_vec(dm.r) + e[:, i, 17:20]) @ Ri.T
+        sideC = (_rot_batch(e[:, i, 14:17])[..., 2] @ Ri.T) * ((dm.d + e[:, i, 13]) / 2)[:, None]
+        for j, xi in enumerate(ref.XI):
+            B[:, i, j] = Bi + xi * side
+            Cp[:, i, j] = Ci + xi * sideC
+    lengths = dm.L + e[:, :, 11:13]
+    return B, Cp, lengths
+
+
+def exact_newton_batch(p, errors, dims=None, tol=1e-10, max_iter=30):
+    """Exact model for all samples at once: Newton on (P, R) with batched residuals
+    g_ij = |P + R c_ij - B_ij| - L_ij, Jacobian rows (u_ij, (R c_ij) x u_ij) for the update
+    R <- Rot(delta) R, np.linalg.solve on (n, 6, 6). Returns dp (n, 3), theta (n, 3), ok (n,)."""
+    p = np.asarray(p, float)
+    B, Cp, lengths = exact_points_batch(p, errors, dims)
+    n = B.shape[0]
+    B, Cp, lengths = B.reshape(n, 6, 3), Cp.reshape(n, 6, 3), lengths.reshape(n, 6)
+    P = np.tile(p, (n, 1))
+    R = np.tile(np.eye(3), (n, 1, 1))
+    ok = np.zeros(n, bool)
+    active = np.arange(n)
+    for _ in range(max_iter):
+        Rc = np.einsum("nab,njb->nja", R[active], Cp[active])
+        d = P[active, None, :] + Rc - B[active]
+        dist = np.linalg.norm(d, axis=-1)
+        g = dist - lengths[active]
+        done = np.max(np.abs(g), axis=1) <= tol
+        ok[active[done]] = True
+        keep = ~done
+        active, d, dist, g, Rc = active[keep], d[keep], dist[keep], g[keep], Rc[keep]
+        if active.size == 0:
+            break
+        u = d / dist[..., None]
+        Jm = np.concatenate([u, np.cross(Rc, u)], axis=-1)          # (k, 6, 6)
+        step = np.linalg.solve(Jm, -g[..., None])[..., 0]
+        P[active] += step[:, :3]
+        R[active] = _rot_batch(step[:, 3:]) @ R[active]
+    return P - p, _log_batch(R), ok
+
+
+def exact_mc_vectorised(p, sigma, n, t_p, t_o, seed=0, dims=None, chunk=1 << 14):
+    """Exact-model Monte Carlo with the vectorised numpy Newton (chunks of samples)."""
+    rng = np.random.default_rng(seed)
+    le_p = le_o = 0
+    for start in range(0, n, chunk):
+        c = min(chunk, n - start)
+        e = rng.standard_normal((c, 60)) * np.asarray(sigma, float)
+        dp, th, ok = exact_newton_batch(p, e, dims)
+        le_p += np.count_nonzero(np.einsum("ij,ij->i", dp, dp)[ok] <= t_p**2)
+        le_o += np.count_nonzero(np.einsum("ij,ij->i", th, th)[ok] <= t_o**2)
+    return le_p / n, le_o / n
+
 # ---------------------------------------------------------------------------------------
 # Timings
 # ---------------------------------------------------------------------------------------
 
 def _best(fn, repeats):
+    """Minimum process CPU time (s) of `repeats` calls after a warm-up."""
     fn()  # warm-up (allocations, BLAS threads)
     best = np.inf
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, time.process_time() - t0)
     return best
 
 
