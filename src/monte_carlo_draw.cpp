@@ -10,8 +10,7 @@
 //   (i, k, 2, attempt)  truncnormal draws of parameter k (uniform proposals), 2 per call.
 #include "pkmsens/errors.hpp"
 #include "pkmsens/monte_carlo.hpp"
-
-#include <Random123/philox.h>
+#include "pkmsens/detail/philox.hpp"
 
 #include <cmath>
 #include <cstring>
@@ -59,13 +58,9 @@ Eigen::VectorXd ErrorSpec::sigma() const { return tolerance / k_sigma; }
 namespace detail {
 namespace {
 
-using r123::Philox4x64;
-
-inline Philox4x64::ctr_type philox(std::uint64_t seed, std::uint64_t c0, std::uint64_t c1, std::uint64_t c2,
-                                   std::uint64_t c3) {
-  const Philox4x64::ctr_type ctr = {{c0, c1, c2, c3}};
-  const Philox4x64::key_type key = {{seed, kStreamTag}};
-  return Philox4x64()(ctr, key);
+inline Philox4x64Counter philox(std::uint64_t seed, std::uint64_t c0, std::uint64_t c1, std::uint64_t c2,
+                                std::uint64_t c3) {
+  return philox4x64<10>({c0, c1, c2, c3}, {seed, kStreamTag});
 }
 
 // ---- SIMD kernels (2 doubles per vector; lanes compute identically) ----
