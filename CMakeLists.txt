@@ -37,6 +37,10 @@ set(PKMSENS_SOURCES
   src/monte_carlo_draw.cpp
   src/parameters.cpp
   src/rotation.cpp
+  src/simd/avx2.cpp
+  src/simd/avx512.cpp
+  src/simd/dispatch.cpp
+  src/simd/sse2.cpp
   src/tolerance.cpp
   src/worst_case.cpp)
 add_library(pkmsens ${PKMSENS_SOURCES})
@@ -51,6 +55,8 @@ target_include_directories(pkmsens PRIVATE ${RANDOM123_INCLUDE_DIR})
 target_link_libraries(pkmsens PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:Boost::headers>)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(pkmsens PRIVATE -Wall -Wextra)
+  # No fused multiply-add contraction: the SIMD dispatch targets must round alike (src/simd/).
+  target_compile_options(pkmsens PRIVATE -ffp-contract=off)
 endif()
 if(PKMSENS_SANITIZE)
   target_compile_options(pkmsens PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)

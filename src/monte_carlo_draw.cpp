@@ -11,6 +11,7 @@
 #include "pkmsens/errors.hpp"
 #include "pkmsens/monte_carlo.hpp"
 #include "pkmsens/detail/philox.hpp"
+#include "pkmsens/detail/simd.hpp"
 
 #include <cmath>
 #include <cstring>
@@ -128,34 +129,6 @@ inline void vsincos(v2d y, v2d& sn, v2d& cs) {
   cs = ww + (((splat(1.0) - ww) - hz) + z * rc);
 }
 
-__attribute__((always_inline)) inline void vbox_muller(v2u a, v2u b, v2d& z0, v2d& z1) {
-  // u in (0, 1]: (hi + (lo + 1/2) 2^-32) 2^-32 from the 64 bits of a (full resolution near 0).
-  const v2d hi = u52_to_d(a >> 32);
-  const v2d lo = u52_to_d(a & splatu(0xffffffffULL));
-  const v2d u = (hi + (lo + splat(0.5)) * splat(0x1p-32)) * splat(0x1p-32);
-  const v2d r = vsqrt(splat(-2.0) * vlog(u));
-  // theta = q pi/2 + y, q = top 2 bits of b, y = (f - 1/2) pi/2 with f in [0, 1) from 52 bits.
-  const v2u q = b >> 62;
-  const v2d f = as_d(((b >> 10) & splatu(0x000fffffffffffffULL)) | splatu(0x3ff0000000000000ULL));
-  const v2d y = (f - splat(1.5)) * splat(1.57079632679489661923);
-  v2d s, c;
-  vsincos(y, s, c);
-  const v2u swap = splatu(0) - (q & splatu(1));  // all ones for q = 1, 3
-  v2u x_bits = (as_u(c) & ~swap) | (as_u(s) & swap);
-  v2u y_bits = (as_u(s) & ~swap) | (as_u(c) & swap);
-  x_bits ^= (((q + splatu(1)) >> 1) & splatu(1)) << 63;  // cos theta < 0 part: q = 1, 2
-  y_bits ^= (q >> 1) << 63;                               // sin theta sign: q = 2, 3
-  z0 = r * as_d(x_bits);
-  z1 = r * as_d(y_bits);
-}
-
-inline v2u load_u(const std::uint64_t* p) {
-  v2u x;
-  std::memcpy(&x, p, sizeof x);
-  return x;
-}
-inline void store_d(double* p, v2d x) { std::memcpy(p, &x, sizeof x); }
-
 // ---- sample-level generators ----
 
 constexpr int kTilePairs = 512;  // pairs per tile (buffers stay in L1)
@@ -185,19 +158,45 @@ void normals_tiled(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index 
     pz0 = bigZ0.data();
     pz1 = bigZ1.data();
   }
+  // Philox counters of a tile (sample, call), drawn in one batch (vectorised on AVX-512).
+  // (S * calls <= kTilePairs + 1 unless one sample has more than kTilePairs pairs)
+  const std::size_t max_nc = static_cast<std::size_t>(S * calls);
+  alignas(64) std::uint64_t C0[kTilePairs + 8], C1[kTilePairs + 8], WORDS[4 * (kTilePairs + 8)];
+  std::vector<std::uint64_t> bigC0, bigC1, bigW;
+  std::uint64_t* c0 = C0;
+  std::uint64_t* c1 = C1;
+  std::uint64_t* words = WORDS;
+  if (max_nc > kTilePairs + 8) {
+    bigC0.resize(max_nc);
+    bigC1.resize(max_nc);
+    bigW.resize(4 * max_nc);
+    c0 = bigC0.data();
+    c1 = bigC1.data();
+    words = bigW.data();
+  }
   for (Eigen::Index t0 = 0; t0 < count; t0 += S) {
     const Eigen::Index ns = std::min(S, count - t0);
+    const std::size_t nc = static_cast<std::size_t>(ns * calls);
+    for (Eigen::Index s = 0; s < ns; ++s)
+      for (int j = 0; j < calls; ++j) {
+        c0[static_cast<std::size_t>(s * calls + j)] = first + static_cast<std::uint64_t>(t0 + s);
+        c1[static_cast<std::size_t>(s * calls + j)] = static_cast<std::uint64_t>(j);
+      }
+    philox_batch(c0, c1, 0, 0, seed, kStreamTag, nc, words);
+    const std::uint64_t* w0 = words;
+    const std::uint64_t* w1 = w0 + nc;
+    const std::uint64_t* w2 = w1 + nc;
+    const std::uint64_t* w3 = w2 + nc;
     for (Eigen::Index s = 0; s < ns; ++s) {
-      const std::uint64_t i = first + static_cast<std::uint64_t>(t0 + s);
       std::uint64_t* a = pa + s * P;
       std::uint64_t* b = pb + s * P;
+      const std::size_t q0 = static_cast<std::size_t>(s * calls);
       for (int j = 0; j < calls; ++j) {
-        const auto r = philox(seed, i, static_cast<std::uint64_t>(j), 0, 0);
-        a[2 * j] = r[0];
-        b[2 * j] = r[1];
+        a[2 * j] = w0[q0 + j];
+        b[2 * j] = w1[q0 + j];
         if (2 * j + 1 < P) {
-          a[2 * j + 1] = r[2];
-          b[2 * j + 1] = r[3];
+          a[2 * j + 1] = w2[q0 + j];
+          b[2 * j + 1] = w3[q0 + j];
         }
       }
     }
@@ -251,35 +250,7 @@ void philox_block(std::uint64_t seed, std::uint64_t c0, std::uint64_t c1, std::u
 }
 
 void box_muller(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n) {
-  std::size_t p = 0;
-  for (; p + 4 <= n; p += 4) {
-    v2d x0, y0, x1, y1;
-    vbox_muller(load_u(a + p), load_u(b + p), x0, y0);
-    vbox_muller(load_u(a + p + 2), load_u(b + p + 2), x1, y1);
-    store_d(z0 + p, x0);
-    store_d(z1 + p, y0);
-    store_d(z0 + p + 2, x1);
-    store_d(z1 + p + 2, y1);
-  }
-  if (p < n) {  // tail: pad with copies of the first tail pair, same lane arithmetic
-    std::uint64_t ta[4], tb[4];
-    double tz0[4], tz1[4];
-    for (std::size_t q = 0; q < 4; ++q) {
-      ta[q] = a[p + (p + q < n ? q : 0)];
-      tb[q] = b[p + (p + q < n ? q : 0)];
-    }
-    v2d x0, y0, x1, y1;
-    vbox_muller(load_u(ta), load_u(tb), x0, y0);
-    vbox_muller(load_u(ta + 2), load_u(tb + 2), x1, y1);
-    store_d(tz0, x0);
-    store_d(tz1, y0);
-    store_d(tz0 + 2, x1);
-    store_d(tz1 + 2, y1);
-    for (std::size_t q = 0; p + q < n; ++q) {
-      z0[p + q] = tz0[q];
-      z1[p + q] = tz1[q];
-    }
-  }
+  box_muller_simd(a, b, z0, z1, n);
 }
 
 double log_kernel(double x) {

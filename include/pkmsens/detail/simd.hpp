@@ -1,0 +1,32 @@
+#pragma once
+// Runtime dispatch of the random-draw kernels (internal). The library is built for the
+// baseline instruction set; the kernels exist once per target (src/simd/) and the best one the
+// CPU supports is chosen at the first draw (__builtin_cpu_supports), or the one named by the
+// environment variable PKMSENS_SIMD ("sse2", "avx2", "avx512"; an unsupported or unknown name
+// falls back to the best supported). Every target gives bit-identical draws.
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+namespace pkmsens {
+namespace detail {
+
+enum class SimdTarget { sse2 = 0, avx2 = 1, avx512 = 2 };
+
+std::string to_string(SimdTarget target);
+bool simd_supported(SimdTarget target);  // the CPU (and this build) can run it
+SimdTarget simd_best();                  // the best supported target
+SimdTarget simd_target();                // the target in use
+// Forces a target (for tests and benchmarks); throws InvalidArgument if it is not supported.
+void set_simd_target(SimdTarget target);
+
+// Box-Muller on n pairs of words (see monte_carlo_draw.cpp) with the current target.
+void box_muller_simd(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
+// Philox4x64-10 of the counters (c0[q], c1[q], c2, c3), q < n, key (k0, k1): word w of counter q
+// into out[w * n + q], with the current target (vectorised on AVX-512; scalar elsewhere, where
+// the 64 x 64 -> 128-bit multiply of the scalar unit is faster than its emulation).
+void philox_batch(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_t c2, std::uint64_t c3,
+                  std::uint64_t k0, std::uint64_t k1, std::size_t n, std::uint64_t* out);
+
+}  // namespace detail
+}  // namespace pkmsens

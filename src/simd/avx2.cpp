@@ -1,0 +1,32 @@
+// Random-draw kernels for the avx2 dispatch target (4 doubles per vector); see kernels.hpp.
+#if defined(__x86_64__)
+// Standard headers come before the target pragma: nothing they define is compiled for this target.
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC target("avx2")
+#pragma GCC optimize("fp-contract=off")
+#elif defined(__clang__)
+#pragma clang attribute push(__attribute__((target("avx2"))), apply_to = function)
+#endif
+#define PKMSENS_SIMD_NS avx2
+#include "kernels.hpp"
+
+namespace pkmsens {
+namespace detail {
+
+void box_muller_avx2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n) {
+  avx2::Kern<4>::box_muller_n(a, b, z0, z1, n);
+}
+
+
+}  // namespace detail
+}  // namespace pkmsens
+#if defined(__clang__)
+#pragma clang attribute pop
+#endif
+#endif  // __x86_64__

@@ -1,0 +1,37 @@
+// Random-draw kernels for the avx512 dispatch target (8 doubles per vector); see kernels.hpp.
+#if defined(__x86_64__)
+// Standard headers come before the target pragma: nothing they define is compiled for this target.
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC target("avx512f,avx512dq")
+#pragma GCC optimize("fp-contract=off")
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#elif defined(__clang__)
+#pragma clang attribute push(__attribute__((target("avx512f,avx512dq"))), apply_to = function)
+#endif
+#define PKMSENS_SIMD_NS avx512
+#include "kernels.hpp"
+
+namespace pkmsens {
+namespace detail {
+
+void box_muller_avx512(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n) {
+  avx512::Kern<8>::box_muller_n(a, b, z0, z1, n);
+}
+
+void philox_n_avx512(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_t c2, std::uint64_t c3, std::uint64_t k0,
+                 std::uint64_t k1, std::size_t n, std::uint64_t* out) {
+  avx512::Kern<8>::philox_n(c0, c1, c2, c3, k0, k1, n, out);
+}
+
+}  // namespace detail
+}  // namespace pkmsens
+#if defined(__clang__)
+#pragma clang attribute pop
+#endif
+#endif  // __x86_64__

@@ -1,0 +1,105 @@
+// Runtime dispatch of the random-draw kernels: see pkmsens/detail/simd.hpp.
+#include "pkmsens/detail/simd.hpp"
+
+#include <atomic>
+#include <cstdlib>
+#include <cstring>
+
+#include "pkmsens/detail/philox.hpp"
+#include "pkmsens/errors.hpp"
+
+namespace pkmsens {
+namespace detail {
+
+void box_muller_sse2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
+#if defined(__x86_64__)
+void box_muller_avx2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
+void box_muller_avx512(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
+void philox_n_avx512(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_t c2, std::uint64_t c3,
+                     std::uint64_t k0, std::uint64_t k1, std::size_t n, std::uint64_t* out);
+#endif
+
+namespace {
+
+std::atomic<int> g_target{-1};
+
+SimdTarget from_env_or_best() {
+  const SimdTarget best = simd_best();
+  const char* env = std::getenv("PKMSENS_SIMD");
+  if (env == nullptr) return best;
+  for (SimdTarget t : {SimdTarget::sse2, SimdTarget::avx2, SimdTarget::avx512})
+    if (to_string(t) == env && simd_supported(t)) return t;
+  return best;
+}
+
+}  // namespace
+
+std::string to_string(SimdTarget target) {
+  switch (target) {
+    case SimdTarget::sse2: return "sse2";
+    case SimdTarget::avx2: return "avx2";
+    case SimdTarget::avx512: return "avx512";
+  }
+  return "unknown";
+}
+
+bool simd_supported(SimdTarget target) {
+  switch (target) {
+    case SimdTarget::sse2: return true;  // the baseline (generic vectors off x86)
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+    case SimdTarget::avx2: return __builtin_cpu_supports("avx2");
+    case SimdTarget::avx512: return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq");
+#else
+    default: return false;
+#endif
+  }
+  return false;
+}
+
+SimdTarget simd_best() {
+  if (simd_supported(SimdTarget::avx512)) return SimdTarget::avx512;
+  if (simd_supported(SimdTarget::avx2)) return SimdTarget::avx2;
+  return SimdTarget::sse2;
+}
+
+SimdTarget simd_target() {
+  int t = g_target.load(std::memory_order_relaxed);
+  if (t < 0) {
+    t = static_cast<int>(from_env_or_best());
+    g_target.store(t, std::memory_order_relaxed);
+  }
+  return static_cast<SimdTarget>(t);
+}
+
+void set_simd_target(SimdTarget target) {
+  if (!simd_supported(target))
+    throw InvalidArgument("SIMD target " + to_string(target) + " is not supported by this CPU or build");
+  g_target.store(static_cast<int>(target), std::memory_order_relaxed);
+}
+
+void box_muller_simd(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n) {
+  switch (simd_target()) {
+#if defined(__x86_64__)
+    case SimdTarget::avx512: return box_muller_avx512(a, b, z0, z1, n);
+    case SimdTarget::avx2: return box_muller_avx2(a, b, z0, z1, n);
+#endif
+    default: return box_muller_sse2(a, b, z0, z1, n);
+  }
+}
+
+void philox_batch(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_t c2, std::uint64_t c3,
+                  std::uint64_t k0, std::uint64_t k1, std::size_t n, std::uint64_t* out) {
+#if defined(__x86_64__)
+  if (simd_target() == SimdTarget::avx512) return philox_n_avx512(c0, c1, c2, c3, k0, k1, n, out);
+#endif
+  for (std::size_t q = 0; q < n; ++q) {
+    const Philox4x64Counter r = philox4x64<10>({c0[q], c1[q], c2, c3}, {k0, k1});
+    out[q] = r[0];
+    out[n + q] = r[1];
+    out[2 * n + q] = r[2];
+    out[3 * n + q] = r[3];
+  }
+}
+
+}  // namespace detail
+}  // namespace pkmsens

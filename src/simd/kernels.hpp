@@ -1,0 +1,236 @@
+// Width-generic SIMD kernels of the random draws (internal; included by one translation unit
+// per dispatch target: sse2.cpp, avx2.cpp, avx512.cpp, each compiled for its instruction set).
+//
+// Bit-identity across targets: every lane runs the same sequence of IEEE-754 operations
+// (+, -, *, /, sqrt, exact integer<->double conversions, bit masks), the library is compiled
+// with -ffp-contract=off (no fused multiply-add contraction, which would round differently on
+// the targets that have FMA), and no operation depends on the vector width. So a draw depends
+// only on its Philox words, whichever target computes it; tests/cpp/test_simd_draw.cpp forces
+// every target the machine supports and compares bit for bit.
+//
+// The kernels are the fdlibm polynomials (log: e_log.c, sin/cos: k_sin.c, k_cos.c), < 1 ulp.
+#pragma once
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#endif
+
+namespace pkmsens {
+namespace detail {
+namespace PKMSENS_SIMD_NS {
+
+template <int W>
+struct Vec {
+  typedef double d __attribute__((vector_size(8 * W)));
+  typedef std::uint64_t u __attribute__((vector_size(8 * W)));
+  typedef std::int64_t i __attribute__((vector_size(8 * W)));
+};
+
+
+template <int W>
+struct Kern {
+  typedef typename Vec<W>::d vd;
+  typedef typename Vec<W>::u vu;
+  typedef typename Vec<W>::i vi;
+
+  static __attribute__((always_inline)) inline vd D(double x) { return x - vd{}; }
+  static __attribute__((always_inline)) inline vu U(std::uint64_t x) { return x + vu{}; }
+  static __attribute__((always_inline)) inline vd as_d(vu x) { return (vd)x; }
+  static __attribute__((always_inline)) inline vu as_u(vd x) { return (vu)x; }
+
+  // IEEE square root (correctly rounded on every target).
+  static __attribute__((always_inline)) inline vd vsqrt(vd x) {
+#if defined(__x86_64__) || defined(__i386__)
+    if constexpr (W == 2) {
+      return (vd)_mm_sqrt_pd((__m128d)x);
+    } else if constexpr (W == 4) {
+      return (vd)_mm256_sqrt_pd((__m256d)x);
+    } else {
+      return (vd)_mm512_sqrt_pd((__m512d)x);
+    }
+#else
+    vd r;
+    for (int k = 0; k < W; ++k) r[k] = __builtin_sqrt(x[k]);
+    return r;
+#endif
+  }
+
+  // Exact conversion of integers < 2^52 to double (magic-number trick).
+  static __attribute__((always_inline)) inline vd u52_to_d(vu x) {
+    return as_d(x | U(0x4330000000000000ULL)) - D(0x1p52);
+  }
+
+  // ln(x) for positive normal x.
+  static __attribute__((always_inline)) inline vd vlog(vd x) {
+    const double Lg1 = 6.666666666666735130e-01, Lg2 = 3.999999999940941908e-01, Lg3 = 2.857142874366239149e-01,
+                 Lg4 = 2.222219843214978396e-01, Lg5 = 1.818357216161805012e-01, Lg6 = 1.531383769920937332e-01,
+                 Lg7 = 1.479819860511658591e-01;
+    const double ln2_hi = 6.93147180369123816490e-01, ln2_lo = 1.90821492927058770002e-10;
+    const vu bits = as_u(x);
+    const vu eb = bits >> 52;
+    vd m = as_d((bits & U(0x000fffffffffffffULL)) | U(0x3ff0000000000000ULL));  // [1, 2)
+    const vi big = m > D(1.41421356237309504880);
+    const vu bigu = (vu)big;
+    m = as_d((as_u(m * D(0.5)) & bigu) | (as_u(m) & ~bigu));  // [sqrt(1/2), sqrt(2))
+    const vd k = u52_to_d(eb - bigu) - D(1023.0);
+    const vd f = m - D(1.0);
+    const vd s = f / (D(2.0) + f);
+    const vd z = s * s;
+    const vd w = z * z;
+    const vd t1 = w * (D(Lg2) + w * (D(Lg4) + w * D(Lg6)));
+    const vd t2 = z * (D(Lg1) + w * (D(Lg3) + w * (D(Lg5) + w * D(Lg7))));
+    const vd R = t2 + t1;
+    const vd hfsq = D(0.5) * f * f;
+    return k * D(ln2_hi) - ((hfsq - (s * (hfsq + R) + k * D(ln2_lo))) - f);
+  }
+
+  // sin and cos of y, |y| <= pi/4.
+  static __attribute__((always_inline)) inline void vsincos(vd y, vd& sn, vd& cs) {
+    const double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
+                 S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
+                 S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
+    const double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
+                 C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
+                 C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
+    const vd z = y * y;
+    const vd w = z * z;
+    const vd rs = D(S2) + z * (D(S3) + z * D(S4)) + z * w * (D(S5) + z * D(S6));
+    const vd v = z * y;
+    sn = y + v * (D(S1) + z * rs);
+    const vd rc = z * (D(C1) + z * (D(C2) + z * D(C3))) + w * w * (D(C4) + z * (D(C5) + z * D(C6)));
+    const vd hz = D(0.5) * z;
+    const vd ww = D(1.0) - hz;
+    cs = ww + (((D(1.0) - ww) - hz) + z * rc);
+  }
+
+  // ---- Philox4x64-10 on W counters at once (lanes independent; integer ops only) ----
+  // Low 32 bits of each lane times low 32 bits of each lane, as 64-bit products (pmuludq).
+  static __attribute__((always_inline)) inline vu mul32(vu a, vu b) {
+#if defined(__x86_64__) || defined(__i386__)
+    if constexpr (W == 2) {
+      return (vu)_mm_mul_epu32((__m128i)a, (__m128i)b);
+    } else if constexpr (W == 4) {
+      return (vu)_mm256_mul_epu32((__m256i)a, (__m256i)b);
+    } else {
+      return (vu)_mm512_mul_epu32((__m512i)a, (__m512i)b);
+    }
+#else
+    const vu m32 = U(0xffffffffULL);
+    return (a & m32) * (b & m32);
+#endif
+  }
+
+  // hi:lo = a * b for a constant a, from four 32 x 32 -> 64-bit products.
+  static __attribute__((always_inline)) inline void mulhilo(std::uint64_t a, vu b, vu& hi, vu& lo) {
+    const vu m32 = U(0xffffffffULL);
+    const vu alo = U(a & 0xffffffffULL), ahi = U(a >> 32);
+    const vu bhi = b >> 32;
+    const vu p00 = mul32(alo, b), p01 = mul32(alo, bhi), p10 = mul32(ahi, b), p11 = mul32(ahi, bhi);
+    const vu mid = (p00 >> 32) + (p01 & m32) + (p10 & m32);
+    hi = p11 + (p01 >> 32) + (p10 >> 32) + (mid >> 32);
+    lo = (mid << 32) | (p00 & m32);
+  }
+
+  // out[w][q] = word w of Philox4x64-10((c0[q], c1[q], c2, c3), (k0, k1)) for q < W.
+  static __attribute__((always_inline)) inline void philox(vu& x0, vu& x1, vu& x2, vu& x3, std::uint64_t k0,
+                                                          std::uint64_t k1) {
+    for (int r = 0; r < 10; ++r) {
+      if (r > 0) {
+        k0 += 0x9E3779B97F4A7C15ULL;
+        k1 += 0xBB67AE8584CAA73BULL;
+      }
+      vu hi0, lo0, hi1, lo1;
+      mulhilo(0xD2E7470EE14C6C93ULL, x0, hi0, lo0);
+      mulhilo(0xCA5A826395121157ULL, x2, hi1, lo1);
+      const vu y0 = hi1 ^ x1 ^ U(k0), y2 = hi0 ^ x3 ^ U(k1);
+      x0 = y0;
+      x1 = lo1;
+      x2 = y2;
+      x3 = lo0;
+    }
+  }
+
+  // Philox words of the counters (c0[q], c1[q], c2, c3), q < n, key (k0, k1): word w of
+  // counter q into out[w * n + q].
+  static void philox_n(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_t c2, std::uint64_t c3,
+                       std::uint64_t k0, std::uint64_t k1, std::size_t n, std::uint64_t* out) {
+    std::size_t p = 0;
+    for (; p + W <= n; p += W) {
+      vu x0, x1, x2 = U(c2), x3 = U(c3);
+      std::memcpy(&x0, c0 + p, sizeof x0);
+      std::memcpy(&x1, c1 + p, sizeof x1);
+      philox(x0, x1, x2, x3, k0, k1);
+      std::memcpy(out + p, &x0, sizeof x0);
+      std::memcpy(out + n + p, &x1, sizeof x1);
+      std::memcpy(out + 2 * n + p, &x2, sizeof x2);
+      std::memcpy(out + 3 * n + p, &x3, sizeof x3);
+    }
+    if (p < n) {
+      vu x0 = U(c0[p]), x1 = U(c1[p]), x2 = U(c2), x3 = U(c3);
+      for (std::size_t q = 0; p + q < n; ++q) {
+        x0[q] = c0[p + q];
+        x1[q] = c1[p + q];
+      }
+      philox(x0, x1, x2, x3, k0, k1);
+      for (std::size_t q = 0; p + q < n; ++q) {
+        out[p + q] = x0[q];
+        out[n + p + q] = x1[q];
+        out[2 * n + p + q] = x2[q];
+        out[3 * n + p + q] = x3[q];
+      }
+    }
+  }
+
+  // Box-Muller on one vector of pairs (see monte_carlo_draw.cpp for the word layout).
+  static __attribute__((always_inline)) inline void box_muller(vu a, vu b, vd& z0, vd& z1) {
+    const vd hi = u52_to_d(a >> 32);
+    const vd lo = u52_to_d(a & U(0xffffffffULL));
+    const vd u = (hi + (lo + D(0.5)) * D(0x1p-32)) * D(0x1p-32);
+    const vd r = vsqrt(D(-2.0) * vlog(u));
+    const vu q = b >> 62;
+    const vd f = as_d(((b >> 10) & U(0x000fffffffffffffULL)) | U(0x3ff0000000000000ULL));
+    const vd y = (f - D(1.5)) * D(1.57079632679489661923);
+    vd s, c;
+    vsincos(y, s, c);
+    const vu swap = U(0) - (q & U(1));
+    vu x_bits = (as_u(c) & ~swap) | (as_u(s) & swap);
+    vu y_bits = (as_u(s) & ~swap) | (as_u(c) & swap);
+    x_bits ^= (((q + U(1)) >> 1) & U(1)) << 63;
+    y_bits ^= (q >> 1) << 63;
+    z0 = r * as_d(x_bits);
+    z1 = r * as_d(y_bits);
+  }
+
+  // z0[p], z1[p] for the n pairs (a[p], b[p]); the tail is padded (lanes are independent).
+  static void box_muller_n(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n) {
+    std::size_t p = 0;
+    for (; p + W <= n; p += W) {
+      vu va, vb;
+      std::memcpy(&va, a + p, sizeof va);
+      std::memcpy(&vb, b + p, sizeof vb);
+      vd x, y;
+      box_muller(va, vb, x, y);
+      std::memcpy(z0 + p, &x, sizeof x);
+      std::memcpy(z1 + p, &y, sizeof y);
+    }
+    if (p < n) {
+      vu va = U(a[p]), vb = U(b[p]);
+      for (std::size_t q = 0; p + q < n; ++q) {
+        va[q] = a[p + q];
+        vb[q] = b[p + q];
+      }
+      vd x, y;
+      box_muller(va, vb, x, y);
+      for (std::size_t q = 0; p + q < n; ++q) {
+        z0[p + q] = x[q];
+        z1[p + q] = y[q];
+      }
+    }
+  }
+};
+
+}  // namespace PKMSENS_SIMD_NS
+}  // namespace detail
+}  // namespace pkmsens

@@ -1,0 +1,116 @@
+// Every SIMD dispatch target the machine supports gives bit-identical draws: the kernels
+// (Box-Muller, Philox batches) against the scalar definitions, and whole error blocks of every
+// distribution, odd sizes and tails included.
+#include <catch2/catch.hpp>
+
+#include <cstring>
+#include <random>
+#include <vector>
+
+#include "pkmsens/detail/philox.hpp"
+#include "pkmsens/detail/simd.hpp"
+#include "pkmsens/errors.hpp"
+#include "pkmsens/monte_carlo.hpp"
+
+using namespace pkmsens;
+using detail::SimdTarget;
+
+namespace {
+
+std::vector<SimdTarget> supported() {
+  std::vector<SimdTarget> out;
+  for (SimdTarget t : {SimdTarget::sse2, SimdTarget::avx2, SimdTarget::avx512})
+    if (detail::simd_supported(t)) out.push_back(t);
+  return out;
+}
+
+struct RestoreTarget {
+  SimdTarget saved = detail::simd_target();
+  ~RestoreTarget() { detail::set_simd_target(saved); }
+};
+
+bool same_bits(const double* a, const double* b, std::size_t n) { return std::memcmp(a, b, n * sizeof(double)) == 0; }
+
+}  // namespace
+
+TEST_CASE("SIMD targets: the baseline is always there and an unsupported target is refused", "[simd]") {
+  CHECK(detail::simd_supported(SimdTarget::sse2));
+  CHECK(detail::simd_supported(detail::simd_best()));
+  for (SimdTarget t : {SimdTarget::avx2, SimdTarget::avx512})
+    if (!detail::simd_supported(t)) CHECK_THROWS_AS(detail::set_simd_target(t), InvalidArgument);
+  INFO("targets on this machine: " << supported().size());
+}
+
+TEST_CASE("SIMD targets: Philox batches equal the scalar Philox4x64-10", "[simd]") {
+  RestoreTarget restore;
+  std::mt19937_64 gen(3);
+  for (std::size_t n : {1u, 7u, 8u, 9u, 64u, 301u}) {
+    std::vector<std::uint64_t> c0(n), c1(n), out(4 * n);
+    for (std::size_t q = 0; q < n; ++q) {
+      c0[q] = gen();
+      c1[q] = q % 3 ? gen() : q;
+    }
+    for (SimdTarget t : supported()) {
+      detail::set_simd_target(t);
+      detail::philox_batch(c0.data(), c1.data(), 5, 6, 77, detail::kStreamTag, n, out.data());
+      for (std::size_t q = 0; q < n; ++q) {
+        const auto r = detail::philox4x64<10>({c0[q], c1[q], 5, 6}, {77, detail::kStreamTag});
+        for (int w = 0; w < 4; ++w) REQUIRE(out[w * n + q] == r[w]);
+      }
+    }
+  }
+}
+
+TEST_CASE("SIMD targets: Box-Muller is bit-identical on every target", "[simd]") {
+  RestoreTarget restore;
+  const std::size_t n = 1021;  // not a multiple of any width: tails
+  std::vector<std::uint64_t> a(n), b(n);
+  std::mt19937_64 gen(9);
+  for (std::size_t p = 0; p < n; ++p) {
+    a[p] = gen();
+    b[p] = gen();
+  }
+  a[0] = 0;  // u at its smallest, the largest radius
+  a[1] = ~std::uint64_t(0);
+  b[2] = 0;
+  b[3] = ~std::uint64_t(0);
+  std::vector<double> z0(n), z1(n), r0(n), r1(n);
+  detail::set_simd_target(SimdTarget::sse2);
+  detail::box_muller(a.data(), b.data(), r0.data(), r1.data(), n);
+  for (std::size_t p = 0; p < n; ++p) {  // sanity against libm: radius and angle of the definition
+    const double u = (static_cast<double>(a[p] >> 32) + (static_cast<double>(a[p] & 0xffffffffULL) + 0.5) * 0x1p-32) * 0x1p-32;
+    REQUIRE(std::hypot(r0[p], r1[p]) == Approx(std::sqrt(-2 * std::log(u))).epsilon(1e-14));
+  }
+  for (SimdTarget t : supported()) {
+    detail::set_simd_target(t);
+    detail::box_muller(a.data(), b.data(), z0.data(), z1.data(), n);
+    INFO(detail::to_string(t));
+    CHECK(same_bits(z0.data(), r0.data(), n));
+    CHECK(same_bits(z1.data(), r1.data(), n));
+  }
+}
+
+TEST_CASE("SIMD targets: error blocks of every distribution are bit-identical on every target", "[simd]") {
+  RestoreTarget restore;
+  for (Distribution d : {Distribution::normal, Distribution::uniform, Distribution::truncnormal}) {
+    for (int m : {1, 6, 7, 60}) {
+      ErrorSpec spec;
+      spec.tolerance = Eigen::VectorXd::LinSpaced(m, 0.01, 0.05);
+      spec.distribution = d;
+      spec.k_sigma = d == Distribution::truncnormal ? 1.0 : 3.0;
+      Eigen::MatrixXd ref(m, 333), E(m, 333);
+      detail::set_simd_target(SimdTarget::sse2);
+      draw_errors_block(spec, 12, 1000, ref);
+      Eigen::MatrixXd Z6(6, 333), Z6ref(6, 333);
+      draw_normals_block(6, 4, 17, Z6ref);
+      for (SimdTarget t : supported()) {
+        detail::set_simd_target(t);
+        draw_errors_block(spec, 12, 1000, E);
+        draw_normals_block(6, 4, 17, Z6);
+        INFO(detail::to_string(t) << " distribution " << to_string(d) << " m = " << m);
+        CHECK(same_bits(E.data(), ref.data(), static_cast<std::size_t>(E.size())));
+        CHECK(same_bits(Z6.data(), Z6ref.data(), static_cast<std::size_t>(Z6.size())));
+      }
+    }
+  }
+}
