@@ -49,6 +49,8 @@ class Settings:
     lin_slice_n: int = 11       # linearisation map: points per axis of each slice
     lin_samples: int = 4000     # samples per pose of the linearisation map
     lin_scales: tuple = (1.0, 3.0, 10.0, 30.0, 100.0)
+    k_wide: tuple = (0.5, 0.6, 0.7, 0.8, 1.0, 1.2, 1.5, 2.0, 2.5, 3.0)   # widened exploration (all families)
+    uniform_n: int = 20_000     # Monte Carlo samples per pose for uniform errors
 
     @classmethod
     def make(cls, quick: bool, seed: int = 0, threads: int = 0, progress: bool = True) -> "Settings":
@@ -57,7 +59,8 @@ class Settings:
         return cls(quick=True, seed=seed, threads=threads, progress=progress, grid_n=7, diag_n=21,
                    mc_n=20_000, mc_bins=60, pdf_points=31, a_values=np.array([160.0, 341.58, 414.79, 500.0, 650.0]),
                    k_fine=np.array([1.0, 1.5, 2.0, 3.0]),
-                   cube_n=5, slice_n=7, lin_slice_n=3, lin_samples=200, lin_scales=(1.0, 10.0))
+                   cube_n=5, slice_n=7, lin_slice_n=3, lin_samples=200, lin_scales=(1.0, 10.0),
+                   k_wide=(0.5, 1.0, 2.0, 3.0), uniform_n=5000)
 
 
 def tolerances(parameters="raw", k_sigma=3.0, scale=1.0) -> "pkmsens.Tolerances":
@@ -72,10 +75,6 @@ def threshold_position() -> float:
 
 def threshold_orientation() -> float:
     return paper.THRESHOLD_ORIENTATION_DEG * DEG
-
-
-def has_tolerance_api() -> bool:
-    return all(hasattr(pkmsens.Orthoglide, k) for k in ("worst_case", "probability", "monte_carlo"))
 
 
 def diagonal(m, n):
@@ -399,7 +398,7 @@ def linearisation_scaling(m, S: Settings):
     return out
 
 
-def cube_maps(m, m_closest, S: Settings, tol_closest):
+def cube_maps(m, m_closest, S: Settings, tol_closest):  # noqa: C901
     """Worst case (raw parameters) and closed-form probabilities over the whole cube: a 3-D grid for
     the extremes and three slices z = lo, 0, hi for the maps. Closed form for the default
     convention (machine m) and for the convention closest to the paper's Table 1 (m_closest: its a)."""
@@ -421,4 +420,247 @@ def cube_maps(m, m_closest, S: Settings, tol_closest):
     for k, v in fields.items():
         out["maps"][k] = v[n0:].reshape(3, len(x), len(y))
         out["extremes"][k] = argext(v, allp)
+    return out
+
+
+# ---- Table 1 bounded: Anderson's inequality ----------------------------------------------------
+MEASURES = ("norm", "max-abs")
+LEG_CASES = {"three legs": (1, 2, 3), "leg 1 only": (1,)}
+
+
+def _jacobian(m, pose, parameters, quantity):
+    """(J, labels): the linear map of the error parameters to dp (mm) or dtheta (rad) at pose."""
+    d = m.dvm(pose)
+    if parameters == "paper":
+        return (d.J, pkmsens.POSITION_PARAMETERS) if quantity == "position" else (d.J_theta,
+                                                                                  pkmsens.ORIENTATION_PARAMETERS)
+    return (d.J_raw if quantity == "position" else d.J_theta_raw), pkmsens.RAW_PARAMETERS
+
+
+_SPHERE = {}
+
+
+def _sphere_rule(r: int, n: int = 64):
+    """Points u on the unit sphere S^(r-1) and weights (summing to 1) for r = 2, 3."""
+    if (r, n) not in _SPHERE:
+        if r == 2:
+            phi = (np.arange(4096) + 0.5) * (2 * np.pi / 4096)
+            _SPHERE[r, n] = (np.column_stack([np.cos(phi), np.sin(phi)]), np.full(4096, 1 / 4096))
+        else:
+            c, wc = np.polynomial.legendre.leggauss(n)
+            nphi = 2 * n
+            phi = (np.arange(nphi) + 0.5) * (2 * np.pi / nphi)
+            C, PHI = np.meshgrid(c, phi, indexing="ij")
+            S = np.sqrt(1 - C ** 2)
+            u = np.column_stack([(S * np.cos(PHI)).ravel(), (S * np.sin(PHI)).ravel(), C.ravel()])
+            w = np.repeat(wc / 2, nphi) / nphi
+            _SPHERE[r, n] = (u, w)
+    return _SPHERE[r, n]
+
+
+def p_inside_box(cov, t, n: int = 64):
+    """P(max_i |x_i| <= t) for x ~ N(0, cov), cov (3, 3) positive semi-definite, any rank.
+
+    With x = L z (z standard normal of the rank r of cov) and z = R u (u uniform on the sphere,
+    R ~ chi_r), the box holds the segment R <= rho(u) = min_i t / |(L u)_i| of each direction, so
+    P = E_u[F_chi_r(rho(u))]: a deterministic product rule on the sphere (Gauss-Legendre in cos theta,
+    midpoint in phi), accurate to about 1e-5 (the integrand has kinks where two faces meet)."""
+    from scipy import special
+
+    lam, V = np.linalg.eigh(0.5 * (cov + cov.T))
+    keep = lam > 1e-12 * max(float(lam.max()), 1e-300)
+    if not np.any(keep):
+        return 1.0
+    L = V[:, keep] * np.sqrt(lam[keep])             # (3, r)
+    r = L.shape[1]
+    if r == 1:
+        return float(special.erf(t / np.max(np.abs(L)) / np.sqrt(2)))
+    u, w = _sphere_rule(r, n)
+    with np.errstate(divide="ignore"):
+        rho = np.min(t / np.abs(u @ L.T), axis=1)
+    rho = np.minimum(rho, 40.0)
+    if r == 2:
+        F = -np.expm1(-0.5 * rho ** 2)                                          # chi_2 CDF
+    else:
+        F = special.erf(rho / np.sqrt(2)) - np.sqrt(2 / np.pi) * rho * np.exp(-0.5 * rho ** 2)   # chi_3 CDF
+    return float(np.clip(np.sum(w * F), 0.0, 1.0))
+
+
+def _p_inside(m, pose, parameters, quantity, measure, sigma, t, n=64):
+    """P(|x| <= t) (norm: the library's closed form) or P(max |x_i| <= t) (max-abs) at pose for
+    independent normal errors with standard deviations sigma (dict label -> mm or rad)."""
+    labels = pkmsens.POSITION_PARAMETERS if parameters == "paper" else pkmsens.RAW_PARAMETERS
+    vals = np.array([sigma.get(lab, 0.0) for lab in labels])
+    if measure == "norm":
+        tol = pkmsens.Tolerances(values=vals, parameters=parameters, k_sigma=1.0, distribution="normal")
+        pp, po = m.probability(pose, tol, position=t if quantity == "position" else 0.0,
+                               orientation=t if quantity == "orientation" else 0.0)
+        return pp if quantity == "position" else po
+    J, jl = _jacobian(m, pose, parameters, quantity)
+    sj = np.array([sigma.get(lab, 0.0) for lab in jl])
+    return p_inside_box((J * sj ** 2) @ J.T, t, n)
+
+
+def anderson_bound(m, parameters, quantity, measure, legs, pose, target, t):
+    """The largest P(error at pose inside the threshold t) that normal errors can give while P at O
+    equals target (the paper's value at O); docs/math.md#paper-reproduction.
+
+    At O only a few kinds of error move (position) or turn (orientation) the platform: those with a
+    non-zero column of J at O ("active" kinds). Their variances (one per kind, equal on the perturbed
+    legs, in any ratio) enter the covariance at O only through one sum, because every active column
+    at O has the same direction on a leg; so P_O = target fixes that sum and leaves the ratio free.
+    Every other error is independent, centred and normal, so by Anderson's inequality adding it can
+    only lower P(x in K) for a convex set K symmetric about 0 (the ball of the norm, the cube of the
+    max-abs component). The largest P at pose over the ratio (searched on the simplex: its vertices,
+    random points, then Nelder-Mead) is therefore the most that any normal convention matching P_O
+    can give at pose."""
+    from scipy import optimize
+
+    pose_xyz = m.points[pose] if isinstance(pose, str) else np.asarray(pose, float)
+    JO, labels = _jacobian(m, m.O, parameters, quantity)
+    kinds = list(dict.fromkeys(lab[:-1] for lab in labels))
+    cols = {k: [labels.index(f"{k}{i}") for i in legs] for k in kinds}
+    active = [k for k in kinds if np.max(np.abs(JO[:, cols[k]])) > 1e-9]
+    c2 = {k: float(np.sum(JO[:, cols[k]] ** 2)) / len(legs) for k in active}   # variance at O per unit sigma^2
+    shape = JO[:, cols[active[0]]] @ JO[:, cols[active[0]]].T / c2[active[0]]
+    same = all(np.allclose(JO[:, cols[k]] @ JO[:, cols[k]].T / c2[k], shape, atol=1e-9) for k in active)
+
+    def sigmas(w, s):
+        w = np.abs(np.asarray(w, float))
+        w = w / w.sum()
+        return {f"{k}{i}": float(np.sqrt(s * wk / c2[k])) for wk, k in zip(w, active) for i in legs}
+
+    n = len(active)
+    even = np.full(n, 1.0 / n)
+    x = optimize.brentq(lambda x: _p_inside(m, m.O, parameters, quantity, measure, sigmas(even, np.exp(x)), t)
+                        - target, np.log(1e-14), np.log(1e2), xtol=1e-8)
+    s = float(np.exp(x))
+
+    def P(w):
+        return _p_inside(m, pose_xyz, parameters, quantity, measure, sigmas(w, s), t)
+
+    starts = [np.eye(n)[i] for i in range(n)] + [even]
+    starts += list(np.random.default_rng(0).dirichlet(np.ones(n), 4 if n > 1 else 0))
+    vals = [P(w) for w in starts]
+    best_w, best = np.asarray(starts[int(np.argmax(vals))], float), float(max(vals))
+    if n > 1:
+        r = optimize.minimize(lambda z: -P(z), best_w + 1e-3, method="Nelder-Mead",
+                              options=dict(xatol=1e-4, fatol=1e-7, maxiter=30 * n))
+        if -r.fun > best:
+            best, best_w = float(-r.fun), np.abs(r.x) / np.abs(r.x).sum()
+    sig = sigmas(best_w, s)
+    best = _p_inside(m, pose_xyz, parameters, quantity, measure, sig, t, 192)     # the optimum, finely
+    return {"bound": best, "active": active, "weights": dict(zip(active, best_w)),
+            "sigma": {k: sig[f"{k}{legs[0]}"] for k in active}, "sigma_labels": sig,
+            "same_shape_at_O": bool(same), "variance_scale_O": s, "vertex_values": dict(zip(active, vals[:n])),
+            "p_O": _p_inside(m, m.O, parameters, quantity, measure, sig, t, 192)}
+
+
+def table1_bounds(m):
+    """Anderson bounds at Q1 and Q2 for both parameter sets, both quantities, both measures and both
+    leg cases, each beside the paper's value (list of dicts)."""
+    rows = []
+    tp, to = threshold_position(), threshold_orientation()
+    for parameters in PARAMETER_SETS:
+        for quantity, t, ref in (("position", tp, paper.TABLE1_POSITION), ("orientation", to,
+                                                                            paper.TABLE1_ORIENTATION)):
+            for measure in MEASURES:
+                for case, legs in LEG_CASES.items():
+                    for pose in ("Q1", "Q2"):
+                        b = anderson_bound(m, parameters, quantity, measure, legs, pose, ref[1], t)
+                        b.update(parameters=parameters, quantity=quantity, measure=measure, legs=case, pose=pose,
+                                 paper=ref[POSES.index(pose)], paper_O=ref[1], threshold=t)
+                        rows.append(b)
+    return rows
+
+
+PARAMETER_SETS = ("raw", "paper")
+
+
+def p_inside_ball(cov, t, n: int = 64):
+    """P(|x| <= t) for x ~ N(0, cov) (3, 3), any rank, by the same sphere rule as p_inside_box
+    (rho(u) = t / |L u|; the integrand is smooth, so the rule is accurate to round-off)."""
+    from scipy import special
+
+    lam, V = np.linalg.eigh(0.5 * (cov + cov.T))
+    keep = lam > 1e-12 * max(float(lam.max()), 1e-300)
+    if not np.any(keep):
+        return 1.0
+    L = V[:, keep] * np.sqrt(lam[keep])
+    r = L.shape[1]
+    if r == 1:
+        return float(special.erf(t / np.linalg.norm(L) / np.sqrt(2)))
+    u, w = _sphere_rule(r, n)
+    with np.errstate(divide="ignore"):
+        rho = np.minimum(t / np.linalg.norm(u @ L.T, axis=1), 40.0)
+    F = -np.expm1(-0.5 * rho ** 2) if r == 2 else (special.erf(rho / np.sqrt(2))
+                                                    - np.sqrt(2 / np.pi) * rho * np.exp(-0.5 * rho ** 2))
+    return float(np.clip(np.sum(w * F), 0.0, 1.0))
+
+
+def _tol_vector(labels, legs, scale_len, scale_ang):
+    return np.array([(scale_ang if (lab.startswith("dth") or lab.startswith("dg")) else scale_len)
+                     if int(lab[-1]) in legs else 0.0 for lab in labels])
+
+
+def widened_conventions(S: Settings, a_values):
+    """Table 1 under every convention family tried (list of dicts, one per family, with its best
+    member and its RMS distance to the paper's six values). Families: normal sigma = t/k (k from
+    0.5) with the norm or the max-abs component, three legs or leg 1 only, both parameter sets, the
+    linkage model C for the position row; uniform +-t (Monte Carlo of the linear model)."""
+    ref = np.array(paper.TABLE1_POSITION + paper.TABLE1_ORIENTATION)
+    tl, ta = paper.TOL_LENGTH_MM, paper.TOL_ANGLE_DEG * DEG
+    tp, to = threshold_position(), threshold_orientation()
+    ks = np.asarray(S.k_wide, float)
+    rng = np.random.default_rng(S.seed)
+    fams = {}
+    for a in a_values:
+        m = pkmsens.Orthoglide(a=float(a))
+        jac = {}
+        for pose in POSES:
+            d = m.dvm(m.points[pose])
+            jac[pose] = {"raw": (d.J_raw, d.J_theta_raw, pkmsens.RAW_PARAMETERS, pkmsens.RAW_PARAMETERS),
+                         "paper": (d.J, d.J_theta, pkmsens.POSITION_PARAMETERS, pkmsens.ORIENTATION_PARAMETERS),
+                         "C": m.linkage_sensitivity(m.points[pose])}
+        for ps in ("raw", "paper"):
+            for legs_name, legs in LEG_CASES.items():
+                tpos = {pose: _tol_vector(jac[pose][ps][2], legs, tl, ta) for pose in POSES}
+                tori = {pose: _tol_vector(jac[pose][ps][3], legs, tl, ta) for pose in POSES}
+                for measure in MEASURES:
+                    fn = p_inside_ball if measure == "norm" else p_inside_box
+                    key = ("normal", ps, measure, legs_name, "J")
+                    for k in ks:
+                        P = [fn((jac[p][ps][0] * (tpos[p] / k) ** 2) @ jac[p][ps][0].T, tp) for p in POSES]
+                        P += [fn((jac[p][ps][1] * (tori[p] / k) ** 2) @ jac[p][ps][1].T, to) for p in POSES]
+                        fams.setdefault(key, []).append((float(np.sqrt(np.mean((np.array(P) - ref) ** 2))),
+                                                         f"k = {k:g}, a = {a:.0f}", P))
+                # uniform +-t, Monte Carlo of the linear model (norm and max-abs)
+                n = S.uniform_n
+                P = {"norm": [], "max-abs": []}
+                for q in (0, 1):
+                    for p in POSES:
+                        J = jac[p][ps][q]
+                        t_ = (tpos if q == 0 else tori)[p]
+                        E = rng.uniform(-1.0, 1.0, size=(n, len(t_))) * t_
+                        X = E @ J.T
+                        thr = tp if q == 0 else to
+                        P["norm"].append(float(np.mean(np.linalg.norm(X, axis=1) <= thr)))
+                        P["max-abs"].append(float(np.mean(np.max(np.abs(X), axis=1) <= thr)))
+                for measure in MEASURES:
+                    fams.setdefault(("uniform +-t", ps, measure, legs_name, "J"), []).append(
+                        (float(np.sqrt(np.mean((np.array(P[measure]) - ref) ** 2))), f"a = {a:.0f}", P[measure]))
+        # the linkage model C (position only): 18 length parameters of tolerance 0.05 mm
+        for legs_name, legs in LEG_CASES.items():
+            tv = np.array([tl if (j // 6 + 1) in legs else 0.0 for j in range(18)])
+            for measure in MEASURES:
+                fn = p_inside_ball if measure == "norm" else p_inside_box
+                for k in ks:
+                    P = [fn((jac[p]["C"] * (tv / k) ** 2) @ jac[p]["C"].T, tp) for p in POSES]
+                    fams.setdefault(("normal", "linkage (18)", measure, legs_name, "C"), []).append(
+                        (float(np.sqrt(np.mean((np.array(P) - ref[:3]) ** 2))), f"k = {k:g}", P + [np.nan] * 3))
+    out = []
+    for (dist, ps, measure, legs_name, model), vals in fams.items():
+        best = min(vals, key=lambda v: v[0])
+        out.append({"distribution": dist, "parameters": ps, "measure": measure, "legs": legs_name, "model": model,
+                    "tried": len(vals), "best": best[1], "rms": best[0], "P": best[2]})
     return out

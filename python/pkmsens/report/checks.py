@@ -1,4 +1,4 @@
-"""SPEC 5, items 1-9: each statement of the paper checked by computation, with its evidence and a
+"""The paper's statements 1-9 (docs/math.md#paper-reproduction): each statement of the paper checked by computation, with its evidence and a
 verdict ("holds", "partly holds", "differs"). The paper's own values come from paper.py and are
 only quoted; every number on the "ours" side is computed from the analysis results."""
 from __future__ import annotations
@@ -23,7 +23,7 @@ def _pct(x):
     return f"{100 * x:+.1f} %"
 
 
-def _fmt_pose(p):
+def fmt_pose(p):
     return "(" + ", ".join(f"{v:.2f}" for v in p) + ")"
 
 
@@ -82,13 +82,13 @@ def item2(L, grid_max, wu_q2, vtf_q2):
          f"|C_:k| at Q2 for leg 1: {names}. Close to 2 for L (and 1.66 for a, rho, r); h, k stay at 0.83.",
          f"Coupling: p_x moves with leg-2/3 parameters by up to {coupling:.3f} mm/mm "
          f"(e.g. dp_x/dL_2 = {C[0, LK.index('L2')]:.4f}).",
-         f"Over the {L['grid_n']}^3 grid of C_u the largest |C|_F is {gmax:.3f} at {_fmt_pose(gpose)}: "
+         f"Over the {L['grid_n']}^3 grid of C_u the largest |C|_F is {gmax:.3f} at {fmt_pose(gpose)}: "
          "Q2 is the most sensitive point of the grid."],
         f"At Q2 the bars are inclined to their guides (w_i . u_i = {', '.join(f'{v:.3f}' for v in wu_q2)}; 1 at O), "
         f"so A^-1 amplifies and mixes the legs: the velocity transmission factors there are "
         f"{', '.join(f'{v:.3f}' for v in vtf_q2)}."),
         f"dp_x/dL_1 = {cx:.3f}, |dp/dL_1| = {cn:.3f} (paper 1.9); cross-leg coefficients up to {coupling:.3f}; "
-        f"largest |C|_F over C_u at {_fmt_pose(gpose)}")
+        f"largest |C|_F over C_u at {fmt_pose(gpose)}")
 
 
 def _extrema_check(s, curves, s_points, rel=1e-9):
@@ -297,8 +297,8 @@ def item7(I7, a_default, named):
     return _head(Verdict(
         "7", "dthAy = 1 deg gives about 4.8 mm at Q2",
         "If dthAiy = 1 degree, the position error is about 4.8 mm at Q2, read off Fig. 21b.",
-        "holds" if ok else "differs", ev,
-        "The error is mostly rho_i times the angle, so it grows linearly with a, which the paper does not give; "
+        "holds" if ok else "undecidable", ev,
+        "Undecidable while a is not given: the error is mostly rho_i times the angle, so it grows linearly with a, which the paper does not give; "
         "nor does it say whether it read the index mu (three legs combined, as Fig. 21b shows) or the effect of "
         "one leg's dthAy. " + _why7(rows, i, a)),
         f"{mu_i:.2f} mm (index mu, 3 legs) / {I7['one_leg_exact'][i]:.2f} mm (one leg, exact) at our a, paper 4.8 mm; "
@@ -364,10 +364,13 @@ def item8(W, I8, a_default, named):
         "With length and angular tolerances of 0.05 mm and 0.03 deg, the maximum position and orientation "
         "errors (worst case) are a minimum at O and a maximum at Q2, where they equal 0.7 mm and 0.4 deg.",
         "holds" if ok else "differs", ev,
+        "Orientation differs: the orientation worst case does not depend on a, and neither parameter set gives "
+        "0.4 deg at Q2, while the position value is reached near a = 158 mm (rho_i = 0 at Q2). "
         "The paper gives neither its parameter set nor how it maximised (exact vertex of the zonotope or a "
         "sum of absolute contributions), nor a; the position worst case moves with all three, the "
         "orientation worst case with the first two."),
-        f"{pos:.3f} mm / {ori:.3f} deg (raw), {pp_:.3f} mm / {po_:.3f} deg (paper's 33) at Q2; paper 0.7 mm / 0.4 deg")
+        f"orientation differs: {ori:.3f} deg (raw) / {po_:.3f} deg (paper's 33) at Q2 for any a, paper 0.4 deg; "
+        f"position {pos:.3f} mm at our a, 0.7 mm near a = 158 mm")
 
 
 def item9(T_default, T_best, G, Gf, Gn, named):
@@ -436,3 +439,16 @@ def item9(T_default, T_best, G, Gf, Gn, named):
         "the errors sit far inside the thresholds. " + tail),
         f"sigma = t/3: {', '.join(f'{d[k][c]:.4f}' for c in ('cf_p_position', 'cf_p_orientation') for k in A.POSES)}; "
         f"closest ({b['set']}, k_sigma = {b['k_sigma']:g}, a = {b['a']:.0f} mm): RMS {b['rms']:.3f} from the paper")
+
+
+def compensation():
+    return _head(Verdict(
+        "10", "the errors can be compensated in position but not in orientation",
+        "The paper's conclusion: calibration and compensation in the controller can correct the position error of "
+        "the end-effector, not its orientation error (a 3-DOF translational machine cannot turn its platform).",
+        "not yet checked",
+        ["Needs the calibration and compensation work of pkmsens (identification of the errors from measurements "
+         "and a compensated controller model), not yet in this version."],
+        "Checked once calibration lands: identify the errors, compensate the joint coordinates and compare the "
+        "residual position and orientation errors."),
+        "not yet checked: waits for calibration")

@@ -1,5 +1,6 @@
-"""Matplotlib figures of the report (Agg backend, PNG). Each function draws one figure from arrays
-it is given and saves it; the same arrays are written as CSV by the caller."""
+"""Matplotlib figures of the report (Agg backend). Each function draws one figure from arrays it is
+given and saves it to every path it is given (PNG and/or SVG, by extension); the same arrays are
+written as CSV by the caller. Shared by every section of the report (and by other reports)."""
 from __future__ import annotations
 
 import matplotlib
@@ -17,12 +18,17 @@ STYLES = [dict(ls="-", marker="o"), dict(ls="--", marker="s"), dict(ls=":", mark
 
 plt.rcParams.update({"font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 10,
                      "xtick.labelsize": 10, "ytick.labelsize": 10, "axes.grid": True, "grid.alpha": 0.3,
-                     "savefig.bbox": "tight", "figure.dpi": DPI})
+                     "savefig.bbox": "tight", "figure.dpi": DPI, "svg.fonttype": "none",
+                     "svg.hashsalt": "pkmsens"})
 
 
-def _save(fig, path):
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
+def _save(fig, paths):
+    """Save to one path or a list of paths (format from the extension), then close the figure."""
+    try:
+        for path in [paths] if isinstance(paths, (str, bytes)) or not isinstance(paths, (list, tuple)) else paths:
+            fig.savefig(path, dpi=DPI, metadata={"Date": None} if str(path).endswith(".svg") else None)
+    finally:
+        plt.close(fig)
 
 
 def _mark_poses(ax, s_points):
@@ -96,11 +102,15 @@ def parameter_bars(path, labels, values, ylabel, title, note=""):
 
 def machine_3d(path, geoms, titles, lo, hi, points):
     """Schematic 3-D view: guides (over the stroke), sliders, parallelogram bars, platform; cube C_u;
-    Q1, O, Q2. geoms: from analysis.geometry (with 'u' and 'stroke')."""
+    Q1, O, Q2. geoms: from analysis.geometry (with 'u' and 'stroke'). Point labels are placed in
+    screen space and moved apart until none overlaps another; returns the list of overlapping
+    label pairs (empty)."""
+    from mpl_toolkits.mplot3d import proj3d
+
     fig = plt.figure(figsize=(12, 5.8))
+    labels = []             # (axes, text, 3-D point, colour)
     for k, (g, title) in enumerate(zip(geoms, titles)):
         ax = fig.add_subplot(1, len(geoms), k + 1, projection="3d")
-        # cube C_u
         c = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
         for i in range(8):
             for j in range(i + 1, 8):
@@ -109,16 +119,17 @@ def machine_3d(path, geoms, titles, lo, hi, points):
         ax.plot(*zip(points["Q1"], points["Q2"]), color="0.4", ls="--", lw=1.0)
         for name, pnt in points.items():
             ax.scatter(*pnt, color="k", s=18, depthshade=False)
-            ax.text(*(pnt + np.array([8, 8, 8])), name, fontsize=10)
+            at_p = np.allclose(pnt, g["P"])
+            labels.append((ax, f"{name} = P" if at_p else name, np.asarray(pnt, float), "m" if at_p else "k"))
         for i in range(3):
             col = LEG_COLORS[i]
             A, B = g["A"][i], g["B"][i]
             u = g["u"][i]
             ax.plot(*zip(A, A + u * g["stroke"]), color=col, lw=4.0, alpha=0.25, solid_capstyle="butt")  # guide
             ax.scatter(*A, color=col, marker="s", s=25, depthshade=False)
-            ax.text(*(A + np.array([0, 0, 12.0])), f"A{i + 1}", fontsize=9, color=col)
             ax.scatter(*B, color=col, marker="o", s=28, depthshade=False)
-            ax.text(*(B + np.array([0, 0, -30.0])), f"B{i + 1}", fontsize=9, color=col)
+            labels.append((ax, f"A{i + 1}", np.asarray(A, float), col))
+            labels.append((ax, f"B{i + 1}", np.asarray(B, float), col))
             (b1, b2), (c1, c2) = g["Bj"][i], g["Cj"][i]
             ax.plot(*zip(b1, b2), color=col, lw=2.5)
             ax.plot(*zip(c1, c2), color=col, lw=2.5)
@@ -126,7 +137,8 @@ def machine_3d(path, geoms, titles, lo, hi, points):
             ax.plot(*zip(b2, c2), color=col, lw=1.6)
             ax.plot(*zip(g["C"][i], g["P"]), color="k", lw=2.0)            # platform
         ax.scatter(*g["P"], color="m", s=40, depthshade=False)
-        ax.text(*(g["P"] + np.array([-10, -10, -35.0])), "P", color="m", fontsize=10)
+        if not any(np.allclose(pnt, g["P"]) for pnt in points.values()):
+            labels.append((ax, "P", np.asarray(g["P"], float), "m"))
         ax.set_xlabel("x (mm)")
         ax.set_ylabel("y (mm)")
         ax.set_zlabel("z (mm)")
@@ -139,16 +151,36 @@ def machine_3d(path, geoms, titles, lo, hi, points):
         ax.set_ylim(mid[1] - span, mid[1] + span)
         ax.set_zlim(mid[2] - span, mid[2] + span)
         ax.view_init(elev=25, azim=35)
-        try:
-            ax.set_box_aspect((1, 1, 1))
-        except Exception:  # pragma: no cover - very old matplotlib
-            pass
+        ax.set_box_aspect((1, 1, 1))
     for i in range(3):
         fig.axes[-1].plot([], [], color=LEG_COLORS[i], lw=2, label=f"leg {i + 1} (guide, slider, parallelogram)")
     fig.axes[-1].plot([], [], color="k", lw=2, label="platform C_i-P")
     fig.axes[-1].plot([], [], color="0.35", lw=1, label="workspace cube C_u")
     fig.legend(loc="lower center", ncol=5, fontsize=9, frameon=False)
+    fig.canvas.draw()
+    placed, texts = [], []
+    renderer = fig.canvas.get_renderer()
+    for ax, text, pnt, col in labels:
+        x2, y2, _ = proj3d.proj_transform(*pnt, ax.get_proj())
+        px, py = ax.transData.transform((x2, y2))
+        t = fig.text(0, 0, text, color=col, fontsize=9, transform=None, ha="left", va="bottom",
+                     bbox=dict(fc="white", ec="none", alpha=0.7, pad=0.5))
+        for step in range(60):                      # try positions around the point, nearest first
+            ring, k = divmod(step, 8)
+            ang = np.pi / 4 * k + np.pi / 8
+            r = 6 + 9 * ring
+            t.set_position((px + r * np.cos(ang), py + r * np.sin(ang)))
+            t.set_ha("left" if np.cos(ang) >= 0 else "right")
+            t.set_va("bottom" if np.sin(ang) >= 0 else "top")
+            bb = t.get_window_extent(renderer).expanded(1.05, 1.1)
+            if not any(bb.overlaps(o) for o in placed):
+                break
+        placed.append(t.get_window_extent(renderer))
+        texts.append(t)
+    overlaps = [(a.get_text(), b.get_text()) for i, a in enumerate(texts) for b in texts[i + 1:]
+                if a.get_window_extent(renderer).overlaps(b.get_window_extent(renderer))]
     _save(fig, path)
+    return overlaps
 
 
 def worst_case_diagonal(path, s, curves, ylabel, title, s_points, paper_value=None, paper_label=""):
