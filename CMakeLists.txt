@@ -37,6 +37,7 @@ set(PKMSENS_SOURCES
   src/monte_carlo_draw.cpp
   src/parameters.cpp
   src/rotation.cpp
+  src/synthesis.cpp
   src/tolerance.cpp
   src/worst_case.cpp)
 add_library(pkmsens ${PKMSENS_SOURCES})
@@ -84,7 +85,7 @@ if(PKMSENS_BUILD_PYTHON)
       OUTPUT_VARIABLE pybind11_DIR OUTPUT_STRIP_TRAILING_WHITESPACE)
   endif()
   find_package(pybind11 CONFIG REQUIRED)
-  pybind11_add_module(_core python/src/bindings.cpp python/src/bind_tolerance.cpp)
+  pybind11_add_module(_core python/src/bindings.cpp python/src/bind_tolerance.cpp python/src/bind_synthesis.cpp)
   target_link_libraries(_core PRIVATE pkmsens)
   target_compile_definitions(_core PRIVATE PKMSENS_VERSION="${PROJECT_VERSION}")
   install(TARGETS _core LIBRARY DESTINATION pkmsens)

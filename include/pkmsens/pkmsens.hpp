@@ -7,5 +7,6 @@
 #include <pkmsens/monte_carlo.hpp>
 #include <pkmsens/parameters.hpp>
 #include <pkmsens/rotation.hpp>
+#include <pkmsens/synthesis.hpp>
 #include <pkmsens/tolerance.hpp>
 #include <pkmsens/worst_case.hpp>

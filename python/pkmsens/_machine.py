@@ -1,13 +1,16 @@
 """The machines: a pure-Python face over the C++ core (pkmsens._core)."""
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import _core
 from . import _validate as v
-from ._tolerance import MODELS, MonteCarloResult, WorstCase, _check_tol
+from ._synthesis import SynthesisMixin
+from ._tolerance import MODELS, MonteCarloResult, WorstCase, _check_tol, _warn_large_angles
+from ._workspace import WorkspaceMixin
 
 
 @dataclass(frozen=True)
@@ -27,7 +30,7 @@ class DvmResult:
     J_theta_raw: np.ndarray
 
 
-class Machine:
+class Machine(SynthesisMixin, WorkspaceMixin):
     """A 3-DOF Delta-linear machine with given dimensions (mm).
 
     Every pose argument accepts one pose (3,) or a batch (N, 3); a batch adds a leading N
@@ -158,6 +161,7 @@ class Machine:
         (mm and rad), by Newton on the exact closure; errors may be (N, 60) with a batch of p."""
         P, single = v.poses(p)
         E, _ = v.poses(errors, "errors", width=60)
+        _warn_large_angles(E, "errors")
         if E.shape[0] not in (1, P.shape[0]):
             raise ValueError(f"errors must have shape (60,) or ({P.shape[0]}, 60), got {E.shape}")
         dp, theta = self._core.pose_error(P, E)
@@ -177,16 +181,29 @@ class Machine:
 
     def probability(self, p, tol, position=0.3, orientation=np.deg2rad(0.25)):
         """Closed-form (P(|dp| <= position), P(|dtheta| <= orientation)) for normal errors on
-        the linear model: generalized chi-square CDFs (thresholds in mm and rad)."""
+        the linear model: generalized chi-square CDFs (thresholds in mm and rad).
+
+        A threshold may be an array (the result has the threshold's shape after the pose axis of
+        a batch) or None (that probability is NaN, as in monte_carlo)."""
         tol = _check_tol(tol)
         P, single = v.poses(p)
-        tp = v.nonnegative(position, "position")
-        to = v.nonnegative(orientation, "orientation")
+        tp = v.thresholds(position, "position")
+        to = v.thresholds(orientation, "orientation")
         if tol.distribution != "normal":
             raise ValueError(f"the closed-form probability needs distribution='normal', got "
                              f"{tol.distribution!r}; use monte_carlo for other distributions")
-        out = _core.probability(self._core, P, *tol._args(), tp, to)
-        return (float(out[0, 0]), float(out[0, 1])) if single else (out[:, 0], out[:, 1])
+        out = []
+        for col, th in ((0, tp), (1, to)):
+            if th is None:
+                res = np.full(len(P), np.nan)
+            else:
+                res = np.stack([_core.probability(self._core, P, *tol._args(), float(x) if col == 0 else 0.0,
+                                                  float(x) if col == 1 else 0.0)[:, col] for x in th.ravel()], axis=-1)
+                res = res.reshape((len(P),) + th.shape)
+            out.append(res[0] if single else res)
+        if single:
+            return tuple(float(r) if np.ndim(r) == 0 else r for r in out)
+        return out[0], out[1]
 
     def monte_carlo(self, p, tol, n=1_000_000, seed=0, threads=0, model="linear", position=0.3,
                     orientation=np.deg2rad(0.25), bins=200, keep_samples=False, progress=False,
@@ -255,6 +272,11 @@ class Machine:
                 where = "" if single else f"p[{k}]: "
                 raise ValueError(f"{where}every one of the {raw.n} samples failed ({'Newton did not converge' if model == 'exact' else 'non-finite output'}): "
                                  f"the tolerances are too large for the {model} model at this pose")
+            if raw.n_failed:
+                where = "" if single else f"p[{k}]: "
+                warnings.warn(f"{where}{raw.n_failed} of the {raw.n} exact-model samples failed (Newton did not "
+                              "converge) and are excluded from the statistics (see n_failed, failed_indices)",
+                              UserWarning, stacklevel=2)
             results.append(MonteCarloResult(raw, model, pose.copy(), tol))
         return results[0] if single else results
 

@@ -1,6 +1,7 @@
 """Tolerance specifications and the results of the tolerance analysis (SPEC 4)."""
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,8 +23,8 @@ def _is_angle(parameters: str) -> np.ndarray:
 class Tolerances:
     """Tolerances of the error parameters and their distribution.
 
-    Tolerances(length=0.05, angle=np.deg2rad(0.03), distribution="normal", k_sigma=3.0,
-               parameters="raw", values=None)
+    Tolerances(*, length=0.05, angle=np.deg2rad(0.03), distribution="normal", k_sigma=3.0,
+               parameters="raw", values=None)       (keyword-only: Tolerances(0.03, 0.05) is refused)
 
     * per kind: ``length`` (mm) for every length parameter, ``angle`` (rad) for every angle;
     * or per parameter: ``values`` of shape (60,) for ``parameters="raw"`` (RAW_PARAMETERS order)
@@ -33,7 +34,7 @@ class Tolerances:
       (the normal cut at +-t).
     """
 
-    def __init__(self, length=0.05, angle=np.deg2rad(0.03), distribution="normal", k_sigma=3.0,
+    def __init__(self, *, length=0.05, angle=np.deg2rad(0.03), distribution="normal", k_sigma=3.0,
                  parameters="raw", values=None):
         self.distribution = v.choice(distribution, "distribution", DISTRIBUTIONS)
         self.parameters = v.choice(parameters, "parameters", PARAMETER_SETS)
@@ -55,6 +56,7 @@ class Tolerances:
             sigma = self.values / self.k_sigma
         if not np.all(np.isfinite(sigma)):
             raise ValueError(f"k_sigma = {self.k_sigma:g} is too small: sigma = t / k_sigma overflows")
+        _warn_large_angles(self.values, "values" if values is not None else "angle", parameters)
         self.values.setflags(write=False)
 
     @property
@@ -77,6 +79,21 @@ class Tolerances:
             what = f"values=<{len(self.values)} values>"
         return (f"Tolerances({what}, distribution={self.distribution!r}, k_sigma={self.k_sigma:g}, "
                 f"parameters={self.parameters!r})")
+
+
+ANGLE_WARNING = 0.1  # rad (5.7 deg): larger angle tolerances or errors are probably degrees by mistake
+
+
+def _warn_large_angles(values: np.ndarray, name: str, parameters: str = "raw") -> None:
+    """A UserWarning when an angle entry of values (..., K) exceeds ANGLE_WARNING rad."""
+    vals = np.abs(np.asarray(values, float))
+    angles = vals[..., _is_angle(parameters)]
+    if angles.size and angles.max() > ANGLE_WARNING:
+        labels = np.array(_core.RAW_PARAMETERS if parameters == "raw" else _core.POSITION_PARAMETERS)[_is_angle(parameters)]
+        k = int(np.argmax(angles.reshape(-1, angles.shape[-1]).max(axis=0)))
+        warnings.warn(f"{name}: angle {labels[k]} = {angles.max():g} rad ({np.rad2deg(angles.max()):.3g} deg) is above "
+                      f"{ANGLE_WARNING:g} rad; angles are in radians (np.deg2rad converts degrees)",
+                      UserWarning, stacklevel=3)
 
 
 def _check_tol(tol) -> Tolerances:

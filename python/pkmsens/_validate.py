@@ -98,3 +98,15 @@ def choice(value, name: str, allowed):
     if not isinstance(value, str) or value not in allowed:
         raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {value!r}")
     return value
+
+
+def thresholds(value, name: str):
+    """None, or an array (any shape, a scalar gives shape ()) of finite numbers >= 0."""
+    if value is None:
+        return None
+    if isinstance(value, bool):
+        raise TypeError(f"{name} must be a real number >= 0, an array of them, or None, got bool")
+    arr = _numeric_array(value, name).reshape(np.shape(value))
+    if np.any(arr < 0):
+        raise ValueError(f"{name} must be >= 0 (a threshold in mm or rad), got a minimum of {arr.min()}")
+    return arr

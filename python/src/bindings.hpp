@@ -15,3 +15,6 @@ const double* poses_data(const Array& p, py::ssize_t* n);
 
 // Tolerance analysis: worst case, probabilities, Monte Carlo (bind_tolerance.cpp).
 void bind_tolerance(pybind11::module_& m);
+
+// Tolerance synthesis: generalized chi-square quantile and CDF derivatives (bind_synthesis.cpp).
+void bind_synthesis(pybind11::module_& m);

@@ -1,0 +1,844 @@
+"""Tolerance synthesis: the cheapest tolerances that meet an accuracy requirement everywhere in a set
+of poses, plus the contributions of each parameter and the closed-form quantiles
+(docs/math.md#synthesis, docs/math.md#cost-model, docs/math.md#contributions). Mixed into Machine.
+
+Method. The variables are one tolerance x_g per group of parameters (t = A x, A the 0/1
+membership matrix), optimised on u = log x (the cost b / t is convex in u and the requirements are
+homogeneous of degree 1 in t, so log is their natural scale). The requirement at a pose is, per
+measure (position |dp|, orientation |dtheta|):
+  * probabilistic: the P_req-quantile of |error| is <= eps, i.e. P(|error| <= eps) >= P_req, for
+    normal errors (sigma = t / k_sigma) on the linear model: a generalized chi-square quantile with
+    the eigenvalues of J S J^T as weights; its gradient comes from the derivatives of the CDF with
+    respect to the eigenvalues (d lambda_i / d sigma_k^2 = (u_i . J_:k)^2) and the threshold;
+  * worst case: max over the tolerance box of |J e| <= eps (exact zonotope); for a fixed vertex s of
+    the box, |J (s * t)| <= eps is a smooth convex constraint, and the worst case is the max over s.
+SciPy's SLSQP solves the problem on a growing set of cuts (pose, and for the worst case the
+maximising vertex): after each solve the whole pose set is scanned, and (for the workspace) a bounded
+local search looks for the worst pose between grid points; violated poses become new cuts until none
+is violated. The final tolerances are scaled by the (tiny) remaining excess so that every evaluated
+pose meets the requirement (both requirements are homogeneous of degree 1 in t).
+"""
+from __future__ import annotations
+
+import math
+import numbers
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _core
+from . import _validate as v
+from ._tolerance import DISTRIBUTIONS, PARAMETER_SETS, Tolerances, WorstCase, _check_tol
+
+REFERENCE_LENGTH = 0.05               # mm, the paper's length tolerance
+REFERENCE_ANGLE = math.radians(0.03)  # rad, the paper's angle tolerance
+COST_MODELS = ("reciprocal", "power", "exponential")
+GROUPINGS = ("type", "parameter")
+_FEASIBILITY_RTOL = 1e-6   # a pose violates when its error exceeds eps by more than this (relative)
+_ACTIVE_RTOL = 1e-3        # a cut is active when its error is within this of eps (relative)
+
+
+# ---- the linear error maps and the closed forms ---------------------------------------------------
+def _labels(parameters: str) -> tuple:
+    return tuple(_core.RAW_PARAMETERS if parameters == "raw" else _core.POSITION_PARAMETERS)
+
+
+def _error_map(machine, P: np.ndarray, parameters: str) -> np.ndarray:
+    """(N, 6, K): rows dp then dtheta per unit error of each parameter (K = 60 raw or 33 paper)."""
+    if parameters == "raw":
+        return np.asarray(machine._core.raw_jacobian(P))
+    d = machine._core.dvm(P)
+    J, Jt = np.asarray(d["J"]), np.asarray(d["J_theta"])
+    pos = list(_core.POSITION_PARAMETERS)
+    cols = [pos.index(s) for s in _core.ORIENTATION_PARAMETERS]
+    out = np.zeros((len(P), 6, 33))
+    out[:, :3] = J
+    out[:, 3:, cols] = Jt
+    return out
+
+
+def _eig(Jm: np.ndarray, var: np.ndarray):
+    """Eigenvalues (N, 3), clamped >= 0, and eigenvectors of the covariances Jm diag(var) Jm^T."""
+    cov = np.einsum("nik,k,njk->nij", Jm, var, Jm)
+    lam, U = np.linalg.eigh(cov)
+    scale = np.maximum(lam[:, -1:], 1e-300)
+    return np.where(lam > 1e-12 * scale, lam, 0.0), U
+
+
+def _ball_probability(Jm: np.ndarray, var: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """P(|X| <= radius) for X ~ N(0, Jm diag(var) Jm^T), per pose (radius broadcast to (N,))."""
+    lam, _ = _eig(Jm, var)
+    radius = np.broadcast_to(np.asarray(radius, float), (len(Jm),))
+    out = np.ones(len(Jm))
+    live = lam[:, -1] > 0
+    if np.any(live):
+        out[live] = _core.gchisq_cdf_batch(np.ascontiguousarray(lam[live]), np.ascontiguousarray(radius[live] ** 2))
+    return out
+
+
+def _ball_quantile(Jm: np.ndarray, var: np.ndarray, q: float, gradient: bool = False):
+    """The q-quantile r of |X| (N,), and with gradient=True also dr / d var (N, K)."""
+    lam, U = _eig(Jm, var)
+    n = len(Jm)
+    r = np.zeros(n)
+    live = lam[:, -1] > 0
+    if np.any(live):
+        x = _core.gchisq_quantile_batch(np.ascontiguousarray(lam[live]), np.full(int(live.sum()), float(q)))
+        r[live] = np.sqrt(x)
+    if not gradient:
+        return r
+    grad = np.zeros((n, Jm.shape[2]))
+    if np.any(live):
+        lw = np.ascontiguousarray(lam[live])
+        _, dlam, dx = _core.gchisq_cdf_gradient_batch(lw, np.ascontiguousarray(r[live] ** 2))
+        proj = np.einsum("nji,njk->nik", U[live], Jm[live]) ** 2        # (d lambda_i / d var_k)
+        dF = np.einsum("ni,nik->nk", dlam, proj)                          # d cdf / d var_k
+        grad[live] = -dF / dx[:, None] / (2.0 * r[live][:, None])        # implicit function theorem
+    return r, grad
+
+
+# ---- one error measure over poses -----------------------------------------------------------------
+class _Measure:
+    """A scalar error measure at poses, "larger is worse", with cached error maps.
+
+    kind "worst_case": the exact worst case over the tolerance box; "quantile": the q-quantile of the
+    error norm (normal errors); "probability": 1 - P(|error| <= threshold)."""
+
+    def __init__(self, machine, parameters: str, measure: str, kind: str, level=None):
+        self.machine, self.parameters = machine, parameters
+        self.rows = slice(0, 3) if measure == "position" else slice(3, 6)
+        self.measure, self.kind, self.level = measure, kind, level
+
+    def jac(self, P: np.ndarray) -> np.ndarray:
+        return _error_map(self.machine, P, self.parameters)[:, self.rows]
+
+    def score_j(self, Jm: np.ndarray, t: np.ndarray, k_sigma: float, P: np.ndarray | None = None) -> np.ndarray:
+        if self.kind == "worst_case":
+            d = _core.worst_case(self.machine._core, P, t, "uniform", 3.0, self.parameters)
+            return np.asarray(d[self.measure])
+        var = (t / k_sigma) ** 2
+        if self.kind == "quantile":
+            return _ball_quantile(Jm, var, self.level)
+        return 1.0 - _ball_probability(Jm, var, self.level)
+
+    def score(self, P: np.ndarray, t: np.ndarray, k_sigma: float) -> np.ndarray:
+        P = np.ascontiguousarray(P, dtype=float)
+        return self.score_j(None if self.kind == "worst_case" else self.jac(P), t, k_sigma, P)
+
+    def worst_signs(self, P: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """(N, K) the sign vectors of the box vertices that maximise the error at P."""
+        d = _core.worst_case(self.machine._core, np.ascontiguousarray(P), t, "uniform", 3.0, self.parameters)
+        e = np.asarray(d[f"{self.measure}_errors"])
+        return np.where(e < 0, -1.0, 1.0)
+
+
+def _local_maximise(machine, meas: _Measure, t: np.ndarray, k_sigma: float, start: np.ndarray):
+    """Bounded local search (L-BFGS-B, central differences in one batch) for the largest score."""
+    from scipy.optimize import minimize
+
+    ws = machine.workspace_info
+    lo, hi = np.array(ws["lo"], float), np.array(ws["hi"], float)
+    size = float(np.max(hi - lo))
+    h = 1e-5 * size
+    if ws["type"] == "box":
+        def to_pose(z):
+            return np.atleast_2d(z)
+        z0, zb = start.copy(), list(zip(lo, hi))
+        scale = np.ones(3)
+    else:
+        c = 0.5 * (lo[:2] + hi[:2])
+        R = float(ws["radius"])
+
+        def to_pose(z):
+            z = np.atleast_2d(z)
+            return np.column_stack([c[0] + z[:, 0] * np.cos(z[:, 1]), c[1] + z[:, 0] * np.sin(z[:, 1]), z[:, 2]])
+        d = start[:2] - c
+        z0 = np.array([np.hypot(*d), math.atan2(d[1], d[0]), start[2]])
+        zb = [(0.0, R), (None, None), (lo[2], hi[2])]
+        scale = np.array([1.0, 1.0 / max(R, 1e-9), 1.0])
+
+    def f(z):
+        Z = np.vstack([z] + [z + s * h * scale[i] * np.eye(3)[i] for i in range(3) for s in (1, -1)])
+        for i, (a, b) in enumerate(zb):   # keep the stencil inside the bounds
+            if a is not None:
+                Z[:, i] = np.clip(Z[:, i], a, b)
+        try:
+            s = meas.score(to_pose(Z), t, k_sigma)
+        except ValueError:
+            return np.inf, np.zeros(3)
+        g = np.array([(s[1 + 2 * i] - s[2 + 2 * i]) / max(Z[1 + 2 * i, i] - Z[2 + 2 * i, i], 1e-300)
+                      for i in range(3)])
+        return -s[0], -g
+
+    res = minimize(f, z0, jac=True, method="L-BFGS-B", bounds=zb, options={"maxiter": 60, "ftol": 1e-12, "gtol": 1e-12})
+    pose = to_pose(res.x)[0]
+    return pose, float(meas.score(pose[None], t, k_sigma)[0])
+
+
+def _search_worst(machine, meas: _Measure, t: np.ndarray, k_sigma: float, grid: np.ndarray, starts: int = 3,
+                  scores: np.ndarray | None = None):
+    """(index of the worst grid pose, worst pose found, its score): grid scan, then local searches
+    from the `starts` worst grid poses."""
+    if scores is None:
+        scores = meas.score(grid, t, k_sigma)
+    order = np.argsort(-scores)
+    best_pose, best = grid[order[0]].copy(), float(scores[order[0]])
+    for k in order[:starts]:
+        pose, s = _local_maximise(machine, meas, t, k_sigma, grid[k])
+        if s > best and machine._inside(pose[None])[0]:
+            best_pose, best = pose, s
+    return int(order[0]), best_pose, best
+
+
+# ---- results ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Contributions:
+    """Per-parameter contributions to the pose error at a pose (a batch adds a leading N axis).
+
+    labels (K,): parameter labels (RAW_PARAMETERS, or POSITION_PARAMETERS for paper tolerances);
+    variance_position / variance_orientation (K,): the share t_k^2 |J_:k|^2 / sum of the variance of
+    dp / of dtheta (sums to 1); worst_case_position (mm) / worst_case_orientation (rad) (K,): the
+    contribution t_k |J_:k| to the worst-case bound; order_position / order_orientation: indices
+    sorting the variance shares from largest to smallest. ``ranking()`` lists (label, value) sorted."""
+
+    labels: tuple
+    variance_position: np.ndarray
+    variance_orientation: np.ndarray
+    worst_case_position: np.ndarray
+    worst_case_orientation: np.ndarray
+    order_position: np.ndarray
+    order_orientation: np.ndarray
+
+    def ranking(self, measure: str = "position", kind: str = "variance", top: int | None = None,
+                pose: int | None = None) -> list:
+        """[(label, value), ...] from the largest contribution down; kind "variance" (share) or
+        "worst_case" (mm or rad); pose: the index in a batch (required for a batch)."""
+        v.choice(measure, "measure", ("position", "orientation"))
+        v.choice(kind, "kind", ("variance", "worst_case"))
+        values = getattr(self, f"{kind}_{measure}")
+        if values.ndim == 2:
+            if pose is None:
+                raise ValueError("pose= (an index into the batch) is required for a batch of poses")
+            values = values[v.integer(pose, "pose", minimum=0)]
+        order = np.argsort(-values, kind="stable")
+        if top is not None:
+            order = order[:v.integer(top, "top", minimum=1)]
+        return [(self.labels[k], float(values[k])) for k in order]
+
+
+@dataclass(frozen=True)
+class Baseline:
+    """Uniform scaling of the reference tolerances that meets the same requirement: factor (the
+    multiplier of the reference, 0.05 mm and 0.03 deg unless given in the cost), tolerances and cost."""
+
+    factor: float
+    tolerances: Tolerances
+    cost: float
+
+
+@dataclass(frozen=True)
+class AllocationCheck:
+    """Monte Carlo at the active poses on the exact model (linear for paper parameters).
+
+    poses (K, 3); n samples per pose; p_position, se_position, p_orientation, se_orientation (K,):
+    estimated P(|error| <= eps) and standard errors (NaN without that requirement); max_position (mm),
+    max_orientation (rad) (K,): the largest sampled errors; holds: the requirement holds within three
+    standard errors at every active pose (probabilistic), or no sample exceeds 1.01 eps (worst case;
+    normal samples are replaced by uniform ones on the tolerance box); n_failed: failed exact solves."""
+
+    poses: np.ndarray
+    model: str
+    n: int
+    p_position: np.ndarray
+    se_position: np.ndarray
+    p_orientation: np.ndarray
+    se_orientation: np.ndarray
+    max_position: np.ndarray
+    max_orientation: np.ndarray
+    n_failed: int
+    holds: bool
+
+
+@dataclass(frozen=True)
+class Allocation:
+    """Result of Machine.allocate_tolerances.
+
+    tolerances: the allocated Tolerances (mm, rad); groups: {group name: tolerance}; cost: total cost;
+    baseline: uniform scaling meeting the same requirement (Baseline); cost_ratio = cost /
+    baseline.cost; active_poses (K, 3): where the requirement binds; probability: (P(|dp| <= eps_p),
+    P(|dtheta| <= eps_theta)) at the active poses ((K,) arrays, NaN without that requirement) for a
+    probabilistic requirement, else None; worst_case: the WorstCase at the active poses for a
+    worst-case requirement, else None; iterations: cutting-plane iterations; check: AllocationCheck;
+    requirement: the requirement as given; max_excess: the largest relative excess over eps found at
+    any evaluated pose before the final scaling (<= 0 means feasible); evaluated_poses: how many."""
+
+    tolerances: Tolerances
+    groups: dict
+    cost: float
+    baseline: Baseline
+    cost_ratio: float
+    active_poses: np.ndarray
+    probability: tuple | None
+    worst_case: WorstCase | None
+    iterations: int
+    check: AllocationCheck
+    requirement: dict
+    max_excess: float = 0.0
+    evaluated_poses: int = 0
+    group_members: dict = field(default_factory=dict)
+
+
+# ---- argument parsing (every check of allocate_tolerances is here) --------------------------------
+@dataclass
+class _Problem:
+    parameters: str
+    labels: tuple
+    names: list          # group names
+    A: np.ndarray        # (K, G) membership
+    is_angle: np.ndarray  # (G,)
+    ref: np.ndarray      # (G,) reference tolerance per group
+    lo: np.ndarray
+    hi: np.ndarray
+    reqs: list           # [(measure, eps)]
+    probability: float | None
+    distribution: str
+    k_sigma: float
+    cost: object         # _Cost
+    poses: np.ndarray | None
+    grid: int
+
+
+def _kind_of(label: str) -> bool:
+    return label.startswith("dth") or label.startswith("dg")
+
+
+def _parse_groups(groups, labels: tuple):
+    types = list(dict.fromkeys(s[:-1] for s in labels))
+    if isinstance(groups, str):
+        v.choice(groups, "groups", GROUPINGS)
+        names = types if groups == "type" else list(labels)
+        A = np.zeros((len(labels), len(names)))
+        for k, s in enumerate(labels):
+            A[k, names.index(s[:-1] if groups == "type" else s)] = 1.0
+        return names, A
+    if not isinstance(groups, dict) or not groups:
+        raise TypeError("groups must be 'type', 'parameter' or a non-empty dict {group name: [labels or types]}")
+    names, A = [], np.zeros((len(labels), len(groups)))
+    for g, (name, members) in enumerate(groups.items()):
+        if not isinstance(name, str):
+            raise TypeError(f"group names must be strings, got {name!r}")
+        if isinstance(members, str):
+            members = [members]
+        for item in members:
+            if item in labels:
+                idx = [labels.index(item)]
+            elif item in types:
+                idx = [k for k, s in enumerate(labels) if s[:-1] == item]
+            else:
+                raise ValueError(f"groups[{name!r}]: unknown parameter {item!r}; allowed: a label "
+                                 f"({', '.join(labels[:3])}, ...) or a type ({', '.join(types)})")
+            for k in idx:
+                if A[k].any():
+                    raise ValueError(f"groups: parameter {labels[k]} is in two groups "
+                                     f"({names[int(np.argmax(A[k]))] if np.argmax(A[k]) < len(names) else name!r} and {name!r})")
+                A[k, g] = 1.0
+        names.append(name)
+    missing = [labels[k] for k in range(len(labels)) if not A[k].any()]
+    if missing:
+        raise ValueError(f"groups must cover every parameter; missing: {', '.join(missing)}")
+    return names, A
+
+
+class _Cost:
+    """Total cost of the tolerances t (K,), with its gradient."""
+
+    def __init__(self, spec, labels: tuple, names: list, A: np.ndarray, ref_k: np.ndarray):
+        self.callable = None
+        self.A = A
+        K = len(labels)
+        if callable(spec):
+            self.callable = spec
+            return
+        if isinstance(spec, str):
+            v.choice(spec, "cost", ("reciprocal",))
+            spec = {"model": "reciprocal"}
+        if not isinstance(spec, dict):
+            raise TypeError("cost must be 'reciprocal', a callable f(t) -> float or a dict (see allocate_tolerances)")
+        allowed = {"model", "a", "b", "k", "c", "reference"}
+        unknown = set(spec) - allowed
+        if unknown:
+            raise ValueError(f"cost: unknown keys {sorted(unknown)}; allowed: {sorted(allowed)}")
+        self.model = v.choice(spec.get("model", "reciprocal"), "cost['model']", COST_MODELS)
+        types = [s[:-1] for s in labels]
+
+        def per_param(key, default):
+            out = np.array(np.broadcast_to(np.asarray(default, float), (K,)), dtype=float)
+            if key not in spec:
+                return out
+            val = spec[key]
+            if not isinstance(val, dict):
+                return np.full(K, v.nonnegative(val, f"cost[{key!r}]"))
+            for name, x in val.items():
+                x = v.nonnegative(x, f"cost[{key!r}][{name!r}]")
+                if name in ("length", "angle"):
+                    sel = np.array([_kind_of(s) == (name == "angle") for s in labels])
+                elif name in names:
+                    sel = A[:, names.index(name)] > 0
+                elif name in labels:
+                    sel = np.array([s == name for s in labels])
+                elif name in types:
+                    sel = np.array([t == name for t in types])
+                else:
+                    raise ValueError(f"cost[{key!r}]: unknown name {name!r}; allowed: 'length', 'angle', "
+                                     "a group name, a parameter label or type")
+                out[sel] = x
+            return out
+
+        self.a = per_param("a", 0.0)
+        self.b = per_param("b", ref_k)
+        self.k = per_param("k", 1.0 if self.model != "exponential" else 0.0)
+        self.c = per_param("c", 1.0 / ref_k)
+        if self.model == "power" and np.any(self.k <= 0):
+            raise ValueError("cost['k'] must be > 0 for the reciprocal-power cost a + b / t^k")
+        if self.model == "reciprocal":
+            self.k = np.ones(K)
+
+    def value(self, t: np.ndarray) -> float:
+        if self.callable is not None:
+            c = self.callable(np.array(t, copy=True))
+            if isinstance(c, bool) or not isinstance(c, numbers.Real) or not np.isfinite(c):
+                raise ValueError(f"the cost function must return a finite real number, got {c!r}")
+            return float(c)
+        if self.model == "exponential":
+            return float(np.sum(self.a + self.b * np.exp(-self.c * t)))
+        return float(np.sum(self.a + self.b / t ** self.k))
+
+    def grad_u(self, x: np.ndarray) -> np.ndarray:
+        """d cost / d u_g with x = exp(u), t = A x."""
+        t = self.A @ x
+        if self.callable is not None:
+            g = np.zeros(len(x))
+            for i in range(len(x)):
+                h = 1e-6
+                xp, xm = x.copy(), x.copy()
+                xp[i] *= math.exp(h)
+                xm[i] *= math.exp(-h)
+                g[i] = (self.value(self.A @ xp) - self.value(self.A @ xm)) / (2 * h)
+            return g
+        if self.model == "exponential":
+            dt = -self.b * self.c * np.exp(-self.c * t)
+        else:
+            dt = -self.k * self.b / t ** (self.k + 1)
+        return (dt * t) @ self.A
+
+
+def _parse_bounds(bounds, names, is_angle, ref):
+    lo, hi = ref / 100.0, ref * 100.0
+    if bounds is None:
+        return lo, hi
+    if not isinstance(bounds, dict):
+        raise TypeError("bounds must be None or a dict {'length' | 'angle' | group name: (lower, upper)} (mm, rad)")
+    lo, hi = lo.copy(), hi.copy()
+    for key in sorted(bounds, key=lambda k: k not in ("length", "angle")):   # kinds first, groups override
+        pair = bounds[key]
+        if not isinstance(pair, (tuple, list)) or len(pair) != 2:
+            raise TypeError(f"bounds[{key!r}] must be a pair (lower, upper), got {pair!r}")
+        a = v.positive(pair[0], f"bounds[{key!r}][0]")
+        b = v.positive(pair[1], f"bounds[{key!r}][1]")
+        if a > b:
+            raise ValueError(f"bounds[{key!r}] is infeasible: lower {a:g} > upper {b:g}")
+        if key in ("length", "angle"):
+            sel = is_angle == (key == "angle")
+        elif key in names:
+            sel = np.array([n == key for n in names])
+        else:
+            raise ValueError(f"bounds: unknown key {key!r}; allowed: 'length', 'angle' or a group name "
+                             f"({', '.join(map(str, names[:4]))}, ...)")
+        lo[sel], hi[sel] = a, b
+    return lo, hi
+
+
+def _parse(machine, position, orientation, probability, poses, groups, cost, bounds, distribution, k_sigma,
+           parameters, grid) -> _Problem:
+    eps_p = v.positive(position, "position", allow_none=True)
+    eps_o = v.positive(orientation, "orientation", allow_none=True)
+    if eps_p is None and eps_o is None:
+        raise ValueError("give a requirement: position= (mm) and/or orientation= (rad), both > 0")
+    if probability is not None:
+        if isinstance(probability, bool) or not isinstance(probability, numbers.Real):
+            raise TypeError(f"probability must be a real number in (0, 1) or None, got {type(probability).__name__}")
+        probability = float(probability)
+        if not (0.0 < probability < 1.0):
+            raise ValueError(f"probability must be in (0, 1) (exclusive), or None for a worst-case requirement; "
+                             f"got {probability}")
+    v.choice(distribution, "distribution", DISTRIBUTIONS)
+    if probability is not None and distribution != "normal":
+        raise ValueError(f"a probabilistic requirement needs distribution='normal' (closed form), got {distribution!r}; "
+                         "use probability=None for a worst-case requirement")
+    k_sigma = v.positive(k_sigma, "k_sigma")
+    v.choice(parameters, "parameters", PARAMETER_SETS)
+    grid = v.integer(grid, "grid", minimum=2)
+    labels = _labels(parameters)
+    names, A = _parse_groups(groups, labels)
+    angle_k = np.array([_kind_of(s) for s in labels])
+    is_angle = np.array([bool(angle_k[A[:, g] > 0].all()) for g in range(A.shape[1])])
+    for g in range(A.shape[1]):
+        kinds = set(angle_k[A[:, g] > 0])
+        if len(kinds) > 1:
+            raise ValueError(f"groups[{names[g]!r}] mixes lengths (mm) and angles (rad); put them in separate groups")
+    ref = np.where(is_angle, REFERENCE_ANGLE, REFERENCE_LENGTH)
+    if isinstance(cost, dict) and "reference" in cost:
+        r = cost["reference"]
+        if not isinstance(r, dict) or set(r) - {"length", "angle"}:
+            raise ValueError("cost['reference'] must be a dict with keys 'length' (mm) and/or 'angle' (rad)")
+        ref = np.where(is_angle, v.positive(r.get("angle", REFERENCE_ANGLE), "cost['reference']['angle']"),
+                       v.positive(r.get("length", REFERENCE_LENGTH), "cost['reference']['length']"))
+    costf = _Cost(cost, labels, names, A, A @ ref)
+    lo, hi = _parse_bounds(bounds, names, is_angle, ref)
+    P = None
+    if poses is not None:
+        P, _ = v.poses(poses, "poses")
+        machine._warn_outside(P, "poses")
+        machine._core.inverse_kinematics(P)   # every pose reachable (ValueError names the pose)
+    reqs = [(m, e) for m, e in (("position", eps_p), ("orientation", eps_o)) if e is not None]
+    return _Problem(parameters, labels, names, A, is_angle, ref, lo, hi, reqs, probability, distribution,
+                    k_sigma, costf, P, grid)
+
+
+# ---- the allocation ----------------------------------------------------------------------------------
+class _Cuts:
+    """The constraints of the current master problem, all of the form log eps - log score(t) >= 0."""
+
+    def __init__(self, prob: _Problem):
+        self.prob = prob
+        self.J, self.eps, self.req, self.signs, self.poses = [], [], [], [], []
+
+    def add(self, req: int, pose: np.ndarray, Jm: np.ndarray, sign: np.ndarray | None) -> bool:
+        for j in range(len(self.poses)):
+            if self.req[j] == req and np.allclose(self.poses[j], pose, atol=1e-9) and (
+                    sign is None or np.array_equal(self.signs[j], sign)):
+                return False
+        self.J.append(Jm)
+        self.eps.append(self.prob.reqs[req][1])
+        self.req.append(req)
+        self.signs.append(sign)
+        self.poses.append(np.array(pose, float))
+        return True
+
+    def scores(self, x: np.ndarray, gradient: bool = False):
+        prob = self.prob
+        t = prob.A @ x
+        J = np.array(self.J)
+        if prob.probability is None:
+            S = np.array(self.signs)
+            y = np.einsum("cik,ck->ci", J, S * t)
+            s = np.linalg.norm(y, axis=1)
+            if not gradient:
+                return s
+            safe = np.maximum(s, 1e-300)
+            dt = np.einsum("cik,ci->ck", J, y / safe[:, None]) * S        # d score / d t_k
+            return s, (dt * t) @ prob.A                                     # d score / d u_g
+        var = (t / prob.k_sigma) ** 2
+        if not gradient:
+            return _ball_quantile(J, var, prob.probability)
+        r, dv = _ball_quantile(J, var, prob.probability, gradient=True)
+        return r, (dv * 2.0 * var) @ prob.A
+
+
+def _solve_master(prob: _Problem, cuts: _Cuts, u0: np.ndarray):
+    from scipy.optimize import minimize
+
+    eps = np.array(cuts.eps)
+    c0 = max(prob.cost.value(prob.A @ np.exp(u0)), 1e-300)
+    cache = {}
+
+    def evaluate(u):
+        key = u.tobytes()
+        if key not in cache:
+            x = np.exp(u)
+            s, g = cuts.scores(x, gradient=True)
+            cache.clear()
+            cache[key] = (s, g)
+        return cache[key]
+
+    def fun(u):
+        return prob.cost.value(prob.A @ np.exp(u)) / c0
+
+    def jac(u):
+        return prob.cost.grad_u(np.exp(u)) / c0
+
+    def cons(u):
+        s, _ = evaluate(u)
+        return np.log(eps) - np.log(np.maximum(s, 1e-300))
+
+    def cons_jac(u):
+        s, g = evaluate(u)
+        return -g / np.maximum(s, 1e-300)[:, None]
+
+    bnds = list(zip(np.log(prob.lo), np.log(prob.hi)))
+    res = minimize(fun, u0, jac=jac, method="SLSQP", bounds=bnds,
+                   constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
+                   options={"maxiter": 300, "ftol": 1e-12})
+    u = np.clip(res.x, np.log(prob.lo), np.log(prob.hi))
+    return u, res
+
+
+def _measures(machine, prob: _Problem) -> list:
+    kind = "worst_case" if prob.probability is None else "quantile"
+    return [_Measure(machine, prob.parameters, m, kind, prob.probability) for m, _ in prob.reqs]
+
+
+def _scan(machine, prob, meas, W, JW, t):
+    """Per requirement: scores (N,) of every pose of W at t (exact for the worst case; for the
+    quantile only the poses that fail P(|error| <= eps) >= P_req, or are the worst, are solved)."""
+    out = []
+    for i, (name, eps) in enumerate(prob.reqs):
+        Jm = JW[:, 3 * (name == "orientation"):3 * (name == "orientation") + 3]
+        if prob.probability is None:
+            out.append(meas[i].score_j(Jm, t, prob.k_sigma, W))
+            continue
+        var = (t / prob.k_sigma) ** 2
+        p = _ball_probability(Jm, var, eps)
+        # cheap ranking by 1 - P; the exact quantile where it matters
+        s = np.full(len(W), np.nan)
+        idx = np.union1d(np.nonzero(p < prob.probability)[0], np.argsort(p)[:4])
+        s[idx] = _ball_quantile(Jm[idx], var, prob.probability)
+        # poses not solved: below eps (they pass), rank them under the solved ones by their P
+        unsolved = np.isnan(s)
+        s[unsolved] = eps * (1.0 - 1e-3) * (1.0 - p[unsolved]) / max(1e-300, 1.0 - prob.probability)
+        s[unsolved] = np.minimum(s[unsolved], eps * (1.0 - 1e-3))
+        out.append(s)
+    return out
+
+
+def allocate(machine, position=None, orientation=None, probability=0.99, poses=None, groups="type",
+             cost="reciprocal", bounds=None, distribution="normal", k_sigma=3.0, parameters="raw", *, grid=11,
+             check_samples=20000, seed=0) -> Allocation:
+    prob = _parse(machine, position, orientation, probability, poses, groups, cost, bounds, distribution,
+                  k_sigma, parameters, grid)
+    check_samples = v.integer(check_samples, "check_samples", minimum=1)
+    seed = v.integer(seed, "seed", minimum=0)
+    workspace = prob.poses is None
+    W = machine.workspace_grid(prob.grid) if workspace else prob.poses
+    JW = _error_map(machine, np.ascontiguousarray(W), prob.parameters)
+    meas = _measures(machine, prob)
+    rows = [3 * (name == "orientation") for name, _ in prob.reqs]
+
+    def worst_over_poses(t, scores=None):
+        """Per requirement: (pose, score) of the worst pose of W (and between grid points)."""
+        found = []
+        sc = scores if scores is not None else _scan(machine, prob, meas, W, JW, t)
+        for i in range(len(prob.reqs)):
+            if workspace:
+                s_full = sc[i]
+                _, pose, s = _search_worst(machine, meas[i], t, prob.k_sigma, W, starts=2, scores=s_full)
+            else:
+                k = int(np.argmax(sc[i]))
+                pose, s = W[k].copy(), float(sc[i][k])
+            found.append((pose, s))
+        return found
+
+    # Baseline: uniform scaling of the reference (the requirements are homogeneous of degree 1 in t).
+    t_ref = prob.A @ prob.ref
+    ref_worst = worst_over_poses(t_ref)
+    factors = [eps / s if s > 0 else np.inf for (_, eps), (_, s) in zip(prob.reqs, ref_worst)]
+    factor = float(min(factors))
+    if not np.isfinite(factor):
+        raise ValueError("the requirement cannot bind: no parameter moves the measured error at these poses")
+    t_base = factor * t_ref
+    baseline = Baseline(factor, Tolerances(values=t_base, distribution=prob.distribution, k_sigma=prob.k_sigma,
+                                           parameters=prob.parameters), prob.cost.value(t_base))
+
+    # Feasibility at the lower bounds (the smallest errors the bounds allow).
+    t_lo = prob.A @ prob.lo
+    for i, ((name, eps), (pose, s)) in enumerate(zip(prob.reqs, worst_over_poses(t_lo))):
+        if s > eps * (1 + _FEASIBILITY_RTOL):
+            what = "worst case" if prob.probability is None else f"{prob.probability:g}-quantile"
+            unit = "mm" if name == "position" else "rad"
+            raise ValueError(f"infeasible: even with every tolerance at its lower bound the {what} of the {name} "
+                             f"error is {s:.6g} {unit} at pose {tuple(np.round(pose, 4))} mm, above the required "
+                             f"{name} = {eps:g} {unit}; loosen the requirement or lower the bounds")
+
+    # Cutting-plane loop.
+    cuts = _Cuts(prob)
+    x = np.clip(factor * prob.ref, prob.lo, prob.hi)
+    u = np.log(x)
+
+    def add_cut(i, pose, t):
+        Jm = _error_map(machine, pose[None], prob.parameters)[0, rows[i]:rows[i] + 3]
+        sign = meas[i].worst_signs(pose[None], t)[0] if prob.probability is None else None
+        return cuts.add(i, pose, Jm, sign)
+
+    scores0 = _scan(machine, prob, meas, W, JW, x @ prob.A.T)
+    for i in range(len(prob.reqs)):
+        for k in np.argsort(-scores0[i])[:4]:
+            add_cut(i, W[k], prob.A @ x)
+        add_cut(i, ref_worst[i][0], prob.A @ x)
+    iterations, max_excess, evaluated = 0, np.inf, len(W)
+    for iterations in range(1, 61):
+        u, _ = _solve_master(prob, cuts, u)
+        x = np.exp(u)
+        t = prob.A @ x
+        sc = _scan(machine, prob, meas, W, JW, t)
+        added = 0
+        excess = -np.inf
+        for i, (name, eps) in enumerate(prob.reqs):
+            ratio = sc[i] / eps - 1.0
+            excess = max(excess, float(ratio.max()))
+            for k in np.argsort(-ratio)[:5]:
+                if ratio[k] > _FEASIBILITY_RTOL:
+                    added += add_cut(i, W[k], t)
+        if workspace:
+            for i, (pose, s) in enumerate(worst_over_poses(t, sc)):
+                evaluated += 1
+                r = s / prob.reqs[i][1] - 1.0
+                excess = max(excess, r)
+                if r > _FEASIBILITY_RTOL:
+                    added += add_cut(i, pose, t)
+        cs = cuts.scores(x) / np.array(cuts.eps) - 1.0
+        excess = max(excess, float(cs.max()))
+        max_excess = excess
+        if not added:
+            break
+    # Final scaling: every evaluated pose meets the requirement (homogeneity of degree 1 in t).
+    if max_excess > 0:
+        x = np.maximum(x / (1.0 + max_excess), prob.lo)
+    t = prob.A @ x
+    tol = Tolerances(values=t, distribution=prob.distribution, k_sigma=prob.k_sigma, parameters=prob.parameters)
+    ratios = cuts.scores(x) / np.array(cuts.eps)
+    active_idx = [j for j in range(len(ratios)) if ratios[j] > 1.0 - _ACTIVE_RTOL]
+    active = []
+    for j in active_idx:
+        if not any(np.allclose(cuts.poses[j], q, atol=1e-6) for q in active):
+            active.append(cuts.poses[j])
+    active = np.array(active) if active else np.empty((0, 3))
+
+    eps_p = dict(prob.reqs).get("position")
+    eps_o = dict(prob.reqs).get("orientation")
+    probs, wc = None, None
+    if len(active):
+        if prob.probability is not None:
+            pp, po = machine.probability(active, tol, position=eps_p, orientation=eps_o)
+            probs = (np.asarray(pp, float), np.asarray(po, float))
+        else:
+            wc = machine.worst_case(active, tol)
+    check = _check(machine, prob, tol, active, eps_p, eps_o, check_samples, seed)
+    cost_value = prob.cost.value(t)
+    members = {n: tuple(prob.labels[k] for k in np.nonzero(prob.A[:, g])[0]) for g, n in enumerate(prob.names)}
+    return Allocation(
+        tolerances=tol, groups={n: float(x[g]) for g, n in enumerate(prob.names)}, cost=cost_value,
+        baseline=baseline, cost_ratio=cost_value / baseline.cost if baseline.cost else np.nan,
+        active_poses=active, probability=probs, worst_case=wc, iterations=iterations, check=check,
+        requirement={"position": eps_p, "orientation": eps_o, "probability": prob.probability},
+        max_excess=float(max_excess), evaluated_poses=int(evaluated), group_members=members)
+
+
+def _check(machine, prob, tol, active, eps_p, eps_o, n, seed) -> AllocationCheck:
+    model = "exact" if prob.parameters == "raw" else "linear"
+    K = len(active)
+    cols = {k: np.full(K, np.nan) for k in ("pp", "sp", "po", "so", "mp", "mo")}
+    failed = 0
+    sample_tol = tol
+    if prob.probability is None:
+        sample_tol = Tolerances(values=tol.values, distribution="uniform", parameters=prob.parameters)
+    for j, pose in enumerate(active):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)   # failed samples are counted in n_failed
+            r = machine.monte_carlo(pose, sample_tol, n=n, seed=seed, threads=0, model=model,
+                                    position=eps_p, orientation=eps_o, bins=16)
+        failed += r.n_failed
+        cols["pp"][j], cols["sp"][j] = r.p_position, r.se_position
+        cols["po"][j], cols["so"][j] = r.p_orientation, r.se_orientation
+        cols["mp"][j], cols["mo"][j] = r.max
+    if prob.probability is not None:
+        ok = True
+        for p, se, eps in ((cols["pp"], cols["sp"], eps_p), (cols["po"], cols["so"], eps_o)):
+            if eps is not None:
+                ok &= bool(np.all(p >= prob.probability - 3 * np.maximum(se, 1e-12)))
+    else:
+        ok = True
+        for mx, eps in ((cols["mp"], eps_p), (cols["mo"], eps_o)):
+            if eps is not None:
+                ok &= bool(np.all(mx <= 1.01 * eps))
+    return AllocationCheck(np.array(active), model, n, cols["pp"], cols["sp"], cols["po"], cols["so"],
+                           cols["mp"], cols["mo"], int(failed), bool(ok))
+
+
+# ---- the public methods ------------------------------------------------------------------------------
+class SynthesisMixin:
+    """allocate_tolerances, contributions and quantile for a Machine (lengths mm, angles rad)."""
+
+    def allocate_tolerances(self, position=None, orientation=None, probability=0.99, poses=None, groups="type",
+                            cost="reciprocal", bounds=None, distribution="normal", k_sigma=3.0,
+                            parameters="raw", *, grid: int = 11, check_samples: int = 20000,
+                            seed: int = 0) -> Allocation:
+        """The cheapest tolerances that meet an accuracy requirement at every pose of a set.
+
+        position (mm) and/or orientation (rad): the allowed error norms eps. probability: the
+        required P(|dp| <= position) (and P(|dtheta| <= orientation)), in (0, 1), for normal errors
+        with sigma = t / k_sigma on the linear model (closed form); None for a worst-case
+        requirement (the exact max over the tolerance box). poses: (N, 3) mm, or None for the whole
+        declared workspace (a grid of `grid` points per axis plus a local search for the worst
+        pose). groups: "type" (one tolerance per parameter type for all legs: 20 variables),
+        "parameter" (one per parameter) or {name: [labels or types]} covering every parameter.
+        cost: "reciprocal" (sum of t_ref / t, t_ref = 0.05 mm for lengths and 0.03 deg for angles:
+        60 at the reference), a callable f(t) -> float of the tolerances (K,) (mm, rad), or a dict
+        {"model": "reciprocal" | "power" | "exponential", "a", "b", "k", "c", "reference"} for
+        a + b / t^k or a + b exp(-c t), each a number or {"length" | "angle" | group | label |
+        type: number}, and "reference": {"length": mm, "angle": rad}. bounds: None (t_ref / 100 to
+        100 t_ref) or {"length" | "angle" | group: (lower, upper)}. parameters: "raw" (60) or
+        "paper" (the 33 parameters of J). Keyword-only extras: grid, check_samples (Monte Carlo
+        samples per active pose for `check`), seed.
+
+        Returns an Allocation (tolerances, cost, baseline, active_poses, probability or
+        worst_case, iterations, check, ...). ValueError says what is wrong or infeasible."""
+        return allocate(self, position, orientation, probability, poses, groups, cost, bounds, distribution,
+                        k_sigma, parameters, grid=grid, check_samples=check_samples, seed=seed)
+
+    def contributions(self, p, tol) -> Contributions:
+        """Per parameter: its share of the variance of dp and of dtheta, t_k^2 |J_:k|^2 / sum, and
+        its worst-case contribution t_k |J_:k| (mm, rad), at pose p (3,) or a batch (N, 3)."""
+        tol = _check_tol(tol)
+        P, single = v.poses(p)
+        self._warn_outside(P)
+        G = _error_map(self, P, tol.parameters)
+        t = np.asarray(tol.values, float)
+        col = np.linalg.norm(G[:, :3], axis=1) * t, np.linalg.norm(G[:, 3:], axis=1) * t   # (N, K)
+        shares = []
+        for c in col:
+            s2 = c ** 2
+            tot = s2.sum(axis=1, keepdims=True)
+            shares.append(np.divide(s2, tot, out=np.zeros_like(s2), where=tot > 0))
+        orders = [np.argsort(-s, axis=1, kind="stable") for s in shares]
+        pick = (lambda a: a[0]) if single else (lambda a: a)
+        return Contributions(labels=_labels(tol.parameters), variance_position=pick(shares[0]),
+                             variance_orientation=pick(shares[1]), worst_case_position=pick(col[0]),
+                             worst_case_orientation=pick(col[1]), order_position=pick(orders[0]),
+                             order_orientation=pick(orders[1]))
+
+    def quantile(self, p, tol, q):
+        """Closed-form q-quantiles (position |dp| mm, orientation |dtheta| rad) for normal errors on
+        the linear model (the inverse of the generalized chi-square CDF of probability()).
+
+        p: (3,) or (N, 3); q in (0, 1), a scalar or an array. Returns two floats, or arrays of
+        shape q.shape (one pose) or (N,) + q.shape (a batch)."""
+        tol = _check_tol(tol)
+        if tol.distribution != "normal":
+            raise ValueError(f"the closed-form quantile needs distribution='normal', got {tol.distribution!r}; "
+                             "use monte_carlo(...).quantile for other distributions")
+        P, single = v.poses(p)
+        qa = v._numeric_array(q, "q").reshape(np.shape(q))
+        if not np.all((qa > 0) & (qa < 1)):
+            raise ValueError(f"q must be in (0, 1) (exclusive), got {q!r}")
+        self._warn_outside(P)
+        G = _error_map(self, P, tol.parameters)
+        var = np.asarray(tol.sigma, float) ** 2
+        out = []
+        for rows in (slice(0, 3), slice(3, 6)):
+            res = np.stack([_ball_quantile(G[:, rows], var, float(qq)) for qq in qa.ravel()], axis=-1)
+            res = res.reshape((len(P),) + qa.shape)
+            out.append(res[0] if single else res)
+        if single and qa.ndim == 0:
+            return float(out[0]), float(out[1])
+        return out[0], out[1]
