@@ -614,7 +614,7 @@ def _scan(machine, prob, meas, W, JW, t):
 
 def allocate(machine, position=None, orientation=None, probability=0.99, poses=None, groups="type",
              cost="reciprocal", bounds=None, distribution="normal", k_sigma=3.0, parameters="raw", *, grid=11,
-             check_samples=20000, seed=0) -> Allocation:
+             check_samples=20000, seed=0, start=None) -> Allocation:
     prob = _parse(machine, position, orientation, probability, poses, groups, cost, bounds, distribution,
                   k_sigma, parameters, grid)
     check_samples = v.integer(check_samples, "check_samples", minimum=1)
@@ -662,7 +662,19 @@ def allocate(machine, position=None, orientation=None, probability=0.99, poses=N
 
     # Cutting-plane loop.
     cuts = _Cuts(prob)
-    x = np.clip(factor * prob.ref, prob.lo, prob.hi)
+    if start is None:
+        x = np.clip(factor * prob.ref, prob.lo, prob.hi)
+    else:
+        if isinstance(start, dict):
+            unknown = set(start) - set(prob.names)
+            if unknown:
+                raise ValueError(f"start: unknown groups {sorted(map(str, unknown))}; allowed: {', '.join(map(str, prob.names))}")
+            x = np.array([start.get(n, factor * prob.ref[g]) for g, n in enumerate(prob.names)], float)
+        else:
+            x = v.vector(start, "start", len(prob.names))
+        if np.any(~np.isfinite(x)) or np.any(x <= 0):
+            raise ValueError("start must hold tolerances > 0 (mm, rad), one per group")
+        x = np.clip(x, prob.lo, prob.hi)
     u = np.log(x)
 
     def add_cut(i, pose, t):
@@ -772,7 +784,7 @@ class SynthesisMixin:
     def allocate_tolerances(self, position=None, orientation=None, probability=0.99, poses=None, groups="type",
                             cost="reciprocal", bounds=None, distribution="normal", k_sigma=3.0,
                             parameters="raw", *, grid: int = 11, check_samples: int = 20000,
-                            seed: int = 0) -> Allocation:
+                            seed: int = 0, start=None) -> Allocation:
         """The cheapest tolerances that meet an accuracy requirement at every pose of a set.
 
         position (mm) and/or orientation (rad): the allowed error norms eps. probability: the
@@ -789,12 +801,13 @@ class SynthesisMixin:
         type: number}, and "reference": {"length": mm, "angle": rad}. bounds: None (t_ref / 100 to
         100 t_ref) or {"length" | "angle" | group: (lower, upper)}. parameters: "raw" (60) or
         "paper" (the 33 parameters of J). Keyword-only extras: grid, check_samples (Monte Carlo
-        samples per active pose for `check`), seed.
+        samples per active pose for `check`), seed, start (the first
+        iterate: {group: tolerance} or an array, one per group; default the uniform baseline).
 
         Returns an Allocation (tolerances, cost, baseline, active_poses, probability or
         worst_case, iterations, check, ...). ValueError says what is wrong or infeasible."""
         return allocate(self, position, orientation, probability, poses, groups, cost, bounds, distribution,
-                        k_sigma, parameters, grid=grid, check_samples=check_samples, seed=seed)
+                        k_sigma, parameters, grid=grid, check_samples=check_samples, seed=seed, start=start)
 
     def contributions(self, p, tol) -> Contributions:
         """Per parameter: its share of the variance of dp and of dtheta, t_k^2 |J_:k|^2 / sum, and

@@ -1,0 +1,349 @@
+"""Tolerance synthesis: allocation against independent computations (the core's closed-form
+probability and exact worst case, brute force, finite differences, KKT conditions), the workspace
+tools, contributions and quantiles, the units guard and bad input."""
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize_scalar, nnls
+
+import pkmsens
+
+RAW = pkmsens.RAW_PARAMETERS
+IS_ANGLE = np.array([s.startswith("dth") for s in RAW])
+REF = np.where(IS_ANGLE, math.radians(0.03), 0.05)
+
+
+@pytest.fixture(scope="module")
+def og():
+    return pkmsens.Orthoglide()
+
+
+@pytest.fixture(scope="module")
+def ld():
+    return pkmsens.LinearDelta()
+
+
+@pytest.fixture(scope="module")
+def og_prob(og):
+    return og.allocate_tolerances(position=0.05, probability=0.99, grid=6, check_samples=4000)
+
+
+def _diag(m):
+    return np.array([m.Q1, m.O, m.Q2, 0.5 * (m.Q1 + m.Q2)])
+
+
+# ---- feasibility on a finer grid -------------------------------------------------------------------
+@pytest.mark.parametrize("name", ["orthoglide", "linear_delta"])
+@pytest.mark.parametrize("probability", [0.99, None])
+def test_feasible_on_a_finer_grid(name, probability):
+    m = pkmsens.machine(name)
+    a = m.allocate_tolerances(position=0.05, probability=probability, grid=6, check_samples=2000)
+    fine = m.workspace_grid(15)
+    rng = np.random.default_rng(1)
+    lo, hi = m.workspace
+    rand = lo + (hi - lo) * rng.random((400, 3))
+    fine = np.vstack([fine, rand[m.contains(rand)]])
+    if probability is None:
+        wc = m.worst_case(fine, a.tolerances).position            # the core's exact zonotope
+        assert wc.max() <= 1.01 * 0.05
+        assert wc.max() >= 0.99 * 0.05                             # and the requirement binds somewhere
+    else:
+        P, _ = m.probability(fine, a.tolerances, position=1.01 * 0.05, orientation=None)   # core closed form
+        assert P.min() >= 0.99
+        P0, _ = m.probability(fine, a.tolerances, position=0.05, orientation=None)
+        assert P0.min() <= 0.99 + 1e-4
+    assert a.check.holds
+    assert a.cost < a.baseline.cost
+
+
+# ---- brute force on a 2-group problem --------------------------------------------------------------
+def test_two_groups_against_brute_force(og):
+    poses = _diag(og)
+    groups = {"lengths": [s for s in RAW if not s.startswith("dth")], "angles": [s for s in RAW if s.startswith("dth")]}
+    a = og.allocate_tolerances(position=0.05, orientation=math.radians(0.01), probability=0.99, poses=poses,
+                               groups=groups, check_samples=2000)
+    n_len, n_ang = int((~IS_ANGLE).sum()), int(IS_ANGLE.sum())
+    ref_l, ref_a = 0.05, math.radians(0.03)
+
+    def ok(tl, ta):
+        tol = pkmsens.Tolerances(length=tl, angle=ta)
+        pp, po = og.probability(poses, tol, position=0.05, orientation=math.radians(0.01))
+        return min(pp.min(), po.min()) >= 0.99
+
+    def best_angle(tl):          # the largest feasible angle tolerance for this length tolerance (bisection)
+        lo, hi = ref_a / 100, ref_a * 100
+        if not ok(tl, lo):
+            return None
+        for _ in range(60):
+            mid = math.sqrt(lo * hi)
+            lo, hi = (mid, hi) if ok(tl, mid) else (lo, mid)
+        return lo
+
+    def cost(log_tl):
+        tl = math.exp(log_tl)
+        ta = best_angle(tl)
+        return np.inf if ta is None else n_len * ref_l / tl + n_ang * ref_a / ta
+
+    grid = np.linspace(math.log(ref_l / 100), math.log(ref_l), 25)
+    costs = [cost(g) for g in grid]
+    k = int(np.argmin(costs))
+    res = minimize_scalar(cost, bounds=(grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]), method="bounded",
+                          options={"xatol": 1e-7})
+    assert a.cost == pytest.approx(res.fun, rel=2e-4)
+    assert a.groups["lengths"] == pytest.approx(math.exp(res.x), rel=5e-3)
+
+
+# ---- KKT conditions ----------------------------------------------------------------------------------
+def test_kkt(og, og_prob):
+    a = og_prob
+    names = list(a.groups)
+    x = np.array([a.groups[n] for n in names])
+    members = [np.array([RAW.index(s) for s in a.group_members[n]]) for n in names]
+    ref = np.array([REF[mm[0]] for mm in members])
+    grad_f = np.array([-len(mm) * r / xg for mm, r, xg in zip(members, ref, x)])      # d cost / d log x_g
+    lo, hi = ref / 100, ref * 100
+
+    def q_at(xx):
+        t = np.zeros(60)
+        for mm, xg in zip(members, xx):
+            t[mm] = xg
+        return og.quantile(a.active_poses, pkmsens.Tolerances(values=t), 0.99)[0]
+
+    h = 1e-5
+    grads = []
+    for g in range(len(x)):
+        xp, xm = x.copy(), x.copy()
+        xp[g] *= math.exp(h)
+        xm[g] *= math.exp(-h)
+        grads.append((q_at(xp) - q_at(xm)) / (2 * h))
+    grad_q = np.array(grads).T                                                          # (active, G)
+    assert np.all(q_at(x) <= 0.05 * (1 + 1e-6)) and np.all(q_at(x) >= 0.05 * (1 - 1e-3))
+    free = (x > lo * 1.001) & (x < hi * 0.999)
+    mu, resid = nnls(grad_q[:, free].T, -grad_f[free])
+    assert resid <= 1e-3 * np.linalg.norm(grad_f[free])
+    assert np.all(mu > 0)
+    lagr = grad_f + mu @ grad_q
+    at_hi = x >= hi * 0.999
+    assert np.all(lagr[at_hi] <= 1e-6 * np.linalg.norm(grad_f))     # would go further up if it could
+    assert at_hi.sum() >= 2                                          # dthBz, dthCz do not move the platform
+
+
+# ---- monotonicity --------------------------------------------------------------------------------------
+def test_a_tighter_target_never_lowers_the_cost(og):
+    poses = _diag(og)
+    costs = [og.allocate_tolerances(position=e, probability=0.99, poses=poses, check_samples=500).cost
+             for e in (0.08, 0.05, 0.03)]
+    assert costs[0] < costs[1] < costs[2]
+    c999 = og.allocate_tolerances(position=0.05, probability=0.999, poses=poses, check_samples=500).cost
+    assert c999 > costs[1]
+    # homogeneity: the requirement scales with t, so the reciprocal cost scales with 1 / eps
+    assert costs[2] == pytest.approx(costs[1] * 0.05 / 0.03, rel=1e-3)
+
+
+# ---- symmetry ------------------------------------------------------------------------------------------
+def test_symmetry(og, og_prob):
+    t = np.array(og_prob.tolerances.values).reshape(3, 20)
+    assert np.all(t == t[0])                               # type groups: the same on every leg
+    # per parameter on poses of the diagonal (invariant under the machine's 3-fold symmetry): the optimum
+    # is unique (convex worst-case program, strictly convex cost), so it is symmetric by itself
+    a = og.allocate_tolerances(position=0.05, probability=None, poses=_diag(og), groups="parameter",
+                               check_samples=500)
+    x = np.array(a.tolerances.values).reshape(3, 20)
+    bars = [RAW.index("dL11"), RAW.index("dL21")]
+    others = [k for k in range(20) if k not in bars]
+    np.testing.assert_allclose(x[:, others], np.broadcast_to(x[0, others], (3, 18)), rtol=2e-3)
+    # leg 2's frame turns its small-side axis over (R_2 = P R_1 diag(1, -1, -1)): its two bars swap
+    pairs = np.sort(x[:, bars], axis=1)
+    np.testing.assert_allclose(pairs, np.broadcast_to(pairs[0], (3, 2)), rtol=2e-3)
+    assert a.cost <= og.allocate_tolerances(position=0.05, probability=None, poses=_diag(og),
+                                            check_samples=500).cost * (1 + 1e-6)
+
+
+# ---- worst case: convex, so a second start and a finer grid agree ---------------------------------------
+def test_worst_case_second_start_and_finer_grid(ld):
+    a = ld.allocate_tolerances(position=0.05, probability=None, grid=6, check_samples=500)
+    b = ld.allocate_tolerances(position=0.05, probability=None, grid=9, check_samples=500,
+                               start={n: 3 * x for n, x in a.groups.items()})
+    assert b.cost == pytest.approx(a.cost, rel=0.01)
+    wc = ld.worst_case(a.active_poses, a.tolerances)
+    np.testing.assert_allclose(wc.position, 0.05, rtol=1e-3)
+
+
+# ---- cost models and bounds ------------------------------------------------------------------------------
+def test_cost_models_and_bounds(og):
+    poses = _diag(og)
+    base = og.allocate_tolerances(position=0.05, probability=0.99, poses=poses, check_samples=500)
+    # a callable equal to the reciprocal cost gives the same optimum
+    f = og.allocate_tolerances(position=0.05, probability=0.99, poses=poses, check_samples=500,
+                               cost=lambda t: float(np.sum(REF / t)))
+    assert f.cost == pytest.approx(base.cost, rel=1e-4)
+    # doubling the price of the bars tightens everything else and loosens nothing of the bars
+    d = og.allocate_tolerances(position=0.05, probability=0.99, poses=poses, check_samples=500,
+                               cost={"model": "reciprocal", "b": {"dL1": 0.1, "dL2": 0.1}})
+    assert d.groups["dL1"] > base.groups["dL1"] and d.groups["dex" if "dex" in d.groups else "dax"] < base.groups["dax"]
+    # bounds are respected
+    b = og.allocate_tolerances(position=0.05, probability=0.99, poses=poses, check_samples=500,
+                               bounds={"dax": (0.009, 0.02)})
+    assert 0.009 <= b.groups["dax"] <= 0.02 and b.cost >= base.cost
+    e = og.allocate_tolerances(position=0.05, probability=0.99, poses=poses, check_samples=500,
+                               cost={"model": "exponential"})
+    assert e.cost < e.baseline.cost
+
+
+# ---- bad input ---------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(position=-0.05), "position must be a finite number > 0"),
+    (dict(position=0.05, orientation=-1e-4), "orientation must be a finite number > 0"),
+    (dict(), "give a requirement"),
+    (dict(position=0.05, probability=1.0), r"probability must be in \(0, 1\)"),
+    (dict(position=0.05, probability=0.0), r"probability must be in \(0, 1\)"),
+    (dict(position=0.05, groups="legs"), "groups must be one of"),
+    (dict(position=0.05, groups={"a": ["dax", "nope"]}), "unknown parameter 'nope'"),
+    (dict(position=0.05, groups={"a": ["dax"]}), "groups must cover every parameter; missing: day1"),
+    (dict(position=0.05, bounds={"length": (0.1, 0.01)}), r"bounds\['length'\] is infeasible: lower 0.1 > upper 0.01"),
+    (dict(position=0.05, bounds={"length": (0.04, 0.1)}), "infeasible: even with every tolerance at its lower bound"),
+    (dict(position=0.05, bounds={"wheels": (0.04, 0.1)}), "bounds: unknown key 'wheels'"),
+    (dict(position=0.05, distribution="uniform"), "needs distribution='normal'"),
+    (dict(position=0.05, cost="cheap"), "cost must be one of"),
+    (dict(position=0.05, cost={"model": "log"}), "cost\\['model'\\] must be one of"),
+])
+def test_bad_input(og, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        og.allocate_tolerances(poses=_diag(og), check_samples=100, **kwargs)
+
+
+def test_infeasible_message_names_pose_and_value(og):
+    with pytest.raises(ValueError) as info:
+        og.allocate_tolerances(position=0.01, probability=None, poses=_diag(og), bounds={"angle": (1e-3, 1e-2)})
+    msg = str(info.value)
+    assert "worst case of the position error" in msg and "above the required position = 0.01 mm" in msg
+
+
+# ---- workspace tools ---------------------------------------------------------------------------------------
+def test_workspace_grid_and_contains(og, ld):
+    g = og.workspace_grid(5)
+    assert g.shape == (125, 3) and og.contains(g).all()
+    np.testing.assert_allclose(g.min(axis=0), og.workspace[0])
+    np.testing.assert_allclose(g.max(axis=0), og.workspace[1])
+    c = ld.workspace_grid(5)
+    assert c.shape == (5 * (1 + 3 * 5 * 4), 3) and ld.contains(c).all()
+    assert np.isclose(np.hypot(c[:, 0], c[:, 1]).max(), 115.0)
+    assert not ld.contains([116.0, 0.0, 10.0]) and not ld.contains([0.0, 0.0, 251.0]) and ld.contains([0, 0, 250])
+    assert list(og.contains(np.array([og.O, og.Q2 + 1e-3]))) == [True, False]
+
+
+def test_outside_the_workspace_warns_once_per_call(og):
+    tol = pkmsens.Tolerances()
+    P = np.array([[200.0, 0, 0], [0, 200.0, 0], [0, 0, 0]])
+    with pytest.warns(UserWarning, match="2 of the 3 poses") as rec:
+        og.contributions(P, tol)
+    assert len([w for w in rec if issubclass(w.category, UserWarning)]) == 1
+    with pytest.warns(UserWarning, match="outside the declared workspace"):
+        og.quantile(P[0], tol, 0.5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        og.quantile(og.Q2, tol, 0.5)
+
+
+def test_worst_pose_against_a_fine_grid(og, ld):
+    tol = pkmsens.Tolerances()
+    for m in (og, ld):
+        w = m.worst_pose(tol, n=5)
+        fine = m.workspace_grid(17)
+        wc = m.worst_case(fine, tol).position
+        assert w.value >= wc.max() * (1 - 1e-9) and m.contains(w.pose)
+        assert w.value == pytest.approx(m.worst_case(w.pose, tol).position, rel=1e-12)
+    w = ld.worst_pose(tol, measure="orientation", kind="probability", threshold=math.radians(0.05), n=5)
+    fine = ld.workspace_grid(13)
+    P = ld.probability(fine, tol, position=None, orientation=math.radians(0.05))[1]
+    assert w.value <= P.min() + 1e-9
+    with pytest.raises(ValueError, match="needs threshold="):
+        og.worst_pose(tol, kind="probability")
+    with pytest.raises(ValueError, match="measure must be one of"):
+        og.worst_pose(tol, measure="speed")
+
+
+# ---- contributions and quantiles -------------------------------------------------------------------------
+def test_contributions_against_the_exact_model(og):
+    tol = pkmsens.Tolerances(values=np.where(IS_ANGLE, math.radians(0.02), 0.04) * (1 + np.arange(60) / 60))
+    c = og.contributions(og.Q2, tol)
+    t = np.array(tol.values)
+    h = 1e-6
+    J = np.zeros((6, 60))
+    for k in range(60):                         # central differences of the exact model
+        e = np.zeros(60)
+        e[k] = h
+        dp1, th1 = og.pose_error(og.Q2, e)
+        dp0, th0 = og.pose_error(og.Q2, -e)
+        J[:, k] = np.concatenate([dp1 - dp0, th1 - th0]) / (2 * h)
+    col_p = np.linalg.norm(J[:3], axis=0) * t
+    np.testing.assert_allclose(c.worst_case_position, col_p, rtol=1e-5, atol=1e-12)
+    np.testing.assert_allclose(c.variance_position, col_p ** 2 / np.sum(col_p ** 2), atol=1e-8)
+    col_o = np.linalg.norm(J[3:], axis=0) * t
+    np.testing.assert_allclose(c.variance_orientation, col_o ** 2 / np.sum(col_o ** 2), atol=1e-8)
+    assert c.worst_case_position.sum() == pytest.approx(og.worst_case(og.Q2, tol).position_bounds[0], rel=1e-9)
+    rank = c.ranking(top=5)
+    assert [r[0] for r in rank] == [RAW[k] for k in c.order_position[:5]]
+    assert all(rank[i][1] >= rank[i + 1][1] for i in range(4))
+    cb = og.contributions(_diag(og), tol)
+    assert cb.variance_position.shape == (4, 60)
+    np.testing.assert_allclose(cb.variance_position[2], c.variance_position)
+    np.testing.assert_allclose(cb.variance_orientation.sum(axis=1), 1.0)
+
+
+def test_quantile_inverts_the_closed_form_probability(og, ld):
+    tol = pkmsens.Tolerances()
+    for m, P in ((og, _diag(og)), (ld, ld.workspace_grid(3))):
+        q = np.array([0.1, 0.5, 0.99, 0.999999])
+        qp, qo = m.quantile(P, tol, q)
+        assert qp.shape == (len(P), 4)
+        for j, qq in enumerate(q):
+            pp, po = m.probability(P, tol, position=qp[:, j], orientation=None)[0], None
+            pp = np.array([m.probability(P[i], tol, position=qp[i, j])[0] for i in range(len(P))])
+            po = np.array([m.probability(P[i], tol, orientation=qo[i, j])[1] for i in range(len(P))])
+            np.testing.assert_allclose(pp, qq, atol=1e-9)
+            np.testing.assert_allclose(po, qq, atol=1e-9)
+    a, b = og.quantile(og.Q2, tol, 0.5)
+    assert isinstance(a, float) and isinstance(b, float)
+    with pytest.raises(ValueError, match=r"q must be in \(0, 1\)"):
+        og.quantile(og.Q2, tol, 1.0)
+
+
+# ---- array-friendly probabilities and the units guard -----------------------------------------------------
+def test_probability_arrays_and_none(og):
+    tol = pkmsens.Tolerances()
+    th = np.array([[0.1, 0.2], [0.3, 0.4]])
+    pp, po = og.probability(og.Q2, tol, position=th, orientation=None)
+    assert pp.shape == (2, 2) and np.isnan(po)
+    for i in range(2):
+        for j in range(2):
+            assert pp[i, j] == og.probability(og.Q2, tol, position=float(th[i, j]))[0]
+    pb, ob = og.probability(_diag(og), tol, position=[0.1, 0.3], orientation=math.radians(0.1))
+    assert pb.shape == (4, 2) and ob.shape == (4,)
+    assert pb[2, 1] == og.probability(og.Q2, tol, position=0.3)[0]
+    pn, on = og.probability(_diag(og), tol, position=None)
+    assert np.isnan(pn).all() and on.shape == (4,)
+    with pytest.raises(ValueError, match="position must be >= 0"):
+        og.probability(og.Q2, tol, position=[0.1, -0.1])
+
+
+def test_units_guard(og):
+    with pytest.raises(TypeError):
+        pkmsens.Tolerances(0.03, 0.05)
+    with pytest.warns(UserWarning, match=r"0\.5 rad .*angles are in radians"):
+        pkmsens.Tolerances(angle=0.5)
+    with pytest.warns(UserWarning, match=r"dthAy1 = 0\.2 rad"):
+        e = np.zeros(60)
+        e[RAW.index("dthAy1")] = 0.2
+        og.pose_error(og.O, e)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        pkmsens.Tolerances(angle=0.1)
+    big = pkmsens.Tolerances(length=20.0, angle=0.05)
+    with pytest.warns(UserWarning, match=r"\d+ of the 2000 exact-model samples failed") as rec:
+        r = og.monte_carlo(og.Q2, big, n=2000, model="exact")
+    assert r.n_failed > 0 and str(r.n_failed) in str(rec[0].message)
