@@ -8,7 +8,9 @@ Lengths are millimetres and angles radians throughout.
 """
 from . import _core
 from ._machine import DvmResult, LinearDelta, Machine, Orthoglide, machine
+from ._synthesis import Allocation, AllocationCheck, Baseline, Contributions
 from ._tolerance import MonteCarloResult, Tolerances, WorstCase
+from ._workspace import WorstPose
 
 __version__ = _core.__version__
 
@@ -21,7 +23,7 @@ M18 = _core.M18
 M33.setflags(write=False)
 M18.setflags(write=False)
 
-__all__ = ["Machine", "Orthoglide", "LinearDelta", "Tolerances", "WorstCase", "MonteCarloResult", "DvmResult", "LINKAGE_PARAMETERS", "RAW_PARAMETERS",
+__all__ = ["Machine", "Orthoglide", "LinearDelta", "Tolerances", "WorstCase", "MonteCarloResult", "DvmResult", "Allocation", "AllocationCheck", "Baseline", "Contributions", "WorstPose", "LINKAGE_PARAMETERS", "RAW_PARAMETERS",
            "POSITION_PARAMETERS", "ORIENTATION_PARAMETERS", "M33", "M18", "machines", "machine"]
 
 

@@ -612,7 +612,23 @@ def _scan(machine, prob, meas, W, JW, t):
     return out
 
 
-def allocate(machine, position=None, orientation=None, probability=0.99, poses=None, groups="type",
+def _one_blas_thread():
+    """A context limiting BLAS to one thread: SLSQP's tiny LAPACK calls are 10x slower when
+    OpenBLAS threads spin on a busy machine (threadpoolctl when installed, else nothing)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - optional
+        import contextlib
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
+
+
+def allocate(machine, *args, **kwargs) -> Allocation:
+    with _one_blas_thread():
+        return _allocate(machine, *args, **kwargs)
+
+
+def _allocate(machine, position=None, orientation=None, probability=0.99, poses=None, groups="type",
              cost="reciprocal", bounds=None, distribution="normal", k_sigma=3.0, parameters="raw", *, grid=11,
              check_samples=20000, seed=0, start=None) -> Allocation:
     prob = _parse(machine, position, orientation, probability, poses, groups, cost, bounds, distribution,

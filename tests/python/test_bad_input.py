@@ -56,7 +56,7 @@ def test_bad_errors(og):
 
 def test_absurd_errors_raise_not_crash(og):
     e = np.full(60, 500.0)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError), pytest.warns(UserWarning, match="angles are in radians"):
         og.pose_error(og.Q2, e)
 
 

@@ -546,6 +546,8 @@ def tolerance_kwargs():
         "values": values_strategy()})
 
 
+@pytest.mark.filterwarnings("ignore:.*angles are in radians:UserWarning")
+@pytest.mark.filterwarnings("ignore:.*exact-model samples failed:UserWarning")
 @settings(FUZZ, max_examples=500)
 @given(kw=tolerance_kwargs(), m=machine_choice(), which=st.sampled_from(["Q", "O", "rand"]), data=st.data(),
        model=st.sampled_from(["linear", "exact"]))
@@ -645,6 +647,8 @@ def test_hostile_monte_carlo_options(kw, m, tol, q):
 # 7. linearity of the linear model in the tolerances (same seed)
 # ---------------------------------------------------------------------------------------------
 
+@pytest.mark.filterwarnings("ignore:.*angles are in radians:UserWarning")
+@pytest.mark.filterwarnings("ignore:.*exact-model samples failed:UserWarning")
 @settings(FUZZ, max_examples=120)
 @given(data=st.data(), m=machine_choice(), dist=st.sampled_from(["normal", "uniform", "truncnormal"]),
        parameters=st.sampled_from(["raw", "paper"]), seed=st.integers(0, 2 ** 64 - 1),
@@ -709,6 +713,8 @@ def test_worst_case_bounds_every_sample(data, m, dist, parameters, seed):
             assert np.linalg.norm(J @ vertex) <= val * slack + 1e-300
 
 
+@pytest.mark.filterwarnings("ignore:.*angles are in radians:UserWarning")
+@pytest.mark.filterwarnings("ignore:.*exact-model samples failed:UserWarning")
 @settings(FUZZ, max_examples=100)
 @given(data=st.data(), m=machine_choice(), parameters=st.sampled_from(["raw", "paper"]),
        exponent=st.integers(-900, 20))
@@ -947,6 +953,8 @@ def test_fixed_defect_std_nan_for_one_sample():
     assert np.all(np.isfinite(r.std))
 
 
+@pytest.mark.filterwarnings("ignore:.*angles are in radians:UserWarning")
+@pytest.mark.filterwarnings("ignore:.*exact-model samples failed:UserWarning")
 def test_fixed_defect_all_failed():
     try:
         r = OG.monte_carlo(OG.Q2, pkmsens.Tolerances(length=1000.0, angle=3.0), n=5, model="exact")

@@ -254,11 +254,12 @@ def test_bad_probability_and_worst_case_arguments(m):
 
 
 def test_absurd_tolerances_on_exact_model_report_failures(m):
-    r = m.monte_carlo(m.Q2, pkmsens.Tolerances(length=20.0, angle=0.05), n=200, seed=0, model="exact")
+    with pytest.warns(UserWarning, match="exact-model samples failed"):
+        r = m.monte_carlo(m.Q2, pkmsens.Tolerances(length=20.0, angle=0.05), n=200, seed=0, model="exact")
     assert r.n_failed > 0 and r.n_failed + r.n_ok == 200
     assert len(r.failed_indices) == r.n_failed
     assert np.isfinite(r.mean[0])
-    with pytest.raises(ValueError, match="every one of the"):
+    with pytest.raises(ValueError, match="every one of the"), pytest.warns(UserWarning, match="angles are in radians"):
         m.monte_carlo(m.Q2, pkmsens.Tolerances(length=500.0, angle=1.0), n=20, seed=0, model="exact")
 
 
