@@ -1,22 +1,32 @@
-"""The README is true: its examples run and its references match the code.
+"""The README and the documentation pages (docs/**/*.md) are true: their examples run and their
+references match the code.
 
 - every ```python block runs (a fresh interpreter per block, warnings as errors); a block that is
-  not meant to run is marked by a `<!-- no-run -->` line just before it (none is, today);
+  not meant to run is marked by a `<!-- no-run -->` line just before it;
 - every ```cpp block with a main() compiles with g++ against the library (build/cpp/libpkmsens.a
   when it is up to date, else the PKMSENS_SOURCES of CMakeLists.txt compiled here) and exits 0;
-- the ```cmake snippet names the package and the exported target that CMakeLists.txt installs;
+- every ```cmake snippet names the package and the exported target that CMakeLists.txt installs;
 - every `pkmsens ...` (or `bash scripts/run.sh ARGS`) line of a ```sh block parses, and is run
   for real (reproduce once, with --quick into a temporary folder);
-- the help texts pasted in "## Command line" are exactly the current `--help` output (80 columns),
-  for the top level and every command;
-- "## API reference" names every public name of pkmsens.__all__, every public attribute of the
-  machine, result and tolerance classes, every key of machines(), every header of
-  include/pkmsens, and the signatures it shows (argument names and defaults) are the real ones.
+- docs/cli.md pastes the `--help` of the top level and of every command that exists (found by
+  walking the parser, so a new command is required as soon as it is registered), each exactly
+  the current output at 80 columns; `python tests/python/test_docs.py --update-cli-help`
+  rewrites them (and appends the missing ones);
+- docs/api/python.md names every public name of pkmsens.__all__, every public attribute of the
+  machine, result and tolerance classes, every key of machines(), and the signatures it shows
+  (argument names and defaults) are the real ones; docs/api/cpp.md describes every header of
+  include/pkmsens;
+- docs/math.md has every stable anchor, and every `docs/math.md#anchor` cited anywhere in the
+  repository (code comments, docstrings, pages) exists.
 
-Takes about 20-30 s (the reproduce run about 13 s; 20 s more if the C++ library must be compiled).
+The site itself is built by scripts/test.sh (`mkdocs build --strict`: broken links and anchors,
+a notebook cell that fails). Takes about 30-40 s (the reproduce run about 13 s; 20 s more if the
+C++ library must be compiled).
 """
+
 from __future__ import annotations
 
+import argparse
 import ast
 import dataclasses
 import difflib
@@ -37,22 +47,42 @@ import pkmsens
 from pkmsens import cli
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
+DOCS = ROOT / "docs"
 README = ROOT / "README.md"
+CLI_PAGE = DOCS / "cli.md"
+API_PY = DOCS / "api" / "python.md"
+API_CPP = DOCS / "api" / "cpp.md"
+MATH = DOCS / "math.md"
 NO_RUN = "<!-- no-run -->"
 
+# The anchors of docs/math.md that code comments cite as docs/math.md#<anchor>: never remove one.
+STABLE_ANCHORS = (
+    "machine-model kinematics linkage-method raw-errors exact-model closed-forms sensitivity-indices "
+    "tolerance-analysis worst-case closed-form-probability monte-carlo gaussian-shortcut "
+    "paper-reproduction machine-files linear-delta calibration measurements identifiability "
+    "observability measurement-design identification compensation firmware synthesis cost-model "
+    "contributions paper-gaps"
+).split()
 
-# ---- reading the README ------------------------------------------------------------------------
+
+# ---- reading the pages -------------------------------------------------------------------------
 @dataclasses.dataclass
 class Block:
+    page: str  # path relative to the repository root
     lang: str
-    line: int      # 1-based line of the opening fence
+    line: int  # 1-based line of the opening fence
     code: str
-    no_run: bool   # preceded by the NO_RUN marker
-    section: str   # the enclosing "## " heading
+    no_run: bool  # preceded by the NO_RUN marker
+    section: str  # the enclosing "## " heading
+
+    @property
+    def where(self) -> str:
+        return f"{self.page}:{self.line}"
 
 
-def read_blocks(text: str) -> list[Block]:
-    blocks, lines = [], text.splitlines()
+def read_blocks(path: pathlib.Path) -> list[Block]:
+    page = path.relative_to(ROOT).as_posix()
+    blocks, lines = [], path.read_text(encoding="utf-8").splitlines()
     section, i = "", 0
     while i < len(lines):
         line = lines[i]
@@ -66,22 +96,15 @@ def read_blocks(text: str) -> list[Block]:
                 body.append(lines[i])
                 i += 1
             if i == len(lines):
-                raise AssertionError(f"README.md:{start + 1}: unterminated code block")
+                raise AssertionError(f"{page}:{start + 1}: unterminated code block")
             prev = next((lines[k].strip() for k in range(start - 1, -1, -1) if lines[k].strip()), "")
-            blocks.append(Block(m.group(1), start + 1, "\n".join(body) + "\n", prev == NO_RUN, section))
+            blocks.append(Block(page, m.group(1), start + 1, "\n".join(body) + "\n", prev == NO_RUN, section))
         i += 1
     return blocks
 
 
-def section(text: str, title: str) -> str:
-    """The text of the '## title' section (up to the next '## ' heading)."""
-    m = re.search(rf"^## {re.escape(title)}\n(.*?)(?=^## |\Z)", text, re.S | re.M)
-    assert m, f"README.md has no '## {title}' section"
-    return m.group(1)
-
-
-TEXT = README.read_text(encoding="utf-8")
-BLOCKS = read_blocks(TEXT)
+PAGES = [README] + sorted(DOCS.rglob("*.md"))
+BLOCKS = [b for page in PAGES for b in read_blocks(page)]
 
 
 def blocks_of(lang: str) -> list[Block]:
@@ -89,15 +112,42 @@ def blocks_of(lang: str) -> list[Block]:
 
 
 def ids(blocks):
-    return [f"README.md:{b.line}" for b in blocks]
+    return [b.where for b in blocks]
+
+
+def test_pages_exist():
+    for page in (
+        "index.md",
+        "getting-started.md",
+        "concepts.md",
+        "math.md",
+        "cli.md",
+        "machine-files.md",
+        "tolerances.md",
+        "architecture.md",
+        "api/python.md",
+        "api/cpp.md",
+        "api/reference.md",
+    ):
+        assert (DOCS / page).is_file(), f"docs/{page} went missing"
+
+
+def test_readme_is_short_and_keeps_the_quick_start():
+    text = README.read_text(encoding="utf-8")
+    assert len(text.splitlines()) < 200, "the README grew past 200 lines: move the details to docs/"
+    quick = [b for b in read_blocks(README) if b.section == "Quick start" and b.lang == "sh"]
+    assert quick, "the README's quick start went missing"
+    commands = [line.split("#")[0].strip() for line in quick[0].code.splitlines()]
+    assert commands[:2] == ["bash scripts/run.sh", "bash scripts/test.sh"], commands
 
 
 # ---- Python examples ---------------------------------------------------------------------------
 PY_BLOCKS = blocks_of("python")
 
 
-def test_readme_has_python_examples():
-    assert len(PY_BLOCKS) >= 3, "the README's Python examples went missing"
+def test_pages_have_python_examples():
+    assert any(b.page == "README.md" for b in PY_BLOCKS), "the README's Python example went missing"
+    assert len(PY_BLOCKS) >= 5, "the Python examples of the pages went missing"
 
 
 @pytest.mark.parametrize("block", PY_BLOCKS, ids=ids(PY_BLOCKS))
@@ -105,10 +155,15 @@ def test_python_block_runs(block, tmp_path):
     if block.no_run:
         pytest.skip(f"marked {NO_RUN}")
     env = dict(os.environ, MPLBACKEND="Agg")
-    out = subprocess.run([sys.executable, "-W", "error", "-c", block.code], cwd=tmp_path, env=env,
-                         capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, (f"the ```python block at README.md:{block.line} ({block.section}) "
-                                 f"failed:\n{out.stderr}")
+    out = subprocess.run(
+        [sys.executable, "-W", "error", "-c", block.code],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert out.returncode == 0, f"the ```python block at {block.where} ({block.section}) failed:\n{out.stderr}"
 
 
 # ---- C++ examples ------------------------------------------------------------------------------
@@ -145,8 +200,12 @@ def cpp_library(tmp_path_factory):
 
     def compile_one(src: pathlib.Path) -> pathlib.Path:
         obj = out / (src.stem + ".o")
-        r = subprocess.run([CXX, "-std=c++17", "-O1", "-DNDEBUG", *INCLUDES, "-c", str(src), "-o", str(obj)],
-                           capture_output=True, text=True, timeout=600)
+        r = subprocess.run(
+            [CXX, "-std=c++17", "-O1", "-DNDEBUG", *INCLUDES, "-c", str(src), "-o", str(obj)],
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         assert r.returncode == 0, f"compiling {src.relative_to(ROOT)} failed:\n{r.stderr}"
         return obj
 
@@ -156,8 +215,8 @@ def cpp_library(tmp_path_factory):
     return [str(o) for o in objects], [], f"compiled from PKMSENS_SOURCES ({lib} {reason})"
 
 
-def test_readme_has_cpp_example():
-    assert CPP_BLOCKS, "the README's C++ example went missing"
+def test_pages_have_cpp_examples():
+    assert CPP_BLOCKS, "the C++ examples of the pages went missing"
 
 
 @pytest.mark.parametrize("block", CPP_BLOCKS, ids=ids(CPP_BLOCKS))
@@ -167,17 +226,22 @@ def test_cpp_block_compiles_and_runs(block, cpp_library, tmp_path):
     link, flags, how = cpp_library
     src, exe = tmp_path / "example.cpp", tmp_path / "example"
     src.write_text(block.code)
-    r = subprocess.run([CXX, "-std=c++17", "-O1", "-Wall", "-Wextra", *flags, *INCLUDES, str(src), *link,
-                        "-pthread", "-o", str(exe)], capture_output=True, text=True, timeout=600)
-    assert r.returncode == 0, f"the ```cpp block at README.md:{block.line} does not compile ({how}):\n{r.stderr}"
+    r = subprocess.run(
+        [CXX, "-std=c++17", "-O1", "-Wall", "-Wextra", *flags, *INCLUDES, str(src), *link, "-pthread", "-o", str(exe)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert r.returncode == 0, f"the ```cpp block at {block.where} does not compile ({how}):\n{r.stderr}"
     run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=300)
-    assert run.returncode == 0, (f"the ```cpp block at README.md:{block.line} exits with {run.returncode} ({how}):\n"
-                                 f"{run.stdout}{run.stderr}")
+    assert run.returncode == 0, (
+        f"the ```cpp block at {block.where} exits with {run.returncode} ({how}):\n{run.stdout}{run.stderr}"
+    )
 
 
-def test_cmake_snippet_matches_the_installed_package():
+def test_cmake_snippets_match_the_installed_package():
     snippets = blocks_of("cmake")
-    assert snippets, "the README's CMake snippet went missing"
+    assert snippets, "the CMake snippet of the pages went missing"
     cml = (ROOT / "CMakeLists.txt").read_text()
     project = re.search(r"^project\((\w+)", cml, re.M).group(1)
     target, export = re.search(r"install\(TARGETS\s+(\w+)\s+EXPORT\s+(\w+)", cml).groups()
@@ -188,28 +252,34 @@ def test_cmake_snippet_matches_the_installed_package():
     assert f"{project}Config.cmake" in cml
     for b in snippets:
         packages = re.findall(r"find_package\((\w+)", b.code)
-        assert project in packages, f"README.md:{b.line}: find_package({project}) expected, got {packages}"
-        linked = [t for args in re.findall(r"target_link_libraries\(([^)]*)\)", b.code)
-                  for t in args.split()[1:] if t not in ("PRIVATE", "PUBLIC", "INTERFACE")]
+        assert project in packages, f"{b.where}: find_package({project}) expected, got {packages}"
+        linked = [
+            t
+            for args in re.findall(r"target_link_libraries\(([^)]*)\)", b.code)
+            for t in args.split()[1:]
+            if t not in ("PRIVATE", "PUBLIC", "INTERFACE")
+        ]
         ours = [t for t in linked if t.startswith(project)]
-        assert ours and all(t == installed for t in ours), \
-            f"README.md:{b.line}: links {ours}, but CMakeLists.txt installs {installed}"
+        assert ours and all(t == installed for t in ours), (
+            f"{b.where}: links {ours}, but CMakeLists.txt installs {installed}"
+        )
 
 
 # ---- command lines -----------------------------------------------------------------------------
-def sh_commands() -> list[tuple[int, list[str]]]:
-    """(README line, argv of pkmsens) of every `pkmsens ARGS` or `bash scripts/run.sh ARGS` line
-    of the ```sh blocks."""
+def sh_commands() -> list[tuple[str, list[str]]]:
+    """(page:line, argv of pkmsens) of every `pkmsens ARGS` or `bash scripts/run.sh ARGS` line of
+    the ```sh blocks."""
     found = []
     for b in blocks_of("sh"):
         for k, line in enumerate(b.code.splitlines()):
             words = shlex.split(line, comments=True)
             if words[:1] == ["$"]:
                 words = words[1:]
+            where = f"{b.page}:{b.line + 1 + k}"
             if words[:1] == ["pkmsens"]:
-                found.append((b.line + 1 + k, words[1:]))
+                found.append((where, words[1:]))
             elif words[:2] == ["bash", "scripts/run.sh"] and len(words) > 2:
-                found.append((b.line + 1 + k, words[2:]))
+                found.append((where, words[2:]))
     return found
 
 
@@ -217,19 +287,22 @@ def test_scripts_in_sh_blocks_exist():
     for b in blocks_of("sh"):
         for line in b.code.splitlines():
             for script in re.findall(r"\bbash\s+(\S+\.sh)\b", line):
-                assert (ROOT / script).is_file(), f"README.md:{b.line}: {script} does not exist"
+                assert (ROOT / script).is_file(), f"{b.where}: {script} does not exist"
 
 
 def test_cli_commands_in_sh_blocks(tmp_path):
     commands = sh_commands()
     assert any(argv[:1] == ["sensitivity"] for _, argv in commands), "no pkmsens command shown in a ```sh block"
     parser = cli.build_parser()
-    reproduced = False
-    for line, argv in commands:
+    seen, reproduced = set(), False
+    for where, argv in commands:
         try:
             parser.parse_args(argv)
         except SystemExit as exc:
-            raise AssertionError(f"README.md:{line}: `pkmsens {shlex.join(argv)}` does not parse") from exc
+            raise AssertionError(f"{where}: `pkmsens {shlex.join(argv)}` does not parse") from exc
+        if tuple(argv) in seen:
+            continue  # the same command shown on two pages runs once
+        seen.add(tuple(argv))
         if argv[0] == "reproduce":
             if reproduced:
                 continue  # parsing is enough: one real run checks the command
@@ -241,63 +314,168 @@ def test_cli_commands_in_sh_blocks(tmp_path):
                 argv += ["--out", str(out_dir)]
             argv += [a for a in ("--quick", "--no-progress") if a not in argv]
             reproduced = True
-        r = subprocess.run([sys.executable, "-m", "pkmsens", *argv], cwd=tmp_path, capture_output=True,
-                           text=True, timeout=600, env=dict(os.environ, MPLBACKEND="Agg"))
-        assert r.returncode == 0 and r.stdout.strip(), \
-            f"README.md:{line}: `pkmsens {shlex.join(argv)}` failed ({r.returncode}):\n{r.stderr}"
+        r = subprocess.run(
+            [sys.executable, "-m", "pkmsens", *argv],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            timeout=600,
+            env=dict(os.environ, MPLBACKEND="Agg"),
+        )
+        assert r.returncode == 0 and r.stdout.strip(), (
+            f"{where}: `pkmsens {shlex.join(argv)}` failed ({r.returncode}):\n{r.stderr}"
+        )
         if argv[0] == "reproduce":
             assert (tmp_path / "report" / "index.html").is_file(), "reproduce wrote no index.html"
 
 
+def cli_commands(parser: argparse.ArgumentParser | None = None, prefix: tuple[str, ...] = ()) -> list[tuple[str, ...]]:
+    """Every command of the parser: () for the top level, ("sensitivity",), nested ones too."""
+    parser = cli.build_parser() if parser is None else parser
+    out = [prefix]
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                out += cli_commands(sub, prefix + (name,))
+    return out
+
+
 def help_blocks() -> dict[tuple[str, ...], Block]:
+    """The ```text blocks of docs/cli.md whose first line is `$ pkmsens ... --help`."""
     out = {}
-    for b in BLOCKS:
+    for b in read_blocks(CLI_PAGE):
         first = b.code.split("\n", 1)[0]
-        if b.section == "Command line" and first.startswith("$ pkmsens") and first.endswith("--help"):
-            out[tuple(shlex.split(first)[1:-1])] = b
+        if first.startswith("$ pkmsens") and first.endswith("--help"):
+            out[tuple(shlex.split(first)[2:-1])] = b
     return out
 
 
 def current_help(args: tuple[str, ...]) -> str:
     env = dict(os.environ, COLUMNS="80", LINES="24")
-    r = subprocess.run([sys.executable, "-m", "pkmsens", *args, "--help"], capture_output=True, text=True,
-                       env=env, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "pkmsens", *args, "--help"], capture_output=True, text=True, env=env, timeout=120
+    )
     assert r.returncode == 0, r.stderr
     return r.stdout
 
 
+def all_current_help() -> dict[tuple[str, ...], str]:
+    commands = cli_commands()
+    with ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1))) as pool:
+        return dict(zip(commands, pool.map(current_help, commands)))
+
+
 def test_command_line_help_texts_are_current():
     blocks = help_blocks()
-    parser = cli.build_parser()
-    sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
-    wanted = [("pkmsens",)] + [("pkmsens", name) for name in sub.choices]
-    missing = [" ".join(w) for w in wanted if w not in blocks]
-    assert not missing, f"'## Command line' has no pasted help for: {', '.join(m + ' --help' for m in missing)}"
+    now = all_current_help()
+    missing = [" ".join(("pkmsens",) + c) for c in now if c not in blocks]
+    assert not missing, (
+        f"docs/cli.md has no pasted help for: {', '.join(m + ' --help' for m in missing)}; "
+        "run `python tests/python/test_docs.py --update-cli-help`"
+    )
+    gone = [" ".join(("pkmsens",) + c) for c in blocks if c not in now]
+    assert not gone, f"docs/cli.md shows the help of commands that no longer exist: {gone}"
     stale = []
     for key, block in blocks.items():
         shown = block.code.split("\n", 1)[1]
-        now = current_help(key[1:])
-        if shown != now:
-            diff = "".join(difflib.unified_diff(shown.splitlines(True), now.splitlines(True),
-                                                "README.md", "current --help"))
-            stale.append(f"README.md:{block.line}: `{' '.join(key)} --help` is stale:\n{diff}")
-    assert not stale, ("\n".join(stale) + "\nupdate the block with the output of "
-                       "`COLUMNS=80 python -m pkmsens ... --help`")
+        if shown != now[key]:
+            diff = "".join(
+                difflib.unified_diff(shown.splitlines(True), now[key].splitlines(True), "docs/cli.md", "current --help")
+            )
+            stale.append(f"{block.where}: `pkmsens {' '.join(key)} --help` is stale:\n{diff}")
+    assert not stale, "\n".join(stale) + "\nrun `python tests/python/test_docs.py --update-cli-help`"
+
+
+def update_cli_help() -> None:
+    """Rewrites the pasted help texts of docs/cli.md with the current ones; the help of a command
+    that has none yet is appended at the end of the page."""
+    text = CLI_PAGE.read_text(encoding="utf-8")
+    lines = text.splitlines(keepends=True)
+    now = all_current_help()
+    blocks = help_blocks()
+    for key, block in sorted(blocks.items(), key=lambda kv: -kv[1].line):
+        if key not in now:
+            continue
+        start = block.line  # index of the line after the fence
+        end = start + len(block.code.splitlines())
+        lines[start:end] = [f"$ {shlex.join(('pkmsens',) + key + ('--help',))}\n"] + now[key].splitlines(True)
+    text = "".join(lines)
+    for key in now:
+        if key not in blocks:
+            text = text.rstrip("\n") + (
+                f"\n\n```text\n$ {shlex.join(('pkmsens',) + key + ('--help',))}\n{now[key]}```\n"
+            )
+    CLI_PAGE.write_text(text, encoding="utf-8")
+
+
+# ---- the mathematical reference ----------------------------------------------------------------
+def math_anchors() -> set[str]:
+    """The ids of docs/math.md: explicit {#id} attributes of headings (attr_list)."""
+    return set(re.findall(r"^#{1,6} .*\{#([a-z0-9-]+)\}\s*$", MATH.read_text(encoding="utf-8"), re.M))
+
+
+def test_math_reference_has_every_stable_anchor():
+    missing = [a for a in STABLE_ANCHORS if a not in math_anchors()]
+    assert not missing, f"docs/math.md lost the anchors {missing} (code cites them)"
+
+
+def tracked_files() -> list[pathlib.Path]:
+    try:
+        out = subprocess.run(
+            ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+        files = [ROOT / f for f in out.split("\0") if f]
+    except (OSError, subprocess.CalledProcessError):  # not a git checkout (an sdist): every file
+        files = [p for p in ROOT.rglob("*") if p.is_file() and ".git" not in p.parts]
+    # new files not yet committed count too (--others), ignored ones (build/, .venv/) do not
+    return [
+        p
+        for p in files
+        if p.is_file() and not any(part in {".venv", "build", "report"} for part in p.relative_to(ROOT).parts[:1])
+    ]
+
+
+def test_every_cited_math_anchor_exists():
+    anchors = math_anchors()
+    cite = re.compile(r"docs/math\.md#([A-Za-z0-9_-]+)")
+    bad = []
+    for path in tracked_files():
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (UnicodeDecodeError, OSError):
+            continue
+        for m in cite.finditer(text):
+            if m.group(1) not in anchors:
+                line = text.count("\n", 0, m.start()) + 1
+                bad.append(f"{path.relative_to(ROOT)}:{line}: docs/math.md#{m.group(1)}")
+    assert not bad, (
+        "these citations name anchors docs/math.md does not have (add the section, "
+        "or cite an existing one):\n" + "\n".join(bad)
+    )
+
+
+def test_no_spec_citations_in_the_pages():
+    """SPEC is not in the repository: the pages cite docs/math.md instead."""
+    bad = [
+        f"{p.relative_to(ROOT)}:{k + 1}"
+        for p in PAGES
+        for k, line in enumerate(p.read_text(encoding="utf-8").splitlines())
+        if re.search(r"\bSPEC\b", line)
+    ]
+    assert not bad, f"pages cite SPEC (not in the repository): {bad}"
 
 
 # ---- API reference -----------------------------------------------------------------------------
-API = section(TEXT, "API reference")
-
-
 def python_api() -> str:
-    """The Python part of the API reference (up to its '### C++' subsection)."""
-    return re.split(r"^### C\+\+", API, maxsplit=1, flags=re.M)[0]
+    return API_PY.read_text(encoding="utf-8")
 
 
 def cpp_api() -> str:
-    parts = re.split(r"^### C\+\+", API, maxsplit=1, flags=re.M)
-    assert len(parts) == 2, "'## API reference' has no '### C++' subsection"
-    return parts[1]
+    return API_CPP.read_text(encoding="utf-8")
 
 
 def mentioned(name: str, text: str | None = None) -> bool:
@@ -309,7 +487,18 @@ def mentioned(name: str, text: str | None = None) -> bool:
 
 def test_api_reference_names_every_public_name():
     missing = [n for n in pkmsens.__all__ if not mentioned(n)]
-    assert not missing, f"'## API reference' does not mention pkmsens.{', pkmsens.'.join(missing)}"
+    assert not missing, f"docs/api/python.md does not mention pkmsens.{', pkmsens.'.join(missing)}"
+
+
+def test_public_names_have_docstrings():
+    """The generated reference (docs/api/reference.md) shows the docstrings: none may be empty."""
+    missing = [
+        n
+        for n in pkmsens.__all__
+        if (inspect.isclass(getattr(pkmsens, n)) or callable(getattr(pkmsens, n)))
+        and not (inspect.getdoc(getattr(pkmsens, n)) or "").strip()
+    ]
+    assert not missing, f"public names without a docstring: {missing}"
 
 
 def public(obj) -> list[str]:
@@ -326,11 +515,12 @@ def test_api_reference_names_every_attribute():
         "WorstCase": [f.name for f in dataclasses.fields(pkmsens.WorstCase)],
         "Tolerances": public(tol),
         "MonteCarloResult": public(r),
-        "machines()": list(pkmsens.machines()[0]) + list(pkmsens.machines()[0]["workspace"])
-                      + list(pkmsens.machines()[0]["dimensions"][0]),
+        "machines()": list(pkmsens.machines()[0])
+        + list(pkmsens.machines()[0]["workspace"])
+        + list(pkmsens.machines()[0]["dimensions"][0]),
     }
     missing = [f"{owner}.{n}" for owner, ns in names.items() for n in ns if not mentioned(n)]
-    assert not missing, f"'## API reference' does not mention: {', '.join(missing)}"
+    assert not missing, f"docs/api/python.md does not mention: {', '.join(missing)}"
 
 
 def shown_signatures() -> dict[str, str]:
@@ -346,8 +536,22 @@ def parse_args(text: str) -> list[tuple[str, object]]:
         if kw.arg == "__star2__":
             out.append(("**" + ast.unparse(kw.value), inspect.Parameter.empty))
         else:
-            out.append((kw.arg, eval(compile(ast.Expression(kw.value), "README", "eval"), {"np": np})))
+            out.append((kw.arg, _literal(kw.value)))
     return out
+
+
+def _literal(node: ast.AST) -> object:
+    """A default shown in the reference: a literal, or np.deg2rad(<literal>) (no eval)."""
+    if (
+        isinstance(node, ast.Call)
+        and isinstance(node.func, ast.Attribute)
+        and node.func.attr == "deg2rad"
+        and isinstance(node.func.value, ast.Name)
+        and node.func.value.id == "np"
+        and len(node.args) == 1
+    ):
+        return float(np.deg2rad(ast.literal_eval(node.args[0])))
+    return ast.literal_eval(node)
 
 
 def real_args(fn) -> list[tuple[str, object]]:
@@ -362,11 +566,20 @@ def real_args(fn) -> list[tuple[str, object]]:
 
 def test_api_reference_signatures_are_the_real_ones():
     shown = shown_signatures()
-    callables = {name: getattr(pkmsens.Machine, name) for name in public(pkmsens.Machine)
-                 if inspect.isfunction(getattr(pkmsens.Machine, name))}
-    callables.update({"Orthoglide": pkmsens.Orthoglide.__init__, "LinearDelta": pkmsens.LinearDelta.__init__,
-                      "Tolerances": pkmsens.Tolerances.__init__, "machine": pkmsens.machine,
-                      "machines": pkmsens.machines})
+    callables = {
+        name: getattr(pkmsens.Machine, name)
+        for name in public(pkmsens.Machine)
+        if inspect.isfunction(getattr(pkmsens.Machine, name))
+    }
+    callables.update(
+        {
+            "Orthoglide": pkmsens.Orthoglide.__init__,
+            "LinearDelta": pkmsens.LinearDelta.__init__,
+            "Tolerances": pkmsens.Tolerances.__init__,
+            "machine": pkmsens.machine,
+            "machines": pkmsens.machines,
+        }
+    )
     problems = []
     for name, fn in callables.items():
         if name not in shown:
@@ -379,15 +592,23 @@ def test_api_reference_signatures_are_the_real_ones():
         for (n, d), (_, r) in zip(doc, real):
             if d is not inspect.Parameter.empty and not (d == r or (isinstance(d, float) and np.isclose(d, r))):
                 problems.append(f"{name}: default {n}={d!r}, the code has {r!r}")
-    assert not problems, "'## API reference' signatures differ from the code:\n" + "\n".join(problems)
+    assert not problems, "docs/api/python.md signatures differ from the code:\n" + "\n".join(problems)
 
 
 def test_api_reference_names_every_cpp_header():
-    headers = sorted(p.name for p in (ROOT / "include" / "pkmsens").glob("*.hpp"))
-    missing = [h for h in headers if f"`pkmsens/{h}`" not in cpp_api()]
-    assert not missing, f"'## API reference' does not describe the headers {missing}"
+    headers = sorted(p.relative_to(ROOT / "include").as_posix() for p in (ROOT / "include" / "pkmsens").glob("*.hpp"))
+    missing = [h for h in headers if f"`{h}`" not in cpp_api()]
+    assert not missing, f"docs/api/cpp.md does not describe the headers {missing}"
     umbrella = re.findall(r"#include <pkmsens/(\w+\.hpp)>", (ROOT / "include/pkmsens/pkmsens.hpp").read_text())
     sentence = re.search(r"The umbrella header\s+`pkmsens/pkmsens.hpp` includes(.*?)\.\n", cpp_api(), re.S)
-    assert sentence, "the API reference no longer says what the umbrella header includes"
+    assert sentence, "docs/api/cpp.md no longer says what the umbrella header includes"
     listed = re.findall(r"`(\w+\.hpp)`", sentence.group(1))
-    assert sorted(listed) == sorted(umbrella), f"the umbrella header includes {umbrella}, the README says {listed}"
+    assert sorted(listed) == sorted(umbrella), f"the umbrella header includes {umbrella}, docs/api/cpp.md says {listed}"
+
+
+if __name__ == "__main__":
+    if sys.argv[1:] == ["--update-cli-help"]:
+        update_cli_help()
+        print(f"updated {CLI_PAGE.relative_to(ROOT)}")
+    else:
+        sys.exit("usage: python tests/python/test_docs.py --update-cli-help   (the tests run under pytest)")

@@ -1,0 +1,90 @@
+# The documentation site: `mkdocs build --strict` (scripts/test.sh; warnings are errors).
+# Local preview: .venv/bin/mkdocs serve. Pages are Markdown in docs/; docs/hooks.py adds the
+# figures drawn at build time and the notebooks of examples/ (executed while building).
+site_name: pkmsens
+site_description: Sensitivity and tolerance analysis of Delta-linear parallel kinematic machines
+docs_dir: docs
+site_dir: build/docs
+strict: true
+use_directory_urls: false
+
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - Concepts: concepts.md
+  - Mathematical reference: math.md
+  - User guide:
+      - Tolerance specifications: tolerances.md
+      - Machine files: machine-files.md
+      - Command line: cli.md
+  - Reference:
+      - Python API (guide): api/python.md
+      - Python API (from the docstrings): api/reference.md
+      - C++ API: api/cpp.md
+  - Architecture: architecture.md
+  # docs/hooks.py appends "Notebooks" with one page per examples/*.ipynb.
+
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - navigation.top
+    - content.code.copy
+    - toc.follow
+
+markdown_extensions:
+  - attr_list
+  - admonition
+  - md_in_html
+  - tables
+  - footnotes
+  - toc:
+      permalink: true
+  - pymdownx.arithmatex:
+      generic: true
+  - pymdownx.highlight
+  - pymdownx.superfences
+  - pymdownx.details
+
+extra_javascript:
+  - javascripts/mathjax.js
+  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+
+exclude_docs: |
+  *.py
+  __pycache__/
+
+hooks:
+  - docs/hooks.py
+
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          # Static analysis (griffe): the pure-Python modules of python/pkmsens and the type
+          # stubs of the compiled module (_core.pyi); nothing is imported.
+          paths: [python]
+          options:
+            docstring_style: null
+            show_source: false
+            show_root_heading: true
+            show_signature_annotations: true
+            separate_signature: true
+            members_order: source
+            filters: ["!^_"]
+            show_if_no_docstring: true
+            heading_level: 2
+  - mkdocs-jupyter:
+      include: ["*.ipynb"]   # the notebooks docs/hooks.py adds from examples/
+      execute: true
+      allow_errors: false
+      cache: false
+      include_source: true
+
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
