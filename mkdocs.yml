@@ -78,7 +78,7 @@ plugins:
             heading_level: 2
   - mkdocs-jupyter:
       include: ["*.ipynb"]   # the notebooks docs/hooks.py adds from examples/
-      execute: true
+      execute: !ENV [PKMSENS_DOCS_EXECUTE, true]   # false: render without executing (quick preview)
       allow_errors: false
       cache: false
       include_source: true

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Runs every test: installs what is missing (scripts/bootstrap.sh), builds the C++ library, its
 # Catch2 tests and benchmarks with CMake; ctest then runs the Catch2 tests, the outside-project
-# consumer check and the pytest suite (against the package installed in .venv). Finally the
-# Catch2 tests run again in a build with AddressSanitizer and UndefinedBehaviorSanitizer.
+# consumer check and the pytest suite (against the package installed in .venv). Then the
+# Catch2 tests run again in a build with AddressSanitizer and UndefinedBehaviorSanitizer. Then the
+# documentation site is built (mkdocs, warnings as errors) and the format check runs (ruff, clang-format).
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$ROOT/scripts/bootstrap.sh"
@@ -22,3 +23,11 @@ cmake -S "$ROOT" -B "$ASAN" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG=-g1
 cmake --build "$ASAN" -j "$JOBS"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir "$ASAN" --output-on-failure --no-tests=error -j "$JOBS"
+
+echo "== Documentation site: mkdocs build --strict (warnings are errors; notebooks executed) =="
+# NO_MKDOCS_2_WARNING: mkdocs-material's banner about MkDocs 2.0 (not a warning of this build).
+( cd "$ROOT" && NO_MKDOCS_2_WARNING=1 MPLBACKEND=Agg "$ROOT/.venv/bin/python" -m mkdocs build --strict --quiet \
+    --site-dir "$ROOT/build/docs" )
+
+echo "== Format and lint check: ruff, clang-format (scripts/check_format.sh) =="
+bash "$ROOT/scripts/check_format.sh"

@@ -606,6 +606,44 @@ def test_api_reference_names_every_cpp_header():
     assert sorted(listed) == sorted(umbrella), f"the umbrella header includes {umbrella}, docs/api/cpp.md says {listed}"
 
 
+# ---- project files -----------------------------------------------------------------------------
+def test_project_files_agree():
+    """LICENSE is the license pyproject declares; CITATION.cff has the version CMake builds and the
+    paper; the defects the tests cite are in CHANGELOG.md; pre-commit pins the tools of
+    requirements-dev.txt."""
+    import yaml  # PyYAML comes with mkdocs (requirements-dev.txt)
+
+    license_text = (ROOT / "LICENSE").read_text(encoding="utf-8")
+    assert license_text.startswith("BSD 3-Clause License") and "the pkmsens developers" in license_text
+    assert 'license = { text = "BSD-3-Clause" }' in (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+
+    cff = yaml.safe_load((ROOT / "CITATION.cff").read_text(encoding="utf-8"))
+    version = re.search(r"project\(pkmsens VERSION ([0-9.]+)", (ROOT / "CMakeLists.txt").read_text()).group(1)
+    assert cff["version"] == version, f"CITATION.cff says {cff['version']}, CMakeLists.txt builds {version}"
+    assert cff["license"] == "BSD-3-Clause"
+    paper = cff["preferred-citation"]
+    assert [a["family-names"] for a in paper["authors"]] == ["Caro", "Wenger", "Bennis", "Chablat"]
+    assert (paper["journal"], paper["volume"], paper["issue"], paper["year"]) == (
+        "ASME Journal of Mechanical Design",
+        128,
+        2,
+        2006,
+    )
+
+    changelog = (ROOT / "CHANGELOG.md").read_text(encoding="utf-8")
+    cited = set()
+    for path in sorted((ROOT / "tests").rglob("*.py")):
+        cited |= set(re.findall(r"\bKD\d+\b", path.read_text(encoding="utf-8")))
+    missing = sorted(k for k in cited if not re.search(rf"^- {k}:", changelog, re.M))
+    assert not missing, f"the tests cite the defects {missing}, which CHANGELOG.md does not log"
+
+    pins = dict(re.findall(r"^([A-Za-z0-9_.-]+)==(\S+)", (ROOT / "requirements-dev.txt").read_text(), re.M))
+    hooks = (ROOT / ".pre-commit-config.yaml").read_text(encoding="utf-8")
+    for tool in ("ruff", "clang-format"):
+        assert tool in pins, f"requirements-dev.txt does not pin {tool}"
+        assert f'"{tool}=={pins[tool]}"' in hooks, f".pre-commit-config.yaml does not use {tool}=={pins[tool]}"
+
+
 if __name__ == "__main__":
     if sys.argv[1:] == ["--update-cli-help"]:
         update_cli_help()

@@ -14,18 +14,10 @@ permutation of the axes), as are the three towers of the linear Delta (rotation 
 the same seed gives the same Monte Carlo results for any thread count; the exact model agrees
 with its linearisation for small errors.
 
-Defects the fuzzing found, now fixed (``test_fixed_defect_*`` at the end keep them fixed); the
-range caps below date from then and are kept to keep the run fast:
-
-* KD1 monte_carlo(n >= 2**64 - 8191) crashes the interpreter (SIGSEGV): the fuzzed n stays small.
-* KD2 Python ints beyond the float range raise OverflowError: the fuzzed ints stay within +-2**64.
-* KD3 dimensions a, r of about 1e154 or more give inf in mu: the fuzzed magnitudes stay <= 1e100.
-  (worst_case itself is now finite for any finite tolerances: test_worst_case_is_homogeneous.)
-* KD4 k_sigma is not bounded below: Tolerances(k_sigma=1e-310).sigma is inf: fuzzed k_sigma >= 1e-3.
-* KD5 MonteCarloResult.std is NaN when a single sample succeeded (n_ok == 1), and every statistic
-  is NaN when no sample succeeded (n_ok == 0, exact model): the checker exempts exactly these.
-* KD6 the linear Monte Carlo with tolerances of about 1e154 or more (uniform, truncnormal) counts
-  overflowing samples as failed and returns NaN statistics: the fuzzed magnitudes stay <= 1e100.
+Defects the fuzzing found (KD1-KD6) are logged in CHANGELOG.md; ``test_fixed_defect_*`` at the
+end keep them fixed. The range caps below date from then and are kept to keep the run fast: n
+stays small (KD1), ints within +-2**64 (KD2), magnitudes <= 1e100 (KD3, KD6), k_sigma >= 1e-3
+(KD4); the checker exempts a NaN std for n_ok == 1 and NaN statistics for n_ok == 0 (KD5).
 """
 from __future__ import annotations
 
