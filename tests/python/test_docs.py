@@ -16,7 +16,7 @@ references match the code.
   machine, result and tolerance classes, every key of machines(), and the signatures it shows
   (argument names and defaults) are the real ones; docs/api/cpp.md describes every header of
   include/pkmsens;
-- docs/math.md has every stable anchor, and every `docs/math.md#anchor` cited anywhere in the
+- docs/math.md has every stable anchor, and every `docs/math.md#<anchor>` cited anywhere in the
   repository (code comments, docstrings, pages) exists.
 
 The site itself is built by scripts/test.sh (`mkdocs build --strict`: broken links and anchors,
