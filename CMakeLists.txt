@@ -31,14 +31,19 @@ find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 include(GNUInstallDirs)
 
 set(PKMSENS_SOURCES
+  src/closed_form.cpp
   src/gchisq.cpp
+  src/linear_algebra.cpp
   src/machine.cpp
   src/monte_carlo.cpp
-  src/monte_carlo_draw.cpp
+  src/monte_carlo_engine.cpp
   src/parameters.cpp
+  src/random.cpp
   src/rotation.cpp
+  src/sample_models.cpp
   src/tolerance.cpp
-  src/worst_case.cpp)
+  src/worst_case.cpp
+  src/zonotope.cpp)
 add_library(pkmsens ${PKMSENS_SOURCES})
 add_library(pkmsens::pkmsens ALIAS pkmsens)
 target_compile_features(pkmsens PUBLIC cxx_std_17)
@@ -62,7 +67,8 @@ if(NOT SKBUILD)
   install(TARGETS pkmsens EXPORT pkmsensTargets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
     LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-  install(DIRECTORY include/pkmsens DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  # include/pkmsens/detail/ holds internals and test hooks: not installed.
+  install(DIRECTORY include/pkmsens DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} PATTERN detail EXCLUDE)
   install(DIRECTORY generated/pkmsens DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   include(CMakePackageConfigHelpers)
   set(PKMSENS_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/pkmsens)
@@ -84,7 +90,8 @@ if(PKMSENS_BUILD_PYTHON)
       OUTPUT_VARIABLE pybind11_DIR OUTPUT_STRIP_TRAILING_WHITESPACE)
   endif()
   find_package(pybind11 CONFIG REQUIRED)
-  pybind11_add_module(_core python/src/bindings.cpp python/src/bind_tolerance.cpp)
+  pybind11_add_module(_core python/src/module.cpp python/src/bind_closed_form.cpp python/src/bind_machine.cpp
+    python/src/bind_monte_carlo.cpp python/src/bind_parameters.cpp python/src/bind_worst_case.cpp)
   target_link_libraries(_core PRIVATE pkmsens)
   target_compile_definitions(_core PRIVATE PKMSENS_VERSION="${PROJECT_VERSION}")
   install(TARGETS _core LIBRARY DESTINATION pkmsens)

@@ -5,7 +5,8 @@
 //     with 1 and 2 threads (full engine: norms, histograms, moments).
 // Build: g++ -std=c++17 -O2 -pthread -I include -I /usr/include/eigen3 src/monte_carlo*.cpp
 //        bench/bench_mc_engine.cpp -o build-h2/bench_mc && build-h2/bench_mc [n]
-#include "pkmsens/monte_carlo.hpp"
+#include <pkmsens/detail/random.hpp>
+#include <pkmsens/monte_carlo.hpp>
 
 #include <chrono>
 #include <cstdio>
@@ -65,7 +66,7 @@ int main(int argc, char** argv) {
 
   const int block = kEvalBlock;
   Eigen::MatrixXd E(m, block);
-  Output6 out(6, block);
+  pkmsens::Mat6X out(6, block);
   std::vector<unsigned char> ok(block);
   volatile double sink = 0;
   const std::uint64_t nb = n / 4;
@@ -101,27 +102,27 @@ int main(int argc, char** argv) {
                 m, nb / t / 1e6, nb / last_cpu / 1e6, draw_rate / (nb / t));
   }
   const GaussianModel gau(J, spec);
-  McOptions o;
+  MonteCarloOptions o;
   o.n = n;
   o.seed = 3;
-  o.position_range = 5 * std::sqrt(gau.covariance().topLeftCorner<3, 3>().trace());
-  o.orientation_range = 5 * std::sqrt(gau.covariance().bottomRightCorner<3, 3>().trace());
-  o.position_threshold = 0.5 * o.position_range;
-  o.orientation_threshold = 0.5 * o.orientation_range;
+  o.histogram_range[0] = 5 * std::sqrt(gau.covariance().topLeftCorner<3, 3>().trace());
+  o.histogram_range[1] = 5 * std::sqrt(gau.covariance().bottomRightCorner<3, 3>().trace());
+  o.position = 0.5 * o.histogram_range[0];
+  o.orientation = 0.5 * o.histogram_range[1];
   for (int threads : {1, 2}) {
     o.threads = threads;
     const double tg = best_of(3, [&] { sink = sink + run_monte_carlo(gau, o).position.mean; });
     std::printf("run_monte_carlo GaussianModel, %d thread(s):  %8.3f M samples/s (%.3f per CPU-s)\n", threads,
                 n / tg / 1e6, n / last_cpu / 1e6);
     const std::uint64_t nl = n / 4;
-    McOptions ol = o;
+    MonteCarloOptions ol = o;
     ol.n = nl;
     const double tl = best_of(3, [&] { sink = sink + run_monte_carlo(lin, ol).position.mean; });
     std::printf("run_monte_carlo LinearModel m=%d, %d thread(s): %8.3f M samples/s (%.3f per CPU-s)\n", m, threads,
                 nl / tl / 1e6, nl / last_cpu / 1e6);
   }
   {
-    McOptions ob = o;
+    MonteCarloOptions ob = o;
     ob.n = nb;
     for (int threads : {1, 2}) {
       ob.threads = threads;

@@ -40,6 +40,7 @@
 
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gchisq.hpp>
+#include <pkmsens/detail/gchisq.hpp>
 
 #include <boost/math/quadrature/gauss_kronrod.hpp>
 #include <boost/math/quadrature/trapezoidal.hpp>
@@ -233,7 +234,7 @@ double contour_probability(const std::vector<WeightGroup>& g, double x, const Sa
 
 }  // namespace
 
-GchisqTails gchisq_tails(const Eigen::Ref<const Eigen::VectorXd>& weights, double x) {
+GchisqTails gchisq_tails(const Eigen::Ref<const VecX>& weights, double x) {
   if (weights.size() == 0) throw InvalidArgument("gchisq_cdf: weights must have at least one entry");
   for (Eigen::Index k = 0; k < weights.size(); ++k) {
     const double v = weights[k];
@@ -297,11 +298,11 @@ GchisqTails gchisq_tails(const Eigen::Ref<const Eigen::VectorXd>& weights, doubl
 
 }  // namespace detail
 
-double gchisq_cdf(const Eigen::Ref<const Eigen::VectorXd>& weights, double x) {
+double gchisq_cdf(const Eigen::Ref<const VecX>& weights, double x) {
   return detail::gchisq_tails(weights, x).cdf;
 }
 
-double gaussian_ball_probability(const Eigen::Ref<const Eigen::MatrixXd>& cov, double t) {
+double gaussian_ball_probability(const Eigen::Ref<const MatX>& cov, double t) {
   const Eigen::Index n = cov.rows();
   if (n != cov.cols() || n < 1 || n > 6) {
     throw InvalidArgument("gaussian_ball_probability: cov is " + std::to_string(cov.rows()) + "x" +
@@ -318,12 +319,12 @@ double gaussian_ball_probability(const Eigen::Ref<const Eigen::MatrixXd>& cov, d
     throw InvalidArgument("gaussian_ball_probability: cov is not symmetric (max |cov - cov^T| = " +
                           std::to_string(asym) + ")");
   }
-  const Eigen::MatrixXd sym = 0.5 * (cov + cov.transpose());
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(sym, Eigen::EigenvaluesOnly);
+  const MatX sym = 0.5 * (cov + cov.transpose());
+  const Eigen::SelfAdjointEigenSolver<MatX> es(sym, Eigen::EigenvaluesOnly);
   if (es.info() != Eigen::Success) {
     throw InvalidArgument("gaussian_ball_probability: the eigen-decomposition of cov failed");
   }
-  Eigen::VectorXd lam = es.eigenvalues();
+  VecX lam = es.eigenvalues();
   const double lmax = lam.cwiseAbs().maxCoeff();
   for (Eigen::Index k = 0; k < n; ++k) {
     // Round-off in forming cov = J S J^T and in the eigen-solver is ~1e-16 of lmax.

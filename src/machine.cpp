@@ -217,7 +217,7 @@ void Machine::closed_form(const Vec3& p, DvmResult* out) const {
   const double d = d_;
   Mat3 D, F, H;
   Eigen::Matrix<double, 3, 24> E = Eigen::Matrix<double, 3, 24>::Zero();
-  Eigen::Matrix<double, 3, 21> G = Eigen::Matrix<double, 3, 21>::Zero();
+  Mat3x21 G = Mat3x21::Zero();
   for (int i = 0; i < 3; ++i) {
     const Mat3& R = R_[i];
     const Vec3 wi = w.col(i);
@@ -263,15 +263,15 @@ DvmResult Machine::dvm(const Vec3& p) const {
   return r;
 }
 
-Eigen::Matrix<double, 11, 1> Machine::mu_from(const Mat3x33& J) {
-  Eigen::Matrix<double, 11, 1> mu;
+Vec11 Machine::mu_from(const Mat3x33& J) {
+  Vec11 mu;
   for (int k = 0; k < 11; ++k)
     mu(k) = std::sqrt(J.col(k).squaredNorm() + J.col(11 + k).squaredNorm() + J.col(22 + k).squaredNorm());
   return mu;
 }
 
-Eigen::Matrix<double, 6, 1> Machine::nu_from(const Mat3x18& Jt) {
-  Eigen::Matrix<double, 6, 1> nu;
+Vec6 Machine::nu_from(const Mat3x18& Jt) {
+  Vec6 nu;
   for (int r = 0; r < 6; ++r) {
     Vec3 v;  // nu_xr, nu_yr, nu_zr
     for (int row = 0; row < 3; ++row)
@@ -286,26 +286,26 @@ Eigen::Matrix<double, 6, 1> Machine::nu_from(const Mat3x18& Jt) {
   return nu;
 }
 
-Eigen::Matrix<double, 6, 1> Machine::nu_small_angle_from(const Mat3x18& Jt) {
-  Eigen::Matrix<double, 6, 1> nu;
+Vec6 Machine::nu_small_angle_from(const Mat3x18& Jt) {
+  Vec6 nu;
   for (int r = 0; r < 6; ++r)
     nu(r) = std::sqrt(Jt.col(r).squaredNorm() + Jt.col(6 + r).squaredNorm() + Jt.col(12 + r).squaredNorm());
   return nu;
 }
 
-Eigen::Matrix<double, 11, 1> Machine::mu(const Vec3& p) const {
+Vec11 Machine::mu(const Vec3& p) const {
   DvmResult r;
   closed_form(p, &r);
   return mu_from(r.J);
 }
 
-Eigen::Matrix<double, 6, 1> Machine::nu(const Vec3& p) const {
+Vec6 Machine::nu(const Vec3& p) const {
   DvmResult r;
   closed_form(p, &r);
   return nu_from(r.J_theta);
 }
 
-Eigen::Matrix<double, 6, 1> Machine::nu_small_angle(const Vec3& p) const {
+Vec6 Machine::nu_small_angle(const Vec3& p) const {
   DvmResult r;
   closed_form(p, &r);
   return nu_small_angle_from(r.J_theta);

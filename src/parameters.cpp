@@ -47,9 +47,9 @@ bool raw_parameter_is_angle(int k) { return is_angle_label(kRaw.at(k % kRawPerLe
 bool position_parameter_is_angle(int k) { return is_angle_label(kPosition.at(k % 11)); }
 bool orientation_parameter_is_angle(int k) { return is_angle_label(kOrientation.at(k % 6)); }
 
-const Eigen::Matrix<double, 33, 60>& M33() {
-  static const Eigen::Matrix<double, 33, 60> M = [] {
-    Eigen::Matrix<double, 33, 60> m = Eigen::Matrix<double, 33, 60>::Zero();
+const Mat33x60& M33() {
+  static const Mat33x60 M = [] {
+    Mat33x60 m = Mat33x60::Zero();
     for (int i = 0; i < 3; ++i) {
       const int r = 11 * i, c = kRawPerLeg * i;
       m(r + 0, c + raw::dL1) = 0.5;  // dL
@@ -74,11 +74,11 @@ const Eigen::Matrix<double, 33, 60>& M33() {
   return M;
 }
 
-const Eigen::Matrix<double, 18, 60>& M18() {
-  static const Eigen::Matrix<double, 18, 60> M = [] {
+const Mat18x60& M18() {
+  static const Mat18x60 M = [] {
     // Orientation parameters are rows (dl, dm, dthAx, dthAy, dgx, dgy) of the 33-set.
     static constexpr std::array<int, 6> from33 = {7, 8, 4, 5, 9, 10};
-    Eigen::Matrix<double, 18, 60> m;
+    Mat18x60 m;
     for (int i = 0; i < 3; ++i)
       for (int k = 0; k < 6; ++k) m.row(6 * i + k) = M33().row(11 * i + from33[k]);
     return m;

@@ -6,15 +6,15 @@
 
 namespace pkmsens {
 
-Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d S;
+Mat3 skew(const Vec3& v) {
+  Mat3 S;
   S << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
   return S;
 }
 
-Eigen::Matrix3d rotation_from_vector(const Eigen::Vector3d& v) {
+Mat3 rotation_from_vector(const Vec3& v) {
   const double t2 = v.squaredNorm();
-  const Eigen::Matrix3d K = skew(v);
+  const Mat3 K = skew(v);
   double a, b;  // sin(t)/t and (1 - cos t)/t^2
   if (t2 < 1e-3) {
     // Taylor series to t^6: the first omitted terms are t^8/9! and t^8/10! (< 1e-17 here).
@@ -25,11 +25,11 @@ Eigen::Matrix3d rotation_from_vector(const Eigen::Vector3d& v) {
     a = std::sin(t) / t;
     b = (1.0 - std::cos(t)) / t2;
   }
-  return Eigen::Matrix3d::Identity() + a * K + b * K * K;
+  return Mat3::Identity() + a * K + b * K * K;
 }
 
-Eigen::Vector3d rotation_to_vector(const Eigen::Matrix3d& R) {
-  const Eigen::Vector3d axis_sin(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));
+Vec3 rotation_to_vector(const Mat3& R) {
+  const Vec3 axis_sin(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));
   const double s = 0.5 * axis_sin.norm();       // sin(angle)
   const double c = 0.5 * (R.trace() - 1.0);     // cos(angle)
   const double angle = std::atan2(s, c);
@@ -43,8 +43,8 @@ Eigen::Vector3d rotation_to_vector(const Eigen::Matrix3d& R) {
   return aa.angle() * aa.axis();
 }
 
-double rotation_angle(const Eigen::Matrix3d& R) {
-  const Eigen::Vector3d axis_sin(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));
+double rotation_angle(const Mat3& R) {
+  const Vec3 axis_sin(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));
   return std::atan2(0.5 * axis_sin.norm(), 0.5 * (R.trace() - 1.0));
 }
 

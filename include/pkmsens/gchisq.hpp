@@ -1,10 +1,10 @@
 #pragma once
 // Distribution of a positive semi-definite quadratic form in Gaussian variables
 // ("generalized chi-square", central case), used for the closed-form tolerance
-// probabilities of SPEC section 4: for normal errors on the linear model the pose
+// probabilities (docs/math.md#closed-form-probability): for normal errors on the linear model the pose
 // error X = J e is Gaussian, and |X|_2^2 = sum_k lambda_k Z_k^2 with lambda_k the
 // eigenvalues of cov(X) and Z_k iid standard normal.
-#include <Eigen/Core>
+#include <pkmsens/types.hpp>
 
 namespace pkmsens {
 
@@ -26,7 +26,7 @@ namespace pkmsens {
 // chi-square case). Throws pkmsens::InvalidArgument for an empty
 // weight vector, a negative, infinite or NaN weight, or NaN x; std::runtime_error if the
 // quadrature fails its error check (not observed in testing).
-double gchisq_cdf(const Eigen::Ref<const Eigen::VectorXd>& weights, double x);
+double gchisq_cdf(const Eigen::Ref<const VecX>& weights, double x);
 
 // P(|X|_2 <= t) for X ~ N(0, cov).
 //
@@ -35,19 +35,6 @@ double gchisq_cdf(const Eigen::Ref<const Eigen::VectorXd>& weights, double x);
 //   clamped to 0; anything more negative throws.
 // t: radius, t >= 0 (t = +inf gives 1).
 // Returns gchisq_cdf(eigenvalues(cov), t^2). Throws pkmsens::InvalidArgument on bad input.
-double gaussian_ball_probability(const Eigen::Ref<const Eigen::MatrixXd>& cov, double t);
-
-namespace detail {
-
-// Both tails of the same distribution, {P(Q <= x), P(Q > x)}: the smaller one is computed
-// directly (small relative error) and the other as 1 minus it. Same arguments and
-// exceptions as gchisq_cdf, which returns .cdf.
-struct GchisqTails {
-  double cdf;
-  double sf;
-};
-GchisqTails gchisq_tails(const Eigen::Ref<const Eigen::VectorXd>& weights, double x);
-
-}  // namespace detail
+double gaussian_ball_probability(const Eigen::Ref<const MatX>& cov, double t);
 
 }  // namespace pkmsens

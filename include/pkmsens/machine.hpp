@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
+#include <pkmsens/types.hpp>
 
 #include <pkmsens/machine_code.hpp>
 
@@ -76,12 +76,12 @@ class Machine {
   void closed_form(const Vec3& p, DvmResult* out) const;
 
   // Sensitivity indices (SPEC 3.4).
-  Eigen::Matrix<double, 11, 1> mu(const Vec3& p) const;
-  Eigen::Matrix<double, 6, 1> nu(const Vec3& p) const;
-  Eigen::Matrix<double, 6, 1> nu_small_angle(const Vec3& p) const;
-  static Eigen::Matrix<double, 11, 1> mu_from(const Mat3x33& J);
-  static Eigen::Matrix<double, 6, 1> nu_from(const Mat3x18& J_theta);
-  static Eigen::Matrix<double, 6, 1> nu_small_angle_from(const Mat3x18& J_theta);
+  Vec11 mu(const Vec3& p) const;
+  Vec6 nu(const Vec3& p) const;
+  Vec6 nu_small_angle(const Vec3& p) const;
+  static Vec11 mu_from(const Mat3x33& J);
+  static Vec6 nu_from(const Mat3x18& J_theta);
+  static Vec6 nu_small_angle_from(const Mat3x18& J_theta);
 
   // Exact pose error for raw errors (60, SPEC 3.1 order): Newton on the generated residual.
   // Throws SingularPose (with the condition number) or NotConverged.

@@ -2,20 +2,9 @@
 // The interface between the generated code of one machine (generated/pkmsens/gen/<name>.hpp,
 // written by `python -m derive`) and the machine-independent core. A generated header defines
 // templated functions and one MachineCode table that points at their double instantiations.
-#include <Eigen/Core>
+#include <pkmsens/types.hpp>
 
 namespace pkmsens {
-
-using Vec3 = Eigen::Matrix<double, 3, 1>;
-using Mat3 = Eigen::Matrix<double, 3, 3>;
-using Vec6 = Eigen::Matrix<double, 6, 1>;
-using Mat6 = Eigen::Matrix<double, 6, 6>;
-using Vec60 = Eigen::Matrix<double, 60, 1>;
-using Mat3x18 = Eigen::Matrix<double, 3, 18>;
-using Mat3x21 = Eigen::Matrix<double, 3, 21>;
-using Mat3x33 = Eigen::Matrix<double, 3, 33>;
-using Mat3x60 = Eigen::Matrix<double, 3, 60>;
-using Mat6x60 = Eigen::Matrix<double, 6, 60>;
 
 // Number of raw error parameters per leg and in all (SPEC 3.1).
 inline constexpr int kRawPerLeg = 20;

@@ -3,7 +3,7 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
+#include <pkmsens/types.hpp>
 
 namespace pkmsens {
 
@@ -24,7 +24,7 @@ bool orientation_parameter_is_angle(int k);
 // Linear maps from the 60 raw errors to the paper's combined parameters:
 // de_i = da_i + drho_i e_1 - dC_i, dgamma_i = dthB_i - dthC_i, dm_i = db_i - dc_i,
 // dl_i = dL_i1 - dL_i2, dL_i = (dL_i1 + dL_i2) / 2.
-const Eigen::Matrix<double, 33, 60>& M33();
-const Eigen::Matrix<double, 18, 60>& M18();
+const Mat33x60& M33();
+const Mat18x60& M18();
 
 }  // namespace pkmsens

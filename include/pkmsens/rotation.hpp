@@ -1,17 +1,17 @@
 #pragma once
 // Rotations as rotation vectors (exponential map of so(3)) and back.
-#include <Eigen/Core>
+#include <pkmsens/types.hpp>
 
 namespace pkmsens {
 
 // [v]x, the cross-product matrix: skew(v) * w == v.cross(w).
-Eigen::Matrix3d skew(const Eigen::Vector3d& v);
+Mat3 skew(const Vec3& v);
 // Rot(v) = exp([v]x) (Rodrigues), accurate also for |v| -> 0.
-Eigen::Matrix3d rotation_from_vector(const Eigen::Vector3d& v);
+Mat3 rotation_from_vector(const Vec3& v);
 // log of a rotation matrix: the rotation vector of angle in [0, pi].
-Eigen::Vector3d rotation_to_vector(const Eigen::Matrix3d& R);
+Vec3 rotation_to_vector(const Mat3& R);
 // Rotation angle of R in [0, pi], computed with atan2 (well conditioned near 0 and pi);
 // equals arccos((tr R - 1) / 2).
-double rotation_angle(const Eigen::Matrix3d& R);
+double rotation_angle(const Mat3& R);
 
 }  // namespace pkmsens

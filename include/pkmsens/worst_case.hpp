@@ -1,35 +1,25 @@
 #pragma once
-// Exact worst case of a linear error model over a tolerance box (SPEC section 4):
-//     max over |e_k| <= t_k of |J e|_2  =  max over s in [-1, 1]^n of |G s|_2,
-// with G = J diag(t) (column k = t_k J_:k). The image of the box is the zonotope
-// Z = { G s }, a centrally symmetric convex polytope; |.|_2 is convex, so the maximum is
-// attained at a vertex of Z, i.e. at a sign vector s in {-1, +1}^n.
-#include <Eigen/Core>
+// Exact worst case of the pose error over the tolerance box (docs/math.md#worst-case).
+#include <array>
+
+#include <pkmsens/machine.hpp>
+#include <pkmsens/tolerance.hpp>
+#include <pkmsens/types.hpp>
 
 namespace pkmsens {
 
-struct ZonotopeMax {
-  double value = 0;       // exact max over s in [-1,1]^n of |G s|_2
-  Eigen::Vector3d point = Eigen::Vector3d::Zero();  // G s at the maximiser (a vertex of Z)
-  Eigen::VectorXd signs;  // the maximising s, entries +1/-1 (+1 for zero columns, which
-                          // do not move G s: signs .* t is always a vertex of the box)
-  double bound_sum = 0;   // cheap bound sum_k |g_k|_2
-  double bound_abs = 0;   // cheap bound | sum_k |g_k| (component-wise abs) |_2
+// pkmsens.WorstCase in Python.
+struct WorstCase {
+  double position = 0;                         // exact max |dp| over the tolerance box (mm)
+  double orientation = 0;                      // exact max |dtheta| (rad)
+  std::array<double, 2> position_bounds = {0, 0};  // cheap bounds: sum_k t_k |J_:k| and |sum_k t_k |J_:k||
+  std::array<double, 2> orientation_bounds = {0, 0};
+  VecX position_errors;                        // the maximising error vector (a vertex of the box)
+  VecX orientation_errors;
 };
 
-// G: 3 x n generators (any n >= 0; n = 0 or G = 0 give value 0). value, point and signs
-// are consistent by construction: point = G * signs and value = |point|. Both bounds are
-// >= value, and bound_abs <= bound_sum.
-//
-// Exact (no sampling): zero columns are dropped, parallel and antiparallel columns merged
-// (their segments add), and every facet of Z is enumerated from the pairs of
-// non-parallel generators; see src/worst_case.cpp. Parallel/coplanar decisions use a
-// relative tolerance of 1e-12 (on unit vectors), so inputs that are degenerate up to
-// round-off are handled as exactly degenerate. Cost O(n m + m^3) for m distinct
-// directions: ~0.2 ms for 60 generators in general position, 2-8 us for the Orthoglide's
-// 3 x 60 raw-error Jacobians (many zero and parallel columns).
-//
-// Throws pkmsens::InvalidArgument if G does not have 3 rows or contains NaN/inf.
-ZonotopeMax zonotope_max_norm(const Eigen::Ref<const Eigen::MatrixXd>& G);
+// max |J e| over |e_k| <= t_k for the linear map J = error_map(machine, p, tolerances.parameters())
+// (the farthest vertex of a zonotope, zonotope.hpp). Throws InvalidArgument for a bad pose.
+WorstCase worst_case(const Machine& machine, const Vec3& p, const Tolerances& tolerances);
 
 }  // namespace pkmsens

@@ -54,7 +54,7 @@ class NormStats:
     fine_counts: list[int]
     def quantile(self, q: float) -> float: ...
 
-class McResult:
+class MonteCarloResult:
     n: int
     n_ok: int
     n_failed: int
@@ -65,6 +65,14 @@ class McResult:
     cancelled: bool
     threads: int
     working_bytes: int
+    @property
+    def p_position(self) -> float: ...
+    @property
+    def p_orientation(self) -> float: ...
+    @property
+    def se_position(self) -> float: ...
+    @property
+    def se_orientation(self) -> float: ...
 
 def worst_case(machine: Machine, p: Poses, values: npt.NDArray[np.float64], distribution: str, k_sigma: float,
                parameters: str) -> dict[str, npt.NDArray[np.float64]]: ...
@@ -74,4 +82,4 @@ def monte_carlo(machine: Machine, p: npt.NDArray[np.float64], values: npt.NDArra
                 k_sigma: float, parameters: str, model: str, n: int, seed: int, threads: int, position: float,
                 orientation: float, bins: int, keep_samples: bool,
                 progress: Optional[Callable[[int, int], None]], gaussian_shortcut: bool,
-                position_range: float = 0.0, orientation_range: float = 0.0) -> McResult: ...
+                position_range: float = 0.0, orientation_range: float = 0.0) -> MonteCarloResult: ...

@@ -4,7 +4,6 @@
 #include <cstdio>
 
 #include <pkmsens/pkmsens.hpp>
-#include <pkmsens/tolerance.hpp>
 
 int main() {
   const pkmsens::Machine m = pkmsens::Machine::create("orthoglide");
@@ -14,23 +13,24 @@ int main() {
   std::printf("Q2: dp_x/dL1 = %.4f, |dp/dL1| = %.4f\n", px_L1, norm_L1);
   bool ok = std::round(px_L1 * 1000) == 1837 && std::round(norm_L1 * 1000) == 2031;
 
-  const auto spec = pkmsens::ToleranceSpec::by_kind(0.05, 0.03 * M_PI / 180, pkmsens::Distribution::normal, 1.0);
+  const auto spec = pkmsens::Tolerances::by_kind(0.05, 0.03 * M_PI / 180, pkmsens::Distribution::normal, 1.0);
   const double tp = 0.3, to = 0.25 * M_PI / 180;
   std::printf("%-4s %-28s %-28s\n", "pose", "P(|dp| <= 0.3 mm) MC / closed", "P(dtheta <= 0.25 deg) MC / closed");
   const pkmsens::Vec3 poses[3] = {pkmsens::Vec3::Constant(-73.21), pkmsens::Vec3::Zero(), q2};
   const char* names[3] = {"Q1", "O", "Q2"};
   for (int i = 0; i < 3; ++i) {
-    pkmsens::McOptions opt;
+    pkmsens::MonteCarloOptions opt;
     opt.n = 400000;
     opt.seed = 1;
-    opt.position_threshold = tp;
-    opt.orientation_threshold = to;
-    const pkmsens::McResult r = pkmsens::monte_carlo(m, poses[i], spec, pkmsens::ErrorModel::linear, opt);
+    opt.model = pkmsens::ErrorModel::linear;
+    opt.position = tp;
+    opt.orientation = to;
+    const pkmsens::MonteCarloResult r = pkmsens::monte_carlo(m, poses[i], spec, opt);
     const auto closed = pkmsens::probability(m, poses[i], spec, tp, to);
-    std::printf("%-4s %.4f +- %.4f / %.4f   %.4f +- %.4f / %.4f\n", names[i], r.position.p, r.position.se,
-                closed.first, r.orientation.p, r.orientation.se, closed.second);
-    ok = ok && std::abs(r.position.p - closed.first) <= 4 * r.position.se + 1e-6 &&
-         std::abs(r.orientation.p - closed.second) <= 4 * r.orientation.se + 1e-6;
+    std::printf("%-4s %.4f +- %.4f / %.4f   %.4f +- %.4f / %.4f\n", names[i], r.p_position(), r.se_position(),
+                closed.first, r.p_orientation(), r.se_orientation(), closed.second);
+    ok = ok && std::abs(r.p_position() - closed.first) <= 4 * r.se_position() + 1e-6 &&
+         std::abs(r.p_orientation() - closed.second) <= 4 * r.se_orientation() + 1e-6;
   }
   std::printf(ok ? "consumer: OK\n" : "consumer: FAILED\n");
   return ok ? 0 : 1;

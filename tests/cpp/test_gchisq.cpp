@@ -6,6 +6,7 @@
 
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gchisq.hpp>
+#include <pkmsens/detail/gchisq.hpp>
 
 #include <boost/math/quadrature/gauss_kronrod.hpp>
 #include <boost/math/special_functions/erf.hpp>

@@ -1,8 +1,11 @@
 // Tests of the generic Monte Carlo engine (include/pkmsens/monte_carlo.hpp).
 #include <catch2/catch.hpp>
 
-#include "pkmsens/errors.hpp"
-#include "pkmsens/monte_carlo.hpp"
+#include <pkmsens/detail/random.hpp>
+#include <pkmsens/errors.hpp>
+#include <pkmsens/monte_carlo.hpp>
+#include <pkmsens/random.hpp>
+#include <pkmsens/sample_models.hpp>
 
 #include <boost/math/special_functions/gamma.hpp>
 
@@ -62,7 +65,7 @@ void require_identical(const NormStats& a, const NormStats& b) {
   for (double q : {0.0, 0.01, 0.25, 0.5, 0.9, 0.999, 1.0}) REQUIRE(same_bits(a.quantile(q), b.quantile(q)));
 }
 
-void require_identical(const McResult& a, const McResult& b) {
+void require_identical(const MonteCarloResult& a, const MonteCarloResult& b) {
   REQUIRE(a.n == b.n);
   REQUIRE(a.n_ok == b.n_ok);
   REQUIRE(a.n_failed == b.n_failed);
@@ -73,12 +76,12 @@ void require_identical(const McResult& a, const McResult& b) {
   REQUIRE(same_bits(a.samples, b.samples));
 }
 
-McOptions base_options(std::uint64_t n, double range_p, double range_o) {
-  McOptions o;
+MonteCarloOptions base_options(std::uint64_t n, double range_p, double range_o) {
+  MonteCarloOptions o;
   o.n = n;
   o.seed = 20240601;
-  o.position_range = range_p;
-  o.orientation_range = range_o;
+  o.histogram_range[0] = range_p;
+  o.histogram_range[1] = range_o;
   return o;
 }
 
@@ -303,9 +306,9 @@ TEST_CASE("mc: GaussianModel factor reproduces the covariance, also when singula
   REQUIRE_THROWS_AS(LinearModel(Jn, s), InvalidArgument);
   REQUIRE_THROWS_AS(FunctionModel(s, FunctionModel::Function()), InvalidArgument);
   // a run with a singular covariance works (rank 2: orientation may be anything)
-  McOptions o = base_options(20000, 1.0, 1.0);
+  MonteCarloOptions o = base_options(20000, 1.0, 1.0);
   o.threads = 1;
-  const McResult r = run_monte_carlo(g, o);
+  const MonteCarloResult r = run_monte_carlo(g, o);
   REQUIRE(r.n_ok == 20000);
   REQUIRE(std::isfinite(r.position.mean));
 }
@@ -327,16 +330,16 @@ TEST_CASE("mc: bit-identical results for 1, 2, 4, 8 threads (all three models)",
   });
   const double sd = std::sqrt(gau.covariance().topLeftCorner<3, 3>().trace());
   const double sdo = std::sqrt(gau.covariance().bottomRightCorner<3, 3>().trace());
-  McOptions o = base_options(8 * kChunkSize + 1234, 3 * sd, 3 * sdo);  // 9 chunks, last one partial
-  o.position_threshold = sd;
-  o.orientation_threshold = sdo;
+  MonteCarloOptions o = base_options(8 * kChunkSize + 1234, 3 * sd, 3 * sdo);  // 9 chunks, last one partial
+  o.position = sd;
+  o.orientation = sdo;
   o.bins = 37;
   o.keep_samples = true;
   const SampleModel* models[3] = {&lin, &gau, &fun};
   for (int mi = 0; mi < 3; ++mi) {
     CAPTURE(mi);
     o.threads = 1;
-    const McResult r1 = run_monte_carlo(*models[mi], o);
+    const MonteCarloResult r1 = run_monte_carlo(*models[mi], o);
     REQUIRE(r1.n == o.n);
     REQUIRE(r1.n_ok + r1.n_failed == o.n);
     REQUIRE(r1.samples.cols() == static_cast<Eigen::Index>(o.n));
@@ -349,15 +352,15 @@ TEST_CASE("mc: bit-identical results for 1, 2, 4, 8 threads (all three models)",
     for (int threads : {2, 4, 8}) {
       CAPTURE(threads);
       o.threads = threads;
-      const McResult rt = run_monte_carlo(*models[mi], o);
+      const MonteCarloResult rt = run_monte_carlo(*models[mi], o);
       REQUIRE(rt.threads == threads);
       require_identical(r1, rt);
     }
     // and without keeping samples, the statistics are the same bits again
-    McOptions o2 = o;
+    MonteCarloOptions o2 = o;
     o2.keep_samples = false;
     o2.threads = 2;
-    const McResult r2 = run_monte_carlo(*models[mi], o2);
+    const MonteCarloResult r2 = run_monte_carlo(*models[mi], o2);
     REQUIRE(r2.samples.size() == 0);
     require_identical(r1.position, r2.position);
     require_identical(r1.orientation, r2.orientation);
@@ -374,14 +377,14 @@ TEST_CASE("mc: LinearModel and GaussianModel agree in distribution", "[monte_car
   const GaussianModel gau(J, s);
   const double sd = std::sqrt(gau.covariance().topLeftCorner<3, 3>().trace());
   const double sdo = std::sqrt(gau.covariance().bottomRightCorner<3, 3>().trace());
-  McOptions o = base_options(200000, 4 * sd, 4 * sdo);
+  MonteCarloOptions o = base_options(200000, 4 * sd, 4 * sdo);
   o.threads = 2;
-  o.position_threshold = 0.8 * sd;
-  o.orientation_threshold = 1.1 * sdo;
-  const McResult a = run_monte_carlo(lin, o);
+  o.position = 0.8 * sd;
+  o.orientation = 1.1 * sdo;
+  const MonteCarloResult a = run_monte_carlo(lin, o);
   o.seed += 1;
   o.n = 400000;
-  const McResult b = run_monte_carlo(gau, o);
+  const MonteCarloResult b = run_monte_carlo(gau, o);
   for (auto pr : {std::make_pair(&a.position, &b.position), std::make_pair(&a.orientation, &b.orientation)}) {
     const NormStats& x = *pr.first;
     const NormStats& y = *pr.second;
@@ -401,10 +404,10 @@ TEST_CASE("mc: p, se, quantiles and histogram against the chi(3) distribution", 
   C.diagonal() << 1, 1, 1, 1e-4, 1e-4, 1e-4;
   const GaussianModel g = GaussianModel::from_covariance(C);
   const std::uint64_t n = 1000000;
-  McOptions o = base_options(n, 3.0, 0.05);  // P(|z| > 3) ~ 2.9 %: overflow exists
-  o.position_threshold = 1.5;
-  o.orientation_threshold = 0.02;
-  const McResult r = run_monte_carlo(g, o);
+  MonteCarloOptions o = base_options(n, 3.0, 0.05);  // P(|z| > 3) ~ 2.9 %: overflow exists
+  o.position = 1.5;
+  o.orientation = 0.02;
+  const MonteCarloResult r = run_monte_carlo(g, o);
   REQUIRE(r.n_ok == n);
   const double N = static_cast<double>(n);
 
@@ -461,12 +464,12 @@ TEST_CASE("mc: p, se, quantiles and histogram against the chi(3) distribution", 
 
 TEST_CASE("mc: memory does not depend on n", "[monte_carlo]") {
   const GaussianModel g = GaussianModel::from_covariance(Eigen::Matrix<double, 6, 6>::Identity());
-  McOptions o = base_options(10000, 4.0, 4.0);
+  MonteCarloOptions o = base_options(10000, 4.0, 4.0);
   o.threads = 2;
-  o.position_threshold = 1.0;
-  const McResult small = run_monte_carlo(g, o);
+  o.position = 1.0;
+  const MonteCarloResult small = run_monte_carlo(g, o);
   o.n = 1500000;  // 150x more samples, 184 chunks for 2 threads and a 12-slot ring
-  const McResult big = run_monte_carlo(g, o);
+  const MonteCarloResult big = run_monte_carlo(g, o);
   REQUIRE(big.n == o.n);
   REQUIRE(small.samples.size() == 0);
   REQUIRE(big.samples.size() == 0);
@@ -488,10 +491,10 @@ TEST_CASE("mc: failures are counted, reported and excluded", "[monte_carlo]") {
     return !(e[0] > 0.9);
   });
   const std::uint64_t n = 30000;
-  McOptions o = base_options(n, 2.0, 2.0);
+  MonteCarloOptions o = base_options(n, 2.0, 2.0);
   o.threads = 2;
   o.keep_samples = true;
-  const McResult r = run_monte_carlo(f, o);
+  const MonteCarloResult r = run_monte_carlo(f, o);
   // reference by direct draws
   std::vector<std::uint64_t> expected;
   double e[m];
@@ -521,8 +524,8 @@ TEST_CASE("mc: failures are counted, reported and excluded", "[monte_carlo]") {
   const FunctionModel all_fail(s, [](const double*, double*) { return false; });
   o.keep_samples = false;
   o.n = 5000;
-  o.position_threshold = 0.1;
-  const McResult z = run_monte_carlo(all_fail, o);
+  o.position = 0.1;
+  const MonteCarloResult z = run_monte_carlo(all_fail, o);
   REQUIRE(z.n_ok == 0);
   REQUIRE(z.n_failed == 5000);
   REQUIRE(z.failed_indices.size() == 1000);
@@ -543,7 +546,7 @@ TEST_CASE("mc: progress, cancellation and exceptions from workers", "[monte_carl
     for (int r = 0; r < 6; ++r) out6[r] = e[r % 3];
     return true;
   });
-  McOptions o = base_options(1000000, 5.0, 5.0);
+  MonteCarloOptions o = base_options(1000000, 5.0, 5.0);
   o.threads = 2;
 
   SECTION("cancel") {
@@ -554,7 +557,7 @@ TEST_CASE("mc: progress, cancellation and exceptions from workers", "[monte_carl
       return ++calls < 2;  // cancel at the second call (~200 ms)
     };
     const auto t0 = std::chrono::steady_clock::now();
-    const McResult r = run_monte_carlo(slow, o);
+    const MonteCarloResult r = run_monte_carlo(slow, o);
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     REQUIRE(r.cancelled);
     REQUIRE(calls == 2);
@@ -575,7 +578,7 @@ TEST_CASE("mc: progress, cancellation and exceptions from workers", "[monte_carl
       seen.push_back(done);
       return true;
     };
-    const McResult r = run_monte_carlo(fast, o);
+    const MonteCarloResult r = run_monte_carlo(fast, o);
     REQUIRE_FALSE(r.cancelled);
     REQUIRE(!seen.empty());
     REQUIRE(seen.back() == o.n);
@@ -603,28 +606,28 @@ TEST_CASE("mc: progress, cancellation and exceptions from workers", "[monte_carl
 
 TEST_CASE("mc: bad options throw InvalidArgument naming the option", "[monte_carlo]") {
   const GaussianModel g = GaussianModel::from_covariance(Eigen::Matrix<double, 6, 6>::Identity());
-  const McOptions good = base_options(100, 1.0, 1.0);
+  const MonteCarloOptions good = base_options(100, 1.0, 1.0);
   REQUIRE_NOTHROW(run_monte_carlo(g, good));
   const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
   auto bad = [&](auto&& edit, const char* word) {
-    McOptions o = good;
+    MonteCarloOptions o = good;
     edit(o);
     REQUIRE_THROWS_AS(run_monte_carlo(g, o), InvalidArgument);
     REQUIRE_THROWS_WITH(run_monte_carlo(g, o), Catch::Contains(word));
   };
-  bad([](McOptions& o) { o.n = 0; }, "n");
-  bad([](McOptions& o) { o.threads = -1; }, "threads");
-  bad([](McOptions& o) { o.bins = 0; }, "bins");
-  bad([](McOptions& o) { o.position_threshold = -0.1; }, "position_threshold");
-  bad([&](McOptions& o) { o.orientation_threshold = inf; }, "orientation_threshold");
-  bad([](McOptions& o) { o.position_range = 0; }, "position_range");
-  bad([&](McOptions& o) { o.position_range = nan; }, "position_range");
-  bad([&](McOptions& o) { o.orientation_range = inf; }, "orientation_range");
-  bad([](McOptions& o) { o.orientation_range = -1; }, "orientation_range");
-  McOptions o = good;
+  bad([](MonteCarloOptions& o) { o.n = 0; }, "n");
+  bad([](MonteCarloOptions& o) { o.threads = -1; }, "threads");
+  bad([](MonteCarloOptions& o) { o.bins = 0; }, "bins");
+  bad([](MonteCarloOptions& o) { o.position = -0.1; }, "position");
+  bad([&](MonteCarloOptions& o) { o.orientation = inf; }, "orientation");
+  bad([](MonteCarloOptions& o) { o.histogram_range[0] = 0; }, "histogram_range[0]");
+  bad([&](MonteCarloOptions& o) { o.histogram_range[0] = nan; }, "histogram_range[0]");
+  bad([&](MonteCarloOptions& o) { o.histogram_range[1] = inf; }, "histogram_range[1]");
+  bad([](MonteCarloOptions& o) { o.histogram_range[1] = -1; }, "histogram_range[1]");
+  MonteCarloOptions o = good;
   o.threads = 0;  // all hardware threads
-  o.position_threshold = 0;  // threshold 0 is allowed
-  const McResult r = run_monte_carlo(g, o);
+  o.position = 0;  // threshold 0 is allowed
+  const MonteCarloResult r = run_monte_carlo(g, o);
   REQUIRE(r.threads >= 1);
   REQUIRE(r.position.count_le == 0);
   REQUIRE(r.position.p == 0);

@@ -2,7 +2,7 @@
 #include <catch2/catch.hpp>
 
 #include <pkmsens/errors.hpp>
-#include <pkmsens/worst_case.hpp>
+#include <pkmsens/zonotope.hpp>
 
 #include <algorithm>
 #include <cmath>

@@ -8,14 +8,18 @@
 //                        normal 2p + 1 = r sin. Uniforms: parameter k uses word k % 4 of call k / 4.
 //   (i, k, 1, attempt)  truncnormal redraws of parameter k (normal proposals), 2 per call.
 //   (i, k, 2, attempt)  truncnormal draws of parameter k (uniform proposals), 2 per call.
-#include "pkmsens/errors.hpp"
-#include "pkmsens/monte_carlo.hpp"
+#include <pkmsens/random.hpp>
+
+#include <pkmsens/detail/random.hpp>
+#include <pkmsens/errors.hpp>
+
 
 #include <Random123/philox.h>
 
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
+#include <string>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -54,7 +58,7 @@ void ErrorSpec::validate() const {
     throw InvalidArgument("ErrorSpec.k_sigma must be finite and > 0, got " + std::to_string(k_sigma));
 }
 
-Eigen::VectorXd ErrorSpec::sigma() const { return tolerance / k_sigma; }
+VecX ErrorSpec::sigma() const { return tolerance / k_sigma; }
 
 namespace detail {
 namespace {
@@ -304,7 +308,7 @@ ErrorDrawer::ErrorDrawer(const ErrorSpec& spec) : dist_(spec.distribution), a_(s
   scale_ = dist_ == Distribution::uniform ? spec.tolerance : spec.sigma();
 }
 
-void ErrorDrawer::draw(std::uint64_t seed, std::uint64_t first, Eigen::Ref<Eigen::MatrixXd> E) const {
+void ErrorDrawer::draw(std::uint64_t seed, std::uint64_t first, Eigen::Ref<MatX> E) const {
   const int m = size();
   if (E.rows() != m)
     throw InvalidArgument("E must have " + std::to_string(m) + " rows (one per tolerance), got " +
@@ -353,16 +357,16 @@ void ErrorDrawer::draw(std::uint64_t seed, std::uint64_t first, Eigen::Ref<Eigen
 void draw_errors(const ErrorSpec& spec, std::uint64_t seed, std::uint64_t sample_index, double* out) {
   if (out == nullptr) throw InvalidArgument("draw_errors: out must not be null");
   const detail::ErrorDrawer drawer(spec);
-  drawer.draw(seed, sample_index, Eigen::Map<Eigen::MatrixXd>(out, drawer.size(), 1));
+  drawer.draw(seed, sample_index, Eigen::Map<MatX>(out, drawer.size(), 1));
 }
 
 void draw_errors_block(const ErrorSpec& spec, std::uint64_t seed, std::uint64_t first,
-                       Eigen::Ref<Eigen::MatrixXd> E) {
+                       Eigen::Ref<MatX> E) {
   const detail::ErrorDrawer drawer(spec);
   drawer.draw(seed, first, E);
 }
 
-void draw_normals_block(int k, std::uint64_t seed, std::uint64_t first, Eigen::Ref<Eigen::MatrixXd> Z) {
+void draw_normals_block(int k, std::uint64_t seed, std::uint64_t first, Eigen::Ref<MatX> Z) {
   if (k < 1) throw InvalidArgument("draw_normals_block: k must be >= 1, got " + std::to_string(k));
   if (Z.rows() != k)
     throw InvalidArgument("draw_normals_block: Z must have k = " + std::to_string(k) + " rows, got " +

@@ -1,0 +1,82 @@
+#pragma once
+// Sample models of the Monte Carlo (docs/math.md#monte-carlo): a model maps a block of samples
+// (drawn from their indices, see random.hpp) to 6 outputs each, position error dp (mm) and
+// orientation error vector (rad). Ready-made: the linear model, the 6-D Gaussian shortcut
+// (docs/math.md#gaussian-shortcut) and a model around any function (e.g. the exact model).
+//
+// All bad inputs throw pkmsens::InvalidArgument (see errors.hpp).
+#include <cstdint>
+#include <functional>
+
+#include <pkmsens/random.hpp>
+#include <pkmsens/types.hpp>
+
+namespace pkmsens {
+
+// A model evaluates a block of samples [first, first + count): writes out (6 x count; rows
+// 0-2 = dp in mm, rows 3-5 = orientation error vector in rad) and ok[j] = 1 if sample first+j
+// succeeded, 0 if it failed (e.g. Newton did not converge; it is then excluded from the
+// statistics and counted). evaluate() is called from several threads at once and must give
+// results that depend only on (seed, sample index). It may throw; the exception reaches the
+// caller of run_monte_carlo().
+class SampleModel {
+ public:
+  virtual ~SampleModel() = default;
+  virtual void evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
+                        unsigned char* ok) const = 0;
+};
+
+// Linear model: draws the raw errors e from spec, out = J6 * e (block GEMM).
+class LinearModel : public SampleModel {
+ public:
+  // J6: 6 x m, finite; spec.size() == m.
+  LinearModel(const Mat6X& J6, const ErrorSpec& spec);
+  void evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
+                unsigned char* ok) const override;
+  const Mat6X& jacobian() const { return J6_; }
+  const ErrorSpec& spec() const { return spec_; }
+
+ private:
+  Mat6X J6_;
+  ErrorSpec spec_;
+  detail::ErrorDrawer drawer_;
+};
+
+// 6-D Gaussian shortcut for a normal spec on the linear model: out = L z, z = 6 standard
+// normals (draw_normals_block), L L^T = C = J6 S J6^T, S = diag(sigma_k^2). L = V sqrt(max(D,0))
+// from the eigen-decomposition C = V D V^T, so a singular (rank-deficient) C works.
+class GaussianModel : public SampleModel {
+ public:
+  // spec.distribution must be normal; J6: 6 x m finite, m == spec.size().
+  GaussianModel(const Mat6X& J6, const ErrorSpec& spec);
+  // From a covariance directly: symmetric (to 1e-12 relative), finite, positive semi-definite
+  // (eigenvalues >= -1e-12 * largest).
+  static GaussianModel from_covariance(const Mat6& covariance);
+  void evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
+                unsigned char* ok) const override;
+  const Mat6& covariance() const { return C_; }
+  const Mat6& factor() const { return L_; }
+
+ private:
+  GaussianModel() = default;
+  void factorize();
+  Mat6 C_, L_;
+};
+
+// Draws the raw errors, then calls fn(e, out6) per sample; fn returns false for a failed
+// sample. fn must be callable from several threads at once. Exceptions thrown by fn propagate.
+class FunctionModel : public SampleModel {
+ public:
+  using Function = std::function<bool(const double* e, double* out6)>;
+  FunctionModel(const ErrorSpec& spec, Function fn);
+  void evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
+                unsigned char* ok) const override;
+  const ErrorSpec& spec() const { return spec_; }
+
+ private:
+  ErrorSpec spec_;
+  detail::ErrorDrawer drawer_;
+  Function fn_;
+};
+
+}  // namespace pkmsens

@@ -1,0 +1,30 @@
+// Closed-form probabilities for normal errors on the linear model, for a batch of poses.
+#include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <pkmsens/closed_form.hpp>
+
+#include "bindings.hpp"
+
+namespace py = pybind11;
+using namespace pkmsens;
+using namespace pkmsens_py;
+
+void bind_closed_form(py::module_& m) {
+  m.def("probability", [](const Machine& machine, const Array& p, const VecX& values, const std::string& distribution,
+                          double k_sigma, const std::string& parameters, double position, double orientation) {
+    const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
+    py::ssize_t n;
+    poses_data(p, &n);
+    py::array_t<double> out = batch_array(n, {2});
+    double* o = out.mutable_data();
+    for_each_pose(p, [&](py::ssize_t i, const Vec3& x) {
+      const auto pr = probability(machine, x, tol, position, orientation);
+      o[2 * i] = pr.first;
+      o[2 * i + 1] = pr.second;
+    });
+    return out;
+  });
+}

@@ -1,0 +1,109 @@
+// Monte Carlo: the result classes and monte_carlo() at one pose (the Python layer loops over
+// a batch); Ctrl-C and the progress callback are served from the calling thread.
+#include <optional>
+
+#include <pybind11/eigen.h>
+#include <pybind11/functional.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <pkmsens/monte_carlo.hpp>
+
+#include "bindings.hpp"
+
+namespace py = pybind11;
+using namespace pkmsens;
+using namespace pkmsens_py;
+
+void bind_monte_carlo(py::module_& m) {
+  py::class_<NormStats>(m, "NormStats")
+      .def_readonly("mean", &NormStats::mean)
+      .def_readonly("std", &NormStats::std)
+      .def_readonly("min", &NormStats::min)
+      .def_readonly("max", &NormStats::max)
+      .def_readonly("count_le", &NormStats::count_le)
+      .def_readonly("threshold", &NormStats::threshold)
+      .def_readonly("p", &NormStats::p)
+      .def_readonly("se", &NormStats::se)
+      .def_readonly("hist_edges", &NormStats::hist_edges)
+      .def_readonly("hist_density", &NormStats::hist_density)
+      .def_readonly("overflow", &NormStats::overflow)
+      .def_readonly("n_ok", &NormStats::n_ok)
+      .def_readonly("range", &NormStats::range)
+      .def_readonly("fine_counts", &NormStats::fine_counts)
+      .def("quantile", &NormStats::quantile, py::arg("q"));
+
+  py::class_<MonteCarloResult>(m, "MonteCarloResult")
+      .def_readonly("n", &MonteCarloResult::n)
+      .def_readonly("n_ok", &MonteCarloResult::n_ok)
+      .def_readonly("n_failed", &MonteCarloResult::n_failed)
+      .def_readonly("failed_indices", &MonteCarloResult::failed_indices)
+      .def_readonly("position", &MonteCarloResult::position)
+      .def_readonly("orientation", &MonteCarloResult::orientation)
+      .def_property_readonly("samples", [](const MonteCarloResult& r) {
+        // (n, 6): column i of the 6 x n matrix is row i here; a copy in C order.
+        py::array_t<double> out({r.samples.cols(), r.samples.rows()});
+        Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+            out.mutable_data(), r.samples.cols(), r.samples.rows()) = r.samples.transpose();
+        return out;
+      })
+      .def_readonly("cancelled", &MonteCarloResult::cancelled)
+      .def_readonly("threads", &MonteCarloResult::threads)
+      .def_readonly("working_bytes", &MonteCarloResult::working_bytes)
+      .def_property_readonly("p_position", &MonteCarloResult::p_position)
+      .def_property_readonly("p_orientation", &MonteCarloResult::p_orientation)
+      .def_property_readonly("se_position", &MonteCarloResult::se_position)
+      .def_property_readonly("se_orientation", &MonteCarloResult::se_orientation);
+
+  m.def("monte_carlo", [](const Machine& machine, const Vec3& p, const VecX& values,
+                          const std::string& distribution, double k_sigma, const std::string& parameters,
+                          const std::string& model, std::uint64_t n, std::uint64_t seed, int threads,
+                          double position, double orientation, int bins, bool keep_samples,
+                          std::optional<std::function<void(std::uint64_t, std::uint64_t)>> progress,
+                          bool gaussian_shortcut, double position_range, double orientation_range) {
+    const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
+    MonteCarloOptions opt;
+    opt.model = parse_error_model(model);
+    opt.gaussian_shortcut = gaussian_shortcut;
+    opt.n = n;
+    opt.seed = seed;
+    opt.threads = threads;
+    opt.position = position;
+    opt.orientation = orientation;
+    opt.bins = bins;
+    opt.keep_samples = keep_samples;
+    opt.histogram_range = {position_range, orientation_range};  // 0: automatic
+    bool interrupted = false;
+    // Runs on the calling thread while the workers compute: checks Ctrl-C, reports progress.
+    opt.progress = [&](std::uint64_t done, std::uint64_t total) {
+      py::gil_scoped_acquire gil;
+      if (PyErr_CheckSignals() != 0) {
+        interrupted = true;
+        return false;
+      }
+      if (progress) {
+        try {
+          (*progress)(done, total);
+        } catch (py::error_already_set& e) {
+          e.restore();
+          interrupted = true;
+          return false;
+        }
+      }
+      return true;
+    };
+    MonteCarloResult result;
+    {
+      py::gil_scoped_release release;
+      result = monte_carlo(machine, p, tol, opt);
+    }
+    if (interrupted) throw py::error_already_set();
+    return result;
+  },
+  py::arg("machine"), py::arg("p"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"),
+  py::arg("parameters"), py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"),
+  py::arg("position"), py::arg("orientation"), py::arg("bins"), py::arg("keep_samples"),
+  py::arg("progress"), py::arg("gaussian_shortcut"), py::arg("position_range") = 0.0,
+  py::arg("orientation_range") = 0.0);
+}

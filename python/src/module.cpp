@@ -1,0 +1,45 @@
+// pybind11 module pkmsens._core: the C++ core as seen by the pure-Python package pkmsens.
+// The bindings are split by concept (bind_<concept>.cpp); shared helpers in bindings.hpp.
+#include <pybind11/pybind11.h>
+
+#include <pkmsens/pkmsens.hpp>
+
+#include "bindings.hpp"
+
+namespace py = pybind11;
+
+namespace pkmsens_py {
+
+[[noreturn]] void rethrow_indexed(py::ssize_t i, py::ssize_t n, const std::exception& e) {
+  if (n == 1) throw pkmsens::InvalidArgument(e.what());
+  throw pkmsens::InvalidArgument("p[" + std::to_string(i) + "]: " + e.what());
+}
+
+const double* poses_data(const Array& p, py::ssize_t* n) {
+  if (p.ndim() != 2 || p.shape(1) != 3) throw pkmsens::InvalidArgument("p must have shape (N, 3)");
+  *n = p.shape(0);
+  return p.data();
+}
+
+py::array_t<double> batch_array(py::ssize_t n, std::vector<py::ssize_t> dims) {
+  dims.insert(dims.begin(), n);
+  return py::array_t<double>(dims);
+}
+
+pkmsens::Tolerances make_tolerances(const pkmsens::VecX& values, const std::string& distribution, double k_sigma,
+                                    const std::string& parameters) {
+  return pkmsens::Tolerances(pkmsens::parse_parameter_set(parameters), values,
+                             pkmsens::parse_distribution(distribution), k_sigma);
+}
+
+}  // namespace pkmsens_py
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "pkmsens C++ core (private; use the pkmsens package)";
+  m.attr("__version__") = PKMSENS_VERSION;
+  bind_parameters(m);
+  bind_machine(m);
+  bind_worst_case(m);
+  bind_closed_form(m);
+  bind_monte_carlo(m);
+}
