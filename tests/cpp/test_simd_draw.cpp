@@ -11,6 +11,7 @@
 #include "pkmsens/detail/simd.hpp"
 #include "pkmsens/errors.hpp"
 #include "pkmsens/monte_carlo.hpp"
+#include "pkmsens/detail/random.hpp"
 
 using namespace pkmsens;
 using detail::SimdTarget;
