@@ -19,6 +19,9 @@ from . import emit, expr, machine
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_OUT = ROOT / "generated" / "pkmsens" / "gen"
 DEFAULT_MACHINES = ROOT / "machines"
+# The core's interface header, rendered from the same function list as the machine headers;
+# written and checked with the default output folder only.
+INTERFACE = ROOT / "include" / "pkmsens" / "machine_code.hpp"
 
 
 def _registry_machines(files, out: Path):
@@ -86,6 +89,8 @@ def generate(files, out: Path, verbose=True, time_limit: float = DERIVE_TIME_LIM
     target = out / "machines.hpp"
     _write(target, emit.registry_header(sorted(listed, key=lambda m: m.name)))
     written.append(target)
+    if out.resolve() == DEFAULT_OUT.resolve():
+        _write(INTERFACE, emit.interface_header())
     # Headers of machines that no longer exist are removed (only generated ones).
     keep = {f"{m.name}.hpp" for m in listed} | {"machines.hpp"}
     for old in out.glob("*.hpp"):
@@ -109,6 +114,12 @@ def check(files, committed: Path) -> int:
                 sys.stdout.writelines(difflib.unified_diff(
                     old.splitlines(True), new.splitlines(True),
                     f"committed/{name}", f"regenerated/{name}", n=2))
+    if committed.resolve() == DEFAULT_OUT.resolve():
+        new, old = emit.interface_header(), INTERFACE.read_text() if INTERFACE.exists() else ""
+        if new != old:
+            stale = True
+            sys.stdout.writelines(difflib.unified_diff(old.splitlines(True), new.splitlines(True),
+                                                       f"committed/{INTERFACE.name}", f"regenerated/{INTERFACE.name}", n=2))
     if stale:
         print(f"\n{committed} is stale: run `python -m derive` from the repository root and commit.")
         return 1
@@ -137,6 +148,9 @@ def main(argv=None) -> int:
     except machine.MachineFileError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except emit.ToolError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     except OSError as exc:  # the output folder cannot be written
         print(f"error: {machine.printable(exc)}", file=sys.stderr)
         return 1

@@ -18,6 +18,16 @@ namespace linear_delta {
 // Dimensions (run-time parameters), in this order: L, R_a, r_e, d.
 inline constexpr int kNumDims = 4;
 
+// Default of a dimension computed from the others (machine file 'derived').
+template <typename Scalar>
+Scalar derived_default(int index, const Scalar* dims) {
+  switch (index) {
+    default:
+      (void)dims;
+      return Scalar(0.0);
+  }
+}
+
 // Inputs: dims (num_dims). Outputs: a0, c0 (3x3): column i = a0_i, c0_i of leg i in its frame.
 // Operation count (after CSE): 0.
 template <typename Scalar>
@@ -37,20 +47,22 @@ void leg_vectors(const Scalar* dims, Eigen::Matrix<Scalar, 3, 3>* a0, Eigen::Mat
   }
 }
 
-// Inverse kinematics. Inputs: p (3), dims. Outputs: rho (3) joint coordinates;
-// discriminant (3) = L^2 - |part of C_i - A_i normal to u_i|^2 (reachable iff > 0).
+// Inverse kinematics (docs/math.md#kinematics). Inputs: p (3), dims. Outputs: rho (3) joint
+// coordinates; discriminant (3) = L^2 - |part of C_i - A_i normal to u_i|^2 (reachable iff > 0).
 // Operation count (after CSE): 41.
 template <typename Scalar>
-void inverse_kinematics(const Eigen::Matrix<Scalar, 3, 1>& p, const Scalar* dims, Eigen::Matrix<Scalar, 3, 1>* rho, Eigen::Matrix<Scalar, 3, 1>* discriminant) {
+void inverse_kinematics(const Eigen::Matrix<Scalar, 3, 1>& p, const Scalar* dims, Eigen::Matrix<Scalar, 3, 1>* rho,
+                        Eigen::Matrix<Scalar, 3, 1>* discriminant) {
   using std::sqrt;
-  const Scalar t0 = Scalar(2)*p(0);
-  const Scalar t1 = sqrt(Scalar(3));
-  const Scalar t2 = dims[1]*t1;
-  const Scalar t3 = dims[2]*t1;
+  const Scalar t0 = Scalar(2.0) * p(0);
+  const Scalar t1 = sqrt(Scalar(3.0));
+  const Scalar t2 = dims[1] * t1;
+  const Scalar t3 = dims[2] * t1;
   const Scalar t4 = -(dims[0] * dims[0]);
-  const Scalar t5 = t4 + (Scalar(0.25))*((dims[1] + Scalar(2)*p(1) - dims[2]) * (dims[1] + Scalar(2)*p(1) - dims[2]));
-  const Scalar t6 = -t5 - Scalar(0.25)*((t0 + t2 - t3) * (t0 + t2 - t3));
-  const Scalar t7 = -t5 - Scalar(0.25)*((t0 - t2 + t3) * (t0 - t2 + t3));
+  const Scalar t5 =
+      t4 + (Scalar(0.25)) * ((dims[1] + Scalar(2.0) * p(1) - dims[2]) * (dims[1] + Scalar(2.0) * p(1) - dims[2]));
+  const Scalar t6 = -t5 - Scalar(0.25) * ((t0 + t2 - t3) * (t0 + t2 - t3));
+  const Scalar t7 = -t5 - Scalar(0.25) * ((t0 - t2 + t3) * (t0 - t2 + t3));
   const Scalar t8 = -(p(0) * p(0)) - t4 - ((-dims[1] + p(1) + dims[2]) * (-dims[1] + p(1) + dims[2]));
   if (rho != nullptr) {
     (*rho)(0) = p(2) + sqrt(t6);
@@ -64,333 +76,338 @@ void inverse_kinematics(const Eigen::Matrix<Scalar, 3, 1>& p, const Scalar* dims
   }
 }
 
-// Linkage model (SPEC 2) at h_i = k_i = 0. Inputs: p (3), rho (3), dims.
+// Linkage model (docs/math.md#linkage-method) at h_i = k_i = 0. Inputs: p (3), rho (3), dims.
 // Outputs: F (3) = |C_i - B_i|^2 - L_i^2; A (3x3) = dF/dP; B (3x18) = dF/dq,
 // columns leg by leg (a, h, k, rho, L, r).
 // Operation count (after CSE): 72.
 template <typename Scalar>
-void linkage(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 3, 1>& rho, const Scalar* dims, Eigen::Matrix<Scalar, 3, 1>* F, Eigen::Matrix<Scalar, 3, 3>* A, Eigen::Matrix<Scalar, 3, 18>* B) {
+void linkage(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 3, 1>& rho, const Scalar* dims,
+             Eigen::Matrix<Scalar, 3, 1>* F, Eigen::Matrix<Scalar, 3, 3>* A, Eigen::Matrix<Scalar, 3, 18>* B) {
   using std::sqrt;
   const Scalar t0 = p(2) - rho(0);
-  const Scalar t1 = Scalar(2)*p(0);
-  const Scalar t2 = sqrt(Scalar(3));
-  const Scalar t3 = dims[1]*t2;
-  const Scalar t4 = dims[2]*t2;
+  const Scalar t1 = Scalar(2.0) * p(0);
+  const Scalar t2 = sqrt(Scalar(3.0));
+  const Scalar t3 = dims[1] * t2;
+  const Scalar t4 = dims[2] * t2;
   const Scalar t5 = t1 + t3 - t4;
   const Scalar t6 = -(dims[0] * dims[0]);
-  const Scalar t7 = dims[1] + Scalar(2)*p(1) - dims[2];
-  const Scalar t8 = t6 + (Scalar(0.25))*(t7 * t7);
+  const Scalar t7 = dims[1] + Scalar(2.0) * p(1) - dims[2];
+  const Scalar t8 = t6 + (Scalar(0.25)) * (t7 * t7);
   const Scalar t9 = p(2) - rho(1);
   const Scalar t10 = t1 - t3 + t4;
   const Scalar t11 = p(2) - rho(2);
   const Scalar t12 = -dims[1] + p(1) + dims[2];
-  const Scalar t13 = Scalar(2)*t12;
+  const Scalar t13 = Scalar(2.0) * t12;
   const Scalar t14 = (Scalar(0.5))*t2;
-  const Scalar t15 = (Scalar(0.5))*dims[1] + p(1) - Scalar(0.5)*dims[2];
-  const Scalar t16 = t14*t5 + t15;
+  const Scalar t15 = (Scalar(0.5))*dims[1] + p(1) - Scalar(0.5) * dims[2];
+  const Scalar t16 = t14 * t5 + t15;
   const Scalar t17 = (Scalar(0.5))*t3;
   const Scalar t18 = (Scalar(0.5))*t4;
-  const Scalar t19 = t14*t7;
-  const Scalar t20 = -Scalar(2)*dims[0];
-  const Scalar t21 = -t10*t14 + t15;
-  const Scalar t22 = -Scalar(2)*t12;
+  const Scalar t19 = t14 * t7;
+  const Scalar t20 = -Scalar(2.0) * dims[0];
+  const Scalar t21 = -t10 * t14 + t15;
+  const Scalar t22 = -Scalar(2.0) * t12;
   if (F != nullptr) {
-    (*F)(0) = (t0 * t0) + (Scalar(0.25))*(t5 * t5) + t8;
-    (*F)(1) = (Scalar(0.25))*(t10 * t10) + t8 + (t9 * t9);
+    (*F)(0) = (t0 * t0) + (Scalar(0.25)) * (t5 * t5) + t8;
+    (*F)(1) = (Scalar(0.25)) * (t10 * t10) + t8 + (t9 * t9);
     (*F)(2) = (p(0) * p(0)) + (t11 * t11) + (t12 * t12) + t6;
   }
   if (A != nullptr) {
     (*A)(0, 0) = t5;
     (*A)(0, 1) = t7;
-    (*A)(0, 2) = Scalar(2)*t0;
+    (*A)(0, 2) = Scalar(2.0) * t0;
     (*A)(1, 0) = t10;
     (*A)(1, 1) = t7;
-    (*A)(1, 2) = Scalar(2)*t9;
+    (*A)(1, 2) = Scalar(2.0) * t9;
     (*A)(2, 0) = t1;
     (*A)(2, 1) = t13;
-    (*A)(2, 2) = Scalar(2)*t11;
+    (*A)(2, 2) = Scalar(2.0) * t11;
   }
   if (B != nullptr) {
     B->setZero();
     (*B)(0, 0) = t16;
     (*B)(0, 1) = t16;
     (*B)(0, 2) = -p(0) - t17 + t18 + t19;
-    (*B)(0, 3) = -Scalar(2)*t0;
+    (*B)(0, 3) = -Scalar(2.0) * t0;
     (*B)(0, 4) = t20;
     (*B)(0, 5) = -t16;
     (*B)(1, 6) = t21;
     (*B)(1, 7) = t21;
     (*B)(1, 8) = -p(0) + t17 - t18 - t19;
-    (*B)(1, 9) = -Scalar(2)*t9;
+    (*B)(1, 9) = -Scalar(2.0) * t9;
     (*B)(1, 10) = t20;
     (*B)(1, 11) = -t21;
     (*B)(2, 12) = t22;
     (*B)(2, 13) = t22;
     (*B)(2, 14) = t1;
-    (*B)(2, 15) = -Scalar(2)*t11;
+    (*B)(2, 15) = -Scalar(2.0) * t11;
     (*B)(2, 16) = t20;
     (*B)(2, 17) = t13;
   }
 }
 
-// Exact perturbed closure (SPEC 3.2). Inputs: p (3), Rp (3x3 platform rotation), rho (3),
-// e (60 raw errors, SPEC 3.1 order; only the length-type entries are read), rot (9 rotation
-// matrices, leg by leg: Rot(dthA_i), Rot(dthB_i), Rot(dthC_i)), dims.
+// Exact perturbed closure (docs/math.md#exact-model). Inputs: p (3), Rp (3x3 platform rotation),
+// rho (3), e (60 raw errors in the order of docs/math.md#raw-errors; only the length-type entries
+// are read), rot (9 rotation matrices, leg by leg: Rot(dthA_i), Rot(dthB_i), Rot(dthC_i)), dims.
 // Outputs: g (6) bar residuals |C_ij - B_ij| - (L + dL_ij), bars leg by leg (j = 1, 2);
 // dg_dx (6x6) derivative with respect to (P, delta) for the update Rp <- Rot(delta) Rp.
 // Operation count (after CSE): 898.
 template <typename Scalar>
-void residual(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 3, 3>& Rp, const Eigen::Matrix<Scalar, 3, 1>& rho, const Eigen::Matrix<Scalar, 60, 1>& e, const Eigen::Matrix<Scalar, 3, 3>* rot, const Scalar* dims, Eigen::Matrix<Scalar, 6, 1>* g, Eigen::Matrix<Scalar, 6, 6>* dg_dx) {
+void residual(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 3, 3>& Rp,
+              const Eigen::Matrix<Scalar, 3, 1>& rho, const Eigen::Matrix<Scalar, 60, 1>& e,
+              const Eigen::Matrix<Scalar, 3, 3>* rot, const Scalar* dims, Eigen::Matrix<Scalar, 6, 1>* g,
+              Eigen::Matrix<Scalar, 6, 6>* dg_dx) {
   using std::sqrt;
-  const Scalar t0 = Scalar(4)*e(0);
+  const Scalar t0 = Scalar(4.0) * e(0);
   const Scalar t1 = e(3) + rho(0);
-  const Scalar t2 = rot[0](0, 0)*t1;
-  const Scalar t3 = Scalar(4)*t2;
-  const Scalar t4 = Rp(2, 2)*e(17);
-  const Scalar t5 = Scalar(4)*t4;
-  const Scalar t6 = sqrt(Scalar(3));
-  const Scalar t7 = Rp(2, 1)*t6;
+  const Scalar t2 = rot[0](0, 0) * t1;
+  const Scalar t3 = Scalar(4.0) * t2;
+  const Scalar t4 = Rp(2, 2) * e(17);
+  const Scalar t5 = Scalar(4.0) * t4;
+  const Scalar t6 = sqrt(Scalar(3.0));
+  const Scalar t7 = Rp(2, 1) * t6;
   const Scalar t8 = Rp(2, 0) - t7;
-  const Scalar t9 = Scalar(2)*e(19);
-  const Scalar t10 = t8*t9;
-  const Scalar t11 = Rp(2, 0)*t6;
+  const Scalar t9 = Scalar(2.0) * e(19);
+  const Scalar t10 = t8 * t9;
+  const Scalar t11 = Rp(2, 0) * t6;
   const Scalar t12 = Rp(2, 1) + t11;
   const Scalar t13 = e(18) + dims[2];
-  const Scalar t14 = Scalar(2)*t13;
-  const Scalar t15 = t12*t14;
+  const Scalar t14 = Scalar(2.0) * t13;
+  const Scalar t15 = t12 * t14;
   const Scalar t16 = -t10 + t15 - t5;
   const Scalar t17 = dims[3] + e(13);
-  const Scalar t18 = rot[2](1, 2)*t17;
-  const Scalar t19 = t12*t18;
-  const Scalar t20 = rot[2](2, 2)*t17;
-  const Scalar t21 = t20*t8;
-  const Scalar t22 = Scalar(2)*Rp(2, 2);
-  const Scalar t23 = rot[2](0, 2)*t17;
-  const Scalar t24 = t22*t23;
+  const Scalar t18 = rot[2](1, 2) * t17;
+  const Scalar t19 = t12 * t18;
+  const Scalar t20 = rot[2](2, 2) * t17;
+  const Scalar t21 = t20 * t8;
+  const Scalar t22 = Scalar(2.0) * Rp(2, 2);
+  const Scalar t23 = rot[2](0, 2) * t17;
+  const Scalar t24 = t22 * t23;
   const Scalar t25 = dims[3] + e(7);
-  const Scalar t26 = rot[1](0, 2)*t25;
-  const Scalar t27 = rot[0](0, 0)*t26;
-  const Scalar t28 = rot[1](1, 2)*t25;
-  const Scalar t29 = rot[0](0, 1)*t28;
-  const Scalar t30 = rot[1](2, 2)*t25;
-  const Scalar t31 = rot[0](0, 2)*t30;
-  const Scalar t32 = t19 - t21 - t24 + Scalar(2)*t27 + Scalar(2)*t29 + Scalar(2)*t31;
-  const Scalar t33 = -Scalar(4)*p(2) + t0 + t16 + t3 + t32;
-  const Scalar t34 = Scalar(2)*e(2);
-  const Scalar t35 = Scalar(4)*p(0);
+  const Scalar t26 = rot[1](0, 2) * t25;
+  const Scalar t27 = rot[0](0, 0) * t26;
+  const Scalar t28 = rot[1](1, 2) * t25;
+  const Scalar t29 = rot[0](0, 1) * t28;
+  const Scalar t30 = rot[1](2, 2) * t25;
+  const Scalar t31 = rot[0](0, 2) * t30;
+  const Scalar t32 = t19 - t21 - t24 + Scalar(2.0) * t27 + Scalar(2.0) * t29 + Scalar(2.0) * t31;
+  const Scalar t33 = -Scalar(4.0) * p(2) + t0 + t16 + t3 + t32;
+  const Scalar t34 = Scalar(2.0) * e(2);
+  const Scalar t35 = Scalar(4.0) * p(0);
   const Scalar t36 = dims[1] + e(1);
-  const Scalar t37 = Scalar(2)*t6;
-  const Scalar t38 = rot[0](1, 0)*t6 - rot[0](2, 0);
-  const Scalar t39 = Scalar(2)*t1;
-  const Scalar t40 = Rp(0, 0)*t6;
+  const Scalar t37 = Scalar(2.0) * t6;
+  const Scalar t38 = rot[0](1, 0) * t6 - rot[0](2, 0);
+  const Scalar t39 = Scalar(2.0) * t1;
+  const Scalar t40 = Rp(0, 0) * t6;
   const Scalar t41 = Rp(0, 1) + t40;
-  const Scalar t42 = t14*t41;
-  const Scalar t43 = Rp(0, 1)*t6;
+  const Scalar t42 = t14 * t41;
+  const Scalar t43 = Rp(0, 1) * t6;
   const Scalar t44 = Rp(0, 0) - t43;
-  const Scalar t45 = t44*t9;
-  const Scalar t46 = Rp(0, 2)*e(17);
-  const Scalar t47 = Scalar(4)*t46;
-  const Scalar t48 = t20*t44;
-  const Scalar t49 = t18*t41;
-  const Scalar t50 = Scalar(2)*t23;
-  const Scalar t51 = Rp(0, 2)*t50 + t48 - t49;
+  const Scalar t45 = t44 * t9;
+  const Scalar t46 = Rp(0, 2) * e(17);
+  const Scalar t47 = Scalar(4.0) * t46;
+  const Scalar t48 = t20 * t44;
+  const Scalar t49 = t18 * t41;
+  const Scalar t50 = Scalar(2.0) * t23;
+  const Scalar t51 = Rp(0, 2) * t50 + t48 - t49;
   const Scalar t52 = -t42 + t45 + t47 + t51;
-  const Scalar t53 = t26*t38;
-  const Scalar t54 = t28*(rot[0](1, 1)*t6 - rot[0](2, 1));
-  const Scalar t55 = t30*(rot[0](1, 2)*t6 - rot[0](2, 2));
+  const Scalar t53 = t26 * t38;
+  const Scalar t54 = t28 * (rot[0](1, 1) * t6 - rot[0](2, 1));
+  const Scalar t55 = t30 * (rot[0](1, 2) * t6 - rot[0](2, 2));
   const Scalar t56 = t53 + t54 + t55;
-  const Scalar t57 = -t34 + t35 + t36*t37 + t38*t39 + t52 + t56;
-  const Scalar t58 = rot[0](1, 0) + rot[0](2, 0)*t6;
-  const Scalar t59 = t26*t58;
-  const Scalar t60 = t28*(rot[0](1, 1) + rot[0](2, 1)*t6);
-  const Scalar t61 = t30*(rot[0](1, 2) + rot[0](2, 2)*t6);
-  const Scalar t62 = Rp(1, 1)*t6;
+  const Scalar t57 = -t34 + t35 + t36 * t37 + t38 * t39 + t52 + t56;
+  const Scalar t58 = rot[0](1, 0) + rot[0](2, 0) * t6;
+  const Scalar t59 = t26 * t58;
+  const Scalar t60 = t28 * (rot[0](1, 1) + rot[0](2, 1) * t6);
+  const Scalar t61 = t30 * (rot[0](1, 2) + rot[0](2, 2) * t6);
+  const Scalar t62 = Rp(1, 1) * t6;
   const Scalar t63 = Rp(1, 0) - t62;
-  const Scalar t64 = t20*t63;
-  const Scalar t65 = Rp(1, 0)*t6;
+  const Scalar t64 = t20 * t63;
+  const Scalar t65 = Rp(1, 0) * t6;
   const Scalar t66 = Rp(1, 1) + t65;
-  const Scalar t67 = t18*t66;
-  const Scalar t68 = Rp(1, 2)*t50;
+  const Scalar t67 = t18 * t66;
+  const Scalar t68 = Rp(1, 2) * t50;
   const Scalar t69 = t64 - t67 + t68;
-  const Scalar t70 = t14*t66;
-  const Scalar t71 = t63*t9;
-  const Scalar t72 = Rp(1, 2)*e(17);
-  const Scalar t73 = Scalar(4)*t72;
+  const Scalar t70 = t14 * t66;
+  const Scalar t71 = t63 * t9;
+  const Scalar t72 = Rp(1, 2) * e(17);
+  const Scalar t73 = Scalar(4.0) * t72;
   const Scalar t74 = -t70 + t71 + t73;
   const Scalar t75 = t69 + t74;
-  const Scalar t76 = Scalar(2)*dims[1];
-  const Scalar t77 = Scalar(4)*p(1) + t76;
-  const Scalar t78 = Scalar(2)*e(1) + t34*t6 + t39*t58 + t77;
+  const Scalar t76 = Scalar(2.0) * dims[1];
+  const Scalar t77 = Scalar(4.0) * p(1) + t76;
+  const Scalar t78 = Scalar(2.0) * e(1) + t34 * t6 + t39 * t58 + t77;
   const Scalar t79 = t59 + t60 + t61 + t75 + t78;
   const Scalar t80 = (t57 * t57) + (t79 * t79);
   const Scalar t81 = t42 - t45 - t47 + t51;
-  const Scalar t82 = -Scalar(4)*p(0) - Scalar(2)*t1*t38 + t34 - Scalar(2)*t36*t6 + t56 + t81;
-  const Scalar t83 = Scalar(4)*p(2);
+  const Scalar t82 = -Scalar(4.0) * p(0) - Scalar(2.0) * t1 * t38 + t34 - Scalar(2.0) * t36 * t6 + t56 + t81;
+  const Scalar t83 = Scalar(4.0) * p(2);
   const Scalar t84 = t10 - t15 + t5;
   const Scalar t85 = -t0 - t3 + t32 + t83 + t84;
   const Scalar t86 = -t59 - t60 - t61 - t64 + t67 - t68 + t74 + t78;
   const Scalar t87 = (t85 * t85) + (t86 * t86);
   const Scalar t88 = dims[3] + e(27);
-  const Scalar t89 = rot[4](0, 2)*t88;
-  const Scalar t90 = rot[3](0, 0)*t89;
-  const Scalar t91 = Scalar(2)*t90;
-  const Scalar t92 = rot[4](1, 2)*t88;
-  const Scalar t93 = rot[3](0, 1)*t92;
-  const Scalar t94 = Scalar(2)*t93;
-  const Scalar t95 = rot[4](2, 2)*t88;
-  const Scalar t96 = rot[3](0, 2)*t95;
-  const Scalar t97 = Scalar(2)*t96;
+  const Scalar t89 = rot[4](0, 2) * t88;
+  const Scalar t90 = rot[3](0, 0) * t89;
+  const Scalar t91 = Scalar(2.0) * t90;
+  const Scalar t92 = rot[4](1, 2) * t88;
+  const Scalar t93 = rot[3](0, 1) * t92;
+  const Scalar t94 = Scalar(2.0) * t93;
+  const Scalar t95 = rot[4](2, 2) * t88;
+  const Scalar t96 = rot[3](0, 2) * t95;
+  const Scalar t97 = Scalar(2.0) * t96;
   const Scalar t98 = -Rp(2, 1) + t11;
   const Scalar t99 = dims[3] + e(33);
-  const Scalar t100 = rot[5](1, 2)*t99;
-  const Scalar t101 = t100*t98;
+  const Scalar t100 = rot[5](1, 2) * t99;
+  const Scalar t101 = t100 * t98;
   const Scalar t102 = Rp(2, 0) + t7;
-  const Scalar t103 = rot[5](2, 2)*t99;
-  const Scalar t104 = t102*t103;
-  const Scalar t105 = rot[5](0, 2)*t99;
-  const Scalar t106 = t105*t22;
+  const Scalar t103 = rot[5](2, 2) * t99;
+  const Scalar t104 = t102 * t103;
+  const Scalar t105 = rot[5](0, 2) * t99;
+  const Scalar t106 = t105 * t22;
   const Scalar t107 = t101 + t104 + t106;
-  const Scalar t108 = Scalar(2)*e(39);
-  const Scalar t109 = t102*t108;
+  const Scalar t108 = Scalar(2.0) * e(39);
+  const Scalar t109 = t102 * t108;
   const Scalar t110 = e(38) + dims[2];
-  const Scalar t111 = Scalar(2)*t110;
-  const Scalar t112 = t111*t98;
-  const Scalar t113 = Rp(2, 2)*e(37);
-  const Scalar t114 = Scalar(4)*t113;
+  const Scalar t111 = Scalar(2.0) * t110;
+  const Scalar t112 = t111 * t98;
+  const Scalar t113 = Rp(2, 2) * e(37);
+  const Scalar t114 = Scalar(4.0) * t113;
   const Scalar t115 = t109 + t112 + t114;
   const Scalar t116 = t107 + t115;
   const Scalar t117 = e(23) + rho(1);
-  const Scalar t118 = rot[3](0, 0)*t117;
-  const Scalar t119 = -Scalar(4)*e(20) - Scalar(4)*t118 + t83;
+  const Scalar t118 = rot[3](0, 0) * t117;
+  const Scalar t119 = -Scalar(4.0) * e(20) - Scalar(4.0) * t118 + t83;
   const Scalar t120 = t116 + t119 - t91 - t94 - t97;
-  const Scalar t121 = rot[3](1, 0)*t6 + rot[3](2, 0);
-  const Scalar t122 = t121*t89;
-  const Scalar t123 = t92*(rot[3](1, 1)*t6 + rot[3](2, 1));
-  const Scalar t124 = t95*(rot[3](1, 2)*t6 + rot[3](2, 2));
+  const Scalar t121 = rot[3](1, 0) * t6 + rot[3](2, 0);
+  const Scalar t122 = t121 * t89;
+  const Scalar t123 = t92 * (rot[3](1, 1) * t6 + rot[3](2, 1));
+  const Scalar t124 = t95 * (rot[3](1, 2) * t6 + rot[3](2, 2));
   const Scalar t125 = -Rp(0, 1) + t40;
-  const Scalar t126 = t100*t125;
+  const Scalar t126 = t100 * t125;
   const Scalar t127 = Rp(0, 0) + t43;
-  const Scalar t128 = t103*t127;
-  const Scalar t129 = Scalar(2)*t105;
-  const Scalar t130 = Rp(0, 2)*t129;
+  const Scalar t128 = t103 * t127;
+  const Scalar t129 = Scalar(2.0) * t105;
+  const Scalar t130 = Rp(0, 2) * t129;
   const Scalar t131 = t126 + t128 + t130;
-  const Scalar t132 = t108*t127;
-  const Scalar t133 = t111*t125;
-  const Scalar t134 = Rp(0, 2)*e(37);
-  const Scalar t135 = Scalar(4)*t134;
+  const Scalar t132 = t108 * t127;
+  const Scalar t133 = t111 * t125;
+  const Scalar t134 = Rp(0, 2) * e(37);
+  const Scalar t135 = Scalar(4.0) * t134;
   const Scalar t136 = t132 + t133 + t135;
   const Scalar t137 = t131 + t136;
-  const Scalar t138 = Scalar(2)*e(22);
+  const Scalar t138 = Scalar(2.0) * e(22);
   const Scalar t139 = dims[1] + e(21);
-  const Scalar t140 = Scalar(2)*t117;
-  const Scalar t141 = -t121*t140 - t138 - t139*t37 + t35;
+  const Scalar t140 = Scalar(2.0) * t117;
+  const Scalar t141 = -t121 * t140 - t138 - t139 * t37 + t35;
   const Scalar t142 = -t122 - t123 - t124 + t137 + t141;
-  const Scalar t143 = t138*t6;
-  const Scalar t144 = rot[3](1, 0) - rot[3](2, 0)*t6;
+  const Scalar t143 = t138 * t6;
+  const Scalar t144 = rot[3](1, 0) - rot[3](2, 0) * t6;
   const Scalar t145 = Rp(1, 0) + t62;
-  const Scalar t146 = t108*t145;
+  const Scalar t146 = t108 * t145;
   const Scalar t147 = -Rp(1, 1) + t65;
-  const Scalar t148 = t111*t147;
-  const Scalar t149 = Rp(1, 2)*e(37);
-  const Scalar t150 = Scalar(4)*t149;
-  const Scalar t151 = t100*t147;
-  const Scalar t152 = t103*t145;
-  const Scalar t153 = Rp(1, 2)*t129 + t151 + t152;
+  const Scalar t148 = t111 * t147;
+  const Scalar t149 = Rp(1, 2) * e(37);
+  const Scalar t150 = Scalar(4.0) * t149;
+  const Scalar t151 = t100 * t147;
+  const Scalar t152 = t103 * t145;
+  const Scalar t153 = Rp(1, 2) * t129 + t151 + t152;
   const Scalar t154 = t146 + t148 + t150 + t153;
-  const Scalar t155 = t144*t89;
-  const Scalar t156 = t92*(rot[3](1, 1) - rot[3](2, 1)*t6);
-  const Scalar t157 = t95*(rot[3](1, 2) - rot[3](2, 2)*t6);
+  const Scalar t155 = t144 * t89;
+  const Scalar t156 = t92 * (rot[3](1, 1) - rot[3](2, 1) * t6);
+  const Scalar t157 = t95 * (rot[3](1, 2) - rot[3](2, 2) * t6);
   const Scalar t158 = t155 + t156 + t157;
-  const Scalar t159 = Scalar(2)*e(21) + t140*t144 - t143 + t154 + t158 + t77;
+  const Scalar t159 = Scalar(2.0) * e(21) + t140 * t144 - t143 + t154 + t158 + t77;
   const Scalar t160 = sqrt((t120 * t120) + (t142 * t142) + (t159 * t159));
-  const Scalar t161 = -Scalar(2)*dims[1];
+  const Scalar t161 = -Scalar(2.0) * dims[1];
   const Scalar t162 = -t146 - t148 - t150 + t153;
-  const Scalar t163 = -Scalar(2)*e(21) - Scalar(4)*p(1) - Scalar(2)*t117*t144 + t143 + t158 + t161 + t162;
+  const Scalar t163 = -Scalar(2.0) * e(21) - Scalar(4.0) * p(1) - Scalar(2.0) * t117 * t144 + t143 + t158 + t161 + t162;
   const Scalar t164 = -t101 - t104 - t106 + t115 + t119 + t91 + t94 + t97;
   const Scalar t165 = t122 + t123 + t124 - t126 - t128 - t130 + t136 + t141;
   const Scalar t166 = (t164 * t164) + (t165 * t165);
   const Scalar t167 = e(43) + rho(2);
-  const Scalar t168 = rot[6](2, 0)*t167;
-  const Scalar t169 = Rp(0, 0)*e(59);
-  const Scalar t170 = Scalar(2)*t169;
+  const Scalar t168 = rot[6](2, 0) * t167;
+  const Scalar t169 = Rp(0, 0) * e(59);
+  const Scalar t170 = Scalar(2.0) * t169;
   const Scalar t171 = e(58) + dims[2];
-  const Scalar t172 = Rp(0, 1)*t171;
-  const Scalar t173 = Rp(0, 2)*e(57);
+  const Scalar t172 = Rp(0, 1) * t171;
+  const Scalar t173 = Rp(0, 2) * e(57);
   const Scalar t174 = dims[3] + e(53);
-  const Scalar t175 = rot[8](0, 2)*t174;
-  const Scalar t176 = Rp(0, 2)*t175;
-  const Scalar t177 = rot[8](1, 2)*t174;
-  const Scalar t178 = Rp(0, 1)*t177;
-  const Scalar t179 = rot[8](2, 2)*t174;
-  const Scalar t180 = Rp(0, 0)*t179;
+  const Scalar t175 = rot[8](0, 2) * t174;
+  const Scalar t176 = Rp(0, 2) * t175;
+  const Scalar t177 = rot[8](1, 2) * t174;
+  const Scalar t178 = Rp(0, 1) * t177;
+  const Scalar t179 = rot[8](2, 2) * t174;
+  const Scalar t180 = Rp(0, 0) * t179;
   const Scalar t181 = t176 + t178 - t180;
-  const Scalar t182 = -t170 + Scalar(2)*t172 + Scalar(2)*t173 + t181;
+  const Scalar t182 = -t170 + Scalar(2.0) * t172 + Scalar(2.0) * t173 + t181;
   const Scalar t183 = dims[3] + e(47);
-  const Scalar t184 = rot[7](0, 2)*t183;
-  const Scalar t185 = rot[6](2, 0)*t184;
-  const Scalar t186 = rot[7](1, 2)*t183;
-  const Scalar t187 = rot[6](2, 1)*t186;
-  const Scalar t188 = rot[7](2, 2)*t183;
-  const Scalar t189 = rot[6](2, 2)*t188;
+  const Scalar t184 = rot[7](0, 2) * t183;
+  const Scalar t185 = rot[6](2, 0) * t184;
+  const Scalar t186 = rot[7](1, 2) * t183;
+  const Scalar t187 = rot[6](2, 1) * t186;
+  const Scalar t188 = rot[7](2, 2) * t183;
+  const Scalar t189 = rot[6](2, 2) * t188;
   const Scalar t190 = t185 + t187 + t189;
-  const Scalar t191 = Scalar(2)*e(42) + Scalar(2)*p(0) + Scalar(2)*t168 + t182 + t190;
-  const Scalar t192 = Scalar(2)*p(2);
-  const Scalar t193 = rot[6](0, 0)*t167;
-  const Scalar t194 = Rp(2, 1)*t171;
-  const Scalar t195 = Scalar(2)*t194;
-  const Scalar t196 = Rp(2, 2)*e(57);
-  const Scalar t197 = Scalar(2)*t196;
-  const Scalar t198 = Rp(2, 0)*e(59);
-  const Scalar t199 = Scalar(2)*t198;
+  const Scalar t191 = Scalar(2.0) * e(42) + Scalar(2.0) * p(0) + Scalar(2.0) * t168 + t182 + t190;
+  const Scalar t192 = Scalar(2.0) * p(2);
+  const Scalar t193 = rot[6](0, 0) * t167;
+  const Scalar t194 = Rp(2, 1) * t171;
+  const Scalar t195 = Scalar(2.0) * t194;
+  const Scalar t196 = Rp(2, 2) * e(57);
+  const Scalar t197 = Scalar(2.0) * t196;
+  const Scalar t198 = Rp(2, 0) * e(59);
+  const Scalar t199 = Scalar(2.0) * t198;
   const Scalar t200 = -t195 - t197 + t199;
-  const Scalar t201 = rot[6](0, 0)*t184;
-  const Scalar t202 = rot[6](0, 1)*t186;
-  const Scalar t203 = rot[6](0, 2)*t188;
-  const Scalar t204 = Rp(2, 0)*t179;
-  const Scalar t205 = Rp(2, 2)*t175;
-  const Scalar t206 = Rp(2, 1)*t177;
+  const Scalar t201 = rot[6](0, 0) * t184;
+  const Scalar t202 = rot[6](0, 1) * t186;
+  const Scalar t203 = rot[6](0, 2) * t188;
+  const Scalar t204 = Rp(2, 0) * t179;
+  const Scalar t205 = Rp(2, 2) * t175;
+  const Scalar t206 = Rp(2, 1) * t177;
   const Scalar t207 = t201 + t202 + t203 + t204 - t205 - t206;
-  const Scalar t208 = Scalar(2)*e(40) - t192 + Scalar(2)*t193 + t200 + t207;
-  const Scalar t209 = Scalar(2)*p(1);
-  const Scalar t210 = rot[6](1, 0)*t167;
-  const Scalar t211 = Rp(1, 1)*t171;
-  const Scalar t212 = Scalar(2)*t211;
-  const Scalar t213 = Rp(1, 2)*e(57);
-  const Scalar t214 = Scalar(2)*t213;
-  const Scalar t215 = Rp(1, 0)*e(59);
-  const Scalar t216 = Scalar(2)*t215;
+  const Scalar t208 = Scalar(2.0) * e(40) - t192 + Scalar(2.0) * t193 + t200 + t207;
+  const Scalar t209 = Scalar(2.0) * p(1);
+  const Scalar t210 = rot[6](1, 0) * t167;
+  const Scalar t211 = Rp(1, 1) * t171;
+  const Scalar t212 = Scalar(2.0) * t211;
+  const Scalar t213 = Rp(1, 2) * e(57);
+  const Scalar t214 = Scalar(2.0) * t213;
+  const Scalar t215 = Rp(1, 0) * e(59);
+  const Scalar t216 = Scalar(2.0) * t215;
   const Scalar t217 = -t212 - t214 + t216;
-  const Scalar t218 = rot[6](1, 0)*t184;
-  const Scalar t219 = rot[6](1, 1)*t186;
-  const Scalar t220 = rot[6](1, 2)*t188;
-  const Scalar t221 = Rp(1, 0)*t179;
-  const Scalar t222 = Rp(1, 2)*t175;
-  const Scalar t223 = Rp(1, 1)*t177;
+  const Scalar t218 = rot[6](1, 0) * t184;
+  const Scalar t219 = rot[6](1, 1) * t186;
+  const Scalar t220 = rot[6](1, 2) * t188;
+  const Scalar t221 = Rp(1, 0) * t179;
+  const Scalar t222 = Rp(1, 2) * t175;
+  const Scalar t223 = Rp(1, 1) * t177;
   const Scalar t224 = t218 + t219 + t220 + t221 - t222 - t223;
-  const Scalar t225 = Scalar(2)*e(41) - t209 + Scalar(2)*t210 + t217 + t224 + t76;
+  const Scalar t225 = Scalar(2.0) * e(41) - t209 + Scalar(2.0) * t210 + t217 + t224 + t76;
   const Scalar t226 = sqrt((t191 * t191) + (t208 * t208) + (t225 * t225));
-  const Scalar t227 = -Scalar(2)*Rp(0, 1)*t171 - Scalar(2)*Rp(0, 2)*e(57) + t170 + t181;
-  const Scalar t228 = -Scalar(2)*rot[6](2, 0)*t167 - Scalar(2)*e(42) - Scalar(2)*p(0) + t190 + t227;
+  const Scalar t227 = -Scalar(2.0) * Rp(0, 1) * t171 - Scalar(2.0) * Rp(0, 2) * e(57) + t170 + t181;
+  const Scalar t228 = -Scalar(2.0) * rot[6](2, 0) * t167 - Scalar(2.0) * e(42) - Scalar(2.0) * p(0) + t190 + t227;
   const Scalar t229 = -t228;
   const Scalar t230 = t195 + t197 - t199;
-  const Scalar t231 = Scalar(2)*rot[6](0, 0)*t167 + Scalar(2)*e(40) - t192 - t207 - t230;
+  const Scalar t231 = Scalar(2.0) * rot[6](0, 0) * t167 + Scalar(2.0) * e(40) - t192 - t207 - t230;
   const Scalar t232 = t212 + t214 - t216;
-  const Scalar t233 = Scalar(2)*rot[6](1, 0)*t167 + Scalar(2)*e(41) - t161 - t209 - t224 - t232;
+  const Scalar t233 = Scalar(2.0) * rot[6](1, 0) * t167 + Scalar(2.0) * e(41) - t161 - t209 - t224 - t232;
   const Scalar t234 = (t231 * t231) + (t233 * t233);
   const Scalar t235 = (Scalar(0.5))*e(2);
   const Scalar t236 = (Scalar(0.5))*e(19);
-  const Scalar t237 = t236*t44;
+  const Scalar t237 = t236 * t44;
   const Scalar t238 = (Scalar(0.5))*t6;
-  const Scalar t239 = t238*t36;
+  const Scalar t239 = t238 * t36;
   const Scalar t240 = (Scalar(0.5))*t1;
-  const Scalar t241 = t240*t38;
+  const Scalar t241 = t240 * t38;
   const Scalar t242 = (Scalar(0.5))*t13;
-  const Scalar t243 = t242*t41;
+  const Scalar t243 = t242 * t41;
   const Scalar t244 = (Scalar(0.5))*t23;
-  const Scalar t245 = Rp(0, 2)*t244 + (Scalar(0.25))*t48 - Scalar(0.25)*t49 + (Scalar(0.25))*t53 + (Scalar(0.25))*t54 + (Scalar(0.25))*t55;
-  const Scalar t246 = (Scalar(1) / sqrt((t33 * t33) + t80));
-  const Scalar t247 = Scalar(4)*t246;
-  const Scalar t248 = Rp(1, 2)*t244;
+  const Scalar t245 = Rp(0, 2) * t244 + (Scalar(0.25))*t48 - Scalar(0.25) * t49 + (Scalar(0.25))*t53 +
+                      (Scalar(0.25))*t54 + (Scalar(0.25))*t55;
+  const Scalar t246 = (Scalar(1.0) / sqrt((t33 * t33) + t80));
+  const Scalar t247 = Scalar(4.0) * t246;
+  const Scalar t248 = Rp(1, 2) * t244;
   const Scalar t249 = (Scalar(0.25))*t67;
   const Scalar t250 = (Scalar(0.25))*t59;
   const Scalar t251 = (Scalar(0.25))*t60;
@@ -398,22 +415,23 @@ void residual(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 
   const Scalar t253 = (Scalar(0.25))*t64;
   const Scalar t254 = (Scalar(0.5))*dims[1];
   const Scalar t255 = p(1) + t254;
-  const Scalar t256 = (Scalar(0.5))*e(1) + t235*t6 + t236*t63 + t240*t58 - t242*t66 + t255 + t72;
+  const Scalar t256 = (Scalar(0.5))*e(1) + t235 * t6 + t236 * t63 + t240 * t58 - t242 * t66 + t255 + t72;
   const Scalar t257 = -p(2);
-  const Scalar t258 = t12*t242;
-  const Scalar t259 = t236*t8;
-  const Scalar t260 = -Rp(2, 2)*t244 + (Scalar(0.25))*t19 - Scalar(0.25)*t21 + (Scalar(0.5))*t27 + (Scalar(0.5))*t29 + (Scalar(0.5))*t31;
+  const Scalar t258 = t12 * t242;
+  const Scalar t259 = t236 * t8;
+  const Scalar t260 = -Rp(2, 2) * t244 + (Scalar(0.25))*t19 - Scalar(0.25) * t21 + (Scalar(0.5))*t27 +
+                      (Scalar(0.5))*t29 + (Scalar(0.5))*t31;
   const Scalar t261 = -t19 + t21 + t24;
   const Scalar t262 = t261 + t84;
   const Scalar t263 = (Scalar(0.25))*t246;
   const Scalar t264 = -p(0);
-  const Scalar t265 = (Scalar(1) / sqrt((t82 * t82) + t87));
-  const Scalar t266 = Scalar(4)*t265;
+  const Scalar t265 = (Scalar(1.0) / sqrt((t82 * t82) + t87));
+  const Scalar t266 = Scalar(4.0) * t265;
   const Scalar t267 = t69 + t70 - t71 - t73;
   const Scalar t268 = t16 + t261;
   const Scalar t269 = (Scalar(0.25))*t265;
   const Scalar t270 = (Scalar(0.5))*t105;
-  const Scalar t271 = Rp(0, 2)*t270;
+  const Scalar t271 = Rp(0, 2) * t270;
   const Scalar t272 = (Scalar(0.25))*t122;
   const Scalar t273 = (Scalar(0.25))*t123;
   const Scalar t274 = (Scalar(0.25))*t124;
@@ -423,41 +441,45 @@ void residual(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 
   const Scalar t278 = (Scalar(0.5))*e(39);
   const Scalar t279 = (Scalar(0.5))*t110;
   const Scalar t280 = (Scalar(0.5))*t117;
-  const Scalar t281 = p(0) - t121*t280 + t125*t279 + t127*t278 + t134 - t139*t238 - t277;
-  const Scalar t282 = (Scalar(1) / t160);
-  const Scalar t283 = Scalar(4)*t282;
+  const Scalar t281 = p(0) - t121 * t280 + t125 * t279 + t127 * t278 + t134 - t139 * t238 - t277;
+  const Scalar t282 = (Scalar(1.0) / t160);
+  const Scalar t283 = Scalar(4.0) * t282;
   const Scalar t284 = (Scalar(0.5))*e(21);
-  const Scalar t285 = t145*t278;
-  const Scalar t286 = t144*t280;
-  const Scalar t287 = t147*t279;
-  const Scalar t288 = t277*t6;
-  const Scalar t289 = Rp(1, 2)*t270 + (Scalar(0.25))*t151 + (Scalar(0.25))*t152 + (Scalar(0.25))*t155 + (Scalar(0.25))*t156 + (Scalar(0.25))*t157;
-  const Scalar t290 = Rp(2, 2)*t270;
+  const Scalar t285 = t145 * t278;
+  const Scalar t286 = t144 * t280;
+  const Scalar t287 = t147 * t279;
+  const Scalar t288 = t277 * t6;
+  const Scalar t289 = Rp(1, 2) * t270 + (Scalar(0.25))*t151 + (Scalar(0.25))*t152 + (Scalar(0.25))*t155 +
+                      (Scalar(0.25))*t156 + (Scalar(0.25))*t157;
+  const Scalar t290 = Rp(2, 2) * t270;
   const Scalar t291 = (Scalar(0.5))*t90;
   const Scalar t292 = (Scalar(0.5))*t93;
   const Scalar t293 = (Scalar(0.5))*t96;
   const Scalar t294 = (Scalar(0.25))*t101;
   const Scalar t295 = (Scalar(0.25))*t104;
-  const Scalar t296 = -e(20) + p(2) + t102*t278 + t113 - t118 + t279*t98;
+  const Scalar t296 = -e(20) + p(2) + t102 * t278 + t113 - t118 + t279 * t98;
   const Scalar t297 = (Scalar(0.25))*t282;
-  const Scalar t298 = (Scalar(1) / sqrt((t163 * t163) + t166));
-  const Scalar t299 = Scalar(4)*t298;
+  const Scalar t298 = (Scalar(1.0) / sqrt((t163 * t163) + t166));
+  const Scalar t299 = Scalar(4.0) * t298;
   const Scalar t300 = -p(1);
   const Scalar t301 = t107 - t109 - t112 - t114;
   const Scalar t302 = (Scalar(0.25))*t298;
   const Scalar t303 = t131 - t132 - t133 - t135;
-  const Scalar t304 = (Scalar(0.5))*t176 + (Scalar(0.5))*t178 - Scalar(0.5)*t180 + (Scalar(0.5))*t185 + (Scalar(0.5))*t187 + (Scalar(0.5))*t189;
-  const Scalar t305 = (Scalar(1) / t226);
-  const Scalar t306 = Scalar(2)*t305;
-  const Scalar t307 = (Scalar(0.5))*t218 + (Scalar(0.5))*t219 + (Scalar(0.5))*t220 + (Scalar(0.5))*t221 - Scalar(0.5)*t222 - Scalar(0.5)*t223;
-  const Scalar t308 = (Scalar(0.5))*t201 + (Scalar(0.5))*t202 + (Scalar(0.5))*t203 + (Scalar(0.5))*t204 - Scalar(0.5)*t205 - Scalar(0.5)*t206;
+  const Scalar t304 = (Scalar(0.5))*t176 + (Scalar(0.5))*t178 - Scalar(0.5) * t180 + (Scalar(0.5))*t185 +
+                      (Scalar(0.5))*t187 + (Scalar(0.5))*t189;
+  const Scalar t305 = (Scalar(1.0) / t226);
+  const Scalar t306 = Scalar(2.0) * t305;
+  const Scalar t307 = (Scalar(0.5))*t218 + (Scalar(0.5))*t219 + (Scalar(0.5))*t220 + (Scalar(0.5))*t221 -
+                      Scalar(0.5) * t222 - Scalar(0.5) * t223;
+  const Scalar t308 = (Scalar(0.5))*t201 + (Scalar(0.5))*t202 + (Scalar(0.5))*t203 + (Scalar(0.5))*t204 -
+                      Scalar(0.5) * t205 - Scalar(0.5) * t206;
   const Scalar t309 = -t221 + t222 + t223;
   const Scalar t310 = t232 + t309;
   const Scalar t311 = -t204 + t205 + t206;
   const Scalar t312 = t230 + t311;
   const Scalar t313 = (Scalar(0.5))*t305;
-  const Scalar t314 = (Scalar(1) / sqrt((t228 * t228) + t234));
-  const Scalar t315 = Scalar(2)*t314;
+  const Scalar t314 = (Scalar(1.0) / sqrt((t228 * t228) + t234));
+  const Scalar t315 = Scalar(2.0) * t314;
   const Scalar t316 = -t217 - t309;
   const Scalar t317 = t200 + t311;
   const Scalar t318 = (Scalar(0.5))*t314;
@@ -471,42 +493,42 @@ void residual(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 
     (*g)(5) = -dims[0] - e(52) + (Scalar(0.5))*sqrt((t229 * t229) + t234);
   }
   if (dg_dx != nullptr) {
-    (*dg_dx)(0, 0) = t247*(p(0) - t235 + t237 + t239 + t241 - t243 + t245 + t46);
-    (*dg_dx)(0, 1) = t247*(t248 - t249 + t250 + t251 + t252 + t253 + t256);
-    (*dg_dx)(0, 2) = -t247*(e(0) + t2 + t257 + t258 - t259 + t260 - t4);
-    (*dg_dx)(0, 3) = -t263*(t262*t79 + t33*t75);
-    (*dg_dx)(0, 4) = t263*(t262*t57 + t33*t52);
-    (*dg_dx)(0, 5) = t263*(t52*t79 - t57*t75);
-    (*dg_dx)(1, 0) = -t266*(t235 - t237 - t239 - t241 + t243 + t245 + t264 - t46);
-    (*dg_dx)(1, 1) = t266*(-t248 + t249 - t250 - t251 - t252 - t253 + t256);
-    (*dg_dx)(1, 2) = t266*(-e(0) + p(2) - t2 - t258 + t259 + t260 + t4);
-    (*dg_dx)(1, 3) = t269*(-t267*t85 + t268*t86);
-    (*dg_dx)(1, 4) = t269*(t268*t82 + t81*t85);
-    (*dg_dx)(1, 5) = -t269*(t267*t82 + t81*t86);
-    (*dg_dx)(2, 0) = t283*(t271 - t272 - t273 - t274 + t275 + t276 + t281);
-    (*dg_dx)(2, 1) = t283*(t149 + t255 + t284 + t285 + t286 + t287 - t288 + t289);
-    (*dg_dx)(2, 2) = t283*(t290 - t291 - t292 - t293 + t294 + t295 + t296);
-    (*dg_dx)(2, 3) = t297*(-t116*t159 + t120*t154);
-    (*dg_dx)(2, 4) = t297*(t116*t142 - t120*t137);
-    (*dg_dx)(2, 5) = t297*(t137*t159 - t142*t154);
-    (*dg_dx)(3, 0) = t299*(-t271 + t272 + t273 + t274 - t275 - t276 + t281);
-    (*dg_dx)(3, 1) = -t299*(-t149 - t254 - t284 - t285 - t286 - t287 + t288 + t289 + t300);
-    (*dg_dx)(3, 2) = t299*(-t290 + t291 + t292 + t293 - t294 - t295 + t296);
-    (*dg_dx)(3, 3) = -t302*(t162*t164 + t163*t301);
-    (*dg_dx)(3, 4) = t302*(t164*t303 - t165*t301);
-    (*dg_dx)(3, 5) = t302*(t162*t165 + t163*t303);
-    (*dg_dx)(4, 0) = t306*(e(42) + p(0) + t168 - t169 + t172 + t173 + t304);
-    (*dg_dx)(4, 1) = -t306*(dims[1] + e(41) + t210 - t211 - t213 + t215 + t300 + t307);
-    (*dg_dx)(4, 2) = -t306*(e(40) + t193 - t194 - t196 + t198 + t257 + t308);
-    (*dg_dx)(4, 3) = -t313*(t208*t310 - t225*t312);
-    (*dg_dx)(4, 4) = t313*(t182*t208 + t191*t312);
-    (*dg_dx)(4, 5) = -t313*(t182*t225 + t191*t310);
-    (*dg_dx)(5, 0) = -t315*(-e(42) - t168 + t169 - t172 - t173 + t264 + t304);
-    (*dg_dx)(5, 1) = -t315*(rot[6](1, 0)*t167 + dims[1] + Rp(1, 0)*e(59) + e(41) - p(1) - t211 - t213 - t307);
-    (*dg_dx)(5, 2) = -t315*(rot[6](0, 0)*t167 + Rp(2, 0)*e(59) + e(40) - p(2) - t194 - t196 - t308);
-    (*dg_dx)(5, 3) = -t318*(t231*t316 + t233*t317);
-    (*dg_dx)(5, 4) = t318*(t228*t317 + t231*t319);
-    (*dg_dx)(5, 5) = -t318*(t229*t316 + t233*t319);
+    (*dg_dx)(0, 0) = t247 * (p(0) - t235 + t237 + t239 + t241 - t243 + t245 + t46);
+    (*dg_dx)(0, 1) = t247 * (t248 - t249 + t250 + t251 + t252 + t253 + t256);
+    (*dg_dx)(0, 2) = -t247 * (e(0) + t2 + t257 + t258 - t259 + t260 - t4);
+    (*dg_dx)(0, 3) = -t263 * (t262 * t79 + t33 * t75);
+    (*dg_dx)(0, 4) = t263 * (t262 * t57 + t33 * t52);
+    (*dg_dx)(0, 5) = t263 * (t52 * t79 - t57 * t75);
+    (*dg_dx)(1, 0) = -t266 * (t235 - t237 - t239 - t241 + t243 + t245 + t264 - t46);
+    (*dg_dx)(1, 1) = t266 * (-t248 + t249 - t250 - t251 - t252 - t253 + t256);
+    (*dg_dx)(1, 2) = t266 * (-e(0) + p(2) - t2 - t258 + t259 + t260 + t4);
+    (*dg_dx)(1, 3) = t269 * (-t267 * t85 + t268 * t86);
+    (*dg_dx)(1, 4) = t269 * (t268 * t82 + t81 * t85);
+    (*dg_dx)(1, 5) = -t269 * (t267 * t82 + t81 * t86);
+    (*dg_dx)(2, 0) = t283 * (t271 - t272 - t273 - t274 + t275 + t276 + t281);
+    (*dg_dx)(2, 1) = t283 * (t149 + t255 + t284 + t285 + t286 + t287 - t288 + t289);
+    (*dg_dx)(2, 2) = t283 * (t290 - t291 - t292 - t293 + t294 + t295 + t296);
+    (*dg_dx)(2, 3) = t297 * (-t116 * t159 + t120 * t154);
+    (*dg_dx)(2, 4) = t297 * (t116 * t142 - t120 * t137);
+    (*dg_dx)(2, 5) = t297 * (t137 * t159 - t142 * t154);
+    (*dg_dx)(3, 0) = t299 * (-t271 + t272 + t273 + t274 - t275 - t276 + t281);
+    (*dg_dx)(3, 1) = -t299 * (-t149 - t254 - t284 - t285 - t286 - t287 + t288 + t289 + t300);
+    (*dg_dx)(3, 2) = t299 * (-t290 + t291 + t292 + t293 - t294 - t295 + t296);
+    (*dg_dx)(3, 3) = -t302 * (t162 * t164 + t163 * t301);
+    (*dg_dx)(3, 4) = t302 * (t164 * t303 - t165 * t301);
+    (*dg_dx)(3, 5) = t302 * (t162 * t165 + t163 * t303);
+    (*dg_dx)(4, 0) = t306 * (e(42) + p(0) + t168 - t169 + t172 + t173 + t304);
+    (*dg_dx)(4, 1) = -t306 * (dims[1] + e(41) + t210 - t211 - t213 + t215 + t300 + t307);
+    (*dg_dx)(4, 2) = -t306 * (e(40) + t193 - t194 - t196 + t198 + t257 + t308);
+    (*dg_dx)(4, 3) = -t313 * (t208 * t310 - t225 * t312);
+    (*dg_dx)(4, 4) = t313 * (t182 * t208 + t191 * t312);
+    (*dg_dx)(4, 5) = -t313 * (t182 * t225 + t191 * t310);
+    (*dg_dx)(5, 0) = -t315 * (-e(42) - t168 + t169 - t172 - t173 + t264 + t304);
+    (*dg_dx)(5, 1) = -t315 * (rot[6](1, 0) * t167 + dims[1] + Rp(1, 0) * e(59) + e(41) - p(1) - t211 - t213 - t307);
+    (*dg_dx)(5, 2) = -t315 * (rot[6](0, 0) * t167 + Rp(2, 0) * e(59) + e(40) - p(2) - t194 - t196 - t308);
+    (*dg_dx)(5, 3) = -t318 * (t231 * t316 + t233 * t317);
+    (*dg_dx)(5, 4) = t318 * (t228 * t317 + t231 * t319);
+    (*dg_dx)(5, 5) = -t318 * (t229 * t316 + t233 * t319);
   }
 }
 
@@ -515,102 +537,103 @@ void residual(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 
 // The pose-error Jacobian is -dg_dx^-1 dg_de (rows: dp then dtheta).
 // Operation count (after CSE): 197.
 template <typename Scalar>
-void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 3, 1>& rho, const Scalar* dims, Eigen::Matrix<Scalar, 6, 6>* dg_dx, Eigen::Matrix<Scalar, 6, 60>* dg_de) {
+void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 3, 1>& rho, const Scalar* dims,
+                   Eigen::Matrix<Scalar, 6, 6>* dg_dx, Eigen::Matrix<Scalar, 6, 60>* dg_de) {
   using std::sqrt;
-  const Scalar t0 = sqrt(Scalar(3));
-  const Scalar t1 = dims[1]*t0;
+  const Scalar t0 = sqrt(Scalar(3.0));
+  const Scalar t1 = dims[1] * t0;
   const Scalar t2 = (Scalar(0.5))*t1;
-  const Scalar t3 = dims[2]*t0;
+  const Scalar t3 = dims[2] * t0;
   const Scalar t4 = (Scalar(0.5))*t3;
   const Scalar t5 = p(2) - rho(0);
-  const Scalar t6 = dims[1] + Scalar(2)*p(1) - dims[2];
-  const Scalar t7 = (Scalar(0.25))*(t6 * t6);
-  const Scalar t8 = Scalar(2)*p(0);
+  const Scalar t6 = dims[1] + Scalar(2.0) * p(1) - dims[2];
+  const Scalar t7 = (Scalar(0.25)) * (t6 * t6);
+  const Scalar t8 = Scalar(2.0) * p(0);
   const Scalar t9 = t1 - t3 + t8;
-  const Scalar t10 = (Scalar(1) / sqrt((t5 * t5) + t7 + (Scalar(0.25))*(t9 * t9)));
-  const Scalar t11 = t10*(p(0) + t2 - t4);
-  const Scalar t12 = (Scalar(0.5))*dims[1] + p(1) - Scalar(0.5)*dims[2];
-  const Scalar t13 = t10*t12;
-  const Scalar t14 = t10*t5;
-  const Scalar t15 = Scalar(2)*dims[2];
-  const Scalar t16 = dims[3]*t0;
+  const Scalar t10 = (Scalar(1.0) / sqrt((t5 * t5) + t7 + (Scalar(0.25)) * (t9 * t9)));
+  const Scalar t11 = t10 * (p(0) + t2 - t4);
+  const Scalar t12 = (Scalar(0.5))*dims[1] + p(1) - Scalar(0.5) * dims[2];
+  const Scalar t13 = t10 * t12;
+  const Scalar t14 = t10 * t5;
+  const Scalar t15 = Scalar(2.0) * dims[2];
+  const Scalar t16 = dims[3] * t0;
   const Scalar t17 = t15 + t16;
   const Scalar t18 = (Scalar(0.25))*t14;
-  const Scalar t19 = Scalar(2)*t3;
+  const Scalar t19 = Scalar(2.0) * t3;
   const Scalar t20 = dims[3] - t19;
-  const Scalar t21 = t20*t6;
+  const Scalar t21 = t20 * t6;
   const Scalar t22 = (Scalar(0.125))*t10;
   const Scalar t23 = -t15 + t16;
   const Scalar t24 = dims[3] + t19;
-  const Scalar t25 = t24*t6;
+  const Scalar t25 = t24 * t6;
   const Scalar t26 = p(2) - rho(1);
   const Scalar t27 = -t1 + t3 + t8;
-  const Scalar t28 = (Scalar(1) / sqrt((t26 * t26) + (Scalar(0.25))*(t27 * t27) + t7));
-  const Scalar t29 = t28*(p(0) - t2 + t4);
-  const Scalar t30 = t12*t28;
-  const Scalar t31 = t26*t28;
+  const Scalar t28 = (Scalar(1.0) / sqrt((t26 * t26) + (Scalar(0.25)) * (t27 * t27) + t7));
+  const Scalar t29 = t28 * (p(0) - t2 + t4);
+  const Scalar t30 = t12 * t28;
+  const Scalar t31 = t26 * t28;
   const Scalar t32 = (Scalar(0.25))*t31;
   const Scalar t33 = (Scalar(0.125))*t28;
   const Scalar t34 = p(2) - rho(2);
   const Scalar t35 = -dims[1] + p(1) + dims[2];
-  const Scalar t36 = (Scalar(1) / sqrt((p(0) * p(0)) + (t34 * t34) + (t35 * t35)));
-  const Scalar t37 = p(0)*t36;
-  const Scalar t38 = t35*t36;
-  const Scalar t39 = t34*t36;
-  const Scalar t40 = dims[2]*t39;
+  const Scalar t36 = (Scalar(1.0) / sqrt((p(0) * p(0)) + (t34 * t34) + (t35 * t35)));
+  const Scalar t37 = p(0) * t36;
+  const Scalar t38 = t35 * t36;
+  const Scalar t39 = t34 * t36;
+  const Scalar t40 = dims[2] * t39;
   const Scalar t41 = (Scalar(0.5))*dims[3];
-  const Scalar t42 = t39*t41;
-  const Scalar t43 = p(0)*dims[2];
-  const Scalar t44 = t35*t41;
+  const Scalar t42 = t39 * t41;
+  const Scalar t43 = p(0) * dims[2];
+  const Scalar t44 = t35 * t41;
   const Scalar t45 = -t42;
   const Scalar t46 = -t14;
-  const Scalar t47 = t0*t9;
+  const Scalar t47 = t0 * t9;
   const Scalar t48 = (Scalar(0.25))*t10;
-  const Scalar t49 = t48*(t47 + t6);
-  const Scalar t50 = t0*t6;
+  const Scalar t49 = t48 * (t47 + t6);
+  const Scalar t50 = t0 * t6;
   const Scalar t51 = -t50 + t9;
-  const Scalar t52 = t48*t51;
+  const Scalar t52 = t48 * t51;
   const Scalar t53 = -t52;
   const Scalar t54 = t12 + (Scalar(0.5))*t47;
-  const Scalar t55 = dims[3]*t48*t54;
+  const Scalar t55 = dims[3] * t48 * t54;
   const Scalar t56 = -t55;
-  const Scalar t57 = dims[3]*t5;
+  const Scalar t57 = dims[3] * t5;
   const Scalar t58 = (Scalar(0.5))*rho(0);
-  const Scalar t59 = t50*t58;
-  const Scalar t60 = t58*t9;
+  const Scalar t59 = t50 * t58;
+  const Scalar t60 = t58 * t9;
   const Scalar t61 = (Scalar(0.5))*t10;
-  const Scalar t62 = t10*t54*t58;
-  const Scalar t63 = t22*t51;
+  const Scalar t62 = t10 * t54 * t58;
+  const Scalar t63 = t22 * t51;
   const Scalar t64 = -t63;
-  const Scalar t65 = t14*t41;
+  const Scalar t65 = t14 * t41;
   const Scalar t66 = -t65;
   const Scalar t67 = -t49;
   const Scalar t68 = -t31;
-  const Scalar t69 = t0*t27;
+  const Scalar t69 = t0 * t27;
   const Scalar t70 = (Scalar(0.25))*t28;
-  const Scalar t71 = t70*(t6 - t69);
+  const Scalar t71 = t70 * (t6 - t69);
   const Scalar t72 = t27 + t50;
-  const Scalar t73 = t70*t72;
+  const Scalar t73 = t70 * t72;
   const Scalar t74 = -t73;
-  const Scalar t75 = t12 - Scalar(0.5)*t69;
-  const Scalar t76 = dims[3]*t70*t75;
+  const Scalar t75 = t12 - Scalar(0.5) * t69;
+  const Scalar t76 = dims[3] * t70 * t75;
   const Scalar t77 = -t76;
-  const Scalar t78 = dims[3]*t26;
+  const Scalar t78 = dims[3] * t26;
   const Scalar t79 = (Scalar(0.5))*rho(1);
-  const Scalar t80 = t27*t79 + t50*t79;
+  const Scalar t80 = t27 * t79 + t50 * t79;
   const Scalar t81 = (Scalar(0.5))*t28;
-  const Scalar t82 = t28*t75*t79;
-  const Scalar t83 = t33*t72;
+  const Scalar t82 = t28 * t75 * t79;
+  const Scalar t83 = t33 * t72;
   const Scalar t84 = -t83;
-  const Scalar t85 = t31*t41;
+  const Scalar t85 = t31 * t41;
   const Scalar t86 = -t85;
   const Scalar t87 = -t71;
   const Scalar t88 = -t39;
   const Scalar t89 = -t38;
-  const Scalar t90 = t38*t41;
-  const Scalar t91 = p(0)*rho(2);
-  const Scalar t92 = t34*t41;
-  const Scalar t93 = -rho(2)*t38;
+  const Scalar t90 = t38 * t41;
+  const Scalar t91 = p(0) * rho(2);
+  const Scalar t92 = t34 * t41;
+  const Scalar t93 = -rho(2) * t38;
   const Scalar t94 = (Scalar(0.5))*t37;
   const Scalar t95 = -t94;
   const Scalar t96 = -t90;
@@ -619,39 +642,39 @@ void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Sca
     (*dg_dx)(0, 0) = t11;
     (*dg_dx)(0, 1) = t13;
     (*dg_dx)(0, 2) = t14;
-    (*dg_dx)(0, 3) = -t17*t18;
-    (*dg_dx)(0, 4) = -t18*t20;
-    (*dg_dx)(0, 5) = t22*(t17*t9 + t21);
+    (*dg_dx)(0, 3) = -t17 * t18;
+    (*dg_dx)(0, 4) = -t18 * t20;
+    (*dg_dx)(0, 5) = t22 * (t17 * t9 + t21);
     (*dg_dx)(1, 0) = t11;
     (*dg_dx)(1, 1) = t13;
     (*dg_dx)(1, 2) = t14;
-    (*dg_dx)(1, 3) = t18*t23;
-    (*dg_dx)(1, 4) = t18*t24;
-    (*dg_dx)(1, 5) = -t22*(t23*t9 + t25);
+    (*dg_dx)(1, 3) = t18 * t23;
+    (*dg_dx)(1, 4) = t18 * t24;
+    (*dg_dx)(1, 5) = -t22 * (t23 * t9 + t25);
     (*dg_dx)(2, 0) = t29;
     (*dg_dx)(2, 1) = t30;
     (*dg_dx)(2, 2) = t31;
-    (*dg_dx)(2, 3) = t23*t32;
-    (*dg_dx)(2, 4) = -t24*t32;
-    (*dg_dx)(2, 5) = t33*(-t23*t27 + t25);
+    (*dg_dx)(2, 3) = t23 * t32;
+    (*dg_dx)(2, 4) = -t24 * t32;
+    (*dg_dx)(2, 5) = t33 * (-t23 * t27 + t25);
     (*dg_dx)(3, 0) = t29;
     (*dg_dx)(3, 1) = t30;
     (*dg_dx)(3, 2) = t31;
-    (*dg_dx)(3, 3) = -t17*t32;
-    (*dg_dx)(3, 4) = t20*t32;
-    (*dg_dx)(3, 5) = -t33*(-t17*t27 + t21);
+    (*dg_dx)(3, 3) = -t17 * t32;
+    (*dg_dx)(3, 4) = t20 * t32;
+    (*dg_dx)(3, 5) = -t33 * (-t17 * t27 + t21);
     (*dg_dx)(4, 0) = t37;
     (*dg_dx)(4, 1) = t38;
     (*dg_dx)(4, 2) = t39;
     (*dg_dx)(4, 3) = t40;
     (*dg_dx)(4, 4) = t42;
-    (*dg_dx)(4, 5) = -t36*(t43 + t44);
+    (*dg_dx)(4, 5) = -t36 * (t43 + t44);
     (*dg_dx)(5, 0) = t37;
     (*dg_dx)(5, 1) = t38;
     (*dg_dx)(5, 2) = t39;
     (*dg_dx)(5, 3) = t40;
     (*dg_dx)(5, 4) = t45;
-    (*dg_dx)(5, 5) = t36*(-t43 + t44);
+    (*dg_dx)(5, 5) = t36 * (-t43 + t44);
   }
   if (dg_de != nullptr) {
     dg_de->setZero();
@@ -660,12 +683,12 @@ void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Sca
     (*dg_de)(0, 2) = t53;
     (*dg_de)(0, 3) = t46;
     (*dg_de)(0, 4) = t56;
-    (*dg_de)(0, 5) = -t61*(t57 + t59 - t60);
+    (*dg_de)(0, 5) = -t61 * (t57 + t59 - t60);
     (*dg_de)(0, 6) = t62;
     (*dg_de)(0, 7) = t64;
     (*dg_de)(0, 8) = t56;
     (*dg_de)(0, 9) = t66;
-    (*dg_de)(0, 11) = Scalar(-1);
+    (*dg_de)(0, 11) = Scalar(-1.0);
     (*dg_de)(0, 13) = t63;
     (*dg_de)(0, 14) = t55;
     (*dg_de)(0, 15) = t65;
@@ -677,12 +700,12 @@ void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Sca
     (*dg_de)(1, 2) = t53;
     (*dg_de)(1, 3) = t46;
     (*dg_de)(1, 4) = t55;
-    (*dg_de)(1, 5) = t61*(t57 - t59 + t60);
+    (*dg_de)(1, 5) = t61 * (t57 - t59 + t60);
     (*dg_de)(1, 6) = t62;
     (*dg_de)(1, 7) = t63;
     (*dg_de)(1, 8) = t55;
     (*dg_de)(1, 9) = t65;
-    (*dg_de)(1, 12) = Scalar(-1);
+    (*dg_de)(1, 12) = Scalar(-1.0);
     (*dg_de)(1, 13) = t64;
     (*dg_de)(1, 14) = t56;
     (*dg_de)(1, 15) = t66;
@@ -694,12 +717,12 @@ void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Sca
     (*dg_de)(2, 22) = t74;
     (*dg_de)(2, 23) = t68;
     (*dg_de)(2, 24) = t77;
-    (*dg_de)(2, 25) = t81*(-t78 + t80);
+    (*dg_de)(2, 25) = t81 * (-t78 + t80);
     (*dg_de)(2, 26) = t82;
     (*dg_de)(2, 27) = t84;
     (*dg_de)(2, 28) = t77;
     (*dg_de)(2, 29) = t86;
-    (*dg_de)(2, 31) = Scalar(-1);
+    (*dg_de)(2, 31) = Scalar(-1.0);
     (*dg_de)(2, 33) = t83;
     (*dg_de)(2, 34) = t76;
     (*dg_de)(2, 35) = t85;
@@ -711,12 +734,12 @@ void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Sca
     (*dg_de)(3, 22) = t74;
     (*dg_de)(3, 23) = t68;
     (*dg_de)(3, 24) = t76;
-    (*dg_de)(3, 25) = t81*(t78 + t80);
+    (*dg_de)(3, 25) = t81 * (t78 + t80);
     (*dg_de)(3, 26) = t82;
     (*dg_de)(3, 27) = t83;
     (*dg_de)(3, 28) = t76;
     (*dg_de)(3, 29) = t85;
-    (*dg_de)(3, 32) = Scalar(-1);
+    (*dg_de)(3, 32) = Scalar(-1.0);
     (*dg_de)(3, 33) = t84;
     (*dg_de)(3, 34) = t77;
     (*dg_de)(3, 35) = t86;
@@ -728,12 +751,12 @@ void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Sca
     (*dg_de)(4, 42) = t37;
     (*dg_de)(4, 43) = t88;
     (*dg_de)(4, 44) = t90;
-    (*dg_de)(4, 45) = -t36*(t91 + t92);
+    (*dg_de)(4, 45) = -t36 * (t91 + t92);
     (*dg_de)(4, 46) = t93;
     (*dg_de)(4, 47) = t94;
     (*dg_de)(4, 48) = t90;
     (*dg_de)(4, 49) = t45;
-    (*dg_de)(4, 51) = Scalar(-1);
+    (*dg_de)(4, 51) = Scalar(-1.0);
     (*dg_de)(4, 53) = t95;
     (*dg_de)(4, 54) = t96;
     (*dg_de)(4, 55) = t42;
@@ -745,12 +768,12 @@ void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Sca
     (*dg_de)(5, 42) = t37;
     (*dg_de)(5, 43) = t88;
     (*dg_de)(5, 44) = t96;
-    (*dg_de)(5, 45) = t36*(-t91 + t92);
+    (*dg_de)(5, 45) = t36 * (-t91 + t92);
     (*dg_de)(5, 46) = t93;
     (*dg_de)(5, 47) = t95;
     (*dg_de)(5, 48) = t96;
     (*dg_de)(5, 49) = t42;
-    (*dg_de)(5, 52) = Scalar(-1);
+    (*dg_de)(5, 52) = Scalar(-1.0);
     (*dg_de)(5, 53) = t94;
     (*dg_de)(5, 54) = t90;
     (*dg_de)(5, 55) = t45;
@@ -760,40 +783,83 @@ void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Sca
   }
 }
 
-// Default of a dimension computed from the others (machine file 'derived').
-template <typename Scalar>
-Scalar derived_default(int index, const Scalar* dims) {
-  switch (index) {
-    default: (void)dims; return Scalar(0);
-  }
-}
-
 inline const DimensionInfo kDimensions[] = {
     {"L", 269.0, "rod length (firmware arm_length)", false},
     {"R_a", 164.4, "radius of the carriage-joint lines (firmware delta_radius = R_a - r_e)", false},
     {"r_e", 30.0, "radius of the effector joints", false},
-    {"d", 50.0, "spacing of the two rods of a pair (assumed; not a firmware setting)", false}};
+    {"d", 50.0, "spacing of the two rods of a pair (assumed; not a firmware setting)", false},
+};
 
 inline const NamedPoint kPoints[] = {
     {"O", {0.0, 0.0, 0.0}},
     {"center", {0.0, 0.0, 125.0}},
     {"top", {0.0, 0.0, 250.0}},
     {"toward_tower1", {-99.59292143521046, -57.5, 0.0}},
-    {"away_from_tower1", {99.59292143521046, 57.5, 0.0}}};
+    {"away_from_tower1", {99.59292143521046, 57.5, 0.0}},
+};
 
-// The table the core uses (pkmsens::Machine).
+// The table the core uses (pkmsens::Machine), filled field by field.
 inline const MachineCode& code() {
-  static const MachineCode table = {
-      "linear_delta", "LinearDelta", "linear Delta / Kossel-type PKM: three parallel vertical guides, parallelogram rod pairs (Anycubic Kossel Plus defaults)",
-      "machines/linear_delta.toml",
-      4, kDimensions, 1, 2,
-      {WorkspaceType::cylinder, {-115.0, -115.0, 0.0},
-       {115.0, 115.0, 250.0}, 115.0},
-      5, kPoints,
-      {{{0.0, -0.8660254037844386, 0.5}, {0.0, -0.5, -0.8660254037844386}, {1.0, 0.0, 0.0}}, {{0.0, 0.8660254037844386, 0.5}, {0.0, -0.5, 0.8660254037844386}, {1.0, 0.0, 0.0}}, {{0.0, 0.0, -1.0}, {0.0, 1.0, 0.0}, {1.0, 0.0, 0.0}}},
-      {1, 1, 1},
-      &derived_default<double>, &leg_vectors<double>, &inverse_kinematics<double>, &linkage<double>,
-      &residual<double>, &linearization<double>};
+  static const MachineCode table = [] {
+    MachineCode t{};
+    t.name = "linear_delta";
+    t.class_name = "LinearDelta";
+    t.description =
+        "linear Delta / Kossel-type PKM: three parallel vertical guides, parallelogram rod pairs (Anycubic Kossel Plus "
+        "defaults)";
+    t.source = "machines/linear_delta.toml";
+    t.num_dims = kNumDims;
+    t.dims = kDimensions;
+    t.linkage_a = 1;
+    t.linkage_r = 2;
+    t.workspace.type = WorkspaceType::cylinder;
+    t.workspace.lo[0] = -115.0;
+    t.workspace.lo[1] = -115.0;
+    t.workspace.lo[2] = 0.0;
+    t.workspace.hi[0] = 115.0;
+    t.workspace.hi[1] = 115.0;
+    t.workspace.hi[2] = 250.0;
+    t.workspace.radius = 115.0;
+    t.num_points = 5;
+    t.points = kPoints;
+    t.leg_frames[0][0][0] = 0.0;
+    t.leg_frames[0][0][1] = -0.8660254037844386;
+    t.leg_frames[0][0][2] = 0.5;
+    t.leg_frames[0][1][0] = 0.0;
+    t.leg_frames[0][1][1] = -0.5;
+    t.leg_frames[0][1][2] = -0.8660254037844386;
+    t.leg_frames[0][2][0] = 1.0;
+    t.leg_frames[0][2][1] = 0.0;
+    t.leg_frames[0][2][2] = 0.0;
+    t.leg_frames[1][0][0] = 0.0;
+    t.leg_frames[1][0][1] = 0.8660254037844386;
+    t.leg_frames[1][0][2] = 0.5;
+    t.leg_frames[1][1][0] = 0.0;
+    t.leg_frames[1][1][1] = -0.5;
+    t.leg_frames[1][1][2] = 0.8660254037844386;
+    t.leg_frames[1][2][0] = 1.0;
+    t.leg_frames[1][2][1] = 0.0;
+    t.leg_frames[1][2][2] = 0.0;
+    t.leg_frames[2][0][0] = 0.0;
+    t.leg_frames[2][0][1] = 0.0;
+    t.leg_frames[2][0][2] = -1.0;
+    t.leg_frames[2][1][0] = 0.0;
+    t.leg_frames[2][1][1] = 1.0;
+    t.leg_frames[2][1][2] = 0.0;
+    t.leg_frames[2][2][0] = 1.0;
+    t.leg_frames[2][2][1] = 0.0;
+    t.leg_frames[2][2][2] = 0.0;
+    t.branch[0] = 1;
+    t.branch[1] = 1;
+    t.branch[2] = 1;
+    t.derived_default = &derived_default<double>;
+    t.leg_vectors = &leg_vectors<double>;
+    t.inverse_kinematics = &inverse_kinematics<double>;
+    t.linkage = &linkage<double>;
+    t.residual = &residual<double>;
+    t.linearization = &linearization<double>;
+    return t;
+  }();
   return table;
 }
 

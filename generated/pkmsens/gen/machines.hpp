@@ -12,7 +12,7 @@
 
 // X(name, ClassName) for every generated machine.
 #define PKMSENS_FOR_EACH_MACHINE(X) \
-  X(linear_delta, LinearDelta) \
+  X(linear_delta, LinearDelta)      \
   X(orthoglide, Orthoglide)
 
 namespace pkmsens {
@@ -21,7 +21,10 @@ namespace gen {
 inline constexpr int kNumMachines = 2;
 
 inline const std::array<const MachineCode*, kNumMachines>& all_machines() {
-  static const std::array<const MachineCode*, kNumMachines> list = {&gen::linear_delta::code(), &gen::orthoglide::code()};
+  static const std::array<const MachineCode*, kNumMachines> list = {
+      &gen::linear_delta::code(),
+      &gen::orthoglide::code(),
+  };
   return list;
 }
 

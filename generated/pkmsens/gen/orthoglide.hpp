@@ -18,6 +18,18 @@ namespace orthoglide {
 // Dimensions (run-time parameters), in this order: L, d, r, a.
 inline constexpr int kNumDims = 4;
 
+// Default of a dimension computed from the others (machine file 'derived').
+template <typename Scalar>
+Scalar derived_default(int index, const Scalar* dims) {
+  switch (index) {
+    case 3:
+      return dims[0] + dims[2] + Scalar(73.21);  // a
+    default:
+      (void)dims;
+      return Scalar(0.0);
+  }
+}
+
 // Inputs: dims (num_dims). Outputs: a0, c0 (3x3): column i = a0_i, c0_i of leg i in its frame.
 // Operation count (after CSE): 2.
 template <typename Scalar>
@@ -39,11 +51,12 @@ void leg_vectors(const Scalar* dims, Eigen::Matrix<Scalar, 3, 3>* a0, Eigen::Mat
   }
 }
 
-// Inverse kinematics. Inputs: p (3), dims. Outputs: rho (3) joint coordinates;
-// discriminant (3) = L^2 - |part of C_i - A_i normal to u_i|^2 (reachable iff > 0).
+// Inverse kinematics (docs/math.md#kinematics). Inputs: p (3), dims. Outputs: rho (3) joint
+// coordinates; discriminant (3) = L^2 - |part of C_i - A_i normal to u_i|^2 (reachable iff > 0).
 // Operation count (after CSE): 26.
 template <typename Scalar>
-void inverse_kinematics(const Eigen::Matrix<Scalar, 3, 1>& p, const Scalar* dims, Eigen::Matrix<Scalar, 3, 1>* rho, Eigen::Matrix<Scalar, 3, 1>* discriminant) {
+void inverse_kinematics(const Eigen::Matrix<Scalar, 3, 1>& p, const Scalar* dims, Eigen::Matrix<Scalar, 3, 1>* rho,
+                        Eigen::Matrix<Scalar, 3, 1>* discriminant) {
   using std::sqrt;
   const Scalar t0 = (p(1) * p(1));
   const Scalar t1 = -(dims[0] * dims[0]);
@@ -65,12 +78,13 @@ void inverse_kinematics(const Eigen::Matrix<Scalar, 3, 1>& p, const Scalar* dims
   }
 }
 
-// Linkage model (SPEC 2) at h_i = k_i = 0. Inputs: p (3), rho (3), dims.
+// Linkage model (docs/math.md#linkage-method) at h_i = k_i = 0. Inputs: p (3), rho (3), dims.
 // Outputs: F (3) = |C_i - B_i|^2 - L_i^2; A (3x3) = dF/dP; B (3x18) = dF/dq,
 // columns leg by leg (a, h, k, rho, L, r).
 // Operation count (after CSE): 40.
 template <typename Scalar>
-void linkage(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 3, 1>& rho, const Scalar* dims, Eigen::Matrix<Scalar, 3, 1>* F, Eigen::Matrix<Scalar, 3, 3>* A, Eigen::Matrix<Scalar, 3, 18>* B) {
+void linkage(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 3, 1>& rho, const Scalar* dims,
+             Eigen::Matrix<Scalar, 3, 1>* F, Eigen::Matrix<Scalar, 3, 3>* A, Eigen::Matrix<Scalar, 3, 18>* B) {
   using std::sqrt;
   const Scalar t0 = (p(1) * p(1));
   const Scalar t1 = dims[3] - dims[2];
@@ -80,19 +94,19 @@ void linkage(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 3
   const Scalar t5 = (p(0) * p(0));
   const Scalar t6 = p(1) - rho(1) + t1;
   const Scalar t7 = p(2) - rho(2) + t1;
-  const Scalar t8 = Scalar(2)*t2;
-  const Scalar t9 = Scalar(2)*p(1);
-  const Scalar t10 = Scalar(2)*p(2);
-  const Scalar t11 = Scalar(2)*p(0);
-  const Scalar t12 = Scalar(2)*t6;
-  const Scalar t13 = Scalar(2)*t7;
+  const Scalar t8 = Scalar(2.0) * t2;
+  const Scalar t9 = Scalar(2.0) * p(1);
+  const Scalar t10 = Scalar(2.0) * p(2);
+  const Scalar t11 = Scalar(2.0) * p(0);
+  const Scalar t12 = Scalar(2.0) * t6;
+  const Scalar t13 = Scalar(2.0) * t7;
   const Scalar t14 = -t9;
   const Scalar t15 = -t10;
-  const Scalar t16 = -Scalar(2)*t2;
-  const Scalar t17 = -Scalar(2)*dims[0];
+  const Scalar t16 = -Scalar(2.0) * t2;
+  const Scalar t17 = -Scalar(2.0) * dims[0];
   const Scalar t18 = -t11;
-  const Scalar t19 = -Scalar(2)*t6;
-  const Scalar t20 = -Scalar(2)*t7;
+  const Scalar t19 = -Scalar(2.0) * t6;
+  const Scalar t20 = -Scalar(2.0) * t7;
   if (F != nullptr) {
     (*F)(0) = t0 + (t2 * t2) + t4;
     (*F)(1) = t4 + t5 + (t6 * t6);
@@ -132,208 +146,212 @@ void linkage(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 3
   }
 }
 
-// Exact perturbed closure (SPEC 3.2). Inputs: p (3), Rp (3x3 platform rotation), rho (3),
-// e (60 raw errors, SPEC 3.1 order; only the length-type entries are read), rot (9 rotation
-// matrices, leg by leg: Rot(dthA_i), Rot(dthB_i), Rot(dthC_i)), dims.
+// Exact perturbed closure (docs/math.md#exact-model). Inputs: p (3), Rp (3x3 platform rotation),
+// rho (3), e (60 raw errors in the order of docs/math.md#raw-errors; only the length-type entries
+// are read), rot (9 rotation matrices, leg by leg: Rot(dthA_i), Rot(dthB_i), Rot(dthC_i)), dims.
 // Outputs: g (6) bar residuals |C_ij - B_ij| - (L + dL_ij), bars leg by leg (j = 1, 2);
 // dg_dx (6x6) derivative with respect to (P, delta) for the update Rp <- Rot(delta) Rp.
 // Operation count (after CSE): 807.
 template <typename Scalar>
-void residual(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 3, 3>& Rp, const Eigen::Matrix<Scalar, 3, 1>& rho, const Eigen::Matrix<Scalar, 60, 1>& e, const Eigen::Matrix<Scalar, 3, 3>* rot, const Scalar* dims, Eigen::Matrix<Scalar, 6, 1>* g, Eigen::Matrix<Scalar, 6, 6>* dg_dx) {
+void residual(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 3, 3>& Rp,
+              const Eigen::Matrix<Scalar, 3, 1>& rho, const Eigen::Matrix<Scalar, 60, 1>& e,
+              const Eigen::Matrix<Scalar, 3, 3>* rot, const Scalar* dims, Eigen::Matrix<Scalar, 6, 1>* g,
+              Eigen::Matrix<Scalar, 6, 6>* dg_dx) {
   using std::sqrt;
   const Scalar t0 = dims[1] + e(7);
-  const Scalar t1 = rot[1](0, 2)*t0;
-  const Scalar t2 = rot[0](1, 0)*t1;
-  const Scalar t3 = rot[1](1, 2)*t0;
-  const Scalar t4 = rot[0](1, 1)*t3;
-  const Scalar t5 = rot[1](2, 2)*t0;
-  const Scalar t6 = rot[0](1, 2)*t5;
+  const Scalar t1 = rot[1](0, 2) * t0;
+  const Scalar t2 = rot[0](1, 0) * t1;
+  const Scalar t3 = rot[1](1, 2) * t0;
+  const Scalar t4 = rot[0](1, 1) * t3;
+  const Scalar t5 = rot[1](2, 2) * t0;
+  const Scalar t6 = rot[0](1, 2) * t5;
   const Scalar t7 = dims[1] + e(13);
-  const Scalar t8 = rot[2](0, 2)*t7;
-  const Scalar t9 = Rp(1, 0)*t8;
-  const Scalar t10 = rot[2](1, 2)*t7;
-  const Scalar t11 = Rp(1, 1)*t10;
-  const Scalar t12 = rot[2](2, 2)*t7;
-  const Scalar t13 = Rp(1, 2)*t12;
+  const Scalar t8 = rot[2](0, 2) * t7;
+  const Scalar t9 = Rp(1, 0) * t8;
+  const Scalar t10 = rot[2](1, 2) * t7;
+  const Scalar t11 = Rp(1, 1) * t10;
+  const Scalar t12 = rot[2](2, 2) * t7;
+  const Scalar t13 = Rp(1, 2) * t12;
   const Scalar t14 = t11 + t13 + t9;
   const Scalar t15 = -dims[2];
   const Scalar t16 = e(17) + t15;
-  const Scalar t17 = Rp(1, 0)*t16;
-  const Scalar t18 = Scalar(2)*t17;
-  const Scalar t19 = Rp(1, 1)*e(18);
-  const Scalar t20 = Scalar(2)*t19;
-  const Scalar t21 = Rp(1, 2)*e(19);
-  const Scalar t22 = Scalar(2)*t21;
+  const Scalar t17 = Rp(1, 0) * t16;
+  const Scalar t18 = Scalar(2.0) * t17;
+  const Scalar t19 = Rp(1, 1) * e(18);
+  const Scalar t20 = Scalar(2.0) * t19;
+  const Scalar t21 = Rp(1, 2) * e(19);
+  const Scalar t22 = Scalar(2.0) * t21;
   const Scalar t23 = t18 + t20 + t22;
   const Scalar t24 = t14 + t23;
-  const Scalar t25 = Scalar(2)*p(1);
+  const Scalar t25 = Scalar(2.0) * p(1);
   const Scalar t26 = e(3) + rho(0);
-  const Scalar t27 = rot[0](1, 0)*t26;
-  const Scalar t28 = -Scalar(2)*e(1) + t25 - Scalar(2)*t27;
+  const Scalar t27 = rot[0](1, 0) * t26;
+  const Scalar t28 = -Scalar(2.0) * e(1) + t25 - Scalar(2.0) * t27;
   const Scalar t29 = -t2 + t24 + t28 - t4 - t6;
-  const Scalar t30 = rot[0](2, 0)*t1;
-  const Scalar t31 = rot[0](2, 1)*t3;
-  const Scalar t32 = rot[0](2, 2)*t5;
-  const Scalar t33 = Rp(2, 0)*t8;
-  const Scalar t34 = Rp(2, 1)*t10;
-  const Scalar t35 = Rp(2, 2)*t12;
+  const Scalar t30 = rot[0](2, 0) * t1;
+  const Scalar t31 = rot[0](2, 1) * t3;
+  const Scalar t32 = rot[0](2, 2) * t5;
+  const Scalar t33 = Rp(2, 0) * t8;
+  const Scalar t34 = Rp(2, 1) * t10;
+  const Scalar t35 = Rp(2, 2) * t12;
   const Scalar t36 = t33 + t34 + t35;
-  const Scalar t37 = Rp(2, 0)*t16;
-  const Scalar t38 = Rp(2, 1)*e(18);
-  const Scalar t39 = Rp(2, 2)*e(19);
-  const Scalar t40 = Scalar(2)*t37 + Scalar(2)*t38 + Scalar(2)*t39;
+  const Scalar t37 = Rp(2, 0) * t16;
+  const Scalar t38 = Rp(2, 1) * e(18);
+  const Scalar t39 = Rp(2, 2) * e(19);
+  const Scalar t40 = Scalar(2.0) * t37 + Scalar(2.0) * t38 + Scalar(2.0) * t39;
   const Scalar t41 = t36 + t40;
-  const Scalar t42 = Scalar(2)*p(2);
-  const Scalar t43 = rot[0](2, 0)*t26;
-  const Scalar t44 = -Scalar(2)*e(2) + t42 - Scalar(2)*t43;
+  const Scalar t42 = Scalar(2.0) * p(2);
+  const Scalar t43 = rot[0](2, 0) * t26;
+  const Scalar t44 = -Scalar(2.0) * e(2) + t42 - Scalar(2.0) * t43;
   const Scalar t45 = -t30 - t31 - t32 + t41 + t44;
-  const Scalar t46 = rot[0](0, 0)*t1;
-  const Scalar t47 = rot[0](0, 1)*t3;
-  const Scalar t48 = rot[0](0, 2)*t5;
-  const Scalar t49 = Rp(0, 0)*t8;
-  const Scalar t50 = Rp(0, 1)*t10;
-  const Scalar t51 = Rp(0, 2)*t12;
+  const Scalar t46 = rot[0](0, 0) * t1;
+  const Scalar t47 = rot[0](0, 1) * t3;
+  const Scalar t48 = rot[0](0, 2) * t5;
+  const Scalar t49 = Rp(0, 0) * t8;
+  const Scalar t50 = Rp(0, 1) * t10;
+  const Scalar t51 = Rp(0, 2) * t12;
   const Scalar t52 = t49 + t50 + t51;
-  const Scalar t53 = Rp(0, 0)*t16;
-  const Scalar t54 = Rp(0, 1)*e(18);
-  const Scalar t55 = Rp(0, 2)*e(19);
-  const Scalar t56 = Scalar(2)*t53 + Scalar(2)*t54 + Scalar(2)*t55;
+  const Scalar t53 = Rp(0, 0) * t16;
+  const Scalar t54 = Rp(0, 1) * e(18);
+  const Scalar t55 = Rp(0, 2) * e(19);
+  const Scalar t56 = Scalar(2.0) * t53 + Scalar(2.0) * t54 + Scalar(2.0) * t55;
   const Scalar t57 = t52 + t56;
-  const Scalar t58 = Scalar(2)*p(0);
-  const Scalar t59 = Scalar(2)*dims[3];
-  const Scalar t60 = rot[0](0, 0)*t26;
-  const Scalar t61 = -Scalar(2)*e(0) + t58 + t59 - Scalar(2)*t60;
+  const Scalar t58 = Scalar(2.0) * p(0);
+  const Scalar t59 = Scalar(2.0) * dims[3];
+  const Scalar t60 = rot[0](0, 0) * t26;
+  const Scalar t61 = -Scalar(2.0) * e(0) + t58 + t59 - Scalar(2.0) * t60;
   const Scalar t62 = -t46 - t47 - t48 + t57 + t61;
   const Scalar t63 = sqrt((t29 * t29) + (t45 * t45) + (t62 * t62));
   const Scalar t64 = -t11 - t13 + t2 + t23 + t28 + t4 + t6 - t9;
   const Scalar t65 = t30 + t31 + t32 - t33 - t34 - t35 + t40 + t44;
   const Scalar t66 = t46 + t47 + t48 - t49 - t50 - t51 + t56 + t61;
   const Scalar t67 = sqrt((t64 * t64) + (t65 * t65) + (t66 * t66));
-  const Scalar t68 = Rp(2, 0)*e(39);
-  const Scalar t69 = Scalar(2)*t68;
-  const Scalar t70 = Rp(2, 2)*e(38);
-  const Scalar t71 = Scalar(2)*t70;
+  const Scalar t68 = Rp(2, 0) * e(39);
+  const Scalar t69 = Scalar(2.0) * t68;
+  const Scalar t70 = Rp(2, 2) * e(38);
+  const Scalar t71 = Scalar(2.0) * t70;
   const Scalar t72 = e(23) + rho(1);
-  const Scalar t73 = rot[3](1, 0)*t72;
+  const Scalar t73 = rot[3](1, 0) * t72;
   const Scalar t74 = e(37) + t15;
-  const Scalar t75 = Rp(2, 1)*t74;
-  const Scalar t76 = Scalar(2)*t75;
+  const Scalar t75 = Rp(2, 1) * t74;
+  const Scalar t76 = Scalar(2.0) * t75;
   const Scalar t77 = dims[1] + e(33);
-  const Scalar t78 = rot[5](0, 2)*t77;
-  const Scalar t79 = Rp(2, 1)*t78;
-  const Scalar t80 = rot[5](1, 2)*t77;
-  const Scalar t81 = Rp(2, 2)*t80;
-  const Scalar t82 = rot[5](2, 2)*t77;
-  const Scalar t83 = Rp(2, 0)*t82;
+  const Scalar t78 = rot[5](0, 2) * t77;
+  const Scalar t79 = Rp(2, 1) * t78;
+  const Scalar t80 = rot[5](1, 2) * t77;
+  const Scalar t81 = Rp(2, 2) * t80;
+  const Scalar t82 = rot[5](2, 2) * t77;
+  const Scalar t83 = Rp(2, 0) * t82;
   const Scalar t84 = t79 - t81 - t83;
   const Scalar t85 = dims[1] + e(27);
-  const Scalar t86 = rot[4](0, 2)*t85;
-  const Scalar t87 = rot[3](1, 0)*t86;
-  const Scalar t88 = rot[4](1, 2)*t85;
-  const Scalar t89 = rot[3](1, 1)*t88;
-  const Scalar t90 = rot[4](2, 2)*t85;
-  const Scalar t91 = rot[3](1, 2)*t90;
+  const Scalar t86 = rot[4](0, 2) * t85;
+  const Scalar t87 = rot[3](1, 0) * t86;
+  const Scalar t88 = rot[4](1, 2) * t85;
+  const Scalar t89 = rot[3](1, 1) * t88;
+  const Scalar t90 = rot[4](2, 2) * t85;
+  const Scalar t91 = rot[3](1, 2) * t90;
   const Scalar t92 = t87 + t89 + t91;
-  const Scalar t93 = Scalar(2)*e(21) + t42 - t69 - t71 + Scalar(2)*t73 + t76 + t84 + t92;
-  const Scalar t94 = Rp(0, 0)*e(39);
-  const Scalar t95 = Scalar(2)*t94;
-  const Scalar t96 = Rp(0, 2)*e(38);
-  const Scalar t97 = Scalar(2)*t96;
-  const Scalar t98 = rot[3](2, 0)*t72;
-  const Scalar t99 = Rp(0, 1)*t74;
-  const Scalar t100 = Scalar(2)*t99;
-  const Scalar t101 = Rp(0, 1)*t78;
-  const Scalar t102 = Rp(0, 2)*t80;
-  const Scalar t103 = Rp(0, 0)*t82;
+  const Scalar t93 = Scalar(2.0) * e(21) + t42 - t69 - t71 + Scalar(2.0) * t73 + t76 + t84 + t92;
+  const Scalar t94 = Rp(0, 0) * e(39);
+  const Scalar t95 = Scalar(2.0) * t94;
+  const Scalar t96 = Rp(0, 2) * e(38);
+  const Scalar t97 = Scalar(2.0) * t96;
+  const Scalar t98 = rot[3](2, 0) * t72;
+  const Scalar t99 = Rp(0, 1) * t74;
+  const Scalar t100 = Scalar(2.0) * t99;
+  const Scalar t101 = Rp(0, 1) * t78;
+  const Scalar t102 = Rp(0, 2) * t80;
+  const Scalar t103 = Rp(0, 0) * t82;
   const Scalar t104 = t101 - t102 - t103;
-  const Scalar t105 = rot[3](2, 0)*t86;
-  const Scalar t106 = rot[3](2, 1)*t88;
-  const Scalar t107 = rot[3](2, 2)*t90;
+  const Scalar t105 = rot[3](2, 0) * t86;
+  const Scalar t106 = rot[3](2, 1) * t88;
+  const Scalar t107 = rot[3](2, 2) * t90;
   const Scalar t108 = t105 + t106 + t107;
-  const Scalar t109 = Scalar(2)*e(22) + t100 + t104 + t108 + t58 - t95 - t97 + Scalar(2)*t98;
-  const Scalar t110 = rot[3](0, 0)*t72;
-  const Scalar t111 = Rp(1, 1)*t74;
-  const Scalar t112 = Scalar(2)*t111;
-  const Scalar t113 = Rp(1, 0)*e(39);
-  const Scalar t114 = Rp(1, 2)*e(38);
-  const Scalar t115 = -t112 + Scalar(2)*t113 + Scalar(2)*t114;
-  const Scalar t116 = Rp(1, 2)*t80;
-  const Scalar t117 = Rp(1, 0)*t82;
-  const Scalar t118 = Rp(1, 1)*t78;
+  const Scalar t109 = Scalar(2.0) * e(22) + t100 + t104 + t108 + t58 - t95 - t97 + Scalar(2.0) * t98;
+  const Scalar t110 = rot[3](0, 0) * t72;
+  const Scalar t111 = Rp(1, 1) * t74;
+  const Scalar t112 = Scalar(2.0) * t111;
+  const Scalar t113 = Rp(1, 0) * e(39);
+  const Scalar t114 = Rp(1, 2) * e(38);
+  const Scalar t115 = -t112 + Scalar(2.0) * t113 + Scalar(2.0) * t114;
+  const Scalar t116 = Rp(1, 2) * t80;
+  const Scalar t117 = Rp(1, 0) * t82;
+  const Scalar t118 = Rp(1, 1) * t78;
   const Scalar t119 = t116 + t117 - t118;
   const Scalar t120 = t115 + t119;
-  const Scalar t121 = rot[3](0, 0)*t86;
-  const Scalar t122 = rot[3](0, 1)*t88;
-  const Scalar t123 = rot[3](0, 2)*t90;
+  const Scalar t121 = rot[3](0, 0) * t86;
+  const Scalar t122 = rot[3](0, 1) * t88;
+  const Scalar t123 = rot[3](0, 2) * t90;
   const Scalar t124 = t121 + t122 + t123;
-  const Scalar t125 = Scalar(2)*e(20) + Scalar(2)*t110 + t120 + t124 - t25 - t59;
+  const Scalar t125 = Scalar(2.0) * e(20) + Scalar(2.0) * t110 + t120 + t124 - t25 - t59;
   const Scalar t126 = sqrt((t109 * t109) + (t125 * t125) + (t93 * t93));
   const Scalar t127 = t69 + t71 - t76;
   const Scalar t128 = t127 + t84;
-  const Scalar t129 = -Scalar(2)*rot[3](1, 0)*t72 - Scalar(2)*e(21) - Scalar(2)*p(2) + t128 + t92;
+  const Scalar t129 = -Scalar(2.0) * rot[3](1, 0) * t72 - Scalar(2.0) * e(21) - Scalar(2.0) * p(2) + t128 + t92;
   const Scalar t130 = -t129;
   const Scalar t131 = -t100 + t95 + t97;
   const Scalar t132 = t104 + t131;
-  const Scalar t133 = -Scalar(2)*rot[3](2, 0)*t72 - Scalar(2)*e(22) - Scalar(2)*p(0) + t108 + t132;
-  const Scalar t134 = Scalar(2)*rot[3](0, 0)*t72 + Scalar(2)*Rp(1, 0)*e(39) + Scalar(2)*Rp(1, 2)*e(38) + Scalar(2)*e(20) - t112 - t119 - t124 - t25 - t59;
+  const Scalar t133 = -Scalar(2.0) * rot[3](2, 0) * t72 - Scalar(2.0) * e(22) - Scalar(2.0) * p(0) + t108 + t132;
+  const Scalar t134 = Scalar(2.0) * rot[3](0, 0) * t72 + Scalar(2.0) * Rp(1, 0) * e(39) +
+                      Scalar(2.0) * Rp(1, 2) * e(38) + Scalar(2.0) * e(20) - t112 - t119 - t124 - t25 - t59;
   const Scalar t135 = (t134 * t134);
   const Scalar t136 = dims[1] + e(47);
-  const Scalar t137 = rot[7](0, 2)*t136;
-  const Scalar t138 = rot[6](1, 0)*t137;
-  const Scalar t139 = rot[7](1, 2)*t136;
-  const Scalar t140 = rot[6](1, 1)*t139;
-  const Scalar t141 = rot[7](2, 2)*t136;
-  const Scalar t142 = rot[6](1, 2)*t141;
+  const Scalar t137 = rot[7](0, 2) * t136;
+  const Scalar t138 = rot[6](1, 0) * t137;
+  const Scalar t139 = rot[7](1, 2) * t136;
+  const Scalar t140 = rot[6](1, 1) * t139;
+  const Scalar t141 = rot[7](2, 2) * t136;
+  const Scalar t142 = rot[6](1, 2) * t141;
   const Scalar t143 = dims[1] + e(53);
-  const Scalar t144 = rot[8](0, 2)*t143;
-  const Scalar t145 = Rp(0, 2)*t144;
-  const Scalar t146 = rot[8](1, 2)*t143;
-  const Scalar t147 = Rp(0, 0)*t146;
-  const Scalar t148 = rot[8](2, 2)*t143;
-  const Scalar t149 = Rp(0, 1)*t148;
+  const Scalar t144 = rot[8](0, 2) * t143;
+  const Scalar t145 = Rp(0, 2) * t144;
+  const Scalar t146 = rot[8](1, 2) * t143;
+  const Scalar t147 = Rp(0, 0) * t146;
+  const Scalar t148 = rot[8](2, 2) * t143;
+  const Scalar t149 = Rp(0, 1) * t148;
   const Scalar t150 = t145 + t147 + t149;
-  const Scalar t151 = Rp(0, 0)*e(58);
-  const Scalar t152 = Rp(0, 1)*e(59);
+  const Scalar t151 = Rp(0, 0) * e(58);
+  const Scalar t152 = Rp(0, 1) * e(59);
   const Scalar t153 = e(57) + t15;
-  const Scalar t154 = Rp(0, 2)*t153;
-  const Scalar t155 = Scalar(2)*t151 + Scalar(2)*t152 + Scalar(2)*t154;
+  const Scalar t154 = Rp(0, 2) * t153;
+  const Scalar t155 = Scalar(2.0) * t151 + Scalar(2.0) * t152 + Scalar(2.0) * t154;
   const Scalar t156 = t150 + t155;
   const Scalar t157 = e(43) + rho(2);
-  const Scalar t158 = rot[6](1, 0)*t157;
-  const Scalar t159 = -Scalar(2)*e(41) - Scalar(2)*t158 + t58;
+  const Scalar t158 = rot[6](1, 0) * t157;
+  const Scalar t159 = -Scalar(2.0) * e(41) - Scalar(2.0) * t158 + t58;
   const Scalar t160 = -t138 - t140 - t142 + t156 + t159;
-  const Scalar t161 = rot[6](2, 0)*t137;
-  const Scalar t162 = rot[6](2, 1)*t139;
-  const Scalar t163 = rot[6](2, 2)*t141;
-  const Scalar t164 = Rp(1, 2)*t144;
-  const Scalar t165 = Rp(1, 0)*t146;
-  const Scalar t166 = Rp(1, 1)*t148;
+  const Scalar t161 = rot[6](2, 0) * t137;
+  const Scalar t162 = rot[6](2, 1) * t139;
+  const Scalar t163 = rot[6](2, 2) * t141;
+  const Scalar t164 = Rp(1, 2) * t144;
+  const Scalar t165 = Rp(1, 0) * t146;
+  const Scalar t166 = Rp(1, 1) * t148;
   const Scalar t167 = t164 + t165 + t166;
-  const Scalar t168 = Rp(1, 0)*e(58);
-  const Scalar t169 = Scalar(2)*t168;
-  const Scalar t170 = Rp(1, 1)*e(59);
-  const Scalar t171 = Scalar(2)*t170;
-  const Scalar t172 = Rp(1, 2)*t153;
-  const Scalar t173 = Scalar(2)*t172;
+  const Scalar t168 = Rp(1, 0) * e(58);
+  const Scalar t169 = Scalar(2.0) * t168;
+  const Scalar t170 = Rp(1, 1) * e(59);
+  const Scalar t171 = Scalar(2.0) * t170;
+  const Scalar t172 = Rp(1, 2) * t153;
+  const Scalar t173 = Scalar(2.0) * t172;
   const Scalar t174 = t169 + t171 + t173;
   const Scalar t175 = t167 + t174;
-  const Scalar t176 = rot[6](2, 0)*t157;
-  const Scalar t177 = -Scalar(2)*e(42) - Scalar(2)*t176 + t25;
+  const Scalar t176 = rot[6](2, 0) * t157;
+  const Scalar t177 = -Scalar(2.0) * e(42) - Scalar(2.0) * t176 + t25;
   const Scalar t178 = -t161 - t162 - t163 + t175 + t177;
-  const Scalar t179 = rot[6](0, 0)*t137;
-  const Scalar t180 = rot[6](0, 1)*t139;
-  const Scalar t181 = rot[6](0, 2)*t141;
-  const Scalar t182 = Rp(2, 2)*t144;
-  const Scalar t183 = Rp(2, 0)*t146;
-  const Scalar t184 = Rp(2, 1)*t148;
+  const Scalar t179 = rot[6](0, 0) * t137;
+  const Scalar t180 = rot[6](0, 1) * t139;
+  const Scalar t181 = rot[6](0, 2) * t141;
+  const Scalar t182 = Rp(2, 2) * t144;
+  const Scalar t183 = Rp(2, 0) * t146;
+  const Scalar t184 = Rp(2, 1) * t148;
   const Scalar t185 = t182 + t183 + t184;
-  const Scalar t186 = Rp(2, 0)*e(58);
-  const Scalar t187 = Rp(2, 1)*e(59);
-  const Scalar t188 = Rp(2, 2)*t153;
-  const Scalar t189 = Scalar(2)*t186 + Scalar(2)*t187 + Scalar(2)*t188;
+  const Scalar t186 = Rp(2, 0) * e(58);
+  const Scalar t187 = Rp(2, 1) * e(59);
+  const Scalar t188 = Rp(2, 2) * t153;
+  const Scalar t189 = Scalar(2.0) * t186 + Scalar(2.0) * t187 + Scalar(2.0) * t188;
   const Scalar t190 = t185 + t189;
-  const Scalar t191 = rot[6](0, 0)*t157;
-  const Scalar t192 = -Scalar(2)*e(40) - Scalar(2)*t191 + t42 + t59;
+  const Scalar t191 = rot[6](0, 0) * t157;
+  const Scalar t192 = -Scalar(2.0) * e(40) - Scalar(2.0) * t191 + t42 + t59;
   const Scalar t193 = -t179 - t180 - t181 + t190 + t192;
   const Scalar t194 = sqrt((t160 * t160) + (t178 * t178) + (t193 * t193));
   const Scalar t195 = t138 + t140 + t142 - t145 - t147 - t149 + t155 + t159;
@@ -347,8 +365,8 @@ void residual(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 
   const Scalar t203 = (Scalar(0.5))*t47;
   const Scalar t204 = (Scalar(0.5))*t48;
   const Scalar t205 = dims[3] - e(0) + p(0) + t53 + t54 + t55 - t60;
-  const Scalar t206 = (Scalar(1) / t63);
-  const Scalar t207 = Scalar(2)*t206;
+  const Scalar t206 = (Scalar(1.0) / t63);
+  const Scalar t207 = Scalar(2.0) * t206;
   const Scalar t208 = (Scalar(0.5))*t9;
   const Scalar t209 = (Scalar(0.5))*t11;
   const Scalar t210 = (Scalar(0.5))*t13;
@@ -364,22 +382,27 @@ void residual(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 
   const Scalar t220 = (Scalar(0.5))*t32;
   const Scalar t221 = -e(2) + p(2) + t37 + t38 + t39 - t43;
   const Scalar t222 = (Scalar(0.5))*t206;
-  const Scalar t223 = (Scalar(1) / t67);
-  const Scalar t224 = Scalar(2)*t223;
+  const Scalar t223 = (Scalar(1.0) / t67);
+  const Scalar t224 = Scalar(2.0) * t223;
   const Scalar t225 = t14 - t18 - t20 - t22;
-  const Scalar t226 = Scalar(2)*Rp(2, 0)*t16 + Scalar(2)*Rp(2, 1)*e(18) + Scalar(2)*Rp(2, 2)*e(19) - t36;
+  const Scalar t226 =
+      Scalar(2.0) * Rp(2, 0) * t16 + Scalar(2.0) * Rp(2, 1) * e(18) + Scalar(2.0) * Rp(2, 2) * e(19) - t36;
   const Scalar t227 = (Scalar(0.5))*t223;
-  const Scalar t228 = -Scalar(2)*Rp(0, 0)*t16 - Scalar(2)*Rp(0, 1)*e(18) - Scalar(2)*Rp(0, 2)*e(19) + t52;
-  const Scalar t229 = (Scalar(0.5))*t101 - Scalar(0.5)*t102 - Scalar(0.5)*t103 + (Scalar(0.5))*t105 + (Scalar(0.5))*t106 + (Scalar(0.5))*t107;
-  const Scalar t230 = (Scalar(1) / t126);
-  const Scalar t231 = Scalar(2)*t230;
-  const Scalar t232 = (Scalar(0.5))*t116 + (Scalar(0.5))*t117 - Scalar(0.5)*t118 + (Scalar(0.5))*t121 + (Scalar(0.5))*t122 + (Scalar(0.5))*t123;
-  const Scalar t233 = (Scalar(0.5))*t79 - Scalar(0.5)*t81 - Scalar(0.5)*t83 + (Scalar(0.5))*t87 + (Scalar(0.5))*t89 + (Scalar(0.5))*t91;
+  const Scalar t228 =
+      -Scalar(2.0) * Rp(0, 0) * t16 - Scalar(2.0) * Rp(0, 1) * e(18) - Scalar(2.0) * Rp(0, 2) * e(19) + t52;
+  const Scalar t229 = (Scalar(0.5))*t101 - Scalar(0.5) * t102 - Scalar(0.5) * t103 + (Scalar(0.5))*t105 +
+                      (Scalar(0.5))*t106 + (Scalar(0.5))*t107;
+  const Scalar t230 = (Scalar(1.0) / t126);
+  const Scalar t231 = Scalar(2.0) * t230;
+  const Scalar t232 = (Scalar(0.5))*t116 + (Scalar(0.5))*t117 - Scalar(0.5) * t118 + (Scalar(0.5))*t121 +
+                      (Scalar(0.5))*t122 + (Scalar(0.5))*t123;
+  const Scalar t233 = (Scalar(0.5))*t79 - Scalar(0.5) * t81 - Scalar(0.5) * t83 + (Scalar(0.5))*t87 +
+                      (Scalar(0.5))*t89 + (Scalar(0.5))*t91;
   const Scalar t234 = t127 - t79 + t81 + t83;
   const Scalar t235 = (Scalar(0.5))*t230;
   const Scalar t236 = -t101 + t102 + t103 + t131;
-  const Scalar t237 = (Scalar(1) / sqrt((t129 * t129) + (t133 * t133) + t135));
-  const Scalar t238 = Scalar(2)*t237;
+  const Scalar t237 = (Scalar(1.0) / sqrt((t129 * t129) + (t133 * t133) + t135));
+  const Scalar t238 = Scalar(2.0) * t237;
   const Scalar t239 = t115 - t116 - t117 + t118;
   const Scalar t240 = (Scalar(0.5))*t237;
   const Scalar t241 = (Scalar(0.5))*t145;
@@ -389,8 +412,8 @@ void residual(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 
   const Scalar t245 = (Scalar(0.5))*t140;
   const Scalar t246 = (Scalar(0.5))*t142;
   const Scalar t247 = -e(41) + p(0) + t151 + t152 + t154 - t158;
-  const Scalar t248 = (Scalar(1) / t194);
-  const Scalar t249 = Scalar(2)*t248;
+  const Scalar t248 = (Scalar(1.0) / t194);
+  const Scalar t249 = Scalar(2.0) * t248;
   const Scalar t250 = (Scalar(0.5))*t164;
   const Scalar t251 = (Scalar(0.5))*t165;
   const Scalar t252 = (Scalar(0.5))*t166;
@@ -406,12 +429,14 @@ void residual(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 
   const Scalar t262 = (Scalar(0.5))*t181;
   const Scalar t263 = dims[3] - e(40) + p(2) + t186 + t187 + t188 - t191;
   const Scalar t264 = (Scalar(0.5))*t248;
-  const Scalar t265 = (Scalar(1) / t198);
-  const Scalar t266 = Scalar(2)*t265;
+  const Scalar t265 = (Scalar(1.0) / t198);
+  const Scalar t266 = Scalar(2.0) * t265;
   const Scalar t267 = t167 - t169 - t171 - t173;
-  const Scalar t268 = Scalar(2)*Rp(2, 0)*e(58) + Scalar(2)*Rp(2, 1)*e(59) + Scalar(2)*Rp(2, 2)*t153 - t185;
+  const Scalar t268 =
+      Scalar(2.0) * Rp(2, 0) * e(58) + Scalar(2.0) * Rp(2, 1) * e(59) + Scalar(2.0) * Rp(2, 2) * t153 - t185;
   const Scalar t269 = (Scalar(0.5))*t265;
-  const Scalar t270 = -Scalar(2)*Rp(0, 0)*e(58) - Scalar(2)*Rp(0, 1)*e(59) - Scalar(2)*Rp(0, 2)*t153 + t150;
+  const Scalar t270 =
+      -Scalar(2.0) * Rp(0, 0) * e(58) - Scalar(2.0) * Rp(0, 1) * e(59) - Scalar(2.0) * Rp(0, 2) * t153 + t150;
   if (g != nullptr) {
     (*g)(0) = -dims[0] - e(11) + (Scalar(0.5))*t63;
     (*g)(1) = -dims[0] - e(12) + (Scalar(0.5))*t67;
@@ -421,42 +446,43 @@ void residual(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 
     (*g)(5) = -dims[0] - e(52) + (Scalar(0.5))*t198;
   }
   if (dg_dx != nullptr) {
-    (*dg_dx)(0, 0) = t207*(t199 + t200 + t201 - t202 - t203 - t204 + t205);
-    (*dg_dx)(0, 1) = t207*(t208 + t209 + t210 - t211 - t212 - t213 + t214);
-    (*dg_dx)(0, 2) = t207*(t215 + t216 + t217 - t218 - t219 - t220 + t221);
-    (*dg_dx)(0, 3) = t222*(t24*t45 - t29*t41);
-    (*dg_dx)(0, 4) = -t222*(-t41*t62 + t45*t57);
-    (*dg_dx)(0, 5) = t222*(-t24*t62 + t29*t57);
-    (*dg_dx)(1, 0) = t224*(-t199 - t200 - t201 + t202 + t203 + t204 + t205);
-    (*dg_dx)(1, 1) = t224*(-t208 - t209 - t210 + t211 + t212 + t213 + t214);
-    (*dg_dx)(1, 2) = t224*(-t215 - t216 - t217 + t218 + t219 + t220 + t221);
-    (*dg_dx)(1, 3) = -t227*(t225*t65 + t226*t64);
-    (*dg_dx)(1, 4) = -t227*(-t226*t66 - t228*t65);
-    (*dg_dx)(1, 5) = -t227*(-t225*t66 + t228*t64);
-    (*dg_dx)(2, 0) = t231*(e(22) + p(0) + t229 - t94 - t96 + t98 + t99);
-    (*dg_dx)(2, 1) = -t231*(-dims[3] + e(20) - p(1) + t110 - t111 + t113 + t114 + t232);
-    (*dg_dx)(2, 2) = t231*(e(21) + p(2) + t233 - t68 - t70 + t73 + t75);
-    (*dg_dx)(2, 3) = -t235*(t120*t93 + t125*t234);
-    (*dg_dx)(2, 4) = t235*(-t109*t234 + t236*t93);
-    (*dg_dx)(2, 5) = t235*(t109*t120 + t125*t236);
-    (*dg_dx)(3, 0) = -t238*(-e(22) - p(0) + t229 + t94 + t96 - t98 - t99);
-    (*dg_dx)(3, 1) = -t238*(rot[3](0, 0)*t72 + Rp(1, 0)*e(39) + Rp(1, 2)*e(38) - dims[3] + e(20) - p(1) - t111 - t232);
-    (*dg_dx)(3, 2) = -t238*(-e(21) - p(2) + t233 + t68 + t70 - t73 - t75);
-    (*dg_dx)(3, 3) = -t240*(t128*t134 + t130*t239);
-    (*dg_dx)(3, 4) = t240*(t128*t133 - t129*t132);
-    (*dg_dx)(3, 5) = t240*(t132*t134 - t133*t239);
-    (*dg_dx)(4, 0) = t249*(t241 + t242 + t243 - t244 - t245 - t246 + t247);
-    (*dg_dx)(4, 1) = t249*(t250 + t251 + t252 - t253 - t254 - t255 + t256);
-    (*dg_dx)(4, 2) = t249*(t257 + t258 + t259 - t260 - t261 - t262 + t263);
-    (*dg_dx)(4, 3) = t264*(t175*t193 - t178*t190);
-    (*dg_dx)(4, 4) = -t264*(t156*t193 - t160*t190);
-    (*dg_dx)(4, 5) = t264*(t156*t178 - t160*t175);
-    (*dg_dx)(5, 0) = t266*(-t241 - t242 - t243 + t244 + t245 + t246 + t247);
-    (*dg_dx)(5, 1) = t266*(-t250 - t251 - t252 + t253 + t254 + t255 + t256);
-    (*dg_dx)(5, 2) = t266*(-t257 - t258 - t259 + t260 + t261 + t262 + t263);
-    (*dg_dx)(5, 3) = -t269*(t196*t268 + t197*t267);
-    (*dg_dx)(5, 4) = -t269*(-t195*t268 - t197*t270);
-    (*dg_dx)(5, 5) = -t269*(-t195*t267 + t196*t270);
+    (*dg_dx)(0, 0) = t207 * (t199 + t200 + t201 - t202 - t203 - t204 + t205);
+    (*dg_dx)(0, 1) = t207 * (t208 + t209 + t210 - t211 - t212 - t213 + t214);
+    (*dg_dx)(0, 2) = t207 * (t215 + t216 + t217 - t218 - t219 - t220 + t221);
+    (*dg_dx)(0, 3) = t222 * (t24 * t45 - t29 * t41);
+    (*dg_dx)(0, 4) = -t222 * (-t41 * t62 + t45 * t57);
+    (*dg_dx)(0, 5) = t222 * (-t24 * t62 + t29 * t57);
+    (*dg_dx)(1, 0) = t224 * (-t199 - t200 - t201 + t202 + t203 + t204 + t205);
+    (*dg_dx)(1, 1) = t224 * (-t208 - t209 - t210 + t211 + t212 + t213 + t214);
+    (*dg_dx)(1, 2) = t224 * (-t215 - t216 - t217 + t218 + t219 + t220 + t221);
+    (*dg_dx)(1, 3) = -t227 * (t225 * t65 + t226 * t64);
+    (*dg_dx)(1, 4) = -t227 * (-t226 * t66 - t228 * t65);
+    (*dg_dx)(1, 5) = -t227 * (-t225 * t66 + t228 * t64);
+    (*dg_dx)(2, 0) = t231 * (e(22) + p(0) + t229 - t94 - t96 + t98 + t99);
+    (*dg_dx)(2, 1) = -t231 * (-dims[3] + e(20) - p(1) + t110 - t111 + t113 + t114 + t232);
+    (*dg_dx)(2, 2) = t231 * (e(21) + p(2) + t233 - t68 - t70 + t73 + t75);
+    (*dg_dx)(2, 3) = -t235 * (t120 * t93 + t125 * t234);
+    (*dg_dx)(2, 4) = t235 * (-t109 * t234 + t236 * t93);
+    (*dg_dx)(2, 5) = t235 * (t109 * t120 + t125 * t236);
+    (*dg_dx)(3, 0) = -t238 * (-e(22) - p(0) + t229 + t94 + t96 - t98 - t99);
+    (*dg_dx)(3, 1) =
+        -t238 * (rot[3](0, 0) * t72 + Rp(1, 0) * e(39) + Rp(1, 2) * e(38) - dims[3] + e(20) - p(1) - t111 - t232);
+    (*dg_dx)(3, 2) = -t238 * (-e(21) - p(2) + t233 + t68 + t70 - t73 - t75);
+    (*dg_dx)(3, 3) = -t240 * (t128 * t134 + t130 * t239);
+    (*dg_dx)(3, 4) = t240 * (t128 * t133 - t129 * t132);
+    (*dg_dx)(3, 5) = t240 * (t132 * t134 - t133 * t239);
+    (*dg_dx)(4, 0) = t249 * (t241 + t242 + t243 - t244 - t245 - t246 + t247);
+    (*dg_dx)(4, 1) = t249 * (t250 + t251 + t252 - t253 - t254 - t255 + t256);
+    (*dg_dx)(4, 2) = t249 * (t257 + t258 + t259 - t260 - t261 - t262 + t263);
+    (*dg_dx)(4, 3) = t264 * (t175 * t193 - t178 * t190);
+    (*dg_dx)(4, 4) = -t264 * (t156 * t193 - t160 * t190);
+    (*dg_dx)(4, 5) = t264 * (t156 * t178 - t160 * t175);
+    (*dg_dx)(5, 0) = t266 * (-t241 - t242 - t243 + t244 + t245 + t246 + t247);
+    (*dg_dx)(5, 1) = t266 * (-t250 - t251 - t252 + t253 + t254 + t255 + t256);
+    (*dg_dx)(5, 2) = t266 * (-t257 - t258 - t259 + t260 + t261 + t262 + t263);
+    (*dg_dx)(5, 3) = -t269 * (t196 * t268 + t197 * t267);
+    (*dg_dx)(5, 4) = -t269 * (-t195 * t268 - t197 * t270);
+    (*dg_dx)(5, 5) = -t269 * (-t195 * t267 + t196 * t270);
   }
 }
 
@@ -465,57 +491,58 @@ void residual(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 
 // The pose-error Jacobian is -dg_dx^-1 dg_de (rows: dp then dtheta).
 // Operation count (after CSE): 121.
 template <typename Scalar>
-void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 3, 1>& rho, const Scalar* dims, Eigen::Matrix<Scalar, 6, 6>* dg_dx, Eigen::Matrix<Scalar, 6, 60>* dg_de) {
+void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Scalar, 3, 1>& rho, const Scalar* dims,
+                   Eigen::Matrix<Scalar, 6, 6>* dg_dx, Eigen::Matrix<Scalar, 6, 60>* dg_de) {
   using std::sqrt;
   const Scalar t0 = dims[3] - dims[2];
   const Scalar t1 = p(0) - rho(0) + t0;
   const Scalar t2 = (p(1) * p(1));
   const Scalar t3 = (p(2) * p(2));
-  const Scalar t4 = (Scalar(1) / sqrt((t1 * t1) + t2 + t3));
-  const Scalar t5 = t1*t4;
-  const Scalar t6 = p(1)*t4;
-  const Scalar t7 = p(2)*t4;
+  const Scalar t4 = (Scalar(1.0) / sqrt((t1 * t1) + t2 + t3));
+  const Scalar t5 = t1 * t4;
+  const Scalar t6 = p(1) * t4;
+  const Scalar t7 = p(2) * t4;
   const Scalar t8 = (Scalar(0.5))*dims[1];
-  const Scalar t9 = t6*t8;
+  const Scalar t9 = t6 * t8;
   const Scalar t10 = -t9;
-  const Scalar t11 = p(2)*dims[2];
-  const Scalar t12 = t1*t8;
-  const Scalar t13 = -dims[2]*t6;
+  const Scalar t11 = p(2) * dims[2];
+  const Scalar t12 = t1 * t8;
+  const Scalar t13 = -dims[2] * t6;
   const Scalar t14 = (p(0) * p(0));
   const Scalar t15 = p(1) - rho(1) + t0;
-  const Scalar t16 = (Scalar(1) / sqrt(t14 + (t15 * t15) + t3));
-  const Scalar t17 = p(0)*t16;
-  const Scalar t18 = t15*t16;
-  const Scalar t19 = p(2)*t16;
-  const Scalar t20 = -t11*t16;
-  const Scalar t21 = t19*t8;
-  const Scalar t22 = p(0)*dims[2];
-  const Scalar t23 = t15*t8;
+  const Scalar t16 = (Scalar(1.0) / sqrt(t14 + (t15 * t15) + t3));
+  const Scalar t17 = p(0) * t16;
+  const Scalar t18 = t15 * t16;
+  const Scalar t19 = p(2) * t16;
+  const Scalar t20 = -t11 * t16;
+  const Scalar t21 = t19 * t8;
+  const Scalar t22 = p(0) * dims[2];
+  const Scalar t23 = t15 * t8;
   const Scalar t24 = -t21;
   const Scalar t25 = p(2) - rho(2) + t0;
-  const Scalar t26 = (Scalar(1) / sqrt(t14 + t2 + (t25 * t25)));
-  const Scalar t27 = p(0)*t26;
-  const Scalar t28 = p(1)*t26;
-  const Scalar t29 = t25*t26;
-  const Scalar t30 = p(1)*dims[2];
-  const Scalar t31 = t25*t8;
-  const Scalar t32 = -t22*t26;
-  const Scalar t33 = t27*t8;
+  const Scalar t26 = (Scalar(1.0) / sqrt(t14 + t2 + (t25 * t25)));
+  const Scalar t27 = p(0) * t26;
+  const Scalar t28 = p(1) * t26;
+  const Scalar t29 = t25 * t26;
+  const Scalar t30 = p(1) * dims[2];
+  const Scalar t31 = t25 * t8;
+  const Scalar t32 = -t22 * t26;
+  const Scalar t33 = t27 * t8;
   const Scalar t34 = -t33;
   const Scalar t35 = -t5;
   const Scalar t36 = -t6;
   const Scalar t37 = -t7;
-  const Scalar t38 = p(2)*rho(0);
-  const Scalar t39 = -rho(0)*t6;
+  const Scalar t38 = p(2) * rho(0);
+  const Scalar t39 = -rho(0) * t6;
   const Scalar t40 = (Scalar(0.5))*t7;
   const Scalar t41 = -t40;
-  const Scalar t42 = t5*t8;
+  const Scalar t42 = t5 * t8;
   const Scalar t43 = -t42;
   const Scalar t44 = -t18;
-  const Scalar t45 = p(0)*rho(1);
-  const Scalar t46 = rho(1)*t19;
+  const Scalar t45 = p(0) * rho(1);
+  const Scalar t46 = rho(1) * t19;
   const Scalar t47 = (Scalar(0.5))*t17;
-  const Scalar t48 = t18*t8;
+  const Scalar t48 = t18 * t8;
   const Scalar t49 = -t48;
   const Scalar t50 = -t47;
   const Scalar t51 = -t19;
@@ -523,47 +550,47 @@ void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Sca
   const Scalar t53 = -t29;
   const Scalar t54 = -t27;
   const Scalar t55 = -t28;
-  const Scalar t56 = p(1)*rho(2);
-  const Scalar t57 = -rho(2)*t27;
+  const Scalar t56 = p(1) * rho(2);
+  const Scalar t57 = -rho(2) * t27;
   const Scalar t58 = (Scalar(0.5))*t28;
   const Scalar t59 = -t58;
-  const Scalar t60 = t29*t8;
+  const Scalar t60 = t29 * t8;
   const Scalar t61 = -t60;
   if (dg_dx != nullptr) {
     (*dg_dx)(0, 0) = t5;
     (*dg_dx)(0, 1) = t6;
     (*dg_dx)(0, 2) = t7;
     (*dg_dx)(0, 3) = t10;
-    (*dg_dx)(0, 4) = t4*(t11 + t12);
+    (*dg_dx)(0, 4) = t4 * (t11 + t12);
     (*dg_dx)(0, 5) = t13;
     (*dg_dx)(1, 0) = t5;
     (*dg_dx)(1, 1) = t6;
     (*dg_dx)(1, 2) = t7;
     (*dg_dx)(1, 3) = t9;
-    (*dg_dx)(1, 4) = -t4*(-t11 + t12);
+    (*dg_dx)(1, 4) = -t4 * (-t11 + t12);
     (*dg_dx)(1, 5) = t13;
     (*dg_dx)(2, 0) = t17;
     (*dg_dx)(2, 1) = t18;
     (*dg_dx)(2, 2) = t19;
     (*dg_dx)(2, 3) = t20;
     (*dg_dx)(2, 4) = t21;
-    (*dg_dx)(2, 5) = -t16*(-t22 + t23);
+    (*dg_dx)(2, 5) = -t16 * (-t22 + t23);
     (*dg_dx)(3, 0) = t17;
     (*dg_dx)(3, 1) = t18;
     (*dg_dx)(3, 2) = t19;
     (*dg_dx)(3, 3) = t20;
     (*dg_dx)(3, 4) = t24;
-    (*dg_dx)(3, 5) = t16*(t22 + t23);
+    (*dg_dx)(3, 5) = t16 * (t22 + t23);
     (*dg_dx)(4, 0) = t27;
     (*dg_dx)(4, 1) = t28;
     (*dg_dx)(4, 2) = t29;
-    (*dg_dx)(4, 3) = t26*(t30 + t31);
+    (*dg_dx)(4, 3) = t26 * (t30 + t31);
     (*dg_dx)(4, 4) = t32;
     (*dg_dx)(4, 5) = t34;
     (*dg_dx)(5, 0) = t27;
     (*dg_dx)(5, 1) = t28;
     (*dg_dx)(5, 2) = t29;
-    (*dg_dx)(5, 3) = -t26*(-t30 + t31);
+    (*dg_dx)(5, 3) = -t26 * (-t30 + t31);
     (*dg_dx)(5, 4) = t32;
     (*dg_dx)(5, 5) = t33;
   }
@@ -574,12 +601,12 @@ void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Sca
     (*dg_de)(0, 2) = t37;
     (*dg_de)(0, 3) = t35;
     (*dg_de)(0, 4) = t9;
-    (*dg_de)(0, 5) = -t4*(t12 - t38);
+    (*dg_de)(0, 5) = -t4 * (t12 - t38);
     (*dg_de)(0, 6) = t39;
     (*dg_de)(0, 7) = t41;
     (*dg_de)(0, 8) = t9;
     (*dg_de)(0, 9) = t43;
-    (*dg_de)(0, 11) = Scalar(-1);
+    (*dg_de)(0, 11) = Scalar(-1.0);
     (*dg_de)(0, 13) = t40;
     (*dg_de)(0, 14) = t10;
     (*dg_de)(0, 15) = t42;
@@ -591,12 +618,12 @@ void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Sca
     (*dg_de)(1, 2) = t37;
     (*dg_de)(1, 3) = t35;
     (*dg_de)(1, 4) = t10;
-    (*dg_de)(1, 5) = t4*(t12 + t38);
+    (*dg_de)(1, 5) = t4 * (t12 + t38);
     (*dg_de)(1, 6) = t39;
     (*dg_de)(1, 7) = t40;
     (*dg_de)(1, 8) = t10;
     (*dg_de)(1, 9) = t42;
-    (*dg_de)(1, 12) = Scalar(-1);
+    (*dg_de)(1, 12) = Scalar(-1.0);
     (*dg_de)(1, 13) = t41;
     (*dg_de)(1, 14) = t9;
     (*dg_de)(1, 15) = t43;
@@ -608,12 +635,12 @@ void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Sca
     (*dg_de)(2, 22) = t17;
     (*dg_de)(2, 23) = t44;
     (*dg_de)(2, 24) = t24;
-    (*dg_de)(2, 25) = -t16*(t23 + t45);
+    (*dg_de)(2, 25) = -t16 * (t23 + t45);
     (*dg_de)(2, 26) = t46;
     (*dg_de)(2, 27) = t47;
     (*dg_de)(2, 28) = t24;
     (*dg_de)(2, 29) = t49;
-    (*dg_de)(2, 31) = Scalar(-1);
+    (*dg_de)(2, 31) = Scalar(-1.0);
     (*dg_de)(2, 33) = t50;
     (*dg_de)(2, 34) = t21;
     (*dg_de)(2, 35) = t48;
@@ -625,12 +652,12 @@ void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Sca
     (*dg_de)(3, 22) = t17;
     (*dg_de)(3, 23) = t44;
     (*dg_de)(3, 24) = t21;
-    (*dg_de)(3, 25) = t16*(t23 - t45);
+    (*dg_de)(3, 25) = t16 * (t23 - t45);
     (*dg_de)(3, 26) = t46;
     (*dg_de)(3, 27) = t50;
     (*dg_de)(3, 28) = t21;
     (*dg_de)(3, 29) = t48;
-    (*dg_de)(3, 32) = Scalar(-1);
+    (*dg_de)(3, 32) = Scalar(-1.0);
     (*dg_de)(3, 33) = t47;
     (*dg_de)(3, 34) = t24;
     (*dg_de)(3, 35) = t49;
@@ -642,12 +669,12 @@ void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Sca
     (*dg_de)(4, 42) = t55;
     (*dg_de)(4, 43) = t53;
     (*dg_de)(4, 44) = t33;
-    (*dg_de)(4, 45) = -t26*(t31 - t56);
+    (*dg_de)(4, 45) = -t26 * (t31 - t56);
     (*dg_de)(4, 46) = t57;
     (*dg_de)(4, 47) = t59;
     (*dg_de)(4, 48) = t33;
     (*dg_de)(4, 49) = t61;
-    (*dg_de)(4, 51) = Scalar(-1);
+    (*dg_de)(4, 51) = Scalar(-1.0);
     (*dg_de)(4, 53) = t58;
     (*dg_de)(4, 54) = t34;
     (*dg_de)(4, 55) = t60;
@@ -659,12 +686,12 @@ void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Sca
     (*dg_de)(5, 42) = t55;
     (*dg_de)(5, 43) = t53;
     (*dg_de)(5, 44) = t34;
-    (*dg_de)(5, 45) = t26*(t31 + t56);
+    (*dg_de)(5, 45) = t26 * (t31 + t56);
     (*dg_de)(5, 46) = t57;
     (*dg_de)(5, 47) = t58;
     (*dg_de)(5, 48) = t34;
     (*dg_de)(5, 49) = t60;
-    (*dg_de)(5, 52) = Scalar(-1);
+    (*dg_de)(5, 52) = Scalar(-1.0);
     (*dg_de)(5, 53) = t59;
     (*dg_de)(5, 54) = t33;
     (*dg_de)(5, 55) = t61;
@@ -674,39 +701,81 @@ void linearization(const Eigen::Matrix<Scalar, 3, 1>& p, const Eigen::Matrix<Sca
   }
 }
 
-// Default of a dimension computed from the others (machine file 'derived').
-template <typename Scalar>
-Scalar derived_default(int index, const Scalar* dims) {
-  switch (index) {
-    case 3: return dims[0] + dims[2] + Scalar(73.21);  // a
-    default: (void)dims; return Scalar(0);
-  }
-}
-
 inline const DimensionInfo kDimensions[] = {
     {"L", 310.58, "length of the parallelogram bars B_ijC_ij", false},
     {"d", 80.0, "width of the parallelograms (small sides B_i1B_i2, C_i1C_i2)", false},
     {"r", 31.0, "distance from the platform point P to the joint C_i", false},
-    {"a", 414.79, "distance from O to the guide origin A_i (start of stroke: rho_i = 0 at the workspace face)", true}};
+    {"a", 414.79, "distance from O to the guide origin A_i (start of stroke: rho_i = 0 at the workspace face)", true},
+};
 
 inline const NamedPoint kPoints[] = {
     {"Q1", {-73.21, -73.21, -73.21}},
     {"O", {0.0, 0.0, 0.0}},
-    {"Q2", {126.79, 126.79, 126.79}}};
+    {"Q2", {126.79, 126.79, 126.79}},
+};
 
-// The table the core uses (pkmsens::Machine).
+// The table the core uses (pkmsens::Machine), filled field by field.
 inline const MachineCode& code() {
-  static const MachineCode table = {
-      "orthoglide", "Orthoglide", "3-DOF translational PKM with three orthogonal linear joints and parallelogram legs (Orthoglide prototype, IRCCyN)",
-      "machines/orthoglide.toml",
-      4, kDimensions, 3, 2,
-      {WorkspaceType::box, {-73.21, -73.21, -73.21},
-       {126.79, 126.79, 126.79}, 0.0},
-      3, kPoints,
-      {{{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}}, {{0.0, 0.0, -1.0}, {1.0, 0.0, 0.0}, {0.0, -1.0, 0.0}}, {{0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}, {1.0, 0.0, 0.0}}},
-      {-1, -1, -1},
-      &derived_default<double>, &leg_vectors<double>, &inverse_kinematics<double>, &linkage<double>,
-      &residual<double>, &linearization<double>};
+  static const MachineCode table = [] {
+    MachineCode t{};
+    t.name = "orthoglide";
+    t.class_name = "Orthoglide";
+    t.description =
+        "3-DOF translational PKM with three orthogonal linear joints and parallelogram legs (Orthoglide prototype, "
+        "IRCCyN)";
+    t.source = "machines/orthoglide.toml";
+    t.num_dims = kNumDims;
+    t.dims = kDimensions;
+    t.linkage_a = 3;
+    t.linkage_r = 2;
+    t.workspace.type = WorkspaceType::box;
+    t.workspace.lo[0] = -73.21;
+    t.workspace.lo[1] = -73.21;
+    t.workspace.lo[2] = -73.21;
+    t.workspace.hi[0] = 126.79;
+    t.workspace.hi[1] = 126.79;
+    t.workspace.hi[2] = 126.79;
+    t.workspace.radius = 0.0;
+    t.num_points = 3;
+    t.points = kPoints;
+    t.leg_frames[0][0][0] = 1.0;
+    t.leg_frames[0][0][1] = 0.0;
+    t.leg_frames[0][0][2] = 0.0;
+    t.leg_frames[0][1][0] = 0.0;
+    t.leg_frames[0][1][1] = 1.0;
+    t.leg_frames[0][1][2] = 0.0;
+    t.leg_frames[0][2][0] = 0.0;
+    t.leg_frames[0][2][1] = 0.0;
+    t.leg_frames[0][2][2] = 1.0;
+    t.leg_frames[1][0][0] = 0.0;
+    t.leg_frames[1][0][1] = 0.0;
+    t.leg_frames[1][0][2] = -1.0;
+    t.leg_frames[1][1][0] = 1.0;
+    t.leg_frames[1][1][1] = 0.0;
+    t.leg_frames[1][1][2] = 0.0;
+    t.leg_frames[1][2][0] = 0.0;
+    t.leg_frames[1][2][1] = -1.0;
+    t.leg_frames[1][2][2] = 0.0;
+    t.leg_frames[2][0][0] = 0.0;
+    t.leg_frames[2][0][1] = 1.0;
+    t.leg_frames[2][0][2] = 0.0;
+    t.leg_frames[2][1][0] = 0.0;
+    t.leg_frames[2][1][1] = 0.0;
+    t.leg_frames[2][1][2] = 1.0;
+    t.leg_frames[2][2][0] = 1.0;
+    t.leg_frames[2][2][1] = 0.0;
+    t.leg_frames[2][2][2] = 0.0;
+    t.branch[0] = -1;
+    t.branch[1] = -1;
+    t.branch[2] = -1;
+    t.derived_default = &derived_default<double>;
+    t.leg_vectors = &leg_vectors<double>;
+    t.inverse_kinematics = &inverse_kinematics<double>;
+    t.linkage = &linkage<double>;
+    t.residual = &residual<double>;
+    t.linearization = &linearization<double>;
+    return t;
+  }();
   return table;
 }
 
