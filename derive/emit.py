@@ -94,9 +94,7 @@ class ScalarPrinter(CXX17CodePrinter):
         return code
 
     def _print_Symbol(self, expr):
-        if expr not in self.symbol_map:
-            raise CodegenError(f"unknown symbol {expr} in a generated expression")
-        return self.symbol_map[expr]
+        return self.symbol_map.get(expr, expr.name)
 
     def _print_Integer(self, expr):
         return f"Scalar({cxx_double(int(expr))})"
@@ -232,8 +230,9 @@ def format_cxx(text: str) -> str:
     return proc.stdout
 
 
-def machine_header(machine: Machine, source: str) -> tuple[str, dict]:
-    """The complete generated header of one machine and a few statistics."""
+def machine_header(machine: Machine, source: str, collect: dict | None = None) -> tuple[str, dict]:
+    """The complete generated header of one machine and a few statistics; with `collect`, the
+    derived sympy matrices are stored in it by (function name, output name)."""
     t0 = time.perf_counter()
     x = model.make_inputs(machine)
     pr = ScalarPrinter(symbol_map(machine, x))
@@ -242,7 +241,10 @@ def machine_header(machine: Machine, source: str) -> tuple[str, dict]:
         if spec.derive is None:
             functions.append(_derived_default(machine, x, spec))
             continue
-        data, ops[spec.name] = function(pr, spec, spec.derive(machine, x))
+        matrices = spec.derive(machine, x)
+        if collect is not None:
+            collect.update({(spec.name, out.name): mat for out, mat in zip(spec.outputs, matrices)})
+        data, ops[spec.name] = function(pr, spec, matrices)
         functions.append(data)
     names = [d.name for d in machine.dimensions]
     frames = [(i, [[float(leg.R[r, c]) for c in range(3)] for r in range(3)]) for i, leg in enumerate(machine.legs)]

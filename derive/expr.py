@@ -23,6 +23,7 @@ import keyword
 import math
 import signal
 import threading
+import time
 
 import sympy as sp
 
@@ -73,22 +74,26 @@ class Timeout(Exception):
 @contextlib.contextmanager
 def time_limit(seconds: float):
     """Raise :class:`Timeout` in the body after `seconds` (SIGALRM; only in the main thread,
-    elsewhere the size bounds alone keep the work small)."""
-    if (threading.current_thread() is not threading.main_thread() or not hasattr(signal, "setitimer")
-            or signal.getitimer(signal.ITIMER_REAL)[0] > 0):
+    elsewhere the size bounds alone keep the work small). Limits nest: an inner limit never
+    extends an outer one, and the outer one keeps running (minus the time spent) afterwards."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "setitimer"):
         yield
         return
 
     def on_alarm(signum, frame):
         raise Timeout()
 
+    outer = signal.getitimer(signal.ITIMER_REAL)[0]
+    start = time.monotonic()
     previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    signal.setitimer(signal.ITIMER_REAL, min(seconds, outer) if outer > 0 else seconds)
     try:
         yield
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
+        if outer > 0:
+            signal.setitimer(signal.ITIMER_REAL, max(outer - (time.monotonic() - start), 1e-3))
 
 
 def _check_size(value, what):
@@ -256,9 +261,18 @@ def real_value(expr: sp.Expr, values: dict[sp.Symbol, float]) -> float:
     """The value of expr at the given symbol values as a finite real double (within MAX_VALUE).
 
     Raises :class:`ExprError` when it is complex, not finite, out of range, or slow."""
+    if expr.is_Rational:  # exact numbers (most entries): no evaluation needed
+        try:
+            z = complex(float(expr))
+        except OverflowError:
+            raise ExprError(f"is out of range (|value| > {MAX_VALUE:g})") from None
+        if abs(z.real) > MAX_VALUE:
+            raise ExprError(f"is out of range (|value| = {abs(z.real):.3g} > {MAX_VALUE:g})")
+        return z.real
     try:
         with time_limit(TIME_LIMIT):
-            num = expr.subs(values) if values else expr
+            used = expr.free_symbols
+            num = expr.xreplace({s: sp.Float(v, 30) for s, v in values.items() if s in used}) if used else expr
             if num.has(sp.zoo, sp.oo, -sp.oo, sp.nan):
                 raise ExprError("is not finite")
             z = complex(sp.N(num, 30))

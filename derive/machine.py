@@ -183,9 +183,25 @@ def _point(value, path, key):
     return tuple(_number(v, path, f"{key}[{j}]") for j, v in enumerate(value))
 
 
+FILE_TIME_LIMIT = 10.0  # seconds to read and check one machine file (a valid one takes ~20 ms)
+
+
 def load(path: str | Path) -> Machine:
-    """Read and validate a machine file."""
-    path = Path(path)
+    """Read and validate a machine file (untrusted input: nothing in it is executed).
+
+    Raises :class:`MachineFileError` naming the file and the key for every problem, including
+    a file that takes longer than FILE_TIME_LIMIT to check."""
+    try:
+        with expr.time_limit(FILE_TIME_LIMIT):
+            return _load(Path(path))
+    except expr.Timeout:
+        raise MachineFileError(f"{printable(path)}: [machine file] took longer than {FILE_TIME_LIMIT:g} s "
+                               "to check; simplify its expressions") from None
+    except RecursionError:
+        raise MachineFileError(f"{printable(path)}: [machine file] nested too deeply") from None
+
+
+def _load(path: Path) -> Machine:
     try:
         raw = path.read_bytes() if path.stat().st_size <= MAX_FILE_BYTES else None
     except FileNotFoundError:
