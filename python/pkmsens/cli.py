@@ -14,6 +14,7 @@ import numpy as np
 
 from . import _machine as mach
 from . import _core
+from . import cli_tolerance
 
 
 def machine_names() -> list[str]:
@@ -124,6 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--threads", type=int, default=0, help="threads for Monte Carlo (0: all cores)")
     s.add_argument("--no-progress", action="store_true", help="no progress bars")
     s.set_defaults(func=cmd_reproduce)
+    cli_tolerance.register(sub)
     return ap
 
 
