@@ -7,6 +7,7 @@ import json
 import math
 import pathlib
 import re
+import textwrap
 
 import numpy as np
 
@@ -16,6 +17,7 @@ _NEGATIVE_VALUE = re.compile(r"^-[\d.]")
 
 
 def _parser(sub, name: str, **kwargs) -> argparse.ArgumentParser:
+    kwargs["description"] = textwrap.fill(kwargs["description"], 78)   # the epilog keeps its layout
     p = sub.add_parser(name, formatter_class=argparse.RawDescriptionHelpFormatter, **kwargs)
     p._negative_number_matcher = _NEGATIVE_VALUE
     return p
@@ -107,8 +109,15 @@ def make_machine(args):
 
     if args.machine not in machine_names():
         raise SystemExit(f"error: unknown machine {args.machine!r}; available: {', '.join(machine_names())}")
+    from . import _core
+
+    dims = parse_dims(args.dims)
+    allowed = [d["name"] for info in _core.machines() if info["name"] == args.machine for d in info["dimensions"]]
+    for name in dims:
+        if name not in allowed:
+            raise SystemExit(f"error: --dims: unknown dimension {name!r} for {args.machine}; allowed: {', '.join(allowed)}")
     try:
-        return mach.machine(args.machine, **parse_dims(args.dims))
+        return mach.machine(args.machine, **dims)
     except (TypeError, ValueError) as exc:
         raise SystemExit(f"error: --dims: {exc}") from None
 
