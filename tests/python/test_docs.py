@@ -606,6 +606,32 @@ def test_api_reference_names_every_cpp_header():
     assert sorted(listed) == sorted(umbrella), f"the umbrella header includes {umbrella}, docs/api/cpp.md says {listed}"
 
 
+def test_raw_error_figure_names_every_raw_error():
+    """docs/figures/raw_errors.py (drawn at build time) writes each of the 20 raw errors of a leg,
+    with its index range, and the table of docs/math.md#raw-errors lists them in the code's order."""
+    import importlib.util
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    spec = importlib.util.spec_from_file_location("raw_errors_figure", DOCS / "figures" / "raw_errors.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    fig = module.draw()
+    text = " ".join(t.get_text() for t in fig.findobj(matplotlib.text.Text))
+    plt.close(fig)
+    per_leg = [s[:-1] for s in pkmsens.RAW_PARAMETERS[:20]]
+    missing = [s for s in per_leg if not re.search(rf"\b{s}\b", text)]
+    assert not missing, f"the raw-error figure does not show {missing}"
+    # the table: its label column, in order, is RAW_PARAMETERS of one leg
+    section = re.search(r"\{#raw-errors\}(.*?)^## ", MATH.read_text(encoding="utf-8"), re.S | re.M).group(1)
+    rows = re.findall(r"^\| [\d, -]+ \| `([^`]+)` \|", section, re.M)
+    assert " ".join(rows).split() == per_leg, f"docs/math.md#raw-errors lists {rows}"
+    assert "figures/raw_errors.svg" in section
+
+
 # ---- project files -----------------------------------------------------------------------------
 def test_project_files_agree():
     """LICENSE is the license pyproject declares; CITATION.cff has the version CMake builds and the
