@@ -15,6 +15,7 @@ nav:
   - Mathematical reference: math.md
   - User guide:
       - Tolerance specifications: tolerances.md
+      - Tolerance synthesis: synthesis.md
       - Machine files: machine-files.md
       - Command line: cli.md
   - Reference:
