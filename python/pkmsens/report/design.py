@@ -160,8 +160,9 @@ def build(m, a, out: pathlib.Path, map_n: int = 41) -> dict:
     (out / "design.json").write_text(json.dumps(data, indent=2, default=lambda x: None if x is None else float(x)))
     title = f"Tolerance design of the {m.name}"
     subtitle = f"pkmsens design-report: {' and '.join(parts)}, {kind}, over the workspace."
-    (out / "index.html").write_text(render_html(title, subtitle, sections))
-    (out / "index.md").write_text(render_markdown(title, subtitle, sections))
+    markdown = render_markdown(title, subtitle, sections)
+    (out / "index.md").write_text(markdown)
+    (out / "index.html").write_text(render_html(title, markdown))
     return data
 
 
