@@ -1,13 +1,16 @@
 """`pkmsens reproduce --quick`: every figure, table and data file is written, and the page (HTML and
 Markdown) names and links each of them; the folder is written atomically and every bad argument
 or I/O error is a one-line `error: ...` with exit status 1. Content, not pixels."""
+import base64
 import csv
-import os
 import json
+import os
 import pathlib
 import re
 import subprocess
 import sys
+import time
+import urllib.request
 
 import numpy as np
 import pytest
@@ -145,24 +148,15 @@ def test_conventions_and_figure_numbering_are_stated(report):
     assert paper_vals["TABLE1_POSITION"] == [0.8468, 0.9683, 0.7276]
 
 
-def test_same_seed_same_numbers(report, tmp_path):
-    """The report is reproducible: a second run with the same seed writes the same Table 1."""
-    out = tmp_path / "again"
-    run = subprocess.run([sys.executable, "-m", "pkmsens", "reproduce", "--quick", "--out", str(out), "--seed", "3",
-                          "--threads", "1", "--no-progress"], capture_output=True, text=True, timeout=600)
-    assert run.returncode == 0, run.stderr
-    a = (report["out"] / "data/table1.csv").read_text()
-    b = (out / "data/table1.csv").read_text()
-    assert a == b
-
-
 def test_page_markup_and_no_leftover_markdown(report):
     from pkmsens.report.page import markdown_to_html
     assert markdown_to_html("**a** *paper* `b` [c](d.png)").strip() == (
         '<p><strong>a</strong> <em>paper</em> <code>b</code> <a href="d.png">c</a></p>')
     text = re.sub(r"<code>.*?</code>", "", report["html"], flags=re.S)
     text = re.sub(r"<style>.*?</style>", "", text, flags=re.S)
-    assert "*paper*" not in text and "**" not in text and "](" not in text
+    assert "*paper*" not in text and "**" not in text and "](" not in text and "\\_" not in text
+    for em in re.findall(r"<(em|strong)>(.*?)</\1>", text, flags=re.S):  # emphasis only around words
+        assert re.fullmatch(r"[\w(].*[\w).:%]|\w", em[1], flags=re.S), em
     # no empty header cells
     assert not re.search(r"<th[^>]*>\s*</th>", report["html"])
 
@@ -330,8 +324,106 @@ def test_killed_mid_run_leaves_the_previous_report(report, tmp_path):
     p.wait()
     assert (dest / "data/table1.csv").read_bytes() == before      # the old report, whole
     assert json.loads((dest / ".pkmsens-report").read_text())["seed"] == 3
-    # a later run replaces the previous report (it is one) and removes the dead run's folder
-    r = run_cli("--quick", "--no-progress", "--seed", "5", "--out", str(dest), timeout=900)
+    # a later run replaces the previous report (it is one) and removes the dead run's folder; with the same
+    # seed and another thread count it writes the same Table 1 (the report is reproducible)
+    r = run_cli("--quick", "--no-progress", "--seed", "3", "--threads", "1", "--out", str(dest), timeout=900)
     assert r.returncode == 0, r.stderr
     assert not tmp.exists()
-    assert json.loads((dest / ".pkmsens-report").read_text())["seed"] == 5
+    marker = json.loads((dest / ".pkmsens-report").read_text())
+    assert marker["seed"] == 3 and marker["threads"] == 1
+    assert (dest / "data/table1.csv").read_bytes() == before
+
+
+# ---- the page in a real browser -------------------------------------------------------------
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+CHECK = r"""(() => {
+  const imgs = [...document.images].map(i => ({src: i.getAttribute('src'), ok: i.complete && i.naturalWidth > 0}));
+  const ids = new Set([...document.querySelectorAll('[id]')].map(e => e.id));
+  const links = [...document.querySelectorAll('a[href]')].map(a => a.getAttribute('href'));
+  const badAnchors = links.filter(h => h.startsWith('#') && !ids.has(h.slice(1)));
+  return JSON.stringify({imgs, badAnchors, links, viewport: !!document.querySelector('meta[name=viewport]')});
+})()"""
+
+
+class Cdp:
+    def __init__(self, url):
+        import websocket
+        self.ws = websocket.create_connection(url, timeout=60)
+        self.n = 0
+        self.events = []
+
+    def call(self, method, **params):
+        self.n += 1
+        self.ws.send(json.dumps({"id": self.n, "method": method, "params": params}))
+        while True:
+            msg = json.loads(self.ws.recv())
+            if msg.get("id") == self.n:
+                return msg.get("result", {})
+            self.events.append(msg)
+
+
+@pytest.fixture(scope="module")
+def page(report, tmp_path_factory):
+    """index.html loaded in headless chromium (installed by scripts/ensure_chromium.sh when missing)."""
+    subprocess.run(["bash", str(ROOT / "scripts/ensure_chromium.sh")], check=True, timeout=900)
+    out = report["out"]
+    prof = tmp_path_factory.mktemp("chrome-profile")
+    proc = subprocess.Popen(["chromium", "--headless=new", "--no-sandbox", "--disable-gpu", "--remote-debugging-port=0",
+                             f"--user-data-dir={prof}", "--window-size=1280,1600", "about:blank"],
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        port = None
+        t0 = time.time()
+        while port is None and time.time() - t0 < 60:
+            line = proc.stderr.readline()
+            m = re.search(r"ws://127\.0\.0\.1:(\d+)/", line)
+            if m:
+                port = int(m.group(1))
+        assert port, "chromium did not start its DevTools server"
+        targets = json.loads(urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=30).read())
+        ws = next(t["webSocketDebuggerUrl"] for t in targets if t["type"] == "page")
+        cdp = Cdp(ws)
+        cdp.call("Runtime.enable")
+        cdp.call("Log.enable")
+        cdp.call("Page.enable")
+        cdp.call("Page.navigate", url=(out / "index.html").as_uri())
+        t0 = time.time()
+        while time.time() - t0 < 120:
+            state = cdp.call("Runtime.evaluate", expression="document.readyState + ':' + "
+                             "[...document.images].every(i => i.complete)", returnByValue=True)
+            if state["result"]["value"] == "complete:true":
+                break
+            time.sleep(0.3)
+        res = json.loads(cdp.call("Runtime.evaluate", expression=CHECK, returnByValue=True)["result"]["value"])
+        shot = cdp.call("Page.captureScreenshot", format="png")
+        png = base64.b64decode(shot["data"])
+        (out.parent / "screenshot.png").write_bytes(png)
+        keep = ROOT / "build" / "test-output"                # kept after the run, for a person to look at
+        keep.mkdir(parents=True, exist_ok=True)
+        (keep / "report-screenshot.png").write_bytes(png)
+        errors = [e for e in cdp.events if e.get("method") == "Runtime.exceptionThrown"
+                  or (e.get("method") == "Log.entryAdded" and e["params"]["entry"]["level"] == "error")
+                  or (e.get("method") == "Runtime.consoleAPICalled" and e["params"]["type"] == "error")]
+        cdp.ws.close()
+        yield {"out": out, "res": res, "errors": errors}
+    finally:
+        proc.kill()
+        proc.wait()
+        proc.stderr.close()
+
+
+def test_every_image_decodes(page):
+    imgs = page["res"]["imgs"]
+    assert len(imgs) >= 30
+    assert all(i["ok"] for i in imgs), [i["src"] for i in imgs if not i["ok"]]
+
+
+def test_links_and_anchors_resolve_and_no_console_errors(page):
+    assert page["res"]["badAnchors"] == []
+    for href in page["res"]["links"]:
+        if not href.startswith("#"):
+            assert (page["out"] / href).exists(), href
+    assert page["res"]["viewport"]
+    assert page["errors"] == []
+    shot = page["out"].parent / "screenshot.png"
+    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and shot.stat().st_size > 10_000

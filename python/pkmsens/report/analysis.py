@@ -556,20 +556,33 @@ def anderson_bound(m, parameters, quantity, measure, legs, pose, target, t):
             "p_O": _p_inside(m, m.O, parameters, quantity, measure, sig, t, 192)}
 
 
+def paper_se(p: float) -> float:
+    """Binomial standard error of one of the paper's Table 1 values (its ~3000 samples)."""
+    return float(np.sqrt(p * (1 - p) / paper.TABLE1_SAMPLES))
+
+
 def table1_bounds(m):
     """Anderson bounds at Q1 and Q2 for both parameter sets, both quantities, both measures and both
-    leg cases, each beside the paper's value (list of dicts)."""
+    leg cases, each beside the paper's value (list of dicts). ``bound`` matches the paper's P at O
+    exactly; ``bound_2se`` matches P at O raised by two of its standard errors (the paper's values
+    are estimates from ~3000 samples; a larger P at O allows a larger P elsewhere), so a value
+    below ``paper - 2 se`` is excluded whatever the paper's sampling error was."""
     rows = []
     tp, to = threshold_position(), threshold_orientation()
     for parameters in PARAMETER_SETS:
         for quantity, t, ref in (("position", tp, paper.TABLE1_POSITION), ("orientation", to,
                                                                             paper.TABLE1_ORIENTATION)):
+            target_2se = min(ref[1] + 2 * paper_se(ref[1]), 1 - 1e-6)
             for measure in MEASURES:
                 for case, legs in LEG_CASES.items():
                     for pose in ("Q1", "Q2"):
                         b = anderson_bound(m, parameters, quantity, measure, legs, pose, ref[1], t)
+                        b2 = anderson_bound(m, parameters, quantity, measure, legs, pose, target_2se, t)
+                        pv = ref[POSES.index(pose)]
                         b.update(parameters=parameters, quantity=quantity, measure=measure, legs=case, pose=pose,
-                                 paper=ref[POSES.index(pose)], paper_O=ref[1], threshold=t)
+                                 paper=pv, paper_se=paper_se(pv), paper_O=ref[1], paper_O_2se=target_2se,
+                                 bound_2se=b2["bound"], threshold=t,
+                                 excluded=bool(b2["bound"] < pv - 2 * paper_se(pv)))
                         rows.append(b)
     return rows
 

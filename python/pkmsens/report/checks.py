@@ -289,7 +289,8 @@ def item7(I7, a_default, named):
         if abs(a_ - a_default) > 1e-6:
             ev.append(f"At a = {a_:.2f} mm ({nk}): " + "; ".join(
                 f"{k.split(' (')[0]} {float(np.interp(a_, a, v)):.2f} mm" for k, v in rows.items()) + ".")
-    ev.append("The curves over a: Fig. E1 and Table E1.")
+    ev.append("The curves over a and where 4.8 mm falls, for the index and for one leg: [Fig. E1](#fig-e1) and "
+              "[Table E1](#table-e1).")
     mu_i = I7["mu_1deg"][i]
     ok = abs(_rel(mu_i, target)) < 0.1
     cr_mu = A.crossing(a, I7["mu_1deg"], target)
@@ -358,19 +359,25 @@ def item8(W, I8, a_default, named):
     pos = W["raw"]["position"][-1]
     ori = np.degrees(W["raw"]["orientation"][-1])
     ok = abs(_rel(pos, 0.7)) < 0.15 and abs(_rel(ori, 0.4)) < 0.15
-    pp_, po_ = W["paper"]["position"][-1], np.degrees(W["paper"]["orientation"][-1])
+    po_ = np.degrees(W["paper"]["orientation"][-1])
+    yp = I8["paper"]["position"]
+    jmin = int(np.argmin(yp))
+    a_min, p_min = float(I8["a"][jmin]), float(yp[jmin])
+    rho0 = named.get("rho_i = 0 at Q2")
+    where = f" (rho_i = 0 at Q2 is a = {rho0:.1f} mm)" if rho0 is not None else ""
+    ori_best = best[3]
     return _head(Verdict(
         "8", "worst case along Q1Q2 with 0.05 mm / 0.03 deg: 0.7 mm and 0.4 deg at Q2",
         "With length and angular tolerances of 0.05 mm and 0.03 deg, the maximum position and orientation "
         "errors (worst case) are a minimum at O and a maximum at Q2, where they equal 0.7 mm and 0.4 deg.",
         "holds" if ok else "differs", ev,
-        "Orientation differs: the orientation worst case does not depend on a, and neither parameter set gives "
-        "0.4 deg at Q2, while the position value is reached near a = 158 mm (rho_i = 0 at Q2). "
-        "The paper gives neither its parameter set nor how it maximised (exact vertex of the zonotope or a "
+        f"Orientation differs: the orientation worst case does not depend on a, and the closest any parameter set "
+        f"or bound comes to 0.4 deg at Q2 is {ori_best:.3f} deg; the position value is reached with the paper's "
+        f"parameters near the smallest a explored, {p_min:.3f} mm at a = {a_min:.0f} mm{where}. The paper gives neither its parameter set nor how it maximised (exact vertex of the zonotope or a "
         "sum of absolute contributions), nor a; the position worst case moves with all three, the "
         "orientation worst case with the first two."),
         f"orientation differs: {ori:.3f} deg (raw) / {po_:.3f} deg (paper's 33) at Q2 for any a, paper 0.4 deg; "
-        f"position {pos:.3f} mm at our a, 0.7 mm near a = 158 mm")
+        f"position {pos:.3f} mm at our a, {p_min:.3f} mm (paper's 33) at a = {a_min:.0f} mm")
 
 
 def item9(T_default, T_best, G, Gf, Gn, named):

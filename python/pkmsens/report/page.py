@@ -5,6 +5,7 @@ link relative). Texts use Markdown inline markup: **bold**, *emphasis*, `code`, 
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 
 import jinja2
@@ -82,8 +83,17 @@ class Section:
 
 
 # ---- Markdown --------------------------------------------------------------------------------
+_FLANKING_UNDERSCORE = re.compile(r"(?<![A-Za-z0-9\\])_|_(?![A-Za-z0-9])")
+
+
+def md_text(text) -> str:
+    """Our texts use _ for subscripts (p_x, |C|_F), never for emphasis: an underscore that is not
+    inside a word is escaped so that Markdown cannot read it as emphasis."""
+    return _FLANKING_UNDERSCORE.sub(r"\\_", str(text))
+
+
 def _md_cell(text) -> str:
-    return str(text).replace("|", "\\|").replace("\n", " ")
+    return md_text(text).replace("|", "\\|").replace("\n", " ")
 
 
 def _is_number(text: str) -> bool:
@@ -105,7 +115,7 @@ def _table_md(t: Table) -> str:
     if t.anchor:
         lines += [f'<a id="{t.anchor}"></a>', ""]
     if t.caption:
-        lines += [f"**{t.caption}**", ""]
+        lines += [f"**{md_text(t.caption)}**", ""]
     numeric = [bool(t.rows) and all(_is_number(str(r[j])) for r in t.rows if j < len(r)) for j in range(len(t.header))]
     lines.append("| " + " | ".join(_md_cell(h) for h in t.header) + " |")
     lines.append("|" + "|".join("---:" if n else "---" for n in numeric) + "|")
@@ -117,29 +127,30 @@ def _table_md(t: Table) -> str:
 
 
 def _figure_md(f: Figure) -> str:
-    lines = [f'<a id="{f.anchor}"></a>', "", f"![Figure {f.number}: {f.title}]({f.path})", "",
-             f"**Figure {f.number}. {f.title}** {f.caption}".rstrip(), ""]
+    title, caption = md_text(f.title), md_text(f.caption)
+    lines = [f'<a id="{f.anchor}"></a>', "", f"![Figure {f.number}: {title}]({f.path})", "",
+             f"**Figure {f.number}. {title}** {caption}".rstrip(), ""]
     if f.paper:
-        lines += [f"> **Paper:** {f.paper}", ""]
+        lines += [f"> **Paper:** {md_text(f.paper)}", ""]
     if f.ours:
-        lines += [f"**Ours:** {f.ours}", ""]
+        lines += [f"**Ours:** {md_text(f.ours)}", ""]
     lines.append("Files: " + ", ".join(f"[{d}]({d})" for d in [f.path, *f.alternates, *f.data]))
     return "\n".join(lines)
 
 
 def _verdict_md(v: Verdict) -> str:
-    lines = [f'<a id="{v.anchor}"></a>', "", f"### Statement {v.item}: {v.title} — **{v.verdict.upper()}**", "",
-             f"> **Paper:** {v.paper}", "", "**Evidence (ours):**", ""]
-    lines += [f"- {e}" for e in v.evidence]
+    lines = [f'<a id="{v.anchor}"></a>', "", f"### Statement {v.item}: {md_text(v.title)} — "
+             f"**{v.verdict.upper()}**", "", f"> **Paper:** {md_text(v.paper)}", "", "**Evidence (ours):**", ""]
+    lines += [f"- {md_text(e)}" for e in v.evidence]
     if v.why:
-        lines += ["", f"**Why:** {v.why}"]
+        lines += ["", f"**Why:** {md_text(v.why)}"]
     return "\n".join(lines)
 
 
 def _block_md(b) -> str:
     if isinstance(b, tuple):
         kind, val = b
-        return val if kind == "p" else "\n".join(f"- {x}" for x in val)
+        return md_text(val) if kind == "p" else "\n".join(f"- {md_text(x)}" for x in val)
     if isinstance(b, Figure):
         return _figure_md(b)
     if isinstance(b, Table):
@@ -149,17 +160,25 @@ def _block_md(b) -> str:
     raise TypeError(f"unknown block {type(b).__name__}")
 
 
-def render_markdown(title: str, subtitle: str, sections: list, toc: bool = True) -> str:
-    out = [f"# {title}", "", subtitle, ""]
+def render_markdown(title: str, subtitle: str, sections: list, toc: bool = True, lead: int = 0) -> str:
+    """The whole page as Markdown: title, subtitle, the first ``lead`` sections, the contents (a
+    nested list linking every section), then the other sections."""
+    out = [f"# {md_text(title)}", "", md_text(subtitle), ""]
+
+    def emit(s):
+        out.extend([f'<a id="{s.id}"></a>', "", "#" * s.level + " " + md_text(s.title), ""])
+        for b in s.blocks:
+            out.extend([_block_md(b), ""])
+
+    for s in sections[:lead]:
+        emit(s)
     if toc:
         out += ['<a id="contents"></a>', "", "## Contents", ""]
         for s in sections:
-            out.append(("  " if s.level > 2 else "") + f"- [{s.title}](#{s.id})")
+            out.append(("  " if s.level > 2 else "") + f"- [{md_text(s.title)}](#{s.id})")
         out.append("")
-    for s in sections:
-        out += [f'<a id="{s.id}"></a>', "", "#" * s.level + " " + s.title, ""]
-        for b in s.blocks:
-            out += [_block_md(b), ""]
+    for s in sections[lead:]:
+        emit(s)
     return "\n".join(out).rstrip() + "\n"
 
 

@@ -14,7 +14,7 @@ PAGE = [summary, (summary.VERDICTS_ID, summary.VERDICTS_TITLE), conventions, mac
 # work order: (stage name, function)
 BUILD = [("machine", machine.build), ("linkage", linkage.build), ("dvm", dvm.build),
          ("tolerance", tolerance.build), ("conventions explored", explore.build), ("statements", statements.build),
-         ("summary", summary.build), ("figures E (conventions)", explore.figures), ("beyond", beyond.build),
+         ("figures E (conventions)", explore.figures), ("beyond", beyond.build), ("summary", summary.build),
          ("conventions", conventions.build)]
 FINAL = [("files", files.build)]
 

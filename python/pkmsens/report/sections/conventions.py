@@ -33,9 +33,10 @@ def build(ctx: Context) -> None:
                           f"{S.mc_n:,} samples per pose, seed {S.seed}, with standard errors"],
         ["explored", f"a from {S.a_values.min():.0f} to {S.a_values.max():.0f} mm ({len(S.a_values)} values), "
                      "k_sigma, parameter set, distribution, measure, legs, model: fits only, in the exploration"],
-        ["figure numbering", "the paper's figures in their order in its source: 4-7 sensi-*-Cu, 8-10 "
-                             "influence-vardim-*, 11 influence_pxpypzp, 12-13 rob-iso-*, 14-15 rob-Q2-*, 21 "
-                             "deltar-vardim-varang, 22 deltatheta-vardim-varang, 23 calcul-deltap-deltatheta, "
-                             "24-26 distr-Q1/iso/Q2; E: conventions explored, B: beyond the paper"],
+        ["figure numbering", "the paper's figures in their order in its source: 4-7 sensi-(px, py, pz, p)-Cu, "
+                             "8-10 influence-vardim-(px, py, p), 11 influence_pxpypzp, 12-13 rob-iso-sensi-(px, p), "
+                             "14-15 rob-Q2-sensi-(px, p), 21 deltar-vardim-varang, 22 deltatheta-vardim-varang, 23 "
+                             "calcul-deltap-deltatheta, 24-26 distr-Q1/iso/Q2; E: conventions explored, B: beyond "
+                             "the paper"],
     ]
     ctx.sec(ID).add(Table(["what", "convention used here"], rows, caption="Conventions of this report"))

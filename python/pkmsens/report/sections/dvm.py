@@ -54,14 +54,16 @@ def build(ctx: Context) -> None:
                                                   for n, y in zip(labels, ys)) + "."
         if num == "21b":
             ours += f" dthAy at Q2: {ys[labels.index('dthAy')][-1] * DEG:.2f} mm per degree (statement 7)."
-        extra = None
-        if dotted:
-            small = [D["nu_small"][:, A.NU_NAMES.index(n)] for n in params]
-
-            def extra(ax, small=small):
-                for i, y in enumerate(small):
-                    ax.plot(s, y, color=f"C{i}", ls=":", lw=1.2, alpha=0.8)
-                ax.plot([], [], color="0.3", ls=":", lw=1.2, label="small-angle form (dotted)")
+        extra = _dotted(s, [D["nu_small"][:, A.NU_NAMES.index(n)] for n in params]) if dotted else None
         paths = ctx.figure(sec, num, ours, [rel], note=with_period(note))
         F.diagonal_lines(paths, s, list(zip(labels, ys)), ylabel, f"Fig. {num}: {title}", ctx.sp, note,
                          secondary=secondary, extra=extra)
+
+
+def _dotted(s, small):
+    """Draws the small-angle form of nu dotted, in the colours of the curves."""
+    def extra(ax):
+        for i, y in enumerate(small):
+            ax.plot(s, y, color=f"C{i}", ls=":", lw=1.2, alpha=0.8)
+        ax.plot([], [], color="0.3", ls=":", lw=1.2, label="small-angle form (dotted)")
+    return extra

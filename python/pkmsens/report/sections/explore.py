@@ -60,7 +60,7 @@ def _fit_table(ctx, sec, T):
                      f4(po)])
     sec.add(Table(["configuration", "P(|dp| ≤ 0.3 mm), Monte Carlo ± SE", "closed form", "paper",
                    "P(dθ ≤ 0.25°), Monte Carlo ± SE", "closed form", "paper"], rows,
-                  caption=f"Table 1 at the fitted normal convention (a fit, not the paper's): {T['label']}",
+                  caption=f"Table 1 at the fitted normal convention (a fit, not the paper's): {ctx.data['fit']['label']}",
                   number="1-fit"))
 
 

@@ -31,7 +31,7 @@ def build(ctx: Context) -> None:
     v9.evidence.insert(0, f"Anderson bound ([Table 1](#table1)): any normal convention matching the paper's P at O "
                           f"gives at most P_pos(Q2) = {b['paper_norm_pos_q2']:.4f} and P_ori(Q2) = "
                           f"{b['paper_norm_ori_q2']:.4f} (paper's 33 parameters, three legs; paper 0.7276 and 0.9453).")
-    if b["orientation_q2_all_below"]:
+    if b["orientation_q2_all_excluded"]:
         v9.verdict = "differs"
         v9.headline = (f"differs, proved: P_ori(Q2) <= {b['paper_norm_ori_q2']:.3f} for every normal convention "
                        f"matching P at O (paper 0.9453); P_pos(Q2) <= {b['paper_norm_pos_q2']:.3f} (paper 0.7276)")

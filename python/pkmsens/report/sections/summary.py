@@ -13,6 +13,21 @@ from ..page import Table
 ID, TITLE = "summary", "Summary for designers"
 VERDICTS_ID, VERDICTS_TITLE = "verdicts", "The paper's statements: verdicts"
 DEG = A.DEG
+# what each kind of raw error is (docs/math.md#raw-errors), for the designer's table
+MEANING = {"dax": "guide origin A_i along the guide", "day": "guide origin A_i across the guide",
+           "daz": "guide origin A_i, second cross direction", "drho": "joint offset of the slider",
+           "dthAx": "guide direction, about x_i", "dthAy": "guide direction, about y_i",
+           "dthAz": "guide direction, about z_i", "db": "slider side B_i1B_i2 length",
+           "dthBx": "slider side angle, about x_i", "dthBy": "slider side angle, about y_i",
+           "dthBz": "slider side angle, about z_i", "dL1": "length of bar 1 of the parallelogram",
+           "dL2": "length of bar 2 of the parallelogram", "dc": "platform side C_i1C_i2 length",
+           "dthCx": "platform side angle, about x_i", "dthCy": "platform side angle, about y_i",
+           "dthCz": "platform side angle, about z_i", "dCx": "platform joint C_i, along the guide",
+           "dCy": "platform joint C_i, across", "dCz": "platform joint C_i, second cross direction"}
+
+
+def _named(k, share):
+    return f"{k} ({MEANING.get(k, k)}; {100 * share:.0f} %)"
 
 
 def build(ctx: Context) -> None:
@@ -41,17 +56,21 @@ def build(ctx: Context) -> None:
                               "deg at O"],
         ["how much (stated convention)", f"P(|dp| ≤ 0.3 mm) = {T['poses']['Q2']['cf_p_position']:.4f} at Q2, "
                                          f"{T['poses']['O']['cf_p_position']:.4f} at O (normal errors, sigma = t/3)"],
-        ["what matters most for position at Q2", ", ".join(f"{k} ({100 * var_p[k] / tp:.0f} %)" for k in top_p)
-         + " of the variance"],
-        ["what matters most for orientation at Q2", ", ".join(f"{k} ({100 * var_o[k] / to:.0f} %)" for k in top_o)
-         + " of the variance"],
+        ["what matters most for position at Q2 (share of the variance, three legs)",
+         ", ".join(_named(k, var_p[k] / tp) for k in top_p)],
+        ["what matters most for orientation at Q2", ", ".join(_named(k, var_o[k] / to) for k in top_o)],
         ["tighten first", f"{top_p[0]} (halving its tolerance removes {75 * var_p[top_p[0]] / tp:.0f} % of the "
                           f"position variance at Q2), then {top_p[1]}; for orientation {top_o[0]}"],
-        ["the paper's Table 1", "not reproducible by any normal convention of this model (proved by a bound, "
-                                "[Table 1](#table1)); its other statements: [verdicts](#verdicts)"],
+        ["the paper's Table 1", ("not reproducible by any normal convention of this model (proved by a bound, "
+                                 if d["bound_summary"]["orientation_q2_all_excluded"] else
+                                 "not excluded by the bound (") + "[Table 1](#table1)); its other statements: "
+                                "[verdicts](#verdicts)"],
     ]
-    sec.p("Tolerances 0.05 mm on every length and 0.03 deg on every angle (the paper's), raw errors of the machine, "
-          "linear model; the raw error names are explained in docs/math.md#raw-errors.")
+    lin = ctx.results["linearisation_map_max"]
+    worst = max(lin["rel_rms_position"]["value"], lin["rel_rms_orientation"]["value"])
+    sec.p("For the paper's tolerances (0.05 mm on every length, 0.03 deg on every angle) on the 60 raw errors of "
+          f"the machine, normal with sigma = t/3, linear model (within {100 * worst:.2g} % of the exact model over "
+          "C_u, [Fig. B1](#fig-b1)).")
     sec.add(Table(["question", "answer"], rows, caption="What a designer needs first"))
     ctx.results["designer_summary"] = {"position_variance_share_Q2": {k: var_p[k] / tp for k in kinds},
                                        "orientation_variance_share_Q2": {k: var_o[k] / to for k in kinds}}

@@ -99,38 +99,40 @@ def _table1(ctx, T, B):
           "the paper's. The paper states no sigma; can any choice of sigmas reproduce its Table 1? The bound below "
           "answers without a search over conventions.")
     # the bound
-    bcols = {c: [] for c in ("parameters", "quantity", "measure", "legs", "pose", "bound", "paper", "paper_at_O",
-                             "active_kinds", "maximising_weights", "p_at_O_check")}
+    keys = ("parameters", "quantity", "measure", "legs", "pose", "bound", "bound_2se", "paper", "paper_se", "paper_O",
+            "paper_O_2se", "excluded", "active", "weights", "p_O")
+    bcols = {c: [] for c in keys}
     brows = []
     for b in B:
-        for c, v in (("parameters", b["parameters"]), ("quantity", b["quantity"]), ("measure", b["measure"]),
-                     ("legs", b["legs"]), ("pose", b["pose"]), ("bound", b["bound"]), ("paper", b["paper"]),
-                     ("paper_at_O", b["paper_O"]), ("active_kinds", " ".join(b["active"])),
-                     ("maximising_weights", " ".join(f"{k}:{w:.3f}" for k, w in b["weights"].items())),
-                     ("p_at_O_check", b["p_O"])):
-            bcols[c].append(v)
-        verdict = "cannot reach the paper" if b["bound"] < b["paper"] else "bound above the paper"
+        for c in keys:
+            v = b[c]
+            bcols[c].append(" ".join(v) if c == "active" else " ".join(f"{k}:{w:.3f}" for k, w in v.items())
+                            if c == "weights" else str(v) if c == "excluded" else v)
+        if b["excluded"]:
+            verdict = "out of reach"
+        elif b["bound"] < b["paper"]:
+            verdict = "below the paper, within its sampling error"
+        else:
+            verdict = "reachable"
         brows.append([b["parameters"], b["quantity"], b["measure"], b["legs"], b["pose"], f"{b['bound']:.4f}",
-                      f4(b["paper"]), verdict])
+                      f"{b['bound_2se']:.4f}", f"{b['paper']:.4f} ± {b['paper_se']:.4f}", verdict])
     relb = ctx.out.csv("table1_anderson_bounds", bcols,
                        "Anderson bounds on Table 1: the largest P at Q1 / Q2 of any normal convention whose P at O "
-                       "equals the paper's\nweights: share of the variance at O of each active kind at the maximum; "
-                       "p_at_O_check: P at O of the maximising sigmas (equals paper_at_O)")
-    ctx.results["table1_bounds"] = [{k: b[k] for k in ("parameters", "quantity", "measure", "legs", "pose", "bound",
-                                                       "paper", "paper_O", "active", "weights", "sigma", "p_O")}
-                                    for b in B]
-    three = {(b["parameters"], b["quantity"], b["measure"], b["pose"]): b["bound"] for b in B
-             if b["legs"] == "three legs"}
-    ok_rows = [b for b in B if b["pose"] == "Q2" and b["legs"] == "three legs"]
-    all_below_q2 = all(b["bound"] < b["paper"] for b in ok_rows)
-    ori_below = all(b["bound"] < b["paper"] for b in B if b["pose"] == "Q2" and b["quantity"] == "orientation")
-    ctx.data["bound_summary"] = {"three_legs_q2_all_below": all_below_q2, "orientation_q2_all_below": ori_below,
-                                 "paper_norm_pos_q2": three[("paper", "position", "norm", "Q2")],
-                                 "paper_norm_ori_q2": three[("paper", "orientation", "norm", "Q2")]}
-    pb = three[("paper", "position", "norm", "Q2")]
-    ob = three[("paper", "orientation", "norm", "Q2")]
-    sec.add(Table(["parameters", "quantity", "measure", "legs perturbed", "pose", "largest P (bound)", "paper",
-                   "conclusion"], brows,
+                       "equals the paper's (bound) or the paper's plus two standard errors (bound_2se)\n"
+                       "excluded: bound_2se < paper - 2 paper_se; weights: share of the variance at O of each active "
+                       "kind at the maximum; p_O: P at O of the maximising sigmas (equals paper_O)")
+    ctx.results["table1_bounds"] = [{k: b[k] for k in keys + ("sigma",)} for b in B]
+    get = {(b["parameters"], b["quantity"], b["measure"], b["legs"], b["pose"]): b for b in B}
+    ori_q2 = [b for b in B if b["pose"] == "Q2" and b["quantity"] == "orientation"]
+    ori_norm_excluded = all(b["excluded"] for b in ori_q2 if b["measure"] == "norm")
+    escape = [f"{b['parameters']} parameters, {b['measure']}, {b['legs']}" for b in ori_q2 if not b["excluded"]]
+    ori_excluded = ori_norm_excluded
+    pb = get[("paper", "position", "norm", "three legs", "Q2")]
+    ob = get[("paper", "orientation", "norm", "three legs", "Q2")]
+    ctx.data["bound_summary"] = {"orientation_q2_all_excluded": ori_excluded, "paper_norm_pos_q2": pb["bound"],
+                                 "paper_norm_ori_q2": ob["bound"]}
+    sec.add(Table(["parameters", "quantity", "measure", "legs perturbed", "pose", "largest P (bound)",
+                   "bound, P at O + 2 SE", "paper ± SE", "conclusion"], brows,
                   caption="Table 1 bounded: the most any normal convention can give at Q1 and Q2 while matching the "
                           "paper's P at O", number="1-bound", data=[relb]))
     sec.p("**The argument.** At O only dL_i and de_ix move the platform and only dl_i, dthA_iy and dg_iy turn it "
@@ -141,15 +143,26 @@ def _table1(ctx, T, B):
           "lower P(x ∈ K) at Q1 and Q2 for any convex set K symmetric about 0 (Anderson's inequality): the ball "
           "|x| ≤ t and the cube max|x_i| ≤ t both are. So the largest P at Q2 over the free ratio, with every other "
           "error dropped, is the most the linear model can give under any normal convention that matches P at O. "
-          f"With the paper's 33 parameters and all three legs perturbed it is **P_pos(Q2) ≤ {pb:.3f}** (paper "
-          f"{paper.TABLE1_POSITION[2]:.4f}) and **P_ori(Q2) ≤ {ob:.3f}** (paper {paper.TABLE1_ORIENTATION[2]:.4f}).")
-    concl = ("No normal convention of this model reproduces Table 1: " if ori_below else
-             "The bound does not exclude every reading: ")
-    concl += ("with the three legs perturbed both Q2 values are out of reach for both parameter sets and both "
-              "measures of the error, except where the table says otherwise" if all_below_q2 else
-              "see the rows marked 'bound above the paper'")
-    concl += ("; with only leg 1 perturbed the position row is reachable, but the orientation at Q2 is not, under "
-              "any reading." if ori_below else ".")
+          f"With the paper's 33 parameters and all three legs perturbed it is **P_pos(Q2) ≤ {pb['bound']:.3f}** "
+          f"(paper {pb['paper']:.4f}) and **P_ori(Q2) ≤ {ob['bound']:.3f}** (paper {ob['paper']:.4f}). The "
+          "paper's values are estimates from about 3000 samples: a row is *out of reach* when even the bound for a P "
+          "at O two standard errors above the paper's stays two standard errors below the paper's value.")
+    out = [f"{b['parameters']} {b['quantity']} {b['measure']} {b['legs']} {b['pose']}" for b in B if b["excluded"]]
+    within = [f"{b['parameters']} {b['quantity']} {b['measure']} {b['legs']} {b['pose']}" for b in B
+              if not b["excluded"] and b["bound"] < b["paper"]]
+    if ori_norm_excluded:
+        concl = ("**No normal convention of this model reproduces Table 1.** With the paper's own measures (the "
+                 "norm |dp|_2 and the rotation angle dθ) P_ori(Q2) is out of reach for both parameter sets, whether "
+                 "the three legs or leg 1 alone are perturbed, even allowing two standard errors of the paper's "
+                 "sampling at O and at Q2; so no choice of sigma, a or parameter set gives the paper's orientation "
+                 "row. ")
+        if escape:
+            concl += ("Only readings the paper does not use escape the bound for the orientation at Q2: "
+                      + "; ".join(escape) + " (max-abs: the largest component instead of the norm). ")
+    else:
+        concl = "The bound does not exclude every normal reading of the orientation row at Q2. "
+    concl += f"Out of reach: {len(out)} of {len(B)} rows"
+    concl += (f"; below the paper but within its sampling error: {', '.join(within)}." if within else ".")
     sec.p(concl + " The test suite checks these bounds against a Monte Carlo of the reduced model and checks that "
                   "random conventions never exceed them.")
 
