@@ -120,7 +120,7 @@ def test_table1_beside_the_papers_numbers(report):
 def test_every_statement_has_a_verdict_and_evidence(report):
     out, html, md = report["out"], report["html"], report["md"]
     st = json.loads((out / "data/statements.json").read_text())
-    assert [s["item"] for s in st] == [str(i) for i in range(1, 11)]
+    assert [s["item"] for s in st] == [str(i) for i in range(1, 12)]
     for s in st:
         assert s["verdict"] in ("holds", "partly holds", "differs", "undecidable", "not yet checked")
         assert s["evidence"] and s["paper"] and s["headline"]
@@ -133,6 +133,7 @@ def test_every_statement_has_a_verdict_and_evidence(report):
     assert by["7"]["verdict"] == "undecidable" and by["9"]["verdict"] == "differs"
     assert by["8"]["headline"].startswith("orientation differs")
     assert by["10"]["verdict"] == "not yet checked"                       # compensation: waits for calibration
+    assert by["11"]["verdict"] == "holds"                                 # velocity transmission factors in [1/2, 2]
 
 
 def test_conventions_and_figure_numbering_are_stated(report):

@@ -459,3 +459,18 @@ def compensation():
         "Checked once calibration lands: identify the errors, compensate the joint coordinates and compare the "
         "residual position and orientation errors."),
         "not yet checked: waits for calibration")
+
+
+def vtf_bounds(vt, grid_n):
+    lo, hi = paper.VTF_BOUNDS
+    ok = vt["min"] >= lo - 1e-9 and vt["max"] <= hi + 1e-9
+    return _head(Verdict(
+        "11", "the velocity transmission factors stay between 1/2 and 2 throughout C_u",
+        "The prescribed workspace C_u is chosen so that the velocity transmission factors are bounded between 1/2 "
+        "and 2 (the design criterion of the Orthoglide).",
+        "holds" if ok else "differs",
+        [f"Singular values of dP/drho over the {grid_n}^3 grid of C_u: {vt['min']:.4f} to {vt['max']:.4f}.",
+         f"At Q1: {', '.join(f'{v:.4f}' for v in vt['at']['Q1'])}; at O: "
+         f"{', '.join(f'{v:.4f}' for v in vt['at']['O'])}; at Q2: {', '.join(f'{v:.4f}' for v in vt['at']['Q2'])}."],
+        "Q1 and Q2 are the vertices of C_u on the diagonal where the bounds are reached; O is isotropic."),
+        f"{vt['min']:.4f} to {vt['max']:.4f} over C_u (paper: within [1/2, 2])")
