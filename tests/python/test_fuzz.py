@@ -14,18 +14,10 @@ permutation of the axes), as are the three towers of the linear Delta (rotation 
 the same seed gives the same Monte Carlo results for any thread count; the exact model agrees
 with its linearisation for small errors.
 
-Defects the fuzzing found, now fixed (``test_fixed_defect_*`` at the end keep them fixed); the
-range caps below date from then and are kept to keep the run fast:
-
-* KD1 monte_carlo(n >= 2**64 - 8191) crashes the interpreter (SIGSEGV): the fuzzed n stays small.
-* KD2 Python ints beyond the float range raise OverflowError: the fuzzed ints stay within +-2**64.
-* KD3 dimensions a, r of about 1e154 or more give inf in mu: the fuzzed magnitudes stay <= 1e100.
-  (worst_case itself is now finite for any finite tolerances: test_worst_case_is_homogeneous.)
-* KD4 k_sigma is not bounded below: Tolerances(k_sigma=1e-310).sigma is inf: fuzzed k_sigma >= 1e-3.
-* KD5 MonteCarloResult.std is NaN when a single sample succeeded (n_ok == 1), and every statistic
-  is NaN when no sample succeeded (n_ok == 0, exact model): the checker exempts exactly these.
-* KD6 the linear Monte Carlo with tolerances of about 1e154 or more (uniform, truncnormal) counts
-  overflowing samples as failed and returns NaN statistics: the fuzzed magnitudes stay <= 1e100.
+Defects the fuzzing found (KD1-KD6) are logged in CHANGELOG.md; ``test_fixed_defect_*`` at the
+end keep them fixed. The range caps below date from then and are kept to keep the run fast: n
+stays small (KD1), ints within +-2**64 (KD2), magnitudes <= 1e100 (KD3, KD6), k_sigma >= 1e-3
+(KD4); the checker exempts a NaN std for n_ok == 1 and NaN statistics for n_ok == 0 (KD5).
 """
 from __future__ import annotations
 
@@ -546,6 +538,8 @@ def tolerance_kwargs():
         "values": values_strategy()})
 
 
+@pytest.mark.filterwarnings("ignore:.*angles are in radians:UserWarning")
+@pytest.mark.filterwarnings("ignore:.*exact-model samples failed:UserWarning")
 @settings(FUZZ, max_examples=500)
 @given(kw=tolerance_kwargs(), m=machine_choice(), which=st.sampled_from(["Q", "O", "rand"]), data=st.data(),
        model=st.sampled_from(["linear", "exact"]))
@@ -645,6 +639,8 @@ def test_hostile_monte_carlo_options(kw, m, tol, q):
 # 7. linearity of the linear model in the tolerances (same seed)
 # ---------------------------------------------------------------------------------------------
 
+@pytest.mark.filterwarnings("ignore:.*angles are in radians:UserWarning")
+@pytest.mark.filterwarnings("ignore:.*exact-model samples failed:UserWarning")
 @settings(FUZZ, max_examples=120)
 @given(data=st.data(), m=machine_choice(), dist=st.sampled_from(["normal", "uniform", "truncnormal"]),
        parameters=st.sampled_from(["raw", "paper"]), seed=st.integers(0, 2 ** 64 - 1),
@@ -709,6 +705,8 @@ def test_worst_case_bounds_every_sample(data, m, dist, parameters, seed):
             assert np.linalg.norm(J @ vertex) <= val * slack + 1e-300
 
 
+@pytest.mark.filterwarnings("ignore:.*angles are in radians:UserWarning")
+@pytest.mark.filterwarnings("ignore:.*exact-model samples failed:UserWarning")
 @settings(FUZZ, max_examples=100)
 @given(data=st.data(), m=machine_choice(), parameters=st.sampled_from(["raw", "paper"]),
        exponent=st.integers(-900, 20))
@@ -947,6 +945,8 @@ def test_fixed_defect_std_nan_for_one_sample():
     assert np.all(np.isfinite(r.std))
 
 
+@pytest.mark.filterwarnings("ignore:.*angles are in radians:UserWarning")
+@pytest.mark.filterwarnings("ignore:.*exact-model samples failed:UserWarning")
 def test_fixed_defect_all_failed():
     try:
         r = OG.monte_carlo(OG.Q2, pkmsens.Tolerances(length=1000.0, angle=3.0), n=5, model="exact")
