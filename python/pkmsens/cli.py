@@ -116,7 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_machines)
 
     s = sub.add_parser("reproduce", help="regenerate the paper's figures and tables",
-                       description="Write a report folder (HTML + Markdown, PNG figures, CSV/JSON data) "
+                       description="Write a report folder (HTML + Markdown, PNG/SVG figures, CSV/JSON data) "
                                    "regenerating every figure and table of the paper beside the paper's values.")
     s.add_argument("--out", default="report", help="output folder (default: report)")
     s.add_argument("--quick", action="store_true", help="small grids and sample counts (for tests)")

@@ -247,13 +247,24 @@ def assert_clean_error(r):
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr
 
 
-@pytest.mark.parametrize("args", [["--out", ""], ["--out", "   "], ["--seed", "-1"], ["--seed", str(2 ** 64)],
-                                  ["--threads", "-2"], ["--threads", "100000"]])
-def test_bad_arguments_fail_before_any_work(tmp_path, args):
-    out = ["--out", str(tmp_path / "r")] if args[0] != "--out" else []
-    r = run_cli("--quick", "--no-progress", *out, *args, timeout=120)
-    assert_clean_error(r)
-    assert not (tmp_path / "r").exists() and list(tmp_path.iterdir()) == []
+@pytest.mark.parametrize("args", [["--out", ""], ["--out", "   "], ["--out", "."], ["--out", "/"], ["--seed", "-1"], ["--seed", str(2 ** 64)],
+                                  ["--threads", "-2"], ["--threads", "100000"], ["--format", "gif"]])
+def test_bad_arguments_fail_before_any_work(tmp_path, capsys, monkeypatch, args):
+    """In-process (the same code path as the command line): one `error:` line, exit status 1, nothing written."""
+    from pkmsens import cli
+    from pkmsens.report import reproduce
+    monkeypatch.setattr(reproduce, "build", lambda *a, **k: pytest.fail("computed before checking the arguments"))
+    out = ["--out", str(tmp_path / "r")] if args[0] != "--out" else ["--force"]
+    monkeypatch.chdir(tmp_path)
+    try:
+        code = cli.main(["reproduce", "--quick", "--no-progress", *out, *args])
+    except SystemExit as exc:                     # argparse's own usage error (exit 2) for a bad --format choice
+        code = exc.code
+        assert args[0] == "--format" and code == 2
+        return
+    err = capsys.readouterr().err
+    assert code == 1 and err.startswith("error: ") and len(err.strip().splitlines()) == 1, err
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_out_is_a_file_or_a_foreign_folder(tmp_path):

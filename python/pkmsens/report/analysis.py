@@ -660,7 +660,7 @@ def widened_conventions(S: Settings, a_values):
                         P["norm"].append(float(np.mean(np.linalg.norm(X, axis=1) <= thr)))
                         P["max-abs"].append(float(np.mean(np.max(np.abs(X), axis=1) <= thr)))
                 for measure in MEASURES:
-                    fams.setdefault(("uniform +-t", ps, measure, legs_name, "J"), []).append(
+                    fams.setdefault(("uniform ±t", ps, measure, legs_name, "J"), []).append(
                         (float(np.sqrt(np.mean((np.array(P[measure]) - ref) ** 2))), f"a = {a:.0f}", P[measure]))
         # the linkage model C (position only): 18 length parameters of tolerance 0.05 mm
         for legs_name, legs in LEG_CASES.items():

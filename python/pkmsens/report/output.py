@@ -55,8 +55,11 @@ def check_destination(out: str | os.PathLike, force: bool = False) -> pathlib.Pa
     if not text.strip():
         raise ReportError("--out must name a folder, got an empty string")
     dest = pathlib.Path(text).expanduser().absolute()
-    if dest.name in ("", ".", ".."):
-        raise ReportError(f"--out must name a folder of its own, got {text!r}")
+    dest = pathlib.Path(os.path.normpath(dest))
+    cwd, home = pathlib.Path.cwd().absolute(), pathlib.Path.home().absolute()
+    if dest.name in ("", ".", "..") or dest == dest.parent or dest == cwd or dest in cwd.parents or dest == home:
+        raise ReportError(f"--out must name a folder of its own (not the current folder, one of its parents or "
+                          f"the home folder), got {text!r}")
     if dest.is_symlink() and not force:
         raise ReportError(f"--out {text} is a symbolic link; pass --force to replace it")
     if dest.exists() or dest.is_symlink():
