@@ -227,11 +227,13 @@ def test_random_conventions_never_exceed_the_bound():
     for _ in range(6):
         base = rng.uniform(0, 1, 33) * np.where(rng.uniform(size=33) < 0.7, 1, 0)
         base[[0, 1, 11, 12, 22, 23]] += 0.05                   # some of dL, dex always present
+        angle = np.array([lab.startswith(("dth", "dg")) for lab in pkmsens.POSITION_PARAMETERS])
+        base[angle] *= 0.02                                    # rad: angles stay small whatever the scale
 
         def p_at(pose, s):
             tol = pkmsens.Tolerances(values=base * s, parameters="paper", k_sigma=1.0)
             return m.probability(pose, tol, position=0.3, orientation=0.0)[0]
-        s = optimize.brentq(lambda s: p_at(m.O, s) - 0.9683, 1e-6, 10)
+        s = optimize.brentq(lambda s: p_at(m.O, s) - 0.9683, 1e-4, 2.0)
         assert p_at(m.Q2, s) <= b + 1e-6
 
 

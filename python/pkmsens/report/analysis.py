@@ -533,7 +533,7 @@ def anderson_bound(m, parameters, quantity, measure, legs, pose, target, t):
     n = len(active)
     even = np.full(n, 1.0 / n)
     x = optimize.brentq(lambda x: _p_inside(m, m.O, parameters, quantity, measure, sigmas(even, np.exp(x)), t)
-                        - target, np.log(1e-14), np.log(1e2), xtol=1e-8)
+                        - target, np.log(1e-8 * t * t), np.log(10 * t * t), xtol=1e-8)
     s = float(np.exp(x))
 
     def P(w):

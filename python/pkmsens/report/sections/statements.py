@@ -26,7 +26,7 @@ def build(ctx: Context) -> None:
          checks.item4(L, GJ, GJt), checks.item5(D), checks.item6(D, d["I7"], m.a),
          checks.item7(d["I7"], m.a, named), checks.item8(W, d["I8"], m.a, named),
          checks.item9(d["T_default"], d["T_best"], d["G"], d["Gf"], d["Gn"], named), checks.compensation(),
-         checks.vtf_bounds(d["vtf"], S.grid_n)]
+         checks.vtf_bounds(m, d["vtf"], S.grid_n)]
     b = d["bound_summary"]
     v9 = V[8]
     v9.evidence.insert(0, f"Anderson bound ([Table 1](#table1)): any normal convention matching the paper's P at O "
