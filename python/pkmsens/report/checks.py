@@ -289,7 +289,8 @@ def item7(I7, a_default, named):
         if abs(a_ - a_default) > 1e-6:
             ev.append(f"At a = {a_:.2f} mm ({nk}): " + "; ".join(
                 f"{k.split(' (')[0]} {float(np.interp(a_, a, v)):.2f} mm" for k, v in rows.items()) + ".")
-    ev.append("The curves over a: Fig. E1 and Table E1.")
+    ev.append("The curves over a and where 4.8 mm falls, for the index and for one leg: [Fig. E1](#fig-e1) and "
+              "[Table E1](#table-e1).")
     mu_i = I7["mu_1deg"][i]
     ok = abs(_rel(mu_i, target)) < 0.1
     cr_mu = A.crossing(a, I7["mu_1deg"], target)
@@ -358,19 +359,25 @@ def item8(W, I8, a_default, named):
     pos = W["raw"]["position"][-1]
     ori = np.degrees(W["raw"]["orientation"][-1])
     ok = abs(_rel(pos, 0.7)) < 0.15 and abs(_rel(ori, 0.4)) < 0.15
-    pp_, po_ = W["paper"]["position"][-1], np.degrees(W["paper"]["orientation"][-1])
+    po_ = np.degrees(W["paper"]["orientation"][-1])
+    yp = I8["paper"]["position"]
+    jmin = int(np.argmin(yp))
+    a_min, p_min = float(I8["a"][jmin]), float(yp[jmin])
+    rho0 = named.get("rho_i = 0 at Q2")
+    where = f" (rho_i = 0 at Q2 is a = {rho0:.1f} mm)" if rho0 is not None else ""
+    ori_best = best[3]
     return _head(Verdict(
         "8", "worst case along Q1Q2 with 0.05 mm / 0.03 deg: 0.7 mm and 0.4 deg at Q2",
         "With length and angular tolerances of 0.05 mm and 0.03 deg, the maximum position and orientation "
         "errors (worst case) are a minimum at O and a maximum at Q2, where they equal 0.7 mm and 0.4 deg.",
         "holds" if ok else "differs", ev,
-        "Orientation differs: the orientation worst case does not depend on a, and neither parameter set gives "
-        "0.4 deg at Q2, while the position value is reached near a = 158 mm (rho_i = 0 at Q2). "
-        "The paper gives neither its parameter set nor how it maximised (exact vertex of the zonotope or a "
+        f"Orientation differs: the orientation worst case does not depend on a, and the closest any parameter set "
+        f"or bound comes to 0.4 deg at Q2 is {ori_best:.3f} deg; the position value is reached with the paper's "
+        f"parameters near the smallest a explored, {p_min:.3f} mm at a = {a_min:.0f} mm{where}. The paper gives neither its parameter set nor how it maximised (exact vertex of the zonotope or a "
         "sum of absolute contributions), nor a; the position worst case moves with all three, the "
         "orientation worst case with the first two."),
         f"orientation differs: {ori:.3f} deg (raw) / {po_:.3f} deg (paper's 33) at Q2 for any a, paper 0.4 deg; "
-        f"position {pos:.3f} mm at our a, 0.7 mm near a = 158 mm")
+        f"position {pos:.3f} mm at our a, {p_min:.3f} mm (paper's 33) at a = {a_min:.0f} mm")
 
 
 def item9(T_default, T_best, G, Gf, Gn, named):
@@ -452,3 +459,30 @@ def compensation():
         "Checked once calibration lands: identify the errors, compensate the joint coordinates and compare the "
         "residual position and orientation errors."),
         "not yet checked: waits for calibration")
+
+
+def vtf_bounds(m, vt, grid_n):
+    """The velocity transmission factors over C_u against [1/2, 2]; C_u's corners are given to 0.01 mm,
+    so a cube shrunk by that last digit is checked too."""
+    lo, hi = paper.VTF_BOUNDS
+    ok = vt["min"] >= lo - 1e-12 and vt["max"] <= hi + 1e-12
+    wlo, whi = m.workspace
+    axes = [np.linspace(wlo[i] + 0.01, whi[i] - 0.01, grid_n) for i in range(3)]
+    G = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    v2 = m.velocity_transmission_factors(G)
+    ok2 = v2.min() >= lo - 1e-12 and v2.max() <= hi + 1e-12
+    ev = [f"Singular values of dP/drho over the {grid_n}^3 grid of C_u: {vt['min']:.5f} to {vt['max']:.5f}.",
+          f"At Q1: {', '.join(f'{v:.5f}' for v in vt['at']['Q1'])}; at O: "
+          f"{', '.join(f'{v:.4f}' for v in vt['at']['O'])}; at Q2: {', '.join(f'{v:.5f}' for v in vt['at']['Q2'])}."]
+    if not ok:
+        ev.append(f"On the cube shrunk by 0.01 mm on every side (the last digit of the paper's corners -73.21 and "
+                  f"126.79): {v2.min():.5f} to {v2.max():.5f}, {'within' if ok2 else 'still outside'} [1/2, 2].")
+    verdict = "holds" if ok or ok2 else "differs"
+    return _head(Verdict(
+        "11", "the velocity transmission factors stay between 1/2 and 2 throughout C_u",
+        "The prescribed workspace C_u is chosen so that the velocity transmission factors are bounded between 1/2 "
+        "and 2 (the design criterion of the Orthoglide).",
+        verdict, ev,
+        "Q1 and Q2 are the vertices of C_u on the diagonal where the bounds are reached; O is isotropic."),
+        f"{vt['min']:.4f} to {vt['max']:.4f} over C_u (paper: within [1/2, 2]"
+        + ("" if ok else ", to the rounding of its corners") + ")")
