@@ -1,10 +1,11 @@
 """python -m derive: regenerate generated/pkmsens/gen from machines/*.toml.
 
-  python -m derive                 regenerate every machine into generated/pkmsens/gen
-  python -m derive --check         regenerate into a temporary folder and diff (exit 1 if stale)
-  python -m derive --out DIR       write elsewhere
-  python -m derive --machines a.toml b.toml   only these machine files
+python -m derive                 regenerate every machine into generated/pkmsens/gen
+python -m derive --check         regenerate into a temporary folder and diff (exit 1 if stale)
+python -m derive --out DIR       write elsewhere
+python -m derive --machines a.toml b.toml   only these machine files
 """
+
 from __future__ import annotations
 
 import argparse
@@ -55,8 +56,9 @@ DERIVE_TIME_LIMIT = 600.0  # seconds per machine (deriving one takes 5-10 s)
 def generate(files, out: Path, verbose=True, time_limit: float = DERIVE_TIME_LIMIT) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     machines = [machine.load(f) for f in files]
-    listed = [machine.load(f) if Path(f) not in files else machines[files.index(f)]
-              for f in _registry_machines(files, out)]
+    listed = [
+        machine.load(f) if Path(f) not in files else machines[files.index(f)] for f in _registry_machines(files, out)
+    ]
     for attr, what in (("name", "machine.name"), ("class_name", "machine.class_name")):
         values = [getattr(m, attr) for m in listed]
         dup = {n for n in values if values.count(n) > 1}
@@ -72,20 +74,26 @@ def generate(files, out: Path, verbose=True, time_limit: float = DERIVE_TIME_LIM
             with expr.time_limit(time_limit):
                 text, stats = emit.machine_header(m, source)
         except expr.Timeout:
-            raise machine.MachineFileError(f"{machine.printable(f)}: [machine] deriving the models took longer "
-                                           f"than {time_limit:g} s; simplify the machine's expressions") from None
+            raise machine.MachineFileError(
+                f"{machine.printable(f)}: [machine] deriving the models took longer "
+                f"than {time_limit:g} s; simplify the machine's expressions"
+            ) from None
         except (RecursionError, MemoryError, ArithmeticError, TypeError, ValueError) as exc:
             if isinstance(exc, machine.MachineFileError):
                 raise
-            raise machine.MachineFileError(f"{machine.printable(f)}: [machine] the models cannot be derived "
-                                           f"({type(exc).__name__}: {machine.printable(exc)})") from None
+            raise machine.MachineFileError(
+                f"{machine.printable(f)}: [machine] the models cannot be derived "
+                f"({type(exc).__name__}: {machine.printable(exc)})"
+            ) from None
         target = out / f"{m.name}.hpp"
         _write(target, text)
         written.append(target)
         if verbose:
             ops = sum(stats["ops"].values())
-            print(f"{m.name}: {stats['seconds']:.1f} s, {stats['bytes'] / 1024:.0f} KiB, "
-                  f"{ops} operations ({', '.join(f'{k} {v}' for k, v in stats['ops'].items())})")
+            print(
+                f"{m.name}: {stats['seconds']:.1f} s, {stats['bytes'] / 1024:.0f} KiB, "
+                f"{ops} operations ({', '.join(f'{k} {v}' for k, v in stats['ops'].items())})"
+            )
     target = out / "machines.hpp"
     _write(target, emit.registry_header(sorted(listed, key=lambda m: m.name)))
     written.append(target)
@@ -111,15 +119,24 @@ def check(files, committed: Path) -> int:
             old = (committed / name).read_text() if name in old_names else ""
             if new != old:
                 stale = True
-                sys.stdout.writelines(difflib.unified_diff(
-                    old.splitlines(True), new.splitlines(True),
-                    f"committed/{name}", f"regenerated/{name}", n=2))
+                sys.stdout.writelines(
+                    difflib.unified_diff(
+                        old.splitlines(True), new.splitlines(True), f"committed/{name}", f"regenerated/{name}", n=2
+                    )
+                )
     if committed.resolve() == DEFAULT_OUT.resolve():
         new, old = emit.interface_header(), INTERFACE.read_text() if INTERFACE.exists() else ""
         if new != old:
             stale = True
-            sys.stdout.writelines(difflib.unified_diff(old.splitlines(True), new.splitlines(True),
-                                                       f"committed/{INTERFACE.name}", f"regenerated/{INTERFACE.name}", n=2))
+            sys.stdout.writelines(
+                difflib.unified_diff(
+                    old.splitlines(True),
+                    new.splitlines(True),
+                    f"committed/{INTERFACE.name}",
+                    f"regenerated/{INTERFACE.name}",
+                    n=2,
+                )
+            )
     if stale:
         print(f"\n{committed} is stale: run `python -m derive` from the repository root and commit.")
         return 1
@@ -128,13 +145,14 @@ def check(files, committed: Path) -> int:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m derive", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--machines", nargs="*", type=Path,
-                    help="machine files (default: every machines/*.toml)")
+    ap = argparse.ArgumentParser(
+        prog="python -m derive", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--machines", nargs="*", type=Path, help="machine files (default: every machines/*.toml)")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help="output folder")
-    ap.add_argument("--check", action="store_true",
-                    help="regenerate into a temporary folder and fail with a diff if --out differs")
+    ap.add_argument(
+        "--check", action="store_true", help="regenerate into a temporary folder and fail with a diff if --out differs"
+    )
     args = ap.parse_args(argv)
     files = [Path(f) for f in (args.machines or machine.machine_files(DEFAULT_MACHINES))]
     if not files:

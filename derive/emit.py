@@ -1,6 +1,6 @@
 """C++ code generation: sympy expressions -> Eigen headers (one per machine), the registry and
 the core's interface header, rendered from Jinja2 templates (derive/templates) and formatted by
-the pinned clang-format (derive/clang-format.yaml).
+the pinned clang-format in the repository's style (.clang-format).
 
 The functions, their signatures and the function-pointer table of MachineCode all come from one
 list (:data:`derive.specs.FUNCTIONS`). The printer follows SymForce's habits: literals wrapped as
@@ -10,6 +10,7 @@ subexpressions shared per function, and a fixed banner without timestamps so tha
 byte-stable for a pinned sympy and clang-format. Everything a machine file contributes reaches
 the C++ text through :func:`cxx_string`, :func:`cxx_double` or a checked identifier.
 """
+
 from __future__ import annotations
 
 import math
@@ -28,8 +29,8 @@ from .machine import Machine
 
 GENERATOR = "derive (python -m derive)"
 REGENERATE = "python -m derive            # from the repository root; --check verifies"
-CLANG_FORMAT_VERSION = "19.1.7"  # pinned in requirements-dev.txt; its output is committed
-STYLE = Path(__file__).with_name("clang-format.yaml")
+CLANG_FORMAT_VERSION = "23.1.5"  # pinned in requirements-dev.txt; its output is committed
+STYLE = Path(__file__).resolve().parent.parent / ".clang-format"  # the repository's C++ style
 TEMPLATES = Path(__file__).with_name("templates")
 
 
@@ -176,30 +177,48 @@ def function(printer, spec: specs.FunctionSpec, matrices) -> tuple[dict, int]:
             pos += 1
         data_out.append({"name": out.name, "set_zero": len(nz) < size, "entries": entries})
     doc = spec.doc.splitlines() + [f"Operation count (after CSE): {ops}."]
-    return {"spec": spec, "signature": spec.signature("Scalar"), "doc": doc,
-            "temps": [(sym.name, pr.doprint(val)) for sym, val in temps], "outputs": data_out}, ops
+    return {
+        "spec": spec,
+        "signature": spec.signature("Scalar"),
+        "doc": doc,
+        "temps": [(sym.name, pr.doprint(val)) for sym, val in temps],
+        "outputs": data_out,
+    }, ops
 
 
 def _derived_default(machine: Machine, x: model.Inputs, spec: specs.FunctionSpec) -> dict:
     derived = model.derived_defaults(machine)
     pr = ScalarPrinter({x.dims[d.name]: f"dims[{k}]" for k, d in enumerate(machine.dimensions)})
-    cases = [{"index": k, "code": pr.doprint(derived[d.name]), "name": d.name}
-             for k, d in enumerate(machine.dimensions) if d.name in derived]
+    cases = [
+        {"index": k, "code": pr.doprint(derived[d.name]), "name": d.name}
+        for k, d in enumerate(machine.dimensions)
+        if d.name in derived
+    ]
     return {"spec": spec, "signature": spec.signature("Scalar"), "doc": spec.doc.splitlines(), "cases": cases}
 
 
 # ---- rendering and formatting -------------------------------------------------------------------
 def _environment() -> jinja2.Environment:
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), undefined=jinja2.StrictUndefined,
-                             autoescape=False, trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(TEMPLATES),
+        undefined=jinja2.StrictUndefined,
+        autoescape=False,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+    )
     env.filters["cxx_string"] = cxx_string
     env.filters["cxx_double"] = cxx_double
     return env
 
 
 def _banner_data(what: str) -> dict:
-    return {"generator": GENERATOR, "sympy_version": sp.__version__, "what": comment_text(what),
-            "regenerate": REGENERATE}
+    return {
+        "generator": GENERATOR,
+        "sympy_version": sp.__version__,
+        "what": comment_text(what),
+        "regenerate": REGENERATE,
+    }
 
 
 def banner(what: str) -> str:
@@ -211,20 +230,33 @@ def clang_format_executable() -> str:
     try:
         import clang_format
     except ImportError:
-        raise ToolError(f"derive needs clang-format=={CLANG_FORMAT_VERSION} from PyPI "
-                        "(pip install -r requirements-dev.txt)") from None
-    exe = clang_format._get_executable("clang-format")
+        raise ToolError(
+            f"derive needs clang-format=={CLANG_FORMAT_VERSION} from PyPI (pip install -r requirements-dev.txt)"
+        ) from None
+    get = getattr(clang_format, "get_executable", None) or getattr(clang_format, "_get_executable", None)
+    if get is None:
+        raise ToolError("the clang_format package does not say where its executable is")
+    exe = get("clang-format")
     proc = subprocess.run([exe, "--version"], capture_output=True, text=True)
     if CLANG_FORMAT_VERSION not in proc.stdout.split():
-        raise ToolError(f"derive needs clang-format {CLANG_FORMAT_VERSION} (its output is committed), found "
-                        f"{proc.stdout.strip() or exe}; pip install clang-format=={CLANG_FORMAT_VERSION}")
+        raise ToolError(
+            f"derive needs clang-format {CLANG_FORMAT_VERSION} (its output is committed), found "
+            f"{proc.stdout.strip() or exe}; pip install clang-format=={CLANG_FORMAT_VERSION}"
+        )
     return exe
 
 
 def format_cxx(text: str) -> str:
-    """`text` formatted with derive's style by the pinned clang-format (lines <= 120)."""
-    proc = subprocess.run([clang_format_executable(), f"--style=file:{STYLE}", "--assume-filename=generated.hpp"],
-                          input=text, capture_output=True, text=True, timeout=600)
+    """`text` formatted in the repository's style by the pinned clang-format (lines <= 120)."""
+    if not STYLE.is_file():
+        raise ToolError(f"{STYLE} is missing: derive formats the headers in the repository's C++ style")
+    proc = subprocess.run(
+        [clang_format_executable(), f"--style=file:{STYLE}", "--assume-filename=generated.hpp"],
+        input=text,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     if proc.returncode != 0:
         raise ToolError(f"clang-format failed: {proc.stderr.strip()}")
     return proc.stdout
@@ -248,25 +280,45 @@ def machine_header(machine: Machine, source: str, collect: dict | None = None) -
         functions.append(data)
     names = [d.name for d in machine.dimensions]
     frames = [(i, [[float(leg.R[r, c]) for c in range(3)] for r in range(3)]) for i, leg in enumerate(machine.legs)]
-    text = _environment().get_template("machine.hpp.j2").render(
-        **_banner_data(f"Machine '{machine.name}' from {source}."), m=machine, source=source,
-        functions=functions, dimensions=machine.dimensions, dimension_names=names,
-        points=list(machine.workspace.points.items()), frames=frames,
-        linkage_a=names.index(machine.linkage_a), linkage_r=names.index(machine.linkage_r))
+    text = (
+        _environment()
+        .get_template("machine.hpp.j2")
+        .render(
+            **_banner_data(f"Machine '{machine.name}' from {source}."),
+            m=machine,
+            source=source,
+            functions=functions,
+            dimensions=machine.dimensions,
+            dimension_names=names,
+            points=list(machine.workspace.points.items()),
+            frames=frames,
+            linkage_a=names.index(machine.linkage_a),
+            linkage_r=names.index(machine.linkage_r),
+        )
+    )
     header = format_cxx(text)
     stats = {"seconds": time.perf_counter() - t0, "ops": ops, "bytes": len(header.encode())}
     return header, stats
 
 
 def registry_header(machines: list[Machine]) -> str:
-    return format_cxx(_environment().get_template("machines.hpp.j2").render(
-        **_banner_data("Registry of every machine in machines/."), machines=machines))
+    return format_cxx(
+        _environment()
+        .get_template("machines.hpp.j2")
+        .render(**_banner_data("Registry of every machine in machines/."), machines=machines)
+    )
 
 
 def interface_header() -> str:
     """include/pkmsens/machine_code.hpp: the MachineCode table type, from the same spec list."""
     aliases = [{"name": n, "rows": r, "cols": c} for (r, c), n in specs.ALIASES.items()]
     functions = [{"pointer": f.pointer("double"), "table_doc": f.table_doc.splitlines()} for f in specs.FUNCTIONS]
-    return format_cxx(_environment().get_template("machine_code.hpp.j2").render(
-        **_banner_data("The table type of the generated machine code (from derive/specs.py)."),
-        aliases=aliases, functions=functions))
+    return format_cxx(
+        _environment()
+        .get_template("machine_code.hpp.j2")
+        .render(
+            **_banner_data("The table type of the generated machine code (from derive/specs.py)."),
+            aliases=aliases,
+            functions=functions,
+        )
+    )

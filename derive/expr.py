@@ -14,6 +14,7 @@ exact rationals are kept below :data:`MAX_BITS` bits, and the construction and t
 checks run under a time limit (:func:`time_limit`). Every failure is a :class:`ExprError`;
 :mod:`derive.machine` adds the file and the key. See docs/math.md#machine-files.
 """
+
 from __future__ import annotations
 
 import ast
@@ -27,21 +28,27 @@ import time
 
 import sympy as sp
 
-MAX_CHARS = 400       # characters of one expression string
-MAX_NODES = 200       # nodes of its syntax tree
-MAX_DEPTH = 24        # nesting depth of its syntax tree
-MAX_EXPONENT = 8      # |n| of an integer exponent x**n
-MAX_LITERAL = 1e9     # magnitude of a number literal (the core bounds dimensions by 1e9 mm)
-MAX_VALUE = 1e12      # magnitude of a value at the default dimensions
-MAX_BITS = 512        # numerator and denominator bits of any exact rational in an expression
-MAX_POWER = 64        # |exponent| of any power in the built expression (a**8)**8 = a**64
-TIME_LIMIT = 2.0      # seconds to build and check one expression
+MAX_CHARS = 400  # characters of one expression string
+MAX_NODES = 200  # nodes of its syntax tree
+MAX_DEPTH = 24  # nesting depth of its syntax tree
+MAX_EXPONENT = 8  # |n| of an integer exponent x**n
+MAX_LITERAL = 1e9  # magnitude of a number literal (the core bounds dimensions by 1e9 mm)
+MAX_VALUE = 1e12  # magnitude of a value at the default dimensions
+MAX_BITS = 512  # numerator and denominator bits of any exact rational in an expression
+MAX_POWER = 64  # |exponent| of any power in the built expression (a**8)**8 = a**64
+TIME_LIMIT = 2.0  # seconds to build and check one expression
 
 # The functions an expression may call: name -> (sympy function, allowed argument counts).
 FUNCTIONS = {
-    "sin": (sp.sin, (1,)), "cos": (sp.cos, (1,)), "tan": (sp.tan, (1,)),
-    "asin": (sp.asin, (1,)), "acos": (sp.acos, (1,)), "atan": (sp.atan, (1,)),
-    "atan2": (sp.atan2, (2,)), "sqrt": (sp.sqrt, (1,)), "Rational": (sp.Rational, (1, 2)),
+    "sin": (sp.sin, (1,)),
+    "cos": (sp.cos, (1,)),
+    "tan": (sp.tan, (1,)),
+    "asin": (sp.asin, (1,)),
+    "acos": (sp.acos, (1,)),
+    "atan": (sp.atan, (1,)),
+    "atan2": (sp.atan2, (2,)),
+    "sqrt": (sp.sqrt, (1,)),
+    "Rational": (sp.Rational, (1, 2)),
 }
 CONSTANTS = {"pi": sp.pi}
 _BINOPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
@@ -57,8 +64,20 @@ def shadowed_names() -> frozenset[str]:
     expressions, and the public names of the sympy module."""
     names = set(FUNCTIONS) | set(CONSTANTS) | set(keyword.kwlist) | set(keyword.softkwlist)
     names |= set(dir(builtins))
-    for obj in ("", b"", 0, 0.0, sp.Symbol("x"), sp.Symbol("x") + 1, sp.Integer(2), sp.Rational(1, 2),
-                sp.Float(1.5), sp.pi, sp.sin(sp.Symbol("x")), sp.Matrix([1])):
+    for obj in (
+        "",
+        b"",
+        0,
+        0.0,
+        sp.Symbol("x"),
+        sp.Symbol("x") + 1,
+        sp.Integer(2),
+        sp.Rational(1, 2),
+        sp.Float(1.5),
+        sp.pi,
+        sp.sin(sp.Symbol("x")),
+        sp.Matrix([1]),
+    ):
         names |= set(dir(obj))
     names |= set(dir(sp))
     return frozenset(n for n in names if not n.startswith("_"))
@@ -114,8 +133,7 @@ def _literal(node, what) -> int | float:
     while isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
         sign = -sign if isinstance(node.op, ast.USub) else sign
         node = node.operand
-    if not isinstance(node, ast.Constant) or isinstance(node.value, bool) \
-            or not isinstance(node.value, (int, float)):
+    if not isinstance(node, ast.Constant) or isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
         raise ExprError(f"{what} must be a number")
     v = node.value
     if isinstance(v, float) and not math.isfinite(v) or abs(v) > MAX_LITERAL:
@@ -151,15 +169,16 @@ class _Builder:
                 except ExprError:
                     n = None
                 if not isinstance(n, int) or abs(n) > MAX_EXPONENT:
-                    raise ExprError(f"the exponent of ** must be an integer literal of magnitude at most "
-                                    f"{MAX_EXPONENT}") from None
+                    raise ExprError(
+                        f"the exponent of ** must be an integer literal of magnitude at most {MAX_EXPONENT}"
+                    ) from None
                 if left.is_Rational:
                     bits = max(abs(left.p).bit_length(), left.q.bit_length())
                     if bits * abs(n) > MAX_BITS:
                         raise ExprError(f"a power beyond {MAX_BITS} bits")
                 if left == 0 and n < 0:
                     raise ExprError("division by zero")
-                return _check_size(left ** n, "the expression")
+                return _check_size(left**n, "the expression")
             right = self.build(node.right)
             if isinstance(node.op, ast.Div):
                 if right == 0:
@@ -171,8 +190,9 @@ class _Builder:
             if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS:
                 name = node.func.id if isinstance(node.func, ast.Name) else None
                 if name is not None and name not in self.symbols and name not in CONSTANTS:
-                    raise ExprError(f"unknown symbol(s) [{name!r}]: not a function; functions: "
-                                    + ", ".join(sorted(FUNCTIONS)))
+                    raise ExprError(
+                        f"unknown symbol(s) [{name!r}]: not a function; functions: " + ", ".join(sorted(FUNCTIONS))
+                    )
                 raise ExprError("only the functions " + ", ".join(sorted(FUNCTIONS)) + " may be called")
             fname = node.func.id
             func, counts = FUNCTIONS[fname]
@@ -217,11 +237,27 @@ def _validate_tree(tree):
             raise ExprError(f"attribute access ('.{node.attr}') is not allowed")
         if isinstance(node, ast.Subscript):
             raise ExprError("subscripts ('[...]') are not allowed")
-        if isinstance(node, ast.Constant) and (isinstance(node.value, bool)
-                                               or not isinstance(node.value, (int, float))):
+        if isinstance(node, ast.Constant) and (
+            isinstance(node.value, bool) or not isinstance(node.value, (int, float))
+        ):
             raise ExprError(f"only numbers may appear as constants, got {node.value!r}")
-        if isinstance(node, (ast.Lambda, ast.keyword, ast.Starred, ast.JoinedStr, ast.Compare, ast.BoolOp,
-                             ast.IfExp, ast.NamedExpr, ast.Tuple, ast.List, ast.Dict, ast.Set)):
+        if isinstance(
+            node,
+            (
+                ast.Lambda,
+                ast.keyword,
+                ast.Starred,
+                ast.JoinedStr,
+                ast.Compare,
+                ast.BoolOp,
+                ast.IfExp,
+                ast.NamedExpr,
+                ast.Tuple,
+                ast.List,
+                ast.Dict,
+                ast.Set,
+            ),
+        ):
             raise ExprError(f"{type(node).__name__} is not allowed")
         kind = _chain(node)
         for child in ast.iter_child_nodes(node):
@@ -242,8 +278,7 @@ def parse(text: str, symbols: dict[str, sp.Symbol]) -> sp.Expr:
     try:
         tree = ast.parse(text.strip(), mode="eval")
     except (SyntaxError, ValueError, RecursionError, MemoryError) as exc:
-        raise ExprError(f"cannot parse expression {text!r}: {type(exc).__name__}: "
-                        f"{getattr(exc, 'msg', exc)}") from None
+        raise ExprError(f"cannot parse expression {text!r}: {type(exc).__name__}: {getattr(exc, 'msg', exc)}") from None
     _validate_tree(tree)
     try:
         with time_limit(TIME_LIMIT):

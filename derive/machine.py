@@ -6,14 +6,15 @@ branch of the inverse kinematics and the base-frame offset directions of the lin
 parameters h_i, k_i; plus the dimensions with their defaults, and the workspace with its
 named points. Every problem is reported as a :class:`MachineFileError` naming the key.
 """
+
 from __future__ import annotations
 
 import dataclasses
 import re
-import tomllib
 from pathlib import Path
 
 import sympy as sp
+import tomllib
 
 from . import expr
 from . import names as cxx_names
@@ -24,9 +25,9 @@ REQUIRED_DIMENSIONS = ("L", "d")
 _IDENT = re.compile(r"[A-Za-z][A-Za-z0-9_]*")  # used with fullmatch (re's $ accepts a final newline)
 # Names of the symbols and arguments of the generated functions, and sympy's one-letter names.
 _CXX_RESERVED = {"e", "p", "rho", "dims", "Rp", "rot", "S", "I", "E", "N", "O", "Q", "pi"}
-MAX_FILE_BYTES = 1 << 20   # a machine file is a few KiB
-MAX_NAME = 64              # characters of an identifier
-MAX_TEXT = 400             # characters of a description or doc string
+MAX_FILE_BYTES = 1 << 20  # a machine file is a few KiB
+MAX_NAME = 64  # characters of an identifier
+MAX_TEXT = 400  # characters of a description or doc string
 MAX_DIMENSIONS = 32
 MAX_POINTS = 64
 
@@ -50,20 +51,20 @@ class Dimension:
 
 @dataclasses.dataclass(frozen=True)
 class Leg:
-    R: sp.Matrix       # 3x3, leg frame -> base frame, exact entries
-    a0: sp.Matrix      # 3x1 in the leg frame, in the dimension symbols
-    c0: sp.Matrix      # 3x1 in the leg frame
-    branch: int        # -1 'behind' (w.u > 0), +1 'ahead' (w.u < 0)
-    h: sp.Matrix       # 3x1 base-frame direction of the linkage offset h_i
-    k: sp.Matrix       # 3x1 base-frame direction of the linkage offset k_i
+    R: sp.Matrix  # 3x3, leg frame -> base frame, exact entries
+    a0: sp.Matrix  # 3x1 in the leg frame, in the dimension symbols
+    c0: sp.Matrix  # 3x1 in the leg frame
+    branch: int  # -1 'behind' (w.u > 0), +1 'ahead' (w.u < 0)
+    h: sp.Matrix  # 3x1 base-frame direction of the linkage offset h_i
+    k: sp.Matrix  # 3x1 base-frame direction of the linkage offset k_i
 
 
 @dataclasses.dataclass(frozen=True)
 class Workspace:
     type: str
-    lo: tuple[float, float, float]     # bounding box
+    lo: tuple[float, float, float]  # bounding box
     hi: tuple[float, float, float]
-    radius: float                      # cylinder only (0 for a box)
+    radius: float  # cylinder only (0 for a box)
     points: dict[str, tuple[float, float, float]]
 
 
@@ -95,8 +96,12 @@ def _text(value, path, key):
     if len(value) > MAX_TEXT:
         raise _err(path, key, f"must be at most {MAX_TEXT} characters, got {len(value)}")
     if not all(c.isprintable() for c in value):
-        raise _err(path, key, "must be a single line of printable characters (no newline, tab or control "
-                   f"character), got {printable(value)!r}")
+        raise _err(
+            path,
+            key,
+            "must be a single line of printable characters (no newline, tab or control "
+            f"character), got {printable(value)!r}",
+        )
     return value
 
 
@@ -115,8 +120,7 @@ def _get(table, key, path, where, kind=None):
     value = table[key]
     if kind is not None and not isinstance(value, kind):
         names = kind.__name__ if isinstance(kind, type) else "/".join(k.__name__ for k in kind)
-        raise _err(path, f"{where}.{key}" if where else key,
-                   f"must be a {names}, got {type(value).__name__}")
+        raise _err(path, f"{where}.{key}" if where else key, f"must be a {names}, got {type(value).__name__}")
     return value
 
 
@@ -195,8 +199,10 @@ def load(path: str | Path) -> Machine:
         with expr.time_limit(FILE_TIME_LIMIT):
             return _load(Path(path))
     except expr.Timeout:
-        raise MachineFileError(f"{printable(path)}: [machine file] took longer than {FILE_TIME_LIMIT:g} s "
-                               "to check; simplify its expressions") from None
+        raise MachineFileError(
+            f"{printable(path)}: [machine file] took longer than {FILE_TIME_LIMIT:g} s "
+            "to check; simplify its expressions"
+        ) from None
     except RecursionError:
         raise MachineFileError(f"{printable(path)}: [machine file] nested too deeply") from None
 
@@ -229,10 +235,19 @@ def _load(path: Path) -> Machine:
     meta = _get(data, "machine", path, "", dict)
     name = _get(meta, "name", path, "machine", str)
     if not re.fullmatch(r"[a-z][a-z0-9_]*", name) or name == "machines":
-        raise _err(path, "machine.name", "must be a lower-case identifier, not a C++ keyword and not "
-                   f"'machines' (the registry's file name), got {printable(name)!r}")
-    _identifier(name, path, "machine.name", r"[a-z][a-z0-9_]*",
-                "a lower-case identifier (a C++ namespace and the header's file name)")
+        raise _err(
+            path,
+            "machine.name",
+            "must be a lower-case identifier, not a C++ keyword and not "
+            f"'machines' (the registry's file name), got {printable(name)!r}",
+        )
+    _identifier(
+        name,
+        path,
+        "machine.name",
+        r"[a-z][a-z0-9_]*",
+        "a lower-case identifier (a C++ namespace and the header's file name)",
+    )
     class_name = _get(meta, "class_name", path, "machine", str)
     if not re.fullmatch(r"[A-Z][A-Za-z0-9]*", class_name):
         raise _err(path, "machine.class_name", f"must be a CamelCase identifier, got {printable(class_name)!r}")
@@ -249,11 +264,19 @@ def _load(path: Path) -> Machine:
             raise _err(path, f"dimensions.{req}", "missing required dimension (every machine has L and d)")
     for nm in names:
         if len(nm) > MAX_NAME or not _IDENT.fullmatch(nm) or nm in _CXX_RESERVED:
-            raise _err(path, f"dimensions.{nm}", f"must be an identifier of at most {MAX_NAME} characters and "
-                       "not one of " + ", ".join(sorted(_CXX_RESERVED)))
+            raise _err(
+                path,
+                f"dimensions.{nm}",
+                f"must be an identifier of at most {MAX_NAME} characters and "
+                "not one of " + ", ".join(sorted(_CXX_RESERVED)),
+            )
         if nm in expr.SHADOWED:
-            raise _err(path, f"dimensions.{nm}", "must be an identifier that is not the name of an expression "
-                       "function or constant, a Python keyword, builtin or attribute, or a sympy name")
+            raise _err(
+                path,
+                f"dimensions.{nm}",
+                "must be an identifier that is not the name of an expression "
+                "function or constant, a Python keyword, builtin or attribute, or a sympy name",
+            )
         _identifier(nm, path, f"dimensions.{nm}", r"[A-Za-z][A-Za-z0-9_]*", "an identifier")
         if not isinstance(dims_table[nm], dict):
             raise _err(path, f"dimensions.{nm}", "must be a table {default = ..., doc = ...}")
@@ -301,8 +324,9 @@ def _load(path: Path) -> Machine:
         rows = _get(leg, "R", path, where, list)
         if len(rows) != 3:
             raise _err(path, f"{where}.R", "must be 3 rows of 3 entries")
-        R = sp.Matrix([_vector(row, path, f"{where}.R[{j}]", symbols, allow_symbols=False).T
-                       for j, row in enumerate(rows)])
+        R = sp.Matrix(
+            [_vector(row, path, f"{where}.R[{j}]", symbols, allow_symbols=False).T for j, row in enumerate(rows)]
+        )
         for j in range(3):
             for c in range(3):
                 _real(R[j, c], path, f"{where}.R[{j}][{c}]", {})
@@ -314,8 +338,7 @@ def _load(path: Path) -> Machine:
             raise _err(path, f"{where}.R", "has determinant -1; it must be a rotation (right-handed frame)")
         branch_name = _get(leg, "branch", path, where, str)
         if branch_name not in BRANCHES:
-            raise _err(path, f"{where}.branch", f"unknown branch {branch_name!r}; allowed: "
-                       + ", ".join(BRANCHES))
+            raise _err(path, f"{where}.branch", f"unknown branch {branch_name!r}; allowed: " + ", ".join(BRANCHES))
         h = _vector(_get(leg, "h", path, where), path, f"{where}.h", symbols, allow_symbols=False)
         k = _vector(_get(leg, "k", path, where), path, f"{where}.k", symbols, allow_symbols=False)
         for key, vec in (("h", h), ("k", k)):
@@ -336,10 +359,10 @@ def _load(path: Path) -> Machine:
     ws = _get(data, "workspace", path, "", dict)
     wtype = _get(ws, "type", path, "workspace", str)
     if wtype not in WORKSPACE_TYPES:
-        raise _err(path, "workspace.type", f"unknown workspace type {wtype!r}; allowed: "
-                   + ", ".join(WORKSPACE_TYPES))
-    _only(ws, ("type", "lo", "hi", "points") if wtype == "box" else ("type", "radius", "z", "points"),
-          path, "workspace")
+        raise _err(path, "workspace.type", f"unknown workspace type {wtype!r}; allowed: " + ", ".join(WORKSPACE_TYPES))
+    _only(
+        ws, ("type", "lo", "hi", "points") if wtype == "box" else ("type", "radius", "z", "points"), path, "workspace"
+    )
     if wtype == "box":
         lo = _point(_get(ws, "lo", path, "workspace"), path, "workspace.lo")
         hi = _point(_get(ws, "hi", path, "workspace"), path, "workspace.hi")
@@ -366,8 +389,17 @@ def _load(path: Path) -> Machine:
     if not points:
         raise _err(path, "workspace.points", "give at least one named point")
 
-    return Machine(path, name, class_name, description, tuple(dimensions),
-                   linkage["a"], linkage["r"], tuple(legs), Workspace(wtype, lo, hi, radius, points))
+    return Machine(
+        path,
+        name,
+        class_name,
+        description,
+        tuple(dimensions),
+        linkage["a"],
+        linkage["r"],
+        tuple(legs),
+        Workspace(wtype, lo, hi, radius, points),
+    )
 
 
 def machine_files(directory: str | Path) -> list[Path]:

@@ -1,9 +1,11 @@
-"""Symbolic kinematic models of a 3-DOF Delta-linear machine (SPEC 1-3).
+"""Symbolic kinematic models of a 3-DOF Delta-linear machine (docs/math.md#machine-model,
+docs/math.md#kinematics, docs/math.md#linkage-method, docs/math.md#exact-model).
 
 Each function returns plain sympy expressions in named input symbols; :mod:`derive.emit`
 maps those symbols to C++ arguments and prints the code. The rotation matrices of the
-exact model are inputs (SPEC 3.2, practical note), so no exponential map is derived.
+exact model are inputs (docs/math.md#exact-model), so no exponential map is derived.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -16,9 +18,29 @@ E1 = sp.Matrix([1, 0, 0])
 E2 = sp.Matrix([0, 0, 1])
 XI = (1, -1)  # xi(j) for the two bars j = 1, 2 of a parallelogram
 
-# Raw error parameters per leg, SPEC 3.1 order.
-RAW_NAMES = ("dax", "day", "daz", "drho", "dthAx", "dthAy", "dthAz", "db", "dthBx", "dthBy",
-             "dthBz", "dL1", "dL2", "dc", "dthCx", "dthCy", "dthCz", "dCx", "dCy", "dCz")
+# Raw error parameters per leg, in the order of docs/math.md#raw-errors.
+RAW_NAMES = (
+    "dax",
+    "day",
+    "daz",
+    "drho",
+    "dthAx",
+    "dthAy",
+    "dthAz",
+    "db",
+    "dthBx",
+    "dthBy",
+    "dthBz",
+    "dL1",
+    "dL2",
+    "dc",
+    "dthCx",
+    "dthCy",
+    "dthCz",
+    "dCx",
+    "dCy",
+    "dCz",
+)
 ANGLE_BLOCKS = {"dthA": 4, "dthB": 8, "dthC": 14}
 
 
@@ -33,13 +55,14 @@ def matrix_symbols(name, rows, cols):
 @dataclasses.dataclass
 class Inputs:
     """The symbols every generated function may read."""
-    p: sp.Matrix          # 3x1 platform position
-    rho: sp.Matrix        # 3x1 joint coordinates
-    dims: dict            # name -> Symbol
-    errors: list          # 3 legs x 20 raw error symbols
-    rot: list             # 3 legs x (RA, RB, RC) 3x3 symbol matrices
-    Rp: sp.Matrix         # 3x3 platform rotation
-    delta: sp.Matrix      # 3x1 left increment of the platform rotation
+
+    p: sp.Matrix  # 3x1 platform position
+    rho: sp.Matrix  # 3x1 joint coordinates
+    dims: dict  # name -> Symbol
+    errors: list  # 3 legs x 20 raw error symbols
+    rot: list  # 3 legs x (RA, RB, RC) 3x3 symbol matrices
+    Rp: sp.Matrix  # 3x3 platform rotation
+    delta: sp.Matrix  # 3x1 left increment of the platform rotation
 
 
 def make_inputs(machine: Machine) -> Inputs:
@@ -47,8 +70,15 @@ def make_inputs(machine: Machine) -> Inputs:
     rho = sp.Matrix(sp.symbols("rho_1 rho_2 rho_3", real=True))
     errors = [[sp.Symbol(f"{n}_{i + 1}", real=True) for n in RAW_NAMES] for i in range(3)]
     rot = [[matrix_symbols(f"R{blk}{i + 1}", 3, 3) for blk in ("A", "B", "C")] for i in range(3)]
-    return Inputs(p, rho, machine.symbols, errors, rot, matrix_symbols("Rp", 3, 3),
-                  sp.Matrix(sp.symbols("delta_x delta_y delta_z", real=True)))
+    return Inputs(
+        p,
+        rho,
+        machine.symbols,
+        errors,
+        rot,
+        matrix_symbols("Rp", 3, 3),
+        sp.Matrix(sp.symbols("delta_x delta_y delta_z", real=True)),
+    )
 
 
 def leg_vectors(machine: Machine):
@@ -59,15 +89,15 @@ def leg_vectors(machine: Machine):
 
 
 def inverse_kinematics(machine: Machine, x: Inputs):
-    """rho_i = u.(C_i - A_i) + branch sqrt(L^2 - |perp|^2), and the discriminant (SPEC 1)."""
+    """rho_i = u.(C_i - A_i) + branch sqrt(L^2 - |perp|^2), and the discriminant (docs/math.md#kinematics)."""
     L = x.dims["L"]
     rho, disc = [], []
     for leg in machine.legs:
         u = leg.R * E1
-        v = x.p + leg.R * leg.c0 - leg.R * leg.a0          # C_i - A_i
+        v = x.p + leg.R * leg.c0 - leg.R * leg.a0  # C_i - A_i
         along = (u.T * v)[0]
-        perp2 = (v.T * v)[0] - along ** 2
-        dsc = L ** 2 - perp2
+        perp2 = (v.T * v)[0] - along**2
+        dsc = L**2 - perp2
         disc.append(dsc)
         rho.append(along + leg.branch * sp.sqrt(dsc))
     return sp.Matrix(rho), sp.Matrix(disc)
@@ -75,7 +105,7 @@ def inverse_kinematics(machine: Machine, x: Inputs):
 
 def linkage(machine: Machine, x: Inputs):
     """F_i = |C_i - B_i|^2 - L_i^2 with per-leg design parameters q_i = (a, h, k, rho, L, r)
-    (SPEC 2); returns F, A = dF/dP (3x3) and B = dF/dq (3x18), at zero offsets h = k = 0."""
+    (docs/math.md#linkage-method); returns F, A = dF/dP (3x3) and B = dF/dq (3x18), at zero offsets h = k = 0."""
     dims = x.dims
     F, B_rows = [], []
     for i, leg in enumerate(machine.legs):
@@ -85,7 +115,7 @@ def linkage(machine: Machine, x: Inputs):
         c0 = leg.c0.subs(own, simultaneous=True)
         Bi = leg.R * a0 + x.rho[i] * leg.R * E1 + qh * leg.h + qk * leg.k
         Ci = x.p + leg.R * c0
-        Fi = ((Ci - Bi).T * (Ci - Bi))[0] - qL ** 2
+        Fi = ((Ci - Bi).T * (Ci - Bi))[0] - qL**2
         q = [qa, qh, qk, x.rho[i], qL, qr]
         nominal = {qa: dims[machine.linkage_a], qr: dims[machine.linkage_r], qL: dims["L"], qh: 0, qk: 0}
         F.append(Fi.subs(nominal))
@@ -100,7 +130,7 @@ def linkage(machine: Machine, x: Inputs):
 
 
 def bar_vectors(machine: Machine, x: Inputs, Rp, rot):
-    """The six bar vectors v_ij = C_ij - B_ij of the perturbed machine (SPEC 3.2) and the bar
+    """The six bar vectors v_ij = C_ij - B_ij of the perturbed machine (docs/math.md#exact-model) and the bar
     lengths L + dL_ij. Rp: platform rotation; rot[i] = (Rot(dthA_i), Rot(dthB_i), Rot(dthC_i))."""
     L, d = x.dims["L"], x.dims["d"]
     bars = []
@@ -121,7 +151,7 @@ def bar_vectors(machine: Machine, x: Inputs, Rp, rot):
 
 
 def bar_residuals(machine: Machine, x: Inputs, Rp, rot):
-    """The six exact closure residuals g_ij = |C_ij - B_ij| - (L + dL_ij) (SPEC 3.2)."""
+    """The six exact closure residuals g_ij = |C_ij - B_ij| - (L + dL_ij) (docs/math.md#exact-model)."""
     return sp.Matrix([sp.sqrt((v.T * v)[0]) - length for v, length in bar_vectors(machine, x, Rp, rot)])
 
 
@@ -129,7 +159,7 @@ def residual(machine: Machine, x: Inputs):
     """g (6) and dg/d(P, delta) at delta = 0 for Rp <- (I + [delta]x) Rp: Newton's Jacobian."""
     Rp_perturbed = (sp.eye(3) + skew(x.delta)) * x.Rp
     g_pert = bar_residuals(machine, x, Rp_perturbed, x.rot)
-    at_zero = {s: 0 for s in x.delta}
+    at_zero = dict.fromkeys(x.delta, 0)
     g = g_pert.subs(at_zero)
     unknowns = list(x.p) + list(x.delta)
     dg_dx = g_pert.jacobian(unknowns).subs(at_zero)
@@ -143,10 +173,10 @@ def linearization(machine: Machine, x: Inputs):
     rot = []
     for i in range(3):
         e = x.errors[i]
-        rot.append(tuple(sp.eye(3) + skew(sp.Matrix(e[o:o + 3])) for o in ANGLE_BLOCKS.values()))
+        rot.append(tuple(sp.eye(3) + skew(sp.Matrix(e[o : o + 3])) for o in ANGLE_BLOCKS.values()))
     bars = bar_vectors(machine, x, sp.eye(3) + skew(x.delta), rot)
     flat_errors = [s for leg in x.errors for s in leg]
-    at_zero = {s: 0 for s in flat_errors + list(x.delta)}
+    at_zero = dict.fromkeys(flat_errors + list(x.delta), 0)
     unknowns = list(x.p) + list(x.delta)
     dg_dx = sp.zeros(6, 6)
     dg_de = sp.zeros(6, 60)
@@ -158,7 +188,7 @@ def linearization(machine: Machine, x: Inputs):
         Jv = v.jacobian(variables).subs(at_zero)
         row = (v0.T * Jv) / norm - sp.Matrix([[sp.diff(length, s) for s in variables]])
         dg_dx[r, :] = row[:, :6]
-        dg_de[r, 20 * i:20 * i + 20] = row[:, 6:]
+        dg_de[r, 20 * i : 20 * i + 20] = row[:, 6:]
     return dg_dx, dg_de
 
 

@@ -7,6 +7,7 @@ arguments. None of them may be a C++ keyword, a macro the compilers predefine (`
 generated code and the registry itself. Run ``python -m derive.names`` to refresh the macro list
 from the installed compilers.
 """
+
 from __future__ import annotations
 
 import shutil
@@ -16,7 +17,8 @@ from pathlib import Path
 
 MACRO_FILE = Path(__file__).with_name("predefined_macros.txt")
 
-CXX_KEYWORDS = frozenset("""alignas alignof and and_eq asm auto bitand bitor bool break case catch char
+CXX_KEYWORDS = frozenset(
+    """alignas alignof and and_eq asm auto bitand bitor bool break case catch char
 char16_t char32_t char8_t class compl concept const consteval constexpr constinit const_cast continue
 co_await co_return co_yield decltype default delete do double dynamic_cast else enum explicit export
 extern false float for friend goto if inline int long mutable namespace new noexcept not not_eq nullptr
@@ -24,24 +26,49 @@ operator or or_eq private protected public register reinterpret_cast requires re
 static static_assert static_cast struct switch template this thread_local throw true try typedef typeid
 typename union unsigned using virtual void volatile wchar_t while xor xor_eq
 final override import module transaction_safe transaction_safe_dynamic atomic_cancel atomic_commit
-atomic_noexcept reflexpr synchronized""".split())
+atomic_noexcept reflexpr synchronized""".split()
+)
 
 # Names of the generated headers, the registry and the core they are compiled into.
-REGISTRY_NAMES = frozenset("""std pkmsens gen detail Eigen machines all_machines kNumMachines kNumDims
+REGISTRY_NAMES = frozenset(
+    """std pkmsens gen detail Eigen machines all_machines kNumMachines kNumDims
 kDimensions kPoints code Scalar MachineCode DimensionInfo NamedPoint WorkspaceType WorkspaceInfo box
 cylinder Machine DvmResult Vec3 Mat3 Vec6 Mat6 Vec60 Mat3x18 Mat3x21 Mat3x33 Mat3x60 Mat6x60 kRawPerLeg
 kNumRaw raw sqrt pow sin cos tan asin acos atan atan2 abs nullptr_t size_t assert errno
 PKMSENS_FOR_EACH_MACHINE derived_default leg_vectors inverse_kinematics linkage residual
-linearization""".split())
+linearization""".split()
+)
 
 # Lower-case macros that other common targets predefine (the installed compilers only show theirs).
 OTHER_TARGET_MACROS = frozenset("linux unix i386 i486 i586 i686 sun sparc mips vax mc68000 m68k".split())
 
 
 # Headers the generated code and the core include: their macros are visible to generated code too.
-HEADERS = ("cmath", "array", "Eigen/Core", "Eigen/Dense", "cstdio", "cstdlib", "cstring", "string",
-           "vector", "map", "stdexcept", "cerrno", "cassert", "iostream", "thread", "mutex", "random",
-           "csignal", "climits", "cstdint", "algorithm", "atomic", "functional")
+HEADERS = (
+    "cmath",
+    "array",
+    "Eigen/Core",
+    "Eigen/Dense",
+    "cstdio",
+    "cstdlib",
+    "cstring",
+    "string",
+    "vector",
+    "map",
+    "stdexcept",
+    "cerrno",
+    "cassert",
+    "iostream",
+    "thread",
+    "mutex",
+    "random",
+    "csignal",
+    "climits",
+    "cstdint",
+    "algorithm",
+    "atomic",
+    "functional",
+)
 
 
 def compiler_macros(compiler: str, headers: bool = False) -> set[str]:
@@ -52,11 +79,16 @@ def compiler_macros(compiler: str, headers: bool = False) -> set[str]:
     eigen = [f"-I{d}" for d in ("/usr/include/eigen3", "/usr/local/include/eigen3") if Path(d).is_dir()]
     for std in ("c++17", "gnu++17", "c++20", "gnu++20"):
         for extra in ([], ["-fopenmp"], ["-pthread"], ["-O2"], ["-m32"]):
-            proc = subprocess.run([compiler, "-dM", "-E", "-x", "c++", f"-std={std}", *extra, *eigen, "-"],
-                                  input=source, capture_output=True, text=True)
+            proc = subprocess.run(
+                [compiler, "-dM", "-E", "-x", "c++", f"-std={std}", *extra, *eigen, "-"],
+                input=source,
+                capture_output=True,
+                text=True,
+            )
             if proc.returncode == 0:
-                names |= {line.split()[1].split("(")[0] for line in proc.stdout.splitlines()
-                          if line.startswith("#define ")}
+                names |= {
+                    line.split()[1].split("(")[0] for line in proc.stdout.splitlines() if line.startswith("#define ")
+                }
     return names
 
 

@@ -6,6 +6,7 @@ list), comes from :data:`FUNCTIONS`: its name, parameters, outputs, comments and
 derives its outputs. The generated table assigns each pointer by name
 (``t.<name> = &<name><double>;``), so the order of the list is only the order of the code.
 """
+
 from __future__ import annotations
 
 import dataclasses
@@ -14,9 +15,18 @@ from typing import Callable
 from . import model
 
 # Matrix aliases of the core for Eigen::Matrix<double, rows, cols> (include/pkmsens/machine_code.hpp).
-ALIASES = {(3, 1): "Vec3", (3, 3): "Mat3", (6, 1): "Vec6", (6, 6): "Mat6", (60, 1): "Vec60",
-           (3, 18): "Mat3x18", (3, 21): "Mat3x21", (3, 33): "Mat3x33", (3, 60): "Mat3x60",
-           (6, 60): "Mat6x60"}
+ALIASES = {
+    (3, 1): "Vec3",
+    (3, 3): "Mat3",
+    (6, 1): "Vec6",
+    (6, 6): "Mat6",
+    (60, 1): "Vec60",
+    (3, 18): "Mat3x18",
+    (3, 21): "Mat3x21",
+    (3, 33): "Mat3x33",
+    (3, 60): "Mat3x60",
+    (6, 60): "Mat6x60",
+}
 
 
 def matrix_type(rows: int, cols: int, scalar: str) -> str:
@@ -30,6 +40,7 @@ def matrix_type(rows: int, cols: int, scalar: str) -> str:
 class Param:
     """An input: 'int', 'dims' (const Scalar*, the dimensions in file order), 'matrix' (const
     reference) or 'matrices' (const pointer to an array of matrices)."""
+
     name: str
     kind: str
     rows: int = 0
@@ -50,6 +61,7 @@ class Param:
 @dataclasses.dataclass(frozen=True)
 class Output:
     """An output matrix, written through a pointer when it is not null."""
+
     name: str
     rows: int
     cols: int
@@ -67,10 +79,10 @@ class FunctionSpec:
     name: str
     params: tuple[Param, ...]
     outputs: tuple[Output, ...]
-    doc: str                 # comment above the generated function
-    table_doc: str           # comment above its pointer in MachineCode
+    doc: str  # comment above the generated function
+    table_doc: str  # comment above its pointer in MachineCode
     derive: Callable | None  # (machine, inputs) -> one sympy Matrix per output; None: custom body
-    returns: str = "void"    # 'void' or 'Scalar'
+    returns: str = "void"  # 'void' or 'Scalar'
 
     def signature(self, scalar: str = "Scalar") -> str:
         """`returns name(params, outputs)` for the template instantiated on `scalar`."""
@@ -91,28 +103,41 @@ DIMS = Param("dims", "dims")
 
 FUNCTIONS: tuple[FunctionSpec, ...] = (
     FunctionSpec(
-        "derived_default", (Param("index", "int"), DIMS), (),
+        "derived_default",
+        (Param("index", "int"), DIMS),
+        (),
         "Default of a dimension computed from the others (machine file 'derived').",
         "Default of dimension `index` from the others (only when has_derived_default).",
-        None, returns="Scalar"),
+        None,
+        returns="Scalar",
+    ),
     FunctionSpec(
-        "leg_vectors", (DIMS,), (Output("a0", 3, 3), Output("c0", 3, 3)),
+        "leg_vectors",
+        (DIMS,),
+        (Output("a0", 3, 3), Output("c0", 3, 3)),
         "Inputs: dims (num_dims). Outputs: a0, c0 (3x3): column i = a0_i, c0_i of leg i in its frame.",
         "Columns: a0_i and c0_i of leg i, in the leg frame.",
-        lambda m, x: model.leg_vectors(m)),
+        lambda m, x: model.leg_vectors(m),
+    ),
     FunctionSpec(
-        "inverse_kinematics", (P, DIMS), (Output("rho", 3, 1), Output("discriminant", 3, 1)),
+        "inverse_kinematics",
+        (P, DIMS),
+        (Output("rho", 3, 1), Output("discriminant", 3, 1)),
         "Inverse kinematics (docs/math.md#kinematics). Inputs: p (3), dims. Outputs: rho (3) joint\n"
         "coordinates; discriminant (3) = L^2 - |part of C_i - A_i normal to u_i|^2 (reachable iff > 0).",
         "rho_i and the discriminant L^2 - |perpendicular part|^2 (reachable iff > 0).",
-        model.inverse_kinematics),
+        model.inverse_kinematics,
+    ),
     FunctionSpec(
-        "linkage", (P, RHO, DIMS), (Output("F", 3, 1), Output("A", 3, 3), Output("B", 3, 18)),
+        "linkage",
+        (P, RHO, DIMS),
+        (Output("F", 3, 1), Output("A", 3, 3), Output("B", 3, 18)),
         "Linkage model (docs/math.md#linkage-method) at h_i = k_i = 0. Inputs: p (3), rho (3), dims.\n"
         "Outputs: F (3) = |C_i - B_i|^2 - L_i^2; A (3x3) = dF/dP; B (3x18) = dF/dq,\n"
         "columns leg by leg (a, h, k, rho, L, r).",
         "Linkage model (docs/math.md#linkage-method) at zero offsets: F_i, A = dF/dP, B = dF/dq.",
-        model.linkage),
+        model.linkage,
+    ),
     FunctionSpec(
         "residual",
         (P, Param("Rp", "matrix", 3, 3), RHO, Param("e", "matrix", 60, 1), Param("rot", "matrices", 3, 3), DIMS),
@@ -125,12 +150,16 @@ FUNCTIONS: tuple[FunctionSpec, ...] = (
         "Exact perturbed closure (docs/math.md#exact-model): six bar residuals and their derivative\n"
         "with respect to (P, delta), Rp <- Rot(delta) Rp. rot: 9 matrices, leg by leg Rot(dthA),\n"
         "Rot(dthB), Rot(dthC).",
-        model.residual),
+        model.residual,
+    ),
     FunctionSpec(
-        "linearization", (P, RHO, DIMS), (Output("dg_dx", 6, 6), Output("dg_de", 6, 60)),
+        "linearization",
+        (P, RHO, DIMS),
+        (Output("dg_dx", 6, 6), Output("dg_de", 6, 60)),
         "Linearisation of the exact closure at zero error. Inputs: p (3), rho (3) nominal, dims.\n"
         "Outputs: dg_dx (6x6) = dg/d(P, theta); dg_de (6x60) = dg/d(raw errors).\n"
         "The pose-error Jacobian is -dg_dx^-1 dg_de (rows: dp then dtheta).",
         "Linearisation of the closure at zero error: dg/d(P, theta) and dg/d(errors).",
-        model.linearization),
+        model.linearization,
+    ),
 )

@@ -8,6 +8,7 @@ registry names, sqrt(-1) and asin(2), 10**400 and -1e20, the hangs (10**10**10, 
 sin(10**10**5), pi.evalf(100000000)), huge integers, long and deep expressions, non-UTF-8 files
 and complex rotations.
 """
+
 from __future__ import annotations
 
 import shutil
@@ -18,9 +19,8 @@ import time
 import pytest
 from test_machine_files import ROOT, _set, dumps, orthoglide_data, write
 
-from derive import expr
+from derive import expr, names
 from derive import machine as mf
-from derive import names
 
 PAYLOAD = "__import__('pathlib').Path('{canary}').write_text('pwned')"
 
@@ -28,23 +28,27 @@ PAYLOAD = "__import__('pathlib').Path('{canary}').write_text('pwned')"
 def attack(canary, dims=("name", "encode", "fromhex", "decode", "strip")):
     """The reported attack: sympify keeps attribute access, and sin() sympifies a string; the
     dimension names make the old name guard accept the chain."""
+
     def mutate(d):
         for nm in dims:
             d["dimensions"][nm] = {"default": 1.0, "doc": "attack"}
         hexed = PAYLOAD.format(canary=canary).encode().hex()
         d["legs"][0]["a0"] = [f"sin(L.name.encode().fromhex('{hexed}').decode().strip())", 0, 0]
+
     return mutate
 
 
 def _leg_entry(leg, key, j, value):
     def mutate(d):
         d["legs"][leg][key][j] = value
+
     return mutate
 
 
 def _r_entry(value):
     def mutate(d):
         d["legs"][0]["R"][0][0] = value
+
     return mutate
 
 
@@ -68,8 +72,12 @@ HOSTILE = [
     ("dimension named Symbol", _dim("Symbol"), "dimensions.Symbol", "sympy"),
     ("dimension named exec", _dim("exec"), "dimensions.exec", "Python"),
     ("dimension named subs", _dim("subs"), "dimensions.subs", "attribute"),
-    ("newline in description", _set(["machine", "description"], 'x");\nint evil = 1; //'),
-     "machine.description", "single line"),
+    (
+        "newline in description",
+        _set(["machine", "description"], 'x");\nint evil = 1; //'),
+        "machine.description",
+        "single line",
+    ),
     ("carriage return in doc", _set(["dimensions", "r", "doc"], "a\rb"), "dimensions.r.doc", "single line"),
     ("description not a string", _set(["machine", "description"], 5), "machine.description", "string"),
     ("long description", _set(["machine", "description"], "x" * 5000), "machine.description", "at most"),
@@ -84,21 +92,24 @@ HOSTILE = [
     ("dimension named linux", _dim("linux"), "dimensions.linux", "macro"),
     ("sqrt(-1) in h", _leg_entry(0, "h", 0, "sqrt(-1)"), "legs[0].h[0]", "not a real number"),
     ("asin(2) in a0", _leg_entry(1, "a0", 1, "asin(2)"), "legs[1].a0[1]", "not a real number"),
-    ("complex where only the defaults tell", _leg_entry(1, "a0", 1, "sqrt(r - L)"), "legs[1].a0[1]",
-     "not a real number"),
+    (
+        "complex where only the defaults tell",
+        _leg_entry(1, "a0", 1, "sqrt(r - L)"),
+        "legs[1].a0[1]",
+        "not a real number",
+    ),
     ("complex rotation", _r_entry("sqrt(-1)"), "legs[0].R[0][0]", "not a real number"),
     ("10**400", _leg_entry(0, "a0", 1, "10**400"), "legs[0].a0[1]", "exponent"),
     ("-1e20 (TOML float)", _leg_entry(0, "a0", 1, -1e20), "legs[0].a0[1]", "out of range"),
     ("-1e20 (expression)", _leg_entry(0, "a0", 1, "-1e20"), "legs[0].a0[1]", "out of range"),
     ("1e400 (expression, inf)", _leg_entry(0, "a0", 1, "1e400"), "legs[0].a0[1]", "out of range"),
-    ("huge TOML integer", _leg_entry(0, "a0", 1, 10 ** 18), "legs[0].a0[1]", "out of range"),
+    ("huge TOML integer", _leg_entry(0, "a0", 1, 10**18), "legs[0].a0[1]", "out of range"),
     ("huge TOML default", _set(["dimensions", "r", "default"], 1e300), "dimensions.r.default", "at most"),
     ("huge integer literal", _leg_entry(0, "a0", 1, "9" * 300), "legs[0].a0[1]", "out of range"),
     ("10**10**10", _leg_entry(0, "a0", 1, "10**10**10"), "legs[0].a0[1]", "exponent"),
     ("9**9**9*a", _leg_entry(0, "a0", 1, "9**9**9*a"), "legs[0].a0[1]", "exponent"),
     ("sin(10**10**5)", _leg_entry(0, "a0", 1, "sin(10**10**5)"), "legs[0].a0[1]", "exponent"),
-    ("tower of powers", _leg_entry(0, "a0", 1, "((((((((9**8)**8)**8)**8)**8)**8)**8)**8)"), "legs[0].a0[1]",
-     "bits"),
+    ("tower of powers", _leg_entry(0, "a0", 1, "((((((((9**8)**8)**8)**8)**8)**8)**8)**8)"), "legs[0].a0[1]", "bits"),
     ("tower of symbolic powers", _leg_entry(0, "a0", 1, "(((a**8)**8)**8)"), "legs[0].a0[1]", "power"),
     ("fractional exponent", _leg_entry(0, "a0", 1, "a**0.5"), "legs[0].a0[1]", "exponent"),
     ("10^5 characters", _leg_entry(0, "a0", 1, "+".join(["a"] * 50000)), "legs[0].a0[1]", "longer"),
@@ -109,10 +120,18 @@ HOSTILE = [
     ("zoo", _leg_entry(0, "a0", 1, "tan(pi/2)"), "legs[0].a0[1]", "finite"),
     ("non-printable character", _leg_entry(0, "a0", 1, "a\x00"), "legs[0].a0[1]", "printable"),
     ("non-positive derived default", _set(["dimensions", "a", "derived"], "r - L"), "dimensions.a.derived", "> 0"),
-    ("too many dimensions", lambda d: d["dimensions"].update({f"x{k}": {"default": 1.0} for k in range(40)}),
-     "dimensions", "at most"),
-    ("too many points", lambda d: d["workspace"]["points"].update({f"P{k}": [0, 0, 0] for k in range(70)}),
-     "workspace.points", "at most"),
+    (
+        "too many dimensions",
+        lambda d: d["dimensions"].update({f"x{k}": {"default": 1.0} for k in range(40)}),
+        "dimensions",
+        "at most",
+    ),
+    (
+        "too many points",
+        lambda d: d["workspace"]["points"].update({f"P{k}": [0, 0, 0] for k in range(70)}),
+        "workspace.points",
+        "at most",
+    ),
 ]
 
 
@@ -202,12 +221,22 @@ def test_derive_command_on_the_attack_exits_2_without_running_it(tmp_path):
     path2 = write(tmp_path, data2, "attack2.toml")
     out = tmp_path / "out"
     for args, key in ((["--check"], "dimensions.name"), ([], "dimensions.name")):
-        proc = subprocess.run([sys.executable, "-m", "derive", "--machines", str(path), "--out", str(out), *args],
-                              cwd=ROOT, capture_output=True, text=True, timeout=120)
+        proc = subprocess.run(
+            [sys.executable, "-m", "derive", "--machines", str(path), "--out", str(out), *args],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert proc.returncode == 2, (proc.returncode, proc.stdout, proc.stderr)
         assert f"[{key}]" in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
-    proc = subprocess.run([sys.executable, "-m", "derive", "--machines", str(path2), "--out", str(out)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "derive", "--machines", str(path2), "--out", str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 2 and "[legs[0].a0[0]]" in proc.stderr and "attribute" in proc.stderr, proc.stderr
     assert not canary.exists()
     assert not out.exists() or not any(out.iterdir())

@@ -1,5 +1,6 @@
 """generated/ must be what derive produces from machines/ (fails with a diff when stale), and
 what derive writes is valid, formatted C++ whose numbers are faithful double literals."""
+
 import math
 import pathlib
 import re
@@ -16,10 +17,12 @@ if str(ROOT) not in sys.path:  # derive/ lives at the repository root
 
 
 def test_generated_code_is_up_to_date(root):
-    proc = subprocess.run([sys.executable, "-m", "derive", "--check"], cwd=root,
-                          capture_output=True, text=True, timeout=1200)
+    proc = subprocess.run(
+        [sys.executable, "-m", "derive", "--check"], cwd=root, capture_output=True, text=True, timeout=1200
+    )
     assert proc.returncode == 0, (
-        "generated/ is stale; run `python -m derive` and commit. Diff:\n" + proc.stdout[-20000:] + proc.stderr)
+        "generated/ is stale; run `python -m derive` and commit. Diff:\n" + proc.stdout[-20000:] + proc.stderr
+    )
 
 
 def test_generated_banner_has_no_timestamp(root):
@@ -32,9 +35,11 @@ def test_generated_banner_has_no_timestamp(root):
 
 # ---- generated C++ is valid and faithful (docs/math.md#machine-files) -----------------------------
 
+
 def _headers(root):
     return sorted((root / "generated" / "pkmsens" / "gen").glob("*.hpp")) + [
-        root / "include" / "pkmsens" / "machine_code.hpp"]
+        root / "include" / "pkmsens" / "machine_code.hpp"
+    ]
 
 
 def test_generated_headers_are_formatted_and_at_most_120_columns(root):
@@ -53,8 +58,12 @@ def test_generated_numbers_are_double_literals(root):
     for path in _headers(root)[:-1]:
         text = path.read_text()
         assert not re.search(r"Scalar\(-?\d+\)", text), path
-        numbers = re.findall(r"^\s+t\.(?:workspace\.(?:lo|hi)\[\d\]|workspace\.radius|leg_frames\[\d\]\[\d\]\[\d\])"
-                             r" = ([^;]+);$", text, re.M)
+        numbers = re.findall(
+            r"^\s+t\.(?:workspace\.(?:lo|hi)\[\d\]|workspace\.radius|leg_frames\[\d\]\[\d\]\[\d\])"
+            r" = ([^;]+);$",
+            text,
+            re.M,
+        )
         numbers += re.findall(r"^    \{\"\w+\", ([^,]+), \"", text, re.M)  # dimension defaults
         for xyz in re.findall(r"^    \{\"\w+\", \{([^}]+)\}\},$", text, re.M):  # named points
             numbers += xyz.split(", ")
@@ -88,8 +97,16 @@ def test_the_table_is_filled_by_name_from_the_one_function_list(root):
     assert len(re.findall(r"\(\*\w+\)\(", interface)) == len(specs.FUNCTIONS)
 
 
-HOSTILE_TEXT = ['x");\nint evil = 1; //', "ends with a backslash \\", 'quote " and ??/ trigraph', "tab\there",
-                "caf\u00e9 \u2013 \U0001f600", "\\\n#error spliced", "\x00nul", "*/ /* //"]
+HOSTILE_TEXT = [
+    'x");\nint evil = 1; //',
+    "ends with a backslash \\",
+    'quote " and ??/ trigraph',
+    "tab\there",
+    "caf\u00e9 \u2013 \U0001f600",
+    "\\\n#error spliced",
+    "\x00nul",
+    "*/ /* //",
+]
 
 
 @pytest.mark.skipif(shutil.which("g++") is None, reason="needs g++")
@@ -105,14 +122,20 @@ def test_cxx_string_escapes_every_text_completely(tmp_path):
         assert literal.isascii() and "\n" not in literal and all(" " <= c <= "~" for c in literal)
         expected = ", ".join(str(b) for b in text.encode()) or "0"
         lines.append(f"  {{ static const unsigned char want[] = {{{expected}}}; const char s[] = {literal};")
-        lines.append(f"    if (sizeof(s) - 1 != {len(text.encode())} || std::memcmp(s, want, sizeof(s) - 1) != 0) "
-                     f"{{ std::printf(\"mismatch {k}\\n\"); return 1; }} }}")
+        lines.append(
+            f"    if (sizeof(s) - 1 != {len(text.encode())} || std::memcmp(s, want, sizeof(s) - 1) != 0) "
+            f'{{ std::printf("mismatch {k}\\n"); return 1; }} }}'
+        )
     lines.append("  return 0;\n}")
     src = tmp_path / "strings.cpp"
     src.write_text("\n".join(lines) + "\n")
     exe = tmp_path / "strings"
-    proc = subprocess.run(["g++", "-std=c++17", "-Wall", "-Werror", "-Wno-trigraphs", str(src), "-o", str(exe)],
-                          capture_output=True, text=True, timeout=120)
+    proc = subprocess.run(
+        ["g++", "-std=c++17", "-Wall", "-Werror", "-Wno-trigraphs", str(src), "-o", str(exe)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=30)
     assert run.returncode == 0, run.stdout
@@ -126,10 +149,18 @@ def test_banner_and_comments_cannot_hold_code():
         assert len(lines) == 5 and all(line.startswith("//") and not line.endswith("\\") for line in lines), lines
 
 
-@pytest.mark.parametrize("value, message", [
-    (sp.I * sp.Symbol("x"), "finite real"), (sp.oo, "finite real"), (sp.zoo, "finite real"), (sp.nan, "finite real"),
-    (sp.Integer(10) ** 400, "finite"), (sp.Function("foo")(sp.Symbol("x")), "cannot print")],
-    ids=["complex", "oo", "zoo", "nan", "10**400", "unsupported function"])
+@pytest.mark.parametrize(
+    "value, message",
+    [
+        (sp.I * sp.Symbol("x"), "finite real"),
+        (sp.oo, "finite real"),
+        (sp.zoo, "finite real"),
+        (sp.nan, "finite real"),
+        (sp.Integer(10) ** 400, "finite"),
+        (sp.Function("foo")(sp.Symbol("x")), "cannot print"),
+    ],
+    ids=["complex", "oo", "zoo", "nan", "10**400", "unsupported function"],
+)
 def test_printer_rejects_what_is_not_a_finite_real_number(value, message):
     from derive import emit
 
@@ -144,7 +175,7 @@ def test_printer_writes_round_trip_double_literals():
     from derive import emit
 
     printer = emit.ScalarPrinter({sp.Symbol("x"): "dims[0]"})
-    assert printer.doprint(-sp.Integer(10) ** 20) == "Scalar(-1e+20)"
+    assert printer.doprint(-(sp.Integer(10) ** 20)) == "Scalar(-1e+20)"
     assert printer.doprint(sp.Integer(3) * sp.Symbol("x")) == "Scalar(3.0)*dims[0]"
     for v in (sp.Rational(1, 3), sp.Rational(7321, 100), sp.pi, sp.Float("0.1", 30), sp.Integer(2) ** 60 + 1):
         code = printer.doprint(v)

@@ -329,9 +329,9 @@ def test_non_finite_entry(tmp_path, entry):
 
 
 def test_readme_documents_the_format():
-    """README's section shows the shipped Orthoglide file and names every key derive reads."""
-    readme = (ROOT / "README.md").read_text()
-    section = readme.split("## Machine files and regeneration", 1)[1]
+    """The machine-file reference (docs/machine-files.md, once README's section) shows the
+    shipped Orthoglide file and names every key derive reads."""
+    section = (ROOT / "docs" / "machine-files.md").read_text()
     blocks = re.findall(r"```toml\n(.*?)```", section, re.S)
     assert blocks and tomllib.loads(blocks[0]) == orthoglide_data()
     for key in ("name", "class_name", "description", "default", "doc", "derived", "[linkage]", "[[legs]]",
