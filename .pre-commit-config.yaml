@@ -19,6 +19,5 @@ repos:
         name: clang-format
         entry: clang-format --dry-run --Werror
         language: python
-        additional_dependencies: ["clang-format==23.1.5"]
+        additional_dependencies: ["clang-format==19.1.7"]
         types_or: [c++]
-        exclude: ^generated/

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The formatting gate: fails (exit 1) when a tracked Python file is not ruff-formatted or has a
-# lint finding, or a tracked C++ file (except generated/, which derive formats) differs from
-# clang-format's output. Tools from .venv (requirements-dev.txt, pinned); configuration in
+# lint finding, or a tracked C++ file differs from clang-format's output (the generated headers
+# too: derive formats them with the same options, derive/clang-format.yaml). Tools from .venv (requirements-dev.txt, pinned); configuration in
 # pyproject.toml ([tool.ruff]) and .clang-format. To fix: see CONTRIBUTING.md, "Formatting and lint".
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -15,7 +15,7 @@ echo "== ruff format --check"
 "$BIN/ruff" format --check . || status=1
 
 echo "== clang-format --dry-run --Werror"
-mapfile -d '' cpp < <(git ls-files -z --cached --others --exclude-standard -- '*.cpp' '*.hpp' '*.h' ':!:generated/**')
+mapfile -d '' cpp < <(git ls-files -z --cached --others --exclude-standard -- '*.cpp' '*.hpp' '*.h')
 if [ ${#cpp[@]} -gt 0 ]; then
   "$BIN/clang-format" --dry-run --Werror "${cpp[@]}" || status=1
 fi
