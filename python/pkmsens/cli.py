@@ -14,6 +14,7 @@ import numpy as np
 
 from . import _machine as mach
 from . import _core
+from . import cli_tolerance
 
 
 def machine_names() -> list[str]:
@@ -126,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--force", action="store_true", help="replace --out even if it is not a pkmsens report")
     s.add_argument("--no-progress", action="store_true", help="no progress bars")
     s.set_defaults(func=cmd_reproduce)
+    cli_tolerance.register(sub)
     return ap
 
 
