@@ -18,19 +18,30 @@ if(SKBUILD)
   set(PKMSENS_BUILD_BENCH OFF)
 endif()
 
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+# Release by default, but only for a top-level build: a parent project that uses
+# add_subdirectory(pkmsens) keeps its own build type.
+if(PKMSENS_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
-find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(Threads REQUIRED)
-find_package(Boost 1.70 REQUIRED)                 # Boost.Math, header-only
-find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
+# Eigen, Boost.Math and Threads: the system's packages, else PyPI's cmeel-eigen / cmeel-boost
+# (see cmake/pkmsensDependencies.cmake).
+include(${PROJECT_SOURCE_DIR}/cmake/pkmsensDependencies.cmake)
+find_path(RANDOM123_INCLUDE_DIR Random123/philox.h)
+if(NOT RANDOM123_INCLUDE_DIR)
+  message(FATAL_ERROR "pkmsens needs the Random123 headers (Random123/philox.h), which CMake did not find. "
+    "Install them with your system's package manager (Debian/Ubuntu: apt install librandom123-dev) or "
+    "point CMake at them with -DRANDOM123_INCLUDE_DIR=<dir containing Random123/>.")
+endif()
 
 include(GNUInstallDirs)
 
+# pkmsens/version.hpp, from project(VERSION) above.
+configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/pkmsens/version.hpp @ONLY)
+
 set(PKMSENS_SOURCES
+  src/version.cpp
   src/gchisq.cpp
   src/machine.cpp
   src/monte_carlo.cpp
@@ -41,9 +52,24 @@ set(PKMSENS_SOURCES
   src/worst_case.cpp)
 add_library(pkmsens ${PKMSENS_SOURCES})
 add_library(pkmsens::pkmsens ALIAS pkmsens)
+# A shared build (-DBUILD_SHARED_LIBS=ON) gets an ABI version (SOVERSION: major.minor while the
+# major is 0, since every 0.x release may break the ABI) and exports only the pkmsens
+# namespace (cmake/pkmsens.map): Eigen, Boost and standard-library instantiations stay local.
+if(PROJECT_VERSION_MAJOR EQUAL 0)
+  set(PKMSENS_SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+else()
+  set(PKMSENS_SOVERSION ${PROJECT_VERSION_MAJOR})
+endif()
+set_target_properties(pkmsens PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PKMSENS_SOVERSION})
+get_target_property(_pkmsens_type pkmsens TYPE)
+if(_pkmsens_type STREQUAL "SHARED_LIBRARY" AND CMAKE_SYSTEM_NAME STREQUAL "Linux")
+  target_link_options(pkmsens PRIVATE "LINKER:--version-script=${PROJECT_SOURCE_DIR}/cmake/pkmsens.map")
+  set_property(TARGET pkmsens APPEND PROPERTY LINK_DEPENDS ${PROJECT_SOURCE_DIR}/cmake/pkmsens.map)
+endif()
 target_compile_features(pkmsens PUBLIC cxx_std_17)
 target_include_directories(pkmsens PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/generated>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_include_directories(pkmsens PRIVATE ${RANDOM123_INCLUDE_DIR})
@@ -61,8 +87,10 @@ endif()
 if(NOT SKBUILD)
   install(TARGETS pkmsens EXPORT pkmsensTargets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   install(DIRECTORY include/pkmsens DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(FILES ${PROJECT_BINARY_DIR}/include/pkmsens/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/pkmsens)
   install(DIRECTORY generated/pkmsens DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   include(CMakePackageConfigHelpers)
   set(PKMSENS_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/pkmsens)
@@ -74,6 +102,32 @@ if(NOT SKBUILD)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/pkmsensConfig.cmake
                 ${CMAKE_CURRENT_BINARY_DIR}/pkmsensConfigVersion.cmake
           DESTINATION ${PKMSENS_CMAKE_DIR})
+  # pkg-config: pkg-config --cflags --libs pkmsens (Eigen's include folder is written in,
+  # since not every Eigen install has an eigen3.pc).
+  get_target_property(_pkmsens_eigen_inc Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+  set(PKMSENS_PC_EIGEN_CFLAGS "")
+  foreach(dir IN LISTS _pkmsens_eigen_inc)
+    string(APPEND PKMSENS_PC_EIGEN_CFLAGS " -I${dir}")
+  endforeach()
+  string(STRIP "${PKMSENS_PC_EIGEN_CFLAGS}" PKMSENS_PC_EIGEN_CFLAGS)
+  # The prefix relative to the .pc file's folder, so the installed tree can be moved.
+  set(PKMSENS_PC_PREFIX "\${pcfiledir}")
+  string(REPLACE "/" ";" _pkmsens_pc_parts "${CMAKE_INSTALL_LIBDIR}/pkgconfig")
+  foreach(_part IN LISTS _pkmsens_pc_parts)
+    string(APPEND PKMSENS_PC_PREFIX "/..")
+  endforeach()
+  if(IS_ABSOLUTE "${CMAKE_INSTALL_INCLUDEDIR}")
+    set(PKMSENS_PC_INCLUDEDIR "${CMAKE_INSTALL_INCLUDEDIR}")
+  else()
+    set(PKMSENS_PC_INCLUDEDIR "\${prefix}/${CMAKE_INSTALL_INCLUDEDIR}")
+  endif()
+  if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
+    set(PKMSENS_PC_LIBDIR "${CMAKE_INSTALL_LIBDIR}")
+  else()
+    set(PKMSENS_PC_LIBDIR "\${prefix}/${CMAKE_INSTALL_LIBDIR}")
+  endif()
+  configure_file(cmake/pkmsens.pc.in ${PROJECT_BINARY_DIR}/pkmsens.pc @ONLY)
+  install(FILES ${PROJECT_BINARY_DIR}/pkmsens.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 endif()
 
 # ---- Python extension ----

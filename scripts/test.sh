@@ -8,17 +8,14 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 bash "$ROOT/scripts/bootstrap.sh"
 JOBS="$(nproc 2>/dev/null || echo 2)"
 
-BUILD="$ROOT/build/cpp"
-cmake -S "$ROOT" -B "$BUILD" -DCMAKE_BUILD_TYPE=Release -DPKMSENS_BUILD_TESTS=ON -DPKMSENS_BUILD_BENCH=ON \
-  -DPKMSENS_PYTHON="$ROOT/.venv/bin/python" >/dev/null
-cmake --build "$BUILD" -j "$JOBS"
-ctest --test-dir "$BUILD" --output-on-failure --no-tests=error -j "$JOBS"
+# The builds are the presets of CMakePresets.json: release (build/cpp) and asan (build/asan).
+cd "$ROOT"
+cmake --preset release >/dev/null
+cmake --build --preset release -j "$JOBS"
+ctest --preset release -j "$JOBS"
 
 echo "== Catch2 tests under AddressSanitizer + UndefinedBehaviorSanitizer =="
-ASAN="$ROOT/build/asan"
 # -O0 with line tables only: the sanitised tests take seconds, compiling is what costs.
-cmake -S "$ROOT" -B "$ASAN" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG=-g1 -DPKMSENS_SANITIZE=ON -DPKMSENS_BUILD_TESTS=ON \
-  -DPKMSENS_BUILD_BENCH=OFF -DPKMSENS_PYTHON= >/dev/null
-cmake --build "$ASAN" -j "$JOBS"
-ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest --test-dir "$ASAN" --output-on-failure --no-tests=error -j "$JOBS"
+cmake --preset asan >/dev/null
+cmake --build --preset asan -j "$JOBS"
+ctest --preset asan -j "$JOBS"

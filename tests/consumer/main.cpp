@@ -2,11 +2,21 @@
 // checked against independent facts (SPEC 2 values at Q2; the closed-form probability).
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 
 #include <pkmsens/pkmsens.hpp>
 #include <pkmsens/tolerance.hpp>
+#include <pkmsens/version.hpp>
 
 int main() {
+  // The headers' version is the linked library's, and matches the version macros.
+  char expected[32];
+  std::snprintf(expected, sizeof expected, "%d.%d.%d", PKMSENS_VERSION_MAJOR, PKMSENS_VERSION_MINOR, PKMSENS_VERSION_PATCH);
+  std::printf("pkmsens %s (headers %s)\n", pkmsens::version(), PKMSENS_VERSION_STRING);
+  if (std::strcmp(pkmsens::version(), PKMSENS_VERSION_STRING) != 0 || std::strcmp(expected, PKMSENS_VERSION_STRING) != 0) {
+    std::printf("consumer: FAILED (version mismatch)\n");
+    return 1;
+  }
   const pkmsens::Machine m = pkmsens::Machine::create("orthoglide");
   const pkmsens::Vec3 q2(126.79, 126.79, 126.79);
   const pkmsens::Mat3x18 C = m.linkage_sensitivity(q2);
