@@ -18,6 +18,14 @@ if(NOT PKMSENS_SANITIZE)
   set_tests_properties(cxx_consumer PROPERTIES TIMEOUT 900)
 endif()
 
+# The wheel as users build it (pip, build isolation, no system -dev packages: Eigen and
+# Boost.Math from PyPI), repaired to a manylinux tag and smoke-tested in a fresh environment
+# (scripts/package.sh). Needs the network for PyPI (or pip's cache).
+if(PKMSENS_PYTHON AND NOT PKMSENS_SANITIZE)
+  add_test(NAME packaging COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/package.sh ${PROJECT_BINARY_DIR}/package)
+  set_tests_properties(packaging PROPERTIES TIMEOUT 1800 ENVIRONMENT "PKMSENS_JOBS=2")
+endif()
+
 # The pytest suite runs against the installed Python package (scripts/test.sh installs it
 # into .venv first); PKMSENS_PYTHON names that interpreter.
 if(PKMSENS_PYTHON)

@@ -6,11 +6,17 @@
 
 Lengths are millimetres and angles radians throughout.
 """
+import logging as _logging
+
 from . import _core
+from ._labels import MU_LABELS, NU_LABELS
 from ._machine import DvmResult, LinearDelta, Machine, Orthoglide, machine
 from ._tolerance import MonteCarloResult, Tolerances, WorstCase
 
 __version__ = _core.__version__
+
+# The library logs to the "pkmsens" logger and never configures logging itself.
+_logging.getLogger("pkmsens").addHandler(_logging.NullHandler())
 
 LINKAGE_PARAMETERS: tuple = tuple(_core.LINKAGE_PARAMETERS)
 RAW_PARAMETERS: tuple = tuple(_core.RAW_PARAMETERS)
@@ -22,7 +28,7 @@ M33.setflags(write=False)
 M18.setflags(write=False)
 
 __all__ = ["Machine", "Orthoglide", "LinearDelta", "Tolerances", "WorstCase", "MonteCarloResult", "DvmResult", "LINKAGE_PARAMETERS", "RAW_PARAMETERS",
-           "POSITION_PARAMETERS", "ORIENTATION_PARAMETERS", "M33", "M18", "machines", "machine"]
+           "POSITION_PARAMETERS", "ORIENTATION_PARAMETERS", "M33", "M18", "machines", "machine", "MU_LABELS", "NU_LABELS"]
 
 
 def machines() -> list[dict]:

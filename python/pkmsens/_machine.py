@@ -5,13 +5,25 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _core
+from . import _core, _labels, _progress
 from . import _validate as v
 from ._tolerance import MODELS, MonteCarloResult, WorstCase, _check_tol
 
 
-@dataclass(frozen=True)
-class DvmResult:
+# Column labels of the DVM matrices (rows: p_x, p_y, p_z for position maps, theta_x, theta_y,
+# theta_z for orientation maps); J_pp acts on (dL, de, dthA) of each leg.
+_DVM_COLUMNS = {
+    "J": tuple(_core.POSITION_PARAMETERS),
+    "J_theta": tuple(_core.ORIENTATION_PARAMETERS),
+    "J_pp": tuple(s for i, s in enumerate(_core.POSITION_PARAMETERS) if i % 11 < 7),
+    "J_ptheta": tuple(_core.ORIENTATION_PARAMETERS),
+    "J_raw": tuple(_core.RAW_PARAMETERS),
+    "J_theta_raw": tuple(_core.RAW_PARAMETERS),
+}
+
+
+@dataclass(frozen=True, eq=False)
+class DvmResult(_labels.ArrayEq):
     """Differential vector method at a pose (SPEC 3.3); a batch adds a leading N axis.
 
     J (3, 33): delta p = J eps_q (closed form); J_theta (3, 18): delta theta = J_tt eps_theta;
@@ -25,6 +37,20 @@ class DvmResult:
     J_ptheta: np.ndarray
     J_raw: np.ndarray
     J_theta_raw: np.ndarray
+
+    def to_dataframe(self, matrix: str = "J_raw"):
+        """One of the matrices (J, J_theta, J_pp, J_ptheta, J_raw, J_theta_raw) with labelled rows
+        (p_x.. or theta_x..) and parameter columns (needs pandas); a batch has a (pose, row) index."""
+        v.choice(matrix, "matrix", tuple(_DVM_COLUMNS))
+        pd = _labels.pandas()
+        a = np.asarray(getattr(self, matrix))
+        rows = _labels.ORIENTATION_ROWS if matrix in ("J_theta", "J_theta_raw") else _labels.POSITION_ROWS
+        if a.ndim == 2:
+            index = pd.Index(rows, name="output")
+        else:
+            index = pd.MultiIndex.from_product([range(a.shape[0]), rows], names=["pose", "output"])
+        return pd.DataFrame(a.reshape(-1, a.shape[-1]), index=index,
+                            columns=pd.Index(_DVM_COLUMNS[matrix], name="parameter"))
 
 
 class Machine:
@@ -100,6 +126,26 @@ class Machine:
     def __repr__(self):
         dims = ", ".join(f"{k}={val:g}" for k, val in self._dims.items())
         return f"{type(self).__name__}({dims})"
+
+    # ---- pickling and equality: a machine is its name, dimensions and errors ------------------
+    def _errors_state(self):
+        errors = getattr(self, "_errors", None)
+        return None if errors is None else np.array(errors, dtype=float)
+
+    def __reduce__(self):
+        return (_rebuild_machine, (self.name, dict(self._dims), self._errors_state()))
+
+    def __eq__(self, other):
+        if not isinstance(other, Machine):
+            return NotImplemented
+        a, b = self._errors_state(), other._errors_state()
+        return (type(self).__name__ == type(other).__name__ and self.name == other.name
+                and dict(self._dims) == dict(other._dims)
+                and (a is None) == (b is None) and (a is None or np.array_equal(a, b)))
+
+    def __hash__(self):
+        errors = self._errors_state()
+        return hash((self.name, tuple(sorted(self._dims.items())), None if errors is None else errors.tobytes()))
 
     # ---- kinematics ----------------------------------------------------------------------
     @staticmethod
@@ -230,32 +276,30 @@ class Machine:
         if not single:
             self._core.inverse_kinematics(P)  # every pose reachable before any long run starts
         results = []
-        for k, pose in enumerate(P):
-            bar = None
-            callback = None
-            if progress:
-                from tqdm.auto import tqdm
-                bar = tqdm(total=n, unit="samples", unit_scale=True, leave=False,
-                           desc=f"Monte Carlo ({model})" + ("" if single else f" p[{k}]"))
-
-                def callback(done, total, bar=bar):
-                    bar.update(done - bar.n)
-            try:
-                raw = _core.monte_carlo(self._core, pose, *tol._args(), model, n, seed, threads,
-                                        np.nan if tp is None else tp, np.nan if to is None else to,
-                                        bins, bool(keep_samples), callback, bool(gaussian_shortcut), *ranges)
-            except ValueError as exc:
-                if single:
-                    raise
-                raise ValueError(f"p[{k}]: {exc}") from None
-            finally:
+        # One bar for the whole batch (n samples per pose), on a terminal only (see _progress).
+        bar = _progress.bar(progress, n * len(P), f"Monte Carlo ({model})")
+        try:
+            for k, pose in enumerate(P):
+                callback = None
                 if bar is not None:
-                    bar.close()
-            if raw.n_ok == 0:
-                where = "" if single else f"p[{k}]: "
-                raise ValueError(f"{where}every one of the {raw.n} samples failed ({'Newton did not converge' if model == 'exact' else 'non-finite output'}): "
-                                 f"the tolerances are too large for the {model} model at this pose")
-            results.append(MonteCarloResult(raw, model, pose.copy(), tol))
+                    def callback(done, total, bar=bar, offset=k * n):
+                        bar.update(offset + done - bar.n)
+                try:
+                    raw = _core.monte_carlo(self._core, pose, *tol._args(), model, n, seed, threads,
+                                            np.nan if tp is None else tp, np.nan if to is None else to,
+                                            bins, bool(keep_samples), callback, bool(gaussian_shortcut), *ranges)
+                except ValueError as exc:
+                    if single:
+                        raise
+                    raise ValueError(f"p[{k}]: {exc}") from None
+                if raw.n_ok == 0:
+                    where = "" if single else f"p[{k}]: "
+                    raise ValueError(f"{where}every one of the {raw.n} samples failed ({'Newton did not converge' if model == 'exact' else 'non-finite output'}): "
+                                     f"the tolerances are too large for the {model} model at this pose")
+                results.append(MonteCarloResult(raw, model, pose.copy(), tol))
+        finally:
+            if bar is not None:
+                bar.close()
         return results[0] if single else results
 
 
@@ -295,3 +339,11 @@ def machine(name: str, **dims) -> Machine:
     cls = type(infos[name]["class_name"], (Machine,), {"_machine_name": name,
                                                         "__doc__": infos[name]["description"]})
     return cls(**dims)
+
+
+def _rebuild_machine(name: str, dims: dict, errors=None) -> Machine:
+    """Unpickles a machine: pkmsens.machine(name, **dims), with its raw errors if it had any."""
+    m = machine(name, **dims)
+    if errors is not None:
+        m = m.with_errors(errors)
+    return m

@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _core
+from . import _core, _labels
 from . import _validate as v
 
 DISTRIBUTIONS = ("normal", "uniform", "truncnormal")
@@ -40,6 +40,8 @@ class Tolerances:
         self.k_sigma = v.positive(k_sigma, "k_sigma")
         count = 60 if parameters == "raw" else 33
         if values is not None:
+            # A mapping or a pandas Series is read by label, an array by position.
+            values = _labels.by_label(values, tuple(_core.RAW_PARAMETERS if parameters == "raw" else _core.POSITION_PARAMETERS))
             vals = np.array(v.vector(values, "values", count), copy=True)  # never freeze the caller's array
             if np.any(vals < 0):
                 raise ValueError(f"values must be >= 0 (tolerances in mm and rad), got a minimum of {vals.min()}")
@@ -70,6 +72,36 @@ class Tolerances:
     def _args(self):
         return self.values, self.distribution, self.k_sigma, self.parameters
 
+    def to_series(self):
+        """The tolerances (mm, rad) as a pandas Series indexed by parameter label (needs pandas);
+        ``Tolerances(values=series, ...)`` reads it back by label."""
+        pd = _labels.pandas()
+        return pd.Series(np.array(self.values), index=pd.Index(self.labels, name="parameter"), name="tolerance")
+
+    def to_dataframe(self):
+        """One row per parameter: tolerance t (mm or rad), sigma = t / k_sigma, and whether it is
+        an angle (needs pandas)."""
+        pd = _labels.pandas()
+        return pd.DataFrame({"tolerance": np.array(self.values), "sigma": self.sigma,
+                             "angle": _is_angle(self.parameters)},
+                            index=pd.Index(self.labels, name="parameter"))
+
+    def __eq__(self, other):
+        if not isinstance(other, Tolerances):
+            return NotImplemented
+        return (self.distribution == other.distribution and self.parameters == other.parameters
+                and self.k_sigma == other.k_sigma and self.length == other.length and self.angle == other.angle
+                and np.array_equal(self.values, other.values))
+
+    def __hash__(self):
+        return hash((self.distribution, self.parameters, self.k_sigma, self.values.tobytes()))
+
+    def __setstate__(self, state):
+        # Unpickled values stay read-only, like those of a constructed Tolerances.
+        self.__dict__.update(state)
+        self.values = np.array(self.values, dtype=np.float64)
+        self.values.setflags(write=False)
+
     def __repr__(self):
         if self.length is not None:
             what = f"length={self.length:g}, angle={self.angle:g}"
@@ -85,8 +117,8 @@ def _check_tol(tol) -> Tolerances:
     return tol
 
 
-@dataclass(frozen=True)
-class WorstCase:
+@dataclass(frozen=True, eq=False)
+class WorstCase(_labels.ArrayEq):
     """Exact worst case over the tolerance box (a batch adds a leading N axis).
 
     position (mm) and orientation (rad): max |J e| over |e_k| <= t_k (zonotope's farthest vertex);
@@ -99,6 +131,22 @@ class WorstCase:
     orientation_bounds: np.ndarray
     position_errors: np.ndarray
     orientation_errors: np.ndarray
+
+    def to_dataframe(self):
+        """The maximising error vectors by parameter label (needs pandas): columns
+        position_errors, orientation_errors (mm, rad); a batch has a (pose, parameter) index.
+        The worst cases themselves are in ``df.attrs["position"]``, ``df.attrs["orientation"]``."""
+        pd = _labels.pandas()
+        pe, oe = np.asarray(self.position_errors), np.asarray(self.orientation_errors)
+        labels = tuple(_core.RAW_PARAMETERS if pe.shape[-1] == 60 else _core.POSITION_PARAMETERS)
+        if pe.ndim == 1:
+            index = pd.Index(labels, name="parameter")
+        else:
+            index = pd.MultiIndex.from_product([range(pe.shape[0]), labels], names=["pose", "parameter"])
+        df = pd.DataFrame({"position_errors": pe.reshape(-1), "orientation_errors": oe.reshape(-1)}, index=index)
+        df.attrs["position"] = np.asarray(self.position).tolist()
+        df.attrs["orientation"] = np.asarray(self.orientation).tolist()
+        return df
 
 
 class MonteCarloResult:

@@ -5,9 +5,17 @@ Commands:
   machines      the available machines, their dimensions and named points
   reproduce     regenerate every figure and table of the paper into a report folder
 """
+# Conventions of every command: a command that prints a table also takes --json
+# (add_json_option, print_json: the same data as one JSON document on stdout); progress bars
+# are drawn only on a terminal (never when stderr is redirected, nor when TQDM_DISABLE is set;
+# pkmsens._progress); a closed pipe (pkmsens ... | head) ends the command quietly (main). New
+# commands live in their own module with a register(subparsers) function, added to
+# build_parser with one line.
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import sys
 
 import numpy as np
@@ -34,6 +42,32 @@ def parse_pose(text: str, machine) -> np.ndarray:
     return np.array(values)
 
 
+def add_json_option(parser: argparse.ArgumentParser) -> None:
+    """The --json flag of a command that prints tables (read back with ``args.json``)."""
+    parser.add_argument("--json", action="store_true",
+                        help="print the data as one JSON document instead of tables")
+
+
+def _jsonable(obj):
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return obj.item()
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None  # JSON has no NaN or inf
+    return obj
+
+
+def print_json(data) -> None:
+    """Prints data (dicts, lists, numbers, strings, numpy arrays) as JSON on stdout; NaN and
+    inf become null."""
+    print(json.dumps(_jsonable(data), indent=2, allow_nan=False))
+
+
 def _table(title, row_labels, col_labels, data, fmt="{:10.4f}") -> str:
     width = max(10, max(len(c) for c in col_labels) + 1)
     lines = [title, " " * 8 + "".join(c.rjust(width) for c in col_labels)]
@@ -56,6 +90,15 @@ def cmd_sensitivity(args) -> int:
         vtf = m.velocity_transmission_factors(p)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}")
+    if args.json:
+        print_json({
+            "machine": m.name, "dimensions": m.dimensions, "pose": p,
+            "velocity_transmission_factors": vtf,
+            "linkage_sensitivity": {"rows": ["p_x", "p_y", "p_z"], "columns": list(LINKAGE_PARAMETERS), "values": C},
+            "mu": {"labels": [s[:-1] for s in POSITION_PARAMETERS[:11]], "values": mu},
+            "nu": {"labels": [s[:-1] for s in ORIENTATION_PARAMETERS[:6]], "values": nu},
+        })
+        return 0
     print(f"{m!r} at p = ({p[0]:g}, {p[1]:g}, {p[2]:g}) mm")
     print(f"velocity transmission factors: {', '.join(f'{x:.4f}' for x in vtf)}\n")
     for leg in range(3):
@@ -75,6 +118,9 @@ def cmd_sensitivity(args) -> int:
 
 
 def cmd_machines(args) -> int:
+    if args.json:
+        print_json(_core.machines())
+        return 0
     for info in _core.machines():
         cls = getattr(mach, info["class_name"], None)
         how = f"pkmsens.{info['class_name']}()" if cls else f"pkmsens.machine({info['name']!r})"
@@ -94,14 +140,23 @@ def cmd_machines(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")  # the command writes PNG files; a program may choose the backend
+    from . import _progress
     from .report import reproduce
 
+    # Bars only on a terminal and without TQDM_DISABLE, like everywhere else.
+    args.no_progress = not _progress.enabled(not args.no_progress)
     return reproduce.main(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
+
     ap = argparse.ArgumentParser(prog="pkmsens", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--version", action="version", version=f"pkmsens {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     s = sub.add_parser("sensitivity", help="tables of C, mu and nu at one pose",
@@ -109,10 +164,12 @@ def build_parser() -> argparse.ArgumentParser:
                                    "and the velocity transmission factors at one pose.")
     s.add_argument("--machine", default="orthoglide", help="machine name (see `pkmsens machines`)")
     s.add_argument("--pose", default="O", help="a named point (Q1, O, Q2 for the Orthoglide) or x,y,z in mm")
+    add_json_option(s)
     s.set_defaults(func=cmd_sensitivity)
 
     s = sub.add_parser("machines", help="list the available machines",
                        description="List the available machines with their dimensions and points.")
+    add_json_option(s)
     s.set_defaults(func=cmd_machines)
 
     s = sub.add_parser("reproduce", help="regenerate the paper's figures and tables",
@@ -128,8 +185,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
-    return args.func(args)
+    try:
+        args = build_parser().parse_args(argv)
+        status = args.func(args)
+        sys.stdout.flush()
+    except BrokenPipeError:
+        # The reader went away (pkmsens ... | head): no traceback, and no second error when
+        # Python flushes stdout at exit (the recipe of the Python docs on SIGPIPE).
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 1
+    return status
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 independent computations and Monte Carlo, exact against linear model, reproducibility."""
 import itertools
 import signal
+import os
 import subprocess
 import sys
 import textwrap
@@ -207,11 +208,39 @@ def test_progress_and_ctrl_c(tmp_path):
             sys.exit(3)
         sys.exit(0)
     """)
-    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # stderr is a terminal (a pseudo-terminal read by a thread): bars are drawn only there.
+    import fcntl
+    import pty
+    import struct
+    import termios
+    import threading
+
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # a new pty has 0 columns
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=slave, text=True,
+                            env={k: v for k, v in os.environ.items() if k != "TQDM_DISABLE"})
+    os.close(slave)
+    chunks = []
+
+    def drain():
+        while True:
+            try:
+                data = os.read(master, 4096)
+            except OSError:
+                return
+            if not data:
+                return
+            chunks.append(data)
+
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
     assert proc.stdout.readline().strip() == "ready"
     time.sleep(1.5)
     proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=30)
+    out, _ = proc.communicate(timeout=30)
+    reader.join(timeout=10)
+    os.close(master)
+    err = b"".join(chunks).decode(errors="replace")
     assert proc.returncode == 3, err
     assert "interrupted" in out
     assert "samples" in err  # the tqdm bar was drawn

@@ -2,20 +2,21 @@
 it is given and saves it; the same arrays are written as CSV by the caller."""
 from __future__ import annotations
 
-import matplotlib
+import functools
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.colors import LogNorm  # noqa: E402
-from matplotlib.patches import Patch  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.colors import LogNorm
+from matplotlib.patches import Patch
 
 DPI = 120
 LEG_COLORS = ("#1f77b4", "#d62728", "#2ca02c")
 STYLES = [dict(ls="-", marker="o"), dict(ls="--", marker="s"), dict(ls=":", marker="^"),
           dict(ls="-.", marker="D"), dict(ls=(0, (5, 1, 1, 1)), marker="v"), dict(ls=(0, (1, 1)), marker="x")]
 
-plt.rcParams.update({"font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 10,
+# The report's style, applied around each figure function (importing this module changes no
+# matplotlib setting; the CLI picks the Agg backend).
+STYLE = ({"font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 10,
                      "xtick.labelsize": 10, "ytick.labelsize": 10, "axes.grid": True, "grid.alpha": 0.3,
                      "savefig.bbox": "tight", "figure.dpi": DPI})
 
@@ -306,3 +307,17 @@ def loglog_lines(path, x, curves, xlabel, ylabel, title):
     ax.set_title(title)
     ax.legend(fontsize=9, ncol=2)
     _save(fig, path)
+
+
+def _styled(draw):
+    @functools.wraps(draw)
+    def wrapper(*args, **kwargs):
+        with plt.rc_context(STYLE):
+            return draw(*args, **kwargs)
+    return wrapper
+
+
+for _name, _obj in list(globals().items()):
+    if not _name.startswith("_") and callable(_obj) and getattr(_obj, "__module__", None) == __name__:
+        globals()[_name] = _styled(_obj)
+del _name, _obj
