@@ -48,6 +48,11 @@ set(PKMSENS_SOURCES
   src/monte_carlo_draw.cpp
   src/parameters.cpp
   src/rotation.cpp
+  src/simd/avx2.cpp
+  src/simd/avx512.cpp
+  src/simd/dispatch.cpp
+  src/simd/sse2.cpp
+  src/synthesis.cpp
   src/tolerance.cpp
   src/worst_case.cpp)
 add_library(pkmsens ${PKMSENS_SOURCES})
@@ -77,6 +82,8 @@ target_include_directories(pkmsens PRIVATE ${RANDOM123_INCLUDE_DIR})
 target_link_libraries(pkmsens PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:Boost::headers>)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(pkmsens PRIVATE -Wall -Wextra)
+  # No fused multiply-add contraction: the SIMD dispatch targets must round alike (src/simd/).
+  target_compile_options(pkmsens PRIVATE -ffp-contract=off)
 endif()
 if(PKMSENS_SANITIZE)
   target_compile_options(pkmsens PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
@@ -138,7 +145,7 @@ if(PKMSENS_BUILD_PYTHON)
       OUTPUT_VARIABLE pybind11_DIR OUTPUT_STRIP_TRAILING_WHITESPACE)
   endif()
   find_package(pybind11 CONFIG REQUIRED)
-  pybind11_add_module(_core python/src/bindings.cpp python/src/bind_tolerance.cpp)
+  pybind11_add_module(_core python/src/bindings.cpp python/src/bind_tolerance.cpp python/src/bind_synthesis.cpp)
   target_link_libraries(_core PRIVATE pkmsens)
   target_compile_definitions(_core PRIVATE PKMSENS_VERSION="${PROJECT_VERSION}")
   install(TARGETS _core LIBRARY DESTINATION pkmsens)
