@@ -28,13 +28,6 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 # Eigen, Boost.Math and Threads: the system's packages, else PyPI's cmeel-eigen / cmeel-boost
 # (see cmake/pkmsensDependencies.cmake).
 include(${PROJECT_SOURCE_DIR}/cmake/pkmsensDependencies.cmake)
-find_path(RANDOM123_INCLUDE_DIR Random123/philox.h)
-if(NOT RANDOM123_INCLUDE_DIR)
-  message(FATAL_ERROR "pkmsens needs the Random123 headers (Random123/philox.h), which CMake did not find. "
-    "Install them with your system's package manager (Debian/Ubuntu: apt install librandom123-dev) or "
-    "point CMake at them with -DRANDOM123_INCLUDE_DIR=<dir containing Random123/>.")
-endif()
-
 include(GNUInstallDirs)
 
 # pkmsens/version.hpp, from project(VERSION) above.
@@ -77,8 +70,7 @@ target_include_directories(pkmsens PUBLIC
   $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/generated>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_include_directories(pkmsens PRIVATE ${RANDOM123_INCLUDE_DIR})
-# Boost.Math and Random123 are header-only and used only inside src/: consumers need neither.
+# Boost.Math is header-only and used only inside src/: consumers do not need it.
 target_link_libraries(pkmsens PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:Boost::headers>)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(pkmsens PRIVATE -Wall -Wextra)

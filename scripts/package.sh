@@ -29,12 +29,7 @@ log "fresh virtual environment $OUT/venv"
 VPY="$OUT/venv/bin/python"
 "$VPY" -m pip install -q --upgrade pip
 
-# Random123 is still a system header (until pkmsens has its own Philox): named explicitly,
-# since the ignored prefixes hide /usr/include from find_path too.
 CMAKE_ARGS_HIDE="-DCMAKE_IGNORE_PREFIX_PATH=/usr;/usr/local;/;/opt/local"
-if [ -f /usr/include/Random123/philox.h ]; then
-  CMAKE_ARGS_HIDE="$CMAKE_ARGS_HIDE -DRANDOM123_INCLUDE_DIR=/usr/include"
-fi
 log "pip wheel . (build isolation, system packages hidden from CMake)"
 # The CMake build folder is kept between runs (objects are reused) but not its cache, so that
 # nothing found on an earlier run is taken again.

@@ -9,7 +9,11 @@ add_executable(pkmsens_tests
   cpp/test_simd_draw.cpp
   cpp/test_worst_case.cpp)
 target_link_libraries(pkmsens_tests PRIVATE pkmsens::pkmsens Catch2::Catch2 Boost::headers)
-target_include_directories(pkmsens_tests PRIVATE ${RANDOM123_INCLUDE_DIR})
+# Random123 (optional): test_philox.cpp also compares the project's Philox with it when present.
+find_path(RANDOM123_INCLUDE_DIR Random123/philox.h)
+if(RANDOM123_INCLUDE_DIR)
+  target_include_directories(pkmsens_tests PRIVATE ${RANDOM123_INCLUDE_DIR})
+endif()
 include(Catch)
 catch_discover_tests(pkmsens_tests)
 

@@ -1,6 +1,7 @@
 """Data by label: tolerance values given as a mapping or a pandas Series, results as pandas
 DataFrames (pandas is optional: ``pip install pkmsens[pandas]``), and equality of results that
 hold numpy arrays (so that a result equals its pickled copy)."""
+
 from __future__ import annotations
 
 import dataclasses
@@ -39,15 +40,18 @@ def by_label(values, labels: tuple, name: str = "values"):
     unknown = [k for k in items if k not in labels]
     if unknown:
         shown = ", ".join(map(repr, unknown[:8])) + (" ..." if len(unknown) > 8 else "")
-        raise ValueError(f"{name}: unknown labels {shown}; the {len(labels)} labels are "
-                         f"{labels[0]}, {labels[1]}, ... {labels[-1]} (pkmsens.RAW_PARAMETERS for "
-                         "parameters='raw', pkmsens.POSITION_PARAMETERS for parameters='paper'); "
-                         "a Series or mapping is read by label, an array by position")
+        raise ValueError(
+            f"{name}: unknown labels {shown}; the {len(labels)} labels are "
+            f"{labels[0]}, {labels[1]}, ... {labels[-1]} (pkmsens.RAW_PARAMETERS for "
+            "parameters='raw', pkmsens.POSITION_PARAMETERS for parameters='paper'); "
+            "a Series or mapping is read by label, an array by position"
+        )
     missing = [k for k in labels if k not in items]
     if missing:
         shown = ", ".join(missing[:8]) + (" ..." if len(missing) > 8 else "")
-        raise ValueError(f"{name}: {len(missing)} labels missing: {shown}; every one of the {len(labels)} "
-                         "parameters needs a value")
+        raise ValueError(
+            f"{name}: {len(missing)} labels missing: {shown}; every one of the {len(labels)} parameters needs a value"
+        )
     out = []
     for k in labels:
         x = items[k]
@@ -69,7 +73,11 @@ def pandas():
 def _same(a, b) -> bool:
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         a, b = np.asarray(a), np.asarray(b)
-        return a.shape == b.shape and a.dtype.kind == b.dtype.kind and bool(np.array_equal(a, b, equal_nan=a.dtype.kind in "fc"))
+        return (
+            a.shape == b.shape
+            and a.dtype.kind == b.dtype.kind
+            and bool(np.array_equal(a, b, equal_nan=a.dtype.kind in "fc"))
+        )
     if isinstance(a, float) and isinstance(b, float):
         return a == b or (np.isnan(a) and np.isnan(b))
     if isinstance(a, (tuple, list)) and isinstance(b, (tuple, list)):

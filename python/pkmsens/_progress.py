@@ -1,6 +1,7 @@
 """Progress bars of long runs: shown only when asked for, on a terminal, and when TQDM_DISABLE
 is not set; tqdm (``pip install pkmsens[report]``) draws them. Without tqdm the run goes on
 without a bar (a note is logged)."""
+
 from __future__ import annotations
 
 import logging

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _core
+from ._labels import ArrayEq as _ArrayEq  # == on array fields (results equal their pickled copies)
 from . import _validate as v
 from ._tolerance import DISTRIBUTIONS, PARAMETER_SETS, Tolerances, WorstCase, _check_tol
 
@@ -192,8 +193,8 @@ def _search_worst(machine, meas: _Measure, t: np.ndarray, k_sigma: float, grid: 
 
 
 # ---- results ---------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Contributions:
+@dataclass(frozen=True, eq=False)
+class Contributions(_ArrayEq):
     """Per-parameter contributions to the pose error at a pose (a batch adds a leading N axis).
 
     labels (K,): parameter labels (RAW_PARAMETERS, or POSITION_PARAMETERS for paper tolerances);
@@ -227,8 +228,8 @@ class Contributions:
         return [(self.labels[k], float(values[k])) for k in order]
 
 
-@dataclass(frozen=True)
-class Baseline:
+@dataclass(frozen=True, eq=False)
+class Baseline(_ArrayEq):
     """Uniform scaling of the reference tolerances that meets the same requirement: factor (the
     multiplier of the reference, 0.05 mm and 0.03 deg unless given in the cost), tolerances and cost."""
 
@@ -237,8 +238,8 @@ class Baseline:
     cost: float
 
 
-@dataclass(frozen=True)
-class AllocationCheck:
+@dataclass(frozen=True, eq=False)
+class AllocationCheck(_ArrayEq):
     """Monte Carlo at the active poses on the exact model (linear for paper parameters).
 
     poses (K, 3); n samples per pose; p_position, se_position, p_orientation, se_orientation (K,):
@@ -260,8 +261,8 @@ class AllocationCheck:
     holds: bool
 
 
-@dataclass(frozen=True)
-class Allocation:
+@dataclass(frozen=True, eq=False)
+class Allocation(_ArrayEq):
     """Result of Machine.allocate_tolerances.
 
     tolerances: the allocated Tolerances (mm, rad); groups: {group name: tolerance}; cost: total cost;

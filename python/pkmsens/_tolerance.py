@@ -213,7 +213,109 @@ class MonteCarloResult:
             self._samples = self._raw.samples
         return self._samples
 
+    # ---- pickling and equality -----------------------------------------------------------------
+    def __reduce__(self):
+        return (_rebuild_monte_carlo, (_RawSnapshot.of(self._raw), self.model, self.pose, self.tolerances))
+
+    def __eq__(self, other):
+        if not isinstance(other, MonteCarloResult):
+            return NotImplemented
+        return (self.model == other.model and self.tolerances == other.tolerances
+                and _labels.same(self.pose, other.pose)
+                and _labels.same(_RawSnapshot.of(self._raw).state(), _RawSnapshot.of(other._raw).state()))
+
+    __hash__ = None
+
     def __repr__(self):
         return (f"MonteCarloResult(model={self.model!r}, n={self.n}, p_position={self.p_position:.4f}"
                 f"+-{self.se_position:.4f}, p_orientation={self.p_orientation:.4f}+-{self.se_orientation:.4f}, "
                 f"n_failed={self.n_failed})")
+
+
+_STATS_FIELDS = ("mean", "std", "min", "max", "count_le", "threshold", "p", "se", "hist_edges", "hist_density",
+                 "overflow", "n_ok", "range", "fine_counts")
+
+
+class _StatsSnapshot:
+    """The statistics of one norm of a Monte Carlo run as plain values (what a pickled
+    MonteCarloResult keeps); quantile() is the C++ NormStats::quantile, operation for operation."""
+
+    def __init__(self, **state):
+        for k in _STATS_FIELDS:
+            setattr(self, k, state[k])
+
+    @classmethod
+    def of(cls, stats) -> _StatsSnapshot:
+        if isinstance(stats, cls):
+            return stats
+        state = {k: getattr(stats, k) for k in _STATS_FIELDS}
+        for k in ("hist_edges", "hist_density"):
+            state[k] = np.array(state[k], dtype=np.float64)
+        state["fine_counts"] = np.array(state["fine_counts"], dtype=np.uint64)
+        for k in ("count_le", "overflow", "n_ok"):
+            state[k] = int(state[k])
+        for k in ("mean", "std", "min", "max", "threshold", "p", "se", "range"):
+            state[k] = float(state[k])
+        return cls(**state)
+
+    def state(self) -> dict:
+        return {k: getattr(self, k) for k in _STATS_FIELDS}
+
+    def quantile(self, q: float) -> float:
+        if not (q >= 0.0 and q <= 1.0):
+            raise ValueError(f"quantile: q must be in [0, 1], got {q}")
+        if self.n_ok == 0:
+            return float("nan")
+        if q == 0.0:
+            return self.min
+        if q == 1.0:
+            return self.max
+        target = q * float(self.n_ok)
+        F = len(self.fine_counts)
+        w = self.range / float(F)
+        cum = 0.0
+        counts = self.fine_counts
+        for b in np.flatnonzero(counts):  # empty bins change nothing
+            c = float(counts[b])
+            if cum + c >= target:
+                x = (float(b) + (target - cum) / c) * w
+                return min(max(x, self.min), self.max)
+            cum += c
+        if self.overflow == 0:
+            return self.max
+        frac = min(1.0, max(0.0, (target - cum) / float(self.overflow)))
+        return min(max(self.range + frac * (self.max - self.range), self.min), self.max)
+
+
+class _RawSnapshot:
+    """A C++ Monte Carlo result (McResult) as plain values, for pickling."""
+
+    _FIELDS = ("n", "n_ok", "n_failed", "failed_indices", "threads", "cancelled")
+
+    def __init__(self, position, orientation, samples, **state):
+        self.position, self.orientation, self.samples = position, orientation, samples
+        for k in self._FIELDS:
+            setattr(self, k, state[k])
+
+    @classmethod
+    def of(cls, raw) -> _RawSnapshot:
+        if isinstance(raw, cls):
+            return raw
+        state = {k: getattr(raw, k, False) for k in cls._FIELDS}
+        state["failed_indices"] = np.array(state["failed_indices"], dtype=np.int64)
+        for k in ("n", "n_ok", "n_failed", "threads"):
+            state[k] = int(state[k])
+        state["cancelled"] = bool(state["cancelled"])
+        return cls(_StatsSnapshot.of(raw.position), _StatsSnapshot.of(raw.orientation),
+                   np.array(raw.samples, dtype=np.float64), **state)
+
+    def state(self) -> dict:
+        """Everything but the thread count (the statistics do not depend on it)."""
+        out = {k: getattr(self, k) for k in self._FIELDS if k != "threads"}
+        out["position"], out["orientation"] = self.position.state(), self.orientation.state()
+        out["samples"] = self.samples
+        return out
+
+
+def _rebuild_monte_carlo(raw: _RawSnapshot, model: str, pose, tol) -> MonteCarloResult:
+    return MonteCarloResult(raw, model, np.array(pose, dtype=np.float64), tol)

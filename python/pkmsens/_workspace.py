@@ -8,14 +8,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _validate as v
+from ._labels import ArrayEq as _ArrayEq  # == on array fields (results equal their pickled copies)
 
 MEASURES = ("position", "orientation")
 WORST_POSE_KINDS = ("worst_case", "probability")
 _INSIDE_RTOL = 1e-9  # relative slack of contains(): poses on the boundary are inside
 
 
-@dataclass(frozen=True)
-class WorstPose:
+@dataclass(frozen=True, eq=False)
+class WorstPose(_ArrayEq):
     """The pose of the workspace where an error measure is worst.
 
     pose (3,) mm; value: the measure there (worst case: max |dp| in mm or max |dtheta| in rad over

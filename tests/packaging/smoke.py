@@ -7,6 +7,7 @@ dependency, the extras), that the core works with numpy alone (no matplotlib, tq
 dask installed, none imported), and a few numbers against independent facts: the paper's
 linkage sensitivities at Q2 and the closed-form probability against a Monte Carlo estimate.
 """
+
 from __future__ import annotations
 
 import email
@@ -29,8 +30,10 @@ def check(ok: bool, what: str) -> None:
 
 
 # ---- the wheel itself ----
-check(re.search(r"-manylinux_\d+_\d+_x86_64|-manylinux_\d+_\d+_\w+", wheel.name) is not None,
-      f"wheel has a manylinux tag: {wheel.name}")
+check(
+    re.search(r"-manylinux_\d+_\d+_x86_64|-manylinux_\d+_\d+_\w+", wheel.name) is not None,
+    f"wheel has a manylinux tag: {wheel.name}",
+)
 version = re.search(r"project\(pkmsens VERSION ([0-9.]+)", (root / "CMakeLists.txt").read_text()).group(1)
 check(wheel.name.startswith(f"pkmsens-{version}-"), f"wheel version is the project's ({version})")
 with zipfile.ZipFile(wheel) as z:
@@ -75,28 +78,38 @@ import numpy as np  # noqa: E402
 import pkmsens  # noqa: E402
 
 check(pkmsens.__version__ == version, f"pkmsens.__version__ == {version}")
-check(pathlib.Path(pkmsens.__file__).resolve().parents[1] != root / "python",
-      f"pkmsens is imported from the installed wheel ({pkmsens.__file__})")
+check(
+    pathlib.Path(pkmsens.__file__).resolve().parents[1] != root / "python",
+    f"pkmsens is imported from the installed wheel ({pkmsens.__file__})",
+)
 m = pkmsens.Orthoglide()
 C = m.linkage_sensitivity(m.Q2)
 col = list(pkmsens.LINKAGE_PARAMETERS).index("L1")
 # The paper's values at Q2 (dp_x/dL1 = 1.837, |dp/dL1| = 2.031) and p_x / p_y / p_z of a leg:
-check(round(C[0, col], 3) == 1.837 and round(float(np.linalg.norm(C[:, col])), 3) == 2.031,
-      f"linkage sensitivity at Q2: dp_x/dL1 = {C[0, col]:.4f}, |dp/dL1| = {np.linalg.norm(C[:, col]):.4f}")
+check(
+    round(C[0, col], 3) == 1.837 and round(float(np.linalg.norm(C[:, col])), 3) == 2.031,
+    f"linkage sensitivity at Q2: dp_x/dL1 = {C[0, col]:.4f}, |dp/dL1| = {np.linalg.norm(C[:, col]):.4f}",
+)
 tol = pkmsens.Tolerances(length=0.05, angle=np.deg2rad(0.03))
 pp, po = m.probability(m.Q2, tol)
 mc = m.monte_carlo(m.Q2, tol, n=200_000, seed=1, threads=1)
-check(abs(mc.p_position - pp) < 5 * mc.se_position and abs(mc.p_orientation - po) < 5 * mc.se_orientation,
-      f"Monte Carlo {mc.p_position:.4f} / {mc.p_orientation:.4f} vs closed form {pp:.4f} / {po:.4f}")
+check(
+    abs(mc.p_position - pp) < 5 * mc.se_position and abs(mc.p_orientation - po) < 5 * mc.se_orientation,
+    f"Monte Carlo {mc.p_position:.4f} / {mc.p_orientation:.4f} vs closed form {pp:.4f} / {po:.4f}",
+)
 m2 = pickle.loads(pickle.dumps(pkmsens.Orthoglide(L=300.0)))
 check(m2.dimensions == pkmsens.Orthoglide(L=300.0).dimensions, "a machine pickles")
 for mod in ("matplotlib", "tqdm", "pandas", "dask"):
     check(mod not in sys.modules, f"importing and using pkmsens imports no {mod}")
-out = subprocess.run([str(pathlib.Path(sys.executable).parent / "pkmsens"), "--version"],
-                     capture_output=True, text=True)
+out = subprocess.run(
+    [str(pathlib.Path(sys.executable).parent / "pkmsens"), "--version"], capture_output=True, text=True
+)
 check(out.returncode == 0 and out.stdout.strip() == f"pkmsens {version}", f"pkmsens --version: {out.stdout.strip()!r}")
-out = subprocess.run([str(pathlib.Path(sys.executable).parent / "pkmsens"), "sensitivity", "--pose", "Q2", "--json"],
-                     capture_output=True, text=True)
+out = subprocess.run(
+    [str(pathlib.Path(sys.executable).parent / "pkmsens"), "sensitivity", "--pose", "Q2", "--json"],
+    capture_output=True,
+    text=True,
+)
 check(out.returncode == 0 and '"linkage_sensitivity"' in out.stdout, "pkmsens sensitivity --json without the extras")
 
 print(f"{len(failures)} failed" if failures else "smoke test: all checks passed")

@@ -1,6 +1,7 @@
 """Conventions of the CLI and the package: --version, quiet closed pipes, --json for every
 command that prints tables, progress bars only on a terminal (TQDM_DISABLE honoured, one bar
 for a batch), and an import of pkmsens that changes no global state."""
+
 import json
 import os
 import re
@@ -18,8 +19,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 
 
 def run(*args, **kw):
-    return subprocess.run([sys.executable, "-m", "pkmsens", *args], capture_output=True, text=True,
-                          timeout=300, **kw)
+    return subprocess.run([sys.executable, "-m", "pkmsens", *args], capture_output=True, text=True, timeout=300, **kw)
 
 
 def test_version_matches_the_project_version():
@@ -37,8 +37,9 @@ def test_closed_pipe_ends_quietly(args):
     r, w = os.pipe()
     os.close(r)
     try:
-        proc = subprocess.run([sys.executable, "-m", "pkmsens", *args], stdout=w, stderr=subprocess.PIPE,
-                              text=True, timeout=300)
+        proc = subprocess.run(
+            [sys.executable, "-m", "pkmsens", *args], stdout=w, stderr=subprocess.PIPE, text=True, timeout=300
+        )
     finally:
         os.close(w)
     assert "Traceback" not in proc.stderr and "BrokenPipeError" not in proc.stderr, proc.stderr
@@ -141,11 +142,13 @@ def test_import_changes_no_global_state():
         err, printopts = np.geterr(), np.get_printoptions()
         root = (list(logging.getLogger().handlers), logging.getLogger().level)
         path = list(sys.path)
-        import pkmsens, pkmsens.cli, pkmsens.report, pkmsens.report.figures, pkmsens.report.reproduce
-        try:
-            import pkmsens.distributed
-        except ImportError:
-            pass
+        import importlib, pkgutil
+        import pkmsens
+        # every module of the package (the report's sections, the CLI, pkmsens.distributed)
+        names = [m.name for m in pkgutil.walk_packages(pkmsens.__path__, "pkmsens.") if m.name != "pkmsens.__main__"]
+        for name in names:
+            importlib.import_module(name)
+        assert "pkmsens.report.reproduce" in names and "pkmsens.distributed" in names, names
         changed = [k for k, v in dict(matplotlib.rcParams).items() if str(rc.get(k)) != str(v)]
         assert not changed, f"rcParams changed: {changed}"
         assert matplotlib.get_backend() == backend, (backend, matplotlib.get_backend())
@@ -178,4 +181,6 @@ def test_library_logs_instead_of_printing():
             if re.search(r"(?<![\w.])print\(", src):
                 offenders.append(os.path.relpath(path, pkg))
     assert not offenders, f"print() in the library: {offenders}"
-    assert any(isinstance(h, __import__("logging").NullHandler) for h in __import__("logging").getLogger("pkmsens").handlers)
+    assert any(
+        isinstance(h, __import__("logging").NullHandler) for h in __import__("logging").getLogger("pkmsens").handlers
+    )

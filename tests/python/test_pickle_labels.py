@@ -1,5 +1,6 @@
 """Pickling (every machine, Tolerances and result round-trips and compares equal) and data by
 label (Tolerances from a mapping or a pandas Series, to_dataframe(), mu/nu labels)."""
+
 import pickle
 
 import numpy as np
@@ -10,8 +11,12 @@ from pkmsens import _labels
 
 
 def machines_to_test():
-    out = [pkmsens.Orthoglide(), pkmsens.Orthoglide(L=300.0, d=70.0, r=25.0, a=400.0), pkmsens.LinearDelta(),
-           pkmsens.LinearDelta(L=250.0, R_a=150.0)]
+    out = [
+        pkmsens.Orthoglide(),
+        pkmsens.Orthoglide(L=300.0, d=70.0, r=25.0, a=400.0),
+        pkmsens.LinearDelta(),
+        pkmsens.LinearDelta(L=250.0, R_a=150.0),
+    ]
     out += [pkmsens.machine(info["name"]) for info in pkmsens.machines()]
     return out
 
@@ -48,9 +53,12 @@ def test_machine_with_errors_round_trip(rng):
 
 def tolerance_sets():
     rng = np.random.default_rng(3)
-    return [pkmsens.Tolerances(), pkmsens.Tolerances(length=0.02, angle=1e-4, distribution="uniform"),
-            pkmsens.Tolerances(values=rng.uniform(0, 0.05, 60), distribution="truncnormal", k_sigma=2.0),
-            pkmsens.Tolerances(parameters="paper", values=rng.uniform(0, 0.05, 33))]
+    return [
+        pkmsens.Tolerances(),
+        pkmsens.Tolerances(length=0.02, angle=1e-4, distribution="uniform"),
+        pkmsens.Tolerances(values=rng.uniform(0, 0.05, 60), distribution="truncnormal", k_sigma=2.0),
+        pkmsens.Tolerances(parameters="paper", values=rng.uniform(0, 0.05, 33)),
+    ]
 
 
 @pytest.mark.parametrize("tol", tolerance_sets(), ids=repr)
@@ -65,8 +73,13 @@ def test_tolerances_round_trip(tol):
 def test_results_round_trip(og):
     P = np.array([og.Q1, og.O, og.Q2])
     tol = pkmsens.Tolerances()
-    results = [og.worst_case(og.Q2, tol), og.worst_case(P, tol), og.dvm(og.Q2), og.dvm(P),
-               og.worst_case(og.O, pkmsens.Tolerances(parameters="paper"))]
+    results = [
+        og.worst_case(og.Q2, tol),
+        og.worst_case(P, tol),
+        og.dvm(og.Q2),
+        og.dvm(P),
+        og.worst_case(og.O, pkmsens.Tolerances(parameters="paper")),
+    ]
     for r in results:
         r2 = pickle.loads(pickle.dumps(r))
         assert r2 == r
@@ -122,7 +135,7 @@ def test_series_by_label_not_by_position(rng, og):
 
 def test_unknown_missing_and_duplicate_labels():
     labels = pkmsens.RAW_PARAMETERS
-    full = {k: 0.01 for k in labels}
+    full = dict.fromkeys(labels, 0.01)
     with pytest.raises(ValueError, match="unknown labels 'dL1'"):
         pkmsens.Tolerances(values={**full, "dL1": 0.01})  # a paper label among raw ones
     missing = dict(full)
@@ -160,7 +173,9 @@ def test_dataframes(og):
     assert list(df.index) == ["p_x", "p_y", "p_z"] and list(df.columns) == list(pkmsens.POSITION_PARAMETERS)
     # J's dL1 column is the linkage sensitivity's L1 column (an independent route).
     C = og.linkage_sensitivity(og.Q2)
-    np.testing.assert_allclose(df["dL1"].to_numpy(), C[:, list(pkmsens.LINKAGE_PARAMETERS).index("L1")], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(
+        df["dL1"].to_numpy(), C[:, list(pkmsens.LINKAGE_PARAMETERS).index("L1")], rtol=1e-9, atol=1e-12
+    )
     dt = d.to_dataframe("J_theta_raw")
     assert list(dt.index) == ["theta_x", "theta_y", "theta_z"] and dt.shape == (3, 60)
     assert d.to_dataframe("J_pp").shape == (3, 21) and "dthAz1" in d.to_dataframe("J_pp").columns
@@ -193,3 +208,18 @@ def test_to_dataframe_without_pandas_says_how(monkeypatch, og):
     monkeypatch.setattr(builtins, "__import__", no_pandas)
     with pytest.raises(ImportError, match=r"pip install pkmsens\[pandas\]"):
         og.dvm(og.O).to_dataframe()
+
+
+def test_synthesis_and_workspace_results_round_trip(og):
+    tol = pkmsens.Tolerances()
+    results = [
+        og.contributions(og.Q2, tol),
+        og.contributions(og.workspace_grid(2), tol),
+        og.worst_pose(tol, measure="position", n=3),
+    ]
+    for r in results:
+        r2 = pickle.loads(pickle.dumps(r))
+        assert r2 == r
+        for f in r.__dataclass_fields__:
+            assert _labels.same(getattr(r2, f), getattr(r, f)), f
+    assert results[0] != og.contributions(og.O, tol)

@@ -1,0 +1,449 @@
+"""Tolerance analysis on a Dask cluster: Monte Carlo runs, workspace maps and design sweeps.
+
+Every function takes a ``dask.distributed`` Client (``client=``), or an address of a running
+scheduler (``address="tcp://host:8786"``), or neither: then a LocalCluster of worker processes
+is started for the call and closed after it. The work is cut into tasks (poses, chunks of poses,
+designs), each task runs the single-process pkmsens code on a worker with one thread (the
+processes are the parallelism), and the pieces are put back in order: the results are
+bit-identical to the single-process calls (``m.worst_case(P, tol)``, ``m.monte_carlo(P, tol)``,
+...), whatever the number of workers or the chunk sizes. ``progress=True`` shows Dask's own
+progress bar (on a terminal only, as every bar of pkmsens).
+
+Needs ``pip install pkmsens[dask]`` (dask and distributed). Machines, Tolerances and results
+pickle, so anything pkmsens makes can be sent to a worker.
+
+    >>> import pkmsens, pkmsens.distributed as pd_
+    >>> with pd_.local_client(n_workers=2) as client:  # doctest: +SKIP
+    ...     m = pkmsens.Orthoglide()
+    ...     wc = pd_.worst_case_map(m, m.workspace_grid(21), pkmsens.Tolerances(), client=client)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import inspect
+import itertools
+import logging
+import warnings
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from . import _labels, _progress
+from . import _validate as v
+from ._machine import Machine, machine
+from ._tolerance import Tolerances, WorstCase, _check_tol
+
+log = logging.getLogger("pkmsens.distributed")
+
+__all__ = [
+    "local_client",
+    "monte_carlo",
+    "worst_case_map",
+    "probability_map",
+    "contributions_map",
+    "design_sweep",
+    "SweepResult",
+]
+
+
+def _distributed():
+    try:
+        import distributed
+    except ImportError:
+        raise ImportError("pkmsens.distributed needs dask and distributed: pip install pkmsens[dask]") from None
+    return distributed
+
+
+@contextlib.contextmanager
+def local_client(n_workers: int | None = None, threads_per_worker: int = 1, **cluster_kwargs) -> Iterator:
+    """A Client on a new LocalCluster of worker processes (closed on exit). n_workers: default
+    the number of cores; threads_per_worker: 1 (each task runs pkmsens with one thread)."""
+    distributed = _distributed()
+    if n_workers is not None:
+        n_workers = v.integer(n_workers, "n_workers", minimum=1)
+    threads_per_worker = v.integer(threads_per_worker, "threads_per_worker", minimum=1)
+    cluster_kwargs.setdefault("processes", True)
+    cluster_kwargs.setdefault("dashboard_address", ":0")  # any free port: never a clash with a running cluster
+    cluster_kwargs.setdefault("silence_logs", logging.WARNING)
+    with distributed.LocalCluster(
+        n_workers=n_workers, threads_per_worker=threads_per_worker, **cluster_kwargs
+    ) as cluster:
+        with distributed.Client(cluster) as client:
+            yield client
+
+
+@contextlib.contextmanager
+def _client(client, address) -> Iterator:
+    if client is not None and address is not None:
+        raise ValueError("give client= or address=, not both")
+    if client is not None:
+        if not hasattr(client, "submit") or not hasattr(client, "gather"):
+            raise TypeError(f"client must be a dask.distributed Client, got {type(client).__name__}")
+        yield client
+        return
+    distributed = _distributed()
+    if address is not None:
+        if not isinstance(address, str) or not address:
+            raise TypeError(f"address must be a scheduler address such as 'tcp://host:8786', got {address!r}")
+        with distributed.Client(address) as c:
+            yield c
+        return
+    with local_client() as c:
+        yield c
+
+
+def _run(client, func, tasks: list, progress: bool, desc: str) -> list:
+    """Submits func(*task) for every task and gathers the results in order, with Dask's progress
+    bar on a terminal."""
+    futures = [client.submit(func, *t, pure=False) for t in tasks]
+    if _progress.enabled(progress):
+        distributed = _distributed()
+        log.info("%s: %d tasks", desc, len(futures))
+        distributed.progress(futures)
+    return client.gather(futures)
+
+
+def _poses(p) -> tuple[np.ndarray, bool]:
+    return v.poses(p)
+
+
+def _chunks(n: int, size: int) -> list[slice]:
+    return [slice(i, min(i + size, n)) for i in range(0, n, size)]
+
+
+def _chunk_size(n: int, client, chunk_size) -> int:
+    if chunk_size is not None:
+        return v.integer(chunk_size, "chunk_size", minimum=1)
+    try:
+        workers = max(1, len(client.scheduler_info()["workers"]))
+    except Exception:  # an old or unusual client: any size is correct
+        workers = 2
+    return max(1, -(-n // (4 * workers)))  # about 4 tasks per worker
+
+
+def _stack(results: list, single: bool):
+    """Concatenates the batch results of the chunks along the pose axis."""
+    first = results[0]
+    if isinstance(first, tuple):
+        return tuple(_stack([r[i] for r in results], single) for i in range(len(first)))
+    if isinstance(first, np.ndarray):
+        out = np.concatenate(results, axis=0)
+        return out[0] if single else out
+    cls = type(first)
+    values = {}
+    for f in fields(cls):
+        parts = [getattr(r, f.name) for r in results]
+        if isinstance(parts[0], np.ndarray) and parts[0].ndim >= 1:
+            a = np.concatenate(parts, axis=0)
+            values[f.name] = a[0] if single else a
+        else:
+            values[f.name] = parts[0]
+    if single:
+        for k, a in values.items():
+            if isinstance(a, np.ndarray) and a.ndim == 0:
+                values[k] = float(a)
+    return cls(**values)
+
+
+# ---- tasks (module-level functions: they pickle by reference) --------------------------------------
+def _task_worst_case(m: Machine, P: np.ndarray, tol: Tolerances) -> WorstCase:
+    return m.worst_case(P, tol)
+
+
+def _task_probability(m: Machine, P: np.ndarray, tol: Tolerances, position, orientation):
+    return m.probability(P, tol, position=position, orientation=orientation)
+
+
+def _task_contributions(m: Machine, P: np.ndarray, tol: Tolerances):
+    return m.contributions(P, tol)
+
+
+def _task_monte_carlo(m: Machine, pose: np.ndarray, tol: Tolerances, kwargs: dict):
+    return m.monte_carlo(pose, tol, threads=1, **kwargs)
+
+
+def _task_monte_carlo_part(m: Machine, pose: np.ndarray, tol: Tolerances, first: int, count: int, kwargs: dict):
+    return m.monte_carlo(pose, tol, n=count, first_sample=first, threads=1, **kwargs)
+
+
+# ---- workspace maps ---------------------------------------------------------------------------------
+def worst_case_map(
+    m: Machine, p, tol: Tolerances, *, client=None, address=None, chunk_size: int | None = None, progress: bool = False
+) -> WorstCase:
+    """``m.worst_case(p, tol)`` over poses p (N, 3) in mm, in chunks of poses on the cluster:
+    the same WorstCase (bit-identical), max |dp| in mm and |dtheta| in rad at each pose."""
+    tol = _check_tol(tol)
+    P, single = _poses(p)
+    m.inverse_kinematics(P)  # every pose reachable before anything is sent
+    with _client(client, address) as c:
+        size = _chunk_size(len(P), c, chunk_size)
+        parts = _run(c, _task_worst_case, [(m, P[s], tol) for s in _chunks(len(P), size)], progress, "worst case")
+    return _stack(parts, single)
+
+
+def probability_map(
+    m: Machine,
+    p,
+    tol: Tolerances,
+    position=0.3,
+    orientation=np.deg2rad(0.25),
+    *,
+    client=None,
+    address=None,
+    chunk_size: int | None = None,
+    progress: bool = False,
+):
+    """``m.probability(p, tol, position, orientation)`` over poses p (N, 3): the closed-form
+    (P(|dp| <= position mm), P(|dtheta| <= orientation rad)) per pose, bit-identical."""
+    tol = _check_tol(tol)
+    P, single = _poses(p)
+    m.probability(P[:1], tol, position=position, orientation=orientation)  # arguments checked here first
+    m.inverse_kinematics(P)
+    with _client(client, address) as c:
+        size = _chunk_size(len(P), c, chunk_size)
+        parts = _run(
+            c,
+            _task_probability,
+            [(m, P[s], tol, position, orientation) for s in _chunks(len(P), size)],
+            progress,
+            "probability",
+        )
+    return _stack(parts, single)
+
+
+def contributions_map(
+    m: Machine, p, tol: Tolerances, *, client=None, address=None, chunk_size: int | None = None, progress: bool = False
+):
+    """``m.contributions(p, tol)`` over poses p (N, 3): per-parameter shares of the variance and
+    worst-case contributions (mm, rad) at each pose, bit-identical."""
+    if not hasattr(m, "contributions"):
+        raise NotImplementedError("this pkmsens has no Machine.contributions")
+    tol = _check_tol(tol)
+    P, single = _poses(p)
+    m.inverse_kinematics(P)
+    with _client(client, address) as c:
+        size = _chunk_size(len(P), c, chunk_size)
+        parts = _run(c, _task_contributions, [(m, P[s], tol) for s in _chunks(len(P), size)], progress, "contributions")
+    first = parts[0]
+    values = {}
+    for f in fields(type(first)):
+        a = getattr(first, f.name)
+        if isinstance(a, np.ndarray):
+            cat = np.concatenate([getattr(r, f.name) for r in parts], axis=0)
+            values[f.name] = cat[0] if single else cat
+        else:
+            values[f.name] = a
+    return type(first)(**values)
+
+
+# ---- Monte Carlo --------------------------------------------------------------------------------------
+def _can_split_samples() -> bool:
+    from ._tolerance import MonteCarloResult
+
+    return "first_sample" in inspect.signature(Machine.monte_carlo).parameters and callable(
+        getattr(MonteCarloResult, "merge", None)
+    )
+
+
+def monte_carlo(
+    m: Machine,
+    p,
+    tol: Tolerances,
+    n: int = 1_000_000,
+    *,
+    samples_per_task: int | None = None,
+    client=None,
+    address=None,
+    progress: bool = False,
+    **kwargs,
+):
+    """``m.monte_carlo(p, tol, n=n, seed=..., model=..., ...)`` on the cluster, split by poses and,
+    when pkmsens can merge partial runs (``first_sample=``, ``MonteCarloResult.merge``), by
+    samples: tasks of ``samples_per_task`` samples (default: n for one pose split in about 4 tasks
+    per worker, else one task per pose) whose merge is bit-identical to the one-process run with
+    the same seed. Returns a MonteCarloResult for one pose, a list for a batch, as
+    ``m.monte_carlo``. Other keyword arguments (seed, model, position, orientation, bins,
+    histogram_range, gaussian_shortcut) are those of ``m.monte_carlo``; threads is 1 per task."""
+    tol = _check_tol(tol)
+    P, single = _poses(p)
+    n = v.integer(n, "n", minimum=1)
+    for bad in ("threads", "first_sample", "progress", "keep_samples"):
+        if bad in kwargs:
+            raise ValueError(f"{bad} is not an argument of pkmsens.distributed.monte_carlo (each task uses one thread)")
+    m.monte_carlo(P[0], tol, n=1, **kwargs)  # every argument checked before anything is sent
+    m.inverse_kinematics(P)
+    split = _can_split_samples()
+    with _client(client, address) as c:
+        if split:
+            if samples_per_task is None:
+                try:
+                    workers = max(1, len(c.scheduler_info()["workers"]))
+                except Exception:
+                    workers = 2
+                per = max(1, -(-n * len(P) // (4 * workers)))
+                per = min(n, max(per, 10_000))
+            else:
+                per = v.integer(samples_per_task, "samples_per_task", minimum=1)
+            tasks, owner = [], []
+            for k, pose in enumerate(P):
+                for first in range(0, n, per):
+                    tasks.append((m, pose, tol, first, min(per, n - first), kwargs))
+                    owner.append(k)
+            parts = _run(c, _task_monte_carlo_part, tasks, progress, "Monte Carlo")
+            from ._tolerance import MonteCarloResult
+
+            results = []
+            for k in range(len(P)):
+                mine = [r for r, o in zip(parts, owner) if o == k]
+                results.append(MonteCarloResult.merge(*mine))
+        else:
+            if samples_per_task is not None:
+                log.warning("samples_per_task is ignored: this pkmsens cannot merge partial Monte Carlo runs")
+            results = _run(
+                c, _task_monte_carlo, [(m, pose, tol, dict(kwargs, n=n)) for pose in P], progress, "Monte Carlo"
+            )
+    return results[0] if single else results
+
+
+# ---- design sweeps ----------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class SweepResult(_labels.ArrayEq):
+    """A design sweep: a grid of dimensions x the poses.
+
+    names: the swept dimensions; designs (D, len(names)): their values (mm), row by row of the
+    grid (the last name varies fastest); poses (N, 3) mm; position (D, N) mm and orientation (D, N)
+    rad: the worst cases (kind "worst_case") or P(|dp| <= threshold), P(|dtheta| <= threshold)
+    (kind "probability") at every pose, NaN where a design cannot reach the pose; reachable
+    (D, N); worst_position / worst_orientation (D,): the worst over the reachable poses (max error,
+    or min probability), NaN when a design reaches none; kind as asked."""
+
+    machine: str
+    names: tuple
+    designs: np.ndarray
+    poses: np.ndarray
+    position: np.ndarray
+    orientation: np.ndarray
+    reachable: np.ndarray
+    worst_position: np.ndarray
+    worst_orientation: np.ndarray
+    kind: str
+
+    def best(self, measure: str = "position") -> dict:
+        """The design whose worst value (over every pose) is best: smallest worst-case error, or
+        largest smallest probability; only designs that reach every pose count. {name: value}."""
+        v.choice(measure, "measure", ("position", "orientation"))
+        worst = getattr(self, f"worst_{measure}").copy()
+        worst[~self.reachable.all(axis=1)] = np.nan
+        if np.all(np.isnan(worst)):
+            raise ValueError("no design of the sweep reaches every pose")
+        k = int(np.nanargmax(worst)) if self.kind == "probability" else int(np.nanargmin(worst))
+        return dict(zip(self.names, (float(x) for x in self.designs[k])))
+
+    def to_dataframe(self):
+        """One row per design: its dimensions and worst values (needs pandas)."""
+        pd = _labels.pandas()
+        df = pd.DataFrame(self.designs, columns=list(self.names))
+        df[f"worst_position_{'mm' if self.kind == 'worst_case' else 'probability'}"] = self.worst_position
+        df[f"worst_orientation_{'rad' if self.kind == 'worst_case' else 'probability'}"] = self.worst_orientation
+        df["reaches_all"] = self.reachable.all(axis=1)
+        return df
+
+
+def _task_sweep(name: str, dims: dict, P: np.ndarray, tol: Tolerances, kind: str, position, orientation):
+    m = machine(name, **dims)
+    out_p = np.full(len(P), np.nan)
+    out_o = np.full(len(P), np.nan)
+    ok = np.zeros(len(P), bool)
+    for i, pose in enumerate(P):
+        try:
+            m.inverse_kinematics(pose)
+        except ValueError:
+            continue
+        ok[i] = True
+    if ok.any():
+        Q = P[ok]
+        if kind == "worst_case":
+            r = m.worst_case(Q, tol)
+            out_p[ok], out_o[ok] = r.position, r.orientation
+        else:
+            pp, po = m.probability(Q, tol, position=position, orientation=orientation)
+            out_p[ok], out_o[ok] = pp, po
+    return out_p, out_o, ok
+
+
+def design_sweep(
+    name: str,
+    grid: Mapping,
+    p,
+    tol: Tolerances,
+    *,
+    kind: str = "worst_case",
+    position=0.3,
+    orientation=np.deg2rad(0.25),
+    fixed: Mapping | None = None,
+    client=None,
+    address=None,
+    progress: bool = False,
+) -> SweepResult:
+    """Evaluates every design of a grid of dimensions at poses p (N, 3) mm on the cluster, one task
+    per design. grid: {dimension name: values (mm)} of machine ``name`` (the product is swept);
+    fixed: other dimensions held fixed; kind "worst_case" (max |dp| mm, |dtheta| rad over the
+    tolerance box) or "probability" (closed form, thresholds position mm and orientation rad).
+    The numbers equal ``pkmsens.machine(name, **design).worst_case(p, tol)`` (or probability)."""
+    tol = _check_tol(tol)
+    v.choice(kind, "kind", ("worst_case", "probability"))
+    if not isinstance(grid, Mapping) or not grid:
+        raise ValueError("grid must be a non-empty mapping {dimension name: values}")
+    fixed = dict(fixed or {})
+    names = tuple(grid)
+    overlap = set(names) & set(fixed)
+    if overlap:
+        raise ValueError(f"dimensions both swept and fixed: {', '.join(sorted(overlap))}")
+    axes = []
+    for k in names:
+        a = np.atleast_1d(np.asarray(grid[k], dtype=float))
+        if a.ndim != 1 or a.size == 0 or not np.all(np.isfinite(a)) or np.any(a <= 0):
+            raise ValueError(f"grid[{k!r}] must be a non-empty 1-D array of positive finite lengths (mm)")
+        axes.append(a)
+    from . import machines as _machines
+
+    infos = {i["name"]: i for i in _machines()}
+    if name not in infos:
+        raise ValueError(f"unknown machine {name!r}; available: {', '.join(infos)}")
+    known = [d["name"] for d in infos[name]["dimensions"]]
+    unknown = [k for k in (*names, *fixed) if k not in known]
+    if unknown:
+        raise ValueError(f"unknown dimension {', '.join(map(repr, unknown))} of {name}; allowed: {', '.join(known)}")
+    machine(name, **fixed, **{k: float(a[0]) for k, a in zip(names, axes)})  # values checked here
+    P, _ = _poses(p)
+    designs = np.array(list(itertools.product(*axes)), dtype=float)
+    if kind == "probability" and tol.distribution != "normal":
+        raise ValueError("kind='probability' needs distribution='normal' (the closed form)")
+    with _client(client, address) as c:
+        tasks = [
+            (name, {**fixed, **dict(zip(names, map(float, d)))}, P, tol, kind, position, orientation) for d in designs
+        ]
+        parts = _run(c, _task_sweep, tasks, progress, "design sweep")
+    pos = np.array([r[0] for r in parts])
+    ori = np.array([r[1] for r in parts])
+    ok = np.array([r[2] for r in parts])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: a design that reaches no pose
+        if kind == "probability":
+            wp, wo = np.nanmin(pos, axis=1), np.nanmin(ori, axis=1)
+        else:
+            wp, wo = np.nanmax(pos, axis=1), np.nanmax(ori, axis=1)
+    return SweepResult(
+        machine=name,
+        names=names,
+        designs=designs,
+        poses=P.copy(),
+        position=pos,
+        orientation=ori,
+        reachable=ok,
+        worst_position=wp,
+        worst_orientation=wo,
+        kind=kind,
+    )

@@ -1,0 +1,178 @@
+"""pkmsens.distributed on a LocalCluster of two worker processes: every map, Monte Carlo and design
+sweep equals the single-process result bit for bit (whatever the chunking), the scheduler can be
+given by address, and the example sweeps (L, a) and plots the best design."""
+
+import pickle
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import pkmsens
+
+distributed = pytest.importorskip("distributed")
+import pkmsens.distributed as pkd  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def client():
+    with pkd.local_client(n_workers=2, threads_per_worker=1) as c:
+        assert len(c.scheduler_info()["workers"]) == 2
+        yield c
+
+
+@pytest.fixture(scope="module")
+def poses():
+    return pkmsens.Orthoglide().workspace_grid(5)  # 125 poses
+
+
+def test_worker_processes_are_separate(client):
+    import os
+
+    pids = set(client.run(os.getpid).values())
+    assert len(pids) == 2 and os.getpid() not in pids
+
+
+def test_worst_case_map_is_bit_identical(client, og, poses):
+    tol = pkmsens.Tolerances(length=0.05, angle=np.deg2rad(0.03))
+    ref = og.worst_case(poses, tol)
+    for chunk in (None, 7, 125):
+        got = pkd.worst_case_map(og, poses, tol, client=client, chunk_size=chunk)
+        assert got == ref, chunk
+    single = pkd.worst_case_map(og, og.Q2, tol, client=client)
+    assert single == og.worst_case(og.Q2, tol) and isinstance(single.position, float)
+
+
+def test_probability_map_is_bit_identical(client, og, poses):
+    tol = pkmsens.Tolerances()
+    pp, po = pkd.probability_map(
+        og, poses, tol, position=0.2, orientation=np.deg2rad(0.1), client=client, chunk_size=11
+    )
+    rp, ro = og.probability(poses, tol, position=0.2, orientation=np.deg2rad(0.1))
+    np.testing.assert_array_equal(pp, rp)
+    np.testing.assert_array_equal(po, ro)
+
+
+def test_contributions_map_is_bit_identical(client, og, poses):
+    tol = pkmsens.Tolerances(parameters="paper")
+    got = pkd.contributions_map(og, poses, tol, client=client, chunk_size=30)
+    ref = og.contributions(poses, tol)
+    for f in ref.__dataclass_fields__:
+        np.testing.assert_array_equal(np.asarray(getattr(got, f)), np.asarray(getattr(ref, f)), err_msg=f)
+
+
+def test_monte_carlo_split_is_bit_identical(client, og):
+    P = np.array([og.Q1, og.O, og.Q2])
+    tol = pkmsens.Tolerances(distribution="uniform")
+    ref = og.monte_carlo(P, tol, n=40_000, seed=11)
+    got = pkd.monte_carlo(og, P, tol, n=40_000, seed=11, client=client, samples_per_task=9_000)
+    assert len(got) == 3
+    for r, g in zip(ref, got):
+        assert g == r
+        assert g.p_position == r.p_position and g.mean == r.mean and g.quantile(0.99) == r.quantile(0.99)
+    one = pkd.monte_carlo(og, og.Q2, tol, n=40_000, seed=11, client=client)
+    assert one == ref[2]
+    with pytest.raises(ValueError, match="threads"):
+        pkd.monte_carlo(og, og.Q2, tol, n=10, threads=2, client=client)
+
+
+def test_monte_carlo_result_pickles(og):
+    tol = pkmsens.Tolerances()
+    for model, t in (("linear", tol), ("exact", tol)):
+        r = og.monte_carlo(og.Q2, t, n=5_000, seed=3, model=model, keep_samples=True)
+        r2 = pickle.loads(pickle.dumps(r))
+        assert r2 == r
+        q = np.linspace(0, 1, 41)
+        for a, b in zip(r2.quantile(q), r.quantile(q)):  # the pickled copy's quantiles are the C++ ones
+            np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(r2.samples, r.samples)
+        assert r2.histogram_position[1].tolist() == r.histogram_position[1].tolist()
+    other = og.monte_carlo(og.Q2, tol, n=5_000, seed=4)
+    assert other != og.monte_carlo(og.Q2, tol, n=5_000, seed=3)
+
+
+def test_design_sweep_matches_the_machines(client):
+    tol = pkmsens.Tolerances()
+    m0 = pkmsens.Orthoglide()
+    P = m0.workspace_grid(3)
+    L = [280.0, 310.58, 340.0]
+    a = [m0.a - 30.0, m0.a, m0.a + 30.0]
+    sweep = pkd.design_sweep("orthoglide", {"L": L, "a": a}, P, tol, client=client)
+    assert sweep.designs.shape == (9, 2) and sweep.position.shape == (9, 27)
+    worst = {}
+    for k, (Li, ai) in enumerate(sweep.designs):
+        m = pkmsens.Orthoglide(L=Li, a=ai)
+        reach = np.array([_reaches(m, p) for p in P])
+        np.testing.assert_array_equal(sweep.reachable[k], reach)
+        if reach.any():
+            w = m.worst_case(P[reach], tol)
+            np.testing.assert_array_equal(sweep.position[k][reach], w.position)
+            np.testing.assert_array_equal(sweep.orientation[k][reach], w.orientation)
+            if reach.all():
+                worst[(Li, ai)] = w.position.max()
+        assert np.all(np.isnan(sweep.position[k][~reach]))
+    # The best design is the brute-force minimum of the worst error over the workspace.
+    best = min(worst, key=worst.get)
+    assert sweep.best() == {"L": best[0], "a": best[1]}
+    assert pickle.loads(pickle.dumps(sweep)) == sweep
+    prob = pkd.design_sweep("orthoglide", {"L": L}, P, tol, kind="probability", client=client)
+    np.testing.assert_array_equal(prob.position[1], m0.probability(P, tol)[0])
+
+
+def _reaches(m, p):
+    try:
+        m.inverse_kinematics(p)
+        return True
+    except ValueError:
+        return False
+
+
+def test_scheduler_by_address_and_default_cluster(client, og):
+    tol = pkmsens.Tolerances()
+    P = og.workspace_grid(3)
+    ref = og.worst_case(P, tol)
+    assert pkd.worst_case_map(og, P, tol, address=client.scheduler.address) == ref
+    assert pkd.worst_case_map(og, P[:4], tol) == og.worst_case(P[:4], tol)  # a LocalCluster of its own
+
+
+def test_bad_arguments(client, og):
+    tol = pkmsens.Tolerances()
+    with pytest.raises(ValueError, match="not both"):
+        pkd.worst_case_map(og, og.O, tol, client=client, address="tcp://127.0.0.1:1")
+    with pytest.raises(TypeError, match="Client"):
+        pkd.worst_case_map(og, og.O, tol, client="localhost")
+    with pytest.raises(ValueError, match="p must have shape"):
+        pkd.worst_case_map(og, np.zeros((2, 4)), tol, client=client)
+    with pytest.raises(ValueError, match="chunk_size"):
+        pkd.worst_case_map(og, og.workspace_grid(2), tol, client=client, chunk_size=0)
+    with pytest.raises(ValueError, match="unknown dimension 'length'"):
+        pkd.design_sweep("orthoglide", {"length": [300.0]}, og.O, tol, client=client)
+    with pytest.raises(ValueError, match="positive finite"):
+        pkd.design_sweep("orthoglide", {"L": [-1.0]}, og.O, tol, client=client)
+    with pytest.raises(ValueError, match="kind"):
+        pkd.design_sweep("orthoglide", {"L": [300.0]}, og.O, tol, kind="median", client=client)
+    with pytest.raises(ValueError, match="both swept and fixed"):
+        pkd.design_sweep("orthoglide", {"L": [300.0]}, og.O, tol, fixed={"L": 310.0}, client=client)
+
+
+def test_example_sweeps_and_plots_the_best_design(tmp_path, client, root):
+    out = tmp_path / "sweep.png"
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "examples/design_sweep.py",
+            "--quick",
+            "--out",
+            str(out),
+            "--address",
+            client.scheduler.address,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=root,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "best: L =" in proc.stdout
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
