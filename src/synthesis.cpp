@@ -1,6 +1,7 @@
 // Generalized chi-square quantile and CDF derivatives for the tolerance synthesis.
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gchisq.hpp>
+#include <pkmsens/detail/gchisq.hpp>
 #include <pkmsens/synthesis.hpp>
 
 #include <boost/math/tools/toms748_solve.hpp>
