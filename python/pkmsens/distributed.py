@@ -240,7 +240,7 @@ def contributions_map(
 
 # ---- Monte Carlo --------------------------------------------------------------------------------------
 def _can_split_samples() -> bool:
-    from ._tolerance import MonteCarloResult
+    from . import MonteCarloResult
 
     return "first_sample" in inspect.signature(Machine.monte_carlo).parameters and callable(
         getattr(MonteCarloResult, "merge", None)
@@ -292,7 +292,7 @@ def monte_carlo(
                     tasks.append((m, pose, tol, first, min(per, n - first), kwargs))
                     owner.append(k)
             parts = _run(c, _task_monte_carlo_part, tasks, progress, "Monte Carlo")
-            from ._tolerance import MonteCarloResult
+            from . import MonteCarloResult
 
             results = []
             for k in range(len(P)):
