@@ -39,6 +39,7 @@ def register(sub) -> None:
     s.add_argument("--orientation-deg", type=float, default=None,
                    help="threshold of |dtheta| for the probability (deg)")
     s.add_argument("--top", type=int, default=8, help="contributions shown (default 8)")
+    _json_option(s)
     s.set_defaults(func=cmd_tolerance)
 
     s = _parser(sub, "allocate", help="the cheapest tolerances meeting an accuracy target",
@@ -54,6 +55,7 @@ def register(sub) -> None:
     s.add_argument("--groups", choices=("type", "parameter"), default="type",
                    help="one tolerance per parameter type (default) or per parameter")
     s.add_argument("--grid", type=int, default=11, help="grid points per axis of the workspace (default 11)")
+    _json_option(s)
     s.set_defaults(func=cmd_allocate)
 
     s = _parser(sub, "design-report", help="a designer's page: allocation, contributions, maps",
@@ -153,6 +155,18 @@ def load_cost(path: str | None):
     return data
 
 
+def _json_option(parser) -> None:
+    from .cli import add_json_option
+
+    add_json_option(parser)
+
+
+def _print_json(data) -> None:
+    from .cli import print_json
+
+    print_json(data)
+
+
 def _fmt_pose(p) -> str:
     return "(" + ", ".join(f"{x:.3f}" for x in p) + ")"
 
@@ -173,6 +187,29 @@ def cmd_tolerance(args) -> int:
     p = parse_pose(args.pose, m) if args.pose else next(iter(m.points.values()))
     tol = _run(lambda: pkmsens.Tolerances(length=args.length_mm, angle=math.radians(args.angle_deg)))
     wc = _run(lambda: m.worst_case(p, tol))
+    if args.json:  # the same numbers in the library's units (mm, rad), labelled
+        pp = po = None
+        if args.position_mm is not None or args.orientation_deg is not None:
+            eo = None if args.orientation_deg is None else math.radians(args.orientation_deg)
+            pp, po = _run(lambda: m.probability(p, tol, position=args.position_mm, orientation=eo))
+        c = m.contributions(p, tol)
+        qp, qo = _run(lambda: m.quantile(p, tol, np.array([0.5, 0.99])))
+        top = c.order_position[:max(1, args.top)]
+        _print_json({
+            "machine": m.name, "dimensions": m.dimensions, "pose": p,
+            "tolerances": {"length": tol.length, "angle": tol.angle, "k_sigma": tol.k_sigma},
+            "worst_case": {"position": wc.position, "orientation": wc.orientation,
+                           "position_bounds": wc.position_bounds},
+            "quantiles": {"q": [0.5, 0.99], "position": qp, "orientation": qo},
+            "probability": {"position_threshold": args.position_mm, "position": pp,
+                            "orientation_threshold": None if args.orientation_deg is None
+                            else math.radians(args.orientation_deg), "orientation": po},
+            "contributions": [{"parameter": c.labels[k], "variance_position": c.variance_position[k],
+                               "worst_case_position": c.worst_case_position[k],
+                               "variance_orientation": c.variance_orientation[k],
+                               "worst_case_orientation": c.worst_case_orientation[k]} for k in top],
+        })
+        return 0
     print(f"{m!r} at p = {_fmt_pose(p)} mm; tolerances {args.length_mm:g} mm, {args.angle_deg:g} deg "
           f"(normal errors, sigma = t / {tol.k_sigma:g})")
     print(f"worst case: |dp| <= {wc.position:.5f} mm, |dtheta| <= {math.degrees(wc.orientation):.5f} deg "
@@ -221,6 +258,23 @@ def cmd_allocate(args) -> int:
     m = make_machine(args)
     a = _allocate(args, m)
     req = a.requirement
+    if args.json:  # mm and rad, labelled
+        ch = a.check
+        _print_json({
+            "machine": m.name, "requirement": req,
+            "groups": {name: {"tolerance": x, "members": list(a.group_members[name])} for name, x in a.groups.items()},
+            "tolerances": dict(zip(a.tolerances.labels, a.tolerances.values)),
+            "cost": a.cost, "baseline": {"factor": a.baseline.factor, "cost": a.baseline.cost},
+            "cost_ratio": a.cost_ratio, "iterations": a.iterations, "active_poses": a.active_poses,
+            "probability": None if a.probability is None else {"position": a.probability[0],
+                                                                "orientation": a.probability[1]},
+            "worst_case": None if a.worst_case is None else {"position": a.worst_case.position,
+                                                              "orientation": a.worst_case.orientation},
+            "check": {"model": ch.model, "n": ch.n, "holds": ch.holds, "p_position": ch.p_position,
+                      "se_position": ch.se_position, "p_orientation": ch.p_orientation,
+                      "se_orientation": ch.se_orientation},
+        })
+        return 0
     what = "worst case" if req["probability"] is None else f"P >= {req['probability']:g}"
     extra = "" if req["orientation"] is None else f", |dtheta| <= {math.degrees(req['orientation']):g} deg"
     print(f"{m!r}: |dp| <= {req['position']:g} mm{extra} ({what}) over "
@@ -250,6 +304,9 @@ def cmd_allocate(args) -> int:
 
 
 def cmd_design_report(args) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")  # the command writes PNG files (importing the report changes no backend)
     from .report import design
 
     return design.main(args)

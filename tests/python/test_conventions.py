@@ -52,7 +52,7 @@ def table_commands():
     """Every CLI command except those that write files instead of printing tables."""
     parser = cli.build_parser()
     sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
-    writes_files = {"reproduce"}
+    writes_files = {"reproduce", "design-report"}
     return {name: p for name, p in sub.choices.items() if name not in writes_files}
 
 
@@ -78,6 +78,20 @@ def test_sensitivity_json_matches_the_paper_and_the_api(og):
     np.testing.assert_allclose(d["nu"]["values"], og.nu(og.Q2), rtol=1e-12)
     assert len(d["mu"]["labels"]) == 11 and len(d["nu"]["labels"]) == 6
     np.testing.assert_allclose(d["pose"], og.Q2)
+
+
+def test_tolerance_json_matches_the_api(og):
+    out = run("tolerance", "--machine", "orthoglide", "--pose", "Q2", "--position-mm", "0.3", "--json")
+    assert out.returncode == 0, out.stderr
+    d = json.loads(out.stdout)
+    tol = pkmsens.Tolerances(length=0.05, angle=np.deg2rad(0.03))
+    wc = og.worst_case(og.Q2, tol)
+    assert d["worst_case"]["position"] == wc.position and d["worst_case"]["orientation"] == wc.orientation
+    assert d["probability"]["position"] == og.probability(og.Q2, tol, position=0.3)[0]
+    c = og.contributions(og.Q2, tol)
+    first = d["contributions"][0]
+    k = list(c.labels).index(first["parameter"])
+    assert first["variance_position"] == c.variance_position.max() == c.variance_position[k]
 
 
 def test_machines_json_lists_every_machine():
@@ -175,8 +189,8 @@ def test_library_logs_instead_of_printing():
             path = os.path.join(dirpath, f)
             with open(path) as fh:
                 src = fh.read()
-            # The report's main() is the CLI command `pkmsens reproduce`: its prints are output.
-            if f == "reproduce.py":
+            # A report's main() is a CLI command (`pkmsens reproduce`, `design-report`): its prints are output.
+            if os.path.basename(dirpath) == "report":
                 src = src.split("\ndef main(", 1)[0]
             if re.search(r"(?<![\w.])print\(", src):
                 offenders.append(os.path.relpath(path, pkg))
