@@ -24,6 +24,9 @@ if(NOT PKMSENS_SANITIZE)
   set_tests_properties(cxx_consumer PROPERTIES TIMEOUT 900)
 endif()
 
+# A missing dependency: CMake says which and how to get it.
+add_test(NAME cmake_missing_dependency COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/missing_deps/run.sh ${PROJECT_BINARY_DIR})
+
 # The wheel as users build it (pip, build isolation, no system -dev packages: Eigen and
 # Boost.Math from PyPI), repaired to a manylinux tag and smoke-tested in a fresh environment
 # (scripts/package.sh). Needs the network for PyPI (or pip's cache).
