@@ -9,7 +9,11 @@ add_executable(pkmsens_tests
   cpp/test_simd_draw.cpp
   cpp/test_zonotope.cpp)
 target_link_libraries(pkmsens_tests PRIVATE pkmsens::pkmsens Catch2::Catch2 Boost::headers)
-target_include_directories(pkmsens_tests PRIVATE ${RANDOM123_INCLUDE_DIR})
+# Random123 (optional): test_philox.cpp also compares the project's Philox with it when present.
+find_path(RANDOM123_INCLUDE_DIR Random123/philox.h)
+if(RANDOM123_INCLUDE_DIR)
+  target_include_directories(pkmsens_tests PRIVATE ${RANDOM123_INCLUDE_DIR})
+endif()
 include(Catch)
 catch_discover_tests(pkmsens_tests)
 
@@ -18,6 +22,17 @@ catch_discover_tests(pkmsens_tests)
 if(NOT PKMSENS_SANITIZE)
   add_test(NAME cxx_consumer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR})
   set_tests_properties(cxx_consumer PROPERTIES TIMEOUT 900)
+endif()
+
+# A missing dependency: CMake says which and how to get it.
+add_test(NAME cmake_missing_dependency COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/missing_deps/run.sh ${PROJECT_BINARY_DIR})
+
+# The wheel as users build it (pip, build isolation, no system -dev packages: Eigen and
+# Boost.Math from PyPI), repaired to a manylinux tag and smoke-tested in a fresh environment
+# (scripts/package.sh). Needs the network for PyPI (or pip's cache).
+if(PKMSENS_PYTHON AND NOT PKMSENS_SANITIZE)
+  add_test(NAME packaging COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/package.sh ${PROJECT_BINARY_DIR}/package)
+  set_tests_properties(packaging PROPERTIES TIMEOUT 1800 ENVIRONMENT "PKMSENS_JOBS=2")
 endif()
 
 # The pytest suite runs against the installed Python package (scripts/test.sh installs it
