@@ -4,6 +4,7 @@ public pkmsens API only (Orthoglide, Tolerances and their methods).
 Each function returns plain dicts of numpy arrays; nothing here draws or writes files.
 Conventions (SPEC 2, 4, 5): lengths mm, angles rad (degrees only when a key says _deg).
 """
+
 from __future__ import annotations
 
 import time
@@ -18,8 +19,8 @@ from . import paper
 DEG = np.pi / 180.0
 POSES = ("Q1", "O", "Q2")
 LEG1 = ("a1", "h1", "k1", "rho1", "L1", "r1")
-MU_NAMES = tuple(s[:-1] for s in pkmsens.POSITION_PARAMETERS[:11])       # dL dex ... dgy
-NU_NAMES = tuple(s[:-1] for s in pkmsens.ORIENTATION_PARAMETERS[:6])     # dl dm dthAx dthAy dgx dgy
+MU_NAMES = tuple(s[:-1] for s in pkmsens.POSITION_PARAMETERS[:11])  # dL dex ... dgy
+NU_NAMES = tuple(s[:-1] for s in pkmsens.ORIENTATION_PARAMETERS[:6])  # dl dm dthAx dthAy dgx dgy
 MU_DIMENSIONAL = ("dL", "dex", "dey", "dez", "dl", "dm")
 MU_ANGULAR = ("dthAx", "dthAy", "dthAz", "dgx", "dgy")
 NU_DIMENSIONAL = ("dl", "dm")
@@ -34,39 +35,59 @@ class Settings:
     seed: int = 0
     threads: int = 0
     progress: bool = True
-    grid_n: int = 21            # points per axis of the C_u grid for "mean over C_u" (SPEC 2)
-    diag_n: int = 101           # points along Q1Q2
-    mc_n: int = 1_000_000       # Monte Carlo samples per pose (Table 1, pdfs)
+    grid_n: int = 21  # points per axis of the C_u grid for "mean over C_u" (SPEC 2)
+    diag_n: int = 101  # points along Q1Q2
+    mc_n: int = 1_000_000  # Monte Carlo samples per pose (Table 1, pdfs)
     mc_bins: int = 200
-    pdf_points: int = 121       # thresholds at which the closed-form CDF is differentiated
+    pdf_points: int = 121  # thresholds at which the closed-form CDF is differentiated
     # a (guide origin, the pivot of the guide angle errors dthA): 414.79 is the start of the stroke over C_u,
     # 341.58 puts rho_i = 0 at O, 162.6 puts rho_i = 0 at Q2 (see named_a); the paper gives none.
     a_values: np.ndarray = field(default_factory=lambda: np.arange(160.0, 650.1, 10.0))
     k_sigmas: tuple = (1.0, 2.0, 3.0)
     k_fine: np.ndarray = field(default_factory=lambda: np.round(np.arange(0.8, 3.001, 0.1), 2))
-    cube_n: int = 21            # worst case / closed form over the cube: points per axis
-    slice_n: int = 41           # points per axis of the map slices z = lo, 0, hi
-    lin_slice_n: int = 11       # linearisation map: points per axis of each slice
-    lin_samples: int = 4000     # samples per pose of the linearisation map
+    cube_n: int = 21  # worst case / closed form over the cube: points per axis
+    slice_n: int = 41  # points per axis of the map slices z = lo, 0, hi
+    lin_slice_n: int = 11  # linearisation map: points per axis of each slice
+    lin_samples: int = 4000  # samples per pose of the linearisation map
     lin_scales: tuple = (1.0, 3.0, 10.0, 30.0, 100.0)
-    k_wide: tuple = (0.5, 0.6, 0.7, 0.8, 1.0, 1.2, 1.5, 2.0, 2.5, 3.0)   # widened exploration (all families)
-    uniform_n: int = 20_000     # Monte Carlo samples per pose for uniform errors
+    k_wide: tuple = (0.5, 0.6, 0.7, 0.8, 1.0, 1.2, 1.5, 2.0, 2.5, 3.0)  # widened exploration (all families)
+    uniform_n: int = 20_000  # Monte Carlo samples per pose for uniform errors
 
     @classmethod
-    def make(cls, quick: bool, seed: int = 0, threads: int = 0, progress: bool = True) -> "Settings":
+    def make(cls, quick: bool, seed: int = 0, threads: int = 0, progress: bool = True) -> Settings:
         if not quick:
             return cls(quick=False, seed=seed, threads=threads, progress=progress)
-        return cls(quick=True, seed=seed, threads=threads, progress=progress, grid_n=7, diag_n=21,
-                   mc_n=20_000, mc_bins=60, pdf_points=31, a_values=np.array([160.0, 341.58, 414.79, 500.0, 650.0]),
-                   k_fine=np.array([1.0, 1.5, 2.0, 3.0]),
-                   cube_n=5, slice_n=7, lin_slice_n=3, lin_samples=200, lin_scales=(1.0, 10.0),
-                   k_wide=(0.5, 1.0, 2.0, 3.0), uniform_n=5000)
+        return cls(
+            quick=True,
+            seed=seed,
+            threads=threads,
+            progress=progress,
+            grid_n=7,
+            diag_n=21,
+            mc_n=20_000,
+            mc_bins=60,
+            pdf_points=31,
+            a_values=np.array([160.0, 341.58, 414.79, 500.0, 650.0]),
+            k_fine=np.array([1.0, 1.5, 2.0, 3.0]),
+            cube_n=5,
+            slice_n=7,
+            lin_slice_n=3,
+            lin_samples=200,
+            lin_scales=(1.0, 10.0),
+            k_wide=(0.5, 1.0, 2.0, 3.0),
+            uniform_n=5000,
+        )
 
 
-def tolerances(parameters="raw", k_sigma=3.0, scale=1.0) -> "pkmsens.Tolerances":
+def tolerances(parameters="raw", k_sigma=3.0, scale=1.0) -> pkmsens.Tolerances:
     """The paper's tolerances (0.05 mm, 0.03 deg) on a parameter set, normal with sigma = t/k."""
-    return pkmsens.Tolerances(length=scale * paper.TOL_LENGTH_MM, angle=scale * paper.TOL_ANGLE_DEG * DEG,
-                              distribution="normal", k_sigma=k_sigma, parameters=parameters)
+    return pkmsens.Tolerances(
+        length=scale * paper.TOL_LENGTH_MM,
+        angle=scale * paper.TOL_ANGLE_DEG * DEG,
+        distribution="normal",
+        k_sigma=k_sigma,
+        parameters=parameters,
+    )
 
 
 def threshold_position() -> float:
@@ -81,7 +102,7 @@ def diagonal(m, n):
     """n poses along Q1Q2: s = p_x = p_y = p_z, and the poses (n, 3)."""
     s = np.linspace(m.Q1[0], m.Q2[0], n)
     if not np.any(np.isclose(s, 0.0)):
-        s = np.sort(np.append(s, 0.0))           # always include O
+        s = np.sort(np.append(s, 0.0))  # always include O
     return s, np.repeat(s[:, None], 3, axis=1)
 
 
@@ -96,7 +117,7 @@ def slices(m, n):
     """Three slices z = lo, 0, hi of the cube: (z levels, x axis, y axis, poses (3, n*n, 3))."""
     lo, hi = m.workspace
     zs = (lo[2], 0.0, hi[2])
-    x = np.union1d(np.linspace(lo[0], hi[0], n), [0.0])      # O lies on the middle slice
+    x = np.union1d(np.linspace(lo[0], hi[0], n), [0.0])  # O lies on the middle slice
     y = np.union1d(np.linspace(lo[1], hi[1], n), [0.0])
     X, Y = np.meshgrid(x, y, indexing="ij")
     poses = np.stack([np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)]) for z in zs])
@@ -116,8 +137,18 @@ def geometry(m, p):
     a, r, d = m.a, m.r, m.d
     rho = m.inverse_kinematics(p)
     e1, e2 = np.array([1.0, 0, 0]), np.array([0, 0, 1.0])
-    out = {"P": np.asarray(p, float), "A": [], "B": [], "Bj": [], "C": [], "Cj": [], "u": [], "w": [], "rho": rho,
-           "stroke": stroke(m)[1]}
+    out = {
+        "P": np.asarray(p, float),
+        "A": [],
+        "B": [],
+        "Bj": [],
+        "C": [],
+        "Cj": [],
+        "u": [],
+        "w": [],
+        "rho": rho,
+        "stroke": stroke(m)[1],
+    }
     for i in range(3):
         A = R[i] @ np.array([-a, 0, 0])
         u, z = R[i] @ e1, R[i] @ e2
@@ -138,8 +169,11 @@ def named_a(m):
     coordinates measured from the isotropic pose), rho_i = 0 at Q2 (guide pivot at the slider at Q2)."""
     r_o = float(m.inverse_kinematics(m.O)[0])
     r_q2 = float(m.inverse_kinematics(m.Q2)[0])
-    return {"start of stroke (default)": float(m.a), "rho_i = 0 at O": float(m.a) - r_o,
-            "rho_i = 0 at Q2": float(m.a) - r_q2}
+    return {
+        "start of stroke (default)": float(m.a),
+        "rho_i = 0 at O": float(m.a) - r_o,
+        "rho_i = 0 at Q2": float(m.a) - r_q2,
+    }
 
 
 def stroke(m):
@@ -152,38 +186,56 @@ def stroke(m):
 # ---- linkage method (figures 4-15) ---------------------------------------------------------------
 def linkage(m, S: Settings):
     axes, G = cube_grid(m, S.grid_n)
-    C = m.linkage_sensitivity(G)                      # (N, 3, 18)
+    C = m.linkage_sensitivity(G)  # (N, 3, 18)
     s, D = diagonal(m, S.diag_n)
     Cd = m.linkage_sensitivity(D)
     out = {
-        "grid_n": S.grid_n, "grid": G,
-        "mean_abs": np.abs(C).mean(axis=0),           # (3, 18): mean |C_mk|
-        "mean_norm": np.linalg.norm(C, axis=1).mean(axis=0),   # (18,): mean |C_:k|
-        "global_grid": {"p": np.linalg.norm(C, axis=(1, 2)),   # |C|_F
-                        "px": np.linalg.norm(C[:, 0], axis=1), "py": np.linalg.norm(C[:, 1], axis=1),
-                        "pz": np.linalg.norm(C[:, 2], axis=1)},
-        "s": s, "diag": D, "C_diag": Cd,
+        "grid_n": S.grid_n,
+        "grid": G,
+        "mean_abs": np.abs(C).mean(axis=0),  # (3, 18): mean |C_mk|
+        "mean_norm": np.linalg.norm(C, axis=1).mean(axis=0),  # (18,): mean |C_:k|
+        "global_grid": {
+            "p": np.linalg.norm(C, axis=(1, 2)),  # |C|_F
+            "px": np.linalg.norm(C[:, 0], axis=1),
+            "py": np.linalg.norm(C[:, 1], axis=1),
+            "pz": np.linalg.norm(C[:, 2], axis=1),
+        },
+        "s": s,
+        "diag": D,
+        "C_diag": Cd,
         "at": {k: m.linkage_sensitivity(m.points[k]) for k in POSES},
     }
-    out["global_diag"] = {"p": np.linalg.norm(Cd, axis=(1, 2)), "px": np.linalg.norm(Cd[:, 0], axis=1),
-                          "py": np.linalg.norm(Cd[:, 1], axis=1), "pz": np.linalg.norm(Cd[:, 2], axis=1)}
+    out["global_diag"] = {
+        "p": np.linalg.norm(Cd, axis=(1, 2)),
+        "px": np.linalg.norm(Cd[:, 0], axis=1),
+        "py": np.linalg.norm(Cd[:, 1], axis=1),
+        "pz": np.linalg.norm(Cd[:, 2], axis=1),
+    }
     return out
 
 
 # ---- differential vector method (figures 21-22) ------------------------------------------------
 def dvm(m, S: Settings):
     s, D = diagonal(m, S.diag_n)
-    return {"s": s, "diag": D, "mu": m.mu(D), "nu": m.nu(D), "nu_small": m.nu_small_angle(D),
-            "vtf": m.velocity_transmission_factors(D),
-            "at": {k: {"mu": m.mu(m.points[k]), "nu": m.nu(m.points[k]), "dvm": m.dvm(m.points[k])}
-                   for k in POSES}}
+    return {
+        "s": s,
+        "diag": D,
+        "mu": m.mu(D),
+        "nu": m.nu(D),
+        "nu_small": m.nu_small_angle(D),
+        "vtf": m.velocity_transmission_factors(D),
+        "at": {k: {"mu": m.mu(m.points[k]), "nu": m.nu(m.points[k]), "dvm": m.dvm(m.points[k])} for k in POSES},
+    }
 
 
 def vtf_over_cube(m, S: Settings):
     axes, G = cube_grid(m, S.grid_n)
     v = m.velocity_transmission_factors(G)
-    return {"min": float(v.min()), "max": float(v.max()),
-            "at": {k: m.velocity_transmission_factors(m.points[k]) for k in POSES}}
+    return {
+        "min": float(v.min()),
+        "max": float(v.max()),
+        "at": {k: m.velocity_transmission_factors(m.points[k]) for k in POSES},
+    }
 
 
 # ---- tolerance analysis (figures 23-26, Table 1) -------------------------------------------------
@@ -192,9 +244,12 @@ def worst_case_diagonal(m, S: Settings):
     out = {"s": s}
     for ps in ("raw", "paper"):
         w = m.worst_case(D, tolerances(ps))
-        out[ps] = {"position": np.asarray(w.position), "orientation": np.asarray(w.orientation),
-                   "position_bounds": np.asarray(w.position_bounds),
-                   "orientation_bounds": np.asarray(w.orientation_bounds)}
+        out[ps] = {
+            "position": np.asarray(w.position),
+            "orientation": np.asarray(w.orientation),
+            "position_bounds": np.asarray(w.position_bounds),
+            "orientation_bounds": np.asarray(w.orientation_bounds),
+        }
     return out
 
 
@@ -218,8 +273,17 @@ def table1(m, S: Settings, tol, label):
     for k in POSES:
         p = m.points[k]
         t0 = time.perf_counter()
-        r = m.monte_carlo(p, tol, n=S.mc_n, seed=S.seed, threads=S.threads, model="linear",
-                          position=tp, orientation=to, bins=S.mc_bins)
+        r = m.monte_carlo(
+            p,
+            tol,
+            n=S.mc_n,
+            seed=S.seed,
+            threads=S.threads,
+            model="linear",
+            position=tp,
+            orientation=to,
+            bins=S.mc_bins,
+        )
         t_mc = time.perf_counter() - t0
         cp, co = m.probability(p, tol, position=tp, orientation=to)
         ep, dp_ = r.histogram_position
@@ -229,13 +293,23 @@ def table1(m, S: Settings, tol, label):
         go = np.linspace(0.0, 1.15 * qo, S.pdf_points)
         Fp, Fo = closed_form_cdf(m, p, tol, gp, go)
         out["poses"][k] = {
-            "mc_p_position": r.p_position, "mc_se_position": r.se_position,
-            "mc_p_orientation": r.p_orientation, "mc_se_orientation": r.se_orientation,
-            "cf_p_position": cp, "cf_p_orientation": co,
-            "mean": r.mean, "std": r.std, "q99": r.quantile(0.99), "n": r.n, "n_failed": r.n_failed,
-            "hist_position": (ep, dp_), "hist_orientation": (eo, do_),
-            "cdf_position": (gp, Fp), "cdf_orientation": (go, Fo),
-            "pdf_position": (gp, pdf_from_cdf(gp, Fp)), "pdf_orientation": (go, pdf_from_cdf(go, Fo)),
+            "mc_p_position": r.p_position,
+            "mc_se_position": r.se_position,
+            "mc_p_orientation": r.p_orientation,
+            "mc_se_orientation": r.se_orientation,
+            "cf_p_position": cp,
+            "cf_p_orientation": co,
+            "mean": r.mean,
+            "std": r.std,
+            "q99": r.quantile(0.99),
+            "n": r.n,
+            "n_failed": r.n_failed,
+            "hist_position": (ep, dp_),
+            "hist_orientation": (eo, do_),
+            "cdf_position": (gp, Fp),
+            "cdf_orientation": (go, Fo),
+            "pdf_position": (gp, pdf_from_cdf(gp, Fp)),
+            "pdf_orientation": (go, pdf_from_cdf(go, Fo)),
             "time_mc": t_mc,
         }
     return out
@@ -267,13 +341,33 @@ def item7_over_a(S: Settings):
         want = sorted([MU_ANGULAR.index("dthAy"), MU_ANGULAR.index("dthAz")])
         frac = float(np.mean(np.all(top2[nz] == want, axis=1)))
         mq1 = m.mu(m.Q1)
-        rows.append((float(a), mu * DEG, one_leg_linear, float(np.linalg.norm(dp1)), float(np.linalg.norm(dp3)),
-                     float(m.inverse_kinematics(q2)[0]), frac, mq1[MU_NAMES.index("dthAz")],
-                     mq1[MU_NAMES.index("dgy")], float(m.inverse_kinematics(m.Q1)[0])))
+        rows.append(
+            (
+                float(a),
+                mu * DEG,
+                one_leg_linear,
+                float(np.linalg.norm(dp1)),
+                float(np.linalg.norm(dp3)),
+                float(m.inverse_kinematics(q2)[0]),
+                frac,
+                mq1[MU_NAMES.index("dthAz")],
+                mq1[MU_NAMES.index("dgy")],
+                float(m.inverse_kinematics(m.Q1)[0]),
+            )
+        )
     arr = np.array(rows)
-    return {"a": arr[:, 0], "mu_1deg": arr[:, 1], "one_leg_linear": arr[:, 2], "one_leg_exact": arr[:, 3],
-            "three_legs_exact": arr[:, 4], "rho_q2": arr[:, 5], "frac_top2": arr[:, 6],
-            "mu_dthAz_q1": arr[:, 7], "mu_dgy_q1": arr[:, 8], "rho_q1": arr[:, 9]}
+    return {
+        "a": arr[:, 0],
+        "mu_1deg": arr[:, 1],
+        "one_leg_linear": arr[:, 2],
+        "one_leg_exact": arr[:, 3],
+        "three_legs_exact": arr[:, 4],
+        "rho_q2": arr[:, 5],
+        "frac_top2": arr[:, 6],
+        "mu_dthAz_q1": arr[:, 7],
+        "mu_dgy_q1": arr[:, 8],
+        "rho_q1": arr[:, 9],
+    }
 
 
 def crossing(x, y, target):
@@ -302,8 +396,12 @@ def item8_over_a(S: Settings):
             ori.append(w.orientation)
             pb.append(np.asarray(w.position_bounds))
             ob.append(np.asarray(w.orientation_bounds))
-        out[ps] = {"position": np.array(pos), "orientation": np.array(ori),
-                   "position_bounds": np.array(pb), "orientation_bounds": np.array(ob)}
+        out[ps] = {
+            "position": np.array(pos),
+            "orientation": np.array(ori),
+            "position_bounds": np.array(pb),
+            "orientation_bounds": np.array(ob),
+        }
     return out
 
 
@@ -324,12 +422,12 @@ def item9_grid(S: Settings, a_values, k_values):
     ref = np.array(paper.TABLE1_POSITION + paper.TABLE1_ORIENTATION)
     out["paper"] = ref
     diff = P - ref
-    out["rms"] = np.sqrt(np.mean(diff ** 2, axis=-1))
+    out["rms"] = np.sqrt(np.mean(diff**2, axis=-1))
     out["rms_position"] = np.sqrt(np.mean(diff[..., :3] ** 2, axis=-1))
     out["rms_orientation"] = np.sqrt(np.mean(diff[..., 3:] ** 2, axis=-1))
-    se = np.sqrt(ref * (1 - ref) / paper.TABLE1_SAMPLES)    # binomial SE of the paper's own sampling
+    se = np.sqrt(ref * (1 - ref) / paper.TABLE1_SAMPLES)  # binomial SE of the paper's own sampling
     out["chi2"] = np.sum((diff / se) ** 2, axis=-1)
-    out["within_2se"] = np.sum(np.all(np.abs(diff / se) <= 2, axis=-1))     # conventions matching all six
+    out["within_2se"] = np.sum(np.all(np.abs(diff / se) <= 2, axis=-1))  # conventions matching all six
     out["best"] = _best(out, "rms")
     out["best_position"] = _best(out, "rms_position")
     out["best_orientation"] = _best(out, "rms_orientation")
@@ -338,10 +436,16 @@ def item9_grid(S: Settings, a_values, k_values):
 
 def _best(G, key):
     js, jk, ia = np.unravel_index(np.argmin(G[key]), G[key].shape)
-    return {"set": G["sets"][js], "k_sigma": float(G["k"][jk]), "a": float(G["a"][ia]),
-            "rms": float(G["rms"][js, jk, ia]), key: float(G[key][js, jk, ia]), "P": G["P"][js, jk, ia].copy(),
-            "chi2": float(G["chi2"][js, jk, ia]),
-            "at_range_edge": bool(ia in (0, len(G["a"]) - 1) and G["a"].size > 1)}
+    return {
+        "set": G["sets"][js],
+        "k_sigma": float(G["k"][jk]),
+        "a": float(G["a"][ia]),
+        "rms": float(G["rms"][js, jk, ia]),
+        key: float(G[key][js, jk, ia]),
+        "P": G["P"][js, jk, ia].copy(),
+        "chi2": float(G["chi2"][js, jk, ia]),
+        "at_range_edge": bool(ia in (0, len(G["a"]) - 1) and G["a"].size > 1),
+    }
 
 
 # ---- beyond the paper ---------------------------------------------------------------------------
@@ -368,8 +472,9 @@ def linearisation_map(m, S: Settings, bar=None):
 
 
 def _lin_vs_exact(m, p, tol, S: Settings):
-    kw = dict(n=S.lin_samples, seed=S.seed, threads=S.threads, keep_samples=True, position=None,
-              orientation=None, bins=20)
+    kw = dict(
+        n=S.lin_samples, seed=S.seed, threads=S.threads, keep_samples=True, position=None, orientation=None, bins=20
+    )
     lin = m.monte_carlo(p, tol, model="linear", gaussian_shortcut=False, **kw)
     ex = m.monte_carlo(p, tol, model="exact", **kw)
     a, b = np.asarray(lin.samples), np.asarray(ex.samples)
@@ -379,7 +484,7 @@ def _lin_vs_exact(m, p, tol, S: Settings):
     a, b = a[ok], b[ok]
     npl, nol = np.linalg.norm(a[:, :3], axis=1), np.linalg.norm(a[:, 3:], axis=1)
     npe, noe = np.linalg.norm(b[:, :3], axis=1), np.linalg.norm(b[:, 3:], axis=1)
-    rms = lambda v: float(np.sqrt(np.mean(v ** 2)))
+    rms = lambda v: float(np.sqrt(np.mean(v**2)))
     return {
         "rel_rms_position": rms(np.linalg.norm(b[:, :3] - a[:, :3], axis=1)) / rms(npl),
         "rel_rms_orientation": rms(np.linalg.norm(b[:, 3:] - a[:, 3:], axis=1)) / rms(nol),
@@ -413,9 +518,14 @@ def cube_maps(m, m_closest, S: Settings, tol_closest):  # noqa: C901
     w = m.worst_case(allp, tol)
     pd, od = m.probability(allp, tol, position=tp, orientation=to)
     pc, oc = m_closest.probability(allp, tol_closest, position=tp, orientation=to)
-    fields = {"wc_position": np.asarray(w.position), "wc_orientation_deg": np.asarray(w.orientation) / DEG,
-              "p_position_default": np.asarray(pd), "p_orientation_default": np.asarray(od),
-              "p_position_closest": np.asarray(pc), "p_orientation_closest": np.asarray(oc)}
+    fields = {
+        "wc_position": np.asarray(w.position),
+        "wc_orientation_deg": np.asarray(w.orientation) / DEG,
+        "p_position_default": np.asarray(pd),
+        "p_orientation_default": np.asarray(od),
+        "p_position_closest": np.asarray(pc),
+        "p_orientation_closest": np.asarray(oc),
+    }
     out = {"z": zs, "x": x, "y": y, "cube_n": S.cube_n, "slice_n": len(x), "extremes": {}, "maps": {}}
     for k, v in fields.items():
         out["maps"][k] = v[n0:].reshape(3, len(x), len(y))
@@ -432,8 +542,11 @@ def _jacobian(m, pose, parameters, quantity):
     """(J, labels): the linear map of the error parameters to dp (mm) or dtheta (rad) at pose."""
     d = m.dvm(pose)
     if parameters == "paper":
-        return (d.J, pkmsens.POSITION_PARAMETERS) if quantity == "position" else (d.J_theta,
-                                                                                  pkmsens.ORIENTATION_PARAMETERS)
+        return (
+            (d.J, pkmsens.POSITION_PARAMETERS)
+            if quantity == "position"
+            else (d.J_theta, pkmsens.ORIENTATION_PARAMETERS)
+        )
     return (d.J_raw if quantity == "position" else d.J_theta_raw), pkmsens.RAW_PARAMETERS
 
 
@@ -451,7 +564,7 @@ def _sphere_rule(r: int, n: int = 64):
             nphi = 2 * n
             phi = (np.arange(nphi) + 0.5) * (2 * np.pi / nphi)
             C, PHI = np.meshgrid(c, phi, indexing="ij")
-            S = np.sqrt(1 - C ** 2)
+            S = np.sqrt(1 - C**2)
             u = np.column_stack([(S * np.cos(PHI)).ravel(), (S * np.sin(PHI)).ravel(), C.ravel()])
             w = np.repeat(wc / 2, nphi) / nphi
             _SPHERE[r, n] = (u, w)
@@ -471,7 +584,7 @@ def p_inside_box(cov, t, n: int = 64):
     keep = lam > 1e-12 * max(float(lam.max()), 1e-300)
     if not np.any(keep):
         return 1.0
-    L = V[:, keep] * np.sqrt(lam[keep])             # (3, r)
+    L = V[:, keep] * np.sqrt(lam[keep])  # (3, r)
     r = L.shape[1]
     if r == 1:
         return float(special.erf(t / np.max(np.abs(L)) / np.sqrt(2)))
@@ -480,9 +593,9 @@ def p_inside_box(cov, t, n: int = 64):
         rho = np.min(t / np.abs(u @ L.T), axis=1)
     rho = np.minimum(rho, 40.0)
     if r == 2:
-        F = -np.expm1(-0.5 * rho ** 2)                                          # chi_2 CDF
+        F = -np.expm1(-0.5 * rho**2)  # chi_2 CDF
     else:
-        F = special.erf(rho / np.sqrt(2)) - np.sqrt(2 / np.pi) * rho * np.exp(-0.5 * rho ** 2)   # chi_3 CDF
+        F = special.erf(rho / np.sqrt(2)) - np.sqrt(2 / np.pi) * rho * np.exp(-0.5 * rho**2)  # chi_3 CDF
     return float(np.clip(np.sum(w * F), 0.0, 1.0))
 
 
@@ -493,12 +606,16 @@ def _p_inside(m, pose, parameters, quantity, measure, sigma, t, n=64):
     vals = np.array([sigma.get(lab, 0.0) for lab in labels])
     if measure == "norm":
         tol = pkmsens.Tolerances(values=vals, parameters=parameters, k_sigma=1.0, distribution="normal")
-        pp, po = m.probability(pose, tol, position=t if quantity == "position" else 0.0,
-                               orientation=t if quantity == "orientation" else 0.0)
+        pp, po = m.probability(
+            pose,
+            tol,
+            position=t if quantity == "position" else 0.0,
+            orientation=t if quantity == "orientation" else 0.0,
+        )
         return pp if quantity == "position" else po
     J, jl = _jacobian(m, pose, parameters, quantity)
     sj = np.array([sigma.get(lab, 0.0) for lab in jl])
-    return p_inside_box((J * sj ** 2) @ J.T, t, n)
+    return p_inside_box((J * sj**2) @ J.T, t, n)
 
 
 def anderson_bound(m, parameters, quantity, measure, legs, pose, target, t):
@@ -521,7 +638,7 @@ def anderson_bound(m, parameters, quantity, measure, legs, pose, target, t):
     kinds = list(dict.fromkeys(lab[:-1] for lab in labels))
     cols = {k: [labels.index(f"{k}{i}") for i in legs] for k in kinds}
     active = [k for k in kinds if np.max(np.abs(JO[:, cols[k]])) > 1e-9]
-    c2 = {k: float(np.sum(JO[:, cols[k]] ** 2)) / len(legs) for k in active}   # variance at O per unit sigma^2
+    c2 = {k: float(np.sum(JO[:, cols[k]] ** 2)) / len(legs) for k in active}  # variance at O per unit sigma^2
     shape = JO[:, cols[active[0]]] @ JO[:, cols[active[0]]].T / c2[active[0]]
     same = all(np.allclose(JO[:, cols[k]] @ JO[:, cols[k]].T / c2[k], shape, atol=1e-9) for k in active)
 
@@ -532,8 +649,12 @@ def anderson_bound(m, parameters, quantity, measure, legs, pose, target, t):
 
     n = len(active)
     even = np.full(n, 1.0 / n)
-    x = optimize.brentq(lambda x: _p_inside(m, m.O, parameters, quantity, measure, sigmas(even, np.exp(x)), t)
-                        - target, np.log(1e-8 * t * t), np.log(10 * t * t), xtol=1e-8)
+    x = optimize.brentq(
+        lambda x: _p_inside(m, m.O, parameters, quantity, measure, sigmas(even, np.exp(x)), t) - target,
+        np.log(1e-8 * t * t),
+        np.log(10 * t * t),
+        xtol=1e-8,
+    )
     s = float(np.exp(x))
 
     def P(w):
@@ -544,16 +665,24 @@ def anderson_bound(m, parameters, quantity, measure, legs, pose, target, t):
     vals = [P(w) for w in starts]
     best_w, best = np.asarray(starts[int(np.argmax(vals))], float), float(max(vals))
     if n > 1:
-        r = optimize.minimize(lambda z: -P(z), best_w + 1e-3, method="Nelder-Mead",
-                              options=dict(xatol=1e-4, fatol=1e-7, maxiter=30 * n))
+        r = optimize.minimize(
+            lambda z: -P(z), best_w + 1e-3, method="Nelder-Mead", options=dict(xatol=1e-4, fatol=1e-7, maxiter=30 * n)
+        )
         if -r.fun > best:
             best, best_w = float(-r.fun), np.abs(r.x) / np.abs(r.x).sum()
     sig = sigmas(best_w, s)
-    best = _p_inside(m, pose_xyz, parameters, quantity, measure, sig, t, 192)     # the optimum, finely
-    return {"bound": best, "active": active, "weights": dict(zip(active, best_w)),
-            "sigma": {k: sig[f"{k}{legs[0]}"] for k in active}, "sigma_labels": sig,
-            "same_shape_at_O": bool(same), "variance_scale_O": s, "vertex_values": dict(zip(active, vals[:n])),
-            "p_O": _p_inside(m, m.O, parameters, quantity, measure, sig, t, 192)}
+    best = _p_inside(m, pose_xyz, parameters, quantity, measure, sig, t, 192)  # the optimum, finely
+    return {
+        "bound": best,
+        "active": active,
+        "weights": dict(zip(active, best_w)),
+        "sigma": {k: sig[f"{k}{legs[0]}"] for k in active},
+        "sigma_labels": sig,
+        "same_shape_at_O": bool(same),
+        "variance_scale_O": s,
+        "vertex_values": dict(zip(active, vals[:n])),
+        "p_O": _p_inside(m, m.O, parameters, quantity, measure, sig, t, 192),
+    }
 
 
 def paper_se(p: float) -> float:
@@ -570,8 +699,10 @@ def table1_bounds(m):
     rows = []
     tp, to = threshold_position(), threshold_orientation()
     for parameters in PARAMETER_SETS:
-        for quantity, t, ref in (("position", tp, paper.TABLE1_POSITION), ("orientation", to,
-                                                                            paper.TABLE1_ORIENTATION)):
+        for quantity, t, ref in (
+            ("position", tp, paper.TABLE1_POSITION),
+            ("orientation", to, paper.TABLE1_ORIENTATION),
+        ):
             target_2se = min(ref[1] + 2 * paper_se(ref[1]), 1 - 1e-6)
             for measure in MEASURES:
                 for case, legs in LEG_CASES.items():
@@ -579,10 +710,20 @@ def table1_bounds(m):
                         b = anderson_bound(m, parameters, quantity, measure, legs, pose, ref[1], t)
                         b2 = anderson_bound(m, parameters, quantity, measure, legs, pose, target_2se, t)
                         pv = ref[POSES.index(pose)]
-                        b.update(parameters=parameters, quantity=quantity, measure=measure, legs=case, pose=pose,
-                                 paper=pv, paper_se=paper_se(pv), paper_O=ref[1], paper_O_2se=target_2se,
-                                 bound_2se=b2["bound"], threshold=t,
-                                 excluded=bool(b2["bound"] < pv - 2 * paper_se(pv)))
+                        b.update(
+                            parameters=parameters,
+                            quantity=quantity,
+                            measure=measure,
+                            legs=case,
+                            pose=pose,
+                            paper=pv,
+                            paper_se=paper_se(pv),
+                            paper_O=ref[1],
+                            paper_O_2se=target_2se,
+                            bound_2se=b2["bound"],
+                            threshold=t,
+                            excluded=bool(b2["bound"] < pv - 2 * paper_se(pv)),
+                        )
                         rows.append(b)
     return rows
 
@@ -606,14 +747,23 @@ def p_inside_ball(cov, t, n: int = 64):
     u, w = _sphere_rule(r, n)
     with np.errstate(divide="ignore"):
         rho = np.minimum(t / np.linalg.norm(u @ L.T, axis=1), 40.0)
-    F = -np.expm1(-0.5 * rho ** 2) if r == 2 else (special.erf(rho / np.sqrt(2))
-                                                    - np.sqrt(2 / np.pi) * rho * np.exp(-0.5 * rho ** 2))
+    F = (
+        -np.expm1(-0.5 * rho**2)
+        if r == 2
+        else (special.erf(rho / np.sqrt(2)) - np.sqrt(2 / np.pi) * rho * np.exp(-0.5 * rho**2))
+    )
     return float(np.clip(np.sum(w * F), 0.0, 1.0))
 
 
 def _tol_vector(labels, legs, scale_len, scale_ang):
-    return np.array([(scale_ang if (lab.startswith("dth") or lab.startswith("dg")) else scale_len)
-                     if int(lab[-1]) in legs else 0.0 for lab in labels])
+    return np.array(
+        [
+            (scale_ang if (lab.startswith("dth") or lab.startswith("dg")) else scale_len)
+            if int(lab[-1]) in legs
+            else 0.0
+            for lab in labels
+        ]
+    )
 
 
 def widened_conventions(S: Settings, a_values):
@@ -632,9 +782,11 @@ def widened_conventions(S: Settings, a_values):
         jac = {}
         for pose in POSES:
             d = m.dvm(m.points[pose])
-            jac[pose] = {"raw": (d.J_raw, d.J_theta_raw, pkmsens.RAW_PARAMETERS, pkmsens.RAW_PARAMETERS),
-                         "paper": (d.J, d.J_theta, pkmsens.POSITION_PARAMETERS, pkmsens.ORIENTATION_PARAMETERS),
-                         "C": m.linkage_sensitivity(m.points[pose])}
+            jac[pose] = {
+                "raw": (d.J_raw, d.J_theta_raw, pkmsens.RAW_PARAMETERS, pkmsens.RAW_PARAMETERS),
+                "paper": (d.J, d.J_theta, pkmsens.POSITION_PARAMETERS, pkmsens.ORIENTATION_PARAMETERS),
+                "C": m.linkage_sensitivity(m.points[pose]),
+            }
         for ps in ("raw", "paper"):
             for legs_name, legs in LEG_CASES.items():
                 tpos = {pose: _tol_vector(jac[pose][ps][2], legs, tl, ta) for pose in POSES}
@@ -645,8 +797,9 @@ def widened_conventions(S: Settings, a_values):
                     for k in ks:
                         P = [fn((jac[p][ps][0] * (tpos[p] / k) ** 2) @ jac[p][ps][0].T, tp) for p in POSES]
                         P += [fn((jac[p][ps][1] * (tori[p] / k) ** 2) @ jac[p][ps][1].T, to) for p in POSES]
-                        fams.setdefault(key, []).append((float(np.sqrt(np.mean((np.array(P) - ref) ** 2))),
-                                                         f"k = {k:g}, a = {a:.0f}", P))
+                        fams.setdefault(key, []).append(
+                            (float(np.sqrt(np.mean((np.array(P) - ref) ** 2))), f"k = {k:g}, a = {a:.0f}", P)
+                        )
                 # uniform +-t, Monte Carlo of the linear model (norm and max-abs)
                 n = S.uniform_n
                 P = {"norm": [], "max-abs": []}
@@ -661,7 +814,8 @@ def widened_conventions(S: Settings, a_values):
                         P["max-abs"].append(float(np.mean(np.max(np.abs(X), axis=1) <= thr)))
                 for measure in MEASURES:
                     fams.setdefault(("uniform ±t", ps, measure, legs_name, "J"), []).append(
-                        (float(np.sqrt(np.mean((np.array(P[measure]) - ref) ** 2))), f"a = {a:.0f}", P[measure]))
+                        (float(np.sqrt(np.mean((np.array(P[measure]) - ref) ** 2))), f"a = {a:.0f}", P[measure])
+                    )
         # the linkage model C (position only): 18 length parameters of tolerance 0.05 mm
         for legs_name, legs in LEG_CASES.items():
             tv = np.array([tl if (j // 6 + 1) in legs else 0.0 for j in range(18)])
@@ -670,10 +824,22 @@ def widened_conventions(S: Settings, a_values):
                 for k in ks:
                     P = [fn((jac[p]["C"] * (tv / k) ** 2) @ jac[p]["C"].T, tp) for p in POSES]
                     fams.setdefault(("normal", "linkage (18)", measure, legs_name, "C"), []).append(
-                        (float(np.sqrt(np.mean((np.array(P) - ref[:3]) ** 2))), f"k = {k:g}", P + [np.nan] * 3))
+                        (float(np.sqrt(np.mean((np.array(P) - ref[:3]) ** 2))), f"k = {k:g}", P + [np.nan] * 3)
+                    )
     out = []
     for (dist, ps, measure, legs_name, model), vals in fams.items():
         best = min(vals, key=lambda v: v[0])
-        out.append({"distribution": dist, "parameters": ps, "measure": measure, "legs": legs_name, "model": model,
-                    "tried": len(vals), "best": best[1], "rms": best[0], "P": best[2]})
+        out.append(
+            {
+                "distribution": dist,
+                "parameters": ps,
+                "measure": measure,
+                "legs": legs_name,
+                "model": model,
+                "tried": len(vals),
+                "best": best[1],
+                "rms": best[0],
+                "P": best[2],
+            }
+        )
     return out

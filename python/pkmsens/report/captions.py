@@ -5,6 +5,7 @@ The paper's own captions and statements are in paper.py; :func:`paper_text` join
 figure. Numbers: the paper's figures in their order in its source; E: conventions explored,
 B: beyond the paper.
 """
+
 from __future__ import annotations
 
 from . import paper
@@ -13,109 +14,213 @@ GRID = "mean over a uniform {n} x {n} x {n} grid of C_u, bounds included"
 
 FIGURES = {
     "1-3": dict(
-        name="fig01-03_machine", title="The Orthoglide, its workspace cube C_u and the points Q1, O, Q2",
+        name="fig01-03_machine",
+        title="The Orthoglide, its workspace cube C_u and the points Q1, O, Q2",
         caption="Schematic 3-D view drawn from the nominal geometry (docs/math.md#machine-model) with the platform "
-                "at O (left) and at Q2 (right): guides (pale bands from A_i along x, y, z over the stroke), sliders "
-                "B_i, parallelograms B_i1B_i2C_i2C_i1, platform joints C_i and the tool point P; grey: the cube C_u "
-                "and its diagonal Q1Q2."),
-    "4": dict(name="fig04_mean_px_Cu", title="Mean sensitivity of p_x throughout C_u",
-              caption="|dp_x/dq_k|, " + GRID + ", for the 18 design parameters (a, h, k, rho, L, r of each leg)."),
-    "5": dict(name="fig05_mean_py_Cu", title="Mean sensitivity of p_y throughout C_u",
-              caption="|dp_y/dq_k|, " + GRID + ", for the 18 design parameters (a, h, k, rho, L, r of each leg)."),
-    "6": dict(name="fig06_mean_pz_Cu", title="Mean sensitivity of p_z throughout C_u",
-              caption="|dp_z/dq_k|, " + GRID + ", for the 18 design parameters (a, h, k, rho, L, r of each leg)."),
-    "7": dict(name="fig07_mean_p_Cu", title="Mean sensitivity of p throughout C_u",
-              caption="|dp/dq_k|_2 (norm of column k of C), " + GRID + "."),
-    "8": dict(name="fig08_leg1_px_diagonal", title="Sensitivity of p_x to the parameters of leg 1 along Q1Q2",
-              caption="Coefficients |dp_x/dq_k| of p_x to a1, h1, k1, rho1, L1, r1 for P on the diagonal ({n} "
-                      "points).{note}"),
-    "9": dict(name="fig09_leg1_py_diagonal", title="Sensitivity of p_y to the parameters of leg 1 along Q1Q2",
-              caption="Coefficients |dp_y/dq_k| of p_y to a1, h1, k1, rho1, L1, r1 for P on the diagonal ({n} "
-                      "points).{note}"),
-    "10": dict(name="fig10_leg1_p_diagonal", title="Sensitivity of p to the parameters of leg 1 along Q1Q2",
-               caption="Coefficients |dp/dq_k|_2 of p to a1, h1, k1, rho1, L1, r1 for P on the diagonal ({n} "
-                       "points).{note}"),
-    "11": dict(name="fig11_global_diagonal", title="Global sensitivities of p, p_x, p_y, p_z along Q1Q2",
-               caption="|C|_F for p, and the row norms |C_m,:|_2 for p_x, p_y, p_z.{note} On the diagonal the three "
-                       "coordinates play symmetric roles."),
-    "12": dict(name="fig12_O_px", title="Sensitivity of p_x at the isotropic configuration O",
-               caption="|dp_x/dq_k| for the 18 parameters with P at O."),
-    "13": dict(name="fig13_O_p", title="Sensitivity of p at the isotropic configuration O",
-               caption="|dp/dq_k|_2 for the 18 parameters with P at O."),
-    "14": dict(name="fig14_Q2_px", title="Sensitivity of p_x at Q2",
-               caption="|dp_x/dq_k| for the 18 parameters with P at Q2."),
-    "15": dict(name="fig15_Q2_p", title="Sensitivity of p at Q2",
-               caption="|dp/dq_k|_2 for the 18 parameters with P at Q2."),
-    "21a": dict(name="fig21a_mu_dimensional", title="Sensitivity of the position to dimensional variations along Q1Q2",
-                caption="mu_k = sqrt(sum over legs and components of J[m, 11 i + k]^2) "
-                        "(docs/math.md#sensitivity-indices) for dL, dex, dey, dez, dl, dm (mm/mm).{note}"),
-    "21b": dict(name="fig21b_mu_angular", title="Sensitivity of the position to angular variations along Q1Q2",
-                caption="mu_k for dthAx, dthAy, dthAz, dgx, dgy (left axis mm/rad, right axis mm/deg).{note}"),
-    "22a": dict(name="fig22a_nu_dimensional",
-                title="Sensitivity of the orientation to dimensional variations along Q1Q2",
-                caption="nu_r = arccos((tr Q_r - 1)/2) with the paper's Q_r (docs/math.md#sensitivity-indices) for "
-                        "dl and dm (left axis rad/mm, right axis deg/mm); dotted: the small-angle form "
-                        "sqrt(nu_x^2 + nu_y^2 + nu_z^2), which coincides here. dL and de have no effect on the "
-                        "orientation (they are not in J_theta).{note}"),
-    "22b": dict(name="fig22b_nu_angular", title="Sensitivity of the orientation to angular variations along Q1Q2",
-                caption="nu_r for dthAx, dthAy, dgx, dgy (rad/rad); dotted: the small-angle form, which differs "
-                        "because the components nu_x, nu_y, nu_z are of order 1 rad per rad.{note}"),
-    "23a": dict(name="fig23a_worst_position", title="Maximum position error along Q1Q2 (tolerances 0.05 mm, 0.03 deg)",
-                caption="Exact worst case max |J e| over |e_k| <= t_k (the farthest vertex of the error zonotope, "
-                        "docs/math.md#worst-case) for the raw and for the paper's parameters, with the two cheap "
-                        "bounds. Star: the paper's value."),
-    "23b": dict(name="fig23b_worst_orientation",
-                title="Maximum orientation error along Q1Q2 (tolerances 0.05 mm, 0.03 deg)",
-                caption="Exact worst case max |J_theta e| over |e_k| <= t_k for the raw and for the paper's "
-                        "parameters, with the two cheap bounds. Star: the paper's value."),
-    "B1": dict(name="figB1_linearisation_map", title="Linearisation error over C_u at the paper's tolerances",
-               caption="Per pose of three slices ({n} x {n} each), {samples} sets of the 60 raw errors (normal, sigma = "
-                       "t/3) drawn once and pushed through the exact model (Newton on the six bar constraints) and "
-                       "through the linear model: relative RMS of the difference of the pose-error vectors."),
-    "B2": dict(name="figB2_linearisation_scaling", title="Linearisation error against the size of the tolerances",
-               caption="All tolerances multiplied by the factor on the horizontal axis (1 = 0.05 mm / 0.03 deg); "
-                       "relative RMS difference between exact and linear pose errors (same draws)."),
-    "B3": dict(name="figB3_worst_case_cube", title="Worst case over the whole cube C_u",
-               caption="Exact worst case (raw parameters, 0.05 mm / 0.03 deg) on the slices z = lo, 0, hi ({n} x {n} "
-                       "points each)."),
-    "B4": dict(name="figB4_probability_cube", title="Closed-form probabilities over C_u (stated convention)",
-               caption="1 - P(|dp| <= 0.3 mm) and 1 - P(dθ <= 0.25 deg) ({label}) on the slices z = lo, 0, hi, log "
-                       "colour scale (values below 1e-6, the accuracy of the closed form, are clipped)."),
-    "E1": dict(name="figE1_item7_vs_a", title="Statement 7: position error at Q2 for dthAy = 1 deg, against a",
-               caption="mu_dthAy x 1 deg (the index of Fig. 21b: all three legs combined as a root sum of squares), "
-                       "the effect of dthAy on one leg (linear and exact model) and of dthAy = 1 deg on all three "
-                       "legs at once (exact). Horizontal: the paper's 4.8 mm; vertical: values of a with a meaning "
-                       "(our default: the start of the stroke; rho_i = 0 at O; rho_i = 0 at Q2)."),
-    "E2": dict(name="figE2_item8_vs_a", title="Statement 8: worst case at Q2 against a, parameter set and bound",
-               caption="Exact worst case and the two cheap bounds at Q2 for the raw (60) and the paper's (33 / 18) "
-                       "parameters. The orientation does not depend on a. Vertical lines: the values of a with a "
-                       "meaning."),
-    "E3": dict(name="figE3_item9_vs_a", title="Statement 9: Table 1 (closed form) against a, sigma and parameter set",
-               caption="Each panel one cell of Table 1; solid: raw parameters, dashed: the paper's; colour: k_sigma. "
-                       "Gold: the paper's value with a band of two binomial standard errors of its 3000-sample "
-                       "estimate."),
-    "E4": dict(name="figE4_item9_distance", title="Which normal convention comes closest to the paper's Table 1 (a fit)",
-               caption="RMS of the six differences between our closed-form Table 1 and the paper's, over k_sigma "
-                       "and a, for both parameter sets (log colour scale). Star: the minimum of each panel."),
-    "E5": dict(name="figE5_probability_cube_fit", title="Closed-form probabilities over C_u at the fitted convention",
-               caption="As Fig. B4, at the normal convention fitted to the paper's Table 1 ({label}). A fit, not the "
-                       "paper's convention: shown only to see where the fit moves the probabilities."),
+        "at O (left) and at Q2 (right): guides (pale bands from A_i along x, y, z over the stroke), sliders "
+        "B_i, parallelograms B_i1B_i2C_i2C_i1, platform joints C_i and the tool point P; grey: the cube C_u "
+        "and its diagonal Q1Q2.",
+    ),
+    "4": dict(
+        name="fig04_mean_px_Cu",
+        title="Mean sensitivity of p_x throughout C_u",
+        caption="|dp_x/dq_k|, " + GRID + ", for the 18 design parameters (a, h, k, rho, L, r of each leg).",
+    ),
+    "5": dict(
+        name="fig05_mean_py_Cu",
+        title="Mean sensitivity of p_y throughout C_u",
+        caption="|dp_y/dq_k|, " + GRID + ", for the 18 design parameters (a, h, k, rho, L, r of each leg).",
+    ),
+    "6": dict(
+        name="fig06_mean_pz_Cu",
+        title="Mean sensitivity of p_z throughout C_u",
+        caption="|dp_z/dq_k|, " + GRID + ", for the 18 design parameters (a, h, k, rho, L, r of each leg).",
+    ),
+    "7": dict(
+        name="fig07_mean_p_Cu",
+        title="Mean sensitivity of p throughout C_u",
+        caption="|dp/dq_k|_2 (norm of column k of C), " + GRID + ".",
+    ),
+    "8": dict(
+        name="fig08_leg1_px_diagonal",
+        title="Sensitivity of p_x to the parameters of leg 1 along Q1Q2",
+        caption="Coefficients |dp_x/dq_k| of p_x to a1, h1, k1, rho1, L1, r1 for P on the diagonal ({n} points).{note}",
+    ),
+    "9": dict(
+        name="fig09_leg1_py_diagonal",
+        title="Sensitivity of p_y to the parameters of leg 1 along Q1Q2",
+        caption="Coefficients |dp_y/dq_k| of p_y to a1, h1, k1, rho1, L1, r1 for P on the diagonal ({n} points).{note}",
+    ),
+    "10": dict(
+        name="fig10_leg1_p_diagonal",
+        title="Sensitivity of p to the parameters of leg 1 along Q1Q2",
+        caption="Coefficients |dp/dq_k|_2 of p to a1, h1, k1, rho1, L1, r1 for P on the diagonal ({n} points).{note}",
+    ),
+    "11": dict(
+        name="fig11_global_diagonal",
+        title="Global sensitivities of p, p_x, p_y, p_z along Q1Q2",
+        caption="|C|_F for p, and the row norms |C_m,:|_2 for p_x, p_y, p_z.{note} On the diagonal the three "
+        "coordinates play symmetric roles.",
+    ),
+    "12": dict(
+        name="fig12_O_px",
+        title="Sensitivity of p_x at the isotropic configuration O",
+        caption="|dp_x/dq_k| for the 18 parameters with P at O.",
+    ),
+    "13": dict(
+        name="fig13_O_p",
+        title="Sensitivity of p at the isotropic configuration O",
+        caption="|dp/dq_k|_2 for the 18 parameters with P at O.",
+    ),
+    "14": dict(
+        name="fig14_Q2_px", title="Sensitivity of p_x at Q2", caption="|dp_x/dq_k| for the 18 parameters with P at Q2."
+    ),
+    "15": dict(
+        name="fig15_Q2_p", title="Sensitivity of p at Q2", caption="|dp/dq_k|_2 for the 18 parameters with P at Q2."
+    ),
+    "21a": dict(
+        name="fig21a_mu_dimensional",
+        title="Sensitivity of the position to dimensional variations along Q1Q2",
+        caption="mu_k = sqrt(sum over legs and components of J[m, 11 i + k]^2) "
+        "(docs/math.md#sensitivity-indices) for dL, dex, dey, dez, dl, dm (mm/mm).{note}",
+    ),
+    "21b": dict(
+        name="fig21b_mu_angular",
+        title="Sensitivity of the position to angular variations along Q1Q2",
+        caption="mu_k for dthAx, dthAy, dthAz, dgx, dgy (left axis mm/rad, right axis mm/deg).{note}",
+    ),
+    "22a": dict(
+        name="fig22a_nu_dimensional",
+        title="Sensitivity of the orientation to dimensional variations along Q1Q2",
+        caption="nu_r = arccos((tr Q_r - 1)/2) with the paper's Q_r (docs/math.md#sensitivity-indices) for "
+        "dl and dm (left axis rad/mm, right axis deg/mm); dotted: the small-angle form "
+        "sqrt(nu_x^2 + nu_y^2 + nu_z^2), which coincides here. dL and de have no effect on the "
+        "orientation (they are not in J_theta).{note}",
+    ),
+    "22b": dict(
+        name="fig22b_nu_angular",
+        title="Sensitivity of the orientation to angular variations along Q1Q2",
+        caption="nu_r for dthAx, dthAy, dgx, dgy (rad/rad); dotted: the small-angle form, which differs "
+        "because the components nu_x, nu_y, nu_z are of order 1 rad per rad.{note}",
+    ),
+    "23a": dict(
+        name="fig23a_worst_position",
+        title="Maximum position error along Q1Q2 (tolerances 0.05 mm, 0.03 deg)",
+        caption="Exact worst case max |J e| over |e_k| <= t_k (the farthest vertex of the error zonotope, "
+        "docs/math.md#worst-case) for the raw and for the paper's parameters, with the two cheap "
+        "bounds. Star: the paper's value.",
+    ),
+    "23b": dict(
+        name="fig23b_worst_orientation",
+        title="Maximum orientation error along Q1Q2 (tolerances 0.05 mm, 0.03 deg)",
+        caption="Exact worst case max |J_theta e| over |e_k| <= t_k for the raw and for the paper's "
+        "parameters, with the two cheap bounds. Star: the paper's value.",
+    ),
+    "B1": dict(
+        name="figB1_linearisation_map",
+        title="Linearisation error over C_u at the paper's tolerances",
+        caption="Per pose of three slices ({n} x {n} each), {samples} sets of the 60 raw errors (normal, sigma = "
+        "t/3) drawn once and pushed through the exact model (Newton on the six bar constraints) and "
+        "through the linear model: relative RMS of the difference of the pose-error vectors.",
+    ),
+    "B2": dict(
+        name="figB2_linearisation_scaling",
+        title="Linearisation error against the size of the tolerances",
+        caption="All tolerances multiplied by the factor on the horizontal axis (1 = 0.05 mm / 0.03 deg); "
+        "relative RMS difference between exact and linear pose errors (same draws).",
+    ),
+    "B3": dict(
+        name="figB3_worst_case_cube",
+        title="Worst case over the whole cube C_u",
+        caption="Exact worst case (raw parameters, 0.05 mm / 0.03 deg) on the slices z = lo, 0, hi ({n} x {n} "
+        "points each).",
+    ),
+    "B4": dict(
+        name="figB4_probability_cube",
+        title="Closed-form probabilities over C_u (stated convention)",
+        caption="1 - P(|dp| <= 0.3 mm) and 1 - P(dθ <= 0.25 deg) ({label}) on the slices z = lo, 0, hi, log "
+        "colour scale (values below 1e-6, the accuracy of the closed form, are clipped).",
+    ),
+    "E1": dict(
+        name="figE1_item7_vs_a",
+        title="Statement 7: position error at Q2 for dthAy = 1 deg, against a",
+        caption="mu_dthAy x 1 deg (the index of Fig. 21b: all three legs combined as a root sum of squares), "
+        "the effect of dthAy on one leg (linear and exact model) and of dthAy = 1 deg on all three "
+        "legs at once (exact). Horizontal: the paper's 4.8 mm; vertical: values of a with a meaning "
+        "(our default: the start of the stroke; rho_i = 0 at O; rho_i = 0 at Q2).",
+    ),
+    "E2": dict(
+        name="figE2_item8_vs_a",
+        title="Statement 8: worst case at Q2 against a, parameter set and bound",
+        caption="Exact worst case and the two cheap bounds at Q2 for the raw (60) and the paper's (33 / 18) "
+        "parameters. The orientation does not depend on a. Vertical lines: the values of a with a "
+        "meaning.",
+    ),
+    "E3": dict(
+        name="figE3_item9_vs_a",
+        title="Statement 9: Table 1 (closed form) against a, sigma and parameter set",
+        caption="Each panel one cell of Table 1; solid: raw parameters, dashed: the paper's; colour: k_sigma. "
+        "Gold: the paper's value with a band of two binomial standard errors of its 3000-sample "
+        "estimate.",
+    ),
+    "E4": dict(
+        name="figE4_item9_distance",
+        title="Which normal convention comes closest to the paper's Table 1 (a fit)",
+        caption="RMS of the six differences between our closed-form Table 1 and the paper's, over k_sigma "
+        "and a, for both parameter sets (log colour scale). Star: the minimum of each panel.",
+    ),
+    "E5": dict(
+        name="figE5_probability_cube_fit",
+        title="Closed-form probabilities over C_u at the fitted convention",
+        caption="As Fig. B4, at the normal convention fitted to the paper's Table 1 ({label}). A fit, not the "
+        "paper's convention: shown only to see where the fit moves the probabilities.",
+    ),
 }
 for _num, _pose, _where in (("24", "Q1", "Q1"), ("25", "O", "the isotropic configuration O"), ("26", "Q2", "Q2")):
     for _sub, _q in (("a", "position"), ("b", "orientation")):
         FIGURES[_num + _sub] = dict(
-            name=f"fig{_num}{_sub}_pdf_{_q}_{_pose}", title=f"pdf of the {_q} error at {_where}",
+            name=f"fig{_num}{_sub}_pdf_{_q}_{_pose}",
+            title=f"pdf of the {_q} error at {_where}",
             caption="Histogram of {n} Monte Carlo samples (linear model, normal errors) and the closed-form pdf "
-                    "(numerical derivative of the generalized chi-square CDF) at the stated convention (raw "
-                    "parameters, sigma = t/3, a = {a} mm). Dashed: the Table 1 threshold.")
+            "(numerical derivative of the generalized chi-square CDF) at the stated convention (raw "
+            "parameters, sigma = t/3, a = {a} mm). Dashed: the Table 1 threshold.",
+        )
 
 # report figure -> key of paper.SAYS quoted beside it (figures 4-7 quote the statement once, on Fig. 4)
-SAYS_KEY = {"4": "4-7", "8": "8-10", "9": "8-10", "10": "8-10", "11": "11", "12": "12-13", "13": "12-13",
-            "14": "14-15", "15": "14-15", "21a": "21a", "21b": "21b", "22a": "22a", "22b": "22b", "23a": "23",
-            "23b": "23", "24a": "24-26", "24b": "24-26", "25a": "24-26", "25b": "24-26", "26a": "24-26",
-            "26b": "24-26", "E1": "21b", "E2": "23", "E3": "24-26"}
-PAPER_NOTE = {"B1": "", "B2": "", "B3": "The paper shows the worst case along Q1Q2 only (Fig. 23).",
-              "B4": "The paper gives the probabilities at Q1, O and Q2 only (Table 1).", "E4": "", "E5": ""}
+SAYS_KEY = {
+    "4": "4-7",
+    "8": "8-10",
+    "9": "8-10",
+    "10": "8-10",
+    "11": "11",
+    "12": "12-13",
+    "13": "12-13",
+    "14": "14-15",
+    "15": "14-15",
+    "21a": "21a",
+    "21b": "21b",
+    "22a": "22a",
+    "22b": "22b",
+    "23a": "23",
+    "23b": "23",
+    "24a": "24-26",
+    "24b": "24-26",
+    "25a": "24-26",
+    "25b": "24-26",
+    "26a": "24-26",
+    "26b": "24-26",
+    "E1": "21b",
+    "E2": "23",
+    "E3": "24-26",
+}
+PAPER_NOTE = {
+    "B1": "",
+    "B2": "",
+    "B3": "The paper shows the worst case along Q1Q2 only (Fig. 23).",
+    "B4": "The paper gives the probabilities at Q1, O and Q2 only (Table 1).",
+    "E4": "",
+    "E5": "",
+}
 
 
 def paper_text(number: str) -> str:
@@ -129,7 +234,9 @@ def paper_text(number: str) -> str:
     if number in SAYS_KEY:
         parts.append(paper.SAYS[SAYS_KEY[number]])
     if number == "1-3":
-        parts = ["Fig. 1: basic kinematic architecture; Fig. 2: morphology of the i-th leg (PRPaRR); Fig. 3: the "
-                 "Cartesian workspace C_u (200 mm cube) and Q1, Q2, the vertices on x = y = z closest to the "
-                 "singularities."]
+        parts = [
+            "Fig. 1: basic kinematic architecture; Fig. 2: morphology of the i-th leg (PRPaRR); Fig. 3: the "
+            "Cartesian workspace C_u (200 mm cube) and Q1, Q2, the vertices on x = y = z closest to the "
+            "singularities."
+        ]
     return " ".join(parts)

@@ -6,6 +6,7 @@ A section module receives a :class:`Context`, computes through ``analysis``, dra
 and ``sec.p(text)``. Results that later sections need go into ``ctx.data`` (shared arrays) and
 ``ctx.results`` (written to data/results.json).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -23,7 +24,7 @@ class Context:
         self.out = out
         self.S = S
         self.m = pkmsens.Orthoglide()
-        self.sp = {k: float(self.m.points[k][0]) for k in A.POSES}      # s of Q1, O, Q2 on the diagonal
+        self.sp = {k: float(self.m.points[k][0]) for k in A.POSES}  # s of Q1, O, Q2 on the diagonal
         self.sections: dict[str, Section] = {}
         self.verdicts: dict = {}
         self.results: dict = {}
@@ -41,16 +42,25 @@ class Context:
     def named_a_lines(self):
         return [(v, f"a = {v:.1f} mm: {k}") for k, v in A.named_a(self.m).items()]
 
-    def figure(self, sec: str | Section, number: str, ours: str, data: list, paper_text: str | None = None,
-               **fields) -> list:
+    def figure(
+        self, sec: str | Section, number: str, ours: str, data: list, paper_text: str | None = None, **fields
+    ) -> list:
         """Register figure ``number`` (title, caption and file name from captions.FIGURES, filled
         with ``fields``) in a section; returns the file paths the plotting function must write."""
         spec = captions.FIGURES[number]
         if paper_text is None:
             paper_text = captions.paper_text(number)
         files = self.out.figure_paths(spec["name"].format(**fields))
-        fig = Figure(number, files[0][1], spec["title"].format(**fields), spec["caption"].format(**fields),
-                     paper_text, ours, list(data), [rel for _, rel in files[1:]])
+        fig = Figure(
+            number,
+            files[0][1],
+            spec["title"].format(**fields),
+            spec["caption"].format(**fields),
+            paper_text,
+            ours,
+            list(data),
+            [rel for _, rel in files[1:]],
+        )
         (self.sections[sec] if isinstance(sec, str) else sec).add(fig)
         self.out.figures.append(fig)
         return [p for p, _ in files]

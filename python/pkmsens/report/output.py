@@ -10,6 +10,7 @@ marker, or the layout of reports written before the marker existed), unless ``fo
 Every file operation that fails raises :class:`ReportError` with a message naming the path; the
 command prints it as ``error: ...`` and exits with status 1.
 """
+
 from __future__ import annotations
 
 import csv
@@ -58,8 +59,10 @@ def check_destination(out: str | os.PathLike, force: bool = False) -> pathlib.Pa
     dest = pathlib.Path(os.path.normpath(dest))
     cwd, home = pathlib.Path.cwd().absolute(), pathlib.Path.home().absolute()
     if dest.name in ("", ".", "..") or dest == dest.parent or dest == cwd or dest in cwd.parents or dest == home:
-        raise ReportError(f"--out must name a folder of its own (not the current folder, one of its parents or "
-                          f"the home folder), got {text!r}")
+        raise ReportError(
+            f"--out must name a folder of its own (not the current folder, one of its parents or "
+            f"the home folder), got {text!r}"
+        )
     if dest.is_symlink() and not force:
         raise ReportError(f"--out {text} is a symbolic link; pass --force to replace it")
     if dest.exists() or dest.is_symlink():
@@ -67,8 +70,10 @@ def check_destination(out: str | os.PathLike, force: bool = False) -> pathlib.Pa
             if not force:
                 raise ReportError(f"--out {text} exists and is not a folder; pass --force to replace it")
         elif any(dest.iterdir()) and not is_report(dest) and not force:
-            raise ReportError(f"--out {text} is a folder that is not a pkmsens report (no {MARKER}); "
-                              "pass --force to replace it, or choose another folder")
+            raise ReportError(
+                f"--out {text} is a folder that is not a pkmsens report (no {MARKER}); "
+                "pass --force to replace it, or choose another folder"
+            )
     parent = dest.parent
     if parent.exists() and not parent.is_dir():
         raise ReportError(f"--out {text}: {parent} is not a folder")
@@ -111,18 +116,19 @@ class ReportFolder:
                 os.fsync(f.fileno())
             moved = False
             if self.dest.is_symlink() or (self.dest.exists() and not self.dest.is_dir()):
-                self.dest.unlink()                    # --force on a file or a link (checked before)
+                self.dest.unlink()  # --force on a file or a link (checked before)
             elif self.dest.exists():
                 if any(self.dest.iterdir()) and not is_report(self.dest) and not self.force:
-                    raise ReportError(f"{self.dest} changed during the run and is not a pkmsens report; "
-                                      "nothing was replaced")
+                    raise ReportError(
+                        f"{self.dest} changed during the run and is not a pkmsens report; nothing was replaced"
+                    )
                 os.rename(self.dest, old)
                 moved = True
             try:
                 os.rename(self.tmp, self.dest)
             except OSError:
                 if moved:
-                    os.rename(old, self.dest)         # put the previous report back
+                    os.rename(old, self.dest)  # put the previous report back
                 raise
             if moved:
                 shutil.rmtree(old, ignore_errors=True)

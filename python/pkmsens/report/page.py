@@ -3,26 +3,27 @@ written as Markdown (report.md), and the same Markdown rendered to HTML (index.h
 markdown-it-py inside a Jinja2 template (a viewport meta tag, inline styles, no scripts, every
 link relative). Texts use Markdown inline markup: **bold**, *emphasis*, `code`, [text](href).
 """
+
 from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field
 
 import jinja2
-from markupsafe import Markup
 from markdown_it import MarkdownIt
+from markupsafe import Markup
 
 
 @dataclass
 class Figure:
-    number: str            # report figure number, e.g. "21a" or "B1"
-    path: str              # figure file shown on the page (PNG if written, else SVG), relative
+    number: str  # report figure number, e.g. "21a" or "B1"
+    path: str  # figure file shown on the page (PNG if written, else SVG), relative
     title: str
-    caption: str = ""      # what is drawn and how (ours)
-    paper: str = ""        # the paper's caption / statement (theirs)
-    ours: str = ""         # what we find, with numbers
-    data: list = field(default_factory=list)         # relative paths of the data behind it
-    alternates: list = field(default_factory=list)   # the same figure in other formats (SVG)
+    caption: str = ""  # what is drawn and how (ours)
+    paper: str = ""  # the paper's caption / statement (theirs)
+    ours: str = ""  # what we find, with numbers
+    data: list = field(default_factory=list)  # relative paths of the data behind it
+    alternates: list = field(default_factory=list)  # the same figure in other formats (SVG)
 
     @property
     def anchor(self) -> str:
@@ -49,13 +50,13 @@ class Table:
 
 @dataclass
 class Verdict:
-    item: str               # "1" .. "9", or a letter for claims beyond the numbered statements
+    item: str  # "1" .. "9", or a letter for claims beyond the numbered statements
     title: str
-    paper: str              # what the paper says
-    verdict: str            # "holds", "partly holds", "differs", "undecidable", "not yet checked"
-    evidence: list          # list of text lines (ours, with numbers)
+    paper: str  # what the paper says
+    verdict: str  # "holds", "partly holds", "differs", "undecidable", "not yet checked"
+    evidence: list  # list of text lines (ours, with numbers)
     why: str = ""
-    headline: str = ""      # one line for the summary table (ours against the paper's)
+    headline: str = ""  # one line for the summary table (ours against the paper's)
 
     @property
     def anchor(self) -> str:
@@ -69,11 +70,11 @@ class Section:
     blocks: list = field(default_factory=list)
     level: int = 2
 
-    def p(self, text: str) -> "Section":
+    def p(self, text: str) -> Section:
         self.blocks.append(("p", text))
         return self
 
-    def items(self, lines) -> "Section":
+    def items(self, lines) -> Section:
         self.blocks.append(("list", list(lines)))
         return self
 
@@ -128,8 +129,14 @@ def _table_md(t: Table) -> str:
 
 def _figure_md(f: Figure) -> str:
     title, caption = md_text(f.title), md_text(f.caption)
-    lines = [f'<a id="{f.anchor}"></a>', "", f"![Figure {f.number}: {title}]({f.path})", "",
-             f"**Figure {f.number}. {title}** {caption}".rstrip(), ""]
+    lines = [
+        f'<a id="{f.anchor}"></a>',
+        "",
+        f"![Figure {f.number}: {title}]({f.path})",
+        "",
+        f"**Figure {f.number}. {title}** {caption}".rstrip(),
+        "",
+    ]
     if f.paper:
         lines += [f"> **Paper:** {md_text(f.paper)}", ""]
     if f.ours:
@@ -139,8 +146,16 @@ def _figure_md(f: Figure) -> str:
 
 
 def _verdict_md(v: Verdict) -> str:
-    lines = [f'<a id="{v.anchor}"></a>', "", f"### Statement {v.item}: {md_text(v.title)} — "
-             f"**{v.verdict.upper()}**", "", f"> **Paper:** {md_text(v.paper)}", "", "**Evidence (ours):**", ""]
+    lines = [
+        f'<a id="{v.anchor}"></a>',
+        "",
+        f"### Statement {v.item}: {md_text(v.title)} — **{v.verdict.upper()}**",
+        "",
+        f"> **Paper:** {md_text(v.paper)}",
+        "",
+        "**Evidence (ours):**",
+        "",
+    ]
     lines += [f"- {md_text(e)}" for e in v.evidence]
     if v.why:
         lines += ["", f"**Why:** {md_text(v.why)}"]
@@ -221,6 +236,7 @@ _MD = MarkdownIt("commonmark", {"html": True, "typographer": False}).enable("tab
 
 def _wrap_tables(md: MarkdownIt) -> None:
     """Tables in a scrolling box (narrow screens); markdown-it's own renderer otherwise."""
+
     def table_open(self, tokens, idx, options, env):
         return '<div class="tablewrap"><table>\n'
 

@@ -1,6 +1,7 @@
 """Matplotlib figures of the report (Agg backend). Each function draws one figure from arrays it is
 given and saves it to every path it is given (PNG and/or SVG, by extension); the same arrays are
 written as CSV by the caller. Shared by every section of the report (and by other reports)."""
+
 from __future__ import annotations
 
 import matplotlib
@@ -13,13 +14,31 @@ from matplotlib.patches import Patch  # noqa: E402
 
 DPI = 120
 LEG_COLORS = ("#1f77b4", "#d62728", "#2ca02c")
-STYLES = [dict(ls="-", marker="o"), dict(ls="--", marker="s"), dict(ls=":", marker="^"),
-          dict(ls="-.", marker="D"), dict(ls=(0, (5, 1, 1, 1)), marker="v"), dict(ls=(0, (1, 1)), marker="x")]
+STYLES = [
+    dict(ls="-", marker="o"),
+    dict(ls="--", marker="s"),
+    dict(ls=":", marker="^"),
+    dict(ls="-.", marker="D"),
+    dict(ls=(0, (5, 1, 1, 1)), marker="v"),
+    dict(ls=(0, (1, 1)), marker="x"),
+]
 
-plt.rcParams.update({"font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 10,
-                     "xtick.labelsize": 10, "ytick.labelsize": 10, "axes.grid": True, "grid.alpha": 0.3,
-                     "savefig.bbox": "tight", "figure.dpi": DPI, "svg.fonttype": "none",
-                     "svg.hashsalt": "pkmsens"})
+plt.rcParams.update(
+    {
+        "font.size": 11,
+        "axes.titlesize": 12,
+        "axes.labelsize": 11,
+        "legend.fontsize": 10,
+        "xtick.labelsize": 10,
+        "ytick.labelsize": 10,
+        "axes.grid": True,
+        "grid.alpha": 0.3,
+        "savefig.bbox": "tight",
+        "figure.dpi": DPI,
+        "svg.fonttype": "none",
+        "svg.hashsalt": "pkmsens",
+    }
+)
 
 
 def _save(fig, paths):
@@ -35,23 +54,30 @@ def _mark_poses(ax, s_points):
     """Vertical lines and labels at Q1, O, Q2 on a diagonal plot (s = p_x = p_y = p_z)."""
     for name, s in s_points.items():
         ax.axvline(s, color="0.45", lw=0.8, ls=":", zorder=0)
-        ax.text(s, 1.01, name, transform=ax.get_xaxis_transform(), ha="center", va="bottom", fontsize=10,
-                color="0.25")
+        ax.text(s, 1.01, name, transform=ax.get_xaxis_transform(), ha="center", va="bottom", fontsize=10, color="0.25")
 
 
 DIAG_XLABEL = "position along Q1Q2: p_x = p_y = p_z (mm)"
 
 
-def diagonal_lines(path, s, curves, ylabel, title, s_points, coincide_note="", secondary=None, logy=False,
-                   extra=None):
+def diagonal_lines(path, s, curves, ylabel, title, s_points, coincide_note="", secondary=None, logy=False, extra=None):
     """curves: list of (label, y) drawn with distinct line styles so coinciding curves stay visible."""
     fig, ax = plt.subplots(figsize=(8, 4.6))
     n = len(s)
     every = max(1, n // 12)
     for i, (label, y) in enumerate(curves):
         st = STYLES[i % len(STYLES)]
-        ax.plot(s, y, ls=st["ls"], marker=st["marker"], markevery=(i * max(1, every // len(curves)) % every, every),
-                ms=5, lw=1.8, label=label, color=f"C{i}")
+        ax.plot(
+            s,
+            y,
+            ls=st["ls"],
+            marker=st["marker"],
+            markevery=(i * max(1, every // len(curves)) % every, every),
+            ms=5,
+            lw=1.8,
+            label=label,
+            color=f"C{i}",
+        )
     if extra:
         extra(ax)
     ax.set_xlabel(DIAG_XLABEL)
@@ -69,8 +95,16 @@ def diagonal_lines(path, s, curves, ylabel, title, s_points, coincide_note="", s
     leg = ax.legend(loc="upper left", bbox_to_anchor=(x_leg, 1.0), framealpha=0.9, borderaxespad=0)
     if coincide_note:
         note = coincide_note.replace("coinciding curves: ", "coinciding curves:\n").replace("; ", "\n")
-        ax.text(x_leg, 0.0, note, transform=ax.transAxes, ha="left", va="bottom", fontsize=9,
-                bbox=dict(fc="white", ec="0.7", alpha=0.9))
+        ax.text(
+            x_leg,
+            0.0,
+            note,
+            transform=ax.transAxes,
+            ha="left",
+            va="bottom",
+            fontsize=9,
+            bbox=dict(fc="white", ec="0.7", alpha=0.9),
+        )
     del leg
     _save(fig, path)
 
@@ -83,20 +117,39 @@ def parameter_bars(path, labels, values, ylabel, title, note=""):
     ax.bar(x, values, color=colors, edgecolor="black", lw=0.5)
     top = max(float(np.max(values)), 1e-12)
     for xi, v in zip(x, values):
-        ax.text(xi, v + 0.015 * top, f"{v:.3g}" if abs(v) >= 5e-4 else "0", ha="center", va="bottom",
-                fontsize=8, rotation=90)
+        ax.text(
+            xi,
+            v + 0.015 * top,
+            f"{v:.3g}" if abs(v) >= 5e-4 else "0",
+            ha="center",
+            va="bottom",
+            fontsize=8,
+            rotation=90,
+        )
     ax.set_xticks(x)
     ax.set_xticklabels(labels, rotation=0)
     ax.set_ylim(0, top * 1.22)
     ax.set_xlabel("design parameter q_k (legs 1, 2, 3)")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
-    ax.legend(handles=[Patch(color=LEG_COLORS[leg], label=f"leg {leg + 1}") for leg in range(3)],
-              loc="upper right", ncol=3, framealpha=0.9)
+    ax.legend(
+        handles=[Patch(color=LEG_COLORS[leg], label=f"leg {leg + 1}") for leg in range(3)],
+        loc="upper right",
+        ncol=3,
+        framealpha=0.9,
+    )
     ax.grid(axis="x", visible=False)
     if note:
-        ax.text(0.01, 0.98, note, transform=ax.transAxes, ha="left", va="top", fontsize=9,
-                bbox=dict(fc="white", ec="0.7", alpha=0.9))
+        ax.text(
+            0.01,
+            0.98,
+            note,
+            transform=ax.transAxes,
+            ha="left",
+            va="top",
+            fontsize=9,
+            bbox=dict(fc="white", ec="0.7", alpha=0.9),
+        )
     _save(fig, path)
 
 
@@ -108,7 +161,7 @@ def machine_3d(path, geoms, titles, lo, hi, points):
     from mpl_toolkits.mplot3d import proj3d
 
     fig = plt.figure(figsize=(12, 5.8))
-    labels = []             # (axes, text, 3-D point, colour)
+    labels = []  # (axes, text, 3-D point, colour)
     for k, (g, title) in enumerate(zip(geoms, titles)):
         ax = fig.add_subplot(1, len(geoms), k + 1, projection="3d")
         c = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
@@ -135,7 +188,7 @@ def machine_3d(path, geoms, titles, lo, hi, points):
             ax.plot(*zip(c1, c2), color=col, lw=2.5)
             ax.plot(*zip(b1, c1), color=col, lw=1.6)
             ax.plot(*zip(b2, c2), color=col, lw=1.6)
-            ax.plot(*zip(g["C"][i], g["P"]), color="k", lw=2.0)            # platform
+            ax.plot(*zip(g["C"][i], g["P"]), color="k", lw=2.0)  # platform
         ax.scatter(*g["P"], color="m", s=40, depthshade=False)
         if not any(np.allclose(pnt, g["P"]) for pnt in points.values()):
             labels.append((ax, "P", np.asarray(g["P"], float), "m"))
@@ -163,9 +216,18 @@ def machine_3d(path, geoms, titles, lo, hi, points):
     for ax, text, pnt, col in labels:
         x2, y2, _ = proj3d.proj_transform(*pnt, ax.get_proj())
         px, py = ax.transData.transform((x2, y2))
-        t = fig.text(0, 0, text, color=col, fontsize=9, transform=None, ha="left", va="bottom",
-                     bbox=dict(fc="white", ec="none", alpha=0.7, pad=0.5))
-        for step in range(60):                      # try positions around the point, nearest first
+        t = fig.text(
+            0,
+            0,
+            text,
+            color=col,
+            fontsize=9,
+            transform=None,
+            ha="left",
+            va="bottom",
+            bbox=dict(fc="white", ec="none", alpha=0.7, pad=0.5),
+        )
+        for step in range(60):  # try positions around the point, nearest first
             ring, k = divmod(step, 8)
             ang = np.pi / 4 * k + np.pi / 8
             r = 6 + 9 * ring
@@ -177,8 +239,12 @@ def machine_3d(path, geoms, titles, lo, hi, points):
                 break
         placed.append(t.get_window_extent(renderer))
         texts.append(t)
-    overlaps = [(a.get_text(), b.get_text()) for i, a in enumerate(texts) for b in texts[i + 1:]
-                if a.get_window_extent(renderer).overlaps(b.get_window_extent(renderer))]
+    overlaps = [
+        (a.get_text(), b.get_text())
+        for i, a in enumerate(texts)
+        for b in texts[i + 1 :]
+        if a.get_window_extent(renderer).overlaps(b.get_window_extent(renderer))
+    ]
     _save(fig, path)
     return overlaps
 
@@ -188,8 +254,17 @@ def worst_case_diagonal(path, s, curves, ylabel, title, s_points, paper_value=No
     for label, y, style in curves:
         ax.plot(s, y, label=label, **style)
     if paper_value is not None:
-        ax.plot([s_points["Q2"]], [paper_value], marker="*", ms=16, color="gold", mec="k", ls="none",
-                label=paper_label, zorder=5)
+        ax.plot(
+            [s_points["Q2"]],
+            [paper_value],
+            marker="*",
+            ms=16,
+            color="gold",
+            mec="k",
+            ls="none",
+            label=paper_label,
+            zorder=5,
+        )
     ax.set_xlabel(DIAG_XLABEL)
     ax.set_ylabel(ylabel)
     _mark_poses(ax, s_points)
@@ -243,21 +318,46 @@ def convention_curves(path, x, panels, xlabel, suptitle, vlines=()):
     fig.suptitle(suptitle)
     fig.tight_layout()
     if n == 1:
-        axes[0, 0].legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=9.5,
-                          borderaxespad=0)
+        axes[0, 0].legend(handles, labels, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=9.5, borderaxespad=0)
     else:
-        fig.legend(handles, labels, loc="upper center", ncol=min(4, len(labels)), fontsize=9.5, frameon=False,
-                   bbox_to_anchor=(0.5, 0.0))
+        fig.legend(
+            handles,
+            labels,
+            loc="upper center",
+            ncol=min(4, len(labels)),
+            fontsize=9.5,
+            frameon=False,
+            bbox_to_anchor=(0.5, 0.0),
+        )
     _save(fig, path)
 
 
-def heatmaps(path, x, y, grids, row_labels, col_titles, suptitle, log=False, marks=None, xlabel="x (mm)",
-             ylabel="y (mm)", vmin=None):
+def heatmaps(
+    path,
+    x,
+    y,
+    grids,
+    row_labels,
+    col_titles,
+    suptitle,
+    log=False,
+    marks=None,
+    xlabel="x (mm)",
+    ylabel="y (mm)",
+    vmin=None,
+):
     """grids: list (rows) of lists (cols) of 2-D arrays indexed [ix, iy]; one colour bar per row, labelled
     row_labels[r] (quantity and unit); columns titled col_titles."""
     rows, cols = len(grids), len(grids[0])
-    fig, axes = plt.subplots(rows, cols, figsize=(4.0 * cols + 1.6, 3.6 * rows + 0.6), squeeze=False,
-                             sharex=True, sharey=True, layout="constrained")
+    fig, axes = plt.subplots(
+        rows,
+        cols,
+        figsize=(4.0 * cols + 1.6, 3.6 * rows + 0.6),
+        squeeze=False,
+        sharex=True,
+        sharey=True,
+        layout="constrained",
+    )
     for r in range(rows):
         vals = np.concatenate([np.ravel(g) for g in grids[r]])
         fin = vals[np.isfinite(vals)]
@@ -298,10 +398,18 @@ def heatmaps(path, x, y, grids, row_labels, col_titles, suptitle, log=False, mar
                         ax.plot(px, py, "w*", ms=13, mec="k", clip_on=False, zorder=5)
                         dx = 6 if px <= xm else -6
                         dy = 6 if py <= ym else -6
-                        ax.annotate(name, (px, py), xytext=(dx, dy), textcoords="offset points", color="w",
-                                    fontsize=10, fontweight="bold", ha="left" if dx > 0 else "right",
-                                    va="bottom" if dy > 0 else "top",
-                                    bbox=dict(fc="k", alpha=0.45, lw=0, pad=1))
+                        ax.annotate(
+                            name,
+                            (px, py),
+                            xytext=(dx, dy),
+                            textcoords="offset points",
+                            color="w",
+                            fontsize=10,
+                            fontweight="bold",
+                            ha="left" if dx > 0 else "right",
+                            va="bottom" if dy > 0 else "top",
+                            bbox=dict(fc="k", alpha=0.45, lw=0, pad=1),
+                        )
         cb = fig.colorbar(im, ax=list(axes[r]), shrink=0.92)
         cb.set_label(row_labels[r])
     fig.suptitle(suptitle)

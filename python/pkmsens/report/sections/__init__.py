@@ -4,18 +4,38 @@ Each module has ``ID`` and ``TITLE`` (and optionally ``SUBSECTIONS``: (id, title
 ``build(ctx)`` that computes and fills its section. ``PAGE`` is the order on the page, ``BUILD``
 the order of the work (a section may use what an earlier one left in ``ctx.data``).
 """
+
 from __future__ import annotations
 
 from . import beyond, conventions, dvm, explore, files, linkage, machine, statements, summary, tolerance
 
 # page order: (module or (id, title)) -> sections created up front, filled while the work runs
-PAGE = [summary, (summary.VERDICTS_ID, summary.VERDICTS_TITLE), conventions, machine, linkage, dvm, tolerance,
-        statements, explore, beyond, files]
+PAGE = [
+    summary,
+    (summary.VERDICTS_ID, summary.VERDICTS_TITLE),
+    conventions,
+    machine,
+    linkage,
+    dvm,
+    tolerance,
+    statements,
+    explore,
+    beyond,
+    files,
+]
 # work order: (stage name, function)
-BUILD = [("machine", machine.build), ("linkage", linkage.build), ("dvm", dvm.build),
-         ("tolerance", tolerance.build), ("conventions explored", explore.build), ("statements", statements.build),
-         ("figures E (conventions)", explore.figures), ("beyond", beyond.build), ("summary", summary.build),
-         ("conventions", conventions.build)]
+BUILD = [
+    ("machine", machine.build),
+    ("linkage", linkage.build),
+    ("dvm", dvm.build),
+    ("tolerance", tolerance.build),
+    ("conventions explored", explore.build),
+    ("statements", statements.build),
+    ("figures E (conventions)", explore.figures),
+    ("beyond", beyond.build),
+    ("summary", summary.build),
+    ("conventions", conventions.build),
+]
 FINAL = [("files", files.build)]
 
 

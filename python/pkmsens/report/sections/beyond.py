@@ -1,5 +1,6 @@
 """Beyond the paper: the linearisation error over C_u, and the worst case and the closed form over
 the whole cube (at the stated convention)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -11,15 +12,22 @@ from ..context import Context
 from ..page import Table
 
 ID, TITLE = "beyond", "Beyond the paper"
-SUBSECTIONS = (("linearisation", "Linearisation error over C_u"),
-               ("cube", "Worst case and closed form over the whole cube"))
-INTRO = ("Results the paper does not show: how good its linear model is, and the tolerance results over the whole "
-         "workspace rather than its diagonal.")
-CUBE_LABELS = {"wc_position": "worst-case position (mm)", "wc_orientation_deg": "worst-case orientation (deg)",
-               "p_position_default": "P(|dp| ≤ 0.3 mm), stated convention",
-               "p_orientation_default": "P(dθ ≤ 0.25°), stated convention",
-               "p_position_closest": "P(|dp| ≤ 0.3 mm), fit (exploration)",
-               "p_orientation_closest": "P(dθ ≤ 0.25°), fit (exploration)"}
+SUBSECTIONS = (
+    ("linearisation", "Linearisation error over C_u"),
+    ("cube", "Worst case and closed form over the whole cube"),
+)
+INTRO = (
+    "Results the paper does not show: how good its linear model is, and the tolerance results over the whole "
+    "workspace rather than its diagonal."
+)
+CUBE_LABELS = {
+    "wc_position": "worst-case position (mm)",
+    "wc_orientation_deg": "worst-case orientation (deg)",
+    "p_position_default": "P(|dp| ≤ 0.3 mm), stated convention",
+    "p_orientation_default": "P(dθ ≤ 0.25°), stated convention",
+    "p_position_closest": "P(|dp| ≤ 0.3 mm), fit (exploration)",
+    "p_orientation_closest": "P(dθ ≤ 0.25°), fit (exploration)",
+}
 
 
 def _fmt_value(key, v):
@@ -62,22 +70,41 @@ def _figures(ctx, sec_lin, sec_cube, LM, LS, CM, closest_label):
         cols["z_mm"] += [z] * X.size
         for k in keys:
             cols[k] += list(LM[k][iz].ravel())
-    rel = ctx.out.csv("figB1_linearisation_map", cols,
-                       f"Linearisation error over C_u: exact against linear model, same {LM['samples']} raw "
-                       "draws per pose (tolerances 0.05 mm / 0.03 deg, normal, sigma = t/3)\n"
-                       "rel_rms = RMS|exact - linear| / RMS|linear| (per-sample pose error vectors); rel_q99 = "
-                       "q99(exact)/q99(linear) - 1 of the error norms")
-    mx = {k: (float(np.max(np.abs(LM[k]))), LM["poses"].reshape(-1, 3)[int(np.argmax(np.abs(LM[k]).ravel()))])
-          for k in keys}
-    path = ctx.figure(sec_lin, "B1", n=n, samples=LM["samples"], ours=f"Largest relative RMS difference: position {mx['rel_rms_position'][0]:.2e} at "
-            f"{checks.fmt_pose(mx['rel_rms_position'][1])}, orientation {mx['rel_rms_orientation'][0]:.2e} at "
-            f"{checks.fmt_pose(mx['rel_rms_orientation'][1])}; largest change of the 0.99 quantile: position "
-            f"{mx['rel_q99_position'][0]:.2e}, orientation {mx['rel_q99_orientation'][0]:.2e}. Failed Newton "
-            f"solves: {LM['n_failed']}.", data=[rel])
-    F.heatmaps(path, LM["x"], LM["y"], [list(LM["rel_rms_position"]), list(LM["rel_rms_orientation"])],
-               ["position: RMS|dp_exact − dp_lin| / RMS|dp_lin|", "orientation: RMS|θ_exact − θ_lin| / RMS|θ_lin|"],
-               col_titles, "Linearisation error of the pose error (exact vs linear model, same draws)",
-               log="auto", marks=marks)
+    rel = ctx.out.csv(
+        "figB1_linearisation_map",
+        cols,
+        f"Linearisation error over C_u: exact against linear model, same {LM['samples']} raw "
+        "draws per pose (tolerances 0.05 mm / 0.03 deg, normal, sigma = t/3)\n"
+        "rel_rms = RMS|exact - linear| / RMS|linear| (per-sample pose error vectors); rel_q99 = "
+        "q99(exact)/q99(linear) - 1 of the error norms",
+    )
+    mx = {
+        k: (float(np.max(np.abs(LM[k]))), LM["poses"].reshape(-1, 3)[int(np.argmax(np.abs(LM[k]).ravel()))])
+        for k in keys
+    }
+    path = ctx.figure(
+        sec_lin,
+        "B1",
+        n=n,
+        samples=LM["samples"],
+        ours=f"Largest relative RMS difference: position {mx['rel_rms_position'][0]:.2e} at "
+        f"{checks.fmt_pose(mx['rel_rms_position'][1])}, orientation {mx['rel_rms_orientation'][0]:.2e} at "
+        f"{checks.fmt_pose(mx['rel_rms_orientation'][1])}; largest change of the 0.99 quantile: position "
+        f"{mx['rel_q99_position'][0]:.2e}, orientation {mx['rel_q99_orientation'][0]:.2e}. Failed Newton "
+        f"solves: {LM['n_failed']}.",
+        data=[rel],
+    )
+    F.heatmaps(
+        path,
+        LM["x"],
+        LM["y"],
+        [list(LM["rel_rms_position"]), list(LM["rel_rms_orientation"])],
+        ["position: RMS|dp_exact − dp_lin| / RMS|dp_lin|", "orientation: RMS|θ_exact − θ_lin| / RMS|θ_lin|"],
+        col_titles,
+        "Linearisation error of the pose error (exact vs linear model, same draws)",
+        log="auto",
+        marks=marks,
+    )
     ctx.results["linearisation_map_max"] = {k: {"value": v[0], "pose": v[1]} for k, v in mx.items()}
     # scaling
     cols = {"scale": LS["scales"]}
@@ -85,17 +112,39 @@ def _figures(ctx, sec_lin, sec_cube, LM, LS, CM, closest_label):
     for i, k in enumerate(A.POSES):
         for key, ls in (("rel_rms_position", "-"), ("rel_rms_orientation", "--")):
             cols[f"{key}_{k}"] = LS[k][key]
-            curves.append((f"{'position' if 'position' in key else 'orientation'} at {k}", LS[k][key],
-                           dict(color=f"C{i}", ls=ls, marker="o")))
-    rel = ctx.out.csv("figB2_linearisation_scaling", cols,
-                       "Relative RMS linearisation error at Q1, O, Q2 when every tolerance is multiplied by scale")
+            curves.append(
+                (
+                    f"{'position' if 'position' in key else 'orientation'} at {k}",
+                    LS[k][key],
+                    dict(color=f"C{i}", ls=ls, marker="o"),
+                )
+            )
+    rel = ctx.out.csv(
+        "figB2_linearisation_scaling",
+        cols,
+        "Relative RMS linearisation error at Q1, O, Q2 when every tolerance is multiplied by scale",
+    )
     q2 = LS["Q2"]
-    path = ctx.figure(sec_lin, "B2", "At Q2: " + ", ".join(f"x{f:g}: {p:.1e} / {o:.1e}" for f, p, o in
-                              zip(LS["scales"], q2["rel_rms_position"], q2["rel_rms_orientation"])) +
-        " (position / orientation): the error grows in proportion to the tolerances, as a first-order model "
-        "predicts.", [rel])
-    F.loglog_lines(path, LS["scales"], curves, "tolerance scale factor (1 = 0.05 mm, 0.03 deg)",
-                   "relative RMS linearisation error", "Linearisation error against tolerance size")
+    path = ctx.figure(
+        sec_lin,
+        "B2",
+        "At Q2: "
+        + ", ".join(
+            f"x{f:g}: {p:.1e} / {o:.1e}"
+            for f, p, o in zip(LS["scales"], q2["rel_rms_position"], q2["rel_rms_orientation"])
+        )
+        + " (position / orientation): the error grows in proportion to the tolerances, as a first-order model "
+        "predicts.",
+        [rel],
+    )
+    F.loglog_lines(
+        path,
+        LS["scales"],
+        curves,
+        "tolerance scale factor (1 = 0.05 mm, 0.03 deg)",
+        "relative RMS linearisation error",
+        "Linearisation error against tolerance size",
+    )
     # worst case and closed form over the cube
     zc = CM["z"]
     col_titles = [f"z = {z:.2f} mm" for z in zc]
@@ -110,43 +159,97 @@ def _figures(ctx, sec_lin, sec_cube, LM, LS, CM, closest_label):
         cols["z_mm"] += [z] * Xc.size
         for k, v in CM["maps"].items():
             cols[k] += list(v[iz].ravel())
-    rel = ctx.out.csv("figB3-B5_cube_slices", cols,
-                       "Worst case (raw parameters, mm and deg) and closed-form probabilities on slices of C_u\n"
-                       f"stated: raw, sigma = t/3; fit (exploration only): {closest_label}")
+    rel = ctx.out.csv(
+        "figB3-B5_cube_slices",
+        cols,
+        "Worst case (raw parameters, mm and deg) and closed-form probabilities on slices of C_u\n"
+        f"stated: raw, sigma = t/3; fit (exploration only): {closest_label}",
+    )
     ext_rows = []
     for k, (vmin, pmin, vmax, pmax) in CM["extremes"].items():
-        ext_rows.append([CUBE_LABELS.get(k, k), _fmt_value(k, vmin), _fmt_at(k, vmin, pmin), _fmt_value(k, vmax),
-                         _fmt_at(k, vmax, pmax)])
-    ecols = {"quantity": list(CM["extremes"]), "min": [v[0] for v in CM["extremes"].values()],
-             "min_x": [v[1][0] for v in CM["extremes"].values()], "min_y": [v[1][1] for v in CM["extremes"].values()],
-             "min_z": [v[1][2] for v in CM["extremes"].values()], "max": [v[2] for v in CM["extremes"].values()],
-             "max_x": [v[3][0] for v in CM["extremes"].values()], "max_y": [v[3][1] for v in CM["extremes"].values()],
-             "max_z": [v[3][2] for v in CM["extremes"].values()]}
-    rel_e = ctx.out.csv("cube_extremes", ecols,
-                         f"Minimum and maximum over C_u ({CM['cube_n']}^3 grid and the three slices) with locations (mm)")
+        ext_rows.append(
+            [
+                CUBE_LABELS.get(k, k),
+                _fmt_value(k, vmin),
+                _fmt_at(k, vmin, pmin),
+                _fmt_value(k, vmax),
+                _fmt_at(k, vmax, pmax),
+            ]
+        )
+    ecols = {
+        "quantity": list(CM["extremes"]),
+        "min": [v[0] for v in CM["extremes"].values()],
+        "min_x": [v[1][0] for v in CM["extremes"].values()],
+        "min_y": [v[1][1] for v in CM["extremes"].values()],
+        "min_z": [v[1][2] for v in CM["extremes"].values()],
+        "max": [v[2] for v in CM["extremes"].values()],
+        "max_x": [v[3][0] for v in CM["extremes"].values()],
+        "max_y": [v[3][1] for v in CM["extremes"].values()],
+        "max_z": [v[3][2] for v in CM["extremes"].values()],
+    }
+    rel_e = ctx.out.csv(
+        "cube_extremes",
+        ecols,
+        f"Minimum and maximum over C_u ({CM['cube_n']}^3 grid and the three slices) with locations (mm)",
+    )
     e = CM["extremes"]
-    path = ctx.figure(sec_cube, "B3", n=len(xs), ours=f"Over C_u: position from {e['wc_position'][0]:.3f} mm at {checks.fmt_pose(e['wc_position'][1])} to "
+    path = ctx.figure(
+        sec_cube,
+        "B3",
+        n=len(xs),
+        ours=f"Over C_u: position from {e['wc_position'][0]:.3f} mm at {checks.fmt_pose(e['wc_position'][1])} to "
         f"{e['wc_position'][2]:.3f} mm at {checks.fmt_pose(e['wc_position'][3])}; orientation from "
         f"{e['wc_orientation_deg'][0]:.3f} deg at {checks.fmt_pose(e['wc_orientation_deg'][1])} to "
-        f"{e['wc_orientation_deg'][2]:.3f} deg at {checks.fmt_pose(e['wc_orientation_deg'][3])}.", data=[rel, rel_e])
-    F.heatmaps(path, xs, ys, [list(CM["maps"]["wc_position"]), list(CM["maps"]["wc_orientation_deg"])],
-               ["worst-case position error (mm)", "worst-case orientation error (deg)"], col_titles,
-               "Exact worst case over C_u (tolerances 0.05 mm, 0.03 deg, raw parameters)", marks=marks)
-    for num, tag, label in (("B4", "default", "raw parameters, sigma = t/3"),
-                            ("E5", "closest", f"fit: {closest_label}")):
+        f"{e['wc_orientation_deg'][2]:.3f} deg at {checks.fmt_pose(e['wc_orientation_deg'][3])}.",
+        data=[rel, rel_e],
+    )
+    F.heatmaps(
+        path,
+        xs,
+        ys,
+        [list(CM["maps"]["wc_position"]), list(CM["maps"]["wc_orientation_deg"])],
+        ["worst-case position error (mm)", "worst-case orientation error (deg)"],
+        col_titles,
+        "Exact worst case over C_u (tolerances 0.05 mm, 0.03 deg, raw parameters)",
+        marks=marks,
+    )
+    for num, tag, label in (
+        ("B4", "default", "raw parameters, sigma = t/3"),
+        ("E5", "closest", f"fit: {closest_label}"),
+    ):
         pp, po = CM["maps"][f"p_position_{tag}"], CM["maps"][f"p_orientation_{tag}"]
         ep, eo = e[f"p_position_{tag}"], e[f"p_orientation_{tag}"]
-        path = ctx.figure(sec_cube if num == "B4" else ctx.sec("explore"), num, label=label, ours=f"P(|dp| <= 0.3 mm) from {_fmt_value('p', ep[0])} at {_fmt_at('p', ep[0], ep[1])} to "
+        path = ctx.figure(
+            sec_cube if num == "B4" else ctx.sec("explore"),
+            num,
+            label=label,
+            ours=f"P(|dp| <= 0.3 mm) from {_fmt_value('p', ep[0])} at {_fmt_at('p', ep[0], ep[1])} to "
             f"{_fmt_value('p', ep[2])} at {_fmt_at('p', ep[2], ep[3])}; P(dθ <= 0.25 deg) from "
             f"{_fmt_value('p', eo[0])} at {_fmt_at('p', eo[0], eo[1])} to {_fmt_value('p', eo[2])} at "
-            f"{_fmt_at('p', eo[2], eo[3])}.", data=[rel, rel_e])
-        F.heatmaps(path, xs, ys, [list(1 - pp), list(1 - po)],
-                   ["1 − P(|dp| ≤ 0.3 mm)", "1 − P(dθ ≤ 0.25°)"], col_titles,
-                   f"Closed-form probabilities over C_u: {label}", log=True, marks=marks, vmin=1e-6)
-    sec_cube.add(Table(["quantity", "minimum", "at (mm)", "maximum", "at (mm)"], ext_rows,
-                       caption=f"Extremes over C_u ({CM['cube_n']}^3 grid plus the three slices)", number="B",
-                       data=[rel_e]))
-    ctx.results["cube_extremes"] = {k: {"min": v[0], "min_at": v[1], "max": v[2], "max_at": v[3]}
-                                     for k, v in CM["extremes"].items()}
-
-
+            f"{_fmt_at('p', eo[2], eo[3])}.",
+            data=[rel, rel_e],
+        )
+        F.heatmaps(
+            path,
+            xs,
+            ys,
+            [list(1 - pp), list(1 - po)],
+            ["1 − P(|dp| ≤ 0.3 mm)", "1 − P(dθ ≤ 0.25°)"],
+            col_titles,
+            f"Closed-form probabilities over C_u: {label}",
+            log=True,
+            marks=marks,
+            vmin=1e-6,
+        )
+    sec_cube.add(
+        Table(
+            ["quantity", "minimum", "at (mm)", "maximum", "at (mm)"],
+            ext_rows,
+            caption=f"Extremes over C_u ({CM['cube_n']}^3 grid plus the three slices)",
+            number="B",
+            data=[rel_e],
+        )
+    )
+    ctx.results["cube_extremes"] = {
+        k: {"min": v[0], "min_at": v[1], "max": v[2], "max_at": v[3]} for k, v in CM["extremes"].items()
+    }

@@ -1,4 +1,5 @@
 """The paper's statements checked (items 1-9, and the claims not yet checked)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -22,20 +23,33 @@ def build(ctx: Context) -> None:
     wu_q2 = [float(np.dot(w, u)) for w, u in zip(geo_q2["w"], geo_q2["u"])]
     vtf = d["vtf"]["at"]
     named = A.named_a(m)
-    V = [checks.item1(L), checks.item2(L, gmax, wu_q2, vtf["Q2"]), checks.item3(L, D, W, ctx.sp, vtf),
-         checks.item4(L, GJ, GJt), checks.item5(D), checks.item6(D, d["I7"], m.a),
-         checks.item7(d["I7"], m.a, named), checks.item8(W, d["I8"], m.a, named),
-         checks.item9(d["T_default"], d["T_best"], d["G"], d["Gf"], d["Gn"], named), checks.compensation(),
-         checks.vtf_bounds(m, d["vtf"], S.grid_n)]
+    V = [
+        checks.item1(L),
+        checks.item2(L, gmax, wu_q2, vtf["Q2"]),
+        checks.item3(L, D, W, ctx.sp, vtf),
+        checks.item4(L, GJ, GJt),
+        checks.item5(D),
+        checks.item6(D, d["I7"], m.a),
+        checks.item7(d["I7"], m.a, named),
+        checks.item8(W, d["I8"], m.a, named),
+        checks.item9(d["T_default"], d["T_best"], d["G"], d["Gf"], d["Gn"], named),
+        checks.compensation(),
+        checks.vtf_bounds(m, d["vtf"], S.grid_n),
+    ]
     b = d["bound_summary"]
     v9 = V[8]
-    v9.evidence.insert(0, f"Anderson bound ([Table 1](#table1)): any normal convention matching the paper's P at O "
-                          f"gives at most P_pos(Q2) = {b['paper_norm_pos_q2']:.4f} and P_ori(Q2) = "
-                          f"{b['paper_norm_ori_q2']:.4f} (paper's 33 parameters, three legs; paper 0.7276 and 0.9453).")
+    v9.evidence.insert(
+        0,
+        f"Anderson bound ([Table 1](#table1)): any normal convention matching the paper's P at O "
+        f"gives at most P_pos(Q2) = {b['paper_norm_pos_q2']:.4f} and P_ori(Q2) = "
+        f"{b['paper_norm_ori_q2']:.4f} (paper's 33 parameters, three legs; paper 0.7276 and 0.9453).",
+    )
     if b["orientation_q2_all_excluded"]:
         v9.verdict = "differs"
-        v9.headline = (f"differs, proved: P_ori(Q2) <= {b['paper_norm_ori_q2']:.3f} for every normal convention "
-                       f"matching P at O (paper 0.9453); P_pos(Q2) <= {b['paper_norm_pos_q2']:.3f} (paper 0.7276)")
+        v9.headline = (
+            f"differs, proved: P_ori(Q2) <= {b['paper_norm_ori_q2']:.3f} for every normal convention "
+            f"matching P at O (paper 0.9453); P_pos(Q2) <= {b['paper_norm_pos_q2']:.3f} (paper 0.7276)"
+        )
     for v in V:
         ctx.verdicts[v.item] = v
         ctx.sec(ID).add(v)
