@@ -307,6 +307,9 @@ class _Problem:
     cost: object         # _Cost
     poses: np.ndarray | None
     grid: int
+    start: np.ndarray    # (G,) first iterate, NaN: the uniform baseline
+    check_samples: int = 20000
+    seed: int = 0
 
 
 def _kind_of(label: str) -> bool:
@@ -460,7 +463,7 @@ def _parse_bounds(bounds, names, is_angle, ref):
 
 
 def _parse(machine, position, orientation, probability, poses, groups, cost, bounds, distribution, k_sigma,
-           parameters, grid) -> _Problem:
+           parameters, grid, start=None, check_samples=20000, seed=0) -> _Problem:
     eps_p = v.positive(position, "position", allow_none=True)
     eps_o = v.positive(orientation, "orientation", allow_none=True)
     if eps_p is None and eps_o is None:
@@ -478,7 +481,15 @@ def _parse(machine, position, orientation, probability, poses, groups, cost, bou
                          "use probability=None for a worst-case requirement")
     k_sigma = v.positive(k_sigma, "k_sigma")
     v.choice(parameters, "parameters", PARAMETER_SETS)
+    check_samples = v.integer(check_samples, "check_samples", minimum=1)
+    if check_samples > 10 ** 8:
+        raise ValueError(f"check_samples must be <= 1e8, got {check_samples}")
+    seed = v.integer(seed, "seed", minimum=0)
+    if seed >= 2 ** 64:
+        raise ValueError("seed must be < 2**64")
     grid = v.integer(grid, "grid", minimum=2)
+    if grid > 61:
+        raise ValueError(f"grid must be <= 61 points per axis, got {grid}")
     labels = _labels(parameters)
     names, A = _parse_groups(groups, labels)
     angle_k = np.array([_kind_of(s) for s in labels])
@@ -502,8 +513,19 @@ def _parse(machine, position, orientation, probability, poses, groups, cost, bou
         machine._warn_outside(P, "poses")
         machine._core.inverse_kinematics(P)   # every pose reachable (ValueError names the pose)
     reqs = [(m, e) for m, e in (("position", eps_p), ("orientation", eps_o)) if e is not None]
+    x0 = np.full(len(names), np.nan)
+    if isinstance(start, dict):
+        unknown = [str(k) for k in start if k not in names]
+        if unknown:
+            raise ValueError(f"start: unknown groups {unknown}; allowed: {', '.join(map(str, names))}")
+        for name, val in start.items():
+            x0[names.index(name)] = v.positive(val, f"start[{name!r}]")
+    elif start is not None:
+        x0 = v.vector(start, "start", len(names))
+        if np.any(x0 <= 0):
+            raise ValueError(f"start must hold tolerances > 0 (mm, rad), one per group ({len(names)})")
     return _Problem(parameters, labels, names, A, is_angle, ref, lo, hi, reqs, probability, distribution,
-                    k_sigma, costf, P, grid)
+                    k_sigma, costf, P, grid, x0, check_samples, seed)
 
 
 # ---- the allocation ----------------------------------------------------------------------------------
@@ -632,9 +654,7 @@ def _allocate(machine, position=None, orientation=None, probability=0.99, poses=
              cost="reciprocal", bounds=None, distribution="normal", k_sigma=3.0, parameters="raw", *, grid=11,
              check_samples=20000, seed=0, start=None) -> Allocation:
     prob = _parse(machine, position, orientation, probability, poses, groups, cost, bounds, distribution,
-                  k_sigma, parameters, grid)
-    check_samples = v.integer(check_samples, "check_samples", minimum=1)
-    seed = v.integer(seed, "seed", minimum=0)
+                  k_sigma, parameters, grid, start, check_samples, seed)
     workspace = prob.poses is None
     W = machine.workspace_grid(prob.grid) if workspace else prob.poses
     JW = _error_map(machine, np.ascontiguousarray(W), prob.parameters)
@@ -678,19 +698,8 @@ def _allocate(machine, position=None, orientation=None, probability=0.99, poses=
 
     # Cutting-plane loop.
     cuts = _Cuts(prob)
-    if start is None:
-        x = np.clip(factor * prob.ref, prob.lo, prob.hi)
-    else:
-        if isinstance(start, dict):
-            unknown = set(start) - set(prob.names)
-            if unknown:
-                raise ValueError(f"start: unknown groups {sorted(map(str, unknown))}; allowed: {', '.join(map(str, prob.names))}")
-            x = np.array([start.get(n, factor * prob.ref[g]) for g, n in enumerate(prob.names)], float)
-        else:
-            x = v.vector(start, "start", len(prob.names))
-        if np.any(~np.isfinite(x)) or np.any(x <= 0):
-            raise ValueError("start must hold tolerances > 0 (mm, rad), one per group")
-        x = np.clip(x, prob.lo, prob.hi)
+    x = np.where(np.isnan(prob.start), factor * prob.ref, prob.start)
+    x = np.clip(x, prob.lo, prob.hi)
     u = np.log(x)
 
     def add_cut(i, pose, t):
@@ -751,7 +760,7 @@ def _allocate(machine, position=None, orientation=None, probability=0.99, poses=
             probs = (np.asarray(pp, float), np.asarray(po, float))
         else:
             wc = machine.worst_case(active, tol)
-    check = _check(machine, prob, tol, active, eps_p, eps_o, check_samples, seed)
+    check = _check(machine, prob, tol, active, eps_p, eps_o, prob.check_samples, prob.seed)
     cost_value = prob.cost.value(t)
     members = {n: tuple(prob.labels[k] for k in np.nonzero(prob.A[:, g])[0]) for g, n in enumerate(prob.names)}
     return Allocation(

@@ -210,10 +210,16 @@ def test_cost_models_and_bounds(og):
     (dict(position=0.05, distribution="uniform"), "needs distribution='normal'"),
     (dict(position=0.05, cost="cheap"), "cost must be one of"),
     (dict(position=0.05, cost={"model": "log"}), "cost\\['model'\\] must be one of"),
+    (dict(position=0.05, start={"nope": 1.0}), "start: unknown groups"),
+    (dict(position=0.05, start=np.ones(3)), r"start must have shape \(20,\)"),
+    (dict(position=0.05, check_samples=0), "check_samples must be >= 1"),
+    (dict(position=0.05, poses=[[5000.0, 0, 0]]), "unreachable"),
 ])
 def test_bad_input(og, kwargs, match):
-    with pytest.raises(ValueError, match=match):
-        og.allocate_tolerances(poses=_diag(og), check_samples=100, **kwargs)
+    kwargs = {"poses": _diag(og), "check_samples": 100, **kwargs}
+    with pytest.raises(ValueError, match=match), warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)     # the pose outside the workspace
+        og.allocate_tolerances(**kwargs)
 
 
 def test_infeasible_message_names_pose_and_value(og):
