@@ -17,7 +17,8 @@ void check_weights(const Eigen::Ref<const Eigen::VectorXd>& w) {
   for (Eigen::Index k = 0; k < w.size(); ++k)
     if (!std::isfinite(w[k]) || w[k] < 0)
       throw InvalidArgument("weights must be finite and >= 0, got " + std::to_string(w[k]));
-  if (!(w.maxCoeff() > 0)) throw InvalidArgument("at least one weight must be > 0 (the quadratic form is identically 0)");
+  if (!(w.maxCoeff() > 0))
+    throw InvalidArgument("at least one weight must be > 0 (the quadratic form is identically 0)");
 }
 
 }  // namespace

@@ -18,6 +18,7 @@ local search looks for the worst pose between grid points; violated poses become
 is violated. The final tolerances are scaled by the (tiny) remaining excess so that every evaluated
 pose meets the requirement (both requirements are homogeneous of degree 1 in t).
 """
+
 from __future__ import annotations
 
 import math
@@ -31,12 +32,12 @@ from . import _core
 from . import _validate as v
 from ._tolerance import DISTRIBUTIONS, PARAMETER_SETS, Tolerances, WorstCase, _check_tol
 
-REFERENCE_LENGTH = 0.05               # mm, the paper's length tolerance
+REFERENCE_LENGTH = 0.05  # mm, the paper's length tolerance
 REFERENCE_ANGLE = math.radians(0.03)  # rad, the paper's angle tolerance
 COST_MODELS = ("reciprocal", "power", "exponential")
 GROUPINGS = ("type", "parameter")
-_FEASIBILITY_RTOL = 1e-6   # a pose violates when its error exceeds eps by more than this (relative)
-_ACTIVE_RTOL = 1e-3        # a cut is active when its error is within this of eps (relative)
+_FEASIBILITY_RTOL = 1e-6  # a pose violates when its error exceeds eps by more than this (relative)
+_ACTIVE_RTOL = 1e-3  # a cut is active when its error is within this of eps (relative)
 
 
 # ---- the linear error maps and the closed forms ---------------------------------------------------
@@ -92,9 +93,9 @@ def _ball_quantile(Jm: np.ndarray, var: np.ndarray, q: float, gradient: bool = F
     if np.any(live):
         lw = np.ascontiguousarray(lam[live])
         _, dlam, dx = _core.gchisq_cdf_gradient_batch(lw, np.ascontiguousarray(r[live] ** 2))
-        proj = np.einsum("nji,njk->nik", U[live], Jm[live]) ** 2        # (d lambda_i / d var_k)
-        dF = np.einsum("ni,nik->nk", dlam, proj)                          # d cdf / d var_k
-        grad[live] = -dF / dx[:, None] / (2.0 * r[live][:, None])        # implicit function theorem
+        proj = np.einsum("nji,njk->nik", U[live], Jm[live]) ** 2  # (d lambda_i / d var_k)
+        dF = np.einsum("ni,nik->nk", dlam, proj)  # d cdf / d var_k
+        grad[live] = -dF / dx[:, None] / (2.0 * r[live][:, None])  # implicit function theorem
     return r, grad
 
 
@@ -142,8 +143,10 @@ def _local_maximise(machine, meas: _Measure, t: np.ndarray, k_sigma: float, star
     size = float(np.max(hi - lo))
     h = 1e-5 * size
     if ws["type"] == "box":
+
         def to_pose(z):
             return np.atleast_2d(z)
+
         z0, zb = start.copy(), list(zip(lo, hi))
         scale = np.ones(3)
     else:
@@ -153,6 +156,7 @@ def _local_maximise(machine, meas: _Measure, t: np.ndarray, k_sigma: float, star
         def to_pose(z):
             z = np.atleast_2d(z)
             return np.column_stack([c[0] + z[:, 0] * np.cos(z[:, 1]), c[1] + z[:, 0] * np.sin(z[:, 1]), z[:, 2]])
+
         d = start[:2] - c
         z0 = np.array([np.hypot(*d), math.atan2(d[1], d[0]), start[2]])
         zb = [(0.0, R), (None, None), (lo[2], hi[2])]
@@ -160,15 +164,14 @@ def _local_maximise(machine, meas: _Measure, t: np.ndarray, k_sigma: float, star
 
     def f(z):
         Z = np.vstack([z] + [z + s * h * scale[i] * np.eye(3)[i] for i in range(3) for s in (1, -1)])
-        for i, (a, b) in enumerate(zb):   # keep the stencil inside the bounds
+        for i, (a, b) in enumerate(zb):  # keep the stencil inside the bounds
             if a is not None:
                 Z[:, i] = np.clip(Z[:, i], a, b)
         try:
             s = meas.score(to_pose(Z), t, k_sigma)
         except ValueError:
             return np.inf, np.zeros(3)
-        g = np.array([(s[1 + 2 * i] - s[2 + 2 * i]) / max(Z[1 + 2 * i, i] - Z[2 + 2 * i, i], 1e-300)
-                      for i in range(3)])
+        g = np.array([(s[1 + 2 * i] - s[2 + 2 * i]) / max(Z[1 + 2 * i, i] - Z[2 + 2 * i, i], 1e-300) for i in range(3)])
         return -s[0], -g
 
     res = minimize(f, z0, jac=True, method="L-BFGS-B", bounds=zb, options={"maxiter": 60, "ftol": 1e-12, "gtol": 1e-12})
@@ -176,8 +179,15 @@ def _local_maximise(machine, meas: _Measure, t: np.ndarray, k_sigma: float, star
     return pose, float(meas.score(pose[None], t, k_sigma)[0])
 
 
-def _search_worst(machine, meas: _Measure, t: np.ndarray, k_sigma: float, grid: np.ndarray, starts: int = 3,
-                  scores: np.ndarray | None = None):
+def _search_worst(
+    machine,
+    meas: _Measure,
+    t: np.ndarray,
+    k_sigma: float,
+    grid: np.ndarray,
+    starts: int = 3,
+    scores: np.ndarray | None = None,
+):
     """(index of the worst grid pose, worst pose found, its score): grid scan, then local searches
     from the `starts` worst grid poses."""
     if scores is None:
@@ -210,8 +220,9 @@ class Contributions:
     order_position: np.ndarray
     order_orientation: np.ndarray
 
-    def ranking(self, measure: str = "position", kind: str = "variance", top: int | None = None,
-                pose: int | None = None) -> list:
+    def ranking(
+        self, measure: str = "position", kind: str = "variance", top: int | None = None, pose: int | None = None
+    ) -> list:
         """[(label, value), ...] from the largest contribution down; kind "variance" (share) or
         "worst_case" (mm or rad); pose: the index in a batch (required for a batch)."""
         v.choice(measure, "measure", ("position", "orientation"))
@@ -223,7 +234,7 @@ class Contributions:
             values = values[v.integer(pose, "pose", minimum=0)]
         order = np.argsort(-values, kind="stable")
         if top is not None:
-            order = order[:v.integer(top, "top", minimum=1)]
+            order = order[: v.integer(top, "top", minimum=1)]
         return [(self.labels[k], float(values[k])) for k in order]
 
 
@@ -294,20 +305,20 @@ class Allocation:
 class _Problem:
     parameters: str
     labels: tuple
-    names: list          # group names
-    A: np.ndarray        # (K, G) membership
+    names: list  # group names
+    A: np.ndarray  # (K, G) membership
     is_angle: np.ndarray  # (G,)
-    ref: np.ndarray      # (G,) reference tolerance per group
+    ref: np.ndarray  # (G,) reference tolerance per group
     lo: np.ndarray
     hi: np.ndarray
-    reqs: list           # [(measure, eps)]
+    reqs: list  # [(measure, eps)]
     probability: float | None
     distribution: str
     k_sigma: float
-    cost: object         # _Cost
+    cost: object  # _Cost
     poses: np.ndarray | None
     grid: int
-    start: np.ndarray    # (G,) first iterate, NaN: the uniform baseline
+    start: np.ndarray  # (G,) first iterate, NaN: the uniform baseline
     check_samples: int = 20000
     seed: int = 0
 
@@ -339,12 +350,16 @@ def _parse_groups(groups, labels: tuple):
             elif item in types:
                 idx = [k for k, s in enumerate(labels) if s[:-1] == item]
             else:
-                raise ValueError(f"groups[{name!r}]: unknown parameter {item!r}; allowed: a label "
-                                 f"({', '.join(labels[:3])}, ...) or a type ({', '.join(types)})")
+                raise ValueError(
+                    f"groups[{name!r}]: unknown parameter {item!r}; allowed: a label "
+                    f"({', '.join(labels[:3])}, ...) or a type ({', '.join(types)})"
+                )
             for k in idx:
                 if A[k].any():
-                    raise ValueError(f"groups: parameter {labels[k]} is in two groups "
-                                     f"({names[int(np.argmax(A[k]))] if np.argmax(A[k]) < len(names) else name!r} and {name!r})")
+                    raise ValueError(
+                        f"groups: parameter {labels[k]} is in two groups "
+                        f"({names[int(np.argmax(A[k]))] if np.argmax(A[k]) < len(names) else name!r} and {name!r})"
+                    )
                 A[k, g] = 1.0
         names.append(name)
     missing = [labels[k] for k in range(len(labels)) if not A[k].any()]
@@ -393,8 +408,10 @@ class _Cost:
                 elif name in types:
                     sel = np.array([t == name for t in types])
                 else:
-                    raise ValueError(f"cost[{key!r}]: unknown name {name!r}; allowed: 'length', 'angle', "
-                                     "a group name, a parameter label or type")
+                    raise ValueError(
+                        f"cost[{key!r}]: unknown name {name!r}; allowed: 'length', 'angle', "
+                        "a group name, a parameter label or type"
+                    )
                 out[sel] = x
             return out
 
@@ -415,7 +432,7 @@ class _Cost:
             return float(c)
         if self.model == "exponential":
             return float(np.sum(self.a + self.b * np.exp(-self.c * t)))
-        return float(np.sum(self.a + self.b / t ** self.k))
+        return float(np.sum(self.a + self.b / t**self.k))
 
     def grad_u(self, x: np.ndarray) -> np.ndarray:
         """d cost / d u_g with x = exp(u), t = A x."""
@@ -443,7 +460,7 @@ def _parse_bounds(bounds, names, is_angle, ref):
     if not isinstance(bounds, dict):
         raise TypeError("bounds must be None or a dict {'length' | 'angle' | group name: (lower, upper)} (mm, rad)")
     lo, hi = lo.copy(), hi.copy()
-    for key in sorted(bounds, key=lambda k: k not in ("length", "angle")):   # kinds first, groups override
+    for key in sorted(bounds, key=lambda k: k not in ("length", "angle")):  # kinds first, groups override
         pair = bounds[key]
         if not isinstance(pair, (tuple, list)) or len(pair) != 2:
             raise TypeError(f"bounds[{key!r}] must be a pair (lower, upper), got {pair!r}")
@@ -456,14 +473,31 @@ def _parse_bounds(bounds, names, is_angle, ref):
         elif key in names:
             sel = np.array([n == key for n in names])
         else:
-            raise ValueError(f"bounds: unknown key {key!r}; allowed: 'length', 'angle' or a group name "
-                             f"({', '.join(map(str, names[:4]))}, ...)")
+            raise ValueError(
+                f"bounds: unknown key {key!r}; allowed: 'length', 'angle' or a group name "
+                f"({', '.join(map(str, names[:4]))}, ...)"
+            )
         lo[sel], hi[sel] = a, b
     return lo, hi
 
 
-def _parse(machine, position, orientation, probability, poses, groups, cost, bounds, distribution, k_sigma,
-           parameters, grid, start=None, check_samples=20000, seed=0) -> _Problem:
+def _parse(
+    machine,
+    position,
+    orientation,
+    probability,
+    poses,
+    groups,
+    cost,
+    bounds,
+    distribution,
+    k_sigma,
+    parameters,
+    grid,
+    start=None,
+    check_samples=20000,
+    seed=0,
+) -> _Problem:
     eps_p = v.positive(position, "position", allow_none=True)
     eps_o = v.positive(orientation, "orientation", allow_none=True)
     if eps_p is None and eps_o is None:
@@ -473,19 +507,22 @@ def _parse(machine, position, orientation, probability, poses, groups, cost, bou
             raise TypeError(f"probability must be a real number in (0, 1) or None, got {type(probability).__name__}")
         probability = float(probability)
         if not (0.0 < probability < 1.0):
-            raise ValueError(f"probability must be in (0, 1) (exclusive), or None for a worst-case requirement; "
-                             f"got {probability}")
+            raise ValueError(
+                f"probability must be in (0, 1) (exclusive), or None for a worst-case requirement; got {probability}"
+            )
     v.choice(distribution, "distribution", DISTRIBUTIONS)
     if probability is not None and distribution != "normal":
-        raise ValueError(f"a probabilistic requirement needs distribution='normal' (closed form), got {distribution!r}; "
-                         "use probability=None for a worst-case requirement")
+        raise ValueError(
+            f"a probabilistic requirement needs distribution='normal' (closed form), got {distribution!r}; "
+            "use probability=None for a worst-case requirement"
+        )
     k_sigma = v.positive(k_sigma, "k_sigma")
     v.choice(parameters, "parameters", PARAMETER_SETS)
     check_samples = v.integer(check_samples, "check_samples", minimum=1)
-    if check_samples > 10 ** 8:
+    if check_samples > 10**8:
         raise ValueError(f"check_samples must be <= 1e8, got {check_samples}")
     seed = v.integer(seed, "seed", minimum=0)
-    if seed >= 2 ** 64:
+    if seed >= 2**64:
         raise ValueError("seed must be < 2**64")
     grid = v.integer(grid, "grid", minimum=2)
     if grid > 61:
@@ -503,15 +540,18 @@ def _parse(machine, position, orientation, probability, poses, groups, cost, bou
         r = cost["reference"]
         if not isinstance(r, dict) or set(r) - {"length", "angle"}:
             raise ValueError("cost['reference'] must be a dict with keys 'length' (mm) and/or 'angle' (rad)")
-        ref = np.where(is_angle, v.positive(r.get("angle", REFERENCE_ANGLE), "cost['reference']['angle']"),
-                       v.positive(r.get("length", REFERENCE_LENGTH), "cost['reference']['length']"))
+        ref = np.where(
+            is_angle,
+            v.positive(r.get("angle", REFERENCE_ANGLE), "cost['reference']['angle']"),
+            v.positive(r.get("length", REFERENCE_LENGTH), "cost['reference']['length']"),
+        )
     costf = _Cost(cost, labels, names, A, A @ ref)
     lo, hi = _parse_bounds(bounds, names, is_angle, ref)
     P = None
     if poses is not None:
         P, _ = v.poses(poses, "poses")
         machine._warn_outside(P, "poses")
-        machine._core.inverse_kinematics(P)   # every pose reachable (ValueError names the pose)
+        machine._core.inverse_kinematics(P)  # every pose reachable (ValueError names the pose)
     reqs = [(m, e) for m, e in (("position", eps_p), ("orientation", eps_o)) if e is not None]
     x0 = np.full(len(names), np.nan)
     if isinstance(start, dict):
@@ -524,8 +564,26 @@ def _parse(machine, position, orientation, probability, poses, groups, cost, bou
         x0 = v.vector(start, "start", len(names))
         if np.any(x0 <= 0):
             raise ValueError(f"start must hold tolerances > 0 (mm, rad), one per group ({len(names)})")
-    return _Problem(parameters, labels, names, A, is_angle, ref, lo, hi, reqs, probability, distribution,
-                    k_sigma, costf, P, grid, x0, check_samples, seed)
+    return _Problem(
+        parameters,
+        labels,
+        names,
+        A,
+        is_angle,
+        ref,
+        lo,
+        hi,
+        reqs,
+        probability,
+        distribution,
+        k_sigma,
+        costf,
+        P,
+        grid,
+        x0,
+        check_samples,
+        seed,
+    )
 
 
 # ---- the allocation ----------------------------------------------------------------------------------
@@ -538,8 +596,11 @@ class _Cuts:
 
     def add(self, req: int, pose: np.ndarray, Jm: np.ndarray, sign: np.ndarray | None) -> bool:
         for j in range(len(self.poses)):
-            if self.req[j] == req and np.allclose(self.poses[j], pose, atol=1e-9) and (
-                    sign is None or np.array_equal(self.signs[j], sign)):
+            if (
+                self.req[j] == req
+                and np.allclose(self.poses[j], pose, atol=1e-9)
+                and (sign is None or np.array_equal(self.signs[j], sign))
+            ):
                 return False
         self.J.append(Jm)
         self.eps.append(self.prob.reqs[req][1])
@@ -559,8 +620,8 @@ class _Cuts:
             if not gradient:
                 return s
             safe = np.maximum(s, 1e-300)
-            dt = np.einsum("cik,ci->ck", J, y / safe[:, None]) * S        # d score / d t_k
-            return s, (dt * t) @ prob.A                                     # d score / d u_g
+            dt = np.einsum("cik,ci->ck", J, y / safe[:, None]) * S  # d score / d t_k
+            return s, (dt * t) @ prob.A  # d score / d u_g
         var = (t / prob.k_sigma) ** 2
         if not gradient:
             return _ball_quantile(J, var, prob.probability)
@@ -599,9 +660,15 @@ def _solve_master(prob: _Problem, cuts: _Cuts, u0: np.ndarray):
         return -g / np.maximum(s, 1e-300)[:, None]
 
     bnds = list(zip(np.log(prob.lo), np.log(prob.hi)))
-    res = minimize(fun, u0, jac=jac, method="SLSQP", bounds=bnds,
-                   constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
-                   options={"maxiter": 300, "ftol": 1e-12})
+    res = minimize(
+        fun,
+        u0,
+        jac=jac,
+        method="SLSQP",
+        bounds=bnds,
+        constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
+        options={"maxiter": 300, "ftol": 1e-12},
+    )
     u = np.clip(res.x, np.log(prob.lo), np.log(prob.hi))
     return u, res
 
@@ -616,7 +683,7 @@ def _scan(machine, prob, meas, W, JW, t):
     quantile only the poses that fail P(|error| <= eps) >= P_req, or are the worst, are solved)."""
     out = []
     for i, (name, eps) in enumerate(prob.reqs):
-        Jm = JW[:, 3 * (name == "orientation"):3 * (name == "orientation") + 3]
+        Jm = JW[:, 3 * (name == "orientation") : 3 * (name == "orientation") + 3]
         if prob.probability is None:
             out.append(meas[i].score_j(Jm, t, prob.k_sigma, W))
             continue
@@ -641,6 +708,7 @@ def _one_blas_thread():
         from threadpoolctl import threadpool_limits
     except ImportError:  # pragma: no cover - optional
         import contextlib
+
         return contextlib.nullcontext()
     return threadpool_limits(limits=1, user_api="blas")
 
@@ -650,11 +718,41 @@ def allocate(machine, *args, **kwargs) -> Allocation:
         return _allocate(machine, *args, **kwargs)
 
 
-def _allocate(machine, position=None, orientation=None, probability=0.99, poses=None, groups="type",
-             cost="reciprocal", bounds=None, distribution="normal", k_sigma=3.0, parameters="raw", *, grid=11,
-             check_samples=20000, seed=0, start=None) -> Allocation:
-    prob = _parse(machine, position, orientation, probability, poses, groups, cost, bounds, distribution,
-                  k_sigma, parameters, grid, start, check_samples, seed)
+def _allocate(
+    machine,
+    position=None,
+    orientation=None,
+    probability=0.99,
+    poses=None,
+    groups="type",
+    cost="reciprocal",
+    bounds=None,
+    distribution="normal",
+    k_sigma=3.0,
+    parameters="raw",
+    *,
+    grid=11,
+    check_samples=20000,
+    seed=0,
+    start=None,
+) -> Allocation:
+    prob = _parse(
+        machine,
+        position,
+        orientation,
+        probability,
+        poses,
+        groups,
+        cost,
+        bounds,
+        distribution,
+        k_sigma,
+        parameters,
+        grid,
+        start,
+        check_samples,
+        seed,
+    )
     workspace = prob.poses is None
     W = machine.workspace_grid(prob.grid) if workspace else prob.poses
     JW = _error_map(machine, np.ascontiguousarray(W), prob.parameters)
@@ -683,18 +781,23 @@ def _allocate(machine, position=None, orientation=None, probability=0.99, poses=
     if not np.isfinite(factor):
         raise ValueError("the requirement cannot bind: no parameter moves the measured error at these poses")
     t_base = factor * t_ref
-    baseline = Baseline(factor, Tolerances(values=t_base, distribution=prob.distribution, k_sigma=prob.k_sigma,
-                                           parameters=prob.parameters), prob.cost.value(t_base))
+    baseline = Baseline(
+        factor,
+        Tolerances(values=t_base, distribution=prob.distribution, k_sigma=prob.k_sigma, parameters=prob.parameters),
+        prob.cost.value(t_base),
+    )
 
     # Feasibility at the lower bounds (the smallest errors the bounds allow).
     t_lo = prob.A @ prob.lo
-    for i, ((name, eps), (pose, s)) in enumerate(zip(prob.reqs, worst_over_poses(t_lo))):
+    for (name, eps), (pose, s) in zip(prob.reqs, worst_over_poses(t_lo)):
         if s > eps * (1 + _FEASIBILITY_RTOL):
             what = "worst case" if prob.probability is None else f"{prob.probability:g}-quantile"
             unit = "mm" if name == "position" else "rad"
-            raise ValueError(f"infeasible: even with every tolerance at its lower bound the {what} of the {name} "
-                             f"error is {s:.6g} {unit} at pose {tuple(np.round(pose, 4))} mm, above the required "
-                             f"{name} = {eps:g} {unit}; loosen the requirement or lower the bounds")
+            raise ValueError(
+                f"infeasible: even with every tolerance at its lower bound the {what} of the {name} "
+                f"error is {s:.6g} {unit} at pose {tuple(np.round(pose, 4))} mm, above the required "
+                f"{name} = {eps:g} {unit}; loosen the requirement or lower the bounds"
+            )
 
     # Cutting-plane loop.
     cuts = _Cuts(prob)
@@ -703,7 +806,7 @@ def _allocate(machine, position=None, orientation=None, probability=0.99, poses=
     u = np.log(x)
 
     def add_cut(i, pose, t):
-        Jm = _error_map(machine, pose[None], prob.parameters)[0, rows[i]:rows[i] + 3]
+        Jm = _error_map(machine, pose[None], prob.parameters)[0, rows[i] : rows[i] + 3]
         sign = meas[i].worst_signs(pose[None], t)[0] if prob.probability is None else None
         return cuts.add(i, pose, Jm, sign)
 
@@ -713,14 +816,15 @@ def _allocate(machine, position=None, orientation=None, probability=0.99, poses=
             add_cut(i, W[k], prob.A @ x)
         add_cut(i, ref_worst[i][0], prob.A @ x)
     iterations, max_excess, evaluated = 0, np.inf, len(W)
-    for iterations in range(1, 61):
+    while iterations < 60:
+        iterations += 1
         u, _ = _solve_master(prob, cuts, u)
         x = np.exp(u)
         t = prob.A @ x
         sc = _scan(machine, prob, meas, W, JW, t)
         added = 0
         excess = -np.inf
-        for i, (name, eps) in enumerate(prob.reqs):
+        for i, (_, eps) in enumerate(prob.reqs):
             ratio = sc[i] / eps - 1.0
             excess = max(excess, float(ratio.max()))
             for k in np.argsort(-ratio)[:5]:
@@ -764,11 +868,21 @@ def _allocate(machine, position=None, orientation=None, probability=0.99, poses=
     cost_value = prob.cost.value(t)
     members = {n: tuple(prob.labels[k] for k in np.nonzero(prob.A[:, g])[0]) for g, n in enumerate(prob.names)}
     return Allocation(
-        tolerances=tol, groups={n: float(x[g]) for g, n in enumerate(prob.names)}, cost=cost_value,
-        baseline=baseline, cost_ratio=cost_value / baseline.cost if baseline.cost else np.nan,
-        active_poses=active, probability=probs, worst_case=wc, iterations=iterations, check=check,
+        tolerances=tol,
+        groups={n: float(x[g]) for g, n in enumerate(prob.names)},
+        cost=cost_value,
+        baseline=baseline,
+        cost_ratio=cost_value / baseline.cost if baseline.cost else np.nan,
+        active_poses=active,
+        probability=probs,
+        worst_case=wc,
+        iterations=iterations,
+        check=check,
         requirement={"position": eps_p, "orientation": eps_o, "probability": prob.probability},
-        max_excess=float(max_excess), evaluated_poses=int(evaluated), group_members=members)
+        max_excess=float(max_excess),
+        evaluated_poses=int(evaluated),
+        group_members=members,
+    )
 
 
 def _check(machine, prob, tol, active, eps_p, eps_o, n, seed) -> AllocationCheck:
@@ -781,9 +895,10 @@ def _check(machine, prob, tol, active, eps_p, eps_o, n, seed) -> AllocationCheck
         sample_tol = Tolerances(values=tol.values, distribution="uniform", parameters=prob.parameters)
     for j, pose in enumerate(active):
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)   # failed samples are counted in n_failed
-            r = machine.monte_carlo(pose, sample_tol, n=n, seed=seed, threads=0, model=model,
-                                    position=eps_p, orientation=eps_o, bins=16)
+            warnings.simplefilter("ignore", UserWarning)  # failed samples are counted in n_failed
+            r = machine.monte_carlo(
+                pose, sample_tol, n=n, seed=seed, threads=0, model=model, position=eps_p, orientation=eps_o, bins=16
+            )
         failed += r.n_failed
         cols["pp"][j], cols["sp"][j] = r.p_position, r.se_position
         cols["po"][j], cols["so"][j] = r.p_orientation, r.se_orientation
@@ -798,18 +913,43 @@ def _check(machine, prob, tol, active, eps_p, eps_o, n, seed) -> AllocationCheck
         for mx, eps in ((cols["mp"], eps_p), (cols["mo"], eps_o)):
             if eps is not None:
                 ok &= bool(np.all(mx <= 1.01 * eps))
-    return AllocationCheck(np.array(active), model, n, cols["pp"], cols["sp"], cols["po"], cols["so"],
-                           cols["mp"], cols["mo"], int(failed), bool(ok))
+    return AllocationCheck(
+        np.array(active),
+        model,
+        n,
+        cols["pp"],
+        cols["sp"],
+        cols["po"],
+        cols["so"],
+        cols["mp"],
+        cols["mo"],
+        int(failed),
+        bool(ok),
+    )
 
 
 # ---- the public methods ------------------------------------------------------------------------------
 class SynthesisMixin:
     """allocate_tolerances, contributions and quantile for a Machine (lengths mm, angles rad)."""
 
-    def allocate_tolerances(self, position=None, orientation=None, probability=0.99, poses=None, groups="type",
-                            cost="reciprocal", bounds=None, distribution="normal", k_sigma=3.0,
-                            parameters="raw", *, grid: int = 11, check_samples: int = 20000,
-                            seed: int = 0, start=None) -> Allocation:
+    def allocate_tolerances(
+        self,
+        position=None,
+        orientation=None,
+        probability=0.99,
+        poses=None,
+        groups="type",
+        cost="reciprocal",
+        bounds=None,
+        distribution="normal",
+        k_sigma=3.0,
+        parameters="raw",
+        *,
+        grid: int = 11,
+        check_samples: int = 20000,
+        seed: int = 0,
+        start=None,
+    ) -> Allocation:
         """The cheapest tolerances that meet an accuracy requirement at every pose of a set.
 
         position (mm) and/or orientation (rad): the allowed error norms eps. probability: the
@@ -831,8 +971,23 @@ class SynthesisMixin:
 
         Returns an Allocation (tolerances, cost, baseline, active_poses, probability or
         worst_case, iterations, check, ...). ValueError says what is wrong or infeasible."""
-        return allocate(self, position, orientation, probability, poses, groups, cost, bounds, distribution,
-                        k_sigma, parameters, grid=grid, check_samples=check_samples, seed=seed, start=start)
+        return allocate(
+            self,
+            position,
+            orientation,
+            probability,
+            poses,
+            groups,
+            cost,
+            bounds,
+            distribution,
+            k_sigma,
+            parameters,
+            grid=grid,
+            check_samples=check_samples,
+            seed=seed,
+            start=start,
+        )
 
     def contributions(self, p, tol) -> Contributions:
         """Per parameter: its share of the variance of dp and of dtheta, t_k^2 |J_:k|^2 / sum, and
@@ -842,18 +997,23 @@ class SynthesisMixin:
         self._warn_outside(P)
         G = _error_map(self, P, tol.parameters)
         t = np.asarray(tol.values, float)
-        col = np.linalg.norm(G[:, :3], axis=1) * t, np.linalg.norm(G[:, 3:], axis=1) * t   # (N, K)
+        col = np.linalg.norm(G[:, :3], axis=1) * t, np.linalg.norm(G[:, 3:], axis=1) * t  # (N, K)
         shares = []
         for c in col:
-            s2 = c ** 2
+            s2 = c**2
             tot = s2.sum(axis=1, keepdims=True)
             shares.append(np.divide(s2, tot, out=np.zeros_like(s2), where=tot > 0))
         orders = [np.argsort(-s, axis=1, kind="stable") for s in shares]
         pick = (lambda a: a[0]) if single else (lambda a: a)
-        return Contributions(labels=_labels(tol.parameters), variance_position=pick(shares[0]),
-                             variance_orientation=pick(shares[1]), worst_case_position=pick(col[0]),
-                             worst_case_orientation=pick(col[1]), order_position=pick(orders[0]),
-                             order_orientation=pick(orders[1]))
+        return Contributions(
+            labels=_labels(tol.parameters),
+            variance_position=pick(shares[0]),
+            variance_orientation=pick(shares[1]),
+            worst_case_position=pick(col[0]),
+            worst_case_orientation=pick(col[1]),
+            order_position=pick(orders[0]),
+            order_orientation=pick(orders[1]),
+        )
 
     def quantile(self, p, tol, q):
         """Closed-form q-quantiles (position |dp| mm, orientation |dtheta| rad) for normal errors on
@@ -863,8 +1023,10 @@ class SynthesisMixin:
         shape q.shape (one pose) or (N,) + q.shape (a batch)."""
         tol = _check_tol(tol)
         if tol.distribution != "normal":
-            raise ValueError(f"the closed-form quantile needs distribution='normal', got {tol.distribution!r}; "
-                             "use monte_carlo(...).quantile for other distributions")
+            raise ValueError(
+                f"the closed-form quantile needs distribution='normal', got {tol.distribution!r}; "
+                "use monte_carlo(...).quantile for other distributions"
+            )
         P, single = v.poses(p)
         qa = v._numeric_array(q, "q").reshape(np.shape(q))
         if not np.all((qa > 0) & (qa < 1)):

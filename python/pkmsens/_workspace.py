@@ -1,5 +1,6 @@
 """Workspace tools: grids of the declared workspace, membership, and the search for the worst pose
 (docs/math.md#synthesis). Mixed into Machine."""
+
 from __future__ import annotations
 
 import warnings
@@ -82,13 +83,18 @@ class WorkspaceMixin:
         outside = ~self._inside(P)
         if np.any(outside):
             k = int(np.argmax(outside))
-            warnings.warn(f"{int(outside.sum())} of the {len(P)} poses in {name} lie outside the declared "
-                          f"workspace of {self.name} (first: {name}[{k}] = {tuple(np.round(P[k], 6))} mm); "
-                          "the results are computed anyway", UserWarning, stacklevel=3)
+            warnings.warn(
+                f"{int(outside.sum())} of the {len(P)} poses in {name} lie outside the declared "
+                f"workspace of {self.name} (first: {name}[{k}] = {tuple(np.round(P[k], 6))} mm); "
+                "the results are computed anyway",
+                UserWarning,
+                stacklevel=3,
+            )
 
     # ---- worst pose ----------------------------------------------------------------------------
-    def worst_pose(self, tol, measure: str = "position", kind: str = "worst_case", threshold=None,
-                   n: int = 11) -> WorstPose:
+    def worst_pose(
+        self, tol, measure: str = "position", kind: str = "worst_case", threshold=None, n: int = 11
+    ) -> WorstPose:
         """The pose of the workspace where the error is worst, for tolerances tol.
 
         measure: "position" (|dp|, mm) or "orientation" (|dtheta|, rad). kind: "worst_case" (the
@@ -113,8 +119,14 @@ class WorkspaceMixin:
         meas = _Measure(self, tol.parameters, measure, kind, threshold)
         t = np.asarray(tol.values, float)
         gk, pose, score = _search_worst(self, meas, t, tol.k_sigma, grid, starts=3)
-        grid_score = meas.score(grid[gk:gk + 1], t, tol.k_sigma)[0]
+        grid_score = meas.score(grid[gk : gk + 1], t, tol.k_sigma)[0]
         # score is "larger is worse": the worst case itself, or 1 - P for probabilities
         to_value = (lambda s: float(s)) if kind == "worst_case" else (lambda s: float(1.0 - s))
-        return WorstPose(pose=pose, value=to_value(score), grid_pose=grid[gk].copy(),
-                         grid_value=to_value(grid_score), measure=measure, kind=kind)
+        return WorstPose(
+            pose=pose,
+            value=to_value(score),
+            grid_pose=grid[gk].copy(),
+            grid_value=to_value(grid_score),
+            measure=measure,
+            kind=kind,
+        )

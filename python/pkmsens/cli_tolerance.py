@@ -1,5 +1,6 @@
 """Command line of the tolerance analysis and synthesis: ``pkmsens tolerance``, ``pkmsens allocate``
 and ``pkmsens design-report`` (degrees only here, always labelled; the library works in mm and rad)."""
+
 from __future__ import annotations
 
 import argparse
@@ -17,7 +18,7 @@ _NEGATIVE_VALUE = re.compile(r"^-[\d.]")
 
 
 def _parser(sub, name: str, **kwargs) -> argparse.ArgumentParser:
-    kwargs["description"] = textwrap.fill(kwargs["description"], 78)   # the epilog keeps its layout
+    kwargs["description"] = textwrap.fill(kwargs["description"], 78)  # the epilog keeps its layout
     p = sub.add_parser(name, formatter_class=argparse.RawDescriptionHelpFormatter, **kwargs)
     p._negative_number_matcher = _NEGATIVE_VALUE
     return p
@@ -25,44 +26,61 @@ def _parser(sub, name: str, **kwargs) -> argparse.ArgumentParser:
 
 def register(sub) -> None:
     """Adds the commands tolerance, allocate and design-report to the subparsers `sub`."""
-    s = _parser(sub, "tolerance", help="worst case, probabilities and contributions of tolerances",
-                description="Tolerance analysis at one pose: the exact worst case over the tolerance box, "
-                            "the closed-form probabilities (normal errors, sigma = t / 3) and the "
-                            "parameters that contribute most.",
-                epilog="example:\n  pkmsens tolerance --machine orthoglide --length-mm 0.05 --angle-deg 0.03 \\\n"
-                       "      --pose -73.21,-73.21,-73.21 --position-mm 0.3 --orientation-deg 0.25")
+    s = _parser(
+        sub,
+        "tolerance",
+        help="worst case, probabilities and contributions of tolerances",
+        description="Tolerance analysis at one pose: the exact worst case over the tolerance box, "
+        "the closed-form probabilities (normal errors, sigma = t / 3) and the "
+        "parameters that contribute most.",
+        epilog="example:\n  pkmsens tolerance --machine orthoglide --length-mm 0.05 --angle-deg 0.03 \\\n"
+        "      --pose -73.21,-73.21,-73.21 --position-mm 0.3 --orientation-deg 0.25",
+    )
     _common(s)
     s.add_argument("--length-mm", type=float, default=0.05, help="tolerance of every length (mm, default 0.05)")
     s.add_argument("--angle-deg", type=float, default=0.03, help="tolerance of every angle (deg, default 0.03)")
     s.add_argument("--pose", default=None, help="a named point or x,y,z in mm (default: the machine's first point)")
     s.add_argument("--position-mm", type=float, default=None, help="threshold of |dp| for the probability (mm)")
-    s.add_argument("--orientation-deg", type=float, default=None,
-                   help="threshold of |dtheta| for the probability (deg)")
+    s.add_argument(
+        "--orientation-deg", type=float, default=None, help="threshold of |dtheta| for the probability (deg)"
+    )
     s.add_argument("--top", type=int, default=8, help="contributions shown (default 8)")
     s.set_defaults(func=cmd_tolerance)
 
-    s = _parser(sub, "allocate", help="the cheapest tolerances meeting an accuracy target",
-                description="Tolerance synthesis: the cheapest tolerances (one per parameter type) such "
-                            "that P(|dp| <= E) >= P everywhere in the workspace (and the same for the "
-                            "orientation), compared with uniform scaling of 0.05 mm / 0.03 deg.",
-                epilog="example:\n  pkmsens allocate --machine orthoglide --position-mm 0.05 --probability 0.99\n\n"
-                       "--cost FILE: JSON or TOML with the keys of allocate_tolerances(cost=...), in mm\n"
-                       "and rad, e.g. {\"model\": \"reciprocal\", \"b\": {\"dL1\": 0.1, \"dL2\": 0.1}}.")
+    s = _parser(
+        sub,
+        "allocate",
+        help="the cheapest tolerances meeting an accuracy target",
+        description="Tolerance synthesis: the cheapest tolerances (one per parameter type) such "
+        "that P(|dp| <= E) >= P everywhere in the workspace (and the same for the "
+        "orientation), compared with uniform scaling of 0.05 mm / 0.03 deg.",
+        epilog="example:\n  pkmsens allocate --machine orthoglide --position-mm 0.05 --probability 0.99\n\n"
+        "--cost FILE: JSON or TOML with the keys of allocate_tolerances(cost=...), in mm\n"
+        'and rad, e.g. {"model": "reciprocal", "b": {"dL1": 0.1, "dL2": 0.1}}.',
+    )
     _common(s)
     _requirement(s)
     s.add_argument("--cost", default=None, metavar="FILE", help="cost model file (JSON or TOML, see below)")
-    s.add_argument("--groups", choices=("type", "parameter"), default="type",
-                   help="one tolerance per parameter type (default) or per parameter")
+    s.add_argument(
+        "--groups",
+        choices=("type", "parameter"),
+        default="type",
+        help="one tolerance per parameter type (default) or per parameter",
+    )
     s.add_argument("--grid", type=int, default=11, help="grid points per axis of the workspace (default 11)")
     s.set_defaults(func=cmd_allocate)
 
-    s = _parser(sub, "design-report", help="a designer's page: allocation, contributions, maps",
-                description="Write a designer's report (HTML and Markdown page, PNG figures, JSON data): "
-                            "the requirement, the allocated tolerances, their cost against uniform "
-                            "scaling, the contributions at the worst pose, maps of the probability "
-                            "over the workspace and the Monte Carlo check.",
-                epilog="example:\n  pkmsens design-report --machine linear_delta --position-mm 0.05 \\\n"
-                       "      --probability 0.99 --out design")
+    s = _parser(
+        sub,
+        "design-report",
+        help="a designer's page: allocation, contributions, maps",
+        description="Write a designer's report (HTML and Markdown page, PNG figures, JSON data): "
+        "the requirement, the allocated tolerances, their cost against uniform "
+        "scaling, the contributions at the worst pose, maps of the probability "
+        "over the workspace and the Monte Carlo check.",
+        epilog="example:\n  pkmsens design-report --machine linear_delta --position-mm 0.05 \\\n"
+        "      --probability 0.99 --out design",
+    )
     _common(s)
     _requirement(s)
     s.add_argument("--cost", default=None, metavar="FILE", help="cost model file (JSON or TOML)")
@@ -80,9 +98,11 @@ def _common(s) -> None:
 def _requirement(s) -> None:
     s.add_argument("--position-mm", type=float, required=True, help="allowed |dp| (mm)")
     s.add_argument("--orientation-deg", type=float, default=None, help="allowed |dtheta| (deg)")
-    s.add_argument("--probability", default="0.99",
-                   help="required probability in (0, 1), or 'worst' for a worst-case requirement "
-                        "(default 0.99)")
+    s.add_argument(
+        "--probability",
+        default="0.99",
+        help="required probability in (0, 1), or 'worst' for a worst-case requirement (default 0.99)",
+    )
 
 
 # ---- parsing -----------------------------------------------------------------------------------------
@@ -95,7 +115,9 @@ def parse_dims(text: str | None) -> dict:
         name, eq, value = part.partition("=")
         name = name.strip()
         if not eq or not re.fullmatch(r"[A-Za-z_]\w*", name):
-            raise SystemExit(f"error: --dims must be name=value pairs separated by commas (e.g. L=320,d=80), got {text!r}")
+            raise SystemExit(
+                f"error: --dims must be name=value pairs separated by commas (e.g. L=320,d=80), got {text!r}"
+            )
         try:
             out[name] = float(value)
         except ValueError:
@@ -115,7 +137,9 @@ def make_machine(args):
     allowed = [d["name"] for info in _core.machines() if info["name"] == args.machine for d in info["dimensions"]]
     for name in dims:
         if name not in allowed:
-            raise SystemExit(f"error: --dims: unknown dimension {name!r} for {args.machine}; allowed: {', '.join(allowed)}")
+            raise SystemExit(
+                f"error: --dims: unknown dimension {name!r} for {args.machine}; allowed: {', '.join(allowed)}"
+            )
     try:
         return mach.machine(args.machine, **dims)
     except (TypeError, ValueError) as exc:
@@ -143,11 +167,14 @@ def load_cost(path: str | None):
     try:
         if p.suffix.lower() == ".toml":
             import tomllib
+
             data = tomllib.loads(raw.decode("utf-8"))
         else:
             data = json.loads(raw.decode("utf-8"))
     except (ValueError, UnicodeDecodeError) as exc:
-        raise SystemExit(f"error: --cost: {path} is not valid {'TOML' if p.suffix.lower() == '.toml' else 'JSON'}: {exc}") from None
+        raise SystemExit(
+            f"error: --cost: {path} is not valid {'TOML' if p.suffix.lower() == '.toml' else 'JSON'}: {exc}"
+        ) from None
     if not isinstance(data, dict):
         raise SystemExit(f"error: --cost: {path} must hold a table/object of cost settings")
     return data
@@ -167,19 +194,26 @@ def _run(fn):
 # ---- commands -----------------------------------------------------------------------------------------
 def cmd_tolerance(args) -> int:
     import pkmsens
+
     from .cli import parse_pose
 
     m = make_machine(args)
     p = parse_pose(args.pose, m) if args.pose else next(iter(m.points.values()))
     tol = _run(lambda: pkmsens.Tolerances(length=args.length_mm, angle=math.radians(args.angle_deg)))
     wc = _run(lambda: m.worst_case(p, tol))
-    print(f"{m!r} at p = {_fmt_pose(p)} mm; tolerances {args.length_mm:g} mm, {args.angle_deg:g} deg "
-          f"(normal errors, sigma = t / {tol.k_sigma:g})")
-    print(f"worst case: |dp| <= {wc.position:.5f} mm, |dtheta| <= {math.degrees(wc.orientation):.5f} deg "
-          f"(cheap bounds {wc.position_bounds[0]:.5f} / {wc.position_bounds[1]:.5f} mm)")
+    print(
+        f"{m!r} at p = {_fmt_pose(p)} mm; tolerances {args.length_mm:g} mm, {args.angle_deg:g} deg "
+        f"(normal errors, sigma = t / {tol.k_sigma:g})"
+    )
+    print(
+        f"worst case: |dp| <= {wc.position:.5f} mm, |dtheta| <= {math.degrees(wc.orientation):.5f} deg "
+        f"(cheap bounds {wc.position_bounds[0]:.5f} / {wc.position_bounds[1]:.5f} mm)"
+    )
     qp, qo = _run(lambda: m.quantile(p, tol, np.array([0.5, 0.99])))
-    print(f"quantiles of |dp|: 50 % {qp[0]:.5f} mm, 99 % {qp[1]:.5f} mm; of |dtheta|: 50 % "
-          f"{math.degrees(qo[0]):.5f} deg, 99 % {math.degrees(qo[1]):.5f} deg")
+    print(
+        f"quantiles of |dp|: 50 % {qp[0]:.5f} mm, 99 % {qp[1]:.5f} mm; of |dtheta|: 50 % "
+        f"{math.degrees(qo[0]):.5f} deg, 99 % {math.degrees(qo[1]):.5f} deg"
+    )
     if args.position_mm is not None or args.orientation_deg is not None:
         eo = None if args.orientation_deg is None else math.radians(args.orientation_deg)
         pp, po = _run(lambda: m.probability(p, tol, position=args.position_mm, orientation=eo))
@@ -188,11 +222,13 @@ def cmd_tolerance(args) -> int:
         if eo is not None:
             print(f"P(|dtheta| <= {args.orientation_deg:g} deg) = {po:.6f}")
     c = m.contributions(p, tol)
-    print(f"\ntop contributions at p (share of the variance; worst-case contribution t_k |J_:k|):")
+    print("\ntop contributions at p (share of the variance; worst-case contribution t_k |J_:k|):")
     print(f"  {'parameter':10s} {'var |dp|':>9s} {'wc dp (mm)':>11s} {'var |dth|':>10s} {'wc dth (deg)':>13s}")
-    for k in c.order_position[:max(1, args.top)]:
-        print(f"  {c.labels[k]:10s} {c.variance_position[k]:9.4f} {c.worst_case_position[k]:11.6f} "
-              f"{c.variance_orientation[k]:10.4f} {math.degrees(c.worst_case_orientation[k]):13.6f}")
+    for k in c.order_position[: max(1, args.top)]:
+        print(
+            f"  {c.labels[k]:10s} {c.variance_position[k]:9.4f} {c.worst_case_position[k]:11.6f} "
+            f"{c.variance_orientation[k]:10.4f} {math.degrees(c.worst_case_orientation[k]):13.6f}"
+        )
     return 0
 
 
@@ -201,9 +237,17 @@ def _allocate(args, m, quick=False):
     eo = None if args.orientation_deg is None else math.radians(args.orientation_deg)
     cost = load_cost(args.cost)
     groups = getattr(args, "groups", "type")
-    return _run(lambda: m.allocate_tolerances(position=args.position_mm, orientation=eo, probability=prob,
-                                              groups=groups, cost=cost, grid=args.grid,
-                                              check_samples=2000 if quick else 20000))
+    return _run(
+        lambda: m.allocate_tolerances(
+            position=args.position_mm,
+            orientation=eo,
+            probability=prob,
+            groups=groups,
+            cost=cost,
+            grid=args.grid,
+            check_samples=2000 if quick else 20000,
+        )
+    )
 
 
 def allocation_table(a) -> list[tuple[str, str, float, float]]:
@@ -223,13 +267,17 @@ def cmd_allocate(args) -> int:
     req = a.requirement
     what = "worst case" if req["probability"] is None else f"P >= {req['probability']:g}"
     extra = "" if req["orientation"] is None else f", |dtheta| <= {math.degrees(req['orientation']):g} deg"
-    print(f"{m!r}: |dp| <= {req['position']:g} mm{extra} ({what}) over "
-          f"the workspace; {len(a.groups)} groups, {a.iterations} iterations")
+    print(
+        f"{m!r}: |dp| <= {req['position']:g} mm{extra} ({what}) over "
+        f"the workspace; {len(a.groups)} groups, {a.iterations} iterations"
+    )
     print(f"\n  {'group':8s} {'allocated':>12s} {'uniform':>12s}  unit")
     for name, unit, x, b in allocation_table(a):
         print(f"  {name:8s} {x:12.6f} {b:12.6f}  {unit}")
-    print(f"\ncost {a.cost:.3f} against {a.baseline.cost:.3f} for uniform scaling (factor {a.baseline.factor:.4f} "
-          f"of 0.05 mm / 0.03 deg): ratio {a.cost_ratio:.3f}")
+    print(
+        f"\ncost {a.cost:.3f} against {a.baseline.cost:.3f} for uniform scaling (factor {a.baseline.factor:.4f} "
+        f"of 0.05 mm / 0.03 deg): ratio {a.cost_ratio:.3f}"
+    )
     print("active poses (mm):")
     for j, pose in enumerate(a.active_poses):
         if a.probability is not None:
@@ -242,10 +290,15 @@ def cmd_allocate(args) -> int:
                 vals.append(f"max |dtheta| = {math.degrees(a.worst_case.orientation[j]):.6f} deg")
         print(f"  {_fmt_pose(pose)}  " + ", ".join(vals))
     ch = a.check
-    print(f"exact-model Monte Carlo check ({ch.n} samples per active pose): "
-          f"{'holds' if ch.holds else 'DOES NOT HOLD'}"
-          + (f"; P(|dp|) = {np.nanmin(ch.p_position):.4f} +- {ch.se_position[np.nanargmin(ch.p_position)]:.4f} at worst"
-             if req["probability"] is not None and req["position"] is not None and len(ch.poses) else ""))
+    print(
+        f"exact-model Monte Carlo check ({ch.n} samples per active pose): "
+        f"{'holds' if ch.holds else 'DOES NOT HOLD'}"
+        + (
+            f"; P(|dp|) = {np.nanmin(ch.p_position):.4f} +- {ch.se_position[np.nanargmin(ch.p_position)]:.4f} at worst"
+            if req["probability"] is not None and req["position"] is not None and len(ch.poses)
+            else ""
+        )
+    )
     return 0
 
 

@@ -1,13 +1,12 @@
 """Executes examples/tolerance_synthesis.ipynb with nbclient on the current interpreter (the kernel
 set-up of test_notebook.py): no cell may fail or write to stderr, the figures are drawn, the
 notebook is committed without outputs, and its printed numbers agree with an independent check."""
+
 from __future__ import annotations
 
 import pathlib
 import re
 import time
-
-import pytest
 
 from test_notebook import KERNEL, _modules, kernel_env  # noqa: F401  (kernel_env is a fixture)
 
@@ -29,8 +28,9 @@ def test_synthesis_notebook_is_committed_clean():
 def test_synthesis_notebook_runs(kernel_env):  # noqa: F811
     nbclient, nbformat = _modules()
     nb = nbformat.read(NOTEBOOK, as_version=4)
-    client = nbclient.NotebookClient(nb, kernel_name=KERNEL, timeout=180, startup_timeout=60,
-                                     resources={"metadata": {"path": str(kernel_env)}})
+    client = nbclient.NotebookClient(
+        nb, kernel_name=KERNEL, timeout=180, startup_timeout=60, resources={"metadata": {"path": str(kernel_env)}}
+    )
     start = time.perf_counter()
     client.execute()
     elapsed = time.perf_counter() - start

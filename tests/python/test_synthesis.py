@@ -1,6 +1,7 @@
 """Tolerance synthesis: allocation against independent computations (the core's closed-form
 probability and exact worst case, brute force, finite differences, KKT conditions), the workspace
 tools, contributions and quantiles, the units guard and bad input."""
+
 from __future__ import annotations
 
 import math
@@ -48,11 +49,11 @@ def test_feasible_on_a_finer_grid(name, probability):
     rand = lo + (hi - lo) * rng.random((400, 3))
     fine = np.vstack([fine, rand[m.contains(rand)]])
     if probability is None:
-        wc = m.worst_case(fine, a.tolerances).position            # the core's exact zonotope
+        wc = m.worst_case(fine, a.tolerances).position  # the core's exact zonotope
         assert wc.max() <= 1.01 * 0.05
-        assert wc.max() >= 0.99 * 0.05                             # and the requirement binds somewhere
+        assert wc.max() >= 0.99 * 0.05  # and the requirement binds somewhere
     else:
-        P, _ = m.probability(fine, a.tolerances, position=1.01 * 0.05, orientation=None)   # core closed form
+        P, _ = m.probability(fine, a.tolerances, position=1.01 * 0.05, orientation=None)  # core closed form
         assert P.min() >= 0.99
         P0, _ = m.probability(fine, a.tolerances, position=0.05, orientation=None)
         assert P0.min() <= 0.99 + 1e-4
@@ -64,8 +65,9 @@ def test_feasible_on_a_finer_grid(name, probability):
 def test_two_groups_against_brute_force(og):
     poses = _diag(og)
     groups = {"lengths": [s for s in RAW if not s.startswith("dth")], "angles": [s for s in RAW if s.startswith("dth")]}
-    a = og.allocate_tolerances(position=0.05, orientation=math.radians(0.01), probability=0.99, poses=poses,
-                               groups=groups, check_samples=2000)
+    a = og.allocate_tolerances(
+        position=0.05, orientation=math.radians(0.01), probability=0.99, poses=poses, groups=groups, check_samples=2000
+    )
     n_len, n_ang = int((~IS_ANGLE).sum()), int(IS_ANGLE.sum())
     ref_l, ref_a = 0.05, math.radians(0.03)
 
@@ -74,7 +76,7 @@ def test_two_groups_against_brute_force(og):
         pp, po = og.probability(poses, tol, position=0.05, orientation=math.radians(0.01))
         return min(pp.min(), po.min()) >= 0.99
 
-    def best_angle(tl):          # the largest feasible angle tolerance for this length tolerance (bisection)
+    def best_angle(tl):  # the largest feasible angle tolerance for this length tolerance (bisection)
         lo, hi = ref_a / 100, ref_a * 100
         if not ok(tl, lo):
             return None
@@ -91,8 +93,9 @@ def test_two_groups_against_brute_force(og):
     grid = np.linspace(math.log(ref_l / 100), math.log(ref_l), 25)
     costs = [cost(g) for g in grid]
     k = int(np.argmin(costs))
-    res = minimize_scalar(cost, bounds=(grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]), method="bounded",
-                          options={"xatol": 1e-7})
+    res = minimize_scalar(
+        cost, bounds=(grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]), method="bounded", options={"xatol": 1e-7}
+    )
     assert a.cost == pytest.approx(res.fun, rel=2e-4)
     assert a.groups["lengths"] == pytest.approx(math.exp(res.x), rel=5e-3)
 
@@ -104,7 +107,7 @@ def test_kkt(og, og_prob):
     x = np.array([a.groups[n] for n in names])
     members = [np.array([RAW.index(s) for s in a.group_members[n]]) for n in names]
     ref = np.array([REF[mm[0]] for mm in members])
-    grad_f = np.array([-len(mm) * r / xg for mm, r, xg in zip(members, ref, x)])      # d cost / d log x_g
+    grad_f = np.array([-len(mm) * r / xg for mm, r, xg in zip(members, ref, x)])  # d cost / d log x_g
     lo, hi = ref / 100, ref * 100
 
     def q_at(xx):
@@ -120,7 +123,7 @@ def test_kkt(og, og_prob):
         xp[g] *= math.exp(h)
         xm[g] *= math.exp(-h)
         grads.append((q_at(xp) - q_at(xm)) / (2 * h))
-    grad_q = np.array(grads).T                                                          # (active, G)
+    grad_q = np.array(grads).T  # (active, G)
     assert np.all(q_at(x) <= 0.05 * (1 + 1e-6)) and np.all(q_at(x) >= 0.05 * (1 - 1e-3))
     free = (x > lo * 1.001) & (x < hi * 0.999)
     mu, resid = nnls(grad_q[:, free].T, -grad_f[free])
@@ -128,15 +131,17 @@ def test_kkt(og, og_prob):
     assert np.all(mu > 0)
     lagr = grad_f + mu @ grad_q
     at_hi = x >= hi * 0.999
-    assert np.all(lagr[at_hi] <= 1e-6 * np.linalg.norm(grad_f))     # would go further up if it could
-    assert at_hi.sum() >= 2                                          # dthBz, dthCz do not move the platform
+    assert np.all(lagr[at_hi] <= 1e-6 * np.linalg.norm(grad_f))  # would go further up if it could
+    assert at_hi.sum() >= 2  # dthBz, dthCz do not move the platform
 
 
 # ---- monotonicity --------------------------------------------------------------------------------------
 def test_a_tighter_target_never_lowers_the_cost(og):
     poses = _diag(og)
-    costs = [og.allocate_tolerances(position=e, probability=0.99, poses=poses, check_samples=500).cost
-             for e in (0.08, 0.05, 0.03)]
+    costs = [
+        og.allocate_tolerances(position=e, probability=0.99, poses=poses, check_samples=500).cost
+        for e in (0.08, 0.05, 0.03)
+    ]
     assert costs[0] < costs[1] < costs[2]
     c999 = og.allocate_tolerances(position=0.05, probability=0.999, poses=poses, check_samples=500).cost
     assert c999 > costs[1]
@@ -147,11 +152,10 @@ def test_a_tighter_target_never_lowers_the_cost(og):
 # ---- symmetry ------------------------------------------------------------------------------------------
 def test_symmetry(og, og_prob):
     t = np.array(og_prob.tolerances.values).reshape(3, 20)
-    assert np.all(t == t[0])                               # type groups: the same on every leg
+    assert np.all(t == t[0])  # type groups: the same on every leg
     # per parameter on poses of the diagonal (invariant under the machine's 3-fold symmetry): the optimum
     # is unique (convex worst-case program, strictly convex cost), so it is symmetric by itself
-    a = og.allocate_tolerances(position=0.05, probability=None, poses=_diag(og), groups="parameter",
-                               check_samples=500)
+    a = og.allocate_tolerances(position=0.05, probability=None, poses=_diag(og), groups="parameter", check_samples=500)
     x = np.array(a.tolerances.values).reshape(3, 20)
     bars = [RAW.index("dL11"), RAW.index("dL21")]
     others = [k for k in range(20) if k not in bars]
@@ -159,15 +163,17 @@ def test_symmetry(og, og_prob):
     # leg 2's frame turns its small-side axis over (R_2 = P R_1 diag(1, -1, -1)): its two bars swap
     pairs = np.sort(x[:, bars], axis=1)
     np.testing.assert_allclose(pairs, np.broadcast_to(pairs[0], (3, 2)), rtol=2e-3)
-    assert a.cost <= og.allocate_tolerances(position=0.05, probability=None, poses=_diag(og),
-                                            check_samples=500).cost * (1 + 1e-6)
+    assert a.cost <= og.allocate_tolerances(
+        position=0.05, probability=None, poses=_diag(og), check_samples=500
+    ).cost * (1 + 1e-6)
 
 
 # ---- worst case: convex, so a second start and a finer grid agree ---------------------------------------
 def test_worst_case_second_start_and_finer_grid(ld):
     a = ld.allocate_tolerances(position=0.05, probability=None, grid=6, check_samples=500)
-    b = ld.allocate_tolerances(position=0.05, probability=None, grid=9, check_samples=500,
-                               start={n: 3 * x for n, x in a.groups.items()})
+    b = ld.allocate_tolerances(
+        position=0.05, probability=None, grid=9, check_samples=500, start={n: 3 * x for n, x in a.groups.items()}
+    )
     assert b.cost == pytest.approx(a.cost, rel=0.01)
     wc = ld.worst_case(a.active_poses, a.tolerances)
     np.testing.assert_allclose(wc.position, 0.05, rtol=1e-3)
@@ -178,47 +184,64 @@ def test_cost_models_and_bounds(og):
     poses = _diag(og)
     base = og.allocate_tolerances(position=0.05, probability=0.99, poses=poses, check_samples=500)
     # a callable equal to the reciprocal cost gives the same optimum
-    f = og.allocate_tolerances(position=0.05, probability=0.99, poses=poses, check_samples=500,
-                               cost=lambda t: float(np.sum(REF / t)))
+    f = og.allocate_tolerances(
+        position=0.05, probability=0.99, poses=poses, check_samples=500, cost=lambda t: float(np.sum(REF / t))
+    )
     assert f.cost == pytest.approx(base.cost, rel=1e-4)
     # doubling the price of the bars tightens everything else and loosens nothing of the bars
-    d = og.allocate_tolerances(position=0.05, probability=0.99, poses=poses, check_samples=500,
-                               cost={"model": "reciprocal", "b": {"dL1": 0.1, "dL2": 0.1}})
+    d = og.allocate_tolerances(
+        position=0.05,
+        probability=0.99,
+        poses=poses,
+        check_samples=500,
+        cost={"model": "reciprocal", "b": {"dL1": 0.1, "dL2": 0.1}},
+    )
     assert d.groups["dL1"] > base.groups["dL1"] and d.groups["dex" if "dex" in d.groups else "dax"] < base.groups["dax"]
     # bounds are respected
-    b = og.allocate_tolerances(position=0.05, probability=0.99, poses=poses, check_samples=500,
-                               bounds={"dax": (0.009, 0.02)})
+    b = og.allocate_tolerances(
+        position=0.05, probability=0.99, poses=poses, check_samples=500, bounds={"dax": (0.009, 0.02)}
+    )
     assert 0.009 <= b.groups["dax"] <= 0.02 and b.cost >= base.cost
-    e = og.allocate_tolerances(position=0.05, probability=0.99, poses=poses, check_samples=500,
-                               cost={"model": "exponential"})
+    e = og.allocate_tolerances(
+        position=0.05, probability=0.99, poses=poses, check_samples=500, cost={"model": "exponential"}
+    )
     assert e.cost < e.baseline.cost
 
 
 # ---- bad input ---------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(position=-0.05), "position must be a finite number > 0"),
-    (dict(position=0.05, orientation=-1e-4), "orientation must be a finite number > 0"),
-    (dict(), "give a requirement"),
-    (dict(position=0.05, probability=1.0), r"probability must be in \(0, 1\)"),
-    (dict(position=0.05, probability=0.0), r"probability must be in \(0, 1\)"),
-    (dict(position=0.05, groups="legs"), "groups must be one of"),
-    (dict(position=0.05, groups={"a": ["dax", "nope"]}), "unknown parameter 'nope'"),
-    (dict(position=0.05, groups={"a": ["dax"]}), "groups must cover every parameter; missing: day1"),
-    (dict(position=0.05, bounds={"length": (0.1, 0.01)}), r"bounds\['length'\] is infeasible: lower 0.1 > upper 0.01"),
-    (dict(position=0.05, bounds={"length": (0.04, 0.1)}), "infeasible: even with every tolerance at its lower bound"),
-    (dict(position=0.05, bounds={"wheels": (0.04, 0.1)}), "bounds: unknown key 'wheels'"),
-    (dict(position=0.05, distribution="uniform"), "needs distribution='normal'"),
-    (dict(position=0.05, cost="cheap"), "cost must be one of"),
-    (dict(position=0.05, cost={"model": "log"}), "cost\\['model'\\] must be one of"),
-    (dict(position=0.05, start={"nope": 1.0}), "start: unknown groups"),
-    (dict(position=0.05, start=np.ones(3)), r"start must have shape \(20,\)"),
-    (dict(position=0.05, check_samples=0), "check_samples must be >= 1"),
-    (dict(position=0.05, poses=[[5000.0, 0, 0]]), "unreachable"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(position=-0.05), "position must be a finite number > 0"),
+        (dict(position=0.05, orientation=-1e-4), "orientation must be a finite number > 0"),
+        (dict(), "give a requirement"),
+        (dict(position=0.05, probability=1.0), r"probability must be in \(0, 1\)"),
+        (dict(position=0.05, probability=0.0), r"probability must be in \(0, 1\)"),
+        (dict(position=0.05, groups="legs"), "groups must be one of"),
+        (dict(position=0.05, groups={"a": ["dax", "nope"]}), "unknown parameter 'nope'"),
+        (dict(position=0.05, groups={"a": ["dax"]}), "groups must cover every parameter; missing: day1"),
+        (
+            dict(position=0.05, bounds={"length": (0.1, 0.01)}),
+            r"bounds\['length'\] is infeasible: lower 0.1 > upper 0.01",
+        ),
+        (
+            dict(position=0.05, bounds={"length": (0.04, 0.1)}),
+            "infeasible: even with every tolerance at its lower bound",
+        ),
+        (dict(position=0.05, bounds={"wheels": (0.04, 0.1)}), "bounds: unknown key 'wheels'"),
+        (dict(position=0.05, distribution="uniform"), "needs distribution='normal'"),
+        (dict(position=0.05, cost="cheap"), "cost must be one of"),
+        (dict(position=0.05, cost={"model": "log"}), "cost\\['model'\\] must be one of"),
+        (dict(position=0.05, start={"nope": 1.0}), "start: unknown groups"),
+        (dict(position=0.05, start=np.ones(3)), r"start must have shape \(20,\)"),
+        (dict(position=0.05, check_samples=0), "check_samples must be >= 1"),
+        (dict(position=0.05, poses=[[5000.0, 0, 0]]), "unreachable"),
+    ],
+)
 def test_bad_input(og, kwargs, match):
     kwargs = {"poses": _diag(og), "check_samples": 100, **kwargs}
     with pytest.raises(ValueError, match=match), warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)     # the pose outside the workspace
+        warnings.simplefilter("ignore", UserWarning)  # the pose outside the workspace
         og.allocate_tolerances(**kwargs)
 
 
@@ -280,7 +303,7 @@ def test_contributions_against_the_exact_model(og):
     t = np.array(tol.values)
     h = 1e-6
     J = np.zeros((6, 60))
-    for k in range(60):                         # central differences of the exact model
+    for k in range(60):  # central differences of the exact model
         e = np.zeros(60)
         e[k] = h
         dp1, th1 = og.pose_error(og.Q2, e)
@@ -288,9 +311,9 @@ def test_contributions_against_the_exact_model(og):
         J[:, k] = np.concatenate([dp1 - dp0, th1 - th0]) / (2 * h)
     col_p = np.linalg.norm(J[:3], axis=0) * t
     np.testing.assert_allclose(c.worst_case_position, col_p, rtol=1e-5, atol=1e-12)
-    np.testing.assert_allclose(c.variance_position, col_p ** 2 / np.sum(col_p ** 2), atol=1e-8)
+    np.testing.assert_allclose(c.variance_position, col_p**2 / np.sum(col_p**2), atol=1e-8)
     col_o = np.linalg.norm(J[3:], axis=0) * t
-    np.testing.assert_allclose(c.variance_orientation, col_o ** 2 / np.sum(col_o ** 2), atol=1e-8)
+    np.testing.assert_allclose(c.variance_orientation, col_o**2 / np.sum(col_o**2), atol=1e-8)
     assert c.worst_case_position.sum() == pytest.approx(og.worst_case(og.Q2, tol).position_bounds[0], rel=1e-9)
     rank = c.ranking(top=5)
     assert [r[0] for r in rank] == [RAW[k] for k in c.order_position[:5]]

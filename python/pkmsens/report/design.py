@@ -1,6 +1,7 @@
 """The designer's report of ``pkmsens design-report``: the requirement, the allocated tolerances, their
 cost against uniform scaling, the contributions at the worst pose, maps of the probability over the
 workspace and the exact-model Monte Carlo check (HTML + Markdown page, PNG figures, JSON data)."""
+
 from __future__ import annotations
 
 import json
@@ -41,41 +42,65 @@ def build(m, a, out: pathlib.Path, map_n: int = 41) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     req = a.requirement
     eps_p, eps_o, prob = req["position"], req["orientation"], req["probability"]
-    kind = "worst case over the tolerance box" if prob is None else f"probability >= {prob:g} (normal errors, sigma = t / {a.tolerances.k_sigma:g})"
-    sections, figures = [], []
+    kind = (
+        "worst case over the tolerance box"
+        if prob is None
+        else f"probability >= {prob:g} (normal errors, sigma = t / {a.tolerances.k_sigma:g})"
+    )
+    sections = []
 
     s = Section("requirement", "Requirement")
     parts = [f"|dp| <= {eps_p:g} mm"] + ([f"|dtheta| <= {math.degrees(eps_o):g} deg"] if eps_o is not None else [])
-    s.items([f"machine: `{m!r}`",
-             f"requirement: {' and '.join(parts)}, {kind}",
-             f"where: every pose of the declared workspace ({m.workspace_info['type']}), a grid plus a local search "
-             f"for the worst pose ({a.evaluated_poses} poses evaluated, {a.iterations} iterations)",
-             "cost: reciprocal, sum over the parameters of t_ref / t (t_ref = 0.05 mm, 0.03 deg; 60 at the reference)"])
+    s.items(
+        [
+            f"machine: `{m!r}`",
+            f"requirement: {' and '.join(parts)}, {kind}",
+            f"where: every pose of the declared workspace ({m.workspace_info['type']}), a grid plus a local search "
+            f"for the worst pose ({a.evaluated_poses} poses evaluated, {a.iterations} iterations)",
+            "cost: reciprocal, sum over the parameters of t_ref / t (t_ref = 0.05 mm, 0.03 deg; 60 at the reference)",
+        ]
+    )
     sections.append(s)
 
     # allocated tolerances
     from ..cli_tolerance import allocation_table
+
     rows = allocation_table(a)
     s = Section("tolerances", "Allocated tolerances")
-    s.p("One tolerance per parameter type, the same on every leg, against uniform scaling of the reference "
-        "tolerances that meets the same requirement.")
-    s.add(Table(["group", "allocated", "uniform scaling", "unit", "allocated / uniform"],
-                [[g, f"{x:.6g}", f"{b:.6g}", u, f"{x / b:.3f}"] for g, u, x, b in rows],
-                caption="Tolerances per parameter type", number="1", data=["design.json"]))
+    s.p(
+        "One tolerance per parameter type, the same on every leg, against uniform scaling of the reference "
+        "tolerances that meets the same requirement."
+    )
+    s.add(
+        Table(
+            ["group", "allocated", "uniform scaling", "unit", "allocated / uniform"],
+            [[g, f"{x:.6g}", f"{b:.6g}", u, f"{x / b:.3f}"] for g, u, x, b in rows],
+            caption="Tolerances per parameter type",
+            number="1",
+            data=["design.json"],
+        )
+    )
     sections.append(s)
 
     # cost
     s = Section("cost", "Cost against uniform scaling")
-    s.p(f"Total cost **{a.cost:.3f}** against **{a.baseline.cost:.3f}** for uniform scaling (factor "
-        f"{a.baseline.factor:.4f} of the reference): ratio **{a.cost_ratio:.3f}**.")
+    s.p(
+        f"Total cost **{a.cost:.3f}** against **{a.baseline.cost:.3f}** for uniform scaling (factor "
+        f"{a.baseline.factor:.4f} of the reference): ratio **{a.cost_ratio:.3f}**."
+    )
     names = [r[0] for r in rows]
     t = np.array(a.tolerances.values)
     tb = np.array(a.baseline.tolerances.values)
-    ref = np.where([lab.startswith("dth") or lab.startswith("dg") for lab in a.tolerances.labels],
-                   math.radians(0.03), 0.05)
-    per_group = [(sum(ref[a.tolerances.labels.index(lab)] / t[a.tolerances.labels.index(lab)] for lab in a.group_members[g]),
-                  sum(ref[a.tolerances.labels.index(lab)] / tb[a.tolerances.labels.index(lab)] for lab in a.group_members[g]))
-                 for g in names]
+    ref = np.where(
+        [lab.startswith("dth") or lab.startswith("dg") for lab in a.tolerances.labels], math.radians(0.03), 0.05
+    )
+    per_group = [
+        (
+            sum(ref[a.tolerances.labels.index(lab)] / t[a.tolerances.labels.index(lab)] for lab in a.group_members[g]),
+            sum(ref[a.tolerances.labels.index(lab)] / tb[a.tolerances.labels.index(lab)] for lab in a.group_members[g]),
+        )
+        for g in names
+    ]
     fig, ax = plt.subplots(figsize=(9, 3.8))
     xs = np.arange(len(names))
     ax.bar(xs - 0.2, [c[1] for c in per_group], 0.4, label=f"uniform scaling ({a.baseline.cost:.1f})", color="0.6")
@@ -84,8 +109,14 @@ def build(m, a, out: pathlib.Path, map_n: int = 41) -> dict:
     ax.set_ylabel("cost (sum of t_ref / t)")
     ax.legend()
     _save(fig, out / "cost.png")
-    s.add(Figure("1", "cost.png", "Cost per parameter type",
-                 "Reciprocal cost of each type (three legs), allocated against uniform scaling."))
+    s.add(
+        Figure(
+            "1",
+            "cost.png",
+            "Cost per parameter type",
+            "Reciprocal cost of each type (three legs), allocated against uniform scaling.",
+        )
+    )
     sections.append(s)
 
     # contributions at the worst pose
@@ -93,17 +124,30 @@ def build(m, a, out: pathlib.Path, map_n: int = 41) -> dict:
     c = m.contributions(worst, a.tolerances)
     top = c.ranking(top=12)
     s = Section("contributions", "Contributions at the worst pose")
-    s.p(f"At the binding pose ({', '.join(f'{x:.2f}' for x in worst)}) mm: share of the variance of |dp| per "
-        "raw parameter (t_k² |J_:k|² / sum), the twelve largest.")
+    s.p(
+        f"At the binding pose ({', '.join(f'{x:.2f}' for x in worst)}) mm: share of the variance of |dp| per "
+        "raw parameter (t_k² |J_:k|² / sum), the twelve largest."
+    )
     fig, ax = plt.subplots(figsize=(8, 3.8))
     ax.barh([lab for lab, _ in top][::-1], [100 * val for _, val in top][::-1], color="C1")
     ax.set_xlabel("share of the variance of dp (%)")
     _save(fig, out / "contributions.png")
-    s.add(Figure("2", "contributions.png", "Contributions at the worst pose",
-                 "Variance shares of the position error, allocated tolerances."))
-    s.add(Table(["parameter", "variance share", "worst-case contribution (mm)"],
-                [[lab, f"{100 * val:.2f} %", f"{c.worst_case_position[c.labels.index(lab)]:.3g}"] for lab, val in top],
-                caption="Largest contributions", number="2"))
+    s.add(
+        Figure(
+            "2",
+            "contributions.png",
+            "Contributions at the worst pose",
+            "Variance shares of the position error, allocated tolerances.",
+        )
+    )
+    s.add(
+        Table(
+            ["parameter", "variance share", "worst-case contribution (mm)"],
+            [[lab, f"{100 * val:.2f} %", f"{c.worst_case_position[c.labels.index(lab)]:.3g}"] for lab, val in top],
+            caption="Largest contributions",
+            number="2",
+        )
+    )
     sections.append(s)
 
     # maps
@@ -128,33 +172,67 @@ def build(m, a, out: pathlib.Path, map_n: int = 41) -> dict:
         maps[label] = {"min": float(np.nanmin(V)), "max": float(np.nanmax(V))}
     fig.colorbar(im, ax=axes, label=title)
     _save(fig, out / "maps.png")
-    s.add(Figure("3", "maps.png", "The requirement over the workspace",
-                 f"{title} with the allocated tolerances on three horizontal slices of the workspace; "
-                 f"the requirement holds everywhere (" + ", ".join(
-                     f"{k}: {v['min']:.5g} to {v['max']:.5g}" for k, v in maps.items()) + ")."))
+    s.add(
+        Figure(
+            "3",
+            "maps.png",
+            "The requirement over the workspace",
+            f"{title} with the allocated tolerances on three horizontal slices of the workspace; "
+            f"the requirement holds everywhere ("
+            + ", ".join(f"{k}: {v['min']:.5g} to {v['max']:.5g}" for k, v in maps.items())
+            + ").",
+        )
+    )
     sections.append(s)
 
     # Monte Carlo check
     ch = a.check
     s = Section("check", "Monte Carlo check on the exact model")
-    s.p(f"{ch.n} samples per active pose on the {ch.model} model; the requirement "
+    s.p(
+        f"{ch.n} samples per active pose on the {ch.model} model; the requirement "
         f"{'holds' if ch.holds else 'does NOT hold'} "
-        + ("within three standard errors." if prob is not None else "(no sample above 1.01 eps)."))
-    s.add(Table(["pose (mm)", "P(|dp| <= eps)", "standard error", "max |dp| (mm)", "failed samples"],
-                [[", ".join(f"{x:.2f}" for x in pose), f"{ch.p_position[j]:.4f}", f"{ch.se_position[j]:.4f}",
-                  f"{ch.max_position[j]:.4g}", ""] for j, pose in enumerate(ch.poses)],
-                caption="Active poses", number="3"))
+        + ("within three standard errors." if prob is not None else "(no sample above 1.01 eps).")
+    )
+    s.add(
+        Table(
+            ["pose (mm)", "P(|dp| <= eps)", "standard error", "max |dp| (mm)", "failed samples"],
+            [
+                [
+                    ", ".join(f"{x:.2f}" for x in pose),
+                    f"{ch.p_position[j]:.4f}",
+                    f"{ch.se_position[j]:.4f}",
+                    f"{ch.max_position[j]:.4g}",
+                    "",
+                ]
+                for j, pose in enumerate(ch.poses)
+            ],
+            caption="Active poses",
+            number="3",
+        )
+    )
     sections.append(s)
 
     data = {
-        "machine": m.name, "dimensions": m.dimensions, "requirement": req,
-        "groups": a.groups, "baseline": {"factor": a.baseline.factor, "cost": a.baseline.cost,
-                                         "tolerances": list(map(float, a.baseline.tolerances.values))},
-        "cost": a.cost, "cost_ratio": a.cost_ratio, "iterations": a.iterations,
+        "machine": m.name,
+        "dimensions": m.dimensions,
+        "requirement": req,
+        "groups": a.groups,
+        "baseline": {
+            "factor": a.baseline.factor,
+            "cost": a.baseline.cost,
+            "tolerances": list(map(float, a.baseline.tolerances.values)),
+        },
+        "cost": a.cost,
+        "cost_ratio": a.cost_ratio,
+        "iterations": a.iterations,
         "tolerances": dict(zip(a.tolerances.labels, map(float, a.tolerances.values))),
         "active_poses": a.active_poses.tolist(),
-        "check": {"holds": ch.holds, "n": ch.n, "p_position": ch.p_position.tolist(),
-                  "se_position": ch.se_position.tolist()},
+        "check": {
+            "holds": ch.holds,
+            "n": ch.n,
+            "p_position": ch.p_position.tolist(),
+            "se_position": ch.se_position.tolist(),
+        },
         "maps": maps,
     }
     (out / "design.json").write_text(json.dumps(data, indent=2, default=lambda x: None if x is None else float(x)))
