@@ -4,6 +4,7 @@
 // chi-square(1) and chi-square(2) laws.
 #include <catch2/catch.hpp>
 
+#include <pkmsens/detail/gchisq.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gchisq.hpp>
 #include <pkmsens/synthesis.hpp>
