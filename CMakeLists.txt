@@ -32,10 +32,12 @@ include(GNUInstallDirs)
 
 set(PKMSENS_SOURCES
   src/gchisq.cpp
+  src/identification.cpp
   src/machine.cpp
   src/monte_carlo.cpp
   src/monte_carlo_draw.cpp
   src/parameters.cpp
+  src/real_machine.cpp
   src/rotation.cpp
   src/tolerance.cpp
   src/worst_case.cpp)
@@ -84,7 +86,7 @@ if(PKMSENS_BUILD_PYTHON)
       OUTPUT_VARIABLE pybind11_DIR OUTPUT_STRIP_TRAILING_WHITESPACE)
   endif()
   find_package(pybind11 CONFIG REQUIRED)
-  pybind11_add_module(_core python/src/bindings.cpp python/src/bind_tolerance.cpp)
+  pybind11_add_module(_core python/src/bindings.cpp python/src/bind_tolerance.cpp python/src/bind_calibration.cpp)
   target_link_libraries(_core PRIVATE pkmsens)
   target_compile_definitions(_core PRIVATE PKMSENS_VERSION="${PROJECT_VERSION}")
   install(TARGETS _core LIBRARY DESTINATION pkmsens)

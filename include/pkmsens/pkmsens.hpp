@@ -1,11 +1,14 @@
 #pragma once
 // Umbrella header of the pkmsens C++ library.
 #include <pkmsens/errors.hpp>
+#include <pkmsens/dual.hpp>
 #include <pkmsens/gchisq.hpp>
+#include <pkmsens/identification.hpp>
 #include <pkmsens/machine.hpp>
 #include <pkmsens/machine_code.hpp>
 #include <pkmsens/monte_carlo.hpp>
 #include <pkmsens/parameters.hpp>
+#include <pkmsens/real_machine.hpp>
 #include <pkmsens/rotation.hpp>
 #include <pkmsens/tolerance.hpp>
 #include <pkmsens/worst_case.hpp>

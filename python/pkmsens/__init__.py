@@ -9,6 +9,9 @@ Lengths are millimetres and angles radians throughout.
 from . import _core
 from ._machine import DvmResult, LinearDelta, Machine, Orthoglide, machine
 from ._tolerance import MonteCarloResult, Tolerances, WorstCase
+from ._calibration import CalibrationDesign, CalibrationFit, Identifiability, NUISANCE_PARAMETERS
+from ._real_machine import RealMachine
+from .measurements import Measurements
 
 __version__ = _core.__version__
 
@@ -22,7 +25,8 @@ M33.setflags(write=False)
 M18.setflags(write=False)
 
 __all__ = ["Machine", "Orthoglide", "LinearDelta", "Tolerances", "WorstCase", "MonteCarloResult", "DvmResult", "LINKAGE_PARAMETERS", "RAW_PARAMETERS",
-           "POSITION_PARAMETERS", "ORIENTATION_PARAMETERS", "M33", "M18", "machines", "machine"]
+           "POSITION_PARAMETERS", "ORIENTATION_PARAMETERS", "M33", "M18", "machines", "machine",
+           "Measurements", "RealMachine", "Identifiability", "CalibrationDesign", "CalibrationFit", "NUISANCE_PARAMETERS"]
 
 
 def machines() -> list[dict]:

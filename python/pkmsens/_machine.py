@@ -7,6 +7,7 @@ import numpy as np
 
 from . import _core
 from . import _validate as v
+from ._calibration import CalibrationMixin
 from ._tolerance import MODELS, MonteCarloResult, WorstCase, _check_tol
 
 
@@ -27,7 +28,7 @@ class DvmResult:
     J_theta_raw: np.ndarray
 
 
-class Machine:
+class Machine(CalibrationMixin):
     """A 3-DOF Delta-linear machine with given dimensions (mm).
 
     Every pose argument accepts one pose (3,) or a batch (N, 3); a batch adds a leading N

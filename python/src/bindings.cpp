@@ -207,4 +207,5 @@ PYBIND11_MODULE(_core, m) {
       });
 
   bind_tolerance(m);
+  bind_calibration(m);
 }

@@ -15,3 +15,5 @@ const double* poses_data(const Array& p, py::ssize_t* n);
 
 // Tolerance analysis: worst case, probabilities, Monte Carlo (bind_tolerance.cpp).
 void bind_tolerance(pybind11::module_& m);
+// Calibration: real machine, measurement residuals, identification Jacobian (bind_calibration.cpp).
+void bind_calibration(pybind11::module_& m);

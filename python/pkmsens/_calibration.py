@@ -1,0 +1,694 @@
+"""Calibration of a real machine from its measurements: identifiability and observability,
+measurement design, identification (docs/math.md#calibration).
+
+The machine methods live in ``CalibrationMixin`` (a base of ``pkmsens.Machine``):
+``with_errors``, ``identifiability``, ``design_calibration`` and ``identify``.
+
+Parameters are scaled for every rank decision and index: lengths in mm, angles in units of
+1 mm at the machine's bar length L (an angle of 1/L rad), so that length and angle columns of the
+identification Jacobian are comparable (docs/math.md#identifiability)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _core
+from . import _validate as v
+from ._real_machine import RealMachine
+from .measurements import KINDS, ROWS, Measurements
+
+NUISANCE_PARAMETERS = ("frame_tx", "frame_ty", "frame_tz", "frame_rx", "frame_ry", "frame_rz",
+                       "bed_z0", "bed_tilt_x", "bed_tilt_y")
+NUISANCE_GROUPS = {"frame": range(0, 6), "bed": range(6, 9)}
+_NUISANCE_IS_ANGLE = np.array([False, False, False, True, True, True, False, True, True])
+# Which raw parameters a pivoted QR prefers as base parameters when columns tie (a firmware's
+# own parameters first: endstops, arm lengths, tower positions).
+_PREFERENCE = ("drho", "dL1", "dL2", "day", "daz", "dax", "dthAy", "dthAz", "dthAx", "dCx", "dCy", "dCz",
+               "db", "dc", "dthBx", "dthBy", "dthBz", "dthCx", "dthCy", "dthCz")
+
+
+def _labels() -> tuple:
+    return tuple(_core.RAW_PARAMETERS) + NUISANCE_PARAMETERS
+
+
+def _raw_is_angle() -> np.ndarray:
+    return np.array([s.startswith("dth") for s in _core.RAW_PARAMETERS])
+
+
+def _scale(machine) -> np.ndarray:
+    """Scale of each of the 69 parameters (mm for lengths, 1/L rad for angles)."""
+    L = float(machine.dimensions["L"])
+    ang = np.concatenate([_raw_is_angle(), _NUISANCE_IS_ANGLE])
+    return np.where(ang, 1.0 / L, 1.0)
+
+
+def _priority(col: int) -> int:
+    if col >= 60:
+        return col - 60  # nuisance parameters first: the instrument is estimated apart from e
+    label = _core.RAW_PARAMETERS[col][:-1]
+    return 100 + _PREFERENCE.index(label) * 3 + col // 20
+
+
+def _parameter_indices(parameters) -> np.ndarray:
+    """Raw-parameter indices from None (all 60), labels or integer indices."""
+    if parameters is None:
+        return np.arange(60)
+    if isinstance(parameters, str):
+        parameters = [parameters]
+    labels = list(_core.RAW_PARAMETERS)
+    out = []
+    for p in parameters:
+        if isinstance(p, str):
+            if p not in labels:
+                raise ValueError(f"parameters: unknown raw parameter {p!r}; allowed: RAW_PARAMETERS labels such as 'drho1'")
+            out.append(labels.index(p))
+        elif isinstance(p, (int, np.integer)) and not isinstance(p, bool):
+            if not 0 <= p < 60:
+                raise ValueError(f"parameters: index {p} out of range [0, 60)")
+            out.append(int(p))
+        else:
+            raise TypeError(f"parameters must be raw-parameter labels or indices, got {type(p).__name__}")
+    if not out or len(set(out)) != len(out):
+        raise ValueError("parameters must be a non-empty list of distinct raw parameters")
+    return np.array(sorted(out))
+
+
+def _nuisance_indices(nuisance, data: Measurements) -> np.ndarray:
+    if nuisance is None or nuisance == ():
+        return np.array([], dtype=int)
+    if isinstance(nuisance, str):
+        nuisance = (nuisance,)
+    out = []
+    kinds = set(data.kinds)
+    for g in nuisance:
+        if g not in NUISANCE_GROUPS:
+            raise ValueError(f"nuisance must be a subset of ('frame', 'bed'), got {g!r}")
+        if g == "frame" and not kinds & {"position", "pose"}:
+            raise ValueError("nuisance 'frame' (instrument frame) needs position or pose measurements")
+        if g == "bed" and "height" not in kinds:
+            raise ValueError("nuisance 'bed' (bed plane) needs height measurements")
+        out.extend(60 + i for i in NUISANCE_GROUPS[g])
+    return np.array(sorted(set(out)), dtype=int)
+
+
+def _check_measurements(data) -> Measurements:
+    if isinstance(data, CalibrationDesign):
+        return data.measurements
+    if not isinstance(data, Measurements):
+        raise TypeError(f"measurements must be a pkmsens.Measurements (or a CalibrationDesign), got {type(data).__name__}")
+    if len(data) == 0:
+        raise ValueError("measurements is empty")
+    return data
+
+
+def _residuals(real_core, data: Measurements, nuisance: np.ndarray, jacobian: bool):
+    return _core.calibration_residuals(real_core, *data._arrays(), nuisance, jacobian)
+
+
+def _observability(s: np.ndarray, m: int) -> dict:
+    """O1-O5 of the nonzero singular values s (descending) of a Jacobian with m rows."""
+    s = np.asarray(s, dtype=float)
+    if s.size == 0 or s[-1] <= 0:
+        return {"O1": 0.0, "O2": 0.0, "O3": 0.0, "O4": 0.0, "O5": 0.0}
+    r = s.size
+    return {"O1": float(np.exp(np.mean(np.log(s))) / np.sqrt(m)),
+            "O2": float(s[-1] / s[0]),
+            "O3": float(s[-1]),
+            "O4": float(s[-1] ** 2 / s[0]),
+            "O5": float(1.0 / np.sqrt(np.sum(1.0 / s ** 2)))} if r else {}
+
+
+def _r_factor(K: np.ndarray) -> np.ndarray:
+    """An upper-triangular R with R^T R = K^T K (cheap for tall K)."""
+    if K.shape[0] > K.shape[1]:
+        return np.linalg.qr(K, mode="r")
+    return K
+
+
+def _pivoted_columns(R: np.ndarray, rank: int, cols: np.ndarray) -> list[int]:
+    """rank column positions of R chosen by a QR with column pivoting (largest remaining norm;
+    near ties go to the preferred parameter)."""
+    A = R.astype(float).copy()
+    chosen: list[int] = []
+    remaining = list(range(A.shape[1]))
+    for _ in range(rank):
+        norms = np.linalg.norm(A[:, remaining], axis=0)
+        best = norms.max()
+        near = [remaining[i] for i in np.flatnonzero(norms >= best * (1 - 1e-6))]
+        j = min(near, key=lambda c: _priority(int(cols[c])))
+        q = A[:, j] / np.linalg.norm(A[:, j])
+        chosen.append(j)
+        remaining.remove(j)
+        A[:, remaining] -= np.outer(q, q @ A[:, remaining])
+    return chosen
+
+
+def _rref(M: np.ndarray, tol: float = 1e-9) -> np.ndarray:
+    """Reduced row echelon form of the rows of M (a sparse basis of the same row space)."""
+    A = M.astype(float).copy()
+    rows, cols = A.shape
+    r = 0
+    for c in range(cols):
+        if r == rows:
+            break
+        p = r + int(np.argmax(np.abs(A[r:, c])))
+        if abs(A[p, c]) <= tol:
+            continue
+        A[[r, p]] = A[[p, r]]
+        A[r] /= A[r, c]
+        for i in range(rows):
+            if i != r:
+                A[i] -= A[i, c] * A[r]
+        r += 1
+    A = A[:r]
+    A[np.abs(A) < tol] = 0.0
+    return A
+
+
+def _combination_text(coefs: dict) -> str:
+    parts = []
+    for k, (label, c) in enumerate(coefs.items()):
+        sign = "-" if c < 0 else "+"
+        mag = abs(c)
+        term = label if abs(mag - 1) < 1e-6 else f"{mag:.4g} {label}"
+        parts.append((("- " if sign == "-" else "") if k == 0 else f" {sign} ") + term)
+    return "".join(parts)
+
+
+@dataclass(frozen=True)
+class Identifiability:
+    """What a set of measurements can tell apart (docs/math.md#identifiability).
+
+    rank, singular_values (of the scaled identification Jacobian), condition_number
+    (s_1 / s_r), observability (O1-O5), parameters (labels of the columns considered),
+    base_parameters (labels), unidentifiable (label -> coefficient combinations spanning the null
+    space), combinations (plain-words sentences: which parameters act as one), covariance (of the
+    base parameters, mm and rad, given the measurements' sigmas), rows (residual rows)."""
+
+    rank: int
+    singular_values: np.ndarray
+    condition_number: float
+    observability: dict
+    parameters: tuple
+    base_parameters: tuple
+    unidentifiable: list
+    combinations: list
+    covariance: np.ndarray
+    rows: int
+    _null_space: np.ndarray = field(repr=False, default=None)  # (n_params, n - rank) in mm/rad
+
+    def summary(self) -> str:
+        lines = [f"rank {self.rank} of {len(self.parameters)} parameters ({self.rows} residual rows), "
+                 f"condition number {self.condition_number:.4g}",
+                 "observability: " + ", ".join(f"{k} = {val:.4g}" for k, val in self.observability.items())]
+        if self.combinations:
+            lines.append("cannot be separated:")
+            lines.extend("  " + c for c in self.combinations)
+        return "\n".join(lines)
+
+
+def _identifiability(K: np.ndarray, cols: np.ndarray, scale: np.ndarray, rtol: float) -> Identifiability:
+    labels = _labels()
+    Ks = K[:, cols] * scale[cols]
+    R = _r_factor(Ks)
+    _, s, Vt = np.linalg.svd(R)
+    rank = int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
+    base_pos = sorted(_pivoted_columns(R, rank, cols), key=lambda c: cols[c])
+    base = cols[base_pos]
+    null_s = Vt[rank:].T  # scaled coordinates
+    unident, sentences = [], []
+    if null_s.shape[1]:
+        E = _rref(null_s.T)  # rows: sparse null vectors (scaled)
+        for row in E:
+            nz = np.flatnonzero(row)
+            unident.append({labels[cols[j]]: float(row[j] * scale[cols[j]] / scale[cols[nz[0]]]) for j in nz})
+        # Groups of parameters coupled through the null space (union-find over the rref rows).
+        parent = list(range(len(cols)))
+
+        def find(a):
+            while parent[a] != a:
+                parent[a] = parent[parent[a]]
+                a = parent[a]
+            return a
+        for row in E:
+            nz = np.flatnonzero(row)
+            for j in nz[1:]:
+                parent[find(j)] = find(nz[0])
+        groups: dict[int, list[int]] = {}
+        for row in E:
+            for j in np.flatnonzero(row):
+                groups.setdefault(find(j), []).append(j)
+        for members in groups.values():
+            g = sorted(set(members), key=lambda c: _priority(int(cols[c])))
+            N = null_s[g]  # the null space restricted to the group (other groups vanish there)
+            k = np.linalg.matrix_rank(N, tol=1e-8)
+            names = ", ".join(labels[cols[j]] for j in g)
+            if k >= len(g):
+                sentences.append(f"{names}: not seen by these measurements at all" if len(g) > 1
+                                 else f"{names}: not seen by these measurements")
+                continue
+            # Identifiable combinations within the group: the orthogonal complement of its null
+            # vectors (scaled coordinates), written on the errors in mm and rad.
+            U, _, _ = np.linalg.svd(N, full_matrices=True)
+            F = _rref(U[:, k:].T)
+            combos = []
+            for f in F:
+                coef = {labels[cols[g[j]]]: float(f[j] / scale[cols[g[j]]] * scale[cols[g[np.flatnonzero(f)[0]]]])
+                        for j in np.flatnonzero(f)}
+                combos.append(_combination_text(coef))
+            if len(combos) == 1:
+                sentences.append(f"{names} cannot be separated: the measurements see only {combos[0]} (acts as one)")
+            else:
+                sentences.append(f"{names} cannot be separated: the measurements see only the {len(combos)} "
+                                 f"combinations " + "; ".join(combos))
+    # Covariance of the base parameters (K is weighted by 1/sigma): (K_B^T K_B)^-1.
+    KB = K[:, base]
+    RB = _r_factor(KB)
+    try:
+        Rinv = np.linalg.inv(RB)
+        cov = Rinv @ Rinv.T
+    except np.linalg.LinAlgError:
+        cov = np.full((len(base), len(base)), np.inf)
+    sr = s[:rank]
+    return Identifiability(rank=rank, singular_values=s, condition_number=float(sr[0] / sr[-1]) if rank else np.inf,
+                           observability=_observability(sr, K.shape[0]),
+                           parameters=tuple(labels[c] for c in cols), base_parameters=tuple(labels[c] for c in base),
+                           unidentifiable=unident, combinations=sentences, covariance=cov, rows=K.shape[0],
+                           _null_space=(null_s * scale[cols][:, None]))
+
+
+@dataclass(frozen=True)
+class CalibrationDesign:
+    """Chosen measurement points (docs/math.md#measurement-design).
+
+    indices (into the candidates), points (poses, mm), rho (commanded joint coordinates, mm),
+    kind, criterion ("D" or "E"), observability (O1-O5 of the chosen points), value (the
+    criterion: log det of the information matrix on the base parameters, or its smallest
+    eigenvalue), base_parameters, measurements (unit-sigma placeholders at the chosen points, for
+    identifiability), passes (exchange passes run), swaps (exchanges made)."""
+
+    indices: np.ndarray
+    points: np.ndarray
+    rho: np.ndarray
+    kind: str
+    criterion: str
+    observability: dict
+    value: float
+    base_parameters: tuple
+    measurements: Measurements
+    passes: int
+    swaps: int
+
+
+@dataclass
+class CalibrationFit:
+    """Result of ``Machine.identify`` (docs/math.md#identification).
+
+    errors (60,): estimated raw errors (mm, rad); std (60,): their standard deviations (0 for
+    parameters not estimated); nuisance: dict of the estimated nuisance parameters;
+    nuisance_std; covariance: over ``estimated`` (labels of the estimated parameters, raw then
+    nuisance); residuals: weighted residuals (model - measured) / sigma at the solution; rms:
+    their RMS (in units of sigma); chi2, dof; iterations; history: (cost, step norm) per
+    iteration (quadratic convergence shows in it); base_parameters: the parameters estimated
+    without a prior; prior: the Tolerances used or None; identifiability (at the solution);
+    machine: the calibrated machine (``nominal.with_errors(errors)``)."""
+
+    errors: np.ndarray
+    std: np.ndarray
+    nuisance: dict
+    nuisance_std: dict
+    covariance: np.ndarray
+    estimated: tuple
+    residuals: np.ndarray
+    rms: float
+    chi2: float
+    dof: int
+    iterations: int
+    history: list
+    base_parameters: tuple
+    prior: object
+    identifiability: Identifiability
+    machine: RealMachine
+    measurements: Measurements
+    converged: bool = True
+    _q: np.ndarray = field(default=None, repr=False)
+    _model: object = field(default=None, repr=False)
+
+    def firmware(self, **options):
+        """Linear Delta only: the firmware parameters (Klipper names and units) that best
+        reproduce this calibrated machine, and the residual error they cannot represent; see
+        ``pkmsens.firmware.project``."""
+        from . import firmware
+
+        return firmware.project(self.machine, **options)
+
+    def error_table(self) -> list[tuple]:
+        """(label, estimate, std) of the estimated raw parameters (mm, rad)."""
+        labels = _core.RAW_PARAMETERS
+        return [(labels[i], float(self.errors[i]), float(self.std[i])) for i in range(60) if self.std[i] > 0]
+
+
+def _prior_sigma(prior) -> np.ndarray:
+    from ._tolerance import Tolerances
+
+    if not isinstance(prior, Tolerances):
+        raise TypeError(f"prior must be None or a pkmsens.Tolerances, got {type(prior).__name__}")
+    if prior.parameters != "raw":
+        raise ValueError("prior must be Tolerances(parameters='raw') (a prior on the 60 raw errors)")
+    t = np.asarray(prior.values, dtype=float)
+    if prior.distribution == "uniform":
+        return t / np.sqrt(3.0)
+    return t / prior.k_sigma
+
+
+class _Linear:
+    """The raw errors as a function of the estimated parameters q: e = E q (a selection)."""
+
+    def __init__(self, indices):
+        self.indices = np.asarray(indices, dtype=int)
+        self.E = np.zeros((60, len(self.indices)))
+        self.E[self.indices, np.arange(len(self.indices))] = 1.0
+
+    def errors(self, q):
+        return self.E @ q
+
+    def jacobian(self, q):
+        return self.E
+
+
+def solve(machine, data: Measurements, model, nuisance_cols: np.ndarray, q0: np.ndarray,
+          prior_sigma: np.ndarray | None, q_scale: np.ndarray, max_iterations: int = 50,
+          tolerance: float = 1e-12, base_errors: np.ndarray | None = None):
+    """Levenberg-Marquardt (starting as pure Gauss-Newton) on the exact model, with the exact
+    Jacobian at the current estimate: minimises |r(q, n)|^2 + |q / prior_sigma|^2 over q (the
+    model's parameters, errors e = model.errors(q)) and the nuisance parameters n.
+
+    Returns (q, nuisance (9,), r, J (weighted, with prior rows), history, converged)."""
+    nq = len(q0)
+    nn = len(nuisance_cols)
+    x = np.concatenate([q0, np.zeros(nn)])
+    xs = np.concatenate([q_scale, machine._calib_scale[nuisance_cols]])
+    base = np.zeros(60) if base_errors is None else base_errors
+
+    def evaluate(x, jac=True):
+        e = base + model.errors(x[:nq])
+        nu = np.zeros(9)
+        nu[nuisance_cols - 60] = x[nq:]
+        real = _core.RealMachine(machine._core, e)
+        r, K = _residuals(real, data, nu, jac)
+        if prior_sigma is not None:
+            r = np.concatenate([r, x[:nq] / prior_sigma])
+        if not jac:
+            return r, None
+        J = np.hstack([K[:, :60] @ model.jacobian(x[:nq]), K[:, nuisance_cols]])
+        if prior_sigma is not None:
+            J = np.vstack([J, np.hstack([np.diag(1.0 / prior_sigma), np.zeros((nq, nn))])])
+        return r, J
+
+    r, J = evaluate(x)
+    cost = float(r @ r)
+    history = [(cost, 0.0)]
+    lam = 0.0
+    converged = False
+    it = 0
+    for it in range(1, max_iterations + 1):
+        Js = J * xs
+        g = Js.T @ r
+        H = Js.T @ Js
+        d = np.diag(H).copy()
+        d[d <= 0] = 1.0
+        while True:
+            try:
+                step_s = -np.linalg.solve(H + lam * np.diag(d), g)
+            except np.linalg.LinAlgError:
+                lam = max(lam * 10, 1e-9)
+                continue
+            x_new = x + step_s * xs
+            try:
+                r_new, _ = evaluate(x_new, jac=False)
+                cost_new = float(r_new @ r_new)
+            except ValueError:
+                cost_new = np.inf
+            if cost_new <= cost * (1 + 1e-14) or lam > 1e12:
+                break
+            lam = max(lam * 10, 1e-6)
+        if not np.isfinite(cost_new):
+            break
+        step_norm = float(np.linalg.norm(step_s))
+        x = x_new
+        small = step_norm <= tolerance * (1 + np.linalg.norm(x / xs)) or abs(cost - cost_new) <= 1e-15 * max(cost, 1e-300)
+        cost = cost_new
+        r, J = evaluate(x)
+        history.append((cost, step_norm))
+        lam = lam / 10 if lam > 1e-6 else 0.0
+        if small:
+            converged = True
+            break
+    nu = np.zeros(9)
+    nu[nuisance_cols - 60] = x[nq:]
+    return x[:nq], nu, r, J, history, converged, it
+
+
+class CalibrationMixin:
+    """Calibration methods of every machine (see the module docstring)."""
+
+    @property
+    def _calib_scale(self) -> np.ndarray:
+        return _scale(self)
+
+    def with_errors(self, errors) -> RealMachine:
+        """The real machine with these 60 raw errors (RAW_PARAMETERS order, mm and rad): its
+        forward_kinematics / pose give where it goes at commanded joint coordinates, its
+        inverse_kinematics the commands that compensate its position error."""
+        return RealMachine(self, errors)
+
+    def _jacobian_for(self, data: Measurements, errors=None):
+        e = np.zeros(60) if errors is None else v.vector(errors, "errors", 60)
+        real = _core.RealMachine(self._core, e)
+        return _residuals(real, data, np.zeros(9), True)[1]
+
+    def identifiability(self, measurements, parameters=None, nuisance=None, errors=None,
+                        rtol: float = 1e-8) -> Identifiability:
+        """Rank, singular values, condition number, observability indices O1-O5, base parameters,
+        unidentifiable combinations (also in plain words) and the covariance of the base
+        parameters for these measurements (a Measurements or a CalibrationDesign), at the raw
+        errors ``errors`` (default 0). parameters: raw labels to consider (default all 60);
+        nuisance: None, "frame", "bed" or both; rtol: relative singular-value threshold."""
+        data = _check_measurements(measurements)
+        rtol = v.positive(rtol, "rtol")
+        cols = np.concatenate([_parameter_indices(parameters), _nuisance_indices(nuisance, data)]).astype(int)
+        K = self._jacobian_for(data, errors)
+        return _identifiability(K, cols, _scale(self), rtol)
+
+    # ---- candidates and design --------------------------------------------------------------
+    def calibration_grid(self, n: int = 11, z=None) -> np.ndarray:
+        """A grid of the workspace (poses, mm): n per axis for a box; for a cylinder, a square
+        grid of n x n clipped to the disc at n heights (or at the heights z)."""
+        n = v.integer(n, "n", minimum=2)
+        ws = self.workspace_info
+        lo, hi = np.array(ws["lo"], float), np.array(ws["hi"], float)
+        if ws["type"] == "box":
+            axes = [np.linspace(lo[k], hi[k], n) for k in range(3)]
+            return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        r = ws["radius"]
+        g = np.linspace(-r, r, n)
+        X, Y = np.meshgrid(g, g, indexing="ij")
+        keep = X ** 2 + Y ** 2 <= r ** 2 * (1 + 1e-12)
+        zs = np.linspace(lo[2], hi[2], n) if z is None else np.atleast_1d(np.asarray(z, dtype=float))
+        pts = [np.column_stack([X[keep], Y[keep], np.full(keep.sum(), zz)]) for zz in zs]
+        return np.vstack(pts)
+
+    def design_calibration(self, candidates=None, kind: str = "position", k: int = 30, criterion: str = "D",
+                           parameters=None, nuisance=None, joints: bool = False, sigma: float = 1.0,
+                           sigma_angle: float | None = None, max_passes: int = 10) -> CalibrationDesign:
+        """Pick k measurement points from the candidates (poses (N, 3) in mm, or commanded joint
+        coordinates when joints=True; default: calibration_grid()) maximising the D criterion
+        (log det of the information matrix on the base parameters) or the E criterion (its
+        smallest eigenvalue): greedy forward selection, then exchange passes (Fedorov) until no
+        swap improves. kind: "position", "pose" or "height"."""
+        v.choice(kind, "kind", ("position", "pose", "height"))
+        v.choice(criterion, "criterion", ("D", "E"))
+        k = v.integer(k, "k", minimum=1)
+        max_passes = v.integer(max_passes, "max_passes", minimum=0)
+        sigma = v.positive(sigma, "sigma")
+        sigma_angle = v.positive(sigma_angle, "sigma_angle", allow_none=True)
+        if sigma_angle is None:
+            sigma_angle = sigma / float(self.dimensions["L"])
+        pts = self.calibration_grid() if candidates is None else v.poses(candidates, "candidates")[0]
+        if joints:
+            rho = pts
+            points = self.forward_kinematics(rho) if len(rho) else rho
+        else:
+            points = pts
+            rho = self._core.inverse_kinematics(pts)
+        n = len(rho)
+        if k > n:
+            raise ValueError(f"k = {k} is more than the {n} candidates")
+        data = _placeholder(kind, rho, sigma, sigma_angle)
+        cols = np.concatenate([_parameter_indices(parameters), _nuisance_indices(nuisance, data)]).astype(int)
+        K = self._jacobian_for(data)
+        ident = _identifiability(K, cols, _scale(self), 1e-8)
+        base = np.array([_labels().index(b) for b in ident.base_parameters])
+        q = ROWS[kind]
+        if k * q < len(base):
+            raise ValueError(f"k = {k} {kind} measurements give {k * q} rows, fewer than the {len(base)} base "
+                             f"parameters these candidates can identify; choose k >= {-(-len(base) // q)}")
+        A = (K[:, base] * _scale(self)[base]).reshape(n, q, len(base))
+        chosen, value, passes, swaps = _design(A, k, criterion, max_passes)
+        chosen = np.array(chosen)
+        sel = data[chosen]
+        Ks = K.reshape(n, q, -1)[chosen].reshape(k * q, -1)[:, cols] * _scale(self)[cols]
+        s = np.linalg.svd(_r_factor(Ks), compute_uv=False)
+        r = ident.rank
+        return CalibrationDesign(indices=chosen, points=points[chosen].copy(), rho=rho[chosen].copy(), kind=kind,
+                                 criterion=criterion, observability=_observability(s[:r], k * q), value=value,
+                                 base_parameters=ident.base_parameters, measurements=sel, passes=passes, swaps=swaps)
+
+    # ---- identification -----------------------------------------------------------------------
+    def identify(self, measurements, prior=None, parameters=None, nuisance=None, max_iterations: int = 50,
+                 rtol: float = 1e-8) -> CalibrationFit:
+        """Estimate the raw errors of the real machine from its measurements.
+
+        Without a prior: Gauss-Newton / Levenberg-Marquardt on the base parameters (the others
+        fixed at 0). With ``prior`` (a Tolerances on the raw errors, read as e ~ N(0, S)): the
+        MAP problem min |r / sigma|^2 + e^T S^-1 e over all (or the given) parameters. The exact
+        model and its exact Jacobian at the current estimate are used throughout, so the
+        iterations converge quadratically. parameters: raw labels to estimate (default all);
+        nuisance: None, "frame" and/or "bed" (estimated jointly, reported apart)."""
+        data = _check_measurements(measurements)
+        max_iterations = v.integer(max_iterations, "max_iterations", minimum=1)
+        rtol = v.positive(rtol, "rtol")
+        params = _parameter_indices(parameters)
+        ncols = _nuisance_indices(nuisance, data)
+        scale = _scale(self)
+        K0 = self._jacobian_for(data)
+        cols = np.concatenate([params, ncols]).astype(int)
+        ident0 = _identifiability(K0, cols, scale, rtol)
+        labels = _labels()
+        if prior is None:
+            est = np.array([labels.index(b) for b in ident0.base_parameters])
+            if data.rows <= ident0.rank:
+                raise ValueError(f"measurements: {data.rows} residual rows for {ident0.rank} base parameters; "
+                                 f"identification without a prior needs more rows than base parameters "
+                                 f"(add measurements or give a prior)")
+            prior_sigma = None
+            q_idx = est[est < 60]
+            ncols = est[est >= 60]
+        else:
+            sig = _prior_sigma(prior)
+            q_idx = params[sig[params] > 0]  # zero tolerance: the parameter is fixed at 0
+            prior_sigma = sig[q_idx]
+            if len(ncols):
+                Kn = K0[:, ncols] * scale[ncols]
+                if np.linalg.matrix_rank(Kn, tol=1e-8 * np.linalg.norm(Kn, 2)) < len(ncols):
+                    raise ValueError("nuisance: these measurements cannot determine the nuisance parameters "
+                                     f"{[labels[c] for c in ncols]} (rank deficient)")
+        model = _Linear(q_idx)
+        q, nu, r, J, history, converged, it = solve(self, data, model, ncols, np.zeros(len(q_idx)), prior_sigma,
+                                                    scale[q_idx], max_iterations)
+        e = model.errors(q)
+        try:
+            Rj = _r_factor(J)
+            Rinv = np.linalg.inv(Rj)
+            cov = Rinv @ Rinv.T
+        except np.linalg.LinAlgError:
+            cov = np.full((J.shape[1], J.shape[1]), np.inf)
+        std = np.zeros(60)
+        std[q_idx] = np.sqrt(np.diag(cov)[:len(q_idx)])
+        nstd = np.sqrt(np.diag(cov)[len(q_idx):])
+        rows = data.rows
+        res = r[:rows]
+        dof = rows - (len(q_idx) + len(ncols)) if prior is None else rows
+        real = RealMachine(self, e)
+        K1 = self._jacobian_for(data, e)
+        ident = _identifiability(K1, cols, scale, rtol)
+        return CalibrationFit(errors=e, std=std,
+                              nuisance={labels[c]: float(nu[c - 60]) for c in ncols},
+                              nuisance_std={labels[c]: float(s) for c, s in zip(ncols, nstd)},
+                              covariance=cov, estimated=tuple(labels[c] for c in np.concatenate([q_idx, ncols]).astype(int)),
+                              residuals=res, rms=float(np.sqrt(np.mean(res ** 2))), chi2=float(res @ res), dof=int(dof),
+                              iterations=it, history=history,
+                              base_parameters=ident0.base_parameters if prior is None else (),
+                              prior=prior, identifiability=ident, machine=real, measurements=data,
+                              converged=converged, _q=q, _model=model)
+
+
+def _placeholder(kind: str, rho: np.ndarray, sigma: float, sigma_angle: float) -> Measurements:
+    n = len(rho)
+    z3 = np.zeros((n, 3))
+    if kind == "position":
+        return Measurements.positions(rho, z3, sigma)
+    if kind == "pose":
+        return Measurements.poses(rho, z3, z3, sigma, sigma_angle)
+    return Measurements.heights(rho, np.zeros(n), sigma)
+
+
+def _design(A: np.ndarray, k: int, criterion: str, max_passes: int):
+    """Greedy selection plus exchange passes on the blocks A (n, q, r) of the scaled Jacobian."""
+    n, q, r = A.shape
+    info_all = np.einsum("nqi,nqj->ij", A, A)
+    eps = 1e-10 * np.trace(info_all) / max(r, 1) / n
+    I_r = np.eye(r)
+
+    def gains_D(M):
+        # log det(M + A_i^T A_i) - log det(M) = log det(I + A_i M^-1 A_i^T), for every candidate.
+        Minv = np.linalg.inv(M)
+        T = A @ Minv
+        G = np.einsum("nqr,npr->nqp", T, A) + np.eye(q)
+        return np.linalg.slogdet(G)[1]
+
+    def lam_min(M):
+        return float(np.linalg.eigvalsh(M)[0])
+
+    def best_E(M, exclude):
+        w, V = np.linalg.eigh(M)
+        vmin = V[:, :min(3, r)]
+        score = np.einsum("nqr,rk->nqk", A, vmin)
+        score = np.sum(score ** 2, axis=(1, 2))
+        score[list(exclude)] = -np.inf
+        top = np.argsort(score)[::-1][:20]
+        vals = [lam_min(M + A[i].T @ A[i]) for i in top]
+        j = int(np.argmax(vals))
+        return int(top[j]), vals[j]
+
+    M = eps * I_r
+    chosen: list[int] = []
+    for _ in range(k):
+        if criterion == "D":
+            g = gains_D(M)
+            g[chosen] = -np.inf
+            i = int(np.argmax(g))
+        else:
+            i, _ = best_E(M, chosen)
+        chosen.append(i)
+        M = M + A[i].T @ A[i]
+
+    def value(M):
+        return float(np.linalg.slogdet(M)[1]) if criterion == "D" else lam_min(M)
+
+    passes = swaps = 0
+    for _ in range(max_passes):
+        passes += 1
+        improved = False
+        for pos in range(k):
+            j = chosen[pos]
+            M_minus = M - A[j].T @ A[j]
+            others = [c for c in chosen if c != j]
+            if criterion == "D":
+                g = gains_D(M_minus + eps * I_r)
+                g_j = g[j]
+                g[others] = -np.inf
+                c = int(np.argmax(g))
+                better = g[c] > g_j + 1e-9
+            else:
+                c, val = best_E(M_minus, others)
+                better = val > lam_min(M) * (1 + 1e-9)
+            if better and c != j:
+                chosen[pos] = c
+                M = M_minus + A[c].T @ A[c]
+                swaps += 1
+                improved = True
+        if not improved:
+            break
+    return chosen, value(M), passes, swaps
