@@ -13,6 +13,7 @@ import sys
 import numpy as np
 
 from . import _machine as mach
+from . import cli_calibrate
 from . import _core
 
 
@@ -124,6 +125,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--threads", type=int, default=0, help="threads for Monte Carlo (0: all cores)")
     s.add_argument("--no-progress", action="store_true", help="no progress bars")
     s.set_defaults(func=cmd_reproduce)
+    cli_calibrate.register(sub)
     return ap
 
 

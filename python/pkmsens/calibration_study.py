@@ -1,0 +1,147 @@
+"""Two calibration studies on simulated machines (docs/math.md#calibration), shared by the
+report (``pkmsens calibration-study``), the notebook examples/calibration.ipynb and the bench.
+
+* ``orthoglide_study``: an Orthoglide with errors at the paper's tolerances, position measurements
+  at designed poses with 5 um noise: errors recovered, position error after compensation over C_u
+  at the noise level, orientation error unchanged (a 3-DOF machine cannot compensate it).
+* ``printer_study``: delta printers whose towers also lean, probed like a firmware does (heights at
+  7, then 37 points) and then with the 12 distances of a printed calibration object: pkmsens'
+  calibration (MAP with a prior) against the 6- and 9-parameter firmware-style fits, 3-D position
+  error over the bed at z = 0 and 60 mm before and after."""
+from __future__ import annotations
+
+import numpy as np
+
+from . import _core
+from . import firmware
+from ._machine import LinearDelta, Orthoglide
+from ._tolerance import Tolerances
+from .measurements import Measurements
+
+RAW = tuple(_core.RAW_PARAMETERS)
+
+
+def _rms(d) -> float:
+    return float(np.sqrt(np.mean(np.asarray(d) ** 2)))
+
+
+# ---- Orthoglide -----------------------------------------------------------------------------------
+def orthoglide_study(seed: int = 0, k: int = 40, noise: float = 0.005, grid: int = 7, check_grid: int = 6) -> dict:
+    """Simulated Orthoglide at the paper's tolerances (0.05 mm, 0.03 deg, normal, 3 sigma)."""
+    m = Orthoglide()
+    rng = np.random.default_rng(seed)
+    tol = Tolerances(length=0.05, angle=np.deg2rad(0.03))
+    e = rng.normal(size=60) * tol.sigma
+    real = m.with_errors(e)
+    design = m.design_calibration(m.calibration_grid(grid), kind="position", k=k, criterion="D", sigma=noise)
+    meas = real.measure("position", design.rho, noise=noise, seed=seed + 1)
+    fit = m.identify(meas)
+    fit_map = m.identify(meas, prior=tol)
+    pts = m.calibration_grid(check_grid)
+    before = real.forward_kinematics(m.inverse_kinematics(pts)) - pts
+    rho_c = fit.machine.inverse_kinematics(pts)
+    after = real.forward_kinematics(rho_c) - pts
+    _, th_before = real.pose(m.inverse_kinematics(pts))
+    _, th_after = real.pose(rho_c)
+    return {"machine": m, "errors": e, "design": design, "measurements": meas, "fit": fit, "fit_map": fit_map,
+            "points": pts, "position_before": np.linalg.norm(before, axis=1),
+            "position_after": np.linalg.norm(after, axis=1),
+            "orientation_before": np.linalg.norm(th_before, axis=1),
+            "orientation_after": np.linalg.norm(th_after, axis=1), "noise": noise}
+
+
+# ---- delta printer ---------------------------------------------------------------------------------
+def printer_tolerances(machine=None, lean_deg: float = 0.25, other_mm: float = 0.05, other_deg: float = 0.05,
+                       k_sigma: float = 2.0) -> Tolerances:
+    """Realistic tolerances of a delta printer: 0.4 mm on the radius and tower position (day,
+    daz), 0.5 mm on the endstops (drho), 0.3 mm on the arms (dL1, dL2), lean_deg on the tower
+    directions (dthAy, dthAz); other_mm / other_deg on the rest. Normal with sigma = t / k_sigma."""
+    vals = np.empty(60)
+    for i, label in enumerate(RAW):
+        stem = label[:-1]
+        if stem in ("day", "daz"):
+            vals[i] = 0.4
+        elif stem == "drho":
+            vals[i] = 0.5
+        elif stem in ("dL1", "dL2"):
+            vals[i] = 0.3
+        elif stem in ("dthAy", "dthAz"):
+            vals[i] = np.deg2rad(lean_deg)
+        elif stem.startswith("dth"):
+            vals[i] = np.deg2rad(other_deg)
+        else:
+            vals[i] = other_mm
+    return Tolerances(values=vals, k_sigma=k_sigma)
+
+
+def probe_points(rings: int, radius: float = 100.0) -> np.ndarray:
+    """Hexagonal probe pattern on the bed (z = 0): 1 + 6 + 12 + ... points in `rings` rings
+    (rings = 1: the 7 points of a firmware's DELTA_CALIBRATE; rings = 3: 37 points)."""
+    pts = [(0.0, 0.0)]
+    for ring in range(1, rings + 1):
+        corners = [ring * np.array([np.cos(a), np.sin(a)]) for a in np.deg2rad(np.arange(90, 450, 60))]
+        for c in range(6):
+            a, b = corners[c], corners[(c + 1) % 6]
+            for s in range(ring):
+                pts.append(tuple(a + (b - a) * s / ring))
+    xy = np.array(pts) * radius / rings
+    return np.column_stack([xy, np.zeros(len(xy))])
+
+
+def calibration_object(radius: float = 50.0, z: float = 5.0):
+    """The 12 distances of a printed calibration object (like Klipper's DELTA_ANALYZE): from the
+    centre to 6 outer points at 60 degree steps and between neighbouring outer points.
+    Returns the pairs of nominal points (a (12, 3), b (12, 3)) in mm."""
+    ang = np.deg2rad(np.arange(90, 450, 60))
+    outer = np.column_stack([radius * np.cos(ang), radius * np.sin(ang), np.full(6, z)])
+    centre = np.array([0.0, 0.0, z])
+    a = np.vstack([np.tile(centre, (6, 1)), outer])
+    b = np.vstack([outer, np.roll(outer, -1, axis=0)])
+    return a, b
+
+
+def printer_measurements(m, real, seed: int, noise: float = 0.01, rings: int = 3, distances: bool = True) -> Measurements:
+    """Heights at the probe points (commanded by the nominal firmware model) and the distances of
+    a printed object (its points commanded by the nominal model, measured on the real print)."""
+    probe = probe_points(rings)
+    meas = real.measure("height", m.inverse_kinematics(probe), noise=noise, seed=seed)
+    if distances:
+        a, b = calibration_object()
+        meas = meas + real.measure("distance", m.inverse_kinematics(a), rho_b=m.inverse_kinematics(b),
+                                   noise=noise, seed=seed + 1)
+    return meas
+
+
+def printer_study(printers: int = 10, seed: int = 0, noise: float = 0.01, heights=(0.0, 60.0), bed_grid: int = 9,
+                  lean_deg: float = 0.25) -> dict:
+    """pkmsens' calibration with a prior against the firmware-style fits on simulated printers.
+
+    For each printer: errors drawn from printer_tolerances(); measurements: 7 heights (a firmware's
+    first pass), then 37 heights + 12 distances; fits: pkmsens MAP (prior = the tolerances),
+    firmware 6 (7 heights) and 9 parameters (37 + 12); RMS 3-D position error over the bed at the
+    heights (mm) when the printer is commanded by each model. Returns per-printer arrays and the
+    ratio pkmsens / firmware-9 of the RMS errors (mean over printers, and the ratio of the means)."""
+    m = LinearDelta()
+    tol = printer_tolerances(m, lean_deg=lean_deg)
+    rng = np.random.default_rng(seed)
+    pts = firmware.bed_points(m, heights, bed_grid)
+    rows = []
+    last = None
+    for k in range(printers):
+        e = rng.normal(size=60) * tol.sigma
+        real = m.with_errors(e)
+        meas7 = printer_measurements(m, real, seed + 100 * k, noise, rings=1, distances=False)
+        meas = printer_measurements(m, real, seed + 100 * k + 50, noise, rings=3, distances=True)
+        fw6 = firmware.fit(m, meas7, n=6, reference=real, heights=heights, grid=bed_grid)
+        fw9 = firmware.fit(m, meas, n=9, reference=real, heights=heights, grid=bed_grid)
+        ours = m.identify(meas, prior=tol)
+        err_before = firmware.position_error_map(real, m, pts)
+        err_ours = firmware.position_error_map(real, ours.machine, pts)
+        rows.append((_rms(np.linalg.norm(err_before, axis=1)), fw6.residual_rms, fw9.residual_rms,
+                     _rms(np.linalg.norm(err_ours, axis=1))))
+        last = {"errors": e, "measurements": meas, "fw6": fw6, "fw9": fw9, "fit": ours, "points": pts,
+                "before": err_before, "ours": err_ours, "projection": ours.firmware(heights=heights, n=bed_grid)}
+    R = np.array(rows)
+    return {"machine": m, "tolerances": tol, "rms_before": R[:, 0], "rms_fw6": R[:, 1], "rms_fw9": R[:, 2],
+            "rms_ours": R[:, 3], "ratio_each": R[:, 3] / R[:, 2], "ratio": float(np.mean(R[:, 3]) / np.mean(R[:, 2])),
+            "ratio_mean": float(np.mean(R[:, 3] / R[:, 2])), "last": last, "heights": tuple(heights), "noise": noise}

@@ -1,0 +1,140 @@
+"""The calibration study report (``pkmsens calibration-study``): an HTML and a Markdown page
+with figures and CSV data, from pkmsens.calibration_study (docs/math.md#calibration)."""
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+
+from .page import Figure, Section, Table, render_html, render_markdown
+
+
+def _figures_orthoglide(out, s):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
+    order = np.argsort(s["position_before"])
+    ax[0].semilogy(s["position_before"][order], label="nominal commands", lw=1.5)
+    ax[0].semilogy(s["position_after"][order], ".", ms=3, label="compensated (calibrated IK)")
+    ax[0].axhline(s["noise"], color="k", ls=":", label="noise sigma (5 um)")
+    ax[0].set_xlabel("grid point of C_u (sorted by error before)")
+    ax[0].set_ylabel("|dp| (mm)")
+    ax[0].set_title("Position error over C_u")
+    ax[0].legend(fontsize=8)
+    ax[1].plot(np.rad2deg(s["orientation_before"][order]), label="nominal commands", lw=1.5)
+    ax[1].plot(np.rad2deg(s["orientation_after"][order]), ".", ms=3, label="compensated")
+    ax[1].set_xlabel("grid point of C_u")
+    ax[1].set_ylabel("|dtheta| (deg)")
+    ax[1].set_title("Orientation error: unchanged")
+    ax[1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "calib_orthoglide.png"), dpi=110)
+    plt.close(fig)
+
+
+def _figures_printer(out, s):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    last = s["last"]
+    pts = last["points"]
+    maps = [("before (nominal firmware)", last["before"]), ("firmware 9-parameter fit", last["fw9"].residual_map[1]),
+            ("pkmsens MAP calibration", last["ours"])]
+    heights = s["heights"]
+    fig, axes = plt.subplots(len(heights), 3, figsize=(11, 3.4 * len(heights)), squeeze=False)
+    vmax = max(np.linalg.norm(mp, axis=1).max() for _, mp in maps)
+    for r, z in enumerate(heights):
+        sel = np.isclose(pts[:, 2], z)
+        for c, (title, mp) in enumerate(maps):
+            ax = axes[r, c]
+            sc = ax.scatter(pts[sel, 0], pts[sel, 1], c=np.linalg.norm(mp[sel], axis=1), vmin=0, vmax=vmax, s=40,
+                            cmap="viridis")
+            ax.set_aspect("equal")
+            ax.set_title(f"{title}, z = {z:g} mm", fontsize=9)
+            ax.set_xlabel("x (mm)")
+            ax.set_ylabel("y (mm)")
+            fig.colorbar(sc, ax=ax, label="|dp| (mm)")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "calib_printer_maps.png"), dpi=100)
+    plt.close(fig)
+
+
+def build(out: str, quick: bool = False, seed: int = 0) -> dict:
+    """Run both studies, write calibration.html / calibration.md, figures and data into out."""
+    from .. import calibration_study as cs
+
+    os.makedirs(out, exist_ok=True)
+    og = cs.orthoglide_study(seed=seed, k=30 if quick else 40, grid=5 if quick else 7, check_grid=4 if quick else 6)
+    pr = cs.printer_study(printers=3 if quick else 20, seed=seed, bed_grid=7 if quick else 9)
+    _figures_orthoglide(out, og)
+    _figures_printer(out, pr)
+    fit = og["fit"]
+    ident = fit.identifiability
+    sections = []
+    s = Section("orthoglide", "(a) Orthoglide: identification and compensation")
+    s.p(f"A simulated Orthoglide with raw errors drawn at the paper's tolerances (0.05 mm, 0.03 deg, normal, "
+        f"3 sigma), measured at {len(og['design'].indices)} D-optimal poses (greedy + exchange over a grid of "
+        f"C_u) by a position instrument with {og['noise'] * 1000:g} um noise. Identification without a prior "
+        f"(Gauss-Newton on the {ident.rank} base parameters, exact Jacobian): {fit.iterations} iterations, "
+        f"residual RMS {fit.rms:.3f} sigma (chi2 {fit.chi2:.1f} for {fit.dof} degrees of freedom).")
+    s.p(f"Position error over C_u: RMS {cs._rms(og['position_before']):.4f} mm with the nominal commands, "
+        f"{cs._rms(og['position_after']):.5f} mm after compensation (the calibrated inverse kinematics): the "
+        f"noise level. Orientation error: RMS {np.rad2deg(cs._rms(og['orientation_before'])):.5f} deg before, "
+        f"{np.rad2deg(cs._rms(og['orientation_after'])):.5f} deg after: a 3-DOF translational machine cannot "
+        f"compensate its orientation error (the paper's conclusion, now shown).")
+    s.items(ident.combinations[:12] + (["..."] if len(ident.combinations) > 12 else []))
+    s.add(Figure("C1", "calib_orthoglide.png", "Orthoglide: position and orientation error before and after compensation",
+                 caption="Errors at every point of a grid of C_u, sorted by the error before calibration."))
+    sections.append(s)
+
+    s = Section("printer", "(b) Delta printer: pkmsens against a firmware-style calibration")
+    s.p(f"{len(pr['rms_ours'])} simulated delta printers (Anycubic Kossel Plus geometry) with errors drawn at "
+        f"realistic tolerances (0.4 mm on the radius and tower positions, 0.5 mm on the endstops, 0.3 mm on the "
+        f"arms, 0.25 deg of tower lean, 0.05 mm / 0.05 deg on the rest; normal, 2 sigma), probed with "
+        f"{pr['noise']:g} mm noise. Firmware 6-parameter fit: 7 heights; firmware 9-parameter fit and pkmsens: "
+        f"37 heights plus the 12 distances of a printed calibration object. pkmsens solves the MAP problem with "
+        f"the tolerances as prior for all 60 raw errors and compensates with the calibrated inverse kinematics.")
+    s.p(f"RMS 3-D position error over the bed at z = {', '.join(f'{z:g}' for z in pr['heights'])} mm, mean over "
+        f"the printers: ratio pkmsens / firmware-9 = **{pr['ratio']:.3f}** (mean of the per-printer ratios "
+        f"{pr['ratio_mean']:.3f}).")
+    rows = [["before (nominal)", f"{np.mean(pr['rms_before']):.4f}"],
+            ["firmware 6 parameters (7 heights)", f"{np.mean(pr['rms_fw6']):.4f}"],
+            ["firmware 9 parameters (37 heights + 12 distances)", f"{np.mean(pr['rms_fw9']):.4f}"],
+            ["pkmsens MAP (same data)", f"{np.mean(pr['rms_ours']):.4f}"]]
+    s.add(Table(["calibration", "RMS 3-D error over the bed (mm)"], rows, number="C1",
+                caption="Mean over the simulated printers.", data=["calib_printer.csv"]))
+    proj = pr["last"]["projection"]
+    s.p(f"Firmware projection of the last printer's pkmsens calibration (the 10 firmware parameters that best "
+        f"reproduce it): residual error the firmware cannot represent RMS {proj.residual_rms:.4f} mm, "
+        f"max {proj.residual_max:.4f} mm.")
+    s.add(Figure("C2", "calib_printer_maps.png", "Delta printer: error maps over the bed",
+                 caption="|dp| over the bed at each height for the last simulated printer."))
+    sections.append(s)
+    np.savetxt(os.path.join(out, "calib_printer.csv"),
+               np.column_stack([pr["rms_before"], pr["rms_fw6"], pr["rms_fw9"], pr["rms_ours"]]), delimiter=",",
+               header="rms_before_mm,rms_fw6_mm,rms_fw9_mm,rms_pkmsens_mm", comments="")
+    summary = {"printer_ratio": pr["ratio"], "printer_ratio_mean": pr["ratio_mean"],
+               "orthoglide_rms_before_mm": cs._rms(og["position_before"]),
+               "orthoglide_rms_after_mm": cs._rms(og["position_after"]),
+               "orthoglide_orientation_before_rad": cs._rms(og["orientation_before"]),
+               "orthoglide_orientation_after_rad": cs._rms(og["orientation_after"])}
+    with open(os.path.join(out, "calibration.json"), "w") as f:
+        json.dump(summary, f, indent=1)
+    title = "pkmsens calibration study"
+    sub = "Identification, compensation and firmware comparison on simulated machines (mm, deg)."
+    with open(os.path.join(out, "calibration.html"), "w") as f:
+        f.write(render_html(title, sub, sections))
+    with open(os.path.join(out, "calibration.md"), "w") as f:
+        f.write(render_markdown(title, sub, sections))
+    return summary
+
+
+def main(args) -> int:
+    summary = build(args.out, quick=args.quick, seed=args.seed)
+    print(f"wrote {os.path.join(args.out, 'calibration.html')} (and .md, figures, data)")
+    print(f"printer: RMS error ratio pkmsens / firmware-9 = {summary['printer_ratio']:.3f}")
+    return 0
