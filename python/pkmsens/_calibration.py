@@ -379,7 +379,7 @@ class _Linear:
 
 def solve(machine, data: Measurements, model, nuisance_cols: np.ndarray, q0: np.ndarray,
           prior_sigma: np.ndarray | None, q_scale: np.ndarray, max_iterations: int = 50,
-          tolerance: float = 1e-12, base_errors: np.ndarray | None = None):
+          tolerance: float = 1e-10, base_errors: np.ndarray | None = None):
     """Levenberg-Marquardt (starting as pure Gauss-Newton) on the exact model, with the exact
     Jacobian at the current estimate: minimises |r(q, n)|^2 + |q / prior_sigma|^2 over q (the
     model's parameters, errors e = model.errors(q)) and the nuisance parameters n.
@@ -601,8 +601,7 @@ class CalibrationMixin:
         res = r[:rows]
         dof = rows - (len(q_idx) + len(ncols)) if prior is None else rows
         real = RealMachine(self, e)
-        K1 = self._jacobian_for(data, e)
-        ident = _identifiability(K1, cols, scale, rtol)
+        ident = ident0  # the structure (rank, null space) is that of the nominal machine
         return CalibrationFit(errors=e, std=std,
                               nuisance={labels[c]: float(nu[c - 60]) for c in ncols},
                               nuisance_std={labels[c]: float(s) for c, s in zip(ncols, nstd)},

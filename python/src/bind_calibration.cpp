@@ -123,7 +123,7 @@ void bind_calibration(py::module_& m) {
   m.def("calibration_residuals",
         [](const RealMachine& machine, const py::array_t<int, py::array::c_style | py::array::forcecast>& kind,
            const Array& rho, const Array& rho_b, const Array& value, const Array& sigma, const Array& sigma_angle,
-           const Eigen::VectorXd& nuisance, bool jacobian) {
+           const Eigen::VectorXd& nuisance, bool jacobian) -> py::tuple {
           if (nuisance.size() != kNumNuisance) throw InvalidArgument("nuisance must have shape (9,)");
           const MeasurementSet s = make_set(kind, rho, rho_b, value, sigma, sigma_angle);
           Eigen::VectorXd r;
@@ -132,8 +132,8 @@ void bind_calibration(py::module_& m) {
             py::gil_scoped_release release;
             calibration_residuals(machine, s, Vec9(nuisance), &r, jacobian ? &K : nullptr);
           }
-          if (!jacobian) return py::make_tuple(r, py::none());
-          return py::make_tuple(r, K);
+          if (!jacobian) return py::tuple(py::make_tuple(r, py::none()));
+          return py::tuple(py::make_tuple(r, K));
         },
         py::arg("machine"), py::arg("kind"), py::arg("rho"), py::arg("rho_b"), py::arg("value"), py::arg("sigma"),
         py::arg("sigma_angle"), py::arg("nuisance"), py::arg("jacobian"));

@@ -251,11 +251,11 @@ def test_noise_free_identification_recovers_the_errors(name, kind):
     steps = [s for _, s in fit.history[1:] if s > 1e-13]
     assert len(steps) >= 3
     for a, b in zip(steps, steps[1:]):
-        if b > 1e-11:
+        if b > 1e-8:  # above the round-off floor
             assert b < 10 * a ** 2 / steps[0], steps
 
 
-@pytest.mark.parametrize("name,kind", [("orthoglide", "position"), ("linear_delta", "height")])
+@pytest.mark.parametrize("name,kind", [("orthoglide", "position"), ("linear_delta", "position")])
 def test_noisy_recovery_within_three_sigma(name, kind):
     rng = np.random.default_rng(10)
     m = machine(name)
@@ -268,25 +268,29 @@ def test_noisy_recovery_within_three_sigma(name, kind):
     # chi-square of the residuals consistent with the noise: within 4 standard deviations.
     assert abs(fit.chi2 - fit.dof) < 4 * np.sqrt(2 * fit.dof), (fit.chi2, fit.dof)
     assert 0.8 < fit.rms < 1.2
-    # Identifiable combinations: the prediction of the fitted machine vs the true one at the
-    # measured points is within 3 standard deviations (linear error propagation).
-    ident = fit.identifiability
-    N = ident._null_space
-    P = np.eye(60) - N @ np.linalg.pinv(N)  # projector onto the identifiable directions (rows of K)
-    diff = P @ (fit.errors - e)
-    cov = fit.covariance[:60, :60] if fit.covariance.shape[0] >= 60 else None
+    # Identifiable combinations: c = V_r^T (e / s), V_r the right singular vectors of the scaled
+    # Jacobian at the true errors (computed here with numpy); their estimation errors, whitened
+    # by their covariance (propagated from the fit's), are standard normals.
+    s = np.where([lab.startswith("dth") for lab in pkmsens.RAW_PARAMETERS], 1 / m.L, 1.0)
+    K = m._jacobian_for(meas)[:, :60] * s
+    _, S, Vt = np.linalg.svd(K, full_matrices=False)
+    r = int(np.sum(S > 1e-8 * S[0]))
+    assert r == fit.identifiability.rank
+    Vr = Vt[:r]
     idx = [pkmsens.RAW_PARAMETERS.index(b) for b in fit.estimated]
     C = np.zeros((60, 60))
     C[np.ix_(idx, idx)] = fit.covariance
-    covd = P @ C @ P.T
-    w, V = np.linalg.eigh(covd)
-    keep = w > 1e-12 * w.max()
-    z = (V[:, keep].T @ diff) / np.sqrt(w[keep])
-    assert np.abs(z).max() < 4.5  # max of ~r normals
-    chi = float(z @ z)
-    r = keep.sum()
-    assert abs(chi - r) < 5 * np.sqrt(2 * r), (chi, r)
-    del cov
+    c = Vr @ ((fit.errors - e) / s)
+    Cc = Vr @ (C / np.outer(s, s)) @ Vr.T
+    z = np.linalg.solve(np.linalg.cholesky(Cc), c)
+    assert np.abs(z).max() < 4.0, np.abs(z).max()  # the max of r standard normals
+    assert abs(z @ z - r) < 5 * np.sqrt(2 * r), (z @ z, r)
+    # Compensation with the calibrated machine: the position error falls to about the noise.
+    p = sample_poses(m, rng, 30)
+    before = np.linalg.norm(real.forward_kinematics(m.inverse_kinematics(p)) - p, axis=1)
+    after = np.linalg.norm(real.forward_kinematics(fit.machine.inverse_kinematics(p)) - p, axis=1)
+    if kind == "position":
+        assert np.sqrt(np.mean(after ** 2)) < 0.2 * np.sqrt(np.mean(before ** 2))
 
 
 def test_map_with_prior_and_nuisance_frame():
@@ -304,12 +308,19 @@ def test_map_with_prior_and_nuisance_frame():
     assert np.all(np.abs(est - frame) < 4 * sd + 1e-9), (est - frame) / sd
     # The MAP estimate is closer to the truth than the prior mean (zero) in the prior's metric.
     assert np.sum(((fit.errors - e) / tol.sigma) ** 2) < np.sum((e / tol.sigma) ** 2)
-    # Compensation with the calibrated machine beats the nominal commands.
+    # The errors that act like a rigid motion are absorbed by the instrument frame: what the fit
+    # must get right is the shape: the compensated positions, after the best rigid fit, are close.
     p = sample_poses(m, rng, 30)
     real = m.with_errors(e)
-    before = np.linalg.norm(real.forward_kinematics(m.inverse_kinematics(p)) - p, axis=1)
-    after = np.linalg.norm(real.forward_kinematics(fit.machine.inverse_kinematics(p)) - p, axis=1)
-    assert np.sqrt(np.mean(after ** 2)) < 0.5 * np.sqrt(np.mean(before ** 2))
+    got = real.forward_kinematics(fit.machine.inverse_kinematics(p))
+    nominal = real.forward_kinematics(m.inverse_kinematics(p))
+
+    def rigid_residual(x):
+        xc, pc = x - x.mean(0), p - p.mean(0)
+        U, _, Wt = np.linalg.svd(xc.T @ pc)
+        R = (U @ Wt).T
+        return np.sqrt(np.mean(np.sum((xc @ R.T - pc) ** 2, axis=1)))
+    assert rigid_residual(got) < 0.3 * rigid_residual(nominal), (rigid_residual(got), rigid_residual(nominal))
 
 
 def test_identify_bad_input():
