@@ -365,3 +365,54 @@ def test_design_beats_random_points(criterion):
         m.design_calibration(cand, k=2)
     with pytest.raises(ValueError, match="kind"):
         m.design_calibration(cand, kind="distance")
+
+
+# ---- firmware (linear Delta) ------------------------------------------------------------------
+def test_firmware_fits_recover_firmware_type_errors():
+    from pkmsens import calibration_study as cs, firmware
+
+    d = pkmsens.LinearDelta()
+    q = np.array([0.3, np.deg2rad(0.1), np.deg2rad(-0.15), 0.0, 0.2, -0.1, 0.25, 0.4, -0.3, 0.1])
+    fm = firmware.FirmwareModel(d)
+    e = fm.errors(q)
+    # The mapping is the firmwares' geometry: tower i's effective joint line moves to radius R0 + dR
+    # at angle theta_i + beta_i (checked against plain trigonometry).
+    R0 = d.R_a - d.r_e
+    for i, th in enumerate(np.deg2rad([210, 330, 90])):
+        frame = d.leg_frames[i]
+        pos = frame @ np.array([0.0, d.R_a, 0.0]) + frame @ e[20 * i:20 * i + 3] - frame @ np.array([0.0, d.r_e, 0.0])
+        want = (R0 + q[0]) * np.array([np.cos(th + q[1 + i]), np.sin(th + q[1 + i]), 0.0])
+        np.testing.assert_allclose(pos[:2], want[:2], atol=1e-12)
+    # Finite differences of the mapping.
+    h = 1e-7
+    D = np.column_stack([(fm.errors(q + h * np.eye(10)[k]) - fm.errors(q - h * np.eye(10)[k])) / (2 * h) for k in range(10)])
+    np.testing.assert_allclose(fm.jacobian(q), D, atol=1e-6)
+    real = d.with_errors(e)
+    # Projection of a firmware-type machine: the 10 parameters back, nothing left over.
+    proj = firmware.project(real)
+    np.testing.assert_allclose(list(proj.values.values()), q, atol=1e-7)
+    assert proj.residual_rms < 1e-6
+    assert proj.klipper["stepper_b"]["angle"] == pytest.approx(330 + np.rad2deg(q[2]))
+    assert proj.klipper["printer"]["delta_radius"] == pytest.approx(R0 + q[0])
+    # The 9-parameter fit of heights and distances of a machine with tower c as angle reference.
+    q9 = q.copy()
+    q9[3] = 0.0
+    real9 = d.with_errors(fm.errors(q9))
+    meas = cs.printer_measurements(d, real9, seed=0, noise=0.0, rings=3)
+    fit9 = firmware.fit(d, meas, n=9, reference=real9)
+    np.testing.assert_allclose([fit9.values[k] for k in firmware.PARAMETERS], q9, atol=1e-6)
+    assert fit9.residual_rms < 1e-5
+    with pytest.raises(ValueError, match="linear Delta"):
+        firmware.fit(pkmsens.Orthoglide(), meas, n=9)
+    with pytest.raises(ValueError, match="n must be"):
+        firmware.fit(d, meas, n=7)
+
+
+def test_printer_study_pkmsens_beats_the_firmware_fit():
+    from pkmsens import calibration_study as cs
+
+    s = cs.printer_study(printers=2, seed=5, bed_grid=7)
+    assert np.all(s["rms_ours"] < s["rms_before"])
+    assert s["ratio"] < 0.6, s["ratio"]
+    fit = s["last"]["fit"]
+    assert fit.prior is not None and len(fit.estimated) == 60
