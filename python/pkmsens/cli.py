@@ -4,6 +4,9 @@ Commands:
   sensitivity   labelled tables of the linkage matrix C, mu and nu at one pose
   machines      the available machines, their dimensions and named points
   reproduce     regenerate every figure and table of the paper into a report folder
+  calibrate     identify a machine's errors from measurements (CSV)
+  plan-calibration   choose calibration measurement points
+  calibration-study  calibration report on simulated machines
 """
 from __future__ import annotations
 
