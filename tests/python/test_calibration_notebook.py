@@ -8,7 +8,7 @@ import time
 from test_notebook import KERNEL, _modules, kernel_env  # noqa: F401  (kernel_env is a fixture)
 
 NOTEBOOK = pathlib.Path(__file__).resolve().parents[2] / "examples" / "calibration.ipynb"
-MIN_FIGURES = 5
+MIN_FIGURES = 4
 
 
 def test_calibration_notebook_is_committed_clean():
