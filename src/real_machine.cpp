@@ -94,6 +94,21 @@ RealMachine::RealMachine(const Machine& nominal, const Vec60& errors) : nominal_
     rot_[3 * i + 1] = rotation_from_vector(errors.segment<3>(20 * i + raw::dthB));
     rot_[3 * i + 2] = rotation_from_vector(errors.segment<3>(20 * i + raw::dthC));
   }
+  using D = Dual<20>;
+  e20_ = errors_.cast<D>();
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < kRawPerLeg; ++k) e20_(kRawPerLeg * i + k).d[k] = 1.0;
+  static constexpr int offsets[3] = {raw::dthA, raw::dthB, raw::dthC};
+  for (int i = 0; i < 3; ++i)
+    for (int b = 0; b < 3; ++b) {
+      DVec3<20> v;
+      for (int j = 0; j < 3; ++j) {
+        v(j) = D(errors_(kRawPerLeg * i + offsets[b] + j));
+        v(j).d[offsets[b] + j] = 1.0;
+      }
+      rot20_[3 * i + b] = detail::rotation_from_vector_t(v);
+    }
+  dims20_ = dual_dims<20>(nominal.dims());
   differentiable_ = find_differentiable(&nominal.code());
   if (differentiable_ == nullptr)
     throw InvalidArgument("machine '" + nominal.name() + "' is not in the generated registry: no differentiable model");
@@ -121,23 +136,8 @@ void RealMachine::closure_derivatives(const Vec3& rho, const RealPose& x, Mat6* 
   using D = Dual<20>;
   const DVec3<20> p = x.position.cast<D>(), r = rho.cast<D>();
   const DMat3<20> Rp = x.rotation.cast<D>();
-  DVec60<20> e = errors_.cast<D>();
-  for (int i = 0; i < 3; ++i)
-    for (int k = 0; k < kRawPerLeg; ++k) e(kRawPerLeg * i + k).d[k] = 1.0;
-  DMat3<20> rot[9];
-  static constexpr int offsets[3] = {raw::dthA, raw::dthB, raw::dthC};
-  for (int i = 0; i < 3; ++i)
-    for (int b = 0; b < 3; ++b) {
-      DVec3<20> v;
-      for (int j = 0; j < 3; ++j) {
-        v(j) = D(errors_(kRawPerLeg * i + offsets[b] + j));
-        v(j).d[offsets[b] + j] = 1.0;
-      }
-      rot[3 * i + b] = detail::rotation_from_vector_t(v);
-    }
-  const std::vector<D> dims = dual_dims<20>(nominal_.dims());
   DVec6<20> g;
-  diff->residual20(p, Rp, r, e, rot, dims.data(), &g, nullptr);
+  diff->residual20(p, Rp, r, e20_, rot20_, dims20_.data(), &g, nullptr);
   dg_de->setZero();
   for (int i = 0; i < 3; ++i)
     for (int row = 2 * i; row < 2 * i + 2; ++row)

@@ -379,11 +379,13 @@ class _Linear:
 
 def solve(machine, data: Measurements, model, nuisance_cols: np.ndarray, q0: np.ndarray,
           prior_sigma: np.ndarray | None, q_scale: np.ndarray, max_iterations: int = 50,
-          tolerance: float = 1e-10, base_errors: np.ndarray | None = None):
+          tolerance: float = 1e-10, base_errors: np.ndarray | None = None, first=None):
     """Levenberg-Marquardt (starting as pure Gauss-Newton) on the exact model, with the exact
     Jacobian at the current estimate: minimises |r(q, n)|^2 + |q / prior_sigma|^2 over q (the
     model's parameters, errors e = model.errors(q)) and the nuisance parameters n.
 
+    first: (r, K) already computed at the start (zero errors and nuisance), if known.
+    Stops when the step (scaled) or the decrease of the cost it brings is negligible.
     Returns (q, nuisance (9,), r, J (weighted, with prior rows), history, converged)."""
     nq = len(q0)
     nn = len(nuisance_cols)
@@ -391,7 +393,9 @@ def solve(machine, data: Measurements, model, nuisance_cols: np.ndarray, q0: np.
     xs = np.concatenate([q_scale, machine._calib_scale[nuisance_cols]])
     base = np.zeros(60) if base_errors is None else base_errors
 
-    def evaluate(x, jac=True):
+    def evaluate(x, jac=True, known=None):
+        if known is not None:
+            return known
         e = base + model.errors(x[:nq])
         nu = np.zeros(9)
         nu[nuisance_cols - 60] = x[nq:]
@@ -406,7 +410,7 @@ def solve(machine, data: Measurements, model, nuisance_cols: np.ndarray, q0: np.
             J = np.vstack([J, np.hstack([np.diag(1.0 / prior_sigma), np.zeros((nq, nn))])])
         return r, J
 
-    r, J = evaluate(x)
+    r, J = evaluate(x, known=first if (first is not None and base_errors is None and not np.any(q0)) else None)
     cost = float(r @ r)
     history = [(cost, 0.0)]
     lam = 0.0
@@ -437,7 +441,10 @@ def solve(machine, data: Measurements, model, nuisance_cols: np.ndarray, q0: np.
             break
         step_norm = float(np.linalg.norm(step_s))
         x = x_new
-        small = step_norm <= tolerance * (1 + np.linalg.norm(x / xs)) or abs(cost - cost_new) <= 1e-15 * max(cost, 1e-300)
+        decrease = cost - cost_new
+        small = (step_norm <= tolerance * (1 + np.linalg.norm(x / xs))
+                 or 0 <= decrease <= 1e-8 * cost_new   # negligible against the chi-square
+                 or abs(decrease) <= 1e-15 * max(cost, 1e-300))
         cost = cost_new
         r, J = evaluate(x)
         history.append((cost, step_norm))
@@ -463,10 +470,11 @@ class CalibrationMixin:
         inverse_kinematics the commands that compensate its position error."""
         return RealMachine(self, errors)
 
-    def _jacobian_for(self, data: Measurements, errors=None):
+    def _jacobian_for(self, data: Measurements, errors=None, with_residuals: bool = False):
         e = np.zeros(60) if errors is None else v.vector(errors, "errors", 60)
         real = _core.RealMachine(self._core, e)
-        return _residuals(real, data, np.zeros(9), True)[1]
+        r, K = _residuals(real, data, np.zeros(9), True)
+        return (r, K) if with_residuals else K
 
     def identifiability(self, measurements, parameters=None, nuisance=None, errors=None,
                         rtol: float = 1e-8) -> Identifiability:
@@ -562,7 +570,7 @@ class CalibrationMixin:
         params = _parameter_indices(parameters)
         ncols = _nuisance_indices(nuisance, data)
         scale = _scale(self)
-        K0 = self._jacobian_for(data)
+        r0, K0 = self._jacobian_for(data, with_residuals=True)
         cols = np.concatenate([params, ncols]).astype(int)
         ident0 = _identifiability(K0, cols, scale, rtol)
         labels = _labels()
@@ -585,8 +593,16 @@ class CalibrationMixin:
                     raise ValueError("nuisance: these measurements cannot determine the nuisance parameters "
                                      f"{[labels[c] for c in ncols]} (rank deficient)")
         model = _Linear(q_idx)
+        # The first evaluation is at zero errors: the residuals and Jacobian just computed.
+        first = None
+        if prior_sigma is None:
+            first = (r0, np.hstack([K0[:, q_idx], K0[:, ncols]]))
+        else:
+            first = (np.concatenate([r0, np.zeros(len(q_idx))]),
+                     np.vstack([np.hstack([K0[:, q_idx], K0[:, ncols]]),
+                                np.hstack([np.diag(1.0 / prior_sigma), np.zeros((len(q_idx), len(ncols)))])]))
         q, nu, r, J, history, converged, it = solve(self, data, model, ncols, np.zeros(len(q_idx)), prior_sigma,
-                                                    scale[q_idx], max_iterations)
+                                                    scale[q_idx], max_iterations, first=first)
         e = model.errors(q)
         try:
             Rj = _r_factor(J)
