@@ -5,7 +5,8 @@
 //     with 1 and 2 threads (full engine: norms, histograms, moments).
 // CPU time (thread, or process for the engine runs), interleaved rounds, min and median.
 // Usage: bench_mc_engine [n = 2e6] [rounds = 5]
-#include "pkmsens/monte_carlo.hpp"
+#include <pkmsens/detail/random.hpp>
+#include <pkmsens/monte_carlo.hpp>
 
 #include <cmath>
 #include <cstdio>
@@ -34,7 +35,7 @@ int main(int argc, char** argv) {
 
   const int block = kEvalBlock;
   Eigen::MatrixXd E(m, block);
-  Output6 out(6, block);
+  pkmsens::Mat6X out(6, block);
   std::vector<unsigned char> ok(block);
   volatile double sink = 0;
   const std::uint64_t nb = n / 4;
@@ -61,19 +62,19 @@ int main(int argc, char** argv) {
                    },
                    double(nb)});
   const GaussianModel gau(J, spec);
-  McOptions o;
+  MonteCarloOptions o;
   o.n = n;
   o.seed = 3;
-  o.position_range = 5 * std::sqrt(gau.covariance().topLeftCorner<3, 3>().trace());
-  o.orientation_range = 5 * std::sqrt(gau.covariance().bottomRightCorner<3, 3>().trace());
-  o.position_threshold = 0.5 * o.position_range;
-  o.orientation_threshold = 0.5 * o.orientation_range;
+  o.histogram_range[0] = 5 * std::sqrt(gau.covariance().topLeftCorner<3, 3>().trace());
+  o.histogram_range[1] = 5 * std::sqrt(gau.covariance().bottomRightCorner<3, 3>().trace());
+  o.position = 0.5 * o.histogram_range[0];
+  o.orientation = 0.5 * o.histogram_range[1];
   const FunctionModel fm(spec, [](const double* e, double* o6) {
     for (int r = 0; r < 6; ++r) o6[r] = e[r];
     return true;
   });
   for (int threads : {1, 2}) {
-    McOptions og = o, ol = o;
+    MonteCarloOptions og = o, ol = o;
     og.threads = ol.threads = threads;
     ol.n = nb;
     const std::string t = ", " + std::to_string(threads) + " thread(s)";
