@@ -2,10 +2,11 @@
 
 #include <cmath>
 #include <sstream>
+#include <vector>
 
 #include <Eigen/Dense>
 
-#include <pkmsens/dual.hpp>
+#include <pkmsens/detail/dual.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gen/machines.hpp>
 #include <pkmsens/rotation.hpp>
@@ -57,6 +58,14 @@ std::vector<Dual<N>> dual_dims(const std::vector<double>& dims) {
 
 }  // namespace
 
+namespace detail {
+struct DualErrors {
+  Eigen::Matrix<Dual<20>, 60, 1> e;
+  Eigen::Matrix<Dual<20>, 3, 3> rot[9];
+  std::vector<Dual<20>> dims;
+};
+}  // namespace detail
+
 Mat3 so3_left_jacobian(const Vec3& theta) {
   const double t2 = theta.squaredNorm();
   const Mat3 K = skew(theta);
@@ -95,9 +104,10 @@ RealMachine::RealMachine(const Machine& nominal, const Vec60& errors) : nominal_
     rot_[3 * i + 2] = rotation_from_vector(errors.segment<3>(20 * i + raw::dthC));
   }
   using D = Dual<20>;
-  e20_ = errors_.cast<D>();
+  auto dual = std::make_shared<detail::DualErrors>();
+  dual->e = errors_.cast<D>();
   for (int i = 0; i < 3; ++i)
-    for (int k = 0; k < kRawPerLeg; ++k) e20_(kRawPerLeg * i + k).d[k] = 1.0;
+    for (int k = 0; k < kRawPerLeg; ++k) dual->e(kRawPerLeg * i + k).d[k] = 1.0;
   static constexpr int offsets[3] = {raw::dthA, raw::dthB, raw::dthC};
   for (int i = 0; i < 3; ++i)
     for (int b = 0; b < 3; ++b) {
@@ -106,9 +116,10 @@ RealMachine::RealMachine(const Machine& nominal, const Vec60& errors) : nominal_
         v(j) = D(errors_(kRawPerLeg * i + offsets[b] + j));
         v(j).d[offsets[b] + j] = 1.0;
       }
-      rot20_[3 * i + b] = detail::rotation_from_vector_t(v);
+      dual->rot[3 * i + b] = detail::rotation_from_vector_t(v);
     }
-  dims20_ = dual_dims<20>(nominal.dims());
+  dual->dims = dual_dims<20>(nominal.dims());
+  dual_ = dual;
   differentiable_ = find_differentiable(&nominal.code());
   if (differentiable_ == nullptr)
     throw InvalidArgument("machine '" + nominal.name() + "' is not in the generated registry: no differentiable model");
@@ -137,7 +148,7 @@ void RealMachine::closure_derivatives(const Vec3& rho, const RealPose& x, Mat6* 
   const DVec3<20> p = x.position.cast<D>(), r = rho.cast<D>();
   const DMat3<20> Rp = x.rotation.cast<D>();
   DVec6<20> g;
-  diff->residual20(p, Rp, r, e20_, rot20_, dims20_.data(), &g, nullptr);
+  diff->residual20(p, Rp, r, dual_->e, dual_->rot, dual_->dims.data(), &g, nullptr);
   dg_de->setZero();
   for (int i = 0; i < 3; ++i)
     for (int row = 2 * i; row < 2 * i + 2; ++row)

@@ -2,7 +2,6 @@
 // Umbrella header of the pkmsens C++ library: every installed public header.
 #include <pkmsens/closed_form.hpp>
 #include <pkmsens/errors.hpp>
-#include <pkmsens/dual.hpp>
 #include <pkmsens/gchisq.hpp>
 #include <pkmsens/identification.hpp>
 #include <pkmsens/machine.hpp>

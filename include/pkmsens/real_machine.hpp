@@ -5,12 +5,14 @@
 // Jacobian with respect to the 60 raw errors is exact at any error (forward-mode automatic
 // differentiation of the generated residual plus the implicit function theorem).
 // See docs/math.md#calibration and docs/math.md#compensation.
-#include <vector>
+#include <memory>
 
-#include <pkmsens/dual.hpp>
 #include <pkmsens/machine.hpp>
 
 namespace pkmsens {
+namespace detail {
+struct DualErrors;  // the errors as seeded dual numbers (src/real_machine.cpp)
+}
 
 // The pose reached by a real machine at commanded joint coordinates.
 struct RealPose {
@@ -52,10 +54,8 @@ class RealMachine {
   Vec60 errors_;
   Mat3 rot_[9];
   // The errors, their rotations and the dimensions as dual numbers seeded for dg/de (constant for
-  // this machine, so built once).
-  Eigen::Matrix<detail::Dual<20>, 60, 1> e20_;
-  Eigen::Matrix<detail::Dual<20>, 3, 3> rot20_[9];
-  std::vector<detail::Dual<20>> dims20_;
+  // this machine, so built once; shared by copies).
+  std::shared_ptr<const detail::DualErrors> dual_;
   const void* differentiable_ = nullptr;  // the machine's Dual instantiations (src/real_machine.cpp)
 };
 

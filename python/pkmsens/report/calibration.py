@@ -127,9 +127,10 @@ def build(out: str, quick: bool = False, seed: int = 0) -> dict:
     title = "pkmsens calibration study"
     sub = "Identification, compensation and firmware comparison on simulated machines (mm, deg)."
     with open(os.path.join(out, "calibration.html"), "w") as f:
-        f.write(render_html(title, sub, sections))
+        f.write(render_html(title, render_markdown(title, sub + " Also as Markdown: [calibration.md](calibration.md).",
+                                                   sections)))
     with open(os.path.join(out, "calibration.md"), "w") as f:
-        f.write(render_markdown(title, sub, sections))
+        f.write(render_markdown(title, sub + " Also as HTML: [calibration.html](calibration.html).", sections))
     return summary
 
 
