@@ -8,6 +8,7 @@ import numpy as np
 
 from . import _core, _labels, _progress
 from . import _validate as v
+from ._calibration import CalibrationMixin
 from ._synthesis import SynthesisMixin
 from ._tolerance import MODELS, MonteCarloResult, WorstCase, _check_tol, _warn_large_angles
 from ._workspace import WorkspaceMixin
@@ -56,7 +57,7 @@ class DvmResult(_labels.ArrayEq):
                             columns=pd.Index(_DVM_COLUMNS[matrix], name="parameter"))
 
 
-class Machine(SynthesisMixin, WorkspaceMixin):
+class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
     """A 3-DOF Delta-linear machine with given dimensions (mm).
 
     Every pose argument accepts one pose (3,) or a batch (N, 3); a batch adds a leading N

@@ -4,6 +4,9 @@ Commands:
   sensitivity   labelled tables of the linkage matrix C, mu and nu at one pose
   machines      the available machines, their dimensions and named points
   reproduce     regenerate every figure and table of the paper into a report folder
+  calibrate     identify a machine's errors from measurements (CSV)
+  plan-calibration   choose calibration measurement points
+  calibration-study  calibration report on simulated machines
 """
 # Conventions of every command: a command that prints a table also takes --json
 # (add_json_option, print_json: the same data as one JSON document on stdout); progress bars
@@ -21,6 +24,7 @@ import sys
 import numpy as np
 
 from . import _machine as mach
+from . import cli_calibrate
 from . import _core
 from . import cli_tolerance
 
@@ -185,6 +189,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--no-progress", action="store_true", help="no progress bars")
     s.set_defaults(func=cmd_reproduce)
     cli_tolerance.register(sub)
+    cli_calibrate.register(sub)
     return ap
 
 

@@ -43,4 +43,5 @@ PYBIND11_MODULE(_core, m) {
   bind_closed_form(m);
   bind_monte_carlo(m);
   bind_synthesis(m);
+  bind_calibration(m);
 }
