@@ -1,6 +1,7 @@
 # The documentation site: `mkdocs build --strict` (scripts/test.sh; warnings are errors).
 # Local preview: .venv/bin/mkdocs serve. Pages are Markdown in docs/; docs/hooks.py adds the
-# figures drawn at build time and the notebooks of examples/ (executed while building).
+# figures drawn at build time and the notebooks of examples/ (executed while building;
+# PKMSENS_DOCS_EXECUTE=false renders them unexecuted, a quick preview).
 site_name: pkmsens
 site_description: Sensitivity and tolerance analysis of Delta-linear parallel kinematic machines
 docs_dir: docs
@@ -79,7 +80,7 @@ plugins:
             heading_level: 2
   - mkdocs-jupyter:
       include: ["*.ipynb"]   # the notebooks docs/hooks.py adds from examples/
-      execute: !ENV [PKMSENS_DOCS_EXECUTE, true]   # false: render without executing (quick preview)
+      execute: false   # docs/hooks.py executes the notebooks (in parallel) before the build
       allow_errors: false
       cache: false
       include_source: true

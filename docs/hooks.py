@@ -2,10 +2,12 @@
 
 - Figures drawn at build time: every ``docs/figures/*.py`` that defines ``svg() -> bytes`` becomes
   ``figures/<name>.svg`` on the site (nothing generated is committed).
-- Notebooks: every ``examples/*.ipynb`` becomes the page ``examples/<name>.ipynb`` (executed by
-  mkdocs-jupyter during the build, so the figures are the current code's) and gets an entry in
-  the "Notebooks" section of the navigation, titled by its first heading. A new notebook in
-  examples/ needs no edit here.
+- Notebooks: every ``examples/*.ipynb`` becomes the page ``examples/<name>.ipynb`` and gets an
+  entry in the "Notebooks" section of the navigation, titled by its first heading. The notebooks
+  are executed here, all at once on two threads (nbclient; a failing cell fails the build), into
+  ``build/docs-notebooks/``, and mkdocs-jupyter renders the executed copies, so the figures are
+  the current code's. ``PKMSENS_DOCS_EXECUTE=false`` renders them unexecuted (a quick preview). A
+  new notebook in examples/ needs no edit here.
 """
 
 from __future__ import annotations
@@ -13,7 +15,11 @@ from __future__ import annotations
 import importlib.util
 import json
 import logging
+import os
 import pathlib
+import shutil
+import time
+from concurrent.futures import ThreadPoolExecutor
 
 from mkdocs.plugins import event_priority
 from mkdocs.structure.files import File
@@ -21,6 +27,7 @@ from mkdocs.structure.files import File
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 FIGURES = ROOT / "docs" / "figures"
 EXAMPLES = ROOT / "examples"
+EXECUTED = ROOT / "build" / "docs-notebooks"  # holds examples/<name>.ipynb, executed
 log = logging.getLogger("mkdocs.hooks.pkmsens")
 
 
@@ -45,6 +52,34 @@ def on_config(config, **kwargs):
     return config
 
 
+def _execute(path: pathlib.Path) -> None:
+    import nbformat
+    from nbclient import NotebookClient
+    from nbclient.exceptions import CellExecutionError
+
+    nb = nbformat.read(path, as_version=4)
+    try:
+        NotebookClient(nb, timeout=600, resources={"metadata": {"path": str(EXAMPLES)}}).execute()
+    except CellExecutionError as exc:
+        raise RuntimeError(f"{path.relative_to(ROOT)}: a cell failed while building the docs:\n{exc}") from None
+    nbformat.write(nb, EXECUTED / "examples" / path.name)
+
+
+def on_pre_build(config, **kwargs):
+    shutil.rmtree(EXECUTED, ignore_errors=True)
+    (EXECUTED / "examples").mkdir(parents=True)
+    if os.environ.get("PKMSENS_DOCS_EXECUTE", "true").lower() in ("0", "false", "no"):
+        for nb in notebooks():
+            shutil.copy(nb, EXECUTED / "examples" / nb.name)
+        return
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    os.environ.setdefault("JUPYTER_PLATFORM_DIRS", "1")  # jupyter_core's own fix for its deprecation warning
+    start = time.perf_counter()
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        list(pool.map(_execute, notebooks()))
+    log.info("executed %d notebooks in %.1f s", len(notebooks()), time.perf_counter() - start)
+
+
 def _figure_svg(script: pathlib.Path) -> bytes | None:
     spec = importlib.util.spec_from_file_location(f"pkmsens_docs_figure_{script.stem}", script)
     module = importlib.util.module_from_spec(spec)
@@ -66,7 +101,7 @@ def on_files(files, config, **kwargs):
         files.append(
             File(
                 f"examples/{nb.name}",
-                src_dir=str(ROOT),
+                src_dir=str(EXECUTED),
                 dest_dir=config.site_dir,
                 use_directory_urls=config.use_directory_urls,
             )
