@@ -41,6 +41,7 @@ set(PKMSENS_SOURCES
   src/simd/avx512.cpp
   src/simd/dispatch.cpp
   src/simd/sse2.cpp
+  src/threads.cpp
   src/tolerance.cpp
   src/worst_case.cpp)
 add_library(pkmsens ${PKMSENS_SOURCES})

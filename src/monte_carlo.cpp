@@ -1,16 +1,20 @@
 // Monte Carlo engine: ready-made models and the parallel, reproducible, streaming driver.
 //
-// Work split: n samples -> chunks of kChunkSize (fixed), claimed dynamically by the worker
-// threads through an atomic counter; inside a chunk the model is called on blocks of
-// kEvalBlock samples. Per thread: integer accumulators (fine histograms, overflow, count_le)
-// and min/max, all order-free, summed after the join. Per chunk: failure list and floating
-// moments (count, mean, M2; two-pass per block, Chan's merge across blocks), put into a ring
-// of W = 4 T + 4 slots and merged strictly in chunk order (a worker whose chunk is W ahead of
-// the merge point waits), so the result is bit-identical for any thread count and memory is
-// flat in n. The calling thread sleeps on a condition variable and calls progress() about
-// every 100 ms; cancel and worker exceptions set a stop flag checked before every block.
+// Work split: the n samples [first_sample, first_sample + n) -> chunks of kChunkSize, claimed
+// dynamically by the worker threads through an atomic counter; inside a chunk the model is
+// called on blocks of kEvalBlock samples. Per thread, every accumulator is order-free: integer
+// counts (fine histograms, overflow, count_le), min/max, the lowest failed indices, and exact
+// sums of the norms and of their squares (detail::ExactSum), merged after the join. So the
+// result is bit-identical for any thread count and any split of the samples into runs (see
+// merge_results), and memory is flat in n. With one thread the calling thread does the work
+// (no thread start) and calls progress() itself; otherwise it sleeps on a condition variable
+// and calls progress() about every 100 ms; cancel and worker exceptions set a stop flag
+// checked before every block.
 #include "pkmsens/errors.hpp"
 #include "pkmsens/monte_carlo.hpp"
+#include "pkmsens/detail/threads.hpp"
+#include "pkmsens/detail/exact_sum.hpp"
+#include "pkmsens/detail/simd.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -95,10 +99,20 @@ LinearModel::LinearModel(const Eigen::Matrix<double, 6, Eigen::Dynamic>& J6, con
 void LinearModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Output6> out,
                            unsigned char* ok) const {
   if (count <= 0) return;
+  // Parameter-major draws and a fixed-order product (detail::linear6_simd): the output of a
+  // sample does not depend on the block it is evaluated in (runs split anywhere merge exactly).
   const Eigen::Index m = J6_.cols();
-  Eigen::Map<Eigen::MatrixXd> E(scratch(static_cast<std::size_t>(m) * count), m, count);
-  drawer_.draw(seed, first, E);
-  out.leftCols(count).noalias() = J6_ * E;
+  // Row stride padded off powers of two (rows 2 KB apart would share a few L1 sets).
+  const std::size_t ld = static_cast<std::size_t>(count) + 12;
+  double* E = scratch(static_cast<std::size_t>(m) * ld);
+  drawer_.draw_strided(seed, first, count, E, 1, static_cast<Eigen::Index>(ld));
+  if (out.outerStride() == 6) {
+    detail::linear6_simd(J6_.data(), static_cast<int>(m), E, ld, static_cast<std::size_t>(count), out.data());
+  } else {
+    Output6 tmp(6, count);
+    detail::linear6_simd(J6_.data(), static_cast<int>(m), E, ld, static_cast<std::size_t>(count), tmp.data());
+    out.leftCols(count) = tmp;
+  }
   std::fill(ok, ok + count, static_cast<unsigned char>(1));
 }
 
@@ -189,61 +203,29 @@ double NormStats::quantile(double q) const {
 
 namespace {
 
-struct Moments {
-  std::uint64_t n = 0;
-  double mean = 0, m2 = 0;
-  // Chan et al. pairwise update; deterministic for a fixed merge order.
-  void merge(const Moments& b) {
-    if (b.n == 0) return;
-    if (n == 0) {
-      *this = b;
-      return;
-    }
-    const double na = static_cast<double>(n), nb = static_cast<double>(b.n), nt = na + nb;
-    const double delta = b.mean - mean;
-    mean += delta * (nb / nt);
-    m2 += b.m2 + delta * delta * (na * nb / nt);
-    n += b.n;
-  }
-  static Moments of(const double* x, int cnt) {
-    Moments r;
-    if (cnt == 0) return r;
-    double s = 0;
-    for (int j = 0; j < cnt; ++j) s += x[j];
-    r.n = static_cast<std::uint64_t>(cnt);
-    r.mean = s / cnt;
-    double s2 = 0;
-    for (int j = 0; j < cnt; ++j) s2 += (x[j] - r.mean) * (x[j] - r.mean);
-    r.m2 = s2;
-    return r;
-  }
-};
-
-struct ChunkPartial {
-  bool ready = false;
-  std::uint64_t n_eval = 0, n_failed = 0;
-  Moments mp, mo;
-  std::vector<std::uint64_t> failed;  // first kMaxFailedIndices failures of the chunk
-  void clear() {
-    ready = false;
-    n_eval = n_failed = 0;
-    mp = mo = Moments();
-    failed.clear();
-  }
-};
-
 struct NormAcc {
   std::vector<std::uint64_t> hist;  // fine histogram
-  std::uint64_t overflow = 0, count_le = 0;
+  std::uint64_t overflow = 0, count_le = 0, n = 0;
   double min = std::numeric_limits<double>::infinity(), max = -std::numeric_limits<double>::infinity();
+  detail::ExactSum sum, sum_squares;  // exact: order-free like the integer counts
+  void merge(const NormAcc& o) {
+    for (std::size_t b = 0; b < hist.size(); ++b) hist[b] += o.hist[b];
+    overflow += o.overflow;
+    count_le += o.count_le;
+    n += o.n;
+    min = std::min(min, o.min);
+    max = std::max(max, o.max);
+    sum.merge(o.sum);
+    sum_squares.merge(o.sum_squares);
+  }
 };
 
 struct alignas(128) ThreadState {
   NormAcc pos, ori;
   Output6 out;
   std::vector<unsigned char> ok;
-  std::vector<double> np, no;
-  ChunkPartial part;
+  std::uint64_t n_eval = 0, n_failed = 0;
+  std::vector<std::uint64_t> failed;  // this thread's lowest kMaxFailedIndices failures, ascending
 };
 
 void validate_options(const McOptions& o) {
@@ -251,6 +233,8 @@ void validate_options(const McOptions& o) {
   if (o.n > kMaxSamples)
     throw InvalidArgument("McOptions.n must be <= 2^53 (" + std::to_string(kMaxSamples) + "), got " +
                           std::to_string(o.n));
+  if (o.first_sample > kMaxFirstSample)
+    throw InvalidArgument("McOptions.first_sample must be <= 2^62, got " + std::to_string(o.first_sample));
   if (o.threads < 0) throw InvalidArgument("McOptions.threads must be >= 0 (0 = all hardware threads), got " +
                                            std::to_string(o.threads));
   if (o.bins < 1 || o.bins > 1000000)
@@ -271,23 +255,24 @@ void validate_options(const McOptions& o) {
   rng(o.orientation_range, "orientation_range");
 }
 
-NormStats finish(const NormAcc& acc, const Moments& mom, double threshold, double range, int bins, std::size_t fine_per_bin) {
+NormStats finish(const NormAcc& acc, double threshold, double range, int bins, std::size_t fine_per_bin) {
   NormStats s;
-  s.n_ok = mom.n;
+  s.n_ok = acc.n;
   s.range = range;
   s.threshold = threshold;
   s.fine_counts = acc.hist;
   s.overflow = acc.overflow;
-  const double n = static_cast<double>(mom.n);
-  if (mom.n > 0) {
-    s.mean = mom.mean;
-    s.std = mom.n > 1 ? std::sqrt(mom.m2 / (n - 1)) : kNaN;
+  s.sum = acc.sum;
+  s.sum_squares = acc.sum_squares;
+  const double n = static_cast<double>(acc.n);
+  if (acc.n > 0) {
+    detail::mean_std_of_sums(acc.sum, acc.sum_squares, acc.n, &s.mean, &s.std);
     s.min = acc.min;
     s.max = acc.max;
   }
   if (!std::isnan(threshold)) {
     s.count_le = acc.count_le;
-    if (mom.n > 0) {
+    if (acc.n > 0) {
       s.p = static_cast<double>(acc.count_le) / n;
       s.se = std::sqrt(s.p * (1 - s.p) / n);
     }
@@ -300,7 +285,7 @@ NormStats finish(const NormAcc& acc, const Moments& mom, double threshold, doubl
   for (int b = 0; b < bins; ++b) {
     std::uint64_t c = 0;
     for (std::size_t f = 0; f < fine_per_bin; ++f) c += acc.hist[static_cast<std::size_t>(b) * fine_per_bin + f];
-    if (mom.n > 0) s.hist_density[b] = static_cast<double>(c) / (n * width);
+    if (acc.n > 0) s.hist_density[b] = static_cast<double>(c) / (n * width);
   }
   return s;
 }
@@ -311,12 +296,11 @@ NormStats finish(const NormAcc& acc, const Moments& mom, double threshold, doubl
 
 McResult run_monte_carlo(const SampleModel& model, const McOptions& options) {
   validate_options(options);
-  const std::uint64_t n = options.n;
+  const std::uint64_t n = options.n, first_sample = options.first_sample;
   const std::uint64_t nchunks = (n + kChunkSize - 1) / kChunkSize;
   int T = options.threads;
-  if (T == 0) T = std::max(1u, std::thread::hardware_concurrency());
+  if (T == 0) T = detail::default_thread_count();
   if (static_cast<std::uint64_t>(T) > nchunks) T = static_cast<int>(nchunks);
-  const std::size_t W = 4 * static_cast<std::size_t>(T) + 4;
 
   const int bins = options.bins;
   const std::size_t fine_per_bin = (16384 + static_cast<std::size_t>(bins) - 1) / static_cast<std::size_t>(bins);
@@ -329,6 +313,7 @@ McResult run_monte_carlo(const SampleModel& model, const McOptions& options) {
 
   McResult res;
   res.threads = T;
+  res.first_sample = first_sample;
   if (keep) res.samples.setConstant(6, static_cast<Eigen::Index>(n), kNaN);
 
   std::vector<ThreadState> ts(static_cast<std::size_t>(T));
@@ -337,83 +322,59 @@ McResult run_monte_carlo(const SampleModel& model, const McOptions& options) {
     t.ori.hist.assign(F, 0);
     if (!keep) t.out.resize(6, kEvalBlock);
     t.ok.resize(kEvalBlock);
-    t.np.resize(kEvalBlock);
-    t.no.resize(kEvalBlock);
-    t.part.failed.reserve(kMaxFailedIndices);
+    t.failed.reserve(kMaxFailedIndices);
   }
-  std::vector<ChunkPartial> ring(W);
-  for (auto& s : ring) s.failed.reserve(kMaxFailedIndices);
 
-  // Shared state.
+  // Shared state. Every accumulator is order-free (integers, min/max, exact sums), so the
+  // threads never wait for each other and the result does not depend on who did which chunk.
   std::atomic<std::uint64_t> next_chunk{0}, done{0};
   std::atomic<bool> stop{false};
   std::mutex mu;
-  std::condition_variable cv_slot, cv_main;
-  std::uint64_t next_merge = 0;
+  std::condition_variable cv_main;
   bool error = false;
   std::exception_ptr eptr;
   int active = T;
-  Moments gp, go;
-  std::uint64_t n_eval = 0;
-  res.failed_indices.reserve(kMaxFailedIndices);
-
-  auto merge_ready = [&]() {  // under mu
-    for (;;) {
-      ChunkPartial& s = ring[next_merge % W];
-      if (!s.ready) break;
-      n_eval += s.n_eval;
-      res.n_failed += s.n_failed;
-      gp.merge(s.mp);
-      go.merge(s.mo);
-      for (std::uint64_t idx : s.failed) {
-        if (res.failed_indices.size() >= kMaxFailedIndices) break;
-        res.failed_indices.push_back(idx);
-      }
-      s.clear();
-      ++next_merge;
-    }
-  };
+  const bool inline_run = T == 1;  // no thread to start: the calling thread works and reports progress
+  auto last_report = std::chrono::steady_clock::now();
+  bool cancelled_inline = false;
 
   auto worker = [&](ThreadState& st) {
     try {
       while (!stop.load(std::memory_order_relaxed)) {
         const std::uint64_t c = next_chunk.fetch_add(1);
         if (c >= nchunks) break;
-        ChunkPartial& part = st.part;
-        part.clear();
-        const std::uint64_t first = c * kChunkSize;
+        const std::uint64_t first = c * kChunkSize;  // relative to first_sample
         const int cnt = static_cast<int>(std::min<std::uint64_t>(kChunkSize, n - first));
         for (int b0 = 0; b0 < cnt; b0 += kEvalBlock) {
           if (stop.load(std::memory_order_relaxed)) break;
           const int bc = std::min(kEvalBlock, cnt - b0);
-          const std::uint64_t bfirst = first + static_cast<std::uint64_t>(b0);
+          const std::uint64_t brel = first + static_cast<std::uint64_t>(b0);
+          const std::uint64_t bfirst = first_sample + brel;  // absolute sample index
           unsigned char* ok = st.ok.data();
           std::fill(ok, ok + bc, static_cast<unsigned char>(0));
-          Eigen::Ref<Output6> out = keep ? Eigen::Ref<Output6>(res.samples.middleCols(static_cast<Eigen::Index>(bfirst), bc))
+          Eigen::Ref<Output6> out = keep ? Eigen::Ref<Output6>(res.samples.middleCols(static_cast<Eigen::Index>(brel), bc))
                                          : Eigen::Ref<Output6>(st.out.leftCols(bc));
           model.evaluate(options.seed, bfirst, bc, out, ok);
-          int nok = 0;
-          double* np = st.np.data();
-          double* no = st.no.data();
           // Local copies (registers; no false sharing between the threads' states).
           std::uint64_t* hp = st.pos.hist.data();
           std::uint64_t* ho = st.ori.hist.data();
-          std::uint64_t over_p = 0, over_o = 0, le_p = 0, le_o = 0;
+          std::uint64_t over_p = 0, over_o = 0, le_p = 0, le_o = 0, nok = 0;
           double min_p = st.pos.min, max_p = st.pos.max, min_o = st.ori.min, max_o = st.ori.max;
           for (int j = 0; j < bc; ++j) {
             const double* x = out.col(j).data();
             const double a = std::sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
             const double o = std::sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5]);
-            if (!ok[j] || !std::isfinite(a) || !std::isfinite(o)) {
-              ++part.n_failed;
-              if (part.failed.size() < kMaxFailedIndices) part.failed.push_back(bfirst + static_cast<std::uint64_t>(j));
+            if (!ok[j] || !std::isfinite(a) || !std::isfinite(o) || !std::isfinite(a * a) || !std::isfinite(o * o)) {
+              ++st.n_failed;
+              if (st.failed.size() < kMaxFailedIndices) st.failed.push_back(bfirst + static_cast<std::uint64_t>(j));
               if (keep) out.col(j).setConstant(kNaN);
               continue;
             }
-            np[nok] = a;
-            no[nok] = o;
             ++nok;
-            // order-free integer accumulators and min/max
+            st.pos.sum.add_unnormalized(a);
+            st.pos.sum_squares.add_unnormalized(a * a);
+            st.ori.sum.add_unnormalized(o);
+            st.ori.sum_squares.add_unnormalized(o * o);
             if (a > range_p) {
               ++over_p;
             } else {
@@ -431,6 +392,10 @@ McResult run_monte_carlo(const SampleModel& model, const McOptions& options) {
             min_o = std::min(min_o, o);
             max_o = std::max(max_o, o);
           }
+          st.pos.n += nok;
+          st.ori.n += nok;
+          for (detail::ExactSum* e : {&st.pos.sum, &st.pos.sum_squares, &st.ori.sum, &st.ori.sum_squares})
+            e->note_added(nok);
           st.pos.overflow += over_p;
           st.ori.overflow += over_o;
           st.pos.count_le += le_p;
@@ -439,21 +404,19 @@ McResult run_monte_carlo(const SampleModel& model, const McOptions& options) {
           st.pos.max = max_p;
           st.ori.min = min_o;
           st.ori.max = max_o;
-          part.mp.merge(Moments::of(np, nok));
-          part.mo.merge(Moments::of(no, nok));
-          part.n_eval += static_cast<std::uint64_t>(bc);
+          st.n_eval += static_cast<std::uint64_t>(bc);
           done.fetch_add(static_cast<std::uint64_t>(bc), std::memory_order_relaxed);
+          if (inline_run && options.progress) {
+            const auto now = std::chrono::steady_clock::now();
+            if (now - last_report >= std::chrono::milliseconds(100)) {
+              last_report = now;
+              if (!options.progress(done.load(std::memory_order_relaxed), n)) {
+                cancelled_inline = true;
+                stop.store(true);
+              }
+            }
+          }
         }
-        // Hand the chunk to the in-order merge.
-        std::unique_lock<std::mutex> lk(mu);
-        cv_slot.wait(lk, [&] { return c < next_merge + W || error; });
-        if (error) break;
-        ChunkPartial& slot = ring[c % W];
-        std::swap(slot, part);
-        slot.ready = true;
-        merge_ready();
-        lk.unlock();
-        cv_slot.notify_all();
       }
     } catch (...) {
       std::lock_guard<std::mutex> lk(mu);
@@ -465,74 +428,77 @@ McResult run_monte_carlo(const SampleModel& model, const McOptions& options) {
       std::lock_guard<std::mutex> lk(mu);
       --active;
     }
-    cv_slot.notify_all();
     cv_main.notify_all();
   };
 
   std::vector<std::thread> pool;
-  pool.reserve(static_cast<std::size_t>(T));
-  try {
-    for (int t = 0; t < T; ++t) pool.emplace_back(worker, std::ref(ts[static_cast<std::size_t>(t)]));
-  } catch (...) {  // could not start a thread: stop the others, then report
-    stop.store(true);
-    for (auto& th : pool) th.join();
-    throw;
-  }
-
-  if (options.progress) {
-    std::unique_lock<std::mutex> lk(mu);
-    while (active > 0) {
-      cv_main.wait_for(lk, std::chrono::milliseconds(100), [&] { return active == 0; });
-      if (active == 0 || stop.load()) continue;
-      lk.unlock();
-      bool go_on = true;
-      try {
-        go_on = options.progress(done.load(std::memory_order_relaxed), n);
-      } catch (...) {
-        std::lock_guard<std::mutex> lk2(mu);
-        if (!eptr) eptr = std::current_exception();
-        error = true;
-        go_on = false;
-      }
-      if (!go_on) {
-        if (!error) res.cancelled = true;
-        stop.store(true);
-        cv_slot.notify_all();
-      }
-      lk.lock();
+  if (inline_run) {
+    worker(ts[0]);
+    if (eptr) std::rethrow_exception(eptr);
+    res.cancelled = cancelled_inline;
+  } else {
+    pool.reserve(static_cast<std::size_t>(T));
+    try {
+      for (int t = 0; t < T; ++t) pool.emplace_back(worker, std::ref(ts[static_cast<std::size_t>(t)]));
+    } catch (...) {  // could not start a thread: stop the others, then report
+      stop.store(true);
+      for (auto& th : pool) th.join();
+      throw;
     }
-  }
-  for (auto& th : pool) th.join();
-  if (eptr) std::rethrow_exception(eptr);
-
-  res.n = n_eval;
-  res.n_ok = gp.n;
-  if (options.progress && !res.cancelled) {
-    if (!options.progress(n_eval, n)) res.cancelled = true;
+    if (options.progress) {
+      std::unique_lock<std::mutex> lk(mu);
+      while (active > 0) {
+        cv_main.wait_for(lk, std::chrono::milliseconds(100), [&] { return active == 0; });
+        if (active == 0 || stop.load()) continue;
+        lk.unlock();
+        bool go_on = true;
+        try {
+          go_on = options.progress(done.load(std::memory_order_relaxed), n);
+        } catch (...) {
+          std::lock_guard<std::mutex> lk2(mu);
+          if (!eptr) eptr = std::current_exception();
+          error = true;
+          go_on = false;
+        }
+        if (!go_on) {
+          if (!error) res.cancelled = true;
+          stop.store(true);
+        }
+        lk.lock();
+      }
+    }
+    for (auto& th : pool) th.join();
+    if (eptr) std::rethrow_exception(eptr);
   }
 
   // Merge the order-free per-thread accumulators.
+  std::uint64_t n_eval = 0;
+  std::vector<std::uint64_t> failed;
+  for (auto& t : ts) {
+    n_eval += t.n_eval;
+    res.n_failed += t.n_failed;
+    failed.insert(failed.end(), t.failed.begin(), t.failed.end());
+  }
+  std::sort(failed.begin(), failed.end());
+  if (failed.size() > kMaxFailedIndices) failed.resize(kMaxFailedIndices);
+  res.failed_indices = std::move(failed);
   NormAcc ap = std::move(ts[0].pos), ao = std::move(ts[0].ori);
   for (std::size_t t = 1; t < ts.size(); ++t) {
-    const NormAcc* src[2] = {&ts[t].pos, &ts[t].ori};
-    NormAcc* dst[2] = {&ap, &ao};
-    for (int k = 0; k < 2; ++k) {
-      for (std::size_t b = 0; b < F; ++b) dst[k]->hist[b] += src[k]->hist[b];
-      dst[k]->overflow += src[k]->overflow;
-      dst[k]->count_le += src[k]->count_le;
-      dst[k]->min = std::min(dst[k]->min, src[k]->min);
-      dst[k]->max = std::max(dst[k]->max, src[k]->max);
-    }
+    ap.merge(ts[t].pos);
+    ao.merge(ts[t].ori);
   }
-  res.position = finish(ap, gp, thr_p, range_p, bins, fine_per_bin);
-  res.orientation = finish(ao, go, thr_o, range_o, bins, fine_per_bin);
+  res.n = n_eval;
+  res.n_ok = ap.n;
+  if (options.progress && !res.cancelled) {
+    if (!options.progress(n_eval, n)) res.cancelled = true;
+  }
+  res.position = finish(ap, thr_p, range_p, bins, fine_per_bin);
+  res.orientation = finish(ao, thr_o, range_o, bins, fine_per_bin);
 
-  std::size_t bytes = ring.size() * sizeof(ChunkPartial) + pool.capacity() * sizeof(std::thread);
-  for (const auto& s : ring) bytes += s.failed.capacity() * sizeof(std::uint64_t);
+  std::size_t bytes = pool.capacity() * sizeof(std::thread);
   for (const auto& t : ts) {
-    bytes += sizeof(ThreadState) + t.part.failed.capacity() * sizeof(std::uint64_t) +
-             static_cast<std::size_t>(t.out.size()) * sizeof(double) + t.ok.capacity() +
-             (t.np.capacity() + t.no.capacity()) * sizeof(double);
+    bytes += sizeof(ThreadState) + t.failed.capacity() * sizeof(std::uint64_t) +
+             static_cast<std::size_t>(t.out.size()) * sizeof(double) + t.ok.capacity();
   }
   bytes += 2 * F * sizeof(std::uint64_t) * static_cast<std::size_t>(T);
   res.working_bytes = bytes;

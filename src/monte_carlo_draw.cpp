@@ -275,27 +275,30 @@ void ErrorDrawer::draw(std::uint64_t seed, std::uint64_t first, Eigen::Ref<Eigen
   if (E.rows() != m)
     throw InvalidArgument("E must have " + std::to_string(m) + " rows (one per tolerance), got " +
                           std::to_string(E.rows()));
-  const Eigen::Index count = E.cols();
+  draw_strided(seed, first, E.cols(), E.data(), E.outerStride(), 1);
+}
+
+void ErrorDrawer::draw_strided(std::uint64_t seed, std::uint64_t first, Eigen::Index count, double* base,
+                               Eigen::Index sj, Eigen::Index sr) const {
+  const int m = size();
   if (count == 0) return;
   const double* sc = scale_.data();
-  double* base = E.data();
-  const Eigen::Index ld = E.outerStride();
   switch (dist_) {
     case Distribution::normal:
       normals_tiled(m, seed, first, count,
-                    [&](Eigen::Index j, int r, double z) { base[j * ld + r] = sc[r] * z; });
+                    [&](Eigen::Index j, int r, double z) { base[j * sj + r * sr] = sc[r] * z; });
       break;
     case Distribution::truncnormal:
       if (a_ >= kSqrtHalfPi) {
         const double a = a_;
         normals_tiled(m, seed, first, count, [&](Eigen::Index j, int r, double z) {
           if (!(std::abs(z) <= a)) z = trunc_redraw_normal(seed, first + static_cast<std::uint64_t>(j), r, a);
-          base[j * ld + r] = sc[r] * z;
+          base[j * sj + r * sr] = sc[r] * z;
         });
       } else {
         for (Eigen::Index j = 0; j < count; ++j) {
           const std::uint64_t i = first + static_cast<std::uint64_t>(j);
-          for (int r = 0; r < m; ++r) base[j * ld + r] = sc[r] * trunc_draw_uniform(seed, i, r, a_);
+          for (int r = 0; r < m; ++r) base[j * sj + r * sr] = sc[r] * trunc_draw_uniform(seed, i, r, a_);
         }
       }
       break;
@@ -303,10 +306,9 @@ void ErrorDrawer::draw(std::uint64_t seed, std::uint64_t first, Eigen::Ref<Eigen
       const int calls = (m + 3) / 4;
       for (Eigen::Index j = 0; j < count; ++j) {
         const std::uint64_t i = first + static_cast<std::uint64_t>(j);
-        double* col = base + j * ld;
         for (int c = 0; c < calls; ++c) {
           const auto r = philox(seed, i, static_cast<std::uint64_t>(c), 0, 0);
-          for (int w = 0; w < 4 && 4 * c + w < m; ++w) col[4 * c + w] = sc[4 * c + w] * uneg11(r[w]);
+          for (int w = 0; w < 4 && 4 * c + w < m; ++w) base[j * sj + (4 * c + w) * sr] = sc[4 * c + w] * uneg11(r[w]);
         }
       }
       break;

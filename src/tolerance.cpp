@@ -5,6 +5,7 @@
 #include <memory>
 
 #include <Eigen/Dense>
+#include <Eigen/Eigenvalues>
 
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gchisq.hpp>
@@ -27,17 +28,21 @@ Eigen::Matrix3d covariance(const Eigen::Matrix<double, 3, Eigen::Dynamic>& J, co
   return Js * Js.transpose();
 }
 
-// The radius r with P(|X| <= r) = 1 - 1e-6 for X ~ N(0, cov) (bisection on the closed form).
+// A radius r with P(|X| <= r) >= 1 - 1e-6 for X ~ N(0, cov), without any CDF evaluation:
+// |X|^2 = sum_i lambda_i Z_i^2 <= lambda_max chi^2_k (k = the rank of cov), so
+// r = sqrt(lambda_max q_k) with q_k the 1 - 1e-6 quantile of chi-square(k); at most
+// sqrt(q_3 / q_1) = 1.13 times the exact 1 - 1e-6 radius (docs/math.md#monte-carlo).
 double gaussian_radius(const Eigen::Matrix3d& cov) {
-  const double s = std::sqrt(std::max(cov.trace(), 0.0));
-  if (!(s > 0)) return 0;
-  double lo = 0, hi = 8 * s;
-  while (gaussian_ball_probability(cov, hi) < 1 - 1e-6) hi *= 2;
-  for (int it = 0; it < 60 && hi - lo > 1e-6 * hi; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    (gaussian_ball_probability(cov, mid) < 1 - 1e-6 ? lo : hi) = mid;
-  }
-  return hi;
+  // chi-square(k) quantiles at 1 - 1e-6 (scipy.stats.chi2.isf(1e-6, k)), rounded up
+  constexpr double kQ[4] = {0.0, 23.928126976934830, 27.631021115928550, 30.664849706213600};
+  const Eigen::Matrix3d sym = 0.5 * (cov + cov.transpose());
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(sym, Eigen::EigenvaluesOnly);
+  const Eigen::Vector3d lam = es.eigenvalues();
+  const double lmax = lam.maxCoeff();
+  if (!(lmax > 0)) return 0;
+  int k = 0;
+  for (int i = 0; i < 3; ++i) k += lam[i] > 1e-12 * lmax ? 1 : 0;
+  return std::sqrt(lmax * kQ[k]) * (1 + 1e-12);
 }
 
 }  // namespace

@@ -8,14 +8,17 @@
 // Reproducibility. Every random number of sample i comes from the counter-based generator
 // Philox4x64-10 with key (seed, stream tag) and counter (i, draw number, purpose, attempt), so
 // sample i is the same whichever thread draws it and wherever it sits in a block. The work is
-// split into fixed chunks of kChunkSize samples (independent of the thread count), handed to
-// the threads dynamically. Integer accumulators (histograms, counts) and min/max are
-// order-free; floating sums (mean, M2) are accumulated per chunk and merged strictly in chunk
-// order through a bounded reorder ring, so a given seed gives a bit-identical McResult for any
-// thread count, and memory does not grow with n (unless samples are kept).
+// split into chunks of kChunkSize samples handed to the threads dynamically. Every statistic
+// is accumulated order-free: integer counts (histograms, counts), min/max, and exact sums of
+// the norms and of their squares (detail::ExactSum, from which mean and std are computed), so
+// a given seed gives a bit-identical McResult for any thread count and for any split of the
+// samples into runs (McOptions::first_sample, merge_results), and memory does not grow with n
+// (unless samples are kept).
 //
 // All bad inputs throw pkmsens::InvalidArgument (see errors.hpp).
 #include <Eigen/Dense>
+
+#include "pkmsens/detail/exact_sum.hpp"
 
 #include <cstddef>
 #include <cstdint>
@@ -70,6 +73,9 @@ class ErrorDrawer {
   int size() const { return static_cast<int>(scale_.size()); }
   // E: size() x count, column j = sample first + j.
   void draw(std::uint64_t seed, std::uint64_t first, Eigen::Ref<Eigen::MatrixXd> E) const;
+  // The same numbers, value (parameter r, sample j) at base[j * sj + r * sr].
+  void draw_strided(std::uint64_t seed, std::uint64_t first, Eigen::Index count, double* base, Eigen::Index sj,
+                    Eigen::Index sr) const;
 
  private:
   Distribution dist_;
@@ -148,8 +154,11 @@ class FunctionModel : public SampleModel {
 
 struct McOptions {
   std::uint64_t n = 1000000;  // >= 1
+  // The run evaluates samples [first_sample, first_sample + n) of the seed's stream (<= 2^62):
+  // runs over disjoint ranges merge (merge_results) to the statistics of one run over their union.
+  std::uint64_t first_sample = 0;
   std::uint64_t seed = 0;
-  int threads = 0;  // >= 0; 0 = all hardware threads; capped at the number of chunks (results never depend on it)
+  int threads = 0;  // >= 0; 0 = PKMSENS_NUM_THREADS if set, else the CPUs in the affinity mask; capped at the number of chunks (results never depend on it)
   // NaN: no probability asked (p = se = NaN, count_le = 0); else finite and >= 0.
   double position_threshold = std::numeric_limits<double>::quiet_NaN();
   double orientation_threshold = std::numeric_limits<double>::quiet_NaN();
@@ -187,13 +196,17 @@ struct NormStats {
   double quantile(double q) const;
   std::vector<std::uint64_t> fine_counts;  // the fine histogram (the coarse bins are unions of it)
   double range = 0;
+  // Exact sums of the norms and of their squares (each square rounded to double first); mean
+  // and std are computed from them (to within an ulp; the Python layer rounds them correctly).
+  detail::ExactSum sum, sum_squares;
 };
 
 struct McResult {
+  std::uint64_t first_sample = 0;  // options.first_sample: column j of samples is sample first_sample + j
   std::uint64_t n = 0;         // samples evaluated (= options.n unless cancelled)
   std::uint64_t n_ok = 0;      // samples in the statistics
   std::uint64_t n_failed = 0;  // ok = 0, or an output that is not finite
-  std::vector<std::uint64_t> failed_indices;  // the first (lowest) 1000 failed sample indices, ascending
+  std::vector<std::uint64_t> failed_indices;  // the lowest 1000 failed (absolute) sample indices, ascending
   NormStats position, orientation;
   // 6 x options.n if keep_samples (column i = sample i; columns of failed or, after a cancel,
   // unevaluated samples are NaN), else 0 x 0.
@@ -213,6 +226,7 @@ constexpr int kChunkSize = 8192;        // samples per work unit (fixed, indepen
 constexpr int kEvalBlock = 256;         // samples per model.evaluate() call inside a chunk
 constexpr std::size_t kMaxFailedIndices = 1000;
 constexpr std::uint64_t kMaxSamples = std::uint64_t(1) << 53;  // n is exact as a double up to here
+constexpr std::uint64_t kMaxFirstSample = std::uint64_t(1) << 62;
 
 namespace detail {
 // Philox4x64-10 key words and counter layout used by all draws.

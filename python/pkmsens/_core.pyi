@@ -52,9 +52,13 @@ class NormStats:
     n_ok: int
     range: float
     fine_counts: list[int]
+    fine_counts_array: npt.NDArray[np.uint64]
+    sum_bytes: bytes  # exact sum of the norms, little-endian units of 2**-1074
+    sum_squares_bytes: bytes
     def quantile(self, q: float) -> float: ...
 
 class McResult:
+    first_sample: int
     n: int
     n_ok: int
     n_failed: int
@@ -74,4 +78,4 @@ def monte_carlo(machine: Machine, p: npt.NDArray[np.float64], values: npt.NDArra
                 k_sigma: float, parameters: str, model: str, n: int, seed: int, threads: int, position: float,
                 orientation: float, bins: int, keep_samples: bool,
                 progress: Optional[Callable[[int, int], None]], gaussian_shortcut: bool,
-                position_range: float = 0.0, orientation_range: float = 0.0) -> McResult: ...
+                position_range: float = 0.0, orientation_range: float = 0.0, first_sample: int = 0) -> McResult: ...

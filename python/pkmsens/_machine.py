@@ -190,24 +190,30 @@ class Machine:
 
     def monte_carlo(self, p, tol, n=1_000_000, seed=0, threads=0, model="linear", position=0.3,
                     orientation=np.deg2rad(0.25), bins=200, keep_samples=False, progress=False,
-                    gaussian_shortcut=True, histogram_range=None):
+                    gaussian_shortcut=True, histogram_range=None, first_sample=0):
         """Monte Carlo of the pose error at p for errors drawn from tol.
 
         model: "linear" (J_raw / J_theta_raw, or J / J_theta for paper parameters) or "exact"
         (a Newton solve of the exact closure per sample; raw parameters only). Thresholds
         position (mm) and orientation (rad) may be None. Same seed -> bit-identical results
-        for any thread count (threads=0: all cores). progress=True shows a progress bar;
+        for any thread count (threads=0: the PKMSENS_NUM_THREADS
+        environment variable if set, else the CPUs this process may use, sched_getaffinity). progress=True shows a progress bar;
         Ctrl-C stops the run (KeyboardInterrupt). For normal errors on the linear model the
         exact 6-D Gaussian shortcut is used unless gaussian_shortcut=False (then 60 draws per
         sample, as for the other distributions). histogram_range=(position mm, orientation rad)
         fixes the histogram ranges [0, .] (default: chosen automatically, see README). A batch
-        of poses returns a list of results."""
+        of poses returns a list of results. first_sample=k evaluates samples [k, k + n) of the
+        seed's stream: runs over disjoint ranges merge (MonteCarloResult.merge) to statistics
+        bit-identical to one run over their union."""
         tol = _check_tol(tol)
         P, single = v.poses(p)
         n = v.integer(n, "n", minimum=1)
         if n > 2 ** 53:
             raise ValueError(f"n must be <= 2**53, got {n}")
         seed = v.integer(seed, "seed", minimum=0)
+        first_sample = v.integer(first_sample, "first_sample", minimum=0)
+        if first_sample > 2 ** 62:
+            raise ValueError(f"first_sample must be <= 2**62, got {first_sample}")
         if seed >= 2 ** 64:
             raise ValueError("seed must be < 2**64")
         threads = v.integer(threads, "threads", minimum=0)
@@ -243,7 +249,8 @@ class Machine:
             try:
                 raw = _core.monte_carlo(self._core, pose, *tol._args(), model, n, seed, threads,
                                         np.nan if tp is None else tp, np.nan if to is None else to,
-                                        bins, bool(keep_samples), callback, bool(gaussian_shortcut), *ranges)
+                                        bins, bool(keep_samples), callback, bool(gaussian_shortcut), *ranges,
+                                        first_sample)
             except ValueError as exc:
                 if single:
                     raise
@@ -255,7 +262,8 @@ class Machine:
                 where = "" if single else f"p[{k}]: "
                 raise ValueError(f"{where}every one of the {raw.n} samples failed ({'Newton did not converge' if model == 'exact' else 'non-finite output'}): "
                                  f"the tolerances are too large for the {model} model at this pose")
-            results.append(MonteCarloResult(raw, model, pose.copy(), tol))
+            results.append(MonteCarloResult._from_core(raw, model, pose.copy(), tol, seed, bins,
+                                                       gaussian_shortcut=bool(gaussian_shortcut)))
         return results[0] if single else results
 
 

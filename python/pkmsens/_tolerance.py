@@ -7,6 +7,7 @@ import numpy as np
 
 from . import _core
 from . import _validate as v
+from ._mc_result import MonteCarloResult  # noqa: F401  (re-exported)
 
 DISTRIBUTIONS = ("normal", "uniform", "truncnormal")
 PARAMETER_SETS = ("raw", "paper")
@@ -100,55 +101,3 @@ class WorstCase:
     position_errors: np.ndarray
     orientation_errors: np.ndarray
 
-
-class MonteCarloResult:
-    """Statistics of a Monte Carlo run at one pose (streamed in C++).
-
-    p_position, p_orientation: P(|dp| <= position), P(|dtheta| <= orientation) (NaN if no
-    threshold was given), se_position, se_orientation their standard errors; mean, std:
-    (position mm, orientation rad) of the norms; quantile(q) -> (position, orientation);
-    histogram_position / histogram_orientation: (edges, density); samples: (n, 6) when kept
-    (dp in mm, then the orientation error vector in rad); n_failed and failed_indices: samples
-    of the exact model whose Newton solve failed (excluded from the statistics)."""
-
-    def __init__(self, raw, model: str, pose: np.ndarray, tol: Tolerances):
-        self._raw = raw
-        self.model = model
-        self.pose = pose
-        self.tolerances = tol
-        pos, ori = raw.position, raw.orientation
-        self.n, self.n_ok, self.n_failed = raw.n, raw.n_ok, raw.n_failed
-        self.failed_indices = np.array(raw.failed_indices, dtype=np.int64)
-        self.p_position, self.p_orientation = pos.p, ori.p
-        self.se_position, self.se_orientation = pos.se, ori.se
-        self.mean = (pos.mean, ori.mean)
-        # The sample standard deviation of a single sample is taken as 0 (never NaN).
-        self.std = (pos.std if raw.n_ok > 1 else 0.0, ori.std if raw.n_ok > 1 else 0.0)
-        self.max = (pos.max, ori.max)
-        self.histogram_position = (np.array(pos.hist_edges), np.array(pos.hist_density))
-        self.histogram_orientation = (np.array(ori.hist_edges), np.array(ori.hist_density))
-        self.overflow = (pos.overflow, ori.overflow)
-        self.threads = raw.threads
-        self._samples = None
-
-    def quantile(self, q):
-        """(position, orientation) quantiles of the error norms; q in [0, 1] (scalar or array)."""
-        qa = np.asarray(q, dtype=float)
-        if qa.dtype.kind not in "f" or not np.all((qa >= 0) & (qa <= 1)):
-            raise ValueError(f"q must be in [0, 1], got {q!r}")
-        fp = np.vectorize(self._raw.position.quantile, otypes=[float])
-        fo = np.vectorize(self._raw.orientation.quantile, otypes=[float])
-        return fp(qa)[()], fo(qa)[()]
-
-    @property
-    def samples(self):
-        if self._raw.samples.size == 0:
-            raise ValueError("samples were not kept: run monte_carlo(..., keep_samples=True)")
-        if self._samples is None:
-            self._samples = self._raw.samples
-        return self._samples
-
-    def __repr__(self):
-        return (f"MonteCarloResult(model={self.model!r}, n={self.n}, p_position={self.p_position:.4f}"
-                f"+-{self.se_position:.4f}, p_orientation={self.p_orientation:.4f}+-{self.se_orientation:.4f}, "
-                f"n_failed={self.n_failed})")

@@ -28,6 +28,14 @@ ToleranceSpec make_spec(const Eigen::VectorXd& values, const std::string& distri
   return spec;
 }
 
+py::bytes exact_sum_bytes(const detail::ExactSum& sum) {
+  const std::vector<std::uint32_t> d = sum.digits();
+  std::string out(4 * d.size(), '\0');
+  for (std::size_t i = 0; i < d.size(); ++i)
+    for (int b = 0; b < 4; ++b) out[4 * i + b] = static_cast<char>((d[i] >> (8 * b)) & 0xff);
+  return py::bytes(out);
+}
+
 }  // namespace
 
 void bind_tolerance(py::module_& m) {
@@ -46,9 +54,18 @@ void bind_tolerance(py::module_& m) {
       .def_readonly("n_ok", &NormStats::n_ok)
       .def_readonly("range", &NormStats::range)
       .def_readonly("fine_counts", &NormStats::fine_counts)
+      .def_property_readonly("fine_counts_array", [](const NormStats& s) {
+        py::array_t<std::uint64_t> out(static_cast<py::ssize_t>(s.fine_counts.size()));
+        std::copy(s.fine_counts.begin(), s.fine_counts.end(), out.mutable_data());
+        return out;
+      })
+      // The exact sums as little-endian bytes of units 2^-1074 (int.from_bytes(..., "little")).
+      .def_property_readonly("sum_bytes", [](const NormStats& s) { return exact_sum_bytes(s.sum); })
+      .def_property_readonly("sum_squares_bytes", [](const NormStats& s) { return exact_sum_bytes(s.sum_squares); })
       .def("quantile", &NormStats::quantile, py::arg("q"));
 
   py::class_<McResult>(m, "McResult")
+      .def_readonly("first_sample", &McResult::first_sample)
       .def_readonly("n", &McResult::n)
       .def_readonly("n_ok", &McResult::n_ok)
       .def_readonly("n_failed", &McResult::n_failed)
@@ -128,11 +145,13 @@ void bind_tolerance(py::module_& m) {
                           const std::string& model, std::uint64_t n, std::uint64_t seed, int threads,
                           double position, double orientation, int bins, bool keep_samples,
                           std::optional<std::function<void(std::uint64_t, std::uint64_t)>> progress,
-                          bool gaussian_shortcut, double position_range, double orientation_range) {
+                          bool gaussian_shortcut, double position_range, double orientation_range,
+                          std::uint64_t first_sample) {
     const ToleranceSpec spec = make_spec(values, distribution, k_sigma, parameters);
     const ErrorModel em = parse_error_model(model);
     McOptions opt;
     opt.n = n;
+    opt.first_sample = first_sample;
     opt.seed = seed;
     opt.threads = threads;
     opt.position_threshold = position;
@@ -172,5 +191,5 @@ void bind_tolerance(py::module_& m) {
   py::arg("parameters"), py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"),
   py::arg("position"), py::arg("orientation"), py::arg("bins"), py::arg("keep_samples"),
   py::arg("progress"), py::arg("gaussian_shortcut"), py::arg("position_range") = 0.0,
-  py::arg("orientation_range") = 0.0);
+  py::arg("orientation_range") = 0.0, py::arg("first_sample") = 0);
 }

@@ -24,6 +24,10 @@ void box_muller_avx2(const std::uint64_t* a, const std::uint64_t* b, double* z0,
 }
 
 
+void linear6_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out) {
+  avx2::Kern<4>::linear6_n(J, m, E, ldE, count, out);
+}
+
 }  // namespace detail
 }  // namespace pkmsens
 #if defined(__clang__)

@@ -29,6 +29,10 @@ void philox_n_avx512(const std::uint64_t* c0, const std::uint64_t* c1, std::uint
   avx512::Kern<8>::philox_n(c0, c1, c2, c3, k0, k1, n, out);
 }
 
+void linear6_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out) {
+  avx512::Kern<8>::linear6_n(J, m, E, ldE, count, out);
+}
+
 }  // namespace detail
 }  // namespace pkmsens
 #if defined(__clang__)

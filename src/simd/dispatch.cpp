@@ -11,8 +11,11 @@
 namespace pkmsens {
 namespace detail {
 
+void linear6_sse2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
 void box_muller_sse2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
 #if defined(__x86_64__)
+void linear6_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
+void linear6_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
 void box_muller_avx2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
 void box_muller_avx512(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
 void philox_n_avx512(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_t c2, std::uint64_t c3,
@@ -84,6 +87,16 @@ void box_muller_simd(const std::uint64_t* a, const std::uint64_t* b, double* z0,
     case SimdTarget::avx2: return box_muller_avx2(a, b, z0, z1, n);
 #endif
     default: return box_muller_sse2(a, b, z0, z1, n);
+  }
+}
+
+void linear6_simd(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out) {
+  switch (simd_target()) {
+#if defined(__x86_64__)
+    case SimdTarget::avx512: return linear6_avx512(J, m, E, ldE, count, out);
+    case SimdTarget::avx2: return linear6_avx2(J, m, E, ldE, count, out);
+#endif
+    default: return linear6_sse2(J, m, E, ldE, count, out);
   }
 }
 

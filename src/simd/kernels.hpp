@@ -183,6 +183,51 @@ struct Kern {
     }
   }
 
+  // out (6 x count, column j at out + 6 j) = J (6 x m, column-major) times E (m x count,
+  // parameter-major: E[k * ldE + j]). Each output is sum_k J(r, k) E(k, j) added in order
+  // k = 0, 1, ... (lanes are samples), so it does not depend on the target or on count.
+  static void linear6_n(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out) {
+    std::size_t j = 0;
+    for (; j + 2 * W <= count; j += 2 * W) {  // two vectors of samples: twelve independent sums
+      vd acc[6], acc2[6];
+      for (int r = 0; r < 6; ++r) acc[r] = acc2[r] = D(0.0);
+      for (int k = 0; k < m; ++k) {
+        vd e, e2;
+        std::memcpy(&e, E + static_cast<std::size_t>(k) * ldE + j, sizeof e);
+        std::memcpy(&e2, E + static_cast<std::size_t>(k) * ldE + j + W, sizeof e2);
+        for (int r = 0; r < 6; ++r) {
+          const vd jr = D(J[6 * k + r]);
+          acc[r] = acc[r] + jr * e;
+          acc2[r] = acc2[r] + jr * e2;
+        }
+      }
+      for (int q = 0; q < W; ++q)
+        for (int r = 0; r < 6; ++r) {
+          out[6 * (j + q) + r] = acc[r][q];
+          out[6 * (j + W + q) + r] = acc2[r][q];
+        }
+    }
+    for (; j + W <= count; j += W) {
+      vd acc[6];
+      for (int r = 0; r < 6; ++r) acc[r] = D(0.0);
+      for (int k = 0; k < m; ++k) {
+        vd e;
+        std::memcpy(&e, E + static_cast<std::size_t>(k) * ldE + j, sizeof e);
+        for (int r = 0; r < 6; ++r) acc[r] = acc[r] + D(J[6 * k + r]) * e;
+      }
+      for (int q = 0; q < W; ++q)
+        for (int r = 0; r < 6; ++r) out[6 * (j + q) + r] = acc[r][q];
+    }
+    for (; j < count; ++j) {  // the tail: the same operations, one sample at a time
+      double acc[6] = {0, 0, 0, 0, 0, 0};
+      for (int k = 0; k < m; ++k) {
+        const double e = E[static_cast<std::size_t>(k) * ldE + j];
+        for (int r = 0; r < 6; ++r) acc[r] = acc[r] + J[6 * k + r] * e;
+      }
+      for (int r = 0; r < 6; ++r) out[6 * j + r] = acc[r];
+    }
+  }
+
   // Box-Muller on one vector of pairs (see monte_carlo_draw.cpp for the word layout).
   static __attribute__((always_inline)) inline void box_muller(vu a, vu b, vd& z0, vd& z1) {
     const vd hi = u52_to_d(a >> 32);

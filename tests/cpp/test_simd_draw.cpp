@@ -114,3 +114,41 @@ TEST_CASE("SIMD targets: error blocks of every distribution are bit-identical on
     }
   }
 }
+
+TEST_CASE("SIMD targets: the linear model's outputs depend on neither the target nor the block", "[simd]") {
+  RestoreTarget restore;
+  std::mt19937_64 gen(5);
+  std::normal_distribution<double> nd;
+  const int m = 60;
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J(6, m);
+  for (int r = 0; r < 6; ++r)
+    for (int k = 0; k < m; ++k) J(r, k) = nd(gen);
+  ErrorSpec spec;
+  spec.tolerance = Eigen::VectorXd::Constant(m, 0.02);
+  const LinearModel lin(J, spec);
+  const int n = 203;
+  Output6 ref(6, n);
+  std::vector<unsigned char> ok(n);
+  detail::set_simd_target(SimdTarget::sse2);
+  lin.evaluate(8, 1000, n, ref, ok.data());
+  // independent check: the draws times J, summed in parameter order
+  Eigen::MatrixXd E(m, n);
+  draw_errors_block(spec, 8, 1000, E);
+  for (int j = 0; j < n; ++j)
+    for (int r = 0; r < 6; ++r) {
+      double acc = 0;
+      for (int k = 0; k < m; ++k) acc = acc + J(r, k) * E(k, j);
+      REQUIRE(ref(r, j) == acc);
+    }
+  for (SimdTarget t : supported()) {
+    detail::set_simd_target(t);
+    for (int split : {1, 7, 17, 100}) {  // the same samples in two blocks of other sizes
+      Output6 a(6, split), b(6, n - split);
+      lin.evaluate(8, 1000, split, a, ok.data());
+      lin.evaluate(8, 1000 + split, n - split, b, ok.data());
+      INFO(detail::to_string(t) << " split " << split);
+      CHECK(same_bits(a.data(), ref.data(), 6 * static_cast<std::size_t>(split)));
+      CHECK(same_bits(b.data(), ref.data() + 6 * split, 6 * static_cast<std::size_t>(n - split)));
+    }
+  }
+}

@@ -179,7 +179,7 @@ def check_mc(r, where="monte_carlo"):
     assert r.mean[0] <= r.max[0] * (1 + 1e-12) and r.mean[1] <= r.max[1] * (1 + 1e-12), where
     if r.n_ok >= 2:  # KD5: std is NaN for n_ok == 1
         assert all(math.isfinite(x) and x >= 0 for x in r.std), f"{where}.std = {r.std}"
-    thresholds = r._raw.position.threshold, r._raw.orientation.threshold
+    thresholds = r.thresholds
     for thr, p, se in zip(thresholds, (r.p_position, r.p_orientation), (r.se_position, r.se_orientation)):
         if math.isnan(thr):  # no threshold given: documented NaN
             assert math.isnan(p)
@@ -196,7 +196,7 @@ def check_mc(r, where="monte_carlo"):
     _finite_array(qp, f"{where} quantile")
     _finite_array(qo, f"{where} quantile")
     assert np.all(np.diff(qp) >= 0) and np.all(np.diff(qo) >= 0), where
-    if r._raw.samples.size:
+    if r.kept_samples is not None:
         s = r.samples
         assert s.shape == (r.n, 6), where
         bad = ~np.all(np.isfinite(s), axis=1)

@@ -177,7 +177,7 @@ def test_memory_does_not_grow_with_n(m):
     tol = pkmsens.Tolerances()
     small = m.monte_carlo(m.O, tol, n=10_000, seed=0, threads=2)
     large = m.monte_carlo(m.O, tol, n=3_000_000, seed=0, threads=2)
-    assert small._raw.working_bytes == large._raw.working_bytes
+    assert small.working_bytes == large.working_bytes
 
 
 def test_batch_of_poses(m):

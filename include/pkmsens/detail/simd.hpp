@@ -22,6 +22,9 @@ void set_simd_target(SimdTarget target);
 
 // Box-Muller on n pairs of words (see monte_carlo_draw.cpp) with the current target.
 void box_muller_simd(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
+// out (6 x count, column-major) = J (6 x m, column-major) E (m x count stored parameter-major,
+// E[k * ldE + j]); every output summed over k in order, so independent of target and count.
+void linear6_simd(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
 // Philox4x64-10 of the counters (c0[q], c1[q], c2, c3), q < n, key (k0, k1): word w of counter q
 // into out[w * n + q], with the current target (vectorised on AVX-512; scalar elsewhere, where
 // the 64 x 64 -> 128-bit multiply of the scalar unit is faster than its emulation).

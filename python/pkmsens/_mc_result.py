@@ -1,0 +1,351 @@
+"""MonteCarloResult: the statistics of a Monte Carlo run, as plain data that pickles, and that
+merges exactly: runs over disjoint sample ranges of one seed (``monte_carlo(...,
+first_sample=k)``) merge to the statistics of one run over their union, bit for bit, in any
+order (see docs/math.md#monte-carlo).
+
+Every statistic is kept in an order-free form: integer counts (fine histogram, overflow,
+count <= threshold), min and max, the lowest failed sample indices, and the exact sums of the
+norms and of their squares (Python ints in units of 2**-1074, every double being an integer
+multiple of it). mean and std are computed from the exact sums, correctly rounded:
+mean = round(S1 / n), std = sqrt(round((S2 - S1**2 / n) / (n - 1))).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Optional
+
+import numpy as np
+
+MAX_FAILED_INDICES = 1000
+_UNIT_BITS = 1074  # exact sums are integers in units of 2**-1074
+
+
+@dataclass(eq=False)
+class NormData:
+    """Order-free accumulators of one norm (|dp| in mm, or |dtheta| in rad)."""
+
+    fine_counts: np.ndarray  # (F,) uint64: the fine histogram on [0, range]
+    overflow: int            # norms > range
+    count_le: int            # norms <= threshold (0 without a threshold)
+    min: float
+    max: float
+    sum: int                 # exact sum of the norms, units of 2**-1074
+    sum_squares: int         # exact sum of the squared norms (each square rounded to double)
+
+    @classmethod
+    def _from_core(cls, raw) -> "NormData":
+        return cls(fine_counts=np.array(raw.fine_counts_array, dtype=np.uint64), overflow=int(raw.overflow),
+                   count_le=int(raw.count_le), min=float(raw.min), max=float(raw.max),
+                   sum=int.from_bytes(raw.sum_bytes, "little"),
+                   sum_squares=int.from_bytes(raw.sum_squares_bytes, "little"))
+
+    def to_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, NormData):
+            return NotImplemented
+        return (np.array_equal(self.fine_counts, other.fine_counts) and self.overflow == other.overflow
+                and self.count_le == other.count_le and _same_float(self.min, other.min)
+                and _same_float(self.max, other.max) and self.sum == other.sum
+                and self.sum_squares == other.sum_squares)
+
+
+def _same_float(a: float, b: float) -> bool:
+    return (math.isnan(a) and math.isnan(b)) or a == b
+
+
+def _mean(s1: int, n: int) -> float:
+    return s1 / (n << _UNIT_BITS) if n > 0 else math.nan
+
+
+def _std(s1: int, s2: int, n: int) -> float:
+    if n == 0:
+        return math.nan
+    if n == 1:
+        return 0.0  # the sample std of a single sample is taken as 0 (never NaN)
+    num = (n * s2 << _UNIT_BITS) - s1 * s1
+    var = max(num, 0) / ((n * (n - 1)) << (2 * _UNIT_BITS))
+    return math.sqrt(var)
+
+
+def _quantile(d: NormData, n_ok: int, rng: float, q: float) -> float:
+    """The fine-histogram quantile (as the C++ NormStats::quantile)."""
+    if n_ok == 0:
+        return math.nan
+    if q == 0.0:
+        return d.min
+    if q == 1.0:
+        return d.max
+    target = q * n_ok
+    F = len(d.fine_counts)
+    w = rng / F
+    cum = np.cumsum(d.fine_counts).astype(np.float64)
+    b = int(np.searchsorted(cum, target, side="left"))
+    if b < F:
+        c = float(d.fine_counts[b])
+        before = cum[b] - c
+        x = (b + (target - before) / c) * w
+        return min(max(x, d.min), d.max)
+    if d.overflow == 0:
+        return d.max
+    frac = min(1.0, max(0.0, (target - cum[-1]) / d.overflow))
+    return min(max(rng + frac * (d.max - rng), d.min), d.max)
+
+
+def _normalize_ranges(ranges) -> tuple:
+    out = []
+    for a, b in sorted(ranges):
+        if out and a < out[-1][1]:
+            raise ValueError(f"cannot merge Monte Carlo runs whose sample ranges overlap: [{out[-1][0]}, {out[-1][1]}) "
+                             f"and [{a}, {b}); split a run into disjoint first_sample ranges")
+        if out and a == out[-1][1]:
+            out[-1] = (out[-1][0], b)
+        else:
+            out.append((a, b))
+    return tuple(out)
+
+
+@dataclass(eq=False)
+class MonteCarloResult:
+    """Statistics of a Monte Carlo run at one pose (streamed in C++), as plain data.
+
+    p_position, p_orientation: P(|dp| <= position), P(|dtheta| <= orientation) (NaN if no
+    threshold was given), se_position, se_orientation their standard errors; mean, std:
+    (position mm, orientation rad) of the norms; quantile(q) -> (position, orientation);
+    histogram_position / histogram_orientation: (edges, density); samples: (n, 6) when kept
+    (dp in mm, then the orientation error vector in rad); n_failed and failed_indices: samples
+    of the exact model whose Newton solve failed (excluded from the statistics).
+
+    The run covered samples [first_sample, first_sample + n) of the seed's stream
+    (sample_ranges lists them; a merge of separate runs can have several). ``merge(a, b, ...)``
+    combines runs over disjoint sample ranges into the statistics of one run over their union,
+    bit for bit; ``to_dict()`` gives the fields as plain data; results pickle and compare equal
+    after a round trip."""
+
+    model: str
+    pose: np.ndarray
+    tolerances: object  # pkmsens.Tolerances
+    seed: int
+    first_sample: int
+    n: int
+    n_ok: int
+    n_failed: int
+    failed_indices: np.ndarray
+    sample_ranges: tuple
+    thresholds: tuple        # (position mm, orientation rad); NaN: none
+    ranges: tuple            # histogram ranges [0, .] (mm, rad)
+    bins: int
+    gaussian_shortcut: bool
+    position_data: NormData
+    orientation_data: NormData
+    threads: int
+    cancelled: bool = False
+    working_bytes: int = 0
+    kept_samples: Optional[np.ndarray] = field(default=None, repr=False)
+
+    # ---- construction ----
+    @classmethod
+    def _from_core(cls, raw, model: str, pose: np.ndarray, tol, seed: int, bins: int,
+                   gaussian_shortcut: bool) -> "MonteCarloResult":
+        first = int(raw.first_sample)
+        samples = raw.samples if raw.samples.size else None
+        return cls(model=model, pose=np.array(pose, dtype=float), tolerances=tol, seed=int(seed), first_sample=first,
+                   n=int(raw.n), n_ok=int(raw.n_ok), n_failed=int(raw.n_failed),
+                   failed_indices=np.array(raw.failed_indices, dtype=np.int64),
+                   sample_ranges=((first, first + int(raw.n)),) if raw.n else (),
+                   thresholds=(float(raw.position.threshold), float(raw.orientation.threshold)),
+                   ranges=(float(raw.position.range), float(raw.orientation.range)), bins=int(bins),
+                   gaussian_shortcut=bool(gaussian_shortcut),
+                   position_data=NormData._from_core(raw.position), orientation_data=NormData._from_core(raw.orientation),
+                   threads=int(raw.threads), cancelled=bool(raw.cancelled), working_bytes=int(raw.working_bytes),
+                   kept_samples=samples)
+
+    def to_dict(self) -> dict:
+        """The fields as plain data (nested dicts, numpy arrays, ints, floats, str); the
+        tolerances as their constructor arguments. ``from_dict`` inverts it."""
+        out = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, NormData):
+                v = v.to_dict()
+            elif f.name == "tolerances":
+                v = {"values": np.array(v.values), "distribution": v.distribution, "k_sigma": v.k_sigma,
+                     "parameters": v.parameters}
+            out[f.name] = v
+        return out
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "MonteCarloResult":
+        """The result whose to_dict() is d."""
+        from ._tolerance import Tolerances
+        kw = dict(d)
+        t = kw["tolerances"]
+        kw["tolerances"] = t if not isinstance(t, dict) else Tolerances(**t)
+        for k in ("position_data", "orientation_data"):
+            if isinstance(kw[k], dict):
+                kw[k] = NormData(**kw[k])
+        return cls(**kw)
+
+    def __eq__(self, other) -> bool:
+        if not isinstance(other, MonteCarloResult):
+            return NotImplemented
+        a, b = self.to_dict(), other.to_dict()
+        for k in a:
+            x, y = a[k], b[k]
+            if k == "tolerances":
+                if not (np.array_equal(x["values"], y["values"]) and x["distribution"] == y["distribution"]
+                        and x["k_sigma"] == y["k_sigma"] and x["parameters"] == y["parameters"]):
+                    return False
+            elif k in ("position_data", "orientation_data"):
+                if NormData(**x) != NormData(**y):
+                    return False
+            elif isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+                if x is None or y is None or not np.array_equal(x, y, equal_nan=x.dtype.kind == "f"):
+                    return False
+            elif k == "thresholds":
+                if not all(_same_float(u, v) for u, v in zip(x, y)):
+                    return False
+            elif x != y:
+                return False
+        return True
+
+    # ---- merge ----
+    @classmethod
+    def merge(cls, *results: "MonteCarloResult") -> "MonteCarloResult":
+        """One result from runs of the same analysis (machine pose, tolerances, model, seed,
+        thresholds, bins, histogram ranges) over disjoint sample ranges: the statistics are
+        bit-identical to those of one run over the union, whatever the split and the order.
+        Kept samples are concatenated when every run kept them and the union is one range."""
+        if len(results) == 1 and isinstance(results[0], (list, tuple)):
+            results = tuple(results[0])
+        if not results:
+            raise ValueError("merge needs at least one MonteCarloResult")
+        for r in results:
+            if not isinstance(r, MonteCarloResult):
+                raise TypeError(f"merge takes MonteCarloResult objects, got {type(r).__name__}")
+        a = results[0]
+        for r in results[1:]:
+            problems = []
+            if r.model != a.model:
+                problems.append(f"model {r.model!r} != {a.model!r}")
+            if not np.array_equal(r.pose, a.pose):
+                problems.append(f"pose {r.pose} != {a.pose}")
+            ta, tr = a.to_dict()["tolerances"], r.to_dict()["tolerances"]
+            if not (np.array_equal(ta["values"], tr["values"]) and ta["distribution"] == tr["distribution"]
+                    and ta["k_sigma"] == tr["k_sigma"] and ta["parameters"] == tr["parameters"]):
+                problems.append("different tolerances")
+            for name in ("seed", "bins", "ranges", "gaussian_shortcut"):
+                if getattr(r, name) != getattr(a, name):
+                    problems.append(f"{name} {getattr(r, name)!r} != {getattr(a, name)!r}")
+            if not all(_same_float(u, v) for u, v in zip(r.thresholds, a.thresholds)):
+                problems.append(f"thresholds {r.thresholds} != {a.thresholds}")
+            if problems:
+                raise ValueError("cannot merge Monte Carlo runs of different analyses: " + "; ".join(problems))
+        ranges = _normalize_ranges([rg for r in results for rg in r.sample_ranges])
+        failed = np.sort(np.concatenate([r.failed_indices for r in results]))[:MAX_FAILED_INDICES]
+
+        def norm(attr):
+            ds = [getattr(r, attr) for r in results]
+            fine = ds[0].fine_counts.copy()
+            for d in ds[1:]:
+                fine += d.fine_counts
+            return NormData(fine_counts=fine, overflow=sum(d.overflow for d in ds),
+                            count_le=sum(d.count_le for d in ds), min=min(d.min for d in ds),
+                            max=max(d.max for d in ds), sum=sum(d.sum for d in ds),
+                            sum_squares=sum(d.sum_squares for d in ds))
+
+        kept = None
+        if len(ranges) == 1 and all(r.kept_samples is not None for r in results):
+            kept = np.concatenate([r.kept_samples for r in sorted(results, key=lambda r: r.first_sample)
+                                   if r.n > 0], axis=0)
+        return cls(model=a.model, pose=a.pose.copy(), tolerances=a.tolerances, seed=a.seed,
+                   first_sample=ranges[0][0] if ranges else a.first_sample, n=sum(r.n for r in results),
+                   n_ok=sum(r.n_ok for r in results), n_failed=sum(r.n_failed for r in results),
+                   failed_indices=failed, sample_ranges=ranges, thresholds=a.thresholds, ranges=a.ranges,
+                   bins=a.bins, gaussian_shortcut=a.gaussian_shortcut, position_data=norm("position_data"),
+                   orientation_data=norm("orientation_data"), threads=max(r.threads for r in results),
+                   cancelled=any(r.cancelled for r in results),
+                   working_bytes=max(r.working_bytes for r in results), kept_samples=kept)
+
+    # ---- statistics (computed from the order-free data) ----
+    def _p(self, d: NormData, thr: float) -> float:
+        return math.nan if math.isnan(thr) or self.n_ok == 0 else d.count_le / self.n_ok
+
+    def _se(self, p: float) -> float:
+        return math.nan if math.isnan(p) else math.sqrt(p * (1 - p) / self.n_ok)
+
+    @property
+    def p_position(self) -> float:
+        return self._p(self.position_data, self.thresholds[0])
+
+    @property
+    def p_orientation(self) -> float:
+        return self._p(self.orientation_data, self.thresholds[1])
+
+    @property
+    def se_position(self) -> float:
+        return self._se(self.p_position)
+
+    @property
+    def se_orientation(self) -> float:
+        return self._se(self.p_orientation)
+
+    @property
+    def mean(self) -> tuple:
+        """(position mm, orientation rad): mean of the norms (correctly rounded from exact sums)."""
+        return (_mean(self.position_data.sum, self.n_ok), _mean(self.orientation_data.sum, self.n_ok))
+
+    @property
+    def std(self) -> tuple:
+        """(position mm, orientation rad): sample standard deviation of the norms (0 for one sample)."""
+        return (_std(self.position_data.sum, self.position_data.sum_squares, self.n_ok),
+                _std(self.orientation_data.sum, self.orientation_data.sum_squares, self.n_ok))
+
+    @property
+    def max(self) -> tuple:
+        return (self.position_data.max, self.orientation_data.max) if self.n_ok else (math.nan, math.nan)
+
+    @property
+    def overflow(self) -> tuple:
+        return (self.position_data.overflow, self.orientation_data.overflow)
+
+    def _histogram(self, d: NormData, rng: float):
+        edges = rng * (np.arange(self.bins + 1) / self.bins)
+        edges[-1] = rng
+        counts = d.fine_counts.reshape(self.bins, -1).sum(axis=1).astype(np.float64)
+        dens = counts / (self.n_ok * (rng / self.bins)) if self.n_ok else np.zeros(self.bins)
+        return edges, dens
+
+    @property
+    def histogram_position(self):
+        """(edges (bins + 1,), density (bins,)) of |dp| on [0, range] (mm)."""
+        return self._histogram(self.position_data, self.ranges[0])
+
+    @property
+    def histogram_orientation(self):
+        """(edges (bins + 1,), density (bins,)) of |dtheta| on [0, range] (rad)."""
+        return self._histogram(self.orientation_data, self.ranges[1])
+
+    def quantile(self, q):
+        """(position, orientation) quantiles of the error norms; q in [0, 1] (scalar or array)."""
+        qa = np.asarray(q, dtype=float)
+        if qa.dtype.kind not in "f" or not np.all((qa >= 0) & (qa <= 1)):
+            raise ValueError(f"q must be in [0, 1], got {q!r}")
+        fp = np.vectorize(lambda x: _quantile(self.position_data, self.n_ok, self.ranges[0], x), otypes=[float])
+        fo = np.vectorize(lambda x: _quantile(self.orientation_data, self.n_ok, self.ranges[1], x), otypes=[float])
+        return fp(qa)[()], fo(qa)[()]
+
+    @property
+    def samples(self) -> np.ndarray:
+        """(n, 6) kept samples (row j = sample first_sample + j; NaN rows for failed samples)."""
+        if self.kept_samples is None:
+            raise ValueError("samples were not kept: run monte_carlo(..., keep_samples=True)")
+        return self.kept_samples
+
+    def __repr__(self):
+        return (f"MonteCarloResult(model={self.model!r}, n={self.n}, p_position={self.p_position:.4f}"
+                f"+-{self.se_position:.4f}, p_orientation={self.p_orientation:.4f}+-{self.se_orientation:.4f}, "
+                f"n_failed={self.n_failed})")
