@@ -328,8 +328,9 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
     rot[3 * i + 1] = rotation_from_vector(errors.segment<3>(20 * i + raw::dthB));
     rot[3 * i + 2] = rotation_from_vector(errors.segment<3>(20 * i + raw::dthC));
   }
-  Vec3 P = p;
-  Mat3 Rp = Mat3::Identity();
+  if (!options.start.allFinite()) throw InvalidArgument("Newton options: start must be finite");
+  Vec3 P = p + options.start.head<3>();
+  Mat3 Rp = rotation_from_vector(options.start.tail<3>());
   Vec6 g;
   Mat6 J;
   Eigen::PartialPivLU<Mat6> lu;

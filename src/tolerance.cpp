@@ -171,9 +171,13 @@ McResult monte_carlo(const Machine& machine, const Vec3& p, const ToleranceSpec&
   } else {
     NewtonOptions newton;
     newton.check_conditioning = false;  // error_map above has checked the pose's conditioning
-    sampler = std::make_unique<FunctionModel>(spec.errors, [&machine, p, rho, newton](const double* e, double* out) {
+    // Newton starts from the linear prediction X e (docs/math.md#exact-model).
+    const Eigen::Matrix<double, 6, 60> X60 = X;
+    sampler = std::make_unique<FunctionModel>(spec.errors, [&machine, p, rho, newton, X60](const double* e, double* out) {
       try {
-        const PoseError r = machine.pose_error(p, rho, Eigen::Map<const Vec60>(e), newton);
+        NewtonOptions start = newton;
+        start.start.noalias() = X60 * Eigen::Map<const Vec60>(e);
+        const PoseError r = machine.pose_error(p, rho, Eigen::Map<const Vec60>(e), start);
         Eigen::Map<Vec3> dp(out), theta(out + 3);
         dp = r.dp;
         theta = r.theta;

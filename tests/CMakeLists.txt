@@ -7,6 +7,7 @@ add_executable(pkmsens_tests
   cpp/test_monte_carlo.cpp
   cpp/test_philox.cpp
   cpp/test_simd_draw.cpp
+  cpp/test_exact_start.cpp
   cpp/test_worst_case.cpp)
 target_link_libraries(pkmsens_tests PRIVATE pkmsens::pkmsens Catch2::Catch2 Boost::headers)
 target_include_directories(pkmsens_tests PRIVATE ${RANDOM123_INCLUDE_DIR})

@@ -36,6 +36,10 @@ struct NewtonOptions {
   // 1e12). A caller that has checked the pose already (the Monte Carlo, via raw_jacobian) may
   // turn this off; a cheap pivot screen and the jump guard remain.
   bool check_conditioning = true;
+  // Newton's starting point (dp mm, rotation vector rad) relative to the nominal pose; the
+  // Monte Carlo starts from the linear prediction [J_raw; J_theta_raw] e (about 2 steps instead
+  // of 3.5). Zero: the nominal pose.
+  Eigen::Matrix<double, 6, 1> start = Eigen::Matrix<double, 6, 1>::Zero();
 };
 
 class Machine {
