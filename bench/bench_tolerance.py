@@ -135,6 +135,26 @@ def main(argv=None):
           f"{len(poses) * 1000}: {fixed['one_pose_big']['cpu_min'] * 1e9:.1f} ns/sample "
           f"(x{fixed['batch_poses_x1000']['cpu_min'] / fixed['one_pose_big']['cpu_min']:.2f})")
 
+    # Per SIMD dispatch target (a fresh process each, PKMSENS_SIMD forces the target).
+    print("\nPer SIMD target (CPU us/sample, min of 3; a child process per target)")
+    child = ("import json, os, sys; sys.path.insert(0, %r); import timing; import pkmsens; m = pkmsens.Orthoglide(); "
+             "t = pkmsens.Tolerances(); mc = lambda **k: (lambda: m.monte_carlo(m.Q2, t, seed=0, threads=1, **k)); "
+             "r = timing.interleaved({'gauss6': (mc(n=%d), %d), 'linear60': (mc(n=%d, gaussian_shortcut=False), %d), "
+             "'exact': (mc(n=%d, model='exact'), %d)}, rounds=3); print(json.dumps(r))"
+             % (str(Path(__file__).resolve().parent), n6 // 2, n6 // 2, n60 // 2, n60 // 2, nex // 2, nex // 2))
+    simd = {}
+    import os
+    import subprocess
+    for target in ("sse2", "avx2", "avx512"):
+        env = dict(os.environ, PKMSENS_SIMD=target)
+        out = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, env=env)
+        if out.returncode != 0:
+            print(f"  {target}: failed ({out.stderr.strip()[-200:]})")
+            continue
+        simd[target] = json.loads(out.stdout)
+        print(f"  {target:7s} " + "  ".join(f"{k} {v['cpu_min'] * 1e6:.4f}" for k, v in simd[target].items()) +
+              "   (an unsupported target falls back to the best supported)")
+
     # Peak memory of a fresh process (VmHWM) against n.
     mem = {}
     for n in (10**5, 10**6, 10**7 if args.quick else 10**8):
@@ -142,7 +162,7 @@ def main(argv=None):
                                  f"m.monte_carlo(m.Q2, pkmsens.Tolerances(), n={n}, seed=0, threads=1)")
     print("\nPeak memory (VmHWM of a fresh process, Gaussian path): " +
           ", ".join(f"n={n:.0e} {v:.0f} MB" for n, v in mem.items()))
-    out = {"per_sample": res, "ratios": ratios, "threads": thr, "fixed": fixed, "vmhwm_mb": mem}
+    out = {"per_sample": res, "ratios": ratios, "threads": thr, "fixed": fixed, "vmhwm_mb": mem, "simd": simd}
     if args.json:
         args.json.write_text(json.dumps(out, indent=1, default=float))
     return out
