@@ -1,508 +1,82 @@
-// Monte Carlo engine: ready-made models and the parallel, reproducible, streaming driver.
-//
-// Work split: the n samples [first_sample, first_sample + n) -> chunks of kChunkSize, claimed
-// dynamically by the worker threads through an atomic counter; inside a chunk the model is
-// called on blocks of kEvalBlock samples. Per thread, every accumulator is order-free: integer
-// counts (fine histograms, overflow, count_le), min/max, the lowest failed indices, and exact
-// sums of the norms and of their squares (detail::ExactSum), merged after the join. So the
-// result is bit-identical for any thread count and any split of the samples into runs (see
-// merge_results), and memory is flat in n. With one thread the calling thread does the work
-// (no thread start) and calls progress() itself; otherwise it sleeps on a condition variable
-// and calls progress() about every 100 ms; cancel and worker exceptions set a stop flag
-// checked before every block.
-#include "pkmsens/errors.hpp"
-#include "pkmsens/monte_carlo.hpp"
-#include "pkmsens/detail/threads.hpp"
-#include "pkmsens/detail/exact_sum.hpp"
-#include "pkmsens/detail/simd.hpp"
+// Monte Carlo of a machine at a pose (monte_carlo.hpp): chooses the sample model and the
+// histogram ranges, then runs the engine (monte_carlo_engine.cpp).
+#include <pkmsens/monte_carlo.hpp>
 
 #include <algorithm>
-#include <atomic>
-#include <chrono>
-#include <cmath>
-#include <condition_variable>
-#include <exception>
-#include <mutex>
-#include <thread>
+#include <memory>
+#include <string>
+
+#include <pkmsens/detail/closed_form.hpp>
+#include <pkmsens/errors.hpp>
+#include <pkmsens/worst_case.hpp>
 
 namespace pkmsens {
 
-namespace {
-
-const double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-void check_jacobian(const Eigen::Matrix<double, 6, Eigen::Dynamic>& J6, const ErrorSpec& spec, const char* who) {
-  spec.validate();
-  if (J6.cols() != spec.size())
-    throw InvalidArgument(std::string(who) + ": J6 has " + std::to_string(J6.cols()) +
-                          " columns but the spec has " + std::to_string(spec.size()) +
-                          " tolerances; they must match");
-  if (!J6.allFinite()) throw InvalidArgument(std::string(who) + ": J6 must be finite");
+ErrorModel parse_error_model(const std::string& name) {
+  if (name == "linear") return ErrorModel::linear;
+  if (name == "exact") return ErrorModel::exact;
+  throw InvalidArgument("model must be 'linear' or 'exact', got '" + name + "'");
 }
 
-// Per-thread scratch buffer for raw errors (m x count), reused across calls.
-double* scratch(std::size_t size) {
-  thread_local std::vector<double> buf;
-  if (buf.size() < size) buf.resize(size);
-  return buf.data();
-}
+std::string to_string(ErrorModel model) { return model == ErrorModel::linear ? "linear" : "exact"; }
 
-// Cyclic Jacobi eigen-decomposition of a symmetric 6x6 matrix: A = V diag(d) V^T. (Used
-// instead of Eigen's SelfAdjointEigenSolver, whose instantiation trips GCC 12
-// -Wmaybe-uninitialized false positives; Jacobi is also accurate for tiny eigenvalues.)
-void jacobi_eigen6(const Eigen::Matrix<double, 6, 6>& A0, Eigen::Matrix<double, 6, 6>& V,
-                   Eigen::Matrix<double, 6, 1>& d) {
-  Eigen::Matrix<double, 6, 6> A = A0;
-  V.setIdentity();
-  for (int sweep = 0; sweep < 100; ++sweep) {
-    double off = 0;
-    for (int p = 0; p < 6; ++p)
-      for (int q = p + 1; q < 6; ++q) off += A(p, q) * A(p, q);
-    if (off == 0 || off <= 1e-36 * A.squaredNorm()) break;
-    for (int p = 0; p < 6; ++p) {
-      for (int q = p + 1; q < 6; ++q) {
-        const double apq = A(p, q);
-        if (apq == 0) continue;
-        const double theta = (A(q, q) - A(p, p)) / (2 * apq);
-        const double t = (theta >= 0 ? 1.0 : -1.0) / (std::abs(theta) + std::sqrt(theta * theta + 1));
-        const double c = 1 / std::sqrt(t * t + 1), s = t * c;
-        for (int k = 0; k < 6; ++k) {  // A <- A G (columns p, q)
-          const double akp = A(k, p), akq = A(k, q);
-          A(k, p) = c * akp - s * akq;
-          A(k, q) = s * akp + c * akq;
-        }
-        for (int k = 0; k < 6; ++k) {  // A <- G^T A (rows p, q)
-          const double apk = A(p, k), aqk = A(q, k);
-          A(p, k) = c * apk - s * aqk;
-          A(q, k) = s * apk + c * aqk;
-        }
-        for (int k = 0; k < 6; ++k) {
-          const double vkp = V(k, p), vkq = V(k, q);
-          V(k, p) = c * vkp - s * vkq;
-          V(k, q) = s * vkp + c * vkq;
-        }
-      }
+MonteCarloResult monte_carlo(const Machine& machine, const Vec3& p, const Tolerances& tolerances,
+                             MonteCarloOptions options) {
+  const ErrorModel model = options.model;
+  if (model == ErrorModel::exact && tolerances.parameters() != ParameterSet::raw)
+    throw InvalidArgument("model='exact' needs parameters='raw': the exact model is driven by the 60 raw errors");
+  const Vec3 rho = machine.checked_joints(p);
+  const Mat6X X = error_map(machine, p, tolerances.parameters());
+  const bool normal = tolerances.distribution() == Distribution::normal;
+  const double margin = model == ErrorModel::exact ? 1.25 : 1.0;
+  double& position_range = options.histogram_range[0];
+  double& orientation_range = options.histogram_range[1];
+  if (position_range <= 0 || orientation_range <= 0) {
+    double rp, ro;
+    if (normal) {
+      const VecX sigma = tolerances.sigma();
+      rp = detail::gaussian_radius(detail::covariance(X.topRows<3>(), sigma));
+      ro = detail::gaussian_radius(detail::covariance(X.bottomRows<3>(), sigma));
+    } else {
+      const WorstCase wc = worst_case(machine, p, tolerances);
+      rp = wc.position * (1 + 1e-9);
+      ro = wc.orientation * (1 + 1e-9);
     }
+    // A zero map (nothing moves) still needs a valid histogram range, and a range below
+    // kMinRange would make the bin widths (and the densities) overflow.
+    constexpr double kMinRange = 1e-250;
+    if (position_range <= 0) position_range = std::max(margin * rp, kMinRange);
+    if (orientation_range <= 0) orientation_range = std::max(margin * ro, kMinRange);
   }
-  d = A.diagonal();
-}
-
-}  // namespace
-
-// ---------------- models ----------------
-
-LinearModel::LinearModel(const Eigen::Matrix<double, 6, Eigen::Dynamic>& J6, const ErrorSpec& spec)
-    : J6_(J6), spec_(spec), drawer_(spec) {
-  check_jacobian(J6_, spec_, "LinearModel");
-}
-
-void LinearModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Output6> out,
-                           unsigned char* ok) const {
-  if (count <= 0) return;
-  // Parameter-major draws and a fixed-order product (detail::linear6_simd): the output of a
-  // sample does not depend on the block it is evaluated in (runs split anywhere merge exactly).
-  const Eigen::Index m = J6_.cols();
-  // Row stride padded off powers of two (rows 2 KB apart would share a few L1 sets).
-  const std::size_t ld = static_cast<std::size_t>(count) + 12;
-  double* E = scratch(static_cast<std::size_t>(m) * ld);
-  drawer_.draw_strided(seed, first, count, E, 1, static_cast<Eigen::Index>(ld));
-  if (out.outerStride() == 6) {
-    detail::linear6_simd(J6_.data(), static_cast<int>(m), E, ld, static_cast<std::size_t>(count), out.data());
+  std::unique_ptr<SampleModel> sampler;
+  if (model == ErrorModel::linear) {
+    if (normal && options.gaussian_shortcut)
+      sampler = std::make_unique<GaussianModel>(X, tolerances.errors());
+    else
+      sampler = std::make_unique<LinearModel>(X, tolerances.errors());
   } else {
-    Output6 tmp(6, count);
-    detail::linear6_simd(J6_.data(), static_cast<int>(m), E, ld, static_cast<std::size_t>(count), tmp.data());
-    out.leftCols(count) = tmp;
-  }
-  std::fill(ok, ok + count, static_cast<unsigned char>(1));
-}
-
-GaussianModel::GaussianModel(const Eigen::Matrix<double, 6, Eigen::Dynamic>& J6, const ErrorSpec& spec) {
-  check_jacobian(J6, spec, "GaussianModel");
-  if (spec.distribution != Distribution::normal)
-    throw InvalidArgument("GaussianModel: the spec distribution must be normal (got " +
-                          to_string(spec.distribution) + "); use LinearModel for other distributions");
-  const Eigen::VectorXd s2 = spec.sigma().array().square();
-  C_ = J6 * s2.asDiagonal() * J6.transpose();
-  C_ = 0.5 * (C_ + C_.transpose()).eval();
-  factorize();
-}
-
-GaussianModel GaussianModel::from_covariance(const Eigen::Matrix<double, 6, 6>& covariance) {
-  if (!covariance.allFinite()) throw InvalidArgument("GaussianModel::from_covariance: covariance must be finite");
-  const double scale = covariance.cwiseAbs().maxCoeff();
-  if ((covariance - covariance.transpose()).cwiseAbs().maxCoeff() > 1e-12 * scale)
-    throw InvalidArgument("GaussianModel::from_covariance: covariance must be symmetric");
-  GaussianModel g;
-  g.C_ = 0.5 * (covariance + covariance.transpose());
-  Eigen::Matrix<double, 6, 6> V;
-  Eigen::Matrix<double, 6, 1> d;
-  jacobi_eigen6(g.C_, V, d);
-  if (d.minCoeff() < -1e-12 * std::max(scale, d.maxCoeff()))
-    throw InvalidArgument("GaussianModel::from_covariance: covariance must be positive semi-definite (smallest "
-                          "eigenvalue " + std::to_string(d.minCoeff()) + ")");
-  g.factorize();
-  return g;
-}
-
-void GaussianModel::factorize() {
-  Eigen::Matrix<double, 6, 6> V;
-  Eigen::Matrix<double, 6, 1> d;
-  jacobi_eigen6(C_, V, d);
-  L_ = V * d.cwiseMax(0.0).cwiseSqrt().asDiagonal();
-}
-
-void GaussianModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Output6> out,
-                             unsigned char* ok) const {
-  if (count <= 0) return;
-  draw_normals_block(6, seed, first, out.leftCols(count));
-  for (int j = 0; j < count; ++j) {
-    const Eigen::Matrix<double, 6, 1> z = out.col(j);
-    out.col(j).noalias() = L_ * z;
-  }
-  std::fill(ok, ok + count, static_cast<unsigned char>(1));
-}
-
-FunctionModel::FunctionModel(const ErrorSpec& spec, Function fn)
-    : spec_(spec), drawer_(spec), fn_(std::move(fn)) {
-  if (!fn_) throw InvalidArgument("FunctionModel: fn must not be empty");
-}
-
-void FunctionModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Output6> out,
-                             unsigned char* ok) const {
-  if (count <= 0) return;
-  const Eigen::Index m = spec_.size();
-  Eigen::Map<Eigen::MatrixXd> E(scratch(static_cast<std::size_t>(m) * count), m, count);
-  drawer_.draw(seed, first, E);
-  for (int j = 0; j < count; ++j) ok[j] = fn_(E.col(j).data(), out.col(j).data()) ? 1 : 0;
-}
-
-// ---------------- statistics ----------------
-
-double NormStats::quantile(double q) const {
-  if (!(q >= 0.0 && q <= 1.0)) throw InvalidArgument("quantile: q must be in [0, 1], got " + std::to_string(q));
-  if (n_ok == 0) return kNaN;
-  if (q == 0.0) return min;
-  if (q == 1.0) return max;
-  const double target = q * static_cast<double>(n_ok);
-  const std::size_t F = fine_counts.size();
-  const double w = range / static_cast<double>(F);
-  double cum = 0;
-  for (std::size_t b = 0; b < F; ++b) {
-    const double c = static_cast<double>(fine_counts[b]);
-    if (c > 0 && cum + c >= target) {
-      const double x = (static_cast<double>(b) + (target - cum) / c) * w;
-      return std::min(std::max(x, min), max);
-    }
-    cum += c;
-  }
-  // In the overflow region: linear between range and max.
-  if (overflow == 0) return max;
-  const double frac = std::min(1.0, std::max(0.0, (target - cum) / static_cast<double>(overflow)));
-  return std::min(std::max(range + frac * (max - range), min), max);
-}
-
-namespace {
-
-struct NormAcc {
-  std::vector<std::uint64_t> hist;  // fine histogram
-  std::uint64_t overflow = 0, count_le = 0, n = 0;
-  double min = std::numeric_limits<double>::infinity(), max = -std::numeric_limits<double>::infinity();
-  detail::ExactSum sum, sum_squares;  // exact: order-free like the integer counts
-  void merge(const NormAcc& o) {
-    for (std::size_t b = 0; b < hist.size(); ++b) hist[b] += o.hist[b];
-    overflow += o.overflow;
-    count_le += o.count_le;
-    n += o.n;
-    min = std::min(min, o.min);
-    max = std::max(max, o.max);
-    sum.merge(o.sum);
-    sum_squares.merge(o.sum_squares);
-  }
-};
-
-struct alignas(128) ThreadState {
-  NormAcc pos, ori;
-  Output6 out;
-  std::vector<unsigned char> ok;
-  std::uint64_t n_eval = 0, n_failed = 0;
-  std::vector<std::uint64_t> failed;  // this thread's lowest kMaxFailedIndices failures, ascending
-};
-
-void validate_options(const McOptions& o) {
-  if (o.n < 1) throw InvalidArgument("McOptions.n must be >= 1, got 0");
-  if (o.n > kMaxSamples)
-    throw InvalidArgument("McOptions.n must be <= 2^53 (" + std::to_string(kMaxSamples) + "), got " +
-                          std::to_string(o.n));
-  if (o.first_sample > kMaxFirstSample)
-    throw InvalidArgument("McOptions.first_sample must be <= 2^62, got " + std::to_string(o.first_sample));
-  if (o.threads < 0) throw InvalidArgument("McOptions.threads must be >= 0 (0 = all hardware threads), got " +
-                                           std::to_string(o.threads));
-  if (o.bins < 1 || o.bins > 1000000)
-    throw InvalidArgument("McOptions.bins must be in [1, 1000000], got " + std::to_string(o.bins));
-  auto thr = [](double t, const char* name) {
-    if (!std::isnan(t) && !(std::isfinite(t) && t >= 0))
-      throw InvalidArgument(std::string("McOptions.") + name + " must be NaN (no probability) or finite and >= 0, got " +
-                            std::to_string(t));
-  };
-  thr(o.position_threshold, "position_threshold");
-  thr(o.orientation_threshold, "orientation_threshold");
-  auto rng = [](double r, const char* name) {
-    if (!(std::isfinite(r) && r > 0))
-      throw InvalidArgument(std::string("McOptions.") + name + " must be finite and > 0 (histogram range [0, " + name +
-                            "]), got " + std::to_string(r));
-  };
-  rng(o.position_range, "position_range");
-  rng(o.orientation_range, "orientation_range");
-}
-
-NormStats finish(const NormAcc& acc, double threshold, double range, int bins, std::size_t fine_per_bin) {
-  NormStats s;
-  s.n_ok = acc.n;
-  s.range = range;
-  s.threshold = threshold;
-  s.fine_counts = acc.hist;
-  s.overflow = acc.overflow;
-  s.sum = acc.sum;
-  s.sum_squares = acc.sum_squares;
-  const double n = static_cast<double>(acc.n);
-  if (acc.n > 0) {
-    detail::mean_std_of_sums(acc.sum, acc.sum_squares, acc.n, &s.mean, &s.std);
-    s.min = acc.min;
-    s.max = acc.max;
-  }
-  if (!std::isnan(threshold)) {
-    s.count_le = acc.count_le;
-    if (acc.n > 0) {
-      s.p = static_cast<double>(acc.count_le) / n;
-      s.se = std::sqrt(s.p * (1 - s.p) / n);
-    }
-  }
-  s.hist_edges.resize(bins + 1);
-  for (int b = 0; b <= bins; ++b) s.hist_edges[b] = range * (static_cast<double>(b) / bins);
-  s.hist_edges[bins] = range;
-  s.hist_density = Eigen::VectorXd::Zero(bins);
-  const double width = range / bins;
-  for (int b = 0; b < bins; ++b) {
-    std::uint64_t c = 0;
-    for (std::size_t f = 0; f < fine_per_bin; ++f) c += acc.hist[static_cast<std::size_t>(b) * fine_per_bin + f];
-    if (acc.n > 0) s.hist_density[b] = static_cast<double>(c) / (n * width);
-  }
-  return s;
-}
-
-}  // namespace
-
-// ---------------- driver ----------------
-
-McResult run_monte_carlo(const SampleModel& model, const McOptions& options) {
-  validate_options(options);
-  const std::uint64_t n = options.n, first_sample = options.first_sample;
-  const std::uint64_t nchunks = (n + kChunkSize - 1) / kChunkSize;
-  int T = options.threads;
-  if (T == 0) T = detail::default_thread_count();
-  if (static_cast<std::uint64_t>(T) > nchunks) T = static_cast<int>(nchunks);
-
-  const int bins = options.bins;
-  const std::size_t fine_per_bin = (16384 + static_cast<std::size_t>(bins) - 1) / static_cast<std::size_t>(bins);
-  const std::size_t F = fine_per_bin * static_cast<std::size_t>(bins);
-  const double range_p = options.position_range, range_o = options.orientation_range;
-  const double inv_wp = static_cast<double>(F) / range_p, inv_wo = static_cast<double>(F) / range_o;
-  const double thr_p = options.position_threshold, thr_o = options.orientation_threshold;
-  const bool has_tp = !std::isnan(thr_p), has_to = !std::isnan(thr_o);
-  const bool keep = options.keep_samples;
-
-  McResult res;
-  res.threads = T;
-  res.first_sample = first_sample;
-  if (keep) res.samples.setConstant(6, static_cast<Eigen::Index>(n), kNaN);
-
-  std::vector<ThreadState> ts(static_cast<std::size_t>(T));
-  for (auto& t : ts) {
-    t.pos.hist.assign(F, 0);
-    t.ori.hist.assign(F, 0);
-    if (!keep) t.out.resize(6, kEvalBlock);
-    t.ok.resize(kEvalBlock);
-    t.failed.reserve(kMaxFailedIndices);
-  }
-
-  // Shared state. Every accumulator is order-free (integers, min/max, exact sums), so the
-  // threads never wait for each other and the result does not depend on who did which chunk.
-  std::atomic<std::uint64_t> next_chunk{0}, done{0};
-  std::atomic<bool> stop{false};
-  std::mutex mu;
-  std::condition_variable cv_main;
-  bool error = false;
-  std::exception_ptr eptr;
-  int active = T;
-  const bool inline_run = T == 1;  // no thread to start: the calling thread works and reports progress
-  auto last_report = std::chrono::steady_clock::now();
-  bool cancelled_inline = false;
-
-  auto worker = [&](ThreadState& st) {
-    try {
-      while (!stop.load(std::memory_order_relaxed)) {
-        const std::uint64_t c = next_chunk.fetch_add(1);
-        if (c >= nchunks) break;
-        const std::uint64_t first = c * kChunkSize;  // relative to first_sample
-        const int cnt = static_cast<int>(std::min<std::uint64_t>(kChunkSize, n - first));
-        for (int b0 = 0; b0 < cnt; b0 += kEvalBlock) {
-          if (stop.load(std::memory_order_relaxed)) break;
-          const int bc = std::min(kEvalBlock, cnt - b0);
-          const std::uint64_t brel = first + static_cast<std::uint64_t>(b0);
-          const std::uint64_t bfirst = first_sample + brel;  // absolute sample index
-          unsigned char* ok = st.ok.data();
-          std::fill(ok, ok + bc, static_cast<unsigned char>(0));
-          Eigen::Ref<Output6> out = keep ? Eigen::Ref<Output6>(res.samples.middleCols(static_cast<Eigen::Index>(brel), bc))
-                                         : Eigen::Ref<Output6>(st.out.leftCols(bc));
-          model.evaluate(options.seed, bfirst, bc, out, ok);
-          // Local copies (registers; no false sharing between the threads' states).
-          std::uint64_t* hp = st.pos.hist.data();
-          std::uint64_t* ho = st.ori.hist.data();
-          std::uint64_t over_p = 0, over_o = 0, le_p = 0, le_o = 0, nok = 0;
-          double min_p = st.pos.min, max_p = st.pos.max, min_o = st.ori.min, max_o = st.ori.max;
-          for (int j = 0; j < bc; ++j) {
-            const double* x = out.col(j).data();
-            const double a = std::sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
-            const double o = std::sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5]);
-            if (!ok[j] || !std::isfinite(a) || !std::isfinite(o) || !std::isfinite(a * a) || !std::isfinite(o * o)) {
-              ++st.n_failed;
-              if (st.failed.size() < kMaxFailedIndices) st.failed.push_back(bfirst + static_cast<std::uint64_t>(j));
-              if (keep) out.col(j).setConstant(kNaN);
-              continue;
-            }
-            ++nok;
-            st.pos.sum.add_unnormalized(a);
-            st.pos.sum_squares.add_unnormalized(a * a);
-            st.ori.sum.add_unnormalized(o);
-            st.ori.sum_squares.add_unnormalized(o * o);
-            if (a > range_p) {
-              ++over_p;
-            } else {
-              hp[std::min(static_cast<std::size_t>(a * inv_wp), F - 1)]++;
-            }
-            if (o > range_o) {
-              ++over_o;
-            } else {
-              ho[std::min(static_cast<std::size_t>(o * inv_wo), F - 1)]++;
-            }
-            le_p += (has_tp && a <= thr_p) ? 1 : 0;
-            le_o += (has_to && o <= thr_o) ? 1 : 0;
-            min_p = std::min(min_p, a);
-            max_p = std::max(max_p, a);
-            min_o = std::min(min_o, o);
-            max_o = std::max(max_o, o);
-          }
-          st.pos.n += nok;
-          st.ori.n += nok;
-          for (detail::ExactSum* e : {&st.pos.sum, &st.pos.sum_squares, &st.ori.sum, &st.ori.sum_squares})
-            e->note_added(nok);
-          st.pos.overflow += over_p;
-          st.ori.overflow += over_o;
-          st.pos.count_le += le_p;
-          st.ori.count_le += le_o;
-          st.pos.min = min_p;
-          st.pos.max = max_p;
-          st.ori.min = min_o;
-          st.ori.max = max_o;
-          st.n_eval += static_cast<std::uint64_t>(bc);
-          done.fetch_add(static_cast<std::uint64_t>(bc), std::memory_order_relaxed);
-          if (inline_run && options.progress) {
-            const auto now = std::chrono::steady_clock::now();
-            if (now - last_report >= std::chrono::milliseconds(100)) {
-              last_report = now;
-              if (!options.progress(done.load(std::memory_order_relaxed), n)) {
-                cancelled_inline = true;
-                stop.store(true);
-              }
-            }
-          }
-        }
+    NewtonOptions newton;
+    newton.check_conditioning = false;  // error_map above has checked the pose's conditioning
+    // Newton starts from the linear prediction X e (docs/math.md#exact-model).
+    const Eigen::Matrix<double, 6, 60> X60 = X;
+    sampler = std::make_unique<FunctionModel>(tolerances.errors(), [&machine, p, rho, newton, X60](const double* e,
+                                                                                                   double* out) {
+      try {
+        NewtonOptions start = newton;
+        start.start.noalias() = X60 * Eigen::Map<const Vec60>(e);
+        const PoseError r = machine.pose_error(p, rho, Eigen::Map<const Vec60>(e), start);
+        Eigen::Map<Vec3> dp(out), theta(out + 3);
+        dp = r.dp;
+        theta = r.theta;
+        return true;
+      } catch (const NotConverged&) {
+        return false;
+      } catch (const SingularPose&) {
+        return false;
       }
-    } catch (...) {
-      std::lock_guard<std::mutex> lk(mu);
-      if (!eptr) eptr = std::current_exception();
-      error = true;
-      stop.store(true);
-    }
-    {
-      std::lock_guard<std::mutex> lk(mu);
-      --active;
-    }
-    cv_main.notify_all();
-  };
-
-  std::vector<std::thread> pool;
-  if (inline_run) {
-    worker(ts[0]);
-    if (eptr) std::rethrow_exception(eptr);
-    res.cancelled = cancelled_inline;
-  } else {
-    pool.reserve(static_cast<std::size_t>(T));
-    try {
-      for (int t = 0; t < T; ++t) pool.emplace_back(worker, std::ref(ts[static_cast<std::size_t>(t)]));
-    } catch (...) {  // could not start a thread: stop the others, then report
-      stop.store(true);
-      for (auto& th : pool) th.join();
-      throw;
-    }
-    if (options.progress) {
-      std::unique_lock<std::mutex> lk(mu);
-      while (active > 0) {
-        cv_main.wait_for(lk, std::chrono::milliseconds(100), [&] { return active == 0; });
-        if (active == 0 || stop.load()) continue;
-        lk.unlock();
-        bool go_on = true;
-        try {
-          go_on = options.progress(done.load(std::memory_order_relaxed), n);
-        } catch (...) {
-          std::lock_guard<std::mutex> lk2(mu);
-          if (!eptr) eptr = std::current_exception();
-          error = true;
-          go_on = false;
-        }
-        if (!go_on) {
-          if (!error) res.cancelled = true;
-          stop.store(true);
-        }
-        lk.lock();
-      }
-    }
-    for (auto& th : pool) th.join();
-    if (eptr) std::rethrow_exception(eptr);
+    });
   }
-
-  // Merge the order-free per-thread accumulators.
-  std::uint64_t n_eval = 0;
-  std::vector<std::uint64_t> failed;
-  for (auto& t : ts) {
-    n_eval += t.n_eval;
-    res.n_failed += t.n_failed;
-    failed.insert(failed.end(), t.failed.begin(), t.failed.end());
-  }
-  std::sort(failed.begin(), failed.end());
-  if (failed.size() > kMaxFailedIndices) failed.resize(kMaxFailedIndices);
-  res.failed_indices = std::move(failed);
-  NormAcc ap = std::move(ts[0].pos), ao = std::move(ts[0].ori);
-  for (std::size_t t = 1; t < ts.size(); ++t) {
-    ap.merge(ts[t].pos);
-    ao.merge(ts[t].ori);
-  }
-  res.n = n_eval;
-  res.n_ok = ap.n;
-  if (options.progress && !res.cancelled) {
-    if (!options.progress(n_eval, n)) res.cancelled = true;
-  }
-  res.position = finish(ap, thr_p, range_p, bins, fine_per_bin);
-  res.orientation = finish(ao, thr_o, range_o, bins, fine_per_bin);
-
-  std::size_t bytes = pool.capacity() * sizeof(std::thread);
-  for (const auto& t : ts) {
-    bytes += sizeof(ThreadState) + t.failed.capacity() * sizeof(std::uint64_t) +
-             static_cast<std::size_t>(t.out.size()) * sizeof(double) + t.ok.capacity();
-  }
-  bytes += 2 * F * sizeof(std::uint64_t) * static_cast<std::size_t>(T);
-  res.working_bytes = bytes;
-  return res;
+  return run_monte_carlo(*sampler, options);
 }
 
 }  // namespace pkmsens

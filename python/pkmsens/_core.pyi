@@ -57,7 +57,7 @@ class NormStats:
     sum_squares_bytes: bytes
     def quantile(self, q: float) -> float: ...
 
-class McResult:
+class MonteCarloResult:
     first_sample: int
     n: int
     n_ok: int
@@ -69,6 +69,14 @@ class McResult:
     cancelled: bool
     threads: int
     working_bytes: int
+    @property
+    def p_position(self) -> float: ...
+    @property
+    def p_orientation(self) -> float: ...
+    @property
+    def se_position(self) -> float: ...
+    @property
+    def se_orientation(self) -> float: ...
 
 def worst_case(machine: Machine, p: Poses, values: npt.NDArray[np.float64], distribution: str, k_sigma: float,
                parameters: str) -> dict[str, npt.NDArray[np.float64]]: ...
@@ -78,4 +86,4 @@ def monte_carlo(machine: Machine, p: npt.NDArray[np.float64], values: npt.NDArra
                 k_sigma: float, parameters: str, model: str, n: int, seed: int, threads: int, position: float,
                 orientation: float, bins: int, keep_samples: bool,
                 progress: Optional[Callable[[int, int], None]], gaussian_shortcut: bool,
-                position_range: float = 0.0, orientation_range: float = 0.0, first_sample: int = 0) -> McResult: ...
+                position_range: float = 0.0, orientation_range: float = 0.0, first_sample: int = 0) -> MonteCarloResult: ...

@@ -11,6 +11,7 @@
 #include "pkmsens/detail/simd.hpp"
 #include "pkmsens/errors.hpp"
 #include "pkmsens/monte_carlo.hpp"
+#include "pkmsens/detail/random.hpp"
 
 using namespace pkmsens;
 using detail::SimdTarget;
@@ -127,7 +128,7 @@ TEST_CASE("SIMD targets: the linear model's outputs depend on neither the target
   spec.tolerance = Eigen::VectorXd::Constant(m, 0.02);
   const LinearModel lin(J, spec);
   const int n = 203;
-  Output6 ref(6, n);
+  Mat6X ref(6, n);
   std::vector<unsigned char> ok(n);
   detail::set_simd_target(SimdTarget::sse2);
   lin.evaluate(8, 1000, n, ref, ok.data());
@@ -143,7 +144,7 @@ TEST_CASE("SIMD targets: the linear model's outputs depend on neither the target
   for (SimdTarget t : supported()) {
     detail::set_simd_target(t);
     for (int split : {1, 7, 17, 100}) {  // the same samples in two blocks of other sizes
-      Output6 a(6, split), b(6, n - split);
+      Mat6X a(6, split), b(6, n - split);
       lin.evaluate(8, 1000, split, a, ok.data());
       lin.evaluate(8, 1000 + split, n - split, b, ok.data());
       INFO(detail::to_string(t) << " split " << split);

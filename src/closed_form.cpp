@@ -1,0 +1,63 @@
+// Closed-form probabilities for normal errors on the linear model (closed_form.hpp).
+#include <pkmsens/closed_form.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <Eigen/Eigenvalues>
+
+#include <pkmsens/detail/closed_form.hpp>
+#include <pkmsens/errors.hpp>
+#include <pkmsens/gchisq.hpp>
+
+namespace pkmsens {
+namespace {
+
+void check_threshold(double t, const char* name) {
+  if (!std::isfinite(t) || t < 0)
+    throw InvalidArgument(std::string(name) + " threshold must be a finite number >= 0, got " + std::to_string(t));
+}
+
+}  // namespace
+
+namespace detail {
+
+Mat3 covariance(const Mat3X& J, const VecX& sigma) {
+  const Mat3X Js = J * sigma.asDiagonal();
+  return Js * Js.transpose();
+}
+
+// |X|^2 = sum_i lambda_i Z_i^2 <= lambda_max chi^2_k (k = the rank of cov), so
+// r = sqrt(lambda_max q_k) with q_k the 1 - 1e-6 quantile of chi-square(k) has P(|X| <= r) >=
+// 1 - 1e-6 and is at most sqrt(q_3 / q_1) = 1.13 times the exact 1 - 1e-6 radius; no CDF
+// evaluation (docs/math.md#monte-carlo).
+double gaussian_radius(const Mat3& cov) {
+  // chi-square(k) quantiles at 1 - 1e-6 (scipy.stats.chi2.isf(1e-6, k)), rounded up
+  constexpr double kQ[4] = {0.0, 23.928126976934830, 27.631021115928550, 30.664849706213600};
+  const Mat3 sym = 0.5 * (cov + cov.transpose());
+  const Eigen::SelfAdjointEigenSolver<Mat3> es(sym, Eigen::EigenvaluesOnly);
+  const Vec3 lam = es.eigenvalues();
+  const double lmax = lam.maxCoeff();
+  if (!(lmax > 0)) return 0;
+  int k = 0;
+  for (int i = 0; i < 3; ++i) k += lam[i] > 1e-12 * lmax ? 1 : 0;
+  return std::sqrt(lmax * kQ[k]) * (1 + 1e-12);
+}
+
+}  // namespace detail
+
+std::pair<double, double> probability(const Machine& machine, const Vec3& p, const Tolerances& tolerances,
+                                      double position, double orientation) {
+  if (tolerances.distribution() != Distribution::normal)
+    throw InvalidArgument("the closed-form probability needs distribution='normal' (got '" +
+                          to_string(tolerances.distribution()) + "'); use monte_carlo for other distributions");
+  check_threshold(position, "position");
+  check_threshold(orientation, "orientation");
+  const Mat6X X = error_map(machine, p, tolerances.parameters());
+  const VecX sigma = tolerances.sigma();
+  return {gaussian_ball_probability(detail::covariance(X.topRows<3>(), sigma), position),
+          gaussian_ball_probability(detail::covariance(X.bottomRows<3>(), sigma), orientation)};
+}
+
+}  // namespace pkmsens
