@@ -5,6 +5,8 @@
 #include <cmath>
 #include <string>
 
+#include <Eigen/Eigenvalues>
+
 #include <pkmsens/detail/closed_form.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gchisq.hpp>
@@ -26,16 +28,21 @@ Mat3 covariance(const Mat3X& J, const VecX& sigma) {
   return Js * Js.transpose();
 }
 
+// |X|^2 = sum_i lambda_i Z_i^2 <= lambda_max chi^2_k (k = the rank of cov), so
+// r = sqrt(lambda_max q_k) with q_k the 1 - 1e-6 quantile of chi-square(k) has P(|X| <= r) >=
+// 1 - 1e-6 and is at most sqrt(q_3 / q_1) = 1.13 times the exact 1 - 1e-6 radius; no CDF
+// evaluation (docs/math.md#monte-carlo).
 double gaussian_radius(const Mat3& cov) {
-  const double s = std::sqrt(std::max(cov.trace(), 0.0));
-  if (!(s > 0)) return 0;
-  double lo = 0, hi = 8 * s;
-  while (gaussian_ball_probability(cov, hi) < 1 - 1e-6) hi *= 2;
-  for (int it = 0; it < 60 && hi - lo > 1e-6 * hi; ++it) {
-    const double mid = 0.5 * (lo + hi);
-    (gaussian_ball_probability(cov, mid) < 1 - 1e-6 ? lo : hi) = mid;
-  }
-  return hi;
+  // chi-square(k) quantiles at 1 - 1e-6 (scipy.stats.chi2.isf(1e-6, k)), rounded up
+  constexpr double kQ[4] = {0.0, 23.928126976934830, 27.631021115928550, 30.664849706213600};
+  const Mat3 sym = 0.5 * (cov + cov.transpose());
+  const Eigen::SelfAdjointEigenSolver<Mat3> es(sym, Eigen::EigenvaluesOnly);
+  const Vec3 lam = es.eigenvalues();
+  const double lmax = lam.maxCoeff();
+  if (!(lmax > 0)) return 0;
+  int k = 0;
+  for (int i = 0; i < 3; ++i) k += lam[i] > 1e-12 * lmax ? 1 : 0;
+  return std::sqrt(lmax * kQ[k]) * (1 + 1e-12);
 }
 
 }  // namespace detail

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include <pkmsens/detail/linear_algebra.hpp>
+#include <pkmsens/detail/simd.hpp>
 #include <pkmsens/errors.hpp>
 
 namespace pkmsens {
@@ -41,10 +42,20 @@ LinearModel::LinearModel(const Mat6X& J6, const ErrorSpec& spec)
 void LinearModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
                            unsigned char* ok) const {
   if (count <= 0) return;
+  // Parameter-major draws and a fixed-order product (detail::linear6_simd): the output of a
+  // sample does not depend on the block it is evaluated in (runs split anywhere merge exactly).
   const Eigen::Index m = J6_.cols();
-  Eigen::Map<MatX> E(scratch(static_cast<std::size_t>(m) * count), m, count);
-  drawer_.draw(seed, first, E);
-  out.leftCols(count).noalias() = J6_ * E;
+  // Row stride padded off powers of two (rows 2 KB apart would share a few L1 sets).
+  const std::size_t ld = static_cast<std::size_t>(count) + 12;
+  double* E = scratch(static_cast<std::size_t>(m) * ld);
+  drawer_.draw_strided(seed, first, count, E, 1, static_cast<Eigen::Index>(ld));
+  if (out.outerStride() == 6) {
+    detail::linear6_simd(J6_.data(), static_cast<int>(m), E, ld, static_cast<std::size_t>(count), out.data());
+  } else {
+    Mat6X tmp(6, count);
+    detail::linear6_simd(J6_.data(), static_cast<int>(m), E, ld, static_cast<std::size_t>(count), tmp.data());
+    out.leftCols(count) = tmp;
+  }
   std::fill(ok, ok + count, static_cast<unsigned char>(1));
 }
 

@@ -7,7 +7,8 @@ namespace detail {
 
 // cov(J e) = J diag(sigma^2) J^T for independent e_k with standard deviations sigma_k.
 Mat3 covariance(const Mat3X& J, const VecX& sigma);
-// The radius r with P(|X| <= r) = 1 - 1e-6 for X ~ N(0, cov) (bisection on the closed form).
+// A radius r with P(|X| <= r) >= 1 - 1e-6 for X ~ N(0, cov), at most 13 % above the exact
+// 1 - 1e-6 radius: sqrt(lambda_max q_k) (no CDF evaluation).
 double gaussian_radius(const Mat3& cov);
 
 }  // namespace detail
