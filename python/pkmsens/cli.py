@@ -18,6 +18,7 @@ import numpy as np
 from . import _machine as mach
 from . import cli_calibrate
 from . import _core
+from . import cli_tolerance
 
 
 def machine_names() -> list[str]:
@@ -120,7 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_machines)
 
     s = sub.add_parser("reproduce", help="regenerate the paper's figures and tables",
-                       description="Write a report folder (HTML + Markdown, PNG figures, CSV/JSON data) "
+                       description="Write a report folder (HTML + Markdown, PNG/SVG figures, CSV/JSON data) "
                                    "regenerating every figure and table of the paper beside the paper's values.")
     s.add_argument("--out", default="report", help="output folder (default: report)")
     s.add_argument("--quick", action="store_true", help="small grids and sample counts (for tests)")
@@ -130,6 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--force", action="store_true", help="replace --out even if it is not a pkmsens report")
     s.add_argument("--no-progress", action="store_true", help="no progress bars")
     s.set_defaults(func=cmd_reproduce)
+    cli_tolerance.register(sub)
     cli_calibrate.register(sub)
     return ap
 
