@@ -19,5 +19,5 @@ repos:
         name: clang-format
         entry: clang-format --dry-run --Werror
         language: python
-        additional_dependencies: ["clang-format==19.1.7"]
+        additional_dependencies: ["clang-format==23.1.5"]
         types_or: [c++]

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The formatting gate: fails (exit 1) when a tracked Python file is not ruff-formatted or has a
 # lint finding, or a tracked C++ file differs from clang-format's output (the generated headers
-# too: derive formats them with the same options, derive/clang-format.yaml). Tools from .venv (requirements-dev.txt, pinned); configuration in
+# too: derive formats them with this same .clang-format). Tools from .venv (requirements-dev.txt, pinned); configuration in
 # pyproject.toml ([tool.ruff]) and .clang-format. To fix: see CONTRIBUTING.md, "Formatting and lint".
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"

@@ -635,8 +635,8 @@ def test_raw_error_figure_names_every_raw_error():
 # ---- project files -----------------------------------------------------------------------------
 def test_project_files_agree():
     """LICENSE is the license pyproject declares; CITATION.cff has the version CMake builds and the
-    paper; the defects the tests cite are in CHANGELOG.md; .clang-format is derive's style;
-    pre-commit pins the tools of requirements-dev.txt."""
+    paper; the defects the tests cite are in CHANGELOG.md; pre-commit pins the tools of
+    requirements-dev.txt."""
     import yaml  # PyYAML comes with mkdocs (requirements-dev.txt)
 
     license_text = (ROOT / "LICENSE").read_text(encoding="utf-8")
@@ -662,14 +662,6 @@ def test_project_files_agree():
         cited |= set(re.findall(r"\bKD\d+\b", path.read_text(encoding="utf-8")))
     missing = sorted(k for k in cited if not re.search(rf"^- {k}:", changelog, re.M))
     assert not missing, f"the tests cite the defects {missing}, which CHANGELOG.md does not log"
-
-    # the hand-written code and the headers derive writes follow one C++ style
-    root_style = yaml.safe_load((ROOT / ".clang-format").read_text(encoding="utf-8"))
-    derive_style = ROOT / "derive" / "clang-format.yaml"
-    if derive_style.is_file():
-        assert root_style == yaml.safe_load(derive_style.read_text(encoding="utf-8")), (
-            ".clang-format and derive/clang-format.yaml differ: generated headers would fail the format check"
-        )
 
     pins = dict(re.findall(r"^([A-Za-z0-9_.-]+)==(\S+)", (ROOT / "requirements-dev.txt").read_text(), re.M))
     hooks = (ROOT / ".pre-commit-config.yaml").read_text(encoding="utf-8")
