@@ -3,11 +3,13 @@
 #include <pkmsens/closed_form.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gchisq.hpp>
+#include <pkmsens/identification.hpp>
 #include <pkmsens/machine.hpp>
 #include <pkmsens/machine_code.hpp>
 #include <pkmsens/monte_carlo.hpp>
 #include <pkmsens/parameters.hpp>
 #include <pkmsens/random.hpp>
+#include <pkmsens/real_machine.hpp>
 #include <pkmsens/rotation.hpp>
 #include <pkmsens/sample_models.hpp>
 #include <pkmsens/synthesis.hpp>

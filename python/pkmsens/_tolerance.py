@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _core
+from . import _core, _labels
 from . import _validate as v
 
 DISTRIBUTIONS = ("normal", "uniform", "truncnormal")
@@ -41,6 +41,8 @@ class Tolerances:
         self.k_sigma = v.positive(k_sigma, "k_sigma")
         count = 60 if parameters == "raw" else 33
         if values is not None:
+            # A mapping or a pandas Series is read by label, an array by position.
+            values = _labels.by_label(values, tuple(_core.RAW_PARAMETERS if parameters == "raw" else _core.POSITION_PARAMETERS))
             vals = np.array(v.vector(values, "values", count), copy=True)  # never freeze the caller's array
             if np.any(vals < 0):
                 raise ValueError(f"values must be >= 0 (tolerances in mm and rad), got a minimum of {vals.min()}")
@@ -72,6 +74,36 @@ class Tolerances:
     def _args(self):
         return self.values, self.distribution, self.k_sigma, self.parameters
 
+    def to_series(self):
+        """The tolerances (mm, rad) as a pandas Series indexed by parameter label (needs pandas);
+        ``Tolerances(values=series, ...)`` reads it back by label."""
+        pd = _labels.pandas()
+        return pd.Series(np.array(self.values), index=pd.Index(self.labels, name="parameter"), name="tolerance")
+
+    def to_dataframe(self):
+        """One row per parameter: tolerance t (mm or rad), sigma = t / k_sigma, and whether it is
+        an angle (needs pandas)."""
+        pd = _labels.pandas()
+        return pd.DataFrame({"tolerance": np.array(self.values), "sigma": self.sigma,
+                             "angle": _is_angle(self.parameters)},
+                            index=pd.Index(self.labels, name="parameter"))
+
+    def __eq__(self, other):
+        if not isinstance(other, Tolerances):
+            return NotImplemented
+        return (self.distribution == other.distribution and self.parameters == other.parameters
+                and self.k_sigma == other.k_sigma and self.length == other.length and self.angle == other.angle
+                and np.array_equal(self.values, other.values))
+
+    def __hash__(self):
+        return hash((self.distribution, self.parameters, self.k_sigma, self.values.tobytes()))
+
+    def __setstate__(self, state):
+        # Unpickled values stay read-only, like those of a constructed Tolerances.
+        self.__dict__.update(state)
+        self.values = np.array(self.values, dtype=np.float64)
+        self.values.setflags(write=False)
+
     def __repr__(self):
         if self.length is not None:
             what = f"length={self.length:g}, angle={self.angle:g}"
@@ -102,8 +134,8 @@ def _check_tol(tol) -> Tolerances:
     return tol
 
 
-@dataclass(frozen=True)
-class WorstCase:
+@dataclass(frozen=True, eq=False)
+class WorstCase(_labels.ArrayEq):
     """Exact worst case over the tolerance box (a batch adds a leading N axis).
 
     position (mm) and orientation (rad): max |J e| over |e_k| <= t_k (zonotope's farthest vertex);
@@ -116,6 +148,22 @@ class WorstCase:
     orientation_bounds: np.ndarray
     position_errors: np.ndarray
     orientation_errors: np.ndarray
+
+    def to_dataframe(self):
+        """The maximising error vectors by parameter label (needs pandas): columns
+        position_errors, orientation_errors (mm, rad); a batch has a (pose, parameter) index.
+        The worst cases themselves are in ``df.attrs["position"]``, ``df.attrs["orientation"]``."""
+        pd = _labels.pandas()
+        pe, oe = np.asarray(self.position_errors), np.asarray(self.orientation_errors)
+        labels = tuple(_core.RAW_PARAMETERS if pe.shape[-1] == 60 else _core.POSITION_PARAMETERS)
+        if pe.ndim == 1:
+            index = pd.Index(labels, name="parameter")
+        else:
+            index = pd.MultiIndex.from_product([range(pe.shape[0]), labels], names=["pose", "parameter"])
+        df = pd.DataFrame({"position_errors": pe.reshape(-1), "orientation_errors": oe.reshape(-1)}, index=index)
+        df.attrs["position"] = np.asarray(self.position).tolist()
+        df.attrs["orientation"] = np.asarray(self.orientation).tolist()
+        return df
 
 
 class MonteCarloResult:
@@ -165,7 +213,109 @@ class MonteCarloResult:
             self._samples = self._raw.samples
         return self._samples
 
+    # ---- pickling and equality -----------------------------------------------------------------
+    def __reduce__(self):
+        return (_rebuild_monte_carlo, (_RawSnapshot.of(self._raw), self.model, self.pose, self.tolerances))
+
+    def __eq__(self, other):
+        if not isinstance(other, MonteCarloResult):
+            return NotImplemented
+        return (self.model == other.model and self.tolerances == other.tolerances
+                and _labels.same(self.pose, other.pose)
+                and _labels.same(_RawSnapshot.of(self._raw).state(), _RawSnapshot.of(other._raw).state()))
+
+    __hash__ = None
+
     def __repr__(self):
         return (f"MonteCarloResult(model={self.model!r}, n={self.n}, p_position={self.p_position:.4f}"
                 f"+-{self.se_position:.4f}, p_orientation={self.p_orientation:.4f}+-{self.se_orientation:.4f}, "
                 f"n_failed={self.n_failed})")
+
+
+_STATS_FIELDS = ("mean", "std", "min", "max", "count_le", "threshold", "p", "se", "hist_edges", "hist_density",
+                 "overflow", "n_ok", "range", "fine_counts")
+
+
+class _StatsSnapshot:
+    """The statistics of one norm of a Monte Carlo run as plain values (what a pickled
+    MonteCarloResult keeps); quantile() is the C++ NormStats::quantile, operation for operation."""
+
+    def __init__(self, **state):
+        for k in _STATS_FIELDS:
+            setattr(self, k, state[k])
+
+    @classmethod
+    def of(cls, stats) -> _StatsSnapshot:
+        if isinstance(stats, cls):
+            return stats
+        state = {k: getattr(stats, k) for k in _STATS_FIELDS}
+        for k in ("hist_edges", "hist_density"):
+            state[k] = np.array(state[k], dtype=np.float64)
+        state["fine_counts"] = np.array(state["fine_counts"], dtype=np.uint64)
+        for k in ("count_le", "overflow", "n_ok"):
+            state[k] = int(state[k])
+        for k in ("mean", "std", "min", "max", "threshold", "p", "se", "range"):
+            state[k] = float(state[k])
+        return cls(**state)
+
+    def state(self) -> dict:
+        return {k: getattr(self, k) for k in _STATS_FIELDS}
+
+    def quantile(self, q: float) -> float:
+        if not (q >= 0.0 and q <= 1.0):
+            raise ValueError(f"quantile: q must be in [0, 1], got {q}")
+        if self.n_ok == 0:
+            return float("nan")
+        if q == 0.0:
+            return self.min
+        if q == 1.0:
+            return self.max
+        target = q * float(self.n_ok)
+        F = len(self.fine_counts)
+        w = self.range / float(F)
+        cum = 0.0
+        counts = self.fine_counts
+        for b in np.flatnonzero(counts):  # empty bins change nothing
+            c = float(counts[b])
+            if cum + c >= target:
+                x = (float(b) + (target - cum) / c) * w
+                return min(max(x, self.min), self.max)
+            cum += c
+        if self.overflow == 0:
+            return self.max
+        frac = min(1.0, max(0.0, (target - cum) / float(self.overflow)))
+        return min(max(self.range + frac * (self.max - self.range), self.min), self.max)
+
+
+class _RawSnapshot:
+    """A C++ Monte Carlo result (McResult) as plain values, for pickling."""
+
+    _FIELDS = ("n", "n_ok", "n_failed", "failed_indices", "threads", "cancelled")
+
+    def __init__(self, position, orientation, samples, **state):
+        self.position, self.orientation, self.samples = position, orientation, samples
+        for k in self._FIELDS:
+            setattr(self, k, state[k])
+
+    @classmethod
+    def of(cls, raw) -> _RawSnapshot:
+        if isinstance(raw, cls):
+            return raw
+        state = {k: getattr(raw, k, False) for k in cls._FIELDS}
+        state["failed_indices"] = np.array(state["failed_indices"], dtype=np.int64)
+        for k in ("n", "n_ok", "n_failed", "threads"):
+            state[k] = int(state[k])
+        state["cancelled"] = bool(state["cancelled"])
+        return cls(_StatsSnapshot.of(raw.position), _StatsSnapshot.of(raw.orientation),
+                   np.array(raw.samples, dtype=np.float64), **state)
+
+    def state(self) -> dict:
+        """Everything but the thread count (the statistics do not depend on it)."""
+        out = {k: getattr(self, k) for k in self._FIELDS if k != "threads"}
+        out["position"], out["orientation"] = self.position.state(), self.orientation.state()
+        out["samples"] = self.samples
+        return out
+
+
+def _rebuild_monte_carlo(raw: _RawSnapshot, model: str, pose, tol) -> MonteCarloResult:
+    return MonteCarloResult(raw, model, np.array(pose, dtype=np.float64), tol)
