@@ -185,7 +185,7 @@ def test_every_statement_has_a_verdict_and_evidence(report):
     assert "1.8370" in " ".join(by["2"]["evidence"]) and "2.0309" in " ".join(by["2"]["evidence"])
     assert by["7"]["verdict"] == "undecidable" and by["9"]["verdict"] == "differs"
     assert by["8"]["headline"].startswith("orientation differs")
-    assert by["10"]["verdict"] == "not yet checked"  # compensation: waits for calibration
+    assert by["10"]["verdict"] == "holds"  # compensation: position yes, orientation no (simulated calibration)
     assert by["11"]["verdict"] == "holds"  # velocity transmission factors in [1/2, 2]
 
 

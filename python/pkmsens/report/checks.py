@@ -580,23 +580,54 @@ def item9(T_default, T_best, G, Gf, Gn, named):
     )
 
 
-def compensation():
+def compensation(study=None):
+    """The paper's conclusion on compensation, checked with a simulated calibration (pkmsens.calibration_study:
+    a machine with errors at the paper's tolerances, position measurements at designed poses, the errors
+    identified, the joint commands compensated by the calibrated inverse kinematics)."""
+    title = "the errors can be compensated in position but not in orientation"
+    said = (
+        "The paper's conclusion: calibration and compensation in the controller can correct the position error of "
+        "the end-effector, not its orientation error (a 3-DOF translational machine cannot turn its platform)."
+    )
+    if study is None:
+        return _head(
+            Verdict(
+                title=title,
+                item="10",
+                paper=said,
+                verdict="not yet checked",
+                evidence=["Needs the calibration work of pkmsens, not in this version."],
+            ),
+            "not yet checked: waits for calibration",
+        )
+    rms = lambda v: float(np.sqrt(np.mean(np.asarray(v) ** 2)))  # noqa: E731
+    pb, pa = rms(study["position_before"]), rms(study["position_after"])
+    ob, oa = np.degrees(rms(study["orientation_before"])), np.degrees(rms(study["orientation_after"]))
+    n = len(study["points"])
+    pos_ok = pa < 0.2 * pb
+    ori_same = abs(oa / ob - 1) < 0.2 if ob > 0 else True
+    ev = [
+        f"A simulated Orthoglide with errors drawn at the paper's tolerances (0.05 mm, 0.03 deg, sigma = t/3), "
+        f"{len(study['design'].rho)} designed position measurements with {1000 * study['noise']:g} um noise, "
+        "the 60 raw errors identified (docs/math.md#identification) and the joint commands computed by the "
+        "calibrated inverse kinematics (docs/math.md#compensation).",
+        f"Position error over {n} poses of C_u: RMS {pb:.4f} mm with the nominal commands, {pa:.5f} mm "
+        f"compensated ({pa / pb:.1%} of it).",
+        f"Orientation error: RMS {ob:.4f} deg with the nominal commands, {oa:.4f} deg compensated "
+        f"({oa / ob - 1:+.1%}): the three joint commands cannot turn the platform.",
+    ]
+    verdict = "holds" if pos_ok and ori_same else "differs"
     return _head(
         Verdict(
             "10",
-            "the errors can be compensated in position but not in orientation",
-            "The paper's conclusion: calibration and compensation in the controller can correct the position error of "
-            "the end-effector, not its orientation error (a 3-DOF translational machine cannot turn its platform).",
-            "not yet checked",
-            [
-                "Needs the calibration and compensation work of pkmsens (identification of the errors from "
-                "measurements "
-                "and a compensated controller model), not yet in this version."
-            ],
-            "Checked once calibration lands: identify the errors, compensate the joint coordinates and compare the "
-            "residual position and orientation errors.",
+            title,
+            said,
+            verdict,
+            ev,
+            "The platform of a 3-DOF translational machine has three joint inputs for three position coordinates: "
+            "changing them moves P but leaves the orientation error where the geometry puts it.",
         ),
-        "not yet checked: waits for calibration",
+        f"position RMS {pb:.3f} -> {pa:.4f} mm, orientation {ob:.3f} -> {oa:.3f} deg after calibration (simulated)",
     )
 
 

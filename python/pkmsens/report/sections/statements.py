@@ -33,7 +33,7 @@ def build(ctx: Context) -> None:
         checks.item7(d["I7"], m.a, named),
         checks.item8(W, d["I8"], m.a, named),
         checks.item9(d["T_default"], d["T_best"], d["G"], d["Gf"], d["Gn"], named),
-        checks.compensation(),
+        checks.compensation(_calibration(ctx)),
         checks.vtf_bounds(m, d["vtf"], S.grid_n),
     ]
     b = d["bound_summary"]
@@ -54,3 +54,16 @@ def build(ctx: Context) -> None:
         ctx.verdicts[v.item] = v
         ctx.sec(ID).add(v)
     ctx.data["verdicts"] = V
+
+
+def _calibration(ctx):
+    """The simulated calibration of the Orthoglide (pkmsens.calibration_study), smaller in --quick."""
+    from pkmsens import calibration_study
+
+    S = ctx.S
+    if S.quick:
+        study = calibration_study.orthoglide_study(seed=S.seed, k=30, grid=5, check_grid=4)
+    else:
+        study = calibration_study.orthoglide_study(seed=S.seed)
+    ctx.data["calibration"] = study
+    return study

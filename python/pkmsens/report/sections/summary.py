@@ -103,6 +103,18 @@ def build(ctx: Context) -> None:
         f"the machine, normal with sigma = t/3, linear model (within {100 * worst:.2g} % of the exact model over "
         "C_u, [Fig. B1](#fig-b1))."
     )
+    cal = d.get("calibration")
+    if cal is not None:
+        rms = lambda v: float(np.sqrt(np.mean(np.asarray(v) ** 2)))  # noqa: E731
+        rows.append(
+            [
+                "what calibration buys",
+                f"position RMS over C_u {rms(cal['position_before']):.3f} -> {rms(cal['position_after']):.4f} mm; "
+                f"orientation {np.degrees(rms(cal['orientation_before'])):.3f} -> "
+                f"{np.degrees(rms(cal['orientation_after'])):.3f} deg: tolerances that turn the platform (above) "
+                "cannot be calibrated away ([statement 10](#statement-10))",
+            ]
+        )
     sec.add(Table(["question", "answer"], rows, caption="What a designer needs first"))
     ctx.results["designer_summary"] = {
         "position_variance_share_Q2": {k: var_p[k] / tp for k in kinds},
