@@ -75,8 +75,8 @@ def generate(files, out: Path, verbose=True, time_limit: float = DERIVE_TIME_LIM
                 text, stats = emit.machine_header(m, source)
         except expr.Timeout:
             raise machine.MachineFileError(
-                f"{machine.printable(f)}: [machine] deriving the models took longer "
-                f"than {time_limit:g} s; simplify the machine's expressions"
+                f"{machine.printable(f)}: [machine] deriving the models took more "
+                f"than {time_limit:g} s of CPU time; simplify the machine's expressions"
             ) from None
         except (RecursionError, MemoryError, ArithmeticError, TypeError, ValueError) as exc:
             if isinstance(exc, machine.MachineFileError):

@@ -11,7 +11,7 @@ with numbers of magnitude at most :data:`MAX_LITERAL`, integer exponents of magn
 nesting depth of :data:`MAX_DEPTH`. The sympy expression is then built directly from the tree
 (sympify is never called, so no attribute access, string argument or keyword reaches sympy),
 exact rationals are kept below :data:`MAX_BITS` bits, and the construction and the numerical
-checks run under a time limit (:func:`time_limit`). Every failure is a :class:`ExprError`;
+checks run under a CPU-time limit (:func:`time_limit`). Every failure is a :class:`ExprError`;
 :mod:`derive.machine` adds the file and the key. See docs/math.md#machine-files.
 """
 
@@ -36,7 +36,7 @@ MAX_LITERAL = 1e9  # magnitude of a number literal (the core bounds dimensions b
 MAX_VALUE = 1e12  # magnitude of a value at the default dimensions
 MAX_BITS = 512  # numerator and denominator bits of any exact rational in an expression
 MAX_POWER = 64  # |exponent| of any power in the built expression (a**8)**8 = a**64
-TIME_LIMIT = 2.0  # seconds to build and check one expression
+TIME_LIMIT = 2.0  # CPU seconds to build and check one expression
 
 # The functions an expression may call: name -> (sympy function, allowed argument counts).
 FUNCTIONS = {
@@ -92,7 +92,8 @@ class Timeout(Exception):
 
 @contextlib.contextmanager
 def time_limit(seconds: float):
-    """Raise :class:`Timeout` in the body after `seconds` (SIGALRM; only in the main thread,
+    """Raise :class:`Timeout` in the body after `seconds` of CPU time of this process
+    (ITIMER_VIRTUAL, so a busy machine does not make a valid file fail; only in the main thread,
     elsewhere the size bounds alone keep the work small). Limits nest: an inner limit never
     extends an outer one, and the outer one keeps running (minus the time spent) afterwards."""
     if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "setitimer"):
@@ -100,19 +101,21 @@ def time_limit(seconds: float):
         return
 
     def on_alarm(signum, frame):
+        # Fire again soon in case this exception is swallowed (a __del__ or a gc callback).
+        signal.setitimer(signal.ITIMER_VIRTUAL, 0.05)
         raise Timeout()
 
-    outer = signal.getitimer(signal.ITIMER_REAL)[0]
-    start = time.monotonic()
-    previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, min(seconds, outer) if outer > 0 else seconds)
+    outer = signal.getitimer(signal.ITIMER_VIRTUAL)[0]
+    start = time.process_time()
+    previous = signal.signal(signal.SIGVTALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_VIRTUAL, min(seconds, outer) if outer > 0 else seconds)
     try:
         yield
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
+        signal.setitimer(signal.ITIMER_VIRTUAL, 0)
+        signal.signal(signal.SIGVTALRM, previous)
         if outer > 0:
-            signal.setitimer(signal.ITIMER_REAL, max(outer - (time.monotonic() - start), 1e-3))
+            signal.setitimer(signal.ITIMER_VIRTUAL, max(outer - (time.process_time() - start), 1e-3))
 
 
 def _check_size(value, what):
@@ -284,7 +287,7 @@ def parse(text: str, symbols: dict[str, sp.Symbol]) -> sp.Expr:
         with time_limit(TIME_LIMIT):
             expr = _Builder(symbols, text).build(tree.body)
     except Timeout:
-        raise ExprError(f"expression {text!r} took longer than {TIME_LIMIT} s to build") from None
+        raise ExprError(f"expression {text!r} took more than {TIME_LIMIT} s of CPU time to build") from None
     except ExprError as exc:
         raise ExprError(f"{exc} in {text!r}") from None
     except (ArithmeticError, TypeError, ValueError, RecursionError, MemoryError) as exc:
@@ -312,7 +315,7 @@ def real_value(expr: sp.Expr, values: dict[sp.Symbol, float]) -> float:
                 raise ExprError("is not finite")
             z = complex(sp.N(num, 30))
     except Timeout:
-        raise ExprError(f"took longer than {TIME_LIMIT} s to evaluate") from None
+        raise ExprError(f"took more than {TIME_LIMIT} s of CPU time to evaluate") from None
     except ExprError:
         raise
     except (ArithmeticError, TypeError, ValueError, RecursionError, MemoryError) as exc:

@@ -200,7 +200,7 @@ def load(path: str | Path) -> Machine:
             return _load(Path(path))
     except expr.Timeout:
         raise MachineFileError(
-            f"{printable(path)}: [machine file] took longer than {FILE_TIME_LIMIT:g} s "
+            f"{printable(path)}: [machine file] took more than {FILE_TIME_LIMIT:g} s of CPU time "
             "to check; simplify its expressions"
         ) from None
     except RecursionError:

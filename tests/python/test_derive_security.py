@@ -140,10 +140,10 @@ def test_hostile_machine_file_is_rejected_naming_the_key(tmp_path, mutate, key, 
     data = orthoglide_data()
     mutate(data)
     path = write(tmp_path, data)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     with pytest.raises(mf.MachineFileError) as exc:
         mf.load(path)
-    seconds = time.perf_counter() - t0
+    seconds = time.process_time() - t0
     msg = str(exc.value)
     assert f"[{key}]" in msg, msg
     assert why in msg, msg
