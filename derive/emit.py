@@ -165,6 +165,14 @@ def function(printer, spec: specs.FunctionSpec, matrices) -> tuple[dict, int]:
         outputs.append((out, nz, mat.rows * mat.cols))
         exprs.extend(mat[r, c] for r, c in nz)
     temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"), optimizations="basic", order="canonical")
+    # Drop temporaries no output reads (cse can leave some; they would be unused C++ variables).
+    needed = set().union(*(v.free_symbols for v in reduced)) if reduced else set()
+    kept = []
+    for sym, val in reversed(temps):
+        if sym in needed:
+            kept.append((sym, val))
+            needed |= val.free_symbols
+    temps = kept[::-1]
     ops = sum(sp.count_ops(v) for _, v in temps) + sum(sp.count_ops(v) for v in reduced)
     local = dict(printer.symbol_map)
     local.update({sym: sym.name for sym, _ in temps})
