@@ -606,16 +606,43 @@ def test_api_reference_names_every_cpp_header():
     assert sorted(listed) == sorted(umbrella), f"the umbrella header includes {umbrella}, docs/api/cpp.md says {listed}"
 
 
+def test_raw_error_figure_names_every_raw_error():
+    """docs/figures/raw_errors.py (drawn at build time) writes each of the 20 raw errors of a leg,
+    with its index range, and the table of docs/math.md#raw-errors lists them in the code's order."""
+    import importlib.util
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    spec = importlib.util.spec_from_file_location("raw_errors_figure", DOCS / "figures" / "raw_errors.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    fig = module.draw()
+    text = " ".join(t.get_text() for t in fig.findobj(matplotlib.text.Text))
+    plt.close(fig)
+    per_leg = [s[:-1] for s in pkmsens.RAW_PARAMETERS[:20]]
+    missing = [s for s in per_leg if not re.search(rf"\b{s}\b", text)]
+    assert not missing, f"the raw-error figure does not show {missing}"
+    # the table: its label column, in order, is RAW_PARAMETERS of one leg
+    section = re.search(r"\{#raw-errors\}(.*?)^## ", MATH.read_text(encoding="utf-8"), re.S | re.M).group(1)
+    rows = re.findall(r"^\| [\d, -]+ \| `([^`]+)` \|", section, re.M)
+    assert " ".join(rows).split() == per_leg, f"docs/math.md#raw-errors lists {rows}"
+    assert "figures/raw_errors.svg" in section
+
+
 # ---- project files -----------------------------------------------------------------------------
 def test_project_files_agree():
     """LICENSE is the license pyproject declares; CITATION.cff has the version CMake builds and the
-    paper; the defects the tests cite are in CHANGELOG.md; pre-commit pins the tools of
-    requirements-dev.txt."""
+    paper; the defects the tests cite are in CHANGELOG.md; .clang-format is derive's style;
+    pre-commit pins the tools of requirements-dev.txt."""
     import yaml  # PyYAML comes with mkdocs (requirements-dev.txt)
 
     license_text = (ROOT / "LICENSE").read_text(encoding="utf-8")
     assert license_text.startswith("BSD 3-Clause License") and "the pkmsens developers" in license_text
-    assert 'license = { text = "BSD-3-Clause" }' in (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    pyproject = (ROOT / "pyproject.toml").read_text(encoding="utf-8")
+    assert 'license = "BSD-3-Clause"' in pyproject and 'license-files = ["LICENSE"]' in pyproject
 
     cff = yaml.safe_load((ROOT / "CITATION.cff").read_text(encoding="utf-8"))
     version = re.search(r"project\(pkmsens VERSION ([0-9.]+)", (ROOT / "CMakeLists.txt").read_text()).group(1)
@@ -636,6 +663,14 @@ def test_project_files_agree():
         cited |= set(re.findall(r"\bKD\d+\b", path.read_text(encoding="utf-8")))
     missing = sorted(k for k in cited if not re.search(rf"^- {k}:", changelog, re.M))
     assert not missing, f"the tests cite the defects {missing}, which CHANGELOG.md does not log"
+
+    # the hand-written code and the headers derive writes follow one C++ style
+    root_style = yaml.safe_load((ROOT / ".clang-format").read_text(encoding="utf-8"))
+    derive_style = ROOT / "derive" / "clang-format.yaml"
+    if derive_style.is_file():
+        assert root_style == yaml.safe_load(derive_style.read_text(encoding="utf-8")), (
+            ".clang-format and derive/clang-format.yaml differ: generated headers would fail the format check"
+        )
 
     pins = dict(re.findall(r"^([A-Za-z0-9_.-]+)==(\S+)", (ROOT / "requirements-dev.txt").read_text(), re.M))
     hooks = (ROOT / ".pre-commit-config.yaml").read_text(encoding="utf-8")
