@@ -319,14 +319,12 @@ def registry_header(machines: list[Machine]) -> str:
 
 def interface_header() -> str:
     """include/pkmsens/machine_code.hpp: the MachineCode table type, from the same spec list."""
-    aliases = [{"name": n, "rows": r, "cols": c} for (r, c), n in specs.ALIASES.items()]
     functions = [{"pointer": f.pointer("double"), "table_doc": f.table_doc.splitlines()} for f in specs.FUNCTIONS]
     return format_cxx(
         _environment()
         .get_template("machine_code.hpp.j2")
         .render(
             **_banner_data("The table type of the generated machine code (from derive/specs.py)."),
-            aliases=aliases,
             functions=functions,
         )
     )

@@ -14,7 +14,8 @@ from typing import Callable
 
 from . import model
 
-# Matrix aliases of the core for Eigen::Matrix<double, rows, cols> (include/pkmsens/machine_code.hpp).
+# The core's names of Eigen::Matrix<double, rows, cols> (declared in include/pkmsens/types.hpp;
+# tests/python/test_generated.py checks that each is declared there with this shape).
 ALIASES = {
     (3, 1): "Vec3",
     (3, 3): "Mat3",

@@ -184,3 +184,13 @@ def test_printer_writes_round_trip_double_literals():
     assert emit.cxx_double(5) == "5.0" and emit.cxx_double(-0.0) == "-0.0"
     with pytest.raises(emit.CodegenError):
         emit.cxx_double(math.inf)
+
+
+def test_the_spec_aliases_are_the_cores_types(root):
+    """The pointer types of MachineCode use the core's aliases; each one derive/specs.py names is
+    declared in include/pkmsens/types.hpp with the same shape."""
+    from derive import specs
+
+    types = (root / "include" / "pkmsens" / "types.hpp").read_text()
+    for (rows, cols), name in specs.ALIASES.items():
+        assert f"using {name} = Eigen::Matrix<double, {rows}, {cols}>;" in types, name
