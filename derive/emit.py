@@ -165,6 +165,14 @@ def function(printer, spec: specs.FunctionSpec, matrices) -> tuple[dict, int]:
         outputs.append((out, nz, mat.rows * mat.cols))
         exprs.extend(mat[r, c] for r, c in nz)
     temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"), optimizations="basic", order="canonical")
+    # Drop temporaries no output reads (cse can leave some; they would be unused C++ variables).
+    needed = set().union(*(v.free_symbols for v in reduced)) if reduced else set()
+    kept = []
+    for sym, val in reversed(temps):
+        if sym in needed:
+            kept.append((sym, val))
+            needed |= val.free_symbols
+    temps = kept[::-1]
     ops = sum(sp.count_ops(v) for _, v in temps) + sum(sp.count_ops(v) for v in reduced)
     local = dict(printer.symbol_map)
     local.update({sym: sym.name for sym, _ in temps})
@@ -311,14 +319,12 @@ def registry_header(machines: list[Machine]) -> str:
 
 def interface_header() -> str:
     """include/pkmsens/machine_code.hpp: the MachineCode table type, from the same spec list."""
-    aliases = [{"name": n, "rows": r, "cols": c} for (r, c), n in specs.ALIASES.items()]
     functions = [{"pointer": f.pointer("double"), "table_doc": f.table_doc.splitlines()} for f in specs.FUNCTIONS]
     return format_cxx(
         _environment()
         .get_template("machine_code.hpp.j2")
         .render(
             **_banner_data("The table type of the generated machine code (from derive/specs.py)."),
-            aliases=aliases,
             functions=functions,
         )
     )
