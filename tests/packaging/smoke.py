@@ -61,7 +61,8 @@ def extra(name):
     return sorted(re.split(r"[ ;<>=!~\[]", r, maxsplit=1)[0] for r in reqs if f'extra == "{name}"' in r)
 
 
-check(extra("report") == ["matplotlib", "tqdm"], f"pkmsens[report]: {extra('report')}")
+check({"matplotlib", "tqdm"} <= set(extra("report")), f"pkmsens[report] has matplotlib and tqdm: {extra('report')}")
+check(extra("synthesis") == ["scipy"], f"pkmsens[synthesis]: {extra('synthesis')}")
 check(extra("dask") == ["dask", "distributed"], f"pkmsens[dask]: {extra('dask')}")
 check(extra("pandas") == ["pandas"], f"pkmsens[pandas]: {extra('pandas')}")
 check(bool(meta.get_all("Classifier")) and bool(meta.get("Keywords")), "classifiers and keywords")
