@@ -36,12 +36,14 @@ configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/pkmsens/versio
 set(PKMSENS_SOURCES
   src/closed_form.cpp
   src/gchisq.cpp
+  src/identification.cpp
   src/linear_algebra.cpp
   src/machine.cpp
   src/monte_carlo.cpp
   src/monte_carlo_engine.cpp
   src/parameters.cpp
   src/random.cpp
+  src/real_machine.cpp
   src/rotation.cpp
   src/sample_models.cpp
   src/simd/avx2.cpp
@@ -145,7 +147,7 @@ if(PKMSENS_BUILD_PYTHON)
   find_package(pybind11 CONFIG REQUIRED)
   pybind11_add_module(_core python/src/module.cpp python/src/bind_closed_form.cpp python/src/bind_machine.cpp
     python/src/bind_monte_carlo.cpp python/src/bind_parameters.cpp python/src/bind_worst_case.cpp
-    python/src/bind_synthesis.cpp)
+    python/src/bind_synthesis.cpp python/src/bind_calibration.cpp)
   target_link_libraries(_core PRIVATE pkmsens)
   target_compile_definitions(_core PRIVATE PKMSENS_VERSION="${PROJECT_VERSION}")
   install(TARGETS _core LIBRARY DESTINATION pkmsens)
