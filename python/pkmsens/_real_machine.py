@@ -33,6 +33,18 @@ class RealMachine:
     def name(self) -> str:
         return self.nominal.name
 
+    # pickling and equality: the nominal machine (name, dimensions) and the errors
+    def __reduce__(self):
+        return (RealMachine, (self.nominal, np.array(self.errors)))
+
+    def __eq__(self, other):
+        if not isinstance(other, RealMachine):
+            return NotImplemented
+        return self.nominal == other.nominal and np.array_equal(self.errors, other.errors)
+
+    def __hash__(self):
+        return hash((self.nominal, self.errors.tobytes()))
+
     def __repr__(self):
         return f"{self.nominal!r}.with_errors(<60 errors, max |e| = {np.abs(self.errors).max():.3g}>)"
 

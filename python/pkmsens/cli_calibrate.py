@@ -38,6 +38,18 @@ def cmd_calibrate(args) -> int:
         fit = m.identify(data, prior=prior, nuisance=nuisance or None)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}")
+    if args.json:  # the same result in the library's units (mm, rad), labelled
+        from .cli import print_json
+
+        ident = fit.identifiability
+        out = {"machine": m.name, "errors": dict(zip(RAW_PARAMETERS, map(float, fit.errors))),
+               "std": dict(zip(RAW_PARAMETERS, map(float, fit.std))), "nuisance": fit.nuisance,
+               "rms_sigma": fit.rms, "chi2": fit.chi2, "dof": fit.dof, "iterations": fit.iterations,
+               "rank": ident.rank, "combinations": ident.combinations, "units": "mm and rad"}
+        if m.name == "linear_delta":
+            out["klipper"] = fit.firmware().klipper
+        print_json(out)
+        return 0
     print(f"{m!r}: {data!r}, {'MAP with prior ' + repr(prior) if prior else 'no prior (base parameters)'}")
     print(f"{fit.iterations} iterations, residual RMS {fit.rms:.4g} sigma (chi2 {fit.chi2:.4g}, dof {fit.dof})\n")
     print("identified errors (mm; angles in deg):")
@@ -86,6 +98,13 @@ def cmd_plan(args) -> int:
                                       kind=args.kind, k=args.points, criterion=args.criterion)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}")
+    if args.json:
+        from .cli import print_json
+
+        print_json({"machine": m.name, "kind": args.kind, "criterion": args.criterion, "points": design.points,
+                    "rho": design.rho, "observability": design.observability,
+                    "base_parameters": list(design.base_parameters), "passes": design.passes, "swaps": design.swaps})
+        return 0
     print(f"{m!r}: {args.points} {args.kind} measurements, criterion {args.criterion} "
           f"({design.passes} exchange passes, {design.swaps} swaps)")
     print(f"  {'#':>3s} {'x_mm':>10s} {'y_mm':>10s} {'z_mm':>10s}   {'rho1_mm':>10s} {'rho2_mm':>10s} {'rho3_mm':>10s}")
@@ -100,6 +119,12 @@ def cmd_study(args) -> int:
     from .report import calibration
 
     return calibration.main(args)
+
+
+def _json_option(parser) -> None:
+    from .cli import add_json_option
+
+    add_json_option(parser)
 
 
 def register(subparsers) -> None:
@@ -117,6 +142,7 @@ def register(subparsers) -> None:
     s.add_argument("--nuisance", action="append", choices=("frame", "bed"),
                    help="estimate the instrument frame or the bed plane too (repeatable)")
     s.add_argument("--out", default=None, metavar="DIR", help="write calibration.json and errors.csv there")
+    _json_option(s)
     s.set_defaults(func=cmd_calibrate)
 
     s = subparsers.add_parser(
@@ -130,6 +156,7 @@ def register(subparsers) -> None:
     s.add_argument("--criterion", default="D", choices=("D", "E"), help="D- or E-optimal (default D)")
     s.add_argument("--grid", type=int, default=None, metavar="N",
                    help="candidates: a grid with N points per axis (default 11)")
+    _json_option(s)
     s.set_defaults(func=cmd_plan)
 
     s = subparsers.add_parser(

@@ -42,12 +42,12 @@ def test_machine_equality_sees_dimensions_and_kind():
     assert len({pkmsens.Orthoglide(), pkmsens.Orthoglide(), pkmsens.LinearDelta()}) == 2
 
 
-@pytest.mark.skipif(not hasattr(pkmsens.Machine, "with_errors"), reason="needs Machine.with_errors (calibration)")
 def test_machine_with_errors_round_trip(rng):
     m = pkmsens.Orthoglide().with_errors(rng.normal(0, 0.01, 60))
     m2 = pickle.loads(pickle.dumps(m))
     assert m2 == m and m2 != pkmsens.Orthoglide()
-    rho = m.inverse_kinematics(m.O)
+    assert m2 != pkmsens.Orthoglide().with_errors(np.zeros(60))
+    rho = pkmsens.Orthoglide().inverse_kinematics(pkmsens.Orthoglide().O)
     np.testing.assert_array_equal(m2.forward_kinematics(rho), m.forward_kinematics(rho))
 
 
