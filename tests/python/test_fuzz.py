@@ -415,6 +415,7 @@ def test_batch_equals_loop(data, m, n):
 # 3. the exact model: hostile errors, and agreement with the linearisation
 # ---------------------------------------------------------------------------------------------
 
+@pytest.mark.filterwarnings("ignore:.*angles are in radians:UserWarning")
 @settings(FUZZ, max_examples=250)
 @given(data=st.data(), m=machine_choice())
 def test_hostile_pose_errors(data, m):
