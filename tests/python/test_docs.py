@@ -524,8 +524,13 @@ def test_api_reference_names_every_attribute():
 
 
 def shown_signatures() -> dict[str, str]:
-    """`prefix.name(args)` in backticks -> args."""
-    return {m.group(1): m.group(2) for m in re.finditer(r"`(?:pkmsens|m)\.(\w+)\(([^`]*)\)`", python_api())}
+    """`prefix.name(args)` in backticks -> args: the first full signature shown per name (a
+    cross-reference written `m.name(...)` shows none)."""
+    out: dict[str, str] = {}
+    for m in re.finditer(r"`(?:pkmsens|m)\.(\w+)\(([^`]*)\)`", python_api()):
+        if m.group(2).strip() != "...":
+            out.setdefault(m.group(1), m.group(2))
+    return out
 
 
 def parse_args(text: str) -> list[tuple[str, object]]:
