@@ -51,6 +51,7 @@ set(PKMSENS_SOURCES
   src/simd/dispatch.cpp
   src/simd/sse2.cpp
   src/synthesis.cpp
+  src/threads.cpp
   src/tolerance.cpp
   src/version.cpp
   src/worst_case.cpp

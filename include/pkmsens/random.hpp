@@ -58,6 +58,9 @@ class ErrorDrawer {
   int size() const { return static_cast<int>(scale_.size()); }
   // E: size() x count, column j = sample first + j.
   void draw(std::uint64_t seed, std::uint64_t first, Eigen::Ref<MatX> E) const;
+  // The same numbers, value (parameter r, sample j) at base[j * sj + r * sr].
+  void draw_strided(std::uint64_t seed, std::uint64_t first, Eigen::Index count, double* base, Eigen::Index sj,
+                    Eigen::Index sr) const;
 
  private:
   Distribution dist_;
