@@ -21,12 +21,16 @@ void check_threshold(double t, const char* name) {
 
 namespace detail {
 
-Mat3 covariance(const Mat3X& J, const VecX& sigma) {
+ScaledCovariance covariance(const Mat3X& J, const VecX& sigma) {
   const Mat3X Js = J * sigma.asDiagonal();
-  return Js * Js.transpose();
+  const double m = Js.cwiseAbs().maxCoeff();
+  const double scale = m > 0 && std::isfinite(m) ? std::ldexp(1.0, std::ilogb(m)) : 1.0;
+  const Mat3X Ju = Js / scale;
+  return {Ju * Ju.transpose(), scale};
 }
 
-double gaussian_radius(const Mat3& cov) {
+double gaussian_radius(const ScaledCovariance& scaled) {
+  const Mat3& cov = scaled.unit;
   const double s = std::sqrt(std::max(cov.trace(), 0.0));
   if (!(s > 0)) return 0;
   double lo = 0, hi = 8 * s;
@@ -35,7 +39,7 @@ double gaussian_radius(const Mat3& cov) {
     const double mid = 0.5 * (lo + hi);
     (gaussian_ball_probability(cov, mid) < 1 - 1e-6 ? lo : hi) = mid;
   }
-  return hi;
+  return hi * scaled.scale;
 }
 
 }  // namespace detail
@@ -49,8 +53,10 @@ std::pair<double, double> probability(const Machine& machine, const Vec3& p, con
   check_threshold(orientation, "orientation");
   const Mat6X X = error_map(machine, p, tolerances.parameters());
   const VecX sigma = tolerances.sigma();
-  return {gaussian_ball_probability(detail::covariance(X.topRows<3>(), sigma), position),
-          gaussian_ball_probability(detail::covariance(X.bottomRows<3>(), sigma), orientation)};
+  const detail::ScaledCovariance cp = detail::covariance(X.topRows<3>(), sigma);
+  const detail::ScaledCovariance co = detail::covariance(X.bottomRows<3>(), sigma);
+  return {gaussian_ball_probability(cp.unit, position / cp.scale),
+          gaussian_ball_probability(co.unit, orientation / co.scale)};
 }
 
 }  // namespace pkmsens

@@ -319,7 +319,12 @@ double gaussian_ball_probability(const Eigen::Ref<const MatX>& cov, double t) {
     throw InvalidArgument("gaussian_ball_probability: cov is not symmetric (max |cov - cov^T| = " +
                           std::to_string(asym) + ")");
   }
-  const MatX sym = 0.5 * (cov + cov.transpose());
+  // P(|X| <= t) = P(|X / s| <= t / s): work on cov / s^2 (s a power of two near sqrt(scale))
+  // so that neither the eigenvalues nor t^2 underflow or overflow.
+  const int e = std::ilogb(scale) / 2;
+  const MatX unit = std::ldexp(1.0, -2 * e) * cov;
+  const MatX sym = 0.5 * (unit + unit.transpose());
+  const double tu = std::ldexp(t, -e);
   const Eigen::SelfAdjointEigenSolver<MatX> es(sym, Eigen::EigenvaluesOnly);
   if (es.info() != Eigen::Success) {
     throw InvalidArgument("gaussian_ball_probability: the eigen-decomposition of cov failed");
@@ -330,11 +335,12 @@ double gaussian_ball_probability(const Eigen::Ref<const MatX>& cov, double t) {
     // Round-off in forming cov = J S J^T and in the eigen-solver is ~1e-16 of lmax.
     if (lam[k] < -1e-10 * lmax) {
       throw InvalidArgument("gaussian_ball_probability: cov is not positive semi-definite (eigenvalue " +
-                            std::to_string(lam[k]) + ", largest magnitude " + std::to_string(lmax) + ")");
+                            std::to_string(std::ldexp(lam[k], 2 * e)) + ", largest magnitude " +
+                            std::to_string(std::ldexp(lmax, 2 * e)) + ")");
     }
     lam[k] = std::max(lam[k], 0.0);
   }
-  return gchisq_cdf(lam, t * t);
+  return gchisq_cdf(lam, tu * tu);
 }
 
 }  // namespace pkmsens

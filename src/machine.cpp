@@ -7,6 +7,7 @@
 
 #include <Eigen/Dense>
 
+#include <pkmsens/detail/checks.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gen/machines.hpp>
 #include <pkmsens/rotation.hpp>
@@ -107,6 +108,13 @@ double Machine::dim(const std::string& key) const {
   throw InvalidArgument("unknown dimension '" + key + "' for machine '" + name_ + "'");
 }
 
+const Mat3& Machine::leg_frame(int leg) const {
+  detail::check_index(leg, 3, "leg");
+  return R_[leg];
+}
+
+Vec3 Machine::guide_direction(int leg) const { return leg_frame(leg).col(0); }
+
 Vec3 Machine::checked_joints(const Vec3& p) const {
   if (!p.allFinite()) throw InvalidArgument("pose p = " + fmt(p) + " must be finite");
   Vec3 rho, disc;
@@ -171,6 +179,8 @@ Vec3 Machine::forward_kinematics(const Vec3& rho) const {
 }
 
 Mat3 Machine::bar_directions(const Vec3& p, const Vec3& rho) const {
+  detail::check_finite(p, "p");
+  detail::check_finite(rho, "rho");
   Mat3 w;
   for (int i = 0; i < 3; ++i)
     w.col(i) = (p + R_[i] * c0_.col(i) - R_[i] * (a0_.col(i) + rho(i) * Vec3::UnitX())) / L_;
@@ -264,6 +274,7 @@ DvmResult Machine::dvm(const Vec3& p) const {
 }
 
 Vec11 Machine::mu_from(const Mat3x33& J) {
+  detail::check_finite(J, "J");
   Vec11 mu;
   for (int k = 0; k < 11; ++k)
     mu(k) = std::sqrt(J.col(k).squaredNorm() + J.col(11 + k).squaredNorm() + J.col(22 + k).squaredNorm());
@@ -271,6 +282,7 @@ Vec11 Machine::mu_from(const Mat3x33& J) {
 }
 
 Vec6 Machine::nu_from(const Mat3x18& Jt) {
+  detail::check_finite(Jt, "J_theta");
   Vec6 nu;
   for (int r = 0; r < 6; ++r) {
     Vec3 v;  // nu_xr, nu_yr, nu_zr
@@ -287,6 +299,7 @@ Vec6 Machine::nu_from(const Mat3x18& Jt) {
 }
 
 Vec6 Machine::nu_small_angle_from(const Mat3x18& Jt) {
+  detail::check_finite(Jt, "J_theta");
   Vec6 nu;
   for (int r = 0; r < 6; ++r)
     nu(r) = std::sqrt(Jt.col(r).squaredNorm() + Jt.col(6 + r).squaredNorm() + Jt.col(12 + r).squaredNorm());
@@ -382,6 +395,10 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
     if (res <= tolerance) return PoseError{P - p, rotation_to_vector(Rp), it, res};
     if (it == options.max_iterations) break;
     const Vec6 step = -lu.solve(g);
+    if (!step.allFinite()) {
+      res = NAN;
+      break;
+    }
     P += step.head<3>();
     Rp = rotation_from_vector(step.tail<3>()) * Rp;
     previous = res;

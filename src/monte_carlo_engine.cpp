@@ -23,6 +23,7 @@
 #include <thread>
 #include <vector>
 
+#include <pkmsens/detail/linear_algebra.hpp>
 #include <pkmsens/errors.hpp>
 
 namespace pkmsens {
@@ -122,8 +123,9 @@ void validate_options(const MonteCarloOptions& o) {
   if (o.n > kMaxSamples)
     throw InvalidArgument("MonteCarloOptions.n must be <= 2^53 (" + std::to_string(kMaxSamples) + "), got " +
                           std::to_string(o.n));
-  if (o.threads < 0) throw InvalidArgument("MonteCarloOptions.threads must be >= 0 (0 = all hardware threads), got " +
-                                           std::to_string(o.threads));
+  if (o.threads < 0 || o.threads > kMaxThreads)
+    throw InvalidArgument("MonteCarloOptions.threads must be in [0, " + std::to_string(kMaxThreads) +
+                          "] (0 = all hardware threads), got " + std::to_string(o.threads));
   if (o.bins < 1 || o.bins > 1000000)
     throw InvalidArgument("MonteCarloOptions.bins must be in [1, 1000000], got " + std::to_string(o.bins));
   auto thr = [](double t, const char* name) {
@@ -142,7 +144,10 @@ void validate_options(const MonteCarloOptions& o) {
   rng(o.histogram_range[1], "histogram_range[1]");
 }
 
-NormStats finish(const NormAcc& acc, const Moments& mom, double threshold, double range, int bins, std::size_t fine_per_bin) {
+// mom holds the moments of the norms times 2^-scale_exp (see the driver): mean and std are
+// scaled back exactly.
+NormStats finish(const NormAcc& acc, const Moments& mom, int scale_exp, double threshold, double range, int bins,
+                 std::size_t fine_per_bin) {
   NormStats s;
   s.n_ok = mom.n;
   s.range = range;
@@ -151,8 +156,8 @@ NormStats finish(const NormAcc& acc, const Moments& mom, double threshold, doubl
   s.overflow = acc.overflow;
   const double n = static_cast<double>(mom.n);
   if (mom.n > 0) {
-    s.mean = mom.mean;
-    s.std = mom.n > 1 ? std::sqrt(mom.m2 / (n - 1)) : kNaN;
+    s.mean = std::ldexp(mom.mean, scale_exp);
+    s.std = mom.n > 1 ? std::ldexp(std::sqrt(mom.m2 / (n - 1)), scale_exp) : kNaN;
     s.min = acc.min;
     s.max = acc.max;
   }
@@ -194,6 +199,11 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
   const std::size_t F = fine_per_bin * static_cast<std::size_t>(bins);
   const double range_p = options.histogram_range[0], range_o = options.histogram_range[1];
   const double inv_wp = static_cast<double>(F) / range_p, inv_wo = static_cast<double>(F) / range_o;
+  // The moments are accumulated on the norms times 2^-e, e = the binary exponent of the
+  // histogram range (exact scaling by a power of two), so that squared deviations neither
+  // underflow nor overflow for errors of any scale (docs/math.md#monte-carlo).
+  const int exp_p = std::ilogb(range_p), exp_o = std::ilogb(range_o);
+  const double scale_p = std::ldexp(1.0, -exp_p), scale_o = std::ldexp(1.0, -exp_o);
   const double thr_p = options.position, thr_o = options.orientation;
   const bool has_tp = !std::isnan(thr_p), has_to = !std::isnan(thr_o);
   const bool keep = options.keep_samples;
@@ -273,16 +283,17 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
           double min_p = st.pos.min, max_p = st.pos.max, min_o = st.ori.min, max_o = st.ori.max;
           for (int j = 0; j < bc; ++j) {
             const double* x = out.col(j).data();
-            const double a = std::sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
-            const double o = std::sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5]);
+            // A failed sample's outputs are never read (they may be anything).
+            const double a = ok[j] ? detail::norm3(x) : kNaN;
+            const double o = ok[j] ? detail::norm3(x + 3) : kNaN;
             if (!ok[j] || !std::isfinite(a) || !std::isfinite(o)) {
               ++part.n_failed;
               if (part.failed.size() < kMaxFailedIndices) part.failed.push_back(bfirst + static_cast<std::uint64_t>(j));
               if (keep) out.col(j).setConstant(kNaN);
               continue;
             }
-            np[nok] = a;
-            no[nok] = o;
+            np[nok] = a * scale_p;
+            no[nok] = o * scale_o;
             ++nok;
             // order-free integer accumulators and min/max
             if (a > range_p) {
@@ -395,8 +406,8 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
       dst[k]->max = std::max(dst[k]->max, src[k]->max);
     }
   }
-  res.position = finish(ap, gp, thr_p, range_p, bins, fine_per_bin);
-  res.orientation = finish(ao, go, thr_o, range_o, bins, fine_per_bin);
+  res.position = finish(ap, gp, exp_p, thr_p, range_p, bins, fine_per_bin);
+  res.orientation = finish(ao, go, exp_o, thr_o, range_o, bins, fine_per_bin);
 
   std::size_t bytes = ring.size() * sizeof(ChunkPartial) + pool.capacity() * sizeof(std::thread);
   for (const auto& s : ring) bytes += s.failed.capacity() * sizeof(std::uint64_t);

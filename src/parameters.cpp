@@ -2,6 +2,7 @@
 
 #include <array>
 
+#include <pkmsens/detail/checks.hpp>
 #include <pkmsens/machine_code.hpp>
 
 namespace pkmsens {
@@ -43,9 +44,18 @@ const std::vector<std::string>& orientation_parameters() {
   static const auto v = per_leg(kOrientation);
   return v;
 }
-bool raw_parameter_is_angle(int k) { return is_angle_label(kRaw.at(k % kRawPerLeg)); }
-bool position_parameter_is_angle(int k) { return is_angle_label(kPosition.at(k % 11)); }
-bool orientation_parameter_is_angle(int k) { return is_angle_label(kOrientation.at(k % 6)); }
+bool raw_parameter_is_angle(int k) {
+  detail::check_index(k, kNumRaw, "k (raw parameter index)");
+  return is_angle_label(kRaw[k % kRawPerLeg]);
+}
+bool position_parameter_is_angle(int k) {
+  detail::check_index(k, 33, "k (position parameter index)");
+  return is_angle_label(kPosition[k % 11]);
+}
+bool orientation_parameter_is_angle(int k) {
+  detail::check_index(k, 18, "k (orientation parameter index)");
+  return is_angle_label(kOrientation[k % 6]);
+}
 
 const Mat33x60& M33() {
   static const Mat33x60 M = [] {

@@ -4,15 +4,19 @@
 
 #include <Eigen/Geometry>
 
+#include <pkmsens/detail/checks.hpp>
+
 namespace pkmsens {
 
 Mat3 skew(const Vec3& v) {
+  detail::check_finite(v, "v");
   Mat3 S;
   S << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
   return S;
 }
 
 Mat3 rotation_from_vector(const Vec3& v) {
+  detail::check_finite(v, "v (rotation vector)");
   const double t2 = v.squaredNorm();
   const Mat3 K = skew(v);
   double a, b;  // sin(t)/t and (1 - cos t)/t^2
@@ -29,6 +33,7 @@ Mat3 rotation_from_vector(const Vec3& v) {
 }
 
 Vec3 rotation_to_vector(const Mat3& R) {
+  detail::check_finite(R, "R (rotation matrix)");
   const Vec3 axis_sin(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));
   const double s = 0.5 * axis_sin.norm();       // sin(angle)
   const double c = 0.5 * (R.trace() - 1.0);     // cos(angle)
@@ -44,6 +49,7 @@ Vec3 rotation_to_vector(const Mat3& R) {
 }
 
 double rotation_angle(const Mat3& R) {
+  detail::check_finite(R, "R (rotation matrix)");
   const Vec3 axis_sin(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));
   return std::atan2(0.5 * axis_sin.norm(), 0.5 * (R.trace() - 1.0));
 }

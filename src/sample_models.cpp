@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -53,10 +54,17 @@ GaussianModel::GaussianModel(const Mat6X& J6, const ErrorSpec& spec) {
   if (spec.distribution != Distribution::normal)
     throw InvalidArgument("GaussianModel: the spec distribution must be normal (got " +
                           to_string(spec.distribution) + "); use LinearModel for other distributions");
-  const VecX s2 = spec.sigma().array().square();
-  C_ = J6 * s2.asDiagonal() * J6.transpose();
-  C_ = 0.5 * (C_ + C_.transpose()).eval();
-  factorize();
+  // C = J6 S J6^T = 4^k C1 with C1 = (Js 2^-k)(Js 2^-k)^T, Js = J6 diag(sigma) and 2^k the
+  // binary magnitude of Js: C1 neither underflows nor overflows for errors of any scale, and
+  // the power-of-two scaling is exact.
+  const Mat6X Js = J6 * spec.sigma().asDiagonal();
+  const double m = Js.cwiseAbs().maxCoeff();
+  const int k = m > 0 ? std::ilogb(m) : 0;
+  const Mat6X Ju = Js * std::ldexp(1.0, -k);
+  Mat6 C1 = Ju * Ju.transpose();
+  C1 = 0.5 * (C1 + C1.transpose()).eval();
+  C_ = std::ldexp(1.0, 2 * k) * C1;
+  factorize(C1, k);
 }
 
 GaussianModel GaussianModel::from_covariance(const Mat6& covariance) {
@@ -66,21 +74,23 @@ GaussianModel GaussianModel::from_covariance(const Mat6& covariance) {
     throw InvalidArgument("GaussianModel::from_covariance: covariance must be symmetric");
   GaussianModel g;
   g.C_ = 0.5 * (covariance + covariance.transpose());
+  const int k = scale > 0 ? std::ilogb(scale) / 2 : 0;  // C = 4^k C1, C1 of order 1
+  const Mat6 C1 = std::ldexp(1.0, -2 * k) * g.C_;
   Mat6 V;
   Vec6 d;
-  detail::jacobi_eigen6(g.C_, V, d);
-  if (d.minCoeff() < -1e-12 * std::max(scale, d.maxCoeff()))
+  detail::jacobi_eigen6(C1, V, d);
+  if (d.minCoeff() < -1e-12 * std::max(C1.cwiseAbs().maxCoeff(), d.maxCoeff()))
     throw InvalidArgument("GaussianModel::from_covariance: covariance must be positive semi-definite (smallest "
-                          "eigenvalue " + std::to_string(d.minCoeff()) + ")");
-  g.factorize();
+                          "eigenvalue " + std::to_string(std::ldexp(d.minCoeff(), 2 * k)) + ")");
+  g.factorize(C1, k);
   return g;
 }
 
-void GaussianModel::factorize() {
+void GaussianModel::factorize(const Mat6& C1, int k) {
   Mat6 V;
   Vec6 d;
-  detail::jacobi_eigen6(C_, V, d);
-  L_ = V * d.cwiseMax(0.0).cwiseSqrt().asDiagonal();
+  detail::jacobi_eigen6(C1, V, d);
+  L_ = std::ldexp(1.0, k) * (V * d.cwiseMax(0.0).cwiseSqrt().asDiagonal());
 }
 
 void GaussianModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
@@ -105,6 +115,8 @@ void FunctionModel::evaluate(std::uint64_t seed, std::uint64_t first, int count,
   const Eigen::Index m = spec_.size();
   Eigen::Map<MatX> E(scratch(static_cast<std::size_t>(m) * count), m, count);
   drawer_.draw(seed, first, E);
+  // The outputs start as NaN: a failed (or partly written) sample never leaves stale values.
+  out.leftCols(count).setConstant(std::numeric_limits<double>::quiet_NaN());
   for (int j = 0; j < count; ++j) ok[j] = fn_(E.col(j).data(), out.col(j).data()) ? 1 : 0;
 }
 

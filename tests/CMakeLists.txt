@@ -5,7 +5,8 @@ add_executable(pkmsens_tests
   cpp/test_machine.cpp
   cpp/test_rotation.cpp
   cpp/test_monte_carlo.cpp
-  cpp/test_zonotope.cpp)
+  cpp/test_zonotope.cpp
+  cpp/test_bounds.cpp)
 target_link_libraries(pkmsens_tests PRIVATE pkmsens::pkmsens Catch2::Catch2 Boost::headers)
 target_include_directories(pkmsens_tests PRIVATE ${RANDOM123_INCLUDE_DIR})
 include(Catch)

@@ -52,8 +52,10 @@ class Machine {
   const std::vector<double>& dims() const { return dims_; }
   double dim(const std::string& name) const;
 
-  const Mat3& leg_frame(int leg) const { return R_[leg]; }
-  Vec3 guide_direction(int leg) const { return R_[leg].col(0); }
+  // Leg frame R_i (leg frame -> base frame) and guide direction u_i = R_i e_1 of leg i in
+  // {0, 1, 2}; InvalidArgument for any other leg.
+  const Mat3& leg_frame(int leg) const;
+  Vec3 guide_direction(int leg) const;
   // Leg vectors in the leg frame (column i = leg i).
   const Mat3& a0() const { return a0_; }
   const Mat3& c0() const { return c0_; }
@@ -62,7 +64,7 @@ class Machine {
   Vec3 inverse_kinematics(const Vec3& p) const;   // throws UnreachablePose
   Vec3 forward_kinematics(const Vec3& rho) const; // throws UnreachablePose
   Vec3 velocity_transmission_factors(const Vec3& p) const;  // singular values of dP/drho, descending
-  // w_i (columns): unit bar directions (C_i - B_i)/L at the nominal pose.
+  // w_i (columns): unit bar directions (C_i - B_i)/L at the nominal pose (p, rho finite).
   Mat3 bar_directions(const Vec3& p, const Vec3& rho) const;
 
   // Linkage method (SPEC 2): C = -A^-1 B (3x18).

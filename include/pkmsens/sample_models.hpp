@@ -59,7 +59,8 @@ class GaussianModel : public SampleModel {
 
  private:
   GaussianModel() = default;
-  void factorize();
+  // L_ = 2^k V sqrt(max(D, 0)) from C1 = V D V^T, where the covariance is 4^k C1.
+  void factorize(const Mat6& C1, int k);
   Mat6 C_, L_;
 };
 

@@ -33,29 +33,71 @@ class Tolerances:
       (the normal cut at +-t).
     """
 
+    __slots__ = ("_distribution", "_parameters", "_k_sigma", "_values", "_length", "_angle")
+
     def __init__(self, length=0.05, angle=np.deg2rad(0.03), distribution="normal", k_sigma=3.0,
                  parameters="raw", values=None):
-        self.distribution = v.choice(distribution, "distribution", DISTRIBUTIONS)
-        self.parameters = v.choice(parameters, "parameters", PARAMETER_SETS)
-        self.k_sigma = v.positive(k_sigma, "k_sigma")
+        self._distribution = v.choice(distribution, "distribution", DISTRIBUTIONS)
+        self._parameters = v.choice(parameters, "parameters", PARAMETER_SETS)
+        self._k_sigma = v.positive(k_sigma, "k_sigma")
         count = 60 if parameters == "raw" else 33
         if values is not None:
             vals = np.array(v.vector(values, "values", count), copy=True)  # never freeze the caller's array
             if np.any(vals < 0):
                 raise ValueError(f"values must be >= 0 (tolerances in mm and rad), got a minimum of {vals.min()}")
-            self.values = vals
-            self.length = self.angle = None
+            self._length = self._angle = None
         else:
-            self.length = v.nonnegative(length, "length")
-            self.angle = v.nonnegative(angle, "angle")
-            self.values = np.where(_is_angle(parameters), self.angle, self.length)
-        if np.any(self.values > MAX_TOLERANCE):
-            raise ValueError(f"tolerances must be <= {MAX_TOLERANCE:g} (mm or rad), got {self.values.max():g}")
+            self._length = v.nonnegative(length, "length")
+            self._angle = v.nonnegative(angle, "angle")
+            vals = np.where(_is_angle(parameters), self._angle, self._length)
+        if np.any(vals > MAX_TOLERANCE):
+            raise ValueError(f"tolerances must be <= {MAX_TOLERANCE:g} (mm or rad), got {vals.max():g}")
         with np.errstate(over="ignore"):
-            sigma = self.values / self.k_sigma
+            sigma = vals / self._k_sigma
         if not np.all(np.isfinite(sigma)):
-            raise ValueError(f"k_sigma = {self.k_sigma:g} is too small: sigma = t / k_sigma overflows")
-        self.values.setflags(write=False)
+            raise ValueError(f"k_sigma = {self._k_sigma:g} is too small: sigma = t / k_sigma overflows")
+        vals.setflags(write=False)
+        self._values = vals
+
+    # Validated once, then read-only: the attributes cannot be reassigned (and no others added).
+    @property
+    def distribution(self) -> str:
+        """"normal", "uniform" or "truncnormal"."""
+        return self._distribution
+
+    @property
+    def parameters(self) -> str:
+        """"raw" (the 60 raw errors) or "paper" (the 33 parameters of J)."""
+        return self._parameters
+
+    @property
+    def k_sigma(self) -> float:
+        """sigma = t / k_sigma for the normal distributions."""
+        return self._k_sigma
+
+    @property
+    def values(self) -> np.ndarray:
+        """The tolerance t_k of every parameter (mm or rad; read-only array, order of ``labels``)."""
+        return self._values
+
+    @property
+    def length(self) -> float | None:
+        """The tolerance of every length (mm) when given per kind, else None."""
+        return self._length
+
+    @property
+    def angle(self) -> float | None:
+        """The tolerance of every angle (rad) when given per kind, else None."""
+        return self._angle
+
+    def __getstate__(self):
+        return {k: getattr(self, k) for k in self.__slots__}
+
+    def __setstate__(self, state):
+        for k, val in state.items():
+            object.__setattr__(self, k, val)
+        self._values = np.array(self._values, dtype=np.float64)  # unpickled arrays are writeable
+        self._values.setflags(write=False)
 
     @property
     def labels(self) -> tuple:

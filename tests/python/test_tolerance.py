@@ -269,3 +269,59 @@ def test_tolerances_copy_the_callers_values():
     assert tol.values[0] == 0.01
     with pytest.raises(ValueError):
         tol.values[1] = 2.0
+
+
+def test_tolerances_are_immutable_after_validation():
+    """Regression: reassigning an attribute bypassed the bounds checked at construction."""
+    tol = pkmsens.Tolerances(length=0.05, angle=0.001, distribution="uniform")
+    for name, bad in [("length", -1.0), ("angle", float("nan")), ("k_sigma", 0.0), ("distribution", "cauchy"),
+                      ("parameters", "paper"), ("values", np.full(60, -1.0))]:
+        with pytest.raises(AttributeError):
+            setattr(tol, name, bad)
+    with pytest.raises(AttributeError):
+        tol.extra = 1  # no new attributes either
+    with pytest.raises(ValueError):
+        tol.values[0] = -1.0
+    assert tol.length == 0.05 and tol.distribution == "uniform" and np.all(tol.values >= 0)
+    import pickle
+    back = pickle.loads(pickle.dumps(tol))
+    assert np.array_equal(back.values, tol.values) and back.distribution == "uniform"
+    with pytest.raises(ValueError):
+        back.values[0] = 1.0
+
+
+@pytest.mark.parametrize("scale", [1e-200, 1e-250])
+def test_monte_carlo_statistics_at_extreme_scales(m, scale):
+    """Regression: tolerances <= 1e-200 gave mean = std = 0 (|dp|^2 underflowed). The linear
+    model is linear, so every statistic scales with the tolerances (same draws)."""
+    p = np.array([40.0, -25.0, 60.0])
+    for shortcut in (True, False):
+        base = m.monte_carlo(p, pkmsens.Tolerances(length=0.05, angle=0.001), n=20000, seed=2,
+                             position=0.05, orientation=0.001, gaussian_shortcut=shortcut)
+        tiny = m.monte_carlo(p, pkmsens.Tolerances(length=0.05 * scale, angle=0.001 * scale), n=20000, seed=2,
+                             position=0.05 * scale, orientation=0.001 * scale, gaussian_shortcut=shortcut)
+        rtol = 1e-7 if shortcut else 1e-12
+        np.testing.assert_allclose(np.array(tiny.mean) / scale, base.mean, rtol=rtol)
+        np.testing.assert_allclose(np.array(tiny.std) / scale, base.std, rtol=rtol)
+        assert 0 < base.p_position < 1
+        assert abs(tiny.p_position - base.p_position) <= 2 / 20000
+        assert abs(tiny.p_orientation - base.p_orientation) <= 2 / 20000
+
+
+def test_probability_at_tiny_thresholds(m):
+    """Regression: probability(position=1e-301) gave 1.0 (the covariance underflowed). The
+    closed form is scale-invariant; far below the error scale P is ~t^3 (0 in double)."""
+    tol = pkmsens.Tolerances(length=0.05, angle=0.001)
+    p_pos, p_ori = m.probability(m.Q1, tol, position=0.1, orientation=0.002)
+    assert 0.01 < p_pos < 0.99 and 0.01 < p_ori < 0.99
+    for scale in (1e-300, 1e-200, 1e100):
+        small = pkmsens.Tolerances(length=0.05 * scale, angle=0.001 * scale)
+        np.testing.assert_allclose(m.probability(m.Q1, small, position=0.1 * scale, orientation=0.002 * scale),
+                                   (p_pos, p_ori), rtol=1e-9)
+    assert m.probability(m.Q1, tol, position=1e-301, orientation=1e-301) == (0.0, 0.0)
+    # Small ball probability: P(|X| <= t) -> (4/3) pi t^3 / ((2 pi)^(3/2) sqrt(det C)) as t -> 0.
+    J = m.raw_jacobian(m.Q1)[:3]
+    C = J @ np.diag(tol.sigma ** 2) @ J.T
+    t = 1e-4
+    expected = 4 / 3 * np.pi * t ** 3 / ((2 * np.pi) ** 1.5 * np.sqrt(np.linalg.det(C)))
+    np.testing.assert_allclose(m.probability(m.Q1, tol, position=t)[0], expected, rtol=1e-4)

@@ -5,10 +5,16 @@
 namespace pkmsens {
 namespace detail {
 
-// cov(J e) = J diag(sigma^2) J^T for independent e_k with standard deviations sigma_k.
-Mat3 covariance(const Mat3X& J, const VecX& sigma);
+// cov(J e) = J diag(sigma^2) J^T for independent e_k with standard deviations sigma_k, as
+// scale^2 * unit with unit of order 1 (scale a power of two): neither underflows nor overflows
+// for errors of any size.
+struct ScaledCovariance {
+  Mat3 unit;
+  double scale;
+};
+ScaledCovariance covariance(const Mat3X& J, const VecX& sigma);
 // The radius r with P(|X| <= r) = 1 - 1e-6 for X ~ N(0, cov) (bisection on the closed form).
-double gaussian_radius(const Mat3& cov);
+double gaussian_radius(const ScaledCovariance& cov);
 
 }  // namespace detail
 }  // namespace pkmsens
