@@ -41,6 +41,11 @@ set(PKMSENS_SOURCES
   src/random.cpp
   src/rotation.cpp
   src/sample_models.cpp
+  src/simd/avx2.cpp
+  src/simd/avx512.cpp
+  src/simd/dispatch.cpp
+  src/simd/sse2.cpp
+  src/synthesis.cpp
   src/tolerance.cpp
   src/worst_case.cpp
   src/zonotope.cpp)
@@ -56,6 +61,8 @@ target_include_directories(pkmsens PRIVATE ${RANDOM123_INCLUDE_DIR})
 target_link_libraries(pkmsens PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:Boost::headers>)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(pkmsens PRIVATE -Wall -Wextra)
+  # No fused multiply-add contraction: the SIMD dispatch targets must round alike (src/simd/).
+  target_compile_options(pkmsens PRIVATE -ffp-contract=off)
 endif()
 if(PKMSENS_SANITIZE)
   target_compile_options(pkmsens PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
@@ -91,7 +98,8 @@ if(PKMSENS_BUILD_PYTHON)
   endif()
   find_package(pybind11 CONFIG REQUIRED)
   pybind11_add_module(_core python/src/module.cpp python/src/bind_closed_form.cpp python/src/bind_machine.cpp
-    python/src/bind_monte_carlo.cpp python/src/bind_parameters.cpp python/src/bind_worst_case.cpp)
+    python/src/bind_monte_carlo.cpp python/src/bind_parameters.cpp python/src/bind_synthesis.cpp
+    python/src/bind_worst_case.cpp)
   target_link_libraries(_core PRIVATE pkmsens)
   target_compile_definitions(_core PRIVATE PKMSENS_VERSION="${PROJECT_VERSION}")
   install(TARGETS _core LIBRARY DESTINATION pkmsens)

@@ -10,6 +10,7 @@
 #include <pkmsens/random.hpp>
 #include <pkmsens/rotation.hpp>
 #include <pkmsens/sample_models.hpp>
+#include <pkmsens/synthesis.hpp>
 #include <pkmsens/tolerance.hpp>
 #include <pkmsens/types.hpp>
 #include <pkmsens/worst_case.hpp>

@@ -42,4 +42,5 @@ PYBIND11_MODULE(_core, m) {
   bind_worst_case(m);
   bind_closed_form(m);
   bind_monte_carlo(m);
+  bind_synthesis(m);
 }
