@@ -32,11 +32,16 @@
 // GCC 12 reports false -Wmaybe-uninitialized positives inside Eigen 3.4's tridiagonalisation
 // (SelfAdjointEigenSolver) when Eigen is not included as a system header. The diagnostic
 // is attributed to Eigen's own lines, so it is silenced where those headers are parsed.
+// (GCC only: Clang has no such warning and would warn about the unknown option.)
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
+#endif
 
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gchisq.hpp>

@@ -561,7 +561,10 @@ TEST_CASE("linearisation equals finite differences of the exact model", "[machin
   cases.emplace_back(m0, random_pose(gen));
   cases.emplace_back(Machine::create("orthoglide", random_dims(gen)), random_pose(gen));
   cases.emplace_back(Machine::create("orthoglide", random_dims(gen)), random_pose(gen));
-  for (const auto& [m, p] : cases) {
+  for (const auto& machine_and_pose : cases) {
+    // Plain references, not a structured binding: lambdas below capture them (C++17).
+    const auto& m = machine_and_pose.first;
+    const auto& p = machine_and_pose.second;
     const Geo g = geo_of(m);
     const pkmsens::DvmResult r = m.dvm(p);
     Mat6x60 closed;

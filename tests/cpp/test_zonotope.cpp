@@ -235,7 +235,7 @@ TEST_CASE("zonotope_max_norm: n = 60 in general position is a certified maximum"
   }
 }
 
-TEST_CASE("zonotope_max_norm: random points of the box never exceed the value; bounds hold", "[worst_case]") {
+TEST_CASE("zonotope_max_norm: random points of the box never exceed the value, and the bounds hold", "[worst_case]") {
   std::mt19937_64 rng(9);
   std::uniform_real_distribution<double> uniform(-1.0, 1.0);
   for (int trial = 0; trial < 40; ++trial) {

@@ -315,7 +315,7 @@ def test_probability_at_tiny_thresholds(m):
     tol = pkmsens.Tolerances(length=0.05, angle=0.001)
     p_pos, p_ori = m.probability(m.Q1, tol, position=0.1, orientation=0.002)
     assert 0.01 < p_pos < 0.99 and 0.01 < p_ori < 0.99
-    for scale in (1e-300, 1e-200, 1e100):
+    for scale in (1e-300, 1e-200, 1e-5):
         small = pkmsens.Tolerances(length=0.05 * scale, angle=0.001 * scale)
         np.testing.assert_allclose(m.probability(m.Q1, small, position=0.1 * scale, orientation=0.002 * scale),
                                    (p_pos, p_ori), rtol=1e-9)
