@@ -2,10 +2,11 @@
 
 >>> import pkmsens
 >>> m = pkmsens.Orthoglide()
->>> C = m.linkage_sensitivity(m.Q2)      # (3, 18), columns pkmsens.LINKAGE_PARAMETERS
+>>> C = m.linkage_sensitivity(m.Q2)  # (3, 18), columns pkmsens.LINKAGE_PARAMETERS
 
 Lengths are millimetres and angles radians throughout.
 """
+
 from . import _core
 from ._machine import DvmResult, LinearDelta, Machine, Orthoglide, machine
 from ._synthesis import Allocation, AllocationCheck, Baseline, Contributions
@@ -23,8 +24,28 @@ M18 = _core.M18
 M33.setflags(write=False)
 M18.setflags(write=False)
 
-__all__ = ["Machine", "Orthoglide", "LinearDelta", "Tolerances", "WorstCase", "MonteCarloResult", "DvmResult", "Allocation", "AllocationCheck", "Baseline", "Contributions", "WorstPose", "LINKAGE_PARAMETERS", "RAW_PARAMETERS",
-           "POSITION_PARAMETERS", "ORIENTATION_PARAMETERS", "M33", "M18", "machines", "machine"]
+__all__ = [
+    "Machine",
+    "Orthoglide",
+    "LinearDelta",
+    "Tolerances",
+    "WorstCase",
+    "MonteCarloResult",
+    "DvmResult",
+    "Allocation",
+    "AllocationCheck",
+    "Baseline",
+    "Contributions",
+    "WorstPose",
+    "LINKAGE_PARAMETERS",
+    "RAW_PARAMETERS",
+    "POSITION_PARAMETERS",
+    "ORIENTATION_PARAMETERS",
+    "M33",
+    "M18",
+    "machines",
+    "machine",
+]
 
 
 def machines() -> list[dict]:

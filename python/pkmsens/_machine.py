@@ -1,16 +1,56 @@
 """The machines: a pure-Python face over the C++ core (pkmsens._core)."""
+
 from __future__ import annotations
 
+import dataclasses
+import functools
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core
 from . import _validate as v
 from ._synthesis import SynthesisMixin
-from ._tolerance import MODELS, MonteCarloResult, WorstCase, _check_tol, _warn_large_angles
+from ._tolerance import MODELS, MonteCarloResult, Tolerances, WorstCase, _check_tol, _warn_large_angles
 from ._workspace import WorkspaceMixin
+
+Array = npt.NDArray[np.float64]
+# One pose (3,) or a batch (N, 3), mm (anything numpy converts to such an array).
+Poses = npt.ArrayLike
+
+
+def _unbatch(out):
+    """The result for the single pose of a batch of one: index 0 of every batched array (arrays,
+    tuples of them or a dataclass of them); 0-d results become Python floats."""
+
+    def first(a):
+        x = a[0]
+        return float(x) if np.ndim(x) == 0 else x
+
+    if isinstance(out, tuple):
+        return tuple(first(a) for a in out)
+    if dataclasses.is_dataclass(out):
+        return dataclasses.replace(out, **{f.name: first(getattr(out, f.name)) for f in dataclasses.fields(out)})
+    return first(out)
+
+
+def _batched(name: str = "p"):
+    """The one decorator of the pose-batched methods: the pose argument (one pose (3,) or a
+    batch (N, 3)) reaches the method as a C-contiguous float64 (N, 3) array, the method returns
+    the core's batched result (leading N axis), and for one pose the N axis is removed."""
+
+    def decorate(method):
+        @functools.wraps(method)
+        def wrapper(self, p, *args, **kwargs):
+            P, single = v.poses(p, name)
+            out = method(self, P, *args, **kwargs)
+            return _unbatch(out) if single else out
+
+        return wrapper
+
+    return decorate
 
 
 @dataclass(frozen=True)
@@ -42,8 +82,10 @@ class Machine(SynthesisMixin, WorkspaceMixin):
     def __init__(self, **dims):
         infos = {m["name"]: m for m in _core.machines()}
         if self._machine_name not in infos:
-            raise TypeError("pkmsens.Machine is the base class: use pkmsens.Orthoglide(), pkmsens.LinearDelta() "
-                            f"or pkmsens.machine(name) with a name from {', '.join(infos)}")
+            raise TypeError(
+                "pkmsens.Machine is the base class: use pkmsens.Orthoglide(), pkmsens.LinearDelta() "
+                f"or pkmsens.machine(name) with a name from {', '.join(infos)}"
+            )
         info = infos[self._machine_name]
         names = [d["name"] for d in info["dimensions"]]
         given = {}
@@ -90,94 +132,109 @@ class Machine(SynthesisMixin, WorkspaceMixin):
         """(3, 3, 3): R_i, leg frame to base frame."""
         return np.array(self._core.leg_frames)
 
-    def __getattr__(self, key):
-        # Dimensions (m.L) and named points (m.Q1) as attributes.
-        if key.startswith("_"):
-            raise AttributeError(key)
-        if key in self._dims:
-            return self._dims[key]
-        if key in self._points:
-            return self._points[key].copy()
-        raise AttributeError(f"{type(self).__name__} has no attribute {key!r}")
+    def point(self, name: str) -> np.ndarray:
+        """The named point ``name`` of the workspace (3,) in mm (a copy); ValueError naming the
+        available points for any other name. Each point is also an attribute (``m.Q2``)."""
+        if not isinstance(name, str) or name not in self._points:
+            raise ValueError(f"unknown point {name!r} of {type(self).__name__}; available: {', '.join(self._points)}")
+        return self._points[name].copy()
+
+    def __init_subclass__(cls, **kwargs):
+        # Dimensions (m.L, mm) and named points (m.Q1, a copy) as real class attributes: a
+        # misspelt attribute raises AttributeError, and dir() and the type stubs list them.
+        super().__init_subclass__(**kwargs)
+        name = cls.__dict__.get("_machine_name")
+        if not name:
+            return
+        info = {i["name"]: i for i in _core.machines()}.get(name)
+        if info is None:
+            return
+        for d in info["dimensions"]:
+            key = d["name"]
+            if not hasattr(cls, key):
+                setattr(
+                    cls, key, property(lambda self, _k=key: self._dims[_k], doc=f"Dimension {key} (mm): {d['doc']}")
+                )
+        for key in info["points"]:
+            if not hasattr(cls, key):
+                setattr(
+                    cls,
+                    key,
+                    property(
+                        lambda self, _k=key: self._points[_k].copy(), doc=f"Named point {key} of the workspace (3,), mm"
+                    ),
+                )
 
     def __repr__(self):
         dims = ", ".join(f"{k}={val:g}" for k, val in self._dims.items())
         return f"{type(self).__name__}({dims})"
 
     # ---- kinematics ----------------------------------------------------------------------
-    @staticmethod
-    def _out(res, single):
-        return res[0] if single else res
+    @_batched("rho")
+    def forward_kinematics(self, rho: Poses) -> Array:
+        """Platform position (3,) mm for joint coordinates rho (3,) mm (the machine's working branch)."""
+        return self._core.forward_kinematics(rho)
 
-    def inverse_kinematics(self, p):
-        """Joint coordinates rho (3,) of pose p; ValueError if unreachable."""
-        P, single = v.poses(p)
-        return self._out(self._core.inverse_kinematics(P), single)
+    @_batched()
+    def inverse_kinematics(self, p: Poses) -> Array:
+        """Joint coordinates rho (3,) mm of pose p (mm); ValueError if unreachable."""
+        return self._core.inverse_kinematics(p)
 
-    def forward_kinematics(self, rho):
-        """Platform position (3,) for joint coordinates rho (the machine's working branch)."""
-        R, single = v.poses(rho, "rho")
-        return self._out(self._core.forward_kinematics(R), single)
-
-    def velocity_transmission_factors(self, p):
-        """Singular values of dP/drho (3,), descending."""
-        P, single = v.poses(p)
-        return self._out(self._core.velocity_transmission_factors(P), single)
+    @_batched()
+    def velocity_transmission_factors(self, p: Poses) -> Array:
+        """Singular values of dP/drho (3,), descending (mm/mm)."""
+        return self._core.velocity_transmission_factors(p)
 
     # ---- sensitivity -----------------------------------------------------------------------
-    def linkage_sensitivity(self, p):
+    @_batched()
+    def linkage_sensitivity(self, p: Poses) -> Array:
         """C = -A^-1 B (3, 18) of the linkage method; columns LINKAGE_PARAMETERS."""
-        P, single = v.poses(p)
-        return self._out(self._core.linkage_sensitivity(P), single)
+        return self._core.linkage_sensitivity(p)
 
-    def dvm(self, p) -> DvmResult:
+    @_batched()
+    def dvm(self, p: Poses) -> DvmResult:
         """Differential vector method: J, J_theta, J_pp, J_ptheta, J_raw, J_theta_raw."""
-        P, single = v.poses(p)
-        d = self._core.dvm(P)
-        return DvmResult(**{k: (a[0] if single else a) for k, a in d.items()})
+        return DvmResult(**self._core.dvm(p))
 
-    def raw_jacobian(self, p):
-        """(6, 60): rows J_raw then J_theta_raw, from the generated linearisation."""
-        P, single = v.poses(p)
-        return self._out(self._core.raw_jacobian(P), single)
+    @_batched()
+    def raw_jacobian(self, p: Poses) -> Array:
+        """(6, 60): rows J_raw (mm per mm or rad) then J_theta_raw (rad per mm or rad), from the
+        generated linearisation."""
+        return self._core.raw_jacobian(p)
 
-    def mu(self, p):
+    @_batched()
+    def mu(self, p: Poses) -> Array:
         """Position sensitivity indices mu_k (11,), k over POSITION_PARAMETERS of one leg."""
-        P, single = v.poses(p)
-        return self._out(self._core.mu(P), single)
+        return self._core.mu(p)
 
-    def nu(self, p):
+    @_batched()
+    def nu(self, p: Poses) -> Array:
         """Orientation sensitivity indices nu_r (6,) (rad per unit error), via the paper's Q_r."""
-        P, single = v.poses(p)
-        return self._out(self._core.nu(P), single)
+        return self._core.nu(p)
 
-    def nu_small_angle(self, p):
+    @_batched()
+    def nu_small_angle(self, p: Poses) -> Array:
         """sqrt(nu_x^2 + nu_y^2 + nu_z^2) (6,), the small-angle form of nu."""
-        P, single = v.poses(p)
-        return self._out(self._core.nu_small_angle(P), single)
+        return self._core.nu_small_angle(p)
 
-    def pose_error(self, p, errors):
-        """Exact pose error (dp (3,), theta (3,)) for raw errors (60,) in RAW_PARAMETERS order
-        (mm and rad), by Newton on the exact closure; errors may be (N, 60) with a batch of p."""
-        P, single = v.poses(p)
+    @_batched()
+    def pose_error(self, p: Poses, errors: npt.ArrayLike) -> tuple[Array, Array]:
+        """Exact pose error (dp (3,) mm, theta (3,) rad) for raw errors (60,) in RAW_PARAMETERS
+        order (mm and rad), by Newton on the exact closure; errors may be (N, 60) with a batch of p."""
         E, _ = v.poses(errors, "errors", width=60)
         _warn_large_angles(E, "errors")
-        if E.shape[0] not in (1, P.shape[0]):
-            raise ValueError(f"errors must have shape (60,) or ({P.shape[0]}, 60), got {E.shape}")
-        dp, theta = self._core.pose_error(P, E)
-        return (dp[0], theta[0]) if single else (dp, theta)
+        if E.shape[0] not in (1, p.shape[0]):
+            raise ValueError(f"errors must have shape (60,) or ({p.shape[0]}, 60), got {E.shape}")
+        dp, theta = self._core.pose_error(p, E)
+        return dp, theta
 
     # ---- tolerance analysis -----------------------------------------------------------------
-    def worst_case(self, p, tol) -> WorstCase:
+    @_batched()
+    def worst_case(self, p: Poses, tol: Tolerances) -> WorstCase:
         """Exact worst-case |dp| (mm) and |dtheta| (rad) over the tolerance box of tol, with the
-        two cheap bounds (SPEC 4)."""
+        two cheap bounds (docs/math.md#worst-case)."""
         tol = _check_tol(tol)
-        P, single = v.poses(p)
-        d = _core.worst_case(self._core, P, *tol._args())
-        if single:
-            d = {k: a[0] for k, a in d.items()}
-            d["position"], d["orientation"] = float(d["position"]), float(d["orientation"])
-        return WorstCase(**d)
+        return WorstCase(**_core.worst_case(self._core, p, *tol._args()))
 
     def probability(self, p, tol, position=0.3, orientation=np.deg2rad(0.25)):
         """Closed-form (P(|dp| <= position), P(|dtheta| <= orientation)) for normal errors on
@@ -190,24 +247,46 @@ class Machine(SynthesisMixin, WorkspaceMixin):
         tp = v.thresholds(position, "position")
         to = v.thresholds(orientation, "orientation")
         if tol.distribution != "normal":
-            raise ValueError(f"the closed-form probability needs distribution='normal', got "
-                             f"{tol.distribution!r}; use monte_carlo for other distributions")
+            raise ValueError(
+                f"the closed-form probability needs distribution='normal', got "
+                f"{tol.distribution!r}; use monte_carlo for other distributions"
+            )
         out = []
         for col, th in ((0, tp), (1, to)):
             if th is None:
                 res = np.full(len(P), np.nan)
             else:
-                res = np.stack([_core.probability(self._core, P, *tol._args(), float(x) if col == 0 else 0.0,
-                                                  float(x) if col == 1 else 0.0)[:, col] for x in th.ravel()], axis=-1)
+                res = np.stack(
+                    [
+                        _core.probability(
+                            self._core, P, *tol._args(), float(x) if col == 0 else 0.0, float(x) if col == 1 else 0.0
+                        )[:, col]
+                        for x in th.ravel()
+                    ],
+                    axis=-1,
+                )
                 res = res.reshape((len(P),) + th.shape)
             out.append(res[0] if single else res)
         if single:
             return tuple(float(r) if np.ndim(r) == 0 else r for r in out)
         return out[0], out[1]
 
-    def monte_carlo(self, p, tol, n=1_000_000, seed=0, threads=0, model="linear", position=0.3,
-                    orientation=np.deg2rad(0.25), bins=200, keep_samples=False, progress=False,
-                    gaussian_shortcut=True, histogram_range=None):
+    def monte_carlo(
+        self,
+        p,
+        tol,
+        n=1_000_000,
+        seed=0,
+        threads=0,
+        model="linear",
+        position=0.3,
+        orientation=np.deg2rad(0.25),
+        bins=200,
+        keep_samples=False,
+        progress=False,
+        gaussian_shortcut=True,
+        histogram_range=None,
+    ):
         """Monte Carlo of the pose error at p for errors drawn from tol.
 
         model: "linear" (J_raw / J_theta_raw, or J / J_theta for paper parameters) or "exact"
@@ -222,10 +301,10 @@ class Machine(SynthesisMixin, WorkspaceMixin):
         tol = _check_tol(tol)
         P, single = v.poses(p)
         n = v.integer(n, "n", minimum=1)
-        if n > 2 ** 53:
+        if n > 2**53:
             raise ValueError(f"n must be <= 2**53, got {n}")
         seed = v.integer(seed, "seed", minimum=0)
-        if seed >= 2 ** 64:
+        if seed >= 2**64:
             raise ValueError("seed must be < 2**64")
         threads = v.integer(threads, "threads", minimum=0)
         if threads > 4096:
@@ -235,13 +314,17 @@ class Machine(SynthesisMixin, WorkspaceMixin):
         tp = v.nonnegative(position, "position", allow_none=True)
         to = v.nonnegative(orientation, "orientation", allow_none=True)
         if model == "exact" and tol.parameters != "raw":
-            raise ValueError("model='exact' needs Tolerances(parameters='raw'): the exact model is driven by the raw errors")
+            raise ValueError(
+                "model='exact' needs Tolerances(parameters='raw'): the exact model is driven by the raw errors"
+            )
         ranges = (0.0, 0.0)
         if histogram_range is not None:
             if not isinstance(histogram_range, (tuple, list)) or len(histogram_range) != 2:
                 raise TypeError("histogram_range must be a pair (position mm, orientation rad) or None")
-            ranges = (v.positive(histogram_range[0], "histogram_range[0]"),
-                      v.positive(histogram_range[1], "histogram_range[1]"))
+            ranges = (
+                v.positive(histogram_range[0], "histogram_range[0]"),
+                v.positive(histogram_range[1], "histogram_range[1]"),
+            )
             if min(ranges) < 1e-250:
                 raise ValueError(f"histogram_range must be >= 1e-250, got {histogram_range}")
         if not single:
@@ -252,15 +335,35 @@ class Machine(SynthesisMixin, WorkspaceMixin):
             callback = None
             if progress:
                 from tqdm.auto import tqdm
-                bar = tqdm(total=n, unit="samples", unit_scale=True, leave=False,
-                           desc=f"Monte Carlo ({model})" + ("" if single else f" p[{k}]"))
+
+                bar = tqdm(
+                    total=n,
+                    unit="samples",
+                    unit_scale=True,
+                    leave=False,
+                    desc=f"Monte Carlo ({model})" + ("" if single else f" p[{k}]"),
+                )
 
                 def callback(done, total, bar=bar):
                     bar.update(done - bar.n)
+
             try:
-                raw = _core.monte_carlo(self._core, pose, *tol._args(), model, n, seed, threads,
-                                        np.nan if tp is None else tp, np.nan if to is None else to,
-                                        bins, bool(keep_samples), callback, bool(gaussian_shortcut), *ranges)
+                raw = _core.monte_carlo(
+                    self._core,
+                    pose,
+                    *tol._args(),
+                    model,
+                    n,
+                    seed,
+                    threads,
+                    np.nan if tp is None else tp,
+                    np.nan if to is None else to,
+                    bins,
+                    bool(keep_samples),
+                    callback,
+                    bool(gaussian_shortcut),
+                    *ranges,
+                )
             except ValueError as exc:
                 if single:
                     raise
@@ -270,13 +373,19 @@ class Machine(SynthesisMixin, WorkspaceMixin):
                     bar.close()
             if raw.n_ok == 0:
                 where = "" if single else f"p[{k}]: "
-                raise ValueError(f"{where}every one of the {raw.n} samples failed ({'Newton did not converge' if model == 'exact' else 'non-finite output'}): "
-                                 f"the tolerances are too large for the {model} model at this pose")
+                why = "Newton did not converge" if model == "exact" else "non-finite output"
+                raise ValueError(
+                    f"{where}every one of the {raw.n} samples failed ({why}): "
+                    f"the tolerances are too large for the {model} model at this pose"
+                )
             if raw.n_failed:
                 where = "" if single else f"p[{k}]: "
-                warnings.warn(f"{where}{raw.n_failed} of the {raw.n} exact-model samples failed (Newton did not "
-                              "converge) and are excluded from the statistics (see n_failed, failed_indices)",
-                              UserWarning, stacklevel=2)
+                warnings.warn(
+                    f"{where}{raw.n_failed} of the {raw.n} exact-model samples failed (Newton did not "
+                    "converge) and are excluded from the statistics (see n_failed, failed_indices)",
+                    UserWarning,
+                    stacklevel=2,
+                )
             results.append(MonteCarloResult(raw, model, pose.copy(), tol))
         return results[0] if single else results
 
@@ -284,6 +393,15 @@ class Machine(SynthesisMixin, WorkspaceMixin):
 class Orthoglide(Machine):
     """The Orthoglide (SPEC 1): L bar length, d parallelogram width, r = |P C_i|, a = |O A_i|
     (None: the start of the stroke that covers the workspace cube, a = r + L + 73.21)."""
+
+    # Dimensions (mm) and named points (mm), set as read-only attributes by Machine.__init_subclass__.
+    L: float
+    d: float
+    r: float
+    a: float
+    Q1: np.ndarray
+    O: np.ndarray
+    Q2: np.ndarray
 
     _machine_name = "orthoglide"
 
@@ -295,6 +413,17 @@ class LinearDelta(Machine):
     """The linear Delta / Kossel-type machine (SPEC 6.1): towers at 210, 330, 90 degrees with
     vertical guides; L rod length, R_a carriage-joint radius, r_e effector-joint radius
     (firmware delta_radius = R_a - r_e), d rod spacing (an assumption, not a firmware value)."""
+
+    # Dimensions (mm) and named points (mm), set as read-only attributes by Machine.__init_subclass__.
+    L: float
+    R_a: float
+    r_e: float
+    d: float
+    O: np.ndarray
+    center: np.ndarray
+    top: np.ndarray
+    toward_tower1: np.ndarray
+    away_from_tower1: np.ndarray
 
     _machine_name = "linear_delta"
 
@@ -314,6 +443,5 @@ def machine(name: str, **dims) -> Machine:
     for cls in Machine.__subclasses__():
         if cls._machine_name == name and cls.__name__ == infos[name]["class_name"]:
             return cls(**dims)
-    cls = type(infos[name]["class_name"], (Machine,), {"_machine_name": name,
-                                                        "__doc__": infos[name]["description"]})
+    cls = type(infos[name]["class_name"], (Machine,), {"_machine_name": name, "__doc__": infos[name]["description"]})
     return cls(**dims)

@@ -1,4 +1,5 @@
 """Tolerance specifications and the results of the tolerance analysis (SPEC 4)."""
+
 from __future__ import annotations
 
 import warnings
@@ -36,8 +37,9 @@ class Tolerances:
 
     __slots__ = ("_distribution", "_parameters", "_k_sigma", "_values", "_length", "_angle")
 
-    def __init__(self, *, length=0.05, angle=np.deg2rad(0.03), distribution="normal", k_sigma=3.0,
-                 parameters="raw", values=None):
+    def __init__(
+        self, *, length=0.05, angle=np.deg2rad(0.03), distribution="normal", k_sigma=3.0, parameters="raw", values=None
+    ):
         self._distribution = v.choice(distribution, "distribution", DISTRIBUTIONS)
         self._parameters = v.choice(parameters, "parameters", PARAMETER_SETS)
         self._k_sigma = v.positive(k_sigma, "k_sigma")
@@ -64,12 +66,12 @@ class Tolerances:
     # Validated once, then read-only: the attributes cannot be reassigned (and no others added).
     @property
     def distribution(self) -> str:
-        """"normal", "uniform" or "truncnormal"."""
+        """ "normal", "uniform" or "truncnormal"."""
         return self._distribution
 
     @property
     def parameters(self) -> str:
-        """"raw" (the 60 raw errors) or "paper" (the 33 parameters of J)."""
+        """ "raw" (the 60 raw errors) or "paper" (the 33 parameters of J)."""
         return self._parameters
 
     @property
@@ -119,8 +121,10 @@ class Tolerances:
             what = f"length={self.length:g}, angle={self.angle:g}"
         else:
             what = f"values=<{len(self.values)} values>"
-        return (f"Tolerances({what}, distribution={self.distribution!r}, k_sigma={self.k_sigma:g}, "
-                f"parameters={self.parameters!r})")
+        return (
+            f"Tolerances({what}, distribution={self.distribution!r}, k_sigma={self.k_sigma:g}, "
+            f"parameters={self.parameters!r})"
+        )
 
 
 ANGLE_WARNING = 0.1  # rad (5.7 deg): larger angle tolerances or errors are probably degrees by mistake
@@ -131,11 +135,16 @@ def _warn_large_angles(values: np.ndarray, name: str, parameters: str = "raw") -
     vals = np.abs(np.asarray(values, float))
     angles = vals[..., _is_angle(parameters)]
     if angles.size and angles.max() > ANGLE_WARNING:
-        labels = np.array(_core.RAW_PARAMETERS if parameters == "raw" else _core.POSITION_PARAMETERS)[_is_angle(parameters)]
+        labels = np.array(_core.RAW_PARAMETERS if parameters == "raw" else _core.POSITION_PARAMETERS)[
+            _is_angle(parameters)
+        ]
         k = int(np.argmax(angles.reshape(-1, angles.shape[-1]).max(axis=0)))
-        warnings.warn(f"{name}: angle {labels[k]} = {angles.max():g} rad ({np.rad2deg(angles.max()):.3g} deg) is above "
-                      f"{ANGLE_WARNING:g} rad; angles are in radians (np.deg2rad converts degrees)",
-                      UserWarning, stacklevel=3)
+        warnings.warn(
+            f"{name}: angle {labels[k]} = {angles.max():g} rad ({np.rad2deg(angles.max()):.3g} deg) is above "
+            f"{ANGLE_WARNING:g} rad; angles are in radians (np.deg2rad converts degrees)",
+            UserWarning,
+            stacklevel=3,
+        )
 
 
 def _check_tol(tol) -> Tolerances:
@@ -208,6 +217,8 @@ class MonteCarloResult:
         return self._samples
 
     def __repr__(self):
-        return (f"MonteCarloResult(model={self.model!r}, n={self.n}, p_position={self.p_position:.4f}"
-                f"+-{self.se_position:.4f}, p_orientation={self.p_orientation:.4f}+-{self.se_orientation:.4f}, "
-                f"n_failed={self.n_failed})")
+        return (
+            f"MonteCarloResult(model={self.model!r}, n={self.n}, p_position={self.p_position:.4f}"
+            f"+-{self.se_position:.4f}, p_orientation={self.p_orientation:.4f}+-{self.se_orientation:.4f}, "
+            f"n_failed={self.n_failed})"
+        )

@@ -1,5 +1,6 @@
 """Argument checking for the public API: every bad input becomes a ValueError or TypeError
 whose message names the argument and says what is allowed."""
+
 from __future__ import annotations
 
 import numbers

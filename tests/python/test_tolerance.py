@@ -1,5 +1,6 @@
 """Tolerance analysis (SPEC 4): worst case against brute force, closed form against
 independent computations and Monte Carlo, exact against linear model, reproducibility."""
+
 import itertools
 import signal
 import subprocess
@@ -33,11 +34,12 @@ def test_worst_case_against_brute_force_on_subsets(m, pose):
     rng = np.random.default_rng(1)
     p = getattr(m, pose)
     s = m.dvm(p)
-    for trial in range(4):
+    for _trial in range(4):
         subset = rng.choice(60, size=12, replace=False)
         values = np.zeros(60)
         values[subset] = rng.uniform(0.01, 0.1, size=12) * np.where(
-            np.array([pkmsens.RAW_PARAMETERS[k].startswith("dth") for k in subset]), 0.01, 1.0)
+            np.array([pkmsens.RAW_PARAMETERS[k].startswith("dth") for k in subset]), 0.01, 1.0
+        )
         wc = m.worst_case(p, pkmsens.Tolerances(values=values))
         Gp = s.J_raw[:, subset] * values[subset]
         Go = s.J_theta_raw[:, subset] * values[subset]
@@ -80,23 +82,26 @@ def test_closed_form_isotropic_case_equals_chi_square(m):
     assert np.ptp(lam) < 1e-12 * lam.max()
     for t in (0.01, 0.05, 0.1, 0.3):
         P, _ = m.probability(m.O, tol, position=t)
-        assert P == pytest.approx(stats.chi2.cdf(t ** 2 / lam[0], 3), abs=1e-9)
+        assert P == pytest.approx(stats.chi2.cdf(t**2 / lam[0], 3), abs=1e-9)
 
 
 def test_closed_form_against_numerical_integration(m):
     """P(|X| <= t) for X ~ N(0, cov) by scipy integration in the eigenbasis (independent)."""
     from scipy import integrate
+
     tol = pkmsens.Tolerances(k_sigma=1.0)
     s = m.dvm(m.Q2)
     cov = (s.J_raw * tol.sigma) @ (s.J_raw * tol.sigma).T
     lam = np.linalg.eigvalsh(cov)
     t = 0.3
+
     # Condition on x2, x3: P = E[ P(|x1| <= sqrt(t^2 - l2 z2^2 - l3 z3^2)) ].
     def inner(z3, z2):
-        rest = t ** 2 - lam[1] * z2 ** 2 - lam[2] * z3 ** 2
+        rest = t**2 - lam[1] * z2**2 - lam[2] * z3**2
         if rest <= 0:
             return 0.0
         return (2 * stats.norm.cdf(np.sqrt(rest / lam[0])) - 1) * stats.norm.pdf(z2) * stats.norm.pdf(z3)
+
     b2, b3 = t / np.sqrt(lam[1]), t / np.sqrt(lam[2])
     ref, _ = integrate.dblquad(inner, -b2, b2, lambda z2: -b3, lambda z2: b3, epsabs=1e-10)
     P, _ = m.probability(m.Q2, tol, position=t)
@@ -140,6 +145,7 @@ def test_exact_orientation_error_is_the_rotation_angle(m):
     assert r.mean[1] == pytest.approx(np.linalg.norm(theta, axis=1).mean(), rel=1e-12)
     # theta is the rotation vector of the platform: its norm is the angle of Rot(theta).
     from scipy.spatial.transform import Rotation
+
     angles = Rotation.from_rotvec(theta).magnitude()
     np.testing.assert_allclose(angles, np.linalg.norm(theta, axis=1), rtol=1e-12)
 
@@ -147,12 +153,15 @@ def test_exact_orientation_error_is_the_rotation_angle(m):
 def test_bit_identical_for_any_thread_count(m):
     tol = pkmsens.Tolerances(distribution="truncnormal")
     for model, n in (("linear", 100_000), ("exact", 20_000)):
-        runs = [m.monte_carlo(m.Q2, tol, n=n, seed=42, threads=t, model=model, keep_samples=True)
-                for t in (1, 2, 4, 8)]
+        runs = [m.monte_carlo(m.Q2, tol, n=n, seed=42, threads=t, model=model, keep_samples=True) for t in (1, 2, 4, 8)]
         for r in runs[1:]:
             np.testing.assert_array_equal(r.samples, runs[0].samples)
             assert (r.p_position, r.p_orientation, r.mean, r.std) == (
-                runs[0].p_position, runs[0].p_orientation, runs[0].mean, runs[0].std)
+                runs[0].p_position,
+                runs[0].p_orientation,
+                runs[0].mean,
+                runs[0].std,
+            )
             np.testing.assert_array_equal(r.histogram_position[1], runs[0].histogram_position[1])
     a = m.monte_carlo(m.Q2, tol, n=10_000, seed=1)
     b = m.monte_carlo(m.Q2, tol, n=10_000, seed=2)
@@ -217,22 +226,39 @@ def test_progress_and_ctrl_c(tmp_path):
     assert "samples" in err  # the tqdm bar was drawn
 
 
-@pytest.mark.parametrize("kwargs, words", [
-    (dict(length=-0.1), "length"), (dict(angle=np.nan), "angle"), (dict(distribution="cauchy"), "distribution"),
-    (dict(parameters="mine"), "parameters"), (dict(values=np.ones(59)), "values"),
-    (dict(values=np.ones(60) * -1), "values"), (dict(values=np.ones(60), parameters="paper"), "values"),
-    (dict(k_sigma=0), "k_sigma"), (dict(values=[np.nan] * 60), "values"),
-])
+@pytest.mark.parametrize(
+    "kwargs, words",
+    [
+        (dict(length=-0.1), "length"),
+        (dict(angle=np.nan), "angle"),
+        (dict(distribution="cauchy"), "distribution"),
+        (dict(parameters="mine"), "parameters"),
+        (dict(values=np.ones(59)), "values"),
+        (dict(values=np.ones(60) * -1), "values"),
+        (dict(values=np.ones(60), parameters="paper"), "values"),
+        (dict(k_sigma=0), "k_sigma"),
+        (dict(values=[np.nan] * 60), "values"),
+    ],
+)
 def test_bad_tolerances(kwargs, words):
     with pytest.raises((ValueError, TypeError), match=words):
         pkmsens.Tolerances(**kwargs)
 
 
-@pytest.mark.parametrize("kwargs, words", [
-    (dict(n=0), "n"), (dict(n=-5), "n"), (dict(n=1.5), "n"), (dict(model="quadratic"), "model"),
-    (dict(position=-0.1), "position"), (dict(orientation=np.nan), "orientation"), (dict(bins=0), "bins"),
-    (dict(threads=-1), "threads"), (dict(seed=-1), "seed"),
-])
+@pytest.mark.parametrize(
+    "kwargs, words",
+    [
+        (dict(n=0), "n"),
+        (dict(n=-5), "n"),
+        (dict(n=1.5), "n"),
+        (dict(model="quadratic"), "model"),
+        (dict(position=-0.1), "position"),
+        (dict(orientation=np.nan), "orientation"),
+        (dict(bins=0), "bins"),
+        (dict(threads=-1), "threads"),
+        (dict(seed=-1), "seed"),
+    ],
+)
 def test_bad_monte_carlo_arguments(m, kwargs, words):
     with pytest.raises((ValueError, TypeError), match=words):
         m.monte_carlo(m.O, pkmsens.Tolerances(), **{"n": 100, **kwargs})
@@ -275,8 +301,14 @@ def test_tolerances_copy_the_callers_values():
 def test_tolerances_are_immutable_after_validation():
     """Regression: reassigning an attribute bypassed the bounds checked at construction."""
     tol = pkmsens.Tolerances(length=0.05, angle=0.001, distribution="uniform")
-    for name, bad in [("length", -1.0), ("angle", float("nan")), ("k_sigma", 0.0), ("distribution", "cauchy"),
-                      ("parameters", "paper"), ("values", np.full(60, -1.0))]:
+    for name, bad in [
+        ("length", -1.0),
+        ("angle", float("nan")),
+        ("k_sigma", 0.0),
+        ("distribution", "cauchy"),
+        ("parameters", "paper"),
+        ("values", np.full(60, -1.0)),
+    ]:
         with pytest.raises(AttributeError):
             setattr(tol, name, bad)
     with pytest.raises(AttributeError):
@@ -285,6 +317,7 @@ def test_tolerances_are_immutable_after_validation():
         tol.values[0] = -1.0
     assert tol.length == 0.05 and tol.distribution == "uniform" and np.all(tol.values >= 0)
     import pickle
+
     back = pickle.loads(pickle.dumps(tol))
     assert np.array_equal(back.values, tol.values) and back.distribution == "uniform"
     with pytest.raises(ValueError):
@@ -297,10 +330,24 @@ def test_monte_carlo_statistics_at_extreme_scales(m, scale):
     model is linear, so every statistic scales with the tolerances (same draws)."""
     p = np.array([40.0, -25.0, 60.0])
     for shortcut in (True, False):
-        base = m.monte_carlo(p, pkmsens.Tolerances(length=0.05, angle=0.001), n=20000, seed=2,
-                             position=0.05, orientation=0.001, gaussian_shortcut=shortcut)
-        tiny = m.monte_carlo(p, pkmsens.Tolerances(length=0.05 * scale, angle=0.001 * scale), n=20000, seed=2,
-                             position=0.05 * scale, orientation=0.001 * scale, gaussian_shortcut=shortcut)
+        base = m.monte_carlo(
+            p,
+            pkmsens.Tolerances(length=0.05, angle=0.001),
+            n=20000,
+            seed=2,
+            position=0.05,
+            orientation=0.001,
+            gaussian_shortcut=shortcut,
+        )
+        tiny = m.monte_carlo(
+            p,
+            pkmsens.Tolerances(length=0.05 * scale, angle=0.001 * scale),
+            n=20000,
+            seed=2,
+            position=0.05 * scale,
+            orientation=0.001 * scale,
+            gaussian_shortcut=shortcut,
+        )
         rtol = 1e-7 if shortcut else 1e-12
         np.testing.assert_allclose(np.array(tiny.mean) / scale, base.mean, rtol=rtol)
         np.testing.assert_allclose(np.array(tiny.std) / scale, base.std, rtol=rtol)
@@ -317,12 +364,13 @@ def test_probability_at_tiny_thresholds(m):
     assert 0.01 < p_pos < 0.99 and 0.01 < p_ori < 0.99
     for scale in (1e-300, 1e-200, 1e-5):
         small = pkmsens.Tolerances(length=0.05 * scale, angle=0.001 * scale)
-        np.testing.assert_allclose(m.probability(m.Q1, small, position=0.1 * scale, orientation=0.002 * scale),
-                                   (p_pos, p_ori), rtol=1e-9)
+        np.testing.assert_allclose(
+            m.probability(m.Q1, small, position=0.1 * scale, orientation=0.002 * scale), (p_pos, p_ori), rtol=1e-9
+        )
     assert m.probability(m.Q1, tol, position=1e-301, orientation=1e-301) == (0.0, 0.0)
     # Small ball probability: P(|X| <= t) -> (4/3) pi t^3 / ((2 pi)^(3/2) sqrt(det C)) as t -> 0.
     J = m.raw_jacobian(m.Q1)[:3]
-    C = J @ np.diag(tol.sigma ** 2) @ J.T
+    C = J @ np.diag(tol.sigma**2) @ J.T
     t = 1e-4
-    expected = 4 / 3 * np.pi * t ** 3 / ((2 * np.pi) ** 1.5 * np.sqrt(np.linalg.det(C)))
+    expected = 4 / 3 * np.pi * t**3 / ((2 * np.pi) ** 1.5 * np.sqrt(np.linalg.det(C)))
     np.testing.assert_allclose(m.probability(m.Q1, tol, position=t)[0], expected, rtol=1e-4)

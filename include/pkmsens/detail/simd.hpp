@@ -20,7 +20,7 @@ SimdTarget simd_target();                // the target in use
 // Forces a target (for tests and benchmarks); throws InvalidArgument if it is not supported.
 void set_simd_target(SimdTarget target);
 
-// Box-Muller on n pairs of words (see monte_carlo_draw.cpp) with the current target.
+// Box-Muller on n pairs of words (see src/random.cpp) with the current target.
 void box_muller_simd(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
 // Philox4x64-10 of the counters (c0[q], c1[q], c2, c3), q < n, key (k0, k1): word w of counter q
 // into out[w * n + q], with the current target (vectorised on AVX-512; scalar elsewhere, where
