@@ -53,7 +53,7 @@ step_clang() {
   cmake -S "$ROOT" -B "$build" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE=-O1 \
     -DPKMSENS_BUILD_TESTS=ON -DPKMSENS_BUILD_BENCH=OFF -DPKMSENS_PYTHON= >/dev/null
   cmake --build "$build" -j "$JOBS" --target pkmsens_tests
-  run_ctest "$build" -R '^cpp: '
+  run_ctest "$build" -R '^cpp\.'
 }
 
 step_docs() {

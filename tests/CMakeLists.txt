@@ -12,9 +12,9 @@ add_executable(pkmsens_tests
 target_link_libraries(pkmsens_tests PRIVATE pkmsens::pkmsens Catch2::Catch2 Boost::headers)
 target_include_directories(pkmsens_tests PRIVATE ${RANDOM123_INCLUDE_DIR})
 include(Catch)
-# Every TEST_CASE becomes one ctest test "cpp: <name>" (scripts/check_ctest_catch.sh checks that
+# Every TEST_CASE becomes one ctest test "cpp.<name>" (scripts/check_ctest_catch.sh checks that
 # none is lost or split).
-catch_discover_tests(pkmsens_tests TEST_PREFIX "cpp: ")
+catch_discover_tests(pkmsens_tests TEST_PREFIX "cpp.")
 
 # The installed package works for an outside CMake project (find_package), and
 # add_subdirectory works too.
