@@ -43,9 +43,9 @@
 #pragma GCC diagnostic pop
 #endif
 
+#include <pkmsens/detail/gchisq.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gchisq.hpp>
-#include <pkmsens/detail/gchisq.hpp>
 
 #include <boost/math/quadrature/gauss_kronrod.hpp>
 #include <boost/math/quadrature/trapezoidal.hpp>
@@ -122,8 +122,8 @@ Saddle saddle_positive(const std::vector<WeightGroup>& g, double x, double r) {
   };
   const double lo = 0.5 / x, hi = (2.0 + r) / x;
   std::uintmax_t iters = 200;
-  const auto root = boost::math::tools::toms748_solve(
-      dphi, lo, hi, dphi(lo), dphi(hi), boost::math::tools::eps_tolerance<double>(30), iters);
+  const auto root = boost::math::tools::toms748_solve(dphi, lo, hi, dphi(lo), dphi(hi),
+                                                      boost::math::tools::eps_tolerance<double>(30), iters);
   Saddle s;
   s.c = 0.5 * (root.first + root.second);
   s.b.resize(g.size());
@@ -150,8 +150,8 @@ Saddle saddle_negative(const std::vector<WeightGroup>& g, double x) {
   const double lo = std::min(0.5, 0.5 * mmax / (x + 4.0));
   const double hi = 1.0 - 1.0 / (2.0 + msum);
   std::uintmax_t iters = 200;
-  const auto root = boost::math::tools::toms748_solve(
-      dphi, lo, hi, dphi(lo), dphi(hi), boost::math::tools::eps_tolerance<double>(30), iters);
+  const auto root = boost::math::tools::toms748_solve(dphi, lo, hi, dphi(lo), dphi(hi),
+                                                      boost::math::tools::eps_tolerance<double>(30), iters);
   const double delta = 0.5 * (root.first + root.second);
   Saddle s;
   s.c = -0.5 * (1.0 - delta);
@@ -163,7 +163,9 @@ Saddle saddle_negative(const std::vector<WeightGroup>& g, double x) {
 
 // log of the saddle-point approximation exp(phi(c)) / sqrt(2 pi phi''(c)) of the
 // probability represented by the contour through s; used to choose the side.
-double log_saddle_estimate(const Saddle& s) { return s.phi - 0.5 * std::log(2.0 * kPi * s.phi2); }
+double log_saddle_estimate(const Saddle& s) {
+  return s.phi - 0.5 * std::log(2.0 * kPi * s.phi2);
+}
 
 // The contour integral through saddle s: F(x) if s.c > 0, S(x) if s.c < 0.
 double contour_probability(const std::vector<WeightGroup>& g, double x, const Saddle& s) {
@@ -225,12 +227,12 @@ double contour_probability(const std::vector<WeightGroup>& g, double x, const Sa
     return std::isfinite(i) && e <= 1e-9 * std::abs(i) && l <= 1e3 * std::abs(i);
   };
   if (!acceptable(integral, err, l1)) {
-    integral = boost::math::quadrature::gauss_kronrod<double, 31>::integrate(integrand, 0.0, smax, 20, 1e-13,
-                                                                              &err, &l1);
+    integral =
+        boost::math::quadrature::gauss_kronrod<double, 31>::integrate(integrand, 0.0, smax, 20, 1e-13, &err, &l1);
     if (!acceptable(integral, err, l1)) {
       throw std::runtime_error("pkmsens::gchisq_cdf: contour quadrature did not converge (integral " +
-                               std::to_string(integral) + ", error estimate " + std::to_string(err) +
-                               ", L1 norm " + std::to_string(l1) + ")");
+                               std::to_string(integral) + ", error estimate " + std::to_string(err) + ", L1 norm " +
+                               std::to_string(l1) + ")");
     }
   }
   const double sign = s.c > 0 ? 1.0 : -1.0;
@@ -321,8 +323,8 @@ double gaussian_ball_probability(const Eigen::Ref<const MatX>& cov, double t) {
   if (scale == 0.0) return 1.0;  // X == 0
   const double asym = (cov - cov.transpose()).cwiseAbs().maxCoeff();
   if (asym > 1e-8 * scale) {
-    throw InvalidArgument("gaussian_ball_probability: cov is not symmetric (max |cov - cov^T| = " +
-                          std::to_string(asym) + ")");
+    throw InvalidArgument(
+        "gaussian_ball_probability: cov is not symmetric (max |cov - cov^T| = " + std::to_string(asym) + ")");
   }
   // P(|X| <= t) = P(|X / s| <= t / s): work on cov / s^2 (s a power of two near sqrt(scale))
   // so that neither the eigenvalues nor t^2 underflow or overflow.

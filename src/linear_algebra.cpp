@@ -6,8 +6,7 @@
 namespace pkmsens {
 namespace detail {
 
-void jacobi_eigen6(const Mat6& A0, Mat6& V,
-                   Vec6& d) {
+void jacobi_eigen6(const Mat6& A0, Mat6& V, Vec6& d) {
   Mat6 A = A0;
   V.setIdentity();
   for (int sweep = 0; sweep < 100; ++sweep) {

@@ -26,8 +26,7 @@ std::string fmt(const Vec3& v) {
 }
 
 template <int N>
-Eigen::Matrix<double, N, N> checked_inverse(const Eigen::Matrix<double, N, N>& M, const char* what,
-                                            const Vec3& p) {
+Eigen::Matrix<double, N, N> checked_inverse(const Eigen::Matrix<double, N, N>& M, const char* what, const Vec3& p) {
   Eigen::Matrix<double, N, N> inv;
   double cond = INFINITY;
   if (M.allFinite()) {
@@ -44,8 +43,8 @@ Eigen::Matrix<double, N, N> checked_inverse(const Eigen::Matrix<double, N, N>& M
   }
   if (!(cond < kMaxCondition)) {
     std::ostringstream s;
-    s << "p = " << fmt(p) << " is a singular pose: " << what << " has condition number " << cond
-      << " (limit " << kMaxCondition << ")";
+    s << "p = " << fmt(p) << " is a singular pose: " << what << " has condition number " << cond << " (limit "
+      << kMaxCondition << ")";
     throw SingularPose(s.str());
   }
   return inv;
@@ -62,12 +61,10 @@ Machine::Machine(const MachineCode& code, const std::map<std::string, double>& d
     if (index < 0) {
       std::string allowed;
       for (int k = 0; k < code.num_dims; ++k) allowed += std::string(k ? ", " : "") + code.dims[k].name;
-      throw InvalidArgument("unknown dimension '" + key + "' for machine '" + name_ +
-                            "'; allowed: " + allowed);
+      throw InvalidArgument("unknown dimension '" + key + "' for machine '" + name_ + "'; allowed: " + allowed);
     }
     if (!std::isfinite(value) || value <= 0 || value > 1e9)
-      throw InvalidArgument("dimension " + key + " must be a number in (0, 1e9] (mm), got " +
-                            std::to_string(value));
+      throw InvalidArgument("dimension " + key + " must be a number in (0, 1e9] (mm), got " + std::to_string(value));
     dims_[index] = value;
   }
   // Plain defaults first, then derived ones (which may read the others).
@@ -113,7 +110,9 @@ const Mat3& Machine::leg_frame(int leg) const {
   return R_[leg];
 }
 
-Vec3 Machine::guide_direction(int leg) const { return leg_frame(leg).col(0); }
+Vec3 Machine::guide_direction(int leg) const {
+  return leg_frame(leg).col(0);
+}
 
 Vec3 Machine::checked_joints(const Vec3& p) const {
   if (!p.allFinite()) throw InvalidArgument("pose p = " + fmt(p) + " must be finite");
@@ -128,7 +127,9 @@ Vec3 Machine::checked_joints(const Vec3& p) const {
   return rho;
 }
 
-Vec3 Machine::inverse_kinematics(const Vec3& p) const { return checked_joints(p); }
+Vec3 Machine::inverse_kinematics(const Vec3& p) const {
+  return checked_joints(p);
+}
 
 Vec3 Machine::forward_kinematics(const Vec3& rho) const {
   if (!rho.allFinite()) throw InvalidArgument("joint coordinates rho = " + fmt(rho) + " must be finite");
@@ -166,8 +167,7 @@ Vec3 Machine::forward_kinematics(const Vec3& rho) const {
   for (double t : roots) {
     const Vec3 P = P0 + t * n;
     double worst = INFINITY;
-    for (int i = 0; i < 3; ++i)
-      worst = std::min(worst, -code_->branch[i] * (P - S[i]).dot(guide_direction(i)) / L);
+    for (int i = 0; i < 3; ++i) worst = std::min(worst, -code_->branch[i] * (P - S[i]).dot(guide_direction(i)) / L);
     if (worst > best) {
       best = worst;
       chosen = P;
@@ -182,8 +182,7 @@ Mat3 Machine::bar_directions(const Vec3& p, const Vec3& rho) const {
   detail::check_finite(p, "p");
   detail::check_finite(rho, "rho");
   Mat3 w;
-  for (int i = 0; i < 3; ++i)
-    w.col(i) = (p + R_[i] * c0_.col(i) - R_[i] * (a0_.col(i) + rho(i) * Vec3::UnitX())) / L_;
+  for (int i = 0; i < 3; ++i) w.col(i) = (p + R_[i] * c0_.col(i) - R_[i] * (a0_.col(i) + rho(i) * Vec3::UnitX())) / L_;
   return w;
 }
 
@@ -216,8 +215,7 @@ Mat6x60 Machine::raw_jacobian(const Vec3& p) const {
   // The two bars of leg i depend only on leg i's 20 errors: dg/de is block diagonal.
   Mat6x60 X;
   for (int i = 0; i < 3; ++i)
-    X.middleCols<20>(20 * i).noalias() =
-        -Jx_inv.middleCols<2>(2 * i) * Je.block<2, 20>(2 * i, 20 * i);
+    X.middleCols<20>(20 * i).noalias() = -Jx_inv.middleCols<2>(2 * i) * Je.block<2, 20>(2 * i, 20 * i);
   return X;
 }
 
@@ -254,13 +252,13 @@ void Machine::closed_form(const Vec3& p, DvmResult* out) const {
   out->J_ptheta = Finv * H * out->J_theta;
   for (int i = 0; i < 3; ++i) {
     auto Ji = out->J.middleCols<11>(11 * i);
-    Ji.leftCols<7>() = out->J_pp.middleCols<7>(7 * i);      // dL, de (3), dthA (3)
-    Ji.col(4) += out->J_ptheta.col(6 * i + 2);              // dthAx: both routes
-    Ji.col(5) += out->J_ptheta.col(6 * i + 3);              // dthAy
-    Ji.col(7) = out->J_ptheta.col(6 * i + 0);               // dl
-    Ji.col(8) = out->J_ptheta.col(6 * i + 1);               // dm
-    Ji.col(9) = out->J_ptheta.col(6 * i + 4);               // dgx
-    Ji.col(10) = out->J_ptheta.col(6 * i + 5);              // dgy
+    Ji.leftCols<7>() = out->J_pp.middleCols<7>(7 * i);  // dL, de (3), dthA (3)
+    Ji.col(4) += out->J_ptheta.col(6 * i + 2);          // dthAx: both routes
+    Ji.col(5) += out->J_ptheta.col(6 * i + 3);          // dthAy
+    Ji.col(7) = out->J_ptheta.col(6 * i + 0);           // dl
+    Ji.col(8) = out->J_ptheta.col(6 * i + 1);           // dm
+    Ji.col(9) = out->J_ptheta.col(6 * i + 4);           // dgx
+    Ji.col(10) = out->J_ptheta.col(6 * i + 5);          // dgy
   }
 }
 
@@ -287,8 +285,7 @@ Vec6 Machine::nu_from(const Mat3x18& Jt) {
   for (int r = 0; r < 6; ++r) {
     Vec3 v;  // nu_xr, nu_yr, nu_zr
     for (int row = 0; row < 3; ++row)
-      v(row) = std::sqrt(Jt(row, r) * Jt(row, r) + Jt(row, 6 + r) * Jt(row, 6 + r) +
-                         Jt(row, 12 + r) * Jt(row, 12 + r));
+      v(row) = std::sqrt(Jt(row, r) * Jt(row, r) + Jt(row, 6 + r) * Jt(row, 6 + r) + Jt(row, 12 + r) * Jt(row, 12 + r));
     // Q_r = Rz(nu_z) Ry(nu_y) Rx(nu_x), the paper's matrix; nu_r = its rotation angle.
     const Mat3 Q = (Eigen::AngleAxisd(v.z(), Vec3::UnitZ()) * Eigen::AngleAxisd(v.y(), Vec3::UnitY()) *
                     Eigen::AngleAxisd(v.x(), Vec3::UnitX()))
@@ -328,8 +325,7 @@ PoseError Machine::pose_error(const Vec3& p, const Vec60& errors, const NewtonOp
   return pose_error(p, checked_joints(p), errors, options);
 }
 
-PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& errors,
-                              const NewtonOptions& options) const {
+PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& errors, const NewtonOptions& options) const {
   if (!errors.allFinite()) throw InvalidArgument("errors must be 60 finite numbers (SPEC 3.1 order)");
   if (!p.allFinite()) throw InvalidArgument("pose p = " + fmt(p) + " must be finite");
   if (!rho.allFinite()) throw InvalidArgument("joint coordinates rho = " + fmt(rho) + " must be finite");
@@ -348,19 +344,19 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
   Eigen::PartialPivLU<Mat6> lu;
   // The residual cannot be computed more accurately than a few ulps of the lengths involved:
   // the tolerance is never set below that floor (it matters only for very large machines).
-  const double tolerance =
-      std::max(options.tolerance, 8 * std::numeric_limits<double>::epsilon() * (L_ + p.norm()));
+  const double tolerance = std::max(options.tolerance, 8 * std::numeric_limits<double>::epsilon() * (L_ + p.norm()));
   double res = INFINITY, previous = INFINITY;
   bool refresh = true;  // evaluate and factorise the Jacobian at this iterate
   double lengths = 0, angles = 0;
   for (int i = 0; i < 3; ++i) {
     const auto leg = errors.segment<kRawPerLeg>(kRawPerLeg * i).cwiseAbs();
-    const double a = leg.segment<3>(raw::dthA).sum() + leg.segment<3>(raw::dthB).sum() + leg.segment<3>(raw::dthC).sum();
+    const double a =
+        leg.segment<3>(raw::dthA).sum() + leg.segment<3>(raw::dthB).sum() + leg.segment<3>(raw::dthC).sum();
     angles += a;
     lengths += leg.sum() - a;
   }
-  const double lever = L_ + a0_.colwise().norm().maxCoeff() + c0_.colwise().norm().maxCoeff() +
-                       rho.cwiseAbs().maxCoeff() + p.norm();
+  const double lever =
+      L_ + a0_.colwise().norm().maxCoeff() + c0_.colwise().norm().maxCoeff() + rho.cwiseAbs().maxCoeff() + p.norm();
   const double jump_limit = 1e3 * (lengths + lever * angles) + 1e-9 * L_;
   // Newton with a frozen Jacobian (chord method): for small errors the Jacobian barely changes,
   // so each step still gains several digits at a fraction of the cost; it is refreshed whenever
@@ -406,8 +402,9 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
     // a generous bound on |J| |e|) means Newton is heading for another assembly of the machine.
     if (!((P - p).norm() <= jump_limit)) {
       std::ostringstream msg;
-      msg << "pose error at p = " << fmt(p) << ": Newton left the neighbourhood of the nominal pose (|dp| = "
-          << (P - p).norm() << " mm); the errors are too large, or the pose is close to a singularity";
+      msg << "pose error at p = " << fmt(p)
+          << ": Newton left the neighbourhood of the nominal pose (|dp| = " << (P - p).norm()
+          << " mm); the errors are too large, or the pose is close to a singularity";
       throw NotConverged(msg.str());
     }
   }

@@ -130,15 +130,15 @@ void validate_options(const MonteCarloOptions& o) {
     throw InvalidArgument("MonteCarloOptions.bins must be in [1, 1000000], got " + std::to_string(o.bins));
   auto thr = [](double t, const char* name) {
     if (!std::isnan(t) && !(std::isfinite(t) && t >= 0))
-      throw InvalidArgument(std::string("MonteCarloOptions.") + name + " must be NaN (no probability) or finite and >= 0, got " +
-                            std::to_string(t));
+      throw InvalidArgument(std::string("MonteCarloOptions.") + name +
+                            " must be NaN (no probability) or finite and >= 0, got " + std::to_string(t));
   };
   thr(o.position, "position");
   thr(o.orientation, "orientation");
   auto rng = [](double r, const char* name) {
     if (!(std::isfinite(r) && r > 0))
-      throw InvalidArgument(std::string("MonteCarloOptions.") + name + " must be finite and > 0 (histogram range [0, " + name +
-                            "]), got " + std::to_string(r));
+      throw InvalidArgument(std::string("MonteCarloOptions.") + name + " must be finite and > 0 (histogram range [0, " +
+                            name + "]), got " + std::to_string(r));
   };
   rng(o.histogram_range[0], "histogram_range[0]");
   rng(o.histogram_range[1], "histogram_range[1]");
@@ -270,8 +270,9 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
           const std::uint64_t bfirst = first + static_cast<std::uint64_t>(b0);
           unsigned char* ok = st.ok.data();
           std::fill(ok, ok + bc, static_cast<unsigned char>(0));
-          Eigen::Ref<Mat6X> out = keep ? Eigen::Ref<Mat6X>(res.samples.middleCols(static_cast<Eigen::Index>(bfirst), bc))
-                                         : Eigen::Ref<Mat6X>(st.out.leftCols(bc));
+          Eigen::Ref<Mat6X> out = keep
+                                      ? Eigen::Ref<Mat6X>(res.samples.middleCols(static_cast<Eigen::Index>(bfirst), bc))
+                                      : Eigen::Ref<Mat6X>(st.out.leftCols(bc));
           model.evaluate(options.seed, bfirst, bc, out, ok);
           int nok = 0;
           double* np = st.np.data();

@@ -18,8 +18,8 @@ std::vector<std::string> per_leg(const std::vector<std::string>& names) {
 const std::vector<std::string> kRaw = {"dax",   "day",   "daz",   "drho",  "dthAx", "dthAy", "dthAz",
                                        "db",    "dthBx", "dthBy", "dthBz", "dL1",   "dL2",   "dc",
                                        "dthCx", "dthCy", "dthCz", "dCx",   "dCy",   "dCz"};
-const std::vector<std::string> kPosition = {"dL",    "dex",   "dey", "dez", "dthAx", "dthAy",
-                                            "dthAz", "dl",    "dm",  "dgx", "dgy"};
+const std::vector<std::string> kPosition = {"dL",    "dex", "dey", "dez", "dthAx", "dthAy",
+                                            "dthAz", "dl",  "dm",  "dgx", "dgy"};
 const std::vector<std::string> kOrientation = {"dl", "dm", "dthAx", "dthAy", "dgx", "dgy"};
 
 bool is_angle_label(const std::string& s) {

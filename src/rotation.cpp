@@ -35,8 +35,8 @@ Mat3 rotation_from_vector(const Vec3& v) {
 Vec3 rotation_to_vector(const Mat3& R) {
   detail::check_finite(R, "R (rotation matrix)");
   const Vec3 axis_sin(R(2, 1) - R(1, 2), R(0, 2) - R(2, 0), R(1, 0) - R(0, 1));
-  const double s = 0.5 * axis_sin.norm();       // sin(angle)
-  const double c = 0.5 * (R.trace() - 1.0);     // cos(angle)
+  const double s = 0.5 * axis_sin.norm();    // sin(angle)
+  const double c = 0.5 * (R.trace() - 1.0);  // cos(angle)
   const double angle = std::atan2(s, c);
   if (angle < 1e-6) {
     // angle / sin(angle) = 1 + angle^2 / 6 + ...

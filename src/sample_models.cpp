@@ -17,9 +17,8 @@ namespace {
 void check_jacobian(const Mat6X& J6, const ErrorSpec& spec, const char* who) {
   spec.validate();
   if (J6.cols() != spec.size())
-    throw InvalidArgument(std::string(who) + ": J6 has " + std::to_string(J6.cols()) +
-                          " columns but the spec has " + std::to_string(spec.size()) +
-                          " tolerances; they must match");
+    throw InvalidArgument(std::string(who) + ": J6 has " + std::to_string(J6.cols()) + " columns but the spec has " +
+                          std::to_string(spec.size()) + " tolerances; they must match");
   if (!J6.allFinite()) throw InvalidArgument(std::string(who) + ": J6 must be finite");
 }
 
@@ -34,8 +33,7 @@ double* scratch(std::size_t size) {
 
 // ---------------- models ----------------
 
-LinearModel::LinearModel(const Mat6X& J6, const ErrorSpec& spec)
-    : J6_(J6), spec_(spec), drawer_(spec) {
+LinearModel::LinearModel(const Mat6X& J6, const ErrorSpec& spec) : J6_(J6), spec_(spec), drawer_(spec) {
   check_jacobian(J6_, spec_, "LinearModel");
 }
 
@@ -52,8 +50,8 @@ void LinearModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, E
 GaussianModel::GaussianModel(const Mat6X& J6, const ErrorSpec& spec) {
   check_jacobian(J6, spec, "GaussianModel");
   if (spec.distribution != Distribution::normal)
-    throw InvalidArgument("GaussianModel: the spec distribution must be normal (got " +
-                          to_string(spec.distribution) + "); use LinearModel for other distributions");
+    throw InvalidArgument("GaussianModel: the spec distribution must be normal (got " + to_string(spec.distribution) +
+                          "); use LinearModel for other distributions");
   // C = J6 S J6^T = 4^k C1 with C1 = (Js 2^-k)(Js 2^-k)^T, Js = J6 diag(sigma) and 2^k the
   // binary magnitude of Js: C1 neither underflows nor overflows for errors of any scale, and
   // the power-of-two scaling is exact.
@@ -80,8 +78,10 @@ GaussianModel GaussianModel::from_covariance(const Mat6& covariance) {
   Vec6 d;
   detail::jacobi_eigen6(C1, V, d);
   if (d.minCoeff() < -1e-12 * std::max(C1.cwiseAbs().maxCoeff(), d.maxCoeff()))
-    throw InvalidArgument("GaussianModel::from_covariance: covariance must be positive semi-definite (smallest "
-                          "eigenvalue " + std::to_string(std::ldexp(d.minCoeff(), 2 * k)) + ")");
+    throw InvalidArgument(
+        "GaussianModel::from_covariance: covariance must be positive semi-definite (smallest "
+        "eigenvalue " +
+        std::to_string(std::ldexp(d.minCoeff(), 2 * k)) + ")");
   g.factorize(C1, k);
   return g;
 }
@@ -104,8 +104,7 @@ void GaussianModel::evaluate(std::uint64_t seed, std::uint64_t first, int count,
   std::fill(ok, ok + count, static_cast<unsigned char>(1));
 }
 
-FunctionModel::FunctionModel(const ErrorSpec& spec, Function fn)
-    : spec_(spec), drawer_(spec), fn_(std::move(fn)) {
+FunctionModel::FunctionModel(const ErrorSpec& spec, Function fn) : spec_(spec), drawer_(spec), fn_(std::move(fn)) {
   if (!fn_) throw InvalidArgument("FunctionModel: fn must not be empty");
 }
 

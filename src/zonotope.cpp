@@ -112,8 +112,7 @@ Generators merge_parallel(const MatX& G) {
 // Returns y = sum_j side[j] h_j and the number of coplanar generators. This is the
 // innermost loop; the reconstruction of the best vertex calls it again, so it makes
 // exactly the same decisions.
-std::size_t classify(const Generators& gen, std::size_t k, std::size_t l, Vec3& c,
-                     std::vector<double>& side, Vec3& y) {
+std::size_t classify(const Generators& gen, std::size_t k, std::size_t l, Vec3& c, std::vector<double>& side, Vec3& y) {
   c = gen.u(k).cross(gen.u(l)).normalized();
   const double cx = c.x(), cy = c.y(), cz = c.z();
   const std::size_t m = gen.m;
@@ -150,8 +149,8 @@ std::size_t classify(const Generators& gen, std::size_t k, std::size_t l, Vec3& 
 // Angular order of the coplanar generators S (side == 0) in the facet plane (normal c),
 // each oriented into the half-plane of angles [0, pi): order = generator indices,
 // orient = +-1.
-void angular_order(const Generators& gen, const Vec3& c, const std::vector<double>& side,
-                   std::size_t k, std::vector<std::size_t>& order, std::vector<double>& orient) {
+void angular_order(const Generators& gen, const Vec3& c, const std::vector<double>& side, std::size_t k,
+                   std::vector<std::size_t>& order, std::vector<double>& orient) {
   const Vec3 e1 = gen.u(k);
   const Vec3 e2 = c.cross(e1).normalized();
   std::vector<std::pair<double, std::size_t>> ang;

@@ -13,20 +13,20 @@ namespace pkmsens {
 
 // Results of the differential vector method at one pose (SPEC 3.3).
 struct DvmResult {
-  Mat3x33 J;              // delta p = J eps_q (closed form)
-  Mat3x18 J_theta;        // delta theta = J_tt eps_theta (closed form)
-  Mat3x21 J_pp;           // F^-1 G
-  Mat3x18 J_ptheta;       // F^-1 H J_tt
-  Mat3x60 J_raw;          // from the generated linearisation: delta p per raw error
-  Mat3x60 J_theta_raw;    // from the generated linearisation: delta theta per raw error
+  Mat3x33 J;            // delta p = J eps_q (closed form)
+  Mat3x18 J_theta;      // delta theta = J_tt eps_theta (closed form)
+  Mat3x21 J_pp;         // F^-1 G
+  Mat3x18 J_ptheta;     // F^-1 H J_tt
+  Mat3x60 J_raw;        // from the generated linearisation: delta p per raw error
+  Mat3x60 J_theta_raw;  // from the generated linearisation: delta theta per raw error
 };
 
 // The exact pose error for given raw errors (SPEC 3.2).
 struct PoseError {
-  Vec3 dp;         // P - P_target (mm)
-  Vec3 theta;      // rotation vector of the platform (rad, base frame)
-  int iterations;  // Newton iterations used
-  double residual; // final max |g_ij| (mm)
+  Vec3 dp;          // P - P_target (mm)
+  Vec3 theta;       // rotation vector of the platform (rad, base frame)
+  int iterations;   // Newton iterations used
+  double residual;  // final max |g_ij| (mm)
 };
 
 struct NewtonOptions {
@@ -61,8 +61,8 @@ class Machine {
   const Mat3& c0() const { return c0_; }
 
   // Kinematics (SPEC 1).
-  Vec3 inverse_kinematics(const Vec3& p) const;   // throws UnreachablePose
-  Vec3 forward_kinematics(const Vec3& rho) const; // throws UnreachablePose
+  Vec3 inverse_kinematics(const Vec3& p) const;             // throws UnreachablePose
+  Vec3 forward_kinematics(const Vec3& rho) const;           // throws UnreachablePose
   Vec3 velocity_transmission_factors(const Vec3& p) const;  // singular values of dP/drho, descending
   // w_i (columns): unit bar directions (C_i - B_i)/L at the nominal pose (p, rho finite).
   Mat3 bar_directions(const Vec3& p, const Vec3& rho) const;
@@ -89,8 +89,7 @@ class Machine {
   // Throws SingularPose (with the condition number) or NotConverged.
   PoseError pose_error(const Vec3& p, const Vec60& errors, const NewtonOptions& options = {}) const;
   // The same with the nominal joint coordinates already known (rho = inverse_kinematics(p)).
-  PoseError pose_error(const Vec3& p, const Vec3& rho, const Vec60& errors,
-                       const NewtonOptions& options) const;
+  PoseError pose_error(const Vec3& p, const Vec3& rho, const Vec60& errors, const NewtonOptions& options) const;
 
   // Checks that p is finite, reachable and not singular; returns rho. Used by every method.
   Vec3 checked_joints(const Vec3& p) const;

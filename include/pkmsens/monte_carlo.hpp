@@ -69,10 +69,10 @@ struct NormStats {
   double threshold = std::numeric_limits<double>::quiet_NaN();
   double p = std::numeric_limits<double>::quiet_NaN();   // P(norm <= threshold) = count_le / n_ok
   double se = std::numeric_limits<double>::quiet_NaN();  // sqrt(p (1 - p) / n_ok)
-  VecX hist_edges;    // bins + 1 edges on [0, range]
-  VecX hist_density;  // bins values: count / (n_ok * width); integrates to the in-range fraction
-  std::uint64_t overflow = 0;    // samples with norm > range
-  std::uint64_t n_ok = 0;        // samples in these statistics
+  VecX hist_edges;                                       // bins + 1 edges on [0, range]
+  VecX hist_density;           // bins values: count / (n_ok * width); integrates to the in-range fraction
+  std::uint64_t overflow = 0;  // samples with norm > range
+  std::uint64_t n_ok = 0;      // samples in these statistics
 
   // Quantile q in [0, 1] (throws otherwise; NaN if n_ok == 0). q = 0 and q = 1 give the exact
   // min and max. Otherwise from a fine histogram of fine_counts.size() = bins * ceil(16384 /
@@ -88,9 +88,9 @@ struct NormStats {
 // Statistics of a Monte Carlo run. position / orientation hold the statistics of |dp| and
 // |dtheta|; p_position() etc. are the names of pkmsens.MonteCarloResult in Python.
 struct MonteCarloResult {
-  std::uint64_t n = 0;         // samples evaluated (= options.n unless cancelled)
-  std::uint64_t n_ok = 0;      // samples in the statistics
-  std::uint64_t n_failed = 0;  // ok = 0, or an output that is not finite
+  std::uint64_t n = 0;                        // samples evaluated (= options.n unless cancelled)
+  std::uint64_t n_ok = 0;                     // samples in the statistics
+  std::uint64_t n_failed = 0;                 // ok = 0, or an output that is not finite
   std::vector<std::uint64_t> failed_indices;  // the first (lowest) 1000 failed sample indices, ascending
   NormStats position, orientation;
   // 6 x options.n if keep_samples (column i = sample i; columns of failed or, after a cancel,
@@ -112,11 +112,11 @@ struct MonteCarloResult {
 // Exceptions thrown inside a worker are rethrown here after all threads stopped.
 MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptions& options);
 
-constexpr int kChunkSize = 8192;        // samples per work unit (fixed, independent of threads)
-constexpr int kEvalBlock = 256;         // samples per model.evaluate() call inside a chunk
+constexpr int kChunkSize = 8192;  // samples per work unit (fixed, independent of threads)
+constexpr int kEvalBlock = 256;   // samples per model.evaluate() call inside a chunk
 constexpr std::size_t kMaxFailedIndices = 1000;
 constexpr std::uint64_t kMaxSamples = std::uint64_t(1) << 53;  // n is exact as a double up to here
-constexpr int kMaxThreads = 4096;  // the largest MonteCarloOptions::threads
+constexpr int kMaxThreads = 4096;                              // the largest MonteCarloOptions::threads
 
 // Monte Carlo at p. options.histogram_range entries <= 0 choose the histogram range
 // automatically (the exact worst case for bounded distributions, the 1 - 1e-6 quantile of the

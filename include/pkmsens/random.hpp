@@ -31,7 +31,7 @@ std::string to_string(Distribution distribution);
 struct ErrorSpec {
   VecX tolerance;  // t_k >= 0, finite; size m >= 1
   Distribution distribution = Distribution::normal;
-  double k_sigma = 3.0;  // > 0, finite
+  double k_sigma = 3.0;   // > 0, finite
   void validate() const;  // throws InvalidArgument
   Eigen::Index size() const { return tolerance.size(); }
   // sigma_k = t_k / k_sigma (the standard deviation of the untruncated normal).
@@ -43,8 +43,7 @@ struct ErrorSpec {
 void draw_errors(const ErrorSpec& spec, std::uint64_t seed, std::uint64_t sample_index, double* out);
 // Raw errors of samples [first, first + E.cols()) into E (m x count, one column per sample).
 // The hot path: Philox4x64 + a vectorised Box-Muller (own log/sin/cos kernels, < 1 ulp-ish).
-void draw_errors_block(const ErrorSpec& spec, std::uint64_t seed, std::uint64_t first,
-                       Eigen::Ref<MatX> E);
+void draw_errors_block(const ErrorSpec& spec, std::uint64_t seed, std::uint64_t first, Eigen::Ref<MatX> E);
 // k standard normals per sample (k = Z.rows() >= 1) for samples [first, first + Z.cols()).
 // Row r of sample i is the same number as draw_errors() gives for parameter r of a normal spec
 // with sigma = 1 (so the streams are shared: z_r(i) depends only on (seed, i, r)).
@@ -61,7 +60,7 @@ class ErrorDrawer {
 
  private:
   Distribution dist_;
-  double a_;               // k_sigma (truncation point in standard units)
+  double a_;    // k_sigma (truncation point in standard units)
   VecX scale_;  // sigma_k (normal, truncnormal) or t_k (uniform)
 };
 }  // namespace detail

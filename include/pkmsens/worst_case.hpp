@@ -10,11 +10,11 @@ namespace pkmsens {
 
 // pkmsens.WorstCase in Python.
 struct WorstCase {
-  double position = 0;                         // exact max |dp| over the tolerance box (mm)
-  double orientation = 0;                      // exact max |dtheta| (rad)
+  double position = 0;                             // exact max |dp| over the tolerance box (mm)
+  double orientation = 0;                          // exact max |dtheta| (rad)
   std::array<double, 2> position_bounds = {0, 0};  // cheap bounds: sum_k t_k |J_:k| and |sum_k t_k |J_:k||
   std::array<double, 2> orientation_bounds = {0, 0};
-  VecX position_errors;                        // the maximising error vector (a vertex of the box)
+  VecX position_errors;  // the maximising error vector (a vertex of the box)
   VecX orientation_errors;
 };
 

@@ -10,12 +10,12 @@
 namespace pkmsens {
 
 struct ZonotopeMax {
-  double value = 0;       // exact max over s in [-1,1]^n of |G s|_2
+  double value = 0;           // exact max over s in [-1,1]^n of |G s|_2
   Vec3 point = Vec3::Zero();  // G s at the maximiser (a vertex of Z)
-  VecX signs;  // the maximising s, entries +1/-1 (+1 for zero columns, which
-                          // do not move G s: signs .* t is always a vertex of the box)
-  double bound_sum = 0;   // cheap bound sum_k |g_k|_2
-  double bound_abs = 0;   // cheap bound | sum_k |g_k| (component-wise abs) |_2
+  VecX signs;                 // the maximising s, entries +1/-1 (+1 for zero columns, which
+                              // do not move G s: signs .* t is always a vertex of the box)
+  double bound_sum = 0;       // cheap bound sum_k |g_k|_2
+  double bound_abs = 0;       // cheap bound | sum_k |g_k| (component-wise abs) |_2
 };
 
 // G: 3 x n generators (any n >= 0; n = 0 or G = 0 give value 0). value, point and signs

@@ -46,11 +46,14 @@ py::dict machine_info(const MachineCode& c) {
 }  // namespace
 
 void bind_machine(py::module_& m) {
-  m.def("machines", [] {
-    py::list out;
-    for (const MachineCode* c : Machine::available()) out.append(machine_info(*c));
-    return out;
-  }, "Information on every generated machine.");
+  m.def(
+      "machines",
+      [] {
+        py::list out;
+        for (const MachineCode* c : Machine::available()) out.append(machine_info(*c));
+        return out;
+      },
+      "Information on every generated machine.");
 
   py::class_<Machine>(m, "Machine")
       .def(py::init([](const std::string& name, const std::map<std::string, double>& dims) {
@@ -59,62 +62,75 @@ void bind_machine(py::module_& m) {
            py::arg("name"), py::arg("dims"))
       .def_property_readonly("name", &Machine::name)
       .def_property_readonly("info", [](const Machine& self) { return machine_info(self.code()); })
-      .def_property_readonly("dims", [](const Machine& self) {
-        py::dict d;
-        for (int k = 0; k < self.code().num_dims; ++k) d[self.code().dims[k].name] = self.dims()[k];
-        return d;
-      })
-      .def_property_readonly("leg_frames", [](const Machine& self) {
-        std::vector<Mat3> v = {self.leg_frame(0), self.leg_frame(1), self.leg_frame(2)};
-        return v;
-      })
-      .def("inverse_kinematics", [](const Machine& self, const Array& p) {
-        return batch<3, 1>(p, [&](const Vec3& x) { return self.inverse_kinematics(x); });
-      })
-      .def("forward_kinematics", [](const Machine& self, const Array& rho) {
-        return batch<3, 1>(rho, [&](const Vec3& x) { return self.forward_kinematics(x); });
-      })
-      .def("velocity_transmission_factors", [](const Machine& self, const Array& p) {
-        return batch<3, 1>(p, [&](const Vec3& x) { return self.velocity_transmission_factors(x); });
-      })
-      .def("linkage_sensitivity", [](const Machine& self, const Array& p) {
-        return batch<3, 18>(p, [&](const Vec3& x) { return self.linkage_sensitivity(x); });
-      })
-      .def("raw_jacobian", [](const Machine& self, const Array& p) {
-        return batch<6, 60>(p, [&](const Vec3& x) { return self.raw_jacobian(x); });
-      })
-      .def("dvm", [](const Machine& self, const Array& p) {
-        py::ssize_t n;
-        poses_data(p, &n);
-        py::array_t<double> J = batch_array(n, {3, 33}), Jt = batch_array(n, {3, 18}), Jpp = batch_array(n, {3, 21}),
-                            Jpt = batch_array(n, {3, 18}), Jr = batch_array(n, {3, 60}), Jtr = batch_array(n, {3, 60});
-        double *oJ = J.mutable_data(), *oJt = Jt.mutable_data(), *oJpp = Jpp.mutable_data(),
-               *oJpt = Jpt.mutable_data(), *oJr = Jr.mutable_data(), *oJtr = Jtr.mutable_data();
-        for_each_pose(p, [&](py::ssize_t i, const Vec3& x) {
-          const DvmResult r = self.dvm(x);
-          if (!r.J.allFinite() || !r.J_theta.allFinite() || !r.J_raw.allFinite() || !r.J_theta_raw.allFinite())
-            throw InvalidArgument("the result overflows at this pose (dimensions or pose too extreme)");
-          store(oJ, i, r.J);
-          store(oJt, i, r.J_theta);
-          store(oJpp, i, r.J_pp);
-          store(oJpt, i, r.J_ptheta);
-          store(oJr, i, r.J_raw);
-          store(oJtr, i, r.J_theta_raw);
-        });
-        py::dict d;
-        d["J"] = J; d["J_theta"] = Jt; d["J_pp"] = Jpp; d["J_ptheta"] = Jpt;
-        d["J_raw"] = Jr; d["J_theta_raw"] = Jtr;
-        return d;
-      })
-      .def("mu", [](const Machine& self, const Array& p) {
-        return batch<11, 1>(p, [&](const Vec3& x) { return self.mu(x); });
-      })
-      .def("nu", [](const Machine& self, const Array& p) {
-        return batch<6, 1>(p, [&](const Vec3& x) { return self.nu(x); });
-      })
-      .def("nu_small_angle", [](const Machine& self, const Array& p) {
-        return batch<6, 1>(p, [&](const Vec3& x) { return self.nu_small_angle(x); });
-      })
+      .def_property_readonly("dims",
+                             [](const Machine& self) {
+                               py::dict d;
+                               for (int k = 0; k < self.code().num_dims; ++k)
+                                 d[self.code().dims[k].name] = self.dims()[k];
+                               return d;
+                             })
+      .def_property_readonly("leg_frames",
+                             [](const Machine& self) {
+                               std::vector<Mat3> v = {self.leg_frame(0), self.leg_frame(1), self.leg_frame(2)};
+                               return v;
+                             })
+      .def("inverse_kinematics",
+           [](const Machine& self, const Array& p) {
+             return batch<3, 1>(p, [&](const Vec3& x) { return self.inverse_kinematics(x); });
+           })
+      .def("forward_kinematics",
+           [](const Machine& self, const Array& rho) {
+             return batch<3, 1>(rho, [&](const Vec3& x) { return self.forward_kinematics(x); });
+           })
+      .def("velocity_transmission_factors",
+           [](const Machine& self, const Array& p) {
+             return batch<3, 1>(p, [&](const Vec3& x) { return self.velocity_transmission_factors(x); });
+           })
+      .def("linkage_sensitivity",
+           [](const Machine& self, const Array& p) {
+             return batch<3, 18>(p, [&](const Vec3& x) { return self.linkage_sensitivity(x); });
+           })
+      .def("raw_jacobian",
+           [](const Machine& self, const Array& p) {
+             return batch<6, 60>(p, [&](const Vec3& x) { return self.raw_jacobian(x); });
+           })
+      .def("dvm",
+           [](const Machine& self, const Array& p) {
+             py::ssize_t n;
+             poses_data(p, &n);
+             py::array_t<double> J = batch_array(n, {3, 33}), Jt = batch_array(n, {3, 18}),
+                                 Jpp = batch_array(n, {3, 21}), Jpt = batch_array(n, {3, 18}),
+                                 Jr = batch_array(n, {3, 60}), Jtr = batch_array(n, {3, 60});
+             double *oJ = J.mutable_data(), *oJt = Jt.mutable_data(), *oJpp = Jpp.mutable_data(),
+                    *oJpt = Jpt.mutable_data(), *oJr = Jr.mutable_data(), *oJtr = Jtr.mutable_data();
+             for_each_pose(p, [&](py::ssize_t i, const Vec3& x) {
+               const DvmResult r = self.dvm(x);
+               if (!r.J.allFinite() || !r.J_theta.allFinite() || !r.J_raw.allFinite() || !r.J_theta_raw.allFinite())
+                 throw InvalidArgument("the result overflows at this pose (dimensions or pose too extreme)");
+               store(oJ, i, r.J);
+               store(oJt, i, r.J_theta);
+               store(oJpp, i, r.J_pp);
+               store(oJpt, i, r.J_ptheta);
+               store(oJr, i, r.J_raw);
+               store(oJtr, i, r.J_theta_raw);
+             });
+             py::dict d;
+             d["J"] = J;
+             d["J_theta"] = Jt;
+             d["J_pp"] = Jpp;
+             d["J_ptheta"] = Jpt;
+             d["J_raw"] = Jr;
+             d["J_theta_raw"] = Jtr;
+             return d;
+           })
+      .def("mu", [](const Machine& self,
+                    const Array& p) { return batch<11, 1>(p, [&](const Vec3& x) { return self.mu(x); }); })
+      .def("nu", [](const Machine& self,
+                    const Array& p) { return batch<6, 1>(p, [&](const Vec3& x) { return self.nu(x); }); })
+      .def("nu_small_angle",
+           [](const Machine& self, const Array& p) {
+             return batch<6, 1>(p, [&](const Vec3& x) { return self.nu_small_angle(x); });
+           })
       .def("pose_error", [](const Machine& self, const Array& p, const Array& errors) {
         py::ssize_t n;
         poses_data(p, &n);

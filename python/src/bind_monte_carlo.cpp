@@ -41,13 +41,14 @@ void bind_monte_carlo(py::module_& m) {
       .def_readonly("failed_indices", &MonteCarloResult::failed_indices)
       .def_readonly("position", &MonteCarloResult::position)
       .def_readonly("orientation", &MonteCarloResult::orientation)
-      .def_property_readonly("samples", [](const MonteCarloResult& r) {
-        // (n, 6): column i of the 6 x n matrix is row i here; a copy in C order.
-        py::array_t<double> out({r.samples.cols(), r.samples.rows()});
-        Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-            out.mutable_data(), r.samples.cols(), r.samples.rows()) = r.samples.transpose();
-        return out;
-      })
+      .def_property_readonly("samples",
+                             [](const MonteCarloResult& r) {
+                               // (n, 6): column i of the 6 x n matrix is row i here; a copy in C order.
+                               py::array_t<double> out({r.samples.cols(), r.samples.rows()});
+                               Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+                                   out.mutable_data(), r.samples.cols(), r.samples.rows()) = r.samples.transpose();
+                               return out;
+                             })
       .def_readonly("cancelled", &MonteCarloResult::cancelled)
       .def_readonly("threads", &MonteCarloResult::threads)
       .def_readonly("working_bytes", &MonteCarloResult::working_bytes)
@@ -56,54 +57,54 @@ void bind_monte_carlo(py::module_& m) {
       .def_property_readonly("se_position", &MonteCarloResult::se_position)
       .def_property_readonly("se_orientation", &MonteCarloResult::se_orientation);
 
-  m.def("monte_carlo", [](const Machine& machine, const Vec3& p, const VecX& values,
-                          const std::string& distribution, double k_sigma, const std::string& parameters,
-                          const std::string& model, std::uint64_t n, std::uint64_t seed, int threads,
-                          double position, double orientation, int bins, bool keep_samples,
-                          std::optional<std::function<void(std::uint64_t, std::uint64_t)>> progress,
-                          bool gaussian_shortcut, double position_range, double orientation_range) {
-    const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
-    MonteCarloOptions opt;
-    opt.model = parse_error_model(model);
-    opt.gaussian_shortcut = gaussian_shortcut;
-    opt.n = n;
-    opt.seed = seed;
-    opt.threads = threads;
-    opt.position = position;
-    opt.orientation = orientation;
-    opt.bins = bins;
-    opt.keep_samples = keep_samples;
-    opt.histogram_range = {position_range, orientation_range};  // 0: automatic
-    bool interrupted = false;
-    // Runs on the calling thread while the workers compute: checks Ctrl-C, reports progress.
-    opt.progress = [&](std::uint64_t done, std::uint64_t total) {
-      py::gil_scoped_acquire gil;
-      if (PyErr_CheckSignals() != 0) {
-        interrupted = true;
-        return false;
-      }
-      if (progress) {
-        try {
-          (*progress)(done, total);
-        } catch (py::error_already_set& e) {
-          e.restore();
-          interrupted = true;
-          return false;
+  m.def(
+      "monte_carlo",
+      [](const Machine& machine, const Vec3& p, const VecX& values, const std::string& distribution, double k_sigma,
+         const std::string& parameters, const std::string& model, std::uint64_t n, std::uint64_t seed, int threads,
+         double position, double orientation, int bins, bool keep_samples,
+         std::optional<std::function<void(std::uint64_t, std::uint64_t)>> progress, bool gaussian_shortcut,
+         double position_range, double orientation_range) {
+        const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
+        MonteCarloOptions opt;
+        opt.model = parse_error_model(model);
+        opt.gaussian_shortcut = gaussian_shortcut;
+        opt.n = n;
+        opt.seed = seed;
+        opt.threads = threads;
+        opt.position = position;
+        opt.orientation = orientation;
+        opt.bins = bins;
+        opt.keep_samples = keep_samples;
+        opt.histogram_range = {position_range, orientation_range};  // 0: automatic
+        bool interrupted = false;
+        // Runs on the calling thread while the workers compute: checks Ctrl-C, reports progress.
+        opt.progress = [&](std::uint64_t done, std::uint64_t total) {
+          py::gil_scoped_acquire gil;
+          if (PyErr_CheckSignals() != 0) {
+            interrupted = true;
+            return false;
+          }
+          if (progress) {
+            try {
+              (*progress)(done, total);
+            } catch (py::error_already_set& e) {
+              e.restore();
+              interrupted = true;
+              return false;
+            }
+          }
+          return true;
+        };
+        MonteCarloResult result;
+        {
+          py::gil_scoped_release release;
+          result = monte_carlo(machine, p, tol, opt);
         }
-      }
-      return true;
-    };
-    MonteCarloResult result;
-    {
-      py::gil_scoped_release release;
-      result = monte_carlo(machine, p, tol, opt);
-    }
-    if (interrupted) throw py::error_already_set();
-    return result;
-  },
-  py::arg("machine"), py::arg("p"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"),
-  py::arg("parameters"), py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"),
-  py::arg("position"), py::arg("orientation"), py::arg("bins"), py::arg("keep_samples"),
-  py::arg("progress"), py::arg("gaussian_shortcut"), py::arg("position_range") = 0.0,
-  py::arg("orientation_range") = 0.0);
+        if (interrupted) throw py::error_already_set();
+        return result;
+      },
+      py::arg("machine"), py::arg("p"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"),
+      py::arg("parameters"), py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"), py::arg("position"),
+      py::arg("orientation"), py::arg("bins"), py::arg("keep_samples"), py::arg("progress"),
+      py::arg("gaussian_shortcut"), py::arg("position_range") = 0.0, py::arg("orientation_range") = 0.0);
 }

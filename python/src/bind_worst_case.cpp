@@ -35,8 +35,12 @@ void bind_worst_case(py::module_& m) {
       Eigen::Map<VecX>(o_oe + i * k, k) = r.orientation_errors;
     });
     py::dict d;
-    d["position"] = pos; d["orientation"] = ori; d["position_bounds"] = pb; d["orientation_bounds"] = ob;
-    d["position_errors"] = pe; d["orientation_errors"] = oe;
+    d["position"] = pos;
+    d["orientation"] = ori;
+    d["position_bounds"] = pb;
+    d["orientation_bounds"] = ob;
+    d["position_errors"] = pe;
+    d["orientation_errors"] = oe;
     return d;
   });
 }

@@ -59,7 +59,8 @@ py::array_t<double> batch(const Array& p, F&& f) {
   double* o = out.mutable_data();
   for_each_pose(p, [&](py::ssize_t i, const pkmsens::Vec3& x) {
     const Eigen::Matrix<double, R, C> m = f(x);
-    if (!m.allFinite()) throw pkmsens::InvalidArgument("the result overflows at this pose (dimensions or pose too extreme)");
+    if (!m.allFinite())
+      throw pkmsens::InvalidArgument("the result overflows at this pose (dimensions or pose too extreme)");
     store(o, i, m);
   });
   return out;
@@ -77,4 +78,4 @@ void bind_machine(pybind11::module_& m);      // machines, kinematics, sensitivi
 void bind_worst_case(pybind11::module_& m);   // worst case (bind_worst_case.cpp)
 void bind_closed_form(pybind11::module_& m);  // closed-form probabilities (bind_closed_form.cpp)
 void bind_monte_carlo(pybind11::module_& m);  // Monte Carlo (bind_monte_carlo.cpp)
-void bind_synthesis(pybind11::module_& m);   // tolerance synthesis primitives (bind_synthesis.cpp)
+void bind_synthesis(pybind11::module_& m);    // tolerance synthesis primitives (bind_synthesis.cpp)

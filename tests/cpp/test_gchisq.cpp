@@ -4,9 +4,9 @@
 // forms, real-space integrals with Gauss-Kronrod quadrature, and Monte Carlo.
 #include <catch2/catch.hpp>
 
+#include <pkmsens/detail/gchisq.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gchisq.hpp>
-#include <pkmsens/detail/gchisq.hpp>
 
 #include <boost/math/quadrature/gauss_kronrod.hpp>
 #include <boost/math/special_functions/erf.hpp>
@@ -96,8 +96,8 @@ TEST_CASE("gchisq_cdf: equal weights give the chi-square CDF, k = 1..6", "[gchis
 }
 
 TEST_CASE("gchisq_cdf: two weights against an independent 1-D integral", "[gchisq]") {
-  const std::vector<std::pair<double, double>> pairs = {
-      {1.0, 0.5}, {2.0, 1.9}, {1.0, 0.01}, {3.0, 1e-4}, {1.0, 1e-6}, {1e-6, 1.0}, {5e3, 2e-3}};
+  const std::vector<std::pair<double, double>> pairs = {{1.0, 0.5},  {2.0, 1.9},  {1.0, 0.01}, {3.0, 1e-4},
+                                                        {1.0, 1e-6}, {1e-6, 1.0}, {5e3, 2e-3}};
   for (const auto& [a, b] : pairs) {
     const Eigen::VectorXd w = vec({a, b});
     const double mean = a + b;
@@ -220,7 +220,8 @@ TEST_CASE("gchisq_cdf: zero weights, limits and monotonicity", "[gchisq]") {
     const Eigen::VectorXd w = vec({1.0, 0.4, 0.1, 0.02});
     for (double x : {0.05, 0.5, 1.5, 6.0}) {
       const double F = pkmsens::gchisq_cdf(w, x);
-      for (double s : {1e-150, 1e-6, 1e6, 1e150}) REQUIRE(pkmsens::gchisq_cdf(s * w, s * x) == Approx(F).epsilon(1e-12));
+      for (double s : {1e-150, 1e-6, 1e6, 1e150})
+        REQUIRE(pkmsens::gchisq_cdf(s * w, s * x) == Approx(F).epsilon(1e-12));
     }
   }
 }
@@ -267,7 +268,8 @@ TEST_CASE("gaussian_ball_probability", "[gchisq]") {
     Eigen::MatrixXd c1(1, 1);
     c1(0, 0) = sigma * sigma;
     for (double t : {0.01, 0.2, 0.5})
-      REQUIRE(pkmsens::gaussian_ball_probability(c1, t) == Approx(std::erf(t / (sigma * std::sqrt(2.0)))).epsilon(1e-13));
+      REQUIRE(pkmsens::gaussian_ball_probability(c1, t) ==
+              Approx(std::erf(t / (sigma * std::sqrt(2.0)))).epsilon(1e-13));
     const Eigen::MatrixXd c3 = sigma * sigma * Eigen::MatrixXd::Identity(3, 3);
     for (double t : {0.1, 0.3, 0.6})
       REQUIRE(pkmsens::gaussian_ball_probability(c3, t) ==
@@ -286,7 +288,8 @@ TEST_CASE("gaussian_ball_probability", "[gchisq]") {
   SECTION("bad input throws") {
     const Eigen::MatrixXd good = Eigen::MatrixXd::Identity(3, 3);
     REQUIRE_THROWS_AS(pkmsens::gaussian_ball_probability(Eigen::MatrixXd(0, 0), 1.0), pkmsens::InvalidArgument);
-    REQUIRE_THROWS_AS(pkmsens::gaussian_ball_probability(Eigen::MatrixXd::Identity(7, 7), 1.0), pkmsens::InvalidArgument);
+    REQUIRE_THROWS_AS(pkmsens::gaussian_ball_probability(Eigen::MatrixXd::Identity(7, 7), 1.0),
+                      pkmsens::InvalidArgument);
     REQUIRE_THROWS_AS(pkmsens::gaussian_ball_probability(Eigen::MatrixXd::Ones(3, 2), 1.0), pkmsens::InvalidArgument);
     REQUIRE_THROWS_AS(pkmsens::gaussian_ball_probability(good, -1.0), pkmsens::InvalidArgument);
     REQUIRE_THROWS_AS(pkmsens::gaussian_ball_probability(good, std::numeric_limits<double>::quiet_NaN()),

@@ -44,7 +44,9 @@ struct Geo {
   double L = 310.58, d = 80.0, r = 31.0, a = 414.79;
 };
 
-Geo geo_of(const Machine& m) { return Geo{m.dim("L"), m.dim("d"), m.dim("r"), m.dim("a")}; }
+Geo geo_of(const Machine& m) {
+  return Geo{m.dim("L"), m.dim("d"), m.dim("r"), m.dim("a")};
+}
 
 Mat3 spec_R(int i) {
   Mat3 R;
@@ -146,8 +148,7 @@ Mat3x18 fd_linkage(const Geo& g, const Vec3& p) {
 // SPEC 3.2 exact perturbed model, written out with the SPEC 3.1 table order.
 // ----------------------------------------------------------------------------------------
 namespace rawi {
-constexpr int da = 0, drho = 3, dthA = 4, db = 7, dthB = 8, dL1 = 11, dL2 = 12, dc = 13, dthC = 14,
-              dC = 17;
+constexpr int da = 0, drho = 3, dthA = 4, db = 7, dthB = 8, dL1 = 11, dL2 = 12, dc = 13, dthC = 14, dC = 17;
 }
 
 Mat3 rot_exp(const Vec3& v) {
@@ -234,12 +235,23 @@ void combined_from_raw(const Mat3x60& Xp, const Mat3x60& Xt, Mat3x33* J, Mat3x18
     auto col = [&](const Mat3x60& X, int k) -> Vec3 { return X.col(c + k); };
     auto fill = [&](const Mat3x60& X, int k) -> Vec3 {
       switch (k) {
-        case 0: return col(X, rawi::dL1) + col(X, rawi::dL2);             // dL
-        case 1: case 2: case 3: return col(X, rawi::da + k - 1);           // de
-        case 4: case 5: case 6: return col(X, rawi::dthA + k - 4);         // dthA
-        case 7: return (col(X, rawi::dL1) - col(X, rawi::dL2)) / 2;        // dl
-        case 8: return col(X, rawi::db);                                   // dm
-        case 9: case 10: return col(X, rawi::dthB + k - 9);                // dgx, dgy
+        case 0:
+          return col(X, rawi::dL1) + col(X, rawi::dL2);  // dL
+        case 1:
+        case 2:
+        case 3:
+          return col(X, rawi::da + k - 1);  // de
+        case 4:
+        case 5:
+        case 6:
+          return col(X, rawi::dthA + k - 4);  // dthA
+        case 7:
+          return (col(X, rawi::dL1) - col(X, rawi::dL2)) / 2;  // dl
+        case 8:
+          return col(X, rawi::db);  // dm
+        case 9:
+        case 10:
+          return col(X, rawi::dthB + k - 9);  // dgx, dgy
       }
       return Vec3::Zero();
     };
@@ -300,8 +312,12 @@ std::string thrown_message(F&& f) {
 // Symmetry of SPEC 1: P_i = |R_i| (entrywise) is a proper permutation of the base axes with
 // P_i R_1 = R_i D_i, D_i = P_i^T R_i a diagonal +-1 matrix fixing e_1 (leg frame symmetry of
 // the nominal leg; D_i(2,2) = -1 swaps the two bars of the parallelogram).
-Mat3 perm_of(int i) { return spec_R(i).cwiseAbs(); }
-Mat3 flip_of(int i) { return perm_of(i).transpose() * spec_R(i); }
+Mat3 perm_of(int i) {
+  return spec_R(i).cwiseAbs();
+}
+Mat3 flip_of(int i) {
+  return perm_of(i).transpose() * spec_R(i);
+}
 
 }  // namespace
 
@@ -333,8 +349,8 @@ TEST_CASE("defaults, registry and labels", "[machine]") {
   CHECK(lk[17] == "r3");
   const auto& rw = pkmsens::raw_parameters();
   REQUIRE(rw.size() == 60);
-  const char* per_leg[20] = {"dax", "day", "daz", "drho", "dthAx", "dthAy", "dthAz", "db", "dthBx", "dthBy",
-                             "dthBz", "dL1", "dL2", "dc", "dthCx", "dthCy", "dthCz", "dCx", "dCy", "dCz"};
+  const char* per_leg[20] = {"dax",   "day", "daz", "drho", "dthAx", "dthAy", "dthAz", "db",  "dthBx", "dthBy",
+                             "dthBz", "dL1", "dL2", "dc",   "dthCx", "dthCy", "dthCz", "dCx", "dCy",   "dCz"};
   for (int i = 0; i < 3; ++i)
     for (int k = 0; k < 20; ++k) CHECK(rw[20 * i + k] == std::string(per_leg[k]) + std::to_string(i + 1));
   CHECK(rw[20 + 5] == "dthAy2");
@@ -528,8 +544,8 @@ TEST_CASE("generated linearisation equals the closed forms (random poses and dim
       const double ep = rel_err(r.J_raw, Jp), et = rel_err(r.J_theta_raw, Jt);
       worst_p = std::max(worst_p, ep);
       worst_t = std::max(worst_t, et);
-      INFO("p = " << p.transpose() << " L " << m.dim("L") << " d " << m.dim("d") << " r " << m.dim("r")
-                  << " a " << m.dim("a"));
+      INFO("p = " << p.transpose() << " L " << m.dim("L") << " d " << m.dim("d") << " r " << m.dim("r") << " a "
+                  << m.dim("a"));
       REQUIRE(ep < 1e-9);
       REQUIRE(et < 1e-9);
       // raw_jacobian is the same generated route.
@@ -713,8 +729,8 @@ TEST_CASE("exact model (SPEC 3.2)", "[machine][exact]") {
   SECTION("absurd errors throw NotConverged or SingularPose") {
     // Impossible by the triangle inequality on a parallelogram: a bar longer than the sum of
     // the other three sides, a small side longer than the sum of the others, a negative length.
-    std::vector<std::pair<int, double>> impossible = {{rawi::dL1, 1e3},  {rawi::dL2, 1e3}, {rawi::dL1, -1e3},
-                                                      {rawi::db, 1e3},   {rawi::dc, 1e3},  {rawi::dL2, -400}};
+    std::vector<std::pair<int, double>> impossible = {{rawi::dL1, 1e3}, {rawi::dL2, 1e3}, {rawi::dL1, -1e3},
+                                                      {rawi::db, 1e3},  {rawi::dc, 1e3},  {rawi::dL2, -400}};
     for (const Vec3& p : {kO, kQ2, kQ1})
       for (int i = 0; i < 3; ++i)
         for (const auto& [k, v] : impossible) {
@@ -829,9 +845,21 @@ TEST_CASE("sensitivity indices mu and nu", "[machine][indices]") {
           for (int j = 0; j < 3; ++j) s += Jt(row, 6 * j + rr) * Jt(row, 6 * j + rr);
           n[row] = std::sqrt(s);
         }
-        auto Rx = [](double t) { Mat3 R; R << 1, 0, 0, 0, std::cos(t), -std::sin(t), 0, std::sin(t), std::cos(t); return R; };
-        auto Ry = [](double t) { Mat3 R; R << std::cos(t), 0, std::sin(t), 0, 1, 0, -std::sin(t), 0, std::cos(t); return R; };
-        auto Rz = [](double t) { Mat3 R; R << std::cos(t), -std::sin(t), 0, std::sin(t), std::cos(t), 0, 0, 0, 1; return R; };
+        auto Rx = [](double t) {
+          Mat3 R;
+          R << 1, 0, 0, 0, std::cos(t), -std::sin(t), 0, std::sin(t), std::cos(t);
+          return R;
+        };
+        auto Ry = [](double t) {
+          Mat3 R;
+          R << std::cos(t), 0, std::sin(t), 0, 1, 0, -std::sin(t), 0, std::cos(t);
+          return R;
+        };
+        auto Rz = [](double t) {
+          Mat3 R;
+          R << std::cos(t), -std::sin(t), 0, std::sin(t), std::cos(t), 0, 0, 0, 1;
+          return R;
+        };
         const Mat3 Q = Rz(n[2]) * Ry(n[1]) * Rx(n[0]);
         nu_ref(rr) = std::acos(std::max(-1.0, std::min(1.0, (Q.trace() - 1) / 2)));
         nus_ref(rr) = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
@@ -871,8 +899,8 @@ TEST_CASE("sensitivity indices mu and nu", "[machine][indices]") {
             n(row) = Eigen::Vector3d(Js(row, k), Js(row, 6 + k), Js(row, 12 + k)).norm();
           const double predicted = -n.prod() / (2 * n.squaredNorm());
           const double ratio = nu(k) / nus(k) - 1;
-          INFO("p = " << p.transpose() << " scale " << s << " type " << k << " nu " << nu(k) << " small "
-                      << nus(k) << " ratio-1 " << ratio << " predicted " << predicted);
+          INFO("p = " << p.transpose() << " scale " << s << " type " << k << " nu " << nu(k) << " small " << nus(k)
+                      << " ratio-1 " << ratio << " predicted " << predicted);
           CHECK(nus(k) == Approx(n.norm()).epsilon(1e-14));
           if (s <= 0.01) CHECK(std::abs(ratio - predicted) <= 0.05 * std::abs(predicted) + 1e-9);
           dev = std::max(dev, std::abs(ratio));
@@ -1026,8 +1054,8 @@ TEST_CASE("bad input throws pkmsens::InvalidArgument naming the argument", "[mac
       }
   }
   SECTION("dimensions beyond 1e9 mm (whose derived defaults could overflow)") {
-    const std::string msg = thrown_message<InvalidArgument>(
-        [] { Machine::create("orthoglide", {{"L", 1.7e308}, {"r", 1.7e308}}); });
+    const std::string msg =
+        thrown_message<InvalidArgument>([] { Machine::create("orthoglide", {{"L", 1.7e308}, {"r", 1.7e308}}); });
     CHECK_THAT(msg, Catch::Contains("dimension"));
     CHECK_THAT(msg, Catch::Contains("1e9"));
   }
@@ -1056,8 +1084,7 @@ TEST_CASE("bad input throws pkmsens::InvalidArgument naming the argument", "[mac
 // =========================================================================================
 // Defects found while writing these tests, fixed since; kept as regression tests.
 
-TEST_CASE("pose_error(p, rho, errors, options) rejects non-finite rho / p / options",
-          "[machine][errors]") {
+TEST_CASE("pose_error(p, rho, errors, options) rejects non-finite rho / p / options", "[machine][errors]") {
   const Machine m = Machine::create("orthoglide");
   const pkmsens::NewtonOptions opt;
   // A NaN joint coordinate of leg 2 or 3 with zero errors is silently "converged": the NaN

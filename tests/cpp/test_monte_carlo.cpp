@@ -41,7 +41,9 @@ Eigen::Matrix<double, 6, Eigen::Dynamic> random_jacobian(int m, unsigned seed) {
 }
 
 // Bitwise equality of doubles (NaN == NaN of the same payload).
-bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+bool same_bits(double a, double b) {
+  return std::memcmp(&a, &b, sizeof a) == 0;
+}
 
 template <class M>
 bool same_bits(const M& a, const M& b) {
@@ -86,8 +88,12 @@ MonteCarloOptions base_options(std::uint64_t n, double range_p, double range_o) 
 }
 
 // Standard normal CDF.
-double Phi(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
-double phi(double x) { return std::exp(-0.5 * x * x) / std::sqrt(2 * kPi); }
+double Phi(double x) {
+  return 0.5 * std::erfc(-x / std::sqrt(2.0));
+}
+double phi(double x) {
+  return std::exp(-0.5 * x * x) / std::sqrt(2 * kPi);
+}
 
 // Sample mean and variance of all entries of E.
 void moments(const Eigen::MatrixXd& E, double& mean, double& var) {
@@ -223,7 +229,7 @@ TEST_CASE("mc: raw error draws have the right moments", "[monte_carlo]") {
       REQUIRE(E.cwiseAbs().maxCoeff() <= t);
       const double sig = t / a;
       const double Z = 2 * Phi(a) - 1;
-      const double v = sig * sig * (1 - 2 * a * phi(a) / Z);      // variance
+      const double v = sig * sig * (1 - 2 * a * phi(a) / Z);                            // variance
       const double m4 = std::pow(sig, 4) * (3 - (2 * a * a * a + 6 * a) * phi(a) / Z);  // 4th moment
       moments(E, mean, var);
       REQUIRE(std::abs(mean) < 4 * std::sqrt(v / N));
@@ -625,7 +631,7 @@ TEST_CASE("mc: bad options throw InvalidArgument naming the option", "[monte_car
   bad([&](MonteCarloOptions& o) { o.histogram_range[1] = inf; }, "histogram_range[1]");
   bad([](MonteCarloOptions& o) { o.histogram_range[1] = -1; }, "histogram_range[1]");
   MonteCarloOptions o = good;
-  o.threads = 0;  // all hardware threads
+  o.threads = 0;   // all hardware threads
   o.position = 0;  // threshold 0 is allowed
   const MonteCarloResult r = run_monte_carlo(g, o);
   REQUIRE(r.threads >= 1);

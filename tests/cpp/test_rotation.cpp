@@ -38,9 +38,8 @@ double orthonormality_error(const Mat3& R) {
 // Angles of every regime of the implementation: 0, the series branch (|v|^2 < 1e-8, i.e.
 // |v| < 1e-4) and its edge, the generic branch, the quaternion branch near pi (angle >= 3).
 std::vector<double> test_angles() {
-  return {0.0,    1e-300, 1e-20, 1e-12, 1e-9,  1e-7,   1e-6,   5e-6,  1e-5, 9.99e-5, 1e-4, 1.0001e-4,
-          1e-3,   0.1,    0.5,   1.0,   2.0,   2.999,  3.0,    3.001, 3.1,  M_PI - 1e-3,
-          M_PI - 1e-6, M_PI - 1e-9};
+  return {0.0,  1e-300, 1e-20, 1e-12, 1e-9, 1e-7,  1e-6, 5e-6,  1e-5, 9.99e-5,     1e-4,        1.0001e-4,
+          1e-3, 0.1,    0.5,   1.0,   2.0,  2.999, 3.0,  3.001, 3.1,  M_PI - 1e-3, M_PI - 1e-6, M_PI - 1e-9};
 }
 
 }  // namespace
@@ -83,8 +82,8 @@ TEST_CASE("tiny angles: second-order series I + K + K^2/2", "[rotation]") {
     const Vec3 v = t * random_unit(gen);
     const Mat3 K = skew(v);
     // exp(K) = I + K + K^2/2 + K^3/6 + K^4/24 ...; K^3 = -t^2 K, K^4 = -t^2 K^2.
-    const Mat3 series = Mat3::Identity() + (1 - t * t / 6 + t * t * t * t / 120) * K +
-                        (0.5 - t * t / 24 + t * t * t * t / 720) * K * K;
+    const Mat3 series =
+        Mat3::Identity() + (1 - t * t / 6 + t * t * t * t / 120) * K + (0.5 - t * t / 24 + t * t * t * t / 720) * K * K;
     const Mat3 R = rotation_from_vector(v);
     INFO("angle " << t);
     CHECK((R - series).cwiseAbs().maxCoeff() < 2e-16);

@@ -240,8 +240,8 @@ TEST_CASE("zonotope_max_norm: random points of the box never exceed the value, a
   std::uniform_real_distribution<double> uniform(-1.0, 1.0);
   for (int trial = 0; trial < 40; ++trial) {
     const int n = 1 + trial % 14;
-    const Matrix3X G = trial % 2 == 0 ? random_generators(rng, n)
-                                      : degenerate_generators(rng, n, trial % kDegenerateKinds);
+    const Matrix3X G =
+        trial % 2 == 0 ? random_generators(rng, n) : degenerate_generators(rng, n, trial % kDegenerateKinds);
     const pkmsens::ZonotopeMax r = pkmsens::zonotope_max_norm(G);
     check_consistency(G, r);
     // bound_sum and bound_abs as defined.

@@ -27,8 +27,7 @@ inline std::string show(double x) {
 
 // An index in [0, count).
 inline void check_index(long long k, long long count, const char* name) {
-  if (k < 0 || k >= count)
-    fail(name, "an index in [0, " + std::to_string(count) + ")", std::to_string(k));
+  if (k < 0 || k >= count) fail(name, "an index in [0, " + std::to_string(count) + ")", std::to_string(k));
 }
 
 // A number that is not NaN.

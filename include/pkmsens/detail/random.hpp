@@ -11,7 +11,7 @@ namespace detail {
 // Philox4x64-10 key words and counter layout used by all draws.
 constexpr std::uint64_t kStreamTag = 0x706b6d73656e7331ULL;  // "pkmsens1"
 void philox_block(std::uint64_t seed, std::uint64_t c0, std::uint64_t c1, std::uint64_t c2, std::uint64_t c3,
-                std::uint64_t out[4]);
+                  std::uint64_t out[4]);
 // Box-Muller on n pairs of 64-bit words: z0[p] = r cos(theta), z1[p] = r sin(theta), with
 // r = sqrt(-2 ln u(a[p])), u in (0, 1] with ~64-bit resolution near 0, theta from b[p].
 // Vectorised (SIMD lanes compute identically, so the result of pair p depends only on a[p], b[p]).
@@ -22,11 +22,12 @@ double log_kernel(double x);
 void sincos_kernel(double x, double* s, double* c);
 // Uniforms from the top 52 bits of one 64-bit word, exact, open at both ends, symmetric:
 // u01 = (k + 1/2) 2^-52 in (0, 1); uneg11 = (2k + 1 - 2^52) 2^-52 in (-1, 1).
-inline double u01(std::uint64_t w) { return (static_cast<double>(w >> 12) + 0.5) * 0x1p-52; }
+inline double u01(std::uint64_t w) {
+  return (static_cast<double>(w >> 12) + 0.5) * 0x1p-52;
+}
 inline double uneg11(std::uint64_t w) {
   return (static_cast<double>(w >> 12) * 2.0 + 1.0 - 0x1p52) * 0x1p-52;
 }
 }  // namespace detail
-
 
 }  // namespace pkmsens
