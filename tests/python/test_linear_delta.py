@@ -1,6 +1,7 @@
 """The linear Delta (SPEC 6.1): the known facts of delta-printer calibration on the exact and the
-linear model, kinematics, the generated linearisation against finite differences, both DVM
-routes, the threefold symmetry, and the command line."""
+linear model, kinematics against the closed-form inverse kinematics, and the command line. The
+generic checks (finite differences, both DVM routes, round trips, the threefold symmetry) run on
+every machine in test_machine_battery.py."""
 from __future__ import annotations
 
 import subprocess
@@ -248,71 +249,6 @@ def test_firmware_calibration_parameters_are_raw_parameters(ld, rng):
             np.testing.assert_allclose(fd("radius", h), J[:, col("day", i)], atol=1e-6)
             np.testing.assert_allclose(fd("angle_deg", np.rad2deg(h)), D * J[:, col("daz", i)], atol=1e-4)
             np.testing.assert_allclose(fd("arm", h), J[:, col("dL1", i)] + J[:, col("dL2", i)], atol=1e-6)
-
-
-# ---- the linear models ------------------------------------------------------------------------------
-def test_generated_linearisation_equals_finite_differences_of_the_exact_model(ld, rng):
-    h = 1e-6
-    for p in np.vstack([[[0, 0, 125]], ld.points["toward_tower1"], cylinder_poses(rng, 4)]):
-        s = ld.dvm(p)
-        E = np.eye(60) * h
-        dp_plus, th_plus = ld.pose_error(np.tile(p, (60, 1)), E)
-        dp_minus, th_minus = ld.pose_error(np.tile(p, (60, 1)), -E)
-        Jfd = ((dp_plus - dp_minus) / (2 * h)).T
-        Jtfd = ((th_plus - th_minus) / (2 * h)).T
-        scale = np.abs(s.J_raw).max()
-        np.testing.assert_allclose(s.J_raw, Jfd, atol=2e-6 * scale)
-        tscale = np.abs(s.J_theta_raw).max()
-        np.testing.assert_allclose(s.J_theta_raw, Jtfd, atol=2e-6 * tscale)
-        np.testing.assert_array_equal(ld.raw_jacobian(p), np.vstack([s.J_raw, s.J_theta_raw]))
-
-
-def test_both_dvm_routes_agree_with_random_dimensions(rng):
-    """J_raw = J M33 and J_theta_raw = J_theta M18 (SPEC 3.3) at 120 random reachable poses with
-    random dimensions."""
-    checked = attempts = 0
-    while checked < 120:
-        attempts += 1
-        assert attempts < 1000
-        m = pkmsens.LinearDelta(L=rng.uniform(230, 320), R_a=rng.uniform(130, 200), r_e=rng.uniform(15, 45),
-                                d=rng.uniform(30, 80))
-        p = cylinder_poses(rng, 1, radius=100.0)[0]
-        try:
-            s = m.dvm(p)
-        except ValueError:  # unreachable or singular for these dimensions
-            continue
-        closed_p = s.J @ pkmsens.M33
-        closed_t = s.J_theta @ pkmsens.M18
-        assert np.linalg.norm(s.J_raw - closed_p) <= 1e-9 * np.linalg.norm(closed_p)
-        assert np.linalg.norm(s.J_theta_raw - closed_t) <= 1e-9 * np.linalg.norm(closed_t)
-        checked += 1
-
-
-def _legs_rotated(X, width):
-    """Columns of leg i moved to leg i+1 (leg 3 to leg 1): the leg permutation of Rz(120)."""
-    return np.concatenate([X[:, width * ((i - 1) % 3):width * ((i - 1) % 3) + width] for i in range(3)], axis=1)
-
-
-def test_threefold_symmetry(ld, rng):
-    """Rz(120) maps tower i onto tower i+1: leg i's sensitivities at p equal leg i+1's at Rz p,
-    with the vectors rotated; the indices mu (and the small-angle nu) are invariant."""
-    Q = Rz(120)
-    frames = ld.leg_frames
-    for i in range(3):
-        np.testing.assert_allclose(frames[(i + 1) % 3], Q @ frames[i], atol=1e-15)
-    for p in np.vstack([[[0, 0, 50]], ld.points["toward_tower1"], cylinder_poses(rng, 8, radius=110)]):
-        q = Q @ p
-        np.testing.assert_allclose(ld.inverse_kinematics(q), np.roll(ld.inverse_kinematics(p), 1), rtol=1e-12)
-        np.testing.assert_allclose(ld.linkage_sensitivity(q), Q @ _legs_rotated(ld.linkage_sensitivity(p), 6),
-                                   atol=1e-11)
-        sp_, sq = ld.dvm(p), ld.dvm(q)
-        for name, width in (("J", 11), ("J_theta", 6), ("J_pp", 7), ("J_raw", 20), ("J_theta_raw", 20)):
-            a, b = getattr(sq, name), Q @ _legs_rotated(getattr(sp_, name), width)
-            np.testing.assert_allclose(a, b, atol=1e-10 * max(1.0, np.abs(b).max()), err_msg=name)
-        np.testing.assert_allclose(ld.mu(q), ld.mu(p), rtol=1e-11)
-        np.testing.assert_allclose(ld.nu_small_angle(q), ld.nu_small_angle(p), rtol=1e-11)
-        np.testing.assert_allclose(ld.velocity_transmission_factors(q), ld.velocity_transmission_factors(p),
-                                   rtol=1e-11)
 
 
 # ---- command line -------------------------------------------------------------------------------------

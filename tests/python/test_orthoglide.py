@@ -175,23 +175,6 @@ def _H(m, p):
     return -np.array([np.cross(R[i] @ np.array([-m.r, 0, 0]), w[i]) for i in range(3)])
 
 
-def test_both_routes_equal_finite_differences_of_exact_model(og, rng):
-    h = 1e-6
-    for p in [og.Q1, og.O, og.Q2] + list(random_poses(rng, 2)):
-        s = og.dvm(p)
-        E = np.eye(60) * h
-        dp_plus, th_plus = og.pose_error(np.tile(p, (60, 1)), E)
-        dp_minus, th_minus = og.pose_error(np.tile(p, (60, 1)), -E)
-        Jfd = ((dp_plus - dp_minus) / (2 * h)).T
-        Jtfd = ((th_plus - th_minus) / (2 * h)).T
-        scale = np.abs(s.J_raw).max()
-        np.testing.assert_allclose(s.J_raw, Jfd, atol=2e-6 * scale)
-        np.testing.assert_allclose(s.J @ pkmsens.M33, Jfd, atol=2e-6 * scale)
-        tscale = np.abs(s.J_theta_raw).max()
-        np.testing.assert_allclose(s.J_theta_raw, Jtfd, atol=2e-6 * tscale)
-        np.testing.assert_allclose(s.J_theta @ pkmsens.M18, Jtfd, atol=2e-6 * tscale)
-
-
 def test_mu_nu_at_O(og):
     mu = og.mu(og.O)
     names = [n[:-1] for n in pkmsens.POSITION_PARAMETERS[:11]]
@@ -216,11 +199,6 @@ def test_nu_small_angle_limit(og):
     nu, nus = og.nu(og.Q2), og.nu_small_angle(og.Q2)
     assert np.all(nu <= nus * (1 + 1e-12))
     assert np.all(np.abs(nu - nus) <= 0.5 * nus)
-
-
-def test_ik_fk_round_trip(og, rng):
-    P = random_poses(rng, 50)
-    np.testing.assert_allclose(og.forward_kinematics(og.inverse_kinematics(P)), P, atol=1e-9)
 
 
 def test_symmetry_between_legs(og):
