@@ -98,8 +98,8 @@ if(PKMSENS_BUILD_PYTHON)
   endif()
   find_package(pybind11 CONFIG REQUIRED)
   pybind11_add_module(_core python/src/module.cpp python/src/bind_closed_form.cpp python/src/bind_machine.cpp
-    python/src/bind_monte_carlo.cpp python/src/bind_parameters.cpp python/src/bind_synthesis.cpp
-    python/src/bind_worst_case.cpp)
+    python/src/bind_monte_carlo.cpp python/src/bind_parameters.cpp python/src/bind_worst_case.cpp
+    python/src/bind_synthesis.cpp)
   target_link_libraries(_core PRIVATE pkmsens)
   target_compile_definitions(_core PRIVATE PKMSENS_VERSION="${PROJECT_VERSION}")
   install(TARGETS _core LIBRARY DESTINATION pkmsens)

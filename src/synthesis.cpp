@@ -2,6 +2,7 @@
 #include <pkmsens/errors.hpp>
 #include <pkmsens/detail/gchisq.hpp>
 #include <pkmsens/gchisq.hpp>
+#include <pkmsens/detail/gchisq.hpp>
 #include <pkmsens/synthesis.hpp>
 
 #include <boost/math/tools/toms748_solve.hpp>
