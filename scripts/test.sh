@@ -7,6 +7,7 @@
 #              the package installed in .venv);
 #   asan       the Catch2 tests again in a build with AddressSanitizer and UndefinedBehaviorSanitizer;
 #   clang      the Catch2 tests built and run with Clang (Debian's clang; only the test binary);
+#   types      the _core stubs against pybind11-stubgen and stubtest, mypy --strict on the examples;
 #   docs       the documentation site (mkdocs, warnings as errors);
 #   format     the format and lint check (ruff, clang-format).
 # After every ctest run, scripts/check_ctest_catch.sh fails unless ctest ran every test that the
@@ -56,6 +57,10 @@ step_clang() {
   run_ctest "$build" -R '^cpp\.'
 }
 
+step_types() {
+  bash "$ROOT/scripts/check_types.sh"
+}
+
 step_docs() {
   # NO_MKDOCS_2_WARNING: mkdocs-material's banner about MkDocs 2.0 (not a warning of this build).
   (cd "$ROOT" && NO_MKDOCS_2_WARNING=1 MPLBACKEND=Agg "$ROOT/.venv/bin/python" -m mkdocs build --strict --quiet \
@@ -66,7 +71,7 @@ step_format() {
   bash "$ROOT/scripts/check_format.sh"
 }
 
-STEPS=(bootstrap gcc asan clang docs format)
+STEPS=(bootstrap gcc asan clang types docs format)
 [ $# -eq 0 ] || STEPS=("$@")
 for s in "${STEPS[@]}"; do
   echo "== scripts/test.sh: $s =="

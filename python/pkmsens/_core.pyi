@@ -1,85 +1,343 @@
-"""Type stubs of the private pybind11 module pkmsens._core (use the pkmsens package)."""
-from typing import Callable, Optional
+"""
+pkmsens C++ core (private; use the pkmsens package)
+"""
 
-import numpy as np
-import numpy.typing as npt
+from __future__ import annotations
+import collections.abc
+import numpy
+import numpy.typing
+import typing
 
-__version__: str
-LINKAGE_PARAMETERS: list[str]
-RAW_PARAMETERS: list[str]
-POSITION_PARAMETERS: list[str]
-ORIENTATION_PARAMETERS: list[str]
-M33: npt.NDArray[np.float64]  # (33, 60)
-M18: npt.NDArray[np.float64]  # (18, 60)
-
-Poses = npt.NDArray[np.float64]  # (N, 3), C-contiguous float64
-
-def machines() -> list[dict]: ...
+__all__: list[str] = [
+    "LINKAGE_PARAMETERS",
+    "M18",
+    "M33",
+    "Machine",
+    "MonteCarloResult",
+    "NormStats",
+    "ORIENTATION_PARAMETERS",
+    "POSITION_PARAMETERS",
+    "RAW_PARAMETERS",
+    "gchisq_cdf_batch",
+    "gchisq_cdf_gradient_batch",
+    "gchisq_quantile_batch",
+    "machines",
+    "monte_carlo",
+    "probability",
+    "worst_case",
+]
 
 class Machine:
-    def __init__(self, name: str, dims: dict[str, float]) -> None: ...
+    def __init__(
+        self, name: str, dims: collections.abc.Mapping[str, typing.SupportsFloat | typing.SupportsIndex]
+    ) -> None: ...
+    def dvm(self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]) -> dict: ...
+    def forward_kinematics(
+        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]
+    ) -> numpy.typing.NDArray[numpy.float64]: ...
+    def inverse_kinematics(
+        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]
+    ) -> numpy.typing.NDArray[numpy.float64]: ...
+    def linkage_sensitivity(
+        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]
+    ) -> numpy.typing.NDArray[numpy.float64]: ...
+    def mu(
+        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]
+    ) -> numpy.typing.NDArray[numpy.float64]: ...
+    def nu(
+        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]
+    ) -> numpy.typing.NDArray[numpy.float64]: ...
+    def nu_small_angle(
+        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]
+    ) -> numpy.typing.NDArray[numpy.float64]: ...
+    def pose_error(
+        self,
+        arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+        arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+    ) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]: ...
+    def raw_jacobian(
+        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]
+    ) -> numpy.typing.NDArray[numpy.float64]: ...
+    def velocity_transmission_factors(
+        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]
+    ) -> numpy.typing.NDArray[numpy.float64]: ...
     @property
-    def name(self) -> str: ...
+    def dims(self) -> dict: ...
     @property
     def info(self) -> dict: ...
     @property
-    def dims(self) -> dict[str, float]: ...
+    def leg_frames(self) -> list[typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 3]"]]: ...
     @property
-    def leg_frames(self) -> list[npt.NDArray[np.float64]]: ...
-    def inverse_kinematics(self, p: Poses) -> npt.NDArray[np.float64]: ...  # (N, 3)
-    def forward_kinematics(self, rho: Poses) -> npt.NDArray[np.float64]: ...  # (N, 3)
-    def velocity_transmission_factors(self, p: Poses) -> npt.NDArray[np.float64]: ...  # (N, 3)
-    def linkage_sensitivity(self, p: Poses) -> npt.NDArray[np.float64]: ...  # (N, 3, 18)
-    def raw_jacobian(self, p: Poses) -> npt.NDArray[np.float64]: ...  # (N, 6, 60)
-    def dvm(self, p: Poses) -> dict[str, npt.NDArray[np.float64]]: ...  # J, J_theta, J_pp, J_ptheta, J_raw, J_theta_raw
-    def mu(self, p: Poses) -> npt.NDArray[np.float64]: ...  # (N, 11)
-    def nu(self, p: Poses) -> npt.NDArray[np.float64]: ...  # (N, 6)
-    def nu_small_angle(self, p: Poses) -> npt.NDArray[np.float64]: ...  # (N, 6)
-    def pose_error(self, p: Poses, errors: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+    def name(self) -> str: ...
 
 class NormStats:
-    mean: float
-    std: float
-    min: float
-    max: float
-    count_le: int
-    threshold: float
-    p: float
-    se: float
-    hist_edges: npt.NDArray[np.float64]
-    hist_density: npt.NDArray[np.float64]
-    overflow: int
-    n_ok: int
-    range: float
-    fine_counts: list[int]
-    def quantile(self, q: float) -> float: ...
+    def quantile(self, q: typing.SupportsFloat | typing.SupportsIndex) -> float: ...
+    @property
+    def count_le(self) -> int: ...
+    @property
+    def fine_counts(self) -> list[int]: ...
+    @property
+    def hist_density(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]: ...
+    @property
+    def hist_edges(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]: ...
+    @property
+    def max(self) -> float: ...
+    @property
+    def mean(self) -> float: ...
+    @property
+    def min(self) -> float: ...
+    @property
+    def n_ok(self) -> int: ...
+    @property
+    def overflow(self) -> int: ...
+    @property
+    def p(self) -> float: ...
+    @property
+    def range(self) -> float: ...
+    @property
+    def se(self) -> float: ...
+    @property
+    def std(self) -> float: ...
+    @property
+    def threshold(self) -> float: ...
 
 class MonteCarloResult:
-    n: int
-    n_ok: int
-    n_failed: int
-    failed_indices: list[int]
-    position: NormStats
-    orientation: NormStats
-    samples: npt.NDArray[np.float64]  # (n, 6) when kept, else (0, 0)
-    cancelled: bool
-    threads: int
-    working_bytes: int
     @property
-    def p_position(self) -> float: ...
+    def cancelled(self) -> bool: ...
+    @property
+    def failed_indices(self) -> list[int]: ...
+    @property
+    def n(self) -> int: ...
+    @property
+    def n_failed(self) -> int: ...
+    @property
+    def n_ok(self) -> int: ...
+    @property
+    def orientation(self) -> NormStats: ...
     @property
     def p_orientation(self) -> float: ...
     @property
-    def se_position(self) -> float: ...
+    def p_position(self) -> float: ...
+    @property
+    def position(self) -> NormStats: ...
+    @property
+    def samples(self) -> numpy.typing.NDArray[numpy.float64]: ...
     @property
     def se_orientation(self) -> float: ...
+    @property
+    def se_position(self) -> float: ...
+    @property
+    def threads(self) -> int: ...
+    @property
+    def working_bytes(self) -> int: ...
 
-def worst_case(machine: Machine, p: Poses, values: npt.NDArray[np.float64], distribution: str, k_sigma: float,
-               parameters: str) -> dict[str, npt.NDArray[np.float64]]: ...
-def probability(machine: Machine, p: Poses, values: npt.NDArray[np.float64], distribution: str, k_sigma: float,
-                parameters: str, position: float, orientation: float) -> npt.NDArray[np.float64]: ...  # (N, 2)
-def monte_carlo(machine: Machine, p: npt.NDArray[np.float64], values: npt.NDArray[np.float64], distribution: str,
-                k_sigma: float, parameters: str, model: str, n: int, seed: int, threads: int, position: float,
-                orientation: float, bins: int, keep_samples: bool,
-                progress: Optional[Callable[[int, int], None]], gaussian_shortcut: bool,
-                position_range: float = 0.0, orientation_range: float = 0.0) -> MonteCarloResult: ...
+def gchisq_cdf_batch(
+    weights: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+    x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    P(sum_k w_k Z_k^2 <= x) for each row of weights (N, m) and x (N,).
+    """
+
+def gchisq_cdf_gradient_batch(
+    weights: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+    x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+) -> tuple[
+    numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]
+]:
+    """
+    (cdf (N,), d cdf / d weights (N, m), d cdf / d x (N,)) by central differences.
+    """
+
+def gchisq_quantile_batch(
+    weights: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+    q: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    x with P(sum_k w_k Z_k^2 <= x) = q, per row of weights (N, m).
+    """
+
+def machines() -> list:
+    """
+    Information on every generated machine.
+    """
+
+def monte_carlo(
+    machine: Machine,
+    p: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"],
+    values: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"],
+    distribution: str,
+    k_sigma: typing.SupportsFloat | typing.SupportsIndex,
+    parameters: str,
+    model: str,
+    n: typing.SupportsInt | typing.SupportsIndex,
+    seed: typing.SupportsInt | typing.SupportsIndex,
+    threads: typing.SupportsInt | typing.SupportsIndex,
+    position: typing.SupportsFloat | typing.SupportsIndex,
+    orientation: typing.SupportsFloat | typing.SupportsIndex,
+    bins: typing.SupportsInt | typing.SupportsIndex,
+    keep_samples: bool,
+    progress: collections.abc.Callable[[int, int], None] | None,
+    gaussian_shortcut: bool,
+    position_range: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+    orientation_range: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+) -> MonteCarloResult: ...
+def probability(
+    arg0: Machine,
+    arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+    arg2: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"],
+    arg3: str,
+    arg4: typing.SupportsFloat | typing.SupportsIndex,
+    arg5: str,
+    arg6: typing.SupportsFloat | typing.SupportsIndex,
+    arg7: typing.SupportsFloat | typing.SupportsIndex,
+) -> numpy.typing.NDArray[numpy.float64]: ...
+def worst_case(
+    arg0: Machine,
+    arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+    arg2: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"],
+    arg3: str,
+    arg4: typing.SupportsFloat | typing.SupportsIndex,
+    arg5: str,
+) -> dict: ...
+
+LINKAGE_PARAMETERS: list = [
+    "a1",
+    "h1",
+    "k1",
+    "rho1",
+    "L1",
+    "r1",
+    "a2",
+    "h2",
+    "k2",
+    "rho2",
+    "L2",
+    "r2",
+    "a3",
+    "h3",
+    "k3",
+    "rho3",
+    "L3",
+    "r3",
+]
+M18: numpy.ndarray
+M33: numpy.ndarray
+ORIENTATION_PARAMETERS: list = [
+    "dl1",
+    "dm1",
+    "dthAx1",
+    "dthAy1",
+    "dgx1",
+    "dgy1",
+    "dl2",
+    "dm2",
+    "dthAx2",
+    "dthAy2",
+    "dgx2",
+    "dgy2",
+    "dl3",
+    "dm3",
+    "dthAx3",
+    "dthAy3",
+    "dgx3",
+    "dgy3",
+]
+POSITION_PARAMETERS: list = [
+    "dL1",
+    "dex1",
+    "dey1",
+    "dez1",
+    "dthAx1",
+    "dthAy1",
+    "dthAz1",
+    "dl1",
+    "dm1",
+    "dgx1",
+    "dgy1",
+    "dL2",
+    "dex2",
+    "dey2",
+    "dez2",
+    "dthAx2",
+    "dthAy2",
+    "dthAz2",
+    "dl2",
+    "dm2",
+    "dgx2",
+    "dgy2",
+    "dL3",
+    "dex3",
+    "dey3",
+    "dez3",
+    "dthAx3",
+    "dthAy3",
+    "dthAz3",
+    "dl3",
+    "dm3",
+    "dgx3",
+    "dgy3",
+]
+RAW_PARAMETERS: list = [
+    "dax1",
+    "day1",
+    "daz1",
+    "drho1",
+    "dthAx1",
+    "dthAy1",
+    "dthAz1",
+    "db1",
+    "dthBx1",
+    "dthBy1",
+    "dthBz1",
+    "dL11",
+    "dL21",
+    "dc1",
+    "dthCx1",
+    "dthCy1",
+    "dthCz1",
+    "dCx1",
+    "dCy1",
+    "dCz1",
+    "dax2",
+    "day2",
+    "daz2",
+    "drho2",
+    "dthAx2",
+    "dthAy2",
+    "dthAz2",
+    "db2",
+    "dthBx2",
+    "dthBy2",
+    "dthBz2",
+    "dL12",
+    "dL22",
+    "dc2",
+    "dthCx2",
+    "dthCy2",
+    "dthCz2",
+    "dCx2",
+    "dCy2",
+    "dCz2",
+    "dax3",
+    "day3",
+    "daz3",
+    "drho3",
+    "dthAx3",
+    "dthAy3",
+    "dthAz3",
+    "db3",
+    "dthBx3",
+    "dthBy3",
+    "dthBz3",
+    "dL13",
+    "dL23",
+    "dc3",
+    "dthCx3",
+    "dthCy3",
+    "dthCz3",
+    "dCx3",
+    "dCy3",
+    "dCz3",
+]
+__version__: str = "0.1.0"

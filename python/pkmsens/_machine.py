@@ -6,6 +6,7 @@ import dataclasses
 import functools
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -79,7 +80,7 @@ class Machine(SynthesisMixin, WorkspaceMixin):
 
     _machine_name: str = ""
 
-    def __init__(self, **dims):
+    def __init__(self, **dims: float | None) -> None:
         infos = {m["name"]: m for m in _core.machines()}
         if self._machine_name not in infos:
             raise TypeError(
@@ -117,7 +118,7 @@ class Machine(SynthesisMixin, WorkspaceMixin):
         return {k: p.copy() for k, p in self._points.items()}
 
     @property
-    def workspace(self):
+    def workspace(self) -> tuple[np.ndarray, np.ndarray]:
         """(lo, hi) corners of the workspace's bounding box (a box workspace is exactly that)."""
         ws = self._info["workspace"]
         return np.array(ws["lo"], dtype=float), np.array(ws["hi"], dtype=float)
@@ -236,7 +237,13 @@ class Machine(SynthesisMixin, WorkspaceMixin):
         tol = _check_tol(tol)
         return WorstCase(**_core.worst_case(self._core, p, *tol._args()))
 
-    def probability(self, p, tol, position=0.3, orientation=np.deg2rad(0.25)):
+    def probability(
+        self,
+        p: Poses,
+        tol: Tolerances,
+        position: npt.ArrayLike | None = 0.3,
+        orientation: npt.ArrayLike | None = np.deg2rad(0.25),
+    ) -> tuple[Any, Any]:
         """Closed-form (P(|dp| <= position), P(|dtheta| <= orientation)) for normal errors on
         the linear model: generalized chi-square CDFs (thresholds in mm and rad).
 
@@ -273,20 +280,20 @@ class Machine(SynthesisMixin, WorkspaceMixin):
 
     def monte_carlo(
         self,
-        p,
-        tol,
-        n=1_000_000,
-        seed=0,
-        threads=0,
-        model="linear",
-        position=0.3,
-        orientation=np.deg2rad(0.25),
-        bins=200,
-        keep_samples=False,
-        progress=False,
-        gaussian_shortcut=True,
-        histogram_range=None,
-    ):
+        p: Poses,
+        tol: Tolerances,
+        n: int = 1_000_000,
+        seed: int = 0,
+        threads: int = 0,
+        model: str = "linear",
+        position: float | None = 0.3,
+        orientation: float | None = np.deg2rad(0.25),
+        bins: int = 200,
+        keep_samples: bool = False,
+        progress: bool = False,
+        gaussian_shortcut: bool = True,
+        histogram_range: tuple[float, float] | None = None,
+    ) -> Any:
         """Monte Carlo of the pose error at p for errors drawn from tol.
 
         model: "linear" (J_raw / J_theta_raw, or J / J_theta for paper parameters) or "exact"
@@ -431,7 +438,7 @@ class LinearDelta(Machine):
         super().__init__(L=L, R_a=R_a, r_e=r_e, d=d)
 
 
-def machine(name: str, **dims) -> Machine:
+def machine(name: str, **dims: float | None) -> Machine:
     """Any generated machine by name (see ``pkmsens.machines()``), with dimensions by keyword.
 
     The registered classes (Orthoglide, LinearDelta) are returned for their machines; a machine

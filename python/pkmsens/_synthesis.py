@@ -24,6 +24,7 @@ import math
 import numbers
 import warnings
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -846,7 +847,7 @@ class SynthesisMixin:
                              worst_case_orientation=pick(col[1]), order_position=pick(orders[0]),
                              order_orientation=pick(orders[1]))
 
-    def quantile(self, p, tol, q):
+    def quantile(self, p: Any, tol: Any, q: Any) -> tuple[Any, Any]:
         """Closed-form q-quantiles (position |dp| mm, orientation |dtheta| rad) for normal errors on
         the linear model (the inverse of the generalized chi-square CDF of probability()).
 

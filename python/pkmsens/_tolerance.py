@@ -6,6 +6,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core
 from . import _validate as v
@@ -38,8 +39,15 @@ class Tolerances:
     __slots__ = ("_distribution", "_parameters", "_k_sigma", "_values", "_length", "_angle")
 
     def __init__(
-        self, *, length=0.05, angle=np.deg2rad(0.03), distribution="normal", k_sigma=3.0, parameters="raw", values=None
-    ):
+        self,
+        *,
+        length: float = 0.05,
+        angle: float = np.deg2rad(0.03),
+        distribution: str = "normal",
+        k_sigma: float = 3.0,
+        parameters: str = "raw",
+        values: npt.ArrayLike | None = None,
+    ) -> None:
         self._distribution = v.choice(distribution, "distribution", DISTRIBUTIONS)
         self._parameters = v.choice(parameters, "parameters", PARAMETER_SETS)
         self._k_sigma = v.positive(k_sigma, "k_sigma")
@@ -199,7 +207,7 @@ class MonteCarloResult:
         self.threads = raw.threads
         self._samples = None
 
-    def quantile(self, q):
+    def quantile(self, q: npt.ArrayLike) -> tuple[float | np.ndarray, float | np.ndarray]:
         """(position, orientation) quantiles of the error norms; q in [0, 1] (scalar or array)."""
         qa = np.asarray(q, dtype=float)
         if qa.dtype.kind not in "f" or not np.all((qa >= 0) & (qa <= 1)):
@@ -209,7 +217,7 @@ class MonteCarloResult:
         return fp(qa)[()], fo(qa)[()]
 
     @property
-    def samples(self):
+    def samples(self) -> np.ndarray:
         if self._raw.samples.size == 0:
             raise ValueError("samples were not kept: run monte_carlo(..., keep_samples=True)")
         if self._samples is None:

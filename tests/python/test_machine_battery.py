@@ -3,7 +3,7 @@ machines/ is tested without writing a test): inverse/forward kinematics round tr
 generated linearisation against finite differences of the exact model, both routes of the
 differential vector method (closed form and generated linearisation, also at random dimensions),
 the linkage sensitivity against finite differences of the forward kinematics, and the threefold
-symmetry of machines whose leg frames are cyclic. Machine-specific facts stay in the machine's own
+symmetry of machines whose leg frames are cyclic (R_(i+1) = S R_i). Machine-specific facts stay in the machine's own
 test file (test_orthoglide.py, test_linear_delta.py)."""
 
 from __future__ import annotations
@@ -113,8 +113,10 @@ def _legs_rotated(X, width):
 SYMMETRIC = [n for n in NAMES if _cyclic(n) is not None]
 
 
-def test_the_registered_machines_are_threefold_symmetric():
-    assert {"orthoglide", "linear_delta"} <= set(SYMMETRIC)
+def test_the_linear_delta_is_threefold_symmetric():
+    # The Orthoglide's leg frames differ by more than one rotation (its legs' symmetry is a
+    # permutation of the axes with sign changes; test_orthoglide.py checks it on the diagonal).
+    assert "linear_delta" in SYMMETRIC
 
 
 @pytest.mark.parametrize("name", SYMMETRIC)
