@@ -29,22 +29,18 @@ step_bootstrap() {
   bash "$ROOT/scripts/bootstrap.sh"
 }
 
+# The GCC builds are the presets of CMakePresets.json: release (build/cpp) and asan (build/asan).
 step_gcc() {
-  local build="$ROOT/build/cpp"
-  cmake -S "$ROOT" -B "$build" -DCMAKE_BUILD_TYPE=Release -DPKMSENS_BUILD_TESTS=ON -DPKMSENS_BUILD_BENCH=ON \
-    -DPKMSENS_PYTHON="$ROOT/.venv/bin/python" >/dev/null
-  cmake --build "$build" -j "$JOBS"
-  run_ctest "$build"
+  (cd "$ROOT" && cmake --preset release >/dev/null && cmake --build --preset release -j "$JOBS" &&
+    ctest --preset release -j "$JOBS")
+  bash "$ROOT/scripts/check_ctest_catch.sh" "$ROOT/build/cpp"
 }
 
 step_asan() {
-  local build="$ROOT/build/asan"
   # -O0 with line tables only: the sanitised tests take seconds, compiling is what costs.
-  cmake -S "$ROOT" -B "$build" -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG=-g1 -DPKMSENS_SANITIZE=ON \
-    -DPKMSENS_BUILD_TESTS=ON -DPKMSENS_BUILD_BENCH=OFF -DPKMSENS_PYTHON= >/dev/null
-  cmake --build "$build" -j "$JOBS"
-  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    run_ctest "$build"
+  (cd "$ROOT" && cmake --preset asan >/dev/null && cmake --build --preset asan -j "$JOBS" &&
+    ctest --preset asan -j "$JOBS")
+  bash "$ROOT/scripts/check_ctest_catch.sh" "$ROOT/build/asan"
 }
 
 step_clang() {

@@ -7,13 +7,22 @@
 Lengths are millimetres and angles radians throughout.
 """
 
+import logging as _logging
+
 from . import _core
+from ._calibration import NUISANCE_PARAMETERS, CalibrationDesign, CalibrationFit, Identifiability
+from ._labels import MU_LABELS, NU_LABELS
 from ._machine import DvmResult, LinearDelta, Machine, Orthoglide, machine
+from ._real_machine import RealMachine
 from ._synthesis import Allocation, AllocationCheck, Baseline, Contributions
 from ._tolerance import MonteCarloResult, Tolerances, WorstCase
 from ._workspace import WorstPose
+from .measurements import Measurements
 
 __version__ = _core.__version__
+
+# The library logs to the "pkmsens" logger and never configures logging itself.
+_logging.getLogger("pkmsens").addHandler(_logging.NullHandler())
 
 LINKAGE_PARAMETERS: tuple = tuple(_core.LINKAGE_PARAMETERS)
 RAW_PARAMETERS: tuple = tuple(_core.RAW_PARAMETERS)
@@ -45,6 +54,14 @@ __all__ = [
     "M18",
     "machines",
     "machine",
+    "MU_LABELS",
+    "NU_LABELS",
+    "Measurements",
+    "RealMachine",
+    "Identifiability",
+    "CalibrationDesign",
+    "CalibrationFit",
+    "NUISANCE_PARAMETERS",
 ]
 
 
