@@ -23,16 +23,20 @@ void check_threshold(double t, const char* name) {
 
 namespace detail {
 
-Mat3 covariance(const Mat3X& J, const VecX& sigma) {
+ScaledCovariance covariance(const Mat3X& J, const VecX& sigma) {
   const Mat3X Js = J * sigma.asDiagonal();
-  return Js * Js.transpose();
+  const double m = Js.cwiseAbs().maxCoeff();
+  const double scale = m > 0 && std::isfinite(m) ? std::ldexp(1.0, std::ilogb(m)) : 1.0;
+  const Mat3X Ju = Js / scale;
+  return {Ju * Ju.transpose(), scale};
 }
 
 // |X|^2 = sum_i lambda_i Z_i^2 <= lambda_max chi^2_k (k = the rank of cov), so
 // r = sqrt(lambda_max q_k) with q_k the 1 - 1e-6 quantile of chi-square(k) has P(|X| <= r) >=
 // 1 - 1e-6 and is at most sqrt(q_3 / q_1) = 1.13 times the exact 1 - 1e-6 radius; no CDF
 // evaluation (docs/math.md#monte-carlo).
-double gaussian_radius(const Mat3& cov) {
+double gaussian_radius(const ScaledCovariance& scaled) {
+  const Mat3& cov = scaled.unit;
   // chi-square(k) quantiles at 1 - 1e-6 (scipy.stats.chi2.isf(1e-6, k)), rounded up
   constexpr double kQ[4] = {0.0, 23.928126976934830, 27.631021115928550, 30.664849706213600};
   const Mat3 sym = 0.5 * (cov + cov.transpose());
@@ -42,7 +46,7 @@ double gaussian_radius(const Mat3& cov) {
   if (!(lmax > 0)) return 0;
   int k = 0;
   for (int i = 0; i < 3; ++i) k += lam[i] > 1e-12 * lmax ? 1 : 0;
-  return std::sqrt(lmax * kQ[k]) * (1 + 1e-12);
+  return std::sqrt(lmax * kQ[k]) * (1 + 1e-12) * scaled.scale;
 }
 
 }  // namespace detail
@@ -56,8 +60,10 @@ std::pair<double, double> probability(const Machine& machine, const Vec3& p, con
   check_threshold(orientation, "orientation");
   const Mat6X X = error_map(machine, p, tolerances.parameters());
   const VecX sigma = tolerances.sigma();
-  return {gaussian_ball_probability(detail::covariance(X.topRows<3>(), sigma), position),
-          gaussian_ball_probability(detail::covariance(X.bottomRows<3>(), sigma), orientation)};
+  const detail::ScaledCovariance cp = detail::covariance(X.topRows<3>(), sigma);
+  const detail::ScaledCovariance co = detail::covariance(X.bottomRows<3>(), sigma);
+  return {gaussian_ball_probability(cp.unit, position / cp.scale),
+          gaussian_ball_probability(co.unit, orientation / co.scale)};
 }
 
 }  // namespace pkmsens

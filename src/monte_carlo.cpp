@@ -18,7 +18,9 @@ ErrorModel parse_error_model(const std::string& name) {
   throw InvalidArgument("model must be 'linear' or 'exact', got '" + name + "'");
 }
 
-std::string to_string(ErrorModel model) { return model == ErrorModel::linear ? "linear" : "exact"; }
+std::string to_string(ErrorModel model) {
+  return model == ErrorModel::linear ? "linear" : "exact";
+}
 
 MonteCarloResult monte_carlo(const Machine& machine, const Vec3& p, const Tolerances& tolerances,
                              MonteCarloOptions options) {

@@ -25,6 +25,7 @@
 
 #include <pkmsens/detail/exact_sum.hpp>
 #include <pkmsens/detail/threads.hpp>
+#include <pkmsens/detail/linear_algebra.hpp>
 #include <pkmsens/errors.hpp>
 
 namespace pkmsens {
@@ -94,21 +95,22 @@ void validate_options(const MonteCarloOptions& o) {
                           std::to_string(o.n));
   if (o.first_sample > kMaxFirstSample)
     throw InvalidArgument("MonteCarloOptions.first_sample must be <= 2^62, got " + std::to_string(o.first_sample));
-  if (o.threads < 0) throw InvalidArgument("MonteCarloOptions.threads must be >= 0 (0 = all hardware threads), got " +
-                                           std::to_string(o.threads));
+  if (o.threads < 0 || o.threads > kMaxThreads)
+    throw InvalidArgument("MonteCarloOptions.threads must be in [0, " + std::to_string(kMaxThreads) +
+                          "] (0 = all hardware threads), got " + std::to_string(o.threads));
   if (o.bins < 1 || o.bins > 1000000)
     throw InvalidArgument("MonteCarloOptions.bins must be in [1, 1000000], got " + std::to_string(o.bins));
   auto thr = [](double t, const char* name) {
     if (!std::isnan(t) && !(std::isfinite(t) && t >= 0))
-      throw InvalidArgument(std::string("MonteCarloOptions.") + name + " must be NaN (no probability) or finite and >= 0, got " +
-                            std::to_string(t));
+      throw InvalidArgument(std::string("MonteCarloOptions.") + name +
+                            " must be NaN (no probability) or finite and >= 0, got " + std::to_string(t));
   };
   thr(o.position, "position");
   thr(o.orientation, "orientation");
   auto rng = [](double r, const char* name) {
     if (!(std::isfinite(r) && r > 0))
-      throw InvalidArgument(std::string("MonteCarloOptions.") + name + " must be finite and > 0 (histogram range [0, " + name +
-                            "]), got " + std::to_string(r));
+      throw InvalidArgument(std::string("MonteCarloOptions.") + name + " must be finite and > 0 (histogram range [0, " +
+                            name + "]), got " + std::to_string(r));
   };
   rng(o.histogram_range[0], "histogram_range[0]");
   rng(o.histogram_range[1], "histogram_range[1]");
@@ -221,8 +223,9 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
           double min_p = st.pos.min, max_p = st.pos.max, min_o = st.ori.min, max_o = st.ori.max;
           for (int j = 0; j < bc; ++j) {
             const double* x = out.col(j).data();
-            const double a = std::sqrt(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
-            const double o = std::sqrt(x[3] * x[3] + x[4] * x[4] + x[5] * x[5]);
+            // A failed sample's outputs are never read (they may be anything).
+            const double a = ok[j] ? detail::norm3(x) : kNaN;
+            const double o = ok[j] ? detail::norm3(x + 3) : kNaN;
             if (!ok[j] || !std::isfinite(a) || !std::isfinite(o) || !std::isfinite(a * a) || !std::isfinite(o * o)) {
               ++st.n_failed;
               if (st.failed.size() < kMaxFailedIndices) st.failed.push_back(bfirst + static_cast<std::uint64_t>(j));

@@ -1,5 +1,6 @@
 // Generalized chi-square quantile and CDF derivatives for the tolerance synthesis.
 #include <pkmsens/errors.hpp>
+#include <pkmsens/detail/gchisq.hpp>
 #include <pkmsens/gchisq.hpp>
 #include <pkmsens/detail/gchisq.hpp>
 #include <pkmsens/synthesis.hpp>

@@ -9,7 +9,8 @@ add_executable(pkmsens_tests
   cpp/test_simd_draw.cpp
   cpp/test_exact_start.cpp
   cpp/test_synthesis.cpp
-  cpp/test_zonotope.cpp)
+  cpp/test_zonotope.cpp
+  cpp/test_bounds.cpp)
 target_link_libraries(pkmsens_tests PRIVATE pkmsens::pkmsens Catch2::Catch2 Boost::headers)
 # Random123 (optional): test_philox.cpp also compares the project's Philox with it when present.
 find_path(RANDOM123_INCLUDE_DIR Random123/philox.h)
@@ -17,7 +18,9 @@ if(RANDOM123_INCLUDE_DIR)
   target_include_directories(pkmsens_tests PRIVATE ${RANDOM123_INCLUDE_DIR})
 endif()
 include(Catch)
-catch_discover_tests(pkmsens_tests)
+# Every TEST_CASE becomes one ctest test "cpp.<name>" (scripts/check_ctest_catch.sh checks that
+# none is lost or split).
+catch_discover_tests(pkmsens_tests TEST_PREFIX "cpp.")
 
 # The installed package works for an outside CMake project (find_package), and
 # add_subdirectory works too.

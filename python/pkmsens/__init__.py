@@ -2,21 +2,22 @@
 
 >>> import pkmsens
 >>> m = pkmsens.Orthoglide()
->>> C = m.linkage_sensitivity(m.Q2)      # (3, 18), columns pkmsens.LINKAGE_PARAMETERS
+>>> C = m.linkage_sensitivity(m.Q2)  # (3, 18), columns pkmsens.LINKAGE_PARAMETERS
 
 Lengths are millimetres and angles radians throughout.
 """
+
 import logging as _logging
 
 from . import _core
+from ._calibration import NUISANCE_PARAMETERS, CalibrationDesign, CalibrationFit, Identifiability
 from ._labels import MU_LABELS, NU_LABELS
 from ._machine import DvmResult, LinearDelta, Machine, Orthoglide, machine
+from ._real_machine import RealMachine
 from ._synthesis import Allocation, AllocationCheck, Baseline, Contributions
 from ._tolerance import MonteCarloResult, Tolerances, WorstCase
-from ._calibration import CalibrationDesign, CalibrationFit, Identifiability, NUISANCE_PARAMETERS
-from ._real_machine import RealMachine
-from .measurements import Measurements
 from ._workspace import WorstPose
+from .measurements import Measurements
 
 __version__ = _core.__version__
 
@@ -32,9 +33,36 @@ M18 = _core.M18
 M33.setflags(write=False)
 M18.setflags(write=False)
 
-__all__ = ["Machine", "Orthoglide", "LinearDelta", "Tolerances", "WorstCase", "MonteCarloResult", "DvmResult", "Allocation", "AllocationCheck", "Baseline", "Contributions", "WorstPose", "LINKAGE_PARAMETERS", "RAW_PARAMETERS",
-           "POSITION_PARAMETERS", "ORIENTATION_PARAMETERS", "M33", "M18", "machines", "machine", "MU_LABELS", "NU_LABELS",
-           "Measurements", "RealMachine", "Identifiability", "CalibrationDesign", "CalibrationFit", "NUISANCE_PARAMETERS"]
+__all__ = [
+    "Machine",
+    "Orthoglide",
+    "LinearDelta",
+    "Tolerances",
+    "WorstCase",
+    "MonteCarloResult",
+    "DvmResult",
+    "Allocation",
+    "AllocationCheck",
+    "Baseline",
+    "Contributions",
+    "WorstPose",
+    "LINKAGE_PARAMETERS",
+    "RAW_PARAMETERS",
+    "POSITION_PARAMETERS",
+    "ORIENTATION_PARAMETERS",
+    "M33",
+    "M18",
+    "machines",
+    "machine",
+    "MU_LABELS",
+    "NU_LABELS",
+    "Measurements",
+    "RealMachine",
+    "Identifiability",
+    "CalibrationDesign",
+    "CalibrationFit",
+    "NUISANCE_PARAMETERS",
+]
 
 
 def machines() -> list[dict]:

@@ -25,6 +25,7 @@ import math
 import numbers
 import warnings
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -1016,7 +1017,7 @@ class SynthesisMixin:
             order_orientation=pick(orders[1]),
         )
 
-    def quantile(self, p, tol, q):
+    def quantile(self, p: Any, tol: Any, q: Any) -> tuple[Any, Any]:
         """Closed-form q-quantiles (position |dp| mm, orientation |dtheta| rad) for normal errors on
         the linear model (the inverse of the generalized chi-square CDF of probability()).
 

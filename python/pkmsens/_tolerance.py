@@ -1,10 +1,12 @@
 """Tolerance specifications and the results of the tolerance analysis (SPEC 4)."""
+
 from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core, _labels
 from . import _validate as v
@@ -35,32 +37,85 @@ class Tolerances:
       (the normal cut at +-t).
     """
 
-    def __init__(self, *, length=0.05, angle=np.deg2rad(0.03), distribution="normal", k_sigma=3.0,
-                 parameters="raw", values=None):
-        self.distribution = v.choice(distribution, "distribution", DISTRIBUTIONS)
-        self.parameters = v.choice(parameters, "parameters", PARAMETER_SETS)
-        self.k_sigma = v.positive(k_sigma, "k_sigma")
+    __slots__ = ("_distribution", "_parameters", "_k_sigma", "_values", "_length", "_angle")
+
+    def __init__(
+        self,
+        *,
+        length: float = 0.05,
+        angle: float = np.deg2rad(0.03),
+        distribution: str = "normal",
+        k_sigma: float = 3.0,
+        parameters: str = "raw",
+        values: npt.ArrayLike | None = None,
+    ) -> None:
+        self._distribution = v.choice(distribution, "distribution", DISTRIBUTIONS)
+        self._parameters = v.choice(parameters, "parameters", PARAMETER_SETS)
+        self._k_sigma = v.positive(k_sigma, "k_sigma")
         count = 60 if parameters == "raw" else 33
         if values is not None:
             # A mapping or a pandas Series is read by label, an array by position.
-            values = _labels.by_label(values, tuple(_core.RAW_PARAMETERS if parameters == "raw" else _core.POSITION_PARAMETERS))
+            values = _labels.by_label(
+                values, tuple(_core.RAW_PARAMETERS if parameters == "raw" else _core.POSITION_PARAMETERS)
+            )
             vals = np.array(v.vector(values, "values", count), copy=True)  # never freeze the caller's array
             if np.any(vals < 0):
                 raise ValueError(f"values must be >= 0 (tolerances in mm and rad), got a minimum of {vals.min()}")
-            self.values = vals
-            self.length = self.angle = None
+            self._length = self._angle = None
         else:
-            self.length = v.nonnegative(length, "length")
-            self.angle = v.nonnegative(angle, "angle")
-            self.values = np.where(_is_angle(parameters), self.angle, self.length)
-        if np.any(self.values > MAX_TOLERANCE):
-            raise ValueError(f"tolerances must be <= {MAX_TOLERANCE:g} (mm or rad), got {self.values.max():g}")
+            self._length = v.nonnegative(length, "length")
+            self._angle = v.nonnegative(angle, "angle")
+            vals = np.where(_is_angle(parameters), self._angle, self._length)
+        if np.any(vals > MAX_TOLERANCE):
+            raise ValueError(f"tolerances must be <= {MAX_TOLERANCE:g} (mm or rad), got {vals.max():g}")
         with np.errstate(over="ignore"):
-            sigma = self.values / self.k_sigma
+            sigma = vals / self._k_sigma
         if not np.all(np.isfinite(sigma)):
-            raise ValueError(f"k_sigma = {self.k_sigma:g} is too small: sigma = t / k_sigma overflows")
-        _warn_large_angles(self.values, "values" if values is not None else "angle", parameters)
-        self.values.setflags(write=False)
+            raise ValueError(f"k_sigma = {self._k_sigma:g} is too small: sigma = t / k_sigma overflows")
+        _warn_large_angles(vals, "values" if values is not None else "angle", parameters)
+        vals.setflags(write=False)
+        self._values = vals
+
+    # Validated once, then read-only: the attributes cannot be reassigned (and no others added).
+    @property
+    def distribution(self) -> str:
+        """ "normal", "uniform" or "truncnormal"."""
+        return self._distribution
+
+    @property
+    def parameters(self) -> str:
+        """ "raw" (the 60 raw errors) or "paper" (the 33 parameters of J)."""
+        return self._parameters
+
+    @property
+    def k_sigma(self) -> float:
+        """sigma = t / k_sigma for the normal distributions."""
+        return self._k_sigma
+
+    @property
+    def values(self) -> np.ndarray:
+        """The tolerance t_k of every parameter (mm or rad; read-only array, order of ``labels``)."""
+        return self._values
+
+    @property
+    def length(self) -> float | None:
+        """The tolerance of every length (mm) when given per kind, else None."""
+        return self._length
+
+    @property
+    def angle(self) -> float | None:
+        """The tolerance of every angle (rad) when given per kind, else None."""
+        return self._angle
+
+    def __getstate__(self):
+        return {k: getattr(self, k) for k in self.__slots__}
+
+    def __setstate__(self, state):
+        # Also reads the state of a Tolerances pickled before its attributes were read-only.
+        for k, val in state.items():
+            object.__setattr__(self, k if k.startswith("_") else "_" + k, val)
+        self._values = np.array(self._values, dtype=np.float64)  # unpickled values stay read-only
+        self._values.setflags(write=False)
 
     @property
     def labels(self) -> tuple:
@@ -85,33 +140,35 @@ class Tolerances:
         """One row per parameter: tolerance t (mm or rad), sigma = t / k_sigma, and whether it is
         an angle (needs pandas)."""
         pd = _labels.pandas()
-        return pd.DataFrame({"tolerance": np.array(self.values), "sigma": self.sigma,
-                             "angle": _is_angle(self.parameters)},
-                            index=pd.Index(self.labels, name="parameter"))
+        return pd.DataFrame(
+            {"tolerance": np.array(self.values), "sigma": self.sigma, "angle": _is_angle(self.parameters)},
+            index=pd.Index(self.labels, name="parameter"),
+        )
 
     def __eq__(self, other):
         if not isinstance(other, Tolerances):
             return NotImplemented
-        return (self.distribution == other.distribution and self.parameters == other.parameters
-                and self.k_sigma == other.k_sigma and self.length == other.length and self.angle == other.angle
-                and np.array_equal(self.values, other.values))
+        return (
+            self.distribution == other.distribution
+            and self.parameters == other.parameters
+            and self.k_sigma == other.k_sigma
+            and self.length == other.length
+            and self.angle == other.angle
+            and np.array_equal(self.values, other.values)
+        )
 
     def __hash__(self):
         return hash((self.distribution, self.parameters, self.k_sigma, self.values.tobytes()))
-
-    def __setstate__(self, state):
-        # Unpickled values stay read-only, like those of a constructed Tolerances.
-        self.__dict__.update(state)
-        self.values = np.array(self.values, dtype=np.float64)
-        self.values.setflags(write=False)
 
     def __repr__(self):
         if self.length is not None:
             what = f"length={self.length:g}, angle={self.angle:g}"
         else:
             what = f"values=<{len(self.values)} values>"
-        return (f"Tolerances({what}, distribution={self.distribution!r}, k_sigma={self.k_sigma:g}, "
-                f"parameters={self.parameters!r})")
+        return (
+            f"Tolerances({what}, distribution={self.distribution!r}, k_sigma={self.k_sigma:g}, "
+            f"parameters={self.parameters!r})"
+        )
 
 
 ANGLE_WARNING = 0.1  # rad (5.7 deg): larger angle tolerances or errors are probably degrees by mistake
@@ -122,11 +179,16 @@ def _warn_large_angles(values: np.ndarray, name: str, parameters: str = "raw") -
     vals = np.abs(np.asarray(values, float))
     angles = vals[..., _is_angle(parameters)]
     if angles.size and angles.max() > ANGLE_WARNING:
-        labels = np.array(_core.RAW_PARAMETERS if parameters == "raw" else _core.POSITION_PARAMETERS)[_is_angle(parameters)]
+        labels = np.array(_core.RAW_PARAMETERS if parameters == "raw" else _core.POSITION_PARAMETERS)[
+            _is_angle(parameters)
+        ]
         k = int(np.argmax(angles.reshape(-1, angles.shape[-1]).max(axis=0)))
-        warnings.warn(f"{name}: angle {labels[k]} = {angles.max():g} rad ({np.rad2deg(angles.max()):.3g} deg) is above "
-                      f"{ANGLE_WARNING:g} rad; angles are in radians (np.deg2rad converts degrees)",
-                      UserWarning, stacklevel=3)
+        warnings.warn(
+            f"{name}: angle {labels[k]} = {angles.max():g} rad ({np.rad2deg(angles.max()):.3g} deg) is above "
+            f"{ANGLE_WARNING:g} rad; angles are in radians (np.deg2rad converts degrees)",
+            UserWarning,
+            stacklevel=3,
+        )
 
 
 def _check_tol(tol) -> Tolerances:

@@ -62,13 +62,14 @@ void bind_monte_carlo(py::module_& m) {
       .def_readonly("failed_indices", &MonteCarloResult::failed_indices)
       .def_readonly("position", &MonteCarloResult::position)
       .def_readonly("orientation", &MonteCarloResult::orientation)
-      .def_property_readonly("samples", [](const MonteCarloResult& r) {
-        // (n, 6): column i of the 6 x n matrix is row i here; a copy in C order.
-        py::array_t<double> out({r.samples.cols(), r.samples.rows()});
-        Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-            out.mutable_data(), r.samples.cols(), r.samples.rows()) = r.samples.transpose();
-        return out;
-      })
+      .def_property_readonly("samples",
+                             [](const MonteCarloResult& r) {
+                               // (n, 6): column i of the 6 x n matrix is row i here; a copy in C order.
+                               py::array_t<double> out({r.samples.cols(), r.samples.rows()});
+                               Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+                                   out.mutable_data(), r.samples.cols(), r.samples.rows()) = r.samples.transpose();
+                               return out;
+                             })
       .def_readonly("cancelled", &MonteCarloResult::cancelled)
       .def_readonly("threads", &MonteCarloResult::threads)
       .def_readonly("working_bytes", &MonteCarloResult::working_bytes)

@@ -59,7 +59,8 @@ py::array_t<double> batch(const Array& p, F&& f) {
   double* o = out.mutable_data();
   for_each_pose(p, [&](py::ssize_t i, const pkmsens::Vec3& x) {
     const Eigen::Matrix<double, R, C> m = f(x);
-    if (!m.allFinite()) throw pkmsens::InvalidArgument("the result overflows at this pose (dimensions or pose too extreme)");
+    if (!m.allFinite())
+      throw pkmsens::InvalidArgument("the result overflows at this pose (dimensions or pose too extreme)");
     store(o, i, m);
   });
   return out;

@@ -228,7 +228,7 @@ struct Kern {
     }
   }
 
-  // Box-Muller on one vector of pairs (see monte_carlo_draw.cpp for the word layout).
+  // Box-Muller on one vector of pairs (see src/random.cpp for the word layout).
   static __attribute__((always_inline)) inline void box_muller(vu a, vu b, vd& z0, vd& z1) {
     const vd hi = u52_to_d(a >> 32);
     const vd lo = u52_to_d(a & U(0xffffffffULL));

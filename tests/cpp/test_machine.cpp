@@ -19,193 +19,9 @@
 #include <pkmsens/machine.hpp>
 #include <pkmsens/parameters.hpp>
 
+#include "reference_model.hpp"
+
 namespace {
-
-using pkmsens::Machine;
-using pkmsens::Mat3;
-using pkmsens::Mat3x18;
-using pkmsens::Mat3x33;
-using pkmsens::Mat3x60;
-using pkmsens::Mat6;
-using pkmsens::Mat6x60;
-using pkmsens::Vec3;
-using pkmsens::Vec6;
-using pkmsens::Vec60;
-
-constexpr double kLo = -73.21, kHi = 126.79;
-const Vec3 kQ1(kLo, kLo, kLo);
-const Vec3 kO(0, 0, 0);
-const Vec3 kQ2(kHi, kHi, kHi);
-
-// ----------------------------------------------------------------------------------------
-// Machine data straight from SPEC 1.
-// ----------------------------------------------------------------------------------------
-struct Geo {
-  double L = 310.58, d = 80.0, r = 31.0, a = 414.79;
-};
-
-Geo geo_of(const Machine& m) { return Geo{m.dim("L"), m.dim("d"), m.dim("r"), m.dim("a")}; }
-
-Mat3 spec_R(int i) {
-  Mat3 R;
-  if (i == 0) R.setIdentity();
-  if (i == 1) R << 0, 0, -1, 1, 0, 0, 0, -1, 0;
-  if (i == 2) R << 0, 1, 0, 0, 0, 1, 1, 0, 0;
-  return R;
-}
-
-// SPEC 1 inverse kinematics: q = R_i^T P, rho_i = a + q_x - r - sqrt(L^2 - q_y^2 - q_z^2).
-Vec3 spec_ik(const Geo& g, const Vec3& p) {
-  Vec3 rho;
-  for (int i = 0; i < 3; ++i) {
-    const Vec3 q = spec_R(i).transpose() * p;
-    rho(i) = g.a + q.x() - g.r - std::sqrt(g.L * g.L - q.y() * q.y() - q.z() * q.z());
-  }
-  return rho;
-}
-
-// Velocity transmission factors from a central finite difference of spec_ik:
-// singular values of dP/drho = (drho/dP)^-1, descending.
-Vec3 fd_transmission_factors(const Geo& g, const Vec3& p) {
-  Mat3 drho_dp;
-  const double h = 1e-3;
-  for (int c = 0; c < 3; ++c) {
-    Vec3 dp = Vec3::Zero();
-    dp(c) = h;
-    drho_dp.col(c) = (spec_ik(g, p + dp) - spec_ik(g, p - dp)) / (2 * h);
-  }
-  Vec3 s = Eigen::JacobiSVD<Mat3>(drho_dp).singularValues();  // descending
-  return Vec3(1 / s(2), 1 / s(1), 1 / s(0));
-}
-
-// ----------------------------------------------------------------------------------------
-// SPEC 2 linkage model, written out: q (18) = leg by leg (a, h, k, rho, L, r).
-// B_i: guide coordinate -a_i + rho_i, h_i and k_i on the two other base axes in increasing
-// order (leg 1: y, z; leg 2: x, z; leg 3: x, y); C_i = p - r_i e_(guide i).
-// ----------------------------------------------------------------------------------------
-using Vec18 = Eigen::Matrix<double, 18, 1>;
-
-void hk_axes(int i, int* h, int* k) {
-  static const int H[3] = {1, 0, 0}, K[3] = {2, 2, 1};
-  *h = H[i];
-  *k = K[i];
-}
-
-Vec18 nominal_q(const Geo& g, const Vec3& rho) {
-  Vec18 q;
-  for (int i = 0; i < 3; ++i) q.segment<6>(6 * i) << g.a, 0, 0, rho(i), g.L, g.r;
-  return q;
-}
-
-Vec3 linkage_F(const Vec3& p, const Vec18& q, Mat3* dF_dp) {
-  Vec3 F;
-  for (int i = 0; i < 3; ++i) {
-    const double a = q(6 * i), h = q(6 * i + 1), k = q(6 * i + 2), rho = q(6 * i + 3), L = q(6 * i + 4),
-                 r = q(6 * i + 5);
-    int ha, ka;
-    hk_axes(i, &ha, &ka);
-    Vec3 B;
-    B(i) = -a + rho;
-    B(ha) = h;
-    B(ka) = k;
-    Vec3 C = p;
-    C(i) -= r;
-    F(i) = (C - B).squaredNorm() - L * L;
-    if (dF_dp) dF_dp->row(i) = 2 * (C - B).transpose();
-  }
-  return F;
-}
-
-// Solve F(p; q) = 0 for p by Newton from p0.
-Vec3 linkage_solve(const Vec3& p0, const Vec18& q) {
-  Vec3 p = p0;
-  for (int it = 0; it < 50; ++it) {
-    Mat3 A;
-    const Vec3 F = linkage_F(p, q, &A);
-    const Vec3 step = A.fullPivLu().solve(-F);
-    p += step;
-    if (step.norm() < 1e-14 * (1 + p.norm())) break;
-  }
-  return p;
-}
-
-Mat3x18 fd_linkage(const Geo& g, const Vec3& p) {
-  const Vec18 q0 = nominal_q(g, spec_ik(g, p));
-  Mat3x18 C;
-  const double h = 1e-4;
-  for (int k = 0; k < 18; ++k) {
-    Vec18 qp = q0, qm = q0;
-    qp(k) += h;
-    qm(k) -= h;
-    C.col(k) = (linkage_solve(p, qp) - linkage_solve(p, qm)) / (2 * h);
-  }
-  return C;
-}
-
-// ----------------------------------------------------------------------------------------
-// SPEC 3.2 exact perturbed model, written out with the SPEC 3.1 table order.
-// ----------------------------------------------------------------------------------------
-namespace rawi {
-constexpr int da = 0, drho = 3, dthA = 4, db = 7, dthB = 8, dL1 = 11, dL2 = 12, dc = 13, dthC = 14,
-              dC = 17;
-}
-
-Mat3 rot_exp(const Vec3& v) {
-  const double t = v.norm();
-  if (t == 0) return Mat3::Identity();
-  return Eigen::AngleAxisd(t, v / t).toRotationMatrix();
-}
-
-// Six bar residuals g_ij = |C_ij - B_ij| - (L + dL_ij) for platform position P and
-// rotation vector theta (Rp = exp(theta)).
-Vec6 exact_residual(const Geo& g, const Vec3& rho, const Vec60& e, const Vec3& P, const Vec3& theta) {
-  const Vec3 e1(1, 0, 0), e2(0, 0, 1), a0(-g.a, 0, 0), c0(-g.r, 0, 0);
-  const Mat3 Rp = rot_exp(theta);
-  Vec6 res;
-  for (int i = 0; i < 3; ++i) {
-    const Mat3 R = spec_R(i);
-    const auto ei = e.segment<20>(20 * i);
-    const Mat3 Ra = R * rot_exp(ei.segment<3>(rawi::dthA));
-    const Vec3 A = R * (a0 + ei.segment<3>(rawi::da));
-    const Vec3 B = A + Ra * ((rho(i) + ei(rawi::drho)) * e1);
-    const Vec3 C = P + Rp * R * (c0 + ei.segment<3>(rawi::dC));
-    for (int j = 0; j < 2; ++j) {
-      const double xi = j == 0 ? 1.0 : -1.0;
-      const Vec3 Bj = B + Ra * (xi * (g.d + ei(rawi::db)) / 2 * (rot_exp(ei.segment<3>(rawi::dthB)) * e2));
-      const Vec3 Cj = C + Rp * R * (xi * (g.d + ei(rawi::dc)) / 2 * (rot_exp(ei.segment<3>(rawi::dthC)) * e2));
-      res(2 * i + j) = (Cj - Bj).norm() - (g.L + ei(j == 0 ? rawi::dL1 : rawi::dL2));
-    }
-  }
-  return res;
-}
-
-struct ExactPose {
-  Vec3 dp, theta;
-  bool ok;
-};
-
-// Newton with a central finite-difference Jacobian on (P, theta), from the nominal pose.
-ExactPose exact_pose_error(const Geo& g, const Vec3& p, const Vec60& e) {
-  const Vec3 rho = spec_ik(g, p);
-  Vec6 x = Vec6::Zero();
-  x.head<3>() = p;
-  auto G = [&](const Vec6& y) { return exact_residual(g, rho, e, y.head<3>(), y.tail<3>()); };
-  for (int it = 0; it < 60; ++it) {
-    const Vec6 r = G(x);
-    if (r.cwiseAbs().maxCoeff() < 1e-13) return {x.head<3>() - p, x.tail<3>(), true};
-    Mat6 Jx;
-    for (int c = 0; c < 6; ++c) {
-      Vec6 xp = x, xm = x;
-      const double h = c < 3 ? 1e-6 : 1e-8;
-      xp(c) += h;
-      xm(c) -= h;
-      Jx.col(c) = (G(xp) - G(xm)) / (2 * h);
-    }
-    x -= Jx.fullPivLu().solve(r);
-  }
-  const Vec6 r = G(x);
-  return {x.head<3>() - p, x.tail<3>(), r.cwiseAbs().maxCoeff() < 1e-11};
-}
 
 // d(dp, theta)/d(raw error) by central differences of a pose-error function.
 Mat6x60 fd_raw_jacobian(const std::function<Vec6(const Vec60&)>& f, double h) {
@@ -234,12 +50,23 @@ void combined_from_raw(const Mat3x60& Xp, const Mat3x60& Xt, Mat3x33* J, Mat3x18
     auto col = [&](const Mat3x60& X, int k) -> Vec3 { return X.col(c + k); };
     auto fill = [&](const Mat3x60& X, int k) -> Vec3 {
       switch (k) {
-        case 0: return col(X, rawi::dL1) + col(X, rawi::dL2);             // dL
-        case 1: case 2: case 3: return col(X, rawi::da + k - 1);           // de
-        case 4: case 5: case 6: return col(X, rawi::dthA + k - 4);         // dthA
-        case 7: return (col(X, rawi::dL1) - col(X, rawi::dL2)) / 2;        // dl
-        case 8: return col(X, rawi::db);                                   // dm
-        case 9: case 10: return col(X, rawi::dthB + k - 9);                // dgx, dgy
+        case 0:
+          return col(X, rawi::dL1) + col(X, rawi::dL2);  // dL
+        case 1:
+        case 2:
+        case 3:
+          return col(X, rawi::da + k - 1);  // de
+        case 4:
+        case 5:
+        case 6:
+          return col(X, rawi::dthA + k - 4);  // dthA
+        case 7:
+          return (col(X, rawi::dL1) - col(X, rawi::dL2)) / 2;  // dl
+        case 8:
+          return col(X, rawi::db);  // dm
+        case 9:
+        case 10:
+          return col(X, rawi::dthB + k - 9);  // dgx, dgy
       }
       return Vec3::Zero();
     };
@@ -300,8 +127,12 @@ std::string thrown_message(F&& f) {
 // Symmetry of SPEC 1: P_i = |R_i| (entrywise) is a proper permutation of the base axes with
 // P_i R_1 = R_i D_i, D_i = P_i^T R_i a diagonal +-1 matrix fixing e_1 (leg frame symmetry of
 // the nominal leg; D_i(2,2) = -1 swaps the two bars of the parallelogram).
-Mat3 perm_of(int i) { return spec_R(i).cwiseAbs(); }
-Mat3 flip_of(int i) { return perm_of(i).transpose() * spec_R(i); }
+Mat3 perm_of(int i) {
+  return spec_R(i).cwiseAbs();
+}
+Mat3 flip_of(int i) {
+  return perm_of(i).transpose() * spec_R(i);
+}
 
 }  // namespace
 
@@ -333,8 +164,8 @@ TEST_CASE("defaults, registry and labels", "[machine]") {
   CHECK(lk[17] == "r3");
   const auto& rw = pkmsens::raw_parameters();
   REQUIRE(rw.size() == 60);
-  const char* per_leg[20] = {"dax", "day", "daz", "drho", "dthAx", "dthAy", "dthAz", "db", "dthBx", "dthBy",
-                             "dthBz", "dL1", "dL2", "dc", "dthCx", "dthCy", "dthCz", "dCx", "dCy", "dCz"};
+  const char* per_leg[20] = {"dax",   "day", "daz", "drho", "dthAx", "dthAy", "dthAz", "db",  "dthBx", "dthBy",
+                             "dthBz", "dL1", "dL2", "dc",   "dthCx", "dthCy", "dthCz", "dCx", "dCy",   "dCz"};
   for (int i = 0; i < 3; ++i)
     for (int k = 0; k < 20; ++k) CHECK(rw[20 * i + k] == std::string(per_leg[k]) + std::to_string(i + 1));
   CHECK(rw[20 + 5] == "dthAy2");
@@ -528,8 +359,8 @@ TEST_CASE("generated linearisation equals the closed forms (random poses and dim
       const double ep = rel_err(r.J_raw, Jp), et = rel_err(r.J_theta_raw, Jt);
       worst_p = std::max(worst_p, ep);
       worst_t = std::max(worst_t, et);
-      INFO("p = " << p.transpose() << " L " << m.dim("L") << " d " << m.dim("d") << " r " << m.dim("r")
-                  << " a " << m.dim("a"));
+      INFO("p = " << p.transpose() << " L " << m.dim("L") << " d " << m.dim("d") << " r " << m.dim("r") << " a "
+                  << m.dim("a"));
       REQUIRE(ep < 1e-9);
       REQUIRE(et < 1e-9);
       // raw_jacobian is the same generated route.
@@ -561,7 +392,10 @@ TEST_CASE("linearisation equals finite differences of the exact model", "[machin
   cases.emplace_back(m0, random_pose(gen));
   cases.emplace_back(Machine::create("orthoglide", random_dims(gen)), random_pose(gen));
   cases.emplace_back(Machine::create("orthoglide", random_dims(gen)), random_pose(gen));
-  for (const auto& [m, p] : cases) {
+  for (const auto& machine_and_pose : cases) {
+    // Plain references, not a structured binding: lambdas below capture them (C++17).
+    const auto& m = machine_and_pose.first;
+    const auto& p = machine_and_pose.second;
     const Geo g = geo_of(m);
     const pkmsens::DvmResult r = m.dvm(p);
     Mat6x60 closed;
@@ -710,8 +544,8 @@ TEST_CASE("exact model (SPEC 3.2)", "[machine][exact]") {
   SECTION("absurd errors throw NotConverged or SingularPose") {
     // Impossible by the triangle inequality on a parallelogram: a bar longer than the sum of
     // the other three sides, a small side longer than the sum of the others, a negative length.
-    std::vector<std::pair<int, double>> impossible = {{rawi::dL1, 1e3},  {rawi::dL2, 1e3}, {rawi::dL1, -1e3},
-                                                      {rawi::db, 1e3},   {rawi::dc, 1e3},  {rawi::dL2, -400}};
+    std::vector<std::pair<int, double>> impossible = {{rawi::dL1, 1e3}, {rawi::dL2, 1e3}, {rawi::dL1, -1e3},
+                                                      {rawi::db, 1e3},  {rawi::dc, 1e3},  {rawi::dL2, -400}};
     for (const Vec3& p : {kO, kQ2, kQ1})
       for (int i = 0; i < 3; ++i)
         for (const auto& [k, v] : impossible) {
@@ -826,9 +660,21 @@ TEST_CASE("sensitivity indices mu and nu", "[machine][indices]") {
           for (int j = 0; j < 3; ++j) s += Jt(row, 6 * j + rr) * Jt(row, 6 * j + rr);
           n[row] = std::sqrt(s);
         }
-        auto Rx = [](double t) { Mat3 R; R << 1, 0, 0, 0, std::cos(t), -std::sin(t), 0, std::sin(t), std::cos(t); return R; };
-        auto Ry = [](double t) { Mat3 R; R << std::cos(t), 0, std::sin(t), 0, 1, 0, -std::sin(t), 0, std::cos(t); return R; };
-        auto Rz = [](double t) { Mat3 R; R << std::cos(t), -std::sin(t), 0, std::sin(t), std::cos(t), 0, 0, 0, 1; return R; };
+        auto Rx = [](double t) {
+          Mat3 R;
+          R << 1, 0, 0, 0, std::cos(t), -std::sin(t), 0, std::sin(t), std::cos(t);
+          return R;
+        };
+        auto Ry = [](double t) {
+          Mat3 R;
+          R << std::cos(t), 0, std::sin(t), 0, 1, 0, -std::sin(t), 0, std::cos(t);
+          return R;
+        };
+        auto Rz = [](double t) {
+          Mat3 R;
+          R << std::cos(t), -std::sin(t), 0, std::sin(t), std::cos(t), 0, 0, 0, 1;
+          return R;
+        };
         const Mat3 Q = Rz(n[2]) * Ry(n[1]) * Rx(n[0]);
         nu_ref(rr) = std::acos(std::max(-1.0, std::min(1.0, (Q.trace() - 1) / 2)));
         nus_ref(rr) = std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
@@ -868,8 +714,8 @@ TEST_CASE("sensitivity indices mu and nu", "[machine][indices]") {
             n(row) = Eigen::Vector3d(Js(row, k), Js(row, 6 + k), Js(row, 12 + k)).norm();
           const double predicted = -n.prod() / (2 * n.squaredNorm());
           const double ratio = nu(k) / nus(k) - 1;
-          INFO("p = " << p.transpose() << " scale " << s << " type " << k << " nu " << nu(k) << " small "
-                      << nus(k) << " ratio-1 " << ratio << " predicted " << predicted);
+          INFO("p = " << p.transpose() << " scale " << s << " type " << k << " nu " << nu(k) << " small " << nus(k)
+                      << " ratio-1 " << ratio << " predicted " << predicted);
           CHECK(nus(k) == Approx(n.norm()).epsilon(1e-14));
           if (s <= 0.01) CHECK(std::abs(ratio - predicted) <= 0.05 * std::abs(predicted) + 1e-9);
           dev = std::max(dev, std::abs(ratio));
@@ -1023,8 +869,8 @@ TEST_CASE("bad input throws pkmsens::InvalidArgument naming the argument", "[mac
       }
   }
   SECTION("dimensions beyond 1e9 mm (whose derived defaults could overflow)") {
-    const std::string msg = thrown_message<InvalidArgument>(
-        [] { Machine::create("orthoglide", {{"L", 1.7e308}, {"r", 1.7e308}}); });
+    const std::string msg =
+        thrown_message<InvalidArgument>([] { Machine::create("orthoglide", {{"L", 1.7e308}, {"r", 1.7e308}}); });
     CHECK_THAT(msg, Catch::Contains("dimension"));
     CHECK_THAT(msg, Catch::Contains("1e9"));
   }
@@ -1053,8 +899,7 @@ TEST_CASE("bad input throws pkmsens::InvalidArgument naming the argument", "[mac
 // =========================================================================================
 // Defects found while writing these tests, fixed since; kept as regression tests.
 
-TEST_CASE("pose_error(p, rho, errors, options) rejects non-finite rho / p / options",
-          "[machine][errors]") {
+TEST_CASE("pose_error(p, rho, errors, options) rejects non-finite rho / p / options", "[machine][errors]") {
   const Machine m = Machine::create("orthoglide");
   const pkmsens::NewtonOptions opt;
   // A NaN joint coordinate of leg 2 or 3 with zero errors is silently "converged": the NaN

@@ -7,11 +7,11 @@
 #include <random>
 #include <vector>
 
-#include "pkmsens/detail/philox.hpp"
-#include "pkmsens/detail/simd.hpp"
-#include "pkmsens/errors.hpp"
-#include "pkmsens/monte_carlo.hpp"
-#include "pkmsens/detail/random.hpp"
+#include <pkmsens/detail/philox.hpp>
+#include <pkmsens/detail/random.hpp>
+#include <pkmsens/detail/simd.hpp>
+#include <pkmsens/errors.hpp>
+#include <pkmsens/random.hpp>
 
 using namespace pkmsens;
 using detail::SimdTarget;

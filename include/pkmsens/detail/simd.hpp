@@ -20,7 +20,7 @@ SimdTarget simd_target();                // the target in use
 // Forces a target (for tests and benchmarks); throws InvalidArgument if it is not supported.
 void set_simd_target(SimdTarget target);
 
-// Box-Muller on n pairs of words (see monte_carlo_draw.cpp) with the current target.
+// Box-Muller on n pairs of words (see src/random.cpp) with the current target.
 void box_muller_simd(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
 // out (6 x count, column-major) = J (6 x m, column-major) E (m x count stored parameter-major,
 // E[k * ldE + j]); every output summed over k in order, so independent of target and count.
