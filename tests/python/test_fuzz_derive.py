@@ -643,7 +643,7 @@ def test_fuzz_sample_derives_compiles_and_evaluates_as_sympy(tmp_path):
     assert proc.returncode == 0, proc.stderr[-5000:]
     run = subprocess.run([str(exe)], capture_output=True, text=True, timeout=60, check=True)
     # printf writes NaN (sqrt of a negative discriminant: an unreachable pose) as nan or -nan
-    rows = [json.loads(re.sub(r"-?nan", "NaN", line)) for line in run.stdout.splitlines()]
+    rows = [json.loads(re.sub(r"(?<=[\[ ])-?nan(?=[\],])", "NaN", line)) for line in run.stdout.splitlines()]
     assert [r["name"] for r in rows] == names
     checked = 0
     for row, (path, _data) in zip(rows, sorted(zip(files, sample_machines()), key=lambda t: t[1]["machine"]["name"])):
