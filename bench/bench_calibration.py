@@ -87,6 +87,7 @@ def main(argv=None):
     res["printer_rms_fw6_mm"] = float(np.mean(pr["rms_fw6"]))
     res["printer_rms_fw9_mm"] = float(np.mean(pr["rms_fw9"]))
     res["printer_rms_pkmsens_mm"] = float(np.mean(pr["rms_ours"]))
+    res["printer_ratio_vs_fw6"] = res["printer_rms_pkmsens_mm"] / res["printer_rms_fw6_mm"]
     res["printers"] = len(pr["rms_ours"])
 
     targets = {"identify_100_s": 0.020, "identify_1000_s": 0.200, "identifiability_1e4_s": 0.5,

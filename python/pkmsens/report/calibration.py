@@ -100,7 +100,11 @@ def build(out: str, quick: bool = False, seed: int = 0) -> dict:
         f"the tolerances as prior for all 60 raw errors and compensates with the calibrated inverse kinematics.")
     s.p(f"RMS 3-D position error over the bed at z = {', '.join(f'{z:g}' for z in pr['heights'])} mm, mean over "
         f"the printers: ratio pkmsens / firmware-9 = **{pr['ratio']:.3f}** (mean of the per-printer ratios "
-        f"{pr['ratio_mean']:.3f}).")
+        f"{pr['ratio_mean']:.3f}); against the 6-parameter fit of the 7 heights: "
+        f"{np.mean(pr['rms_ours']) / np.mean(pr['rms_fw6']):.3f}. In these simulations the 9-parameter fit is "
+        f"worse than the 6-parameter one: its three arm lengths, weakly determined by heights near the bed and "
+        f"12 distances at one radius, absorb the errors the firmware does not model (tower lean, effector "
+        f"joints) and carry them over the bed and up to z = 60 mm.")
     rows = [["before (nominal)", f"{np.mean(pr['rms_before']):.4f}"],
             ["firmware 6 parameters (7 heights)", f"{np.mean(pr['rms_fw6']):.4f}"],
             ["firmware 9 parameters (37 heights + 12 distances)", f"{np.mean(pr['rms_fw9']):.4f}"],
@@ -118,6 +122,7 @@ def build(out: str, quick: bool = False, seed: int = 0) -> dict:
                np.column_stack([pr["rms_before"], pr["rms_fw6"], pr["rms_fw9"], pr["rms_ours"]]), delimiter=",",
                header="rms_before_mm,rms_fw6_mm,rms_fw9_mm,rms_pkmsens_mm", comments="")
     summary = {"printer_ratio": pr["ratio"], "printer_ratio_mean": pr["ratio_mean"],
+               "printer_ratio_fw6": float(np.mean(pr["rms_ours"]) / np.mean(pr["rms_fw6"])),
                "orthoglide_rms_before_mm": cs._rms(og["position_before"]),
                "orthoglide_rms_after_mm": cs._rms(og["position_after"]),
                "orthoglide_orientation_before_rad": cs._rms(og["orientation_before"]),
