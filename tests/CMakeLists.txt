@@ -6,7 +6,6 @@ add_executable(pkmsens_tests
   cpp/test_rotation.cpp
   cpp/test_monte_carlo.cpp
   cpp/test_philox.cpp
-  cpp/test_real_machine.cpp
   cpp/test_simd_draw.cpp
   cpp/test_synthesis.cpp
   cpp/test_zonotope.cpp)

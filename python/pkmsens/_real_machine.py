@@ -31,7 +31,20 @@ class RealMachine:
 
     @property
     def name(self) -> str:
+        """The nominal machine's name."""
         return self.nominal.name
+
+    def __reduce__(self):
+        # Pickled as its nominal machine and its errors (the C++ object is rebuilt).
+        return (RealMachine, (self.nominal, np.array(self.errors)))
+
+    def __eq__(self, other):
+        if not isinstance(other, RealMachine):
+            return NotImplemented
+        return self.nominal == other.nominal and np.array_equal(self.errors, other.errors)
+
+    def __hash__(self):
+        return hash((self.nominal, self.errors.tobytes()))
 
     def __repr__(self):
         return f"{self.nominal!r}.with_errors(<60 errors, max |e| = {np.abs(self.errors).max():.3g}>)"

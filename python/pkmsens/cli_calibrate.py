@@ -38,6 +38,19 @@ def cmd_calibrate(args) -> int:
         fit = m.identify(data, prior=prior, nuisance=nuisance or None)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}")
+    ident = fit.identifiability
+    fw = fit.firmware() if m.name == "linear_delta" else None
+    if args.json:
+        from .cli import print_json
+
+        print_json({"machine": m.name, "units": "mm and rad", "prior": repr(prior) if prior else None,
+                    "errors": dict(zip(RAW_PARAMETERS, fit.errors)), "std": dict(zip(RAW_PARAMETERS, fit.std)),
+                    "nuisance": fit.nuisance, "nuisance_std": fit.nuisance_std, "rms_sigma": fit.rms,
+                    "chi2": fit.chi2, "dof": fit.dof, "iterations": fit.iterations, "rank": ident.rank,
+                    "base_parameters": list(ident.base_parameters), "combinations": ident.combinations,
+                    "klipper": fw.klipper if fw is not None else None,
+                    "firmware_residual_rms_mm": fw.residual_rms if fw is not None else None})
+        return 0
     print(f"{m!r}: {data!r}, {'MAP with prior ' + repr(prior) if prior else 'no prior (base parameters)'}")
     print(f"{fit.iterations} iterations, residual RMS {fit.rms:.4g} sigma (chi2 {fit.chi2:.4g}, dof {fit.dof})\n")
     print("identified errors (mm; angles in deg):")
@@ -50,13 +63,10 @@ def cmd_calibrate(args) -> int:
         for k, val in fit.nuisance.items():
             f = np.rad2deg(1) if ("_r" in k or "tilt" in k) else 1.0
             print(f"  {k:10s} {val * f:12.5f} {fit.nuisance_std[k] * f:12.5f}")
-    ident = fit.identifiability
     print(f"\nrank {ident.rank} of {len(ident.parameters)}; unidentifiable combinations:")
     for c in ident.combinations:
         print("  " + c)
-    fw = None
-    if m.name == "linear_delta":
-        fw = fit.firmware()
+    if fw is not None:
         print("\nfirmware parameters (Klipper; position_endstop_change is added to position_endstop):")
         print(fw.klipper_config())
         print(f"residual error the firmware cannot represent (bed, z = 0 and 60 mm): RMS {fw.residual_rms:.4f} mm, "
@@ -86,6 +96,13 @@ def cmd_plan(args) -> int:
                                       kind=args.kind, k=args.points, criterion=args.criterion)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}")
+    if args.json:
+        from .cli import print_json
+
+        print_json({"machine": m.name, "kind": args.kind, "criterion": args.criterion, "indices": design.indices,
+                    "points_mm": design.points, "rho_mm": design.rho, "observability": design.observability,
+                    "base_parameters": list(design.base_parameters)})
+        return 0
     print(f"{m!r}: {args.points} {args.kind} measurements, criterion {args.criterion} "
           f"({design.passes} exchange passes, {design.swaps} swaps)")
     print(f"  {'#':>3s} {'x_mm':>10s} {'y_mm':>10s} {'z_mm':>10s}   {'rho1_mm':>10s} {'rho2_mm':>10s} {'rho3_mm':>10s}")
@@ -103,6 +120,8 @@ def cmd_study(args) -> int:
 
 
 def register(subparsers) -> None:
+    from .cli import add_json_option
+
     s = subparsers.add_parser(
         "calibrate", help="identify a machine's errors from measurements",
         description="Identify the raw errors of a real machine from measurements (CSV written by "
@@ -117,6 +136,7 @@ def register(subparsers) -> None:
     s.add_argument("--nuisance", action="append", choices=("frame", "bed"),
                    help="estimate the instrument frame or the bed plane too (repeatable)")
     s.add_argument("--out", default=None, metavar="DIR", help="write calibration.json and errors.csv there")
+    add_json_option(s)
     s.set_defaults(func=cmd_calibrate)
 
     s = subparsers.add_parser(
@@ -130,6 +150,7 @@ def register(subparsers) -> None:
     s.add_argument("--criterion", default="D", choices=("D", "E"), help="D- or E-optimal (default D)")
     s.add_argument("--grid", type=int, default=None, metavar="N",
                    help="candidates: a grid with N points per axis (default 11)")
+    add_json_option(s)
     s.set_defaults(func=cmd_plan)
 
     s = subparsers.add_parser(

@@ -67,3 +67,17 @@ def test_calibration_study_report(tmp_path, capsys):
     assert summary["printer_ratio"] < 0.6
     assert summary["orthoglide_rms_after_mm"] < 0.2 * summary["orthoglide_rms_before_mm"]
     assert summary["orthoglide_orientation_after_rad"] == pytest.approx(summary["orthoglide_orientation_before_rad"], rel=0.2)
+
+
+def test_json_output(tmp_path, capsys):
+    m = pkmsens.Orthoglide()
+    meas = m.with_errors(np.zeros(60)).measure("position", m.inverse_kinematics(m.calibration_grid(4)), noise=0.005)
+    path = tmp_path / "m.csv"
+    meas.save_csv(path)
+    assert cli.main(["calibrate", "--machine", "orthoglide", "--measurements", str(path), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    fit = m.identify(meas)
+    assert data["rank"] == fit.identifiability.rank and data["errors"]["drho1"] == pytest.approx(fit.errors[3])
+    assert cli.main(["plan-calibration", "--machine", "orthoglide", "--points", "12", "--grid", "4", "--json"]) == 0
+    plan = json.loads(capsys.readouterr().out)
+    assert len(plan["indices"]) == 12 and plan["observability"]["O1"] > 0
