@@ -34,6 +34,15 @@ class RealMachine:
         """The nominal machine's name."""
         return self.nominal.name
 
+    def __getattr__(self, key):
+        # The nominal machine's dimensions (real.L) and named points (real.O) as attributes.
+        if key.startswith("_") or key in ("nominal", "errors"):
+            raise AttributeError(key)
+        nominal = self.__dict__.get("nominal")
+        if nominal is not None and (key in nominal.dimensions or key in nominal.points):
+            return getattr(nominal, key)
+        raise AttributeError(f"RealMachine has no attribute {key!r}")
+
     def __reduce__(self):
         # Pickled as its nominal machine and its errors (the C++ object is rebuilt).
         return (RealMachine, (self.nominal, np.array(self.errors)))
