@@ -31,10 +31,20 @@ class RealMachine:
 
     @property
     def name(self) -> str:
+        """The nominal machine's name."""
         return self.nominal.name
 
-    # pickling and equality: the nominal machine (name, dimensions) and the errors
+    def __getattr__(self, key):
+        # The nominal machine's dimensions (real.L) and named points (real.O) as attributes.
+        if key.startswith("_") or key in ("nominal", "errors"):
+            raise AttributeError(key)
+        nominal = self.__dict__.get("nominal")
+        if nominal is not None and (key in nominal.dimensions or key in nominal.points):
+            return getattr(nominal, key)
+        raise AttributeError(f"RealMachine has no attribute {key!r}")
+
     def __reduce__(self):
+        # Pickled as its nominal machine and its errors (the C++ object is rebuilt).
         return (RealMachine, (self.nominal, np.array(self.errors)))
 
     def __eq__(self, other):
