@@ -2,12 +2,13 @@
 // Monte Carlo tolerance analysis (docs/math.md#monte-carlo): options, results, the generic
 // engine run_monte_carlo() over any SampleModel, and monte_carlo() of a machine at a pose.
 //
-// Work split and reproducibility. The samples are split into fixed chunks of kChunkSize
-// samples (independent of the thread count), handed to the threads dynamically. Integer
-// accumulators (histograms, counts) and min/max are order-free; floating sums (mean, M2) are
-// accumulated per chunk and merged strictly in chunk order through a bounded reorder ring, so
-// a given seed gives a bit-identical MonteCarloResult for any thread count, and memory does not
-// grow with n (unless samples are kept). Sample i's draws depend only on (seed, i) (random.hpp).
+// Work split and reproducibility. The samples are split into chunks of kChunkSize samples
+// handed to the threads dynamically. Every statistic is accumulated order-free: integer counts
+// (histograms, counts), min/max, and exact sums of the norms and of their squares
+// (detail::ExactSum, from which mean and std are computed), so a given seed gives a
+// bit-identical MonteCarloResult for any thread count and for any split of the samples into
+// runs (MonteCarloOptions::first_sample; pkmsens.MonteCarloResult.merge in Python), and memory
+// does not grow with n (unless samples are kept). Sample i's draws depend only on (seed, i) (random.hpp).
 //
 // All bad inputs throw pkmsens::InvalidArgument (see errors.hpp).
 #include <array>
@@ -18,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include <pkmsens/detail/exact_sum.hpp>
 #include <pkmsens/machine.hpp>
 #include <pkmsens/sample_models.hpp>
 #include <pkmsens/tolerance.hpp>
@@ -35,9 +37,13 @@ std::string to_string(ErrorModel model);
 // Options of a Monte Carlo run; the names are those of Machine.monte_carlo in Python.
 struct MonteCarloOptions {
   std::uint64_t n = 1000000;  // >= 1, <= kMaxSamples
+  // The run evaluates samples [first_sample, first_sample + n) of the seed's stream (<= 2^62):
+  // runs over disjoint ranges merge to the statistics of one run over their union.
+  std::uint64_t first_sample = 0;
   std::uint64_t seed = 0;
-  // >= 0, <= kMaxThreads; 0 = all hardware threads; capped at the number of chunks (results
-  // never depend on it).
+  // >= 0, <= kMaxThreads; 0 = the environment variable PKMSENS_NUM_THREADS if set, else the CPUs
+  // in the affinity mask (sched_getaffinity); capped at the number of chunks (results never
+  // depend on it).
   int threads = 0;
   // Used by monte_carlo() only (run_monte_carlo() takes the model it is given): the linear
   // or the exact model, and for normal errors on the linear model the exact 6-D Gaussian
@@ -83,15 +89,19 @@ struct NormStats {
   double quantile(double q) const;
   std::vector<std::uint64_t> fine_counts;  // the fine histogram (the coarse bins are unions of it)
   double range = 0;
+  // Exact sums of the norms and of their squares (each square rounded to double first); mean
+  // and std are computed from them (to within an ulp; the Python layer rounds them correctly).
+  detail::ExactSum sum, sum_squares;
 };
 
 // Statistics of a Monte Carlo run. position / orientation hold the statistics of |dp| and
 // |dtheta|; p_position() etc. are the names of pkmsens.MonteCarloResult in Python.
 struct MonteCarloResult {
+  std::uint64_t first_sample = 0;  // options.first_sample: column j of samples is sample first_sample + j
   std::uint64_t n = 0;         // samples evaluated (= options.n unless cancelled)
   std::uint64_t n_ok = 0;      // samples in the statistics
   std::uint64_t n_failed = 0;  // ok = 0, or an output that is not finite
-  std::vector<std::uint64_t> failed_indices;  // the first (lowest) 1000 failed sample indices, ascending
+  std::vector<std::uint64_t> failed_indices;  // the lowest 1000 failed (absolute) sample indices, ascending
   NormStats position, orientation;
   // 6 x options.n if keep_samples (column i = sample i; columns of failed or, after a cancel,
   // unevaluated samples are NaN), else 0 x 0.
@@ -116,11 +126,13 @@ constexpr int kChunkSize = 8192;        // samples per work unit (fixed, indepen
 constexpr int kEvalBlock = 256;         // samples per model.evaluate() call inside a chunk
 constexpr std::size_t kMaxFailedIndices = 1000;
 constexpr std::uint64_t kMaxSamples = std::uint64_t(1) << 53;  // n is exact as a double up to here
+constexpr std::uint64_t kMaxFirstSample = std::uint64_t(1) << 62;
 constexpr int kMaxThreads = 4096;  // the largest MonteCarloOptions::threads
 
 // Monte Carlo at p. options.histogram_range entries <= 0 choose the histogram range
-// automatically (the exact worst case for bounded distributions, the 1 - 1e-6 quantile of the
-// linear model for normal ones; 25 % more for the exact model). Linear + normal uses the exact
+// automatically (the exact worst case for bounded distributions; for normal ones a closed-form
+// bound sqrt(lambda_max q_k) on the 1 - 1e-6 quantile of the linear model, at most 13 % above it;
+// 25 % more for the exact model). The exact model's Newton starts from the linear prediction. Linear + normal uses the exact
 // 6-D Gaussian shortcut unless options.gaussian_shortcut is false. The exact model needs raw
 // parameters; samples whose Newton solve fails are counted in n_failed and listed in
 // failed_indices.

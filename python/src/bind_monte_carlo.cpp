@@ -16,6 +16,19 @@ namespace py = pybind11;
 using namespace pkmsens;
 using namespace pkmsens_py;
 
+namespace {
+
+// The exact sum as little-endian bytes of units 2^-1074 (int.from_bytes(..., "little")).
+py::bytes exact_sum_bytes(const detail::ExactSum& sum) {
+  const std::vector<std::uint32_t> d = sum.digits();
+  std::string out(4 * d.size(), '\0');
+  for (std::size_t i = 0; i < d.size(); ++i)
+    for (int b = 0; b < 4; ++b) out[4 * i + b] = static_cast<char>((d[i] >> (8 * b)) & 0xff);
+  return py::bytes(out);
+}
+
+}  // namespace
+
 void bind_monte_carlo(py::module_& m) {
   py::class_<NormStats>(m, "NormStats")
       .def_readonly("mean", &NormStats::mean)
@@ -32,9 +45,17 @@ void bind_monte_carlo(py::module_& m) {
       .def_readonly("n_ok", &NormStats::n_ok)
       .def_readonly("range", &NormStats::range)
       .def_readonly("fine_counts", &NormStats::fine_counts)
+      .def_property_readonly("fine_counts_array", [](const NormStats& s) {
+        py::array_t<std::uint64_t> out(static_cast<py::ssize_t>(s.fine_counts.size()));
+        std::copy(s.fine_counts.begin(), s.fine_counts.end(), out.mutable_data());
+        return out;
+      })
+      .def_property_readonly("sum_bytes", [](const NormStats& s) { return exact_sum_bytes(s.sum); })
+      .def_property_readonly("sum_squares_bytes", [](const NormStats& s) { return exact_sum_bytes(s.sum_squares); })
       .def("quantile", &NormStats::quantile, py::arg("q"));
 
   py::class_<MonteCarloResult>(m, "MonteCarloResult")
+      .def_readonly("first_sample", &MonteCarloResult::first_sample)
       .def_readonly("n", &MonteCarloResult::n)
       .def_readonly("n_ok", &MonteCarloResult::n_ok)
       .def_readonly("n_failed", &MonteCarloResult::n_failed)
@@ -61,12 +82,14 @@ void bind_monte_carlo(py::module_& m) {
                           const std::string& model, std::uint64_t n, std::uint64_t seed, int threads,
                           double position, double orientation, int bins, bool keep_samples,
                           std::optional<std::function<void(std::uint64_t, std::uint64_t)>> progress,
-                          bool gaussian_shortcut, double position_range, double orientation_range) {
+                          bool gaussian_shortcut, double position_range, double orientation_range,
+                          std::uint64_t first_sample) {
     const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
     MonteCarloOptions opt;
     opt.model = parse_error_model(model);
     opt.gaussian_shortcut = gaussian_shortcut;
     opt.n = n;
+    opt.first_sample = first_sample;
     opt.seed = seed;
     opt.threads = threads;
     opt.position = position;
@@ -105,5 +128,5 @@ void bind_monte_carlo(py::module_& m) {
   py::arg("parameters"), py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"),
   py::arg("position"), py::arg("orientation"), py::arg("bins"), py::arg("keep_samples"),
   py::arg("progress"), py::arg("gaussian_shortcut"), py::arg("position_range") = 0.0,
-  py::arg("orientation_range") = 0.0);
+  py::arg("orientation_range") = 0.0, py::arg("first_sample") = 0);
 }
