@@ -69,12 +69,22 @@ def test_monte_carlo_split_is_bit_identical(client, og):
     got = pkd.monte_carlo(og, P, tol, n=40_000, seed=11, client=client, samples_per_task=9_000)
     assert len(got) == 3
     for r, g in zip(ref, got):
-        assert g == r
+        assert same_statistics(g, r)
         assert g.p_position == r.p_position and g.mean == r.mean and g.quantile(0.99) == r.quantile(0.99)
     one = pkd.monte_carlo(og, og.Q2, tol, n=40_000, seed=11, client=client)
-    assert one == ref[2]
+    assert same_statistics(one, ref[2])
     with pytest.raises(ValueError, match="threads"):
         pkd.monte_carlo(og, og.Q2, tol, n=10, threads=2, client=client)
+
+
+def same_statistics(a, b) -> bool:
+    """Equal results but for how they were run (thread count, working memory)."""
+    from pkmsens import _labels
+
+    da, db = a.to_dict(), b.to_dict()
+    for k in ("threads", "working_bytes"):
+        da.pop(k, None), db.pop(k, None)
+    return _labels.same(da, db)
 
 
 def test_monte_carlo_result_pickles(og):
