@@ -1,5 +1,5 @@
 """Benchmark of the foundation: C + J_raw + J_theta_raw per pose, pkmsens against the plain
-numpy implementation of the same SPEC formulas (bench/numpy_baseline.py), in one run.
+numpy implementation of the same formulas (docs/math.md) (bench/numpy_baseline.py), in one run.
 
     python bench/bench_foundation.py [--n 100000] [--cpp build/cpp/bench/bench_kinematics]
 

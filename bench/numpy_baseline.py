@@ -3,12 +3,12 @@
 The formulas themselves live once, in ``tests/python/reference.py`` (vectorised over a
 batch of poses); this module only drives them at scale and times them:
 
-* ``batch_jacobians``  - C (linkage, SPEC 2), J_raw and J_theta_raw (SPEC 3.3) for N poses
+* ``batch_jacobians``  - C (linkage, docs/math.md#linkage-method), J_raw and J_theta_raw (docs/math.md#closed-forms) for N poses
   at once (numpy broadcasting, processed in cache-sized chunks of poses, no Python loop
   over poses);
 * ``linear_mc``        - linear Monte Carlo: n x 60 normal raw errors mapped through J6;
 * ``exact_mc``         - exact Monte Carlo: one scipy.optimize solve of the exact model
-  (SPEC 3.2) per sample;
+  (docs/math.md#exact-model) per sample;
 * ``linear_mc_same`` / ``gauss6_same`` / ``exact_mc_vectorised`` - numpy running pkmsens'
   own algorithms (chunked, same statistics; the vectorised Newton over all samples);
 * ``time_*``           - CPU-time timings (time.process_time, best of repeats).
@@ -61,7 +61,7 @@ def batch_jacobians(P, dims=None, chunk=2048):
 
 def raw_sigma(t_length=0.05, t_angle=np.deg2rad(0.03), k_sigma=3.0):
     """sigma (60,) of normal raw errors with tolerances t_length (mm) on the lengths and
-    t_angle (rad) on the angles, sigma = t / k_sigma (SPEC 4)."""
+    t_angle (rad) on the angles, sigma = t / k_sigma (docs/math.md#tolerance-analysis)."""
     return np.where(ref.RAW_IS_ANGLE, t_angle, t_length) / k_sigma
 
 

@@ -326,7 +326,7 @@ PoseError Machine::pose_error(const Vec3& p, const Vec60& errors, const NewtonOp
 }
 
 PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& errors, const NewtonOptions& options) const {
-  if (!errors.allFinite()) throw InvalidArgument("errors must be 60 finite numbers (SPEC 3.1 order)");
+  if (!errors.allFinite()) throw InvalidArgument("errors must be 60 finite numbers (docs/math.md#raw-errors order)");
   if (!p.allFinite()) throw InvalidArgument("pose p = " + fmt(p) + " must be finite");
   if (!rho.allFinite()) throw InvalidArgument("joint coordinates rho = " + fmt(rho) + " must be finite");
   if (!(options.tolerance > 0) || !std::isfinite(options.tolerance) || options.max_iterations < 0)

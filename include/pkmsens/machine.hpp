@@ -1,6 +1,6 @@
 #pragma once
 // pkmsens::Machine: one Delta-linear machine (its generated code plus run-time dimensions)
-// and every kinematic and sensitivity quantity of SPEC 1-3 at a pose.
+// and every kinematic and sensitivity quantity of docs/math.md at a pose.
 #include <map>
 #include <string>
 #include <vector>
@@ -11,7 +11,7 @@
 
 namespace pkmsens {
 
-// Results of the differential vector method at one pose (SPEC 3.3).
+// Results of the differential vector method at one pose (docs/math.md#closed-forms).
 struct DvmResult {
   Mat3x33 J;            // delta p = J eps_q (closed form)
   Mat3x18 J_theta;      // delta theta = J_tt eps_theta (closed form)
@@ -21,7 +21,7 @@ struct DvmResult {
   Mat3x60 J_theta_raw;  // from the generated linearisation: delta theta per raw error
 };
 
-// The exact pose error for given raw errors (SPEC 3.2).
+// The exact pose error for given raw errors (docs/math.md#exact-model).
 struct PoseError {
   Vec3 dp;          // P - P_target (mm)
   Vec3 theta;       // rotation vector of the platform (rad, base frame)
@@ -64,24 +64,24 @@ class Machine {
   const Mat3& a0() const { return a0_; }
   const Mat3& c0() const { return c0_; }
 
-  // Kinematics (SPEC 1).
+  // Kinematics (docs/math.md#machine-model).
   Vec3 inverse_kinematics(const Vec3& p) const;             // throws UnreachablePose
   Vec3 forward_kinematics(const Vec3& rho) const;           // throws UnreachablePose
   Vec3 velocity_transmission_factors(const Vec3& p) const;  // singular values of dP/drho, descending
   // w_i (columns): unit bar directions (C_i - B_i)/L at the nominal pose (p, rho finite).
   Mat3 bar_directions(const Vec3& p, const Vec3& rho) const;
 
-  // Linkage method (SPEC 2): C = -A^-1 B (3x18).
+  // Linkage method (docs/math.md#linkage-method): C = -A^-1 B (3x18).
   Mat3x18 linkage_sensitivity(const Vec3& p) const;
 
-  // Differential vector method (SPEC 3.3) in both routes.
+  // Differential vector method (docs/math.md#closed-forms) in both routes.
   DvmResult dvm(const Vec3& p) const;
   // Generated route only: rows 0-2 J_raw, rows 3-5 J_theta_raw (6x60).
   Mat6x60 raw_jacobian(const Vec3& p) const;
   // Closed-form route only (fills J, J_theta, J_pp, J_ptheta; leaves the raw ones untouched).
   void closed_form(const Vec3& p, DvmResult* out) const;
 
-  // Sensitivity indices (SPEC 3.4).
+  // Sensitivity indices (docs/math.md#sensitivity-indices).
   Vec11 mu(const Vec3& p) const;
   Vec6 nu(const Vec3& p) const;
   Vec6 nu_small_angle(const Vec3& p) const;
@@ -89,7 +89,7 @@ class Machine {
   static Vec6 nu_from(const Mat3x18& J_theta);
   static Vec6 nu_small_angle_from(const Mat3x18& J_theta);
 
-  // Exact pose error for raw errors (60, SPEC 3.1 order): Newton on the generated residual.
+  // Exact pose error for raw errors (60, docs/math.md#raw-errors order): Newton on the generated residual.
   // Throws SingularPose (with the condition number) or NotConverged.
   PoseError pose_error(const Vec3& p, const Vec60& errors, const NewtonOptions& options = {}) const;
   // The same with the nominal joint coordinates already known (rho = inverse_kinematics(p)).

@@ -1,5 +1,5 @@
 #pragma once
-// Parameter sets, their labels and the maps between them (SPEC 2, 3.1, 3.3).
+// Parameter sets, their labels and the maps between them (docs/math.md#linkage-method, #raw-errors, #closed-forms).
 #include <string>
 #include <vector>
 
@@ -9,7 +9,7 @@ namespace pkmsens {
 
 // 18 linkage parameters: leg by leg (a, h, k, rho, L, r) -> "a1 h1 k1 rho1 L1 r1 a2 ...".
 const std::vector<std::string>& linkage_parameters();
-// 60 raw errors, SPEC 3.1: leg by leg dax day daz drho dthAx dthAy dthAz db dthBx dthBy dthBz
+// 60 raw errors, docs/math.md#raw-errors: leg by leg dax day daz drho dthAx dthAy dthAz db dthBx dthBy dthBz
 // dL1 dL2 dc dthCx dthCy dthCz dCx dCy dCz, with the leg number appended ("dthAy2", "dL11").
 const std::vector<std::string>& raw_parameters();
 // 33 position parameters of J: leg by leg dL dex dey dez dthAx dthAy dthAz dl dm dgx dgy.

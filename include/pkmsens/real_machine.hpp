@@ -24,7 +24,7 @@ struct RealPose {
 
 class RealMachine {
  public:
-  // errors: the 60 raw errors (SPEC order of raw_parameters(), mm and rad).
+  // errors: the 60 raw errors (in the order of raw_parameters(), mm and rad).
   RealMachine(const Machine& nominal, const Vec60& errors);
 
   const Machine& nominal() const { return nominal_; }

@@ -69,7 +69,7 @@ _DVM_COLUMNS = {
 
 @dataclass(frozen=True, eq=False)
 class DvmResult(_labels.ArrayEq):
-    """Differential vector method at a pose (SPEC 3.3); a batch adds a leading N axis.
+    """Differential vector method at a pose (docs/math.md#closed-forms); a batch adds a leading N axis.
 
     J (3, 33): delta p = J eps_q (closed form); J_theta (3, 18): delta theta = J_tt eps_theta;
     J_pp (3, 21) = F^-1 G; J_ptheta (3, 18) = F^-1 H J_tt; J_raw, J_theta_raw (3, 60): the
@@ -436,7 +436,7 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
 
 
 class Orthoglide(Machine):
-    """The Orthoglide (SPEC 1): L bar length, d parallelogram width, r = |P C_i|, a = |O A_i|
+    """The Orthoglide (docs/math.md#machine-model): L bar length, d parallelogram width, r = |P C_i|, a = |O A_i|
     (None: the start of the stroke that covers the workspace cube, a = r + L + 73.21)."""
 
     # Dimensions (mm) and named points (mm), set as read-only attributes by Machine.__init_subclass__.
@@ -455,7 +455,7 @@ class Orthoglide(Machine):
 
 
 class LinearDelta(Machine):
-    """The linear Delta / Kossel-type machine (SPEC 6.1): towers at 210, 330, 90 degrees with
+    """The linear Delta / Kossel-type machine (docs/math.md#linear-delta): towers at 210, 330, 90 degrees with
     vertical guides; L rod length, R_a carriage-joint radius, r_e effector-joint radius
     (firmware delta_radius = R_a - r_e), d rod spacing (an assumption, not a firmware value)."""
 

@@ -1,4 +1,4 @@
-"""Tolerance specifications and the results of the tolerance analysis (SPEC 4)."""
+"""Tolerance specifications and the results of the tolerance analysis (docs/math.md#tolerance-analysis)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 // Uses the installed library: the linkage sensitivity at Q2 and a Monte Carlo table at one pose,
-// checked against independent facts (SPEC 2 values at Q2; the closed-form probability).
+// checked against independent facts (docs/math.md#linkage-method values at Q2; the closed-form probability).
 #include <cmath>
 #include <cstdio>
 #include <cstring>

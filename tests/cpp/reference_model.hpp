@@ -32,7 +32,7 @@ const Vec3 kO(0, 0, 0);
 const Vec3 kQ2(kHi, kHi, kHi);
 
 // ----------------------------------------------------------------------------------------
-// Machine data straight from SPEC 1.
+// Machine data straight from docs/math.md#machine-model.
 // ----------------------------------------------------------------------------------------
 struct Geo {
   double L = 310.58, d = 80.0, r = 31.0, a = 414.79;
@@ -50,7 +50,7 @@ Mat3 spec_R(int i) {
   return R;
 }
 
-// SPEC 1 inverse kinematics: q = R_i^T P, rho_i = a + q_x - r - sqrt(L^2 - q_y^2 - q_z^2).
+// docs/math.md#machine-model inverse kinematics: q = R_i^T P, rho_i = a + q_x - r - sqrt(L^2 - q_y^2 - q_z^2).
 Vec3 spec_ik(const Geo& g, const Vec3& p) {
   Vec3 rho;
   for (int i = 0; i < 3; ++i) {
@@ -75,7 +75,7 @@ Vec3 fd_transmission_factors(const Geo& g, const Vec3& p) {
 }
 
 // ----------------------------------------------------------------------------------------
-// SPEC 2 linkage model, written out: q (18) = leg by leg (a, h, k, rho, L, r).
+// docs/math.md#linkage-method linkage model, written out: q (18) = leg by leg (a, h, k, rho, L, r).
 // B_i: guide coordinate -a_i + rho_i, h_i and k_i on the two other base axes in increasing
 // order (leg 1: y, z; leg 2: x, z; leg 3: x, y); C_i = p - r_i e_(guide i).
 // ----------------------------------------------------------------------------------------
@@ -139,7 +139,7 @@ Mat3x18 fd_linkage(const Geo& g, const Vec3& p) {
 }
 
 // ----------------------------------------------------------------------------------------
-// SPEC 3.2 exact perturbed model, written out with the SPEC 3.1 table order.
+// docs/math.md#exact-model exact perturbed model, written out with the docs/math.md#raw-errors table order.
 // ----------------------------------------------------------------------------------------
 namespace rawi {
 constexpr int da = 0, drho = 3, dthA = 4, db = 7, dthB = 8, dL1 = 11, dL2 = 12, dc = 13, dthC = 14, dC = 17;

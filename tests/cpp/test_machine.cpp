@@ -1,6 +1,6 @@
-// Tests of pkmsens::Machine (SPEC 1-3) against INDEPENDENT computations written here from the
-// SPEC text: inverse kinematics, the linkage model F_i (SPEC 2) solved by a small Newton, and
-// the exact perturbed model of SPEC 3.2 re-implemented with Eigen::AngleAxisd and solved by a
+// Tests of pkmsens::Machine (docs/math.md) against INDEPENDENT computations written here from the
+// mathematical reference (docs/math.md): inverse kinematics, the linkage model F_i (docs/math.md#linkage-method) solved by a small Newton, and
+// the exact perturbed model of docs/math.md#exact-model re-implemented with Eigen::AngleAxisd and solved by a
 // Newton with a finite-difference Jacobian. No number here is a recording of the code's output.
 #include <catch2/catch.hpp>
 
@@ -41,7 +41,7 @@ Vec6 stack(const Vec3& a, const Vec3& b) {
   return v;
 }
 
-// The paper's J (3x33) and J_theta (3x18) from a raw Jacobian, inverting the SPEC 3.3
+// The paper's J (3x33) and J_theta (3x18) from a raw Jacobian, inverting the docs/math.md#closed-forms
 // definitions column by column: de = da + drho e1 - dC, so the de column is the da column;
 // dL1 = dL + dl/2, dL2 = dL - dl/2; dm = db - dc (the db column); dgamma = dthB - dthC.
 void combined_from_raw(const Mat3x60& Xp, const Mat3x60& Xt, Mat3x33* J, Mat3x18* Jt) {
@@ -124,7 +124,7 @@ std::string thrown_message(F&& f) {
   return "";
 }
 
-// Symmetry of SPEC 1: P_i = |R_i| (entrywise) is a proper permutation of the base axes with
+// Symmetry of docs/math.md#machine-model: P_i = |R_i| (entrywise) is a proper permutation of the base axes with
 // P_i R_1 = R_i D_i, D_i = P_i^T R_i a diagonal +-1 matrix fixing e_1 (leg frame symmetry of
 // the nominal leg; D_i(2,2) = -1 swaps the two bars of the parallelogram).
 Mat3 perm_of(int i) {
@@ -144,7 +144,7 @@ TEST_CASE("defaults, registry and labels", "[machine]") {
   CHECK(m.dim("d") == Approx(80.0));
   CHECK(m.dim("r") == Approx(31.0));
   CHECK(m.dim("a") == Approx(414.79));
-  // a derived from the given L and r (SPEC 1: a = r + L + 73.21).
+  // a derived from the given L and r (docs/math.md#machine-model: a = r + L + 73.21).
   const Machine m2 = Machine::create("orthoglide", {{"L", 300.0}, {"r", 25.0}});
   CHECK(m2.dim("a") == Approx(300.0 + 25.0 + 73.21));
   bool found = false;
@@ -196,7 +196,7 @@ TEST_CASE("defaults, registry and labels", "[machine]") {
   }
 }
 
-TEST_CASE("M33 and M18 follow the SPEC 3.3 definitions (by label)", "[machine][parameters]") {
+TEST_CASE("M33 and M18 follow the docs/math.md#closed-forms definitions (by label)", "[machine][parameters]") {
   const auto& rw = pkmsens::raw_parameters();
   auto col = [&](const std::string& label) {
     for (int k = 0; k < 60; ++k)
@@ -290,7 +290,7 @@ TEST_CASE("inverse / forward kinematics round trip", "[machine][kinematics]") {
   }
   const Machine m = Machine::create("orthoglide");
   const Geo g = geo_of(m);
-  // rho = 0 at (-73.21, 0, 0) for leg 1 and the stroke [0, 256.99] over C_u (SPEC 1).
+  // rho = 0 at (-73.21, 0, 0) for leg 1 and the stroke [0, 256.99] over C_u (docs/math.md#machine-model).
   CHECK(m.inverse_kinematics(Vec3(kLo, 0, 0))(0) == Approx(0).margin(1e-9));
   CHECK(m.inverse_kinematics(kQ1).minCoeff() > -1e-9);
   CHECK(spec_ik(g, Vec3(kHi, 0, 0))(0) == Approx(200.0));
@@ -306,7 +306,7 @@ TEST_CASE("inverse / forward kinematics round trip", "[machine][kinematics]") {
 }
 
 // =========================================================================================
-TEST_CASE("linkage sensitivity C (SPEC 2)", "[machine][linkage]") {
+TEST_CASE("linkage sensitivity C (docs/math.md#linkage-method)", "[machine][linkage]") {
   const Machine m = Machine::create("orthoglide");
   const Geo g = geo_of(m);
 
@@ -443,7 +443,7 @@ TEST_CASE("linearisation equals finite differences of the exact model", "[machin
 }
 
 // =========================================================================================
-TEST_CASE("exact model (SPEC 3.2)", "[machine][exact]") {
+TEST_CASE("exact model (docs/math.md#exact-model)", "[machine][exact]") {
   const Machine m = Machine::create("orthoglide");
   const Geo g = geo_of(m);
 
@@ -644,7 +644,7 @@ TEST_CASE("sensitivity indices mu and nu", "[machine][indices]") {
       Mat3x33 J;
       Mat3x18 Jt;
       combined_from_raw(X.topRows<3>(), X.bottomRows<3>(), &J, &Jt);
-      // SPEC 3.4, written out.
+      // docs/math.md#sensitivity-indices, written out.
       Eigen::Matrix<double, 11, 1> mu_ref;
       for (int k = 0; k < 11; ++k) {
         double s = 0;

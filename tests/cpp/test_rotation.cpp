@@ -151,7 +151,7 @@ TEST_CASE("rotation_angle equals acos((tr - 1) / 2)", "[rotation]") {
       CHECK(a >= 0);
       CHECK(a <= M_PI);
     }
-  // Composed rotations: the angle of Rz(c) Ry(b) Rx(a) (the matrix of SPEC 3.4).
+  // Composed rotations: the angle of Rz(c) Ry(b) Rx(a) (the matrix of docs/math.md#sensitivity-indices).
   for (double s : {1e-3, 0.1, 1.0}) {
     const Mat3 Q = (Eigen::AngleAxisd(0.7 * s, Vec3::UnitZ()) * Eigen::AngleAxisd(0.2 * s, Vec3::UnitY()) *
                     Eigen::AngleAxisd(0.5 * s, Vec3::UnitX()))

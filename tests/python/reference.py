@@ -1,12 +1,12 @@
-"""Independent plain-numpy/scipy reference implementation of the pkmsens SPEC (Orthoglide).
+"""Independent plain-numpy/scipy reference implementation of the pkmsens mathematics (docs/math.md, Orthoglide).
 
 This module re-derives, by hand and without the symbolic pipeline, every formula of
-SPEC sections 1-3 so that the pytest suite has a second, independent computation to
+docs/math.md so that the pytest suite has a second, independent computation to
 compare the C++ core with, and the benchmarks have a numpy baseline. It is written to be
-read: each function follows one equation of the SPEC / of the paper (Caro, Wenger, Bennis,
+read: each function follows one equation of docs/math.md / of the paper (Caro, Wenger, Bennis,
 Chablat, *Sensitivity analysis of the Orthoglide*), and the comments say which.
 
-Conventions (SPEC 1): millimetres and radians; base frame R_b with origin O at the
+Conventions (docs/math.md#machine-model): millimetres and radians; base frame R_b with origin O at the
 intersection of the guide axes; leg frames R_i given by the matrices R_i (leg frame ->
 base frame); e_1 = (1,0,0) and **e_2 = (0,0,1)** (the paper's e_2 is the z unit vector);
 xi(1) = +1, xi(2) = -1 for the two bars of a parallelogram.
@@ -17,7 +17,7 @@ added for batches). The formulas are written once, vectorised over that batch ax
 over the leg axis (legs are always the axis right after the batch axis, of length 3);
 ``bench/numpy_baseline.py`` times these same functions on large batches.
 
-Orderings (SPEC 2, 3.1, 3.3) are spelled out in the label tuples below
+Orderings (docs/math.md#linkage-method, #raw-errors, #closed-forms) are spelled out in the label tuples below
 (RAW_PARAMETERS, POSITION_PARAMETERS, ORIENTATION_PARAMETERS, LINKAGE_PARAMETERS).
 """
 from __future__ import annotations
@@ -29,10 +29,10 @@ from scipy.optimize import least_squares
 from scipy.spatial.transform import Rotation
 
 # ---------------------------------------------------------------------------------------
-# Machine data (SPEC 1)
+# Machine data (docs/math.md#machine-model)
 # ---------------------------------------------------------------------------------------
 
-#: Default dimensions of the Orthoglide prototype (mm). a is not in the paper: SPEC 1
+#: Default dimensions of the Orthoglide prototype (mm). a is not in the paper: docs/math.md#machine-model
 #: takes the start of the stroke covering C_u, a = r + L + 73.21.
 L0, D0, R0 = 310.58, 80.0, 31.0
 A0 = R0 + L0 + 73.21  # 414.79
@@ -76,7 +76,7 @@ XI = np.array([1.0, -1.0])       # xi(j), j = 1, 2
 U = R_LEGS @ E1
 Z = R_LEGS @ E2
 
-#: Workspace C_u and its named points (SPEC 1).
+#: Workspace C_u and its named points (docs/math.md#machine-model).
 CUBE_LO, CUBE_HI = -73.21, 126.79
 Q1 = np.full(3, CUBE_LO)
 O = np.zeros(3)
@@ -97,15 +97,15 @@ def c0_vec(r):
 # Labels and orderings
 # ---------------------------------------------------------------------------------------
 
-#: Raw errors of one leg, SPEC 3.1 order (20 per leg).
+#: Raw errors of one leg, docs/math.md#raw-errors order (20 per leg).
 RAW_LEG = ("dax", "day", "daz", "drho", "dthAx", "dthAy", "dthAz", "db",
            "dthBx", "dthBy", "dthBz", "dL1", "dL2", "dc",
            "dthCx", "dthCy", "dthCz", "dCx", "dCy", "dCz")
-#: Paper's position parameters of one leg, SPEC 3.3 order (11 per leg).
+#: Paper's position parameters of one leg, docs/math.md#closed-forms order (11 per leg).
 POSITION_LEG = ("dL", "dex", "dey", "dez", "dthAx", "dthAy", "dthAz", "dl", "dm", "dgx", "dgy")
-#: Paper's orientation parameters of one leg, SPEC 3.3 order (6 per leg).
+#: Paper's orientation parameters of one leg, docs/math.md#closed-forms order (6 per leg).
 ORIENTATION_LEG = ("dl", "dm", "dthAx", "dthAy", "dgx", "dgy")
-#: Linkage design parameters of one leg, SPEC 2 order.
+#: Linkage design parameters of one leg, docs/math.md#linkage-method order.
 LINKAGE_LEG = ("a", "h", "k", "rho", "L", "r")
 
 
@@ -121,7 +121,7 @@ LINKAGE_PARAMETERS = _per_leg(LINKAGE_LEG)          # 18: a1 h1 k1 rho1 L1 r1 a2
 #: True for the raw errors that are angles (rad), False for lengths (mm).
 RAW_IS_ANGLE = np.array([name.startswith("dth") for name in RAW_PARAMETERS])
 
-# Linear maps from the 20 raw errors of a leg to the paper's combined parameters (SPEC 3.3):
+# Linear maps from the 20 raw errors of a leg to the paper's combined parameters (docs/math.md#closed-forms):
 #   de = da + drho e_1 - dC,  dgamma = dthB - dthC,  dm = db - dc,
 #   dl = dL1 - dL2,  dL = (dL1 + dL2)/2.
 _COMBINATIONS = {
@@ -178,12 +178,12 @@ def _unbatch(x, single):
 
 
 def rot(v):
-    """Rot(v): exponential map of a rotation vector (base of the exact model, SPEC 3.2)."""
+    """Rot(v): exponential map of a rotation vector (base of the exact model, docs/math.md#exact-model)."""
     return Rotation.from_rotvec(np.asarray(v, dtype=float)).as_matrix()
 
 
 # ---------------------------------------------------------------------------------------
-# Kinematics (SPEC 1)
+# Kinematics (docs/math.md#machine-model)
 # ---------------------------------------------------------------------------------------
 
 def inverse_kinematics(p, L=L0, r=R0, a=A0):
@@ -251,7 +251,7 @@ def velocity_transmission_factors(p, L=L0, r=R0, a=A0):
 
 
 # ---------------------------------------------------------------------------------------
-# Linkage kinematic analysis (SPEC 2, paper section 3.1)
+# Linkage kinematic analysis (docs/math.md#linkage-method, paper section 3.1)
 # ---------------------------------------------------------------------------------------
 
 def linkage_C(p, L=L0, r=R0, a=A0):
@@ -288,7 +288,7 @@ def linkage_C(p, L=L0, r=R0, a=A0):
 
 
 # ---------------------------------------------------------------------------------------
-# Differential vector method: closed forms (SPEC 3.3, paper section 3.2)
+# Differential vector method: closed forms (docs/math.md#closed-forms, paper section 3.2)
 # ---------------------------------------------------------------------------------------
 
 class DVM(NamedTuple):
@@ -315,7 +315,7 @@ _KEEP_TT = np.array([8 * i + k for i in range(3) for k in (0, 1, 2, 3, 5, 6)])
 
 
 def dvm(p, L=L0, d=D0, r=R0, a=A0) -> DVM:
-    """Every closed form of SPEC 3.3 at p (shapes of DVM, with a leading N for batches)."""
+    """Every closed form of docs/math.md#closed-forms at p (shapes of DVM, with a leading N for batches)."""
     P, single = _batch(p)
     N = len(P)
     w, rho = bar_directions(P, L, r, a)                    # (N, leg, xyz)
@@ -365,7 +365,7 @@ def _block_rows(blocks):
     return out
 
 
-# Thin accessors with the SPEC names (all take p of shape (3,) or (N, 3)).
+# Thin accessors with the names of docs/math.md (all take p of shape (3,) or (N, 3)).
 def w(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).w
 def n(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).n
 def D(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).D
@@ -382,7 +382,7 @@ def J_theta_raw(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).J_theta_ra
 
 
 # ---------------------------------------------------------------------------------------
-# Sensitivity indices (SPEC 3.4)
+# Sensitivity indices (docs/math.md#sensitivity-indices)
 # ---------------------------------------------------------------------------------------
 
 def mu(p, L=L0, d=D0, r=R0, a=A0):
@@ -425,7 +425,7 @@ def nu_small_angle(p, L=L0, d=D0, r=R0, a=A0):
 
 
 # ---------------------------------------------------------------------------------------
-# Exact perturbed model (SPEC 3.2)
+# Exact perturbed model (docs/math.md#exact-model)
 # ---------------------------------------------------------------------------------------
 
 def _split_raw(errors60):
@@ -477,7 +477,7 @@ def _bar_lengths(errors60, dims):
 def residual(P, Rp, rho, errors60, dims=None):
     """The 6 bar residuals g_ij = |C_ij - B_ij| - (L + dL_ij), order leg 1 bar 1, leg 1
     bar 2, leg 2 bar 1, ... P: (3,) platform point, Rp: (3, 3) platform rotation matrix,
-    rho: (3,) joint inputs, errors60: raw errors in SPEC 3.1 order."""
+    rho: (3,) joint inputs, errors60: raw errors in docs/math.md#raw-errors order."""
     Bij = bar_base_points(rho, errors60, dims)
     Cij = np.asarray(P, float) + bar_platform_points(errors60, dims) @ np.asarray(Rp, float).T
     return (np.linalg.norm(Cij - Bij, axis=-1) - _bar_lengths(errors60, dims)).ravel()

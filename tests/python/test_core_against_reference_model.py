@@ -1,4 +1,4 @@
-"""The C++ core against the independent numpy implementation of the SPEC formulas
+"""The C++ core against the independent numpy implementation of the formulas of docs/math.md
 (tests/python/reference.py) and its scipy-solved exact model."""
 import numpy as np
 import pytest

@@ -781,7 +781,7 @@ def test_orthoglide_legs_are_symmetric(t, data, dims):
     for M, per_leg in ((C, 6), (d.J, 11), (d.J_theta, 6), (d.J_raw, 20), (d.J_theta_raw, 20), (d.J_pp, 7)):
         norms = per_leg_norms(M, per_leg)
         if per_leg == 20:
-            # R_2 is the cyclic image of R_1 turned by 180 degrees about its guide (SPEC 1): its bar
+            # R_2 is the cyclic image of R_1 turned by 180 degrees about its guide (docs/math.md#machine-model): its bar
             # j = 1 is where the image of bar 2 of leg 1 is, so dL1 and dL2 swap on that leg
             for leg in FLIPPED_LEGS:
                 norms[leg, [11, 12]] = norms[leg, [12, 11]]

@@ -1,4 +1,4 @@
-"""The linear Delta (SPEC 6.1): the known facts of delta-printer calibration on the exact and the
+"""The linear Delta (docs/math.md#linear-delta): the known facts of delta-printer calibration on the exact and the
 linear model, kinematics against the closed-form inverse kinematics, and the command line. The
 generic checks (finite differences, both DVM routes, round trips, the threefold symmetry) run on
 every machine in test_machine_battery.py."""
@@ -13,7 +13,7 @@ import pytest
 import pkmsens
 
 RAW = pkmsens.RAW_PARAMETERS
-THETA_DEG = (210.0, 330.0, 90.0)  # tower angles (SPEC 6.1)
+THETA_DEG = (210.0, 330.0, 90.0)  # tower angles (docs/math.md#linear-delta)
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +59,7 @@ def s0(m):
     return np.sqrt(m.L ** 2 - (m.R_a - m.r_e) ** 2)
 
 
-# ---- the machine of SPEC 6.1 --------------------------------------------------------------------
+# ---- the machine of docs/math.md#linear-delta --------------------------------------------------------------------
 def test_machine_file_is_spec_6_1(ld):
     assert ld.name == "linear_delta" and isinstance(pkmsens.machine("linear_delta"), pkmsens.LinearDelta)
     assert ld.dimensions == {"L": 269.0, "R_a": 164.4, "r_e": 30.0, "d": 50.0}
@@ -77,7 +77,7 @@ def test_machine_file_is_spec_6_1(ld):
 
 
 def closed_form_ik(m, P):
-    """rho_i = u.(C_i - A_i) + sqrt(L^2 - |perpendicular part|^2), the carriage above (SPEC 6.1)."""
+    """rho_i = u.(C_i - A_i) + sqrt(L^2 - |perpendicular part|^2), the carriage above (docs/math.md#linear-delta)."""
     P = np.atleast_2d(P)
     rho = []
     for th in np.deg2rad(THETA_DEG):
@@ -112,7 +112,7 @@ def test_velocity_transmission_factors_over_the_workspace(ld):
         assert f0[0] == pytest.approx(f0[1], rel=1e-12)
 
 
-# ---- SPEC 6.1 facts -------------------------------------------------------------------------------
+# ---- docs/math.md#linear-delta facts -------------------------------------------------------------------------------
 FACT_POSES = [(0, 0, 0), (0, 0, 125), (0, 0, 250), (50, -30, 20), (-80, 40, 200), (99.6, 57.5, 0), (0, -115, 125)]
 
 
@@ -208,7 +208,7 @@ def test_tangential_and_radial_axes_of_the_towers(ld):
     assert abs(dp[2]) > 0.1
 
 
-# ---- the firmware model: its calibration parameters are raw parameters (SPEC 6.1) -------------------
+# ---- the firmware model: its calibration parameters are raw parameters (docs/math.md#linear-delta) -------------------
 def firmware_forward(rho, radius, angle_deg, arm, endstop):
     """Delta-printer firmware kinematics, written independently: towers at radius[i] (the
     firmware's delta_radius), angle_deg[i]; carriage i at height rho[i] + endstop[i]; arms arm[i];

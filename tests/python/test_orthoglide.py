@@ -1,4 +1,4 @@
-"""The Orthoglide model through the Python API: SPEC 1-3 checks against closed-form facts,
+"""The Orthoglide model through the Python API: docs/math.md checks against closed-form facts,
 the two DVM routes against each other, and both against finite differences of the exact model."""
 import numpy as np
 import pytest
@@ -92,7 +92,7 @@ def test_linkage_C_at_O_and_Q2(og):
 
 
 def _linkage_fd(m, p, h=1e-6):
-    """dp/dq by re-solving F_i(p, q) = 0 (SPEC 2) for perturbed q with a small Newton."""
+    """dp/dq by re-solving F_i(p, q) = 0 (docs/math.md#linkage-method) for perturbed q with a small Newton."""
     rho = m.inverse_kinematics(p)
     a, r, L = m.a, m.r, m.L
 
@@ -148,7 +148,7 @@ def test_generated_linearisation_equals_closed_forms(rng):
         closed_t = s.J_theta @ pkmsens.M18
         assert np.linalg.norm(s.J_raw - closed_p) <= 1e-9 * np.linalg.norm(closed_p)
         assert np.linalg.norm(s.J_theta_raw - closed_t) <= 1e-9 * np.linalg.norm(closed_t)
-        # J = [J_pp J_pt] rearranged (SPEC 3.3).
+        # J = [J_pp J_pt] rearranged (docs/math.md#closed-forms).
         np.testing.assert_allclose(s.J_ptheta, np.linalg.solve(
             _F(m, p), _H(m, p)) @ s.J_theta, rtol=1e-9, atol=1e-12)
         checked += 1

@@ -1,4 +1,4 @@
-"""Tests of the numpy reference implementation (reference.py) against facts of SPEC 1-3:
+"""Tests of the numpy reference implementation (reference.py) against facts of docs/math.md:
 closed-form values at O, Q1, Q2, finite differences of the exact model, exact rigid-motion
 facts, symmetry between legs - never against its own recorded output."""
 import importlib.util
@@ -53,7 +53,7 @@ def test_labels():
 
 
 def test_maps_follow_the_definitions():
-    """SPEC 3.3: de = da + drho e1 - dC, dgamma = dthB - dthC, dm = db - dc,
+    """docs/math.md#closed-forms: de = da + drho e1 - dC, dgamma = dthB - dthC, dm = db - dc,
     dl = dL1 - dL2, dL = (dL1 + dL2)/2; evaluated on a random raw error vector."""
     e = np.random.default_rng(3).standard_normal(60)
     q, t = ref.M33 @ e, ref.M18 @ e
@@ -74,7 +74,7 @@ def test_maps_follow_the_definitions():
             assert s["dgy"] == pytest.approx(g["dthBy"] - g["dthCy"])
 
 
-# --- kinematics (SPEC 1) ------------------------------------------------------------------
+# --- kinematics (docs/math.md#machine-model) ------------------------------------------------------------------
 
 def test_ik_fk_round_trip():
     P = np.vstack([cube_grid(5), random_poses(50, 1)])
@@ -119,7 +119,7 @@ def test_transmission_factors_against_fk_finite_differences():
                                    ref.velocity_transmission_factors(p), rtol=1e-7)
 
 
-# --- linkage method (SPEC 2) --------------------------------------------------------------
+# --- linkage method (docs/math.md#linkage-method) --------------------------------------------------------------
 
 def test_linkage_C_at_O():
     expected = np.zeros((3, 18))
@@ -152,7 +152,7 @@ def test_linkage_C_against_fk_finite_differences():
 
 
 def test_linkage_agrees_with_differential_vector_method():
-    """SPEC 2 and SPEC 3 are independent derivations of the same first-order model for
+    """docs/math.md#linkage-method and docs/math.md#closed-forms are independent derivations of the same first-order model for
     translations of B_i, C_i and bar lengths: C's columns must equal J's.
     a_i = -dex_i, rho_i = r_i = dex_i, L_i = dL_i; h_i, k_i are base-frame offsets of B_i
     (h: y, x, x; k: z, z, y for legs 1, 2, 3), i.e. de_i = R_i^T (offset direction)."""
@@ -170,7 +170,7 @@ def test_linkage_agrees_with_differential_vector_method():
             np.testing.assert_allclose(C[:, 6 * i + 5], Je[:, 0], atol=1e-12)
 
 
-# --- differential vector method (SPEC 3) --------------------------------------------------
+# --- differential vector method (docs/math.md#closed-forms) --------------------------------------------------
 
 def test_position_at_O_only_dL_and_dex():
     m = ref.mu(ref.O)

@@ -1,4 +1,4 @@
-"""Tolerance analysis (SPEC 4): worst case against brute force, closed form against
+"""Tolerance analysis (docs/math.md#tolerance-analysis): worst case against brute force, closed form against
 independent computations and Monte Carlo, exact against linear model, reproducibility."""
 
 import itertools

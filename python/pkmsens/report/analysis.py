@@ -2,7 +2,7 @@
 public pkmsens API only (Orthoglide, Tolerances and their methods).
 
 Each function returns plain dicts of numpy arrays; nothing here draws or writes files.
-Conventions (SPEC 2, 4, 5): lengths mm, angles rad (degrees only when a key says _deg).
+Conventions (docs/math.md#linkage-method, #tolerance-analysis, #paper-reproduction): lengths mm, angles rad (degrees only when a key says _deg).
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ class Settings:
     seed: int = 0
     threads: int = 0
     progress: bool = True
-    grid_n: int = 21  # points per axis of the C_u grid for "mean over C_u" (SPEC 2)
+    grid_n: int = 21  # points per axis of the C_u grid for "mean over C_u" (docs/math.md#linkage-method)
     diag_n: int = 101  # points along Q1Q2
     mc_n: int = 1_000_000  # Monte Carlo samples per pose (Table 1, pdfs)
     mc_bins: int = 200
@@ -132,7 +132,7 @@ def argext(values, poses):
 
 # ---- machine geometry (figures 1-3) -------------------------------------------------------------
 def geometry(m, p):
-    """Points of the nominal machine at pose p (SPEC 1): A_i, B_i, B_ij, C_i, C_ij, guide ends."""
+    """Points of the nominal machine at pose p (docs/math.md#machine-model): A_i, B_i, B_ij, C_i, C_ij, guide ends."""
     R = m.leg_frames
     a, r, d = m.a, m.r, m.d
     rho = m.inverse_kinematics(p)

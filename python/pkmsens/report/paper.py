@@ -9,7 +9,7 @@ No number of this module is ever used as an input of a computation or shown as a
 from __future__ import annotations
 
 # Report figure number -> (LaTeX label in the paper's source, the paper's caption).
-# The numbering is the order of the figures in the paper (SPEC 5 uses it too).
+# The numbering is the order of the figures in the paper (docs/math.md#paper-reproduction uses it too).
 FIGURES = {
     "1-3": (
         "orthoglide, schema-cinematique-jambe, Orthoglide-Workspace-Q1Q2",
