@@ -13,6 +13,7 @@ one thread, repetitions interleaved, min and median reported):
 
 Prints the figures; asserts nothing.
 """
+
 from __future__ import annotations
 
 import os
@@ -64,8 +65,8 @@ def main(argv=None):
     res["identify_rank"] = fit.identifiability.rank
     fns = {}
     for n in (100, 1000):
-        fns[f"identify_{n}"] = (lambda n=n: m.identify(meas[n]))
-        fns[f"evaluate_{n}"] = (lambda n=n: real.forward_kinematics(meas[n].rho))
+        fns[f"identify_{n}"] = lambda n=n: m.identify(meas[n])
+        fns[f"evaluate_{n}"] = lambda n=n: real.forward_kinematics(meas[n].rho)
     t = timed(fns, reps)
     for n in (100, 1000):
         res[f"identify_{n}_s"] = t[f"identify_{n}"]
@@ -74,9 +75,14 @@ def main(argv=None):
 
     cand = grid[:10_000]
     cand_meas = m.with_errors(np.zeros(60)).measure("position", m.inverse_kinematics(cand), sigma=1.0)
-    t = timed({"identifiability_1e4": lambda: m.identifiability(cand_meas),
-               "design_30_of_1e4": lambda: m.design_calibration(cand, kind="position", k=30),
-               "fk_1e4": lambda: real.forward_kinematics(cand_meas.rho)}, max(2, reps // 2))
+    t = timed(
+        {
+            "identifiability_1e4": lambda: m.identifiability(cand_meas),
+            "design_30_of_1e4": lambda: m.design_calibration(cand, kind="position", k=30),
+            "fk_1e4": lambda: real.forward_kinematics(cand_meas.rho),
+        },
+        max(2, reps // 2),
+    )
     res.update({f"{k}_s": val for k, val in t.items()})
     res["identifiability_over_fk"] = t["identifiability_1e4"][0] / t["fk_1e4"][0]
 
@@ -90,16 +96,26 @@ def main(argv=None):
     res["printer_ratio_vs_fw6"] = res["printer_rms_pkmsens_mm"] / res["printer_rms_fw6_mm"]
     res["printers"] = len(pr["rms_ours"])
 
-    targets = {"identify_100_s": 0.020, "identify_1000_s": 0.200, "identifiability_1e4_s": 0.5,
-               "design_30_of_1e4_s": 2.0}
+    targets = {
+        "identify_100_s": 0.020,
+        "identify_1000_s": 0.200,
+        "identifiability_1e4_s": 0.5,
+        "design_30_of_1e4_s": 2.0,
+    }
     for k, val in res.items():
         if isinstance(val, tuple):
-            extra = f"   (target {targets[k] * 1e3:g} ms: {'met' if val[0] <= targets[k] else 'MISSED'})" if k in targets else ""
+            extra = (
+                f"   (target {targets[k] * 1e3:g} ms: {'met' if val[0] <= targets[k] else 'MISSED'})"
+                if k in targets
+                else ""
+            )
             print(f"{k:34s} min {val[0] * 1e3:9.2f} ms   median {val[1] * 1e3:9.2f} ms{extra}")
         else:
             print(f"{k:34s} {val:.4g}" if isinstance(val, float) else f"{k:34s} {val}")
-    print(f"printer comparison: pkmsens / firmware-9 RMS ratio {res['printer_ratio']:.3f} (target <= 0.6: "
-          f"{'met' if res['printer_ratio'] <= 0.6 else 'MISSED'})")
+    print(
+        f"printer comparison: pkmsens / firmware-9 RMS ratio {res['printer_ratio']:.3f} (target <= 0.6: "
+        f"{'met' if res['printer_ratio'] <= 0.6 else 'MISSED'})"
+    )
     if args.json:
         with open(args.json, "w") as f:
             json.dump(res, f, indent=1)

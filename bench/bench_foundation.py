@@ -6,15 +6,14 @@ numpy implementation of the same formulas (docs/math.md) (bench/numpy_baseline.p
 Prints CPU seconds per pose (interleaved rounds, min and median; numpy on one BLAS thread)
 and the ratios; asserts nothing.
 """
+
 from __future__ import annotations
 
 import argparse
 import json
 import subprocess
-import time
-from pathlib import Path
-
 import sys
+from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import timing  # noqa: E402
@@ -22,12 +21,11 @@ import timing  # noqa: E402
 timing.pin_blas()
 
 import numpy as np  # noqa: E402
-
 import numpy_baseline as nb  # noqa: E402
+
 import pkmsens  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-
 
 
 def main(argv=None):
@@ -40,18 +38,27 @@ def main(argv=None):
     m = pkmsens.Orthoglide()
 
     one = P[:1]
-    r = timing.interleaved({
-        "np": (lambda: nb.batch_jacobians(P), args.n),
-        "py": (lambda: (m.linkage_sensitivity(P), m.raw_jacobian(P)), args.n),
-        "np_one": (lambda: [nb.batch_jacobians(one) for _ in range(200)], 200),
-        "py_one": (lambda: [(m.linkage_sensitivity(one[0]), m.raw_jacobian(one[0])) for _ in range(2000)], 2000),
-    }, rounds=3)
+    r = timing.interleaved(
+        {
+            "np": (lambda: nb.batch_jacobians(P), args.n),
+            "py": (lambda: (m.linkage_sensitivity(P), m.raw_jacobian(P)), args.n),
+            "np_one": (lambda: [nb.batch_jacobians(one) for _ in range(200)], 200),
+            "py_one": (lambda: [(m.linkage_sensitivity(one[0]), m.raw_jacobian(one[0])) for _ in range(2000)], 2000),
+        },
+        rounds=3,
+    )
     t_np, t_py, t_np_one, t_py_one = (r[k]["cpu_min"] for k in ("np", "py", "np_one", "py_one"))
-    res = {"n": args.n, "numpy_batch_s_per_pose": t_np, "pkmsens_python_batch_s_per_pose": t_py,
-           "numpy_one_pose_s": t_np_one, "pkmsens_python_one_pose_s": t_py_one}
+    res = {
+        "n": args.n,
+        "numpy_batch_s_per_pose": t_np,
+        "pkmsens_python_batch_s_per_pose": t_py,
+        "numpy_one_pose_s": t_np_one,
+        "pkmsens_python_one_pose_s": t_py_one,
+    }
     if args.cpp.exists():
-        out = json.loads(subprocess.run([str(args.cpp), str(args.n)], capture_output=True, text=True,
-                                        check=True).stdout)
+        out = json.loads(
+            subprocess.run([str(args.cpp), str(args.n)], capture_output=True, text=True, check=True).stdout
+        )
         res["cpp_one_pose_s"] = out["one_pose_ns"] * 1e-9
         res["cpp_batch_s_per_pose"] = out["batch_ns_per_pose"] * 1e-9
     print(f"C + J_raw + J_theta_raw, N = {args.n} random poses of C_u")
@@ -61,8 +68,10 @@ def main(argv=None):
         c = res["cpp_batch_s_per_pose"]
         print(f"  pkmsens C++ loop (batch)        {c * 1e6:9.3f} us/pose   numpy/C++     = {t_np / c:7.1f}x")
         print(f"  pkmsens C++ at one pose         {res['cpp_one_pose_s'] * 1e6:9.3f} us/pose")
-    print(f"  one pose: numpy {t_np_one * 1e6:.1f} us, pkmsens from Python {t_py_one * 1e6:.1f} us "
-          f"(ratio {t_np_one / t_py_one:.1f}x; Python call overhead included)")
+    print(
+        f"  one pose: numpy {t_np_one * 1e6:.1f} us, pkmsens from Python {t_py_one * 1e6:.1f} us "
+        f"(ratio {t_np_one / t_py_one:.1f}x; Python call overhead included)"
+    )
     print(json.dumps(res))
     return res
 

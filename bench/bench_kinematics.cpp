@@ -26,11 +26,20 @@ int main(int argc, char** argv) {
   };
   // Thread CPU time, interleaved rounds (one pose repeated, then the batch), min and median.
   std::vector<bench::Case> cases;
-  cases.push_back({"one", [&] { for (int i = 0; i < n; ++i) eval(poses[0]); }, double(n)});
-  cases.push_back({"batch", [&] { for (int i = 0; i < n; ++i) eval(poses[i]); }, double(n)});
+  cases.push_back({"one",
+                   [&] {
+                     for (int i = 0; i < n; ++i) eval(poses[0]);
+                   },
+                   double(n)});
+  cases.push_back({"batch",
+                   [&] {
+                     for (int i = 0; i < n; ++i) eval(poses[i]);
+                   },
+                   double(n)});
   bench::run_interleaved(cases, 5);
-  std::printf("{\"one_pose_ns\": %.1f, \"batch_ns_per_pose\": %.1f, \"one_pose_ns_median\": %.1f, "
-              "\"batch_ns_per_pose_median\": %.1f, \"n\": %d, \"checksum\": %.6g}\n",
-              cases[0].min() * 1e9, cases[1].min() * 1e9, cases[0].median() * 1e9, cases[1].median() * 1e9, n, sink);
+  std::printf(
+      "{\"one_pose_ns\": %.1f, \"batch_ns_per_pose\": %.1f, \"one_pose_ns_median\": %.1f, "
+      "\"batch_ns_per_pose_median\": %.1f, \"n\": %d, \"checksum\": %.6g}\n",
+      cases[0].min() * 1e9, cases[1].min() * 1e9, cases[0].median() * 1e9, cases[1].median() * 1e9, n, sink);
   return 0;
 }

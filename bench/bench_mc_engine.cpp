@@ -50,13 +50,15 @@ int main(int argc, char** argv) {
   cases.push_back({"draw_errors_block uniform m=60", draw(spec_u), double(nb)});
   cases.push_back({"draw_errors_block truncnormal m=60", draw(spec_t), double(nb)});
   Eigen::MatrixXd Z(6, block);
-  cases.push_back({"draw_normals_block k=6", [&] {
+  cases.push_back({"draw_normals_block k=6",
+                   [&] {
                      for (std::uint64_t i = 0; i < n; i += block) draw_normals_block(6, 1, i, Z);
                      sink = sink + Z(0, 0);
                    },
                    double(n)});
   const LinearModel lin(J, spec);
-  cases.push_back({"LinearModel::evaluate m=60", [&] {
+  cases.push_back({"LinearModel::evaluate m=60",
+                   [&] {
                      for (std::uint64_t i = 0; i < nb; i += block) lin.evaluate(1, i, block, out, ok.data());
                      sink = sink + out(0, 0);
                    },
@@ -78,15 +80,16 @@ int main(int argc, char** argv) {
     og.threads = ol.threads = threads;
     ol.n = nb;
     const std::string t = ", " + std::to_string(threads) + " thread(s)";
-    cases.push_back({"run_monte_carlo GaussianModel" + t, [&sink, &gau, og] { sink = sink + run_monte_carlo(gau, og).position.mean; },
-                     double(n), true});
-    cases.push_back({"run_monte_carlo LinearModel m=60" + t, [&sink, &lin, ol] { sink = sink + run_monte_carlo(lin, ol).position.mean; },
-                     double(nb), true});
+    cases.push_back({"run_monte_carlo GaussianModel" + t,
+                     [&sink, &gau, og] { sink = sink + run_monte_carlo(gau, og).position.mean; }, double(n), true});
+    cases.push_back({"run_monte_carlo LinearModel m=60" + t,
+                     [&sink, &lin, ol] { sink = sink + run_monte_carlo(lin, ol).position.mean; }, double(nb), true});
     cases.push_back({"run_monte_carlo FunctionModel(copy) m=60" + t,
                      [&sink, &fm, ol] { sink = sink + run_monte_carlo(fm, ol).position.mean; }, double(nb), true});
   }
   bench::run_interleaved(cases, rounds);
-  std::printf("CPU time per sample, %d interleaved rounds (min / median); M samples per CPU-second from the min\n", rounds);
+  std::printf("CPU time per sample, %d interleaved rounds (min / median); M samples per CPU-second from the min\n",
+              rounds);
   for (const auto& c : cases)
     std::printf("%-52s %9.2f / %9.2f ns  %8.3f M samples/s\n", c.name.c_str(), c.min() * 1e9, c.median() * 1e9,
                 1e-6 / c.min());

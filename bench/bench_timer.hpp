@@ -20,8 +20,8 @@ inline double cpu_seconds(bool process) {
 struct Case {
   std::string name;
   std::function<void()> fn;
-  double units;          // samples (or poses) per call
-  bool process = false;  // time the whole process (several threads)
+  double units;                  // samples (or poses) per call
+  bool process = false;          // time the whole process (several threads)
   std::vector<double> per_unit;  // CPU seconds per unit, one per round
   double min() const { return *std::min_element(per_unit.begin(), per_unit.end()); }
   double median() const {

@@ -21,11 +21,11 @@ a call, and the peak memory (VmHWM of a fresh child process) against n.
 numpy runs on one BLAS thread. Asserts nothing. On a shared machine figures are noisy: compare
 ratios from the same run, and the medians with the minima.
 """
+
 from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import sys
 from pathlib import Path
 
@@ -35,8 +35,8 @@ import timing  # noqa: E402
 timing.pin_blas()
 
 import numpy as np  # noqa: E402
-
 import numpy_baseline as nb  # noqa: E402
+
 import pkmsens  # noqa: E402
 
 T_P, T_O = 0.3, float(np.deg2rad(0.25))
@@ -44,19 +44,27 @@ T_P, T_O = 0.3, float(np.deg2rad(0.25))
 
 def table(rows, res):
     """rows: (label, pkmsens key, same key, naive key)."""
-    print(f"{'path':34s} {'pkmsens us/sample':>19s} {'numpy same':>12s} {'numpy naive':>12s} "
-          f"{'same/pk':>8s} {'naive/pk':>9s}")
+    print(
+        f"{'path':34s} {'pkmsens us/sample':>19s} {'numpy same':>12s} {'numpy naive':>12s} "
+        f"{'same/pk':>8s} {'naive/pk':>9s}"
+    )
     print(f"{'':34s} {'min / median':>19s} {'min':>12s} {'min':>12s} {'(min)':>8s} {'(min)':>9s}")
     out = {}
     for label, kp, ks, kn in rows:
         a, s, nv = res[kp], res[ks], res[kn]
         r_same, r_naive = s["cpu_min"] / a["cpu_min"], nv["cpu_min"] / a["cpu_min"]
         r_same_med, r_naive_med = s["cpu_med"] / a["cpu_med"], nv["cpu_med"] / a["cpu_med"]
-        print(f"{label:34s} {a['cpu_min'] * 1e6:8.4f} / {a['cpu_med'] * 1e6:8.4f} {s['cpu_min'] * 1e6:12.4f} "
-              f"{nv['cpu_min'] * 1e6:12.4f} {r_same:7.2f}x {r_naive:8.1f}x   (medians: {r_same_med:.2f}x, "
-              f"{r_naive_med:.1f}x)")
-        out[label] = {"same_over_pkmsens": r_same, "naive_over_pkmsens": r_naive,
-                      "same_over_pkmsens_median": r_same_med, "naive_over_pkmsens_median": r_naive_med}
+        print(
+            f"{label:34s} {a['cpu_min'] * 1e6:8.4f} / {a['cpu_med'] * 1e6:8.4f} {s['cpu_min'] * 1e6:12.4f} "
+            f"{nv['cpu_min'] * 1e6:12.4f} {r_same:7.2f}x {r_naive:8.1f}x   (medians: {r_same_med:.2f}x, "
+            f"{r_naive_med:.1f}x)"
+        )
+        out[label] = {
+            "same_over_pkmsens": r_same,
+            "naive_over_pkmsens": r_naive,
+            "same_over_pkmsens_median": r_same_med,
+            "naive_over_pkmsens_median": r_naive_med,
+        }
     return out
 
 
@@ -76,8 +84,10 @@ def main(argv=None):
     d = m.dvm(p)
     J6 = np.vstack([d.J_raw, d.J_theta_raw])
     sigma = tol.sigma
-    ranges = m.monte_carlo(p, tol, n=1000, seed=0).histogram_position[0][-1], \
-        m.monte_carlo(p, tol, n=1000, seed=0).histogram_orientation[0][-1]
+    ranges = (
+        m.monte_carlo(p, tol, n=1000, seed=0).histogram_position[0][-1],
+        m.monte_carlo(p, tol, n=1000, seed=0).histogram_orientation[0][-1],
+    )
 
     def mc(n, **kw):
         return lambda: m.monte_carlo(p, tol, n=n, seed=0, position=T_P, orientation=T_O, **kw)
@@ -95,56 +105,83 @@ def main(argv=None):
     res = timing.interleaved(cases, rounds=rounds)
     res["np_gauss6_naive"] = res["np_linear60_naive"]  # a notebook user draws the 60 raw errors
 
-    print(f"Monte Carlo at Q2 of the Orthoglide, paper tolerances (0.05 mm, 0.03 deg), normal, sigma = t/3")
+    print("Monte Carlo at Q2 of the Orthoglide, paper tolerances (0.05 mm, 0.03 deg), normal, sigma = t/3")
     print(f"CPU time per sample, one thread, {rounds} interleaved rounds (numpy on one BLAS thread)")
-    ratios = table([("linear, 60 draws/sample", "pk_linear60", "np_linear60_same", "np_linear60_naive"),
-                    ("6-D Gaussian shortcut", "pk_gauss6", "np_gauss6_same", "np_gauss6_naive"),
-                    ("exact model (Newton per sample)", "pk_exact", "np_exact_same", "scipy_exact_naive")], res)
-    print("  naive for the 6-D path = numpy's 60-draw notebook code (a better algorithm against a naive one);"
-          " naive for the exact path = scipy.optimize per sample")
+    ratios = table(
+        [
+            ("linear, 60 draws/sample", "pk_linear60", "np_linear60_same", "np_linear60_naive"),
+            ("6-D Gaussian shortcut", "pk_gauss6", "np_gauss6_same", "np_gauss6_naive"),
+            ("exact model (Newton per sample)", "pk_exact", "np_exact_same", "scipy_exact_naive"),
+        ],
+        res,
+    )
+    print(
+        "  naive for the 6-D path = numpy's 60-draw notebook code (a better algorithm against a naive one);"
+        " naive for the exact path = scipy.optimize per sample"
+    )
 
     # Threads: wall and CPU time per sample, 1 against 2.
-    thr = timing.interleaved({
-        "gauss6_1t": (mc(n6, threads=1), n6), "gauss6_2t": (mc(n6, threads=2), n6),
-        "linear60_1t": (mc(n60, threads=1, gaussian_shortcut=False), n60),
-        "linear60_2t": (mc(n60, threads=2, gaussian_shortcut=False), n60),
-        "exact_1t": (mc(nex, threads=1, model="exact"), nex), "exact_2t": (mc(nex, threads=2, model="exact"), nex),
-    }, rounds=rounds)
-    print("\nThreads (wall speed-up 2 vs 1; CPU time per sample should stay equal; the machine is shared,"
-          " so the wall figure is only meaningful when it is idle)")
+    thr = timing.interleaved(
+        {
+            "gauss6_1t": (mc(n6, threads=1), n6),
+            "gauss6_2t": (mc(n6, threads=2), n6),
+            "linear60_1t": (mc(n60, threads=1, gaussian_shortcut=False), n60),
+            "linear60_2t": (mc(n60, threads=2, gaussian_shortcut=False), n60),
+            "exact_1t": (mc(nex, threads=1, model="exact"), nex),
+            "exact_2t": (mc(nex, threads=2, model="exact"), nex),
+        },
+        rounds=rounds,
+    )
+    print(
+        "\nThreads (wall speed-up 2 vs 1; CPU time per sample should stay equal; the machine is shared,"
+        " so the wall figure is only meaningful when it is idle)"
+    )
     for path in ("gauss6", "linear60", "exact"):
         a, b = thr[f"{path}_1t"], thr[f"{path}_2t"]
-        print(f"  {path:9s} wall x{a['wall_min'] / b['wall_min']:.2f} (median x{a['wall_med'] / b['wall_med']:.2f}),"
-              f" CPU/sample 2t/1t = {b['cpu_min'] / a['cpu_min']:.2f}")
+        print(
+            f"  {path:9s} wall x{a['wall_min'] / b['wall_min']:.2f} (median x{a['wall_med'] / b['wall_med']:.2f}),"
+            f" CPU/sample 2t/1t = {b['cpu_min'] / a['cpu_min']:.2f}"
+        )
 
     # Fixed cost of a call and batches of poses.
     rng = np.random.default_rng(0)
     poses = rng.uniform(-73.21, 126.79, size=(200 // (1 if not args.quick else 4), 3))
-    fixed = timing.interleaved({
-        "n1": (mc(1, threads=1), 1),
-        "n1000": (mc(1000, threads=1), 1),
-        "batch_poses_x1000": (lambda: m.monte_carlo(poses, tol, n=1000, seed=0, threads=1), len(poses) * 1000),
-        "one_pose_big": (mc(len(poses) * 1000, threads=1), len(poses) * 1000),
-    }, rounds=max(rounds, 5))
+    fixed = timing.interleaved(
+        {
+            "n1": (mc(1, threads=1), 1),
+            "n1000": (mc(1000, threads=1), 1),
+            "batch_poses_x1000": (lambda: m.monte_carlo(poses, tol, n=1000, seed=0, threads=1), len(poses) * 1000),
+            "one_pose_big": (mc(len(poses) * 1000, threads=1), len(poses) * 1000),
+        },
+        rounds=max(rounds, 5),
+    )
     per_sample = res["pk_gauss6"]["cpu_min"]
     print("\nFixed cost of a call (Gaussian path, 1 thread)")
-    print(f"  n = 1: {fixed['n1']['cpu_min'] * 1e6:.1f} us (median {fixed['n1']['cpu_med'] * 1e6:.1f}); n = 1000: "
-          f"{fixed['n1000']['cpu_min'] * 1e6:.1f} us = {fixed['n1000']['cpu_min'] * 1e6 - 1000 * per_sample * 1e6:.1f} us"
-          f" beyond its samples")
-    print(f"  {len(poses)} poses x 1000 samples: {fixed['batch_poses_x1000']['cpu_min'] * 1e9:.1f} ns/sample vs one pose x "
-          f"{len(poses) * 1000}: {fixed['one_pose_big']['cpu_min'] * 1e9:.1f} ns/sample "
-          f"(x{fixed['batch_poses_x1000']['cpu_min'] / fixed['one_pose_big']['cpu_min']:.2f})")
+    print(
+        f"  n = 1: {fixed['n1']['cpu_min'] * 1e6:.1f} us (median {fixed['n1']['cpu_med'] * 1e6:.1f}); n = 1000: "
+        f"{fixed['n1000']['cpu_min'] * 1e6:.1f} us = {fixed['n1000']['cpu_min'] * 1e6 - 1000 * per_sample * 1e6:.1f} us"
+        f" beyond its samples"
+    )
+    print(
+        f"  {len(poses)} poses x 1000 samples: {fixed['batch_poses_x1000']['cpu_min'] * 1e9:.1f} ns/sample "
+        f"vs one pose x "
+        f"{len(poses) * 1000}: {fixed['one_pose_big']['cpu_min'] * 1e9:.1f} ns/sample "
+        f"(x{fixed['batch_poses_x1000']['cpu_min'] / fixed['one_pose_big']['cpu_min']:.2f})"
+    )
 
     # Per SIMD dispatch target (a fresh process each, PKMSENS_SIMD forces the target).
     print("\nPer SIMD target (CPU us/sample, min of 3; a child process per target)")
-    child = ("import json, os, sys; sys.path.insert(0, %r); import timing; import pkmsens; m = pkmsens.Orthoglide(); "
-             "t = pkmsens.Tolerances(); mc = lambda **k: (lambda: m.monte_carlo(m.Q2, t, seed=0, threads=1, **k)); "
-             "r = timing.interleaved({'gauss6': (mc(n=%d), %d), 'linear60': (mc(n=%d, gaussian_shortcut=False), %d), "
-             "'exact': (mc(n=%d, model='exact'), %d)}, rounds=3); print(json.dumps(r))"
-             % (str(Path(__file__).resolve().parent), n6 // 2, n6 // 2, n60 // 2, n60 // 2, nex // 2, nex // 2))
+    child = (
+        "import json, os, sys; sys.path.insert(0, %r); import timing; import pkmsens; m = pkmsens.Orthoglide(); "
+        "t = pkmsens.Tolerances(); mc = lambda **k: (lambda: m.monte_carlo(m.Q2, t, seed=0, threads=1, **k)); "
+        "r = timing.interleaved({'gauss6': (mc(n=%d), %d), 'linear60': (mc(n=%d, gaussian_shortcut=False), %d), "
+        "'exact': (mc(n=%d, model='exact'), %d)}, rounds=3); print(json.dumps(r))"
+        % (str(Path(__file__).resolve().parent), n6 // 2, n6 // 2, n60 // 2, n60 // 2, nex // 2, nex // 2)
+    )
     simd = {}
     import os
     import subprocess
+
     for target in ("sse2", "avx2", "avx512"):
         env = dict(os.environ, PKMSENS_SIMD=target)
         out = subprocess.run([sys.executable, "-c", child], capture_output=True, text=True, env=env)
@@ -152,16 +189,23 @@ def main(argv=None):
             print(f"  {target}: failed ({out.stderr.strip()[-200:]})")
             continue
         simd[target] = json.loads(out.stdout)
-        print(f"  {target:7s} " + "  ".join(f"{k} {v['cpu_min'] * 1e6:.4f}" for k, v in simd[target].items()) +
-              "   (an unsupported target falls back to the best supported)")
+        print(
+            f"  {target:7s} "
+            + "  ".join(f"{k} {v['cpu_min'] * 1e6:.4f}" for k, v in simd[target].items())
+            + "   (an unsupported target falls back to the best supported)"
+        )
 
     # Peak memory of a fresh process (VmHWM) against n.
     mem = {}
     for n in (10**5, 10**6, 10**7 if args.quick else 10**8):
-        mem[n] = timing.vmhwm_mb(f"import pkmsens; m = pkmsens.Orthoglide(); "
-                                 f"m.monte_carlo(m.Q2, pkmsens.Tolerances(), n={n}, seed=0, threads=1)")
-    print("\nPeak memory (VmHWM of a fresh process, Gaussian path): " +
-          ", ".join(f"n={n:.0e} {v:.0f} MB" for n, v in mem.items()))
+        mem[n] = timing.vmhwm_mb(
+            f"import pkmsens; m = pkmsens.Orthoglide(); "
+            f"m.monte_carlo(m.Q2, pkmsens.Tolerances(), n={n}, seed=0, threads=1)"
+        )
+    print(
+        "\nPeak memory (VmHWM of a fresh process, Gaussian path): "
+        + ", ".join(f"n={n:.0e} {v:.0f} MB" for n, v in mem.items())
+    )
     out = {"per_sample": res, "ratios": ratios, "threads": thr, "fixed": fixed, "vmhwm_mb": mem, "simd": simd}
     if args.json:
         args.json.write_text(json.dumps(out, indent=1, default=float))

@@ -3,7 +3,8 @@
 The formulas themselves live once, in ``tests/python/reference.py`` (vectorised over a
 batch of poses); this module only drives them at scale and times them:
 
-* ``batch_jacobians``  - C (linkage, docs/math.md#linkage-method), J_raw and J_theta_raw (docs/math.md#closed-forms) for N poses
+* ``batch_jacobians``  - C (linkage, docs/math.md#linkage-method), J_raw and J_theta_raw
+  (docs/math.md#closed-forms) for N poses
   at once (numpy broadcasting, processed in cache-sized chunks of poses, no Python loop
   over poses);
 * ``linear_mc``        - linear Monte Carlo: n x 60 normal raw errors mapped through J6;
@@ -15,6 +16,7 @@ batch of poses); this module only drives them at scale and times them:
 
 Run ``python bench/numpy_baseline.py --help``. Benchmarks never assert timings.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -28,10 +30,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "python"))
 import reference as ref  # noqa: E402
 
-
 # ---------------------------------------------------------------------------------------
 # Batched Jacobians
 # ---------------------------------------------------------------------------------------
+
 
 def batch_jacobians(P, dims=None, chunk=2048):
     """C (N, 3, 18), J_raw (N, 3, 60), J_theta_raw (N, 3, 60) at the N poses P (N, 3).
@@ -59,6 +61,7 @@ def batch_jacobians(P, dims=None, chunk=2048):
 # Monte Carlo
 # ---------------------------------------------------------------------------------------
 
+
 def raw_sigma(t_length=0.05, t_angle=np.deg2rad(0.03), k_sigma=3.0):
     """sigma (60,) of normal raw errors with tolerances t_length (mm) on the lengths and
     t_angle (rad) on the angles, sigma = t / k_sigma (docs/math.md#tolerance-analysis)."""
@@ -82,12 +85,12 @@ def linear_mc(J6, sigma, n, t_p, t_o, seed=0, chunk=1 << 16):
     sigma = np.asarray(sigma, dtype=float)
     if J6.shape != (6, 60) or sigma.shape != (60,):
         raise ValueError("expected J6 of shape (6, 60) and sigma of shape (60,)")
-    Ms = (J6 * sigma).T                      # z @ Ms = (z * sigma) @ J6.T, z standard normal
+    Ms = (J6 * sigma).T  # z @ Ms = (z * sigma) @ J6.T, z standard normal
     rng = np.random.default_rng(seed)
     inside_p = inside_o = 0
     for start in range(0, n, chunk):
         m = min(chunk, n - start)
-        y = rng.standard_normal((m, 60)) @ Ms           # (m, 6): dp, dtheta
+        y = rng.standard_normal((m, 60)) @ Ms  # (m, 6): dp, dtheta
         inside_p += np.count_nonzero(np.einsum("ij,ij->i", y[:, :3], y[:, :3]) <= t_p**2)
         inside_o += np.count_nonzero(np.einsum("ij,ij->i", y[:, 3:], y[:, 3:]) <= t_o**2)
     return inside_p / n, inside_o / n
@@ -107,10 +110,10 @@ def exact_mc(p, sigma, n, t_p, t_o, seed=0, dims=None):
     return inside_p / n, inside_o / n
 
 
-
 # ---------------------------------------------------------------------------------------
 # Statistics as pkmsens streams them (norms, counts, moments, extremes, histogram)
 # ---------------------------------------------------------------------------------------
+
 
 class NormStats:
     """What the pkmsens engine accumulates for one norm: count <= threshold, sum, sum of
@@ -211,9 +214,9 @@ def exact_points_batch(p, errors, dims=None):
     Cp = np.empty((n, 3, 2, 3))
     for i in range(3):
         Ri = ref.R_LEGS[i]
-        Ra = Ri @ _rot_batch(e[:, i, 4:7])                          # (n, 3, 3)
+        Ra = Ri @ _rot_batch(e[:, i, 4:7])  # (n, 3, 3)
         Ai = (ref.a0_vec(dm.a) + e[:, i, 0:3]) @ Ri.T
-        Bi = Ai + Ra[..., 0] * (rho[i] + e[:, i, 3])[:, None]        # Ra e1
+        Bi = Ai + Ra[..., 0] * (rho[i] + e[:, i, 3])[:, None]  # Ra e1
         side = (Ra @ _rot_batch(e[:, i, 8:11]))[..., 2] * ((dm.d + e[:, i, 7]) / 2)[:, None]
         Ci = (ref.c0_vec(dm.r) + e[:, i, 17:20]) @ Ri.T
         sideC = (_rot_batch(e[:, i, 14:17])[..., 2] @ Ri.T) * ((dm.d + e[:, i, 13]) / 2)[:, None]
@@ -248,7 +251,7 @@ def exact_newton_batch(p, errors, dims=None, tol=1e-10, max_iter=30):
         if active.size == 0:
             break
         u = d / dist[..., None]
-        Jm = np.concatenate([u, np.cross(Rc, u)], axis=-1)          # (k, 6, 6)
+        Jm = np.concatenate([u, np.cross(Rc, u)], axis=-1)  # (k, 6, 6)
         step = np.linalg.solve(Jm, -g[..., None])[..., 0]
         P[active] += step[:, :3]
         R[active] = _rot_batch(step[:, 3:]) @ R[active]
@@ -267,9 +270,11 @@ def exact_mc_vectorised(p, sigma, n, t_p, t_o, seed=0, dims=None, chunk=1 << 14)
         le_o += np.count_nonzero(np.einsum("ij,ij->i", th, th)[ok] <= t_o**2)
     return le_p / n, le_o / n
 
+
 # ---------------------------------------------------------------------------------------
 # Timings
 # ---------------------------------------------------------------------------------------
+
 
 def _best(fn, repeats):
     """Minimum process CPU time (s) of `repeats` calls after a warm-up."""

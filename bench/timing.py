@@ -5,6 +5,7 @@ process (all its threads) is the work the run cost. ``interleaved`` runs every c
 round, round after round, so that a burst of load hits all cases alike, and reports the min
 and the median over the rounds. ``pin_blas`` must run before numpy is imported.
 """
+
 from __future__ import annotations
 
 import os
@@ -16,8 +17,14 @@ import time
 
 def pin_blas() -> None:
     """One BLAS/OpenMP thread for the numpy baselines (set before numpy is imported)."""
-    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
-                "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS"):
+    for var in (
+        "OMP_NUM_THREADS",
+        "OPENBLAS_NUM_THREADS",
+        "MKL_NUM_THREADS",
+        "BLIS_NUM_THREADS",
+        "NUMEXPR_NUM_THREADS",
+        "VECLIB_MAXIMUM_THREADS",
+    ):
         os.environ[var] = "1"
 
 
@@ -41,12 +48,23 @@ def interleaved(cases: dict, rounds: int = 3, warmup: bool = True) -> dict:
             c, w = cpu_and_wall(fn)
             cpu[name].append(c / units)
             wall[name].append(w / units)
-    return {k: {"cpu_min": min(cpu[k]), "cpu_med": statistics.median(cpu[k]),
-                "wall_min": min(wall[k]), "wall_med": statistics.median(wall[k])} for k in cases}
+    return {
+        k: {
+            "cpu_min": min(cpu[k]),
+            "cpu_med": statistics.median(cpu[k]),
+            "wall_min": min(wall[k]),
+            "wall_med": statistics.median(wall[k]),
+        }
+        for k in cases
+    }
 
 
 def vmhwm_mb(code: str) -> float:
     """Peak resident memory (VmHWM, MB) of a fresh Python process that runs `code`."""
-    prog = code + "\nfor _l in open('/proc/self/status'):\n    if _l.startswith('VmHWM'):\n        print(int(_l.split()[1]) / 1024)\n"
+    prog = (
+        code
+        + "\nfor _l in open('/proc/self/status'):\n    if _l.startswith('VmHWM'):\n"
+        + "        print(int(_l.split()[1]) / 1024)\n"
+    )
     out = subprocess.run([sys.executable, "-c", prog], capture_output=True, text=True, check=True)
     return float(out.stdout.strip().splitlines()[-1])

@@ -163,9 +163,7 @@ Saddle saddle_negative(const std::vector<WeightGroup>& g, double x) {
 
 // log of the saddle-point approximation exp(phi(c)) / sqrt(2 pi phi''(c)) of the
 // probability represented by the contour through s; used to choose the side.
-double log_saddle_estimate(const Saddle& s) {
-  return s.phi - 0.5 * std::log(2.0 * kPi * s.phi2);
-}
+double log_saddle_estimate(const Saddle& s) { return s.phi - 0.5 * std::log(2.0 * kPi * s.phi2); }
 
 // The contour integral through saddle s: F(x) if s.c > 0, S(x) if s.c < 0.
 double contour_probability(const std::vector<WeightGroup>& g, double x, const Saddle& s) {
@@ -305,9 +303,7 @@ GchisqTails gchisq_tails(const Eigen::Ref<const VecX>& weights, double x) {
 
 }  // namespace detail
 
-double gchisq_cdf(const Eigen::Ref<const VecX>& weights, double x) {
-  return detail::gchisq_tails(weights, x).cdf;
-}
+double gchisq_cdf(const Eigen::Ref<const VecX>& weights, double x) { return detail::gchisq_tails(weights, x).cdf; }
 
 double gaussian_ball_probability(const Eigen::Ref<const MatX>& cov, double t) {
   const Eigen::Index n = cov.rows();

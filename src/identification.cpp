@@ -12,10 +12,14 @@ namespace pkmsens {
 
 int measurement_rows(MeasurementKind kind) {
   switch (kind) {
-    case MeasurementKind::position: return 3;
-    case MeasurementKind::pose: return 6;
-    case MeasurementKind::height: return 1;
-    case MeasurementKind::distance: return 1;
+    case MeasurementKind::position:
+      return 3;
+    case MeasurementKind::pose:
+      return 6;
+    case MeasurementKind::height:
+      return 1;
+    case MeasurementKind::distance:
+      return 1;
   }
   return 0;
 }
@@ -32,12 +36,10 @@ void MeasurementSet::validate() const {
     throw InvalidArgument("measurements: rho, rho_b, value, sigma and sigma_angle must have one row per measurement");
   for (Eigen::Index i = 0; i < n; ++i) {
     const std::string at = "measurement " + std::to_string(i) + ": ";
-    if (kind[i] < 0 || kind[i] > 3)
-      throw InvalidArgument(at + "kind must be position, pose, height or distance");
+    if (kind[i] < 0 || kind[i] > 3) throw InvalidArgument(at + "kind must be position, pose, height or distance");
     const auto k = static_cast<MeasurementKind>(kind[i]);
     if (!rho.row(i).allFinite()) throw InvalidArgument(at + "rho must be finite");
-    if (k == MeasurementKind::distance && !rho_b.row(i).allFinite())
-      throw InvalidArgument(at + "rho_b must be finite");
+    if (k == MeasurementKind::distance && !rho_b.row(i).allFinite()) throw InvalidArgument(at + "rho_b must be finite");
     const int used = k == MeasurementKind::position ? 3 : k == MeasurementKind::pose ? 6 : 1;
     if (!value.row(i).head(used).allFinite()) throw InvalidArgument(at + "measured values must be finite");
     if (!(sigma(i) > 0) || !std::isfinite(sigma(i)))
@@ -113,15 +115,16 @@ void calibration_residuals(const RealMachine& machine, const MeasurementSet& dat
           if (r != nullptr) (*r)(row) = w * (dist - data.value(i, 0));
           if (K != nullptr) {
             if (!(dist > 0))
-              throw InvalidArgument("the two commanded points of a distance coincide (the distance is not differentiable)");
+              throw InvalidArgument(
+                  "the two commanded points of a distance coincide (the distance is not differentiable)");
             K->block<1, 60>(row, 0) = w * (diff / dist).transpose() * (dx.topRows<3>() - dxb.topRows<3>());
           }
           break;
         }
       }
     } catch (const std::exception& ex) {
-      throw InvalidArgument("measurement " + std::to_string(i) + " (commanded rho = (" + std::to_string(rho(0)) +
-                            ", " + std::to_string(rho(1)) + ", " + std::to_string(rho(2)) + ")): " + ex.what());
+      throw InvalidArgument("measurement " + std::to_string(i) + " (commanded rho = (" + std::to_string(rho(0)) + ", " +
+                            std::to_string(rho(1)) + ", " + std::to_string(rho(2)) + ")): " + ex.what());
     }
     row += measurement_rows(kind);
   }

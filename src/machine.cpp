@@ -110,9 +110,7 @@ const Mat3& Machine::leg_frame(int leg) const {
   return R_[leg];
 }
 
-Vec3 Machine::guide_direction(int leg) const {
-  return leg_frame(leg).col(0);
-}
+Vec3 Machine::guide_direction(int leg) const { return leg_frame(leg).col(0); }
 
 Vec3 Machine::checked_joints(const Vec3& p) const {
   if (!p.allFinite()) throw InvalidArgument("pose p = " + fmt(p) + " must be finite");
@@ -127,9 +125,7 @@ Vec3 Machine::checked_joints(const Vec3& p) const {
   return rho;
 }
 
-Vec3 Machine::inverse_kinematics(const Vec3& p) const {
-  return checked_joints(p);
-}
+Vec3 Machine::inverse_kinematics(const Vec3& p) const { return checked_joints(p); }
 
 Vec3 Machine::forward_kinematics(const Vec3& rho) const {
   if (!rho.allFinite()) throw InvalidArgument("joint coordinates rho = " + fmt(rho) + " must be finite");

@@ -18,9 +18,7 @@ ErrorModel parse_error_model(const std::string& name) {
   throw InvalidArgument("model must be 'linear' or 'exact', got '" + name + "'");
 }
 
-std::string to_string(ErrorModel model) {
-  return model == ErrorModel::linear ? "linear" : "exact";
-}
+std::string to_string(ErrorModel model) { return model == ErrorModel::linear ? "linear" : "exact"; }
 
 MonteCarloResult monte_carlo(const Machine& machine, const Vec3& p, const Tolerances& tolerances,
                              MonteCarloOptions options) {
@@ -61,22 +59,22 @@ MonteCarloResult monte_carlo(const Machine& machine, const Vec3& p, const Tolera
     newton.check_conditioning = false;  // error_map above has checked the pose's conditioning
     // Newton starts from the linear prediction X e (docs/math.md#exact-model).
     const Eigen::Matrix<double, 6, 60> X60 = X;
-    sampler = std::make_unique<FunctionModel>(tolerances.errors(), [&machine, p, rho, newton, X60](const double* e,
-                                                                                                   double* out) {
-      try {
-        NewtonOptions start = newton;
-        start.start.noalias() = X60 * Eigen::Map<const Vec60>(e);
-        const PoseError r = machine.pose_error(p, rho, Eigen::Map<const Vec60>(e), start);
-        Eigen::Map<Vec3> dp(out), theta(out + 3);
-        dp = r.dp;
-        theta = r.theta;
-        return true;
-      } catch (const NotConverged&) {
-        return false;
-      } catch (const SingularPose&) {
-        return false;
-      }
-    });
+    sampler = std::make_unique<FunctionModel>(
+        tolerances.errors(), [&machine, p, rho, newton, X60](const double* e, double* out) {
+          try {
+            NewtonOptions start = newton;
+            start.start.noalias() = X60 * Eigen::Map<const Vec60>(e);
+            const PoseError r = machine.pose_error(p, rho, Eigen::Map<const Vec60>(e), start);
+            Eigen::Map<Vec3> dp(out), theta(out + 3);
+            dp = r.dp;
+            theta = r.theta;
+            return true;
+          } catch (const NotConverged&) {
+            return false;
+          } catch (const SingularPose&) {
+            return false;
+          }
+        });
   }
   return run_monte_carlo(*sampler, options);
 }

@@ -214,7 +214,7 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
           unsigned char* ok = st.ok.data();
           std::fill(ok, ok + bc, static_cast<unsigned char>(0));
           Eigen::Ref<Mat6X> out = keep ? Eigen::Ref<Mat6X>(res.samples.middleCols(static_cast<Eigen::Index>(brel), bc))
-                                         : Eigen::Ref<Mat6X>(st.out.leftCols(bc));
+                                       : Eigen::Ref<Mat6X>(st.out.leftCols(bc));
           model.evaluate(options.seed, bfirst, bc, out, ok);
           // Local copies (registers; no false sharing between the threads' states).
           std::uint64_t* hp = st.pos.hist.data();

@@ -22,9 +22,7 @@ const std::vector<std::string> kPosition = {"dL",    "dex", "dey", "dez", "dthAx
                                             "dthAz", "dl",  "dm",  "dgx", "dgy"};
 const std::vector<std::string> kOrientation = {"dl", "dm", "dthAx", "dthAy", "dgx", "dgy"};
 
-bool is_angle_label(const std::string& s) {
-  return s.rfind("dth", 0) == 0 || s.rfind("dg", 0) == 0;
-}
+bool is_angle_label(const std::string& s) { return s.rfind("dth", 0) == 0 || s.rfind("dg", 0) == 0; }
 
 }  // namespace
 

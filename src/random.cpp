@@ -35,9 +35,12 @@ Distribution parse_distribution(const std::string& name) {
 
 std::string to_string(Distribution distribution) {
   switch (distribution) {
-    case Distribution::normal: return "normal";
-    case Distribution::uniform: return "uniform";
-    case Distribution::truncnormal: return "truncnormal";
+    case Distribution::normal:
+      return "normal";
+    case Distribution::uniform:
+      return "uniform";
+    case Distribution::truncnormal:
+      return "truncnormal";
   }
   throw InvalidArgument("distribution: not a valid Distribution value");
 }
@@ -96,12 +99,12 @@ inline v2d vlog(v2d x) {
                Lg7 = 1.479819860511658591e-01;
   const double ln2_hi = 6.93147180369123816490e-01, ln2_lo = 1.90821492927058770002e-10;
   const v2u bits = as_u(x);
-  const v2u eb = bits >> 52;  // biased exponent
+  const v2u eb = bits >> 52;                                                             // biased exponent
   v2d m = as_d((bits & splatu(0x000fffffffffffffULL)) | splatu(0x3ff0000000000000ULL));  // [1, 2)
   const v2i big = m > splat(1.41421356237309504880);
   const v2u bigu = (v2u)big;
   m = as_d((as_u(m * splat(0.5)) & bigu) | (as_u(m) & ~bigu));  // [sqrt(1/2), sqrt(2))
-  const v2d k = u52_to_d(eb - bigu) - splat(1023.0);              // eb + 1 where big
+  const v2d k = u52_to_d(eb - bigu) - splat(1023.0);            // eb + 1 where big
   const v2d f = m - splat(1.0);
   const v2d s = f / (splat(2.0) + f);
   const v2d z = s * s;
@@ -115,18 +118,17 @@ inline v2d vlog(v2d x) {
 
 // sin and cos of y, |y| <= pi/4 (fdlibm k_sin.c / k_cos.c, < 1 ulp).
 inline void vsincos(v2d y, v2d& sn, v2d& cs) {
-  const double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
-               S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
-               S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
-  const double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
-               C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
-               C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
+  const double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03, S3 = -1.98412698298579493134e-04,
+               S4 = 2.75573137070700676789e-06, S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
+  const double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03, C3 = 2.48015872894767294178e-05,
+               C4 = -2.75573143513906633035e-07, C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
   const v2d z = y * y;
   const v2d w = z * z;
   const v2d rs = splat(S2) + z * (splat(S3) + z * splat(S4)) + z * w * (splat(S5) + z * splat(S6));
   const v2d v = z * y;
   sn = y + v * (splat(S1) + z * rs);
-  const v2d rc = z * (splat(C1) + z * (splat(C2) + z * splat(C3))) + w * w * (splat(C4) + z * (splat(C5) + z * splat(C6)));
+  const v2d rc =
+      z * (splat(C1) + z * (splat(C2) + z * splat(C3))) + w * w * (splat(C4) + z * (splat(C5) + z * splat(C6)));
   const v2d hz = splat(0.5) * z;
   const v2d ww = splat(1.0) - hz;
   cs = ww + (((splat(1.0) - ww) - hz) + z * rc);
@@ -247,7 +249,7 @@ const double kSqrtHalfPi = 1.25331413731550025121;
 }  // namespace
 
 void philox_block(std::uint64_t seed, std::uint64_t c0, std::uint64_t c1, std::uint64_t c2, std::uint64_t c3,
-                std::uint64_t out[4]) {
+                  std::uint64_t out[4]) {
   const auto r = philox(seed, c0, c1, c2, c3);
   for (int w = 0; w < 4; ++w) out[w] = r[w];
 }
@@ -288,8 +290,7 @@ void ErrorDrawer::draw_strided(std::uint64_t seed, std::uint64_t first, Eigen::I
   const double* sc = scale_.data();
   switch (dist_) {
     case Distribution::normal:
-      normals_tiled(m, seed, first, count,
-                    [&](Eigen::Index j, int r, double z) { base[j * sj + r * sr] = sc[r] * z; });
+      normals_tiled(m, seed, first, count, [&](Eigen::Index j, int r, double z) { base[j * sj + r * sr] = sc[r] * z; });
       break;
     case Distribution::truncnormal:
       if (a_ >= kSqrtHalfPi) {
@@ -327,8 +328,7 @@ void draw_errors(const ErrorSpec& spec, std::uint64_t seed, std::uint64_t sample
   drawer.draw(seed, sample_index, Eigen::Map<MatX>(out, drawer.size(), 1));
 }
 
-void draw_errors_block(const ErrorSpec& spec, std::uint64_t seed, std::uint64_t first,
-                       Eigen::Ref<MatX> E) {
+void draw_errors_block(const ErrorSpec& spec, std::uint64_t seed, std::uint64_t first, Eigen::Ref<MatX> E) {
   const detail::ErrorDrawer drawer(spec);
   drawer.draw(seed, first, E);
 }

@@ -15,11 +15,16 @@ namespace pkmsens {
 namespace {
 
 using detail::Dual;
-template <int N> using DVec3 = Eigen::Matrix<Dual<N>, 3, 1>;
-template <int N> using DMat3 = Eigen::Matrix<Dual<N>, 3, 3>;
-template <int N> using DVec6 = Eigen::Matrix<Dual<N>, 6, 1>;
-template <int N> using DMat6 = Eigen::Matrix<Dual<N>, 6, 6>;
-template <int N> using DVec60 = Eigen::Matrix<Dual<N>, 60, 1>;
+template <int N>
+using DVec3 = Eigen::Matrix<Dual<N>, 3, 1>;
+template <int N>
+using DMat3 = Eigen::Matrix<Dual<N>, 3, 3>;
+template <int N>
+using DVec6 = Eigen::Matrix<Dual<N>, 6, 1>;
+template <int N>
+using DMat6 = Eigen::Matrix<Dual<N>, 6, 6>;
+template <int N>
+using DVec60 = Eigen::Matrix<Dual<N>, 60, 1>;
 template <int N>
 using DualResidual = void (*)(const DVec3<N>&, const DMat3<N>&, const DVec3<N>&, const DVec60<N>&, const DMat3<N>*,
                               const Dual<N>*, DVec6<N>*, DMat6<N>*);
@@ -152,7 +157,7 @@ void RealMachine::closure_derivatives(const Vec3& rho, const RealPose& x, Mat6* 
   dg_de->setZero();
   for (int i = 0; i < 3; ++i)
     for (int row = 2 * i; row < 2 * i + 2; ++row)
-      for (int k = 0; k < kRawPerLeg; ++k) (*dg_de)(row, kRawPerLeg * i + k) = g(row).d[k];
+      for (int k = 0; k < kRawPerLeg; ++k) (*dg_de)(row, kRawPerLeg* i + k) = g(row).d[k];
 }
 
 Mat3 RealMachine::joint_jacobian(const Vec3& rho, const RealPose& x) const {

@@ -22,13 +22,9 @@ ParameterSet parse_parameter_set(const std::string& name) {
                         name + "'");
 }
 
-std::string to_string(ParameterSet set) {
-  return set == ParameterSet::raw ? "raw" : "paper";
-}
+std::string to_string(ParameterSet set) { return set == ParameterSet::raw ? "raw" : "paper"; }
 
-int parameter_count(ParameterSet set) {
-  return set == ParameterSet::raw ? kNumRaw : 33;
-}
+int parameter_count(ParameterSet set) { return set == ParameterSet::raw ? kNumRaw : 33; }
 
 bool parameter_is_angle(ParameterSet set, int k) {
   return set == ParameterSet::raw ? raw_parameter_is_angle(k) : position_parameter_is_angle(k);

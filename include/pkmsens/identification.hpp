@@ -24,10 +24,10 @@ using RowMatrixX6 = Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor>;
 
 // Measurements, one entry per measurement (flat arrays; the Python class pkmsens.Measurements).
 struct MeasurementSet {
-  std::vector<int> kind;    // MeasurementKind
-  RowMatrixX3 rho;          // commanded joint coordinates (mm)
-  RowMatrixX3 rho_b;        // second commanded point of a distance (unused otherwise)
-  RowMatrixX6 value;        // position: p (3); pose: p (3), theta (3); height: z; distance: d
+  std::vector<int> kind;        // MeasurementKind
+  RowMatrixX3 rho;              // commanded joint coordinates (mm)
+  RowMatrixX3 rho_b;            // second commanded point of a distance (unused otherwise)
+  RowMatrixX6 value;            // position: p (3); pose: p (3), theta (3); height: z; distance: d
   Eigen::VectorXd sigma;        // standard deviation of the lengths (mm)
   Eigen::VectorXd sigma_angle;  // standard deviation of the angles of a pose (rad)
 

@@ -97,10 +97,10 @@ struct NormStats {
 // Statistics of a Monte Carlo run. position / orientation hold the statistics of |dp| and
 // |dtheta|; p_position() etc. are the names of pkmsens.MonteCarloResult in Python.
 struct MonteCarloResult {
-  std::uint64_t first_sample = 0;  // options.first_sample: column j of samples is sample first_sample + j
-  std::uint64_t n = 0;         // samples evaluated (= options.n unless cancelled)
-  std::uint64_t n_ok = 0;      // samples in the statistics
-  std::uint64_t n_failed = 0;  // ok = 0, or an output that is not finite
+  std::uint64_t first_sample = 0;             // options.first_sample: column j of samples is sample first_sample + j
+  std::uint64_t n = 0;                        // samples evaluated (= options.n unless cancelled)
+  std::uint64_t n_ok = 0;                     // samples in the statistics
+  std::uint64_t n_failed = 0;                 // ok = 0, or an output that is not finite
   std::vector<std::uint64_t> failed_indices;  // the lowest 1000 failed (absolute) sample indices, ascending
   NormStats position, orientation;
   // 6 x options.n if keep_samples (column i = sample i; columns of failed or, after a cancel,
@@ -132,10 +132,9 @@ constexpr int kMaxThreads = 4096;  // the largest MonteCarloOptions::threads
 // Monte Carlo at p. options.histogram_range entries <= 0 choose the histogram range
 // automatically (the exact worst case for bounded distributions; for normal ones a closed-form
 // bound sqrt(lambda_max q_k) on the 1 - 1e-6 quantile of the linear model, at most 13 % above it;
-// 25 % more for the exact model). The exact model's Newton starts from the linear prediction. Linear + normal uses the exact
-// 6-D Gaussian shortcut unless options.gaussian_shortcut is false. The exact model needs raw
-// parameters; samples whose Newton solve fails are counted in n_failed and listed in
-// failed_indices.
+// 25 % more for the exact model). The exact model's Newton starts from the linear prediction. Linear + normal uses the
+// exact 6-D Gaussian shortcut unless options.gaussian_shortcut is false. The exact model needs raw parameters; samples
+// whose Newton solve fails are counted in n_failed and listed in failed_indices.
 MonteCarloResult monte_carlo(const Machine& machine, const Vec3& p, const Tolerances& tolerances,
                              MonteCarloOptions options);
 

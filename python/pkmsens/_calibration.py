@@ -7,6 +7,7 @@ The machine methods live in ``CalibrationMixin`` (a base of ``pkmsens.Machine``)
 Parameters are scaled for every rank decision and index: lengths in mm, angles in units of
 1 mm at the machine's bar length L (an angle of 1/L rad), so that length and angle columns of the
 identification Jacobian are comparable (docs/math.md#identifiability)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -16,16 +17,45 @@ import numpy as np
 from . import _core
 from . import _validate as v
 from ._real_machine import RealMachine
-from .measurements import KINDS, ROWS, Measurements
+from .measurements import ROWS, Measurements
 
-NUISANCE_PARAMETERS = ("frame_tx", "frame_ty", "frame_tz", "frame_rx", "frame_ry", "frame_rz",
-                       "bed_z0", "bed_tilt_x", "bed_tilt_y")
+NUISANCE_PARAMETERS = (
+    "frame_tx",
+    "frame_ty",
+    "frame_tz",
+    "frame_rx",
+    "frame_ry",
+    "frame_rz",
+    "bed_z0",
+    "bed_tilt_x",
+    "bed_tilt_y",
+)
 NUISANCE_GROUPS = {"frame": range(0, 6), "bed": range(6, 9)}
 _NUISANCE_IS_ANGLE = np.array([False, False, False, True, True, True, False, True, True])
 # Which raw parameters a pivoted QR prefers as base parameters when columns tie (a firmware's
 # own parameters first: endstops, arm lengths, tower positions).
-_PREFERENCE = ("drho", "dL1", "dL2", "day", "daz", "dax", "dthAy", "dthAz", "dthAx", "dCx", "dCy", "dCz",
-               "db", "dc", "dthBx", "dthBy", "dthBz", "dthCx", "dthCy", "dthCz")
+_PREFERENCE = (
+    "drho",
+    "dL1",
+    "dL2",
+    "day",
+    "daz",
+    "dax",
+    "dthAy",
+    "dthAz",
+    "dthAx",
+    "dCx",
+    "dCy",
+    "dCz",
+    "db",
+    "dc",
+    "dthBx",
+    "dthBy",
+    "dthBz",
+    "dthCx",
+    "dthCy",
+    "dthCz",
+)
 
 
 def _labels() -> tuple:
@@ -61,7 +91,9 @@ def _parameter_indices(parameters) -> np.ndarray:
     for p in parameters:
         if isinstance(p, str):
             if p not in labels:
-                raise ValueError(f"parameters: unknown raw parameter {p!r}; allowed: RAW_PARAMETERS labels such as 'drho1'")
+                raise ValueError(
+                    f"parameters: unknown raw parameter {p!r}; allowed: RAW_PARAMETERS labels such as 'drho1'"
+                )
             out.append(labels.index(p))
         elif isinstance(p, (int, np.integer)) and not isinstance(p, bool):
             if not 0 <= p < 60:
@@ -96,7 +128,9 @@ def _check_measurements(data) -> Measurements:
     if isinstance(data, CalibrationDesign):
         return data.measurements
     if not isinstance(data, Measurements):
-        raise TypeError(f"measurements must be a pkmsens.Measurements (or a CalibrationDesign), got {type(data).__name__}")
+        raise TypeError(
+            f"measurements must be a pkmsens.Measurements (or a CalibrationDesign), got {type(data).__name__}"
+        )
     if len(data) == 0:
         raise ValueError("measurements is empty")
     return data
@@ -112,11 +146,17 @@ def _observability(s: np.ndarray, m: int) -> dict:
     if s.size == 0 or s[-1] <= 0:
         return {"O1": 0.0, "O2": 0.0, "O3": 0.0, "O4": 0.0, "O5": 0.0}
     r = s.size
-    return {"O1": float(np.exp(np.mean(np.log(s))) / np.sqrt(m)),
+    return (
+        {
+            "O1": float(np.exp(np.mean(np.log(s))) / np.sqrt(m)),
             "O2": float(s[-1] / s[0]),
             "O3": float(s[-1]),
             "O4": float(s[-1] ** 2 / s[0]),
-            "O5": float(1.0 / np.sqrt(np.sum(1.0 / s ** 2)))} if r else {}
+            "O5": float(1.0 / np.sqrt(np.sum(1.0 / s**2))),
+        }
+        if r
+        else {}
+    )
 
 
 def _r_factor(K: np.ndarray) -> np.ndarray:
@@ -199,9 +239,11 @@ class Identifiability:
     _null_space: np.ndarray = field(repr=False, default=None)  # (n_params, n - rank) in mm/rad
 
     def summary(self) -> str:
-        lines = [f"rank {self.rank} of {len(self.parameters)} parameters ({self.rows} residual rows), "
-                 f"condition number {self.condition_number:.4g}",
-                 "observability: " + ", ".join(f"{k} = {val:.4g}" for k, val in self.observability.items())]
+        lines = [
+            f"rank {self.rank} of {len(self.parameters)} parameters ({self.rows} residual rows), "
+            f"condition number {self.condition_number:.4g}",
+            "observability: " + ", ".join(f"{k} = {val:.4g}" for k, val in self.observability.items()),
+        ]
         if self.combinations:
             lines.append("cannot be separated:")
             lines.extend("  " + c for c in self.combinations)
@@ -231,6 +273,7 @@ def _identifiability(K: np.ndarray, cols: np.ndarray, scale: np.ndarray, rtol: f
                 parent[a] = parent[parent[a]]
                 a = parent[a]
             return a
+
         for row in E:
             nz = np.flatnonzero(row)
             for j in nz[1:]:
@@ -245,8 +288,11 @@ def _identifiability(K: np.ndarray, cols: np.ndarray, scale: np.ndarray, rtol: f
             k = np.linalg.matrix_rank(N, tol=1e-8)
             names = ", ".join(labels[cols[j]] for j in g)
             if k >= len(g):
-                sentences.append(f"{names}: not seen by these measurements at all" if len(g) > 1
-                                 else f"{names}: not seen by these measurements")
+                sentences.append(
+                    f"{names}: not seen by these measurements at all"
+                    if len(g) > 1
+                    else f"{names}: not seen by these measurements"
+                )
                 continue
             # Identifiable combinations within the group: the orthogonal complement of its null
             # vectors (scaled coordinates), written on the errors in mm and rad.
@@ -254,14 +300,18 @@ def _identifiability(K: np.ndarray, cols: np.ndarray, scale: np.ndarray, rtol: f
             F = _rref(U[:, k:].T)
             combos = []
             for f in F:
-                coef = {labels[cols[g[j]]]: float(f[j] / scale[cols[g[j]]] * scale[cols[g[np.flatnonzero(f)[0]]]])
-                        for j in np.flatnonzero(f)}
+                coef = {
+                    labels[cols[g[j]]]: float(f[j] / scale[cols[g[j]]] * scale[cols[g[np.flatnonzero(f)[0]]]])
+                    for j in np.flatnonzero(f)
+                }
                 combos.append(_combination_text(coef))
             if len(combos) == 1:
                 sentences.append(f"{names} cannot be separated: the measurements see only {combos[0]} (acts as one)")
             else:
-                sentences.append(f"{names} cannot be separated: the measurements see only the {len(combos)} "
-                                 f"combinations " + "; ".join(combos))
+                sentences.append(
+                    f"{names} cannot be separated: the measurements see only the {len(combos)} "
+                    f"combinations " + "; ".join(combos)
+                )
     # Covariance of the base parameters (K is weighted by 1/sigma): (K_B^T K_B)^-1.
     KB = K[:, base]
     RB = _r_factor(KB)
@@ -271,11 +321,19 @@ def _identifiability(K: np.ndarray, cols: np.ndarray, scale: np.ndarray, rtol: f
     except np.linalg.LinAlgError:
         cov = np.full((len(base), len(base)), np.inf)
     sr = s[:rank]
-    return Identifiability(rank=rank, singular_values=s, condition_number=float(sr[0] / sr[-1]) if rank else np.inf,
-                           observability=_observability(sr, K.shape[0]),
-                           parameters=tuple(labels[c] for c in cols), base_parameters=tuple(labels[c] for c in base),
-                           unidentifiable=unident, combinations=sentences, covariance=cov, rows=K.shape[0],
-                           _null_space=(null_s * scale[cols][:, None]))
+    return Identifiability(
+        rank=rank,
+        singular_values=s,
+        condition_number=float(sr[0] / sr[-1]) if rank else np.inf,
+        observability=_observability(sr, K.shape[0]),
+        parameters=tuple(labels[c] for c in cols),
+        base_parameters=tuple(labels[c] for c in base),
+        unidentifiable=unident,
+        combinations=sentences,
+        covariance=cov,
+        rows=K.shape[0],
+        _null_space=(null_s * scale[cols][:, None]),
+    )
 
 
 @dataclass(frozen=True)
@@ -377,9 +435,19 @@ class _Linear:
         return self.E
 
 
-def solve(machine, data: Measurements, model, nuisance_cols: np.ndarray, q0: np.ndarray,
-          prior_sigma: np.ndarray | None, q_scale: np.ndarray, max_iterations: int = 50,
-          tolerance: float = 1e-10, base_errors: np.ndarray | None = None, first=None):
+def solve(
+    machine,
+    data: Measurements,
+    model,
+    nuisance_cols: np.ndarray,
+    q0: np.ndarray,
+    prior_sigma: np.ndarray | None,
+    q_scale: np.ndarray,
+    max_iterations: int = 50,
+    tolerance: float = 1e-10,
+    base_errors: np.ndarray | None = None,
+    first=None,
+):
     """Levenberg-Marquardt (starting as pure Gauss-Newton) on the exact model, with the exact
     Jacobian at the current estimate: minimises |r(q, n)|^2 + |q / prior_sigma|^2 over q (the
     model's parameters, errors e = model.errors(q)) and the nuisance parameters n.
@@ -416,7 +484,7 @@ def solve(machine, data: Measurements, model, nuisance_cols: np.ndarray, q0: np.
     lam = 0.0
     converged = False
     it = 0
-    for it in range(1, max_iterations + 1):
+    for it in range(1, max_iterations + 1):  # noqa: B007  (it is the iteration count returned)
         Js = J * xs
         g = Js.T @ r
         H = Js.T @ Js
@@ -442,9 +510,11 @@ def solve(machine, data: Measurements, model, nuisance_cols: np.ndarray, q0: np.
         step_norm = float(np.linalg.norm(step_s))
         x = x_new
         decrease = cost - cost_new
-        small = (step_norm <= tolerance * (1 + np.linalg.norm(x / xs))
-                 or 0 <= decrease <= 1e-8 * cost_new   # negligible against the chi-square
-                 or abs(decrease) <= 1e-15 * max(cost, 1e-300))
+        small = (
+            step_norm <= tolerance * (1 + np.linalg.norm(x / xs))
+            or 0 <= decrease <= 1e-8 * cost_new  # negligible against the chi-square
+            or abs(decrease) <= 1e-15 * max(cost, 1e-300)
+        )
         cost = cost_new
         r, J = evaluate(x)
         history.append((cost, step_norm))
@@ -476,8 +546,9 @@ class CalibrationMixin:
         r, K = _residuals(real, data, np.zeros(9), True)
         return (r, K) if with_residuals else K
 
-    def identifiability(self, measurements, parameters=None, nuisance=None, errors=None,
-                        rtol: float = 1e-8) -> Identifiability:
+    def identifiability(
+        self, measurements, parameters=None, nuisance=None, errors=None, rtol: float = 1e-8
+    ) -> Identifiability:
         """Rank, singular values, condition number, observability indices O1-O5, base parameters,
         unidentifiable combinations (also in plain words) and the covariance of the base
         parameters for these measurements (a Measurements or a CalibrationDesign), at the raw
@@ -502,14 +573,24 @@ class CalibrationMixin:
         r = ws["radius"]
         g = np.linspace(-r, r, n)
         X, Y = np.meshgrid(g, g, indexing="ij")
-        keep = X ** 2 + Y ** 2 <= r ** 2 * (1 + 1e-12)
+        keep = X**2 + Y**2 <= r**2 * (1 + 1e-12)
         zs = np.linspace(lo[2], hi[2], n) if z is None else np.atleast_1d(np.asarray(z, dtype=float))
         pts = [np.column_stack([X[keep], Y[keep], np.full(keep.sum(), zz)]) for zz in zs]
         return np.vstack(pts)
 
-    def design_calibration(self, candidates=None, kind: str = "position", k: int = 30, criterion: str = "D",
-                           parameters=None, nuisance=None, joints: bool = False, sigma: float = 1.0,
-                           sigma_angle: float | None = None, max_passes: int = 10) -> CalibrationDesign:
+    def design_calibration(
+        self,
+        candidates=None,
+        kind: str = "position",
+        k: int = 30,
+        criterion: str = "D",
+        parameters=None,
+        nuisance=None,
+        joints: bool = False,
+        sigma: float = 1.0,
+        sigma_angle: float | None = None,
+        max_passes: int = 10,
+    ) -> CalibrationDesign:
         """Pick k measurement points from the candidates (poses (N, 3) in mm, or commanded joint
         coordinates when joints=True; default: calibration_grid()) maximising the D criterion
         (log det of the information matrix on the base parameters) or the E criterion (its
@@ -540,8 +621,10 @@ class CalibrationMixin:
         base = np.array([_labels().index(b) for b in ident.base_parameters])
         q = ROWS[kind]
         if k * q < len(base):
-            raise ValueError(f"k = {k} {kind} measurements give {k * q} rows, fewer than the {len(base)} base "
-                             f"parameters these candidates can identify; choose k >= {-(-len(base) // q)}")
+            raise ValueError(
+                f"k = {k} {kind} measurements give {k * q} rows, fewer than the {len(base)} base "
+                f"parameters these candidates can identify; choose k >= {-(-len(base) // q)}"
+            )
         A = (K[:, base] * _scale(self)[base]).reshape(n, q, len(base))
         chosen, value, passes, swaps = _design(A, k, criterion, max_passes)
         chosen = np.array(chosen)
@@ -549,13 +632,24 @@ class CalibrationMixin:
         Ks = K.reshape(n, q, -1)[chosen].reshape(k * q, -1)[:, cols] * _scale(self)[cols]
         s = np.linalg.svd(_r_factor(Ks), compute_uv=False)
         r = ident.rank
-        return CalibrationDesign(indices=chosen, points=points[chosen].copy(), rho=rho[chosen].copy(), kind=kind,
-                                 criterion=criterion, observability=_observability(s[:r], k * q), value=value,
-                                 base_parameters=ident.base_parameters, measurements=sel, passes=passes, swaps=swaps)
+        return CalibrationDesign(
+            indices=chosen,
+            points=points[chosen].copy(),
+            rho=rho[chosen].copy(),
+            kind=kind,
+            criterion=criterion,
+            observability=_observability(s[:r], k * q),
+            value=value,
+            base_parameters=ident.base_parameters,
+            measurements=sel,
+            passes=passes,
+            swaps=swaps,
+        )
 
     # ---- identification -----------------------------------------------------------------------
-    def identify(self, measurements, prior=None, parameters=None, nuisance=None, max_iterations: int = 50,
-                 rtol: float = 1e-8) -> CalibrationFit:
+    def identify(
+        self, measurements, prior=None, parameters=None, nuisance=None, max_iterations: int = 50, rtol: float = 1e-8
+    ) -> CalibrationFit:
         """Estimate the raw errors of the real machine from its measurements.
 
         Without a prior: Gauss-Newton / Levenberg-Marquardt on the base parameters (the others
@@ -577,9 +671,11 @@ class CalibrationMixin:
         if prior is None:
             est = np.array([labels.index(b) for b in ident0.base_parameters])
             if data.rows <= ident0.rank:
-                raise ValueError(f"measurements: {data.rows} residual rows for {ident0.rank} base parameters; "
-                                 f"identification without a prior needs more rows than base parameters "
-                                 f"(add measurements or give a prior)")
+                raise ValueError(
+                    f"measurements: {data.rows} residual rows for {ident0.rank} base parameters; "
+                    f"identification without a prior needs more rows than base parameters "
+                    f"(add measurements or give a prior)"
+                )
             prior_sigma = None
             q_idx = est[est < 60]
             ncols = est[est >= 60]
@@ -590,19 +686,28 @@ class CalibrationMixin:
             if len(ncols):
                 Kn = K0[:, ncols] * scale[ncols]
                 if np.linalg.matrix_rank(Kn, tol=1e-8 * np.linalg.norm(Kn, 2)) < len(ncols):
-                    raise ValueError("nuisance: these measurements cannot determine the nuisance parameters "
-                                     f"{[labels[c] for c in ncols]} (rank deficient)")
+                    raise ValueError(
+                        "nuisance: these measurements cannot determine the nuisance parameters "
+                        f"{[labels[c] for c in ncols]} (rank deficient)"
+                    )
         model = _Linear(q_idx)
         # The first evaluation is at zero errors: the residuals and Jacobian just computed.
         first = None
         if prior_sigma is None:
             first = (r0, np.hstack([K0[:, q_idx], K0[:, ncols]]))
         else:
-            first = (np.concatenate([r0, np.zeros(len(q_idx))]),
-                     np.vstack([np.hstack([K0[:, q_idx], K0[:, ncols]]),
-                                np.hstack([np.diag(1.0 / prior_sigma), np.zeros((len(q_idx), len(ncols)))])]))
-        q, nu, r, J, history, converged, it = solve(self, data, model, ncols, np.zeros(len(q_idx)), prior_sigma,
-                                                    scale[q_idx], max_iterations, first=first)
+            first = (
+                np.concatenate([r0, np.zeros(len(q_idx))]),
+                np.vstack(
+                    [
+                        np.hstack([K0[:, q_idx], K0[:, ncols]]),
+                        np.hstack([np.diag(1.0 / prior_sigma), np.zeros((len(q_idx), len(ncols)))]),
+                    ]
+                ),
+            )
+        q, nu, r, J, history, converged, it = solve(
+            self, data, model, ncols, np.zeros(len(q_idx)), prior_sigma, scale[q_idx], max_iterations, first=first
+        )
         e = model.errors(q)
         try:
             Rj = _r_factor(J)
@@ -611,22 +716,35 @@ class CalibrationMixin:
         except np.linalg.LinAlgError:
             cov = np.full((J.shape[1], J.shape[1]), np.inf)
         std = np.zeros(60)
-        std[q_idx] = np.sqrt(np.diag(cov)[:len(q_idx)])
-        nstd = np.sqrt(np.diag(cov)[len(q_idx):])
+        std[q_idx] = np.sqrt(np.diag(cov)[: len(q_idx)])
+        nstd = np.sqrt(np.diag(cov)[len(q_idx) :])
         rows = data.rows
         res = r[:rows]
         dof = rows - (len(q_idx) + len(ncols)) if prior is None else rows
         real = RealMachine(self, e)
         ident = ident0  # the structure (rank, null space) is that of the nominal machine
-        return CalibrationFit(errors=e, std=std,
-                              nuisance={labels[c]: float(nu[c - 60]) for c in ncols},
-                              nuisance_std={labels[c]: float(s) for c, s in zip(ncols, nstd)},
-                              covariance=cov, estimated=tuple(labels[c] for c in np.concatenate([q_idx, ncols]).astype(int)),
-                              residuals=res, rms=float(np.sqrt(np.mean(res ** 2))), chi2=float(res @ res), dof=int(dof),
-                              iterations=it, history=history,
-                              base_parameters=ident0.base_parameters if prior is None else (),
-                              prior=prior, identifiability=ident, machine=real, measurements=data,
-                              converged=converged, _q=q, _model=model)
+        return CalibrationFit(
+            errors=e,
+            std=std,
+            nuisance={labels[c]: float(nu[c - 60]) for c in ncols},
+            nuisance_std={labels[c]: float(s) for c, s in zip(ncols, nstd)},
+            covariance=cov,
+            estimated=tuple(labels[c] for c in np.concatenate([q_idx, ncols]).astype(int)),
+            residuals=res,
+            rms=float(np.sqrt(np.mean(res**2))),
+            chi2=float(res @ res),
+            dof=int(dof),
+            iterations=it,
+            history=history,
+            base_parameters=ident0.base_parameters if prior is None else (),
+            prior=prior,
+            identifiability=ident,
+            machine=real,
+            measurements=data,
+            converged=converged,
+            _q=q,
+            _model=model,
+        )
 
 
 def _placeholder(kind: str, rho: np.ndarray, sigma: float, sigma_angle: float) -> Measurements:
@@ -658,9 +776,9 @@ def _design(A: np.ndarray, k: int, criterion: str, max_passes: int):
 
     def best_E(M, exclude):
         w, V = np.linalg.eigh(M)
-        vmin = V[:, :min(3, r)]
+        vmin = V[:, : min(3, r)]
         score = np.einsum("nqr,rk->nqk", A, vmin)
-        score = np.sum(score ** 2, axis=(1, 2))
+        score = np.sum(score**2, axis=(1, 2))
         score[list(exclude)] = -np.inf
         top = np.argsort(score)[::-1][:20]
         vals = [lam_min(M + A[i].T @ A[i]) for i in top]

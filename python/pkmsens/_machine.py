@@ -353,7 +353,8 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         (a Newton solve of the exact closure per sample; raw parameters only). Thresholds
         position (mm) and orientation (rad) may be None. Same seed -> bit-identical results
         for any thread count (threads=0: the PKMSENS_NUM_THREADS
-        environment variable if set, else the CPUs this process may use, sched_getaffinity). progress=True shows a progress bar;
+        environment variable if set, else the CPUs this process may use, sched_getaffinity).
+        progress=True shows a progress bar;
         Ctrl-C stops the run (KeyboardInterrupt). For normal errors on the linear model the
         exact 6-D Gaussian shortcut is used unless gaussian_shortcut=False (then 60 draws per
         sample, as for the other distributions). histogram_range=(position mm, orientation rad)
@@ -368,9 +369,9 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
             raise ValueError(f"n must be <= 2**53, got {n}")
         seed = v.integer(seed, "seed", minimum=0)
         first_sample = v.integer(first_sample, "first_sample", minimum=0)
-        if first_sample > 2 ** 62:
+        if first_sample > 2**62:
             raise ValueError(f"first_sample must be <= 2**62, got {first_sample}")
-        if seed >= 2 ** 64:
+        if seed >= 2**64:
             raise ValueError("seed must be < 2**64")
         threads = v.integer(threads, "threads", minimum=0)
         if threads > 4096:
@@ -407,10 +408,23 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
                         bar.update(offset + done - bar.n)
 
                 try:
-                    raw = _core.monte_carlo(self._core, pose, *tol._args(), model, n, seed, threads,
-                                            np.nan if tp is None else tp, np.nan if to is None else to,
-                                            bins, bool(keep_samples), callback, bool(gaussian_shortcut), *ranges,
-                                            first_sample)
+                    raw = _core.monte_carlo(
+                        self._core,
+                        pose,
+                        *tol._args(),
+                        model,
+                        n,
+                        seed,
+                        threads,
+                        np.nan if tp is None else tp,
+                        np.nan if to is None else to,
+                        bins,
+                        bool(keep_samples),
+                        callback,
+                        bool(gaussian_shortcut),
+                        *ranges,
+                        first_sample,
+                    )
                 except ValueError as exc:
                     if single:
                         raise
@@ -424,11 +438,17 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
                     )
                 if raw.n_failed:
                     where = "" if single else f"p[{k}]: "
-                    warnings.warn(f"{where}{raw.n_failed} of the {raw.n} exact-model samples failed (Newton did not "
-                                  "converge) and are excluded from the statistics (see n_failed, failed_indices)",
-                                  UserWarning, stacklevel=2)
-                results.append(MonteCarloResult._from_core(raw, model, pose.copy(), tol, seed, bins,
-                                                           gaussian_shortcut=bool(gaussian_shortcut)))
+                    warnings.warn(
+                        f"{where}{raw.n_failed} of the {raw.n} exact-model samples failed (Newton did not "
+                        "converge) and are excluded from the statistics (see n_failed, failed_indices)",
+                        UserWarning,
+                        stacklevel=2,
+                    )
+                results.append(
+                    MonteCarloResult._from_core(
+                        raw, model, pose.copy(), tol, seed, bins, gaussian_shortcut=bool(gaussian_shortcut)
+                    )
+                )
         finally:
             if bar is not None:
                 bar.close()

@@ -9,12 +9,12 @@ norms and of their squares (Python ints in units of 2**-1074, every double being
 multiple of it). mean and std are computed from the exact sums, correctly rounded:
 mean = round(S1 / n), std = sqrt(round((S2 - S1**2 / n) / (n - 1))).
 """
+
 from __future__ import annotations
 
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Optional
 
 import numpy as np
 
@@ -27,19 +27,24 @@ class NormData:
     """Order-free accumulators of one norm (|dp| in mm, or |dtheta| in rad)."""
 
     fine_counts: np.ndarray  # (F,) uint64: the fine histogram on [0, range]
-    overflow: int            # norms > range
-    count_le: int            # norms <= threshold (0 without a threshold)
+    overflow: int  # norms > range
+    count_le: int  # norms <= threshold (0 without a threshold)
     min: float
     max: float
-    sum: int                 # exact sum of the norms, units of 2**-1074
-    sum_squares: int         # exact sum of the squared norms (each square rounded to double)
+    sum: int  # exact sum of the norms, units of 2**-1074
+    sum_squares: int  # exact sum of the squared norms (each square rounded to double)
 
     @classmethod
-    def _from_core(cls, raw) -> "NormData":
-        return cls(fine_counts=np.array(raw.fine_counts_array, dtype=np.uint64), overflow=int(raw.overflow),
-                   count_le=int(raw.count_le), min=float(raw.min), max=float(raw.max),
-                   sum=int.from_bytes(raw.sum_bytes, "little"),
-                   sum_squares=int.from_bytes(raw.sum_squares_bytes, "little"))
+    def _from_core(cls, raw) -> NormData:
+        return cls(
+            fine_counts=np.array(raw.fine_counts_array, dtype=np.uint64),
+            overflow=int(raw.overflow),
+            count_le=int(raw.count_le),
+            min=float(raw.min),
+            max=float(raw.max),
+            sum=int.from_bytes(raw.sum_bytes, "little"),
+            sum_squares=int.from_bytes(raw.sum_squares_bytes, "little"),
+        )
 
     def to_dict(self) -> dict:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
@@ -47,10 +52,15 @@ class NormData:
     def __eq__(self, other) -> bool:
         if not isinstance(other, NormData):
             return NotImplemented
-        return (np.array_equal(self.fine_counts, other.fine_counts) and self.overflow == other.overflow
-                and self.count_le == other.count_le and _same_float(self.min, other.min)
-                and _same_float(self.max, other.max) and self.sum == other.sum
-                and self.sum_squares == other.sum_squares)
+        return (
+            np.array_equal(self.fine_counts, other.fine_counts)
+            and self.overflow == other.overflow
+            and self.count_le == other.count_le
+            and _same_float(self.min, other.min)
+            and _same_float(self.max, other.max)
+            and self.sum == other.sum
+            and self.sum_squares == other.sum_squares
+        )
 
 
 def _same_float(a: float, b: float) -> bool:
@@ -99,8 +109,10 @@ def _normalize_ranges(ranges) -> tuple:
     out = []
     for a, b in sorted(ranges):
         if out and a < out[-1][1]:
-            raise ValueError(f"cannot merge Monte Carlo runs whose sample ranges overlap: [{out[-1][0]}, {out[-1][1]}) "
-                             f"and [{a}, {b}); split a run into disjoint first_sample ranges")
+            raise ValueError(
+                f"cannot merge Monte Carlo runs whose sample ranges overlap: [{out[-1][0]}, {out[-1][1]}) "
+                f"and [{a}, {b}); split a run into disjoint first_sample ranges"
+            )
         if out and a == out[-1][1]:
             out[-1] = (out[-1][0], b)
         else:
@@ -135,8 +147,8 @@ class MonteCarloResult:
     n_failed: int
     failed_indices: np.ndarray
     sample_ranges: tuple
-    thresholds: tuple        # (position mm, orientation rad); NaN: none
-    ranges: tuple            # histogram ranges [0, .] (mm, rad)
+    thresholds: tuple  # (position mm, orientation rad); NaN: none
+    ranges: tuple  # histogram ranges [0, .] (mm, rad)
     bins: int
     gaussian_shortcut: bool
     position_data: NormData
@@ -144,24 +156,37 @@ class MonteCarloResult:
     threads: int
     cancelled: bool = False
     working_bytes: int = 0
-    kept_samples: Optional[np.ndarray] = field(default=None, repr=False)
+    kept_samples: np.ndarray | None = field(default=None, repr=False)
 
     # ---- construction ----
     @classmethod
-    def _from_core(cls, raw, model: str, pose: np.ndarray, tol, seed: int, bins: int,
-                   gaussian_shortcut: bool) -> "MonteCarloResult":
+    def _from_core(
+        cls, raw, model: str, pose: np.ndarray, tol, seed: int, bins: int, gaussian_shortcut: bool
+    ) -> MonteCarloResult:
         first = int(raw.first_sample)
         samples = raw.samples if raw.samples.size else None
-        return cls(model=model, pose=np.array(pose, dtype=float), tolerances=tol, seed=int(seed), first_sample=first,
-                   n=int(raw.n), n_ok=int(raw.n_ok), n_failed=int(raw.n_failed),
-                   failed_indices=np.array(raw.failed_indices, dtype=np.int64),
-                   sample_ranges=((first, first + int(raw.n)),) if raw.n else (),
-                   thresholds=(float(raw.position.threshold), float(raw.orientation.threshold)),
-                   ranges=(float(raw.position.range), float(raw.orientation.range)), bins=int(bins),
-                   gaussian_shortcut=bool(gaussian_shortcut),
-                   position_data=NormData._from_core(raw.position), orientation_data=NormData._from_core(raw.orientation),
-                   threads=int(raw.threads), cancelled=bool(raw.cancelled), working_bytes=int(raw.working_bytes),
-                   kept_samples=samples)
+        return cls(
+            model=model,
+            pose=np.array(pose, dtype=float),
+            tolerances=tol,
+            seed=int(seed),
+            first_sample=first,
+            n=int(raw.n),
+            n_ok=int(raw.n_ok),
+            n_failed=int(raw.n_failed),
+            failed_indices=np.array(raw.failed_indices, dtype=np.int64),
+            sample_ranges=((first, first + int(raw.n)),) if raw.n else (),
+            thresholds=(float(raw.position.threshold), float(raw.orientation.threshold)),
+            ranges=(float(raw.position.range), float(raw.orientation.range)),
+            bins=int(bins),
+            gaussian_shortcut=bool(gaussian_shortcut),
+            position_data=NormData._from_core(raw.position),
+            orientation_data=NormData._from_core(raw.orientation),
+            threads=int(raw.threads),
+            cancelled=bool(raw.cancelled),
+            working_bytes=int(raw.working_bytes),
+            kept_samples=samples,
+        )
 
     def to_dict(self) -> dict:
         """The fields as plain data (nested dicts, numpy arrays, ints, floats, str); the
@@ -172,15 +197,20 @@ class MonteCarloResult:
             if isinstance(v, NormData):
                 v = v.to_dict()
             elif f.name == "tolerances":
-                v = {"values": np.array(v.values), "distribution": v.distribution, "k_sigma": v.k_sigma,
-                     "parameters": v.parameters}
+                v = {
+                    "values": np.array(v.values),
+                    "distribution": v.distribution,
+                    "k_sigma": v.k_sigma,
+                    "parameters": v.parameters,
+                }
             out[f.name] = v
         return out
 
     @classmethod
-    def from_dict(cls, d: dict) -> "MonteCarloResult":
+    def from_dict(cls, d: dict) -> MonteCarloResult:
         """The result whose to_dict() is d."""
         from ._tolerance import Tolerances
+
         kw = dict(d)
         t = kw["tolerances"]
         kw["tolerances"] = t if not isinstance(t, dict) else Tolerances(**t)
@@ -196,8 +226,12 @@ class MonteCarloResult:
         for k in a:
             x, y = a[k], b[k]
             if k == "tolerances":
-                if not (np.array_equal(x["values"], y["values"]) and x["distribution"] == y["distribution"]
-                        and x["k_sigma"] == y["k_sigma"] and x["parameters"] == y["parameters"]):
+                if not (
+                    np.array_equal(x["values"], y["values"])
+                    and x["distribution"] == y["distribution"]
+                    and x["k_sigma"] == y["k_sigma"]
+                    and x["parameters"] == y["parameters"]
+                ):
                     return False
             elif k in ("position_data", "orientation_data"):
                 if NormData(**x) != NormData(**y):
@@ -214,7 +248,7 @@ class MonteCarloResult:
 
     # ---- merge ----
     @classmethod
-    def merge(cls, *results: "MonteCarloResult") -> "MonteCarloResult":
+    def merge(cls, *results: MonteCarloResult) -> MonteCarloResult:
         """One result from runs of the same analysis (machine pose, tolerances, model, seed,
         thresholds, bins, histogram ranges) over disjoint sample ranges: the statistics are
         bit-identical to those of one run over the union, whatever the split and the order.
@@ -234,8 +268,12 @@ class MonteCarloResult:
             if not np.array_equal(r.pose, a.pose):
                 problems.append(f"pose {r.pose} != {a.pose}")
             ta, tr = a.to_dict()["tolerances"], r.to_dict()["tolerances"]
-            if not (np.array_equal(ta["values"], tr["values"]) and ta["distribution"] == tr["distribution"]
-                    and ta["k_sigma"] == tr["k_sigma"] and ta["parameters"] == tr["parameters"]):
+            if not (
+                np.array_equal(ta["values"], tr["values"])
+                and ta["distribution"] == tr["distribution"]
+                and ta["k_sigma"] == tr["k_sigma"]
+                and ta["parameters"] == tr["parameters"]
+            ):
                 problems.append("different tolerances")
             for name in ("seed", "bins", "ranges", "gaussian_shortcut"):
                 if getattr(r, name) != getattr(a, name):
@@ -252,23 +290,43 @@ class MonteCarloResult:
             fine = ds[0].fine_counts.copy()
             for d in ds[1:]:
                 fine += d.fine_counts
-            return NormData(fine_counts=fine, overflow=sum(d.overflow for d in ds),
-                            count_le=sum(d.count_le for d in ds), min=min(d.min for d in ds),
-                            max=max(d.max for d in ds), sum=sum(d.sum for d in ds),
-                            sum_squares=sum(d.sum_squares for d in ds))
+            return NormData(
+                fine_counts=fine,
+                overflow=sum(d.overflow for d in ds),
+                count_le=sum(d.count_le for d in ds),
+                min=min(d.min for d in ds),
+                max=max(d.max for d in ds),
+                sum=sum(d.sum for d in ds),
+                sum_squares=sum(d.sum_squares for d in ds),
+            )
 
         kept = None
         if len(ranges) == 1 and all(r.kept_samples is not None for r in results):
-            kept = np.concatenate([r.kept_samples for r in sorted(results, key=lambda r: r.first_sample)
-                                   if r.n > 0], axis=0)
-        return cls(model=a.model, pose=a.pose.copy(), tolerances=a.tolerances, seed=a.seed,
-                   first_sample=ranges[0][0] if ranges else a.first_sample, n=sum(r.n for r in results),
-                   n_ok=sum(r.n_ok for r in results), n_failed=sum(r.n_failed for r in results),
-                   failed_indices=failed, sample_ranges=ranges, thresholds=a.thresholds, ranges=a.ranges,
-                   bins=a.bins, gaussian_shortcut=a.gaussian_shortcut, position_data=norm("position_data"),
-                   orientation_data=norm("orientation_data"), threads=max(r.threads for r in results),
-                   cancelled=any(r.cancelled for r in results),
-                   working_bytes=max(r.working_bytes for r in results), kept_samples=kept)
+            kept = np.concatenate(
+                [r.kept_samples for r in sorted(results, key=lambda r: r.first_sample) if r.n > 0], axis=0
+            )
+        return cls(
+            model=a.model,
+            pose=a.pose.copy(),
+            tolerances=a.tolerances,
+            seed=a.seed,
+            first_sample=ranges[0][0] if ranges else a.first_sample,
+            n=sum(r.n for r in results),
+            n_ok=sum(r.n_ok for r in results),
+            n_failed=sum(r.n_failed for r in results),
+            failed_indices=failed,
+            sample_ranges=ranges,
+            thresholds=a.thresholds,
+            ranges=a.ranges,
+            bins=a.bins,
+            gaussian_shortcut=a.gaussian_shortcut,
+            position_data=norm("position_data"),
+            orientation_data=norm("orientation_data"),
+            threads=max(r.threads for r in results),
+            cancelled=any(r.cancelled for r in results),
+            working_bytes=max(r.working_bytes for r in results),
+            kept_samples=kept,
+        )
 
     # ---- statistics (computed from the order-free data) ----
     def _p(self, d: NormData, thr: float) -> float:
@@ -301,8 +359,10 @@ class MonteCarloResult:
     @property
     def std(self) -> tuple:
         """(position mm, orientation rad): sample standard deviation of the norms (0 for one sample)."""
-        return (_std(self.position_data.sum, self.position_data.sum_squares, self.n_ok),
-                _std(self.orientation_data.sum, self.orientation_data.sum_squares, self.n_ok))
+        return (
+            _std(self.position_data.sum, self.position_data.sum_squares, self.n_ok),
+            _std(self.orientation_data.sum, self.orientation_data.sum_squares, self.n_ok),
+        )
 
     @property
     def max(self) -> tuple:
@@ -346,6 +406,8 @@ class MonteCarloResult:
         return self.kept_samples
 
     def __repr__(self):
-        return (f"MonteCarloResult(model={self.model!r}, n={self.n}, p_position={self.p_position:.4f}"
-                f"+-{self.se_position:.4f}, p_orientation={self.p_orientation:.4f}+-{self.se_orientation:.4f}, "
-                f"n_failed={self.n_failed})")
+        return (
+            f"MonteCarloResult(model={self.model!r}, n={self.n}, p_position={self.p_position:.4f}"
+            f"+-{self.se_position:.4f}, p_orientation={self.p_orientation:.4f}+-{self.se_orientation:.4f}, "
+            f"n_failed={self.n_failed})"
+        )

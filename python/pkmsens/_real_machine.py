@@ -1,5 +1,6 @@
 """A real machine: the nominal machine with given raw errors, as it really moves
 (docs/math.md#calibration, docs/math.md#compensation)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -88,9 +89,19 @@ class RealMachine:
         J, Jr = self._core.jacobian(R)
         return (J[0], Jr[0]) if single else (J, Jr)
 
-    def measure(self, kind: str, rho, rho_b=None, noise: float = 0.0, noise_angle: float = 0.0, seed=0,
-                sigma: float | None = None, sigma_angle: float | None = None, instrument_frame=None,
-                bed=None) -> Measurements:
+    def measure(
+        self,
+        kind: str,
+        rho,
+        rho_b=None,
+        noise: float = 0.0,
+        noise_angle: float = 0.0,
+        seed=0,
+        sigma: float | None = None,
+        sigma_angle: float | None = None,
+        instrument_frame=None,
+        bed=None,
+    ) -> Measurements:
         """Simulated measurements of this real machine at commanded rho (N, 3).
 
         kind: "position", "pose", "height" or "distance" (then rho_b (N, 3) gives the second
@@ -129,15 +140,21 @@ class RealMachine:
         # The model's prediction: residuals against zero values with unit sigma.
         code = KINDS.index(kind)
         zero = np.zeros((n, 6))
-        pred, _ = _core.calibration_residuals(self._core, np.full(n, code, dtype=np.int32), R, B, zero,
-                                              np.ones(n), np.ones(n), nuisance, False)
+        pred, _ = _core.calibration_residuals(
+            self._core, np.full(n, code, dtype=np.int32), R, B, zero, np.ones(n), np.ones(n), nuisance, False
+        )
         rows = {"position": 3, "pose": 6, "height": 1, "distance": 1}[kind]
         pred = pred.reshape(n, rows)
         if kind == "position":
             return Measurements.positions(R, pred + noise * rng.standard_normal((n, 3)), sig)
         if kind == "pose":
-            return Measurements.poses(R, pred[:, :3] + noise * rng.standard_normal((n, 3)),
-                                      pred[:, 3:] + noise_angle * rng.standard_normal((n, 3)), sig, siga)
+            return Measurements.poses(
+                R,
+                pred[:, :3] + noise * rng.standard_normal((n, 3)),
+                pred[:, 3:] + noise_angle * rng.standard_normal((n, 3)),
+                sig,
+                siga,
+            )
         if kind == "height":
             return Measurements.heights(R, pred[:, 0] + noise * rng.standard_normal(n), sig)
         return Measurements.distances(R, B, np.abs(pred[:, 0] + noise * rng.standard_normal(n)), sig)

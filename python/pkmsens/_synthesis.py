@@ -30,8 +30,8 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from ._labels import ArrayEq as _ArrayEq  # == on array fields (results equal their pickled copies)
 from . import _validate as v
+from ._labels import ArrayEq as _ArrayEq  # == on array fields (results equal their pickled copies)
 from ._tolerance import DISTRIBUTIONS, PARAMETER_SETS, Tolerances, WorstCase, _check_tol
 
 REFERENCE_LENGTH = 0.05  # mm, the paper's length tolerance

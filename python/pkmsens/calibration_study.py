@@ -8,12 +8,12 @@ report (``pkmsens calibration-study``), the notebook examples/calibration.ipynb 
   7, then 37 points) and then with the 12 distances of a printed calibration object: pkmsens'
   calibration (MAP with a prior) against the 6- and 9-parameter firmware-style fits, 3-D position
   error over the bed at z = 0 and 60 mm before and after."""
+
 from __future__ import annotations
 
 import numpy as np
 
-from . import _core
-from . import firmware
+from . import _core, firmware
 from ._machine import LinearDelta, Orthoglide
 from ._tolerance import Tolerances
 from .measurements import Measurements
@@ -43,16 +43,26 @@ def orthoglide_study(seed: int = 0, k: int = 40, noise: float = 0.005, grid: int
     after = real.forward_kinematics(rho_c) - pts
     _, th_before = real.pose(m.inverse_kinematics(pts))
     _, th_after = real.pose(rho_c)
-    return {"machine": m, "errors": e, "design": design, "measurements": meas, "fit": fit, "fit_map": fit_map,
-            "points": pts, "position_before": np.linalg.norm(before, axis=1),
-            "position_after": np.linalg.norm(after, axis=1),
-            "orientation_before": np.linalg.norm(th_before, axis=1),
-            "orientation_after": np.linalg.norm(th_after, axis=1), "noise": noise}
+    return {
+        "machine": m,
+        "errors": e,
+        "design": design,
+        "measurements": meas,
+        "fit": fit,
+        "fit_map": fit_map,
+        "points": pts,
+        "position_before": np.linalg.norm(before, axis=1),
+        "position_after": np.linalg.norm(after, axis=1),
+        "orientation_before": np.linalg.norm(th_before, axis=1),
+        "orientation_after": np.linalg.norm(th_after, axis=1),
+        "noise": noise,
+    }
 
 
 # ---- delta printer ---------------------------------------------------------------------------------
-def printer_tolerances(machine=None, lean_deg: float = 0.25, other_mm: float = 0.05, other_deg: float = 0.05,
-                       k_sigma: float = 2.0) -> Tolerances:
+def printer_tolerances(
+    machine=None, lean_deg: float = 0.25, other_mm: float = 0.05, other_deg: float = 0.05, k_sigma: float = 2.0
+) -> Tolerances:
     """Realistic tolerances of a delta printer: 0.4 mm on the radius and tower position (day,
     daz), 0.5 mm on the endstops (drho), 0.3 mm on the arms (dL1, dL2), lean_deg on the tower
     directions (dthAy, dthAz); other_mm / other_deg on the rest. Normal with sigma = t / k_sigma."""
@@ -100,20 +110,29 @@ def calibration_object(radius: float = 50.0, z: float = 5.0):
     return a, b
 
 
-def printer_measurements(m, real, seed: int, noise: float = 0.01, rings: int = 3, distances: bool = True) -> Measurements:
+def printer_measurements(
+    m, real, seed: int, noise: float = 0.01, rings: int = 3, distances: bool = True
+) -> Measurements:
     """Heights at the probe points (commanded by the nominal firmware model) and the distances of
     a printed object (its points commanded by the nominal model, measured on the real print)."""
     probe = probe_points(rings)
     meas = real.measure("height", m.inverse_kinematics(probe), noise=noise, seed=seed)
     if distances:
         a, b = calibration_object()
-        meas = meas + real.measure("distance", m.inverse_kinematics(a), rho_b=m.inverse_kinematics(b),
-                                   noise=noise, seed=seed + 1)
+        meas = meas + real.measure(
+            "distance", m.inverse_kinematics(a), rho_b=m.inverse_kinematics(b), noise=noise, seed=seed + 1
+        )
     return meas
 
 
-def printer_study(printers: int = 10, seed: int = 0, noise: float = 0.01, heights=(0.0, 60.0), bed_grid: int = 9,
-                  lean_deg: float = 0.25) -> dict:
+def printer_study(
+    printers: int = 10,
+    seed: int = 0,
+    noise: float = 0.01,
+    heights=(0.0, 60.0),
+    bed_grid: int = 9,
+    lean_deg: float = 0.25,
+) -> dict:
     """pkmsens' calibration with a prior against the firmware-style fits on simulated printers.
 
     For each printer: errors drawn from printer_tolerances(); measurements: 7 heights (a firmware's
@@ -137,11 +156,37 @@ def printer_study(printers: int = 10, seed: int = 0, noise: float = 0.01, height
         ours = m.identify(meas, prior=tol)
         err_before = firmware.position_error_map(real, m, pts)
         err_ours = firmware.position_error_map(real, ours.machine, pts)
-        rows.append((_rms(np.linalg.norm(err_before, axis=1)), fw6.residual_rms, fw9.residual_rms,
-                     _rms(np.linalg.norm(err_ours, axis=1))))
-        last = {"errors": e, "measurements": meas, "fw6": fw6, "fw9": fw9, "fit": ours, "points": pts,
-                "before": err_before, "ours": err_ours, "projection": ours.firmware(heights=heights, n=bed_grid)}
+        rows.append(
+            (
+                _rms(np.linalg.norm(err_before, axis=1)),
+                fw6.residual_rms,
+                fw9.residual_rms,
+                _rms(np.linalg.norm(err_ours, axis=1)),
+            )
+        )
+        last = {
+            "errors": e,
+            "measurements": meas,
+            "fw6": fw6,
+            "fw9": fw9,
+            "fit": ours,
+            "points": pts,
+            "before": err_before,
+            "ours": err_ours,
+            "projection": ours.firmware(heights=heights, n=bed_grid),
+        }
     R = np.array(rows)
-    return {"machine": m, "tolerances": tol, "rms_before": R[:, 0], "rms_fw6": R[:, 1], "rms_fw9": R[:, 2],
-            "rms_ours": R[:, 3], "ratio_each": R[:, 3] / R[:, 2], "ratio": float(np.mean(R[:, 3]) / np.mean(R[:, 2])),
-            "ratio_mean": float(np.mean(R[:, 3] / R[:, 2])), "last": last, "heights": tuple(heights), "noise": noise}
+    return {
+        "machine": m,
+        "tolerances": tol,
+        "rms_before": R[:, 0],
+        "rms_fw6": R[:, 1],
+        "rms_fw9": R[:, 2],
+        "rms_ours": R[:, 3],
+        "ratio_each": R[:, 3] / R[:, 2],
+        "ratio": float(np.mean(R[:, 3]) / np.mean(R[:, 2])),
+        "ratio_mean": float(np.mean(R[:, 3] / R[:, 2])),
+        "last": last,
+        "heights": tuple(heights),
+        "noise": noise,
+    }

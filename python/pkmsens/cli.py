@@ -8,6 +8,7 @@ Commands:
   plan-calibration   choose calibration measurement points
   calibration-study  calibration report on simulated machines
 """
+
 # Conventions of every command: a command that prints a table also takes --json
 # (add_json_option, print_json: the same data as one JSON document on stdout); progress bars
 # are drawn only on a terminal (never when stderr is redirected, nor when TQDM_DISABLE is set;
@@ -23,10 +24,8 @@ import sys
 
 import numpy as np
 
+from . import _core, cli_calibrate, cli_tolerance
 from . import _machine as mach
-from . import cli_calibrate
-from . import _core
-from . import cli_tolerance
 
 
 def machine_names() -> list[str]:
@@ -49,8 +48,7 @@ def parse_pose(text: str, machine) -> np.ndarray:
 
 def add_json_option(parser: argparse.ArgumentParser) -> None:
     """The --json flag of a command that prints tables (read back with ``args.json``)."""
-    parser.add_argument("--json", action="store_true",
-                        help="print the data as one JSON document instead of tables")
+    parser.add_argument("--json", action="store_true", help="print the data as one JSON document instead of tables")
 
 
 def _jsonable(obj):
@@ -94,31 +92,50 @@ def cmd_sensitivity(args) -> int:
         nu = m.nu(p)
         vtf = m.velocity_transmission_factors(p)
     except ValueError as exc:
-        raise SystemExit(f"error: {exc}")
+        raise SystemExit(f"error: {exc}") from None
     if args.json:
-        print_json({
-            "machine": m.name, "dimensions": m.dimensions, "pose": p,
-            "velocity_transmission_factors": vtf,
-            "linkage_sensitivity": {"rows": ["p_x", "p_y", "p_z"], "columns": list(LINKAGE_PARAMETERS), "values": C},
-            "mu": {"labels": [s[:-1] for s in POSITION_PARAMETERS[:11]], "values": mu},
-            "nu": {"labels": [s[:-1] for s in ORIENTATION_PARAMETERS[:6]], "values": nu},
-        })
+        print_json(
+            {
+                "machine": m.name,
+                "dimensions": m.dimensions,
+                "pose": p,
+                "velocity_transmission_factors": vtf,
+                "linkage_sensitivity": {
+                    "rows": ["p_x", "p_y", "p_z"],
+                    "columns": list(LINKAGE_PARAMETERS),
+                    "values": C,
+                },
+                "mu": {"labels": [s[:-1] for s in POSITION_PARAMETERS[:11]], "values": mu},
+                "nu": {"labels": [s[:-1] for s in ORIENTATION_PARAMETERS[:6]], "values": nu},
+            }
+        )
         return 0
     print(f"{m!r} at p = ({p[0]:g}, {p[1]:g}, {p[2]:g}) mm")
     print(f"velocity transmission factors: {', '.join(f'{x:.4f}' for x in vtf)}\n")
     for leg in range(3):
-        cols = list(LINKAGE_PARAMETERS[6 * leg:6 * leg + 6])
-        print(_table(f"Linkage sensitivity C = -A^-1 B, leg {leg + 1} (mm/mm)",
-                     ["p_x", "p_y", "p_z", "|p|"], cols,
-                     np.vstack([C[:, 6 * leg:6 * leg + 6], np.linalg.norm(C[:, 6 * leg:6 * leg + 6], axis=0)])))
+        cols = list(LINKAGE_PARAMETERS[6 * leg : 6 * leg + 6])
+        print(
+            _table(
+                f"Linkage sensitivity C = -A^-1 B, leg {leg + 1} (mm/mm)",
+                ["p_x", "p_y", "p_z", "|p|"],
+                cols,
+                np.vstack([C[:, 6 * leg : 6 * leg + 6], np.linalg.norm(C[:, 6 * leg : 6 * leg + 6], axis=0)]),
+            )
+        )
         print()
     names = [s[:-1] for s in POSITION_PARAMETERS[:11]]
-    print(_table("Position sensitivity indices mu_k (mm per mm, or mm per rad for angles)",
-                 ["mu"], names, [mu]))
+    print(_table("Position sensitivity indices mu_k (mm per mm, or mm per rad for angles)", ["mu"], names, [mu]))
     print()
     onames = [s[:-1] for s in ORIENTATION_PARAMETERS[:6]]
-    print(_table("Orientation sensitivity indices nu_r (rad per mm, or rad per rad for angles)",
-                 ["nu"], onames, [nu], fmt="{:10.5f}"))
+    print(
+        _table(
+            "Orientation sensitivity indices nu_r (rad per mm, or rad per rad for angles)",
+            ["nu"],
+            onames,
+            [nu],
+            fmt="{:10.5f}",
+        )
+    )
     return 0
 
 
@@ -132,8 +149,9 @@ def cmd_machines(args) -> int:
         print(f"{info['name']}  ({how})")
         print(f"  {info['description']}")
         print(f"  machine file: {info['source']}")
-        dims = ", ".join(f"{d['name']}={d['default']:g}{' (derived)' if d['derived'] else ''}"
-                         for d in info["dimensions"])
+        dims = ", ".join(
+            f"{d['name']}={d['default']:g}{' (derived)' if d['derived'] else ''}" for d in info["dimensions"]
+        )
         print(f"  dimensions (mm): {dims}")
         ws = info["workspace"]
         if ws["type"] == "box":
@@ -159,27 +177,37 @@ def cmd_reproduce(args) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
-    ap = argparse.ArgumentParser(prog="pkmsens", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="pkmsens", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     ap.add_argument("--version", action="version", version=f"pkmsens {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    s = sub.add_parser("sensitivity", help="tables of C, mu and nu at one pose",
-                       description="Print the linkage sensitivity matrix C, the indices mu and nu "
-                                   "and the velocity transmission factors at one pose.")
+    s = sub.add_parser(
+        "sensitivity",
+        help="tables of C, mu and nu at one pose",
+        description="Print the linkage sensitivity matrix C, the indices mu and nu "
+        "and the velocity transmission factors at one pose.",
+    )
     s.add_argument("--machine", default="orthoglide", help="machine name (see `pkmsens machines`)")
     s.add_argument("--pose", default="O", help="a named point (Q1, O, Q2 for the Orthoglide) or x,y,z in mm")
     add_json_option(s)
     s.set_defaults(func=cmd_sensitivity)
 
-    s = sub.add_parser("machines", help="list the available machines",
-                       description="List the available machines with their dimensions and points.")
+    s = sub.add_parser(
+        "machines",
+        help="list the available machines",
+        description="List the available machines with their dimensions and points.",
+    )
     add_json_option(s)
     s.set_defaults(func=cmd_machines)
 
-    s = sub.add_parser("reproduce", help="regenerate the paper's figures and tables",
-                       description="Write a report folder (HTML + Markdown, PNG/SVG figures, CSV/JSON data) "
-                                   "regenerating every figure and table of the paper beside the paper's values.")
+    s = sub.add_parser(
+        "reproduce",
+        help="regenerate the paper's figures and tables",
+        description="Write a report folder (HTML + Markdown, PNG/SVG figures, CSV/JSON data) "
+        "regenerating every figure and table of the paper beside the paper's values.",
+    )
     s.add_argument("--out", default="report", help="output folder (default: report)")
     s.add_argument("--quick", action="store_true", help="small grids and sample counts (for tests)")
     s.add_argument("--seed", type=int, default=0, help="Monte Carlo seed (default 0)")

@@ -222,26 +222,48 @@ def cmd_tolerance(args) -> int:
             pp, po = _run(lambda: m.probability(p, tol, position=args.position_mm, orientation=eo))
         c = m.contributions(p, tol)
         qp, qo = _run(lambda: m.quantile(p, tol, np.array([0.5, 0.99])))
-        top = c.order_position[:max(1, args.top)]
-        _print_json({
-            "machine": m.name, "dimensions": m.dimensions, "pose": p,
-            "tolerances": {"length": tol.length, "angle": tol.angle, "k_sigma": tol.k_sigma},
-            "worst_case": {"position": wc.position, "orientation": wc.orientation,
-                           "position_bounds": wc.position_bounds},
-            "quantiles": {"q": [0.5, 0.99], "position": qp, "orientation": qo},
-            "probability": {"position_threshold": args.position_mm, "position": pp,
-                            "orientation_threshold": None if args.orientation_deg is None
-                            else math.radians(args.orientation_deg), "orientation": po},
-            "contributions": [{"parameter": c.labels[k], "variance_position": c.variance_position[k],
-                               "worst_case_position": c.worst_case_position[k],
-                               "variance_orientation": c.variance_orientation[k],
-                               "worst_case_orientation": c.worst_case_orientation[k]} for k in top],
-        })
+        top = c.order_position[: max(1, args.top)]
+        _print_json(
+            {
+                "machine": m.name,
+                "dimensions": m.dimensions,
+                "pose": p,
+                "tolerances": {"length": tol.length, "angle": tol.angle, "k_sigma": tol.k_sigma},
+                "worst_case": {
+                    "position": wc.position,
+                    "orientation": wc.orientation,
+                    "position_bounds": wc.position_bounds,
+                },
+                "quantiles": {"q": [0.5, 0.99], "position": qp, "orientation": qo},
+                "probability": {
+                    "position_threshold": args.position_mm,
+                    "position": pp,
+                    "orientation_threshold": None
+                    if args.orientation_deg is None
+                    else math.radians(args.orientation_deg),
+                    "orientation": po,
+                },
+                "contributions": [
+                    {
+                        "parameter": c.labels[k],
+                        "variance_position": c.variance_position[k],
+                        "worst_case_position": c.worst_case_position[k],
+                        "variance_orientation": c.variance_orientation[k],
+                        "worst_case_orientation": c.worst_case_orientation[k],
+                    }
+                    for k in top
+                ],
+            }
+        )
         return 0
-    print(f"{m!r} at p = {_fmt_pose(p)} mm; tolerances {args.length_mm:g} mm, {args.angle_deg:g} deg "
-          f"(normal errors, sigma = t / {tol.k_sigma:g})")
-    print(f"worst case: |dp| <= {wc.position:.5f} mm, |dtheta| <= {math.degrees(wc.orientation):.5f} deg "
-          f"(cheap bounds {wc.position_bounds[0]:.5f} / {wc.position_bounds[1]:.5f} mm)")
+    print(
+        f"{m!r} at p = {_fmt_pose(p)} mm; tolerances {args.length_mm:g} mm, {args.angle_deg:g} deg "
+        f"(normal errors, sigma = t / {tol.k_sigma:g})"
+    )
+    print(
+        f"worst case: |dp| <= {wc.position:.5f} mm, |dtheta| <= {math.degrees(wc.orientation):.5f} deg "
+        f"(cheap bounds {wc.position_bounds[0]:.5f} / {wc.position_bounds[1]:.5f} mm)"
+    )
     qp, qo = _run(lambda: m.quantile(p, tol, np.array([0.5, 0.99])))
     print(
         f"quantiles of |dp|: 50 % {qp[0]:.5f} mm, 99 % {qp[1]:.5f} mm; of |dtheta|: 50 % "
@@ -300,20 +322,36 @@ def cmd_allocate(args) -> int:
     req = a.requirement
     if args.json:  # mm and rad, labelled
         ch = a.check
-        _print_json({
-            "machine": m.name, "requirement": req,
-            "groups": {name: {"tolerance": x, "members": list(a.group_members[name])} for name, x in a.groups.items()},
-            "tolerances": dict(zip(a.tolerances.labels, a.tolerances.values)),
-            "cost": a.cost, "baseline": {"factor": a.baseline.factor, "cost": a.baseline.cost},
-            "cost_ratio": a.cost_ratio, "iterations": a.iterations, "active_poses": a.active_poses,
-            "probability": None if a.probability is None else {"position": a.probability[0],
-                                                                "orientation": a.probability[1]},
-            "worst_case": None if a.worst_case is None else {"position": a.worst_case.position,
-                                                              "orientation": a.worst_case.orientation},
-            "check": {"model": ch.model, "n": ch.n, "holds": ch.holds, "p_position": ch.p_position,
-                      "se_position": ch.se_position, "p_orientation": ch.p_orientation,
-                      "se_orientation": ch.se_orientation},
-        })
+        _print_json(
+            {
+                "machine": m.name,
+                "requirement": req,
+                "groups": {
+                    name: {"tolerance": x, "members": list(a.group_members[name])} for name, x in a.groups.items()
+                },
+                "tolerances": dict(zip(a.tolerances.labels, a.tolerances.values)),
+                "cost": a.cost,
+                "baseline": {"factor": a.baseline.factor, "cost": a.baseline.cost},
+                "cost_ratio": a.cost_ratio,
+                "iterations": a.iterations,
+                "active_poses": a.active_poses,
+                "probability": None
+                if a.probability is None
+                else {"position": a.probability[0], "orientation": a.probability[1]},
+                "worst_case": None
+                if a.worst_case is None
+                else {"position": a.worst_case.position, "orientation": a.worst_case.orientation},
+                "check": {
+                    "model": ch.model,
+                    "n": ch.n,
+                    "holds": ch.holds,
+                    "p_position": ch.p_position,
+                    "se_position": ch.se_position,
+                    "p_orientation": ch.p_orientation,
+                    "se_orientation": ch.se_orientation,
+                },
+            }
+        )
         return 0
     what = "worst case" if req["probability"] is None else f"P >= {req['probability']:g}"
     extra = "" if req["orientation"] is None else f", |dtheta| <= {math.degrees(req['orientation']):g} deg"

@@ -15,6 +15,7 @@ where the firmware believes).
   lengths).
 Klipper's names and units: ``[printer] delta_radius`` (mm), ``[stepper_a|b|c] angle`` (degrees),
 ``arm_length`` (mm), ``position_endstop`` (mm; reported as the change to add)."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -24,8 +25,18 @@ import numpy as np
 from . import _core
 from . import _validate as v
 
-PARAMETERS = ("delta_radius", "angle_a", "angle_b", "angle_c", "arm_length_a", "arm_length_b", "arm_length_c",
-              "endstop_a", "endstop_b", "endstop_c")
+PARAMETERS = (
+    "delta_radius",
+    "angle_a",
+    "angle_b",
+    "angle_c",
+    "arm_length_a",
+    "arm_length_b",
+    "arm_length_c",
+    "endstop_a",
+    "endstop_b",
+    "endstop_c",
+)
 TOWERS = ("stepper_a", "stepper_b", "stepper_c")
 NOMINAL_ANGLES_DEG = (210.0, 330.0, 90.0)
 SUBSETS = {6: (0, 1, 2, 7, 8, 9), 9: (0, 1, 2, 4, 5, 6, 7, 8, 9), 10: tuple(range(10))}
@@ -121,8 +132,11 @@ def _klipper(machine, x) -> dict:
     R0 = float(machine.dimensions["R_a"] - machine.dimensions["r_e"])
     out = {"printer": {"delta_radius": R0 + x[0]}}
     for i, t in enumerate(TOWERS):
-        out[t] = {"angle": NOMINAL_ANGLES_DEG[i] + np.rad2deg(x[1 + i]), "arm_length": L + x[4 + i],
-                  "position_endstop_change": x[7 + i]}
+        out[t] = {
+            "angle": NOMINAL_ANGLES_DEG[i] + np.rad2deg(x[1 + i]),
+            "arm_length": L + x[4 + i],
+            "position_endstop_change": x[7 + i],
+        }
     return out
 
 
@@ -131,7 +145,7 @@ def bed_points(machine, heights=(0.0, 60.0), n: int = 9) -> np.ndarray:
     r = float(machine.workspace_info["radius"])
     g = np.linspace(-r, r, n)
     X, Y = np.meshgrid(g, g, indexing="ij")
-    keep = X ** 2 + Y ** 2 <= r ** 2 * (1 + 1e-12)
+    keep = X**2 + Y**2 <= r**2 * (1 + 1e-12)
     return np.vstack([np.column_stack([X[keep], Y[keep], np.full(keep.sum(), float(z))]) for z in heights])
 
 
@@ -149,10 +163,18 @@ def _finish(machine, model, q, free, reference, heights, n, iterations, rms) -> 
         pts = bed_points(machine, heights, n)
         err = position_error_map(reference, fw_machine, pts)
         d = np.linalg.norm(err, axis=1)
-        res_rms, res_max, res_map = float(np.sqrt(np.mean(d ** 2))), float(d.max()), (pts, err)
-    return FirmwareFit(values=dict(zip(PARAMETERS, map(float, x))), klipper=_klipper(machine, x), machine=fw_machine,
-                       free=tuple(PARAMETERS[i] for i in free), residual_rms=res_rms, residual_max=res_max,
-                       residual_map=res_map, iterations=iterations, rms=rms)
+        res_rms, res_max, res_map = float(np.sqrt(np.mean(d**2))), float(d.max()), (pts, err)
+    return FirmwareFit(
+        values=dict(zip(PARAMETERS, map(float, x))),
+        klipper=_klipper(machine, x),
+        machine=fw_machine,
+        free=tuple(PARAMETERS[i] for i in free),
+        residual_rms=res_rms,
+        residual_max=res_max,
+        residual_map=res_map,
+        iterations=iterations,
+        rms=rms,
+    )
 
 
 def project(calibrated, heights=(0.0, 60.0), n: int = 9, grid: int = 7) -> FirmwareFit:
@@ -164,7 +186,9 @@ def project(calibrated, heights=(0.0, 60.0), n: int = 9, grid: int = 7) -> Firmw
     from ._real_machine import RealMachine
 
     if not isinstance(calibrated, RealMachine):
-        raise TypeError(f"calibrated must be a RealMachine (m.with_errors(e) or fit.machine), got {type(calibrated).__name__}")
+        raise TypeError(
+            f"calibrated must be a RealMachine (m.with_errors(e) or fit.machine), got {type(calibrated).__name__}"
+        )
     machine = calibrated.nominal
     _check_delta(machine)
     grid = v.integer(grid, "grid", minimum=3)
@@ -174,7 +198,7 @@ def project(calibrated, heights=(0.0, 60.0), n: int = 9, grid: int = 7) -> Firmw
     model = FirmwareModel(machine, SUBSETS[10])
     scale = np.where(np.isin(np.arange(10), (1, 2, 3)), 1.0 / machine.dimensions["L"], 1.0)
     q, _, r, _, _, _, it = solve(machine, data, model, np.array([], dtype=int), np.zeros(10), None, scale)
-    return _finish(machine, model, q, SUBSETS[10], calibrated, heights, n, it, float(np.sqrt(np.mean(r ** 2))))
+    return _finish(machine, model, q, SUBSETS[10], calibrated, heights, n, it, float(np.sqrt(np.mean(r**2))))
 
 
 def fit(machine, measurements, n: int = 9, reference=None, heights=(0.0, 60.0), grid: int = 9) -> FirmwareFit:
@@ -194,4 +218,4 @@ def fit(machine, measurements, n: int = 9, reference=None, heights=(0.0, 60.0), 
     if data.rows < len(free):
         raise ValueError(f"measurements: {data.rows} rows for {len(free)} firmware parameters")
     q, _, r, _, _, _, it = solve(machine, data, model, np.array([], dtype=int), np.zeros(len(free)), None, scale)
-    return _finish(machine, model, q, free, reference, heights, grid, it, float(np.sqrt(np.mean(r[:data.rows] ** 2))))
+    return _finish(machine, model, q, free, reference, heights, grid, it, float(np.sqrt(np.mean(r[: data.rows] ** 2))))

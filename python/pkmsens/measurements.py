@@ -9,6 +9,7 @@ measured values and a standard deviation sigma:
 * ``distance``: the distance d (mm) between the platform positions at two commanded points
   rho (a) and rho_b (b) (a ball bar, or two features of a printed object).
 """
+
 from __future__ import annotations
 
 import csv
@@ -22,9 +23,25 @@ KINDS = ("position", "pose", "height", "distance")
 ROWS = {"position": 3, "pose": 6, "height": 1, "distance": 1}
 
 # CSV columns (units in the names); unused cells are empty.
-CSV_COLUMNS = ("kind", "rho1_mm", "rho2_mm", "rho3_mm", "rho_b1_mm", "rho_b2_mm", "rho_b3_mm",
-               "x_mm", "y_mm", "z_mm", "theta_x_rad", "theta_y_rad", "theta_z_rad",
-               "height_mm", "distance_mm", "sigma_mm", "sigma_angle_rad")
+CSV_COLUMNS = (
+    "kind",
+    "rho1_mm",
+    "rho2_mm",
+    "rho3_mm",
+    "rho_b1_mm",
+    "rho_b2_mm",
+    "rho_b3_mm",
+    "x_mm",
+    "y_mm",
+    "z_mm",
+    "theta_x_rad",
+    "theta_y_rad",
+    "theta_z_rad",
+    "height_mm",
+    "distance_mm",
+    "sigma_mm",
+    "sigma_angle_rad",
+)
 CSV_BANNER = "# pkmsens calibration measurements; lengths in mm, angles in rad"
 
 
@@ -88,7 +105,7 @@ class Measurements:
         return cls(k, rho, rb, value, sigma, sa)
 
     @classmethod
-    def positions(cls, rho, p, sigma) -> "Measurements":
+    def positions(cls, rho, p, sigma) -> Measurements:
         """Positions p (N, 3) in mm measured at commanded rho (N, 3); sigma (mm) scalar or (N,)."""
         R = _rows(rho, "rho")
         P = _rows(p, "p", n=len(R))
@@ -97,16 +114,21 @@ class Measurements:
         return cls._make("position", R, value=value, sigma=_sigma(sigma, len(R), "sigma"))
 
     @classmethod
-    def poses(cls, rho, p, theta, sigma, sigma_angle) -> "Measurements":
+    def poses(cls, rho, p, theta, sigma, sigma_angle) -> Measurements:
         """Poses: positions p (N, 3) in mm and rotation vectors theta (N, 3) in rad at commanded
         rho (N, 3); sigma (mm) and sigma_angle (rad) scalars or (N,)."""
         R = _rows(rho, "rho")
         value = np.hstack([_rows(p, "p", n=len(R)), _rows(theta, "theta", n=len(R))])
-        return cls._make("pose", R, value=value, sigma=_sigma(sigma, len(R), "sigma"),
-                         sigma_angle=_sigma(sigma_angle, len(R), "sigma_angle"))
+        return cls._make(
+            "pose",
+            R,
+            value=value,
+            sigma=_sigma(sigma, len(R), "sigma"),
+            sigma_angle=_sigma(sigma_angle, len(R), "sigma_angle"),
+        )
 
     @classmethod
-    def heights(cls, rho, z, sigma) -> "Measurements":
+    def heights(cls, rho, z, sigma) -> Measurements:
         """Heights z (N,) in mm of the platform touching a flat bed at commanded rho (N, 3)."""
         R = _rows(rho, "rho")
         value = np.full((len(R), 6), np.nan)
@@ -114,7 +136,7 @@ class Measurements:
         return cls._make("height", R, value=value, sigma=_sigma(sigma, len(R), "sigma"))
 
     @classmethod
-    def distances(cls, rho_a, rho_b, d, sigma) -> "Measurements":
+    def distances(cls, rho_a, rho_b, d, sigma) -> Measurements:
         """Distances d (N,) in mm between the platform positions at commanded rho_a and rho_b (N, 3)."""
         A = _rows(rho_a, "rho_a")
         B = _rows(rho_b, "rho_b", n=len(A))
@@ -129,19 +151,24 @@ class Measurements:
     def __len__(self) -> int:
         return len(self.kind)
 
-    def __add__(self, other: "Measurements") -> "Measurements":
+    def __add__(self, other: Measurements) -> Measurements:
         if not isinstance(other, Measurements):
             return NotImplemented
-        return Measurements(np.concatenate([self.kind, other.kind]), np.vstack([self.rho, other.rho]),
-                            np.vstack([self.rho_b, other.rho_b]), np.vstack([self.value, other.value]),
-                            np.concatenate([self.sigma, other.sigma]),
-                            np.concatenate([self.sigma_angle, other.sigma_angle]))
+        return Measurements(
+            np.concatenate([self.kind, other.kind]),
+            np.vstack([self.rho, other.rho]),
+            np.vstack([self.rho_b, other.rho_b]),
+            np.vstack([self.value, other.value]),
+            np.concatenate([self.sigma, other.sigma]),
+            np.concatenate([self.sigma_angle, other.sigma_angle]),
+        )
 
-    def __getitem__(self, index) -> "Measurements":
+    def __getitem__(self, index) -> Measurements:
         idx = np.arange(len(self))[index]
         idx = np.atleast_1d(idx)
-        return Measurements(self.kind[idx], self.rho[idx], self.rho_b[idx], self.value[idx],
-                            self.sigma[idx], self.sigma_angle[idx])
+        return Measurements(
+            self.kind[idx], self.rho[idx], self.rho_b[idx], self.value[idx], self.sigma[idx], self.sigma_angle[idx]
+        )
 
     @property
     def kinds(self) -> tuple:
@@ -157,7 +184,7 @@ class Measurements:
         """Number of measurements of each kind present."""
         return {k: int(np.sum(self.kind == i)) for i, k in enumerate(KINDS) if np.any(self.kind == i)}
 
-    def of_kind(self, kind: str) -> "Measurements":
+    def of_kind(self, kind: str) -> Measurements:
         """Only the measurements of one kind."""
         v.choice(kind, "kind", KINDS)
         return self[np.flatnonzero(self.kind == KINDS.index(kind))]
@@ -172,8 +199,10 @@ class Measurements:
     # ---- CSV ------------------------------------------------------------------------------
     def save_csv(self, path) -> None:
         """Write the measurements to a CSV file (a banner line, then a header with units)."""
+
         def cell(x):
             return "" if not np.isfinite(x) else repr(float(x))
+
         with open(path, "w", newline="") as f:
             f.write(CSV_BANNER + "\n")
             w = csv.writer(f)
@@ -186,12 +215,22 @@ class Measurements:
                 h = val[0] if kind == "height" else np.nan
                 d = val[0] if kind == "distance" else np.nan
                 rb = self.rho_b[i] if kind == "distance" else [np.nan] * 3
-                w.writerow([kind, *map(cell, self.rho[i]), *map(cell, rb), *map(cell, xyz), *map(cell, th),
-                            cell(h), cell(d), cell(self.sigma[i]),
-                            cell(self.sigma_angle[i]) if kind == "pose" else ""])
+                w.writerow(
+                    [
+                        kind,
+                        *map(cell, self.rho[i]),
+                        *map(cell, rb),
+                        *map(cell, xyz),
+                        *map(cell, th),
+                        cell(h),
+                        cell(d),
+                        cell(self.sigma[i]),
+                        cell(self.sigma_angle[i]) if kind == "pose" else "",
+                    ]
+                )
 
     @classmethod
-    def load_csv(cls, path) -> "Measurements":
+    def load_csv(cls, path) -> Measurements:
         """Read measurements written by save_csv (or by hand in the same format: the header row
         must name the columns with their units exactly; lines starting with # are comments)."""
         if not isinstance(path, (str, os.PathLike)):
@@ -203,8 +242,10 @@ class Measurements:
             raise ValueError(f"{path}: no header row; expected the columns {', '.join(CSV_COLUMNS)}")
         header = tuple(s.strip() for s in rows[0])
         if header != CSV_COLUMNS:
-            raise ValueError(f"{path}: the header must be exactly {','.join(CSV_COLUMNS)} (units in the "
-                             f"names: mm and rad), got {','.join(header)}")
+            raise ValueError(
+                f"{path}: the header must be exactly {','.join(CSV_COLUMNS)} (units in the "
+                f"names: mm and rad), got {','.join(header)}"
+            )
         parts = []
         for line_no, row in enumerate(rows[1:], start=2):
             where = f"{path}: data row {line_no - 1}"
@@ -227,13 +268,13 @@ class Measurements:
                 if not np.isfinite(x):
                     raise ValueError(f"{where}: column {CSV_COLUMNS[j]} must be finite, got {text!r}")
                 return x
+
             rho = [[num(1), num(2), num(3)]]
             sigma = num(15)
             if kind == "position":
                 parts.append(cls.positions(rho, [[num(7), num(8), num(9)]], sigma))
             elif kind == "pose":
-                parts.append(cls.poses(rho, [[num(7), num(8), num(9)]], [[num(10), num(11), num(12)]],
-                                       sigma, num(16)))
+                parts.append(cls.poses(rho, [[num(7), num(8), num(9)]], [[num(10), num(11), num(12)]], sigma, num(16)))
             elif kind == "height":
                 parts.append(cls.heights(rho, [num(13)], sigma))
             else:

@@ -36,8 +36,10 @@ MeasurementSet make_set(const py::array_t<int, py::array::c_style | py::array::f
   const py::ssize_t n = kind.size();
   if (kind.ndim() != 1) throw InvalidArgument("kind must have shape (N,)");
   if (rho.ndim() != 2 || rho.shape(0) != n || rho.shape(1) != 3) throw InvalidArgument("rho must have shape (N, 3)");
-  if (rho_b.ndim() != 2 || rho_b.shape(0) != n || rho_b.shape(1) != 3) throw InvalidArgument("rho_b must have shape (N, 3)");
-  if (value.ndim() != 2 || value.shape(0) != n || value.shape(1) != 6) throw InvalidArgument("value must have shape (N, 6)");
+  if (rho_b.ndim() != 2 || rho_b.shape(0) != n || rho_b.shape(1) != 3)
+    throw InvalidArgument("rho_b must have shape (N, 3)");
+  if (value.ndim() != 2 || value.shape(0) != n || value.shape(1) != 6)
+    throw InvalidArgument("value must have shape (N, 6)");
   if (sigma.ndim() != 1 || sigma.shape(0) != n) throw InvalidArgument("sigma must have shape (N,)");
   if (sigma_angle.ndim() != 1 || sigma_angle.shape(0) != n) throw InvalidArgument("sigma_angle must have shape (N,)");
   s.kind.assign(kind.data(), kind.data() + n);
@@ -61,43 +63,47 @@ void bind_calibration(py::module_& m) {
            }),
            py::arg("nominal"), py::arg("errors"))
       .def_property_readonly("errors", [](const RealMachine& self) { return Eigen::VectorXd(self.errors()); })
-      .def("pose", [](const RealMachine& self, const Array& rho) {
-        py::ssize_t n;
-        const double* in = rows3(rho, "rho", &n);
-        py::array_t<double> P({n, py::ssize_t(3)}), th({n, py::ssize_t(3)});
-        double *oP = P.mutable_data(), *oth = th.mutable_data();
-        {
-          py::gil_scoped_release release;
-          for (py::ssize_t i = 0; i < n; ++i) {
-            try {
-              const RealPose x = self.pose(Vec3(in[3 * i], in[3 * i + 1], in[3 * i + 2]));
-              Eigen::Map<Vec3>(oP + 3 * i) = x.position;
-              Eigen::Map<Vec3>(oth + 3 * i) = x.theta;
-            } catch (const std::exception& e) {
-              rethrow_at("rho", i, n, e);
+      .def("pose",
+           [](const RealMachine& self, const Array& rho) {
+             py::ssize_t n;
+             const double* in = rows3(rho, "rho", &n);
+             py::array_t<double> P({n, py::ssize_t(3)}), th({n, py::ssize_t(3)});
+             double *oP = P.mutable_data(), *oth = th.mutable_data();
+             {
+               py::gil_scoped_release release;
+               for (py::ssize_t i = 0; i < n; ++i) {
+                 try {
+                   const RealPose x = self.pose(Vec3(in[3 * i], in[3 * i + 1], in[3 * i + 2]));
+                   Eigen::Map<Vec3>(oP + 3 * i) = x.position;
+                   Eigen::Map<Vec3>(oth + 3 * i) = x.theta;
+                 } catch (const std::exception& e) {
+                   rethrow_at("rho", i, n, e);
+                 }
+               }
+             }
+             return py::make_tuple(P, th);
+           })
+      .def(
+          "inverse_kinematics",
+          [](const RealMachine& self, const Array& p, double tolerance, int max_iterations) {
+            py::ssize_t n;
+            const double* in = rows3(p, "p", &n);
+            py::array_t<double> out({n, py::ssize_t(3)});
+            double* o = out.mutable_data();
+            {
+              py::gil_scoped_release release;
+              for (py::ssize_t i = 0; i < n; ++i) {
+                try {
+                  Eigen::Map<Vec3>(o + 3 * i) =
+                      self.inverse_kinematics(Vec3(in[3 * i], in[3 * i + 1], in[3 * i + 2]), tolerance, max_iterations);
+                } catch (const std::exception& e) {
+                  rethrow_at("p", i, n, e);
+                }
+              }
             }
-          }
-        }
-        return py::make_tuple(P, th);
-      })
-      .def("inverse_kinematics", [](const RealMachine& self, const Array& p, double tolerance, int max_iterations) {
-        py::ssize_t n;
-        const double* in = rows3(p, "p", &n);
-        py::array_t<double> out({n, py::ssize_t(3)});
-        double* o = out.mutable_data();
-        {
-          py::gil_scoped_release release;
-          for (py::ssize_t i = 0; i < n; ++i) {
-            try {
-              Eigen::Map<Vec3>(o + 3 * i) =
-                  self.inverse_kinematics(Vec3(in[3 * i], in[3 * i + 1], in[3 * i + 2]), tolerance, max_iterations);
-            } catch (const std::exception& e) {
-              rethrow_at("p", i, n, e);
-            }
-          }
-        }
-        return out;
-      }, py::arg("p"), py::arg("tolerance") = 1e-10, py::arg("max_iterations") = 20)
+            return out;
+          },
+          py::arg("p"), py::arg("tolerance") = 1e-10, py::arg("max_iterations") = 20)
       .def("jacobian", [](const RealMachine& self, const Array& rho) {
         py::ssize_t n;
         const double* in = rows3(rho, "rho", &n);
@@ -120,21 +126,22 @@ void bind_calibration(py::module_& m) {
         return py::make_tuple(J, Jr);
       });
 
-  m.def("calibration_residuals",
-        [](const RealMachine& machine, const py::array_t<int, py::array::c_style | py::array::forcecast>& kind,
-           const Array& rho, const Array& rho_b, const Array& value, const Array& sigma, const Array& sigma_angle,
-           const Eigen::VectorXd& nuisance, bool jacobian) -> py::tuple {
-          if (nuisance.size() != kNumNuisance) throw InvalidArgument("nuisance must have shape (9,)");
-          const MeasurementSet s = make_set(kind, rho, rho_b, value, sigma, sigma_angle);
-          Eigen::VectorXd r;
-          RowMatrix K;
-          {
-            py::gil_scoped_release release;
-            calibration_residuals(machine, s, Vec9(nuisance), &r, jacobian ? &K : nullptr);
-          }
-          if (!jacobian) return py::tuple(py::make_tuple(r, py::none()));
-          return py::tuple(py::make_tuple(r, K));
-        },
-        py::arg("machine"), py::arg("kind"), py::arg("rho"), py::arg("rho_b"), py::arg("value"), py::arg("sigma"),
-        py::arg("sigma_angle"), py::arg("nuisance"), py::arg("jacobian"));
+  m.def(
+      "calibration_residuals",
+      [](const RealMachine& machine, const py::array_t<int, py::array::c_style | py::array::forcecast>& kind,
+         const Array& rho, const Array& rho_b, const Array& value, const Array& sigma, const Array& sigma_angle,
+         const Eigen::VectorXd& nuisance, bool jacobian) -> py::tuple {
+        if (nuisance.size() != kNumNuisance) throw InvalidArgument("nuisance must have shape (9,)");
+        const MeasurementSet s = make_set(kind, rho, rho_b, value, sigma, sigma_angle);
+        Eigen::VectorXd r;
+        RowMatrix K;
+        {
+          py::gil_scoped_release release;
+          calibration_residuals(machine, s, Vec9(nuisance), &r, jacobian ? &K : nullptr);
+        }
+        if (!jacobian) return py::tuple(py::make_tuple(r, py::none()));
+        return py::tuple(py::make_tuple(r, K));
+      },
+      py::arg("machine"), py::arg("kind"), py::arg("rho"), py::arg("rho_b"), py::arg("value"), py::arg("sigma"),
+      py::arg("sigma_angle"), py::arg("nuisance"), py::arg("jacobian"));
 }

@@ -45,11 +45,12 @@ void bind_monte_carlo(py::module_& m) {
       .def_readonly("n_ok", &NormStats::n_ok)
       .def_readonly("range", &NormStats::range)
       .def_readonly("fine_counts", &NormStats::fine_counts)
-      .def_property_readonly("fine_counts_array", [](const NormStats& s) {
-        py::array_t<std::uint64_t> out(static_cast<py::ssize_t>(s.fine_counts.size()));
-        std::copy(s.fine_counts.begin(), s.fine_counts.end(), out.mutable_data());
-        return out;
-      })
+      .def_property_readonly("fine_counts_array",
+                             [](const NormStats& s) {
+                               py::array_t<std::uint64_t> out(static_cast<py::ssize_t>(s.fine_counts.size()));
+                               std::copy(s.fine_counts.begin(), s.fine_counts.end(), out.mutable_data());
+                               return out;
+                             })
       .def_property_readonly("sum_bytes", [](const NormStats& s) { return exact_sum_bytes(s.sum); })
       .def_property_readonly("sum_squares_bytes", [](const NormStats& s) { return exact_sum_bytes(s.sum_squares); })
       .def("quantile", &NormStats::quantile, py::arg("q"));
@@ -78,56 +79,56 @@ void bind_monte_carlo(py::module_& m) {
       .def_property_readonly("se_position", &MonteCarloResult::se_position)
       .def_property_readonly("se_orientation", &MonteCarloResult::se_orientation);
 
-  m.def("monte_carlo", [](const Machine& machine, const Vec3& p, const VecX& values,
-                          const std::string& distribution, double k_sigma, const std::string& parameters,
-                          const std::string& model, std::uint64_t n, std::uint64_t seed, int threads,
-                          double position, double orientation, int bins, bool keep_samples,
-                          std::optional<std::function<void(std::uint64_t, std::uint64_t)>> progress,
-                          bool gaussian_shortcut, double position_range, double orientation_range,
-                          std::uint64_t first_sample) {
-    const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
-    MonteCarloOptions opt;
-    opt.model = parse_error_model(model);
-    opt.gaussian_shortcut = gaussian_shortcut;
-    opt.n = n;
-    opt.first_sample = first_sample;
-    opt.seed = seed;
-    opt.threads = threads;
-    opt.position = position;
-    opt.orientation = orientation;
-    opt.bins = bins;
-    opt.keep_samples = keep_samples;
-    opt.histogram_range = {position_range, orientation_range};  // 0: automatic
-    bool interrupted = false;
-    // Runs on the calling thread while the workers compute: checks Ctrl-C, reports progress.
-    opt.progress = [&](std::uint64_t done, std::uint64_t total) {
-      py::gil_scoped_acquire gil;
-      if (PyErr_CheckSignals() != 0) {
-        interrupted = true;
-        return false;
-      }
-      if (progress) {
-        try {
-          (*progress)(done, total);
-        } catch (py::error_already_set& e) {
-          e.restore();
-          interrupted = true;
-          return false;
+  m.def(
+      "monte_carlo",
+      [](const Machine& machine, const Vec3& p, const VecX& values, const std::string& distribution, double k_sigma,
+         const std::string& parameters, const std::string& model, std::uint64_t n, std::uint64_t seed, int threads,
+         double position, double orientation, int bins, bool keep_samples,
+         std::optional<std::function<void(std::uint64_t, std::uint64_t)>> progress, bool gaussian_shortcut,
+         double position_range, double orientation_range, std::uint64_t first_sample) {
+        const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
+        MonteCarloOptions opt;
+        opt.model = parse_error_model(model);
+        opt.gaussian_shortcut = gaussian_shortcut;
+        opt.n = n;
+        opt.first_sample = first_sample;
+        opt.seed = seed;
+        opt.threads = threads;
+        opt.position = position;
+        opt.orientation = orientation;
+        opt.bins = bins;
+        opt.keep_samples = keep_samples;
+        opt.histogram_range = {position_range, orientation_range};  // 0: automatic
+        bool interrupted = false;
+        // Runs on the calling thread while the workers compute: checks Ctrl-C, reports progress.
+        opt.progress = [&](std::uint64_t done, std::uint64_t total) {
+          py::gil_scoped_acquire gil;
+          if (PyErr_CheckSignals() != 0) {
+            interrupted = true;
+            return false;
+          }
+          if (progress) {
+            try {
+              (*progress)(done, total);
+            } catch (py::error_already_set& e) {
+              e.restore();
+              interrupted = true;
+              return false;
+            }
+          }
+          return true;
+        };
+        MonteCarloResult result;
+        {
+          py::gil_scoped_release release;
+          result = monte_carlo(machine, p, tol, opt);
         }
-      }
-      return true;
-    };
-    MonteCarloResult result;
-    {
-      py::gil_scoped_release release;
-      result = monte_carlo(machine, p, tol, opt);
-    }
-    if (interrupted) throw py::error_already_set();
-    return result;
-  },
-  py::arg("machine"), py::arg("p"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"),
-  py::arg("parameters"), py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"),
-  py::arg("position"), py::arg("orientation"), py::arg("bins"), py::arg("keep_samples"),
-  py::arg("progress"), py::arg("gaussian_shortcut"), py::arg("position_range") = 0.0,
-  py::arg("orientation_range") = 0.0, py::arg("first_sample") = 0);
+        if (interrupted) throw py::error_already_set();
+        return result;
+      },
+      py::arg("machine"), py::arg("p"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"),
+      py::arg("parameters"), py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"), py::arg("position"),
+      py::arg("orientation"), py::arg("bins"), py::arg("keep_samples"), py::arg("progress"),
+      py::arg("gaussian_shortcut"), py::arg("position_range") = 0.0, py::arg("orientation_range") = 0.0,
+      py::arg("first_sample") = 0);
 }

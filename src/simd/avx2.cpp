@@ -23,7 +23,6 @@ void box_muller_avx2(const std::uint64_t* a, const std::uint64_t* b, double* z0,
   avx2::Kern<4>::box_muller_n(a, b, z0, z1, n);
 }
 
-
 void linear6_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out) {
   avx2::Kern<4>::linear6_n(J, m, E, ldE, count, out);
 }

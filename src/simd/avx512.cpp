@@ -24,8 +24,8 @@ void box_muller_avx512(const std::uint64_t* a, const std::uint64_t* b, double* z
   avx512::Kern<8>::box_muller_n(a, b, z0, z1, n);
 }
 
-void philox_n_avx512(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_t c2, std::uint64_t c3, std::uint64_t k0,
-                 std::uint64_t k1, std::size_t n, std::uint64_t* out) {
+void philox_n_avx512(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_t c2, std::uint64_t c3,
+                     std::uint64_t k0, std::uint64_t k1, std::size_t n, std::uint64_t* out) {
   avx512::Kern<8>::philox_n(c0, c1, c2, c3, k0, k1, n, out);
 }
 

@@ -39,21 +39,28 @@ SimdTarget from_env_or_best() {
 
 std::string to_string(SimdTarget target) {
   switch (target) {
-    case SimdTarget::sse2: return "sse2";
-    case SimdTarget::avx2: return "avx2";
-    case SimdTarget::avx512: return "avx512";
+    case SimdTarget::sse2:
+      return "sse2";
+    case SimdTarget::avx2:
+      return "avx2";
+    case SimdTarget::avx512:
+      return "avx512";
   }
   return "unknown";
 }
 
 bool simd_supported(SimdTarget target) {
   switch (target) {
-    case SimdTarget::sse2: return true;  // the baseline (generic vectors off x86)
+    case SimdTarget::sse2:
+      return true;  // the baseline (generic vectors off x86)
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
-    case SimdTarget::avx2: return __builtin_cpu_supports("avx2");
-    case SimdTarget::avx512: return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq");
+    case SimdTarget::avx2:
+      return __builtin_cpu_supports("avx2");
+    case SimdTarget::avx512:
+      return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq");
 #else
-    default: return false;
+    default:
+      return false;
 #endif
   }
   return false;
@@ -83,20 +90,26 @@ void set_simd_target(SimdTarget target) {
 void box_muller_simd(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n) {
   switch (simd_target()) {
 #if defined(__x86_64__)
-    case SimdTarget::avx512: return box_muller_avx512(a, b, z0, z1, n);
-    case SimdTarget::avx2: return box_muller_avx2(a, b, z0, z1, n);
+    case SimdTarget::avx512:
+      return box_muller_avx512(a, b, z0, z1, n);
+    case SimdTarget::avx2:
+      return box_muller_avx2(a, b, z0, z1, n);
 #endif
-    default: return box_muller_sse2(a, b, z0, z1, n);
+    default:
+      return box_muller_sse2(a, b, z0, z1, n);
   }
 }
 
 void linear6_simd(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out) {
   switch (simd_target()) {
 #if defined(__x86_64__)
-    case SimdTarget::avx512: return linear6_avx512(J, m, E, ldE, count, out);
-    case SimdTarget::avx2: return linear6_avx2(J, m, E, ldE, count, out);
+    case SimdTarget::avx512:
+      return linear6_avx512(J, m, E, ldE, count, out);
+    case SimdTarget::avx2:
+      return linear6_avx2(J, m, E, ldE, count, out);
 #endif
-    default: return linear6_sse2(J, m, E, ldE, count, out);
+    default:
+      return linear6_sse2(J, m, E, ldE, count, out);
   }
 }
 

@@ -28,7 +28,6 @@ struct Vec {
   typedef std::int64_t i __attribute__((vector_size(8 * W)));
 };
 
-
 template <int W>
 struct Kern {
   typedef typename Vec<W>::d vd;
@@ -88,12 +87,10 @@ struct Kern {
 
   // sin and cos of y, |y| <= pi/4.
   static __attribute__((always_inline)) inline void vsincos(vd y, vd& sn, vd& cs) {
-    const double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
-                 S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
-                 S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
-    const double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
-                 C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
-                 C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
+    const double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03, S3 = -1.98412698298579493134e-04,
+                 S4 = 2.75573137070700676789e-06, S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
+    const double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03, C3 = 2.48015872894767294178e-05,
+                 C4 = -2.75573143513906633035e-07, C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
     const vd z = y * y;
     const vd w = z * z;
     const vd rs = D(S2) + z * (D(S3) + z * D(S4)) + z * w * (D(S5) + z * D(S6));
@@ -135,7 +132,7 @@ struct Kern {
 
   // out[w][q] = word w of Philox4x64-10((c0[q], c1[q], c2, c3), (k0, k1)) for q < W.
   static __attribute__((always_inline)) inline void philox(vu& x0, vu& x1, vu& x2, vu& x3, std::uint64_t k0,
-                                                          std::uint64_t k1) {
+                                                           std::uint64_t k1) {
     for (int r = 0; r < 10; ++r) {
       if (r > 0) {
         k0 += 0x9E3779B97F4A7C15ULL;

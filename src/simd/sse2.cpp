@@ -16,7 +16,6 @@ void box_muller_sse2(const std::uint64_t* a, const std::uint64_t* b, double* z0,
   sse2::Kern<2>::box_muller_n(a, b, z0, z1, n);
 }
 
-
 void linear6_sse2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out) {
   sse2::Kern<2>::linear6_n(J, m, E, ldE, count, out);
 }

@@ -10,9 +10,11 @@
 int main() {
   // The headers' version is the linked library's, and matches the version macros.
   char expected[32];
-  std::snprintf(expected, sizeof expected, "%d.%d.%d", PKMSENS_VERSION_MAJOR, PKMSENS_VERSION_MINOR, PKMSENS_VERSION_PATCH);
+  std::snprintf(expected, sizeof expected, "%d.%d.%d", PKMSENS_VERSION_MAJOR, PKMSENS_VERSION_MINOR,
+                PKMSENS_VERSION_PATCH);
   std::printf("pkmsens %s (headers %s)\n", pkmsens::version(), PKMSENS_VERSION_STRING);
-  if (std::strcmp(pkmsens::version(), PKMSENS_VERSION_STRING) != 0 || std::strcmp(expected, PKMSENS_VERSION_STRING) != 0) {
+  if (std::strcmp(pkmsens::version(), PKMSENS_VERSION_STRING) != 0 ||
+      std::strcmp(expected, PKMSENS_VERSION_STRING) != 0) {
     std::printf("consumer: FAILED (version mismatch)\n");
     return 1;
   }

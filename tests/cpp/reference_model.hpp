@@ -38,9 +38,7 @@ struct Geo {
   double L = 310.58, d = 80.0, r = 31.0, a = 414.79;
 };
 
-Geo geo_of(const Machine& m) {
-  return Geo{m.dim("L"), m.dim("d"), m.dim("r"), m.dim("a")};
-}
+Geo geo_of(const Machine& m) { return Geo{m.dim("L"), m.dim("d"), m.dim("r"), m.dim("a")}; }
 
 Mat3 spec_R(int i) {
   Mat3 R;

@@ -35,9 +35,7 @@ void require_invalid(F&& f, std::initializer_list<const char*> words) {
   for (const char* w : words) CHECK_THAT(msg, Catch::Contains(w));
 }
 
-Vec3 nan3() {
-  return Vec3(kNaN, 0, 0);
-}
+Vec3 nan3() { return Vec3(kNaN, 0, 0); }
 
 }  // namespace
 

@@ -1,7 +1,7 @@
 // Tests of pkmsens::Machine (docs/math.md) against INDEPENDENT computations written here from the
-// mathematical reference (docs/math.md): inverse kinematics, the linkage model F_i (docs/math.md#linkage-method) solved by a small Newton, and
-// the exact perturbed model of docs/math.md#exact-model re-implemented with Eigen::AngleAxisd and solved by a
-// Newton with a finite-difference Jacobian. No number here is a recording of the code's output.
+// mathematical reference (docs/math.md): inverse kinematics, the linkage model F_i (docs/math.md#linkage-method) solved
+// by a small Newton, and the exact perturbed model of docs/math.md#exact-model re-implemented with Eigen::AngleAxisd
+// and solved by a Newton with a finite-difference Jacobian. No number here is a recording of the code's output.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -127,12 +127,8 @@ std::string thrown_message(F&& f) {
 // Symmetry of docs/math.md#machine-model: P_i = |R_i| (entrywise) is a proper permutation of the base axes with
 // P_i R_1 = R_i D_i, D_i = P_i^T R_i a diagonal +-1 matrix fixing e_1 (leg frame symmetry of
 // the nominal leg; D_i(2,2) = -1 swaps the two bars of the parallelogram).
-Mat3 perm_of(int i) {
-  return spec_R(i).cwiseAbs();
-}
-Mat3 flip_of(int i) {
-  return perm_of(i).transpose() * spec_R(i);
-}
+Mat3 perm_of(int i) { return spec_R(i).cwiseAbs(); }
+Mat3 flip_of(int i) { return perm_of(i).transpose() * spec_R(i); }
 
 }  // namespace
 

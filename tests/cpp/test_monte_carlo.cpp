@@ -41,9 +41,7 @@ Eigen::Matrix<double, 6, Eigen::Dynamic> random_jacobian(int m, unsigned seed) {
 }
 
 // Bitwise equality of doubles (NaN == NaN of the same payload).
-bool same_bits(double a, double b) {
-  return std::memcmp(&a, &b, sizeof a) == 0;
-}
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 template <class M>
 bool same_bits(const M& a, const M& b) {
@@ -88,12 +86,8 @@ MonteCarloOptions base_options(std::uint64_t n, double range_p, double range_o) 
 }
 
 // Standard normal CDF.
-double Phi(double x) {
-  return 0.5 * std::erfc(-x / std::sqrt(2.0));
-}
-double phi(double x) {
-  return std::exp(-0.5 * x * x) / std::sqrt(2 * kPi);
-}
+double Phi(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
+double phi(double x) { return std::exp(-0.5 * x * x) / std::sqrt(2 * kPi); }
 
 // Sample mean and variance of all entries of E.
 void moments(const Eigen::MatrixXd& E, double& mean, double& var) {

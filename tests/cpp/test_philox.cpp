@@ -26,8 +26,11 @@ TEST_CASE("Philox4x64-10 reproduces Random123's known-answer vectors", "[philox]
   };
   const std::uint64_t ones = ~std::uint64_t(0);
   const Kat kats[] = {
-      {{0, 0, 0, 0}, {0, 0}, {0x16554d9eca36314cULL, 0xdb20fe9d672d0fdcULL, 0xd7e772cee186176bULL, 0x7e68b68aec7ba23bULL}},
-      {{ones, ones, ones, ones}, {ones, ones},
+      {{0, 0, 0, 0},
+       {0, 0},
+       {0x16554d9eca36314cULL, 0xdb20fe9d672d0fdcULL, 0xd7e772cee186176bULL, 0x7e68b68aec7ba23bULL}},
+      {{ones, ones, ones, ones},
+       {ones, ones},
        {0x87b092c3013fe90bULL, 0x438c3c67be8d0224ULL, 0x9cc7d7c69cd777b6ULL, 0xa09caebf594f0ba0ULL}},
       {{0x243f6a8885a308d3ULL, 0x13198a2e03707344ULL, 0xa4093822299f31d0ULL, 0x082efa98ec4e6c89ULL},
        {0x452821e638d01377ULL, 0xbe5466cf34e90c6cULL},

@@ -31,9 +31,7 @@ Vec3 random_unit(std::mt19937& gen) {
   return v.normalized();
 }
 
-double orthonormality_error(const Mat3& R) {
-  return (R.transpose() * R - Mat3::Identity()).cwiseAbs().maxCoeff();
-}
+double orthonormality_error(const Mat3& R) { return (R.transpose() * R - Mat3::Identity()).cwiseAbs().maxCoeff(); }
 
 // Angles of every regime of the implementation: 0, the series branch (|v|^2 < 1e-8, i.e.
 // |v| < 1e-4) and its edge, the generic branch, the quaternion branch near pi (angle >= 3).

@@ -79,7 +79,8 @@ TEST_CASE("SIMD targets: Box-Muller is bit-identical on every target", "[simd]")
   detail::set_simd_target(SimdTarget::sse2);
   detail::box_muller(a.data(), b.data(), r0.data(), r1.data(), n);
   for (std::size_t p = 0; p < n; ++p) {  // sanity against libm: radius and angle of the definition
-    const double u = (static_cast<double>(a[p] >> 32) + (static_cast<double>(a[p] & 0xffffffffULL) + 0.5) * 0x1p-32) * 0x1p-32;
+    const double u =
+        (static_cast<double>(a[p] >> 32) + (static_cast<double>(a[p] & 0xffffffffULL) + 0.5) * 0x1p-32) * 0x1p-32;
     REQUIRE(std::hypot(r0[p], r1[p]) == Approx(std::sqrt(-2 * std::log(u))).epsilon(1e-14));
   }
   for (SimdTarget t : supported()) {

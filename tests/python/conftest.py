@@ -16,6 +16,7 @@ def root():
 @pytest.fixture(scope="session")
 def og():
     import pkmsens
+
     return pkmsens.Orthoglide()
 
 

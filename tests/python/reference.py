@@ -20,6 +20,7 @@ over the leg axis (legs are always the axis right after the batch axis, of lengt
 Orderings (docs/math.md#linkage-method, #raw-errors, #closed-forms) are spelled out in the label tuples below
 (RAW_PARAMETERS, POSITION_PARAMETERS, ORIENTATION_PARAMETERS, LINKAGE_PARAMETERS).
 """
+
 from __future__ import annotations
 
 from typing import NamedTuple
@@ -41,6 +42,7 @@ A0 = R0 + L0 + 73.21  # 414.79
 class Dims(NamedTuple):
     """Run-time dimensions (mm): bar length L, parallelogram width d, platform radius r,
     guide origin distance a."""
+
     L: float = L0
     d: float = D0
     r: float = R0
@@ -60,16 +62,19 @@ def as_dims(dims=None) -> Dims:
 
 
 #: R_i, the rotation matrices from leg frame R_i to base frame R_b; R_LEGS[i] is R_{i+1}.
-R_LEGS = np.array([
-    [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
-    [[0, 0, -1], [1, 0, 0], [0, -1, 0]],
-    [[0, 1, 0], [0, 0, 1], [1, 0, 0]],
-], dtype=float)
+R_LEGS = np.array(
+    [
+        [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+        [[0, 0, -1], [1, 0, 0], [0, -1, 0]],
+        [[0, 1, 0], [0, 0, 1], [1, 0, 0]],
+    ],
+    dtype=float,
+)
 R_LEGS.setflags(write=False)
 
-E1 = np.array([1.0, 0.0, 0.0])   # guide direction in the leg frame
-E2 = np.array([0.0, 0.0, 1.0])   # small-side direction in the leg frame (paper's e_2 = z!)
-XI = np.array([1.0, -1.0])       # xi(j), j = 1, 2
+E1 = np.array([1.0, 0.0, 0.0])  # guide direction in the leg frame
+E2 = np.array([0.0, 0.0, 1.0])  # small-side direction in the leg frame (paper's e_2 = z!)
+XI = np.array([1.0, -1.0])  # xi(j), j = 1, 2
 
 #: Base-frame guide directions u_i = R_i e_1 (rows: x, y, z for legs 1, 2, 3) and
 #: small-side directions z_i = R_i e_2 (rows: z, -x, y).
@@ -98,9 +103,28 @@ def c0_vec(r):
 # ---------------------------------------------------------------------------------------
 
 #: Raw errors of one leg, docs/math.md#raw-errors order (20 per leg).
-RAW_LEG = ("dax", "day", "daz", "drho", "dthAx", "dthAy", "dthAz", "db",
-           "dthBx", "dthBy", "dthBz", "dL1", "dL2", "dc",
-           "dthCx", "dthCy", "dthCz", "dCx", "dCy", "dCz")
+RAW_LEG = (
+    "dax",
+    "day",
+    "daz",
+    "drho",
+    "dthAx",
+    "dthAy",
+    "dthAz",
+    "db",
+    "dthBx",
+    "dthBy",
+    "dthBz",
+    "dL1",
+    "dL2",
+    "dc",
+    "dthCx",
+    "dthCy",
+    "dthCz",
+    "dCx",
+    "dCy",
+    "dCz",
+)
 #: Paper's position parameters of one leg, docs/math.md#closed-forms order (11 per leg).
 POSITION_LEG = ("dL", "dex", "dey", "dez", "dthAx", "dthAy", "dthAz", "dl", "dm", "dgx", "dgy")
 #: Paper's orientation parameters of one leg, docs/math.md#closed-forms order (6 per leg).
@@ -113,10 +137,10 @@ def _per_leg(names):
     return tuple(f"{name}{i}" for i in (1, 2, 3) for name in names)
 
 
-RAW_PARAMETERS = _per_leg(RAW_LEG)                  # 60: 'dax1' ... 'dL11', 'dL21' ... 'dCz3'
-POSITION_PARAMETERS = _per_leg(POSITION_LEG)        # 33
+RAW_PARAMETERS = _per_leg(RAW_LEG)  # 60: 'dax1' ... 'dL11', 'dL21' ... 'dCz3'
+POSITION_PARAMETERS = _per_leg(POSITION_LEG)  # 33
 ORIENTATION_PARAMETERS = _per_leg(ORIENTATION_LEG)  # 18
-LINKAGE_PARAMETERS = _per_leg(LINKAGE_LEG)          # 18: a1 h1 k1 rho1 L1 r1 a2 ...
+LINKAGE_PARAMETERS = _per_leg(LINKAGE_LEG)  # 18: a1 h1 k1 rho1 L1 r1 a2 ...
 
 #: True for the raw errors that are angles (rad), False for lengths (mm).
 RAW_IS_ANGLE = np.array([name.startswith("dth") for name in RAW_PARAMETERS])
@@ -165,6 +189,7 @@ S_PT = np.kron(np.eye(3), np.array([[1.0 if a == b else 0.0 for b in POSITION_LE
 # Helpers
 # ---------------------------------------------------------------------------------------
 
+
 def _batch(p):
     """(N, 3) float array from a pose or a batch of poses, and whether it was a single pose."""
     P = np.asarray(p, dtype=float)
@@ -186,13 +211,14 @@ def rot(v):
 # Kinematics (docs/math.md#machine-model)
 # ---------------------------------------------------------------------------------------
 
+
 def inverse_kinematics(p, L=L0, r=R0, a=A0):
     """rho_i = a + q_x - r - sqrt(L^2 - q_y^2 - q_z^2), q = R_i^T P (slider behind C_i).
 
     Raises ValueError when a leg cannot reach the pose (L^2 <= q_y^2 + q_z^2)."""
     P, single = _batch(p)
-    q = np.einsum("lji,nj->nli", R_LEGS, P)      # q[n, i] = R_i^T P_n (leg frame)
-    s = L**2 - q[..., 1] ** 2 - q[..., 2] ** 2   # squared projection of the bar on u_i
+    q = np.einsum("lji,nj->nli", R_LEGS, P)  # q[n, i] = R_i^T P_n (leg frame)
+    s = L**2 - q[..., 1] ** 2 - q[..., 2] ** 2  # squared projection of the bar on u_i
     if not np.all(s > 0):
         raise ValueError("unreachable pose: L^2 <= q_y^2 + q_z^2 for some leg")
     rho = a + q[..., 0] - r - np.sqrt(s)
@@ -206,18 +232,20 @@ def forward_kinematics(rho, L=L0, r=R0, a=A0):
     Trilateration: the two intersection points are the circumcentre of S_1 S_2 S_3 plus or
     minus h along the normal of their plane, h^2 = L^2 - (circumradius)^2."""
     rho_b, single = _batch(rho)
-    S = (np.einsum("lij,j->li", R_LEGS, a0_vec(a) - c0_vec(r))[None]
-         + rho_b[..., None] * U[None])                                   # (N, leg, xyz)
+    S = np.einsum("lij,j->li", R_LEGS, a0_vec(a) - c0_vec(r))[None] + rho_b[..., None] * U[None]  # (N, leg, xyz)
     ea, eb = S[:, 0] - S[:, 2], S[:, 1] - S[:, 2]
     axb = np.cross(ea, eb)
     axb2 = np.sum(axb**2, axis=-1, keepdims=True)
-    centre = S[:, 2] + np.cross(np.sum(ea**2, -1, keepdims=True) * eb
-                                - np.sum(eb**2, -1, keepdims=True) * ea, axb) / (2 * axb2)
+    centre = S[:, 2] + np.cross(np.sum(ea**2, -1, keepdims=True) * eb - np.sum(eb**2, -1, keepdims=True) * ea, axb) / (
+        2 * axb2
+    )
     h2 = L**2 - np.sum((centre - S[:, 0]) ** 2, axis=-1)
     if not np.all(h2 >= 0):
         raise ValueError("no assembly: the three spheres do not intersect")
     normal = axb / np.sqrt(axb2)
-    cands = centre[:, None, :] + np.array([1.0, -1.0])[None, :, None] * (np.sqrt(h2)[:, None, None] * normal[:, None, :])
+    cands = centre[:, None, :] + np.array([1.0, -1.0])[None, :, None] * (
+        np.sqrt(h2)[:, None, None] * normal[:, None, :]
+    )
     # w_i . u_i for both candidates; keep the one where the smallest is the largest (> 0).
     wu = np.einsum("nckx,kx->nck", cands[:, :, None, :] - S[:, None], U) / L
     best = np.argmax(wu.min(axis=-1), axis=1)
@@ -231,8 +259,8 @@ def bar_directions(p, L=L0, r=R0, a=A0):
     together with rho (3,) or (N, 3)."""
     P, single = _batch(p)
     rho = inverse_kinematics(P, L, r, a)
-    A = R_LEGS @ a0_vec(a)                        # A_i = R_i a0
-    B = A[None] + rho[..., None] * U[None]        # B_i = A_i + rho_i u_i
+    A = R_LEGS @ a0_vec(a)  # A_i = R_i a0
+    B = A[None] + rho[..., None] * U[None]  # B_i = A_i + rho_i u_i
     C = P[:, None, :] + (R_LEGS @ c0_vec(r))[None]  # C_i = P + R_i c0
     w = (C - B) / L
     return _unbatch(w, single), _unbatch(rho, single)
@@ -253,6 +281,7 @@ def velocity_transmission_factors(p, L=L0, r=R0, a=A0):
 # ---------------------------------------------------------------------------------------
 # Linkage kinematic analysis (docs/math.md#linkage-method, paper section 3.1)
 # ---------------------------------------------------------------------------------------
+
 
 def linkage_C(p, L=L0, r=R0, a=A0):
     """Sensitivity matrix C = -A^{-1} B (3x18, or Nx3x18) of the linkage method.
@@ -283,7 +312,7 @@ def linkage_C(p, L=L0, r=R0, a=A0):
     B[:, 0, 0:6] = 2 * np.stack([X1, -py, -pz, -X1, -np.full(n, L), -X1], -1)
     B[:, 1, 6:12] = 2 * np.stack([Y2, -px, -pz, -Y2, -np.full(n, L), -Y2], -1)
     B[:, 2, 12:18] = 2 * np.stack([Z3, -px, -py, -Z3, -np.full(n, L), -Z3], -1)
-    C = -np.linalg.inv(A) @ B   # A is the (nonsingular over C_u) parallel Jacobian
+    C = -np.linalg.inv(A) @ B  # A is the (nonsingular over C_u) parallel Jacobian
     return _unbatch(C, single)
 
 
@@ -291,22 +320,24 @@ def linkage_C(p, L=L0, r=R0, a=A0):
 # Differential vector method: closed forms (docs/math.md#closed-forms, paper section 3.2)
 # ---------------------------------------------------------------------------------------
 
+
 class DVM(NamedTuple):
     """All the matrices of the differential vector method at one pose (or a batch)."""
-    rho: np.ndarray        # (3,)     joint coordinates
-    w: np.ndarray          # (3, 3)   rows w_i
-    n: np.ndarray          # (3, 3)   rows n_i = R_i e_2 x w_i
-    D: np.ndarray          # (3, 3)
-    E: np.ndarray          # (3, 24)  per leg (dl, dm, dthA xyz, dgamma xyz)
+
+    rho: np.ndarray  # (3,)     joint coordinates
+    w: np.ndarray  # (3, 3)   rows w_i
+    n: np.ndarray  # (3, 3)   rows n_i = R_i e_2 x w_i
+    D: np.ndarray  # (3, 3)
+    E: np.ndarray  # (3, 24)  per leg (dl, dm, dthA xyz, dgamma xyz)
     J_tt_full: np.ndarray  # (3, 24)  D^{-1} E
-    J_tt: np.ndarray       # (3, 18)  dthAz, dgz columns dropped
-    F: np.ndarray          # (3, 3)   rows w_i
-    G: np.ndarray          # (3, 21)  per leg (dL, de xyz, dthA xyz)
-    H: np.ndarray          # (3, 3)   rows -(R_i c0 x w_i)
-    J_pp: np.ndarray       # (3, 21)
-    J_pt: np.ndarray       # (3, 18)
-    J: np.ndarray          # (3, 33)
-    J_raw: np.ndarray      # (3, 60)  J M33
+    J_tt: np.ndarray  # (3, 18)  dthAz, dgz columns dropped
+    F: np.ndarray  # (3, 3)   rows w_i
+    G: np.ndarray  # (3, 21)  per leg (dL, de xyz, dthA xyz)
+    H: np.ndarray  # (3, 3)   rows -(R_i c0 x w_i)
+    J_pp: np.ndarray  # (3, 21)
+    J_pt: np.ndarray  # (3, 18)
+    J: np.ndarray  # (3, 33)
+    J_raw: np.ndarray  # (3, 60)  J M33
     J_theta_raw: np.ndarray  # (3, 60)  J_tt M18
 
 
@@ -318,17 +349,17 @@ def dvm(p, L=L0, d=D0, r=R0, a=A0) -> DVM:
     """Every closed form of docs/math.md#closed-forms at p (shapes of DVM, with a leading N for batches)."""
     P, single = _batch(p)
     N = len(P)
-    w, rho = bar_directions(P, L, r, a)                    # (N, leg, xyz)
+    w, rho = bar_directions(P, L, r, a)  # (N, leg, xyz)
     Zb = np.broadcast_to(Z, w.shape)
     Ub = np.broadcast_to(U, w.shape)
-    n = np.cross(Zb, w)                                    # n_i = R_i e_2 x w_i
+    n = np.cross(Zb, w)  # n_i = R_i e_2 x w_i
 
     # --- orientation: d n_i^T dtheta = dl + dm w_i^T R_i e_2 + d n_i^T R_i (dthA + dgamma)
     D = d * n
-    nR = np.einsum("nlx,lxj->nlj", n, R_LEGS)              # n_i^T R_i (row, leg frame)
-    wz = np.einsum("nlx,lx->nl", w, Z)                     # w_i^T R_i e_2
+    nR = np.einsum("nlx,lxj->nlj", n, R_LEGS)  # n_i^T R_i (row, leg frame)
+    wz = np.einsum("nlx,lx->nl", w, Z)  # w_i^T R_i e_2
     E_leg = np.concatenate([np.ones((N, 3, 1)), wz[..., None], d * nR, d * nR], axis=-1)  # (N, 3, 8)
-    E = _block_rows(E_leg)                                 # (N, 3, 24)
+    E = _block_rows(E_leg)  # (N, 3, 24)
     # D and F are 3x3 and well conditioned over C_u: a batched explicit inverse then a
     # batched product is 2-3x faster in numpy than np.linalg.solve, to the same digits.
     J_tt_full = np.linalg.inv(D) @ E
@@ -336,12 +367,12 @@ def dvm(p, L=L0, d=D0, r=R0, a=A0) -> DVM:
 
     # --- position: w_i^T dp = dL + w_i^T R_i de + rho_i (u_i x w_i)^T R_i dthA - (R_i c0 x w_i)^T dtheta
     F = w
-    wR = np.einsum("nlx,lxj->nlj", w, R_LEGS)              # w_i^T R_i
-    uxw = np.cross(Ub, w)                                   # R_i e_1 x w_i
+    wR = np.einsum("nlx,lxj->nlj", w, R_LEGS)  # w_i^T R_i
+    uxw = np.cross(Ub, w)  # R_i e_1 x w_i
     uxwR = np.einsum("nlx,lxj->nlj", uxw, R_LEGS)
     G_leg = np.concatenate([np.ones((N, 3, 1)), wR, rho[..., None] * uxwR], axis=-1)  # (N, 3, 7)
-    G = _block_rows(G_leg)                                  # (N, 3, 21)
-    Rc0 = np.broadcast_to(R_LEGS @ c0_vec(r), w.shape)      # R_i c0 (base frame)
+    G = _block_rows(G_leg)  # (N, 3, 21)
+    Rc0 = np.broadcast_to(R_LEGS @ c0_vec(r), w.shape)  # R_i c0 (base frame)
     H = -np.cross(Rc0, w)
     F_inv = np.linalg.inv(F)
     J_pp = F_inv @ G
@@ -361,34 +392,72 @@ def _block_rows(blocks):
     N, legs, k = blocks.shape
     out = np.zeros((N, legs, legs * k))
     for i in range(legs):  # loop over the 3 legs only
-        out[:, i, k * i:k * (i + 1)] = blocks[:, i]
+        out[:, i, k * i : k * (i + 1)] = blocks[:, i]
     return out
 
 
 # Thin accessors with the names of docs/math.md (all take p of shape (3,) or (N, 3)).
-def w(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).w
-def n(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).n
-def D(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).D
-def E(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).E
-def J_tt(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).J_tt
-def F(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).F
-def G(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).G
-def H(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).H
-def J_pp(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).J_pp
-def J_pt(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).J_pt
-def J(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).J
-def J_raw(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).J_raw
-def J_theta_raw(p, L=L0, d=D0, r=R0, a=A0): return dvm(p, L, d, r, a).J_theta_raw
+def w(p, L=L0, d=D0, r=R0, a=A0):
+    return dvm(p, L, d, r, a).w
+
+
+def n(p, L=L0, d=D0, r=R0, a=A0):
+    return dvm(p, L, d, r, a).n
+
+
+def D(p, L=L0, d=D0, r=R0, a=A0):
+    return dvm(p, L, d, r, a).D
+
+
+def E(p, L=L0, d=D0, r=R0, a=A0):
+    return dvm(p, L, d, r, a).E
+
+
+def J_tt(p, L=L0, d=D0, r=R0, a=A0):
+    return dvm(p, L, d, r, a).J_tt
+
+
+def F(p, L=L0, d=D0, r=R0, a=A0):
+    return dvm(p, L, d, r, a).F
+
+
+def G(p, L=L0, d=D0, r=R0, a=A0):
+    return dvm(p, L, d, r, a).G
+
+
+def H(p, L=L0, d=D0, r=R0, a=A0):
+    return dvm(p, L, d, r, a).H
+
+
+def J_pp(p, L=L0, d=D0, r=R0, a=A0):
+    return dvm(p, L, d, r, a).J_pp
+
+
+def J_pt(p, L=L0, d=D0, r=R0, a=A0):
+    return dvm(p, L, d, r, a).J_pt
+
+
+def J(p, L=L0, d=D0, r=R0, a=A0):
+    return dvm(p, L, d, r, a).J
+
+
+def J_raw(p, L=L0, d=D0, r=R0, a=A0):
+    return dvm(p, L, d, r, a).J_raw
+
+
+def J_theta_raw(p, L=L0, d=D0, r=R0, a=A0):
+    return dvm(p, L, d, r, a).J_theta_raw
 
 
 # ---------------------------------------------------------------------------------------
 # Sensitivity indices (docs/math.md#sensitivity-indices)
 # ---------------------------------------------------------------------------------------
 
+
 def mu(p, L=L0, d=D0, r=R0, a=A0):
     """mu_k = sqrt(sum_i sum_m J[m, 11 i + k]^2), k = 0..10 (11,) or (N, 11)."""
     Jq = J(p, L, d, r, a)
-    Jq = Jq.reshape(Jq.shape[:-1] + (3, 11))           # [..., m, leg, k]
+    Jq = Jq.reshape(Jq.shape[:-1] + (3, 11))  # [..., m, leg, k]
     return np.sqrt(np.sum(Jq**2, axis=(-3, -2)))
 
 
@@ -396,18 +465,21 @@ def nu_components(p, L=L0, d=D0, r=R0, a=A0):
     """(nu_x, nu_y, nu_z) for r = 0..5: shape (3, 6) or (N, 3, 6);
     nu_{m r} = sqrt(sum_j J_tt[m, 6 j + r]^2)."""
     Jt = J_tt(p, L, d, r, a)
-    Jt = Jt.reshape(Jt.shape[:-1] + (3, 6))            # [..., m, leg, r]
+    Jt = Jt.reshape(Jt.shape[:-1] + (3, 6))  # [..., m, leg, r]
     return np.sqrt(np.sum(Jt**2, axis=-2))
 
 
 def Q_matrix(nx, ny, nz):
     """The paper's Q_r = Rz(nz) Ry(ny) Rx(nx), written out as printed (last axes 3x3)."""
     cx, sx, cy, sy, cz, sz = np.cos(nx), np.sin(nx), np.cos(ny), np.sin(ny), np.cos(nz), np.sin(nz)
-    return np.stack([
-        np.stack([cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx], -1),
-        np.stack([sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx], -1),
-        np.stack([-sy, cy * sx, cy * cx], -1),
-    ], -2)
+    return np.stack(
+        [
+            np.stack([cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx], -1),
+            np.stack([sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx], -1),
+            np.stack([-sy, cy * sx, cy * cx], -1),
+        ],
+        -2,
+    )
 
 
 def nu(p, L=L0, d=D0, r=R0, a=A0):
@@ -428,21 +500,31 @@ def nu_small_angle(p, L=L0, d=D0, r=R0, a=A0):
 # Exact perturbed model (docs/math.md#exact-model)
 # ---------------------------------------------------------------------------------------
 
+
 def _split_raw(errors60):
     """The 60 raw errors as a dict of per-leg arrays (leg axis first)."""
     e = np.asarray(errors60, dtype=float)
     if e.shape != (60,):
         raise ValueError(f"expected 60 raw errors, got shape {e.shape}")
     e = e.reshape(3, 20)
-    return {"da": e[:, 0:3], "drho": e[:, 3], "dthA": e[:, 4:7], "db": e[:, 7], "dthB": e[:, 8:11],
-            "dL": e[:, 11:13], "dc": e[:, 13], "dthC": e[:, 14:17], "dC": e[:, 17:20]}
+    return {
+        "da": e[:, 0:3],
+        "drho": e[:, 3],
+        "dthA": e[:, 4:7],
+        "db": e[:, 7],
+        "dthB": e[:, 8:11],
+        "dL": e[:, 11:13],
+        "dc": e[:, 13],
+        "dthC": e[:, 14:17],
+        "dC": e[:, 17:20],
+    }
 
 
 def bar_base_points(rho, errors60, dims=None):
     """B_ij (3 legs, 2 bars, xyz) in the base frame, with Ra_i = R_i Rot(dthA_i):
-        A_i  = R_i (a0 + da_i)
-        B_i  = A_i + Ra_i (rho_i + drho_i) e_1
-        B_ij = B_i + Ra_i xi(j) (d + db_i)/2 Rot(dthB_i) e_2"""
+    A_i  = R_i (a0 + da_i)
+    B_i  = A_i + Ra_i (rho_i + drho_i) e_1
+    B_ij = B_i + Ra_i xi(j) (d + db_i)/2 Rot(dthB_i) e_2"""
     dm = as_dims(dims)
     e = _split_raw(errors60)
     rho = np.asarray(rho, dtype=float)
@@ -458,8 +540,8 @@ def bar_base_points(rho, errors60, dims=None):
 
 def bar_platform_points(errors60, dims=None):
     """C_ij - P in the platform frame (3, 2, 3), so that C_ij = P + Rp @ value:
-        C_i  = P + Rp R_i (c0 + dC_i)
-        C_ij = C_i + Rp R_i xi(j) (d + dc_i)/2 Rot(dthC_i) e_2"""
+    C_i  = P + Rp R_i (c0 + dC_i)
+    C_ij = C_i + Rp R_i xi(j) (d + dc_i)/2 Rot(dthC_i) e_2"""
     dm = as_dims(dims)
     e = _split_raw(errors60)
     out = np.empty((3, 2, 3))

@@ -1,13 +1,13 @@
 """The numpy baselines of bench/ compute what they claim (so the benchmark ratios compare like
 with like): the vectorised exact Newton against scipy's per-sample solve of the reference
 model, and the chunked same-algorithm linear Monte Carlo against the plain one."""
+
 from __future__ import annotations
 
 import importlib.util
 from pathlib import Path
 
 import numpy as np
-
 import reference as ref
 
 HERE = Path(__file__).resolve().parent

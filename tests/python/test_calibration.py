@@ -4,6 +4,7 @@ measurements, identifiability, design and identification.
 Every number is checked against an independent computation: central finite differences of the
 exact model, the nominal linearisation at zero error, the forward kinematics of the real machine,
 numpy's SVD, chi-square statistics of simulated noise, random designs."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -46,7 +47,9 @@ def test_jacobian_matches_finite_differences_away_from_zero(name):
         Pp, tp = m.with_errors(ep).pose(rho)
         Pm, tm = m.with_errors(em).pose(rho)
         fd = np.hstack([(Pp - Pm), (tp - tm)]) / (2 * h)
-        np.testing.assert_allclose(J[:, :, k], fd, atol=2e-6 * max(1.0, np.abs(fd).max()), err_msg=pkmsens.RAW_PARAMETERS[k])
+        np.testing.assert_allclose(
+            J[:, :, k], fd, atol=2e-6 * max(1.0, np.abs(fd).max()), err_msg=pkmsens.RAW_PARAMETERS[k]
+        )
     for i in range(3):
         rp, rm = rho.copy(), rho.copy()
         rp[:, i] += h
@@ -167,6 +170,7 @@ def test_measure_is_the_real_machine(name):
     frame = np.array([1.0, -2.0, 0.5, 0.01, -0.02, 0.03])
     seen = real.measure("position", rho, instrument_frame=frame).value[:, :3]
     from scipy.spatial.transform import Rotation
+
     np.testing.assert_allclose(seen, Rotation.from_rotvec(frame[3:]).apply(P) + frame[:3], atol=1e-10)
     noisy = real.measure("position", rho, noise=0.01, seed=3)
     assert noisy.sigma[0] == 0.01 and 0 < np.abs(noisy.value[:, :3] - P).max() < 0.1
@@ -191,7 +195,9 @@ def test_identifiability_orthoglide_positions():
     for k in range(60):
         e = np.zeros(60)
         e[k] = h
-        K[:, k] = (m.with_errors(e).forward_kinematics(rho) - m.with_errors(-e).forward_kinematics(rho)).ravel() / (2 * h)
+        K[:, k] = (m.with_errors(e).forward_kinematics(rho) - m.with_errors(-e).forward_kinematics(rho)).ravel() / (
+            2 * h
+        )
     s = np.linalg.svd(K / 0.005 * scale, compute_uv=False)
     r = int(np.sum(s > 1e-6 * s[0]))
     assert ident.rank == r == len(ident.base_parameters)
@@ -201,7 +207,7 @@ def test_identifiability_orthoglide_positions():
     np.testing.assert_allclose(ident.observability["O2"], sr[-1] / sr[0], rtol=1e-5)
     np.testing.assert_allclose(ident.observability["O3"], sr[-1], rtol=1e-5)
     np.testing.assert_allclose(ident.observability["O4"], sr[-1] ** 2 / sr[0], rtol=1e-5)
-    np.testing.assert_allclose(ident.observability["O5"], 1 / np.sqrt(np.sum(1 / sr ** 2)), rtol=1e-5)
+    np.testing.assert_allclose(ident.observability["O5"], 1 / np.sqrt(np.sum(1 / sr**2)), rtol=1e-5)
     np.testing.assert_allclose(ident.condition_number, sr[0] / sr[-1], rtol=1e-5)
     # The paper's combination de_i = da_i + drho_i e_1 - dC_i: dax1, drho1, dCx1 act as one.
     text = "\n".join(ident.combinations)
@@ -210,7 +216,9 @@ def test_identifiability_orthoglide_positions():
     assert ident.covariance.shape == (r, r) and np.all(np.linalg.eigvalsh(ident.covariance) > 0)
 
 
-@pytest.mark.parametrize("name,kind", [("orthoglide", "position"), ("linear_delta", "height"), ("linear_delta", "pose")])
+@pytest.mark.parametrize(
+    "name,kind", [("orthoglide", "position"), ("linear_delta", "height"), ("linear_delta", "pose")]
+)
 def test_null_space_leaves_the_measurements_unchanged(name, kind):
     rng = np.random.default_rng(8)
     m = machine(name)
@@ -233,8 +241,9 @@ def test_null_space_leaves_the_measurements_unchanged(name, kind):
 
 
 # ---- identification ---------------------------------------------------------------------------
-@pytest.mark.parametrize("name,kind", [("orthoglide", "position"), ("linear_delta", "position"),
-                                       ("linear_delta", "pose")])
+@pytest.mark.parametrize(
+    "name,kind", [("orthoglide", "position"), ("linear_delta", "position"), ("linear_delta", "pose")]
+)
 def test_noise_free_identification_recovers_the_errors(name, kind):
     rng = np.random.default_rng(9)
     m = machine(name)
@@ -252,7 +261,7 @@ def test_noise_free_identification_recovers_the_errors(name, kind):
     assert len(steps) >= 3
     for a, b in zip(steps, steps[1:]):
         if b > 1e-8:  # above the round-off floor
-            assert b < 10 * a ** 2 / steps[0], steps
+            assert b < 10 * a**2 / steps[0], steps
 
 
 @pytest.mark.parametrize("name,kind", [("orthoglide", "position"), ("linear_delta", "position")])
@@ -290,7 +299,7 @@ def test_noisy_recovery_within_three_sigma(name, kind):
     before = np.linalg.norm(real.forward_kinematics(m.inverse_kinematics(p)) - p, axis=1)
     after = np.linalg.norm(real.forward_kinematics(fit.machine.inverse_kinematics(p)) - p, axis=1)
     if kind == "position":
-        assert np.sqrt(np.mean(after ** 2)) < 0.2 * np.sqrt(np.mean(before ** 2))
+        assert np.sqrt(np.mean(after**2)) < 0.2 * np.sqrt(np.mean(before**2))
 
 
 def test_map_with_prior_and_nuisance_frame():
@@ -320,6 +329,7 @@ def test_map_with_prior_and_nuisance_frame():
         U, _, Wt = np.linalg.svd(xc.T @ pc)
         R = (U @ Wt).T
         return np.sqrt(np.mean(np.sum((xc @ R.T - pc) ** 2, axis=1)))
+
     assert rigid_residual(got) < 0.3 * rigid_residual(nominal), (rigid_residual(got), rigid_residual(nominal))
 
 
@@ -369,7 +379,8 @@ def test_design_beats_random_points(criterion):
 
 # ---- firmware (linear Delta) ------------------------------------------------------------------
 def test_firmware_fits_recover_firmware_type_errors():
-    from pkmsens import calibration_study as cs, firmware
+    from pkmsens import calibration_study as cs
+    from pkmsens import firmware
 
     d = pkmsens.LinearDelta()
     q = np.array([0.3, np.deg2rad(0.1), np.deg2rad(-0.15), 0.0, 0.2, -0.1, 0.25, 0.4, -0.3, 0.1])
@@ -380,12 +391,14 @@ def test_firmware_fits_recover_firmware_type_errors():
     R0 = d.R_a - d.r_e
     for i, th in enumerate(np.deg2rad([210, 330, 90])):
         frame = d.leg_frames[i]
-        pos = frame @ np.array([0.0, d.R_a, 0.0]) + frame @ e[20 * i:20 * i + 3] - frame @ np.array([0.0, d.r_e, 0.0])
+        pos = frame @ np.array([0.0, d.R_a, 0.0]) + frame @ e[20 * i : 20 * i + 3] - frame @ np.array([0.0, d.r_e, 0.0])
         want = (R0 + q[0]) * np.array([np.cos(th + q[1 + i]), np.sin(th + q[1 + i]), 0.0])
         np.testing.assert_allclose(pos[:2], want[:2], atol=1e-12)
     # Finite differences of the mapping.
     h = 1e-7
-    D = np.column_stack([(fm.errors(q + h * np.eye(10)[k]) - fm.errors(q - h * np.eye(10)[k])) / (2 * h) for k in range(10)])
+    D = np.column_stack(
+        [(fm.errors(q + h * np.eye(10)[k]) - fm.errors(q - h * np.eye(10)[k])) / (2 * h) for k in range(10)]
+    )
     np.testing.assert_allclose(fm.jacobian(q), D, atol=1e-6)
     real = d.with_errors(e)
     # Projection of a firmware-type machine: the 10 parameters back, nothing left over.

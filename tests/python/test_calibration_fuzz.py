@@ -1,5 +1,6 @@
 """Fuzzing of the calibration API (hypothesis): every call returns finite numbers or raises
 ValueError / TypeError with a message; nothing else escapes and nothing crashes."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -16,8 +17,13 @@ GOOD_RHO = OG.inverse_kinematics(OG.calibration_grid(3))
 floats = st.floats(allow_nan=True, allow_infinity=True, width=64)
 small = st.floats(min_value=-1e3, max_value=1e3, allow_nan=False)
 values = st.one_of(
-    floats, st.integers(-10 ** 20, 10 ** 20), st.text(max_size=3), st.none(), st.booleans(),
-    st.lists(floats, max_size=7), st.lists(st.lists(small, min_size=3, max_size=3), max_size=4),
+    floats,
+    st.integers(-(10**20), 10**20),
+    st.text(max_size=3),
+    st.none(),
+    st.booleans(),
+    st.lists(floats, max_size=7),
+    st.lists(st.lists(small, min_size=3, max_size=3), max_size=4),
     st.lists(st.lists(floats, min_size=1, max_size=4), max_size=3),
 )
 errors = st.one_of(values, st.lists(st.floats(min_value=-2.0, max_value=2.0), min_size=60, max_size=60))
@@ -32,7 +38,7 @@ def api(fn, *args, **kw):
     except (ValueError, TypeError) as exc:
         assert str(exc), f"empty message from {fn}"
         return None
-    for a in (out if isinstance(out, tuple) else (out,)):
+    for a in out if isinstance(out, tuple) else (out,):
         if isinstance(a, np.ndarray) and a.dtype.kind == "f":
             assert np.all(np.isfinite(a)), f"{fn} returned non-finite numbers"
     return out
@@ -72,15 +78,21 @@ def test_measurements(rho, p, sigma, kind):
 
 
 @FAST
-@given(k=st.one_of(st.integers(-3, 40), values), kind=st.one_of(st.sampled_from(["position", "pose", "height", "distance"]), values),
-       criterion=st.one_of(st.sampled_from(["D", "E"]), values))
+@given(
+    k=st.one_of(st.integers(-3, 40), values),
+    kind=st.one_of(st.sampled_from(["position", "pose", "height", "distance"]), values),
+    criterion=st.one_of(st.sampled_from(["D", "E"]), values),
+)
 def test_design(k, kind, criterion):
     api(OG.design_calibration, OG.calibration_grid(3), kind=kind, k=k, criterion=criterion)
 
 
 @FAST
-@given(prior=st.one_of(st.none(), values, st.just(pkmsens.Tolerances())), parameters=st.one_of(st.none(), values),
-       nuisance=st.one_of(st.none(), st.sampled_from(["frame", "bed", ("frame", "bed")]), values))
+@given(
+    prior=st.one_of(st.none(), values, st.just(pkmsens.Tolerances())),
+    parameters=st.one_of(st.none(), values),
+    nuisance=st.one_of(st.none(), st.sampled_from(["frame", "bed", ("frame", "bed")]), values),
+)
 def test_identify_arguments(prior, parameters, nuisance):
     meas = OG.with_errors(np.zeros(60)).measure("position", GOOD_RHO, noise=0.005)
     api(OG.identify, meas, prior=prior, parameters=parameters, nuisance=nuisance)

@@ -1,5 +1,6 @@
 """Executes examples/calibration.ipynb (same harness as test_notebook: the current interpreter as
 kernel, no cell error, nothing on stderr, committed without outputs)."""
+
 from __future__ import annotations
 
 import pathlib
@@ -23,8 +24,9 @@ def test_calibration_notebook_is_committed_clean():
 def test_calibration_notebook_runs(kernel_env):  # noqa: F811
     nbclient, nbformat = _modules()
     nb = nbformat.read(NOTEBOOK, as_version=4)
-    client = nbclient.NotebookClient(nb, kernel_name=KERNEL, timeout=300, startup_timeout=60,
-                                     resources={"metadata": {"path": str(kernel_env)}})
+    client = nbclient.NotebookClient(
+        nb, kernel_name=KERNEL, timeout=300, startup_timeout=60, resources={"metadata": {"path": str(kernel_env)}}
+    )
     start = time.perf_counter()
     client.execute()
     elapsed = time.perf_counter() - start

@@ -1,4 +1,5 @@
 """pkmsens calibrate, plan-calibration and calibration-study (in-process through cli.main)."""
+
 from __future__ import annotations
 
 import json
@@ -25,8 +26,22 @@ def test_calibrate_prints_errors_combinations_and_firmware(tmp_path, capsys):
     saved = json.loads((out / "calibration.json").read_text())
     fit = d.identify(meas)
     assert saved["errors"]["drho1"] == pytest.approx(fit.errors[pkmsens.RAW_PARAMETERS.index("drho1")])
-    assert cli.main(["calibrate", "--machine", "linear_delta", "--measurements", str(path),
-                     "--prior-length-mm", "0.1", "--prior-angle-deg", "0.05"]) == 0
+    assert (
+        cli.main(
+            [
+                "calibrate",
+                "--machine",
+                "linear_delta",
+                "--measurements",
+                str(path),
+                "--prior-length-mm",
+                "0.1",
+                "--prior-angle-deg",
+                "0.05",
+            ]
+        )
+        == 0
+    )
     assert "MAP" in capsys.readouterr().out
 
 
@@ -44,8 +59,10 @@ def test_calibrate_bad_input(tmp_path):
 
 
 def test_plan_calibration(capsys):
-    assert cli.main(["plan-calibration", "--machine", "linear_delta", "--kind", "height", "--points", "30",
-                     "--grid", "6"]) == 0
+    assert (
+        cli.main(["plan-calibration", "--machine", "linear_delta", "--kind", "height", "--points", "30", "--grid", "6"])
+        == 0
+    )
     text = capsys.readouterr().out
     d = pkmsens.LinearDelta()
     cand = d.with_errors(np.zeros(60)).measure("height", d.inverse_kinematics(d.calibration_grid(6)))
@@ -60,13 +77,21 @@ def test_calibration_study_report(tmp_path, capsys):
     out = tmp_path / "rep"
     assert cli.main(["calibration-study", "--out", str(out), "--quick"]) == 0
     assert "ratio" in capsys.readouterr().out
-    for f in ("calibration.html", "calibration.md", "calib_orthoglide.png", "calib_printer_maps.png",
-              "calib_printer.csv", "calibration.json"):
+    for f in (
+        "calibration.html",
+        "calibration.md",
+        "calib_orthoglide.png",
+        "calib_printer_maps.png",
+        "calib_printer.csv",
+        "calibration.json",
+    ):
         assert (out / f).is_file(), f
     summary = json.loads((out / "calibration.json").read_text())
     assert summary["printer_ratio"] < 0.6
     assert summary["orthoglide_rms_after_mm"] < 0.2 * summary["orthoglide_rms_before_mm"]
-    assert summary["orthoglide_orientation_after_rad"] == pytest.approx(summary["orthoglide_orientation_before_rad"], rel=0.2)
+    assert summary["orthoglide_orientation_after_rad"] == pytest.approx(
+        summary["orthoglide_orientation_before_rad"], rel=0.2
+    )
 
 
 def test_json_output(tmp_path, capsys):

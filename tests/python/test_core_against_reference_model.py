@@ -1,11 +1,12 @@
 """The C++ core against the independent numpy implementation of the formulas of docs/math.md
 (tests/python/reference.py) and its scipy-solved exact model."""
+
 import numpy as np
 import pytest
-
-import pkmsens
 import reference as ref
 from conftest import random_poses
+
+import pkmsens
 
 
 @pytest.fixture(scope="module")
@@ -34,8 +35,9 @@ def test_core_matches_reference(og, poses):
     np.testing.assert_allclose(og.mu(poses), ref.mu(poses), rtol=1e-10)
     np.testing.assert_allclose(og.nu(poses), ref.nu(poses), rtol=1e-9)
     np.testing.assert_allclose(og.nu_small_angle(poses), ref.nu_small_angle(poses), rtol=1e-10)
-    np.testing.assert_allclose(og.velocity_transmission_factors(poses),
-                               ref.velocity_transmission_factors(poses), rtol=1e-10)
+    np.testing.assert_allclose(
+        og.velocity_transmission_factors(poses), ref.velocity_transmission_factors(poses), rtol=1e-10
+    )
 
 
 def test_exact_pose_error_matches_scipy(og):

@@ -3,7 +3,8 @@
 Every call goes through ``api()``, which counts it and enforces the contract of the API: a call
 either returns finite numbers (every output is checked) or raises ValueError / TypeError with a
 non-empty message. Anything else (another exception type, a non-finite output) fails the test;
-a crash of the interpreter or a hang fails the run (ctest's timeout); Monte Carlo n stays small. ``test_zz_call_count`` checks that the file made at least
+a crash of the interpreter or a hang fails the run (ctest's timeout); Monte Carlo n stays small.
+``test_zz_call_count`` checks that the file made at least
 10,000 such calls.
 
 Invariants checked along the way: batch == loop (bit for bit) and shapes; linear Monte Carlo
@@ -19,6 +20,7 @@ end keep them fixed. The range caps below date from then and are kept to keep th
 stays small (KD1), ints within +-2**64 (KD2), magnitudes <= 1e100 (KD3, KD6), k_sigma >= 1e-3
 (KD4); the checker exempts a NaN std for n_ok == 1 and NaN statistics for n_ok == 0 (KD5).
 """
+
 from __future__ import annotations
 
 import collections
@@ -43,9 +45,18 @@ import pkmsens
 # settings, counter, machines
 # ---------------------------------------------------------------------------------------------
 
-FUZZ = settings(deadline=None, derandomize=True, database=None, print_blob=False,
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
-                                       HealthCheck.filter_too_much, HealthCheck.large_base_example])
+FUZZ = settings(
+    deadline=None,
+    derandomize=True,
+    database=None,
+    print_blob=False,
+    suppress_health_check=[
+        HealthCheck.too_slow,
+        HealthCheck.data_too_large,
+        HealthCheck.filter_too_much,
+        HealthCheck.large_base_example,
+    ],
+)
 
 CALLS = {"total": 0}
 OUTCOMES: collections.Counter = collections.Counter()  # (function, "ok" / exception type) -> count
@@ -57,16 +68,31 @@ OG2 = pkmsens.Orthoglide(L=300.0, d=70.0, r=25.0, a=450.0)
 LD2 = pkmsens.LinearDelta(L=250.0, R_a=150.0, r_e=25.0, d=40.0)
 MACHINES = [OG, LD, OG2, LD2]
 TOL = pkmsens.Tolerances(length=0.05, angle=np.deg2rad(0.03))
-TOLS = [TOL,
-        pkmsens.Tolerances(length=0.02, angle=1e-4, distribution="uniform"),
-        pkmsens.Tolerances(length=0.01, angle=2e-4, distribution="truncnormal", k_sigma=2.0),
-        pkmsens.Tolerances(length=0.05, angle=5e-4, parameters="paper")]
+TOLS = [
+    TOL,
+    pkmsens.Tolerances(length=0.02, angle=1e-4, distribution="uniform"),
+    pkmsens.Tolerances(length=0.01, angle=2e-4, distribution="truncnormal", k_sigma=2.0),
+    pkmsens.Tolerances(length=0.05, angle=5e-4, parameters="paper"),
+]
 
-POSE_WIDTHS = {"inverse_kinematics": (3,), "forward_kinematics": (3,),
-               "velocity_transmission_factors": (3,), "linkage_sensitivity": (3, 18),
-               "raw_jacobian": (6, 60), "mu": (11,), "nu": (6,), "nu_small_angle": (6,)}
-DVM_SHAPES = {"J": (3, 33), "J_theta": (3, 18), "J_pp": (3, 21), "J_ptheta": (3, 18),
-              "J_raw": (3, 60), "J_theta_raw": (3, 60)}
+POSE_WIDTHS = {
+    "inverse_kinematics": (3,),
+    "forward_kinematics": (3,),
+    "velocity_transmission_factors": (3,),
+    "linkage_sensitivity": (3, 18),
+    "raw_jacobian": (6, 60),
+    "mu": (11,),
+    "nu": (6,),
+    "nu_small_angle": (6,),
+}
+DVM_SHAPES = {
+    "J": (3, 33),
+    "J_theta": (3, 18),
+    "J_pp": (3, 21),
+    "J_ptheta": (3, 18),
+    "J_raw": (3, 60),
+    "J_theta_raw": (3, 60),
+}
 
 
 class Raised:
@@ -102,6 +128,7 @@ def ok(x) -> bool:
 # ---------------------------------------------------------------------------------------------
 # output checks
 # ---------------------------------------------------------------------------------------------
+
 
 def _finite_array(a, where):
     a = np.asarray(a)
@@ -214,13 +241,18 @@ def check_pose_shape(name, p, out):
 # ---------------------------------------------------------------------------------------------
 
 HUGE = 1e100  # KD3: magnitudes of 1e154 and more give inf outputs (tested separately)
-special_floats = st.sampled_from([0.0, -0.0, 1e-320, 5e-324, -1e-300, 1e100, -1e100, 1e12, -1e12,
-                                  math.nan, math.inf, -math.inf])
+special_floats = st.sampled_from(
+    [0.0, -0.0, 1e-320, 5e-324, -1e-300, 1e100, -1e100, 1e12, -1e12, math.nan, math.inf, -math.inf]
+)
 ws_float = st.floats(-450.0, 450.0)
-any_float = st.one_of(ws_float, special_floats, st.floats(allow_nan=True, allow_infinity=True,
-                                                             min_value=None, max_value=None)
-                      .filter(lambda x: not math.isfinite(x) or abs(x) <= HUGE))
-safe_int = st.integers(-2 ** 64, 2 ** 64)  # KD2: larger ints raise OverflowError
+any_float = st.one_of(
+    ws_float,
+    special_floats,
+    st.floats(allow_nan=True, allow_infinity=True, min_value=None, max_value=None).filter(
+        lambda x: not math.isfinite(x) or abs(x) <= HUGE
+    ),
+)
+safe_int = st.integers(-(2**64), 2**64)  # KD2: larger ints raise OverflowError
 REAL_DTYPES = ["<f8", ">f8", "<f4", ">f4", "<f2", "<i4", ">i8", "<i2", "<u1", "<u8", ">u4"]
 OTHER_DTYPES = ["?", "<c16", "<U3", "<M8[D]", "<m8[s]", "S2"]
 
@@ -228,8 +260,13 @@ OTHER_DTYPES = ["?", "<c16", "<U3", "<M8[D]", "<m8[s]", "S2"]
 def bounded_array(dtype, shape):
     dt = np.dtype(dtype)
     if dt.kind == "f" and dt.itemsize == 8:  # float32 / float16 are bounded far below HUGE
-        return hnp.arrays(dt, shape, elements=hnp.from_dtype(dt, allow_nan=True, allow_infinity=True)
-                          .filter(lambda x: not math.isfinite(x) or abs(float(x)) <= HUGE))
+        return hnp.arrays(
+            dt,
+            shape,
+            elements=hnp.from_dtype(dt, allow_nan=True, allow_infinity=True).filter(
+                lambda x: not math.isfinite(x) or abs(float(x)) <= HUGE
+            ),
+        )
     return hnp.arrays(dt, shape)
 
 
@@ -240,38 +277,64 @@ def pose_like(width=3, scale=450.0):
     shape_any = hnp.array_shapes(min_dims=0, max_dims=3, min_side=0, max_side=4)
     elems = st.one_of(good, any_float)
     return st.one_of(
-        hnp.arrays(np.float64, shape_ok, elements=good),                       # valid (often reachable)
-        hnp.arrays(np.float64, shape_ok, elements=elems),                      # NaN, inf, huge
+        hnp.arrays(np.float64, shape_ok, elements=good),  # valid (often reachable)
+        hnp.arrays(np.float64, shape_ok, elements=elems),  # NaN, inf, huge
         st.sampled_from(REAL_DTYPES).flatmap(lambda dt: bounded_array(dt, st.one_of(shape_ok, shape_any))),
         st.sampled_from(OTHER_DTYPES).flatmap(lambda dt: hnp.arrays(np.dtype(dt), st.one_of(shape_ok, shape_any))),
-        hnp.arrays(np.float64, st.tuples(st.integers(0, 4), st.just(2 * width)), elements=good)
-        .map(lambda a: a[:, ::2]),                                              # non-contiguous
-        hnp.arrays(np.float64, st.tuples(st.just(width), st.integers(0, 4)), elements=good)
-        .map(lambda a: a.T),                                                    # Fortran order view
-        hnp.arrays(np.float64, st.tuples(st.integers(0, 4), st.just(width)), elements=good)
-        .map(lambda a: a[::-1]),                                                # negative strides
+        hnp.arrays(np.float64, st.tuples(st.integers(0, 4), st.just(2 * width)), elements=good).map(
+            lambda a: a[:, ::2]
+        ),  # non-contiguous
+        hnp.arrays(np.float64, st.tuples(st.just(width), st.integers(0, 4)), elements=good).map(
+            lambda a: a.T
+        ),  # Fortran order view
+        hnp.arrays(np.float64, st.tuples(st.integers(0, 4), st.just(width)), elements=good).map(
+            lambda a: a[::-1]
+        ),  # negative strides
         hnp.arrays(np.float64, shape_ok, elements=good).map(lambda a: a.astype(np.longdouble)),
-        st.lists(st.one_of(good, any_float, safe_int, st.booleans(), st.none(), st.text(max_size=2)),
-                 max_size=4),                                                   # lists, mixed
+        st.lists(
+            st.one_of(good, any_float, safe_int, st.booleans(), st.none(), st.text(max_size=2)), max_size=4
+        ),  # lists, mixed
         st.lists(st.lists(st.one_of(good, safe_int), min_size=0, max_size=4), max_size=3),  # ragged
-        st.lists(st.one_of(good, st.none(), st.text(max_size=2), safe_int), min_size=width, max_size=width)
-        .map(lambda x: np.array(x, dtype=object)),                              # object arrays
+        st.lists(st.one_of(good, st.none(), st.text(max_size=2), safe_int), min_size=width, max_size=width).map(
+            lambda x: np.array(x, dtype=object)
+        ),  # object arrays
         st.lists(good, min_size=width, max_size=width).map(lambda x: [fractions.Fraction(v) for v in x]),
         st.lists(good, min_size=width, max_size=width).map(lambda x: memoryview(np.array(x))),
-        st.one_of(good, safe_int, st.booleans(), st.none(), st.text(max_size=3), st.binary(max_size=3),
-                  st.just({1: 2}), st.just({1.0, 2.0, 3.0}), st.complex_numbers(max_magnitude=10),
-                  st.just(object())),
-        hnp.arrays(np.float64, (), elements=good),                              # 0-d arrays
-        st.just(np.zeros((0, width))), st.just(np.zeros((0, width), dtype=">f8")),   # empty batches
+        st.one_of(
+            good,
+            safe_int,
+            st.booleans(),
+            st.none(),
+            st.text(max_size=3),
+            st.binary(max_size=3),
+            st.just({1: 2}),
+            st.just({1.0, 2.0, 3.0}),
+            st.complex_numbers(max_magnitude=10),
+            st.just(object()),
+        ),
+        hnp.arrays(np.float64, (), elements=good),  # 0-d arrays
+        st.just(np.zeros((0, width))),
+        st.just(np.zeros((0, width), dtype=">f8")),  # empty batches
     )
 
 
-def hostile_real(valid=st.floats(0.0, 0.2), small=False):
+def hostile_real(valid=st.floats(0.0, 0.2), small=False):  # noqa: B008  (a strategy, built once)
     """Scalars for tolerances, thresholds, dimensions: mostly valid, some hostile."""
-    return st.one_of(valid, valid, any_float if not small else special_floats,
-                     st.integers(-3, 3), st.booleans(), st.none(), st.text(max_size=3),
-                     st.complex_numbers(max_magnitude=1), st.just([0.05]), st.just(np.float32(0.01)),
-                     st.just(np.array(0.01)), st.just(fractions.Fraction(1, 50)), st.just(decimal.Decimal("0.02")))
+    return st.one_of(
+        valid,
+        valid,
+        any_float if not small else special_floats,
+        st.integers(-3, 3),
+        st.booleans(),
+        st.none(),
+        st.text(max_size=3),
+        st.complex_numbers(max_magnitude=1),
+        st.just([0.05]),
+        st.just(np.float32(0.01)),
+        st.just(np.array(0.01)),
+        st.just(fractions.Fraction(1, 50)),
+        st.just(decimal.Decimal("0.02")),
+    )
 
 
 def machine_choice():
@@ -297,12 +360,14 @@ def in_workspace(m, margin=0.0):
             if rad > lim:
                 p[:2] *= lim / rad
         return p
+
     return hnp.arrays(np.float64, 3, elements=st.floats(0, 1)).map(build)
 
 
 # ---------------------------------------------------------------------------------------------
 # 1. hostile poses through every pose method
 # ---------------------------------------------------------------------------------------------
+
 
 def call_every_pose_method(m, p):
     results = {}
@@ -355,6 +420,7 @@ def test_hostile_joint_inputs(m, p):
 # 2. batch == loop
 # ---------------------------------------------------------------------------------------------
 
+
 @settings(FUZZ, max_examples=150)
 @given(data=st.data(), m=machine_choice(), n=st.integers(0, 6))
 def test_batch_equals_loop(data, m, n):
@@ -385,8 +451,9 @@ def test_batch_equals_loop(data, m, n):
             assert np.array_equal(batch, np.array(loop).reshape(batch.shape)), name
         elif name == "dvm":
             for k in DVM_SHAPES:
-                assert np.array_equal(getattr(batch, k), np.array([getattr(x, k) for x in loop]).reshape(
-                    (n,) + DVM_SHAPES[k])), k
+                assert np.array_equal(
+                    getattr(batch, k), np.array([getattr(x, k) for x in loop]).reshape((n,) + DVM_SHAPES[k])
+                ), k
         elif name == "worst_case":
             for f in dataclasses.fields(batch):
                 a = np.asarray(getattr(batch, f.name))
@@ -415,17 +482,24 @@ def test_batch_equals_loop(data, m, n):
 # 3. the exact model: hostile errors, and agreement with the linearisation
 # ---------------------------------------------------------------------------------------------
 
+
 @pytest.mark.filterwarnings("ignore:.*angles are in radians:UserWarning")
 @settings(FUZZ, max_examples=250)
 @given(data=st.data(), m=machine_choice())
 def test_hostile_pose_errors(data, m):
     p = data.draw(in_workspace(m, margin=0.02))
-    errors = data.draw(st.one_of(
-        hnp.arrays(np.float64, 60, elements=st.floats(-1e-3, 1e-3)),
-        hnp.arrays(np.float64, 60, elements=st.one_of(st.floats(-10, 10), any_float)),
-        hnp.arrays(np.float64, st.sampled_from([(59,), (61,), (0,), (1, 60), (2, 60), (0, 60), (60, 1), ()]),
-                   elements=st.floats(-1e-3, 1e-3)),
-        pose_like(width=60, scale=1e-3)))
+    errors = data.draw(
+        st.one_of(
+            hnp.arrays(np.float64, 60, elements=st.floats(-1e-3, 1e-3)),
+            hnp.arrays(np.float64, 60, elements=st.one_of(st.floats(-10, 10), any_float)),
+            hnp.arrays(
+                np.float64,
+                st.sampled_from([(59,), (61,), (0,), (1, 60), (2, 60), (0, 60), (60, 1), ()]),
+                elements=st.floats(-1e-3, 1e-3),
+            ),
+            pose_like(width=60, scale=1e-3),
+        )
+    )
     out = api(m.pose_error, p, errors)
     if not ok(out):
         return
@@ -438,7 +512,7 @@ def test_hostile_pose_errors(data, m):
             scale = np.abs(J).max() + 1
             err = np.abs(np.concatenate(out) - lin).max()
             # (observed: err < 10 scale^2 max|e|^2 over the workspaces)
-            assert err <= 100 * scale ** 2 * np.abs(e).max() ** 2 + 1e-12, (err, np.abs(e).max())
+            assert err <= 100 * scale**2 * np.abs(e).max() ** 2 + 1e-12, (err, np.abs(e).max())
 
 
 # ---------------------------------------------------------------------------------------------
@@ -446,15 +520,35 @@ def test_hostile_pose_errors(data, m):
 # ---------------------------------------------------------------------------------------------
 
 DIMS_VALID = {
-    "orthoglide": {"L": st.floats(150.0, 800.0), "d": st.floats(1.0, 200.0), "r": st.floats(1.0, 100.0),
-                   "a": st.one_of(st.none(), st.floats(300.0, 2000.0))},
-    "linear_delta": {"L": st.floats(150.0, 600.0), "R_a": st.floats(50.0, 300.0), "r_e": st.floats(1.0, 100.0),
-                     "d": st.floats(1.0, 100.0)},
+    "orthoglide": {
+        "L": st.floats(150.0, 800.0),
+        "d": st.floats(1.0, 200.0),
+        "r": st.floats(1.0, 100.0),
+        "a": st.one_of(st.none(), st.floats(300.0, 2000.0)),
+    },
+    "linear_delta": {
+        "L": st.floats(150.0, 600.0),
+        "R_a": st.floats(50.0, 300.0),
+        "r_e": st.floats(1.0, 100.0),
+        "d": st.floats(1.0, 100.0),
+    },
 }
-hostile_dim = st.one_of(special_floats, st.floats(-1e3, 1e3), st.floats(1e-300, 1e-3), st.floats(1e3, HUGE),
-                        st.integers(-3, 3), st.booleans(), st.none(), st.text(max_size=3),
-                        st.complex_numbers(max_magnitude=1), st.just([300.0]), st.just(np.float32(300.0)),
-                        st.just(np.array(300.0)), st.just(fractions.Fraction(600, 2)), st.just(decimal.Decimal("300")))
+hostile_dim = st.one_of(
+    special_floats,
+    st.floats(-1e3, 1e3),
+    st.floats(1e-300, 1e-3),
+    st.floats(1e3, HUGE),
+    st.integers(-3, 3),
+    st.booleans(),
+    st.none(),
+    st.text(max_size=3),
+    st.complex_numbers(max_magnitude=1),
+    st.just([300.0]),
+    st.just(np.float32(300.0)),
+    st.just(np.array(300.0)),
+    st.just(fractions.Fraction(600, 2)),
+    st.just(decimal.Decimal("300")),
+)
 
 
 @st.composite
@@ -495,8 +589,16 @@ def test_hostile_dimensions(spec, data):
     points.append(data.draw(near_workspace(m)))
     for p in points:
         res = {}
-        for name in ("inverse_kinematics", "mu", "nu", "nu_small_angle", "linkage_sensitivity",
-                     "velocity_transmission_factors", "raw_jacobian", "dvm"):
+        for name in (
+            "inverse_kinematics",
+            "mu",
+            "nu",
+            "nu_small_angle",
+            "linkage_sensitivity",
+            "velocity_transmission_factors",
+            "raw_jacobian",
+            "dvm",
+        ):
             res[name] = api(getattr(m, name), p)
         res["pose_error"] = api(m.pose_error, p, np.full(60, 1e-5))
         res["worst_case"] = api(m.worst_case, p, TOL)
@@ -509,41 +611,65 @@ def test_hostile_dimensions(spec, data):
             if ok(fk):
                 back = api(m.inverse_kinematics, fk)
                 assert ok(back), back.exc
-                np.testing.assert_allclose(back, res["inverse_kinematics"], atol=1e-6 * max(1.0, *m.dimensions.values()))
+                np.testing.assert_allclose(
+                    back, res["inverse_kinematics"], atol=1e-6 * max(1.0, *m.dimensions.values())
+                )
 
 
 # ---------------------------------------------------------------------------------------------
 # 5. hostile tolerances
 # ---------------------------------------------------------------------------------------------
 
+
 def values_strategy():
     lengths = st.sampled_from([(60,), (33,), (0,), (1,), (32,), (34,), (59,), (61,), (60, 1), (2, 60), ()])
     return st.one_of(
-        st.none(), st.none(),
+        st.none(),
+        st.none(),
         hnp.arrays(np.float64, st.sampled_from([(60,), (33,)]), elements=st.floats(0.0, 0.1)),
         hnp.arrays(np.float64, lengths, elements=st.one_of(st.floats(-0.1, 0.1), any_float)),
         hnp.arrays(np.float64, st.sampled_from([(60,), (33,)]), elements=st.floats(0.0, HUGE)),
         st.sampled_from(REAL_DTYPES).flatmap(lambda dt: bounded_array(dt, st.sampled_from([(60,), (33,)]))),
-        st.just([0.05] * 60), st.just(np.zeros(60, dtype=bool)), st.just("0.05"), st.just(np.zeros(60, dtype=object)),
-        st.just(np.array([None] * 60)), st.just(0.05),
+        st.just([0.05] * 60),
+        st.just(np.zeros(60, dtype=bool)),
+        st.just("0.05"),
+        st.just(np.zeros(60, dtype=object)),
+        st.just(np.array([None] * 60)),
+        st.just(0.05),
     )
 
 
 def tolerance_kwargs():
-    return st.fixed_dictionaries({}, optional={
-        "length": hostile_real(), "angle": hostile_real(st.floats(0.0, 0.01)),
-        "distribution": st.sampled_from(["normal", "uniform", "truncnormal", "Normal", "gauss", "", None, 1]),
-        "k_sigma": st.one_of(st.floats(1e-3, 1e3), st.sampled_from([3.0, 0.0, -1.0, math.nan, math.inf, 1e100]),
-                             st.booleans(), st.none(), st.text(max_size=2), st.integers(-2, 6)),  # KD4: >= 1e-3
-        "parameters": st.sampled_from(["raw", "paper", "raw", "paper", "Raw", "foo", None, 3]),
-        "values": values_strategy()})
+    return st.fixed_dictionaries(
+        {},
+        optional={
+            "length": hostile_real(),
+            "angle": hostile_real(st.floats(0.0, 0.01)),
+            "distribution": st.sampled_from(["normal", "uniform", "truncnormal", "Normal", "gauss", "", None, 1]),
+            "k_sigma": st.one_of(
+                st.floats(1e-3, 1e3),
+                st.sampled_from([3.0, 0.0, -1.0, math.nan, math.inf, 1e100]),
+                st.booleans(),
+                st.none(),
+                st.text(max_size=2),
+                st.integers(-2, 6),
+            ),  # KD4: >= 1e-3
+            "parameters": st.sampled_from(["raw", "paper", "raw", "paper", "Raw", "foo", None, 3]),
+            "values": values_strategy(),
+        },
+    )
 
 
 @pytest.mark.filterwarnings("ignore:.*angles are in radians:UserWarning")
 @pytest.mark.filterwarnings("ignore:.*exact-model samples failed:UserWarning")
 @settings(FUZZ, max_examples=500)
-@given(kw=tolerance_kwargs(), m=machine_choice(), which=st.sampled_from(["Q", "O", "rand"]), data=st.data(),
-       model=st.sampled_from(["linear", "exact"]))
+@given(
+    kw=tolerance_kwargs(),
+    m=machine_choice(),
+    which=st.sampled_from(["Q", "O", "rand"]),
+    data=st.data(),
+    model=st.sampled_from(["linear", "exact"]),
+)
 def test_hostile_tolerances(kw, m, which, data, model):
     tol = api(pkmsens.Tolerances, **kw)
     if not ok(tol):
@@ -570,7 +696,7 @@ def test_hostile_tolerances(kw, m, which, data, model):
 
 MC_VALID = {
     "n": st.one_of(st.integers(1, 300), st.integers(1, 3)),
-    "seed": st.integers(0, 2 ** 64 - 1),
+    "seed": st.integers(0, 2**64 - 1),
     "threads": st.integers(0, 4),
     "model": st.sampled_from(["linear", "exact"]),
     "position": st.one_of(st.none(), st.floats(0.0, 2.0)),
@@ -582,20 +708,32 @@ MC_VALID = {
 }
 MC_HOSTILE = {
     # KD1: n never in [2**64 - 8191, 2**64); the default n = 10**6 is too slow to fuzz
-    "n": st.one_of(st.sampled_from([0, -1, -(2 ** 70), 2 ** 64, 2 ** 70]), st.just(1.0), st.just(True),
-                   st.just("10"), st.none(), st.just(np.int64(7)), st.just(np.uint8(5))),
-    "seed": st.one_of(st.sampled_from([-1, 2 ** 64, 2 ** 100]), st.just(1.5), st.just(False), st.none(),
-                      st.just(np.uint64(2 ** 63))),
-    "threads": st.one_of(st.sampled_from([-1, 64, 2 ** 31 - 1, 2 ** 31, 2 ** 40]), st.just(1.0), st.none(), st.just(True)),
+    "n": st.one_of(
+        st.sampled_from([0, -1, -(2**70), 2**64, 2**70]),
+        st.just(1.0),
+        st.just(True),
+        st.just("10"),
+        st.none(),
+        st.just(np.int64(7)),
+        st.just(np.uint8(5)),
+    ),
+    "seed": st.one_of(
+        st.sampled_from([-1, 2**64, 2**100]), st.just(1.5), st.just(False), st.none(), st.just(np.uint64(2**63))
+    ),
+    "threads": st.one_of(st.sampled_from([-1, 64, 2**31 - 1, 2**31, 2**40]), st.just(1.0), st.none(), st.just(True)),
     "model": st.sampled_from(["Linear", "", None, "exact ", 0]),
     "position": hostile_real(st.floats(0.0, 2.0)),
     "orientation": hostile_real(st.floats(0.0, 0.02)),
-    "bins": st.one_of(st.sampled_from([0, -5, 10 ** 6, 10 ** 6 + 1, 2 ** 40]), st.just(2.0), st.none()),
+    "bins": st.one_of(st.sampled_from([0, -5, 10**6, 10**6 + 1, 2**40]), st.just(2.0), st.none()),
     "keep_samples": st.sampled_from([None, "yes", 0, 1.0]),
     "gaussian_shortcut": st.sampled_from([None, "no", 0]),
-    "histogram_range": st.one_of(st.tuples(hostile_real(st.floats(1e-4, 5.0)), hostile_real(st.floats(1e-6, 0.05))),
-                                 st.lists(st.floats(0.01, 1.0), max_size=3), st.just(np.array([0.5, 0.01])),
-                                 st.just("1,1"), st.just(1.0)),
+    "histogram_range": st.one_of(
+        st.tuples(hostile_real(st.floats(1e-4, 5.0)), hostile_real(st.floats(1e-6, 0.05))),
+        st.lists(st.floats(0.01, 1.0), max_size=3),
+        st.just(np.array([0.5, 0.01])),
+        st.just("1,1"),
+        st.just(1.0),
+    ),
 }
 
 
@@ -610,10 +748,20 @@ def mc_kwargs(draw):
 
 
 @settings(FUZZ, max_examples=400)
-@given(kw=mc_kwargs(), m=machine_choice(), tol=st.sampled_from(TOLS),
-       q=st.one_of(st.floats(0, 1), hnp.arrays(np.float64, hnp.array_shapes(min_dims=0, max_dims=2, max_side=3),
-                                               elements=st.floats(0, 1)),
-                   any_float, st.none(), st.text(max_size=2), st.booleans(), st.lists(st.floats(-1, 2), max_size=3)))
+@given(
+    kw=mc_kwargs(),
+    m=machine_choice(),
+    tol=st.sampled_from(TOLS),
+    q=st.one_of(
+        st.floats(0, 1),
+        hnp.arrays(np.float64, hnp.array_shapes(min_dims=0, max_dims=2, max_side=3), elements=st.floats(0, 1)),
+        any_float,
+        st.none(),
+        st.text(max_size=2),
+        st.booleans(),
+        st.lists(st.floats(-1, 2), max_size=3),
+    ),
+)
 def test_hostile_monte_carlo_options(kw, m, tol, q):
     p = list(m.points.values())[-1]
     r = api(m.monte_carlo, p, tol, **kw)
@@ -640,13 +788,20 @@ def test_hostile_monte_carlo_options(kw, m, tol, q):
 # 7. linearity of the linear model in the tolerances (same seed)
 # ---------------------------------------------------------------------------------------------
 
+
 @pytest.mark.filterwarnings("ignore:.*angles are in radians:UserWarning")
 @pytest.mark.filterwarnings("ignore:.*exact-model samples failed:UserWarning")
 @settings(FUZZ, max_examples=120)
-@given(data=st.data(), m=machine_choice(), dist=st.sampled_from(["normal", "uniform", "truncnormal"]),
-       parameters=st.sampled_from(["raw", "paper"]), seed=st.integers(0, 2 ** 64 - 1),
-       factor=st.sampled_from([2.0, 0.5, 4.0, 0.25]), k_sigma=st.sampled_from([3.0, 2.0, 1.5, 6.0]),
-       threads=st.integers(0, 3))
+@given(
+    data=st.data(),
+    m=machine_choice(),
+    dist=st.sampled_from(["normal", "uniform", "truncnormal"]),
+    parameters=st.sampled_from(["raw", "paper"]),
+    seed=st.integers(0, 2**64 - 1),
+    factor=st.sampled_from([2.0, 0.5, 4.0, 0.25]),
+    k_sigma=st.sampled_from([3.0, 2.0, 1.5, 6.0]),
+    threads=st.integers(0, 3),
+)
 def test_linear_samples_scale_with_tolerances(data, m, dist, parameters, seed, factor, k_sigma, threads):
     count = 60 if parameters == "raw" else 33
     # no subnormal tolerances: there, scaling by a power of two is not exact
@@ -663,8 +818,12 @@ def test_linear_samples_scale_with_tolerances(data, m, dist, parameters, seed, f
     assert np.array_equal(factor * r1.samples, r2.samples)
     # any factor: equal to round-off
     c = data.draw(st.floats(0.1, 10.0))
-    r3 = api(m.monte_carlo, p, api(pkmsens.Tolerances, values=c * values, distribution=dist,
-                                   parameters=parameters, k_sigma=k_sigma), **kw)
+    r3 = api(
+        m.monte_carlo,
+        p,
+        api(pkmsens.Tolerances, values=c * values, distribution=dist, parameters=parameters, k_sigma=k_sigma),
+        **kw,
+    )
     ref = c * r1.samples
     atol = 1e-13 * np.abs(ref).max(axis=0)  # per output (mm, rad): sums of 60 terms cancel
     assert np.all(np.abs(r3.samples - ref) <= 1e-12 * np.abs(ref) + atol)
@@ -677,9 +836,15 @@ def test_linear_samples_scale_with_tolerances(data, m, dist, parameters, seed, f
 # 8. the worst case bounds every sample and every vertex
 # ---------------------------------------------------------------------------------------------
 
+
 @settings(FUZZ, max_examples=120)
-@given(data=st.data(), m=machine_choice(), dist=st.sampled_from(["uniform", "truncnormal"]),
-       parameters=st.sampled_from(["raw", "paper"]), seed=st.integers(0, 2 ** 32))
+@given(
+    data=st.data(),
+    m=machine_choice(),
+    dist=st.sampled_from(["uniform", "truncnormal"]),
+    parameters=st.sampled_from(["raw", "paper"]),
+    seed=st.integers(0, 2**32),
+)
 def test_worst_case_bounds_every_sample(data, m, dist, parameters, seed):
     count = 60 if parameters == "raw" else 33
     values = data.draw(hnp.arrays(np.float64, count, elements=st.one_of(st.floats(0.0, 0.1), st.just(0.0))))
@@ -709,15 +874,14 @@ def test_worst_case_bounds_every_sample(data, m, dist, parameters, seed):
 @pytest.mark.filterwarnings("ignore:.*angles are in radians:UserWarning")
 @pytest.mark.filterwarnings("ignore:.*exact-model samples failed:UserWarning")
 @settings(FUZZ, max_examples=100)
-@given(data=st.data(), m=machine_choice(), parameters=st.sampled_from(["raw", "paper"]),
-       exponent=st.integers(-900, 20))
+@given(data=st.data(), m=machine_choice(), parameters=st.sampled_from(["raw", "paper"]), exponent=st.integers(-900, 20))
 def test_worst_case_is_homogeneous(data, m, parameters, exponent):
     """wc(c t) = c wc(t), from the cap of 1e6 down to the smallest floats (no underflow to 0)."""
     count = 60 if parameters == "raw" else 33
     values = data.draw(hnp.arrays(np.float64, count, elements=st.one_of(st.floats(1e-6, 0.1), st.just(0.0))))
     assume(values.max() > 0)
     p = data.draw(in_workspace(m, 0.02))
-    c = 2.0 ** exponent
+    c = 2.0**exponent
     w1 = api(m.worst_case, p, api(pkmsens.Tolerances, values=values, parameters=parameters))
     assume(ok(w1))
     big = values * c
@@ -743,6 +907,7 @@ def _paper_theta_map(J_theta):
 # 9. symmetry between the legs
 # ---------------------------------------------------------------------------------------------
 
+
 def _flipped_legs(m):
     """Legs whose frame is the image of R_1 under the cyclic symmetry x -> y -> z, turned by 180
     degrees about the guide (R_i = S^i R_1 diag(1, -1, -1))."""
@@ -766,9 +931,19 @@ def per_leg_norms(M, per_leg):
 
 
 @settings(FUZZ, max_examples=150)
-@given(t=st.floats(-73.21, 126.79), data=st.data(),
-       dims=st.fixed_dictionaries({}, optional={"L": st.floats(290.0, 400.0), "d": st.floats(20.0, 120.0),
-                                                "r": st.floats(5.0, 60.0), "a": st.floats(420.0, 800.0)}))
+@given(
+    t=st.floats(-73.21, 126.79),
+    data=st.data(),
+    dims=st.fixed_dictionaries(
+        {},
+        optional={
+            "L": st.floats(290.0, 400.0),
+            "d": st.floats(20.0, 120.0),
+            "r": st.floats(5.0, 60.0),
+            "a": st.floats(420.0, 800.0),
+        },
+    ),
+)
 def test_orthoglide_legs_are_symmetric(t, data, dims):
     m = api(pkmsens.Orthoglide, **dims)
     p = np.array([t, t, t])
@@ -800,7 +975,9 @@ def test_orthoglide_legs_are_symmetric(t, data, dims):
             np.testing.assert_allclose(b, a, rtol=1e-9, atol=1e-12 * (1 + np.abs(a).max()))
     a, b = api(m.worst_case, q, tol), api(m.worst_case, qc, tol)
     if ok(a):
-        assert math.isclose(a.position, b.position, rel_tol=1e-9) and math.isclose(a.orientation, b.orientation, rel_tol=1e-9)
+        assert math.isclose(a.position, b.position, rel_tol=1e-9) and math.isclose(
+            a.orientation, b.orientation, rel_tol=1e-9
+        )
     if tol.distribution == "normal":
         a, b = api(m.probability, q, tol), api(m.probability, qc, tol)
         if ok(a):
@@ -833,10 +1010,17 @@ def test_linear_delta_towers_are_symmetric(data, m, turns):
 # 10. reproducibility across thread counts, and concurrent callers
 # ---------------------------------------------------------------------------------------------
 
+
 @settings(FUZZ, max_examples=40)
-@given(m=machine_choice(), tol=st.sampled_from(TOLS), seed=st.integers(0, 2 ** 64 - 1),
-       threads=st.integers(2, 5), model=st.sampled_from(["linear", "exact"]), n=st.integers(8193, 20000),
-       shortcut=st.booleans())
+@given(
+    m=machine_choice(),
+    tol=st.sampled_from(TOLS),
+    seed=st.integers(0, 2**64 - 1),
+    threads=st.integers(2, 5),
+    model=st.sampled_from(["linear", "exact"]),
+    n=st.integers(8193, 20000),
+    shortcut=st.booleans(),
+)
 def test_same_seed_any_thread_count(m, tol, seed, threads, model, n, shortcut):
     assume(not (model == "exact" and tol.parameters == "paper"))
     p = list(m.points.values())[-1]
@@ -868,6 +1052,7 @@ def test_concurrent_callers_get_the_sequential_results():
 # 11. empty batches: what the API does today (consistent empty results, no garbage)
 # ---------------------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("m", [OG, LD], ids=["orthoglide", "linear_delta"])
 def test_empty_batches(m):
     E = np.zeros((0, 3))
@@ -893,6 +1078,7 @@ def test_empty_batches(m):
 # defects the fuzzing found, fixed since: kept as regression tests
 # ---------------------------------------------------------------------------------------------
 
+
 def _run(code):
     return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True, timeout=120)
 
@@ -909,22 +1095,30 @@ def test_fixed_defect_huge_n_segfaults():
     assert res.returncode == 0 and "raised" in res.stdout, (res.returncode, res.stderr[-500:])
 
 
-@pytest.mark.parametrize("call", [
-    lambda: OG.mu([10 ** 400, 0, 0]),
-    lambda: pkmsens.Orthoglide(L=10 ** 400),
-    lambda: pkmsens.Tolerances(length=10 ** 400),
-    lambda: OG.probability(OG.O, TOL, position=10 ** 400),
-    lambda: OG.pose_error(OG.O, [10 ** 400] + [0] * 59),
-], ids=["pose", "dimension", "tolerance", "threshold", "errors"])
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: OG.mu([10**400, 0, 0]),
+        lambda: pkmsens.Orthoglide(L=10**400),
+        lambda: pkmsens.Tolerances(length=10**400),
+        lambda: OG.probability(OG.O, TOL, position=10**400),
+        lambda: OG.pose_error(OG.O, [10**400] + [0] * 59),
+    ],
+    ids=["pose", "dimension", "tolerance", "threshold", "errors"],
+)
 def test_fixed_defect_big_int_overflow(call):
     with pytest.raises((ValueError, TypeError)):
         call()
 
 
-@pytest.mark.parametrize("call", [
-    lambda: pkmsens.Orthoglide(a=1e200).mu(OG.Q2),
-    lambda: pkmsens.Orthoglide(r=1e200).mu(OG.Q2),
-], ids=["mu-a", "mu-r"])
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: pkmsens.Orthoglide(a=1e200).mu(OG.Q2),
+        lambda: pkmsens.Orthoglide(r=1e200).mu(OG.Q2),
+    ],
+    ids=["mu-a", "mu-r"],
+)
 def test_fixed_defect_huge_magnitudes_give_inf(call):
     try:
         out = call()
@@ -968,6 +1162,7 @@ def test_fixed_defect_linear_mc_overflow(dist):
 # ---------------------------------------------------------------------------------------------
 # the call count (runs last in file order)
 # ---------------------------------------------------------------------------------------------
+
 
 def test_zz_call_count(request):
     mine = [item for item in request.session.items if getattr(item, "module", None) is request.module]

@@ -2,6 +2,7 @@
 linear model, kinematics against the closed-form inverse kinematics, and the command line. The
 generic checks (finite differences, both DVM routes, round trips, the threefold symmetry) run on
 every machine in test_machine_battery.py."""
+
 from __future__ import annotations
 
 import subprocess
@@ -56,7 +57,7 @@ def Rz(deg):
 
 def s0(m):
     """Height of a rod at the centre: sqrt(L^2 - (R_a - r_e)^2)."""
-    return np.sqrt(m.L ** 2 - (m.R_a - m.r_e) ** 2)
+    return np.sqrt(m.L**2 - (m.R_a - m.r_e) ** 2)
 
 
 # ---- the machine of docs/math.md#linear-delta --------------------------------------------------------------------
@@ -69,8 +70,8 @@ def test_machine_file_is_spec_6_1(ld):
     assert tuple(ws["lo"]) == (-115.0, -115.0, 0.0) and tuple(ws["hi"]) == (115.0, 115.0, 250.0)
     for i, th in enumerate(np.deg2rad(THETA_DEG)):
         R = ld.leg_frames[i]
-        np.testing.assert_allclose(R[:, 0], [0, 0, 1], atol=1e-15)                     # guide u
-        np.testing.assert_allclose(R[:, 1], [np.cos(th), np.sin(th), 0], atol=1e-15)   # radial
+        np.testing.assert_allclose(R[:, 0], [0, 0, 1], atol=1e-15)  # guide u
+        np.testing.assert_allclose(R[:, 1], [np.cos(th), np.sin(th), 0], atol=1e-15)  # radial
         np.testing.assert_allclose(R[:, 2], [-np.sin(th), np.cos(th), 0], atol=1e-15)  # tangential
     m = pkmsens.machine("linear_delta", L=250.0, d=40.0)
     assert m.dimensions == {"L": 250.0, "R_a": 164.4, "r_e": 30.0, "d": 40.0}
@@ -83,7 +84,7 @@ def closed_form_ik(m, P):
     for th in np.deg2rad(THETA_DEG):
         y = np.array([np.cos(th), np.sin(th)])
         perp = P[:, :2] - (m.R_a - m.r_e) * y
-        rho.append(P[:, 2] + np.sqrt(m.L ** 2 - (perp ** 2).sum(axis=1)))
+        rho.append(P[:, 2] + np.sqrt(m.L**2 - (perp**2).sum(axis=1)))
     return np.column_stack(rho)
 
 
@@ -189,8 +190,9 @@ def test_tower_angle_error_has_no_first_order_effect_at_the_centre(ld, leg):
     # Off the axis, along the tower's tangential direction: first order, growing with the offset.
     th = np.deg2rad(THETA_DEG[leg - 1])
     tangential = np.array([-np.sin(th), np.cos(th), 0.0])
-    off = [np.linalg.norm(ld.dvm(np.array([0, 0, 100]) + t * tangential).J_raw[:, col("daz", leg)])
-           for t in (10.0, 30.0)]
+    off = [
+        np.linalg.norm(ld.dvm(np.array([0, 0, 100]) + t * tangential).J_raw[:, col("daz", leg)]) for t in (10.0, 30.0)
+    ]
     assert off[0] > 0.01 and off[1] / off[0] == pytest.approx(3, rel=0.05)
 
 
@@ -230,20 +232,21 @@ def test_firmware_calibration_parameters_are_raw_parameters(ld, rng):
     """Endstop offset = drho, delta radius = day, tower angle beta = daz / (R_a - r_e), arm length =
     dL1 = dL2: the firmware model's derivatives (central differences) equal the J_raw columns."""
     D = ld.R_a - ld.r_e
-    nominal = dict(radius=np.full(3, D), angle_deg=np.array(THETA_DEG), arm=np.full(3, ld.L),
-                   endstop=np.zeros(3))
+    nominal = dict(radius=np.full(3, D), angle_deg=np.array(THETA_DEG), arm=np.full(3, ld.L), endstop=np.zeros(3))
     h = 1e-6
     for p in np.vstack([[[0, 0, 100]], cylinder_poses(rng, 6)]):
         rho = ld.inverse_kinematics(p)
         np.testing.assert_allclose(firmware_forward(rho, **nominal), p, atol=1e-9)
         J = ld.dvm(p).J_raw
         for leg in range(3):
+
             def fd(key, step):
                 plus = {k: v.copy() for k, v in nominal.items()}
                 minus = {k: v.copy() for k, v in nominal.items()}
                 plus[key][leg] += step
                 minus[key][leg] -= step
                 return (firmware_forward(rho, **plus) - firmware_forward(rho, **minus)) / (2 * h)
+
             i = leg + 1
             np.testing.assert_allclose(fd("endstop", h), J[:, col("drho", i)], atol=1e-6)
             np.testing.assert_allclose(fd("radius", h), J[:, col("day", i)], atol=1e-6)

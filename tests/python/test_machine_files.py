@@ -4,6 +4,7 @@ malformed file with a message naming the key, and derives a valid one.
 Most cases call derive.machine.load directly (fast); a few run `python -m derive` as a user
 would (exit status and stderr), and one valid machine is derived once for the whole module.
 """
+
 from __future__ import annotations
 
 import copy
@@ -13,10 +14,10 @@ import pathlib
 import re
 import subprocess
 import sys
-import tomllib
 
 import pytest
 import sympy
+import tomllib
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 if str(ROOT) not in sys.path:  # derive/ lives at the repository root
@@ -81,8 +82,9 @@ def write(tmp_path, data_or_text, name="machine.toml") -> pathlib.Path:
 
 
 def derive(*args, timeout=600):
-    return subprocess.run([sys.executable, "-m", "derive", *map(str, args)], cwd=ROOT,
-                          capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "derive", *map(str, args)], cwd=ROOT, capture_output=True, text=True, timeout=timeout
+    )
 
 
 # ---- the malformed cases: (id, mutation of the Orthoglide's data, key the message must name, and
@@ -93,6 +95,7 @@ def _set(path, value):
         for k in head:
             d = d[k]
         d[last] = value
+
     return mutate
 
 
@@ -102,14 +105,15 @@ def _del(path):
         for k in head:
             d = d[k]
         del d[last]
+
     return mutate
 
 
 def _cylinder_without(key):
     def mutate(d):
-        d["workspace"] = {"type": "cylinder", "radius": 100.0, "z": [0.0, 200.0],
-                          "points": {"O": [0, 0, 0]}}
+        d["workspace"] = {"type": "cylinder", "radius": 100.0, "z": [0.0, 200.0], "points": {"O": [0, 0, 0]}}
         del d["workspace"][key]
+
     return mutate
 
 
@@ -126,17 +130,29 @@ MALFORMED = [
     ("missing default", _set(["dimensions", "r"], {"doc": "no default"}), "dimensions.r.default", "missing"),
     ("negative default", _set(["dimensions", "r", "default"], -31.0), "dimensions.r.default", "> 0"),
     ("default not a number", _set(["dimensions", "r", "default"], "31"), "dimensions.r.default", "number"),
-    ("derived: unknown symbol", _set(["dimensions", "a", "derived"], "r + L + b"), "dimensions.a.derived",
-     "unknown symbol"),
+    (
+        "derived: unknown symbol",
+        _set(["dimensions", "a", "derived"], "r + L + b"),
+        "dimensions.a.derived",
+        "unknown symbol",
+    ),
     ("linkage names no dimension", _set(["linkage", "a"], "b"), "linkage.a", "dimension"),
     ("missing [linkage]", _del(["linkage"]), "linkage", "missing"),
-    ("non-orthonormal legs[1].R", _set(["legs", 1, "R"], [[0, 0, -1], [1, 0.1, 0], [0, -1, 0]]), "legs[1].R",
-     "orthonormal"),
+    (
+        "non-orthonormal legs[1].R",
+        _set(["legs", 1, "R"], [[0, 0, -1], [1, 0.1, 0], [0, -1, 0]]),
+        "legs[1].R",
+        "orthonormal",
+    ),
     ("determinant -1", _set(["legs", 2, "R"], [[0, 1, 0], [0, 0, 1], [-1, 0, 0]]), "legs[2].R", "determinant"),
     ("R with 2 rows", _set(["legs", 0, "R"], [[1, 0, 0], [0, 1, 0]]), "legs[0].R", "3 rows"),
     ("R row with 2 entries", _set(["legs", 0, "R"], [[1, 0, 0], [0, 1], [0, 0, 1]]), "legs[0].R[1]", "3 entries"),
-    ("R entry names a dimension", _set(["legs", 0, "R"], [["a", 0, 0], [0, 1, 0], [0, 0, 1]]), "legs[0].R[0][0]",
-     "unknown symbol"),
+    (
+        "R entry names a dimension",
+        _set(["legs", 0, "R"], [["a", 0, 0], [0, 1, 0], [0, 0, 1]]),
+        "legs[0].R[0][0]",
+        "unknown symbol",
+    ),
     ("unknown branch", _set(["legs", 0, "branch"], "sideways"), "legs[0].branch", "unknown branch"),
     ("missing branch", _del(["legs", 1, "branch"]), "legs[1].branch", "missing"),
     ("unknown top-level key", _set(["joints"], {"type": "prismatic"}), "joints", "unknown key"),
@@ -180,7 +196,7 @@ def test_load_rejects_malformed_file_naming_the_key(tmp_path, mutate, key, why):
 
 
 def test_load_rejects_invalid_toml_and_missing_file(tmp_path):
-    bad = write(tmp_path, ORTHOGLIDE.read_text().replace('name = "orthoglide"', 'name = orthoglide'))
+    bad = write(tmp_path, ORTHOGLIDE.read_text().replace('name = "orthoglide"', "name = orthoglide"))
     with pytest.raises(mf.MachineFileError, match="not valid TOML"):
         mf.load(bad)
     with pytest.raises(mf.MachineFileError, match="no such machine file"):
@@ -287,14 +303,17 @@ def test_valid_copy_generates_the_committed_code(derived_copy):
     assert proc.returncode == 0, proc.stderr
     committed = (ROOT / "generated" / "pkmsens" / "gen" / "orthoglide.hpp").read_text()
     fresh = (out / "orthoglide.hpp").read_text()
-    assert fresh == committed.replace('machines/orthoglide.toml', 'orthoglide.toml')
+    assert fresh == committed.replace("machines/orthoglide.toml", "orthoglide.toml")
 
 
 # ---- gaps found while writing these tests, now fixed ----------------------------------------------
 GAPS = [
     ("unknown key in [machine]", _set(["machine", "autor"], "x"), "machine.autor"),
-    ("unknown key in a dimension (typo of 'derived')",
-     lambda d: d["dimensions"]["a"].update(derivd=d["dimensions"]["a"].pop("derived")), "dimensions.a.derivd"),
+    (
+        "unknown key in a dimension (typo of 'derived')",
+        lambda d: d["dimensions"]["a"].update(derivd=d["dimensions"]["a"].pop("derived")),
+        "dimensions.a.derivd",
+    ),
     ("unknown key in [linkage]", _set(["linkage", "L"], "L"), "linkage.L"),
     ("unknown key in [workspace]", _set(["workspace", "radius"], 50.0), "workspace.radius"),
     ("C++ keyword as machine name", _set(["machine", "name"], "class"), "machine.name"),
@@ -334,10 +353,34 @@ def test_readme_documents_the_format():
     section = (ROOT / "docs" / "machine-files.md").read_text()
     blocks = re.findall(r"```toml\n(.*?)```", section, re.S)
     assert blocks and tomllib.loads(blocks[0]) == orthoglide_data()
-    for key in ("name", "class_name", "description", "default", "doc", "derived", "[linkage]", "[[legs]]",
-                "legs.R", "legs.a0", "legs.c0", "legs.branch", "legs.h", "legs.k", '"behind"', '"ahead"',
-                '"box"', '"cylinder"', "lo", "hi", "radius", "z = [z_min, z_max]", "[workspace.points]",
-                "python -m derive", "pkmsens.machine(", "Machine::create("):
+    for key in (
+        "name",
+        "class_name",
+        "description",
+        "default",
+        "doc",
+        "derived",
+        "[linkage]",
+        "[[legs]]",
+        "legs.R",
+        "legs.a0",
+        "legs.c0",
+        "legs.branch",
+        "legs.h",
+        "legs.k",
+        '"behind"',
+        '"ahead"',
+        '"box"',
+        '"cylinder"',
+        "lo",
+        "hi",
+        "radius",
+        "z = [z_min, z_max]",
+        "[workspace.points]",
+        "python -m derive",
+        "pkmsens.machine(",
+        "Machine::create(",
+    ):
         assert key in section, key
 
 
@@ -348,17 +391,32 @@ def test_derive_never_overwrites_or_checks_hand_written_headers(tmp_path):
     (out / "my_helper.hpp").write_text("// mine\n")
     (out / "machines.hpp").write_text("// also mine\n")
     src = ROOT / "machines" / "orthoglide.toml"
-    proc = subprocess.run([sys.executable, "-m", "derive", "--machines", str(src), "--out", str(out)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [sys.executable, "-m", "derive", "--machines", str(src), "--out", str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode != 0 and "refusing to overwrite" in proc.stderr
     assert (out / "machines.hpp").read_text() == "// also mine\n"
     (out / "machines.hpp").unlink()
-    proc = subprocess.run([sys.executable, "-m", "derive", "--machines", str(src), "--out", str(out)],
-                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [sys.executable, "-m", "derive", "--machines", str(src), "--out", str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stderr
     assert (out / "my_helper.hpp").read_text() == "// mine\n"
-    proc = subprocess.run([sys.executable, "-m", "derive", "--machines", str(src), "--out", str(out), "--check"],
-                          cwd=ROOT, capture_output=True, text=True, timeout=600)
+    proc = subprocess.run(
+        [sys.executable, "-m", "derive", "--machines", str(src), "--out", str(out), "--check"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stdout
 
 

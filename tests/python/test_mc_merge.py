@@ -2,6 +2,7 @@
 results are plain data (pickle, to_dict); threads=0 follows the affinity mask and
 PKMSENS_NUM_THREADS. mean and std are checked against exact rational arithmetic on the kept
 samples (an independent computation, not the code's own output)."""
+
 from __future__ import annotations
 
 import math
@@ -17,8 +18,19 @@ import pytest
 import pkmsens
 from pkmsens._mc_result import MonteCarloResult
 
-STATS = ("n", "n_ok", "n_failed", "mean", "std", "max", "p_position", "p_orientation", "se_position",
-         "se_orientation", "overflow")
+STATS = (
+    "n",
+    "n_ok",
+    "n_failed",
+    "mean",
+    "std",
+    "max",
+    "p_position",
+    "p_orientation",
+    "se_position",
+    "se_orientation",
+    "overflow",
+)
 
 
 @pytest.fixture(scope="module")
@@ -39,8 +51,16 @@ def same_stats(a: MonteCarloResult, b: MonteCarloResult):
     assert np.array_equal(np.array(a.quantile(qs)), np.array(b.quantile(qs)))
 
 
-@pytest.mark.parametrize("kw", [dict(), dict(gaussian_shortcut=False), dict(model="exact"),
-                                dict(distribution="uniform"), dict(distribution="truncnormal")])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(),
+        dict(gaussian_shortcut=False),
+        dict(model="exact"),
+        dict(distribution="uniform"),
+        dict(distribution="truncnormal"),
+    ],
+)
 def test_split_anywhere_any_order_is_bit_identical(m, kw):
     kw = dict(kw)
     tol = pkmsens.Tolerances(distribution=kw.pop("distribution", "normal"))
@@ -49,14 +69,17 @@ def test_split_anywhere_any_order_is_bit_identical(m, kw):
     rng = np.random.default_rng(1)
     cuts = np.sort(rng.choice(np.arange(1, n), size=4, replace=False))  # cuts anywhere, not at chunk edges
     bounds = [0, *cuts.tolist(), n]
-    parts = [m.monte_carlo(m.Q2, tol, n=b - a, seed=11, threads=1 + (i % 2), first_sample=a, **kw)
-             for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:]))]
+    parts = [
+        m.monte_carlo(m.Q2, tol, n=b - a, seed=11, threads=1 + (i % 2), first_sample=a, **kw)
+        for i, (a, b) in enumerate(zip(bounds[:-1], bounds[1:]))
+    ]
     order = rng.permutation(len(parts))
     merged = MonteCarloResult.merge(*[parts[i] for i in order])
     same_stats(merged, whole)
     # nested merges in another order
-    nested = MonteCarloResult.merge(MonteCarloResult.merge(parts[4], parts[0]),
-                                    MonteCarloResult.merge(parts[2], parts[1], parts[3]))
+    nested = MonteCarloResult.merge(
+        MonteCarloResult.merge(parts[4], parts[0]), MonteCarloResult.merge(parts[2], parts[1], parts[3])
+    )
     same_stats(nested, whole)
     assert merged.sample_ranges == ((0, n),) and merged.first_sample == 0
 
@@ -94,8 +117,12 @@ def test_merge_refuses_overlaps_and_different_analyses(m):
     with pytest.raises(ValueError, match="pose"):
         MonteCarloResult.merge(a, m.monte_carlo(m.Q1, tol, n=100, seed=3, first_sample=100))
     with pytest.raises(ValueError, match="tolerances"):
-        MonteCarloResult.merge(a, m.monte_carlo(m.Q2, pkmsens.Tolerances(length=0.02), n=100, seed=3,
-                                                first_sample=100, histogram_range=a.ranges))
+        MonteCarloResult.merge(
+            a,
+            m.monte_carlo(
+                m.Q2, pkmsens.Tolerances(length=0.02), n=100, seed=3, first_sample=100, histogram_range=a.ranges
+            ),
+        )
     with pytest.raises(TypeError):
         MonteCarloResult.merge(a, 3)
     with pytest.raises(ValueError, match="first_sample"):
@@ -115,8 +142,10 @@ def test_result_is_plain_data_that_pickles(m):
 
 
 def _threads_in_child(env_extra, affinity):
-    code = ("import os, pkmsens; os.sched_setaffinity(0, %r); m = pkmsens.Orthoglide();"
-            "print(m.monte_carlo(m.Q2, pkmsens.Tolerances(), n=200000, seed=0).threads)" % (affinity,))
+    code = (
+        "import os, pkmsens; os.sched_setaffinity(0, %r); m = pkmsens.Orthoglide();"
+        "print(m.monte_carlo(m.Q2, pkmsens.Tolerances(), n=200000, seed=0).threads)" % (affinity,)
+    )
     env = {k: v for k, v in os.environ.items() if k != "PKMSENS_NUM_THREADS"}
     env.update(env_extra)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)

@@ -8,6 +8,7 @@ committed without outputs; this test checks that too.
 Needs nbclient, nbformat and ipykernel (requirements-dev.txt): without them the test fails with a
 message, it does not skip, since CI installs them.
 """
+
 from __future__ import annotations
 
 import json
@@ -20,22 +21,26 @@ import pytest
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 NOTEBOOK = ROOT / "examples" / "orthoglide.ipynb"
 KERNEL = "pkmsens-test-current-python"
-MIN_FIGURES = 10          # the notebook draws 10 figures
-MAX_SECONDS = 60          # the notebook runs in 4-6 s on 2 cores (limit of the brief: 30 s); generous for CI
+MIN_FIGURES = 10  # the notebook draws 10 figures
+MAX_SECONDS = 60  # the notebook runs in 4-6 s on 2 cores (limit of the brief: 30 s); generous for CI
 
 
 def _modules():
     missing = []
-    for name in ("nbclient", "nbformat", "ipykernel"):   # the kernel process imports ipykernel
+    for name in ("nbclient", "nbformat", "ipykernel"):  # the kernel process imports ipykernel
         try:
             __import__(name)
         except ImportError as exc:
             missing.append(f"{name} ({exc})")
     if missing:
-        pytest.fail("test_notebook needs nbclient, nbformat and ipykernel (pip install -r requirements-dev.txt); "
-                    "missing: " + ", ".join(missing), pytrace=False)
+        pytest.fail(
+            "test_notebook needs nbclient, nbformat and ipykernel (pip install -r requirements-dev.txt); "
+            "missing: " + ", ".join(missing),
+            pytrace=False,
+        )
     import nbclient
     import nbformat
+
     return nbclient, nbformat
 
 
@@ -46,19 +51,27 @@ def kernel_env(tmp_path, monkeypatch):
     jupyter = tmp_path / "jupyter"
     spec = jupyter / "kernels" / KERNEL
     spec.mkdir(parents=True)
-    (spec / "kernel.json").write_text(json.dumps({
-        "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
-        "display_name": "pkmsens tests (current interpreter)",
-        "language": "python",
-    }))
+    (spec / "kernel.json").write_text(
+        json.dumps(
+            {
+                "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
+                "display_name": "pkmsens tests (current interpreter)",
+                "language": "python",
+            }
+        )
+    )
     monkeypatch.setenv("JUPYTER_PATH", str(jupyter))
     # jupyter_core's own fix for its DeprecationWarning about the platformdirs migration
     monkeypatch.setenv("JUPYTER_PLATFORM_DIRS", "1")
-    for var, sub in (("JUPYTER_CONFIG_DIR", "config"), ("JUPYTER_DATA_DIR", "data"),
-                     ("JUPYTER_RUNTIME_DIR", "runtime"), ("IPYTHONDIR", "ipython")):
+    for var, sub in (
+        ("JUPYTER_CONFIG_DIR", "config"),
+        ("JUPYTER_DATA_DIR", "data"),
+        ("JUPYTER_RUNTIME_DIR", "runtime"),
+        ("IPYTHONDIR", "ipython"),
+    ):
         (tmp_path / sub).mkdir()
         monkeypatch.setenv(var, str(tmp_path / sub))
-    monkeypatch.delenv("MPLBACKEND", raising=False)   # the notebook selects the inline backend
+    monkeypatch.delenv("MPLBACKEND", raising=False)  # the notebook selects the inline backend
     work = tmp_path / "work"
     work.mkdir()
     return work
@@ -70,17 +83,19 @@ def test_notebook_is_committed_clean():
     nbformat.validate(nb)
     for k, cell in enumerate(nb.cells):
         if cell.cell_type == "code":
-            assert not cell.outputs and cell.execution_count is None, \
+            assert not cell.outputs and cell.execution_count is None, (
                 f"cell {k} has outputs: commit the notebook without outputs (clear them)"
+            )
 
 
 def test_notebook_runs(kernel_env):
     nbclient, nbformat = _modules()
     nb = nbformat.read(NOTEBOOK, as_version=4)
-    client = nbclient.NotebookClient(nb, kernel_name=KERNEL, timeout=120, startup_timeout=60,
-                                     resources={"metadata": {"path": str(kernel_env)}})
+    client = nbclient.NotebookClient(
+        nb, kernel_name=KERNEL, timeout=120, startup_timeout=60, resources={"metadata": {"path": str(kernel_env)}}
+    )
     start = time.perf_counter()
-    client.execute()             # raises CellExecutionError, naming the cell, if any cell fails
+    client.execute()  # raises CellExecutionError, naming the cell, if any cell fails
     elapsed = time.perf_counter() - start
 
     figures = 0

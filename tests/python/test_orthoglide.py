@@ -1,15 +1,22 @@
 """The Orthoglide model through the Python API: docs/math.md checks against closed-form facts,
 the two DVM routes against each other, and both against finite differences of the exact model."""
+
 import numpy as np
 import pytest
+from conftest import random_poses
 
 import pkmsens
-from conftest import random_poses
 
 
 def test_names_and_shapes(og):
     assert len(pkmsens.LINKAGE_PARAMETERS) == 18 and pkmsens.LINKAGE_PARAMETERS[:6] == (
-        "a1", "h1", "k1", "rho1", "L1", "r1")
+        "a1",
+        "h1",
+        "k1",
+        "rho1",
+        "L1",
+        "r1",
+    )
     assert len(pkmsens.RAW_PARAMETERS) == 60 and pkmsens.RAW_PARAMETERS[5] == "dthAy1"
     assert pkmsens.RAW_PARAMETERS[20 + 11] == "dL12"
     assert len(pkmsens.POSITION_PARAMETERS) == 33 and pkmsens.POSITION_PARAMETERS[11] == "dL2"
@@ -28,8 +35,14 @@ def test_names_and_shapes(og):
     assert og.velocity_transmission_factors(p).shape == (3,)
     assert og.linkage_sensitivity(p).shape == (3, 18)
     s = og.dvm(p)
-    shapes = {"J": (3, 33), "J_theta": (3, 18), "J_pp": (3, 21), "J_ptheta": (3, 18),
-              "J_raw": (3, 60), "J_theta_raw": (3, 60)}
+    shapes = {
+        "J": (3, 33),
+        "J_theta": (3, 18),
+        "J_pp": (3, 21),
+        "J_ptheta": (3, 18),
+        "J_raw": (3, 60),
+        "J_theta_raw": (3, 60),
+    }
     for k, shape in shapes.items():
         assert getattr(s, k).shape == shape
     assert og.mu(p).shape == (11,) and og.nu(p).shape == (6,) and og.nu_small_angle(p).shape == (6,)
@@ -47,8 +60,14 @@ def test_a_none_is_start_of_stroke():
 
 def test_batch_equals_loop(og, rng):
     P = random_poses(rng, 7)
-    for name in ("inverse_kinematics", "velocity_transmission_factors", "linkage_sensitivity",
-                 "mu", "nu", "nu_small_angle"):
+    for name in (
+        "inverse_kinematics",
+        "velocity_transmission_factors",
+        "linkage_sensitivity",
+        "mu",
+        "nu",
+        "nu_small_angle",
+    ):
         batch = getattr(og, name)(P)
         assert batch.shape[0] == 7
         for i in range(7):
@@ -83,7 +102,7 @@ def test_linkage_C_at_O_and_Q2(og):
     C = og.linkage_sensitivity(og.O)
     expected = np.zeros((3, 18))
     for i in range(3):
-        expected[i, 6 * i:6 * i + 6] = [-1, 0, 0, 1, 1, 1]
+        expected[i, 6 * i : 6 * i + 6] = [-1, 0, 0, 1, 1, 1]
     np.testing.assert_allclose(C, expected, atol=1e-12)
     C2 = og.linkage_sensitivity(og.Q2)
     L1 = pkmsens.LINKAGE_PARAMETERS.index("L1")
@@ -101,7 +120,7 @@ def _linkage_fd(m, p, h=1e-6):
         for _ in range(50):
             F, A = np.zeros(3), np.zeros((3, 3))
             for i in range(3):
-                ai, hi, ki, rhoi, Li, ri = q[6 * i:6 * i + 6]
+                ai, hi, ki, rhoi, Li, ri = q[6 * i : 6 * i + 6]
                 B = np.zeros(3)
                 C = x.copy()
                 B[i] = -ai + rhoi
@@ -109,7 +128,7 @@ def _linkage_fd(m, p, h=1e-6):
                 others = [j for j in range(3) if j != i]
                 B[others[0]], B[others[1]] = hi, ki
                 v = C - B
-                F[i] = v @ v - Li ** 2
+                F[i] = v @ v - Li**2
                 A[i] = 2 * v
             dx = np.linalg.solve(A, -F)
             x += dx
@@ -136,8 +155,7 @@ def test_generated_linearisation_equals_closed_forms(rng):
     closed forms mapped through M33, M18, at 120 random poses and random dimensions."""
     checked = 0
     while checked < 120:
-        dims = dict(L=rng.uniform(280, 340), d=rng.uniform(60, 100), r=rng.uniform(20, 40),
-                    a=rng.uniform(380, 450))
+        dims = dict(L=rng.uniform(280, 340), d=rng.uniform(60, 100), r=rng.uniform(20, 40), a=rng.uniform(380, 450))
         m = pkmsens.Orthoglide(**dims)
         p = random_poses(rng, 1)[0]
         try:
@@ -149,8 +167,7 @@ def test_generated_linearisation_equals_closed_forms(rng):
         assert np.linalg.norm(s.J_raw - closed_p) <= 1e-9 * np.linalg.norm(closed_p)
         assert np.linalg.norm(s.J_theta_raw - closed_t) <= 1e-9 * np.linalg.norm(closed_t)
         # J = [J_pp J_pt] rearranged (docs/math.md#closed-forms).
-        np.testing.assert_allclose(s.J_ptheta, np.linalg.solve(
-            _F(m, p), _H(m, p)) @ s.J_theta, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(s.J_ptheta, np.linalg.solve(_F(m, p), _H(m, p)) @ s.J_theta, rtol=1e-9, atol=1e-12)
         checked += 1
 
 
@@ -196,6 +213,7 @@ def test_every_parameter_matters_at_Q2(og):
 def test_nu_small_angle_limit(og):
     # nu -> nu_small_angle when the map is scaled down (first order).
     from pkmsens import _core  # noqa: F401
+
     nu, nus = og.nu(og.Q2), og.nu_small_angle(og.Q2)
     assert np.all(nu <= nus * (1 + 1e-12))
     assert np.all(np.abs(nu - nus) <= 0.5 * nus)
@@ -212,8 +230,9 @@ def test_symmetry_between_legs(og):
             for k in range(6):
                 np.testing.assert_allclose(np.sort(np.abs(C[:, 6 * leg + k])), np.sort(np.abs(C[:, k])), atol=1e-12)
             norms0 = np.linalg.norm(J[:, :11], axis=0)
-            np.testing.assert_allclose(np.linalg.norm(J[:, 11 * leg:11 * leg + 11], axis=0), norms0,
-                                       rtol=1e-9, atol=1e-12)
+            np.testing.assert_allclose(
+                np.linalg.norm(J[:, 11 * leg : 11 * leg + 11], axis=0), norms0, rtol=1e-9, atol=1e-12
+            )
 
 
 def test_exact_model_zero_and_rotation_angle(og, rng):
@@ -233,7 +252,7 @@ def test_same_drho_on_one_leg_at_O_moves_along_its_axis(og):
     dp, th = og.pose_error(og.O, e)
     # Exactly: legs 1 and 3 keep their bars of length L, now tilted by 0.01 along y, so the
     # platform also moves by sqrt(L^2 - 0.01^2) - L along x and z (second order).
-    second = np.sqrt(og.L ** 2 - 0.01 ** 2) - og.L
+    second = np.sqrt(og.L**2 - 0.01**2) - og.L
     np.testing.assert_allclose(dp, [second, 0.01, second], rtol=1e-9, atol=1e-13)
     assert np.abs(th).max() < 1e-14
 

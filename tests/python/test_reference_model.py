@@ -1,6 +1,7 @@
 """Tests of the numpy reference implementation (reference.py) against facts of docs/math.md:
 closed-form values at O, Q1, Q2, finite differences of the exact model, exact rigid-motion
 facts, symmetry between legs - never against its own recorded output."""
+
 import importlib.util
 import sys
 from pathlib import Path
@@ -39,14 +40,26 @@ def random_poses(n, seed):
 
 # --- labels and maps ----------------------------------------------------------------------
 
+
 def test_labels():
     assert len(ref.RAW_PARAMETERS) == 60 and len(set(ref.RAW_PARAMETERS)) == 60
     assert ref.RAW_PARAMETERS[:4] == ("dax1", "day1", "daz1", "drho1")
     assert ref.RAW_PARAMETERS[11:13] == ("dL11", "dL21")
     assert ref.RAW_PARAMETERS[20 + 5] == "dthAy2" and ref.RAW_PARAMETERS[-1] == "dCz3"
     assert len(ref.POSITION_PARAMETERS) == 33 and ref.POSITION_PARAMETERS[11:13] == ("dL2", "dex2")
-    assert ref.POSITION_PARAMETERS[:11] == ("dL1", "dex1", "dey1", "dez1", "dthAx1", "dthAy1",
-                                            "dthAz1", "dl1", "dm1", "dgx1", "dgy1")
+    assert ref.POSITION_PARAMETERS[:11] == (
+        "dL1",
+        "dex1",
+        "dey1",
+        "dez1",
+        "dthAx1",
+        "dthAy1",
+        "dthAz1",
+        "dl1",
+        "dm1",
+        "dgx1",
+        "dgy1",
+    )
     assert ref.ORIENTATION_PARAMETERS[:6] == ("dl1", "dm1", "dthAx1", "dthAy1", "dgx1", "dgy1")
     assert ref.LINKAGE_PARAMETERS[:7] == ("a1", "h1", "k1", "rho1", "L1", "r1", "a2")
     assert ref.RAW_IS_ANGLE.sum() == 27  # dthA, dthB, dthC: 9 per leg
@@ -59,8 +72,8 @@ def test_maps_follow_the_definitions():
     q, t = ref.M33 @ e, ref.M18 @ e
     for i in (1, 2, 3):
         g = {name: e[RAW[f"{name}{i}"]] for name in ref.RAW_LEG}
-        qi = dict(zip(ref.POSITION_LEG, q[11 * (i - 1):11 * i]))
-        ti = dict(zip(ref.ORIENTATION_LEG, t[6 * (i - 1):6 * i]))
+        qi = dict(zip(ref.POSITION_LEG, q[11 * (i - 1) : 11 * i]))
+        ti = dict(zip(ref.ORIENTATION_LEG, t[6 * (i - 1) : 6 * i]))
         assert qi["dL"] == pytest.approx((g["dL1"] + g["dL2"]) / 2)
         assert qi["dex"] == pytest.approx(g["dax"] + g["drho"] - g["dCx"])
         assert qi["dey"] == pytest.approx(g["day"] - g["dCy"])
@@ -75,6 +88,7 @@ def test_maps_follow_the_definitions():
 
 
 # --- kinematics (docs/math.md#machine-model) ------------------------------------------------------------------
+
 
 def test_ik_fk_round_trip():
     P = np.vstack([cube_grid(5), random_poses(50, 1)])
@@ -113,18 +127,21 @@ def test_transmission_factors_against_fk_finite_differences():
     """dP/drho from central differences of the forward kinematics."""
     for p in random_poses(3, 2):
         rho, h = ref.inverse_kinematics(p), 1e-5
-        Jfd = np.column_stack([(ref.forward_kinematics(rho + h * e) - ref.forward_kinematics(rho - h * e)) / (2 * h)
-                               for e in np.eye(3)])
-        np.testing.assert_allclose(np.linalg.svd(Jfd, compute_uv=False),
-                                   ref.velocity_transmission_factors(p), rtol=1e-7)
+        Jfd = np.column_stack(
+            [(ref.forward_kinematics(rho + h * e) - ref.forward_kinematics(rho - h * e)) / (2 * h) for e in np.eye(3)]
+        )
+        np.testing.assert_allclose(
+            np.linalg.svd(Jfd, compute_uv=False), ref.velocity_transmission_factors(p), rtol=1e-7
+        )
 
 
 # --- linkage method (docs/math.md#linkage-method) --------------------------------------------------------------
 
+
 def test_linkage_C_at_O():
     expected = np.zeros((3, 18))
     for i in range(3):
-        expected[i, 6 * i:6 * i + 6] = [-1, 0, 0, 1, 1, 1]
+        expected[i, 6 * i : 6 * i + 6] = [-1, 0, 0, 1, 1, 1]
     np.testing.assert_allclose(ref.linkage_C(ref.O), expected, atol=1e-12)
 
 
@@ -144,7 +161,7 @@ def test_linkage_C_against_fk_finite_differences():
             e = np.eye(3)[i] * h
             d_rho = (ref.forward_kinematics(rho + e) - ref.forward_kinematics(rho - e)) / (2 * h)
             np.testing.assert_allclose(C[:, 6 * i + 3], d_rho, atol=1e-7)
-            np.testing.assert_allclose(C[:, 6 * i + 5], d_rho, atol=1e-7)   # r_i
+            np.testing.assert_allclose(C[:, 6 * i + 5], d_rho, atol=1e-7)  # r_i
             np.testing.assert_allclose(C[:, 6 * i + 0], -d_rho, atol=1e-7)  # a_i
         # a common change of L: sum of the three L_i columns
         d_L = (ref.forward_kinematics(rho, L=ref.L0 + h) - ref.forward_kinematics(rho, L=ref.L0 - h)) / (2 * h)
@@ -152,7 +169,8 @@ def test_linkage_C_against_fk_finite_differences():
 
 
 def test_linkage_agrees_with_differential_vector_method():
-    """docs/math.md#linkage-method and docs/math.md#closed-forms are independent derivations of the same first-order model for
+    """docs/math.md#linkage-method and docs/math.md#closed-forms are independent derivations of the
+    same first-order model for
     translations of B_i, C_i and bar lengths: C's columns must equal J's.
     a_i = -dex_i, rho_i = r_i = dex_i, L_i = dL_i; h_i, k_i are base-frame offsets of B_i
     (h: y, x, x; k: z, z, y for legs 1, 2, 3), i.e. de_i = R_i^T (offset direction)."""
@@ -161,7 +179,7 @@ def test_linkage_agrees_with_differential_vector_method():
     for p in np.vstack([ref.Q1, ref.Q2, random_poses(4, 5)]):
         C, Jq = ref.linkage_C(p), ref.J(p)
         for i in range(3):
-            Je = Jq[:, 11 * i + 1:11 * i + 4]  # dex, dey, dez of leg i
+            Je = Jq[:, 11 * i + 1 : 11 * i + 4]  # dex, dey, dez of leg i
             np.testing.assert_allclose(C[:, 6 * i + 0], -Je[:, 0], atol=1e-12)
             np.testing.assert_allclose(C[:, 6 * i + 1], Je @ (ref.R_LEGS[i].T @ hdir[i]), atol=1e-12)
             np.testing.assert_allclose(C[:, 6 * i + 2], Je @ (ref.R_LEGS[i].T @ kdir[i]), atol=1e-12)
@@ -171,6 +189,7 @@ def test_linkage_agrees_with_differential_vector_method():
 
 
 # --- differential vector method (docs/math.md#closed-forms) --------------------------------------------------
+
 
 def test_position_at_O_only_dL_and_dex():
     m = ref.mu(ref.O)
@@ -228,13 +247,13 @@ def test_exact_model_rigid_translations():
     p = np.array([50.0, -20.0, 100.0])
     e = np.zeros(60)
     for i in range(3):
-        e[20 * i:20 * i + 3] = ref.R_LEGS[i].T @ t
+        e[20 * i : 20 * i + 3] = ref.R_LEGS[i].T @ t
     dp, theta = ref.pose_error(p, e)
     np.testing.assert_allclose(dp, t, atol=1e-10)
     np.testing.assert_allclose(theta, 0, atol=1e-12)
     e = np.zeros(60)
     for i in range(3):
-        e[20 * i + 17:20 * i + 20] = ref.R_LEGS[i].T @ s
+        e[20 * i + 17 : 20 * i + 20] = ref.R_LEGS[i].T @ s
     dp, theta = ref.pose_error(p, e)
     np.testing.assert_allclose(dp, -s, atol=1e-10)
     np.testing.assert_allclose(theta, 0, atol=1e-12)
@@ -273,7 +292,7 @@ def test_symmetry_on_the_diagonal():
     Pi the cyclic permutation): same-type parameters of different legs contribute equally."""
     for t in np.linspace(ref.CUBE_LO, ref.CUBE_HI, 5):
         p = np.full(3, t)
-        mu_legs = np.sum(ref.J(p).reshape(3, 3, 11) ** 2, axis=0)        # [leg, k]
+        mu_legs = np.sum(ref.J(p).reshape(3, 3, 11) ** 2, axis=0)  # [leg, k]
         np.testing.assert_allclose(mu_legs, np.broadcast_to(mu_legs[0], (3, 11)), rtol=1e-10, atol=1e-14)
         nu_legs = np.sum(ref.J_tt(p).reshape(3, 3, 6) ** 2, axis=0)
         np.testing.assert_allclose(nu_legs, np.broadcast_to(nu_legs[0], (3, 6)), rtol=1e-10, atol=1e-14)
@@ -283,6 +302,7 @@ def test_symmetry_on_the_diagonal():
 
 
 # --- batch version ------------------------------------------------------------------------
+
 
 def test_batch_equals_single_pose():
     P = np.vstack([ref.O, ref.Q1, ref.Q2, random_poses(20, 8)])
@@ -304,6 +324,7 @@ def test_linear_mc_baseline():
     assert a == b
     # J6 = [I3 0; 0 I3] on 6 of the 60 errors, sigma = 1: |dp|^2 ~ chi2(3)
     from scipy.stats import chi2
+
     J6 = np.zeros((6, 60))
     J6[:, :6] = np.eye(6)
     pp, po = bench.linear_mc(J6, np.ones(60), 200_000, 1.5, 1.5, seed=1)
@@ -318,5 +339,8 @@ def test_exact_mc_baseline_close_to_linear():
     rng = np.random.default_rng(9)
     e = rng.standard_normal((200, 60)) * sigma  # the same samples, mapped linearly
     y = e @ bench.J6_at(ref.Q2).T
-    lin = (np.mean(np.linalg.norm(y[:, :3], axis=1) <= 0.3), np.mean(np.linalg.norm(y[:, 3:], axis=1) <= np.deg2rad(0.25)))
+    lin = (
+        np.mean(np.linalg.norm(y[:, :3], axis=1) <= 0.3),
+        np.mean(np.linalg.norm(y[:, 3:], axis=1) <= np.deg2rad(0.25)),
+    )
     assert abs(ex[0] - lin[0]) <= 0.02 and abs(ex[1] - lin[1]) <= 0.02

@@ -14,6 +14,7 @@ The copy holds the files git tracks, as they are in the working tree (`git ls-fi
 builds. Set PKMSENS_REGEN_REF (e.g. HEAD) to copy a commit instead (`git archive`), for
 instance while the working tree is in the middle of an edit. Takes 1.5-4 minutes on 2 cores.
 """
+
 from __future__ import annotations
 
 import io
@@ -26,12 +27,12 @@ import subprocess
 import sys
 import tarfile
 import textwrap
-import tomllib
 from fractions import Fraction
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import tomllib
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 JOBS = "2"
@@ -48,6 +49,7 @@ TILT_DEG = math.degrees(math.atan2(76, 1443))
 def copy_tracked_files(root: pathlib.Path, dest: pathlib.Path, ref: str | None = None) -> list[str]:
     """Copy the files git tracks in `root` to `dest` (working-tree contents), or, with `ref`, the
     tree of that commit. Returns the relative paths copied. Runs read-only git commands only."""
+
     def git(*args, **kw):
         return subprocess.run(["git", "-C", str(root), *args], capture_output=True, check=True, **kw).stdout
 
@@ -100,33 +102,42 @@ def tilted_orthoglide_toml(text: str) -> str:
         R = [[Fraction(x) for x in row] for row in leg["R"]]  # the Orthoglide's are integer
         Rt = _mul(R, Ry)
         turn = _mul(Rt, [list(col) for col in zip(*R)])
-        legs.append("\n".join([
-            "[[legs]]",
-            "R = [" + ", ".join(_row(r) for r in Rt) + "]",
-            f"a0 = {json.dumps(leg['a0'])}",
-            f"c0 = {json.dumps(leg['c0'])}",
-            f'branch = "{leg["branch"]}"',
-            f"h = {_row(_apply(turn, [Fraction(x) for x in leg['h']]))}",
-            f"k = {_row(_apply(turn, [Fraction(x) for x in leg['k']]))}",
-        ]))
+        legs.append(
+            "\n".join(
+                [
+                    "[[legs]]",
+                    "R = [" + ", ".join(_row(r) for r in Rt) + "]",
+                    f"a0 = {json.dumps(leg['a0'])}",
+                    f"c0 = {json.dumps(leg['c0'])}",
+                    f'branch = "{leg["branch"]}"',
+                    f"h = {_row(_apply(turn, [Fraction(x) for x in leg['h']]))}",
+                    f"k = {_row(_apply(turn, [Fraction(x) for x in leg['k']]))}",
+                ]
+            )
+        )
     head, rest = text.split("[[legs]]", 1)
-    tail = rest[rest.index("[workspace]"):]
-    for old, new in (('name = "orthoglide"', 'name = "tilted_orthoglide"'),
-                     ('class_name = "Orthoglide"', 'class_name = "TiltedOrthoglide"')):
+    tail = rest[rest.index("[workspace]") :]
+    for old, new in (
+        ('name = "orthoglide"', 'name = "tilted_orthoglide"'),
+        ('class_name = "Orthoglide"', 'class_name = "TiltedOrthoglide"'),
+    ):
         assert old in head
         head = head.replace(old, new)
     head = head.replace('description = "', f'description = "guides tilted by {TILT_DEG:.3f} deg: ', 1)
-    intro = (f"# The Orthoglide with each guide tilted by atan(76/1443) = {TILT_DEG:.3f} degrees about the y axis\n"
-             "# of its leg frame (tests/python/test_regeneration.py).\n")
+    intro = (
+        f"# The Orthoglide with each guide tilted by atan(76/1443) = {TILT_DEG:.3f} degrees about the y axis\n"
+        "# of its leg frame (tests/python/test_regeneration.py).\n"
+    )
     return intro + head + "\n\n".join(legs) + "\n\n" + tail
 
 
 def run(cmd, cwd, env=None, what=""):
-    proc = subprocess.run([str(c) for c in cmd], cwd=cwd, env=env, capture_output=True, text=True,
-                          timeout=STEP_TIMEOUT)
+    proc = subprocess.run([str(c) for c in cmd], cwd=cwd, env=env, capture_output=True, text=True, timeout=STEP_TIMEOUT)
     if proc.returncode != 0:
-        raise AssertionError(f"{what or cmd[0]} failed ({proc.returncode}): {' '.join(map(str, cmd))}\n"
-                             f"--- stdout\n{proc.stdout[-6000:]}\n--- stderr\n{proc.stderr[-6000:]}")
+        raise AssertionError(
+            f"{what or cmd[0]} failed ({proc.returncode}): {' '.join(map(str, cmd))}\n"
+            f"--- stdout\n{proc.stdout[-6000:]}\n--- stderr\n{proc.stderr[-6000:]}"
+        )
     return proc
 
 
@@ -229,29 +240,64 @@ def regen(tmp_path_factory):
     env = dict(os.environ, CMAKE_BUILD_PARALLEL_LEVEL=JOBS)
     env.pop("PYTHONPATH", None)
     # 3a. C++: build, install, and use from an outside project.
-    run(["cmake", "-S", src, "-B", build, "-DCMAKE_BUILD_TYPE=Release", "-DPKMSENS_BUILD_TESTS=OFF",
-         "-DPKMSENS_BUILD_BENCH=OFF", f"-DCMAKE_INSTALL_PREFIX={prefix}"], cwd=tmp, env=env, what="cmake configure")
+    run(
+        [
+            "cmake",
+            "-S",
+            src,
+            "-B",
+            build,
+            "-DCMAKE_BUILD_TYPE=Release",
+            "-DPKMSENS_BUILD_TESTS=OFF",
+            "-DPKMSENS_BUILD_BENCH=OFF",
+            f"-DCMAKE_INSTALL_PREFIX={prefix}",
+        ],
+        cwd=tmp,
+        env=env,
+        what="cmake configure",
+    )
     run(["cmake", "--build", build, "-j", JOBS], cwd=tmp, env=env, what="cmake build")
     run(["cmake", "--install", build], cwd=tmp, env=env, what="cmake install")
     consumer = tmp / "consumer"
     consumer.mkdir()
     (consumer / "CMakeLists.txt").write_text(CONSUMER_CMAKE.format(boost=""))
     (consumer / "main.cpp").write_text(CONSUMER_MAIN)
-    run(["cmake", "-S", consumer, "-B", consumer / "build", f"-DCMAKE_PREFIX_PATH={prefix}"], cwd=tmp, env=env,
-        what="consumer configure")
+    run(
+        ["cmake", "-S", consumer, "-B", consumer / "build", f"-DCMAKE_PREFIX_PATH={prefix}"],
+        cwd=tmp,
+        env=env,
+        what="consumer configure",
+    )
     run(["cmake", "--build", consumer / "build", "-j", JOBS], cwd=tmp, env=env, what="consumer build")
     exe = consumer / "build" / "evaluate"
-    cxx = [json.loads(run([exe, "tilted_orthoglide", *map(repr, p)], cwd=tmp, what="consumer").stdout)
-           for p in POSES]
+    cxx = [json.loads(run([exe, "tilted_orthoglide", *map(repr, p)], cwd=tmp, what="consumer").stdout) for p in POSES]
 
     # 3b. Python: build the package from the copy into its own folder, evaluate in a subprocess.
-    run([sys.executable, "-m", "pip", "install", "-q", "--no-index", "--no-build-isolation", "--no-deps",
-         "--target", site, src], cwd=tmp, env=env, what="pip install --target")
+    run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "-q",
+            "--no-index",
+            "--no-build-isolation",
+            "--no-deps",
+            "--target",
+            site,
+            src,
+        ],
+        cwd=tmp,
+        env=env,
+        what="pip install --target",
+    )
     py_env = dict(env, PYTHONPATH=str(site))
-    py = json.loads(run([sys.executable, "-c", PYTHON_EVAL, json.dumps(POSES)], cwd=tmp, env=py_env,
-                        what="python evaluation").stdout)
-    return SimpleNamespace(tmp=tmp, src=src, prefix=prefix, site=site, py_env=py_env, derive=derive,
-                           cxx=cxx, py=py)
+    py = json.loads(
+        run(
+            [sys.executable, "-c", PYTHON_EVAL, json.dumps(POSES)], cwd=tmp, env=py_env, what="python evaluation"
+        ).stdout
+    )
+    return SimpleNamespace(tmp=tmp, src=src, prefix=prefix, site=site, py_env=py_env, derive=derive, cxx=cxx, py=py)
 
 
 # ---- the recipe's results -----------------------------------------------------------------------------
@@ -336,13 +382,22 @@ def test_find_package_alone_configures(regen, tmp_path):
     """The README's consumer: find_package(pkmsens) with nothing else."""
     (tmp_path / "CMakeLists.txt").write_text(CONSUMER_CMAKE.format(boost=""))
     (tmp_path / "main.cpp").write_text(CONSUMER_MAIN)
-    proc = subprocess.run(["cmake", "-S", str(tmp_path), "-B", str(tmp_path / "build"),
-                           f"-DCMAKE_PREFIX_PATH={regen.prefix}"], capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        ["cmake", "-S", str(tmp_path), "-B", str(tmp_path / "build"), f"-DCMAKE_PREFIX_PATH={regen.prefix}"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
 
 
 def test_cli_evaluates_the_new_machine(regen):
-    proc = subprocess.run([sys.executable, "-m", "pkmsens", "sensitivity", "--machine", "tilted_orthoglide",
-                           "--pose", "Q2"], cwd=regen.tmp, env=regen.py_env, capture_output=True, text=True,
-                          timeout=300)
+    proc = subprocess.run(
+        [sys.executable, "-m", "pkmsens", "sensitivity", "--machine", "tilted_orthoglide", "--pose", "Q2"],
+        cwd=regen.tmp,
+        env=regen.py_env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr

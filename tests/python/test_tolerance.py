@@ -2,8 +2,8 @@
 independent computations and Monte Carlo, exact against linear model, reproducibility."""
 
 import itertools
-import signal
 import os
+import signal
 import subprocess
 import sys
 import textwrap
@@ -226,8 +226,13 @@ def test_progress_and_ctrl_c(tmp_path):
 
     master, slave = pty.openpty()
     fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # a new pty has 0 columns
-    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=slave, text=True,
-                            env={k: v for k, v in os.environ.items() if k != "TQDM_DISABLE"})
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script],
+        stdout=subprocess.PIPE,
+        stderr=slave,
+        text=True,
+        env={k: v for k, v in os.environ.items() if k != "TQDM_DISABLE"},
+    )
     os.close(slave)
     chunks = []
 

@@ -41,57 +41,114 @@ struct Dual {
   }
 };
 
-template <int N> inline Dual<N> operator+(Dual<N> a, const Dual<N>& b) { return a += b; }
-template <int N> inline Dual<N> operator-(Dual<N> a, const Dual<N>& b) { return a -= b; }
-template <int N> inline Dual<N> operator*(Dual<N> a, const Dual<N>& b) { return a *= b; }
-template <int N> inline Dual<N> operator/(Dual<N> a, const Dual<N>& b) { return a /= b; }
-template <int N> inline Dual<N> operator+(Dual<N> a, double b) { a.v += b; return a; }
-template <int N> inline Dual<N> operator+(double b, Dual<N> a) { a.v += b; return a; }
-template <int N> inline Dual<N> operator-(Dual<N> a, double b) { a.v -= b; return a; }
-template <int N> inline Dual<N> operator-(double b, const Dual<N>& a) {
+template <int N>
+inline Dual<N> operator+(Dual<N> a, const Dual<N>& b) {
+  return a += b;
+}
+template <int N>
+inline Dual<N> operator-(Dual<N> a, const Dual<N>& b) {
+  return a -= b;
+}
+template <int N>
+inline Dual<N> operator*(Dual<N> a, const Dual<N>& b) {
+  return a *= b;
+}
+template <int N>
+inline Dual<N> operator/(Dual<N> a, const Dual<N>& b) {
+  return a /= b;
+}
+template <int N>
+inline Dual<N> operator+(Dual<N> a, double b) {
+  a.v += b;
+  return a;
+}
+template <int N>
+inline Dual<N> operator+(double b, Dual<N> a) {
+  a.v += b;
+  return a;
+}
+template <int N>
+inline Dual<N> operator-(Dual<N> a, double b) {
+  a.v -= b;
+  return a;
+}
+template <int N>
+inline Dual<N> operator-(double b, const Dual<N>& a) {
   Dual<N> r;
   r.v = b - a.v;
   for (int k = 0; k < N; ++k) r.d[k] = -a.d[k];
   return r;
 }
-template <int N> inline Dual<N> operator*(Dual<N> a, double b) {
+template <int N>
+inline Dual<N> operator*(Dual<N> a, double b) {
   a.v *= b;
   for (int k = 0; k < N; ++k) a.d[k] *= b;
   return a;
 }
-template <int N> inline Dual<N> operator*(double b, Dual<N> a) { return a * b; }
-template <int N> inline Dual<N> operator/(Dual<N> a, double b) { return a * (1.0 / b); }
-template <int N> inline Dual<N> operator/(double b, const Dual<N>& a) {
+template <int N>
+inline Dual<N> operator*(double b, Dual<N> a) {
+  return a * b;
+}
+template <int N>
+inline Dual<N> operator/(Dual<N> a, double b) {
+  return a * (1.0 / b);
+}
+template <int N>
+inline Dual<N> operator/(double b, const Dual<N>& a) {
   Dual<N> r;
   r.v = b / a.v;
   const double f = -r.v / a.v;
   for (int k = 0; k < N; ++k) r.d[k] = f * a.d[k];
   return r;
 }
-template <int N> inline Dual<N> operator-(Dual<N> a) {
+template <int N>
+inline Dual<N> operator-(Dual<N> a) {
   a.v = -a.v;
   for (int k = 0; k < N; ++k) a.d[k] = -a.d[k];
   return a;
 }
-template <int N> inline Dual<N> operator+(const Dual<N>& a) { return a; }
-template <int N> inline bool operator<(const Dual<N>& a, const Dual<N>& b) { return a.v < b.v; }
-template <int N> inline bool operator>(const Dual<N>& a, const Dual<N>& b) { return a.v > b.v; }
-template <int N> inline bool operator==(const Dual<N>& a, const Dual<N>& b) { return a.v == b.v; }
-template <int N> inline bool operator!=(const Dual<N>& a, const Dual<N>& b) { return a.v != b.v; }
+template <int N>
+inline Dual<N> operator+(const Dual<N>& a) {
+  return a;
+}
+template <int N>
+inline bool operator<(const Dual<N>& a, const Dual<N>& b) {
+  return a.v < b.v;
+}
+template <int N>
+inline bool operator>(const Dual<N>& a, const Dual<N>& b) {
+  return a.v > b.v;
+}
+template <int N>
+inline bool operator==(const Dual<N>& a, const Dual<N>& b) {
+  return a.v == b.v;
+}
+template <int N>
+inline bool operator!=(const Dual<N>& a, const Dual<N>& b) {
+  return a.v != b.v;
+}
 
 // f(a) with f' = df, applied to the derivative part.
-template <int N> inline Dual<N> chain(const Dual<N>& a, double f, double df) {
+template <int N>
+inline Dual<N> chain(const Dual<N>& a, double f, double df) {
   Dual<N> r;
   r.v = f;
   for (int k = 0; k < N; ++k) r.d[k] = df * a.d[k];
   return r;
 }
-template <int N> inline Dual<N> sqrt(const Dual<N>& a) {
+template <int N>
+inline Dual<N> sqrt(const Dual<N>& a) {
   const double s = std::sqrt(a.v);
   return chain(a, s, 0.5 / s);
 }
-template <int N> inline Dual<N> sin(const Dual<N>& a) { return chain(a, std::sin(a.v), std::cos(a.v)); }
-template <int N> inline Dual<N> cos(const Dual<N>& a) { return chain(a, std::cos(a.v), -std::sin(a.v)); }
+template <int N>
+inline Dual<N> sin(const Dual<N>& a) {
+  return chain(a, std::sin(a.v), std::cos(a.v));
+}
+template <int N>
+inline Dual<N> cos(const Dual<N>& a) {
+  return chain(a, std::cos(a.v), -std::sin(a.v));
+}
 
 // Rot(v) = exp([v]x) for any scalar type (Rodrigues; Taylor series for small angles, where the
 // derivative of the series is exact too).
@@ -105,7 +162,10 @@ Eigen::Matrix<S, 3, 3> rotation_from_vector_t(const Eigen::Matrix<S, 3, 1>& v) {
   K << S(0), -v(2), v(1), v(2), S(0), -v(0), -v(1), v(0), S(0);
   S a, b;
   double t2v;
-  if constexpr (std::is_same_v<S, double>) t2v = t2; else t2v = t2.v;
+  if constexpr (std::is_same_v<S, double>)
+    t2v = t2;
+  else
+    t2v = t2.v;
   if (t2v < 1e-3) {
     a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0));
     b = 0.5 - t2 / 24.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0));

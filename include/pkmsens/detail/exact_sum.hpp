@@ -110,8 +110,14 @@ class ExactSum {
  private:
   static double ldexp_(double x, int e) {
     // exact scaling by 2^e in steps that stay in range (e in [-1074, 1200])
-    while (e > 1000) { x *= 0x1p1000; e -= 1000; }
-    while (e < -1000) { x *= 0x1p-1000; e += 1000; }
+    while (e > 1000) {
+      x *= 0x1p1000;
+      e -= 1000;
+    }
+    while (e < -1000) {
+      x *= 0x1p-1000;
+      e += 1000;
+    }
     std::uint64_t b = static_cast<std::uint64_t>(1023 + e) << 52;
     double p;
     std::memcpy(&p, &b, sizeof p);
@@ -140,8 +146,16 @@ inline void mean_std_of_sums(const ExactSum& s1, const ExactSum& s2, std::uint64
     for (int i = top; i >= base; --i) v = v * Q(4294967296.0) + Q(d[i]);
     // times 2^(32 base - 1074), in exact power-of-two steps
     int e = 32 * base - 1074;
-    while (e > 0) { const int k = e > 60 ? 60 : e; v *= Q(static_cast<double>(std::uint64_t(1) << k)); e -= k; }
-    while (e < 0) { const int k = -e > 60 ? 60 : -e; v /= Q(static_cast<double>(std::uint64_t(1) << k)); e += k; }
+    while (e > 0) {
+      const int k = e > 60 ? 60 : e;
+      v *= Q(static_cast<double>(std::uint64_t(1) << k));
+      e -= k;
+    }
+    while (e < 0) {
+      const int k = -e > 60 ? 60 : -e;
+      v /= Q(static_cast<double>(std::uint64_t(1) << k));
+      e += k;
+    }
     return v;
   };
   const Q S1 = to_q(s1), S2 = to_q(s2), N = Q(static_cast<double>(n));

@@ -22,12 +22,8 @@ double log_kernel(double x);
 void sincos_kernel(double x, double* s, double* c);
 // Uniforms from the top 52 bits of one 64-bit word, exact, open at both ends, symmetric:
 // u01 = (k + 1/2) 2^-52 in (0, 1); uneg11 = (2k + 1 - 2^52) 2^-52 in (-1, 1).
-inline double u01(std::uint64_t w) {
-  return (static_cast<double>(w >> 12) + 0.5) * 0x1p-52;
-}
-inline double uneg11(std::uint64_t w) {
-  return (static_cast<double>(w >> 12) * 2.0 + 1.0 - 0x1p52) * 0x1p-52;
-}
+inline double u01(std::uint64_t w) { return (static_cast<double>(w >> 12) + 0.5) * 0x1p-52; }
+inline double uneg11(std::uint64_t w) { return (static_cast<double>(w >> 12) * 2.0 + 1.0 - 0x1p52) * 0x1p-52; }
 }  // namespace detail
 
 }  // namespace pkmsens
