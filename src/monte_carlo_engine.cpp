@@ -118,6 +118,7 @@ void validate_options(const MonteCarloOptions& o) {
 
 NormStats finish(const NormAcc& acc, double threshold, double range, int bins, std::size_t fine_per_bin) {
   NormStats s;
+  s.scale_exp = std::ilogb(range);
   s.n_ok = acc.n;
   s.range = range;
   s.threshold = threshold;
@@ -128,6 +129,8 @@ NormStats finish(const NormAcc& acc, double threshold, double range, int bins, s
   const double n = static_cast<double>(acc.n);
   if (acc.n > 0) {
     detail::mean_std_of_sums(acc.sum, acc.sum_squares, acc.n, &s.mean, &s.std);
+    s.mean = std::ldexp(s.mean, s.scale_exp);
+    s.std = std::ldexp(s.std, s.scale_exp);
     s.min = acc.min;
     s.max = acc.max;
   }
@@ -168,6 +171,9 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
   const std::size_t F = fine_per_bin * static_cast<std::size_t>(bins);
   const double range_p = options.histogram_range[0], range_o = options.histogram_range[1];
   const double inv_wp = static_cast<double>(F) / range_p, inv_wo = static_cast<double>(F) / range_o;
+  // The sums are accumulated on the norms times 2^-e, e = the binary exponent of the histogram
+  // range (see NormStats::scale_exp, docs/math.md#monte-carlo).
+  const double scale_p = std::ldexp(1.0, -std::ilogb(range_p)), scale_o = std::ldexp(1.0, -std::ilogb(range_o));
   const double thr_p = options.position, thr_o = options.orientation;
   const bool has_tp = !std::isnan(thr_p), has_to = !std::isnan(thr_o);
   const bool keep = options.keep_samples;
@@ -226,17 +232,18 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
             // A failed sample's outputs are never read (they may be anything).
             const double a = ok[j] ? detail::norm3(x) : kNaN;
             const double o = ok[j] ? detail::norm3(x + 3) : kNaN;
-            if (!ok[j] || !std::isfinite(a) || !std::isfinite(o) || !std::isfinite(a * a) || !std::isfinite(o * o)) {
+            const double as = a * scale_p, os = o * scale_o;  // exact: powers of two
+            if (!ok[j] || !std::isfinite(a) || !std::isfinite(o) || !std::isfinite(as * as) || !std::isfinite(os * os)) {
               ++st.n_failed;
               if (st.failed.size() < kMaxFailedIndices) st.failed.push_back(bfirst + static_cast<std::uint64_t>(j));
               if (keep) out.col(j).setConstant(kNaN);
               continue;
             }
             ++nok;
-            st.pos.sum.add_unnormalized(a);
-            st.pos.sum_squares.add_unnormalized(a * a);
-            st.ori.sum.add_unnormalized(o);
-            st.ori.sum_squares.add_unnormalized(o * o);
+            st.pos.sum.add_unnormalized(as);
+            st.pos.sum_squares.add_unnormalized(as * as);
+            st.ori.sum.add_unnormalized(os);
+            st.ori.sum_squares.add_unnormalized(os * os);
             if (a > range_p) {
               ++over_p;
             } else {

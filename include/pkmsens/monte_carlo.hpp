@@ -92,6 +92,9 @@ struct NormStats {
   // Exact sums of the norms and of their squares (each square rounded to double first); mean
   // and std are computed from them (to within an ulp; the Python layer rounds them correctly).
   detail::ExactSum sum, sum_squares;
+  // The sums are of the norms times 2^-scale_exp (scale_exp = the binary exponent of range: an exact
+  // scaling), so that the squares neither underflow nor overflow at any error scale.
+  int scale_exp = 0;
 };
 
 // Statistics of a Monte Carlo run. position / orientation hold the statistics of |dp| and

@@ -31,7 +31,7 @@ class NormData:
     count_le: int  # norms <= threshold (0 without a threshold)
     min: float
     max: float
-    sum: int  # exact sum of the norms, units of 2**-1074
+    sum: int  # exact sum of the norms times 2**-e (e: _scale_exp of the range), units of 2**-1074
     sum_squares: int  # exact sum of the squared norms (each square rounded to double)
 
     @classmethod
@@ -65,6 +65,12 @@ class NormData:
 
 def _same_float(a: float, b: float) -> bool:
     return (math.isnan(a) and math.isnan(b)) or a == b
+
+
+def _scale_exp(histogram_range: float) -> int:
+    """The binary exponent of a histogram range (C++ std::ilogb): the exact sums hold the norms
+    times 2**-e, so that their squares neither underflow nor overflow (NormStats::scale_exp)."""
+    return math.frexp(histogram_range)[1] - 1
 
 
 def _mean(s1: int, n: int) -> float:
@@ -354,14 +360,19 @@ class MonteCarloResult:
     @property
     def mean(self) -> tuple:
         """(position mm, orientation rad): mean of the norms (correctly rounded from exact sums)."""
-        return (_mean(self.position_data.sum, self.n_ok), _mean(self.orientation_data.sum, self.n_ok))
+        ep, eo = (_scale_exp(r) for r in self.ranges)
+        return (
+            math.ldexp(_mean(self.position_data.sum, self.n_ok), ep),
+            math.ldexp(_mean(self.orientation_data.sum, self.n_ok), eo),
+        )
 
     @property
     def std(self) -> tuple:
         """(position mm, orientation rad): sample standard deviation of the norms (0 for one sample)."""
+        ep, eo = (_scale_exp(r) for r in self.ranges)
         return (
-            _std(self.position_data.sum, self.position_data.sum_squares, self.n_ok),
-            _std(self.orientation_data.sum, self.orientation_data.sum_squares, self.n_ok),
+            math.ldexp(_std(self.position_data.sum, self.position_data.sum_squares, self.n_ok), ep),
+            math.ldexp(_std(self.orientation_data.sum, self.orientation_data.sum_squares, self.n_ok), eo),
         )
 
     @property

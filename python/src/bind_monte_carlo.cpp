@@ -44,6 +44,7 @@ void bind_monte_carlo(py::module_& m) {
       .def_readonly("overflow", &NormStats::overflow)
       .def_readonly("n_ok", &NormStats::n_ok)
       .def_readonly("range", &NormStats::range)
+      .def_readonly("scale_exp", &NormStats::scale_exp)
       .def_readonly("fine_counts", &NormStats::fine_counts)
       .def_property_readonly("fine_counts_array",
                              [](const NormStats& s) {
