@@ -25,7 +25,7 @@ import pkmsens  # noqa: E402
 import pkmsens.distributed as pkd  # noqa: E402
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="design_sweep.png", help="the figure (PNG)")
     ap.add_argument("--quick", action="store_true", help="a small grid (for tests)")

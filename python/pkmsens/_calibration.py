@@ -11,6 +11,7 @@ identification Jacobian are comparable (docs/math.md#identifiability)."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -393,7 +394,7 @@ class CalibrationFit:
     _q: np.ndarray = field(default=None, repr=False)
     _model: object = field(default=None, repr=False)
 
-    def firmware(self, **options):
+    def firmware(self, **options: Any) -> Any:
         """Linear Delta only: the firmware parameters (Klipper names and units) that best
         reproduce this calibrated machine, and the residual error they cannot represent; see
         ``pkmsens.firmware.project``."""

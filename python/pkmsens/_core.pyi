@@ -3,12 +3,10 @@ pkmsens C++ core (private; use the pkmsens package)
 """
 
 from __future__ import annotations
-
 import collections.abc
-import typing
-
 import numpy
 import numpy.typing
+import typing
 
 __all__: list[str] = [
     "LINKAGE_PARAMETERS",
@@ -16,10 +14,13 @@ __all__: list[str] = [
     "M33",
     "Machine",
     "MonteCarloResult",
+    "NUM_NUISANCE",
     "NormStats",
     "ORIENTATION_PARAMETERS",
     "POSITION_PARAMETERS",
     "RAW_PARAMETERS",
+    "RealMachine",
+    "calibration_residuals",
     "gchisq_cdf_batch",
     "gchisq_cdf_gradient_batch",
     "gchisq_quantile_batch",
@@ -79,6 +80,8 @@ class NormStats:
     @property
     def fine_counts(self) -> list[int]: ...
     @property
+    def fine_counts_array(self) -> numpy.typing.NDArray[numpy.uint64]: ...
+    @property
     def hist_density(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]: ...
     @property
     def hist_edges(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]: ...
@@ -97,9 +100,15 @@ class NormStats:
     @property
     def range(self) -> float: ...
     @property
+    def scale_exp(self) -> int: ...
+    @property
     def se(self) -> float: ...
     @property
     def std(self) -> float: ...
+    @property
+    def sum_bytes(self) -> bytes: ...
+    @property
+    def sum_squares_bytes(self) -> bytes: ...
     @property
     def threshold(self) -> float: ...
 
@@ -108,6 +117,8 @@ class MonteCarloResult:
     def cancelled(self) -> bool: ...
     @property
     def failed_indices(self) -> list[int]: ...
+    @property
+    def first_sample(self) -> int: ...
     @property
     def n(self) -> int: ...
     @property
@@ -133,6 +144,36 @@ class MonteCarloResult:
     @property
     def working_bytes(self) -> int: ...
 
+class RealMachine:
+    def __init__(
+        self, nominal: Machine, errors: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"]
+    ) -> None: ...
+    def inverse_kinematics(
+        self,
+        p: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+        tolerance: typing.SupportsFloat | typing.SupportsIndex = 1e-10,
+        max_iterations: typing.SupportsInt | typing.SupportsIndex = 20,
+    ) -> numpy.typing.NDArray[numpy.float64]: ...
+    def jacobian(
+        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]
+    ) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]: ...
+    def pose(
+        self, arg0: typing.Annotated[numpy.typing.ArrayLike, numpy.float64]
+    ) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]: ...
+    @property
+    def errors(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]: ...
+
+def calibration_residuals(
+    machine: RealMachine,
+    kind: typing.Annotated[numpy.typing.ArrayLike, numpy.int32],
+    rho: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+    rho_b: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+    value: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+    sigma: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+    sigma_angle: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+    nuisance: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"],
+    jacobian: bool,
+) -> tuple: ...
 def gchisq_cdf_batch(
     weights: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
     x: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
@@ -183,6 +224,7 @@ def monte_carlo(
     gaussian_shortcut: bool,
     position_range: typing.SupportsFloat | typing.SupportsIndex = 0.0,
     orientation_range: typing.SupportsFloat | typing.SupportsIndex = 0.0,
+    first_sample: typing.SupportsInt | typing.SupportsIndex = 0,
 ) -> MonteCarloResult: ...
 def probability(
     arg0: Machine,
@@ -225,6 +267,7 @@ LINKAGE_PARAMETERS: list = [
 ]
 M18: numpy.ndarray
 M33: numpy.ndarray
+NUM_NUISANCE: int = 9
 ORIENTATION_PARAMETERS: list = [
     "dl1",
     "dm1",

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core
 from . import _validate as v
@@ -63,18 +64,18 @@ class RealMachine:
     def _out(res, single):
         return res[0] if single else res
 
-    def forward_kinematics(self, rho):
+    def forward_kinematics(self, rho: npt.ArrayLike) -> np.ndarray:
         """Platform position (mm) the real machine reaches at commanded joint coordinates rho."""
         R, single = v.poses(rho, "rho")
         return self._out(self._core.pose(R)[0], single)
 
-    def pose(self, rho):
+    def pose(self, rho: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """(position (mm), rotation vector (rad)) of the real platform at commanded rho."""
         R, single = v.poses(rho, "rho")
         P, th = self._core.pose(R)
         return (P[0], th[0]) if single else (P, th)
 
-    def inverse_kinematics(self, p, tolerance: float = 1e-10):
+    def inverse_kinematics(self, p: npt.ArrayLike, tolerance: float = 1e-10) -> np.ndarray:
         """Commanded joint coordinates (mm) that put the real platform at p (compensation of the
         position error; the orientation error of a 3-DOF machine cannot be compensated).
         Raises ValueError when p is out of reach. tolerance: on max |P - p| (mm)."""
@@ -82,7 +83,7 @@ class RealMachine:
         tol = v.positive(tolerance, "tolerance")
         return self._out(self._core.inverse_kinematics(P, tol, 30), single)
 
-    def jacobian(self, rho):
+    def jacobian(self, rho: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """Exact (dX/de (6, 60): rows dP (mm) then dtheta (rad) per raw error; dP/drho (3, 3)) at
         commanded rho, for the current errors (not only at zero error)."""
         R, single = v.poses(rho, "rho")

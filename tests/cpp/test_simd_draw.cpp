@@ -12,6 +12,7 @@
 #include <pkmsens/detail/simd.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/random.hpp>
+#include <pkmsens/sample_models.hpp>
 
 using namespace pkmsens;
 using detail::SimdTarget;
