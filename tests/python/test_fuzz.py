@@ -511,8 +511,9 @@ def test_hostile_pose_errors(data, m):
             lin = J @ e
             scale = np.abs(J).max() + 1
             err = np.abs(np.concatenate(out) - lin).max()
-            # (observed: err < 10 scale^2 max|e|^2 over the workspaces)
-            assert err <= 100 * scale**2 * np.abs(e).max() ** 2 + 1e-12, (err, np.abs(e).max())
+            # (observed: err < 10 scale^2 max|e|^2 over the workspaces). Newton stops at residuals of
+            # 1e-12 mm, which move the pose by up to |J| times that: the floor is 1e-12 scale.
+            assert err <= 100 * scale**2 * np.abs(e).max() ** 2 + 1e-12 * scale, (err, np.abs(e).max())
 
 
 # ---------------------------------------------------------------------------------------------
