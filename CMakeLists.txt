@@ -96,8 +96,10 @@ if(NOT SKBUILD)
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
     LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
     RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-  # include/pkmsens/detail/ holds internals and test hooks: not installed.
+  # include/pkmsens/detail/ holds internals and test hooks: not installed, except exact_sum.hpp,
+  # the accumulator type that MonteCarloResult's statistics hold (a public header includes it).
   install(DIRECTORY include/pkmsens DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} PATTERN detail EXCLUDE)
+  install(FILES include/pkmsens/detail/exact_sum.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/pkmsens/detail)
   install(FILES ${PROJECT_BINARY_DIR}/include/pkmsens/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/pkmsens)
   install(DIRECTORY generated/pkmsens DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   include(CMakePackageConfigHelpers)
