@@ -14,6 +14,8 @@ status=0
 
 echo "== pybind11-stubgen pkmsens._core"
 (cd "$TMP" && "$BIN/pybind11-stubgen" pkmsens._core -o "$TMP/stubs" --numpy-array-use-type-var >/dev/null)
+# Sorted imports and formatted as the format gate wants (ruff), so the committed stub passes it.
+"$BIN/ruff" check -q --fix --select I --config "$ROOT/pyproject.toml" "$TMP/stubs/pkmsens/_core.pyi"
 "$BIN/ruff" format -q --config "$ROOT/pyproject.toml" "$TMP/stubs/pkmsens/_core.pyi"
 if [ "${1:-}" = "--update" ]; then
   cp "$TMP/stubs/pkmsens/_core.pyi" "$ROOT/python/pkmsens/_core.pyi"

@@ -233,7 +233,8 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
             const double a = ok[j] ? detail::norm3(x) : kNaN;
             const double o = ok[j] ? detail::norm3(x + 3) : kNaN;
             const double as = a * scale_p, os = o * scale_o;  // exact: powers of two
-            if (!ok[j] || !std::isfinite(a) || !std::isfinite(o) || !std::isfinite(as * as) || !std::isfinite(os * os)) {
+            if (!ok[j] || !std::isfinite(a) || !std::isfinite(o) || !std::isfinite(as * as) ||
+                !std::isfinite(os * os)) {
               ++st.n_failed;
               if (st.failed.size() < kMaxFailedIndices) st.failed.push_back(bfirst + static_cast<std::uint64_t>(j));
               if (keep) out.col(j).setConstant(kNaN);

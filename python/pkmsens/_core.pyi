@@ -3,10 +3,12 @@ pkmsens C++ core (private; use the pkmsens package)
 """
 
 from __future__ import annotations
+
 import collections.abc
+import typing
+
 import numpy
 import numpy.typing
-import typing
 
 __all__: list[str] = [
     "LINKAGE_PARAMETERS",
