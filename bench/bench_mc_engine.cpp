@@ -64,6 +64,12 @@ int main(int argc, char** argv) {
                    },
                    double(nb)});
   const GaussianModel gau(J, spec);
+  cases.push_back({"GaussianModel::evaluate",
+                   [&] {
+                     for (std::uint64_t i = 0; i < n; i += block) gau.evaluate(1, i, block, out, ok.data());
+                     sink = sink + out(0, 0);
+                   },
+                   double(n)});
   MonteCarloOptions o;
   o.n = n;
   o.seed = 3;
@@ -94,6 +100,8 @@ int main(int argc, char** argv) {
     std::printf("%-52s %9.2f / %9.2f ns  %8.3f M samples/s\n", c.name.c_str(), c.min() * 1e9, c.median() * 1e9,
                 1e-6 / c.min());
   const double bare = cases[0].min(), linear = cases[4].min();
+  std::printf("run_monte_carlo GaussianModel costs %.1f ns/sample beyond GaussianModel::evaluate\n",
+              (cases[6].min() - cases[5].min()) * 1e9);
   std::printf("LinearModel::evaluate costs %.2fx the bare draw of its 60 normals\n", linear / bare);
   return 0;
 }

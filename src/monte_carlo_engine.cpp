@@ -18,6 +18,7 @@
 #include <condition_variable>
 #include <exception>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -64,13 +65,20 @@ double NormStats::quantile(double q) const {
 namespace {
 
 struct NormAcc {
-  std::vector<std::uint64_t> hist;  // fine histogram
-  std::uint64_t overflow = 0, count_le = 0, n = 0;
+  std::vector<std::uint64_t> hist;  // fine histogram, F + 1 counts: the last one is the overflow
+  std::uint64_t count_le = 0, n = 0;
   double min = std::numeric_limits<double>::infinity(), max = -std::numeric_limits<double>::infinity();
   detail::ExactSum sum, sum_squares;  // exact: order-free like the integer counts
+  void reset(std::size_t F) {
+    hist.assign(F + 1, 0);  // keeps the capacity: no allocation when the state is reused
+    count_le = n = 0;
+    min = std::numeric_limits<double>::infinity();
+    max = -std::numeric_limits<double>::infinity();
+    sum = detail::ExactSum();
+    sum_squares = detail::ExactSum();
+  }
   void merge(const NormAcc& o) {
     for (std::size_t b = 0; b < hist.size(); ++b) hist[b] += o.hist[b];
-    overflow += o.overflow;
     count_le += o.count_le;
     n += o.n;
     min = std::min(min, o.min);
@@ -80,12 +88,34 @@ struct NormAcc {
   }
 };
 
+// One worker's accumulators and scratch space. The states are cached by the calling thread and
+// reused by its next call (no allocation and no page faults, which were most of the fixed cost
+// of a short run).
 struct alignas(128) ThreadState {
   NormAcc pos, ori;
   Mat6X out;
   std::vector<unsigned char> ok;
   std::uint64_t n_eval = 0, n_failed = 0;
   std::vector<std::uint64_t> failed;  // this thread's lowest kMaxFailedIndices failures, ascending
+  // Per block: the norms of the good samples, and the exact sums of the block by exponent.
+  double a[kEvalBlock], o[kEvalBlock];
+  detail::ExactSumBlock block_sum[4];  // position, position^2, orientation, orientation^2
+  void reset(std::size_t F, bool keep) {
+    pos.reset(F);
+    ori.reset(F);
+    if (!keep && out.cols() != kEvalBlock) out.resize(6, kEvalBlock);
+    ok.resize(kEvalBlock);
+    n_eval = n_failed = 0;
+    failed.clear();
+    failed.reserve(kMaxFailedIndices);
+  }
+};
+
+// The states of the calling thread's runs. A run started from inside another one on the same
+// thread (a progress callback that runs a Monte Carlo) gets fresh states.
+struct StateCache {
+  std::vector<std::unique_ptr<ThreadState>> states;
+  bool in_use = false;
 };
 
 void validate_options(const MonteCarloOptions& o) {
@@ -122,8 +152,9 @@ NormStats finish(const NormAcc& acc, double threshold, double range, int bins, s
   s.n_ok = acc.n;
   s.range = range;
   s.threshold = threshold;
-  s.fine_counts = acc.hist;
-  s.overflow = acc.overflow;
+  const std::size_t F = acc.hist.size() - 1;
+  s.fine_counts.assign(acc.hist.begin(), acc.hist.begin() + static_cast<std::ptrdiff_t>(F));
+  s.overflow = acc.hist[F];
   s.sum = acc.sum;
   s.sum_squares = acc.sum_squares;
   const double n = static_cast<double>(acc.n);
@@ -175,7 +206,8 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
   // range (see NormStats::scale_exp, docs/math.md#monte-carlo).
   const double scale_p = std::ldexp(1.0, -std::ilogb(range_p)), scale_o = std::ldexp(1.0, -std::ilogb(range_o));
   const double thr_p = options.position, thr_o = options.orientation;
-  const bool has_tp = !std::isnan(thr_p), has_to = !std::isnan(thr_o);
+  const double Fd = static_cast<double>(F);
+  constexpr double kInf = std::numeric_limits<double>::infinity();
   const bool keep = options.keep_samples;
 
   MonteCarloResult res;
@@ -183,13 +215,21 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
   res.first_sample = first_sample;
   if (keep) res.samples.setConstant(6, static_cast<Eigen::Index>(n), kNaN);
 
-  std::vector<ThreadState> ts(static_cast<std::size_t>(T));
-  for (auto& t : ts) {
-    t.pos.hist.assign(F, 0);
-    t.ori.hist.assign(F, 0);
-    if (!keep) t.out.resize(6, kEvalBlock);
-    t.ok.resize(kEvalBlock);
-    t.failed.reserve(kMaxFailedIndices);
+  // The worker states: the calling thread's cached ones, unless they are in use by an
+  // enclosing run on this thread.
+  thread_local StateCache cache;
+  StateCache fresh;
+  StateCache& states = cache.in_use ? fresh : cache;
+  states.in_use = true;
+  struct Release {
+    StateCache& c;
+    ~Release() { c.in_use = false; }
+  } release{states};
+  while (states.states.size() < static_cast<std::size_t>(T)) states.states.push_back(std::make_unique<ThreadState>());
+  std::vector<ThreadState*> ts(static_cast<std::size_t>(T));
+  for (int t = 0; t < T; ++t) {
+    ts[static_cast<std::size_t>(t)] = states.states[static_cast<std::size_t>(t)].get();
+    ts[static_cast<std::size_t>(t)]->reset(F, keep);
   }
 
   // Shared state. Every accumulator is order-free (integers, min/max, exact sums), so the
@@ -222,52 +262,65 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
           Eigen::Ref<Mat6X> out = keep ? Eigen::Ref<Mat6X>(res.samples.middleCols(static_cast<Eigen::Index>(brel), bc))
                                        : Eigen::Ref<Mat6X>(st.out.leftCols(bc));
           model.evaluate(options.seed, bfirst, bc, out, ok);
-          // Local copies (registers; no false sharing between the threads' states).
+          // Pass 1: the norms of the good samples (a failed sample's outputs are never read:
+          // they may be anything); a sample whose norm or its square is not finite fails too.
+          double* A = st.a;
+          double* O = st.o;
+          int nv = 0;
+          for (int j = 0; j < bc; ++j) {
+            if (ok[j]) {
+              const double* x = out.col(j).data();
+              const double a = detail::norm3(x), o = detail::norm3(x + 3);
+              const double as = a * scale_p, os = o * scale_o;  // exact: powers of two
+              if (as * as < kInf && os * os < kInf) {
+                A[nv] = a;
+                O[nv] = o;
+                ++nv;
+                continue;
+              }
+            }
+            ++st.n_failed;
+            if (st.failed.size() < kMaxFailedIndices) st.failed.push_back(bfirst + static_cast<std::uint64_t>(j));
+            if (keep) out.col(j).setConstant(kNaN);
+          }
+          // Pass 2: exact sums, one integer addition per value (flushed once per block).
+          detail::ExactSumBlock* bsum = st.block_sum;
+          for (int k = 0; k < nv; ++k) {
+            const double as = A[k] * scale_p, os = O[k] * scale_o;
+            bsum[0].add(as);
+            bsum[1].add(as * as);
+            bsum[2].add(os);
+            bsum[3].add(os * os);
+          }
+          bsum[0].flush(st.pos.sum);
+          bsum[1].flush(st.pos.sum_squares);
+          bsum[2].flush(st.ori.sum);
+          bsum[3].flush(st.ori.sum_squares);
+          // Pass 3: the fine histograms, their last count being the overflow (norm > range).
           std::uint64_t* hp = st.pos.hist.data();
           std::uint64_t* ho = st.ori.hist.data();
-          std::uint64_t over_p = 0, over_o = 0, le_p = 0, le_o = 0, nok = 0;
-          double min_p = st.pos.min, max_p = st.pos.max, min_o = st.ori.min, max_o = st.ori.max;
-          for (int j = 0; j < bc; ++j) {
-            const double* x = out.col(j).data();
-            // A failed sample's outputs are never read (they may be anything).
-            const double a = ok[j] ? detail::norm3(x) : kNaN;
-            const double o = ok[j] ? detail::norm3(x + 3) : kNaN;
-            const double as = a * scale_p, os = o * scale_o;  // exact: powers of two
-            if (!ok[j] || !std::isfinite(a) || !std::isfinite(o) || !std::isfinite(as * as) ||
-                !std::isfinite(os * os)) {
-              ++st.n_failed;
-              if (st.failed.size() < kMaxFailedIndices) st.failed.push_back(bfirst + static_cast<std::uint64_t>(j));
-              if (keep) out.col(j).setConstant(kNaN);
-              continue;
-            }
-            ++nok;
-            st.pos.sum.add_unnormalized(as);
-            st.pos.sum_squares.add_unnormalized(as * as);
-            st.ori.sum.add_unnormalized(os);
-            st.ori.sum_squares.add_unnormalized(os * os);
-            if (a > range_p) {
-              ++over_p;
-            } else {
-              hp[std::min(static_cast<std::size_t>(a * inv_wp), F - 1)]++;
-            }
-            if (o > range_o) {
-              ++over_o;
-            } else {
-              ho[std::min(static_cast<std::size_t>(o * inv_wo), F - 1)]++;
-            }
-            le_p += (has_tp && a <= thr_p) ? 1 : 0;
-            le_o += (has_to && o <= thr_o) ? 1 : 0;
-            min_p = std::min(min_p, a);
-            max_p = std::max(max_p, a);
-            min_o = std::min(min_o, o);
-            max_o = std::max(max_o, o);
+          for (int k = 0; k < nv; ++k) {
+            const double a = A[k], o = O[k];
+            const std::size_t ip = static_cast<std::size_t>(std::min(a * inv_wp, Fd));
+            const std::size_t io = static_cast<std::size_t>(std::min(o * inv_wo, Fd));
+            ++hp[a > range_p ? F : std::min(ip, F - 1)];
+            ++ho[o > range_o ? F : std::min(io, F - 1)];
           }
+          // Pass 4: counts below the thresholds (none for a NaN threshold) and extremes.
+          std::uint64_t le_p = 0, le_o = 0;
+          double min_p = st.pos.min, max_p = st.pos.max, min_o = st.ori.min, max_o = st.ori.max;
+          for (int k = 0; k < nv; ++k) {
+            const double a = A[k], o = O[k];
+            le_p += a <= thr_p ? 1 : 0;
+            le_o += o <= thr_o ? 1 : 0;
+            min_p = a < min_p ? a : min_p;
+            max_p = a > max_p ? a : max_p;
+            min_o = o < min_o ? o : min_o;
+            max_o = o > max_o ? o : max_o;
+          }
+          const std::uint64_t nok = static_cast<std::uint64_t>(nv);
           st.pos.n += nok;
           st.ori.n += nok;
-          for (detail::ExactSum* e : {&st.pos.sum, &st.pos.sum_squares, &st.ori.sum, &st.ori.sum_squares})
-            e->note_added(nok);
-          st.pos.overflow += over_p;
-          st.ori.overflow += over_o;
           st.pos.count_le += le_p;
           st.ori.count_le += le_o;
           st.pos.min = min_p;
@@ -303,13 +356,13 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
 
   std::vector<std::thread> pool;
   if (inline_run) {
-    worker(ts[0]);
+    worker(*ts[0]);
     if (eptr) std::rethrow_exception(eptr);
     res.cancelled = cancelled_inline;
   } else {
     pool.reserve(static_cast<std::size_t>(T));
     try {
-      for (int t = 0; t < T; ++t) pool.emplace_back(worker, std::ref(ts[static_cast<std::size_t>(t)]));
+      for (int t = 0; t < T; ++t) pool.emplace_back(worker, std::ref(*ts[static_cast<std::size_t>(t)]));
     } catch (...) {  // could not start a thread: stop the others, then report
       stop.store(true);
       for (auto& th : pool) th.join();
@@ -344,18 +397,19 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
   // Merge the order-free per-thread accumulators.
   std::uint64_t n_eval = 0;
   std::vector<std::uint64_t> failed;
-  for (auto& t : ts) {
-    n_eval += t.n_eval;
-    res.n_failed += t.n_failed;
-    failed.insert(failed.end(), t.failed.begin(), t.failed.end());
+  for (const ThreadState* t : ts) {
+    n_eval += t->n_eval;
+    res.n_failed += t->n_failed;
+    failed.insert(failed.end(), t->failed.begin(), t->failed.end());
   }
   std::sort(failed.begin(), failed.end());
   if (failed.size() > kMaxFailedIndices) failed.resize(kMaxFailedIndices);
   res.failed_indices = std::move(failed);
-  NormAcc ap = std::move(ts[0].pos), ao = std::move(ts[0].ori);
+  NormAcc& ap = ts[0]->pos;
+  NormAcc& ao = ts[0]->ori;
   for (std::size_t t = 1; t < ts.size(); ++t) {
-    ap.merge(ts[t].pos);
-    ao.merge(ts[t].ori);
+    ap.merge(ts[t]->pos);
+    ao.merge(ts[t]->ori);
   }
   res.n = n_eval;
   res.n_ok = ap.n;
@@ -365,13 +419,11 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
   res.position = finish(ap, thr_p, range_p, bins, fine_per_bin);
   res.orientation = finish(ao, thr_o, range_o, bins, fine_per_bin);
 
-  std::size_t bytes = pool.capacity() * sizeof(std::thread);
-  for (const auto& t : ts) {
-    bytes += sizeof(ThreadState) + t.failed.capacity() * sizeof(std::uint64_t) +
-             static_cast<std::size_t>(t.out.size()) * sizeof(double) + t.ok.capacity();
-  }
-  bytes += 2 * F * sizeof(std::uint64_t) * static_cast<std::size_t>(T);
-  res.working_bytes = bytes;
+  // The working memory of the run: independent of n (and of what earlier runs cached).
+  const std::size_t per_thread = sizeof(ThreadState) + kMaxFailedIndices * sizeof(std::uint64_t) +
+                                 (keep ? 0 : 6 * kEvalBlock * sizeof(double)) + kEvalBlock +
+                                 2 * (F + 1) * sizeof(std::uint64_t);
+  res.working_bytes = static_cast<std::size_t>(T) * (per_thread + sizeof(std::thread));
   return res;
 }
 

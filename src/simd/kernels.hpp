@@ -125,9 +125,11 @@ struct Kern {
     const vu alo = U(a & 0xffffffffULL), ahi = U(a >> 32);
     const vu bhi = b >> 32;
     const vu p00 = mul32(alo, b), p01 = mul32(alo, bhi), p10 = mul32(ahi, b), p11 = mul32(ahi, bhi);
-    const vu mid = (p00 >> 32) + (p01 & m32) + (p10 & m32);
-    hi = p11 + (p01 >> 32) + (p10 >> 32) + (mid >> 32);
-    lo = (mid << 32) | (p00 & m32);
+    // Schoolbook with the carries folded in order (no partial sum overflows 64 bits).
+    const vu t = p10 + (p00 >> 32);
+    const vu u = p01 + (t & m32);
+    hi = p11 + (t >> 32) + (u >> 32);
+    lo = (u << 32) | (p00 & m32);
   }
 
   // out[w][q] = word w of Philox4x64-10((c0[q], c1[q], c2, c3), (k0, k1)) for q < W.
@@ -151,9 +153,49 @@ struct Kern {
 
   // Philox words of the counters (c0[q], c1[q], c2, c3), q < n, key (k0, k1): word w of
   // counter q into out[w * n + q].
+  // G independent groups of W counters per round trip: the multiplies of one group wait for the
+  // previous round, so several groups in flight keep the vector units busy.
+  template <int G>
+  static __attribute__((always_inline)) inline void philox_groups(vu* x0, vu* x1, vu* x2, vu* x3, std::uint64_t k0,
+                                                                  std::uint64_t k1) {
+    for (int r = 0; r < 10; ++r) {
+      if (r > 0) {
+        k0 += 0x9E3779B97F4A7C15ULL;
+        k1 += 0xBB67AE8584CAA73BULL;
+      }
+      for (int g = 0; g < G; ++g) {
+        vu hi0, lo0, hi1, lo1;
+        mulhilo(0xD2E7470EE14C6C93ULL, x0[g], hi0, lo0);
+        mulhilo(0xCA5A826395121157ULL, x2[g], hi1, lo1);
+        const vu y0 = hi1 ^ x1[g] ^ U(k0), y2 = hi0 ^ x3[g] ^ U(k1);
+        x0[g] = y0;
+        x1[g] = lo1;
+        x2[g] = y2;
+        x3[g] = lo0;
+      }
+    }
+  }
+
   static void philox_n(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_t c2, std::uint64_t c3,
                        std::uint64_t k0, std::uint64_t k1, std::size_t n, std::uint64_t* out) {
     std::size_t p = 0;
+    constexpr int G = 4;
+    for (; p + G * W <= n; p += G * W) {
+      vu x0[G], x1[G], x2[G], x3[G];
+      for (int g = 0; g < G; ++g) {
+        x2[g] = U(c2);
+        x3[g] = U(c3);
+        std::memcpy(&x0[g], c0 + p + g * W, sizeof(vu));
+        std::memcpy(&x1[g], c1 + p + g * W, sizeof(vu));
+      }
+      philox_groups<G>(x0, x1, x2, x3, k0, k1);
+      for (int g = 0; g < G; ++g) {
+        std::memcpy(out + p + g * W, &x0[g], sizeof(vu));
+        std::memcpy(out + n + p + g * W, &x1[g], sizeof(vu));
+        std::memcpy(out + 2 * n + p + g * W, &x2[g], sizeof(vu));
+        std::memcpy(out + 3 * n + p + g * W, &x3[g], sizeof(vu));
+      }
+    }
     for (; p + W <= n; p += W) {
       vu x0, x1, x2 = U(c2), x3 = U(c3);
       std::memcpy(&x0, c0 + p, sizeof x0);

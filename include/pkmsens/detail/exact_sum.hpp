@@ -48,6 +48,15 @@ class ExactSum {
     limb_[l + 1] += lo >> 32;
     limb_[l + 2] += hi;
   }
+  // Adds m * 2^shift * u for an integer m < 2^64 and 0 <= shift <= 2045 (one ExactSumBlock
+  // bucket): spans at most 96 bits, three digits. Counts as one addition for note_added().
+  void add_integer_unnormalized(std::uint64_t m, int shift) {
+    const unsigned __int128 v = static_cast<unsigned __int128>(m) << (shift & 31);
+    const int l = shift >> 5;
+    limb_[l] += static_cast<std::uint64_t>(v) & 0xffffffffULL;
+    limb_[l + 1] += static_cast<std::uint64_t>(v >> 32) & 0xffffffffULL;
+    limb_[l + 2] += static_cast<std::uint64_t>(v >> 64);
+  }
   // Counts n additions made with add_unnormalized; normalizes when the headroom runs out.
   void note_added(std::uint64_t n) {
     pending_ += n;
@@ -125,6 +134,44 @@ class ExactSum {
   }
   std::uint64_t limb_[kLimbs];
   std::uint64_t pending_ = 0;
+};
+
+// Exact sums of blocks of at most kMaxBlock non-negative doubles, added to an ExactSum in one
+// go: within a block each value costs one integer addition (its 53-bit significand into the
+// bucket of its binary exponent) instead of three; flush() adds every touched bucket, an
+// integer < 2^64 times a power of two, to the ExactSum. Exact, so the sums stay order-free.
+class ExactSumBlock {
+ public:
+  static constexpr int kMaxBlock = 2048;  // 2048 significands < 2^53 sum to < 2^64
+  ExactSumBlock() { std::memset(bucket_, 0, sizeof bucket_); }
+  // x must be finite and >= 0 (negative zero counts as 0); at most kMaxBlock adds per flush.
+  void add(double x) {
+    std::uint64_t bits;
+    std::memcpy(&bits, &x, sizeof bits);
+    const int e = static_cast<int>((bits >> 52) & 0x7ff);
+    const std::uint64_t m = (bits & 0x000fffffffffffffULL) | (e != 0 ? 0x0010000000000000ULL : 0);
+    bucket_[e] += m;
+    lo_ = e < lo_ ? e : lo_;
+    hi_ = e > hi_ ? e : hi_;
+  }
+  // Adds the block to `sum` and empties the buckets.
+  void flush(ExactSum& sum) {
+    std::uint64_t added = 0;
+    for (int e = lo_; e <= hi_; ++e) {
+      if (bucket_[e] == 0) continue;
+      sum.add_integer_unnormalized(bucket_[e], e > 0 ? e - 1 : 0);  // x = m 2^(e-1) u (e = 0: m u)
+      bucket_[e] = 0;
+      ++added;
+    }
+    sum.note_added(added);
+    lo_ = kExponents;
+    hi_ = -1;
+  }
+
+ private:
+  static constexpr int kExponents = 2047;  // biased exponents of the finite doubles
+  std::uint64_t bucket_[kExponents];
+  int lo_ = kExponents, hi_ = -1;  // the touched range of buckets
 };
 
 // mean = S1 / n and the sample std sqrt((S2 - S1^2 / n) / (n - 1)) (NaN for n < 2) from exact
