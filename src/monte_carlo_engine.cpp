@@ -69,13 +69,26 @@ struct NormAcc {
   std::uint64_t count_le = 0, n = 0;
   double min = std::numeric_limits<double>::infinity(), max = -std::numeric_limits<double>::infinity();
   detail::ExactSum sum, sum_squares;  // exact: order-free like the integer counts
+  // Between runs the histogram of a cached state is kept all zero (see clear()), so a reused
+  // state of the same size needs no pass over its F + 1 counts.
   void reset(std::size_t F) {
-    hist.assign(F + 1, 0);  // keeps the capacity: no allocation when the state is reused
+    if (hist.size() != F + 1) hist.assign(F + 1, 0);
     count_le = n = 0;
     min = std::numeric_limits<double>::infinity();
     max = -std::numeric_limits<double>::infinity();
     sum = detail::ExactSum();
     sum_squares = detail::ExactSum();
+  }
+  // Zeroes the counts this accumulator touched: the bins of the norms in [min, max] (the bin
+  // index is monotonic in the norm) and the overflow.
+  void clear(double inv_w) {
+    const std::size_t F = hist.size() - 1;
+    if (n > 0) {
+      const std::size_t lo = std::min(static_cast<std::size_t>(std::min(min * inv_w, static_cast<double>(F))), F - 1);
+      const std::size_t hi = std::min(static_cast<std::size_t>(std::min(max * inv_w, static_cast<double>(F))), F - 1);
+      std::fill(hist.begin() + static_cast<std::ptrdiff_t>(lo), hist.begin() + static_cast<std::ptrdiff_t>(hi) + 1, 0);
+    }
+    hist[F] = 0;
   }
   void merge(const NormAcc& o) {
     for (std::size_t b = 0; b < hist.size(); ++b) hist[b] += o.hist[b];
@@ -221,12 +234,28 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
   StateCache fresh;
   StateCache& states = cache.in_use ? fresh : cache;
   states.in_use = true;
-  struct Release {
-    StateCache& c;
-    ~Release() { c.in_use = false; }
-  } release{states};
-  while (states.states.size() < static_cast<std::size_t>(T)) states.states.push_back(std::make_unique<ThreadState>());
+  bool clean = false;  // the run finished and its states can be cleared cheaply
   std::vector<ThreadState*> ts(static_cast<std::size_t>(T));
+  struct Release {  // on every exit: zero what the run touched, or drop the states (exception)
+    StateCache& c;
+    std::vector<ThreadState*>& ts;
+    const bool& clean;
+    double inv_wp, inv_wo;
+    ~Release() {
+      c.in_use = false;
+      for (ThreadState* t : ts) {
+        if (t == nullptr) continue;
+        if (clean) {
+          t->pos.clear(inv_wp);
+          t->ori.clear(inv_wo);
+        } else {
+          t->pos.hist.clear();  // the next reset() zeroes them all
+          t->ori.hist.clear();
+        }
+      }
+    }
+  } release{states, ts, clean, inv_wp, inv_wo};
+  while (states.states.size() < static_cast<std::size_t>(T)) states.states.push_back(std::make_unique<ThreadState>());
   for (int t = 0; t < T; ++t) {
     ts[static_cast<std::size_t>(t)] = states.states[static_cast<std::size_t>(t)].get();
     ts[static_cast<std::size_t>(t)]->reset(F, keep);
@@ -418,6 +447,7 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
   }
   res.position = finish(ap, thr_p, range_p, bins, fine_per_bin);
   res.orientation = finish(ao, thr_o, range_o, bins, fine_per_bin);
+  clean = true;
 
   // The working memory of the run: independent of n (and of what earlier runs cached).
   const std::size_t per_thread = sizeof(ThreadState) + kMaxFailedIndices * sizeof(std::uint64_t) +
