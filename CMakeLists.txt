@@ -35,6 +35,7 @@ configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/pkmsens/versio
 
 set(PKMSENS_SOURCES
   src/closed_form.cpp
+  src/exact_model.cpp
   src/gchisq.cpp
   src/identification.cpp
   src/linear_algebra.cpp

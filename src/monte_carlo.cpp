@@ -7,6 +7,7 @@
 #include <string>
 
 #include <pkmsens/detail/closed_form.hpp>
+#include <pkmsens/detail/exact_model.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/worst_case.hpp>
 
@@ -55,26 +56,8 @@ MonteCarloResult monte_carlo(const Machine& machine, const Vec3& p, const Tolera
     else
       sampler = std::make_unique<LinearModel>(X, tolerances.errors());
   } else {
-    NewtonOptions newton;
-    newton.check_conditioning = false;  // error_map above has checked the pose's conditioning
-    // Newton starts from the linear prediction X e (docs/math.md#exact-model).
-    const Eigen::Matrix<double, 6, 60> X60 = X;
-    sampler = std::make_unique<FunctionModel>(
-        tolerances.errors(), [&machine, p, rho, newton, X60](const double* e, double* out) {
-          try {
-            NewtonOptions start = newton;
-            start.start.noalias() = X60 * Eigen::Map<const Vec60>(e);
-            const PoseError r = machine.pose_error(p, rho, Eigen::Map<const Vec60>(e), start);
-            Eigen::Map<Vec3> dp(out), theta(out + 3);
-            dp = r.dp;
-            theta = r.theta;
-            return true;
-          } catch (const NotConverged&) {
-            return false;
-          } catch (const SingularPose&) {
-            return false;
-          }
-        });
+    // Newton from the linear prediction X e, on SIMD lanes (docs/math.md#exact-model).
+    sampler = std::make_unique<detail::ExactModel>(machine, p, rho, X, tolerances.errors());
   }
   return run_monte_carlo(*sampler, options);
 }

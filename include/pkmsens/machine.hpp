@@ -63,6 +63,8 @@ class Machine {
   // Leg vectors in the leg frame (column i = leg i).
   const Mat3& a0() const { return a0_; }
   const Mat3& c0() const { return c0_; }
+  // Bar length L (mm) of the parallelograms.
+  double bar_length() const { return L_; }
 
   // Kinematics (docs/math.md#machine-model).
   Vec3 inverse_kinematics(const Vec3& p) const;             // throws UnreachablePose

@@ -7,6 +7,18 @@
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
 #endif
+// Headers of the exact-model lanes, also before the pragma (Eigen and the library types are
+// compiled for the baseline; only the lane code below is compiled for this target).
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include <pkmsens/detail/exact_lanes.hpp>
+#include <pkmsens/machine_code.hpp>
+#include <pkmsens/rotation.hpp>
+#include <pkmsens/types.hpp>
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC target("avx2")
 #pragma GCC optimize("fp-contract=off")
@@ -15,6 +27,9 @@
 #endif
 #define PKMSENS_SIMD_NS avx2
 #include "kernels.hpp"
+#include "exact_kernels.hpp"
+// The generated machines' templates: only residual<Lane> is instantiated here, for this target.
+#include <pkmsens/gen/machines.hpp>
 
 namespace pkmsens {
 namespace detail {
@@ -25,6 +40,15 @@ void box_muller_avx2(const std::uint64_t* a, const std::uint64_t* b, double* z0,
 
 void linear6_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out) {
   avx2::Kern<4>::linear6_n(J, m, E, ldE, count, out);
+}
+
+void exact_lanes_avx2(int index, const ExactLaneProblem& problem) {
+  using Lanes = avx2::ExactLanes<4>;
+  int i = 0;
+#define PKMSENS_LANE_KERNEL(name, Class) \
+  if (index == i++) return Lanes::run(problem, &gen::name::residual<avx2::Lane<4>>);
+  PKMSENS_FOR_EACH_MACHINE(PKMSENS_LANE_KERNEL)
+#undef PKMSENS_LANE_KERNEL
 }
 
 }  // namespace detail

@@ -7,15 +7,31 @@
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
 #endif
+// Headers of the exact-model lanes, also before the pragma (Eigen and the library types are
+// compiled for the baseline; only the lane code below is compiled for this target).
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include <pkmsens/detail/exact_lanes.hpp>
+#include <pkmsens/machine_code.hpp>
+#include <pkmsens/rotation.hpp>
+#include <pkmsens/types.hpp>
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC target("avx512f,avx512dq")
 #pragma GCC optimize("fp-contract=off")
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
 #elif defined(__clang__)
 #pragma clang attribute push(__attribute__((target("avx512f,avx512dq"))), apply_to = function)
 #endif
 #define PKMSENS_SIMD_NS avx512
 #include "kernels.hpp"
+#include "exact_kernels.hpp"
+// The generated machines' templates: only residual<Lane> is instantiated here, for this target.
+#include <pkmsens/gen/machines.hpp>
 
 namespace pkmsens {
 namespace detail {
@@ -31,6 +47,15 @@ void philox_n_avx512(const std::uint64_t* c0, const std::uint64_t* c1, std::uint
 
 void linear6_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out) {
   avx512::Kern<8>::linear6_n(J, m, E, ldE, count, out);
+}
+
+void exact_lanes_avx512(int index, const ExactLaneProblem& problem) {
+  using Lanes = avx512::ExactLanes<8>;
+  int i = 0;
+#define PKMSENS_LANE_KERNEL(name, Class) \
+  if (index == i++) return Lanes::run(problem, &gen::name::residual<avx512::Lane<8>>);
+  PKMSENS_FOR_EACH_MACHINE(PKMSENS_LANE_KERNEL)
+#undef PKMSENS_LANE_KERNEL
 }
 
 }  // namespace detail

@@ -5,19 +5,24 @@
 #include <cstdlib>
 #include <cstring>
 
+#include "pkmsens/detail/exact_lanes.hpp"
 #include "pkmsens/detail/philox.hpp"
+#include "pkmsens/gen/machines.hpp"
 #include "pkmsens/errors.hpp"
 
 namespace pkmsens {
 namespace detail {
 
 void linear6_sse2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
+void exact_lanes_sse2(int index, const ExactLaneProblem& problem);
 void box_muller_sse2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
 #if defined(__x86_64__)
 void linear6_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
 void linear6_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
 void box_muller_avx2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
 void box_muller_avx512(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
+void exact_lanes_avx2(int index, const ExactLaneProblem& problem);
+void exact_lanes_avx512(int index, const ExactLaneProblem& problem);
 void philox_n_avx512(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_t c2, std::uint64_t c3,
                      std::uint64_t k0, std::uint64_t k1, std::size_t n, std::uint64_t* out);
 #endif
@@ -124,6 +129,29 @@ void philox_batch(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_
     out[n + q] = r[1];
     out[2 * n + q] = r[2];
     out[3 * n + q] = r[3];
+  }
+}
+
+int lane_machine_index(const void* machine_code) {
+  int i = 0;
+#define PKMSENS_LANE_INDEX(name, Class)                                       \
+  if (machine_code == static_cast<const void*>(&gen::name::code())) return i; \
+  ++i;
+  PKMSENS_FOR_EACH_MACHINE(PKMSENS_LANE_INDEX)
+#undef PKMSENS_LANE_INDEX
+  return -1;
+}
+
+void exact_lanes_simd(int index, const ExactLaneProblem& problem) {
+  switch (simd_target()) {
+#if defined(__x86_64__)
+    case SimdTarget::avx512:
+      return exact_lanes_avx512(index, problem);
+    case SimdTarget::avx2:
+      return exact_lanes_avx2(index, problem);
+#endif
+    default:
+      return exact_lanes_sse2(index, problem);
   }
 }
 

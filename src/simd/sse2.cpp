@@ -6,8 +6,23 @@
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
 #endif
+// Headers of the exact-model lanes, also before the pragma (Eigen and the library types are
+// compiled for the baseline; only the lane code below is compiled for this target).
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include <pkmsens/detail/exact_lanes.hpp>
+#include <pkmsens/machine_code.hpp>
+#include <pkmsens/rotation.hpp>
+#include <pkmsens/types.hpp>
 #define PKMSENS_SIMD_NS sse2
 #include "kernels.hpp"
+#include "exact_kernels.hpp"
+// The generated machines' templates: only residual<Lane> is instantiated here, for this target.
+#include <pkmsens/gen/machines.hpp>
 
 namespace pkmsens {
 namespace detail {
@@ -18,6 +33,15 @@ void box_muller_sse2(const std::uint64_t* a, const std::uint64_t* b, double* z0,
 
 void linear6_sse2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out) {
   sse2::Kern<2>::linear6_n(J, m, E, ldE, count, out);
+}
+
+void exact_lanes_sse2(int index, const ExactLaneProblem& problem) {
+  using Lanes = sse2::ExactLanes<2>;
+  int i = 0;
+#define PKMSENS_LANE_KERNEL(name, Class) \
+  if (index == i++) return Lanes::run(problem, &gen::name::residual<sse2::Lane<2>>);
+  PKMSENS_FOR_EACH_MACHINE(PKMSENS_LANE_KERNEL)
+#undef PKMSENS_LANE_KERNEL
 }
 
 }  // namespace detail

@@ -1,0 +1,125 @@
+// The exact model of the Monte Carlo (detail/exact_model.hpp): lanes first, the scalar path for
+// what the lanes give back.
+#include <pkmsens/detail/exact_model.hpp>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <pkmsens/detail/exact_lanes.hpp>
+#include <pkmsens/detail/simd.hpp>
+#include <pkmsens/errors.hpp>
+#include <pkmsens/rotation.hpp>
+
+namespace pkmsens {
+namespace detail {
+
+namespace {
+
+// Per-thread scratch (reused across calls): raw errors, starts, lane outputs and status.
+struct Scratch {
+  std::vector<double> E, start, lanes;
+  std::vector<unsigned char> status;
+};
+
+Scratch& scratch() {
+  thread_local Scratch s;
+  return s;
+}
+
+}  // namespace
+
+ExactModel::ExactModel(const Machine& machine, const Vec3& p, const Vec3& rho, const Mat6X& X, const ErrorSpec& spec,
+                       bool lanes)
+    : machine_(machine), p_(p), rho_(rho), spec_(spec), drawer_(spec) {
+  if (X.cols() != kNumRaw || spec.size() != kNumRaw)
+    throw InvalidArgument("the exact model needs the 6 x 60 raw error map and 60 raw tolerances, got " +
+                          std::to_string(X.cols()) + " columns and " + std::to_string(spec.size()) + " tolerances");
+  if (!X.allFinite()) throw InvalidArgument("the exact model's raw error map must be finite");
+  X_ = X;
+  lane_index_ = lanes && machine.dims().size() <= static_cast<std::size_t>(kMaxLaneDims)
+                    ? lane_machine_index(&machine.code())
+                    : -1;
+  // The scalars of Machine::pose_error's tests, computed alike.
+  const NewtonOptions defaults;
+  const double L = machine.bar_length();
+  tolerance_ = std::max(defaults.tolerance, 8 * std::numeric_limits<double>::epsilon() * (L + p.norm()));
+  lever_ = L + machine.a0().colwise().norm().maxCoeff() + machine.c0().colwise().norm().maxCoeff() +
+           rho.cwiseAbs().maxCoeff() + p.norm();
+}
+
+std::uint64_t ExactModel::lane_samples() const { return lane_count_.load(std::memory_order_relaxed); }
+
+std::uint64_t ExactModel::scalar_samples() const { return scalar_count_.load(std::memory_order_relaxed); }
+
+void ExactModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
+                          unsigned char* ok) const {
+  if (count <= 0) return;
+  const std::size_t n = static_cast<std::size_t>(count);
+  const std::size_t ld = n + 12;  // row stride off powers of two (see LinearModel)
+  Scratch& s = scratch();
+  if (s.E.size() < kNumRaw * ld) s.E.resize(kNumRaw * ld);
+  if (s.start.size() < 6 * n) s.start.resize(6 * n);
+  if (s.lanes.size() < 12 * n) s.lanes.resize(12 * n);
+  if (s.status.size() < n) s.status.resize(n);
+  double* E = s.E.data();
+  drawer_.draw_strided(seed, first, count, E, 1, static_cast<Eigen::Index>(ld));
+  // Newton starts from the linear prediction X e (docs/math.md#exact-model).
+  linear6_simd(X_.data(), kNumRaw, E, ld, n, s.start.data());
+  std::fill(s.status.begin(), s.status.begin() + static_cast<std::ptrdiff_t>(n), static_cast<unsigned char>(0));
+  const NewtonOptions defaults;
+  if (lane_index_ >= 0) {
+    ExactLaneProblem pr;
+    pr.p = p_.data();
+    pr.rho = rho_.data();
+    pr.dims = machine_.dims().data();
+    pr.num_dims = static_cast<int>(machine_.dims().size());
+    pr.tolerance = tolerance_;
+    pr.lever = lever_;
+    pr.bar_length = machine_.bar_length();
+    pr.max_iterations = defaults.max_iterations;
+    pr.count = n;
+    pr.E = E;
+    pr.ldE = ld;
+    pr.start = s.start.data();
+    pr.out = s.lanes.data();
+    pr.status = s.status.data();
+    exact_lanes_simd(lane_index_, pr);
+  }
+  NewtonOptions newton;
+  newton.check_conditioning = false;  // the caller's error map has checked the pose's conditioning
+  std::uint64_t n_lanes = 0, n_scalar = 0;
+  for (std::size_t j = 0; j < n; ++j) {
+    const Eigen::Index c = static_cast<Eigen::Index>(j);
+    if (s.status[j]) {
+      const double* o = s.lanes.data() + 12 * j;
+      out.col(c).head<3>() = Eigen::Map<const Vec3>(o);
+      out.col(c).tail<3>() = rotation_to_vector(Eigen::Map<const Mat3>(o + 3));
+      ok[j] = 1;
+      ++n_lanes;
+      continue;
+    }
+    ++n_scalar;
+    Vec60 e;
+    for (int k = 0; k < kNumRaw; ++k) e[k] = E[static_cast<std::size_t>(k) * ld + j];
+    newton.start = Eigen::Map<const Vec6>(s.start.data() + 6 * j);
+    try {
+      const PoseError r = machine_.pose_error(p_, rho_, e, newton);
+      out.col(c).head<3>() = r.dp;
+      out.col(c).tail<3>() = r.theta;
+      ok[j] = 1;
+    } catch (const NotConverged&) {
+      ok[j] = 0;
+    } catch (const SingularPose&) {
+      ok[j] = 0;
+    }
+  }
+  lane_count_.fetch_add(n_lanes, std::memory_order_relaxed);
+  scalar_count_.fetch_add(n_scalar, std::memory_order_relaxed);
+}
+
+}  // namespace detail
+}  // namespace pkmsens

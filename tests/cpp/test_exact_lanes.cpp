@@ -1,0 +1,155 @@
+// The exact model on SIMD lanes against the scalar path (Machine::pose_error per sample): the
+// same samples fail, the others agree to 1e-12 (mm and rad, relative beyond 1); every dispatch target gives the
+// same bits; samples with large rotation errors and blocks of odd sizes are covered.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+#include <pkmsens/detail/exact_model.hpp>
+#include <pkmsens/detail/simd.hpp>
+#include <pkmsens/machine.hpp>
+#include <pkmsens/monte_carlo.hpp>
+#include <pkmsens/tolerance.hpp>
+#include <pkmsens/worst_case.hpp>
+
+using namespace pkmsens;
+using detail::SimdTarget;
+
+namespace {
+
+struct RestoreTarget {
+  SimdTarget saved = detail::simd_target();
+  ~RestoreTarget() { detail::set_simd_target(saved); }
+};
+
+struct Block {
+  Mat6X out;
+  std::vector<unsigned char> ok;
+};
+
+Block run(const detail::ExactModel& model, std::uint64_t first, int count) {
+  Block b{Mat6X::Constant(6, count, 0.0), std::vector<unsigned char>(static_cast<std::size_t>(count), 7)};
+  model.evaluate(11, first, count, b.out, b.ok.data());
+  return b;
+}
+
+// Lanes against the scalar path on one pose: identical ok flags, outputs within 1e-12.
+void compare(const Machine& m, const Vec3& p, const Tolerances& tol, int count, double min_lane_fraction,
+             double bound) {
+  const Vec3 rho = m.checked_joints(p);
+  const Mat6X X = m.raw_jacobian(p);
+  const detail::ExactModel lanes(m, p, rho, X, tol.errors(), true);
+  const detail::ExactModel scalar(m, p, rho, X, tol.errors(), false);
+  const Block a = run(lanes, 1000, count), b = run(scalar, 1000, count);
+  int failed = 0;
+  double worst = 0;
+  for (int j = 0; j < count; ++j) {
+    REQUIRE(a.ok[static_cast<std::size_t>(j)] == b.ok[static_cast<std::size_t>(j)]);
+    if (!a.ok[static_cast<std::size_t>(j)]) {
+      ++failed;
+      continue;
+    }
+    // 1e-12 absolute, relative for outputs beyond 1 (mm or rad): both are Newton solutions to
+    // a residual tolerance of 1e-12 mm.
+    const Vec6 scale = b.out.col(j).cwiseAbs().cwiseMax(1.0);
+    worst = std::max(worst, ((a.out.col(j) - b.out.col(j)).cwiseAbs().cwiseQuotient(scale)).maxCoeff());
+  }
+  INFO("machine " << m.name() << ", failed " << failed << " of " << count << ", worst difference " << worst);
+  CHECK(worst <= bound);
+  CHECK(scalar.lane_samples() == 0);
+  CHECK(lanes.lane_samples() + lanes.scalar_samples() == static_cast<std::uint64_t>(count));
+  CHECK(static_cast<double>(lanes.lane_samples()) >= min_lane_fraction * count);
+}
+
+}  // namespace
+
+TEST_CASE("exact model lanes: the scalar path's results and failures, every machine", "[exact][simd]") {
+  for (const MachineCode* code : Machine::available()) {
+    const Machine m(*code);
+    const Vec3 c = m.forward_kinematics(m.inverse_kinematics(Vec3::Zero()));
+    // Paper-like tolerances: every sample on the lanes; 203 = several vectors and a partial one.
+    compare(m, c, Tolerances::by_kind(0.05, 0.03 * M_PI / 180), 203, 1.0, 1e-12);
+    // Rotation errors beyond the lanes' series (|v|^2 >= 1e-3 for about half the angles):
+    // those rotations come from the scalar function, the samples stay on the lanes. Both
+    // solutions meet the residual tolerance max(1e-12, 8 eps (L + |p|)) mm, which for rotations of
+    // 0.1 rad leaves them a few 1e-12 apart.
+    compare(m, c, Tolerances::by_kind(0.05, 0.1), 77, 0.5, 3e-12);
+  }
+}
+
+TEST_CASE("exact model lanes: samples the lanes give back fail exactly as on the scalar path", "[exact][simd]") {
+  const Machine m = Machine::create("orthoglide");
+  // Errors of tens of mm: Newton leaves the neighbourhood or does not converge for some samples.
+  const Tolerances tol = Tolerances::by_kind(60.0, 0.5);
+  const Vec3 p(0, 0, 0);
+  const Vec3 rho = m.checked_joints(p);
+  const Mat6X X = m.raw_jacobian(p);
+  const detail::ExactModel lanes(m, p, rho, X, tol.errors(), true);
+  const detail::ExactModel scalar(m, p, rho, X, tol.errors(), false);
+  const Block a = run(lanes, 0, 256), b = run(scalar, 0, 256);
+  int failed = 0;
+  for (int j = 0; j < 256; ++j) {
+    REQUIRE(a.ok[static_cast<std::size_t>(j)] == b.ok[static_cast<std::size_t>(j)]);
+    failed += a.ok[static_cast<std::size_t>(j)] ? 0 : 1;
+  }
+  CHECK(failed > 0);
+  CHECK(lanes.scalar_samples() > 0);
+}
+
+TEST_CASE("exact model lanes: every SIMD target gives the same bits", "[exact][simd]") {
+  RestoreTarget restore;
+  const Machine m = Machine::create("orthoglide");
+  const Tolerances tol = Tolerances::by_kind(0.2, 0.003);
+  const Vec3 p(20, -10, 5);
+  const Vec3 rho = m.checked_joints(p);
+  const detail::ExactModel model(m, p, rho, m.raw_jacobian(p), tol.errors());
+  detail::set_simd_target(SimdTarget::sse2);
+  const Block ref = run(model, 5, 101);
+  for (SimdTarget t : {SimdTarget::avx2, SimdTarget::avx512}) {
+    if (!detail::simd_supported(t)) continue;
+    detail::set_simd_target(t);
+    const Block b = run(model, 5, 101);
+    INFO("target " << detail::to_string(t));
+    CHECK(b.ok == ref.ok);
+    CHECK(std::memcmp(b.out.data(), ref.out.data(), sizeof(double) * 6 * 101) == 0);
+  }
+}
+
+TEST_CASE("exact model lanes: monte_carlo's exact statistics match the scalar model's", "[exact][simd]") {
+  // The whole Monte Carlo on the lanes against a FunctionModel around Machine::pose_error.
+  const Machine m = Machine::create("linear_delta");
+  const Tolerances tol = Tolerances::by_kind(0.05, 0.0005);
+  const Vec3 p(10, 20, -30);
+  MonteCarloOptions o;
+  o.n = 3000;
+  o.seed = 4;
+  o.threads = 2;
+  o.model = ErrorModel::exact;
+  o.position = 0.05;
+  o.orientation = 1e-3;
+  const MonteCarloResult a = monte_carlo(m, p, tol, o);
+  const Vec3 rho = m.checked_joints(p);
+  const Eigen::Matrix<double, 6, 60> X = m.raw_jacobian(p);
+  const FunctionModel scalar(tol.errors(), [&](const double* e, double* out) {
+    NewtonOptions n;
+    n.check_conditioning = false;
+    n.start = X * Eigen::Map<const Vec60>(e);
+    const PoseError r = m.pose_error(p, rho, Eigen::Map<const Vec60>(e), n);
+    Eigen::Map<Vec3> dp(out), theta(out + 3);
+    dp = r.dp;
+    theta = r.theta;
+    return true;
+  });
+  MonteCarloOptions os = o;
+  os.histogram_range[0] = a.position.range;
+  os.histogram_range[1] = a.orientation.range;
+  const MonteCarloResult b = run_monte_carlo(scalar, os);
+  CHECK(a.n_ok == b.n_ok);
+  CHECK(a.position.count_le == b.position.count_le);
+  CHECK(a.orientation.count_le == b.orientation.count_le);
+  CHECK(a.position.mean == Approx(b.position.mean).epsilon(1e-12));
+  CHECK(a.orientation.std == Approx(b.orientation.std).epsilon(1e-10));
+  CHECK(a.position.max == Approx(b.position.max).epsilon(1e-12));
+}
