@@ -63,7 +63,7 @@ void ExactModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Ei
   Scratch& s = scratch();
   if (s.E.size() < kNumRaw * ld) s.E.resize(kNumRaw * ld);
   if (s.start.size() < 6 * n) s.start.resize(6 * n);
-  if (s.lanes.size() < 12 * n) s.lanes.resize(12 * n);
+  if (s.lanes.size() < 6 * n) s.lanes.resize(6 * n);
   if (s.status.size() < n) s.status.resize(n);
   double* E = s.E.data();
   drawer_.draw_strided(seed, first, count, E, 1, static_cast<Eigen::Index>(ld));
@@ -95,9 +95,7 @@ void ExactModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Ei
   for (std::size_t j = 0; j < n; ++j) {
     const Eigen::Index c = static_cast<Eigen::Index>(j);
     if (s.status[j]) {
-      const double* o = s.lanes.data() + 12 * j;
-      out.col(c).head<3>() = Eigen::Map<const Vec3>(o);
-      out.col(c).tail<3>() = rotation_to_vector(Eigen::Map<const Mat3>(o + 3));
+      out.col(c) = Eigen::Map<const Vec6>(s.lanes.data() + 6 * j);
       ok[j] = 1;
       ++n_lanes;
       continue;

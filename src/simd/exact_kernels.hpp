@@ -92,20 +92,53 @@ struct ExactLanes {
     return false;
   }
 
+  // Rotation vector of the rotations R (lanes): angle / sin(angle) by its series in s = sin(angle)
+  // (|s| < 1e-2, cos > 0: terms to s^8, the first omitted one < 1e-21); the other lanes get the
+  // scalar rotation_to_vector. theta[i] = 0.5 (angle / s) (R - R^T)^vee.
+  static void rotation_vector(const M3& R, vd* theta) {
+    const vd x = R(2, 1).v - R(1, 2).v, y = R(0, 2).v - R(2, 0).v, z = R(1, 0).v - R(0, 1).v;
+    const vd s2 = D(0.25) * (x * x + y * y + z * z);
+    const vd c = D(0.5) * (R(0, 0).v + R(1, 1).v + R(2, 2).v - D(1.0));
+    const vd f =
+        D(1.0) +
+        s2 * (D(1.0 / 6.0) + s2 * (D(3.0 / 40.0) + s2 * (D(5.0 / 112.0) + s2 * D(35.0 / 1152.0))));  // asin(s)/s
+    theta[0] = D(0.5) * f * x;
+    theta[1] = D(0.5) * f * y;
+    theta[2] = D(0.5) * f * z;
+    const vi series = (s2 < D(1e-4)) & (c > D(0.0));
+    if (!any(~series)) return;
+    for (int k = 0; k < W; ++k) {
+      if (series[k]) continue;
+      Mat3 r;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) r(i, j) = R(i, j).v[k];
+      const Vec3 t = rotation_to_vector(r);
+      for (int i = 0; i < 3; ++i) theta[i][k] = t[i];
+    }
+  }
+
   // Rotation of the rotation vector v (lanes), by the series of rotation_from_vector (src/rotation.cpp);
   // lanes with |v|^2 >= 1e-3 get the scalar function.
   static void rotation(const L* v, M3& R) {
     const vd t2 = v[0].v * v[0].v + v[1].v * v[1].v + v[2].v * v[2].v;
-    const vd a = D(1.0) - t2 / D(6.0) * (D(1.0) - t2 / D(20.0) * (D(1.0) - t2 / D(42.0)));
-    const vd b = D(0.5) - t2 / D(24.0) * (D(1.0) - t2 / D(30.0) * (D(1.0) - t2 / D(56.0)));
-    const vd z = D(0.0);
-    const vd K[3][3] = {{z, -v[2].v, v[1].v}, {v[2].v, z, -v[0].v}, {-v[1].v, v[0].v, z}};
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) {
-        const vd bK0 = b * K[i][0], bK1 = b * K[i][1], bK2 = b * K[i][2];
-        const vd kk = bK0 * K[0][j] + bK1 * K[1][j] + bK2 * K[2][j];
-        R(i, j) = L((D(i == j ? 1.0 : 0.0) + a * K[i][j]) + kk);
-      }
+    // Products with the reciprocals instead of the scalar code's divisions (a vector division
+    // costs ten multiplications): the terms differ by an ulp of t2 / 6 <= 2e-4, far below 1e-12.
+    const vd a = D(1.0) - t2 * D(1.0 / 6.0) * (D(1.0) - t2 * D(1.0 / 20.0) * (D(1.0) - t2 * D(1.0 / 42.0)));
+    const vd b = D(0.5) - t2 * D(1.0 / 24.0) * (D(1.0) - t2 * D(1.0 / 30.0) * (D(1.0) - t2 * D(1.0 / 56.0)));
+    // R = I + a K + b K^2 with K = [v]x and K^2 = v v^T - t2 I.
+    const vd d = D(1.0) - b * t2;
+    const vd bx = b * v[0].v, by = b * v[1].v, bz = b * v[2].v;
+    const vd ax = a * v[0].v, ay = a * v[1].v, az = a * v[2].v;
+    const vd bxy = bx * v[1].v, bxz = bx * v[2].v, byz = by * v[2].v;
+    R(0, 0) = L(d + bx * v[0].v);
+    R(1, 1) = L(d + by * v[1].v);
+    R(2, 2) = L(d + bz * v[2].v);
+    R(0, 1) = L(bxy - az);
+    R(1, 0) = L(bxy + az);
+    R(0, 2) = L(bxz + ay);
+    R(2, 0) = L(bxz - ay);
+    R(1, 2) = L(byz - ax);
+    R(2, 1) = L(byz + ax);
     const vi big = t2 >= D(1e-3);
     if (!any(big)) return;
     for (int k = 0; k < W; ++k) {
@@ -119,7 +152,7 @@ struct ExactLanes {
   // x = A^-1 g by elimination with partial pivoting, lane by lane (rows swapped with selects);
   // piv_ok: the pivots pass the screen of the scalar path (min > 1e-6 max).
   static void solve(const M6& A, const V6& g, vd* x, vi& piv_ok) {
-    vd a[6][6], b[6];
+    vd a[6][6], b[6], inv[6];
     for (int r = 0; r < 6; ++r) {
       b[r] = g(r).v;
       for (int c = 0; c < 6; ++c) a[r][c] = A(r, c).v;
@@ -147,8 +180,9 @@ struct ExactLanes {
       }
       pmin = k == 0 ? best : sel(best < pmin, best, pmin);
       pmax = k == 0 ? best : sel(best > pmax, best, pmax);
+      inv[k] = D(1.0) / a[k][k];
       for (int r = k + 1; r < 6; ++r) {
-        const vd f = a[r][k] / a[k][k];
+        const vd f = a[r][k] * inv[k];
         for (int c = k + 1; c < 6; ++c) a[r][c] = a[r][c] - f * a[k][c];
         b[r] = b[r] - f * b[k];
       }
@@ -157,7 +191,7 @@ struct ExactLanes {
     for (int k = 5; k >= 0; --k) {
       vd s = b[k];
       for (int c = k + 1; c < 6; ++c) s = s - a[k][c] * x[c];
-      x[k] = s / a[k][k];
+      x[k] = s * inv[k];
     }
   }
 
@@ -225,12 +259,15 @@ struct ExactLanes {
         solve(J, g, x, piv_ok);
         // Converged: after the first step, or at the start once the pivots pass the screen.
         const vi conv = open & finite & (res <= D(pr.tolerance)) & (it > 0 ? ~vi{} : piv_ok);
-        for (int l = 0; l < W; ++l) {
-          if (!conv[l]) continue;
-          double* o = pr.out + 12 * (j0 + l);
-          for (int i = 0; i < 3; ++i) o[i] = P(i).v[l] - pr.p[i];
-          for (int c = 0; c < 3; ++c)
-            for (int r = 0; r < 3; ++r) o[3 + 3 * c + r] = Rp(r, c).v[l];
+        if (any(conv)) {
+          vd theta[3];
+          rotation_vector(Rp, theta);
+          for (int l = 0; l < W; ++l) {
+            if (!conv[l]) continue;
+            double* o = pr.out + 6 * (j0 + l);
+            for (int i = 0; i < 3; ++i) o[i] = P(i).v[l] - pr.p[i];
+            for (int i = 0; i < 3; ++i) o[3 + i] = theta[i][l];
+          }
         }
         done |= conv;
         // Pivots below the screen: the scalar path estimates the condition number; so does

@@ -32,8 +32,8 @@ struct ExactLaneProblem {
   const double* E;
   std::size_t ldE;
   const double* start;
-  // Outputs: P - p (mm) and Rp (column-major 3x3) of sample j at out + 12 j, status[j] = 1 when
-  // lane Newton converged, 0 when the sample needs the scalar path.
+  // Outputs: dp = P - p (mm) and the rotation vector theta (rad) of sample j at out + 6 j,
+  // status[j] = 1 when lane Newton converged, 0 when the sample needs the scalar path.
   double* out;
   unsigned char* status;
 };
