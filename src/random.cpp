@@ -217,6 +217,46 @@ void normals_tiled(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index 
   }
 }
 
+// The normals of normals_tiled, written parameter-major: value (parameter r, sample j) at
+// base[r * ld + j] = scale[r] * z (scale may be null: 1). The same Philox words and the same
+// Box-Muller kernel, so the same bits; the counters are ordered call by call over the samples, so
+// that the words of one call are contiguous across samples: no repacking, and the outputs of a
+// pair are two rows.
+void normals_rows(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index count, double* base, std::size_t ld,
+                  const double* scale) {
+  constexpr Eigen::Index S = 256;  // samples per tile
+  const int P = (k + 1) / 2;       // pairs per sample
+  const int calls = (P + 1) / 2;
+  alignas(64) std::uint64_t C0[S], C1[S], W[4 * S];
+  alignas(64) double Z0[S], Z1[S];
+  for (Eigen::Index t0 = 0; t0 < count; t0 += S) {
+    const Eigen::Index ns = std::min(S, count - t0);
+    const std::size_t n = static_cast<std::size_t>(ns);
+    for (std::size_t s = 0; s < n; ++s) C0[s] = first + static_cast<std::uint64_t>(t0) + s;
+    for (int j = 0; j < calls; ++j) {
+      for (std::size_t s = 0; s < n; ++s) C1[s] = static_cast<std::uint64_t>(j);
+      philox_batch(C0, C1, 0, 0, seed, kStreamTag, n, W);
+      for (int h = 0; h < 2; ++h) {
+        const int pair = 2 * j + h;  // uses words (2h, 2h + 1); normals 2 pair and 2 pair + 1
+        if (pair >= P) break;
+        box_muller(W + 2 * h * n, W + (2 * h + 1) * n, Z0, Z1, n);
+        for (int q = 0; q < 2; ++q) {
+          const int r = 2 * pair + q;
+          if (r >= k) break;
+          const double* z = q == 0 ? Z0 : Z1;
+          double* row = base + static_cast<std::size_t>(r) * ld + static_cast<std::size_t>(t0);
+          if (scale == nullptr) {
+            for (std::size_t s = 0; s < n; ++s) row[s] = z[s];
+          } else {
+            const double c = scale[r];
+            for (std::size_t s = 0; s < n; ++s) row[s] = c * z[s];
+          }
+        }
+      }
+    }
+  }
+}
+
 // Truncated standard normal on [-a, a], a >= sqrt(pi/2): normal proposals from (i, k, 1, attempt).
 double trunc_redraw_normal(std::uint64_t seed, std::uint64_t i, int k, double a) {
   for (std::uint64_t attempt = 0; attempt < 100000; ++attempt) {
@@ -258,6 +298,11 @@ void box_muller(const std::uint64_t* a, const std::uint64_t* b, double* z0, doub
   box_muller_simd(a, b, z0, z1, n);
 }
 
+void draw_normals_rows(int k, std::uint64_t seed, std::uint64_t first, std::ptrdiff_t count, double* base,
+                       std::size_t ld) {
+  normals_rows(k, seed, first, count, base, ld, nullptr);
+}
+
 double log_kernel(double x) {
   const v2d r = vlog(splat(x));
   return r[0];
@@ -290,7 +335,12 @@ void ErrorDrawer::draw_strided(std::uint64_t seed, std::uint64_t first, Eigen::I
   const double* sc = scale_.data();
   switch (dist_) {
     case Distribution::normal:
-      normals_tiled(m, seed, first, count, [&](Eigen::Index j, int r, double z) { base[j * sj + r * sr] = sc[r] * z; });
+      if (sj == 1 && sr >= count) {  // parameter-major rows
+        normals_rows(m, seed, first, count, base, static_cast<std::size_t>(sr), sc);
+      } else {
+        normals_tiled(m, seed, first, count,
+                      [&](Eigen::Index j, int r, double z) { base[j * sj + r * sr] = sc[r] * z; });
+      }
       break;
     case Distribution::truncnormal:
       if (a_ >= kSqrtHalfPi) {

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <pkmsens/detail/linear_algebra.hpp>
+#include <pkmsens/detail/random.hpp>
 #include <pkmsens/detail/simd.hpp>
 #include <pkmsens/errors.hpp>
 
@@ -107,10 +108,16 @@ void GaussianModel::factorize(const Mat6& C1, int k) {
 void GaussianModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
                              unsigned char* ok) const {
   if (count <= 0) return;
-  draw_normals_block(6, seed, first, out.leftCols(count));
-  for (int j = 0; j < count; ++j) {
-    const Vec6 z = out.col(j);
-    out.col(j).noalias() = L_ * z;
+  // The 6 normals of each sample parameter-major, then out = L z by the fixed-order product.
+  const std::size_t ld = static_cast<std::size_t>(count) + 12;
+  double* Z = scratch(6 * ld);
+  detail::draw_normals_rows(6, seed, first, count, Z, ld);
+  if (out.outerStride() == 6) {
+    detail::linear6_simd(L_.data(), 6, Z, ld, static_cast<std::size_t>(count), out.data());
+  } else {
+    Mat6X tmp(6, count);
+    detail::linear6_simd(L_.data(), 6, Z, ld, static_cast<std::size_t>(count), tmp.data());
+    out.leftCols(count) = tmp;
   }
   std::fill(ok, ok + count, static_cast<unsigned char>(1));
 }

@@ -99,9 +99,8 @@ struct ExactLanes {
     const vd x = R(2, 1).v - R(1, 2).v, y = R(0, 2).v - R(2, 0).v, z = R(1, 0).v - R(0, 1).v;
     const vd s2 = D(0.25) * (x * x + y * y + z * z);
     const vd c = D(0.5) * (R(0, 0).v + R(1, 1).v + R(2, 2).v - D(1.0));
-    const vd f =
-        D(1.0) +
-        s2 * (D(1.0 / 6.0) + s2 * (D(3.0 / 40.0) + s2 * (D(5.0 / 112.0) + s2 * D(35.0 / 1152.0))));  // asin(s)/s
+    const vd f = D(1.0) + s2 * (D(1.0 / 6.0) +
+                                s2 * (D(3.0 / 40.0) + s2 * (D(5.0 / 112.0) + s2 * D(35.0 / 1152.0))));  // asin(s)/s
     theta[0] = D(0.5) * f * x;
     theta[1] = D(0.5) * f * y;
     theta[2] = D(0.5) * f * z;

@@ -15,6 +15,10 @@ void philox_block(std::uint64_t seed, std::uint64_t c0, std::uint64_t c1, std::u
 // Box-Muller on n pairs of 64-bit words: z0[p] = r cos(theta), z1[p] = r sin(theta), with
 // r = sqrt(-2 ln u(a[p])), u in (0, 1] with ~64-bit resolution near 0, theta from b[p].
 // Vectorised (SIMD lanes compute identically, so the result of pair p depends only on a[p], b[p]).
+// The standard normals of draw_normals_block (same bits), parameter-major: normal r of sample
+// first + j at base[r * ld + j], ld >= count.
+void draw_normals_rows(int k, std::uint64_t seed, std::uint64_t first, std::ptrdiff_t count, double* base,
+                       std::size_t ld);
 void box_muller(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
 // The scalar kernels used above (exposed for tests): natural log of x in (0, inf) normal
 // numbers; sin and cos of x in [-pi/4, pi/4].
