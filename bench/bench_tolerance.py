@@ -145,7 +145,8 @@ def main(argv=None):
 
     # Fixed cost of a call and batches of poses.
     rng = np.random.default_rng(0)
-    poses = rng.uniform(-73.21, 126.79, size=(200 // (1 if not args.quick else 4), 3))
+    # The issue's batch: 10^4 poses x 10^3 samples against one pose x 10^7 (--quick: 500 poses).
+    poses = rng.uniform(-73.21, 126.79, size=(500 if args.quick else 10_000, 3))
     fixed = timing.interleaved(
         {
             "n1": (mc(1, threads=1), 1),
@@ -195,6 +196,29 @@ def main(argv=None):
             + "   (an unsupported target falls back to the best supported)"
         )
 
+    # The exact model on SIMD lanes against pkmsens' own scalar path (PKMSENS_EXACT_LANES=0: every
+    # sample through Machine::pose_error), a child process per setting, alternated.
+    lanes_child = (
+        "import json, sys; sys.path.insert(0, %r); import timing; import pkmsens; m = pkmsens.Orthoglide(); "
+        "t = pkmsens.Tolerances(); r = timing.interleaved({'exact': (lambda: m.monte_carlo(m.Q2, t, n=%d, seed=0, "
+        "threads=1, model='exact'), %d)}, rounds=3); print(json.dumps(r))"
+        % (str(Path(__file__).resolve().parent), nex // 2, nex // 2)
+    )
+    lanes = {"lanes": [], "scalar": []}
+    for _ in range(3):
+        for name, flag in (("lanes", "1"), ("scalar", "0")):
+            env = dict(os.environ, PKMSENS_EXACT_LANES=flag)
+            out = subprocess.run([sys.executable, "-c", lanes_child], capture_output=True, text=True, env=env)
+            if out.returncode == 0:
+                lanes[name].append(json.loads(out.stdout)["exact"]["cpu_min"])
+    if lanes["lanes"] and lanes["scalar"]:
+        lo, so = sorted(lanes["lanes"]), sorted(lanes["scalar"])
+        print(
+            f"\nExact model, lanes against pkmsens' own scalar path (CPU us/sample; min / median of 3 children): "
+            f"lanes {lo[0] * 1e6:.4f} / {lo[len(lo) // 2] * 1e6:.4f}, scalar {so[0] * 1e6:.4f} / "
+            f"{so[len(so) // 2] * 1e6:.4f}: x{so[0] / lo[0]:.2f} (median x{so[len(so) // 2] / lo[len(lo) // 2]:.2f})"
+        )
+
     # Peak memory of a fresh process (VmHWM) against n.
     mem = {}
     for n in (10**5, 10**6, 10**7 if args.quick else 10**8):
@@ -206,7 +230,15 @@ def main(argv=None):
         "\nPeak memory (VmHWM of a fresh process, Gaussian path): "
         + ", ".join(f"n={n:.0e} {v:.0f} MB" for n, v in mem.items())
     )
-    out = {"per_sample": res, "ratios": ratios, "threads": thr, "fixed": fixed, "vmhwm_mb": mem, "simd": simd}
+    out = {
+        "per_sample": res,
+        "ratios": ratios,
+        "threads": thr,
+        "fixed": fixed,
+        "vmhwm_mb": mem,
+        "simd": simd,
+        "exact_lanes": lanes,
+    }
     if args.json:
         args.json.write_text(json.dumps(out, indent=1, default=float))
     return out

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <string>
 #include <vector>
@@ -25,6 +26,16 @@ struct Scratch {
   std::vector<unsigned char> status;
 };
 
+// PKMSENS_EXACT_LANES=0 turns the lanes off (every sample on the scalar path): for benchmarks
+// that compare the two, like PKMSENS_SIMD for the dispatch targets.
+bool lanes_enabled() {
+  static const bool on = [] {
+    const char* env = std::getenv("PKMSENS_EXACT_LANES");
+    return env == nullptr || std::string(env) != "0";
+  }();
+  return on;
+}
+
 Scratch& scratch() {
   thread_local Scratch s;
   return s;
@@ -40,7 +51,7 @@ ExactModel::ExactModel(const Machine& machine, const Vec3& p, const Vec3& rho, c
                           std::to_string(X.cols()) + " columns and " + std::to_string(spec.size()) + " tolerances");
   if (!X.allFinite()) throw InvalidArgument("the exact model's raw error map must be finite");
   X_ = X;
-  lane_index_ = lanes && machine.dims().size() <= static_cast<std::size_t>(kMaxLaneDims)
+  lane_index_ = lanes && lanes_enabled() && machine.dims().size() <= static_cast<std::size_t>(kMaxLaneDims)
                     ? lane_machine_index(&machine.code())
                     : -1;
   // The scalars of Machine::pose_error's tests, computed alike.

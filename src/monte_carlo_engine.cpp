@@ -39,19 +39,24 @@ const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // ---------------- statistics ----------------
 
+std::vector<std::uint64_t> NormStats::fine_counts() const {
+  std::vector<std::uint64_t> dense(fine_bins, 0);
+  for (std::size_t k = 0; k < fine_index.size(); ++k) dense[fine_index[k]] = fine_count[k];
+  return dense;
+}
+
 double NormStats::quantile(double q) const {
   if (!(q >= 0.0 && q <= 1.0)) throw InvalidArgument("quantile: q must be in [0, 1], got " + std::to_string(q));
   if (n_ok == 0) return kNaN;
   if (q == 0.0) return min;
   if (q == 1.0) return max;
   const double target = q * static_cast<double>(n_ok);
-  const std::size_t F = fine_counts.size();
-  const double w = range / static_cast<double>(F);
+  const double w = range / static_cast<double>(fine_bins);
   double cum = 0;
-  for (std::size_t b = 0; b < F; ++b) {
-    const double c = static_cast<double>(fine_counts[b]);
-    if (c > 0 && cum + c >= target) {
-      const double x = (static_cast<double>(b) + (target - cum) / c) * w;
+  for (std::size_t k = 0; k < fine_index.size(); ++k) {
+    const double c = static_cast<double>(fine_count[k]);
+    if (cum + c >= target) {
+      const double x = (static_cast<double>(fine_index[k]) + (target - cum) / c) * w;
       return std::min(std::max(x, min), max);
     }
     cum += c;
@@ -64,15 +69,27 @@ double NormStats::quantile(double q) const {
 
 namespace {
 
+// The fine bin of a norm x <= range (the bin index is monotonic in x).
+std::size_t fine_bin(double x, double inv_w, std::size_t F) {
+  return std::min(static_cast<std::size_t>(std::min(x * inv_w, static_cast<double>(F))), F - 1);
+}
+
 struct NormAcc {
   std::vector<std::uint64_t> hist;  // fine histogram, F + 1 counts: the last one is the overflow
   std::uint64_t count_le = 0, n = 0;
   double min = std::numeric_limits<double>::infinity(), max = -std::numeric_limits<double>::infinity();
   detail::ExactSum sum, sum_squares;  // exact: order-free like the integer counts
+  // One bit per bin with a count (the overflow F too): the sparse histogram and the clearing of
+  // a short run then skip the empty bins 64 at a time. Not valid after a merge (then the range
+  // [bin(min), bin(max)] is scanned instead).
+  std::vector<std::uint64_t> hit;
+  bool hit_valid = true;
   // Between runs the histogram of a cached state is kept all zero (see clear()), so a reused
   // state of the same size needs no pass over its F + 1 counts.
   void reset(std::size_t F) {
     if (hist.size() != F + 1) hist.assign(F + 1, 0);
+    if (hit.size() != F / 64 + 1) hit.assign(F / 64 + 1, 0);
+    hit_valid = true;
     count_le = n = 0;
     min = std::numeric_limits<double>::infinity();
     max = -std::numeric_limits<double>::infinity();
@@ -83,14 +100,19 @@ struct NormAcc {
   // index is monotonic in the norm) and the overflow.
   void clear(double inv_w) {
     const std::size_t F = hist.size() - 1;
-    if (n > 0) {
-      const std::size_t lo = std::min(static_cast<std::size_t>(std::min(min * inv_w, static_cast<double>(F))), F - 1);
-      const std::size_t hi = std::min(static_cast<std::size_t>(std::min(max * inv_w, static_cast<double>(F))), F - 1);
+    if (hit_valid) {
+      for (std::size_t w = 0; w < hit.size(); ++w)
+        for (std::uint64_t bits = hit[w]; bits != 0; bits &= bits - 1)
+          hist[64 * w + static_cast<std::size_t>(__builtin_ctzll(bits))] = 0;
+    } else if (n > 0) {
+      const std::size_t lo = fine_bin(min, inv_w, F), hi = fine_bin(max, inv_w, F);
       std::fill(hist.begin() + static_cast<std::ptrdiff_t>(lo), hist.begin() + static_cast<std::ptrdiff_t>(hi) + 1, 0);
     }
     hist[F] = 0;
+    std::fill(hit.begin(), hit.end(), 0);
   }
   void merge(const NormAcc& o) {
+    hit_valid = false;
     for (std::size_t b = 0; b < hist.size(); ++b) hist[b] += o.hist[b];
     count_le += o.count_le;
     n += o.n;
@@ -159,15 +181,45 @@ void validate_options(const MonteCarloOptions& o) {
   rng(o.histogram_range[1], "histogram_range[1]");
 }
 
-NormStats finish(const NormAcc& acc, double threshold, double range, int bins, std::size_t fine_per_bin) {
+NormStats finish(const NormAcc& acc, double threshold, double range, int bins, std::size_t fine_per_bin, double inv_w) {
   NormStats s;
   s.scale_exp = std::ilogb(range);
   s.n_ok = acc.n;
   s.range = range;
   s.threshold = threshold;
   const std::size_t F = acc.hist.size() - 1;
-  s.fine_counts.assign(acc.hist.begin(), acc.hist.begin() + static_cast<std::ptrdiff_t>(F));
+  s.fine_bins = F;
   s.overflow = acc.hist[F];
+  // The sparse fine histogram: only the bins between those of min and max can have counts.
+  if (acc.hit_valid) {
+    // The bins of the bit set, ascending (the overflow bit F excluded).
+    std::size_t nnz = 0;
+    for (std::uint64_t w : acc.hit) nnz += static_cast<std::size_t>(__builtin_popcountll(w));
+    s.fine_index.reserve(nnz);
+    s.fine_count.reserve(nnz);
+    for (std::size_t w = 0; w < acc.hit.size(); ++w)
+      for (std::uint64_t bits = acc.hit[w]; bits != 0; bits &= bits - 1) {
+        const std::size_t b = 64 * w + static_cast<std::size_t>(__builtin_ctzll(bits));
+        if (b == F) continue;
+        s.fine_index.push_back(static_cast<std::uint32_t>(b));
+        s.fine_count.push_back(acc.hist[b]);
+      }
+  } else if (acc.n > s.overflow) {
+    // Merged accumulators: a branch-free scan of the bins between those of min and max.
+    const std::size_t lo = fine_bin(acc.min, inv_w, F), hi = fine_bin(acc.max, inv_w, F);
+    s.fine_index.resize(hi - lo + 1);
+    s.fine_count.resize(hi - lo + 1);
+    std::size_t k = 0;
+    for (std::size_t b = lo; b <= hi; ++b) {
+      s.fine_index[k] = static_cast<std::uint32_t>(b);
+      s.fine_count[k] = acc.hist[b];
+      k += acc.hist[b] != 0 ? 1 : 0;
+    }
+    s.fine_index.resize(k);
+    s.fine_count.resize(k);
+    s.fine_index.shrink_to_fit();
+    s.fine_count.shrink_to_fit();
+  }
   s.sum = acc.sum;
   s.sum_squares = acc.sum_squares;
   const double n = static_cast<double>(acc.n);
@@ -190,11 +242,11 @@ NormStats finish(const NormAcc& acc, double threshold, double range, int bins, s
   s.hist_edges[bins] = range;
   s.hist_density = Eigen::VectorXd::Zero(bins);
   const double width = range / bins;
-  for (int b = 0; b < bins; ++b) {
-    std::uint64_t c = 0;
-    for (std::size_t f = 0; f < fine_per_bin; ++f) c += acc.hist[static_cast<std::size_t>(b) * fine_per_bin + f];
-    if (acc.n > 0) s.hist_density[b] = static_cast<double>(c) / (n * width);
-  }
+  std::vector<std::uint64_t> coarse(static_cast<std::size_t>(bins), 0);
+  for (std::size_t k = 0; k < s.fine_index.size(); ++k) coarse[s.fine_index[k] / fine_per_bin] += s.fine_count[k];
+  if (acc.n > 0)
+    for (int b = 0; b < bins; ++b)
+      s.hist_density[b] = static_cast<double>(coarse[static_cast<std::size_t>(b)]) / (n * width);
   return s;
 }
 
@@ -326,14 +378,22 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
           bsum[2].flush(st.ori.sum);
           bsum[3].flush(st.ori.sum_squares);
           // Pass 3: the fine histograms, their last count being the overflow (norm > range).
+          // A bin's first count also records the bin (the sparse histogram of a short run is
+          // then built without a pass over all F bins).
           std::uint64_t* hp = st.pos.hist.data();
           std::uint64_t* ho = st.ori.hist.data();
+          std::uint64_t* tp = st.pos.hit.data();
+          std::uint64_t* to = st.ori.hit.data();
           for (int k = 0; k < nv; ++k) {
             const double a = A[k], o = O[k];
             const std::size_t ip = static_cast<std::size_t>(std::min(a * inv_wp, Fd));
             const std::size_t io = static_cast<std::size_t>(std::min(o * inv_wo, Fd));
-            ++hp[a > range_p ? F : std::min(ip, F - 1)];
-            ++ho[o > range_o ? F : std::min(io, F - 1)];
+            const std::size_t bp = a > range_p ? F : std::min(ip, F - 1);
+            const std::size_t bo = o > range_o ? F : std::min(io, F - 1);
+            ++hp[bp];
+            ++ho[bo];
+            tp[bp >> 6] |= std::uint64_t(1) << (bp & 63);
+            to[bo >> 6] |= std::uint64_t(1) << (bo & 63);
           }
           // Pass 4: counts below the thresholds (none for a NaN threshold) and extremes.
           std::uint64_t le_p = 0, le_o = 0;
@@ -445,8 +505,8 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
   if (options.progress && !res.cancelled) {
     if (!options.progress(n_eval, n)) res.cancelled = true;
   }
-  res.position = finish(ap, thr_p, range_p, bins, fine_per_bin);
-  res.orientation = finish(ao, thr_o, range_o, bins, fine_per_bin);
+  res.position = finish(ap, thr_p, range_p, bins, fine_per_bin, inv_wp);
+  res.orientation = finish(ao, thr_o, range_o, bins, fine_per_bin, inv_wo);
   clean = true;
 
   // The working memory of the run: independent of n (and of what earlier runs cached).

@@ -81,13 +81,20 @@ struct NormStats {
   std::uint64_t n_ok = 0;      // samples in these statistics
 
   // Quantile q in [0, 1] (throws otherwise; NaN if n_ok == 0). q = 0 and q = 1 give the exact
-  // min and max. Otherwise from a fine histogram of fine_counts.size() = bins * ceil(16384 /
-  // bins) >= 16384 bins on [0, range] with linear interpolation inside a bin, clamped to
-  // [min, max]: resolution range / fine_counts.size() (0.006 % of the range for the default
-  // 200 bins). In the overflow region (norm > range) it interpolates linearly between range and
-  // max, which is only coarse: choose range to cover the quantiles you need.
+  // min and max. Otherwise from a fine histogram of fine_bins = bins * ceil(16384 / bins) >= 16384
+  // bins on [0, range] with linear interpolation inside a bin, clamped to [min, max]: resolution
+  // range / fine_bins (0.006 % of the range for the default 200 bins). In the overflow region
+  // (norm > range) it interpolates linearly between range and max, which is only coarse: choose
+  // range to cover the quantiles you need.
   double quantile(double q) const;
-  std::vector<std::uint64_t> fine_counts;  // the fine histogram (the coarse bins are unions of it)
+  // The fine histogram (the coarse bins are unions of it), stored sparse: the bins with a count,
+  // ascending, and their counts. A run of n samples holds at most n of them, so a result stays
+  // small for short runs (a batch of many poses) and merges exactly.
+  std::size_t fine_bins = 0;
+  std::vector<std::uint32_t> fine_index;
+  std::vector<std::uint64_t> fine_count;
+  // The fine histogram as fine_bins counts.
+  std::vector<std::uint64_t> fine_counts() const;
   double range = 0;
   // Exact sums of the norms and of their squares (each square rounded to double first); mean
   // and std are computed from them (to within an ulp; the Python layer rounds them correctly).

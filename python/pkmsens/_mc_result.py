@@ -26,7 +26,11 @@ _UNIT_BITS = 1074  # exact sums are integers in units of 2**-1074
 class NormData:
     """Order-free accumulators of one norm (|dp| in mm, or |dtheta| in rad)."""
 
-    fine_counts: np.ndarray  # (F,) uint64: the fine histogram on [0, range]
+    # The fine histogram on [0, range], F = fine_bins bins, stored sparse: the bins with a
+    # count (ascending, uint32) and their counts (uint64); fine_counts gives it dense.
+    fine_bins: int
+    fine_index: np.ndarray
+    fine_count: np.ndarray
     overflow: int  # norms > range
     count_le: int  # norms <= threshold (0 without a threshold)
     min: float
@@ -37,7 +41,9 @@ class NormData:
     @classmethod
     def _from_core(cls, raw) -> NormData:
         return cls(
-            fine_counts=np.array(raw.fine_counts_array, dtype=np.uint64),
+            fine_bins=int(raw.fine_bins),
+            fine_index=np.asarray(raw.fine_index_array, dtype=np.uint32),
+            fine_count=np.asarray(raw.fine_count_array, dtype=np.uint64),
             overflow=int(raw.overflow),
             count_le=int(raw.count_le),
             min=float(raw.min),
@@ -46,6 +52,13 @@ class NormData:
             sum_squares=int.from_bytes(raw.sum_squares_bytes, "little"),
         )
 
+    @property
+    def fine_counts(self) -> np.ndarray:
+        """(F,) uint64: the fine histogram, dense."""
+        dense = np.zeros(self.fine_bins, dtype=np.uint64)
+        dense[self.fine_index] = self.fine_count
+        return dense
+
     def to_dict(self) -> dict:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
@@ -53,7 +66,9 @@ class NormData:
         if not isinstance(other, NormData):
             return NotImplemented
         return (
-            np.array_equal(self.fine_counts, other.fine_counts)
+            self.fine_bins == other.fine_bins
+            and np.array_equal(self.fine_index, other.fine_index)
+            and np.array_equal(self.fine_count, other.fine_count)
             and self.overflow == other.overflow
             and self.count_le == other.count_le
             and _same_float(self.min, other.min)
@@ -96,18 +111,18 @@ def _quantile(d: NormData, n_ok: int, rng: float, q: float) -> float:
     if q == 1.0:
         return d.max
     target = q * n_ok
-    F = len(d.fine_counts)
-    w = rng / F
-    cum = np.cumsum(d.fine_counts).astype(np.float64)
-    b = int(np.searchsorted(cum, target, side="left"))
-    if b < F:
-        c = float(d.fine_counts[b])
-        before = cum[b] - c
-        x = (b + (target - before) / c) * w
+    w = rng / d.fine_bins
+    cum = np.cumsum(d.fine_count).astype(np.float64)
+    k = int(np.searchsorted(cum, target, side="left"))
+    if k < len(cum):
+        c = float(d.fine_count[k])
+        before = cum[k] - c
+        x = (float(d.fine_index[k]) + (target - before) / c) * w
         return min(max(x, d.min), d.max)
     if d.overflow == 0:
         return d.max
-    frac = min(1.0, max(0.0, (target - cum[-1]) / d.overflow))
+    total = cum[-1] if len(cum) else 0.0
+    frac = min(1.0, max(0.0, (target - total) / d.overflow))
     return min(max(rng + frac * (d.max - rng), d.min), d.max)
 
 
@@ -293,11 +308,14 @@ class MonteCarloResult:
 
         def norm(attr):
             ds = [getattr(r, attr) for r in results]
-            fine = ds[0].fine_counts.copy()
-            for d in ds[1:]:
-                fine += d.fine_counts
+            # The union of the sparse histograms, counts added exactly (uint64).
+            index, inverse = np.unique(np.concatenate([d.fine_index for d in ds]), return_inverse=True)
+            count = np.zeros(len(index), dtype=np.uint64)
+            np.add.at(count, inverse, np.concatenate([d.fine_count for d in ds]))
             return NormData(
-                fine_counts=fine,
+                fine_bins=ds[0].fine_bins,
+                fine_index=index.astype(np.uint32),
+                fine_count=count,
                 overflow=sum(d.overflow for d in ds),
                 count_le=sum(d.count_le for d in ds),
                 min=min(d.min for d in ds),
@@ -386,7 +404,9 @@ class MonteCarloResult:
     def _histogram(self, d: NormData, rng: float):
         edges = rng * (np.arange(self.bins + 1) / self.bins)
         edges[-1] = rng
-        counts = d.fine_counts.reshape(self.bins, -1).sum(axis=1).astype(np.float64)
+        coarse = np.zeros(self.bins, dtype=np.uint64)
+        np.add.at(coarse, d.fine_index // (d.fine_bins // self.bins), d.fine_count)
+        counts = coarse.astype(np.float64)
         dens = counts / (self.n_ok * (rng / self.bins)) if self.n_ok else np.zeros(self.bins)
         return edges, dens
 

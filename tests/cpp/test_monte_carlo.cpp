@@ -1,6 +1,8 @@
 // Tests of the generic Monte Carlo engine (include/pkmsens/monte_carlo.hpp).
 #include <catch2/catch.hpp>
 
+#include <algorithm>
+
 #include <pkmsens/detail/random.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/monte_carlo.hpp>
@@ -61,7 +63,9 @@ void require_identical(const NormStats& a, const NormStats& b) {
   REQUIRE(same_bits(a.hist_density, b.hist_density));
   REQUIRE(a.overflow == b.overflow);
   REQUIRE(a.n_ok == b.n_ok);
-  REQUIRE(a.fine_counts == b.fine_counts);
+  REQUIRE(a.fine_bins == b.fine_bins);
+  REQUIRE(a.fine_index == b.fine_index);
+  REQUIRE(a.fine_count == b.fine_count);
   for (double q : {0.0, 0.01, 0.25, 0.5, 0.9, 0.999, 1.0}) REQUIRE(same_bits(a.quantile(q), b.quantile(q)));
 }
 
@@ -441,7 +445,7 @@ TEST_CASE("mc: p, se, quantiles and histogram against the chi(3) distribution", 
   REQUIRE(q999 <= r.position.max);
   REQUIRE_THROWS_AS(r.position.quantile(1.5), InvalidArgument);
   REQUIRE_THROWS_AS(r.position.quantile(std::numeric_limits<double>::quiet_NaN()), InvalidArgument);
-  REQUIRE(r.position.fine_counts.size() >= 16384);
+  REQUIRE(r.position.fine_bins >= 16384);
 
   // histogram: integrates to the in-range fraction; density ~ chi(3) pdf
   const NormStats& h = r.position;
@@ -476,7 +480,8 @@ TEST_CASE("mc: memory does not depend on n", "[monte_carlo]") {
   REQUIRE(big.working_bytes == small.working_bytes);
   REQUIRE(big.working_bytes < 2u << 20);
   REQUIRE(big.failed_indices.capacity() <= kMaxFailedIndices);
-  REQUIRE(big.position.fine_counts.size() == small.position.fine_counts.size());
+  REQUIRE(big.position.fine_bins == small.position.fine_bins);
+  REQUIRE(big.position.fine_index.size() <= big.position.fine_bins);  // sparse, bounded by the bins
   REQUIRE(big.position.hist_density.size() == small.position.hist_density.size());
 }
 
@@ -632,4 +637,44 @@ TEST_CASE("mc: bad options throw InvalidArgument naming the option", "[monte_car
   REQUIRE(r.position.count_le == 0);
   REQUIRE(r.position.p == 0);
   REQUIRE(std::isnan(r.orientation.p));  // no orientation threshold asked
+}
+
+TEST_CASE("Monte Carlo: the sparse fine histogram is the histogram of the kept samples' norms", "[mc]") {
+  // Recount the kept samples' norms into fine_bins bins on [0, range] and compare bin by bin.
+  Mat6X J = Mat6X::Zero(6, 6);
+  J.diagonal() << 1.0, 0.5, 0.25, 2.0, 1.0, 0.5;
+  ErrorSpec spec;
+  spec.tolerance = Eigen::VectorXd::Constant(6, 0.3);
+  const GaussianModel g(J, spec);
+  for (std::uint64_t n : {1ull, 7ull, 1000ull, 20000ull}) {
+    MonteCarloOptions o;
+    o.n = n;
+    o.seed = 9;
+    o.threads = 2;
+    o.keep_samples = true;
+    o.histogram_range[0] = 0.35;  // some samples overflow
+    o.histogram_range[1] = 0.8;
+    const MonteCarloResult r = run_monte_carlo(g, o);
+    for (int which = 0; which < 2; ++which) {
+      const NormStats& s = which == 0 ? r.position : r.orientation;
+      std::vector<std::uint64_t> expect(s.fine_bins, 0);
+      std::uint64_t over = 0;
+      for (Eigen::Index j = 0; j < r.samples.cols(); ++j) {
+        const double x = r.samples.col(j).segment<3>(3 * which).norm();
+        if (x > s.range) {
+          ++over;
+          continue;
+        }
+        const double f = x * (static_cast<double>(s.fine_bins) / s.range);
+        ++expect[std::min(static_cast<std::size_t>(f), s.fine_bins - 1)];
+      }
+      INFO("n = " << n << ", norm " << which);
+      REQUIRE(s.fine_counts() == expect);
+      REQUIRE(s.overflow == over);
+      REQUIRE(std::is_sorted(s.fine_index.begin(), s.fine_index.end()));
+      REQUIRE(s.fine_index.size() == s.fine_count.size());
+      REQUIRE(s.fine_index.size() <= n);
+      for (std::uint64_t c : s.fine_count) REQUIRE(c > 0);
+    }
+  }
 }

@@ -17,7 +17,8 @@ namespace detail {
 class ExactModel : public SampleModel {
  public:
   // X: the 6 x 60 raw error map at p (rows dp, theta); rho = the joints of p; spec: 60 raw
-  // tolerances. lanes = false: every sample on the scalar path (for tests and benchmarks).
+  // tolerances. lanes = false, or the environment variable PKMSENS_EXACT_LANES=0: every sample on
+  // the scalar path (for tests and benchmarks).
   ExactModel(const Machine& machine, const Vec3& p, const Vec3& rho, const Mat6X& X, const ErrorSpec& spec,
              bool lanes = true);
   void evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
