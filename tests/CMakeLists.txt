@@ -9,6 +9,7 @@ add_executable(pkmsens_tests
   cpp/test_simd_draw.cpp
   cpp/test_exact_start.cpp
   cpp/test_exact_lanes.cpp
+  cpp/test_exact_sum.cpp
   cpp/test_synthesis.cpp
   cpp/test_zonotope.cpp
   cpp/test_bounds.cpp)

@@ -1,0 +1,75 @@
+// Exact sums (detail/exact_sum.hpp): the bucketed block sum of the Monte Carlo engine against an
+// independent 128-bit integer sum, and against one-by-one ExactSum additions on values of every
+// binary exponent (subnormals, zero and the largest doubles included).
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include <pkmsens/detail/exact_sum.hpp>
+
+using pkmsens::detail::ExactSum;
+using pkmsens::detail::ExactSumBlock;
+
+namespace {
+
+// Adds xs to an ExactSum through blocks of `block` values.
+ExactSum block_sum(const std::vector<double>& xs, int block) {
+  ExactSum s;
+  ExactSumBlock b;
+  int in_block = 0;
+  for (double x : xs) {
+    b.add(x);
+    if (++in_block == block) {
+      b.flush(s);
+      in_block = 0;
+    }
+  }
+  b.flush(s);
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("ExactSumBlock: sums equal an independent 128-bit integer sum", "[exact_sum]") {
+  // x = m 2^k with m < 2^53 and k in [-40, 20]: S = sum m 2^(k + 40) is an integer < 2^128,
+  // and sum / 2^-1074 = S 2^1034, so the digits of the exact sum are those of S shifted by 1034.
+  std::mt19937_64 gen(5);
+  std::vector<double> xs;
+  unsigned __int128 S = 0;
+  for (int i = 0; i < 5000; ++i) {
+    const std::uint64_t m = gen() >> 11;
+    const int k = static_cast<int>(gen() % 61) - 40;
+    xs.push_back(std::ldexp(static_cast<double>(m), k));
+    S += static_cast<unsigned __int128>(m) << (k + 40);
+  }
+  std::vector<std::uint32_t> expect(ExactSum::kLimbs, 0);
+  for (int bit = 0; bit < 128; ++bit)
+    if ((S >> bit) & 1) expect[static_cast<std::size_t>((bit + 1034) / 32)] |= 1u << ((bit + 1034) % 32);
+  for (int block : {1, 7, 256, ExactSumBlock::kMaxBlock}) {
+    INFO("block " << block);
+    CHECK(block_sum(xs, block).digits() == expect);
+  }
+}
+
+TEST_CASE("ExactSumBlock: every exponent, the same sum as one-by-one ExactSum additions", "[exact_sum]") {
+  std::mt19937_64 gen(8);
+  std::vector<double> xs = {0.0, -0.0, std::numeric_limits<double>::denorm_min(),
+                            std::numeric_limits<double>::min(), std::numeric_limits<double>::max()};
+  for (int i = 0; i < 4000; ++i) {
+    std::uint64_t bits = gen() & 0x7fffffffffffffffULL;  // non-negative
+    if (((bits >> 52) & 0x7ff) == 0x7ff) bits &= ~(std::uint64_t(1) << 62);  // no inf / NaN
+    double x;
+    std::memcpy(&x, &bits, sizeof x);
+    xs.push_back(x);
+  }
+  ExactSum one;
+  for (double x : xs) one.add(x);
+  for (int block : {3, 256, ExactSumBlock::kMaxBlock}) {
+    INFO("block " << block);
+    CHECK(block_sum(xs, block) == one);
+  }
+}
