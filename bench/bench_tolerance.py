@@ -89,6 +89,13 @@ def main(argv=None):
         m.monte_carlo(p, tol, n=1000, seed=0).histogram_orientation[0][-1],
     )
 
+    def repeat(fn, k):
+        def run():
+            for _ in range(k):
+                fn()
+
+        return run
+
     def mc(n, **kw):
         return lambda: m.monte_carlo(p, tol, n=n, seed=0, position=T_P, orientation=T_O, **kw)
 
@@ -149,8 +156,9 @@ def main(argv=None):
     poses = rng.uniform(-73.21, 126.79, size=(500 if args.quick else 10_000, 3))
     fixed = timing.interleaved(
         {
-            "n1": (mc(1, threads=1), 1),
-            "n1000": (mc(1000, threads=1), 1),
+            # 200 calls in a row per timing (a call repeated, as in a loop over poses), per call
+            "n1": (repeat(mc(1, threads=1), 200), 200),
+            "n1000": (repeat(mc(1000, threads=1), 200), 200),
             "batch_poses_x1000": (lambda: m.monte_carlo(poses, tol, n=1000, seed=0, threads=1), len(poses) * 1000),
             "one_pose_big": (mc(len(poses) * 1000, threads=1), len(poses) * 1000),
         },
