@@ -45,8 +45,10 @@ void linear6_avx2(const double* J, int m, const double* E, std::size_t ldE, std:
 void exact_lanes_avx2(int index, const ExactLaneProblem& problem) {
   using Lanes = avx2::ExactLanes<4>;
   int i = 0;
-#define PKMSENS_LANE_KERNEL(name, Class) \
-  if (index == i++) return Lanes::run(problem, &gen::name::residual<avx2::Lane<4>>);
+#define PKMSENS_LANE_KERNEL(name, Class)                            \
+  if (index == i++)                                                 \
+    return Lanes::run(problem, &gen::name::residual<avx2::Lane<4>>, \
+                      &avx2::residual_only<4, &gen::name::residual<avx2::Lane<4>>>);
   PKMSENS_FOR_EACH_MACHINE(PKMSENS_LANE_KERNEL)
 #undef PKMSENS_LANE_KERNEL
 }

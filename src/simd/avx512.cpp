@@ -52,8 +52,10 @@ void linear6_avx512(const double* J, int m, const double* E, std::size_t ldE, st
 void exact_lanes_avx512(int index, const ExactLaneProblem& problem) {
   using Lanes = avx512::ExactLanes<8>;
   int i = 0;
-#define PKMSENS_LANE_KERNEL(name, Class) \
-  if (index == i++) return Lanes::run(problem, &gen::name::residual<avx512::Lane<8>>);
+#define PKMSENS_LANE_KERNEL(name, Class)                              \
+  if (index == i++)                                                   \
+    return Lanes::run(problem, &gen::name::residual<avx512::Lane<8>>, \
+                      &avx512::residual_only<8, &gen::name::residual<avx512::Lane<8>>>);
   PKMSENS_FOR_EACH_MACHINE(PKMSENS_LANE_KERNEL)
 #undef PKMSENS_LANE_KERNEL
 }

@@ -148,14 +148,18 @@ struct ExactLanes {
     }
   }
 
-  // x = A^-1 g by elimination with partial pivoting, lane by lane (rows swapped with selects);
-  // piv_ok: the pivots pass the screen of the scalar path (min > 1e-6 max).
-  static void solve(const M6& A, const V6& g, vd* x, vi& piv_ok) {
-    vd a[6][6], b[6], inv[6];
-    for (int r = 0; r < 6; ++r) {
-      b[r] = g(r).v;
+  // The factorisation of a 6x6 matrix by elimination with partial pivoting, lane by lane (rows
+  // swapped with selects): pivot row and multipliers of each step, and U with its reciprocal
+  // pivots. piv_ok: the pivots pass the screen of the scalar path (min > 1e-6 max).
+  struct Factors {
+    vd u[6][6], mult[6][6], row[6], inv[6];
+    vi piv_ok;
+  };
+
+  static void factor(const M6& A, Factors& f) {
+    vd(&a)[6][6] = f.u;
+    for (int r = 0; r < 6; ++r)
       for (int c = 0; c < 6; ++c) a[r][c] = A(r, c).v;
-    }
     vd pmin = D(0.0), pmax = D(0.0);
     for (int k = 0; k < 6; ++k) {
       vd best = vabs(a[k][k]), row = D(k);
@@ -165,6 +169,7 @@ struct ExactLanes {
         best = sel(larger, m, best);
         row = sel(larger, D(r), row);
       }
+      f.row[k] = row;
       for (int r = k + 1; r < 6; ++r) {
         const vi swap = row == D(r);
         if (!any(swap)) continue;
@@ -173,28 +178,53 @@ struct ExactLanes {
           a[k][c] = sel(swap, a[r][c], t);
           a[r][c] = sel(swap, t, a[r][c]);
         }
+      }
+      pmin = k == 0 ? best : sel(best < pmin, best, pmin);
+      pmax = k == 0 ? best : sel(best > pmax, best, pmax);
+      f.inv[k] = D(1.0) / a[k][k];
+      for (int r = k + 1; r < 6; ++r) {
+        const vd m = a[r][k] * f.inv[k];
+        f.mult[k][r] = m;
+        for (int c = k + 1; c < 6; ++c) a[r][c] = a[r][c] - m * a[k][c];
+      }
+    }
+    f.piv_ok = pmin > D(1e-6) * pmax;
+  }
+
+  // x = A^-1 g from the factors: the swaps and eliminations replayed on g, then U^-1.
+  static void solve(const Factors& f, const V6& g, vd* x) {
+    vd b[6];
+    for (int r = 0; r < 6; ++r) b[r] = g(r).v;
+    for (int k = 0; k < 6; ++k) {
+      for (int r = k + 1; r < 6; ++r) {
+        const vi swap = f.row[k] == D(r);
         const vd t = b[k];
         b[k] = sel(swap, b[r], t);
         b[r] = sel(swap, t, b[r]);
       }
-      pmin = k == 0 ? best : sel(best < pmin, best, pmin);
-      pmax = k == 0 ? best : sel(best > pmax, best, pmax);
-      inv[k] = D(1.0) / a[k][k];
-      for (int r = k + 1; r < 6; ++r) {
-        const vd f = a[r][k] * inv[k];
-        for (int c = k + 1; c < 6; ++c) a[r][c] = a[r][c] - f * a[k][c];
-        b[r] = b[r] - f * b[k];
-      }
+      for (int r = k + 1; r < 6; ++r) b[r] = b[r] - f.mult[k][r] * b[k];
     }
-    piv_ok = pmin > D(1e-6) * pmax;
     for (int k = 5; k >= 0; --k) {
       vd s = b[k];
-      for (int c = k + 1; c < 6; ++c) s = s - a[k][c] * x[c];
-      x[k] = s * inv[k];
+      for (int c = k + 1; c < 6; ++c) s = s - f.u[k][c] * x[c];
+      x[k] = s * f.inv[k];
     }
   }
 
-  static void run(const ExactLaneProblem& pr, Residual residual) {
+  // max |g_i| per lane, and whether g (and J, if given) are finite.
+  static void measure(const V6& g, const M6* J, vd& res, vi& finite) {
+    res = vabs(g(0).v);
+    for (int r = 1; r < 6; ++r) res = sel(vabs(g(r).v) > res, vabs(g(r).v), res);
+    vd sum = g(0).v + g(1).v + g(2).v + g(3).v + g(4).v + g(5).v;
+    if (J != nullptr)
+      for (int r = 0; r < 6; ++r)
+        for (int c = 0; c < 6; ++c) sum = sum + (*J)(r, c).v;
+    finite = (sum - sum) == D(0.0);
+  }
+
+  // residual: the generated residual with its Jacobian; residual_g: the same function with the
+  // Jacobian compiled out (dg_dx is null).
+  static void run(const ExactLaneProblem& pr, Residual residual, Residual residual_g) {
     constexpr int kLaneIterations = 8;  // then the sample goes to the scalar path
     const int max_it = pr.max_iterations < kLaneIterations ? pr.max_iterations : kLaneIterations;
     V3 p, rho;
@@ -209,22 +239,24 @@ struct ExactLanes {
       const int nl = pr.count - j0 < static_cast<std::size_t>(W) ? static_cast<int>(pr.count - j0) : W;
       V60 e;
       vd lengths = D(0.0), angles = D(0.0);
-      for (int k = 0; k < 60; ++k) {
-        vd x = D(0.0);
-        if (nl == W) {
-          std::memcpy(&x, pr.E + static_cast<std::size_t>(k) * pr.ldE + j0, sizeof x);
-        } else {
-          for (int l = 0; l < nl; ++l) x[l] = pr.E[static_cast<std::size_t>(k) * pr.ldE + j0 + l];
+      for (int leg = 0; leg < 3; ++leg)
+        for (int q = 0; q < 20; ++q) {
+          const int k = 20 * leg + q;
+          vd x = D(0.0);
+          if (nl == W) {
+            std::memcpy(&x, pr.E + static_cast<std::size_t>(k) * pr.ldE + j0, sizeof x);
+          } else {
+            for (int l = 0; l < nl; ++l) x[l] = pr.E[static_cast<std::size_t>(k) * pr.ldE + j0 + l];
+          }
+          e(k) = L(x);
+          // dthA, dthB, dthC (entries 4-6, 8-10, 14-16 of a leg) are angles, the rest lengths.
+          const bool angle = (q >= 4 && q < 7) || (q >= 8 && q < 11) || (q >= 14 && q < 17);
+          if (angle) {
+            angles = angles + vabs(x);
+          } else {
+            lengths = lengths + vabs(x);
+          }
         }
-        e(k) = L(x);
-        const int q = k % 20;
-        const bool angle = (q >= 4 && q < 7) || (q >= 8 && q < 11) || (q >= 14 && q < 17);
-        if (angle) {
-          angles = angles + vabs(x);
-        } else {
-          lengths = lengths + vabs(x);
-        }
-      }
       const vd jump_limit = D(1e3) * (lengths + D(pr.lever) * angles) + D(1e-9 * pr.bar_length);
       M3 rot[9];
       for (int r = 0; r < 9; ++r) rotation(&e(kAngle[r]), rot[r]);
@@ -241,23 +273,30 @@ struct ExactLanes {
       vi done = D(0.0) != D(0.0), fail = done;  // all false
       vi live = done;
       for (int l = 0; l < nl; ++l) live[l] = -1;
+      // Newton with a frozen Jacobian (chord method), as the scalar path: the Jacobian of the
+      // start, refreshed for all lanes when a lane's residual stops falling fast; the
+      // iterations between refreshes evaluate the residual alone.
       V6 g;
       M6 J;
+      Factors f;
+      vd previous = D(0.0);
       for (int it = 0; it <= max_it; ++it) {
-        residual(P, Rp, rho, e, rot, dims, &g, &J);
-        vd res = vabs(g(0).v), jsum = D(0.0);
-        for (int r = 1; r < 6; ++r) res = sel(vabs(g(r).v) > res, vabs(g(r).v), res);
-        for (int r = 0; r < 6; ++r)
-          for (int c = 0; c < 6; ++c) jsum = jsum + J(r, c).v;
-        const vd gsum = g(0).v + g(1).v + g(2).v + g(3).v + g(4).v + g(5).v;
-        const vi finite = ((gsum - gsum) == D(0.0)) & ((jsum - jsum) == D(0.0));
+        vd res;
+        vi finite;
         const vi open = live & ~done & ~fail;
+        bool refreshed = false;
+        if (it == 0) {
+          residual(P, Rp, rho, e, rot, dims, &g, &J);
+          measure(g, &J, res, finite);
+          factor(J, f);
+          refreshed = true;
+        } else {
+          residual_g(P, Rp, rho, e, rot, dims, &g, nullptr);
+          measure(g, nullptr, res, finite);
+        }
         fail |= open & ~finite;
-        vd x[6];
-        vi piv_ok;
-        solve(J, g, x, piv_ok);
         // Converged: after the first step, or at the start once the pivots pass the screen.
-        const vi conv = open & finite & (res <= D(pr.tolerance)) & (it > 0 ? ~vi{} : piv_ok);
+        const vi conv = open & finite & (res <= D(pr.tolerance)) & (it > 0 ? ~vi{} : f.piv_ok);
         if (any(conv)) {
           vd theta[3];
           rotation_vector(Rp, theta);
@@ -269,12 +308,23 @@ struct ExactLanes {
           }
         }
         done |= conv;
+        vi go = live & ~done & ~fail;
+        if (!refreshed && any(go & ~(res < D(1e-3) * previous))) {
+          residual(P, Rp, rho, e, rot, dims, &g, &J);
+          vd res2;
+          measure(g, &J, res2, finite);
+          fail |= go & ~finite;
+          factor(J, f);
+          refreshed = true;
+        }
         // Pivots below the screen: the scalar path estimates the condition number; so does
         // the fallback.
-        vi go = live & ~done & ~fail;
-        fail |= go & ~piv_ok;
+        if (refreshed) fail |= go & ~f.piv_ok;
         go = live & ~done & ~fail;
         if (!any(go) || it == max_it) break;
+        previous = res;
+        vd x[6];
+        solve(f, g, x);
         vd step[6];
         for (int r = 0; r < 6; ++r) step[r] = -x[r];
         vd ssum = step[0] + step[1] + step[2] + step[3] + step[4] + step[5];
@@ -302,6 +352,15 @@ struct ExactLanes {
 };
 
 #undef PKMSENS_AI
+
+// The residual alone: Fn inlined with dg_dx = nullptr, so the Jacobian's terms are compiled out.
+template <int W, auto Fn>
+__attribute__((flatten)) void residual_only(const typename ExactLanes<W>::V3& p, const typename ExactLanes<W>::M3& Rp,
+                                            const typename ExactLanes<W>::V3& rho, const typename ExactLanes<W>::V60& e,
+                                            const typename ExactLanes<W>::M3* rot, const Lane<W>* dims,
+                                            typename ExactLanes<W>::V6* g, typename ExactLanes<W>::M6*) {
+  Fn(p, Rp, rho, e, rot, dims, g, nullptr);
+}
 
 }  // namespace PKMSENS_SIMD_NS
 }  // namespace detail

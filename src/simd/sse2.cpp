@@ -38,8 +38,10 @@ void linear6_sse2(const double* J, int m, const double* E, std::size_t ldE, std:
 void exact_lanes_sse2(int index, const ExactLaneProblem& problem) {
   using Lanes = sse2::ExactLanes<2>;
   int i = 0;
-#define PKMSENS_LANE_KERNEL(name, Class) \
-  if (index == i++) return Lanes::run(problem, &gen::name::residual<sse2::Lane<2>>);
+#define PKMSENS_LANE_KERNEL(name, Class)                            \
+  if (index == i++)                                                 \
+    return Lanes::run(problem, &gen::name::residual<sse2::Lane<2>>, \
+                      &sse2::residual_only<2, &gen::name::residual<sse2::Lane<2>>>);
   PKMSENS_FOR_EACH_MACHINE(PKMSENS_LANE_KERNEL)
 #undef PKMSENS_LANE_KERNEL
 }
