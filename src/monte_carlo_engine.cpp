@@ -194,7 +194,8 @@ NormStats finish(const NormAcc& acc, double threshold, double range, int bins, s
   if (acc.hit_valid) {
     // The bins of the bit set, ascending (the overflow bit F excluded).
     std::size_t nnz = 0;
-    for (std::uint64_t w : acc.hit) nnz += static_cast<std::size_t>(__builtin_popcountll(w));
+    for (std::uint64_t w : acc.hit)
+      for (std::uint64_t bits = w; bits != 0; bits &= bits - 1) ++nnz;
     s.fine_index.reserve(nnz);
     s.fine_count.reserve(nnz);
     for (std::size_t w = 0; w < acc.hit.size(); ++w)
@@ -243,7 +244,15 @@ NormStats finish(const NormAcc& acc, double threshold, double range, int bins, s
   s.hist_density = Eigen::VectorXd::Zero(bins);
   const double width = range / bins;
   std::vector<std::uint64_t> coarse(static_cast<std::size_t>(bins), 0);
-  for (std::size_t k = 0; k < s.fine_index.size(); ++k) coarse[s.fine_index[k] / fine_per_bin] += s.fine_count[k];
+  // fine_index ascending: each coarse bin sums a run of entries (in a register).
+  const std::size_t nnz = s.fine_index.size();
+  std::size_t k = 0;
+  for (std::size_t cb = 0; cb < coarse.size() && k < nnz; ++cb) {
+    const std::size_t end = (cb + 1) * fine_per_bin;
+    std::uint64_t c = 0;
+    while (k < nnz && s.fine_index[k] < end) c += s.fine_count[k++];
+    coarse[cb] = c;
+  }
   if (acc.n > 0)
     for (int b = 0; b < bins; ++b)
       s.hist_density[b] = static_cast<double>(coarse[static_cast<std::size_t>(b)]) / (n * width);
