@@ -202,8 +202,10 @@ Mat3x18 Machine::linkage_sensitivity(const Vec3& p) const {
   return -checked_inverse<3>(A, "the linkage matrix A = dF/dP", p) * B;
 }
 
-Mat6x60 Machine::raw_jacobian(const Vec3& p) const {
-  const Vec3 rho = checked_joints(p);
+Mat6x60 Machine::raw_jacobian(const Vec3& p) const { return raw_jacobian(p, checked_joints(p)); }
+
+Mat6x60 Machine::raw_jacobian(const Vec3& p, const Vec3& rho) const {
+  if (!rho.allFinite()) throw InvalidArgument("joint coordinates rho = " + fmt(rho) + " must be finite");
   Mat6 Jx;
   Mat6x60 Je;
   code_->linearization(p, rho, dims_.data(), &Jx, &Je);

@@ -3,11 +3,19 @@
 #include <pkmsens/monte_carlo.hpp>
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <exception>
+#include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include <pkmsens/detail/closed_form.hpp>
 #include <pkmsens/detail/exact_model.hpp>
+#include <pkmsens/detail/threads.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/worst_case.hpp>
 
@@ -27,7 +35,8 @@ MonteCarloResult monte_carlo(const Machine& machine, const Vec3& p, const Tolera
   if (model == ErrorModel::exact && tolerances.parameters() != ParameterSet::raw)
     throw InvalidArgument("model='exact' needs parameters='raw': the exact model is driven by the 60 raw errors");
   const Vec3 rho = machine.checked_joints(p);
-  const Mat6X X = error_map(machine, p, tolerances.parameters());
+  const Mat6X X = tolerances.parameters() == ParameterSet::raw ? Mat6X(machine.raw_jacobian(p, rho))
+                                                               : error_map(machine, p, tolerances.parameters());
   const bool normal = tolerances.distribution() == Distribution::normal;
   const double margin = model == ErrorModel::exact ? 1.25 : 1.0;
   double& position_range = options.histogram_range[0];
@@ -60,6 +69,158 @@ MonteCarloResult monte_carlo(const Machine& machine, const Vec3& p, const Tolera
     sampler = std::make_unique<detail::ExactModel>(machine, p, rho, X, tolerances.errors());
   }
   return run_monte_carlo(*sampler, options);
+}
+
+}  // namespace pkmsens
+
+namespace pkmsens {
+
+namespace {
+
+// The error of pose k, of the same type, its message prefixed with "p[k]: ".
+[[noreturn]] void rethrow_at_pose(std::size_t k) {
+  const std::string at = "p[" + std::to_string(k) + "]: ";
+  try {
+    throw;
+  } catch (const SingularPose& e) {
+    throw SingularPose(at + e.what());
+  } catch (const UnreachablePose& e) {
+    throw UnreachablePose(at + e.what());
+  } catch (const NotConverged& e) {
+    throw NotConverged(at + e.what());
+  } catch (const InvalidArgument& e) {
+    throw InvalidArgument(at + e.what());
+  }
+}
+
+}  // namespace
+
+std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const std::vector<Vec3>& poses,
+                                          const Tolerances& tolerances, MonteCarloOptions options) {
+  std::vector<MonteCarloResult> results(poses.size());
+  if (poses.empty()) return results;
+  // The options are checked once, before any pose (an error there is not a pose's).
+  {
+    MonteCarloOptions check = options;
+    for (double& r : check.histogram_range)
+      if (r <= 0) r = 1;  // automatic ranges are chosen per pose
+    detail::validate_monte_carlo_options(check);
+  }
+  int T = options.threads == 0 ? detail::default_thread_count() : options.threads;
+  const std::function<bool(std::uint64_t, std::uint64_t)> progress = std::move(options.progress);
+  options.progress = nullptr;
+  const std::uint64_t total = options.n * static_cast<std::uint64_t>(poses.size());
+  // Long runs use the threads inside each pose; short ones (one work unit) run a pose per
+  // thread, each on one thread: the same results, as they never depend on the threads.
+  const bool per_pose = options.n <= static_cast<std::uint64_t>(kChunkSize) && T > 1 && poses.size() > 1;
+  if (!per_pose) {
+    for (std::size_t k = 0; k < poses.size(); ++k) {
+      if (progress) {
+        const std::uint64_t offset = options.n * k;
+        options.progress = [&progress, offset, total](std::uint64_t done, std::uint64_t) {
+          return progress(offset + done, total);
+        };
+      }
+      try {
+        results[k] = monte_carlo(machine, poses[k], tolerances, options);
+      } catch (const InvalidArgument&) {
+        rethrow_at_pose(k);
+      }
+      if (results[k].cancelled) {
+        for (std::size_t j = k + 1; j < poses.size(); ++j) results[j].cancelled = true;
+        break;
+      }
+    }
+    return results;
+  }
+  options.threads = 1;
+  T = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(T), poses.size()));
+  std::atomic<std::size_t> next{0};
+  std::atomic<std::uint64_t> done{0};
+  std::atomic<bool> stop{false};
+  std::mutex mu;
+  std::exception_ptr error;
+  std::size_t error_pose = 0;
+  bool cancelled = false;
+  std::vector<char> ran(poses.size(), 0);
+  auto worker = [&] {
+    for (;;) {
+      if (stop.load(std::memory_order_relaxed)) return;
+      const std::size_t k = next.fetch_add(1);
+      if (k >= poses.size()) return;
+      try {
+        results[k] = monte_carlo(machine, poses[k], tolerances, options);
+        ran[k] = 1;
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(mu);
+        if (!error || k < error_pose) {
+          error = std::current_exception();
+          error_pose = k;
+        }
+        stop.store(true);
+        return;
+      }
+      done.fetch_add(options.n, std::memory_order_relaxed);
+    }
+  };
+  std::vector<std::thread> pool;
+  pool.reserve(static_cast<std::size_t>(T) - 1);
+  try {
+    for (int t = 1; t < T; ++t) pool.emplace_back(worker);
+  } catch (...) {
+    stop.store(true);
+    for (auto& th : pool) th.join();
+    throw;
+  }
+  // The calling thread works too, and reports progress between its poses.
+  auto last = std::chrono::steady_clock::now();
+  for (;;) {
+    if (stop.load(std::memory_order_relaxed)) break;
+    const std::size_t k = next.fetch_add(1);
+    if (k >= poses.size()) break;
+    try {
+      results[k] = monte_carlo(machine, poses[k], tolerances, options);
+      ran[k] = 1;
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mu);
+      if (!error || k < error_pose) {
+        error = std::current_exception();
+        error_pose = k;
+      }
+      stop.store(true);
+      break;
+    }
+    done.fetch_add(options.n, std::memory_order_relaxed);
+    const auto now = std::chrono::steady_clock::now();
+    if (progress && now - last >= std::chrono::milliseconds(100)) {
+      last = now;
+      bool go_on = true;
+      try {
+        go_on = progress(done.load(std::memory_order_relaxed), total);
+      } catch (...) {
+        stop.store(true);
+        for (auto& th : pool) th.join();
+        throw;
+      }
+      if (!go_on) {
+        cancelled = true;
+        stop.store(true);
+      }
+    }
+  }
+  for (auto& th : pool) th.join();
+  if (error) {
+    try {
+      std::rethrow_exception(error);
+    } catch (const InvalidArgument&) {
+      rethrow_at_pose(error_pose);
+    }
+  }
+  if (cancelled)
+    for (std::size_t k = 0; k < poses.size(); ++k)
+      if (!ran[k]) results[k].cancelled = true;
+  if (progress && !cancelled) progress(done.load(), total);
+  return results;
 }
 
 }  // namespace pkmsens

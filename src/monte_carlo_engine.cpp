@@ -153,7 +153,9 @@ struct StateCache {
   bool in_use = false;
 };
 
-void validate_options(const MonteCarloOptions& o) {
+}  // namespace
+
+void detail::validate_monte_carlo_options(const MonteCarloOptions& o) {
   if (o.n < 1) throw InvalidArgument("MonteCarloOptions.n must be >= 1, got 0");
   if (o.n > kMaxSamples)
     throw InvalidArgument("MonteCarloOptions.n must be <= 2^53 (" + std::to_string(kMaxSamples) + "), got " +
@@ -180,6 +182,8 @@ void validate_options(const MonteCarloOptions& o) {
   rng(o.histogram_range[0], "histogram_range[0]");
   rng(o.histogram_range[1], "histogram_range[1]");
 }
+
+namespace {
 
 NormStats finish(const NormAcc& acc, double threshold, double range, int bins, std::size_t fine_per_bin, double inv_w) {
   NormStats s;
@@ -264,7 +268,7 @@ NormStats finish(const NormAcc& acc, double threshold, double range, int bins, s
 // ---------------- driver ----------------
 
 MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptions& options) {
-  validate_options(options);
+  detail::validate_monte_carlo_options(options);
   const std::uint64_t n = options.n, first_sample = options.first_sample;
   const std::uint64_t nchunks = (n + kChunkSize - 1) / kChunkSize;
   int T = options.threads;

@@ -80,6 +80,8 @@ class Machine {
   DvmResult dvm(const Vec3& p) const;
   // Generated route only: rows 0-2 J_raw, rows 3-5 J_theta_raw (6x60).
   Mat6x60 raw_jacobian(const Vec3& p) const;
+  // The same with the joint coordinates of p already known (rho = inverse_kinematics(p)).
+  Mat6x60 raw_jacobian(const Vec3& p, const Vec3& rho) const;
   // Closed-form route only (fills J, J_theta, J_pp, J_ptheta; leaves the raw ones untouched).
   void closed_form(const Vec3& p, DvmResult* out) const;
 

@@ -128,6 +128,11 @@ struct MonteCarloResult {
   double se_orientation() const { return orientation.se; }
 };
 
+namespace detail {
+// Throws InvalidArgument unless the options are valid (run_monte_carlo calls it).
+void validate_monte_carlo_options(const MonteCarloOptions& options);
+}  // namespace detail
+
 // Validates options (and that the model is usable), runs, and returns the statistics.
 // Exceptions thrown inside a worker are rethrown here after all threads stopped.
 MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptions& options);
@@ -147,5 +152,16 @@ constexpr int kMaxThreads = 4096;  // the largest MonteCarloOptions::threads
 // whose Newton solve fails are counted in n_failed and listed in failed_indices.
 MonteCarloResult monte_carlo(const Machine& machine, const Vec3& p, const Tolerances& tolerances,
                              MonteCarloOptions options);
+
+// The Monte Carlo at every pose of a batch, result k for poses[k], each the same as
+// monte_carlo(machine, poses[k], tolerances, options) (same seed, same samples, same bits). The
+// set-up is shared (the options and tolerances are checked once) and, for short runs (n <=
+// kChunkSize: one work unit each), the poses rather than the samples are spread over the
+// threads. options.progress, if set, is called from the calling thread with the samples done
+// over the whole batch (n * poses.size() in all); on cancel the poses not run are returned with
+// n = 0 and cancelled = true. An exception at a pose (unreachable, singular) is rethrown, as
+// InvalidArgument-derived errors with the index of the pose ("p[k]: ...").
+std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const std::vector<Vec3>& poses,
+                                          const Tolerances& tolerances, MonteCarloOptions options);
 
 }  // namespace pkmsens

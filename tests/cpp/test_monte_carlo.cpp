@@ -8,6 +8,7 @@
 #include <pkmsens/monte_carlo.hpp>
 #include <pkmsens/random.hpp>
 #include <pkmsens/sample_models.hpp>
+#include <pkmsens/tolerance.hpp>
 
 #include <boost/math/special_functions/gamma.hpp>
 
@@ -677,4 +678,68 @@ TEST_CASE("Monte Carlo: the sparse fine histogram is the histogram of the kept s
       for (std::uint64_t c : s.fine_count) REQUIRE(c > 0);
     }
   }
+}
+
+TEST_CASE("mc: a batch of poses gives each pose's own run, bit for bit", "[monte_carlo]") {
+  const Machine m = Machine::create("orthoglide");
+  const Tolerances tol = Tolerances::by_kind(0.05, 0.0005);
+  const std::vector<Vec3> poses = {Vec3(0, 0, 0), Vec3(20, -10, 5), Vec3(-30, 15, 40), Vec3(5, 5, -25)};
+  for (std::uint64_t n : {700ull, 9000ull}) {  // one work unit per pose (poses spread), and two
+    for (ErrorModel model : {ErrorModel::linear, ErrorModel::exact}) {
+      for (int threads : {1, 2}) {
+        MonteCarloOptions o;
+        o.n = n;
+        o.seed = 12;
+        o.threads = threads;
+        o.model = model;
+        o.position = 0.05;
+        o.orientation = 5e-4;
+        std::uint64_t last_done = 0;
+        int calls = 0;
+        o.progress = [&](std::uint64_t done, std::uint64_t total) {
+          REQUIRE(total == n * poses.size());
+          REQUIRE(done >= last_done);
+          last_done = done;
+          ++calls;
+          return true;
+        };
+        const std::vector<MonteCarloResult> batch = monte_carlo(m, poses, tol, o);
+        REQUIRE(batch.size() == poses.size());
+        CHECK(calls >= 1);
+        CHECK(last_done == n * poses.size());
+        MonteCarloOptions single = o;
+        single.progress = nullptr;
+        for (std::size_t k = 0; k < poses.size(); ++k) {
+          INFO("n " << n << ", pose " << k << ", threads " << threads);
+          require_identical(batch[k], monte_carlo(m, poses[k], tol, single));
+        }
+      }
+    }
+  }
+}
+
+TEST_CASE("mc: a batch reports the pose of an error, and stops on cancel", "[monte_carlo]") {
+  const Machine m = Machine::create("orthoglide");
+  const Tolerances tol = Tolerances::by_kind(0.05, 0.0005);
+  MonteCarloOptions o;
+  o.n = 100;
+  o.threads = 2;
+  const std::vector<Vec3> bad = {Vec3(0, 0, 0), Vec3(1e4, 0, 0), Vec3(1, 1, 1)};
+  try {
+    monte_carlo(m, bad, tol, o);
+    FAIL("an unreachable pose must throw");
+  } catch (const UnreachablePose& e) {
+    CHECK(std::string(e.what()).rfind("p[1]: ", 0) == 0);
+  }
+  o.n = 0;
+  CHECK_THROWS_WITH(monte_carlo(m, bad, tol, o), Catch::Contains("MonteCarloOptions.n must be >= 1"));
+  // Cancel from the progress callback (called after the first poses): the rest is not run.
+  o.n = 4000;
+  o.threads = 1;
+  o.progress = [](std::uint64_t done, std::uint64_t) { return done == 0; };
+  const std::vector<Vec3> many(50, Vec3(3, 4, 5));
+  const std::vector<MonteCarloResult> r = monte_carlo(m, many, tol, o);
+  std::size_t not_run = 0;
+  for (const auto& x : r) not_run += (x.cancelled && x.n == 0) ? 1 : 0;
+  CHECK(not_run >= 40);
 }
