@@ -145,4 +145,49 @@ void bind_monte_carlo(py::module_& m) {
       py::arg("orientation"), py::arg("bins"), py::arg("keep_samples"), py::arg("progress"),
       py::arg("gaussian_shortcut"), py::arg("position_range") = 0.0, py::arg("orientation_range") = 0.0,
       py::arg("first_sample") = 0);
+
+  m.def(
+      "monte_carlo_batch",
+      [](const Machine& machine, const Eigen::Ref<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>& P,
+         const VecX& values, const std::string& distribution, double k_sigma, const std::string& parameters,
+         const std::string& model, std::uint64_t n, std::uint64_t seed, int threads, double position,
+         double orientation, int bins, bool keep_samples, bool gaussian_shortcut, double position_range,
+         double orientation_range, std::uint64_t first_sample) {
+        const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
+        MonteCarloOptions opt;
+        opt.model = parse_error_model(model);
+        opt.gaussian_shortcut = gaussian_shortcut;
+        opt.n = n;
+        opt.first_sample = first_sample;
+        opt.seed = seed;
+        opt.threads = threads;
+        opt.position = position;
+        opt.orientation = orientation;
+        opt.bins = bins;
+        opt.keep_samples = keep_samples;
+        opt.histogram_range = {position_range, orientation_range};  // 0: automatic
+        std::vector<Vec3> poses(static_cast<std::size_t>(P.rows()));
+        for (Eigen::Index k = 0; k < P.rows(); ++k) poses[static_cast<std::size_t>(k)] = P.row(k).transpose();
+        bool interrupted = false;
+        opt.progress = [&](std::uint64_t, std::uint64_t) {  // Ctrl-C, from the calling thread
+          py::gil_scoped_acquire gil;
+          if (PyErr_CheckSignals() != 0) {
+            interrupted = true;
+            return false;
+          }
+          return true;
+        };
+        std::vector<MonteCarloResult> results;
+        {
+          py::gil_scoped_release release;
+          results = monte_carlo(machine, poses, tol, opt);
+        }
+        if (interrupted) throw py::error_already_set();
+        return results;
+      },
+      "The Monte Carlo at every row of P (N x 3), in one call (see monte_carlo).", py::arg("machine"), py::arg("P"),
+      py::arg("values"), py::arg("distribution"), py::arg("k_sigma"), py::arg("parameters"), py::arg("model"),
+      py::arg("n"), py::arg("seed"), py::arg("threads"), py::arg("position"), py::arg("orientation"), py::arg("bins"),
+      py::arg("keep_samples"), py::arg("gaussian_shortcut"), py::arg("position_range") = 0.0,
+      py::arg("orientation_range") = 0.0, py::arg("first_sample") = 0);
 }
