@@ -143,24 +143,27 @@ std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const std::vec
   std::size_t error_pose = 0;
   bool cancelled = false;
   std::vector<char> ran(poses.size(), 0);
-  auto worker = [&] {
-    for (;;) {
-      if (stop.load(std::memory_order_relaxed)) return;
-      const std::size_t k = next.fetch_add(1);
-      if (k >= poses.size()) return;
-      try {
-        results[k] = monte_carlo(machine, poses[k], tolerances, options);
-        ran[k] = 1;
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(mu);
-        if (!error || k < error_pose) {
-          error = std::current_exception();
-          error_pose = k;
-        }
-        stop.store(true);
-        return;
+  // Runs pose k; false (and the stop flag set) if it threw: the lowest such pose is reported.
+  auto run_pose = [&](std::size_t k) {
+    try {
+      results[k] = monte_carlo(machine, poses[k], tolerances, options);
+      ran[k] = 1;
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mu);
+      if (!error || k < error_pose) {
+        error = std::current_exception();
+        error_pose = k;
       }
-      done.fetch_add(options.n, std::memory_order_relaxed);
+      stop.store(true);
+      return false;
+    }
+    done.fetch_add(options.n, std::memory_order_relaxed);
+    return true;
+  };
+  auto worker = [&] {
+    while (!stop.load(std::memory_order_relaxed)) {
+      const std::size_t k = next.fetch_add(1);
+      if (k >= poses.size() || !run_pose(k)) return;
     }
   };
   std::vector<std::thread> pool;
@@ -174,23 +177,9 @@ std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const std::vec
   }
   // The calling thread works too, and reports progress between its poses.
   auto last = std::chrono::steady_clock::now();
-  for (;;) {
-    if (stop.load(std::memory_order_relaxed)) break;
+  while (!stop.load(std::memory_order_relaxed)) {
     const std::size_t k = next.fetch_add(1);
-    if (k >= poses.size()) break;
-    try {
-      results[k] = monte_carlo(machine, poses[k], tolerances, options);
-      ran[k] = 1;
-    } catch (...) {
-      std::lock_guard<std::mutex> lock(mu);
-      if (!error || k < error_pose) {
-        error = std::current_exception();
-        error_pose = k;
-      }
-      stop.store(true);
-      break;
-    }
-    done.fetch_add(options.n, std::memory_order_relaxed);
+    if (k >= poses.size() || !run_pose(k)) break;
     const auto now = std::chrono::steady_clock::now();
     if (progress && now - last >= std::chrono::milliseconds(100)) {
       last = now;

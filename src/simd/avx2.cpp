@@ -27,9 +27,9 @@
 #endif
 #define PKMSENS_SIMD_NS avx2
 #include "kernels.hpp"
-#include "exact_kernels.hpp"
 // The generated machines' templates: only residual<Lane> is instantiated here, for this target.
 #include <pkmsens/gen/machines.hpp>
+#include "exact_kernels.hpp"
 
 namespace pkmsens {
 namespace detail {
@@ -42,16 +42,7 @@ void linear6_avx2(const double* J, int m, const double* E, std::size_t ldE, std:
   avx2::Kern<4>::linear6_n(J, m, E, ldE, count, out);
 }
 
-void exact_lanes_avx2(int index, const ExactLaneProblem& problem) {
-  using Lanes = avx2::ExactLanes<4>;
-  int i = 0;
-#define PKMSENS_LANE_KERNEL(name, Class)                            \
-  if (index == i++)                                                 \
-    return Lanes::run(problem, &gen::name::residual<avx2::Lane<4>>, \
-                      &avx2::residual_only<4, &gen::name::residual<avx2::Lane<4>>>);
-  PKMSENS_FOR_EACH_MACHINE(PKMSENS_LANE_KERNEL)
-#undef PKMSENS_LANE_KERNEL
-}
+void exact_lanes_avx2(int index, const ExactLaneProblem& problem) { avx2::exact_lanes_run<4>(index, problem); }
 
 }  // namespace detail
 }  // namespace pkmsens

@@ -29,9 +29,9 @@
 #endif
 #define PKMSENS_SIMD_NS avx512
 #include "kernels.hpp"
-#include "exact_kernels.hpp"
 // The generated machines' templates: only residual<Lane> is instantiated here, for this target.
 #include <pkmsens/gen/machines.hpp>
+#include "exact_kernels.hpp"
 
 namespace pkmsens {
 namespace detail {
@@ -49,16 +49,7 @@ void linear6_avx512(const double* J, int m, const double* E, std::size_t ldE, st
   avx512::Kern<8>::linear6_n(J, m, E, ldE, count, out);
 }
 
-void exact_lanes_avx512(int index, const ExactLaneProblem& problem) {
-  using Lanes = avx512::ExactLanes<8>;
-  int i = 0;
-#define PKMSENS_LANE_KERNEL(name, Class)                              \
-  if (index == i++)                                                   \
-    return Lanes::run(problem, &gen::name::residual<avx512::Lane<8>>, \
-                      &avx512::residual_only<8, &gen::name::residual<avx512::Lane<8>>>);
-  PKMSENS_FOR_EACH_MACHINE(PKMSENS_LANE_KERNEL)
-#undef PKMSENS_LANE_KERNEL
-}
+void exact_lanes_avx512(int index, const ExactLaneProblem& problem) { avx512::exact_lanes_run<8>(index, problem); }
 
 }  // namespace detail
 }  // namespace pkmsens

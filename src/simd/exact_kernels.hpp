@@ -362,6 +362,18 @@ __attribute__((flatten)) void residual_only(const typename ExactLanes<W>::V3& p,
   Fn(p, Rp, rho, e, rot, dims, g, nullptr);
 }
 
+// Runs machine `index` of PKMSENS_FOR_EACH_MACHINE (gen/machines.hpp, included before this
+// header) on lanes of W samples.
+template <int W>
+void exact_lanes_run(int index, const ExactLaneProblem& problem) {
+  int i = 0;
+#define PKMSENS_LANE_KERNEL(name, Class) \
+  if (index == i++)                      \
+    return ExactLanes<W>::run(problem, &gen::name::residual<Lane<W>>, &residual_only<W, &gen::name::residual<Lane<W>>>);
+  PKMSENS_FOR_EACH_MACHINE(PKMSENS_LANE_KERNEL)
+#undef PKMSENS_LANE_KERNEL
+}
+
 }  // namespace PKMSENS_SIMD_NS
 }  // namespace detail
 }  // namespace pkmsens

@@ -20,9 +20,9 @@
 #include <pkmsens/types.hpp>
 #define PKMSENS_SIMD_NS sse2
 #include "kernels.hpp"
-#include "exact_kernels.hpp"
 // The generated machines' templates: only residual<Lane> is instantiated here, for this target.
 #include <pkmsens/gen/machines.hpp>
+#include "exact_kernels.hpp"
 
 namespace pkmsens {
 namespace detail {
@@ -35,16 +35,7 @@ void linear6_sse2(const double* J, int m, const double* E, std::size_t ldE, std:
   sse2::Kern<2>::linear6_n(J, m, E, ldE, count, out);
 }
 
-void exact_lanes_sse2(int index, const ExactLaneProblem& problem) {
-  using Lanes = sse2::ExactLanes<2>;
-  int i = 0;
-#define PKMSENS_LANE_KERNEL(name, Class)                            \
-  if (index == i++)                                                 \
-    return Lanes::run(problem, &gen::name::residual<sse2::Lane<2>>, \
-                      &sse2::residual_only<2, &gen::name::residual<sse2::Lane<2>>>);
-  PKMSENS_FOR_EACH_MACHINE(PKMSENS_LANE_KERNEL)
-#undef PKMSENS_LANE_KERNEL
-}
+void exact_lanes_sse2(int index, const ExactLaneProblem& problem) { sse2::exact_lanes_run<2>(index, problem); }
 
 }  // namespace detail
 }  // namespace pkmsens
