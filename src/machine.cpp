@@ -217,8 +217,9 @@ Mat6x60 Machine::raw_jacobian(const Vec3& p, const Vec3& rho) const {
   return X;
 }
 
-void Machine::closed_form(const Vec3& p, DvmResult* out) const {
-  const Vec3 rho = checked_joints(p);
+void Machine::closed_form(const Vec3& p, DvmResult* out) const { closed_form(p, checked_joints(p), out); }
+
+void Machine::closed_form(const Vec3& p, const Vec3& rho, DvmResult* out) const {
   const Mat3 w = bar_directions(p, rho);
   const double d = d_;
   Mat3 D, F, H;
@@ -262,8 +263,9 @@ void Machine::closed_form(const Vec3& p, DvmResult* out) const {
 
 DvmResult Machine::dvm(const Vec3& p) const {
   DvmResult r;
-  closed_form(p, &r);
-  const Mat6x60 X = raw_jacobian(p);
+  const Vec3 rho = checked_joints(p);  // once for both routes
+  closed_form(p, rho, &r);
+  const Mat6x60 X = raw_jacobian(p, rho);
   r.J_raw = X.topRows<3>();
   r.J_theta_raw = X.bottomRows<3>();
   return r;

@@ -84,6 +84,8 @@ class Machine {
   Mat6x60 raw_jacobian(const Vec3& p, const Vec3& rho) const;
   // Closed-form route only (fills J, J_theta, J_pp, J_ptheta; leaves the raw ones untouched).
   void closed_form(const Vec3& p, DvmResult* out) const;
+  // The same with the joint coordinates of p already known (rho = inverse_kinematics(p)).
+  void closed_form(const Vec3& p, const Vec3& rho, DvmResult* out) const;
 
   // Sensitivity indices (docs/math.md#sensitivity-indices).
   Vec11 mu(const Vec3& p) const;
