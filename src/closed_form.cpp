@@ -7,19 +7,20 @@
 
 #include <Eigen/Eigenvalues>
 
+#include <pkmsens/detail/checks.hpp>
 #include <pkmsens/detail/closed_form.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gchisq.hpp>
 
 namespace pkmsens {
-namespace {
 
-void check_threshold(double t, const char* name) {
-  if (!std::isfinite(t) || t < 0)
-    throw InvalidArgument(std::string(name) + " threshold must be a finite number >= 0, got " + std::to_string(t));
+void check_probability_arguments(const Tolerances& tolerances, double position, double orientation) {
+  if (tolerances.distribution() != Distribution::normal)
+    detail::fail("distribution", "'normal' for the closed-form probability (use monte_carlo for the others)",
+                 detail::quote(to_string(tolerances.distribution())));
+  detail::check_nonnegative(position, "position", "a threshold in mm");
+  detail::check_nonnegative(orientation, "orientation", "a threshold in rad");
 }
-
-}  // namespace
 
 namespace detail {
 
@@ -53,11 +54,7 @@ double gaussian_radius(const ScaledCovariance& scaled) {
 
 std::pair<double, double> probability(const Machine& machine, const Vec3& p, const Tolerances& tolerances,
                                       double position, double orientation) {
-  if (tolerances.distribution() != Distribution::normal)
-    throw InvalidArgument("the closed-form probability needs distribution='normal' (got '" +
-                          to_string(tolerances.distribution()) + "'); use monte_carlo for other distributions");
-  check_threshold(position, "position");
-  check_threshold(orientation, "orientation");
+  check_probability_arguments(tolerances, position, orientation);
   const Mat6X X = error_map(machine, p, tolerances.parameters());
   const VecX sigma = tolerances.sigma();
   const detail::ScaledCovariance cp = detail::covariance(X.topRows<3>(), sigma);

@@ -64,7 +64,7 @@ Machine::Machine(const MachineCode& code, const std::map<std::string, double>& d
       throw InvalidArgument("unknown dimension '" + key + "' for machine '" + name_ + "'; allowed: " + allowed);
     }
     if (!std::isfinite(value) || value <= 0 || value > 1e9)
-      throw InvalidArgument("dimension " + key + " must be a number in (0, 1e9] (mm), got " + std::to_string(value));
+      detail::fail(key, "in (0, 1e9] (a dimension in mm)", detail::show(value));
     dims_[index] = value;
   }
   // Plain defaults first, then derived ones (which may read the others).

@@ -15,7 +15,7 @@ namespace pkmsens {
 ErrorModel parse_error_model(const std::string& name) {
   if (name == "linear") return ErrorModel::linear;
   if (name == "exact") return ErrorModel::exact;
-  throw InvalidArgument("model must be 'linear' or 'exact', got '" + name + "'");
+  throw InvalidArgument("model must be one of 'linear', 'exact', got '" + name + "'");
 }
 
 std::string to_string(ErrorModel model) { return model == ErrorModel::linear ? "linear" : "exact"; }

@@ -30,7 +30,7 @@ Distribution parse_distribution(const std::string& name) {
   if (name == "normal") return Distribution::normal;
   if (name == "uniform") return Distribution::uniform;
   if (name == "truncnormal") return Distribution::truncnormal;
-  throw InvalidArgument("distribution must be \"normal\", \"uniform\" or \"truncnormal\", got \"" + name + "\"");
+  throw InvalidArgument("distribution must be one of 'normal', 'uniform', 'truncnormal', got '" + name + "'");
 }
 
 std::string to_string(Distribution distribution) {

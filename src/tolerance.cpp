@@ -4,6 +4,7 @@
 #include <cmath>
 #include <string>
 
+#include <pkmsens/detail/checks.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/parameters.hpp>
 
@@ -18,8 +19,8 @@ constexpr int kOrientationIn11[6] = {7, 8, 4, 5, 9, 10};
 ParameterSet parse_parameter_set(const std::string& name) {
   if (name == "raw") return ParameterSet::raw;
   if (name == "paper") return ParameterSet::paper;
-  throw InvalidArgument("parameters must be 'raw' (the 60 raw errors) or 'paper' (the 33 parameters of J), got '" +
-                        name + "'");
+  detail::fail("parameters", detail::one_of({"raw", "paper"}) + " (the 60 raw errors or the 33 parameters of J)",
+               detail::quote(name));
 }
 
 std::string to_string(ParameterSet set) { return set == ParameterSet::raw ? "raw" : "paper"; }
@@ -34,8 +35,15 @@ Tolerances::Tolerances(ParameterSet parameters, const VecX& values, Distribution
     : parameters_(parameters) {
   const int m = parameter_count(parameters);
   if (values.size() != m)
-    throw InvalidArgument("tolerance values must have " + std::to_string(m) + " entries for parameters='" +
-                          to_string(parameters) + "', got " + std::to_string(values.size()));
+    detail::fail("values", "of shape (" + std::to_string(m) + ",) for parameters='" + to_string(parameters) + "'",
+                 "shape (" + std::to_string(values.size()) + ",)");
+  const auto& labels = parameters == ParameterSet::raw ? raw_parameters() : position_parameters();
+  for (int k = 0; k < m; ++k)
+    detail::check_in(values[k], 0, kMaxTolerance, "values[" + std::to_string(k) + "] (" + labels[k] + ")",
+                     parameter_is_angle(parameters, k) ? "a tolerance in rad" : "a tolerance in mm");
+  detail::check_positive(k_sigma, "k_sigma", "sigma = t / k_sigma");
+  if (!(values / k_sigma).allFinite())
+    detail::fail("k_sigma", "large enough that sigma = t / k_sigma is finite", detail::show(k_sigma));
   errors_.tolerance = values;
   errors_.distribution = distribution;
   errors_.k_sigma = k_sigma;
@@ -44,10 +52,8 @@ Tolerances::Tolerances(ParameterSet parameters, const VecX& values, Distribution
 
 Tolerances Tolerances::by_kind(double length, double angle, Distribution distribution, double k_sigma,
                                ParameterSet parameters) {
-  if (!std::isfinite(length) || length < 0)
-    throw InvalidArgument("length tolerance must be a finite number >= 0 (mm), got " + std::to_string(length));
-  if (!std::isfinite(angle) || angle < 0)
-    throw InvalidArgument("angle tolerance must be a finite number >= 0 (rad), got " + std::to_string(angle));
+  detail::check_in(length, 0, kMaxTolerance, "length", "the tolerance of every length, mm");
+  detail::check_in(angle, 0, kMaxTolerance, "angle", "the tolerance of every angle, rad");
   const int m = parameter_count(parameters);
   VecX values(m);
   for (int k = 0; k < m; ++k) values(k) = parameter_is_angle(parameters, k) ? angle : length;

@@ -15,5 +15,9 @@ namespace pkmsens {
 // negative/non-finite thresholds.
 std::pair<double, double> probability(const Machine& machine, const Vec3& p, const Tolerances& tolerances,
                                       double position, double orientation);
+// The argument checks of probability() without the computation (for a batch: once, before
+// the poses): throws InvalidArgument for a non-normal distribution or thresholds that are
+// not finite and >= 0.
+void check_probability_arguments(const Tolerances& tolerances, double position, double orientation);
 
 }  // namespace pkmsens

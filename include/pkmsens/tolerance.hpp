@@ -19,16 +19,20 @@ std::string to_string(ParameterSet set);
 int parameter_count(ParameterSet set);  // 60 or 33
 bool parameter_is_angle(ParameterSet set, int k);
 
-// Validated, immutable tolerances (pkmsens.Tolerances in Python): one tolerance t_k >= 0 per
-// parameter of `parameters` (mm for lengths, rad for angles), the distribution of the errors
-// and k_sigma (sigma_k = t_k / k_sigma for the normal distributions).
+// The largest tolerance (mm or rad): far beyond any machine, and keeps every product finite.
+constexpr double kMaxTolerance = 1e6;
+
+// Validated, immutable tolerances (pkmsens.Tolerances in Python): one tolerance t_k in
+// [0, kMaxTolerance] per parameter of `parameters` (mm for lengths, rad for angles), the
+// distribution of the errors and k_sigma (sigma_k = t_k / k_sigma for the normal distributions).
+// This is the one place where tolerances are validated (Python converts types and shapes only).
 class Tolerances {
  public:
-  // Throws InvalidArgument unless values has parameter_count(parameters) finite entries >= 0
-  // and k_sigma is finite and > 0.
+  // Throws InvalidArgument unless values has parameter_count(parameters) entries in
+  // [0, kMaxTolerance], k_sigma is finite and > 0 and every t_k / k_sigma is finite.
   Tolerances(ParameterSet parameters, const VecX& values, Distribution distribution = Distribution::normal,
              double k_sigma = 3.0);
-  // The same tolerance for every length (mm) and every angle (rad).
+  // The same tolerance for every length (mm) and every angle (rad), each in [0, kMaxTolerance].
   static Tolerances by_kind(double length, double angle, Distribution distribution = Distribution::normal,
                             double k_sigma = 3.0, ParameterSet parameters = ParameterSet::raw);
 

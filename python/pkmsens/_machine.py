@@ -15,7 +15,7 @@ from . import _core, _labels, _progress
 from . import _validate as v
 from ._calibration import CalibrationMixin
 from ._synthesis import SynthesisMixin
-from ._tolerance import MODELS, MonteCarloResult, Tolerances, WorstCase, _check_tol, _warn_large_angles
+from ._tolerance import MonteCarloResult, Tolerances, WorstCase, _check_tol, _warn_large_angles
 from ._workspace import WorkspaceMixin
 
 Array = npt.NDArray[np.float64]
@@ -122,7 +122,7 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
             if key not in names:
                 raise TypeError(f"unknown dimension {key!r} for {info['class_name']}; allowed: {', '.join(names)}")
             allow_none = next(d["derived"] for d in info["dimensions"] if d["name"] == key)
-            value = v.positive(value, key, allow_none=allow_none)
+            value = v.real(value, key, allow_none=allow_none)  # the core checks the value
             if value is not None:
                 given[key] = value
         self._core = _core.Machine(self._machine_name, given)
@@ -303,13 +303,9 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         a batch) or None (that probability is NaN, as in monte_carlo)."""
         tol = _check_tol(tol)
         P, single = v.poses(p)
+        # The core checks the distribution and that every threshold is finite and >= 0.
         tp = v.thresholds(position, "position")
         to = v.thresholds(orientation, "orientation")
-        if tol.distribution != "normal":
-            raise ValueError(
-                f"the closed-form probability needs distribution='normal', got "
-                f"{tol.distribution!r}; use monte_carlo for other distributions"
-            )
         out = []
         for col, th in ((0, tp), (1, to)):
             if th is None:
@@ -364,36 +360,20 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         bit-identical to one run over their union."""
         tol = _check_tol(tol)
         P, single = v.poses(p)
-        n = v.integer(n, "n", minimum=1)
-        if n > 2**53:
-            raise ValueError(f"n must be <= 2**53, got {n}")
-        seed = v.integer(seed, "seed", minimum=0)
-        first_sample = v.integer(first_sample, "first_sample", minimum=0)
-        if first_sample > 2**62:
-            raise ValueError(f"first_sample must be <= 2**62, got {first_sample}")
-        if seed >= 2**64:
-            raise ValueError("seed must be < 2**64")
-        threads = v.integer(threads, "threads", minimum=0)
-        if threads > 4096:
-            raise ValueError(f"threads must be <= 4096 (0: all cores), got {threads}")
-        bins = v.integer(bins, "bins", minimum=1)
-        v.choice(model, "model", MODELS)
-        tp = v.nonnegative(position, "position", allow_none=True)
-        to = v.nonnegative(orientation, "orientation", allow_none=True)
-        if model == "exact" and tol.parameters != "raw":
-            raise ValueError(
-                "model='exact' needs Tolerances(parameters='raw'): the exact model is driven by the raw errors"
-            )
-        ranges = (0.0, 0.0)
+        # Types here; the values are checked by the core (MonteCarloOptions, docs/api/errors.md).
+        n = v.integer(n, "n")
+        seed = v.integer(seed, "seed")
+        first_sample = v.integer(first_sample, "first_sample")
+        threads = v.integer(threads, "threads")
+        bins = v.integer(bins, "bins")
+        v.string(model, "model")
+        tp = v.real(position, "position", allow_none=True)
+        to = v.real(orientation, "orientation", allow_none=True)
+        ranges = None
         if histogram_range is not None:
             if not isinstance(histogram_range, (tuple, list)) or len(histogram_range) != 2:
                 raise TypeError("histogram_range must be a pair (position mm, orientation rad) or None")
-            ranges = (
-                v.positive(histogram_range[0], "histogram_range[0]"),
-                v.positive(histogram_range[1], "histogram_range[1]"),
-            )
-            if min(ranges) < 1e-250:
-                raise ValueError(f"histogram_range must be >= 1e-250, got {histogram_range}")
+            ranges = (v.real(histogram_range[0], "histogram_range[0]"), v.real(histogram_range[1], "histogram_range[1]"))
         if not single:
             self._core.inverse_kinematics(P)  # every pose reachable before any long run starts
         results = []
@@ -416,13 +396,13 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
                         n,
                         seed,
                         threads,
-                        np.nan if tp is None else tp,
-                        np.nan if to is None else to,
+                        tp,
+                        to,
                         bins,
                         bool(keep_samples),
                         callback,
                         bool(gaussian_shortcut),
-                        *ranges,
+                        ranges,
                         first_sample,
                     )
                 except ValueError as exc:

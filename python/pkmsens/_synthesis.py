@@ -512,14 +512,16 @@ def _parse(
             raise ValueError(
                 f"probability must be in (0, 1) (exclusive), or None for a worst-case requirement; got {probability}"
             )
-    v.choice(distribution, "distribution", DISTRIBUTIONS)
+    # The core checks the distribution, k_sigma and the parameter set (as for Tolerances).
+    k_sigma = v.real(k_sigma, "k_sigma")
+    _core.Tolerances.by_kind(
+        0.0, 0.0, v.string(distribution, "distribution"), k_sigma, v.string(parameters, "parameters")
+    )
     if probability is not None and distribution != "normal":
         raise ValueError(
             f"a probabilistic requirement needs distribution='normal' (closed form), got {distribution!r}; "
             "use probability=None for a worst-case requirement"
         )
-    k_sigma = v.positive(k_sigma, "k_sigma")
-    v.choice(parameters, "parameters", PARAMETER_SETS)
     check_samples = v.integer(check_samples, "check_samples", minimum=1)
     if check_samples > 10**8:
         raise ValueError(f"check_samples must be <= 1e8, got {check_samples}")

@@ -15,7 +15,7 @@ from ._mc_result import MonteCarloResult  # noqa: F401  (re-exported)
 DISTRIBUTIONS = ("normal", "uniform", "truncnormal")
 PARAMETER_SETS = ("raw", "paper")
 MODELS = ("linear", "exact")
-MAX_TOLERANCE = 1e6  # mm or rad: far beyond any machine, and keeps every product finite
+MAX_TOLERANCE = _core.MAX_TOLERANCE  # mm or rad: far beyond any machine, and keeps every product finite
 
 
 def _is_angle(parameters: str) -> np.ndarray:
@@ -49,29 +49,25 @@ class Tolerances:
         parameters: str = "raw",
         values: npt.ArrayLike | None = None,
     ) -> None:
-        self._distribution = v.choice(distribution, "distribution", DISTRIBUTIONS)
-        self._parameters = v.choice(parameters, "parameters", PARAMETER_SETS)
-        self._k_sigma = v.positive(k_sigma, "k_sigma")
-        count = 60 if parameters == "raw" else 33
+        # Types and shapes here; the values (the names of distribution and parameters, the
+        # tolerances, k_sigma) are checked by the C++ core's Tolerances, whose values are kept.
+        v.string(distribution, "distribution")
+        v.string(parameters, "parameters")
+        k_sigma = v.real(k_sigma, "k_sigma")
         if values is not None:
+            count = _core.parameter_count(parameters)
             # A mapping or a pandas Series is read by label, an array by position.
             values = _labels.by_label(
                 values, tuple(_core.RAW_PARAMETERS if parameters == "raw" else _core.POSITION_PARAMETERS)
             )
-            vals = np.array(v.vector(values, "values", count), copy=True)  # never freeze the caller's array
-            if np.any(vals < 0):
-                raise ValueError(f"values must be >= 0 (tolerances in mm and rad), got a minimum of {vals.min()}")
+            core = _core.Tolerances(parameters, v.vector(values, "values", count, finite=False), distribution, k_sigma)
             self._length = self._angle = None
         else:
-            self._length = v.nonnegative(length, "length")
-            self._angle = v.nonnegative(angle, "angle")
-            vals = np.where(_is_angle(parameters), self._angle, self._length)
-        if np.any(vals > MAX_TOLERANCE):
-            raise ValueError(f"tolerances must be <= {MAX_TOLERANCE:g} (mm or rad), got {vals.max():g}")
-        with np.errstate(over="ignore"):
-            sigma = vals / self._k_sigma
-        if not np.all(np.isfinite(sigma)):
-            raise ValueError(f"k_sigma = {self._k_sigma:g} is too small: sigma = t / k_sigma overflows")
+            length, angle = v.real(length, "length"), v.real(angle, "angle")
+            core = _core.Tolerances.by_kind(length, angle, distribution, k_sigma, parameters)
+            self._length, self._angle = length, angle
+        self._distribution, self._parameters, self._k_sigma = distribution, parameters, k_sigma
+        vals = np.array(core.values, dtype=np.float64)  # a copy: never freeze the caller's array
         _warn_large_angles(vals, "values" if values is not None else "angle", parameters)
         vals.setflags(write=False)
         self._values = vals

@@ -1,5 +1,12 @@
-"""Argument checking for the public API: every bad input becomes a ValueError or TypeError
-whose message names the argument and says what is allowed."""
+"""Type and shape conversion of the public API's arguments: a wrong type becomes a TypeError,
+a wrong shape a ValueError, each naming the argument and saying what is allowed.
+
+The values themselves are checked by the C++ core (pkmsens::InvalidArgument, Python's
+ValueError) wherever the core has the check: tolerances, distributions, parameter sets,
+dimensions, thresholds, the options of monte_carlo. The value checks left here
+(``positive``, ``nonnegative``, ``integer(minimum=)``, ``choice``) serve the arguments that
+only the Python layer uses (the synthesis, calibration and workspace helpers). Messages follow
+the vocabulary "<name> must be <what is allowed>, got <value>" (docs/api/errors.md)."""
 
 from __future__ import annotations
 
@@ -8,7 +15,7 @@ import numbers
 import numpy as np
 
 
-def _numeric_array(value, name: str) -> np.ndarray:
+def _numeric_array(value, name: str, finite: bool = True) -> np.ndarray:
     if isinstance(value, (str, bytes)) or value is None:
         raise TypeError(f"{name} must be an array of real numbers, got {type(value).__name__}")
     try:
@@ -32,7 +39,7 @@ def _numeric_array(value, name: str) -> np.ndarray:
         raise TypeError(f"{name} must be an array of real numbers, got dtype {arr.dtype}")
     with np.errstate(over="ignore", invalid="ignore"):
         arr = np.ascontiguousarray(arr, dtype=np.float64)
-    if not np.all(np.isfinite(arr)):
+    if finite and not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite (no NaN or inf)")
     return arr
 
@@ -56,8 +63,9 @@ def poses(value, name: str = "p", width: int = 3) -> tuple[np.ndarray, bool]:
     raise ValueError(f"{name} must have shape ({width},) or (N, {width}), got shape {arr.shape}")
 
 
-def vector(value, name: str, length: int) -> np.ndarray:
-    arr = _numeric_array(value, name)
+def vector(value, name: str, length: int, finite: bool = True) -> np.ndarray:
+    """A (length,) float64 array; finite=False leaves the check of the values to the core."""
+    arr = _numeric_array(value, name, finite)
     if arr.shape != (length,):
         if arr.ndim == 0:
             raise ValueError(f"{name} must have shape ({length},), got a scalar")
@@ -75,6 +83,23 @@ def _real(value, name: str, allow_none: bool, strict: bool):
     value = _to_float(value, name)
     if not np.isfinite(value) or value < 0 or (strict and value == 0):
         raise ValueError(f"{name} must be a finite number {bound} 0, got {value}")
+    return value
+
+
+def real(value, name: str, allow_none: bool = False):
+    """A real number as a float (TypeError for anything else), or None when allowed; its value
+    is checked by the core."""
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a real number, got {type(value).__name__}")
+    return _to_float(value, name)
+
+
+def string(value, name: str) -> str:
+    """A str (TypeError for anything else); which strings are allowed is checked by the core."""
+    if not isinstance(value, str):
+        raise TypeError(f"{name} must be a str, got {type(value).__name__}")
     return value
 
 
@@ -102,12 +127,10 @@ def choice(value, name: str, allowed):
 
 
 def thresholds(value, name: str):
-    """None, or an array (any shape, a scalar gives shape ()) of finite numbers >= 0."""
+    """None, or an array of real numbers (any shape, a scalar gives shape ()); the core checks
+    that each is finite and >= 0."""
     if value is None:
         return None
     if isinstance(value, bool):
-        raise TypeError(f"{name} must be a real number >= 0, an array of them, or None, got bool")
-    arr = _numeric_array(value, name).reshape(np.shape(value))
-    if np.any(arr < 0):
-        raise ValueError(f"{name} must be >= 0 (a threshold in mm or rad), got a minimum of {arr.min()}")
-    return arr
+        raise TypeError(f"{name} must be a real number, an array of them, or None, got bool")
+    return _numeric_array(value, name, finite=False).reshape(np.shape(value))

@@ -16,6 +16,7 @@ void bind_closed_form(py::module_& m) {
   m.def("probability", [](const Machine& machine, const Array& p, const VecX& values, const std::string& distribution,
                           double k_sigma, const std::string& parameters, double position, double orientation) {
     const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
+    check_probability_arguments(tol, position, orientation);  // once, not per pose
     py::ssize_t n;
     poses_data(p, &n);
     py::array_t<double> out = batch_array(n, {2});

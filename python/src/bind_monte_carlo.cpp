@@ -1,5 +1,8 @@
 // Monte Carlo: the result classes and monte_carlo() at one pose (the Python layer loops over
 // a batch); Ctrl-C and the progress callback are served from the calling thread.
+#include <array>
+#include <cmath>
+#include <limits>
 #include <optional>
 
 #include <pybind11/eigen.h>
@@ -8,6 +11,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <pkmsens/detail/checks.hpp>
 #include <pkmsens/monte_carlo.hpp>
 
 #include "bindings.hpp"
@@ -83,23 +87,44 @@ void bind_monte_carlo(py::module_& m) {
   m.def(
       "monte_carlo",
       [](const Machine& machine, const Vec3& p, const VecX& values, const std::string& distribution, double k_sigma,
-         const std::string& parameters, const std::string& model, std::uint64_t n, std::uint64_t seed, int threads,
-         double position, double orientation, int bins, bool keep_samples,
+         const std::string& parameters, const std::string& model, const py::int_& n, const py::int_& seed,
+         const py::int_& threads, std::optional<double> position, std::optional<double> orientation,
+         const py::int_& bins, bool keep_samples,
          std::optional<std::function<void(std::uint64_t, std::uint64_t)>> progress, bool gaussian_shortcut,
-         double position_range, double orientation_range, std::uint64_t first_sample) {
+         std::optional<std::array<double, 2>> histogram_range, const py::int_& first_sample) {
         const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
+        // Python's arguments as MonteCarloOptions: the conversions are checked here, the values
+        // by monte_carlo() (the options' own checks, with the same vocabulary of messages).
         MonteCarloOptions opt;
         opt.model = parse_error_model(model);
         opt.gaussian_shortcut = gaussian_shortcut;
-        opt.n = n;
-        opt.first_sample = first_sample;
-        opt.seed = seed;
-        opt.threads = threads;
-        opt.position = position;
-        opt.orientation = orientation;
-        opt.bins = bins;
+        opt.n = uint64_arg(n, "MonteCarloOptions.n", "in [1, 2^53]");
+        opt.first_sample = uint64_arg(first_sample, "MonteCarloOptions.first_sample", "in [0, 2^62]");
+        opt.seed = uint64_arg(seed, "MonteCarloOptions.seed", "in [0, 2^64)");
+        opt.threads = int_arg(threads, "MonteCarloOptions.threads",
+                              "in [0, " + std::to_string(kMaxThreads) + "] (0 = all hardware threads)");
+        opt.bins = int_arg(bins, "MonteCarloOptions.bins", "in [1, 1000000]");
+        // None: no probability (NaN for the options); a given threshold must be a number.
+        if (position && std::isnan(*position))
+          detail::fail("MonteCarloOptions.position", "finite and >= 0 (a threshold in mm) or None", "nan");
+        if (orientation && std::isnan(*orientation))
+          detail::fail("MonteCarloOptions.orientation", "finite and >= 0 (a threshold in rad) or None", "nan");
+        opt.position = position.value_or(std::numeric_limits<double>::quiet_NaN());
+        opt.orientation = orientation.value_or(std::numeric_limits<double>::quiet_NaN());
         opt.keep_samples = keep_samples;
-        opt.histogram_range = {position_range, orientation_range};  // 0: automatic
+        // None: chosen automatically (0 for monte_carlo()); a given range must be representable.
+        opt.histogram_range = {0.0, 0.0};
+        if (histogram_range) {
+          const char* names[2] = {"histogram_range[0]", "histogram_range[1]"};
+          const char* units[2] = {" (mm)", " (rad)"};
+          for (int k = 0; k < 2; ++k) {
+            const double r = (*histogram_range)[k];
+            if (!(std::isfinite(r) && r >= 1e-250))
+              detail::fail(std::string("MonteCarloOptions.") + names[k], std::string("finite and >= 1e-250") + units[k],
+                           detail::show(r));
+          }
+          opt.histogram_range = *histogram_range;
+        }
         bool interrupted = false;
         // Runs on the calling thread while the workers compute: checks Ctrl-C, reports progress.
         opt.progress = [&](std::uint64_t done, std::uint64_t total) {
@@ -130,6 +155,5 @@ void bind_monte_carlo(py::module_& m) {
       py::arg("machine"), py::arg("p"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"),
       py::arg("parameters"), py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"), py::arg("position"),
       py::arg("orientation"), py::arg("bins"), py::arg("keep_samples"), py::arg("progress"),
-      py::arg("gaussian_shortcut"), py::arg("position_range") = 0.0, py::arg("orientation_range") = 0.0,
-      py::arg("first_sample") = 0);
+      py::arg("gaussian_shortcut"), py::arg("histogram_range") = py::none(), py::arg("first_sample") = 0);
 }

@@ -1,9 +1,12 @@
-// Parameter labels and the maps from the raw errors to the paper's parameters.
+// Parameter labels, the maps from the raw errors to the paper's parameters, and the validated
+// tolerances (pkmsens.Tolerances keeps the values this C++ class has checked).
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
 #include <pkmsens/parameters.hpp>
+#include <pkmsens/random.hpp>
+#include <pkmsens/tolerance.hpp>
 
 #include "bindings.hpp"
 
@@ -17,4 +20,28 @@ void bind_parameters(py::module_& m) {
   m.attr("ORIENTATION_PARAMETERS") = py::cast(orientation_parameters());
   m.attr("M33") = py::cast(MatX(M33()));
   m.attr("M18") = py::cast(MatX(M18()));
+  m.attr("MAX_TOLERANCE") = kMaxTolerance;
+  m.def(
+      "parameter_count", [](const std::string& parameters) { return parameter_count(parse_parameter_set(parameters)); },
+      py::arg("parameters"));
+
+  py::class_<Tolerances>(m, "Tolerances")
+      .def(py::init([](const std::string& parameters, const VecX& values, const std::string& distribution,
+                       double k_sigma) {
+             const ParameterSet set = parse_parameter_set(parameters);
+             return Tolerances(set, values, parse_distribution(distribution), k_sigma);
+           }),
+           py::arg("parameters"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"))
+      .def_static(
+          "by_kind",
+          [](double length, double angle, const std::string& distribution, double k_sigma,
+             const std::string& parameters) {
+            const ParameterSet set = parse_parameter_set(parameters);
+            return Tolerances::by_kind(length, angle, parse_distribution(distribution), k_sigma, set);
+          },
+          py::arg("length"), py::arg("angle"), py::arg("distribution"), py::arg("k_sigma"), py::arg("parameters"))
+      .def_property_readonly("values", [](const Tolerances& t) { return VecX(t.values()); })
+      .def_property_readonly("parameters", [](const Tolerances& t) { return to_string(t.parameters()); })
+      .def_property_readonly("distribution", [](const Tolerances& t) { return to_string(t.distribution()); })
+      .def_property_readonly("k_sigma", &Tolerances::k_sigma);
 }

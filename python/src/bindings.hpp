@@ -2,6 +2,7 @@
 // Shared helpers of the pybind11 module pkmsens._core (one bind_<concept>.cpp per concept).
 // Poses arrive as C-contiguous float64 arrays of shape (N, 3) (the Python layer converts
 // types and shapes); every batch loop runs in C++ with the GIL released (for_each_pose).
+#include <cstdint>
 #include <exception>
 #include <string>
 #include <vector>
@@ -65,6 +66,11 @@ py::array_t<double> batch(const Array& p, F&& f) {
   });
   return out;
 }
+
+// A Python int as the integer type of an option; InvalidArgument "NAME must be ALLOWED, got V"
+// when it does not fit (the option's own checks in C++ then check its range).
+std::uint64_t uint64_arg(const py::int_& value, const std::string& name, const std::string& allowed);
+int int_arg(const py::int_& value, const std::string& name, const std::string& allowed);
 
 // Validated tolerances from the arguments of the Python wrappers (pkmsens/_tolerance.py).
 pkmsens::Tolerances make_tolerances(const pkmsens::VecX& values, const std::string& distribution, double k_sigma,

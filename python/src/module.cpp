@@ -2,6 +2,9 @@
 // The bindings are split by concept (bind_<concept>.cpp); shared helpers in bindings.hpp.
 #include <pybind11/pybind11.h>
 
+#include <limits>
+
+#include <pkmsens/detail/checks.hpp>
 #include <pkmsens/pkmsens.hpp>
 
 #include "bindings.hpp"
@@ -24,6 +27,28 @@ const double* poses_data(const Array& p, py::ssize_t* n) {
 py::array_t<double> batch_array(py::ssize_t n, std::vector<py::ssize_t> dims) {
   dims.insert(dims.begin(), n);
   return py::array_t<double>(dims);
+}
+
+std::uint64_t uint64_arg(const py::int_& value, const std::string& name, const std::string& allowed) {
+  int overflow = 0;
+  const long long s = PyLong_AsLongLongAndOverflow(value.ptr(), &overflow);
+  if (overflow == 0 && s >= 0) return static_cast<std::uint64_t>(s);
+  if (overflow > 0) {
+    const unsigned long long u = PyLong_AsUnsignedLongLong(value.ptr());
+    if (!PyErr_Occurred()) return u;
+    PyErr_Clear();
+  }
+  PyErr_Clear();
+  pkmsens::detail::fail(name, allowed, py::str(value));
+}
+
+int int_arg(const py::int_& value, const std::string& name, const std::string& allowed) {
+  int overflow = 0;
+  const long long s = PyLong_AsLongLongAndOverflow(value.ptr(), &overflow);
+  if (overflow == 0 && s >= std::numeric_limits<int>::min() && s <= std::numeric_limits<int>::max())
+    return static_cast<int>(s);
+  PyErr_Clear();
+  pkmsens::detail::fail(name, allowed, py::str(value));
 }
 
 pkmsens::Tolerances make_tolerances(const pkmsens::VecX& values, const std::string& distribution, double k_sigma,

@@ -1,10 +1,14 @@
 #pragma once
 // Internal (not installed): the argument checks of the library, with one vocabulary of
 // messages: "<name> must be <what is allowed>, got <value>". Every check throws
-// pkmsens::InvalidArgument (Python's ValueError).
+// pkmsens::InvalidArgument (Python's ValueError). The phrases of <what is allowed>:
+//   finite and >= 0 | finite and > 0 | in [a, b] | >= a | <= b | one of 'x', 'y'
+// optionally followed by what the value is, in parentheses: "(a tolerance in mm or rad)".
+// Values are written as the shortest text that reads back exactly (show()).
+#include <charconv>
 #include <cmath>
 #include <cstdint>
-#include <sstream>
+#include <initializer_list>
 #include <string>
 
 #include <pkmsens/errors.hpp>
@@ -18,11 +22,41 @@ namespace detail {
   throw InvalidArgument(name + " must be " + allowed + ", got " + got);
 }
 
+// The shortest text that reads back as x: "0.1", "1e+06", "-0", "nan", "inf".
 inline std::string show(double x) {
-  std::ostringstream s;
-  s.precision(17);
-  s << x;
-  return s.str();
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, x);
+  return std::string(buf, r.ptr);
+}
+
+// 'text' (quoted as Python's repr of a str would be for plain names).
+inline std::string quote(const std::string& text) { return "'" + text + "'"; }
+
+// "one of 'a', 'b', 'c'".
+inline std::string one_of(std::initializer_list<const char*> allowed) {
+  std::string s = "one of ";
+  bool first = true;
+  for (const char* a : allowed) {
+    s += (first ? "" : ", ") + quote(a);
+    first = false;
+  }
+  return s;
+}
+
+// A finite number >= 0; what says what it is, e.g. "a threshold in mm" (may be empty).
+inline void check_nonnegative(double x, const std::string& name, const std::string& what = "") {
+  if (!(std::isfinite(x) && x >= 0)) fail(name, "finite and >= 0" + (what.empty() ? "" : " (" + what + ")"), show(x));
+}
+
+// A finite number > 0.
+inline void check_positive(double x, const std::string& name, const std::string& what = "") {
+  if (!(std::isfinite(x) && x > 0)) fail(name, "finite and > 0" + (what.empty() ? "" : " (" + what + ")"), show(x));
+}
+
+// A number in [lo, hi] (NaN is not).
+inline void check_in(double x, double lo, double hi, const std::string& name, const std::string& what = "") {
+  if (!(x >= lo && x <= hi))
+    fail(name, "in [" + show(lo) + ", " + show(hi) + "]" + (what.empty() ? "" : " (" + what + ")"), show(x));
 }
 
 // An index in [0, count).
