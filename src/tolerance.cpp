@@ -41,7 +41,7 @@ Tolerances::Tolerances(ParameterSet parameters, const VecX& values, Distribution
   for (int k = 0; k < m; ++k)
     detail::check_in(values[k], 0, kMaxTolerance, "values[" + std::to_string(k) + "] (" + labels[k] + ")",
                      parameter_is_angle(parameters, k) ? "a tolerance in rad" : "a tolerance in mm");
-  detail::check_positive(k_sigma, "k_sigma", "sigma = t / k_sigma");
+  detail::check_positive(k_sigma, "k_sigma");
   if (!(values / k_sigma).allFinite())
     detail::fail("k_sigma", "large enough that sigma = t / k_sigma is finite", detail::show(k_sigma));
   errors_.tolerance = values;

@@ -104,11 +104,11 @@ void bind_monte_carlo(py::module_& m) {
         opt.threads = int_arg(threads, "MonteCarloOptions.threads",
                               "in [0, " + std::to_string(kMaxThreads) + "] (0 = all hardware threads)");
         opt.bins = int_arg(bins, "MonteCarloOptions.bins", "in [1, 1000000]");
-        // None: no probability (NaN for the options); a given threshold must be a number.
-        if (position && std::isnan(*position))
-          detail::fail("MonteCarloOptions.position", "finite and >= 0 (a threshold in mm) or None", "nan");
-        if (orientation && std::isnan(*orientation))
-          detail::fail("MonteCarloOptions.orientation", "finite and >= 0 (a threshold in rad) or None", "nan");
+        // None: no probability (NaN for the options, which take NaN as "none"); so a given
+        // threshold is checked here, with None among what is allowed.
+        if (position) detail::check_nonnegative(*position, "MonteCarloOptions.position", "a threshold in mm, or None");
+        if (orientation)
+          detail::check_nonnegative(*orientation, "MonteCarloOptions.orientation", "a threshold in rad, or None");
         opt.position = position.value_or(std::numeric_limits<double>::quiet_NaN());
         opt.orientation = orientation.value_or(std::numeric_limits<double>::quiet_NaN());
         opt.keep_samples = keep_samples;

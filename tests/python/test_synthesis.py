@@ -356,7 +356,7 @@ def test_probability_arrays_and_none(og):
     assert pb[2, 1] == og.probability(og.Q2, tol, position=0.3)[0]
     pn, on = og.probability(_diag(og), tol, position=None)
     assert np.isnan(pn).all() and on.shape == (4,)
-    with pytest.raises(ValueError, match="position must be >= 0"):
+    with pytest.raises(ValueError, match="position must be finite and >= 0"):
         og.probability(og.Q2, tol, position=[0.1, -0.1])
 
 
