@@ -360,7 +360,7 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         bit-identical to one run over their union."""
         tol = _check_tol(tol)
         P, single = v.poses(p)
-        # Types here; the values are checked by the core (MonteCarloOptions, docs/api/errors.md).
+        # Types here; the values are checked by the core (MonteCarloOptions, docs/api/python.md#error-messages).
         n = v.integer(n, "n")
         seed = v.integer(seed, "seed")
         first_sample = v.integer(first_sample, "first_sample")
@@ -373,7 +373,10 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         if histogram_range is not None:
             if not isinstance(histogram_range, (tuple, list)) or len(histogram_range) != 2:
                 raise TypeError("histogram_range must be a pair (position mm, orientation rad) or None")
-            ranges = (v.real(histogram_range[0], "histogram_range[0]"), v.real(histogram_range[1], "histogram_range[1]"))
+            ranges = (
+                v.real(histogram_range[0], "histogram_range[0]"),
+                v.real(histogram_range[1], "histogram_range[1]"),
+            )
         if not single:
             self._core.inverse_kinematics(P)  # every pose reachable before any long run starts
         results = []

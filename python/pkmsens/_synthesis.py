@@ -32,7 +32,7 @@ import numpy as np
 from . import _core
 from . import _validate as v
 from ._labels import ArrayEq as _ArrayEq  # == on array fields (results equal their pickled copies)
-from ._tolerance import DISTRIBUTIONS, PARAMETER_SETS, Tolerances, WorstCase, _check_tol
+from ._tolerance import Tolerances, WorstCase, _check_tol
 
 REFERENCE_LENGTH = 0.05  # mm, the paper's length tolerance
 REFERENCE_ANGLE = math.radians(0.03)  # rad, the paper's angle tolerance

@@ -6,7 +6,7 @@ ValueError) wherever the core has the check: tolerances, distributions, paramete
 dimensions, thresholds, the options of monte_carlo. The value checks left here
 (``positive``, ``nonnegative``, ``integer(minimum=)``, ``choice``) serve the arguments that
 only the Python layer uses (the synthesis, calibration and workspace helpers). Messages follow
-the vocabulary "<name> must be <what is allowed>, got <value>" (docs/api/errors.md)."""
+the vocabulary "<name> must be <what is allowed>, got <value>" (docs/api/python.md#error-messages)."""
 
 from __future__ import annotations
 

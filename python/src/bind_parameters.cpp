@@ -26,11 +26,11 @@ void bind_parameters(py::module_& m) {
       py::arg("parameters"));
 
   py::class_<Tolerances>(m, "Tolerances")
-      .def(py::init([](const std::string& parameters, const VecX& values, const std::string& distribution,
-                       double k_sigma) {
-             const ParameterSet set = parse_parameter_set(parameters);
-             return Tolerances(set, values, parse_distribution(distribution), k_sigma);
-           }),
+      .def(py::init(
+               [](const std::string& parameters, const VecX& values, const std::string& distribution, double k_sigma) {
+                 const ParameterSet set = parse_parameter_set(parameters);
+                 return Tolerances(set, values, parse_distribution(distribution), k_sigma);
+               }),
            py::arg("parameters"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"))
       .def_static(
           "by_kind",
