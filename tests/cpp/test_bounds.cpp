@@ -235,3 +235,36 @@ TEST_CASE("scales: closed-form probabilities are scale-invariant", "[bounds][sca
   for (double s : {1e-300, 1e-160, 1e150, 1e300})
     REQUIRE(gaussian_ball_probability(cov * s, 1.1 * std::sqrt(s)) == Approx(ref).epsilon(1e-10));
 }
+
+TEST_CASE("validation: tolerances are checked in C++ with one vocabulary of messages", "[bounds][validation]") {
+  // "<name> must be <what is allowed>, got <value>" (docs/api/python.md#error-messages).
+  VecX t = VecX::Constant(60, 0.01);
+  t(3) = -1;
+  CHECK(invalid_message([&] { Tolerances(ParameterSet::raw, t); }) ==
+        "values[3] (drho1) must be in [0, 1e+06] (a tolerance in mm), got -1");
+  t(3) = 0.01;
+  t(4) = 2 * kMaxTolerance;
+  CHECK(invalid_message([&] { Tolerances(ParameterSet::raw, t); }) ==
+        "values[4] (dthAx1) must be in [0, 1e+06] (a tolerance in rad), got 2e+06");
+  CHECK(invalid_message([] { Tolerances(ParameterSet::paper, VecX::Constant(60, 0.01)); }) ==
+        "values must be of shape (33,) for parameters='paper', got shape (60,)");
+  CHECK(invalid_message([] { Tolerances::by_kind(-0.1, 0.001); }) ==
+        "length must be in [0, 1e+06] (the tolerance of every length, mm), got -0.1");
+  CHECK(invalid_message([] { Tolerances::by_kind(0.01, 0.001, Distribution::normal, 0.0); }) ==
+        "k_sigma must be finite and > 0, got 0");
+  CHECK(invalid_message([] { Tolerances::by_kind(1e6, 0.0, Distribution::normal, 1e-310); }) ==
+        "k_sigma must be large enough that sigma = t / k_sigma is finite, got 1e-310");
+  CHECK(invalid_message([] { parse_parameter_set("mine"); }) ==
+        "parameters must be one of 'raw', 'paper' (the 60 raw errors or the 33 parameters of J), got 'mine'");
+  CHECK(invalid_message([] { parse_distribution("cauchy"); }) ==
+        "distribution must be one of 'normal', 'uniform', 'truncnormal', got 'cauchy'");
+  const Tolerances uniform = Tolerances::by_kind(0.01, 0.001, Distribution::uniform);
+  CHECK(invalid_message([&] { check_probability_arguments(uniform, 0.1, 0.1); }) ==
+        "distribution must be 'normal' for the closed-form probability (use monte_carlo for the others), got "
+        "'uniform'");
+  const Tolerances tol = Tolerances::by_kind(0.01, 0.001);
+  CHECK(invalid_message([&] { check_probability_arguments(tol, -1, 0.1); }) ==
+        "position must be finite and >= 0 (a threshold in mm), got -1");
+  // The bounds themselves are allowed.
+  CHECK(Tolerances::by_kind(kMaxTolerance, 0.0).values().maxCoeff() == kMaxTolerance);
+}
