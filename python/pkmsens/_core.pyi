@@ -14,6 +14,7 @@ __all__: list[str] = [
     "LINKAGE_PARAMETERS",
     "M18",
     "M33",
+    "MAX_TOLERANCE",
     "Machine",
     "MonteCarloResult",
     "NUM_NUISANCE",
@@ -22,15 +23,42 @@ __all__: list[str] = [
     "POSITION_PARAMETERS",
     "RAW_PARAMETERS",
     "RealMachine",
+    "Tolerances",
     "calibration_residuals",
     "gchisq_cdf_batch",
     "gchisq_cdf_gradient_batch",
     "gchisq_quantile_batch",
     "machines",
     "monte_carlo",
+    "parameter_count",
     "probability",
     "worst_case",
 ]
+
+class Tolerances:
+    @staticmethod
+    def by_kind(
+        length: typing.SupportsFloat | typing.SupportsIndex,
+        angle: typing.SupportsFloat | typing.SupportsIndex,
+        distribution: str,
+        k_sigma: typing.SupportsFloat | typing.SupportsIndex,
+        parameters: str,
+    ) -> Tolerances: ...
+    def __init__(
+        self,
+        parameters: str,
+        values: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"],
+        distribution: str,
+        k_sigma: typing.SupportsFloat | typing.SupportsIndex,
+    ) -> None: ...
+    @property
+    def distribution(self) -> str: ...
+    @property
+    def k_sigma(self) -> float: ...
+    @property
+    def parameters(self) -> str: ...
+    @property
+    def values(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]: ...
 
 class Machine:
     def __init__(
@@ -215,19 +243,22 @@ def monte_carlo(
     k_sigma: typing.SupportsFloat | typing.SupportsIndex,
     parameters: str,
     model: str,
-    n: typing.SupportsInt | typing.SupportsIndex,
-    seed: typing.SupportsInt | typing.SupportsIndex,
-    threads: typing.SupportsInt | typing.SupportsIndex,
-    position: typing.SupportsFloat | typing.SupportsIndex,
-    orientation: typing.SupportsFloat | typing.SupportsIndex,
-    bins: typing.SupportsInt | typing.SupportsIndex,
+    n: int,
+    seed: int,
+    threads: int,
+    position: typing.SupportsFloat | typing.SupportsIndex | None,
+    orientation: typing.SupportsFloat | typing.SupportsIndex | None,
+    bins: int,
     keep_samples: bool,
     progress: collections.abc.Callable[[int, int], None] | None,
     gaussian_shortcut: bool,
-    position_range: typing.SupportsFloat | typing.SupportsIndex = 0.0,
-    orientation_range: typing.SupportsFloat | typing.SupportsIndex = 0.0,
-    first_sample: typing.SupportsInt | typing.SupportsIndex = 0,
+    histogram_range: typing.Annotated[
+        collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"
+    ]
+    | None = None,
+    first_sample: int = 0,
 ) -> MonteCarloResult: ...
+def parameter_count(parameters: str) -> int: ...
 def probability(
     arg0: Machine,
     arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
@@ -269,6 +300,7 @@ LINKAGE_PARAMETERS: list = [
 ]
 M18: numpy.ndarray
 M33: numpy.ndarray
+MAX_TOLERANCE: float = 1000000.0
 NUM_NUISANCE: int = 9
 ORIENTATION_PARAMETERS: list = [
     "dl1",

@@ -6,7 +6,7 @@ import dataclasses
 import functools
 import warnings
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -16,11 +16,8 @@ from . import _validate as v
 from ._calibration import CalibrationMixin
 from ._synthesis import SynthesisMixin
 from ._tolerance import MonteCarloResult, Tolerances, WorstCase, _check_tol, _warn_large_angles
+from ._typing import Array, Array1, Array2, Array3, Point, Pose, PoseBatch, Poses
 from ._workspace import WorkspaceMixin
-
-Array = npt.NDArray[np.float64]
-# One pose (3,) or a batch (N, 3), mm (anything numpy converts to such an array).
-Poses = npt.ArrayLike
 
 
 def _unbatch(out):
@@ -83,7 +80,7 @@ class DvmResult(_labels.ArrayEq):
     J_raw: np.ndarray
     J_theta_raw: np.ndarray
 
-    def to_dataframe(self, matrix: str = "J_raw"):
+    def to_dataframe(self, matrix: str = "J_raw") -> Any:
         """One of the matrices (J, J_theta, J_pp, J_ptheta, J_raw, J_theta_raw) with labelled rows
         (p_x.. or theta_x..) and parameter columns (needs pandas); a batch has a (pose, row) index."""
         v.choice(matrix, "matrix", tuple(_DVM_COLUMNS))
@@ -141,9 +138,9 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         return dict(self._dims)
 
     @property
-    def points(self) -> dict[str, np.ndarray]:
-        """Named points of the workspace (from the machine file)."""
-        return {k: p.copy() for k, p in self._points.items()}
+    def points(self) -> dict[str, Point]:
+        """Named points of the workspace (from the machine file), (3,) each, mm."""
+        return {k: Point(p.copy()) for k, p in self._points.items()}
 
     @property
     def workspace(self) -> tuple[np.ndarray, np.ndarray]:
@@ -161,12 +158,12 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         """(3, 3, 3): R_i, leg frame to base frame."""
         return np.array(self._core.leg_frames)
 
-    def point(self, name: str) -> np.ndarray:
+    def point(self, name: str) -> Point:
         """The named point ``name`` of the workspace (3,) in mm (a copy); ValueError naming the
         available points for any other name. Each point is also an attribute (``m.Q2``)."""
         if not isinstance(name, str) or name not in self._points:
             raise ValueError(f"unknown point {name!r} of {type(self).__name__}; available: {', '.join(self._points)}")
-        return self._points[name].copy()
+        return Point(self._points[name].copy())
 
     def __init_subclass__(cls, **kwargs):
         # Dimensions (m.L, mm) and named points (m.Q1, a copy) as real class attributes: a
@@ -223,22 +220,46 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         return hash((self.name, tuple(sorted(self._dims.items())), None if errors is None else errors.tobytes()))
 
     # ---- kinematics ----------------------------------------------------------------------
+    @overload
+    def forward_kinematics(self, rho: Pose) -> Array1: ...
+    @overload
+    def forward_kinematics(self, rho: PoseBatch) -> Array2: ...
+    @overload
+    def forward_kinematics(self, rho: Poses) -> Array: ...
     @_batched("rho")
     def forward_kinematics(self, rho: Poses) -> Array:
         """Platform position (3,) mm for joint coordinates rho (3,) mm (the machine's working branch)."""
         return self._core.forward_kinematics(rho)
 
+    @overload
+    def inverse_kinematics(self, p: Pose) -> Array1: ...
+    @overload
+    def inverse_kinematics(self, p: PoseBatch) -> Array2: ...
+    @overload
+    def inverse_kinematics(self, p: Poses) -> Array: ...
     @_batched()
     def inverse_kinematics(self, p: Poses) -> Array:
         """Joint coordinates rho (3,) mm of pose p (mm); ValueError if unreachable."""
         return self._core.inverse_kinematics(p)
 
+    @overload
+    def velocity_transmission_factors(self, p: Pose) -> Array1: ...
+    @overload
+    def velocity_transmission_factors(self, p: PoseBatch) -> Array2: ...
+    @overload
+    def velocity_transmission_factors(self, p: Poses) -> Array: ...
     @_batched()
     def velocity_transmission_factors(self, p: Poses) -> Array:
         """Singular values of dP/drho (3,), descending (mm/mm)."""
         return self._core.velocity_transmission_factors(p)
 
     # ---- sensitivity -----------------------------------------------------------------------
+    @overload
+    def linkage_sensitivity(self, p: Pose) -> Array2: ...
+    @overload
+    def linkage_sensitivity(self, p: PoseBatch) -> Array3: ...
+    @overload
+    def linkage_sensitivity(self, p: Poses) -> Array: ...
     @_batched()
     def linkage_sensitivity(self, p: Poses) -> Array:
         """C = -A^-1 B (3, 18) of the linkage method; columns LINKAGE_PARAMETERS."""
@@ -249,27 +270,57 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         """Differential vector method: J, J_theta, J_pp, J_ptheta, J_raw, J_theta_raw."""
         return DvmResult(**self._core.dvm(p))
 
+    @overload
+    def raw_jacobian(self, p: Pose) -> Array2: ...
+    @overload
+    def raw_jacobian(self, p: PoseBatch) -> Array3: ...
+    @overload
+    def raw_jacobian(self, p: Poses) -> Array: ...
     @_batched()
     def raw_jacobian(self, p: Poses) -> Array:
         """(6, 60): rows J_raw (mm per mm or rad) then J_theta_raw (rad per mm or rad), from the
         generated linearisation."""
         return self._core.raw_jacobian(p)
 
+    @overload
+    def mu(self, p: Pose) -> Array1: ...
+    @overload
+    def mu(self, p: PoseBatch) -> Array2: ...
+    @overload
+    def mu(self, p: Poses) -> Array: ...
     @_batched()
     def mu(self, p: Poses) -> Array:
         """Position sensitivity indices mu_k (11,), k over POSITION_PARAMETERS of one leg."""
         return self._core.mu(p)
 
+    @overload
+    def nu(self, p: Pose) -> Array1: ...
+    @overload
+    def nu(self, p: PoseBatch) -> Array2: ...
+    @overload
+    def nu(self, p: Poses) -> Array: ...
     @_batched()
     def nu(self, p: Poses) -> Array:
         """Orientation sensitivity indices nu_r (6,) (rad per unit error), via the paper's Q_r."""
         return self._core.nu(p)
 
+    @overload
+    def nu_small_angle(self, p: Pose) -> Array1: ...
+    @overload
+    def nu_small_angle(self, p: PoseBatch) -> Array2: ...
+    @overload
+    def nu_small_angle(self, p: Poses) -> Array: ...
     @_batched()
     def nu_small_angle(self, p: Poses) -> Array:
         """sqrt(nu_x^2 + nu_y^2 + nu_z^2) (6,), the small-angle form of nu."""
         return self._core.nu_small_angle(p)
 
+    @overload
+    def pose_error(self, p: Pose, errors: npt.ArrayLike) -> tuple[Array1, Array1]: ...
+    @overload
+    def pose_error(self, p: PoseBatch, errors: npt.ArrayLike) -> tuple[Array2, Array2]: ...
+    @overload
+    def pose_error(self, p: Poses, errors: npt.ArrayLike) -> tuple[Array, Array]: ...
     @_batched()
     def pose_error(self, p: Poses, errors: npt.ArrayLike) -> tuple[Array, Array]:
         """Exact pose error (dp (3,) mm, theta (3,) rad) for raw errors (60,) in RAW_PARAMETERS
@@ -289,6 +340,18 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         tol = _check_tol(tol)
         return WorstCase(**_core.worst_case(self._core, p, *tol._args()))
 
+    @overload
+    def probability(
+        self, p: Pose, tol: Tolerances, position: float | None = ..., orientation: float | None = ...
+    ) -> tuple[float, float]: ...
+    @overload
+    def probability(
+        self, p: PoseBatch, tol: Tolerances, position: float | None = ..., orientation: float | None = ...
+    ) -> tuple[Array1, Array1]: ...
+    @overload
+    def probability(
+        self, p: Poses, tol: Tolerances, position: npt.ArrayLike | None = ..., orientation: npt.ArrayLike | None = ...
+    ) -> tuple[Any, Any]: ...
     def probability(
         self,
         p: Poses,
@@ -326,6 +389,60 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
             return tuple(float(r) if np.ndim(r) == 0 else r for r in out)
         return out[0], out[1]
 
+    @overload
+    def monte_carlo(
+        self,
+        p: Pose,
+        tol: Tolerances,
+        n: int = ...,
+        seed: int = ...,
+        threads: int = ...,
+        model: str = ...,
+        position: float | None = ...,
+        orientation: float | None = ...,
+        bins: int = ...,
+        keep_samples: bool = ...,
+        progress: bool = ...,
+        gaussian_shortcut: bool = ...,
+        histogram_range: tuple[float, float] | None = ...,
+        first_sample: int = ...,
+    ) -> MonteCarloResult: ...
+    @overload
+    def monte_carlo(
+        self,
+        p: PoseBatch,
+        tol: Tolerances,
+        n: int = ...,
+        seed: int = ...,
+        threads: int = ...,
+        model: str = ...,
+        position: float | None = ...,
+        orientation: float | None = ...,
+        bins: int = ...,
+        keep_samples: bool = ...,
+        progress: bool = ...,
+        gaussian_shortcut: bool = ...,
+        histogram_range: tuple[float, float] | None = ...,
+        first_sample: int = ...,
+    ) -> list[MonteCarloResult]: ...
+    @overload
+    def monte_carlo(
+        self,
+        p: Poses,
+        tol: Tolerances,
+        n: int = ...,
+        seed: int = ...,
+        threads: int = ...,
+        model: str = ...,
+        position: float | None = ...,
+        orientation: float | None = ...,
+        bins: int = ...,
+        keep_samples: bool = ...,
+        progress: bool = ...,
+        gaussian_shortcut: bool = ...,
+        histogram_range: tuple[float, float] | None = ...,
+        first_sample: int = ...,
+    ) -> MonteCarloResult | list[MonteCarloResult]: ...
     def monte_carlo(
         self,
         p: Poses,
@@ -342,7 +459,7 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         gaussian_shortcut: bool = True,
         histogram_range: tuple[float, float] | None = None,
         first_sample: int = 0,
-    ) -> Any:
+    ) -> MonteCarloResult | list[MonteCarloResult]:
         """Monte Carlo of the pose error at p for errors drawn from tol.
 
         model: "linear" (J_raw / J_theta_raw, or J / J_theta for paper parameters) or "exact"
@@ -447,9 +564,9 @@ class Orthoglide(Machine):
     d: float
     r: float
     a: float
-    Q1: np.ndarray
-    O: np.ndarray
-    Q2: np.ndarray
+    Q1: Point
+    O: Point
+    Q2: Point
 
     _machine_name = "orthoglide"
 
@@ -467,11 +584,11 @@ class LinearDelta(Machine):
     R_a: float
     r_e: float
     d: float
-    O: np.ndarray
-    center: np.ndarray
-    top: np.ndarray
-    toward_tower1: np.ndarray
-    away_from_tower1: np.ndarray
+    O: Point
+    center: Point
+    top: Point
+    toward_tower1: Point
+    away_from_tower1: Point
 
     _machine_name = "linear_delta"
 

@@ -15,8 +15,10 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from typing import Any, overload
 
 import numpy as np
+import numpy.typing as npt
 
 MAX_FAILED_INDICES = 1000
 _UNIT_BITS = 1074  # exact sums are integers in units of 2**-1074
@@ -391,16 +393,20 @@ class MonteCarloResult:
         return edges, dens
 
     @property
-    def histogram_position(self):
+    def histogram_position(self) -> tuple[np.ndarray, np.ndarray]:
         """(edges (bins + 1,), density (bins,)) of |dp| on [0, range] (mm)."""
         return self._histogram(self.position_data, self.ranges[0])
 
     @property
-    def histogram_orientation(self):
+    def histogram_orientation(self) -> tuple[np.ndarray, np.ndarray]:
         """(edges (bins + 1,), density (bins,)) of |dtheta| on [0, range] (rad)."""
         return self._histogram(self.orientation_data, self.ranges[1])
 
-    def quantile(self, q):
+    @overload
+    def quantile(self, q: float) -> tuple[float, float]: ...
+    @overload
+    def quantile(self, q: npt.ArrayLike) -> tuple[Any, Any]: ...
+    def quantile(self, q: npt.ArrayLike) -> tuple[Any, Any]:
         """(position, orientation) quantiles of the error norms; q in [0, 1] (scalar or array)."""
         qa = np.asarray(q, dtype=float)
         if qa.dtype.kind not in "f" or not np.all((qa >= 0) & (qa <= 1)):

@@ -25,14 +25,16 @@ import math
 import numbers
 import warnings
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, overload
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core
 from . import _validate as v
 from ._labels import ArrayEq as _ArrayEq  # == on array fields (results equal their pickled copies)
 from ._tolerance import Tolerances, WorstCase, _check_tol
+from ._typing import Array1, Pose, PoseBatch, Poses
 
 REFERENCE_LENGTH = 0.05  # mm, the paper's length tolerance
 REFERENCE_ANGLE = math.radians(0.03)  # rad, the paper's angle tolerance
@@ -993,7 +995,7 @@ class SynthesisMixin:
             start=start,
         )
 
-    def contributions(self, p, tol) -> Contributions:
+    def contributions(self, p: Poses, tol: Tolerances) -> Contributions:
         """Per parameter: its share of the variance of dp and of dtheta, t_k^2 |J_:k|^2 / sum, and
         its worst-case contribution t_k |J_:k| (mm, rad), at pose p (3,) or a batch (N, 3)."""
         tol = _check_tol(tol)
@@ -1019,7 +1021,13 @@ class SynthesisMixin:
             order_orientation=pick(orders[1]),
         )
 
-    def quantile(self, p: Any, tol: Any, q: Any) -> tuple[Any, Any]:
+    @overload
+    def quantile(self, p: Pose, tol: Tolerances, q: float) -> tuple[float, float]: ...
+    @overload
+    def quantile(self, p: PoseBatch, tol: Tolerances, q: float) -> tuple[Array1, Array1]: ...
+    @overload
+    def quantile(self, p: Poses, tol: Tolerances, q: npt.ArrayLike) -> tuple[Any, Any]: ...
+    def quantile(self, p: Poses, tol: Tolerances, q: npt.ArrayLike) -> tuple[Any, Any]:
         """Closed-form q-quantiles (position |dp| mm, orientation |dtheta| rad) for normal errors on
         the linear model (the inverse of the generalized chi-square CDF of probability()).
 

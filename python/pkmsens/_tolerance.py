@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -126,13 +127,13 @@ class Tolerances:
     def _args(self):
         return self.values, self.distribution, self.k_sigma, self.parameters
 
-    def to_series(self):
+    def to_series(self) -> Any:
         """The tolerances (mm, rad) as a pandas Series indexed by parameter label (needs pandas);
         ``Tolerances(values=series, ...)`` reads it back by label."""
         pd = _labels.pandas()
         return pd.Series(np.array(self.values), index=pd.Index(self.labels, name="parameter"), name="tolerance")
 
-    def to_dataframe(self):
+    def to_dataframe(self) -> Any:
         """One row per parameter: tolerance t (mm or rad), sigma = t / k_sigma, and whether it is
         an angle (needs pandas)."""
         pd = _labels.pandas()
@@ -208,7 +209,7 @@ class WorstCase(_labels.ArrayEq):
     position_errors: np.ndarray
     orientation_errors: np.ndarray
 
-    def to_dataframe(self):
+    def to_dataframe(self) -> Any:
         """The maximising error vectors by parameter label (needs pandas): columns
         position_errors, orientation_errors (mm, rad); a batch has a (pose, parameter) index.
         The worst cases themselves are in ``df.attrs["position"]``, ``df.attrs["orientation"]``."""

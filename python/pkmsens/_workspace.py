@@ -5,10 +5,15 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, overload
 
 import numpy as np
 
 from . import _validate as v
+from ._typing import BoolArray1, Pose, PoseBatch, PoseGrid, Poses
+
+if TYPE_CHECKING:
+    from ._tolerance import Tolerances
 from ._labels import ArrayEq as _ArrayEq  # == on array fields (results equal their pickled copies)
 
 MEASURES = ("position", "orientation")
@@ -36,7 +41,7 @@ class WorkspaceMixin:
     """workspace_grid, contains and worst_pose for a Machine (lengths mm, angles rad)."""
 
     # ---- grids and membership ----------------------------------------------------------------
-    def workspace_grid(self, n: int = 11) -> np.ndarray:
+    def workspace_grid(self, n: int = 11) -> PoseGrid:
         """Poses (M, 3) in mm on a grid of the declared workspace, boundary included.
 
         Box: n points per axis (n^3 poses). Cylinder: n levels in z, each with n rings of radii
@@ -50,7 +55,7 @@ class WorkspaceMixin:
         if ws["type"] == "box":
             axes = [np.linspace(lo[i], hi[i], n) for i in range(3)]
             X, Y, Z = np.meshgrid(*axes, indexing="ij")
-            return np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])
+            return PoseGrid(np.column_stack([X.ravel(), Y.ravel(), Z.ravel()]))
         center = 0.5 * (lo[:2] + hi[:2])
         radius = float(ws["radius"])
         ring = [center]
@@ -59,9 +64,15 @@ class WorkspaceMixin:
             ring.extend(center + radius * j / (n - 1) * np.column_stack([np.cos(phi), np.sin(phi)]))
         ring = np.array(ring)
         z = np.linspace(lo[2], hi[2], n)
-        return np.column_stack([np.tile(ring, (n, 1)), np.repeat(z, len(ring))])
+        return PoseGrid(np.column_stack([np.tile(ring, (n, 1)), np.repeat(z, len(ring))]))
 
-    def contains(self, p):
+    @overload
+    def contains(self, p: Pose) -> bool: ...
+    @overload
+    def contains(self, p: PoseBatch) -> BoolArray1: ...
+    @overload
+    def contains(self, p: Poses) -> bool | BoolArray1: ...
+    def contains(self, p: Poses) -> bool | BoolArray1:
         """Whether the pose(s) p (mm) lie in the declared workspace (boundary included): a bool for
         one pose (3,), a bool array (N,) for a batch (N, 3)."""
         P, single = v.poses(p)
@@ -94,7 +105,12 @@ class WorkspaceMixin:
 
     # ---- worst pose ----------------------------------------------------------------------------
     def worst_pose(
-        self, tol, measure: str = "position", kind: str = "worst_case", threshold=None, n: int = 11
+        self,
+        tol: Tolerances,
+        measure: str = "position",
+        kind: str = "worst_case",
+        threshold: float | None = None,
+        n: int = 11,
     ) -> WorstPose:
         """The pose of the workspace where the error is worst, for tolerances tol.
 
