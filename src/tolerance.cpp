@@ -39,8 +39,8 @@ Tolerances::Tolerances(ParameterSet parameters, const VecX& values, Distribution
                  "shape (" + std::to_string(values.size()) + ",)");
   const auto& labels = parameters == ParameterSet::raw ? raw_parameters() : position_parameters();
   for (int k = 0; k < m; ++k)
-    detail::check_in(values[k], 0, kMaxTolerance, "values[" + std::to_string(k) + "] (" + labels[k] + ")",
-                     parameter_is_angle(parameters, k) ? "a tolerance in rad" : "a tolerance in mm");
+    detail::check_nonnegative(values[k], "values[" + std::to_string(k) + "] (" + labels[k] + ")",
+                              parameter_is_angle(parameters, k) ? "a tolerance in rad" : "a tolerance in mm");
   detail::check_positive(k_sigma, "k_sigma");
   if (!(values / k_sigma).allFinite())
     detail::fail("k_sigma", "large enough that sigma = t / k_sigma is finite", detail::show(k_sigma));
@@ -52,12 +52,30 @@ Tolerances::Tolerances(ParameterSet parameters, const VecX& values, Distribution
 
 Tolerances Tolerances::by_kind(double length, double angle, Distribution distribution, double k_sigma,
                                ParameterSet parameters) {
-  detail::check_in(length, 0, kMaxTolerance, "length", "the tolerance of every length, mm");
-  detail::check_in(angle, 0, kMaxTolerance, "angle", "the tolerance of every angle, rad");
+  detail::check_nonnegative(length, "length", "the tolerance of every length, mm");
+  detail::check_nonnegative(angle, "angle", "the tolerance of every angle, rad");
   const int m = parameter_count(parameters);
   VecX values(m);
   for (int k = 0; k < m; ++k) values(k) = parameter_is_angle(parameters, k) ? angle : length;
   return Tolerances(parameters, values, distribution, k_sigma);
+}
+
+void check_tolerance_limit(const Tolerances& tolerances, bool by_kind) {
+  const ParameterSet set = tolerances.parameters();
+  const auto& labels = set == ParameterSet::raw ? raw_parameters() : position_parameters();
+  for (int k = 0; k < tolerances.values().size(); ++k) {
+    const double t = tolerances.values()[k];
+    if (t <= kMaxTolerance) continue;
+    const bool angle = parameter_is_angle(set, k);
+    const std::string unit = angle ? "rad" : "mm";
+    if (by_kind)
+      detail::fail(angle ? "angle" : "length",
+                   "<= " + detail::show(kMaxTolerance) + " (the tolerance of every " + (angle ? "angle" : "length") +
+                       ", " + unit + ")",
+                   detail::show(t));
+    detail::fail("values[" + std::to_string(k) + "] (" + labels[k] + ")",
+                 "<= " + detail::show(kMaxTolerance) + " (a tolerance in " + unit + ")", detail::show(t));
+  }
 }
 
 Mat6X error_map(const Machine& machine, const Vec3& p, ParameterSet set) {

@@ -19,20 +19,17 @@ std::string to_string(ParameterSet set);
 int parameter_count(ParameterSet set);  // 60 or 33
 bool parameter_is_angle(ParameterSet set, int k);
 
-// The largest tolerance (mm or rad): far beyond any machine, and keeps every product finite.
-constexpr double kMaxTolerance = 1e6;
-
-// Validated, immutable tolerances (pkmsens.Tolerances in Python): one tolerance t_k in
-// [0, kMaxTolerance] per parameter of `parameters` (mm for lengths, rad for angles), the
-// distribution of the errors and k_sigma (sigma_k = t_k / k_sigma for the normal distributions).
-// This is the one place where tolerances are validated (Python converts types and shapes only).
+// Validated, immutable tolerances (pkmsens.Tolerances in Python): one finite tolerance t_k >= 0
+// per parameter of `parameters` (mm for lengths, rad for angles), the distribution of the errors
+// and k_sigma (sigma_k = t_k / k_sigma for the normal distributions). This is the one place where
+// tolerances are validated (Python converts types and shapes only).
 class Tolerances {
  public:
-  // Throws InvalidArgument unless values has parameter_count(parameters) entries in
-  // [0, kMaxTolerance], k_sigma is finite and > 0 and every t_k / k_sigma is finite.
+  // Throws InvalidArgument unless values has parameter_count(parameters) finite entries >= 0,
+  // k_sigma is finite and > 0 and every t_k / k_sigma is finite.
   Tolerances(ParameterSet parameters, const VecX& values, Distribution distribution = Distribution::normal,
              double k_sigma = 3.0);
-  // The same tolerance for every length (mm) and every angle (rad), each in [0, kMaxTolerance].
+  // The same tolerance for every length (mm) and every angle (rad), each finite and >= 0.
   static Tolerances by_kind(double length, double angle, Distribution distribution = Distribution::normal,
                             double k_sigma = 3.0, ParameterSet parameters = ParameterSet::raw);
 
@@ -48,6 +45,14 @@ class Tolerances {
   ParameterSet parameters_;
   ErrorSpec errors_;
 };
+
+// The largest tolerance of the Python package (mm or rad): far beyond any machine, and it keeps
+// the package's products of tolerances (variances, variance shares) finite. The C++ classes accept
+// any finite tolerance (the Monte Carlo statistics are exact from the smallest to the largest).
+constexpr double kMaxTolerance = 1e6;
+// Throws InvalidArgument for the first tolerance above kMaxTolerance, named "values[k] (label)",
+// or "length" / "angle" when the tolerances were given by kind.
+void check_tolerance_limit(const Tolerances& tolerances, bool by_kind);
 
 // The linear map from the parameters of `set` to (dp, dtheta) at p: 6 x 60 ([J_raw; J_theta_raw],
 // from the generated linearisation) or 6 x 33 ([J; J_theta placed in the 33 columns]).

@@ -29,7 +29,9 @@ void bind_parameters(py::module_& m) {
       .def(py::init(
                [](const std::string& parameters, const VecX& values, const std::string& distribution, double k_sigma) {
                  const ParameterSet set = parse_parameter_set(parameters);
-                 return Tolerances(set, values, parse_distribution(distribution), k_sigma);
+                 Tolerances tolerances(set, values, parse_distribution(distribution), k_sigma);
+                 check_tolerance_limit(tolerances, false);  // the package's limit, kMaxTolerance
+                 return tolerances;
                }),
            py::arg("parameters"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"))
       .def_static(
@@ -37,7 +39,9 @@ void bind_parameters(py::module_& m) {
           [](double length, double angle, const std::string& distribution, double k_sigma,
              const std::string& parameters) {
             const ParameterSet set = parse_parameter_set(parameters);
-            return Tolerances::by_kind(length, angle, parse_distribution(distribution), k_sigma, set);
+            Tolerances tolerances = Tolerances::by_kind(length, angle, parse_distribution(distribution), k_sigma, set);
+            check_tolerance_limit(tolerances, true);
+            return tolerances;
           },
           py::arg("length"), py::arg("angle"), py::arg("distribution"), py::arg("k_sigma"), py::arg("parameters"))
       .def_property_readonly("values", [](const Tolerances& t) { return VecX(t.values()); })

@@ -241,15 +241,18 @@ TEST_CASE("validation: tolerances are checked in C++ with one vocabulary of mess
   VecX t = VecX::Constant(60, 0.01);
   t(3) = -1;
   CHECK(invalid_message([&] { Tolerances(ParameterSet::raw, t); }) ==
-        "values[3] (drho1) must be in [0, 1e+06] (a tolerance in mm), got -1");
+        "values[3] (drho1) must be finite and >= 0 (a tolerance in mm), got -1");
   t(3) = 0.01;
-  t(4) = 2 * kMaxTolerance;
-  CHECK(invalid_message([&] { Tolerances(ParameterSet::raw, t); }) ==
-        "values[4] (dthAx1) must be in [0, 1e+06] (a tolerance in rad), got 2e+06");
+  t(4) = 2 * kMaxTolerance;  // allowed by the C++ class, refused by the package's limit
+  CHECK(Tolerances(ParameterSet::raw, t).values()[4] == 2 * kMaxTolerance);
+  CHECK(invalid_message([&] { check_tolerance_limit(Tolerances(ParameterSet::raw, t), false); }) ==
+        "values[4] (dthAx1) must be <= 1e+06 (a tolerance in rad), got 2e+06");
+  CHECK(invalid_message([] { check_tolerance_limit(Tolerances::by_kind(2e6, 0.001), true); }) ==
+        "length must be <= 1e+06 (the tolerance of every length, mm), got 2e+06");
   CHECK(invalid_message([] { Tolerances(ParameterSet::paper, VecX::Constant(60, 0.01)); }) ==
         "values must be of shape (33,) for parameters='paper', got shape (60,)");
   CHECK(invalid_message([] { Tolerances::by_kind(-0.1, 0.001); }) ==
-        "length must be in [0, 1e+06] (the tolerance of every length, mm), got -0.1");
+        "length must be finite and >= 0 (the tolerance of every length, mm), got -0.1");
   CHECK(invalid_message([] { Tolerances::by_kind(0.01, 0.001, Distribution::normal, 0.0); }) ==
         "k_sigma must be finite and > 0, got 0");
   CHECK(invalid_message([] { Tolerances::by_kind(1e6, 0.0, Distribution::normal, 1e-310); }) ==
@@ -266,5 +269,6 @@ TEST_CASE("validation: tolerances are checked in C++ with one vocabulary of mess
   CHECK(invalid_message([&] { check_probability_arguments(tol, -1, 0.1); }) ==
         "position must be finite and >= 0 (a threshold in mm), got -1");
   // The bounds themselves are allowed.
+  check_tolerance_limit(Tolerances::by_kind(kMaxTolerance, 0.0), true);
   CHECK(Tolerances::by_kind(kMaxTolerance, 0.0).values().maxCoeff() == kMaxTolerance);
 }

@@ -152,7 +152,7 @@ def test_unknown_missing_and_duplicate_labels():
     dup = pd.Series([0.01] * 61, index=list(labels) + ["dax1"])
     with pytest.raises(ValueError, match="duplicate labels dax1"):
         pkmsens.Tolerances(values=dup)
-    with pytest.raises(ValueError, match=r"values\[0\] \(dax1\) must be in \[0, "):
+    with pytest.raises(ValueError, match=r"values\[0\] \(dax1\) must be finite and >= 0"):
         pkmsens.Tolerances(values={**full, "dax1": -1.0})
 
 

@@ -46,9 +46,9 @@ def _core_mc(n=10, seed=0, threads=0, model="linear", position=0.3, orientation=
 
 # (id, public call, the same check through _core, fragments the message must hold)
 CASES = [
-    ("length<0", _tol(length=-0.1), _by_kind(length=-0.1), ["length must be in [0, 1e+06]", "mm", "got -0.1"]),
-    ("length>max", _tol(length=2e6), _by_kind(length=2e6), ["length must be in [0, 1e+06]", "got 2e+06"]),
-    ("angle=nan", _tol(angle=np.nan), _by_kind(angle=np.nan), ["angle must be in [0, 1e+06]", "rad", "got nan"]),
+    ("length<0", _tol(length=-0.1), _by_kind(length=-0.1), ["length must be finite and >= 0 (the tolerance of every length, mm), got -0.1"]),
+    ("length>max", _tol(length=2e6), _by_kind(length=2e6), ["length must be <= 1e+06 (the tolerance of every length, mm), got 2e+06"]),
+    ("angle=nan", _tol(angle=np.nan), _by_kind(angle=np.nan), ["angle must be finite and >= 0 (the tolerance of every angle, rad), got nan"]),
     (
         "distribution",
         _tol(distribution="cauchy"),
@@ -71,19 +71,19 @@ CASES = [
         "values<0",
         _tol(values=np.r_[np.full(3, 0.01), -1.0, np.full(56, 0.01)]),
         lambda: _core.Tolerances("raw", np.r_[np.full(3, 0.01), -1.0, np.full(56, 0.01)], "normal", 3.0),
-        ["values[3] (drho1) must be in [0, 1e+06] (a tolerance in mm), got -1"],
+        ["values[3] (drho1) must be finite and >= 0 (a tolerance in mm), got -1"],
     ),
     (
         "values=nan",
         _tol(values=[np.nan] * 33, parameters="paper"),
         lambda: _core.Tolerances("paper", np.full(33, np.nan), "normal", 3.0),
-        ["values[0] (dL1) must be in [0, 1e+06]", "got nan"],
+        ["values[0] (dL1) must be finite and >= 0 (a tolerance in mm), got nan"],
     ),
     (
         "values>max angle",
         _tol(values=np.r_[np.zeros(4), 1e7, np.zeros(55)]),
         lambda: _core.Tolerances("raw", np.r_[np.zeros(4), 1e7, np.zeros(55)], "normal", 3.0),
-        ["values[4] (dthAx1) must be in [0, 1e+06] (a tolerance in rad), got 1e+07"],
+        ["values[4] (dthAx1) must be <= 1e+06 (a tolerance in rad), got 1e+07"],
     ),
     ("k_sigma=0", _tol(k_sigma=0), _by_kind(k_sigma=0.0), ["k_sigma must be finite and > 0", "got 0"]),
     ("k_sigma=inf", _tol(k_sigma=np.inf), _by_kind(k_sigma=np.inf), ["k_sigma must be finite and > 0", "got inf"]),
