@@ -46,9 +46,24 @@ def _core_mc(n=10, seed=0, threads=0, model="linear", position=0.3, orientation=
 
 # (id, public call, the same check through _core, fragments the message must hold)
 CASES = [
-    ("length<0", _tol(length=-0.1), _by_kind(length=-0.1), ["length must be finite and >= 0 (the tolerance of every length, mm), got -0.1"]),
-    ("length>max", _tol(length=2e6), _by_kind(length=2e6), ["length must be <= 1e+06 (the tolerance of every length, mm), got 2e+06"]),
-    ("angle=nan", _tol(angle=np.nan), _by_kind(angle=np.nan), ["angle must be finite and >= 0 (the tolerance of every angle, rad), got nan"]),
+    (
+        "length<0",
+        _tol(length=-0.1),
+        _by_kind(length=-0.1),
+        ["length must be finite and >= 0 (the tolerance of every length, mm), got -0.1"],
+    ),
+    (
+        "length>max",
+        _tol(length=2e6),
+        _by_kind(length=2e6),
+        ["length must be <= 1e+06 (the tolerance of every length, mm), got 2e+06"],
+    ),
+    (
+        "angle=nan",
+        _tol(angle=np.nan),
+        _by_kind(angle=np.nan),
+        ["angle must be finite and >= 0 (the tolerance of every angle, rad), got nan"],
+    ),
     (
         "distribution",
         _tol(distribution="cauchy"),
