@@ -64,6 +64,19 @@ int main(int argc, char** argv) {
                        sink = sink + monte_carlo(m, p, tol, opts(1000, ErrorModel::linear, true)).position.mean;
                    },
                    200.0 * 1000});
+  cases.push_back({"200 poses x 1000 samples, batch API, per sample",
+                   [&] {
+                     const auto r = monte_carlo(m, poses, tol, opts(1000, ErrorModel::linear, true));
+                     sink = sink + r.back().position.mean;
+                   },
+                   200.0 * 1000});
+  const std::vector<Vec3> at_q2(200, q2);
+  cases.push_back({"200 x Q2 x 1000 samples, batch API, per sample",
+                   [&] {
+                     const auto r = monte_carlo(m, at_q2, tol, opts(1000, ErrorModel::linear, true));
+                     sink = sink + r.back().position.mean;
+                   },
+                   200.0 * 1000});
   if (argc > 2) {  // only the cases whose name contains argv[2] (e.g. for a profile)
     std::vector<bench::Case> keep;
     for (auto& c : cases)
