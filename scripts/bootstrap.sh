@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs what pkmsens needs, idempotently, and builds the Python package into .venv:
-#  - Debian packages (g++, clang, cmake, Eigen, Catch2 v2, Random123, Boost, python3-venv) when missing;
+#  - Debian packages (g++, clang and its sanitizer runtimes, cmake, Eigen, Catch2 v2, Random123, Boost, python3-venv) when missing;
 #  - Python packages from requirements-dev.txt into the local virtual environment .venv;
 #  - pkmsens itself (pip install of this checkout; the CMake build folder is kept, so a
 #    second run only recompiles what changed).
@@ -13,7 +13,14 @@ log() { printf '[bootstrap] %s\n' "$*" >&2; }
 
 missing=()
 command -v g++ >/dev/null 2>&1 || missing+=(g++)
-command -v clang++ >/dev/null 2>&1 || missing+=(clang)  # the second compiler of scripts/test.sh
+# Clang with its sanitizer runtimes (compiler-rt): the asan step of scripts/test.sh.
+if ! command -v clang++ >/dev/null 2>&1; then
+  missing+=(clang libclang-rt-dev)
+elif [ ! -f "$(clang++ -print-resource-dir 2>/dev/null)/lib/linux/libclang_rt.asan-x86_64.a" ] &&
+     [ ! -f "$(clang++ -print-resource-dir 2>/dev/null)/lib/x86_64-pc-linux-gnu/libclang_rt.asan.a" ]; then
+  # The runtimes of the installed clang's version (clang++ may not be Debian's default one).
+  missing+=("libclang-rt-$(clang++ -dumpversion | cut -d. -f1)-dev")
+fi
 command -v make >/dev/null 2>&1 || missing+=(make)
 command -v git >/dev/null 2>&1 || missing+=(git)
 if ! command -v cmake >/dev/null 2>&1; then missing+=(cmake); fi

@@ -1,56 +1,61 @@
 #!/usr/bin/env bash
-# Runs every test, one step after another (each step a function below; add a step by writing a
-# function and listing it in STEPS):
+# Runs every test (each step a function below; add a step by writing a function and listing it
+# in STEPS or BACKGROUND):
 #   bootstrap  installs what is missing (scripts/bootstrap.sh) and the package into .venv;
-#   gcc        builds the C++ library, its Catch2 tests and benchmarks with CMake (GCC); ctest runs
-#              the Catch2 tests, the outside-project consumer check and the pytest suite (against
-#              the package installed in .venv);
-#   asan       the Catch2 tests again in a build with AddressSanitizer and UndefinedBehaviorSanitizer;
-#   clang      the Catch2 tests built and run with Clang (Debian's clang; only the test binary);
+#   gcc        builds the C++ library, its Catch2 tests and benchmarks with CMake (GCC, Release:
+#              the preset `release`); ctest runs the Catch2 tests, the CMake missing-dependency
+#              check, the outside-project consumer check (find_package, pkg-config,
+#              add_subdirectory), the wheel check (scripts/package.sh: pip wheel with build
+#              isolation, auditwheel, smoke test in a fresh environment) and the pytest suite
+#              (against the package installed in .venv);
+#   asan       the second compiler and the sanitisers in one build: the Catch2 tests (and the
+#              missing-dependency check) built with Clang under AddressSanitizer and
+#              UndefinedBehaviorSanitizer (the preset `asan`: -O1, line tables, asserts on);
 #   types      the _core stubs against pybind11-stubgen and stubtest, mypy --strict on the examples;
 #   docs       the documentation site (mkdocs, warnings as errors);
 #   format     the format and lint check (ruff, clang-format).
 # After every ctest run, scripts/check_ctest_catch.sh fails unless ctest ran every test that the
-# Catch2 binary lists. `bash scripts/test.sh STEP...` runs only the steps named.
+# Catch2 binary lists.
+#
+# On 2 cores the pytest suite is the long pole of gcc's ctest, and for most of it one core is
+# idle: so once the GCC build is done, the BACKGROUND steps (asan, types, docs, format) run one
+# after another beside gcc's ctest, at a lower priority (nice) so that they take the idle core
+# rather than slow the suite down. Their output goes to build/logs/background.log, printed when
+# they end; the run fails if any step fails. PKMSENS_TEST_SERIAL=1 runs every step in turn, and
+# `bash scripts/test.sh STEP...` runs only the steps named, in turn.
 set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 JOBS="$(nproc 2>/dev/null || echo 2)"
 [ "$JOBS" -gt 2 ] || JOBS=2
 
-# ctest of the build folder $1 (more ctest arguments after it), then the Catch2 count check.
-run_ctest() {
-  local build="$1"
-  shift
-  ctest --test-dir "$build" --output-on-failure --no-tests=error -j "$JOBS" "$@"
-  bash "$ROOT/scripts/check_ctest_catch.sh" "$build"
-}
-
 step_bootstrap() {
   bash "$ROOT/scripts/bootstrap.sh"
 }
 
-# The GCC builds are the presets of CMakePresets.json: release (build/cpp) and asan (build/asan).
-step_gcc() {
-  (cd "$ROOT" && cmake --preset release >/dev/null && cmake --build --preset release -j "$JOBS" &&
-    ctest --preset release -j "$JOBS")
+# The builds are the presets of CMakePresets.json: release (GCC, build/cpp) and asan (Clang with
+# the sanitisers, build/asan).
+step_gcc_build() {
+  (cd "$ROOT" && cmake --preset release >/dev/null && cmake --build --preset release -j "$JOBS")
+}
+
+step_gcc_ctest() {
+  (cd "$ROOT" && ctest --preset release -j "$JOBS")
   bash "$ROOT/scripts/check_ctest_catch.sh" "$ROOT/build/cpp"
 }
 
+step_gcc() {
+  step_gcc_build
+  step_gcc_ctest
+}
+
 step_asan() {
-  # -O0 with line tables only: the sanitised tests take seconds, compiling is what costs.
+  if ! command -v clang++ >/dev/null 2>&1; then
+    echo "asan: clang++ is missing (scripts/bootstrap.sh installs it)" >&2
+    return 1
+  fi
   (cd "$ROOT" && cmake --preset asan >/dev/null && cmake --build --preset asan -j "$JOBS" &&
     ctest --preset asan -j "$JOBS")
   bash "$ROOT/scripts/check_ctest_catch.sh" "$ROOT/build/asan"
-}
-
-step_clang() {
-  local build="$ROOT/build/clang"
-  # Only the Catch2 binary (the library and the tests): the second compiler checks the code,
-  # not the benchmarks or the Python extension. -O1 keeps the compile short.
-  cmake -S "$ROOT" -B "$build" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE=-O1 \
-    -DPKMSENS_BUILD_TESTS=ON -DPKMSENS_BUILD_BENCH=OFF -DPKMSENS_PYTHON= >/dev/null
-  cmake --build "$build" -j "$JOBS" --target pkmsens_tests
-  run_ctest "$build" -R '^cpp\.'
 }
 
 step_types() {
@@ -67,11 +72,47 @@ step_format() {
   bash "$ROOT/scripts/check_format.sh"
 }
 
-STEPS=(bootstrap gcc asan clang types docs format)
-[ $# -eq 0 ] || STEPS=("$@")
-for s in "${STEPS[@]}"; do
+# The former separate steps `clang` (Clang, Release -O1) and `asan` (GCC, -O0) are one now.
+step_clang() { step_asan; }
+
+run_step() {
+  local s="$1" start=$SECONDS
   echo "== scripts/test.sh: $s =="
-  start=$SECONDS
   "step_$s"
   echo "== $s: $((SECONDS - start)) s =="
-done
+}
+
+STEPS=(bootstrap gcc asan types docs format)
+BACKGROUND=(asan types docs format)
+if [ $# -gt 0 ] || [ "${PKMSENS_TEST_SERIAL:-0}" = 1 ]; then
+  [ $# -eq 0 ] || STEPS=("$@")
+  for s in "${STEPS[@]}"; do run_step "$s"; done
+  exit 0
+fi
+
+total=$SECONDS
+run_step bootstrap
+run_step gcc_build
+LOGS="$ROOT/build/logs"
+mkdir -p "$LOGS"
+# Each step in a process of its own (`bash test.sh STEP`): set -e is in force there, which it is
+# not in a function called where its status is tested.
+SELF="$ROOT/scripts/test.sh"
+(
+  status=0
+  for s in "${BACKGROUND[@]}"; do
+    nice -n 10 bash "$SELF" "$s" || { echo "== $s: FAILED =="; status=1; }
+  done
+  exit $status
+) >"$LOGS/background.log" 2>&1 </dev/null &
+bg=$!
+echo "== scripts/test.sh: ${BACKGROUND[*]} started beside gcc's ctest (output in build/logs/background.log) =="
+gcc_status=0
+bash "$SELF" gcc_ctest || gcc_status=$?
+bg_status=0
+wait "$bg" || bg_status=$?
+echo "== scripts/test.sh: the background steps (${BACKGROUND[*]}) =="
+cat "$LOGS/background.log"
+word() { [ "$1" -eq 0 ] && echo ok || echo FAILED; }
+echo "== scripts/test.sh: total $((SECONDS - total)) s (gcc ctest $(word $gcc_status), ${BACKGROUND[*]} $(word $bg_status)) =="
+[ $gcc_status -eq 0 ] && [ $bg_status -eq 0 ]

@@ -26,7 +26,7 @@ catch_discover_tests(pkmsens_tests TEST_PREFIX "cpp.")
 # add_subdirectory works too.
 if(NOT PKMSENS_SANITIZE)
   add_test(NAME cxx_consumer COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR})
-  set_tests_properties(cxx_consumer PROPERTIES TIMEOUT 900)
+  set_tests_properties(cxx_consumer PROPERTIES TIMEOUT 900 COST 100)
 endif()
 
 # A missing dependency: CMake says which and how to get it.
@@ -37,7 +37,7 @@ add_test(NAME cmake_missing_dependency COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/
 # (scripts/package.sh). Needs the network for PyPI (or pip's cache).
 if(PKMSENS_PYTHON AND NOT PKMSENS_SANITIZE)
   add_test(NAME packaging COMMAND bash ${PROJECT_SOURCE_DIR}/scripts/package.sh ${PROJECT_BINARY_DIR}/package)
-  set_tests_properties(packaging PROPERTIES TIMEOUT 1800 ENVIRONMENT "PKMSENS_JOBS=2")
+  set_tests_properties(packaging PROPERTIES TIMEOUT 1800 COST 200 ENVIRONMENT "PKMSENS_JOBS=2")
 endif()
 
 # The pytest suite runs against the installed Python package (scripts/test.sh installs it
@@ -46,5 +46,7 @@ if(PKMSENS_PYTHON)
   add_test(NAME pytest
     COMMAND ${PKMSENS_PYTHON} -m pytest -q -W error ${CMAKE_CURRENT_SOURCE_DIR}/python
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(pytest PROPERTIES TIMEOUT 1800)
+  # COST: ctest -j starts the longest tests first (pytest, then packaging and cxx_consumer), so
+  # the suite, the long pole of the run, does not wait for a free slot behind the others.
+  set_tests_properties(pytest PROPERTIES TIMEOUT 1800 COST 1000)
 endif()
