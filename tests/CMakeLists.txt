@@ -41,10 +41,11 @@ if(PKMSENS_PYTHON AND NOT PKMSENS_SANITIZE)
 endif()
 
 # The pytest suite runs against the installed Python package (scripts/test.sh installs it
-# into .venv first); PKMSENS_PYTHON names that interpreter.
+# into .venv first); PKMSENS_PYTHON names that interpreter. --durations: the slowest tests are
+# listed in every log (the whole test command must stay under 15 minutes).
 if(PKMSENS_PYTHON)
   add_test(NAME pytest
-    COMMAND ${PKMSENS_PYTHON} -m pytest -q -W error ${CMAKE_CURRENT_SOURCE_DIR}/python
+    COMMAND ${PKMSENS_PYTHON} -m pytest -q -W error --durations=25 ${CMAKE_CURRENT_SOURCE_DIR}/python
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   # COST: ctest -j starts the longest tests first (pytest, then packaging and cxx_consumer), so
   # the suite, the long pole of the run, does not wait for a free slot behind the others.

@@ -12,7 +12,8 @@ generated linearisation is the derivative of its own exact model.
 
 The copy holds the files git tracks, as they are in the working tree (`git ls-files`): what CI
 builds. Set PKMSENS_REGEN_REF (e.g. HEAD) to copy a commit instead (`git archive`), for
-instance while the working tree is in the middle of an edit. Takes 1.5-4 minutes on 2 cores.
+instance while the working tree is in the middle of an edit. Takes 1-3 minutes on 2 cores (the
+library is compiled once: pip builds in the CMake build folder and compiles only _core).
 """
 
 from __future__ import annotations
@@ -237,7 +238,9 @@ def regen(tmp_path_factory):
     # 2. Regenerate (every machine in machines/).
     derive = run([sys.executable, "-m", "derive"], cwd=src, what="python -m derive")
 
-    env = dict(os.environ, CMAKE_BUILD_PARALLEL_LEVEL=JOBS)
+    # One generator for both builds: 3b reuses the build folder of 3a (pip's scikit-build-core
+    # would pick Ninja where it finds it, and CMake refuses to switch generators in a folder).
+    env = dict(os.environ, CMAKE_BUILD_PARALLEL_LEVEL=JOBS, CMAKE_GENERATOR="Unix Makefiles")
     env.pop("PYTHONPATH", None)
     # 3a. C++: build, install, and use from an outside project.
     run(
@@ -273,6 +276,13 @@ def regen(tmp_path_factory):
     cxx = [json.loads(run([exe, "tilted_orthoglide", *map(repr, p)], cwd=tmp, what="consumer").stdout) for p in POSES]
 
     # 3b. Python: build the package from the copy into its own folder, evaluate in a subprocess.
+    # pip builds in 3a's folder (scikit-build-core's build-dir): the library's objects, compiled
+    # with the same flags, are reused and only the extension _core is compiled, instead of the
+    # whole library a second time.
+    def objects(target):
+        return {o: o.stat().st_mtime_ns for o in (build / "CMakeFiles" / f"{target}.dir").rglob("*.o")}
+
+    library_objects = objects("pkmsens")
     run(
         [
             sys.executable,
@@ -285,19 +295,23 @@ def regen(tmp_path_factory):
             "--no-deps",
             "--target",
             site,
+            f"--config-settings=build-dir={build}",
             src,
         ],
         cwd=tmp,
         env=env,
         what="pip install --target",
     )
+    reuse = SimpleNamespace(before=library_objects, after=objects("pkmsens"), core=objects("_core"))
     py_env = dict(env, PYTHONPATH=str(site))
     py = json.loads(
         run(
             [sys.executable, "-c", PYTHON_EVAL, json.dumps(POSES)], cwd=tmp, env=py_env, what="python evaluation"
         ).stdout
     )
-    return SimpleNamespace(tmp=tmp, src=src, prefix=prefix, site=site, py_env=py_env, derive=derive, cxx=cxx, py=py)
+    return SimpleNamespace(
+        tmp=tmp, src=src, prefix=prefix, site=site, py_env=py_env, derive=derive, cxx=cxx, py=py, reuse=reuse
+    )
 
 
 # ---- the recipe's results -----------------------------------------------------------------------------
@@ -337,6 +351,14 @@ def test_cpp_outside_project_evaluates_the_new_machine(regen):
         assert res["machines"] == ["linear_delta", "orthoglide", "tilted_orthoglide"]
         assert res["class_name"] == "TiltedOrthoglide"
         assert np.array(res["J_raw"]).shape == (3, 60) and np.array(res["C"]).shape == (3, 18)
+
+
+def test_python_package_reused_the_library_objects(regen):
+    """pip compiled _core only: the library's objects came from the CMake build of 3a (a changed
+    flag would rebuild them, doubling the test's time)."""
+    reuse = regen.reuse
+    assert len(reuse.before) >= 10 and reuse.core, (sorted(reuse.before), sorted(reuse.core))
+    assert reuse.after == reuse.before, "pip recompiled the library's objects in 3a's build folder"
 
 
 def test_python_package_built_from_the_copy_evaluates_the_new_machine(regen):
