@@ -10,7 +10,8 @@
 #              (against the package installed in .venv);
 #   asan       the second compiler and the sanitisers in one build: the Catch2 tests (and the
 #              missing-dependency check) built with Clang under AddressSanitizer and
-#              UndefinedBehaviorSanitizer (the preset `asan`: -O1, line tables, asserts on);
+#              UndefinedBehaviorSanitizer (the preset `asan`: -O0 with line tables and
+#              asserts on: compiling is what costs, the sanitised tests take seconds);
 #   types      the _core stubs against pybind11-stubgen and stubtest, mypy --strict on the examples;
 #   docs       the documentation site (mkdocs, warnings as errors);
 #   format     the format and lint check (ruff, clang-format).
@@ -39,7 +40,14 @@ step_gcc_build() {
 }
 
 step_gcc_ctest() {
-  (cd "$ROOT" && ctest --preset release -j "$JOBS")
+  local status=0 last="$ROOT/build/cpp/Testing/Temporary/LastTest.log"
+  (cd "$ROOT" && ctest --preset release -j "$JOBS") || status=$?
+  # Every test's output (check_ctest_catch.sh's ctest -N overwrites LastTest.log), and the
+  # pytest suite's slowest tests in this log (the whole run must stay under 15 minutes).
+  mkdir -p "$ROOT/build/logs"
+  cp "$last" "$ROOT/build/logs/ctest-release.log" 2>/dev/null || true
+  sed -n '/slowest [0-9]* durations/,/passed\|failed/p' "$ROOT/build/logs/ctest-release.log" 2>/dev/null | head -n 40 || true
+  [ "$status" -eq 0 ] || return "$status"
   bash "$ROOT/scripts/check_ctest_catch.sh" "$ROOT/build/cpp"
 }
 
