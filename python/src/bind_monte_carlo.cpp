@@ -1,5 +1,8 @@
 // Monte Carlo: the result classes and monte_carlo() at one pose (the Python layer loops over
 // a batch); Ctrl-C and the progress callback are served from the calling thread.
+#include <array>
+#include <cmath>
+#include <limits>
 #include <optional>
 
 #include <pybind11/eigen.h>
@@ -8,6 +11,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <pkmsens/detail/checks.hpp>
 #include <pkmsens/monte_carlo.hpp>
 
 #include "bindings.hpp"
@@ -25,6 +29,70 @@ py::bytes exact_sum_bytes(const detail::ExactSum& sum) {
   for (std::size_t i = 0; i < d.size(); ++i)
     for (int b = 0; b < 4; ++b) out[4 * i + b] = static_cast<char>((d[i] >> (8 * b)) & 0xff);
   return py::bytes(out);
+}
+
+// Python's arguments as MonteCarloOptions: the conversions are checked here, the values by
+// monte_carlo() (the options' own checks, with the same vocabulary of messages).
+MonteCarloOptions options_from_python(const std::string& model, const py::int_& n, const py::int_& seed,
+                                      const py::int_& threads, std::optional<double> position,
+                                      std::optional<double> orientation, const py::int_& bins, bool keep_samples,
+                                      bool gaussian_shortcut, std::optional<std::array<double, 2>> histogram_range,
+                                      const py::int_& first_sample) {
+  MonteCarloOptions opt;
+  opt.model = parse_error_model(model);
+  opt.gaussian_shortcut = gaussian_shortcut;
+  opt.n = uint64_arg(n, "MonteCarloOptions.n", "in [1, 2^53]");
+  opt.first_sample = uint64_arg(first_sample, "MonteCarloOptions.first_sample", "in [0, 2^62]");
+  opt.seed = uint64_arg(seed, "MonteCarloOptions.seed", "in [0, 2^64)");
+  opt.threads = int_arg(threads, "MonteCarloOptions.threads",
+                        "in [0, " + std::to_string(kMaxThreads) + "] (0 = all hardware threads)");
+  opt.bins = int_arg(bins, "MonteCarloOptions.bins", "in [1, 1000000]");
+  // None: no probability (NaN for the options, which take NaN as "none"); so a given
+  // threshold is checked here, with None among what is allowed.
+  if (position) detail::check_nonnegative(*position, "MonteCarloOptions.position", "a threshold in mm, or None");
+  if (orientation)
+    detail::check_nonnegative(*orientation, "MonteCarloOptions.orientation", "a threshold in rad, or None");
+  opt.position = position.value_or(std::numeric_limits<double>::quiet_NaN());
+  opt.orientation = orientation.value_or(std::numeric_limits<double>::quiet_NaN());
+  opt.keep_samples = keep_samples;
+  // None: chosen automatically (0 for monte_carlo()); a given range must be representable.
+  opt.histogram_range = {0.0, 0.0};
+  if (histogram_range) {
+    const char* names[2] = {"histogram_range[0]", "histogram_range[1]"};
+    const char* units[2] = {" (mm)", " (rad)"};
+    for (int k = 0; k < 2; ++k) {
+      const double r = (*histogram_range)[k];
+      if (!(std::isfinite(r) && r >= 1e-250))
+        detail::fail(std::string("MonteCarloOptions.") + names[k], std::string("finite and >= 1e-250") + units[k],
+                     detail::show(r));
+    }
+    opt.histogram_range = *histogram_range;
+  }
+  return opt;
+}
+
+// The options' progress hook for a call from Python (run on the calling thread, with the GIL):
+// stops on Ctrl-C or when the Python progress callback raises (interrupted = true; the Python
+// error is kept for the caller to raise), otherwise reports (done, total) to the callback.
+std::function<bool(std::uint64_t, std::uint64_t)> python_progress(
+    const std::optional<std::function<void(std::uint64_t, std::uint64_t)>>& progress, bool& interrupted) {
+  return [&progress, &interrupted](std::uint64_t done, std::uint64_t total) {
+    py::gil_scoped_acquire gil;
+    if (PyErr_CheckSignals() != 0) {
+      interrupted = true;
+      return false;
+    }
+    if (progress) {
+      try {
+        (*progress)(done, total);
+      } catch (py::error_already_set& e) {
+        e.restore();
+        interrupted = true;
+        return false;
+      }
+    }
+    return true;
+  };
 }
 
 }  // namespace
@@ -96,42 +164,17 @@ void bind_monte_carlo(py::module_& m) {
   m.def(
       "monte_carlo",
       [](const Machine& machine, const Vec3& p, const VecX& values, const std::string& distribution, double k_sigma,
-         const std::string& parameters, const std::string& model, std::uint64_t n, std::uint64_t seed, int threads,
-         double position, double orientation, int bins, bool keep_samples,
+         const std::string& parameters, const std::string& model, const py::int_& n, const py::int_& seed,
+         const py::int_& threads, std::optional<double> position, std::optional<double> orientation,
+         const py::int_& bins, bool keep_samples,
          std::optional<std::function<void(std::uint64_t, std::uint64_t)>> progress, bool gaussian_shortcut,
-         double position_range, double orientation_range, std::uint64_t first_sample) {
+         std::optional<std::array<double, 2>> histogram_range, const py::int_& first_sample) {
         const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
-        MonteCarloOptions opt;
-        opt.model = parse_error_model(model);
-        opt.gaussian_shortcut = gaussian_shortcut;
-        opt.n = n;
-        opt.first_sample = first_sample;
-        opt.seed = seed;
-        opt.threads = threads;
-        opt.position = position;
-        opt.orientation = orientation;
-        opt.bins = bins;
-        opt.keep_samples = keep_samples;
-        opt.histogram_range = {position_range, orientation_range};  // 0: automatic
+        MonteCarloOptions opt = options_from_python(model, n, seed, threads, position, orientation, bins, keep_samples,
+                                                    gaussian_shortcut, histogram_range, first_sample);
         bool interrupted = false;
         // Runs on the calling thread while the workers compute: checks Ctrl-C, reports progress.
-        opt.progress = [&](std::uint64_t done, std::uint64_t total) {
-          py::gil_scoped_acquire gil;
-          if (PyErr_CheckSignals() != 0) {
-            interrupted = true;
-            return false;
-          }
-          if (progress) {
-            try {
-              (*progress)(done, total);
-            } catch (py::error_already_set& e) {
-              e.restore();
-              interrupted = true;
-              return false;
-            }
-          }
-          return true;
-        };
+        opt.progress = python_progress(progress, interrupted);
         MonteCarloResult result;
         {
           py::gil_scoped_release release;
@@ -143,40 +186,24 @@ void bind_monte_carlo(py::module_& m) {
       py::arg("machine"), py::arg("p"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"),
       py::arg("parameters"), py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"), py::arg("position"),
       py::arg("orientation"), py::arg("bins"), py::arg("keep_samples"), py::arg("progress"),
-      py::arg("gaussian_shortcut"), py::arg("position_range") = 0.0, py::arg("orientation_range") = 0.0,
-      py::arg("first_sample") = 0);
+      py::arg("gaussian_shortcut"), py::arg("histogram_range") = py::none(), py::arg("first_sample") = 0);
 
   m.def(
       "monte_carlo_batch",
       [](const Machine& machine, const Eigen::Ref<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>& P,
          const VecX& values, const std::string& distribution, double k_sigma, const std::string& parameters,
-         const std::string& model, std::uint64_t n, std::uint64_t seed, int threads, double position,
-         double orientation, int bins, bool keep_samples, bool gaussian_shortcut, double position_range,
-         double orientation_range, std::uint64_t first_sample) {
+         const std::string& model, const py::int_& n, const py::int_& seed, const py::int_& threads,
+         std::optional<double> position, std::optional<double> orientation, const py::int_& bins, bool keep_samples,
+         std::optional<std::function<void(std::uint64_t, std::uint64_t)>> progress, bool gaussian_shortcut,
+         std::optional<std::array<double, 2>> histogram_range, const py::int_& first_sample) {
         const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
-        MonteCarloOptions opt;
-        opt.model = parse_error_model(model);
-        opt.gaussian_shortcut = gaussian_shortcut;
-        opt.n = n;
-        opt.first_sample = first_sample;
-        opt.seed = seed;
-        opt.threads = threads;
-        opt.position = position;
-        opt.orientation = orientation;
-        opt.bins = bins;
-        opt.keep_samples = keep_samples;
-        opt.histogram_range = {position_range, orientation_range};  // 0: automatic
+        MonteCarloOptions opt = options_from_python(model, n, seed, threads, position, orientation, bins, keep_samples,
+                                                    gaussian_shortcut, histogram_range, first_sample);
         std::vector<Vec3> poses(static_cast<std::size_t>(P.rows()));
         for (Eigen::Index k = 0; k < P.rows(); ++k) poses[static_cast<std::size_t>(k)] = P.row(k).transpose();
         bool interrupted = false;
-        opt.progress = [&](std::uint64_t, std::uint64_t) {  // Ctrl-C, from the calling thread
-          py::gil_scoped_acquire gil;
-          if (PyErr_CheckSignals() != 0) {
-            interrupted = true;
-            return false;
-          }
-          return true;
-        };
+        // From the calling thread, with the samples done over the whole batch.
+        opt.progress = python_progress(progress, interrupted);
         std::vector<MonteCarloResult> results;
         {
           py::gil_scoped_release release;
@@ -185,9 +212,9 @@ void bind_monte_carlo(py::module_& m) {
         if (interrupted) throw py::error_already_set();
         return results;
       },
-      "The Monte Carlo at every row of P (N x 3), in one call (see monte_carlo).", py::arg("machine"), py::arg("P"),
-      py::arg("values"), py::arg("distribution"), py::arg("k_sigma"), py::arg("parameters"), py::arg("model"),
-      py::arg("n"), py::arg("seed"), py::arg("threads"), py::arg("position"), py::arg("orientation"), py::arg("bins"),
-      py::arg("keep_samples"), py::arg("gaussian_shortcut"), py::arg("position_range") = 0.0,
-      py::arg("orientation_range") = 0.0, py::arg("first_sample") = 0);
+      "The Monte Carlo at every row of P (N x 3) in one call: results[k] is monte_carlo at P[k].", py::arg("machine"),
+      py::arg("P"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"), py::arg("parameters"),
+      py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"), py::arg("position"), py::arg("orientation"),
+      py::arg("bins"), py::arg("keep_samples"), py::arg("progress"), py::arg("gaussian_shortcut"),
+      py::arg("histogram_range") = py::none(), py::arg("first_sample") = 0);
 }
