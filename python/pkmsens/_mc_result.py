@@ -42,16 +42,17 @@ class NormData:
 
     @classmethod
     def _from_core(cls, raw) -> NormData:
+        fine_bins, index, count, overflow, count_le, lo, hi, s1, s2 = raw.state  # one call into the core
         return cls(
-            fine_bins=int(raw.fine_bins),
-            fine_index=np.asarray(raw.fine_index_array, dtype=np.uint32),
-            fine_count=np.asarray(raw.fine_count_array, dtype=np.uint64),
-            overflow=int(raw.overflow),
-            count_le=int(raw.count_le),
-            min=float(raw.min),
-            max=float(raw.max),
-            sum=int.from_bytes(raw.sum_bytes, "little"),
-            sum_squares=int.from_bytes(raw.sum_squares_bytes, "little"),
+            fine_bins=int(fine_bins),
+            fine_index=index,
+            fine_count=count,
+            overflow=int(overflow),
+            count_le=int(count_le),
+            min=float(lo),
+            max=float(hi),
+            sum=int.from_bytes(s1, "little"),
+            sum_squares=int.from_bytes(s2, "little"),
         )
 
     @property
@@ -187,7 +188,10 @@ class MonteCarloResult:
         cls, raw, model: str, pose: np.ndarray, tol, seed: int, bins: int, gaussian_shortcut: bool
     ) -> MonteCarloResult:
         first = int(raw.first_sample)
-        samples = raw.samples if raw.samples.size else None
+        samples = raw.samples
+        if not samples.size:
+            samples = None
+        position, orientation = raw.position, raw.orientation
         return cls(
             model=model,
             pose=np.array(pose, dtype=float),
@@ -199,12 +203,12 @@ class MonteCarloResult:
             n_failed=int(raw.n_failed),
             failed_indices=np.array(raw.failed_indices, dtype=np.int64),
             sample_ranges=((first, first + int(raw.n)),) if raw.n else (),
-            thresholds=(float(raw.position.threshold), float(raw.orientation.threshold)),
-            ranges=(float(raw.position.range), float(raw.orientation.range)),
+            thresholds=(float(position.threshold), float(orientation.threshold)),
+            ranges=(float(position.range), float(orientation.range)),
             bins=int(bins),
             gaussian_shortcut=bool(gaussian_shortcut),
-            position_data=NormData._from_core(raw.position),
-            orientation_data=NormData._from_core(raw.orientation),
+            position_data=NormData._from_core(position),
+            orientation_data=NormData._from_core(orientation),
             threads=int(raw.threads),
             cancelled=bool(raw.cancelled),
             working_bytes=int(raw.working_bytes),

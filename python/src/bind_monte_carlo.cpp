@@ -134,6 +134,17 @@ void bind_monte_carlo(py::module_& m) {
                                return out;
                              })
       .def_property_readonly("sum_bytes", [](const NormStats& s) { return exact_sum_bytes(s.sum); })
+      // Everything the Python NormData keeps, in one call (a batch converts many results):
+      // (fine_bins, fine_index, fine_count, overflow, count_le, min, max, sum bytes, sum_squares bytes).
+      .def_property_readonly("state",
+                             [](const NormStats& s) {
+                               py::array_t<std::uint32_t> index(static_cast<py::ssize_t>(s.fine_index.size()));
+                               std::copy(s.fine_index.begin(), s.fine_index.end(), index.mutable_data());
+                               py::array_t<std::uint64_t> count(static_cast<py::ssize_t>(s.fine_count.size()));
+                               std::copy(s.fine_count.begin(), s.fine_count.end(), count.mutable_data());
+                               return py::make_tuple(s.fine_bins, index, count, s.overflow, s.count_le, s.min, s.max,
+                                                     exact_sum_bytes(s.sum), exact_sum_bytes(s.sum_squares));
+                             })
       .def_property_readonly("sum_squares_bytes", [](const NormStats& s) { return exact_sum_bytes(s.sum_squares); })
       .def("quantile", &NormStats::quantile, py::arg("q"));
 
