@@ -257,6 +257,32 @@ void normals_rows(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index c
   }
 }
 
+// The uniforms of the uniform distribution (parameter k = word k % 4 of call k / 4 of the
+// sample), written parameter-major like normals_rows: the Philox words of a call are drawn for
+// all the samples of a tile at once (vectorised on AVX-512), the same words as one call at a time.
+void uniforms_rows(int m, std::uint64_t seed, std::uint64_t first, Eigen::Index count, double* base, std::size_t ld,
+                   const double* scale) {
+  constexpr Eigen::Index S = 256;  // samples per tile
+  const int calls = (m + 3) / 4;
+  alignas(64) std::uint64_t C0[S], C1[S], W[4 * S];
+  for (Eigen::Index t0 = 0; t0 < count; t0 += S) {
+    const Eigen::Index ns = std::min(S, count - t0);
+    const std::size_t n = static_cast<std::size_t>(ns);
+    for (std::size_t s = 0; s < n; ++s) C0[s] = first + static_cast<std::uint64_t>(t0) + s;
+    for (int c = 0; c < calls; ++c) {
+      for (std::size_t s = 0; s < n; ++s) C1[s] = static_cast<std::uint64_t>(c);
+      philox_batch(C0, C1, 0, 0, seed, kStreamTag, n, W);
+      for (int w = 0; w < 4 && 4 * c + w < m; ++w) {
+        const int r = 4 * c + w;
+        const double k = scale[r];
+        const std::uint64_t* words = W + static_cast<std::size_t>(w) * n;
+        double* row = base + static_cast<std::size_t>(r) * ld + static_cast<std::size_t>(t0);
+        for (std::size_t s = 0; s < n; ++s) row[s] = k * uneg11(words[s]);
+      }
+    }
+  }
+}
+
 // Truncated standard normal on [-a, a], a >= sqrt(pi/2): normal proposals from (i, k, 1, attempt).
 double trunc_redraw_normal(std::uint64_t seed, std::uint64_t i, int k, double a) {
   for (std::uint64_t attempt = 0; attempt < 100000; ++attempt) {
@@ -357,6 +383,10 @@ void ErrorDrawer::draw_strided(std::uint64_t seed, std::uint64_t first, Eigen::I
       }
       break;
     case Distribution::uniform: {
+      if (sj == 1 && sr >= count) {  // parameter-major rows
+        uniforms_rows(m, seed, first, count, base, static_cast<std::size_t>(sr), sc);
+        break;
+      }
       const int calls = (m + 3) / 4;
       for (Eigen::Index j = 0; j < count; ++j) {
         const std::uint64_t i = first + static_cast<std::uint64_t>(j);

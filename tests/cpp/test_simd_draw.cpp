@@ -155,3 +155,34 @@ TEST_CASE("SIMD targets: the linear model's outputs depend on neither the target
     }
   }
 }
+
+TEST_CASE("Draws written parameter-major are the sample-major draws, bit for bit", "[simd][random]") {
+  // draw_strided with (sj = 1, sr = ld) takes the row paths (normals_rows, uniforms_rows); the
+  // sample-major layout takes the tiled and per-call paths: the same stream either way.
+  RestoreTarget restore;
+  for (SimdTarget t : supported()) {
+    detail::set_simd_target(t);
+    for (Distribution dist : {Distribution::normal, Distribution::uniform, Distribution::truncnormal}) {
+      for (int m : {1, 6, 7, 60}) {
+        ErrorSpec spec;
+        spec.tolerance = Eigen::VectorXd::LinSpaced(m, 0.01, 0.5);
+        spec.distribution = dist;
+        const detail::ErrorDrawer drawer(spec);
+        for (Eigen::Index count : {1, 7, 300, 1000}) {
+          Eigen::MatrixXd sample_major(m, count);
+          drawer.draw(21, 4096, sample_major);
+          const Eigen::Index ld = count + 5;
+          std::vector<double> rows(static_cast<std::size_t>(m * ld), -1.0);
+          drawer.draw_strided(21, 4096, count, rows.data(), 1, ld);
+          bool same = true;
+          for (int r = 0; r < m; ++r)
+            for (Eigen::Index j = 0; j < count; ++j)
+              same = same &&
+                     std::memcmp(&rows[static_cast<std::size_t>(r * ld + j)], &sample_major(r, j), sizeof(double)) == 0;
+          INFO("target " << detail::to_string(t) << ", " << to_string(dist) << ", m " << m << ", count " << count);
+          CHECK(same);
+        }
+      }
+    }
+  }
+}
