@@ -139,6 +139,20 @@ class NormStats:
     @property
     def se(self) -> float: ...
     @property
+    def state(
+        self,
+    ) -> tuple[
+        int,
+        numpy.typing.NDArray[numpy.uint32],
+        numpy.typing.NDArray[numpy.uint64],
+        int,
+        int,
+        float,
+        float,
+        bytes,
+        bytes,
+    ]: ...
+    @property
     def std(self) -> float: ...
     @property
     def sum_bytes(self) -> bytes: ...
