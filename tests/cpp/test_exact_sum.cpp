@@ -57,10 +57,10 @@ TEST_CASE("ExactSumBlock: sums equal an independent 128-bit integer sum", "[exac
 
 TEST_CASE("ExactSumBlock: every exponent, the same sum as one-by-one ExactSum additions", "[exact_sum]") {
   std::mt19937_64 gen(8);
-  std::vector<double> xs = {0.0, -0.0, std::numeric_limits<double>::denorm_min(),
-                            std::numeric_limits<double>::min(), std::numeric_limits<double>::max()};
+  std::vector<double> xs = {0.0, -0.0, std::numeric_limits<double>::denorm_min(), std::numeric_limits<double>::min(),
+                            std::numeric_limits<double>::max()};
   for (int i = 0; i < 4000; ++i) {
-    std::uint64_t bits = gen() & 0x7fffffffffffffffULL;  // non-negative
+    std::uint64_t bits = gen() & 0x7fffffffffffffffULL;                      // non-negative
     if (((bits >> 52) & 0x7ff) == 0x7ff) bits &= ~(std::uint64_t(1) << 62);  // no inf / NaN
     double x;
     std::memcpy(&x, &bits, sizeof x);
