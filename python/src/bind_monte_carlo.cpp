@@ -31,6 +31,47 @@ py::bytes exact_sum_bytes(const detail::ExactSum& sum) {
   return py::bytes(out);
 }
 
+// Python's arguments as MonteCarloOptions (for monte_carlo and monte_carlo_batch): the conversions
+// are checked here, the values by monte_carlo() (the options' own checks, with the same vocabulary
+// of messages); None thresholds and ranges become the options' NaN and 0.
+MonteCarloOptions options_from_python(const std::string& model, const py::int_& n, const py::int_& seed,
+                                      const py::int_& threads, std::optional<double> position,
+                                      std::optional<double> orientation, const py::int_& bins, bool keep_samples,
+                                      bool gaussian_shortcut, std::optional<std::array<double, 2>> histogram_range,
+                                      const py::int_& first_sample) {
+  MonteCarloOptions opt;
+  opt.model = parse_error_model(model);
+  opt.gaussian_shortcut = gaussian_shortcut;
+  opt.n = uint64_arg(n, "MonteCarloOptions.n", "in [1, 2^53]");
+  opt.first_sample = uint64_arg(first_sample, "MonteCarloOptions.first_sample", "in [0, 2^62]");
+  opt.seed = uint64_arg(seed, "MonteCarloOptions.seed", "in [0, 2^64)");
+  opt.threads = int_arg(threads, "MonteCarloOptions.threads",
+                        "in [0, " + std::to_string(kMaxThreads) + "] (0 = all hardware threads)");
+  opt.bins = int_arg(bins, "MonteCarloOptions.bins", "in [1, 1000000]");
+  // None: no probability (NaN for the options, which take NaN as "none"); so a given
+  // threshold is checked here, with None among what is allowed.
+  if (position) detail::check_nonnegative(*position, "MonteCarloOptions.position", "a threshold in mm, or None");
+  if (orientation)
+    detail::check_nonnegative(*orientation, "MonteCarloOptions.orientation", "a threshold in rad, or None");
+  opt.position = position.value_or(std::numeric_limits<double>::quiet_NaN());
+  opt.orientation = orientation.value_or(std::numeric_limits<double>::quiet_NaN());
+  opt.keep_samples = keep_samples;
+  // None: chosen automatically (0 for monte_carlo()); a given range must be representable.
+  opt.histogram_range = {0.0, 0.0};
+  if (histogram_range) {
+    const char* names[2] = {"histogram_range[0]", "histogram_range[1]"};
+    const char* units[2] = {" (mm)", " (rad)"};
+    for (int k = 0; k < 2; ++k) {
+      const double r = (*histogram_range)[k];
+      if (!(std::isfinite(r) && r >= 1e-250))
+        detail::fail(std::string("MonteCarloOptions.") + names[k], std::string("finite and >= 1e-250") + units[k],
+                     detail::show(r));
+    }
+    opt.histogram_range = *histogram_range;
+  }
+  return opt;
+}
+
 }  // namespace
 
 void bind_monte_carlo(py::module_& m) {
@@ -106,38 +147,8 @@ void bind_monte_carlo(py::module_& m) {
          std::optional<std::function<void(std::uint64_t, std::uint64_t)>> progress, bool gaussian_shortcut,
          std::optional<std::array<double, 2>> histogram_range, const py::int_& first_sample) {
         const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
-        // Python's arguments as MonteCarloOptions: the conversions are checked here, the values
-        // by monte_carlo() (the options' own checks, with the same vocabulary of messages).
-        MonteCarloOptions opt;
-        opt.model = parse_error_model(model);
-        opt.gaussian_shortcut = gaussian_shortcut;
-        opt.n = uint64_arg(n, "MonteCarloOptions.n", "in [1, 2^53]");
-        opt.first_sample = uint64_arg(first_sample, "MonteCarloOptions.first_sample", "in [0, 2^62]");
-        opt.seed = uint64_arg(seed, "MonteCarloOptions.seed", "in [0, 2^64)");
-        opt.threads = int_arg(threads, "MonteCarloOptions.threads",
-                              "in [0, " + std::to_string(kMaxThreads) + "] (0 = all hardware threads)");
-        opt.bins = int_arg(bins, "MonteCarloOptions.bins", "in [1, 1000000]");
-        // None: no probability (NaN for the options, which take NaN as "none"); so a given
-        // threshold is checked here, with None among what is allowed.
-        if (position) detail::check_nonnegative(*position, "MonteCarloOptions.position", "a threshold in mm, or None");
-        if (orientation)
-          detail::check_nonnegative(*orientation, "MonteCarloOptions.orientation", "a threshold in rad, or None");
-        opt.position = position.value_or(std::numeric_limits<double>::quiet_NaN());
-        opt.orientation = orientation.value_or(std::numeric_limits<double>::quiet_NaN());
-        opt.keep_samples = keep_samples;
-        // None: chosen automatically (0 for monte_carlo()); a given range must be representable.
-        opt.histogram_range = {0.0, 0.0};
-        if (histogram_range) {
-          const char* names[2] = {"histogram_range[0]", "histogram_range[1]"};
-          const char* units[2] = {" (mm)", " (rad)"};
-          for (int k = 0; k < 2; ++k) {
-            const double r = (*histogram_range)[k];
-            if (!(std::isfinite(r) && r >= 1e-250))
-              detail::fail(std::string("MonteCarloOptions.") + names[k], std::string("finite and >= 1e-250") + units[k],
-                           detail::show(r));
-          }
-          opt.histogram_range = *histogram_range;
-        }
+        MonteCarloOptions opt = options_from_python(model, n, seed, threads, position, orientation, bins, keep_samples,
+                                                    gaussian_shortcut, histogram_range, first_sample);
         bool interrupted = false;
         // Runs on the calling thread while the workers compute: checks Ctrl-C, reports progress.
         opt.progress = [&](std::uint64_t done, std::uint64_t total) {
@@ -169,4 +180,39 @@ void bind_monte_carlo(py::module_& m) {
       py::arg("parameters"), py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"), py::arg("position"),
       py::arg("orientation"), py::arg("bins"), py::arg("keep_samples"), py::arg("progress"),
       py::arg("gaussian_shortcut"), py::arg("histogram_range") = py::none(), py::arg("first_sample") = 0);
+
+  m.def(
+      "monte_carlo_batch",
+      [](const Machine& machine, const Eigen::Ref<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>& P,
+         const VecX& values, const std::string& distribution, double k_sigma, const std::string& parameters,
+         const std::string& model, const py::int_& n, const py::int_& seed, const py::int_& threads,
+         std::optional<double> position, std::optional<double> orientation, const py::int_& bins, bool keep_samples,
+         bool gaussian_shortcut, std::optional<std::array<double, 2>> histogram_range, const py::int_& first_sample) {
+        const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
+        MonteCarloOptions opt = options_from_python(model, n, seed, threads, position, orientation, bins, keep_samples,
+                                                    gaussian_shortcut, histogram_range, first_sample);
+        std::vector<Vec3> poses(static_cast<std::size_t>(P.rows()));
+        for (Eigen::Index k = 0; k < P.rows(); ++k) poses[static_cast<std::size_t>(k)] = P.row(k).transpose();
+        bool interrupted = false;
+        opt.progress = [&](std::uint64_t, std::uint64_t) {  // Ctrl-C, from the calling thread
+          py::gil_scoped_acquire gil;
+          if (PyErr_CheckSignals() != 0) {
+            interrupted = true;
+            return false;
+          }
+          return true;
+        };
+        std::vector<MonteCarloResult> results;
+        {
+          py::gil_scoped_release release;
+          results = monte_carlo(machine, poses, tol, opt);
+        }
+        if (interrupted) throw py::error_already_set();
+        return results;
+      },
+      "The Monte Carlo at every row of P (N x 3), in one call (see monte_carlo).", py::arg("machine"), py::arg("P"),
+      py::arg("values"), py::arg("distribution"), py::arg("k_sigma"), py::arg("parameters"), py::arg("model"),
+      py::arg("n"), py::arg("seed"), py::arg("threads"), py::arg("position"), py::arg("orientation"), py::arg("bins"),
+      py::arg("keep_samples"), py::arg("gaussian_shortcut"), py::arg("histogram_range") = py::none(),
+      py::arg("first_sample") = 0);
 }
