@@ -30,6 +30,7 @@ __all__: list[str] = [
     "gchisq_quantile_batch",
     "machines",
     "monte_carlo",
+    "monte_carlo_batch",
     "parameter_count",
     "probability",
     "worst_case",
@@ -262,6 +263,32 @@ def monte_carlo(
     | None = None,
     first_sample: int = 0,
 ) -> MonteCarloResult: ...
+def monte_carlo_batch(
+    machine: Machine,
+    P: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 3]", "flags.c_contiguous"],
+    values: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"],
+    distribution: str,
+    k_sigma: typing.SupportsFloat | typing.SupportsIndex,
+    parameters: str,
+    model: str,
+    n: int,
+    seed: int,
+    threads: int,
+    position: typing.SupportsFloat | typing.SupportsIndex | None,
+    orientation: typing.SupportsFloat | typing.SupportsIndex | None,
+    bins: int,
+    keep_samples: bool,
+    gaussian_shortcut: bool,
+    histogram_range: typing.Annotated[
+        collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"
+    ]
+    | None = None,
+    first_sample: int = 0,
+) -> list[MonteCarloResult]:
+    """
+    The Monte Carlo at every row of P (N x 3), in one call (see monte_carlo).
+    """
+
 def parameter_count(parameters: str) -> int: ...
 def probability(
     arg0: Machine,
