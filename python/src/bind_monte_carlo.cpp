@@ -31,8 +31,9 @@ py::bytes exact_sum_bytes(const detail::ExactSum& sum) {
   return py::bytes(out);
 }
 
-// Python's arguments as MonteCarloOptions: the conversions are checked here, the values by
-// monte_carlo() (the options' own checks, with the same vocabulary of messages).
+// Python's arguments as MonteCarloOptions (for monte_carlo and monte_carlo_batch): the conversions
+// are checked here, the values by monte_carlo() (the options' own checks, with the same vocabulary
+// of messages); None thresholds and ranges become the options' NaN and 0.
 MonteCarloOptions options_from_python(const std::string& model, const py::int_& n, const py::int_& seed,
                                       const py::int_& threads, std::optional<double> position,
                                       std::optional<double> orientation, const py::int_& bins, bool keep_samples,
