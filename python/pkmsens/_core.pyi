@@ -139,6 +139,20 @@ class NormStats:
     @property
     def se(self) -> float: ...
     @property
+    def state(
+        self,
+    ) -> tuple[
+        int,
+        numpy.typing.NDArray[numpy.uint32],
+        numpy.typing.NDArray[numpy.uint64],
+        int,
+        int,
+        float,
+        float,
+        bytes,
+        bytes,
+    ]: ...
+    @property
     def std(self) -> float: ...
     @property
     def sum_bytes(self) -> bytes: ...
@@ -278,6 +292,7 @@ def monte_carlo_batch(
     orientation: typing.SupportsFloat | typing.SupportsIndex | None,
     bins: int,
     keep_samples: bool,
+    progress: collections.abc.Callable[[int, int], None] | None,
     gaussian_shortcut: bool,
     histogram_range: typing.Annotated[
         collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex], "FixedSize(2)"
@@ -286,7 +301,7 @@ def monte_carlo_batch(
     first_sample: int = 0,
 ) -> list[MonteCarloResult]:
     """
-    The Monte Carlo at every row of P (N x 3), in one call (see monte_carlo).
+    The Monte Carlo at every row of P (N x 3) in one call: results[k] is monte_carlo at P[k].
     """
 
 def parameter_count(parameters: str) -> int: ...

@@ -496,62 +496,47 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
             )
         if not single:
             self._core.inverse_kinematics(P)  # every pose reachable before any long run starts
-        results = []
         # One bar for the whole batch (n samples per pose), on a terminal only (see _progress).
         bar = _progress.bar(progress, n * len(P), f"Monte Carlo ({model})")
+        callback = None
+        if bar is not None:
+
+            def callback(done, total, bar=bar):
+                bar.update(done - bar.n)
+
+        args = (*tol._args(), model, n, seed, threads, tp, to, bins, bool(keep_samples), callback)
+        tail = (bool(gaussian_shortcut), ranges, first_sample)
         try:
-            for k, pose in enumerate(P):
-                callback = None
-                if bar is not None:
-
-                    def callback(done, total, bar=bar, offset=k * n):
-                        bar.update(offset + done - bar.n)
-
-                try:
-                    raw = _core.monte_carlo(
-                        self._core,
-                        pose,
-                        *tol._args(),
-                        model,
-                        n,
-                        seed,
-                        threads,
-                        tp,
-                        to,
-                        bins,
-                        bool(keep_samples),
-                        callback,
-                        bool(gaussian_shortcut),
-                        ranges,
-                        first_sample,
-                    )
-                except ValueError as exc:
-                    if single:
-                        raise
-                    raise ValueError(f"p[{k}]: {exc}") from None
-                if raw.n_ok == 0:
-                    where = "" if single else f"p[{k}]: "
-                    why = "Newton did not converge" if model == "exact" else "non-finite output"
-                    raise ValueError(
-                        f"{where}every one of the {raw.n} samples failed ({why}): "
-                        f"the tolerances are too large for the {model} model at this pose"
-                    )
-                if raw.n_failed:
-                    where = "" if single else f"p[{k}]: "
-                    warnings.warn(
-                        f"{where}{raw.n_failed} of the {raw.n} exact-model samples failed (Newton did not "
-                        "converge) and are excluded from the statistics (see n_failed, failed_indices)",
-                        UserWarning,
-                        stacklevel=2,
-                    )
-                results.append(
-                    MonteCarloResult._from_core(
-                        raw, model, pose.copy(), tol, seed, bins, gaussian_shortcut=bool(gaussian_shortcut)
-                    )
-                )
+            if single:
+                raws = [_core.monte_carlo(self._core, P[0], *args, *tail)]
+            else:
+                # One call for the batch: the set-up is shared and short runs go a pose per thread
+                # (each result the same as its pose's own run); errors name the pose, "p[k]: ".
+                raws = _core.monte_carlo_batch(self._core, P, *args, *tail)
         finally:
             if bar is not None:
                 bar.close()
+        results = []
+        for k, (pose, raw) in enumerate(zip(P, raws)):
+            where = "" if single else f"p[{k}]: "
+            if raw.n_ok == 0:
+                why = "Newton did not converge" if model == "exact" else "non-finite output"
+                raise ValueError(
+                    f"{where}every one of the {raw.n} samples failed ({why}): "
+                    f"the tolerances are too large for the {model} model at this pose"
+                )
+            if raw.n_failed:
+                warnings.warn(
+                    f"{where}{raw.n_failed} of the {raw.n} exact-model samples failed (Newton did not "
+                    "converge) and are excluded from the statistics (see n_failed, failed_indices)",
+                    UserWarning,
+                    stacklevel=2,
+                )
+            results.append(
+                MonteCarloResult._from_core(
+                    raw, model, pose.copy(), tol, seed, bins, gaussian_shortcut=bool(gaussian_shortcut)
+                )
+            )
         return results[0] if single else results
 
 

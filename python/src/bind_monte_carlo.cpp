@@ -31,9 +31,8 @@ py::bytes exact_sum_bytes(const detail::ExactSum& sum) {
   return py::bytes(out);
 }
 
-// Python's arguments as MonteCarloOptions (for monte_carlo and monte_carlo_batch): the conversions
-// are checked here, the values by monte_carlo() (the options' own checks, with the same vocabulary
-// of messages); None thresholds and ranges become the options' NaN and 0.
+// Python's arguments as MonteCarloOptions: the conversions are checked here, the values by
+// monte_carlo() (the options' own checks, with the same vocabulary of messages).
 MonteCarloOptions options_from_python(const std::string& model, const py::int_& n, const py::int_& seed,
                                       const py::int_& threads, std::optional<double> position,
                                       std::optional<double> orientation, const py::int_& bins, bool keep_samples,
@@ -70,6 +69,30 @@ MonteCarloOptions options_from_python(const std::string& model, const py::int_& 
     opt.histogram_range = *histogram_range;
   }
   return opt;
+}
+
+// The options' progress hook for a call from Python (run on the calling thread, with the GIL):
+// stops on Ctrl-C or when the Python progress callback raises (interrupted = true; the Python
+// error is kept for the caller to raise), otherwise reports (done, total) to the callback.
+std::function<bool(std::uint64_t, std::uint64_t)> python_progress(
+    const std::optional<std::function<void(std::uint64_t, std::uint64_t)>>& progress, bool& interrupted) {
+  return [&progress, &interrupted](std::uint64_t done, std::uint64_t total) {
+    py::gil_scoped_acquire gil;
+    if (PyErr_CheckSignals() != 0) {
+      interrupted = true;
+      return false;
+    }
+    if (progress) {
+      try {
+        (*progress)(done, total);
+      } catch (py::error_already_set& e) {
+        e.restore();
+        interrupted = true;
+        return false;
+      }
+    }
+    return true;
+  };
 }
 
 }  // namespace
@@ -111,6 +134,17 @@ void bind_monte_carlo(py::module_& m) {
                                return out;
                              })
       .def_property_readonly("sum_bytes", [](const NormStats& s) { return exact_sum_bytes(s.sum); })
+      // Everything the Python NormData keeps, in one call (a batch converts many results):
+      // (fine_bins, fine_index, fine_count, overflow, count_le, min, max, sum bytes, sum_squares bytes).
+      .def_property_readonly("state",
+                             [](const NormStats& s) {
+                               py::array_t<std::uint32_t> index(static_cast<py::ssize_t>(s.fine_index.size()));
+                               std::copy(s.fine_index.begin(), s.fine_index.end(), index.mutable_data());
+                               py::array_t<std::uint64_t> count(static_cast<py::ssize_t>(s.fine_count.size()));
+                               std::copy(s.fine_count.begin(), s.fine_count.end(), count.mutable_data());
+                               return py::make_tuple(s.fine_bins, index, count, s.overflow, s.count_le, s.min, s.max,
+                                                     exact_sum_bytes(s.sum), exact_sum_bytes(s.sum_squares));
+                             })
       .def_property_readonly("sum_squares_bytes", [](const NormStats& s) { return exact_sum_bytes(s.sum_squares); })
       .def("quantile", &NormStats::quantile, py::arg("q"));
 
@@ -151,23 +185,7 @@ void bind_monte_carlo(py::module_& m) {
                                                     gaussian_shortcut, histogram_range, first_sample);
         bool interrupted = false;
         // Runs on the calling thread while the workers compute: checks Ctrl-C, reports progress.
-        opt.progress = [&](std::uint64_t done, std::uint64_t total) {
-          py::gil_scoped_acquire gil;
-          if (PyErr_CheckSignals() != 0) {
-            interrupted = true;
-            return false;
-          }
-          if (progress) {
-            try {
-              (*progress)(done, total);
-            } catch (py::error_already_set& e) {
-              e.restore();
-              interrupted = true;
-              return false;
-            }
-          }
-          return true;
-        };
+        opt.progress = python_progress(progress, interrupted);
         MonteCarloResult result;
         {
           py::gil_scoped_release release;
@@ -187,21 +205,16 @@ void bind_monte_carlo(py::module_& m) {
          const VecX& values, const std::string& distribution, double k_sigma, const std::string& parameters,
          const std::string& model, const py::int_& n, const py::int_& seed, const py::int_& threads,
          std::optional<double> position, std::optional<double> orientation, const py::int_& bins, bool keep_samples,
-         bool gaussian_shortcut, std::optional<std::array<double, 2>> histogram_range, const py::int_& first_sample) {
+         std::optional<std::function<void(std::uint64_t, std::uint64_t)>> progress, bool gaussian_shortcut,
+         std::optional<std::array<double, 2>> histogram_range, const py::int_& first_sample) {
         const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
         MonteCarloOptions opt = options_from_python(model, n, seed, threads, position, orientation, bins, keep_samples,
                                                     gaussian_shortcut, histogram_range, first_sample);
         std::vector<Vec3> poses(static_cast<std::size_t>(P.rows()));
         for (Eigen::Index k = 0; k < P.rows(); ++k) poses[static_cast<std::size_t>(k)] = P.row(k).transpose();
         bool interrupted = false;
-        opt.progress = [&](std::uint64_t, std::uint64_t) {  // Ctrl-C, from the calling thread
-          py::gil_scoped_acquire gil;
-          if (PyErr_CheckSignals() != 0) {
-            interrupted = true;
-            return false;
-          }
-          return true;
-        };
+        // From the calling thread, with the samples done over the whole batch.
+        opt.progress = python_progress(progress, interrupted);
         std::vector<MonteCarloResult> results;
         {
           py::gil_scoped_release release;
@@ -210,9 +223,9 @@ void bind_monte_carlo(py::module_& m) {
         if (interrupted) throw py::error_already_set();
         return results;
       },
-      "The Monte Carlo at every row of P (N x 3), in one call (see monte_carlo).", py::arg("machine"), py::arg("P"),
-      py::arg("values"), py::arg("distribution"), py::arg("k_sigma"), py::arg("parameters"), py::arg("model"),
-      py::arg("n"), py::arg("seed"), py::arg("threads"), py::arg("position"), py::arg("orientation"), py::arg("bins"),
-      py::arg("keep_samples"), py::arg("gaussian_shortcut"), py::arg("histogram_range") = py::none(),
-      py::arg("first_sample") = 0);
+      "The Monte Carlo at every row of P (N x 3) in one call: results[k] is monte_carlo at P[k].", py::arg("machine"),
+      py::arg("P"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"), py::arg("parameters"),
+      py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"), py::arg("position"), py::arg("orientation"),
+      py::arg("bins"), py::arg("keep_samples"), py::arg("progress"), py::arg("gaussian_shortcut"),
+      py::arg("histogram_range") = py::none(), py::arg("first_sample") = 0);
 }
