@@ -19,28 +19,30 @@ namespace PKMSENS_SIMD_NS {
 template <int W>
 struct Lane {
   typedef typename Vec<W>::d vd;
-  vd v;
+  // Plain doubles, not the vector type: Eigen aligns its fixed-size storage to 16 bytes at most,
+  // and a 32- or 64-byte aligned element type inside it is an error for Clang. Every operation
+  // is inlined, so the values stay in vector registers all the same.
+  double a[W];
   Lane() = default;
-  PKMSENS_AI Lane(double x) : v(x - vd{}) {}  // NOLINT: implicit, like a double
-  PKMSENS_AI explicit Lane(vd x) : v(x) {}
-  friend PKMSENS_AI Lane operator+(Lane a, Lane b) { return Lane(a.v + b.v); }
-  friend PKMSENS_AI Lane operator-(Lane a, Lane b) { return Lane(a.v - b.v); }
-  friend PKMSENS_AI Lane operator*(Lane a, Lane b) { return Lane(a.v * b.v); }
-  friend PKMSENS_AI Lane operator/(Lane a, Lane b) { return Lane(a.v / b.v); }
-  friend PKMSENS_AI Lane operator-(Lane a) { return Lane(-a.v); }
-  PKMSENS_AI Lane& operator+=(Lane b) {
-    v += b.v;
-    return *this;
+  PKMSENS_AI Lane(double x) {  // NOLINT: implicit, like a double
+    const vd t = x - vd{};
+    std::memcpy(a, &t, sizeof a);
   }
-  PKMSENS_AI Lane& operator-=(Lane b) {
-    v -= b.v;
-    return *this;
+  PKMSENS_AI explicit Lane(vd x) { std::memcpy(a, &x, sizeof a); }
+  PKMSENS_AI vd v() const {
+    vd t;
+    std::memcpy(&t, a, sizeof t);
+    return t;
   }
-  PKMSENS_AI Lane& operator*=(Lane b) {
-    v *= b.v;
-    return *this;
-  }
-  friend PKMSENS_AI Lane sqrt(Lane a) { return Lane(Kern<W>::vsqrt(a.v)); }
+  friend PKMSENS_AI Lane operator+(Lane x, Lane y) { return Lane(x.v() + y.v()); }
+  friend PKMSENS_AI Lane operator-(Lane x, Lane y) { return Lane(x.v() - y.v()); }
+  friend PKMSENS_AI Lane operator*(Lane x, Lane y) { return Lane(x.v() * y.v()); }
+  friend PKMSENS_AI Lane operator/(Lane x, Lane y) { return Lane(x.v() / y.v()); }
+  friend PKMSENS_AI Lane operator-(Lane x) { return Lane(-x.v()); }
+  PKMSENS_AI Lane& operator+=(Lane y) { return *this = *this + y; }
+  PKMSENS_AI Lane& operator-=(Lane y) { return *this = *this - y; }
+  PKMSENS_AI Lane& operator*=(Lane y) { return *this = *this * y; }
+  friend PKMSENS_AI Lane sqrt(Lane x) { return Lane(Kern<W>::vsqrt(x.v())); }
 };
 
 }  // namespace PKMSENS_SIMD_NS
@@ -96,9 +98,9 @@ struct ExactLanes {
   // (|s| < 1e-2, cos > 0: terms to s^8, the first omitted one < 1e-21); the other lanes get the
   // scalar rotation_to_vector. theta[i] = 0.5 (angle / s) (R - R^T)^vee.
   static void rotation_vector(const M3& R, vd* theta) {
-    const vd x = R(2, 1).v - R(1, 2).v, y = R(0, 2).v - R(2, 0).v, z = R(1, 0).v - R(0, 1).v;
+    const vd x = R(2, 1).v() - R(1, 2).v(), y = R(0, 2).v() - R(2, 0).v(), z = R(1, 0).v() - R(0, 1).v();
     const vd s2 = D(0.25) * (x * x + y * y + z * z);
-    const vd c = D(0.5) * (R(0, 0).v + R(1, 1).v + R(2, 2).v - D(1.0));
+    const vd c = D(0.5) * (R(0, 0).v() + R(1, 1).v() + R(2, 2).v() - D(1.0));
     const vd f = D(1.0) + s2 * (D(1.0 / 6.0) +
                                 s2 * (D(3.0 / 40.0) + s2 * (D(5.0 / 112.0) + s2 * D(35.0 / 1152.0))));  // asin(s)/s
     theta[0] = D(0.5) * f * x;
@@ -110,7 +112,7 @@ struct ExactLanes {
       if (series[k]) continue;
       Mat3 r;
       for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) r(i, j) = R(i, j).v[k];
+        for (int j = 0; j < 3; ++j) r(i, j) = R(i, j).a[k];
       const Vec3 t = rotation_to_vector(r);
       for (int i = 0; i < 3; ++i) theta[i][k] = t[i];
     }
@@ -119,19 +121,19 @@ struct ExactLanes {
   // Rotation of the rotation vector v (lanes), by the series of rotation_from_vector (src/rotation.cpp);
   // lanes with |v|^2 >= 1e-3 get the scalar function.
   static void rotation(const L* v, M3& R) {
-    const vd t2 = v[0].v * v[0].v + v[1].v * v[1].v + v[2].v * v[2].v;
+    const vd t2 = v[0].v() * v[0].v() + v[1].v() * v[1].v() + v[2].v() * v[2].v();
     // Products with the reciprocals instead of the scalar code's divisions (a vector division
     // costs ten multiplications): the terms differ by an ulp of t2 / 6 <= 2e-4, far below 1e-12.
     const vd a = D(1.0) - t2 * D(1.0 / 6.0) * (D(1.0) - t2 * D(1.0 / 20.0) * (D(1.0) - t2 * D(1.0 / 42.0)));
     const vd b = D(0.5) - t2 * D(1.0 / 24.0) * (D(1.0) - t2 * D(1.0 / 30.0) * (D(1.0) - t2 * D(1.0 / 56.0)));
     // R = I + a K + b K^2 with K = [v]x and K^2 = v v^T - t2 I.
     const vd d = D(1.0) - b * t2;
-    const vd bx = b * v[0].v, by = b * v[1].v, bz = b * v[2].v;
-    const vd ax = a * v[0].v, ay = a * v[1].v, az = a * v[2].v;
-    const vd bxy = bx * v[1].v, bxz = bx * v[2].v, byz = by * v[2].v;
-    R(0, 0) = L(d + bx * v[0].v);
-    R(1, 1) = L(d + by * v[1].v);
-    R(2, 2) = L(d + bz * v[2].v);
+    const vd bx = b * v[0].v(), by = b * v[1].v(), bz = b * v[2].v();
+    const vd ax = a * v[0].v(), ay = a * v[1].v(), az = a * v[2].v();
+    const vd bxy = bx * v[1].v(), bxz = bx * v[2].v(), byz = by * v[2].v();
+    R(0, 0) = L(d + bx * v[0].v());
+    R(1, 1) = L(d + by * v[1].v());
+    R(2, 2) = L(d + bz * v[2].v());
     R(0, 1) = L(bxy - az);
     R(1, 0) = L(bxy + az);
     R(0, 2) = L(bxz + ay);
@@ -142,9 +144,9 @@ struct ExactLanes {
     if (!any(big)) return;
     for (int k = 0; k < W; ++k) {
       if (!big[k]) continue;
-      const Mat3 r = rotation_from_vector(Vec3(v[0].v[k], v[1].v[k], v[2].v[k]));
+      const Mat3 r = rotation_from_vector(Vec3(v[0].a[k], v[1].a[k], v[2].a[k]));
       for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) R(i, j).v[k] = r(i, j);
+        for (int j = 0; j < 3; ++j) R(i, j).a[k] = r(i, j);
     }
   }
 
@@ -159,7 +161,7 @@ struct ExactLanes {
   static void factor(const M6& A, Factors& f) {
     vd(&a)[6][6] = f.u;
     for (int r = 0; r < 6; ++r)
-      for (int c = 0; c < 6; ++c) a[r][c] = A(r, c).v;
+      for (int c = 0; c < 6; ++c) a[r][c] = A(r, c).v();
     vd pmin = D(0.0), pmax = D(0.0);
     for (int k = 0; k < 6; ++k) {
       vd best = vabs(a[k][k]), row = D(k);
@@ -194,7 +196,7 @@ struct ExactLanes {
   // x = A^-1 g from the factors: the swaps and eliminations replayed on g, then U^-1.
   static void solve(const Factors& f, const V6& g, vd* x) {
     vd b[6];
-    for (int r = 0; r < 6; ++r) b[r] = g(r).v;
+    for (int r = 0; r < 6; ++r) b[r] = g(r).v();
     for (int k = 0; k < 6; ++k) {
       for (int r = k + 1; r < 6; ++r) {
         const vi swap = f.row[k] == D(r);
@@ -213,12 +215,12 @@ struct ExactLanes {
 
   // max |g_i| per lane, and whether g (and J, if given) are finite.
   static void measure(const V6& g, const M6* J, vd& res, vi& finite) {
-    res = vabs(g(0).v);
-    for (int r = 1; r < 6; ++r) res = sel(vabs(g(r).v) > res, vabs(g(r).v), res);
-    vd sum = g(0).v + g(1).v + g(2).v + g(3).v + g(4).v + g(5).v;
+    res = vabs(g(0).v());
+    for (int r = 1; r < 6; ++r) res = sel(vabs(g(r).v()) > res, vabs(g(r).v()), res);
+    vd sum = g(0).v() + g(1).v() + g(2).v() + g(3).v() + g(4).v() + g(5).v();
     if (J != nullptr)
       for (int r = 0; r < 6; ++r)
-        for (int c = 0; c < 6; ++c) sum = sum + (*J)(r, c).v;
+        for (int c = 0; c < 6; ++c) sum = sum + (*J)(r, c).v();
     finite = (sum - sum) == D(0.0);
   }
 
@@ -303,7 +305,7 @@ struct ExactLanes {
           for (int l = 0; l < W; ++l) {
             if (!conv[l]) continue;
             double* o = pr.out + 6 * (j0 + l);
-            for (int i = 0; i < 3; ++i) o[i] = P(i).v[l] - pr.p[i];
+            for (int i = 0; i < 3; ++i) o[i] = P(i).a[l] - pr.p[i];
             for (int i = 0; i < 3; ++i) o[3 + i] = theta[i][l];
           }
         }
@@ -332,17 +334,17 @@ struct ExactLanes {
         fail |= go & ~step_ok;
         go = go & step_ok;
         for (int r = 0; r < 6; ++r) step[r] = sel(go, step[r], D(0.0));
-        for (int i = 0; i < 3; ++i) P(i) = L(P(i).v + step[i]);
+        for (int i = 0; i < 3; ++i) P(i) = L(P(i).v() + step[i]);
         M3 dR;
         const L dv[3] = {L(step[3]), L(step[4]), L(step[5])};
         rotation(dv, dR);
         M3 Rn;
         for (int i = 0; i < 3; ++i)
           for (int j = 0; j < 3; ++j)
-            Rn(i, j) = L(dR(i, 0).v * Rp(0, j).v + dR(i, 1).v * Rp(1, j).v + dR(i, 2).v * Rp(2, j).v);
+            Rn(i, j) = L(dR(i, 0).v() * Rp(0, j).v() + dR(i, 1).v() * Rp(1, j).v() + dR(i, 2).v() * Rp(2, j).v());
         for (int i = 0; i < 3; ++i)
-          for (int j = 0; j < 3; ++j) Rp(i, j) = L(sel(go, Rn(i, j).v, Rp(i, j).v));
-        const vd d0 = P(0).v - p(0).v, d1 = P(1).v - p(1).v, d2 = P(2).v - p(2).v;
+          for (int j = 0; j < 3; ++j) Rp(i, j) = L(sel(go, Rn(i, j).v(), Rp(i, j).v()));
+        const vd d0 = P(0).v() - p(0).v(), d1 = P(1).v() - p(1).v(), d2 = P(2).v() - p(2).v();
         const vd jump = Kern<W>::vsqrt(d0 * d0 + d1 * d1 + d2 * d2);
         fail |= go & ~(jump <= jump_limit);
       }
