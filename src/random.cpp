@@ -217,70 +217,62 @@ void normals_tiled(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index 
   }
 }
 
-// The normals of normals_tiled, written parameter-major: value (parameter r, sample j) at
-// base[r * ld + j] = scale[r] * z (scale may be null: 1). The same Philox words and the same
-// Box-Muller kernel, so the same bits; the counters are ordered call by call over the samples, so
-// that the words of one call are contiguous across samples: no repacking, and the outputs of a
-// pair are two rows.
-void normals_rows(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index count, double* base, std::size_t ld,
-                  const double* scale) {
+// The Philox words of the main draws of samples [first, first + count), tile by tile and call by
+// call: fn(t0, n, call, W) gets, for the n samples first + t0 .. first + t0 + n - 1, the four words
+// of that call, word w of sample t0 + s at W[w * n + s] (drawn for the whole tile at once,
+// vectorised on AVX-512; the same words as one call at a time).
+template <class Fn>
+void for_each_call(int calls, std::uint64_t seed, std::uint64_t first, Eigen::Index count, Fn&& fn) {
   constexpr Eigen::Index S = 256;  // samples per tile
-  const int P = (k + 1) / 2;       // pairs per sample
-  const int calls = (P + 1) / 2;
-  alignas(64) std::uint64_t C0[S], C1[S], W[4 * S];
-  alignas(64) double Z0[S], Z1[S];
-  for (Eigen::Index t0 = 0; t0 < count; t0 += S) {
-    const Eigen::Index ns = std::min(S, count - t0);
-    const std::size_t n = static_cast<std::size_t>(ns);
-    for (std::size_t s = 0; s < n; ++s) C0[s] = first + static_cast<std::uint64_t>(t0) + s;
-    for (int j = 0; j < calls; ++j) {
-      for (std::size_t s = 0; s < n; ++s) C1[s] = static_cast<std::uint64_t>(j);
-      philox_batch(C0, C1, 0, 0, seed, kStreamTag, n, W);
-      for (int h = 0; h < 2; ++h) {
-        const int pair = 2 * j + h;  // uses words (2h, 2h + 1); normals 2 pair and 2 pair + 1
-        if (pair >= P) break;
-        box_muller(W + 2 * h * n, W + (2 * h + 1) * n, Z0, Z1, n);
-        for (int q = 0; q < 2; ++q) {
-          const int r = 2 * pair + q;
-          if (r >= k) break;
-          const double* z = q == 0 ? Z0 : Z1;
-          double* row = base + static_cast<std::size_t>(r) * ld + static_cast<std::size_t>(t0);
-          if (scale == nullptr) {
-            for (std::size_t s = 0; s < n; ++s) row[s] = z[s];
-          } else {
-            const double c = scale[r];
-            for (std::size_t s = 0; s < n; ++s) row[s] = c * z[s];
-          }
-        }
-      }
-    }
-  }
-}
-
-// The uniforms of the uniform distribution (parameter k = word k % 4 of call k / 4 of the
-// sample), written parameter-major like normals_rows: the Philox words of a call are drawn for
-// all the samples of a tile at once (vectorised on AVX-512), the same words as one call at a time.
-void uniforms_rows(int m, std::uint64_t seed, std::uint64_t first, Eigen::Index count, double* base, std::size_t ld,
-                   const double* scale) {
-  constexpr Eigen::Index S = 256;  // samples per tile
-  const int calls = (m + 3) / 4;
   alignas(64) std::uint64_t C0[S], C1[S], W[4 * S];
   for (Eigen::Index t0 = 0; t0 < count; t0 += S) {
-    const Eigen::Index ns = std::min(S, count - t0);
-    const std::size_t n = static_cast<std::size_t>(ns);
+    const std::size_t n = static_cast<std::size_t>(std::min(S, count - t0));
     for (std::size_t s = 0; s < n; ++s) C0[s] = first + static_cast<std::uint64_t>(t0) + s;
     for (int c = 0; c < calls; ++c) {
       for (std::size_t s = 0; s < n; ++s) C1[s] = static_cast<std::uint64_t>(c);
       philox_batch(C0, C1, 0, 0, seed, kStreamTag, n, W);
-      for (int w = 0; w < 4 && 4 * c + w < m; ++w) {
-        const int r = 4 * c + w;
-        const double k = scale[r];
-        const std::uint64_t* words = W + static_cast<std::size_t>(w) * n;
-        double* row = base + static_cast<std::size_t>(r) * ld + static_cast<std::size_t>(t0);
-        for (std::size_t s = 0; s < n; ++s) row[s] = k * uneg11(words[s]);
-      }
+      fn(static_cast<std::size_t>(t0), n, c, static_cast<const std::uint64_t*>(W));
     }
   }
+}
+
+// The normals of normals_tiled, written parameter-major: value (parameter r, sample j) at
+// base[r * ld + j] = scale[r] * z (scale may be null: 1). The same Philox words and the same
+// Box-Muller kernel, so the same bits; the words of one call are contiguous across samples, so
+// there is no repacking, and the outputs of a pair are two rows.
+void normals_rows(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index count, double* base, std::size_t ld,
+                  const double* scale) {
+  const int P = (k + 1) / 2;  // pairs per sample
+  alignas(64) double Z0[256], Z1[256];
+  for_each_call((P + 1) / 2, seed, first, count, [&](std::size_t t0, std::size_t n, int j, const std::uint64_t* W) {
+    for (int h = 0; h < 2; ++h) {
+      const int pair = 2 * j + h;  // uses words (2h, 2h + 1); normals 2 pair and 2 pair + 1
+      if (pair >= P) break;
+      box_muller(W + 2 * h * n, W + (2 * h + 1) * n, Z0, Z1, n);
+      for (int q = 0; q < 2; ++q) {
+        const int r = 2 * pair + q;
+        if (r >= k) break;
+        const double* z = q == 0 ? Z0 : Z1;
+        const double c = scale == nullptr ? 1.0 : scale[r];
+        double* row = base + static_cast<std::size_t>(r) * ld + t0;
+        for (std::size_t s = 0; s < n; ++s) row[s] = c * z[s];
+      }
+    }
+  });
+}
+
+// The uniforms of the uniform distribution (parameter r = word r % 4 of call r / 4 of the
+// sample), written parameter-major like normals_rows.
+void uniforms_rows(int m, std::uint64_t seed, std::uint64_t first, Eigen::Index count, double* base, std::size_t ld,
+                   const double* scale) {
+  for_each_call((m + 3) / 4, seed, first, count, [&](std::size_t t0, std::size_t n, int c, const std::uint64_t* W) {
+    for (int w = 0; w < 4 && 4 * c + w < m; ++w) {
+      const int r = 4 * c + w;
+      const std::uint64_t* words = W + static_cast<std::size_t>(w) * n;
+      double* row = base + static_cast<std::size_t>(r) * ld + t0;
+      for (std::size_t s = 0; s < n; ++s) row[s] = scale[r] * uneg11(words[s]);
+    }
+  });
 }
 
 // Truncated standard normal on [-a, a], a >= sqrt(pi/2): normal proposals from (i, k, 1, attempt).
