@@ -77,9 +77,10 @@ def kernel_env(tmp_path, monkeypatch):
     return work
 
 
-def test_notebook_is_committed_clean():
+def assert_committed_clean(path: pathlib.Path) -> None:
+    """The notebook at path is valid and committed without outputs."""
     _, nbformat = _modules()
-    nb = nbformat.read(NOTEBOOK, as_version=4)
+    nb = nbformat.read(path, as_version=4)
     nbformat.validate(nb)
     for k, cell in enumerate(nb.cells):
         if cell.cell_type == "code":
@@ -88,17 +89,19 @@ def test_notebook_is_committed_clean():
             )
 
 
-def test_notebook_runs(kernel_env):
+def execute(path: pathlib.Path, kernel_env: pathlib.Path, timeout: int) -> tuple[float, int, str]:
+    """Runs the notebook at path in kernel_env (the kernel_env fixture's folder) and checks that no
+    cell failed or wrote to stderr and that it wrote no files; returns (seconds, figures drawn,
+    the text printed to stdout)."""
     nbclient, nbformat = _modules()
-    nb = nbformat.read(NOTEBOOK, as_version=4)
+    nb = nbformat.read(path, as_version=4)
     client = nbclient.NotebookClient(
-        nb, kernel_name=KERNEL, timeout=120, startup_timeout=60, resources={"metadata": {"path": str(kernel_env)}}
+        nb, kernel_name=KERNEL, timeout=timeout, startup_timeout=60, resources={"metadata": {"path": str(kernel_env)}}
     )
     start = time.perf_counter()
     client.execute()  # raises CellExecutionError, naming the cell, if any cell fails
     elapsed = time.perf_counter() - start
-
-    figures = 0
+    figures, text = 0, []
     for k, cell in enumerate(nb.cells):
         if cell.cell_type != "code":
             continue
@@ -106,9 +109,19 @@ def test_notebook_runs(kernel_env):
             assert out.output_type != "error", f"cell {k}: {out.get('ename')}: {out.get('evalue')}"
             if out.output_type == "stream":
                 assert out.name == "stdout", f"cell {k} wrote to stderr:\n{out.text}"
+                text.append(out.text)
             if out.output_type in ("display_data", "execute_result") and "image/png" in out.data:
                 figures += 1
+    assert not list(kernel_env.iterdir()), "the notebook wrote files"
+    return elapsed, figures, "".join(text)
+
+
+def test_notebook_is_committed_clean():
+    assert_committed_clean(NOTEBOOK)
+
+
+def test_notebook_runs(kernel_env):
+    elapsed, figures, _ = execute(NOTEBOOK, kernel_env, timeout=120)
     assert figures >= MIN_FIGURES, f"only {figures} figures were drawn"
     assert elapsed < MAX_SECONDS, f"the notebook took {elapsed:.1f} s"
     print(f"\nnotebook: {elapsed:.1f} s, {figures} figures")
-    assert not list(kernel_env.iterdir()), "the notebook wrote files"

@@ -6,9 +6,8 @@ from __future__ import annotations
 
 import pathlib
 import re
-import time
 
-from test_notebook import KERNEL, _modules, kernel_env  # noqa: F401  (kernel_env is a fixture)
+from test_notebook import assert_committed_clean, execute, kernel_env  # noqa: F401  (kernel_env is a fixture)
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 NOTEBOOK = ROOT / "examples" / "tolerance_synthesis.ipynb"
@@ -17,38 +16,13 @@ MAX_SECONDS = 90
 
 
 def test_synthesis_notebook_is_committed_clean():
-    _, nbformat = _modules()
-    nb = nbformat.read(NOTEBOOK, as_version=4)
-    nbformat.validate(nb)
-    for k, cell in enumerate(nb.cells):
-        if cell.cell_type == "code":
-            assert not cell.outputs and cell.execution_count is None, f"cell {k} has outputs: clear them"
+    assert_committed_clean(NOTEBOOK)
 
 
 def test_synthesis_notebook_runs(kernel_env):  # noqa: F811
-    nbclient, nbformat = _modules()
-    nb = nbformat.read(NOTEBOOK, as_version=4)
-    client = nbclient.NotebookClient(
-        nb, kernel_name=KERNEL, timeout=180, startup_timeout=60, resources={"metadata": {"path": str(kernel_env)}}
-    )
-    start = time.perf_counter()
-    client.execute()
-    elapsed = time.perf_counter() - start
-    figures, text = 0, []
-    for k, cell in enumerate(nb.cells):
-        if cell.cell_type != "code":
-            continue
-        for out in cell.outputs:
-            assert out.output_type != "error", f"cell {k}: {out.get('ename')}: {out.get('evalue')}"
-            if out.output_type == "stream":
-                assert out.name == "stdout", f"cell {k} wrote to stderr:\n{out.text}"
-                text.append(out.text)
-            if out.output_type in ("display_data", "execute_result") and "image/png" in out.data:
-                figures += 1
+    elapsed, figures, out = execute(NOTEBOOK, kernel_env, timeout=180)
     assert figures >= MIN_FIGURES, f"only {figures} figures were drawn"
     assert elapsed < MAX_SECONDS, f"the notebook took {elapsed:.1f} s"
-    assert not list(kernel_env.iterdir()), "the notebook wrote files"
-    out = "".join(text)
     ratio = float(re.search(r"ratio (\d\.\d+); ", out).group(1))
     assert ratio < 0.8
     assert "holds: True" in out
