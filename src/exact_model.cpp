@@ -54,12 +54,9 @@ ExactModel::ExactModel(const Machine& machine, const Vec3& p, const Vec3& rho, c
   lane_index_ = lanes && lanes_enabled() && machine.dims().size() <= static_cast<std::size_t>(kMaxLaneDims)
                     ? lane_machine_index(&machine.code())
                     : -1;
-  // The scalars of Machine::pose_error's tests, computed alike.
-  const NewtonOptions defaults;
-  const double L = machine.bar_length();
-  tolerance_ = std::max(defaults.tolerance, 8 * std::numeric_limits<double>::epsilon() * (L + p.norm()));
-  lever_ = L + machine.a0().colwise().norm().maxCoeff() + machine.c0().colwise().norm().maxCoeff() +
-           rho.cwiseAbs().maxCoeff() + p.norm();
+  // The scalars of Machine::pose_error's tests, from the machine itself.
+  tolerance_ = machine.newton_tolerance(p, NewtonOptions{}.tolerance);
+  lever_ = machine.newton_lever(p, rho);
 }
 
 std::uint64_t ExactModel::lane_samples() const { return lane_count_.load(std::memory_order_relaxed); }

@@ -18,12 +18,7 @@ namespace {
 // Matrices whose Frobenius condition estimate exceeds this are treated as singular.
 constexpr double kMaxCondition = 1e12;
 
-std::string fmt(const Vec3& v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << "(" << v.x() << ", " << v.y() << ", " << v.z() << ")";
-  return s.str();
-}
+std::string fmt(const Vec3& v) { return detail::show_point(v); }
 
 template <int N>
 Eigen::Matrix<double, N, N> checked_inverse(const Eigen::Matrix<double, N, N>& M, const char* what, const Vec3& p) {
@@ -321,6 +316,14 @@ Vec6 Machine::nu_small_angle(const Vec3& p) const {
   return nu_small_angle_from(r.J_theta);
 }
 
+double Machine::newton_tolerance(const Vec3& p, double tolerance) const {
+  return std::max(tolerance, 8 * std::numeric_limits<double>::epsilon() * (L_ + p.norm()));
+}
+
+double Machine::newton_lever(const Vec3& p, const Vec3& rho) const {
+  return L_ + a0_.colwise().norm().maxCoeff() + c0_.colwise().norm().maxCoeff() + rho.cwiseAbs().maxCoeff() + p.norm();
+}
+
 PoseError Machine::pose_error(const Vec3& p, const Vec60& errors, const NewtonOptions& options) const {
   return pose_error(p, checked_joints(p), errors, options);
 }
@@ -345,7 +348,7 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
   Eigen::PartialPivLU<Mat6> lu;
   // The residual cannot be computed more accurately than a few ulps of the lengths involved:
   // the tolerance is never set below that floor (it matters only for very large machines).
-  const double tolerance = std::max(options.tolerance, 8 * std::numeric_limits<double>::epsilon() * (L_ + p.norm()));
+  const double tolerance = newton_tolerance(p, options.tolerance);
   double res = INFINITY, previous = INFINITY;
   bool refresh = true;  // evaluate and factorise the Jacobian at this iterate
   double lengths = 0, angles = 0;
@@ -356,8 +359,7 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
     angles += a;
     lengths += leg.sum() - a;
   }
-  const double lever =
-      L_ + a0_.colwise().norm().maxCoeff() + c0_.colwise().norm().maxCoeff() + rho.cwiseAbs().maxCoeff() + p.norm();
+  const double lever = newton_lever(p, rho);
   const double jump_limit = 1e3 * (lengths + lever * angles) + 1e-9 * L_;
   // Newton with a frozen Jacobian (chord method): for small errors the Jacobian barely changes,
   // so each step still gains several digits at a fraction of the cost; it is refreshed whenever

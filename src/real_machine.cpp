@@ -7,6 +7,7 @@
 #include <Eigen/Dense>
 
 #include <pkmsens/detail/dual.hpp>
+#include <pkmsens/detail/checks.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gen/machines.hpp>
 #include <pkmsens/rotation.hpp>
@@ -49,12 +50,7 @@ const Differentiable* find_differentiable(const MachineCode* code) {
 }
 #undef PKMSENS_DIFFERENTIABLE
 
-std::string fmt(const Vec3& v) {
-  std::ostringstream s;
-  s.precision(10);
-  s << "(" << v.x() << ", " << v.y() << ", " << v.z() << ")";
-  return s.str();
-}
+std::string fmt(const Vec3& v) { return detail::show_point(v); }
 
 template <int N>
 std::vector<Dual<N>> dual_dims(const std::vector<double>& dims) {

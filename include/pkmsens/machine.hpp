@@ -101,6 +101,12 @@ class Machine {
   // The same with the nominal joint coordinates already known (rho = inverse_kinematics(p)).
   PoseError pose_error(const Vec3& p, const Vec3& rho, const Vec60& errors, const NewtonOptions& options) const;
 
+  // The two scales of pose_error's tests at p (rho = its joints), for solvers that must decide
+  // alike: the residual tolerance actually used (never below the rounding floor 8 eps (L + |p|)),
+  // and the lever arm of the jump guard (L + max|a0| + max|c0| + max|rho| + |p|).
+  double newton_tolerance(const Vec3& p, double tolerance) const;
+  double newton_lever(const Vec3& p, const Vec3& rho) const;
+
   // Checks that p is finite, reachable and not singular; returns rho. Used by every method.
   Vec3 checked_joints(const Vec3& p) const;
 

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <initializer_list>
+#include <sstream>
 #include <string>
 
 #include <pkmsens/errors.hpp>
@@ -27,6 +28,14 @@ inline std::string show(double x) {
   char buf[64];
   const auto r = std::to_chars(buf, buf + sizeof buf, x);
   return std::string(buf, r.ptr);
+}
+
+// A point as "(x, y, z)", 10 significant digits (poses and joint coordinates in messages).
+inline std::string show_point(const Vec3& v) {
+  std::ostringstream s;
+  s.precision(10);
+  s << "(" << v.x() << ", " << v.y() << ", " << v.z() << ")";
+  return s.str();
 }
 
 // 'text' (quoted as Python's repr of a str would be for plain names).
