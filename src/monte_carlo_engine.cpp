@@ -27,6 +27,7 @@
 #include <pkmsens/detail/exact_sum.hpp>
 #include <pkmsens/detail/threads.hpp>
 #include <pkmsens/detail/linear_algebra.hpp>
+#include <pkmsens/detail/simd.hpp>
 #include <pkmsens/errors.hpp>
 
 namespace pkmsens {
@@ -198,16 +199,23 @@ NormStats finish(const NormAcc& acc, double threshold, double range, int bins, s
   if (acc.hit_valid) {
     // The bins of the bit set, ascending (the overflow bit F excluded).
     std::size_t nnz = 0;
-    for (std::uint64_t w : acc.hit)
-      for (std::uint64_t bits = w; bits != 0; bits &= bits - 1) ++nnz;
-    s.fine_index.reserve(nnz);
-    s.fine_count.reserve(nnz);
+    for (std::uint64_t w : acc.hit) nnz += static_cast<std::size_t>(__builtin_popcountll(w));
+    const std::uint64_t* hit = acc.hit.data();
+    const std::size_t last = F / 64;  // the word of the overflow bit F, which is not a fine bin
+    const std::uint64_t over = std::uint64_t(1) << (F & 63);
+    if (hit[last] & over) --nnz;
+    s.fine_index.resize(nnz);
+    s.fine_count.resize(nnz);
+    std::uint32_t* fi = s.fine_index.data();
+    std::uint64_t* fc = s.fine_count.data();
+    const std::uint64_t* hist = acc.hist.data();
+    std::size_t k = 0;
     for (std::size_t w = 0; w < acc.hit.size(); ++w)
-      for (std::uint64_t bits = acc.hit[w]; bits != 0; bits &= bits - 1) {
+      for (std::uint64_t bits = w == last ? hit[w] & ~over : hit[w]; bits != 0; bits &= bits - 1) {
         const std::size_t b = 64 * w + static_cast<std::size_t>(__builtin_ctzll(bits));
-        if (b == F) continue;
-        s.fine_index.push_back(static_cast<std::uint32_t>(b));
-        s.fine_count.push_back(acc.hist[b]);
+        fi[k] = static_cast<std::uint32_t>(b);
+        fc[k] = hist[b];
+        ++k;
       }
   } else if (acc.n > s.overflow) {
     // Merged accumulators: a branch-free scan of the bins between those of min and max.
@@ -355,13 +363,29 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
           std::fill(ok, ok + bc, static_cast<unsigned char>(0));
           Eigen::Ref<Mat6X> out = keep ? Eigen::Ref<Mat6X>(res.samples.middleCols(static_cast<Eigen::Index>(brel), bc))
                                        : Eigen::Ref<Mat6X>(st.out.leftCols(bc));
-          model.evaluate(options.seed, bfirst, bc, out, ok);
-          // Pass 1: the norms of the good samples (a failed sample's outputs are never read:
-          // they may be anything); a sample whose norm or its square is not finite fails too.
           double* A = st.a;
           double* O = st.o;
+          const bool have_norms = model.evaluate_with_norms(options.seed, bfirst, bc, out, ok, A, O);
+          if (!have_norms) model.evaluate(options.seed, bfirst, bc, out, ok);
+          // Pass 1: the norms of the good samples (a failed sample's outputs are never read:
+          // they may be anything); a sample whose norm or its square is not finite fails too.
           int nv = 0;
-          for (int j = 0; j < bc; ++j) {
+          // The norms vectorised (from the model, or detail::norms6_simd: the same bits as
+          // norm3): when every sample is good, they are already in place; otherwise the
+          // per-sample filter below.
+          bool all_good = have_norms || out.outerStride() == 6;
+          if (all_good) {
+            if (!have_norms) detail::norms6_simd(out.data(), static_cast<std::size_t>(bc), A, O);
+            unsigned bad = 0;
+            for (int j = 0; j < bc; ++j) {
+              const double as = A[j] * scale_p, os = O[j] * scale_o;
+              bad |= static_cast<unsigned>(ok[j] == 0) | static_cast<unsigned>(!(as * as < kInf)) |
+                     static_cast<unsigned>(!(os * os < kInf));
+            }
+            all_good = bad == 0;
+            if (all_good) nv = bc;
+          }
+          for (int j = 0; j < bc && !all_good; ++j) {
             if (ok[j]) {
               const double* x = out.col(j).data();
               const double a = detail::norm3(x), o = detail::norm3(x + 3);
@@ -409,26 +433,11 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
             to[bo >> 6] |= std::uint64_t(1) << (bo & 63);
           }
           // Pass 4: counts below the thresholds (none for a NaN threshold) and extremes.
-          std::uint64_t le_p = 0, le_o = 0;
-          double min_p = st.pos.min, max_p = st.pos.max, min_o = st.ori.min, max_o = st.ori.max;
-          for (int k = 0; k < nv; ++k) {
-            const double a = A[k], o = O[k];
-            le_p += a <= thr_p ? 1 : 0;
-            le_o += o <= thr_o ? 1 : 0;
-            min_p = a < min_p ? a : min_p;
-            max_p = a > max_p ? a : max_p;
-            min_o = o < min_o ? o : min_o;
-            max_o = o > max_o ? o : max_o;
-          }
+          detail::extremes_simd(A, static_cast<std::size_t>(nv), thr_p, &st.pos.min, &st.pos.max, &st.pos.count_le);
+          detail::extremes_simd(O, static_cast<std::size_t>(nv), thr_o, &st.ori.min, &st.ori.max, &st.ori.count_le);
           const std::uint64_t nok = static_cast<std::uint64_t>(nv);
           st.pos.n += nok;
           st.ori.n += nok;
-          st.pos.count_le += le_p;
-          st.ori.count_le += le_o;
-          st.pos.min = min_p;
-          st.pos.max = max_p;
-          st.ori.min = min_o;
-          st.ori.max = max_o;
           st.n_eval += static_cast<std::uint64_t>(bc);
           done.fetch_add(static_cast<std::uint64_t>(bc), std::memory_order_relaxed);
           if (inline_run && options.progress) {

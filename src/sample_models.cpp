@@ -31,6 +31,26 @@ double* scratch(std::size_t size) {
   return buf.data();
 }
 
+// out = J E by the fixed-order product (detail::linear6_simd), with the norms of the outputs
+// when a and o are not null.
+void product(const double* J, int m, const double* E, std::size_t ld, int count, Eigen::Ref<Mat6X> out, double* a,
+             double* o) {
+  const std::size_t n = static_cast<std::size_t>(count);
+  if (out.outerStride() == 6) {
+    if (a != nullptr)
+      detail::linear6_norms_simd(J, m, E, ld, n, out.data(), a, o);
+    else
+      detail::linear6_simd(J, m, E, ld, n, out.data());
+    return;
+  }
+  Mat6X tmp(6, count);
+  if (a != nullptr)
+    detail::linear6_norms_simd(J, m, E, ld, n, tmp.data(), a, o);
+  else
+    detail::linear6_simd(J, m, E, ld, n, tmp.data());
+  out.leftCols(count) = tmp;
+}
+
 }  // namespace
 
 // ---------------- models ----------------
@@ -41,7 +61,12 @@ LinearModel::LinearModel(const Mat6X& J6, const ErrorSpec& spec) : J6_(J6), spec
 
 void LinearModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
                            unsigned char* ok) const {
-  if (count <= 0) return;
+  evaluate_with_norms(seed, first, count, out, ok, nullptr, nullptr);
+}
+
+bool LinearModel::evaluate_with_norms(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
+                                      unsigned char* ok, double* a, double* o) const {
+  if (count <= 0) return true;
   // Parameter-major draws and a fixed-order product (detail::linear6_simd): the output of a
   // sample does not depend on the block it is evaluated in (runs split anywhere merge exactly).
   const Eigen::Index m = J6_.cols();
@@ -49,14 +74,9 @@ void LinearModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, E
   const std::size_t ld = static_cast<std::size_t>(count) + 12;
   double* E = scratch(static_cast<std::size_t>(m) * ld);
   drawer_.draw_strided(seed, first, count, E, 1, static_cast<Eigen::Index>(ld));
-  if (out.outerStride() == 6) {
-    detail::linear6_simd(J6_.data(), static_cast<int>(m), E, ld, static_cast<std::size_t>(count), out.data());
-  } else {
-    Mat6X tmp(6, count);
-    detail::linear6_simd(J6_.data(), static_cast<int>(m), E, ld, static_cast<std::size_t>(count), tmp.data());
-    out.leftCols(count) = tmp;
-  }
+  product(J6_.data(), static_cast<int>(m), E, ld, count, out, a, o);
   std::fill(ok, ok + count, static_cast<unsigned char>(1));
+  return true;
 }
 
 GaussianModel::GaussianModel(const Mat6X& J6, const ErrorSpec& spec) {
@@ -107,19 +127,19 @@ void GaussianModel::factorize(const Mat6& C1, int k) {
 
 void GaussianModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
                              unsigned char* ok) const {
-  if (count <= 0) return;
+  evaluate_with_norms(seed, first, count, out, ok, nullptr, nullptr);
+}
+
+bool GaussianModel::evaluate_with_norms(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
+                                        unsigned char* ok, double* a, double* o) const {
+  if (count <= 0) return true;
   // The 6 normals of each sample parameter-major, then out = L z by the fixed-order product.
   const std::size_t ld = static_cast<std::size_t>(count) + 12;
   double* Z = scratch(6 * ld);
   detail::draw_normals_rows(6, seed, first, count, Z, ld);
-  if (out.outerStride() == 6) {
-    detail::linear6_simd(L_.data(), 6, Z, ld, static_cast<std::size_t>(count), out.data());
-  } else {
-    Mat6X tmp(6, count);
-    detail::linear6_simd(L_.data(), 6, Z, ld, static_cast<std::size_t>(count), tmp.data());
-    out.leftCols(count) = tmp;
-  }
+  product(L_.data(), 6, Z, ld, count, out, a, o);
   std::fill(ok, ok + count, static_cast<unsigned char>(1));
+  return true;
 }
 
 FunctionModel::FunctionModel(const ErrorSpec& spec, Function fn) : spec_(spec), drawer_(spec), fn_(std::move(fn)) {

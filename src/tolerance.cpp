@@ -39,8 +39,9 @@ Tolerances::Tolerances(ParameterSet parameters, const VecX& values, Distribution
                  "shape (" + std::to_string(values.size()) + ",)");
   const auto& labels = parameters == ParameterSet::raw ? raw_parameters() : position_parameters();
   for (int k = 0; k < m; ++k)
-    detail::check_nonnegative(values[k], "values[" + std::to_string(k) + "] (" + labels[k] + ")",
-                              parameter_is_angle(parameters, k) ? "a tolerance in rad" : "a tolerance in mm");
+    if (!(std::isfinite(values[k]) && values[k] >= 0))  // the message is built only for a bad value
+      detail::check_nonnegative(values[k], "values[" + std::to_string(k) + "] (" + labels[k] + ")",
+                                parameter_is_angle(parameters, k) ? "a tolerance in rad" : "a tolerance in mm");
   detail::check_positive(k_sigma, "k_sigma");
   if (!(values / k_sigma).allFinite())
     detail::fail("k_sigma", "large enough that sigma = t / k_sigma is finite", detail::show(k_sigma));

@@ -24,6 +24,14 @@ class SampleModel {
   virtual ~SampleModel() = default;
   virtual void evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
                         unsigned char* ok) const = 0;
+  // Optional, for speed: evaluate() that also writes the norms a[j] = |dp| and o[j] = |dtheta|
+  // of every sample, computed as the engine would (detail::norm3); returns false, without doing
+  // anything, when the model does not provide it (the default). The linear models do.
+  virtual bool evaluate_with_norms(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
+                                   unsigned char* ok, double* a, double* o) const {
+    (void)seed, (void)first, (void)count, (void)out, (void)ok, (void)a, (void)o;
+    return false;
+  }
 };
 
 // Linear model: draws the raw errors e from spec, out = J6 * e (block GEMM).
@@ -33,6 +41,8 @@ class LinearModel : public SampleModel {
   LinearModel(const Mat6X& J6, const ErrorSpec& spec);
   void evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
                 unsigned char* ok) const override;
+  bool evaluate_with_norms(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
+                           unsigned char* ok, double* a, double* o) const override;
   const Mat6X& jacobian() const { return J6_; }
   const ErrorSpec& spec() const { return spec_; }
 
@@ -54,6 +64,8 @@ class GaussianModel : public SampleModel {
   static GaussianModel from_covariance(const Mat6& covariance);
   void evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
                 unsigned char* ok) const override;
+  bool evaluate_with_norms(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
+                           unsigned char* ok, double* a, double* o) const override;
   const Mat6& covariance() const { return C_; }
   const Mat6& factor() const { return L_; }
 

@@ -517,26 +517,24 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
             if bar is not None:
                 bar.close()
         results = []
-        for k, (pose, raw) in enumerate(zip(P, raws)):
-            where = "" if single else f"p[{k}]: "
-            if raw.n_ok == 0:
-                why = "Newton did not converge" if model == "exact" else "non-finite output"
-                raise ValueError(
-                    f"{where}every one of the {raw.n} samples failed ({why}): "
-                    f"the tolerances are too large for the {model} model at this pose"
-                )
-            if raw.n_failed:
+        gaussian_shortcut = bool(gaussian_shortcut)
+        for k, raw in enumerate(raws):
+            res = MonteCarloResult._from_core(raw, model, P[k].copy(), tol, seed, bins, gaussian_shortcut)
+            if res.n_ok == 0 or res.n_failed:
+                where = "" if single else f"p[{k}]: "
+                if res.n_ok == 0:
+                    why = "Newton did not converge" if model == "exact" else "non-finite output"
+                    raise ValueError(
+                        f"{where}every one of the {res.n} samples failed ({why}): "
+                        f"the tolerances are too large for the {model} model at this pose"
+                    )
                 warnings.warn(
-                    f"{where}{raw.n_failed} of the {raw.n} exact-model samples failed (Newton did not "
+                    f"{where}{res.n_failed} of the {res.n} exact-model samples failed (Newton did not "
                     "converge) and are excluded from the statistics (see n_failed, failed_indices)",
                     UserWarning,
                     stacklevel=2,
                 )
-            results.append(
-                MonteCarloResult._from_core(
-                    raw, model, pose.copy(), tol, seed, bins, gaussian_shortcut=bool(gaussian_shortcut)
-                )
-            )
+            results.append(res)
         return results[0] if single else results
 
 

@@ -41,16 +41,17 @@ class NormData:
     sum_squares: int  # exact sum of the squared norms (each square rounded to double)
 
     @classmethod
-    def _from_core(cls, raw) -> NormData:
-        fine_bins, index, count, overflow, count_le, lo, hi, s1, s2 = raw.state  # one call into the core
+    def _from_state(cls, state: tuple) -> NormData:
+        """From the core's NormStats.state (one call into the core for all of it)."""
+        fine_bins, index, count, overflow, count_le, lo, hi, s1, s2 = state
         return cls(
-            fine_bins=int(fine_bins),
+            fine_bins=fine_bins,
             fine_index=index,
             fine_count=count,
-            overflow=int(overflow),
-            count_le=int(count_le),
-            min=float(lo),
-            max=float(hi),
+            overflow=overflow,
+            count_le=count_le,
+            min=lo,
+            max=hi,
             sum=int.from_bytes(s1, "little"),
             sum_squares=int.from_bytes(s2, "little"),
         )
@@ -187,31 +188,30 @@ class MonteCarloResult:
     def _from_core(
         cls, raw, model: str, pose: np.ndarray, tol, seed: int, bins: int, gaussian_shortcut: bool
     ) -> MonteCarloResult:
-        first = int(raw.first_sample)
-        samples = raw.samples
-        if not samples.size:
-            samples = None
-        position, orientation = raw.position, raw.orientation
+        """From a core MonteCarloResult (its state: one call into the core for all of it); pose is
+        kept as given (the caller passes a copy)."""
+        (first, n, n_ok, n_failed, failed, threads, cancelled, working_bytes, samples, thresholds, ranges, pos,
+         ori) = raw.state  # fmt: skip
         return cls(
             model=model,
-            pose=np.array(pose, dtype=float),
+            pose=pose,
             tolerances=tol,
-            seed=int(seed),
+            seed=seed,
             first_sample=first,
-            n=int(raw.n),
-            n_ok=int(raw.n_ok),
-            n_failed=int(raw.n_failed),
-            failed_indices=np.array(raw.failed_indices, dtype=np.int64),
-            sample_ranges=((first, first + int(raw.n)),) if raw.n else (),
-            thresholds=(float(position.threshold), float(orientation.threshold)),
-            ranges=(float(position.range), float(orientation.range)),
-            bins=int(bins),
-            gaussian_shortcut=bool(gaussian_shortcut),
-            position_data=NormData._from_core(position),
-            orientation_data=NormData._from_core(orientation),
-            threads=int(raw.threads),
-            cancelled=bool(raw.cancelled),
-            working_bytes=int(raw.working_bytes),
+            n=n,
+            n_ok=n_ok,
+            n_failed=n_failed,
+            failed_indices=failed,
+            sample_ranges=((first, first + n),) if n else (),
+            thresholds=thresholds,
+            ranges=ranges,
+            bins=bins,
+            gaussian_shortcut=gaussian_shortcut,
+            position_data=NormData._from_state(pos),
+            orientation_data=NormData._from_state(ori),
+            threads=threads,
+            cancelled=cancelled,
+            working_bytes=working_bytes,
             kept_samples=samples,
         )
 

@@ -10,12 +10,18 @@ the vocabulary "<name> must be <what is allowed>, got <value>" (docs/api/python.
 
 from __future__ import annotations
 
+import math
 import numbers
 
 import numpy as np
 
 
 def _numeric_array(value, name: str, finite: bool = True) -> np.ndarray:
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.flags.c_contiguous:
+        # The common case, without the conversions (a Monte Carlo call at one pose is ~50 us).
+        if finite and not (np.isfinite(value).all() if value.size > 8 else all(map(math.isfinite, value.flat))):
+            raise ValueError(f"{name} must be finite (no NaN or inf)")
+        return value
     if isinstance(value, (str, bytes)) or value is None:
         raise TypeError(f"{name} must be an array of real numbers, got {type(value).__name__}")
     try:
@@ -89,6 +95,8 @@ def _real(value, name: str, allow_none: bool, strict: bool):
 def real(value, name: str, allow_none: bool = False):
     """A real number as a float (TypeError for anything else), or None when allowed; its value
     is checked by the core."""
+    if type(value) is float:
+        return value
     if value is None and allow_none:
         return None
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
@@ -112,6 +120,8 @@ def nonnegative(value, name: str, allow_none: bool = False):
 
 
 def integer(value, name: str, minimum: int | None = None):
+    if type(value) is int and (minimum is None or value >= minimum):
+        return value
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise TypeError(f"{name} must be an integer, got {type(value).__name__}")
     value = int(value)

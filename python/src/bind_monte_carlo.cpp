@@ -31,6 +31,39 @@ py::bytes exact_sum_bytes(const detail::ExactSum& sum) {
   return py::bytes(out);
 }
 
+// Everything the Python NormData keeps, in one call (a batch converts many results):
+// (fine_bins, fine_index, fine_count, overflow, count_le, min, max, sum bytes, sum_squares bytes).
+py::tuple norm_state(const NormStats& s) {
+  py::array_t<std::uint32_t> index(static_cast<py::ssize_t>(s.fine_index.size()));
+  std::copy(s.fine_index.begin(), s.fine_index.end(), index.mutable_data());
+  py::array_t<std::uint64_t> count(static_cast<py::ssize_t>(s.fine_count.size()));
+  std::copy(s.fine_count.begin(), s.fine_count.end(), count.mutable_data());
+  return py::make_tuple(s.fine_bins, index, count, s.overflow, s.count_le, s.min, s.max, exact_sum_bytes(s.sum),
+                        exact_sum_bytes(s.sum_squares));
+}
+
+// (n, 6) C-order copy of the kept samples (column i of the 6 x n matrix is row i here).
+py::array_t<double> samples_array(const MonteCarloResult& r) {
+  py::array_t<double> out({r.samples.cols(), r.samples.rows()});
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+      out.mutable_data(), r.samples.cols(), r.samples.rows()) = r.samples.transpose();
+  return out;
+}
+
+// Everything the Python MonteCarloResult keeps, in one call: (first_sample, n, n_ok, n_failed,
+// failed_indices int64, threads, cancelled, working_bytes, samples (n, 6) or None,
+// (position threshold, orientation threshold), (position range, orientation range),
+// position state, orientation state) (norm_state).
+py::tuple result_state(const MonteCarloResult& r) {
+  py::array_t<std::int64_t> failed(static_cast<py::ssize_t>(r.failed_indices.size()));
+  std::copy(r.failed_indices.begin(), r.failed_indices.end(), failed.mutable_data());
+  py::object samples = r.samples.size() ? py::object(samples_array(r)) : py::object(py::none());
+  return py::make_tuple(r.first_sample, r.n, r.n_ok, r.n_failed, failed, r.threads, r.cancelled, r.working_bytes,
+                        samples, py::make_tuple(r.position.threshold, r.orientation.threshold),
+                        py::make_tuple(r.position.range, r.orientation.range), norm_state(r.position),
+                        norm_state(r.orientation));
+}
+
 // Python's arguments as MonteCarloOptions (for monte_carlo and monte_carlo_batch): the conversions
 // are checked here, the values by monte_carlo() (the options' own checks, with the same vocabulary
 // of messages); None thresholds and ranges become the options' NaN and 0.
@@ -135,17 +168,7 @@ void bind_monte_carlo(py::module_& m) {
                                return out;
                              })
       .def_property_readonly("sum_bytes", [](const NormStats& s) { return exact_sum_bytes(s.sum); })
-      // Everything the Python NormData keeps, in one call (a batch converts many results):
-      // (fine_bins, fine_index, fine_count, overflow, count_le, min, max, sum bytes, sum_squares bytes).
-      .def_property_readonly("state",
-                             [](const NormStats& s) {
-                               py::array_t<std::uint32_t> index(static_cast<py::ssize_t>(s.fine_index.size()));
-                               std::copy(s.fine_index.begin(), s.fine_index.end(), index.mutable_data());
-                               py::array_t<std::uint64_t> count(static_cast<py::ssize_t>(s.fine_count.size()));
-                               std::copy(s.fine_count.begin(), s.fine_count.end(), count.mutable_data());
-                               return py::make_tuple(s.fine_bins, index, count, s.overflow, s.count_le, s.min, s.max,
-                                                     exact_sum_bytes(s.sum), exact_sum_bytes(s.sum_squares));
-                             })
+      .def_property_readonly("state", &norm_state)
       .def_property_readonly("sum_squares_bytes", [](const NormStats& s) { return exact_sum_bytes(s.sum_squares); })
       .def("quantile", &NormStats::quantile, py::arg("q"));
 
@@ -157,14 +180,8 @@ void bind_monte_carlo(py::module_& m) {
       .def_readonly("failed_indices", &MonteCarloResult::failed_indices)
       .def_readonly("position", &MonteCarloResult::position)
       .def_readonly("orientation", &MonteCarloResult::orientation)
-      .def_property_readonly("samples",
-                             [](const MonteCarloResult& r) {
-                               // (n, 6): column i of the 6 x n matrix is row i here; a copy in C order.
-                               py::array_t<double> out({r.samples.cols(), r.samples.rows()});
-                               Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-                                   out.mutable_data(), r.samples.cols(), r.samples.rows()) = r.samples.transpose();
-                               return out;
-                             })
+      .def_property_readonly("samples", &samples_array)
+      .def_property_readonly("state", &result_state)
       .def_readonly("cancelled", &MonteCarloResult::cancelled)
       .def_readonly("threads", &MonteCarloResult::threads)
       .def_readonly("working_bytes", &MonteCarloResult::working_bytes)

@@ -38,8 +38,21 @@ void box_muller_avx2(const std::uint64_t* a, const std::uint64_t* b, double* z0,
   avx2::Kern<4>::box_muller_n(a, b, z0, z1, n);
 }
 
+void norms6_avx2(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*)) {
+  avx2::Kern<4>::norms6_n(X, count, a, o, norm3);
+}
+
+void extremes_avx2(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le) {
+  avx2::Kern<4>::extremes_n(x, n, threshold, lo, hi, count_le);
+}
+
 void linear6_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out) {
   avx2::Kern<4>::linear6_n(J, m, E, ldE, count, out);
+}
+
+void linear6_norms_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                        double* a, double* o, double (*norm3)(const double*)) {
+  avx2::Kern<4>::linear6_n(J, m, E, ldE, count, out, a, o, norm3);
 }
 
 void exact_lanes_avx2(int index, const ExactLaneProblem& problem) { avx2::exact_lanes_run<4>(index, problem); }

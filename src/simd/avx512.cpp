@@ -45,8 +45,21 @@ void philox_n_avx512(const std::uint64_t* c0, const std::uint64_t* c1, std::uint
   avx512::Kern<8>::philox_n(c0, c1, c2, c3, k0, k1, n, out);
 }
 
+void norms6_avx512(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*)) {
+  avx512::Kern<8>::norms6_n(X, count, a, o, norm3);
+}
+
+void extremes_avx512(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le) {
+  avx512::Kern<8>::extremes_n(x, n, threshold, lo, hi, count_le);
+}
+
 void linear6_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out) {
   avx512::Kern<8>::linear6_n(J, m, E, ldE, count, out);
+}
+
+void linear6_norms_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                        double* a, double* o, double (*norm3)(const double*)) {
+  avx512::Kern<8>::linear6_n(J, m, E, ldE, count, out, a, o, norm3);
 }
 
 void exact_lanes_avx512(int index, const ExactLaneProblem& problem) { avx512::exact_lanes_run<8>(index, problem); }

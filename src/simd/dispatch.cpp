@@ -8,16 +8,29 @@
 #include "pkmsens/detail/exact_lanes.hpp"
 #include "pkmsens/detail/philox.hpp"
 #include "pkmsens/gen/machines.hpp"
+#include "pkmsens/detail/linear_algebra.hpp"
 #include "pkmsens/errors.hpp"
 
 namespace pkmsens {
 namespace detail {
 
 void linear6_sse2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
+void norms6_sse2(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*));
+void linear6_norms_sse2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                        double* a, double* o, double (*norm3)(const double*));
+void extremes_sse2(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le);
 void exact_lanes_sse2(int index, const ExactLaneProblem& problem);
 void box_muller_sse2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
 #if defined(__x86_64__)
 void linear6_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
+void norms6_avx2(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*));
+void linear6_norms_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                        double* a, double* o, double (*norm3)(const double*));
+void extremes_avx2(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le);
+void norms6_avx512(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*));
+void linear6_norms_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                        double* a, double* o, double (*norm3)(const double*));
+void extremes_avx512(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le);
 void linear6_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
 void box_muller_avx2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
 void box_muller_avx512(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
@@ -115,6 +128,51 @@ void linear6_simd(const double* J, int m, const double* E, std::size_t ldE, std:
 #endif
     default:
       return linear6_sse2(J, m, E, ldE, count, out);
+  }
+}
+
+namespace {
+double norm3_of(const double* x) { return norm3(x); }
+}  // namespace
+
+void linear6_norms_simd(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                        double* a, double* o) {
+  switch (simd_target()) {
+#if defined(__x86_64__)
+    case SimdTarget::avx512:
+      return linear6_norms_avx512(J, m, E, ldE, count, out, a, o, &norm3_of);
+    case SimdTarget::avx2:
+      return linear6_norms_avx2(J, m, E, ldE, count, out, a, o, &norm3_of);
+#endif
+    default:
+      return linear6_norms_sse2(J, m, E, ldE, count, out, a, o, &norm3_of);
+  }
+}
+
+void norms6_simd(const double* X, std::size_t count, double* a, double* o) {
+  double (*n3)(const double*) = &norm3_of;
+  switch (simd_target()) {
+#if defined(__x86_64__)
+    case SimdTarget::avx512:
+      return norms6_avx512(X, count, a, o, n3);
+    case SimdTarget::avx2:
+      return norms6_avx2(X, count, a, o, n3);
+#endif
+    default:
+      return norms6_sse2(X, count, a, o, n3);
+  }
+}
+
+void extremes_simd(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le) {
+  switch (simd_target()) {
+#if defined(__x86_64__)
+    case SimdTarget::avx512:
+      return extremes_avx512(x, n, threshold, lo, hi, count_le);
+    case SimdTarget::avx2:
+      return extremes_avx2(x, n, threshold, lo, hi, count_le);
+#endif
+    default:
+      return extremes_sse2(x, n, threshold, lo, hi, count_le);
   }
 }
 

@@ -225,7 +225,27 @@ struct Kern {
   // out (6 x count, column j at out + 6 j) = J (6 x m, column-major) times E (m x count,
   // parameter-major: E[k * ldE + j]). Each output is sum_k J(r, k) E(k, j) added in order
   // k = 0, 1, ... (lanes are samples), so it does not depend on the target or on count.
-  static void linear6_n(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out) {
+  // With a and o not null, also a[j] = norm3(out(0:3, j)), o[j] = norm3(out(3:6, j)) from the sums
+  // in the lanes (as norms6_n computes them: the same bits).
+  static __attribute__((always_inline)) inline void norms_of(const vd* acc, const double* out, double* a, double* o,
+                                                             double (*norm3)(const double*)) {
+    const vd sa = acc[0] * acc[0] + acc[1] * acc[1] + acc[2] * acc[2];
+    const vd so = acc[3] * acc[3] + acc[4] * acc[4] + acc[5] * acc[5];
+    const vd na = vsqrt(sa), no = vsqrt(so);
+    std::memcpy(a, &na, sizeof na);
+    std::memcpy(o, &no, sizeof no);
+    const vi bad = ~((sa > D(0x1p-960)) & (sa < D(0x1p960)) & (so > D(0x1p-960)) & (so < D(0x1p960)));
+    bool any = false;
+    for (int q = 0; q < W; ++q) any |= bad[q] != 0;
+    if (any)
+      for (int q = 0; q < W; ++q) {
+        a[q] = norm3(out + 6 * q);
+        o[q] = norm3(out + 6 * q + 3);
+      }
+  }
+
+  static void linear6_n(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                        double* a = nullptr, double* o = nullptr, double (*norm3)(const double*) = nullptr) {
     std::size_t j = 0;
     for (; j + 2 * W <= count; j += 2 * W) {  // two vectors of samples: twelve independent sums
       vd acc[6], acc2[6];
@@ -245,6 +265,10 @@ struct Kern {
           out[6 * (j + q) + r] = acc[r][q];
           out[6 * (j + W + q) + r] = acc2[r][q];
         }
+      if (a != nullptr) {
+        norms_of(acc, out + 6 * j, a + j, o + j, norm3);
+        norms_of(acc2, out + 6 * (j + W), a + j + W, o + j + W, norm3);
+      }
     }
     for (; j + W <= count; j += W) {
       vd acc[6];
@@ -256,6 +280,7 @@ struct Kern {
       }
       for (int q = 0; q < W; ++q)
         for (int r = 0; r < 6; ++r) out[6 * (j + q) + r] = acc[r][q];
+      if (a != nullptr) norms_of(acc, out + 6 * j, a + j, o + j, norm3);
     }
     for (; j < count; ++j) {  // the tail: the same operations, one sample at a time
       double acc[6] = {0, 0, 0, 0, 0, 0};
@@ -264,7 +289,73 @@ struct Kern {
         for (int r = 0; r < 6; ++r) acc[r] = acc[r] + J[6 * k + r] * e;
       }
       for (int r = 0; r < 6; ++r) out[6 * j + r] = acc[r];
+      if (a != nullptr) {
+        a[j] = norm3(out + 6 * j);
+        o[j] = norm3(out + 6 * j + 3);
+      }
     }
+  }
+
+  // The norms of the Monte Carlo outputs (6 x count, column-major): a[j] = |X(0:3, j)|,
+  // o[j] = |X(3:6, j)| as detail::norm3 computes them (the same sum of squares in the same
+  // order and a correctly rounded sqrt; a lane whose sum of squares is outside
+  // (2^-960, 2^960) takes norm3's scaled formula). Then the extremes and the counts <= the
+  // thresholds of the n values (min, max and counts are exact, so the lanes do not change them).
+  static void norms6_n(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*)) {
+    std::size_t j = 0;
+    for (; j + W <= count; j += W) {
+      vd x[6];
+      for (int r = 0; r < 6; ++r)
+        for (int q = 0; q < W; ++q) x[r][q] = X[6 * (j + q) + r];
+      const vd sa = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+      const vd so = x[3] * x[3] + x[4] * x[4] + x[5] * x[5];
+      const vd na = vsqrt(sa), no = vsqrt(so);
+      std::memcpy(a + j, &na, sizeof na);
+      std::memcpy(o + j, &no, sizeof no);
+      const vi bad = ~((sa > D(0x1p-960)) & (sa < D(0x1p960)) & (so > D(0x1p-960)) & (so < D(0x1p960)));
+      bool any = false;
+      for (int q = 0; q < W; ++q) any |= bad[q] != 0;
+      if (any)
+        for (int q = 0; q < W; ++q) {
+          a[j + q] = norm3(X + 6 * (j + q));
+          o[j + q] = norm3(X + 6 * (j + q) + 3);
+        }
+    }
+    for (; j < count; ++j) {
+      a[j] = norm3(X + 6 * j);
+      o[j] = norm3(X + 6 * j + 3);
+    }
+  }
+
+  static void extremes_n(const double* x, std::size_t n, double threshold, double* lo, double* hi,
+                         std::uint64_t* count_le) {
+    vd vlo = D(*lo), vhi = D(*hi);
+    vi le = vi{};
+    const vd t = D(threshold);
+    std::size_t j = 0;
+    for (; j + W <= n; j += W) {
+      vd v;
+      std::memcpy(&v, x + j, sizeof v);
+      const vu below = (vu)(v < vlo), above = (vu)(v > vhi);
+      vlo = as_d((as_u(v) & below) | (as_u(vlo) & ~below));
+      vhi = as_d((as_u(v) & above) | (as_u(vhi) & ~above));
+      le = le - (v <= t);  // a true comparison is -1 per lane
+    }
+    double l = *lo, h = *hi;
+    std::uint64_t c = 0;
+    for (int q = 0; q < W; ++q) {
+      l = vlo[q] < l ? vlo[q] : l;
+      h = vhi[q] > h ? vhi[q] : h;
+      c += static_cast<std::uint64_t>(le[q]);
+    }
+    for (; j < n; ++j) {
+      l = x[j] < l ? x[j] : l;
+      h = x[j] > h ? x[j] : h;
+      c += x[j] <= threshold ? 1 : 0;
+    }
+    *lo = l;
+    *hi = h;
+    *count_le += c;
   }
 
   // Box-Muller on one vector of pairs (see src/random.cpp for the word layout).

@@ -3,10 +3,13 @@
 // distribution, odd sizes and tails included.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cstring>
+#include <limits>
 #include <random>
 #include <vector>
 
+#include <pkmsens/detail/linear_algebra.hpp>
 #include <pkmsens/detail/philox.hpp>
 #include <pkmsens/detail/random.hpp>
 #include <pkmsens/detail/simd.hpp>
@@ -183,6 +186,65 @@ TEST_CASE("Draws written parameter-major are the sample-major draws, bit for bit
           CHECK(same);
         }
       }
+    }
+  }
+}
+
+TEST_CASE("SIMD targets: the norms and extremes of the engine equal the scalar norm3 and loops", "[simd]") {
+  RestoreTarget restore;
+  const std::size_t n = 203;  // tails on every width
+  std::mt19937_64 gen(11);
+  std::normal_distribution<double> z;
+  std::vector<double> X(6 * n);
+  for (double& x : X) x = z(gen);
+  // Lanes outside the plain formula's range (norm3 then scales): tiny, huge, zero, subnormal.
+  X[6 * 5 + 0] = 1e-300;
+  X[6 * 5 + 1] = 0;
+  X[6 * 5 + 2] = 0;
+  X[6 * 9 + 3] = 1e200;
+  X[6 * 9 + 4] = -3e200;
+  X[6 * 17 + 0] = X[6 * 17 + 1] = X[6 * 17 + 2] = 0;
+  X[6 * 40 + 5] = 4e-320;
+  X[6 * 40 + 3] = X[6 * 40 + 4] = 0;
+  std::vector<double> ra(n), ro(n);
+  for (std::size_t j = 0; j < n; ++j) {
+    ra[j] = detail::norm3(&X[6 * j]);
+    ro[j] = detail::norm3(&X[6 * j + 3]);
+  }
+  // The product with norms: E (m x n, parameter-major) and J (6 x m) at random.
+  const int m = 7;
+  const std::size_t ld = n + 5;
+  std::vector<double> E(m * ld), J(6 * m), out_plain(6 * n), out_norms(6 * n);
+  for (double& e : E) e = z(gen);
+  for (double& j : J) j = z(gen);
+  E[0 * ld + 3] = 1e200;  // a huge output (scaled norm) in sample 3
+  for (SimdTarget t : supported()) {
+    detail::set_simd_target(t);
+    INFO("target " << detail::to_string(t));
+    std::vector<double> a(n), o(n);
+    detail::norms6_simd(X.data(), n, a.data(), o.data());
+    CHECK(same_bits(a.data(), ra.data(), n));
+    CHECK(same_bits(o.data(), ro.data(), n));
+    // Extremes and counts against the plain loop (threshold NaN: no count).
+    for (double thr : {0.0, 1.0, 2.5, std::numeric_limits<double>::quiet_NaN()}) {
+      double lo = std::numeric_limits<double>::infinity(), hi = -lo, elo = lo, ehi = hi;
+      std::uint64_t le = 3, ele = 3;
+      detail::extremes_simd(ra.data(), n, thr, &lo, &hi, &le);
+      for (double v : ra) {
+        elo = std::min(elo, v);
+        ehi = std::max(ehi, v);
+        ele += v <= thr ? 1 : 0;
+      }
+      CHECK(lo == elo);
+      CHECK(hi == ehi);
+      CHECK(le == ele);
+    }
+    detail::linear6_simd(J.data(), m, E.data(), ld, n, out_plain.data());
+    detail::linear6_norms_simd(J.data(), m, E.data(), ld, n, out_norms.data(), a.data(), o.data());
+    CHECK(same_bits(out_plain.data(), out_norms.data(), 6 * n));
+    for (std::size_t j = 0; j < n; ++j) {
+      REQUIRE(a[j] == detail::norm3(&out_plain[6 * j]));
+      REQUIRE(o[j] == detail::norm3(&out_plain[6 * j + 3]));
     }
   }
 }

@@ -25,6 +25,15 @@ void box_muller_simd(const std::uint64_t* a, const std::uint64_t* b, double* z0,
 // out (6 x count, column-major) = J (6 x m, column-major) E (m x count stored parameter-major,
 // E[k * ldE + j]); every output summed over k in order, so independent of target and count.
 void linear6_simd(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
+// linear6_simd, and the norms of its outputs as norms6_simd gives them (a, o: count values).
+void linear6_norms_simd(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                        double* a, double* o);
+// a[j] = norm3(X(0:3, j)), o[j] = norm3(X(3:6, j)) for the count columns of X (6 x count,
+// column-major), bit-identical to detail::norm3 on every target.
+void norms6_simd(const double* X, std::size_t count, double* a, double* o);
+// lo = min(lo, x[j]), hi = max(hi, x[j]), count_le += #{x[j] <= threshold} over the n values
+// (none for a NaN threshold); exact, so the same on every target.
+void extremes_simd(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le);
 // Philox4x64-10 of the counters (c0[q], c1[q], c2, c3), q < n, key (k0, k1): word w of counter q
 // into out[w * n + q], with the current target (vectorised on AVX-512; scalar elsewhere, where
 // the 64 x 64 -> 128-bit multiply of the scalar unit is faster than its emulation).
