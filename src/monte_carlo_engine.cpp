@@ -255,19 +255,27 @@ NormStats finish(const NormAcc& acc, double threshold, double range, int bins, s
   s.hist_edges[bins] = range;
   s.hist_density = Eigen::VectorXd::Zero(bins);
   const double width = range / bins;
-  std::vector<std::uint64_t> coarse(static_cast<std::size_t>(bins), 0);
-  // fine_index ascending: each coarse bin sums a run of entries (in a register).
+  // The coarse counts from the sparse fine histogram without a branch per entry: fine_index is
+  // ascending, so the running total after the last entry of coarse bin cb (the last store to
+  // end[cb] wins) is the cumulative count through cb; empty bins inherit their predecessor's.
+  // cb = fine_index / fine_per_bin by a multiply: exact for fine_index < 2^20 and
+  // fine_per_bin <= 2^14 (F <= 16384 + bins <= 1016384), as (i e) < 2^40 with e <= fine_per_bin.
+  const std::uint64_t magic = (std::uint64_t(1) << 40) / fine_per_bin + 1;
+  std::vector<std::uint64_t> coarse(static_cast<std::size_t>(bins) + 1, 0);  // coarse[cb + 1]: through cb
+  std::uint64_t* end = coarse.data() + 1;
   const std::size_t nnz = s.fine_index.size();
-  std::size_t k = 0;
-  for (std::size_t cb = 0; cb < coarse.size() && k < nnz; ++cb) {
-    const std::size_t end = (cb + 1) * fine_per_bin;
-    std::uint64_t c = 0;
-    while (k < nnz && s.fine_index[k] < end) c += s.fine_count[k++];
-    coarse[cb] = c;
+  const std::uint32_t* fi = s.fine_index.data();
+  const std::uint64_t* fc = s.fine_count.data();
+  std::uint64_t total = 0;
+  for (std::size_t k = 0; k < nnz; ++k) {
+    total += fc[k];
+    end[(static_cast<std::uint64_t>(fi[k]) * magic) >> 40] = total;
   }
+  for (int b = 0; b < bins; ++b) end[b] = std::max(end[b], end[b - 1]);
+  for (int b = bins - 1; b >= 0; --b) end[b] -= end[b - 1];  // now the counts of the bins
   if (acc.n > 0)
     for (int b = 0; b < bins; ++b)
-      s.hist_density[b] = static_cast<double>(coarse[static_cast<std::size_t>(b)]) / (n * width);
+      s.hist_density[b] = static_cast<double>(end[b]) / (n * width);
   return s;
 }
 

@@ -743,3 +743,46 @@ TEST_CASE("mc: a batch reports the pose of an error, and stops on cancel", "[mon
   for (const auto& x : r) not_run += (x.cancelled && x.n == 0) ? 1 : 0;
   CHECK(not_run >= 40);
 }
+
+TEST_CASE("Monte Carlo: the coarse histogram is the recount of the kept samples' norms", "[mc]") {
+  // For bin counts whose fine bins per coarse bin differ (16384 / bins rounded up, down to 1),
+  // on one thread (the sparse histogram from the bit set) and two (from the merged counts).
+  Mat6X J = Mat6X::Zero(6, 6);
+  J.diagonal() << 1.0, 0.5, 0.25, 2.0, 1.0, 0.5;
+  ErrorSpec spec;
+  spec.tolerance = Eigen::VectorXd::Constant(6, 0.3);
+  const GaussianModel g(J, spec);
+  for (int bins : {1, 7, 200, 999, 16384, 16385, 1000000})
+    for (int threads : {1, 2}) {
+      MonteCarloOptions o;
+      o.n = 30000;
+      o.seed = 4;
+      o.threads = threads;
+      o.bins = bins;
+      o.keep_samples = true;
+      o.histogram_range[0] = 0.35;  // some samples overflow
+      o.histogram_range[1] = 0.8;
+      const MonteCarloResult r = run_monte_carlo(g, o);
+      for (int which = 0; which < 2; ++which) {
+        const NormStats& s = which == 0 ? r.position : r.orientation;
+        // The coarse bin of a norm: its fine bin (as the engine bins it) divided by the fine
+        // bins per coarse bin, by integer division.
+        const std::size_t per = s.fine_bins / static_cast<std::size_t>(bins);
+        REQUIRE(per * static_cast<std::size_t>(bins) == s.fine_bins);
+        std::vector<std::uint64_t> expect(static_cast<std::size_t>(bins), 0);
+        for (Eigen::Index j = 0; j < r.samples.cols(); ++j) {
+          const double x = r.samples.col(j).segment<3>(3 * which).norm();
+          if (x > s.range) continue;
+          const double f = x * (static_cast<double>(s.fine_bins) / s.range);
+          ++expect[std::min(static_cast<std::size_t>(f), s.fine_bins - 1) / per];
+        }
+        INFO("bins = " << bins << ", threads = " << threads << ", norm " << which);
+        REQUIRE(s.hist_density.size() == bins);
+        const double width = s.range / bins;
+        Eigen::VectorXd density(bins);
+        for (int b = 0; b < bins; ++b)
+          density[b] = static_cast<double>(expect[static_cast<std::size_t>(b)]) / (static_cast<double>(s.n_ok) * width);
+        REQUIRE((s.hist_density.array() == density.array()).all());
+      }
+    }
+}
