@@ -98,7 +98,24 @@ namespace {
 std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const std::vector<Vec3>& poses,
                                           const Tolerances& tolerances, MonteCarloOptions options) {
   std::vector<MonteCarloResult> results(poses.size());
-  if (poses.empty()) return results;
+  std::vector<char> ran(poses.size(), 0);
+  monte_carlo(machine, poses, tolerances, std::move(options), [&](std::size_t k, MonteCarloResult&& r) {
+    results[k] = std::move(r);
+    ran[k] = 1;
+  });
+  for (std::size_t k = 0; k < poses.size(); ++k)
+    if (!ran[k]) results[k].cancelled = true;  // not run: the batch was cancelled before it
+  return results;
+}
+
+void monte_carlo(const Machine& machine, const std::vector<Vec3>& poses, const Tolerances& tolerances,
+                 MonteCarloOptions options, const MonteCarloSink& sink) {
+  if (poses.empty()) return;
+  std::mutex sink_mu;  // one sink call at a time
+  auto give = [&](std::size_t k, MonteCarloResult&& r) {
+    std::lock_guard<std::mutex> lock(sink_mu);
+    sink(k, std::move(r));
+  };
   // The options are checked once, before any pose (an error there is not a pose's).
   {
     MonteCarloOptions check = options;
@@ -121,17 +138,17 @@ std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const std::vec
           return progress(offset + done, total);
         };
       }
+      MonteCarloResult r;
       try {
-        results[k] = monte_carlo(machine, poses[k], tolerances, options);
+        r = monte_carlo(machine, poses[k], tolerances, options);
       } catch (const InvalidArgument&) {
         rethrow_at_pose(k);
       }
-      if (results[k].cancelled) {
-        for (std::size_t j = k + 1; j < poses.size(); ++j) results[j].cancelled = true;
-        break;
-      }
+      const bool cancelled = r.cancelled;
+      give(k, std::move(r));
+      if (cancelled) break;
     }
-    return results;
+    return;
   }
   options.threads = 1;
   T = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(T), poses.size()));
@@ -142,12 +159,11 @@ std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const std::vec
   std::exception_ptr error;
   std::size_t error_pose = 0;
   bool cancelled = false;
-  std::vector<char> ran(poses.size(), 0);
-  // Runs pose k; false (and the stop flag set) if it threw: the lowest such pose is reported.
+  // Runs pose k; false (and the stop flag set) if it or the sink threw: the lowest such pose is
+  // reported.
   auto run_pose = [&](std::size_t k) {
     try {
-      results[k] = monte_carlo(machine, poses[k], tolerances, options);
-      ran[k] = 1;
+      give(k, monte_carlo(machine, poses[k], tolerances, options));
     } catch (...) {
       std::lock_guard<std::mutex> lock(mu);
       if (!error || k < error_pose) {
@@ -205,11 +221,7 @@ std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const std::vec
       rethrow_at_pose(error_pose);
     }
   }
-  if (cancelled)
-    for (std::size_t k = 0; k < poses.size(); ++k)
-      if (!ran[k]) results[k].cancelled = true;
   if (progress && !cancelled) progress(done.load(), total);
-  return results;
 }
 
 }  // namespace pkmsens

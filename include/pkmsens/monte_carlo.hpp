@@ -164,4 +164,13 @@ MonteCarloResult monte_carlo(const Machine& machine, const Vec3& p, const Tolera
 std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const std::vector<Vec3>& poses,
                                           const Tolerances& tolerances, MonteCarloOptions options);
 
+// The same batch, each result handed over as soon as its pose is done: sink(k, result) for
+// poses[k], one call at a time (never concurrently, from whichever thread ran the pose), in no
+// particular order; a pose not run (cancelled) is not passed. A batch whose results are
+// consumed as they come (converted, reduced to a map) then needs no memory for all of them.
+// An exception thrown by sink stops the batch and is rethrown.
+using MonteCarloSink = std::function<void(std::size_t k, MonteCarloResult&& result)>;
+void monte_carlo(const Machine& machine, const std::vector<Vec3>& poses, const Tolerances& tolerances,
+                 MonteCarloOptions options, const MonteCarloSink& sink);
+
 }  // namespace pkmsens

@@ -508,18 +508,18 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         tail = (bool(gaussian_shortcut), ranges, first_sample)
         try:
             if single:
-                raws = [_core.monte_carlo(self._core, P[0], *args, *tail)]
+                states = [_core.monte_carlo(self._core, P[0], *args, *tail).state]
             else:
                 # One call for the batch: the set-up is shared and short runs go a pose per thread
                 # (each result the same as its pose's own run); errors name the pose, "p[k]: ".
-                raws = _core.monte_carlo_batch(self._core, P, *args, *tail)
+                states = _core.monte_carlo_batch(self._core, P, *args, *tail)
         finally:
             if bar is not None:
                 bar.close()
         results = []
         gaussian_shortcut = bool(gaussian_shortcut)
-        for k, raw in enumerate(raws):
-            res = MonteCarloResult._from_core(raw, model, P[k].copy(), tol, seed, bins, gaussian_shortcut)
+        for k, state in enumerate(states):
+            res = MonteCarloResult._from_state(state, model, P[k].copy(), tol, seed, bins, gaussian_shortcut)
             if res.n_ok == 0 or res.n_failed:
                 where = "" if single else f"p[{k}]: "
                 if res.n_ok == 0:

@@ -185,13 +185,13 @@ class MonteCarloResult:
 
     # ---- construction ----
     @classmethod
-    def _from_core(
-        cls, raw, model: str, pose: np.ndarray, tol, seed: int, bins: int, gaussian_shortcut: bool
+    def _from_state(
+        cls, state: tuple, model: str, pose: np.ndarray, tol, seed: int, bins: int, gaussian_shortcut: bool
     ) -> MonteCarloResult:
-        """From a core MonteCarloResult (its state: one call into the core for all of it); pose is
+        """From a core MonteCarloResult's state (one call into the core for all of it); pose is
         kept as given (the caller passes a copy)."""
         (first, n, n_ok, n_failed, failed, threads, cancelled, working_bytes, samples, thresholds, ranges, pos,
-         ori) = raw.state  # fmt: skip
+         ori) = state  # fmt: skip
         return cls(
             model=model,
             pose=pose,

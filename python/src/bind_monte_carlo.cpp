@@ -233,15 +233,23 @@ void bind_monte_carlo(py::module_& m) {
         bool interrupted = false;
         // From the calling thread, with the samples done over the whole batch.
         opt.progress = python_progress(progress, interrupted);
-        std::vector<MonteCarloResult> results;
+        // Each result becomes its state tuple as soon as it is done, so the C++ results are
+        // never all held at once (their memory is reused from pose to pose).
+        py::list states(poses.size());
+        for (std::size_t k = 0; k < poses.size(); ++k) states[k] = py::none();
         {
           py::gil_scoped_release release;
-          results = monte_carlo(machine, poses, tol, opt);
+          monte_carlo(machine, poses, tol, opt, [&states](std::size_t k, MonteCarloResult&& r) {
+            py::gil_scoped_acquire gil;
+            states[k] = result_state(r);
+          });
         }
         if (interrupted) throw py::error_already_set();
-        return results;
+        return states;
       },
-      "The Monte Carlo at every row of P (N x 3) in one call: results[k] is monte_carlo at P[k].", py::arg("machine"),
+      "The Monte Carlo at every row of P (N x 3) in one call: element k is the state of monte_carlo at P[k] "
+      "(MonteCarloResult.state; None for a pose not run).",
+      py::arg("machine"),
       py::arg("P"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"), py::arg("parameters"),
       py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"), py::arg("position"), py::arg("orientation"),
       py::arg("bins"), py::arg("keep_samples"), py::arg("progress"), py::arg("gaussian_shortcut"),
