@@ -15,6 +15,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <condition_variable>
 #include <exception>
 #include <limits>
@@ -136,6 +137,7 @@ struct alignas(128) ThreadState {
   // Per block: the norms of the good samples, and the exact sums of the block by exponent.
   double a[kEvalBlock], o[kEvalBlock];
   detail::ExactSumBlock block_sum[4];  // position, position^2, orientation, orientation^2
+  std::uint32_t slow[kEvalBlock];       // the indices of a block's values left to block_sum
   void reset(std::size_t F, bool keep) {
     pos.reset(F);
     ori.reset(F);
@@ -185,6 +187,49 @@ void detail::validate_monte_carlo_options(const MonteCarloOptions& o) {
 }
 
 namespace {
+
+int biased_exponent(double x) {
+  std::uint64_t bits;
+  std::memcpy(&bits, &x, sizeof bits);
+  return static_cast<int>((bits >> 52) & 0x7ff);
+}
+
+// Adds y = x[j] scale and y^2 (j < n <= kEvalBlock, x >= 0 and every y^2 finite, x <= max) to
+// the exact sums: the values within 2^11 of the largest exponent (of max scale, of its square)
+// as integers by detail::exact_sums_simd, the others (rare: a norm below 2^-11 of the largest
+// one, or 2^-5.5 for the squares) through the exponent buckets. All exact: the same sums as
+// adding every value alone.
+void exact_sum_block(const double* x, int n, double scale, double max, detail::ExactSum& sum,
+                     detail::ExactSum& sum_squares, detail::ExactSumBlock& b1, detail::ExactSumBlock& b2,
+                     std::uint32_t* slow) {
+  if (n <= 0) return;
+  const double ym = max * scale;
+  const int e1 = std::max(biased_exponent(ym) - 11, 1), e2 = std::max(biased_exponent(ym * ym) - 11, 1);
+  if (e2 > 2000 || e1 > 2000) {  // values near the top of the double range: buckets only
+    for (int k = 0; k < n; ++k) {
+      const double y = x[k] * scale;
+      b1.add(y);
+      b2.add(y * y);
+    }
+  } else {
+    std::uint64_t sums[4];
+    std::size_t nslow = 0;
+    detail::exact_sums_simd(x, static_cast<std::size_t>(n), scale, e1, e2, sums, slow, &nslow);
+    sum.add_integer_unnormalized(sums[0], e1 - 1);
+    sum.add_integer_unnormalized(sums[1], e1 - 1 + 32);
+    sum.note_added(2);
+    sum_squares.add_integer_unnormalized(sums[2], e2 - 1);
+    sum_squares.add_integer_unnormalized(sums[3], e2 - 1 + 32);
+    sum_squares.note_added(2);
+    for (std::size_t k = 0; k < nslow; ++k) {  // what the kernel left: the same test per stream
+      const double y = x[slow[k]] * scale, y2 = y * y;
+      if (y != 0 && biased_exponent(y) < e1) b1.add(y);
+      if (y2 != 0 && biased_exponent(y2) < e2) b2.add(y2);
+    }
+  }
+  b1.flush(sum);
+  b2.flush(sum_squares);
+}
 
 NormStats finish(const NormAcc& acc, double threshold, double range, int bins, std::size_t fine_per_bin, double inv_w) {
   NormStats s;
@@ -409,20 +454,17 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
             if (st.failed.size() < kMaxFailedIndices) st.failed.push_back(bfirst + static_cast<std::uint64_t>(j));
             if (keep) out.col(j).setConstant(kNaN);
           }
-          // Pass 2: exact sums, one integer addition per value (flushed once per block).
-          detail::ExactSumBlock* bsum = st.block_sum;
-          for (int k = 0; k < nv; ++k) {
-            const double as = A[k] * scale_p, os = O[k] * scale_o;
-            bsum[0].add(as);
-            bsum[1].add(as * as);
-            bsum[2].add(os);
-            bsum[3].add(os * os);
-          }
-          bsum[0].flush(st.pos.sum);
-          bsum[1].flush(st.pos.sum_squares);
-          bsum[2].flush(st.ori.sum);
-          bsum[3].flush(st.ori.sum_squares);
-          // Pass 3: the fine histograms, their last count being the overflow (norm > range).
+          // Pass 2: counts below the thresholds (none for a NaN threshold) and extremes.
+          detail::extremes_simd(A, static_cast<std::size_t>(nv), thr_p, &st.pos.min, &st.pos.max, &st.pos.count_le);
+          detail::extremes_simd(O, static_cast<std::size_t>(nv), thr_o, &st.ori.min, &st.ori.max, &st.ori.count_le);
+          // Pass 3: exact sums of the norms and their squares (scaled by powers of two, exact),
+          // vectorised as integers relative to the largest exponent so far (exact_sum_block),
+          // the rare small values one integer addition each in buckets by exponent.
+          exact_sum_block(A, nv, scale_p, st.pos.max, st.pos.sum, st.pos.sum_squares, st.block_sum[0],
+                          st.block_sum[1], st.slow);
+          exact_sum_block(O, nv, scale_o, st.ori.max, st.ori.sum, st.ori.sum_squares, st.block_sum[2],
+                          st.block_sum[3], st.slow);
+          // Pass 4: the fine histograms, their last count being the overflow (norm > range).
           // A bin's first count also records the bin (the sparse histogram of a short run is
           // then built without a pass over all F bins).
           std::uint64_t* hp = st.pos.hist.data();
@@ -440,9 +482,6 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
             tp[bp >> 6] |= std::uint64_t(1) << (bp & 63);
             to[bo >> 6] |= std::uint64_t(1) << (bo & 63);
           }
-          // Pass 4: counts below the thresholds (none for a NaN threshold) and extremes.
-          detail::extremes_simd(A, static_cast<std::size_t>(nv), thr_p, &st.pos.min, &st.pos.max, &st.pos.count_le);
-          detail::extremes_simd(O, static_cast<std::size_t>(nv), thr_o, &st.ori.min, &st.ori.max, &st.ori.count_le);
           const std::uint64_t nok = static_cast<std::uint64_t>(nv);
           st.pos.n += nok;
           st.ori.n += nok;

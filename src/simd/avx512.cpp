@@ -49,6 +49,10 @@ void norms6_avx512(const double* X, std::size_t count, double* a, double* o, dou
   avx512::Kern<8>::norms6_n(X, count, a, o, norm3);
 }
 
+void exact_sums_avx512(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums, std::uint32_t* slow, std::size_t* nslow) {
+  avx512::Kern<8>::exact_sums_n(x, n, scale, e1, e2, sums, slow, nslow);
+}
+
 void extremes_avx512(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le) {
   avx512::Kern<8>::extremes_n(x, n, threshold, lo, hi, count_le);
 }

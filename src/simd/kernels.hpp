@@ -358,6 +358,67 @@ struct Kern {
     *count_le += c;
   }
 
+  // Exact sums of y = x[j] * scale and of y * y over the n values (x >= 0, finite, y * y finite),
+  // for the values whose biased binary exponent is >= e1 (y) or >= e2 (y * y), e1, e2 >= 1 and
+  // each at least the largest exponent - 11: such a value is m 2^(e - 1) 2^-1074 with m < 2^53,
+  // so m 2^(e - e0) < 2^64 and the sum is (lo + 2^32 hi) 2^(e0 - 1) 2^-1074, lo and hi the sums
+  // of its 32-bit halves (< 2^43 for n <= 2048). sums = {lo(y), hi(y), lo(y^2), hi(y^2)}. Zeros
+  // add nothing; the indices of the values with a smaller exponent in either stream (or a
+  // subnormal) go to slow[0 .. *nslow), ascending, for the caller to add otherwise. Integer
+  // sums: the lanes and their order do not change them.
+  static __attribute__((always_inline)) inline void exact_part(vd y, vi e0, vu& lo, vu& hi, vi& bad) {
+    const vu bits = as_u(y) & U(0x7fffffffffffffffULL);
+    const vi e = (vi)(bits >> 52);
+    const vi fast = e >= e0;
+    const vi zero = (vi)bits == (vi)U(0);
+    const vu m = (bits & U(0x000fffffffffffffULL)) | U(0x0010000000000000ULL);
+    const vu sh = (vu)((e - e0) & fast);
+    const vu v = (m << sh) & (vu)fast;
+    lo += v & U(0xffffffffULL);
+    hi += v >> 32;
+    bad |= ~fast & ~zero;
+  }
+
+  static void exact_sums_n(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
+                           std::uint32_t* slow, std::size_t* nslow) {
+    vu lo1 = U(0), hi1 = U(0), lo2 = U(0), hi2 = U(0);
+    const vi E1 = (vi)U(static_cast<std::uint64_t>(e1)), E2 = (vi)U(static_cast<std::uint64_t>(e2));
+    std::size_t ns = 0;
+    std::size_t j = 0;
+    for (; j + W <= n; j += W) {
+      vd v;
+      std::memcpy(&v, x + j, sizeof v);
+      const vd y = v * D(scale);
+      vi bad = (vi)U(0);
+      exact_part(y, E1, lo1, hi1, bad);
+      exact_part(y * y, E2, lo2, hi2, bad);
+      bool any = false;
+      for (int q = 0; q < W; ++q) any |= bad[q] != 0;
+      if (any)
+        for (int q = 0; q < W; ++q)
+          if (bad[q] != 0) slow[ns++] = static_cast<std::uint32_t>(j + q);
+    }
+    if (j < n) {  // the tail, padded with zeros (which add nothing)
+      vd v = D(0.0);
+      for (std::size_t q = 0; j + q < n; ++q) v[q] = x[j + q];
+      const vd y = v * D(scale);
+      vi bad = (vi)U(0);
+      exact_part(y, E1, lo1, hi1, bad);
+      exact_part(y * y, E2, lo2, hi2, bad);
+      for (std::size_t q = 0; j + q < n; ++q)
+        if (bad[q] != 0) slow[ns++] = static_cast<std::uint32_t>(j + q);
+    }
+    std::uint64_t s[4] = {0, 0, 0, 0};
+    for (int q = 0; q < W; ++q) {
+      s[0] += lo1[q];
+      s[1] += hi1[q];
+      s[2] += lo2[q];
+      s[3] += hi2[q];
+    }
+    for (int k = 0; k < 4; ++k) sums[k] = s[k];
+    *nslow = ns;
+  }
+
   // Box-Muller on one vector of pairs (see src/random.cpp for the word layout).
   static __attribute__((always_inline)) inline void box_muller(vu a, vu b, vd& z0, vd& z1) {
     const vd hi = u52_to_d(a >> 32);

@@ -10,6 +10,10 @@
 #include <vector>
 
 #include <pkmsens/detail/exact_sum.hpp>
+#include <pkmsens/detail/linear_algebra.hpp>
+#include <pkmsens/detail/simd.hpp>
+#include <pkmsens/monte_carlo.hpp>
+#include <pkmsens/sample_models.hpp>
 
 using pkmsens::detail::ExactSum;
 using pkmsens::detail::ExactSumBlock;
@@ -72,4 +76,51 @@ TEST_CASE("ExactSumBlock: every exponent, the same sum as one-by-one ExactSum ad
     INFO("block " << block);
     CHECK(block_sum(xs, block) == one);
   }
+}
+
+// The engine's vectorised sums (integers relative to the largest exponent, the small values
+// through buckets) against one-by-one ExactSum additions of the kept samples' scaled norms and
+// their squares, on every SIMD target: norms spread over 40 binary orders of magnitude (most of
+// them far below the largest: the slow path), zeros, and a run whose largest norm comes late.
+TEST_CASE("Monte Carlo engine: exact sums of norms equal one-by-one ExactSum additions", "[exact_sum]") {
+  using namespace pkmsens;
+  ErrorSpec spec;
+  spec.tolerance = Eigen::VectorXd::Constant(3, 1.0);
+  spec.distribution = Distribution::uniform;
+  const FunctionModel model(spec, [](const double* e, double* out) {
+    const double scale = std::ldexp(1.0, static_cast<int>(std::floor(20 * e[0])));  // 2^-20 .. 2^19
+    for (int r = 0; r < 3; ++r) out[r] = scale * e[r];
+    const bool zero = e[1] > 0.8;  // about 10 % exact zeros
+    for (int r = 3; r < 6; ++r) out[r] = zero ? 0.0 : e[2] * 1e-3 * (r - 2);
+    return true;
+  });
+  const detail::SimdTarget saved = detail::simd_target();
+  for (detail::SimdTarget t : {detail::SimdTarget::sse2, detail::SimdTarget::avx2, detail::SimdTarget::avx512}) {
+    if (!detail::simd_supported(t)) continue;
+    detail::set_simd_target(t);
+    for (std::uint64_t n : {1ull, 5ull, 3000ull, 20000ull}) {
+      MonteCarloOptions o;
+      o.n = n;
+      o.seed = 21;
+      o.threads = 2;
+      o.keep_samples = true;
+      o.histogram_range[0] = 3.0;
+      o.histogram_range[1] = 0.01;
+      const MonteCarloResult r = run_monte_carlo(model, o);
+      for (int which = 0; which < 2; ++which) {
+        const NormStats& s = which == 0 ? r.position : r.orientation;
+        const double scale = std::ldexp(1.0, -s.scale_exp);
+        ExactSum ref, ref_sq;
+        for (Eigen::Index j = 0; j < r.samples.cols(); ++j) {
+          const double y = detail::norm3(r.samples.col(j).data() + 3 * which) * scale;
+          ref.add(y);
+          ref_sq.add(y * y);
+        }
+        INFO("target " << detail::to_string(t) << ", n = " << n << ", norm " << which);
+        REQUIRE(s.sum == ref);
+        REQUIRE(s.sum_squares == ref_sq);
+      }
+    }
+  }
+  detail::set_simd_target(saved);
 }

@@ -34,6 +34,11 @@ void norms6_simd(const double* X, std::size_t count, double* a, double* o);
 // lo = min(lo, x[j]), hi = max(hi, x[j]), count_le += #{x[j] <= threshold} over the n values
 // (none for a NaN threshold); exact, so the same on every target.
 void extremes_simd(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le);
+// The exact sums of y = x[j] scale and y^2 for the values of biased exponent >= e1 (y), >= e2
+// (y^2), as integers sums = {lo(y), hi(y), lo(y^2), hi(y^2)}: sum = (lo + 2^32 hi) 2^(e - 1)
+// 2^-1074 for e = e1, e2 (>= 1, each at least the largest exponent of its stream - 11,
+// n <= 2048). The indices of the other nonzero values go to slow (ascending, *nslow of them).
+void exact_sums_simd(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums, std::uint32_t* slow, std::size_t* nslow);
 // Philox4x64-10 of the counters (c0[q], c1[q], c2, c3), q < n, key (k0, k1): word w of counter q
 // into out[w * n + q], with the current target (vectorised on AVX-512; scalar elsewhere, where
 // the 64 x 64 -> 128-bit multiply of the scalar unit is faster than its emulation).
