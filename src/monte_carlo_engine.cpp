@@ -418,7 +418,9 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
                                        : Eigen::Ref<Mat6X>(st.out.leftCols(bc));
           double* A = st.a;
           double* O = st.o;
-          const bool have_norms = model.evaluate_with_norms(options.seed, bfirst, bc, out, ok, A, O);
+          // The outputs are written only when kept (or when the model has no norms of its own).
+          const bool have_norms =
+              model.evaluate_norms(options.seed, bfirst, bc, keep ? out.data() : nullptr, ok, A, O);
           if (!have_norms) model.evaluate(options.seed, bfirst, bc, out, ok);
           // Pass 1: the norms of the good samples (a failed sample's outputs are never read:
           // they may be anything); a sample whose norm or its square is not finite fails too.
@@ -426,7 +428,8 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
           // The norms vectorised (from the model, or detail::norms6_simd: the same bits as
           // norm3): when every sample is good, they are already in place; otherwise the
           // per-sample filter below.
-          bool all_good = have_norms || out.outerStride() == 6;
+          const bool norms_ready = have_norms || out.outerStride() == 6;  // A[j], O[j] of sample j
+          bool all_good = norms_ready;
           if (all_good) {
             if (!have_norms) detail::norms6_simd(out.data(), static_cast<std::size_t>(bc), A, O);
             unsigned bad = 0;
@@ -439,9 +442,9 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
             if (all_good) nv = bc;
           }
           for (int j = 0; j < bc && !all_good; ++j) {
-            if (ok[j]) {
+            if (ok[j]) {  // compacted in place (nv <= j)
               const double* x = out.col(j).data();
-              const double a = detail::norm3(x), o = detail::norm3(x + 3);
+              const double a = norms_ready ? A[j] : detail::norm3(x), o = norms_ready ? O[j] : detail::norm3(x + 3);
               const double as = a * scale_p, os = o * scale_o;  // exact: powers of two
               if (as * as < kInf && os * os < kInf) {
                 A[nv] = a;

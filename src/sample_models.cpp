@@ -31,23 +31,15 @@ double* scratch(std::size_t size) {
   return buf.data();
 }
 
-// out = J E by the fixed-order product (detail::linear6_simd), with the norms of the outputs
-// when a and o are not null.
-void product(const double* J, int m, const double* E, std::size_t ld, int count, Eigen::Ref<Mat6X> out, double* a,
-             double* o) {
+// out = J E by the fixed-order product (detail::linear6_simd), for evaluate().
+void product(const double* J, int m, const double* E, std::size_t ld, int count, Eigen::Ref<Mat6X> out) {
   const std::size_t n = static_cast<std::size_t>(count);
   if (out.outerStride() == 6) {
-    if (a != nullptr)
-      detail::linear6_norms_simd(J, m, E, ld, n, out.data(), a, o);
-    else
-      detail::linear6_simd(J, m, E, ld, n, out.data());
+    detail::linear6_simd(J, m, E, ld, n, out.data());
     return;
   }
   Mat6X tmp(6, count);
-  if (a != nullptr)
-    detail::linear6_norms_simd(J, m, E, ld, n, tmp.data(), a, o);
-  else
-    detail::linear6_simd(J, m, E, ld, n, tmp.data());
+  detail::linear6_simd(J, m, E, ld, n, tmp.data());
   out.leftCols(count) = tmp;
 }
 
@@ -59,22 +51,34 @@ LinearModel::LinearModel(const Mat6X& J6, const ErrorSpec& spec) : J6_(J6), spec
   check_jacobian(J6_, spec_, "LinearModel");
 }
 
-void LinearModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
-                           unsigned char* ok) const {
-  evaluate_with_norms(seed, first, count, out, ok, nullptr, nullptr);
-}
-
-bool LinearModel::evaluate_with_norms(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
-                                      unsigned char* ok, double* a, double* o) const {
-  if (count <= 0) return true;
-  // Parameter-major draws and a fixed-order product (detail::linear6_simd): the output of a
-  // sample does not depend on the block it is evaluated in (runs split anywhere merge exactly).
+// The raw errors of samples [first, first + count), parameter-major (row stride *ld).
+const double* LinearModel::draw(std::uint64_t seed, std::uint64_t first, int count, std::size_t* ld) const {
   const Eigen::Index m = J6_.cols();
   // Row stride padded off powers of two (rows 2 KB apart would share a few L1 sets).
-  const std::size_t ld = static_cast<std::size_t>(count) + 12;
-  double* E = scratch(static_cast<std::size_t>(m) * ld);
-  drawer_.draw_strided(seed, first, count, E, 1, static_cast<Eigen::Index>(ld));
-  product(J6_.data(), static_cast<int>(m), E, ld, count, out, a, o);
+  *ld = static_cast<std::size_t>(count) + 12;
+  double* E = scratch(static_cast<std::size_t>(m) * *ld);
+  drawer_.draw_strided(seed, first, count, E, 1, static_cast<Eigen::Index>(*ld));
+  return E;
+}
+
+void LinearModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
+                           unsigned char* ok) const {
+  if (count <= 0) return;
+  // Parameter-major draws and a fixed-order product (detail::linear6_simd): the output of a
+  // sample does not depend on the block it is evaluated in (runs split anywhere merge exactly).
+  std::size_t ld;
+  const double* E = draw(seed, first, count, &ld);
+  product(J6_.data(), static_cast<int>(J6_.cols()), E, ld, count, out);
+  std::fill(ok, ok + count, static_cast<unsigned char>(1));
+}
+
+bool LinearModel::evaluate_norms(std::uint64_t seed, std::uint64_t first, int count, double* out, unsigned char* ok,
+                                 double* a, double* o) const {
+  if (count <= 0) return true;
+  std::size_t ld;
+  const double* E = draw(seed, first, count, &ld);
+  detail::linear6_norms_simd(J6_.data(), static_cast<int>(J6_.cols()), E, ld, static_cast<std::size_t>(count), out,
+                             a, o);
   std::fill(ok, ok + count, static_cast<unsigned char>(1));
   return true;
 }
@@ -125,19 +129,30 @@ void GaussianModel::factorize(const Mat6& C1, int k) {
   L_ = std::ldexp(1.0, k) * (V * d.cwiseMax(0.0).cwiseSqrt().asDiagonal());
 }
 
-void GaussianModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
-                             unsigned char* ok) const {
-  evaluate_with_norms(seed, first, count, out, ok, nullptr, nullptr);
+// The 6 standard normals of samples [first, first + count), parameter-major (row stride *ld).
+const double* GaussianModel::draw(std::uint64_t seed, std::uint64_t first, int count, std::size_t* ld) const {
+  *ld = static_cast<std::size_t>(count) + 12;
+  double* Z = scratch(6 * *ld);
+  detail::draw_normals_rows(6, seed, first, count, Z, *ld);
+  return Z;
 }
 
-bool GaussianModel::evaluate_with_norms(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
-                                        unsigned char* ok, double* a, double* o) const {
-  if (count <= 0) return true;
+void GaussianModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
+                             unsigned char* ok) const {
+  if (count <= 0) return;
   // The 6 normals of each sample parameter-major, then out = L z by the fixed-order product.
-  const std::size_t ld = static_cast<std::size_t>(count) + 12;
-  double* Z = scratch(6 * ld);
-  detail::draw_normals_rows(6, seed, first, count, Z, ld);
-  product(L_.data(), 6, Z, ld, count, out, a, o);
+  std::size_t ld;
+  const double* Z = draw(seed, first, count, &ld);
+  product(L_.data(), 6, Z, ld, count, out);
+  std::fill(ok, ok + count, static_cast<unsigned char>(1));
+}
+
+bool GaussianModel::evaluate_norms(std::uint64_t seed, std::uint64_t first, int count, double* out, unsigned char* ok,
+                                   double* a, double* o) const {
+  if (count <= 0) return true;
+  std::size_t ld;
+  const double* Z = draw(seed, first, count, &ld);
+  detail::linear6_norms_simd(L_.data(), 6, Z, ld, static_cast<std::size_t>(count), out, a, o);
   std::fill(ok, ok + count, static_cast<unsigned char>(1));
   return true;
 }

@@ -5,6 +5,7 @@
 // (docs/math.md#gaussian-shortcut) and a model around any function (e.g. the exact model).
 //
 // All bad inputs throw pkmsens::InvalidArgument (see errors.hpp).
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 
@@ -24,11 +25,13 @@ class SampleModel {
   virtual ~SampleModel() = default;
   virtual void evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
                         unsigned char* ok) const = 0;
-  // Optional, for speed: evaluate() that also writes the norms a[j] = |dp| and o[j] = |dtheta|
-  // of every sample, computed as the engine would (detail::norm3); returns false, without doing
-  // anything, when the model does not provide it (the default). The linear models do.
-  virtual bool evaluate_with_norms(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
-                                   unsigned char* ok, double* a, double* o) const {
+  // Optional, for speed: the samples' norms a[j] = |dp| and o[j] = |dtheta| (count each, as the
+  // engine computes them: detail::norm3) and ok, and the outputs too when out is not null
+  // (6 x count, column-major, contiguous). Returns false, without doing anything, when the model
+  // does not provide it (the default); the linear models do, and skip the outputs the engine
+  // does not keep.
+  virtual bool evaluate_norms(std::uint64_t seed, std::uint64_t first, int count, double* out, unsigned char* ok,
+                              double* a, double* o) const {
     (void)seed, (void)first, (void)count, (void)out, (void)ok, (void)a, (void)o;
     return false;
   }
@@ -41,12 +44,13 @@ class LinearModel : public SampleModel {
   LinearModel(const Mat6X& J6, const ErrorSpec& spec);
   void evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
                 unsigned char* ok) const override;
-  bool evaluate_with_norms(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
-                           unsigned char* ok, double* a, double* o) const override;
+  bool evaluate_norms(std::uint64_t seed, std::uint64_t first, int count, double* out, unsigned char* ok, double* a,
+                      double* o) const override;
   const Mat6X& jacobian() const { return J6_; }
   const ErrorSpec& spec() const { return spec_; }
 
  private:
+  const double* draw(std::uint64_t seed, std::uint64_t first, int count, std::size_t* ld) const;
   Mat6X J6_;
   ErrorSpec spec_;
   detail::ErrorDrawer drawer_;
@@ -64,13 +68,14 @@ class GaussianModel : public SampleModel {
   static GaussianModel from_covariance(const Mat6& covariance);
   void evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
                 unsigned char* ok) const override;
-  bool evaluate_with_norms(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
-                           unsigned char* ok, double* a, double* o) const override;
+  bool evaluate_norms(std::uint64_t seed, std::uint64_t first, int count, double* out, unsigned char* ok, double* a,
+                      double* o) const override;
   const Mat6& covariance() const { return C_; }
   const Mat6& factor() const { return L_; }
 
  private:
   GaussianModel() = default;
+  const double* draw(std::uint64_t seed, std::uint64_t first, int count, std::size_t* ld) const;
   // L_ = 2^k V sqrt(max(D, 0)) from C1 = V D V^T, where the covariance is 4^k C1.
   void factorize(const Mat6& C1, int k);
   Mat6 C_, L_;

@@ -227,7 +227,7 @@ struct Kern {
   // k = 0, 1, ... (lanes are samples), so it does not depend on the target or on count.
   // With a and o not null, also a[j] = norm3(out(0:3, j)), o[j] = norm3(out(3:6, j)) from the sums
   // in the lanes (as norms6_n computes them: the same bits).
-  static __attribute__((always_inline)) inline void norms_of(const vd* acc, const double* out, double* a, double* o,
+  static __attribute__((always_inline)) inline void norms_of(const vd* acc, double* a, double* o,
                                                              double (*norm3)(const double*)) {
     const vd sa = acc[0] * acc[0] + acc[1] * acc[1] + acc[2] * acc[2];
     const vd so = acc[3] * acc[3] + acc[4] * acc[4] + acc[5] * acc[5];
@@ -239,11 +239,14 @@ struct Kern {
     for (int q = 0; q < W; ++q) any |= bad[q] != 0;
     if (any)
       for (int q = 0; q < W; ++q) {
-        a[q] = norm3(out + 6 * q);
-        o[q] = norm3(out + 6 * q + 3);
+        double x[6];
+        for (int r = 0; r < 6; ++r) x[r] = acc[r][q];
+        a[q] = norm3(x);
+        o[q] = norm3(x + 3);
       }
   }
 
+  // out may be null when a and o are not (the norms only).
   static void linear6_n(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
                         double* a = nullptr, double* o = nullptr, double (*norm3)(const double*) = nullptr) {
     std::size_t j = 0;
@@ -260,14 +263,15 @@ struct Kern {
           acc2[r] = acc2[r] + jr * e2;
         }
       }
-      for (int q = 0; q < W; ++q)
-        for (int r = 0; r < 6; ++r) {
-          out[6 * (j + q) + r] = acc[r][q];
-          out[6 * (j + W + q) + r] = acc2[r][q];
-        }
+      if (out != nullptr)
+        for (int q = 0; q < W; ++q)
+          for (int r = 0; r < 6; ++r) {
+            out[6 * (j + q) + r] = acc[r][q];
+            out[6 * (j + W + q) + r] = acc2[r][q];
+          }
       if (a != nullptr) {
-        norms_of(acc, out + 6 * j, a + j, o + j, norm3);
-        norms_of(acc2, out + 6 * (j + W), a + j + W, o + j + W, norm3);
+        norms_of(acc, a + j, o + j, norm3);
+        norms_of(acc2, a + j + W, o + j + W, norm3);
       }
     }
     for (; j + W <= count; j += W) {
@@ -278,9 +282,10 @@ struct Kern {
         std::memcpy(&e, E + static_cast<std::size_t>(k) * ldE + j, sizeof e);
         for (int r = 0; r < 6; ++r) acc[r] = acc[r] + D(J[6 * k + r]) * e;
       }
-      for (int q = 0; q < W; ++q)
-        for (int r = 0; r < 6; ++r) out[6 * (j + q) + r] = acc[r][q];
-      if (a != nullptr) norms_of(acc, out + 6 * j, a + j, o + j, norm3);
+      if (out != nullptr)
+        for (int q = 0; q < W; ++q)
+          for (int r = 0; r < 6; ++r) out[6 * (j + q) + r] = acc[r][q];
+      if (a != nullptr) norms_of(acc, a + j, o + j, norm3);
     }
     for (; j < count; ++j) {  // the tail: the same operations, one sample at a time
       double acc[6] = {0, 0, 0, 0, 0, 0};
@@ -288,10 +293,11 @@ struct Kern {
         const double e = E[static_cast<std::size_t>(k) * ldE + j];
         for (int r = 0; r < 6; ++r) acc[r] = acc[r] + J[6 * k + r] * e;
       }
-      for (int r = 0; r < 6; ++r) out[6 * j + r] = acc[r];
+      if (out != nullptr)
+        for (int r = 0; r < 6; ++r) out[6 * j + r] = acc[r];
       if (a != nullptr) {
-        a[j] = norm3(out + 6 * j);
-        o[j] = norm3(out + 6 * j + 3);
+        a[j] = norm3(acc);
+        o[j] = norm3(acc + 3);
       }
     }
   }

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 
+#include <pkmsens/detail/linear_algebra.hpp>
 #include <pkmsens/detail/random.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/monte_carlo.hpp>
@@ -785,4 +786,46 @@ TEST_CASE("Monte Carlo: the coarse histogram is the recount of the kept samples'
         REQUIRE((s.hist_density.array() == density.array()).all());
       }
     }
+}
+
+TEST_CASE("mc: a linear model whose outputs overflow fails those samples, kept or not", "[monte_carlo]") {
+  // out = J e with an entry near the top of the double range: the samples whose norm has a
+  // square that is not finite fail. The linear models hand the engine their norms and skip the
+  // outputs it does not keep; the failures and statistics must not depend on keep_samples.
+  const int m = 4;
+  const ErrorSpec s = make_spec(m, Distribution::uniform, 1.0);
+  Mat6X J = Mat6X::Zero(6, m);
+  J(0, 0) = 2e154;  // |dp| ~ 2e154 |e_0|: its square overflows for |e_0| > ~0.67 (about a third)
+  J(1, 1) = 1.0;
+  J(3, 2) = 1.0;
+  J(4, 3) = 1.0;
+  const LinearModel lin(J, s);
+  const std::uint64_t n = 20000;
+  MonteCarloOptions o = base_options(n, 1.0, 2.0);  // range 1: the norms are not scaled
+  o.threads = 2;
+  // Reference: the outputs of evaluate() and the plain norms.
+  Mat6X X(6, static_cast<Eigen::Index>(n));
+  std::vector<unsigned char> ok(n);
+  lin.evaluate(o.seed, 0, static_cast<int>(n), X, ok.data());
+  std::uint64_t failed = 0;
+  for (Eigen::Index j = 0; j < X.cols(); ++j) {
+    const double a = detail::norm3(X.col(j).data());
+    failed += !(a * a < std::numeric_limits<double>::infinity()) ? 1 : 0;
+  }
+  REQUIRE(failed > 1000);
+  REQUIRE(failed < n - 1000);
+  o.keep_samples = false;
+  const MonteCarloResult r = run_monte_carlo(lin, o);
+  o.keep_samples = true;
+  const MonteCarloResult k = run_monte_carlo(lin, o);
+  for (const MonteCarloResult* x : {&r, &k}) {
+    REQUIRE(x->n_failed == failed);
+    REQUIRE(x->n_ok == n - failed);
+  }
+  for (std::uint64_t i : k.failed_indices) REQUIRE(std::isnan(k.samples(0, static_cast<Eigen::Index>(i))));
+  REQUIRE(k.failed_indices == r.failed_indices);
+  REQUIRE(k.position.sum == r.position.sum);
+  REQUIRE(k.position.sum_squares == r.position.sum_squares);
+  REQUIRE(k.position.fine_count == r.position.fine_count);
+  REQUIRE(k.orientation.fine_count == r.orientation.fine_count);
 }

@@ -25,7 +25,8 @@ void box_muller_simd(const std::uint64_t* a, const std::uint64_t* b, double* z0,
 // out (6 x count, column-major) = J (6 x m, column-major) E (m x count stored parameter-major,
 // E[k * ldE + j]); every output summed over k in order, so independent of target and count.
 void linear6_simd(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
-// linear6_simd, and the norms of its outputs as norms6_simd gives them (a, o: count values).
+// linear6_simd, and the norms of its outputs as norms6_simd gives them (a, o: count values);
+// out may be null (the norms only).
 void linear6_norms_simd(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
                         double* a, double* o);
 // a[j] = norm3(X(0:3, j)), o[j] = norm3(X(3:6, j)) for the count columns of X (6 x count,
