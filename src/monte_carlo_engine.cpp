@@ -138,6 +138,7 @@ struct alignas(128) ThreadState {
   double a[kEvalBlock], o[kEvalBlock];
   detail::ExactSumBlock block_sum[4];  // position, position^2, orientation, orientation^2
   std::uint32_t slow[kEvalBlock];       // the indices of a block's values left to block_sum
+  std::uint32_t bin_p[kEvalBlock], bin_o[kEvalBlock];  // the fine bins of a block's norms
   void reset(std::size_t F, bool keep) {
     pos.reset(F);
     ori.reset(F);
@@ -345,7 +346,6 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
   // range (see NormStats::scale_exp, docs/math.md#monte-carlo).
   const double scale_p = std::ldexp(1.0, -std::ilogb(range_p)), scale_o = std::ldexp(1.0, -std::ilogb(range_o));
   const double thr_p = options.position, thr_o = options.orientation;
-  const double Fd = static_cast<double>(F);
   constexpr double kInf = std::numeric_limits<double>::infinity();
   const bool keep = options.keep_samples;
 
@@ -474,12 +474,12 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
           std::uint64_t* ho = st.ori.hist.data();
           std::uint64_t* tp = st.pos.hit.data();
           std::uint64_t* to = st.ori.hit.data();
+          std::uint32_t* BP = st.bin_p;
+          std::uint32_t* BO = st.bin_o;
+          detail::bins_simd(A, static_cast<std::size_t>(nv), inv_wp, range_p, static_cast<std::uint32_t>(F), BP);
+          detail::bins_simd(O, static_cast<std::size_t>(nv), inv_wo, range_o, static_cast<std::uint32_t>(F), BO);
           for (int k = 0; k < nv; ++k) {
-            const double a = A[k], o = O[k];
-            const std::size_t ip = static_cast<std::size_t>(std::min(a * inv_wp, Fd));
-            const std::size_t io = static_cast<std::size_t>(std::min(o * inv_wo, Fd));
-            const std::size_t bp = a > range_p ? F : std::min(ip, F - 1);
-            const std::size_t bo = o > range_o ? F : std::min(io, F - 1);
+            const std::size_t bp = BP[k], bo = BO[k];
             ++hp[bp];
             ++ho[bo];
             tp[bp >> 6] |= std::uint64_t(1) << (bp & 63);

@@ -243,20 +243,21 @@ void for_each_call(int calls, std::uint64_t seed, std::uint64_t first, Eigen::In
 void normals_rows(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index count, double* base, std::size_t ld,
                   const double* scale) {
   const int P = (k + 1) / 2;  // pairs per sample
-  alignas(64) double Z0[256], Z1[256];
+  alignas(64) double Z1[256];
   for_each_call((P + 1) / 2, seed, first, count, [&](std::size_t t0, std::size_t n, int j, const std::uint64_t* W) {
     for (int h = 0; h < 2; ++h) {
       const int pair = 2 * j + h;  // uses words (2h, 2h + 1); normals 2 pair and 2 pair + 1
       if (pair >= P) break;
-      box_muller(W + 2 * h * n, W + (2 * h + 1) * n, Z0, Z1, n);
-      for (int q = 0; q < 2; ++q) {
-        const int r = 2 * pair + q;
-        if (r >= k) break;
-        const double* z = q == 0 ? Z0 : Z1;
-        const double c = scale == nullptr ? 1.0 : scale[r];
-        double* row = base + static_cast<std::size_t>(r) * ld + t0;
-        for (std::size_t s = 0; s < n; ++s) row[s] = c * z[s];
-      }
+      // Straight into the two rows (the second into scratch when k is odd), then scaled in place.
+      double* row0 = base + static_cast<std::size_t>(2 * pair) * ld + t0;
+      double* row1 = 2 * pair + 1 < k ? base + static_cast<std::size_t>(2 * pair + 1) * ld + t0 : Z1;
+      box_muller(W + 2 * h * n, W + (2 * h + 1) * n, row0, row1, n);
+      if (scale != nullptr)
+        for (int q = 0; q < 2 && 2 * pair + q < k; ++q) {
+          const double c = scale[2 * pair + q];
+          double* row = q == 0 ? row0 : row1;
+          for (std::size_t s = 0; s < n; ++s) row[s] = c * row[s];
+        }
     }
   });
 }

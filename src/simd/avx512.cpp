@@ -53,6 +53,10 @@ void exact_sums_avx512(const double* x, std::size_t n, double scale, int e1, int
   avx512::Kern<8>::exact_sums_n(x, n, scale, e1, e2, sums, slow, nslow);
 }
 
+void bins_avx512(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out) {
+  avx512::Kern<8>::bins_n(x, n, inv_w, range, F, out);
+}
+
 void extremes_avx512(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le) {
   avx512::Kern<8>::extremes_n(x, n, threshold, lo, hi, count_le);
 }

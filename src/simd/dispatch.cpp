@@ -16,6 +16,7 @@ namespace detail {
 
 void linear6_sse2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
 void norms6_sse2(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*));
+void bins_sse2(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out);
 void exact_sums_sse2(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums, std::uint32_t* slow, std::size_t* nslow);
 void linear6_norms_sse2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
                         double* a, double* o, double (*norm3)(const double*));
@@ -25,11 +26,13 @@ void box_muller_sse2(const std::uint64_t* a, const std::uint64_t* b, double* z0,
 #if defined(__x86_64__)
 void linear6_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
 void norms6_avx2(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*));
+void bins_avx2(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out);
 void exact_sums_avx2(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums, std::uint32_t* slow, std::size_t* nslow);
 void linear6_norms_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
                         double* a, double* o, double (*norm3)(const double*));
 void extremes_avx2(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le);
 void norms6_avx512(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*));
+void bins_avx512(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out);
 void exact_sums_avx512(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums, std::uint32_t* slow, std::size_t* nslow);
 void linear6_norms_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
                         double* a, double* o, double (*norm3)(const double*));
@@ -176,6 +179,19 @@ void exact_sums_simd(const double* x, std::size_t n, double scale, int e1, int e
 #endif
     default:
       return exact_sums_sse2(x, n, scale, e1, e2, sums, slow, nslow);
+  }
+}
+
+void bins_simd(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out) {
+  switch (simd_target()) {
+#if defined(__x86_64__)
+    case SimdTarget::avx512:
+      return bins_avx512(x, n, inv_w, range, F, out);
+    case SimdTarget::avx2:
+      return bins_avx2(x, n, inv_w, range, F, out);
+#endif
+    default:
+      return bins_sse2(x, n, inv_w, range, F, out);
   }
 }
 

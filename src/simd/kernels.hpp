@@ -425,6 +425,33 @@ struct Kern {
     *nslow = ns;
   }
 
+  // The fine-histogram bins of the n norms x >= 0 (finite): F for x > range (the overflow),
+  // else min(trunc(min(x inv_w, F)), F - 1), as the scalar code computes them.
+  static void bins_n(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F,
+                     std::uint32_t* out) {
+    const vd Fd = D(static_cast<double>(F)), r = D(range), iw = D(inv_w);
+    const vi last = (vi)U(F - 1), over = (vi)U(F);
+    std::size_t j = 0;
+    for (; j + W <= n; j += W) {
+      vd v;
+      std::memcpy(&v, x + j, sizeof v);
+      const vd t = v * iw;
+      const vu lt = (vu)(t < Fd);
+      const vd tc = as_d((as_u(t) & lt) | (as_u(Fd) & ~lt));
+      vi b = __builtin_convertvector(tc, vi);  // truncation toward zero (tc >= 0)
+      const vi small = b < last;
+      b = (b & small) | (last & ~small);
+      const vi big = (vi)(v > r);
+      b = (over & big) | (b & ~big);
+      for (int q = 0; q < W; ++q) out[j + q] = static_cast<std::uint32_t>(b[q]);
+    }
+    for (; j < n; ++j) {
+      const double t = x[j] * inv_w;
+      const std::uint64_t b = static_cast<std::uint64_t>(t < static_cast<double>(F) ? t : static_cast<double>(F));
+      out[j] = x[j] > range ? F : static_cast<std::uint32_t>(b < F - 1 ? b : F - 1);
+    }
+  }
+
   // Box-Muller on one vector of pairs (see src/random.cpp for the word layout).
   static __attribute__((always_inline)) inline void box_muller(vu a, vu b, vd& z0, vd& z1) {
     const vd hi = u52_to_d(a >> 32);

@@ -39,6 +39,10 @@ void exact_sums_sse2(const double* x, std::size_t n, double scale, int e1, int e
   sse2::Kern<2>::exact_sums_n(x, n, scale, e1, e2, sums, slow, nslow);
 }
 
+void bins_sse2(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out) {
+  sse2::Kern<2>::bins_n(x, n, inv_w, range, F, out);
+}
+
 void extremes_sse2(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le) {
   sse2::Kern<2>::extremes_n(x, n, threshold, lo, hi, count_le);
 }

@@ -248,3 +248,29 @@ TEST_CASE("SIMD targets: the norms and extremes of the engine equal the scalar n
     }
   }
 }
+
+TEST_CASE("SIMD targets: the fine-histogram bins equal the scalar binning", "[simd]") {
+  RestoreTarget restore;
+  const std::uint32_t F = 16400;
+  const double range = 0.37;
+  const double inv_w = F / range;
+  std::mt19937_64 gen(5);
+  std::uniform_real_distribution<double> u(0.0, 1.2 * range);
+  std::vector<double> x(301);
+  for (double& v : x) v = u(gen);
+  // The edges: 0, the range itself and its neighbours, a bin edge, far beyond.
+  const double edges[] = {0.0, range, std::nextafter(range, 0.0), std::nextafter(range, 1.0), range / F * 7,
+                          std::nextafter(range / F * 7, 0.0), 1e300};
+  for (std::size_t k = 0; k < sizeof edges / sizeof edges[0]; ++k) x[3 * k + 1] = edges[k];
+  std::vector<std::uint32_t> ref(x.size()), out(x.size());
+  for (std::size_t j = 0; j < x.size(); ++j) {  // the engine's scalar formula
+    const std::size_t i = static_cast<std::size_t>(std::min(x[j] * inv_w, static_cast<double>(F)));
+    ref[j] = static_cast<std::uint32_t>(x[j] > range ? F : std::min<std::size_t>(i, F - 1));
+  }
+  for (SimdTarget t : supported()) {
+    detail::set_simd_target(t);
+    INFO("target " << detail::to_string(t));
+    detail::bins_simd(x.data(), x.size(), inv_w, range, F, out.data());
+    CHECK(out == ref);
+  }
+}

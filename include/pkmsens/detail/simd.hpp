@@ -40,6 +40,9 @@ void extremes_simd(const double* x, std::size_t n, double threshold, double* lo,
 // 2^-1074 for e = e1, e2 (>= 1, each at least the largest exponent of its stream - 11,
 // n <= 2048). The indices of the other nonzero values go to slow (ascending, *nslow of them).
 void exact_sums_simd(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums, std::uint32_t* slow, std::size_t* nslow);
+// out[j] = the fine-histogram bin of norm x[j] (finite, >= 0): F if x[j] > range, else
+// min(trunc(min(x[j] inv_w, F)), F - 1); F < 2^32.
+void bins_simd(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out);
 // Philox4x64-10 of the counters (c0[q], c1[q], c2, c3), q < n, key (k0, k1): word w of counter q
 // into out[w * n + q], with the current target (vectorised on AVX-512; scalar elsewhere, where
 // the 64 x 64 -> 128-bit multiply of the scalar unit is faster than its emulation).
