@@ -136,8 +136,8 @@ struct alignas(128) ThreadState {
   std::vector<std::uint64_t> failed;  // this thread's lowest kMaxFailedIndices failures, ascending
   // Per block: the norms of the good samples, and the exact sums of the block by exponent.
   double a[kEvalBlock], o[kEvalBlock];
-  detail::ExactSumBlock block_sum[4];  // position, position^2, orientation, orientation^2
-  std::uint32_t slow[kEvalBlock];       // the indices of a block's values left to block_sum
+  detail::ExactSumBlock block_sum[4];                  // position, position^2, orientation, orientation^2
+  std::uint32_t slow[kEvalBlock];                      // the indices of a block's values left to block_sum
   std::uint32_t bin_p[kEvalBlock], bin_o[kEvalBlock];  // the fine bins of a block's norms
   void reset(std::size_t F, bool keep) {
     pos.reset(F);
@@ -320,8 +320,7 @@ NormStats finish(const NormAcc& acc, double threshold, double range, int bins, s
   for (int b = 0; b < bins; ++b) end[b] = std::max(end[b], end[b - 1]);
   for (int b = bins - 1; b >= 0; --b) end[b] -= end[b - 1];  // now the counts of the bins
   if (acc.n > 0)
-    for (int b = 0; b < bins; ++b)
-      s.hist_density[b] = static_cast<double>(end[b]) / (n * width);
+    for (int b = 0; b < bins; ++b) s.hist_density[b] = static_cast<double>(end[b]) / (n * width);
   return s;
 }
 
@@ -419,8 +418,7 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
           double* A = st.a;
           double* O = st.o;
           // The outputs are written only when kept (or when the model has no norms of its own).
-          const bool have_norms =
-              model.evaluate_norms(options.seed, bfirst, bc, keep ? out.data() : nullptr, ok, A, O);
+          const bool have_norms = model.evaluate_norms(options.seed, bfirst, bc, keep ? out.data() : nullptr, ok, A, O);
           if (!have_norms) model.evaluate(options.seed, bfirst, bc, out, ok);
           // Pass 1: the norms of the good samples (a failed sample's outputs are never read:
           // they may be anything); a sample whose norm or its square is not finite fails too.
@@ -463,10 +461,10 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
           // Pass 3: exact sums of the norms and their squares (scaled by powers of two, exact),
           // vectorised as integers relative to the largest exponent so far (exact_sum_block),
           // the rare small values one integer addition each in buckets by exponent.
-          exact_sum_block(A, nv, scale_p, st.pos.max, st.pos.sum, st.pos.sum_squares, st.block_sum[0],
-                          st.block_sum[1], st.slow);
-          exact_sum_block(O, nv, scale_o, st.ori.max, st.ori.sum, st.ori.sum_squares, st.block_sum[2],
-                          st.block_sum[3], st.slow);
+          exact_sum_block(A, nv, scale_p, st.pos.max, st.pos.sum, st.pos.sum_squares, st.block_sum[0], st.block_sum[1],
+                          st.slow);
+          exact_sum_block(O, nv, scale_o, st.ori.max, st.ori.sum, st.ori.sum_squares, st.block_sum[2], st.block_sum[3],
+                          st.slow);
           // Pass 4: the fine histograms, their last count being the overflow (norm > range).
           // A bin's first count also records the bin (the sparse histogram of a short run is
           // then built without a pass over all F bins).

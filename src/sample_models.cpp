@@ -77,8 +77,8 @@ bool LinearModel::evaluate_norms(std::uint64_t seed, std::uint64_t first, int co
   if (count <= 0) return true;
   std::size_t ld;
   const double* E = draw(seed, first, count, &ld);
-  detail::linear6_norms_simd(J6_.data(), static_cast<int>(J6_.cols()), E, ld, static_cast<std::size_t>(count), out,
-                             a, o);
+  detail::linear6_norms_simd(J6_.data(), static_cast<int>(J6_.cols()), E, ld, static_cast<std::size_t>(count), out, a,
+                             o);
   std::fill(ok, ok + count, static_cast<unsigned char>(1));
   return true;
 }

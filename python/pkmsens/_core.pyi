@@ -139,19 +139,7 @@ class NormStats:
     @property
     def se(self) -> float: ...
     @property
-    def state(
-        self,
-    ) -> tuple[
-        int,
-        numpy.typing.NDArray[numpy.uint32],
-        numpy.typing.NDArray[numpy.uint64],
-        int,
-        int,
-        float,
-        float,
-        bytes,
-        bytes,
-    ]: ...
+    def state(self) -> tuple: ...
     @property
     def std(self) -> float: ...
     @property
@@ -188,6 +176,8 @@ class MonteCarloResult:
     def se_orientation(self) -> float: ...
     @property
     def se_position(self) -> float: ...
+    @property
+    def state(self) -> tuple: ...
     @property
     def threads(self) -> int: ...
     @property
@@ -299,9 +289,9 @@ def monte_carlo_batch(
     ]
     | None = None,
     first_sample: int = 0,
-) -> list[MonteCarloResult]:
+) -> list:
     """
-    The Monte Carlo at every row of P (N x 3) in one call: results[k] is monte_carlo at P[k].
+    The Monte Carlo at every row of P (N x 3) in one call: [k] is the state of P[k] (MonteCarloResult.state).
     """
 
 def parameter_count(parameters: str) -> int: ...

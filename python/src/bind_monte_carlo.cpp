@@ -247,11 +247,9 @@ void bind_monte_carlo(py::module_& m) {
         if (interrupted) throw py::error_already_set();
         return states;
       },
-      "The Monte Carlo at every row of P (N x 3) in one call: element k is the state of monte_carlo at P[k] "
-      "(MonteCarloResult.state; None for a pose not run).",
-      py::arg("machine"),
-      py::arg("P"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"), py::arg("parameters"),
-      py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"), py::arg("position"), py::arg("orientation"),
-      py::arg("bins"), py::arg("keep_samples"), py::arg("progress"), py::arg("gaussian_shortcut"),
-      py::arg("histogram_range") = py::none(), py::arg("first_sample") = 0);
+      "The Monte Carlo at every row of P (N x 3) in one call: [k] is the state of P[k] (MonteCarloResult.state).",
+      py::arg("machine"), py::arg("P"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"),
+      py::arg("parameters"), py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"), py::arg("position"),
+      py::arg("orientation"), py::arg("bins"), py::arg("keep_samples"), py::arg("progress"),
+      py::arg("gaussian_shortcut"), py::arg("histogram_range") = py::none(), py::arg("first_sample") = 0);
 }

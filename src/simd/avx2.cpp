@@ -42,7 +42,8 @@ void norms6_avx2(const double* X, std::size_t count, double* a, double* o, doubl
   avx2::Kern<4>::norms6_n(X, count, a, o, norm3);
 }
 
-void exact_sums_avx2(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums, std::uint32_t* slow, std::size_t* nslow) {
+void exact_sums_avx2(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
+                     std::uint32_t* slow, std::size_t* nslow) {
   avx2::Kern<4>::exact_sums_n(x, n, scale, e1, e2, sums, slow, nslow);
 }
 

@@ -49,7 +49,8 @@ void norms6_avx512(const double* X, std::size_t count, double* a, double* o, dou
   avx512::Kern<8>::norms6_n(X, count, a, o, norm3);
 }
 
-void exact_sums_avx512(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums, std::uint32_t* slow, std::size_t* nslow) {
+void exact_sums_avx512(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
+                       std::uint32_t* slow, std::size_t* nslow) {
   avx512::Kern<8>::exact_sums_n(x, n, scale, e1, e2, sums, slow, nslow);
 }
 
@@ -57,7 +58,8 @@ void bins_avx512(const double* x, std::size_t n, double inv_w, double range, std
   avx512::Kern<8>::bins_n(x, n, inv_w, range, F, out);
 }
 
-void extremes_avx512(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le) {
+void extremes_avx512(const double* x, std::size_t n, double threshold, double* lo, double* hi,
+                     std::uint64_t* count_le) {
   avx512::Kern<8>::extremes_n(x, n, threshold, lo, hi, count_le);
 }
 
@@ -66,7 +68,7 @@ void linear6_avx512(const double* J, int m, const double* E, std::size_t ldE, st
 }
 
 void linear6_norms_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
-                        double* a, double* o, double (*norm3)(const double*)) {
+                          double* a, double* o, double (*norm3)(const double*)) {
   avx512::Kern<8>::linear6_n(J, m, E, ldE, count, out, a, o, norm3);
 }
 

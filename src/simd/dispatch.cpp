@@ -17,7 +17,8 @@ namespace detail {
 void linear6_sse2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
 void norms6_sse2(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*));
 void bins_sse2(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out);
-void exact_sums_sse2(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums, std::uint32_t* slow, std::size_t* nslow);
+void exact_sums_sse2(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
+                     std::uint32_t* slow, std::size_t* nslow);
 void linear6_norms_sse2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
                         double* a, double* o, double (*norm3)(const double*));
 void extremes_sse2(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le);
@@ -27,15 +28,17 @@ void box_muller_sse2(const std::uint64_t* a, const std::uint64_t* b, double* z0,
 void linear6_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
 void norms6_avx2(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*));
 void bins_avx2(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out);
-void exact_sums_avx2(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums, std::uint32_t* slow, std::size_t* nslow);
+void exact_sums_avx2(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
+                     std::uint32_t* slow, std::size_t* nslow);
 void linear6_norms_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
                         double* a, double* o, double (*norm3)(const double*));
 void extremes_avx2(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le);
 void norms6_avx512(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*));
 void bins_avx512(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out);
-void exact_sums_avx512(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums, std::uint32_t* slow, std::size_t* nslow);
+void exact_sums_avx512(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
+                       std::uint32_t* slow, std::size_t* nslow);
 void linear6_norms_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
-                        double* a, double* o, double (*norm3)(const double*));
+                          double* a, double* o, double (*norm3)(const double*));
 void extremes_avx512(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le);
 void linear6_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
 void box_muller_avx2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
@@ -169,7 +172,8 @@ void norms6_simd(const double* X, std::size_t count, double* a, double* o) {
   }
 }
 
-void exact_sums_simd(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums, std::uint32_t* slow, std::size_t* nslow) {
+void exact_sums_simd(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
+                     std::uint32_t* slow, std::size_t* nslow) {
   switch (simd_target()) {
 #if defined(__x86_64__)
     case SimdTarget::avx512:

@@ -427,8 +427,7 @@ struct Kern {
 
   // The fine-histogram bins of the n norms x >= 0 (finite): F for x > range (the overflow),
   // else min(trunc(min(x inv_w, F)), F - 1), as the scalar code computes them.
-  static void bins_n(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F,
-                     std::uint32_t* out) {
+  static void bins_n(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out) {
     const vd Fd = D(static_cast<double>(F)), r = D(range), iw = D(inv_w);
     const vi last = (vi)U(F - 1), over = (vi)U(F);
     std::size_t j = 0;

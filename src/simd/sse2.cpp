@@ -35,7 +35,8 @@ void norms6_sse2(const double* X, std::size_t count, double* a, double* o, doubl
   sse2::Kern<2>::norms6_n(X, count, a, o, norm3);
 }
 
-void exact_sums_sse2(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums, std::uint32_t* slow, std::size_t* nslow) {
+void exact_sums_sse2(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
+                     std::uint32_t* slow, std::size_t* nslow) {
   sse2::Kern<2>::exact_sums_n(x, n, scale, e1, e2, sums, slow, nslow);
 }
 

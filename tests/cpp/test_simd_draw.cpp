@@ -259,8 +259,13 @@ TEST_CASE("SIMD targets: the fine-histogram bins equal the scalar binning", "[si
   std::vector<double> x(301);
   for (double& v : x) v = u(gen);
   // The edges: 0, the range itself and its neighbours, a bin edge, far beyond.
-  const double edges[] = {0.0, range, std::nextafter(range, 0.0), std::nextafter(range, 1.0), range / F * 7,
-                          std::nextafter(range / F * 7, 0.0), 1e300};
+  const double edges[] = {0.0,
+                          range,
+                          std::nextafter(range, 0.0),
+                          std::nextafter(range, 1.0),
+                          range / F * 7,
+                          std::nextafter(range / F * 7, 0.0),
+                          1e300};
   for (std::size_t k = 0; k < sizeof edges / sizeof edges[0]; ++k) x[3 * k + 1] = edges[k];
   std::vector<std::uint32_t> ref(x.size()), out(x.size());
   for (std::size_t j = 0; j < x.size(); ++j) {  // the engine's scalar formula

@@ -39,7 +39,8 @@ void extremes_simd(const double* x, std::size_t n, double threshold, double* lo,
 // (y^2), as integers sums = {lo(y), hi(y), lo(y^2), hi(y^2)}: sum = (lo + 2^32 hi) 2^(e - 1)
 // 2^-1074 for e = e1, e2 (>= 1, each at least the largest exponent of its stream - 11,
 // n <= 2048). The indices of the other nonzero values go to slow (ascending, *nslow of them).
-void exact_sums_simd(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums, std::uint32_t* slow, std::size_t* nslow);
+void exact_sums_simd(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
+                     std::uint32_t* slow, std::size_t* nslow);
 // out[j] = the fine-histogram bin of norm x[j] (finite, >= 0): F if x[j] > range, else
 // min(trunc(min(x[j] inv_w, F)), F - 1); F < 2^32.
 void bins_simd(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out);
