@@ -11,6 +11,7 @@
 #include <vector>
 
 #include <pkmsens/detail/exact_lanes.hpp>
+#include <pkmsens/detail/linear_algebra.hpp>
 #include <pkmsens/detail/simd.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/rotation.hpp>
@@ -66,12 +67,32 @@ std::uint64_t ExactModel::scalar_samples() const { return scalar_count_.load(std
 void ExactModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
                           unsigned char* ok) const {
   if (count <= 0) return;
+  Scratch& s = scratch();
+  if (s.lanes.size() < 6 * static_cast<std::size_t>(count)) s.lanes.resize(6 * static_cast<std::size_t>(count));
+  solve(seed, first, count, s.lanes.data(), ok, nullptr, nullptr);
+  for (int j = 0; j < count; ++j)
+    if (ok[j]) out.col(j) = Eigen::Map<const Vec6>(s.lanes.data() + 6 * j);
+}
+
+bool ExactModel::evaluate_norms(std::uint64_t seed, std::uint64_t first, int count, double* out, unsigned char* ok,
+                                double* a, double* o) const {
+  if (count <= 0) return true;
+  Scratch& s = scratch();
+  if (out == nullptr) {
+    if (s.lanes.size() < 6 * static_cast<std::size_t>(count)) s.lanes.resize(6 * static_cast<std::size_t>(count));
+    out = s.lanes.data();
+  }
+  solve(seed, first, count, out, ok, a, o);
+  return true;
+}
+
+void ExactModel::solve(std::uint64_t seed, std::uint64_t first, int count, double* lanes, unsigned char* ok,
+                       double* a, double* o) const {
   const std::size_t n = static_cast<std::size_t>(count);
   const std::size_t ld = n + 12;  // row stride off powers of two (see LinearModel)
   Scratch& s = scratch();
   if (s.E.size() < kNumRaw * ld) s.E.resize(kNumRaw * ld);
   if (s.start.size() < 6 * n) s.start.resize(6 * n);
-  if (s.lanes.size() < 6 * n) s.lanes.resize(6 * n);
   if (s.status.size() < n) s.status.resize(n);
   double* E = s.E.data();
   drawer_.draw_strided(seed, first, count, E, 1, static_cast<Eigen::Index>(ld));
@@ -93,17 +114,18 @@ void ExactModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Ei
     pr.E = E;
     pr.ldE = ld;
     pr.start = s.start.data();
-    pr.out = s.lanes.data();
+    pr.out = lanes;
     pr.status = s.status.data();
+    pr.norm_a = a;
+    pr.norm_o = o;
+    pr.norm3 = [](const double* x) { return norm3(x); };
     exact_lanes_simd(lane_index_, pr);
   }
   NewtonOptions newton;
   newton.check_conditioning = false;  // the caller's error map has checked the pose's conditioning
   std::uint64_t n_lanes = 0, n_scalar = 0;
   for (std::size_t j = 0; j < n; ++j) {
-    const Eigen::Index c = static_cast<Eigen::Index>(j);
     if (s.status[j]) {
-      out.col(c) = Eigen::Map<const Vec6>(s.lanes.data() + 6 * j);
       ok[j] = 1;
       ++n_lanes;
       continue;
@@ -114,8 +136,15 @@ void ExactModel::evaluate(std::uint64_t seed, std::uint64_t first, int count, Ei
     newton.start = Eigen::Map<const Vec6>(s.start.data() + 6 * j);
     try {
       const PoseError r = machine_.pose_error(p_, rho_, e, newton);
-      out.col(c).head<3>() = r.dp;
-      out.col(c).tail<3>() = r.theta;
+      double* x = lanes + 6 * j;
+      for (int i = 0; i < 3; ++i) {
+        x[i] = r.dp[i];
+        x[3 + i] = r.theta[i];
+      }
+      if (a != nullptr) {
+        a[j] = norm3(x);
+        o[j] = norm3(x + 3);
+      }
       ok[j] = 1;
     } catch (const NotConverged&) {
       ok[j] = 0;

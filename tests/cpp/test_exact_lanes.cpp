@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <pkmsens/detail/exact_model.hpp>
+#include <pkmsens/detail/linear_algebra.hpp>
 #include <pkmsens/detail/simd.hpp>
 #include <pkmsens/machine.hpp>
 #include <pkmsens/monte_carlo.hpp>
@@ -152,4 +153,39 @@ TEST_CASE("exact model lanes: monte_carlo's exact statistics match the scalar mo
   CHECK(a.position.mean == Approx(b.position.mean).epsilon(1e-12));
   CHECK(a.orientation.std == Approx(b.orientation.std).epsilon(1e-10));
   CHECK(a.position.max == Approx(b.position.max).epsilon(1e-12));
+}
+
+TEST_CASE("exact model: evaluate_norms gives evaluate's samples and their norm3, lanes or not", "[exact][simd]") {
+  // At a pose where some samples go back from the lanes (large tolerances), with and without the
+  // outputs, on the lanes and on the scalar path: the same ok flags, the same outputs, and norms
+  // equal to norm3 of the outputs.
+  const Machine m = Machine::create("orthoglide");
+  const Vec3 p(20, -10, 35);
+  const Vec3 rho = m.inverse_kinematics(p);
+  const Mat6X X = m.raw_jacobian(p);
+  const Tolerances tol = Tolerances::by_kind(0.8, 0.02);
+  const int count = 203;
+  for (bool lanes : {true, false}) {
+    const detail::ExactModel model(m, p, rho, X, tol.errors(), lanes);
+    const Block ref = run(model, 40, count);
+    Mat6X out = Mat6X::Constant(6, count, 0.0);
+    std::vector<unsigned char> ok(static_cast<std::size_t>(count), 7), ok2(ok);
+    std::vector<double> a(static_cast<std::size_t>(count)), o(a), a2(a), o2(a);
+    REQUIRE(model.evaluate_norms(11, 40, count, out.data(), ok.data(), a.data(), o.data()));
+    REQUIRE(model.evaluate_norms(11, 40, count, nullptr, ok2.data(), a2.data(), o2.data()));
+    INFO("lanes " << lanes);
+    REQUIRE(ok == ref.ok);
+    REQUIRE(ok2 == ref.ok);
+    int good = 0;
+    for (int j = 0; j < count; ++j) {
+      if (!ref.ok[static_cast<std::size_t>(j)]) continue;
+      ++good;
+      REQUIRE(std::memcmp(out.col(j).data(), ref.out.col(j).data(), 6 * sizeof(double)) == 0);
+      REQUIRE(a[static_cast<std::size_t>(j)] == detail::norm3(ref.out.col(j).data()));
+      REQUIRE(o[static_cast<std::size_t>(j)] == detail::norm3(ref.out.col(j).data() + 3));
+      REQUIRE(a2[static_cast<std::size_t>(j)] == a[static_cast<std::size_t>(j)]);
+      REQUIRE(o2[static_cast<std::size_t>(j)] == o[static_cast<std::size_t>(j)]);
+    }
+    REQUIRE(good > count / 2);
+  }
 }

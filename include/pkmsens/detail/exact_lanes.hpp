@@ -36,6 +36,11 @@ struct ExactLaneProblem {
   // status[j] = 1 when lane Newton converged, 0 when the sample needs the scalar path.
   double* out;
   unsigned char* status;
+  // Optional (null: not wanted): the norms of a converged sample's dp and theta at norm_a[j],
+  // norm_o[j], as norm3 computes them (norm3 does the lanes outside the plain formula's range).
+  double* norm_a = nullptr;
+  double* norm_o = nullptr;
+  double (*norm3)(const double*) = nullptr;
 };
 
 // The generated machines in the order of PKMSENS_FOR_EACH_MACHINE (gen/machines.hpp); -1 when

@@ -23,6 +23,8 @@ class ExactModel : public SampleModel {
              bool lanes = true);
   void evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
                 unsigned char* ok) const override;
+  bool evaluate_norms(std::uint64_t seed, std::uint64_t first, int count, double* out, unsigned char* ok, double* a,
+                      double* o) const override;
   // Samples solved on the lanes and on the scalar path so far (all threads).
   std::uint64_t lane_samples() const;
   std::uint64_t scalar_samples() const;
@@ -36,6 +38,10 @@ class ExactModel : public SampleModel {
   int lane_index_;  // -1: no lane kernel for this machine (or lanes off)
   double tolerance_, lever_;
   mutable std::atomic<std::uint64_t> lane_count_{0}, scalar_count_{0};
+  // Solves the block: sample j (ok[j] = 1) at lanes + 6 j (6 x count, column-major), with its
+  // norms at a[j], o[j] when a is not null.
+  void solve(std::uint64_t seed, std::uint64_t first, int count, double* lanes, unsigned char* ok, double* a,
+             double* o) const;
 };
 
 }  // namespace detail
