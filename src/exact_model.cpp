@@ -86,18 +86,18 @@ bool ExactModel::evaluate_norms(std::uint64_t seed, std::uint64_t first, int cou
   return true;
 }
 
-void ExactModel::solve(std::uint64_t seed, std::uint64_t first, int count, double* lanes, unsigned char* ok,
-                       double* a, double* o) const {
+void ExactModel::solve(std::uint64_t seed, std::uint64_t first, int count, double* lanes, unsigned char* ok, double* a,
+                       double* o) const {
   const std::size_t n = static_cast<std::size_t>(count);
   const std::size_t ld = n + 12;  // row stride off powers of two (see LinearModel)
   Scratch& s = scratch();
   if (s.E.size() < kNumRaw * ld) s.E.resize(kNumRaw * ld);
-  if (s.start.size() < 6 * n) s.start.resize(6 * n);
+  if (s.start.size() < 6 * ld) s.start.resize(6 * ld);
   if (s.status.size() < n) s.status.resize(n);
   double* E = s.E.data();
   drawer_.draw_strided(seed, first, count, E, 1, static_cast<Eigen::Index>(ld));
   // Newton starts from the linear prediction X e (docs/math.md#exact-model).
-  linear6_simd(X_.data(), kNumRaw, E, ld, n, s.start.data());
+  linear6_rows_simd(X_.data(), kNumRaw, E, ld, n, s.start.data(), ld);  // parameter-major, like E
   std::fill(s.status.begin(), s.status.begin() + static_cast<std::ptrdiff_t>(n), static_cast<unsigned char>(0));
   const NewtonOptions defaults;
   if (lane_index_ >= 0) {
@@ -133,7 +133,7 @@ void ExactModel::solve(std::uint64_t seed, std::uint64_t first, int count, doubl
     ++n_scalar;
     Vec60 e;
     for (int k = 0; k < kNumRaw; ++k) e[k] = E[static_cast<std::size_t>(k) * ld + j];
-    newton.start = Eigen::Map<const Vec6>(s.start.data() + 6 * j);
+    for (int r = 0; r < 6; ++r) newton.start[r] = s.start[static_cast<std::size_t>(r) * ld + j];
     try {
       const PoseError r = machine_.pose_error(p_, rho_, e, newton);
       double* x = lanes + 6 * j;

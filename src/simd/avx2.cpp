@@ -51,6 +51,11 @@ void bins_avx2(const double* x, std::size_t n, double inv_w, double range, std::
   avx2::Kern<4>::bins_n(x, n, inv_w, range, F, out);
 }
 
+void linear6_rows_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                       std::size_t ldo) {
+  avx2::Kern<4>::linear6_rows_n(J, m, E, ldE, count, out, ldo);
+}
+
 void extremes_avx2(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le) {
   avx2::Kern<4>::extremes_n(x, n, threshold, lo, hi, count_le);
 }

@@ -58,6 +58,11 @@ void bins_avx512(const double* x, std::size_t n, double inv_w, double range, std
   avx512::Kern<8>::bins_n(x, n, inv_w, range, F, out);
 }
 
+void linear6_rows_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                         std::size_t ldo) {
+  avx512::Kern<8>::linear6_rows_n(J, m, E, ldE, count, out, ldo);
+}
+
 void extremes_avx512(const double* x, std::size_t n, double threshold, double* lo, double* hi,
                      std::uint64_t* count_le) {
   avx512::Kern<8>::extremes_n(x, n, threshold, lo, hi, count_le);

@@ -16,6 +16,8 @@ namespace detail {
 
 void linear6_sse2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
 void norms6_sse2(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*));
+void linear6_rows_sse2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                       std::size_t ldo);
 void bins_sse2(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out);
 void exact_sums_sse2(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
                      std::uint32_t* slow, std::size_t* nslow);
@@ -27,6 +29,8 @@ void box_muller_sse2(const std::uint64_t* a, const std::uint64_t* b, double* z0,
 #if defined(__x86_64__)
 void linear6_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
 void norms6_avx2(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*));
+void linear6_rows_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                       std::size_t ldo);
 void bins_avx2(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out);
 void exact_sums_avx2(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
                      std::uint32_t* slow, std::size_t* nslow);
@@ -34,6 +38,8 @@ void linear6_norms_avx2(const double* J, int m, const double* E, std::size_t ldE
                         double* a, double* o, double (*norm3)(const double*));
 void extremes_avx2(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le);
 void norms6_avx512(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*));
+void linear6_rows_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                         std::size_t ldo);
 void bins_avx512(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out);
 void exact_sums_avx512(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
                        std::uint32_t* slow, std::size_t* nslow);
@@ -196,6 +202,20 @@ void bins_simd(const double* x, std::size_t n, double inv_w, double range, std::
 #endif
     default:
       return bins_sse2(x, n, inv_w, range, F, out);
+  }
+}
+
+void linear6_rows_simd(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                       std::size_t ldo) {
+  switch (simd_target()) {
+#if defined(__x86_64__)
+    case SimdTarget::avx512:
+      return linear6_rows_avx512(J, m, E, ldE, count, out, ldo);
+    case SimdTarget::avx2:
+      return linear6_rows_avx2(J, m, E, ldE, count, out, ldo);
+#endif
+    default:
+      return linear6_rows_sse2(J, m, E, ldE, count, out, ldo);
   }
 }
 

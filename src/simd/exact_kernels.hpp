@@ -265,7 +265,12 @@ struct ExactLanes {
       L s[6];
       for (int r = 0; r < 6; ++r) {
         vd x = D(0.0);
-        for (int l = 0; l < nl; ++l) x[l] = pr.start[6 * (j0 + l) + r];
+        const double* row = pr.start + static_cast<std::size_t>(r) * pr.ldE + j0;
+        if (nl == W) {
+          std::memcpy(&x, row, sizeof x);
+        } else {
+          for (int l = 0; l < nl; ++l) x[l] = row[l];
+        }
         s[r] = L(x);
       }
       V3 P;

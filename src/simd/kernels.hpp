@@ -451,6 +451,30 @@ struct Kern {
     }
   }
 
+  // linear6_n with the outputs row-major: out[r * ldo + j] (the same sums, so the same bits).
+  static void linear6_rows_n(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                             std::size_t ldo) {
+    std::size_t j = 0;
+    for (; j + W <= count; j += W) {
+      vd acc[6];
+      for (int r = 0; r < 6; ++r) acc[r] = D(0.0);
+      for (int k = 0; k < m; ++k) {
+        vd e;
+        std::memcpy(&e, E + static_cast<std::size_t>(k) * ldE + j, sizeof e);
+        for (int r = 0; r < 6; ++r) acc[r] = acc[r] + D(J[6 * k + r]) * e;
+      }
+      for (int r = 0; r < 6; ++r) std::memcpy(out + static_cast<std::size_t>(r) * ldo + j, &acc[r], sizeof acc[r]);
+    }
+    for (; j < count; ++j) {
+      double acc[6] = {0, 0, 0, 0, 0, 0};
+      for (int k = 0; k < m; ++k) {
+        const double e = E[static_cast<std::size_t>(k) * ldE + j];
+        for (int r = 0; r < 6; ++r) acc[r] = acc[r] + J[6 * k + r] * e;
+      }
+      for (int r = 0; r < 6; ++r) out[static_cast<std::size_t>(r) * ldo + j] = acc[r];
+    }
+  }
+
   // Box-Muller on one vector of pairs (see src/random.cpp for the word layout).
   static __attribute__((always_inline)) inline void box_muller(vu a, vu b, vd& z0, vd& z1) {
     const vd hi = u52_to_d(a >> 32);

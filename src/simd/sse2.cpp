@@ -44,6 +44,11 @@ void bins_sse2(const double* x, std::size_t n, double inv_w, double range, std::
   sse2::Kern<2>::bins_n(x, n, inv_w, range, F, out);
 }
 
+void linear6_rows_sse2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                       std::size_t ldo) {
+  sse2::Kern<2>::linear6_rows_n(J, m, E, ldE, count, out, ldo);
+}
+
 void extremes_sse2(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le) {
   sse2::Kern<2>::extremes_n(x, n, threshold, lo, hi, count_le);
 }

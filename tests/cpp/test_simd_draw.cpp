@@ -242,6 +242,10 @@ TEST_CASE("SIMD targets: the norms and extremes of the engine equal the scalar n
     detail::linear6_simd(J.data(), m, E.data(), ld, n, out_plain.data());
     detail::linear6_norms_simd(J.data(), m, E.data(), ld, n, out_norms.data(), a.data(), o.data());
     CHECK(same_bits(out_plain.data(), out_norms.data(), 6 * n));
+    std::vector<double> rows(6 * (n + 3));  // the row-major product: the same bits
+    detail::linear6_rows_simd(J.data(), m, E.data(), ld, n, rows.data(), n + 3);
+    for (std::size_t j = 0; j < n; ++j)
+      for (int r = 0; r < 6; ++r) REQUIRE(rows[static_cast<std::size_t>(r) * (n + 3) + j] == out_plain[6 * j + r]);
     for (std::size_t j = 0; j < n; ++j) {
       REQUIRE(a[j] == detail::norm3(&out_plain[6 * j]));
       REQUIRE(o[j] == detail::norm3(&out_plain[6 * j + 3]));

@@ -27,7 +27,7 @@ struct ExactLaneProblem {
   double bar_length;
   int max_iterations;
   // count samples: raw errors E (60 x count, parameter-major: E[k * ldE + j]) and the Newton
-  // start (6 x count, column j at start + 6 j).
+  // start (6 x count, parameter-major too: start[r * ldE + j]).
   std::size_t count;
   const double* E;
   std::size_t ldE;

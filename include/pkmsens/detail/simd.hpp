@@ -29,6 +29,9 @@ void linear6_simd(const double* J, int m, const double* E, std::size_t ldE, std:
 // out may be null (the norms only).
 void linear6_norms_simd(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
                         double* a, double* o);
+// linear6_simd with the outputs row-major, out[r * ldo + j] (the same bits).
+void linear6_rows_simd(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
+                       std::size_t ldo);
 // a[j] = norm3(X(0:3, j)), o[j] = norm3(X(3:6, j)) for the count columns of X (6 x count,
 // column-major), bit-identical to detail::norm3 on every target.
 void norms6_simd(const double* X, std::size_t count, double* a, double* o);
