@@ -25,8 +25,10 @@ namespace {
 // The exact sum as little-endian bytes of units 2^-1074 (int.from_bytes(..., "little")).
 py::bytes exact_sum_bytes(const detail::ExactSum& sum) {
   const std::vector<std::uint32_t> d = sum.digits();
-  std::string out(4 * d.size(), '\0');
-  for (std::size_t i = 0; i < d.size(); ++i)
+  std::size_t top = d.size();  // the significant digits only (the value is the same)
+  while (top > 0 && d[top - 1] == 0) --top;
+  std::string out(4 * top, '\0');
+  for (std::size_t i = 0; i < top; ++i)
     for (int b = 0; b < 4; ++b) out[4 * i + b] = static_cast<char>((d[i] >> (8 * b)) & 0xff);
   return py::bytes(out);
 }
