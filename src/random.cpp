@@ -248,16 +248,15 @@ void normals_rows(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index c
     for (int h = 0; h < 2; ++h) {
       const int pair = 2 * j + h;  // uses words (2h, 2h + 1); normals 2 pair and 2 pair + 1
       if (pair >= P) break;
-      // Straight into the two rows (the second into scratch when k is odd), then scaled in place.
+      // Straight into the two rows (the second into scratch when k is odd), scaled in the kernel.
       double* row0 = base + static_cast<std::size_t>(2 * pair) * ld + t0;
       double* row1 = 2 * pair + 1 < k ? base + static_cast<std::size_t>(2 * pair + 1) * ld + t0 : Z1;
-      box_muller(W + 2 * h * n, W + (2 * h + 1) * n, row0, row1, n);
-      if (scale != nullptr)
-        for (int q = 0; q < 2 && 2 * pair + q < k; ++q) {
-          const double c = scale[2 * pair + q];
-          double* row = q == 0 ? row0 : row1;
-          for (std::size_t s = 0; s < n; ++s) row[s] = c * row[s];
-        }
+      if (scale == nullptr) {
+        box_muller(W + 2 * h * n, W + (2 * h + 1) * n, row0, row1, n);
+      } else {  // scaled in the kernel: the same product c * z
+        box_muller_scaled_simd(W + 2 * h * n, W + (2 * h + 1) * n, row0, row1, n, scale[2 * pair],
+                               2 * pair + 1 < k ? scale[2 * pair + 1] : 1.0);
+      }
     }
   });
 }

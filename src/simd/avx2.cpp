@@ -34,8 +34,9 @@
 namespace pkmsens {
 namespace detail {
 
-void box_muller_avx2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n) {
-  avx2::Kern<4>::box_muller_n(a, b, z0, z1, n);
+void box_muller_avx2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n, double c0,
+                     double c1) {
+  avx2::Kern<4>::box_muller_n(a, b, z0, z1, n, c0, c1);
 }
 
 void norms6_avx2(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*)) {

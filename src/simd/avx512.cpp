@@ -36,8 +36,9 @@
 namespace pkmsens {
 namespace detail {
 
-void box_muller_avx512(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n) {
-  avx512::Kern<8>::box_muller_n(a, b, z0, z1, n);
+void box_muller_avx512(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n, double c0,
+                       double c1) {
+  avx512::Kern<8>::box_muller_n(a, b, z0, z1, n, c0, c1);
 }
 
 void philox_n_avx512(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_t c2, std::uint64_t c3,

@@ -25,7 +25,8 @@ void linear6_norms_sse2(const double* J, int m, const double* E, std::size_t ldE
                         double* a, double* o, double (*norm3)(const double*));
 void extremes_sse2(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le);
 void exact_lanes_sse2(int index, const ExactLaneProblem& problem);
-void box_muller_sse2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
+void box_muller_sse2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n, double c0,
+                     double c1);
 #if defined(__x86_64__)
 void linear6_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
 void norms6_avx2(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*));
@@ -47,8 +48,10 @@ void linear6_norms_avx512(const double* J, int m, const double* E, std::size_t l
                           double* a, double* o, double (*norm3)(const double*));
 void extremes_avx512(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le);
 void linear6_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
-void box_muller_avx2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
-void box_muller_avx512(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
+void box_muller_avx2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n, double c0,
+                     double c1);
+void box_muller_avx512(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n, double c0,
+                       double c1);
 void exact_lanes_avx2(int index, const ExactLaneProblem& problem);
 void exact_lanes_avx512(int index, const ExactLaneProblem& problem);
 void philox_n_avx512(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_t c2, std::uint64_t c3,
@@ -121,15 +124,20 @@ void set_simd_target(SimdTarget target) {
 }
 
 void box_muller_simd(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n) {
+  box_muller_scaled_simd(a, b, z0, z1, n, 1.0, 1.0);
+}
+
+void box_muller_scaled_simd(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n,
+                            double c0, double c1) {
   switch (simd_target()) {
 #if defined(__x86_64__)
     case SimdTarget::avx512:
-      return box_muller_avx512(a, b, z0, z1, n);
+      return box_muller_avx512(a, b, z0, z1, n, c0, c1);
     case SimdTarget::avx2:
-      return box_muller_avx2(a, b, z0, z1, n);
+      return box_muller_avx2(a, b, z0, z1, n, c0, c1);
 #endif
     default:
-      return box_muller_sse2(a, b, z0, z1, n);
+      return box_muller_sse2(a, b, z0, z1, n, c0, c1);
   }
 }
 

@@ -495,8 +495,11 @@ struct Kern {
     z1 = r * as_d(y_bits);
   }
 
-  // z0[p], z1[p] for the n pairs (a[p], b[p]); the tail is padded (lanes are independent).
-  static void box_muller_n(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n) {
+  // z0[p], z1[p] for the n pairs (a[p], b[p]), times c0 and c1 (a multiplication by 1 is exact);
+  // the tail is padded (lanes are independent).
+  static void box_muller_n(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n,
+                           double c0 = 1.0, double c1 = 1.0) {
+    const vd k0 = D(c0), k1 = D(c1);
     std::size_t p = 0;
     for (; p + W <= n; p += W) {
       vu va, vb;
@@ -504,6 +507,8 @@ struct Kern {
       std::memcpy(&vb, b + p, sizeof vb);
       vd x, y;
       box_muller(va, vb, x, y);
+      x = k0 * x;
+      y = k1 * y;
       std::memcpy(z0 + p, &x, sizeof x);
       std::memcpy(z1 + p, &y, sizeof y);
     }
@@ -515,6 +520,8 @@ struct Kern {
       }
       vd x, y;
       box_muller(va, vb, x, y);
+      x = k0 * x;
+      y = k1 * y;
       for (std::size_t q = 0; p + q < n; ++q) {
         z0[p + q] = x[q];
         z1[p + q] = y[q];

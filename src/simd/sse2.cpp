@@ -27,8 +27,9 @@
 namespace pkmsens {
 namespace detail {
 
-void box_muller_sse2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n) {
-  sse2::Kern<2>::box_muller_n(a, b, z0, z1, n);
+void box_muller_sse2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n, double c0,
+                     double c1) {
+  sse2::Kern<2>::box_muller_n(a, b, z0, z1, n, c0, c1);
 }
 
 void norms6_sse2(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*)) {

@@ -283,6 +283,16 @@ TEST_CASE("mc: sample i does not depend on its block position, seed and index ch
   REQUIRE(same_bits(Eigen::MatrixXd(Z1), Eigen::MatrixXd(Z.col(17))));
   draw_errors_block(make_spec(m, Distribution::normal, 3.0, 3.0), 5, 999, En);
   REQUIRE(same_bits(Z, En));
+  // ... and with other sigmas, row r of the normal draws is sigma_r times row r of the standard
+  // normals, bit for bit (the scaling is the one product sigma_r z).
+  ErrorSpec scaled = make_spec(m, Distribution::normal, 3.0, 3.0);
+  for (int r = 0; r < m; ++r) scaled.tolerance[r] = 0.3 * (r + 1) + 1e-3 * r * r;
+  Eigen::MatrixXd Es(m, 40), expect(m, 40);
+  draw_errors_block(scaled, 5, 999, Es);
+  const Eigen::VectorXd sig = scaled.sigma();
+  for (int r = 0; r < m; ++r)
+    for (Eigen::Index j = 0; j < 40; ++j) expect(r, j) = sig[r] * Z(r, j);
+  REQUIRE(same_bits(Es, expect));
   // k = 6 (the Gaussian shortcut) is a prefix-consistent stream: first 6 of k = 13
   Eigen::MatrixXd Z6(6, 40);
   draw_normals_block(6, 5, 999, Z6);

@@ -22,6 +22,10 @@ void set_simd_target(SimdTarget target);
 
 // Box-Muller on n pairs of words (see src/random.cpp) with the current target.
 void box_muller_simd(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n);
+// The same with z0 times c0 and z1 times c1 (the product of each normal, so the same bits as
+// scaling afterwards).
+void box_muller_scaled_simd(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n,
+                            double c0, double c1);
 // out (6 x count, column-major) = J (6 x m, column-major) E (m x count stored parameter-major,
 // E[k * ldE + j]); every output summed over k in order, so independent of target and count.
 void linear6_simd(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
