@@ -241,24 +241,26 @@ struct ExactLanes {
       const int nl = pr.count - j0 < static_cast<std::size_t>(W) ? static_cast<int>(pr.count - j0) : W;
       V60 e;
       vd lengths = D(0.0), angles = D(0.0);
-      for (int leg = 0; leg < 3; ++leg)
-        for (int q = 0; q < 20; ++q) {
-          const int k = 20 * leg + q;
-          vd x = D(0.0);
-          if (nl == W) {
-            std::memcpy(&x, pr.E + static_cast<std::size_t>(k) * pr.ldE + j0, sizeof x);
-          } else {
-            for (int l = 0; l < nl; ++l) x[l] = pr.E[static_cast<std::size_t>(k) * pr.ldE + j0 + l];
-          }
-          e(k) = L(x);
-          // dthA, dthB, dthC (entries 4-6, 8-10, 14-16 of a leg) are angles, the rest lengths.
-          const bool angle = (q >= 4 && q < 7) || (q >= 8 && q < 11) || (q >= 14 && q < 17);
-          if (angle) {
-            angles = angles + vabs(x);
-          } else {
-            lengths = lengths + vabs(x);
-          }
+      // dthA, dthB, dthC (entries 4-6, 8-10, 14-16 of a leg) are angles, the rest lengths; the
+      // sums of their magnitudes in the order of k.
+      static constexpr bool kIsAngle[20] = {0, 0, 0, 0, 1, 1, 1, 0, 1, 1, 1, 0, 0, 0, 1, 1, 1, 0, 0, 0};
+      const double* E0 = pr.E + j0;
+      for (int k = 0; k < 60; ++k) {
+        vd x = D(0.0);
+        const double* row = E0 + static_cast<std::size_t>(k) * pr.ldE;
+        if (nl == W) {
+          std::memcpy(&x, row, sizeof x);
+        } else {
+          for (int l = 0; l < nl; ++l) x[l] = row[l];
         }
+        e(k) = L(x);
+        const vd ax = vabs(x);
+        if (kIsAngle[k % 20]) {
+          angles = angles + ax;
+        } else {
+          lengths = lengths + ax;
+        }
+      }
       const vd jump_limit = D(1e3) * (lengths + D(pr.lever) * angles) + D(1e-9 * pr.bar_length);
       M3 rot[9];
       for (int r = 0; r < 9; ++r) rotation(&e(kAngle[r]), rot[r]);
