@@ -88,11 +88,7 @@ struct ExactLanes {
   static PKMSENS_AI vd D(double x) { return x - vd{}; }
   static PKMSENS_AI vd sel(vi m, vd a, vd b) { return (vd)(((vi)a & m) | ((vi)b & ~m)); }  // m ? a : b
   static PKMSENS_AI vd vabs(vd x) { return (vd)((vi)x & ~(vi)D(-0.0)); }
-  static PKMSENS_AI bool any(vi m) {
-    for (int k = 0; k < W; ++k)
-      if (m[k]) return true;
-    return false;
-  }
+  static PKMSENS_AI bool any(vi m) { return Kern<W>::any(m); }
 
   // Rotation vector of the rotations R (lanes): angle / sin(angle) by its series in s = sin(angle)
   // (|s| < 1e-2, cos > 0: terms to s^8, the first omitted one < 1e-21); the other lanes get the

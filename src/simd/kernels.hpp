@@ -39,6 +39,23 @@ struct Kern {
   static __attribute__((always_inline)) inline vd as_d(vu x) { return (vd)x; }
   static __attribute__((always_inline)) inline vu as_u(vd x) { return (vu)x; }
 
+  // Whether any lane of a comparison mask (lanes 0 or -1) is set: one instruction or two.
+  static __attribute__((always_inline)) inline bool any(vi m) {
+#if defined(__x86_64__) || defined(__i386__)
+    if constexpr (W == 2) {
+      return _mm_movemask_pd((__m128d)m) != 0;
+    } else if constexpr (W == 4) {
+      return _mm256_movemask_pd((__m256d)m) != 0;
+    } else {
+      return _mm512_test_epi64_mask((__m512i)m, (__m512i)m) != 0;
+    }
+#else
+    bool r = false;
+    for (int k = 0; k < W; ++k) r |= m[k] != 0;
+    return r;
+#endif
+  }
+
   // IEEE square root (correctly rounded on every target).
   static __attribute__((always_inline)) inline vd vsqrt(vd x) {
 #if defined(__x86_64__) || defined(__i386__)
@@ -235,9 +252,7 @@ struct Kern {
     std::memcpy(a, &na, sizeof na);
     std::memcpy(o, &no, sizeof no);
     const vi bad = ~((sa > D(0x1p-960)) & (sa < D(0x1p960)) & (so > D(0x1p-960)) & (so < D(0x1p960)));
-    bool any = false;
-    for (int q = 0; q < W; ++q) any |= bad[q] != 0;
-    if (any)
+    if (any(bad))
       for (int q = 0; q < W; ++q) {
         double x[6];
         for (int r = 0; r < 6; ++r) x[r] = acc[r][q];
@@ -319,9 +334,7 @@ struct Kern {
       std::memcpy(a + j, &na, sizeof na);
       std::memcpy(o + j, &no, sizeof no);
       const vi bad = ~((sa > D(0x1p-960)) & (sa < D(0x1p960)) & (so > D(0x1p-960)) & (so < D(0x1p960)));
-      bool any = false;
-      for (int q = 0; q < W; ++q) any |= bad[q] != 0;
-      if (any)
+      if (any(bad))
         for (int q = 0; q < W; ++q) {
           a[j + q] = norm3(X + 6 * (j + q));
           o[j + q] = norm3(X + 6 * (j + q) + 3);
@@ -398,9 +411,7 @@ struct Kern {
       vi bad = (vi)U(0);
       exact_part(y, E1, lo1, hi1, bad);
       exact_part(y * y, E2, lo2, hi2, bad);
-      bool any = false;
-      for (int q = 0; q < W; ++q) any |= bad[q] != 0;
-      if (any)
+      if (any(bad))
         for (int q = 0; q < W; ++q)
           if (bad[q] != 0) slow[ns++] = static_cast<std::uint32_t>(j + q);
     }
