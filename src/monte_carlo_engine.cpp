@@ -466,8 +466,9 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
           exact_sum_block(O, nv, scale_o, st.ori.max, st.ori.sum, st.ori.sum_squares, st.block_sum[2], st.block_sum[3],
                           st.slow);
           // Pass 4: the fine histograms, their last count being the overflow (norm > range).
-          // A bin's first count also records the bin (the sparse histogram of a short run is
-          // then built without a pass over all F bins).
+          // While a thread has had at most F samples, a count also records its bin in the bit
+          // set (the sparse histogram of a short run is then built without a pass over all F
+          // bins); beyond that, the bins between those of min and max are scanned instead.
           std::uint64_t* hp = st.pos.hist.data();
           std::uint64_t* ho = st.ori.hist.data();
           std::uint64_t* tp = st.pos.hit.data();
@@ -476,12 +477,20 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
           std::uint32_t* BO = st.bin_o;
           detail::bins_simd(A, static_cast<std::size_t>(nv), inv_wp, range_p, static_cast<std::uint32_t>(F), BP);
           detail::bins_simd(O, static_cast<std::size_t>(nv), inv_wo, range_o, static_cast<std::uint32_t>(F), BO);
-          for (int k = 0; k < nv; ++k) {
-            const std::size_t bp = BP[k], bo = BO[k];
-            ++hp[bp];
-            ++ho[bo];
-            tp[bp >> 6] |= std::uint64_t(1) << (bp & 63);
-            to[bo >> 6] |= std::uint64_t(1) << (bo & 63);
+          if (st.pos.hit_valid && st.pos.n + static_cast<std::uint64_t>(nv) <= F) {
+            for (int k = 0; k < nv; ++k) {
+              const std::size_t bp = BP[k], bo = BO[k];
+              ++hp[bp];
+              ++ho[bo];
+              tp[bp >> 6] |= std::uint64_t(1) << (bp & 63);
+              to[bo >> 6] |= std::uint64_t(1) << (bo & 63);
+            }
+          } else {
+            st.pos.hit_valid = st.ori.hit_valid = false;
+            for (int k = 0; k < nv; ++k) {
+              ++hp[BP[k]];
+              ++ho[BO[k]];
+            }
           }
           const std::uint64_t nok = static_cast<std::uint64_t>(nv);
           st.pos.n += nok;

@@ -763,39 +763,52 @@ TEST_CASE("Monte Carlo: the coarse histogram is the recount of the kept samples'
   ErrorSpec spec;
   spec.tolerance = Eigen::VectorXd::Constant(6, 0.3);
   const GaussianModel g(J, spec);
+  // A long run (more samples than fine bins: the bins scanned between min and max) then a short
+  // one (the bit set) on the same cached worker states: a count left over would show.
   for (int bins : {1, 7, 200, 999, 16384, 16385, 1000000})
-    for (int threads : {1, 2}) {
-      MonteCarloOptions o;
-      o.n = 30000;
-      o.seed = 4;
-      o.threads = threads;
-      o.bins = bins;
-      o.keep_samples = true;
-      o.histogram_range[0] = 0.35;  // some samples overflow
-      o.histogram_range[1] = 0.8;
-      const MonteCarloResult r = run_monte_carlo(g, o);
-      for (int which = 0; which < 2; ++which) {
-        const NormStats& s = which == 0 ? r.position : r.orientation;
-        // The coarse bin of a norm: its fine bin (as the engine bins it) divided by the fine
-        // bins per coarse bin, by integer division.
-        const std::size_t per = s.fine_bins / static_cast<std::size_t>(bins);
-        REQUIRE(per * static_cast<std::size_t>(bins) == s.fine_bins);
-        std::vector<std::uint64_t> expect(static_cast<std::size_t>(bins), 0);
-        for (Eigen::Index j = 0; j < r.samples.cols(); ++j) {
-          const double x = r.samples.col(j).segment<3>(3 * which).norm();
-          if (x > s.range) continue;
-          const double f = x * (static_cast<double>(s.fine_bins) / s.range);
-          ++expect[std::min(static_cast<std::size_t>(f), s.fine_bins - 1) / per];
+    for (int threads : {1, 2})
+      for (std::uint64_t n : {30000ull, 700ull}) {
+        MonteCarloOptions o;
+        o.n = n;
+        o.seed = 4;
+        o.threads = threads;
+        o.bins = bins;
+        o.keep_samples = true;
+        o.histogram_range[0] = 0.35;  // some samples overflow
+        o.histogram_range[1] = 0.8;
+        const MonteCarloResult r = run_monte_carlo(g, o);
+        for (int which = 0; which < 2; ++which) {
+          const NormStats& s = which == 0 ? r.position : r.orientation;
+          // The coarse bin of a norm: its fine bin (as the engine bins it) divided by the fine
+          // bins per coarse bin, by integer division.
+          const std::size_t per = s.fine_bins / static_cast<std::size_t>(bins);
+          REQUIRE(per * static_cast<std::size_t>(bins) == s.fine_bins);
+          std::vector<std::uint64_t> expect(static_cast<std::size_t>(bins), 0);
+          for (Eigen::Index j = 0; j < r.samples.cols(); ++j) {
+            const double x = r.samples.col(j).segment<3>(3 * which).norm();
+            if (x > s.range) continue;
+            const double f = x * (static_cast<double>(s.fine_bins) / s.range);
+            ++expect[std::min(static_cast<std::size_t>(f), s.fine_bins - 1) / per];
+          }
+          INFO("bins = " << bins << ", threads = " << threads << ", norm " << which);
+          REQUIRE(s.hist_density.size() == bins);
+          const double width = s.range / bins;
+          Eigen::VectorXd density(bins);
+          for (int b = 0; b < bins; ++b)
+            density[b] =
+                static_cast<double>(expect[static_cast<std::size_t>(b)]) / (static_cast<double>(s.n_ok) * width);
+          REQUIRE((s.hist_density.array() == density.array()).all());
+          // and the fine counts themselves
+          std::vector<std::uint64_t> fine(s.fine_bins, 0);
+          for (Eigen::Index j = 0; j < r.samples.cols(); ++j) {
+            const double x = r.samples.col(j).segment<3>(3 * which).norm();
+            if (x > s.range) continue;
+            ++fine[std::min(static_cast<std::size_t>(x * (static_cast<double>(s.fine_bins) / s.range)),
+                            s.fine_bins - 1)];
+          }
+          REQUIRE(s.fine_counts() == fine);
         }
-        INFO("bins = " << bins << ", threads = " << threads << ", norm " << which);
-        REQUIRE(s.hist_density.size() == bins);
-        const double width = s.range / bins;
-        Eigen::VectorXd density(bins);
-        for (int b = 0; b < bins; ++b)
-          density[b] = static_cast<double>(expect[static_cast<std::size_t>(b)]) / (static_cast<double>(s.n_ok) * width);
-        REQUIRE((s.hist_density.array() == density.array()).all());
       }
-    }
 }
 
 TEST_CASE("mc: a linear model whose outputs overflow fails those samples, kept or not", "[monte_carlo]") {
