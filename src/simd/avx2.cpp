@@ -27,6 +27,7 @@
 #endif
 #define PKMSENS_SIMD_NS avx2
 #include "kernels.hpp"
+#include "table.hpp"
 // The generated machines' templates: only residual<Lane> is instantiated here, for this target.
 #include <pkmsens/gen/machines.hpp>
 #include "exact_kernels.hpp"
@@ -34,43 +35,14 @@
 namespace pkmsens {
 namespace detail {
 
-void box_muller_avx2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n, double c0,
-                     double c1) {
-  avx2::Kern<4>::box_muller_n(a, b, z0, z1, n, c0, c1);
-}
-
-void norms6_avx2(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*)) {
-  avx2::Kern<4>::norms6_n(X, count, a, o, norm3);
-}
-
-void exact_sums_avx2(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
-                     std::uint32_t* slow, std::size_t* nslow) {
-  avx2::Kern<4>::exact_sums_n(x, n, scale, e1, e2, sums, slow, nslow);
-}
-
-void bins_avx2(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out) {
-  avx2::Kern<4>::bins_n(x, n, inv_w, range, F, out);
-}
-
-void linear6_rows_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
-                       std::size_t ldo) {
-  avx2::Kern<4>::linear6_rows_n(J, m, E, ldE, count, out, ldo);
-}
-
-void extremes_avx2(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le) {
-  avx2::Kern<4>::extremes_n(x, n, threshold, lo, hi, count_le);
-}
-
-void linear6_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out) {
-  avx2::Kern<4>::linear6_n(J, m, E, ldE, count, out);
-}
-
-void linear6_norms_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
-                        double* a, double* o, double (*norm3)(const double*)) {
-  avx2::Kern<4>::linear6_n(J, m, E, ldE, count, out, a, o, norm3);
-}
-
-void exact_lanes_avx2(int index, const ExactLaneProblem& problem) { avx2::exact_lanes_run<4>(index, problem); }
+// Constant-initialised (no code runs before the target is chosen).
+const KernelTable kKernelsAvx2 = {
+    &avx2::Kern<4>::box_muller_n,   &avx2::Kern<4>::linear6_n,
+    &avx2::Kern<4>::linear6_rows_n, &avx2::Kern<4>::norms6_n,
+    &avx2::Kern<4>::extremes_n,     &avx2::Kern<4>::exact_sums_n,
+    &avx2::Kern<4>::bins_n,         nullptr,
+    &avx2::exact_lanes_run<4>,
+};
 
 }  // namespace detail
 }  // namespace pkmsens

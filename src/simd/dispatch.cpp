@@ -10,53 +10,10 @@
 #include "pkmsens/gen/machines.hpp"
 #include "pkmsens/detail/linear_algebra.hpp"
 #include "pkmsens/errors.hpp"
+#include "table.hpp"
 
 namespace pkmsens {
 namespace detail {
-
-void linear6_sse2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
-void norms6_sse2(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*));
-void linear6_rows_sse2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
-                       std::size_t ldo);
-void bins_sse2(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out);
-void exact_sums_sse2(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
-                     std::uint32_t* slow, std::size_t* nslow);
-void linear6_norms_sse2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
-                        double* a, double* o, double (*norm3)(const double*));
-void extremes_sse2(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le);
-void exact_lanes_sse2(int index, const ExactLaneProblem& problem);
-void box_muller_sse2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n, double c0,
-                     double c1);
-#if defined(__x86_64__)
-void linear6_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
-void norms6_avx2(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*));
-void linear6_rows_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
-                       std::size_t ldo);
-void bins_avx2(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out);
-void exact_sums_avx2(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
-                     std::uint32_t* slow, std::size_t* nslow);
-void linear6_norms_avx2(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
-                        double* a, double* o, double (*norm3)(const double*));
-void extremes_avx2(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le);
-void norms6_avx512(const double* X, std::size_t count, double* a, double* o, double (*norm3)(const double*));
-void linear6_rows_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
-                         std::size_t ldo);
-void bins_avx512(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out);
-void exact_sums_avx512(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
-                       std::uint32_t* slow, std::size_t* nslow);
-void linear6_norms_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
-                          double* a, double* o, double (*norm3)(const double*));
-void extremes_avx512(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le);
-void linear6_avx512(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out);
-void box_muller_avx2(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n, double c0,
-                     double c1);
-void box_muller_avx512(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n, double c0,
-                       double c1);
-void exact_lanes_avx2(int index, const ExactLaneProblem& problem);
-void exact_lanes_avx512(int index, const ExactLaneProblem& problem);
-void philox_n_avx512(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_t c2, std::uint64_t c3,
-                     std::uint64_t k0, std::uint64_t k1, std::size_t n, std::uint64_t* out);
-#endif
 
 namespace {
 
@@ -123,128 +80,68 @@ void set_simd_target(SimdTarget target) {
   g_target.store(static_cast<int>(target), std::memory_order_relaxed);
 }
 
+namespace {
+
+const KernelTable& table() {
+  switch (simd_target()) {
+#if defined(__x86_64__)
+    case SimdTarget::avx512:
+      return kKernelsAvx512;
+    case SimdTarget::avx2:
+      return kKernelsAvx2;
+#endif
+    default:
+      return kKernelsSse2;
+  }
+}
+
+double norm3_of(const double* x) { return norm3(x); }
+
+}  // namespace
+
 void box_muller_simd(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n) {
-  box_muller_scaled_simd(a, b, z0, z1, n, 1.0, 1.0);
+  table().box_muller(a, b, z0, z1, n, 1.0, 1.0);
 }
 
 void box_muller_scaled_simd(const std::uint64_t* a, const std::uint64_t* b, double* z0, double* z1, std::size_t n,
                             double c0, double c1) {
-  switch (simd_target()) {
-#if defined(__x86_64__)
-    case SimdTarget::avx512:
-      return box_muller_avx512(a, b, z0, z1, n, c0, c1);
-    case SimdTarget::avx2:
-      return box_muller_avx2(a, b, z0, z1, n, c0, c1);
-#endif
-    default:
-      return box_muller_sse2(a, b, z0, z1, n, c0, c1);
-  }
+  table().box_muller(a, b, z0, z1, n, c0, c1);
 }
 
 void linear6_simd(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out) {
-  switch (simd_target()) {
-#if defined(__x86_64__)
-    case SimdTarget::avx512:
-      return linear6_avx512(J, m, E, ldE, count, out);
-    case SimdTarget::avx2:
-      return linear6_avx2(J, m, E, ldE, count, out);
-#endif
-    default:
-      return linear6_sse2(J, m, E, ldE, count, out);
-  }
+  table().linear6(J, m, E, ldE, count, out, nullptr, nullptr, nullptr);
 }
-
-namespace {
-double norm3_of(const double* x) { return norm3(x); }
-}  // namespace
 
 void linear6_norms_simd(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
                         double* a, double* o) {
-  switch (simd_target()) {
-#if defined(__x86_64__)
-    case SimdTarget::avx512:
-      return linear6_norms_avx512(J, m, E, ldE, count, out, a, o, &norm3_of);
-    case SimdTarget::avx2:
-      return linear6_norms_avx2(J, m, E, ldE, count, out, a, o, &norm3_of);
-#endif
-    default:
-      return linear6_norms_sse2(J, m, E, ldE, count, out, a, o, &norm3_of);
-  }
-}
-
-void norms6_simd(const double* X, std::size_t count, double* a, double* o) {
-  double (*n3)(const double*) = &norm3_of;
-  switch (simd_target()) {
-#if defined(__x86_64__)
-    case SimdTarget::avx512:
-      return norms6_avx512(X, count, a, o, n3);
-    case SimdTarget::avx2:
-      return norms6_avx2(X, count, a, o, n3);
-#endif
-    default:
-      return norms6_sse2(X, count, a, o, n3);
-  }
-}
-
-void exact_sums_simd(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
-                     std::uint32_t* slow, std::size_t* nslow) {
-  switch (simd_target()) {
-#if defined(__x86_64__)
-    case SimdTarget::avx512:
-      return exact_sums_avx512(x, n, scale, e1, e2, sums, slow, nslow);
-    case SimdTarget::avx2:
-      return exact_sums_avx2(x, n, scale, e1, e2, sums, slow, nslow);
-#endif
-    default:
-      return exact_sums_sse2(x, n, scale, e1, e2, sums, slow, nslow);
-  }
-}
-
-void bins_simd(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out) {
-  switch (simd_target()) {
-#if defined(__x86_64__)
-    case SimdTarget::avx512:
-      return bins_avx512(x, n, inv_w, range, F, out);
-    case SimdTarget::avx2:
-      return bins_avx2(x, n, inv_w, range, F, out);
-#endif
-    default:
-      return bins_sse2(x, n, inv_w, range, F, out);
-  }
+  table().linear6(J, m, E, ldE, count, out, a, o, &norm3_of);
 }
 
 void linear6_rows_simd(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
                        std::size_t ldo) {
-  switch (simd_target()) {
-#if defined(__x86_64__)
-    case SimdTarget::avx512:
-      return linear6_rows_avx512(J, m, E, ldE, count, out, ldo);
-    case SimdTarget::avx2:
-      return linear6_rows_avx2(J, m, E, ldE, count, out, ldo);
-#endif
-    default:
-      return linear6_rows_sse2(J, m, E, ldE, count, out, ldo);
-  }
+  table().linear6_rows(J, m, E, ldE, count, out, ldo);
+}
+
+void norms6_simd(const double* X, std::size_t count, double* a, double* o) {
+  table().norms6(X, count, a, o, &norm3_of);
 }
 
 void extremes_simd(const double* x, std::size_t n, double threshold, double* lo, double* hi, std::uint64_t* count_le) {
-  switch (simd_target()) {
-#if defined(__x86_64__)
-    case SimdTarget::avx512:
-      return extremes_avx512(x, n, threshold, lo, hi, count_le);
-    case SimdTarget::avx2:
-      return extremes_avx2(x, n, threshold, lo, hi, count_le);
-#endif
-    default:
-      return extremes_sse2(x, n, threshold, lo, hi, count_le);
-  }
+  table().extremes(x, n, threshold, lo, hi, count_le);
+}
+
+void exact_sums_simd(const double* x, std::size_t n, double scale, int e1, int e2, std::uint64_t* sums,
+                     std::uint32_t* slow, std::size_t* nslow) {
+  table().exact_sums(x, n, scale, e1, e2, sums, slow, nslow);
+}
+
+void bins_simd(const double* x, std::size_t n, double inv_w, double range, std::uint32_t F, std::uint32_t* out) {
+  table().bins(x, n, inv_w, range, F, out);
 }
 
 void philox_batch(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_t c2, std::uint64_t c3,
                   std::uint64_t k0, std::uint64_t k1, std::size_t n, std::uint64_t* out) {
-#if defined(__x86_64__)
-  if (simd_target() == SimdTarget::avx512) return philox_n_avx512(c0, c1, c2, c3, k0, k1, n, out);
-#endif
+  if (const auto fn = table().philox) return fn(c0, c1, c2, c3, k0, k1, n, out);
   for (std::size_t q = 0; q < n; ++q) {
     const Philox4x64Counter r = philox4x64<10>({c0[q], c1[q], c2, c3}, {k0, k1});
     out[q] = r[0];
@@ -264,18 +161,7 @@ int lane_machine_index(const void* machine_code) {
   return -1;
 }
 
-void exact_lanes_simd(int index, const ExactLaneProblem& problem) {
-  switch (simd_target()) {
-#if defined(__x86_64__)
-    case SimdTarget::avx512:
-      return exact_lanes_avx512(index, problem);
-    case SimdTarget::avx2:
-      return exact_lanes_avx2(index, problem);
-#endif
-    default:
-      return exact_lanes_sse2(index, problem);
-  }
-}
+void exact_lanes_simd(int index, const ExactLaneProblem& problem) { table().exact_lanes(index, problem); }
 
 }  // namespace detail
 }  // namespace pkmsens
