@@ -43,6 +43,14 @@ void product(const double* J, int m, const double* E, std::size_t ld, int count,
   out.leftCols(count) = tmp;
 }
 
+// evaluate_norms of a linear model: the norms of J E (and out = J E when out is not null).
+bool product_norms(const double* J, int m, const double* E, std::size_t ld, int count, double* out, unsigned char* ok,
+                   double* a, double* o) {
+  detail::linear6_norms_simd(J, m, E, ld, static_cast<std::size_t>(count), out, a, o);
+  std::fill(ok, ok + count, static_cast<unsigned char>(1));
+  return true;
+}
+
 }  // namespace
 
 // ---------------- models ----------------
@@ -77,10 +85,7 @@ bool LinearModel::evaluate_norms(std::uint64_t seed, std::uint64_t first, int co
   if (count <= 0) return true;
   std::size_t ld;
   const double* E = draw(seed, first, count, &ld);
-  detail::linear6_norms_simd(J6_.data(), static_cast<int>(J6_.cols()), E, ld, static_cast<std::size_t>(count), out, a,
-                             o);
-  std::fill(ok, ok + count, static_cast<unsigned char>(1));
-  return true;
+  return product_norms(J6_.data(), static_cast<int>(J6_.cols()), E, ld, count, out, ok, a, o);
 }
 
 GaussianModel::GaussianModel(const Mat6X& J6, const ErrorSpec& spec) {
@@ -152,9 +157,7 @@ bool GaussianModel::evaluate_norms(std::uint64_t seed, std::uint64_t first, int 
   if (count <= 0) return true;
   std::size_t ld;
   const double* Z = draw(seed, first, count, &ld);
-  detail::linear6_norms_simd(L_.data(), 6, Z, ld, static_cast<std::size_t>(count), out, a, o);
-  std::fill(ok, ok + count, static_cast<unsigned char>(1));
-  return true;
+  return product_norms(L_.data(), 6, Z, ld, count, out, ok, a, o);
 }
 
 FunctionModel::FunctionModel(const ErrorSpec& spec, Function fn) : spec_(spec), drawer_(spec), fn_(std::move(fn)) {

@@ -261,6 +261,17 @@ struct Kern {
       }
   }
 
+  // acc[r] = sum_k J(r, k) E(k, j .. j + W - 1), added in order k = 0, 1, ...
+  static __attribute__((always_inline)) inline void sums6(const double* J, int m, const double* E, std::size_t ldE,
+                                                          std::size_t j, vd* acc) {
+    for (int r = 0; r < 6; ++r) acc[r] = D(0.0);
+    for (int k = 0; k < m; ++k) {
+      vd e;
+      std::memcpy(&e, E + static_cast<std::size_t>(k) * ldE + j, sizeof e);
+      for (int r = 0; r < 6; ++r) acc[r] = acc[r] + D(J[6 * k + r]) * e;
+    }
+  }
+
   // out may be null when a and o are not (the norms only).
   static void linear6_n(const double* J, int m, const double* E, std::size_t ldE, std::size_t count, double* out,
                         double* a = nullptr, double* o = nullptr, double (*norm3)(const double*) = nullptr) {
@@ -291,12 +302,7 @@ struct Kern {
     }
     for (; j + W <= count; j += W) {
       vd acc[6];
-      for (int r = 0; r < 6; ++r) acc[r] = D(0.0);
-      for (int k = 0; k < m; ++k) {
-        vd e;
-        std::memcpy(&e, E + static_cast<std::size_t>(k) * ldE + j, sizeof e);
-        for (int r = 0; r < 6; ++r) acc[r] = acc[r] + D(J[6 * k + r]) * e;
-      }
+      sums6(J, m, E, ldE, j, acc);
       if (out != nullptr)
         for (int q = 0; q < W; ++q)
           for (int r = 0; r < 6; ++r) out[6 * (j + q) + r] = acc[r][q];
@@ -468,12 +474,7 @@ struct Kern {
     std::size_t j = 0;
     for (; j + W <= count; j += W) {
       vd acc[6];
-      for (int r = 0; r < 6; ++r) acc[r] = D(0.0);
-      for (int k = 0; k < m; ++k) {
-        vd e;
-        std::memcpy(&e, E + static_cast<std::size_t>(k) * ldE + j, sizeof e);
-        for (int r = 0; r < 6; ++r) acc[r] = acc[r] + D(J[6 * k + r]) * e;
-      }
+      sums6(J, m, E, ldE, j, acc);
       for (int r = 0; r < 6; ++r) std::memcpy(out + static_cast<std::size_t>(r) * ldo + j, &acc[r], sizeof acc[r]);
     }
     for (; j < count; ++j) {
