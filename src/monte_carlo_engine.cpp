@@ -86,12 +86,14 @@ struct NormAcc {
   // [bin(min), bin(max)] is scanned instead).
   std::vector<std::uint64_t> hit;
   bool hit_valid = true;
+  bool drained = false;  // finish() has zeroed the counts
   // Between runs the histogram of a cached state is kept all zero (see clear()), so a reused
   // state of the same size needs no pass over its F + 1 counts.
   void reset(std::size_t F) {
     if (hist.size() != F + 1) hist.assign(F + 1, 0);
     if (hit.size() != F / 64 + 1) hit.assign(F / 64 + 1, 0);
     hit_valid = true;
+    drained = false;
     count_le = n = 0;
     min = std::numeric_limits<double>::infinity();
     max = -std::numeric_limits<double>::infinity();
@@ -102,7 +104,8 @@ struct NormAcc {
   // index is monotonic in the norm) and the overflow.
   void clear(double inv_w) {
     const std::size_t F = hist.size() - 1;
-    if (hit_valid) {
+    if (drained) {  // finish() took the counts out
+    } else if (hit_valid) {
       for (std::size_t w = 0; w < hit.size(); ++w)
         for (std::uint64_t bits = hit[w]; bits != 0; bits &= bits - 1)
           hist[64 * w + static_cast<std::size_t>(__builtin_ctzll(bits))] = 0;
@@ -232,7 +235,9 @@ void exact_sum_block(const double* x, int n, double scale, double max, detail::E
   b2.flush(sum_squares);
 }
 
-NormStats finish(const NormAcc& acc, double threshold, double range, int bins, std::size_t fine_per_bin, double inv_w) {
+// The statistics of an accumulator, whose counts it takes out (the histogram is left all zero, so
+// the cached state needs no clearing pass).
+NormStats finish(NormAcc& acc, double threshold, double range, int bins, std::size_t fine_per_bin, double inv_w) {
   NormStats s;
   s.scale_exp = std::ilogb(range);
   s.n_ok = acc.n;
@@ -241,6 +246,8 @@ NormStats finish(const NormAcc& acc, double threshold, double range, int bins, s
   const std::size_t F = acc.hist.size() - 1;
   s.fine_bins = F;
   s.overflow = acc.hist[F];
+  acc.hist[F] = 0;
+  acc.drained = true;
   // The sparse fine histogram: only the bins between those of min and max can have counts.
   if (acc.hit_valid) {
     // The bins of the bit set, ascending (the overflow bit F excluded).
@@ -254,13 +261,14 @@ NormStats finish(const NormAcc& acc, double threshold, double range, int bins, s
     s.fine_count.resize(nnz);
     std::uint32_t* fi = s.fine_index.data();
     std::uint64_t* fc = s.fine_count.data();
-    const std::uint64_t* hist = acc.hist.data();
+    std::uint64_t* hist = acc.hist.data();
     std::size_t k = 0;
     for (std::size_t w = 0; w < acc.hit.size(); ++w)
       for (std::uint64_t bits = w == last ? hit[w] & ~over : hit[w]; bits != 0; bits &= bits - 1) {
         const std::size_t b = 64 * w + static_cast<std::size_t>(__builtin_ctzll(bits));
         fi[k] = static_cast<std::uint32_t>(b);
         fc[k] = hist[b];
+        hist[b] = 0;
         ++k;
       }
   } else if (acc.n > s.overflow) {
@@ -270,9 +278,11 @@ NormStats finish(const NormAcc& acc, double threshold, double range, int bins, s
     s.fine_count.resize(hi - lo + 1);
     std::size_t k = 0;
     for (std::size_t b = lo; b <= hi; ++b) {
+      const std::uint64_t c = acc.hist[b];
       s.fine_index[k] = static_cast<std::uint32_t>(b);
-      s.fine_count[k] = acc.hist[b];
-      k += acc.hist[b] != 0 ? 1 : 0;
+      s.fine_count[k] = c;
+      acc.hist[b] = 0;
+      k += c != 0 ? 1 : 0;
     }
     s.fine_index.resize(k);
     s.fine_count.resize(k);
