@@ -71,6 +71,15 @@ double NormStats::quantile(double q) const {
 
 namespace {
 
+// The number of set bits, inline (the baseline x86-64 has no popcnt instruction: the builtin is
+// a library call there).
+inline std::size_t popcount(std::uint64_t x) {
+  x = x - ((x >> 1) & 0x5555555555555555ULL);
+  x = (x & 0x3333333333333333ULL) + ((x >> 2) & 0x3333333333333333ULL);
+  x = (x + (x >> 4)) & 0x0f0f0f0f0f0f0f0fULL;
+  return static_cast<std::size_t>((x * 0x0101010101010101ULL) >> 56);
+}
+
 // The fine bin of a norm x <= range (the bin index is monotonic in x).
 std::size_t fine_bin(double x, double inv_w, std::size_t F) {
   return std::min(static_cast<std::size_t>(std::min(x * inv_w, static_cast<double>(F))), F - 1);
@@ -252,7 +261,7 @@ NormStats finish(NormAcc& acc, double threshold, double range, int bins, std::si
   if (acc.hit_valid) {
     // The bins of the bit set, ascending (the overflow bit F excluded).
     std::size_t nnz = 0;
-    for (std::uint64_t w : acc.hit) nnz += static_cast<std::size_t>(__builtin_popcountll(w));
+    for (std::uint64_t w : acc.hit) nnz += popcount(w);
     const std::uint64_t* hit = acc.hit.data();
     const std::size_t last = F / 64;  // the word of the overflow bit F, which is not a fine bin
     const std::uint64_t over = std::uint64_t(1) << (F & 63);
