@@ -15,7 +15,6 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <cstring>
 #include <condition_variable>
 #include <exception>
 #include <limits>
@@ -201,12 +200,6 @@ void detail::validate_monte_carlo_options(const MonteCarloOptions& o) {
 
 namespace {
 
-int biased_exponent(double x) {
-  std::uint64_t bits;
-  std::memcpy(&bits, &x, sizeof bits);
-  return static_cast<int>((bits >> 52) & 0x7ff);
-}
-
 // Adds y = x[j] scale and y^2 (j < n <= kEvalBlock, x >= 0 and every y^2 finite, x <= max) to
 // the exact sums: the values within 2^11 of the largest exponent (of max scale, of its square)
 // as integers by detail::exact_sums_simd, the others (rare: a norm below 2^-11 of the largest
@@ -217,7 +210,7 @@ void exact_sum_block(const double* x, int n, double scale, double max, detail::E
                      std::uint32_t* slow) {
   if (n <= 0) return;
   const double ym = max * scale;
-  const int e1 = std::max(biased_exponent(ym) - 11, 1), e2 = std::max(biased_exponent(ym * ym) - 11, 1);
+  const int e1 = std::max(detail::biased_exponent(ym) - 11, 1), e2 = std::max(detail::biased_exponent(ym * ym) - 11, 1);
   if (e2 > 2000 || e1 > 2000) {  // values near the top of the double range: buckets only
     for (int k = 0; k < n; ++k) {
       const double y = x[k] * scale;
@@ -236,8 +229,8 @@ void exact_sum_block(const double* x, int n, double scale, double max, detail::E
     sum_squares.note_added(2);
     for (std::size_t k = 0; k < nslow; ++k) {  // what the kernel left: the same test per stream
       const double y = x[slow[k]] * scale, y2 = y * y;
-      if (y != 0 && biased_exponent(y) < e1) b1.add(y);
-      if (y2 != 0 && biased_exponent(y2) < e2) b2.add(y2);
+      if (y != 0 && detail::biased_exponent(y) < e1) b1.add(y);
+      if (y2 != 0 && detail::biased_exponent(y2) < e2) b2.add(y2);
     }
   }
   b1.flush(sum);
@@ -441,27 +434,20 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
           if (!have_norms) model.evaluate(options.seed, bfirst, bc, out, ok);
           // Pass 1: the norms of the good samples (a failed sample's outputs are never read:
           // they may be anything); a sample whose norm or its square is not finite fails too.
-          int nv = 0;
-          // The norms vectorised (from the model, or detail::norms6_simd: the same bits as
-          // norm3): when every sample is good, they are already in place; otherwise the
-          // per-sample filter below.
-          const bool norms_ready = have_norms || out.outerStride() == 6;  // A[j], O[j] of sample j
-          bool all_good = norms_ready;
-          if (all_good) {
-            if (!have_norms) detail::norms6_simd(out.data(), static_cast<std::size_t>(bc), A, O);
-            unsigned bad = 0;
-            for (int j = 0; j < bc; ++j) {
-              const double as = A[j] * scale_p, os = O[j] * scale_o;
-              bad |= static_cast<unsigned>(ok[j] == 0) | static_cast<unsigned>(!(as * as < kInf)) |
-                     static_cast<unsigned>(!(os * os < kInf));
-            }
-            all_good = bad == 0;
-            if (all_good) nv = bc;
+          // The norms vectorised (from the model, or detail::norms6_simd on the outputs, which are
+          // contiguous 6 x bc columns: the same bits as norm3). When every sample is good they are
+          // in place; otherwise the filter below compacts the good ones.
+          if (!have_norms) detail::norms6_simd(out.data(), static_cast<std::size_t>(bc), A, O);
+          unsigned bad = 0;
+          for (int j = 0; j < bc; ++j) {
+            const double as = A[j] * scale_p, os = O[j] * scale_o;
+            bad |= static_cast<unsigned>(ok[j] == 0) | static_cast<unsigned>(!(as * as < kInf)) |
+                   static_cast<unsigned>(!(os * os < kInf));
           }
-          for (int j = 0; j < bc && !all_good; ++j) {
+          int nv = bad == 0 ? bc : 0;
+          for (int j = 0; j < bc && bad != 0; ++j) {
             if (ok[j]) {  // compacted in place (nv <= j)
-              const double* x = out.col(j).data();
-              const double a = norms_ready ? A[j] : detail::norm3(x), o = norms_ready ? O[j] : detail::norm3(x + 3);
+              const double a = A[j], o = O[j];
               const double as = a * scale_p, os = o * scale_o;  // exact: powers of two
               if (as * as < kInf && os * os < kInf) {
                 A[nv] = a;

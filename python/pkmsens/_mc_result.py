@@ -42,7 +42,8 @@ class NormData:
 
     @classmethod
     def _from_state(cls, state: tuple) -> NormData:
-        """From the core's NormStats.state (one call into the core for all of it)."""
+        """From a norm's part of the core's MonteCarloResult.state (fine_bins, fine_index, fine_count, overflow,
+        count_le, min, max, and the two exact sums as little-endian bytes)."""
         fine_bins, index, count, overflow, count_le, lo, hi, s1, s2 = state
         return cls(
             fine_bins=fine_bins,

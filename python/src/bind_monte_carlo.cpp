@@ -150,28 +150,6 @@ void bind_monte_carlo(py::module_& m) {
       .def_readonly("range", &NormStats::range)
       .def_readonly("scale_exp", &NormStats::scale_exp)
       .def_readonly("fine_bins", &NormStats::fine_bins)
-      .def_property_readonly("fine_index_array",
-                             [](const NormStats& s) {
-                               py::array_t<std::uint32_t> out(static_cast<py::ssize_t>(s.fine_index.size()));
-                               std::copy(s.fine_index.begin(), s.fine_index.end(), out.mutable_data());
-                               return out;
-                             })
-      .def_property_readonly("fine_count_array",
-                             [](const NormStats& s) {
-                               py::array_t<std::uint64_t> out(static_cast<py::ssize_t>(s.fine_count.size()));
-                               std::copy(s.fine_count.begin(), s.fine_count.end(), out.mutable_data());
-                               return out;
-                             })
-      .def_property_readonly("fine_counts_array",
-                             [](const NormStats& s) {
-                               const std::vector<std::uint64_t> dense = s.fine_counts();
-                               py::array_t<std::uint64_t> out(static_cast<py::ssize_t>(dense.size()));
-                               std::copy(dense.begin(), dense.end(), out.mutable_data());
-                               return out;
-                             })
-      .def_property_readonly("sum_bytes", [](const NormStats& s) { return exact_sum_bytes(s.sum); })
-      .def_property_readonly("state", &norm_state)
-      .def_property_readonly("sum_squares_bytes", [](const NormStats& s) { return exact_sum_bytes(s.sum_squares); })
       .def("quantile", &NormStats::quantile, py::arg("q"));
 
   py::class_<MonteCarloResult>(m, "MonteCarloResult")

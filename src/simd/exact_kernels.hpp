@@ -311,17 +311,15 @@ struct ExactLanes {
             for (int i = 0; i < 3; ++i) o[i] = P(i).a[l] - pr.p[i];
             for (int i = 0; i < 3; ++i) o[3 + i] = theta[i][l];
           }
-          if (pr.norm_a != nullptr) {  // the norms in the lanes, the same operations as norm3
-            const vd d0 = P(0).v() - p(0).v(), d1 = P(1).v() - p(1).v(), d2 = P(2).v() - p(2).v();
-            const vd sa = d0 * d0 + d1 * d1 + d2 * d2;
-            const vd so = theta[0] * theta[0] + theta[1] * theta[1] + theta[2] * theta[2];
-            const vd na = Kern<W>::vsqrt(sa), no = Kern<W>::vsqrt(so);
-            const vi plain = (sa > D(0x1p-960)) & (sa < D(0x1p960)) & (so > D(0x1p-960)) & (so < D(0x1p960));
+          if (pr.norm_a != nullptr) {  // the norms in the lanes, as the engine's kernels give them
+            const vd x[6] = {
+                P(0).v() - p(0).v(), P(1).v() - p(1).v(), P(2).v() - p(2).v(), theta[0], theta[1], theta[2]};
+            double na[W], no[W];
+            Kern<W>::norms_of(x, na, no, pr.norm3);
             for (int l = 0; l < W; ++l) {
               if (!conv[l]) continue;
-              const double* o = pr.out + 6 * (j0 + l);
-              pr.norm_a[j0 + l] = plain[l] ? na[l] : pr.norm3(o);
-              pr.norm_o[j0 + l] = plain[l] ? no[l] : pr.norm3(o + 3);
+              pr.norm_a[j0 + l] = na[l];
+              pr.norm_o[j0 + l] = no[l];
             }
           }
         }

@@ -334,17 +334,7 @@ struct Kern {
       vd x[6];
       for (int r = 0; r < 6; ++r)
         for (int q = 0; q < W; ++q) x[r][q] = X[6 * (j + q) + r];
-      const vd sa = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
-      const vd so = x[3] * x[3] + x[4] * x[4] + x[5] * x[5];
-      const vd na = vsqrt(sa), no = vsqrt(so);
-      std::memcpy(a + j, &na, sizeof na);
-      std::memcpy(o + j, &no, sizeof no);
-      const vi bad = ~((sa > D(0x1p-960)) & (sa < D(0x1p960)) & (so > D(0x1p-960)) & (so < D(0x1p960)));
-      if (any(bad))
-        for (int q = 0; q < W; ++q) {
-          a[j + q] = norm3(X + 6 * (j + q));
-          o[j + q] = norm3(X + 6 * (j + q) + 3);
-        }
+      norms_of(x, a + j, o + j, norm3);
     }
     for (; j < count; ++j) {
       a[j] = norm3(X + 6 * j);

@@ -651,13 +651,38 @@ TEST_CASE("mc: bad options throw InvalidArgument naming the option", "[monte_car
   REQUIRE(std::isnan(r.orientation.p));  // no orientation threshold asked
 }
 
-TEST_CASE("Monte Carlo: the sparse fine histogram is the histogram of the kept samples' norms", "[mc]") {
-  // Recount the kept samples' norms into fine_bins bins on [0, range] and compare bin by bin.
+namespace {
+
+// A 6-D Gaussian model with a different scale per axis, for the histogram tests.
+GaussianModel histogram_model() {
   Mat6X J = Mat6X::Zero(6, 6);
   J.diagonal() << 1.0, 0.5, 0.25, 2.0, 1.0, 0.5;
   ErrorSpec spec;
   spec.tolerance = Eigen::VectorXd::Constant(6, 0.3);
-  const GaussianModel g(J, spec);
+  return GaussianModel(J, spec);
+}
+
+// The fine histogram of norm `which` (0: position, 1: orientation) recounted from the kept
+// samples into s.fine_bins bins on [0, s.range]; *over counts the norms beyond the range.
+std::vector<std::uint64_t> recount_fine(const MonteCarloResult& r, int which, const NormStats& s, std::uint64_t* over) {
+  std::vector<std::uint64_t> counts(s.fine_bins, 0);
+  for (Eigen::Index j = 0; j < r.samples.cols(); ++j) {
+    const double x = r.samples.col(j).segment<3>(3 * which).norm();
+    if (x > s.range) {
+      ++*over;
+      continue;
+    }
+    const double f = x * (static_cast<double>(s.fine_bins) / s.range);
+    ++counts[std::min(static_cast<std::size_t>(f), s.fine_bins - 1)];
+  }
+  return counts;
+}
+
+}  // namespace
+
+TEST_CASE("Monte Carlo: the sparse fine histogram is the histogram of the kept samples' norms", "[mc]") {
+  // Recount the kept samples' norms into fine_bins bins on [0, range] and compare bin by bin.
+  const GaussianModel g = histogram_model();
   for (std::uint64_t n : {1ull, 7ull, 1000ull, 20000ull}) {
     MonteCarloOptions o;
     o.n = n;
@@ -669,17 +694,8 @@ TEST_CASE("Monte Carlo: the sparse fine histogram is the histogram of the kept s
     const MonteCarloResult r = run_monte_carlo(g, o);
     for (int which = 0; which < 2; ++which) {
       const NormStats& s = which == 0 ? r.position : r.orientation;
-      std::vector<std::uint64_t> expect(s.fine_bins, 0);
       std::uint64_t over = 0;
-      for (Eigen::Index j = 0; j < r.samples.cols(); ++j) {
-        const double x = r.samples.col(j).segment<3>(3 * which).norm();
-        if (x > s.range) {
-          ++over;
-          continue;
-        }
-        const double f = x * (static_cast<double>(s.fine_bins) / s.range);
-        ++expect[std::min(static_cast<std::size_t>(f), s.fine_bins - 1)];
-      }
+      const std::vector<std::uint64_t> expect = recount_fine(r, which, s, &over);
       INFO("n = " << n << ", norm " << which);
       REQUIRE(s.fine_counts() == expect);
       REQUIRE(s.overflow == over);
@@ -758,11 +774,7 @@ TEST_CASE("mc: a batch reports the pose of an error, and stops on cancel", "[mon
 TEST_CASE("Monte Carlo: the coarse histogram is the recount of the kept samples' norms", "[mc]") {
   // For bin counts whose fine bins per coarse bin differ (16384 / bins rounded up, down to 1),
   // on one thread (the sparse histogram from the bit set) and two (from the merged counts).
-  Mat6X J = Mat6X::Zero(6, 6);
-  J.diagonal() << 1.0, 0.5, 0.25, 2.0, 1.0, 0.5;
-  ErrorSpec spec;
-  spec.tolerance = Eigen::VectorXd::Constant(6, 0.3);
-  const GaussianModel g(J, spec);
+  const GaussianModel g = histogram_model();
   // A long run (more samples than fine bins: the bins scanned between min and max) then a short
   // one (the bit set) on the same cached worker states: a count left over would show.
   for (int bins : {1, 7, 200, 999, 16384, 16385, 1000000})
@@ -799,14 +811,8 @@ TEST_CASE("Monte Carlo: the coarse histogram is the recount of the kept samples'
                 static_cast<double>(expect[static_cast<std::size_t>(b)]) / (static_cast<double>(s.n_ok) * width);
           REQUIRE((s.hist_density.array() == density.array()).all());
           // and the fine counts themselves
-          std::vector<std::uint64_t> fine(s.fine_bins, 0);
-          for (Eigen::Index j = 0; j < r.samples.cols(); ++j) {
-            const double x = r.samples.col(j).segment<3>(3 * which).norm();
-            if (x > s.range) continue;
-            ++fine[std::min(static_cast<std::size_t>(x * (static_cast<double>(s.fine_bins) / s.range)),
-                            s.fine_bins - 1)];
-          }
-          REQUIRE(s.fine_counts() == fine);
+          std::uint64_t over = 0;
+          REQUIRE(s.fine_counts() == recount_fine(r, which, s, &over));
         }
       }
 }

@@ -14,6 +14,13 @@
 namespace pkmsens {
 namespace detail {
 
+// The biased binary exponent of a double (0 for zero and the subnormals).
+inline int biased_exponent(double x) {
+  std::uint64_t bits;
+  std::memcpy(&bits, &x, sizeof bits);
+  return static_cast<int>((bits >> 52) & 0x7ff);
+}
+
 class ExactSum {
  public:
   // 2^2048 * 2^53 / 2^-1074 needs 2175 bits: 68 digits of 32 bits, plus headroom.
