@@ -505,7 +505,8 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
                 bar.update(done - bar.n)
 
         args = (*tol._args(), model, n, seed, threads, tp, to, bins, bool(keep_samples), callback)
-        tail = (bool(gaussian_shortcut), ranges, first_sample)
+        gaussian_shortcut = bool(gaussian_shortcut)
+        tail = (gaussian_shortcut, ranges, first_sample)
         try:
             if single:
                 states = [_core.monte_carlo(self._core, P[0], *args, *tail).state]
@@ -517,7 +518,6 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
             if bar is not None:
                 bar.close()
         results = []
-        gaussian_shortcut = bool(gaussian_shortcut)
         for k, state in enumerate(states):
             res = MonteCarloResult._from_state(state, model, P[k].copy(), tol, seed, bins, gaussian_shortcut)
             if res.n_ok == 0 or res.n_failed:
