@@ -76,6 +76,25 @@ Machine::Machine(const MachineCode& code, const std::map<std::string, double>& d
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 3; ++c) R_[i](r, c) = code.leg_frames[i][r][c];
   code.leg_vectors(dims_.data(), &a0_, &c0_);
+  // A machine file may give leg vectors that are not real at some dimensions (a square root of
+  // a negative number, a division by zero): refused here, naming the dimensions, rather than
+  // failing later as "unreachable" or "overflows".
+  if (!a0_.allFinite() || !c0_.allFinite()) {
+    std::string given;
+    for (int k = 0; k < code.num_dims; ++k)
+      given += std::string(k ? ", " : "") + code.dims[k].name + "=" + detail::show(dims_[k]);
+    const bool bad_a = !a0_.allFinite();
+    int leg = 0;
+    for (int i = 0; i < 3; ++i)
+      if (!(bad_a ? a0_.col(i) : c0_.col(i)).allFinite()) {
+        leg = i;
+        break;
+      }
+    throw InvalidArgument("machine '" + name_ + "': the leg vector " + (bad_a ? "a0" : "c0") + " of leg " +
+                          std::to_string(leg + 1) + " is not finite at the dimensions " + given +
+                          " (its expression in the machine file is not real there); choose dimensions inside the "
+                          "machine's valid range");
+  }
   L_ = dim("L");
   d_ = dim("d");
 }

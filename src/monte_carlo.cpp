@@ -10,6 +10,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -152,6 +153,7 @@ void monte_carlo(const Machine& machine, const std::vector<Vec3>& poses, const T
   }
   options.threads = 1;
   T = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(T), poses.size()));
+  detail::check_monte_carlo_working_memory(T, options.bins, options.keep_samples);  // a run per thread
   std::atomic<std::size_t> next{0};
   std::atomic<std::uint64_t> done{0};
   std::atomic<bool> stop{false};
@@ -186,6 +188,11 @@ void monte_carlo(const Machine& machine, const std::vector<Vec3>& poses, const T
   pool.reserve(static_cast<std::size_t>(T) - 1);
   try {
     for (int t = 1; t < T; ++t) pool.emplace_back(worker);
+  } catch (const std::system_error& e) {
+    stop.store(true);
+    for (auto& th : pool) th.join();
+    throw InvalidArgument("Monte Carlo batch: could not start thread " + std::to_string(pool.size() + 2) + " of " +
+                          std::to_string(T) + " (" + e.what() + "); use fewer threads (MonteCarloOptions.threads)");
   } catch (...) {
     stop.store(true);
     for (auto& th : pool) th.join();

@@ -15,12 +15,14 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <condition_variable>
 #include <exception>
 #include <limits>
 #include <memory>
 #include <mutex>
 #include <string>
+#include <system_error>
 #include <thread>
 #include <vector>
 
@@ -198,6 +200,27 @@ void detail::validate_monte_carlo_options(const MonteCarloOptions& o) {
   rng(o.histogram_range[1], "histogram_range[1]");
 }
 
+std::size_t detail::monte_carlo_working_bytes(int threads, int bins, bool keep_samples) {
+  const std::size_t fine_per_bin = (16384 + static_cast<std::size_t>(bins) - 1) / static_cast<std::size_t>(bins);
+  const std::size_t F = fine_per_bin * static_cast<std::size_t>(bins);
+  const std::size_t per_thread = sizeof(ThreadState) + kMaxFailedIndices * sizeof(std::uint64_t) +
+                                 (keep_samples ? 0 : 6 * kEvalBlock * sizeof(double)) + kEvalBlock +
+                                 2 * (F + 1) * sizeof(std::uint64_t);
+  return static_cast<std::size_t>(threads) * (per_thread + sizeof(std::thread));
+}
+
+void detail::check_monte_carlo_working_memory(int threads, int bins, bool keep_samples) {
+  const std::size_t bytes = monte_carlo_working_bytes(threads, bins, keep_samples);
+  if (bytes <= kMaxWorkingBytes) return;
+  const double gib = static_cast<double>(bytes) / static_cast<double>(std::size_t(1) << 30);
+  char need[32];
+  std::snprintf(need, sizeof need, "%.1f", gib);
+  throw InvalidArgument("Monte Carlo working memory: " + std::to_string(threads) + " threads x " +
+                        std::to_string(bins) + " histogram bins need " + need +
+                        " GiB (each thread keeps two fine histograms of at least 16384 counts); the cap "
+                        "(kMaxWorkingBytes) is 4 GiB: use fewer threads or bins");
+}
+
 namespace {
 
 // Adds y = x[j] scale and y^2 (j < n <= kEvalBlock, x >= 0 and every y^2 finite, x <= max) to
@@ -349,6 +372,8 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
   if (static_cast<std::uint64_t>(T) > nchunks) T = static_cast<int>(nchunks);
 
   const int bins = options.bins;
+  const bool keep = options.keep_samples;
+  detail::check_monte_carlo_working_memory(T, bins, keep);
   const std::size_t fine_per_bin = (16384 + static_cast<std::size_t>(bins) - 1) / static_cast<std::size_t>(bins);
   const std::size_t F = fine_per_bin * static_cast<std::size_t>(bins);
   const double range_p = options.histogram_range[0], range_o = options.histogram_range[1];
@@ -358,7 +383,6 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
   const double scale_p = std::ldexp(1.0, -std::ilogb(range_p)), scale_o = std::ldexp(1.0, -std::ilogb(range_o));
   const double thr_p = options.position, thr_o = options.orientation;
   constexpr double kInf = std::numeric_limits<double>::infinity();
-  const bool keep = options.keep_samples;
 
   MonteCarloResult res;
   res.threads = T;
@@ -536,7 +560,12 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
     pool.reserve(static_cast<std::size_t>(T));
     try {
       for (int t = 0; t < T; ++t) pool.emplace_back(worker, std::ref(*ts[static_cast<std::size_t>(t)]));
-    } catch (...) {  // could not start a thread: stop the others, then report
+    } catch (const std::system_error& e) {  // could not start a thread: stop the others, then report
+      stop.store(true);
+      for (auto& th : pool) th.join();
+      throw InvalidArgument("Monte Carlo: could not start thread " + std::to_string(pool.size() + 1) + " of " +
+                            std::to_string(T) + " (" + e.what() + "); use fewer threads (MonteCarloOptions.threads)");
+    } catch (...) {
       stop.store(true);
       for (auto& th : pool) th.join();
       throw;
@@ -594,10 +623,7 @@ MonteCarloResult run_monte_carlo(const SampleModel& model, const MonteCarloOptio
   clean = true;
 
   // The working memory of the run: independent of n (and of what earlier runs cached).
-  const std::size_t per_thread = sizeof(ThreadState) + kMaxFailedIndices * sizeof(std::uint64_t) +
-                                 (keep ? 0 : 6 * kEvalBlock * sizeof(double)) + kEvalBlock +
-                                 2 * (F + 1) * sizeof(std::uint64_t);
-  res.working_bytes = static_cast<std::size_t>(T) * (per_thread + sizeof(std::thread));
+  res.working_bytes = detail::monte_carlo_working_bytes(T, bins, keep);
   return res;
 }
 

@@ -131,6 +131,13 @@ struct MonteCarloResult {
 namespace detail {
 // Throws InvalidArgument unless the options are valid (run_monte_carlo calls it).
 void validate_monte_carlo_options(const MonteCarloOptions& options);
+// The working memory, in bytes, of `threads` workers with `bins` histogram bins (each worker
+// holds two fine histograms of bins * ceil(16384 / bins) counts, its failure list and, unless
+// keep_samples, a block of outputs): the figure MonteCarloResult::working_bytes reports.
+std::size_t monte_carlo_working_bytes(int threads, int bins, bool keep_samples);
+// Throws InvalidArgument when monte_carlo_working_bytes(threads, bins, keep_samples) exceeds
+// kMaxWorkingBytes, saying how much the run needs and what to lower.
+void check_monte_carlo_working_memory(int threads, int bins, bool keep_samples);
 }  // namespace detail
 
 // Validates options (and that the model is usable), runs, and returns the statistics.
@@ -143,6 +150,10 @@ constexpr std::size_t kMaxFailedIndices = 1000;
 constexpr std::uint64_t kMaxSamples = std::uint64_t(1) << 53;  // n is exact as a double up to here
 constexpr std::uint64_t kMaxFirstSample = std::uint64_t(1) << 62;
 constexpr int kMaxThreads = 4096;  // the largest MonteCarloOptions::threads
+// The cap on a run's working memory (threads x per-thread histograms, not counting kept samples,
+// whose size n x 48 bytes the caller chooses): 4 GiB. A run (or a batch of runs on its threads)
+// that would need more is refused with InvalidArgument before anything is allocated.
+constexpr std::size_t kMaxWorkingBytes = std::size_t(1) << 32;
 
 // Monte Carlo at p. options.histogram_range entries <= 0 choose the histogram range
 // automatically (the exact worst case for bounded distributions; for normal ones a closed-form

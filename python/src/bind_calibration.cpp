@@ -71,7 +71,9 @@ void bind_calibration(py::module_& m) {
              double *oP = P.mutable_data(), *oth = th.mutable_data();
              {
                py::gil_scoped_release release;
+               pkmsens_py::InterruptCheck interrupted;
                for (py::ssize_t i = 0; i < n; ++i) {
+                 interrupted(i);
                  try {
                    const RealPose x = self.pose(Vec3(in[3 * i], in[3 * i + 1], in[3 * i + 2]));
                    Eigen::Map<Vec3>(oP + 3 * i) = x.position;
@@ -92,7 +94,9 @@ void bind_calibration(py::module_& m) {
             double* o = out.mutable_data();
             {
               py::gil_scoped_release release;
+              pkmsens_py::InterruptCheck interrupted;
               for (py::ssize_t i = 0; i < n; ++i) {
+                interrupted(i);
                 try {
                   Eigen::Map<Vec3>(o + 3 * i) =
                       self.inverse_kinematics(Vec3(in[3 * i], in[3 * i + 1], in[3 * i + 2]), tolerance, max_iterations);
@@ -111,7 +115,9 @@ void bind_calibration(py::module_& m) {
         double *oJ = J.mutable_data(), *oJr = Jr.mutable_data();
         {
           py::gil_scoped_release release;
+          pkmsens_py::InterruptCheck interrupted;
           for (py::ssize_t i = 0; i < n; ++i) {
+            interrupted(i);
             try {
               Mat6x60 X;
               Mat3 R;

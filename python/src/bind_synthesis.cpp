@@ -36,7 +36,9 @@ void bind_synthesis(py::module_& mod) {
         const double* xs = x.data();
         {
           py::gil_scoped_release release;
+          pkmsens_py::InterruptCheck interrupted;
           for (py::ssize_t i = 0; i < n; ++i) {
+            interrupted(i);
             try {
               o[i] = gchisq_cdf(Eigen::Map<const Eigen::VectorXd>(w + i * m, m), xs[i]);
             } catch (const std::exception& e) {
@@ -59,7 +61,9 @@ void bind_synthesis(py::module_& mod) {
         const double* qs = q.data();
         {
           py::gil_scoped_release release;
+          pkmsens_py::InterruptCheck interrupted;
           for (py::ssize_t i = 0; i < n; ++i) {
+            interrupted(i);
             try {
               o[i] = gchisq_quantile(Eigen::Map<const Eigen::VectorXd>(w + i * m, m), qs[i]);
             } catch (const std::exception& e) {
@@ -82,7 +86,9 @@ void bind_synthesis(py::module_& mod) {
         const double* xs = x.data();
         {
           py::gil_scoped_release release;
+          pkmsens_py::InterruptCheck interrupted;
           for (py::ssize_t i = 0; i < n; ++i) {
+            interrupted(i);
             try {
               const GchisqGradient g = gchisq_cdf_gradient(Eigen::Map<const Eigen::VectorXd>(w + i * m, m), xs[i]);
               oc[i] = g.cdf;

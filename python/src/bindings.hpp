@@ -2,6 +2,7 @@
 // Shared helpers of the pybind11 module pkmsens._core (one bind_<concept>.cpp per concept).
 // Poses arrive as C-contiguous float64 arrays of shape (N, 3) (the Python layer converts
 // types and shapes); every batch loop runs in C++ with the GIL released (for_each_pose).
+#include <chrono>
 #include <cstdint>
 #include <exception>
 #include <string>
@@ -23,14 +24,36 @@ const double* poses_data(const Array& p, py::ssize_t* n);
 // Rethrows e as InvalidArgument, prefixed with the pose index "p[i]: " when the batch has n > 1 poses.
 [[noreturn]] void rethrow_indexed(py::ssize_t i, py::ssize_t n, const std::exception& e);
 
+// Ctrl-C in a batched loop that runs with the GIL released: call it with the loop index; every
+// 16 iterations it reads the clock, and every 50 ms it takes the GIL to run Python's signal
+// handlers, throwing py::error_already_set (KeyboardInterrupt) when one raised. A batch stops
+// within about 50 ms plus one iteration.
+class InterruptCheck {
+ public:
+  void operator()(py::ssize_t i) {
+    if ((i & 15) != 15) return;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_ < std::chrono::milliseconds(50)) return;
+    last_ = now;
+    py::gil_scoped_acquire gil;
+    if (PyErr_CheckSignals() != 0) throw py::error_already_set();
+  }
+
+ private:
+  std::chrono::steady_clock::time_point last_ = std::chrono::steady_clock::now();
+};
+
 // The one batched pose loop: calls f(i, pose) for each pose i of p (shape (N, 3)) with the GIL
 // released; an exception at pose i is rethrown by rethrow_indexed. Returns N.
+// Ctrl-C is honoured (InterruptCheck).
 template <class F>
 py::ssize_t for_each_pose(const Array& p, F&& f) {
   py::ssize_t n;
   const double* in = poses_data(p, &n);
   py::gil_scoped_release release;
+  InterruptCheck interrupted;
   for (py::ssize_t i = 0; i < n; ++i) {
+    interrupted(i);
     try {
       f(i, pkmsens::Vec3(in[3 * i], in[3 * i + 1], in[3 * i + 2]));
     } catch (const std::exception& e) {

@@ -950,3 +950,30 @@ TEST_CASE("pose_error(p, rho, errors, options) rejects non-finite rho / p / opti
     CHECK(plain);
   }
 }
+
+// A machine file whose leg vectors are not real at the chosen dimensions (issue: a NaN leg
+// vector was accepted and every later call failed as "unreachable" or "overflows"): the
+// constructor refuses it and names the dimensions.
+namespace {
+void nan_leg_vectors(const double* dims, pkmsens::Mat3* a0, pkmsens::Mat3* c0) {
+  a0->setZero();
+  c0->setZero();
+  (*a0)(2, 1) = std::sqrt(dims[0] - 1e12);  // sqrt of a negative number: NaN
+}
+}  // namespace
+
+TEST_CASE("a machine whose leg vectors are not finite is refused, naming the dimensions", "[machine][errors]") {
+  const pkmsens::MachineCode* base = nullptr;
+  for (const auto* c : Machine::available())
+    if (std::string(c->name) == "orthoglide") base = c;
+  REQUIRE(base != nullptr);
+  pkmsens::MachineCode code = *base;
+  code.leg_vectors = nan_leg_vectors;
+  const std::string msg = thrown_message<pkmsens::InvalidArgument>([&] { Machine m(code); });
+  CHECK_THAT(msg, Catch::Contains("a0"));
+  CHECK_THAT(msg, Catch::Contains("leg 2"));
+  CHECK_THAT(msg, Catch::Contains("not finite"));
+  CHECK_THAT(msg, Catch::Contains(std::string(base->dims[0].name) + "="));
+  // The unmodified table still builds (the check does not refuse real geometry).
+  CHECK_NOTHROW(Machine(*base));
+}

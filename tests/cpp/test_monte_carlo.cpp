@@ -858,3 +858,40 @@ TEST_CASE("mc: a linear model whose outputs overflow fails those samples, kept o
   REQUIRE(k.position.fine_count == r.position.fine_count);
   REQUIRE(k.orientation.fine_count == r.orientation.fine_count);
 }
+
+TEST_CASE("mc: working memory is capped, refused before anything is allocated", "[monte_carlo]") {
+  const GaussianModel g = GaussianModel::from_covariance(Eigen::Matrix<double, 6, 6>::Identity());
+  // 1024 threads x 10^6 bins: two fine histograms of 10^6 counts (8 B) per thread, 16 GB in all.
+  MonteCarloOptions o = base_options(std::uint64_t(1024) * kChunkSize, 4.0, 4.0);
+  o.threads = 1024;
+  o.bins = 1000000;
+  const std::size_t need = detail::monte_carlo_working_bytes(1024, 1000000, false);
+  REQUIRE(need > 1024ull * 2 * 1000000 * 8);  // at least the histograms themselves
+  REQUIRE(need > kMaxWorkingBytes);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::string msg;
+  try {
+    run_monte_carlo(g, o);
+  } catch (const InvalidArgument& e) {
+    msg = e.what();
+  }
+  CHECK(std::chrono::steady_clock::now() - t0 < std::chrono::seconds(1));  // refused, not attempted
+  CHECK_THAT(msg, Catch::Contains("working memory"));
+  CHECK_THAT(msg, Catch::Contains("fewer threads or bins"));
+  // The batch path spreads short runs a pose per thread: the same cap over its threads.
+  const Machine m = Machine::create("orthoglide");
+  const std::vector<Vec3> poses(8, Vec3(0, 0, 0));
+  MonteCarloOptions b;
+  b.n = 100;
+  b.threads = 4096;
+  b.bins = 1000000;
+  b.position = 0.05;
+  CHECK(detail::monte_carlo_working_bytes(8, 1000000, false) < kMaxWorkingBytes);  // 8 poses: 8 threads, allowed
+  b.bins = 200;
+  CHECK_NOTHROW(monte_carlo(m, poses, Tolerances::by_kind(0.05, 0.0005), b));
+  // A run within the cap reports what the cap checks.
+  MonteCarloOptions ok = base_options(20000, 4.0, 4.0);
+  ok.threads = 2;
+  ok.bins = 200;
+  REQUIRE(run_monte_carlo(g, ok).working_bytes == detail::monte_carlo_working_bytes(2, 200, false));
+}

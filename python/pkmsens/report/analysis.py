@@ -177,10 +177,38 @@ def named_a(m):
 
 
 def stroke(m):
-    """rho range over the cube (corners suffice: rho_i is monotonic in p along its own axis)."""
+    """The exact range of the joint coordinates rho over the cube: (min, max) over the three legs.
+
+    Sampling cannot be trusted here: rho_i takes its minimum where the two coordinates across its
+    guide are zero, inside a face of the cube, not at a corner. The method cannot miss an
+    extremum: with q = p + c_i - a_i (affine in p), rho_i = u_i . q -/+ sqrt(L^2 - |q_perp|^2) is a
+    linear function plus a concave (or, on the other branch, convex) one, so on the box it is
+    concave or convex. Its extremum on the convex side is at a vertex (the 8 corners are
+    evaluated), and on the other side it is the unique local optimum, which bounded L-BFGS-B
+    reaches from the best of a 5^3 grid (docs/math.md#workspace)."""
+    from scipy.optimize import minimize
+
+    lo, hi = (np.asarray(b, float) for b in m.workspace)
     axes, G = cube_grid(m, 5)
     rho = m.inverse_kinematics(G)
-    return float(rho.min()), float(rho.max())
+    bounds = list(zip(lo, hi))
+    best_lo, best_hi = float(rho.min()), float(rho.max())
+    for i in range(3):
+        for sign in (1.0, -1.0):  # minimise rho_i, then maximise it
+            start = G[np.argmin(sign * rho[:, i])]
+            res = minimize(
+                lambda p, i=i, sign=sign: sign * float(m.inverse_kinematics(p)[i]),
+                start,
+                method="L-BFGS-B",
+                bounds=bounds,
+                options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 200},
+            )
+            value = float(m.inverse_kinematics(np.clip(res.x, lo, hi))[i])
+            if sign > 0:
+                best_lo = min(best_lo, value)
+            else:
+                best_hi = max(best_hi, value)
+    return best_lo, best_hi
 
 
 # ---- linkage method (figures 4-15) ---------------------------------------------------------------
