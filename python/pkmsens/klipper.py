@@ -317,7 +317,9 @@ def _split_autosave(text: str, filename: str):
     first += rest[:lead].count("\n")
     body = rest.strip()
     if "\n#*# " in regular or AUTOSAVE_HEADER in rest:
-        raise ValueError(f"{filename}: the SAVE_CONFIG block is corrupted ('#*# ' lines before its header, or two headers)")
+        raise ValueError(
+            f"{filename}: the SAVE_CONFIG block is corrupted ('#*# ' lines before its header, or two headers)"
+        )
     out = []
     for k, line in enumerate(body.split("\n")):
         if body and (not line.startswith("#*#") or (len(line) >= 4 and not line.startswith("#*# "))):
@@ -569,9 +571,13 @@ def _step_distance(cfg: Config, t: str) -> float:
         if sd is not None:
             return sd
         if cfg.value(t, "gear_ratio") is not None:
-            raise cfg.error(t, "gear_ratio", "a rotary stepper (gear_ratio without rotation_distance) is not a delta tower")
+            raise cfg.error(
+                t, "gear_ratio", "a rotary stepper (gear_ratio without rotation_distance) is not a delta tower"
+            )
         raise cfg.error(
-            t, None, "rotation_distance (with microsteps) or the legacy step_distance is required to convert steps to mm"
+            t,
+            None,
+            "rotation_distance (with microsteps) or the legacy step_distance is required to convert steps to mm",
         )
     rotation = cfg.getfloat(t, "rotation_distance", above=0.0)
     micro = cfg.getint(t, "microsteps", required=True, minval=1)
@@ -584,7 +590,9 @@ def _step_distance(cfg: Config, t: str) -> float:
         for pair in gv.text.split(","):
             parts = [p.strip() for p in pair.split(":")]
             if len(parts) != 2 or not all(_FLOAT.match(p) for p in parts) or not all(float(p) > 0 for p in parts):
-                raise cfg.error(t, "gear_ratio", f"must be 'a:b' pairs of positive numbers separated by ',', got {pair!r}")
+                raise cfg.error(
+                    t, "gear_ratio", f"must be 'a:b' pairs of positive numbers separated by ',', got {pair!r}"
+                )
             gearing *= float(parts[0]) / float(parts[1])
     return rotation / (full * micro * gearing)
 
@@ -716,7 +724,9 @@ def load(
         raise ValueError(f"{cfg.files[0]}: no [printer] section")
     kin = cfg.get("printer", "kinematics", required=True).strip()
     if kin != "delta":
-        raise cfg.error("printer", "kinematics", f"pkmsens reads linear delta printers (kinematics: delta), got {kin!r}")
+        raise cfg.error(
+            "printer", "kinematics", f"pkmsens reads linear delta printers (kinematics: delta), got {kin!r}"
+        )
     radius = cfg.getfloat("printer", "delta_radius", required=True, above=0.0)
     print_radius = cfg.getfloat("printer", "print_radius", radius, above=0.0)
     min_z = cfg.getfloat("printer", "minimum_z_position", 0.0)
@@ -838,9 +848,7 @@ def _mesh_measurements(cfg, fw: KlipperDelta, params: dict, probe, sigma: float,
         origin = cfg.getfloats("bed_mesh", "mesh_origin", count=2, required=False) or [0.0, 0.0]
         # A round bed's mesh is padded to a square with copies of the row ends: not measured.
         keep = (X - origin[0]) ** 2 + (Y - origin[1]) ** 2 <= (mesh_radius + 0.01) ** 2
-    P = np.column_stack(
-        [X[keep] - probe["x_offset"], Y[keep] - probe["y_offset"], Z[keep] + probe["z_offset"]]
-    )
+    P = np.column_stack([X[keep] - probe["x_offset"], Y[keep] - probe["y_offset"], Z[keep] + probe["z_offset"]])
     try:
         rho = fw.inverse(P)
     except ValueError:
@@ -961,7 +969,9 @@ def _interpolate(C, origin, h, P) -> np.ndarray:
     for a in range(4):
         for b in range(4):
             for c in range(4):
-                out += (w[0][:, a] * w[1][:, b] * w[2][:, c])[:, None] * C[i[:, 0] + a - 1, i[:, 1] + b - 1, i[:, 2] + c - 1]
+                out += (w[0][:, a] * w[1][:, b] * w[2][:, c])[:, None] * C[
+                    i[:, 0] + a - 1, i[:, 1] + b - 1, i[:, 2] + c - 1
+                ]
     return out
 
 
@@ -1075,8 +1085,10 @@ def write_module(
     if radius >= reach_limit:
         raise ValueError(f"radius must be below the arms' reach {reach_limit:.3f} mm, got {radius:g}")
     if z_range is None:
-        z_range = (volume.minimum_z_position, volume.top()) if volume is not None else tuple(nominal.workspace[0][2:]) + (
-            float(nominal.workspace[1][2]),
+        z_range = (
+            (volume.minimum_z_position, volume.top())
+            if volume is not None
+            else tuple(nominal.workspace[0][2:]) + (float(nominal.workspace[1][2]),)
         )
     try:
         z_range = (float(z_range[0]), float(z_range[1]))
@@ -1157,7 +1169,8 @@ def write_module(
     if values is not None:
         config = (
             "# The correction is computed for these firmware values; the module refuses to start when\n"
-            "# the printer's config differs:\n" + "".join(("#   " + line).rstrip() + "\n" for line in values.config().splitlines())
+            "# the printer's config differs:\n"
+            + "".join(("#   " + line).rstrip() + "\n" for line in values.config().splitlines())
         ) + config
     _atomic_write(data_path, json.dumps(data, separators=(",", ":")))
     _atomic_write(module_path, module_source())

@@ -255,7 +255,10 @@ def test_bed_mesh_points_are_heights(tmp_path):
     residual = pr.firmware_machine.measure("height", mm.rho).value[:, 0] - mm.value[:, 0]
     np.testing.assert_allclose(residual, Z.ravel(), atol=1e-9)
     assert pr.measurements.counts() == {"height": 27}
-    assert load(write(tmp_path, base_config(probe_points(), saved_extra=mesh_text("default", xs, ys, Z))), mesh=None).mesh is None
+    assert (
+        load(write(tmp_path, base_config(probe_points(), saved_extra=mesh_text("default", xs, ys, Z))), mesh=None).mesh
+        is None
+    )
 
 
 def test_round_bed_mesh_skips_the_padding(tmp_path):
@@ -269,7 +272,9 @@ def test_round_bed_mesh_skips_the_padding(tmp_path):
 def test_relative_mesh_is_left_out(tmp_path):
     xs = ys = np.linspace(-50, 50, 3)
     Z = np.zeros((3, 3))
-    text = base_config(probe_points(), extra="[bed_mesh]\nzero_reference_position: 0, 0\n") + mesh_text("default", xs, ys, Z)
+    text = base_config(probe_points(), extra="[bed_mesh]\nzero_reference_position: 0, 0\n") + mesh_text(
+        "default", xs, ys, Z
+    )
     with pytest.warns(UserWarning, match="zero_reference_position"):
         pr = load(write(tmp_path, text))
     assert pr.mesh_measurements is None and pr.mesh is not None and "relative" in pr.notes[0]
@@ -301,7 +306,8 @@ def test_multiline_values_and_comments(tmp_path):
     cfg = klipper.parse_config(
         write(
             tmp_path,
-            "[printer]\nkinematics: delta\nlong: first\n  second # gone\n\n  third ; gone\n;c\n  fourth\nnext = 1;kept\n",
+            "[printer]\nkinematics: delta\nlong: first\n  second # gone\n\n  third ; gone\n;c\n"
+            "  fourth\nnext = 1;kept\n",
         )
     )
     assert cfg.get("printer", "long") == "first\nsecond\nthird\nfourth"
@@ -322,7 +328,9 @@ def test_default_dimensions_warn(tmp_path):
     with pytest.warns(UserWarning) as rec:
         pr = klipper.load(path)
     text = " ".join(str(w.message) for w in rec)
-    assert "effector_radius not given" in text and "30 mm" in text and "rod_spacing not given" in text and "50 mm" in text
+    assert (
+        "effector_radius not given" in text and "30 mm" in text and "rod_spacing not given" in text and "50 mm" in text
+    )
     assert pr.effector_radius == 30 and pr.rod_spacing == 50
     with warnings.catch_warnings():
         warnings.simplefilter("error")
@@ -358,14 +366,20 @@ def replace(old, new):
 BAD = [
     (replace("kinematics: delta", "kinematics: corexy"), r"\[printer\] kinematics: .*kinematics: delta.*'corexy'"),
     (replace(f"#*# delta_radius = {R}", "#*# foo = 1"), r"\[printer\]: option 'delta_radius' is required"),
-    (replace(f"#*# delta_radius = {R}", "#*# delta_radius = abc"), r"\[printer\] delta_radius: must be a finite number"),
+    (
+        replace(f"#*# delta_radius = {R}", "#*# delta_radius = abc"),
+        r"\[printer\] delta_radius: must be a finite number",
+    ),
     (replace(f"#*# delta_radius = {R}", "#*# delta_radius = nan"), r"delta_radius: must be a finite number.*'nan'"),
     (replace("microsteps: 16", "microsteps: 16.5"), r"\[stepper_a\] microsteps: must be an integer, got '16.5'"),
     (replace("rotation_distance: 40   ; inline comment\n", ""), r"\[stepper_a\] microsteps|rotation_distance"),
     (replace("full_steps_per_rotation = 400", "full_steps_per_rotation = 402"), r"multiple of 4"),
     (replace("gear_ratio = 2:1", "gear_ratio = 2-1"), r"\[stepper_b\] gear_ratio: must be 'a:b' pairs"),
     (replace("step_distance: 0.01", "step_distance: -0.01"), r"\[stepper_c\] step_distance: must be above 0"),
-    (replace("step_distance: 0.01", "stepdistance: 0.01"), r"\[stepper_c\]: rotation_distance .* or the legacy step_distance"),
+    (
+        replace("step_distance: 0.01", "stepdistance: 0.01"),
+        r"\[stepper_c\]: rotation_distance .* or the legacy step_distance",
+    ),
     (replace(f"angle: {ANGLES[0]}", "angle: 30"), r"\[stepper_a\] angle: 30 degrees; .*210, 330, 90"),
     (replace(f"arm_length: {ARMS[0]}", "arm_length: 100"), r"\[stepper_a\] arm_length: must be above 134.2"),
     (replace("[stepper_c]", "[stepper_x]"), r"\[stepper_c\]: rotation_distance"),

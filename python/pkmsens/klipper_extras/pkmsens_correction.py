@@ -101,11 +101,19 @@ class CorrectionGrid:
         if iz > hi[2] - 1.0:
             iz -= 1
         t = fx - ix
-        wx = (((-t + 2.0) * t - 1.0) * t * 0.5, ((3.0 * t - 5.0) * t * t + 2.0) * 0.5,
-              ((-3.0 * t + 4.0) * t + 1.0) * t * 0.5, (t - 1.0) * t * t * 0.5)
+        wx = (
+            ((-t + 2.0) * t - 1.0) * t * 0.5,
+            ((3.0 * t - 5.0) * t * t + 2.0) * 0.5,
+            ((-3.0 * t + 4.0) * t + 1.0) * t * 0.5,
+            (t - 1.0) * t * t * 0.5,
+        )
         t = fy - iy
-        wy = (((-t + 2.0) * t - 1.0) * t * 0.5, ((3.0 * t - 5.0) * t * t + 2.0) * 0.5,
-              ((-3.0 * t + 4.0) * t + 1.0) * t * 0.5, (t - 1.0) * t * t * 0.5)
+        wy = (
+            ((-t + 2.0) * t - 1.0) * t * 0.5,
+            ((3.0 * t - 5.0) * t * t + 2.0) * 0.5,
+            ((-3.0 * t + 4.0) * t + 1.0) * t * 0.5,
+            (t - 1.0) * t * t * 0.5,
+        )
         t = fz - iz
         w0 = ((-t + 2.0) * t - 1.0) * t * 0.5
         w1 = ((3.0 * t - 5.0) * t * t + 2.0) * 0.5
@@ -133,20 +141,27 @@ class CorrectionGrid:
 
     def forward(self, pos):
         """The point to command for the requested pos (x, y, z, ...): p + c(p); other axes kept."""
-        cx, cy, cz = self.correction(pos[0], pos[1], pos[2])
-        return [pos[0] + cx, pos[1] + cy, pos[2] + cz] + list(pos[3:])
+        out = [float(v) for v in pos]
+        cx, cy, cz = self.correction(out[0], out[1], out[2])
+        out[0] += cx
+        out[1] += cy
+        out[2] += cz
+        return out
 
     def inverse(self, pos, iterations=20, tolerance=1e-9):
         """The requested point whose command is pos: p = q - c(p) by fixed-point iteration."""
-        x, y, z = pos[0], pos[1], pos[2]
+        out = [float(v) for v in pos]
+        qx, qy, qz = out[0], out[1], out[2]
+        x, y, z = qx, qy, qz
         for _ in range(iterations):
             cx, cy, cz = self.correction(x, y, z)
-            nx, ny, nz = pos[0] - cx, pos[1] - cy, pos[2] - cz
+            nx, ny, nz = qx - cx, qy - cy, qz - cz
             done = abs(nx - x) + abs(ny - y) + abs(nz - z) < tolerance
             x, y, z = nx, ny, nz
             if done:
                 break
-        return [x, y, z] + list(pos[3:])
+        out[0], out[1], out[2] = x, y, z
+        return out
 
 
 def read_grid(path):
@@ -159,7 +174,7 @@ def read_grid(path):
         try:
             data = json.load(f)
         except ValueError as exc:
-            raise ValueError("%s: not JSON (%s)" % (path, exc))
+            raise ValueError("%s: not JSON (%s)" % (path, exc)) from None
     return CorrectionGrid(data, path)
 
 
@@ -176,7 +191,7 @@ class PkmsensCorrection:
         try:
             self.grid = read_grid(path)
         except (OSError, ValueError) as exc:
-            raise config.error("[%s] grid_file: %s" % (self.name, exc))
+            raise config.error("[%s] grid_file: %s" % (self.name, exc)) from None
         self.enabled = config.getboolean("enable", True)
         self.max_segment = config.getfloat("max_segment", self.grid.segment_length, above=0.0)
         self.path = path
@@ -197,22 +212,31 @@ class PkmsensCorrection:
         cal = kin.get_calibration()
         have = [cal.radius] + list(cal.angles) + list(cal.arms) + list(cal.endstops)
         want = [fw["delta_radius"]] + list(fw["angles"]) + list(fw["arm_lengths"]) + list(fw["position_endstops"])
-        names = ["delta_radius"] + ["%s %s" % (t, k) for k in ("angle", "arm_length", "position_endstop")
-                                    for t in ("stepper_a", "stepper_b", "stepper_c")]
-        bad = ["%s is %.6f, the grid was made for %.6f" % (n, h, w)
-               for n, h, w in zip(names, have, want) if abs(h - w) > MATCH_TOLERANCE]
+        names = ["delta_radius"] + [
+            "%s %s" % (t, k)
+            for k in ("angle", "arm_length", "position_endstop")
+            for t in ("stepper_a", "stepper_b", "stepper_c")
+        ]
+        bad = [
+            "%s is %.6f, the grid was made for %.6f" % (n, h, w)
+            for n, h, w in zip(names, have, want)
+            if abs(h - w) > MATCH_TOLERANCE
+        ]
         if bad:
             raise self.printer.config_error(
                 "[%s] %s was computed for other firmware values: %s. Paste the values pkmsens gave, "
-                "or write the module again for this config." % (self.name, self.path, "; ".join(bad)))
+                "or write the module again for this config." % (self.name, self.path, "; ".join(bad))
+            )
 
     def _handle_connect(self):
         self._check_firmware()
         gcode_move = self.printer.lookup_object("gcode_move")
         self.next_transform = gcode_move.set_move_transform(self, force=True)
         if self.printer.lookup_object("bed_mesh", None) is not None:
-            logging.warning("pkmsens_correction: a [bed_mesh] probed through the uncorrected kinematics "
-                            "contains the errors this module corrects; clear it (BED_MESH_CLEAR)")
+            logging.warning(
+                "pkmsens_correction: a [bed_mesh] probed through the uncorrected kinematics "
+                "contains the errors this module corrects; clear it (BED_MESH_CLEAR)"
+            )
 
     # The move transform interface (gcode_move): get_position() and move(newpos, speed).
     def get_position(self):
@@ -255,8 +279,19 @@ class PkmsensCorrection:
         gcmd.respond_info(
             "pkmsens correction: %s\ngrid %s: %d x %d x %d nodes, %.3f mm apart, from (%.1f, %.1f, %.1f) mm\n"
             "moves split into segments of at most %.3f mm"
-            % ("enabled" if self.enabled else "disabled", self.path, g.shape[0], g.shape[1], g.shape[2],
-               g.step, g.origin[0] + g.step, g.origin[1] + g.step, g.origin[2] + g.step, self.max_segment))
+            % (
+                "enabled" if self.enabled else "disabled",
+                self.path,
+                g.shape[0],
+                g.shape[1],
+                g.shape[2],
+                g.step,
+                g.origin[0] + g.step,
+                g.origin[1] + g.step,
+                g.origin[2] + g.step,
+                self.max_segment,
+            )
+        )
 
     def get_status(self, eventtime):
         return {"enabled": self.enabled, "grid_file": self.path, "max_segment": self.max_segment}
