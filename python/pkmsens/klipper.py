@@ -916,19 +916,34 @@ def _atomic_write(path: str, text: str) -> None:
         raise
 
 
+_VALUE_FIELDS = ("delta_radius", "angles", "arm_lengths", "position_endstops")
+
+
+def _as_values(obj, printer) -> KlipperDelta | None:
+    """KlipperDelta values of an object with the four Klipper fields (a KlipperDelta, or
+    pkmsens.firmware's FirmwareConfig), or None."""
+    if isinstance(obj, KlipperDelta):
+        return obj
+    if obj is None or not all(hasattr(obj, f) for f in _VALUE_FIELDS):
+        return None
+    steps = printer.firmware.step_distances if isinstance(printer, KlipperPrinter) else (0.0125,) * 3
+    return KlipperDelta(*(getattr(obj, f) for f in _VALUE_FIELDS), step_distances=steps)
+
+
 def _firmware_machine(calibrated, firmware, printer):
-    """(firmware RealMachine, KlipperDelta values or None, default radius, default z range)."""
+    """(firmware RealMachine, KlipperDelta values or None, the volume's KlipperDelta or None)."""
     from ._real_machine import RealMachine
 
     if isinstance(firmware, KlipperPrinter):
         return firmware.firmware_machine, firmware.firmware, firmware.firmware
-    if isinstance(firmware, KlipperDelta):
+    values = _as_values(firmware, printer)
+    if values is not None:
         if not isinstance(printer, KlipperPrinter):
             raise TypeError(
-                "firmware given as KlipperDelta values needs printer= (the KlipperPrinter whose stable "
+                "firmware given as Klipper values needs printer= (the KlipperPrinter whose stable "
                 "positions define the calibration's rho)"
             )
-        return printer.firmware_machine_for(firmware), firmware, firmware
+        return printer.firmware_machine_for(values), values, printer.firmware
     fw = firmware if isinstance(firmware, RealMachine) else getattr(firmware, "machine", None)
     if not isinstance(fw, RealMachine):
         raise TypeError(
@@ -937,7 +952,8 @@ def _firmware_machine(calibrated, firmware, printer):
         )
     if fw.nominal != calibrated.nominal:
         raise ValueError("firmware and calibrated must be the same nominal machine (their rho must agree)")
-    return fw, None, printer.firmware if isinstance(printer, KlipperPrinter) else None
+    values = _as_values(getattr(firmware, "config", None), printer)
+    return fw, values, printer.firmware if isinstance(printer, KlipperPrinter) else None
 
 
 def _correction(calibrated, fw, bed, P) -> np.ndarray:
@@ -1047,8 +1063,10 @@ def write_module(
 
     calibrated: the calibrated machine (a RealMachine, e.g. ``fit.machine``), in the rho of the
     printer's stable positions. firmware: what the printer will run: a KlipperPrinter (its
-    current config), a KlipperDelta (new values; with printer=), a RealMachine (the machine the
-    firmware computes, over the same nominal machine) or a FirmwareFit (its ``machine``).
+    current config), a KlipperDelta or pkmsens.firmware.FirmwareConfig (new values; with
+    printer=), a RealMachine (the machine the firmware computes, over the same nominal machine)
+    or a FirmwareFit (its ``machine``; its ``config`` values, when given, are checked by the
+    module against the printer's at start-up).
     The module moves the real nozzle to each requested point p: it sends the firmware the point
     firmware.forward_kinematics(calibrated.inverse_kinematics(p)), a tricubic Catmull-Rom
     interpolation of a grid of corrections (spacing ``grid`` mm, refined until the interpolation

@@ -54,14 +54,14 @@ def setup(tmp_path_factory):
     folder = tmp_path_factory.mktemp("klipper")
     cfg = folder / "printer.cfg"
     cfg.write_text(CONFIG)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     printer = klipper.load(cfg, effector_radius=30.0, rod_spacing=50.0)
     m = printer.machine
     sigma = calibration_study.printer_tolerances(m, lean_deg=0.4).sigma
     real = m.with_errors(printer.firmware_errors + np.random.default_rng(11).normal(size=60) * sigma)
     out = folder / "out"
     res = klipper.write_module(real, printer, out)
-    elapsed = time.perf_counter() - t0
+    elapsed = (time.perf_counter() - t0, time.process_time() - c0)
     spec = importlib.util.spec_from_file_location("pkmsens_correction_under_test", res.module_path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -258,26 +258,28 @@ def test_module_imports_with_the_standard_library_only(setup):
 
 
 def test_transform_time_per_call(setup):
-    """CPython, no numpy: the correction of one requested point (best of 5 runs of 2000 calls)."""
+    """CPython, no numpy: the correction of one requested point. CPU time of this process
+    (process_time: not the time spent waiting for a shared CPU), best of 20 runs of 200 calls."""
     g = setup["grid"]
-    pts = [[float(x) for x in p] + [0.0] for p in volume_points(setup, 2000, seed=8)]  # Klipper's floats
+    pts = [[float(x) for x in p] + [0.0] for p in volume_points(setup, 200, seed=8)]  # Klipper's floats
     best = math.inf
-    for _ in range(5):
-        t0 = time.perf_counter()
+    for _ in range(20):
+        t0 = time.process_time()
         for p in pts:
             g.forward(p)
-        best = min(best, (time.perf_counter() - t0) / len(pts))
-    t0 = time.perf_counter()
-    for p in pts[:500]:
+        best = min(best, (time.process_time() - t0) / len(pts))
+    t0 = time.process_time()
+    for p in pts:
         g.inverse(p)
-    inv = (time.perf_counter() - t0) / 500
+    inv = (time.process_time() - t0) / len(pts)
     print(f"forward {best * 1e6:.1f} us per call, get_position inverse {inv * 1e6:.1f} us")
     assert best <= 50e-6
 
 
 def test_load_and_write_time(setup):
-    print(f"load + write_module: {setup['elapsed']:.2f} s, grid {setup['res'].shape}")
-    assert setup["elapsed"] <= 2.0
+    wall, cpu = setup["elapsed"]
+    print(f"load + write_module: {wall:.2f} s wall, {cpu:.2f} s CPU, grid {setup['res'].shape}")
+    assert cpu <= 2.0
 
 
 def test_new_firmware_values_in_the_old_rho(setup):
@@ -318,6 +320,14 @@ def test_bed_plane_and_other_firmware_forms(setup, tmp_path):
         got = where_the_nozzle_goes(s, g.forward(p))
         plane = bed[0] + math.tan(bed[1]) * p[1] - math.tan(bed[2]) * p[0]
         np.testing.assert_allclose(got, [p[0], p[1], p[2] + plane], atol=TOL)
+
+    class FitWithConfig(Fit):  # with the absolute values (pkmsens.firmware's FirmwareConfig fields)
+        config = pr.firmware
+
+    res = klipper.write_module(real, FitWithConfig(), tmp_path / "c", printer=pr, grid=20.0, tolerance=0.05)
+    with open(res.data_path) as f:
+        assert json.load(f)["firmware"]["position_endstops"] == list(pr.firmware.position_endstops)
+    assert res.radius == pr.firmware.print_radius
 
 
 def test_write_module_bad_arguments(setup, tmp_path):
