@@ -15,6 +15,7 @@ nav:
   - Concepts: concepts.md
   - Mathematical reference: math.md
   - User guide:
+      - Calibrate your delta printer: delta-printer.md
       - Tolerance specifications: tolerances.md
       - Tolerance synthesis: synthesis.md
       - Machine files: machine-files.md

@@ -1074,8 +1074,10 @@ def write_module(
     of ``radius`` (default: print_radius) and ``z_range`` (default: minimum_z_position to
     Klipper's cone start, the height up to which the whole radius is reachable), and splits moves
     into segments short enough that lines stay straight within tolerance. bed: (z0 mm, tilt_x,
-    tilt_y rad) of the bed plane in the calibrated machine's frame (the fit's bed nuisance), so
-    that requested z is the height above the bed."""
+    tilt_y rad) of the bed plane z = z0 + tan(tilt_x) y - tan(tilt_y) x in the calibrated
+    machine's frame, or the fit's nuisance dict (``fit.nuisance`` of ``identify(...,
+    nuisance="bed")``), so that the requested z is the height above the bed. Returns a
+    KlipperModule."""
     from ._real_machine import RealMachine
 
     if not isinstance(calibrated, RealMachine):
@@ -1114,6 +1116,8 @@ def write_module(
         raise ValueError(f"z_range must be (z_min, z_max) in mm, got {z_range!r}") from None
     if not all(map(math.isfinite, z_range)) or not z_range[1] > z_range[0]:
         raise ValueError(f"z_range must be finite with z_max > z_min, got {z_range!r}")
+    if isinstance(bed, dict):  # fit.nuisance of m.identify(..., nuisance="bed")
+        bed = tuple(bed.get(k, 0.0) for k in ("bed_z0", "bed_tilt_x", "bed_tilt_y"))
     if bed is not None:
         try:
             bed = tuple(float(b) for b in bed)
