@@ -768,6 +768,22 @@ def load(
     errors = fw.errors(machine)
     fw_machine = machine.with_errors(errors)
 
+    def reachable(stem, suffix, entries, column):
+        for i, entry in enumerate(entries):
+            try:
+                fw.forward(fw.carriage_heights(entry[column]))
+            except ValueError:
+                raise cfg.error(
+                    "delta_calibrate",
+                    f"{stem}{i}{suffix}",
+                    f"the stable position {tuple(float(x) for x in entry[column])} (steps down from the "
+                    "endstops) is out of reach of the config's kinematics",
+                ) from None
+
+    reachable("height", "_pos", heights, 1)
+    reachable("manual_height", "_pos", manual, 1)
+    reachable("distance", "_pos1", dists, 1)
+    reachable("distance", "_pos2", dists, 2)
     parts = []
     hs = heights + manual
     if hs:

@@ -386,6 +386,7 @@ BAD = [
     (replace("height0_pos = ", "height0_pos = 1,"), r"\[delta_calibrate\] height0_pos: must be 3 numbers"),
     (replace("height0_pos = ", "height0_xpos = "), r"\[delta_calibrate\] height0: has no height0_pos"),
     (replace("height1_pos = ", "height1_pos = x"), r"height1_pos: must be finite numbers"),
+    (replace("height1_pos = ", "height1_pos = 90000"), r"height1_pos: the stable position .* out of reach"),
     (replace(f"z_offset: {Z_OFFSET}", "zoffset: 1"), r"\[probe\]: option 'z_offset' is required"),
     (replace("[probe]", "[printer\n[probe]"), r"printer.cfg:\d+: a section header must be '\[name\]'"),
     (lambda t: "stray: 1\n" + t, r"printer.cfg:1: option 'stray' outside a section"),

@@ -330,6 +330,17 @@ def test_bed_plane_and_other_firmware_forms(setup, tmp_path):
     assert res.radius == pr.firmware.print_radius
 
 
+def test_coarse_grid_is_refined(setup, tmp_path):
+    """A first grid too coarse for the tolerance is refined until the check points agree."""
+    s = setup
+    res = klipper.write_module(s["real"], s["printer"], tmp_path, grid=40.0, radius=60.0, z_range=(0.0, 60.0))
+    assert res.grid < 40.0 / 0.7 / 0.7 and res.max_interpolation_error <= TOL / 2
+    g = s["mod"].read_grid(res.data_path)
+    P = volume_points(s, 100, seed=12) * [0.6, 0.6, 60 / s["res"].z_range[1]]
+    achieved = np.array([where_the_nozzle_goes(s, g.forward(list(p))) for p in P])
+    assert np.linalg.norm(achieved - P, axis=1).max() <= TOL
+
+
 def test_write_module_bad_arguments(setup, tmp_path):
     s = setup
     real, pr = s["real"], s["printer"]
