@@ -362,6 +362,9 @@ def parse_config(path) -> Config:
 
 
 # ---- the firmware values ----------------------------------------------------------------------
+_VALUE_FIELDS = ("delta_radius", "angles", "arm_lengths", "position_endstops")
+
+
 @dataclass(frozen=True)
 class KlipperDelta:
     """The 10 kinematic values of a Klipper delta printer (Klipper's names and units: mm and
@@ -460,10 +463,40 @@ class KlipperDelta:
         return float(min(h - a for h, a in zip(self.endstop_heights(), self.arm_lengths)))
 
     def errors(self, machine) -> np.ndarray:
-        """The 60 raw errors of ``machine`` (a LinearDelta with R_a - r_e = delta_radius... or
-        any LinearDelta) that make it move as this firmware computes, with rho = these carriage
-        heights: tower i's joint line moved to delta_radius (cos, sin)(angle_i), rods arm_length_i."""
+        """The 60 raw errors of ``machine`` (a LinearDelta) that make it move as this firmware
+        computes, rho being these carriage heights: tower i's joint line moved to delta_radius
+        (cos, sin)(angle_i), its rods arm_length_i long (errors day, daz, dL1 = dL2)."""
         return _firmware_errors(machine, self)
+
+    @classmethod
+    def from_dict(cls, values: dict, step_distances=(0.0125, 0.0125, 0.0125), print_radius=None) -> KlipperDelta:
+        """From a plain dict of Klipper values: flat {"delta_radius", "angles", "arm_lengths",
+        "position_endstops"} (mm, degrees), or by section as in printer.cfg {"printer":
+        {"delta_radius"}, "stepper_a": {"angle", "arm_length", "position_endstop"}, ...} (angle
+        defaults 210, 330, 90; position_endstop is the absolute value, not a change)."""
+        if not isinstance(values, dict):
+            raise TypeError(f"values must be a dict, got {type(values).__name__}")
+        if "printer" in values:
+            try:
+                radius = values["printer"]["delta_radius"]
+                towers = [values[t] for t in TOWERS]
+                angles = [t.get("angle", d) for t, d in zip(towers, DEFAULT_ANGLES)]
+                arms = [t["arm_length"] for t in towers]
+                if any("position_endstop" not in t for t in towers):
+                    raise ValueError(
+                        "each stepper needs the absolute position_endstop (a position_endstop_change is not enough)"
+                    )
+                ends = [t["position_endstop"] for t in towers]
+            except (KeyError, TypeError, AttributeError) as exc:
+                raise ValueError(
+                    f"Klipper values by section need printer.delta_radius and stepper_a|b|c arm_length and "
+                    f"position_endstop (missing {exc})"
+                ) from None
+            return cls(radius, angles, arms, ends, step_distances, print_radius)
+        missing = [f for f in _VALUE_FIELDS if f not in values]
+        if missing:
+            raise ValueError(f"Klipper values need {', '.join(_VALUE_FIELDS)}; missing {', '.join(missing)}")
+        return cls(*(values[f] for f in _VALUE_FIELDS), step_distances=step_distances, print_radius=print_radius)
 
 
 def _trilaterate(centers, arms):
@@ -932,17 +965,16 @@ def _atomic_write(path: str, text: str) -> None:
         raise
 
 
-_VALUE_FIELDS = ("delta_radius", "angles", "arm_lengths", "position_endstops")
-
-
 def _as_values(obj, printer) -> KlipperDelta | None:
-    """KlipperDelta values of an object with the four Klipper fields (a KlipperDelta, or
-    pkmsens.firmware's FirmwareConfig), or None."""
+    """KlipperDelta values of a KlipperDelta, an object with the four Klipper fields
+    (pkmsens.firmware's FirmwareConfig) or a dict of Klipper values; None for anything else."""
     if isinstance(obj, KlipperDelta):
         return obj
+    steps = printer.firmware.step_distances if isinstance(printer, KlipperPrinter) else (0.0125,) * 3
+    if isinstance(obj, dict):
+        return KlipperDelta.from_dict(obj, steps)
     if obj is None or not all(hasattr(obj, f) for f in _VALUE_FIELDS):
         return None
-    steps = printer.firmware.step_distances if isinstance(printer, KlipperPrinter) else (0.0125,) * 3
     return KlipperDelta(*(getattr(obj, f) for f in _VALUE_FIELDS), step_distances=steps)
 
 
@@ -1079,10 +1111,12 @@ def write_module(
 
     calibrated: the calibrated machine (a RealMachine, e.g. ``fit.machine``), in the rho of the
     printer's stable positions. firmware: what the printer will run: a KlipperPrinter (its
-    current config), a KlipperDelta or pkmsens.firmware.FirmwareConfig (new values; with
-    printer=), a RealMachine (the machine the firmware computes, over the same nominal machine)
-    or a FirmwareFit (its ``machine``; its ``config`` values, when given, are checked by the
-    module against the printer's at start-up).
+    current config); new values with printer= (the KlipperPrinter whose stable positions define
+    rho): a KlipperDelta, a pkmsens.firmware.FirmwareConfig or a dict of Klipper values
+    (``KlipperDelta.from_dict``); a RealMachine (the machine the firmware computes, over the
+    same nominal machine); or a FirmwareFit (its ``machine``; its ``config`` values, when given,
+    are checked by the module against the printer's at start-up).
+
     The module moves the real nozzle to each requested point p: it sends the firmware the point
     firmware.forward_kinematics(calibrated.inverse_kinematics(p)), a tricubic Catmull-Rom
     interpolation of a grid of corrections (spacing ``grid`` mm, refined until the interpolation

@@ -299,6 +299,21 @@ def test_new_firmware_values_in_the_old_rho(setup):
         heights = [h - s_ * sd for h, s_, sd in zip(h_new, st, new.step_distances)]
         expected.append(new.forward(heights))
     np.testing.assert_allclose(fm.forward_kinematics(rho_old), expected, atol=1e-9)
+    # The same values as plain dicts (flat, and by section as in printer.cfg).
+    flat = {"delta_radius": 134.9, "angles": new.angles, "arm_lengths": new.arm_lengths}
+    flat["position_endstops"] = new.position_endstops
+    by_section = {"printer": {"delta_radius": 134.9}}
+    for i, t in enumerate(("stepper_a", "stepper_b", "stepper_c")):
+        by_section[t] = {"angle": new.angles[i], "arm_length": new.arm_lengths[i]}
+        by_section[t]["position_endstop"] = new.position_endstops[i]
+    for d in (flat, by_section):
+        got = klipper.KlipperDelta.from_dict(d, old.step_distances, 100.0)
+        assert got == new
+    del by_section["stepper_b"]["position_endstop"]
+    with pytest.raises(ValueError, match="absolute position_endstop"):
+        klipper.KlipperDelta.from_dict(by_section)
+    with pytest.raises(ValueError, match="missing position_endstops"):
+        klipper.KlipperDelta.from_dict({k: flat[k] for k in list(flat)[:3]})
     # KlipperDelta.forward against the test's own carriage heights (inverse) at random points.
     P = volume_points(setup, 10, seed=10)
     np.testing.assert_allclose(new.forward(np.array([carriage_heights(new, p) for p in P])), P, atol=1e-9)
@@ -328,6 +343,11 @@ def test_bed_plane_and_other_firmware_forms(setup, tmp_path):
     with open(res.data_path) as f:
         assert json.load(f)["firmware"]["position_endstops"] == list(pr.firmware.position_endstops)
     assert res.radius == pr.firmware.print_radius
+    values = {"delta_radius": pr.firmware.delta_radius, "angles": pr.firmware.angles}
+    values.update(arm_lengths=pr.firmware.arm_lengths, position_endstops=pr.firmware.position_endstops)
+    res = klipper.write_module(real, values, tmp_path / "d", printer=pr, grid=20.0, tolerance=0.05)
+    with open(res.data_path) as f:
+        assert json.load(f)["firmware"]["arm_lengths"] == list(pr.firmware.arm_lengths)
 
 
 def test_coarse_grid_is_refined(setup, tmp_path):
