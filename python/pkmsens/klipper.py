@@ -192,7 +192,7 @@ def _read_file(path: str, budget: list) -> str:
         raise ValueError(f"{path}: not UTF-8 text (byte {exc.start})") from None
     if "\x00" in text:
         raise ValueError(f"{path}: contains NUL bytes; not a config file")
-    return text.replace("\r\n", "\n")
+    return text.removeprefix("\ufeff").replace("\r\n", "\n")
 
 
 class _Parser:

@@ -313,6 +313,8 @@ def test_multiline_values_and_comments(tmp_path):
     assert cfg.get("printer", "long") == "first\nsecond\nthird\nfourth"
     assert cfg.get("printer", "next") == "1;kept"
     assert cfg.where("printer", "next").endswith("printer.cfg:9: [printer] next")
+    (tmp_path / "bom.cfg").write_bytes(b"\xef\xbb\xbf[printer]\r\nkinematics: delta\r\n")  # a BOM, CRLF lines
+    assert klipper.parse_config(tmp_path / "bom.cfg").get("printer", "kinematics") == "delta"
 
 
 def test_save_config_adds_values_and_the_regular_config_wins(tmp_path):
