@@ -161,6 +161,11 @@ def test_module_against_klipper_standins(setup):
     assert obj.enabled and obj.get_status(0.0)["enabled"] is True
     with pytest.raises(kl.CommandError):
         gcode.run("PKMSENS_CORRECTION", ENABLE=2)
+    text = gcode.run("PKMSENS_CORRECTION", X=10, Y=-20, Z=5)
+    c = np.array(s["grid"].forward([10.0, -20.0, 5.0])) - [10.0, -20.0, 5.0]
+    assert text == "pkmsens correction at (10.000, -20.000, 5.000): (%.4f, %.4f, %.4f) mm" % tuple(c)
+    with pytest.raises(kl.CommandError, match="X, Y and Z together"):
+        gcode.run("PKMSENS_CORRECTION", X=10)
     # Starting switched off from the config.
     _, off = connected(s, {"enable": "False"})
     assert off.enabled is False

@@ -12,7 +12,8 @@
 #   #max_segment: (the grid file's segment_length, mm)
 #
 # and restart Klipper. G-code: PKMSENS_CORRECTION reports the state; PKMSENS_CORRECTION ENABLE=0
-# switches the correction off, ENABLE=1 on again.
+# switches the correction off, ENABLE=1 on again; PKMSENS_CORRECTION X= Y= Z= prints the
+# correction (mm) at that point.
 #
 # How it works: a move transform (gcode_move.set_move_transform, like skew_correction) between
 # the G-code coordinates and the toolhead. A requested point p (what the G-code asks for, in the
@@ -269,13 +270,23 @@ class PkmsensCorrection:
         gcode_move = self.printer.lookup_object("gcode_move")
         gcode_move.reset_last_position()
 
-    cmd_PKMSENS_CORRECTION_help = "Report or switch (ENABLE=0/1) the pkmsens compensation"
+    cmd_PKMSENS_CORRECTION_help = "Report or switch (ENABLE=0/1) the pkmsens compensation; X= Y= Z=: its value there"
 
     def cmd_PKMSENS_CORRECTION(self, gcmd):
         enable = gcmd.get_int("ENABLE", None, minval=0, maxval=1)
         if enable is not None:
             self.set_enabled(enable)
         g = self.grid
+        point = [gcmd.get_float(axis, None) for axis in ("X", "Y", "Z")]
+        if any(v is not None for v in point):
+            if any(v is None for v in point):
+                raise gcmd.error("PKMSENS_CORRECTION: give X, Y and Z together (mm)")
+            c = g.correction(*point)
+            gcmd.respond_info(
+                "pkmsens correction at (%.3f, %.3f, %.3f): (%.4f, %.4f, %.4f) mm"
+                % (point[0], point[1], point[2], c[0], c[1], c[2])
+            )
+            return
         gcmd.respond_info(
             "pkmsens correction: %s\ngrid %s: %d x %d x %d nodes, %.3f mm apart, from (%.1f, %.1f, %.1f) mm\n"
             "moves split into segments of at most %.3f mm"
