@@ -825,8 +825,9 @@ def load(
     if dists:
         ra = fw.carriage_heights(np.array([d[1] for d in dists]))
         rb = fw.carriage_heights(np.array([d[2] for d in dists]))
-        if any(d[0] < 0 for d in dists):
-            raise cfg.error("delta_calibrate", "distance0", "distances must be >= 0 (mm)")
+        for i, d in enumerate(dists):
+            if d[0] < 0:
+                raise cfg.error("delta_calibrate", f"distance{i}", f"distances must be >= 0 (mm), got {d[0]:g}")
         parts.append(Measurements.distances(ra, rb, [d[0] for d in dists], sigma_distance))
     cal_meas = _sum(parts)
 

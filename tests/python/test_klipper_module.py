@@ -16,12 +16,12 @@ import subprocess
 import sys
 import time
 import warnings
-from pathlib import Path
 
 import klipper_standin as kl
 import numpy as np
 import pytest
 
+import pkmsens
 from pkmsens import calibration_study, klipper
 
 CONFIG = """[printer]
@@ -171,13 +171,44 @@ def test_module_against_klipper_standins(setup):
     assert off.enabled is False
 
 
+def small_grid(f, n=6, h=2.0, origin=(-5.0, -4.0, -1.0)):
+    """A grid file's data with the values f(x, y, z) at the nodes."""
+    vals = []
+    for i in range(n):
+        for j in range(n):
+            for k in range(n):
+                vals.extend(f(origin[0] + i * h, origin[1] + j * h, origin[2] + k * h))
+    return {"format": "pkmsens-klipper-correction", "version": 1, "origin": list(origin), "step": h}, vals
+
+
+def test_interpolation_reproduces_quadratics(setup):
+    """Tricubic Catmull-Rom reproduces polynomials of degree 2 in each variable exactly (a
+    closed-form check of the module's pure-Python interpolation), and clamps outside the grid."""
+    rng = np.random.default_rng(13)
+    A = rng.normal(size=(3, 10)) * 1e-3
+
+    def f(x, y, z):
+        return tuple(A[c] @ [1, x, y, z, x * x, y * y, z * z, x * y, y * z, x * z] for c in range(3))
+
+    head, vals = small_grid(f)
+    g = setup["mod"].CorrectionGrid(dict(head, shape=[6, 6, 6], correction=vals, segment_length=5.0))
+    lo, hi = np.array([-3.0, -2.0, 1.0]), np.array([3.0, 4.0, 7.0])  # the inner domain: nodes 1 .. n-2
+    for p in lo + (hi - lo) * rng.random((50, 3)):
+        np.testing.assert_allclose(g.correction(*p), f(*p), atol=1e-12)
+    np.testing.assert_allclose(g.correction(-100.0, 50.0, 3.0), f(-3.0, 4.0, 3.0), atol=1e-12)
+
+
 def test_module_refuses_other_firmware_values_and_bad_files(setup, tmp_path):
     s = setup
     fw = s["printer"].firmware
     cal = kl.Calibration(fw.delta_radius + 0.1, fw.angles, fw.arm_lengths, fw.position_endstops)
     with pytest.raises(kl.ConfigError, match=r"delta_radius is 134.500000, the grid was made for 134.400000"):
         connected(s, toolhead=kl.Toolhead(kinematics=kl.Kinematics(cal)))
-    data = json.loads(Path(s["res"].data_path).read_text())
+    head, vals = small_grid(lambda x, y, z: (0.0, 0.0, 0.0), n=4)
+    data = dict(head, shape=[4, 4, 4], correction=vals, segment_length=5.0)
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps(data))
+    connected(s, {"grid_file": str(good)})  # a valid file is accepted
     for change, msg in [
         (lambda d: d.update(format="x"), "not a pkmsens correction grid"),
         (lambda d: d.update(version=2), "grid version 2"),
@@ -185,6 +216,7 @@ def test_module_refuses_other_firmware_values_and_bad_files(setup, tmp_path):
         (lambda d: d["correction"].__setitem__(5, 1e9), "out of range"),
         (lambda d: d["correction"].__setitem__(5, "1"), "must be numbers"),
         (lambda d: d.pop("step"), "missing or malformed"),
+        (lambda d: d.update(shape=[2, 4, 4]), "at least 4 nodes"),
     ]:
         d = json.loads(json.dumps(data))
         change(d)
@@ -398,3 +430,58 @@ def test_write_module_bad_arguments(setup, tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert klipper.module_source().startswith("# pkmsens full compensation")
+
+
+def test_pipeline_on_a_simulated_printer(setup, tmp_path):
+    """printer.cfg with DELTA_CALIBRATE / DELTA_ANALYZE-like data of the simulated printer (probe
+    triggering 1 mm above the bed, 5 um noise) -> load -> identify -> write_module: the fit
+    explains the data to its noise (the conventions are right: with the towers' order swapped it
+    does not), and the module moves the real nozzle as the calibrated model says."""
+    s = setup
+    real, fw = s["real"], s["printer"].firmware
+    rng = np.random.default_rng(21)
+
+    def probe(x, y):  # descend at (x, y) until the real nozzle is 1 mm above the bed
+        z = 1.0
+        for _ in range(8):
+            z -= real.forward_kinematics(fw.inverse([x, y, z]))[2] - (1.0 + 0.005 * rng.normal())
+        return fw.stable_positions(fw.inverse([x, y, z]))
+
+    pts = [(0.0, 0.0)] + [
+        (r * math.cos(a), r * math.sin(a)) for r in (35, 60, 85) for a in np.radians(np.arange(0, 360, 30) + 7)
+    ]
+    saved = ["#*# [delta_calibrate]"]
+    for i, (x, y) in enumerate(pts):
+        saved += ["#*# height%d = 1.0" % i, "#*# height%d_pos = %.3f,%.3f,%.3f" % (i, *probe(x, y))]
+    for i, a in enumerate(np.radians(np.arange(0, 360, 30))):  # 12 distances on the bed
+        q1, q2 = [5 * math.cos(a), 5 * math.sin(a), 0.0], [70 * math.cos(a), 70 * math.sin(a), 0.0]
+        s1, s2 = fw.stable_positions(fw.inverse(q1)), fw.stable_positions(fw.inverse(q2))
+        p1, p2 = (real.forward_kinematics(fw.carriage_heights(st)) for st in (s1, s2))
+        saved += ["#*# distance%d = %.4f" % (i, np.linalg.norm(p1 - p2) + 0.005 * rng.normal())]
+        saved += ["#*# distance%d_pos1 = %.3f,%.3f,%.3f" % (i, *s1), "#*# distance%d_pos2 = %.3f,%.3f,%.3f" % (i, *s2)]
+    header = "\n#*# <---------------------- SAVE_CONFIG ---------------------->\n"
+    header += "#*# DO NOT EDIT THIS BLOCK OR BELOW. The contents are auto-generated.\n#*#\n"
+    cfg = tmp_path / "printer.cfg"
+    cfg.write_text(CONFIG + header + "\n".join(saved) + "\n")
+    pr = klipper.load(cfg, effector_radius=30.0, rod_spacing=50.0, sigma_height=0.005, sigma_distance=0.005)
+    assert pr.measurements.counts() == {"height": 37, "distance": 12}
+    prior = calibration_study.printer_tolerances(pr.machine, lean_deg=0.4)
+    fit = pr.machine.identify(pr.measurements, prior=prior, nuisance="bed")
+    assert fit.converged and fit.rms < 1.5, fit.rms
+    # rho taken as steps x step_distance (counted up, from zero): the model cannot explain the
+    # data (a tower swap, by contrast, heights cannot see; the bed height absorbs a common offset).
+    kind, rho, rho_b, value, sigma, sigma_angle = pr.measurements._arrays()
+    H = fw.endstop_heights()
+    wrong = pkmsens.Measurements(kind, H - rho, H - rho_b, value, sigma, sigma_angle)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the fit may warn about it
+        assert pr.machine.identify(wrong, prior=prior, nuisance="bed", max_iterations=8).rms > 5
+    res = klipper.write_module(fit.machine, pr, tmp_path / "k", bed=fit.nuisance)
+    g = s["mod"].read_grid(res.data_path)
+    P = volume_points(s, 40, seed=22) * [0.8, 0.8, 60 / res.z_range[1]]
+    got = np.array([where_the_nozzle_goes(s, g.forward(list(p))) for p in P])
+    b = fit.nuisance
+    plane = b["bed_z0"] + math.tan(b["bed_tilt_x"]) * P[:, 1] - math.tan(b["bed_tilt_y"]) * P[:, 0]
+    Q = P + np.column_stack([0 * plane, 0 * plane, plane])
+    model = real.forward_kinematics(fit.machine.inverse_kinematics(Q))  # where the calibrated model's command goes
+    assert np.abs(got - model).max() <= TOL
