@@ -494,7 +494,7 @@ def test_fuzz_mutated_configs(tmp_path):
             else:
                 ls[i] = " " + ls[i]
         path = tmp_path / f"f{k}.cfg"
-        path.write_text("\n".join(ls))
+        path.write_text("\n".join(ls), encoding="utf-8")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
