@@ -46,6 +46,10 @@ with zipfile.ZipFile(wheel) as z:
         text = z.read(next(n for n in licenses if n.endswith("LICENSE"))).decode()
         check(text == (root / "LICENSE").read_text(), "the wheel's LICENSE is the repository's")
         check("Redistribution and use in source and binary forms" in text, "LICENSE is the BSD text")
+check(
+    any(n.endswith("pkmsens/klipper_extras/pkmsens_correction.py") for n in names),
+    "the Klipper extras module's source is in the wheel (pkmsens.klipper.write_module copies it)",
+)
 check(float(meta["Metadata-Version"]) >= 2.4, f"Metadata-Version >= 2.4 (got {meta['Metadata-Version']})")
 check(meta["License-Expression"] == "BSD-3-Clause", f"License-Expression: {meta['License-Expression']}")
 check(meta.get("License") is None, "no legacy License field")
