@@ -11,7 +11,7 @@ from typing import Any, overload
 import numpy as np
 import numpy.typing as npt
 
-from . import _core, _labels, _progress
+from . import _core, _labels, _mc_result, _progress
 from . import _validate as v
 from ._calibration import CalibrationMixin
 from ._synthesis import SynthesisMixin
@@ -519,7 +519,7 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
                 bar.close()
         results = []
         for k, state in enumerate(states):
-            res = MonteCarloResult._from_state(state, model, P[k].copy(), tol, seed, bins, gaussian_shortcut)
+            res = MonteCarloResult._from_state(state, model, P[k].copy(), tol, seed, bins, gaussian_shortcut, self)
             if res.n_ok == 0 or res.n_failed:
                 where = "" if single else f"p[{k}]: "
                 if res.n_ok == 0:
@@ -528,12 +528,13 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
                         f"{where}every one of the {res.n} samples failed ({why}): "
                         f"the tolerances are too large for the {model} model at this pose"
                     )
-                warnings.warn(
-                    f"{where}{res.n_failed} of the {res.n} exact-model samples failed (Newton did not "
-                    "converge) and are excluded from the statistics (see n_failed, failed_indices)",
-                    UserWarning,
-                    stacklevel=2,
-                )
+                if not _mc_result.quiet_failed_samples.get():  # (allocate_tolerances' check counts them)
+                    warnings.warn(
+                        f"{where}{res.n_failed} of the {res.n} exact-model samples failed (Newton did not "
+                        "converge) and are excluded from the statistics (see n_failed, failed_indices)",
+                        UserWarning,
+                        stacklevel=2,
+                    )
             results.append(res)
         return results[0] if single else results
 

@@ -12,6 +12,7 @@ mean = round(S1 / n), std = sqrt(round((S2 - S1**2 / n) / (n - 1))).
 
 from __future__ import annotations
 
+import contextvars
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -21,6 +22,14 @@ import numpy as np
 import numpy.typing as npt
 
 MAX_FAILED_INDICES = 1000
+
+# True in a context (a thread, a task) whose caller counts failed exact-model samples itself
+# (allocate_tolerances' check): Machine.monte_carlo then does not warn about them. A context
+# variable, not a warnings filter: warnings.catch_warnings changes the process-wide filter list
+# and is not thread-safe (concurrent users can leave an "ignore" filter behind for good).
+quiet_failed_samples: contextvars.ContextVar[bool] = contextvars.ContextVar(
+    "pkmsens_quiet_failed_samples", default=False
+)
 _UNIT_BITS = 1074  # exact sums are integers in units of 2**-1074
 
 
@@ -146,6 +155,61 @@ def _normalize_ranges(ranges) -> tuple:
     return tuple(out)
 
 
+def _tolerance_state(t) -> dict:
+    return {
+        "values": np.array(t.values),
+        "distribution": t.distribution,
+        "k_sigma": t.k_sigma,
+        "parameters": t.parameters,
+    }
+
+
+def _differences(a: MonteCarloResult, r: MonteCarloResult) -> list:
+    """What makes r a run of another analysis than a (empty when they may merge), one phrase each."""
+    problems = []
+    # The machine: name, dimensions, built-in raw errors (None: a result of an older pkmsens).
+    if (a.machine is None) != (r.machine is None):
+        problems.append(
+            "one result records no machine (made by an older pkmsens), the other "
+            f"{a.machine if a.machine is not None else r.machine!r}"
+        )
+    elif r.machine != a.machine:
+        problems.append(f"machine {r.machine!r} != {a.machine!r}")
+    elif r.dimensions != a.dimensions:
+        da, dr = a.dimensions or {}, r.dimensions or {}
+        diff = [
+            f"{k} {dr.get(k, 'absent')!r} != {da.get(k, 'absent')!r}"
+            for k in sorted(set(da) | set(dr))
+            if dr.get(k) != da.get(k)
+        ]
+        problems.append("dimensions differ: " + ", ".join(diff) + " (mm)")
+    ea, er = a.machine_errors, r.machine_errors
+    if (ea is None) != (er is None):
+        problems.append("the machine's raw errors differ: one machine has built-in raw errors, the other none")
+    elif ea is not None and not np.array_equal(ea, er):
+        problems.append("the machine's raw errors differ")
+    if r.model != a.model:
+        problems.append(f"model {r.model!r} != {a.model!r}")
+    if r.gaussian_shortcut != a.gaussian_shortcut:
+        problems.append(f"gaussian_shortcut {r.gaussian_shortcut!r} != {a.gaussian_shortcut!r}")
+    if not np.array_equal(r.pose, a.pose):
+        problems.append(f"pose {r.pose} != {a.pose}")
+    ta, tr = _tolerance_state(a.tolerances), _tolerance_state(r.tolerances)
+    for k in ("distribution", "parameters", "k_sigma"):
+        if tr[k] != ta[k]:
+            problems.append(f"tolerances: {k} {tr[k]!r} != {ta[k]!r}")
+    if ta["parameters"] == tr["parameters"] and not np.array_equal(ta["values"], tr["values"]):
+        j = int(np.argmax(ta["values"] != tr["values"])) if ta["values"].shape == tr["values"].shape else None
+        where = "" if j is None else f" (first at index {j}: {tr['values'][j]!r} != {ta['values'][j]!r})"
+        problems.append(f"different tolerances values{where}")
+    for name in ("seed", "bins", "ranges"):
+        if getattr(r, name) != getattr(a, name):
+            problems.append(f"{name} {getattr(r, name)!r} != {getattr(a, name)!r}")
+    if not all(_same_float(u, w) for u, w in zip(r.thresholds, a.thresholds)):
+        problems.append(f"thresholds {r.thresholds} != {a.thresholds}")
+    return problems
+
+
 @dataclass(eq=False)
 class MonteCarloResult:
     """Statistics of a Monte Carlo run at one pose (streamed in C++), as plain data.
@@ -183,14 +247,32 @@ class MonteCarloResult:
     cancelled: bool = False
     working_bytes: int = 0
     kept_samples: np.ndarray | None = field(default=None, repr=False)
+    # Provenance: the machine the run sampled (None: a result made before pkmsens recorded it).
+    machine: str | None = None  # the machine's name ("orthoglide", ...)
+    dimensions: dict | None = None  # its dimensions {name: mm}
+    machine_errors: np.ndarray | None = field(default=None, repr=False)  # its built-in raw errors (60,), if any
 
     # ---- construction ----
     @classmethod
     def _from_state(
-        cls, state: tuple, model: str, pose: np.ndarray, tol, seed: int, bins: int, gaussian_shortcut: bool
+        cls,
+        state: tuple,
+        model: str,
+        pose: np.ndarray,
+        tol,
+        seed: int,
+        bins: int,
+        gaussian_shortcut: bool,
+        machine=None,
     ) -> MonteCarloResult:
         """From a core MonteCarloResult's state (one call into the core for all of it); pose is
-        kept as given (the caller passes a copy)."""
+        kept as given (the caller passes a copy); machine: the Machine that ran it (its name,
+        dimensions and raw errors are recorded, so that merge can refuse runs of others)."""
+        name, dims, errors = None, None, None
+        if machine is not None:
+            name, dims = str(machine.name), {str(k): float(x) for k, x in dict(machine.dimensions).items()}
+            e = machine._errors_state() if hasattr(machine, "_errors_state") else None
+            errors = None if e is None else np.array(e, dtype=np.float64)
         (first, n, n_ok, n_failed, failed, threads, cancelled, working_bytes, samples, thresholds, ranges, pos,
          ori) = state  # fmt: skip
         return cls(
@@ -214,6 +296,9 @@ class MonteCarloResult:
             cancelled=cancelled,
             working_bytes=working_bytes,
             kept_samples=samples,
+            machine=name,
+            dimensions=dims,
+            machine_errors=errors,
         )
 
     def to_dict(self) -> dict:
@@ -277,10 +362,12 @@ class MonteCarloResult:
     # ---- merge ----
     @classmethod
     def merge(cls, *results: MonteCarloResult) -> MonteCarloResult:
-        """One result from runs of the same analysis (machine pose, tolerances, model, seed,
-        thresholds, bins, histogram ranges) over disjoint sample ranges: the statistics are
-        bit-identical to those of one run over the union, whatever the split and the order.
-        Kept samples are concatenated when every run kept them and the union is one range."""
+        """One result from runs of the same analysis (machine, its dimensions and raw errors,
+        pose, tolerances and their distribution, model and gaussian_shortcut, seed, thresholds,
+        bins, histogram ranges) over disjoint sample ranges: the statistics are bit-identical to
+        those of one run over the union, whatever the split and the order. Any other mix, or
+        overlapping sample ranges, is refused with a ValueError naming what differs. Kept
+        samples are concatenated when every run kept them and the union is one range."""
         if len(results) == 1 and isinstance(results[0], (list, tuple)):
             results = tuple(results[0])
         if not results:
@@ -289,27 +376,14 @@ class MonteCarloResult:
             if not isinstance(r, MonteCarloResult):
                 raise TypeError(f"merge takes MonteCarloResult objects, got {type(r).__name__}")
         a = results[0]
-        for r in results[1:]:
-            problems = []
-            if r.model != a.model:
-                problems.append(f"model {r.model!r} != {a.model!r}")
-            if not np.array_equal(r.pose, a.pose):
-                problems.append(f"pose {r.pose} != {a.pose}")
-            ta, tr = a.to_dict()["tolerances"], r.to_dict()["tolerances"]
-            if not (
-                np.array_equal(ta["values"], tr["values"])
-                and ta["distribution"] == tr["distribution"]
-                and ta["k_sigma"] == tr["k_sigma"]
-                and ta["parameters"] == tr["parameters"]
-            ):
-                problems.append("different tolerances")
-            for name in ("seed", "bins", "ranges", "gaussian_shortcut"):
-                if getattr(r, name) != getattr(a, name):
-                    problems.append(f"{name} {getattr(r, name)!r} != {getattr(a, name)!r}")
-            if not all(_same_float(u, v) for u, v in zip(r.thresholds, a.thresholds)):
-                problems.append(f"thresholds {r.thresholds} != {a.thresholds}")
+        for i, r in enumerate(results[1:], start=1):
+            problems = _differences(a, r)
             if problems:
-                raise ValueError("cannot merge Monte Carlo runs of different analyses: " + "; ".join(problems))
+                raise ValueError(
+                    f"cannot merge Monte Carlo runs of different analyses (results[0] and results[{i}]): "
+                    + "; ".join(problems)
+                    + "; only runs of one analysis over disjoint first_sample ranges of one seed merge"
+                )
         ranges = _normalize_ranges([rg for r in results for rg in r.sample_ranges])
         failed = np.sort(np.concatenate([r.failed_indices for r in results]))[:MAX_FAILED_INDICES]
 
@@ -357,6 +431,9 @@ class MonteCarloResult:
             cancelled=any(r.cancelled for r in results),
             working_bytes=max(r.working_bytes for r in results),
             kept_samples=kept,
+            machine=a.machine,
+            dimensions=None if a.dimensions is None else dict(a.dimensions),
+            machine_errors=None if a.machine_errors is None else a.machine_errors.copy(),
         )
 
     # ---- statistics (computed from the order-free data) ----

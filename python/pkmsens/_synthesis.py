@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 import numbers
-import warnings
 from dataclasses import dataclass, field
 from typing import Any, overload
 
@@ -33,7 +32,8 @@ import numpy.typing as npt
 from . import _core
 from . import _validate as v
 from ._labels import ArrayEq as _ArrayEq  # == on array fields (results equal their pickled copies)
-from ._tolerance import Tolerances, WorstCase, _check_tol
+from ._mc_result import quiet_failed_samples
+from ._tolerance import Tolerances, WorstCase, _check_tol, _computed_tolerances, _context
 from ._typing import Array1, Pose, PoseBatch, Poses
 
 REFERENCE_LENGTH = 0.05  # mm, the paper's length tolerance
@@ -260,7 +260,9 @@ class AllocationCheck(_ArrayEq):
     estimated P(|error| <= eps) and standard errors (NaN without that requirement); max_position (mm),
     max_orientation (rad) (K,): the largest sampled errors; holds: the requirement holds within three
     standard errors at every active pose (probabilistic), or no sample exceeds 1.01 eps (worst case;
-    normal samples are replaced by uniform ones on the tolerance box); n_failed: failed exact solves."""
+    normal samples are replaced by uniform ones on the tolerance box); n_failed: failed exact solves;
+    note: what was checked, in words (at the active poses, or at the worst pose of each requirement
+    when no pose binds, and whether check_samples can resolve the probability)."""
 
     poses: np.ndarray
     model: str
@@ -273,6 +275,7 @@ class AllocationCheck(_ArrayEq):
     max_orientation: np.ndarray
     n_failed: int
     holds: bool
+    note: str = ""
 
 
 @dataclass(frozen=True, eq=False)
@@ -428,6 +431,48 @@ class _Cost:
         if self.model == "reciprocal":
             self.k = np.ones(K)
 
+    def _terms(self, t: np.ndarray) -> np.ndarray:
+        """The per-parameter variable parts b f(t) of a model cost (without a)."""
+        with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
+            if self.model == "exponential":
+                return self.b * np.exp(-self.c * t)
+            return self.b / t**self.k
+
+    def check(self, labels: tuple, t_lo: np.ndarray, t_hi: np.ndarray) -> None:
+        """Refuses a model cost that is degenerate within the bounds [t_lo, t_hi] (K,): not finite
+        (it overflows), or the same at both ends (it does not depend on the tolerances), or with a
+        gradient that is not finite. The model costs decrease in every t, so their largest value is
+        at the lower bounds."""
+        if self.callable is not None:
+            return
+        form = {"exponential": "a + b exp(-c t)", "power": "a + b / t^k"}.get(self.model, "a + b / t")
+        with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
+            for where, t in (("lower", t_lo), ("upper", t_hi)):
+                total = self.a + self._terms(t)
+                dt = (
+                    -self.b * self.c * np.exp(-self.c * t)
+                    if self.model == "exponential"
+                    else -self.k * self.b / t ** (self.k + 1)
+                )
+                bad = ~np.isfinite(total) | ~np.isfinite(dt * t)
+                if np.any(bad) or not np.isfinite(np.sum(total)):
+                    j = int(np.argmax(bad)) if np.any(bad) else int(np.argmax(total))
+                    raise ValueError(
+                        f"cost: the {self.model} cost {form} is not finite (or its gradient is not) for "
+                        f"{labels[j]} at its {where} bound t = {t[j]:g} (a = {self.a[j]:g}, b = {self.b[j]:g}, "
+                        + (f"c = {self.c[j]:g}" if self.model == "exponential" else f"k = {self.k[j]:g}")
+                        + "): it overflows; use smaller values (or other bounds) so that the cost stays "
+                        "finite for every tolerance within the bounds"
+                    )
+        lo_terms, hi_terms = self._terms(t_lo), self._terms(t_hi)
+        if not np.sum(lo_terms) > np.sum(hi_terms) or not np.any(lo_terms > 0):
+            raise ValueError(
+                f"cost: the {self.model} cost {form} does not depend on the tolerances within the bounds "
+                f"(its value is {float(np.sum(self.a + lo_terms)):g} at the lower bounds and "
+                f"{float(np.sum(self.a + hi_terms)):g} at the upper ones: b = 0 for every parameter, or b "
+                "vanishes against t^k or exp(-c t)); nothing to optimise: give b > 0 and moderate k or c"
+            )
+
     def value(self, t: np.ndarray) -> float:
         if self.callable is not None:
             c = self.callable(np.array(t, copy=True))
@@ -553,9 +598,15 @@ def _parse(
         )
     costf = _Cost(cost, labels, names, A, A @ ref)
     lo, hi = _parse_bounds(bounds, names, is_angle, ref)
+    costf.check(labels, A @ lo, A @ hi)
     P = None
     if poses is not None:
         P, _ = v.poses(poses, "poses")
+        if len(P) == 0:
+            raise ValueError(
+                "poses is empty (no poses): give at least one pose, (3,) or (N, 3) in mm, "
+                "or poses=None for the whole declared workspace"
+            )
         machine._warn_outside(P, "poses")
         machine._core.inverse_kinematics(P)  # every pose reachable (ValueError names the pose)
     reqs = [(m, e) for m, e in (("position", eps_p), ("orientation", eps_o)) if e is not None]
@@ -639,7 +690,7 @@ def _solve_master(prob: _Problem, cuts: _Cuts, u0: np.ndarray):
     from scipy.optimize import minimize
 
     eps = np.array(cuts.eps)
-    c0 = max(prob.cost.value(prob.A @ np.exp(u0)), 1e-300)
+    c0 = max(abs(prob.cost.value(prob.A @ np.exp(u0))), 1e-300)  # the scale (a callable may be negative)
     cache = {}
 
     def evaluate(u):
@@ -684,9 +735,10 @@ def _measures(machine, prob: _Problem) -> list:
     return [_Measure(machine, prob.parameters, m, kind, prob.probability) for m, _ in prob.reqs]
 
 
-def _scan(machine, prob, meas, W, JW, t):
+def _scan(machine, prob, meas, W, JW, t, exact=False):
     """Per requirement: scores (N,) of every pose of W at t (exact for the worst case; for the
-    quantile only the poses that fail P(|error| <= eps) >= P_req, or are the worst, are solved)."""
+    quantile only the poses that fail P(|error| <= eps) >= P_req, or are the worst, are solved,
+    unless exact=True: then every quantile is solved, as the baseline needs the true maximum)."""
     out = []
     for i, (name, eps) in enumerate(prob.reqs):
         Jm = JW[:, 3 * (name == "orientation") : 3 * (name == "orientation") + 3]
@@ -694,6 +746,9 @@ def _scan(machine, prob, meas, W, JW, t):
             out.append(meas[i].score_j(Jm, t, prob.k_sigma, W))
             continue
         var = (t / prob.k_sigma) ** 2
+        if exact:
+            out.append(_ball_quantile(Jm, var, prob.probability))
+            continue
         p = _ball_probability(Jm, var, eps)
         # cheap ranking by 1 - P; the exact quantile where it matters
         s = np.full(len(W), np.nan)
@@ -765,10 +820,11 @@ def _allocate(
     meas = _measures(machine, prob)
     rows = [3 * (name == "orientation") for name, _ in prob.reqs]
 
-    def worst_over_poses(t, scores=None):
-        """Per requirement: (pose, score) of the worst pose of W (and between grid points)."""
+    def worst_over_poses(t, scores=None, exact=False):
+        """Per requirement: (pose, score) of the worst pose of W (and between grid points);
+        exact=True: every pose's score solved (not only those that fail the requirement)."""
         found = []
-        sc = scores if scores is not None else _scan(machine, prob, meas, W, JW, t)
+        sc = scores if scores is not None else _scan(machine, prob, meas, W, JW, t, exact=exact)
         for i in range(len(prob.reqs)):
             if workspace:
                 s_full = sc[i]
@@ -781,16 +837,38 @@ def _allocate(
 
     # Baseline: uniform scaling of the reference (the requirements are homogeneous of degree 1 in t).
     t_ref = prob.A @ prob.ref
-    ref_worst = worst_over_poses(t_ref)
+    # Exact scores at every pose: the ranking by P(|error| <= eps) of _scan is not the ranking by
+    # the quantile, whose true maximum the factor needs (for any probability).
+    ref_worst = worst_over_poses(t_ref, exact=True)
     factors = [eps / s if s > 0 else np.inf for (_, eps), (_, s) in zip(prob.reqs, ref_worst)]
     factor = float(min(factors))
     if not np.isfinite(factor):
         raise ValueError("the requirement cannot bind: no parameter moves the measured error at these poses")
     t_base = factor * t_ref
+    if not np.all(t_base <= _core.MAX_TOLERANCE):
+        j = int(np.argmax(t_base))
+        raise ValueError(
+            f"the requirement is met by any tolerance: the uniform scaling of the reference tolerances "
+            f"that meets it (factor {factor:.6g}, {prob.labels[j]} = {t_base[j]:.6g} "
+            f"{'rad' if _kind_of(prob.labels[j]) else 'mm'}) is beyond the largest tolerance pkmsens takes "
+            f"({_core.MAX_TOLERANCE:g} mm or rad); give a smaller "
+            + " and/or ".join(
+                f"{name} (now {eps:g} {'mm' if name == 'position' else 'rad'})" for name, eps in prob.reqs
+            )
+        )
+    baseline_cost = prob.cost.value(t_base)
+    if not (np.isfinite(baseline_cost) and baseline_cost > 0):
+        raise ValueError(
+            f"the cost of the uniform baseline (the reference tolerances times {factor:.6g}) is {baseline_cost:g}: "
+            "the cost must be finite and > 0 for the tolerances of the problem (the allocation's cost_ratio "
+            "compares its cost with the baseline's); check the cost model or function"
+        )
     baseline = Baseline(
         factor,
-        Tolerances(values=t_base, distribution=prob.distribution, k_sigma=prob.k_sigma, parameters=prob.parameters),
-        prob.cost.value(t_base),
+        _computed_tolerances(
+            values=t_base, distribution=prob.distribution, k_sigma=prob.k_sigma, parameters=prob.parameters
+        ),
+        baseline_cost,
     )
 
     # Feasibility at the lower bounds (the smallest errors the bounds allow).
@@ -824,7 +902,15 @@ def _allocate(
     iterations, max_excess, evaluated = 0, np.inf, len(W)
     while iterations < 60:
         iterations += 1
-        u, _ = _solve_master(prob, cuts, u)
+        u, res = _solve_master(prob, cuts, u)
+        if not res.success:
+            raise ValueError(
+                f"the tolerance optimisation failed: SLSQP stopped with status {res.status} "
+                f"({res.message}) after {res.nit} iterations in cutting-plane iteration {iterations} "
+                f"(cost {prob.cost.value(prob.A @ np.exp(np.clip(res.x, np.log(prob.lo), np.log(prob.hi)))):.6g}); "
+                "no allocation is returned. A cost must be smooth, finite and bounded below on the bounds "
+                "(a callable cost: check its values); otherwise try other bounds, start= or groups"
+            )
         x = np.exp(u)
         t = prob.A @ x
         sc = _scan(machine, prob, meas, W, JW, t)
@@ -870,7 +956,22 @@ def _allocate(
             probs = (np.asarray(pp, float), np.asarray(po, float))
         else:
             wc = machine.worst_case(active, tol)
-    check = _check(machine, prob, tol, active, eps_p, eps_o, prob.check_samples, prob.seed)
+    if len(active):
+        check_poses = active
+        note = f"Monte Carlo at the {len(active)} active pose(s)"
+    else:
+        # No pose binds (the bounds stop every tolerance first): the check samples the worst pose
+        # of each requirement instead, and says so.
+        check_poses = []
+        for pose, _ in worst_over_poses(t):
+            if not any(np.allclose(pose, q, atol=1e-6) for q in check_poses):
+                check_poses.append(pose)
+        check_poses = np.array(check_poses)
+        note = (
+            "no active pose (the requirement binds nowhere: the bounds stop the tolerances first); "
+            f"Monte Carlo at the worst pose of each requirement instead ({len(check_poses)} pose(s))"
+        )
+    check = _check(machine, prob, tol, check_poses, eps_p, eps_o, prob.check_samples, prob.seed, note)
     cost_value = prob.cost.value(t)
     members = {n: tuple(prob.labels[k] for k in np.nonzero(prob.A[:, g])[0]) for g, n in enumerate(prob.names)}
     return Allocation(
@@ -891,17 +992,18 @@ def _allocate(
     )
 
 
-def _check(machine, prob, tol, active, eps_p, eps_o, n, seed) -> AllocationCheck:
+def _check(machine, prob, tol, active, eps_p, eps_o, n, seed, note="") -> AllocationCheck:
     model = "exact" if prob.parameters == "raw" else "linear"
     K = len(active)
     cols = {k: np.full(K, np.nan) for k in ("pp", "sp", "po", "so", "mp", "mo")}
     failed = 0
     sample_tol = tol
     if prob.probability is None:
-        sample_tol = Tolerances(values=tol.values, distribution="uniform", parameters=prob.parameters)
+        sample_tol = _computed_tolerances(values=tol.values, distribution="uniform", parameters=prob.parameters)
     for j, pose in enumerate(active):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)  # failed samples are counted in n_failed
+        # Failed samples are counted in n_failed: monte_carlo does not warn about them here (a
+        # context variable of this thread, not a process-wide warnings filter: M1 of issue 26).
+        with _context(quiet_failed_samples, True):
             r = machine.monte_carlo(
                 pose, sample_tol, n=n, seed=seed, threads=0, model=model, position=eps_p, orientation=eps_o, bins=16
             )
@@ -913,12 +1015,24 @@ def _check(machine, prob, tol, active, eps_p, eps_o, n, seed) -> AllocationCheck
         ok = True
         for p, se, eps in ((cols["pp"], cols["sp"], eps_p), (cols["po"], cols["so"], eps_o)):
             if eps is not None:
-                ok &= bool(np.all(p >= prob.probability - 3 * np.maximum(se, 1e-12)))
+                # The standard error under the requirement, sqrt(P (1 - P) / n), when larger than the
+                # estimate's (a small P whose estimate is 0 has se 0: no false alarm then).
+                se0 = math.sqrt(prob.probability * (1.0 - prob.probability) / n)
+                ok &= bool(np.all(p >= prob.probability - 3 * np.maximum(np.maximum(se, se0), 1e-12)))
+        resolution = n * min(prob.probability, 1.0 - prob.probability)
+        if resolution < 10:
+            note += (
+                f"; n min(P, 1 - P) = {resolution:.3g} < 10: too few samples to test P = {prob.probability:g} "
+                "(raise check_samples)"
+            )
     else:
         ok = True
         for mx, eps in ((cols["mp"], eps_p), (cols["mo"], eps_o)):
             if eps is not None:
                 ok &= bool(np.all(mx <= 1.01 * eps))
+    if K == 0:
+        ok = False  # nothing was sampled: nothing holds
+        note += "; no pose was sampled"
     return AllocationCheck(
         np.array(active),
         model,
@@ -931,6 +1045,7 @@ def _check(machine, prob, tol, active, eps_p, eps_o, n, seed) -> AllocationCheck
         cols["mo"],
         int(failed),
         bool(ok),
+        note,
     )
 
 

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import warnings
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -170,9 +173,37 @@ class Tolerances:
 
 ANGLE_WARNING = 0.1  # rad (5.7 deg): larger angle tolerances or errors are probably degrees by mistake
 
+# Context-local settings of the units warning (a context variable per thread or task, never a
+# process-wide warnings filter: warnings.catch_warnings is not thread-safe). units_warning False:
+# no warning (tolerances pkmsens computed itself, such as the synthesis baseline); units_hint:
+# the advice that ends the warning (the CLI, whose options are in degrees, sets its own).
+units_warning: contextvars.ContextVar[bool] = contextvars.ContextVar("pkmsens_units_warning", default=True)
+units_hint: contextvars.ContextVar[str] = contextvars.ContextVar(
+    "pkmsens_units_hint", default="angles are in radians (np.deg2rad converts degrees)"
+)
+
+
+@contextlib.contextmanager
+def _context(var: contextvars.ContextVar, value) -> Iterator[None]:
+    """Sets a context variable for the duration of a with block (this thread or task only)."""
+    token = var.set(value)
+    try:
+        yield
+    finally:
+        var.reset(token)
+
+
+def _computed_tolerances(**kwargs) -> Tolerances:
+    """Tolerances(**kwargs) for values pkmsens computed (no units warning: the user gave no angle)."""
+    with _context(units_warning, False):
+        return Tolerances(**kwargs)
+
 
 def _warn_large_angles(values: np.ndarray, name: str, parameters: str = "raw") -> None:
-    """A UserWarning when an angle entry of values (..., K) exceeds ANGLE_WARNING rad."""
+    """A UserWarning when an angle entry of values (..., K) exceeds ANGLE_WARNING rad (unless
+    units_warning is False in this context)."""
+    if not units_warning.get():
+        return
     vals = np.abs(np.asarray(values, float))
     angles = vals[..., _is_angle(parameters)]
     if angles.size and angles.max() > ANGLE_WARNING:
@@ -182,7 +213,7 @@ def _warn_large_angles(values: np.ndarray, name: str, parameters: str = "raw") -
         k = int(np.argmax(angles.reshape(-1, angles.shape[-1]).max(axis=0)))
         warnings.warn(
             f"{name}: angle {labels[k]} = {angles.max():g} rad ({np.rad2deg(angles.max()):.3g} deg) is above "
-            f"{ANGLE_WARNING:g} rad; angles are in radians (np.deg2rad converts degrees)",
+            f"{ANGLE_WARNING:g} rad; {units_hint.get()}",
             UserWarning,
             stacklevel=3,
         )
