@@ -31,6 +31,7 @@ quiet_failed_samples: contextvars.ContextVar[bool] = contextvars.ContextVar(
     "pkmsens_quiet_failed_samples", default=False
 )
 _UNIT_BITS = 1074  # exact sums are integers in units of 2**-1074
+_MIN_HISTOGRAM_RANGE = 1e-250  # the core's smallest histogram range (mm or rad)
 
 
 @dataclass(eq=False)
@@ -389,10 +390,17 @@ class MonteCarloResult:
 
         def norm(attr):
             ds = [getattr(r, attr) for r in results]
-            # The union of the sparse histograms, counts added exactly (uint64).
-            index, inverse = np.unique(np.concatenate([d.fine_index for d in ds]), return_inverse=True)
-            count = np.zeros(len(index), dtype=np.uint64)
-            np.add.at(count, inverse, np.concatenate([d.fine_count for d in ds]))
+            # The union of the sparse histograms, counts added exactly (uint64): the entries
+            # sorted by bin, then the counts of equal bins summed.
+            idx = np.concatenate([d.fine_index for d in ds])
+            cnt = np.concatenate([d.fine_count for d in ds]).astype(np.uint64, copy=False)
+            order = np.argsort(idx, kind="stable")
+            idx = idx[order]
+            if len(idx):
+                starts = np.flatnonzero(np.concatenate(([True], idx[1:] != idx[:-1])))
+                index, count = idx[starts], np.add.reduceat(cnt[order], starts)
+            else:
+                index, count = idx, cnt
             return NormData(
                 fine_bins=ds[0].fine_bins,
                 fine_index=index.astype(np.uint32),
@@ -513,6 +521,25 @@ class MonteCarloResult:
         qa = np.asarray(q, dtype=float)
         if qa.dtype.kind not in "f" or not np.all((qa >= 0) & (qa <= 1)):
             raise ValueError(f"q must be in [0, 1], got {q!r}")
+        if np.any((qa > 0) & (qa < 1)):
+            for d, rng, what, unit in (
+                (self.position_data, self.ranges[0], "position", "mm"),
+                (self.orientation_data, self.ranges[1], "orientation", "rad"),
+            ):
+                # Every norm in one fine bin but not all equal: the histogram cannot order them,
+                # and an interpolated quantile would be the bin's edge clamped to min or max.
+                if self.n_ok and d.min < d.max and len(d.fine_index) <= 1 and d.overflow == 0:
+                    fix = (
+                        "run monte_carlo with histogram_range=(position mm, orientation rad) near the largest norms"
+                        if d.max >= _MIN_HISTOGRAM_RANGE
+                        else f"histogram ranges cannot go below {_MIN_HISTOGRAM_RANGE:g}: express the tolerances "
+                        "in a larger unit (the linear model's statistics scale with them)"
+                    )
+                    raise ValueError(
+                        f"quantile: every {what} norm ({d.min:.6g} to {d.max:.6g} {unit}) lies in one bin "
+                        f"of width {rng / d.fine_bins:.6g} {unit} of the histogram on [0, {rng:.6g}] {unit}: "
+                        f"it cannot resolve their quantiles; {fix}"
+                    )
         fp = np.vectorize(lambda x: _quantile(self.position_data, self.n_ok, self.ranges[0], x), otypes=[float])
         fo = np.vectorize(lambda x: _quantile(self.orientation_data, self.n_ok, self.ranges[1], x), otypes=[float])
         return fp(qa)[()], fo(qa)[()]

@@ -103,6 +103,20 @@ def _ball_quantile(Jm: np.ndarray, var: np.ndarray, q: float, gradient: bool = F
     return r, grad
 
 
+_UNIT_RANGE = (2.0**-300, 2.0**300)  # values whose squares (times any Jacobian entry) stay normal
+
+
+def _unit(x: np.ndarray, axis=None):
+    """A power of two u such that max |x| / u lies in [1, 2), where max |x| (over axis, keepdims)
+    is outside _UNIT_RANGE; 1 where it is inside (or 0): x / u is then exact and unchanged."""
+    m = np.max(np.abs(x), axis=axis, keepdims=axis is not None)
+    lo, hi = _UNIT_RANGE
+    scaled = (m > 0) & np.isfinite(m) & ((m < lo) | (m > hi))
+    e = np.frexp(np.where(scaled, m, 1.0))[1] - 1
+    u = np.where(scaled, np.ldexp(1.0, e), 1.0)
+    return float(u) if axis is None else u
+
+
 # ---- one error measure over poses -----------------------------------------------------------------
 class _Measure:
     """A scalar error measure at poses, "larger is worse", with cached error maps.
@@ -1121,7 +1135,9 @@ class SynthesisMixin:
         col = np.linalg.norm(G[:, :3], axis=1) * t, np.linalg.norm(G[:, 3:], axis=1) * t  # (N, K)
         shares = []
         for c in col:
-            s2 = c**2
+            # The shares are homogeneous of degree 0: each pose's contributions in a scaled unit
+            # where their squares neither underflow nor overflow (1 in the usual range).
+            s2 = (c / _unit(c, axis=1)) ** 2
             tot = s2.sum(axis=1, keepdims=True)
             shares.append(np.divide(s2, tot, out=np.zeros_like(s2), where=tot > 0))
         orders = [np.argsort(-s, axis=1, kind="stable") for s in shares]
@@ -1160,10 +1176,15 @@ class SynthesisMixin:
             raise ValueError(f"q must be in (0, 1) (exclusive), got {q!r}")
         self._warn_outside(P)
         G = _error_map(self, P, tol.parameters)
-        var = np.asarray(tol.sigma, float) ** 2
+        # The quantiles are homogeneous of degree 1 in the tolerances: extreme ones are computed
+        # in a scaled unit (a power of two, exact), where their variances neither underflow nor
+        # overflow, and scaled back (1 otherwise: the same numbers as without scaling).
+        sigma = np.asarray(tol.sigma, float)
+        unit = _unit(sigma)
+        var = (sigma / unit) ** 2
         out = []
         for rows in (slice(0, 3), slice(3, 6)):
-            res = np.stack([_ball_quantile(G[:, rows], var, float(qq)) for qq in qa.ravel()], axis=-1)
+            res = unit * np.stack([_ball_quantile(G[:, rows], var, float(qq)) for qq in qa.ravel()], axis=-1)
             res = res.reshape((len(P),) + qa.shape)
             out.append(res[0] if single else res)
         if single and qa.ndim == 0:

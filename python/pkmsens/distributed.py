@@ -24,7 +24,6 @@ import contextlib
 import inspect
 import itertools
 import logging
-import warnings
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, fields
 
@@ -247,6 +246,18 @@ def _can_split_samples() -> bool:
     )
 
 
+def _regroup(parts: list, owner: list, count: int) -> list:
+    """The merged result of each of the count poses from the partial runs parts, part j being
+    of pose owner[j]: one pass over the parts (linear in their number, not poses x parts), and
+    a pose with a single part keeps it as it is (merging one run gives the same statistics)."""
+    from . import MonteCarloResult
+
+    mine = [[] for _ in range(count)]
+    for r, o in zip(parts, owner):
+        mine[o].append(r)
+    return [rs[0] if len(rs) == 1 else MonteCarloResult.merge(*rs) for rs in mine]
+
+
 def monte_carlo(
     m: Machine,
     p,
@@ -292,12 +303,7 @@ def monte_carlo(
                     tasks.append((m, pose, tol, first, min(per, n - first), kwargs))
                     owner.append(k)
             parts = _run(c, _task_monte_carlo_part, tasks, progress, "Monte Carlo")
-            from . import MonteCarloResult
-
-            results = []
-            for k in range(len(P)):
-                mine = [r for r, o in zip(parts, owner) if o == k]
-                results.append(MonteCarloResult.merge(*mine))
+            results = _regroup(parts, owner, len(P))
         else:
             if samples_per_task is not None:
                 log.warning("samples_per_task is ignored: this pkmsens cannot merge partial Monte Carlo runs")
@@ -373,6 +379,17 @@ def _task_sweep(name: str, dims: dict, P: np.ndarray, tol: Tolerances, kind: str
     return out_p, out_o, ok
 
 
+def _worst_per_design(a: np.ndarray, kind: str) -> np.ndarray:
+    """(D,) the worst value of each row of a (D, N) over its non-NaN entries (the smallest
+    probability, or the largest error), NaN for a design that reaches no pose; the all-NaN rows
+    are left out rather than silenced (warnings.catch_warnings is not thread-safe)."""
+    out = np.full(a.shape[0], np.nan)
+    some = ~np.all(np.isnan(a), axis=1)
+    if np.any(some):
+        out[some] = (np.nanmin if kind == "probability" else np.nanmax)(a[some], axis=1)
+    return out
+
+
 def design_sweep(
     name: str,
     grid: Mapping,
@@ -429,12 +446,7 @@ def design_sweep(
     pos = np.array([r[0] for r in parts])
     ori = np.array([r[1] for r in parts])
     ok = np.array([r[2] for r in parts])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows: a design that reaches no pose
-        if kind == "probability":
-            wp, wo = np.nanmin(pos, axis=1), np.nanmin(ori, axis=1)
-        else:
-            wp, wo = np.nanmax(pos, axis=1), np.nanmax(ori, axis=1)
+    wp, wo = _worst_per_design(pos, kind), _worst_per_design(ori, kind)
     return SweepResult(
         machine=name,
         names=names,

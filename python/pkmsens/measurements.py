@@ -83,7 +83,23 @@ class Measurements:
     machine simulates them: ``m.with_errors(e).measure(kind, rho, ...)``."""
 
     def __init__(self, kind, rho, rho_b, value, sigma, sigma_angle):
-        self.kind = np.ascontiguousarray(kind, dtype=np.int32)
+        codes = np.asarray(kind)
+        if codes.size == 0 and codes.dtype.kind == "f":
+            codes = codes.astype(np.int32)  # an empty list: no measurement
+        if codes.dtype.kind not in "iu" or codes.ndim > 1:
+            raise TypeError(
+                "kind must be a 1-D array of integer kind codes: "
+                + ", ".join(f"{i} ({k})" for i, k in enumerate(KINDS))
+                + f"; got {codes.dtype} of shape {codes.shape} (build measurements with Measurements.positions, ...)"
+            )
+        bad = (codes < 0) | (codes >= len(KINDS))
+        if np.any(bad):
+            j = int(np.argmax(bad.reshape(-1)))
+            raise ValueError(
+                f"kind[{j}] = {int(codes.reshape(-1)[j])} is not a kind code; allowed: "
+                + ", ".join(f"{i} ({k})" for i, k in enumerate(KINDS))
+            )
+        self.kind = np.ascontiguousarray(codes, dtype=np.int32).reshape(-1)
         self.rho = np.ascontiguousarray(rho, dtype=float).reshape(-1, 3)
         self.rho_b = np.ascontiguousarray(rho_b, dtype=float).reshape(-1, 3)
         self.value = np.ascontiguousarray(value, dtype=float).reshape(-1, 6)
