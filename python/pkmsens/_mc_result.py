@@ -178,8 +178,13 @@ def _differences(a: MonteCarloResult, r: MonteCarloResult) -> list:
         problems.append(f"machine {r.machine!r} != {a.machine!r}")
     elif r.dimensions != a.dimensions:
         da, dr = a.dimensions or {}, r.dimensions or {}
+
+        def shown(x, y):  # short, unless that hides the difference
+            f = (lambda z: f"{z:.10g}") if isinstance(x, float) and isinstance(y, float) else repr
+            return (f(x), f(y)) if f(x) != f(y) else (repr(x), repr(y))
+
         diff = [
-            f"{k} {dr.get(k, 'absent')!r} != {da.get(k, 'absent')!r}"
+            "{} {} != {}".format(k, *shown(dr.get(k, "absent"), da.get(k, "absent")))
             for k in sorted(set(da) | set(dr))
             if dr.get(k) != da.get(k)
         ]
@@ -200,9 +205,13 @@ def _differences(a: MonteCarloResult, r: MonteCarloResult) -> list:
         if tr[k] != ta[k]:
             problems.append(f"tolerances: {k} {tr[k]!r} != {ta[k]!r}")
     if ta["parameters"] == tr["parameters"] and not np.array_equal(ta["values"], tr["values"]):
-        j = int(np.argmax(ta["values"] != tr["values"])) if ta["values"].shape == tr["values"].shape else None
-        where = "" if j is None else f" (first at index {j}: {tr['values'][j]!r} != {ta['values'][j]!r})"
-        problems.append(f"different tolerances values{where}")
+        where = ""
+        if ta["values"].shape == tr["values"].shape:
+            j = int(np.argmax(ta["values"] != tr["values"]))
+            label = getattr(a.tolerances, "labels", ())
+            name = f", {label[j]}" if j < len(label) else ""
+            where = f" (first at index {j}{name}: {float(tr['values'][j]):.10g} != {float(ta['values'][j]):.10g})"
+        problems.append(f"tolerances: values differ{where}")
     for name in ("seed", "bins", "ranges"):
         if getattr(r, name) != getattr(a, name):
             problems.append(f"{name} {getattr(r, name)!r} != {getattr(a, name)!r}")

@@ -186,3 +186,41 @@ def test_example_sweeps_and_plots_the_best_design(tmp_path, client, root):
     assert proc.returncode == 0, proc.stderr
     assert "best: L =" in proc.stdout
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+# ---- client-side regrouping (issue 26, M8): linear in the number of parts --------------------------
+def test_regroup_is_linear_and_keeps_single_parts():
+    import time
+
+    n = 20_000  # the former regrouping scanned every part for every pose: 4e8 steps here
+    parts = [object() for _ in range(n)]
+    owner = np.random.default_rng(0).permutation(n).tolist()
+    t0 = time.perf_counter()
+    out = pkd._regroup(parts, owner, n)
+    assert time.perf_counter() - t0 < 0.5
+    assert all(out[o] is p for p, o in zip(parts, owner))  # one part: kept as it is
+
+
+def test_regroup_merges_the_parts_of_each_pose(og):
+    P = np.array([og.Q1, og.O, og.Q2])
+    tol = pkmsens.Tolerances()
+    kw = dict(seed=5, histogram_range=(0.6, 0.006))
+    whole = og.monte_carlo(P, tol, n=900, **kw)
+    cuts = [(0, 250), (250, 700), (700, 900)]
+    parts, owner = [], []
+    for k in (2, 0, 1):
+        for a, b in cuts[::-1]:
+            parts.append(og.monte_carlo(P[k], tol, n=b - a, first_sample=a, **kw))
+            owner.append(k)
+    for got, ref in zip(pkd._regroup(parts, owner, 3), whole):
+        assert same_statistics(got, ref)
+
+
+def test_design_worst_without_a_warnings_filter():
+    import warnings
+
+    before = list(warnings.filters)
+    a = np.array([[1.0, np.nan, 3.0], [np.nan, np.nan, np.nan], [0.5, 0.2, np.nan]])
+    np.testing.assert_array_equal(pkd._worst_per_design(a, "worst_case"), [3.0, np.nan, 0.5])
+    np.testing.assert_array_equal(pkd._worst_per_design(a, "probability"), [1.0, np.nan, 0.2])
+    assert warnings.filters == before

@@ -164,3 +164,84 @@ def test_threads_zero_follows_affinity_and_environment():
     assert env.stdout.strip() == "3", env.stderr
     bad = _threads_in_child({"PKMSENS_NUM_THREADS": "lots"}, {cpus[0]})
     assert bad.returncode != 0 and "PKMSENS_NUM_THREADS" in bad.stderr
+
+
+# ---- provenance (issue 26, H5): a result knows its machine; merge refuses runs of others -----------
+HR = (0.6, 0.006)  # a fixed histogram range, so that only what the test changes differs
+
+
+def _part(m, first, **kw):
+    kw = {"n": 200, "seed": 3, "histogram_range": HR, "first_sample": first, **kw}
+    return m.monte_carlo(kw.pop("pose", np.zeros(3)), kw.pop("tol", pkmsens.Tolerances()), **kw)
+
+
+def test_result_records_its_machine(m):
+    r = _part(m, 0)
+    assert r.machine == "orthoglide" and r.dimensions == m.dimensions and r.machine_errors is None
+    back = pickle.loads(pickle.dumps(r))
+    assert back == r and back.dimensions == m.dimensions
+    assert MonteCarloResult.from_dict(r.to_dict()) == r
+    # a result of a pkmsens that recorded no machine (from_dict without the keys) still loads
+    d = r.to_dict()
+    for k in ("machine", "dimensions", "machine_errors"):
+        del d[k]
+    old = MonteCarloResult.from_dict(d)
+    assert old.machine is None and old != r
+
+
+def test_merge_refuses_other_dimensions_and_machines(m):
+    a = _part(m, 0)
+    # the reproducer: the same machine with another bar length, at the same (fixed) range
+    with pytest.raises(ValueError, match=r"dimensions differ: L 400 != 310\.58, a 504\.21 != 414\.79 \(mm\)"):
+        MonteCarloResult.merge(a, _part(pkmsens.Orthoglide(L=400), 200))
+    with pytest.raises(ValueError, match="machine 'linear_delta' != 'orthoglide'"):
+        MonteCarloResult.merge(a, _part(pkmsens.LinearDelta(), 200))
+    # the machine's built-in raw errors are part of its identity
+    with_errors = pkmsens.Orthoglide()
+    with_errors._errors = np.full(60, 1e-3)
+    with pytest.raises(ValueError, match="raw errors differ"):
+        MonteCarloResult.merge(a, _part(with_errors, 200))
+    # a result of unknown provenance does not merge with a known one
+    d = _part(m, 200).to_dict()
+    d.update(machine=None, dimensions=None)
+    with pytest.raises(ValueError, match="records no machine"):
+        MonteCarloResult.merge(a, MonteCarloResult.from_dict(d))
+    # an equal machine (another object) merges: the statistics of the whole run, bit for bit
+    merged = MonteCarloResult.merge(a, _part(pkmsens.Orthoglide(), 200))
+    same_stats(merged, _part(m, 0, n=400))
+    assert merged.machine == "orthoglide" and merged.dimensions == m.dimensions
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        (dict(model="exact"), "model 'exact' != 'linear'"),
+        (dict(gaussian_shortcut=False), "gaussian_shortcut False != True"),
+        (dict(tol=pkmsens.Tolerances(distribution="uniform")), "tolerances: distribution 'uniform' != 'normal'"),
+        (dict(tol=pkmsens.Tolerances(k_sigma=2.0)), "tolerances: k_sigma 2.0 != 3.0"),
+        (
+            dict(tol=pkmsens.Tolerances(length=0.04)),
+            r"tolerances: values differ \(first at index 0, dax1: 0\.04 != 0\.05\)",
+        ),
+        (dict(seed=4), "seed 4 != 3"),
+        (dict(position=0.2), r"thresholds \(0\.2, "),
+        (dict(bins=100), "bins 100 != 200"),
+        (dict(histogram_range=(0.5, 0.006)), r"ranges \(0\.5, 0\.006\) != \(0\.6, 0\.006\)"),
+        (dict(pose=np.array([1.0, 0, 0])), "pose"),
+    ],
+)
+def test_merge_names_what_differs(m, change, match):
+    a = _part(m, 0)
+    with pytest.raises(ValueError, match=match) as info:
+        MonteCarloResult.merge(a, _part(m, 200, **change))
+    assert "results[0] and results[1]" in str(info.value)
+
+
+def test_merge_refuses_overlaps_of_split_runs_in_any_order(m):
+    parts = [_part(m, 0, n=100), _part(m, 100, n=100), _part(m, 150, n=100)]
+    for order in ((0, 1, 2), (2, 0, 1), (1, 2, 0)):
+        with pytest.raises(ValueError, match=r"overlap: \[100, 200\) and \[150, 250\)|overlap: \[0, 200\) and \[150"):
+            MonteCarloResult.merge(*[parts[i] for i in order])
+    # the same run twice is an overlap too
+    with pytest.raises(ValueError, match="overlap"):
+        MonteCarloResult.merge(parts[0], parts[0])
