@@ -376,3 +376,154 @@ def test_units_guard(og):
     with pytest.warns(UserWarning, match=r"\d+ of the 2000 exact-model samples failed") as rec:
         r = og.monte_carlo(og.Q2, big, n=2000, model="exact")
     assert r.n_failed > 0 and str(r.n_failed) in str(rec[0].message)
+
+
+# ---- issue 26: the baseline, the check, SLSQP, degenerate costs, threads, extreme scales ------------------
+def _baseline_by_bisection(m, poses, eps, P):
+    """The uniform factor f of the reference tolerances with min over poses P(|dp| <= eps) = P,
+    by bisection on the core's closed-form probability (monotone in f)."""
+
+    def worst(f):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # angles far above 0.1 rad: on purpose
+            tol = pkmsens.Tolerances(values=f * REF)
+        return m.probability(poses, tol, position=eps, orientation=None)[0].min()
+
+    lo, hi = 1e-3, 1e6
+    assert worst(lo) > P > worst(hi)
+    for _ in range(80):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if worst(mid) >= P else (lo, mid)
+    return math.sqrt(lo * hi)
+
+
+@pytest.mark.parametrize("P, factor", [(1e-3, 10.2), (1e-6, 102.8), (1e-12, 10280), (0.99, None)])
+def test_baseline_is_exact_for_every_probability(og, P, factor):
+    # the issue's reproducer: every small probability reported factor 3.56 (placeholder scores)
+    poses = og.workspace_grid(3)
+    a = og.allocate_tolerances(position=0.1, probability=P, poses=poses, check_samples=200)
+    ref = _baseline_by_bisection(og, poses, 0.1, P)
+    assert a.baseline.factor == pytest.approx(ref, rel=1e-7)
+    if factor is not None:
+        assert a.baseline.factor == pytest.approx(factor, rel=2e-3)
+    pp = og.probability(poses, a.baseline.tolerances, position=0.1, orientation=None)[0]
+    assert pp.min() == pytest.approx(P, rel=1e-6) and np.all(pp >= P * (1 - 1e-6))
+
+
+def test_baseline_of_the_workspace_at_a_small_probability(og):
+    a = og.allocate_tolerances(position=0.1, probability=1e-6, grid=3, check_samples=200)
+    grid = og.workspace_grid(3)
+    # the local search may find a worse pose than the grid's: the factor is at most the grid's
+    assert a.baseline.factor <= _baseline_by_bisection(og, grid, 0.1, 1e-6) * (1 + 1e-7)
+    assert a.baseline.factor == pytest.approx(102.8, rel=2e-3)
+
+
+def test_check_without_an_active_pose_says_what_it_did(og):
+    # P = 1e-12: every tolerance reaches its upper bound before the requirement binds anywhere
+    a = og.allocate_tolerances(position=0.1, probability=1e-12, poses=_diag(og), check_samples=300)
+    assert len(a.active_poses) == 0
+    ch = a.check
+    assert len(ch.poses) >= 1 and np.all(np.isfinite(ch.p_position)) and np.all(ch.max_position > 0)
+    assert "no active pose" in ch.note and "worst pose" in ch.note and "too few samples" in ch.note
+    # the sampled pose is the worst one at the allocated tolerances (largest 1e-12 quantile)
+    q = og.quantile(_diag(og), a.tolerances, 1e-12)[0]
+    np.testing.assert_array_equal(ch.poses[0], _diag(og)[int(np.argmax(q))])
+    b = og.allocate_tolerances(position=0.05, probability=0.99, poses=_diag(og), check_samples=2000)
+    assert len(b.active_poses) >= 1 and b.check.note == f"Monte Carlo at the {len(b.active_poses)} active pose(s)"
+
+
+def test_slsqp_failure_is_raised(og, monkeypatch):
+    import scipy.optimize
+
+    real = scipy.optimize.minimize
+
+    def failing(*args, **kwargs):
+        res = real(*args, **kwargs)
+        if kwargs.get("method") == "SLSQP":
+            res.success, res.status, res.message = False, 8, "Positive directional derivative for linesearch"
+        return res
+
+    monkeypatch.setattr(scipy.optimize, "minimize", failing)
+    with pytest.raises(ValueError, match=r"SLSQP stopped with status 8 \(Positive directional derivative"):
+        og.allocate_tolerances(position=0.05, poses=_diag(og), check_samples=100)
+
+
+@pytest.mark.parametrize(
+    "cost, match",
+    [
+        ({"model": "power", "k": 1e308}, r"power cost a \+ b / t\^k is not finite .* k = 1e\+308"),
+        ({"model": "reciprocal", "b": 0}, "does not depend on the tolerances"),
+        ({"model": "exponential", "c": 1e308}, "does not depend on the tolerances"),
+        (lambda t: -float(np.sum(REF / t)), "cost of the uniform baseline .* is -"),
+    ],
+)
+def test_degenerate_costs_are_refused(og, cost, match):
+    with pytest.raises(ValueError, match=match):
+        og.allocate_tolerances(position=0.05, poses=_diag(og), cost=cost, check_samples=100)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(poses=np.empty((0, 3))), "no poses"),
+        (dict(position=1e9), r"met by any tolerance.*give a smaller position \(now 1e\+09 mm\)"),
+    ],
+)
+def test_unclear_errors_are_clear(og, kwargs, match):
+    kwargs = {"position": 0.05, "poses": _diag(og), "check_samples": 100, **kwargs}
+    with pytest.raises(ValueError, match=match):
+        og.allocate_tolerances(**kwargs)
+
+
+def test_concurrent_allocations_leave_the_warnings_filters_alone(og, monkeypatch):
+    import threading
+
+    before = list(warnings.filters)
+    errors = []
+
+    def run():
+        try:
+            for _ in range(2):
+                og.allocate_tolerances(position=0.05, poses=_diag(og), check_samples=200)
+        except Exception as e:  # pragma: no cover - reported below
+            errors.append(e)
+
+    threads = [threading.Thread(target=run) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors and warnings.filters == before
+
+    # and no allocation touches the process-wide filters at all (catch_warnings is not thread-safe)
+    def refuse(*a, **k):
+        raise AssertionError("warnings.catch_warnings used")
+
+    monkeypatch.setattr(warnings, "catch_warnings", refuse)
+    og.allocate_tolerances(position=0.05, poses=_diag(og), check_samples=200)
+    og.allocate_tolerances(position=0.05, probability=None, poses=_diag(og), check_samples=200)
+    monkeypatch.undo()
+    # the units warning still shows: the current filters (without pytest's "error"), then "always"
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.filters[:] = [f for f in warnings.filters if f[0] != "error"]
+        warnings.simplefilter("always", append=True)  # after any filter left behind, which would win
+        pkmsens.Tolerances(angle=0.5)
+    assert any("angles are in radians" in str(w.message) for w in rec)
+
+
+@pytest.mark.parametrize("scale", [1e-160, 2.0**-700, 1e-300, 2.0**-1000])
+def test_quantile_and_contributions_scale_with_the_tolerances(og, scale):
+    tol = pkmsens.Tolerances(values=np.where(IS_ANGLE, math.radians(0.02), 0.04) * (1 + np.arange(60) / 60))
+    small = pkmsens.Tolerances(values=np.array(tol.values) * scale)
+    q = np.array([1e-6, 0.5, 0.99])
+    rtol = 1e-12 if math.frexp(scale)[0] == 0.5 else 1e-9  # a power of two scales exactly
+    for a, b in zip(og.quantile(_diag(og), small, q), og.quantile(_diag(og), tol, q)):
+        assert np.all(a > 0)
+        np.testing.assert_allclose(a / scale, b, rtol=1e-6 if scale < 1e-307 else rtol)  # subnormal inputs
+    c, c0 = og.contributions(og.Q2, small), og.contributions(og.Q2, tol)
+    np.testing.assert_allclose(c.variance_position.sum(), 1.0, rtol=1e-12)
+    np.testing.assert_allclose(c.variance_position, c0.variance_position, rtol=1e-6 if scale < 1e-307 else rtol)
+    np.testing.assert_allclose(
+        c.variance_orientation, c0.variance_orientation, rtol=1e-6 if scale < 1e-307 else rtol, atol=1e-300
+    )
+    np.testing.assert_array_equal(c.order_position[:10], c0.order_position[:10])
