@@ -495,11 +495,16 @@ def test_concurrent_allocations_leave_the_warnings_filters_alone(og, monkeypatch
         t.join()
     assert not errors and warnings.filters == before
 
-    # and no allocation touches the process-wide filters at all (catch_warnings is not thread-safe)
+    # and no allocation touches the process-wide filters at all (catch_warnings is not thread-safe):
+    # the synthesis module's warnings, with a catch_warnings that refuses to be used
+    import types
+
+    import pkmsens._synthesis as synthesis
+
     def refuse(*a, **k):
         raise AssertionError("warnings.catch_warnings used")
 
-    monkeypatch.setattr(warnings, "catch_warnings", refuse)
+    monkeypatch.setattr(synthesis, "warnings", types.SimpleNamespace(**{**vars(warnings), "catch_warnings": refuse}))
     og.allocate_tolerances(position=0.05, poses=_diag(og), check_samples=200)
     og.allocate_tolerances(position=0.05, probability=None, poses=_diag(og), check_samples=200)
     monkeypatch.undo()

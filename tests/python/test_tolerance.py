@@ -408,3 +408,47 @@ def test_probability_at_tiny_thresholds(m):
     t = 1e-4
     expected = 4 / 3 * np.pi * t**3 / ((2 * np.pi) ** 1.5 * np.sqrt(np.linalg.det(C)))
     np.testing.assert_allclose(m.probability(m.Q1, tol, position=t)[0], expected, rtol=1e-4)
+
+
+# ---- issue 26 ------------------------------------------------------------------------------------------
+def test_monte_carlo_quantile_refuses_an_unresolving_histogram(m):
+    """L3: norms of 1e-300 mm all land in the first bin of the smallest histogram range (1e-250):
+    quantile(0.5) returned the max. It says so now; q = 0 and 1 (min, max) and the closed-form
+    quantile (computed in a scaled unit) stay exact at that scale."""
+    s = 1e-300
+    tol = pkmsens.Tolerances(length=0.05 * s, angle=0.0005 * s)
+    r = m.monte_carlo(m.Q2, tol, n=2000, seed=1, gaussian_shortcut=False)
+    with pytest.raises(ValueError, match=r"lies in one bin .* histogram ranges cannot go below 1e-250"):
+        r.quantile(0.5)
+    assert r.quantile(0.0) == (r.position_data.min, r.orientation_data.min) and r.quantile(1.0) == r.max
+    base = m.monte_carlo(m.Q2, pkmsens.Tolerances(length=0.05, angle=0.0005), n=2000, seed=1, gaussian_shortcut=False)
+    np.testing.assert_allclose(np.array(r.max) / s, base.max, rtol=1e-9)  # the samples scale
+    q_small, q_base = m.quantile(m.Q2, tol, 0.5), m.quantile(m.Q2, base.tolerances, 0.5)
+    np.testing.assert_allclose(np.array(q_small) / s, q_base, rtol=1e-9)
+    # the usual scale resolves: the quantile lies strictly between min and max
+    assert base.position_data.min < base.quantile(0.5)[0] < base.max[0]
+
+
+def test_units_warning_settings_are_per_thread(m):
+    import threading
+
+    from pkmsens import _tolerance as t
+
+    seen = {}
+
+    def other():
+        with pytest.warns(UserWarning, match="angles are in radians"):
+            pkmsens.Tolerances(angle=0.5)
+        seen["hint"] = t.units_hint.get()
+
+    with t._context(t.units_warning, False), t._context(t.units_hint, "the CLI takes --angle-deg in degrees"):
+        th = threading.Thread(target=other)
+        th.start()
+        th.join()
+        pkmsens.Tolerances(angle=0.5)  # no warning in this context (pytest -W error would raise)
+    assert seen["hint"].startswith("angles are in radians")  # the other thread kept the default
+    with t._context(t.units_hint, "use --angle-deg in degrees"):
+        with pytest.warns(UserWarning, match=r"0\.5 rad .*above 0\.1 rad; use --angle-deg in degrees"):
+            pkmsens.Tolerances(angle=0.5)
+    with pytest.warns(UserWarning, match=r"angles are in radians \(np\.deg2rad converts degrees\)"):
+        pkmsens.Tolerances(angle=0.5)

@@ -335,3 +335,30 @@ def test_the_audit_sees_value_checks():
             raise ValueError("n must be <= 2**53")
 
     assert len(_value_checks(old)) == 4
+
+
+# ---- issue 26, L7: Measurements' kind codes --------------------------------------------------------
+@pytest.mark.parametrize(
+    "kind, error, match",
+    [
+        (
+            [-1],
+            ValueError,
+            r"kind\[0\] = -1 is not a kind code; allowed: 0 \(position\), 1 \(pose\), 2 \(height\), 3 \(distance\)",
+        ),
+        ([0, 4], ValueError, r"kind\[1\] = 4 is not a kind code"),
+        ([0.0], TypeError, "integer kind codes: 0 \\(position\\)"),
+        (["pose"], TypeError, "integer kind codes"),
+        ([[0]], TypeError, "1-D array"),
+    ],
+)
+def test_measurements_refuse_unknown_kinds(kind, error, match):
+    from pkmsens.measurements import KINDS, Measurements
+
+    n = len(kind)
+    args = (np.zeros((n, 3)), np.full((n, 3), np.nan), np.zeros((n, 6)), np.full(n, 1e-3), np.full(n, np.nan))
+    with pytest.raises(error, match=match):
+        Measurements(kind, *args)
+    # every allowed code is accepted, and names its kind (a -1 was read as "distance" before)
+    ok = Measurements(np.arange(len(KINDS)), *(np.resize(a, (len(KINDS),) + a.shape[1:]) for a in args))
+    assert ok.kinds == KINDS
