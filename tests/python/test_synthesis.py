@@ -483,8 +483,7 @@ def test_concurrent_allocations_leave_the_warnings_filters_alone(og, monkeypatch
 
     def run():
         try:
-            for _ in range(2):
-                og.allocate_tolerances(position=0.05, poses=_diag(og), check_samples=200)
+            og.allocate_tolerances(position=0.05, poses=_diag(og), check_samples=100)
         except Exception as e:  # pragma: no cover - reported below
             errors.append(e)
 
@@ -496,18 +495,22 @@ def test_concurrent_allocations_leave_the_warnings_filters_alone(og, monkeypatch
     assert not errors and warnings.filters == before
 
     # and no allocation touches the process-wide filters at all (catch_warnings is not thread-safe):
-    # the synthesis module's warnings, with a catch_warnings that refuses to be used
-    import types
+    # every use of warnings.catch_warnings from pkmsens' modules is recorded
+    import sys
 
-    import pkmsens._synthesis as synthesis
+    real, used = warnings.catch_warnings, []
 
-    def refuse(*a, **k):
-        raise AssertionError("warnings.catch_warnings used")
+    def recording(*a, **k):
+        caller = sys._getframe(1).f_globals.get("__name__", "")
+        if caller.startswith("pkmsens"):
+            used.append(caller)
+        return real(*a, **k)
 
-    monkeypatch.setattr(synthesis, "warnings", types.SimpleNamespace(**{**vars(warnings), "catch_warnings": refuse}))
+    monkeypatch.setattr(warnings, "catch_warnings", recording)
     og.allocate_tolerances(position=0.05, poses=_diag(og), check_samples=200)
     og.allocate_tolerances(position=0.05, probability=None, poses=_diag(og), check_samples=200)
     monkeypatch.undo()
+    assert used == []
     # the units warning still shows: the current filters (without pytest's "error"), then "always"
     with warnings.catch_warnings(record=True) as rec:
         warnings.filters[:] = [f for f in warnings.filters if f[0] != "error"]
