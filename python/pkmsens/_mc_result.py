@@ -200,11 +200,12 @@ def _differences(a: MonteCarloResult, r: MonteCarloResult) -> list:
         problems.append(f"gaussian_shortcut {r.gaussian_shortcut!r} != {a.gaussian_shortcut!r}")
     if not np.array_equal(r.pose, a.pose):
         problems.append(f"pose {r.pose} != {a.pose}")
-    ta, tr = _tolerance_state(a.tolerances), _tolerance_state(r.tolerances)
-    for k in ("distribution", "parameters", "k_sigma"):
+    same_tol = r.tolerances is a.tolerances or r.tolerances == a.tolerances
+    ta, tr = (None, None) if same_tol else (_tolerance_state(a.tolerances), _tolerance_state(r.tolerances))
+    for k in () if same_tol else ("distribution", "parameters", "k_sigma"):
         if tr[k] != ta[k]:
             problems.append(f"tolerances: {k} {tr[k]!r} != {ta[k]!r}")
-    if ta["parameters"] == tr["parameters"] and not np.array_equal(ta["values"], tr["values"]):
+    if not same_tol and ta["parameters"] == tr["parameters"] and not np.array_equal(ta["values"], tr["values"]):
         where = ""
         if ta["values"].shape == tr["values"].shape:
             j = int(np.argmax(ta["values"] != tr["values"]))

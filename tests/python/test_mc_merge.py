@@ -187,6 +187,16 @@ def test_result_records_its_machine(m):
         del d[k]
     old = MonteCarloResult.from_dict(d)
     assert old.machine is None and old != r
+    # and a result pickled before the fields existed (no such attributes) unpickles with None
+    legacy = pickle.loads(pickle.dumps(r))
+    for k in ("machine", "dimensions", "machine_errors"):
+        del legacy.__dict__[k]
+    legacy = pickle.loads(pickle.dumps(legacy))
+    assert legacy.machine is None and legacy.dimensions is None and legacy.machine_errors is None
+    d2 = _part(m, 200).to_dict()
+    for k in ("machine", "dimensions", "machine_errors"):
+        del d2[k]
+    assert MonteCarloResult.merge(legacy, MonteCarloResult.from_dict(d2)).machine is None  # as before
 
 
 def test_merge_refuses_other_dimensions_and_machines(m):
