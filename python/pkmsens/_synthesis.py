@@ -21,8 +21,10 @@ pose meets the requirement (both requirements are homogeneous of degree 1 in t).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import numbers
+import threading
 from dataclasses import dataclass, field
 from typing import Any, overload
 
@@ -776,16 +778,35 @@ def _scan(machine, prob, meas, W, JW, t, exact=False):
     return out
 
 
+_blas_lock = threading.Lock()
+_blas_state = {"users": 0, "limiter": None}
+
+
+@contextlib.contextmanager
 def _one_blas_thread():
     """A context limiting BLAS to one thread: SLSQP's tiny LAPACK calls are 10x slower when
-    OpenBLAS threads spin on a busy machine (threadpoolctl when installed, else nothing)."""
+    OpenBLAS threads spin on a busy machine (threadpoolctl when installed, else nothing).
+
+    The limit is process-wide, so concurrent allocations share it: the first one in sets it,
+    the last one out restores the original (nested threadpool_limits contexts that exit out of
+    order would leave BLAS at one thread for good, as warnings.catch_warnings leaves filters)."""
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:  # pragma: no cover - optional
-        import contextlib
-
-        return contextlib.nullcontext()
-    return threadpool_limits(limits=1, user_api="blas")
+        yield
+        return
+    with _blas_lock:
+        if _blas_state["users"] == 0:
+            _blas_state["limiter"] = threadpool_limits(limits=1, user_api="blas")
+        _blas_state["users"] += 1
+    try:
+        yield
+    finally:
+        with _blas_lock:
+            _blas_state["users"] -= 1
+            if _blas_state["users"] == 0:
+                limiter, _blas_state["limiter"] = _blas_state["limiter"], None
+                limiter.restore_original_limits()
 
 
 def allocate(machine, *args, **kwargs) -> Allocation:

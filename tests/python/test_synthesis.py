@@ -535,3 +535,26 @@ def test_quantile_and_contributions_scale_with_the_tolerances(og, scale):
         c.variance_orientation, c0.variance_orientation, rtol=1e-6 if scale < 1e-307 else rtol, atol=1e-300
     )
     np.testing.assert_array_equal(c.order_position[:10], c0.order_position[:10])
+
+
+def test_concurrent_allocations_restore_the_blas_threads():
+    """The BLAS limit of an allocation is process-wide: two allocations whose contexts exit out
+    of order (thread A in, B in, A out, B out) left BLAS at one thread with threadpool_limits."""
+    threadpoolctl = pytest.importorskip("threadpoolctl")
+    from pkmsens._synthesis import _one_blas_thread
+
+    def blas_threads():
+        return [i["num_threads"] for i in threadpoolctl.threadpool_info() if i["user_api"] == "blas"]
+
+    if not blas_threads():
+        pytest.skip("no BLAS library seen by threadpoolctl")
+    with threadpoolctl.threadpool_limits(limits=2, user_api="blas"):
+        before = blas_threads()
+        a, b = _one_blas_thread(), _one_blas_thread()
+        a.__enter__()
+        b.__enter__()
+        assert set(blas_threads()) == {1}
+        a.__exit__(None, None, None)
+        assert set(blas_threads()) == {1}  # b still runs
+        b.__exit__(None, None, None)
+        assert blas_threads() == before
