@@ -12,6 +12,7 @@ mean = round(S1 / n), std = sqrt(round((S2 - S1**2 / n) / (n - 1))).
 
 from __future__ import annotations
 
+import contextvars
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -21,7 +22,16 @@ import numpy as np
 import numpy.typing as npt
 
 MAX_FAILED_INDICES = 1000
+
+# True in a context (a thread, a task) whose caller counts failed exact-model samples itself
+# (allocate_tolerances' check): Machine.monte_carlo then does not warn about them. A context
+# variable, not a warnings filter: warnings.catch_warnings changes the process-wide filter list
+# and is not thread-safe (concurrent users can leave an "ignore" filter behind for good).
+quiet_failed_samples: contextvars.ContextVar[bool] = contextvars.ContextVar(
+    "pkmsens_quiet_failed_samples", default=False
+)
 _UNIT_BITS = 1074  # exact sums are integers in units of 2**-1074
+_MIN_HISTOGRAM_RANGE = 1e-250  # the core's smallest histogram range (mm or rad)
 
 
 @dataclass(eq=False)
@@ -146,6 +156,71 @@ def _normalize_ranges(ranges) -> tuple:
     return tuple(out)
 
 
+def _tolerance_state(t) -> dict:
+    return {
+        "values": np.array(t.values),
+        "distribution": t.distribution,
+        "k_sigma": t.k_sigma,
+        "parameters": t.parameters,
+    }
+
+
+def _differences(a: MonteCarloResult, r: MonteCarloResult) -> list:
+    """What makes r a run of another analysis than a (empty when they may merge), one phrase each."""
+    problems = []
+    # The machine: name, dimensions, built-in raw errors (None: a result of an older pkmsens).
+    if (a.machine is None) != (r.machine is None):
+        problems.append(
+            "one result records no machine (made by an older pkmsens), the other "
+            f"{a.machine if a.machine is not None else r.machine!r}"
+        )
+    elif r.machine != a.machine:
+        problems.append(f"machine {r.machine!r} != {a.machine!r}")
+    elif r.dimensions != a.dimensions:
+        da, dr = a.dimensions or {}, r.dimensions or {}
+
+        def shown(x, y):  # short, unless that hides the difference
+            f = (lambda z: f"{z:.10g}") if isinstance(x, float) and isinstance(y, float) else repr
+            return (f(x), f(y)) if f(x) != f(y) else (repr(x), repr(y))
+
+        diff = [
+            "{} {} != {}".format(k, *shown(dr.get(k, "absent"), da.get(k, "absent")))
+            for k in sorted(set(da) | set(dr))
+            if dr.get(k) != da.get(k)
+        ]
+        problems.append("dimensions differ: " + ", ".join(diff) + " (mm)")
+    ea, er = a.machine_errors, r.machine_errors
+    if (ea is None) != (er is None):
+        problems.append("the machine's raw errors differ: one machine has built-in raw errors, the other none")
+    elif ea is not None and not np.array_equal(ea, er):
+        problems.append("the machine's raw errors differ")
+    if r.model != a.model:
+        problems.append(f"model {r.model!r} != {a.model!r}")
+    if r.gaussian_shortcut != a.gaussian_shortcut:
+        problems.append(f"gaussian_shortcut {r.gaussian_shortcut!r} != {a.gaussian_shortcut!r}")
+    if not np.array_equal(r.pose, a.pose):
+        problems.append(f"pose {r.pose} != {a.pose}")
+    same_tol = r.tolerances is a.tolerances or r.tolerances == a.tolerances
+    ta, tr = (None, None) if same_tol else (_tolerance_state(a.tolerances), _tolerance_state(r.tolerances))
+    for k in () if same_tol else ("distribution", "parameters", "k_sigma"):
+        if tr[k] != ta[k]:
+            problems.append(f"tolerances: {k} {tr[k]!r} != {ta[k]!r}")
+    if not same_tol and ta["parameters"] == tr["parameters"] and not np.array_equal(ta["values"], tr["values"]):
+        where = ""
+        if ta["values"].shape == tr["values"].shape:
+            j = int(np.argmax(ta["values"] != tr["values"]))
+            label = getattr(a.tolerances, "labels", ())
+            name = f", {label[j]}" if j < len(label) else ""
+            where = f" (first at index {j}{name}: {float(tr['values'][j]):.10g} != {float(ta['values'][j]):.10g})"
+        problems.append(f"tolerances: values differ{where}")
+    for name in ("seed", "bins", "ranges"):
+        if getattr(r, name) != getattr(a, name):
+            problems.append(f"{name} {getattr(r, name)!r} != {getattr(a, name)!r}")
+    if not all(_same_float(u, w) for u, w in zip(r.thresholds, a.thresholds)):
+        problems.append(f"thresholds {r.thresholds} != {a.thresholds}")
+    return problems
+
+
 @dataclass(eq=False)
 class MonteCarloResult:
     """Statistics of a Monte Carlo run at one pose (streamed in C++), as plain data.
@@ -183,14 +258,32 @@ class MonteCarloResult:
     cancelled: bool = False
     working_bytes: int = 0
     kept_samples: np.ndarray | None = field(default=None, repr=False)
+    # Provenance: the machine the run sampled (None: a result made before pkmsens recorded it).
+    machine: str | None = None  # the machine's name ("orthoglide", ...)
+    dimensions: dict | None = None  # its dimensions {name: mm}
+    machine_errors: np.ndarray | None = field(default=None, repr=False)  # its built-in raw errors (60,), if any
 
     # ---- construction ----
     @classmethod
     def _from_state(
-        cls, state: tuple, model: str, pose: np.ndarray, tol, seed: int, bins: int, gaussian_shortcut: bool
+        cls,
+        state: tuple,
+        model: str,
+        pose: np.ndarray,
+        tol,
+        seed: int,
+        bins: int,
+        gaussian_shortcut: bool,
+        machine=None,
     ) -> MonteCarloResult:
         """From a core MonteCarloResult's state (one call into the core for all of it); pose is
-        kept as given (the caller passes a copy)."""
+        kept as given (the caller passes a copy); machine: the Machine that ran it (its name,
+        dimensions and raw errors are recorded, so that merge can refuse runs of others)."""
+        name, dims, errors = None, None, None
+        if machine is not None:
+            name, dims = str(machine.name), {str(k): float(x) for k, x in dict(machine.dimensions).items()}
+            e = machine._errors_state() if hasattr(machine, "_errors_state") else None
+            errors = None if e is None else np.array(e, dtype=np.float64)
         (first, n, n_ok, n_failed, failed, threads, cancelled, working_bytes, samples, thresholds, ranges, pos,
          ori) = state  # fmt: skip
         return cls(
@@ -214,6 +307,9 @@ class MonteCarloResult:
             cancelled=cancelled,
             working_bytes=working_bytes,
             kept_samples=samples,
+            machine=name,
+            dimensions=dims,
+            machine_errors=errors,
         )
 
     def to_dict(self) -> dict:
@@ -277,10 +373,12 @@ class MonteCarloResult:
     # ---- merge ----
     @classmethod
     def merge(cls, *results: MonteCarloResult) -> MonteCarloResult:
-        """One result from runs of the same analysis (machine pose, tolerances, model, seed,
-        thresholds, bins, histogram ranges) over disjoint sample ranges: the statistics are
-        bit-identical to those of one run over the union, whatever the split and the order.
-        Kept samples are concatenated when every run kept them and the union is one range."""
+        """One result from runs of the same analysis (machine, its dimensions and raw errors,
+        pose, tolerances and their distribution, model and gaussian_shortcut, seed, thresholds,
+        bins, histogram ranges) over disjoint sample ranges: the statistics are bit-identical to
+        those of one run over the union, whatever the split and the order. Any other mix, or
+        overlapping sample ranges, is refused with a ValueError naming what differs. Kept
+        samples are concatenated when every run kept them and the union is one range."""
         if len(results) == 1 and isinstance(results[0], (list, tuple)):
             results = tuple(results[0])
         if not results:
@@ -289,36 +387,30 @@ class MonteCarloResult:
             if not isinstance(r, MonteCarloResult):
                 raise TypeError(f"merge takes MonteCarloResult objects, got {type(r).__name__}")
         a = results[0]
-        for r in results[1:]:
-            problems = []
-            if r.model != a.model:
-                problems.append(f"model {r.model!r} != {a.model!r}")
-            if not np.array_equal(r.pose, a.pose):
-                problems.append(f"pose {r.pose} != {a.pose}")
-            ta, tr = a.to_dict()["tolerances"], r.to_dict()["tolerances"]
-            if not (
-                np.array_equal(ta["values"], tr["values"])
-                and ta["distribution"] == tr["distribution"]
-                and ta["k_sigma"] == tr["k_sigma"]
-                and ta["parameters"] == tr["parameters"]
-            ):
-                problems.append("different tolerances")
-            for name in ("seed", "bins", "ranges", "gaussian_shortcut"):
-                if getattr(r, name) != getattr(a, name):
-                    problems.append(f"{name} {getattr(r, name)!r} != {getattr(a, name)!r}")
-            if not all(_same_float(u, v) for u, v in zip(r.thresholds, a.thresholds)):
-                problems.append(f"thresholds {r.thresholds} != {a.thresholds}")
+        for i, r in enumerate(results[1:], start=1):
+            problems = _differences(a, r)
             if problems:
-                raise ValueError("cannot merge Monte Carlo runs of different analyses: " + "; ".join(problems))
+                raise ValueError(
+                    f"cannot merge Monte Carlo runs of different analyses (results[0] and results[{i}]): "
+                    + "; ".join(problems)
+                    + "; only runs of one analysis over disjoint first_sample ranges of one seed merge"
+                )
         ranges = _normalize_ranges([rg for r in results for rg in r.sample_ranges])
         failed = np.sort(np.concatenate([r.failed_indices for r in results]))[:MAX_FAILED_INDICES]
 
         def norm(attr):
             ds = [getattr(r, attr) for r in results]
-            # The union of the sparse histograms, counts added exactly (uint64).
-            index, inverse = np.unique(np.concatenate([d.fine_index for d in ds]), return_inverse=True)
-            count = np.zeros(len(index), dtype=np.uint64)
-            np.add.at(count, inverse, np.concatenate([d.fine_count for d in ds]))
+            # The union of the sparse histograms, counts added exactly (uint64): the entries
+            # sorted by bin, then the counts of equal bins summed.
+            idx = np.concatenate([d.fine_index for d in ds])
+            cnt = np.concatenate([d.fine_count for d in ds]).astype(np.uint64, copy=False)
+            order = np.argsort(idx, kind="stable")
+            idx = idx[order]
+            if len(idx):
+                starts = np.flatnonzero(np.concatenate(([True], idx[1:] != idx[:-1])))
+                index, count = idx[starts], np.add.reduceat(cnt[order], starts)
+            else:
+                index, count = idx, cnt
             return NormData(
                 fine_bins=ds[0].fine_bins,
                 fine_index=index.astype(np.uint32),
@@ -357,6 +449,9 @@ class MonteCarloResult:
             cancelled=any(r.cancelled for r in results),
             working_bytes=max(r.working_bytes for r in results),
             kept_samples=kept,
+            machine=a.machine,
+            dimensions=None if a.dimensions is None else dict(a.dimensions),
+            machine_errors=None if a.machine_errors is None else a.machine_errors.copy(),
         )
 
     # ---- statistics (computed from the order-free data) ----
@@ -436,6 +531,25 @@ class MonteCarloResult:
         qa = np.asarray(q, dtype=float)
         if qa.dtype.kind not in "f" or not np.all((qa >= 0) & (qa <= 1)):
             raise ValueError(f"q must be in [0, 1], got {q!r}")
+        if np.any((qa > 0) & (qa < 1)):
+            for d, rng, what, unit in (
+                (self.position_data, self.ranges[0], "position", "mm"),
+                (self.orientation_data, self.ranges[1], "orientation", "rad"),
+            ):
+                # Every norm in one fine bin but not all equal: the histogram cannot order them,
+                # and an interpolated quantile would be the bin's edge clamped to min or max.
+                if self.n_ok and d.min < d.max and len(d.fine_index) <= 1 and d.overflow == 0:
+                    fix = (
+                        "run monte_carlo with histogram_range=(position mm, orientation rad) near the largest norms"
+                        if d.max >= _MIN_HISTOGRAM_RANGE
+                        else f"histogram ranges cannot go below {_MIN_HISTOGRAM_RANGE:g}: express the tolerances "
+                        "in a larger unit (the linear model's statistics scale with them)"
+                    )
+                    raise ValueError(
+                        f"quantile: every {what} norm ({d.min:.6g} to {d.max:.6g} {unit}) lies in one bin "
+                        f"of width {rng / d.fine_bins:.6g} {unit} of the histogram on [0, {rng:.6g}] {unit}: "
+                        f"it cannot resolve their quantiles; {fix}"
+                    )
         fp = np.vectorize(lambda x: _quantile(self.position_data, self.n_ok, self.ranges[0], x), otypes=[float])
         fo = np.vectorize(lambda x: _quantile(self.orientation_data, self.n_ok, self.ranges[1], x), otypes=[float])
         return fp(qa)[()], fo(qa)[()]
