@@ -10,6 +10,8 @@ identification Jacobian are comparable (docs/math.md#identifiability)."""
 
 from __future__ import annotations
 
+import math
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -57,6 +59,17 @@ _PREFERENCE = (
     "dthCy",
     "dthCz",
 )
+
+
+class CalibrationWarning(UserWarning):
+    """A calibration whose result should not be trusted as it stands: a chi-square per degree of
+    freedom far above 1, a fit that did not converge, or estimates many prior sigmas out. The
+    message names the likely cause (units, tower order, step distance, wrong dimensions)."""
+
+
+# Thresholds of the checks after a fit (docs/math.md#identification).
+CHECK_PRIOR_SIGMAS = 6.0  # |estimate| / prior sigma beyond which an estimate is implausible
+CHECK_CHI2 = 4.0  # chi-square per degree of freedom beyond 1 + max(CHECK_CHI2 - 1, 8 sqrt(2 / dof))
 
 
 def _labels() -> tuple:
@@ -393,14 +406,28 @@ class CalibrationFit:
     converged: bool = True
     _q: np.ndarray = field(default=None, repr=False)
     _model: object = field(default=None, repr=False)
+    evidence: float | None = None
+    prior_scale: float | None = None
+    evidence_scan: dict | None = None
+    warnings: tuple = ()
 
-    def firmware(self, **options: Any) -> Any:
-        """Linear Delta only: the firmware parameters (Klipper names and units) that best
-        reproduce this calibrated machine, and the residual error they cannot represent; see
-        ``pkmsens.firmware.project``."""
+    def firmware(self, method: str | None = None, current=None, **options: Any) -> Any:
+        """Linear Delta only: the firmware values to paste (absolute, Klipper names and units, with
+        Marlin and RepRapFirmware lines), and the residual error they cannot represent; see
+        ``pkmsens.firmware.recommend``. method: "predictions" (default: the firmware fit of this
+        calibrated machine's predictions of the measurements; independent of what the data cannot
+        see), "min-norm", "data" (the firmware fit of the measurements) or "workspace" (the plain
+        projection over the workspace, which depends on the unobservable directions); current: the
+        FirmwareConfig the measurements were taken with; options: heights, n (bed grid)."""
         from . import firmware
 
-        return firmware.project(self.machine, **options)
+        return firmware.recommend(self, method=method, current=current, **options)
+
+    def summary(self, current=None) -> str:
+        """What is wrong with the machine in plain words (for the linear Delta: tower leans,
+        endstops, rod lengths and tower positions in the owner's terms), what the data cannot
+        identify and which measurement would fix that; see ``pkmsens._calibration.plain_summary``."""
+        return plain_summary(self, current=current)
 
     def error_table(self) -> list[tuple]:
         """(label, estimate, std) of the estimated raw parameters (mm, rad)."""
@@ -419,6 +446,149 @@ def _prior_sigma(prior) -> np.ndarray:
     if prior.distribution == "uniform":
         return t / np.sqrt(3.0)
     return t / prior.k_sigma
+
+
+def laplace_evidence(r, J, prior_sigma, sigma) -> float:
+    """Laplace approximation of the log marginal likelihood log p(y) of a Gaussian-noise model with
+    a Gaussian prior N(0, diag(prior_sigma^2)) on the parameters, at the MAP estimate.
+
+    r: the stacked weighted residuals at the estimate ((model - y) / sigma, then q / prior_sigma);
+    J: their Jacobian (data rows weighted, then diag(1 / prior_sigma); extra columns without prior
+    rows are nuisance parameters with a flat prior, which add a constant); sigma: the data's
+    standard deviations (one per data row); prior_sigma: the prior's. log p(y) ~= -|r|^2 / 2 -
+    sum log sigma - m/2 log 2 pi - sum log prior_sigma - 1/2 log det(J^T J) (exact for a linear
+    model)."""
+    r = np.asarray(r, dtype=float)
+    sigma = np.asarray(sigma, dtype=float)
+    prior_sigma = np.asarray(prior_sigma, dtype=float)
+    m = sigma.size
+    R = _r_factor(np.asarray(J, dtype=float))
+    d = np.abs(np.diag(R))
+    if np.any(d <= 0) or not np.all(np.isfinite(d)):
+        return -math.inf
+    return float(
+        -0.5 * (r @ r)
+        - np.sum(np.log(sigma))
+        - 0.5 * m * math.log(2 * math.pi)
+        - np.sum(np.log(prior_sigma))
+        - np.sum(np.log(d))
+    )
+
+
+def _row_sigmas(data: Measurements) -> np.ndarray:
+    out = []
+    for k, s, sa in zip(data.kinds, data.sigma, data.sigma_angle):
+        out.extend([s] * 3 + [sa] * 3 if k == "pose" else [s] * ROWS[k])
+    return np.array(out, dtype=float)
+
+
+AUTO_SCALES = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)
+
+
+def _likely_causes(machine, fit) -> list:
+    """Plain-words causes of a poor or implausible calibration, most likely first."""
+    causes = []
+    data = fit.measurements
+    delta = machine.name == "linear_delta"
+    if delta:
+        L = float(machine.dimensions["L"])
+        R0 = float(machine.dimensions["R_a"] - machine.dimensions["r_e"])
+        s0 = math.sqrt(L * L - R0 * R0)
+        h = data.of_kind("height") if "height" in data.kinds else None
+        if h is not None and len(h) >= 3:
+            nominal = machine.with_errors(np.zeros(60))
+            z = h.value[:, 0]
+
+            def misfit(rho):
+                # Median and spread of (nominal model's height - measured height), None out of reach.
+                try:
+                    d = nominal.forward_kinematics(rho)[:, 2] - z
+                except ValueError:
+                    return None
+                return float(np.median(d)), float(np.std(d))
+
+            as_is = misfit(h.rho)
+            with_sqrt = misfit(h.rho + s0)
+            steps = misfit(np.median(h.rho, axis=0) + s0 - h.rho)
+            spread = math.inf if as_is is None else as_is[1] + abs(as_is[0])
+            if with_sqrt is not None and with_sqrt[1] + abs(with_sqrt[0]) < 0.2 * spread:
+                causes.append(
+                    f"the joint coordinates look {s0:.1f} mm too low: the carriage height is position_endstop + "
+                    f"sqrt(arm_length^2 - delta_radius^2) - steps * step_distance; was the sqrt term ({s0:.1f} mm "
+                    "here) forgotten?"
+                )
+            elif steps is not None and steps[1] < 0.2 * spread:
+                causes.append(
+                    "the joint coordinates run the wrong way (they grow as the effector goes down): step distance "
+                    "or units? Klipper's stable positions are steps *down* from the endstop, so "
+                    "rho = position_endstop + sqrt(arm_length^2 - delta_radius^2) - steps * step_distance, "
+                    "not steps * step_distance"
+                )
+            elif as_is is None or abs(as_is[0]) > 10:
+                causes.append(
+                    "the nominal model puts the probe points "
+                    + ("out of reach" if as_is is None else f"{as_is[0]:+.1f} mm off the bed")
+                    + ": wrong position_endstop, units (mm expected) or step distance"
+                )
+        e = fit.errors
+        big_rho = max(abs(e[_core.RAW_PARAMETERS.index(f"drho{i}")]) for i in (1, 2, 3))
+        if big_rho > 20 and not causes:
+            causes.append(
+                f"endstop errors of {big_rho:.0f} mm: the joint coordinates are offset (forgotten sqrt term, "
+                "wrong position_endstop or step distance)"
+            )
+        leans = [abs(e[_core.RAW_PARAMETERS.index(f"dthA{a}{i}")]) for a in "yz" for i in (1, 2, 3)]
+        if max(leans) > math.radians(3):
+            causes.append(
+                f"tower leans up to {math.degrees(max(leans)):.1f} deg: a scale error of the joint coordinates "
+                "(step distance: rotation_distance / (full_steps_per_rotation * microsteps)) or of the units"
+            )
+        causes.append(
+            "tower order: Klipper's stepper_a, stepper_b, stepper_c are legs 1, 2, 3 at 210, 330 and 90 deg; data "
+            "sets taken with different tower orders (e.g. SAVE_CONFIG heights against bed_mesh points) disagree in "
+            "a pattern that changes sign between mirror-image probe points"
+        )
+        causes.append(
+            "wrong dimensions (--dims L=, R_a=, r_e=): the machine must be the configuration the data were taken "
+            "with (delta_radius = R_a - r_e, arm_length = L)"
+        )
+    else:
+        causes.append("units (mm and rad expected; poses in degrees?) or the wrong machine dimensions")
+    causes.append("measurement sigmas too small for the instrument (--sigma-height, --sigma-distance)")
+    return causes
+
+
+def check_fit(machine, fit, warn: bool = True) -> tuple:
+    """The problems of a fit (non-convergence, chi-square per degree of freedom far above 1,
+    estimates many prior sigmas out), each as a sentence naming the likely causes; warned as
+    CalibrationWarning when warn. Returns the sentences (empty when the fit looks sound)."""
+    problems = []
+    if not fit.converged:
+        problems.append(f"the fit did not converge in {fit.iterations} iterations")
+    dof = max(fit.dof, 1)
+    red = fit.chi2 / dof
+    if not math.isfinite(red) or red > 1 + max(CHECK_CHI2 - 1, 8 * math.sqrt(2 / dof)):
+        problems.append(
+            f"chi-square per degree of freedom {red:.4g} (residual RMS {fit.rms:.4g} sigma): the model does not "
+            "explain the data"
+        )
+    if fit.prior is not None:
+        sig = _prior_sigma(fit.prior)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            z = np.where(sig > 0, np.abs(fit.errors) / sig, 0.0)
+        k = int(np.argmax(z))
+        if z[k] > CHECK_PRIOR_SIGMAS:
+            problems.append(
+                f"estimates far outside the prior ({_core.RAW_PARAMETERS[k]} at {z[k]:.1f} prior sigmas, "
+                f"{int(np.sum(z > CHECK_PRIOR_SIGMAS))} beyond {CHECK_PRIOR_SIGMAS:g})"
+            )
+    if not problems:
+        return ()
+    causes = _likely_causes(machine, fit)
+    text = "; ".join(problems) + ". Likely causes, most likely first: " + " | ".join(causes)
+    if warn:
+        warnings.warn(text, CalibrationWarning, stacklevel=3)
+    return (text,)
 
 
 class _Linear:
@@ -649,7 +819,14 @@ class CalibrationMixin:
 
     # ---- identification -----------------------------------------------------------------------
     def identify(
-        self, measurements, prior=None, parameters=None, nuisance=None, max_iterations: int = 50, rtol: float = 1e-8
+        self,
+        measurements,
+        prior=None,
+        parameters=None,
+        nuisance=None,
+        max_iterations: int = 50,
+        rtol: float = 1e-8,
+        check: bool = True,
     ) -> CalibrationFit:
         """Estimate the raw errors of the real machine from its measurements.
 
@@ -658,7 +835,31 @@ class CalibrationMixin:
         MAP problem min |r / sigma|^2 + e^T S^-1 e over all (or the given) parameters. The exact
         model and its exact Jacobian at the current estimate are used throughout, so the
         iterations converge quadratically. parameters: raw labels to estimate (default all);
-        nuisance: None, "frame" and/or "bed" (estimated jointly, reported apart)."""
+        nuisance: None, "frame" and/or "bed" (estimated jointly, reported apart).
+        prior="auto": the machine's default prior (``pkmsens.priors.default_prior``) scaled by the
+        factor of AUTO_SCALES with the largest evidence (``fit.prior_scale``, ``fit.evidence_scan``).
+        With a prior, ``fit.evidence`` is the Laplace approximation of the log marginal likelihood.
+        check: warn (CalibrationWarning, naming the likely cause) when the fit did not converge, its
+        chi-square per degree of freedom is far above 1 or estimates are many prior sigmas out."""
+        if isinstance(prior, str):
+            if prior != "auto":
+                raise ValueError(f"prior must be None, a pkmsens.Tolerances or 'auto', got {prior!r}")
+            from . import priors
+
+            base = priors.default_prior(self)
+            fits = {}
+            for c in AUTO_SCALES:
+                fits[c] = self.identify(
+                    measurements, priors.scaled(base, c), parameters, nuisance, max_iterations, rtol, check=False
+                )
+            scan = {c: f.evidence for c, f in fits.items()}
+            best = max(scan, key=lambda c: scan[c])
+            out = fits[best]
+            out.prior_scale = best
+            out.evidence_scan = scan
+            if check:
+                out.warnings = check_fit(self, out)
+            return out
         data = _check_measurements(measurements)
         max_iterations = v.integer(max_iterations, "max_iterations", minimum=1)
         rtol = v.positive(rtol, "rtol")
@@ -724,7 +925,10 @@ class CalibrationMixin:
         dof = rows - (len(q_idx) + len(ncols)) if prior is None else rows
         real = RealMachine(self, e)
         ident = ident0  # the structure (rank, null space) is that of the nominal machine
-        return CalibrationFit(
+        evidence = None
+        if prior_sigma is not None:
+            evidence = laplace_evidence(r, J, prior_sigma, _row_sigmas(data))
+        out = CalibrationFit(
             errors=e,
             std=std,
             nuisance={labels[c]: float(nu[c - 60]) for c in ncols},
@@ -745,7 +949,11 @@ class CalibrationMixin:
             converged=converged,
             _q=q,
             _model=model,
+            evidence=evidence,
         )
+        if check:
+            out.warnings = check_fit(self, out)
+        return out
 
 
 def _placeholder(kind: str, rho: np.ndarray, sigma: float, sigma_angle: float) -> Measurements:
@@ -826,3 +1034,146 @@ def _design(A: np.ndarray, k: int, criterion: str, max_passes: int):
         if not improved:
             break
     return chosen, value(M), passes, swaps
+
+
+def _candidate_measurements(machine) -> list:
+    """(description, Measurements) a delta-printer owner could add, for the summary."""
+    from .calibration_study import calibration_object, probe_points
+
+    out = []
+    a, b = calibration_object()
+    out.append(
+        (
+            "the 12 distances of a printed calibration object (Klipper's DELTA_ANALYZE, radius 50 mm)",
+            Measurements.distances(machine.inverse_kinematics(a), machine.inverse_kinematics(b), np.ones(12), 1.0),
+        )
+    )
+    a2, b2 = a.copy(), b.copy()
+    a2[:, 2] = b2[:, 2] = 60.0
+    out.append(
+        (
+            "the same 12 distances at the top of a 60 mm tall object",
+            Measurements.distances(machine.inverse_kinematics(a2), machine.inverse_kinematics(b2), np.ones(12), 1.0),
+        )
+    )
+    p = probe_points(3)
+    out.append(
+        ("37 probe heights across the bed", Measurements.heights(machine.inverse_kinematics(p), np.zeros(37), 1.0))
+    )
+    p60 = p.copy()
+    p60[:, 2] = 60.0
+    out.append(
+        (
+            "37 probe heights on a flat plate raised to z = 60 mm",
+            Measurements.heights(machine.inverse_kinematics(p60), np.zeros(37), 1.0),
+        )
+    )
+    return out
+
+
+def _deg(x: float) -> str:
+    return f"{math.degrees(x):.2f}°"
+
+
+def plain_summary(fit, current=None) -> str:
+    """The owner's-terms summary of a CalibrationFit (CalibrationFit.summary)."""
+    m = fit.machine.nominal
+    e, sd = fit.errors, fit.std
+    idx = {label: i for i, label in enumerate(_core.RAW_PARAMETERS)}
+    data = fit.measurements
+    kinds = ", ".join(f"{n} {k}" for k, n in data.counts().items())
+    lines = [
+        f"{m.name}: {kinds}; residual RMS {fit.rms:.3g} sigma (chi2 {fit.chi2:.4g}, dof {fit.dof}), "
+        + ("converged" if fit.converged else "NOT converged")
+        + (f", prior scale {fit.prior_scale:g} chosen by evidence" if fit.prior_scale is not None else "")
+    ]
+    for w in fit.warnings:
+        lines.append("WARNING: " + w)
+
+    def val(label):
+        return float(e[idx[label]]), float(sd[idx[label]])
+
+    def undetermined(x, s):
+        return s > 0.5 * abs(x) or s == 0
+
+    if m.name == "linear_delta":
+        R0 = float(m.dimensions["R_a"] - m.dimensions["r_e"])
+        lines.append("What is wrong with the printer (towers A, B, C = stepper_a, _b, _c = legs 1, 2, 3):")
+        for i, t in enumerate("ABC", start=1):
+            rad, srad = val(f"dthAz{i}")
+            yy, syy = val(f"dthAy{i}")
+            tan, stan = -yy, syy
+            total = math.hypot(rad, tan)
+            parts = []
+            if abs(tan) >= 1e-6:
+                parts.append(f"{_deg(abs(tan))} {'counter-clockwise' if tan > 0 else 'clockwise'}")
+            if abs(rad) >= 1e-6:
+                parts.append(f"{_deg(abs(rad))} {'outward' if rad > 0 else 'inward'}")
+            if not parts:
+                lines.append(f"  tower {t} stands vertical (within 0.0001°)")
+                continue
+            det = undetermined(tan, stan) and undetermined(rad, srad)
+            lines.append(
+                f"  tower {t} leans {_deg(total)} ({100 * math.tan(total):.2f} mm per 100 mm of height): "
+                + " and ".join(parts)
+                + f" (± {_deg(stan)} / {_deg(srad)})"
+                + (" — not determined by these data (the prior's guess)" if det else "")
+            )
+        rho = [val(f"drho{i}") for i in (1, 2, 3)]
+        mean = sum(r for r, _ in rho) / 3
+        lines.append(
+            "  endstops: the real carriage sits "
+            + ", ".join(f"{t} {r:+.3f} ± {s:.3f}" for t, (r, s) in zip("ABC", rho))
+            + " mm above where the firmware believes; differences from their mean: "
+            + ", ".join(f"{t} {r - mean:+.3f}" for t, (r, _) in zip("ABC", rho))
+            + " mm"
+        )
+        rods = []
+        for i, t in enumerate("ABC", start=1):
+            a1, s1 = val(f"dL1{i}")
+            a2, s2 = val(f"dL2{i}")
+            rods.append((t, (a1 + a2) / 2, a1 - a2, math.hypot(s1, s2) / 2))
+        lines.append(
+            "  rods (change of length, mm): "
+            + ", ".join(f"{t} {mu:+.3f} ± {s:.3f} (pair differs by {dd:+.3f})" for t, mu, dd, s in rods)
+            + f"; spread between towers {max(r[1] for r in rods) - min(r[1] for r in rods):.3f} mm"
+        )
+        lines.append(
+            "  tower positions: radius "
+            + ", ".join(f"{t} {val(f'day{i}')[0]:+.3f}" for i, t in enumerate("ABC", start=1))
+            + " mm; angle "
+            + ", ".join(f"{t} {math.degrees(val(f'daz{i}')[0] / R0):+.3f}°" for i, t in enumerate("ABC", start=1))
+            + " (counter-clockwise)"
+        )
+    else:
+        sig = _prior_sigma(fit.prior) if fit.prior is not None else None
+        order = np.argsort(-np.abs(e))[:8]
+        lines.append("Largest estimated errors (mm; angles in degrees):")
+        for k in order:
+            if sd[k] == 0 and e[k] == 0:
+                continue
+            f = math.degrees(1) if _core.RAW_PARAMETERS[k].startswith("dth") else 1.0
+            extra = f" ({abs(e[k]) / sig[k]:.1f} prior sigmas)" if sig is not None and sig[k] > 0 else ""
+            lines.append(f"  {_core.RAW_PARAMETERS[k]} {e[k] * f:+.4f} ± {sd[k] * f:.4f}{extra}")
+    ident = fit.identifiability
+    n_un = len(ident.parameters) - ident.rank
+    lines.append(
+        f"Not identifiable from these data: {n_un} of {len(ident.parameters)} directions "
+        f"({len(ident.combinations)} groups); "
+        + ("the prior fixes them." if fit.prior is not None else "they are left at 0 (no prior).")
+    )
+    for c in ident.combinations[:4]:
+        lines.append("  " + c)
+    if len(ident.combinations) > 4:
+        lines.append(f"  ... and {len(ident.combinations) - 4} more (fit.identifiability.combinations)")
+    if m.name == "linear_delta" and n_un:
+        gains = []
+        for text, extra in _candidate_measurements(m):
+            r = m.identifiability(data + extra).rank
+            if r > ident.rank:
+                gains.append((r - ident.rank, text))
+        if gains:
+            gains.sort(key=lambda g: -g[0])
+            lines.append("Measurements that would identify more:")
+            lines.extend(f"  add {text}: {g} more direction{'s' if g > 1 else ''}" for g, text in gains)
+    return "\n".join(lines)

@@ -63,25 +63,13 @@ def orthoglide_study(seed: int = 0, k: int = 40, noise: float = 0.005, grid: int
 def printer_tolerances(
     machine=None, lean_deg: float = 0.25, other_mm: float = 0.05, other_deg: float = 0.05, k_sigma: float = 2.0
 ) -> Tolerances:
-    """Realistic tolerances of a delta printer: 0.4 mm on the radius and tower position (day,
-    daz), 0.5 mm on the endstops (drho), 0.3 mm on the arms (dL1, dL2), lean_deg on the tower
-    directions (dthAy, dthAz); other_mm / other_deg on the rest. Normal with sigma = t / k_sigma."""
-    vals = np.empty(60)
-    for i, label in enumerate(RAW):
-        stem = label[:-1]
-        if stem in ("day", "daz"):
-            vals[i] = 0.4
-        elif stem == "drho":
-            vals[i] = 0.5
-        elif stem in ("dL1", "dL2"):
-            vals[i] = 0.3
-        elif stem in ("dthAy", "dthAz"):
-            vals[i] = np.deg2rad(lean_deg)
-        elif stem.startswith("dth"):
-            vals[i] = np.deg2rad(other_deg)
-        else:
-            vals[i] = other_mm
-    return Tolerances(values=vals, k_sigma=k_sigma)
+    """Alias of ``pkmsens.priors.delta_printer`` (the prior of a hobby delta printer): 0.4 mm on
+    the radius and tower position (day, daz), 0.5 mm on the endstops (drho), 0.3 mm on the arms
+    (dL1, dL2), lean_deg on the tower directions (dthAy, dthAz); other_mm / other_deg on the rest.
+    Normal with sigma = t / k_sigma."""
+    from .priors import delta_printer
+
+    return delta_printer(machine, lean_deg=lean_deg, other_mm=other_mm, other_deg=other_deg, k_sigma=k_sigma)
 
 
 def probe_points(rings: int, radius: float = 100.0) -> np.ndarray:
@@ -189,4 +177,79 @@ def printer_study(
         "last": last,
         "heights": tuple(heights),
         "noise": noise,
+    }
+
+
+# ---- firmware values and full compensation (issue 20 targets) ---------------------------------------
+def klipper_measurements(m, real, seed: int, noise: float = 0.01) -> Measurements:
+    """What a Klipper owner has: DELTA_CALIBRATE's 7 probe heights, DELTA_ANALYZE's 12 distances of
+    the printed object and 37 more probe points (a bed mesh), commanded by the nominal model."""
+    meas = real.measure("height", m.inverse_kinematics(probe_points(1)), noise=noise, seed=seed)
+    a, b = calibration_object()
+    meas = meas + real.measure(
+        "distance", m.inverse_kinematics(a), rho_b=m.inverse_kinematics(b), noise=noise, seed=seed + 1
+    )
+    return meas + real.measure("height", m.inverse_kinematics(probe_points(3)), noise=noise, seed=seed + 2)
+
+
+FIRMWARE_STUDY_CASES = ("current", "klipper9", "predictions", "shape", "min-norm", "data", "workspace", "full")
+
+
+def firmware_study(
+    printers: int = 10,
+    seed: int = 0,
+    noise: float = 0.01,
+    radius: float = 80.0,
+    heights=(0.0, 60.0),
+    bed_grid: int = 9,
+    lean_deg: float = 0.25,
+    prior="printer",
+) -> dict:
+    """Shape error (firmware.shape_error: RMS 3-D error over the bed disc of ``radius`` at
+    ``heights`` after removing the best translation and rotation about z) and absolute RMS error
+    of simulated leaning-tower printers (errors drawn from priors.delta_printer(lean_deg)) with the
+    current (nominal) configuration, Klipper's 9-parameter calibration (firmware.fit(n=9) with
+    Klipper's weights), the firmware values of each method of firmware.project, and full
+    compensation by the calibrated model (identify with the printer prior, or prior="auto"), all
+    from klipper_measurements. Returns {"shape": {case: (printers,)}, "absolute": ..., "data_rms":
+    (weighted RMS on the measured data of current and each firmware method), "ratios": ...}."""
+    m = LinearDelta()
+    tol = printer_tolerances(m, lean_deg=lean_deg)
+    rng = np.random.default_rng(seed)
+    pts = firmware.bed_points(m, heights, bed_grid, radius=radius)
+    shape = {c: [] for c in FIRMWARE_STUDY_CASES}
+    absolute = {c: [] for c in FIRMWARE_STUDY_CASES}
+    data_rms = {c: [] for c in FIRMWARE_STUDY_CASES if c not in ("full",)}
+    for k in range(printers):
+        e = rng.normal(size=60) * tol.sigma
+        real = m.with_errors(e)
+        meas = klipper_measurements(m, real, seed + 100 * k, noise)
+        fit = m.identify(meas, prior=tol if prior == "printer" else prior)
+        models = {
+            "current": m,
+            "klipper9": firmware.fit(m, meas, n=9, weights="klipper").machine,
+            "full": fit.machine,
+        }
+        for method in firmware.METHODS:
+            models[method] = firmware.project(
+                fit.machine, measurements=None if method == "workspace" else meas, method=method
+            ).machine
+        for c in FIRMWARE_STUDY_CASES:
+            s = firmware.shape_error(pts, firmware.position_error_map(real, models[c], pts))
+            shape[c].append(s["shape_rms"])
+            absolute[c].append(s["absolute_rms"])
+            if c in data_rms:
+                data_rms[c].append(firmware.data_rms(models[c], meas))
+    shape = {c: np.array(x) for c, x in shape.items()}
+    absolute = {c: np.array(x) for c, x in absolute.items()}
+    ratios = {c: float(np.mean(shape[c]) / np.mean(shape["klipper9"])) for c in FIRMWARE_STUDY_CASES}
+    return {
+        "shape": shape,
+        "absolute": absolute,
+        "data_rms": {c: np.array(x) for c, x in data_rms.items()},
+        "ratios": ratios,
+        "printers": printers,
+        "noise": noise,
+        "radius": radius,
+        "heights": tuple(heights),
     }

@@ -1,6 +1,6 @@
 """Delta-printer firmware parameters of the linear Delta (docs/math.md#firmware).
 
-The firmwares (Klipper, RepRapFirmware) model a linear Delta with 10 parameters: the delta
+The firmwares (Klipper, Marlin, RepRapFirmware) model a linear Delta with 10 parameters: the delta
 radius, three tower angles, three arm lengths and three endstop positions. In pkmsens' exact
 model they are raw errors: delta radius change dR and tower angle change beta_i move the
 carriage-joint line of tower i to (R0 + dR) (cos beta_i y_i + sin beta_i z_i) (R0 = R_a - r_e, the
@@ -8,16 +8,32 @@ firmware's delta_radius), i.e. day_i = (R0 + dR) cos beta_i - R0, daz_i = (R0 + 
 length change is dL1_i = dL2_i; an endstop change is drho_i (the real carriage sits drho_i above
 where the firmware believes).
 
-* ``project(calibrated)``: the 10 firmware parameters that best reproduce a calibrated machine's
-  positions over the workspace, and the residual error the firmware cannot represent;
-* ``fit(machine, measurements, n=6 | 9)``: the firmware-style calibration of the same data (6:
-  radius, two tower angles (tower c is the frame's reference), three endstops; 9: plus three arm
-  lengths).
-Klipper's names and units: ``[printer] delta_radius`` (mm), ``[stepper_a|b|c] angle`` (degrees),
-``arm_length`` (mm), ``position_endstop`` (mm; reported as the change to add)."""
+The joint coordinate rho of pkmsens is the firmware's carriage height (Klipper's
+``z + sqrt(arm_length**2 - dx**2 - dy**2)``); measurements are commanded through the *current*
+configuration (``FirmwareConfig``, default ``FirmwareConfig.nominal(machine)``). The values to
+paste are absolute: the carriage height at the endstop is ``position_endstop + sqrt(arm_length**2
+- delta_radius**2)`` in Klipper, so the new ``position_endstop`` is that height (current height
+plus the fitted drho) minus ``sqrt`` with the *new* arm length and radius.
+
+* ``fit(machine, measurements, n=6 | 9)``: the firmware-style calibration of the data (what
+  Klipper's DELTA_CALIBRATE (6: radius, angles of towers a and b, three endstops; tower c is the
+  frame's reference) and DELTA_ANALYZE (9: plus three arm lengths) do);
+* ``project(calibrated, measurements=...)``: the firmware values of a calibrated machine with the
+  directions the data cannot see fixed by the data: ``method="predictions"`` (the firmware fit of
+  the calibrated machine's predictions of the measurements: two calibrated machines with the same
+  predictions give the same values) or ``"min-norm"`` (the calibrated errors with their component
+  in the data's null space removed, then projected over the workspace); ``method="workspace"``
+  (no measurements) is the plain projection over the workspace;
+* ``FirmwareFit.config``: the absolute values as ``FirmwareConfig``, with ``klipper_config()``,
+  ``marlin()`` (``M665 L R H X Y Z A B C`` / ``M666 X Y Z``) and ``reprap()`` (``M665 L R H B X Y Z``
+  / ``M666 X Y Z A B``) lines;
+* ``shape_error(points, errors)``: the RMS 3-D error after removing the best translation and
+  rotation about z (which a print cannot see), and the absolute RMS."""
 
 from __future__ import annotations
 
+import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,6 +57,14 @@ TOWERS = ("stepper_a", "stepper_b", "stepper_c")
 NOMINAL_ANGLES_DEG = (210.0, 330.0, 90.0)
 SUBSETS = {6: (0, 1, 2, 7, 8, 9), 9: (0, 1, 2, 4, 5, 6, 7, 8, 9), 10: tuple(range(10))}
 _RAW = None
+# position_endstop of the stock Klipper configuration the LinearDelta defaults come from
+# (config/printer-anycubic-kossel-plus-2017.cfg: arm_length 269.0, delta_radius 134.4).
+DEFAULT_POSITION_ENDSTOP = 295.6
+METHODS = ("predictions", "shape", "min-norm", "data", "workspace")
+# The method CalibrationFit.firmware() uses by default: chosen by measurement on simulated
+# leaning-tower printers (bench/bench_firmware.py; docs/math.md#firmware).
+DEFAULT_METHOD = "shape"
+SHAPE_RADIUS_FRACTION = 0.7  # method "shape": the bed disc, 0.7 of the workspace radius (80 mm)
 
 
 def _raw_index(label: str) -> int:
@@ -55,8 +79,9 @@ def _check_delta(machine):
 class FirmwareModel:
     """Raw errors (60) as a function of the free firmware parameters q (mm, rad for angles)."""
 
-    def __init__(self, machine, free=tuple(range(10))):
+    def __init__(self, machine, free=tuple(range(10)), base=None):
         _check_delta(machine)
+        self.base = np.zeros(10) if base is None else np.asarray(base, dtype=float).reshape(10)
         self.R0 = float(machine.dimensions["R_a"] - machine.dimensions["r_e"])
         self.free = np.asarray(free, dtype=int)
         self.iday = [_raw_index(f"day{i + 1}") for i in range(3)]
@@ -65,7 +90,7 @@ class FirmwareModel:
         self.idrho = [_raw_index(f"drho{i + 1}") for i in range(3)]
 
     def full(self, q) -> np.ndarray:
-        x = np.zeros(10)
+        x = self.base.copy()
         x[self.free] = q
         return x
 
@@ -96,16 +121,194 @@ class FirmwareModel:
         return D[:, self.free]
 
 
+# ---- firmware configurations ------------------------------------------------------------------
+def _floats3(value, name: str) -> tuple:
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.size == 1:
+        arr = np.repeat(arr, 3)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be 3 finite numbers (towers a, b, c) or one for all, got {value!r}")
+    return tuple(float(a) for a in arr)
+
+
+@dataclass(frozen=True)
+class FirmwareConfig:
+    """A delta printer's firmware configuration in Klipper's names and units (mm, degrees).
+
+    delta_radius; angles (towers a, b, c: Klipper ``[stepper_a] angle`` ..., degrees
+    counter-clockwise from +x, nominally 210, 330, 90); arm_lengths; position_endstops (Klipper's
+    ``position_endstop``: the effector's z at the centre when that tower's carriage is at its
+    endstop); print_radius (optional, for RepRapFirmware's ``M665 B``). Klipper's tower a, b, c are
+    pkmsens' legs 1, 2, 3."""
+
+    delta_radius: float
+    angles: tuple = NOMINAL_ANGLES_DEG
+    arm_lengths: tuple = (269.0, 269.0, 269.0)
+    position_endstops: tuple = (DEFAULT_POSITION_ENDSTOP,) * 3
+    print_radius: float | None = None
+
+    def __post_init__(self):
+        r = v.positive(self.delta_radius, "delta_radius")
+        object.__setattr__(self, "delta_radius", r)
+        object.__setattr__(self, "angles", _floats3(self.angles, "angles"))
+        object.__setattr__(self, "arm_lengths", _floats3(self.arm_lengths, "arm_lengths"))
+        object.__setattr__(self, "position_endstops", _floats3(self.position_endstops, "position_endstops"))
+        if min(self.arm_lengths) <= r:
+            raise ValueError(f"arm_lengths {self.arm_lengths} must exceed delta_radius {r} (Klipper's rule)")
+        if self.print_radius is not None:
+            object.__setattr__(self, "print_radius", v.positive(self.print_radius, "print_radius"))
+
+    @classmethod
+    def nominal(cls, machine, position_endstop=DEFAULT_POSITION_ENDSTOP, print_radius=None) -> FirmwareConfig:
+        """The configuration a nominal LinearDelta stands for: delta_radius R_a - r_e, angles 210,
+        330, 90, arm_length L, and the given position_endstop (one value or three, mm; default the
+        stock Klipper Kossel Plus value 295.6); print_radius default: the workspace radius."""
+        _check_delta(machine)
+        pr = float(machine.workspace_info["radius"]) if print_radius is None else print_radius
+        return cls(
+            delta_radius=float(machine.dimensions["R_a"] - machine.dimensions["r_e"]),
+            angles=NOMINAL_ANGLES_DEG,
+            arm_lengths=(float(machine.dimensions["L"]),) * 3,
+            position_endstops=position_endstop,
+            print_radius=pr,
+        )
+
+    @property
+    def endstop_heights(self) -> tuple:
+        """Carriage height at each endstop (mm): position_endstop + sqrt(arm_length^2 - delta_radius^2)
+        (what Klipper's kinematics stores as the absolute endstop)."""
+        return tuple(
+            pe + math.sqrt(a * a - self.delta_radius**2) for pe, a in zip(self.position_endstops, self.arm_lengths)
+        )
+
+    def carriage_heights(self, points) -> np.ndarray:
+        """Carriage heights (N, 3) of the towers for effector points (N, 3) in this configuration:
+        z + sqrt(arm^2 - (x - x_t)^2 - (y - y_t)^2) (Klipper's calc_stable_position before the steps)."""
+        P, _ = v.poses(points, "points")
+        th = np.deg2rad(self.angles)
+        tx, ty = self.delta_radius * np.cos(th), self.delta_radius * np.sin(th)
+        a2 = np.square(self.arm_lengths)
+        q = a2[None, :] - (P[:, :1] - tx[None, :]) ** 2 - (P[:, 1:2] - ty[None, :]) ** 2
+        if np.any(q <= 0):
+            raise ValueError("points out of the arms' reach")
+        return P[:, 2:3] + np.sqrt(q)
+
+    def values(self, machine) -> np.ndarray:
+        """The 10 firmware parameter changes of this configuration against the nominal ``machine``
+        (delta radius mm, angles rad, arm lengths mm, and 0 for the endstops: the joint coordinate
+        is this configuration's carriage height)."""
+        _check_delta(machine)
+        R0 = float(machine.dimensions["R_a"] - machine.dimensions["r_e"])
+        L = float(machine.dimensions["L"])
+        x = np.zeros(10)
+        x[0] = self.delta_radius - R0
+        x[1:4] = np.deg2rad(np.array(self.angles) - np.array(NOMINAL_ANGLES_DEG))
+        x[4:7] = np.array(self.arm_lengths) - L
+        return x
+
+    def believed_machine(self, machine):
+        """The machine this configuration's firmware believes in (a RealMachine of ``machine``):
+        its inverse kinematics are this configuration's carriage heights."""
+        return machine.with_errors(FirmwareModel(machine).errors(self.values(machine)))
+
+    def klipper(self) -> dict:
+        """{section: {option: value}} in Klipper's names (the lines to paste into printer.cfg)."""
+        out = {"printer": {"delta_radius": self.delta_radius}}
+        for i, t in enumerate(TOWERS):
+            out[t] = {
+                "angle": self.angles[i],
+                "arm_length": self.arm_lengths[i],
+                "position_endstop": self.position_endstops[i],
+            }
+        return out
+
+    def klipper_config(self, digits: int = 4) -> str:
+        """Klipper config lines: [printer] delta_radius, [stepper_a|b|c] angle, arm_length,
+        position_endstop (absolute values to paste)."""
+        lines = []
+        for section, opts in self.klipper().items():
+            lines.append(f"[{section}]")
+            lines.extend(f"{k}: {val:.{digits}f}" for k, val in opts.items())
+            lines.append("")
+        return "\n".join(lines)
+
+    def marlin(self) -> str:
+        """Marlin G-code (save with M500): ``M665 L R H X Y Z A B C`` and ``M666 X Y Z``.
+
+        Marlin (Marlin/src/module/delta.cpp recalc_delta_settings, Marlin/src/gcode/calibrate/
+        M665.cpp, M666.cpp, homeaxis in Marlin/src/module/motion.cpp): tower i at angle 210 + X,
+        330 + Y, 90 + Z (degrees, counter-clockwise: the trims are Klipper's angle minus the
+        nominal angle); rod length L + A, L + B, L + C; carriage height at home
+        delta_height + sqrt(rod^2 - R^2) after each tower homed and backed off by its M666
+        adjustment (which must be <= 0). So position_endstop_i = H + adj_i: H = min(position_endstop),
+        adj_i = H - position_endstop_i. Marlin backs off a few extra steps common to all towers and,
+        with a bed probe, takes its Z offset into H: check Z with a paper test after loading."""
+        L = float(np.mean(self.arm_lengths))
+        H = min(self.position_endstops)
+        trim = [a - n for a, n in zip(self.angles, NOMINAL_ANGLES_DEG)]
+        rod = [a - L for a in self.arm_lengths]
+        adj = [H - pe for pe in self.position_endstops]
+        return (
+            f"M665 L{L:.4f} R{self.delta_radius:.4f} H{H:.4f} X{trim[0]:.4f} Y{trim[1]:.4f} Z{trim[2]:.4f} "
+            f"A{rod[0]:.4f} B{rod[1]:.4f} C{rod[2]:.4f}\nM666 X{adj[0]:.4f} Y{adj[1]:.4f} Z{adj[2]:.4f}"
+        )
+
+    def reprap(self) -> str:
+        """RepRapFirmware G-code (config.g or config-override.g): ``M665 L R H B X Y Z`` and
+        ``M666 X Y Z A B``.
+
+        RepRapFirmware (src/Movement/Kinematics/LinearDeltaKinematics.cpp, Recalc and Configure):
+        tower A at angle 210 + X, B at 330 + Y, C at 90 + Z (degrees, counter-clockwise; RRF writes
+        A as -R(cos, sin)(30 + X), B as R(cos(30 - Y), -sin(30 - Y)), C as R(-sin Z, cos Z)); one
+        diagonal per tower (``L a:b:c``); carriage height at the endstop homedHeight +
+        sqrt(L_i^2 - R^2) + endstop adjustment (M666, added), so position_endstop_i = H + adj_i with
+        H their mean (RRF normalises the adjustments to mean 0); no bed tilt (A0 B0: percent)."""
+        H = float(np.mean(self.position_endstops))
+        adj = [pe - H for pe in self.position_endstops]
+        trim = [a - n for a, n in zip(self.angles, NOMINAL_ANGLES_DEG)]
+        arms = ":".join(f"{a:.4f}" for a in self.arm_lengths)
+        b = f" B{self.print_radius:.1f}" if self.print_radius is not None else ""
+        return (
+            f"M665 L{arms} R{self.delta_radius:.4f} H{H:.4f}{b} X{trim[0]:.4f} Y{trim[1]:.4f} Z{trim[2]:.4f}\n"
+            f"M666 X{adj[0]:.4f} Y{adj[1]:.4f} Z{adj[2]:.4f} A0.00 B0.00"
+        )
+
+
+def _current(machine, current) -> FirmwareConfig:
+    if current is None:
+        return FirmwareConfig.nominal(machine)
+    if not isinstance(current, FirmwareConfig):
+        raise TypeError(f"current must be a pkmsens.firmware.FirmwareConfig or None, got {type(current).__name__}")
+    return current
+
+
+def _new_config(machine, x, current: FirmwareConfig) -> FirmwareConfig:
+    """Absolute values for the fitted parameters x (changes against the nominal machine; drho against
+    the current configuration's carriage heights)."""
+    L = float(machine.dimensions["L"])
+    R0 = float(machine.dimensions["R_a"] - machine.dimensions["r_e"])
+    R = R0 + float(x[0])
+    arms = tuple(L + float(x[4 + i]) for i in range(3))
+    angles = tuple(NOMINAL_ANGLES_DEG[i] + float(np.rad2deg(x[1 + i])) for i in range(3))
+    heights = current.endstop_heights
+    pe = tuple(heights[i] + float(x[7 + i]) - math.sqrt(arms[i] ** 2 - R * R) for i in range(3))
+    return FirmwareConfig(R, angles, arms, pe, current.print_radius)
+
+
 @dataclass
 class FirmwareFit:
     """Firmware parameters and what they leave.
 
-    values: the 10 parameter changes (delta_radius mm, angles rad, arm lengths mm, endstops mm);
-    klipper: {section: {option: value}} in Klipper's names and units; machine: the machine the
-    firmware believes in (nominal with the firmware's errors); free: the parameters that were
-    fitted; residual_rms / residual_max: 3-D position error (mm) over the bed at the given heights
-    after the firmware's compensation of the reference machine (None if no reference);
-    residual_map: (points (N, 3), errors (N, 3)); iterations; rms (of the weighted fit residuals)."""
+    values: the 10 parameter changes against the nominal machine (delta_radius mm, angles rad,
+    arm lengths mm, endstops drho mm: the real carriage above the current configuration's belief);
+    klipper: {section: {option: value}} in Klipper's names and units (absolute position_endstop and
+    position_endstop_change = new - current position_endstop); machine: the machine the firmware
+    believes in (nominal with the firmware's errors); free: the parameters that were fitted;
+    residual_rms / residual_max: 3-D position error (mm) over the bed at the given heights after the
+    firmware's compensation of the reference machine (None if no reference); residual_map:
+    (points (N, 3), errors (N, 3)); iterations; rms (of the weighted fit residuals); config: the
+    absolute values (FirmwareConfig: klipper_config(), marlin(), reprap()); current: the
+    configuration the measurements were taken with; method; converged."""
 
     values: dict
     klipper: dict
@@ -116,33 +319,37 @@ class FirmwareFit:
     residual_map: tuple | None
     iterations: int
     rms: float
+    config: FirmwareConfig | None = None
+    current: FirmwareConfig | None = None
+    method: str = "workspace"
+    converged: bool = True
 
     def klipper_config(self) -> str:
-        """The parameters as Klipper config lines (position_endstop as a change to add)."""
-        lines = []
-        for section, opts in self.klipper.items():
-            lines.append(f"[{section}]")
-            lines.extend(f"{k}: {val:.4f}" for k, val in opts.items())
-            lines.append("")
-        return "\n".join(lines)
+        """The parameters as Klipper config lines (absolute values to paste)."""
+        return self.config.klipper_config()
+
+    def marlin(self) -> str:
+        """Marlin M665/M666 lines (see FirmwareConfig.marlin)."""
+        return self.config.marlin()
+
+    def reprap(self) -> str:
+        """RepRapFirmware M665/M666 lines (see FirmwareConfig.reprap)."""
+        return self.config.reprap()
 
 
-def _klipper(machine, x) -> dict:
-    L = float(machine.dimensions["L"])
-    R0 = float(machine.dimensions["R_a"] - machine.dimensions["r_e"])
-    out = {"printer": {"delta_radius": R0 + x[0]}}
+def _klipper(machine, x, current=None) -> dict:
+    cur = _current(machine, current)
+    new = _new_config(machine, x, cur)
+    out = new.klipper()
     for i, t in enumerate(TOWERS):
-        out[t] = {
-            "angle": NOMINAL_ANGLES_DEG[i] + np.rad2deg(x[1 + i]),
-            "arm_length": L + x[4 + i],
-            "position_endstop_change": x[7 + i],
-        }
+        out[t]["position_endstop_change"] = new.position_endstops[i] - cur.position_endstops[i]
     return out
 
 
-def bed_points(machine, heights=(0.0, 60.0), n: int = 9) -> np.ndarray:
-    """A square grid of n x n clipped to the bed disc (the workspace radius) at each height (mm)."""
-    r = float(machine.workspace_info["radius"])
+def bed_points(machine, heights=(0.0, 60.0), n: int = 9, radius=None) -> np.ndarray:
+    """A square grid of n x n clipped to the bed disc (radius mm, default the workspace radius) at
+    each height (mm)."""
+    r = float(machine.workspace_info["radius"]) if radius is None else v.positive(radius, "radius")
     g = np.linspace(-r, r, n)
     X, Y = np.meshgrid(g, g, indexing="ij")
     keep = X**2 + Y**2 <= r**2 * (1 + 1e-12)
@@ -155,8 +362,39 @@ def position_error_map(reference, model, points) -> np.ndarray:
     return reference.forward_kinematics(model.inverse_kinematics(points)) - points
 
 
-def _finish(machine, model, q, free, reference, heights, n, iterations, rms) -> FirmwareFit:
+def shape_error(points, errors) -> dict:
+    """What a print sees of a 3-D error map: ``shape_rms``, the RMS of |error| (mm) after removing
+    the best translation and rotation about z (least squares; a print is free to sit anywhere on
+    the bed at any angle), ``absolute_rms`` (without removing them), and the removed ``translation``
+    (3,) mm and ``rotation_z`` (rad)."""
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    E = np.asarray(errors, dtype=float).reshape(-1, 3)
+    if P.shape != E.shape or not len(P):
+        raise ValueError("points and errors must be (N, 3) arrays of the same shape")
+    # error ~ t + phi * (e_z x p): rows x, y, z stacked.
+    n = len(P)
+    A = np.zeros((3 * n, 4))
+    A[0::3, 0] = A[1::3, 1] = A[2::3, 2] = 1.0
+    A[0::3, 3] = -P[:, 1]
+    A[1::3, 3] = P[:, 0]
+    sol = np.linalg.lstsq(A, E.reshape(-1), rcond=None)[0]
+    # The exact rotation (not its linearisation) is removed.
+    c, s = math.cos(sol[3]), math.sin(sol[3])
+    rot = np.column_stack([c * P[:, 0] - s * P[:, 1], s * P[:, 0] + c * P[:, 1], P[:, 2]]) - P
+    left = E - sol[:3] - rot
+    return {
+        "shape_rms": float(np.sqrt(np.mean(np.sum(left**2, axis=1)))),
+        "absolute_rms": float(np.sqrt(np.mean(np.sum(E**2, axis=1)))),
+        "translation": sol[:3].copy(),
+        "rotation_z": float(sol[3]),
+    }
+
+
+def _finish(
+    machine, model, q, free, reference, heights, n, iterations, rms, current=None, method="workspace", converged=True
+) -> FirmwareFit:
     x = model.full(q)
+    cur = _current(machine, current)
     fw_machine = machine.with_errors(model.errors(q))
     res_rms = res_max = res_map = None
     if reference is not None:
@@ -166,7 +404,7 @@ def _finish(machine, model, q, free, reference, heights, n, iterations, rms) -> 
         res_rms, res_max, res_map = float(np.sqrt(np.mean(d**2))), float(d.max()), (pts, err)
     return FirmwareFit(
         values=dict(zip(PARAMETERS, map(float, x))),
-        klipper=_klipper(machine, x),
+        klipper=_klipper(machine, x, cur),
         machine=fw_machine,
         free=tuple(PARAMETERS[i] for i in free),
         residual_rms=res_rms,
@@ -174,15 +412,81 @@ def _finish(machine, model, q, free, reference, heights, n, iterations, rms) -> 
         residual_map=res_map,
         iterations=iterations,
         rms=rms,
+        config=_new_config(machine, x, cur),
+        current=cur,
+        method=method,
+        converged=bool(converged),
     )
 
 
-def project(calibrated, heights=(0.0, 60.0), n: int = 9, grid: int = 7) -> FirmwareFit:
-    """The 10 firmware parameters whose machine best reproduces the positions of ``calibrated``
-    (a RealMachine, e.g. ``fit.machine``) over the workspace (least squares over a grid of
-    commanded points), and the residual 3-D error map over the bed at ``heights`` (mm) that the
-    firmware cannot represent (tower tilts, effector and joint errors)."""
-    from ._calibration import solve
+def predictions(calibrated, measurements):
+    """The measurements ``calibrated`` (a RealMachine) predicts at the same commanded points, with
+    the same sigmas (noise-free values of the same kinds)."""
+    from ._calibration import _check_measurements
+
+    data = _check_measurements(measurements)
+    kind, rho, rho_b, value, sigma, sigma_angle = data._arrays()
+    r, _ = _core.calibration_residuals(
+        calibrated._core, kind, rho, rho_b, value, sigma, sigma_angle, np.zeros(9), False
+    )
+    from .measurements import KINDS, ROWS, Measurements
+
+    new = np.array(value, copy=True)
+    row = 0
+    for k in range(len(kind)):
+        name = KINDS[kind[k]]
+        q = ROWS[name]
+        scale = np.full(q, sigma[k])
+        if name == "pose":
+            scale[3:] = sigma_angle[k]
+        new[k, :q] = value[k, :q] + r[row : row + q] * scale
+        row += q
+    if np.any(new[kind == KINDS.index("distance"), 0] < 0):
+        raise ValueError("predicted distances are negative")
+    return Measurements(kind, rho, rho_b, new, sigma, sigma_angle)
+
+
+def data_rms(model, measurements) -> float:
+    """RMS of the weighted residuals (model - measured) / sigma of a machine (a RealMachine, or a
+    nominal Machine) on the measurements: how well it explains the data."""
+    from ._calibration import _check_measurements
+    from ._real_machine import RealMachine
+
+    data = _check_measurements(measurements)
+    real = model if isinstance(model, RealMachine) else model.with_errors(np.zeros(60))
+    r, _ = _core.calibration_residuals(real._core, *data._arrays(), np.zeros(9), False)
+    return float(np.sqrt(np.mean(r**2)))
+
+
+def _default_n(data) -> int:
+    return 9 if set(data.kinds) & {"distance", "position", "pose"} else 6
+
+
+def project(
+    calibrated,
+    heights=(0.0, 60.0),
+    n: int = 9,
+    grid: int = 7,
+    measurements=None,
+    method: str | None = None,
+    current=None,
+    radius: float | None = None,
+    shape_heights=(0.0, 30.0, 60.0),
+) -> FirmwareFit:
+    """The firmware values of a calibrated machine (a RealMachine, e.g. ``fit.machine``).
+
+    method "workspace" (the default without measurements): the 10 firmware parameters whose
+    machine best reproduces the positions of ``calibrated`` over the workspace (least squares over
+    a grid of commanded points); this depends on what the data cannot see. With ``measurements``
+    (the data it was calibrated from; default method "predictions"): "predictions" fits the
+    firmware parameters (9 with distances, else 6) to the calibrated machine's predictions of the
+    measurements, so two calibrated machines with the same predictions give the same values;
+    "min-norm" removes from the calibrated errors their component in the null space of the data's
+    identification Jacobian (scaled parameters, at zero error) and projects the rest over the
+    workspace. residual_rms / residual_max / residual_map: the 3-D error over the bed at ``heights``
+    (mm) of ``calibrated`` commanded by the firmware values (what the firmware cannot represent).
+    current: the FirmwareConfig the measurements were taken with (absolute values)."""
+    from ._calibration import _scale, solve
     from ._real_machine import RealMachine
 
     if not isinstance(calibrated, RealMachine):
@@ -191,31 +495,152 @@ def project(calibrated, heights=(0.0, 60.0), n: int = 9, grid: int = 7) -> Firmw
         )
     machine = calibrated.nominal
     _check_delta(machine)
+    if method is None:
+        method = "workspace" if measurements is None else "predictions"
+    v.choice(method, "method", METHODS)
+    if method != "workspace" and measurements is None:
+        raise ValueError(f"method {method!r} needs the measurements the machine was calibrated from")
+    if method == "predictions":
+        pred = predictions(calibrated, measurements)
+        out = fit(machine, pred, n=_default_n(pred), reference=calibrated, heights=heights, grid=n, current=current)
+        out.method = "predictions"
+        return out
+    if method == "data":
+        out = fit(
+            machine,
+            measurements,
+            n=_default_n(measurements),
+            reference=calibrated,
+            heights=heights,
+            grid=n,
+            current=current,
+        )
+        out.method = "data"
+        return out
+    if method in ("min-norm", "shape"):
+        ident = machine.identifiability(measurements)
+        scale = _scale(machine)[:60]
+        N = ident._null_space[:60] / scale[:, None]
+        Q, _ = np.linalg.qr(N)
+        es = calibrated.errors / scale
+        e_min = (es - Q @ (Q.T @ es)) * scale
+        calibrated_min = RealMachine(machine, e_min)
+    else:
+        calibrated_min = calibrated
+    cur = _current(machine, current)
     grid = v.integer(grid, "grid", minimum=3)
-    pts = machine.calibration_grid(grid)
+    if method == "shape":
+        # What a print sees: the bed volume (radius, heights), free of the translation in x, y and
+        # the rotation about z that neither the data nor a print can see.
+        r_print = SHAPE_RADIUS_FRACTION * float(machine.workspace_info["radius"]) if radius is None else radius
+        pts = bed_points(machine, shape_heights, grid, radius=r_print)
+        ncols = np.array([60, 61, 65])
+    else:
+        pts = machine.calibration_grid(grid)
+        ncols = np.array([], dtype=int)
     rho = machine.inverse_kinematics(pts)
-    data = calibrated.measure("position", rho, sigma=1.0)
+    data = calibrated_min.measure("position", rho, sigma=1.0)
     model = FirmwareModel(machine, SUBSETS[10])
     scale = np.where(np.isin(np.arange(10), (1, 2, 3)), 1.0 / machine.dimensions["L"], 1.0)
-    q, _, r, _, _, _, it = solve(machine, data, model, np.array([], dtype=int), np.zeros(10), None, scale)
-    return _finish(machine, model, q, SUBSETS[10], calibrated, heights, n, it, float(np.sqrt(np.mean(r**2))))
+    q, _, r, _, _, conv, it = solve(machine, data, model, ncols, np.zeros(10), None, scale)
+    return _finish(
+        machine, model, q, SUBSETS[10], calibrated, heights, n, it, float(np.sqrt(np.mean(r**2))), cur, method, conv
+    )
 
 
-def fit(machine, measurements, n: int = 9, reference=None, heights=(0.0, 60.0), grid: int = 9) -> FirmwareFit:
+def klipper_weights(measurements):
+    """The measurements with Klipper's DELTA_ANALYZE weighting instead of their sigmas: Klipper
+    minimises z_weight * sum(height errors^2) + sum(distance errors^2) with z_weight =
+    len(distances) / (0.5 * len(heights)) (1 without distances): heights get sigma
+    1 / sqrt(z_weight) mm, distances 1 mm."""
+    from ._calibration import _check_measurements
+    from .measurements import KINDS, Measurements
+
+    data = _check_measurements(measurements)
+    kind = data.kind
+    h = kind == KINDS.index("height")
+    dd = kind == KINDS.index("distance")
+    if np.any(~(h | dd)):
+        raise ValueError("Klipper's weighting is for height and distance measurements only")
+    zw = dd.sum() / (0.5 * h.sum()) if dd.any() and h.any() else 1.0
+    sigma = np.where(h, 1.0 / math.sqrt(zw), 1.0)
+    return Measurements(kind, data.rho, data.rho_b, data.value, sigma, data.sigma_angle)
+
+
+def fit(
+    machine,
+    measurements,
+    n: int = 9,
+    reference=None,
+    heights=(0.0, 60.0),
+    grid: int = 9,
+    current=None,
+    weights: str | None = None,
+) -> FirmwareFit:
     """Firmware-style calibration: fit the n = 6 (delta radius, angles of towers a and b,
     three endstops) or n = 9 (plus three arm lengths) firmware parameters to the measurements,
-    as the firmwares do (Gauss-Newton on the exact model restricted to those parameters).
-    reference: the true machine (simulations) for the residual error map over the bed."""
+    as the firmwares do (Gauss-Newton on the exact model restricted to those parameters), starting
+    from the current configuration (so the result is never worse than it on the weighted data).
+    reference: the true machine (simulations) for the residual error map over the bed; current:
+    the FirmwareConfig the measurements were taken with (default FirmwareConfig.nominal(machine));
+    weights: None (1 / sigma) or "klipper" (Klipper's DELTA_ANALYZE weighting, klipper_weights)."""
     from ._calibration import _check_measurements, solve
 
     _check_delta(machine)
     data = _check_measurements(measurements)
     if n not in (6, 9):
         raise ValueError(f"n must be 6 or 9 (firmware parameter sets), got {n!r}")
+    if weights is not None:
+        v.choice(weights, "weights", ("klipper",))
+    if weights == "klipper":
+        data = klipper_weights(data)
+    cur = _current(machine, current)
     free = SUBSETS[n]
-    model = FirmwareModel(machine, free)
+    x0 = cur.values(machine) if current is not None else None
+    model = FirmwareModel(machine, free, base=x0)
     scale = np.array([1.0 / machine.dimensions["L"] if i in (1, 2, 3) else 1.0 for i in free])
     if data.rows < len(free):
         raise ValueError(f"measurements: {data.rows} rows for {len(free)} firmware parameters")
-    q, _, r, _, _, _, it = solve(machine, data, model, np.array([], dtype=int), np.zeros(len(free)), None, scale)
-    return _finish(machine, model, q, free, reference, heights, grid, it, float(np.sqrt(np.mean(r[: data.rows] ** 2))))
+    q0 = np.zeros(len(free)) if x0 is None else x0[list(free)]
+    q, _, r, _, _, conv, it = solve(machine, data, model, np.array([], dtype=int), q0, None, scale)
+    return _finish(
+        machine,
+        model,
+        q,
+        free,
+        reference,
+        heights,
+        grid,
+        it,
+        float(np.sqrt(np.mean(r[: data.rows] ** 2))),
+        cur,
+        "data",
+        conv,
+    )
+
+
+def recommend(calibration, method: str | None = None, current=None, **options) -> FirmwareFit:
+    """The firmware values to paste for a CalibrationFit: ``project(fit.machine, measurements=
+    fit.measurements, method=...)`` (default DEFAULT_METHOD), never worse than the current
+    configuration on the measured data: if they would be (weighted RMS of the residuals), the
+    firmware fit of the data (which starts from the current configuration and only descends) is
+    returned instead, with a warning."""
+    from ._calibration import CalibrationWarning
+
+    method = DEFAULT_METHOD if method is None else method
+    data = calibration.measurements
+    out = project(calibration.machine, measurements=data, method=method, current=current, **options)
+    if method == "workspace":
+        return out
+    cur = _current(calibration.machine.nominal, current)
+    before = data_rms(cur.believed_machine(calibration.machine.nominal), data)
+    if data_rms(out.machine, data) > before:
+        warnings.warn(
+            f"firmware values by {method!r} explain the measurements worse than the current configuration "
+            f"({data_rms(out.machine, data):.4g} against {before:.4g} sigma RMS); using the firmware fit of the "
+            "data instead",
+            CalibrationWarning,
+            stacklevel=2,
+        )
+        out = project(calibration.machine, measurements=data, method="data", current=current, **options)
+    return out
