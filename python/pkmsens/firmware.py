@@ -486,7 +486,7 @@ def project(
     workspace. residual_rms / residual_max / residual_map: the 3-D error over the bed at ``heights``
     (mm) of ``calibrated`` commanded by the firmware values (what the firmware cannot represent).
     current: the FirmwareConfig the measurements were taken with (absolute values)."""
-    from ._calibration import _scale, solve
+    from ._calibration import _check_measurements, _scale, solve
     from ._real_machine import RealMachine
 
     if not isinstance(calibrated, RealMachine):
@@ -534,7 +534,10 @@ def project(
         # the rotation about z that neither the data nor a print can see.
         r_print = SHAPE_RADIUS_FRACTION * float(machine.workspace_info["radius"]) if radius is None else radius
         pts = bed_points(machine, shape_heights, grid, radius=r_print)
-        ncols = np.array([60, 61, 65])
+        # Free only where the data cannot see them either (heights and distances; a position
+        # instrument sees the translation and rotation).
+        sees_frame = bool(set(_check_measurements(measurements).kinds) & {"position", "pose"})
+        ncols = np.array([], dtype=int) if sees_frame else np.array([60, 61, 65])
     else:
         pts = machine.calibration_grid(grid)
         ncols = np.array([], dtype=int)
