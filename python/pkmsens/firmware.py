@@ -240,8 +240,9 @@ class FirmwareConfig:
         330 + Y, 90 + Z (degrees, counter-clockwise: the trims are Klipper's angle minus the
         nominal angle); rod length L + A, L + B, L + C; carriage height at home
         delta_height + sqrt(rod^2 - R^2) after each tower homed and backed off by its M666
-        adjustment (which must be <= 0). So position_endstop_i = H + adj_i: H = min(position_endstop),
-        adj_i = H - position_endstop_i. Marlin backs off a few extra steps common to all towers and,
+        adjustment (which must be <= 0): the belief H + sqrt(rod_i^2 - R^2) must equal the real
+        carriage height, position_endstop_i + sqrt(rod_i^2 - R^2) + adj_i, so position_endstop_i =
+        H - adj_i: H = min(position_endstop), adj_i = H - position_endstop_i. Marlin backs off a few extra steps common to all towers and,
         with a bed probe, takes its Z offset into H: check Z with a paper test after loading."""
         L = float(np.mean(self.arm_lengths))
         H = min(self.position_endstops)
@@ -371,17 +372,17 @@ def shape_error(points, errors) -> dict:
     E = np.asarray(errors, dtype=float).reshape(-1, 3)
     if P.shape != E.shape or not len(P):
         raise ValueError("points and errors must be (N, 3) arrays of the same shape")
-    # error ~ t + phi * (e_z x p): rows x, y, z stacked.
-    n = len(P)
-    A = np.zeros((3 * n, 4))
-    A[0::3, 0] = A[1::3, 1] = A[2::3, 2] = 1.0
-    A[0::3, 3] = -P[:, 1]
-    A[1::3, 3] = P[:, 0]
-    sol = np.linalg.lstsq(A, E.reshape(-1), rcond=None)[0]
-    # The exact rotation (not its linearisation) is removed.
-    c, s = math.cos(sol[3]), math.sin(sol[3])
-    rot = np.column_stack([c * P[:, 0] - s * P[:, 1], s * P[:, 0] + c * P[:, 1], P[:, 2]]) - P
-    left = E - sol[:3] - rot
+    # Where the points really went, q = p + error; the best rotation about z and translation taking
+    # p onto q (2-D Procrustes in x, y; the mean in z).
+    Q = P + E
+    pc = P[:, :2] - P[:, :2].mean(axis=0)
+    qc = Q[:, :2] - Q[:, :2].mean(axis=0)
+    phi = math.atan2(float(np.sum(pc[:, 0] * qc[:, 1] - pc[:, 1] * qc[:, 0])), float(np.sum(pc * qc)))
+    c, s_ = math.cos(phi), math.sin(phi)
+    rot = np.column_stack([c * P[:, 0] - s_ * P[:, 1], s_ * P[:, 0] + c * P[:, 1], P[:, 2]])
+    t = (Q - rot).mean(axis=0)
+    left = Q - rot - t
+    sol = np.r_[t, phi]
     return {
         "shape_rms": float(np.sqrt(np.mean(np.sum(left**2, axis=1)))),
         "absolute_rms": float(np.sqrt(np.mean(np.sum(E**2, axis=1)))),
@@ -543,11 +544,22 @@ def project(
         ncols = np.array([], dtype=int)
     rho = machine.inverse_kinematics(pts)
     data = calibrated_min.measure("position", rho, sigma=1.0)
-    model = FirmwareModel(machine, SUBSETS[10])
-    scale = np.where(np.isin(np.arange(10), (1, 2, 3)), 1.0 / machine.dimensions["L"], 1.0)
-    q, _, r, _, _, conv, it = solve(machine, data, model, ncols, np.zeros(10), None, scale)
+    if len(ncols):
+        # With the rotation about z free, tower c's angle stays the current one (the frame's
+        # reference, as in the firmwares' own calibration).
+        free = SUBSETS[9]
+        base = cur.values(machine)
+        model = FirmwareModel(machine, free, base=base)
+        scale = np.array([1.0 / machine.dimensions["L"] if i in (1, 2, 3) else 1.0 for i in free])
+        q0 = base[list(free)]
+    else:
+        free = SUBSETS[10]
+        model = FirmwareModel(machine, free)
+        scale = np.where(np.isin(np.arange(10), (1, 2, 3)), 1.0 / machine.dimensions["L"], 1.0)
+        q0 = np.zeros(10)
+    q, _, r, _, _, conv, it = solve(machine, data, model, ncols, q0, None, scale)
     return _finish(
-        machine, model, q, SUBSETS[10], calibrated, heights, n, it, float(np.sqrt(np.mean(r**2))), cur, method, conv
+        machine, model, q, free, calibrated, heights, n, it, float(np.sqrt(np.mean(r**2))), cur, method, conv
     )
 
 
