@@ -242,8 +242,9 @@ class FirmwareConfig:
         delta_height + sqrt(rod^2 - R^2) after each tower homed and backed off by its M666
         adjustment (which must be <= 0): the belief H + sqrt(rod_i^2 - R^2) must equal the real
         carriage height, position_endstop_i + sqrt(rod_i^2 - R^2) + adj_i, so position_endstop_i =
-        H - adj_i: H = min(position_endstop), adj_i = H - position_endstop_i. Marlin backs off a few extra steps common to all towers and,
-        with a bed probe, takes its Z offset into H: check Z with a paper test after loading."""
+        H - adj_i: H = min(position_endstop), adj_i = H - position_endstop_i. Marlin backs off a
+        few extra steps common to all towers and, with a bed probe, takes its Z offset into H:
+        check Z with a paper test after loading."""
         L = float(np.mean(self.arm_lengths))
         H = min(self.position_endstops)
         trim = [a - n for a, n in zip(self.angles, NOMINAL_ANGLES_DEG)]
