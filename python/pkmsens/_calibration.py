@@ -817,6 +817,73 @@ class CalibrationMixin:
             swaps=swaps,
         )
 
+    def design_measurements(
+        self,
+        candidates,
+        k: int,
+        criterion: str = "D",
+        given=None,
+        parameters=None,
+        nuisance=None,
+        max_passes: int = 10,
+    ) -> CalibrationDesign:
+        """Pick k of the candidate measurements (a Measurements of any kinds, e.g. probe heights on
+        the bed or distances between points of a printable object; their values are not used)
+        maximising the D criterion (log det of the information matrix on the base parameters) or
+        the E criterion, on top of the measurements already taken (``given``, a Measurements):
+        greedy forward selection, then exchange passes. points: where the chosen measurements'
+        (first) commanded points put the nominal platform (mm)."""
+        cand = _check_measurements(candidates)
+        v.choice(criterion, "criterion", ("D", "E"))
+        k = v.integer(k, "k", minimum=1)
+        max_passes = v.integer(max_passes, "max_passes", minimum=0)
+        if len(set(cand.kinds)) != 1:
+            raise ValueError("candidates must be of one kind")
+        kind = cand.kinds[0]
+        q = ROWS[kind]
+        n = len(cand)
+        if k > n:
+            raise ValueError(f"k = {k} is more than the {n} candidates")
+        given_data = None if given is None else _check_measurements(given)
+        both = cand if given_data is None else given_data + cand
+        cols = np.concatenate([_parameter_indices(parameters), _nuisance_indices(nuisance, both)]).astype(int)
+        K_all = self._jacobian_for(both)
+        ident = _identifiability(K_all, cols, _scale(self), 1e-8)
+        base = np.array([_labels().index(b) for b in ident.base_parameters])
+        scale = _scale(self)[base]
+        g_rows = 0 if given_data is None else given_data.rows
+        A = (K_all[g_rows:, base] * scale).reshape(n, q, len(base))
+        M0 = None
+        if given_data is not None:
+            Kg = K_all[:g_rows, base] * scale
+            M0 = Kg.T @ Kg
+        elif k * q < len(base):
+            raise ValueError(
+                f"k = {k} {kind} measurements give {k * q} rows, fewer than the {len(base)} base parameters "
+                f"these candidates can identify; choose k >= {-(-len(base) // q)}"
+            )
+        chosen, value, passes, swaps = _design(A, k, criterion, max_passes, M0=M0)
+        chosen = np.array(chosen)
+        sel = cand[chosen]
+        total = sel if given_data is None else given_data + sel
+        Ks = self._jacobian_for(total)[:, cols] * _scale(self)[cols]
+        sv = np.linalg.svd(_r_factor(Ks), compute_uv=False)
+        r = int(np.sum(sv > 1e-8 * sv[0])) if sv.size and sv[0] > 0 else 0
+        points = self.forward_kinematics(sel.rho)
+        return CalibrationDesign(
+            indices=chosen,
+            points=np.asarray(points).reshape(-1, 3),
+            rho=sel.rho.copy(),
+            kind=kind,
+            criterion=criterion,
+            observability=_observability(sv[:r], total.rows),
+            value=value,
+            base_parameters=ident.base_parameters,
+            measurements=sel,
+            passes=passes,
+            swaps=swaps,
+        )
+
     # ---- identification -----------------------------------------------------------------------
     def identify(
         self,
@@ -966,8 +1033,9 @@ def _placeholder(kind: str, rho: np.ndarray, sigma: float, sigma_angle: float) -
     return Measurements.heights(rho, np.zeros(n), sigma)
 
 
-def _design(A: np.ndarray, k: int, criterion: str, max_passes: int):
-    """Greedy selection plus exchange passes on the blocks A (n, q, r) of the scaled Jacobian."""
+def _design(A: np.ndarray, k: int, criterion: str, max_passes: int, M0=None):
+    """Greedy selection plus exchange passes on the blocks A (n, q, r) of the scaled Jacobian;
+    M0: the information matrix of measurements already taken (default none)."""
     n, q, r = A.shape
     info_all = np.einsum("nqi,nqj->ij", A, A)
     eps = 1e-10 * np.trace(info_all) / max(r, 1) / n
@@ -994,7 +1062,7 @@ def _design(A: np.ndarray, k: int, criterion: str, max_passes: int):
         j = int(np.argmax(vals))
         return int(top[j]), vals[j]
 
-    M = eps * I_r
+    M = eps * I_r if M0 is None else eps * I_r + M0
     chosen: list[int] = []
     for _ in range(k):
         if criterion == "D":

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 import os
+import sys
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -18,79 +20,316 @@ def _machine(name: str):
     return machine(name)
 
 
-def cmd_calibrate(args) -> int:
-    from . import RAW_PARAMETERS, Tolerances
+# Sigmas the CLI accepts (mm): below, chi-squares overflow; above, the data say nothing.
+SIGMA_RANGE_MM = (1e-6, 100.0)
+GRID_RANGE = (2, 30)  # plan-calibration --grid (30: 27000 candidates, tens of MB)
+# An estimate the data know only to +-1 mm or +-1 deg (without a prior) is not identified in
+# practice: the errors of these machines are tenths of a mm and of a degree.
+MAX_STD_MM, MAX_STD_DEG = 1.0, 1.0
+
+
+@dataclass
+class Problem:
+    """What ``calibrate`` (and ``plan-calibration --given``) works on: the machine, the
+    measurements (None for a plan without data), the firmware configuration they were taken with
+    (linear Delta; None: FirmwareConfig.nominal) and where they came from. ``load_problem`` builds
+    it from the command line; the lead's --klipper FILE returns one from pkmsens.klipper.load."""
+
+    machine: object
+    measurements: object
+    current: object = None
+    source: str = ""
+
+
+def _parse_dims(machine_name: str, items) -> dict:
+
+    from ._machine import machine
+
+    allowed = list(machine(machine_name).dimensions)
+    dims = {}
+    for item in items or ():
+        if not isinstance(item, str) or item.count("=") != 1:
+            raise SystemExit(f"error: --dims {item!r}: expected NAME=VALUE (mm), e.g. L=269")
+        name, text = (t.strip() for t in item.split("="))
+        if name not in allowed:
+            raise SystemExit(
+                f"error: --dims: unknown dimension {name!r} of {machine_name}; allowed: {', '.join(allowed)}"
+            )
+        try:
+            val = float(text)
+        except ValueError:
+            raise SystemExit(f"error: --dims {name}: {text!r} is not a number (mm)") from None
+        if not np.isfinite(val) or val <= 0:
+            raise SystemExit(f"error: --dims {name}: must be a finite length > 0 (mm), got {text!r}")
+        if name in dims:
+            raise SystemExit(f"error: --dims {name} given twice")
+        dims[name] = val
+    return dims
+
+
+def _build_machine(name: str, dims: dict):
+    from ._machine import machine
+
+    _machine(name)
+    try:
+        return machine(name, **dims)
+    except (ValueError, TypeError) as exc:
+        raise SystemExit(f"error: --dims: {exc}") from None
+
+
+def _with_sigmas(data, sigma_height, sigma_distance):
+    from .measurements import KINDS, Measurements
+
+    sig = np.array(data.sigma, copy=True)
+    for kind, value, flag in (
+        ("height", sigma_height, "--sigma-height"),
+        ("distance", sigma_distance, "--sigma-distance"),
+    ):
+        if value is None:
+            continue
+        lo, hi = SIGMA_RANGE_MM
+        if not (np.isfinite(value) and lo <= value <= hi):
+            raise SystemExit(f"error: {flag} must be in [{lo:g}, {hi:g}] mm, got {value!r}")
+        mask = data.kind == KINDS.index(kind)
+        if not mask.any():
+            raise SystemExit(f"error: {flag}: the measurements have no {kind} measurements")
+        sig[mask] = value
+    lo, hi = SIGMA_RANGE_MM
+    bad = (sig < lo) | (sig > hi)
+    if bad.any():
+        raise SystemExit(
+            f"error: measurement sigmas must be in [{lo:g}, {hi:g}] mm; {int(bad.sum())} are not "
+            f"(e.g. {sig[bad][0]:g}): fix the file or give --sigma-height / --sigma-distance"
+        )
+    return Measurements(data.kind, data.rho, data.rho_b, data.value, sig, data.sigma_angle)
+
+
+def _current_config(m, args):
+    from . import firmware
+
+    if m.name != "linear_delta":
+        if getattr(args, "position_endstop", None) is not None:
+            raise SystemExit("error: --position-endstop is for the linear Delta only")
+        return None
+    text = getattr(args, "position_endstop", None)
+    if text is None:
+        return firmware.FirmwareConfig.nominal(m)
+    try:
+        vals = [float(t) for t in text.split(",")]
+    except ValueError:
+        raise SystemExit(f"error: --position-endstop {text!r}: one number or three (a,b,c), mm") from None
+    if len(vals) not in (1, 3) or not all(np.isfinite(vals)):
+        raise SystemExit(f"error: --position-endstop {text!r}: one number or three (a,b,c), mm")
+    return firmware.FirmwareConfig.nominal(m, position_endstop=vals[0] if len(vals) == 1 else vals)
+
+
+def load_problem(args, need_measurements: bool = True) -> Problem:
+    """The machine (--machine with --dims) and the measurements (--measurements FILE.csv, with
+    --sigma-height / --sigma-distance) of the command line. One place to extend: a --klipper
+    printer.cfg returns the importer's machine, measurements and current configuration here."""
     from .measurements import Measurements
 
-    m = _machine(args.machine)
-    try:
-        data = Measurements.load_csv(args.measurements)
-    except (OSError, ValueError, TypeError) as exc:
-        raise SystemExit(f"error: --measurements: {exc}") from None
-    prior = None
+    dims = _parse_dims(args.machine, getattr(args, "dims", None)) if args.machine in _names() else {}
+    m = _build_machine(args.machine, dims)
+    path = getattr(args, "measurements", None) or getattr(args, "given", None)
+    data = None
+    if path is not None:
+        try:
+            data = Measurements.load_csv(path)
+        except (OSError, ValueError, TypeError) as exc:
+            flag = "--measurements" if getattr(args, "measurements", None) else "--given"
+            raise SystemExit(f"error: {flag}: {exc}") from None
+        data = _with_sigmas(data, getattr(args, "sigma_height", None), getattr(args, "sigma_distance", None))
+    elif need_measurements:
+        raise SystemExit("error: give --measurements FILE.csv")
+    return Problem(m, data, _current_config(m, args), str(path or ""))
+
+
+def _names():
+    from . import _core
+
+    return [m["name"] for m in _core.machines()]
+
+
+def _prior(args, m):
+    from . import Tolerances, priors
+
+    old = args.prior_length_mm is not None or args.prior_angle_deg is not None
+    if old and args.prior is not None:
+        raise SystemExit("error: give --prior or --prior-length-mm/--prior-angle-deg, not both")
     if (args.prior_length_mm is None) != (args.prior_angle_deg is None):
         raise SystemExit("error: give both --prior-length-mm and --prior-angle-deg, or neither")
     if args.prior_length_mm is not None:
         if not (args.prior_length_mm > 0 and args.prior_angle_deg > 0):
             raise SystemExit("error: --prior-length-mm and --prior-angle-deg must be > 0")
-        prior = Tolerances(length=args.prior_length_mm, angle=np.deg2rad(args.prior_angle_deg))
+        return Tolerances(length=args.prior_length_mm, angle=np.deg2rad(args.prior_angle_deg))
+    choice = args.prior
+    if choice is None or choice == "uniform":
+        return None
+    if choice == "printer":
+        if m.name != "linear_delta":
+            raise SystemExit(f"error: --prior printer is the delta-printer prior; for {m.name} use auto or a FILE")
+        return priors.delta_printer(m)
+    if choice == "auto":
+        return "auto"
+    try:
+        return priors.load(choice)
+    except ValueError as exc:
+        raise SystemExit(f"error: --prior: {exc}") from None
+
+
+def _unidentified(m, fit) -> list:
+    """(label, std) of estimates the data do not determine: std above MAX_STD_MM (lengths) or
+    MAX_STD_DEG (angles); only without a prior (a prior bounds every std)."""
+    from . import RAW_PARAMETERS
+
+    if fit.prior is not None:
+        return []
+    lim = [np.deg2rad(MAX_STD_DEG) if lab.startswith("dth") else MAX_STD_MM for lab in RAW_PARAMETERS]
+    out = [(RAW_PARAMETERS[i], float(fit.std[i])) for i in range(60) if not fit.std[i] <= lim[i]]
+    return [(lab, sd) for lab, sd in out if sd > 0 or not np.isfinite(sd)]
+
+
+def _fmt(label, x):
+    return f"{np.rad2deg(x):.4g} deg" if label.startswith("dth") else f"{x:.4g} mm"
+
+
+def _write_atomic(path: str, text: str) -> None:
+    import tempfile
+
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=os.path.basename(path))
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def cmd_calibrate(args) -> int:
+    import warnings
+
+    from . import RAW_PARAMETERS
+    from ._calibration import CalibrationWarning
+
+    if args.out is not None and os.path.exists(args.out) and not os.path.isdir(args.out):
+        raise SystemExit(f"error: --out {args.out!r} exists and is not a folder; give a folder name (it is created)")
+    problem = load_problem(args)
+    m, data = problem.machine, problem.measurements
+    prior = _prior(args, m)
     nuisance = tuple(args.nuisance or ())
     try:
-        fit = m.identify(data, prior=prior, nuisance=nuisance or None)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", CalibrationWarning)  # reported below, with the exit code
+            fit = m.identify(data, prior=prior, nuisance=nuisance or None)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
     ident = fit.identifiability
-    fw = fit.firmware() if m.name == "linear_delta" else None
+    bad = _unidentified(m, fit)
+    if bad:
+        what = ", ".join(f"{lab} (± {_fmt(lab, sd)})" for lab, sd in bad[:8]) + (" ..." if len(bad) > 8 else "")
+        hint = "--prior printer" if m.name == "linear_delta" else "--prior auto (or --prior FILE)"
+        print(
+            f"error: the data cannot determine {len(bad)} of the estimated errors: {what}. Not printing them. "
+            f"Add a prior ({hint}) or measurements that see them (`pkmsens plan-calibration --given "
+            f"{problem.source or 'FILE.csv'}`); unidentifiable combinations: "
+            + ("; ".join(ident.combinations[:3]) or "none"),
+            file=sys.stderr,
+        )
+        return 1
+    status = 0 if not fit.warnings else 2
+    fw = None
+    if m.name == "linear_delta" and fit.converged:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", CalibrationWarning)
+            fw = fit.firmware(current=problem.current)
+        fit_warnings = list(fit.warnings) + [str(w.message) for w in caught]
+    else:
+        fit_warnings = list(fit.warnings)
+    prior_text = (
+        None
+        if prior is None
+        else (f"auto (scale {fit.prior_scale:g} of the default)" if isinstance(prior, str) else repr(fit.prior))
+    )
     if args.json:
         from .cli import print_json
 
-        print_json(
-            {
-                "machine": m.name,
-                "units": "mm and rad",
-                "prior": repr(prior) if prior else None,
-                "errors": dict(zip(RAW_PARAMETERS, fit.errors)),
-                "std": dict(zip(RAW_PARAMETERS, fit.std)),
-                "nuisance": fit.nuisance,
-                "nuisance_std": fit.nuisance_std,
-                "rms_sigma": fit.rms,
-                "chi2": fit.chi2,
-                "dof": fit.dof,
-                "iterations": fit.iterations,
-                "rank": ident.rank,
-                "base_parameters": list(ident.base_parameters),
-                "combinations": ident.combinations,
-                "klipper": fw.klipper if fw is not None else None,
-                "firmware_residual_rms_mm": fw.residual_rms if fw is not None else None,
-            }
-        )
-        return 0
-    print(f"{m!r}: {data!r}, {'MAP with prior ' + repr(prior) if prior else 'no prior (base parameters)'}")
-    print(f"{fit.iterations} iterations, residual RMS {fit.rms:.4g} sigma (chi2 {fit.chi2:.4g}, dof {fit.dof})\n")
-    print("identified errors (mm; angles in deg):")
-    print(f"  {'parameter':10s} {'estimate':>12s} {'std':>12s}")
-    for label, est, sd in fit.error_table():
-        f = np.rad2deg(1) if label.startswith("dth") else 1.0
-        print(f"  {label:10s} {est * f:12.5f} {sd * f:12.5f}")
-    if fit.nuisance:
-        print("\nnuisance parameters (mm; angles in deg):")
-        for k, val in fit.nuisance.items():
-            f = np.rad2deg(1) if ("_r" in k or "tilt" in k) else 1.0
-            print(f"  {k:10s} {val * f:12.5f} {fit.nuisance_std[k] * f:12.5f}")
-    print(f"\nrank {ident.rank} of {len(ident.parameters)}; unidentifiable combinations:")
-    for c in ident.combinations:
-        print("  " + c)
-    if fw is not None:
-        print("\nfirmware parameters (Klipper; position_endstop_change is added to position_endstop):")
-        print(fw.klipper_config())
+        out = {
+            "machine": m.name,
+            "dimensions": dict(m.dimensions),
+            "units": "mm and rad",
+            "prior": prior_text,
+            "errors": dict(zip(RAW_PARAMETERS, fit.errors)),
+            "std": dict(zip(RAW_PARAMETERS, fit.std)),
+            "nuisance": fit.nuisance,
+            "nuisance_std": fit.nuisance_std,
+            "rms_sigma": fit.rms,
+            "chi2": fit.chi2,
+            "dof": fit.dof,
+            "iterations": fit.iterations,
+            "converged": bool(fit.converged),
+            "warnings": fit_warnings,
+            "evidence": fit.evidence,
+            "rank": ident.rank,
+            "base_parameters": list(ident.base_parameters),
+            "combinations": ident.combinations,
+            "klipper": fw.klipper if fw is not None else None,
+            "firmware": None
+            if fw is None
+            else {
+                "method": fw.method,
+                "klipper": fw.config.klipper(),
+                "marlin": fw.marlin(),
+                "reprap": fw.reprap(),
+                "current": fw.current.klipper(),
+            },
+            "firmware_residual_rms_mm": fw.residual_rms if fw is not None else None,
+        }
+        print_json(out)
+    else:
         print(
-            f"residual error the firmware cannot represent (bed, z = 0 and 60 mm): RMS {fw.residual_rms:.4f} mm, "
-            f"max {fw.residual_max:.4f} mm"
+            f"{m!r}: {data!r}, {'MAP with prior ' + prior_text if prior is not None else 'no prior (base parameters)'}"
         )
+        print(
+            f"{fit.iterations} iterations, residual RMS {fit.rms:.4g} sigma (chi2 {fit.chi2:.4g}, dof {fit.dof})"
+            + ("" if fit.converged else ", NOT CONVERGED")
+            + "\n"
+        )
+        print("identified errors (mm; angles in deg):")
+        print(f"  {'parameter':10s} {'estimate':>12s} {'std':>12s}")
+        for label, est, sd in fit.error_table():
+            f = np.rad2deg(1) if label.startswith("dth") else 1.0
+            print(f"  {label:10s} {est * f:12.5f} {sd * f:12.5f}")
+        if fit.nuisance:
+            print("\nnuisance parameters (mm; angles in deg):")
+            for k, val in fit.nuisance.items():
+                f = np.rad2deg(1) if ("_r" in k or "tilt" in k) else 1.0
+                print(f"  {k:10s} {val * f:12.5f} {fit.nuisance_std[k] * f:12.5f}")
+        print(f"\nrank {ident.rank} of {len(ident.parameters)}; unidentifiable combinations:")
+        for c in ident.combinations:
+            print("  " + c)
+        print("\n" + fit.summary())
+        if fw is not None:
+            print(f"\nfirmware values to paste (absolute; method {fw.method!r}); Klipper printer.cfg:")
+            print(fw.klipper_config())
+            print("Marlin (then M500):\n" + fw.marlin())
+            print("RepRapFirmware (config.g):\n" + fw.reprap())
+            print(
+                f"residual error the firmware cannot represent (bed, z = 0 and 60 mm): RMS {fw.residual_rms:.4f} mm, "
+                f"max {fw.residual_max:.4f} mm"
+            )
+    for w in fit_warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    if not fit.converged:
+        print("error: the fit did not converge: its estimates and firmware values are not to be used", file=sys.stderr)
     if args.out:
         os.makedirs(args.out, exist_ok=True)
         out = {
             "machine": m.name,
+            "dimensions": dict(m.dimensions),
             "errors": dict(zip(RAW_PARAMETERS, map(float, fit.errors))),
             "std": dict(zip(RAW_PARAMETERS, map(float, fit.std))),
             "nuisance": fit.nuisance,
@@ -98,36 +337,83 @@ def cmd_calibrate(args) -> int:
             "chi2": fit.chi2,
             "dof": fit.dof,
             "iterations": fit.iterations,
+            "converged": bool(fit.converged),
+            "warnings": fit_warnings,
             "combinations": ident.combinations,
             "units": "mm and rad",
         }
         if fw is not None:
             out["klipper"] = fw.klipper
-        with open(os.path.join(args.out, "calibration.json"), "w") as f:
-            json.dump(out, f, indent=1)
-        np.savetxt(
-            os.path.join(args.out, "errors.csv"),
-            fit.errors[None],
-            delimiter=",",
-            header=",".join(RAW_PARAMETERS) + "  (mm, rad)",
-        )
-        print(f"\nwrote {os.path.join(args.out, 'calibration.json')} and errors.csv")
-    return 0
+            out["firmware"] = {"klipper": fw.config.klipper(), "marlin": fw.marlin(), "reprap": fw.reprap()}
+        from .cli import _jsonable
+
+        _write_atomic(os.path.join(args.out, "calibration.json"), json.dumps(_jsonable(out), indent=1, allow_nan=False))
+        header = "# " + ",".join(RAW_PARAMETERS) + "  (mm, rad)\n"
+        _write_atomic(os.path.join(args.out, "errors.csv"), header + ",".join(f"{x:.18e}" for x in fit.errors) + "\n")
+        if not args.json:
+            print(f"\nwrote {os.path.join(args.out, 'calibration.json')} and errors.csv")
+    return status if fit.converged else 2
+
+
+def _plan_candidates(m, args):
+    """Candidate measurements of plan-calibration: for the linear Delta, probe heights on the bed
+    plane (z = --bed-z) within --print-radius, or the distances of a printable object (pairs of
+    points on a hexagonal grid at --object-z); otherwise the workspace grid."""
+    from .measurements import Measurements
+
+    n = args.grid if args.grid is not None else 11
+    lo, hi = GRID_RANGE
+    if not lo <= n <= hi:
+        raise SystemExit(f"error: --grid must be in [{lo}, {hi}] (points per axis), got {n}")
+    if m.name != "linear_delta":
+        if args.kind == "distance":
+            raise SystemExit("error: --kind distance is for the linear Delta (a printed object) only")
+        return None, m.calibration_grid(n)
+    r_ws = float(m.workspace_info["radius"])
+    radius = r_ws if args.print_radius is None else args.print_radius
+    if not (np.isfinite(radius) and 0 < radius <= r_ws):
+        raise SystemExit(f"error: --print-radius must be in (0, {r_ws:g}] mm, got {radius}")
+    g = np.linspace(-radius, radius, n)
+    X, Y = np.meshgrid(g, g, indexing="ij")
+    keep = X**2 + Y**2 <= radius**2 * (1 + 1e-12)
+    if args.kind == "height":
+        z = 0.0 if args.bed_z is None else args.bed_z
+        pts = np.column_stack([X[keep], Y[keep], np.full(keep.sum(), z)])
+        rho = m.inverse_kinematics(pts)
+        return Measurements.heights(rho, np.zeros(len(pts)), 1.0), pts
+    if args.kind == "distance":
+        z = 5.0 if args.object_z is None else args.object_z
+        pts = np.column_stack([X[keep], Y[keep], np.full(keep.sum(), z)])
+        i, j = np.triu_indices(len(pts), 1)
+        d = np.linalg.norm(pts[i] - pts[j], axis=1)
+        sel = d >= 0.25 * radius  # pairs a caliper measures well
+        i, j = i[sel], j[sel]
+        rho = m.inverse_kinematics(pts)
+        return Measurements.distances(rho[i], rho[j], d[sel], 1.0), (pts[i], pts[j])
+    return None, m.calibration_grid(n)
 
 
 def cmd_plan(args) -> int:
-    m = _machine(args.machine)
     if args.points < 1:
         raise SystemExit("error: --points must be >= 1")
+    problem = load_problem(args, need_measurements=False)
+    m = problem.machine
+    cand, pts = _plan_candidates(m, args)
     try:
-        design = m.design_calibration(
-            None if args.grid is None else m.calibration_grid(args.grid),
-            kind=args.kind,
-            k=args.points,
-            criterion=args.criterion,
-        )
+        if cand is not None or problem.measurements is not None:
+            if cand is None:
+                from ._calibration import _placeholder
+
+                rho = m.inverse_kinematics(pts)
+                cand = _placeholder(args.kind, rho, 1.0, 1.0 / float(m.dimensions["L"]))
+            design = m.design_measurements(cand, k=args.points, criterion=args.criterion, given=problem.measurements)
+        else:
+            design = m.design_calibration(pts, kind=args.kind, k=args.points, criterion=args.criterion)
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
+    second = None
+    if design.kind == "distance":
+        second = m.forward_kinematics(design.measurements.rho_b)
     if args.json:
         from .cli import print_json
 
@@ -138,19 +424,34 @@ def cmd_plan(args) -> int:
                 "criterion": args.criterion,
                 "indices": design.indices,
                 "points_mm": design.points,
+                "points_b_mm": second,
                 "rho_mm": design.rho,
                 "observability": design.observability,
                 "base_parameters": list(design.base_parameters),
+                "given": problem.source or None,
             }
         )
         return 0
     print(
         f"{m!r}: {args.points} {args.kind} measurements, criterion {args.criterion} "
         f"({design.passes} exchange passes, {design.swaps} swaps)"
+        + (
+            f", added to the {len(problem.measurements)} of {problem.source}"
+            if problem.measurements is not None
+            else ""
+        )
     )
-    print(f"  {'#':>3s} {'x_mm':>10s} {'y_mm':>10s} {'z_mm':>10s}   {'rho1_mm':>10s} {'rho2_mm':>10s} {'rho3_mm':>10s}")
-    for i, (p, r) in enumerate(zip(design.points, design.rho)):
-        print(f"  {i:3d} {p[0]:10.3f} {p[1]:10.3f} {p[2]:10.3f}   {r[0]:10.3f} {r[1]:10.3f} {r[2]:10.3f}")
+    if second is None:
+        print(
+            f"  {'#':>3s} {'x_mm':>10s} {'y_mm':>10s} {'z_mm':>10s}   "
+            f"{'rho1_mm':>10s} {'rho2_mm':>10s} {'rho3_mm':>10s}"
+        )
+        for i, (p, r) in enumerate(zip(design.points, design.rho)):
+            print(f"  {i:3d} {p[0]:10.3f} {p[1]:10.3f} {p[2]:10.3f}   {r[0]:10.3f} {r[1]:10.3f} {r[2]:10.3f}")
+    else:
+        print(f"  {'#':>3s} {'xa_mm':>9s} {'ya_mm':>9s} {'xb_mm':>9s} {'yb_mm':>9s} {'z_mm':>7s} {'length_mm':>10s}")
+        for i, (p, q) in enumerate(zip(design.points, second)):
+            print(f"  {i:3d} {p[0]:9.3f} {p[1]:9.3f} {q[0]:9.3f} {q[1]:9.3f} {p[2]:7.2f} {np.linalg.norm(p - q):10.3f}")
     print("observability: " + ", ".join(f"{k} = {val:.4g}" for k, val in design.observability.items()))
     print(f"base parameters ({len(design.base_parameters)}): {' '.join(design.base_parameters)}")
     return 0
@@ -160,6 +461,16 @@ def cmd_study(args) -> int:
     from .report import calibration
 
     return calibration.main(args)
+
+
+def _dims_option(parser) -> None:
+    parser.add_argument(
+        "--dims",
+        action="append",
+        default=None,
+        metavar="NAME=VALUE",
+        help="a dimension of the machine (mm), e.g. L=269 (repeatable; names: the machine's dimensions)",
+    )
 
 
 def _json_option(parser) -> None:
@@ -179,7 +490,28 @@ def register(subparsers) -> None:
         "combinations, residuals and, for the linear Delta, the firmware parameters.",
     )
     s.add_argument("--machine", required=True, help="machine name (see `pkmsens machines`)")
-    s.add_argument("--measurements", required=True, metavar="FILE.csv", help="measurements (CSV, mm and rad)")
+    s.add_argument("--measurements", default=None, metavar="FILE.csv", help="measurements (CSV, mm and rad)")
+    _dims_option(s)
+    s.add_argument(
+        "--prior",
+        default=None,
+        metavar="printer|uniform|auto|FILE",
+        help="prior on the 60 raw errors: printer (a hobby delta printer, pkmsens.priors.delta_printer), "
+        "uniform (none: base parameters only; the default), auto (the machine's prior scaled by evidence) or "
+        "a TOML/CSV FILE of standard deviations by raw label (mm, deg)",
+    )
+    s.add_argument(
+        "--sigma-height", type=float, default=None, metavar="MM", help="sigma of the height measurements (mm)"
+    )
+    s.add_argument(
+        "--sigma-distance", type=float, default=None, metavar="MM", help="sigma of the distance measurements (mm)"
+    )
+    s.add_argument(
+        "--position-endstop",
+        default=None,
+        metavar="MM[,MM,MM]",
+        help="linear Delta: the position_endstop the data were taken with (one or a,b,c; default 295.6)",
+    )
     s.add_argument(
         "--prior-length-mm",
         type=float,
@@ -207,16 +539,34 @@ def register(subparsers) -> None:
         "observability of the identifiable parameters (greedy + exchange).",
     )
     s.add_argument("--machine", required=True, help="machine name (see `pkmsens machines`)")
+    _dims_option(s)
     s.add_argument(
         "--kind",
         default="position",
-        choices=("position", "pose", "height"),
-        help="measurement kind (default: position)",
+        choices=("position", "pose", "height", "distance"),
+        help="measurement kind (default: position); linear Delta: height = probe points on the bed, "
+        "distance = lengths on a printed object",
+    )
+    s.add_argument("--given", default=None, metavar="FILE.csv", help="measurements already taken (CSV): add to them")
+    s.add_argument(
+        "--print-radius", type=float, default=None, metavar="MM", help="linear Delta: reachable bed radius (mm)"
+    )
+    s.add_argument("--bed-z", type=float, default=None, metavar="MM", help="linear Delta: z of the bed (mm, default 0)")
+    s.add_argument(
+        "--object-z",
+        type=float,
+        default=None,
+        metavar="MM",
+        help="linear Delta: height of the measured object features (mm, default 5)",
     )
     s.add_argument("--points", type=int, default=30, metavar="K", help="number of points (default 30)")
     s.add_argument("--criterion", default="D", choices=("D", "E"), help="D- or E-optimal (default D)")
     s.add_argument(
-        "--grid", type=int, default=None, metavar="N", help="candidates: a grid with N points per axis (default 11)"
+        "--grid",
+        type=int,
+        default=None,
+        metavar="N",
+        help=f"candidates: a grid with N points per axis (default 11, at most {GRID_RANGE[1]})",
     )
     add_json_option(s)
     s.set_defaults(func=cmd_plan)

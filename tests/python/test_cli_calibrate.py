@@ -59,18 +59,181 @@ def test_calibrate_bad_input(tmp_path):
 
 
 def test_plan_calibration(capsys):
+    """Probe heights are planned on the bed (z = 0) within the print radius, where a probe reaches."""
     assert (
-        cli.main(["plan-calibration", "--machine", "linear_delta", "--kind", "height", "--points", "30", "--grid", "6"])
+        cli.main(
+            ["plan-calibration", "--machine", "linear_delta", "--kind", "height", "--points", "30", "--grid", "11"]
+        )
         == 0
     )
     text = capsys.readouterr().out
     d = pkmsens.LinearDelta()
-    cand = d.with_errors(np.zeros(60)).measure("height", d.inverse_kinematics(d.calibration_grid(6)))
+    g = np.linspace(-115, 115, 11)
+    X, Y = np.meshgrid(g, g, indexing="ij")
+    keep = X**2 + Y**2 <= 115**2 * (1 + 1e-12)
+    bed = np.column_stack([X[keep], Y[keep], np.zeros(keep.sum())])
+    cand = d.with_errors(np.zeros(60)).measure("height", d.inverse_kinematics(bed))
     assert "O1 =" in text and f"base parameters ({d.identifiability(cand).rank})" in text
-    rows = [line for line in text.splitlines() if line.strip()[:1].isdigit()]
+    rows = [line.split() for line in text.splitlines() if line.strip()[:1].isdigit()]
     assert len(rows) == 30
+    pts = np.array([[float(c) for c in r[1:4]] for r in rows])
+    np.testing.assert_allclose(pts[:, 2], 0, atol=1e-9)
+    assert np.all(np.hypot(pts[:, 0], pts[:, 1]) <= 115 + 1e-6)
     with pytest.raises(SystemExit, match="k"):
-        cli.main(["plan-calibration", "--machine", "linear_delta", "--kind", "height", "--points", "3", "--grid", "6"])
+        cli.main(["plan-calibration", "--machine", "linear_delta", "--kind", "height", "--points", "30", "--grid", "6"])
+    assert (
+        cli.main(
+            [
+                "plan-calibration",
+                "--machine",
+                "linear_delta",
+                "--kind",
+                "height",
+                "--points",
+                "25",
+                "--grid",
+                "9",
+                "--print-radius",
+                "80",
+                "--bed-z",
+                "0.5",
+            ]
+        )
+        == 0
+    )
+    rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.strip()[:1].isdigit()]
+    pts = np.array([[float(c) for c in r[1:4]] for r in rows])
+    np.testing.assert_allclose(pts[:, 2], 0.5, atol=1e-9)
+    assert np.all(np.hypot(pts[:, 0], pts[:, 1]) <= 80 + 1e-6)
+
+
+def test_plan_bounds_the_grid():
+    for n in ("2000", "1", "31"):
+        with pytest.raises(SystemExit, match=r"--grid must be in \[2, 30\]"):
+            cli.main(["plan-calibration", "--machine", "linear_delta", "--grid", n])
+    with pytest.raises(SystemExit, match="print-radius"):
+        cli.main(["plan-calibration", "--machine", "linear_delta", "--kind", "height", "--print-radius", "500"])
+
+
+def test_plan_distances_on_a_printed_object_given_data(tmp_path, capsys):
+    from pkmsens import calibration_study as cs
+
+    d = pkmsens.LinearDelta()
+    given = d.with_errors(np.zeros(60)).measure("height", d.inverse_kinematics(cs.probe_points(1)), noise=0.01)
+    path = tmp_path / "given.csv"
+    given.save_csv(path)
+    args = ["plan-calibration", "--machine", "linear_delta", "--kind", "distance", "--points", "6", "--grid", "5"]
+    assert cli.main([*args, "--given", str(path), "--print-radius", "60", "--json"]) == 0
+    plan = json.loads(capsys.readouterr().out)
+    a, b = np.array(plan["points_a_mm" if "points_a_mm" in plan else "points_mm"]), np.array(plan["points_b_mm"])
+    assert a.shape == b.shape == (6, 3)
+    np.testing.assert_allclose(a[:, 2], 5.0, atol=1e-9)
+    assert np.all(np.linalg.norm(a - b, axis=1) >= 15 - 1e-9)
+    # Given the 7 heights, the distances add what heights cannot see: the design beats the
+    # first 6 candidates (checked through the identifiability of the combined data).
+    chosen = pkmsens.Measurements.distances(
+        d.inverse_kinematics(a), d.inverse_kinematics(b), np.linalg.norm(a - b, axis=1), 1.0
+    )
+    assert d.identifiability(given + chosen).rank > d.identifiability(given).rank
+
+
+def _klipper_csv(tmp_path, sigma=0.01, seed=2):
+    from pkmsens import calibration_study as cs
+    from pkmsens import priors
+
+    d = pkmsens.LinearDelta()
+    real = d.with_errors(np.random.default_rng(seed).normal(size=60) * priors.delta_printer().sigma)
+    meas = cs.klipper_measurements(d, real, seed=seed, noise=0.01)
+    meas = pkmsens.Measurements(
+        meas.kind, meas.rho, meas.rho_b, meas.value, np.full(len(meas), sigma), meas.sigma_angle
+    )
+    path = tmp_path / "k.csv"
+    meas.save_csv(path)
+    return d, meas, path
+
+
+def test_calibrate_for_owners(tmp_path, capsys):
+    d, meas, path = _klipper_csv(tmp_path)
+    base = ["calibrate", "--machine", "linear_delta", "--measurements", str(path)]
+    # No prior: the estimates are not identifiable: refused with what to add.
+    assert cli.main(base) == 1
+    err = capsys.readouterr()
+    assert "--prior printer" in err.err and "plan-calibration" in err.err and "drho" not in err.out
+    assert cli.main([*base, "--prior", "printer", "--position-endstop", "296.1"]) == 0
+    text = capsys.readouterr().out
+    from pkmsens import firmware, priors
+
+    fit = d.identify(meas, prior=priors.delta_printer())
+    fw = fit.firmware(current=firmware.FirmwareConfig.nominal(d, position_endstop=296.1))
+    assert f"position_endstop: {fw.config.position_endstops[0]:.4f}" in text
+    assert "M665 L" in text and "M666 X" in text and "tower A leans" in text
+    assert cli.main([*base, "--prior", "printer", "--json", "--sigma-height", "0.02"]) == 0
+    data = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"non-strict JSON {c}"))
+    assert data["converged"] is True and data["warnings"] == []
+    assert data["firmware"]["marlin"].startswith("M665")
+    fit2 = d.identify(
+        pkmsens.Measurements(
+            meas.kind, meas.rho, meas.rho_b, meas.value, np.where(meas.kind == 2, 0.02, 0.01), meas.sigma_angle
+        ),
+        prior=priors.delta_printer(),
+    )
+    assert data["errors"]["drho1"] == pytest.approx(fit2.errors[pkmsens.RAW_PARAMETERS.index("drho1")])
+    # Prior files, auto.
+    f = tmp_path / "p.csv"
+    f.write_text("parameter,sigma\nlength,0.1\nangle,0.1\n")
+    assert cli.main([*base, "--prior", str(f), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["converged"] is True
+    assert cli.main([*base, "--prior", "auto", "--json"]) == 0
+    assert "auto (scale" in json.loads(capsys.readouterr().out)["prior"]
+    # --dims, validated against the machine's dimensions.
+    assert cli.main([*base, "--prior", "printer", "--dims", "L=270", "--dims", "R_a=165", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["dimensions"]["L"] == 270.0
+    for bad, msg in (("Q=3", "unknown dimension 'Q'"), ("L=abc", "not a number"), ("L=-1", "> 0"), ("L", "NAME=VALUE")):
+        with pytest.raises(SystemExit, match=msg):
+            cli.main([*base, "--dims", bad])
+    with pytest.raises(SystemExit, match="not both"):
+        cli.main([*base, "--prior", "printer", "--prior-length-mm", "0.1", "--prior-angle-deg", "0.1"])
+    with pytest.raises(SystemExit, match="prior file"):
+        cli.main([*base, "--prior", str(tmp_path / "nope.toml")])
+    with pytest.raises(SystemExit, match="sigma-height"):
+        cli.main([*base, "--sigma-height", "0"])
+
+
+def test_calibrate_reports_bad_fits_with_a_nonzero_exit(tmp_path, capsys):
+    # Issue 26 H6: poses in degrees: a non-zero exit and strict JSON.
+    m = pkmsens.Orthoglide()
+    good = m.with_errors(np.zeros(60)).measure(
+        "pose", m.inverse_kinematics(m.calibration_grid(3)), noise=0.005, noise_angle=1e-5, seed=1
+    )
+    bad = pkmsens.Measurements.poses(good.rho, good.value[:, :3], np.rad2deg(good.value[:, 3:] + 0.01), 0.005, 1e-5)
+    path = tmp_path / "deg.csv"
+    bad.save_csv(path)
+    assert cli.main(["calibrate", "--machine", "orthoglide", "--measurements", str(path), "--json"]) == 2
+    captured = capsys.readouterr()
+    data = json.loads(captured.out, parse_constant=lambda c: pytest.fail(f"non-strict JSON {c}"))
+    assert data["warnings"] and "units" in data["warnings"][0]
+    assert "warning:" in captured.err
+    # sigma = 1e-300 in the file: refused with what is allowed (no inf in the output).
+    tiny = pkmsens.Measurements(
+        good.kind, good.rho, good.rho_b, good.value, np.full(len(good), 1e-300), good.sigma_angle
+    )
+    tiny.save_csv(path)
+    with pytest.raises(SystemExit, match="sigmas must be in"):
+        cli.main(["calibrate", "--machine", "orthoglide", "--measurements", str(path), "--json"])
+
+
+def test_calibrate_out_existing_file_fails_before_the_fit(tmp_path, monkeypatch):
+    target = tmp_path / "taken"
+    target.write_text("x")
+
+    def boom(*a, **k):
+        raise AssertionError("the fit ran")
+
+    monkeypatch.setattr(pkmsens.Machine, "identify", boom)
+    with pytest.raises(SystemExit, match="exists and is not a folder"):
+        cli.main(
+            ["calibrate", "--machine", "linear_delta", "--measurements", str(tmp_path / "m.csv"), "--out", str(target)]
+        )
 
 
 def test_calibration_study_report(tmp_path, capsys):
