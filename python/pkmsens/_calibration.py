@@ -1236,8 +1236,11 @@ def plain_summary(fit, current=None) -> str:
         lines.append(f"  ... and {len(ident.combinations) - 4} more (fit.identifiability.combinations)")
     if m.name == "linear_delta" and n_un:
         gains = []
+        scale = _scale(m)[:60]
         for text, extra in _candidate_measurements(m):
-            r = m.identifiability(data + extra).rank
+            K = m._jacobian_for(data + extra)[:, :60] * scale
+            sv = np.linalg.svd(_r_factor(K), compute_uv=False)
+            r = int(np.sum(sv > 1e-8 * sv[0])) if sv.size and sv[0] > 0 else 0
             if r > ident.rank:
                 gains.append((r - ident.rank, text))
         if gains:
