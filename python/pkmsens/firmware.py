@@ -660,3 +660,95 @@ def recommend(calibration, method: str | None = None, current=None, **options) -
         )
         out = project(calibration.machine, measurements=data, method="data", current=current, **options)
     return out
+
+
+def bed_error_maps(
+    calibration, reference=None, firmware_fit=None, current=None, z: float = 0.0, radius: float = 80.0, n: int = 41
+) -> dict:
+    """The bed error maps (3-D error, mm) of a printer before calibration (the current
+    configuration), with the firmware values, and with full compensation by the calibrated model
+    (the Klipper module), on an n x n grid clipped to the disc of ``radius`` at height z.
+
+    reference: the true machine (a RealMachine; simulations) the errors are taken against; by
+    default the calibrated machine itself (then the compensated map is zero by construction and the
+    others are the model's prediction). firmware_fit: default calibration.firmware(current=...).
+    Returns {"points": (N, 3), "x", "y" (n,), "mask" (n, n), "before", "firmware", "module":
+    (N, 3) errors, "shape": {name: shape_error dict}}."""
+    from ._real_machine import RealMachine
+
+    cal = calibration.machine
+    ref = cal if reference is None else reference
+    if not isinstance(ref, RealMachine):
+        raise TypeError("reference must be a RealMachine (the true machine) or None")
+    machine = cal.nominal
+    _check_delta(machine)
+    n = v.integer(n, "n", minimum=3)
+    radius = v.positive(radius, "radius")
+    fw = calibration.firmware(current=current) if firmware_fit is None else firmware_fit
+    cur = _current(machine, current if current is not None else fw.current)
+    g = np.linspace(-radius, radius, n)
+    X, Y = np.meshgrid(g, g, indexing="ij")
+    mask = X**2 + Y**2 <= radius**2 * (1 + 1e-12)
+    pts = np.column_stack([X[mask], Y[mask], np.full(mask.sum(), float(z))])
+    maps = {
+        "before": position_error_map(ref, cur.believed_machine(machine), pts),
+        "firmware": position_error_map(ref, fw.machine, pts),
+        "module": position_error_map(ref, cal, pts),
+    }
+    out = {"points": pts, "x": g, "y": g, "mask": mask, "z": float(z)}
+    out.update(maps)
+    out["shape"] = {k: shape_error(pts, e) for k, e in maps.items()}
+    return out
+
+
+def plot_bed_error_maps(maps: dict, path=None, component: str = "z"):
+    """Three panels (before, firmware values, full compensation) of a bed_error_maps result:
+    the z error (component "z") or the 3-D error norm ("norm"), in mm, on one colour scale.
+    Writes a PNG to path when given; returns the matplotlib figure."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    v.choice(component, "component", ("z", "norm"))
+    mask = maps["mask"]
+    titles = {"before": "before (current config)", "firmware": "firmware values", "module": "full compensation"}
+    grids = {}
+    for k in titles:
+        e = maps[k]
+        val = e[:, 2] if component == "z" else np.linalg.norm(e, axis=1)
+        grid = np.full(mask.shape, np.nan)
+        grid[mask] = val
+        grids[k] = grid
+    lim = max(float(np.nanmax(np.abs(g))) for g in grids.values()) or 1e-6
+    fig, axes = plt.subplots(1, 3, figsize=(12, 4), constrained_layout=True)
+    extent = (maps["x"][0], maps["x"][-1], maps["y"][0], maps["y"][-1])
+    for ax, (k, title) in zip(axes, titles.items()):
+        im = ax.imshow(
+            grids[k].T,
+            origin="lower",
+            extent=extent,
+            cmap="RdBu_r" if component == "z" else "viridis",
+            vmin=-lim if component == "z" else 0.0,
+            vmax=lim,
+        )
+        s = maps["shape"][k]["shape_rms"]
+        ax.set_title(f"{title}\nshape RMS {s:.3f} mm")
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+    fig.colorbar(im, ax=axes, label=("z error" if component == "z" else "3-D error") + f" (mm) at z = {maps['z']:g} mm")
+    if path is not None:
+        import os
+        import tempfile
+
+        folder = os.path.dirname(os.path.abspath(os.fspath(path)))
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".png")
+        os.close(fd)
+        try:
+            fig.savefig(tmp, dpi=110)
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+    return fig

@@ -344,3 +344,26 @@ def test_poses_in_degrees_are_flagged():
     with pytest.warns(CalibrationWarning, match="units"):
         fit = m.identify(bad)
     assert fit.warnings
+
+
+def test_bed_error_maps_and_plot(delta, tmp_path):
+    tol, real, meas = _leaning_printer(delta, 21)
+    fit = delta.identify(meas, prior=tol)
+    maps = firmware.bed_error_maps(fit, reference=real, n=15)
+    pts = maps["points"]
+    assert np.all(np.hypot(pts[:, 0], pts[:, 1]) <= 80 + 1e-9) and len(pts) == maps["mask"].sum()
+    # the maps are real.FK(model.IK(p)) - p for the three controllers (independent recomputation)
+    np.testing.assert_allclose(maps["before"], real.forward_kinematics(delta.inverse_kinematics(pts)) - pts, atol=1e-9)
+    fw = fit.firmware()
+    np.testing.assert_allclose(
+        maps["firmware"], real.forward_kinematics(fw.machine.inverse_kinematics(pts)) - pts, atol=1e-9
+    )
+    sh = {k: maps["shape"][k]["shape_rms"] for k in ("before", "firmware", "module")}
+    assert sh["module"] < sh["firmware"] < sh["before"]
+    own = firmware.bed_error_maps(fit, n=9)
+    assert own["shape"]["module"]["absolute_rms"] < 1e-8  # the model against itself
+    fig = firmware.plot_bed_error_maps(maps, tmp_path / "bed.png")
+    assert (tmp_path / "bed.png").stat().st_size > 1000 and len(fig.axes) == 4
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
