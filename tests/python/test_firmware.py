@@ -367,3 +367,38 @@ def test_bed_error_maps_and_plot(delta, tmp_path):
     import matplotlib.pyplot as plt
 
     plt.close(fig)
+
+
+def test_klipper_weighted_fit_minimises_delta_analyze_objective(delta):
+    """firmware.fit(n=9, weights='klipper') is the minimum of Klipper's DELTA_ANALYZE error
+    function as its documentation describes it: z_weight * sum of squared height errors + sum of
+    squared distance errors, z_weight = len(distances) / (0.5 * len(heights)), over radius,
+    angle_a, angle_b, the three endstops and the three arm lengths, positions from stable
+    positions by trilateration (this file's copy)."""
+    tol, real, meas = _leaning_printer(delta, 31)
+    cur = firmware.FirmwareConfig.nominal(delta)
+    A = np.array(cur.endstop_heights)
+    h = meas.of_kind("height")
+    d = meas.of_kind("distance")
+    sh = (A - h.rho) / STEP
+    sa, sb = (A - d.rho) / STEP, (A - d.rho_b) / STEP
+    zw = len(d) / (0.5 * len(h))
+
+    def objective(p):
+        cfg = firmware.FirmwareConfig(p[0], (p[1], p[2], 90.0), tuple(p[6:9]), tuple(p[3:6]))
+        z = np.array([position_from_stable(cfg, s)[2] for s in sh])
+        dd = np.array(
+            [np.linalg.norm(position_from_stable(cfg, x) - position_from_stable(cfg, y)) for x, y in zip(sa, sb)]
+        )
+        return zw * np.sum((z - h.value[:, 0]) ** 2) + np.sum((dd - d.value[:, 0]) ** 2)
+
+    fw = firmware.fit(delta, meas, n=9, weights="klipper").config
+    p = np.array([fw.delta_radius, fw.angles[0], fw.angles[1], *fw.position_endstops, *fw.arm_lengths])
+    f0 = objective(p)
+    start = np.array([cur.delta_radius, 210.0, 330.0, *cur.position_endstops, *cur.arm_lengths])
+    assert f0 < 0.01 * objective(start)
+    for k in range(9):
+        for step in (1e-3, -1e-3):
+            q = p.copy()
+            q[k] += step
+            assert objective(q) >= f0 * (1 - 1e-9)
