@@ -1235,16 +1235,45 @@ def plain_summary(fit, current=None) -> str:
     if len(ident.combinations) > 4:
         lines.append(f"  ... and {len(ident.combinations) - 4} more (fit.identifiability.combinations)")
     if m.name == "linear_delta" and n_un:
-        gains = []
+        gains, leans = [], []
         scale = _scale(m)[:60]
+        lean_idx = [idx[f"dthA{a}{i}"] for a in "yz" for i in (1, 2, 3)]
+        sig = _prior_sigma(fit.prior) if fit.prior is not None else None
+
+        def lean_std(meas):
+            # Linearised posterior std of the six lean parameters (deg, RMS) with the prior.
+            K = m._jacobian_for(meas, errors=e)[:, :60]
+            keep = sig > 0
+            H = K[:, keep].T @ K[:, keep] + np.diag(1.0 / sig[keep] ** 2)
+            C = np.linalg.inv(H)
+            pos = {j: k for k, j in enumerate(np.flatnonzero(keep))}
+            return math.degrees(math.sqrt(np.mean([C[pos[j], pos[j]] for j in lean_idx if j in pos])))
+
+        base_lean = lean_std(data) if sig is not None else None
         for text, extra in _candidate_measurements(m):
+            kind = extra.kinds[0]
+            own = data.sigma[data.kind == extra.kind[0]]
+            s_k = float(np.median(own)) if len(own) else (0.01 if kind == "height" else 0.03)
+            extra = Measurements(
+                extra.kind, extra.rho, extra.rho_b, extra.value, np.full(len(extra), s_k), extra.sigma_angle
+            )
             K = m._jacobian_for(data + extra)[:, :60] * scale
             sv = np.linalg.svd(_r_factor(K), compute_uv=False)
             r = int(np.sum(sv > 1e-8 * sv[0])) if sv.size and sv[0] > 0 else 0
             if r > ident.rank:
                 gains.append((r - ident.rank, text))
+            if base_lean is not None:
+                leans.append((lean_std(data + extra), text, s_k))
         if gains:
             gains.sort(key=lambda g: -g[0])
             lines.append("Measurements that would identify more:")
             lines.extend(f"  add {text}: {g} more direction{'s' if g > 1 else ''}" for g, text in gains)
+        if leans:
+            leans.sort()
+            best, text, s_k = leans[0]
+            lines.append(
+                f"The tower leans are known to ± {base_lean:.3f}° (RMS of their std); {text} "
+                f"(sigma {s_k:g} mm) would bring that to ± {best:.3f}°"
+                + (" — the leans set how straight a tall print comes out" if best < 0.8 * base_lean else "")
+            )
     return "\n".join(lines)

@@ -40,6 +40,7 @@ import numpy as np
 
 from . import _core
 from . import _validate as v
+from ._calibration import CalibrationWarning  # noqa: F401  (re-exported: pkmsens.firmware.CalibrationWarning)
 
 PARAMETERS = (
     "delta_radius",

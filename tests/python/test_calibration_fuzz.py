@@ -98,5 +98,44 @@ def test_identify_arguments(prior, parameters, nuisance):
     api(OG.identify, meas, prior=prior, parameters=parameters, nuisance=nuisance)
 
 
+SMALL = settings(max_examples=80, deadline=None, suppress_health_check=list(HealthCheck))
+LABELS = st.one_of(st.sampled_from(["drho1", "dthAy", "length", "angle", "dL1", "x", ""]), st.text(max_size=5))
+
+
+@SMALL
+@given(entries=st.one_of(values, st.dictionaries(LABELS, values, max_size=4)))
+def test_prior_from_sigmas(entries):
+    from pkmsens import priors
+
+    out = api(priors.from_sigmas, entries)
+    if out is not None:
+        assert np.all(np.isfinite(out.sigma)) and np.all(out.sigma >= 0)
+
+
+@SMALL
+@given(text=st.text(max_size=120), ext=st.sampled_from([".toml", ".csv", ".txt"]))
+def test_prior_files(tmp_path_factory, text, ext):
+    from pkmsens import priors
+
+    path = tmp_path_factory.mktemp("prior") / f"p{ext}"
+    path.write_text(text, encoding="utf-8")
+    out = api(priors.load, path)
+    if out is not None:
+        assert np.all(np.isfinite(out.sigma))
+
+
+@SMALL
+@given(radius=values, angles=values, arms=values, endstops=values)
+def test_firmware_config(radius, angles, arms, endstops):
+    from pkmsens import firmware
+
+    cfg = api(firmware.FirmwareConfig, radius, angles, arms, endstops)
+    if cfg is not None:
+        api(cfg.klipper_config)
+        api(cfg.marlin)
+        api(cfg.reprap)
+        api(cfg.carriage_heights, [[0.0, 0.0, 0.0]])
+
+
 def test_zz_call_count():
     assert CALLS >= 1000, CALLS

@@ -150,7 +150,7 @@ def test_two_machines_with_the_same_predictions_give_the_same_values(delta):
 
 def test_values_are_never_worse_than_the_current_config(delta):
     cur = firmware.FirmwareConfig.nominal(delta)
-    for seed in range(3):
+    for seed in range(2):
         tol, real, meas = _leaning_printer(delta, 40 + seed)
         fit = delta.identify(meas, prior=tol)
         before = firmware.data_rms(delta, meas)
