@@ -642,7 +642,6 @@ def recommend(calibration, method: str | None = None, current=None, **options) -
     configuration on the measured data: if they would be (weighted RMS of the residuals), the
     firmware fit of the data (which starts from the current configuration and only descends) is
     returned instead, with a warning."""
-    from ._calibration import CalibrationWarning
 
     method = DEFAULT_METHOD if method is None else method
     data = calibration.measurements
