@@ -287,6 +287,7 @@ def cmd_calibrate(args) -> int:
                 "current": fw.current.klipper(),
             },
             "firmware_residual_rms_mm": fw.residual_rms if fw is not None else None,
+            "firmware_residual_shape_rms_mm": fw.residual_shape_rms if fw is not None else None,
         }
         print_json(out)
     else:
@@ -318,8 +319,9 @@ def cmd_calibrate(args) -> int:
             print("Marlin (then M500):\n" + fw.marlin())
             print("RepRapFirmware (config.g):\n" + fw.reprap())
             print(
-                f"residual error the firmware cannot represent (bed, z = 0 and 60 mm): RMS {fw.residual_rms:.4f} mm, "
-                f"max {fw.residual_max:.4f} mm"
+                f"error the firmware cannot represent (bed, z = 0 and 60 mm, against the calibrated model): shape RMS "
+                f"{fw.residual_shape_rms:.4f} mm (without the translation and rotation about z a print cannot see); "
+                f"absolute RMS {fw.residual_rms:.4f} mm, max {fw.residual_max:.4f} mm"
             )
     for w in fit_warnings:
         print(f"warning: {w}", file=sys.stderr)

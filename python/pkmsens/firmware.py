@@ -311,7 +311,9 @@ class FirmwareFit:
     firmware's compensation of the reference machine (None if no reference); residual_map:
     (points (N, 3), errors (N, 3)); iterations; rms (of the weighted fit residuals); config: the
     absolute values (FirmwareConfig: klipper_config(), marlin(), reprap()); current: the
-    configuration the measurements were taken with; method; converged."""
+    configuration the measurements were taken with; method; converged; residual_shape_rms: the
+    residual's shape error (shape_error: without the translation and rotation about z a print
+    cannot see)."""
 
     values: dict
     klipper: dict
@@ -326,6 +328,7 @@ class FirmwareFit:
     current: FirmwareConfig | None = None
     method: str = "workspace"
     converged: bool = True
+    residual_shape_rms: float | None = None
 
     def klipper_config(self) -> str:
         """The parameters as Klipper config lines (absolute values to paste)."""
@@ -399,12 +402,13 @@ def _finish(
     x = model.full(q)
     cur = _current(machine, current)
     fw_machine = machine.with_errors(model.errors(q))
-    res_rms = res_max = res_map = None
+    res_rms = res_max = res_map = res_shape = None
     if reference is not None:
         pts = bed_points(machine, heights, n)
         err = position_error_map(reference, fw_machine, pts)
         d = np.linalg.norm(err, axis=1)
         res_rms, res_max, res_map = float(np.sqrt(np.mean(d**2))), float(d.max()), (pts, err)
+        res_shape = shape_error(pts, err)["shape_rms"]
     return FirmwareFit(
         values=dict(zip(PARAMETERS, map(float, x))),
         klipper=_klipper(machine, x, cur),
@@ -419,6 +423,7 @@ def _finish(
         current=cur,
         method=method,
         converged=bool(converged),
+        residual_shape_rms=res_shape,
     )
 
 
