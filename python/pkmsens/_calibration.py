@@ -384,7 +384,9 @@ class CalibrationFit:
     their RMS (in units of sigma); chi2, dof; iterations; history: (cost, step norm) per
     iteration (quadratic convergence shows in it); base_parameters: the parameters estimated
     without a prior; prior: the Tolerances used or None; identifiability (at the solution);
-    machine: the calibrated machine (``nominal.with_errors(errors)``)."""
+    machine: the calibrated machine (``nominal.with_errors(errors)``); evidence (with a prior: the
+    Laplace approximation of log p(measurements)); prior_scale, evidence_scan (prior="auto");
+    warnings (the checks' sentences); base_errors (what the estimate started from, or None)."""
 
     errors: np.ndarray
     std: np.ndarray
@@ -410,6 +412,7 @@ class CalibrationFit:
     prior_scale: float | None = None
     evidence_scan: dict | None = None
     warnings: tuple = ()
+    base_errors: np.ndarray | None = None
 
     def firmware(self, method: str | None = None, current=None, **options: Any) -> Any:
         """Linear Delta only: the firmware values to paste (absolute, Klipper names and units, with
@@ -575,7 +578,8 @@ def check_fit(machine, fit, warn: bool = True) -> tuple:
     if fit.prior is not None:
         sig = _prior_sigma(fit.prior)
         with np.errstate(divide="ignore", invalid="ignore"):
-            z = np.where(sig > 0, np.abs(fit.errors) / sig, 0.0)
+            dev = fit.errors if fit.base_errors is None else fit.errors - fit.base_errors
+            z = np.where(sig > 0, np.abs(dev) / sig, 0.0)
         k = int(np.argmax(z))
         if z[k] > CHECK_PRIOR_SIGMAS:
             problems.append(
@@ -894,6 +898,7 @@ class CalibrationMixin:
         max_iterations: int = 50,
         rtol: float = 1e-8,
         check: bool = True,
+        base_errors=None,
     ) -> CalibrationFit:
         """Estimate the raw errors of the real machine from its measurements.
 
@@ -907,7 +912,10 @@ class CalibrationMixin:
         factor of AUTO_SCALES with the largest evidence (``fit.prior_scale``, ``fit.evidence_scan``).
         With a prior, ``fit.evidence`` is the Laplace approximation of the log marginal likelihood.
         check: warn (CalibrationWarning, naming the likely cause) when the fit did not converge, its
-        chi-square per degree of freedom is far above 1 or estimates are many prior sigmas out."""
+        chi-square per degree of freedom is far above 1 or estimates are many prior sigmas out.
+        base_errors (60,): raw errors the estimate starts from and the prior is centred on (e.g.
+        a delta printer's current firmware configuration, ``FirmwareConfig.values`` through
+        ``FirmwareModel.errors``); ``fit.errors`` are then base_errors + the estimated change."""
         if isinstance(prior, str):
             if prior != "auto":
                 raise ValueError(f"prior must be None, a pkmsens.Tolerances or 'auto', got {prior!r}")
@@ -917,7 +925,14 @@ class CalibrationMixin:
             fits = {}
             for c in AUTO_SCALES:
                 fits[c] = self.identify(
-                    measurements, priors.scaled(base, c), parameters, nuisance, max_iterations, rtol, check=False
+                    measurements,
+                    priors.scaled(base, c),
+                    parameters,
+                    nuisance,
+                    max_iterations,
+                    rtol,
+                    check=False,
+                    base_errors=base_errors,
                 )
             scan = {c: f.evidence for c, f in fits.items()}
             best = max(scan, key=lambda c: scan[c])
@@ -933,7 +948,11 @@ class CalibrationMixin:
         params = _parameter_indices(parameters)
         ncols = _nuisance_indices(nuisance, data)
         scale = _scale(self)
-        r0, K0 = self._jacobian_for(data, with_residuals=True)
+        e0 = None if base_errors is None else v.vector(base_errors, "base_errors", 60)
+        if e0 is None:
+            r0, K0 = self._jacobian_for(data, with_residuals=True)
+        else:
+            r0, K0 = self._jacobian_for(data, errors=e0, with_residuals=True)
         cols = np.concatenate([params, ncols]).astype(int)
         ident0 = _identifiability(K0, cols, scale, rtol)
         labels = _labels()
@@ -975,9 +994,18 @@ class CalibrationMixin:
                 ),
             )
         q, nu, r, J, history, converged, it = solve(
-            self, data, model, ncols, np.zeros(len(q_idx)), prior_sigma, scale[q_idx], max_iterations, first=first
+            self,
+            data,
+            model,
+            ncols,
+            np.zeros(len(q_idx)),
+            prior_sigma,
+            scale[q_idx],
+            max_iterations,
+            base_errors=e0,
+            first=first,
         )
-        e = model.errors(q)
+        e = model.errors(q) if e0 is None else e0 + model.errors(q)
         try:
             Rj = _r_factor(J)
             Rinv = np.linalg.inv(Rj)
@@ -1017,6 +1045,7 @@ class CalibrationMixin:
             _q=q,
             _model=model,
             evidence=evidence,
+            base_errors=e0,
         )
         if check:
             out.warnings = check_fit(self, out)

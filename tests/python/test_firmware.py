@@ -402,3 +402,38 @@ def test_klipper_weighted_fit_minimises_delta_analyze_objective(delta):
             q = p.copy()
             q[k] += step
             assert objective(q) >= f0 * (1 - 1e-9)
+
+
+def test_identify_from_a_changed_configuration(delta):
+    """A printer whose configuration was changed by an earlier calibration (angles, per-tower arm
+    lengths): its data are commanded through that configuration; identify(base_errors=the
+    configuration) centres the prior there, and the firmware values stay absolute."""
+    cfg = firmware.FirmwareConfig(134.7, (210.4, 329.7, 90.0), (269.5, 268.7, 269.2), (295.3, 296.1, 295.8))
+    tol = priors.delta_printer()
+    base = firmware.FirmwareModel(delta).errors(cfg.values(delta))
+    real = delta.with_errors(base + np.random.default_rng(8).normal(size=60) * tol.sigma)
+    believed = cfg.believed_machine(delta)
+    np.testing.assert_allclose(
+        believed.inverse_kinematics([[10.0, 5.0, 3.0]])[0], cfg.carriage_heights([[10, 5, 3]])[0]
+    )
+    meas = real.measure("height", believed.inverse_kinematics(cs.probe_points(3)), noise=0.01, seed=1)
+    a, b = cs.calibration_object()
+    meas = meas + real.measure(
+        "distance", believed.inverse_kinematics(a), rho_b=believed.inverse_kinematics(b), noise=0.01, seed=2
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        fit = delta.identify(meas, prior=tol, base_errors=base)
+    np.testing.assert_array_equal(fit.base_errors, base)
+    fw = fit.firmware(current=cfg)
+    assert firmware.data_rms(fw.machine, meas) <= firmware.data_rms(believed, meas)
+    pts = firmware.bed_points(delta, (0.0, 60.0), 7, radius=80.0)
+    before = firmware.shape_error(pts, firmware.position_error_map(real, believed, pts))["shape_rms"]
+    after = firmware.shape_error(pts, firmware.position_error_map(real, fw.machine, pts))["shape_rms"]
+    full = firmware.shape_error(pts, firmware.position_error_map(real, fit.machine, pts))["shape_rms"]
+    assert full < after < before
+    # the pasted values, through the Klipper copy, reproduce the firmware machine
+    steps = stable_position(fw.config, np.array([15.0, -25.0, 10.0]))
+    np.testing.assert_allclose(
+        fw.machine.forward_kinematics(np.array(cfg.endstop_heights) - steps * STEP), [15.0, -25.0, 10.0], atol=1e-6
+    )
