@@ -190,6 +190,17 @@ def _unidentified(m, fit) -> list:
     return [(lab, sd) for lab, sd in out if sd > 0 or not np.isfinite(sd)]
 
 
+def _base_errors(problem):
+    """The current firmware configuration as raw errors of the machine (linear Delta), or None when
+    it is the machine's nominal geometry (then identify runs exactly as without it)."""
+    if problem.current is None or problem.machine.name != "linear_delta":
+        return None
+    from . import firmware
+
+    e = firmware.FirmwareModel(problem.machine).errors(problem.current.values(problem.machine))
+    return e if np.any(e) else None
+
+
 def _fmt(label, x):
     return f"{np.rad2deg(x):.4g} deg" if label.startswith("dth") else f"{x:.4g} mm"
 
@@ -224,7 +235,7 @@ def cmd_calibrate(args) -> int:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", CalibrationWarning)  # reported below, with the exit code
-            fit = m.identify(data, prior=prior, nuisance=nuisance or None)
+            fit = m.identify(data, prior=prior, nuisance=nuisance or None, base_errors=_base_errors(problem))
     except ValueError as exc:
         raise SystemExit(f"error: {exc}") from None
     ident = fit.identifiability
