@@ -338,6 +338,16 @@ def cmd_calibrate(args) -> int:
         print(f"warning: {w}", file=sys.stderr)
     if not fit.converged:
         print("error: the fit did not converge: its estimates and firmware values are not to be used", file=sys.stderr)
+    write_outputs(args, problem, fit, fw, fit_warnings)
+    return status if fit.converged else 2
+
+
+def write_outputs(args, problem, fit, fw, fit_warnings) -> None:
+    """The files ``calibrate`` writes after a fit (--out DIR: calibration.json and errors.csv,
+    atomically). The place for more writers (the lead's --write-klipper DIR)."""
+    from . import RAW_PARAMETERS
+
+    m, ident = problem.machine, fit.identifiability
     if args.out:
         os.makedirs(args.out, exist_ok=True)
         out = {
@@ -365,13 +375,13 @@ def cmd_calibrate(args) -> int:
         _write_atomic(os.path.join(args.out, "errors.csv"), header + ",".join(f"{x:.18e}" for x in fit.errors) + "\n")
         if not args.json:
             print(f"\nwrote {os.path.join(args.out, 'calibration.json')} and errors.csv")
-    return status if fit.converged else 2
 
 
 def _plan_candidates(m, args):
     """Candidate measurements of plan-calibration: for the linear Delta, probe heights on the bed
     plane (z = --bed-z) within --print-radius, or the distances of a printable object (pairs of
-    points on a hexagonal grid at --object-z); otherwise the workspace grid."""
+    points of a grid on the disc at --object-z, at least a quarter of the radius apart); otherwise the
+    workspace grid."""
     from .measurements import Measurements
 
     n = args.grid if args.grid is not None else 11
