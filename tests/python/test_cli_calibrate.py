@@ -167,27 +167,21 @@ def test_calibrate_for_owners(tmp_path, capsys):
     fw = fit.firmware(current=firmware.FirmwareConfig.nominal(d, position_endstop=296.1))
     assert f"position_endstop: {fw.config.position_endstops[0]:.4f}" in text
     assert "M665 L" in text and "M666 X" in text and "tower A leans" in text
-    assert cli.main([*base, "--prior", "printer", "--json", "--sigma-height", "0.02"]) == 0
-    data = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"non-strict JSON {c}"))
-    assert data["converged"] is True and data["warnings"] == []
-    assert data["firmware"]["marlin"].startswith("M665")
-    fit2 = d.identify(
-        pkmsens.Measurements(
-            meas.kind, meas.rho, meas.rho_b, meas.value, np.where(meas.kind == 2, 0.02, 0.01), meas.sigma_angle
-        ),
-        prior=priors.delta_printer(),
-    )
-    assert data["errors"]["drho1"] == pytest.approx(fit2.errors[pkmsens.RAW_PARAMETERS.index("drho1")])
-    # Prior files, auto.
+    # A prior file, a height sigma and dimensions, in one JSON run checked against the library.
     f = tmp_path / "p.csv"
-    f.write_text("parameter,sigma\nlength,0.1\nangle,0.1\n")
-    assert cli.main([*base, "--prior", str(f), "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["converged"] is True
+    f.write_text("parameter,sigma\nlength,0.1\nangle,0.1\ndrho,0.3\n")
+    args = [*base, "--prior", str(f), "--sigma-height", "0.02", "--dims", "L=270", "--dims", "R_a=165", "--json"]
+    assert cli.main(args) == 0
+    data = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(f"non-strict JSON {c}"))
+    assert data["converged"] is True and data["warnings"] == [] and data["dimensions"]["L"] == 270.0
+    assert data["firmware"]["marlin"].startswith("M665")
+    sig = np.where(meas.kind == 2, 0.02, 0.01)
+    ref = pkmsens.LinearDelta(L=270, R_a=165).identify(
+        pkmsens.Measurements(meas.kind, meas.rho, meas.rho_b, meas.value, sig, meas.sigma_angle), prior=priors.load(f)
+    )
+    assert data["errors"]["drho1"] == pytest.approx(ref.errors[pkmsens.RAW_PARAMETERS.index("drho1")])
     assert cli.main([*base, "--prior", "auto", "--json"]) == 0
     assert "auto (scale" in json.loads(capsys.readouterr().out)["prior"]
-    # --dims, validated against the machine's dimensions.
-    assert cli.main([*base, "--prior", "printer", "--dims", "L=270", "--dims", "R_a=165", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["dimensions"]["L"] == 270.0
     for bad, msg in (("Q=3", "unknown dimension 'Q'"), ("L=abc", "not a number"), ("L=-1", "> 0"), ("L", "NAME=VALUE")):
         with pytest.raises(SystemExit, match=msg):
             cli.main([*base, "--dims", bad])
