@@ -546,15 +546,24 @@ def _likely_causes(machine, fit) -> list:
                 f"tower leans up to {math.degrees(max(leans)):.1f} deg: a scale error of the joint coordinates "
                 "(step distance: rotation_distance / (full_steps_per_rotation * microsteps)) or of the units"
             )
-        causes.append(
+        dev = e if fit.base_errors is None else e - fit.base_errors
+        rods = float(np.mean([dev[_core.RAW_PARAMETERS.index(f"dL{j}{i}")] for j in (1, 2) for i in (1, 2, 3)]))
+        radius = float(np.mean([dev[_core.RAW_PARAMETERS.index(f"day{i}")] for i in (1, 2, 3)]))
+        order = (
             "tower order: Klipper's stepper_a, stepper_b, stepper_c are legs 1, 2, 3 at 210, 330 and 90 deg; data "
             "sets taken with different tower orders (e.g. SAVE_CONFIG heights against bed_mesh points) disagree in "
             "a pattern that changes sign between mirror-image probe points"
         )
-        causes.append(
-            "wrong dimensions (--dims L=, R_a=, r_e=): the machine must be the configuration the data were taken "
-            "with (delta_radius = R_a - r_e, arm_length = L)"
+        dims = (
+            f"wrong dimensions (--dims L=, R_a=, r_e=): the data say the rods are {rods:+.2f} mm and the delta radius "
+            f"{radius:+.2f} mm off; the machine must be the configuration the data were taken with "
+            "(delta_radius = R_a - r_e, arm_length = L)"
         )
+        dof = max(fit.dof, 1)
+        fits_well = fit.converged and fit.chi2 / dof <= 1 + max(CHECK_CHI2 - 1, 8 * math.sqrt(2 / dof))
+        # Data the model explains with implausible estimates point at the dimensions; data it cannot
+        # explain (and no conversion above explains) at data sets that disagree.
+        causes.extend([dims, order] if fits_well or max(abs(rods), abs(radius)) > 1.0 else [order, dims])
     else:
         causes.append("units (mm and rad expected; poses in degrees?) or the wrong machine dimensions")
     causes.append("measurement sigmas too small for the instrument (--sigma-height, --sigma-distance)")

@@ -437,3 +437,18 @@ def test_identify_from_a_changed_configuration(delta):
     np.testing.assert_allclose(
         fw.machine.forward_kinematics(np.array(cfg.endstop_heights) - steps * STEP), [15.0, -25.0, 10.0], atol=1e-6
     )
+
+
+def test_wrong_dimensions_are_named(delta):
+    """Data of a printer with 3 mm longer rods fitted with the default dimensions: the estimates
+    lie far outside the prior and the first cause named is the dimensions, with the rod offset."""
+    tol = priors.delta_printer()
+    e = np.random.default_rng(6).normal(size=60) * tol.sigma
+    for label in ("dL1", "dL2"):
+        for i in (1, 2, 3):
+            e[pkmsens.RAW_PARAMETERS.index(f"{label}{i}")] += 3.0
+    meas = cs.klipper_measurements(delta, delta.with_errors(e), seed=4)
+    cause, msg = _first_cause(delta, meas, tol)
+    assert cause.startswith("wrong dimensions") and "prior sigmas" in msg
+    rods = float(cause.split("rods are ")[1].split(" mm")[0])
+    assert rods > 0.5  # the MAP shrinks it (rods and radius act partly as one), but it points there
