@@ -18,6 +18,7 @@ Commands:
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import os
 import sys
@@ -221,16 +222,62 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+_OUTPUT_ERRNOS = {errno.ENOSPC, errno.EIO, errno.EBADF, errno.EDQUOT, errno.EFBIG, errno.EINVAL}
+
+
+def _silence_stdout() -> None:
+    """Point file descriptor 1 at /dev/null, so that Python's own flush at exit cannot fail
+    again (the recipe of the Python docs on SIGPIPE)."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):
+        return  # not a real file (a test's capture): nothing is flushed at exit
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, fd)
+    os.close(devnull)
+
+
+def _stdout_usable() -> bool:
+    if sys.stdout is None:
+        return False
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):
+        return True  # a file-like object (a test's capture)
+    try:
+        os.fstat(fd)
+    except OSError:
+        return False
+    return True
+
+
 def main(argv=None) -> int:
+    """Run one command; returns the exit status (0, 1 with an ``error: ...`` line on stderr,
+    2 for a usage error). Standard output closed (``>&-``) or unwritable (``/dev/full``) is an
+    error line and status 1; a reader that went away (``| head``) ends the command quietly."""
+    if not _stdout_usable():
+        if sys.stderr is not None:
+            print("error: standard output is closed; nothing was done", file=sys.stderr)
+        return 1
     try:
         args = build_parser().parse_args(argv)
         status = args.func(args)
         sys.stdout.flush()
     except BrokenPipeError:
         # The reader went away (pkmsens ... | head): no traceback, and no second error when
-        # Python flushes stdout at exit (the recipe of the Python docs on SIGPIPE).
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
+        # Python flushes stdout at exit.
+        _silence_stdout()
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except OSError as exc:
+        if exc.filename is None and exc.errno in _OUTPUT_ERRNOS:  # a write to stdout failed
+            _silence_stdout()
+            print(f"error: cannot write to standard output: {exc.strerror or exc}", file=sys.stderr)
+            return 1
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 1
     return status
 

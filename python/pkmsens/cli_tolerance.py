@@ -8,7 +8,9 @@ import json
 import math
 import pathlib
 import re
+import sys
 import textwrap
+import warnings
 
 import numpy as np
 
@@ -88,6 +90,11 @@ def register(sub) -> None:
     s.add_argument("--cost", default=None, metavar="FILE", help="cost model file (JSON or TOML)")
     s.add_argument("--grid", type=int, default=11, help="grid points per axis of the workspace (default 11)")
     s.add_argument("--out", default="design", help="output folder (default: design)")
+    s.add_argument(
+        "--force",
+        action="store_true",
+        help="move an existing --out that pkmsens did not write aside (to OUT.old-TIMESTAMP) instead of refusing",
+    )
     s.add_argument("--quick", action="store_true", help="coarse grids and few samples (for tests)")
     s.set_defaults(func=cmd_design_report)
 
@@ -158,28 +165,53 @@ def parse_probability(text: str):
     return p
 
 
+COST_FILE_LIMIT = 1 << 20  # bytes: a cost file is a few lines
+
+
 def load_cost(path: str | None):
+    """The --cost file (JSON, or TOML by its .toml suffix): a regular file of at most
+    COST_FILE_LIMIT bytes, read without blocking (pkmsens._files.read_text)."""
     if path is None:
         return "reciprocal"
+    from ._files import read_text
+
     p = pathlib.Path(path)
     try:
-        raw = p.read_bytes()
+        text = read_text(path, limit=COST_FILE_LIMIT, what="--cost")
     except OSError as exc:
-        raise SystemExit(f"error: --cost: cannot read {path}: {exc.strerror}") from None
+        raise SystemExit(f"error: --cost: cannot read {path}: {exc.strerror or exc}") from None
+    except (ValueError, TypeError) as exc:
+        raise SystemExit(f"error: {exc}") from None
     try:
         if p.suffix.lower() == ".toml":
             import tomllib
 
-            data = tomllib.loads(raw.decode("utf-8"))
+            data = tomllib.loads(text)
         else:
-            data = json.loads(raw.decode("utf-8"))
-    except (ValueError, UnicodeDecodeError) as exc:
+            data = json.loads(text)
+    except (ValueError, RecursionError) as exc:
         raise SystemExit(
             f"error: --cost: {path} is not valid {'TOML' if p.suffix.lower() == '.toml' else 'JSON'}: {exc}"
         ) from None
     if not isinstance(data, dict):
         raise SystemExit(f"error: --cost: {path} must hold a table/object of cost settings")
     return data
+
+
+# Ranges of the numbers of these commands (degrees on the command line, always labelled).
+MAX_POSITION_MM = 1000.0  # an accuracy requirement or threshold of |dp| beyond 1 m is no requirement
+MAX_ANGLE_DEG = 180.0
+
+
+def _number(value, option: str, unit: str, hi: float, zero_ok: bool = False):
+    """A finite number of an option in (0, hi] (or [0, hi]); None passes."""
+    if value is None:
+        return None
+    lo_ok = value >= 0 if zero_ok else value > 0
+    if not (math.isfinite(value) and lo_ok and value <= hi):
+        lo = "[0" if zero_ok else "(0"
+        raise SystemExit(f"error: {option} must be a finite number in {lo}, {hi:g}] {unit}, got {value:g}")
+    return value
 
 
 def _json_option(parser) -> None:
@@ -206,23 +238,57 @@ def _run(fn):
 
 
 # ---- commands -----------------------------------------------------------------------------------------
+def _angle_warnings(caught, angle_deg: float) -> None:
+    """The library's warnings, worded for the command line: a large angle tolerance speaks of
+    --angle-deg (degrees), not of radians."""
+    said = False
+    for w in caught:
+        text = str(w.message)
+        if "angles are in radians" in text:
+            if not said:
+                print(
+                    f"warning: --angle-deg {angle_deg:g} deg is an unusually large angle tolerance (above "
+                    f"{math.degrees(_angle_limit()):.3g} deg); --angle-deg is in degrees: check the value",
+                    file=sys.stderr,
+                )
+                said = True
+        else:
+            print(f"warning: {text}", file=sys.stderr)
+
+
+def _angle_limit() -> float:
+    from ._tolerance import ANGLE_WARNING
+
+    return ANGLE_WARNING
+
+
 def cmd_tolerance(args) -> int:
     import pkmsens
 
     from .cli import parse_pose
 
+    _number(args.length_mm, "--length-mm", "mm", MAX_POSITION_MM)
+    _number(args.angle_deg, "--angle-deg", "deg", MAX_ANGLE_DEG)
+    _number(args.position_mm, "--position-mm", "mm", MAX_POSITION_MM, zero_ok=True)
+    _number(args.orientation_deg, "--orientation-deg", "deg", MAX_ANGLE_DEG, zero_ok=True)
+    if args.top < 1:
+        raise SystemExit(f"error: --top must be >= 1, got {args.top}")
     m = make_machine(args)
     p = parse_pose(args.pose, m) if args.pose else next(iter(m.points.values()))
-    tol = _run(lambda: pkmsens.Tolerances(length=args.length_mm, angle=math.radians(args.angle_deg)))
-    wc = _run(lambda: m.worst_case(p, tol))
-    if args.json:  # the same numbers in the library's units (mm, rad), labelled
+    # Every number is computed before anything is printed: a failure prints one error line only.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        tol = _run(lambda: pkmsens.Tolerances(length=args.length_mm, angle=math.radians(args.angle_deg)))
+        wc = _run(lambda: m.worst_case(p, tol))
         pp = po = None
+        eo = None if args.orientation_deg is None else math.radians(args.orientation_deg)
         if args.position_mm is not None or args.orientation_deg is not None:
-            eo = None if args.orientation_deg is None else math.radians(args.orientation_deg)
             pp, po = _run(lambda: m.probability(p, tol, position=args.position_mm, orientation=eo))
-        c = m.contributions(p, tol)
+        c = _run(lambda: m.contributions(p, tol))
         qp, qo = _run(lambda: m.quantile(p, tol, np.array([0.5, 0.99])))
-        top = c.order_position[: max(1, args.top)]
+    _angle_warnings(caught, args.angle_deg)
+    top = c.order_position[: args.top]
+    if args.json:  # the same numbers in the library's units (mm, rad), labelled
         _print_json(
             {
                 "machine": m.name,
@@ -238,9 +304,7 @@ def cmd_tolerance(args) -> int:
                 "probability": {
                     "position_threshold": args.position_mm,
                     "position": pp,
-                    "orientation_threshold": None
-                    if args.orientation_deg is None
-                    else math.radians(args.orientation_deg),
+                    "orientation_threshold": eo,
                     "orientation": po,
                 },
                 "contributions": [
@@ -264,22 +328,17 @@ def cmd_tolerance(args) -> int:
         f"worst case: |dp| <= {wc.position:.5f} mm, |dtheta| <= {math.degrees(wc.orientation):.5f} deg "
         f"(cheap bounds {wc.position_bounds[0]:.5f} / {wc.position_bounds[1]:.5f} mm)"
     )
-    qp, qo = _run(lambda: m.quantile(p, tol, np.array([0.5, 0.99])))
     print(
         f"quantiles of |dp|: 50 % {qp[0]:.5f} mm, 99 % {qp[1]:.5f} mm; of |dtheta|: 50 % "
         f"{math.degrees(qo[0]):.5f} deg, 99 % {math.degrees(qo[1]):.5f} deg"
     )
-    if args.position_mm is not None or args.orientation_deg is not None:
-        eo = None if args.orientation_deg is None else math.radians(args.orientation_deg)
-        pp, po = _run(lambda: m.probability(p, tol, position=args.position_mm, orientation=eo))
-        if args.position_mm is not None:
-            print(f"P(|dp| <= {args.position_mm:g} mm) = {pp:.6f}")
-        if eo is not None:
-            print(f"P(|dtheta| <= {args.orientation_deg:g} deg) = {po:.6f}")
-    c = m.contributions(p, tol)
+    if args.position_mm is not None:
+        print(f"P(|dp| <= {args.position_mm:g} mm) = {pp:.6f}")
+    if eo is not None:
+        print(f"P(|dtheta| <= {args.orientation_deg:g} deg) = {po:.6f}")
     print("\ntop contributions at p (share of the variance; worst-case contribution t_k |J_:k|):")
     print(f"  {'parameter':10s} {'var |dp|':>9s} {'wc dp (mm)':>11s} {'var |dth|':>10s} {'wc dth (deg)':>13s}")
-    for k in c.order_position[: max(1, args.top)]:
+    for k in top:
         print(
             f"  {c.labels[k]:10s} {c.variance_position[k]:9.4f} {c.worst_case_position[k]:11.6f} "
             f"{c.variance_orientation[k]:10.4f} {math.degrees(c.worst_case_orientation[k]):13.6f}"
@@ -288,21 +347,53 @@ def cmd_tolerance(args) -> int:
 
 
 def _allocate(args, m, quick=False):
+    _number(args.position_mm, "--position-mm", "mm", MAX_POSITION_MM)
+    _number(args.orientation_deg, "--orientation-deg", "deg", MAX_ANGLE_DEG)
     prob = parse_probability(args.probability)
     eo = None if args.orientation_deg is None else math.radians(args.orientation_deg)
     cost = load_cost(args.cost)
     groups = getattr(args, "groups", "type")
-    return _run(
-        lambda: m.allocate_tolerances(
-            position=args.position_mm,
-            orientation=eo,
-            probability=prob,
-            groups=groups,
-            cost=cost,
-            grid=args.grid,
-            check_samples=2000 if quick else 20000,
-        )
-    )
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            a = m.allocate_tolerances(
+                position=args.position_mm,
+                orientation=eo,
+                probability=prob,
+                groups=groups,
+                cost=cost,
+                grid=args.grid,
+                check_samples=2000 if quick else 20000,
+            )
+    except (ValueError, TypeError) as exc:
+        if re.search(r"must be <= \S+ \(a tolerance in", str(exc)):
+            # The requirement is met only by tolerances beyond the largest one pkmsens accepts.
+            raise SystemExit(
+                f"error: no allocation: the requirement (--position-mm {args.position_mm:g}"
+                + ("" if args.orientation_deg is None else f", --orientation-deg {args.orientation_deg:g}")
+                + ") is so loose that the tolerances meeting it exceed the largest tolerance pkmsens accepts; "
+                "give a tighter requirement"
+            ) from None
+        raise SystemExit(f"error: {exc}") from None
+    _allocation_warnings(caught)
+    return a
+
+
+def _allocation_warnings(caught) -> None:
+    """The library's warnings during an allocation, worded for the command line."""
+    said = False
+    for w in caught:
+        text = str(w.message)
+        if "angles are in radians" in text:
+            if not said:
+                print(
+                    f"warning: some angle tolerances (allocated or of the uniform scaling) are above "
+                    f"{math.degrees(_angle_limit()):.3g} deg: the requirement is very loose",
+                    file=sys.stderr,
+                )
+                said = True
+        else:
+            print(f"warning: {text}", file=sys.stderr)
 
 
 def allocation_table(a) -> list[tuple[str, str, float, float]]:

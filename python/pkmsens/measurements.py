@@ -13,7 +13,10 @@ measured values and a standard deviation sigma:
 from __future__ import annotations
 
 import csv
+import io
+import math
 import os
+import re
 
 import numpy as np
 
@@ -198,90 +201,218 @@ class Measurements:
 
     # ---- CSV ------------------------------------------------------------------------------
     def save_csv(self, path) -> None:
-        """Write the measurements to a CSV file (a banner line, then a header with units)."""
+        """Write the measurements to a CSV file (a banner line, then a header with units; every
+        number as the shortest text that reads back to the same float). The file is written to
+        a temporary file beside it and moved into place (os.replace); a symbolic link, folder or
+        device at path is refused (ValueError)."""
+        from ._files import write_file_atomic
 
         def cell(x):
             return "" if not np.isfinite(x) else repr(float(x))
 
-        with open(path, "w", newline="") as f:
-            f.write(CSV_BANNER + "\n")
-            w = csv.writer(f)
-            w.writerow(CSV_COLUMNS)
-            for i in range(len(self)):
-                kind = KINDS[self.kind[i]]
-                val = self.value[i]
-                xyz = val[:3] if kind in ("position", "pose") else [np.nan] * 3
-                th = val[3:6] if kind == "pose" else [np.nan] * 3
-                h = val[0] if kind == "height" else np.nan
-                d = val[0] if kind == "distance" else np.nan
-                rb = self.rho_b[i] if kind == "distance" else [np.nan] * 3
-                w.writerow(
-                    [
-                        kind,
-                        *map(cell, self.rho[i]),
-                        *map(cell, rb),
-                        *map(cell, xyz),
-                        *map(cell, th),
-                        cell(h),
-                        cell(d),
-                        cell(self.sigma[i]),
-                        cell(self.sigma_angle[i]) if kind == "pose" else "",
-                    ]
-                )
+        buf = io.StringIO(newline="")
+        buf.write(CSV_BANNER + "\n")
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(CSV_COLUMNS)
+        for i in range(len(self)):
+            kind = KINDS[self.kind[i]]
+            val = self.value[i]
+            xyz = val[:3] if kind in ("position", "pose") else [np.nan] * 3
+            th = val[3:6] if kind == "pose" else [np.nan] * 3
+            h = val[0] if kind == "height" else np.nan
+            d = val[0] if kind == "distance" else np.nan
+            rb = self.rho_b[i] if kind == "distance" else [np.nan] * 3
+            w.writerow(
+                [
+                    kind,
+                    *map(cell, self.rho[i]),
+                    *map(cell, rb),
+                    *map(cell, xyz),
+                    *map(cell, th),
+                    cell(h),
+                    cell(d),
+                    cell(self.sigma[i]),
+                    cell(self.sigma_angle[i]) if kind == "pose" else "",
+                ]
+            )
+        write_file_atomic(path, buf.getvalue().encode("utf-8"))
 
     @classmethod
     def load_csv(cls, path) -> Measurements:
         """Read measurements written by save_csv (or by hand in the same format: the header row
-        must name the columns with their units exactly; lines starting with # are comments)."""
-        if not isinstance(path, (str, os.PathLike)):
+        must name the columns with their units exactly; lines starting with # are comments).
+
+        The file must be a regular file of at most CSV_LIMIT bytes (a FIFO or device is refused
+        at once), UTF-8 with or without a byte-order mark (Excel's "CSV UTF-8"); numbers are plain
+        decimals (``-12.5``, ``1e-3``; no ``nan``, ``inf``, ``0x1p3``, ``1_000`` or non-ASCII
+        digits). Linear in the number of rows. A bad file raises ValueError naming the line."""
+        from ._files import read_text
+
+        if not isinstance(path, (str, os.PathLike)) or isinstance(path, bytes):
             raise TypeError(f"path must be a file name, got {type(path).__name__}")
-        with open(path, newline="") as f:
-            lines = [line for line in f if line.strip() and not line.lstrip().startswith("#")]
-        rows = list(csv.reader(lines))
-        if not rows:
-            raise ValueError(f"{path}: no header row; expected the columns {', '.join(CSV_COLUMNS)}")
-        header = tuple(s.strip() for s in rows[0])
+        text = read_text(path, limit=CSV_LIMIT, what="measurements file")
+        numbered = [
+            (no, line)
+            for no, line in enumerate(text.replace("\r\n", "\n").replace("\r", "\n").split("\n"), start=1)
+            if line.strip() and not line.lstrip().startswith("#")
+        ]
+        if not numbered:
+            raise ValueError(f"{path}: no header row; expected the columns {','.join(CSV_COLUMNS)}")
+        header = tuple(c.strip() for c in _csv_row(path, numbered[0]))
         if header != CSV_COLUMNS:
-            raise ValueError(
-                f"{path}: the header must be exactly {','.join(CSV_COLUMNS)} (units in the "
-                f"names: mm and rad), got {','.join(header)}"
-            )
-        parts = []
-        for line_no, row in enumerate(rows[1:], start=2):
-            where = f"{path}: data row {line_no - 1}"
-            if len(row) != len(CSV_COLUMNS):
-                raise ValueError(f"{where}: expected {len(CSV_COLUMNS)} cells, got {len(row)}")
-            kind = row[0].strip()
-            if kind not in KINDS:
-                raise ValueError(f"{where}: kind must be one of {', '.join(KINDS)}, got {kind!r}")
-
-            def num(j, required=True):
-                text = row[j].strip()
-                if text == "":
-                    if required:
-                        raise ValueError(f"{where}: column {CSV_COLUMNS[j]} is required for a {kind} measurement")
-                    return np.nan
-                try:
-                    x = float(text)
-                except ValueError:
-                    raise ValueError(f"{where}: column {CSV_COLUMNS[j]} must be a number, got {text!r}") from None
-                if not np.isfinite(x):
-                    raise ValueError(f"{where}: column {CSV_COLUMNS[j]} must be finite, got {text!r}")
-                return x
-
-            rho = [[num(1), num(2), num(3)]]
-            sigma = num(15)
-            if kind == "position":
-                parts.append(cls.positions(rho, [[num(7), num(8), num(9)]], sigma))
-            elif kind == "pose":
-                parts.append(cls.poses(rho, [[num(7), num(8), num(9)]], [[num(10), num(11), num(12)]], sigma, num(16)))
-            elif kind == "height":
-                parts.append(cls.heights(rho, [num(13)], sigma))
-            else:
-                parts.append(cls.distances(rho, [[num(4), num(5), num(6)]], [num(14)], sigma))
-        if not parts:
+            raise ValueError(f"{path}: line {numbered[0][0]}: {_header_problem(header)}")
+        n = len(numbered) - 1
+        if n == 0:
             raise ValueError(f"{path}: no measurements after the header")
-        out = parts[0]
-        for p in parts[1:]:
-            out = out + p
-        return out
+        kind, values = _fast_rows([line for _, line in numbered[1:]])
+        if kind is None:  # quoted cells, spaces in empty cells, or a bad row: cell by cell
+            kind = np.empty(n, dtype=np.int32)
+            values = []
+            for r in range(n):
+                cells = _check_row(path, numbered[r + 1])
+                kind[r] = _KIND_INDEX[cells[0]]
+                values.append([float(c) if c else math.nan for c in cells[1:]])
+        table = np.full((n, len(CSV_COLUMNS)), np.nan)
+        table[:, 1:] = np.array(values, dtype=float)
+        table[~_NEED[kind]] = np.nan  # the columns a kind does not use are ignored
+        lines = np.array([no for no, _ in numbered[1:]])
+        over = np.argwhere(np.isinf(table))
+        if len(over):
+            r, j = over[0]
+            raise ValueError(
+                f"{path}: line {lines[r]}: column {CSV_COLUMNS[j]} must be finite, got {float(table[r, j])!r}"
+            )
+        sigma = table[:, 15]
+        _positive_column(path, lines, sigma, "sigma_mm", np.ones(n, bool))
+        is_pose = kind == KINDS.index("pose")
+        _positive_column(path, lines, table[:, 16], "sigma_angle_rad", is_pose)
+        is_dist = kind == KINDS.index("distance")
+        bad = np.flatnonzero(is_dist & (table[:, 14] < 0))
+        if len(bad):
+            raise ValueError(
+                f"{path}: line {lines[bad[0]]}: distance_mm must be >= 0 (mm), got {float(table[bad[0], 14])!r}"
+            )
+        rho = table[:, 1:4]
+        rho_b = np.where(is_dist[:, None], table[:, 4:7], np.nan)
+        value = np.full((n, 6), np.nan)
+        is_pos = kind == KINDS.index("position")
+        value[is_pos | is_pose, :3] = table[is_pos | is_pose, 7:10]
+        value[is_pose, 3:6] = table[is_pose, 10:13]
+        is_h = kind == KINDS.index("height")
+        value[is_h, 0] = table[is_h, 13]
+        value[is_dist, 0] = table[is_dist, 14]
+        sigma_angle = np.where(is_pose, table[:, 16], np.nan)
+        return cls(kind, rho, rho_b, value, sigma, sigma_angle)
+
+
+CSV_LIMIT = 1 << 28  # bytes (256 MiB, about 1.7 million rows) read by Measurements.load_csv
+
+# A plain decimal number: ASCII digits, one optional sign, point and exponent (no inf/nan, hex,
+# underscores or other digits, which float() would take).
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?", re.ASCII)
+
+# The columns each kind needs (the others are ignored and may be empty).
+_REQUIRED = {
+    KINDS.index("position"): frozenset({1, 2, 3, 7, 8, 9, 15}),
+    KINDS.index("pose"): frozenset({1, 2, 3, 7, 8, 9, 10, 11, 12, 15, 16}),
+    KINDS.index("height"): frozenset({1, 2, 3, 13, 15}),
+    KINDS.index("distance"): frozenset({1, 2, 3, 4, 5, 6, 14, 15}),
+}
+
+
+_KIND_INDEX = {k: i for i, k in enumerate(KINDS)}
+_NEED = np.zeros((len(KINDS), len(CSV_COLUMNS)), dtype=bool)
+for _k, _cols in _REQUIRED.items():
+    _NEED[_k, sorted(_cols)] = True
+
+
+_PLAIN_TEXT = re.compile(r"[0-9eE+\-., \t]*", re.ASCII)
+
+
+def _fast_rows(lines: list[str]):
+    """(kind (n,), values (n, 16)) of data rows in the plain format save_csv writes, in linear
+    time with a few passes at C speed; (None, None) if any row needs the cell-by-cell check. It
+    accepts exactly what the check accepts: only ASCII digits, signs, points, e/E, spaces and
+    commas reach float(), which then reads plain decimals only (no inf, nan, hex or _)."""
+    parts = [line.rstrip("\r\n").split(",", 1) for line in lines]
+    if any(len(p) != 2 for p in parts):
+        return None, None
+    kind = np.array([_KIND_INDEX.get(p[0].strip(), -1) for p in parts], dtype=np.int32)
+    if np.any(kind < 0):
+        return None, None
+    rests = [p[1] for p in parts]
+    width = len(CSV_COLUMNS) - 1
+    if any(r.count(",") != width - 1 for r in rests):
+        return None, None
+    text = ",".join(rests)
+    if not _PLAIN_TEXT.fullmatch(text):
+        return None, None
+    text = ("," + text + ",").replace(",,", ",nan,").replace(",,", ",nan,")[1:-1]  # empty cells: nan
+    try:
+        flat = list(map(float, text.split(",")))
+    except ValueError:  # a malformed number, or a cell of spaces only
+        return None, None
+    return kind, np.array(flat, dtype=float).reshape(len(lines), width)
+
+
+def _csv_row(path, numbered_line) -> list[str]:
+    """One line parsed as CSV (quotes allowed); an error names the line."""
+    line_no, line = numbered_line
+    try:
+        rows = list(csv.reader([line], strict=True))
+    except csv.Error as exc:
+        raise ValueError(f"{path}: line {line_no}: not valid CSV: {exc}") from None
+    if len(rows) != 1:
+        raise ValueError(f"{path}: line {line_no}: not one CSV row (a quoted cell must not span lines)")
+    return rows[0]
+
+
+def _check_row(path, numbered_line) -> list[str]:
+    """The cells of a data row that the one-regex check did not take; raises ValueError naming
+    the line, the column and what is allowed for the first bad cell."""
+    line_no = numbered_line[0]
+    row = _csv_row(path, numbered_line)
+    where = f"{path}: line {line_no}"
+    if len(row) != len(CSV_COLUMNS):
+        raise ValueError(f"{where}: expected {len(CSV_COLUMNS)} cells, got {len(row)}")
+    k = _KIND_INDEX.get(row[0].strip())
+    if k is None:
+        raise ValueError(f"{where}: kind must be one of {', '.join(KINDS)}, got {ascii(row[0].strip())}")
+    for j in range(1, len(CSV_COLUMNS)):
+        cell = row[j].strip()
+        if not cell:
+            if j in _REQUIRED[k]:
+                raise ValueError(f"{where}: column {CSV_COLUMNS[j]} is required for a {KINDS[k]} measurement")
+        elif not _NUMBER.fullmatch(cell):
+            raise ValueError(
+                f"{where}: column {CSV_COLUMNS[j]} must be a plain decimal number (e.g. -12.5 or 1e-3), "
+                f"got {ascii(cell)}"
+            )
+    return [c.strip() for c in row]
+
+
+def _positive_column(path, lines, values, name: str, where) -> None:
+    bad = np.flatnonzero(where & ~(values > 0))
+    if len(bad):
+        raise ValueError(f"{path}: line {lines[bad[0]]}: {name} must be > 0, got {float(values[bad[0]])!r}")
+
+
+def _header_problem(header: tuple) -> str:
+    """What is wrong with a header row, the differing cells shown with ascii() (an invisible or
+    look-alike character shows as an escape, never as a header identical to the expected one)."""
+    expected = ",".join(CSV_COLUMNS)
+    if len(header) != len(CSV_COLUMNS):
+        return (
+            f"the header must be exactly {expected} (units in the names: mm and rad); got {len(header)} "
+            f"columns: {ascii(','.join(header))}"
+        )
+    diffs = [
+        f"column {j + 1} is {ascii(h)}, expected {ascii(e)}"
+        for j, (h, e) in enumerate(zip(header, CSV_COLUMNS))
+        if h != e
+    ]
+    return (
+        f"the header must be exactly {expected} (units in the names: mm and rad); "
+        + "; ".join(diffs[:3])
+        + (f"; and {len(diffs) - 3} more" if len(diffs) > 3 else "")
+    )

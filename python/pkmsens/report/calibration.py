@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 
 import numpy as np
 
+from .._files import OutputError, OutputFolder, WriteResult, check_files, write_files
+from .output import _describe, jsonable
 from .page import Figure, Section, Table, render_html, render_markdown
 
 
@@ -63,11 +66,25 @@ def _figures_printer(out, s):
     plt.close(fig)
 
 
-def build(out: str, quick: bool = False, seed: int = 0) -> dict:
-    """Run both studies, write calibration.html / calibration.md, figures and data into out."""
+def build(out, quick: bool = False, seed: int = 0, force: bool = False) -> dict:
+    """Run both studies, write calibration.html / calibration.md, figures and data into the folder
+    out under the output policy (pkmsens._files.OutputFolder: built beside out and moved into
+    place; an existing out that pkmsens did not write is refused, or with force moved aside)."""
+    folder = out if isinstance(out, OutputFolder) else OutputFolder(out, command="calibration-study", force=force)
+    root = folder.open()
+    try:
+        summary = _write(os.fspath(root), quick=quick, seed=seed)
+        folder.commit({"quick": bool(quick), "seed": seed})
+    except BaseException:
+        folder.discard()
+        raise
+    return summary
+
+
+def _write(out: str, quick: bool, seed: int) -> dict:
+    """The studies and the files of the report, into the (new, empty) folder out."""
     from .. import calibration_study as cs
 
-    os.makedirs(out, exist_ok=True)
     og = cs.orthoglide_study(seed=seed, k=30 if quick else 40, grid=5 if quick else 7, check_grid=4 if quick else 6)
     pr = cs.printer_study(printers=3 if quick else 20, seed=seed, bed_grid=7 if quick else 9)
     _figures_orthoglide(out, og)
@@ -127,20 +144,61 @@ def build(out: str, quick: bool = False, seed: int = 0) -> dict:
                "orthoglide_rms_after_mm": cs._rms(og["position_after"]),
                "orthoglide_orientation_before_rad": cs._rms(og["orientation_before"]),
                "orthoglide_orientation_after_rad": cs._rms(og["orientation_after"])}
-    with open(os.path.join(out, "calibration.json"), "w") as f:
-        json.dump(summary, f, indent=1)
+    with open(os.path.join(out, "calibration.json"), "w", encoding="utf-8") as f:
+        json.dump(jsonable(summary), f, indent=1, allow_nan=False)
     title = "pkmsens calibration study"
     sub = "Identification, compensation and firmware comparison on simulated machines (mm, deg)."
-    with open(os.path.join(out, "calibration.html"), "w") as f:
+    with open(os.path.join(out, "calibration.html"), "w", encoding="utf-8") as f:
         f.write(render_html(title, render_markdown(title, sub + " Also as Markdown: [calibration.md](calibration.md).",
                                                    sections)))
-    with open(os.path.join(out, "calibration.md"), "w") as f:
+    with open(os.path.join(out, "calibration.md"), "w", encoding="utf-8") as f:
         f.write(render_markdown(title, sub + " Also as HTML: [calibration.html](calibration.html).", sections))
     return summary
 
 
 def main(args) -> int:
-    summary = build(args.out, quick=args.quick, seed=args.seed)
-    print(f"wrote {os.path.join(args.out, 'calibration.html')} (and .md, figures, data)")
+    """``pkmsens calibration-study``: check --out first, run the studies, write the report."""
+    try:
+        folder = OutputFolder(args.out, command="calibration-study", force=bool(getattr(args, "force", False)))
+        summary = build(folder, quick=args.quick, seed=args.seed)
+    except OutputError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"error: cannot write the calibration report: {_describe(exc)}", file=sys.stderr)
+        return 1
+    if folder.moved_aside is not None:
+        print(f"the previous {folder.dest} was moved to {folder.moved_aside}")
+    print(f"wrote {folder.dest / 'calibration.html'} (and .md, figures, data)")
     print(f"printer: RMS error ratio pkmsens / firmware-9 = {summary['printer_ratio']:.3f}")
     return 0
+
+
+# ---- pkmsens calibrate --out --------------------------------------------------------------------
+FIT_FILES = ("calibration.json", "errors.csv")
+
+
+def check_fit_output(out, force: bool = False) -> None:
+    """Check ``calibrate --out DIR`` before the fit: DIR may receive calibration.json and errors.csv
+    (pkmsens._files.check_files: an allowed folder; each file missing, or written by pkmsens and
+    unchanged; with force a foreign file would be moved aside). Raises OutputError."""
+    check_files(out, FIT_FILES, force=force)
+
+
+def fit_files(summary: dict, errors, labels) -> dict[str, str]:
+    """The two files of ``calibrate --out``: calibration.json (strict JSON: NaN and infinities
+    become null) and errors.csv (one row of the 60 raw errors, mm and rad, repr of each float)."""
+    errs = np.asarray(errors, dtype=float).reshape(-1)
+    if len(errs) != len(labels):
+        raise ValueError(f"errors must have {len(labels)} values, got {len(errs)}")
+    text_json = json.dumps(jsonable(summary), indent=1, allow_nan=False) + "\n"
+    row = ",".join(repr(float(x)) if np.isfinite(x) else "nan" for x in errs)
+    text_csv = "# " + ",".join(labels) + "  (mm, rad)\n" + row + "\n"
+    return {"calibration.json": text_json, "errors.csv": text_csv}
+
+
+def write_fit(out, summary: dict, errors, labels, force: bool = False) -> WriteResult:
+    """Write calibration.json and errors.csv into the folder out (pkmsens._files.write_files:
+    each file atomically; a file pkmsens did not write is refused, or with force moved aside).
+    Raises OutputError."""
+    return write_files(out, fit_files(summary, errors, labels), command="calibrate", force=force)

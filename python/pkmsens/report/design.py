@@ -11,6 +11,8 @@ import pathlib
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .._files import OutputError, OutputFolder  # noqa: E402
+from .output import _describe, jsonable  # noqa: E402
 from .page import Figure, Section, Table, render_html, render_markdown  # noqa: E402
 
 DPI = 110
@@ -34,9 +36,23 @@ def _slices(m, n):
     return out
 
 
-def build(m, a, out: pathlib.Path, map_n: int = 41) -> dict:
-    """Writes the report of the allocation `a` of machine `m` into `out`; returns the data written."""
-    out.mkdir(parents=True, exist_ok=True)
+def build(m, a, out, map_n: int = 41, force: bool = False) -> dict:
+    """Writes the report of the allocation `a` of machine `m` into the folder `out` under the
+    output policy (pkmsens._files.OutputFolder: built beside `out`, moved into place; an existing
+    `out` that pkmsens did not write is refused, or with `force` moved aside); returns the data."""
+    folder = out if isinstance(out, OutputFolder) else OutputFolder(out, command="design-report", force=force)
+    root = folder.open()
+    try:
+        data = _write(m, a, root, map_n)
+        folder.commit({"machine": m.name})
+    except BaseException:
+        folder.discard()
+        raise
+    return data
+
+
+def _write(m, a, out: pathlib.Path, map_n: int) -> dict:
+    """The files of the report, into the (new, empty) folder `out`."""
     req = a.requirement
     eps_p, eps_o, prob = req["position"], req["orientation"], req["probability"]
     kind = (
@@ -232,23 +248,36 @@ def build(m, a, out: pathlib.Path, map_n: int = 41) -> dict:
         },
         "maps": maps,
     }
-    (out / "design.json").write_text(json.dumps(data, indent=2, default=lambda x: None if x is None else float(x)))
+    (out / "design.json").write_text(json.dumps(jsonable(data), indent=2, allow_nan=False), encoding="utf-8")
     title = f"Tolerance design of the {m.name}"
     subtitle = f"pkmsens design-report: {' and '.join(parts)}, {kind}, over the workspace."
     markdown = render_markdown(title, subtitle, sections)
-    (out / "index.md").write_text(markdown)
-    (out / "index.html").write_text(render_html(title, markdown))
+    (out / "index.md").write_text(markdown, encoding="utf-8")
+    (out / "index.html").write_text(render_html(title, markdown), encoding="utf-8")
     return data
 
 
 def main(args) -> int:
+    import sys
+
     from ..cli_tolerance import _allocate, make_machine
 
+    try:  # the folder first: a refused --out fails before the allocation
+        folder = OutputFolder(args.out, command="design-report", force=bool(getattr(args, "force", False)))
+    except OutputError as exc:
+        raise SystemExit(f"error: {exc}") from None
     m = make_machine(args)
     if args.quick:
         args.grid = min(args.grid, 5)
     a = _allocate(args, m, quick=args.quick)
-    out = pathlib.Path(args.out)
-    build(m, a, out, map_n=15 if args.quick else 41)
+    try:
+        build(m, a, folder, map_n=15 if args.quick else 41)
+    except OutputError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    except OSError as exc:
+        raise SystemExit(f"error: cannot write the design report: {_describe(exc)}") from None
+    if folder.moved_aside is not None:
+        print(f"the previous {folder.dest} was moved to {folder.moved_aside}", file=sys.stdout)
+    out = folder.dest
     print(f"design report written to {out / 'index.html'} (cost ratio {a.cost_ratio:.3f} against uniform scaling)")
     return 0

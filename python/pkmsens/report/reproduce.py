@@ -21,7 +21,7 @@ import pkmsens
 from . import analysis as A
 from . import paper, sections
 from .context import Context
-from .output import FORMATS, Output, ReportError, ReportFolder, check_destination
+from .output import FORMATS, Output, ReportError, check_destination
 from .page import render_html, render_markdown
 
 TITLE = "pkmsens: reproduction of 'Sensitivity analysis of the Orthoglide'"
@@ -166,11 +166,11 @@ def main(args) -> int:
     """The command: check every argument, build in a temporary folder, move it into place."""
     progress = not getattr(args, "no_progress", False)
     try:
-        dest = check_destination(getattr(args, "out", "report"), force=bool(getattr(args, "force", False)))
+        folder = check_destination(getattr(args, "out", "report"), force=bool(getattr(args, "force", False)))
+        dest = folder.dest
         seed, threads, fmt = check_arguments(
             getattr(args, "seed", 0), getattr(args, "threads", 0), getattr(args, "format", "png")
         )
-        folder = ReportFolder(dest, force=bool(getattr(args, "force", False)))
         root = folder.open()
     except ReportError as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -181,13 +181,10 @@ def main(args) -> int:
         )
         folder.commit(
             {
-                "pkmsens": pkmsens.__version__,
-                "command": "reproduce",
                 "seed": seed,
                 "threads": threads,
                 "quick": bool(getattr(args, "quick", False)),
                 "format": fmt,
-                "created": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
             }
         )
     except KeyboardInterrupt:
@@ -207,6 +204,8 @@ def main(args) -> int:
         return 1
     t = summary["timings"]["total"]
     v = summary["verdicts"]
+    if folder.moved_aside is not None:
+        print(f"the previous {dest} was moved to {folder.moved_aside}")
     print(
         f"report written to {dest / 'index.html'} and {dest / 'report.md'}: {len(summary['figures'])} figures, "
         f"{len(summary['data'])} data files, {t:.1f} s"
