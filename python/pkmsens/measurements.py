@@ -276,6 +276,12 @@ class Measurements:
         table[:, 1:] = np.array(values, dtype=float)
         table[~_NEED[kind]] = np.nan  # the columns a kind does not use are ignored
         lines = np.array([no for no, _ in numbered[1:]])
+        missing = np.argwhere(np.isnan(table) & _NEED[kind])  # empty cells are NaN; none is parsed as NaN
+        if len(missing):
+            r, j = missing[0]
+            raise ValueError(
+                f"{path}: line {lines[r]}: column {CSV_COLUMNS[j]} is required for a {KINDS[kind[r]]} measurement"
+            )
         over = np.argwhere(np.isinf(table))
         if len(over):
             r, j = over[0]

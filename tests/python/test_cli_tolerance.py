@@ -89,7 +89,7 @@ def test_allocate_command(capsys, tmp_path):
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["allocate", "--position-mm", "-0.05"], "position must be a finite number > 0"),
+        (["allocate", "--position-mm", "-0.05"], r"--position-mm must be a finite number in \(0, 1000\] mm"),
         (["allocate", "--position-mm", "0.05", "--probability", "1.5"], r"probability must be in \(0, 1\)"),
         (["allocate", "--position-mm", "0.05", "--probability", "often"], "--probability must be a number"),
         (["allocate", "--position-mm", "0.05", "--cost", "/nonexistent.json"], "cannot read"),

@@ -387,6 +387,20 @@ def test_out_is_a_file_or_a_foreign_folder(tmp_path):
     assert (d / "notes.txt").read_text() == "precious"
 
 
+def test_manifest_lists_every_file_with_its_hash(report):
+    """The report's manifest names every file in it with the SHA-256 of its content (what lets
+    a later run replace it, and nothing else: pkmsens._files)."""
+    import hashlib
+
+    out = report["out"]
+    manifest = json.loads((out / ".pkmsens-manifest.json").read_text())
+    files = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file())
+    assert sorted(manifest["files"]) == [f for f in files if f != ".pkmsens-manifest.json"]
+    for rel, digest in manifest["files"].items():
+        assert hashlib.sha256((out / rel).read_bytes()).hexdigest() == digest, rel
+    assert manifest["command"] == "reproduce" and manifest["seed"] == 3 and manifest["format"] == "both"
+
+
 def _mount_tmpfs(path, options):
     path.mkdir()
     r = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(path)], capture_output=True)
@@ -451,13 +465,13 @@ def test_killed_mid_run_leaves_the_previous_report(report, tmp_path):
     p.send_signal(signal.SIGKILL)
     p.wait()
     assert (dest / "data/table1.csv").read_bytes() == before  # the old report, whole
-    assert json.loads((dest / ".pkmsens-report").read_text())["seed"] == 3
+    assert json.loads((dest / ".pkmsens-manifest.json").read_text())["seed"] == 3
     # a later run replaces the previous report (it is one) and removes the dead run's folder; with the same
     # seed and another thread count it writes the same Table 1 (the report is reproducible)
     r = run_cli("--quick", "--no-progress", "--seed", "3", "--threads", "1", "--out", str(dest), timeout=900)
     assert r.returncode == 0, r.stderr
     assert not tmp.exists()
-    marker = json.loads((dest / ".pkmsens-report").read_text())
+    marker = json.loads((dest / ".pkmsens-manifest.json").read_text())
     assert marker["seed"] == 3 and marker["threads"] == 1
     assert (dest / "data/table1.csv").read_bytes() == before
 
