@@ -214,7 +214,11 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0, help="Monte Carlo seed (default 0)")
     s.add_argument("--threads", type=int, default=0, help="threads for Monte Carlo (0: all cores)")
     s.add_argument("--format", choices=("png", "svg", "both"), default="png", help="figure files (default png)")
-    s.add_argument("--force", action="store_true", help="replace --out even if it is not a pkmsens report")
+    s.add_argument(
+        "--force",
+        action="store_true",
+        help="move an existing --out that pkmsens did not write aside (to OUT.old-TIMESTAMP) instead of refusing",
+    )
     s.add_argument("--no-progress", action="store_true", help="no progress bars")
     s.set_defaults(func=cmd_reproduce)
     cli_tolerance.register(sub)
