@@ -238,7 +238,7 @@ def _run(fn):
 
 
 # ---- commands -----------------------------------------------------------------------------------------
-def _angle_warnings(caught, angle_deg: float) -> None:
+def _angle_warnings(caught, angle_deg: float, option: str = "--angle-deg") -> None:
     """The library's warnings, worded for the command line: a large angle tolerance speaks of
     --angle-deg (degrees), not of radians."""
     said = False
@@ -247,8 +247,8 @@ def _angle_warnings(caught, angle_deg: float) -> None:
         if "angles are in radians" in text:
             if not said:
                 print(
-                    f"warning: --angle-deg {angle_deg:g} deg is an unusually large angle tolerance (above "
-                    f"{math.degrees(_angle_limit()):.3g} deg); --angle-deg is in degrees: check the value",
+                    f"warning: {option} {angle_deg:g} deg is an unusually large angle tolerance (above "
+                    f"{math.degrees(_angle_limit()):.3g} deg); {option} is in degrees: check the value",
                     file=sys.stderr,
                 )
                 said = True
