@@ -251,11 +251,8 @@ class Measurements:
         if not isinstance(path, (str, os.PathLike)) or isinstance(path, bytes):
             raise TypeError(f"path must be a file name, got {type(path).__name__}")
         text = read_text(path, limit=CSV_LIMIT, what="measurements file")
-        numbered = [
-            (no, line)
-            for no, line in enumerate(text.replace("\r\n", "\n").replace("\r", "\n").split("\n"), start=1)
-            if line.strip() and not line.lstrip().startswith("#")
-        ]
+        all_lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
+        numbered = [(no, line) for no, line in enumerate(all_lines, start=1) if _is_data(line)]
         if not numbered:
             raise ValueError(f"{path}: no header row; expected the columns {','.join(CSV_COLUMNS)}")
         header = tuple(c.strip() for c in _csv_row(path, numbered[0]))
@@ -332,33 +329,51 @@ for _k, _cols in _REQUIRED.items():
     _NEED[_k, sorted(_cols)] = True
 
 
+def _is_data(line: str) -> bool:
+    """Not blank, not a comment (# after optional spaces)."""
+    stripped = line.lstrip()
+    return bool(stripped) and stripped[0] != "#"
+
+
 _PLAIN_TEXT = re.compile(r"[0-9eE+\-., \t]*", re.ASCII)
 
 
 def _fast_rows(lines: list[str]):
     """(kind (n,), values (n, 16)) of data rows in the plain format save_csv writes, in linear
-    time with a few passes at C speed; (None, None) if any row needs the cell-by-cell check. It
-    accepts exactly what the check accepts: only ASCII digits, signs, points, e/E, spaces and
-    commas reach float(), which then reads plain decimals only (no inf, nan, hex or _)."""
-    parts = [line.rstrip("\r\n").split(",", 1) for line in lines]
-    if any(len(p) != 2 for p in parts):
+    time with a few passes at C speed; (None, None) if any row needs the cell-by-cell check (a
+    quoted or empty required cell, a filled unused one, a bad number, a wrong count of cells).
+    It accepts exactly what the check accepts: only ASCII digits, signs, points, e/E, spaces
+    and commas reach float(), which then reads plain decimals only (no inf, nan, hex or _)."""
+    n, width = len(lines), len(CSV_COLUMNS)
+    flat = ",".join(lines).split(",")
+    if len(flat) != n * width:
         return None, None
-    kind = np.array([_KIND_INDEX.get(p[0].strip(), -1) for p in parts], dtype=np.int32)
+    # A row with a cell too many or too few shifts a kind name into a number column (or a
+    # number into the kind column) of a later row: the checks below send the file to the
+    # cell-by-cell path, which names the row.
+    cells = np.array(flat, dtype=object).reshape(n, width)
+    kind = np.array([_KIND_INDEX.get(k, -1) for k in cells[:, 0].tolist()], dtype=np.int32)
     if np.any(kind < 0):
         return None, None
-    rests = [p[1] for p in parts]
-    width = len(CSV_COLUMNS) - 1
-    if any(r.count(",") != width - 1 for r in rests):
-        return None, None
-    text = ",".join(rests)
-    if not _PLAIN_TEXT.fullmatch(text):
-        return None, None
-    text = ("," + text + ",").replace(",,", ",nan,").replace(",,", ",nan,")[1:-1]  # empty cells: nan
-    try:
-        flat = list(map(float, text.split(",")))
-    except ValueError:  # a malformed number, or a cell of spaces only
-        return None, None
-    return kind, np.array(flat, dtype=float).reshape(len(lines), width)
+    numbers = cells[:, 1:]
+    values = np.full((n, width - 1), np.nan)
+    for k in range(len(KINDS)):
+        rows = np.flatnonzero(kind == k)
+        if not len(rows):
+            continue
+        need = _NEED[k, 1:]
+        mine = numbers[rows]
+        if not np.all(mine[:, ~need] == ""):
+            return None, None
+        texts = mine[:, need].ravel().tolist()
+        if not _PLAIN_TEXT.fullmatch(",".join(texts)):
+            return None, None
+        try:
+            vals = list(map(float, texts))
+        except ValueError:  # an empty required cell, or a malformed number
+            return None, None
+        values[np.ix_(rows, np.flatnonzero(need))] = np.array(vals, dtype=float).reshape(len(rows), -1)
+    return kind, values
 
 
 def _csv_row(path, numbered_line) -> list[str]:

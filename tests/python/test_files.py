@@ -611,3 +611,99 @@ def test_allocate_loose_requirement_is_a_user_message(capsys):
     msg = str(exc.value.code)
     assert msg == "error: --position-mm must be a finite number in (0, 1000] mm, got 1e+09"
     assert "values[0]" not in msg
+
+
+def _reference_load(text):
+    """A second, plain reader of the measurements CSV (csv module, one regex per cell), written
+    from the format's description: the arrays of Measurements, or ValueError."""
+    import csv
+    import re
+
+    number = re.compile(r"[+-]?([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?")
+    need = {
+        "position": (1, 2, 3, 7, 8, 9, 15),
+        "pose": (1, 2, 3, 7, 8, 9, 10, 11, 12, 15, 16),
+        "height": (1, 2, 3, 13, 15),
+        "distance": (1, 2, 3, 4, 5, 6, 14, 15),
+    }
+    text = text.lstrip("\ufeff")
+    lines = [x for x in text.splitlines() if x.strip() and not x.strip().startswith("#")]
+    rows = [next(csv.reader([x], strict=True)) for x in lines]
+    if tuple(c.strip() for c in rows[0]) != pkmsens.measurements.CSV_COLUMNS or len(rows) < 2:
+        raise ValueError("header")
+    out = []
+    for row in rows[1:]:
+        cells = [c.strip() for c in row]
+        if len(cells) != 17 or cells[0] not in need:
+            raise ValueError("row")
+        x = {}
+        for j in range(1, 17):
+            if cells[j] == "":
+                if j in need[cells[0]]:
+                    raise ValueError("required")
+            elif not number.fullmatch(cells[j]):
+                raise ValueError("number")
+            elif j in need[cells[0]]:
+                x[j] = float(cells[j])
+                if not np.isfinite(x[j]):
+                    raise ValueError("finite")
+        if x[15] <= 0 or (cells[0] == "pose" and x[16] <= 0) or (cells[0] == "distance" and x[14] < 0):
+            raise ValueError("range")
+        out.append((cells[0], x))
+    nan = np.nan
+    kind = np.array([pkmsens.measurements.KINDS.index(k) for k, _ in out], dtype=np.int32)
+    rho = np.array([[x[1], x[2], x[3]] for _, x in out])
+    rho_b = np.array([[x[4], x[5], x[6]] if k == "distance" else [nan] * 3 for k, x in out])
+    value = np.array(
+        [
+            [x[7], x[8], x[9]] + ([x[10], x[11], x[12]] if k == "pose" else [nan] * 3)
+            if k in ("position", "pose")
+            else [x[13] if k == "height" else x[14]] + [nan] * 5
+            for k, x in out
+        ]
+    )
+    sigma = np.array([x[15] for _, x in out])
+    sigma_angle = np.array([x[16] if k == "pose" else nan for k, x in out])
+    return kind, rho, rho_b, value, sigma, sigma_angle
+
+
+def test_csv_mutations_agree_with_a_second_reader(tmp_path):
+    """300 mutated files (a cell replaced, a comma added or removed, quotes): load_csv accepts
+    exactly what the reference reader accepts, with bit-identical arrays."""
+    rng = np.random.default_rng(7)
+    base = tmp_path / "base.csv"
+    _sample(8, rng).save_csv(base)
+    lines = base.read_text().splitlines()
+    tokens = ["", " ", "nan", "1e5", "-0", "1_0", "x", "\uff11", '"2.5"', "+.5", "5.", "1e999", "-1", "0", " 3 "]
+    tokens += ["position", "pose", "height", "distance", "0x10", "1e", "--1", "7e-320"]
+    accepted = rejected = 0
+    p = tmp_path / "m.csv"
+    for _ in range(300):
+        mutated = list(lines)
+        i = int(rng.integers(2, len(lines)))
+        cells = mutated[i].split(",")
+        what = rng.integers(4)
+        if what == 0:
+            cells[int(rng.integers(len(cells)))] = tokens[int(rng.integers(len(tokens)))]
+        elif what == 1:
+            cells.insert(int(rng.integers(len(cells))), tokens[int(rng.integers(len(tokens)))])
+        elif what == 2:
+            del cells[int(rng.integers(len(cells)))]
+        else:
+            j = int(rng.integers(1, len(cells)))
+            cells[j] = f'"{cells[j]}"'
+        mutated[i] = ",".join(cells)
+        text = "\n".join(mutated) + "\n"
+        p.write_text(text, encoding="utf-8")
+        try:
+            ref = _reference_load(text)
+        except ValueError:
+            with pytest.raises(ValueError):
+                pkmsens.Measurements.load_csv(p)
+            rejected += 1
+            continue
+        got = pkmsens.Measurements.load_csv(p)._arrays()
+        for x, y in zip(got, ref):
+            assert x.shape == y.shape and np.array_equal(x.view(np.uint8), np.asarray(y, dtype=x.dtype).view(np.uint8))
+        accepted += 1
+    assert accepted > 50 and rejected > 50, (accepted, rejected)
