@@ -74,6 +74,7 @@ _NAME_RE = re.compile(r"[A-Za-z0-9_][A-Za-z0-9._+-]{0,199}")
 _STALE_RE = re.compile(r"^\.(?P<name>.+)\.pkmsens-(?:tmp|old)-(?P<pid>\d+)$")
 _MAX_ENTRIES = 20000  # a folder with more entries than this is not taken for a pkmsens output
 _MAX_MANIFEST = 4 << 20
+_MAX_OUTPUT = 1 << 30  # bytes of one output file that pkmsens hashes to recognise it
 
 
 class OutputError(Exception):
@@ -334,7 +335,7 @@ def _survey(dest: pathlib.Path) -> tuple[str, str]:
                     if rel not in files:
                         return "foreign", f"{rel} was not written by pkmsens"
                     try:
-                        data = read_bytes(e.path, limit=1 << 30, what=rel)
+                        data = read_bytes(e.path, limit=_MAX_OUTPUT, what=rel)
                     except (OSError, ValueError):
                         return "foreign", f"{rel} cannot be read"
                     if _sha256(data) != files[rel]:
@@ -455,7 +456,7 @@ class OutputFolder:
                 rel = os.path.relpath(p, self.tmp).replace(os.sep, "/")
                 if rel == MANIFEST:
                     continue
-                files[rel] = _sha256(read_bytes(p, limit=1 << 30, what=rel))
+                files[rel] = _sha256(read_bytes(p, limit=_MAX_OUTPUT, what=rel))
         return files
 
     def commit(self, info: Mapping | None = None) -> pathlib.Path:
@@ -593,7 +594,7 @@ def _plan(fd: int, names, force: bool, where: str) -> tuple[dict | None, list[st
         if name in listed:
             nfd = os.open(name, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOFOLLOW", 0), dir_fd=fd)
             with os.fdopen(nfd, "rb") as f:
-                ours = _sha256(f.read()) == listed[name]
+                ours = _sha256(f.read(_MAX_OUTPUT + 1)) == listed[name]
         if not ours:
             if not force:
                 why = "was changed after pkmsens wrote it" if name in listed else "was not written by pkmsens"
