@@ -116,6 +116,11 @@ def read_bytes(path, *, limit: int, what: str = "file") -> bytes:
     name = os.fspath(path)
     if not isinstance(name, str) or not name or "\0" in name:
         raise ValueError(f"{what} must be a file name, got {name!r}")
+    # stat first: a device is not even opened (opening some has effects: a tape rewinds, a
+    # watchdog arms); then fstat of what was opened, should the name have changed meanwhile.
+    st = os.stat(name)
+    if not stat.S_ISREG(st.st_mode):
+        raise ValueError(f"{what} {name} is {_kind(st.st_mode)}; only a regular file is read")
     flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
     fd = os.open(name, flags)
     try:
