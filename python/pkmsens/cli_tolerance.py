@@ -238,13 +238,18 @@ def _run(fn):
 
 
 # ---- commands -----------------------------------------------------------------------------------------
-def _angle_warnings(caught, angle_deg: float, option: str = "--angle-deg") -> None:
-    """The library's warnings, worded for the command line: a large angle tolerance speaks of
-    --angle-deg (degrees), not of radians."""
+# The advice that ends the library's large-angle warning on the command line (pkmsens._tolerance
+# units_hint: a context variable, so this changes no other thread's warnings).
+CLI_UNITS_HINT = "the option is in degrees: check the value"
+
+
+def _cli_warnings(caught, angle_deg: float | None = None, option: str = "--angle-deg") -> None:
+    """The library's warnings recorded during a command, printed as ``warning: ...`` lines; the
+    large-angle one speaks of the option in degrees (never of radians or np.deg2rad)."""
     said = False
     for w in caught:
         text = str(w.message)
-        if "angles are in radians" in text:
+        if CLI_UNITS_HINT in text and angle_deg is not None:
             if not said:
                 print(
                     f"warning: {option} {angle_deg:g} deg is an unusually large angle tolerance (above "
@@ -254,6 +259,20 @@ def _angle_warnings(caught, angle_deg: float, option: str = "--angle-deg") -> No
                 said = True
         else:
             print(f"warning: {text}", file=sys.stderr)
+
+
+def _recording():
+    """A block that records the library's warnings and sets the command line's units hint (for
+    the main thread of a command; the hint itself is context-local)."""
+    import contextlib
+
+    from ._tolerance import _context, units_hint
+
+    stack = contextlib.ExitStack()
+    caught = stack.enter_context(warnings.catch_warnings(record=True))
+    warnings.simplefilter("always")
+    stack.enter_context(_context(units_hint, CLI_UNITS_HINT))
+    return stack, caught
 
 
 def _angle_limit() -> float:
@@ -276,8 +295,8 @@ def cmd_tolerance(args) -> int:
     m = make_machine(args)
     p = parse_pose(args.pose, m) if args.pose else next(iter(m.points.values()))
     # Every number is computed before anything is printed: a failure prints one error line only.
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
+    stack, caught = _recording()
+    with stack:
         tol = _run(lambda: pkmsens.Tolerances(length=args.length_mm, angle=math.radians(args.angle_deg)))
         wc = _run(lambda: m.worst_case(p, tol))
         pp = po = None
@@ -286,7 +305,7 @@ def cmd_tolerance(args) -> int:
             pp, po = _run(lambda: m.probability(p, tol, position=args.position_mm, orientation=eo))
         c = _run(lambda: m.contributions(p, tol))
         qp, qo = _run(lambda: m.quantile(p, tol, np.array([0.5, 0.99])))
-    _angle_warnings(caught, args.angle_deg)
+    _cli_warnings(caught, args.angle_deg)
     top = c.order_position[: args.top]
     if args.json:  # the same numbers in the library's units (mm, rad), labelled
         _print_json(
@@ -354,8 +373,8 @@ def _allocate(args, m, quick=False):
     cost = load_cost(args.cost)
     groups = getattr(args, "groups", "type")
     try:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
+        stack, caught = _recording()
+        with stack:
             a = m.allocate_tolerances(
                 position=args.position_mm,
                 orientation=eo,
@@ -375,25 +394,8 @@ def _allocate(args, m, quick=False):
                 "give a tighter requirement"
             ) from None
         raise SystemExit(f"error: {exc}") from None
-    _allocation_warnings(caught)
+    _cli_warnings(caught)
     return a
-
-
-def _allocation_warnings(caught) -> None:
-    """The library's warnings during an allocation, worded for the command line."""
-    said = False
-    for w in caught:
-        text = str(w.message)
-        if "angles are in radians" in text:
-            if not said:
-                print(
-                    f"warning: some angle tolerances (allocated or of the uniform scaling) are above "
-                    f"{math.degrees(_angle_limit()):.3g} deg: the requirement is very loose",
-                    file=sys.stderr,
-                )
-                said = True
-        else:
-            print(f"warning: {text}", file=sys.stderr)
 
 
 def allocation_table(a) -> list[tuple[str, str, float, float]]:
