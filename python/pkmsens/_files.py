@@ -77,9 +77,9 @@ _MAX_MANIFEST = 4 << 20
 _MAX_OUTPUT = 1 << 30  # bytes of one output file that pkmsens hashes to recognise it
 
 
-class OutputError(Exception):
+class OutputError(ValueError):
     """An output cannot be written (a refused folder or file, an I/O error); the message says
-    which path, why, and what is allowed."""
+    which path, why, and what is allowed. A ValueError, as every bad argument of the library."""
 
 
 # ---- reading -----------------------------------------------------------------------------------
