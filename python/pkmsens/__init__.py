@@ -9,8 +9,8 @@ Lengths are millimetres and angles radians throughout.
 
 import logging as _logging
 
-from . import _core
-from ._calibration import NUISANCE_PARAMETERS, CalibrationDesign, CalibrationFit, Identifiability
+from . import _core, priors
+from ._calibration import NUISANCE_PARAMETERS, CalibrationDesign, CalibrationFit, CalibrationWarning, Identifiability
 from ._labels import MU_LABELS, NU_LABELS
 from ._machine import DvmResult, LinearDelta, Machine, Orthoglide, machine
 from ._real_machine import RealMachine
@@ -62,6 +62,8 @@ __all__ = [
     "CalibrationDesign",
     "CalibrationFit",
     "NUISANCE_PARAMETERS",
+    "CalibrationWarning",
+    "priors",
 ]
 
 

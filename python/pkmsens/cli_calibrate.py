@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 from dataclasses import dataclass
@@ -123,11 +122,80 @@ def _current_config(m, args):
     return firmware.FirmwareConfig.nominal(m, position_endstop=vals[0] if len(vals) == 1 else vals)
 
 
+KLIPPER_DIMS = {"r_e": "effector_radius", "d": "rod_spacing"}  # what printer.cfg does not store
+
+
+def _klipper_problem(args, path: str, flag: str) -> Problem:
+    """--klipper printer.cfg (or plan-calibration --given printer.cfg): the machine, the saved
+    calibration data and the configuration they were taken with, from pkmsens.klipper.load; --dims
+    may give only what Klipper does not store (r_e, the effector joint radius; d, the rod spacing)."""
+    import warnings
+
+    from . import firmware, klipper
+
+    if getattr(args, "machine", None) not in (None, "linear_delta"):
+        raise SystemExit(f"error: {flag} reads a delta printer (linear_delta), not --machine {args.machine}")
+    if getattr(args, "measurements", None) and flag == "--klipper":
+        raise SystemExit("error: give --klipper printer.cfg or --measurements FILE.csv, not both")
+    if getattr(args, "position_endstop", None) is not None:
+        raise SystemExit(f"error: {flag} reads position_endstop from the printer.cfg; drop --position-endstop")
+    kw = {}
+    for item in getattr(args, "dims", None) or ():
+        name, _, text = str(item).partition("=")
+        name = name.strip()
+        if name not in KLIPPER_DIMS:
+            raise SystemExit(
+                f"error: --dims {item!r} with {flag}: the printer.cfg gives the other dimensions; allowed: "
+                "r_e=MM (effector joint radius), d=MM (rod spacing)"
+            )
+        try:
+            value = float(text)
+        except ValueError:
+            raise SystemExit(f"error: --dims {name}: {text!r} is not a number (mm)") from None
+        if not (np.isfinite(value) and value > 0):
+            raise SystemExit(f"error: --dims {name} must be finite and > 0 (mm), got {text!r}")
+        kw[KLIPPER_DIMS[name]] = value
+    for opt, key in (("sigma_height", "sigma_height"), ("sigma_distance", "sigma_distance")):
+        if getattr(args, opt, None) is not None:
+            kw[key] = getattr(args, opt)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            printer = klipper.load(path, **kw)
+        except (OSError, ValueError, TypeError) as exc:
+            raise SystemExit(f"error: {flag}: {exc}") from None
+    for w in caught:  # the defaults used for what Klipper does not store: say which --dims sets them
+        text = (
+            str(w.message).replace("effector_radius", "r_e (--dims r_e=MM)").replace("rod_spacing", "d (--dims d=MM)")
+        )
+        print(f"warning: {text}", file=sys.stderr)
+    kd = printer.firmware
+    current = firmware.FirmwareConfig(
+        kd.delta_radius, kd.angles, kd.arm_lengths, kd.position_endstops, print_radius=kd.print_radius
+    )
+    args._klipper_printer = printer
+    return Problem(printer.machine, printer.measurements, current, path)
+
+
 def load_problem(args, need_measurements: bool = True) -> Problem:
     """The machine (--machine with --dims) and the measurements (--measurements FILE.csv, with
-    --sigma-height / --sigma-distance) of the command line. One place to extend: a --klipper
-    printer.cfg returns the importer's machine, measurements and current configuration here."""
+    --sigma-height / --sigma-distance) of the command line, or all of it from a Klipper
+    printer.cfg (--klipper FILE, or plan-calibration --given printer.cfg)."""
     from .measurements import Measurements
+
+    if getattr(args, "klipper", None):
+        problem = _klipper_problem(args, args.klipper, "--klipper")
+        if problem.measurements is None and need_measurements:
+            raise SystemExit(
+                f"error: --klipper {args.klipper}: no calibration data in its SAVE_CONFIG block (run "
+                "DELTA_CALIBRATE and SAVE_CONFIG, or DELTA_ANALYZE, first)"
+            )
+        return problem
+    given = getattr(args, "given", None)
+    if given and str(given).endswith(".cfg"):
+        return _klipper_problem(args, given, "--given")
+    if getattr(args, "machine", None) is None:
+        raise SystemExit("error: give --machine NAME (or --klipper printer.cfg)")
 
     dims = _parse_dims(args.machine, getattr(args, "dims", None)) if args.machine in _names() else {}
     m = _build_machine(args.machine, dims)
@@ -205,21 +273,6 @@ def _fmt(label, x):
     return f"{np.rad2deg(x):.4g} deg" if label.startswith("dth") else f"{x:.4g} mm"
 
 
-def _write_atomic(path: str, text: str) -> None:
-    import tempfile
-
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=os.path.basename(path))
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def cmd_calibrate(args) -> int:
     import warnings
 
@@ -228,6 +281,7 @@ def cmd_calibrate(args) -> int:
 
     if args.out is not None and os.path.exists(args.out) and not os.path.isdir(args.out):
         raise SystemExit(f"error: --out {args.out!r} exists and is not a folder; give a folder name (it is created)")
+    _check_outputs(args)  # before the fit: a refused folder costs nothing
     problem = load_problem(args)
     m, data = problem.machine, problem.measurements
     prior = _prior(args, m)
@@ -342,14 +396,61 @@ def cmd_calibrate(args) -> int:
     return status if fit.converged else 2
 
 
+def _check_outputs(args) -> None:
+    """The output folders of calibrate (--out, --write-klipper) under the package's output policy
+    (pkmsens._files: an allowed folder, no link, only files pkmsens wrote replaced), checked
+    before any work."""
+    from ._files import OutputError, check_files
+    from .klipper import MODULE_NAME
+    from .report.calibration import check_fit_output
+
+    try:
+        if args.out:
+            check_fit_output(args.out, force=args.force)
+        if getattr(args, "write_klipper", None):
+            if not getattr(args, "klipper", None):
+                raise SystemExit("error: --write-klipper needs --klipper printer.cfg (the module is for that printer)")
+            names = [MODULE_NAME + ext for ext in (".json", ".py", ".cfg")]
+            check_files(args.write_klipper, names, force=args.force, option="--write-klipper")
+    except OutputError as exc:
+        raise SystemExit(f"error: {exc}") from None
+
+
+def _write_klipper_module(args, problem, fit, fw) -> None:
+    """--write-klipper DIR: the Klipper extras module of the calibrated model's correction, for
+    the firmware values printed (fw.config: paste them first; the module checks them at start-up)."""
+    from . import klipper
+
+    printer = getattr(args, "_klipper_printer", None)
+    if printer is None:
+        raise SystemExit("error: --write-klipper needs --klipper printer.cfg (the module is for that printer)")
+    if fw is None:
+        raise SystemExit("error: --write-klipper: no firmware values (the fit did not converge); nothing written")
+    try:
+        module = klipper.write_module(
+            fit.machine, fw.config, args.write_klipper, bed=fit.nuisance or None, printer=printer, force=args.force
+        )
+    except (OSError, ValueError) as exc:
+        raise SystemExit(f"error: --write-klipper: {exc}") from None
+    print(
+        f"\nKlipper module written to {args.write_klipper}: {os.path.basename(module.module_path)} (copy it to "
+        f"klippy/extras/), {os.path.basename(module.data_path)} and the config section "
+        f"{os.path.basename(module.config_path)}; the firmware values above must be in printer.cfg (the module "
+        f"checks them); interpolation error {module.max_interpolation_error * 1000:.2f} um at "
+        f"{module.check_points} points (docs/delta-printer.md)",
+        file=sys.stderr,
+    )
+
+
 def write_outputs(args, problem, fit, fw, fit_warnings) -> None:
     """The files ``calibrate`` writes after a fit (--out DIR: calibration.json and errors.csv,
     atomically). The place for more writers (the lead's --write-klipper DIR)."""
     from . import RAW_PARAMETERS
 
     m, ident = problem.machine, fit.identifiability
+    if getattr(args, "write_klipper", None):
+        _write_klipper_module(args, problem, fit, fw)
     if args.out:
-        os.makedirs(args.out, exist_ok=True)
         out = {
             "machine": m.name,
             "dimensions": dict(m.dimensions),
@@ -368,11 +469,16 @@ def write_outputs(args, problem, fit, fw, fit_warnings) -> None:
         if fw is not None:
             out["klipper"] = fw.klipper
             out["firmware"] = {"klipper": fw.config.klipper(), "marlin": fw.marlin(), "reprap": fw.reprap()}
-        from .cli import _jsonable
+        from ._files import OutputError
+        from .report.calibration import write_fit
 
-        _write_atomic(os.path.join(args.out, "calibration.json"), json.dumps(_jsonable(out), indent=1, allow_nan=False))
-        header = "# " + ",".join(RAW_PARAMETERS) + "  (mm, rad)\n"
-        _write_atomic(os.path.join(args.out, "errors.csv"), header + ",".join(f"{x:.18e}" for x in fit.errors) + "\n")
+        try:
+            res = write_fit(args.out, out, fit.errors, RAW_PARAMETERS, force=args.force)
+        except OutputError as exc:
+            raise SystemExit(f"error: {exc}") from None
+        for old, moved in res.moved_aside.items():
+            print(f"moved {old} aside to {moved}", file=sys.stderr)
+        print(f"wrote {res.folder / 'calibration.json'} and errors.csv", file=sys.stderr)
         if not args.json:
             print(f"\nwrote {os.path.join(args.out, 'calibration.json')} and errors.csv")
 
@@ -512,8 +618,23 @@ def register(subparsers) -> None:
         "Measurements.save_csv): estimates with standard deviations, unidentifiable "
         "combinations, residuals and, for the linear Delta, the firmware parameters.",
     )
-    s.add_argument("--machine", required=True, help="machine name (see `pkmsens machines`)")
+    s.add_argument("--machine", default=None, help="machine name (see `pkmsens machines`); not needed with --klipper")
     s.add_argument("--measurements", default=None, metavar="FILE.csv", help="measurements (CSV, mm and rad)")
+    s.add_argument(
+        "--klipper",
+        default=None,
+        metavar="printer.cfg",
+        help="a Klipper delta printer: its geometry, the DELTA_CALIBRATE / DELTA_ANALYZE data of its "
+        "SAVE_CONFIG block and its bed mesh (docs/delta-printer.md); --dims r_e=MM d=MM give what Klipper "
+        "does not store",
+    )
+    s.add_argument(
+        "--write-klipper",
+        default=None,
+        metavar="DIR",
+        help="with --klipper: write the Klipper extras module of the full correction there (after pasting "
+        "the printed firmware values)",
+    )
     _dims_option(s)
     s.add_argument(
         "--prior",
@@ -552,6 +673,12 @@ def register(subparsers) -> None:
         help="estimate the instrument frame or the bed plane too (repeatable)",
     )
     s.add_argument("--out", default=None, metavar="DIR", help="write calibration.json and errors.csv there")
+    s.add_argument(
+        "--force",
+        action="store_true",
+        help="move files in --out / --write-klipper that pkmsens did not write aside (to NAME.old-TIMESTAMP) "
+        "instead of refusing",
+    )
     add_json_option(s)
     s.set_defaults(func=cmd_calibrate)
 
@@ -570,7 +697,12 @@ def register(subparsers) -> None:
         help="measurement kind (default: position); linear Delta: height = probe points on the bed, "
         "distance = lengths on a printed object",
     )
-    s.add_argument("--given", default=None, metavar="FILE.csv", help="measurements already taken (CSV): add to them")
+    s.add_argument(
+        "--given",
+        default=None,
+        metavar="FILE.csv|printer.cfg",
+        help="measurements already taken (CSV, or a Klipper printer.cfg's saved calibration data): add to them",
+    )
     s.add_argument(
         "--print-radius", type=float, default=None, metavar="MM", help="linear Delta: reachable bed radius (mm)"
     )
@@ -602,6 +734,11 @@ def register(subparsers) -> None:
         "the firmware-style fits.",
     )
     s.add_argument("--out", default="calibration-report", help="output folder (default: calibration-report)")
+    s.add_argument(
+        "--force",
+        action="store_true",
+        help="move an existing --out that pkmsens did not write aside (to OUT.old-TIMESTAMP) instead of refusing",
+    )
     s.add_argument("--quick", action="store_true", help="fewer printers and smaller grids (for tests)")
     s.add_argument("--seed", type=int, default=0, help="seed of the simulated errors and noise (default 0)")
     s.set_defaults(func=cmd_study)

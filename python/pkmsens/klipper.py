@@ -37,7 +37,6 @@ import math
 import os
 import re
 import stat
-import tempfile
 import warnings
 from dataclasses import dataclass, field
 
@@ -942,30 +941,6 @@ def module_source() -> str:
         return f.read()
 
 
-def _atomic_write(path: str, text: str) -> None:
-    """Write text to path through a temporary file in the same folder and os.replace; refuse a
-    path that is a symlink or not a regular file."""
-    if os.path.islink(path):
-        raise ValueError(f"{path}: is a symbolic link; refusing to write through it")
-    if os.path.exists(path) and not os.path.isfile(path):
-        raise ValueError(f"{path}: exists and is not a regular file")
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix="." + os.path.basename(path) + ".", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-
-
 def _as_values(obj, printer) -> KlipperDelta | None:
     """KlipperDelta values of a KlipperDelta, an object with the four Klipper fields
     (pkmsens.firmware's FirmwareConfig) or a dict of Klipper values; None for anything else."""
@@ -1105,6 +1080,7 @@ def write_module(
     tolerance: float = 0.005,
     check_points: int = 500,
     seed: int = 0,
+    force: bool = False,
 ) -> KlipperModule:
     """Write the Klipper extras module ``pkmsens_correction.py`` (standard library only), its
     data ``pkmsens_correction.json`` and its config section ``pkmsens_correction.cfg`` into
@@ -1176,10 +1152,11 @@ def write_module(
             raise ValueError(f"bed must be (z0 mm, tilt_x rad, tilt_y rad), got {bed!r}") from None
         if len(bed) != 3 or not all(map(math.isfinite, bed)):
             raise ValueError(f"bed must be (z0 mm, tilt_x rad, tilt_y rad), got {bed!r}")
+    from ._files import check_files, write_files
+
     out_dir = os.fspath(out_dir)
-    if os.path.islink(out_dir):
-        raise ValueError(f"{out_dir}: is a symbolic link; give the real folder")
-    os.makedirs(out_dir, exist_ok=True)
+    names = [MODULE_NAME + ".json", MODULE_NAME + ".py", MODULE_NAME + ".cfg"]
+    check_files(out_dir, names, force=force, option="out_dir")  # before the computation
 
     rng = np.random.default_rng(seed)
     T = _random_points(rng, check_points, radius, z_range)
@@ -1245,9 +1222,13 @@ def write_module(
             "# the printer's config differs:\n"
             + "".join(("#   " + line).rstrip() + "\n" for line in values.config().splitlines())
         ) + config
-    _atomic_write(data_path, json.dumps(data, separators=(",", ":")))
-    _atomic_write(module_path, module_source())
-    _atomic_write(config_path, config)
+    write_files(
+        out_dir,
+        dict(zip(names, [json.dumps(data, separators=(",", ":")), module_source(), config])),
+        command="klipper.write_module",
+        force=force,
+        option="out_dir",
+    )
     return KlipperModule(
         module_path=module_path,
         data_path=data_path,

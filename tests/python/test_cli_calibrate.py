@@ -263,3 +263,32 @@ def test_json_output(tmp_path, capsys):
     assert cli.main(["plan-calibration", "--machine", "orthoglide", "--points", "12", "--grid", "4", "--json"]) == 0
     plan = json.loads(capsys.readouterr().out)
     assert len(plan["indices"]) == 12 and plan["observability"]["O1"] > 0
+
+
+def test_calibrate_out_policy(tmp_path, capsys):
+    """calibrate --out under the output policy (pkmsens._files): no write through a link, a file
+    pkmsens did not write is refused (or moved aside with --force), its own files are replaced."""
+    d = pkmsens.LinearDelta()
+    meas = d.with_errors(np.zeros(60)).measure(
+        "position", d.inverse_kinematics(d.calibration_grid(4)), noise=0.005, seed=1
+    )
+    path = tmp_path / "m.csv"
+    meas.save_csv(path)
+    out, victim = tmp_path / "out", tmp_path / "victim.txt"
+    out.mkdir()
+    victim.write_text("victim")
+    (out / "calibration.json").symlink_to(victim)
+    argv = ["calibrate", "--machine", "linear_delta", "--measurements", str(path), "--out", str(out)]
+    for force in ([], ["--force"]):
+        with pytest.raises(SystemExit, match="symbolic link"):
+            cli.main(argv + force)
+    assert victim.read_text() == "victim"
+    (out / "calibration.json").unlink()
+    (out / "errors.csv").write_text("mine")
+    with pytest.raises(SystemExit, match="errors.csv exists and was not written by pkmsens"):
+        cli.main(argv)
+    assert cli.main(argv + ["--force"]) == 0 and "aside" in capsys.readouterr().err
+    assert [p.read_text() for p in out.glob("errors.csv.old-*")] == ["mine"]
+    assert cli.main(argv) == 0  # its own files: replaced
+    row = (out / "errors.csv").read_text().splitlines()[1]
+    assert len(row.split(",")) == 60

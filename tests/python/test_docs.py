@@ -61,7 +61,7 @@ STABLE_ANCHORS = (
     "tolerance-analysis worst-case closed-form-probability monte-carlo gaussian-shortcut "
     "paper-reproduction machine-files linear-delta calibration measurements identifiability "
     "observability measurement-design identification compensation firmware synthesis cost-model "
-    "contributions paper-gaps"
+    "contributions paper-gaps priors stroke"
 ).split()
 
 
