@@ -8,7 +8,18 @@ else()
   set(PKMSENS_TOP_LEVEL OFF)
 endif()
 
-option(PKMSENS_BUILD_TESTS "Build the Catch2 tests and register the pytest suite" ${PKMSENS_TOP_LEVEL})
+# The tests are on by default for a top-level build that finds Catch2 (v2 or v3): an install
+# build on a machine without Catch2 (or a parent project's add_subdirectory) builds none.
+set(_pkmsens_tests_default OFF)
+if(PKMSENS_TOP_LEVEL AND NOT SKBUILD AND NOT DEFINED PKMSENS_BUILD_TESTS)
+  find_package(Catch2 QUIET)
+  if(Catch2_FOUND)
+    set(_pkmsens_tests_default ON)
+  else()
+    message(STATUS "pkmsens: Catch2 not found, the tests are not built (install catch2, or set PKMSENS_BUILD_TESTS=ON to require them)")
+  endif()
+endif()
+option(PKMSENS_BUILD_TESTS "Build the Catch2 tests and register the pytest suite" ${_pkmsens_tests_default})
 option(PKMSENS_BUILD_PYTHON "Build the pybind11 extension pkmsens._core" OFF)
 option(PKMSENS_BUILD_BENCH "Build the C++ benchmarks in bench/" ${PKMSENS_TOP_LEVEL})
 option(PKMSENS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
@@ -74,6 +85,8 @@ if(_pkmsens_type STREQUAL "SHARED_LIBRARY" AND CMAKE_SYSTEM_NAME STREQUAL "Linux
   set_property(TARGET pkmsens APPEND PROPERTY LINK_DEPENDS ${PROJECT_SOURCE_DIR}/cmake/pkmsens.map)
 endif()
 target_compile_features(pkmsens PUBLIC cxx_std_17)
+# The private headers (src/detail/): the library's sources, its tests and benchmarks only.
+target_include_directories(pkmsens PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_include_directories(pkmsens PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
@@ -97,10 +110,9 @@ if(NOT SKBUILD)
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
     LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
     RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-  # include/pkmsens/detail/ holds internals and test hooks: not installed, except exact_sum.hpp,
-  # the accumulator type that MonteCarloResult's statistics hold (a public header includes it).
-  install(DIRECTORY include/pkmsens DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} PATTERN detail EXCLUDE)
-  install(FILES include/pkmsens/detail/exact_sum.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/pkmsens/detail)
+  # include/pkmsens/ holds the public headers only and is installed whole; the internals and
+  # test hooks are private headers under src/detail/ (tests/public_headers checks the split).
+  install(DIRECTORY include/pkmsens DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   install(FILES ${PROJECT_BINARY_DIR}/include/pkmsens/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/pkmsens)
   install(DIRECTORY generated/pkmsens DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
   include(CMakePackageConfigHelpers)
@@ -113,14 +125,25 @@ if(NOT SKBUILD)
   install(FILES ${CMAKE_CURRENT_BINARY_DIR}/pkmsensConfig.cmake
                 ${CMAKE_CURRENT_BINARY_DIR}/pkmsensConfigVersion.cmake
           DESTINATION ${PKMSENS_CMAKE_DIR})
-  # pkg-config: pkg-config --cflags --libs pkmsens (Eigen's include folder is written in,
-  # since not every Eigen install has an eigen3.pc).
+  # pkg-config: pkg-config --cflags --libs pkmsens. Eigen as `Requires: eigen3` when the Eigen
+  # found has an eigen3.pc (Debian's does); otherwise (cmeel-eigen from PyPI) its include folder
+  # is written in.
   get_target_property(_pkmsens_eigen_inc Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
   set(PKMSENS_PC_EIGEN_CFLAGS "")
-  foreach(dir IN LISTS _pkmsens_eigen_inc)
-    string(APPEND PKMSENS_PC_EIGEN_CFLAGS " -I${dir}")
-  endforeach()
-  string(STRIP "${PKMSENS_PC_EIGEN_CFLAGS}" PKMSENS_PC_EIGEN_CFLAGS)
+  set(PKMSENS_PC_REQUIRES "")
+  find_package(PkgConfig QUIET)
+  if(PKG_CONFIG_FOUND)
+    pkg_check_modules(_pkmsens_pc_eigen QUIET eigen3)
+  endif()
+  # (the same Eigen: eigen3.pc names the include folder of the Eigen3::Eigen target)
+  if(_pkmsens_pc_eigen_FOUND AND _pkmsens_pc_eigen_INCLUDE_DIRS AND _pkmsens_eigen_inc STREQUAL _pkmsens_pc_eigen_INCLUDE_DIRS)
+    set(PKMSENS_PC_REQUIRES "Requires: eigen3")
+  else()
+    foreach(dir IN LISTS _pkmsens_eigen_inc)
+      string(APPEND PKMSENS_PC_EIGEN_CFLAGS " -I${dir}")
+    endforeach()
+    string(STRIP "${PKMSENS_PC_EIGEN_CFLAGS}" PKMSENS_PC_EIGEN_CFLAGS)
+  endif()
   # The prefix relative to the .pc file's folder, so the installed tree can be moved.
   set(PKMSENS_PC_PREFIX "\${pcfiledir}")
   string(REPLACE "/" ";" _pkmsens_pc_parts "${CMAKE_INSTALL_LIBDIR}/pkgconfig")

@@ -3,5 +3,6 @@ add_executable(bench_kinematics bench_kinematics.cpp)
 target_link_libraries(bench_kinematics PRIVATE pkmsens::pkmsens)
 add_executable(bench_mc_engine bench_mc_engine.cpp)
 target_link_libraries(bench_mc_engine PRIVATE pkmsens::pkmsens)
+target_include_directories(bench_mc_engine PRIVATE ${PROJECT_SOURCE_DIR}/src)  # src/detail/random.hpp
 add_executable(bench_machine_mc bench_machine_mc.cpp)
 target_link_libraries(bench_machine_mc PRIVATE pkmsens::pkmsens)

@@ -5,7 +5,7 @@
 //     with 1 and 2 threads (full engine: norms, histograms, moments).
 // CPU time (thread, or process for the engine runs), interleaved rounds, min and median.
 // Usage: bench_mc_engine [n = 2e6] [rounds = 5]
-#include <pkmsens/detail/random.hpp>
+#include "detail/random.hpp"
 #include <pkmsens/monte_carlo.hpp>
 
 #include <cmath>

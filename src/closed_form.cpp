@@ -7,8 +7,8 @@
 
 #include <Eigen/Eigenvalues>
 
-#include <pkmsens/detail/checks.hpp>
-#include <pkmsens/detail/closed_form.hpp>
+#include <pkmsens/checks.hpp>
+#include "detail/closed_form.hpp"
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gchisq.hpp>
 

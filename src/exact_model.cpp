@@ -1,6 +1,6 @@
 // The exact model of the Monte Carlo (detail/exact_model.hpp): lanes first, the scalar path for
 // what the lanes give back.
-#include <pkmsens/detail/exact_model.hpp>
+#include "detail/exact_model.hpp"
 
 #include <algorithm>
 #include <atomic>
@@ -10,9 +10,9 @@
 #include <string>
 #include <vector>
 
-#include <pkmsens/detail/exact_lanes.hpp>
-#include <pkmsens/detail/linear_algebra.hpp>
-#include <pkmsens/detail/simd.hpp>
+#include "detail/exact_lanes.hpp"
+#include "detail/linear_algebra.hpp"
+#include "detail/simd.hpp"
 #include <pkmsens/errors.hpp>
 #include <pkmsens/rotation.hpp>
 

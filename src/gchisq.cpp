@@ -43,7 +43,7 @@
 #pragma GCC diagnostic pop
 #endif
 
-#include <pkmsens/detail/gchisq.hpp>
+#include "detail/gchisq.hpp"
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gchisq.hpp>
 

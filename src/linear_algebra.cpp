@@ -1,5 +1,5 @@
 // Internal linear algebra (detail/linear_algebra.hpp).
-#include <pkmsens/detail/linear_algebra.hpp>
+#include "detail/linear_algebra.hpp"
 
 #include <cmath>
 

@@ -7,7 +7,7 @@
 
 #include <Eigen/Dense>
 
-#include <pkmsens/detail/checks.hpp>
+#include <pkmsens/checks.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gen/machines.hpp>
 #include <pkmsens/rotation.hpp>

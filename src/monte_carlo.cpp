@@ -14,9 +14,9 @@
 #include <thread>
 #include <vector>
 
-#include <pkmsens/detail/closed_form.hpp>
-#include <pkmsens/detail/exact_model.hpp>
-#include <pkmsens/detail/threads.hpp>
+#include "detail/closed_form.hpp"
+#include "detail/exact_model.hpp"
+#include "detail/threads.hpp"
 #include <pkmsens/errors.hpp>
 #include <pkmsens/worst_case.hpp>
 
@@ -91,6 +91,8 @@ namespace {
     throw NotConverged(at + e.what());
   } catch (const InvalidArgument& e) {
     throw InvalidArgument(at + e.what());
+  } catch (const Error& e) {
+    throw Error(at + e.what());
   }
 }
 
@@ -142,7 +144,7 @@ void monte_carlo(const Machine& machine, const std::vector<Vec3>& poses, const T
       MonteCarloResult r;
       try {
         r = monte_carlo(machine, poses[k], tolerances, options);
-      } catch (const InvalidArgument&) {
+      } catch (const Error&) {
         rethrow_at_pose(k);
       }
       const bool cancelled = r.cancelled;
@@ -224,11 +226,29 @@ void monte_carlo(const Machine& machine, const std::vector<Vec3>& poses, const T
   if (error) {
     try {
       std::rethrow_exception(error);
-    } catch (const InvalidArgument&) {
+    } catch (const Error&) {
       rethrow_at_pose(error_pose);
     }
   }
   if (progress && !cancelled) progress(done.load(), total);
+}
+
+namespace {
+std::vector<Vec3> pose_list(const PoseBatch& poses) {
+  std::vector<Vec3> list(static_cast<std::size_t>(poses.rows()));
+  for (Eigen::Index k = 0; k < poses.rows(); ++k) list[static_cast<std::size_t>(k)] = poses.row(k).transpose();
+  return list;
+}
+}  // namespace
+
+std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const PoseBatch& poses, const Tolerances& tolerances,
+                                          MonteCarloOptions options) {
+  return monte_carlo(machine, pose_list(poses), tolerances, std::move(options));
+}
+
+void monte_carlo(const Machine& machine, const PoseBatch& poses, const Tolerances& tolerances,
+                 MonteCarloOptions options, const MonteCarloSink& sink) {
+  monte_carlo(machine, pose_list(poses), tolerances, std::move(options), sink);
 }
 
 }  // namespace pkmsens

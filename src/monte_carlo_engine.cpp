@@ -26,17 +26,59 @@
 #include <thread>
 #include <vector>
 
-#include <pkmsens/detail/exact_sum.hpp>
-#include <pkmsens/detail/threads.hpp>
-#include <pkmsens/detail/linear_algebra.hpp>
-#include <pkmsens/detail/simd.hpp>
+#include <pkmsens/exact_sum.hpp>
+#include "detail/threads.hpp"
+#include "detail/linear_algebra.hpp"
+#include "detail/simd.hpp"
 #include <pkmsens/errors.hpp>
 
 namespace pkmsens {
 
 namespace {
-
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// mean = S1 / n and the sample std sqrt((S2 - S1^2 / n) / (n - 1)) (NaN for n < 2) from exact
+// sums S1 of n values and S2 of their squares, in quadruple (or extended) precision from the
+// top 128 bits of each sum: within an ulp of the correctly rounded values (the Python layer
+// computes those from the exact digits).
+void mean_std_of_sums(const detail::ExactSum& s1, const detail::ExactSum& s2, std::uint64_t n, double* mean,
+                      double* std_dev) {
+#if defined(__SIZEOF_FLOAT128__) && !defined(__clang__)
+  using Q = __float128;
+#else
+  using Q = long double;
+#endif
+  auto to_q = [](const detail::ExactSum& s) {
+    const std::vector<std::uint32_t> d = s.digits();
+    int top = detail::ExactSum::kLimbs - 1;
+    while (top > 0 && d[top] == 0) --top;
+    const int base = top >= 3 ? top - 3 : 0;
+    Q v = 0;
+    for (int i = top; i >= base; --i) v = v * Q(4294967296.0) + Q(d[i]);
+    // times 2^(32 base - 1074), in exact power-of-two steps
+    int e = 32 * base - 1074;
+    while (e > 0) {
+      const int k = e > 60 ? 60 : e;
+      v *= Q(static_cast<double>(std::uint64_t(1) << k));
+      e -= k;
+    }
+    while (e < 0) {
+      const int k = -e > 60 ? 60 : -e;
+      v /= Q(static_cast<double>(std::uint64_t(1) << k));
+      e += k;
+    }
+    return v;
+  };
+  const Q S1 = to_q(s1), S2 = to_q(s2), N = Q(static_cast<double>(n));
+  *mean = static_cast<double>(S1 / N);
+  if (n < 2) {
+    *std_dev = kNaN;
+    return;
+  }
+  Q var = (S2 - S1 * (S1 / N)) / (N - Q(1.0));
+  if (var < 0) var = 0;
+  *std_dev = std::sqrt(static_cast<double>(var));
+}
 
 }  // namespace
 
@@ -318,7 +360,7 @@ NormStats finish(NormAcc& acc, double threshold, double range, int bins, std::si
   s.sum_squares = acc.sum_squares;
   const double n = static_cast<double>(acc.n);
   if (acc.n > 0) {
-    detail::mean_std_of_sums(acc.sum, acc.sum_squares, acc.n, &s.mean, &s.std);
+    mean_std_of_sums(acc.sum, acc.sum_squares, acc.n, &s.mean, &s.std);
     s.mean = std::ldexp(s.mean, s.scale_exp);
     s.std = std::ldexp(s.std, s.scale_exp);
     s.min = acc.min;

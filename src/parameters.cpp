@@ -2,7 +2,7 @@
 
 #include <array>
 
-#include <pkmsens/detail/checks.hpp>
+#include <pkmsens/checks.hpp>
 #include <pkmsens/machine_code.hpp>
 
 namespace pkmsens {

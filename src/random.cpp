@@ -10,9 +10,9 @@
 //   (i, k, 2, attempt)  truncnormal draws of parameter k (uniform proposals), 2 per call.
 #include <pkmsens/random.hpp>
 
-#include <pkmsens/detail/philox.hpp>
-#include <pkmsens/detail/random.hpp>
-#include <pkmsens/detail/simd.hpp>
+#include "detail/philox.hpp"
+#include "detail/random.hpp"
+#include "detail/simd.hpp"
 #include <pkmsens/errors.hpp>
 
 #include <cmath>

@@ -6,8 +6,8 @@
 
 #include <Eigen/Dense>
 
-#include <pkmsens/detail/dual.hpp>
-#include <pkmsens/detail/checks.hpp>
+#include "detail/dual.hpp"
+#include <pkmsens/checks.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gen/machines.hpp>
 #include <pkmsens/rotation.hpp>
@@ -33,11 +33,18 @@ using DualResidual = void (*)(const DVec3<N>&, const DMat3<N>&, const DVec3<N>&,
 // The generated residual of each machine instantiated with dual numbers: 20 directions (one per
 // raw error of a leg: the two bars of leg i depend only on leg i's errors, so seeding error k of
 // every leg at once gives the whole block-diagonal dg/de in one pass) and 1 direction (rho_i).
+}  // namespace
+
+namespace detail {
 struct Differentiable {
   const MachineCode* code;
   DualResidual<20> residual20;
   DualResidual<1> residual1;
 };
+}  // namespace detail
+
+namespace {
+using detail::Differentiable;
 
 #define PKMSENS_DIFFERENTIABLE(name, Class) \
   Differentiable{&gen::name::code(), &gen::name::residual<Dual<20>>, &gen::name::residual<Dual<1>>},
@@ -139,7 +146,7 @@ RealPose RealMachine::pose(const Vec3& rho) const {
 }
 
 void RealMachine::closure_derivatives(const Vec3& rho, const RealPose& x, Mat6* dg_dx, Mat6x60* dg_de) const {
-  const auto* diff = static_cast<const Differentiable*>(differentiable_);
+  const Differentiable* diff = differentiable_;
   if (dg_dx != nullptr) {
     Vec6 g;
     nominal_.code().residual(x.position, x.rotation, rho, errors_, rot_, nominal_.dims().data(), &g, dg_dx);
@@ -157,7 +164,7 @@ void RealMachine::closure_derivatives(const Vec3& rho, const RealPose& x, Mat6* 
 }
 
 Mat3 RealMachine::joint_jacobian(const Vec3& rho, const RealPose& x) const {
-  const auto* diff = static_cast<const Differentiable*>(differentiable_);
+  const Differentiable* diff = differentiable_;
   Mat6 gx;
   Vec6 g0;
   nominal_.code().residual(x.position, x.rotation, rho, errors_, rot_, nominal_.dims().data(), &g0, &gx);
@@ -210,7 +217,7 @@ Vec3 RealMachine::inverse_kinematics(const Vec3& p, double tolerance, int max_it
     RealPose x;
     try {
       x = pose(rho);
-    } catch (const InvalidArgument& ex) {
+    } catch (const Error& ex) {  // unreachable, singular or not converged at these commands
       throw UnreachablePose("target p = " + fmt(p) + " is out of reach of the real machine: " + ex.what());
     }
     const Vec3 r = x.position - p;

@@ -4,7 +4,7 @@
 
 #include <Eigen/Geometry>
 
-#include <pkmsens/detail/checks.hpp>
+#include <pkmsens/checks.hpp>
 
 namespace pkmsens {
 

@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include <pkmsens/detail/linear_algebra.hpp>
-#include <pkmsens/detail/random.hpp>
-#include <pkmsens/detail/simd.hpp>
+#include "detail/linear_algebra.hpp"
+#include "detail/random.hpp"
+#include "detail/simd.hpp"
 #include <pkmsens/errors.hpp>
 
 namespace pkmsens {

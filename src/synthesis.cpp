@@ -1,8 +1,8 @@
 // Generalized chi-square quantile and CDF derivatives for the tolerance synthesis.
 #include <pkmsens/errors.hpp>
-#include <pkmsens/detail/gchisq.hpp>
+#include "detail/gchisq.hpp"
 #include <pkmsens/gchisq.hpp>
-#include <pkmsens/detail/gchisq.hpp>
+#include "detail/gchisq.hpp"
 #include <pkmsens/synthesis.hpp>
 
 #include <boost/math/tools/toms748_solve.hpp>

@@ -1,5 +1,5 @@
-// Default thread count: see pkmsens/detail/threads.hpp.
-#include "pkmsens/detail/threads.hpp"
+// Default thread count: see src/detail/threads.hpp.
+#include "detail/threads.hpp"
 
 #include <cerrno>
 #include <cstdlib>

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <string>
 
-#include <pkmsens/detail/checks.hpp>
+#include <pkmsens/checks.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/parameters.hpp>
 

@@ -1,4 +1,8 @@
-find_package(Catch2 2 REQUIRED)
+# Catch2 v2 (Debian's package) or v3; CMakeLists.txt turns the tests off when neither is found.
+find_package(Catch2 REQUIRED)
+if(Catch2_VERSION VERSION_LESS 2 OR Catch2_VERSION VERSION_GREATER_EQUAL 4)
+  message(FATAL_ERROR "pkmsens' tests need Catch2 v2 or v3, found ${Catch2_VERSION}")
+endif()
 add_executable(pkmsens_tests
   cpp/main.cpp
   cpp/test_gchisq.cpp
@@ -13,7 +17,15 @@ add_executable(pkmsens_tests
   cpp/test_synthesis.cpp
   cpp/test_zonotope.cpp
   cpp/test_bounds.cpp)
+if(Catch2_VERSION VERSION_GREATER_EQUAL 3)
+  target_link_libraries(pkmsens_tests PRIVATE Catch2::Catch2WithMain)
+  target_compile_definitions(pkmsens_tests PRIVATE PKMSENS_CATCH2_MAJOR=3)
+else()
+  target_compile_definitions(pkmsens_tests PRIVATE PKMSENS_CATCH2_MAJOR=2)
+endif()
 target_link_libraries(pkmsens_tests PRIVATE pkmsens::pkmsens Catch2::Catch2 Boost::headers)
+# The tests also exercise the internals (src/detail/).
+target_include_directories(pkmsens_tests PRIVATE ${PROJECT_SOURCE_DIR}/src)
 # Random123 (optional): test_philox.cpp also compares the project's Philox with it when present.
 find_path(RANDOM123_INCLUDE_DIR Random123/philox.h)
 if(RANDOM123_INCLUDE_DIR)
@@ -32,6 +44,14 @@ if(NOT PKMSENS_SANITIZE)
 endif()
 
 # A missing dependency: CMake says which and how to get it.
+if(NOT PKMSENS_SANITIZE)
+  get_target_property(_pkmsens_eigen_dirs Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+  list(GET _pkmsens_eigen_dirs 0 _pkmsens_eigen_dir)
+  add_test(NAME public_headers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/public_headers/run.sh ${PROJECT_BINARY_DIR}
+    ${_pkmsens_eigen_dir})
+  set_tests_properties(public_headers PROPERTIES TIMEOUT 300 COST 50)
+endif()
+
 add_test(NAME cmake_missing_dependency COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/missing_deps/run.sh ${PROJECT_BINARY_DIR})
 
 # The wheel as users build it (pip, build isolation, no system -dev packages: Eigen and

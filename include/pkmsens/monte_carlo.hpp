@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include <pkmsens/detail/exact_sum.hpp>
+#include <pkmsens/exact_sum.hpp>
 #include <pkmsens/machine.hpp>
 #include <pkmsens/sample_models.hpp>
 #include <pkmsens/tolerance.hpp>
@@ -182,6 +182,12 @@ std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const std::vec
 // An exception thrown by sink stops the batch and is rethrown.
 using MonteCarloSink = std::function<void(std::size_t k, MonteCarloResult&& result)>;
 void monte_carlo(const Machine& machine, const std::vector<Vec3>& poses, const Tolerances& tolerances,
+                 MonteCarloOptions options, const MonteCarloSink& sink);
+
+// The same two batches with the poses as the rows of an N x 3 matrix (result k for row k).
+std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const PoseBatch& poses, const Tolerances& tolerances,
+                                          MonteCarloOptions options);
+void monte_carlo(const Machine& machine, const PoseBatch& poses, const Tolerances& tolerances,
                  MonteCarloOptions options, const MonteCarloSink& sink);
 
 }  // namespace pkmsens

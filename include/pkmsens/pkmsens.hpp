@@ -1,7 +1,9 @@
 #pragma once
 // Umbrella header of the pkmsens C++ library: every installed public header.
+#include <pkmsens/checks.hpp>
 #include <pkmsens/closed_form.hpp>
 #include <pkmsens/errors.hpp>
+#include <pkmsens/exact_sum.hpp>
 #include <pkmsens/gchisq.hpp>
 #include <pkmsens/identification.hpp>
 #include <pkmsens/machine.hpp>
@@ -15,5 +17,6 @@
 #include <pkmsens/synthesis.hpp>
 #include <pkmsens/tolerance.hpp>
 #include <pkmsens/types.hpp>
+#include <pkmsens/version.hpp>
 #include <pkmsens/worst_case.hpp>
 #include <pkmsens/zonotope.hpp>

@@ -11,8 +11,9 @@
 
 namespace pkmsens {
 namespace detail {
-struct DualErrors;  // the errors as seeded dual numbers (src/real_machine.cpp)
-}
+struct DualErrors;      // the errors as seeded dual numbers (src/real_machine.cpp)
+struct Differentiable;  // a machine's generated residual on dual numbers (src/real_machine.cpp)
+}  // namespace detail
 
 // The pose reached by a real machine at commanded joint coordinates.
 struct RealPose {
@@ -56,7 +57,7 @@ class RealMachine {
   // The errors, their rotations and the dimensions as dual numbers seeded for dg/de (constant for
   // this machine, so built once; shared by copies).
   std::shared_ptr<const detail::DualErrors> dual_;
-  const void* differentiable_ = nullptr;  // the machine's Dual instantiations (src/real_machine.cpp)
+  const detail::Differentiable* differentiable_ = nullptr;  // the machine's Dual instantiations
 };
 
 // Inverse of the left Jacobian of SO(3) at rotation vector theta: d log(Rot(delta) Rot(theta)) /

@@ -24,5 +24,9 @@ using Mat3X = Eigen::Matrix<double, 3, Eigen::Dynamic>;
 // 6 x n: a linear map to (dp, dtheta), or n samples of (dp mm, dtheta rad) as columns.
 using Mat6X = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 using MatX = Eigen::MatrixXd;
+// A batch of N poses as the rows of an N x 3 matrix (a column-major Eigen matrix is taken as it
+// is; any other layout, e.g. a row-major buffer, is copied once by Eigen::Ref).
+using PoseRows = Eigen::Matrix<double, Eigen::Dynamic, 3>;
+using PoseBatch = Eigen::Ref<const PoseRows>;
 
 }  // namespace pkmsens

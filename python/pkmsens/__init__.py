@@ -21,6 +21,15 @@ from .measurements import Measurements
 
 __version__ = _core.__version__
 
+# The core's errors (C++ pkmsens::UnreachablePose, SingularPose, NotConverged), subclasses of
+# ValueError: `except ValueError` catches every one, `except pkmsens.NotConvergedError` only that.
+UnreachablePoseError = _core.UnreachablePoseError
+SingularPoseError = _core.SingularPoseError
+NotConvergedError = _core.NotConvergedError
+for _error in (UnreachablePoseError, SingularPoseError, NotConvergedError):
+    _error.__module__ = "pkmsens"
+del _error
+
 # The library logs to the "pkmsens" logger and never configures logging itself.
 _logging.getLogger("pkmsens").addHandler(_logging.NullHandler())
 
@@ -62,6 +71,9 @@ __all__ = [
     "CalibrationDesign",
     "CalibrationFit",
     "NUISANCE_PARAMETERS",
+    "UnreachablePoseError",
+    "SingularPoseError",
+    "NotConvergedError",
 ]
 
 

@@ -25,11 +25,6 @@ const double* rows3(const Array& a, const char* name, py::ssize_t* n) {
   return a.data();
 }
 
-[[noreturn]] void rethrow_at(const char* name, py::ssize_t i, py::ssize_t n, const std::exception& e) {
-  if (n == 1) throw InvalidArgument(e.what());
-  throw InvalidArgument(std::string(name) + "[" + std::to_string(i) + "]: " + e.what());
-}
-
 MeasurementSet make_set(const py::array_t<int, py::array::c_style | py::array::forcecast>& kind, const Array& rho,
                         const Array& rho_b, const Array& value, const Array& sigma, const Array& sigma_angle) {
   MeasurementSet s;
@@ -79,7 +74,7 @@ void bind_calibration(py::module_& m) {
                    Eigen::Map<Vec3>(oP + 3 * i) = x.position;
                    Eigen::Map<Vec3>(oth + 3 * i) = x.theta;
                  } catch (const std::exception& e) {
-                   rethrow_at("rho", i, n, e);
+                   pkmsens_py::rethrow_at("rho", i, n, e);
                  }
                }
              }
@@ -101,7 +96,7 @@ void bind_calibration(py::module_& m) {
                   Eigen::Map<Vec3>(o + 3 * i) =
                       self.inverse_kinematics(Vec3(in[3 * i], in[3 * i + 1], in[3 * i + 2]), tolerance, max_iterations);
                 } catch (const std::exception& e) {
-                  rethrow_at("p", i, n, e);
+                  pkmsens_py::rethrow_at("p", i, n, e);
                 }
               }
             }
@@ -125,7 +120,7 @@ void bind_calibration(py::module_& m) {
               Eigen::Map<Eigen::Matrix<double, 6, 60, Eigen::RowMajor>>(oJ + 360 * i) = X;
               Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(oJr + 9 * i) = R;
             } catch (const std::exception& e) {
-              rethrow_at("rho", i, n, e);
+              pkmsens_py::rethrow_at("rho", i, n, e);
             }
           }
         }

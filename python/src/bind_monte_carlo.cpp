@@ -11,7 +11,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
-#include <pkmsens/detail/checks.hpp>
+#include <pkmsens/checks.hpp>
 #include <pkmsens/monte_carlo.hpp>
 
 #include "bindings.hpp"

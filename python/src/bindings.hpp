@@ -21,7 +21,10 @@ using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
 // The data of an (N, 3) array of poses and N; InvalidArgument for any other shape.
 const double* poses_data(const Array& p, py::ssize_t* n);
-// Rethrows e as InvalidArgument, prefixed with the pose index "p[i]: " when the batch has n > 1 poses.
+// Rethrows e as the same kind of pkmsens error (InvalidArgument for any other exception), its
+// message prefixed with the element "name[i]: " when the batch has n > 1 elements.
+[[noreturn]] void rethrow_at(const char* name, py::ssize_t i, py::ssize_t n, const std::exception& e);
+// rethrow_at("p", i, n, e): an error at pose i of a batch of poses.
 [[noreturn]] void rethrow_indexed(py::ssize_t i, py::ssize_t n, const std::exception& e);
 
 // Ctrl-C in a batched loop that runs with the GIL released: call it with the loop index; every

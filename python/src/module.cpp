@@ -4,7 +4,7 @@
 
 #include <limits>
 
-#include <pkmsens/detail/checks.hpp>
+#include <pkmsens/checks.hpp>
 #include <pkmsens/pkmsens.hpp>
 
 #include "bindings.hpp"
@@ -13,10 +13,18 @@ namespace py = pybind11;
 
 namespace pkmsens_py {
 
-[[noreturn]] void rethrow_indexed(py::ssize_t i, py::ssize_t n, const std::exception& e) {
-  if (n == 1) throw pkmsens::InvalidArgument(e.what());
-  throw pkmsens::InvalidArgument("p[" + std::to_string(i) + "]: " + e.what());
+[[noreturn]] void rethrow_at(const char* name, py::ssize_t i, py::ssize_t n, const std::exception& e) {
+  const std::string what =
+      n == 1 ? std::string(e.what()) : std::string(name) + "[" + std::to_string(i) + "]: " + e.what();
+  // The same kind of error, so that Python sees the same exception class (any other exception
+  // of a batch element, e.g. std::bad_alloc, is reported as a bad input at that element).
+  if (dynamic_cast<const pkmsens::UnreachablePose*>(&e)) throw pkmsens::UnreachablePose(what);
+  if (dynamic_cast<const pkmsens::SingularPose*>(&e)) throw pkmsens::SingularPose(what);
+  if (dynamic_cast<const pkmsens::NotConverged*>(&e)) throw pkmsens::NotConverged(what);
+  throw pkmsens::InvalidArgument(what);
 }
+
+[[noreturn]] void rethrow_indexed(py::ssize_t i, py::ssize_t n, const std::exception& e) { rethrow_at("p", i, n, e); }
 
 const double* poses_data(const Array& p, py::ssize_t* n) {
   if (p.ndim() != 2 || p.shape(1) != 3) throw pkmsens::InvalidArgument("p must have shape (N, 3)");
@@ -59,9 +67,41 @@ pkmsens::Tolerances make_tolerances(const pkmsens::VecX& values, const std::stri
 
 }  // namespace pkmsens_py
 
+namespace {
+
+// The core's exceptions as Python classes: InvalidArgument is ValueError; UnreachablePose,
+// SingularPose and NotConverged are subclasses of ValueError (so `except ValueError` still
+// catches every error of a bad input or pose), exported as pkmsens.UnreachablePoseError etc.
+void bind_errors(py::module_& m) {
+  static py::exception<pkmsens::UnreachablePose> unreachable(m, "UnreachablePoseError", PyExc_ValueError);
+  static py::exception<pkmsens::SingularPose> singular(m, "SingularPoseError", PyExc_ValueError);
+  static py::exception<pkmsens::NotConverged> not_converged(m, "NotConvergedError", PyExc_ValueError);
+  unreachable.doc() = "A pose out of reach of the machine (inverse kinematics has no real solution).";
+  singular.doc() = "A matrix that must be inverted is singular (or too badly conditioned) at this pose.";
+  not_converged.doc() = "An iteration (Newton's method on the exact model) did not converge.";
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const pkmsens::UnreachablePose& e) {
+      PyErr_SetString(unreachable.ptr(), e.what());
+    } catch (const pkmsens::InvalidArgument& e) {
+      PyErr_SetString(PyExc_ValueError, e.what());
+    } catch (const pkmsens::SingularPose& e) {
+      PyErr_SetString(singular.ptr(), e.what());
+    } catch (const pkmsens::NotConverged& e) {
+      PyErr_SetString(not_converged.ptr(), e.what());
+    } catch (const pkmsens::Error& e) {
+      PyErr_SetString(PyExc_ValueError, e.what());
+    }
+  });
+}
+
+}  // namespace
+
 PYBIND11_MODULE(_core, m) {
   m.doc() = "pkmsens C++ core (private; use the pkmsens package)";
   m.attr("__version__") = PKMSENS_VERSION;
+  bind_errors(m);
   bind_parameters(m);
   bind_machine(m);
   bind_worst_case(m);

@@ -15,7 +15,7 @@
 
 #include <Eigen/Core>
 
-#include <pkmsens/detail/exact_lanes.hpp>
+#include "detail/exact_lanes.hpp"
 #include <pkmsens/machine_code.hpp>
 #include <pkmsens/rotation.hpp>
 #include <pkmsens/types.hpp>

@@ -1,14 +1,14 @@
-// Runtime dispatch of the random-draw kernels: see pkmsens/detail/simd.hpp.
-#include "pkmsens/detail/simd.hpp"
+// Runtime dispatch of the random-draw kernels: see src/detail/simd.hpp.
+#include "detail/simd.hpp"
 
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
 
-#include "pkmsens/detail/exact_lanes.hpp"
-#include "pkmsens/detail/philox.hpp"
+#include "detail/exact_lanes.hpp"
+#include "detail/philox.hpp"
 #include "pkmsens/gen/machines.hpp"
-#include "pkmsens/detail/linear_algebra.hpp"
+#include "detail/linear_algebra.hpp"
 #include "pkmsens/errors.hpp"
 #include "table.hpp"
 

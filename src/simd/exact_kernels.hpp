@@ -1,4 +1,4 @@
-// The exact model on SIMD lanes (internal; see pkmsens/detail/exact_lanes.hpp): a lane type for
+// The exact model on SIMD lanes (internal; see src/detail/exact_lanes.hpp): a lane type for
 // the generated residual<Scalar> and Newton on W samples at once. Included by each dispatch
 // target's translation unit after kernels.hpp (and after its target pragma).
 //

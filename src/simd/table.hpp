@@ -1,7 +1,7 @@
 // The table of one dispatch target's kernels (internal): src/simd/sse2.cpp, avx2.cpp and
 // avx512.cpp each define theirs (table_of<W>() in kernels.hpp's namespace, compiled for that
 // target), and dispatch.cpp calls through the table of the target in use. See
-// pkmsens/detail/simd.hpp for what each kernel computes.
+// src/detail/simd.hpp for what each kernel computes.
 #pragma once
 #include <cstddef>
 #include <cstdint>

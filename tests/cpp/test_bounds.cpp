@@ -1,7 +1,7 @@
 // Argument checks of the public C++ API: every index and count is checked and named, the
 // thread count is bounded, NaN never passes silently, failed samples never leave stale values
 // (regression tests of the untrusted-input review), and results hold at extreme scales.
-#include <catch2/catch.hpp>
+#include "catch.hpp"
 
 #include <cmath>
 #include <limits>

@@ -1,15 +1,15 @@
 // The exact model on SIMD lanes against the scalar path (Machine::pose_error per sample): the
 // same samples fail, the others agree to 1e-12 (mm and rad, relative beyond 1); every dispatch target gives the
 // same bits; samples with large rotation errors and blocks of odd sizes are covered.
-#include <catch2/catch.hpp>
+#include "catch.hpp"
 
 #include <cmath>
 #include <cstring>
 #include <vector>
 
-#include <pkmsens/detail/exact_model.hpp>
-#include <pkmsens/detail/linear_algebra.hpp>
-#include <pkmsens/detail/simd.hpp>
+#include "detail/exact_model.hpp"
+#include "detail/linear_algebra.hpp"
+#include "detail/simd.hpp"
 #include <pkmsens/machine.hpp>
 #include <pkmsens/monte_carlo.hpp>
 #include <pkmsens/tolerance.hpp>

@@ -1,6 +1,6 @@
 // The exact model started from the linear prediction X e (as the Monte Carlo does) converges to
 // the same pose error as Newton started from the nominal pose, in fewer iterations.
-#include <catch2/catch.hpp>
+#include "catch.hpp"
 
 #include <random>
 

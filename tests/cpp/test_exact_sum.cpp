@@ -1,7 +1,7 @@
 // Exact sums (detail/exact_sum.hpp): the bucketed block sum of the Monte Carlo engine against an
 // independent 128-bit integer sum, and against one-by-one ExactSum additions on values of every
 // binary exponent (subnormals, zero and the largest doubles included).
-#include <catch2/catch.hpp>
+#include "catch.hpp"
 
 #include <cmath>
 #include <cstring>
@@ -9,9 +9,9 @@
 #include <random>
 #include <vector>
 
-#include <pkmsens/detail/exact_sum.hpp>
-#include <pkmsens/detail/linear_algebra.hpp>
-#include <pkmsens/detail/simd.hpp>
+#include <pkmsens/exact_sum.hpp>
+#include "detail/linear_algebra.hpp"
+#include "detail/simd.hpp"
 #include <pkmsens/monte_carlo.hpp>
 #include <pkmsens/sample_models.hpp>
 
@@ -124,3 +124,77 @@ TEST_CASE("Monte Carlo engine: exact sums of norms equal one-by-one ExactSum add
   }
   detail::set_simd_target(saved);
 }
+
+#if defined(__SIZEOF_INT128__)
+// The public header is portable C++17 (no 128-bit type): its conversion to a double-double and
+// its bucket additions against the same computations on the compiler's unsigned __int128.
+TEST_CASE("ExactSum: portable to_double_double equals the 128-bit integer reference", "[exact_sum]") {
+  __extension__ typedef unsigned __int128 u128;
+  std::mt19937_64 rng(7);
+  auto reference = [](const ExactSum& s, double* hi, double* lo) {
+    const std::vector<std::uint32_t> d = s.digits();
+    int top = ExactSum::kLimbs - 1;
+    while (top > 0 && d[top] == 0) --top;
+    const int base = top >= 2 ? top - 2 : 0;
+    u128 V = 0;
+    for (int i = top; i >= base; --i) V = (V << 32) | d[i];
+    const double h = static_cast<double>(V);
+    const u128 H = static_cast<u128>(h);
+    const double l = V >= H ? static_cast<double>(V - H) : -static_cast<double>(H - V);
+    // the header's exact power-of-two scaling in steps (what is compared is the rounding above)
+    auto scale = [](double x, int e) {
+      while (e > 1000) {
+        x *= 0x1p1000;
+        e -= 1000;
+      }
+      while (e < -1000) {
+        x *= 0x1p-1000;
+        e += 1000;
+      }
+      std::uint64_t b = static_cast<std::uint64_t>(1023 + e) << 52;
+      double p;
+      std::memcpy(&p, &b, sizeof p);
+      return x * p;
+    };
+    *hi = scale(h, 32 * base - 1074);
+    *lo = scale(l, 32 * base - 1074);
+  };
+  int checked = 0;
+  for (int trial = 0; trial < 4000; ++trial) {
+    ExactSum s;
+    const int terms = 1 + static_cast<int>(rng() % 5);
+    for (int k = 0; k < terms; ++k) {
+      // random significand bits at a random exponent (ties and carries into a new digit included)
+      const int kind = static_cast<int>(rng() % 4);
+      std::uint64_t bits = rng() & 0x7fefffffffffffffULL;
+      if (kind == 0) bits &= 0x7fe0000000000000ULL | 0x1ULL;                         // a significand of one bit
+      if (kind == 1) bits = (bits & 0x7ff0000000000000ULL) | 0x000fffffffffffffULL;  // all ones
+      double x;
+      std::memcpy(&x, &bits, sizeof x);
+      if (!std::isfinite(x)) continue;
+      s.add(x);
+      if (kind == 2) s.add(x);  // a sum of two equal values: an exact power-of-two shift
+    }
+    double h, l, rh, rl;
+    s.to_double_double(&h, &l);
+    reference(s, &rh, &rl);
+    REQUIRE(std::memcmp(&h, &rh, sizeof h) == 0);
+    REQUIRE(std::memcmp(&l, &rl, sizeof l) == 0);
+    ++checked;
+  }
+  CHECK(checked > 3000);
+  // add_integer_unnormalized against a 128-bit shift, for every shift within a digit.
+  for (int shift = 0; shift < 64; ++shift) {
+    const std::uint64_t m = rng();
+    ExactSum a;
+    a.add_integer_unnormalized(m, shift);
+    a.normalize();
+    const u128 v = static_cast<u128>(m) << (shift & 31);
+    std::vector<std::uint32_t> want(ExactSum::kLimbs, 0);
+    want[shift >> 5] = static_cast<std::uint32_t>(v);
+    want[(shift >> 5) + 1] = static_cast<std::uint32_t>(v >> 32);
+    want[(shift >> 5) + 2] = static_cast<std::uint32_t>(v >> 64);
+    REQUIRE(a.digits() == want);
+  }
+}
+#endif

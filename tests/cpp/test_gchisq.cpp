@@ -2,9 +2,9 @@
 // probability. The references are independent of the implementation (which inverts the
 // Laplace transform along a saddle-point contour with the trapezoidal rule): closed
 // forms, real-space integrals with Gauss-Kronrod quadrature, and Monte Carlo.
-#include <catch2/catch.hpp>
+#include "catch.hpp"
 
-#include <pkmsens/detail/gchisq.hpp>
+#include "detail/gchisq.hpp"
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gchisq.hpp>
 

@@ -2,7 +2,7 @@
 // mathematical reference (docs/math.md): inverse kinematics, the linkage model F_i (docs/math.md#linkage-method) solved
 // by a small Newton, and the exact perturbed model of docs/math.md#exact-model re-implemented with Eigen::AngleAxisd
 // and solved by a Newton with a finite-difference Jacobian. No number here is a recording of the code's output.
-#include <catch2/catch.hpp>
+#include "catch.hpp"
 
 #include <cmath>
 #include <functional>

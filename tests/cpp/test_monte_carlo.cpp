@@ -1,10 +1,10 @@
 // Tests of the generic Monte Carlo engine (include/pkmsens/monte_carlo.hpp).
-#include <catch2/catch.hpp>
+#include "catch.hpp"
 
 #include <algorithm>
 
-#include <pkmsens/detail/linear_algebra.hpp>
-#include <pkmsens/detail/random.hpp>
+#include "detail/linear_algebra.hpp"
+#include "detail/random.hpp"
 #include <pkmsens/errors.hpp>
 #include <pkmsens/monte_carlo.hpp>
 #include <pkmsens/random.hpp>
@@ -894,4 +894,30 @@ TEST_CASE("mc: working memory is capped, refused before anything is allocated", 
   ok.threads = 2;
   ok.bins = 200;
   REQUIRE(run_monte_carlo(g, ok).working_bytes == detail::monte_carlo_working_bytes(2, 200, false));
+}
+
+TEST_CASE("mc: a batch given as the rows of an N x 3 matrix equals the batch of the same poses", "[monte_carlo]") {
+  const Machine m = Machine::create("orthoglide");
+  const Tolerances tol = Tolerances::by_kind(0.05, 0.0005);
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> rows(3, 3);  // row-major, as numpy's buffers
+  rows << 0, 0, 0, 20, -10, 5, -30, 15, 40;
+  const std::vector<Vec3> list = {rows.row(0).transpose(), rows.row(1).transpose(), rows.row(2).transpose()};
+  MonteCarloOptions o;
+  o.n = 2000;
+  o.seed = 3;
+  o.position = 0.05;
+  o.orientation = 5e-4;
+  const std::vector<MonteCarloResult> a = monte_carlo(m, list, tol, o);
+  const std::vector<MonteCarloResult> b = monte_carlo(m, PoseBatch(rows), tol, o);
+  const PoseRows col = rows;  // column-major: taken without a copy
+  const std::vector<MonteCarloResult> c = monte_carlo(m, col, tol, o);
+  REQUIRE(a.size() == 3);
+  REQUIRE(b.size() == 3);
+  REQUIRE(c.size() == 3);
+  for (std::size_t k = 0; k < 3; ++k) {
+    CHECK(a[k].position.mean == b[k].position.mean);
+    CHECK(a[k].position.sum == b[k].position.sum);
+    CHECK(a[k].orientation.sum == c[k].orientation.sum);
+    CHECK(a[k].position.count_le == c[k].position.count_le);
+  }
 }

@@ -1,11 +1,11 @@
 // The project's own Philox4x64 against Random123: the published known-answer vectors
 // (Random123 examples/kat_vectors), and, when the system Random123 headers are installed,
 // r123::Philox4x64 itself on many random counters and keys, for 10 and fewer rounds.
-#include <catch2/catch.hpp>
+#include "catch.hpp"
 
 #include <random>
 
-#include "pkmsens/detail/philox.hpp"
+#include "detail/philox.hpp"
 
 #if defined(__has_include)
 #if __has_include(<Random123/philox.h>)

@@ -1,5 +1,5 @@
 // Tests of pkmsens/rotation.hpp against Eigen::AngleAxisd and closed-form series.
-#include <catch2/catch.hpp>
+#include "catch.hpp"
 
 #include <cmath>
 #include <random>

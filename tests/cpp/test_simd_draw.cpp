@@ -1,7 +1,7 @@
 // Every SIMD dispatch target the machine supports gives bit-identical draws: the kernels
 // (Box-Muller, Philox batches) against the scalar definitions, and whole error blocks of every
 // distribution, odd sizes and tails included.
-#include <catch2/catch.hpp>
+#include "catch.hpp"
 
 #include <algorithm>
 #include <cstring>
@@ -9,10 +9,10 @@
 #include <random>
 #include <vector>
 
-#include <pkmsens/detail/linear_algebra.hpp>
-#include <pkmsens/detail/philox.hpp>
-#include <pkmsens/detail/random.hpp>
-#include <pkmsens/detail/simd.hpp>
+#include "detail/linear_algebra.hpp"
+#include "detail/philox.hpp"
+#include "detail/random.hpp"
+#include "detail/simd.hpp"
 #include <pkmsens/errors.hpp>
 #include <pkmsens/random.hpp>
 #include <pkmsens/sample_models.hpp>

@@ -2,9 +2,9 @@
 // chi-square quantile against the CDF it inverts and against the chi-square closed form
 // (Boost's gamma_p_inv), and the CDF derivatives against closed forms of the scaled
 // chi-square(1) and chi-square(2) laws.
-#include <catch2/catch.hpp>
+#include "catch.hpp"
 
-#include <pkmsens/detail/gchisq.hpp>
+#include "detail/gchisq.hpp"
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gchisq.hpp>
 #include <pkmsens/synthesis.hpp>

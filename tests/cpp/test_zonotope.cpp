@@ -1,5 +1,5 @@
 // Tests of the exact zonotope worst case (pkmsens::zonotope_max_norm).
-#include <catch2/catch.hpp>
+#include "catch.hpp"
 
 #include <pkmsens/errors.hpp>
 #include <pkmsens/zonotope.hpp>

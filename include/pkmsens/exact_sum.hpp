@@ -58,11 +58,13 @@ class ExactSum {
   // Adds m * 2^shift * u for an integer m < 2^64 and 0 <= shift <= 2045 (one ExactSumBlock
   // bucket): spans at most 96 bits, three digits. Counts as one addition for note_added().
   void add_integer_unnormalized(std::uint64_t m, int shift) {
-    const unsigned __int128 v = static_cast<unsigned __int128>(m) << (shift & 31);
     const int l = shift >> 5;
-    limb_[l] += static_cast<std::uint64_t>(v) & 0xffffffffULL;
-    limb_[l + 1] += static_cast<std::uint64_t>(v >> 32) & 0xffffffffULL;
-    limb_[l + 2] += static_cast<std::uint64_t>(v >> 64);
+    const int s = shift & 31;
+    const std::uint64_t lo = m << s;                   // bits 0-63 of m 2^s
+    const std::uint64_t hi = s ? (m >> (64 - s)) : 0;  // bits 64-95
+    limb_[l] += lo & 0xffffffffULL;
+    limb_[l + 1] += lo >> 32;
+    limb_[l + 2] += hi;
   }
   // Counts n additions made with add_unnormalized; normalizes when the headroom runs out.
   void note_added(std::uint64_t n) {
@@ -105,11 +107,26 @@ class ExactSum {
     while (top > 0 && d[top] == 0) --top;
     // the top three digits as one integer V (< 2^96), the rest dropped (relative 2^-64)
     const int base = top >= 2 ? top - 2 : 0;
-    unsigned __int128 V = 0;
-    for (int i = top; i >= base; --i) V = (V << 32) | d[i];
-    const double h = static_cast<double>(V);
-    const unsigned __int128 H = static_cast<unsigned __int128>(h);  // h <= 2^96 is an exact integer
-    const double l = V >= H ? static_cast<double>(V - H) : -static_cast<double>(H - V);
+    // V = vh 2^64 + vl (vh < 2^32), rounded to nearest even to h = q 2^k, and l = V - h exactly
+    // (|l| <= 2^(k-1) < 2^43), in 64-bit integers only (no 128-bit type: portable C++17).
+    std::uint64_t vh = 0, vl = 0;
+    for (int i = top; i >= base; --i) {
+      vh = (vh << 32) | (vl >> 32);
+      vl = (vl << 32) | d[i];
+    }
+    const int n = vh != 0 ? 64 + bit_length(vh) : bit_length(vl);
+    double h = 0, l = 0;
+    if (n <= 53) {
+      h = static_cast<double>(vl);  // exact (vh = 0)
+    } else {
+      const int k = n - 53;  // in [1, 43]
+      std::uint64_t q = (vl >> k) | (vh << (64 - k));
+      const std::uint64_t r = vl & ((std::uint64_t(1) << k) - 1), half = std::uint64_t(1) << (k - 1);
+      const bool up = r > half || (r == half && (q & 1) != 0);
+      q += up ? 1 : 0;                        // q <= 2^53: exact as a double
+      h = ldexp_(static_cast<double>(q), k);  // exact
+      l = up ? -static_cast<double>((std::uint64_t(1) << k) - r) : static_cast<double>(r);
+    }
     const int scale = 32 * base - 1074;
     *hi = ldexp_(h, scale);
     *lo = ldexp_(l, scale);
@@ -124,6 +141,14 @@ class ExactSum {
   bool operator==(const ExactSum& o) const { return digits() == o.digits(); }
 
  private:
+  static int bit_length(std::uint64_t x) {
+    int n = 0;
+    while (x != 0) {
+      x >>= 1;
+      ++n;
+    }
+    return n;
+  }
   static double ldexp_(double x, int e) {
     // exact scaling by 2^e in steps that stay in range (e in [-1074, 1200])
     while (e > 1000) {
@@ -180,48 +205,6 @@ class ExactSumBlock {
   std::uint64_t bucket_[kExponents];
   int lo_ = kExponents, hi_ = -1;  // the touched range of buckets
 };
-
-// mean = S1 / n and the sample std sqrt((S2 - S1^2 / n) / (n - 1)) (NaN for n < 2) from exact
-// sums S1 of n values and S2 of their squares, in quadruple (or extended) precision from the
-// top 128 bits of each sum: within an ulp of the correctly rounded values (the Python layer
-// computes those from the exact digits).
-inline void mean_std_of_sums(const ExactSum& s1, const ExactSum& s2, std::uint64_t n, double* mean, double* std_dev) {
-#if defined(__SIZEOF_FLOAT128__) && !defined(__clang__)
-  using Q = __float128;
-#else
-  using Q = long double;
-#endif
-  auto to_q = [](const ExactSum& s) {
-    const std::vector<std::uint32_t> d = s.digits();
-    int top = ExactSum::kLimbs - 1;
-    while (top > 0 && d[top] == 0) --top;
-    const int base = top >= 3 ? top - 3 : 0;
-    Q v = 0;
-    for (int i = top; i >= base; --i) v = v * Q(4294967296.0) + Q(d[i]);
-    // times 2^(32 base - 1074), in exact power-of-two steps
-    int e = 32 * base - 1074;
-    while (e > 0) {
-      const int k = e > 60 ? 60 : e;
-      v *= Q(static_cast<double>(std::uint64_t(1) << k));
-      e -= k;
-    }
-    while (e < 0) {
-      const int k = -e > 60 ? 60 : -e;
-      v /= Q(static_cast<double>(std::uint64_t(1) << k));
-      e += k;
-    }
-    return v;
-  };
-  const Q S1 = to_q(s1), S2 = to_q(s2), N = Q(static_cast<double>(n));
-  *mean = static_cast<double>(S1 / N);
-  if (n < 2) {
-    *std_dev = __builtin_nan("");
-    return;
-  }
-  Q var = (S2 - S1 * (S1 / N)) / (N - Q(1.0));
-  if (var < 0) var = 0;
-  *std_dev = __builtin_sqrt(static_cast<double>(var));
-}
 
 }  // namespace detail
 }  // namespace pkmsens
