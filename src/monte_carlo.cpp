@@ -17,6 +17,7 @@
 #include "detail/closed_form.hpp"
 #include "detail/exact_model.hpp"
 #include "detail/threads.hpp"
+#include <pkmsens/checks.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/worst_case.hpp>
 
@@ -30,6 +31,27 @@ ErrorModel parse_error_model(const std::string& name) {
 
 std::string to_string(ErrorModel model) { return model == ErrorModel::linear ? "linear" : "exact"; }
 
+namespace {
+
+// The exact model solves for the pose itself, so it resolves pose errors only down to about
+// 1e-16 of the pose's coordinates: a run whose position errors are below 1e-8 of the machine's
+// size would report rounding noise, and is refused (the linear model is exact there to within
+// (error / size)^2). The scale of the position errors is the largest contribution |X_ij| t_j
+// of one parameter j.
+void check_exact_scale(const Machine& machine, const Vec3& p, const Mat6X& X, const Tolerances& tolerances) {
+  const VecX& t = tolerances.values();
+  double scale = 0;
+  for (Eigen::Index j = 0; j < X.cols(); ++j) scale = std::max(scale, X.col(j).head<3>().cwiseAbs().maxCoeff() * t[j]);
+  const double size = std::max({p.cwiseAbs().maxCoeff(), machine.bar_length(), 1.0});
+  if (scale > 0 && scale < 1e-8 * size)
+    throw InvalidArgument("model='exact': the tolerances move the platform by at most " + detail::show(scale) +
+                          " mm, below 1e-8 of the machine's size (" + detail::show(size) +
+                          " mm), where the exact model resolves only rounding noise; use model='linear', "
+                          "exact there to within (error / size)^2");
+}
+
+}  // namespace
+
 MonteCarloResult monte_carlo(const Machine& machine, const Vec3& p, const Tolerances& tolerances,
                              MonteCarloOptions options) {
   const ErrorModel model = options.model;
@@ -39,6 +61,7 @@ MonteCarloResult monte_carlo(const Machine& machine, const Vec3& p, const Tolera
   const Mat6X X = tolerances.parameters() == ParameterSet::raw ? Mat6X(machine.raw_jacobian(p, rho))
                                                                : error_map(machine, p, tolerances.parameters());
   const bool normal = tolerances.distribution() == Distribution::normal;
+  if (model == ErrorModel::exact) check_exact_scale(machine, p, X, tolerances);
   const double margin = model == ErrorModel::exact ? 1.25 : 1.0;
   double& position_range = options.histogram_range[0];
   double& orientation_range = options.histogram_range[1];

@@ -17,6 +17,7 @@
 #include <functional>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <pkmsens/exact_sum.hpp>
@@ -184,10 +185,19 @@ using MonteCarloSink = std::function<void(std::size_t k, MonteCarloResult&& resu
 void monte_carlo(const Machine& machine, const std::vector<Vec3>& poses, const Tolerances& tolerances,
                  MonteCarloOptions options, const MonteCarloSink& sink);
 
-// The same two batches with the poses as the rows of an N x 3 matrix (result k for row k).
+// The same two batches with the poses as the rows of an N x 3 matrix (result k for row k): a
+// PoseRows, or any other N x 3 matrix (row-major, a block, a map of a buffer) as PoseBatch(m).
 std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const PoseBatch& poses, const Tolerances& tolerances,
                                           MonteCarloOptions options);
 void monte_carlo(const Machine& machine, const PoseBatch& poses, const Tolerances& tolerances,
                  MonteCarloOptions options, const MonteCarloSink& sink);
+inline std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const PoseRows& poses,
+                                                 const Tolerances& tolerances, MonteCarloOptions options) {
+  return monte_carlo(machine, PoseBatch(poses), tolerances, std::move(options));
+}
+inline void monte_carlo(const Machine& machine, const PoseRows& poses, const Tolerances& tolerances,
+                        MonteCarloOptions options, const MonteCarloSink& sink) {
+  monte_carlo(machine, PoseBatch(poses), tolerances, std::move(options), sink);
+}
 
 }  // namespace pkmsens

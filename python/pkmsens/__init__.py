@@ -26,9 +26,6 @@ __version__ = _core.__version__
 UnreachablePoseError = _core.UnreachablePoseError
 SingularPoseError = _core.SingularPoseError
 NotConvergedError = _core.NotConvergedError
-for _error in (UnreachablePoseError, SingularPoseError, NotConvergedError):
-    _error.__module__ = "pkmsens"
-del _error
 
 # The library logs to the "pkmsens" logger and never configures logging itself.
 _logging.getLogger("pkmsens").addHandler(_logging.NullHandler())

@@ -19,11 +19,14 @@ __all__: list[str] = [
     "MonteCarloResult",
     "NUM_NUISANCE",
     "NormStats",
+    "NotConvergedError",
     "ORIENTATION_PARAMETERS",
     "POSITION_PARAMETERS",
     "RAW_PARAMETERS",
     "RealMachine",
+    "SingularPoseError",
     "Tolerances",
+    "UnreachablePoseError",
     "calibration_residuals",
     "gchisq_cdf_batch",
     "gchisq_cdf_gradient_batch",
@@ -35,6 +38,21 @@ __all__: list[str] = [
     "probability",
     "worst_case",
 ]
+
+class UnreachablePoseError(ValueError):
+    """
+    A pose out of reach of the machine (inverse kinematics has no real solution).
+    """
+
+class SingularPoseError(ValueError):
+    """
+    A matrix that must be inverted is singular (or too badly conditioned) at this pose.
+    """
+
+class NotConvergedError(ValueError):
+    """
+    An iteration (Newton's method on the exact model) did not converge.
+    """
 
 class Tolerances:
     @staticmethod

@@ -921,3 +921,28 @@ TEST_CASE("mc: a batch given as the rows of an N x 3 matrix equals the batch of 
     CHECK(a[k].position.count_le == c[k].position.count_le);
   }
 }
+
+TEST_CASE("mc: the exact model refuses tolerances below its resolution, the linear model takes them", "[monte_carlo]") {
+  const Machine m = Machine::create("orthoglide");
+  const Vec3 q2(126.79, 126.79, 126.79);
+  MonteCarloOptions o;
+  o.n = 500;
+  o.seed = 1;
+  o.model = ErrorModel::exact;
+  // 1e-12 mm and rad: the platform moves by ~1e-12 mm, far below 1e-8 of L = 310.58 mm
+  const Tolerances tiny = Tolerances::by_kind(1e-12, 1e-12);
+  std::string msg;
+  try {
+    monte_carlo(m, q2, tiny, o);
+  } catch (const InvalidArgument& e) {
+    msg = e.what();
+  }
+  CHECK_THAT(msg, Catch::Contains("model='exact'"));
+  CHECK_THAT(msg, Catch::Contains("model='linear'"));
+  o.model = ErrorModel::linear;
+  const MonteCarloResult lin = monte_carlo(m, q2, tiny, o);
+  CHECK(lin.position.mean > 0);
+  // at ordinary tolerances the exact model runs
+  o.model = ErrorModel::exact;
+  CHECK_NOTHROW(monte_carlo(m, q2, Tolerances::by_kind(0.01, 1e-4), o));
+}

@@ -16,7 +16,7 @@ def og():
 def test_classes_are_value_errors_exported_by_the_package():
     for cls in (pkmsens.UnreachablePoseError, pkmsens.SingularPoseError, pkmsens.NotConvergedError):
         assert issubclass(cls, ValueError)
-        assert cls.__module__ == "pkmsens"
+        assert getattr(pkmsens, cls.__name__) is cls
         assert cls.__name__ in pkmsens.__all__
     assert not issubclass(pkmsens.NotConvergedError, pkmsens.UnreachablePoseError)
 

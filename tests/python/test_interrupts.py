@@ -15,7 +15,7 @@ SCRIPT = textwrap.dedent(
     import pkmsens
 
     m = pkmsens.Orthoglide()
-    tol = pkmsens.Tolerances(length=0.05, angle=1e-4, parameters="linkage")
+    tol = pkmsens.Tolerances(length=0.05, angle=1e-4, parameters="paper")
     calls = {
         "worst_case": lambda P: m.worst_case(P, tol),
         "linkage_sensitivity": lambda P: m.linkage_sensitivity(P),
@@ -43,9 +43,7 @@ SCRIPT = textwrap.dedent(
 
 @pytest.mark.parametrize("call", ["worst_case", "linkage_sensitivity", "dvm"])
 def test_ctrl_c_stops_a_batch_within_half_a_second(call):
-    out = subprocess.run(
-        [sys.executable, "-c", SCRIPT, call], capture_output=True, text=True, timeout=120, check=False
-    )
+    out = subprocess.run([sys.executable, "-c", SCRIPT, call], capture_output=True, text=True, timeout=120, check=False)
     assert out.returncode == 0, out.stderr
     word, seconds = out.stdout.split()
     assert word == "interrupted", out.stdout
