@@ -87,11 +87,21 @@ endif()
 target_compile_features(pkmsens PUBLIC cxx_std_17)
 # The private headers (src/detail/): the library's sources, its tests and benchmarks only.
 target_include_directories(pkmsens PRIVATE ${PROJECT_SOURCE_DIR}/src)
+# The C++ install: at the prefix, or inside a wheel under pkmsens/cpp/ (pkmsens.get_cmake_dir():
+# `pip install pkmsens` serves C++ users too, as cmeel packages do).
+if(SKBUILD)
+  set(PKMSENS_INSTALL_ROOT "pkmsens/cpp/")
+else()
+  set(PKMSENS_INSTALL_ROOT "")
+endif()
+set(PKMSENS_INSTALL_LIBDIR "${PKMSENS_INSTALL_ROOT}${CMAKE_INSTALL_LIBDIR}")
+set(PKMSENS_INSTALL_INCLUDEDIR "${PKMSENS_INSTALL_ROOT}${CMAKE_INSTALL_INCLUDEDIR}")
+set(PKMSENS_INSTALL_BINDIR "${PKMSENS_INSTALL_ROOT}${CMAKE_INSTALL_BINDIR}")
 target_include_directories(pkmsens PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
   $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/generated>
-  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  $<INSTALL_INTERFACE:${PKMSENS_INSTALL_INCLUDEDIR}>)
 # Boost.Math is header-only and used only inside src/: consumers do not need it.
 target_link_libraries(pkmsens PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:Boost::headers>)
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
@@ -104,65 +114,67 @@ if(PKMSENS_SANITIZE)
   target_link_options(pkmsens PUBLIC -fsanitize=address,undefined)
 endif()
 
-# ---- install and package config (find_package(pkmsens)); not part of the Python wheel ----
-if(NOT SKBUILD)
-  install(TARGETS pkmsens EXPORT pkmsensTargets
-    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
-    RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-  # include/pkmsens/ holds the public headers only and is installed whole; the internals and
-  # test hooks are private headers under src/detail/ (tests/public_headers checks the split).
-  install(DIRECTORY include/pkmsens DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-  install(FILES ${PROJECT_BINARY_DIR}/include/pkmsens/version.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/pkmsens)
-  install(DIRECTORY generated/pkmsens DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-  include(CMakePackageConfigHelpers)
-  set(PKMSENS_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/pkmsens)
-  install(EXPORT pkmsensTargets NAMESPACE pkmsens:: DESTINATION ${PKMSENS_CMAKE_DIR})
-  configure_package_config_file(cmake/pkmsensConfig.cmake.in
-    ${CMAKE_CURRENT_BINARY_DIR}/pkmsensConfig.cmake INSTALL_DESTINATION ${PKMSENS_CMAKE_DIR})
-  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/pkmsensConfigVersion.cmake
-    VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
-  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/pkmsensConfig.cmake
-                ${CMAKE_CURRENT_BINARY_DIR}/pkmsensConfigVersion.cmake
-          DESTINATION ${PKMSENS_CMAKE_DIR})
-  # pkg-config: pkg-config --cflags --libs pkmsens. Eigen as `Requires: eigen3` when the Eigen
-  # found has an eigen3.pc (Debian's does); otherwise (cmeel-eigen from PyPI) its include folder
-  # is written in.
-  get_target_property(_pkmsens_eigen_inc Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
-  set(PKMSENS_PC_EIGEN_CFLAGS "")
-  set(PKMSENS_PC_REQUIRES "")
-  find_package(PkgConfig QUIET)
-  if(PKG_CONFIG_FOUND)
-    pkg_check_modules(_pkmsens_pc_eigen QUIET eigen3)
-  endif()
-  # (the same Eigen: eigen3.pc names the include folder of the Eigen3::Eigen target)
-  if(_pkmsens_pc_eigen_FOUND AND _pkmsens_pc_eigen_INCLUDE_DIRS AND _pkmsens_eigen_inc STREQUAL _pkmsens_pc_eigen_INCLUDE_DIRS)
-    set(PKMSENS_PC_REQUIRES "Requires: eigen3")
-  else()
-    foreach(dir IN LISTS _pkmsens_eigen_inc)
-      string(APPEND PKMSENS_PC_EIGEN_CFLAGS " -I${dir}")
-    endforeach()
-    string(STRIP "${PKMSENS_PC_EIGEN_CFLAGS}" PKMSENS_PC_EIGEN_CFLAGS)
-  endif()
-  # The prefix relative to the .pc file's folder, so the installed tree can be moved.
-  set(PKMSENS_PC_PREFIX "\${pcfiledir}")
-  string(REPLACE "/" ";" _pkmsens_pc_parts "${CMAKE_INSTALL_LIBDIR}/pkgconfig")
-  foreach(_part IN LISTS _pkmsens_pc_parts)
-    string(APPEND PKMSENS_PC_PREFIX "/..")
-  endforeach()
-  if(IS_ABSOLUTE "${CMAKE_INSTALL_INCLUDEDIR}")
-    set(PKMSENS_PC_INCLUDEDIR "${CMAKE_INSTALL_INCLUDEDIR}")
-  else()
-    set(PKMSENS_PC_INCLUDEDIR "\${prefix}/${CMAKE_INSTALL_INCLUDEDIR}")
-  endif()
-  if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
-    set(PKMSENS_PC_LIBDIR "${CMAKE_INSTALL_LIBDIR}")
-  else()
-    set(PKMSENS_PC_LIBDIR "\${prefix}/${CMAKE_INSTALL_LIBDIR}")
-  endif()
-  configure_file(cmake/pkmsens.pc.in ${PROJECT_BINARY_DIR}/pkmsens.pc @ONLY)
-  install(FILES ${PROJECT_BINARY_DIR}/pkmsens.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+# ---- install and package config (find_package(pkmsens), pkg-config); in a wheel under pkmsens/cpp/ ----
+install(TARGETS pkmsens EXPORT pkmsensTargets
+  ARCHIVE DESTINATION ${PKMSENS_INSTALL_LIBDIR}
+  LIBRARY DESTINATION ${PKMSENS_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${PKMSENS_INSTALL_BINDIR})
+# include/pkmsens/ holds the public headers only and is installed whole; the internals and
+# test hooks are private headers under src/detail/ (tests/public_headers checks the split).
+install(DIRECTORY include/pkmsens DESTINATION ${PKMSENS_INSTALL_INCLUDEDIR})
+install(FILES ${PROJECT_BINARY_DIR}/include/pkmsens/version.hpp DESTINATION ${PKMSENS_INSTALL_INCLUDEDIR}/pkmsens)
+install(DIRECTORY generated/pkmsens DESTINATION ${PKMSENS_INSTALL_INCLUDEDIR})
+include(CMakePackageConfigHelpers)
+set(PKMSENS_CMAKE_DIR ${PKMSENS_INSTALL_LIBDIR}/cmake/pkmsens)
+install(EXPORT pkmsensTargets NAMESPACE pkmsens:: DESTINATION ${PKMSENS_CMAKE_DIR})
+configure_package_config_file(cmake/pkmsensConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/pkmsensConfig.cmake INSTALL_DESTINATION ${PKMSENS_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/pkmsensConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/pkmsensConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/pkmsensConfigVersion.cmake
+        DESTINATION ${PKMSENS_CMAKE_DIR})
+# pkg-config: pkg-config --cflags --libs pkmsens. Eigen as `Requires: eigen3` when the Eigen
+# found has an eigen3.pc (Debian's does); otherwise (cmeel-eigen from PyPI) its include folder
+# is written in.
+get_target_property(_pkmsens_eigen_inc Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+set(PKMSENS_PC_EIGEN_CFLAGS "")
+set(PKMSENS_PC_REQUIRES "")
+find_package(PkgConfig QUIET)
+if(PKG_CONFIG_FOUND)
+  pkg_check_modules(_pkmsens_pc_eigen QUIET eigen3)
 endif()
+# (the same Eigen: eigen3.pc names the include folder of the Eigen3::Eigen target)
+if(SKBUILD)
+  # A wheel is built against an Eigen that does not stay (cmeel-eigen in the build environment):
+  # its users' Eigen is found by pkg-config.
+  set(PKMSENS_PC_REQUIRES "Requires: eigen3")
+elseif(_pkmsens_pc_eigen_FOUND AND _pkmsens_pc_eigen_INCLUDE_DIRS AND _pkmsens_eigen_inc STREQUAL _pkmsens_pc_eigen_INCLUDE_DIRS)
+  set(PKMSENS_PC_REQUIRES "Requires: eigen3")
+else()
+  foreach(dir IN LISTS _pkmsens_eigen_inc)
+    string(APPEND PKMSENS_PC_EIGEN_CFLAGS " -I${dir}")
+  endforeach()
+  string(STRIP "${PKMSENS_PC_EIGEN_CFLAGS}" PKMSENS_PC_EIGEN_CFLAGS)
+endif()
+# The prefix relative to the .pc file's folder, so the installed tree can be moved.
+set(PKMSENS_PC_PREFIX "\${pcfiledir}")
+string(REPLACE "/" ";" _pkmsens_pc_parts "${CMAKE_INSTALL_LIBDIR}/pkgconfig")
+foreach(_part IN LISTS _pkmsens_pc_parts)
+  string(APPEND PKMSENS_PC_PREFIX "/..")
+endforeach()
+if(IS_ABSOLUTE "${CMAKE_INSTALL_INCLUDEDIR}")
+  set(PKMSENS_PC_INCLUDEDIR "${CMAKE_INSTALL_INCLUDEDIR}")
+else()
+  set(PKMSENS_PC_INCLUDEDIR "\${prefix}/${CMAKE_INSTALL_INCLUDEDIR}")
+endif()
+if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
+  set(PKMSENS_PC_LIBDIR "${CMAKE_INSTALL_LIBDIR}")
+else()
+  set(PKMSENS_PC_LIBDIR "\${prefix}/${CMAKE_INSTALL_LIBDIR}")
+endif()
+configure_file(cmake/pkmsens.pc.in ${PROJECT_BINARY_DIR}/pkmsens.pc @ONLY)
+install(FILES ${PROJECT_BINARY_DIR}/pkmsens.pc DESTINATION ${PKMSENS_INSTALL_LIBDIR}/pkgconfig)
 
 # ---- Python extension ----
 if(PKMSENS_BUILD_PYTHON)

@@ -11,6 +11,7 @@ import logging as _logging
 
 from . import _core, priors
 from ._calibration import NUISANCE_PARAMETERS, CalibrationDesign, CalibrationFit, CalibrationWarning, Identifiability
+from ._cpp import get_cmake_dir, get_include, get_prefix
 from ._labels import MU_LABELS, NU_LABELS
 from ._machine import DvmResult, LinearDelta, Machine, Orthoglide, machine
 from ._real_machine import RealMachine
@@ -73,6 +74,9 @@ __all__ = [
     "UnreachablePoseError",
     "SingularPoseError",
     "NotConvergedError",
+    "get_prefix",
+    "get_include",
+    "get_cmake_dir",
 ]
 
 

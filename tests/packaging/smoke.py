@@ -117,5 +117,31 @@ out = subprocess.run(
 )
 check(out.returncode == 0 and '"linkage_sensitivity"' in out.stdout, "pkmsens sensitivity --json without the extras")
 
+# ---- C++ users of the wheel: find_package(pkmsens) and pkg-config from the installed package ----
+prefix = pathlib.Path(pkmsens.get_prefix())
+check((prefix / "include" / "pkmsens" / "pkmsens.hpp").is_file(), f"the wheel carries the public headers ({prefix})")
+check(not (prefix / "include" / "pkmsens" / "detail").exists(), "the wheel carries no private header")
+check(any(prefix.glob("lib*/libpkmsens.a")), "the wheel carries the static library")
+check(any(prefix.glob("lib*/pkgconfig/pkmsens.pc")), "the wheel carries the pkg-config file")
+build = pathlib.Path.cwd() / "wheel-consumer"
+cfg = subprocess.run(
+    ["cmake", "-S", str(root / "tests" / "consumer"), "-B", str(build), f"-DCMAKE_PREFIX_PATH={prefix}",
+     "-DCMAKE_BUILD_TYPE=Release"],
+    capture_output=True, text=True,
+)  # fmt: skip
+ok = cfg.returncode == 0
+if ok:
+    made = subprocess.run(["cmake", "--build", str(build), "-j", "2"], capture_output=True, text=True)
+    ok = made.returncode == 0
+    run = subprocess.run([str(build / "consumer")], capture_output=True, text=True) if ok else None
+    ok = ok and run.returncode == 0
+    print((cfg.stdout + cfg.stderr)[-300:] if not ok else "")
+else:
+    print(cfg.stdout[-2000:] + cfg.stderr[-2000:])
+check(
+    ok,
+    f"a C++ program builds with find_package(pkmsens) from the wheel (pkmsens_DIR {pkmsens.get_cmake_dir()}) and runs",
+)
+
 print(f"{len(failures)} failed" if failures else "smoke test: all checks passed")
 sys.exit(1 if failures else 0)
