@@ -54,5 +54,5 @@ log "repaired: $(basename "$REPAIRED") ($(du -k "$REPAIRED" | cut -f1) KiB)"
 
 log "install into the fresh environment and smoke test"
 "$VPY" -m pip install -q "$REPAIRED"
-( cd "$OUT" && "$VPY" "$ROOT/tests/packaging/smoke.py" "$REPAIRED" "$ROOT" )
+( cd "$OUT" && PKMSENS_SMOKE_REQUIRE_CPP=1 "$VPY" "$ROOT/tests/packaging/smoke.py" "$REPAIRED" "$ROOT" )
 log "OK in $((SECONDS - t0)) s"

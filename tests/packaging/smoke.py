@@ -11,6 +11,7 @@ linkage sensitivities at Q2 and the closed-form probability against a Monte Carl
 from __future__ import annotations
 
 import email
+import os
 import importlib.util
 import pathlib
 import pickle
@@ -30,10 +31,11 @@ def check(ok: bool, what: str) -> None:
 
 
 # ---- the wheel itself ----
-check(
-    re.search(r"-manylinux_\d+_\d+_x86_64|-manylinux_\d+_\d+_\w+", wheel.name) is not None,
-    f"wheel has a manylinux tag: {wheel.name}",
-)
+if sys.platform.startswith("linux"):
+    check(
+        re.search(r"-manylinux_\d+_\d+_x86_64|-manylinux_\d+_\d+_\w+", wheel.name) is not None,
+        f"wheel has a manylinux tag: {wheel.name}",
+    )
 version = re.search(r"project\(pkmsens VERSION ([0-9.]+)", (root / "CMakeLists.txt").read_text()).group(1)
 check(wheel.name.startswith(f"pkmsens-{version}-"), f"wheel version is the project's ({version})")
 with zipfile.ZipFile(wheel) as z:
@@ -130,7 +132,13 @@ cfg = subprocess.run(
     capture_output=True, text=True,
 )  # fmt: skip
 ok = cfg.returncode == 0
-if ok:
+# Eigen is the C++ user's dependency: where the test machine has none (a release runner), the build
+# is not tried unless it is required (scripts/package.sh requires it).
+no_eigen = not ok and "Eigen3" in cfg.stdout + cfg.stderr and os.environ.get("PKMSENS_SMOKE_REQUIRE_CPP") != "1"
+if no_eigen:
+    print("skipped: the C++ consumer build (no Eigen on this machine)")
+    ok = True
+elif ok:
     made = subprocess.run(["cmake", "--build", str(build), "-j", "2"], capture_output=True, text=True)
     ok = made.returncode == 0
     run = subprocess.run([str(build / "consumer")], capture_output=True, text=True) if ok else None
