@@ -11,8 +11,8 @@ linkage sensitivities at Q2 and the closed-form probability against a Monte Carl
 from __future__ import annotations
 
 import email
-import os
 import importlib.util
+import os
 import pathlib
 import pickle
 import re
