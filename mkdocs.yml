@@ -24,6 +24,10 @@ nav:
       - Python API (guide): api/python.md
       - Python API (from the docstrings): api/reference.md
       - C++ API: api/cpp.md
+      - C++ API (from the headers):
+          - Classes: cpp/annotated.md
+          - Headers: cpp/files.md
+          - Namespace pkmsens: cpp/namespacepkmsens.md
   - Architecture: architecture.md
   # docs/hooks.py appends "Notebooks" with one page per examples/*.ipynb.
 
@@ -53,6 +57,11 @@ extra_javascript:
   - javascripts/mathjax.js
   - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
 
+# The C++ reference's other pages (one per class, header, member list) are reached from the three
+# in the nav.
+not_in_nav: |
+  cpp/*
+
 exclude_docs: |
   *.py
   __pycache__/
@@ -62,6 +71,24 @@ hooks:
 
 plugins:
   - search
+  # The C++ reference: Doxygen (Debian's doxygen, installed by scripts/bootstrap.sh) reads the
+  # public headers' /// comments, mkdoxy renders them as pages under cpp/ (docs/api/cpp.md links
+  # them). Only include/pkmsens/ (the installed headers) is read.
+  - mkdoxy:
+      projects:
+        cpp:
+          src-dirs: include/pkmsens
+          full-doc: True
+          doxy-cfg:
+            FILE_PATTERNS: "*.hpp"
+            RECURSIVE: False
+            EXTRACT_ALL: True
+            EXTRACT_STATIC: True
+            EXCLUDE_SYMBOLS: "detail"
+            JAVADOC_AUTOBRIEF: True
+            WARN_IF_UNDOCUMENTED: False
+            QUIET: True
+      save-api: build/mkdoxy
   - mkdocstrings:
       default_handler: python
       handlers:

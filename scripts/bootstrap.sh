@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs what pkmsens needs, idempotently, and builds the Python package into .venv:
-#  - Debian packages (g++, clang and its sanitizer runtimes, cmake, Eigen, Catch2 v2, Random123, Boost, python3-venv) when missing;
+#  - Debian packages (g++, clang and its sanitizer runtimes, cmake, Eigen, Catch2 v2, Random123, Boost, doxygen, python3-venv) when missing;
 #  - Python packages from requirements-dev.txt into the local virtual environment .venv;
 #  - pkmsens itself (pip install of this checkout; the CMake build folder is kept, so a
 #    second run only recompiles what changed).
@@ -28,6 +28,7 @@ if ! command -v cmake >/dev/null 2>&1; then missing+=(cmake); fi
 [ -f /usr/include/catch2/catch.hpp ] || missing+=(catch2)
 [ -f /usr/include/Random123/philox.h ] || missing+=(librandom123-dev)
 [ -f /usr/include/boost/math/quadrature/gauss_kronrod.hpp ] || missing+=(libboost-dev)
+command -v doxygen >/dev/null 2>&1 || missing+=(doxygen)  # the C++ reference of the docs (mkdoxy)
 command -v "$PY" >/dev/null 2>&1 || missing+=(python3)
 if command -v "$PY" >/dev/null 2>&1 && ! "$PY" -c "import venv, ensurepip" >/dev/null 2>&1; then
   missing+=(python3-venv)

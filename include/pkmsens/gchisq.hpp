@@ -1,40 +1,41 @@
 #pragma once
-// Distribution of a positive semi-definite quadratic form in Gaussian variables
-// ("generalized chi-square", central case), used for the closed-form tolerance
-// probabilities (docs/math.md#closed-form-probability): for normal errors on the linear model the pose
-// error X = J e is Gaussian, and |X|_2^2 = sum_k lambda_k Z_k^2 with lambda_k the
-// eigenvalues of cov(X) and Z_k iid standard normal.
+/// \file
+/// Distribution of a positive semi-definite quadratic form in Gaussian variables
+/// ("generalized chi-square", central case), used for the closed-form tolerance
+/// probabilities (docs/math.md#closed-form-probability): for normal errors on the linear model the pose
+/// error X = J e is Gaussian, and |X|_2^2 = sum_k lambda_k Z_k^2 with lambda_k the
+/// eigenvalues of cov(X) and Z_k iid standard normal.
 #include <pkmsens/types.hpp>
 
 namespace pkmsens {
 
-// P(sum_k w_k Z_k^2 <= x), Z_k iid standard normal.
-//
-// weights: w_k >= 0 and finite; zeros are allowed in any number (they drop out). At least
-//   one entry is required.
-// x: any value but NaN. x <= 0 gives 0, except that when every weight is 0 the form is
-//   identically 0 and the result is 1 for x >= 0. x = +inf gives 1.
-//
-// Accuracy: better than 1e-9 absolute over the whole range (in testing < 3e-13), and
-// the smaller of P(Q <= x) and P(Q > x) is obtained with a small relative error (~1e-12;
-// see detail::gchisq_tails); a tail below 1e-60 is returned as exactly 0.
-//
-// Method: a single distinct nonzero weight (possibly repeated m times) is a scaled
-// chi-square(m): regularized incomplete gamma function. Otherwise the Laplace
-// (Gil-Pelaez) inversion integral is evaluated along a contour through the saddle point
-// (see src/gchisq.cpp): 5-25 us per call for 2-6 weights (under 1 us for the
-// chi-square case). Throws pkmsens::InvalidArgument for an empty
-// weight vector, a negative, infinite or NaN weight, or NaN x; std::runtime_error if the
-// quadrature fails its error check (not observed in testing).
+/// P(sum_k w_k Z_k^2 <= x), Z_k iid standard normal.
+///
+/// weights: w_k >= 0 and finite; zeros are allowed in any number (they drop out). At least
+///   one entry is required.
+/// x: any value but NaN. x <= 0 gives 0, except that when every weight is 0 the form is
+///   identically 0 and the result is 1 for x >= 0. x = +inf gives 1.
+///
+/// Accuracy: better than 1e-9 absolute over the whole range (in testing < 3e-13), and
+/// the smaller of P(Q <= x) and P(Q > x) is obtained with a small relative error (~1e-12;
+/// see detail::gchisq_tails); a tail below 1e-60 is returned as exactly 0.
+///
+/// Method: a single distinct nonzero weight (possibly repeated m times) is a scaled
+/// chi-square(m): regularized incomplete gamma function. Otherwise the Laplace
+/// (Gil-Pelaez) inversion integral is evaluated along a contour through the saddle point
+/// (see src/gchisq.cpp): 5-25 us per call for 2-6 weights (under 1 us for the
+/// chi-square case). Throws pkmsens::InvalidArgument for an empty
+/// weight vector, a negative, infinite or NaN weight, or NaN x; std::runtime_error if the
+/// quadrature fails its error check (not observed in testing).
 double gchisq_cdf(const Eigen::Ref<const VecX>& weights, double x);
 
-// P(|X|_2 <= t) for X ~ N(0, cov).
-//
-// cov: square, 1x1 to 6x6, finite, symmetric (to a relative 1e-8) and positive
-//   semi-definite. Eigenvalues above -1e-10 * max|eigenvalue| are round-off and are
-//   clamped to 0; anything more negative throws.
-// t: radius, t >= 0 (t = +inf gives 1).
-// Returns gchisq_cdf(eigenvalues(cov), t^2). Throws pkmsens::InvalidArgument on bad input.
+/// P(|X|_2 <= t) for X ~ N(0, cov).
+///
+/// cov: square, 1x1 to 6x6, finite, symmetric (to a relative 1e-8) and positive
+///   semi-definite. Eigenvalues above -1e-10 * max|eigenvalue| are round-off and are
+///   clamped to 0; anything more negative throws.
+/// t: radius, t >= 0 (t = +inf gives 1).
+/// Returns gchisq_cdf(eigenvalues(cov), t^2). Throws pkmsens::InvalidArgument on bad input.
 double gaussian_ball_probability(const Eigen::Ref<const MatX>& cov, double t);
 
 }  // namespace pkmsens

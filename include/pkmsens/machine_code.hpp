@@ -4,79 +4,86 @@
 // Regenerate: python -m derive            # from the repository root; --check verifies
 // ---------------------------------------------------------------------------------
 #pragma once
-// The interface between the generated code of one machine (generated/pkmsens/gen/<name>.hpp,
-// written by `python -m derive`) and the machine-independent core. A generated header defines
-// templated functions and one MachineCode table that points at their double instantiations.
-// derive renders this file and the generated functions from one list (derive/specs.py), so the
-// pointer types below and the functions they point at cannot disagree.
+/// \file
+/// The interface between the generated code of one machine (generated/pkmsens/gen/<name>.hpp,
+/// written by `python -m derive`) and the machine-independent core. A generated header defines
+/// templated functions and one MachineCode table that points at their double instantiations.
+/// derive renders this file and the generated functions from one list (derive/specs.py), so the
+/// pointer types below and the functions they point at cannot disagree.
 #include <pkmsens/types.hpp>
 
 namespace pkmsens {
 
-// Number of raw error parameters per leg and in all (docs/math.md#raw-errors).
+/// Number of raw error parameters per leg and in all (docs/math.md#raw-errors).
 inline constexpr int kRawPerLeg = 20;
 inline constexpr int kNumRaw = 60;
 
-// Positions of the raw parameters inside one leg's block of 20 (docs/math.md#raw-errors order).
+/// Positions of the raw parameters inside one leg's block of 20 (docs/math.md#raw-errors order).
 namespace raw {
 inline constexpr int da = 0, drho = 3, dthA = 4, db = 7, dthB = 8, dL1 = 11, dL2 = 12, dc = 13, dthC = 14, dC = 17;
 }
 
+/// A dimension of the machine (mm): its name, default and meaning.
 struct DimensionInfo {
   const char* name;
   double default_value;
   const char* doc;
-  bool has_derived_default;  // a default computed from the other dimensions
+  bool has_derived_default;  ///< a default computed from the other dimensions
 };
 
+/// A named point of the workspace (mm), e.g. the Orthoglide's Q1, O, Q2.
 struct NamedPoint {
   const char* name;
   double xyz[3];
 };
 
+/// The shape of the prescribed workspace.
 enum class WorkspaceType { box, cylinder };
 
+/// The prescribed workspace (mm).
 struct WorkspaceInfo {
   WorkspaceType type;
-  double lo[3];  // bounding box
+  double lo[3];  ///< bounding box
   double hi[3];
-  double radius;  // cylinder about the z axis (0 for a box); its z range is [lo[2], hi[2]]
+  double radius;  ///< cylinder about the z axis (0 for a box); its z range is [lo[2], hi[2]]
 };
 
+/// The table a generated header fills for one machine: its description, dimensions, workspace,
+/// points, leg frames and the generated functions (double instantiations).
 struct MachineCode {
-  const char* name;        // e.g. "orthoglide"
-  const char* class_name;  // e.g. "Orthoglide"
+  const char* name;        ///< e.g. "orthoglide"
+  const char* class_name;  ///< e.g. "Orthoglide"
   const char* description;
-  const char* source;  // the machine file it was generated from
+  const char* source;  ///< the machine file it was generated from
   int num_dims;
   const DimensionInfo* dims;
-  int linkage_a;  // index of the dimension that is the linkage parameter a_i
-  int linkage_r;  // index of the dimension that is the linkage parameter r_i
+  int linkage_a;  ///< index of the dimension that is the linkage parameter a_i
+  int linkage_r;  ///< index of the dimension that is the linkage parameter r_i
   WorkspaceInfo workspace;
   int num_points;
   const NamedPoint* points;
-  double leg_frames[3][3][3];  // R_i(row, col): leg frame -> base frame
-  int branch[3];               // -1: slider behind the platform joint (w.u > 0), +1: ahead
+  double leg_frames[3][3][3];  ///< R_i(row, col): leg frame -> base frame
+  int branch[3];               ///< -1: slider behind the platform joint (w.u > 0), +1: ahead
 
-  // Default of dimension `index` from the others (only when has_derived_default).
+  /// Default of dimension `index` from the others (only when has_derived_default).
   double (*derived_default)(int index, const double* dims);
 
-  // Columns: a0_i and c0_i of leg i, in the leg frame.
+  /// Columns: a0_i and c0_i of leg i, in the leg frame.
   void (*leg_vectors)(const double* dims, Mat3* a0, Mat3* c0);
 
-  // rho_i and the discriminant L^2 - |perpendicular part|^2 (reachable iff > 0).
+  /// rho_i and the discriminant L^2 - |perpendicular part|^2 (reachable iff > 0).
   void (*inverse_kinematics)(const Vec3& p, const double* dims, Vec3* rho, Vec3* discriminant);
 
-  // Linkage model (docs/math.md#linkage-method) at zero offsets: F_i, A = dF/dP, B = dF/dq.
+  /// Linkage model (docs/math.md#linkage-method) at zero offsets: F_i, A = dF/dP, B = dF/dq.
   void (*linkage)(const Vec3& p, const Vec3& rho, const double* dims, Vec3* F, Mat3* A, Mat3x18* B);
 
-  // Exact perturbed closure (docs/math.md#exact-model): six bar residuals and their derivative
-  // with respect to (P, delta), Rp <- Rot(delta) Rp. rot: 9 matrices, leg by leg Rot(dthA),
-  // Rot(dthB), Rot(dthC).
+  /// Exact perturbed closure (docs/math.md#exact-model): six bar residuals and their derivative
+  /// with respect to (P, delta), Rp <- Rot(delta) Rp. rot: 9 matrices, leg by leg Rot(dthA),
+  /// Rot(dthB), Rot(dthC).
   void (*residual)(const Vec3& p, const Mat3& Rp, const Vec3& rho, const Vec60& e, const Mat3* rot, const double* dims,
                    Vec6* g, Mat6* dg_dx);
 
-  // Linearisation of the closure at zero error: dg/d(P, theta) and dg/d(errors).
+  /// Linearisation of the closure at zero error: dg/d(P, theta) and dg/d(errors).
   void (*linearization)(const Vec3& p, const Vec3& rho, const double* dims, Mat6* dg_dx, Mat6x60* dg_de);
 };
 

@@ -1,5 +1,6 @@
 #pragma once
-// Umbrella header of the pkmsens C++ library: every installed public header.
+/// \file
+/// Umbrella header of the pkmsens C++ library: every installed public header.
 #include <pkmsens/checks.hpp>
 #include <pkmsens/closed_form.hpp>
 #include <pkmsens/errors.hpp>

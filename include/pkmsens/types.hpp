@@ -1,6 +1,7 @@
 #pragma once
-// The matrix and vector aliases of pkmsens (double precision, fixed sizes where the size is
-// fixed by the model). Every header and source of the library uses these names.
+/// \file
+/// The matrix and vector aliases of pkmsens (double precision, fixed sizes where the size is
+/// fixed by the model). Every header and source of the library uses these names.
 #include <Eigen/Core>
 
 namespace pkmsens {
@@ -21,11 +22,11 @@ using Mat6x60 = Eigen::Matrix<double, 6, 60>;
 using Mat18x60 = Eigen::Matrix<double, 18, 60>;
 using Mat33x60 = Eigen::Matrix<double, 33, 60>;
 using Mat3X = Eigen::Matrix<double, 3, Eigen::Dynamic>;
-// 6 x n: a linear map to (dp, dtheta), or n samples of (dp mm, dtheta rad) as columns.
+/// 6 x n: a linear map to (dp, dtheta), or n samples of (dp mm, dtheta rad) as columns.
 using Mat6X = Eigen::Matrix<double, 6, Eigen::Dynamic>;
 using MatX = Eigen::MatrixXd;
-// A batch of N poses as the rows of an N x 3 matrix (a column-major Eigen matrix is taken as it
-// is; any other layout, e.g. a row-major buffer, is copied once by Eigen::Ref).
+/// A batch of N poses as the rows of an N x 3 matrix (a column-major Eigen matrix is taken as it
+/// is; any other layout, e.g. a row-major buffer, is copied once by Eigen::Ref).
 using PoseRows = Eigen::Matrix<double, Eigen::Dynamic, 3>;
 using PoseBatch = Eigen::Ref<const PoseRows>;
 
