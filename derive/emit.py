@@ -24,8 +24,11 @@ import sympy as sp
 from sympy.printing.codeprinter import PrintMethodNotImplementedError
 from sympy.printing.cxx import CXX17CodePrinter
 
-from . import model, specs
+from . import expr as expr_rules
+from . import model, specs, values
 from .machine import Machine
+
+_NOT_FINITE = (sp.I, sp.oo, sp.S.NegativeInfinity, sp.zoo, sp.nan)
 
 GENERATOR = "derive (python -m derive)"
 REGENERATE = "python -m derive            # from the repository root; --check verifies"
@@ -81,11 +84,20 @@ cxx_number = cxx_double  # the name of earlier versions
 class ScalarPrinter(CXX17CodePrinter):
     """Prints expressions templated on Scalar, with input symbols mapped to C++ accessors."""
 
-    def __init__(self, symbol_map):
+    def __init__(self, symbol_map, features: set | None = None):
         super().__init__({"math_macros": {}, "inline": True, "strict": True})
         self.symbol_map = symbol_map
+        # Helpers the printed code uses ("ipow"), shared by the printers of one header.
+        self.features = set() if features is None else features
 
     def doprint(self, expr, assign_to=None):
+        if isinstance(expr, sp.Basic) and not expr.has(*_NOT_FINITE):
+            why = expr_rules.unsupported(expr)
+            if why is not None:
+                raise CodegenError(
+                    f"cannot print {expr} as C++ for every number type (double, dual numbers, SIMD lanes): "
+                    f"{why} is not supported; allowed: {expr_rules.SUPPORTED_TEXT}"
+                )
         try:
             code = super().doprint(expr, assign_to)
         except PrintMethodNotImplementedError as exc:
@@ -117,6 +129,24 @@ class ScalarPrinter(CXX17CodePrinter):
     _print_ImaginaryUnit = _print_Infinity = _print_NegativeInfinity = _not_finite
     _print_ComplexInfinity = _print_NaN = _not_finite
 
+    def _print(self, expr, **kwargs):
+        # A function of numbers alone (cos(4*pi/180), atan2(1, 2)) is a number: its value, so
+        # that no number type needs the function (docs/machine-files.md).
+        if isinstance(expr, sp.core.function.Application) and not expr.free_symbols:
+            return f"Scalar({cxx_double(_number_value(expr))})"
+        return super()._print(expr, **kwargs)
+
+    def _power(self, base, n: int) -> str:
+        """base**n for an integer n >= 1: products up to n = 4, ipow<n> above (repeated squaring;
+        every number type has *, none has pow)."""
+        b = self.parenthesize(base, sp.printing.precedence.PRECEDENCE["Mul"])
+        if n == 1:
+            return b
+        if n <= 4:
+            return "(" + " * ".join([b] * n) + ")"
+        self.features.add("ipow")
+        return f"ipow<{n}>({self._print(base)})"
+
     def _print_Pow(self, expr):
         base, exp = expr.as_base_exp()
         b = self.parenthesize(base, sp.printing.precedence.PRECEDENCE["Mul"])
@@ -129,7 +159,15 @@ class ScalarPrinter(CXX17CodePrinter):
             return f"({prod})" if exp > 0 else f"(Scalar(1.0) / ({prod}))"
         if exp == -1:
             return f"(Scalar(1.0) / {b})"
-        return f"pow({self._print(base)}, {self._print(exp)})"
+        if exp.is_Integer:
+            code = self._power(base, abs(int(exp)))
+            return code if exp > 0 else f"(Scalar(1.0) / {code})"
+        if exp.is_Rational and exp.q == 2:  # base**(n/2), n odd: base**((|n| - 1)/2) sqrt(base)
+            code = f"{self._power(base, (abs(exp.p) - 1) // 2)} * sqrt({self._print(base)})"
+            return f"({code})" if exp > 0 else f"(Scalar(1.0) / ({code}))"
+        raise CodegenError(
+            f"cannot print {expr} as C++ for every number type: only integer and half-integer powers are supported"
+        )
 
 
 def symbol_map(machine: Machine, x: model.Inputs):
@@ -154,6 +192,21 @@ def symbol_map(machine: Machine, x: model.Inputs):
 
 
 # ---- functions ----------------------------------------------------------------------------------
+def _number_value(node) -> sp.Float:
+    value = node.evalf(30)
+    if not value.is_Float:
+        raise CodegenError(f"{node} is not a finite real number")
+    return value
+
+
+def fold_numbers(value: sp.Expr) -> sp.Expr:
+    """`value` with every function of numbers alone (cos(pi/45), atan2(1, 2)) replaced by its value
+    to 30 digits (no number type needs the function then); other expressions are unchanged."""
+    if not value.has(sp.core.function.Application):
+        return value
+    return value.replace(lambda n: isinstance(n, sp.core.function.Application) and not n.free_symbols, _number_value)
+
+
 def function(printer, spec: specs.FunctionSpec, matrices) -> tuple[dict, int]:
     """Template data of one generated function: CSE over all outputs, each output written if
     non-null, zeros only through setZero()."""
@@ -164,6 +217,9 @@ def function(printer, spec: specs.FunctionSpec, matrices) -> tuple[dict, int]:
         nz = [(r, c) for r in range(mat.rows) for c in range(mat.cols) if mat[r, c] != 0]
         outputs.append((out, nz, mat.rows * mat.cols))
         exprs.extend(mat[r, c] for r, c in nz)
+    # Functions of numbers alone become their values first (else cse may share a part of their
+    # argument: cos(t0) of a temporary is no number).
+    exprs = [fold_numbers(e) for e in exprs]
     temps, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"), optimizations="basic", order="canonical")
     # Drop temporaries no output reads (cse can leave some; they would be unused C++ variables).
     needed = set().union(*(v.free_symbols for v in reduced)) if reduced else set()
@@ -176,7 +232,7 @@ def function(printer, spec: specs.FunctionSpec, matrices) -> tuple[dict, int]:
     ops = sum(sp.count_ops(v) for _, v in temps) + sum(sp.count_ops(v) for v in reduced)
     local = dict(printer.symbol_map)
     local.update({sym: sym.name for sym, _ in temps})
-    pr = ScalarPrinter(local)
+    pr = ScalarPrinter(local, printer.features)
     data_out, pos = [], 0
     for out, nz, size in outputs:
         entries = []
@@ -194,9 +250,9 @@ def function(printer, spec: specs.FunctionSpec, matrices) -> tuple[dict, int]:
     }, ops
 
 
-def _derived_default(machine: Machine, x: model.Inputs, spec: specs.FunctionSpec) -> dict:
+def _derived_default(machine: Machine, x: model.Inputs, spec: specs.FunctionSpec, features: set) -> dict:
     derived = model.derived_defaults(machine)
-    pr = ScalarPrinter({x.dims[d.name]: f"dims[{k}]" for k, d in enumerate(machine.dimensions)})
+    pr = ScalarPrinter({x.dims[d.name]: f"dims[{k}]" for k, d in enumerate(machine.dimensions)}, features)
     cases = [
         {"index": k, "code": pr.doprint(derived[d.name]), "name": d.name}
         for k, d in enumerate(machine.dimensions)
@@ -279,13 +335,16 @@ def machine_header(machine: Machine, source: str, collect: dict | None = None) -
     ops, functions = {}, []
     for spec in specs.FUNCTIONS:
         if spec.derive is None:
-            functions.append(_derived_default(machine, x, spec))
+            functions.append(_derived_default(machine, x, spec, pr.features))
             continue
         matrices = spec.derive(machine, x)
         if collect is not None:
             collect.update({(spec.name, out.name): mat for out, mat in zip(spec.outputs, matrices)})
         data, ops[spec.name] = function(pr, spec, matrices)
         functions.append(data)
+        if spec.name == "leg_vectors":  # before the costly functions: the values the core starts from
+            by_name = {f["spec"].name: f for f in functions}
+            values.check_values(machine, by_name["derived_default"], data)
     names = [d.name for d in machine.dimensions]
     frames = [(i, [[float(leg.R[r, c]) for c in range(3)] for r in range(3)]) for i, leg in enumerate(machine.legs)]
     text = (
@@ -296,6 +355,7 @@ def machine_header(machine: Machine, source: str, collect: dict | None = None) -
             m=machine,
             source=source,
             functions=functions,
+            features=sorted(pr.features),
             dimensions=machine.dimensions,
             dimension_names=names,
             points=list(machine.workspace.points.items()),

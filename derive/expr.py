@@ -130,6 +130,40 @@ def _check_size(value, what):
     return value
 
 
+# What the generated code may compute with a dimension, for every number type the core
+# instantiates it with (double, the dual numbers of include/pkmsens/detail/dual.hpp, the SIMD
+# lanes of src/simd/exact_kernels.hpp): +, -, *, / and sqrt, the only functions all of them
+# have. derive.emit prints an integer power as products (ipow for |n| > 4) and a half power
+# with one sqrt; a function of numbers alone (cos(4*pi/180), atan2(1, 2)) is printed as its
+# value. sin, cos, tan, asin, acos, atan and atan2 of a dimension have no implementation for
+# the lanes (and most none for the dual numbers), so they are refused.
+SUPPORTED = (sp.Add, sp.Mul, sp.Pow, sp.Symbol, sp.Rational, sp.Float, sp.NumberSymbol)
+SUPPORTED_TEXT = (
+    "+, -, *, /, integer powers (|n| <= 8), sqrt, and the functions "
+    + ", ".join(sorted(n for n in FUNCTIONS if n not in ("sqrt", "Rational")))
+    + " of numbers only (such as cos(210*pi/180))"
+)
+
+
+def unsupported(value: sp.Expr) -> str | None:
+    """Why the generated code cannot compute `value` for every number type, or None when it can
+    (the whitelist :data:`SUPPORTED`; functions of numbers only; powers with an integer or half-
+    integer exponent)."""
+    stack = [value]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, sp.core.function.Application) and not node.free_symbols:
+            continue  # a number: printed as its value
+        if isinstance(node, sp.core.function.Application):
+            return f"{node.func.__name__}() of a dimension ({node})"
+        if not isinstance(node, SUPPORTED):
+            return f"{type(node).__name__} ({node})"
+        if isinstance(node, sp.Pow) and not (node.exp.is_Rational and node.exp.q in (1, 2)):
+            return f"the power {node}"
+        stack.extend(node.args)
+    return None
+
+
 def _literal(node, what) -> int | float:
     """An int or float literal (with an optional sign), within MAX_LITERAL."""
     sign = 1

@@ -10,7 +10,10 @@ named points. Every problem is reported as a :class:`MachineFileError` naming th
 from __future__ import annotations
 
 import dataclasses
+import keyword
+import os
 import re
+import stat
 from pathlib import Path
 
 import sympy as sp
@@ -30,6 +33,7 @@ MAX_NAME = 64  # characters of an identifier
 MAX_TEXT = 400  # characters of a description or doc string
 MAX_DIMENSIONS = 32
 MAX_POINTS = 64
+DERIVED_RTOL = 1e-9  # a default and its derived expression agree to this relative difference
 
 
 def printable(text: str) -> str:
@@ -166,7 +170,20 @@ def _real(value, path, key, defaults):
     try:
         return expr.real_value(value, defaults)
     except expr.ExprError as exc:
-        raise _err(path, key, f"{exc} at the default dimensions") from None
+        used = ", ".join(f"{s.name}={defaults[s]!r}" for s in sorted(value.free_symbols, key=str) if s in defaults)
+        raise _err(path, key, f"{exc} at the default dimensions" + (f" ({used})" if used else "")) from None
+
+
+def _supported(value, path, key):
+    """Refuse what the generated code cannot compute for every number type (derive.expr.SUPPORTED)."""
+    why = expr.unsupported(value)
+    if why is not None:
+        raise _err(
+            path,
+            key,
+            f"{why} is not supported: the generated code runs on double, dual numbers and SIMD lanes, "
+            f"which have only {expr.SUPPORTED_TEXT}",
+        )
 
 
 def _only(table, allowed, path, where):
@@ -207,15 +224,64 @@ def load(path: str | Path) -> Machine:
         raise MachineFileError(f"{printable(path)}: [machine file] nested too deeply") from None
 
 
-def _load(path: Path) -> Machine:
+_KINDS = (
+    (stat.S_ISDIR, "a folder"),
+    (stat.S_ISFIFO, "a FIFO"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def _kind(mode: int) -> str:
+    return next((what for test, what in _KINDS if test(mode)), "not a regular file")
+
+
+def read_regular_file(path: Path, limit: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of a regular file of at most `limit` bytes (a symlink to one is followed).
+
+    Never blocks and never reads more than limit + 1 bytes: a FIFO, a device (/dev/zero), a
+    folder or a socket is refused before it is read (stat, then an O_NONBLOCK open checked
+    again with fstat). Raises :class:`MachineFileError` saying what the path is."""
     try:
-        raw = path.read_bytes() if path.stat().st_size <= MAX_FILE_BYTES else None
+        st = os.stat(path)
     except FileNotFoundError:
         raise MachineFileError(f"{printable(path)}: no such machine file") from None
     except OSError as exc:
         raise MachineFileError(f"{printable(path)}: cannot read: {printable(exc.strerror or exc)}") from None
-    if raw is None:
-        raise MachineFileError(f"{printable(path)}: larger than {MAX_FILE_BYTES} bytes; not a machine file")
+    if not stat.S_ISREG(st.st_mode):
+        raise MachineFileError(
+            f"{printable(path)}: is {_kind(st.st_mode)}, not a regular file; a machine file must be a regular file"
+        )
+    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOCTTY", 0) | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(path, flags)
+    except OSError as exc:
+        raise MachineFileError(f"{printable(path)}: cannot read: {printable(exc.strerror or exc)}") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):  # replaced between the two looks
+            raise MachineFileError(
+                f"{printable(path)}: is {_kind(st.st_mode)}, not a regular file; a machine file must be a regular file"
+            )
+        chunks, size = [], 0
+        while size <= limit:
+            chunk = os.read(fd, min(1 << 16, limit + 1 - size))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as exc:
+        raise MachineFileError(f"{printable(path)}: cannot read: {printable(exc.strerror or exc)}") from None
+    finally:
+        os.close(fd)
+    if size > limit:
+        raise MachineFileError(f"{printable(path)}: larger than {limit} bytes; not a machine file")
+    return b"".join(chunks)
+
+
+def _load(path: Path) -> Machine:
+    raw = read_regular_file(path)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -278,6 +344,14 @@ def _load(path: Path) -> Machine:
                 "function or constant, a Python keyword, builtin or attribute, or a sympy name",
             )
         _identifier(nm, path, f"dimensions.{nm}", r"[A-Za-z][A-Za-z0-9_]*", "an identifier")
+        if nm in cxx_names.PYTHON_MACHINE_NAMES:
+            raise _err(
+                path,
+                f"dimensions.{nm}",
+                "must be an identifier that is not an argument name of the Python constructor or of "
+                "pickling (self, cls, name, dims, errors) nor an attribute of pkmsens.Machine "
+                f"(a dimension becomes an attribute: m.L), got {nm!r}",
+            )
         if not isinstance(dims_table[nm], dict):
             raise _err(path, f"dimensions.{nm}", "must be a table {default = ..., doc = ...}")
     symbols = {nm: sp.Symbol(nm, positive=True) for nm in names}
@@ -299,8 +373,21 @@ def _load(path: Path) -> Machine:
             # Derived defaults read only dimensions that are not derived themselves.
             others = {k: v for k, v in symbols.items() if k != nm and "derived" not in dims_table[k]}
             derived = _expr(_get(entry, "derived", path, where, str), path, f"{where}.derived", others)
-            if _real(derived, path, f"{where}.derived", defaults) <= 0:
+            _supported(derived, path, f"{where}.derived")
+            value = _real(derived, path, f"{where}.derived", defaults)
+            if value <= 0:
                 raise _err(path, f"{where}.derived", "must be > 0 at the default dimensions")
+            # The machine uses the derived value when the dimension is not given: the default
+            # written in the file must be that value (pkmsens machines shows it).
+            default = defaults[symbols[nm]]
+            if not abs(default - value) <= DERIVED_RTOL * abs(value):
+                raise _err(
+                    path,
+                    f"{where}.default",
+                    f"{default!r} disagrees with its derived expression {printable(entry['derived'])!r}, which is "
+                    f"{value:.12g} at the other defaults (they must agree to {DERIVED_RTOL:g} relative); "
+                    f"write default = {value:.12g}",
+                )
         doc = _text(entry.get("doc", ""), path, f"{where}.doc")
         dimensions.append(Dimension(nm, defaults[symbols[nm]], doc, derived))
 
@@ -311,7 +398,20 @@ def _load(path: Path) -> Machine:
         value = _get(link, key, path, "linkage", str)
         if value not in names:
             raise _err(path, f"linkage.{key}", f"must name a dimension ({', '.join(names)}), got {value!r}")
+        if value in REQUIRED_DIMENSIONS:
+            raise _err(
+                path,
+                f"linkage.{key}",
+                f"must name a dimension other than L and d (L is the linkage parameter L_i itself and d does "
+                f"not enter the linkage model), got {value!r}",
+            )
         linkage[key] = value
+    if linkage["a"] == linkage["r"]:
+        raise _err(
+            path,
+            "linkage.r",
+            f"must name another dimension than linkage.a (a_i and r_i are two parameters), got {linkage['r']!r} twice",
+        )
 
     legs_raw = _get(data, "legs", path, "", list)
     if len(legs_raw) != 3:
@@ -350,7 +450,21 @@ def _load(path: Path) -> Machine:
         c0 = _vector(_get(leg, "c0", path, where), path, f"{where}.c0", symbols)
         for key, vec in (("a0", a0), ("c0", c0)):
             for j in range(3):
+                _supported(vec[j], path, f"{where}.{key}[{j}]")
                 _real(vec[j], path, f"{where}.{key}[{j}]", defaults)
+        for key in ("a", "r"):
+            # The linkage model's column of a_i (r_i) in leg i is 2 (C_i - B_i).R_i d(c0 - a0)/da:
+            # zero for every pose when a0 and c0 do not depend on the dimension.
+            sym = symbols[linkage[key]]
+            slope = [_real(sp.diff(c0[j] - a0[j], sym), path, f"{where}.a0", defaults) for j in range(3)]
+            if not any(abs(v) > 1e-12 for v in slope):
+                raise _err(
+                    path,
+                    f"linkage.{key}",
+                    f"names {linkage[key]!r}, on which c0 - a0 of legs[{i}] does not depend (at the defaults): "
+                    f"the linkage model's column {key} of that leg would be zero; name the dimension that "
+                    f"places {'the guide (in a0)' if key == 'a' else 'the platform joint (in c0)'}",
+                )
         legs.append(Leg(R, a0, c0, BRANCHES[branch_name], h, k))
         for key in leg:
             if key not in ("R", "a0", "c0", "branch", "h", "k"):
@@ -385,6 +499,13 @@ def _load(path: Path) -> Machine:
     for pname, value in pts.items():
         if len(pname) > MAX_NAME or not _IDENT.fullmatch(pname):
             raise _err(path, f"workspace.points.{pname}", "point names must be identifiers")
+        if pname in names or pname in cxx_names.PYTHON_MACHINE_NAMES or keyword.iskeyword(pname):
+            raise _err(
+                path,
+                f"workspace.points.{pname}",
+                "must not be the name of a dimension, an attribute of pkmsens.Machine or a Python keyword "
+                f"(each point becomes an attribute: m.Q2), got {pname!r}",
+            )
         points[pname] = _point(value, path, f"workspace.points.{pname}")
     if not points:
         raise _err(path, "workspace.points", "give at least one named point")

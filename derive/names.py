@@ -39,6 +39,19 @@ PKMSENS_FOR_EACH_MACHINE derived_default leg_vectors inverse_kinematics linkage 
 linearization""".split()
 )
 
+# Names the Python package gives a meaning on a machine: the arguments of its constructor and
+# of pickling (Machine.__init__(self, **dims), pkmsens.machine(name, **dims)) and every public
+# attribute of pkmsens.Machine, since each dimension and each named point becomes an attribute
+# of the machine's class (m.L, m.Q2). tests/python/test_derive_security.py checks that this list
+# covers pkmsens.Machine (add a new method's name here).
+PYTHON_MACHINE_NAMES = frozenset(
+    """self cls name dims errors allocate_tolerances calibration_grid contains contributions
+design_calibration dimensions dvm forward_kinematics identifiability identify inverse_kinematics
+leg_frames linkage_sensitivity monte_carlo mu nu nu_small_angle point points pose_error probability
+quantile raw_jacobian velocity_transmission_factors with_errors workspace workspace_grid
+workspace_info worst_case worst_pose""".split()
+)
+
 # Lower-case macros that other common targets predefine (the installed compilers only show theirs).
 OTHER_TARGET_MACROS = frozenset("linux unix i386 i486 i586 i686 sun sparc mips vax mc68000 m68k".split())
 
