@@ -114,9 +114,9 @@ def _check_folder(folder: Path) -> None:
             )
 
 
-def _write(target: Path, text: str) -> None:
-    """Write `text` to `target` atomically (a temporary file in the same folder, then
-    os.replace), never through a symlink, never over a file derive did not write."""
+def _check_target(target: Path):
+    """Refuse a target that is a symlink, not a regular file, or a file derive did not write;
+    its lstat (None when it does not exist)."""
     _check_folder(target.parent)
     st = _lstat(target)
     if st is not None and not stat.S_ISREG(st.st_mode):
@@ -128,6 +128,13 @@ def _write(target: Path, text: str) -> None:
         raise OutputError(
             f"{machine.printable(target)}: exists and was not written by derive; refusing to overwrite it"
         )
+    return st
+
+
+def _write(target: Path, text: str) -> None:
+    """Write `text` to `target` atomically (a temporary file in the same folder, then
+    os.replace), never through a symlink, never over a file derive did not write."""
+    st = _check_target(target)
     mode = stat.S_IMODE(st.st_mode) if st is not None else 0o644
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
     try:
@@ -182,6 +189,10 @@ def generate(files, out: Path, verbose=True, time_limit: float = DERIVE_TIME_LIM
         dup = {n for n in values if values.count(n) > 1}
         if dup:
             raise machine.MachineFileError(f"{what} used by more than one machine file: {sorted(dup)}")
+    # Every target is checked before anything is derived or written.
+    targets = [out / f"{m.name}.hpp" for m in machines] + [out / "machines.hpp"]
+    for target in targets + ([INTERFACE] if _is_default(out) else []):
+        _check_target(target)
     written = []
     for m, f in zip(machines, files):
         try:

@@ -373,8 +373,8 @@ def _load(path: Path) -> Machine:
             # Derived defaults read only dimensions that are not derived themselves.
             others = {k: v for k, v in symbols.items() if k != nm and "derived" not in dims_table[k]}
             derived = _expr(_get(entry, "derived", path, where, str), path, f"{where}.derived", others)
-            _supported(derived, path, f"{where}.derived")
             value = _real(derived, path, f"{where}.derived", defaults)
+            _supported(derived, path, f"{where}.derived")
             if value <= 0:
                 raise _err(path, f"{where}.derived", "must be > 0 at the default dimensions")
             # The machine uses the derived value when the dimension is not given: the default
@@ -450,8 +450,8 @@ def _load(path: Path) -> Machine:
         c0 = _vector(_get(leg, "c0", path, where), path, f"{where}.c0", symbols)
         for key, vec in (("a0", a0), ("c0", c0)):
             for j in range(3):
-                _supported(vec[j], path, f"{where}.{key}[{j}]")
                 _real(vec[j], path, f"{where}.{key}[{j}]", defaults)
+                _supported(vec[j], path, f"{where}.{key}[{j}]")
         for key in ("a", "r"):
             # The linkage model's column of a_i (r_i) in leg i is 2 (C_i - B_i).R_i d(c0 - a0)/da:
             # zero for every pose when a0 and c0 do not depend on the dimension.

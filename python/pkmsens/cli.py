@@ -140,17 +140,24 @@ def cmd_sensitivity(args) -> int:
 
 
 def cmd_machines(args) -> int:
+    infos = _core.machines()
+    for info in infos:
+        # The value each dimension really has in the machine built without arguments: a derived
+        # dimension is computed from the others (derive checks that the file's default agrees).
+        used = mach.machine(info["name"]).dimensions
+        for d in info["dimensions"]:
+            d["value"] = used[d["name"]]
     if args.json:
-        print_json(_core.machines())
+        print_json(infos)
         return 0
-    for info in _core.machines():
+    for info in infos:
         cls = getattr(mach, info["class_name"], None)
         how = f"pkmsens.{info['class_name']}()" if cls else f"pkmsens.machine({info['name']!r})"
         print(f"{info['name']}  ({how})")
         print(f"  {info['description']}")
         print(f"  machine file: {info['source']}")
         dims = ", ".join(
-            f"{d['name']}={d['default']:g}{' (derived)' if d['derived'] else ''}" for d in info["dimensions"]
+            f"{d['name']}={d['value']:g}{' (derived)' if d['derived'] else ''}" for d in info["dimensions"]
         )
         print(f"  dimensions (mm): {dims}")
         ws = info["workspace"]

@@ -233,10 +233,10 @@ def test_expressions_numbers_and_exact_rotations_are_accepted(tmp_path):
     data = orthoglide_data()
     data["legs"][0]["R"] = [["1443/1445", 0, "76/1445"], [0, 1.0, 0], ["-76/1445", 0, "1443/1445"]]
     data["legs"][0]["k"] = ["76/1445", 0, "1443/1445"]
-    data["legs"][1]["a0"] = ["-(r + L + 73.21)", 0, 0]
+    data["legs"][1]["c0"] = ["-(r + L + 73.21)", 0, 0]
     m = mf.load(write(tmp_path, data))
     assert m.legs[0].R[0, 2] == sympy.Rational(76, 1445)
-    assert m.legs[1].a0[0] == -(m.symbols["r"] + m.symbols["L"] + sympy.Rational("73.21"))
+    assert m.legs[1].c0[0] == -(m.symbols["r"] + m.symbols["L"] + sympy.Rational("73.21"))
 
 
 def test_duplicate_machine_names_across_files_are_rejected(tmp_path, monkeypatch):
