@@ -456,7 +456,8 @@ def _load(path: Path) -> Machine:
             # The linkage model's column of a_i (r_i) in leg i is 2 (C_i - B_i).R_i d(c0 - a0)/da:
             # zero for every pose when a0 and c0 do not depend on the dimension.
             sym = symbols[linkage[key]]
-            slope = [_real(sp.diff(c0[j] - a0[j], sym), path, f"{where}.a0", defaults) for j in range(3)]
+            slope = [sp.diff(c0[j] - a0[j], sym) for j in range(3)]
+            slope = [float(v) if v.is_Number else _real(v, path, f"{where}.a0", defaults) for v in slope]
             if not any(abs(v) > 1e-12 for v in slope):
                 raise _err(
                     path,

@@ -1,12 +1,18 @@
 """Fuzzing derive with hypothesis (docs/math.md#machine-files): machine files are untrusted.
 
-Fast layer (the reader and validator, in process): 5,000 generated machine files (COUNTS), valid
-architectures and hostile ones (every case of the attack report as a value pool, grammar-based
-expressions with forbidden constructs, mutations of valid files, raw byte mutations). Each file
-is accepted or rejected with a MachineFileError that names a key (or, for text that is not
-TOML/UTF-8, says so), within the per-file time limit; sympy's string parser is never called, a
-canary file that every code payload would create never appears, and for accepted files
-`derive.generate` writes only into its output folder.
+Fast layer (the reader and validator, in process): 4,700 generated cases (COUNTS). Valid
+architectures and hostile ones (every case of the attack reports as a value pool, grammar-based
+expressions with forbidden constructs, mutations of valid files, raw byte mutations), and the
+classes of the second report (issue 26): expression forms (powers of every exponent, half
+powers, functions of numbers, all supported; a function of a dimension, refused), linkage
+entries, defaults against their derived expressions, names the Python package reserves, and
+output folders in every state (symlinks, FIFOs, folders, hand-written files, hard links,
+headers of removed machines). Each file is accepted or rejected with a MachineFileError that
+names a key (or, for text that is not TOML/UTF-8, says so), within the per-file time limit, and
+exactly when the construction says; sympy's string parser is never called, a canary file that
+every code payload would create never appears, for accepted files `derive.generate` writes only
+into its output folder, and for a sample of accepted expression forms the printed leg vectors
+call only Scalar, sqrt and ipow and evaluate (as C++ does) to Python's math of the file's text.
 
 Slow layer (a sample): ten accepted machines with exact rotations (signed permutations and
 Pythagorean-rational turns; angles such as cos(3 deg) take sympy minutes) are derived in two
@@ -25,6 +31,7 @@ import pathlib
 import random
 import re
 import shutil
+import stat
 import subprocess
 import time
 
@@ -33,7 +40,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_machine_files import ROOT, dumps
 
-from derive import emit, model
+from derive import emit, model, specs
 from derive import machine as mf
 
 FAST = settings(
@@ -48,8 +55,20 @@ FAST = settings(
         HealthCheck.large_base_example,
     ],
 )
-COUNTS = {"valid": 600, "mutated": 2000, "grammar": 1500, "bytes": 900}
+COUNTS = {
+    "valid": 450,
+    "mutated": 1500,
+    "grammar": 1100,
+    "bytes": 650,
+    # issue 26: what the generated code computes, linkage, derived defaults, names, output folders
+    "forms": 300,
+    "linkage": 200,
+    "derived": 200,
+    "names": 200,
+    "outputs": 100,
+}
 SEEN = {"files": 0, "accepted": 0, "rejected": 0, "slowest": 0.0}
+LAST = {"message": ""}  # the message of the last rejection
 
 WORK = pathlib.Path(os.environ.get("PYTEST_FUZZ_TMP", "/tmp")) / f"pkmsens-fuzz-{os.getpid()}"
 CANARY = WORK / "CANARY"
@@ -80,6 +99,8 @@ for perm in itertools.permutations(range(3)):
             SIGNED_PERMUTATIONS.append(M)
 TRIPLES = [(3, 4, 5), (5, 12, 13), (8, 15, 17), (1443, 76, 1445), (20, 21, 29)]
 DIM_POOL = ["a", "r", "w", "off", "R_a", "r_e", "h1", "span"]
+# Names a dimension or point may not take (the Python package gives them a meaning).
+RESERVED = ["self", "cls", "name", "errors", "mu", "nu", "dvm", "with_errors", "workspace", "points", "quantile"]
 
 
 def _frac(num: int, den: int):
@@ -129,9 +150,19 @@ def _linear(rng: random.Random, dims: list[str]) -> str | int | float:
     return f"-({text})" if rng.random() < 0.3 else text
 
 
+_DERIVED = {
+    "L + d": lambda v: v["L"] + v["d"],
+    "L + 12.5": lambda v: v["L"] + 12.5,
+    "L + 2*d": lambda v: v["L"] + 2 * v["d"],
+}
+
+
 def random_machine(rng: random.Random) -> dict:
-    """A valid machine file (as a dict): random dimensions, exact frames, linear a0/c0."""
-    extra = rng.sample(DIM_POOL, rng.randint(1, 3))
+    """A valid machine file (as a dict): random dimensions, exact frames, linear a0/c0; the
+    linkage names two distinct dimensions other than L and d, a0 of every leg depends on the
+    first and c0 on the second (so no column of the linkage model vanishes), and a derived
+    default agrees with its expression."""
+    extra = rng.sample(DIM_POOL, rng.randint(2, 4))
     dims = {
         "L": {"default": rng.choice([150.0, 269.0, 310.58]), "doc": "bar length"},
         "d": {"default": rng.choice([40.0, 50.0, 80.0]), "doc": "parallelogram width"},
@@ -139,16 +170,26 @@ def random_machine(rng: random.Random) -> dict:
     for nm in extra:
         dims[nm] = {"default": round(rng.uniform(5, 400), 2), "doc": f"dimension {nm}"}
     names = list(dims)
+    la, lr = extra[0], extra[1]
+    others = [n for n in names if n not in (la, lr)]
     if rng.random() < 0.3:
-        dims[extra[0]]["derived"] = f"L + {rng.choice(['d', '12.5', '2*d'])}"
+        text = rng.choice(list(_DERIVED))
+        dims[extra[-1]]["derived"] = text
+        dims[extra[-1]]["default"] = _DERIVED[text]({n: dims[n]["default"] for n in ("L", "d")})
     legs = []
     for _ in range(3):
         R = random_rotation(rng)
+        a0 = [_linear(rng, others) for _ in range(3)]
+        c0 = [_linear(rng, others) for _ in range(3)]
+        j = rng.randrange(3)
+        a0[j] = f"-{la}" if a0[j] in (0, 0.0) else f"({a0[j]}) - {la}"
+        j = rng.randrange(3)
+        c0[j] = f"-{lr}" if c0[j] in (0, 0.0) else f"({c0[j]}) - {lr}"
         legs.append(
             {
                 "R": R,
-                "a0": [_linear(rng, names) for _ in range(3)],
-                "c0": [_linear(rng, names) for _ in range(3)],
+                "a0": a0,
+                "c0": c0,
                 "branch": rng.choice(["behind", "ahead"]),
                 "h": rng.choice([[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, -1, 0]]),
                 "k": rng.choice([[0, 0, 1], [0, "3/5", "4/5"], ["-5/13", "12/13", 0]]),
@@ -169,7 +210,7 @@ def random_machine(rng: random.Random) -> dict:
             ),
         },
         "dimensions": dims,
-        "linkage": {"a": rng.choice(names), "r": rng.choice(names)},
+        "linkage": {"a": la, "r": lr},
         "legs": legs,
         "workspace": ws,
     }
@@ -313,9 +354,8 @@ def _mutate(data: dict, rng: random.Random, values) -> dict:
         elif op < 0.85 and isinstance(parent, dict):
             parent[rng.choice(["colour", "x y", "\n", "derivd", "L", "__class__", "linux"])] = rng.choice(values)
         elif isinstance(parent, dict) and path[0] == "dimensions" and len(path) == 2:
-            parent[rng.choice(["name", "encode", "sin", "Symbol", "linux", "r\n", "e", "exec", "x" * 80])] = parent.pop(
-                path[-1]
-            )
+            new_name = rng.choice(["name", "encode", "sin", "Symbol", "linux", "r\n", "e", "exec", "x" * 80] + RESERVED)
+            parent[new_name] = parent.pop(path[-1])
         elif isinstance(parent, list):
             parent.append(rng.choice(values))
     return data
@@ -361,7 +401,7 @@ def check_file(sandbox: pathlib.Path, content: str | bytes, write_check: bool = 
     try:
         m = mf.load(path)
     except mf.MachineFileError as exc:
-        msg = str(exc)
+        msg = LAST["message"] = str(exc)
         assert "\n" not in msg and "\r" not in msg, msg
         assert KEYED.search(msg) or FILE_LEVEL.search(msg), msg
         m = None
@@ -445,8 +485,318 @@ def test_fuzz_raw_bytes(sandbox, rng, noise):
     check_file(sandbox, bytes(raw))
 
 
-def test_fuzz_counts_reach_5000():
-    assert sum(COUNTS.values()) >= 5000
+# ---- issue 26: what the generated code can compute, linkage, derived defaults, names ---------------
+NUMBER_FUNCTIONS = [
+    ("cos(1)", math.cos(1)),
+    ("sin(pi/45)", math.sin(math.pi / 45)),
+    ("atan2(1, 2)", math.atan2(1, 2)),
+    ("tan(1)", math.tan(1)),
+    ("asin(Rational(1,3))", math.asin(1 / 3)),
+    ("acos(Rational(1,4))", math.acos(1 / 4)),
+    ("atan(2)", math.atan(2)),
+    ("cos(4*pi/180)", math.cos(4 * math.pi / 180)),
+]
+_MATH = {
+    "sqrt": math.sqrt,
+    "sin": math.sin,
+    "cos": math.cos,
+    "tan": math.tan,
+    "asin": math.asin,
+    "acos": math.acos,
+    "atan": math.atan,
+    "atan2": math.atan2,
+    "pi": math.pi,
+    "Rational": lambda p, q=1: p / q,
+}
+
+
+def _defaults(data: dict) -> dict[str, float]:
+    """The values the machine uses: the defaults (a derived one agrees with its expression)."""
+    return {n: float(e["default"]) for n, e in data["dimensions"].items()}
+
+
+def expression_form(rng: random.Random, values: dict[str, float]) -> tuple[str, bool]:
+    """A sum of 1-3 terms of the size of a dimension: powers up to 8 and down to -8, half powers,
+    functions of numbers (all supported for every number type) and, flagged, a function of a
+    dimension (not supported)."""
+    terms, flagged = [], False
+    for _ in range(rng.randint(1, 3)):
+        x = rng.choice(list(values))
+        s0 = round(values[x])
+        s1 = max(1, round(math.sqrt(values[x])))
+        n = rng.randint(2, 8)
+        k = rng.choice([3, 5, 7])
+        kind = rng.randrange(7)
+        if kind == 0:
+            term = f"{x}**{n}/{s0}**{n - 1}"
+        elif kind == 1:
+            term = f"{s0}**{n}/{x}**{n - 1}"
+        elif kind == 2:
+            term = f"sqrt({x})**{k}/{s1}**{k - 2}"
+        elif kind == 3:
+            term = f"{s1}**{min(k + 2, 8)}/sqrt({x})**{k}"
+        elif kind == 4:
+            term = f"{rng.choice(NUMBER_FUNCTIONS)[0]}*{x}"
+        elif kind == 5:
+            y = rng.choice(list(values))
+            term = f"sqrt({x} + {y})**3/{max(1, round(math.sqrt(values[x] + values[y])))}**2"
+        else:
+            fn = rng.choice(["sin", "cos", "tan", "asin", "acos", "atan"])
+            term = (
+                f"{fn}({x}/{4 * s0 + 1})*{x}"
+                if rng.random() < 0.8
+                else f"atan2({x}, {rng.choice([v for v in values if v != x])})"
+            )
+            flagged = True
+        terms.append(term)
+    return " + ".join(f"({t})" if rng.random() < 0.5 else t for t in terms), flagged
+
+
+CALL = re.compile(r"\b([A-Za-z_]\w*)[(<]")
+
+
+def check_printed_leg_vectors(machine: mf.Machine, data: dict):
+    """The real printer on the leg vectors: only Scalar, sqrt and ipow are called, and the printed
+    code evaluated as C++ does (derive.values) equals the file's entries evaluated by Python's math
+    (a second implementation) within 1e-9; derive's own check against sympy passes too."""
+    from derive import values
+
+    x = model.make_inputs(machine)
+    spec = next(f for f in specs.FUNCTIONS if f.name == "leg_vectors")
+    data_out, _ = emit.function(emit.ScalarPrinter(emit.symbol_map(machine, x)), spec, spec.derive(machine, x))
+    code = "; ".join([c for _, c in data_out["temps"]] + [c for o in data_out["outputs"] for _, c in o["entries"]])
+    assert set(CALL.findall(code)) <= {"Scalar", "sqrt", "ipow"}, (set(CALL.findall(code)), code)
+    dims = [float(d.default) for d in machine.dimensions]
+    temps = {}
+    for name, text in data_out["temps"]:
+        temps[name] = values.evaluate(text, dims, temps)
+    got = {}
+    for out in data_out["outputs"]:
+        for index, text in out["entries"]:
+            r, c = (int(v) for v in index.strip("()").split(","))
+            got[out["name"], r, c] = values.evaluate(text, dims, temps)
+    env = dict(_MATH, **_defaults(data))
+    for i, leg in enumerate(data["legs"]):
+        for key in ("a0", "c0"):
+            for r in range(3):
+                entry = leg[key][r]
+                want = float(eval(entry, {"__builtins__": {}}, env)) if isinstance(entry, str) else float(entry)
+                assert abs(got.get((key, r, i), 0.0) - want) <= 1e-9 * max(abs(want), 1.0), (key, i, r, entry)
+    derived = next(f for f in specs.FUNCTIONS if f.name == "derived_default")
+    values.check_values(machine, emit._derived_default(machine, x, derived, set()), data_out)
+    SEEN["printed"] = SEEN.get("printed", 0) + 1
+
+
+def _expect(sandbox, data: dict, accepted: bool, why: str = ""):
+    m = check_file(sandbox, dumps(data))
+    if accepted:
+        assert m is not None, (LAST["message"], data)
+    else:
+        assert m is None, ("accepted", data)
+        assert why in LAST["message"], LAST["message"]
+    return m
+
+
+@settings(FAST, max_examples=COUNTS["forms"])
+@given(rng=st.randoms(use_true_random=False))
+def test_fuzz_expression_forms(sandbox, rng):
+    """Every supported form (powers of any exponent, half powers, functions of numbers) is
+    accepted and prints as products, sqrt and ipow with the right values; a function of a
+    dimension is refused naming the key."""
+    data = random_machine(rng)
+    # not in the linkage dimensions: c0 - a0 keeps its (constructed) slope along them
+    values_ = {k: v for k, v in _defaults(data).items() if k not in data["linkage"].values()}
+    flagged_any = False
+    entries = [(i, key, j) for i in range(3) for key in ("a0", "c0") for j in range(3)]
+    for i, key, j in rng.sample(entries, rng.randint(1, 3)):
+        text, flagged = expression_form(rng, values_)
+        old = data["legs"][i][key][j]
+        data["legs"][i][key][j] = text if old in (0, 0.0) else f"({old}) + {text}"
+        flagged_any |= flagged
+    m = _expect(sandbox, data, not flagged_any, "not supported")
+    if m is not None and rng.random() < 0.05:
+        check_printed_leg_vectors(m, data)
+
+
+@settings(FAST, max_examples=COUNTS["linkage"])
+@given(rng=st.randoms(use_true_random=False))
+def test_fuzz_linkage_entries(sandbox, rng):
+    """linkage.a and linkage.r: two distinct dimensions other than L and d on which c0 - a0 of
+    every leg depends (random_machine's construction); any other choice is refused."""
+    data = random_machine(rng)
+    la, lr = data["linkage"]["a"], data["linkage"]["r"]
+    data["dimensions"]["unused"] = {"default": 7.5, "doc": "in no leg vector"}
+    choice = rng.choice(
+        [(la, lr, True), (lr, la, True), (la, la, False), (lr, lr, False), ("L", lr, False), (la, "d", False)]
+        + [("unused", lr, False), (la, "unused", False), ("d", "L", False)]
+    )
+    data["linkage"] = {"a": choice[0], "r": choice[1]}
+    _expect(sandbox, data, choice[2], "linkage.")
+
+
+@settings(FAST, max_examples=COUNTS["derived"])
+@given(rng=st.randoms(use_true_random=False))
+def test_fuzz_derived_defaults(sandbox, rng):
+    """A default within 5e-10 of its derived expression's value is accepted, one 3e-9 or more
+    away is refused naming both values (the tolerance is 1e-9 relative)."""
+    data = random_machine(rng)
+    free = [n for n in data["dimensions"] if n not in ("L", "d", *data["linkage"].values())]
+    nm = rng.choice(free) if free and rng.random() < 0.5 else data["linkage"][rng.choice(["a", "r"])]
+    text = rng.choice(list(_DERIVED))
+    value = _DERIVED[text]({n: data["dimensions"][n]["default"] for n in ("L", "d")})
+    for entry in data["dimensions"].values():
+        entry.pop("derived", None)
+    delta = rng.choice([0.0, 1e-13, -4e-10, 5e-10, 3e-9, -3e-9, -1e-6, 0.25, -0.5])
+    data["dimensions"][nm].update(derived=text, default=value * (1 + delta))
+    m = _expect(sandbox, data, abs(delta) <= 5e-10, f"[dimensions.{nm}.default]")
+    if m is None:
+        assert f"{value:.12g}" in LAST["message"], LAST["message"]
+
+
+@settings(FAST, max_examples=COUNTS["names"])
+@given(rng=st.randoms(use_true_random=False))
+def test_fuzz_reserved_names(sandbox, rng):
+    """A dimension or a point named like an attribute of pkmsens.Machine or an argument of its
+    constructor or of pickling is refused naming it; other fresh names are accepted."""
+    data = random_machine(rng)
+    nm = rng.choice(RESERVED + ["w2", "span2", "off_2", "Rb", "top2"])
+    bad = nm in RESERVED
+    if rng.random() < 0.5:
+        data["dimensions"][nm] = {"default": 5.0, "doc": "extra"}
+        key = f"[dimensions.{nm}]"
+    else:
+        data["workspace"]["points"][nm] = [1, 2, 3]
+        key = f"[workspace.points.{nm}]"
+    _expect(sandbox, data, not bad, key)
+
+
+# ---- issue 26: output folders in every state ----------------------------------------------------------
+TARGET_STATES = ["absent", "absent", "own", "own", "own", "hardlink", "hand", "dangling", "to_banner", "fifo", "folder"]
+
+
+def _snapshot(folder: pathlib.Path) -> dict:
+    """Every entry under `folder`: kind, and the bytes of regular files (FIFOs are never opened)."""
+    out = {}
+    for p in folder.rglob("*"):
+        st = os.lstat(p)
+        if stat.S_ISLNK(st.st_mode):
+            out[str(p.relative_to(folder))] = ("link", os.readlink(p))
+        elif stat.S_ISREG(st.st_mode):
+            out[str(p.relative_to(folder))] = ("file", p.read_bytes(), st.st_ino)
+        else:
+            out[str(p.relative_to(folder))] = ("dir" if stat.S_ISDIR(st.st_mode) else "other",)
+    return out
+
+
+def _own_header(name: str) -> str:
+    return emit.banner(f"Machine '{name}' from machines/{name}.toml.") + "\n// body\n"
+
+
+def _make(path: pathlib.Path, state: str, own: str, outside: pathlib.Path):
+    if state in ("own", "hardlink"):
+        path.write_text(own)
+        if state == "hardlink":
+            os.link(path, outside / f"hard_{path.name}")
+    elif state == "hand":
+        path.write_text("// written by hand; mentions derive (python -m derive)\n")
+    elif state == "dangling":
+        path.symlink_to(outside / f"new_{path.name}")
+    elif state == "to_banner":
+        (outside / f"victim_{path.name}").write_text(own)
+        path.symlink_to(outside / f"victim_{path.name}")
+    elif state == "fifo":
+        os.mkfifo(path)
+    elif state == "folder":
+        path.mkdir()
+
+
+@settings(FAST, max_examples=COUNTS["outputs"])
+@given(rng=st.randoms(use_true_random=False))
+def test_fuzz_output_folders(sandbox, rng):
+    """derive.generate (emitter stubbed) into a folder in a random state: each target (the machine
+    header, the registry) absent, derive's own, hard-linked, hand-written, a symlink (dangling or
+    to an outside file with the banner), a FIFO or a folder; beside them headers of removed
+    machines the old registry lists or not, backups and notes. Nothing outside the folder ever
+    changes; a target that is not derive's own regular file is refused before anything is
+    written; otherwise the targets are new files and exactly the listed own headers go."""
+    from derive import __main__ as cli
+
+    base = sandbox / "outputs"
+    shutil.rmtree(base, ignore_errors=True)
+    out, outside = base / "out", base / "outside"
+    out.mkdir(parents=True)
+    outside.mkdir()
+    source = base / "orthoglide.toml"
+    kind = rng.random()
+    if kind < 0.06:
+        os.mkfifo(source)
+    elif kind < 0.1:
+        source.symlink_to("/dev/zero")
+    else:
+        source.write_bytes((ROOT / "machines" / "orthoglide.toml").read_bytes())
+    listed = [n for n in ("orthoglide", "gone1", "gone2", "gone3") if rng.random() < 0.6]
+    states = {"orthoglide.hpp": rng.choice(TARGET_STATES), "machines.hpp": rng.choice(TARGET_STATES)}
+    own = {"orthoglide.hpp": _own_header("orthoglide"), "machines.hpp": _registry_text(listed)}
+    for name, state in states.items():
+        _make(out / name, state, own[name], outside)
+    (out / "gone1.hpp").write_text(_own_header("gone1"))  # derive's header of a removed machine
+    _make(out / "gone2.hpp", rng.choice(["hand", "to_banner", "own", "fifo"]), _own_header("gone2"), outside)
+    (out / "gone3.hpp").write_text(_own_header("gone1"))  # a copy under another name
+    (out / "gone1.hpp.bak").write_text(_own_header("gone1"))
+    (out / "other.hpp").write_text(_own_header("other"))  # generated, never listed
+    before_out, before_outside = _snapshot(out), _snapshot(outside)
+    refused = {"hand", "dangling", "to_banner", "fifo", "folder"}
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(
+            emit,
+            "machine_header",
+            lambda m, src: (_own_header(m.name).replace("// body", "// new"), {"seconds": 0.0, "ops": {}, "bytes": 0}),
+        )
+        mp.setattr(emit, "format_cxx", lambda text: text)
+        if kind < 0.1:
+            with pytest.raises(mf.MachineFileError, match="not a regular file"):
+                cli.generate([source], out, verbose=False)
+            error = True
+        elif refused & set(states.values()):
+            with pytest.raises(cli.OutputError):
+                cli.generate([source], out, verbose=False)
+            error = True
+        else:
+            cli.generate([source], out, verbose=False)
+            error = False
+    assert _snapshot(outside) == before_outside
+    after = _snapshot(out)
+    if error:
+        assert after == before_out
+        SEEN["outputs_refused"] = SEEN.get("outputs_refused", 0) + 1
+        return
+    registry_listed = listed if states["machines.hpp"] in ("own", "hardlink") else []
+    gone = {f"{n}.hpp" for n in registry_listed if n != "orthoglide"}
+    gone = {
+        n
+        for n in gone
+        if n == "gone1.hpp" or (n == "gone2.hpp" and before_out[n][0] == "file" and b"'gone2'" in before_out[n][1])
+    }
+    expected = {k: v for k, v in before_out.items() if k not in gone and k not in states}
+    assert {k: v for k, v in after.items() if k not in states} == expected
+    for name in states:
+        assert after[name][0] == "file" and (name not in before_out or after[name][2] != before_out[name][2])
+    assert (
+        b"// new" in after["orthoglide.hpp"][1] and b"#include <pkmsens/gen/orthoglide.hpp>" in after["machines.hpp"][1]
+    )
+    SEEN["outputs_written"] = SEEN.get("outputs_written", 0) + 1
+
+
+def _registry_text(names: list[str]) -> str:
+    import types
+
+    return emit.registry_header([types.SimpleNamespace(name=n, class_name=n.capitalize()) for n in names])
+
+
+def test_fuzz_counts():
+    """4,700 cases in all (the time of the earlier 5,000: each new class costs more per case)."""
+    assert sum(COUNTS.values()) >= 4700
+    assert min(COUNTS.values()) >= 100
 
 
 # ---- slow layer: derive, compile and evaluate a sample ---------------------------------------------------
