@@ -17,9 +17,10 @@
 #include <functional>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
-#include <pkmsens/detail/exact_sum.hpp>
+#include <pkmsens/exact_sum.hpp>
 #include <pkmsens/machine.hpp>
 #include <pkmsens/sample_models.hpp>
 #include <pkmsens/tolerance.hpp>
@@ -131,6 +132,13 @@ struct MonteCarloResult {
 namespace detail {
 // Throws InvalidArgument unless the options are valid (run_monte_carlo calls it).
 void validate_monte_carlo_options(const MonteCarloOptions& options);
+// The working memory, in bytes, of `threads` workers with `bins` histogram bins (each worker
+// holds two fine histograms of bins * ceil(16384 / bins) counts, its failure list and, unless
+// keep_samples, a block of outputs): the figure MonteCarloResult::working_bytes reports.
+std::size_t monte_carlo_working_bytes(int threads, int bins, bool keep_samples);
+// Throws InvalidArgument when monte_carlo_working_bytes(threads, bins, keep_samples) exceeds
+// kMaxWorkingBytes, saying how much the run needs and what to lower.
+void check_monte_carlo_working_memory(int threads, int bins, bool keep_samples);
 }  // namespace detail
 
 // Validates options (and that the model is usable), runs, and returns the statistics.
@@ -143,6 +151,10 @@ constexpr std::size_t kMaxFailedIndices = 1000;
 constexpr std::uint64_t kMaxSamples = std::uint64_t(1) << 53;  // n is exact as a double up to here
 constexpr std::uint64_t kMaxFirstSample = std::uint64_t(1) << 62;
 constexpr int kMaxThreads = 4096;  // the largest MonteCarloOptions::threads
+// The cap on a run's working memory (threads x per-thread histograms, not counting kept samples,
+// whose size n x 48 bytes the caller chooses): 4 GiB. A run (or a batch of runs on its threads)
+// that would need more is refused with InvalidArgument before anything is allocated.
+constexpr std::size_t kMaxWorkingBytes = std::size_t(1) << 32;
 
 // Monte Carlo at p. options.histogram_range entries <= 0 choose the histogram range
 // automatically (the exact worst case for bounded distributions; for normal ones a closed-form
@@ -172,5 +184,20 @@ std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const std::vec
 using MonteCarloSink = std::function<void(std::size_t k, MonteCarloResult&& result)>;
 void monte_carlo(const Machine& machine, const std::vector<Vec3>& poses, const Tolerances& tolerances,
                  MonteCarloOptions options, const MonteCarloSink& sink);
+
+// The same two batches with the poses as the rows of an N x 3 matrix (result k for row k): a
+// PoseRows, or any other N x 3 matrix (row-major, a block, a map of a buffer) as PoseBatch(m).
+std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const PoseBatch& poses, const Tolerances& tolerances,
+                                          MonteCarloOptions options);
+void monte_carlo(const Machine& machine, const PoseBatch& poses, const Tolerances& tolerances,
+                 MonteCarloOptions options, const MonteCarloSink& sink);
+inline std::vector<MonteCarloResult> monte_carlo(const Machine& machine, const PoseRows& poses,
+                                                 const Tolerances& tolerances, MonteCarloOptions options) {
+  return monte_carlo(machine, PoseBatch(poses), tolerances, std::move(options));
+}
+inline void monte_carlo(const Machine& machine, const PoseRows& poses, const Tolerances& tolerances,
+                        MonteCarloOptions options, const MonteCarloSink& sink) {
+  monte_carlo(machine, PoseBatch(poses), tolerances, std::move(options), sink);
+}
 
 }  // namespace pkmsens

@@ -1,10 +1,10 @@
 // Tests of the generic Monte Carlo engine (include/pkmsens/monte_carlo.hpp).
-#include <catch2/catch.hpp>
+#include "catch.hpp"
 
 #include <algorithm>
 
-#include <pkmsens/detail/linear_algebra.hpp>
-#include <pkmsens/detail/random.hpp>
+#include "detail/linear_algebra.hpp"
+#include "detail/random.hpp"
 #include <pkmsens/errors.hpp>
 #include <pkmsens/monte_carlo.hpp>
 #include <pkmsens/random.hpp>
@@ -857,4 +857,92 @@ TEST_CASE("mc: a linear model whose outputs overflow fails those samples, kept o
   REQUIRE(k.position.sum_squares == r.position.sum_squares);
   REQUIRE(k.position.fine_count == r.position.fine_count);
   REQUIRE(k.orientation.fine_count == r.orientation.fine_count);
+}
+
+TEST_CASE("mc: working memory is capped, refused before anything is allocated", "[monte_carlo]") {
+  const GaussianModel g = GaussianModel::from_covariance(Eigen::Matrix<double, 6, 6>::Identity());
+  // 1024 threads x 10^6 bins: two fine histograms of 10^6 counts (8 B) per thread, 16 GB in all.
+  MonteCarloOptions o = base_options(std::uint64_t(1024) * kChunkSize, 4.0, 4.0);
+  o.threads = 1024;
+  o.bins = 1000000;
+  const std::size_t need = detail::monte_carlo_working_bytes(1024, 1000000, false);
+  REQUIRE(need > 1024ull * 2 * 1000000 * 8);  // at least the histograms themselves
+  REQUIRE(need > kMaxWorkingBytes);
+  const auto t0 = std::chrono::steady_clock::now();
+  std::string msg;
+  try {
+    run_monte_carlo(g, o);
+  } catch (const InvalidArgument& e) {
+    msg = e.what();
+  }
+  CHECK(std::chrono::steady_clock::now() - t0 < std::chrono::seconds(1));  // refused, not attempted
+  CHECK_THAT(msg, Catch::Contains("working memory"));
+  CHECK_THAT(msg, Catch::Contains("fewer threads or bins"));
+  // The batch path spreads short runs a pose per thread: the same cap over its threads.
+  const Machine m = Machine::create("orthoglide");
+  const std::vector<Vec3> poses(8, Vec3(0, 0, 0));
+  MonteCarloOptions b;
+  b.n = 100;
+  b.threads = 4096;
+  b.bins = 1000000;
+  b.position = 0.05;
+  CHECK(detail::monte_carlo_working_bytes(8, 1000000, false) < kMaxWorkingBytes);  // 8 poses: 8 threads, allowed
+  b.bins = 200;
+  CHECK_NOTHROW(monte_carlo(m, poses, Tolerances::by_kind(0.05, 0.0005), b));
+  // A run within the cap reports what the cap checks.
+  MonteCarloOptions ok = base_options(20000, 4.0, 4.0);
+  ok.threads = 2;
+  ok.bins = 200;
+  REQUIRE(run_monte_carlo(g, ok).working_bytes == detail::monte_carlo_working_bytes(2, 200, false));
+}
+
+TEST_CASE("mc: a batch given as the rows of an N x 3 matrix equals the batch of the same poses", "[monte_carlo]") {
+  const Machine m = Machine::create("orthoglide");
+  const Tolerances tol = Tolerances::by_kind(0.05, 0.0005);
+  Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> rows(3, 3);  // row-major, as numpy's buffers
+  rows << 0, 0, 0, 20, -10, 5, -30, 15, 40;
+  const std::vector<Vec3> list = {rows.row(0).transpose(), rows.row(1).transpose(), rows.row(2).transpose()};
+  MonteCarloOptions o;
+  o.n = 2000;
+  o.seed = 3;
+  o.position = 0.05;
+  o.orientation = 5e-4;
+  const std::vector<MonteCarloResult> a = monte_carlo(m, list, tol, o);
+  const std::vector<MonteCarloResult> b = monte_carlo(m, PoseBatch(rows), tol, o);
+  const PoseRows col = rows;  // column-major: taken without a copy
+  const std::vector<MonteCarloResult> c = monte_carlo(m, col, tol, o);
+  REQUIRE(a.size() == 3);
+  REQUIRE(b.size() == 3);
+  REQUIRE(c.size() == 3);
+  for (std::size_t k = 0; k < 3; ++k) {
+    CHECK(a[k].position.mean == b[k].position.mean);
+    CHECK(a[k].position.sum == b[k].position.sum);
+    CHECK(a[k].orientation.sum == c[k].orientation.sum);
+    CHECK(a[k].position.count_le == c[k].position.count_le);
+  }
+}
+
+TEST_CASE("mc: the exact model refuses tolerances below its resolution, the linear model takes them", "[monte_carlo]") {
+  const Machine m = Machine::create("orthoglide");
+  const Vec3 q2(126.79, 126.79, 126.79);
+  MonteCarloOptions o;
+  o.n = 500;
+  o.seed = 1;
+  o.model = ErrorModel::exact;
+  // 1e-12 mm and rad: the platform moves by ~1e-12 mm, far below 1e-8 of L = 310.58 mm
+  const Tolerances tiny = Tolerances::by_kind(1e-12, 1e-12);
+  std::string msg;
+  try {
+    monte_carlo(m, q2, tiny, o);
+  } catch (const InvalidArgument& e) {
+    msg = e.what();
+  }
+  CHECK_THAT(msg, Catch::Contains("model='exact'"));
+  CHECK_THAT(msg, Catch::Contains("model='linear'"));
+  o.model = ErrorModel::linear;
+  const MonteCarloResult lin = monte_carlo(m, q2, tiny, o);
+  CHECK(lin.position.mean > 0);
+  // at ordinary tolerances the exact model runs
+  o.model = ErrorModel::exact;
+  CHECK_NOTHROW(monte_carlo(m, q2, Tolerances::by_kind(0.01, 1e-4), o));
 }
