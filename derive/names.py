@@ -46,7 +46,7 @@ linearization""".split()
 # covers pkmsens.Machine (add a new method's name here).
 PYTHON_MACHINE_NAMES = frozenset(
     """self cls name dims errors allocate_tolerances calibration_grid contains contributions
-design_calibration dimensions dvm forward_kinematics identifiability identify inverse_kinematics
+design_calibration design_measurements dimensions dvm forward_kinematics identifiability identify inverse_kinematics
 leg_frames linkage_sensitivity monte_carlo mu nu nu_small_angle point points pose_error probability
 quantile raw_jacobian velocity_transmission_factors with_errors workspace workspace_grid
 workspace_info worst_case worst_pose""".split()

@@ -543,10 +543,16 @@ def test_the_printer_writes_every_power_with_products_and_sqrt():
 
 
 FAMILY = {  # every accepted expression form: powers beyond 4, half powers, functions of numbers
-    ("legs", 0, "a0"): ["-a*cos(1) - a**5/414**4", "r*sin(pi/45) + atan2(1, 2)*r", "tan(1)*r + 1000/sqrt(r)**3"],
-    ("legs", 0, "c0"): ["-r**5/31**4", "sqrt(r)**3/31 + sqrt(r)**5/1000", "31**6/r**5 + (r + d)**5/111**4"],
-    ("legs", 1, "a0"): ["-a*cos(4*pi/180)", "asin(Rational(1,3))*r - acos(Rational(1,4))*r", "atan(2)*r"],
-    ("legs", 1, "c0"): ["-r", "sqrt(r)**-5*1000", "(r + d)**-5*1000**3 + sqrt(r + d)**3/100"],
+    "a0": [
+        "-a*cos(4*pi/180) - a**5/414**4",
+        "r*sin(pi/45) + atan2(1, 2)*r + asin(Rational(1,3))*r - acos(Rational(1,4))*r",
+        "tan(1)*r + atan(2)*r + cos(1)*r + 1000/sqrt(r)**3",
+    ],
+    "c0": [
+        "-r**5/31**4 + sqrt(r)**-5*1000",
+        "sqrt(r)**3/31 + sqrt(r)**5/1000",
+        "31**6/r**5 + (r + d)**5/111**4 + (r + d)**-5*1000**3 + sqrt(r + d)**3/100",
+    ],
 }
 
 
@@ -557,8 +563,7 @@ def test_every_accepted_expression_form_compiles_for_every_number_type(tmp_path)
     function instantiated for double, Dual<20>, Dual<1> and the SIMD lanes (the core's types)."""
     data = orthoglide_data()
     data["machine"].update(name="family", class_name="Family")
-    for (a, i, k), entries in FAMILY.items():
-        data[a][i][k] = entries
+    data["legs"][0].update(FAMILY)
     m = mf.load(write(tmp_path, data))
     header, _ = emit.machine_header(m, "family.toml")
     assert (
@@ -582,8 +587,8 @@ def test_every_accepted_expression_form_compiles_for_every_number_type(tmp_path)
 
 #include <Eigen/Core>
 
-#include <pkmsens/detail/dual.hpp>
-#include <pkmsens/detail/exact_lanes.hpp>
+#include "detail/dual.hpp"
+#include "detail/exact_lanes.hpp"
 #include <pkmsens/machine_code.hpp>
 #include <pkmsens/rotation.hpp>
 #define PKMSENS_SIMD_NS sse2
@@ -611,7 +616,7 @@ template void pkmsens::detail::sse2::exact_lanes_run<2>(int, const pkmsens::deta
     eigen = [f"-I{d}" for d in ("/usr/include/eigen3", "/usr/local/include/eigen3") if pathlib.Path(d).is_dir()]
     proc = subprocess.run(
         ["nice", "g++", "-std=c++17", "-fsyntax-only", "-Wall", "-Wextra", "-Werror", f"-I{tmp_path / 'include'}"]
-        + [f"-I{ROOT / 'include'}", f"-I{ROOT / 'src' / 'simd'}", *eigen, str(src)],
+        + [f"-I{ROOT / 'include'}", f"-I{ROOT / 'src'}", f"-I{ROOT / 'src' / 'simd'}", *eigen, str(src)],
         capture_output=True,
         text=True,
         timeout=300,
