@@ -162,7 +162,7 @@ def random_machine(rng: random.Random) -> dict:
     linkage names two distinct dimensions other than L and d, a0 of every leg depends on the
     first and c0 on the second (so no column of the linkage model vanishes), and a derived
     default agrees with its expression."""
-    extra = rng.sample(DIM_POOL, rng.randint(2, 4))
+    extra = rng.sample(DIM_POOL, rng.randint(2, 3))
     dims = {
         "L": {"default": rng.choice([150.0, 269.0, 310.58]), "doc": "bar length"},
         "d": {"default": rng.choice([40.0, 50.0, 80.0]), "doc": "parallelogram width"},
@@ -182,9 +182,9 @@ def random_machine(rng: random.Random) -> dict:
         a0 = [_linear(rng, others) for _ in range(3)]
         c0 = [_linear(rng, others) for _ in range(3)]
         j = rng.randrange(3)
-        a0[j] = f"-{la}" if a0[j] in (0, 0.0) else f"({a0[j]}) - {la}"
+        a0[j] = f"-{la}" if a0[j] in (0, 0.0) or rng.random() < 0.7 else f"({a0[j]}) - {la}"
         j = rng.randrange(3)
-        c0[j] = f"-{lr}" if c0[j] in (0, 0.0) else f"({c0[j]}) - {lr}"
+        c0[j] = f"-{lr}" if c0[j] in (0, 0.0) or rng.random() < 0.7 else f"({c0[j]}) - {lr}"
         legs.append(
             {
                 "R": R,

@@ -424,3 +424,31 @@ def test_machine_named_like_the_registry_is_rejected(tmp_path):
     path = _malformed_file(tmp_path, _set(["machine", "name"], "machines"))
     with pytest.raises(mf.MachineFileError, match=re.escape("[machine.name]")):
         mf.load(path)
+
+
+def test_pkmsens_machines_shows_the_values_the_machines_use():
+    """`pkmsens machines` (text and --json) gives every dimension the value the machine built
+    without arguments has: a derived one computed from the others (issue 23: it once printed the
+    file's default while the machine used its derived expression)."""
+    import contextlib
+    import io
+
+    import pkmsens
+    from pkmsens import cli
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert cli.main(["machines", "--json"]) == 0
+    infos = {m["name"]: m for m in json.loads(buf.getvalue())}
+    og = infos["orthoglide"]
+    used = {d["name"]: d["value"] for d in og["dimensions"]}
+    assert used["a"] == 31.0 + 310.58 + 73.21  # the derived r + L + 73.21, in double
+    assert used == pkmsens.Orthoglide().dimensions
+    for name, info in infos.items():
+        assert {d["name"]: d["value"] for d in info["dimensions"]} == pkmsens.machine(name).dimensions
+        for d in info["dimensions"]:
+            assert abs(d["value"] - d["default"]) <= 1e-9 * d["value"]  # derive checked the file
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert cli.main(["machines"]) == 0
+    assert "L=310.58, d=80, r=31, a=414.79 (derived)" in buf.getvalue()
