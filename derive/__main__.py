@@ -57,9 +57,10 @@ def _lstat(path: Path):
         return None
 
 
-def read_own(path: Path, limit: int = MAX_GENERATED_BYTES) -> bytes | None:
-    """The bytes of `path` when it is a regular file (not a symlink) of at most `limit` bytes,
-    else None; never follows a link, never blocks (O_NOFOLLOW, O_NONBLOCK, fstat)."""
+def read_own(path: Path, limit: int = MAX_GENERATED_BYTES, head: bool = False) -> bytes | None:
+    """The bytes of `path` when it is a regular file (not a symlink) of at most `limit` bytes
+    (with `head`, its first `limit` bytes), else None; never follows a link, never blocks
+    (O_NOFOLLOW, O_NONBLOCK, fstat)."""
     st = _lstat(path)
     if st is None or not stat.S_ISREG(st.st_mode):
         return None
@@ -71,9 +72,9 @@ def read_own(path: Path, limit: int = MAX_GENERATED_BYTES) -> bytes | None:
     try:
         if not stat.S_ISREG(os.fstat(fd).st_mode):
             return None
-        chunks, size = [], 0
-        while size <= limit:
-            chunk = os.read(fd, min(1 << 20, limit + 1 - size))
+        chunks, size, want = [], 0, limit if head else limit + 1
+        while size < want:
+            chunk = os.read(fd, min(1 << 20, want - size))
             if not chunk:
                 break
             chunks.append(chunk)
@@ -82,13 +83,16 @@ def read_own(path: Path, limit: int = MAX_GENERATED_BYTES) -> bytes | None:
         return None
     finally:
         os.close(fd)
-    return b"".join(chunks) if size <= limit else None
+    return b"".join(chunks) if head or size <= limit else None
+
+
+_HEAD = 1024  # bytes of a file that hold derive's banner
 
 
 def is_generated(path: Path) -> bool:
     """Whether `path` is a regular file (not a symlink) that starts with derive's banner."""
-    head = read_own(path, MAX_GENERATED_BYTES)
-    return head is not None and _BANNER.match(head) is not None
+    first = read_own(path, _HEAD, head=True)
+    return first is not None and _BANNER.match(first) is not None
 
 
 def _describe(st) -> str:
@@ -161,10 +165,10 @@ def _manifest(out: Path) -> set[str]:
 
 def _own_header(path: Path) -> bool:
     """Whether `path` is still the machine header derive wrote (regular file, banner, own name)."""
-    raw = read_own(path)
-    if raw is None or _BANNER.match(raw) is None:
+    first = read_own(path, _HEAD, head=True)
+    if first is None or _BANNER.match(first) is None:
         return False
-    return f"// Machine '{path.stem}' from ".encode() in raw[:600]
+    return f"// Machine '{path.stem}' from ".encode() in first
 
 
 def _stale(out: Path, keep: set[str]) -> list[Path]:

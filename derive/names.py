@@ -36,7 +36,7 @@ kDimensions kPoints code Scalar MachineCode DimensionInfo NamedPoint WorkspaceTy
 cylinder Machine DvmResult Vec3 Mat3 Vec6 Mat6 Vec60 Mat3x18 Mat3x21 Mat3x33 Mat3x60 Mat6x60 kRawPerLeg
 kNumRaw raw sqrt pow sin cos tan asin acos atan atan2 abs nullptr_t size_t assert errno
 PKMSENS_FOR_EACH_MACHINE derived_default leg_vectors inverse_kinematics linkage residual
-linearization""".split()
+linearization ipow""".split()
 )
 
 # Names the Python package gives a meaning on a machine: the arguments of its constructor and
