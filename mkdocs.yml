@@ -77,7 +77,7 @@ plugins:
   - mkdoxy:
       projects:
         cpp:
-          src-dirs: include/pkmsens
+          src-dirs: include/pkmsens generated/pkmsens
           full-doc: True
           doxy-cfg:
             FILE_PATTERNS: "*.hpp"

@@ -26,7 +26,7 @@ DEFAULT_OUT = ROOT / "generated" / "pkmsens" / "gen"
 DEFAULT_MACHINES = ROOT / "machines"
 # The core's interface header, rendered from the same function list as the machine headers;
 # written and checked with the default output folder only.
-INTERFACE = ROOT / "include" / "pkmsens" / "machine_code.hpp"
+INTERFACE = ROOT / "generated" / "pkmsens" / "machine_code.hpp"
 
 
 def _registry_machines(files, out: Path):

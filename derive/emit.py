@@ -378,7 +378,7 @@ def registry_header(machines: list[Machine]) -> str:
 
 
 def interface_header() -> str:
-    """include/pkmsens/machine_code.hpp: the MachineCode table type, from the same spec list."""
+    """generated/pkmsens/machine_code.hpp: the MachineCode table type, from the same spec list."""
     functions = [{"pointer": f.pointer("double"), "table_doc": f.table_doc.splitlines()} for f in specs.FUNCTIONS]
     return format_cxx(
         _environment()

@@ -1,7 +1,7 @@
 """The one list of generated functions (docs/math.md#machine-model).
 
 Every function a generated machine header defines, and every function pointer of
-``pkmsens::MachineCode`` (include/pkmsens/machine_code.hpp, rendered by derive from the same
+``pkmsens::MachineCode`` (generated/pkmsens/machine_code.hpp, rendered by derive from the same
 list), comes from :data:`FUNCTIONS`: its name, parameters, outputs, comments and the model that
 derives its outputs. The generated table assigns each pointer by name
 (``t.<name> = &<name><double>;``), so the order of the list is only the order of the code.

@@ -24,7 +24,7 @@ def xml_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("doxygen")
     cfg = "\n".join(
         [
-            f"INPUT = {ROOT / 'include' / 'pkmsens'}",
+            f"INPUT = {ROOT / 'include' / 'pkmsens'} {ROOT / 'generated' / 'pkmsens' / 'machine_code.hpp'}",
             "FILE_PATTERNS = *.hpp",
             "RECURSIVE = NO",
             "EXTRACT_ALL = YES",
@@ -68,7 +68,7 @@ def test_every_public_header_class_and_function_is_documented(xml_dir):
                         undocumented.append(
                             f"function pkmsens::{_text(member.find('name'))}{_text(member.find('argsstring'))}"
                         )
-    headers = sorted(p.name for p in (ROOT / "include" / "pkmsens").glob("*.hpp"))
+    headers = sorted(p.name for p in (ROOT / "include" / "pkmsens").glob("*.hpp")) + ["machine_code.hpp"]
     assert seen["file"] == len(headers), (seen, headers)
     assert seen["class"] > 10 and seen["function"] > 20, seen
     assert not undocumented, "no /// comment (so nothing in the C++ reference): " + "; ".join(undocumented)

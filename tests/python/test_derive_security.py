@@ -340,7 +340,7 @@ def test_derive_replaces_files_atomically(tmp_path, monkeypatch):
 
 
 def test_derive_refuses_symlinks_in_the_repository_folders(tmp_path, monkeypatch):
-    """The default folder and include/pkmsens/machine_code.hpp: a committed symlink anywhere on
+    """The default folder and the interface header machine_code.hpp: a committed symlink anywhere on
     the way (generated/, generated/pkmsens/gen, include/pkmsens, the header itself) is refused."""
     outside = tmp_path / "outside"
     outside.mkdir()

@@ -38,7 +38,7 @@ def test_generated_banner_has_no_timestamp(root):
 
 def _headers(root):
     return sorted((root / "generated" / "pkmsens" / "gen").glob("*.hpp")) + [
-        root / "include" / "pkmsens" / "machine_code.hpp"
+        root / "generated" / "pkmsens" / "machine_code.hpp"
     ]
 
 
@@ -80,7 +80,7 @@ def test_the_table_is_filled_by_name_from_the_one_function_list(root):
     the pointer type the same spec gives (machine_code.hpp is rendered by derive)."""
     from derive import emit, specs
 
-    interface = (root / "include" / "pkmsens" / "machine_code.hpp").read_text()
+    interface = (root / "generated" / "pkmsens" / "machine_code.hpp").read_text()
     assert emit.GENERATOR in interface
     flat = re.sub(r"\s+", " ", interface)
     for path in _headers(root)[:-1]:
