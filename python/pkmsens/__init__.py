@@ -15,7 +15,7 @@ from ._labels import MU_LABELS, NU_LABELS
 from ._machine import DvmResult, LinearDelta, Machine, Orthoglide, machine
 from ._real_machine import RealMachine
 from ._synthesis import Allocation, AllocationCheck, Baseline, Contributions
-from ._tolerance import MonteCarloResult, Tolerances, WorstCase
+from ._tolerance import MonteCarloResult, Tolerances, UnitsWarning, WorstCase
 from ._workspace import WorstPose
 from .measurements import Measurements
 
@@ -63,6 +63,7 @@ __all__ = [
     "CalibrationFit",
     "NUISANCE_PARAMETERS",
     "CalibrationWarning",
+    "UnitsWarning",
     "priors",
 ]
 

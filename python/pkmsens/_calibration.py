@@ -20,6 +20,7 @@ import numpy as np
 from . import _core
 from . import _validate as v
 from ._real_machine import RealMachine
+from ._result import Result
 from .measurements import ROWS, Measurements
 
 NUISANCE_PARAMETERS = (
@@ -230,8 +231,8 @@ def _combination_text(coefs: dict) -> str:
     return "".join(parts)
 
 
-@dataclass(frozen=True)
-class Identifiability:
+@dataclass(frozen=True, eq=False, repr=False)
+class Identifiability(Result):
     """What a set of measurements can tell apart (docs/math.md#identifiability).
 
     rank, singular_values (of the scaled identification Jacobian), condition_number
@@ -239,6 +240,8 @@ class Identifiability:
     base_parameters (labels), unidentifiable (label -> coefficient combinations spanning the null
     space), combinations (plain-words sentences: which parameters act as one), covariance (of the
     base parameters, mm and rad, given the measurements' sigmas), rows (residual rows)."""
+
+    _UNITS = {"singular_values": "1 (scaled Jacobian)", "covariance": "mm and rad squared (base parameters)"}
 
     rank: int
     singular_values: np.ndarray
@@ -350,8 +353,8 @@ def _identifiability(K: np.ndarray, cols: np.ndarray, scale: np.ndarray, rtol: f
     )
 
 
-@dataclass(frozen=True)
-class CalibrationDesign:
+@dataclass(frozen=True, eq=False, repr=False)
+class CalibrationDesign(Result):
     """Chosen measurement points (docs/math.md#measurement-design).
 
     indices (into the candidates), points (poses, mm), rho (commanded joint coordinates, mm),
@@ -359,6 +362,8 @@ class CalibrationDesign:
     criterion: log det of the information matrix on the base parameters, or its smallest
     eigenvalue), base_parameters, measurements (unit-sigma placeholders at the chosen points, for
     identifiability), passes (exchange passes run), swaps (exchanges made)."""
+
+    _UNITS = {"points": "mm", "rho": "mm"}
 
     indices: np.ndarray
     points: np.ndarray
@@ -373,8 +378,8 @@ class CalibrationDesign:
     swaps: int
 
 
-@dataclass
-class CalibrationFit:
+@dataclass(eq=False, repr=False)
+class CalibrationFit(Result):
     """Result of ``Machine.identify`` (docs/math.md#identification).
 
     errors (60,): estimated raw errors (mm, rad); std (60,): their standard deviations (0 for
@@ -387,6 +392,13 @@ class CalibrationFit:
     machine: the calibrated machine (``nominal.with_errors(errors)``); evidence (with a prior: the
     Laplace approximation of log p(measurements)); prior_scale, evidence_scan (prior="auto");
     warnings (the checks' sentences); base_errors (what the estimate started from, or None)."""
+
+    _UNITS = {
+        "errors": "mm, rad (RAW_PARAMETERS order)",
+        "std": "mm, rad",
+        "residuals": "units of sigma",
+        "rms": "units of sigma",
+    }
 
     errors: np.ndarray
     std: np.ndarray

@@ -63,11 +63,9 @@ def by_label(values, labels: tuple, name: str = "values"):
 
 def pandas():
     """The pandas module, or ImportError saying how to get it."""
-    try:
-        import pandas as pd
-    except ImportError:
-        raise ImportError("to_dataframe() needs pandas: pip install pkmsens[pandas]") from None
-    return pd
+    from ._optional import require
+
+    return require("pandas", "pandas", "to_dataframe()")
 
 
 def _same(a, b) -> bool:
@@ -100,6 +98,10 @@ class ArrayEq:
     def __eq__(self, other):
         if type(other) is not type(self):
             return NotImplemented
-        return all(_same(getattr(self, f.name), getattr(other, f.name)) for f in dataclasses.fields(self))
+        return all(
+            _same(getattr(self, f.name), getattr(other, f.name))
+            for f in dataclasses.fields(self)
+            if not f.name.startswith("_")  # private fields are working data (a cache, a model)
+        )
 
     __hash__ = None

@@ -6,7 +6,7 @@ import dataclasses
 import functools
 import warnings
 from dataclasses import dataclass
-from typing import Any, overload
+from typing import Any, Literal, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -14,9 +14,10 @@ import numpy.typing as npt
 from . import _core, _labels, _mc_result, _progress
 from . import _validate as v
 from ._calibration import CalibrationMixin
+from ._result import Result
 from ._synthesis import SynthesisMixin
 from ._tolerance import MonteCarloResult, Tolerances, WorstCase, _check_tol, _warn_large_angles
-from ._typing import Array, Array1, Array2, Array3, Point, Pose, PoseBatch, Poses
+from ._typing import Array, Array1, Array2, Array3, Point, Pose, PoseBatch, Poses, SeedLike
 from ._workspace import WorkspaceMixin
 
 
@@ -64,14 +65,23 @@ _DVM_COLUMNS = {
 }
 
 
-@dataclass(frozen=True, eq=False)
-class DvmResult(_labels.ArrayEq):
+@dataclass(frozen=True, eq=False, repr=False)
+class DvmResult(Result):
     """Differential vector method at a pose (docs/math.md#closed-forms); a batch adds a leading N axis.
 
     J (3, 33): delta p = J eps_q (closed form); J_theta (3, 18): delta theta = J_tt eps_theta;
     J_pp (3, 21) = F^-1 G; J_ptheta (3, 18) = F^-1 H J_tt; J_raw, J_theta_raw (3, 60): the
     same maps on the 60 raw errors, from the generated linearisation of the exact model.
     """
+
+    _UNITS = {
+        "J": "mm per mm or rad",
+        "J_theta": "rad per mm or rad",
+        "J_pp": "mm per mm or rad",
+        "J_ptheta": "mm per mm or rad",
+        "J_raw": "mm per mm or rad",
+        "J_theta_raw": "rad per mm or rad",
+    }
 
     J: np.ndarray
     J_theta: np.ndarray
@@ -96,6 +106,13 @@ class DvmResult(_labels.ArrayEq):
         )
 
 
+#: The default of the ``position`` / ``orientation`` thresholds of ``probability`` and
+#: ``monte_carlo``: the machine's own (``Machine.default_thresholds``).
+MACHINE_DEFAULT = "machine"
+
+Threshold = float | None | Literal["machine"]
+
+
 class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
     """A 3-DOF Delta-linear machine with given dimensions (mm).
 
@@ -104,6 +121,11 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
     """
 
     _machine_name: str = ""
+    #: (position mm, orientation rad): the accuracy requirement that ``probability`` and
+    #: ``monte_carlo`` use when their thresholds are left at "machine"; None: no probability
+    #: (NaN). Only a machine with a documented requirement has one (the Orthoglide's paper:
+    #: 0.3 mm, 0.25 deg); others (None, None).
+    default_thresholds: tuple[float | None, float | None] = (None, None)
 
     def __init__(self, **dims: float | None) -> None:
         infos = {m["name"]: m for m in _core.machines()}
@@ -340,24 +362,36 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         tol = _check_tol(tol)
         return WorstCase(**_core.worst_case(self._core, p, *tol._args()))
 
+    def _thresholds(self, position, orientation) -> tuple:
+        """position, orientation with "machine" replaced by ``default_thresholds``."""
+        dp, do = self.default_thresholds
+        return (
+            dp if isinstance(position, str) and position == MACHINE_DEFAULT else position,
+            do if isinstance(orientation, str) and orientation == MACHINE_DEFAULT else orientation,
+        )
+
     @overload
     def probability(
-        self, p: Pose, tol: Tolerances, position: float | None = ..., orientation: float | None = ...
+        self, p: Pose, tol: Tolerances, position: Threshold = ..., orientation: Threshold = ...
     ) -> tuple[float, float]: ...
     @overload
     def probability(
-        self, p: PoseBatch, tol: Tolerances, position: float | None = ..., orientation: float | None = ...
+        self, p: PoseBatch, tol: Tolerances, position: Threshold = ..., orientation: Threshold = ...
     ) -> tuple[Array1, Array1]: ...
     @overload
     def probability(
-        self, p: Poses, tol: Tolerances, position: npt.ArrayLike | None = ..., orientation: npt.ArrayLike | None = ...
+        self,
+        p: Poses,
+        tol: Tolerances,
+        position: npt.ArrayLike | Threshold = ...,
+        orientation: npt.ArrayLike | Threshold = ...,
     ) -> tuple[Any, Any]: ...
     def probability(
         self,
         p: Poses,
         tol: Tolerances,
-        position: npt.ArrayLike | None = 0.3,
-        orientation: npt.ArrayLike | None = np.deg2rad(0.25),
+        position: npt.ArrayLike | Threshold = MACHINE_DEFAULT,
+        orientation: npt.ArrayLike | Threshold = MACHINE_DEFAULT,
     ) -> tuple[Any, Any]:
         """Closed-form (P(|dp| <= position), P(|dtheta| <= orientation)) for normal errors on
         the linear model: generalized chi-square CDFs (thresholds in mm and rad).
@@ -366,6 +400,7 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         a batch) or None (that probability is NaN, as in monte_carlo)."""
         tol = _check_tol(tol)
         P, single = v.poses(p)
+        position, orientation = self._thresholds(position, orientation)
         # The core checks the distribution and that every threshold is finite and >= 0.
         tp = v.thresholds(position, "position")
         to = v.thresholds(orientation, "orientation")
@@ -395,11 +430,11 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         p: Pose,
         tol: Tolerances,
         n: int = ...,
-        seed: int = ...,
+        seed: SeedLike = ...,
         threads: int = ...,
         model: str = ...,
-        position: float | None = ...,
-        orientation: float | None = ...,
+        position: Threshold = ...,
+        orientation: Threshold = ...,
         bins: int = ...,
         keep_samples: bool = ...,
         progress: bool = ...,
@@ -413,11 +448,11 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         p: PoseBatch,
         tol: Tolerances,
         n: int = ...,
-        seed: int = ...,
+        seed: SeedLike = ...,
         threads: int = ...,
         model: str = ...,
-        position: float | None = ...,
-        orientation: float | None = ...,
+        position: Threshold = ...,
+        orientation: Threshold = ...,
         bins: int = ...,
         keep_samples: bool = ...,
         progress: bool = ...,
@@ -431,11 +466,11 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         p: Poses,
         tol: Tolerances,
         n: int = ...,
-        seed: int = ...,
+        seed: SeedLike = ...,
         threads: int = ...,
         model: str = ...,
-        position: float | None = ...,
-        orientation: float | None = ...,
+        position: Threshold = ...,
+        orientation: Threshold = ...,
         bins: int = ...,
         keep_samples: bool = ...,
         progress: bool = ...,
@@ -448,11 +483,11 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         p: Poses,
         tol: Tolerances,
         n: int = 1_000_000,
-        seed: int = 0,
+        seed: SeedLike = 0,
         threads: int = 0,
         model: str = "linear",
-        position: float | None = 0.3,
-        orientation: float | None = np.deg2rad(0.25),
+        position: Threshold = MACHINE_DEFAULT,
+        orientation: Threshold = MACHINE_DEFAULT,
         bins: int = 200,
         keep_samples: bool = False,
         progress: bool = False,
@@ -479,11 +514,12 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         P, single = v.poses(p)
         # Types here; the values are checked by the core (MonteCarloOptions, docs/api/python.md#error-messages).
         n = v.integer(n, "n")
-        seed = v.integer(seed, "seed")
+        seed = v.seed(seed)  # int, Generator (one draw), SeedSequence or None (fresh, recorded)
         first_sample = v.integer(first_sample, "first_sample")
         threads = v.integer(threads, "threads")
         bins = v.integer(bins, "bins")
         v.string(model, "model")
+        position, orientation = self._thresholds(position, orientation)
         tp = v.real(position, "position", allow_none=True)
         to = v.real(orientation, "orientation", allow_none=True)
         ranges = None
@@ -553,6 +589,8 @@ class Orthoglide(Machine):
     Q2: Point
 
     _machine_name = "orthoglide"
+    #: The paper's accuracy requirement: 0.3 mm and 0.25 deg (in rad).
+    default_thresholds = (0.3, float(np.deg2rad(0.25)))
 
     def __init__(self, L: float = 310.58, d: float = 80.0, r: float = 31.0, a: float | None = None):
         super().__init__(L=L, d=d, r=r, a=a)

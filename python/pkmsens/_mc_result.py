@@ -312,63 +312,133 @@ class MonteCarloResult:
             machine_errors=errors,
         )
 
+    #: The units of the fields (to_dict()["units"]).
+    UNITS = {
+        "pose": "mm",
+        "thresholds": "(position mm, orientation rad)",
+        "ranges": "(position mm, orientation rad)",
+        "position_data": "mm (exact sums: integers in units of 2**-1074 times 2**scale of the range)",
+        "orientation_data": "rad (exact sums: as position_data)",
+        "kept_samples": "(dp mm, orientation error rad) per sample",
+        "machine_errors": "mm, rad (RAW_PARAMETERS order)",
+        "dimensions": "mm",
+        "tolerances": "mm, rad",
+        "working_bytes": "bytes",
+    }
+    # How a run was computed, not what it computed: left out of ==.
+    _NOT_COMPARED = ("threads", "working_bytes")
+
     def to_dict(self) -> dict:
-        """The fields as plain data (nested dicts, numpy arrays, ints, floats, str); the
-        tolerances as their constructor arguments. ``from_dict`` inverts it."""
+        """The fields as JSON data: ``json.dumps(r.to_dict(), allow_nan=False)`` works (arrays as
+        lists, NaN as None, the exact sums as Python ints of any size, the tolerances as their
+        constructor arguments), with "units" naming the unit of each field.
+        ``from_dict`` inverts it (bit for bit)."""
+        from ._result import plain
+
         out = {}
         for f in dataclasses.fields(self):
-            v = getattr(self, f.name)
-            if isinstance(v, NormData):
-                v = v.to_dict()
+            val = getattr(self, f.name)
+            if isinstance(val, NormData):
+                val = {k: plain(x) if k not in ("sum", "sum_squares") else int(x) for k, x in val.to_dict().items()}
             elif f.name == "tolerances":
-                v = {
-                    "values": np.array(v.values),
-                    "distribution": v.distribution,
-                    "k_sigma": v.k_sigma,
-                    "parameters": v.parameters,
+                val = {
+                    "values": plain(val.values),
+                    "distribution": val.distribution,
+                    "k_sigma": val.k_sigma,
+                    "parameters": val.parameters,
                 }
-            out[f.name] = v
+            elif f.name in ("thresholds", "ranges"):
+                val = [None if math.isnan(x) else float(x) for x in val]
+            else:
+                val = plain(val)
+            out[f.name] = val
+        out["units"] = dict(self.UNITS)
         return out
 
     @classmethod
     def from_dict(cls, d: dict) -> MonteCarloResult:
-        """The result whose to_dict() is d."""
+        """The result whose to_dict() is d (also the numpy form of older pkmsens)."""
         from ._tolerance import Tolerances
 
-        kw = dict(d)
+        kw = {k: val for k, val in d.items() if k != "units"}
         t = kw["tolerances"]
-        kw["tolerances"] = t if not isinstance(t, dict) else Tolerances(**t)
+        if isinstance(t, dict):
+            t = dict(t, values=np.array(t["values"], dtype=np.float64))
+            kw["tolerances"] = Tolerances(**t)
+
+        def arr(x, dtype):
+            return None if x is None else np.array(np.nan if x is None else x, dtype=dtype)
+
+        kw["pose"] = arr(kw["pose"], np.float64)
+        kw["failed_indices"] = np.array(kw["failed_indices"], dtype=np.int64).reshape(-1)
+        if kw.get("kept_samples") is not None:
+            kw["kept_samples"] = np.array(kw["kept_samples"], dtype=np.float64).reshape(-1, 6)
+        if kw.get("machine_errors") is not None:
+            kw["machine_errors"] = np.array(kw["machine_errors"], dtype=np.float64)
+        kw["sample_ranges"] = tuple(tuple(int(x) for x in r) for r in kw["sample_ranges"])
+        for k in ("thresholds", "ranges"):
+            kw[k] = tuple(math.nan if x is None else float(x) for x in kw[k])
         for k in ("position_data", "orientation_data"):
             if isinstance(kw[k], dict):
-                kw[k] = NormData(**kw[k])
+                nd = dict(kw[k])
+                nd["fine_index"] = np.array(nd["fine_index"], dtype=np.uint32).reshape(-1)
+                nd["fine_count"] = np.array(nd["fine_count"], dtype=np.uint64).reshape(-1)
+                for key in ("min", "max"):
+                    nd[key] = math.nan if nd[key] is None else float(nd[key])
+                kw[k] = NormData(**nd)
         return cls(**kw)
 
     def __eq__(self, other) -> bool:
+        """Equal statistics and inputs (machine, pose, tolerances, model, seed, sample ranges,
+        thresholds, histogram): not how the run was computed (threads, working_bytes)."""
         if not isinstance(other, MonteCarloResult):
             return NotImplemented
-        a, b = self.to_dict(), other.to_dict()
-        for k in a:
-            x, y = a[k], b[k]
-            if k == "tolerances":
-                if not (
-                    np.array_equal(x["values"], y["values"])
-                    and x["distribution"] == y["distribution"]
-                    and x["k_sigma"] == y["k_sigma"]
-                    and x["parameters"] == y["parameters"]
-                ):
+        from ._labels import same
+
+        for f in dataclasses.fields(self):
+            if f.name in self._NOT_COMPARED:
+                continue
+            x, y = getattr(self, f.name), getattr(other, f.name)
+            if f.name == "tolerances":  # by what they sample (not how they were given)
+                if not (x is y or same(_tolerance_state(x), _tolerance_state(y))):
                     return False
-            elif k in ("position_data", "orientation_data"):
-                if NormData(**x) != NormData(**y):
+            elif isinstance(x, NormData) or isinstance(y, NormData):
+                if x != y:
                     return False
-            elif isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
-                if x is None or y is None or not np.array_equal(x, y, equal_nan=x.dtype.kind == "f"):
+            elif f.name == "thresholds":
+                if not all(_same_float(u, w) for u, w in zip(x, y)):
                     return False
-            elif k == "thresholds":
-                if not all(_same_float(u, v) for u, v in zip(x, y)):
-                    return False
-            elif x != y:
+            elif not same(x, y):
                 return False
         return True
+
+    __hash__ = None
+
+    @property
+    def has_histogram(self) -> bool:
+        """False for a result moved back without its fine histogram
+        (``pkmsens.distributed.monte_carlo(..., histogram=False)``): quantile, histogram_* and
+        merge then raise; every other statistic is there."""
+        return self.position_data.fine_bins > 0
+
+    def without_histogram(self) -> MonteCarloResult:
+        """A copy without the fine histograms (a few hundred bytes instead of up to 0.2 MB):
+        p_*, se_*, mean, std, max, overflow stay exact; quantile and histogram_* raise."""
+
+        def strip(d: NormData) -> NormData:
+            empty_i, empty_c = np.zeros(0, np.uint32), np.zeros(0, np.uint64)
+            return dataclasses.replace(d, fine_bins=0, fine_index=empty_i, fine_count=empty_c)
+
+        return dataclasses.replace(
+            self, position_data=strip(self.position_data), orientation_data=strip(self.orientation_data)
+        )
+
+    def _need_histogram(self, what: str) -> None:
+        if not self.has_histogram:
+            raise ValueError(
+                f"{what} needs the fine histogram, which this result does not carry "
+                "(pkmsens.distributed.monte_carlo(..., histogram=False)); run it with histogram=True"
+            )
 
     # ---- merge ----
     @classmethod
@@ -387,6 +457,8 @@ class MonteCarloResult:
             if not isinstance(r, MonteCarloResult):
                 raise TypeError(f"merge takes MonteCarloResult objects, got {type(r).__name__}")
         a = results[0]
+        for r in results:
+            r._need_histogram("merge")
         for i, r in enumerate(results[1:], start=1):
             problems = _differences(a, r)
             if problems:
@@ -504,6 +576,7 @@ class MonteCarloResult:
         return (self.position_data.overflow, self.orientation_data.overflow)
 
     def _histogram(self, d: NormData, rng: float):
+        self._need_histogram("the histogram")
         edges = rng * (np.arange(self.bins + 1) / self.bins)
         edges[-1] = rng
         coarse = np.zeros(self.bins, dtype=np.uint64)
@@ -528,6 +601,7 @@ class MonteCarloResult:
     def quantile(self, q: npt.ArrayLike) -> tuple[Any, Any]: ...
     def quantile(self, q: npt.ArrayLike) -> tuple[Any, Any]:
         """(position, orientation) quantiles of the error norms; q in [0, 1] (scalar or array)."""
+        self._need_histogram("quantile")
         qa = np.asarray(q, dtype=float)
         if qa.dtype.kind not in "f" or not np.all((qa >= 0) & (qa <= 1)):
             raise ValueError(f"q must be in [0, 1], got {q!r}")
@@ -561,9 +635,60 @@ class MonteCarloResult:
             raise ValueError("samples were not kept: run monte_carlo(..., keep_samples=True)")
         return self.kept_samples
 
+    def _shown(self) -> list[tuple[str, str]]:
+        mp, mo = self.mean
+        sp, so = self.std
+        return [
+            ("machine", repr(self.machine)),
+            ("model", repr(self.model)),
+            ("pose", "[" + ", ".join(f"{x:.4g}" for x in self.pose) + "]"),
+            ("n", str(self.n)),
+            ("seed", str(self.seed)),
+            ("p_position", f"{self.p_position:.4f}+-{self.se_position:.4f}"),
+            ("p_orientation", f"{self.p_orientation:.4f}+-{self.se_orientation:.4f}"),
+            ("mean", f"({mp:.4g} mm, {mo:.4g} rad)"),
+            ("std", f"({sp:.4g} mm, {so:.4g} rad)"),
+            ("n_failed", str(self.n_failed)),
+        ]
+
     def __repr__(self):
-        return (
-            f"MonteCarloResult(model={self.model!r}, n={self.n}, p_position={self.p_position:.4f}"
-            f"+-{self.se_position:.4f}, p_orientation={self.p_orientation:.4f}+-{self.se_orientation:.4f}, "
-            f"n_failed={self.n_failed})"
+        return "MonteCarloResult(" + ", ".join(f"{k}={s}" for k, s in self._shown()) + ")"
+
+    def _repr_html_(self) -> str:
+        import html
+
+        rows = "".join(
+            f"<tr><th style='text-align:left'>{html.escape(k)}</th><td>{html.escape(s)}</td></tr>"
+            for k, s in self._shown()
         )
+        return f"<table><caption>MonteCarloResult</caption>{rows}</table>"
+
+    def to_dataframe(self) -> Any:
+        """The statistics as a one-row DataFrame (needs pandas): n, n_ok, n_failed, seed,
+        p_position, se_position, p_orientation, se_orientation, mean and std and max of |dp| (mm)
+        and |dtheta| (rad), the thresholds (mm, rad)."""
+        from ._labels import pandas
+
+        pd = pandas()
+        (mp, mo), (sp, so), (xp, xo) = self.mean, self.std, self.max
+        row = {
+            "machine": self.machine,
+            "model": self.model,
+            "n": self.n,
+            "n_ok": self.n_ok,
+            "n_failed": self.n_failed,
+            "seed": self.seed,
+            "p_position": self.p_position,
+            "se_position": self.se_position,
+            "p_orientation": self.p_orientation,
+            "se_orientation": self.se_orientation,
+            "mean_position_mm": mp,
+            "mean_orientation_rad": mo,
+            "std_position_mm": sp,
+            "std_orientation_rad": so,
+            "max_position_mm": xp,
+            "max_orientation_rad": xo,
+            "threshold_position_mm": self.thresholds[0],
+            "threshold_orientation_rad": self.thresholds[1],
+        }
+        return pd.DataFrame([row])

@@ -8,6 +8,7 @@ import numpy.typing as npt
 
 from . import _core
 from . import _validate as v
+from ._typing import SeedLike
 from .measurements import KINDS, Measurements
 
 
@@ -26,6 +27,9 @@ class RealMachine:
         if not isinstance(nominal, Machine):
             raise TypeError(f"nominal must be a pkmsens machine, got {type(nominal).__name__}")
         e = np.array(v.vector(errors, "errors", 60), copy=True)
+        from ._tolerance import _warn_large_angles
+
+        _warn_large_angles(e, "errors")  # a UnitsWarning at the caller's line for angles > 0.1 rad
         self._core = _core.RealMachine(nominal._core, e)
         e.setflags(write=False)
         self.nominal = nominal
@@ -97,7 +101,7 @@ class RealMachine:
         rho_b=None,
         noise: float = 0.0,
         noise_angle: float = 0.0,
-        seed=0,
+        seed: SeedLike = 0,
         sigma: float | None = None,
         sigma_angle: float | None = None,
         instrument_frame=None,
@@ -107,7 +111,8 @@ class RealMachine:
 
         kind: "position", "pose", "height" or "distance" (then rho_b (N, 3) gives the second
         points). noise: standard deviation (mm) of the Gaussian noise added to the lengths,
-        noise_angle (rad) to the angles; seed: of numpy's default generator. sigma, sigma_angle:
+        noise_angle (rad) to the angles; seed: of numpy's default generator (an int, a Generator
+        (one draw), a SeedSequence or None: see ``Machine.monte_carlo``). sigma, sigma_angle:
         the standard deviations recorded with the measurements (default: the noise levels, or
         1e-3 mm and 1e-5 rad when noise-free). instrument_frame (6,): translation (mm) and rotation
         vector (rad) of the instrument frame (position, pose); bed (3,): height z0 (mm) and tilts
@@ -117,7 +122,7 @@ class RealMachine:
         R, _ = v.poses(rho, "rho")
         noise = v.nonnegative(noise, "noise")
         noise_angle = v.nonnegative(noise_angle, "noise_angle")
-        rng = np.random.default_rng(v.integer(seed, "seed", minimum=0))
+        rng = np.random.default_rng(v.seed(seed))
         sig = v.positive(sigma, "sigma", allow_none=True)
         sig = sig if sig is not None else (noise if noise > 0 else 1e-3)
         siga = v.positive(sigma_angle, "sigma_angle", allow_none=True)

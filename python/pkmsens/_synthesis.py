@@ -33,10 +33,11 @@ import numpy.typing as npt
 
 from . import _core
 from . import _validate as v
-from ._labels import ArrayEq as _ArrayEq  # == on array fields (results equal their pickled copies)
 from ._mc_result import quiet_failed_samples
+from ._optional import require
+from ._result import Result
 from ._tolerance import Tolerances, WorstCase, _check_tol, _computed_tolerances, _context
-from ._typing import Array1, Pose, PoseBatch, Poses
+from ._typing import Array1, Pose, PoseBatch, Poses, SeedLike
 
 REFERENCE_LENGTH = 0.05  # mm, the paper's length tolerance
 REFERENCE_ANGLE = math.radians(0.03)  # rad, the paper's angle tolerance
@@ -156,7 +157,7 @@ class _Measure:
 
 def _local_maximise(machine, meas: _Measure, t: np.ndarray, k_sigma: float, start: np.ndarray):
     """Bounded local search (L-BFGS-B, central differences in one batch) for the largest score."""
-    from scipy.optimize import minimize
+    minimize = require("scipy.optimize", "synthesis", "m.allocate_tolerances").minimize
 
     ws = machine.workspace_info
     lo, hi = np.array(ws["lo"], float), np.array(ws["hi"], float)
@@ -222,8 +223,8 @@ def _search_worst(
 
 
 # ---- results ---------------------------------------------------------------------------------------
-@dataclass(frozen=True, eq=False)
-class Contributions(_ArrayEq):
+@dataclass(frozen=True, eq=False, repr=False)
+class Contributions(Result):
     """Per-parameter contributions to the pose error at a pose (a batch adds a leading N axis).
 
     labels (K,): parameter labels (RAW_PARAMETERS, or POSITION_PARAMETERS for paper tolerances);
@@ -231,6 +232,13 @@ class Contributions(_ArrayEq):
     dp / of dtheta (sums to 1); worst_case_position (mm) / worst_case_orientation (rad) (K,): the
     contribution t_k |J_:k| to the worst-case bound; order_position / order_orientation: indices
     sorting the variance shares from largest to smallest. ``ranking()`` lists (label, value) sorted."""
+
+    _UNITS = {
+        "variance_position": "share of the variance (sums to 1)",
+        "variance_orientation": "share of the variance (sums to 1)",
+        "worst_case_position": "mm",
+        "worst_case_orientation": "rad",
+    }
 
     labels: tuple
     variance_position: np.ndarray
@@ -258,18 +266,20 @@ class Contributions(_ArrayEq):
         return [(self.labels[k], float(values[k])) for k in order]
 
 
-@dataclass(frozen=True, eq=False)
-class Baseline(_ArrayEq):
+@dataclass(frozen=True, eq=False, repr=False)
+class Baseline(Result):
     """Uniform scaling of the reference tolerances that meets the same requirement: factor (the
     multiplier of the reference, 0.05 mm and 0.03 deg unless given in the cost), tolerances and cost."""
+
+    _UNITS = {"cost": "cost units"}
 
     factor: float
     tolerances: Tolerances
     cost: float
 
 
-@dataclass(frozen=True, eq=False)
-class AllocationCheck(_ArrayEq):
+@dataclass(frozen=True, eq=False, repr=False)
+class AllocationCheck(Result):
     """Monte Carlo at the active poses on the exact model (linear for paper parameters).
 
     poses (K, 3); n samples per pose; p_position, se_position, p_orientation, se_orientation (K,):
@@ -279,6 +289,14 @@ class AllocationCheck(_ArrayEq):
     normal samples are replaced by uniform ones on the tolerance box); n_failed: failed exact solves;
     note: what was checked, in words (at the active poses, or at the worst pose of each requirement
     when no pose binds, and whether check_samples can resolve the probability)."""
+
+    _UNITS = {
+        "poses": "mm",
+        "max_position": "mm",
+        "max_orientation": "rad",
+        "p_position": "probability",
+        "p_orientation": "probability",
+    }
 
     poses: np.ndarray
     model: str
@@ -294,8 +312,8 @@ class AllocationCheck(_ArrayEq):
     note: str = ""
 
 
-@dataclass(frozen=True, eq=False)
-class Allocation(_ArrayEq):
+@dataclass(frozen=True, eq=False, repr=False)
+class Allocation(Result):
     """Result of Machine.allocate_tolerances.
 
     tolerances: the allocated Tolerances (mm, rad); groups: {group name: tolerance}; cost: total cost;
@@ -306,6 +324,8 @@ class Allocation(_ArrayEq):
     worst-case requirement, else None; iterations: cutting-plane iterations; check: AllocationCheck;
     requirement: the requirement as given; max_excess: the largest relative excess over eps found at
     any evaluated pose before the final scaling (<= 0 means feasible); evaluated_poses: how many."""
+
+    _UNITS = {"cost": "cost units", "active_poses": "mm", "groups": "mm or rad (by group)"}
 
     tolerances: Tolerances
     groups: dict
@@ -588,9 +608,7 @@ def _parse(
     check_samples = v.integer(check_samples, "check_samples", minimum=1)
     if check_samples > 10**8:
         raise ValueError(f"check_samples must be <= 1e8, got {check_samples}")
-    seed = v.integer(seed, "seed", minimum=0)
-    if seed >= 2**64:
-        raise ValueError("seed must be < 2**64")
+    seed = v.seed(seed)  # int, Generator (one draw), SeedSequence or None (fresh; Allocation.check records it)
     grid = v.integer(grid, "grid", minimum=2)
     if grid > 61:
         raise ValueError(f"grid must be <= 61 points per axis, got {grid}")
@@ -703,7 +721,7 @@ class _Cuts:
 
 
 def _solve_master(prob: _Problem, cuts: _Cuts, u0: np.ndarray):
-    from scipy.optimize import minimize
+    minimize = require("scipy.optimize", "synthesis", "m.allocate_tolerances").minimize
 
     eps = np.array(cuts.eps)
     c0 = max(abs(prob.cost.value(prob.A @ np.exp(u0))), 1e-300)  # the scale (a callable may be negative)
@@ -832,6 +850,7 @@ def _allocate(
     seed=0,
     start=None,
 ) -> Allocation:
+    require("scipy.optimize", "synthesis", "m.allocate_tolerances")  # before any work
     prob = _parse(
         machine,
         position,
@@ -1103,7 +1122,7 @@ class SynthesisMixin:
         *,
         grid: int = 11,
         check_samples: int = 20000,
-        seed: int = 0,
+        seed: SeedLike = 0,
         start=None,
     ) -> Allocation:
         """The cheapest tolerances that meet an accuracy requirement at every pose of a set.

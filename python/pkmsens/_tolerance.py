@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import os
+import sys
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -15,6 +17,7 @@ import numpy.typing as npt
 from . import _core, _labels
 from . import _validate as v
 from ._mc_result import MonteCarloResult  # noqa: F401  (re-exported)
+from ._result import Result
 
 DISTRIBUTIONS = ("normal", "uniform", "truncnormal")
 PARAMETER_SETS = ("raw", "paper")
@@ -171,6 +174,36 @@ class Tolerances:
         )
 
 
+class UnitsWarning(UserWarning):
+    """An angle (a tolerance or a raw error) above ``ANGLE_WARNING`` rad: probably degrees given
+    where pkmsens takes radians. Raised at the caller's line (the first frame outside pkmsens);
+    filter it with ``warnings.filterwarnings("ignore", category=pkmsens.UnitsWarning)``.
+
+    Examples
+    --------
+    >>> import warnings, pkmsens
+    >>> with warnings.catch_warnings(record=True) as w:
+    ...     warnings.simplefilter("always")
+    ...     t = pkmsens.Tolerances(angle=0.5)  # 0.5 rad = 28.6 deg: degrees by mistake?
+    >>> w[0].category is pkmsens.UnitsWarning
+    True
+    """
+
+
+_PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__)) + os.sep
+
+
+def caller_stacklevel() -> int:
+    """The ``stacklevel`` that makes a warning issued by the calling function point at the first
+    frame outside the pkmsens package (the user's line), however deep inside pkmsens it is."""
+    frame = sys._getframe(1)  # the function that will call warnings.warn
+    level = 1
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(_PACKAGE_DIR):
+        frame = frame.f_back
+        level += 1
+    return level
+
+
 ANGLE_WARNING = 0.1  # rad (5.7 deg): larger angle tolerances or errors are probably degrees by mistake
 
 # Context-local settings of the units warning (a context variable per thread or task, never a
@@ -200,8 +233,8 @@ def _computed_tolerances(**kwargs) -> Tolerances:
 
 
 def _warn_large_angles(values: np.ndarray, name: str, parameters: str = "raw") -> None:
-    """A UserWarning when an angle entry of values (..., K) exceeds ANGLE_WARNING rad (unless
-    units_warning is False in this context)."""
+    """A UnitsWarning (a UserWarning) at the caller's line when an angle entry of values (..., K)
+    exceeds ANGLE_WARNING rad (unless units_warning is False in this context)."""
     if not units_warning.get():
         return
     vals = np.abs(np.asarray(values, float))
@@ -214,8 +247,8 @@ def _warn_large_angles(values: np.ndarray, name: str, parameters: str = "raw") -
         warnings.warn(
             f"{name}: angle {labels[k]} = {angles.max():g} rad ({np.rad2deg(angles.max()):.3g} deg) is above "
             f"{ANGLE_WARNING:g} rad; {units_hint.get()}",
-            UserWarning,
-            stacklevel=3,
+            UnitsWarning,
+            stacklevel=caller_stacklevel(),
         )
 
 
@@ -225,13 +258,22 @@ def _check_tol(tol) -> Tolerances:
     return tol
 
 
-@dataclass(frozen=True, eq=False)
-class WorstCase(_labels.ArrayEq):
+@dataclass(frozen=True, eq=False, repr=False)
+class WorstCase(Result):
     """Exact worst case over the tolerance box (a batch adds a leading N axis).
 
     position (mm) and orientation (rad): max |J e| over |e_k| <= t_k (zonotope's farthest vertex);
     position_bounds / orientation_bounds: the cheap bounds (sum_k t_k |J_:k|, |sum_k t_k |J_:k||);
     position_errors / orientation_errors: the maximising error vectors."""
+
+    _UNITS = {
+        "position": "mm",
+        "orientation": "rad",
+        "position_bounds": "mm",
+        "orientation_bounds": "rad",
+        "position_errors": "mm, rad (by parameter)",
+        "orientation_errors": "mm, rad (by parameter)",
+    }
 
     position: float | np.ndarray
     orientation: float | np.ndarray

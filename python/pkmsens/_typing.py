@@ -38,6 +38,9 @@ PoseGrid = NewType("PoseGrid", Array2)
 
 #: One pose (3,), mm.
 Pose: TypeAlias = Sequence[float] | Point
+#: A seed: an int in [0, 2**64), a numpy Generator (one draw), a SeedSequence or None (fresh
+#: entropy, recorded in the result); see ``pkmsens._validate.seed``.
+SeedLike: TypeAlias = int | np.random.Generator | np.random.SeedSequence | None
 #: A batch of poses (N, 3), mm.
 PoseBatch: TypeAlias = Sequence[Sequence[float]] | PoseGrid
 #: One pose or a batch, when the type checker cannot tell which (anything numpy converts).

@@ -144,3 +144,33 @@ def thresholds(value, name: str):
     if isinstance(value, bool):
         raise TypeError(f"{name} must be a real number, an array of them, or None, got bool")
     return _numeric_array(value, name, finite=False).reshape(np.shape(value))
+
+
+def seed(value, name: str = "seed") -> int:
+    """The 64-bit stream seed (an int in [0, 2**64)) of a ``seed`` argument.
+
+    * an int: itself (a bool is refused; outside [0, 2**64) is a ValueError);
+    * a ``numpy.random.Generator``: ``int(gen.integers(0, 2**64, dtype=np.uint64))``, one draw
+      (it advances the generator by one 64-bit draw: the same generator state gives the same
+      seed, and the next call gets another);
+    * a ``numpy.random.SeedSequence``: ``int(ss.generate_state(1, np.uint64)[0])``, its first
+      64-bit word (it does not change the sequence: the same SeedSequence gives the same seed);
+    * None: a fresh seed from the operating system's entropy (``SeedSequence().generate_state``);
+      the results record the seed drawn (``MonteCarloResult.seed``...), so a run is reproduced
+      by passing it back.
+    """
+    if value is None:
+        return int(np.random.SeedSequence().generate_state(1, np.uint64)[0])
+    if isinstance(value, np.random.Generator):
+        return int(value.integers(0, 2**64, dtype=np.uint64))
+    if isinstance(value, np.random.SeedSequence):
+        return int(value.generate_state(1, np.uint64)[0])
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(
+            f"{name} must be an int in [0, 2**64), a numpy.random.Generator, a numpy.random.SeedSequence "
+            f"or None, got {type(value).__name__}"
+        )
+    value = int(value)
+    if not 0 <= value < 2**64:
+        raise ValueError(f"{name} must be in [0, 2**64), got {value}")
+    return value

@@ -10,24 +10,31 @@ from typing import TYPE_CHECKING, overload
 import numpy as np
 
 from . import _validate as v
+from ._result import Result
 from ._typing import BoolArray1, Pose, PoseBatch, PoseGrid, Poses
 
 if TYPE_CHECKING:
     from ._tolerance import Tolerances
-from ._labels import ArrayEq as _ArrayEq  # == on array fields (results equal their pickled copies)
 
 MEASURES = ("position", "orientation")
 WORST_POSE_KINDS = ("worst_case", "probability")
 _INSIDE_RTOL = 1e-9  # relative slack of contains(): poses on the boundary are inside
 
 
-@dataclass(frozen=True, eq=False)
-class WorstPose(_ArrayEq):
+@dataclass(frozen=True, eq=False, repr=False)
+class WorstPose(Result):
     """The pose of the workspace where an error measure is worst.
 
     pose (3,) mm; value: the measure there (worst case: max |dp| in mm or max |dtheta| in rad over
     the tolerance box; probability: P(|error| <= threshold)); grid_pose and grid_value: the worst
     pose of the grid the search started from; measure and kind as asked."""
+
+    _UNITS = {
+        "pose": "mm",
+        "grid_pose": "mm",
+        "value": "mm, rad or probability (by kind and measure)",
+        "grid_value": "mm, rad or probability",
+    }
 
     pose: np.ndarray
     value: float

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _core, firmware
+from . import _validate as v
 from ._machine import LinearDelta, Orthoglide
 from ._tolerance import Tolerances
 from .measurements import Measurements
@@ -29,6 +30,7 @@ def _rms(d) -> float:
 def orthoglide_study(seed: int = 0, k: int = 40, noise: float = 0.005, grid: int = 7, check_grid: int = 6) -> dict:
     """Simulated Orthoglide at the paper's tolerances (0.05 mm, 0.03 deg, normal, 3 sigma)."""
     m = Orthoglide()
+    seed = v.seed(seed)
     rng = np.random.default_rng(seed)
     tol = Tolerances(length=0.05, angle=np.deg2rad(0.03))
     e = rng.normal(size=60) * tol.sigma
@@ -130,6 +132,7 @@ def printer_study(
     ratio pkmsens / firmware-9 of the RMS errors (mean over printers, and the ratio of the means)."""
     m = LinearDelta()
     tol = printer_tolerances(m, lean_deg=lean_deg)
+    seed = v.seed(seed)
     rng = np.random.default_rng(seed)
     pts = firmware.bed_points(m, heights, bed_grid)
     rows = []
@@ -215,6 +218,7 @@ def firmware_study(
     (weighted RMS on the measured data of current and each firmware method), "ratios": ...}."""
     m = LinearDelta()
     tol = printer_tolerances(m, lean_deg=lean_deg)
+    seed = v.seed(seed)
     rng = np.random.default_rng(seed)
     pts = firmware.bed_points(m, heights, bed_grid, radius=radius)
     shape = {c: [] for c in FIRMWARE_STUDY_CASES}

@@ -31,7 +31,8 @@ import numpy as np
 
 from . import _labels, _progress
 from . import _validate as v
-from ._machine import Machine, machine
+from ._machine import MACHINE_DEFAULT, Machine, machine
+from ._result import Result
 from ._tolerance import Tolerances, WorstCase, _check_tol
 
 log = logging.getLogger("pkmsens.distributed")
@@ -44,15 +45,21 @@ __all__ = [
     "contributions_map",
     "design_sweep",
     "SweepResult",
+    "check_workers",
+    "WorkerError",
 ]
 
 
+class WorkerError(RuntimeError):
+    """A Dask worker cannot run the work: pkmsens is missing there, or another version, or it
+    lacks a generated machine the work needs (found by ``check_workers`` before anything is sent)."""
+
+
 def _distributed():
-    try:
-        import distributed
-    except ImportError:
-        raise ImportError("pkmsens.distributed needs dask and distributed: pip install pkmsens[dask]") from None
-    return distributed
+    from ._optional import require
+
+    require("dask", "dask", "pkmsens.distributed")
+    return require("distributed", "dask", "pkmsens.distributed")
 
 
 @contextlib.contextmanager
@@ -93,14 +100,114 @@ def _client(client, address) -> Iterator:
         yield c
 
 
+def _worker_probe() -> dict:
+    """What a worker has: pkmsens' version and machine names, or why it cannot import pkmsens.
+    check_workers sends a copy of this function by value (it is rebuilt from its code, not
+    imported by name, so it runs on a worker without pkmsens)."""
+    try:
+        import pkmsens as _p
+
+        return {"version": str(_p.__version__), "machines": sorted(i["name"] for i in _p.machines())}
+    except Exception as exc:  # a missing or broken pkmsens on that worker
+        return {"error": f"{type(exc).__name__}: {exc}"}
+
+
+def _by_value(func):
+    """A copy of a module-level function that pickles by value (a function object with the same
+    code, no module of its own), so a worker needs nothing to unpickle it."""
+    import types
+
+    copy = types.FunctionType(func.__code__, {"__builtins__": __builtins__}, func.__name__)
+    copy.__qualname__ = f"<pkmsens worker check>.{func.__name__}"
+    copy.__module__ = "__main__"
+    return copy
+
+
+def check_workers(client, machines=()) -> dict:
+    """Checks every worker of a Dask client before work is sent: pkmsens importable, the same
+    ``pkmsens.__version__`` as here, and each machine of ``machines`` (names, or Machine objects)
+    generated there. Every function of this module calls it first.
+
+    Parameters
+    ----------
+    client : distributed.Client
+        The client whose workers are checked (``client.run`` on each).
+    machines : iterable of str or Machine, optional
+        The machines the work needs.
+
+    Returns
+    -------
+    dict
+        ``{worker address: {"version": str, "machines": [names]}}``.
+
+    Raises
+    ------
+    WorkerError
+        Naming each worker without pkmsens, with another version, or without a machine.
+    """
+    import pkmsens as _here
+
+    needed = sorted({m if isinstance(m, str) else m.name for m in machines})
+    try:
+        infos = client.run(_by_value(_worker_probe))
+    except Exception as exc:
+        raise WorkerError(f"the Dask workers could not be checked: {type(exc).__name__}: {exc}") from None
+    problems = []
+    for addr, info in sorted(infos.items()):
+        if "error" in info:
+            problems.append(f"{addr}: pkmsens cannot be imported ({info['error']}); pip install pkmsens there")
+            continue
+        if info["version"] != _here.__version__:
+            problems.append(f"{addr}: pkmsens {info['version']}, this client has {_here.__version__}")
+        lacking = [n for n in needed if n not in info["machines"]]
+        if lacking:
+            problems.append(
+                f"{addr}: no machine {', '.join(map(repr, lacking))} (it has {', '.join(info['machines'])}); "
+                "install the same pkmsens build (with the same generated machines) on every worker"
+            )
+    if problems:
+        raise WorkerError("Dask workers that cannot run this work:\n  " + "\n  ".join(problems))
+    if not infos:
+        raise WorkerError("the Dask cluster has no workers")
+    return infos
+
+
+def _check(client, machines) -> None:
+    """check_workers once per client and set of machines (cached on the client object)."""
+    key = tuple(sorted({m if isinstance(m, str) else m.name for m in machines}))
+    try:
+        workers = frozenset(client.scheduler_info()["workers"])
+    except Exception:
+        workers = None
+    cache = getattr(client, "_pkmsens_checked", None)
+    if cache is None:
+        cache = set()
+        try:
+            client._pkmsens_checked = cache
+        except Exception:  # a client that takes no attributes: checked every call
+            pass
+    if (key, workers) in cache and workers is not None:
+        return
+    check_workers(client, key)
+    cache.add((key, workers))
+
+
 def _run(client, func, tasks: list, progress: bool, desc: str) -> list:
-    """Submits func(*task) for every task and gathers the results in order, with Dask's progress
-    bar on a terminal."""
+    """Submits func(*task) for every task and gathers the results in order, with a tqdm.auto bar
+    of the finished tasks (a widget in Jupyter) when progress is on (see pkmsens._progress)."""
     futures = [client.submit(func, *t, pure=False) for t in tasks]
-    if _progress.enabled(progress):
+    return _gather(client, futures, progress, desc)
+
+
+def _gather(client, futures: list, progress: bool, desc: str) -> list:
+    bar = _progress.bar(progress, len(futures), desc, unit="tasks")
+    if bar is not None:
         distributed = _distributed()
-        log.info("%s: %d tasks", desc, len(futures))
-        distributed.progress(futures)
+        try:
+            for _ in distributed.as_completed(futures):
+                bar.update(1)
+        finally:
+            bar.close()
     return client.gather(futures)
 
 
@@ -163,6 +270,15 @@ def _task_monte_carlo(m: Machine, pose: np.ndarray, tol: Tolerances, kwargs: dic
     return m.monte_carlo(pose, tol, threads=1, **kwargs)
 
 
+def _task_merge(histogram: bool, *parts):
+    """The merge of one pose's partial runs, on a worker; without its fine histogram (the
+    quantiles and histograms) unless histogram."""
+    from ._mc_result import MonteCarloResult
+
+    r = parts[0] if len(parts) == 1 else MonteCarloResult.merge(*parts)
+    return r if histogram else r.without_histogram()
+
+
 def _task_monte_carlo_part(m: Machine, pose: np.ndarray, tol: Tolerances, first: int, count: int, kwargs: dict):
     return m.monte_carlo(pose, tol, n=count, first_sample=first, threads=1, **kwargs)
 
@@ -177,6 +293,7 @@ def worst_case_map(
     P, single = _poses(p)
     m.inverse_kinematics(P)  # every pose reachable before anything is sent
     with _client(client, address) as c:
+        _check(c, [m])
         size = _chunk_size(len(P), c, chunk_size)
         parts = _run(c, _task_worst_case, [(m, P[s], tol) for s in _chunks(len(P), size)], progress, "worst case")
     return _stack(parts, single)
@@ -186,8 +303,8 @@ def probability_map(
     m: Machine,
     p,
     tol: Tolerances,
-    position=0.3,
-    orientation=np.deg2rad(0.25),
+    position=MACHINE_DEFAULT,
+    orientation=MACHINE_DEFAULT,
     *,
     client=None,
     address=None,
@@ -198,9 +315,11 @@ def probability_map(
     (P(|dp| <= position mm), P(|dtheta| <= orientation rad)) per pose, bit-identical."""
     tol = _check_tol(tol)
     P, single = _poses(p)
+    position, orientation = m._thresholds(position, orientation)  # "machine": m.default_thresholds
     m.probability(P[:1], tol, position=position, orientation=orientation)  # arguments checked here first
     m.inverse_kinematics(P)
     with _client(client, address) as c:
+        _check(c, [m])
         size = _chunk_size(len(P), c, chunk_size)
         parts = _run(
             c,
@@ -223,6 +342,7 @@ def contributions_map(
     P, single = _poses(p)
     m.inverse_kinematics(P)
     with _client(client, address) as c:
+        _check(c, [m])
         size = _chunk_size(len(P), c, chunk_size)
         parts = _run(c, _task_contributions, [(m, P[s], tol) for s in _chunks(len(P), size)], progress, "contributions")
     first = parts[0]
@@ -265,6 +385,7 @@ def monte_carlo(
     n: int = 1_000_000,
     *,
     samples_per_task: int | None = None,
+    histogram: bool = True,
     client=None,
     address=None,
     progress: bool = False,
@@ -280,6 +401,10 @@ def monte_carlo(
     tol = _check_tol(tol)
     P, single = _poses(p)
     n = v.integer(n, "n", minimum=1)
+    if not isinstance(histogram, bool):
+        raise TypeError(f"histogram must be True or False, got {type(histogram).__name__}")
+    # One seed for every task (None: drawn here once, recorded in the results).
+    kwargs["seed"] = v.seed(kwargs.get("seed", 0))
     for bad in ("threads", "first_sample", "progress", "keep_samples"):
         if bad in kwargs:
             raise ValueError(f"{bad} is not an argument of pkmsens.distributed.monte_carlo (each task uses one thread)")
@@ -287,6 +412,7 @@ def monte_carlo(
     m.inverse_kinematics(P)
     split = _can_split_samples()
     with _client(client, address) as c:
+        _check(c, [m])
         if split:
             if samples_per_task is None:
                 try:
@@ -302,20 +428,28 @@ def monte_carlo(
                 for first in range(0, n, per):
                     tasks.append((m, pose, tol, first, min(per, n - first), kwargs))
                     owner.append(k)
-            parts = _run(c, _task_monte_carlo_part, tasks, progress, "Monte Carlo")
-            results = _regroup(parts, owner, len(P))
+            futures = [c.submit(_task_monte_carlo_part, *t, pure=False) for t in tasks]
+            # The parts of each pose are merged on a worker (MonteCarloResult.merge is exact in
+            # any order): one result per pose comes back, its histogram only when asked for.
+            mine: list[list] = [[] for _ in range(len(P))]
+            for f, o in zip(futures, owner):
+                mine[o].append(f)
+            merged = [c.submit(_task_merge, histogram, *fs, pure=False) for fs in mine]
+            results = _gather(c, merged, progress, "Monte Carlo")
         else:
             if samples_per_task is not None:
                 log.warning("samples_per_task is ignored: this pkmsens cannot merge partial Monte Carlo runs")
             results = _run(
                 c, _task_monte_carlo, [(m, pose, tol, dict(kwargs, n=n)) for pose in P], progress, "Monte Carlo"
             )
+            if not histogram:
+                results = [r.without_histogram() for r in results]
     return results[0] if single else results
 
 
 # ---- design sweeps ----------------------------------------------------------------------------------------
-@dataclass(frozen=True, eq=False)
-class SweepResult(_labels.ArrayEq):
+@dataclass(frozen=True, eq=False, repr=False)
+class SweepResult(Result):
     """A design sweep: a grid of dimensions x the poses.
 
     names: the swept dimensions; designs (D, len(names)): their values (mm), row by row of the
@@ -324,6 +458,8 @@ class SweepResult(_labels.ArrayEq):
     (kind "probability") at every pose, NaN where a design cannot reach the pose; reachable
     (D, N); worst_position / worst_orientation (D,): the worst over the reachable poses (max error,
     or min probability), NaN when a design reaches none; kind as asked."""
+
+    _UNITS = {"designs": "mm", "poses": "mm", "position": "mm or probability", "orientation": "rad or probability"}
 
     machine: str
     names: tuple
@@ -397,8 +533,8 @@ def design_sweep(
     tol: Tolerances,
     *,
     kind: str = "worst_case",
-    position=0.3,
-    orientation=np.deg2rad(0.25),
+    position=MACHINE_DEFAULT,
+    orientation=MACHINE_DEFAULT,
     fixed: Mapping | None = None,
     client=None,
     address=None,
@@ -433,12 +569,14 @@ def design_sweep(
     unknown = [k for k in (*names, *fixed) if k not in known]
     if unknown:
         raise ValueError(f"unknown dimension {', '.join(map(repr, unknown))} of {name}; allowed: {', '.join(known)}")
-    machine(name, **fixed, **{k: float(a[0]) for k, a in zip(names, axes)})  # values checked here
+    m0 = machine(name, **fixed, **{k: float(a[0]) for k, a in zip(names, axes)})  # values checked here
+    position, orientation = m0._thresholds(position, orientation)  # "machine": its default_thresholds
     P, _ = _poses(p)
     designs = np.array(list(itertools.product(*axes)), dtype=float)
     if kind == "probability" and tol.distribution != "normal":
         raise ValueError("kind='probability' needs distribution='normal' (the closed form)")
     with _client(client, address) as c:
+        _check(c, [name])
         tasks = [
             (name, {**fixed, **dict(zip(names, map(float, d)))}, P, tol, kind, position, orientation) for d in designs
         ]

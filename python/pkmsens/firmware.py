@@ -41,6 +41,7 @@ import numpy as np
 from . import _core
 from . import _validate as v
 from ._calibration import CalibrationWarning  # noqa: F401  (re-exported: pkmsens.firmware.CalibrationWarning)
+from ._optional import require
 
 PARAMETERS = (
     "delta_radius",
@@ -710,8 +711,7 @@ def plot_bed_error_maps(maps: dict, path=None, component: str = "z"):
     """Three panels (before, firmware values, full compensation) of a bed_error_maps result:
     the z error (component "z") or the 3-D error norm ("norm"), in mm, on one colour scale.
     Writes a PNG to path when given; returns the matplotlib figure."""
-    import matplotlib
-
+    matplotlib = require("matplotlib", "report", "plot_bed_error_maps")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

@@ -43,6 +43,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import _core
+from . import _validate as _v
+from ._typing import SeedLike
 from .measurements import Measurements
 
 __all__ = ["KlipperDelta", "KlipperPrinter", "KlipperModule", "load", "write_module", "parse_config"]
@@ -1079,7 +1081,7 @@ def write_module(
     printer: KlipperPrinter | None = None,
     tolerance: float = 0.005,
     check_points: int = 500,
-    seed: int = 0,
+    seed: SeedLike = 0,
     force: bool = False,
 ) -> KlipperModule:
     """Write the Klipper extras module ``pkmsens_correction.py`` (standard library only), its
@@ -1158,7 +1160,7 @@ def write_module(
     names = [MODULE_NAME + ".json", MODULE_NAME + ".py", MODULE_NAME + ".cfg"]
     check_files(out_dir, names, force=force, option="out_dir")  # before the computation
 
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(_v.seed(seed))
     T = _random_points(rng, check_points, radius, z_range)
     try:
         exact = _correction(calibrated, fw, bed, T)

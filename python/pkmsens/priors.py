@@ -179,8 +179,9 @@ def load(path) -> Tolerances:
         raise ValueError(f"prior file {path!r}: {size} bytes, more than the {_MAX_FILE_BYTES} allowed")
     ext = os.path.splitext(path)[1].lower()
     if ext == ".toml":
-        import tomllib
+        from ._optional import tomllib as _tomllib
 
+        tomllib = _tomllib()
         try:
             with open(path, "rb") as f:
                 doc = tomllib.load(f)

@@ -206,7 +206,7 @@ def test_to_dataframe_without_pandas_says_how(monkeypatch, og):
         return real_import(name, *a, **k)
 
     monkeypatch.setattr(builtins, "__import__", no_pandas)
-    with pytest.raises(ImportError, match=r"pip install pkmsens\[pandas\]"):
+    with pytest.raises(ImportError, match=r'pip install "pkmsens\[pandas\]"'):
         og.dvm(og.O).to_dataframe()
 
 
