@@ -12,16 +12,22 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core
 from . import _validate as v
 from ._real_machine import RealMachine
 from ._result import Result
 from .measurements import ROWS, Measurements
+
+if TYPE_CHECKING:
+    from ._tolerance import Tolerances
+    from .firmware import FirmwareConfig
 
 NUISANCE_PARAMETERS = (
     "frame_tx",
@@ -426,7 +432,7 @@ class CalibrationFit(Result):
     warnings: tuple = ()
     base_errors: np.ndarray | None = None
 
-    def firmware(self, method: str | None = None, current=None, **options: Any) -> Any:
+    def firmware(self, method: str | None = None, current: FirmwareConfig | None = None, **options: Any) -> Any:
         """Linear Delta only: the firmware values to paste (absolute, Klipper names and units, with
         Marlin and RepRapFirmware lines), and the residual error they cannot represent; see
         ``pkmsens.firmware.recommend``. method: "predictions" (default: the firmware fit of this
@@ -438,7 +444,7 @@ class CalibrationFit(Result):
 
         return firmware.recommend(self, method=method, current=current, **options)
 
-    def summary(self, current=None) -> str:
+    def summary(self, current: FirmwareConfig | None = None) -> str:
         """What is wrong with the machine in plain words (for the linear Delta: tower leans,
         endstops, rod lengths and tower positions in the owner's terms), what the data cannot
         identify and which measurement would fix that; see ``pkmsens._calibration.plain_summary``."""
@@ -730,7 +736,7 @@ class CalibrationMixin:
     def _calib_scale(self) -> np.ndarray:
         return _scale(self)
 
-    def with_errors(self, errors) -> RealMachine:
+    def with_errors(self, errors: npt.ArrayLike) -> RealMachine:
         """The real machine with these 60 raw errors (RAW_PARAMETERS order, mm and rad): its
         forward_kinematics / pose give where it goes at commanded joint coordinates, its
         inverse_kinematics the commands that compensate its position error."""
@@ -743,7 +749,12 @@ class CalibrationMixin:
         return (r, K) if with_residuals else K
 
     def identifiability(
-        self, measurements, parameters=None, nuisance=None, errors=None, rtol: float = 1e-8
+        self,
+        measurements: Measurements | CalibrationDesign,
+        parameters: Sequence[str] | None = None,
+        nuisance: str | Sequence[str] | None = None,
+        errors: npt.ArrayLike | None = None,
+        rtol: float = 1e-8,
     ) -> Identifiability:
         """Rank, singular values, condition number, observability indices O1-O5, base parameters,
         unidentifiable combinations (also in plain words) and the covariance of the base
@@ -757,7 +768,7 @@ class CalibrationMixin:
         return _identifiability(K, cols, _scale(self), rtol)
 
     # ---- candidates and design --------------------------------------------------------------
-    def calibration_grid(self, n: int = 11, z=None) -> np.ndarray:
+    def calibration_grid(self, n: int = 11, z: npt.ArrayLike | None = None) -> np.ndarray:
         """A grid of the workspace (poses, mm): n per axis for a box; for a cylinder, a square
         grid of n x n clipped to the disc at n heights (or at the heights z)."""
         n = v.integer(n, "n", minimum=2)
@@ -776,12 +787,12 @@ class CalibrationMixin:
 
     def design_calibration(
         self,
-        candidates=None,
+        candidates: npt.ArrayLike | None = None,
         kind: str = "position",
         k: int = 30,
         criterion: str = "D",
-        parameters=None,
-        nuisance=None,
+        parameters: Sequence[str] | None = None,
+        nuisance: str | Sequence[str] | None = None,
         joints: bool = False,
         sigma: float = 1.0,
         sigma_angle: float | None = None,
@@ -844,12 +855,12 @@ class CalibrationMixin:
 
     def design_measurements(
         self,
-        candidates,
+        candidates: Measurements,
         k: int,
         criterion: str = "D",
-        given=None,
-        parameters=None,
-        nuisance=None,
+        given: Measurements | None = None,
+        parameters: Sequence[str] | None = None,
+        nuisance: str | Sequence[str] | None = None,
         max_passes: int = 10,
     ) -> CalibrationDesign:
         """Pick k of the candidate measurements (a Measurements of any kinds, e.g. probe heights on
@@ -912,14 +923,14 @@ class CalibrationMixin:
     # ---- identification -----------------------------------------------------------------------
     def identify(
         self,
-        measurements,
-        prior=None,
-        parameters=None,
-        nuisance=None,
+        measurements: Measurements | CalibrationDesign,
+        prior: Tolerances | str | None = None,
+        parameters: Sequence[str] | None = None,
+        nuisance: str | Sequence[str] | None = None,
         max_iterations: int = 50,
         rtol: float = 1e-8,
         check: bool = True,
-        base_errors=None,
+        base_errors: npt.ArrayLike | None = None,
     ) -> CalibrationFit:
         """Estimate the raw errors of the real machine from its measurements.
 

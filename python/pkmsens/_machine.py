@@ -514,7 +514,7 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         P, single = v.poses(p)
         # Types here; the values are checked by the core (MonteCarloOptions, docs/api/python.md#error-messages).
         n = v.integer(n, "n")
-        seed = v.seed(seed)  # int, Generator (one draw), SeedSequence or None (fresh, recorded)
+        seed = v.seed(seed, check_range=False)  # int, Generator (one draw), SeedSequence or None (fresh, recorded)
         first_sample = v.integer(first_sample, "first_sample")
         threads = v.integer(threads, "threads")
         bins = v.integer(bins, "bins")

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import numpy.typing as npt
 
@@ -10,6 +12,9 @@ from . import _core
 from . import _validate as v
 from ._typing import SeedLike
 from .measurements import KINDS, Measurements
+
+if TYPE_CHECKING:
+    from ._machine import Machine
 
 
 class RealMachine:
@@ -21,15 +26,16 @@ class RealMachine:
     derivatives of the pose with respect to the errors and to rho; ``measure(...)``: simulated
     measurements. Every rho/p argument is (3,) or a batch (N, 3), computed in C++."""
 
-    def __init__(self, nominal, errors):
+    def __init__(self, nominal: Machine, errors: npt.ArrayLike):
         from ._machine import Machine
 
         if not isinstance(nominal, Machine):
             raise TypeError(f"nominal must be a pkmsens machine, got {type(nominal).__name__}")
         e = np.array(v.vector(errors, "errors", 60), copy=True)
-        from ._tolerance import _warn_large_angles
+        from ._tolerance import _warn_large_angles, called_by_user
 
-        _warn_large_angles(e, "errors")  # a UnitsWarning at the caller's line for angles > 0.1 rad
+        if called_by_user(through=("with_errors",)):  # not for errors pkmsens estimated itself
+            _warn_large_angles(e, "errors")  # a UnitsWarning at the caller's line for angles > 0.1 rad
         self._core = _core.RealMachine(nominal._core, e)
         e.setflags(write=False)
         self.nominal = nominal
@@ -97,15 +103,15 @@ class RealMachine:
     def measure(
         self,
         kind: str,
-        rho,
-        rho_b=None,
+        rho: npt.ArrayLike,
+        rho_b: npt.ArrayLike | None = None,
         noise: float = 0.0,
         noise_angle: float = 0.0,
         seed: SeedLike = 0,
         sigma: float | None = None,
         sigma_angle: float | None = None,
-        instrument_frame=None,
-        bed=None,
+        instrument_frame: npt.ArrayLike | None = None,
+        bed: npt.ArrayLike | None = None,
     ) -> Measurements:
         """Simulated measurements of this real machine at commanded rho (N, 3).
 

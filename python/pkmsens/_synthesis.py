@@ -25,6 +25,7 @@ import contextlib
 import math
 import numbers
 import threading
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, overload
 
@@ -1109,21 +1110,21 @@ class SynthesisMixin:
 
     def allocate_tolerances(
         self,
-        position=None,
-        orientation=None,
-        probability=0.99,
-        poses=None,
-        groups="type",
-        cost="reciprocal",
-        bounds=None,
-        distribution="normal",
-        k_sigma=3.0,
-        parameters="raw",
+        position: float | None = None,
+        orientation: float | None = None,
+        probability: float | None = 0.99,
+        poses: npt.ArrayLike | None = None,
+        groups: str | Mapping[str, Sequence[str]] = "type",
+        cost: str | Callable[[np.ndarray], float] | Mapping[str, Any] = "reciprocal",
+        bounds: Mapping[str, tuple[float, float]] | None = None,
+        distribution: str = "normal",
+        k_sigma: float = 3.0,
+        parameters: str = "raw",
         *,
         grid: int = 11,
         check_samples: int = 20000,
         seed: SeedLike = 0,
-        start=None,
+        start: Mapping[str, float] | npt.ArrayLike | None = None,
     ) -> Allocation:
         """The cheapest tolerances that meet an accuracy requirement at every pose of a set.
 

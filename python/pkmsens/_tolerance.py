@@ -204,6 +204,20 @@ def caller_stacklevel() -> int:
     return level
 
 
+def called_by_user(through: tuple = ()) -> bool:
+    """Whether the function calling this was called from outside pkmsens (the user's code), or
+    through one pkmsens function named in ``through`` (e.g. "with_errors") called by the user:
+    a warning about the user's input, not about values pkmsens computed itself."""
+    frame = sys._getframe(2)  # the caller of the function that asks
+
+    def outside(f) -> bool:
+        return f is None or not os.path.abspath(f.f_code.co_filename).startswith(_PACKAGE_DIR)
+
+    if outside(frame):
+        return True
+    return frame.f_code.co_name in through and outside(frame.f_back)
+
+
 ANGLE_WARNING = 0.1  # rad (5.7 deg): larger angle tolerances or errors are probably degrees by mistake
 
 # Context-local settings of the units warning (a context variable per thread or task, never a

@@ -146,7 +146,7 @@ def thresholds(value, name: str):
     return _numeric_array(value, name, finite=False).reshape(np.shape(value))
 
 
-def seed(value, name: str = "seed") -> int:
+def seed(value, name: str = "seed", check_range: bool = True) -> int:
     """The 64-bit stream seed (an int in [0, 2**64)) of a ``seed`` argument.
 
     * an int: itself (a bool is refused; outside [0, 2**64) is a ValueError);
@@ -171,6 +171,6 @@ def seed(value, name: str = "seed") -> int:
             f"or None, got {type(value).__name__}"
         )
     value = int(value)
-    if not 0 <= value < 2**64:
+    if check_range and not 0 <= value < 2**64:  # (check_range=False: the core checks it, in its words)
         raise ValueError(f"{name} must be in [0, 2**64), got {value}")
     return value

@@ -24,14 +24,16 @@ import contextlib
 import inspect
 import itertools
 import logging
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _labels, _progress
 from . import _validate as v
-from ._machine import MACHINE_DEFAULT, Machine, machine
+from ._machine import MACHINE_DEFAULT, Machine, Threshold, machine
 from ._result import Result
 from ._tolerance import Tolerances, WorstCase, _check_tol
 
@@ -63,7 +65,7 @@ def _distributed():
 
 
 @contextlib.contextmanager
-def local_client(n_workers: int | None = None, threads_per_worker: int = 1, **cluster_kwargs) -> Iterator:
+def local_client(n_workers: int | None = None, threads_per_worker: int = 1, **cluster_kwargs: Any) -> Iterator:
     """A Client on a new LocalCluster of worker processes (closed on exit). n_workers: default
     the number of cores; threads_per_worker: 1 (each task runs pkmsens with one thread)."""
     distributed = _distributed()
@@ -123,7 +125,7 @@ def _by_value(func):
     return copy
 
 
-def check_workers(client, machines=()) -> dict:
+def check_workers(client: Any, machines: Iterable[str | Machine] = ()) -> dict:
     """Checks every worker of a Dask client before work is sent: pkmsens importable, the same
     ``pkmsens.__version__`` as here, and each machine of ``machines`` (names, or Machine objects)
     generated there. Every function of this module calls it first.
@@ -285,7 +287,14 @@ def _task_monte_carlo_part(m: Machine, pose: np.ndarray, tol: Tolerances, first:
 
 # ---- workspace maps ---------------------------------------------------------------------------------
 def worst_case_map(
-    m: Machine, p, tol: Tolerances, *, client=None, address=None, chunk_size: int | None = None, progress: bool = False
+    m: Machine,
+    p: npt.ArrayLike,
+    tol: Tolerances,
+    *,
+    client: Any = None,
+    address: str | None = None,
+    chunk_size: int | None = None,
+    progress: bool = False,
 ) -> WorstCase:
     """``m.worst_case(p, tol)`` over poses p (N, 3) in mm, in chunks of poses on the cluster:
     the same WorstCase (bit-identical), max |dp| in mm and |dtheta| in rad at each pose."""
@@ -301,13 +310,13 @@ def worst_case_map(
 
 def probability_map(
     m: Machine,
-    p,
+    p: npt.ArrayLike,
     tol: Tolerances,
-    position=MACHINE_DEFAULT,
-    orientation=MACHINE_DEFAULT,
+    position: Threshold = MACHINE_DEFAULT,
+    orientation: Threshold = MACHINE_DEFAULT,
     *,
-    client=None,
-    address=None,
+    client: Any = None,
+    address: str | None = None,
     chunk_size: int | None = None,
     progress: bool = False,
 ):
@@ -332,7 +341,14 @@ def probability_map(
 
 
 def contributions_map(
-    m: Machine, p, tol: Tolerances, *, client=None, address=None, chunk_size: int | None = None, progress: bool = False
+    m: Machine,
+    p: npt.ArrayLike,
+    tol: Tolerances,
+    *,
+    client: Any = None,
+    address: str | None = None,
+    chunk_size: int | None = None,
+    progress: bool = False,
 ):
     """``m.contributions(p, tol)`` over poses p (N, 3): per-parameter shares of the variance and
     worst-case contributions (mm, rad) at each pose, bit-identical."""
@@ -380,16 +396,16 @@ def _regroup(parts: list, owner: list, count: int) -> list:
 
 def monte_carlo(
     m: Machine,
-    p,
+    p: npt.ArrayLike,
     tol: Tolerances,
     n: int = 1_000_000,
     *,
     samples_per_task: int | None = None,
     histogram: bool = True,
-    client=None,
-    address=None,
+    client: Any = None,
+    address: str | None = None,
     progress: bool = False,
-    **kwargs,
+    **kwargs: Any,
 ):
     """``m.monte_carlo(p, tol, n=n, seed=..., model=..., ...)`` on the cluster, split by poses and,
     when pkmsens can merge partial runs (``first_sample=``, ``MonteCarloResult.merge``), by
@@ -404,7 +420,7 @@ def monte_carlo(
     if not isinstance(histogram, bool):
         raise TypeError(f"histogram must be True or False, got {type(histogram).__name__}")
     # One seed for every task (None: drawn here once, recorded in the results).
-    kwargs["seed"] = v.seed(kwargs.get("seed", 0))
+    kwargs["seed"] = v.seed(kwargs.get("seed", 0), check_range=False)
     for bad in ("threads", "first_sample", "progress", "keep_samples"):
         if bad in kwargs:
             raise ValueError(f"{bad} is not an argument of pkmsens.distributed.monte_carlo (each task uses one thread)")
@@ -529,15 +545,15 @@ def _worst_per_design(a: np.ndarray, kind: str) -> np.ndarray:
 def design_sweep(
     name: str,
     grid: Mapping,
-    p,
+    p: npt.ArrayLike,
     tol: Tolerances,
     *,
     kind: str = "worst_case",
-    position=MACHINE_DEFAULT,
-    orientation=MACHINE_DEFAULT,
+    position: Threshold = MACHINE_DEFAULT,
+    orientation: Threshold = MACHINE_DEFAULT,
     fixed: Mapping | None = None,
-    client=None,
-    address=None,
+    client: Any = None,
+    address: str | None = None,
     progress: bool = False,
 ) -> SweepResult:
     """Evaluates every design of a grid of dimensions at poses p (N, 3) mm on the cluster, one task

@@ -33,15 +33,25 @@ plus the fitted drho) minus ``sqrt`` with the *new* arm length and radius.
 from __future__ import annotations
 
 import math
+import os
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core
 from . import _validate as v
 from ._calibration import CalibrationWarning  # noqa: F401  (re-exported: pkmsens.firmware.CalibrationWarning)
 from ._optional import require
+
+if TYPE_CHECKING:
+    from ._calibration import CalibrationFit
+    from ._machine import Machine
+    from ._real_machine import RealMachine
+    from .measurements import Measurements
 
 PARAMETERS = (
     "delta_radius",
@@ -81,7 +91,7 @@ def _check_delta(machine):
 class FirmwareModel:
     """Raw errors (60) as a function of the free firmware parameters q (mm, rad for angles)."""
 
-    def __init__(self, machine, free=tuple(range(10)), base=None):
+    def __init__(self, machine: Machine, free: Sequence[int] = tuple(range(10)), base: npt.ArrayLike | None = None):
         _check_delta(machine)
         self.base = np.zeros(10) if base is None else np.asarray(base, dtype=float).reshape(10)
         self.R0 = float(machine.dimensions["R_a"] - machine.dimensions["r_e"])
@@ -91,12 +101,12 @@ class FirmwareModel:
         self.idL = [(_raw_index(f"dL1{i + 1}"), _raw_index(f"dL2{i + 1}")) for i in range(3)]
         self.idrho = [_raw_index(f"drho{i + 1}") for i in range(3)]
 
-    def full(self, q) -> np.ndarray:
+    def full(self, q: npt.ArrayLike) -> np.ndarray:
         x = self.base.copy()
         x[self.free] = q
         return x
 
-    def errors(self, q) -> np.ndarray:
+    def errors(self, q: npt.ArrayLike) -> np.ndarray:
         x = self.full(q)
         e = np.zeros(60)
         R = self.R0 + x[0]
@@ -108,7 +118,7 @@ class FirmwareModel:
             e[self.idrho[i]] = x[7 + i]
         return e
 
-    def jacobian(self, q) -> np.ndarray:
+    def jacobian(self, q: npt.ArrayLike) -> np.ndarray:
         x = self.full(q)
         D = np.zeros((60, 10))
         R = self.R0 + x[0]
@@ -161,7 +171,9 @@ class FirmwareConfig:
             object.__setattr__(self, "print_radius", v.positive(self.print_radius, "print_radius"))
 
     @classmethod
-    def nominal(cls, machine, position_endstop=DEFAULT_POSITION_ENDSTOP, print_radius=None) -> FirmwareConfig:
+    def nominal(
+        cls, machine: Machine, position_endstop: float = DEFAULT_POSITION_ENDSTOP, print_radius: float | None = None
+    ) -> FirmwareConfig:
         """The configuration a nominal LinearDelta stands for: delta_radius R_a - r_e, angles 210,
         330, 90, arm_length L, and the given position_endstop (one value or three, mm; default the
         stock Klipper Kossel Plus value 295.6); print_radius default: the workspace radius."""
@@ -183,7 +195,7 @@ class FirmwareConfig:
             pe + math.sqrt(a * a - self.delta_radius**2) for pe, a in zip(self.position_endstops, self.arm_lengths)
         )
 
-    def carriage_heights(self, points) -> np.ndarray:
+    def carriage_heights(self, points: npt.ArrayLike) -> np.ndarray:
         """Carriage heights (N, 3) of the towers for effector points (N, 3) in this configuration:
         z + sqrt(arm^2 - (x - x_t)^2 - (y - y_t)^2) (Klipper's calc_stable_position before the steps)."""
         P, _ = v.poses(points, "points")
@@ -195,7 +207,7 @@ class FirmwareConfig:
             raise ValueError("points out of the arms' reach")
         return P[:, 2:3] + np.sqrt(q)
 
-    def values(self, machine) -> np.ndarray:
+    def values(self, machine: Machine) -> np.ndarray:
         """The 10 firmware parameter changes of this configuration against the nominal ``machine``
         (delta radius mm, angles rad, arm lengths mm, and 0 for the endstops: the joint coordinate
         is this configuration's carriage height)."""
@@ -208,7 +220,7 @@ class FirmwareConfig:
         x[4:7] = np.array(self.arm_lengths) - L
         return x
 
-    def believed_machine(self, machine):
+    def believed_machine(self, machine: Machine):
         """The machine this configuration's firmware believes in (a RealMachine of ``machine``):
         its inverse kinematics are this configuration's carriage heights."""
         return machine.with_errors(FirmwareModel(machine).errors(self.values(machine)))
@@ -353,7 +365,9 @@ def _klipper(machine, x, current=None) -> dict:
     return out
 
 
-def bed_points(machine, heights=(0.0, 60.0), n: int = 9, radius=None) -> np.ndarray:
+def bed_points(
+    machine: Machine, heights: Sequence[float] = (0.0, 60.0), n: int = 9, radius: float | None = None
+) -> np.ndarray:
     """A square grid of n x n clipped to the bed disc (radius mm, default the workspace radius) at
     each height (mm)."""
     r = float(machine.workspace_info["radius"]) if radius is None else v.positive(radius, "radius")
@@ -363,13 +377,15 @@ def bed_points(machine, heights=(0.0, 60.0), n: int = 9, radius=None) -> np.ndar
     return np.vstack([np.column_stack([X[keep], Y[keep], np.full(keep.sum(), float(z))]) for z in heights])
 
 
-def position_error_map(reference, model, points) -> np.ndarray:
+def position_error_map(
+    reference: Machine | RealMachine, model: Machine | RealMachine, points: npt.ArrayLike
+) -> np.ndarray:
     """3-D position errors (N, 3) of the real machine ``reference`` when commanded by a controller
     that believes in ``model`` (a RealMachine, or a nominal Machine): reference.FK(model.IK(p)) - p."""
     return reference.forward_kinematics(model.inverse_kinematics(points)) - points
 
 
-def shape_error(points, errors) -> dict:
+def shape_error(points: npt.ArrayLike, errors: npt.ArrayLike) -> dict:
     """What a print sees of a 3-D error map: ``shape_rms``, the RMS of |error| (mm) after removing
     the best translation and rotation about z (least squares; a print is free to sit anywhere on
     the bed at any angle), ``absolute_rms`` (without removing them), and the removed ``translation``
@@ -428,7 +444,7 @@ def _finish(
     )
 
 
-def predictions(calibrated, measurements):
+def predictions(calibrated: RealMachine, measurements: Measurements):
     """The measurements ``calibrated`` (a RealMachine) predicts at the same commanded points, with
     the same sigmas (noise-free values of the same kinds)."""
     from ._calibration import _check_measurements
@@ -455,7 +471,7 @@ def predictions(calibrated, measurements):
     return Measurements(kind, rho, rho_b, new, sigma, sigma_angle)
 
 
-def data_rms(model, measurements) -> float:
+def data_rms(model: Machine | RealMachine, measurements: Measurements) -> float:
     """RMS of the weighted residuals (model - measured) / sigma of a machine (a RealMachine, or a
     nominal Machine) on the measurements: how well it explains the data."""
     from ._calibration import _check_measurements
@@ -472,15 +488,15 @@ def _default_n(data) -> int:
 
 
 def project(
-    calibrated,
-    heights=(0.0, 60.0),
+    calibrated: RealMachine,
+    heights: Sequence[float] = (0.0, 60.0),
     n: int = 9,
     grid: int = 7,
-    measurements=None,
+    measurements: Measurements | None = None,
     method: str | None = None,
-    current=None,
+    current: FirmwareConfig | None = None,
     radius: float | None = None,
-    shape_heights=(0.0, 30.0, 60.0),
+    shape_heights: Sequence[float] = (0.0, 30.0, 60.0),
 ) -> FirmwareFit:
     """The firmware values of a calibrated machine (a RealMachine, e.g. ``fit.machine``).
 
@@ -571,7 +587,7 @@ def project(
     )
 
 
-def klipper_weights(measurements):
+def klipper_weights(measurements: Measurements):
     """The measurements with Klipper's DELTA_ANALYZE weighting instead of their sigmas: Klipper
     minimises z_weight * sum(height errors^2) + sum(distance errors^2) with z_weight =
     len(distances) / (0.5 * len(heights)) (1 without distances): heights get sigma
@@ -591,13 +607,13 @@ def klipper_weights(measurements):
 
 
 def fit(
-    machine,
-    measurements,
+    machine: Machine,
+    measurements: Measurements,
     n: int = 9,
-    reference=None,
-    heights=(0.0, 60.0),
+    reference: Machine | RealMachine | None = None,
+    heights: Sequence[float] = (0.0, 60.0),
     grid: int = 9,
-    current=None,
+    current: FirmwareConfig | None = None,
     weights: str | None = None,
 ) -> FirmwareFit:
     """Firmware-style calibration: fit the n = 6 (delta radius, angles of towers a and b,
@@ -642,7 +658,9 @@ def fit(
     )
 
 
-def recommend(calibration, method: str | None = None, current=None, **options) -> FirmwareFit:
+def recommend(
+    calibration: CalibrationFit, method: str | None = None, current: FirmwareConfig | None = None, **options: Any
+) -> FirmwareFit:
     """The firmware values to paste for a CalibrationFit: ``project(fit.machine, measurements=
     fit.measurements, method=...)`` (default DEFAULT_METHOD), never worse than the current
     configuration on the measured data: if they would be (weighted RMS of the residuals), the
@@ -669,7 +687,13 @@ def recommend(calibration, method: str | None = None, current=None, **options) -
 
 
 def bed_error_maps(
-    calibration, reference=None, firmware_fit=None, current=None, z: float = 0.0, radius: float = 80.0, n: int = 41
+    calibration: CalibrationFit,
+    reference: Machine | RealMachine | None = None,
+    firmware_fit: FirmwareFit | None = None,
+    current: FirmwareConfig | None = None,
+    z: float = 0.0,
+    radius: float = 80.0,
+    n: int = 41,
 ) -> dict:
     """The bed error maps (3-D error, mm) of a printer before calibration (the current
     configuration), with the firmware values, and with full compensation by the calibrated model
@@ -707,7 +731,7 @@ def bed_error_maps(
     return out
 
 
-def plot_bed_error_maps(maps: dict, path=None, component: str = "z"):
+def plot_bed_error_maps(maps: dict, path: str | os.PathLike[str] | None = None, component: str = "z"):
     """Three panels (before, firmware values, full compensation) of a bed_error_maps result:
     the z error (component "z") or the 3-D error norm ("norm"), in mm, on one colour scale.
     Writes a PNG to path when given; returns the matplotlib figure."""

@@ -38,14 +38,22 @@ import os
 import re
 import stat
 import warnings
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core
 from . import _validate as _v
 from ._typing import SeedLike
 from .measurements import Measurements
+
+if TYPE_CHECKING:
+    from ._machine import Machine
+    from ._real_machine import RealMachine
+    from .firmware import FirmwareConfig, FirmwareFit
 
 __all__ = ["KlipperDelta", "KlipperPrinter", "KlipperModule", "load", "write_module", "parse_config"]
 
@@ -332,7 +340,7 @@ def _split_autosave(text: str, filename: str):
     return regular, ("\n".join(out), first)
 
 
-def parse_config(path) -> Config:
+def parse_config(path: str | os.PathLike[str]) -> Config:
     """Read a Klipper config file with its includes and SAVE_CONFIG block (``load`` uses it;
     public for tools that need other sections). SAVE_CONFIG options that the regular config (or
     an include) also sets are ignored, as Klipper does at start-up, with a warning."""
@@ -419,15 +427,15 @@ class KlipperDelta:
         arm = np.asarray(self.arm_lengths)
         return np.asarray(self.position_endstops) + np.sqrt(arm**2 - self.delta_radius**2)
 
-    def carriage_heights(self, steps) -> np.ndarray:
+    def carriage_heights(self, steps: npt.ArrayLike) -> np.ndarray:
         """Carriage heights rho (mm) at stable positions ``steps`` ((3,) or (N, 3); steps down from the endstops)."""
         return self.endstop_heights() - np.asarray(steps, dtype=float) * np.asarray(self.step_distances)
 
-    def stable_positions(self, rho) -> np.ndarray:
+    def stable_positions(self, rho: npt.ArrayLike) -> np.ndarray:
         """Stable positions (steps down from the endstops) of carriage heights rho (mm)."""
         return (self.endstop_heights() - np.asarray(rho, dtype=float)) / np.asarray(self.step_distances)
 
-    def inverse(self, p) -> np.ndarray:
+    def inverse(self, p: npt.ArrayLike) -> np.ndarray:
         """Carriage heights (mm) for nozzle positions p ((3,) or (N, 3)): z + sqrt(arm^2 - dxy^2)."""
         P = np.asarray(p, dtype=float)
         t = self.towers()
@@ -437,7 +445,7 @@ class KlipperDelta:
             raise ValueError("position out of reach of the arms (horizontal distance to a tower >= arm_length)")
         return P[..., None, 2] + np.sqrt(arm2 - d2)
 
-    def forward(self, rho) -> np.ndarray:
+    def forward(self, rho: npt.ArrayLike) -> np.ndarray:
         """Nozzle positions (mm) at carriage heights rho ((3,) or (N, 3)): the trilateration of
         the three spheres of radius arm_length about (tower, carriage height), the lower root."""
         R = np.atleast_2d(np.asarray(rho, dtype=float))
@@ -463,14 +471,16 @@ class KlipperDelta:
         """Klipper's cone_start_z: the height up to which the whole print radius is reachable."""
         return float(min(h - a for h, a in zip(self.endstop_heights(), self.arm_lengths)))
 
-    def errors(self, machine) -> np.ndarray:
+    def errors(self, machine: Machine) -> np.ndarray:
         """The 60 raw errors of ``machine`` (a LinearDelta) that make it move as this firmware
         computes, rho being these carriage heights: tower i's joint line moved to delta_radius
         (cos, sin)(angle_i), its rods arm_length_i long (errors day, daz, dL1 = dL2)."""
         return _firmware_errors(machine, self)
 
     @classmethod
-    def from_dict(cls, values: dict, step_distances=(0.0125, 0.0125, 0.0125), print_radius=None) -> KlipperDelta:
+    def from_dict(
+        cls, values: dict, step_distances: Sequence[float] = (0.0125, 0.0125, 0.0125), print_radius: float | None = None
+    ) -> KlipperDelta:
         """From a plain dict of Klipper values: flat {"delta_radius", "angles", "arm_lengths",
         "position_endstops"} (mm, degrees), or by section as in printer.cfg {"printer":
         {"delta_radius"}, "stepper_a": {"angle", "arm_length", "position_endstop"}, ...} (angle
@@ -584,7 +594,7 @@ class KlipperPrinter:
     files: list = field(default_factory=list)
     notes: list = field(default_factory=list)
 
-    def carriage_heights(self, steps) -> np.ndarray:
+    def carriage_heights(self, steps: npt.ArrayLike) -> np.ndarray:
         """pkmsens' rho (mm) of stable positions (steps down from the endstops, (3,) or (N, 3))."""
         return self.firmware.carriage_heights(steps)
 
@@ -707,7 +717,7 @@ def _mesh(cfg: Config, name: str):
 
 
 def load(
-    path,
+    path: str | os.PathLike[str],
     *,
     effector_radius: float | None = None,
     rod_spacing: float | None = None,
@@ -1070,14 +1080,14 @@ def _random_points(rng, n, radius, z_range):
 
 
 def write_module(
-    calibrated,
-    firmware,
-    out_dir,
+    calibrated: RealMachine,
+    firmware: KlipperPrinter | KlipperDelta | FirmwareConfig | Mapping[str, float] | RealMachine | FirmwareFit,
+    out_dir: str | os.PathLike[str],
     *,
     grid: float = 10.0,
     radius: float | None = None,
     z_range: tuple | None = None,
-    bed=None,
+    bed: npt.ArrayLike | None = None,
     printer: KlipperPrinter | None = None,
     tolerance: float = 0.005,
     check_points: int = 500,

@@ -19,6 +19,7 @@ import os
 import re
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _validate as v
 
@@ -85,7 +86,15 @@ class Measurements:
     with ``+``, save with ``save_csv(path)`` and read with ``Measurements.load_csv(path)``. A real
     machine simulates them: ``m.with_errors(e).measure(kind, rho, ...)``."""
 
-    def __init__(self, kind, rho, rho_b, value, sigma, sigma_angle):
+    def __init__(
+        self,
+        kind: npt.ArrayLike,
+        rho: npt.ArrayLike,
+        rho_b: npt.ArrayLike,
+        value: npt.ArrayLike,
+        sigma: npt.ArrayLike,
+        sigma_angle: npt.ArrayLike,
+    ):
         codes = np.asarray(kind)
         if codes.size == 0 and codes.dtype.kind == "f":
             codes = codes.astype(np.int32)  # an empty list: no measurement
@@ -124,7 +133,7 @@ class Measurements:
         return cls(k, rho, rb, value, sigma, sa)
 
     @classmethod
-    def positions(cls, rho, p, sigma) -> Measurements:
+    def positions(cls, rho: npt.ArrayLike, p: npt.ArrayLike, sigma: npt.ArrayLike) -> Measurements:
         """Positions p (N, 3) in mm measured at commanded rho (N, 3); sigma (mm) scalar or (N,)."""
         R = _rows(rho, "rho")
         P = _rows(p, "p", n=len(R))
@@ -133,7 +142,14 @@ class Measurements:
         return cls._make("position", R, value=value, sigma=_sigma(sigma, len(R), "sigma"))
 
     @classmethod
-    def poses(cls, rho, p, theta, sigma, sigma_angle) -> Measurements:
+    def poses(
+        cls,
+        rho: npt.ArrayLike,
+        p: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        sigma: npt.ArrayLike,
+        sigma_angle: npt.ArrayLike,
+    ) -> Measurements:
         """Poses: positions p (N, 3) in mm and rotation vectors theta (N, 3) in rad at commanded
         rho (N, 3); sigma (mm) and sigma_angle (rad) scalars or (N,)."""
         R = _rows(rho, "rho")
@@ -147,7 +163,7 @@ class Measurements:
         )
 
     @classmethod
-    def heights(cls, rho, z, sigma) -> Measurements:
+    def heights(cls, rho: npt.ArrayLike, z: npt.ArrayLike, sigma: npt.ArrayLike) -> Measurements:
         """Heights z (N,) in mm of the platform touching a flat bed at commanded rho (N, 3)."""
         R = _rows(rho, "rho")
         value = np.full((len(R), 6), np.nan)
@@ -155,7 +171,9 @@ class Measurements:
         return cls._make("height", R, value=value, sigma=_sigma(sigma, len(R), "sigma"))
 
     @classmethod
-    def distances(cls, rho_a, rho_b, d, sigma) -> Measurements:
+    def distances(
+        cls, rho_a: npt.ArrayLike, rho_b: npt.ArrayLike, d: npt.ArrayLike, sigma: npt.ArrayLike
+    ) -> Measurements:
         """Distances d (N,) in mm between the platform positions at commanded rho_a and rho_b (N, 3)."""
         A = _rows(rho_a, "rho_a")
         B = _rows(rho_b, "rho_b", n=len(A))
@@ -216,7 +234,7 @@ class Measurements:
         return f"Measurements({what})"
 
     # ---- CSV ------------------------------------------------------------------------------
-    def save_csv(self, path) -> None:
+    def save_csv(self, path: str | os.PathLike[str]) -> None:
         """Write the measurements to a CSV file (a banner line, then a header with units; every
         number as the shortest text that reads back to the same float). The file is written to
         a temporary file beside it and moved into place (os.replace); a symbolic link, folder or
@@ -254,7 +272,7 @@ class Measurements:
         write_file_atomic(path, buf.getvalue().encode("utf-8"))
 
     @classmethod
-    def load_csv(cls, path) -> Measurements:
+    def load_csv(cls, path: str | os.PathLike[str]) -> Measurements:
         """Read measurements written by save_csv (or by hand in the same format: the header row
         must name the columns with their units exactly; lines starting with # are comments).
 

@@ -37,12 +37,16 @@ from __future__ import annotations
 import csv
 import math
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import _core
 from . import _validate as v
 from ._tolerance import Tolerances
+
+if TYPE_CHECKING:
+    from ._machine import Machine
 
 RAW = tuple(_core.RAW_PARAMETERS)
 STEMS = tuple(dict.fromkeys(label[:-1] for label in RAW))
@@ -51,7 +55,7 @@ _MAX_FILE_BYTES = 64 * 1024
 
 
 def delta_printer(
-    machine=None,
+    machine: Machine | None = None,
     lean_deg: float = 0.25,
     other_mm: float = 0.05,
     other_deg: float = 0.05,
@@ -96,7 +100,7 @@ def delta_printer(
     return Tolerances(values=vals, k_sigma=k_sigma)
 
 
-def default_prior(machine) -> Tolerances:
+def default_prior(machine: Machine) -> Tolerances:
     """delta_printer() for the linear Delta; the paper's tolerances (0.05 mm, 0.03 deg, normal,
     3 sigma) for the other machines."""
     if getattr(machine, "name", None) == "linear_delta":
@@ -163,7 +167,7 @@ def from_sigmas(entries: dict) -> Tolerances:
     return Tolerances(values=sig, k_sigma=1.0)
 
 
-def load(path) -> Tolerances:
+def load(path: str | os.PathLike[str]) -> Tolerances:
     """A prior from a file of standard deviations (lengths mm, angles degrees).
 
     TOML (``.toml``): ``units = "mm and deg"`` (required) and a table ``[sigma]`` of

@@ -3,6 +3,8 @@ ValueError / TypeError with a message; nothing else escapes and nothing crashes.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -50,7 +52,9 @@ FAST = settings(max_examples=250, deadline=None, suppress_health_check=list(Heal
 @FAST
 @given(e=errors, rho=values, p=values, machine=st.sampled_from([OG, LD]))
 def test_real_machine(e, rho, p, machine):
-    real = api(machine.with_errors, e)
+    with warnings.catch_warnings():  # hostile errors: angles in "degrees" are warned about, not refused
+        warnings.simplefilter("ignore", pkmsens.UnitsWarning)
+        real = api(machine.with_errors, e)
     if real is None:
         return
     api(real.forward_kinematics, rho)

@@ -110,6 +110,10 @@ def api(fn, *args, **kwargs):
     message). Any other exception propagates and fails the test."""
     CALLS["total"] += 1
     name = getattr(fn, "__name__", repr(fn))
+    if name in ("probability", "monte_carlo"):
+        # One requirement for every machine (the Orthoglide's default; machines without a
+        # documented requirement default to none, NaN probabilities): the probabilities are fuzzed.
+        kwargs = {"position": 0.3, "orientation": np.deg2rad(0.25), **kwargs}
     try:
         out = fn(*args, **kwargs)
     except (ValueError, TypeError) as exc:
