@@ -21,6 +21,12 @@ from .measurements import Measurements
 
 __version__ = _core.__version__
 
+# The core's errors (C++ pkmsens::UnreachablePose, SingularPose, NotConverged), subclasses of
+# ValueError: `except ValueError` catches every one, `except pkmsens.NotConvergedError` only that.
+UnreachablePoseError = _core.UnreachablePoseError
+SingularPoseError = _core.SingularPoseError
+NotConvergedError = _core.NotConvergedError
+
 # The library logs to the "pkmsens" logger and never configures logging itself.
 _logging.getLogger("pkmsens").addHandler(_logging.NullHandler())
 
@@ -65,6 +71,9 @@ __all__ = [
     "CalibrationWarning",
     "UnitsWarning",
     "priors",
+    "UnreachablePoseError",
+    "SingularPoseError",
+    "NotConvergedError",
 ]
 
 
