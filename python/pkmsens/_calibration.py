@@ -20,6 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
+from . import _labels as _labels_mod
 from . import _validate as v
 from ._real_machine import RealMachine
 from ._result import Result
@@ -261,6 +262,15 @@ class Identifiability(Result):
     rows: int
     _null_space: np.ndarray = field(repr=False, default=None)  # (n_params, n - rank) in mm/rad
 
+    def to_dataframe(self) -> Any:
+        """One row per parameter considered: whether it is a base parameter (identifiable);
+        needs pandas."""
+        pd = _labels_mod.pandas()
+        base = set(self.base_parameters)
+        return pd.DataFrame(
+            {"base": [p in base for p in self.parameters]}, index=pd.Index(self.parameters, name="parameter")
+        )
+
     def summary(self) -> str:
         lines = [
             f"rank {self.rank} of {len(self.parameters)} parameters ({self.rows} residual rows), "
@@ -383,6 +393,14 @@ class CalibrationDesign(Result):
     passes: int
     swaps: int
 
+    def to_dataframe(self) -> Any:
+        """One row per chosen point (index: its candidate index): x, y, z and rho_1..3 (mm);
+        needs pandas."""
+        pd = _labels_mod.pandas()
+        P, R = np.asarray(self.points).reshape(-1, 3), np.asarray(self.rho).reshape(-1, 3)
+        cols = {"x": P[:, 0], "y": P[:, 1], "z": P[:, 2], "rho_1": R[:, 0], "rho_2": R[:, 1], "rho_3": R[:, 2]}
+        return pd.DataFrame(cols, index=pd.Index(np.asarray(self.indices).reshape(-1), name="candidate"))
+
 
 @dataclass(eq=False, repr=False)
 class CalibrationFit(Result):
@@ -431,6 +449,19 @@ class CalibrationFit(Result):
     evidence_scan: dict | None = None
     warnings: tuple = ()
     base_errors: np.ndarray | None = None
+
+    def to_dataframe(self) -> Any:
+        """One row per raw parameter (RAW_PARAMETERS): the estimated error and its standard
+        deviation (mm or rad) and whether it was estimated; needs pandas."""
+        pd = _labels_mod.pandas()
+        labels = tuple(_core.RAW_PARAMETERS)
+        est = set(self.estimated)
+        df = pd.DataFrame(
+            {"error": np.asarray(self.errors), "std": np.asarray(self.std), "estimated": [k in est for k in labels]},
+            index=pd.Index(labels, name="parameter"),
+        )
+        df.attrs["units"] = dict(self._UNITS)
+        return df
 
     def firmware(self, method: str | None = None, current: FirmwareConfig | None = None, **options: Any) -> Any:
         """Linear Delta only: the firmware values to paste (absolute, Klipper names and units, with

@@ -33,6 +33,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
+from . import _labels as _labels_mod
 from . import _validate as v
 from ._mc_result import quiet_failed_samples
 from ._optional import require
@@ -249,6 +250,21 @@ class Contributions(Result):
     order_position: np.ndarray
     order_orientation: np.ndarray
 
+    def to_dataframe(self) -> Any:
+        """One row per parameter (a (pose, parameter) index for a batch): the variance shares
+        and the worst-case contributions (mm, rad; ``df.attrs["units"]``); needs pandas."""
+        pd = _labels_mod.pandas()
+        cols = ("variance_position", "variance_orientation", "worst_case_position", "worst_case_orientation")
+        data = {c: np.asarray(getattr(self, c)) for c in cols}
+        if data[cols[0]].ndim == 1:
+            index = pd.Index(self.labels, name="parameter")
+        else:
+            n = data[cols[0]].shape[0]
+            index = pd.MultiIndex.from_product([range(n), self.labels], names=["pose", "parameter"])
+        df = pd.DataFrame({c: a.reshape(-1) for c, a in data.items()}, index=index)
+        df.attrs["units"] = dict(self._UNITS)
+        return df
+
     def ranking(
         self, measure: str = "position", kind: str = "variance", top: int | None = None, pose: int | None = None
     ) -> list:
@@ -312,6 +328,17 @@ class AllocationCheck(Result):
     holds: bool
     note: str = ""
 
+    def to_dataframe(self) -> Any:
+        """One row per checked pose: x, y, z (mm), the estimated probabilities and their
+        standard errors, the largest sampled errors (mm, rad); needs pandas."""
+        pd = _labels_mod.pandas()
+        P = np.asarray(self.poses).reshape(-1, 3)
+        df = pd.DataFrame({"x": P[:, 0], "y": P[:, 1], "z": P[:, 2]})
+        for c in ("p_position", "se_position", "p_orientation", "se_orientation", "max_position", "max_orientation"):
+            df[c] = np.asarray(getattr(self, c), dtype=float).reshape(-1)
+        df.attrs["units"] = dict(self._UNITS)
+        return df
+
 
 @dataclass(frozen=True, eq=False, repr=False)
 class Allocation(Result):
@@ -342,6 +369,15 @@ class Allocation(Result):
     max_excess: float = 0.0
     evaluated_poses: int = 0
     group_members: dict = field(default_factory=dict)
+
+    def to_dataframe(self) -> Any:
+        """One row per group: its allocated tolerance (mm or rad) and whether it is an angle;
+        the cost and the baseline's in ``df.attrs``; needs pandas."""
+        pd = _labels_mod.pandas()
+        names = list(self.groups)
+        df = pd.DataFrame({"tolerance": [float(self.groups[g]) for g in names]}, index=pd.Index(names, name="group"))
+        df.attrs.update(cost=float(self.cost), baseline_cost=float(self.baseline.cost), units=dict(self._UNITS))
+        return df
 
 
 # ---- argument parsing (every check of allocate_tolerances is here) --------------------------------

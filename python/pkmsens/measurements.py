@@ -17,6 +17,7 @@ import io
 import math
 import os
 import re
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -232,6 +233,59 @@ class Measurements:
     def __repr__(self):
         what = ", ".join(f"{n} {k}" for k, n in self.counts().items()) or "empty"
         return f"Measurements({what})"
+
+    def _repr_html_(self) -> str:
+        import html
+
+        rows = "".join(
+            f"<tr><th style='text-align:left'>{html.escape(k)}</th><td>{n}</td></tr>" for k, n in self.counts().items()
+        )
+        return f"<table><caption>Measurements ({len(self)})</caption>{rows}</table>"
+
+    def __eq__(self, other: object) -> bool:
+        """The same measurements in the same order (arrays equal, NaN equal to NaN)."""
+        if not isinstance(other, Measurements):
+            return NotImplemented
+        return all(
+            a.shape == b.shape and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+            for a, b in zip(self._arrays(), other._arrays())
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def to_dict(self) -> dict:
+        """The measurements as JSON data: kind names and the arrays as lists (NaN as None), with
+        their units under "units"."""
+        from ._result import plain
+
+        return {
+            "kind": list(self.kinds),
+            "rho": plain(self.rho),
+            "rho_b": plain(self.rho_b),
+            "value": plain(self.value),
+            "sigma": plain(self.sigma),
+            "sigma_angle": plain(self.sigma_angle),
+            "units": {
+                "rho": "mm",
+                "rho_b": "mm",
+                "value": "mm (positions, heights, distances), rad (the rotation vector of poses)",
+                "sigma": "mm",
+                "sigma_angle": "rad",
+            },
+        }
+
+    def to_dataframe(self) -> Any:
+        """One row per measurement: kind, rho_1..3, rho_b_1..3 (mm), value_1..6 (mm, rad),
+        sigma (mm), sigma_angle (rad); needs pandas."""
+        from ._labels import pandas
+
+        pd = pandas()
+        cols: dict[str, Any] = {"kind": list(self.kinds)}
+        for name, a in (("rho", self.rho), ("rho_b", self.rho_b), ("value", self.value)):
+            for j in range(a.shape[1]):
+                cols[f"{name}_{j + 1}"] = a[:, j]
+        cols["sigma"], cols["sigma_angle"] = self.sigma, self.sigma_angle
+        return pd.DataFrame(cols)
 
     # ---- CSV ------------------------------------------------------------------------------
     def save_csv(self, path: str | os.PathLike[str]) -> None:

@@ -224,3 +224,81 @@ def test_design_worst_without_a_warnings_filter():
     np.testing.assert_array_equal(pkd._worst_per_design(a, "worst_case"), [3.0, np.nan, 0.5])
     np.testing.assert_array_equal(pkd._worst_per_design(a, "probability"), [1.0, np.nan, 0.2])
     assert warnings.filters == before
+
+
+# ---- issue 27: the worker check, compact results, seeds ------------------------------------------------
+class _FakeClient:
+    """A client whose workers report what the test says (client.run returns it)."""
+
+    def __init__(self, infos):
+        self.infos = infos
+
+    def run(self, func):
+        return self.infos
+
+    def submit(self, *a, **k):
+        raise AssertionError("nothing may be sent to mismatched workers")
+
+    def gather(self, futures):
+        raise AssertionError("nothing may be sent to mismatched workers")
+
+    def scheduler_info(self):
+        return {"workers": dict.fromkeys(self.infos)}
+
+
+def test_worker_check_names_the_mismatch(og):
+    here = pkmsens.__version__
+    names = sorted(i["name"] for i in pkmsens.machines())
+    good = {"version": here, "machines": names}
+    assert pkd.check_workers(_FakeClient({"tcp://a": good}), [og]) == {"tcp://a": good}
+    cases = [
+        ({"error": "ModuleNotFoundError: No module named 'pkmsens'"}, r"tcp://b: pkmsens cannot be imported"),
+        ({"version": "0.0.1", "machines": names}, rf"tcp://b: pkmsens 0\.0\.1, this client has {here}"),
+        ({"version": here, "machines": ["linear_delta"]}, r"tcp://b: no machine 'orthoglide'"),
+    ]
+    for bad, message in cases:
+        client = _FakeClient({"tcp://a": good, "tcp://b": bad})
+        with pytest.raises(pkd.WorkerError, match=message):
+            pkd.check_workers(client, ["orthoglide"])
+        # every entry point checks before it sends anything (the fake client refuses to submit)
+        with pytest.raises(pkd.WorkerError, match="tcp://b"):
+            pkd.worst_case_map(og, og.O, pkmsens.Tolerances(), client=client)
+        with pytest.raises(pkd.WorkerError, match="tcp://b"):
+            pkd.monte_carlo(og, og.O, pkmsens.Tolerances(), n=100, client=client)
+    with pytest.raises(pkd.WorkerError, match="no workers"):
+        pkd.check_workers(_FakeClient({}), [og])
+
+
+def test_worker_probe_runs_without_pkmsens():
+    """The probe is sent by value: a process that cannot import pkmsens unpickles and runs it."""
+    import cloudpickle
+
+    blob = cloudpickle.dumps(pkd._by_value(pkd._worker_probe))
+    assert b"pkmsens.distributed" not in blob
+    code = "import sys, pickle; sys.modules['pkmsens'] = None; f = pickle.loads(sys.stdin.buffer.read()); print(f())"
+    out = subprocess.run([sys.executable, "-c", code], input=blob, capture_output=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert b"pkmsens cannot" not in out.stdout and b"'error'" in out.stdout and b"pkmsens" in out.stdout
+
+
+def test_real_workers_pass_the_check(client, og):
+    infos = pkd.check_workers(client, [og, "linear_delta"])
+    assert len(infos) == 2 and all(i["version"] == pkmsens.__version__ for i in infos.values())
+
+
+def test_monte_carlo_comes_back_compact(client, og):
+    tol = pkmsens.Tolerances()
+    ref = og.monte_carlo(og.Q2, tol, n=40_000, seed=7, bins=200)
+    full = pkd.monte_carlo(og, og.Q2, tol, n=40_000, seed=7, bins=200, client=client, samples_per_task=10_000)
+    small = pkd.monte_carlo(
+        og, og.Q2, tol, n=40_000, seed=7, bins=200, client=client, samples_per_task=10_000, histogram=False
+    )
+    assert full == ref and full.quantile(0.9) == ref.quantile(0.9)
+    assert not small.has_histogram and small == ref.without_histogram()
+    assert (small.mean, small.std, small.p_position) == (ref.mean, ref.std, ref.p_position)
+    assert len(pickle.dumps(small)) * 10 < len(pickle.dumps(full))
+    # seed=None: drawn once on the client, the same for every task, recorded
+    r = pkd.monte_carlo(og, og.Q2, tol, n=20_000, seed=None, client=client, samples_per_task=5_000)
+    assert r == og.monte_carlo(og.Q2, tol, n=20_000, seed=r.seed)
+    with pytest.raises(TypeError, match="histogram"):
+        pkd.monte_carlo(og, og.Q2, tol, n=10, client=client, histogram="no")

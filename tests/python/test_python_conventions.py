@@ -6,7 +6,6 @@ and annotated public parameters."""
 
 from __future__ import annotations
 
-import dataclasses
 import inspect
 import json
 import math
@@ -139,19 +138,19 @@ def test_require_names_the_extra(monkeypatch, module, extra):
 def test_missing_scipy_pandas_dask_matplotlib_in_the_api(monkeypatch, og):
     for name in ("scipy", "scipy.optimize", "pandas", "distributed", "dask", "matplotlib"):
         monkeypatch.setitem(sys.modules, name, None)
-    with pytest.raises(ImportError, match=r'm.allocate_tolerances needs scipy.*pkmsens\[synthesis\]'):
+    with pytest.raises(ImportError, match=r"m.allocate_tolerances needs scipy.*pkmsens\[synthesis\]"):
         og.allocate_tolerances(position=0.3, poses=og.Q2[None, :])
-    with pytest.raises(ImportError, match=r'pkmsens\[synthesis\]'):
+    with pytest.raises(ImportError, match=r"pkmsens\[synthesis\]"):
         og.worst_pose(TOL)
-    with pytest.raises(ImportError, match=r'pkmsens\[pandas\]'):
+    with pytest.raises(ImportError, match=r"pkmsens\[pandas\]"):
         og.worst_case(og.Q2, TOL).to_dataframe()
     import pkmsens.distributed as pkd
     import pkmsens.firmware as fw
 
-    with pytest.raises(ImportError, match=r'pkmsens\[dask\]'):
+    with pytest.raises(ImportError, match=r"pkmsens\[dask\]"):
         with pkd.local_client(n_workers=1):
             pass
-    with pytest.raises(ImportError, match=r'pkmsens\[report\]'):
+    with pytest.raises(ImportError, match=r"pkmsens\[report\]"):
         fw.plot_bed_error_maps({"mask": None})
 
 
@@ -316,7 +315,13 @@ def test_without_histogram_keeps_the_statistics(og):
     r = og.monte_carlo(og.Q2, TOL, n=20_000, seed=1, bins=200)
     s = r.without_histogram()
     assert r.has_histogram and not s.has_histogram
-    assert (s.mean, s.std, s.max, s.p_position, s.p_orientation) == (r.mean, r.std, r.max, r.p_position, r.p_orientation)
+    assert (s.mean, s.std, s.max, s.p_position, s.p_orientation) == (
+        r.mean,
+        r.std,
+        r.max,
+        r.p_position,
+        r.p_orientation,
+    )
     assert len(pickle.dumps(s)) < len(pickle.dumps(r)) / 10
     for call in (lambda: s.quantile(0.5), lambda: s.histogram_position, lambda: pkmsens.MonteCarloResult.merge(s)):
         with pytest.raises(ValueError, match="histogram=False"):
@@ -371,6 +376,7 @@ def test_tomli_fallback(monkeypatch, tmp_path):
 
 def test_pyproject_declares_tomli_for_old_pythons():
     import pathlib
+
     import tomllib
 
     root = pathlib.Path(__file__).resolve().parents[2]
