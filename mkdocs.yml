@@ -67,10 +67,14 @@ plugins:
       handlers:
         python:
           # Static analysis (griffe): the pure-Python modules of python/pkmsens and the type
-          # stubs of the compiled module (_core.pyi); nothing is imported.
+          # stubs of the compiled module (_core.pyi); nothing is imported. numpydoc docstrings
+          # (Parameters, Returns, Raises, Examples sections rendered as tables).
           paths: [python]
           options:
-            docstring_style: null
+            docstring_style: numpy
+            docstring_section_style: table
+            merge_init_into_class: true
+            show_labels: false
             show_source: false
             show_root_heading: true
             show_signature_annotations: true

@@ -8,6 +8,8 @@
   ``build/docs-notebooks/``, and mkdocs-jupyter renders the executed copies, so the figures are
   the current code's. ``PKMSENS_DOCS_EXECUTE=false`` renders them unexecuted (a quick preview). A
   new notebook in examples/ needs no edit here.
+- The reference (docs/api/reference.md): the constants of the package with their values, where the
+  page says ``<!-- pkmsens-constants -->`` (the package is imported for them).
 """
 
 from __future__ import annotations
@@ -107,3 +109,49 @@ def on_files(files, config, **kwargs):
             )
         )
     return files
+
+
+# ---- the reference: constants by value ------------------------------------------------------------
+CONSTANTS_MARK = "<!-- pkmsens-constants -->"
+
+
+def constants_markdown() -> str:
+    """The constants of ``pkmsens.__all__`` with their values (the package imported: the values come
+    from the compiled core, which static analysis cannot show), one ``### name`` each."""
+    import inspect
+    import types
+
+    import numpy as np
+
+    import pkmsens
+
+    docs = {
+        "LINKAGE_PARAMETERS": "The 18 parameters of the linkage method (columns of ``m.linkage_sensitivity(p)``).",
+        "RAW_PARAMETERS": "The 60 raw errors, 20 per leg (mm and rad; the order of every raw-error vector).",
+        "POSITION_PARAMETERS": "The 33 parameters of J, 11 per leg (the columns of ``DvmResult.J``).",
+        "ORIENTATION_PARAMETERS": "The 18 orientation parameters, 6 per leg (the columns of ``DvmResult.J_theta``).",
+        "M33": "(33, 60) read-only: the 33 parameters of J as combinations of the 60 raw errors.",
+        "M18": "(18, 60) read-only: the 18 orientation parameters as combinations of the 60 raw errors.",
+        "MU_LABELS": "Labels of the position sensitivity indices mu_k (``m.mu(p)``).",
+        "NU_LABELS": "Labels of the orientation sensitivity indices nu_r (``m.nu(p)``).",
+        "NUISANCE_PARAMETERS": "The 9 nuisance parameters of a calibration (instrument frame, bed plane).",
+    }
+    out = ["## Constants", ""]
+    for name in pkmsens.__all__:
+        value = getattr(pkmsens, name)
+        if inspect.isclass(value) or callable(value) or isinstance(value, types.ModuleType):
+            continue
+        if isinstance(value, np.ndarray):
+            shown = np.array2string(value, max_line_width=100, threshold=60, precision=4)
+            head = f"`{type(value).__name__}` of shape {value.shape}, dtype {value.dtype}"
+        else:
+            shown = repr(value)
+            head = f"`{type(value).__name__}` of {len(value)}" if hasattr(value, "__len__") else f"`{type(value).__name__}`"
+        out += [f"### `pkmsens.{name}`", "", docs.get(name, ""), "", head + ":", "", "```python", shown, "```", ""]
+    return "\n".join(out)
+
+
+def on_page_markdown(markdown, page, config, files, **kwargs):
+    if page.file.src_uri == "api/reference.md" and CONSTANTS_MARK in markdown:
+        return markdown.replace(CONSTANTS_MARK, constants_markdown())
+    return markdown

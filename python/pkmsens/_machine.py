@@ -91,8 +91,25 @@ class DvmResult(Result):
     J_theta_raw: np.ndarray
 
     def to_dataframe(self, matrix: str = "J_raw") -> Any:
-        """One of the matrices (J, J_theta, J_pp, J_ptheta, J_raw, J_theta_raw) with labelled rows
-        (p_x.. or theta_x..) and parameter columns (needs pandas); a batch has a (pose, row) index."""
+        """One of the matrices with labelled rows and parameter columns (needs pandas).
+
+        Parameters
+        ----------
+        matrix : {"J", "J_theta", "J_pp", "J_ptheta", "J_raw", "J_theta_raw"}, optional
+            The matrix; rows p_x.. (position maps) or theta_x.. (orientation maps).
+
+        Returns
+        -------
+        pandas.DataFrame
+            A batch has a (pose, output) index.
+
+        Raises
+        ------
+        ValueError
+            An unknown matrix name.
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
         v.choice(matrix, "matrix", tuple(_DVM_COLUMNS))
         pd = _labels.pandas()
         a = np.asarray(getattr(self, matrix))
@@ -116,8 +133,35 @@ Threshold = float | None | Literal["machine"]
 class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
     """A 3-DOF Delta-linear machine with given dimensions (mm).
 
-    Every pose argument accepts one pose (3,) or a batch (N, 3); a batch adds a leading N
-    axis to every result and runs in C++ with the GIL released. Lengths are mm, angles rad.
+    The base class of ``Orthoglide``, ``LinearDelta`` and the machines ``pkmsens.machine(name)``
+    builds; not instantiated itself. Every pose argument accepts one pose (3,) or a batch (N, 3): a
+    batch adds a leading N axis to every result and runs in C++ with the GIL released. Lengths are
+    mm, angles rad. The dimensions (``m.L``) and named points (``m.Q2``) are attributes.
+
+    Besides its own methods, a machine has those of its mixins: tolerance synthesis
+    (``allocate_tolerances``, ``contributions``), the workspace (``workspace_grid``, ``contains``,
+    ``worst_pose``) and calibration (``with_errors``, ``identify``, ``identifiability``,
+    ``design_calibration``, ``design_measurements``, ``calibration_grid``).
+
+    Parameters
+    ----------
+    **dims : float or None
+        Dimensions by name (mm); the machine's defaults for the others. A derived dimension may be
+        None (its default rule).
+
+    Raises
+    ------
+    TypeError
+        For the base class itself, or an unknown dimension name.
+    ValueError
+        For a dimension value the core refuses (non-finite, not positive...).
+
+    Examples
+    --------
+    >>> import pkmsens
+    >>> m = pkmsens.Orthoglide()
+    >>> m.name, m.L
+    ('orthoglide', 310.58)
     """
 
     _machine_name: str = ""
@@ -181,8 +225,29 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         return np.array(self._core.leg_frames)
 
     def point(self, name: str) -> Point:
-        """The named point ``name`` of the workspace (3,) in mm (a copy); ValueError naming the
-        available points for any other name. Each point is also an attribute (``m.Q2``)."""
+        """The named point ``name`` of the workspace, mm (a copy).
+
+        Parameters
+        ----------
+        name : str
+            One of ``m.points`` (each is also an attribute: ``m.Q2``).
+
+        Returns
+        -------
+        Point
+            (3,) float array, mm.
+
+        Raises
+        ------
+        ValueError
+            For any other name (the message lists the available points).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> pkmsens.Orthoglide().point("Q2").tolist()
+        [126.79, 126.79, 126.79]
+        """
         if not isinstance(name, str) or name not in self._points:
             raise ValueError(f"unknown point {name!r} of {type(self).__name__}; available: {', '.join(self._points)}")
         return Point(self._points[name].copy())
@@ -250,7 +315,31 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
     def forward_kinematics(self, rho: Poses) -> Array: ...
     @_batched("rho")
     def forward_kinematics(self, rho: Poses) -> Array:
-        """Platform position (3,) mm for joint coordinates rho (3,) mm (the machine's working branch)."""
+        """Platform position for joint coordinates rho (the machine's working branch).
+
+        Parameters
+        ----------
+        rho : array_like
+            Joint coordinates (3,) or a batch (N, 3), mm.
+
+        Returns
+        -------
+        ndarray
+            Positions (3,) or (N, 3), mm.
+
+        Raises
+        ------
+        ValueError
+            A wrong shape, non-finite values, or joint coordinates with no assembly
+            (``pkmsens.UnreachablePoseError``, a ValueError).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> m.forward_kinematics(m.inverse_kinematics(m.Q2)).round(6).tolist()
+        [126.79, 126.79, 126.79]
+        """
         return self._core.forward_kinematics(rho)
 
     @overload
@@ -261,7 +350,32 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
     def inverse_kinematics(self, p: Poses) -> Array: ...
     @_batched()
     def inverse_kinematics(self, p: Poses) -> Array:
-        """Joint coordinates rho (3,) mm of pose p (mm); ValueError if unreachable."""
+        """Joint coordinates rho of pose p.
+
+        Parameters
+        ----------
+        p : array_like
+                One pose (3,) or a batch (N, 3), mm.
+
+        Returns
+        -------
+        ndarray
+            Joint coordinates (3,) or (N, 3), mm.
+
+        Raises
+        ------
+        pkmsens.UnreachablePoseError
+            A pose the legs cannot reach (a ValueError; for a batch, the first such pose is named).
+        ValueError
+            A wrong shape or non-finite values.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> m.inverse_kinematics(m.O).round(4).tolist()
+        [73.21, 73.21, 73.21]
+        """
         return self._core.inverse_kinematics(p)
 
     @overload
@@ -272,7 +386,30 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
     def velocity_transmission_factors(self, p: Poses) -> Array: ...
     @_batched()
     def velocity_transmission_factors(self, p: Poses) -> Array:
-        """Singular values of dP/drho (3,), descending (mm/mm)."""
+        """Singular values of dP/drho, descending (mm/mm): how joint speeds map to platform speeds.
+
+        Parameters
+        ----------
+        p : array_like
+                One pose (3,) or a batch (N, 3), mm.
+
+        Returns
+        -------
+        ndarray
+            (3,) or (N, 3), dimensionless.
+
+        Raises
+        ------
+        pkmsens.UnreachablePoseError
+            A pose out of reach.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> m.velocity_transmission_factors(m.O).round(6).tolist()  # isotropic at O
+        [1.0, 1.0, 1.0]
+        """
         return self._core.velocity_transmission_factors(p)
 
     # ---- sensitivity -----------------------------------------------------------------------
@@ -284,12 +421,60 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
     def linkage_sensitivity(self, p: Poses) -> Array: ...
     @_batched()
     def linkage_sensitivity(self, p: Poses) -> Array:
-        """C = -A^-1 B (3, 18) of the linkage method; columns LINKAGE_PARAMETERS."""
+        """The sensitivity matrix C = -A^-1 B of the linkage method.
+
+        Parameters
+        ----------
+        p : array_like
+                One pose (3,) or a batch (N, 3), mm.
+
+        Returns
+        -------
+        ndarray
+            (3, 18) or (N, 3, 18): mm of platform position per unit of each linkage parameter (columns
+            ``pkmsens.LINKAGE_PARAMETERS``).
+
+        Raises
+        ------
+        pkmsens.UnreachablePoseError
+            A pose out of reach.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> m.linkage_sensitivity(m.Q2).shape
+        (3, 18)
+        """
         return self._core.linkage_sensitivity(p)
 
     @_batched()
     def dvm(self, p: Poses) -> DvmResult:
-        """Differential vector method: J, J_theta, J_pp, J_ptheta, J_raw, J_theta_raw."""
+        """The differential vector method at a pose (docs/math.md#closed-forms).
+
+        Parameters
+        ----------
+        p : array_like
+                One pose (3,) or a batch (N, 3), mm.
+
+        Returns
+        -------
+        DvmResult
+            J (3, 33), J_theta (3, 18), J_pp, J_ptheta, J_raw and J_theta_raw (3, 60); a batch adds a
+            leading N axis.
+
+        Raises
+        ------
+        pkmsens.UnreachablePoseError
+            A pose out of reach.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> m.dvm(m.Q2).J_raw.shape
+        (3, 60)
+        """
         return DvmResult(**self._core.dvm(p))
 
     @overload
@@ -300,8 +485,31 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
     def raw_jacobian(self, p: Poses) -> Array: ...
     @_batched()
     def raw_jacobian(self, p: Poses) -> Array:
-        """(6, 60): rows J_raw (mm per mm or rad) then J_theta_raw (rad per mm or rad), from the
-        generated linearisation."""
+        """The first-order map of the 60 raw errors to the pose error, from the generated linearisation.
+
+        Parameters
+        ----------
+        p : array_like
+                One pose (3,) or a batch (N, 3), mm.
+
+        Returns
+        -------
+        ndarray
+            (6, 60) or (N, 6, 60): rows J_raw (mm per mm or rad) then J_theta_raw (rad per mm or rad);
+            columns ``pkmsens.RAW_PARAMETERS``.
+
+        Raises
+        ------
+        pkmsens.UnreachablePoseError
+            A pose out of reach.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> m.raw_jacobian(m.O).shape
+        (6, 60)
+        """
         return self._core.raw_jacobian(p)
 
     @overload
@@ -312,7 +520,30 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
     def mu(self, p: Poses) -> Array: ...
     @_batched()
     def mu(self, p: Poses) -> Array:
-        """Position sensitivity indices mu_k (11,), k over POSITION_PARAMETERS of one leg."""
+        """Position sensitivity indices mu_k of the 11 position parameters of one leg.
+
+        Parameters
+        ----------
+        p : array_like
+                One pose (3,) or a batch (N, 3), mm.
+
+        Returns
+        -------
+        ndarray
+            (11,) or (N, 11): mm of |dp| per unit error (labels ``pkmsens.MU_LABELS``).
+
+        Raises
+        ------
+        pkmsens.UnreachablePoseError
+            A pose out of reach.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> round(float(m.mu(m.O)[0]), 4)
+        1.7321
+        """
         return self._core.mu(p)
 
     @overload
@@ -323,7 +554,30 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
     def nu(self, p: Poses) -> Array: ...
     @_batched()
     def nu(self, p: Poses) -> Array:
-        """Orientation sensitivity indices nu_r (6,) (rad per unit error), via the paper's Q_r."""
+        """Orientation sensitivity indices nu_r of the 6 orientation parameters of one leg (the paper's Q_r).
+
+        Parameters
+        ----------
+        p : array_like
+                One pose (3,) or a batch (N, 3), mm.
+
+        Returns
+        -------
+        ndarray
+            (6,) or (N, 6): rad per unit error (labels ``pkmsens.NU_LABELS``).
+
+        Raises
+        ------
+        pkmsens.UnreachablePoseError
+            A pose out of reach.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> m.nu(m.O).shape
+        (6,)
+        """
         return self._core.nu(p)
 
     @overload
@@ -334,7 +588,30 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
     def nu_small_angle(self, p: Poses) -> Array: ...
     @_batched()
     def nu_small_angle(self, p: Poses) -> Array:
-        """sqrt(nu_x^2 + nu_y^2 + nu_z^2) (6,), the small-angle form of nu."""
+        """The small-angle form of nu: sqrt(nu_x^2 + nu_y^2 + nu_z^2).
+
+        Parameters
+        ----------
+        p : array_like
+                One pose (3,) or a batch (N, 3), mm.
+
+        Returns
+        -------
+        ndarray
+            (6,) or (N, 6), rad per unit error.
+
+        Raises
+        ------
+        pkmsens.UnreachablePoseError
+            A pose out of reach.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> m.nu_small_angle(m.Q2).shape
+        (6,)
+        """
         return self._core.nu_small_angle(p)
 
     @overload
@@ -345,8 +622,42 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
     def pose_error(self, p: Poses, errors: npt.ArrayLike) -> tuple[Array, Array]: ...
     @_batched()
     def pose_error(self, p: Poses, errors: npt.ArrayLike) -> tuple[Array, Array]:
-        """Exact pose error (dp (3,) mm, theta (3,) rad) for raw errors (60,) in RAW_PARAMETERS
-        order (mm and rad), by Newton on the exact closure; errors may be (N, 60) with a batch of p."""
+        """The exact pose error for given raw errors, by Newton on the exact closure.
+
+        Parameters
+        ----------
+        p : array_like
+                One pose (3,) or a batch (N, 3), mm.
+        errors : array_like
+            Raw errors (60,) in ``pkmsens.RAW_PARAMETERS`` order (mm and rad), or (N, 60) with a batch
+            of poses.
+
+        Returns
+        -------
+        dp : ndarray
+            Position error (3,) or (N, 3), mm.
+        theta : ndarray
+            Orientation error (rotation vector) (3,) or (N, 3), rad.
+
+        Raises
+        ------
+        ValueError
+            Wrong shapes, non-finite values, an unreachable pose, or a Newton solve that does not
+            converge (``pkmsens.NotConvergedError``).
+
+        Warns
+        -----
+        pkmsens.UnitsWarning
+            An angle error above 0.1 rad (degrees by mistake?).
+
+        Examples
+        --------
+        >>> import numpy as np, pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> dp, theta = m.pose_error(m.O, np.zeros(60))
+        >>> float(np.abs(dp).max())
+        0.0
+        """
         E, _ = v.poses(errors, "errors", width=60)
         _warn_large_angles(E, "errors")
         if E.shape[0] not in (1, p.shape[0]):
@@ -357,8 +668,35 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
     # ---- tolerance analysis -----------------------------------------------------------------
     @_batched()
     def worst_case(self, p: Poses, tol: Tolerances) -> WorstCase:
-        """Exact worst-case |dp| (mm) and |dtheta| (rad) over the tolerance box of tol, with the
-        two cheap bounds (docs/math.md#worst-case)."""
+        """The exact worst-case pose error over the tolerance box (docs/math.md#worst-case).
+
+        Parameters
+        ----------
+        p : array_like
+                One pose (3,) or a batch (N, 3), mm.
+        tol : Tolerances
+            The tolerance t_k of every error parameter (only the box |e_k| <= t_k matters here).
+
+        Returns
+        -------
+        WorstCase
+            ``position`` max |dp| (mm) and ``orientation`` max |dtheta| (rad), with the two cheap
+            bounds and the maximising error vectors.
+
+        Raises
+        ------
+        TypeError
+            tol is not a Tolerances.
+        pkmsens.UnreachablePoseError
+            A pose out of reach.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> round(m.worst_case(m.Q2, pkmsens.Tolerances()).position, 4)
+        1.6437
+        """
         tol = _check_tol(tol)
         return WorstCase(**_core.worst_case(self._core, p, *tol._args()))
 
@@ -393,11 +731,41 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         position: npt.ArrayLike | Threshold = MACHINE_DEFAULT,
         orientation: npt.ArrayLike | Threshold = MACHINE_DEFAULT,
     ) -> tuple[Any, Any]:
-        """Closed-form (P(|dp| <= position), P(|dtheta| <= orientation)) for normal errors on
-        the linear model: generalized chi-square CDFs (thresholds in mm and rad).
+        """Closed-form probabilities that the error norms stay within thresholds, for normal errors on
+        the linear model (generalized chi-square CDFs).
 
-        A threshold may be an array (the result has the threshold's shape after the pose axis of
-        a batch) or None (that probability is NaN, as in monte_carlo)."""
+        Parameters
+        ----------
+        p : array_like
+                One pose (3,) or a batch (N, 3), mm.
+        tol : Tolerances
+            Tolerances with ``distribution="normal"`` (sigma = t / k_sigma).
+        position : float, array_like, None or "machine", optional
+            Threshold on |dp|, mm; an array gives one probability per threshold (the result has its
+            shape after the pose axis); None: no probability (NaN). Default "machine": the machine's
+            ``default_thresholds`` (the Orthoglide's paper: 0.3 mm; none for other machines).
+        orientation : float, array_like, None or "machine", optional
+            Threshold on |dtheta|, rad; as position (the Orthoglide: 0.25 deg = 0.004363 rad).
+
+        Returns
+        -------
+        tuple
+            (P(|dp| <= position), P(|dtheta| <= orientation)): two floats for one pose, two (N,) (or
+            (N, *threshold shape)) arrays for a batch.
+
+        Raises
+        ------
+        ValueError
+            Another distribution, a negative or non-finite threshold, an unreachable pose.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> pp, po = m.probability(m.Q2, pkmsens.Tolerances())
+        >>> round(pp, 4)
+        0.9877
+        """
         tol = _check_tol(tol)
         P, single = v.poses(p)
         position, orientation = self._thresholds(position, orientation)
@@ -495,21 +863,78 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         histogram_range: tuple[float, float] | None = None,
         first_sample: int = 0,
     ) -> MonteCarloResult | list[MonteCarloResult]:
-        """Monte Carlo of the pose error at p for errors drawn from tol.
+        """Monte Carlo of the pose error at p for errors drawn from tol (streamed in C++).
 
-        model: "linear" (J_raw / J_theta_raw, or J / J_theta for paper parameters) or "exact"
-        (a Newton solve of the exact closure per sample; raw parameters only). Thresholds
-        position (mm) and orientation (rad) may be None. Same seed -> bit-identical results
-        for any thread count (threads=0: the PKMSENS_NUM_THREADS
-        environment variable if set, else the CPUs this process may use, sched_getaffinity).
-        progress=True shows a progress bar;
-        Ctrl-C stops the run (KeyboardInterrupt). For normal errors on the linear model the
-        exact 6-D Gaussian shortcut is used unless gaussian_shortcut=False (then 60 draws per
-        sample, as for the other distributions). histogram_range=(position mm, orientation rad)
-        fixes the histogram ranges [0, .] (default: chosen automatically, see README). A batch
-        of poses returns a list of results. first_sample=k evaluates samples [k, k + n) of the
-        seed's stream: runs over disjoint ranges merge (MonteCarloResult.merge) to statistics
-        bit-identical to one run over their union."""
+        Same seed, same results: bit-identical for any thread count, and runs over disjoint
+        ``first_sample`` ranges merge (``MonteCarloResult.merge``) to the statistics of one run over
+        their union. Ctrl-C stops a run (KeyboardInterrupt).
+
+        Parameters
+        ----------
+        p : array_like
+                One pose (3,) or a batch (N, 3), mm.
+        tol : Tolerances
+            The error distribution (normal, uniform or truncated normal per parameter).
+        n : int, optional
+            Samples per pose.
+        seed : int, numpy.random.Generator, numpy.random.SeedSequence or None, optional
+            The 64-bit stream seed: an int in [0, 2**64) as it is; a Generator: one draw,
+            ``int(gen.integers(0, 2**64, dtype=np.uint64))`` (the generator advances by one draw); a
+            SeedSequence: ``int(ss.generate_state(1, np.uint64)[0])`` (not consumed); None: fresh
+            entropy from the operating system. The seed used is recorded in ``result.seed``: passing it
+            back reproduces the run.
+        threads : int, optional
+            0: the PKMSENS_NUM_THREADS environment variable if set, else the CPUs this process may use.
+        model : {"linear", "exact"}, optional
+            "linear": J_raw / J_theta_raw (J / J_theta for paper parameters); "exact": a Newton solve
+            of the exact closure per sample (raw parameters only).
+        position : float, None or "machine", optional
+            Threshold on |dp| (mm) for ``p_position``; None: no probability (NaN). Default: the
+            machine's ``default_thresholds`` (the Orthoglide's 0.3 mm; none for other machines).
+        orientation : float, None or "machine", optional
+            Threshold on |dtheta| (rad) for ``p_orientation``; as position.
+        bins : int, optional
+            Histogram bins.
+        keep_samples : bool, optional
+            Keep every sample (n, 6) in ``result.samples``.
+        progress : bool, optional
+            A progress bar (tqdm.auto) when interactive (a terminal or Jupyter) and TQDM_DISABLE unset.
+        gaussian_shortcut : bool, optional
+            For normal errors on the linear model, draw the exact 6-D Gaussian of the pose error
+            instead of 60 errors per sample.
+        histogram_range : tuple of float, optional
+            (position mm, orientation rad): the histogram ranges [0, .]; default automatic.
+        first_sample : int, optional
+            Evaluate samples [first_sample, first_sample + n) of the seed's stream.
+
+        Returns
+        -------
+        MonteCarloResult or list of MonteCarloResult
+            One result for one pose, a list for a batch.
+
+        Raises
+        ------
+        TypeError
+            An argument of the wrong type (seed a float, tol not a Tolerances...).
+        ValueError
+            A value the core refuses (n < 1, an unknown model...), an unreachable pose, or every
+            sample failing.
+
+        Warns
+        -----
+        UserWarning
+            Some exact-model samples failed (excluded from the statistics; see ``n_failed``).
+
+        Examples
+        --------
+        >>> import numpy as np, pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> r = m.monte_carlo(m.Q2, pkmsens.Tolerances(), n=10_000, seed=np.random.default_rng(1))
+        >>> r == m.monte_carlo(m.Q2, pkmsens.Tolerances(), n=10_000, seed=r.seed)
+        True
+        >>> r.n, round(r.p_position, 2)
+        (10000, 0.99)
+        """
         tol = _check_tol(tol)
         P, single = v.poses(p)
         # Types here; the values are checked by the core (MonteCarloOptions, docs/api/python.md#error-messages).
@@ -576,8 +1001,32 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
 
 
 class Orthoglide(Machine):
-    """The Orthoglide (docs/math.md#machine-model): L bar length, d parallelogram width, r = |P C_i|, a = |O A_i|
-    (None: the start of the stroke that covers the workspace cube, a = r + L + 73.21)."""
+    """The Orthoglide (docs/math.md#machine-model): three orthogonal linear guides and parallelogram
+    legs. Its ``default_thresholds`` are the paper's accuracy requirement, 0.3 mm and 0.25 deg.
+
+    Parameters
+    ----------
+    L : float, optional
+        Length of the parallelogram bars, mm.
+    d : float, optional
+        Width of the parallelograms, mm.
+    r : float, optional
+        Distance from the platform point P to the joints C_i, mm.
+    a : float or None, optional
+        Distance from O to the guide origins A_i, mm; None: the start of the stroke that covers the
+        workspace cube, a = r + L + 73.21.
+
+    Raises
+    ------
+    ValueError
+        A dimension the core refuses.
+
+    Examples
+    --------
+    >>> import pkmsens
+    >>> pkmsens.Orthoglide()
+    Orthoglide(L=310.58, d=80, r=31, a=414.79)
+    """
 
     # Dimensions (mm) and named points (mm), set as read-only attributes by Machine.__init_subclass__.
     L: float
@@ -597,9 +1046,31 @@ class Orthoglide(Machine):
 
 
 class LinearDelta(Machine):
-    """The linear Delta / Kossel-type machine (docs/math.md#linear-delta): towers at 210, 330, 90 degrees with
-    vertical guides; L rod length, R_a carriage-joint radius, r_e effector-joint radius
-    (firmware delta_radius = R_a - r_e), d rod spacing (an assumption, not a firmware value)."""
+    """The linear Delta / Kossel-type machine (docs/math.md#linear-delta): towers at 210, 330 and 90
+    degrees with vertical guides. No default thresholds (``default_thresholds`` is (None, None)).
+
+    Parameters
+    ----------
+    L : float, optional
+        Rod (diagonal) length, mm.
+    R_a : float, optional
+        Carriage-joint radius, mm (firmware delta_radius = R_a - r_e).
+    r_e : float, optional
+        Effector-joint radius, mm.
+    d : float, optional
+        Rod spacing, mm (an assumption, not a firmware value).
+
+    Raises
+    ------
+    ValueError
+        A dimension the core refuses.
+
+    Examples
+    --------
+    >>> import pkmsens
+    >>> pkmsens.LinearDelta(L=250.0).L
+    250.0
+    """
 
     # Dimensions (mm) and named points (mm), set as read-only attributes by Machine.__init_subclass__.
     L: float
@@ -619,11 +1090,36 @@ class LinearDelta(Machine):
 
 
 def machine(name: str, **dims: float | None) -> Machine:
-    """Any generated machine by name (see ``pkmsens.machines()``), with dimensions by keyword.
+    """Any generated machine by name, with dimensions by keyword.
 
     The registered classes (Orthoglide, LinearDelta) are returned for their machines; a machine
     added by a user (a new file in machines/, regenerated and rebuilt) gets a Machine subclass
-    named after its class_name."""
+    named after its class_name.
+
+    Parameters
+    ----------
+    name : str
+        A machine name of ``pkmsens.machines()``.
+    **dims : float or None
+        Dimensions (mm) by name.
+
+    Returns
+    -------
+    Machine
+
+    Raises
+    ------
+    ValueError
+        An unknown machine name (the available ones are listed) or dimension value.
+    TypeError
+        An unknown dimension name.
+
+    Examples
+    --------
+    >>> import pkmsens
+    >>> pkmsens.machine("linear_delta", L=250.0)
+    LinearDelta(L=250, R_a=164.4, r_e=30, d=50)
+    """
     infos = {m["name"]: m for m in _core.machines()}
     if not isinstance(name, str) or name not in infos:
         raise ValueError(f"unknown machine {name!r}; available: {', '.join(infos)}")

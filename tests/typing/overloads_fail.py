@@ -13,3 +13,6 @@ inside: bool = m.contains(grid)  # error
 m.monte_carlo(m.Q2, tol, n=10)[0]  # error
 m.inverse_kinematics(tol)  # error
 ok: float = m.probability(m.Q2, tol)[1]
+m.identify(None)  # error
+m.monte_carlo(m.Q2, tol, n=10, seed=1.5)  # error
+pkmsens.Tolerances(angle="0.5")  # error

@@ -54,3 +54,8 @@ assert_type(m.monte_carlo(PoseGrid(unknown), tol, n=10), list[MC])
 # Used as their types say.
 p_position: float = m.probability(one, tol)[0]
 first: float = m.monte_carlo(grid, tol, n=10)[0].p_position
+
+# issue 27: every kind of seed numpy has; the machine's default thresholds
+r_gen: pkmsens.MonteCarloResult = m.monte_carlo(m.Q2, tol, n=10, seed=np.random.default_rng(1))
+r_ss: pkmsens.MonteCarloResult = m.monte_carlo(m.Q2, tol, n=10, seed=np.random.SeedSequence(1))
+r_none: pkmsens.MonteCarloResult = m.monte_carlo(m.Q2, tol, n=10, seed=None, position="machine")
