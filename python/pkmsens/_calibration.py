@@ -263,8 +263,17 @@ class Identifiability(Result):
     _null_space: np.ndarray = field(repr=False, default=None)  # (n_params, n - rank) in mm/rad
 
     def to_dataframe(self) -> Any:
-        """One row per parameter considered: whether it is a base parameter (identifiable);
-        needs pandas."""
+        """One row per parameter considered: whether it is a base parameter (identifiable).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
         pd = _labels_mod.pandas()
         base = set(self.base_parameters)
         return pd.DataFrame(
@@ -272,6 +281,12 @@ class Identifiability(Result):
         )
 
     def summary(self) -> str:
+        """The rank, condition number, observability and what cannot be separated, in plain words.
+
+        Returns
+        -------
+        str
+        """
         lines = [
             f"rank {self.rank} of {len(self.parameters)} parameters ({self.rows} residual rows), "
             f"condition number {self.condition_number:.4g}",
@@ -394,8 +409,17 @@ class CalibrationDesign(Result):
     swaps: int
 
     def to_dataframe(self) -> Any:
-        """One row per chosen point (index: its candidate index): x, y, z and rho_1..3 (mm);
-        needs pandas."""
+        """One row per chosen point (index: its candidate index): x, y, z and rho_1..3 (mm).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
         pd = _labels_mod.pandas()
         P, R = np.asarray(self.points).reshape(-1, 3), np.asarray(self.rho).reshape(-1, 3)
         cols = {"x": P[:, 0], "y": P[:, 1], "z": P[:, 2], "rho_1": R[:, 0], "rho_2": R[:, 1], "rho_3": R[:, 2]}
@@ -451,8 +475,18 @@ class CalibrationFit(Result):
     base_errors: np.ndarray | None = None
 
     def to_dataframe(self) -> Any:
-        """One row per raw parameter (RAW_PARAMETERS): the estimated error and its standard
-        deviation (mm or rad) and whether it was estimated; needs pandas."""
+        """One row per raw parameter (``RAW_PARAMETERS``): the estimated error and its standard
+        deviation (mm or rad) and whether it was estimated.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
         pd = _labels_mod.pandas()
         labels = tuple(_core.RAW_PARAMETERS)
         est = set(self.estimated)
@@ -465,24 +499,58 @@ class CalibrationFit(Result):
 
     def firmware(self, method: str | None = None, current: FirmwareConfig | None = None, **options: Any) -> Any:
         """Linear Delta only: the firmware values to paste (absolute, Klipper names and units, with
-        Marlin and RepRapFirmware lines), and the residual error they cannot represent; see
-        ``pkmsens.firmware.recommend``. method: "predictions" (default: the firmware fit of this
-        calibrated machine's predictions of the measurements; independent of what the data cannot
-        see), "min-norm", "data" (the firmware fit of the measurements) or "workspace" (the plain
-        projection over the workspace, which depends on the unobservable directions); current: the
-        FirmwareConfig the measurements were taken with; options: heights, n (bed grid)."""
+        Marlin and RepRapFirmware lines) and the residual error they cannot represent; see
+        ``pkmsens.firmware.recommend``.
+
+        Parameters
+        ----------
+        method : {"predictions", "min-norm", "data", "workspace"} or None, optional
+            "predictions" (default: the firmware fit of this calibrated machine's predictions of the
+            measurements; independent of what the data cannot see), "min-norm", "data" (the firmware
+            fit of the measurements) or "workspace" (the plain projection over the workspace, which
+            depends on the unobservable directions).
+        current : FirmwareConfig or None, optional
+            The configuration the measurements were taken with (default the nominal one).
+        **options : Any
+            heights, n (the bed grid) of ``pkmsens.firmware.project``.
+
+        Returns
+        -------
+        FirmwareFit
+
+        Raises
+        ------
+        ValueError
+            Another machine than a linear Delta, or an unknown method.
+        """
         from . import firmware
 
         return firmware.recommend(self, method=method, current=current, **options)
 
     def summary(self, current: FirmwareConfig | None = None) -> str:
-        """What is wrong with the machine in plain words (for the linear Delta: tower leans,
-        endstops, rod lengths and tower positions in the owner's terms), what the data cannot
-        identify and which measurement would fix that; see ``pkmsens._calibration.plain_summary``."""
+        """What is wrong with the machine in plain words (for the linear Delta: tower leans, endstops,
+        rod lengths and tower positions in the owner's terms), what the data cannot identify and which
+        measurement would fix that.
+
+        Parameters
+        ----------
+        current : FirmwareConfig or None, optional
+            The printer's current configuration (linear Delta), for the firmware values.
+
+        Returns
+        -------
+        str
+        """
         return plain_summary(self, current=current)
 
     def error_table(self) -> list[tuple]:
-        """(label, estimate, std) of the estimated raw parameters (mm, rad)."""
+        """The estimated raw parameters.
+
+        Returns
+        -------
+        list of tuple
+            (label, estimate, std), mm or rad.
+        """
         labels = _core.RAW_PARAMETERS
         return [(labels[i], float(self.errors[i]), float(self.std[i])) for i in range(60) if self.std[i] > 0]
 
@@ -768,9 +836,37 @@ class CalibrationMixin:
         return _scale(self)
 
     def with_errors(self, errors: npt.ArrayLike) -> RealMachine:
-        """The real machine with these 60 raw errors (RAW_PARAMETERS order, mm and rad): its
-        forward_kinematics / pose give where it goes at commanded joint coordinates, its
-        inverse_kinematics the commands that compensate its position error."""
+        """The real machine with these raw errors: where it goes at commanded joint coordinates
+        (``forward_kinematics``, ``pose``), the commands that compensate its position error
+        (``inverse_kinematics``), simulated measurements (``measure``).
+
+        Parameters
+        ----------
+        errors : array_like
+            The 60 raw errors in ``RAW_PARAMETERS`` order, mm and rad.
+
+        Returns
+        -------
+        RealMachine
+
+        Raises
+        ------
+        ValueError
+            Not 60 finite numbers.
+
+        Warns
+        -----
+        UnitsWarning
+            An angle error above 0.1 rad (degrees given as radians?), at the caller's line.
+
+        Examples
+        --------
+        >>> import numpy as np, pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> real = m.with_errors(np.full(60, 1e-3))
+        >>> float(np.abs(real.forward_kinematics(m.inverse_kinematics(m.O)) - m.O).max()) > 0
+        True
+        """
         return RealMachine(self, errors)
 
     def _jacobian_for(self, data: Measurements, errors=None, with_residuals: bool = False):
@@ -787,11 +883,43 @@ class CalibrationMixin:
         errors: npt.ArrayLike | None = None,
         rtol: float = 1e-8,
     ) -> Identifiability:
-        """Rank, singular values, condition number, observability indices O1-O5, base parameters,
-        unidentifiable combinations (also in plain words) and the covariance of the base
-        parameters for these measurements (a Measurements or a CalibrationDesign), at the raw
-        errors ``errors`` (default 0). parameters: raw labels to consider (default all 60);
-        nuisance: None, "frame", "bed" or both; rtol: relative singular-value threshold."""
+        """What a set of measurements can tell apart (docs/math.md#identifiability): rank, singular
+        values, condition number, observability indices O1-O5, base parameters, the unidentifiable
+        combinations (also in plain words) and the covariance of the base parameters.
+
+        Parameters
+        ----------
+        measurements : Measurements or CalibrationDesign
+            The measurements (their values are not used, their points and sigmas are).
+        parameters : sequence of str or None, optional
+            Raw labels to consider (default all 60).
+        nuisance : {None, "frame", "bed"} or sequence of them, optional
+            Nuisance parameters estimated jointly and reported apart: the instrument frame (position
+            and pose measurements) and/or the bed plane (heights).
+        errors : array_like or None, optional
+            The raw errors (60,) at which the Jacobian is taken (default 0).
+        rtol : float, optional
+            Relative singular-value threshold of the rank.
+
+        Returns
+        -------
+        Identifiability
+
+        Raises
+        ------
+        TypeError
+            measurements of another type.
+        ValueError
+            Unknown labels or nuisance names.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> d = m.design_calibration(k=12)
+        >>> m.identifiability(d).rank
+        27
+        """
         data = _check_measurements(measurements)
         rtol = v.positive(rtol, "rtol")
         cols = np.concatenate([_parameter_indices(parameters), _nuisance_indices(nuisance, data)]).astype(int)
@@ -800,8 +928,27 @@ class CalibrationMixin:
 
     # ---- candidates and design --------------------------------------------------------------
     def calibration_grid(self, n: int = 11, z: npt.ArrayLike | None = None) -> np.ndarray:
-        """A grid of the workspace (poses, mm): n per axis for a box; for a cylinder, a square
-        grid of n x n clipped to the disc at n heights (or at the heights z)."""
+        """Candidate poses for a calibration on the workspace: n per axis for a box; for a cylinder, a
+        square grid of n x n clipped to the disc, at n heights (or at the heights z).
+
+        Parameters
+        ----------
+        n : int, optional
+            Points per axis (>= 2).
+        z : array_like or None, optional
+            The heights of a cylinder's layers, mm (default n heights over its z range).
+
+        Returns
+        -------
+        ndarray
+            (M, 3) poses, mm.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> pkmsens.LinearDelta().calibration_grid(3).shape
+        (15, 3)
+        """
         n = v.integer(n, "n", minimum=2)
         ws = self.workspace_info
         lo, hi = np.array(ws["lo"], float), np.array(ws["hi"], float)
@@ -829,11 +976,55 @@ class CalibrationMixin:
         sigma_angle: float | None = None,
         max_passes: int = 10,
     ) -> CalibrationDesign:
-        """Pick k measurement points from the candidates (poses (N, 3) in mm, or commanded joint
-        coordinates when joints=True; default: calibration_grid()) maximising the D criterion
-        (log det of the information matrix on the base parameters) or the E criterion (its
-        smallest eigenvalue): greedy forward selection, then exchange passes (Fedorov) until no
-        swap improves. kind: "position", "pose" or "height"."""
+        """Pick k measurement points from candidates maximising the D criterion (log det of the
+        information matrix on the base parameters) or the E criterion (its smallest eigenvalue):
+        greedy forward selection, then exchange passes (Fedorov) until no swap improves
+        (docs/math.md#measurement-design).
+
+        Parameters
+        ----------
+        candidates : array_like or None, optional
+            Poses (N, 3) mm, or commanded joint coordinates when joints=True; default
+            ``calibration_grid()``.
+        kind : {"position", "pose", "height"}, optional
+            What is measured at each point.
+        k : int, optional
+            The number of points.
+        criterion : {"D", "E"}, optional
+            The design criterion.
+        parameters : sequence of str or None, optional
+            Raw labels to identify (default all 60).
+        nuisance : {None, "frame", "bed"} or sequence of them, optional
+            Nuisance parameters estimated jointly and reported apart: the instrument frame (position
+            and pose measurements) and/or the bed plane (heights).
+        joints : bool, optional
+            candidates are joint coordinates rho (mm).
+        sigma : float, optional
+            The measurements' standard deviation (mm) used in the information matrix.
+        sigma_angle : float or None, optional
+            Of the angles (rad); default sigma / L.
+        max_passes : int, optional
+            Exchange passes at most.
+
+        Returns
+        -------
+        CalibrationDesign
+            indices, points (mm), rho (mm), observability, value, base_parameters, measurements
+            (unit-sigma placeholders for ``identifiability``), passes, swaps.
+
+        Raises
+        ------
+        ValueError
+            An unknown kind or criterion, k larger than the candidates, or fewer rows than the base
+            parameters.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> d = pkmsens.Orthoglide().design_calibration(k=12)
+        >>> d.rho.shape, d.criterion
+        ((12, 3), 'D')
+        """
         v.choice(kind, "kind", ("position", "pose", "height"))
         v.choice(criterion, "criterion", ("D", "E"))
         k = v.integer(k, "k", minimum=1)
@@ -894,12 +1085,49 @@ class CalibrationMixin:
         nuisance: str | Sequence[str] | None = None,
         max_passes: int = 10,
     ) -> CalibrationDesign:
-        """Pick k of the candidate measurements (a Measurements of any kinds, e.g. probe heights on
-        the bed or distances between points of a printable object; their values are not used)
-        maximising the D criterion (log det of the information matrix on the base parameters) or
-        the E criterion, on top of the measurements already taken (``given``, a Measurements):
-        greedy forward selection, then exchange passes. points: where the chosen measurements'
-        (first) commanded points put the nominal platform (mm)."""
+        """Pick k of the candidate measurements (any kinds: probe heights on the bed, distances between
+        points of a printable object...; their values are not used) maximising the D or E criterion on
+        top of the measurements already taken: greedy forward selection, then exchange passes.
+
+        Parameters
+        ----------
+        candidates : Measurements
+            The candidates, of one kind.
+        k : int
+            How many to pick.
+        criterion : {"D", "E"}, optional
+            The design criterion.
+        given : Measurements or None, optional
+            Measurements already taken.
+        parameters : sequence of str or None, optional
+            Raw labels to identify (default all 60).
+        nuisance : {None, "frame", "bed"} or sequence of them, optional
+            Nuisance parameters estimated jointly and reported apart: the instrument frame (position
+            and pose measurements) and/or the bed plane (heights).
+        max_passes : int, optional
+            Exchange passes at most.
+
+        Returns
+        -------
+        CalibrationDesign
+            ``points``: where the chosen measurements' (first) commanded points put the nominal
+            platform (mm).
+
+        Raises
+        ------
+        ValueError
+            Candidates of several kinds, k too large, or fewer rows than the base parameters (the
+            message gives the k needed).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> ld = pkmsens.LinearDelta()
+        >>> real = ld.with_errors([0.0] * 60)
+        >>> cand = real.measure("height", ld.inverse_kinematics(ld.calibration_grid(5, z=[0.0])))
+        >>> len(ld.design_measurements(cand, 15).measurements)
+        15
+        """
         cand = _check_measurements(candidates)
         v.choice(criterion, "criterion", ("D", "E"))
         k = v.integer(k, "k", minimum=1)
@@ -963,22 +1191,66 @@ class CalibrationMixin:
         check: bool = True,
         base_errors: npt.ArrayLike | None = None,
     ) -> CalibrationFit:
-        """Estimate the raw errors of the real machine from its measurements.
+        """Estimate the raw errors of the real machine from its measurements (docs/math.md#identification).
 
-        Without a prior: Gauss-Newton / Levenberg-Marquardt on the base parameters (the others
-        fixed at 0). With ``prior`` (a Tolerances on the raw errors, read as e ~ N(0, S)): the
-        MAP problem min |r / sigma|^2 + e^T S^-1 e over all (or the given) parameters. The exact
-        model and its exact Jacobian at the current estimate are used throughout, so the
-        iterations converge quadratically. parameters: raw labels to estimate (default all);
-        nuisance: None, "frame" and/or "bed" (estimated jointly, reported apart).
-        prior="auto": the machine's default prior (``pkmsens.priors.default_prior``) scaled by the
-        factor of AUTO_SCALES with the largest evidence (``fit.prior_scale``, ``fit.evidence_scan``).
-        With a prior, ``fit.evidence`` is the Laplace approximation of the log marginal likelihood.
-        check: warn (CalibrationWarning, naming the likely cause) when the fit did not converge, its
-        chi-square per degree of freedom is far above 1 or estimates are many prior sigmas out.
-        base_errors (60,): raw errors the estimate starts from and the prior is centred on (e.g.
-        a delta printer's current firmware configuration, ``FirmwareConfig.values`` through
-        ``FirmwareModel.errors``); ``fit.errors`` are then base_errors + the estimated change."""
+        Without a prior: Gauss-Newton / Levenberg-Marquardt on the base parameters (the others fixed
+        at 0). With a prior (a Tolerances on the raw errors, read as e ~ N(0, S)): the MAP problem
+        min |r / sigma|^2 + e^T S^-1 e over all (or the given) parameters, and ``fit.evidence`` the
+        Laplace approximation of the log marginal likelihood. The exact model and its exact Jacobian
+        are used throughout, so the iterations converge quadratically.
+
+        Parameters
+        ----------
+        measurements : Measurements or CalibrationDesign
+            The measurements (a design's placeholders are noise-free).
+        prior : Tolerances, "auto" or None, optional
+            None: no prior; "auto": the machine's default prior (``pkmsens.priors.default_prior``)
+            scaled by the factor of AUTO_SCALES with the largest evidence (``fit.prior_scale``,
+            ``fit.evidence_scan``).
+        parameters : sequence of str or None, optional
+            Raw labels to estimate (default all).
+        nuisance : {None, "frame", "bed"} or sequence of them, optional
+            Nuisance parameters estimated jointly and reported apart: the instrument frame (position
+            and pose measurements) and/or the bed plane (heights).
+        max_iterations : int, optional
+            Iterations at most.
+        rtol : float, optional
+            Relative convergence tolerance (and the rank threshold).
+        check : bool, optional
+            Warn (CalibrationWarning, naming the likely cause) when the fit did not converge, its
+            chi-square per degree of freedom is far above 1 or estimates are many prior sigmas out.
+        base_errors : array_like or None, optional
+            Raw errors (60,) the estimate starts from and the prior is centred on (e.g. a delta
+            printer's current firmware configuration, ``FirmwareModel.errors``); ``fit.errors`` are
+            then base_errors + the estimated change.
+
+        Returns
+        -------
+        CalibrationFit
+            errors (60,) mm and rad, their std, the calibrated ``machine``, residuals, chi2...
+
+        Raises
+        ------
+        TypeError
+            measurements or prior of another type.
+        ValueError
+            Unknown labels, an unknown prior name, or no measurement.
+
+        Warns
+        -----
+        CalibrationWarning
+            With check=True, a fit that did not converge or does not explain the data.
+
+        Examples
+        --------
+        >>> import numpy as np, pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> real = m.with_errors(np.linspace(-1e-3, 1e-3, 60))
+        >>> meas = real.measure("position", m.design_calibration(k=12).rho, noise=0.005, seed=1)
+        >>> fit = m.identify(meas)
+        >>> fit.converged, len(fit.estimated)
+        (True, 27)
+        """
         if isinstance(prior, str):
             if prior != "auto":
                 raise ValueError(f"prior must be None, a pkmsens.Tolerances or 'auto', got {prior!r}")

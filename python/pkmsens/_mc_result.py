@@ -329,10 +329,22 @@ class MonteCarloResult:
     _NOT_COMPARED = ("threads", "working_bytes")
 
     def to_dict(self) -> dict:
-        """The fields as JSON data: ``json.dumps(r.to_dict(), allow_nan=False)`` works (arrays as
-        lists, NaN as None, the exact sums as Python ints of any size, the tolerances as their
-        constructor arguments), with "units" naming the unit of each field.
-        ``from_dict`` inverts it (bit for bit)."""
+        """The fields as JSON data: ``json.dumps(r.to_dict(), allow_nan=False)`` works (arrays as lists,
+        NaN as None, the exact sums as Python ints of any size, the tolerances as their constructor
+        arguments), with "units" naming the unit of each field. ``from_dict`` inverts it, bit for bit.
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> import json, pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> r = m.monte_carlo(m.Q2, pkmsens.Tolerances(), n=1000, seed=1)
+        >>> pkmsens.MonteCarloResult.from_dict(json.loads(json.dumps(r.to_dict(), allow_nan=False))) == r
+        True
+        """
         from ._result import plain
 
         out = {}
@@ -357,7 +369,17 @@ class MonteCarloResult:
 
     @classmethod
     def from_dict(cls, d: dict) -> MonteCarloResult:
-        """The result whose to_dict() is d (also the numpy form of older pkmsens)."""
+        """The result whose ``to_dict()`` is d (also the numpy form of older pkmsens).
+
+        Parameters
+        ----------
+        d : dict
+            A ``to_dict()`` (or its JSON round trip).
+
+        Returns
+        -------
+        MonteCarloResult
+        """
         from ._tolerance import Tolerances
 
         kw = {k: val for k, val in d.items() if k != "units"}
@@ -422,8 +444,22 @@ class MonteCarloResult:
         return self.position_data.fine_bins > 0
 
     def without_histogram(self) -> MonteCarloResult:
-        """A copy without the fine histograms (a few hundred bytes instead of up to 0.2 MB):
-        p_*, se_*, mean, std, max, overflow stay exact; quantile and histogram_* raise."""
+        """A copy without the fine histograms (a few hundred bytes instead of up to 0.2 MB): p_*, se_*,
+        mean, std, max and overflow stay exact; quantile, histogram_* and merge raise ValueError.
+
+        Returns
+        -------
+        MonteCarloResult
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> r = m.monte_carlo(m.Q2, pkmsens.Tolerances(), n=1000, seed=1)
+        >>> s = r.without_histogram()
+        >>> s.has_histogram, s.mean == r.mean
+        (False, True)
+        """
 
         def strip(d: NormData) -> NormData:
             empty_i, empty_c = np.zeros(0, np.uint32), np.zeros(0, np.uint64)
@@ -443,12 +479,38 @@ class MonteCarloResult:
     # ---- merge ----
     @classmethod
     def merge(cls, *results: MonteCarloResult) -> MonteCarloResult:
-        """One result from runs of the same analysis (machine, its dimensions and raw errors,
-        pose, tolerances and their distribution, model and gaussian_shortcut, seed, thresholds,
-        bins, histogram ranges) over disjoint sample ranges: the statistics are bit-identical to
-        those of one run over the union, whatever the split and the order. Any other mix, or
-        overlapping sample ranges, is refused with a ValueError naming what differs. Kept
-        samples are concatenated when every run kept them and the union is one range."""
+        """One result from runs of the same analysis over disjoint sample ranges: the statistics are
+        bit-identical to those of one run over the union, whatever the split and the order. Kept
+        samples are concatenated when every run kept them and the union is one range.
+
+        Parameters
+        ----------
+        *results : MonteCarloResult
+            Runs of one analysis (machine, its dimensions and raw errors, pose, tolerances, model and
+            gaussian_shortcut, seed, thresholds, bins, histogram ranges) over disjoint ``first_sample``
+            ranges (or one list of them).
+
+        Returns
+        -------
+        MonteCarloResult
+
+        Raises
+        ------
+        ValueError
+            Runs of different analyses, or overlapping sample ranges (the message names what differs),
+            or a result without its histogram.
+        TypeError
+            Something else than a MonteCarloResult.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m, t = pkmsens.Orthoglide(), pkmsens.Tolerances()
+        >>> a = m.monte_carlo(m.Q2, t, n=500, seed=3, histogram_range=(0.6, 0.006))
+        >>> b = m.monte_carlo(m.Q2, t, n=500, seed=3, histogram_range=(0.6, 0.006), first_sample=500)
+        >>> pkmsens.MonteCarloResult.merge(a, b) == m.monte_carlo(m.Q2, t, n=1000, seed=3, histogram_range=(0.6, 0.006))
+        True
+        """
         if len(results) == 1 and isinstance(results[0], (list, tuple)):
             results = tuple(results[0])
         if not results:
@@ -600,7 +662,33 @@ class MonteCarloResult:
     @overload
     def quantile(self, q: npt.ArrayLike) -> tuple[Any, Any]: ...
     def quantile(self, q: npt.ArrayLike) -> tuple[Any, Any]:
-        """(position, orientation) quantiles of the error norms; q in [0, 1] (scalar or array)."""
+        """Quantiles of the error norms, from the fine histogram.
+
+        Parameters
+        ----------
+        q : float or array_like
+            Probabilities in [0, 1].
+
+        Returns
+        -------
+        tuple
+            (position mm, orientation rad): floats, or arrays of q's shape.
+
+        Raises
+        ------
+        ValueError
+            q outside [0, 1], a histogram that cannot resolve the quantiles (the message says which
+            histogram_range to use), or a result without its histogram.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> r = m.monte_carlo(m.Q2, pkmsens.Tolerances(), n=1000, seed=1)
+        >>> qp, qo = r.quantile(1.0)
+        >>> qp == r.max[0]
+        True
+        """
         self._need_histogram("quantile")
         qa = np.asarray(q, dtype=float)
         if qa.dtype.kind not in "f" or not np.all((qa >= 0) & (qa <= 1)):
@@ -664,9 +752,19 @@ class MonteCarloResult:
         return f"<table><caption>MonteCarloResult</caption>{rows}</table>"
 
     def to_dataframe(self) -> Any:
-        """The statistics as a one-row DataFrame (needs pandas): n, n_ok, n_failed, seed,
-        p_position, se_position, p_orientation, se_orientation, mean and std and max of |dp| (mm)
-        and |dtheta| (rad), the thresholds (mm, rad)."""
+        """The statistics as a one-row DataFrame: n, n_ok, n_failed, seed, p_position, se_position,
+        p_orientation, se_orientation, the mean, std and max of |dp| (mm) and |dtheta| (rad), the
+        thresholds (mm, rad).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
         from ._labels import pandas
 
         pd = pandas()

@@ -100,9 +100,22 @@ class Result(_labels.ArrayEq):
         return [f.name for f in dataclasses.fields(self) if not f.name.startswith("_")]
 
     def to_dict(self) -> dict:
-        """The public fields as JSON data (``json.dumps(r.to_dict(), allow_nan=False)`` works):
-        arrays as lists, NaN and inf as None, nested results as their dicts; "units" names the
-        unit of each field that has one (mm, rad, ...)."""
+        """The public fields as JSON data: ``json.dumps(r.to_dict(), allow_nan=False)`` works (arrays as
+        lists, NaN and inf as None, nested results as their dicts); "units" names the unit of each
+        field that has one (mm, rad, ...).
+
+        Returns
+        -------
+        dict
+
+        Examples
+        --------
+        >>> import json, pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> d = m.worst_case(m.Q2, pkmsens.Tolerances()).to_dict()
+        >>> d["units"]["position"], len(json.dumps(d, allow_nan=False)) > 0
+        ('mm', True)
+        """
         out = {name: plain(getattr(self, name)) for name in self._public_fields()}
         if self._UNITS:
             out["units"] = dict(self._UNITS)
@@ -132,8 +145,18 @@ class Result(_labels.ArrayEq):
         return f"<table><caption>{html.escape(type(self).__name__)}</caption>{rows}</table>"
 
     def to_dataframe(self) -> Any:
-        """The public scalar fields as a one-row DataFrame (needs pandas); classes with
-        per-parameter or per-pose data override it."""
+        """The public scalar fields as a one-row DataFrame; classes with per-parameter or per-pose data
+        override it.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
         pd = _labels.pandas()
         row = {}
         for n in self._public_fields():

@@ -251,8 +251,18 @@ class Contributions(Result):
     order_orientation: np.ndarray
 
     def to_dataframe(self) -> Any:
-        """One row per parameter (a (pose, parameter) index for a batch): the variance shares
-        and the worst-case contributions (mm, rad; ``df.attrs["units"]``); needs pandas."""
+        """One row per parameter (a (pose, parameter) index for a batch): the variance shares and the
+        worst-case contributions (mm, rad; ``df.attrs["units"]``).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
         pd = _labels_mod.pandas()
         cols = ("variance_position", "variance_orientation", "worst_case_position", "worst_case_orientation")
         data = {c: np.asarray(getattr(self, c)) for c in cols}
@@ -268,8 +278,29 @@ class Contributions(Result):
     def ranking(
         self, measure: str = "position", kind: str = "variance", top: int | None = None, pose: int | None = None
     ) -> list:
-        """[(label, value), ...] from the largest contribution down; kind "variance" (share) or
-        "worst_case" (mm or rad); pose: the index in a batch (required for a batch)."""
+        """The contributions sorted from the largest down.
+
+        Parameters
+        ----------
+        measure : {"position", "orientation"}, optional
+            Of dp or of dtheta.
+        kind : {"variance", "worst_case"}, optional
+            The variance share, or the worst-case contribution (mm or rad).
+        top : int or None, optional
+            Only the first ``top``.
+        pose : int or None, optional
+            The index in a batch (required for a batch).
+
+        Returns
+        -------
+        list of tuple
+            [(label, value), ...].
+
+        Raises
+        ------
+        ValueError
+            An unknown measure or kind, or a batch without pose.
+        """
         v.choice(measure, "measure", ("position", "orientation"))
         v.choice(kind, "kind", ("variance", "worst_case"))
         values = getattr(self, f"{kind}_{measure}")
@@ -329,8 +360,18 @@ class AllocationCheck(Result):
     note: str = ""
 
     def to_dataframe(self) -> Any:
-        """One row per checked pose: x, y, z (mm), the estimated probabilities and their
-        standard errors, the largest sampled errors (mm, rad); needs pandas."""
+        """One row per checked pose: x, y, z (mm), the estimated probabilities and their standard
+        errors, the largest sampled errors (mm, rad).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
         pd = _labels_mod.pandas()
         P = np.asarray(self.poses).reshape(-1, 3)
         df = pd.DataFrame({"x": P[:, 0], "y": P[:, 1], "z": P[:, 2]})
@@ -371,8 +412,18 @@ class Allocation(Result):
     group_members: dict = field(default_factory=dict)
 
     def to_dataframe(self) -> Any:
-        """One row per group: its allocated tolerance (mm or rad) and whether it is an angle;
-        the cost and the baseline's in ``df.attrs``; needs pandas."""
+        """One row per group: its allocated tolerance (mm or rad); the cost and the baseline's in
+        ``df.attrs``.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
         pd = _labels_mod.pandas()
         names = list(self.groups)
         df = pd.DataFrame({"tolerance": [float(self.groups[g]) for g in names]}, index=pd.Index(names, name="group"))
@@ -1162,27 +1213,72 @@ class SynthesisMixin:
         seed: SeedLike = 0,
         start: Mapping[str, float] | npt.ArrayLike | None = None,
     ) -> Allocation:
-        """The cheapest tolerances that meet an accuracy requirement at every pose of a set.
+        """The cheapest tolerances that meet an accuracy requirement at every pose of a set
+        (docs/synthesis.md).
 
-        position (mm) and/or orientation (rad): the allowed error norms eps. probability: the
-        required P(|dp| <= position) (and P(|dtheta| <= orientation)), in (0, 1), for normal errors
-        with sigma = t / k_sigma on the linear model (closed form); None for a worst-case
-        requirement (the exact max over the tolerance box). poses: (N, 3) mm, or None for the whole
-        declared workspace (a grid of `grid` points per axis plus a local search for the worst
-        pose). groups: "type" (one tolerance per parameter type for all legs: 20 variables),
-        "parameter" (one per parameter) or {name: [labels or types]} covering every parameter.
-        cost: "reciprocal" (sum of t_ref / t, t_ref = 0.05 mm for lengths and 0.03 deg for angles:
-        60 at the reference), a callable f(t) -> float of the tolerances (K,) (mm, rad), or a dict
-        {"model": "reciprocal" | "power" | "exponential", "a", "b", "k", "c", "reference"} for
-        a + b / t^k or a + b exp(-c t), each a number or {"length" | "angle" | group | label |
-        type: number}, and "reference": {"length": mm, "angle": rad}. bounds: None (t_ref / 100 to
-        100 t_ref) or {"length" | "angle" | group: (lower, upper)}. parameters: "raw" (60) or
-        "paper" (the 33 parameters of J). Keyword-only extras: grid, check_samples (Monte Carlo
-        samples per active pose for `check`), seed, start (the first
-        iterate: {group: tolerance} or an array, one per group; default the uniform baseline).
+        A cutting-plane method: the requirement is enforced at the poses where it binds, found by a
+        grid of the workspace and a local search between its points; the result is checked by Monte
+        Carlo on the exact model (``Allocation.check``). Needs scipy (``pip install "pkmsens[synthesis]"``).
 
-        Returns an Allocation (tolerances, cost, baseline, active_poses, probability or
-        worst_case, iterations, check, ...). ValueError says what is wrong or infeasible."""
+        Parameters
+        ----------
+        position : float or None, optional
+            The allowed |dp|, mm (give position and/or orientation).
+        orientation : float or None, optional
+            The allowed |dtheta|, rad.
+        probability : float or None, optional
+            The required P(|dp| <= position) (and P(|dtheta| <= orientation)) in (0, 1), for normal
+            errors with sigma = t / k_sigma on the linear model (closed form); None: a worst-case
+            requirement (the exact max over the tolerance box).
+        poses : array_like or None, optional
+            (N, 3) mm; None: the whole declared workspace (a grid of ``grid`` points per axis plus a
+            local search for the worst pose).
+        groups : str or mapping, optional
+            "type" (one tolerance per parameter type for all legs: 20 variables), "parameter" (one per
+            parameter) or {name: [labels or types]} covering every parameter.
+        cost : str, callable or mapping, optional
+            "reciprocal" (sum of t_ref / t, t_ref = 0.05 mm for lengths and 0.03 deg for angles: 60 at
+            the reference); a callable f(t) -> float of the tolerances (K,) (mm, rad); or a dict
+            {"model": "reciprocal" | "power" | "exponential", "a", "b", "k", "c", "reference"} for
+            a + b / t^k or a + b exp(-c t), each a number or {"length" | "angle" | group | label |
+            type: number}, and "reference": {"length": mm, "angle": rad}.
+        bounds : mapping or None, optional
+            None (t_ref / 100 to 100 t_ref) or {"length" | "angle" | group: (lower, upper)}.
+        distribution : {"normal", "uniform", "truncnormal"}, optional
+            The distribution of the allocated Tolerances ("normal" for a probabilistic requirement).
+        k_sigma : float, optional
+            sigma = t / k_sigma.
+        parameters : {"raw", "paper"}, optional
+            The 60 raw errors or the 33 parameters of J.
+        grid : int, optional
+            Grid points per axis of the workspace (poses=None), 2 to 61.
+        check_samples : int, optional
+            Monte Carlo samples per active pose for ``Allocation.check``.
+        seed : int, numpy.random.Generator, numpy.random.SeedSequence or None, optional
+            The seed of the check (as ``Machine.monte_carlo``).
+        start : mapping, array_like or None, optional
+            The first iterate: {group: tolerance} or one value per group; default the uniform baseline.
+
+        Returns
+        -------
+        Allocation
+            tolerances, cost, baseline, active_poses, probability or worst_case, iterations, check, ...
+
+        Raises
+        ------
+        ValueError
+            A requirement that is missing, malformed or infeasible (the message says which).
+        ImportError
+            scipy is not installed.
+
+        Examples
+        --------
+        >>> import numpy as np, pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> a = m.allocate_tolerances(position=0.3, poses=np.array([m.Q2]), check_samples=500)
+        >>> a.cost < a.baseline.cost
+        True
+        """
         return allocate(
             self,
             position,
@@ -1202,8 +1298,34 @@ class SynthesisMixin:
         )
 
     def contributions(self, p: Poses, tol: Tolerances) -> Contributions:
-        """Per parameter: its share of the variance of dp and of dtheta, t_k^2 |J_:k|^2 / sum, and
-        its worst-case contribution t_k |J_:k| (mm, rad), at pose p (3,) or a batch (N, 3)."""
+        """Per parameter: its share of the variance of dp and of dtheta, t_k^2 |J_:k|^2 / sum, and its
+        worst-case contribution t_k |J_:k| (mm, rad).
+
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+        tol : Tolerances
+            The tolerances t_k.
+
+        Returns
+        -------
+        Contributions
+            Shares and contributions by parameter label (a batch adds a leading N axis).
+
+        Raises
+        ------
+        pkmsens.UnreachablePoseError
+            A pose out of reach.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> c = m.contributions(m.Q2, pkmsens.Tolerances())
+        >>> c.ranking(top=1)[0][0]
+        'dthAy1'
+        """
         tol = _check_tol(tol)
         P, single = v.poses(p)
         self._warn_outside(P)
@@ -1236,11 +1358,37 @@ class SynthesisMixin:
     @overload
     def quantile(self, p: Poses, tol: Tolerances, q: npt.ArrayLike) -> tuple[Any, Any]: ...
     def quantile(self, p: Poses, tol: Tolerances, q: npt.ArrayLike) -> tuple[Any, Any]:
-        """Closed-form q-quantiles (position |dp| mm, orientation |dtheta| rad) for normal errors on
-        the linear model (the inverse of the generalized chi-square CDF of probability()).
+        """Closed-form q-quantiles of |dp| (mm) and |dtheta| (rad) for normal errors on the linear
+        model (the inverse of the generalized chi-square CDF of ``probability``).
 
-        p: (3,) or (N, 3); q in (0, 1), a scalar or an array. Returns two floats, or arrays of
-        shape q.shape (one pose) or (N,) + q.shape (a batch)."""
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+        tol : Tolerances
+            Tolerances with ``distribution="normal"``.
+        q : float or array_like
+            Probabilities in (0, 1).
+
+        Returns
+        -------
+        tuple
+            (position, orientation): two floats, or arrays of shape q.shape (one pose) or
+            (N,) + q.shape (a batch).
+
+        Raises
+        ------
+        ValueError
+            Another distribution, or q outside (0, 1).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> qp, qo = m.quantile(m.Q2, pkmsens.Tolerances(), 0.5)
+        >>> round(qp, 4)
+        0.1211
+        """
         tol = _check_tol(tol)
         if tol.distribution != "normal":
             raise ValueError(

@@ -31,17 +31,46 @@ def _is_angle(parameters: str) -> np.ndarray:
 
 
 class Tolerances:
-    """Tolerances of the error parameters and their distribution.
+    """Tolerances of the error parameters and their distribution (keyword-only arguments:
+    ``Tolerances(0.03, 0.05)`` is refused). Validated once, then read-only.
 
-    Tolerances(*, length=0.05, angle=np.deg2rad(0.03), distribution="normal", k_sigma=3.0,
-               parameters="raw", values=None)       (keyword-only: Tolerances(0.03, 0.05) is refused)
+    Parameters
+    ----------
+    length : float, optional
+        The tolerance of every length parameter, mm (when values is None).
+    angle : float, optional
+        The tolerance of every angle parameter, rad (default 0.03 deg).
+    distribution : {"normal", "uniform", "truncnormal"}, optional
+        "normal" (sigma = t / k_sigma), "uniform" (on [-t, t]) or "truncnormal" (the normal cut at
+        +-t).
+    k_sigma : float, optional
+        sigma = t / k_sigma for the normal distributions.
+    parameters : {"raw", "paper"}, optional
+        The 60 raw errors (``RAW_PARAMETERS``) or the 33 parameters of J (``POSITION_PARAMETERS``;
+        the 18 orientation parameters are among them).
+    values : array_like, mapping or pandas.Series, optional
+        One tolerance per parameter, (60,) or (33,) in label order; a mapping or Series is read by
+        label.
 
-    * per kind: ``length`` (mm) for every length parameter, ``angle`` (rad) for every angle;
-    * or per parameter: ``values`` of shape (60,) for ``parameters="raw"`` (RAW_PARAMETERS order)
-      or (33,) for ``parameters="paper"`` (POSITION_PARAMETERS, the 33 parameters of J; the 18
-      orientation parameters are among them, so one sample drives position and orientation);
-    * ``distribution``: "normal" (sigma = t / k_sigma), "uniform" (on [-t, t]) or "truncnormal"
-      (the normal cut at +-t).
+    Raises
+    ------
+    TypeError
+        A value of the wrong type.
+    ValueError
+        A value the core refuses (negative, non-finite, unknown distribution...), or labels missing
+        or unknown.
+
+    Warns
+    -----
+    UnitsWarning
+        An angle tolerance above 0.1 rad (degrees given as radians?).
+
+    Examples
+    --------
+    >>> import pkmsens
+    >>> t = pkmsens.Tolerances(length=0.02, distribution="uniform")
+    >>> t.values.shape, t.distribution
+    ((60,), 'uniform')
     """
 
     __slots__ = ("_distribution", "_parameters", "_k_sigma", "_values", "_length", "_angle")
@@ -134,14 +163,47 @@ class Tolerances:
         return self.values, self.distribution, self.k_sigma, self.parameters
 
     def to_series(self) -> Any:
-        """The tolerances (mm, rad) as a pandas Series indexed by parameter label (needs pandas);
-        ``Tolerances(values=series, ...)`` reads it back by label."""
+        """The tolerances (mm, rad) as a pandas Series indexed by parameter label;
+        ``Tolerances(values=series, ...)`` reads it back by label.
+
+        Returns
+        -------
+        pandas.Series
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> t = pkmsens.Tolerances()
+        >>> pkmsens.Tolerances(values=t.to_series()) == pkmsens.Tolerances(values=t.values)
+        True
+        """
         pd = _labels.pandas()
         return pd.Series(np.array(self.values), index=pd.Index(self.labels, name="parameter"), name="tolerance")
 
     def to_dataframe(self) -> Any:
-        """One row per parameter: tolerance t (mm or rad), sigma = t / k_sigma, and whether it is
-        an angle (needs pandas)."""
+        """One row per parameter: tolerance t (mm or rad), sigma = t / k_sigma, and whether it is an
+        angle.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> pkmsens.Tolerances().to_dataframe().shape
+        (60, 3)
+        """
         pd = _labels.pandas()
         return pd.DataFrame(
             {"tolerance": np.array(self.values), "sigma": self.sigma, "angle": _is_angle(self.parameters)},
@@ -297,9 +359,26 @@ class WorstCase(Result):
     orientation_errors: np.ndarray
 
     def to_dataframe(self) -> Any:
-        """The maximising error vectors by parameter label (needs pandas): columns
-        position_errors, orientation_errors (mm, rad); a batch has a (pose, parameter) index.
-        The worst cases themselves are in ``df.attrs["position"]``, ``df.attrs["orientation"]``."""
+        """The maximising error vectors by parameter label: columns position_errors and
+        orientation_errors (mm, rad); a batch has a (pose, parameter) index. The worst cases
+        themselves are in ``df.attrs["position"]`` and ``df.attrs["orientation"]``.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> m.worst_case(m.Q2, pkmsens.Tolerances()).to_dataframe().shape
+        (60, 2)
+        """
         pd = _labels.pandas()
         pe, oe = np.asarray(self.position_errors), np.asarray(self.orientation_errors)
         labels = tuple(_core.RAW_PARAMETERS if pe.shape[-1] == 60 else _core.POSITION_PARAMETERS)

@@ -49,11 +49,33 @@ class WorkspaceMixin:
 
     # ---- grids and membership ----------------------------------------------------------------
     def workspace_grid(self, n: int = 11) -> PoseGrid:
-        """Poses (M, 3) in mm on a grid of the declared workspace, boundary included.
+        """Poses on a grid of the declared workspace, boundary included.
 
         Box: n points per axis (n^3 poses). Cylinder: n levels in z, each with n rings of radii
         R j / (n - 1) carrying max(1, 6 j) equally spaced points (about uniform density, the rim
-        included): n (1 + 3 n (n - 1)) poses. n >= 2."""
+        included): n (1 + 3 n (n - 1)) poses.
+
+        Parameters
+        ----------
+        n : int, optional
+            Points per axis (>= 2).
+
+        Returns
+        -------
+        PoseGrid
+            (M, 3) poses, mm.
+
+        Raises
+        ------
+        ValueError
+            n < 2.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> pkmsens.Orthoglide().workspace_grid(3).shape
+        (27, 3)
+        """
         n = v.integer(n, "n", minimum=2)
         if n > 201:
             raise ValueError(f"n must be <= 201 (at most 201^3 poses), got {n}")
@@ -80,8 +102,25 @@ class WorkspaceMixin:
     @overload
     def contains(self, p: Poses) -> bool | BoolArray1: ...
     def contains(self, p: Poses) -> bool | BoolArray1:
-        """Whether the pose(s) p (mm) lie in the declared workspace (boundary included): a bool for
-        one pose (3,), a bool array (N,) for a batch (N, 3)."""
+        """Whether poses lie in the declared workspace (boundary included).
+
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+
+        Returns
+        -------
+        bool or ndarray
+            A bool for one pose, a bool array (N,) for a batch.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> m.contains(m.O), m.contains([[0, 0, 0], [500, 0, 0]]).tolist()
+        (True, [True, False])
+        """
         P, single = v.poses(p)
         inside = self._inside(P)
         return bool(inside[0]) if single else inside
@@ -119,12 +158,44 @@ class WorkspaceMixin:
         threshold: float | None = None,
         n: int = 11,
     ) -> WorstPose:
-        """The pose of the workspace where the error is worst, for tolerances tol.
+        """The pose of the workspace where the error is worst, for tolerances tol: a grid of n points
+        per axis (``workspace_grid(n)``) and a bounded local search (L-BFGS-B) from its worst poses.
+        Needs scipy (``pip install "pkmsens[synthesis]"``).
 
-        measure: "position" (|dp|, mm) or "orientation" (|dtheta|, rad). kind: "worst_case" (the
-        largest exact worst case over the tolerance box) or "probability" (the smallest closed-form
-        P(|error| <= threshold), threshold in mm or rad, normal errors). A grid of n points per
-        axis (workspace_grid(n)) and a bounded local search (L-BFGS-B) from its best poses."""
+        Parameters
+        ----------
+        tol : Tolerances
+            The tolerances.
+        measure : {"position", "orientation"}, optional
+            |dp| (mm) or |dtheta| (rad).
+        kind : {"worst_case", "probability"}, optional
+            The largest exact worst case over the tolerance box, or the smallest closed-form
+            P(|error| <= threshold) (normal errors).
+        threshold : float or None, optional
+            The threshold of kind="probability", mm or rad.
+        n : int, optional
+            Grid points per axis.
+
+        Returns
+        -------
+        WorstPose
+            pose (mm), value, and the grid's worst pose and value.
+
+        Raises
+        ------
+        ValueError
+            An unknown measure or kind, or kind="probability" without a threshold.
+        ImportError
+            scipy is not installed.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> w = m.worst_pose(pkmsens.Tolerances(), n=3)
+        >>> w.value >= m.worst_case(m.O, pkmsens.Tolerances()).position
+        True
+        """
         from ._synthesis import _Measure, _search_worst
         from ._tolerance import _check_tol
 

@@ -45,7 +45,7 @@ import numpy.typing as npt
 from . import _core
 from . import _validate as v
 from ._calibration import CalibrationWarning  # noqa: F401  (re-exported: pkmsens.firmware.CalibrationWarning)
-from ._optional import require
+from ._optional import require as _require
 
 if TYPE_CHECKING:
     from ._calibration import CalibrationFit
@@ -735,7 +735,7 @@ def plot_bed_error_maps(maps: dict, path: str | os.PathLike[str] | None = None, 
     """Three panels (before, firmware values, full compensation) of a bed_error_maps result:
     the z error (component "z") or the 3-D error norm ("norm"), in mm, on one colour scale.
     Writes a PNG to path when given; returns the matplotlib figure."""
-    matplotlib = require("matplotlib", "report", "plot_bed_error_maps")
+    matplotlib = _require("matplotlib", "report", "plot_bed_error_maps")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
