@@ -78,5 +78,18 @@ __all__ = [
 
 
 def machines() -> list[dict]:
-    """Information on every available machine (name, class, dimensions, workspace, points)."""
+    """Information on every available (generated) machine.
+
+    Returns
+    -------
+    list of dict
+        One per machine: name, class_name, description, dimensions (name, default, derived, doc;
+        mm), workspace (type, lo, hi, radius; mm) and points (name -> (3,) mm).
+
+    Examples
+    --------
+    >>> import pkmsens
+    >>> [m["name"] for m in pkmsens.machines()]
+    ['linear_delta', 'orthoglide']
+    """
     return _core.machines()

@@ -504,11 +504,12 @@ class CalibrationFit(Result):
 
         Parameters
         ----------
-        method : {"predictions", "min-norm", "data", "workspace"} or None, optional
-            "predictions" (default: the firmware fit of this calibrated machine's predictions of the
-            measurements; independent of what the data cannot see), "min-norm", "data" (the firmware
-            fit of the measurements) or "workspace" (the plain projection over the workspace, which
-            depends on the unobservable directions).
+        method : str or None, optional
+            One of ``pkmsens.firmware.METHODS``; None: ``pkmsens.firmware.DEFAULT_METHOD``.
+            "predictions": the firmware fit of this calibrated machine's predictions of the
+            measurements (independent of what the data cannot see); "data": the firmware fit of the
+            measurements; "workspace": the plain projection over the workspace (which depends on the
+            unobservable directions); "min-norm", "shape": see ``pkmsens.firmware.project``.
         current : FirmwareConfig or None, optional
             The configuration the measurements were taken with (default the nominal one).
         **options : Any

@@ -18,13 +18,38 @@ if TYPE_CHECKING:
 
 
 class RealMachine:
-    """The machine ``nominal`` with the 60 raw errors ``errors`` (RAW_PARAMETERS order, mm and rad).
+    """The nominal machine with given raw errors, as it really moves (docs/math.md#calibration,
+    docs/math.md#compensation). Usually made by ``m.with_errors(errors)`` or found by
+    ``m.identify(...)`` (``fit.machine``). Every rho/p argument is (3,) or a batch (N, 3), computed
+    in C++. The nominal machine's dimensions and named points are attributes (``real.L``).
 
-    ``forward_kinematics(rho)`` / ``pose(rho)``: where the real platform goes at commanded joint
-    coordinates rho (the exact model solved for the pose); ``inverse_kinematics(p)``: the commands
-    that put it at p (compensation; ValueError when p is out of reach); ``jacobian(rho)``: exact
-    derivatives of the pose with respect to the errors and to rho; ``measure(...)``: simulated
-    measurements. Every rho/p argument is (3,) or a batch (N, 3), computed in C++."""
+    Parameters
+    ----------
+    nominal : Machine
+        The nominal machine.
+    errors : array_like
+        The 60 raw errors in ``RAW_PARAMETERS`` order, mm and rad (kept read-only in ``errors``).
+
+    Raises
+    ------
+    TypeError
+        nominal is not a pkmsens machine.
+    ValueError
+        Not 60 finite numbers.
+
+    Warns
+    -----
+    UnitsWarning
+        An angle error above 0.1 rad, at the caller's line.
+
+    Examples
+    --------
+    >>> import numpy as np, pkmsens
+    >>> m = pkmsens.Orthoglide()
+    >>> real = pkmsens.RealMachine(m, np.zeros(60))
+    >>> real == m.with_errors(np.zeros(60))
+    True
+    """
 
     def __init__(self, nominal: Machine, errors: npt.ArrayLike):
         from ._machine import Machine
@@ -75,27 +100,108 @@ class RealMachine:
         return res[0] if single else res
 
     def forward_kinematics(self, rho: npt.ArrayLike) -> np.ndarray:
-        """Platform position (mm) the real machine reaches at commanded joint coordinates rho."""
+        """Where the real platform goes at commanded joint coordinates (the exact model solved for the
+        pose).
+
+        Parameters
+        ----------
+        rho : array_like
+            Commanded joint coordinates (3,) or a batch (N, 3), mm.
+
+        Returns
+        -------
+        ndarray
+            Positions (3,) or (N, 3), mm.
+
+        Raises
+        ------
+        ValueError
+            A wrong shape, or joint coordinates with no assembly.
+
+        Examples
+        --------
+        >>> import numpy as np, pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> real = m.with_errors(np.zeros(60))
+        >>> np.allclose(real.forward_kinematics(m.inverse_kinematics(m.Q2)), m.Q2)
+        True
+        """
         R, single = v.poses(rho, "rho")
         return self._out(self._core.pose(R)[0], single)
 
     def pose(self, rho: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """(position (mm), rotation vector (rad)) of the real platform at commanded rho."""
+        """Position and orientation of the real platform at commanded joint coordinates.
+
+        Parameters
+        ----------
+        rho : array_like
+            Commanded joint coordinates (3,) or a batch (N, 3), mm.
+
+        Returns
+        -------
+        position : ndarray
+            (3,) or (N, 3), mm.
+        theta : ndarray
+            Rotation vector (3,) or (N, 3), rad.
+
+        Raises
+        ------
+        ValueError
+            A wrong shape, or joint coordinates with no assembly.
+        """
         R, single = v.poses(rho, "rho")
         P, th = self._core.pose(R)
         return (P[0], th[0]) if single else (P, th)
 
     def inverse_kinematics(self, p: npt.ArrayLike, tolerance: float = 1e-10) -> np.ndarray:
-        """Commanded joint coordinates (mm) that put the real platform at p (compensation of the
-        position error; the orientation error of a 3-DOF machine cannot be compensated).
-        Raises ValueError when p is out of reach. tolerance: on max |P - p| (mm)."""
+        """The commanded joint coordinates that put the real platform at p (compensation of the position
+        error; the orientation error of a 3-DOF machine cannot be compensated).
+
+        Parameters
+        ----------
+        p : array_like
+            Poses (3,) or (N, 3), mm.
+        tolerance : float, optional
+            On max |P - p|, mm.
+
+        Returns
+        -------
+        ndarray
+            rho (3,) or (N, 3), mm.
+
+        Raises
+        ------
+        ValueError
+            p out of reach (``pkmsens.UnreachablePoseError``) or a solve that does not converge.
+
+        Examples
+        --------
+        >>> import numpy as np, pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> real = m.with_errors(np.full(60, 1e-3))
+        >>> bool(np.abs(real.forward_kinematics(real.inverse_kinematics(m.O)) - m.O).max() < 1e-9)
+        True
+        """
         P, single = v.poses(p)
         tol = v.positive(tolerance, "tolerance")
         return self._out(self._core.inverse_kinematics(P, tol, 30), single)
 
     def jacobian(self, rho: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-        """Exact (dX/de (6, 60): rows dP (mm) then dtheta (rad) per raw error; dP/drho (3, 3)) at
-        commanded rho, for the current errors (not only at zero error)."""
+        """Exact derivatives of the real pose at commanded rho, for the current errors (not only at zero
+        error).
+
+        Parameters
+        ----------
+        rho : array_like
+            Commanded joint coordinates (3,) or a batch (N, 3), mm.
+
+        Returns
+        -------
+        de : ndarray
+            dX/de (6, 60) (or (N, 6, 60)): rows dP (mm) then dtheta (rad) per raw error.
+        drho : ndarray
+            dP/drho (3, 3) (or (N, 3, 3)), mm/mm.
+        """
         R, single = v.poses(rho, "rho")
         J, Jr = self._core.jacobian(R)
         return (J[0], Jr[0]) if single else (J, Jr)
@@ -113,17 +219,50 @@ class RealMachine:
         instrument_frame: npt.ArrayLike | None = None,
         bed: npt.ArrayLike | None = None,
     ) -> Measurements:
-        """Simulated measurements of this real machine at commanded rho (N, 3).
+        """Simulated measurements of this real machine at commanded joint coordinates.
 
-        kind: "position", "pose", "height" or "distance" (then rho_b (N, 3) gives the second
-        points). noise: standard deviation (mm) of the Gaussian noise added to the lengths,
-        noise_angle (rad) to the angles; seed: of numpy's default generator (an int, a Generator
-        (one draw), a SeedSequence or None: see ``Machine.monte_carlo``). sigma, sigma_angle:
-        the standard deviations recorded with the measurements (default: the noise levels, or
-        1e-3 mm and 1e-5 rad when noise-free). instrument_frame (6,): translation (mm) and rotation
-        vector (rad) of the instrument frame (position, pose); bed (3,): height z0 (mm) and tilts
-        about x and y (rad) of the bed plane (height). A height measurement reports the height (mm) of
-        the real platform above the bed plane."""
+        Parameters
+        ----------
+        kind : {"position", "pose", "height", "distance"}
+            What is measured. A height is that of the real platform above the bed plane (mm); a
+            distance that between the platform positions at rho and rho_b.
+        rho : array_like
+            Commanded joint coordinates (N, 3), mm.
+        rho_b : array_like or None, optional
+            The second commanded points (N, 3) of kind="distance" (only then).
+        noise : float, optional
+            Standard deviation of the Gaussian noise added to the lengths, mm.
+        noise_angle : float, optional
+            Of the noise added to the angles, rad.
+        seed : int, numpy.random.Generator, numpy.random.SeedSequence or None, optional
+            The seed of numpy's default generator (mapped as in ``Machine.monte_carlo``).
+        sigma : float or None, optional
+            The standard deviation recorded with the measurements (mm; default noise, or 1e-3 mm when
+            noise-free).
+        sigma_angle : float or None, optional
+            Of the angles (rad; default noise_angle, or 1e-5 rad).
+        instrument_frame : array_like or None, optional
+            (6,): translation (mm) and rotation vector (rad) of the instrument frame (position, pose).
+        bed : array_like or None, optional
+            (3,): height z0 (mm) and tilts about x and y (rad) of the bed plane (height).
+
+        Returns
+        -------
+        Measurements
+
+        Raises
+        ------
+        ValueError
+            An unknown kind, rho_b missing or misplaced, negative noise, wrong shapes.
+
+        Examples
+        --------
+        >>> import numpy as np, pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> real = m.with_errors(np.zeros(60))
+        >>> real.measure("position", m.inverse_kinematics(m.calibration_grid(2)), noise=0.005, seed=1)
+        Measurements(8 position)
+        """
         v.choice(kind, "kind", KINDS)
         R, _ = v.poses(rho, "rho")
         noise = v.nonnegative(noise, "noise")

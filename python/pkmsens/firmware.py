@@ -89,7 +89,34 @@ def _check_delta(machine):
 
 
 class FirmwareModel:
-    """Raw errors (60) as a function of the free firmware parameters q (mm, rad for angles)."""
+    """The 60 raw errors of a linear Delta as a function of the free firmware parameters q (the
+    changes of ``PARAMETERS`` against the nominal machine: delta radius mm, tower angles rad, arm
+    lengths mm, endstops mm).
+
+    Parameters
+    ----------
+    machine : Machine
+        The nominal linear Delta.
+    free : sequence of int, optional
+        The indices into ``PARAMETERS`` of the free parameters (``SUBSETS`` has the firmwares' 6
+        and 9).
+    base : array_like or None, optional
+        The values (10,) of the parameters that are not free (default 0).
+
+    Raises
+    ------
+    ValueError
+        Another machine than the linear Delta.
+
+    Examples
+    --------
+    >>> import numpy as np, pkmsens
+    >>> from pkmsens.firmware import FirmwareModel
+    >>> model = FirmwareModel(pkmsens.LinearDelta())
+    >>> e = model.errors(np.r_[0.5, np.zeros(9)])  # delta_radius + 0.5 mm
+    >>> float(e[pkmsens.RAW_PARAMETERS.index("day1")])
+    0.5
+    """
 
     def __init__(self, machine: Machine, free: Sequence[int] = tuple(range(10)), base: npt.ArrayLike | None = None):
         _check_delta(machine)
@@ -102,11 +129,35 @@ class FirmwareModel:
         self.idrho = [_raw_index(f"drho{i + 1}") for i in range(3)]
 
     def full(self, q: npt.ArrayLike) -> np.ndarray:
+        """All 10 parameter values: base with the free ones set to q.
+
+        Parameters
+        ----------
+        q : array_like
+            The free parameters' values.
+
+        Returns
+        -------
+        ndarray
+            (10,).
+        """
         x = self.base.copy()
         x[self.free] = q
         return x
 
     def errors(self, q: npt.ArrayLike) -> np.ndarray:
+        """The raw errors a firmware configuration stands for.
+
+        Parameters
+        ----------
+        q : array_like
+            The free parameters' values (delta radius mm, angles rad, arm lengths mm, endstops mm).
+
+        Returns
+        -------
+        ndarray
+            (60,) raw errors, mm and rad.
+        """
         x = self.full(q)
         e = np.zeros(60)
         R = self.R0 + x[0]
@@ -119,6 +170,18 @@ class FirmwareModel:
         return e
 
     def jacobian(self, q: npt.ArrayLike) -> np.ndarray:
+        """The derivatives of ``errors(q)`` with respect to the free parameters.
+
+        Parameters
+        ----------
+        q : array_like
+            The free parameters' values.
+
+        Returns
+        -------
+        ndarray
+            (60, len(free)).
+        """
         x = self.full(q)
         D = np.zeros((60, 10))
         R = self.R0 + x[0]
@@ -174,9 +237,35 @@ class FirmwareConfig:
     def nominal(
         cls, machine: Machine, position_endstop: float = DEFAULT_POSITION_ENDSTOP, print_radius: float | None = None
     ) -> FirmwareConfig:
-        """The configuration a nominal LinearDelta stands for: delta_radius R_a - r_e, angles 210,
-        330, 90, arm_length L, and the given position_endstop (one value or three, mm; default the
-        stock Klipper Kossel Plus value 295.6); print_radius default: the workspace radius."""
+        """The configuration a nominal LinearDelta stands for: delta_radius R_a - r_e, angles 210, 330,
+        90, arm_length L.
+
+        Parameters
+        ----------
+        machine : Machine
+            The nominal linear Delta.
+        position_endstop : float or sequence of float, optional
+            One value or three, mm (default the stock Klipper Kossel Plus value 295.6).
+        print_radius : float or None, optional
+            mm; default the workspace radius.
+
+        Returns
+        -------
+        FirmwareConfig
+
+        Raises
+        ------
+        ValueError
+            Another machine than the linear Delta.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> from pkmsens.firmware import FirmwareConfig
+        >>> cfg = FirmwareConfig.nominal(pkmsens.LinearDelta())
+        >>> round(cfg.delta_radius, 2), cfg.angles
+        (134.4, (210.0, 330.0, 90.0))
+        """
         _check_delta(machine)
         pr = float(machine.workspace_info["radius"]) if print_radius is None else print_radius
         return cls(
@@ -196,8 +285,19 @@ class FirmwareConfig:
         )
 
     def carriage_heights(self, points: npt.ArrayLike) -> np.ndarray:
-        """Carriage heights (N, 3) of the towers for effector points (N, 3) in this configuration:
-        z + sqrt(arm^2 - (x - x_t)^2 - (y - y_t)^2) (Klipper's calc_stable_position before the steps)."""
+        """Carriage heights of the towers for effector points in this configuration:
+        z + sqrt(arm^2 - (x - x_t)^2 - (y - y_t)^2) (Klipper's calc_stable_position before the steps).
+
+        Parameters
+        ----------
+        points : array_like
+            Effector points (N, 3), mm.
+
+        Returns
+        -------
+        ndarray
+            (N, 3), mm.
+        """
         P, _ = v.poses(points, "points")
         th = np.deg2rad(self.angles)
         tx, ty = self.delta_radius * np.cos(th), self.delta_radius * np.sin(th)
@@ -208,9 +308,20 @@ class FirmwareConfig:
         return P[:, 2:3] + np.sqrt(q)
 
     def values(self, machine: Machine) -> np.ndarray:
-        """The 10 firmware parameter changes of this configuration against the nominal ``machine``
-        (delta radius mm, angles rad, arm lengths mm, and 0 for the endstops: the joint coordinate
-        is this configuration's carriage height)."""
+        """The 10 firmware parameter changes of this configuration against the nominal machine (delta
+        radius mm, angles rad, arm lengths mm, and 0 for the endstops: the joint coordinate is this
+        configuration's carriage height).
+
+        Parameters
+        ----------
+        machine : Machine
+            The nominal linear Delta.
+
+        Returns
+        -------
+        ndarray
+            (10,), in ``PARAMETERS`` order.
+        """
         _check_delta(machine)
         R0 = float(machine.dimensions["R_a"] - machine.dimensions["r_e"])
         L = float(machine.dimensions["L"])
@@ -221,12 +332,28 @@ class FirmwareConfig:
         return x
 
     def believed_machine(self, machine: Machine):
-        """The machine this configuration's firmware believes in (a RealMachine of ``machine``):
-        its inverse kinematics are this configuration's carriage heights."""
+        """The machine this configuration's firmware believes in: its inverse kinematics are this
+        configuration's carriage heights.
+
+        Parameters
+        ----------
+        machine : Machine
+            The nominal linear Delta.
+
+        Returns
+        -------
+        RealMachine
+        """
         return machine.with_errors(FirmwareModel(machine).errors(self.values(machine)))
 
     def klipper(self) -> dict:
-        """{section: {option: value}} in Klipper's names (the lines to paste into printer.cfg)."""
+        """The values in Klipper's names.
+
+        Returns
+        -------
+        dict
+            {section: {option: value}}: the lines to paste into printer.cfg (mm, degrees).
+        """
         out = {"printer": {"delta_radius": self.delta_radius}}
         for i, t in enumerate(TOWERS):
             out[t] = {
@@ -238,7 +365,17 @@ class FirmwareConfig:
 
     def klipper_config(self, digits: int = 4) -> str:
         """Klipper config lines: [printer] delta_radius, [stepper_a|b|c] angle, arm_length,
-        position_endstop (absolute values to paste)."""
+        position_endstop (absolute values to paste).
+
+        Parameters
+        ----------
+        digits : int, optional
+            Decimals of the values.
+
+        Returns
+        -------
+        str
+        """
         lines = []
         for section, opts in self.klipper().items():
             lines.append(f"[{section}]")
@@ -249,16 +386,22 @@ class FirmwareConfig:
     def marlin(self) -> str:
         """Marlin G-code (save with M500): ``M665 L R H X Y Z A B C`` and ``M666 X Y Z``.
 
-        Marlin (Marlin/src/module/delta.cpp recalc_delta_settings, Marlin/src/gcode/calibrate/
-        M665.cpp, M666.cpp, homeaxis in Marlin/src/module/motion.cpp): tower i at angle 210 + X,
-        330 + Y, 90 + Z (degrees, counter-clockwise: the trims are Klipper's angle minus the
-        nominal angle); rod length L + A, L + B, L + C; carriage height at home
-        delta_height + sqrt(rod^2 - R^2) after each tower homed and backed off by its M666
-        adjustment (which must be <= 0): the belief H + sqrt(rod_i^2 - R^2) must equal the real
-        carriage height, position_endstop_i + sqrt(rod_i^2 - R^2) + adj_i, so position_endstop_i =
-        H - adj_i: H = min(position_endstop), adj_i = H - position_endstop_i. Marlin backs off a
-        few extra steps common to all towers and, with a bed probe, takes its Z offset into H:
-        check Z with a paper test after loading."""
+        Notes
+        -----
+        Marlin (delta.cpp recalc_delta_settings, M665.cpp, M666.cpp, homeaxis in motion.cpp): tower i
+        at angle 210 + X, 330 + Y, 90 + Z (degrees, counter-clockwise: the trims are Klipper's angle
+        minus the nominal angle); rod length L + A, L + B, L + C; carriage height at home
+        delta_height + sqrt(rod^2 - R^2) after each tower homed and backed off by its M666 adjustment
+        (which must be <= 0): the belief H + sqrt(rod_i^2 - R^2) must equal the real carriage height,
+        position_endstop_i + sqrt(rod_i^2 - R^2) + adj_i, so position_endstop_i = H - adj_i:
+        H = min(position_endstop), adj_i = H - position_endstop_i. Marlin backs off a few extra steps
+        common to all towers and, with a bed probe, takes its Z offset into H: check Z with a paper
+        test after loading.
+
+        Returns
+        -------
+        str
+        """
         L = float(np.mean(self.arm_lengths))
         H = min(self.position_endstops)
         trim = [a - n for a, n in zip(self.angles, NOMINAL_ANGLES_DEG)]
@@ -273,12 +416,18 @@ class FirmwareConfig:
         """RepRapFirmware G-code (config.g or config-override.g): ``M665 L R H B X Y Z`` and
         ``M666 X Y Z A B``.
 
-        RepRapFirmware (src/Movement/Kinematics/LinearDeltaKinematics.cpp, Recalc and Configure):
-        tower A at angle 210 + X, B at 330 + Y, C at 90 + Z (degrees, counter-clockwise; RRF writes
-        A as -R(cos, sin)(30 + X), B as R(cos(30 - Y), -sin(30 - Y)), C as R(-sin Z, cos Z)); one
-        diagonal per tower (``L a:b:c``); carriage height at the endstop homedHeight +
-        sqrt(L_i^2 - R^2) + endstop adjustment (M666, added), so position_endstop_i = H + adj_i with
-        H their mean (RRF normalises the adjustments to mean 0); no bed tilt (A0 B0: percent)."""
+        Notes
+        -----
+        RepRapFirmware (LinearDeltaKinematics.cpp, Recalc and Configure): tower A at angle 210 + X, B
+        at 330 + Y, C at 90 + Z (degrees, counter-clockwise); one diagonal per tower (``L a:b:c``);
+        carriage height at the endstop homedHeight + sqrt(L_i^2 - R^2) + endstop adjustment (M666,
+        added), so position_endstop_i = H + adj_i with H their mean (RRF normalises the adjustments to
+        mean 0); no bed tilt (A0 B0: percent).
+
+        Returns
+        -------
+        str
+        """
         H = float(np.mean(self.position_endstops))
         adj = [pe - H for pe in self.position_endstops]
         trim = [a - n for a, n in zip(self.angles, NOMINAL_ANGLES_DEG)]
@@ -344,15 +493,30 @@ class FirmwareFit:
     residual_shape_rms: float | None = None
 
     def klipper_config(self) -> str:
-        """The parameters as Klipper config lines (absolute values to paste)."""
+        """The parameters as Klipper config lines (absolute values to paste).
+
+        Returns
+        -------
+        str
+        """
         return self.config.klipper_config()
 
     def marlin(self) -> str:
-        """Marlin M665/M666 lines (see FirmwareConfig.marlin)."""
+        """Marlin M665/M666 lines (see ``FirmwareConfig.marlin``).
+
+        Returns
+        -------
+        str
+        """
         return self.config.marlin()
 
     def reprap(self) -> str:
-        """RepRapFirmware M665/M666 lines (see FirmwareConfig.reprap)."""
+        """RepRapFirmware M665/M666 lines (see ``FirmwareConfig.reprap``).
+
+        Returns
+        -------
+        str
+        """
         return self.config.reprap()
 
 
@@ -368,8 +532,31 @@ def _klipper(machine, x, current=None) -> dict:
 def bed_points(
     machine: Machine, heights: Sequence[float] = (0.0, 60.0), n: int = 9, radius: float | None = None
 ) -> np.ndarray:
-    """A square grid of n x n clipped to the bed disc (radius mm, default the workspace radius) at
-    each height (mm)."""
+    """Commanded points over the bed: a square grid of n x n clipped to the bed disc, at each height.
+
+    Parameters
+    ----------
+    machine : Machine
+        The machine (its workspace radius is the default radius).
+    heights : sequence of float, optional
+        mm.
+    n : int, optional
+        Grid points per side.
+    radius : float or None, optional
+        The disc's radius, mm.
+
+    Returns
+    -------
+    ndarray
+        (M, 3) points, mm.
+
+    Examples
+    --------
+    >>> import pkmsens
+    >>> from pkmsens import firmware
+    >>> firmware.bed_points(pkmsens.LinearDelta(), heights=(0.0,), n=3).shape
+    (5, 3)
+    """
     r = float(machine.workspace_info["radius"]) if radius is None else v.positive(radius, "radius")
     g = np.linspace(-r, r, n)
     X, Y = np.meshgrid(g, g, indexing="ij")
@@ -380,16 +567,43 @@ def bed_points(
 def position_error_map(
     reference: Machine | RealMachine, model: Machine | RealMachine, points: npt.ArrayLike
 ) -> np.ndarray:
-    """3-D position errors (N, 3) of the real machine ``reference`` when commanded by a controller
-    that believes in ``model`` (a RealMachine, or a nominal Machine): reference.FK(model.IK(p)) - p."""
+    """3-D position errors of the real machine ``reference`` when commanded by a controller that
+    believes in ``model``: reference.FK(model.IK(p)) - p.
+
+    Parameters
+    ----------
+    reference : Machine or RealMachine
+        The machine that moves.
+    model : Machine or RealMachine
+        The machine the controller believes in.
+    points : array_like
+        The requested points (N, 3), mm.
+
+    Returns
+    -------
+    ndarray
+        (N, 3) errors, mm.
+    """
     return reference.forward_kinematics(model.inverse_kinematics(points)) - points
 
 
 def shape_error(points: npt.ArrayLike, errors: npt.ArrayLike) -> dict:
-    """What a print sees of a 3-D error map: ``shape_rms``, the RMS of |error| (mm) after removing
-    the best translation and rotation about z (least squares; a print is free to sit anywhere on
-    the bed at any angle), ``absolute_rms`` (without removing them), and the removed ``translation``
-    (3,) mm and ``rotation_z`` (rad)."""
+    """What a print sees of a 3-D error map: the error after removing the best translation and
+    rotation about z (least squares; a print is free to sit anywhere on the bed at any angle).
+
+    Parameters
+    ----------
+    points : array_like
+        (N, 3) points, mm.
+    errors : array_like
+        (N, 3) errors at them, mm.
+
+    Returns
+    -------
+    dict
+        ``shape_rms`` (mm), ``absolute_rms`` (mm, without removing them), the removed
+        ``translation`` (3,) mm and ``rotation_z`` (rad).
+    """
     P = np.asarray(points, dtype=float).reshape(-1, 3)
     E = np.asarray(errors, dtype=float).reshape(-1, 3)
     if P.shape != E.shape or not len(P):
@@ -445,8 +659,20 @@ def _finish(
 
 
 def predictions(calibrated: RealMachine, measurements: Measurements):
-    """The measurements ``calibrated`` (a RealMachine) predicts at the same commanded points, with
-    the same sigmas (noise-free values of the same kinds)."""
+    """The measurements ``calibrated`` predicts at the same commanded points, with the same sigmas
+    (noise-free values of the same kinds).
+
+    Parameters
+    ----------
+    calibrated : RealMachine
+        The machine that predicts.
+    measurements : Measurements
+        Where and what was measured.
+
+    Returns
+    -------
+    Measurements
+    """
     from ._calibration import _check_measurements
 
     data = _check_measurements(measurements)
@@ -472,8 +698,21 @@ def predictions(calibrated: RealMachine, measurements: Measurements):
 
 
 def data_rms(model: Machine | RealMachine, measurements: Measurements) -> float:
-    """RMS of the weighted residuals (model - measured) / sigma of a machine (a RealMachine, or a
-    nominal Machine) on the measurements: how well it explains the data."""
+    """How well a machine explains measurements: the RMS of the weighted residuals
+    (model - measured) / sigma.
+
+    Parameters
+    ----------
+    model : Machine or RealMachine
+        The machine (a nominal Machine: zero errors).
+    measurements : Measurements
+        The data.
+
+    Returns
+    -------
+    float
+        In units of sigma.
+    """
     from ._calibration import _check_measurements
     from ._real_machine import RealMachine
 
@@ -498,19 +737,53 @@ def project(
     radius: float | None = None,
     shape_heights: Sequence[float] = (0.0, 30.0, 60.0),
 ) -> FirmwareFit:
-    """The firmware values of a calibrated machine (a RealMachine, e.g. ``fit.machine``).
+    """The firmware values of a calibrated machine.
 
     method "workspace" (the default without measurements): the 10 firmware parameters whose
     machine best reproduces the positions of ``calibrated`` over the workspace (least squares over
-    a grid of commanded points); this depends on what the data cannot see. With ``measurements``
-    (the data it was calibrated from; default method "predictions"): "predictions" fits the
-    firmware parameters (9 with distances, else 6) to the calibrated machine's predictions of the
-    measurements, so two calibrated machines with the same predictions give the same values;
-    "min-norm" removes from the calibrated errors their component in the null space of the data's
-    identification Jacobian (scaled parameters, at zero error) and projects the rest over the
-    workspace. residual_rms / residual_max / residual_map: the 3-D error over the bed at ``heights``
-    (mm) of ``calibrated`` commanded by the firmware values (what the firmware cannot represent).
-    current: the FirmwareConfig the measurements were taken with (absolute values)."""
+    a grid of commanded points); this depends on what the data cannot see. With measurements (the
+    data it was calibrated from): "predictions" fits the firmware parameters (9 with distances,
+    else 6) to the calibrated machine's predictions of the measurements, so two calibrated machines
+    with the same predictions give the same values; "min-norm" removes from the calibrated errors
+    their component in the null space of the data's identification Jacobian (scaled parameters, at
+    zero error) and projects the rest over the workspace; "shape" minimises the shape error over
+    the bed (``shape_error``).
+
+    Parameters
+    ----------
+    calibrated : RealMachine
+        The calibrated machine (``fit.machine``).
+    heights : sequence of float, optional
+        Heights (mm) of the residual error map over the bed.
+    n : int, optional
+        Grid points per side of that map.
+    grid : int, optional
+        Grid points per axis of the workspace fit.
+    measurements : Measurements or None, optional
+        The data the machine was calibrated from.
+    method : str or None, optional
+        One of ``METHODS``; default "workspace" without measurements, else ``DEFAULT_METHOD``.
+    current : FirmwareConfig or None, optional
+        The configuration the measurements were taken with (absolute values; default
+        ``FirmwareConfig.nominal(machine)``).
+    radius : float or None, optional
+        The bed radius of the maps, mm.
+    shape_heights : sequence of float, optional
+        Heights (mm) of the method "shape".
+
+    Returns
+    -------
+    FirmwareFit
+        values, klipper, config (absolute values), residual_rms / residual_max / residual_map
+        (the 3-D error over the bed of ``calibrated`` commanded by the firmware values: what the
+        firmware cannot represent).
+
+    Raises
+    ------
+    ValueError
+        Another machine than the linear Delta, an unknown method, or a method that needs
+        measurements without them.
+    """
     from ._calibration import _check_measurements, _scale, solve
     from ._real_machine import RealMachine
 
@@ -591,7 +864,17 @@ def klipper_weights(measurements: Measurements):
     """The measurements with Klipper's DELTA_ANALYZE weighting instead of their sigmas: Klipper
     minimises z_weight * sum(height errors^2) + sum(distance errors^2) with z_weight =
     len(distances) / (0.5 * len(heights)) (1 without distances): heights get sigma
-    1 / sqrt(z_weight) mm, distances 1 mm."""
+    1 / sqrt(z_weight) mm, distances 1 mm.
+
+    Parameters
+    ----------
+    measurements : Measurements
+        Heights and distances.
+
+    Returns
+    -------
+    Measurements
+    """
     from ._calibration import _check_measurements
     from .measurements import KINDS, Measurements
 
@@ -616,13 +899,40 @@ def fit(
     current: FirmwareConfig | None = None,
     weights: str | None = None,
 ) -> FirmwareFit:
-    """Firmware-style calibration: fit the n = 6 (delta radius, angles of towers a and b,
-    three endstops) or n = 9 (plus three arm lengths) firmware parameters to the measurements,
-    as the firmwares do (Gauss-Newton on the exact model restricted to those parameters), starting
-    from the current configuration (so the result is never worse than it on the weighted data).
-    reference: the true machine (simulations) for the residual error map over the bed; current:
-    the FirmwareConfig the measurements were taken with (default FirmwareConfig.nominal(machine));
-    weights: None (1 / sigma) or "klipper" (Klipper's DELTA_ANALYZE weighting, klipper_weights)."""
+    """Firmware-style calibration: fit 6 (delta radius, angles of towers a and b, three endstops) or
+    9 (plus three arm lengths) firmware parameters to the measurements as the firmwares do
+    (Gauss-Newton on the exact model restricted to those parameters), starting from the current
+    configuration (so the result is never worse than it on the weighted data).
+
+    Parameters
+    ----------
+    machine : Machine
+        The nominal linear Delta.
+    measurements : Measurements
+        Heights (and distances).
+    n : {6, 9, 10}, optional
+        The number of parameters (``SUBSETS``).
+    reference : Machine, RealMachine or None, optional
+        The true machine (simulations), for the residual error map over the bed.
+    heights : sequence of float, optional
+        Heights (mm) of that map.
+    grid : int, optional
+        Its grid points per side.
+    current : FirmwareConfig or None, optional
+        The configuration the measurements were taken with (absolute values; default
+        ``FirmwareConfig.nominal(machine)``).
+    weights : {None, "klipper"}, optional
+        None: 1 / sigma; "klipper": Klipper's DELTA_ANALYZE weighting (``klipper_weights``).
+
+    Returns
+    -------
+    FirmwareFit
+
+    Raises
+    ------
+    ValueError
+        Another machine, an unknown n or weights.
+    """
     from ._calibration import _check_measurements, solve
 
     _check_delta(machine)
@@ -661,11 +971,32 @@ def fit(
 def recommend(
     calibration: CalibrationFit, method: str | None = None, current: FirmwareConfig | None = None, **options: Any
 ) -> FirmwareFit:
-    """The firmware values to paste for a CalibrationFit: ``project(fit.machine, measurements=
-    fit.measurements, method=...)`` (default DEFAULT_METHOD), never worse than the current
-    configuration on the measured data: if they would be (weighted RMS of the residuals), the
-    firmware fit of the data (which starts from the current configuration and only descends) is
-    returned instead, with a warning."""
+    """The firmware values to paste for a CalibrationFit: ``project(fit.machine,
+    measurements=fit.measurements, method=...)``, never worse than the current configuration on
+    the measured data: if they would be (weighted RMS of the residuals), the firmware fit of the
+    data (which starts from the current configuration and only descends) is returned instead,
+    with a warning.
+
+    Parameters
+    ----------
+    calibration : CalibrationFit
+        The result of ``m.identify``.
+    method : str or None, optional
+        One of ``METHODS`` (default ``DEFAULT_METHOD``).
+    current : FirmwareConfig or None, optional
+        The configuration the measurements were taken with.
+    **options : Any
+        Further arguments of ``project``.
+
+    Returns
+    -------
+    FirmwareFit
+
+    Warns
+    -----
+    CalibrationWarning
+        The values of the method would explain the data worse than the current configuration.
+    """
 
     method = DEFAULT_METHOD if method is None else method
     data = calibration.measurements
@@ -699,11 +1030,31 @@ def bed_error_maps(
     configuration), with the firmware values, and with full compensation by the calibrated model
     (the Klipper module), on an n x n grid clipped to the disc of ``radius`` at height z.
 
-    reference: the true machine (a RealMachine; simulations) the errors are taken against; by
-    default the calibrated machine itself (then the compensated map is zero by construction and the
-    others are the model's prediction). firmware_fit: default calibration.firmware(current=...).
-    Returns {"points": (N, 3), "x", "y" (n,), "mask" (n, n), "before", "firmware", "module":
-    (N, 3) errors, "shape": {name: shape_error dict}}."""
+    Parameters
+    ----------
+    calibration : CalibrationFit
+        The calibration.
+    reference : Machine, RealMachine or None, optional
+        The true machine the errors are taken against (simulations); default the calibrated
+        machine itself (then the compensated map is zero by construction and the others are the
+        model's prediction).
+    firmware_fit : FirmwareFit or None, optional
+        Default ``calibration.firmware(current=current)``.
+    current : FirmwareConfig or None, optional
+        The configuration the measurements were taken with.
+    z : float, optional
+        Height of the maps, mm.
+    radius : float, optional
+        Radius of the disc, mm.
+    n : int, optional
+        Grid points per side.
+
+    Returns
+    -------
+    dict
+        {"points": (N, 3), "x", "y" (n,), "mask" (n, n), "before", "firmware", "module": (N, 3)
+        errors (mm), "shape": {name: shape_error dict}}.
+    """
     from ._real_machine import RealMachine
 
     cal = calibration.machine
@@ -732,9 +1083,30 @@ def bed_error_maps(
 
 
 def plot_bed_error_maps(maps: dict, path: str | os.PathLike[str] | None = None, component: str = "z"):
-    """Three panels (before, firmware values, full compensation) of a bed_error_maps result:
-    the z error (component "z") or the 3-D error norm ("norm"), in mm, on one colour scale.
-    Writes a PNG to path when given; returns the matplotlib figure."""
+    """Three panels (before, firmware values, full compensation) of a ``bed_error_maps`` result: the
+    z error or the 3-D error norm, in mm, on one colour scale. Needs matplotlib
+    (``pip install "pkmsens[report]"``).
+
+    Parameters
+    ----------
+    maps : dict
+        A ``bed_error_maps`` result.
+    path : str, os.PathLike or None, optional
+        Write a PNG there.
+    component : {"z", "norm"}, optional
+        What is drawn.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    ImportError
+        matplotlib is not installed.
+    ValueError
+        An unknown component.
+    """
     matplotlib = _require("matplotlib", "report", "plot_bed_error_maps")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -341,9 +341,24 @@ def _split_autosave(text: str, filename: str):
 
 
 def parse_config(path: str | os.PathLike[str]) -> Config:
-    """Read a Klipper config file with its includes and SAVE_CONFIG block (``load`` uses it;
-    public for tools that need other sections). SAVE_CONFIG options that the regular config (or
-    an include) also sets are ignored, as Klipper does at start-up, with a warning."""
+    """Read a Klipper config file with its includes and SAVE_CONFIG block (``load`` uses it; public
+    for tools that need other sections). SAVE_CONFIG options that the regular config (or an
+    include) also sets are ignored, as Klipper does at start-up, with a warning.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The printer.cfg.
+
+    Returns
+    -------
+    Config
+
+    Raises
+    ------
+    ValueError
+        A malformed file (naming the file and line), include loops, or limits exceeded.
+    """
     if not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"path must be a file name, got {type(path).__name__}")
     filename = os.fspath(path)
@@ -418,25 +433,88 @@ class KlipperDelta:
 
     # Klipper's formulas, written from klippy/kinematics/delta.py's documented behaviour.
     def towers(self) -> np.ndarray:
-        """(3, 2) tower positions (mm): delta_radius (cos angle, sin angle)."""
+        """The tower positions: delta_radius (cos angle, sin angle).
+
+        Returns
+        -------
+        ndarray
+            (3, 2), mm.
+
+        Examples
+        --------
+        >>> from pkmsens import klipper
+        >>> values = {"delta_radius": 134.4, "angles": (210.0, 330.0, 90.0)}
+        >>> values.update(arm_lengths=(269.0,) * 3, position_endstops=(295.6,) * 3)
+        >>> d = klipper.KlipperDelta.from_dict(values)
+        >>> d.towers().round(3).tolist()
+        [[-116.394, -67.2], [116.394, -67.2], [0.0, 134.4]]
+        """
         a = np.deg2rad(self.angles)
         return self.delta_radius * np.column_stack([np.cos(a), np.sin(a)])
 
     def endstop_heights(self) -> np.ndarray:
-        """Carriage heights (3,) at the endstops: position_endstop + sqrt(arm^2 - delta_radius^2)."""
+        """The carriage heights at the endstops: position_endstop + sqrt(arm^2 - delta_radius^2).
+
+        Returns
+        -------
+        ndarray
+            (3,), mm.
+        """
         arm = np.asarray(self.arm_lengths)
         return np.asarray(self.position_endstops) + np.sqrt(arm**2 - self.delta_radius**2)
 
     def carriage_heights(self, steps: npt.ArrayLike) -> np.ndarray:
-        """Carriage heights rho (mm) at stable positions ``steps`` ((3,) or (N, 3); steps down from the endstops)."""
+        """Carriage heights rho (pkmsens' joint coordinates) at stable positions.
+
+        Parameters
+        ----------
+        steps : array_like
+            Stable positions (3,) or (N, 3): steps down from the endstops.
+
+        Returns
+        -------
+        ndarray
+            rho, mm, of the same shape.
+        """
         return self.endstop_heights() - np.asarray(steps, dtype=float) * np.asarray(self.step_distances)
 
     def stable_positions(self, rho: npt.ArrayLike) -> np.ndarray:
-        """Stable positions (steps down from the endstops) of carriage heights rho (mm)."""
+        """Stable positions of carriage heights (the inverse of ``carriage_heights``).
+
+        Parameters
+        ----------
+        rho : array_like
+            Carriage heights (3,) or (N, 3), mm.
+
+        Returns
+        -------
+        ndarray
+            Steps down from the endstops, of the same shape.
+        """
         return (self.endstop_heights() - np.asarray(rho, dtype=float)) / np.asarray(self.step_distances)
 
     def inverse(self, p: npt.ArrayLike) -> np.ndarray:
-        """Carriage heights (mm) for nozzle positions p ((3,) or (N, 3)): z + sqrt(arm^2 - dxy^2)."""
+        """Klipper's inverse kinematics: the carriage heights z + sqrt(arm^2 - dxy^2) for nozzle positions.
+
+        Parameters
+        ----------
+        p : array_like
+            Nozzle positions (3,) or (N, 3), mm.
+
+        Returns
+        -------
+        ndarray
+            Carriage heights, mm, of the same shape.
+
+        Examples
+        --------
+        >>> from pkmsens import klipper
+        >>> values = {"delta_radius": 134.4, "angles": (210.0, 330.0, 90.0)}
+        >>> values.update(arm_lengths=(269.0,) * 3, position_endstops=(295.6,) * 3)
+        >>> d = klipper.KlipperDelta.from_dict(values)
+        >>> d.forward(d.inverse([0.0, 0.0, 0.0])).round(6).tolist()
+        [0.0, 0.0, 0.0]
+        """
         P = np.asarray(p, dtype=float)
         t = self.towers()
         d2 = (P[..., None, 0] - t[:, 0]) ** 2 + (P[..., None, 1] - t[:, 1]) ** 2
@@ -446,8 +524,19 @@ class KlipperDelta:
         return P[..., None, 2] + np.sqrt(arm2 - d2)
 
     def forward(self, rho: npt.ArrayLike) -> np.ndarray:
-        """Nozzle positions (mm) at carriage heights rho ((3,) or (N, 3)): the trilateration of
-        the three spheres of radius arm_length about (tower, carriage height), the lower root."""
+        """Klipper's forward kinematics: the trilateration of the three spheres of radius arm_length
+        about (tower, carriage height), the lower root.
+
+        Parameters
+        ----------
+        rho : array_like
+            Carriage heights (3,) or (N, 3), mm.
+
+        Returns
+        -------
+        ndarray
+            Nozzle positions, mm, of the same shape.
+        """
         R = np.atleast_2d(np.asarray(rho, dtype=float))
         t = self.towers()
         c = np.concatenate([np.broadcast_to(t, (len(R), 3, 2)), R[:, :, None]], axis=2)
@@ -455,7 +544,12 @@ class KlipperDelta:
         return out[0] if np.ndim(rho) == 1 else out
 
     def config(self) -> str:
-        """The values as Klipper config lines (sections [printer], [stepper_a|b|c])."""
+        """The values as Klipper config lines (sections [printer], [stepper_a|b|c]).
+
+        Returns
+        -------
+        str
+        """
         lines = ["[printer]", f"delta_radius: {self.delta_radius:.6f}", ""]
         for i, t in enumerate(TOWERS):
             lines += [
@@ -468,23 +562,64 @@ class KlipperDelta:
         return "\n".join(lines)
 
     def top(self) -> float:
-        """Klipper's cone_start_z: the height up to which the whole print radius is reachable."""
+        """Klipper's cone_start_z: the height up to which the whole print radius is reachable.
+
+        Returns
+        -------
+        float
+            mm.
+        """
         return float(min(h - a for h, a in zip(self.endstop_heights(), self.arm_lengths)))
 
     def errors(self, machine: Machine) -> np.ndarray:
-        """The 60 raw errors of ``machine`` (a LinearDelta) that make it move as this firmware
-        computes, rho being these carriage heights: tower i's joint line moved to delta_radius
-        (cos, sin)(angle_i), its rods arm_length_i long (errors day, daz, dL1 = dL2)."""
+        """The 60 raw errors that make ``machine`` move as this firmware computes, rho being these
+        carriage heights: tower i's joint line moved to delta_radius (cos, sin)(angle_i), its rods
+        arm_length_i long (errors day, daz, dL1 = dL2).
+
+        Parameters
+        ----------
+        machine : Machine
+            The nominal LinearDelta.
+
+        Returns
+        -------
+        ndarray
+            (60,) raw errors, mm and rad.
+
+        Raises
+        ------
+        ValueError
+            Another machine than the linear Delta.
+        """
         return _firmware_errors(machine, self)
 
     @classmethod
     def from_dict(
         cls, values: dict, step_distances: Sequence[float] = (0.0125, 0.0125, 0.0125), print_radius: float | None = None
     ) -> KlipperDelta:
-        """From a plain dict of Klipper values: flat {"delta_radius", "angles", "arm_lengths",
-        "position_endstops"} (mm, degrees), or by section as in printer.cfg {"printer":
-        {"delta_radius"}, "stepper_a": {"angle", "arm_length", "position_endstop"}, ...} (angle
-        defaults 210, 330, 90; position_endstop is the absolute value, not a change)."""
+        """A KlipperDelta from a plain dict of Klipper values.
+
+        Parameters
+        ----------
+        values : dict
+            Flat {"delta_radius", "angles", "arm_lengths", "position_endstops"} (mm, degrees), or by
+            section as in printer.cfg {"printer": {"delta_radius"}, "stepper_a": {"angle",
+            "arm_length", "position_endstop"}, ...} (angles default 210, 330, 90; position_endstop is
+            the absolute value, not a change).
+        step_distances : sequence of float, optional
+            mm per step of each tower.
+        print_radius : float or None, optional
+            mm; default delta_radius.
+
+        Returns
+        -------
+        KlipperDelta
+
+        Raises
+        ------
+        ValueError
+            Missing, unknown or invalid values (the message names them).
+        """
         if not isinstance(values, dict):
             raise TypeError(f"values must be a dict, got {type(values).__name__}")
         if "printer" in values:
@@ -595,13 +730,33 @@ class KlipperPrinter:
     notes: list = field(default_factory=list)
 
     def carriage_heights(self, steps: npt.ArrayLike) -> np.ndarray:
-        """pkmsens' rho (mm) of stable positions (steps down from the endstops, (3,) or (N, 3))."""
+        """pkmsens' rho of stable positions, in this config.
+
+        Parameters
+        ----------
+        steps : array_like
+            Steps down from the endstops, (3,) or (N, 3).
+
+        Returns
+        -------
+        ndarray
+            rho, mm.
+        """
         return self.firmware.carriage_heights(steps)
 
     def firmware_machine_for(self, values: KlipperDelta):
-        """The RealMachine that moves as Klipper would with the new ``values`` (a KlipperDelta),
-        in this config's rho (the same step counts): a change of the endstop heights shifts the
-        carriage heights by the change."""
+        """The RealMachine that moves as Klipper would with new values, in this config's rho (the same
+        step counts): a change of the endstop heights shifts the carriage heights by the change.
+
+        Parameters
+        ----------
+        values : KlipperDelta
+            The new values.
+
+        Returns
+        -------
+        RealMachine
+        """
         if not isinstance(values, KlipperDelta):
             raise TypeError(f"values must be a KlipperDelta, got {type(values).__name__}")
         e = _firmware_errors(self.machine, values, endstop_heights=self.firmware.endstop_heights())
@@ -726,17 +881,37 @@ def load(
     mesh: str | None = "default",
 ) -> KlipperPrinter:
     """Read a Klipper delta printer's config (``printer.cfg`` with its includes and the SAVE_CONFIG
-    block) into pkmsens: the machine, the firmware's machine and the saved calibration data as
-    Measurements (docs/delta-printer.md).
+    block): the machine, the firmware's machine and the saved calibration data as Measurements
+    (docs/delta-printer.md).
 
-    effector_radius, rod_spacing: the effector joint radius r_e and the rod spacing d (mm), which
-    Klipper does not store (a UserWarning names the default used when not given). sigma_height,
-    sigma_distance: standard deviations (mm) recorded with the heights (probe and manual) and the
-    distances. mesh: the name of the saved bed mesh profile whose points become height
-    measurements (None: no mesh); a profile that is missing is skipped, a mesh made relative
-    (zero_reference_position, relative_reference_index) is kept out of the measurements (a note
-    and a warning say so). Every malformed or unsupported item raises ValueError naming the
-    file, line, section and option."""
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The printer.cfg.
+    effector_radius : float or None, optional
+        The effector joint radius r_e, mm, which Klipper does not store (a UserWarning names the
+        default used when not given).
+    rod_spacing : float or None, optional
+        The rod spacing d, mm (likewise).
+    sigma_height : float, optional
+        Standard deviation (mm) recorded with the heights (probe and manual).
+    sigma_distance : float, optional
+        With the distances, mm.
+    mesh : str or None, optional
+        The saved bed mesh profile whose points become height measurements (None: no mesh); a
+        missing profile is skipped; a relative mesh (zero_reference_position,
+        relative_reference_index) is kept out of the measurements (a note and a warning say so).
+
+    Returns
+    -------
+    KlipperPrinter
+
+    Raises
+    ------
+    ValueError
+        A malformed or unsupported item (naming the file, line, section and option), or a file
+        the input policy refuses.
+    """
     from ._machine import LinearDelta
 
     if not isinstance(path, (str, os.PathLike)):
@@ -1094,29 +1269,59 @@ def write_module(
     seed: SeedLike = 0,
     force: bool = False,
 ) -> KlipperModule:
-    """Write the Klipper extras module ``pkmsens_correction.py`` (standard library only), its
-    data ``pkmsens_correction.json`` and its config section ``pkmsens_correction.cfg`` into
-    out_dir (created if missing; each file written atomically; symlinked targets refused).
-
-    calibrated: the calibrated machine (a RealMachine, e.g. ``fit.machine``), in the rho of the
-    printer's stable positions. firmware: what the printer will run: a KlipperPrinter (its
-    current config); new values with printer= (the KlipperPrinter whose stable positions define
-    rho): a KlipperDelta, a pkmsens.firmware.FirmwareConfig or a dict of Klipper values
-    (``KlipperDelta.from_dict``); a RealMachine (the machine the firmware computes, over the
-    same nominal machine); or a FirmwareFit (its ``machine``; its ``config`` values, when given,
-    are checked by the module against the printer's at start-up).
+    """Write the Klipper extras module ``pkmsens_correction.py`` (standard library only), its data
+    ``pkmsens_correction.json`` and its config section ``pkmsens_correction.cfg`` into out_dir
+    (created if missing; each file written atomically; symlinked targets refused).
 
     The module moves the real nozzle to each requested point p: it sends the firmware the point
     firmware.forward_kinematics(calibrated.inverse_kinematics(p)), a tricubic Catmull-Rom
-    interpolation of a grid of corrections (spacing ``grid`` mm, refined until the interpolation
-    error at check_points random points is within tolerance/2, tolerance in mm) over the cylinder
-    of ``radius`` (default: print_radius) and ``z_range`` (default: minimum_z_position to
-    Klipper's cone start, the height up to which the whole radius is reachable), and splits moves
-    into segments short enough that lines stay straight within tolerance. bed: (z0 mm, tilt_x,
-    tilt_y rad) of the bed plane z = z0 + tan(tilt_x) y - tan(tilt_y) x in the calibrated
-    machine's frame, or the fit's nuisance dict (``fit.nuisance`` of ``identify(...,
-    nuisance="bed")``), so that the requested z is the height above the bed. Returns a
-    KlipperModule."""
+    interpolation of a grid of corrections refined until the interpolation error at check_points
+    random points is within tolerance / 2, and splits moves into segments short enough that lines
+    stay straight within tolerance.
+
+    Parameters
+    ----------
+    calibrated : RealMachine
+        The calibrated machine (``fit.machine``), in the rho of the printer's stable positions.
+    firmware : KlipperPrinter, KlipperDelta, FirmwareConfig, mapping, RealMachine or FirmwareFit
+        What the printer will run: a KlipperPrinter (its current config); or new values with
+        printer= (a KlipperDelta, a FirmwareConfig or a dict of Klipper values); a RealMachine (the
+        machine the firmware computes, over the same nominal machine); or a FirmwareFit (its
+        ``machine``; its ``config`` values are checked by the module against the printer's at
+        start-up).
+    out_dir : str or os.PathLike
+        The folder.
+    grid : float, optional
+        The starting grid spacing, mm.
+    radius : float or None, optional
+        The corrected cylinder's radius, mm (default print_radius).
+    z_range : tuple or None, optional
+        (low, high) mm; default minimum_z_position to Klipper's cone start.
+    bed : array_like, dict or None, optional
+        (z0 mm, tilt_x, tilt_y rad) of the bed plane z = z0 + tan(tilt_x) y - tan(tilt_y) x in the
+        calibrated machine's frame, or ``fit.nuisance`` of ``identify(..., nuisance="bed")``: the
+        requested z is then the height above the bed.
+    printer : KlipperPrinter or None, optional
+        The printer whose stable positions define rho (with new values).
+    tolerance : float, optional
+        mm.
+    check_points : int, optional
+        Random points checking the interpolation.
+    seed : int, numpy.random.Generator, numpy.random.SeedSequence or None, optional
+        Of those points.
+    force : bool, optional
+        Move existing files aside instead of refusing.
+
+    Returns
+    -------
+    KlipperModule
+
+    Raises
+    ------
+    ValueError
+        Bad arguments, a folder the output policy refuses, existing files without force, or a
+        correction that cannot meet the tolerance.
+    """
     from ._real_machine import RealMachine
 
     if not isinstance(calibrated, RealMachine):

@@ -82,10 +82,42 @@ def _column(value, name: str, n: int) -> np.ndarray:
 class Measurements:
     """Measurements of a real machine for its calibration (mm, rad); see the module docstring.
 
-    Build them with ``Measurements.positions(rho, p, sigma)``, ``.poses(rho, p, theta, sigma,
-    sigma_angle)``, ``.heights(rho, z, sigma)``, ``.distances(rho_a, rho_b, d, sigma)``, combine
-    with ``+``, save with ``save_csv(path)`` and read with ``Measurements.load_csv(path)``. A real
-    machine simulates them: ``m.with_errors(e).measure(kind, rho, ...)``."""
+    Build them with ``Measurements.positions(rho, p, sigma)``, ``.poses(...)``, ``.heights(...)``,
+    ``.distances(...)``, combine them with ``+``, index them (``meas[:5]``), save them with
+    ``save_csv(path)`` and read them with ``Measurements.load_csv(path)``. A real machine simulates
+    them: ``m.with_errors(e).measure(kind, rho, ...)``. The constructor takes the arrays of every
+    kind at once (as ``load_csv`` does).
+
+    Parameters
+    ----------
+    kind : array_like
+        (N,) integer kind codes: indices into ``KINDS`` (position, pose, height, distance).
+    rho : array_like
+        (N, 3) commanded joint coordinates, mm.
+    rho_b : array_like
+        (N, 3) the second commanded points of distances (NaN for the other kinds), mm.
+    value : array_like
+        (N, 6) the measured values: a position (mm) in the first 3 columns, a pose's rotation vector
+        (rad) in the last 3, a height or a distance (mm) in the first; NaN elsewhere.
+    sigma : array_like
+        (N,) standard deviations of the lengths, mm.
+    sigma_angle : array_like
+        (N,) of the angles, rad (NaN but for poses).
+
+    Raises
+    ------
+    TypeError
+        kind is not an integer array.
+    ValueError
+        An unknown kind code, or arrays of different lengths.
+
+    Examples
+    --------
+    >>> import pkmsens
+    >>> meas = pkmsens.Measurements.heights([[1.0, 2.0, 3.0], [2.0, 2.0, 2.0]], [0.01, -0.02], 0.005)
+    >>> meas, len(meas), meas.rows
+    (Measurements(2 height), 2, 2)
+    """
 
     def __init__(
         self,
@@ -135,7 +167,26 @@ class Measurements:
 
     @classmethod
     def positions(cls, rho: npt.ArrayLike, p: npt.ArrayLike, sigma: npt.ArrayLike) -> Measurements:
-        """Positions p (N, 3) in mm measured at commanded rho (N, 3); sigma (mm) scalar or (N,)."""
+        """Measured platform positions.
+
+        Parameters
+        ----------
+        rho : array_like
+            Commanded joint coordinates (N, 3), mm.
+        p : array_like
+            The measured positions (N, 3), mm.
+        sigma : float or array_like
+            Standard deviation (mm), a scalar or (N,).
+
+        Returns
+        -------
+        Measurements
+
+        Raises
+        ------
+        ValueError
+            Wrong shapes, non-finite values or sigma <= 0.
+        """
         R = _rows(rho, "rho")
         P = _rows(p, "p", n=len(R))
         value = np.full((len(R), 6), np.nan)
@@ -151,8 +202,30 @@ class Measurements:
         sigma: npt.ArrayLike,
         sigma_angle: npt.ArrayLike,
     ) -> Measurements:
-        """Poses: positions p (N, 3) in mm and rotation vectors theta (N, 3) in rad at commanded
-        rho (N, 3); sigma (mm) and sigma_angle (rad) scalars or (N,)."""
+        """Measured platform poses: positions and rotation vectors.
+
+        Parameters
+        ----------
+        rho : array_like
+            Commanded joint coordinates (N, 3), mm.
+        p : array_like
+            The measured positions (N, 3), mm.
+        theta : array_like
+            The measured rotation vectors (N, 3), rad.
+        sigma : float or array_like
+            Standard deviation of the positions (mm), a scalar or (N,).
+        sigma_angle : float or array_like
+            Of the angles (rad), a scalar or (N,).
+
+        Returns
+        -------
+        Measurements
+
+        Raises
+        ------
+        ValueError
+            Wrong shapes, non-finite values or sigmas <= 0.
+        """
         R = _rows(rho, "rho")
         value = np.hstack([_rows(p, "p", n=len(R)), _rows(theta, "theta", n=len(R))])
         return cls._make(
@@ -165,7 +238,32 @@ class Measurements:
 
     @classmethod
     def heights(cls, rho: npt.ArrayLike, z: npt.ArrayLike, sigma: npt.ArrayLike) -> Measurements:
-        """Heights z (N,) in mm of the platform touching a flat bed at commanded rho (N, 3)."""
+        """Heights of the platform touching a flat bed (probing).
+
+        Parameters
+        ----------
+        rho : array_like
+            Commanded joint coordinates (N, 3), mm.
+        z : array_like
+            The measured heights (N,), mm.
+        sigma : float or array_like
+            Standard deviation (mm), a scalar or (N,).
+
+        Returns
+        -------
+        Measurements
+
+        Raises
+        ------
+        ValueError
+            Wrong shapes, non-finite values or sigma <= 0.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> pkmsens.Measurements.heights([[1.0, 2.0, 3.0]], [0.01], 0.005).kinds
+        ('height',)
+        """
         R = _rows(rho, "rho")
         value = np.full((len(R), 6), np.nan)
         value[:, 0] = _column(z, "z", len(R))
@@ -175,7 +273,29 @@ class Measurements:
     def distances(
         cls, rho_a: npt.ArrayLike, rho_b: npt.ArrayLike, d: npt.ArrayLike, sigma: npt.ArrayLike
     ) -> Measurements:
-        """Distances d (N,) in mm between the platform positions at commanded rho_a and rho_b (N, 3)."""
+        """Distances between the platform positions at two commanded points (a printed object measured
+        with a caliper, a ball bar...).
+
+        Parameters
+        ----------
+        rho_a : array_like
+            The first commanded points (N, 3), mm.
+        rho_b : array_like
+            The second commanded points (N, 3), mm.
+        d : array_like
+            The measured distances (N,), mm (>= 0).
+        sigma : float or array_like
+            Standard deviation (mm), a scalar or (N,).
+
+        Returns
+        -------
+        Measurements
+
+        Raises
+        ------
+        ValueError
+            Wrong shapes, non-finite values, negative distances or sigma <= 0.
+        """
         A = _rows(rho_a, "rho_a")
         B = _rows(rho_b, "rho_b", n=len(A))
         dd = _column(d, "d", len(A))
@@ -219,11 +339,32 @@ class Measurements:
         return int(sum(ROWS[KINDS[k]] for k in self.kind))
 
     def counts(self) -> dict[str, int]:
-        """Number of measurements of each kind present."""
+        """The number of measurements of each kind present.
+
+        Returns
+        -------
+        dict
+            {kind name: count}.
+        """
         return {k: int(np.sum(self.kind == i)) for i, k in enumerate(KINDS) if np.any(self.kind == i)}
 
     def of_kind(self, kind: str) -> Measurements:
-        """Only the measurements of one kind."""
+        """Only the measurements of one kind.
+
+        Parameters
+        ----------
+        kind : {"position", "pose", "height", "distance"}
+            The kind.
+
+        Returns
+        -------
+        Measurements
+
+        Raises
+        ------
+        ValueError
+            An unknown kind.
+        """
         v.choice(kind, "kind", KINDS)
         return self[np.flatnonzero(self.kind == KINDS.index(kind))]
 
@@ -254,8 +395,13 @@ class Measurements:
     __hash__ = None  # type: ignore[assignment]
 
     def to_dict(self) -> dict:
-        """The measurements as JSON data: kind names and the arrays as lists (NaN as None), with
-        their units under "units"."""
+        """The measurements as JSON data: kind names and the arrays as lists (NaN as None), with their
+        units under "units".
+
+        Returns
+        -------
+        dict
+        """
         from ._result import plain
 
         return {
@@ -275,8 +421,18 @@ class Measurements:
         }
 
     def to_dataframe(self) -> Any:
-        """One row per measurement: kind, rho_1..3, rho_b_1..3 (mm), value_1..6 (mm, rad),
-        sigma (mm), sigma_angle (rad); needs pandas."""
+        """One row per measurement: kind, rho_1..3, rho_b_1..3 (mm), value_1..6 (mm, rad), sigma (mm),
+        sigma_angle (rad).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
         from ._labels import pandas
 
         pd = pandas()
@@ -289,10 +445,28 @@ class Measurements:
 
     # ---- CSV ------------------------------------------------------------------------------
     def save_csv(self, path: str | os.PathLike[str]) -> None:
-        """Write the measurements to a CSV file (a banner line, then a header with units; every
-        number as the shortest text that reads back to the same float). The file is written to
-        a temporary file beside it and moved into place (os.replace); a symbolic link, folder or
-        device at path is refused (ValueError)."""
+        """Write the measurements to a CSV file: a banner line, then a header with units; every number as
+        the shortest text that reads back to the same float. Written to a temporary file beside it and
+        moved into place (os.replace).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file to write.
+
+        Raises
+        ------
+        ValueError
+            A symbolic link, folder or device at path (refused), or another output-policy refusal.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> meas = pkmsens.Measurements.heights([[1.0, 2.0, 3.0]], [0.01], 0.005)
+        >>> meas.save_csv("heights.csv")
+        >>> pkmsens.Measurements.load_csv("heights.csv") == meas
+        True
+        """
         from ._files import write_file_atomic
 
         def cell(x):
@@ -327,13 +501,30 @@ class Measurements:
 
     @classmethod
     def load_csv(cls, path: str | os.PathLike[str]) -> Measurements:
-        """Read measurements written by save_csv (or by hand in the same format: the header row
-        must name the columns with their units exactly; lines starting with # are comments).
+        """Read measurements written by ``save_csv`` (or by hand in the same format: the header row must
+        name the columns with their units exactly; lines starting with # are comments).
 
-        The file must be a regular file of at most CSV_LIMIT bytes (a FIFO or device is refused
-        at once), UTF-8 with or without a byte-order mark (Excel's "CSV UTF-8"); numbers are plain
-        decimals (``-12.5``, ``1e-3``; no ``nan``, ``inf``, ``0x1p3``, ``1_000`` or non-ASCII
-        digits). Linear in the number of rows. A bad file raises ValueError naming the line."""
+        The file must be a regular file of at most CSV_LIMIT bytes (a FIFO or device is refused at
+        once), UTF-8 with or without a byte-order mark (Excel's "CSV UTF-8"); numbers are plain
+        decimals (``-12.5``, ``1e-3``; no ``nan``, ``inf``, ``0x1p3``, ``1_000`` or non-ASCII digits).
+        Linear in the number of rows.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file to read.
+
+        Returns
+        -------
+        Measurements
+
+        Raises
+        ------
+        TypeError
+            path is not a file name.
+        ValueError
+            A bad file (the message names the line and what is wrong).
+        """
         from ._files import read_text
 
         if not isinstance(path, (str, os.PathLike)) or isinstance(path, bytes):

@@ -65,11 +65,42 @@ def delta_printer(
     endstop_mm: float = 0.5,
     rod_mm: float = 0.3,
 ) -> Tolerances:
-    """The prior of a hobby delta printer (module docstring): tolerances tower_mm on the tower
-    position (day, daz), endstop_mm on the endstops (drho), rod_mm on the rods (dL1, dL2), lean_deg
-    on the tower directions (dthAy, dthAz), other_mm / other_deg on the rest, all times scale;
-    normal with sigma = t / k_sigma. machine: unused (the numbers are in mm and degrees, not
-    relative to the size; accepted for symmetry with default_prior)."""
+    """The prior of a hobby delta printer (module docstring): normal, sigma = t / k_sigma, with
+    tolerances t on each kind of error, all times ``scale``.
+
+    Parameters
+    ----------
+    machine : Machine or None, optional
+        Unused (the numbers are in mm and degrees, not relative to the size; accepted for symmetry
+        with ``default_prior``).
+    lean_deg : float, optional
+        Tower directions (dthAy, dthAz), degrees.
+    other_mm : float, optional
+        The other lengths, mm.
+    other_deg : float, optional
+        The other angles, degrees.
+    k_sigma : float, optional
+        sigma = t / k_sigma.
+    scale : float, optional
+        Every tolerance times scale.
+    tower_mm : float, optional
+        The tower positions (day, daz), mm.
+    endstop_mm : float, optional
+        The endstops (drho), mm.
+    rod_mm : float, optional
+        The rods (dL1, dL2), mm.
+
+    Returns
+    -------
+    Tolerances
+
+    Examples
+    --------
+    >>> from pkmsens import priors
+    >>> p = priors.delta_printer()
+    >>> p.distribution, p.k_sigma
+    ('normal', 2.0)
+    """
     scale = v.positive(scale, "scale")
     for name, val in (
         ("lean_deg", lean_deg),
@@ -101,15 +132,42 @@ def delta_printer(
 
 
 def default_prior(machine: Machine) -> Tolerances:
-    """delta_printer() for the linear Delta; the paper's tolerances (0.05 mm, 0.03 deg, normal,
-    3 sigma) for the other machines."""
+    """The default prior of a machine: ``delta_printer()`` for the linear Delta; the paper's
+    tolerances (0.05 mm, 0.03 deg, normal, 3 sigma) for the others.
+
+    Parameters
+    ----------
+    machine : Machine
+        The machine.
+
+    Returns
+    -------
+    Tolerances
+    """
     if getattr(machine, "name", None) == "linear_delta":
         return delta_printer(machine)
     return Tolerances(length=0.05, angle=np.deg2rad(0.03))
 
 
 def scaled(prior: Tolerances, factor: float) -> Tolerances:
-    """The same prior with every tolerance multiplied by factor (> 0)."""
+    """The same prior with every tolerance multiplied by a factor.
+
+    Parameters
+    ----------
+    prior : Tolerances
+        The prior.
+    factor : float
+        > 0.
+
+    Returns
+    -------
+    Tolerances
+
+    Raises
+    ------
+    ValueError
+        factor <= 0 or not finite.
+    """
     if not isinstance(prior, Tolerances) or prior.parameters != "raw":
         raise TypeError("prior must be a pkmsens.Tolerances on the raw errors (parameters='raw')")
     factor = v.positive(factor, "factor")
@@ -140,10 +198,31 @@ def _number(text, where: str) -> float:
 
 
 def from_sigmas(entries: dict) -> Tolerances:
-    """A normal prior from standard deviations {label: sigma} (lengths mm, angles DEGREES; labels:
-    raw labels, stems for all three legs, 'length' and 'angle' for every other length / angle;
-    a sigma of 0 fixes the parameter at 0). Labels not given and not covered by a default are an
-    error."""
+    """A normal prior from standard deviations.
+
+    Parameters
+    ----------
+    entries : dict
+        {label: sigma}, lengths in mm and angles in DEGREES; labels: raw labels, stems for all three
+        legs (``dthAy``), "length" and "angle" for every other length / angle; a sigma of 0 fixes
+        the parameter at 0.
+
+    Returns
+    -------
+    Tolerances
+
+    Raises
+    ------
+    ValueError
+        Unknown labels, negative sigmas, or parameters not covered.
+
+    Examples
+    --------
+    >>> from pkmsens import priors
+    >>> p = priors.from_sigmas({"length": 0.05, "angle": 0.05})
+    >>> p.values.shape
+    (60,)
+    """
     if not isinstance(entries, dict) or not entries:
         raise ValueError("prior file: no standard deviations given")
     sig = np.full(60, np.nan)
@@ -170,10 +249,26 @@ def from_sigmas(entries: dict) -> Tolerances:
 def load(path: str | os.PathLike[str]) -> Tolerances:
     """A prior from a file of standard deviations (lengths mm, angles degrees).
 
-    TOML (``.toml``): ``units = "mm and deg"`` (required) and a table ``[sigma]`` of
-    ``label = value`` (raw labels such as ``drho1``, stems such as ``dthAy`` for the three legs,
-    ``length`` / ``angle`` for the rest). CSV (``.csv``): a header ``parameter,sigma`` then one
-    ``label,value`` a line; lines starting with # are comments. Nothing else is accepted."""
+    TOML (``.toml``, read with tomllib, or tomli on Python 3.10): ``units = "mm and deg"``
+    (required) and a table ``[sigma]`` of ``label = value`` (raw labels such as ``drho1``, stems
+    such as ``dthAy`` for the three legs, ``length`` / ``angle`` for the rest). CSV (``.csv``): a
+    header ``parameter,sigma`` then one ``label,value`` a line; lines starting with # are
+    comments. Nothing else is accepted.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+
+    Returns
+    -------
+    Tolerances
+
+    Raises
+    ------
+    ValueError
+        Another extension, a malformed file, unknown keys or labels (the message names them).
+    """
     path = os.fspath(path)
     try:
         size = os.path.getsize(path)
