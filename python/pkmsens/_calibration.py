@@ -917,7 +917,7 @@ class CalibrationMixin:
         --------
         >>> import pkmsens
         >>> m = pkmsens.Orthoglide()
-        >>> d = m.design_calibration(k=12)
+        >>> d = m.design_calibration(m.calibration_grid(4), k=12)
         >>> m.identifiability(d).rank
         27
         """
@@ -1022,7 +1022,8 @@ class CalibrationMixin:
         Examples
         --------
         >>> import pkmsens
-        >>> d = pkmsens.Orthoglide().design_calibration(k=12)
+        >>> m = pkmsens.Orthoglide()
+        >>> d = m.design_calibration(m.calibration_grid(4), k=12)
         >>> d.rho.shape, d.criterion
         ((12, 3), 'D')
         """
@@ -1125,9 +1126,9 @@ class CalibrationMixin:
         >>> import pkmsens
         >>> ld = pkmsens.LinearDelta()
         >>> real = ld.with_errors([0.0] * 60)
-        >>> cand = real.measure("height", ld.inverse_kinematics(ld.calibration_grid(5, z=[0.0])))
-        >>> len(ld.design_measurements(cand, 15).measurements)
-        15
+        >>> cand = real.measure("height", ld.inverse_kinematics(ld.calibration_grid(7, z=[0.0])))
+        >>> len(ld.design_measurements(cand, 25).measurements)
+        25
         """
         cand = _check_measurements(candidates)
         v.choice(criterion, "criterion", ("D", "E"))
@@ -1247,7 +1248,7 @@ class CalibrationMixin:
         >>> import numpy as np, pkmsens
         >>> m = pkmsens.Orthoglide()
         >>> real = m.with_errors(np.linspace(-1e-3, 1e-3, 60))
-        >>> meas = real.measure("position", m.design_calibration(k=12).rho, noise=0.005, seed=1)
+        >>> meas = real.measure("position", m.design_calibration(m.calibration_grid(4), k=12).rho, noise=0.005, seed=1)
         >>> fit = m.identify(meas)
         >>> fit.converged, len(fit.estimated)
         (True, 27)

@@ -109,6 +109,13 @@ class DvmResult(Result):
             An unknown matrix name.
         ImportError
             pandas is not installed (``pip install "pkmsens[pandas]"``).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> m.dvm(m.Q2).to_dataframe("J").shape
+        (3, 33)
         """
         v.choice(matrix, "matrix", tuple(_DVM_COLUMNS))
         pd = _labels.pandas()

@@ -686,7 +686,7 @@ class MonteCarloResult:
         >>> m = pkmsens.Orthoglide()
         >>> r = m.monte_carlo(m.Q2, pkmsens.Tolerances(), n=1000, seed=1)
         >>> qp, qo = r.quantile(1.0)
-        >>> qp == r.max[0]
+        >>> bool(qp == r.max[0])
         True
         """
         self._need_histogram("quantile")

@@ -1275,9 +1275,10 @@ class SynthesisMixin:
         --------
         >>> import numpy as np, pkmsens
         >>> m = pkmsens.Orthoglide()
-        >>> a = m.allocate_tolerances(position=0.3, poses=np.array([m.Q2]), check_samples=500)
-        >>> a.cost < a.baseline.cost
-        True
+        >>> # worst case |dp| <= 0.3 mm at Q2 (probability=0.99 is the default requirement)
+        >>> a = m.allocate_tolerances(position=0.3, probability=None, poses=np.array([m.Q2]), check_samples=500)
+        >>> a.cost < a.baseline.cost, bool(a.worst_case.position.max() <= 0.3 + 1e-9)
+        (True, True)
         """
         return allocate(
             self,

@@ -66,8 +66,34 @@ def _distributed():
 
 @contextlib.contextmanager
 def local_client(n_workers: int | None = None, threads_per_worker: int = 1, **cluster_kwargs: Any) -> Iterator:
-    """A Client on a new LocalCluster of worker processes (closed on exit). n_workers: default
-    the number of cores; threads_per_worker: 1 (each task runs pkmsens with one thread)."""
+    """A Client on a new LocalCluster of worker processes, closed on exit (a context manager).
+
+    Parameters
+    ----------
+    n_workers : int or None, optional
+        Worker processes; default the number of cores.
+    threads_per_worker : int, optional
+        Threads per worker (each task runs pkmsens with one thread).
+    **cluster_kwargs : Any
+        Further arguments of ``distributed.LocalCluster`` (processes=True, a free dashboard port
+        and quiet logs by default).
+
+    Yields
+    ------
+    distributed.Client
+
+    Raises
+    ------
+    ImportError
+        dask or distributed is not installed (``pip install "pkmsens[dask]"``).
+
+    Examples
+    --------
+    >>> import pkmsens, pkmsens.distributed as pkd
+    >>> with pkd.local_client(n_workers=2) as client:  # doctest: +SKIP
+    ...     m = pkmsens.Orthoglide()
+    ...     wc = pkd.worst_case_map(m, m.workspace_grid(5), pkmsens.Tolerances(), client=client)
+    """
     distributed = _distributed()
     if n_workers is not None:
         n_workers = v.integer(n_workers, "n_workers", minimum=1)
@@ -127,8 +153,9 @@ def _by_value(func):
 
 def check_workers(client: Any, machines: Iterable[str | Machine] = ()) -> dict:
     """Checks every worker of a Dask client before work is sent: pkmsens importable, the same
-    ``pkmsens.__version__`` as here, and each machine of ``machines`` (names, or Machine objects)
-    generated there. Every function of this module calls it first.
+    ``pkmsens.__version__`` as here, and each machine of ``machines`` generated there. Every
+    function of this module calls it first (once per client, machines and set of workers). The
+    probe is sent by value, so it runs on a worker without pkmsens.
 
     Parameters
     ----------
@@ -140,12 +167,19 @@ def check_workers(client: Any, machines: Iterable[str | Machine] = ()) -> dict:
     Returns
     -------
     dict
-        ``{worker address: {"version": str, "machines": [names]}}``.
+        {worker address: {"version": str, "machines": [names]}}.
 
     Raises
     ------
     WorkerError
-        Naming each worker without pkmsens, with another version, or without a machine.
+        Naming each worker without pkmsens, with another version, or without a machine, or a
+        cluster without workers.
+
+    Examples
+    --------
+    >>> import pkmsens.distributed as pkd
+    >>> with pkd.local_client(n_workers=1) as client:  # doctest: +SKIP
+    ...     info = pkd.check_workers(client, ["orthoglide"])
     """
     import pkmsens as _here
 
@@ -296,8 +330,42 @@ def worst_case_map(
     chunk_size: int | None = None,
     progress: bool = False,
 ) -> WorstCase:
-    """``m.worst_case(p, tol)`` over poses p (N, 3) in mm, in chunks of poses on the cluster:
-    the same WorstCase (bit-identical), max |dp| in mm and |dtheta| in rad at each pose."""
+    """``m.worst_case(p, tol)`` in chunks of poses on the cluster: the same WorstCase, bit-identical.
+
+    Parameters
+    ----------
+    m : Machine
+        The machine (it pickles to the workers).
+    p : array_like
+        One pose (3,) or a batch (N, 3), mm.
+    tol : Tolerances
+        The tolerances.
+    client : distributed.Client or None, optional
+        A Dask client; with neither client nor address, a LocalCluster is started for the call.
+    address : str or None, optional
+        The address of a running scheduler ("tcp://host:8786").
+    chunk_size : int or None, optional
+        Poses per task (default about 4 tasks per worker).
+    progress : bool, optional
+        A tqdm.auto bar of the finished tasks (a widget in Jupyter) when interactive.
+
+    Returns
+    -------
+    WorstCase
+        max |dp| (mm) and |dtheta| (rad) at each pose.
+
+    Raises
+    ------
+    WorkerError
+        A worker without pkmsens, with another version or without the machine (checked before
+        anything is sent).
+    ValueError
+        Bad arguments (checked before anything is sent), or both client and address.
+    TypeError
+        client is not a Dask client.
+    ImportError
+        dask or distributed is not installed (``pip install "pkmsens[dask]"``).
+    """
     tol = _check_tol(tol)
     P, single = _poses(p)
     m.inverse_kinematics(P)  # every pose reachable before anything is sent
@@ -320,8 +388,47 @@ def probability_map(
     chunk_size: int | None = None,
     progress: bool = False,
 ):
-    """``m.probability(p, tol, position, orientation)`` over poses p (N, 3): the closed-form
-    (P(|dp| <= position mm), P(|dtheta| <= orientation rad)) per pose, bit-identical."""
+    """``m.probability(p, tol, position, orientation)`` in chunks of poses on the cluster:
+    bit-identical.
+
+    Parameters
+    ----------
+    m : Machine
+        The machine (it pickles to the workers).
+    p : array_like
+        One pose (3,) or a batch (N, 3), mm.
+    tol : Tolerances
+        The tolerances.
+    position : float, array_like, None or "machine", optional
+        Threshold on |dp|, mm (default the machine's ``default_thresholds``).
+    orientation : float, array_like, None or "machine", optional
+        Threshold on |dtheta|, rad.
+    client : distributed.Client or None, optional
+        A Dask client; with neither client nor address, a LocalCluster is started for the call.
+    address : str or None, optional
+        The address of a running scheduler ("tcp://host:8786").
+    chunk_size : int or None, optional
+        Poses per task (default about 4 tasks per worker).
+    progress : bool, optional
+        A tqdm.auto bar of the finished tasks (a widget in Jupyter) when interactive.
+
+    Returns
+    -------
+    tuple
+        (P(|dp| <= position), P(|dtheta| <= orientation)) per pose.
+
+    Raises
+    ------
+    WorkerError
+        A worker without pkmsens, with another version or without the machine (checked before
+        anything is sent).
+    ValueError
+        Bad arguments (checked before anything is sent), or both client and address.
+    TypeError
+        client is not a Dask client.
+    ImportError
+        dask or distributed is not installed (``pip install "pkmsens[dask]"``).
+    """
     tol = _check_tol(tol)
     P, single = _poses(p)
     position, orientation = m._thresholds(position, orientation)  # "machine": m.default_thresholds
@@ -350,8 +457,42 @@ def contributions_map(
     chunk_size: int | None = None,
     progress: bool = False,
 ):
-    """``m.contributions(p, tol)`` over poses p (N, 3): per-parameter shares of the variance and
-    worst-case contributions (mm, rad) at each pose, bit-identical."""
+    """``m.contributions(p, tol)`` in chunks of poses on the cluster: per-parameter shares of the
+    variance and worst-case contributions (mm, rad) at each pose, bit-identical.
+
+    Parameters
+    ----------
+    m : Machine
+        The machine (it pickles to the workers).
+    p : array_like
+        One pose (3,) or a batch (N, 3), mm.
+    tol : Tolerances
+        The tolerances.
+    client : distributed.Client or None, optional
+        A Dask client; with neither client nor address, a LocalCluster is started for the call.
+    address : str or None, optional
+        The address of a running scheduler ("tcp://host:8786").
+    chunk_size : int or None, optional
+        Poses per task (default about 4 tasks per worker).
+    progress : bool, optional
+        A tqdm.auto bar of the finished tasks (a widget in Jupyter) when interactive.
+
+    Returns
+    -------
+    Contributions
+
+    Raises
+    ------
+    WorkerError
+        A worker without pkmsens, with another version or without the machine (checked before
+        anything is sent).
+    ValueError
+        Bad arguments (checked before anything is sent), or both client and address.
+    TypeError
+        client is not a Dask client.
+    ImportError
+        dask or distributed is not installed (``pip install "pkmsens[dask]"``).
+    """
     if not hasattr(m, "contributions"):
         raise NotImplementedError("this pkmsens has no Machine.contributions")
     tol = _check_tol(tol)
@@ -407,13 +548,62 @@ def monte_carlo(
     progress: bool = False,
     **kwargs: Any,
 ):
-    """``m.monte_carlo(p, tol, n=n, seed=..., model=..., ...)`` on the cluster, split by poses and,
-    when pkmsens can merge partial runs (``first_sample=``, ``MonteCarloResult.merge``), by
-    samples: tasks of ``samples_per_task`` samples (default: n for one pose split in about 4 tasks
-    per worker, else one task per pose) whose merge is bit-identical to the one-process run with
-    the same seed. Returns a MonteCarloResult for one pose, a list for a batch, as
-    ``m.monte_carlo``. Other keyword arguments (seed, model, position, orientation, bins,
-    histogram_range, gaussian_shortcut) are those of ``m.monte_carlo``; threads is 1 per task."""
+    """``m.monte_carlo(p, tol, n=n, ...)`` on the cluster, split by poses and by samples: tasks of
+    ``samples_per_task`` samples whose merge is bit-identical to the one-process run with the same
+    seed. The parts of a pose are merged on a worker, so one result per pose comes back, with its
+    fine histogram only when asked for.
+
+    Parameters
+    ----------
+    m : Machine
+        The machine (it pickles to the workers).
+    p : array_like
+        One pose (3,) or a batch (N, 3), mm.
+    tol : Tolerances
+        The tolerances.
+    n : int, optional
+        Samples per pose.
+    samples_per_task : int or None, optional
+        Default: n for one pose split in about 4 tasks per worker (at least 10,000 samples each).
+    histogram : bool, optional
+        Bring back the fine histograms (needed by quantile, histogram_* and merge; up to 0.2 MB a
+        pose); False: every other statistic, exact, in a few hundred bytes
+        (``MonteCarloResult.without_histogram``).
+    client : distributed.Client or None, optional
+        A Dask client; with neither client nor address, a LocalCluster is started for the call.
+    address : str or None, optional
+        The address of a running scheduler ("tcp://host:8786").
+    progress : bool, optional
+        A tqdm.auto bar of the finished tasks (a widget in Jupyter) when interactive.
+    **kwargs : Any
+        seed, model, position, orientation, bins, histogram_range, gaussian_shortcut of
+        ``Machine.monte_carlo`` (threads is 1 per task). seed=None draws one seed here, used by
+        every task and recorded in the results.
+
+    Returns
+    -------
+    MonteCarloResult or list of MonteCarloResult
+        As ``m.monte_carlo``.
+
+    Raises
+    ------
+    WorkerError
+        A worker without pkmsens, with another version or without the machine (checked before
+        anything is sent).
+    ValueError
+        Bad arguments (checked before anything is sent), or both client and address.
+    TypeError
+        client is not a Dask client.
+    ImportError
+        dask or distributed is not installed (``pip install "pkmsens[dask]"``).
+
+    Examples
+    --------
+    >>> import pkmsens, pkmsens.distributed as pkd
+    >>> m = pkmsens.Orthoglide()
+    >>> with pkd.local_client(n_workers=2) as client:  # doctest: +SKIP
+    ...     r = pkd.monte_carlo(m, m.Q2, pkmsens.Tolerances(), n=10**6, seed=1, client=client, histogram=False)
+    """
     tol = _check_tol(tol)
     P, single = _poses(p)
     n = v.integer(n, "n", minimum=1)
@@ -489,8 +679,24 @@ class SweepResult(Result):
     kind: str
 
     def best(self, measure: str = "position") -> dict:
-        """The design whose worst value (over every pose) is best: smallest worst-case error, or
-        largest smallest probability; only designs that reach every pose count. {name: value}."""
+        """The design whose worst value over the poses is best: the smallest worst-case error, or the
+        largest smallest probability; only designs that reach every pose count.
+
+        Parameters
+        ----------
+        measure : {"position", "orientation"}, optional
+            Which worst value.
+
+        Returns
+        -------
+        dict
+            {dimension name: value (mm)}.
+
+        Raises
+        ------
+        ValueError
+            No design reaches every pose.
+        """
         v.choice(measure, "measure", ("position", "orientation"))
         worst = getattr(self, f"worst_{measure}").copy()
         worst[~self.reachable.all(axis=1)] = np.nan
@@ -500,7 +706,17 @@ class SweepResult(Result):
         return dict(zip(self.names, (float(x) for x in self.designs[k])))
 
     def to_dataframe(self):
-        """One row per design: its dimensions and worst values (needs pandas)."""
+        """One row per design: its dimensions and worst values.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
         pd = _labels.pandas()
         df = pd.DataFrame(self.designs, columns=list(self.names))
         df[f"worst_position_{'mm' if self.kind == 'worst_case' else 'probability'}"] = self.worst_position
@@ -556,11 +772,51 @@ def design_sweep(
     address: str | None = None,
     progress: bool = False,
 ) -> SweepResult:
-    """Evaluates every design of a grid of dimensions at poses p (N, 3) mm on the cluster, one task
-    per design. grid: {dimension name: values (mm)} of machine ``name`` (the product is swept);
-    fixed: other dimensions held fixed; kind "worst_case" (max |dp| mm, |dtheta| rad over the
-    tolerance box) or "probability" (closed form, thresholds position mm and orientation rad).
-    The numbers equal ``pkmsens.machine(name, **design).worst_case(p, tol)`` (or probability)."""
+    """Evaluates every design of a grid of dimensions at poses p on the cluster, one task per design.
+    The numbers equal ``pkmsens.machine(name, **design).worst_case(p, tol)`` (or probability).
+
+    Parameters
+    ----------
+    name : str
+        The machine (``pkmsens.machines()``).
+    grid : mapping
+        {dimension name: values (mm)}: their product is swept (the last name varies fastest).
+    p : array_like
+        Poses (N, 3), mm.
+    tol : Tolerances
+        The tolerances.
+    kind : {"worst_case", "probability"}, optional
+        The exact worst case (max |dp| mm, |dtheta| rad over the tolerance box) or the closed-form
+        probability.
+    position : float, None or "machine", optional
+        Threshold of kind="probability", mm (default the machine's ``default_thresholds``).
+    orientation : float, None or "machine", optional
+        Threshold, rad.
+    fixed : mapping or None, optional
+        Other dimensions held fixed (mm).
+    client : distributed.Client or None, optional
+        A Dask client; with neither client nor address, a LocalCluster is started for the call.
+    address : str or None, optional
+        The address of a running scheduler ("tcp://host:8786").
+    progress : bool, optional
+        A tqdm.auto bar of the finished tasks (a widget in Jupyter) when interactive.
+
+    Returns
+    -------
+    SweepResult
+
+    Raises
+    ------
+    WorkerError
+        A worker without pkmsens, with another version or without the machine (checked before
+        anything is sent).
+    ValueError
+        Bad arguments (checked before anything is sent), or both client and address.
+    TypeError
+        client is not a Dask client.
+    ImportError
+        dask or distributed is not installed (``pip install "pkmsens[dask]"``).
+    """
     tol = _check_tol(tol)
     v.choice(kind, "kind", ("worst_case", "probability"))
     if not isinstance(grid, Mapping) or not grid:
