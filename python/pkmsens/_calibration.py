@@ -249,6 +249,7 @@ class Identifiability(Result):
     base parameters, mm and rad, given the measurements' sigmas), rows (residual rows)."""
 
     _UNITS = {"singular_values": "1 (scaled Jacobian)", "covariance": "mm and rad squared (base parameters)"}
+    _REPR = ("rank", "parameters", "rows", "condition_number", "observability", "base_parameters", "combinations")
 
     rank: int
     singular_values: np.ndarray
@@ -447,6 +448,19 @@ class CalibrationFit(Result):
         "residuals": "units of sigma",
         "rms": "units of sigma",
     }
+    _REPR = (
+        "rms",
+        "chi2",
+        "dof",
+        "iterations",
+        "converged",
+        "estimated",
+        "errors",
+        "std",
+        "machine",
+        "evidence",
+        "warnings",
+    )
 
     errors: np.ndarray
     std: np.ndarray

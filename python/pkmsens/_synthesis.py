@@ -395,6 +395,7 @@ class Allocation(Result):
     any evaluated pose before the final scaling (<= 0 means feasible); evaluated_poses: how many."""
 
     _UNITS = {"cost": "cost units", "active_poses": "mm", "groups": "mm or rad (by group)"}
+    _REPR = ("cost", "cost_ratio", "groups", "iterations", "active_poses", "requirement", "check", "tolerances")
 
     tolerances: Tolerances
     groups: dict
