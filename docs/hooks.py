@@ -146,7 +146,7 @@ def constants_markdown() -> str:
             head = f"`{type(value).__name__}` of shape {value.shape}, dtype {value.dtype}"
         else:
             shown = repr(value)
-            head = f"`{type(value).__name__}` of {len(value)}" if hasattr(value, "__len__") else f"`{type(value).__name__}`"
+            head = f"`{type(value).__name__}`" + (f" of {len(value)}" if hasattr(value, "__len__") else "")
         out += [f"### `pkmsens.{name}`", "", docs.get(name, ""), "", head + ":", "", "```python", shown, "```", ""]
     return "\n".join(out)
 
