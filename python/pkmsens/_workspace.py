@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, overload
+from typing import TYPE_CHECKING, Any, overload
 
 import numpy as np
 
+from . import _labels
 from . import _validate as v
 from ._result import Result
 from ._typing import BoolArray1, Pose, PoseBatch, PoseGrid, Poses
@@ -42,6 +43,26 @@ class WorstPose(Result):
     grid_value: float
     measure: str
     kind: str
+
+    def to_dataframe(self) -> Any:
+        """One row: the worst pose x, y, z (mm) and its value, the grid's worst pose and value,
+        measure and kind.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
+        pd = _labels.pandas()
+        p, g = np.asarray(self.pose, float), np.asarray(self.grid_pose, float)
+        row = {"x": p[0], "y": p[1], "z": p[2], "value": float(self.value)}
+        row.update(grid_x=g[0], grid_y=g[1], grid_z=g[2], grid_value=float(self.grid_value))
+        row.update(measure=self.measure, kind=self.kind)
+        return pd.DataFrame([row])
 
 
 class WorkspaceMixin:

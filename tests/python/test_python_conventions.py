@@ -284,6 +284,9 @@ def test_to_dataframe_on_every_result(results):
     df = c.to_dataframe()
     assert list(df.index) == list(c.labels)
     np.testing.assert_array_equal(df["variance_position"].to_numpy(), c.variance_position)
+    w = results["WorstPose"]
+    wrow = w.to_dataframe().iloc[0]
+    assert [wrow["x"], wrow["y"], wrow["z"], wrow["value"]] == [*map(float, w.pose), float(w.value)]
     fit = results["CalibrationFit"]
     fdf = fit.to_dataframe()
     np.testing.assert_array_equal(fdf.loc[list(pkmsens.RAW_PARAMETERS), "error"].to_numpy(), fit.errors)
