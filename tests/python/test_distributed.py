@@ -302,3 +302,25 @@ def test_monte_carlo_comes_back_compact(client, og):
     assert r == og.monte_carlo(og.Q2, tol, n=20_000, seed=r.seed)
     with pytest.raises(TypeError, match="histogram"):
         pkd.monte_carlo(og, og.Q2, tol, n=10, client=client, histogram="no")
+
+
+def test_progress_is_a_tqdm_bar_of_the_tasks(client, og, monkeypatch):
+    import io
+
+    tqdm_auto = pytest.importorskip("tqdm.auto")
+    from pkmsens import _progress
+
+    bars = []
+
+    class Recorder(tqdm_auto.tqdm):
+        def __init__(self, *a, **k):
+            k["file"] = io.StringIO()  # drawn, but not on the test's stderr
+            super().__init__(*a, **k)
+            bars.append(self)
+
+    monkeypatch.setattr(tqdm_auto, "tqdm", Recorder)
+    monkeypatch.setattr(_progress, "enabled", lambda progress, stream=None: progress)
+    P = og.workspace_grid(3)
+    got = pkd.worst_case_map(og, P, pkmsens.Tolerances(), client=client, chunk_size=9, progress=True)
+    assert got == og.worst_case(P, pkmsens.Tolerances())
+    assert len(bars) == 1 and bars[0].total == 3 and bars[0].n == 3
