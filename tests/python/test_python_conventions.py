@@ -202,12 +202,12 @@ def results(og):
     import pkmsens.distributed as pkd
 
     real = og.with_errors(np.linspace(-1e-3, 1e-3, 60))
-    design = og.design_calibration(k=12)
+    design = og.design_calibration(og.calibration_grid(4), k=12)
     meas = real.measure("position", design.rho, noise=0.005, seed=1)
     fit = og.identify(meas)
     P = og.workspace_grid(2)
     mc = og.monte_carlo(og.Q2, TOL, n=3000, seed=2, keep_samples=True)
-    alloc = og.allocate_tolerances(position=0.3, poses=np.array([og.Q2]), check_samples=200)
+    alloc = og.allocate_tolerances(position=0.3, probability=None, poses=np.array([og.Q2]), check_samples=200)
     sweep = pkd.SweepResult(
         machine="orthoglide", names=("L",), designs=np.array([[300.0], [310.0]]), poses=P,
         position=np.ones((2, len(P))), orientation=np.ones((2, len(P))), reachable=np.ones((2, len(P)), bool),
