@@ -16,7 +16,7 @@ from ._labels import MU_LABELS, NU_LABELS
 from ._machine import DvmResult, LinearDelta, Machine, Orthoglide, machine
 from ._real_machine import RealMachine
 from ._synthesis import Allocation, AllocationCheck, Baseline, Contributions
-from ._tolerance import MonteCarloResult, Tolerances, WorstCase
+from ._tolerance import MonteCarloResult, Tolerances, UnitsWarning, WorstCase
 from ._workspace import WorstPose
 from .measurements import Measurements
 
@@ -70,6 +70,7 @@ __all__ = [
     "CalibrationFit",
     "NUISANCE_PARAMETERS",
     "CalibrationWarning",
+    "UnitsWarning",
     "priors",
     "UnreachablePoseError",
     "SingularPoseError",
@@ -81,5 +82,18 @@ __all__ = [
 
 
 def machines() -> list[dict]:
-    """Information on every available machine (name, class, dimensions, workspace, points)."""
+    """Information on every available (generated) machine.
+
+    Returns
+    -------
+    list of dict
+        One per machine: name, class_name, description, dimensions (name, default, derived, doc;
+        mm), workspace (type, lo, hi, radius; mm) and points (name -> (3,) mm).
+
+    Examples
+    --------
+    >>> import pkmsens
+    >>> [m["name"] for m in pkmsens.machines()]
+    ['linear_delta', 'orthoglide']
+    """
     return _core.machines()

@@ -12,15 +12,23 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _core
+from . import _labels as _labels_mod
 from . import _validate as v
 from ._real_machine import RealMachine
+from ._result import Result
 from .measurements import ROWS, Measurements
+
+if TYPE_CHECKING:
+    from ._tolerance import Tolerances
+    from .firmware import FirmwareConfig
 
 NUISANCE_PARAMETERS = (
     "frame_tx",
@@ -230,8 +238,8 @@ def _combination_text(coefs: dict) -> str:
     return "".join(parts)
 
 
-@dataclass(frozen=True)
-class Identifiability:
+@dataclass(frozen=True, eq=False, repr=False)
+class Identifiability(Result):
     """What a set of measurements can tell apart (docs/math.md#identifiability).
 
     rank, singular_values (of the scaled identification Jacobian), condition_number
@@ -239,6 +247,9 @@ class Identifiability:
     base_parameters (labels), unidentifiable (label -> coefficient combinations spanning the null
     space), combinations (plain-words sentences: which parameters act as one), covariance (of the
     base parameters, mm and rad, given the measurements' sigmas), rows (residual rows)."""
+
+    _UNITS = {"singular_values": "1 (scaled Jacobian)", "covariance": "mm and rad squared (base parameters)"}
+    _REPR = ("rank", "parameters", "rows", "condition_number", "observability", "base_parameters", "combinations")
 
     rank: int
     singular_values: np.ndarray
@@ -252,7 +263,31 @@ class Identifiability:
     rows: int
     _null_space: np.ndarray = field(repr=False, default=None)  # (n_params, n - rank) in mm/rad
 
+    def to_dataframe(self) -> Any:
+        """One row per parameter considered: whether it is a base parameter (identifiable).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
+        pd = _labels_mod.pandas()
+        base = set(self.base_parameters)
+        return pd.DataFrame(
+            {"base": [p in base for p in self.parameters]}, index=pd.Index(self.parameters, name="parameter")
+        )
+
     def summary(self) -> str:
+        """The rank, condition number, observability and what cannot be separated, in plain words.
+
+        Returns
+        -------
+        str
+        """
         lines = [
             f"rank {self.rank} of {len(self.parameters)} parameters ({self.rows} residual rows), "
             f"condition number {self.condition_number:.4g}",
@@ -350,8 +385,8 @@ def _identifiability(K: np.ndarray, cols: np.ndarray, scale: np.ndarray, rtol: f
     )
 
 
-@dataclass(frozen=True)
-class CalibrationDesign:
+@dataclass(frozen=True, eq=False, repr=False)
+class CalibrationDesign(Result):
     """Chosen measurement points (docs/math.md#measurement-design).
 
     indices (into the candidates), points (poses, mm), rho (commanded joint coordinates, mm),
@@ -359,6 +394,8 @@ class CalibrationDesign:
     criterion: log det of the information matrix on the base parameters, or its smallest
     eigenvalue), base_parameters, measurements (unit-sigma placeholders at the chosen points, for
     identifiability), passes (exchange passes run), swaps (exchanges made)."""
+
+    _UNITS = {"points": "mm", "rho": "mm"}
 
     indices: np.ndarray
     points: np.ndarray
@@ -372,9 +409,26 @@ class CalibrationDesign:
     passes: int
     swaps: int
 
+    def to_dataframe(self) -> Any:
+        """One row per chosen point (index: its candidate index): x, y, z and rho_1..3 (mm).
 
-@dataclass
-class CalibrationFit:
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
+        pd = _labels_mod.pandas()
+        P, R = np.asarray(self.points).reshape(-1, 3), np.asarray(self.rho).reshape(-1, 3)
+        cols = {"x": P[:, 0], "y": P[:, 1], "z": P[:, 2], "rho_1": R[:, 0], "rho_2": R[:, 1], "rho_3": R[:, 2]}
+        return pd.DataFrame(cols, index=pd.Index(np.asarray(self.indices).reshape(-1), name="candidate"))
+
+
+@dataclass(eq=False, repr=False)
+class CalibrationFit(Result):
     """Result of ``Machine.identify`` (docs/math.md#identification).
 
     errors (60,): estimated raw errors (mm, rad); std (60,): their standard deviations (0 for
@@ -387,6 +441,26 @@ class CalibrationFit:
     machine: the calibrated machine (``nominal.with_errors(errors)``); evidence (with a prior: the
     Laplace approximation of log p(measurements)); prior_scale, evidence_scan (prior="auto");
     warnings (the checks' sentences); base_errors (what the estimate started from, or None)."""
+
+    _UNITS = {
+        "errors": "mm, rad (RAW_PARAMETERS order)",
+        "std": "mm, rad",
+        "residuals": "units of sigma",
+        "rms": "units of sigma",
+    }
+    _REPR = (
+        "rms",
+        "chi2",
+        "dof",
+        "iterations",
+        "converged",
+        "estimated",
+        "errors",
+        "std",
+        "machine",
+        "evidence",
+        "warnings",
+    )
 
     errors: np.ndarray
     std: np.ndarray
@@ -414,26 +488,84 @@ class CalibrationFit:
     warnings: tuple = ()
     base_errors: np.ndarray | None = None
 
-    def firmware(self, method: str | None = None, current=None, **options: Any) -> Any:
+    def to_dataframe(self) -> Any:
+        """One row per raw parameter (``RAW_PARAMETERS``): the estimated error and its standard
+        deviation (mm or rad) and whether it was estimated.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
+        pd = _labels_mod.pandas()
+        labels = tuple(_core.RAW_PARAMETERS)
+        est = set(self.estimated)
+        df = pd.DataFrame(
+            {"error": np.asarray(self.errors), "std": np.asarray(self.std), "estimated": [k in est for k in labels]},
+            index=pd.Index(labels, name="parameter"),
+        )
+        df.attrs["units"] = dict(self._UNITS)
+        return df
+
+    def firmware(self, method: str | None = None, current: FirmwareConfig | None = None, **options: Any) -> Any:
         """Linear Delta only: the firmware values to paste (absolute, Klipper names and units, with
-        Marlin and RepRapFirmware lines), and the residual error they cannot represent; see
-        ``pkmsens.firmware.recommend``. method: "predictions" (default: the firmware fit of this
-        calibrated machine's predictions of the measurements; independent of what the data cannot
-        see), "min-norm", "data" (the firmware fit of the measurements) or "workspace" (the plain
-        projection over the workspace, which depends on the unobservable directions); current: the
-        FirmwareConfig the measurements were taken with; options: heights, n (bed grid)."""
+        Marlin and RepRapFirmware lines) and the residual error they cannot represent; see
+        ``pkmsens.firmware.recommend``.
+
+        Parameters
+        ----------
+        method : str or None, optional
+            One of ``pkmsens.firmware.METHODS``; None: ``pkmsens.firmware.DEFAULT_METHOD``.
+            "predictions": the firmware fit of this calibrated machine's predictions of the
+            measurements (independent of what the data cannot see); "data": the firmware fit of the
+            measurements; "workspace": the plain projection over the workspace (which depends on the
+            unobservable directions); "min-norm", "shape": see ``pkmsens.firmware.project``.
+        current : FirmwareConfig or None, optional
+            The configuration the measurements were taken with (default the nominal one).
+        **options : Any
+            heights, n (the bed grid) of ``pkmsens.firmware.project``.
+
+        Returns
+        -------
+        FirmwareFit
+
+        Raises
+        ------
+        ValueError
+            Another machine than a linear Delta, or an unknown method.
+        """
         from . import firmware
 
         return firmware.recommend(self, method=method, current=current, **options)
 
-    def summary(self, current=None) -> str:
-        """What is wrong with the machine in plain words (for the linear Delta: tower leans,
-        endstops, rod lengths and tower positions in the owner's terms), what the data cannot
-        identify and which measurement would fix that; see ``pkmsens._calibration.plain_summary``."""
+    def summary(self, current: FirmwareConfig | None = None) -> str:
+        """What is wrong with the machine in plain words (for the linear Delta: tower leans, endstops,
+        rod lengths and tower positions in the owner's terms), what the data cannot identify and which
+        measurement would fix that.
+
+        Parameters
+        ----------
+        current : FirmwareConfig or None, optional
+            The printer's current configuration (linear Delta), for the firmware values.
+
+        Returns
+        -------
+        str
+        """
         return plain_summary(self, current=current)
 
     def error_table(self) -> list[tuple]:
-        """(label, estimate, std) of the estimated raw parameters (mm, rad)."""
+        """The estimated raw parameters.
+
+        Returns
+        -------
+        list of tuple
+            (label, estimate, std), mm or rad.
+        """
         labels = _core.RAW_PARAMETERS
         return [(labels[i], float(self.errors[i]), float(self.std[i])) for i in range(60) if self.std[i] > 0]
 
@@ -718,10 +850,38 @@ class CalibrationMixin:
     def _calib_scale(self) -> np.ndarray:
         return _scale(self)
 
-    def with_errors(self, errors) -> RealMachine:
-        """The real machine with these 60 raw errors (RAW_PARAMETERS order, mm and rad): its
-        forward_kinematics / pose give where it goes at commanded joint coordinates, its
-        inverse_kinematics the commands that compensate its position error."""
+    def with_errors(self, errors: npt.ArrayLike) -> RealMachine:
+        """The real machine with these raw errors: where it goes at commanded joint coordinates
+        (``forward_kinematics``, ``pose``), the commands that compensate its position error
+        (``inverse_kinematics``), simulated measurements (``measure``).
+
+        Parameters
+        ----------
+        errors : array_like
+            The 60 raw errors in ``RAW_PARAMETERS`` order, mm and rad.
+
+        Returns
+        -------
+        RealMachine
+
+        Raises
+        ------
+        ValueError
+            Not 60 finite numbers.
+
+        Warns
+        -----
+        UnitsWarning
+            An angle error above 0.1 rad (degrees given as radians?), at the caller's line.
+
+        Examples
+        --------
+        >>> import numpy as np, pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> real = m.with_errors(np.full(60, 1e-3))
+        >>> float(np.abs(real.forward_kinematics(m.inverse_kinematics(m.O)) - m.O).max()) > 0
+        True
+        """
         return RealMachine(self, errors)
 
     def _jacobian_for(self, data: Measurements, errors=None, with_residuals: bool = False):
@@ -731,13 +891,50 @@ class CalibrationMixin:
         return (r, K) if with_residuals else K
 
     def identifiability(
-        self, measurements, parameters=None, nuisance=None, errors=None, rtol: float = 1e-8
+        self,
+        measurements: Measurements | CalibrationDesign,
+        parameters: Sequence[str] | None = None,
+        nuisance: str | Sequence[str] | None = None,
+        errors: npt.ArrayLike | None = None,
+        rtol: float = 1e-8,
     ) -> Identifiability:
-        """Rank, singular values, condition number, observability indices O1-O5, base parameters,
-        unidentifiable combinations (also in plain words) and the covariance of the base
-        parameters for these measurements (a Measurements or a CalibrationDesign), at the raw
-        errors ``errors`` (default 0). parameters: raw labels to consider (default all 60);
-        nuisance: None, "frame", "bed" or both; rtol: relative singular-value threshold."""
+        """What a set of measurements can tell apart (docs/math.md#identifiability): rank, singular
+        values, condition number, observability indices O1-O5, base parameters, the unidentifiable
+        combinations (also in plain words) and the covariance of the base parameters.
+
+        Parameters
+        ----------
+        measurements : Measurements or CalibrationDesign
+            The measurements (their values are not used, their points and sigmas are).
+        parameters : sequence of str or None, optional
+            Raw labels to consider (default all 60).
+        nuisance : {None, "frame", "bed"} or sequence of them, optional
+            Nuisance parameters estimated jointly and reported apart: the instrument frame (position
+            and pose measurements) and/or the bed plane (heights).
+        errors : array_like or None, optional
+            The raw errors (60,) at which the Jacobian is taken (default 0).
+        rtol : float, optional
+            Relative singular-value threshold of the rank.
+
+        Returns
+        -------
+        Identifiability
+
+        Raises
+        ------
+        TypeError
+            measurements of another type.
+        ValueError
+            Unknown labels or nuisance names.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> d = m.design_calibration(m.calibration_grid(4), k=12)
+        >>> m.identifiability(d).rank
+        27
+        """
         data = _check_measurements(measurements)
         rtol = v.positive(rtol, "rtol")
         cols = np.concatenate([_parameter_indices(parameters), _nuisance_indices(nuisance, data)]).astype(int)
@@ -745,9 +942,28 @@ class CalibrationMixin:
         return _identifiability(K, cols, _scale(self), rtol)
 
     # ---- candidates and design --------------------------------------------------------------
-    def calibration_grid(self, n: int = 11, z=None) -> np.ndarray:
-        """A grid of the workspace (poses, mm): n per axis for a box; for a cylinder, a square
-        grid of n x n clipped to the disc at n heights (or at the heights z)."""
+    def calibration_grid(self, n: int = 11, z: npt.ArrayLike | None = None) -> np.ndarray:
+        """Candidate poses for a calibration on the workspace: n per axis for a box; for a cylinder, a
+        square grid of n x n clipped to the disc, at n heights (or at the heights z).
+
+        Parameters
+        ----------
+        n : int, optional
+            Points per axis (>= 2).
+        z : array_like or None, optional
+            The heights of a cylinder's layers, mm (default n heights over its z range).
+
+        Returns
+        -------
+        ndarray
+            (M, 3) poses, mm.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> pkmsens.LinearDelta().calibration_grid(3).shape
+        (15, 3)
+        """
         n = v.integer(n, "n", minimum=2)
         ws = self.workspace_info
         lo, hi = np.array(ws["lo"], float), np.array(ws["hi"], float)
@@ -764,22 +980,67 @@ class CalibrationMixin:
 
     def design_calibration(
         self,
-        candidates=None,
+        candidates: npt.ArrayLike | None = None,
         kind: str = "position",
         k: int = 30,
         criterion: str = "D",
-        parameters=None,
-        nuisance=None,
+        parameters: Sequence[str] | None = None,
+        nuisance: str | Sequence[str] | None = None,
         joints: bool = False,
         sigma: float = 1.0,
         sigma_angle: float | None = None,
         max_passes: int = 10,
     ) -> CalibrationDesign:
-        """Pick k measurement points from the candidates (poses (N, 3) in mm, or commanded joint
-        coordinates when joints=True; default: calibration_grid()) maximising the D criterion
-        (log det of the information matrix on the base parameters) or the E criterion (its
-        smallest eigenvalue): greedy forward selection, then exchange passes (Fedorov) until no
-        swap improves. kind: "position", "pose" or "height"."""
+        """Pick k measurement points from candidates maximising the D criterion (log det of the
+        information matrix on the base parameters) or the E criterion (its smallest eigenvalue):
+        greedy forward selection, then exchange passes (Fedorov) until no swap improves
+        (docs/math.md#measurement-design).
+
+        Parameters
+        ----------
+        candidates : array_like or None, optional
+            Poses (N, 3) mm, or commanded joint coordinates when joints=True; default
+            ``calibration_grid()``.
+        kind : {"position", "pose", "height"}, optional
+            What is measured at each point.
+        k : int, optional
+            The number of points.
+        criterion : {"D", "E"}, optional
+            The design criterion.
+        parameters : sequence of str or None, optional
+            Raw labels to identify (default all 60).
+        nuisance : {None, "frame", "bed"} or sequence of them, optional
+            Nuisance parameters estimated jointly and reported apart: the instrument frame (position
+            and pose measurements) and/or the bed plane (heights).
+        joints : bool, optional
+            candidates are joint coordinates rho (mm).
+        sigma : float, optional
+            The measurements' standard deviation (mm) used in the information matrix.
+        sigma_angle : float or None, optional
+            Of the angles (rad); default sigma / L.
+        max_passes : int, optional
+            Exchange passes at most.
+
+        Returns
+        -------
+        CalibrationDesign
+            indices, points (mm), rho (mm), observability, value, base_parameters, measurements
+            (unit-sigma placeholders for ``identifiability``), passes, swaps.
+
+        Raises
+        ------
+        ValueError
+            An unknown kind or criterion, k larger than the candidates, or fewer rows than the base
+            parameters.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> d = m.design_calibration(m.calibration_grid(4), k=12)
+        >>> d.rho.shape, d.criterion
+        ((12, 3), 'D')
+        """
         v.choice(kind, "kind", ("position", "pose", "height"))
         v.choice(criterion, "criterion", ("D", "E"))
         k = v.integer(k, "k", minimum=1)
@@ -832,20 +1093,57 @@ class CalibrationMixin:
 
     def design_measurements(
         self,
-        candidates,
+        candidates: Measurements,
         k: int,
         criterion: str = "D",
-        given=None,
-        parameters=None,
-        nuisance=None,
+        given: Measurements | None = None,
+        parameters: Sequence[str] | None = None,
+        nuisance: str | Sequence[str] | None = None,
         max_passes: int = 10,
     ) -> CalibrationDesign:
-        """Pick k of the candidate measurements (a Measurements of any kinds, e.g. probe heights on
-        the bed or distances between points of a printable object; their values are not used)
-        maximising the D criterion (log det of the information matrix on the base parameters) or
-        the E criterion, on top of the measurements already taken (``given``, a Measurements):
-        greedy forward selection, then exchange passes. points: where the chosen measurements'
-        (first) commanded points put the nominal platform (mm)."""
+        """Pick k of the candidate measurements (any kinds: probe heights on the bed, distances between
+        points of a printable object...; their values are not used) maximising the D or E criterion on
+        top of the measurements already taken: greedy forward selection, then exchange passes.
+
+        Parameters
+        ----------
+        candidates : Measurements
+            The candidates, of one kind.
+        k : int
+            How many to pick.
+        criterion : {"D", "E"}, optional
+            The design criterion.
+        given : Measurements or None, optional
+            Measurements already taken.
+        parameters : sequence of str or None, optional
+            Raw labels to identify (default all 60).
+        nuisance : {None, "frame", "bed"} or sequence of them, optional
+            Nuisance parameters estimated jointly and reported apart: the instrument frame (position
+            and pose measurements) and/or the bed plane (heights).
+        max_passes : int, optional
+            Exchange passes at most.
+
+        Returns
+        -------
+        CalibrationDesign
+            ``points``: where the chosen measurements' (first) commanded points put the nominal
+            platform (mm).
+
+        Raises
+        ------
+        ValueError
+            Candidates of several kinds, k too large, or fewer rows than the base parameters (the
+            message gives the k needed).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> ld = pkmsens.LinearDelta()
+        >>> real = ld.with_errors([0.0] * 60)
+        >>> cand = real.measure("height", ld.inverse_kinematics(ld.calibration_grid(7, z=[0.0])))
+        >>> len(ld.design_measurements(cand, 25).measurements)
+        25
+        """
         cand = _check_measurements(candidates)
         v.choice(criterion, "criterion", ("D", "E"))
         k = v.integer(k, "k", minimum=1)
@@ -900,31 +1198,75 @@ class CalibrationMixin:
     # ---- identification -----------------------------------------------------------------------
     def identify(
         self,
-        measurements,
-        prior=None,
-        parameters=None,
-        nuisance=None,
+        measurements: Measurements | CalibrationDesign,
+        prior: Tolerances | str | None = None,
+        parameters: Sequence[str] | None = None,
+        nuisance: str | Sequence[str] | None = None,
         max_iterations: int = 50,
         rtol: float = 1e-8,
         check: bool = True,
-        base_errors=None,
+        base_errors: npt.ArrayLike | None = None,
     ) -> CalibrationFit:
-        """Estimate the raw errors of the real machine from its measurements.
+        """Estimate the raw errors of the real machine from its measurements (docs/math.md#identification).
 
-        Without a prior: Gauss-Newton / Levenberg-Marquardt on the base parameters (the others
-        fixed at 0). With ``prior`` (a Tolerances on the raw errors, read as e ~ N(0, S)): the
-        MAP problem min |r / sigma|^2 + e^T S^-1 e over all (or the given) parameters. The exact
-        model and its exact Jacobian at the current estimate are used throughout, so the
-        iterations converge quadratically. parameters: raw labels to estimate (default all);
-        nuisance: None, "frame" and/or "bed" (estimated jointly, reported apart).
-        prior="auto": the machine's default prior (``pkmsens.priors.default_prior``) scaled by the
-        factor of AUTO_SCALES with the largest evidence (``fit.prior_scale``, ``fit.evidence_scan``).
-        With a prior, ``fit.evidence`` is the Laplace approximation of the log marginal likelihood.
-        check: warn (CalibrationWarning, naming the likely cause) when the fit did not converge, its
-        chi-square per degree of freedom is far above 1 or estimates are many prior sigmas out.
-        base_errors (60,): raw errors the estimate starts from and the prior is centred on (e.g.
-        a delta printer's current firmware configuration, ``FirmwareConfig.values`` through
-        ``FirmwareModel.errors``); ``fit.errors`` are then base_errors + the estimated change."""
+        Without a prior: Gauss-Newton / Levenberg-Marquardt on the base parameters (the others fixed
+        at 0). With a prior (a Tolerances on the raw errors, read as e ~ N(0, S)): the MAP problem
+        min |r / sigma|^2 + e^T S^-1 e over all (or the given) parameters, and ``fit.evidence`` the
+        Laplace approximation of the log marginal likelihood. The exact model and its exact Jacobian
+        are used throughout, so the iterations converge quadratically.
+
+        Parameters
+        ----------
+        measurements : Measurements or CalibrationDesign
+            The measurements (a design's placeholders are noise-free).
+        prior : Tolerances, "auto" or None, optional
+            None: no prior; "auto": the machine's default prior (``pkmsens.priors.default_prior``)
+            scaled by the factor of AUTO_SCALES with the largest evidence (``fit.prior_scale``,
+            ``fit.evidence_scan``).
+        parameters : sequence of str or None, optional
+            Raw labels to estimate (default all).
+        nuisance : {None, "frame", "bed"} or sequence of them, optional
+            Nuisance parameters estimated jointly and reported apart: the instrument frame (position
+            and pose measurements) and/or the bed plane (heights).
+        max_iterations : int, optional
+            Iterations at most.
+        rtol : float, optional
+            Relative convergence tolerance (and the rank threshold).
+        check : bool, optional
+            Warn (CalibrationWarning, naming the likely cause) when the fit did not converge, its
+            chi-square per degree of freedom is far above 1 or estimates are many prior sigmas out.
+        base_errors : array_like or None, optional
+            Raw errors (60,) the estimate starts from and the prior is centred on (e.g. a delta
+            printer's current firmware configuration, ``FirmwareModel.errors``); ``fit.errors`` are
+            then base_errors + the estimated change.
+
+        Returns
+        -------
+        CalibrationFit
+            errors (60,) mm and rad, their std, the calibrated ``machine``, residuals, chi2...
+
+        Raises
+        ------
+        TypeError
+            measurements or prior of another type.
+        ValueError
+            Unknown labels, an unknown prior name, or no measurement.
+
+        Warns
+        -----
+        CalibrationWarning
+            With check=True, a fit that did not converge or does not explain the data.
+
+        Examples
+        --------
+        >>> import numpy as np, pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> real = m.with_errors(np.linspace(-1e-3, 1e-3, 60))
+        >>> meas = real.measure("position", m.design_calibration(m.calibration_grid(4), k=12).rho, noise=0.005, seed=1)
+        >>> fit = m.identify(meas)
+        >>> fit.converged, len(fit.estimated)
+        (True, 27)
+        """
         if isinstance(prior, str):
             if prior != "auto":
                 raise ValueError(f"prior must be None, a pkmsens.Tolerances or 'auto', got {prior!r}")

@@ -25,6 +25,7 @@ import contextlib
 import math
 import numbers
 import threading
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, overload
 
@@ -32,11 +33,13 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
+from . import _labels as _labels_mod
 from . import _validate as v
-from ._labels import ArrayEq as _ArrayEq  # == on array fields (results equal their pickled copies)
 from ._mc_result import quiet_failed_samples
+from ._optional import require
+from ._result import Result
 from ._tolerance import Tolerances, WorstCase, _check_tol, _computed_tolerances, _context
-from ._typing import Array1, Pose, PoseBatch, Poses
+from ._typing import Array1, Pose, PoseBatch, Poses, SeedLike
 
 REFERENCE_LENGTH = 0.05  # mm, the paper's length tolerance
 REFERENCE_ANGLE = math.radians(0.03)  # rad, the paper's angle tolerance
@@ -156,7 +159,7 @@ class _Measure:
 
 def _local_maximise(machine, meas: _Measure, t: np.ndarray, k_sigma: float, start: np.ndarray):
     """Bounded local search (L-BFGS-B, central differences in one batch) for the largest score."""
-    from scipy.optimize import minimize
+    minimize = require("scipy.optimize", "synthesis", "m.allocate_tolerances").minimize
 
     ws = machine.workspace_info
     lo, hi = np.array(ws["lo"], float), np.array(ws["hi"], float)
@@ -222,8 +225,8 @@ def _search_worst(
 
 
 # ---- results ---------------------------------------------------------------------------------------
-@dataclass(frozen=True, eq=False)
-class Contributions(_ArrayEq):
+@dataclass(frozen=True, eq=False, repr=False)
+class Contributions(Result):
     """Per-parameter contributions to the pose error at a pose (a batch adds a leading N axis).
 
     labels (K,): parameter labels (RAW_PARAMETERS, or POSITION_PARAMETERS for paper tolerances);
@@ -231,6 +234,13 @@ class Contributions(_ArrayEq):
     dp / of dtheta (sums to 1); worst_case_position (mm) / worst_case_orientation (rad) (K,): the
     contribution t_k |J_:k| to the worst-case bound; order_position / order_orientation: indices
     sorting the variance shares from largest to smallest. ``ranking()`` lists (label, value) sorted."""
+
+    _UNITS = {
+        "variance_position": "share of the variance (sums to 1)",
+        "variance_orientation": "share of the variance (sums to 1)",
+        "worst_case_position": "mm",
+        "worst_case_orientation": "rad",
+    }
 
     labels: tuple
     variance_position: np.ndarray
@@ -240,11 +250,57 @@ class Contributions(_ArrayEq):
     order_position: np.ndarray
     order_orientation: np.ndarray
 
+    def to_dataframe(self) -> Any:
+        """One row per parameter (a (pose, parameter) index for a batch): the variance shares and the
+        worst-case contributions (mm, rad; ``df.attrs["units"]``).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
+        pd = _labels_mod.pandas()
+        cols = ("variance_position", "variance_orientation", "worst_case_position", "worst_case_orientation")
+        data = {c: np.asarray(getattr(self, c)) for c in cols}
+        if data[cols[0]].ndim == 1:
+            index = pd.Index(self.labels, name="parameter")
+        else:
+            n = data[cols[0]].shape[0]
+            index = pd.MultiIndex.from_product([range(n), self.labels], names=["pose", "parameter"])
+        df = pd.DataFrame({c: a.reshape(-1) for c, a in data.items()}, index=index)
+        df.attrs["units"] = dict(self._UNITS)
+        return df
+
     def ranking(
         self, measure: str = "position", kind: str = "variance", top: int | None = None, pose: int | None = None
     ) -> list:
-        """[(label, value), ...] from the largest contribution down; kind "variance" (share) or
-        "worst_case" (mm or rad); pose: the index in a batch (required for a batch)."""
+        """The contributions sorted from the largest down.
+
+        Parameters
+        ----------
+        measure : {"position", "orientation"}, optional
+            Of dp or of dtheta.
+        kind : {"variance", "worst_case"}, optional
+            The variance share, or the worst-case contribution (mm or rad).
+        top : int or None, optional
+            Only the first ``top``.
+        pose : int or None, optional
+            The index in a batch (required for a batch).
+
+        Returns
+        -------
+        list of tuple
+            [(label, value), ...].
+
+        Raises
+        ------
+        ValueError
+            An unknown measure or kind, or a batch without pose.
+        """
         v.choice(measure, "measure", ("position", "orientation"))
         v.choice(kind, "kind", ("variance", "worst_case"))
         values = getattr(self, f"{kind}_{measure}")
@@ -258,18 +314,20 @@ class Contributions(_ArrayEq):
         return [(self.labels[k], float(values[k])) for k in order]
 
 
-@dataclass(frozen=True, eq=False)
-class Baseline(_ArrayEq):
+@dataclass(frozen=True, eq=False, repr=False)
+class Baseline(Result):
     """Uniform scaling of the reference tolerances that meets the same requirement: factor (the
     multiplier of the reference, 0.05 mm and 0.03 deg unless given in the cost), tolerances and cost."""
+
+    _UNITS = {"cost": "cost units"}
 
     factor: float
     tolerances: Tolerances
     cost: float
 
 
-@dataclass(frozen=True, eq=False)
-class AllocationCheck(_ArrayEq):
+@dataclass(frozen=True, eq=False, repr=False)
+class AllocationCheck(Result):
     """Monte Carlo at the active poses on the exact model (linear for paper parameters).
 
     poses (K, 3); n samples per pose; p_position, se_position, p_orientation, se_orientation (K,):
@@ -279,6 +337,14 @@ class AllocationCheck(_ArrayEq):
     normal samples are replaced by uniform ones on the tolerance box); n_failed: failed exact solves;
     note: what was checked, in words (at the active poses, or at the worst pose of each requirement
     when no pose binds, and whether check_samples can resolve the probability)."""
+
+    _UNITS = {
+        "poses": "mm",
+        "max_position": "mm",
+        "max_orientation": "rad",
+        "p_position": "probability",
+        "p_orientation": "probability",
+    }
 
     poses: np.ndarray
     model: str
@@ -293,9 +359,30 @@ class AllocationCheck(_ArrayEq):
     holds: bool
     note: str = ""
 
+    def to_dataframe(self) -> Any:
+        """One row per checked pose: x, y, z (mm), the estimated probabilities and their standard
+        errors, the largest sampled errors (mm, rad).
 
-@dataclass(frozen=True, eq=False)
-class Allocation(_ArrayEq):
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
+        pd = _labels_mod.pandas()
+        P = np.asarray(self.poses).reshape(-1, 3)
+        df = pd.DataFrame({"x": P[:, 0], "y": P[:, 1], "z": P[:, 2]})
+        for c in ("p_position", "se_position", "p_orientation", "se_orientation", "max_position", "max_orientation"):
+            df[c] = np.asarray(getattr(self, c), dtype=float).reshape(-1)
+        df.attrs["units"] = dict(self._UNITS)
+        return df
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class Allocation(Result):
     """Result of Machine.allocate_tolerances.
 
     tolerances: the allocated Tolerances (mm, rad); groups: {group name: tolerance}; cost: total cost;
@@ -306,6 +393,9 @@ class Allocation(_ArrayEq):
     worst-case requirement, else None; iterations: cutting-plane iterations; check: AllocationCheck;
     requirement: the requirement as given; max_excess: the largest relative excess over eps found at
     any evaluated pose before the final scaling (<= 0 means feasible); evaluated_poses: how many."""
+
+    _UNITS = {"cost": "cost units", "active_poses": "mm", "groups": "mm or rad (by group)"}
+    _REPR = ("cost", "cost_ratio", "groups", "iterations", "active_poses", "requirement", "check", "tolerances")
 
     tolerances: Tolerances
     groups: dict
@@ -321,6 +411,25 @@ class Allocation(_ArrayEq):
     max_excess: float = 0.0
     evaluated_poses: int = 0
     group_members: dict = field(default_factory=dict)
+
+    def to_dataframe(self) -> Any:
+        """One row per group: its allocated tolerance (mm or rad); the cost and the baseline's in
+        ``df.attrs``.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
+        pd = _labels_mod.pandas()
+        names = list(self.groups)
+        df = pd.DataFrame({"tolerance": [float(self.groups[g]) for g in names]}, index=pd.Index(names, name="group"))
+        df.attrs.update(cost=float(self.cost), baseline_cost=float(self.baseline.cost), units=dict(self._UNITS))
+        return df
 
 
 # ---- argument parsing (every check of allocate_tolerances is here) --------------------------------
@@ -588,9 +697,7 @@ def _parse(
     check_samples = v.integer(check_samples, "check_samples", minimum=1)
     if check_samples > 10**8:
         raise ValueError(f"check_samples must be <= 1e8, got {check_samples}")
-    seed = v.integer(seed, "seed", minimum=0)
-    if seed >= 2**64:
-        raise ValueError("seed must be < 2**64")
+    seed = v.seed(seed)  # int, Generator (one draw), SeedSequence or None (fresh; Allocation.check records it)
     grid = v.integer(grid, "grid", minimum=2)
     if grid > 61:
         raise ValueError(f"grid must be <= 61 points per axis, got {grid}")
@@ -703,7 +810,7 @@ class _Cuts:
 
 
 def _solve_master(prob: _Problem, cuts: _Cuts, u0: np.ndarray):
-    from scipy.optimize import minimize
+    minimize = require("scipy.optimize", "synthesis", "m.allocate_tolerances").minimize
 
     eps = np.array(cuts.eps)
     c0 = max(abs(prob.cost.value(prob.A @ np.exp(u0))), 1e-300)  # the scale (a callable may be negative)
@@ -832,6 +939,7 @@ def _allocate(
     seed=0,
     start=None,
 ) -> Allocation:
+    require("scipy.optimize", "synthesis", "m.allocate_tolerances")  # before any work
     prob = _parse(
         machine,
         position,
@@ -1090,43 +1198,89 @@ class SynthesisMixin:
 
     def allocate_tolerances(
         self,
-        position=None,
-        orientation=None,
-        probability=0.99,
-        poses=None,
-        groups="type",
-        cost="reciprocal",
-        bounds=None,
-        distribution="normal",
-        k_sigma=3.0,
-        parameters="raw",
+        position: float | None = None,
+        orientation: float | None = None,
+        probability: float | None = 0.99,
+        poses: npt.ArrayLike | None = None,
+        groups: str | Mapping[str, Sequence[str]] = "type",
+        cost: str | Callable[[np.ndarray], float] | Mapping[str, Any] = "reciprocal",
+        bounds: Mapping[str, tuple[float, float]] | None = None,
+        distribution: str = "normal",
+        k_sigma: float = 3.0,
+        parameters: str = "raw",
         *,
         grid: int = 11,
         check_samples: int = 20000,
-        seed: int = 0,
-        start=None,
+        seed: SeedLike = 0,
+        start: Mapping[str, float] | npt.ArrayLike | None = None,
     ) -> Allocation:
-        """The cheapest tolerances that meet an accuracy requirement at every pose of a set.
+        """The cheapest tolerances that meet an accuracy requirement at every pose of a set
+        (docs/synthesis.md).
 
-        position (mm) and/or orientation (rad): the allowed error norms eps. probability: the
-        required P(|dp| <= position) (and P(|dtheta| <= orientation)), in (0, 1), for normal errors
-        with sigma = t / k_sigma on the linear model (closed form); None for a worst-case
-        requirement (the exact max over the tolerance box). poses: (N, 3) mm, or None for the whole
-        declared workspace (a grid of `grid` points per axis plus a local search for the worst
-        pose). groups: "type" (one tolerance per parameter type for all legs: 20 variables),
-        "parameter" (one per parameter) or {name: [labels or types]} covering every parameter.
-        cost: "reciprocal" (sum of t_ref / t, t_ref = 0.05 mm for lengths and 0.03 deg for angles:
-        60 at the reference), a callable f(t) -> float of the tolerances (K,) (mm, rad), or a dict
-        {"model": "reciprocal" | "power" | "exponential", "a", "b", "k", "c", "reference"} for
-        a + b / t^k or a + b exp(-c t), each a number or {"length" | "angle" | group | label |
-        type: number}, and "reference": {"length": mm, "angle": rad}. bounds: None (t_ref / 100 to
-        100 t_ref) or {"length" | "angle" | group: (lower, upper)}. parameters: "raw" (60) or
-        "paper" (the 33 parameters of J). Keyword-only extras: grid, check_samples (Monte Carlo
-        samples per active pose for `check`), seed, start (the first
-        iterate: {group: tolerance} or an array, one per group; default the uniform baseline).
+        A cutting-plane method: the requirement is enforced at the poses where it binds, found by a
+        grid of the workspace and a local search between its points; the result is checked by Monte
+        Carlo on the exact model (``Allocation.check``). Needs scipy (``pip install "pkmsens[synthesis]"``).
 
-        Returns an Allocation (tolerances, cost, baseline, active_poses, probability or
-        worst_case, iterations, check, ...). ValueError says what is wrong or infeasible."""
+        Parameters
+        ----------
+        position : float or None, optional
+            The allowed |dp|, mm (give position and/or orientation).
+        orientation : float or None, optional
+            The allowed |dtheta|, rad.
+        probability : float or None, optional
+            The required P(|dp| <= position) (and P(|dtheta| <= orientation)) in (0, 1), for normal
+            errors with sigma = t / k_sigma on the linear model (closed form); None: a worst-case
+            requirement (the exact max over the tolerance box).
+        poses : array_like or None, optional
+            (N, 3) mm; None: the whole declared workspace (a grid of ``grid`` points per axis plus a
+            local search for the worst pose).
+        groups : str or mapping, optional
+            "type" (one tolerance per parameter type for all legs: 20 variables), "parameter" (one per
+            parameter) or {name: [labels or types]} covering every parameter.
+        cost : str, callable or mapping, optional
+            "reciprocal" (sum of t_ref / t, t_ref = 0.05 mm for lengths and 0.03 deg for angles: 60 at
+            the reference); a callable f(t) -> float of the tolerances (K,) (mm, rad); or a dict
+            {"model": "reciprocal" | "power" | "exponential", "a", "b", "k", "c", "reference"} for
+            a + b / t^k or a + b exp(-c t), each a number or {"length" | "angle" | group | label |
+            type: number}, and "reference": {"length": mm, "angle": rad}.
+        bounds : mapping or None, optional
+            None (t_ref / 100 to 100 t_ref) or {"length" | "angle" | group: (lower, upper)}.
+        distribution : {"normal", "uniform", "truncnormal"}, optional
+            The distribution of the allocated Tolerances ("normal" for a probabilistic requirement).
+        k_sigma : float, optional
+            sigma = t / k_sigma.
+        parameters : {"raw", "paper"}, optional
+            The 60 raw errors or the 33 parameters of J.
+        grid : int, optional
+            Grid points per axis of the workspace (poses=None), 2 to 61.
+        check_samples : int, optional
+            Monte Carlo samples per active pose for ``Allocation.check``.
+        seed : int, numpy.random.Generator, numpy.random.SeedSequence or None, optional
+            The seed of the check (as ``Machine.monte_carlo``).
+        start : mapping, array_like or None, optional
+            The first iterate: {group: tolerance} or one value per group; default the uniform baseline.
+
+        Returns
+        -------
+        Allocation
+            tolerances, cost, baseline, active_poses, probability or worst_case, iterations, check, ...
+
+        Raises
+        ------
+        ValueError
+            A requirement that is missing, malformed or infeasible (the message says which).
+        ImportError
+            scipy is not installed.
+
+        Examples
+        --------
+        >>> import numpy as np, pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> # worst case |dp| <= 0.3 mm at Q2 (probability=0.99 is the default requirement)
+        >>> a = m.allocate_tolerances(position=0.3, probability=None, poses=np.array([m.Q2]), check_samples=500)
+        >>> a.cost < a.baseline.cost, bool(a.worst_case.position.max() <= 0.3 + 1e-9)
+        (True, True)
+        """
         return allocate(
             self,
             position,
@@ -1146,8 +1300,34 @@ class SynthesisMixin:
         )
 
     def contributions(self, p: Poses, tol: Tolerances) -> Contributions:
-        """Per parameter: its share of the variance of dp and of dtheta, t_k^2 |J_:k|^2 / sum, and
-        its worst-case contribution t_k |J_:k| (mm, rad), at pose p (3,) or a batch (N, 3)."""
+        """Per parameter: its share of the variance of dp and of dtheta, t_k^2 |J_:k|^2 / sum, and its
+        worst-case contribution t_k |J_:k| (mm, rad).
+
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+        tol : Tolerances
+            The tolerances t_k.
+
+        Returns
+        -------
+        Contributions
+            Shares and contributions by parameter label (a batch adds a leading N axis).
+
+        Raises
+        ------
+        pkmsens.UnreachablePoseError
+            A pose out of reach.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> c = m.contributions(m.Q2, pkmsens.Tolerances())
+        >>> c.ranking(top=1)[0][0]
+        'dthAy1'
+        """
         tol = _check_tol(tol)
         P, single = v.poses(p)
         self._warn_outside(P)
@@ -1180,11 +1360,37 @@ class SynthesisMixin:
     @overload
     def quantile(self, p: Poses, tol: Tolerances, q: npt.ArrayLike) -> tuple[Any, Any]: ...
     def quantile(self, p: Poses, tol: Tolerances, q: npt.ArrayLike) -> tuple[Any, Any]:
-        """Closed-form q-quantiles (position |dp| mm, orientation |dtheta| rad) for normal errors on
-        the linear model (the inverse of the generalized chi-square CDF of probability()).
+        """Closed-form q-quantiles of |dp| (mm) and |dtheta| (rad) for normal errors on the linear
+        model (the inverse of the generalized chi-square CDF of ``probability``).
 
-        p: (3,) or (N, 3); q in (0, 1), a scalar or an array. Returns two floats, or arrays of
-        shape q.shape (one pose) or (N,) + q.shape (a batch)."""
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+        tol : Tolerances
+            Tolerances with ``distribution="normal"``.
+        q : float or array_like
+            Probabilities in (0, 1).
+
+        Returns
+        -------
+        tuple
+            (position, orientation): two floats, or arrays of shape q.shape (one pose) or
+            (N,) + q.shape (a batch).
+
+        Raises
+        ------
+        ValueError
+            Another distribution, or q outside (0, 1).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> qp, qo = m.quantile(m.Q2, pkmsens.Tolerances(), 0.5)
+        >>> round(qp, 4)
+        0.1211
+        """
         tol = _check_tol(tol)
         if tol.distribution != "normal":
             raise ValueError(

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import os
+import sys
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -15,6 +17,7 @@ import numpy.typing as npt
 from . import _core, _labels
 from . import _validate as v
 from ._mc_result import MonteCarloResult  # noqa: F401  (re-exported)
+from ._result import Result
 
 DISTRIBUTIONS = ("normal", "uniform", "truncnormal")
 PARAMETER_SETS = ("raw", "paper")
@@ -28,17 +31,46 @@ def _is_angle(parameters: str) -> np.ndarray:
 
 
 class Tolerances:
-    """Tolerances of the error parameters and their distribution.
+    """Tolerances of the error parameters and their distribution (keyword-only arguments:
+    ``Tolerances(0.03, 0.05)`` is refused). Validated once, then read-only.
 
-    Tolerances(*, length=0.05, angle=np.deg2rad(0.03), distribution="normal", k_sigma=3.0,
-               parameters="raw", values=None)       (keyword-only: Tolerances(0.03, 0.05) is refused)
+    Parameters
+    ----------
+    length : float, optional
+        The tolerance of every length parameter, mm (when values is None).
+    angle : float, optional
+        The tolerance of every angle parameter, rad (default 0.03 deg).
+    distribution : {"normal", "uniform", "truncnormal"}, optional
+        "normal" (sigma = t / k_sigma), "uniform" (on [-t, t]) or "truncnormal" (the normal cut at
+        +-t).
+    k_sigma : float, optional
+        sigma = t / k_sigma for the normal distributions.
+    parameters : {"raw", "paper"}, optional
+        The 60 raw errors (``RAW_PARAMETERS``) or the 33 parameters of J (``POSITION_PARAMETERS``;
+        the 18 orientation parameters are among them).
+    values : array_like, mapping or pandas.Series, optional
+        One tolerance per parameter, (60,) or (33,) in label order; a mapping or Series is read by
+        label.
 
-    * per kind: ``length`` (mm) for every length parameter, ``angle`` (rad) for every angle;
-    * or per parameter: ``values`` of shape (60,) for ``parameters="raw"`` (RAW_PARAMETERS order)
-      or (33,) for ``parameters="paper"`` (POSITION_PARAMETERS, the 33 parameters of J; the 18
-      orientation parameters are among them, so one sample drives position and orientation);
-    * ``distribution``: "normal" (sigma = t / k_sigma), "uniform" (on [-t, t]) or "truncnormal"
-      (the normal cut at +-t).
+    Raises
+    ------
+    TypeError
+        A value of the wrong type.
+    ValueError
+        A value the core refuses (negative, non-finite, unknown distribution...), or labels missing
+        or unknown.
+
+    Warns
+    -----
+    UnitsWarning
+        An angle tolerance above 0.1 rad (degrees given as radians?).
+
+    Examples
+    --------
+    >>> import pkmsens
+    >>> t = pkmsens.Tolerances(length=0.02, distribution="uniform")
+    >>> t.values.shape, t.distribution
+    ((60,), 'uniform')
     """
 
     __slots__ = ("_distribution", "_parameters", "_k_sigma", "_values", "_length", "_angle")
@@ -131,14 +163,47 @@ class Tolerances:
         return self.values, self.distribution, self.k_sigma, self.parameters
 
     def to_series(self) -> Any:
-        """The tolerances (mm, rad) as a pandas Series indexed by parameter label (needs pandas);
-        ``Tolerances(values=series, ...)`` reads it back by label."""
+        """The tolerances (mm, rad) as a pandas Series indexed by parameter label;
+        ``Tolerances(values=series, ...)`` reads it back by label.
+
+        Returns
+        -------
+        pandas.Series
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> t = pkmsens.Tolerances()
+        >>> pkmsens.Tolerances(values=t.to_series()) == pkmsens.Tolerances(values=t.values)
+        True
+        """
         pd = _labels.pandas()
         return pd.Series(np.array(self.values), index=pd.Index(self.labels, name="parameter"), name="tolerance")
 
     def to_dataframe(self) -> Any:
-        """One row per parameter: tolerance t (mm or rad), sigma = t / k_sigma, and whether it is
-        an angle (needs pandas)."""
+        """One row per parameter: tolerance t (mm or rad), sigma = t / k_sigma, and whether it is an
+        angle.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> pkmsens.Tolerances().to_dataframe().shape
+        (60, 3)
+        """
         pd = _labels.pandas()
         return pd.DataFrame(
             {"tolerance": np.array(self.values), "sigma": self.sigma, "angle": _is_angle(self.parameters)},
@@ -171,6 +236,50 @@ class Tolerances:
         )
 
 
+class UnitsWarning(UserWarning):
+    """An angle (a tolerance or a raw error) above ``ANGLE_WARNING`` rad: probably degrees given
+    where pkmsens takes radians. Raised at the caller's line (the first frame outside pkmsens);
+    filter it with ``warnings.filterwarnings("ignore", category=pkmsens.UnitsWarning)``.
+
+    Examples
+    --------
+    >>> import warnings, pkmsens
+    >>> with warnings.catch_warnings(record=True) as w:
+    ...     warnings.simplefilter("always")
+    ...     t = pkmsens.Tolerances(angle=0.5)  # 0.5 rad = 28.6 deg: degrees by mistake?
+    >>> w[0].category is pkmsens.UnitsWarning
+    True
+    """
+
+
+_PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__)) + os.sep
+
+
+def caller_stacklevel() -> int:
+    """The ``stacklevel`` that makes a warning issued by the calling function point at the first
+    frame outside the pkmsens package (the user's line), however deep inside pkmsens it is."""
+    frame = sys._getframe(1)  # the function that will call warnings.warn
+    level = 1
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(_PACKAGE_DIR):
+        frame = frame.f_back
+        level += 1
+    return level
+
+
+def called_by_user(through: tuple = ()) -> bool:
+    """Whether the function calling this was called from outside pkmsens (the user's code), or
+    through one pkmsens function named in ``through`` (e.g. "with_errors") called by the user:
+    a warning about the user's input, not about values pkmsens computed itself."""
+    frame = sys._getframe(2)  # the caller of the function that asks
+
+    def outside(f) -> bool:
+        return f is None or not os.path.abspath(f.f_code.co_filename).startswith(_PACKAGE_DIR)
+
+    if outside(frame):
+        return True
+    return frame.f_code.co_name in through and outside(frame.f_back)
+
+
 ANGLE_WARNING = 0.1  # rad (5.7 deg): larger angle tolerances or errors are probably degrees by mistake
 
 # Context-local settings of the units warning (a context variable per thread or task, never a
@@ -200,8 +309,8 @@ def _computed_tolerances(**kwargs) -> Tolerances:
 
 
 def _warn_large_angles(values: np.ndarray, name: str, parameters: str = "raw") -> None:
-    """A UserWarning when an angle entry of values (..., K) exceeds ANGLE_WARNING rad (unless
-    units_warning is False in this context)."""
+    """A UnitsWarning (a UserWarning) at the caller's line when an angle entry of values (..., K)
+    exceeds ANGLE_WARNING rad (unless units_warning is False in this context)."""
     if not units_warning.get():
         return
     vals = np.abs(np.asarray(values, float))
@@ -214,8 +323,8 @@ def _warn_large_angles(values: np.ndarray, name: str, parameters: str = "raw") -
         warnings.warn(
             f"{name}: angle {labels[k]} = {angles.max():g} rad ({np.rad2deg(angles.max()):.3g} deg) is above "
             f"{ANGLE_WARNING:g} rad; {units_hint.get()}",
-            UserWarning,
-            stacklevel=3,
+            UnitsWarning,
+            stacklevel=caller_stacklevel(),
         )
 
 
@@ -225,13 +334,22 @@ def _check_tol(tol) -> Tolerances:
     return tol
 
 
-@dataclass(frozen=True, eq=False)
-class WorstCase(_labels.ArrayEq):
+@dataclass(frozen=True, eq=False, repr=False)
+class WorstCase(Result):
     """Exact worst case over the tolerance box (a batch adds a leading N axis).
 
     position (mm) and orientation (rad): max |J e| over |e_k| <= t_k (zonotope's farthest vertex);
     position_bounds / orientation_bounds: the cheap bounds (sum_k t_k |J_:k|, |sum_k t_k |J_:k||);
     position_errors / orientation_errors: the maximising error vectors."""
+
+    _UNITS = {
+        "position": "mm",
+        "orientation": "rad",
+        "position_bounds": "mm",
+        "orientation_bounds": "rad",
+        "position_errors": "mm, rad (by parameter)",
+        "orientation_errors": "mm, rad (by parameter)",
+    }
 
     position: float | np.ndarray
     orientation: float | np.ndarray
@@ -241,9 +359,26 @@ class WorstCase(_labels.ArrayEq):
     orientation_errors: np.ndarray
 
     def to_dataframe(self) -> Any:
-        """The maximising error vectors by parameter label (needs pandas): columns
-        position_errors, orientation_errors (mm, rad); a batch has a (pose, parameter) index.
-        The worst cases themselves are in ``df.attrs["position"]``, ``df.attrs["orientation"]``."""
+        """The maximising error vectors by parameter label: columns position_errors and
+        orientation_errors (mm, rad); a batch has a (pose, parameter) index. The worst cases
+        themselves are in ``df.attrs["position"]`` and ``df.attrs["orientation"]``.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> m.worst_case(m.Q2, pkmsens.Tolerances()).to_dataframe().shape
+        (60, 2)
+        """
         pd = _labels.pandas()
         pe, oe = np.asarray(self.position_errors), np.asarray(self.orientation_errors)
         labels = tuple(_core.RAW_PARAMETERS if pe.shape[-1] == 60 else _core.POSITION_PARAMETERS)

@@ -5,29 +5,37 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, overload
+from typing import TYPE_CHECKING, Any, overload
 
 import numpy as np
 
+from . import _labels
 from . import _validate as v
+from ._result import Result
 from ._typing import BoolArray1, Pose, PoseBatch, PoseGrid, Poses
 
 if TYPE_CHECKING:
     from ._tolerance import Tolerances
-from ._labels import ArrayEq as _ArrayEq  # == on array fields (results equal their pickled copies)
 
 MEASURES = ("position", "orientation")
 WORST_POSE_KINDS = ("worst_case", "probability")
 _INSIDE_RTOL = 1e-9  # relative slack of contains(): poses on the boundary are inside
 
 
-@dataclass(frozen=True, eq=False)
-class WorstPose(_ArrayEq):
+@dataclass(frozen=True, eq=False, repr=False)
+class WorstPose(Result):
     """The pose of the workspace where an error measure is worst.
 
     pose (3,) mm; value: the measure there (worst case: max |dp| in mm or max |dtheta| in rad over
     the tolerance box; probability: P(|error| <= threshold)); grid_pose and grid_value: the worst
     pose of the grid the search started from; measure and kind as asked."""
+
+    _UNITS = {
+        "pose": "mm",
+        "grid_pose": "mm",
+        "value": "mm, rad or probability (by kind and measure)",
+        "grid_value": "mm, rad or probability",
+    }
 
     pose: np.ndarray
     value: float
@@ -36,17 +44,59 @@ class WorstPose(_ArrayEq):
     measure: str
     kind: str
 
+    def to_dataframe(self) -> Any:
+        """One row: the worst pose x, y, z (mm) and its value, the grid's worst pose and value,
+        measure and kind.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
+        pd = _labels.pandas()
+        p, g = np.asarray(self.pose, float), np.asarray(self.grid_pose, float)
+        row = {"x": p[0], "y": p[1], "z": p[2], "value": float(self.value)}
+        row.update(grid_x=g[0], grid_y=g[1], grid_z=g[2], grid_value=float(self.grid_value))
+        row.update(measure=self.measure, kind=self.kind)
+        return pd.DataFrame([row])
+
 
 class WorkspaceMixin:
     """workspace_grid, contains and worst_pose for a Machine (lengths mm, angles rad)."""
 
     # ---- grids and membership ----------------------------------------------------------------
     def workspace_grid(self, n: int = 11) -> PoseGrid:
-        """Poses (M, 3) in mm on a grid of the declared workspace, boundary included.
+        """Poses on a grid of the declared workspace, boundary included.
 
         Box: n points per axis (n^3 poses). Cylinder: n levels in z, each with n rings of radii
         R j / (n - 1) carrying max(1, 6 j) equally spaced points (about uniform density, the rim
-        included): n (1 + 3 n (n - 1)) poses. n >= 2."""
+        included): n (1 + 3 n (n - 1)) poses.
+
+        Parameters
+        ----------
+        n : int, optional
+            Points per axis (>= 2).
+
+        Returns
+        -------
+        PoseGrid
+            (M, 3) poses, mm.
+
+        Raises
+        ------
+        ValueError
+            n < 2.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> pkmsens.Orthoglide().workspace_grid(3).shape
+        (27, 3)
+        """
         n = v.integer(n, "n", minimum=2)
         if n > 201:
             raise ValueError(f"n must be <= 201 (at most 201^3 poses), got {n}")
@@ -73,8 +123,25 @@ class WorkspaceMixin:
     @overload
     def contains(self, p: Poses) -> bool | BoolArray1: ...
     def contains(self, p: Poses) -> bool | BoolArray1:
-        """Whether the pose(s) p (mm) lie in the declared workspace (boundary included): a bool for
-        one pose (3,), a bool array (N,) for a batch (N, 3)."""
+        """Whether poses lie in the declared workspace (boundary included).
+
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+
+        Returns
+        -------
+        bool or ndarray
+            A bool for one pose, a bool array (N,) for a batch.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> m.contains(m.O), m.contains([[0, 0, 0], [500, 0, 0]]).tolist()
+        (True, [True, False])
+        """
         P, single = v.poses(p)
         inside = self._inside(P)
         return bool(inside[0]) if single else inside
@@ -112,12 +179,44 @@ class WorkspaceMixin:
         threshold: float | None = None,
         n: int = 11,
     ) -> WorstPose:
-        """The pose of the workspace where the error is worst, for tolerances tol.
+        """The pose of the workspace where the error is worst, for tolerances tol: a grid of n points
+        per axis (``workspace_grid(n)``) and a bounded local search (L-BFGS-B) from its worst poses.
+        Needs scipy (``pip install "pkmsens[synthesis]"``).
 
-        measure: "position" (|dp|, mm) or "orientation" (|dtheta|, rad). kind: "worst_case" (the
-        largest exact worst case over the tolerance box) or "probability" (the smallest closed-form
-        P(|error| <= threshold), threshold in mm or rad, normal errors). A grid of n points per
-        axis (workspace_grid(n)) and a bounded local search (L-BFGS-B) from its best poses."""
+        Parameters
+        ----------
+        tol : Tolerances
+            The tolerances.
+        measure : {"position", "orientation"}, optional
+            |dp| (mm) or |dtheta| (rad).
+        kind : {"worst_case", "probability"}, optional
+            The largest exact worst case over the tolerance box, or the smallest closed-form
+            P(|error| <= threshold) (normal errors).
+        threshold : float or None, optional
+            The threshold of kind="probability", mm or rad.
+        n : int, optional
+            Grid points per axis.
+
+        Returns
+        -------
+        WorstPose
+            pose (mm), value, and the grid's worst pose and value.
+
+        Raises
+        ------
+        ValueError
+            An unknown measure or kind, or kind="probability" without a threshold.
+        ImportError
+            scipy is not installed.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> w = m.worst_pose(pkmsens.Tolerances(), n=3)
+        >>> w.value >= m.worst_case(m.O, pkmsens.Tolerances()).position
+        True
+        """
         from ._synthesis import _Measure, _search_worst
         from ._tolerance import _check_tol
 

@@ -24,14 +24,17 @@ import contextlib
 import inspect
 import itertools
 import logging
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, fields
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _labels, _progress
 from . import _validate as v
-from ._machine import Machine, machine
+from ._machine import MACHINE_DEFAULT, Machine, Threshold, machine
+from ._result import Result
 from ._tolerance import Tolerances, WorstCase, _check_tol
 
 log = logging.getLogger("pkmsens.distributed")
@@ -44,21 +47,53 @@ __all__ = [
     "contributions_map",
     "design_sweep",
     "SweepResult",
+    "check_workers",
+    "WorkerError",
 ]
 
 
+class WorkerError(RuntimeError):
+    """A Dask worker cannot run the work: pkmsens is missing there, or another version, or it
+    lacks a generated machine the work needs (found by ``check_workers`` before anything is sent)."""
+
+
 def _distributed():
-    try:
-        import distributed
-    except ImportError:
-        raise ImportError("pkmsens.distributed needs dask and distributed: pip install pkmsens[dask]") from None
-    return distributed
+    from ._optional import require
+
+    require("dask", "dask", "pkmsens.distributed")
+    return require("distributed", "dask", "pkmsens.distributed")
 
 
 @contextlib.contextmanager
-def local_client(n_workers: int | None = None, threads_per_worker: int = 1, **cluster_kwargs) -> Iterator:
-    """A Client on a new LocalCluster of worker processes (closed on exit). n_workers: default
-    the number of cores; threads_per_worker: 1 (each task runs pkmsens with one thread)."""
+def local_client(n_workers: int | None = None, threads_per_worker: int = 1, **cluster_kwargs: Any) -> Iterator:
+    """A Client on a new LocalCluster of worker processes, closed on exit (a context manager).
+
+    Parameters
+    ----------
+    n_workers : int or None, optional
+        Worker processes; default the number of cores.
+    threads_per_worker : int, optional
+        Threads per worker (each task runs pkmsens with one thread).
+    **cluster_kwargs : Any
+        Further arguments of ``distributed.LocalCluster`` (processes=True, a free dashboard port
+        and quiet logs by default).
+
+    Yields
+    ------
+    distributed.Client
+
+    Raises
+    ------
+    ImportError
+        dask or distributed is not installed (``pip install "pkmsens[dask]"``).
+
+    Examples
+    --------
+    >>> import pkmsens, pkmsens.distributed as pkd
+    >>> with pkd.local_client(n_workers=2) as client:  # doctest: +SKIP
+    ...     m = pkmsens.Orthoglide()
+    ...     wc = pkd.worst_case_map(m, m.workspace_grid(5), pkmsens.Tolerances(), client=client)
+    """
     distributed = _distributed()
     if n_workers is not None:
         n_workers = v.integer(n_workers, "n_workers", minimum=1)
@@ -93,14 +128,122 @@ def _client(client, address) -> Iterator:
         yield c
 
 
+def _worker_probe() -> dict:
+    """What a worker has: pkmsens' version and machine names, or why it cannot import pkmsens.
+    check_workers sends a copy of this function by value (it is rebuilt from its code, not
+    imported by name, so it runs on a worker without pkmsens)."""
+    try:
+        import pkmsens as _p
+
+        return {"version": str(_p.__version__), "machines": sorted(i["name"] for i in _p.machines())}
+    except Exception as exc:  # a missing or broken pkmsens on that worker
+        return {"error": f"{type(exc).__name__}: {exc}"}
+
+
+def _by_value(func):
+    """A copy of a module-level function that pickles by value (a function object with the same
+    code, no module of its own), so a worker needs nothing to unpickle it."""
+    import types
+
+    copy = types.FunctionType(func.__code__, {"__builtins__": __builtins__}, func.__name__)
+    copy.__qualname__ = f"<pkmsens worker check>.{func.__name__}"
+    copy.__module__ = "__main__"
+    return copy
+
+
+def check_workers(client: Any, machines: Iterable[str | Machine] = ()) -> dict:
+    """Checks every worker of a Dask client before work is sent: pkmsens importable, the same
+    ``pkmsens.__version__`` as here, and each machine of ``machines`` generated there. Every
+    function of this module calls it first (once per client, machines and set of workers). The
+    probe is sent by value, so it runs on a worker without pkmsens.
+
+    Parameters
+    ----------
+    client : distributed.Client
+        The client whose workers are checked (``client.run`` on each).
+    machines : iterable of str or Machine, optional
+        The machines the work needs.
+
+    Returns
+    -------
+    dict
+        {worker address: {"version": str, "machines": [names]}}.
+
+    Raises
+    ------
+    WorkerError
+        Naming each worker without pkmsens, with another version, or without a machine, or a
+        cluster without workers.
+
+    Examples
+    --------
+    >>> import pkmsens.distributed as pkd
+    >>> with pkd.local_client(n_workers=1) as client:  # doctest: +SKIP
+    ...     info = pkd.check_workers(client, ["orthoglide"])
+    """
+    import pkmsens as _here
+
+    needed = sorted({m if isinstance(m, str) else m.name for m in machines})
+    try:
+        infos = client.run(_by_value(_worker_probe))
+    except Exception as exc:
+        raise WorkerError(f"the Dask workers could not be checked: {type(exc).__name__}: {exc}") from None
+    problems = []
+    for addr, info in sorted(infos.items()):
+        if "error" in info:
+            problems.append(f"{addr}: pkmsens cannot be imported ({info['error']}); pip install pkmsens there")
+            continue
+        if info["version"] != _here.__version__:
+            problems.append(f"{addr}: pkmsens {info['version']}, this client has {_here.__version__}")
+        lacking = [n for n in needed if n not in info["machines"]]
+        if lacking:
+            problems.append(
+                f"{addr}: no machine {', '.join(map(repr, lacking))} (it has {', '.join(info['machines'])}); "
+                "install the same pkmsens build (with the same generated machines) on every worker"
+            )
+    if problems:
+        raise WorkerError("Dask workers that cannot run this work:\n  " + "\n  ".join(problems))
+    if not infos:
+        raise WorkerError("the Dask cluster has no workers")
+    return infos
+
+
+def _check(client, machines) -> None:
+    """check_workers once per client and set of machines (cached on the client object)."""
+    key = tuple(sorted({m if isinstance(m, str) else m.name for m in machines}))
+    try:
+        workers = frozenset(client.scheduler_info()["workers"])
+    except Exception:
+        workers = None
+    cache = getattr(client, "_pkmsens_checked", None)
+    if cache is None:
+        cache = set()
+        try:
+            client._pkmsens_checked = cache
+        except Exception:  # a client that takes no attributes: checked every call
+            pass
+    if (key, workers) in cache and workers is not None:
+        return
+    check_workers(client, key)
+    cache.add((key, workers))
+
+
 def _run(client, func, tasks: list, progress: bool, desc: str) -> list:
-    """Submits func(*task) for every task and gathers the results in order, with Dask's progress
-    bar on a terminal."""
+    """Submits func(*task) for every task and gathers the results in order, with a tqdm.auto bar
+    of the finished tasks (a widget in Jupyter) when progress is on (see pkmsens._progress)."""
     futures = [client.submit(func, *t, pure=False) for t in tasks]
-    if _progress.enabled(progress):
+    return _gather(client, futures, progress, desc)
+
+
+def _gather(client, futures: list, progress: bool, desc: str) -> list:
+    bar = _progress.bar(progress, len(futures), desc, unit="tasks")
+    if bar is not None:
         distributed = _distributed()
-        log.info("%s: %d tasks", desc, len(futures))
-        distributed.progress(futures)
+        try:
+            for _ in distributed.as_completed(futures):
+                bar.update(1)
+        finally:
+            bar.close()
     return client.gather(futures)
 
 
@@ -163,20 +306,71 @@ def _task_monte_carlo(m: Machine, pose: np.ndarray, tol: Tolerances, kwargs: dic
     return m.monte_carlo(pose, tol, threads=1, **kwargs)
 
 
+def _task_merge(histogram: bool, *parts):
+    """The merge of one pose's partial runs, on a worker; without its fine histogram (the
+    quantiles and histograms) unless histogram."""
+    from ._mc_result import MonteCarloResult
+
+    r = parts[0] if len(parts) == 1 else MonteCarloResult.merge(*parts)
+    return r if histogram else r.without_histogram()
+
+
 def _task_monte_carlo_part(m: Machine, pose: np.ndarray, tol: Tolerances, first: int, count: int, kwargs: dict):
     return m.monte_carlo(pose, tol, n=count, first_sample=first, threads=1, **kwargs)
 
 
 # ---- workspace maps ---------------------------------------------------------------------------------
 def worst_case_map(
-    m: Machine, p, tol: Tolerances, *, client=None, address=None, chunk_size: int | None = None, progress: bool = False
+    m: Machine,
+    p: npt.ArrayLike,
+    tol: Tolerances,
+    *,
+    client: Any = None,
+    address: str | None = None,
+    chunk_size: int | None = None,
+    progress: bool = False,
 ) -> WorstCase:
-    """``m.worst_case(p, tol)`` over poses p (N, 3) in mm, in chunks of poses on the cluster:
-    the same WorstCase (bit-identical), max |dp| in mm and |dtheta| in rad at each pose."""
+    """``m.worst_case(p, tol)`` in chunks of poses on the cluster: the same WorstCase, bit-identical.
+
+    Parameters
+    ----------
+    m : Machine
+        The machine (it pickles to the workers).
+    p : array_like
+        One pose (3,) or a batch (N, 3), mm.
+    tol : Tolerances
+        The tolerances.
+    client : distributed.Client or None, optional
+        A Dask client; with neither client nor address, a LocalCluster is started for the call.
+    address : str or None, optional
+        The address of a running scheduler ("tcp://host:8786").
+    chunk_size : int or None, optional
+        Poses per task (default about 4 tasks per worker).
+    progress : bool, optional
+        A tqdm.auto bar of the finished tasks (a widget in Jupyter) when interactive.
+
+    Returns
+    -------
+    WorstCase
+        max |dp| (mm) and |dtheta| (rad) at each pose.
+
+    Raises
+    ------
+    WorkerError
+        A worker without pkmsens, with another version or without the machine (checked before
+        anything is sent).
+    ValueError
+        Bad arguments (checked before anything is sent), or both client and address.
+    TypeError
+        client is not a Dask client.
+    ImportError
+        dask or distributed is not installed (``pip install "pkmsens[dask]"``).
+    """
     tol = _check_tol(tol)
     P, single = _poses(p)
     m.inverse_kinematics(P)  # every pose reachable before anything is sent
     with _client(client, address) as c:
+        _check(c, [m])
         size = _chunk_size(len(P), c, chunk_size)
         parts = _run(c, _task_worst_case, [(m, P[s], tol) for s in _chunks(len(P), size)], progress, "worst case")
     return _stack(parts, single)
@@ -184,23 +378,64 @@ def worst_case_map(
 
 def probability_map(
     m: Machine,
-    p,
+    p: npt.ArrayLike,
     tol: Tolerances,
-    position=0.3,
-    orientation=np.deg2rad(0.25),
+    position: Threshold = MACHINE_DEFAULT,
+    orientation: Threshold = MACHINE_DEFAULT,
     *,
-    client=None,
-    address=None,
+    client: Any = None,
+    address: str | None = None,
     chunk_size: int | None = None,
     progress: bool = False,
 ):
-    """``m.probability(p, tol, position, orientation)`` over poses p (N, 3): the closed-form
-    (P(|dp| <= position mm), P(|dtheta| <= orientation rad)) per pose, bit-identical."""
+    """``m.probability(p, tol, position, orientation)`` in chunks of poses on the cluster:
+    bit-identical.
+
+    Parameters
+    ----------
+    m : Machine
+        The machine (it pickles to the workers).
+    p : array_like
+        One pose (3,) or a batch (N, 3), mm.
+    tol : Tolerances
+        The tolerances.
+    position : float, array_like, None or "machine", optional
+        Threshold on |dp|, mm (default the machine's ``default_thresholds``).
+    orientation : float, array_like, None or "machine", optional
+        Threshold on |dtheta|, rad.
+    client : distributed.Client or None, optional
+        A Dask client; with neither client nor address, a LocalCluster is started for the call.
+    address : str or None, optional
+        The address of a running scheduler ("tcp://host:8786").
+    chunk_size : int or None, optional
+        Poses per task (default about 4 tasks per worker).
+    progress : bool, optional
+        A tqdm.auto bar of the finished tasks (a widget in Jupyter) when interactive.
+
+    Returns
+    -------
+    tuple
+        (P(|dp| <= position), P(|dtheta| <= orientation)) per pose.
+
+    Raises
+    ------
+    WorkerError
+        A worker without pkmsens, with another version or without the machine (checked before
+        anything is sent).
+    ValueError
+        Bad arguments (checked before anything is sent), or both client and address.
+    TypeError
+        client is not a Dask client.
+    ImportError
+        dask or distributed is not installed (``pip install "pkmsens[dask]"``).
+    """
     tol = _check_tol(tol)
     P, single = _poses(p)
+    position, orientation = m._thresholds(position, orientation)  # "machine": m.default_thresholds
     m.probability(P[:1], tol, position=position, orientation=orientation)  # arguments checked here first
     m.inverse_kinematics(P)
     with _client(client, address) as c:
+        _check(c, [m])
         size = _chunk_size(len(P), c, chunk_size)
         parts = _run(
             c,
@@ -213,16 +448,58 @@ def probability_map(
 
 
 def contributions_map(
-    m: Machine, p, tol: Tolerances, *, client=None, address=None, chunk_size: int | None = None, progress: bool = False
+    m: Machine,
+    p: npt.ArrayLike,
+    tol: Tolerances,
+    *,
+    client: Any = None,
+    address: str | None = None,
+    chunk_size: int | None = None,
+    progress: bool = False,
 ):
-    """``m.contributions(p, tol)`` over poses p (N, 3): per-parameter shares of the variance and
-    worst-case contributions (mm, rad) at each pose, bit-identical."""
+    """``m.contributions(p, tol)`` in chunks of poses on the cluster: per-parameter shares of the
+    variance and worst-case contributions (mm, rad) at each pose, bit-identical.
+
+    Parameters
+    ----------
+    m : Machine
+        The machine (it pickles to the workers).
+    p : array_like
+        One pose (3,) or a batch (N, 3), mm.
+    tol : Tolerances
+        The tolerances.
+    client : distributed.Client or None, optional
+        A Dask client; with neither client nor address, a LocalCluster is started for the call.
+    address : str or None, optional
+        The address of a running scheduler ("tcp://host:8786").
+    chunk_size : int or None, optional
+        Poses per task (default about 4 tasks per worker).
+    progress : bool, optional
+        A tqdm.auto bar of the finished tasks (a widget in Jupyter) when interactive.
+
+    Returns
+    -------
+    Contributions
+
+    Raises
+    ------
+    WorkerError
+        A worker without pkmsens, with another version or without the machine (checked before
+        anything is sent).
+    ValueError
+        Bad arguments (checked before anything is sent), or both client and address.
+    TypeError
+        client is not a Dask client.
+    ImportError
+        dask or distributed is not installed (``pip install "pkmsens[dask]"``).
+    """
     if not hasattr(m, "contributions"):
         raise NotImplementedError("this pkmsens has no Machine.contributions")
     tol = _check_tol(tol)
     P, single = _poses(p)
     m.inverse_kinematics(P)
     with _client(client, address) as c:
+        _check(c, [m])
         size = _chunk_size(len(P), c, chunk_size)
         parts = _run(c, _task_contributions, [(m, P[s], tol) for s in _chunks(len(P), size)], progress, "contributions")
     first = parts[0]
@@ -260,26 +537,80 @@ def _regroup(parts: list, owner: list, count: int) -> list:
 
 def monte_carlo(
     m: Machine,
-    p,
+    p: npt.ArrayLike,
     tol: Tolerances,
     n: int = 1_000_000,
     *,
     samples_per_task: int | None = None,
-    client=None,
-    address=None,
+    histogram: bool = True,
+    client: Any = None,
+    address: str | None = None,
     progress: bool = False,
-    **kwargs,
+    **kwargs: Any,
 ):
-    """``m.monte_carlo(p, tol, n=n, seed=..., model=..., ...)`` on the cluster, split by poses and,
-    when pkmsens can merge partial runs (``first_sample=``, ``MonteCarloResult.merge``), by
-    samples: tasks of ``samples_per_task`` samples (default: n for one pose split in about 4 tasks
-    per worker, else one task per pose) whose merge is bit-identical to the one-process run with
-    the same seed. Returns a MonteCarloResult for one pose, a list for a batch, as
-    ``m.monte_carlo``. Other keyword arguments (seed, model, position, orientation, bins,
-    histogram_range, gaussian_shortcut) are those of ``m.monte_carlo``; threads is 1 per task."""
+    """``m.monte_carlo(p, tol, n=n, ...)`` on the cluster, split by poses and by samples: tasks of
+    ``samples_per_task`` samples whose merge is bit-identical to the one-process run with the same
+    seed. The parts of a pose are merged on a worker, so one result per pose comes back, with its
+    fine histogram only when asked for.
+
+    Parameters
+    ----------
+    m : Machine
+        The machine (it pickles to the workers).
+    p : array_like
+        One pose (3,) or a batch (N, 3), mm.
+    tol : Tolerances
+        The tolerances.
+    n : int, optional
+        Samples per pose.
+    samples_per_task : int or None, optional
+        Default: n for one pose split in about 4 tasks per worker (at least 10,000 samples each).
+    histogram : bool, optional
+        Bring back the fine histograms (needed by quantile, histogram_* and merge; up to 0.2 MB a
+        pose); False: every other statistic, exact, in a few hundred bytes
+        (``MonteCarloResult.without_histogram``).
+    client : distributed.Client or None, optional
+        A Dask client; with neither client nor address, a LocalCluster is started for the call.
+    address : str or None, optional
+        The address of a running scheduler ("tcp://host:8786").
+    progress : bool, optional
+        A tqdm.auto bar of the finished tasks (a widget in Jupyter) when interactive.
+    **kwargs : Any
+        seed, model, position, orientation, bins, histogram_range, gaussian_shortcut of
+        ``Machine.monte_carlo`` (threads is 1 per task). seed=None draws one seed here, used by
+        every task and recorded in the results.
+
+    Returns
+    -------
+    MonteCarloResult or list of MonteCarloResult
+        As ``m.monte_carlo``.
+
+    Raises
+    ------
+    WorkerError
+        A worker without pkmsens, with another version or without the machine (checked before
+        anything is sent).
+    ValueError
+        Bad arguments (checked before anything is sent), or both client and address.
+    TypeError
+        client is not a Dask client.
+    ImportError
+        dask or distributed is not installed (``pip install "pkmsens[dask]"``).
+
+    Examples
+    --------
+    >>> import pkmsens, pkmsens.distributed as pkd
+    >>> m = pkmsens.Orthoglide()
+    >>> with pkd.local_client(n_workers=2) as client:  # doctest: +SKIP
+    ...     r = pkd.monte_carlo(m, m.Q2, pkmsens.Tolerances(), n=10**6, seed=1, client=client, histogram=False)
+    """
     tol = _check_tol(tol)
     P, single = _poses(p)
     n = v.integer(n, "n", minimum=1)
+    if not isinstance(histogram, bool):
+        raise TypeError(f"histogram must be True or False, got {type(histogram).__name__}")
+    # One seed for every task (None: drawn here once, recorded in the results).
+    kwargs["seed"] = v.seed(kwargs.get("seed", 0), check_range=False)
     for bad in ("threads", "first_sample", "progress", "keep_samples"):
         if bad in kwargs:
             raise ValueError(f"{bad} is not an argument of pkmsens.distributed.monte_carlo (each task uses one thread)")
@@ -287,6 +618,7 @@ def monte_carlo(
     m.inverse_kinematics(P)
     split = _can_split_samples()
     with _client(client, address) as c:
+        _check(c, [m])
         if split:
             if samples_per_task is None:
                 try:
@@ -302,20 +634,28 @@ def monte_carlo(
                 for first in range(0, n, per):
                     tasks.append((m, pose, tol, first, min(per, n - first), kwargs))
                     owner.append(k)
-            parts = _run(c, _task_monte_carlo_part, tasks, progress, "Monte Carlo")
-            results = _regroup(parts, owner, len(P))
+            futures = [c.submit(_task_monte_carlo_part, *t, pure=False) for t in tasks]
+            # The parts of each pose are merged on a worker (MonteCarloResult.merge is exact in
+            # any order): one result per pose comes back, its histogram only when asked for.
+            mine: list[list] = [[] for _ in range(len(P))]
+            for f, o in zip(futures, owner):
+                mine[o].append(f)
+            merged = [c.submit(_task_merge, histogram, *fs, pure=False) for fs in mine]
+            results = _gather(c, merged, progress, "Monte Carlo")
         else:
             if samples_per_task is not None:
                 log.warning("samples_per_task is ignored: this pkmsens cannot merge partial Monte Carlo runs")
             results = _run(
                 c, _task_monte_carlo, [(m, pose, tol, dict(kwargs, n=n)) for pose in P], progress, "Monte Carlo"
             )
+            if not histogram:
+                results = [r.without_histogram() for r in results]
     return results[0] if single else results
 
 
 # ---- design sweeps ----------------------------------------------------------------------------------------
-@dataclass(frozen=True, eq=False)
-class SweepResult(_labels.ArrayEq):
+@dataclass(frozen=True, eq=False, repr=False)
+class SweepResult(Result):
     """A design sweep: a grid of dimensions x the poses.
 
     names: the swept dimensions; designs (D, len(names)): their values (mm), row by row of the
@@ -324,6 +664,8 @@ class SweepResult(_labels.ArrayEq):
     (kind "probability") at every pose, NaN where a design cannot reach the pose; reachable
     (D, N); worst_position / worst_orientation (D,): the worst over the reachable poses (max error,
     or min probability), NaN when a design reaches none; kind as asked."""
+
+    _UNITS = {"designs": "mm", "poses": "mm", "position": "mm or probability", "orientation": "rad or probability"}
 
     machine: str
     names: tuple
@@ -337,8 +679,24 @@ class SweepResult(_labels.ArrayEq):
     kind: str
 
     def best(self, measure: str = "position") -> dict:
-        """The design whose worst value (over every pose) is best: smallest worst-case error, or
-        largest smallest probability; only designs that reach every pose count. {name: value}."""
+        """The design whose worst value over the poses is best: the smallest worst-case error, or the
+        largest smallest probability; only designs that reach every pose count.
+
+        Parameters
+        ----------
+        measure : {"position", "orientation"}, optional
+            Which worst value.
+
+        Returns
+        -------
+        dict
+            {dimension name: value (mm)}.
+
+        Raises
+        ------
+        ValueError
+            No design reaches every pose.
+        """
         v.choice(measure, "measure", ("position", "orientation"))
         worst = getattr(self, f"worst_{measure}").copy()
         worst[~self.reachable.all(axis=1)] = np.nan
@@ -348,7 +706,17 @@ class SweepResult(_labels.ArrayEq):
         return dict(zip(self.names, (float(x) for x in self.designs[k])))
 
     def to_dataframe(self):
-        """One row per design: its dimensions and worst values (needs pandas)."""
+        """One row per design: its dimensions and worst values.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
         pd = _labels.pandas()
         df = pd.DataFrame(self.designs, columns=list(self.names))
         df[f"worst_position_{'mm' if self.kind == 'worst_case' else 'probability'}"] = self.worst_position
@@ -393,22 +761,62 @@ def _worst_per_design(a: np.ndarray, kind: str) -> np.ndarray:
 def design_sweep(
     name: str,
     grid: Mapping,
-    p,
+    p: npt.ArrayLike,
     tol: Tolerances,
     *,
     kind: str = "worst_case",
-    position=0.3,
-    orientation=np.deg2rad(0.25),
+    position: Threshold = MACHINE_DEFAULT,
+    orientation: Threshold = MACHINE_DEFAULT,
     fixed: Mapping | None = None,
-    client=None,
-    address=None,
+    client: Any = None,
+    address: str | None = None,
     progress: bool = False,
 ) -> SweepResult:
-    """Evaluates every design of a grid of dimensions at poses p (N, 3) mm on the cluster, one task
-    per design. grid: {dimension name: values (mm)} of machine ``name`` (the product is swept);
-    fixed: other dimensions held fixed; kind "worst_case" (max |dp| mm, |dtheta| rad over the
-    tolerance box) or "probability" (closed form, thresholds position mm and orientation rad).
-    The numbers equal ``pkmsens.machine(name, **design).worst_case(p, tol)`` (or probability)."""
+    """Evaluates every design of a grid of dimensions at poses p on the cluster, one task per design.
+    The numbers equal ``pkmsens.machine(name, **design).worst_case(p, tol)`` (or probability).
+
+    Parameters
+    ----------
+    name : str
+        The machine (``pkmsens.machines()``).
+    grid : mapping
+        {dimension name: values (mm)}: their product is swept (the last name varies fastest).
+    p : array_like
+        Poses (N, 3), mm.
+    tol : Tolerances
+        The tolerances.
+    kind : {"worst_case", "probability"}, optional
+        The exact worst case (max |dp| mm, |dtheta| rad over the tolerance box) or the closed-form
+        probability.
+    position : float, None or "machine", optional
+        Threshold of kind="probability", mm (default the machine's ``default_thresholds``).
+    orientation : float, None or "machine", optional
+        Threshold, rad.
+    fixed : mapping or None, optional
+        Other dimensions held fixed (mm).
+    client : distributed.Client or None, optional
+        A Dask client; with neither client nor address, a LocalCluster is started for the call.
+    address : str or None, optional
+        The address of a running scheduler ("tcp://host:8786").
+    progress : bool, optional
+        A tqdm.auto bar of the finished tasks (a widget in Jupyter) when interactive.
+
+    Returns
+    -------
+    SweepResult
+
+    Raises
+    ------
+    WorkerError
+        A worker without pkmsens, with another version or without the machine (checked before
+        anything is sent).
+    ValueError
+        Bad arguments (checked before anything is sent), or both client and address.
+    TypeError
+        client is not a Dask client.
+    ImportError
+        dask or distributed is not installed (``pip install "pkmsens[dask]"``).
+    """
     tol = _check_tol(tol)
     v.choice(kind, "kind", ("worst_case", "probability"))
     if not isinstance(grid, Mapping) or not grid:
@@ -433,12 +841,14 @@ def design_sweep(
     unknown = [k for k in (*names, *fixed) if k not in known]
     if unknown:
         raise ValueError(f"unknown dimension {', '.join(map(repr, unknown))} of {name}; allowed: {', '.join(known)}")
-    machine(name, **fixed, **{k: float(a[0]) for k, a in zip(names, axes)})  # values checked here
+    m0 = machine(name, **fixed, **{k: float(a[0]) for k, a in zip(names, axes)})  # values checked here
+    position, orientation = m0._thresholds(position, orientation)  # "machine": its default_thresholds
     P, _ = _poses(p)
     designs = np.array(list(itertools.product(*axes)), dtype=float)
     if kind == "probability" and tol.distribution != "normal":
         raise ValueError("kind='probability' needs distribution='normal' (the closed form)")
     with _client(client, address) as c:
+        _check(c, [name])
         tasks = [
             (name, {**fixed, **dict(zip(names, map(float, d)))}, P, tol, kind, position, orientation) for d in designs
         ]

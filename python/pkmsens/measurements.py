@@ -17,8 +17,10 @@ import io
 import math
 import os
 import re
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from . import _validate as v
 
@@ -80,12 +82,52 @@ def _column(value, name: str, n: int) -> np.ndarray:
 class Measurements:
     """Measurements of a real machine for its calibration (mm, rad); see the module docstring.
 
-    Build them with ``Measurements.positions(rho, p, sigma)``, ``.poses(rho, p, theta, sigma,
-    sigma_angle)``, ``.heights(rho, z, sigma)``, ``.distances(rho_a, rho_b, d, sigma)``, combine
-    with ``+``, save with ``save_csv(path)`` and read with ``Measurements.load_csv(path)``. A real
-    machine simulates them: ``m.with_errors(e).measure(kind, rho, ...)``."""
+    Build them with ``Measurements.positions(rho, p, sigma)``, ``.poses(...)``, ``.heights(...)``,
+    ``.distances(...)``, combine them with ``+``, index them (``meas[:5]``), save them with
+    ``save_csv(path)`` and read them with ``Measurements.load_csv(path)``. A real machine simulates
+    them: ``m.with_errors(e).measure(kind, rho, ...)``. The constructor takes the arrays of every
+    kind at once (as ``load_csv`` does).
 
-    def __init__(self, kind, rho, rho_b, value, sigma, sigma_angle):
+    Parameters
+    ----------
+    kind : array_like
+        (N,) integer kind codes: indices into ``KINDS`` (position, pose, height, distance).
+    rho : array_like
+        (N, 3) commanded joint coordinates, mm.
+    rho_b : array_like
+        (N, 3) the second commanded points of distances (NaN for the other kinds), mm.
+    value : array_like
+        (N, 6) the measured values: a position (mm) in the first 3 columns, a pose's rotation vector
+        (rad) in the last 3, a height or a distance (mm) in the first; NaN elsewhere.
+    sigma : array_like
+        (N,) standard deviations of the lengths, mm.
+    sigma_angle : array_like
+        (N,) of the angles, rad (NaN but for poses).
+
+    Raises
+    ------
+    TypeError
+        kind is not an integer array.
+    ValueError
+        An unknown kind code, or arrays of different lengths.
+
+    Examples
+    --------
+    >>> import pkmsens
+    >>> meas = pkmsens.Measurements.heights([[1.0, 2.0, 3.0], [2.0, 2.0, 2.0]], [0.01, -0.02], 0.005)
+    >>> meas, len(meas), meas.rows
+    (Measurements(2 height), 2, 2)
+    """
+
+    def __init__(
+        self,
+        kind: npt.ArrayLike,
+        rho: npt.ArrayLike,
+        rho_b: npt.ArrayLike,
+        value: npt.ArrayLike,
+        sigma: npt.ArrayLike,
+        sigma_angle: npt.ArrayLike,
+    ):
         codes = np.asarray(kind)
         if codes.size == 0 and codes.dtype.kind == "f":
             codes = codes.astype(np.int32)  # an empty list: no measurement
@@ -124,8 +166,27 @@ class Measurements:
         return cls(k, rho, rb, value, sigma, sa)
 
     @classmethod
-    def positions(cls, rho, p, sigma) -> Measurements:
-        """Positions p (N, 3) in mm measured at commanded rho (N, 3); sigma (mm) scalar or (N,)."""
+    def positions(cls, rho: npt.ArrayLike, p: npt.ArrayLike, sigma: npt.ArrayLike) -> Measurements:
+        """Measured platform positions.
+
+        Parameters
+        ----------
+        rho : array_like
+            Commanded joint coordinates (N, 3), mm.
+        p : array_like
+            The measured positions (N, 3), mm.
+        sigma : float or array_like
+            Standard deviation (mm), a scalar or (N,).
+
+        Returns
+        -------
+        Measurements
+
+        Raises
+        ------
+        ValueError
+            Wrong shapes, non-finite values or sigma <= 0.
+        """
         R = _rows(rho, "rho")
         P = _rows(p, "p", n=len(R))
         value = np.full((len(R), 6), np.nan)
@@ -133,9 +194,38 @@ class Measurements:
         return cls._make("position", R, value=value, sigma=_sigma(sigma, len(R), "sigma"))
 
     @classmethod
-    def poses(cls, rho, p, theta, sigma, sigma_angle) -> Measurements:
-        """Poses: positions p (N, 3) in mm and rotation vectors theta (N, 3) in rad at commanded
-        rho (N, 3); sigma (mm) and sigma_angle (rad) scalars or (N,)."""
+    def poses(
+        cls,
+        rho: npt.ArrayLike,
+        p: npt.ArrayLike,
+        theta: npt.ArrayLike,
+        sigma: npt.ArrayLike,
+        sigma_angle: npt.ArrayLike,
+    ) -> Measurements:
+        """Measured platform poses: positions and rotation vectors.
+
+        Parameters
+        ----------
+        rho : array_like
+            Commanded joint coordinates (N, 3), mm.
+        p : array_like
+            The measured positions (N, 3), mm.
+        theta : array_like
+            The measured rotation vectors (N, 3), rad.
+        sigma : float or array_like
+            Standard deviation of the positions (mm), a scalar or (N,).
+        sigma_angle : float or array_like
+            Of the angles (rad), a scalar or (N,).
+
+        Returns
+        -------
+        Measurements
+
+        Raises
+        ------
+        ValueError
+            Wrong shapes, non-finite values or sigmas <= 0.
+        """
         R = _rows(rho, "rho")
         value = np.hstack([_rows(p, "p", n=len(R)), _rows(theta, "theta", n=len(R))])
         return cls._make(
@@ -147,16 +237,65 @@ class Measurements:
         )
 
     @classmethod
-    def heights(cls, rho, z, sigma) -> Measurements:
-        """Heights z (N,) in mm of the platform touching a flat bed at commanded rho (N, 3)."""
+    def heights(cls, rho: npt.ArrayLike, z: npt.ArrayLike, sigma: npt.ArrayLike) -> Measurements:
+        """Heights of the platform touching a flat bed (probing).
+
+        Parameters
+        ----------
+        rho : array_like
+            Commanded joint coordinates (N, 3), mm.
+        z : array_like
+            The measured heights (N,), mm.
+        sigma : float or array_like
+            Standard deviation (mm), a scalar or (N,).
+
+        Returns
+        -------
+        Measurements
+
+        Raises
+        ------
+        ValueError
+            Wrong shapes, non-finite values or sigma <= 0.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> pkmsens.Measurements.heights([[1.0, 2.0, 3.0]], [0.01], 0.005).kinds
+        ('height',)
+        """
         R = _rows(rho, "rho")
         value = np.full((len(R), 6), np.nan)
         value[:, 0] = _column(z, "z", len(R))
         return cls._make("height", R, value=value, sigma=_sigma(sigma, len(R), "sigma"))
 
     @classmethod
-    def distances(cls, rho_a, rho_b, d, sigma) -> Measurements:
-        """Distances d (N,) in mm between the platform positions at commanded rho_a and rho_b (N, 3)."""
+    def distances(
+        cls, rho_a: npt.ArrayLike, rho_b: npt.ArrayLike, d: npt.ArrayLike, sigma: npt.ArrayLike
+    ) -> Measurements:
+        """Distances between the platform positions at two commanded points (a printed object measured
+        with a caliper, a ball bar...).
+
+        Parameters
+        ----------
+        rho_a : array_like
+            The first commanded points (N, 3), mm.
+        rho_b : array_like
+            The second commanded points (N, 3), mm.
+        d : array_like
+            The measured distances (N,), mm (>= 0).
+        sigma : float or array_like
+            Standard deviation (mm), a scalar or (N,).
+
+        Returns
+        -------
+        Measurements
+
+        Raises
+        ------
+        ValueError
+            Wrong shapes, non-finite values, negative distances or sigma <= 0.
+        """
         A = _rows(rho_a, "rho_a")
         B = _rows(rho_b, "rho_b", n=len(A))
         dd = _column(d, "d", len(A))
@@ -200,11 +339,32 @@ class Measurements:
         return int(sum(ROWS[KINDS[k]] for k in self.kind))
 
     def counts(self) -> dict[str, int]:
-        """Number of measurements of each kind present."""
+        """The number of measurements of each kind present.
+
+        Returns
+        -------
+        dict
+            {kind name: count}.
+        """
         return {k: int(np.sum(self.kind == i)) for i, k in enumerate(KINDS) if np.any(self.kind == i)}
 
     def of_kind(self, kind: str) -> Measurements:
-        """Only the measurements of one kind."""
+        """Only the measurements of one kind.
+
+        Parameters
+        ----------
+        kind : {"position", "pose", "height", "distance"}
+            The kind.
+
+        Returns
+        -------
+        Measurements
+
+        Raises
+        ------
+        ValueError
+            An unknown kind.
+        """
         v.choice(kind, "kind", KINDS)
         return self[np.flatnonzero(self.kind == KINDS.index(kind))]
 
@@ -215,12 +375,98 @@ class Measurements:
         what = ", ".join(f"{n} {k}" for k, n in self.counts().items()) or "empty"
         return f"Measurements({what})"
 
+    def _repr_html_(self) -> str:
+        import html
+
+        rows = "".join(
+            f"<tr><th style='text-align:left'>{html.escape(k)}</th><td>{n}</td></tr>" for k, n in self.counts().items()
+        )
+        return f"<table><caption>Measurements ({len(self)})</caption>{rows}</table>"
+
+    def __eq__(self, other: object) -> bool:
+        """The same measurements in the same order (arrays equal, NaN equal to NaN)."""
+        if not isinstance(other, Measurements):
+            return NotImplemented
+        return all(
+            a.shape == b.shape and np.array_equal(a, b, equal_nan=a.dtype.kind == "f")
+            for a, b in zip(self._arrays(), other._arrays())
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def to_dict(self) -> dict:
+        """The measurements as JSON data: kind names and the arrays as lists (NaN as None), with their
+        units under "units".
+
+        Returns
+        -------
+        dict
+        """
+        from ._result import plain
+
+        return {
+            "kind": list(self.kinds),
+            "rho": plain(self.rho),
+            "rho_b": plain(self.rho_b),
+            "value": plain(self.value),
+            "sigma": plain(self.sigma),
+            "sigma_angle": plain(self.sigma_angle),
+            "units": {
+                "rho": "mm",
+                "rho_b": "mm",
+                "value": "mm (positions, heights, distances), rad (the rotation vector of poses)",
+                "sigma": "mm",
+                "sigma_angle": "rad",
+            },
+        }
+
+    def to_dataframe(self) -> Any:
+        """One row per measurement: kind, rho_1..3, rho_b_1..3 (mm), value_1..6 (mm, rad), sigma (mm),
+        sigma_angle (rad).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed (``pip install "pkmsens[pandas]"``).
+        """
+        from ._labels import pandas
+
+        pd = pandas()
+        cols: dict[str, Any] = {"kind": list(self.kinds)}
+        for name, a in (("rho", self.rho), ("rho_b", self.rho_b), ("value", self.value)):
+            for j in range(a.shape[1]):
+                cols[f"{name}_{j + 1}"] = a[:, j]
+        cols["sigma"], cols["sigma_angle"] = self.sigma, self.sigma_angle
+        return pd.DataFrame(cols)
+
     # ---- CSV ------------------------------------------------------------------------------
-    def save_csv(self, path) -> None:
-        """Write the measurements to a CSV file (a banner line, then a header with units; every
-        number as the shortest text that reads back to the same float). The file is written to
-        a temporary file beside it and moved into place (os.replace); a symbolic link, folder or
-        device at path is refused (ValueError)."""
+    def save_csv(self, path: str | os.PathLike[str]) -> None:
+        """Write the measurements to a CSV file: a banner line, then a header with units; every number as
+        the shortest text that reads back to the same float. Written to a temporary file beside it and
+        moved into place (os.replace).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file to write.
+
+        Raises
+        ------
+        ValueError
+            A symbolic link, folder or device at path (refused), or another output-policy refusal.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> meas = pkmsens.Measurements.heights([[1.0, 2.0, 3.0]], [0.01], 0.005)
+        >>> meas.save_csv("heights.csv")
+        >>> pkmsens.Measurements.load_csv("heights.csv") == meas
+        True
+        """
         from ._files import write_file_atomic
 
         def cell(x):
@@ -254,14 +500,31 @@ class Measurements:
         write_file_atomic(path, buf.getvalue().encode("utf-8"))
 
     @classmethod
-    def load_csv(cls, path) -> Measurements:
-        """Read measurements written by save_csv (or by hand in the same format: the header row
-        must name the columns with their units exactly; lines starting with # are comments).
+    def load_csv(cls, path: str | os.PathLike[str]) -> Measurements:
+        """Read measurements written by ``save_csv`` (or by hand in the same format: the header row must
+        name the columns with their units exactly; lines starting with # are comments).
 
-        The file must be a regular file of at most CSV_LIMIT bytes (a FIFO or device is refused
-        at once), UTF-8 with or without a byte-order mark (Excel's "CSV UTF-8"); numbers are plain
-        decimals (``-12.5``, ``1e-3``; no ``nan``, ``inf``, ``0x1p3``, ``1_000`` or non-ASCII
-        digits). Linear in the number of rows. A bad file raises ValueError naming the line."""
+        The file must be a regular file of at most CSV_LIMIT bytes (a FIFO or device is refused at
+        once), UTF-8 with or without a byte-order mark (Excel's "CSV UTF-8"); numbers are plain
+        decimals (``-12.5``, ``1e-3``; no ``nan``, ``inf``, ``0x1p3``, ``1_000`` or non-ASCII digits).
+        Linear in the number of rows.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file to read.
+
+        Returns
+        -------
+        Measurements
+
+        Raises
+        ------
+        TypeError
+            path is not a file name.
+        ValueError
+            A bad file (the message names the line and what is wrong).
+        """
         from ._files import read_text
 
         if not isinstance(path, (str, os.PathLike)) or isinstance(path, bytes):
