@@ -215,10 +215,16 @@ def check_mc(r, where="monte_carlo"):
         counts = dens * np.diff(edges) * r.n_ok
         assert abs(counts.sum() + overflow - r.n_ok) < 1e-6 * r.n_ok + 1e-6, where
     CALLS["total"] += 1
-    qp, qo = r.quantile([0.0, 0.5, 1.0])
-    _finite_array(qp, f"{where} quantile")
-    _finite_array(qo, f"{where} quantile")
-    assert np.all(np.diff(qp) >= 0) and np.all(np.diff(qo) >= 0), where
+    try:
+        qp, qo = r.quantile([0.0, 0.5, 1.0])
+    except ValueError as exc:
+        # Documented refusal: norms below the smallest histogram range (1e-250) lie in one bin,
+        # which cannot order them (MonteCarloResult.quantile says so instead of guessing).
+        assert "lies in one bin" in str(exc) and min(r.max) < 1e-240, (where, str(exc))
+    else:
+        _finite_array(qp, f"{where} quantile")
+        _finite_array(qo, f"{where} quantile")
+        assert np.all(np.diff(qp) >= 0) and np.all(np.diff(qo) >= 0), where
     if r.kept_samples is not None:
         s = r.samples
         assert s.shape == (r.n, 6), where
