@@ -965,6 +965,8 @@ class CalibrationMixin:
         (15, 3)
         """
         n = v.integer(n, "n", minimum=2)
+        if n > 201:
+            raise ValueError(f"n must be <= 201 (at most 201^3 candidate poses), got {n}")
         ws = self.workspace_info
         lo, hi = np.array(ws["lo"], float), np.array(ws["hi"], float)
         if ws["type"] == "box":

@@ -46,3 +46,13 @@ def test_orthoglide_stroke_starts_at_zero_inside_a_face():
     assert lo == pytest.approx(0.0, abs=1e-7)
     assert float(m.inverse_kinematics(m.Q1).min()) > 1.0  # the corner is not the minimum
     assert hi == pytest.approx(float(m.inverse_kinematics(m.Q2).max()), abs=1e-9)
+
+
+def test_grids_are_bounded():
+    """Grid sizes are bounded everywhere a grid is built from a count (hardening: a grid of 2000
+    per axis asked for 60 GiB): a clear error instead of a MemoryError."""
+    m = pkmsens.Orthoglide()
+    for build in (m.workspace_grid, m.calibration_grid):
+        with pytest.raises(ValueError, match="<= 201"):
+            build(2000)
+        assert len(build(3)) == 27
