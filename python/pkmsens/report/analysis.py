@@ -2,7 +2,8 @@
 public pkmsens API only (Orthoglide, Tolerances and their methods).
 
 Each function returns plain dicts of numpy arrays; nothing here draws or writes files.
-Conventions (docs/math.md#linkage-method, #tolerance-analysis, #paper-reproduction): lengths mm, angles rad (degrees only when a key says _deg).
+Conventions (docs/math.md#linkage-method, #tolerance-analysis, #paper-reproduction): lengths mm, angles rad
+(degrees only when a key says _deg).
 """
 
 from __future__ import annotations
@@ -52,6 +53,7 @@ class Settings:
     lin_scales: tuple = (1.0, 3.0, 10.0, 30.0, 100.0)
     k_wide: tuple = (0.5, 0.6, 0.7, 0.8, 1.0, 1.2, 1.5, 2.0, 2.5, 3.0)  # widened exploration (all families)
     uniform_n: int = 20_000  # Monte Carlo samples per pose for uniform errors
+    coef_n: int = 11  # statement 12: points per axis of the grid of the sampled search over C_u
 
     @classmethod
     def make(cls, quick: bool, seed: int = 0, threads: int = 0, progress: bool = True) -> Settings:
@@ -76,6 +78,7 @@ class Settings:
             lin_scales=(1.0, 10.0),
             k_wide=(0.5, 1.0, 2.0, 3.0),
             uniform_n=5000,
+            coef_n=5,
         )
 
 
@@ -871,3 +874,91 @@ def widened_conventions(S: Settings, a_values):
             }
         )
     return out
+
+
+# ---- statement 12: does a bound met at Q1 and Q2 hold over all of C_u? --------------------------
+def coefficient_quantities(m, P):
+    """Per pose (N, 3) the quantities whose maximum over C_u statement 12 compares with Q2, and their labels:
+    the 54 coefficients |dp_m/dq_k| of C (docs/math.md#linkage-method), the 18 column norms |C_:k|, the
+    per-axis linkage worst case sum_k t|C_mk| (t = 0.05 mm on the 18 lengths) and the per-axis worst case
+    of the 60 raw errors sum_k t_k|J_mk| (0.05 mm, 0.03 deg; docs/math.md#worst-case)."""
+    P = np.atleast_2d(np.asarray(P, float))
+    C = m.linkage_sensitivity(P)
+    J = m.raw_jacobian(P)[:, :3, :]
+    t_raw = np.asarray(tolerances("raw").values, float)
+    cols = [np.abs(C).reshape(len(P), 54), np.linalg.norm(C, axis=1)]
+    cols.append(paper.TOL_LENGTH_MM * np.abs(C).sum(axis=2))
+    cols.append(np.abs(J) @ t_raw)
+    labels, kinds = [], []
+    LK = pkmsens.LINKAGE_PARAMETERS
+    for mi, ax in enumerate("xyz"):
+        for k, lab in enumerate(LK):
+            labels.append(f"|dp_{ax}/d{lab}|")
+            kinds.append("own-leg coefficient" if k // 6 == mi else "cross-leg coefficient")
+    labels += [f"|dp/d{lab}|" for lab in LK]
+    kinds += ["column norm"] * 18
+    labels += [f"worst |dp_{ax}|, linkage (18)" for ax in "xyz"]
+    kinds += ["per-axis worst case"] * 3
+    labels += [f"worst |dp_{ax}|, raw (60)" for ax in "xyz"]
+    kinds += ["per-axis worst case"] * 3
+    return np.hstack(cols), labels, kinds
+
+
+def coefficient_maxima(m, n=11, top=2, rounds=6):
+    """The maximum over C_u of each quantity of coefficient_quantities, where it is, and its value at Q2.
+
+    The search samples (it is not a proof): the uniform n^3 grid of the cube (bounds included), then, from
+    the `top` best local maxima of each quantity on the grid, a zoom search (a 5^3 grid of half-width one
+    grid step around the best point so far, clipped to the cube, the half-width divided by 2.5 each round).
+    A peak narrower than a grid step could be missed; the tests compare with a denser grid and an
+    independent numpy implementation of C = -A^-1 B."""
+    from scipy import ndimage
+
+    lo, hi = (np.asarray(b, float) for b in m.workspace)
+    axes, G = cube_grid(m, n)
+    V, labels, kinds = coefficient_quantities(m, G)
+    nq = V.shape[1]
+    vq2 = coefficient_quantities(m, m.Q2)[0][0]
+    vq1 = coefficient_quantities(m, m.Q1)[0][0]
+    step = (hi - lo) / (n - 1)
+    best_v = V.max(axis=0)
+    best_p = G[V.argmax(axis=0)].copy()
+    starts = []  # (quantity, start pose)
+    for q in range(nq):
+        cube = V[:, q].reshape(n, n, n)
+        peak = (cube >= ndimage.maximum_filter(cube, size=3, mode="nearest")).ravel()
+        idx = np.flatnonzero(peak)
+        idx = idx[np.argsort(-V[idx, q])][:top]
+        starts += [(q, G[i].copy()) for i in idx]
+    qs = np.array([s[0] for s in starts])
+    cur = np.array([s[1] for s in starts])
+    curv = V[[int(np.flatnonzero((G == c).all(axis=1))[0]) for c in cur], qs]
+    off = np.stack(np.meshgrid(*[np.linspace(-1, 1, 5)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    h = step.copy()
+    for _ in range(rounds):
+        pts = np.clip(cur[:, None, :] + off[None, :, :] * h, lo, hi)  # (S, 125, 3)
+        vals = coefficient_quantities(m, pts.reshape(-1, 3))[0].reshape(len(cur), len(off), nq)
+        v = vals[np.arange(len(cur)), :, qs]  # (S, 125)
+        j = v.argmax(axis=1)
+        better = v[np.arange(len(cur)), j] > curv
+        cur[better] = pts[np.arange(len(cur)), j][better]
+        curv[better] = v[np.arange(len(cur)), j][better]
+        h = h / 2.5
+    for s, q in enumerate(qs):
+        if curv[s] > best_v[q]:
+            best_v[q], best_p[q] = curv[s], cur[s]
+    scale = np.maximum(best_v, 1e-12)
+    at_q2 = best_v <= vq2 + 1e-9 * scale
+    return {
+        "labels": labels,
+        "kinds": kinds,
+        "max": best_v,
+        "argmax": best_p,
+        "grid_max": V.max(axis=0),
+        "at_Q2": vq2,
+        "at_Q1": vq1,
+        "peaks_at_Q2": at_q2,
+        "n": n,
+        "method": f"sampled: {n}^3 grid of C_u, then a zoom search from the {top} best grid local maxima of each "
+        "quantity (not a proof: a peak narrower than a grid step could be missed)",
+    }

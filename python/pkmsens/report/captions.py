@@ -141,6 +141,13 @@ FIGURES = {
         caption="1 - P(|dp| <= 0.3 mm) and 1 - P(dθ <= 0.25 deg) ({label}) on the slices z = lo, 0, hi, log "
         "colour scale (values below 1e-6, the accuracy of the closed form, are clipped).",
     ),
+    "B5": dict(
+        name="figB5_coefficients_cube",
+        title="Statement 12: cross-leg coefficients over C_u peak away from Q2 (sampled search)",
+        caption="|dp_x/dL_2| and |dp_x/da_2| (linkage model, docs/math.md#linkage-method) on the slices z = lo, "
+        "0, hi ({n} x {n} points each). White stars: Q1, O, Q2; red cross: the maximum over C_u found by the "
+        "sampled search of statement 12.",
+    ),
     "E1": dict(
         name="figE1_item7_vs_a",
         title="Statement 7: position error at Q2 for dthAy = 1 deg, against a",
@@ -219,6 +226,7 @@ PAPER_NOTE = {
     "B3": "The paper shows the worst case along Q1Q2 only (Fig. 23).",
     "B4": "The paper gives the probabilities at Q1, O and Q2 only (Table 1).",
     "E4": "",
+    "B5": "The paper shows the coefficients at Q1, O, Q2 and along Q1Q2 only (Figs. 8-15).",
     "E5": "",
 }
 

@@ -5,6 +5,8 @@ only quoted; every number on the "ours" side is computed from the analysis resul
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 import pkmsens
@@ -94,8 +96,9 @@ def item2(L, grid_max, wu_q2, vtf_q2):
                 f"|C_:k| at Q2 for leg 1: {names}. Close to 2 for L (and 1.66 for a, rho, r); h, k stay at 0.83.",
                 f"Coupling: p_x moves with leg-2/3 parameters by up to {coupling:.3f} mm/mm "
                 f"(e.g. dp_x/dL_2 = {C[0, LK.index('L2')]:.4f}).",
-                f"Over the {L['grid_n']}^3 grid of C_u the largest |C|_F is {gmax:.3f} at {fmt_pose(gpose)}: "
-                "Q2 is the most sensitive point of the grid.",
+                f"Over the {L['grid_n']}^3 grid of C_u (sampled) the largest |C|_F is {gmax:.3f} at "
+                f"{fmt_pose(gpose)}: Q2 is the most sensitive point of the grid; per coefficient it is not "
+                "([statement 12](#statement-12)).",
             ],
             f"At Q2 the bars are inclined to their guides (w_i . u_i = {', '.join(f'{v:.3f}' for v in wu_q2)}; 1 "
             "at O), "
@@ -103,7 +106,7 @@ def item2(L, grid_max, wu_q2, vtf_q2):
             f"{', '.join(f'{v:.3f}' for v in vtf_q2)}.",
         ),
         f"dp_x/dL_1 = {cx:.3f}, |dp/dL_1| = {cn:.3f} (paper 1.9); cross-leg coefficients up to {coupling:.3f}; "
-        f"largest |C|_F over C_u at {fmt_pose(gpose)}",
+        f"largest |C|_F over C_u at {fmt_pose(gpose)} (sampled)",
     )
 
 
@@ -642,7 +645,7 @@ def vtf_bounds(m, vt, grid_n):
     v2 = m.velocity_transmission_factors(G)
     ok2 = v2.min() >= lo - 1e-12 and v2.max() <= hi + 1e-12
     ev = [
-        f"Singular values of dP/drho over the {grid_n}^3 grid of C_u: {vt['min']:.5f} to {vt['max']:.5f}.",
+        f"Singular values of dP/drho over the {grid_n}^3 grid of C_u (sampled): {vt['min']:.5f} to {vt['max']:.5f}.",
         f"At Q1: {', '.join(f'{v:.5f}' for v in vt['at']['Q1'])}; at O: "
         f"{', '.join(f'{v:.4f}' for v in vt['at']['O'])}; at Q2: {', '.join(f'{v:.5f}' for v in vt['at']['Q2'])}.",
     ]
@@ -662,7 +665,88 @@ def vtf_bounds(m, vt, grid_n):
             ev,
             "Q1 and Q2 are the vertices of C_u on the diagonal where the bounds are reached; O is isotropic.",
         ),
-        f"{vt['min']:.4f} to {vt['max']:.4f} over C_u (paper: within [1/2, 2]"
+        f"{vt['min']:.4f} to {vt['max']:.4f} over C_u (sampled on a {grid_n}^3 grid; paper: within [1/2, 2]"
         + ("" if ok else ", to the rounding of its corners")
         + ")",
     )
+
+
+def item12(R):
+    """The paper's assumption that a bound met at Q1 and Q2 holds over all of C_u, per coefficient of C
+    (analysis.coefficient_maxima: a sampled search, labelled as such)."""
+    kinds = np.asarray(R["kinds"])
+    at = np.asarray(R["peaks_at_Q2"])
+    groups = ("own-leg coefficient", "cross-leg coefficient", "column norm", "per-axis worst case")
+    count = {g: (int(np.sum(at[kinds == g])), int(np.sum(kinds == g))) for g in groups}
+    lab = list(R["labels"])
+    ev = [
+        f"Method: {R['method']}.",
+        "At Q2 against the maximum over C_u (sampled search): "
+        + "; ".join(f"{g}s: {c[0]} of {c[1]} peak at Q2" for g, c in count.items())
+        + " (a tie with Q2 to 1e-9 counts as a peak at Q2).",
+    ]
+    off = [i for i in np.argsort(-(R["max"] / np.maximum(R["at_Q2"], 1e-12))) if not at[i]]
+    for i in off[:6]:
+        ev.append(
+            f"{lab[i]}: {R['max'][i]:.3f} at {fmt_pose(R['argmax'][i])} against {R['at_Q2'][i]:.3f} at Q2 "
+            f"({_pct(R['max'][i] / R['at_Q2'][i] - 1)}); {R['at_Q1'][i]:.3f} at Q1."
+        )
+    if len(off) > 6:
+        ev.append(f"... and {len(off) - 6} more; all {len(lab)} quantities in [Table B5](#table-b5).")
+    ev.append("The maps of the two largest excesses: [Fig. B5](#fig-b5).")
+    own_ok = all(count[g][0] == count[g][1] for g in groups if g != "cross-leg coefficient")
+    cross_ok = count["cross-leg coefficient"][0] == count["cross-leg coefficient"][1]
+    verdict = "holds" if own_ok and cross_ok else ("partly holds" if own_ok else "differs")
+    n_cross_off = count["cross-leg coefficient"][1] - count["cross-leg coefficient"][0]
+    i0 = off[0] if off else None
+    head = (
+        "own-leg coefficients, column norms and per-axis worst cases peak at Q2; "
+        f"{n_cross_off} of {count['cross-leg coefficient'][1]} cross-leg coefficients peak elsewhere"
+        + (
+            f" (e.g. {lab[i0]} {R['max'][i0]:.3f} at {fmt_pose(R['argmax'][i0])} vs {R['at_Q2'][i0]:.3f} at Q2)"
+            if i0 is not None
+            else ""
+        )
+        + " (sampled search)"
+    )
+    return _head(
+        Verdict(
+            "12",
+            "a bound met at Q1 and Q2 holds over all of C_u (the paper's assumption, per coefficient)",
+            "The paper analyses Q1, O and Q2 (and the diagonal Q1Q2) and treats Q2 as the most sensitive "
+            "configuration, so that a tolerance meeting a requirement at Q1 and Q2 meets it over the whole "
+            "prescribed workspace C_u. It checks only along the diagonal; the report's statement 2 checks |C|_F.",
+            verdict,
+            ev,
+            "Along the diagonal every leg is inclined alike; at a corner such as (126.79, 126.79, -73.21) two legs "
+            "are inclined (near their singular side) and the third is not, and a coefficient of p_x to leg 2 is "
+            "largest there. The norms (over p or over the legs) and the per-axis worst cases, which sum many "
+            "coefficients, still peak at Q2 (sampled search): a bound on |dp| or on one axis met at Q2 holds "
+            "over C_u, a bound on one cross-leg coefficient does not.",
+        ),
+        head,
+    )
+
+
+_WHERE = re.compile(
+    r"\b(over C_u|over the (whole )?cube|throughout C_u|over the slices|grid of C_u|C_u \(sampled)", re.I
+)
+_EXTREME = re.compile(
+    r"\b(largest|smallest|maximum|minimum|max over|min over|peaks?|extremes?|from [-\d.]+ .{0,40}?to [-\d.]+)\b"
+    r"|\d \.\. [-\d]|\d to \d",
+    re.I,
+)
+_MEAN = re.compile(r"\bmeans? (over|throughout) C_u|spread between legs", re.I)
+_LABEL = re.compile(r"\b(sampled|exact)\b", re.I)
+
+
+def unlabelled_ranges(text: str) -> list:
+    """The sentences (and table rows) of a report text that report an extreme or a range over the workspace
+    C_u without saying how it was found: every such range must come from a method that cannot miss an
+    interior extremum (and say "exact") or say that it is "sampled"."""
+    out = []
+    for line in text.splitlines():
+        for sent in re.split(r"(?<=[.;])\s+(?=[A-Z(])", line) if not line.startswith("|") else [line]:
+            if _WHERE.search(sent) and _EXTREME.search(sent) and not _MEAN.search(sent) and not _LABEL.search(sent):
+                out.append(sent.strip())
+    return out

@@ -24,10 +24,20 @@ STYLES = [
 
 # The report's style, applied around each figure function (importing this module changes no
 # matplotlib setting; the CLI picks the Agg backend).
-STYLE = ({"font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 10,
-                     "xtick.labelsize": 10, "ytick.labelsize": 10, "axes.grid": True, "grid.alpha": 0.3,
-                     "savefig.bbox": "tight", "figure.dpi": DPI, "svg.fonttype": "none",
-                     "svg.hashsalt": "pkmsens"})
+STYLE = {
+    "font.size": 11,
+    "axes.titlesize": 12,
+    "axes.labelsize": 11,
+    "legend.fontsize": 10,
+    "xtick.labelsize": 10,
+    "ytick.labelsize": 10,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "savefig.bbox": "tight",
+    "figure.dpi": DPI,
+    "svg.fonttype": "none",
+    "svg.hashsalt": "pkmsens",
+}
 
 
 def _save(fig, paths):
@@ -334,6 +344,7 @@ def heatmaps(
     xlabel="x (mm)",
     ylabel="y (mm)",
     vmin=None,
+    extra_marks=None,
 ):
     """grids: list (rows) of lists (cols) of 2-D arrays indexed [ix, iy]; one colour bar per row, labelled
     row_labels[r] (quantity and unit); columns titled col_titles."""
@@ -399,6 +410,10 @@ def heatmaps(
                             va="bottom" if dy > 0 else "top",
                             bbox=dict(fc="k", alpha=0.45, lw=0, pad=1),
                         )
+            if extra_marks:
+                for cc, px, py in extra_marks[r]:
+                    if cc == c:
+                        ax.plot(px, py, "rx", ms=14, mew=3, clip_on=False, zorder=6)
         cb = fig.colorbar(im, ax=list(axes[r]), shrink=0.92)
         cb.set_label(row_labels[r])
     fig.suptitle(suptitle)
@@ -442,6 +457,7 @@ def _styled(draw):
     def wrapper(*args, **kwargs):
         with plt.rc_context(STYLE):
             return draw(*args, **kwargs)
+
     return wrapper
 
 

@@ -15,6 +15,7 @@ ID, TITLE = "beyond", "Beyond the paper"
 SUBSECTIONS = (
     ("linearisation", "Linearisation error over C_u"),
     ("cube", "Worst case and closed form over the whole cube"),
+    ("coefficients", "Sensitivity coefficients over the whole cube (statement 12)"),
 )
 INTRO = (
     "Results the paper does not show: how good its linear model is, and the tolerance results over the whole "
@@ -51,6 +52,81 @@ def build(ctx: Context) -> None:
     fit = ctx.data["fit"]
     CM = A.cube_maps(m, fit["machine"], S, fit["tol"])
     _figures(ctx, ctx.sec("linearisation"), ctx.sec("cube"), LM, LS, CM, fit["label"])
+    _coefficients(ctx, ctx.sec("coefficients"), ctx.data["coef_max"])
+
+
+def _coefficients(ctx, sec, R):
+    """Statement 12's table (every quantity: max over C_u, where, at Q2) and the maps of the two largest excesses."""
+    m = ctx.m
+    lab = list(R["labels"])
+    sec.p(
+        "The paper treats Q2 as the most sensitive configuration. Per coefficient of C, per column norm and per "
+        f"axis of the worst case, the maximum over C_u against its value at Q2 ({R['method']}). Verdict: "
+        "[statement 12](#statement-12)."
+    )
+    rows, cols = [], {c: [] for c in ("quantity", "kind", "max", "x", "y", "z", "at_Q2", "at_Q1", "peaks_at_Q2")}
+    for i in range(len(lab)):
+        p = R["argmax"][i]
+        vals = (lab[i], R["kinds"][i], R["max"][i], *p, R["at_Q2"][i], R["at_Q1"][i], R["peaks_at_Q2"][i])
+        for c, v in zip(cols, vals):
+            cols[c].append(v)
+        if not R["peaks_at_Q2"][i] or R["kinds"][i] != "cross-leg coefficient":
+            rows.append(
+                [
+                    lab[i],
+                    R["kinds"][i],
+                    f"{R['max'][i]:.4f}",
+                    checks.fmt_pose(p),
+                    f"{R['at_Q2'][i]:.4f}",
+                    "yes" if R["peaks_at_Q2"][i] else "no",
+                ]
+            )
+    rel = ctx.out.csv(
+        "tableB5_coefficient_maxima",
+        cols,
+        "Maximum over C_u (sampled search) of each linkage coefficient |dp_m/dq_k|, column norm |dp/dq_k| and "
+        f"per-axis worst case (linkage t = 0.05 mm; raw 0.05 mm / 0.03 deg)\n{R['method']}",
+    )
+    zs, x, y, SP = A.slices(m, ctx.S.slice_n)
+    V = A.coefficient_quantities(m, SP.reshape(-1, 3))[0].reshape(3, len(x), len(y), -1)
+    ratio = R["max"] / np.maximum(R["at_Q2"], 1e-12)
+    pick = [i for i in np.argsort(-ratio) if R["kinds"][i] == "cross-leg coefficient"]
+    chosen = [lab.index("|dp_x/dL2|"), lab.index("|dp_x/da2|")]
+    lo, hi = m.workspace
+    marks = {"Q1": (0, lo[0], lo[1]), "O": (1, 0.0, 0.0), "Q2": (2, hi[0], hi[1])}
+    path = ctx.figure(
+        sec,
+        "B5",
+        n=len(x),
+        ours="; ".join(
+            f"{lab[i]}: {R['max'][i]:.3f} at {checks.fmt_pose(R['argmax'][i])}, {R['at_Q2'][i]:.3f} at Q2"
+            for i in chosen
+        )
+        + f". The largest excess over Q2 of any cross-leg coefficient: {lab[pick[0]]} ({ratio[pick[0]]:.2f} x).",
+        data=[rel],
+    )
+    F.heatmaps(
+        path,
+        x,
+        y,
+        [[V[iz, :, :, i] for iz in range(3)] for i in chosen],
+        [lab[i] + " (mm/mm)" for i in chosen],
+        [f"z = {z:.2f} mm" for z in zs],
+        "Cross-leg coefficients of C over C_u",
+        marks=marks,
+        extra_marks=[
+            [(int(np.argmin(np.abs(zs - R["argmax"][i][2]))), R["argmax"][i][0], R["argmax"][i][1])] for i in chosen
+        ],
+    )
+    sec.add(
+        Table(
+            ["quantity", "kind", "max over C_u (sampled)", "at (mm)", "at Q2", "peaks at Q2"],
+            rows,
+            caption=f"Maxima over C_u ({R['method']}); cross-leg coefficients that peak at Q2 are in the CSV only",
+            number="B5",
+            data=[rel],
+        )
+    )
 
 
 def _figures(ctx, sec_lin, sec_cube, LM, LS, CM, closest_label):
@@ -87,7 +163,7 @@ def _figures(ctx, sec_lin, sec_cube, LM, LS, CM, closest_label):
         "B1",
         n=n,
         samples=LM["samples"],
-        ours=f"Largest relative RMS difference: position {mx['rel_rms_position'][0]:.2e} at "
+        ours=f"Largest relative RMS difference over the slices (sampled): position {mx['rel_rms_position'][0]:.2e} at "
         f"{checks.fmt_pose(mx['rel_rms_position'][1])}, orientation {mx['rel_rms_orientation'][0]:.2e} at "
         f"{checks.fmt_pose(mx['rel_rms_orientation'][1])}; largest change of the 0.99 quantile: position "
         f"{mx['rel_q99_position'][0]:.2e}, orientation {mx['rel_q99_orientation'][0]:.2e}. Failed Newton "
@@ -190,14 +266,15 @@ def _figures(ctx, sec_lin, sec_cube, LM, LS, CM, closest_label):
     rel_e = ctx.out.csv(
         "cube_extremes",
         ecols,
-        f"Minimum and maximum over C_u ({CM['cube_n']}^3 grid and the three slices) with locations (mm)",
+        f"Minimum and maximum over C_u (sampled: {CM['cube_n']}^3 grid and the three slices) with locations (mm)",
     )
     e = CM["extremes"]
     path = ctx.figure(
         sec_cube,
         "B3",
         n=len(xs),
-        ours=f"Over C_u: position from {e['wc_position'][0]:.3f} mm at {checks.fmt_pose(e['wc_position'][1])} to "
+        ours=f"Over C_u (sampled: {CM['cube_n']}^3 grid and the slices): position from "
+        f" {e['wc_position'][0]:.3f} mm at {checks.fmt_pose(e['wc_position'][1])} to "
         f"{e['wc_position'][2]:.3f} mm at {checks.fmt_pose(e['wc_position'][3])}; orientation from "
         f"{e['wc_orientation_deg'][0]:.3f} deg at {checks.fmt_pose(e['wc_orientation_deg'][1])} to "
         f"{e['wc_orientation_deg'][2]:.3f} deg at {checks.fmt_pose(e['wc_orientation_deg'][3])}.",
@@ -223,7 +300,8 @@ def _figures(ctx, sec_lin, sec_cube, LM, LS, CM, closest_label):
             sec_cube if num == "B4" else ctx.sec("explore"),
             num,
             label=label,
-            ours=f"P(|dp| <= 0.3 mm) from {_fmt_value('p', ep[0])} at {_fmt_at('p', ep[0], ep[1])} to "
+            ours=f"Over C_u (sampled: {CM['cube_n']}^3 grid and the slices): "
+            f"P(|dp| <= 0.3 mm) from {_fmt_value('p', ep[0])} at {_fmt_at('p', ep[0], ep[1])} to "
             f"{_fmt_value('p', ep[2])} at {_fmt_at('p', ep[2], ep[3])}; P(dθ <= 0.25 deg) from "
             f"{_fmt_value('p', eo[0])} at {_fmt_at('p', eo[0], eo[1])} to {_fmt_value('p', eo[2])} at "
             f"{_fmt_at('p', eo[2], eo[3])}.",
@@ -245,7 +323,7 @@ def _figures(ctx, sec_lin, sec_cube, LM, LS, CM, closest_label):
         Table(
             ["quantity", "minimum", "at (mm)", "maximum", "at (mm)"],
             ext_rows,
-            caption=f"Extremes over C_u ({CM['cube_n']}^3 grid plus the three slices)",
+            caption=f"Extremes over C_u (sampled: {CM['cube_n']}^3 grid plus the three slices)",
             number="B",
             data=[rel_e],
         )

@@ -69,11 +69,15 @@ def build(ctx: Context) -> None:
                 ["a = |OA_i| (mm)", f"{m.a:.2f}", "not in the paper; default r + L + 73.21 (start of the stroke)"],
                 ["C_u", f"[{lo[0]:g}, {hi[0]:g}]^3 mm", "paper"],
                 ["Q1, O, Q2", ", ".join(checks.fmt_pose(m.points[k]) for k in A.POSES), "paper"],
-                ["rho_i over C_u (mm)", f"{rmin:.2f} .. {rmax:.2f}", "ours"],
+                [
+                    "rho_i over C_u (mm)",
+                    f"{rmin:.2f} .. {rmax:.2f}",
+                    "ours (exact: convexity of rho_i, docs/math.md#stroke)",
+                ],
                 [
                     "velocity transmission factors over C_u",
                     f"{vt['min']:.4f} .. {vt['max']:.4f}",
-                    "ours (paper: within [1/2, 2])",
+                    f"ours, sampled on a {ctx.S.grid_n}^3 grid (paper: within [1/2, 2])",
                 ],
             ],
             caption="Machine data",

@@ -35,6 +35,7 @@ def build(ctx: Context) -> None:
         checks.item9(d["T_default"], d["T_best"], d["G"], d["Gf"], d["Gn"], named),
         checks.compensation(_calibration(ctx)),
         checks.vtf_bounds(m, d["vtf"], S.grid_n),
+        checks.item12(_coefficients(ctx)),
     ]
     b = d["bound_summary"]
     v9 = V[8]
@@ -54,6 +55,18 @@ def build(ctx: Context) -> None:
         ctx.verdicts[v.item] = v
         ctx.sec(ID).add(v)
     ctx.data["verdicts"] = V
+
+
+def _coefficients(ctx):
+    """Statement 12: the maximum over C_u of every coefficient of C (a sampled search), for the maps of beyond."""
+    R = A.coefficient_maxima(ctx.m, n=ctx.S.coef_n)
+    ctx.data["coef_max"] = R
+    ctx.results["coefficient_maxima"] = {
+        lab: {"max": float(v), "argmax": p.tolist(), "at_Q2": float(q), "at_Q1": float(q1), "peaks_at_Q2": bool(a)}
+        for lab, v, p, q, q1, a in zip(R["labels"], R["max"], R["argmax"], R["at_Q2"], R["at_Q1"], R["peaks_at_Q2"])
+    }
+    ctx.results["coefficient_maxima_method"] = R["method"]
+    return R
 
 
 def _calibration(ctx):
