@@ -754,6 +754,7 @@ def table1_bounds(m):
                             bound_2se=b2["bound"],
                             threshold=t,
                             excluded=bool(b2["bound"] < pv - 2 * paper_se(pv)),
+                            margin_se=float((pv - 2 * paper_se(pv) - b2["bound"]) / paper_se(pv)),
                         )
                         rows.append(b)
     return rows
@@ -784,6 +785,29 @@ def p_inside_ball(cov, t, n: int = 64):
         else (special.erf(rho / np.sqrt(2)) - np.sqrt(2 / np.pi) * rho * np.exp(-0.5 * rho**2))
     )
     return float(np.clip(np.sum(w * F), 0.0, 1.0))
+
+
+def p_inside_ball_many(cov, ts, n: int = 48):
+    """p_inside_ball(cov, t) for every t of ts (one sphere rule for all)."""
+    from scipy import special
+
+    ts = np.asarray(ts, float)
+    lam, V = np.linalg.eigh(0.5 * (cov + cov.T))
+    keep = lam > 1e-12 * max(float(lam.max()), 1e-300)
+    if not np.any(keep):
+        return np.ones_like(ts)
+    L = V[:, keep] * np.sqrt(lam[keep])
+    r = L.shape[1]
+    if r == 1:
+        return special.erf(ts / np.linalg.norm(L) / np.sqrt(2))
+    u, w = _sphere_rule(r, n)
+    rho = np.minimum(ts[:, None] / np.linalg.norm(u @ L.T, axis=1)[None, :], 40.0)
+    F = (
+        -np.expm1(-0.5 * rho**2)
+        if r == 2
+        else (special.erf(rho / np.sqrt(2)) - np.sqrt(2 / np.pi) * rho * np.exp(-0.5 * rho**2))
+    )
+    return np.clip(F @ w, 0.0, 1.0)
 
 
 def _tol_vector(labels, legs, scale_len, scale_ang):
@@ -962,3 +986,189 @@ def coefficient_maxima(m, n=11, top=2, rounds=6):
         "method": f"sampled: {n}^3 grid of C_u, then a zoom search from the {top} best grid local maxima of each "
         "quantity (not a proof: a peak narrower than a grid step could be missed)",
     }
+
+
+# ---- Table 1 under the shared-draw reading: one draw per parameter type, shared by the three legs ------------
+def shared_jacobian(m, pose, parameters, quantity, dvm=None):
+    """(J_s, kinds): the linear map of one draw per kind of error, the same on the three legs (the paper's
+    epsilon_q(1,2,3)k notation read literally), to dp (mm) or dtheta (rad): J_s[:, k] = sum_i J[:, k_i]."""
+    if dvm is None:
+        J, labels = _jacobian(m, pose, parameters, quantity)
+    elif parameters == "paper":
+        J, labels = (
+            (dvm.J, pkmsens.POSITION_PARAMETERS)
+            if quantity == "position"
+            else (dvm.J_theta, pkmsens.ORIENTATION_PARAMETERS)
+        )
+    else:
+        J, labels = (dvm.J_raw if quantity == "position" else dvm.J_theta_raw), pkmsens.RAW_PARAMETERS
+    kinds = list(dict.fromkeys(lab[:-1] for lab in labels))
+    cols = [J[:, [labels.index(f"{k}{i}") for i in (1, 2, 3)]].sum(axis=1) for k in kinds]
+    return np.stack(cols, axis=1), kinds
+
+
+def _p_cov(cov, t, measure, n=64):
+    return p_inside_ball(cov, t, n) if measure == "norm" else p_inside_box(cov, t, n)
+
+
+def shared_draw_bound(m, parameters, quantity, measure, pose, target, t):
+    """The largest P(error at pose inside t) of any normal shared-draw convention whose P at O equals target.
+
+    As anderson_bound (docs/math.md#paper-reproduction), with one draw per kind shared by the three legs: at O
+    the kinds that act ("active") all act along one direction ((1, 1, 1) for position, (1, 1, -1) for
+    orientation), so P at O fixes one sum of their variances and leaves the ratio free; every other kind is an
+    independent centred normal and by Anderson's inequality can only lower P at pose. The ratio is searched
+    on the simplex (vertices, random points, Nelder-Mead)."""
+    from scipy import optimize
+
+    JO, kinds = shared_jacobian(m, m.O, parameters, quantity)
+    JP, _ = shared_jacobian(m, m.points[pose] if isinstance(pose, str) else pose, parameters, quantity)
+    act = [j for j in range(len(kinds)) if np.linalg.norm(JO[:, j]) > 1e-9]
+    c2 = np.array([float(JO[:, j] @ JO[:, j]) for j in act])
+    d0 = JO[:, act[0]] / np.sqrt(c2[0])
+    same = all(abs(abs(float(JO[:, j] @ d0)) / np.sqrt(float(JO[:, j] @ JO[:, j])) - 1) < 1e-9 for j in act)
+
+    def cov(J, w, s):
+        w = np.abs(np.asarray(w, float))
+        w = w / w.sum()
+        var = s * w / c2
+        A_ = J[:, act] * var
+        return A_ @ J[:, act].T
+
+    n = len(act)
+    even = np.full(n, 1.0 / n)
+    x = optimize.brentq(
+        lambda x: _p_cov(cov(JO, even, np.exp(x)), t, measure) - target, np.log(1e-8 * t * t), np.log(10 * t * t)
+    )
+    s = float(np.exp(x))
+
+    def P(w):
+        return _p_cov(cov(JP, w, s), t, measure)
+
+    starts = [np.eye(n)[i] for i in range(n)] + [even] + list(np.random.default_rng(0).dirichlet(np.ones(n), 4))
+    vals = [P(w) for w in starts]
+    best_w, best = np.asarray(starts[int(np.argmax(vals))], float), float(max(vals))
+    if n > 1:
+        r = optimize.minimize(
+            lambda z: -P(z), best_w + 1e-3, method="Nelder-Mead", options=dict(xatol=1e-4, fatol=1e-7, maxiter=30 * n)
+        )
+        if -r.fun > best:
+            best, best_w = float(-r.fun), np.abs(r.x) / np.abs(r.x).sum()
+    best_w = np.abs(best_w) / np.abs(best_w).sum()
+    return {
+        "bound": _p_cov(cov(JP, best_w, s), t, measure, 192),
+        "active": [kinds[j] for j in act],
+        "weights": dict(zip([kinds[j] for j in act], best_w)),
+        "sigma": {kinds[j]: float(np.sqrt(s * wk / c2[i])) for i, (j, wk) in enumerate(zip(act, best_w))},
+        "p_O": _p_cov(cov(JO, best_w, s), t, measure, 192),
+        "same_direction_at_O": bool(same),
+    }
+
+
+def shared_draw_bounds(m):
+    """shared_draw_bound at Q1 and Q2 for both parameter sets, both quantities and both measures (list of dicts)."""
+    rows = []
+    tp, to = threshold_position(), threshold_orientation()
+    for parameters in PARAMETER_SETS:
+        for quantity, t, ref in (
+            ("position", tp, paper.TABLE1_POSITION),
+            ("orientation", to, paper.TABLE1_ORIENTATION),
+        ):
+            for measure in MEASURES:
+                for pose in ("Q1", "Q2"):
+                    b = shared_draw_bound(m, parameters, quantity, measure, pose, ref[1], t)
+                    target_2se = min(ref[1] + 2 * paper_se(ref[1]), 1 - 1e-6)
+                    b2 = shared_draw_bound(m, parameters, quantity, measure, pose, target_2se, t)["bound"]
+                    pv = ref[POSES.index(pose)]
+                    b.update(
+                        parameters=parameters,
+                        quantity=quantity,
+                        measure=measure,
+                        pose=pose,
+                        paper=pv,
+                        paper_se=paper_se(pv),
+                        bound_2se=b2,
+                        excluded=bool(b2 < pv - 2 * paper_se(pv)),
+                        margin_se=float((pv - 2 * paper_se(pv) - b2) / paper_se(pv)),
+                    )
+                    rows.append(b)
+    return rows
+
+
+def shared_draw_fit(a_values, k_values):
+    """Table 1 (closed form, norm measures) under the shared-draw reading with sigma = t/k on every kind, for
+    both parameter sets, over k and a: the member closest to the paper's six values (RMS and chi^2 with the
+    binomial SE of the paper's ~3000 samples). Returns the grid and the best member."""
+    ref = np.array(paper.TABLE1_POSITION + paper.TABLE1_ORIENTATION)
+    se = np.sqrt(ref * (1 - ref) / paper.TABLE1_SAMPLES)
+    tl, ta = paper.TOL_LENGTH_MM, paper.TOL_ANGLE_DEG * DEG
+    tp, to = threshold_position(), threshold_orientation()
+    P = np.zeros((2, len(k_values), len(a_values), 6))
+    cache = {}
+    for ia, a in enumerate(a_values):
+        m = pkmsens.Orthoglide(a=float(a))
+        dvms = {pose: m.dvm(m.points[pose]) for pose in POSES}
+        for js, ps in enumerate(PARAMETER_SETS):
+            for jp, pose in enumerate(POSES):
+                dv = dvms[pose]
+                for q, t, off in (("position", tp, 0), ("orientation", to, 3)):
+                    J, kinds = shared_jacobian(m, m.points[pose], ps, q, dvm=dv)
+                    tv = np.array([ta if (k.startswith("dth") or k.startswith("dg")) else tl for k in kinds])
+                    key = (js, jp, off)
+                    if key in cache and np.allclose(cache[key][0], J, rtol=0, atol=1e-14):
+                        P[js, :, ia, off + jp] = cache[key][1]  # orientation: J_theta does not depend on a
+                        continue
+                    # sigma = t/k: P(|x| <= t) with cov / k^2 is P(|x| <= k t) with cov
+                    P[js, :, ia, off + jp] = p_inside_ball_many((J * tv**2) @ J.T, t * np.asarray(k_values, float))
+                    cache[key] = (J, P[js, :, ia, off + jp].copy())
+    diff = P - ref
+    rms = np.sqrt(np.mean(diff**2, axis=-1))
+    chi2 = np.sum((diff / se) ** 2, axis=-1)
+    js, jk, ia = np.unravel_index(np.argmin(chi2), chi2.shape)
+    jr = np.unravel_index(np.argmin(rms), rms.shape)
+    return {
+        "a": np.asarray(a_values, float),
+        "k": np.asarray(k_values, float),
+        "P": P,
+        "rms": rms,
+        "chi2": chi2,
+        "best_chi2": {
+            "set": PARAMETER_SETS[js],
+            "k_sigma": float(k_values[jk]),
+            "a": float(a_values[ia]),
+            "rms": float(rms[js, jk, ia]),
+            "chi2": float(chi2[js, jk, ia]),
+            "P": P[js, jk, ia].copy(),
+        },
+        "best_rms": {
+            "set": PARAMETER_SETS[jr[0]],
+            "k_sigma": float(k_values[jr[1]]),
+            "a": float(a_values[jr[2]]),
+            "rms": float(rms[jr]),
+            "chi2": float(chi2[jr]),
+            "P": P[jr].copy(),
+        },
+        "within_2se": int(np.sum(np.all(np.abs(diff / se) <= 2, axis=-1))),
+    }
+
+
+def sampled_vertex_max(a_values, n=3000, seed=0):
+    """Statement 8 explained by sampling: the largest |dp| (mm) and |dtheta| (rad) at Q2 over n random vertices
+    e_k = +-t_k of the tolerance box of the paper's 33 parameters (18 for orientation; 0.05 mm, 0.03 deg), per a.
+    A sampled maximum (a lower bound of the exact worst case, which is a vertex too: docs/math.md#worst-case)."""
+    rng = np.random.default_rng(seed)
+    tl, ta = paper.TOL_LENGTH_MM, paper.TOL_ANGLE_DEG * DEG
+
+    def tvec(labels):
+        return np.array([ta if (lab.startswith("dth") or lab.startswith("dg")) else tl for lab in labels])
+
+    tp, to = tvec(pkmsens.POSITION_PARAMETERS), tvec(pkmsens.ORIENTATION_PARAMETERS)
+    col = [pkmsens.POSITION_PARAMETERS.index(lab) for lab in pkmsens.ORIENTATION_PARAMETERS]
+    pos, ori = [], []
+    for a in a_values:
+        m = pkmsens.Orthoglide(a=float(a))
+        d = m.dvm(m.Q2)
+        S = rng.choice((-1.0, 1.0), size=(n, len(tp)))  # one sign vector per sample, shared by both quantities
+        pos.append(float(np.max(np.linalg.norm((S * tp) @ d.J.T, axis=1))))
+        ori.append(float(np.max(np.linalg.norm((S[:, col] * to) @ d.J_theta.T, axis=1))))
+    return {"a": np.asarray(a_values, float), "position": np.array(pos), "orientation": np.array(ori), "n": n}

@@ -16,6 +16,7 @@ from . import paper
 from .page import Verdict
 
 TOL = 1e-9
+DEG_ = np.pi / 180.0
 LK = pkmsens.LINKAGE_PARAMETERS
 
 
@@ -79,6 +80,15 @@ def item2(L, grid_max, wu_q2, vtf_q2):
     gmax, gpose = grid_max
     names = ", ".join(f"{n} {v:.3f}" for n, v in zip(A.LEG1, norms))
     closest = min(abs(cx - paper.L1_COEFFICIENT_Q2), abs(cn - paper.L1_COEFFICIENT_Q2))
+    near2 = [n for n, v in zip(A.LEG1, norms) if abs(v / paper.COEFFICIENTS_Q2_CLOSE_TO - 1) <= 0.1]
+    if closest < 0.2 and coupling > 0.1:
+        verdict2 = "holds" if len(near2) == len(A.LEG1) else "partly holds"
+    else:
+        verdict2 = "differs"
+    by_value = {}
+    for n, v in zip(A.LEG1, norms):
+        by_value.setdefault(round(float(v), 2), []).append(n)
+    groups = "; ".join(f"{', '.join(ns)}: {v:.2f}" for v, ns in sorted(by_value.items(), reverse=True))
     return _head(
         Verdict(
             "2",
@@ -87,13 +97,14 @@ def item2(L, grid_max, wu_q2, vtf_q2):
             f"{paper.COEFFICIENTS_Q2_CLOSE_TO:g}; the coefficient of L_1 is {paper.L1_COEFFICIENT_Q2:g}, so "
             f"dL_1 = 10 um gives {paper.DL1_10UM_ERROR_UM:g} um; Q2 is numerically the most sensitive "
             "configuration (Figs. 14-15).",
-            "holds" if closest < 0.2 and coupling > 0.1 else "differs",
+            verdict2,
             [
                 f"dp_x/dL_1 = {cx:.4f} ({_pct(_rel(cx, paper.L1_COEFFICIENT_Q2))} from 1.9) and |dp/dL_1| = "
                 f"{cn:.4f} ({_pct(_rel(cn, paper.L1_COEFFICIENT_Q2))}): the paper's 1.9 lies between the two "
                 "(read off a bar chart, it can be either).",
                 f"dL_1 = 10 um gives |dp_x| = {10 * cx:.1f} um and |dp| = {10 * cn:.1f} um (paper: 19 um).",
-                f"|C_:k| at Q2 for leg 1: {names}. Close to 2 for L (and 1.66 for a, rho, r); h, k stay at 0.83.",
+                f"|C_:k| at Q2 for leg 1: {names}. 'Close to 2' (within 10 %) holds for "
+                f"{', '.join(near2) or 'none'} only ({groups}): the statement partly holds.",
                 f"Coupling: p_x moves with leg-2/3 parameters by up to {coupling:.3f} mm/mm "
                 f"(e.g. dp_x/dL_2 = {C[0, LK.index('L2')]:.4f}).",
                 f"Over the {L['grid_n']}^3 grid of C_u (sampled) the largest |C|_F is {gmax:.3f} at "
@@ -105,7 +116,8 @@ def item2(L, grid_max, wu_q2, vtf_q2):
             f"so A^-1 amplifies and mixes the legs: the velocity transmission factors there are "
             f"{', '.join(f'{v:.3f}' for v in vtf_q2)}.",
         ),
-        f"dp_x/dL_1 = {cx:.3f}, |dp/dL_1| = {cn:.3f} (paper 1.9); cross-leg coefficients up to {coupling:.3f}; "
+        f"dp_x/dL_1 = {cx:.3f}, |dp/dL_1| = {cn:.3f} (paper 1.9); 'close to 2' for {', '.join(near2) or 'none'} "
+        f"only ({groups}); cross-leg coefficients up to {coupling:.3f}; "
         f"largest |C|_F over C_u at {fmt_pose(gpose)} (sampled)",
     )
 
@@ -320,7 +332,22 @@ def item6(D, I7=None, a_default=None):
             f" The lever arm at Q1 is rho_1(Q1) = a - {off:.1f} mm: it vanishes near our default a, so a guide "
             "pivot further back (larger a) makes dthAz the second angular error everywhere."
         )
+    nus, nul = D["nu_small"], nu
+    j = A.NU_NAMES.index("dthAy")
+    lam = paper.TOL_ANGLE_DEG * DEG_
+    ev.append(
+        "The paper's nu for an angular parameter is the angle of the rotation R_z(nu_z) R_y(nu_y) R_x(nu_x) built "
+        "from rad/rad gains, not a gain itself: nu(lambda J) != lambda nu(J). For dthAy at Q2 nu = "
+        f"{nul[-1, j]:.4f} while the small-angle form sqrt(nu_x^2 + nu_y^2 + nu_z^2) = {nus[-1, j]:.4f} is the gain "
+        f"a small error sees (a {paper.TOL_ANGLE_DEG:g} deg error turns the platform by "
+        f"{nus[-1, j] * paper.TOL_ANGLE_DEG:.4f} deg, not {nul[-1, j] * paper.TOL_ANGLE_DEG:.4f}; "
+        f"lambda = {lam:.2e} rad)."
+    )
     verdict = "holds" if frac > 0.999 else "partly holds"
+    a_full = None
+    if I7 is not None:
+        full_ = I7["a"][I7["frac_top2"] > 0.999]
+        a_full = float(full_.min()) if full_.size else None
     return _head(
         Verdict(
             "6",
@@ -336,8 +363,13 @@ def item6(D, I7=None, a_default=None):
             if I7 is not None
             else "The guide angles act through the lever arm rho_i, which depends on a (not given by the paper).",
         ),
-        f"nu_dl/nu_dm >= {np.nanmin(ratio):.2f} on Q1Q2 (holds); dthAy, dthAz the top two angular mu on "
-        f"{100 * frac:.0f} % of Q1Q2 (near Q1 dgy is second)",
+        (
+            f"holds for a >= {a_full:.0f} mm; near Q1 it depends on a"
+            if a_full is not None
+            else "near Q1 it depends on a"
+        )
+        + f" (nu_dl/nu_dm >= {np.nanmin(ratio):.2f} on Q1Q2; at our a dthAy, dthAz are the top two angular mu on "
+        f"{100 * frac:.0f} % of Q1Q2, near Q1 dgy is second)",
     )
 
 
@@ -406,9 +438,22 @@ def _why7(rows, i, a):
     return txt + ("; 4.8 mm is met by " + "; ".join(got) + "." if got else "; none meets 4.8 mm in the explored a.")
 
 
-def item8(W, I8, a_default, named):
+def item8(W, I8, a_default, named, SV=None):
     i = int(np.argmin(np.abs(I8["a"] - a_default)))
     ev = []
+    sv_text = ""
+    if SV is not None:
+        pd_, od_ = SV["position"], np.degrees(SV["orientation"])
+        sv_text = (
+            f"A sampled maximum explains them: over {SV['n']} random vertices (+-t on each of the paper's 33 "
+            f"parameters) the largest error at Q2 is {pd_.min():.2f}-{pd_.max():.2f} mm and {od_.min():.2f}-"
+            f"{od_.max():.2f} deg for a = {SV['a'].min():.0f}-{SV['a'].max():.0f} mm (sampled: a lower bound of "
+            f"the exact worst case), which brackets the paper's {paper.WORST_POSITION_Q2_MM:g} mm and "
+            f"{paper.WORST_ORIENTATION_Q2_DEG:g} deg. "
+        )
+        ev.append(
+            "Sampled maximum (the paper's Monte Carlo read as a worst case): " + sv_text.split(": ", 1)[1].strip()
+        )
     for ps in ("raw", "paper"):
         pos = W[ps]["position"][-1]
         ori = np.degrees(W[ps]["orientation"][-1])
@@ -472,6 +517,8 @@ def item8(W, I8, a_default, named):
             "errors (worst case) are a minimum at O and a maximum at Q2, where they equal 0.7 mm and 0.4 deg.",
             "holds" if ok else "differs",
             ev,
+            f"The paper's values are below the exact maximum for every parameter set and every a, so no bound "
+            f"explains them. {sv_text}"
             f"Orientation differs: the orientation worst case does not depend on a, and the closest any parameter set "
             f"or bound comes to 0.4 deg at Q2 is {ori_best:.3f} deg; the position value is reached with the paper's "
             f"parameters near the smallest a explored, {p_min:.3f} mm at a = {a_min:.0f} mm{where}. The paper "

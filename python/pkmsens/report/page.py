@@ -213,7 +213,33 @@ img{max-width:100%;height:auto;display:block;margin:.6em auto;border:1px solid #
 blockquote{background:#fff8e6;border-left:4px solid #e0b040;padding:.3em .7em;margin:.5em 0}
 blockquote p{margin:.2em 0}
 ul ul{margin:.1em 0}
+.verdict{padding:0 .35em;border-radius:3px;font-weight:600;white-space:nowrap}
+.v-holds{background:#d9f2dd;color:#11601f}
+.v-partly{background:#fff0c2;color:#6b4d00}
+.v-differs{background:#fbd9d7;color:#8a1c14}
+.v-undecidable,.v-notyet{background:#e6e6ee;color:#33334d}
 """
+VERDICT_CLASS = {
+    "holds": "v-holds",
+    "partly holds": "v-partly",
+    "differs": "v-differs",
+    "undecidable": "v-undecidable",
+    "not yet checked": "v-notyet",
+}
+_VERDICT_STRONG = re.compile(r"<strong>(" + "|".join(v.upper() for v in VERDICT_CLASS) + r")</strong>")
+_VERDICT_CELL = re.compile(r"<td>(" + "|".join(VERDICT_CLASS) + r")</td>")
+
+
+def colour_verdicts(html: str) -> str:
+    """Verdicts in colour on the HTML page (the headings' bold verdict and the verdict cells of the tables):
+    green holds, amber partly holds, red differs, grey undecidable / not yet checked."""
+    html = _VERDICT_STRONG.sub(
+        lambda mo: f'<strong class="verdict {VERDICT_CLASS[mo.group(1).lower()]}">{mo.group(1)}</strong>', html
+    )
+    return _VERDICT_CELL.sub(
+        lambda mo: f'<td><span class="verdict {VERDICT_CLASS[mo.group(1)]}">{mo.group(1)}</span></td>', html
+    )
+
 
 TEMPLATE = """<!DOCTYPE html>
 <html lang="en">
@@ -258,5 +284,5 @@ def markdown_to_html(text: str) -> str:
 
 def render_html(title: str, markdown_text: str) -> str:
     """The whole page: the Markdown of render_markdown rendered into the template."""
-    body = Markup(markdown_to_html(markdown_text))
+    body = Markup(colour_verdicts(markdown_to_html(markdown_text)))
     return _ENV.from_string(TEMPLATE).render(title=title, css=Markup(CSS), body=body)

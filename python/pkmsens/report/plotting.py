@@ -59,8 +59,12 @@ def _mark_poses(ax, s_points):
 DIAG_XLABEL = "position along Q1Q2: p_x = p_y = p_z (mm)"
 
 
-def diagonal_lines(path, s, curves, ylabel, title, s_points, coincide_note="", secondary=None, logy=False, extra=None):
-    """curves: list of (label, y) drawn with distinct line styles so coinciding curves stay visible."""
+def diagonal_lines(
+    path, s, curves, ylabel, title, s_points, coincide_note="", secondary=None, logy=False, extra=None, inside=False
+):
+    """curves: list of (label, y) drawn with distinct line styles so coinciding curves stay visible. inside:
+    the legend (with the coincidence note as its title) inside the axes where the curves leave room, for
+    figures whose curves leave a large empty area (no empty band beside the plot)."""
     fig, ax = plt.subplots(figsize=(8, 4.6))
     n = len(s)
     every = max(1, n // 12)
@@ -91,6 +95,11 @@ def diagonal_lines(path, s, curves, ylabel, title, s_points, coincide_note="", s
         sec = ax.secondary_yaxis("right", functions=(f, finv))
         sec.set_ylabel(lab)
         x_leg = 1.16
+    if inside:
+        note = coincide_note or None
+        ax.legend(loc="best", framealpha=0.92, title=note, title_fontsize=9, fontsize=9.5)
+        _save(fig, path)
+        return
     leg = ax.legend(loc="upper left", bbox_to_anchor=(x_leg, 1.0), framealpha=0.9, borderaxespad=0)
     if coincide_note:
         note = coincide_note.replace("coinciding curves: ", "coinciding curves:\n").replace("; ", "\n")
@@ -283,11 +292,12 @@ def pdf_panel(path, series, xlabel, title, threshold, threshold_label):
         xmax = max(xmax, float(g[-1]))
     ax.axvline(threshold, color="k", ls="--", lw=1.2, label=threshold_label)
     ax.set_xlim(0, max(xmax, threshold * 1.08))
+    legend_loc = "best"  # never over the threshold line (matplotlib avoids the drawn lines)
     ax.set_ylim(bottom=0)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("probability density (1/" + xlabel.split("(")[-1].rstrip(")") + ")")
     ax.set_title(title)
-    ax.legend(loc="upper right", fontsize=9, framealpha=0.92)
+    ax.legend(loc=legend_loc, fontsize=9, framealpha=0.92)
     _save(fig, path)
 
 

@@ -107,6 +107,7 @@ def build(ctx: Context) -> None:
             note,
             secondary=secondary,
             extra=extra,
+            inside=num in ("21b", "22a"),  # their curves leave room inside: no empty band beside the plot
         )
 
 

@@ -31,7 +31,7 @@ def build(ctx: Context) -> None:
         checks.item5(D),
         checks.item6(D, d["I7"], m.a),
         checks.item7(d["I7"], m.a, named),
-        checks.item8(W, d["I8"], m.a, named),
+        checks.item8(W, d["I8"], m.a, named, _sampled_vertices(ctx)),
         checks.item9(d["T_default"], d["T_best"], d["G"], d["Gf"], d["Gn"], named),
         checks.compensation(_calibration(ctx)),
         checks.vtf_bounds(m, d["vtf"], S.grid_n),
@@ -45,16 +45,50 @@ def build(ctx: Context) -> None:
         f"gives at most P_pos(Q2) = {b['paper_norm_pos_q2']:.4f} and P_ori(Q2) = "
         f"{b['paper_norm_ori_q2']:.4f} (paper's 33 parameters, three legs; paper 0.7276 and 0.9453).",
     )
+    v9.evidence.insert(
+        1,
+        "The bound assumes independent normal errors (one draw per parameter and leg) on the paper's linear model, "
+        "and its exclusion is a two-standard-error criterion on the paper's ~3000-sample estimates, not a "
+        "deduction (margins in [Table 1-bound](#table-1-bound)).",
+    )
+    sh = d.get("shared")
+    if sh is not None:
+        g = {(r["parameters"], r["quantity"], r["measure"], r["pose"]): r for r in sh["bounds"]}
+        br = sh["fit"]["best_rms"]
+        v9.evidence.insert(
+            2,
+            "Read as one draw per parameter type shared by the three legs, the bound rises to P_ori(Q2) <= "
+            f"{g[('paper', 'orientation', 'norm', 'Q2')]['bound']:.3f} and P_pos(Q2) <= "
+            f"{g[('paper', 'position', 'norm', 'Q2')]['bound']:.3f}, which no longer excludes the paper's Q2 "
+            f"values; a search over that family still fits none of the six (best RMS {br['rms']:.3f}, chi^2 = "
+            f"{br['chi2']:.0f}; smallest chi^2 {sh['fit']['best_chi2']['chi2']:.0f}) ([Table 1-shared]"
+            "(#table-1-shared)).",
+        )
     if b["orientation_q2_all_excluded"]:
         v9.verdict = "differs"
         v9.headline = (
-            f"differs, proved: P_ori(Q2) <= {b['paper_norm_ori_q2']:.3f} for every normal convention "
-            f"matching P at O (paper 0.9453); P_pos(Q2) <= {b['paper_norm_pos_q2']:.3f} (paper 0.7276)"
+            f"differs: P_ori(Q2) <= {b['paper_norm_ori_q2']:.3f} for every convention of independent normal errors "
+            f"on the linear model matching P at O (paper 0.9453; a 2-SE criterion); P_pos(Q2) <= "
+            f"{b['paper_norm_pos_q2']:.3f} (paper 0.7276); shared draws: no fit either"
         )
     for v in V:
         ctx.verdicts[v.item] = v
         ctx.sec(ID).add(v)
     ctx.data["verdicts"] = V
+
+
+def _sampled_vertices(ctx):
+    """Statement 8: the sampled maximum over random vertices of the tolerance box, for a from 158 to 415 mm."""
+    a = np.union1d(ctx.S.a_values, list(A.named_a(ctx.m).values()))
+    a = a[(a >= 158.0) & (a <= 415.0)]
+    SV = A.sampled_vertex_max(a, n=3000, seed=ctx.S.seed)
+    ctx.results["item8_sampled_vertex_max"] = {
+        "a": SV["a"].tolist(),
+        "position_mm": SV["position"].tolist(),
+        "orientation_deg": np.degrees(SV["orientation"]).tolist(),
+        "n": SV["n"],
+    }
+    return SV
 
 
 def _coefficients(ctx):

@@ -35,7 +35,95 @@ def build(ctx: Context) -> None:
     B = A.table1_bounds(m)
     ctx.data["bounds"] = B
     _table1(ctx, T, B)
+    _shared(ctx)
     _pdfs(ctx, T)
+
+
+def _shared(ctx):
+    """Table 1 under the shared-draw reading (one draw per parameter type, shared by the three legs)."""
+    sec, m, S = ctx.sec("table1"), ctx.m, ctx.S
+    SB = A.shared_draw_bounds(m)
+    a_vals = np.arange(160.0, 650.1, 30.0) if not S.quick else np.array([160.0, 340.0, 415.0, 500.0, 650.0])
+    k_vals = np.round(np.arange(0.5, 3.001, 0.1), 2) if not S.quick else np.array([1.0, 1.4, 1.5, 2.0, 3.0])
+    SF = A.shared_draw_fit(a_vals, k_vals)
+    ctx.data["shared"] = {"bounds": SB, "fit": SF}
+    get = {(b["parameters"], b["quantity"], b["measure"], b["pose"]): b for b in SB}
+    pb, ob = get[("paper", "position", "norm", "Q2")], get[("paper", "orientation", "norm", "Q2")]
+    p1 = get[("paper", "position", "norm", "Q1")]
+    keys = (
+        "parameters",
+        "quantity",
+        "measure",
+        "pose",
+        "bound",
+        "bound_2se",
+        "paper",
+        "paper_se",
+        "margin_se",
+        "excluded",
+    )
+    rel = ctx.out.csv(
+        "table1_shared_draw_bounds",
+        {k: [b[k] for b in SB] for k in keys},
+        "Table 1 bounded under the shared-draw reading (one normal draw per parameter type, the same on the three "
+        "legs): the largest P at Q1 / Q2 of any such convention whose P at O equals the paper's\n"
+        "margin_se: (paper - 2 paper_se - bound_2se) / paper_se; excluded: bound_2se < paper - 2 paper_se (a 2-SE "
+        "criterion); bound_2se: the bound for P at O raised by two SE",
+    )
+    rows = [
+        [
+            b["parameters"],
+            b["quantity"],
+            b["measure"],
+            b["pose"],
+            f"{b['bound']:.4f}",
+            f"{b['bound_2se']:.4f}",
+            f"{b['paper']:.4f} ± {b['paper_se']:.4f}",
+            f"{b['margin_se']:+.1f}",
+            "out of reach" if b["excluded"] else ("below, within 2 SE" if b["bound"] < b["paper"] else "reachable"),
+        ]
+        for b in SB
+    ]
+    bc, br = SF["best_chi2"], SF["best_rms"]
+    sec.p(
+        "**Another reading of the paper's sampling: one draw per parameter type, shared by the three legs** (the "
+        "paper writes epsilon_q(1,2,3)k, which can be read as one variation of type k applied to the three legs). "
+        "The same argument holds (at O the active kinds act along one direction, (1, 1, 1) for position and "
+        "(1, 1, -1) for orientation, so P at O again fixes one sum), but the bound rises: "
+        f"**P_ori(Q2) ≤ {ob['bound']:.3f}** and **P_pos(Q2) ≤ {pb['bound']:.3f}** (paper's 33 parameters, norm), "
+        "which no longer excludes the paper's Q2 values; P_pos(Q1) is then the cell out of reach "
+        f"(≤ {p1['bound']:.3f} against the paper's {p1['paper']:.4f}, {p1['margin_se']:.0f} SE). A search over "
+        f"that family with sigma = t/k on every kind ({len(SF['k'])} values of k from {SF['k'].min():g} to "
+        f"{SF['k'].max():g}, {len(SF['a'])} values of a from {SF['a'].min():.0f} to {SF['a'].max():.0f} mm, both "
+        f"parameter sets) still fits none of the six values within two SE ({SF['within_2se']} members do): the "
+        f"smallest RMS difference is {br['rms']:.3f} ({br['set']}, k = {br['k_sigma']:g}, a = {br['a']:.0f} mm, "
+        f"chi^2 = {br['chi2']:.0f}), the smallest chi^2 {bc['chi2']:.0f} ({bc['set']}, k = {bc['k_sigma']:g}, "
+        f"a = {bc['a']:.0f} mm, RMS {bc['rms']:.3f})."
+    )
+    sec.add(
+        Table(
+            [
+                "parameters",
+                "quantity",
+                "measure",
+                "pose",
+                "largest P (bound)",
+                "paper ± SE",
+                "margin (SE)",
+                "conclusion",
+            ],
+            rows,
+            caption="Table 1 bounded under the shared-draw reading (one draw per parameter type for the three legs)",
+            number="1-shared",
+            data=[rel],
+        )
+    )
+    ctx.results["table1_shared_draw"] = {
+        "bounds": [{k: b[k] for k in keys} for b in SB],
+        "best_rms": dict(br),
+        "best_chi2": dict(bc),
+        "within_2se": SF["within_2se"],
+    }
 
 
 def _worst_case(ctx):
@@ -183,6 +271,7 @@ def _table1(ctx, T, B):
         "paper_O",
         "paper_O_2se",
         "excluded",
+        "margin_se",
         "active",
         "weights",
         "p_O",
@@ -217,6 +306,7 @@ def _table1(ctx, T, B):
                 f"{b['bound']:.4f}",
                 f"{b['bound_2se']:.4f}",
                 f"{b['paper']:.4f} ± {b['paper_se']:.4f}",
+                f"{b['margin_se']:+.1f}",
                 verdict,
             ]
         )
@@ -225,8 +315,11 @@ def _table1(ctx, T, B):
         bcols,
         "Anderson bounds on Table 1: the largest P at Q1 / Q2 of any normal convention whose P at O "
         "equals the paper's (bound) or the paper's plus two standard errors (bound_2se)\n"
-        "excluded: bound_2se < paper - 2 paper_se; weights: share of the variance at O of each active "
-        "kind at the maximum; p_O: P at O of the maximising sigmas (equals paper_O)",
+        "excluded: bound_2se < paper - 2 paper_se (a 2-SE criterion, not a deduction); margin_se: (paper - "
+        "2 paper_se - bound_2se) / paper_se, the margin of the criterion;\n"
+        "assumes independent normal errors on the paper's linear model;\n"
+        "weights: share of the variance at O of each active kind at the maximum; p_O: P at O of the maximising "
+        "sigmas (equals paper_O)",
     )
     ctx.results["table1_bounds"] = [{k: b[k] for k in keys + ("sigma",)} for b in B]
     get = {(b["parameters"], b["quantity"], b["measure"], b["legs"], b["pose"]): b for b in B}
@@ -241,6 +334,34 @@ def _table1(ctx, T, B):
         "paper_norm_pos_q2": pb["bound"],
         "paper_norm_ori_q2": ob["bound"],
     }
+    margin_o, margin_p = ob["margin_se"], pb["margin_se"]
+    sec.p(
+        "**The argument.** At O only dL_i and de_ix move the platform and only dl_i, dthA_iy and dg_iy turn it "
+        "(statement 5; for the raw errors the corresponding raw kinds, listed in the CSV), whatever a is. At O each "
+        "position kind moves P along the guide of its own leg, and each orientation kind turns the platform about "
+        "the normal of its leg's parallelogram plane (leg 1: y, leg 2: z, leg 3: x), so the covariance at O "
+        "depends on their sigmas only through one sum per leg: matching the paper's P at O fixes that sum and "
+        "leaves the ratio between the kinds free. Every other error has no effect at O and, being independent, "
+        "centred and normal, can only lower P(x ∈ K) at Q1 and Q2 for any convex set K symmetric about 0 "
+        "(Anderson's inequality): the ball |x| ≤ t and the cube max|x_i| ≤ t both are. So the largest P at Q2 "
+        "over the free ratio, with every other error dropped, is the most the linear model can give under any "
+        "normal convention that matches P at O. "
+        f"With the paper's 33 parameters and all three legs perturbed it is **P_pos(Q2) ≤ {pb['bound']:.3f}** "
+        f"(paper {pb['paper']:.4f}) and **P_ori(Q2) ≤ {ob['bound']:.3f}** (paper {ob['paper']:.4f})."
+    )
+    sec.p(
+        "**What the bound assumes.** (1) The paper's linear model (J, J_theta of the differential vector method; "
+        "the exact model differs by about 1e-3 relative, [Fig. B1](#fig-b1)); (2) independent errors, each "
+        "centred and normal, one draw per parameter and leg (any sigmas); (3) the paper's measures (the norm "
+        "|dp| and the rotation angle). **The exclusion is a statistical criterion, not a deduction:** the "
+        "paper's values are estimates from about 3000 samples, and a row is called *out of reach* when even the "
+        "bound for a P at O two standard errors above the paper's stays more than two standard errors below the "
+        "paper's value. The margins by which the criterion is met (paper - 2 SE - bound_2se, in SE of the "
+        f"paper's estimate; paper's 33 parameters, three legs, norm): **{margin_o:.0f} SE** for P_ori(Q2), "
+        f"**{margin_p:.0f} SE** for P_pos(Q2); every row's margin is in the table and the CSV. Under another "
+        "reading of the paper's "
+        "sampling, one draw per parameter type shared by the three legs, the bound changes: see below."
+    )
     sec.add(
         Table(
             [
@@ -252,6 +373,7 @@ def _table1(ctx, T, B):
                 "largest P (bound)",
                 "bound, P at O + 2 SE",
                 "paper ± SE",
+                "margin (SE)",
                 "conclusion",
             ],
             brows,
@@ -261,20 +383,6 @@ def _table1(ctx, T, B):
             data=[relb],
         )
     )
-    sec.p(
-        "**The argument.** At O only dL_i and de_ix move the platform and only dl_i, dthA_iy and dg_iy turn it "
-        "(statement 5; for the raw errors the corresponding raw kinds, listed in the CSV), whatever a is. Each of "
-        "these acts at O along the axis of its own leg, so the covariance at O depends on their sigmas only "
-        "through one sum per leg: matching the paper's P at O fixes that sum and leaves the ratio between the "
-        "kinds free. Every other error has no effect at O and, being independent, centred and normal, can only "
-        "lower P(x ∈ K) at Q1 and Q2 for any convex set K symmetric about 0 (Anderson's inequality): the ball "
-        "|x| ≤ t and the cube max|x_i| ≤ t both are. So the largest P at Q2 over the free ratio, with every other "
-        "error dropped, is the most the linear model can give under any normal convention that matches P at O. "
-        f"With the paper's 33 parameters and all three legs perturbed it is **P_pos(Q2) ≤ {pb['bound']:.3f}** "
-        f"(paper {pb['paper']:.4f}) and **P_ori(Q2) ≤ {ob['bound']:.3f}** (paper {ob['paper']:.4f}). The "
-        "paper's values are estimates from about 3000 samples: a row is *out of reach* when even the bound for a P "
-        "at O two standard errors above the paper's stays two standard errors below the paper's value."
-    )
     out = [f"{b['parameters']} {b['quantity']} {b['measure']} {b['legs']} {b['pose']}" for b in B if b["excluded"]]
     within = [
         f"{b['parameters']} {b['quantity']} {b['measure']} {b['legs']} {b['pose']}"
@@ -283,7 +391,8 @@ def _table1(ctx, T, B):
     ]
     if ori_norm_excluded:
         concl = (
-            "**No normal convention of this model reproduces Table 1.** With the paper's own measures (the "
+            "**No convention of independent normal errors on the paper's linear model reproduces Table 1** (to "
+            "the two-standard-error criterion above). With the paper's own measures (the "
             "norm |dp|_2 and the rotation angle dθ) P_ori(Q2) is out of reach for both parameter sets, whether "
             "the three legs or leg 1 alone are perturbed, even allowing two standard errors of the paper's "
             "sampling at O and at Q2; so no choice of sigma, a or parameter set gives the paper's orientation "
