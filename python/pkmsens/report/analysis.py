@@ -1172,3 +1172,84 @@ def sampled_vertex_max(a_values, n=3000, seed=0):
         pos.append(float(np.max(np.linalg.norm((S * tp) @ d.J.T, axis=1))))
         ori.append(float(np.max(np.linalg.norm((S[:, col] * to) @ d.J_theta.T, axis=1))))
     return {"a": np.asarray(a_values, float), "position": np.array(pos), "orientation": np.array(ori), "n": n}
+
+
+# ---- the designer's summary --------------------------------------------------------------------------------
+PAIR_LABEL = "dl = dL1 - dL2"  # the bar-pair mismatch of a parallelogram: what turns the platform
+TOOL_LENGTH_MM = 100.0  # the tool length of the summary's tool-tip effect of an orientation error
+
+
+def variance_shares(m, pose, tol=None):
+    """Share of the position and of the orientation variance at pose per kind of raw error (three legs summed),
+    normal errors with tol's sigmas on the linear model. The two bars of a parallelogram turn the platform only
+    by their difference (their columns of J_theta are opposite at every pose), so the orientation shares list
+    their mismatch dl = dL1 - dL2 (whose variance is the sum of theirs); the position shares list dL1 and dL2."""
+    tol = tol or tolerances("raw", 3.0)
+    J6 = m.raw_jacobian(pose)
+    sig = tol.sigma
+    kinds = list(dict.fromkeys(lab[:-1] for lab in pkmsens.RAW_PARAMETERS))
+    vp = dict.fromkeys(kinds, 0.0)
+    vo = dict.fromkeys(kinds, 0.0)
+    for j, lab in enumerate(pkmsens.RAW_PARAMETERS):
+        vp[lab[:-1]] += float(np.sum(J6[:3, j] ** 2) * sig[j] ** 2)
+        vo[lab[:-1]] += float(np.sum(J6[3:, j] ** 2) * sig[j] ** 2)
+    vo[PAIR_LABEL] = vo.pop("dL1") + vo.pop("dL2")
+    tp, to = sum(vp.values()), sum(vo.values())
+    return {k: v / tp for k, v in vp.items()}, {k: v / to for k, v in vo.items()}
+
+
+def ranked_with_ties(shares, n, tie=0.005):
+    """The n largest shares, then every further one within `tie` of the n-th (ties are shown, not cut)."""
+    order = sorted(shares, key=lambda k: -shares[k])
+    top = order[:n]
+    for k in order[n:]:
+        if shares[top[-1]] - shares[k] <= tie:
+            top.append(k)
+    return top
+
+
+def designer(m, S: Settings, requirement_mm=0.1, requirement_deg=0.05, probability=0.9973):
+    """What the designer's summary needs: variance shares at Q2 (with ties), their dependence on a, quantiles,
+    the tool-tip effect, the worst corners of C_u, and the allowable tolerances for a stated requirement from
+    the synthesis (m.allocate_tolerances, docs/math.md#synthesis) for an uncalibrated machine (position and
+    orientation) and once position is calibrated (orientation only)."""
+    tol = tolerances("raw", 3.0)
+    sp, so = variance_shares(m, m.Q2, tol)
+    a_vals = sorted({500.0, *named_a(m).values()})  # rho_i = 0 at Q2 (about 158 mm), at O, the default, 500
+    a_share = {}
+    for a in a_vals:
+        ma = pkmsens.Orthoglide(a=float(a))
+        a_share[float(a)] = variance_shares(ma, ma.Q2, tol)[0]
+    P3 = np.stack([m.points[k] for k in POSES])
+    qp, qo = m.quantile(P3, tol, probability)
+    lo, hi = m.workspace
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    w = m.worst_case(corners, tol)
+    cqp, cqo = m.quantile(corners, tol, probability)
+    alloc = {}
+    for case, kw in (
+        ("uncalibrated", dict(position=requirement_mm, orientation=requirement_deg * DEG)),
+        ("position calibrated", dict(orientation=requirement_deg * DEG)),
+    ):
+        alloc[case] = m.allocate_tolerances(
+            probability=probability, poses=corners, check_samples=2000 if S.quick else 20000, seed=S.seed, **kw
+        )
+    return {
+        "shares_position": sp,
+        "shares_orientation": so,
+        "top_position": ranked_with_ties(sp, 4),
+        "top_orientation": ranked_with_ties(so, 4),
+        "a_share": a_share,
+        "quantile_position": dict(zip(POSES, np.asarray(qp, float))),
+        "quantile_orientation": dict(zip(POSES, np.asarray(qo, float))),
+        "probability": probability,
+        "tool_length": TOOL_LENGTH_MM,
+        "corners": corners,
+        "corner_worst_position": np.asarray(w.position, float),
+        "corner_worst_orientation": np.asarray(w.orientation, float),
+        "corner_quantile_position": np.asarray(cqp, float),
+        "corner_quantile_orientation": np.asarray(cqo, float),
+        "requirement_mm": requirement_mm,
+        "requirement_deg": requirement_deg,
+        "allocation": alloc,
+    }
