@@ -54,6 +54,7 @@ class Settings:
     k_wide: tuple = (0.5, 0.6, 0.7, 0.8, 1.0, 1.2, 1.5, 2.0, 2.5, 3.0)  # widened exploration (all families)
     uniform_n: int = 20_000  # Monte Carlo samples per pose for uniform errors
     coef_n: int = 11  # statement 12: points per axis of the grid of the sampled search over C_u
+    dim_factors: np.ndarray = field(default_factory=lambda: np.round(np.linspace(0.8, 1.3, 26), 3))
 
     @classmethod
     def make(cls, quick: bool, seed: int = 0, threads: int = 0, progress: bool = True) -> Settings:
@@ -79,6 +80,7 @@ class Settings:
             k_wide=(0.5, 1.0, 2.0, 3.0),
             uniform_n=5000,
             coef_n=5,
+            dim_factors=np.array([0.8, 0.9, 1.0, 1.1, 1.2, 1.3]),
         )
 
 
@@ -1253,3 +1255,43 @@ def designer(m, S: Settings, requirement_mm=0.1, requirement_deg=0.05, probabili
         "requirement_deg": requirement_deg,
         "allocation": alloc,
     }
+
+
+# ---- the paper's results against the dimensions d, L, r and a ---------------------------------------------
+DIMENSIONS = ("a", "d", "L", "r")
+
+
+def dimension_sweep(m, factors):
+    """The paper's main results as each dimension (a, d, L, r) is scaled by a factor, the others at the
+    prototype's (the default a follows L and r as the start of the stroke, so L and r are varied with a held at
+    the prototype's): exact worst case at Q2 (raw parameters), Table 1's probabilities at Q2 (stated
+    convention), nu_dl at O (small-angle form: sqrt(3)/d in closed form, docs/math.md#sensitivity-indices) and
+    mu_dthAy at Q2. A pose out of reach of a scaled machine gives NaN."""
+    tol = tolerances("raw", 3.0)
+    tp, to = threshold_position(), threshold_orientation()
+    base = {k: float(v) for k, v in m.dimensions.items()}
+    keys = ("wc_position", "wc_orientation", "p_position", "p_orientation", "nu_dl_O", "mu_dthAy_Q2", "value")
+    out = {"factors": np.asarray(factors, float), "base": base}
+    for dim in DIMENSIONS:
+        rows = {k: [] for k in keys}
+        for f in factors:
+            dims = dict(base)
+            dims[dim] = base[dim] * float(f)
+            try:
+                mm = pkmsens.Orthoglide(**dims)
+                w = mm.worst_case(mm.Q2, tol)
+                pp, po = mm.probability(mm.Q2, tol, position=tp, orientation=to)
+                vals = (
+                    float(w.position),
+                    float(w.orientation),
+                    float(pp),
+                    float(po),
+                    float(mm.nu_small_angle(mm.O)[NU_NAMES.index("dl")]),
+                    float(mm.mu(mm.Q2)[MU_NAMES.index("dthAy")]),
+                )
+            except ValueError:
+                vals = (np.nan,) * 6
+            for k, v in zip(keys, (*vals, dims[dim])):
+                rows[k].append(v)
+        out[dim] = {k: np.array(v) for k, v in rows.items()}
+    return out

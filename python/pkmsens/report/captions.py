@@ -148,6 +148,14 @@ FIGURES = {
         "0, hi ({n} x {n} points each). White stars: Q1, O, Q2; red cross: the maximum over C_u found by the "
         "sampled search of statement 12.",
     ),
+    "B6": dict(
+        name="figB6_dimensions",
+        title="The paper's results against the dimensions a, d, L and r",
+        caption="Each dimension scaled by the factor on the horizontal axis, the others at the prototype's "
+        "(a = {a} mm, d = {d} mm, L = {L} mm, r = {r} mm; a held when L and r vary): exact worst case at Q2 "
+        "(raw parameters, 0.05 mm / 0.03 deg), Table 1's probabilities at Q2 (stated convention), nu_dl at O "
+        "(small-angle form; dotted: the closed form sqrt(3)/d) and mu_dthAy at Q2.",
+    ),
     "E1": dict(
         name="figE1_item7_vs_a",
         title="Statement 7: position error at Q2 for dthAy = 1 deg, against a",
@@ -226,6 +234,7 @@ PAPER_NOTE = {
     "B3": "The paper shows the worst case along Q1Q2 only (Fig. 23).",
     "B4": "The paper gives the probabilities at Q1, O and Q2 only (Table 1).",
     "E4": "",
+    "B6": "The paper gives the results for the prototype's dimensions only.",
     "B5": "The paper shows the coefficients at Q1, O, Q2 and along Q1Q2 only (Figs. 8-15).",
     "E5": "",
 }

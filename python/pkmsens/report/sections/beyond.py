@@ -16,6 +16,7 @@ SUBSECTIONS = (
     ("linearisation", "Linearisation error over C_u"),
     ("cube", "Worst case and closed form over the whole cube"),
     ("coefficients", "Sensitivity coefficients over the whole cube (statement 12)"),
+    ("dimensions", "The results against the dimensions d, L, r and a"),
 )
 INTRO = (
     "Results the paper does not show: how good its linear model is, and the tolerance results over the whole "
@@ -53,6 +54,85 @@ def build(ctx: Context) -> None:
     CM = A.cube_maps(m, fit["machine"], S, fit["tol"])
     _figures(ctx, ctx.sec("linearisation"), ctx.sec("cube"), LM, LS, CM, fit["label"])
     _coefficients(ctx, ctx.sec("coefficients"), ctx.data["coef_max"])
+    _dimensions(ctx, ctx.sec("dimensions"))
+
+
+def _dimensions(ctx, sec):
+    """Fig. B6: the paper's results as each of a, d, L, r is scaled (analysis.dimension_sweep)."""
+    m = ctx.m
+    R = A.dimension_sweep(m, ctx.S.dim_factors)
+    f = R["factors"]
+    cols = {"factor": f}
+    for dim in A.DIMENSIONS:
+        for k, v in R[dim].items():
+            cols[f"{dim}_{k}"] = v
+    rel = ctx.out.csv(
+        "figB6_dimensions",
+        cols,
+        "The paper's results as each dimension is scaled by factor (the others at the prototype's; a held when L "
+        "and r vary)\nvalue: the scaled dimension (mm); wc_*: exact worst case at Q2 (mm, rad), raw parameters, "
+        "0.05 mm / 0.03 deg; p_*: P(|dp| <= 0.3 mm), P(dtheta <= 0.25 deg) at Q2, sigma = t/3; nu_dl_O: "
+        "small-angle nu_dl at O (rad/mm); mu_dthAy_Q2 (mm/rad)",
+    )
+    style = {
+        "a": dict(color="C0"),
+        "d": dict(color="C1", ls="--"),
+        "L": dict(color="C2", ls="-."),
+        "r": dict(color="C3", ls=":"),
+    }
+
+    def curves(key, conv=1.0):
+        return [(f"{dim} x factor", R[dim][key] * conv, dict(lw=2, **style[dim])) for dim in A.DIMENSIONS]
+
+    nu_cf = [("closed form sqrt(3)/d", np.sqrt(3) / R["d"]["value"], dict(color="k", ls=":", lw=1.2))]
+    panels = [
+        ("worst-case position at Q2", "mm", curves("wc_position"), []),
+        ("worst-case orientation at Q2", "deg", curves("wc_orientation", 1 / A.DEG), []),
+        ("P(|dp| ≤ 0.3 mm) at Q2", "probability", curves("p_position"), []),
+        ("P(dθ ≤ 0.25°) at Q2", "probability", curves("p_orientation"), []),
+        ("nu_dl at O (small-angle)", "rad/mm", curves("nu_dl_O") + nu_cf, []),
+        ("mu_dthAy at Q2", "mm/rad", curves("mu_dthAy_Q2"), []),
+    ]
+    b = R["base"]
+
+    def slope(dim, key):
+        y = R[dim][key]
+        i = int(np.argmin(np.abs(f - 1.0)))
+        j = min(i + 1, len(f) - 1)
+        k = max(i - 1, 0)
+        return float((np.log(y[j]) - np.log(y[k])) / (np.log(f[j]) - np.log(f[k])))
+
+    el = {dim: slope(dim, "wc_position") for dim in A.DIMENSIONS}
+    eo = {dim: slope(dim, "wc_orientation") for dim in A.DIMENSIONS}
+    i1 = int(np.argmin(np.abs(f - 1.0)))
+    sec.p(
+        "How the paper's results move with the dimensions it fixes (L, d, r) and the one it does not give (a). "
+        "Elasticities at the prototype (d log result / d log dimension) of the worst case at Q2: position "
+        + ", ".join(f"{d_} {el[d_]:+.2f}" for d_ in A.DIMENSIONS)
+        + "; orientation "
+        + ", ".join(f"{d_} {eo[d_]:+.2f}" for d_ in A.DIMENSIONS)
+        + f". nu_dl at O is sqrt(3)/d = {np.sqrt(3) / b['d']:.5f} rad/mm (small-angle; "
+        f"{R['d']['nu_dl_O'][i1]:.5f} computed): it depends on d only."
+    )
+    paths = ctx.figure(
+        sec,
+        "B6",
+        f"At factor 1 (the prototype): {R['a']['wc_position'][i1]:.3f} mm and "
+        f"{np.degrees(R['a']['wc_orientation'][i1]):.3f} deg at Q2. Largest elasticity of the position worst case: "
+        f"{max(el, key=lambda k: abs(el[k]))} ({max(el.values(), key=abs):+.2f}); of the orientation worst case: "
+        f"{max(eo, key=lambda k: abs(eo[k]))} ({max(eo.values(), key=abs):+.2f}).",
+        [rel],
+        a=f"{b['a']:.2f}",
+        d=f"{b['d']:g}",
+        L=f"{b['L']:g}",
+        r=f"{b['r']:g}",
+    )
+    F.convention_curves(paths, f, panels, "dimension / prototype's", "The paper's results against the dimensions")
+    ctx.results["dimensions"] = {
+        "elasticity_worst_position_Q2": el,
+        "elasticity_worst_orientation_Q2": eo,
+        "nu_dl_O_closed_form": float(np.sqrt(3) / b["d"]),
+    }
 
 
 def _coefficients(ctx, sec, R):
