@@ -18,6 +18,7 @@ from ._synthesis import Allocation, AllocationCheck, Baseline, Contributions
 from ._tolerance import MonteCarloResult, Tolerances, WorstCase
 from ._workspace import WorstPose
 from .measurements import Measurements
+from .sobol import SobolIndices, sobol_indices
 
 __version__ = _core.__version__
 
@@ -46,6 +47,8 @@ __all__ = [
     "Baseline",
     "Contributions",
     "WorstPose",
+    "SobolIndices",
+    "sobol_indices",
     "LINKAGE_PARAMETERS",
     "RAW_PARAMETERS",
     "POSITION_PARAMETERS",
