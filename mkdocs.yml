@@ -49,9 +49,13 @@ markdown_extensions:
   - pymdownx.superfences
   - pymdownx.details
 
-extra_javascript:
-  - javascripts/mathjax.js
-  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+extra_javascript:  # KaTeX bundled (docs/javascripts/katex/, MIT): formulas typeset offline
+  - javascripts/katex/katex.min.js
+  - javascripts/katex/auto-render.min.js
+  - javascripts/katex.js
+
+extra_css:
+  - javascripts/katex/katex.min.css
 
 exclude_docs: |
   *.py

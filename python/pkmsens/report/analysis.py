@@ -55,6 +55,8 @@ class Settings:
     uniform_n: int = 20_000  # Monte Carlo samples per pose for uniform errors
     coef_n: int = 11  # statement 12: points per axis of the grid of the sampled search over C_u
     dim_factors: np.ndarray = field(default_factory=lambda: np.round(np.linspace(0.8, 1.3, 26), 3))
+    sobol_n: tuple = (1000, 60_000)  # exact and linear paired samples of the Sobol indices
+    calib_machines: int = 200  # simulated machines of the calibration Monte Carlo
 
     @classmethod
     def make(cls, quick: bool, seed: int = 0, threads: int = 0, progress: bool = True) -> Settings:
@@ -81,6 +83,8 @@ class Settings:
             uniform_n=5000,
             coef_n=5,
             dim_factors=np.array([0.8, 0.9, 1.0, 1.1, 1.2, 1.3]),
+            sobol_n=(300, 10_000),
+            calib_machines=20,
         )
 
 
@@ -1295,3 +1299,127 @@ def dimension_sweep(m, factors):
                 rows[k].append(v)
         out[dim] = {k: np.array(v) for k, v in rows.items()}
     return out
+
+
+# ---- calibration Monte Carlo with unmodelled effects (statement 10) ----------------------------------------
+ALPHA_STEEL = 11.5e-6  # 1/K, thermal expansion of the bars
+ORIENTATION_KINDS = ("dL1", "dL2", "dthAy", "dthBy", "dthCy", "db", "dc", "dthAx", "dthBx", "dthCx")
+
+
+@dataclass
+class Unmodelled:
+    """What a real machine has and the 60-parameter model has not (all bounded or deterministic):
+    joint play: each joint coordinate off by a uniform draw in +-play_mm at every pose; spherical-joint play:
+    the platform off by a uniform draw in a ball of radius ball_mm; payload compliance: the platform sags by
+    G G^T F / k (G = dP/drho, the actuators' stiffness k per leg, F the payload's weight along -z); thermal
+    expansion: the bars lengthen by alpha L dT, dT drifting linearly over the measurements from 0 to drift_K
+    and offset by a uniform U(0, drift_K) at use."""
+
+    play_mm: float = 0.005
+    ball_mm: float = 0.003
+    payload_N: float = 20.0
+    stiffness_N_per_mm: float = 2000.0
+    drift_K: float = 2.0
+
+    def describe(self) -> str:
+        return (
+            f"joint play ±{1000 * self.play_mm:g} µm per joint and {1000 * self.ball_mm:g} µm at the platform "
+            f"(uniform, bounded), a {self.payload_N:g} N payload on actuators of {self.stiffness_N_per_mm:g} N/mm "
+            f"(sag G G^T F / k), the bars' thermal expansion (alpha = {ALPHA_STEEL:g}/K, a drift of up to "
+            f"{self.drift_K:g} K during the measurements and at use)"
+        )
+
+
+def _dp_drho(m, P, h=1e-4):
+    """G = dP/drho (N, 3, 3) of the nominal machine, the inverse of drho/dP by central differences."""
+    Mi = np.stack(
+        [(m.inverse_kinematics(P + h * e) - m.inverse_kinematics(P - h * e)) / (2 * h) for e in np.eye(3)], axis=-1
+    )
+    return np.linalg.inv(Mi)
+
+
+def _effects(m, rho, P, U: Unmodelled, rng, dT, J_bar):
+    """Platform displacement (N, 3) of the unmodelled effects at commanded rho (P nominal poses)."""
+    n = len(rho)
+    G = _dp_drho(m, P)
+    play = np.einsum("nij,nj->ni", G, rng.uniform(-U.play_mm, U.play_mm, (n, 3)))
+    d = rng.standard_normal((n, 3))
+    d *= (U.ball_mm * rng.uniform(0, 1, n) ** (1 / 3) / np.linalg.norm(d, axis=1))[:, None]
+    F = np.array([0.0, 0.0, -U.payload_N])
+    sag = np.einsum("nij,nkj,k->ni", G, G, F) / U.stiffness_N_per_mm
+    thermal = np.einsum("nij,j->ni", J_bar, np.full(J_bar.shape[2], 1.0)) * (ALPHA_STEEL * m.L) * dT[:, None]
+    return play + d + sag + thermal
+
+
+def calibration_monte_carlo(m, n_machines=200, k=30, noise=0.005, check_grid=4, seed=0, U: Unmodelled | None = None):
+    """Calibration over n_machines simulated machines (errors at the paper's tolerances, sigma = t/3): position
+    measurements at k designed poses with `noise` (mm) plus the unmodelled effects U, the 60 raw errors
+    identified (m.identify, no prior: the base parameters), the joint commands compensated by the calibrated
+    inverse kinematics; the position error over a check grid of C_u after compensation, and the same machines
+    with nothing unmodelled (the best case). Also: which orientation-causing parameters position measurements
+    identify (m.identifiability), and how well the calibrated model predicts the orientation error."""
+    U = U or Unmodelled()
+    rng = np.random.default_rng(seed)
+    tol = tolerances("raw", 3.0)
+    design = m.design_calibration(m.calibration_grid(5), kind="position", k=k, criterion="D", sigma=noise)
+    ident = m.identifiability(design)
+    base = list(ident.base_parameters)
+    pts = m.calibration_grid(check_grid)
+    rho_nom = m.inverse_kinematics(pts)
+    bars = [j for j, lab in enumerate(pkmsens.RAW_PARAMETERS) if lab[:-1] in ("dL1", "dL2")]
+    Jb_meas = m.raw_jacobian(design.points)[:, :3, bars]
+    Jb_chk = m.raw_jacobian(pts)[:, :3, bars]
+    rms = lambda v: float(np.sqrt(np.mean(np.asarray(v) ** 2)))  # noqa: E731
+    out = {k_: [] for k_ in ("before", "after_best", "after_real", "ori_before", "ori_after", "ori_pred_err")}
+    est_err = {k_: [] for k_ in ORIENTATION_KINDS}
+    for _ in range(n_machines):
+        e = rng.standard_normal(60) * tol.sigma
+        real = m.with_errors(e)
+        p_true = real.forward_kinematics(design.rho)
+        dT = np.linspace(0.0, U.drift_K * rng.uniform(0, 1), len(design.rho))
+        fx = _effects(m, design.rho, design.points, U, rng, dT, Jb_meas)
+        noise_v = rng.standard_normal(p_true.shape) * noise
+        fits = {}
+        for case, extra in (("best", 0.0), ("real", fx)):
+            meas = pkmsens.Measurements.positions(design.rho, p_true + extra + noise_v, noise)
+            fits[case] = m.identify(meas, parameters=base)  # the base parameters: the same fit, faster
+        before = real.forward_kinematics(rho_nom) - pts
+        out["before"].append(rms(np.linalg.norm(before, axis=1)))
+        for case, fit in fits.items():
+            rho_c = fit.machine.inverse_kinematics(pts)
+            after = real.forward_kinematics(rho_c) - pts
+            if case == "real":  # the same effects at use (another temperature, other play)
+                dTu = np.full(len(pts), U.drift_K * rng.uniform(0, 1))
+                after = after + _effects(m, rho_c, pts, U, rng, dTu, Jb_chk)
+            out[f"after_{case}"].append(rms(np.linalg.norm(after, axis=1)))
+        fit = fits["real"]
+        _, th = real.pose(rho_nom)
+        _, th_pred = fit.machine.pose(rho_nom)
+        _, th_c = real.pose(fit.machine.inverse_kinematics(pts))
+        out["ori_before"].append(rms(np.linalg.norm(th, axis=1)))
+        out["ori_after"].append(rms(np.linalg.norm(th_c, axis=1)))
+        out["ori_pred_err"].append(rms(np.linalg.norm(th_pred - th, axis=1)))
+        for kind in ORIENTATION_KINDS:
+            cols = [j for j, lab in enumerate(pkmsens.RAW_PARAMETERS) if lab[:-1] == kind]
+            est_err[kind].append(fit.errors[cols] - e[cols])
+    res = {k_: np.array(v) for k_, v in out.items()}
+    sig = {kind: float(tol.sigma[pkmsens.RAW_PARAMETERS.index(kind + "1")]) for kind in ORIENTATION_KINDS}
+    res["estimate_rms_over_sigma"] = {
+        kind: float(np.sqrt(np.mean(np.square(est_err[kind]))) / sig[kind]) for kind in ORIENTATION_KINDS
+    }
+    mism = np.array(est_err["dL1"]) - np.array(est_err["dL2"])
+    res["estimate_rms_over_sigma"]["dl = dL1 - dL2"] = float(np.sqrt(np.mean(mism**2)) / (np.sqrt(2) * sig["dL1"]))
+    res.update(
+        n_machines=n_machines,
+        k=k,
+        noise=noise,
+        check_points=len(pts),
+        unmodelled=U,
+        base_parameters=tuple(ident.base_parameters),
+        combinations=list(ident.combinations),
+        rank=int(ident.rank),
+        orientation_identifiable={
+            kind: [lab for lab in ident.base_parameters if lab[:-1] == kind] for kind in ORIENTATION_KINDS
+        },
+    )
+    return res

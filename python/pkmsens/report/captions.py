@@ -156,6 +156,24 @@ FIGURES = {
         "(raw parameters, 0.05 mm / 0.03 deg), Table 1's probabilities at Q2 (stated convention), nu_dl at O "
         "(small-angle form; dotted: the closed form sqrt(3)/d) and mu_dthAy at Q2.",
     ),
+    "B7": dict(
+        name="figB7_sobol",
+        title="Global sensitivity at Q2: Sobol indices of |dp| and |dθ| on the exact model",
+        caption="First-order and total Sobol indices per kind of raw error (the three legs together), paper's "
+        "tolerances, normal sigma = t/3, at Q2; pick-freeze estimators with the linear model as a control "
+        "variate ({n_exact} exact, {n_linear} linear paired samples; docs/math.md#sobol); error bars: 95 % "
+        "bootstrap intervals.",
+    ),
+    "B8": dict(
+        name="figB8_calibration_monte_carlo",
+        title="Calibration over {n} simulated machines: a best case and with unmodelled effects",
+        caption="Per machine (errors at the paper's tolerances, sigma = t/3) the RMS position error over a {c}-point "
+        "grid of C_u with the nominal commands and after compensation by the calibrated model ({k} designed "
+        "position measurements, {noise} µm noise, the base parameters identified): with nothing unmodelled "
+        "(the best case: the model that is identified is the model that made the data) and with {unmodelled}. "
+        "Right: the orientation error, which the compensation leaves, and the error of the calibrated model's "
+        "prediction of it.",
+    ),
     "E1": dict(
         name="figE1_item7_vs_a",
         title="Statement 7: position error at Q2 for dthAy = 1 deg, against a",
@@ -234,6 +252,9 @@ PAPER_NOTE = {
     "B3": "The paper shows the worst case along Q1Q2 only (Fig. 23).",
     "B4": "The paper gives the probabilities at Q1, O and Q2 only (Table 1).",
     "E4": "",
+    "B8": "The paper states that position errors can be compensated, not orientation errors (§3.2.1); it shows no "
+    "calibration.",
+    "B7": "The paper gives local (derivative) sensitivities only.",
     "B6": "The paper gives the results for the prototype's dimensions only.",
     "B5": "The paper shows the coefficients at Q1, O, Q2 and along Q1Q2 only (Figs. 8-15).",
     "E5": "",

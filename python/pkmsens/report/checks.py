@@ -665,6 +665,11 @@ def compensation(study=None):
         f"compensated ({pa / pb:.1%} of it).",
         f"Orientation error: RMS {ob:.4f} deg with the nominal commands, {oa:.4f} deg compensated "
         f"({oa / ob - 1:+.1%}): the three joint commands cannot turn the platform.",
+        "This is a best case, not what calibration buys a real machine: one machine drawn from the same "
+        "60-parameter model that is identified, 5 um noise, nothing unmodelled; and 'orientation unchanged' follows "
+        "from the kinematics by construction. Over many machines with joint play, a payload compliance and the "
+        "bars' thermal expansion: [calibration Monte Carlo](#calibration-mc) (Fig. B8). The paper says "
+        "'compensated' (§3.2.1).",
     ]
     verdict = "holds" if pos_ok and ori_same else "differs"
     return _head(
@@ -677,7 +682,8 @@ def compensation(study=None):
             "The platform of a 3-DOF translational machine has three joint inputs for three position coordinates: "
             "changing them moves P but leaves the orientation error where the geometry puts it.",
         ),
-        f"position RMS {pb:.3f} -> {pa:.4f} mm, orientation {ob:.3f} -> {oa:.3f} deg after calibration (simulated)",
+        f"position RMS {pb:.3f} -> {pa:.4f} mm, orientation {ob:.3f} -> {oa:.3f} deg after calibration (one "
+        "simulated machine, nothing unmodelled: a best case; with unmodelled effects: Fig. B8)",
     )
 
 

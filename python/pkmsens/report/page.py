@@ -1,13 +1,19 @@
 """The page: a small document model (sections of paragraphs, lists, figures, tables and verdicts)
 written as Markdown (report.md), and the same Markdown rendered to HTML (index.html) by
 markdown-it-py inside a Jinja2 template (a viewport meta tag, inline styles, no scripts, every
-link relative). Texts use Markdown inline markup: **bold**, *emphasis*, `code`, [text](href).
+link relative). Display formulas are TeX ($$ ... $$ in the Markdown) typeset at build time by matplotlib's
+mathtext into SVG images inside the HTML (offline: no script, no font, no network). Texts use Markdown
+inline markup: **bold**, *emphasis*, `code`, [text](href).
 """
 
 from __future__ import annotations
 
+import base64
+import functools
+import io
 import re
 from dataclasses import dataclass, field
+from html import escape as html_escape
 
 import jinja2
 from markdown_it import MarkdownIt
@@ -72,6 +78,12 @@ class Section:
 
     def p(self, text: str) -> Section:
         self.blocks.append(("p", text))
+        return self
+
+    def math(self, tex: str) -> Section:
+        """A display formula (TeX, the subset matplotlib's mathtext typesets): $$ ... $$ in report.md, an inline
+        SVG image typeset at build time in index.html (offline, no script)."""
+        self.blocks.append(("math", tex))
         return self
 
     def items(self, lines) -> Section:
@@ -165,6 +177,8 @@ def _verdict_md(v: Verdict) -> str:
 def _block_md(b) -> str:
     if isinstance(b, tuple):
         kind, val = b
+        if kind == "math":
+            return f"$$ {val} $$"
         return md_text(val) if kind == "p" else "\n".join(f"- {md_text(x)}" for x in val)
     if isinstance(b, Figure):
         return _figure_md(b)
@@ -213,6 +227,8 @@ img{max-width:100%;height:auto;display:block;margin:.6em auto;border:1px solid #
 blockquote{background:#fff8e6;border-left:4px solid #e0b040;padding:.3em .7em;margin:.5em 0}
 blockquote p{margin:.2em 0}
 ul ul{margin:.1em 0}
+div.formula{margin:.6em 0;overflow-x:auto}
+img.formula{border:0;margin:0 auto;display:block;max-width:none;height:auto}
 .verdict{padding:0 .35em;border-radius:3px;font-weight:600;white-space:nowrap}
 .v-holds{background:#d9f2dd;color:#11601f}
 .v-partly{background:#fff0c2;color:#6b4d00}
@@ -282,7 +298,38 @@ def markdown_to_html(text: str) -> str:
     return _MD.render(text)
 
 
+@functools.lru_cache(maxsize=256)
+def tex_svg(tex: str) -> str:
+    """The formula typeset by matplotlib's mathtext as an SVG document (text; glyphs as paths: no font needed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import mathtext
+    from matplotlib.font_manager import FontProperties
+
+    buf = io.BytesIO()
+    with matplotlib.rc_context({"svg.hashsalt": "pkmsens", "mathtext.fontset": "dejavusans"}):
+        mathtext.math_to_image(f"${tex}$", buf, prop=FontProperties(size=14), format="svg")
+    return buf.getvalue().decode("utf-8")
+
+
+_MATH_LINE = re.compile(r"^\$\$ (.+) \$\$$", re.M)
+
+
+def typeset_formulas(markdown_text: str) -> str:
+    """Every display formula line ($$ tex $$) of the Markdown replaced by an HTML block holding the typeset
+    formula as an image (a data: URI of its SVG, so the page stays one file with its figures beside it)."""
+
+    def repl(mo):
+        tex = mo.group(1)
+        data = base64.b64encode(tex_svg(tex).encode("utf-8")).decode("ascii")
+        alt = html_escape(tex, quote=True)
+        return f'<div class="formula"><img class="formula" alt="{alt}" src="data:image/svg+xml;base64,{data}"></div>'
+
+    return _MATH_LINE.sub(repl, markdown_text)
+
+
 def render_html(title: str, markdown_text: str) -> str:
-    """The whole page: the Markdown of render_markdown rendered into the template."""
-    body = Markup(colour_verdicts(markdown_to_html(markdown_text)))
+    """The whole page: the Markdown of render_markdown rendered into the template, its formulas typeset."""
+    body = Markup(colour_verdicts(markdown_to_html(typeset_formulas(markdown_text))))
     return _ENV.from_string(TEMPLATE).render(title=title, css=Markup(CSS), body=body)

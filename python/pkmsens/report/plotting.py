@@ -462,6 +462,42 @@ def loglog_lines(path, x, curves, xlabel, ylabel, title):
     _save(fig, path)
 
 
+def sobol_bars(path, labels, panels, title):
+    """panels: list of (subtitle, first (k,), first_ci (k, 2), total (k,), total_ci (k, 2)); grouped bars with
+    the bootstrap intervals as error bars."""
+    fig, axes = plt.subplots(len(panels), 1, figsize=(10, 3.4 * len(panels) + 0.6), squeeze=False, sharex=True)
+    x = np.arange(len(labels))
+    for ax, (sub, S, Sci, T, Tci) in zip(axes[:, 0], panels):
+        for off, v, ci, lab, col in ((-0.2, S, Sci, "first order S_i", "C0"), (0.2, T, Tci, "total S_Ti", "C3")):
+            err = np.abs(np.vstack([v - ci[:, 0], ci[:, 1] - v]))
+            ax.bar(x + off, v, 0.4, yerr=err, capsize=2, color=col, alpha=0.85, label=lab)
+        ax.set_title(sub)
+        ax.set_ylabel("index")
+        ax.legend(loc="upper right", fontsize=9)
+    axes[-1, 0].set_xticks(x)
+    axes[-1, 0].set_xticklabels(labels, rotation=60, ha="right")
+    fig.suptitle(title)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def ecdf_panels(path, panels, suptitle):
+    """panels: list of (title, xlabel, [(label, values, style)]); empirical CDFs, log x."""
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.4), squeeze=False)
+    for ax, (title, xlabel, series) in zip(axes[0], panels):
+        for label, vals, style in series:
+            v = np.sort(np.asarray(vals, float))
+            ax.step(v, np.arange(1, len(v) + 1) / len(v), where="post", label=label, **style)
+        ax.set_xscale("log")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("fraction of machines")
+        ax.set_title(title)
+        ax.legend(loc="lower right", fontsize=9)
+    fig.suptitle(suptitle)
+    fig.tight_layout()
+    _save(fig, path)
+
+
 def _styled(draw):
     @functools.wraps(draw)
     def wrapper(*args, **kwargs):

@@ -17,6 +17,8 @@ SUBSECTIONS = (
     ("cube", "Worst case and closed form over the whole cube"),
     ("coefficients", "Sensitivity coefficients over the whole cube (statement 12)"),
     ("dimensions", "The results against the dimensions d, L, r and a"),
+    ("sobol", "Global sensitivity: Sobol indices on the exact model"),
+    ("calibration-mc", "Calibration Monte Carlo with unmodelled effects (statement 10)"),
 )
 INTRO = (
     "Results the paper does not show: how good its linear model is, and the tolerance results over the whole "
@@ -55,6 +57,188 @@ def build(ctx: Context) -> None:
     _figures(ctx, ctx.sec("linearisation"), ctx.sec("cube"), LM, LS, CM, fit["label"])
     _coefficients(ctx, ctx.sec("coefficients"), ctx.data["coef_max"])
     _dimensions(ctx, ctx.sec("dimensions"))
+    _sobol(ctx, ctx.sec("sobol"))
+    _calibration_mc(ctx, ctx.sec("calibration-mc"))
+
+
+def _calibration_mc(ctx, sec):
+    """Fig. B8 and Table B8: the calibration Monte Carlo (analysis.calibration_monte_carlo)."""
+    R = ctx.data.get("calibration_mc") or A.calibration_monte_carlo(ctx.m, ctx.S.calib_machines, seed=ctx.S.seed)
+    ctx.data["calibration_mc"] = R
+    U = R["unmodelled"]
+    um = 1000.0
+    med = {k: float(np.median(R[k])) for k in ("before", "after_best", "after_real", "ori_before", "ori_after")}
+    p95 = {k: float(np.percentile(R[k], 95)) for k in ("before", "after_best", "after_real")}
+    cols = {k: R[k] for k in ("before", "after_best", "after_real", "ori_before", "ori_after", "ori_pred_err")}
+    rel = ctx.out.csv(
+        "figB8_calibration_monte_carlo",
+        cols,
+        f"Calibration Monte Carlo over {R['n_machines']} simulated machines: RMS over {R['check_points']} poses of "
+        "C_u of the position error (mm) with the nominal commands (before), after compensation with nothing "
+        "unmodelled (after_best) and with the unmodelled effects (after_real); orientation error (rad) before / "
+        "after and the error of the calibrated model's prediction of it (ori_pred_err)\n"
+        f"unmodelled: {U.describe()}",
+    )
+    sec.p(
+        f"Statement 10's simulation on one machine is a best case: the data come from the very model that is "
+        f"identified. Here {R['n_machines']} machines are drawn at the paper's tolerances, measured at {R['k']} "
+        f"designed poses ({um * R['noise']:g} µm noise) and calibrated, once with nothing unmodelled and once "
+        f"with what a real machine adds: {U.describe()}. Median RMS position error over C_u: "
+        f"{um * med['before']:.1f} µm before, {um * med['after_best']:.1f} µm after in the best case, "
+        f"**{um * med['after_real']:.1f} µm after with the unmodelled effects** (95th percentile "
+        f"{um * p95['before']:.1f}, {um * p95['after_best']:.1f} and {um * p95['after_real']:.1f} µm). The "
+        f"orientation error is unchanged ({np.degrees(med['ori_before']):.4f} -> {np.degrees(med['ori_after']):.4f} "
+        "deg median): this follows from the kinematics (three joint commands cannot turn the platform), not from "
+        "the simulation."
+    )
+    path = ctx.figure(
+        sec,
+        "B8",
+        f"Median RMS position error {um * med['before']:.1f} -> {um * med['after_best']:.1f} µm (best case) and "
+        f"-> {um * med['after_real']:.1f} µm (with unmodelled effects); the calibrated model's orientation "
+        f"prediction is off by {np.degrees(np.median(R['ori_pred_err'])):.3f} deg (median), more than the "
+        f"orientation error itself ({np.degrees(med['ori_before']):.3f} deg).",
+        [rel],
+        n=R["n_machines"],
+        c=R["check_points"],
+        k=R["k"],
+        noise=f"{um * R['noise']:g}",
+        unmodelled=U.describe(),
+    )
+    F.ecdf_panels(
+        path,
+        [
+            (
+                "position error over C_u (RMS per machine)",
+                "mm",
+                [
+                    ("nominal commands", R["before"], dict(color="0.4")),
+                    ("calibrated, nothing unmodelled (best case)", R["after_best"], dict(color="C2", ls="--")),
+                    ("calibrated, with unmodelled effects", R["after_real"], dict(color="C3")),
+                ],
+            ),
+            (
+                "orientation error (RMS per machine)",
+                "rad",
+                [
+                    ("nominal commands", R["ori_before"], dict(color="0.4")),
+                    ("compensated (unchanged)", R["ori_after"], dict(color="C3", ls="--")),
+                    ("error of the calibrated model's prediction", R["ori_pred_err"], dict(color="C1", ls=":")),
+                ],
+            ),
+        ],
+        f"Calibration over {R['n_machines']} simulated machines (best case and with unmodelled effects)",
+    )
+    rows = []
+    for kind, v in R["estimate_rms_over_sigma"].items():
+        idf = R["orientation_identifiable"].get(kind)
+        rows.append(
+            [
+                kind,
+                "dl: the mismatch" if idf is None else (", ".join(idf) if idf else "none (only in combinations)"),
+                f"{v:.2f}",
+            ]
+        )
+    sec.add(
+        Table(
+            [
+                "orientation-causing kind",
+                "base parameters among its 3 (position measurements)",
+                "RMS estimate error / sigma",
+            ],
+            rows,
+            caption=f"Identifiability of the parameters that turn the platform from position-only measurements "
+            f"({R['k']} designed poses; rank {R['rank']} of 60); estimate error over the {R['n_machines']} machines "
+            "with unmodelled effects, in units of the parameter's sigma (1: no better than the tolerance)",
+            number="B8",
+            data=[rel],
+        )
+    )
+    sec.p(
+        "Position measurements do not identify what turns the platform: the bar-pair mismatch, the y-angles of the "
+        "slider and platform sides and most of the others enter only in combinations with position parameters "
+        "(the calibration's combinations: "
+        + "; ".join(R["combinations"][:2])
+        + "; ...), so their estimates absorb position errors and the calibrated model's predicted orientation is "
+        "no guide to the real one. Orientation errors are met by tolerances (the summary's second table) or by "
+        "measuring orientation (kind 'pose')."
+    )
+    ctx.results["calibration_monte_carlo"] = {
+        "n_machines": R["n_machines"],
+        "median_mm": {k: med[k] for k in ("before", "after_best", "after_real")},
+        "p95_mm": p95,
+        "median_orientation_deg": {k: float(np.degrees(med[k])) for k in ("ori_before", "ori_after")},
+        "median_orientation_prediction_error_deg": float(np.degrees(np.median(R["ori_pred_err"]))),
+        "estimate_rms_over_sigma": R["estimate_rms_over_sigma"],
+        "unmodelled": U.describe(),
+    }
+
+
+def _sobol(ctx, sec):
+    """Fig. B7: Sobol indices per kind at Q2 (pkmsens.sobol_indices)."""
+    import pkmsens
+
+    m = ctx.m
+    ne, nl = ctx.S.sobol_n
+    R = pkmsens.sobol_indices(m, m.Q2, A.tolerances("raw", 3.0), n=ne, n_linear=nl, groups="type", seed=ctx.S.seed)
+    lab = list(R.labels)
+    cols = {"kind": lab}
+    for j, o in enumerate(R.outputs):
+        cols[f"{o}_first"], cols[f"{o}_total"] = R.first[j], R.total[j]
+        cols[f"{o}_first_lo"], cols[f"{o}_first_hi"] = R.first_ci[j, :, 0], R.first_ci[j, :, 1]
+        cols[f"{o}_total_lo"], cols[f"{o}_total_hi"] = R.total_ci[j, :, 0], R.total_ci[j, :, 1]
+    rel = ctx.out.csv(
+        "figB7_sobol",
+        cols,
+        f"Sobol first-order and total indices of |dp| (position) and |dtheta| (orientation) at Q2 per kind of raw "
+        f"error, exact model\n{R.method}; {R.n_exact} exact and {R.n_linear} linear paired samples; lo/hi: "
+        f"{100 * R.confidence:.0f} % bootstrap ({R.bootstrap} replicates)",
+    )
+
+    def top(j, which):
+        v = (R.first if which == "first" else R.total)[j]
+        o = np.argsort(-v)[:3]
+        return ", ".join(f"{lab[i]} {v[i]:.3f}" for i in o)
+
+    sec.math(
+        r"S_i = \frac{\mathrm{Var}(E[Y \mid X_i])}{\mathrm{Var}\,Y},\quad "
+        r"S_{Ti} = \frac{E[\mathrm{Var}(Y \mid X_{\sim i})]}{\mathrm{Var}\,Y},\qquad "
+        r"\hat S_i = \frac{\overline{f_B\,(f_{AB_i} - f_A)}}{\hat V},\quad "
+        r"\hat S_{Ti} = \frac{\overline{(f_A - f_{AB_i})^2}}{2\hat V}"
+    )
+    sec.p(
+        "Variance-based (global) sensitivity complements the paper's local coefficients: the first-order index "
+        "S_i is the share of the variance of |dp| (or |dθ|) that one kind of error explains alone, the total "
+        "index S_Ti the share it takes part in, interactions included. Because |dp| is a norm of the sum of all "
+        f"contributions, interactions are large: the first-order indices of |dp| sum to {R.first[0].sum():.2f} "
+        f"and the totals to {R.total[0].sum():.2f}; the variance shares of the summary (linear, per component) are "
+        "a different measure."
+    )
+    paths = ctx.figure(
+        sec,
+        "B7",
+        f"|dp|: largest total {top(0, 'total')}; largest first order {top(0, 'first')}. |dθ|: largest total "
+        f"{top(1, 'total')}. Largest 95 % half-width {R.half_width:.3f}.",
+        [rel],
+        n_exact=f"{R.n_exact:,}",
+        n_linear=f"{R.n_linear:,}",
+    )
+    F.sobol_bars(
+        paths,
+        lab,
+        [
+            (f"|dp| at Q2 (variance {R.variance[0]:.2e} mm²)", R.first[0], R.first_ci[0], R.total[0], R.total_ci[0]),
+            (
+                f"|dθ| at Q2 (variance {R.variance[1]:.2e} rad²)",
+                R.first[1],
+                R.first_ci[1],
+                R.total[1],
+                R.total_ci[1],
+            ),
+        ],
+        "Sobol indices at Q2, exact model, per kind of raw error",
+    )
+    ctx.results["sobol_Q2"] = R.to_dict()
 
 
 def _dimensions(ctx, sec):
@@ -143,6 +327,9 @@ def _coefficients(ctx, sec, R):
         "The paper treats Q2 as the most sensitive configuration. Per coefficient of C, per column norm and per "
         f"axis of the worst case, the maximum over C_u against its value at Q2 ({R['method']}). Verdict: "
         "[statement 12](#statement-12)."
+    )
+    sec.math(
+        r"\max_{p \in C_u} |C_{mk}(p)|\quad \mathrm{against}\quad |C_{mk}(Q_2)|,\qquad C = -\mathbf{A}^{-1}\mathbf{B}"
     )
     rows, cols = [], {c: [] for c in ("quantity", "kind", "max", "x", "y", "z", "at_Q2", "at_Q1", "peaks_at_Q2")}
     for i in range(len(lab)):

@@ -67,6 +67,15 @@ def build(ctx: Context) -> None:
     ctx.data["D"] = D
     sec = ctx.sec(ID)
     sec.p(INTRO)
+    sec.p("The paper's indices (docs/math.md#sensitivity-indices), summed over the three legs:")
+    sec.math(
+        r"\mu_k = \sqrt{\sum_{i=1}^{3}\ \sum_{m \in \{x,y,z\}} J_{m,\,11(i-1)+k}^{2}},\qquad"
+        r" \nu_{x r} = \sqrt{\sum_{j} (J_{\theta\theta})_{x,\,6j+r}^{2}}\ \ (\mathrm{likewise}\ y, z)"
+    )
+    sec.math(
+        r"Q_r = R_z(\nu_{zr})\,R_y(\nu_{yr})\,R_x(\nu_{xr}),\qquad \nu_r = \arccos\frac{\mathrm{tr}\,Q_r - 1}{2}"
+        r"\qquad(\nu(\lambda J) \neq \lambda\,\nu(J))"
+    )
     s = D["s"]
     cols = {"s_mm": s}
     for k, n in enumerate(A.MU_NAMES):

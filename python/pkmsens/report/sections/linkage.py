@@ -36,6 +36,11 @@ def build(ctx: Context) -> None:
     L = A.linkage(ctx.m, ctx.S)
     ctx.data["L"] = L
     ctx.sec(ID).p(INTRO)
+    ctx.sec(ID).p("Each leg is one implicit equation; the linkage sensitivity matrix (docs/math.md#linkage-method):")
+    ctx.sec(ID).math(
+        r"F_i(P, q_i) = |C_i - B_i|^2 - L_i^2 = 0,\qquad \mathbf{A}\,\delta P + \mathbf{B}\,\delta q = 0,"
+        r"\qquad C = -\mathbf{A}^{-1}\mathbf{B}\quad(3 \times 18)"
+    )
     _means(ctx, L)
     _diagonal(ctx, L)
     _bars(ctx, L)

@@ -182,8 +182,16 @@ def build(ctx: Context) -> None:
                 f"position RMS over C_u {rms(cal['position_before']):.3f} -> {rms(cal['position_after']):.4f} mm; "
                 f"orientation {np.degrees(rms(cal['orientation_before'])):.3f} -> "
                 f"{np.degrees(rms(cal['orientation_after'])):.3f} deg, on one simulated machine with nothing "
-                "unmodelled ([statement 10](#statement-10)); with unmodelled effects: [calibration Monte "
-                "Carlo](#calibration-mc)",
+                "unmodelled ([statement 10](#statement-10))"
+                + (
+                    f"; over {d['calibration_mc']['n_machines']} machines with unmodelled effects the median is "
+                    f"{1000 * float(np.median(d['calibration_mc']['after_real'])):.1f} µm (best case "
+                    f"{1000 * float(np.median(d['calibration_mc']['after_best'])):.1f} µm, before "
+                    f"{1000 * float(np.median(d['calibration_mc']['before'])):.1f} µm: "
+                    "[calibration Monte Carlo](#calibration-mc))"
+                    if "calibration_mc" in d
+                    else ""
+                ),
             ]
         )
     rows_u.append(
@@ -197,6 +205,11 @@ def build(ctx: Context) -> None:
             )
             + "[Table 1](#table1)); its other statements: [verdicts](#verdicts)",
         ]
+    )
+    sec.p("Variance shares (linear model, normal errors) and the tool-tip effect of an orientation error:")
+    sec.math(
+        r"s_k = \frac{\sum_{i=1}^{3} |J_{:,k_i}|^2\,\sigma_{k_i}^2}{\sum_{j=1}^{60} |J_{:,j}|^2\,\sigma_j^2},"
+        r"\qquad \delta_{\mathrm{tip}} \approx \ell\,|\delta\theta|"
     )
     sec.add(Table(["question", "answer"], rows_u, caption="For an uncalibrated machine"))
     sec.add(Table(["question", "answer"], rows_c, caption="Once position is calibrated"))

@@ -349,6 +349,14 @@ def _table1(ctx, T, B):
         f"With the paper's 33 parameters and all three legs perturbed it is **P_pos(Q2) ≤ {pb['bound']:.3f}** "
         f"(paper {pb['paper']:.4f}) and **P_ori(Q2) ≤ {ob['bound']:.3f}** (paper {ob['paper']:.4f})."
     )
+    sec.math(
+        r"P_{\max}(Q_2) = \max_{w \in \Delta}\ P\left(|J_{Q_2} e| \leq t\right)\ \ \mathrm{s.t.}\ \ "
+        r"P\left(|J_O e| \leq t\right) = P_{\mathrm{paper}}(O),\qquad e \sim N(0, \Sigma(w))"
+    )
+    sec.math(
+        r"\mathrm{SE}(P) = \sqrt{P\,(1-P)/3000},\qquad \mathrm{margin} = "
+        r"\frac{P_{\mathrm{paper}} - 2\,\mathrm{SE} - P_{\max}^{(+2\,\mathrm{SE\ at\ }O)}}{\mathrm{SE}}"
+    )
     sec.p(
         "**What the bound assumes.** (1) The paper's linear model (J, J_theta of the differential vector method; "
         "the exact model differs by about 1e-3 relative, [Fig. B1](#fig-b1)); (2) independent errors, each "
