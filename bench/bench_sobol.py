@@ -49,13 +49,13 @@ def main() -> None:
     m = pkmsens.Orthoglide()
     tol = pkmsens.Tolerances(length=0.05, angle=0.03 * DEG, distribution="normal", k_sigma=3)
     p = m.Q2
-    kw = dict(n=1000, n_linear=60_000, bootstrap=200)
+    kw = dict(n=500, n_linear=20_000, bootstrap=200)
 
     def ours():
         return pkmsens.sobol_indices(m, p, tol, **kw)
 
     r = ours()
-    print(f"pkmsens.sobol_indices {kw}: largest 95 % half-width {r.half_width:.4f} (target {TARGET})")
+    print(f"pkmsens.sobol_indices {kw}: largest 95 % half-width {r.half_width:.4f} (target {TARGET})", flush=True)
     try:
         from SALib.analyze import sobol as sa
         from SALib.sample import sobol as ss
@@ -79,11 +79,11 @@ def main() -> None:
             hw = max(hw, float(np.nanmax(Si["S1_conf"])), float(np.nanmax(Si["ST_conf"])))
         return hw
 
-    N = 2**10
-    while True:
+    N = 2**12
+    while True:  # the smallest power of two at which SALib is at least as accurate (capped: memory)
         hw = salib(N)
-        print(f"SALib N = {N} ({N * 62} exact solves): largest 95 % half-width {hw:.4f}")
-        if hw <= max(r.half_width, 1e-9) or N >= 2**17:
+        print(f"SALib N = {N} ({N * 62} exact solves): largest 95 % half-width {hw:.4f}", flush=True)
+        if hw <= max(r.half_width, 1e-9) or N >= 2**15:
             break
         N *= 2
     t = timed({"pkmsens": ours, "SALib": lambda: salib(N)}, 1 if args.quick else 3)

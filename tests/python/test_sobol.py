@@ -102,7 +102,7 @@ def test_bad_tolerances_and_poses():
 
 @pytest.mark.parametrize("pose", ["Q2", (100.0, -50.0, 20.0)])
 def test_against_salib_on_the_same_function(pose):
-    SALib = pytest.importorskip("SALib")
+    pytest.importorskip("SALib")
     from SALib.analyze import sobol as salib_sobol
     from SALib.sample import sobol as salib_sample
 

@@ -194,7 +194,7 @@ def stroke(m):
     linear function plus a concave (or, on the other branch, convex) one, so on the box it is
     concave or convex. Its extremum on the convex side is at a vertex (the 8 corners are
     evaluated), and on the other side it is the unique local optimum, which bounded L-BFGS-B
-    reaches from the best of a 5^3 grid (docs/math.md#workspace)."""
+    reaches from the best of a 5^3 grid (docs/math.md#machine-model, the stroke)."""
     from scipy.optimize import minimize
 
     lo, hi = (np.asarray(b, float) for b in m.workspace)

@@ -438,6 +438,14 @@ def _why7(rows, i, a):
     return txt + ("; 4.8 mm is met by " + "; ".join(got) + "." if got else "; none meets 4.8 mm in the explored a.")
 
 
+def _where(v, arr, unit):
+    lo, hi = float(np.min(arr)), float(np.max(arr))
+    if lo <= v <= hi:
+        return f"the range contains the paper's {v:g} {unit}"
+    side = "below" if v < lo else "above"
+    return f"the paper's {v:g} {unit} is {100 * abs(v / (lo if v < lo else hi) - 1):.0f} % {side} it"
+
+
 def item8(W, I8, a_default, named, SV=None):
     i = int(np.argmin(np.abs(I8["a"] - a_default)))
     ev = []
@@ -448,8 +456,8 @@ def item8(W, I8, a_default, named, SV=None):
             f"A sampled maximum explains them: over {SV['n']} random vertices (+-t on each of the paper's 33 "
             f"parameters) the largest error at Q2 is {pd_.min():.2f}-{pd_.max():.2f} mm and {od_.min():.2f}-"
             f"{od_.max():.2f} deg for a = {SV['a'].min():.0f}-{SV['a'].max():.0f} mm (sampled: a lower bound of "
-            f"the exact worst case), which brackets the paper's {paper.WORST_POSITION_Q2_MM:g} mm and "
-            f"{paper.WORST_ORIENTATION_Q2_DEG:g} deg. "
+            f"the exact worst case): {_where(paper.WORST_POSITION_Q2_MM, pd_, 'mm')}, "
+            f"{_where(paper.WORST_ORIENTATION_Q2_DEG, od_, 'deg')}. "
         )
         ev.append(
             "Sampled maximum (the paper's Monte Carlo read as a worst case): " + sv_text.split(": ", 1)[1].strip()

@@ -80,7 +80,7 @@ def build(ctx: Context) -> None:
 def _sampled_vertices(ctx):
     """Statement 8: the sampled maximum over random vertices of the tolerance box, for a from 158 to 415 mm."""
     a = np.union1d(ctx.S.a_values, list(A.named_a(ctx.m).values()))
-    a = a[(a >= 158.0) & (a <= 415.0)]
+    a = a[(a >= 157.0) & (a <= 415.0)]  # from rho_i = 0 at Q2 (157.8 mm) to the default
     SV = A.sampled_vertex_max(a, n=3000, seed=ctx.S.seed)
     ctx.results["item8_sampled_vertex_max"] = {
         "a": SV["a"].tolist(),
