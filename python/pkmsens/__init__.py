@@ -9,8 +9,8 @@ Lengths are millimetres and angles radians throughout.
 
 import logging as _logging
 
-from . import _core
-from ._calibration import NUISANCE_PARAMETERS, CalibrationDesign, CalibrationFit, Identifiability
+from . import _core, priors
+from ._calibration import NUISANCE_PARAMETERS, CalibrationDesign, CalibrationFit, CalibrationWarning, Identifiability
 from ._labels import MU_LABELS, NU_LABELS
 from ._machine import DvmResult, LinearDelta, Machine, Orthoglide, machine
 from ._real_machine import RealMachine
@@ -21,6 +21,12 @@ from .measurements import Measurements
 from .sobol import SobolIndices, sobol_indices
 
 __version__ = _core.__version__
+
+# The core's errors (C++ pkmsens::UnreachablePose, SingularPose, NotConverged), subclasses of
+# ValueError: `except ValueError` catches every one, `except pkmsens.NotConvergedError` only that.
+UnreachablePoseError = _core.UnreachablePoseError
+SingularPoseError = _core.SingularPoseError
+NotConvergedError = _core.NotConvergedError
 
 # The library logs to the "pkmsens" logger and never configures logging itself.
 _logging.getLogger("pkmsens").addHandler(_logging.NullHandler())
@@ -65,6 +71,11 @@ __all__ = [
     "CalibrationDesign",
     "CalibrationFit",
     "NUISANCE_PARAMETERS",
+    "CalibrationWarning",
+    "priors",
+    "UnreachablePoseError",
+    "SingularPoseError",
+    "NotConvergedError",
 ]
 
 
