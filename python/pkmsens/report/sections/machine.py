@@ -72,7 +72,7 @@ def build(ctx: Context) -> None:
                 [
                     "rho_i over C_u (mm)",
                     f"{rmin:.2f} .. {rmax:.2f}",
-                    "ours (exact: convexity of rho_i, docs/math.md#machine-model)",
+                    "ours (exact: convexity of rho_i, docs/math.md#stroke)",
                 ],
                 [
                     "velocity transmission factors over C_u",
