@@ -535,7 +535,14 @@ def item8(W, I8, a_default, named, SV=None):
             "orientation worst case with the first two.",
         ),
         f"orientation differs: {ori:.3f} deg (raw) / {po_:.3f} deg (paper's 33) at Q2 for any a, paper 0.4 deg; "
-        f"position {pos:.3f} mm at our a, {p_min:.3f} mm (paper's 33) at a = {a_min:.0f} mm",
+        f"position {pos:.3f} mm at our a, {p_min:.3f} mm (paper's 33) at a = {a_min:.0f} mm"
+        + (
+            f"; a sampled maximum (3000 random vertices) gives {np.min(SV['position']):.2f}-"
+            f"{np.max(SV['position']):.2f} mm and {np.degrees(np.min(SV['orientation'])):.2f}-"
+            f"{np.degrees(np.max(SV['orientation'])):.2f} deg for a = {SV['a'].min():.0f}-{SV['a'].max():.0f} mm"
+            if SV is not None
+            else ""
+        ),
     )
 
 
@@ -759,7 +766,7 @@ def item12(R):
     cross_ok = count["cross-leg coefficient"][0] == count["cross-leg coefficient"][1]
     verdict = "holds" if own_ok and cross_ok else ("partly holds" if own_ok else "differs")
     n_cross_off = count["cross-leg coefficient"][1] - count["cross-leg coefficient"][0]
-    i0 = off[0] if off else None
+    i0 = lab.index("|dp_x/dL2|") if "|dp_x/dL2|" in [lab[i] for i in off] else (off[0] if off else None)
     head = (
         "own-leg coefficients, column norms and per-axis worst cases peak at Q2; "
         f"{n_cross_off} of {count['cross-leg coefficient'][1]} cross-leg coefficients peak elsewhere"
