@@ -2,7 +2,6 @@
 report's formulas are SVG images typeset at build time, both in headless Chromium with the network off
 (no request leaves file://)."""
 
-import base64
 import json
 import pathlib
 import re
@@ -20,25 +19,19 @@ KATEX = ROOT / "docs" / "javascripts"
 
 
 def test_report_formulas_are_svg_in_the_html_and_tex_in_the_markdown():
-    sec = P.Section("s", "S").math(r"C = -\mathbf{A}^{-1}\mathbf{B}").p("after")
+    sec = P.Section("s", "S").math(r"C = -\mathbf{A}^{-1}\mathbf{B}").math(r"\mu_k = \sqrt{x}").p("after")
     md = P.render_markdown("T", "sub", [sec])
     assert "$$ C = -\\mathbf{A}^{-1}\\mathbf{B} $$" in md
     html = P.render_html("T", md)
-    m = re.search(r'<img class="formula" alt="([^"]*)" src="data:image/svg\+xml;base64,([^"]+)">', html)
-    assert m and "mathbf" in m.group(1)
-    svg = base64.b64decode(m.group(2)).decode()
-    assert (
-        "<svg" in svg
-        and "<path" in svg
-        and "http://"
-        not in svg.split("<svg", 1)[1]
-        .replace('xmlns="http://www.w3.org/2000/svg"', "")
-        .replace('xmlns:xlink="http://www.w3.org/1999/xlink"', "")
-        .replace("http://purl.org", "")
-        .replace("http://creativecommons.org", "")
-        .replace("http://www.w3.org/1999/02/22-rdf-syntax-ns#", "")
-    )
-    assert "$$" not in html
+    svgs = re.findall(r'<svg class="formula" role="img" aria-label="([^"]*)".*?</svg>', html, flags=re.S)
+    assert len(svgs) == 2 and "mathbf" in svgs[0]
+    assert "$$" not in html and "<?xml" not in html and "<metadata>" not in html
+    # self-contained: every reference inside the formulas is to an id of the page, unique on it
+    ids = re.findall(r'id="([^"]+)"', html)
+    assert len(ids) == len(set(ids))
+    for target in re.findall(r'(?:href|src)="([^"]+)"', html):
+        assert target.startswith("#") and target[1:] in ids, target
+    assert "<path" in html
 
 
 def test_bundle_is_small_complete_and_licensed():
@@ -165,7 +158,8 @@ def test_report_formulas_render_offline(browser, tmp_path):
     ]
     (tmp_path / "index.html").write_text(P.render_html("T", P.render_markdown("T", "s", secs)), encoding="utf-8")
     requests, errors = load(browser, tmp_path / "index.html")
-    imgs = browser.eval("[...document.querySelectorAll('img.formula')].map(i => i.complete && i.naturalWidth > 20)")
-    assert imgs == [True, True]
+    widths = browser.eval("[...document.querySelectorAll('svg.formula')].map(s => s.getBoundingClientRect().width)")
+    drawn = browser.eval("[...document.querySelectorAll('svg.formula')].map(s => s.querySelectorAll('use').length)")
+    assert len(widths) == 2 and all(w > 20 for w in widths) and all(n > 3 for n in drawn)
     assert all(u.startswith(("file://", "data:")) for u in requests), requests
     assert errors == []

@@ -2,14 +2,14 @@
 written as Markdown (report.md), and the same Markdown rendered to HTML (index.html) by
 markdown-it-py inside a Jinja2 template (a viewport meta tag, inline styles, no scripts, every
 link relative). Display formulas are TeX ($$ ... $$ in the Markdown) typeset at build time by matplotlib's
-mathtext into SVG images inside the HTML (offline: no script, no font, no network). Texts use Markdown
+mathtext into inline SVG in the HTML (offline: no script, no font, no network). Texts use Markdown
 inline markup: **bold**, *emphasis*, `code`, [text](href).
 """
 
 from __future__ import annotations
 
-import base64
 import functools
+import hashlib
 import io
 import re
 from dataclasses import dataclass, field
@@ -82,7 +82,7 @@ class Section:
 
     def math(self, tex: str) -> Section:
         """A display formula (TeX, the subset matplotlib's mathtext typesets): $$ ... $$ in report.md, an inline
-        SVG image typeset at build time in index.html (offline, no script)."""
+        SVG typeset at build time in index.html (offline, no script)."""
         self.blocks.append(("math", tex))
         return self
 
@@ -228,7 +228,7 @@ blockquote{background:#fff8e6;border-left:4px solid #e0b040;padding:.3em .7em;ma
 blockquote p{margin:.2em 0}
 ul ul{margin:.1em 0}
 div.formula{margin:.6em 0;overflow-x:auto}
-img.formula{border:0;margin:0 auto;display:block;max-width:none;height:auto}
+svg.formula{display:block;margin:0 auto;max-width:none;height:auto}
 .verdict{padding:0 .35em;border-radius:3px;font-weight:600;white-space:nowrap}
 .v-holds{background:#d9f2dd;color:#11601f}
 .v-partly{background:#fff0c2;color:#6b4d00}
@@ -316,17 +316,25 @@ def tex_svg(tex: str) -> str:
 _MATH_LINE = re.compile(r"^\$\$ (.+) \$\$$", re.M)
 
 
+def _inline_svg(tex: str) -> str:
+    """The typeset formula as an inline <svg> element: no XML prolog, no metadata (no date, no outside URL),
+    its glyph ids prefixed by a hash of the formula (unique on the page), labelled for screen readers."""
+    svg = tex_svg(tex)
+    svg = svg[svg.index("<svg") :]
+    svg = re.sub(r"\s*<metadata>.*?</metadata>", "", svg, flags=re.S)
+    svg = re.sub(r"<!--.*?-->", "", svg, flags=re.S)
+    svg = re.sub(r"\s*<style[^>]*>.*?</style>", "", svg, flags=re.S)  # its '*' rule would reach the page
+    key = "f" + hashlib.sha1(tex.encode("utf-8")).hexdigest()[:8] + "-"
+    svg = re.sub(r'id="([^"]+)"', lambda mo: f'id="{key}{mo.group(1)}"', svg)
+    svg = re.sub(r'href="#([^"]+)"', lambda mo: f'href="#{key}{mo.group(1)}"', svg)
+    label = html_escape(tex, quote=True)
+    return svg.replace("<svg ", f'<svg class="formula" role="img" aria-label="{label}" ', 1).strip()
+
+
 def typeset_formulas(markdown_text: str) -> str:
-    """Every display formula line ($$ tex $$) of the Markdown replaced by an HTML block holding the typeset
-    formula as an image (a data: URI of its SVG, so the page stays one file with its figures beside it)."""
-
-    def repl(mo):
-        tex = mo.group(1)
-        data = base64.b64encode(tex_svg(tex).encode("utf-8")).decode("ascii")
-        alt = html_escape(tex, quote=True)
-        return f'<div class="formula"><img class="formula" alt="{alt}" src="data:image/svg+xml;base64,{data}"></div>'
-
-    return _MATH_LINE.sub(repl, markdown_text)
+    """Every display formula line ($$ tex $$) of the Markdown replaced by an HTML block holding the formula
+    typeset as an inline SVG (the page stays self-contained: no script, no font, no file, no network)."""
+    return _MATH_LINE.sub(lambda mo: f'<div class="formula">{_inline_svg(mo.group(1))}</div>', markdown_text)
 
 
 def render_html(title: str, markdown_text: str) -> str:
