@@ -70,26 +70,42 @@ def main() -> None:
         "dists": ["norm"] * 60,
     }
 
+    parts = {}
+
     def salib(N):
+        t0 = time.process_time()
         X = ss.sample(problem, N, calc_second_order=False, seed=1)
+        t1 = time.process_time()
         dp, th = m.pose_error(np.repeat(p[None], len(X), axis=0), X)
+        t2 = time.process_time()
         hw = 0.0
         for Y in (np.linalg.norm(dp, axis=1), np.linalg.norm(th, axis=1)):
             Si = sa.analyze(problem, Y, calc_second_order=False, num_resamples=100, seed=2)
             hw = max(hw, float(np.nanmax(Si["S1_conf"])), float(np.nanmax(Si["ST_conf"])))
+        parts[N] = (t1 - t0, t2 - t1, time.process_time() - t2)
         return hw
 
-    N = 2**12
-    while True:  # the smallest power of two at which SALib is at least as accurate (capped: memory)
+    # the smallest power of two (from 2^14; 2^10 .. 2^13 give 0.041, 0.027, 0.021, 0.015 here) at which SALib's
+    # intervals are as narrow as ours (equal accuracy)
+    N = 2**14
+    while True:
         hw = salib(N)
-        print(f"SALib N = {N} ({N * 62} exact solves): largest 95 % half-width {hw:.4f}", flush=True)
+        s_, e_, a_ = parts[N]
+        print(
+            f"SALib N = {N} ({N * 62} exact solves): largest 95 % half-width {hw:.4f}; CPU sample {s_:.1f} s, "
+            f"exact model {e_:.1f} s, analyze {a_:.1f} s",
+            flush=True,
+        )
         if hw <= max(r.half_width, 1e-9) or N >= 2**15:
             break
         N *= 2
-    t = timed({"pkmsens": ours, "SALib": lambda: salib(N)}, 1 if args.quick else 3)
+    reps = 1 if args.quick else 2
+    t = timed({"pkmsens": ours, "SALib": lambda: salib(N)}, reps)
+    t_ours = timed({"pkmsens": ours}, 5)["pkmsens"]
     print(f"pkmsens: {kw['n'] * 62} exact + {kw['n_linear'] * 62} linear evaluations")
+    print(f"pkmsens: CPU min {min(t['pkmsens'][0], t_ours[0]):.2f} s, median {t_ours[1]:.2f} s (5 more runs)")
     for k, (mn, md) in t.items():
-        print(f"{k}: CPU min {mn:.2f} s, median {md:.2f} s")
+        print(f"{k} (interleaved, {reps} repetitions): CPU min {mn:.2f} s, median {md:.2f} s", flush=True)
     print(f"ratio (SALib / pkmsens, median CPU, equal accuracy): {t['SALib'][1] / t['pkmsens'][1]:.1f}x")
 
 
