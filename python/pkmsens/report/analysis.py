@@ -2,7 +2,8 @@
 public pkmsens API only (Orthoglide, Tolerances and their methods).
 
 Each function returns plain dicts of numpy arrays; nothing here draws or writes files.
-Conventions (docs/math.md#linkage-method, #tolerance-analysis, #paper-reproduction): lengths mm, angles rad (degrees only when a key says _deg).
+Conventions (docs/math.md#linkage-method, #tolerance-analysis, #paper-reproduction): lengths mm, angles rad
+(degrees only when a key says _deg).
 """
 
 from __future__ import annotations
@@ -52,6 +53,10 @@ class Settings:
     lin_scales: tuple = (1.0, 3.0, 10.0, 30.0, 100.0)
     k_wide: tuple = (0.5, 0.6, 0.7, 0.8, 1.0, 1.2, 1.5, 2.0, 2.5, 3.0)  # widened exploration (all families)
     uniform_n: int = 20_000  # Monte Carlo samples per pose for uniform errors
+    coef_n: int = 11  # statement 12: points per axis of the grid of the sampled search over C_u
+    dim_factors: np.ndarray = field(default_factory=lambda: np.round(np.linspace(0.8, 1.3, 26), 3))
+    sobol_n: tuple = (1000, 60_000)  # exact and linear paired samples of the Sobol indices
+    calib_machines: int = 200  # simulated machines of the calibration Monte Carlo
 
     @classmethod
     def make(cls, quick: bool, seed: int = 0, threads: int = 0, progress: bool = True) -> Settings:
@@ -76,6 +81,10 @@ class Settings:
             lin_scales=(1.0, 10.0),
             k_wide=(0.5, 1.0, 2.0, 3.0),
             uniform_n=5000,
+            coef_n=5,
+            dim_factors=np.array([0.8, 0.9, 1.0, 1.1, 1.2, 1.3]),
+            sobol_n=(300, 10_000),
+            calib_machines=20,
         )
 
 
@@ -751,6 +760,7 @@ def table1_bounds(m):
                             bound_2se=b2["bound"],
                             threshold=t,
                             excluded=bool(b2["bound"] < pv - 2 * paper_se(pv)),
+                            margin_se=float((pv - 2 * paper_se(pv) - b2["bound"]) / paper_se(pv)),
                         )
                         rows.append(b)
     return rows
@@ -781,6 +791,29 @@ def p_inside_ball(cov, t, n: int = 64):
         else (special.erf(rho / np.sqrt(2)) - np.sqrt(2 / np.pi) * rho * np.exp(-0.5 * rho**2))
     )
     return float(np.clip(np.sum(w * F), 0.0, 1.0))
+
+
+def p_inside_ball_many(cov, ts, n: int = 48):
+    """p_inside_ball(cov, t) for every t of ts (one sphere rule for all)."""
+    from scipy import special
+
+    ts = np.asarray(ts, float)
+    lam, V = np.linalg.eigh(0.5 * (cov + cov.T))
+    keep = lam > 1e-12 * max(float(lam.max()), 1e-300)
+    if not np.any(keep):
+        return np.ones_like(ts)
+    L = V[:, keep] * np.sqrt(lam[keep])
+    r = L.shape[1]
+    if r == 1:
+        return special.erf(ts / np.linalg.norm(L) / np.sqrt(2))
+    u, w = _sphere_rule(r, n)
+    rho = np.minimum(ts[:, None] / np.linalg.norm(u @ L.T, axis=1)[None, :], 40.0)
+    F = (
+        -np.expm1(-0.5 * rho**2)
+        if r == 2
+        else (special.erf(rho / np.sqrt(2)) - np.sqrt(2 / np.pi) * rho * np.exp(-0.5 * rho**2))
+    )
+    return np.clip(F @ w, 0.0, 1.0)
 
 
 def _tol_vector(labels, legs, scale_len, scale_ang):
@@ -871,3 +904,522 @@ def widened_conventions(S: Settings, a_values):
             }
         )
     return out
+
+
+# ---- statement 12: does a bound met at Q1 and Q2 hold over all of C_u? --------------------------
+def coefficient_quantities(m, P):
+    """Per pose (N, 3) the quantities whose maximum over C_u statement 12 compares with Q2, and their labels:
+    the 54 coefficients |dp_m/dq_k| of C (docs/math.md#linkage-method), the 18 column norms |C_:k|, the
+    per-axis linkage worst case sum_k t|C_mk| (t = 0.05 mm on the 18 lengths) and the per-axis worst case
+    of the 60 raw errors sum_k t_k|J_mk| (0.05 mm, 0.03 deg; docs/math.md#worst-case)."""
+    P = np.atleast_2d(np.asarray(P, float))
+    C = m.linkage_sensitivity(P)
+    J = m.raw_jacobian(P)[:, :3, :]
+    t_raw = np.asarray(tolerances("raw").values, float)
+    cols = [np.abs(C).reshape(len(P), 54), np.linalg.norm(C, axis=1)]
+    cols.append(paper.TOL_LENGTH_MM * np.abs(C).sum(axis=2))
+    cols.append(np.abs(J) @ t_raw)
+    labels, kinds = [], []
+    LK = pkmsens.LINKAGE_PARAMETERS
+    for mi, ax in enumerate("xyz"):
+        for k, lab in enumerate(LK):
+            labels.append(f"|dp_{ax}/d{lab}|")
+            kinds.append("own-leg coefficient" if k // 6 == mi else "cross-leg coefficient")
+    labels += [f"|dp/d{lab}|" for lab in LK]
+    kinds += ["column norm"] * 18
+    labels += [f"worst |dp_{ax}|, linkage (18)" for ax in "xyz"]
+    kinds += ["per-axis worst case"] * 3
+    labels += [f"worst |dp_{ax}|, raw (60)" for ax in "xyz"]
+    kinds += ["per-axis worst case"] * 3
+    return np.hstack(cols), labels, kinds
+
+
+def coefficient_maxima(m, n=11, top=2, rounds=6):
+    """The maximum over C_u of each quantity of coefficient_quantities, where it is, and its value at Q2.
+
+    The search samples (it is not a proof): the uniform n^3 grid of the cube (bounds included), then, from
+    the `top` best local maxima of each quantity on the grid, a zoom search (a 5^3 grid of half-width one
+    grid step around the best point so far, clipped to the cube, the half-width divided by 2.5 each round).
+    A peak narrower than a grid step could be missed; the tests compare with a denser grid and an
+    independent numpy implementation of C = -A^-1 B."""
+    from scipy import ndimage
+
+    lo, hi = (np.asarray(b, float) for b in m.workspace)
+    axes, G = cube_grid(m, n)
+    V, labels, kinds = coefficient_quantities(m, G)
+    nq = V.shape[1]
+    vq2 = coefficient_quantities(m, m.Q2)[0][0]
+    vq1 = coefficient_quantities(m, m.Q1)[0][0]
+    step = (hi - lo) / (n - 1)
+    best_v = V.max(axis=0)
+    best_p = G[V.argmax(axis=0)].copy()
+    starts = []  # (quantity, start pose)
+    for q in range(nq):
+        cube = V[:, q].reshape(n, n, n)
+        peak = (cube >= ndimage.maximum_filter(cube, size=3, mode="nearest")).ravel()
+        idx = np.flatnonzero(peak)
+        idx = idx[np.argsort(-V[idx, q])][:top]
+        starts += [(q, G[i].copy()) for i in idx]
+    qs = np.array([s[0] for s in starts])
+    cur = np.array([s[1] for s in starts])
+    curv = V[[int(np.flatnonzero((G == c).all(axis=1))[0]) for c in cur], qs]
+    off = np.stack(np.meshgrid(*[np.linspace(-1, 1, 5)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    h = step.copy()
+    for _ in range(rounds):
+        pts = np.clip(cur[:, None, :] + off[None, :, :] * h, lo, hi)  # (S, 125, 3)
+        vals = coefficient_quantities(m, pts.reshape(-1, 3))[0].reshape(len(cur), len(off), nq)
+        v = vals[np.arange(len(cur)), :, qs]  # (S, 125)
+        j = v.argmax(axis=1)
+        better = v[np.arange(len(cur)), j] > curv
+        cur[better] = pts[np.arange(len(cur)), j][better]
+        curv[better] = v[np.arange(len(cur)), j][better]
+        h = h / 2.5
+    for s, q in enumerate(qs):
+        if curv[s] > best_v[q]:
+            best_v[q], best_p[q] = curv[s], cur[s]
+    scale = np.maximum(best_v, 1e-12)
+    at_q2 = best_v <= vq2 + 1e-9 * scale
+    return {
+        "labels": labels,
+        "kinds": kinds,
+        "max": best_v,
+        "argmax": best_p,
+        "grid_max": V.max(axis=0),
+        "at_Q2": vq2,
+        "at_Q1": vq1,
+        "peaks_at_Q2": at_q2,
+        "n": n,
+        "method": f"sampled: {n}^3 grid of C_u, then a zoom search from the {top} best grid local maxima of each "
+        "quantity (not a proof: a peak narrower than a grid step could be missed)",
+    }
+
+
+# ---- Table 1 under the shared-draw reading: one draw per parameter type, shared by the three legs ------------
+def shared_jacobian(m, pose, parameters, quantity, dvm=None):
+    """(J_s, kinds): the linear map of one draw per kind of error, the same on the three legs (the paper's
+    epsilon_q(1,2,3)k notation read literally), to dp (mm) or dtheta (rad): J_s[:, k] = sum_i J[:, k_i]."""
+    if dvm is None:
+        J, labels = _jacobian(m, pose, parameters, quantity)
+    elif parameters == "paper":
+        J, labels = (
+            (dvm.J, pkmsens.POSITION_PARAMETERS)
+            if quantity == "position"
+            else (dvm.J_theta, pkmsens.ORIENTATION_PARAMETERS)
+        )
+    else:
+        J, labels = (dvm.J_raw if quantity == "position" else dvm.J_theta_raw), pkmsens.RAW_PARAMETERS
+    kinds = list(dict.fromkeys(lab[:-1] for lab in labels))
+    cols = [J[:, [labels.index(f"{k}{i}") for i in (1, 2, 3)]].sum(axis=1) for k in kinds]
+    return np.stack(cols, axis=1), kinds
+
+
+def _p_cov(cov, t, measure, n=64):
+    return p_inside_ball(cov, t, n) if measure == "norm" else p_inside_box(cov, t, n)
+
+
+def shared_draw_bound(m, parameters, quantity, measure, pose, target, t):
+    """The largest P(error at pose inside t) of any normal shared-draw convention whose P at O equals target.
+
+    As anderson_bound (docs/math.md#paper-reproduction), with one draw per kind shared by the three legs: at O
+    the kinds that act ("active") all act along one direction ((1, 1, 1) for position, (1, 1, -1) for
+    orientation), so P at O fixes one sum of their variances and leaves the ratio free; every other kind is an
+    independent centred normal and by Anderson's inequality can only lower P at pose. The ratio is searched
+    on the simplex (vertices, random points, Nelder-Mead)."""
+    from scipy import optimize
+
+    JO, kinds = shared_jacobian(m, m.O, parameters, quantity)
+    JP, _ = shared_jacobian(m, m.points[pose] if isinstance(pose, str) else pose, parameters, quantity)
+    act = [j for j in range(len(kinds)) if np.linalg.norm(JO[:, j]) > 1e-9]
+    c2 = np.array([float(JO[:, j] @ JO[:, j]) for j in act])
+    d0 = JO[:, act[0]] / np.sqrt(c2[0])
+    same = all(abs(abs(float(JO[:, j] @ d0)) / np.sqrt(float(JO[:, j] @ JO[:, j])) - 1) < 1e-9 for j in act)
+
+    def cov(J, w, s):
+        w = np.abs(np.asarray(w, float))
+        w = w / w.sum()
+        var = s * w / c2
+        A_ = J[:, act] * var
+        return A_ @ J[:, act].T
+
+    n = len(act)
+    even = np.full(n, 1.0 / n)
+    x = optimize.brentq(
+        lambda x: _p_cov(cov(JO, even, np.exp(x)), t, measure) - target, np.log(1e-8 * t * t), np.log(10 * t * t)
+    )
+    s = float(np.exp(x))
+
+    def P(w):
+        return _p_cov(cov(JP, w, s), t, measure)
+
+    starts = [np.eye(n)[i] for i in range(n)] + [even] + list(np.random.default_rng(0).dirichlet(np.ones(n), 4))
+    vals = [P(w) for w in starts]
+    best_w, best = np.asarray(starts[int(np.argmax(vals))], float), float(max(vals))
+    if n > 1:
+        r = optimize.minimize(
+            lambda z: -P(z), best_w + 1e-3, method="Nelder-Mead", options=dict(xatol=1e-4, fatol=1e-7, maxiter=30 * n)
+        )
+        if -r.fun > best:
+            best, best_w = float(-r.fun), np.abs(r.x) / np.abs(r.x).sum()
+    best_w = np.abs(best_w) / np.abs(best_w).sum()
+    return {
+        "bound": _p_cov(cov(JP, best_w, s), t, measure, 192),
+        "active": [kinds[j] for j in act],
+        "weights": dict(zip([kinds[j] for j in act], best_w)),
+        "sigma": {kinds[j]: float(np.sqrt(s * wk / c2[i])) for i, (j, wk) in enumerate(zip(act, best_w))},
+        "p_O": _p_cov(cov(JO, best_w, s), t, measure, 192),
+        "same_direction_at_O": bool(same),
+    }
+
+
+def shared_draw_bounds(m):
+    """shared_draw_bound at Q1 and Q2 for both parameter sets, both quantities and both measures (list of dicts)."""
+    rows = []
+    tp, to = threshold_position(), threshold_orientation()
+    for parameters in PARAMETER_SETS:
+        for quantity, t, ref in (
+            ("position", tp, paper.TABLE1_POSITION),
+            ("orientation", to, paper.TABLE1_ORIENTATION),
+        ):
+            for measure in MEASURES:
+                for pose in ("Q1", "Q2"):
+                    b = shared_draw_bound(m, parameters, quantity, measure, pose, ref[1], t)
+                    target_2se = min(ref[1] + 2 * paper_se(ref[1]), 1 - 1e-6)
+                    b2 = shared_draw_bound(m, parameters, quantity, measure, pose, target_2se, t)["bound"]
+                    pv = ref[POSES.index(pose)]
+                    b.update(
+                        parameters=parameters,
+                        quantity=quantity,
+                        measure=measure,
+                        pose=pose,
+                        paper=pv,
+                        paper_se=paper_se(pv),
+                        bound_2se=b2,
+                        excluded=bool(b2 < pv - 2 * paper_se(pv)),
+                        margin_se=float((pv - 2 * paper_se(pv) - b2) / paper_se(pv)),
+                    )
+                    rows.append(b)
+    return rows
+
+
+def shared_draw_fit(a_values, k_values):
+    """Table 1 (closed form, norm measures) under the shared-draw reading with sigma = t/k on every kind, for
+    both parameter sets, over k and a: the member closest to the paper's six values (RMS and chi^2 with the
+    binomial SE of the paper's ~3000 samples). Returns the grid and the best member."""
+    ref = np.array(paper.TABLE1_POSITION + paper.TABLE1_ORIENTATION)
+    se = np.sqrt(ref * (1 - ref) / paper.TABLE1_SAMPLES)
+    tl, ta = paper.TOL_LENGTH_MM, paper.TOL_ANGLE_DEG * DEG
+    tp, to = threshold_position(), threshold_orientation()
+    P = np.zeros((2, len(k_values), len(a_values), 6))
+    cache = {}
+    for ia, a in enumerate(a_values):
+        m = pkmsens.Orthoglide(a=float(a))
+        dvms = {pose: m.dvm(m.points[pose]) for pose in POSES}
+        for js, ps in enumerate(PARAMETER_SETS):
+            for jp, pose in enumerate(POSES):
+                dv = dvms[pose]
+                for q, t, off in (("position", tp, 0), ("orientation", to, 3)):
+                    J, kinds = shared_jacobian(m, m.points[pose], ps, q, dvm=dv)
+                    tv = np.array([ta if (k.startswith("dth") or k.startswith("dg")) else tl for k in kinds])
+                    key = (js, jp, off)
+                    if key in cache and np.allclose(cache[key][0], J, rtol=0, atol=1e-14):
+                        P[js, :, ia, off + jp] = cache[key][1]  # orientation: J_theta does not depend on a
+                        continue
+                    # sigma = t/k: P(|x| <= t) with cov / k^2 is P(|x| <= k t) with cov
+                    P[js, :, ia, off + jp] = p_inside_ball_many((J * tv**2) @ J.T, t * np.asarray(k_values, float))
+                    cache[key] = (J, P[js, :, ia, off + jp].copy())
+    diff = P - ref
+    rms = np.sqrt(np.mean(diff**2, axis=-1))
+    chi2 = np.sum((diff / se) ** 2, axis=-1)
+    js, jk, ia = np.unravel_index(np.argmin(chi2), chi2.shape)
+    jr = np.unravel_index(np.argmin(rms), rms.shape)
+    return {
+        "a": np.asarray(a_values, float),
+        "k": np.asarray(k_values, float),
+        "P": P,
+        "rms": rms,
+        "chi2": chi2,
+        "best_chi2": {
+            "set": PARAMETER_SETS[js],
+            "k_sigma": float(k_values[jk]),
+            "a": float(a_values[ia]),
+            "rms": float(rms[js, jk, ia]),
+            "chi2": float(chi2[js, jk, ia]),
+            "P": P[js, jk, ia].copy(),
+        },
+        "best_rms": {
+            "set": PARAMETER_SETS[jr[0]],
+            "k_sigma": float(k_values[jr[1]]),
+            "a": float(a_values[jr[2]]),
+            "rms": float(rms[jr]),
+            "chi2": float(chi2[jr]),
+            "P": P[jr].copy(),
+        },
+        "within_2se": int(np.sum(np.all(np.abs(diff / se) <= 2, axis=-1))),
+    }
+
+
+def sampled_vertex_max(a_values, n=3000, seed=0):
+    """Statement 8 explained by sampling: the largest |dp| (mm) and |dtheta| (rad) at Q2 over n random vertices
+    e_k = +-t_k of the tolerance box of the paper's 33 parameters (18 for orientation; 0.05 mm, 0.03 deg), per a.
+    A sampled maximum (a lower bound of the exact worst case, which is a vertex too: docs/math.md#worst-case)."""
+    rng = np.random.default_rng(seed)
+    tl, ta = paper.TOL_LENGTH_MM, paper.TOL_ANGLE_DEG * DEG
+
+    def tvec(labels):
+        return np.array([ta if (lab.startswith("dth") or lab.startswith("dg")) else tl for lab in labels])
+
+    tp, to = tvec(pkmsens.POSITION_PARAMETERS), tvec(pkmsens.ORIENTATION_PARAMETERS)
+    col = [pkmsens.POSITION_PARAMETERS.index(lab) for lab in pkmsens.ORIENTATION_PARAMETERS]
+    pos, ori = [], []
+    for a in a_values:
+        m = pkmsens.Orthoglide(a=float(a))
+        d = m.dvm(m.Q2)
+        S = rng.choice((-1.0, 1.0), size=(n, len(tp)))  # one sign vector per sample, shared by both quantities
+        pos.append(float(np.max(np.linalg.norm((S * tp) @ d.J.T, axis=1))))
+        ori.append(float(np.max(np.linalg.norm((S[:, col] * to) @ d.J_theta.T, axis=1))))
+    return {"a": np.asarray(a_values, float), "position": np.array(pos), "orientation": np.array(ori), "n": n}
+
+
+# ---- the designer's summary --------------------------------------------------------------------------------
+PAIR_LABEL = "dl = dL1 - dL2"  # the bar-pair mismatch of a parallelogram: what turns the platform
+TOOL_LENGTH_MM = 100.0  # the tool length of the summary's tool-tip effect of an orientation error
+
+
+def variance_shares(m, pose, tol=None):
+    """Share of the position and of the orientation variance at pose per kind of raw error (three legs summed),
+    normal errors with tol's sigmas on the linear model. The two bars of a parallelogram turn the platform only
+    by their difference (their columns of J_theta are opposite at every pose), so the orientation shares list
+    their mismatch dl = dL1 - dL2 (whose variance is the sum of theirs); the position shares list dL1 and dL2."""
+    tol = tol or tolerances("raw", 3.0)
+    J6 = m.raw_jacobian(pose)
+    sig = tol.sigma
+    kinds = list(dict.fromkeys(lab[:-1] for lab in pkmsens.RAW_PARAMETERS))
+    vp = dict.fromkeys(kinds, 0.0)
+    vo = dict.fromkeys(kinds, 0.0)
+    for j, lab in enumerate(pkmsens.RAW_PARAMETERS):
+        vp[lab[:-1]] += float(np.sum(J6[:3, j] ** 2) * sig[j] ** 2)
+        vo[lab[:-1]] += float(np.sum(J6[3:, j] ** 2) * sig[j] ** 2)
+    vo[PAIR_LABEL] = vo.pop("dL1") + vo.pop("dL2")
+    tp, to = sum(vp.values()), sum(vo.values())
+    return {k: v / tp for k, v in vp.items()}, {k: v / to for k, v in vo.items()}
+
+
+def ranked_with_ties(shares, n, tie=0.005):
+    """The n largest shares, then every further one within `tie` of the n-th (ties are shown, not cut)."""
+    order = sorted(shares, key=lambda k: -shares[k])
+    top = order[:n]
+    for k in order[n:]:
+        if shares[top[-1]] - shares[k] <= tie:
+            top.append(k)
+    return top
+
+
+def designer(m, S: Settings, requirement_mm=0.1, requirement_deg=0.05, probability=0.9973):
+    """What the designer's summary needs: variance shares at Q2 (with ties), their dependence on a, quantiles,
+    the tool-tip effect, the worst corners of C_u, and the allowable tolerances for a stated requirement from
+    the synthesis (m.allocate_tolerances, docs/math.md#synthesis) for an uncalibrated machine (position and
+    orientation) and once position is calibrated (orientation only)."""
+    tol = tolerances("raw", 3.0)
+    sp, so = variance_shares(m, m.Q2, tol)
+    a_vals = sorted({500.0, *named_a(m).values()})  # rho_i = 0 at Q2 (about 158 mm), at O, the default, 500
+    a_share = {}
+    for a in a_vals:
+        ma = pkmsens.Orthoglide(a=float(a))
+        a_share[float(a)] = variance_shares(ma, ma.Q2, tol)[0]
+    P3 = np.stack([m.points[k] for k in POSES])
+    qp, qo = m.quantile(P3, tol, probability)
+    lo, hi = m.workspace
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    w = m.worst_case(corners, tol)
+    cqp, cqo = m.quantile(corners, tol, probability)
+    alloc = {}
+    for case, kw in (
+        ("uncalibrated", dict(position=requirement_mm, orientation=requirement_deg * DEG)),
+        ("position calibrated", dict(orientation=requirement_deg * DEG)),
+    ):
+        alloc[case] = m.allocate_tolerances(
+            probability=probability, poses=corners, check_samples=2000 if S.quick else 20000, seed=S.seed, **kw
+        )
+    return {
+        "shares_position": sp,
+        "shares_orientation": so,
+        "top_position": ranked_with_ties(sp, 4),
+        "top_orientation": ranked_with_ties(so, 4),
+        "a_share": a_share,
+        "quantile_position": dict(zip(POSES, np.asarray(qp, float))),
+        "quantile_orientation": dict(zip(POSES, np.asarray(qo, float))),
+        "probability": probability,
+        "tool_length": TOOL_LENGTH_MM,
+        "corners": corners,
+        "corner_worst_position": np.asarray(w.position, float),
+        "corner_worst_orientation": np.asarray(w.orientation, float),
+        "corner_quantile_position": np.asarray(cqp, float),
+        "corner_quantile_orientation": np.asarray(cqo, float),
+        "requirement_mm": requirement_mm,
+        "requirement_deg": requirement_deg,
+        "allocation": alloc,
+    }
+
+
+# ---- the paper's results against the dimensions d, L, r and a ---------------------------------------------
+DIMENSIONS = ("a", "d", "L", "r")
+
+
+def dimension_sweep(m, factors):
+    """The paper's main results as each dimension (a, d, L, r) is scaled by a factor, the others at the
+    prototype's (the default a follows L and r as the start of the stroke, so L and r are varied with a held at
+    the prototype's): exact worst case at Q2 (raw parameters), Table 1's probabilities at Q2 (stated
+    convention), nu_dl at O (small-angle form: sqrt(3)/d in closed form, docs/math.md#sensitivity-indices) and
+    mu_dthAy at Q2. A pose out of reach of a scaled machine gives NaN."""
+    tol = tolerances("raw", 3.0)
+    tp, to = threshold_position(), threshold_orientation()
+    base = {k: float(v) for k, v in m.dimensions.items()}
+    keys = ("wc_position", "wc_orientation", "p_position", "p_orientation", "nu_dl_O", "mu_dthAy_Q2", "value")
+    out = {"factors": np.asarray(factors, float), "base": base}
+    for dim in DIMENSIONS:
+        rows = {k: [] for k in keys}
+        for f in factors:
+            dims = dict(base)
+            dims[dim] = base[dim] * float(f)
+            try:
+                mm = pkmsens.Orthoglide(**dims)
+                w = mm.worst_case(mm.Q2, tol)
+                pp, po = mm.probability(mm.Q2, tol, position=tp, orientation=to)
+                vals = (
+                    float(w.position),
+                    float(w.orientation),
+                    float(pp),
+                    float(po),
+                    float(mm.nu_small_angle(mm.O)[NU_NAMES.index("dl")]),
+                    float(mm.mu(mm.Q2)[MU_NAMES.index("dthAy")]),
+                )
+            except ValueError:
+                vals = (np.nan,) * 6
+            for k, v in zip(keys, (*vals, dims[dim])):
+                rows[k].append(v)
+        out[dim] = {k: np.array(v) for k, v in rows.items()}
+    return out
+
+
+# ---- calibration Monte Carlo with unmodelled effects (statement 10) ----------------------------------------
+ALPHA_STEEL = 11.5e-6  # 1/K, thermal expansion of the bars
+ORIENTATION_KINDS = ("dL1", "dL2", "dthAy", "dthBy", "dthCy", "db", "dc", "dthAx", "dthBx", "dthCx")
+
+
+@dataclass
+class Unmodelled:
+    """What a real machine has and the 60-parameter model has not (all bounded or deterministic):
+    joint play: each joint coordinate off by a uniform draw in +-play_mm at every pose; spherical-joint play:
+    the platform off by a uniform draw in a ball of radius ball_mm; payload compliance: the platform sags by
+    G G^T F / k (G = dP/drho, the actuators' stiffness k per leg, F the payload's weight along -z); thermal
+    expansion: the bars lengthen by alpha L dT, dT drifting linearly over the measurements from 0 to drift_K
+    and offset by a uniform U(0, drift_K) at use."""
+
+    play_mm: float = 0.005
+    ball_mm: float = 0.003
+    payload_N: float = 20.0
+    stiffness_N_per_mm: float = 2000.0
+    drift_K: float = 2.0
+
+    def describe(self) -> str:
+        return (
+            f"joint play ±{1000 * self.play_mm:g} µm per joint and {1000 * self.ball_mm:g} µm at the platform "
+            f"(uniform, bounded), a {self.payload_N:g} N payload on actuators of {self.stiffness_N_per_mm:g} N/mm "
+            f"(sag G G^T F / k), the bars' thermal expansion (alpha = {ALPHA_STEEL:g}/K, a drift of up to "
+            f"{self.drift_K:g} K during the measurements and at use)"
+        )
+
+
+def _dp_drho(m, P, h=1e-4):
+    """G = dP/drho (N, 3, 3) of the nominal machine, the inverse of drho/dP by central differences."""
+    Mi = np.stack(
+        [(m.inverse_kinematics(P + h * e) - m.inverse_kinematics(P - h * e)) / (2 * h) for e in np.eye(3)], axis=-1
+    )
+    return np.linalg.inv(Mi)
+
+
+def _effects(m, rho, P, U: Unmodelled, rng, dT, J_bar):
+    """Platform displacement (N, 3) of the unmodelled effects at commanded rho (P nominal poses)."""
+    n = len(rho)
+    G = _dp_drho(m, P)
+    play = np.einsum("nij,nj->ni", G, rng.uniform(-U.play_mm, U.play_mm, (n, 3)))
+    d = rng.standard_normal((n, 3))
+    d *= (U.ball_mm * rng.uniform(0, 1, n) ** (1 / 3) / np.linalg.norm(d, axis=1))[:, None]
+    F = np.array([0.0, 0.0, -U.payload_N])
+    sag = np.einsum("nij,nkj,k->ni", G, G, F) / U.stiffness_N_per_mm
+    thermal = np.einsum("nij,j->ni", J_bar, np.full(J_bar.shape[2], 1.0)) * (ALPHA_STEEL * m.L) * dT[:, None]
+    return play + d + sag + thermal
+
+
+def calibration_monte_carlo(m, n_machines=200, k=30, noise=0.005, check_grid=4, seed=0, U: Unmodelled | None = None):
+    """Calibration over n_machines simulated machines (errors at the paper's tolerances, sigma = t/3): position
+    measurements at k designed poses with `noise` (mm) plus the unmodelled effects U, the 60 raw errors
+    identified (m.identify, no prior: the base parameters), the joint commands compensated by the calibrated
+    inverse kinematics; the position error over a check grid of C_u after compensation, and the same machines
+    with nothing unmodelled (the best case). Also: which orientation-causing parameters position measurements
+    identify (m.identifiability), and how well the calibrated model predicts the orientation error."""
+    U = U or Unmodelled()
+    rng = np.random.default_rng(seed)
+    tol = tolerances("raw", 3.0)
+    design = m.design_calibration(m.calibration_grid(5), kind="position", k=k, criterion="D", sigma=noise)
+    ident = m.identifiability(design)
+    base = list(ident.base_parameters)
+    pts = m.calibration_grid(check_grid)
+    rho_nom = m.inverse_kinematics(pts)
+    bars = [j for j, lab in enumerate(pkmsens.RAW_PARAMETERS) if lab[:-1] in ("dL1", "dL2")]
+    Jb_meas = m.raw_jacobian(design.points)[:, :3, bars]
+    Jb_chk = m.raw_jacobian(pts)[:, :3, bars]
+    rms = lambda v: float(np.sqrt(np.mean(np.asarray(v) ** 2)))  # noqa: E731
+    out = {k_: [] for k_ in ("before", "after_best", "after_real", "ori_before", "ori_after", "ori_pred_err")}
+    est_err = {k_: [] for k_ in ORIENTATION_KINDS}
+    for _ in range(n_machines):
+        e = rng.standard_normal(60) * tol.sigma
+        real = m.with_errors(e)
+        p_true = real.forward_kinematics(design.rho)
+        dT = np.linspace(0.0, U.drift_K * rng.uniform(0, 1), len(design.rho))
+        fx = _effects(m, design.rho, design.points, U, rng, dT, Jb_meas)
+        noise_v = rng.standard_normal(p_true.shape) * noise
+        fits = {}
+        for case, extra in (("best", 0.0), ("real", fx)):
+            meas = pkmsens.Measurements.positions(design.rho, p_true + extra + noise_v, noise)
+            fits[case] = m.identify(meas, parameters=base)  # the base parameters: the same fit, faster
+        before = real.forward_kinematics(rho_nom) - pts
+        out["before"].append(rms(np.linalg.norm(before, axis=1)))
+        for case, fit in fits.items():
+            rho_c = fit.machine.inverse_kinematics(pts)
+            after = real.forward_kinematics(rho_c) - pts
+            if case == "real":  # the same effects at use (another temperature, other play)
+                dTu = np.full(len(pts), U.drift_K * rng.uniform(0, 1))
+                after = after + _effects(m, rho_c, pts, U, rng, dTu, Jb_chk)
+            out[f"after_{case}"].append(rms(np.linalg.norm(after, axis=1)))
+        fit = fits["real"]
+        _, th = real.pose(rho_nom)
+        _, th_pred = fit.machine.pose(rho_nom)
+        _, th_c = real.pose(fit.machine.inverse_kinematics(pts))
+        out["ori_before"].append(rms(np.linalg.norm(th, axis=1)))
+        out["ori_after"].append(rms(np.linalg.norm(th_c, axis=1)))
+        out["ori_pred_err"].append(rms(np.linalg.norm(th_pred - th, axis=1)))
+        for kind in ORIENTATION_KINDS:
+            cols = [j for j, lab in enumerate(pkmsens.RAW_PARAMETERS) if lab[:-1] == kind]
+            est_err[kind].append(fit.errors[cols] - e[cols])
+    res = {k_: np.array(v) for k_, v in out.items()}
+    sig = {kind: float(tol.sigma[pkmsens.RAW_PARAMETERS.index(kind + "1")]) for kind in ORIENTATION_KINDS}
+    res["estimate_rms_over_sigma"] = {
+        kind: float(np.sqrt(np.mean(np.square(est_err[kind]))) / sig[kind]) for kind in ORIENTATION_KINDS
+    }
+    mism = np.array(est_err["dL1"]) - np.array(est_err["dL2"])
+    res["estimate_rms_over_sigma"]["dl = dL1 - dL2"] = float(np.sqrt(np.mean(mism**2)) / (np.sqrt(2) * sig["dL1"]))
+    res.update(
+        n_machines=n_machines,
+        k=k,
+        noise=noise,
+        check_points=len(pts),
+        unmodelled=U,
+        base_parameters=tuple(ident.base_parameters),
+        combinations=list(ident.combinations),
+        rank=int(ident.rank),
+        orientation_identifiable={
+            kind: [lab for lab in ident.base_parameters if lab[:-1] == kind] for kind in ORIENTATION_KINDS
+        },
+    )
+    return res

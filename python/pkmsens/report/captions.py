@@ -141,6 +141,39 @@ FIGURES = {
         caption="1 - P(|dp| <= 0.3 mm) and 1 - P(dθ <= 0.25 deg) ({label}) on the slices z = lo, 0, hi, log "
         "colour scale (values below 1e-6, the accuracy of the closed form, are clipped).",
     ),
+    "B5": dict(
+        name="figB5_coefficients_cube",
+        title="Statement 12: cross-leg coefficients over C_u peak away from Q2 (sampled search)",
+        caption="|dp_x/dL_2| and |dp_x/da_2| (linkage model, docs/math.md#linkage-method) on the slices z = lo, "
+        "0, hi ({n} x {n} points each). White stars: Q1, O, Q2; red cross: the maximum over C_u found by the "
+        "sampled search of statement 12.",
+    ),
+    "B6": dict(
+        name="figB6_dimensions",
+        title="The paper's results against the dimensions a, d, L and r",
+        caption="Each dimension scaled by the factor on the horizontal axis, the others at the prototype's "
+        "(a = {a} mm, d = {d} mm, L = {L} mm, r = {r} mm; a held when L and r vary): exact worst case at Q2 "
+        "(raw parameters, 0.05 mm / 0.03 deg), Table 1's probabilities at Q2 (stated convention), nu_dl at O "
+        "(small-angle form; dotted: the closed form sqrt(3)/d) and mu_dthAy at Q2.",
+    ),
+    "B7": dict(
+        name="figB7_sobol",
+        title="Global sensitivity at Q2: Sobol indices of |dp| and |dθ| on the exact model",
+        caption="First-order and total Sobol indices per kind of raw error (the three legs together), paper's "
+        "tolerances, normal sigma = t/3, at Q2; pick-freeze estimators with the linear model as a control "
+        "variate ({n_exact} exact, {n_linear} linear paired samples; docs/math.md#sobol); error bars: 95 % "
+        "bootstrap intervals.",
+    ),
+    "B8": dict(
+        name="figB8_calibration_monte_carlo",
+        title="Calibration over {n} simulated machines: a best case and with unmodelled effects",
+        caption="Per machine (errors at the paper's tolerances, sigma = t/3) the RMS position error over a {c}-point "
+        "grid of C_u with the nominal commands and after compensation by the calibrated model ({k} designed "
+        "position measurements, {noise} µm noise, the base parameters identified): with nothing unmodelled "
+        "(the best case: the model that is identified is the model that made the data) and with {unmodelled}. "
+        "Right: the orientation error, which the compensation leaves, and the error of the calibrated model's "
+        "prediction of it.",
+    ),
     "E1": dict(
         name="figE1_item7_vs_a",
         title="Statement 7: position error at Q2 for dthAy = 1 deg, against a",
@@ -219,6 +252,11 @@ PAPER_NOTE = {
     "B3": "The paper shows the worst case along Q1Q2 only (Fig. 23).",
     "B4": "The paper gives the probabilities at Q1, O and Q2 only (Table 1).",
     "E4": "",
+    "B8": "The paper states that position errors can be compensated, not orientation errors (§3.2.1); it shows no "
+    "calibration.",
+    "B7": "The paper gives local (derivative) sensitivities only.",
+    "B6": "The paper gives the results for the prototype's dimensions only.",
+    "B5": "The paper shows the coefficients at Q1, O, Q2 and along Q1Q2 only (Figs. 8-15).",
     "E5": "",
 }
 

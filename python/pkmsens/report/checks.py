@@ -5,6 +5,8 @@ only quoted; every number on the "ours" side is computed from the analysis resul
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 import pkmsens
@@ -14,6 +16,7 @@ from . import paper
 from .page import Verdict
 
 TOL = 1e-9
+DEG_ = np.pi / 180.0
 LK = pkmsens.LINKAGE_PARAMETERS
 
 
@@ -77,6 +80,15 @@ def item2(L, grid_max, wu_q2, vtf_q2):
     gmax, gpose = grid_max
     names = ", ".join(f"{n} {v:.3f}" for n, v in zip(A.LEG1, norms))
     closest = min(abs(cx - paper.L1_COEFFICIENT_Q2), abs(cn - paper.L1_COEFFICIENT_Q2))
+    near2 = [n for n, v in zip(A.LEG1, norms) if abs(v / paper.COEFFICIENTS_Q2_CLOSE_TO - 1) <= 0.1]
+    if closest < 0.2 and coupling > 0.1:
+        verdict2 = "holds" if len(near2) == len(A.LEG1) else "partly holds"
+    else:
+        verdict2 = "differs"
+    by_value = {}
+    for n, v in zip(A.LEG1, norms):
+        by_value.setdefault(round(float(v), 2), []).append(n)
+    groups = "; ".join(f"{', '.join(ns)}: {v:.2f}" for v, ns in sorted(by_value.items(), reverse=True))
     return _head(
         Verdict(
             "2",
@@ -85,25 +97,28 @@ def item2(L, grid_max, wu_q2, vtf_q2):
             f"{paper.COEFFICIENTS_Q2_CLOSE_TO:g}; the coefficient of L_1 is {paper.L1_COEFFICIENT_Q2:g}, so "
             f"dL_1 = 10 um gives {paper.DL1_10UM_ERROR_UM:g} um; Q2 is numerically the most sensitive "
             "configuration (Figs. 14-15).",
-            "holds" if closest < 0.2 and coupling > 0.1 else "differs",
+            verdict2,
             [
                 f"dp_x/dL_1 = {cx:.4f} ({_pct(_rel(cx, paper.L1_COEFFICIENT_Q2))} from 1.9) and |dp/dL_1| = "
                 f"{cn:.4f} ({_pct(_rel(cn, paper.L1_COEFFICIENT_Q2))}): the paper's 1.9 lies between the two "
                 "(read off a bar chart, it can be either).",
                 f"dL_1 = 10 um gives |dp_x| = {10 * cx:.1f} um and |dp| = {10 * cn:.1f} um (paper: 19 um).",
-                f"|C_:k| at Q2 for leg 1: {names}. Close to 2 for L (and 1.66 for a, rho, r); h, k stay at 0.83.",
+                f"|C_:k| at Q2 for leg 1: {names}. 'Close to 2' (within 10 %) holds for "
+                f"{', '.join(near2) or 'none'} only ({groups}): the statement partly holds.",
                 f"Coupling: p_x moves with leg-2/3 parameters by up to {coupling:.3f} mm/mm "
                 f"(e.g. dp_x/dL_2 = {C[0, LK.index('L2')]:.4f}).",
-                f"Over the {L['grid_n']}^3 grid of C_u the largest |C|_F is {gmax:.3f} at {fmt_pose(gpose)}: "
-                "Q2 is the most sensitive point of the grid.",
+                f"Over the {L['grid_n']}^3 grid of C_u (sampled) the largest |C|_F is {gmax:.3f} at "
+                f"{fmt_pose(gpose)}: Q2 is the most sensitive point of the grid; per coefficient it is not "
+                "([statement 12](#statement-12)).",
             ],
             f"At Q2 the bars are inclined to their guides (w_i . u_i = {', '.join(f'{v:.3f}' for v in wu_q2)}; 1 "
             "at O), "
             f"so A^-1 amplifies and mixes the legs: the velocity transmission factors there are "
             f"{', '.join(f'{v:.3f}' for v in vtf_q2)}.",
         ),
-        f"dp_x/dL_1 = {cx:.3f}, |dp/dL_1| = {cn:.3f} (paper 1.9); cross-leg coefficients up to {coupling:.3f}; "
-        f"largest |C|_F over C_u at {fmt_pose(gpose)}",
+        f"dp_x/dL_1 = {cx:.3f}, |dp/dL_1| = {cn:.3f} (paper 1.9); 'close to 2' for {', '.join(near2) or 'none'} "
+        f"only ({groups}); cross-leg coefficients up to {coupling:.3f}; "
+        f"largest |C|_F over C_u at {fmt_pose(gpose)} (sampled)",
     )
 
 
@@ -317,7 +332,22 @@ def item6(D, I7=None, a_default=None):
             f" The lever arm at Q1 is rho_1(Q1) = a - {off:.1f} mm: it vanishes near our default a, so a guide "
             "pivot further back (larger a) makes dthAz the second angular error everywhere."
         )
+    nus, nul = D["nu_small"], nu
+    j = A.NU_NAMES.index("dthAy")
+    lam = paper.TOL_ANGLE_DEG * DEG_
+    ev.append(
+        "The paper's nu for an angular parameter is the angle of the rotation R_z(nu_z) R_y(nu_y) R_x(nu_x) built "
+        "from rad/rad gains, not a gain itself: nu(lambda J) != lambda nu(J). For dthAy at Q2 nu = "
+        f"{nul[-1, j]:.4f} while the small-angle form sqrt(nu_x^2 + nu_y^2 + nu_z^2) = {nus[-1, j]:.4f} is the gain "
+        f"a small error sees (a {paper.TOL_ANGLE_DEG:g} deg error turns the platform by "
+        f"{nus[-1, j] * paper.TOL_ANGLE_DEG:.4f} deg, not {nul[-1, j] * paper.TOL_ANGLE_DEG:.4f}; "
+        f"lambda = {lam:.2e} rad)."
+    )
     verdict = "holds" if frac > 0.999 else "partly holds"
+    a_full = None
+    if I7 is not None:
+        full_ = I7["a"][I7["frac_top2"] > 0.999]
+        a_full = float(full_.min()) if full_.size else None
     return _head(
         Verdict(
             "6",
@@ -333,8 +363,13 @@ def item6(D, I7=None, a_default=None):
             if I7 is not None
             else "The guide angles act through the lever arm rho_i, which depends on a (not given by the paper).",
         ),
-        f"nu_dl/nu_dm >= {np.nanmin(ratio):.2f} on Q1Q2 (holds); dthAy, dthAz the top two angular mu on "
-        f"{100 * frac:.0f} % of Q1Q2 (near Q1 dgy is second)",
+        (
+            f"holds for a >= {a_full:.0f} mm; near Q1 it depends on a"
+            if a_full is not None
+            else "near Q1 it depends on a"
+        )
+        + f" (nu_dl/nu_dm >= {np.nanmin(ratio):.2f} on Q1Q2; at our a dthAy, dthAz are the top two angular mu on "
+        f"{100 * frac:.0f} % of Q1Q2, near Q1 dgy is second)",
     )
 
 
@@ -403,9 +438,30 @@ def _why7(rows, i, a):
     return txt + ("; 4.8 mm is met by " + "; ".join(got) + "." if got else "; none meets 4.8 mm in the explored a.")
 
 
-def item8(W, I8, a_default, named):
+def _where(v, arr, unit):
+    lo, hi = float(np.min(arr)), float(np.max(arr))
+    if lo <= v <= hi:
+        return f"the range contains the paper's {v:g} {unit}"
+    side = "below" if v < lo else "above"
+    return f"the paper's {v:g} {unit} is {100 * abs(v / (lo if v < lo else hi) - 1):.0f} % {side} it"
+
+
+def item8(W, I8, a_default, named, SV=None):
     i = int(np.argmin(np.abs(I8["a"] - a_default)))
     ev = []
+    sv_text = ""
+    if SV is not None:
+        pd_, od_ = SV["position"], np.degrees(SV["orientation"])
+        sv_text = (
+            f"A sampled maximum explains them: over {SV['n']} random vertices (+-t on each of the paper's 33 "
+            f"parameters) the largest error at Q2 is {pd_.min():.2f}-{pd_.max():.2f} mm and {od_.min():.2f}-"
+            f"{od_.max():.2f} deg for a = {SV['a'].min():.0f}-{SV['a'].max():.0f} mm (sampled: a lower bound of "
+            f"the exact worst case): {_where(paper.WORST_POSITION_Q2_MM, pd_, 'mm')}, "
+            f"{_where(paper.WORST_ORIENTATION_Q2_DEG, od_, 'deg')}. "
+        )
+        ev.append(
+            "Sampled maximum (the paper's Monte Carlo read as a worst case): " + sv_text.split(": ", 1)[1].strip()
+        )
     for ps in ("raw", "paper"):
         pos = W[ps]["position"][-1]
         ori = np.degrees(W[ps]["orientation"][-1])
@@ -469,6 +525,8 @@ def item8(W, I8, a_default, named):
             "errors (worst case) are a minimum at O and a maximum at Q2, where they equal 0.7 mm and 0.4 deg.",
             "holds" if ok else "differs",
             ev,
+            f"The paper's values are below the exact maximum for every parameter set and every a, so no bound "
+            f"explains them. {sv_text}"
             f"Orientation differs: the orientation worst case does not depend on a, and the closest any parameter set "
             f"or bound comes to 0.4 deg at Q2 is {ori_best:.3f} deg; the position value is reached with the paper's "
             f"parameters near the smallest a explored, {p_min:.3f} mm at a = {a_min:.0f} mm{where}. The paper "
@@ -477,7 +535,14 @@ def item8(W, I8, a_default, named):
             "orientation worst case with the first two.",
         ),
         f"orientation differs: {ori:.3f} deg (raw) / {po_:.3f} deg (paper's 33) at Q2 for any a, paper 0.4 deg; "
-        f"position {pos:.3f} mm at our a, {p_min:.3f} mm (paper's 33) at a = {a_min:.0f} mm",
+        f"position {pos:.3f} mm at our a, {p_min:.3f} mm (paper's 33) at a = {a_min:.0f} mm"
+        + (
+            f"; a sampled maximum (3000 random vertices) gives {np.min(SV['position']):.2f}-"
+            f"{np.max(SV['position']):.2f} mm and {np.degrees(np.min(SV['orientation'])):.2f}-"
+            f"{np.degrees(np.max(SV['orientation'])):.2f} deg for a = {SV['a'].min():.0f}-{SV['a'].max():.0f} mm"
+            if SV is not None
+            else ""
+        ),
     )
 
 
@@ -615,6 +680,11 @@ def compensation(study=None):
         f"compensated ({pa / pb:.1%} of it).",
         f"Orientation error: RMS {ob:.4f} deg with the nominal commands, {oa:.4f} deg compensated "
         f"({oa / ob - 1:+.1%}): the three joint commands cannot turn the platform.",
+        "This is a best case, not what calibration buys a real machine: one machine drawn from the same "
+        "60-parameter model that is identified, 5 um noise, nothing unmodelled; and 'orientation unchanged' follows "
+        "from the kinematics by construction. Over many machines with joint play, a payload compliance and the "
+        "bars' thermal expansion: [calibration Monte Carlo](#calibration-mc) (Fig. B8). The paper says "
+        "'compensated' (§3.2.1).",
     ]
     verdict = "holds" if pos_ok and ori_same else "differs"
     return _head(
@@ -627,7 +697,8 @@ def compensation(study=None):
             "The platform of a 3-DOF translational machine has three joint inputs for three position coordinates: "
             "changing them moves P but leaves the orientation error where the geometry puts it.",
         ),
-        f"position RMS {pb:.3f} -> {pa:.4f} mm, orientation {ob:.3f} -> {oa:.3f} deg after calibration (simulated)",
+        f"position RMS {pb:.3f} -> {pa:.4f} mm, orientation {ob:.3f} -> {oa:.3f} deg after calibration (one "
+        "simulated machine, nothing unmodelled: a best case; with unmodelled effects: Fig. B8)",
     )
 
 
@@ -642,7 +713,7 @@ def vtf_bounds(m, vt, grid_n):
     v2 = m.velocity_transmission_factors(G)
     ok2 = v2.min() >= lo - 1e-12 and v2.max() <= hi + 1e-12
     ev = [
-        f"Singular values of dP/drho over the {grid_n}^3 grid of C_u: {vt['min']:.5f} to {vt['max']:.5f}.",
+        f"Singular values of dP/drho over the {grid_n}^3 grid of C_u (sampled): {vt['min']:.5f} to {vt['max']:.5f}.",
         f"At Q1: {', '.join(f'{v:.5f}' for v in vt['at']['Q1'])}; at O: "
         f"{', '.join(f'{v:.4f}' for v in vt['at']['O'])}; at Q2: {', '.join(f'{v:.5f}' for v in vt['at']['Q2'])}.",
     ]
@@ -662,7 +733,88 @@ def vtf_bounds(m, vt, grid_n):
             ev,
             "Q1 and Q2 are the vertices of C_u on the diagonal where the bounds are reached; O is isotropic.",
         ),
-        f"{vt['min']:.4f} to {vt['max']:.4f} over C_u (paper: within [1/2, 2]"
+        f"{vt['min']:.4f} to {vt['max']:.4f} over C_u (sampled on a {grid_n}^3 grid; paper: within [1/2, 2]"
         + ("" if ok else ", to the rounding of its corners")
         + ")",
     )
+
+
+def item12(R):
+    """The paper's assumption that a bound met at Q1 and Q2 holds over all of C_u, per coefficient of C
+    (analysis.coefficient_maxima: a sampled search, labelled as such)."""
+    kinds = np.asarray(R["kinds"])
+    at = np.asarray(R["peaks_at_Q2"])
+    groups = ("own-leg coefficient", "cross-leg coefficient", "column norm", "per-axis worst case")
+    count = {g: (int(np.sum(at[kinds == g])), int(np.sum(kinds == g))) for g in groups}
+    lab = list(R["labels"])
+    ev = [
+        f"Method: {R['method']}.",
+        "At Q2 against the maximum over C_u (sampled search): "
+        + "; ".join(f"{g}s: {c[0]} of {c[1]} peak at Q2" for g, c in count.items())
+        + " (a tie with Q2 to 1e-9 counts as a peak at Q2).",
+    ]
+    off = [i for i in np.argsort(-(R["max"] / np.maximum(R["at_Q2"], 1e-12))) if not at[i]]
+    for i in off[:6]:
+        ev.append(
+            f"{lab[i]}: {R['max'][i]:.3f} at {fmt_pose(R['argmax'][i])} against {R['at_Q2'][i]:.3f} at Q2 "
+            f"({_pct(R['max'][i] / R['at_Q2'][i] - 1)}); {R['at_Q1'][i]:.3f} at Q1."
+        )
+    if len(off) > 6:
+        ev.append(f"... and {len(off) - 6} more; all {len(lab)} quantities in [Table B5](#table-b5).")
+    ev.append("The maps of the two largest excesses: [Fig. B5](#fig-b5).")
+    own_ok = all(count[g][0] == count[g][1] for g in groups if g != "cross-leg coefficient")
+    cross_ok = count["cross-leg coefficient"][0] == count["cross-leg coefficient"][1]
+    verdict = "holds" if own_ok and cross_ok else ("partly holds" if own_ok else "differs")
+    n_cross_off = count["cross-leg coefficient"][1] - count["cross-leg coefficient"][0]
+    i0 = lab.index("|dp_x/dL2|") if "|dp_x/dL2|" in [lab[i] for i in off] else (off[0] if off else None)
+    head = (
+        "own-leg coefficients, column norms and per-axis worst cases peak at Q2; "
+        f"{n_cross_off} of {count['cross-leg coefficient'][1]} cross-leg coefficients peak elsewhere"
+        + (
+            f" (e.g. {lab[i0]} {R['max'][i0]:.3f} at {fmt_pose(R['argmax'][i0])} vs {R['at_Q2'][i0]:.3f} at Q2)"
+            if i0 is not None
+            else ""
+        )
+        + " (sampled search)"
+    )
+    return _head(
+        Verdict(
+            "12",
+            "a bound met at Q1 and Q2 holds over all of C_u (the paper's assumption, per coefficient)",
+            "The paper analyses Q1, O and Q2 (and the diagonal Q1Q2) and treats Q2 as the most sensitive "
+            "configuration, so that a tolerance meeting a requirement at Q1 and Q2 meets it over the whole "
+            "prescribed workspace C_u. It checks only along the diagonal; the report's statement 2 checks |C|_F.",
+            verdict,
+            ev,
+            "Along the diagonal every leg is inclined alike; at a corner such as (126.79, 126.79, -73.21) two legs "
+            "are inclined (near their singular side) and the third is not, and a coefficient of p_x to leg 2 is "
+            "largest there. The norms (over p or over the legs) and the per-axis worst cases, which sum many "
+            "coefficients, still peak at Q2 (sampled search): a bound on |dp| or on one axis met at Q2 holds "
+            "over C_u, a bound on one cross-leg coefficient does not.",
+        ),
+        head,
+    )
+
+
+_WHERE = re.compile(
+    r"\b(over C_u|over the (whole )?cube|throughout C_u|over the slices|grid of C_u|C_u \(sampled)", re.I
+)
+_EXTREME = re.compile(
+    r"\b(largest|smallest|maximum|minimum|max over|min over|peaks?|extremes?|from [-\d.]+ .{0,40}?to [-\d.]+)\b"
+    r"|\d \.\. [-\d]|\d to \d",
+    re.I,
+)
+_MEAN = re.compile(r"\bmeans? (over|throughout) C_u|spread between legs", re.I)
+_LABEL = re.compile(r"\b(sampled|exact)\b", re.I)
+
+
+def unlabelled_ranges(text: str) -> list:
+    """The sentences (and table rows) of a report text that report an extreme or a range over the workspace
+    C_u without saying how it was found: every such range must come from a method that cannot miss an
+    interior extremum (and say "exact") or say that it is "sampled"."""
+    out = []
+    for line in text.splitlines():
+        for sent in re.split(r"(?<=[.;])\s+(?=[A-Z(])", line) if not line.startswith("|") else [line]:
+            if _WHERE.search(sent) and _EXTREME.search(sent) and not _MEAN.search(sent) and not _LABEL.search(sent):
+                out.append(sent.strip())
+    return out

@@ -1,13 +1,19 @@
 """The page: a small document model (sections of paragraphs, lists, figures, tables and verdicts)
 written as Markdown (report.md), and the same Markdown rendered to HTML (index.html) by
 markdown-it-py inside a Jinja2 template (a viewport meta tag, inline styles, no scripts, every
-link relative). Texts use Markdown inline markup: **bold**, *emphasis*, `code`, [text](href).
+link relative). Display formulas are TeX ($$ ... $$ in the Markdown) typeset at build time by matplotlib's
+mathtext into inline SVG in the HTML (offline: no script, no font, no network). Texts use Markdown
+inline markup: **bold**, *emphasis*, `code`, [text](href).
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
+import io
 import re
 from dataclasses import dataclass, field
+from html import escape as html_escape
 
 import jinja2
 from markdown_it import MarkdownIt
@@ -72,6 +78,12 @@ class Section:
 
     def p(self, text: str) -> Section:
         self.blocks.append(("p", text))
+        return self
+
+    def math(self, tex: str) -> Section:
+        """A display formula (TeX, the subset matplotlib's mathtext typesets): $$ ... $$ in report.md, an inline
+        SVG typeset at build time in index.html (offline, no script)."""
+        self.blocks.append(("math", tex))
         return self
 
     def items(self, lines) -> Section:
@@ -165,6 +177,8 @@ def _verdict_md(v: Verdict) -> str:
 def _block_md(b) -> str:
     if isinstance(b, tuple):
         kind, val = b
+        if kind == "math":
+            return f"$$ {val} $$"
         return md_text(val) if kind == "p" else "\n".join(f"- {md_text(x)}" for x in val)
     if isinstance(b, Figure):
         return _figure_md(b)
@@ -213,7 +227,35 @@ img{max-width:100%;height:auto;display:block;margin:.6em auto;border:1px solid #
 blockquote{background:#fff8e6;border-left:4px solid #e0b040;padding:.3em .7em;margin:.5em 0}
 blockquote p{margin:.2em 0}
 ul ul{margin:.1em 0}
+div.formula{margin:.6em 0;overflow-x:auto}
+svg.formula{display:block;margin:0 auto;max-width:none;height:auto}
+.verdict{padding:0 .35em;border-radius:3px;font-weight:600;white-space:nowrap}
+.v-holds{background:#d9f2dd;color:#11601f}
+.v-partly{background:#fff0c2;color:#6b4d00}
+.v-differs{background:#fbd9d7;color:#8a1c14}
+.v-undecidable,.v-notyet{background:#e6e6ee;color:#33334d}
 """
+VERDICT_CLASS = {
+    "holds": "v-holds",
+    "partly holds": "v-partly",
+    "differs": "v-differs",
+    "undecidable": "v-undecidable",
+    "not yet checked": "v-notyet",
+}
+_VERDICT_STRONG = re.compile(r"<strong>(" + "|".join(v.upper() for v in VERDICT_CLASS) + r")</strong>")
+_VERDICT_CELL = re.compile(r"<td>(" + "|".join(VERDICT_CLASS) + r")</td>")
+
+
+def colour_verdicts(html: str) -> str:
+    """Verdicts in colour on the HTML page (the headings' bold verdict and the verdict cells of the tables):
+    green holds, amber partly holds, red differs, grey undecidable / not yet checked."""
+    html = _VERDICT_STRONG.sub(
+        lambda mo: f'<strong class="verdict {VERDICT_CLASS[mo.group(1).lower()]}">{mo.group(1)}</strong>', html
+    )
+    return _VERDICT_CELL.sub(
+        lambda mo: f'<td><span class="verdict {VERDICT_CLASS[mo.group(1)]}">{mo.group(1)}</span></td>', html
+    )
+
 
 TEMPLATE = """<!DOCTYPE html>
 <html lang="en">
@@ -256,7 +298,46 @@ def markdown_to_html(text: str) -> str:
     return _MD.render(text)
 
 
+@functools.lru_cache(maxsize=256)
+def tex_svg(tex: str) -> str:
+    """The formula typeset by matplotlib's mathtext as an SVG document (text; glyphs as paths: no font needed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import mathtext
+    from matplotlib.font_manager import FontProperties
+
+    buf = io.BytesIO()
+    with matplotlib.rc_context({"svg.hashsalt": "pkmsens", "mathtext.fontset": "dejavusans"}):
+        mathtext.math_to_image(f"${tex}$", buf, prop=FontProperties(size=14), format="svg")
+    return buf.getvalue().decode("utf-8")
+
+
+_MATH_LINE = re.compile(r"^\$\$ (.+) \$\$$", re.M)
+
+
+def _inline_svg(tex: str) -> str:
+    """The typeset formula as an inline <svg> element: no XML prolog, no metadata (no date, no outside URL),
+    its glyph ids prefixed by a hash of the formula (unique on the page), labelled for screen readers."""
+    svg = tex_svg(tex)
+    svg = svg[svg.index("<svg") :]
+    svg = re.sub(r"\s*<metadata>.*?</metadata>", "", svg, flags=re.S)
+    svg = re.sub(r"<!--.*?-->", "", svg, flags=re.S)
+    svg = re.sub(r"\s*<style[^>]*>.*?</style>", "", svg, flags=re.S)  # its '*' rule would reach the page
+    key = "f" + hashlib.sha1(tex.encode("utf-8")).hexdigest()[:8] + "-"
+    svg = re.sub(r'id="([^"]+)"', lambda mo: f'id="{key}{mo.group(1)}"', svg)
+    svg = re.sub(r'href="#([^"]+)"', lambda mo: f'href="#{key}{mo.group(1)}"', svg)
+    label = html_escape(tex, quote=True)
+    return svg.replace("<svg ", f'<svg class="formula" role="img" aria-label="{label}" ', 1).strip()
+
+
+def typeset_formulas(markdown_text: str) -> str:
+    """Every display formula line ($$ tex $$) of the Markdown replaced by an HTML block holding the formula
+    typeset as an inline SVG (the page stays self-contained: no script, no font, no file, no network)."""
+    return _MATH_LINE.sub(lambda mo: f'<div class="formula">{_inline_svg(mo.group(1))}</div>', markdown_text)
+
+
 def render_html(title: str, markdown_text: str) -> str:
-    """The whole page: the Markdown of render_markdown rendered into the template."""
-    body = Markup(markdown_to_html(markdown_text))
+    """The whole page: the Markdown of render_markdown rendered into the template, its formulas typeset."""
+    body = Markup(colour_verdicts(markdown_to_html(typeset_formulas(markdown_text))))
     return _ENV.from_string(TEMPLATE).render(title=title, css=Markup(CSS), body=body)

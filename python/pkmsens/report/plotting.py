@@ -24,10 +24,20 @@ STYLES = [
 
 # The report's style, applied around each figure function (importing this module changes no
 # matplotlib setting; the CLI picks the Agg backend).
-STYLE = ({"font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 10,
-                     "xtick.labelsize": 10, "ytick.labelsize": 10, "axes.grid": True, "grid.alpha": 0.3,
-                     "savefig.bbox": "tight", "figure.dpi": DPI, "svg.fonttype": "none",
-                     "svg.hashsalt": "pkmsens"})
+STYLE = {
+    "font.size": 11,
+    "axes.titlesize": 12,
+    "axes.labelsize": 11,
+    "legend.fontsize": 10,
+    "xtick.labelsize": 10,
+    "ytick.labelsize": 10,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "savefig.bbox": "tight",
+    "figure.dpi": DPI,
+    "svg.fonttype": "none",
+    "svg.hashsalt": "pkmsens",
+}
 
 
 def _save(fig, paths):
@@ -49,8 +59,12 @@ def _mark_poses(ax, s_points):
 DIAG_XLABEL = "position along Q1Q2: p_x = p_y = p_z (mm)"
 
 
-def diagonal_lines(path, s, curves, ylabel, title, s_points, coincide_note="", secondary=None, logy=False, extra=None):
-    """curves: list of (label, y) drawn with distinct line styles so coinciding curves stay visible."""
+def diagonal_lines(
+    path, s, curves, ylabel, title, s_points, coincide_note="", secondary=None, logy=False, extra=None, inside=False
+):
+    """curves: list of (label, y) drawn with distinct line styles so coinciding curves stay visible. inside:
+    the legend (with the coincidence note as its title) inside the axes where the curves leave room, for
+    figures whose curves leave a large empty area (no empty band beside the plot)."""
     fig, ax = plt.subplots(figsize=(8, 4.6))
     n = len(s)
     every = max(1, n // 12)
@@ -81,6 +95,11 @@ def diagonal_lines(path, s, curves, ylabel, title, s_points, coincide_note="", s
         sec = ax.secondary_yaxis("right", functions=(f, finv))
         sec.set_ylabel(lab)
         x_leg = 1.16
+    if inside:
+        note = coincide_note or None
+        ax.legend(loc="best", framealpha=0.92, title=note, title_fontsize=9, fontsize=9.5)
+        _save(fig, path)
+        return
     leg = ax.legend(loc="upper left", bbox_to_anchor=(x_leg, 1.0), framealpha=0.9, borderaxespad=0)
     if coincide_note:
         note = coincide_note.replace("coinciding curves: ", "coinciding curves:\n").replace("; ", "\n")
@@ -273,11 +292,12 @@ def pdf_panel(path, series, xlabel, title, threshold, threshold_label):
         xmax = max(xmax, float(g[-1]))
     ax.axvline(threshold, color="k", ls="--", lw=1.2, label=threshold_label)
     ax.set_xlim(0, max(xmax, threshold * 1.08))
+    legend_loc = "best"  # never over the threshold line (matplotlib avoids the drawn lines)
     ax.set_ylim(bottom=0)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("probability density (1/" + xlabel.split("(")[-1].rstrip(")") + ")")
     ax.set_title(title)
-    ax.legend(loc="upper right", fontsize=9, framealpha=0.92)
+    ax.legend(loc=legend_loc, fontsize=9, framealpha=0.92)
     _save(fig, path)
 
 
@@ -334,6 +354,7 @@ def heatmaps(
     xlabel="x (mm)",
     ylabel="y (mm)",
     vmin=None,
+    extra_marks=None,
 ):
     """grids: list (rows) of lists (cols) of 2-D arrays indexed [ix, iy]; one colour bar per row, labelled
     row_labels[r] (quantity and unit); columns titled col_titles."""
@@ -399,6 +420,10 @@ def heatmaps(
                             va="bottom" if dy > 0 else "top",
                             bbox=dict(fc="k", alpha=0.45, lw=0, pad=1),
                         )
+            if extra_marks:
+                for cc, px, py in extra_marks[r]:
+                    if cc == c:
+                        ax.plot(px, py, "rx", ms=14, mew=3, clip_on=False, zorder=6)
         cb = fig.colorbar(im, ax=list(axes[r]), shrink=0.92)
         cb.set_label(row_labels[r])
     fig.suptitle(suptitle)
@@ -437,11 +462,48 @@ def loglog_lines(path, x, curves, xlabel, ylabel, title):
     _save(fig, path)
 
 
+def sobol_bars(path, labels, panels, title):
+    """panels: list of (subtitle, first (k,), first_ci (k, 2), total (k,), total_ci (k, 2)); grouped bars with
+    the bootstrap intervals as error bars."""
+    fig, axes = plt.subplots(len(panels), 1, figsize=(10, 3.4 * len(panels) + 0.6), squeeze=False, sharex=True)
+    x = np.arange(len(labels))
+    for ax, (sub, S, Sci, T, Tci) in zip(axes[:, 0], panels):
+        for off, v, ci, lab, col in ((-0.2, S, Sci, "first order S_i", "C0"), (0.2, T, Tci, "total S_Ti", "C3")):
+            err = np.abs(np.vstack([v - ci[:, 0], ci[:, 1] - v]))
+            ax.bar(x + off, v, 0.4, yerr=err, capsize=2, color=col, alpha=0.85, label=lab)
+        ax.set_title(sub)
+        ax.set_ylabel("index")
+        ax.legend(loc="upper right", fontsize=9)
+    axes[-1, 0].set_xticks(x)
+    axes[-1, 0].set_xticklabels(labels, rotation=60, ha="right")
+    fig.suptitle(title)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def ecdf_panels(path, panels, suptitle):
+    """panels: list of (title, xlabel, [(label, values, style)]); empirical CDFs, log x."""
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.2 * len(panels), 4.4), squeeze=False)
+    for ax, (title, xlabel, series) in zip(axes[0], panels):
+        for label, vals, style in series:
+            v = np.sort(np.asarray(vals, float))
+            ax.step(v, np.arange(1, len(v) + 1) / len(v), where="post", label=label, **style)
+        ax.set_xscale("log")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("fraction of machines")
+        ax.set_title(title)
+        ax.legend(loc="lower right", fontsize=9)
+    fig.suptitle(suptitle)
+    fig.tight_layout()
+    _save(fig, path)
+
+
 def _styled(draw):
     @functools.wraps(draw)
     def wrapper(*args, **kwargs):
         with plt.rc_context(STYLE):
             return draw(*args, **kwargs)
+
     return wrapper
 
 
