@@ -43,7 +43,7 @@ PAPER_FIGURES = [
     "26a",
     "26b",
 ]
-EXTRA_FIGURES = ["E1", "E2", "E3", "E4", "E5", "B1", "B2", "B3", "B4"]
+EXTRA_FIGURES = ["E1", "E2", "E3", "E4", "E5", "B1", "B2", "B3", "B4", "B5", "B6", "B7", "B8"]
 PAPER_TABLE1 = ("0.8468", "0.9683", "0.7276", "0.9691", "0.9690", "0.9453")
 
 
@@ -173,7 +173,7 @@ def test_table1_beside_the_papers_numbers(report):
 def test_every_statement_has_a_verdict_and_evidence(report):
     out, html, md = report["out"], report["html"], report["md"]
     st = json.loads((out / "data/statements.json").read_text())
-    assert [s["item"] for s in st] == [str(i) for i in range(1, 12)]
+    assert [s["item"] for s in st] == [str(i) for i in range(1, 13)]
     for s in st:
         assert s["verdict"] in ("holds", "partly holds", "differs", "undecidable", "not yet checked")
         assert s["evidence"] and s["paper"] and s["headline"]
@@ -187,6 +187,11 @@ def test_every_statement_has_a_verdict_and_evidence(report):
     assert by["8"]["headline"].startswith("orientation differs")
     assert by["10"]["verdict"] == "holds"  # compensation: position yes, orientation no (simulated calibration)
     assert by["11"]["verdict"] == "holds"  # velocity transmission factors in [1/2, 2]
+    assert by["2"]["verdict"] == "partly holds"  # close to 2 for L only
+    assert by["12"]["verdict"] == "partly holds"  # Q2 bounds the own-leg coefficients, not the cross-leg ones
+    from pkmsens.report import checks
+
+    assert not checks.unlabelled_ranges(md)  # every range over C_u says exact or sampled
 
 
 def test_conventions_and_figure_numbering_are_stated(report):
