@@ -352,18 +352,33 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
     def probability(
         self, p: Poses, tol: Tolerances, position: npt.ArrayLike | None = ..., orientation: npt.ArrayLike | None = ...
     ) -> tuple[Any, Any]: ...
+    @overload
+    def probability(
+        self,
+        p: Poses,
+        tol: Tolerances,
+        position: float | None = ...,
+        orientation: float | None = ...,
+        *,
+        joint: bool,
+    ) -> Any: ...
     def probability(
         self,
         p: Poses,
         tol: Tolerances,
         position: npt.ArrayLike | None = 0.3,
         orientation: npt.ArrayLike | None = np.deg2rad(0.25),
-    ) -> tuple[Any, Any]:
+        joint: bool = False,
+    ) -> Any:
         """Closed-form (P(|dp| <= position), P(|dtheta| <= orientation)) for normal errors on
         the linear model: generalized chi-square CDFs (thresholds in mm and rad).
 
         A threshold may be an array (the result has the threshold's shape after the pose axis of
-        a batch) or None (that probability is NaN, as in monte_carlo)."""
+        a batch) or None (that probability is NaN, as in monte_carlo). joint=True: instead the
+        one probability P(|dp| <= position and |dtheta| <= orientation) (both thresholds scalars;
+        a float, or (N,) for a batch; docs/math.md#joint-probability)."""
+        if joint:
+            return self.joint_probability(p, tol, position, orientation)
         tol = _check_tol(tol)
         P, single = v.poses(p)
         # The core checks the distribution and that every threshold is finite and >= 0.

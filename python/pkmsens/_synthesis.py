@@ -275,7 +275,8 @@ class AllocationCheck(_ArrayEq):
     poses (K, 3); n samples per pose; p_position, se_position, p_orientation, se_orientation (K,):
     estimated P(|error| <= eps) and standard errors (NaN without that requirement); max_position (mm),
     max_orientation (rad) (K,): the largest sampled errors; holds: the requirement holds within three
-    standard errors at every active pose (probabilistic), or no sample exceeds 1.01 eps (worst case;
+    standard errors at every active pose (probabilistic; for a joint requirement p_joint, se_joint (K,):
+    P(both met), the one tested), or no sample exceeds 1.01 eps (worst case;
     normal samples are replaced by uniform ones on the tolerance box); n_failed: failed exact solves;
     note: what was checked, in words (at the active poses, or at the worst pose of each requirement
     when no pose binds, and whether check_samples can resolve the probability)."""
@@ -292,6 +293,8 @@ class AllocationCheck(_ArrayEq):
     n_failed: int
     holds: bool
     note: str = ""
+    p_joint: np.ndarray = field(default_factory=lambda: np.empty(0))
+    se_joint: np.ndarray = field(default_factory=lambda: np.empty(0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -305,7 +308,10 @@ class Allocation(_ArrayEq):
     probabilistic requirement, else None; worst_case: the WorstCase at the active poses for a
     worst-case requirement, else None; iterations: cutting-plane iterations; check: AllocationCheck;
     requirement: the requirement as given; max_excess: the largest relative excess over eps found at
-    any evaluated pose before the final scaling (<= 0 means feasible); evaluated_poses: how many."""
+    any evaluated pose before the final scaling (<= 0 means feasible); evaluated_poses: how many;
+    joint_probability: P(|dp| <= eps_p and |dtheta| <= eps_o) at the active poses ((K,), closed form)
+    when both requirements are probabilistic, else None. requirement["joint"] says whether the
+    requirement was joint (both met together with the probability) or separate (each met with it)."""
 
     tolerances: Tolerances
     groups: dict
@@ -321,6 +327,7 @@ class Allocation(_ArrayEq):
     max_excess: float = 0.0
     evaluated_poses: int = 0
     group_members: dict = field(default_factory=dict)
+    joint_probability: np.ndarray | None = None
 
 
 # ---- argument parsing (every check of allocate_tolerances is here) --------------------------------
@@ -809,9 +816,152 @@ def _one_blas_thread():
                 limiter.restore_original_limits()
 
 
-def allocate(machine, *args, **kwargs) -> Allocation:
+def allocate(machine, *args, joint: bool = False, **kwargs) -> Allocation:
     with _one_blas_thread():
+        if joint:
+            return _allocate_joint(machine, *args, **kwargs)
         return _allocate(machine, *args, **kwargs)
+
+
+def _joint_worst(JW: np.ndarray, var: np.ndarray, eps_p: float, eps_o: float):
+    """(smallest joint probability, its index) over the poses of JW (N, 6, K) for normal errors of
+    variances var: the exact joint (docs/math.md#joint-probability) at the poses in increasing order of
+    its lower bound P_p + P_o - 1, until that bound exceeds the smallest joint found (no pose left
+    can be lower: exact pruning)."""
+    from ._joint import joint_probability
+
+    pp = _ball_probability(JW[:, :3], var, eps_p)
+    po = _ball_probability(JW[:, 3:], var, eps_o)
+    order = np.argsort(pp + po - 1.0)
+    lb = (pp + po - 1.0)[order]
+    best, where = np.inf, -1
+    for c in range(0, len(order), 16):
+        if lb[c] >= best:
+            break
+        idx = order[c : c + 16]
+        pj = joint_probability(JW[idx, :3], JW[idx, 3:], var, eps_p, eps_o, marginals=(pp[idx], po[idx]))
+        k = int(np.argmin(pj))
+        if pj[k] < best:
+            best, where = float(pj[k]), int(idx[k])
+    return best, where
+
+
+def _allocate_joint(
+    machine,
+    position=None,
+    orientation=None,
+    probability=0.99,
+    poses=None,
+    groups="type",
+    cost="reciprocal",
+    bounds=None,
+    distribution="normal",
+    k_sigma=3.0,
+    parameters="raw",
+    **kwargs,
+) -> Allocation:
+    """The joint requirement P(|dp| <= eps_p and |dtheta| <= eps_o) >= P at every pose: the separate
+    allocation at the level q at which the smallest joint probability over the evaluated poses (the
+    grid and the active poses) equals P (q from the Bonferroni bound 1 - (1 - P) / 2, which meets the
+    joint requirement by the union bound, by secant steps on log(1 - q)), then a final uniform scaling
+    (by bisection, the joint probability decreases as the tolerances grow) so that every evaluated
+    pose meets it."""
+    import dataclasses
+
+    if position is None or orientation is None or probability is None:
+        raise ValueError(
+            "joint=True needs a probabilistic requirement on both measures: position= (mm), orientation= (rad) "
+            "and probability in (0, 1)"
+        )
+    args = (position, orientation)
+    rest = dict(
+        poses=poses,
+        groups=groups,
+        cost=cost,
+        bounds=bounds,
+        distribution=distribution,
+        k_sigma=k_sigma,
+        parameters=parameters,
+    )
+    P = float(probability)
+    if not (0.0 < P < 1.0):
+        raise ValueError(f"probability must be in (0, 1) (exclusive) for joint=True; got {probability}")
+    grid = kwargs.get("grid", 11)
+    q = 1.0 - 0.5 * (1.0 - P)
+    hist = []
+    a = None
+    for _ in range(5):
+        a = _allocate(machine, *args, probability=q, **rest, **kwargs)
+        Wp = machine.workspace_grid(grid) if poses is None else v.poses(poses)[0]
+        Wp = np.vstack([np.asarray(Wp, float), a.active_poses]) if len(a.active_poses) else np.asarray(Wp, float)
+        JW = _error_map(machine, np.ascontiguousarray(Wp), a.tolerances.parameters)
+        var = np.asarray(a.tolerances.sigma, float) ** 2
+        jmin, _ = _joint_worst(JW, var, float(position), float(orientation))
+        hist.append((q, jmin))
+        if abs(jmin - P) <= 2e-4 * (1.0 - P):
+            break
+        y, f = math.log(1.0 - q), math.log(max(1.0 - jmin, 1e-300)) - math.log(1.0 - P)
+        if len(hist) == 1:
+            y_new = y - f  # 1 - jmin proportional to 1 - q
+        else:
+            (q0, j0) = hist[-2]
+            y0, f0 = math.log(1.0 - q0), math.log(max(1.0 - j0, 1e-300)) - math.log(1.0 - P)
+            y_new = y - f * (y - y0) / (f - f0) if f != f0 else y - f
+        q = min(max(1.0 - math.exp(y_new), P), 1.0 - 1e-9)
+    # Final scaling: every evaluated pose meets the joint requirement.
+    t = np.asarray(a.tolerances.values, float)
+    ks = a.tolerances.k_sigma
+    scale = 1.0
+    if jmin < P:
+        lo_s, hi_s = 0.5, 1.0
+        for _ in range(40):
+            mid = 0.5 * (lo_s + hi_s)
+            if _joint_worst(JW, (mid * t / ks) ** 2, float(position), float(orientation))[0] >= P:
+                lo_s = mid
+            else:
+                hi_s = mid
+        scale = lo_s
+    prob = _parse(
+        machine, position, orientation, q, poses, groups, cost, bounds, distribution, k_sigma, parameters, grid
+    )
+    tol = Tolerances(values=scale * t, distribution=a.tolerances.distribution, k_sigma=ks, parameters=parameters)
+    cost_value = prob.cost.value(scale * t)
+    active = a.active_poses
+    pj = None
+    probs = a.probability
+    if len(active):
+        from ._joint import joint_probability
+
+        Ja = _error_map(machine, np.ascontiguousarray(active), parameters)
+        pj = joint_probability(Ja[:, :3], Ja[:, 3:], (scale * t / ks) ** 2, float(position), float(orientation))
+        pp, po = machine.probability(active, tol, position=position, orientation=orientation)
+        probs = (np.atleast_1d(np.asarray(pp, float)), np.atleast_1d(np.asarray(po, float)))
+    check = _check(
+        machine,
+        dataclasses.replace(prob, probability=P),
+        tol,
+        a.check.poses,
+        float(position),
+        float(orientation),
+        kwargs.get("check_samples", 20000),
+        kwargs.get("seed", 0),
+        a.check.note + "; joint requirement: P(both met) tested",
+        joint=True,
+    )
+    dataclasses_replace = dataclasses.replace
+    req = dict(a.requirement)
+    req.update(probability=P, joint=True, separate_level=q)
+    return dataclasses_replace(
+        a,
+        tolerances=tol,
+        groups={g: scale * x for g, x in a.groups.items()},
+        cost=cost_value,
+        cost_ratio=cost_value / a.baseline.cost if a.baseline.cost else np.nan,
+        probability=probs,
+        check=check,
+        requirement=req,
+        joint_probability=pj,
+    )
 
 
 def _allocate(
@@ -1008,6 +1158,12 @@ def _allocate(
         )
     check = _check(machine, prob, tol, check_poses, eps_p, eps_o, prob.check_samples, prob.seed, note)
     cost_value = prob.cost.value(t)
+    pj = None
+    if len(active) and prob.probability is not None and eps_p is not None and eps_o is not None:
+        from ._joint import joint_probability
+
+        Ja = _error_map(machine, np.ascontiguousarray(active), prob.parameters)
+        pj = joint_probability(Ja[:, :3], Ja[:, 3:], (t / prob.k_sigma) ** 2, eps_p, eps_o)
     members = {n: tuple(prob.labels[k] for k in np.nonzero(prob.A[:, g])[0]) for g, n in enumerate(prob.names)}
     return Allocation(
         tolerances=tol,
@@ -1020,16 +1176,19 @@ def _allocate(
         worst_case=wc,
         iterations=iterations,
         check=check,
-        requirement={"position": eps_p, "orientation": eps_o, "probability": prob.probability},
+        requirement={"position": eps_p, "orientation": eps_o, "probability": prob.probability, "joint": False},
         max_excess=float(max_excess),
         evaluated_poses=int(evaluated),
         group_members=members,
+        joint_probability=pj,
     )
 
 
-def _check(machine, prob, tol, active, eps_p, eps_o, n, seed, note="") -> AllocationCheck:
+def _check(machine, prob, tol, active, eps_p, eps_o, n, seed, note="", joint=False) -> AllocationCheck:
     model = "exact" if prob.parameters == "raw" else "linear"
     K = len(active)
+    joint = bool(joint and prob.probability is not None and eps_p is not None and eps_o is not None)
+    pj, sj = np.full(K, np.nan), np.full(K, np.nan)
     cols = {k: np.full(K, np.nan) for k in ("pp", "sp", "po", "so", "mp", "mo")}
     failed = 0
     sample_tol = tol
@@ -1038,17 +1197,36 @@ def _check(machine, prob, tol, active, eps_p, eps_o, n, seed, note="") -> Alloca
     for j, pose in enumerate(active):
         # Failed samples are counted in n_failed: monte_carlo does not warn about them here (a
         # context variable of this thread, not a process-wide warnings filter: M1 of issue 26).
+        keep = joint
         with _context(quiet_failed_samples, True):
             r = machine.monte_carlo(
-                pose, sample_tol, n=n, seed=seed, threads=0, model=model, position=eps_p, orientation=eps_o, bins=16
+                pose,
+                sample_tol,
+                n=n,
+                seed=seed,
+                threads=0,
+                model=model,
+                position=eps_p,
+                orientation=eps_o,
+                bins=16,
+                keep_samples=keep,
             )
+        if keep:
+            smp = r.samples
+            ok_rows = ~np.isnan(smp[:, 0])
+            dpn = np.linalg.norm(smp[ok_rows, :3], axis=1)
+            both = (dpn <= eps_p) & (np.linalg.norm(smp[ok_rows, 3:], axis=1) <= eps_o)
+            n_ok = max(int(ok_rows.sum()), 1)
+            pj[j] = float(both.mean()) if ok_rows.any() else np.nan
+            sj[j] = math.sqrt(pj[j] * (1.0 - pj[j]) / n_ok)
         failed += r.n_failed
         cols["pp"][j], cols["sp"][j] = r.p_position, r.se_position
         cols["po"][j], cols["so"][j] = r.p_orientation, r.se_orientation
         cols["mp"][j], cols["mo"][j] = r.max
     if prob.probability is not None:
         ok = True
-        for p, se, eps in ((cols["pp"], cols["sp"], eps_p), (cols["po"], cols["so"], eps_o)):
+        tested = ((pj, sj, 1.0),) if joint else ((cols["pp"], cols["sp"], eps_p), (cols["po"], cols["so"], eps_o))
+        for p, se, eps in tested:
             if eps is not None:
                 # The standard error under the requirement, sqrt(P (1 - P) / n), when larger than the
                 # estimate's (a small P whose estimate is 0 has se 0: no false alarm then).
@@ -1081,6 +1259,8 @@ def _check(machine, prob, tol, active, eps_p, eps_o, n, seed, note="") -> Alloca
         int(failed),
         bool(ok),
         note,
+        pj if joint else np.empty(0),
+        sj if joint else np.empty(0),
     )
 
 
@@ -1105,6 +1285,7 @@ class SynthesisMixin:
         check_samples: int = 20000,
         seed: int = 0,
         start=None,
+        joint: bool = False,
     ) -> Allocation:
         """The cheapest tolerances that meet an accuracy requirement at every pose of a set.
 
@@ -1125,8 +1306,14 @@ class SynthesisMixin:
         samples per active pose for `check`), seed, start (the first
         iterate: {group: tolerance} or an array, one per group; default the uniform baseline).
 
+        joint=True (with position, orientation and probability): the joint requirement
+        P(|dp| <= position and |dtheta| <= orientation) >= probability at every pose, instead of
+        each met separately with that probability (docs/math.md#joint-probability).
+
         Returns an Allocation (tolerances, cost, baseline, active_poses, probability or
         worst_case, iterations, check, ...). ValueError says what is wrong or infeasible."""
+        if not isinstance(joint, bool):
+            raise TypeError(f"joint must be True or False, got {joint!r}")
         return allocate(
             self,
             position,
@@ -1143,7 +1330,33 @@ class SynthesisMixin:
             check_samples=check_samples,
             seed=seed,
             start=start,
+            joint=joint,
         )
+
+    def joint_probability(self, p: Poses, tol: Tolerances, position: float, orientation: float) -> Any:
+        """Closed-form P(|dp| <= position and |dtheta| <= orientation) (mm, rad) for normal errors
+        on the linear model, at pose p (3,) (a float) or a batch (N, 3) ((N,)): the 6-D Gaussian of
+        (dp, dtheta), by the ray decomposition of docs/math.md#joint-probability (absolute error
+        below 1e-6 against a high-order reference on the Orthoglide; the marginals are exact)."""
+        from ._joint import joint_probability
+
+        tol = _check_tol(tol)
+        if tol.distribution != "normal":
+            raise ValueError(
+                f"the closed-form joint probability needs distribution='normal', got {tol.distribution!r}; "
+                "use check_specification (Monte Carlo) for other distributions"
+            )
+        eps_p = v.positive(position, "position")
+        eps_o = v.positive(orientation, "orientation")
+        P, single = v.poses(p)
+        self._warn_outside(P)
+        G = _error_map(self, P, tol.parameters)
+        sigma = np.asarray(tol.sigma, float)
+        if not np.any(sigma > 0):
+            out = np.ones(len(P))
+        else:
+            out = joint_probability(G[:, :3], G[:, 3:], sigma**2, eps_p, eps_o)
+        return float(out[0]) if single else out
 
     def contributions(self, p: Poses, tol: Tolerances) -> Contributions:
         """Per parameter: its share of the variance of dp and of dtheta, t_k^2 |J_:k|^2 / sum, and

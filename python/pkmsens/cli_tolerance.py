@@ -112,6 +112,11 @@ def _requirement(s) -> None:
         default="0.99",
         help="required probability in (0, 1), or 'worst' for a worst-case requirement (default 0.99)",
     )
+    s.add_argument(
+        "--joint",
+        action="store_true",
+        help="the probability is that position AND orientation are both met (default: each separately)",
+    )
 
 
 # ---- parsing -----------------------------------------------------------------------------------------
@@ -301,8 +306,11 @@ def cmd_tolerance(args) -> int:
         wc = _run(lambda: m.worst_case(p, tol))
         pp = po = None
         eo = None if args.orientation_deg is None else math.radians(args.orientation_deg)
+        pj = None
         if args.position_mm is not None or args.orientation_deg is not None:
             pp, po = _run(lambda: m.probability(p, tol, position=args.position_mm, orientation=eo))
+        if args.position_mm and eo:
+            pj = _run(lambda: m.probability(p, tol, args.position_mm, eo, joint=True))
         c = _run(lambda: m.contributions(p, tol))
         qp, qo = _run(lambda: m.quantile(p, tol, np.array([0.5, 0.99])))
     _cli_warnings(caught, args.angle_deg)
@@ -325,6 +333,7 @@ def cmd_tolerance(args) -> int:
                     "position": pp,
                     "orientation_threshold": eo,
                     "orientation": po,
+                    "joint": pj,
                 },
                 "contributions": [
                     {
@@ -355,6 +364,8 @@ def cmd_tolerance(args) -> int:
         print(f"P(|dp| <= {args.position_mm:g} mm) = {pp:.6f}")
     if eo is not None:
         print(f"P(|dtheta| <= {args.orientation_deg:g} deg) = {po:.6f}")
+    if pj is not None:
+        print(f"P(both: |dp| <= {args.position_mm:g} mm and |dtheta| <= {args.orientation_deg:g} deg) = {pj:.6f}")
     print("\ntop contributions at p (share of the variance; worst-case contribution t_k |J_:k|):")
     print(f"  {'parameter':10s} {'var |dp|':>9s} {'wc dp (mm)':>11s} {'var |dth|':>10s} {'wc dth (deg)':>13s}")
     for k in top:
@@ -383,6 +394,7 @@ def _allocate(args, m, quick=False):
                 cost=cost,
                 grid=args.grid,
                 check_samples=2000 if quick else 20000,
+                joint=bool(getattr(args, "joint", False)),
             )
     except (ValueError, TypeError) as exc:
         if re.search(r"must be <= \S+ \(a tolerance in", str(exc)):
@@ -434,10 +446,13 @@ def cmd_allocate(args) -> int:
                 "worst_case": None
                 if a.worst_case is None
                 else {"position": a.worst_case.position, "orientation": a.worst_case.orientation},
+                "joint_probability": a.joint_probability,
                 "check": {
                     "model": ch.model,
                     "n": ch.n,
                     "holds": ch.holds,
+                    "p_joint": ch.p_joint,
+                    "se_joint": ch.se_joint,
                     "p_position": ch.p_position,
                     "se_position": ch.se_position,
                     "p_orientation": ch.p_orientation,
@@ -447,6 +462,8 @@ def cmd_allocate(args) -> int:
         )
         return 0
     what = "worst case" if req["probability"] is None else f"P >= {req['probability']:g}"
+    if req["probability"] is not None and req["orientation"] is not None:
+        what += ", both met together (joint)" if req.get("joint") else ", each met separately"
     extra = "" if req["orientation"] is None else f", |dtheta| <= {math.degrees(req['orientation']):g} deg"
     print(
         f"{m!r}: |dp| <= {req['position']:g} mm{extra} ({what}) over "
@@ -469,6 +486,8 @@ def cmd_allocate(args) -> int:
             vals = [f"max |dp| = {a.worst_case.position[j]:.6f} mm"]
             if req["orientation"] is not None:
                 vals.append(f"max |dtheta| = {math.degrees(a.worst_case.orientation[j]):.6f} deg")
+        if a.joint_probability is not None:
+            vals.append(f"P(both) = {a.joint_probability[j]:.6f}")
         print(f"  {_fmt_pose(pose)}  " + ", ".join(vals))
     ch = a.check
     print(
