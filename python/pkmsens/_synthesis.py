@@ -311,7 +311,8 @@ class Allocation(_ArrayEq):
     any evaluated pose before the final scaling (<= 0 means feasible); evaluated_poses: how many;
     joint_probability: P(|dp| <= eps_p and |dtheta| <= eps_o) at the active poses ((K,), closed form)
     when both requirements are probabilistic, else None. requirement["joint"] says whether the
-    requirement was joint (both met together with the probability) or separate (each met with it)."""
+    requirement was joint (both met together with the probability) or separate (each met with it).
+    cost_model: the cost model actually used ({"model", "formula", coefficients}; docs/math.md#cost-model)."""
 
     tolerances: Tolerances
     groups: dict
@@ -328,6 +329,7 @@ class Allocation(_ArrayEq):
     evaluated_poses: int = 0
     group_members: dict = field(default_factory=dict)
     joint_probability: np.ndarray | None = None
+    cost_model: dict = field(default_factory=dict)
 
 
 # ---- argument parsing (every check of allocate_tolerances is here) --------------------------------
@@ -445,21 +447,62 @@ class _Cost:
                 out[sel] = x
             return out
 
+        # Unit-free defaults (docs/math.md#cost-model): every parameter costs 1 at its reference
+        # t_ref whatever the units: reciprocal b = t_ref, power b = t_ref^k (the term (t_ref / t)^k),
+        # exponential b = e and c = 1 / t_ref (the term exp(1 - t / t_ref)). NaN in b: the default.
+        self.ref = np.asarray(ref_k, float)
         self.a = per_param("a", 0.0)
-        self.b = per_param("b", ref_k)
+        self.b = per_param("b", np.nan)
         self.k = per_param("k", 1.0 if self.model != "exponential" else 0.0)
         self.c = per_param("c", 1.0 / ref_k)
         if self.model == "power" and np.any(self.k <= 0):
             raise ValueError("cost['k'] must be > 0 for the reciprocal-power cost a + b / t^k")
         if self.model == "reciprocal":
             self.k = np.ones(K)
+        self.default_b = np.isnan(self.b)
+        if self.model == "exponential":
+            self.b = np.where(self.default_b, math.e, self.b)
+        elif self.model == "reciprocal":
+            self.b = np.where(self.default_b, self.ref, self.b)  # the former default: bit-identical
+            self.default_b[:] = False
+
+    def describe(self) -> dict:
+        """The cost model actually used, for reports: model, its formula and coefficients."""
+        if self.callable is not None:
+            return {"model": "callable", "formula": "a function of the tolerances"}
+        form = {"exponential": "a + b exp(-c t)", "power": "a + b / t^k"}.get(self.model, "a + b / t")
+        out = {"model": self.model, "formula": form}
+        for key in ("a", "k", "c") if self.model != "reciprocal" else ("a",):
+            vals = np.unique(getattr(self, key))
+            out[key] = float(vals[0]) if len(vals) == 1 else "per parameter"
+        out["b"] = (
+            "t_ref^k (unit-free default)"
+            if self.model == "power" and self.default_b.all()
+            else "e (unit-free default)"
+            if self.model == "exponential" and self.default_b.all()
+            else "t_ref (unit-free default)"
+            if self.model == "reciprocal"
+            else "given"
+        )
+        return out
 
     def _terms(self, t: np.ndarray) -> np.ndarray:
         """The per-parameter variable parts b f(t) of a model cost (without a)."""
         with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
             if self.model == "exponential":
                 return self.b * np.exp(-self.c * t)
+            if self.model == "power":
+                return np.where(self.default_b, (self.ref / t) ** self.k, self.b / t**self.k)
             return self.b / t**self.k
+
+    def _dterms(self, t: np.ndarray) -> np.ndarray:
+        """d terms / d t."""
+        with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
+            if self.model == "exponential":
+                return -(self.b * np.exp(-self.c * t)) * self.c
+            if self.model == "power":
+                return -self.k * self._terms(t) / t
+            return -self.k * self.b / t ** (self.k + 1)
 
     def check(self, labels: tuple, t_lo: np.ndarray, t_hi: np.ndarray) -> None:
         """Refuses a model cost that is degenerate within the bounds [t_lo, t_hi] (K,): not finite
@@ -472,17 +515,14 @@ class _Cost:
         with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
             for where, t in (("lower", t_lo), ("upper", t_hi)):
                 total = self.a + self._terms(t)
-                dt = (
-                    -self.b * self.c * np.exp(-self.c * t)
-                    if self.model == "exponential"
-                    else -self.k * self.b / t ** (self.k + 1)
-                )
+                dt = self._dterms(t)
                 bad = ~np.isfinite(total) | ~np.isfinite(dt * t)
                 if np.any(bad) or not np.isfinite(np.sum(total)):
                     j = int(np.argmax(bad)) if np.any(bad) else int(np.argmax(total))
                     raise ValueError(
                         f"cost: the {self.model} cost {form} is not finite (or its gradient is not) for "
-                        f"{labels[j]} at its {where} bound t = {t[j]:g} (a = {self.a[j]:g}, b = {self.b[j]:g}, "
+                        f"{labels[j]} at its {where} bound t = {t[j]:g} (a = {self.a[j]:g}, "
+                        + ("b = t_ref^k, " if self.model == "power" and self.default_b[j] else f"b = {self.b[j]:g}, ")
                         + (f"c = {self.c[j]:g}" if self.model == "exponential" else f"k = {self.k[j]:g}")
                         + "): it overflows; use smaller values (or other bounds) so that the cost stays "
                         "finite for every tolerance within the bounds"
@@ -502,9 +542,9 @@ class _Cost:
             if isinstance(c, bool) or not isinstance(c, numbers.Real) or not np.isfinite(c):
                 raise ValueError(f"the cost function must return a finite real number, got {c!r}")
             return float(c)
-        if self.model == "exponential":
-            return float(np.sum(self.a + self.b * np.exp(-self.c * t)))
-        return float(np.sum(self.a + self.b / t**self.k))
+        if self.model == "reciprocal":
+            return float(np.sum(self.a + self.b / t**self.k))
+        return float(np.sum(self.a + self._terms(t)))
 
     def grad_u(self, x: np.ndarray) -> np.ndarray:
         """d cost / d u_g with x = exp(u), t = A x."""
@@ -518,10 +558,7 @@ class _Cost:
                 xm[i] *= math.exp(-h)
                 g[i] = (self.value(self.A @ xp) - self.value(self.A @ xm)) / (2 * h)
             return g
-        if self.model == "exponential":
-            dt = -self.b * self.c * np.exp(-self.c * t)
-        else:
-            dt = -self.k * self.b / t ** (self.k + 1)
+        dt = self._dterms(t)
         return (dt * t) @ self.A
 
 
@@ -1181,6 +1218,7 @@ def _allocate(
         evaluated_poses=int(evaluated),
         group_members=members,
         joint_probability=pj,
+        cost_model=prob.cost.describe(),
     )
 
 
@@ -1300,7 +1338,8 @@ class SynthesisMixin:
         60 at the reference), a callable f(t) -> float of the tolerances (K,) (mm, rad), or a dict
         {"model": "reciprocal" | "power" | "exponential", "a", "b", "k", "c", "reference"} for
         a + b / t^k or a + b exp(-c t), each a number or {"length" | "angle" | group | label |
-        type: number}, and "reference": {"length": mm, "angle": rad}. bounds: None (t_ref / 100 to
+        type: number}, and "reference": {"length": mm, "angle": rad}; the defaults are unit-free
+        (power b = t_ref^k, exponential b = e and c = 1 / t_ref: docs/math.md#cost-model). bounds: None (t_ref / 100 to
         100 t_ref) or {"length" | "angle" | group: (lower, upper)}. parameters: "raw" (60) or
         "paper" (the 33 parameters of J). Keyword-only extras: grid, check_samples (Monte Carlo
         samples per active pose for `check`), seed, start (the first

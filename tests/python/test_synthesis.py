@@ -558,3 +558,55 @@ def test_concurrent_allocations_restore_the_blas_threads():
         assert set(blas_threads()) == {1}  # b still runs
         b.__exit__(None, None, None)
         assert blas_threads() == before
+
+
+# ---- unit-free cost defaults (docs/math.md#cost-model) -------------------------------------------------
+def _unit_free_cost(model, k, f_length, f_angle):
+    """The unit-free recipe written in other units (lengths times f_length, angles times f_angle):
+    power sum (t_ref / t)^k, exponential sum e exp(-t / t_ref), both in those units."""
+    f = np.where(IS_ANGLE, f_angle, f_length)
+
+    def cost(t):
+        tu, ru = t * f, REF * f
+        if model == "power":
+            return float(np.sum((ru / tu) ** k))
+        return float(np.sum(math.e * np.exp(-tu / ru)))
+
+    return cost
+
+
+@pytest.mark.parametrize("model, k", [("power", 2.0), ("exponential", None)])
+def test_cost_defaults_are_unit_free(og, model, k):
+    poses = np.array([og.Q1, og.Q2, [0.0, 0.0, 0.0]])
+    spec = {"model": model} if k is None else {"model": model, "k": k}
+    a = og.allocate_tolerances(position=0.05, probability=0.99, poses=poses, check_samples=200, cost=spec)
+    for f_length, f_angle in ((1000.0, 1000.0), (1000.0, 180.0 / math.pi)):  # um and mrad; um and deg
+        b = og.allocate_tolerances(
+            position=0.05,
+            probability=0.99,
+            poses=poses,
+            check_samples=200,
+            cost=_unit_free_cost(model, k, f_length, f_angle),
+        )
+        f = _unit_free_cost(model, k, f_length, f_angle)
+        assert abs(f(a.tolerances.values) - f(b.tolerances.values)) <= 1e-4 * f(b.tolerances.values)
+        assert abs(a.cost - f(b.tolerances.values)) <= 1e-4 * a.cost  # the library's cost is that function
+        if model == "power":  # a curved cost: the optimum itself is the same
+            np.testing.assert_allclose(a.tolerances.values, b.tolerances.values, rtol=2e-3)
+    # at the reference every parameter costs 1 (the reciprocal's 60), whatever the model
+    assert abs(og.allocate_tolerances(position=0.05, poses=poses, check_samples=200, cost=spec).baseline.cost) > 0
+    ref_cost = _unit_free_cost(model, k, 1.0, 1.0)(REF)
+    assert abs(ref_cost - 60.0) < 1e-9
+    assert a.cost_model["model"] == model and "unit-free" in a.cost_model["b"]
+    # the former default b = t_ref (a length for power k = 2) is not unit-free: written in um and deg it
+    # weights lengths and angles differently, and the allocation moves (the test can fail)
+    fa = np.where(IS_ANGLE, 180.0 / math.pi, 1000.0)
+    if model == "power":
+        old = og.allocate_tolerances(
+            position=0.05,
+            probability=0.99,
+            poses=poses,
+            check_samples=200,
+            cost=lambda t: float(np.sum((REF * fa) / (t * fa) ** 2)),
+        )
+        assert np.max(np.abs(np.log(old.tolerances.values / a.tolerances.values))) > 0.1
