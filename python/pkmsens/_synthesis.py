@@ -853,11 +853,230 @@ def _one_blas_thread():
                 limiter.restore_original_limits()
 
 
-def allocate(machine, *args, joint: bool = False, **kwargs) -> Allocation:
+def allocate(machine, *args, joint: bool = False, shift: float = 0.0, verify_samples=None, **kwargs) -> Allocation:
+    names = ("position", "orientation", "probability", "poses", "groups", "cost", "bounds", "distribution", "k_sigma")
+    bound = dict(zip(names, args))
+    distribution = bound.get("distribution", kwargs.get("distribution", "normal"))
+    probability = bound.get("probability", kwargs.get("probability", 0.99))
+    shift = v.nonnegative(shift, "shift")
+    if shift >= 1.0:
+        raise ValueError(
+            f"shift (the process mean offset, a fraction of each tolerance) must be in [0, 1), got {shift}"
+        )
     with _one_blas_thread():
+        if probability is not None and (distribution != "normal" or shift > 0):
+            return _allocate_distribution(machine, *args, joint=joint, shift=shift, verify=verify_samples, **kwargs)
+        if shift > 0:
+            raise ValueError("shift needs a probabilistic requirement (probability in (0, 1))")
         if joint:
             return _allocate_joint(machine, *args, **kwargs)
         return _allocate(machine, *args, **kwargs)
+
+
+def _std_factor(distribution: str, k_sigma: float) -> float:
+    """The standard deviation of one error divided by its tolerance t (docs/math.md#distributions)."""
+    if distribution == "uniform":
+        return 1.0 / math.sqrt(3.0)
+    if distribution == "truncnormal":
+        k = float(k_sigma)
+        phi = math.exp(-0.5 * k * k) / math.sqrt(2.0 * math.pi)
+        mass = math.erf(k / math.sqrt(2.0))
+        return math.sqrt(max(1.0 - 2.0 * k * phi / mass, 0.0)) / k
+    return 1.0 / float(k_sigma)
+
+
+def describe_distribution(distribution: str, k_sigma: float, shift: float = 0.0) -> str:
+    """The distribution of the errors in words, to be stated beside every number."""
+    if distribution == "uniform":
+        text = "uniform on [-t, t]"
+    elif distribution == "truncnormal":
+        text = f"normal, sigma = t / {k_sigma:g}, truncated to [-t, t]"
+    else:
+        text = f"normal, sigma = t / {k_sigma:g}"
+    if shift:
+        text += f", mean shifted by {shift:g} t (worst signs)"
+    return text
+
+
+def _draw(rng, distribution: str, k_sigma: float, t: np.ndarray, n: int) -> np.ndarray:
+    """n independent error vectors (n, K) of the distribution with tolerances t (numpy, no core)."""
+    if distribution == "uniform":
+        return rng.uniform(-1.0, 1.0, (n, len(t))) * t
+    if distribution == "truncnormal":
+        from scipy.stats import truncnorm
+
+        k = float(k_sigma)
+        return truncnorm.rvs(-k, k, size=(n, len(t)), random_state=rng) * (t / k)
+    return rng.standard_normal((n, len(t))) * (t / float(k_sigma))
+
+
+def exact_samples(machine, pose, t, distribution, k_sigma, shift, n, seed, parameters="raw"):
+    """(n_ok, 6) exact-model pose errors (dp mm, dtheta rad) at `pose` for errors drawn with numpy
+    (independent of the core's sampler): e = shift t s + draw, s the signs of the worst-case vertex
+    of |dp| at the pose (the process shift that hurts most), in chunks of 200000."""
+    rng = np.random.default_rng(seed)
+    t = np.asarray(t, float)
+    pose = np.asarray(pose, float)
+    mean = np.zeros(len(t))
+    if shift:
+        d = _core.worst_case(machine._core, pose[None], t, "uniform", 3.0, parameters)
+        mean = shift * t * np.where(np.asarray(d["position_errors"])[0] < 0, -1.0, 1.0)
+    out = []
+    for c in range(0, n, 200000):
+        m_ = min(200000, n - c)
+        E = mean + _draw(rng, distribution, k_sigma, t, m_)
+        if parameters == "raw":
+            dp, th = machine._core.pose_error(np.repeat(pose[None], m_, axis=0), E)
+            out.append(np.column_stack([dp, th]))
+        else:
+            G = _error_map(machine, pose[None], parameters)[0]
+            out.append(E @ G.T)
+    X = np.vstack(out)
+    return X[np.all(np.isfinite(X), axis=1)]
+
+
+def _allocate_distribution(
+    machine,
+    position=None,
+    orientation=None,
+    probability=0.99,
+    poses=None,
+    groups="type",
+    cost="reciprocal",
+    bounds=None,
+    distribution="normal",
+    k_sigma=3.0,
+    parameters="raw",
+    *,
+    joint=False,
+    shift=0.0,
+    verify=None,
+    **kwargs,
+) -> Allocation:
+    """A probabilistic requirement for errors that are not centred normal (uniform, truncated normal,
+    a process shift): the normal allocation with the same second moment per error (sigma_eff^2 = std^2
+    + (shift t)^2, the surrogate: the pose error is a sum of 60 independent terms) fixes the shape,
+    then one uniform scale s makes the exact-model Monte Carlo probability at the binding poses equal
+    the requirement (the P-quantile of max(|dp| / eps_p, |dtheta| / eps_o) over the samples, or of each
+    norm for separate requirements: the errors are homogeneous of degree 1 in t to first order), and
+    fresh exact-model samples verify the scaled tolerances (docs/math.md#distributions)."""
+    import dataclasses
+
+    P = float(probability)
+    v.choice(distribution, "distribution", ("normal", "uniform", "truncnormal"))
+    k_sigma = v.positive(k_sigma, "k_sigma")
+    c = _std_factor(distribution, k_sigma)
+    k_eff = 1.0 / math.sqrt(c * c + shift * shift)
+    n_ver = 10**6 if verify is None else v.integer(verify, "verify_samples", minimum=1000)
+    seed = kwargs.get("seed", 0)
+    a = (_allocate_joint if joint else _allocate)(
+        machine, position, orientation, P, poses, groups, cost, bounds, "normal", k_eff, parameters, **kwargs
+    )
+    t = np.asarray(a.tolerances.values, float)
+    # where to calibrate: the binding poses and the worst grid pose of each requirement
+    cand = list(a.active_poses) + list(a.check.poses)
+    poses_c = []
+    for q in cand:
+        if not any(np.allclose(q, r, atol=1e-6) for r in poses_c):
+            poses_c.append(np.asarray(q, float))
+    eps = [e for e in (position, orientation) if e is not None]
+    cols = [(slice(0, 3), position), (slice(3, 6), orientation)]
+    n_cal = max(40000, 2 * n_ver)
+
+    def calibration_samples(q, j):
+        """The core's threaded sampler (Philox) when there is no shift; numpy draws otherwise (the
+        verification below always uses numpy draws: independent of these)."""
+        if shift or parameters != "raw":
+            return exact_samples(machine, q, t, distribution, k_sigma, shift, n_cal, seed + 1000 + j, parameters)
+        tol_c = Tolerances(values=t, distribution=distribution, k_sigma=k_sigma, parameters=parameters)
+        with _context(quiet_failed_samples, True):
+            r = machine.monte_carlo(
+                q, tol_c, n=n_cal, seed=seed + 1000 + j, threads=0, model="exact", keep_samples=True
+            )
+        X = r.samples
+        return X[np.all(np.isfinite(X), axis=1)]
+
+    def ratios(X):
+        parts = [np.linalg.norm(X[:, sl], axis=1) / e for sl, e in cols if e is not None]
+        return parts, np.max(np.column_stack(parts), axis=1)
+
+    scale = np.inf
+    for j, q in enumerate(poses_c):
+        parts, both = ratios(calibration_samples(q, j))
+        if joint and len(eps) == 2:
+            scale = min(scale, 1.0 / float(np.quantile(both, P)))
+        else:
+            for r in parts:
+                scale = min(scale, 1.0 / float(np.quantile(r, P)))
+    t_s = scale * t
+    # verification: fresh samples at every calibration pose
+    K = len(poses_c)
+    pp, sp, po, so, pj, sj, mp, mo = (np.full(K, np.nan) for _ in range(8))
+    n_ok = 0
+    for j, q in enumerate(poses_c):
+        X = exact_samples(machine, q, t_s, distribution, k_sigma, shift, n_ver, seed + 5000 + j, parameters)
+        n_ok = len(X)
+        dpn, dtn = np.linalg.norm(X[:, :3], axis=1), np.linalg.norm(X[:, 3:], axis=1)
+        mp[j], mo[j] = dpn.max(), dtn.max()
+        if position is not None:
+            pp[j] = np.mean(dpn <= position)
+            sp[j] = math.sqrt(pp[j] * (1 - pp[j]) / n_ok)
+        if orientation is not None:
+            po[j] = np.mean(dtn <= orientation)
+            so[j] = math.sqrt(po[j] * (1 - po[j]) / n_ok)
+        if joint and position is not None and orientation is not None:
+            pj[j] = np.mean((dpn <= position) & (dtn <= orientation))
+            sj[j] = math.sqrt(pj[j] * (1 - pj[j]) / n_ok)
+    se0 = math.sqrt(P * (1 - P) / max(n_ok, 1))
+    tested = [(pj, sj)] if joint else [(p_, s_) for p_, s_, e in ((pp, sp, position), (po, so, orientation)) if e]
+    holds = all(bool(np.all(p_ >= P - 3 * np.maximum(s_, se0))) for p_, s_ in tested)
+    desc = describe_distribution(distribution, k_sigma, shift)
+    check = AllocationCheck(
+        np.array(poses_c),
+        "exact" if parameters == "raw" else "linear",
+        int(n_ver),
+        pp,
+        sp,
+        po,
+        so,
+        mp,
+        mo,
+        int(n_ver - n_ok),
+        holds,
+        f"errors {desc}; exact-model Monte Carlo (numpy draws, {n_ver} fresh samples per pose) at the "
+        f"{K} binding pose(s), after scaling the normal surrogate (sigma = t / {k_eff:.4g}) by {scale:.6g}",
+        pj if joint else np.empty(0),
+        sj if joint else np.empty(0),
+    )
+    prob = _parse(
+        machine,
+        position,
+        orientation,
+        P,
+        poses,
+        groups,
+        cost,
+        bounds,
+        "normal",
+        k_sigma,
+        parameters,
+        kwargs.get("grid", 11),
+    )
+    cost_value = prob.cost.value(t_s)
+    tol = Tolerances(values=t_s, distribution=distribution, k_sigma=k_sigma, parameters=parameters)
+    req = dict(a.requirement)
+    req.update(probability=P, joint=bool(joint), distribution=distribution, k_sigma=k_sigma, shift=shift)
+    return dataclasses.replace(
+        a,
+        tolerances=tol,
+        groups={g: scale * x for g, x in a.groups.items()},
+        cost=cost_value,
+        cost_ratio=cost_value / a.baseline.cost if a.baseline.cost else np.nan,
+        probability=None,
+        joint_probability=None,
+        check=check,
+        requirement=req,
+    )
 
 
 def _joint_worst(JW: np.ndarray, var: np.ndarray, eps_p: float, eps_o: float):
@@ -1213,7 +1432,15 @@ def _allocate(
         worst_case=wc,
         iterations=iterations,
         check=check,
-        requirement={"position": eps_p, "orientation": eps_o, "probability": prob.probability, "joint": False},
+        requirement={
+            "position": eps_p,
+            "orientation": eps_o,
+            "probability": prob.probability,
+            "joint": False,
+            "distribution": prob.distribution,
+            "k_sigma": prob.k_sigma,
+            "shift": 0.0,
+        },
         max_excess=float(max_excess),
         evaluated_poses=int(evaluated),
         group_members=members,
@@ -1324,6 +1551,8 @@ class SynthesisMixin:
         seed: int = 0,
         start=None,
         joint: bool = False,
+        shift: float = 0.0,
+        verify_samples: int | None = None,
     ) -> Allocation:
         """The cheapest tolerances that meet an accuracy requirement at every pose of a set.
 
@@ -1349,6 +1578,13 @@ class SynthesisMixin:
         P(|dp| <= position and |dtheta| <= orientation) >= probability at every pose, instead of
         each met separately with that probability (docs/math.md#joint-probability).
 
+        distribution "uniform" or "truncnormal" (or shift > 0: each error's mean offset by shift t_k,
+        with the worst signs) with a probability: the normal allocation of the same second moments,
+        scaled so that the exact-model Monte Carlo probability at the binding poses equals the
+        requirement, verified with verify_samples (default 1e6) fresh samples per binding pose
+        (check; docs/math.md#distributions). Every result states the distribution
+        (requirement["distribution"], ["k_sigma"], ["shift"]).
+
         Returns an Allocation (tolerances, cost, baseline, active_poses, probability or
         worst_case, iterations, check, ...). ValueError says what is wrong or infeasible."""
         if not isinstance(joint, bool):
@@ -1370,6 +1606,8 @@ class SynthesisMixin:
             seed=seed,
             start=start,
             joint=joint,
+            shift=shift,
+            verify_samples=verify_samples,
         )
 
     def joint_probability(self, p: Poses, tol: Tolerances, position: float, orientation: float) -> Any:

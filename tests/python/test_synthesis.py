@@ -229,7 +229,9 @@ def test_cost_models_and_bounds(og):
             "infeasible: even with every tolerance at its lower bound",
         ),
         (dict(position=0.05, bounds={"wheels": (0.04, 0.1)}), "bounds: unknown key 'wheels'"),
-        (dict(position=0.05, distribution="uniform"), "needs distribution='normal'"),
+        (dict(position=0.05, distribution="cauchy"), "distribution must be one of"),
+        (dict(position=0.05, shift=1.5), r"shift .* must be in \[0, 1\)"),
+        (dict(position=0.05, probability=None, shift=0.2), "shift needs a probabilistic requirement"),
         (dict(position=0.05, cost="cheap"), "cost must be one of"),
         (dict(position=0.05, cost={"model": "log"}), "cost\\['model'\\] must be one of"),
         (dict(position=0.05, start={"nope": 1.0}), "start: unknown groups"),
@@ -610,3 +612,54 @@ def test_cost_defaults_are_unit_free(og, model, k):
             cost=lambda t: float(np.sum((REF * fa) / (t * fa) ** 2)),
         )
         assert np.max(np.abs(np.log(old.tolerances.values / a.tolerances.values))) > 0.1
+
+
+# ---- distributions in synthesis (docs/math.md#distributions) ---------------------------------------------
+def test_truncnormal_std_factor_against_scipy():
+    from scipy.stats import truncnorm
+
+    from pkmsens._synthesis import _std_factor
+
+    for k in (0.5, 1.0, 2.0, 3.0):
+        assert abs(_std_factor("truncnormal", k) - truncnorm.std(-k, k) / k) < 1e-12
+    assert _std_factor("uniform", 3.0) == 1 / math.sqrt(3)
+
+
+def _linear_mc(og, pose, t, draw, n, rng, mean=0.0):
+    J = np.asarray(og._core.raw_jacobian(np.asarray([pose], float)))[0]
+    E = mean + draw(rng, (n, 60)) * t
+    X = E @ J.T
+    return np.linalg.norm(X[:, :3], axis=1), np.linalg.norm(X[:, 3:], axis=1)
+
+
+@pytest.mark.parametrize("distribution, shift", [("uniform", 0.0), ("normal", 0.2)])
+def test_allocation_under_other_distributions_meets_the_requirement(og, distribution, shift):
+    eo = math.radians(0.05)
+    a = og.allocate_tolerances(
+        position=0.05,
+        orientation=eo,
+        probability=0.99,
+        poses=[og.Q2],
+        distribution=distribution,
+        shift=shift,
+        check_samples=500,
+        verify_samples=20000,
+    )
+    assert a.requirement["distribution"] == distribution and a.requirement["shift"] == shift
+    assert a.tolerances.distribution == distribution and distribution.split()[0] in a.check.note
+    t = np.asarray(a.tolerances.values)
+    rng = np.random.default_rng(11)
+    mean = 0.0
+    if shift:  # the worst signs of |dp| at the pose, as documented
+        signs = np.sign(og.worst_case(og.Q2, pkmsens.Tolerances(values=t)).position_errors)
+        mean = shift * t * np.where(signs < 0, -1.0, 1.0)
+    draw = (lambda r, s: r.uniform(-1, 1, s)) if distribution == "uniform" else (lambda r, s: r.standard_normal(s) / 3)
+    n = 200_000
+    dp, dt = _linear_mc(og, og.Q2, t, draw, n, rng, mean)  # independent: linear model, numpy draws
+    se = math.sqrt(0.99 * 0.01 / n)
+    worst = min(np.mean(dp <= 0.05), np.mean(dt <= eo))
+    assert abs(worst - 0.99) < 5 * se + 5e-4  # binds (the verification's 20000 samples allow 5e-4)
+    assert np.mean(dp <= 0.05) >= 0.99 - 5 * se - 5e-4 and np.mean(dt <= eo) >= 0.99 - 5 * se - 5e-4
+    # the normal shortcut would be wrong here: it is tighter or looser than the honest allocation
+    g = og.allocate_tolerances(position=0.05, orientation=eo, probability=0.99, poses=[og.Q2], check_samples=500)
+    assert np.max(np.abs(np.log(g.tolerances.values / t))) > 0.05
