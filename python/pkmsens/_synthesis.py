@@ -41,7 +41,7 @@ from ._typing import Array1, Pose, PoseBatch, Poses
 REFERENCE_LENGTH = 0.05  # mm, the paper's length tolerance
 REFERENCE_ANGLE = math.radians(0.03)  # rad, the paper's angle tolerance
 COST_MODELS = ("reciprocal", "power", "exponential")
-GROUPINGS = ("type", "parameter")
+GROUPINGS = ("type", "parameter", "physical")
 _FEASIBILITY_RTOL = 1e-6  # a pose violates when its error exceeds eps by more than this (relative)
 _ACTIVE_RTOL = 1e-3  # a cut is active when its error is within this of eps (relative)
 
@@ -330,6 +330,21 @@ class Allocation(_ArrayEq):
     group_members: dict = field(default_factory=dict)
     joint_probability: np.ndarray | None = None
     cost_model: dict = field(default_factory=dict)
+    bounds: tuple = ()
+    machine: Any = field(default=None, repr=False)
+
+    def specification(self, rounding="R10", verify: bool = True, samples: int | None = None, seed: int = 0):
+        """The drawing-ready Specification (pkmsens.specification): physical names, feature, datum and
+        unit per raw error; each tolerance rounded DOWN to a standard value (rounding "R10": Renard
+        preferred numbers; "IT": ISO 286 grades at the nominal size, +- IT/2, lengths only, angles R10;
+        a number: a step in mm; "none"); tolerances at their upper bound marked "free (>= bound)";
+        with verify, the rounded set re-checked (check_specification: closed form on a 7^3 grid, exact
+        Monte Carlo at the binding poses with n >= 9 P (1 - P) / 0.001^2)."""
+        from .specification import make_specification
+
+        if self.machine is None:
+            raise ValueError("this Allocation does not know its machine (made by hand?): use make_specification")
+        return make_specification(self.machine, self, rounding=rounding, verify=verify, samples=samples, seed=seed)
 
 
 # ---- argument parsing (every check of allocate_tolerances is here) --------------------------------
@@ -359,10 +374,21 @@ def _kind_of(label: str) -> bool:
     return label.startswith("dth") or label.startswith("dg")
 
 
-def _parse_groups(groups, labels: tuple):
+def _parse_groups(groups, labels: tuple, machine_name: str = ""):
     types = list(dict.fromkeys(s[:-1] for s in labels))
     if isinstance(groups, str):
         v.choice(groups, "groups", GROUPINGS)
+        if groups == "physical":  # one tolerance per physical part type (the bars by side: _features)
+            if len(labels) != 60:
+                raise ValueError("groups='physical' needs raw parameters (parameters='raw')")
+            from ._features import physical_types
+
+            ptypes = list(physical_types(machine_name, labels))
+            names = list(dict.fromkeys(ptypes))
+            A = np.zeros((len(labels), len(names)))
+            for k, typ in enumerate(ptypes):
+                A[k, names.index(typ)] = 1.0
+            return names, A
         names = types if groups == "type" else list(labels)
         A = np.zeros((len(labels), len(names)))
         for k, s in enumerate(labels):
@@ -639,7 +665,7 @@ def _parse(
     if grid > 61:
         raise ValueError(f"grid must be <= 61 points per axis, got {grid}")
     labels = _labels(parameters)
-    names, A = _parse_groups(groups, labels)
+    names, A = _parse_groups(groups, labels, getattr(machine, "name", ""))
     angle_k = np.array([_kind_of(s) for s in labels])
     is_angle = np.array([bool(angle_k[A[:, g] > 0].all()) for g in range(A.shape[1])])
     for g in range(A.shape[1]):
@@ -1446,6 +1472,8 @@ def _allocate(
         group_members=members,
         joint_probability=pj,
         cost_model=prob.cost.describe(),
+        bounds=(prob.A @ prob.lo, prob.A @ prob.hi),
+        machine=machine,
     )
 
 
@@ -1634,6 +1662,19 @@ class SynthesisMixin:
         else:
             out = joint_probability(G[:, :3], G[:, 3:], sigma**2, eps_p, eps_o)
         return float(out[0]) if single else out
+
+    def check_specification(
+        self, spec, requirement: dict, poses=None, grid: int = 11, samples: int | None = None, seed: int = 0
+    ):
+        """Re-check a full per-parameter specification (Tolerances, a Specification, or {raw label:
+        tolerance} in mm and rad) against requirement {"position": mm, "orientation": rad,
+        "probability": P or None, "joint": bool}: closed form at every pose of the grid (or poses),
+        exact-model Monte Carlo at the three binding poses with samples per pose (default
+        n = ceil(9 P (1 - P) / 0.001^2), 89100 for P = 0.99: a miss of 0.001 is 3 standard errors).
+        Returns a pkmsens.specification.SpecificationCheck."""
+        from .specification import check_specification
+
+        return check_specification(self, spec, requirement, poses=poses, grid=grid, samples=samples, seed=seed)
 
     def contributions(self, p: Poses, tol: Tolerances) -> Contributions:
         """Per parameter: its share of the variance of dp and of dtheta, t_k^2 |J_:k|^2 / sum, and
