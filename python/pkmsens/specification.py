@@ -136,7 +136,8 @@ class SpecificationCheck(_ArrayEq):
 
 def samples_to_resolve(probability: float, miss: float = 1e-3, z: float = 3.0) -> int:
     """n >= z^2 P (1 - P) / miss^2: a miss of `miss` in probability is z standard errors."""
-    return int(math.ceil(z * z * probability * (1.0 - probability) / (miss * miss)))
+    x = z * z * probability * (1.0 - probability) / (miss * miss)
+    return int(math.ceil(x * (1.0 - 1e-12)))  # no extra sample for a rounding error of x
 
 
 def _requirement(req) -> dict:
