@@ -47,6 +47,23 @@ def register(sub) -> None:
         "--orientation-deg", type=float, default=None, help="threshold of |dtheta| for the probability (deg)"
     )
     s.add_argument("--top", type=int, default=8, help="contributions shown (default 8)")
+    s.add_argument(
+        "--spec",
+        default=None,
+        metavar="FILE.csv",
+        help="check a full per-parameter specification (columns label, tolerance, unit) against "
+        "--position-mm/--orientation-deg at --probability over the workspace: closed form at every grid "
+        "pose, exact-model Monte Carlo at the binding poses (n >= 9 P (1 - P) / 0.001^2)",
+    )
+    s.add_argument("--probability", default="0.99", help="with --spec: the required probability, or 'worst'")
+    s.add_argument("--joint", action="store_true", help="with --spec: position AND orientation both met")
+    s.add_argument(
+        "--distribution",
+        choices=("normal", "uniform", "truncnormal"),
+        default="normal",
+        help="distribution of each error within its tolerance (default normal)",
+    )
+    s.add_argument("--grid", type=int, default=11, help="with --spec: grid points per axis (default 11)")
     _json_option(s)
     s.set_defaults(func=cmd_tolerance)
 
@@ -64,13 +81,21 @@ def register(sub) -> None:
     _common(s)
     _requirement(s)
     s.add_argument("--cost", default=None, metavar="FILE", help="cost model file (JSON or TOML, see below)")
-    s.add_argument(
-        "--groups",
-        choices=("type", "parameter"),
-        default="type",
-        help="one tolerance per parameter type (default) or per parameter",
-    )
+    _groups_option(s)
     s.add_argument("--grid", type=int, default=11, help="grid points per axis of the workspace (default 11)")
+    _synthesis_options(s)
+    s.add_argument(
+        "--spec-out",
+        default=None,
+        metavar="DIR",
+        help="write the rounded, re-checked specification (specification.csv, specification.json) into DIR",
+    )
+    s.add_argument(
+        "--rounding",
+        default="R10",
+        help="rounding of --spec-out: R10 (preferred numbers), IT (ISO 286 grades for lengths), none, "
+        "or a step in mm (default R10)",
+    )
     _json_option(s)
     s.set_defaults(func=cmd_allocate)
 
@@ -88,7 +113,9 @@ def register(sub) -> None:
     _common(s)
     _requirement(s)
     s.add_argument("--cost", default=None, metavar="FILE", help="cost model file (JSON or TOML)")
+    _groups_option(s)
     s.add_argument("--grid", type=int, default=11, help="grid points per axis of the workspace (default 11)")
+    _synthesis_options(s)
     s.add_argument("--out", default="design", help="output folder (default: design)")
     s.add_argument(
         "--force",
@@ -97,6 +124,35 @@ def register(sub) -> None:
     )
     s.add_argument("--quick", action="store_true", help="coarse grids and few samples (for tests)")
     s.set_defaults(func=cmd_design_report)
+
+
+def _groups_option(s) -> None:
+    s.add_argument(
+        "--groups",
+        choices=("type", "parameter", "physical"),
+        default="type",
+        help="one tolerance per parameter type (default), per parameter, or per physical part type "
+        "(the two bars of a parallelogram by side, whatever the leg frame)",
+    )
+
+
+def _synthesis_options(s) -> None:
+    s.add_argument(
+        "--bounds",
+        default=None,
+        metavar="FILE",
+        help='bounds file (JSON or TOML): {"length" | "angle" | group: [lower, upper]} in mm and rad',
+    )
+    s.add_argument(
+        "--distribution",
+        choices=("normal", "uniform", "truncnormal"),
+        default="normal",
+        help="distribution of each error within its tolerance (default normal, sigma = t / --k-sigma)",
+    )
+    s.add_argument("--k-sigma", type=float, default=3.0, help="t = k sigma (normal, truncnormal; default 3)")
+    s.add_argument(
+        "--shift", type=float, default=0.0, help="process mean shift, a fraction of each tolerance (default 0)"
+    )
 
 
 def _common(s) -> None:
@@ -173,7 +229,21 @@ def parse_probability(text: str):
 COST_FILE_LIMIT = 1 << 20  # bytes: a cost file is a few lines
 
 
-def load_cost(path: str | None):
+def load_bounds(path: str | None):
+    """The --bounds file (JSON, or TOML by its .toml suffix): {"length" | "angle" | group: [lower,
+    upper]} in mm and rad, as allocate_tolerances(bounds=...)."""
+    if path is None:
+        return None
+    data = load_cost(path, option="--bounds")
+    out = {}
+    for key, pair in data.items():
+        if not isinstance(pair, (list, tuple)) or len(pair) != 2:
+            raise SystemExit(f"error: --bounds: {key!r} must be a pair [lower, upper] (mm or rad), got {pair!r}")
+        out[key] = tuple(pair)
+    return out
+
+
+def load_cost(path: str | None, option: str = "--cost"):
     """The --cost file (JSON, or TOML by its .toml suffix): a regular file of at most
     COST_FILE_LIMIT bytes, read without blocking (pkmsens._files.read_text)."""
     if path is None:
@@ -182,9 +252,9 @@ def load_cost(path: str | None):
 
     p = pathlib.Path(path)
     try:
-        text = read_text(path, limit=COST_FILE_LIMIT, what="--cost")
+        text = read_text(path, limit=COST_FILE_LIMIT, what=option)
     except OSError as exc:
-        raise SystemExit(f"error: --cost: cannot read {path}: {exc.strerror or exc}") from None
+        raise SystemExit(f"error: {option}: cannot read {path}: {exc.strerror or exc}") from None
     except (ValueError, TypeError) as exc:
         raise SystemExit(f"error: {exc}") from None
     try:
@@ -196,10 +266,10 @@ def load_cost(path: str | None):
             data = json.loads(text)
     except (ValueError, RecursionError) as exc:
         raise SystemExit(
-            f"error: --cost: {path} is not valid {'TOML' if p.suffix.lower() == '.toml' else 'JSON'}: {exc}"
+            f"error: {option}: {path} is not valid {'TOML' if p.suffix.lower() == '.toml' else 'JSON'}: {exc}"
         ) from None
     if not isinstance(data, dict):
-        raise SystemExit(f"error: --cost: {path} must hold a table/object of cost settings")
+        raise SystemExit(f"error: {option}: {path} must hold a table/object of settings")
     return data
 
 
@@ -286,10 +356,101 @@ def _angle_limit() -> float:
     return ANGLE_WARNING
 
 
+def cmd_spec_check(args) -> int:
+    """pkmsens tolerance --spec FILE.csv: the re-check of a full specification."""
+    import pkmsens
+
+    from .specification import read_specification
+
+    _number(args.position_mm, "--position-mm", "mm", MAX_POSITION_MM)
+    _number(args.orientation_deg, "--orientation-deg", "deg", MAX_ANGLE_DEG)
+    if args.position_mm is None and args.orientation_deg is None:
+        raise SystemExit("error: --spec needs a requirement: --position-mm and/or --orientation-deg")
+    m = make_machine(args)
+    prob = parse_probability(args.probability)
+    eo = None if args.orientation_deg is None else math.radians(args.orientation_deg)
+    try:
+        tol = read_specification(args.spec, m)
+    except OSError as exc:
+        raise SystemExit(f"error: --spec: cannot read {args.spec}: {exc.strerror or exc}") from None
+    except (ValueError, TypeError) as exc:
+        raise SystemExit(f"error: --spec: {exc}") from None
+    tol = pkmsens.Tolerances(values=tol.values, distribution=args.distribution)
+    req = {"position": args.position_mm, "orientation": eo, "probability": prob, "joint": bool(args.joint)}
+    stack, caught = _recording()
+    with stack:
+        c = _run(lambda: m.check_specification(tol, req, grid=args.grid))
+    _cli_warnings(caught)
+    if args.json:
+        _print_json(
+            {
+                "machine": m.name,
+                "requirement": req,
+                "distribution": c.distribution,
+                "holds": c.holds,
+                "n": c.n,
+                "min_probability": c.min_probability,
+                "closed_form": c.closed_form,
+                "grid_poses": len(c.poses),
+                "min_closed_form": {
+                    "position": float(np.nanmin(c.p_position)) if req["position"] else None,
+                    "orientation": float(np.nanmin(c.p_orientation)) if eo else None,
+                    "joint": float(np.nanmin(c.p_joint)) if req["joint"] else None,
+                },
+                "binding_poses": c.binding_poses,
+                "monte_carlo": {
+                    "position": c.mc_position,
+                    "se_position": c.se_position,
+                    "orientation": c.mc_orientation,
+                    "se_orientation": c.se_orientation,
+                    "joint": c.mc_joint,
+                    "se_joint": c.se_joint,
+                },
+                "note": c.note,
+            }
+        )
+        return 0
+    what = "worst case" if prob is None else f"P >= {prob:g}" + (" (joint: both met)" if args.joint else "")
+    parts = ([f"|dp| <= {args.position_mm:g} mm"] if args.position_mm else []) + (
+        [f"|dtheta| <= {args.orientation_deg:g} deg"] if eo else []
+    )
+    print(f"{m!r}: specification {args.spec} ({c.distribution}) against {' and '.join(parts)}, {what}")
+    if prob is not None:
+        lows = []
+        if req["position"]:
+            lows.append(f"P(|dp|) >= {np.nanmin(c.p_position):.6f}")
+        if eo:
+            lows.append(f"P(|dtheta|) >= {np.nanmin(c.p_orientation):.6f}")
+        if req["joint"]:
+            lows.append(f"P(both) >= {np.nanmin(c.p_joint):.6f}")
+        print(f"closed form ({c.closed_form}) at {len(c.poses)} grid poses: " + ", ".join(lows))
+    else:
+        print(
+            f"worst case at {len(c.poses)} grid poses: max |dp| {np.max(c.worst_case_position):.6f} mm, "
+            f"max |dtheta| {math.degrees(np.max(c.worst_case_orientation)):.6f} deg"
+        )
+    print(f"exact-model Monte Carlo, {c.n} samples at each binding pose:")
+    for j, pose in enumerate(c.binding_poses):
+        vals = []
+        for name, p_, se in (
+            ("P(|dp|)", c.mc_position, c.se_position),
+            ("P(|dtheta|)", c.mc_orientation, c.se_orientation),
+            ("P(both)", c.mc_joint, c.se_joint),
+        ):
+            if not np.isnan(p_[j]):
+                vals.append(f"{name} = {p_[j]:.5f} +- {se[j]:.5f}")
+        print(f"  {_fmt_pose(pose)}  " + ", ".join(vals))
+    print(f"the specification {'MEETS' if c.holds else 'DOES NOT MEET'} the requirement ({c.note})")
+    return 0 if c.holds else 1
+
+
 def cmd_tolerance(args) -> int:
     import pkmsens
 
     from .cli import parse_pose
+
+    if args.spec is not None:
+        return cmd_spec_check(args)
 
     _number(args.length_mm, "--length-mm", "mm", MAX_POSITION_MM)
     _number(args.angle_deg, "--angle-deg", "deg", MAX_ANGLE_DEG)
@@ -382,7 +543,11 @@ def _allocate(args, m, quick=False):
     prob = parse_probability(args.probability)
     eo = None if args.orientation_deg is None else math.radians(args.orientation_deg)
     cost = load_cost(args.cost)
+    bounds = load_bounds(getattr(args, "bounds", None))
     groups = getattr(args, "groups", "type")
+    shift = getattr(args, "shift", 0.0)
+    if not (math.isfinite(shift) and 0.0 <= shift < 1.0):
+        raise SystemExit(f"error: --shift must be in [0, 1) (a fraction of each tolerance), got {shift:g}")
     try:
         stack, caught = _recording()
         with stack:
@@ -392,9 +557,14 @@ def _allocate(args, m, quick=False):
                 probability=prob,
                 groups=groups,
                 cost=cost,
+                bounds=bounds,
+                distribution=getattr(args, "distribution", "normal"),
+                k_sigma=getattr(args, "k_sigma", 3.0),
                 grid=args.grid,
                 check_samples=2000 if quick else 20000,
                 joint=bool(getattr(args, "joint", False)),
+                shift=shift,
+                **({"verify_samples": 20000} if quick else {}),
             )
     except (ValueError, TypeError) as exc:
         if re.search(r"must be <= \S+ \(a tolerance in", str(exc)):
@@ -421,9 +591,38 @@ def allocation_table(a) -> list[tuple[str, str, float, float]]:
     return rows
 
 
+def _rounding(text: str):
+    if text in ("R10", "IT", "none"):
+        return text
+    try:
+        step = float(text)
+    except ValueError:
+        raise SystemExit(f"error: --rounding must be R10, IT, none or a step in mm, got {text!r}") from None
+    if not (math.isfinite(step) and step > 0):
+        raise SystemExit(f"error: --rounding step must be a finite number > 0 (mm), got {text!r}")
+    return step
+
+
 def cmd_allocate(args) -> int:
+    from ._files import OutputError
+
     m = make_machine(args)
+    rounding = _rounding(args.rounding)
+    if args.spec_out is not None:
+        from ._files import check_output_folder
+
+        try:
+            check_output_folder(args.spec_out, option="--spec-out")
+        except OutputError as exc:
+            raise SystemExit(f"error: {exc}") from None
     a = _allocate(args, m)
+    spec = None
+    if args.spec_out is not None:
+        try:
+            spec = a.specification(rounding=rounding)
+            spec.write(args.spec_out)
+        except (ValueError, TypeError) as exc:
+            raise SystemExit(f"error: {exc}") from None
     req = a.requirement
     if args.json:  # mm and rad, labelled
         ch = a.check
@@ -436,6 +635,11 @@ def cmd_allocate(args) -> int:
                 },
                 "tolerances": dict(zip(a.tolerances.labels, a.tolerances.values)),
                 "cost": a.cost,
+                "cost_model": a.cost_model,
+                "distribution": _distribution_words(a),
+                "specification": None
+                if spec is None
+                else {"folder": str(args.spec_out), "rounding": spec.rounding, "holds": spec.check.holds},
                 "baseline": {"factor": a.baseline.factor, "cost": a.baseline.cost},
                 "cost_ratio": a.cost_ratio,
                 "iterations": a.iterations,
@@ -469,6 +673,7 @@ def cmd_allocate(args) -> int:
         f"{m!r}: |dp| <= {req['position']:g} mm{extra} ({what}) over "
         f"the workspace; {len(a.groups)} groups, {a.iterations} iterations"
     )
+    print(f"errors: {_distribution_words(a)}; cost: {a.cost_model.get('model')} {a.cost_model.get('formula', '')}")
     print(f"\n  {'group':8s} {'allocated':>12s} {'uniform':>12s}  unit")
     for name, unit, x, b in allocation_table(a):
         print(f"  {name:8s} {x:12.6f} {b:12.6f}  {unit}")
@@ -499,7 +704,21 @@ def cmd_allocate(args) -> int:
             else ""
         )
     )
+    if spec is not None:
+        print(
+            f"specification ({spec.rounding}) written to {args.spec_out}: re-checked, "
+            f"{'meets' if spec.check.holds else 'DOES NOT MEET'} the requirement ({spec.check.note})"
+        )
     return 0
+
+
+def _distribution_words(a) -> str:
+    from ._synthesis import describe_distribution
+
+    r = a.requirement
+    return describe_distribution(
+        r.get("distribution", a.tolerances.distribution), r.get("k_sigma", a.tolerances.k_sigma), r.get("shift") or 0.0
+    )
 
 
 def cmd_design_report(args) -> int:

@@ -4,6 +4,8 @@ bad input, and the design report written and read back."""
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import math
 import re
@@ -96,6 +98,11 @@ def test_allocate_command(capsys, tmp_path):
         (["tolerance", "--dims", "L=abc"], "is not a number"),
         (["tolerance", "--dims", "Q=3"], "unknown dimension 'Q'"),
         (["tolerance", "--machine", "nope"], "unknown machine"),
+        (["tolerance", "--spec", "/nonexistent.csv", "--position-mm", "0.05"], "cannot read"),
+        (["tolerance", "--spec", "/nonexistent.csv"], "--spec needs a requirement"),
+        (["allocate", "--position-mm", "0.05", "--rounding", "R20"], "--rounding must be R10, IT, none"),
+        (["allocate", "--position-mm", "0.05", "--shift", "1.5"], r"--shift must be in \[0, 1\)"),
+        (["allocate", "--position-mm", "0.05", "--bounds", "/nonexistent.json"], "--bounds: cannot read"),
     ],
 )
 def test_bad_input(args, message):
@@ -135,3 +142,34 @@ def test_design_report(tmp_path):
     assert data["maps"]["top, z = 250 mm"]["min"] >= 0.99 - 1e-6
     html = (out / "index.html").read_text()
     assert "Allocated tolerances" in html and "Monte Carlo check" in html and "maps.png" in html
+
+
+def test_allocate_spec_out_and_tolerance_spec_round_trip(capsys, tmp_path):
+    bounds = tmp_path / "bounds.json"
+    bounds.write_text(json.dumps({"dthAx": [1e-6, 2e-6]}))
+    out = tmp_path / "spec"
+    args = ["allocate", "--position-mm", "0.05", "--grid", "3", "--groups", "physical", "--bounds", str(bounds)]
+    assert cli.main(args + ["--spec-out", str(out), "--rounding", "IT"]) == 0
+    text = capsys.readouterr().out
+    assert "errors: normal, sigma = t / 3; cost: reciprocal" in text and "re-checked, meets" in text
+    csv_text = (out / "specification.csv").read_text()
+    assert "dLn2" in csv_text and "free (>= bound)" in csv_text  # physical labels; the pinned bound
+    # the file goes back into the check, which must agree with the closed form of the library
+    assert (
+        cli.main(["tolerance", "--spec", str(out / "specification.csv"), "--position-mm", "0.05", "--grid", "3"]) == 0
+    )
+    text = capsys.readouterr().out
+    m = pkmsens.Orthoglide()
+    tol = pkmsens.specification.read_specification(out / "specification.csv", m)
+    pp, _ = m.probability(m.workspace_grid(3), tol, position=0.05, orientation=None)
+    assert f"P(|dp|) >= {np.min(pp):.6f}" in text and "MEETS" in text
+    # a specification 1.5x too loose is refused, with exit code 1
+    loose = tmp_path / "loose.csv"
+    rows = list(csv.reader(io.StringIO(csv_text)))
+    for r in rows[1:]:
+        r[5] = f"{float(r[5]) * 1.5:.6g}"
+    buf = io.StringIO()
+    csv.writer(buf).writerows(rows)
+    loose.write_text(buf.getvalue())
+    assert cli.main(["tolerance", "--spec", str(loose), "--position-mm", "0.05", "--grid", "3"]) == 1
+    assert "DOES NOT MEET" in capsys.readouterr().out
