@@ -126,19 +126,24 @@ class _Measure:
     kind "worst_case": the exact worst case over the tolerance box; "quantile": the q-quantile of the
     error norm (normal errors); "probability": 1 - P(|error| <= threshold)."""
 
-    def __init__(self, machine, parameters: str, measure: str, kind: str, level=None):
+    def __init__(self, machine, parameters: str, measure: str, kind: str, level=None, prob=None):
         self.machine, self.parameters = machine, parameters
         self.rows = slice(0, 3) if measure == "position" else slice(3, 6)
         self.measure, self.kind, self.level = measure, kind, level
+        self.T = None if prob is None else prob.T
+        self.sel = None if prob is None else prob.sel
 
     def jac(self, P: np.ndarray) -> np.ndarray:
-        return _error_map(self.machine, P, self.parameters)[:, self.rows]
+        J = _error_map(self.machine, P, self.parameters)[:, self.rows]
+        return J if self.T is None else J @ self.T
 
     def score_j(self, Jm: np.ndarray, t: np.ndarray, k_sigma: float, P: np.ndarray | None = None) -> np.ndarray:
         if self.kind == "worst_case":
             d = _core.worst_case(self.machine._core, P, t, "uniform", 3.0, self.parameters)
             return np.asarray(d[self.measure])
         var = (t / k_sigma) ** 2
+        if self.sel is not None:
+            var = var[self.sel]
         if self.kind == "quantile":
             return _ball_quantile(Jm, var, self.level)
         return 1.0 - _ball_probability(Jm, var, self.level)
@@ -368,6 +373,15 @@ class _Problem:
     start: np.ndarray  # (G,) first iterate, NaN: the uniform baseline
     check_samples: int = 20000
     seed: int = 0
+    T: np.ndarray | None = None  # (K, K'): raw errors = T u (correlated or calibrated errors); None: identity
+    sel: np.ndarray | None = None  # (K',): the raw parameter whose tolerance each u_j carries
+    transform_note: str = ""
+
+
+def _var(prob, t: np.ndarray) -> np.ndarray:
+    """The variances of the independent variables u of the error maps (K' with a transform)."""
+    var = (t / prob.k_sigma) ** 2
+    return var if prob.sel is None else var[prob.sel]
 
 
 def _kind_of(label: str) -> bool:
@@ -588,6 +602,106 @@ class _Cost:
         return (dt * t) @ self.A
 
 
+def _member_indices(members, labels, where: str) -> list:
+    types = list(dict.fromkeys(s_[:-1] for s_ in labels))
+    if isinstance(members, str):
+        members = [members]
+    idx = []
+    for item in members:
+        if item in labels:
+            idx.append(labels.index(item))
+        elif item in types:
+            idx.extend(k for k, s_ in enumerate(labels) if s_[:-1] == item)
+        else:
+            raise ValueError(
+                f"{where}: unknown parameter {item!r}; allowed: a raw label or a type ({', '.join(types)})"
+            )
+    return sorted(set(idx))
+
+
+def _calibration_transform(machine, calibrated, labels):
+    """(K, K) T with e_res = T e: the raw errors left after a calibration (docs/math.md#calibrated-errors).
+    The calibration estimates its base parameters B; the others N stay at nominal. The measurements
+    give H_B e_B + H_N e_N with H_N = H_B M (the null space), so e_B is estimated as e_B + M e_N and
+    the residual is e_res = (-M e_N on B, e_N on N), which the measurements cannot see."""
+    from ._calibration import CalibrationDesign, _check_measurements
+    from .measurements import Measurements
+
+    if len(labels) != 60:
+        raise ValueError("calibrated= needs raw parameters (parameters='raw')")
+    if isinstance(calibrated, str):
+        v.choice(calibrated, "calibrated", ("position", "pose", "height"))
+        design = machine.design_calibration(kind=calibrated)
+        what = f"a {calibrated} calibration (design_calibration(kind={calibrated!r}))"
+    elif isinstance(calibrated, (CalibrationDesign, Measurements)):
+        design = calibrated
+        what = "the given calibration measurements"
+    else:
+        raise TypeError("calibrated must be 'position', 'pose', 'height', a CalibrationDesign or Measurements")
+    ident = machine.identifiability(design)
+    H = np.asarray(machine._jacobian_for(_check_measurements(design)), float)[:, :60]
+    B = [labels.index(b) for b in ident.base_parameters if b in labels]
+    N = [k for k in range(60) if k not in B]
+    T = np.zeros((60, 60))
+    if N:
+        M = np.linalg.lstsq(H[:, B], H[:, N], rcond=None)[0]
+        T[np.ix_(N, N)] = np.eye(len(N))
+        T[np.ix_(B, N)] = -M
+    return T, B, f"compensated by {what}: {len(B)} base parameters estimated, their errors removed"
+
+
+def _transform(machine, labels, A, names, correlation, calibrated):
+    """(T (K, K'), sel (K',), note) for correlated and/or calibrated errors, or (None, None, "")."""
+    if correlation is None and calibrated is None:
+        return None, None, ""
+    K = len(labels)
+    scale = np.ones(K)
+    extra, notes = [], []
+    taken = np.zeros(K, bool)
+    if correlation is not None:
+        if not isinstance(correlation, dict) or not correlation:
+            raise TypeError("correlation must be a dict {name: (members, rho)} or {name: {'members': ..., 'rho': ...}}")
+        for name, spec in correlation.items():
+            where = f"correlation[{name!r}]"
+            if isinstance(spec, dict):
+                unknown = set(spec) - {"members", "rho"}
+                if unknown:
+                    raise ValueError(f"{where}: unknown keys {sorted(unknown)}; allowed: members, rho")
+                members, rho = spec.get("members"), spec.get("rho", 1.0)
+            elif isinstance(spec, (list, tuple)) and len(spec) == 2 and isinstance(spec[1], numbers.Real):
+                members, rho = spec
+            else:
+                raise TypeError(f"{where} must be (members, rho) or {{'members': [...], 'rho': r}}")
+            rho = v.real(rho, f"{where} rho")
+            if not 0.0 <= rho <= 1.0:
+                raise ValueError(f"{where}: rho must be in [0, 1] (1: one draw for all members), got {rho}")
+            idx = _member_indices(members, labels, where)
+            if len(idx) < 2:
+                raise ValueError(f"{where}: a correlated set needs at least two parameters")
+            if np.any(taken[idx]):
+                raise ValueError(f"{where}: {labels[idx[int(np.argmax(taken[idx]))]]} is in two correlated sets")
+            g = {int(np.argmax(A[k])) for k in idx}
+            if len(g) > 1:
+                raise ValueError(
+                    f"{where}: the members must share one tolerance group (one sigma), but they are in "
+                    f"{sorted(names[j] for j in g)}; group them together"
+                )
+            taken[idx] = True
+            scale[idx] = math.sqrt(1.0 - rho)
+            col = np.zeros(K)
+            col[idx] = math.sqrt(rho)
+            extra.append((col, idx[0]))
+            notes.append(f"{name}: {len(idx)} errors with correlation {rho:g}")
+    T = np.column_stack([np.diag(scale)] + [c for c, _ in extra])
+    sel = np.concatenate([np.arange(K), np.array([i for _, i in extra], int)]).astype(int)
+    if calibrated is not None:
+        Tcal, _, note = _calibration_transform(machine, calibrated, labels)
+        T = Tcal @ T
+        notes.append(note)
+    keep = np.linalg.norm(T, axis=0) > 0
+    return T[:, keep], sel[keep], "; ".join(notes)
+
+
 def _parse_bounds(bounds, names, is_angle, ref):
     lo, hi = ref / 100.0, ref * 100.0
     if bounds is None:
@@ -632,6 +746,8 @@ def _parse(
     start=None,
     check_samples=20000,
     seed=0,
+    correlation=None,
+    calibrated=None,
 ) -> _Problem:
     eps_p = v.positive(position, "position", allow_none=True)
     eps_o = v.positive(orientation, "orientation", allow_none=True)
@@ -707,6 +823,12 @@ def _parse(
         x0 = v.vector(start, "start", len(names))
         if np.any(x0 <= 0):
             raise ValueError(f"start must hold tolerances > 0 (mm, rad), one per group ({len(names)})")
+    T, sel, tnote = _transform(machine, labels, A, names, correlation, calibrated)
+    if T is not None and probability is None:
+        raise ValueError(
+            "correlated or calibrated errors need a probabilistic requirement (probability in (0, 1)): "
+            "the worst case over the tolerance box is for independent errors"
+        )
     return _Problem(
         parameters,
         labels,
@@ -726,6 +848,9 @@ def _parse(
         x0,
         check_samples,
         seed,
+        T,
+        sel,
+        tnote,
     )
 
 
@@ -765,11 +890,15 @@ class _Cuts:
             safe = np.maximum(s, 1e-300)
             dt = np.einsum("cik,ci->ck", J, y / safe[:, None]) * S  # d score / d t_k
             return s, (dt * t) @ prob.A  # d score / d u_g
-        var = (t / prob.k_sigma) ** 2
+        var = _var(prob, t)
         if not gradient:
             return _ball_quantile(J, var, prob.probability)
         r, dv = _ball_quantile(J, var, prob.probability, gradient=True)
-        return r, (dv * 2.0 * var) @ prob.A
+        if prob.sel is not None:  # d var'_j / d var_sel(j) = 1
+            raw = np.zeros((len(r), len(t)))
+            np.add.at(raw.T, prob.sel, dv.T)
+            dv = raw
+        return r, (dv * 2.0 * (t / prob.k_sigma) ** 2) @ prob.A
 
 
 def _solve_master(prob: _Problem, cuts: _Cuts, u0: np.ndarray):
@@ -818,7 +947,7 @@ def _solve_master(prob: _Problem, cuts: _Cuts, u0: np.ndarray):
 
 def _measures(machine, prob: _Problem) -> list:
     kind = "worst_case" if prob.probability is None else "quantile"
-    return [_Measure(machine, prob.parameters, m, kind, prob.probability) for m, _ in prob.reqs]
+    return [_Measure(machine, prob.parameters, m, kind, prob.probability, prob) for m, _ in prob.reqs]
 
 
 def _scan(machine, prob, meas, W, JW, t, exact=False):
@@ -831,7 +960,7 @@ def _scan(machine, prob, meas, W, JW, t, exact=False):
         if prob.probability is None:
             out.append(meas[i].score_j(Jm, t, prob.k_sigma, W))
             continue
-        var = (t / prob.k_sigma) ** 2
+        var = _var(prob, t)
         if exact:
             out.append(_ball_quantile(Jm, var, prob.probability))
             continue
@@ -936,7 +1065,7 @@ def _draw(rng, distribution: str, k_sigma: float, t: np.ndarray, n: int) -> np.n
     return rng.standard_normal((n, len(t))) * (t / float(k_sigma))
 
 
-def exact_samples(machine, pose, t, distribution, k_sigma, shift, n, seed, parameters="raw"):
+def exact_samples(machine, pose, t, distribution, k_sigma, shift, n, seed, parameters="raw", transform=None):
     """(n_ok, 6) exact-model pose errors (dp mm, dtheta rad) at `pose` for errors drawn with numpy
     (independent of the core's sampler): e = shift t s + draw, s the signs of the worst-case vertex
     of |dp| at the pose (the process shift that hurts most), in chunks of 200000."""
@@ -950,7 +1079,11 @@ def exact_samples(machine, pose, t, distribution, k_sigma, shift, n, seed, param
     out = []
     for c in range(0, n, 200000):
         m_ = min(200000, n - c)
-        E = mean + _draw(rng, distribution, k_sigma, t, m_)
+        if transform is None:
+            E = mean + _draw(rng, distribution, k_sigma, t, m_)
+        else:  # e = T u, u_j independent with the tolerance of the raw parameter sel(j)
+            T, sel = transform
+            E = mean + _draw(rng, distribution, k_sigma, t[sel], m_) @ T.T
         if parameters == "raw":
             dp, th = machine._core.pose_error(np.repeat(pose[None], m_, axis=0), E)
             out.append(np.column_stack([dp, th]))
@@ -989,6 +1122,8 @@ def _allocate_distribution(
     import dataclasses
 
     P = float(probability)
+    if kwargs.get("correlation") is not None or kwargs.get("calibrated") is not None:
+        raise ValueError("correlation= and calibrated= are for normal errors without a shift (for now)")
     v.choice(distribution, "distribution", ("normal", "uniform", "truncnormal"))
     k_sigma = v.positive(k_sigma, "k_sigma")
     c = _std_factor(distribution, k_sigma)
@@ -1150,6 +1285,8 @@ def _allocate_joint(
     pose meets it."""
     import dataclasses
 
+    if kwargs.get("correlation") is not None or kwargs.get("calibrated") is not None:
+        raise ValueError("joint=True with correlation= or calibrated= is not supported yet")
     if position is None or orientation is None or probability is None:
         raise ValueError(
             "joint=True needs a probabilistic requirement on both measures: position= (mm), orientation= (rad) "
@@ -1263,6 +1400,8 @@ def _allocate(
     check_samples=20000,
     seed=0,
     start=None,
+    correlation=None,
+    calibrated=None,
 ) -> Allocation:
     prob = _parse(
         machine,
@@ -1280,10 +1419,14 @@ def _allocate(
         start,
         check_samples,
         seed,
+        correlation,
+        calibrated,
     )
     workspace = prob.poses is None
     W = machine.workspace_grid(prob.grid) if workspace else prob.poses
     JW = _error_map(machine, np.ascontiguousarray(W), prob.parameters)
+    if prob.T is not None:
+        JW = JW @ prob.T
     meas = _measures(machine, prob)
     rows = [3 * (name == "orientation") for name, _ in prob.reqs]
 
@@ -1358,6 +1501,8 @@ def _allocate(
 
     def add_cut(i, pose, t):
         Jm = _error_map(machine, pose[None], prob.parameters)[0, rows[i] : rows[i] + 3]
+        if prob.T is not None:
+            Jm = Jm @ prob.T
         sign = meas[i].worst_signs(pose[None], t)[0] if prob.probability is None else None
         return cuts.add(i, pose, Jm, sign)
 
@@ -1418,7 +1563,14 @@ def _allocate(
     eps_o = dict(prob.reqs).get("orientation")
     probs, wc = None, None
     if len(active):
-        if prob.probability is not None:
+        if prob.probability is not None and prob.T is not None:
+            Ja = _error_map(machine, np.ascontiguousarray(active), prob.parameters) @ prob.T
+            var_a = _var(prob, t)
+            probs = tuple(
+                _ball_probability(Ja[:, r : r + 3], var_a, e) if e is not None else np.full(len(active), np.nan)
+                for r, e in ((0, eps_p), (3, eps_o))
+            )
+        elif prob.probability is not None:
             pp, po = machine.probability(active, tol, position=eps_p, orientation=eps_o)
             probs = (np.asarray(pp, float), np.asarray(po, float))
         else:
@@ -1445,7 +1597,9 @@ def _allocate(
         from ._joint import joint_probability
 
         Ja = _error_map(machine, np.ascontiguousarray(active), prob.parameters)
-        pj = joint_probability(Ja[:, :3], Ja[:, 3:], (t / prob.k_sigma) ** 2, eps_p, eps_o)
+        if prob.T is not None:
+            Ja = Ja @ prob.T
+        pj = joint_probability(Ja[:, :3], Ja[:, 3:], _var(prob, t), eps_p, eps_o)
     members = {n: tuple(prob.labels[k] for k in np.nonzero(prob.A[:, g])[0]) for g, n in enumerate(prob.names)}
     return Allocation(
         tolerances=tol,
@@ -1466,6 +1620,7 @@ def _allocate(
             "distribution": prob.distribution,
             "k_sigma": prob.k_sigma,
             "shift": 0.0,
+            "errors": prob.transform_note or "independent",
         },
         max_excess=float(max_excess),
         evaluated_poses=int(evaluated),
@@ -1488,6 +1643,31 @@ def _check(machine, prob, tol, active, eps_p, eps_o, n, seed, note="", joint=Fal
     if prob.probability is None:
         sample_tol = _computed_tolerances(values=tol.values, distribution="uniform", parameters=prob.parameters)
     for j, pose in enumerate(active):
+        if prob.T is not None:  # correlated or compensated errors: raw errors = T u (numpy draws)
+            X = exact_samples(
+                machine,
+                pose,
+                tol.values,
+                tol.distribution,
+                tol.k_sigma,
+                0.0,
+                n,
+                seed + j,
+                prob.parameters,
+                transform=(prob.T, prob.sel),
+            )
+            m_ok = max(len(X), 1)
+            failed += n - len(X)
+            dpn, dtn = np.linalg.norm(X[:, :3], axis=1), np.linalg.norm(X[:, 3:], axis=1)
+            for key, sk, nn, e in (("pp", "sp", dpn, eps_p), ("po", "so", dtn, eps_o)):
+                if e is not None:
+                    cols[key][j] = np.mean(nn <= e)
+                    cols[sk][j] = math.sqrt(cols[key][j] * (1 - cols[key][j]) / m_ok)
+            cols["mp"][j], cols["mo"][j] = dpn.max(), dtn.max()
+            if joint:
+                pj[j] = np.mean((dpn <= eps_p) & (dtn <= eps_o))
+                sj[j] = math.sqrt(pj[j] * (1 - pj[j]) / m_ok)
+            continue
         # Failed samples are counted in n_failed: monte_carlo does not warn about them here (a
         # context variable of this thread, not a process-wide warnings filter: M1 of issue 26).
         keep = joint
@@ -1581,6 +1761,8 @@ class SynthesisMixin:
         joint: bool = False,
         shift: float = 0.0,
         verify_samples: int | None = None,
+        correlation=None,
+        calibrated=None,
     ) -> Allocation:
         """The cheapest tolerances that meet an accuracy requirement at every pose of a set.
 
@@ -1613,6 +1795,14 @@ class SynthesisMixin:
         (check; docs/math.md#distributions). Every result states the distribution
         (requirement["distribution"], ["k_sigma"], ["shift"]).
 
+        correlation: {name: (members, rho)}: the members (labels or types, one tolerance group) are
+        drawn with a shared correlation rho in [0, 1] (1: one draw, e.g. bars machined together).
+        calibrated: "position" | "pose" | "height" (a calibration of that kind is planned:
+        design_calibration) or a CalibrationDesign / Measurements: the requirement is met after
+        compensation: the calibration's base parameters (identifiability) are estimated, so only the
+        errors it cannot see remain (docs/math.md#calibrated-errors); tolerances that then act on
+        nothing go to their upper bound (free). Both for normal errors and a probabilistic requirement.
+
         Returns an Allocation (tolerances, cost, baseline, active_poses, probability or
         worst_case, iterations, check, ...). ValueError says what is wrong or infeasible."""
         if not isinstance(joint, bool):
@@ -1636,6 +1826,8 @@ class SynthesisMixin:
             joint=joint,
             shift=shift,
             verify_samples=verify_samples,
+            correlation=correlation,
+            calibrated=calibrated,
         )
 
     def joint_probability(self, p: Poses, tol: Tolerances, position: float, orientation: float) -> Any:

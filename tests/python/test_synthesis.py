@@ -663,3 +663,114 @@ def test_allocation_under_other_distributions_meets_the_requirement(og, distribu
     # the normal shortcut would be wrong here: it is tighter or looser than the honest allocation
     g = og.allocate_tolerances(position=0.05, orientation=eo, probability=0.99, poses=[og.Q2], check_samples=500)
     assert np.max(np.abs(np.log(g.tolerances.values / t))) > 0.05
+
+
+# ---- correlated and calibrated errors (docs/math.md#calibrated-errors) -------------------------------------
+def _groups_with(name, members):
+    types = list(dict.fromkeys(s[:-1] for s in RAW))
+    return {name: members, **{ty: [ty] for ty in types if ty not in members}}
+
+
+def test_fully_correlated_bars_are_one_draw(og):
+    poses = np.array([og.Q1, og.Q2, [0.0, 0.0, 0.0]])
+    groups = _groups_with("bars", ["dL1", "dL2"])
+    a = og.allocate_tolerances(
+        position=0.05,
+        probability=0.99,
+        poses=poses,
+        groups=groups,
+        check_samples=20000,
+        correlation={"bars": (["dL1", "dL2"], 1.0)},
+    )
+    assert "correlation 1" in a.requirement["errors"]
+    t = np.asarray(a.tolerances.values)
+    sig = t / 3
+    # independent: the six bars are one normal variable (column sum), the rest independent
+    bars = [k for k, s in enumerate(RAW) if s[:-1] in ("dL1", "dL2")]
+    worst = 1.0
+    for pose in poses:
+        J = np.asarray(og._core.raw_jacobian(np.array([pose])))[0, :3]
+        others = [k for k in range(60) if k not in bars]
+        C = (J[:, others] * sig[others] ** 2) @ J[:, others].T
+        col = J[:, bars].sum(axis=1) * sig[bars[0]]
+        C = C + np.outer(col, col)
+        lam = np.linalg.eigvalsh(C)
+        worst = min(worst, float(pkmsens._core.gchisq_cdf_batch(lam[None].copy(), np.array([0.05**2]))[0]))
+    assert abs(worst - 0.99) < 1e-6
+    # numpy Monte Carlo with one draw for the bars agrees
+    rng = np.random.default_rng(5)
+    e = rng.standard_normal((200_000, 60)) * sig
+    e[:, bars] = rng.standard_normal((200_000, 1)) * sig[bars[0]]
+    J = np.asarray(og._core.raw_jacobian(np.array([og.Q2])))[0, :3]
+    p = np.mean(np.linalg.norm(e @ J.T, axis=1) <= 0.05)
+    assert p >= 0.99 - 4 * math.sqrt(0.99 * 0.01 / len(e))
+    assert a.check.holds
+    # rho = 0: the independent allocation
+    b = og.allocate_tolerances(
+        position=0.05,
+        probability=0.99,
+        poses=poses,
+        groups=groups,
+        check_samples=300,
+        correlation={"bars": (["dL1", "dL2"], 0.0)},
+    )
+    c = og.allocate_tolerances(position=0.05, probability=0.99, poses=poses, groups=groups, check_samples=300)
+    np.testing.assert_allclose(b.tolerances.values, c.tolerances.values, rtol=1e-6)
+
+
+def test_planned_position_calibration_makes_the_specification_cheaper(og):
+    eo = math.radians(0.05)
+    poses = np.array([og.Q1, og.Q2, [0.0, 0.0, 0.0], [og.Q1[0], og.Q2[1], og.Q1[2]]])
+    bounds = {"length": (0.0005, 0.2), "angle": (math.radians(0.0003), math.radians(0.12))}
+    plain = og.allocate_tolerances(
+        position=0.05, orientation=eo, probability=0.99, poses=poses, bounds=bounds, check_samples=300
+    )
+    from pkmsens._calibration import _check_measurements
+
+    design = og.design_calibration(kind="position", k=20, candidates=og.calibration_grid(5))
+    cal = og.allocate_tolerances(
+        position=0.05,
+        orientation=eo,
+        probability=0.99,
+        poses=poses,
+        bounds=bounds,
+        check_samples=20000,
+        calibrated=design,
+    )
+    assert cal.cost <= 0.7 * plain.cost
+    assert "calibration measurements" in cal.requirement["errors"]
+    # independent: simulate the calibration (least squares of the base parameters on the design's
+    # identification Jacobian), then the compensated pose error by numpy Monte Carlo
+    base = [RAW.index(b) for b in og.identifiability(design).base_parameters]
+    H = np.asarray(og._jacobian_for(_check_measurements(design)))[:, :60]
+    t = np.asarray(cal.tolerances.values)
+    rng = np.random.default_rng(6)
+    e = rng.standard_normal((20_000, 60)) * (t / 3)
+    fit = np.linalg.lstsq(H[:, base], (e @ H.T).T, rcond=None)[0].T  # (n, |B|)
+    res = e.copy()
+    res[:, base] -= fit
+    for pose in cal.active_poses[:2]:
+        J = np.asarray(og._core.raw_jacobian(np.array([pose])))[0]
+        X = res @ J.T
+        assert np.max(np.linalg.norm(X[:, :3], axis=1)) < 1e-6  # the position error is compensated
+        p = np.mean(np.linalg.norm(X[:, 3:], axis=1) <= eo)
+        assert abs(p - 0.99) < 4 * math.sqrt(0.99 * 0.01 / len(e)) + 2e-3
+        # without the calibration these tolerances would miss the requirement by far
+        assert np.mean(np.linalg.norm(e @ J[:3].T, axis=1) <= 0.05) < 0.9
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(correlation={"x": (["dL1", "dax"], 1.0)}), "must share one tolerance group"),
+        (dict(correlation={"x": (["dL1"], 2.0)}), r"rho must be in \[0, 1\]"),
+        (dict(correlation={"x": (["nope"], 1.0)}), "unknown parameter 'nope'"),
+        (dict(correlation={"x": (["dL11", "dL12"], 1.0)}, probability=None), "need a probabilistic requirement"),
+        (dict(calibrated="laser"), "calibrated must be one of"),
+    ],
+)
+def test_correlation_and_calibration_bad_input(og, kwargs, match):
+    args = dict(position=0.05, poses=[og.Q2], check_samples=100)
+    args.update(kwargs)
+    with pytest.raises((ValueError, TypeError), match=match):
+        og.allocate_tolerances(**args)
