@@ -317,7 +317,8 @@ class Allocation(_ArrayEq):
     joint_probability: P(|dp| <= eps_p and |dtheta| <= eps_o) at the active poses ((K,), closed form)
     when both requirements are probabilistic, else None. requirement["joint"] says whether the
     requirement was joint (both met together with the probability) or separate (each met with it).
-    cost_model: the cost model actually used ({"model", "formula", coefficients}; docs/math.md#cost-model)."""
+    cost_model: the cost model actually used ({"model", "formula", coefficients}; docs/math.md#cost-model);
+    cost_terms: (allocated, baseline) per-parameter costs (K,) of a model cost, () for a callable."""
 
     tolerances: Tolerances
     groups: dict
@@ -337,6 +338,7 @@ class Allocation(_ArrayEq):
     cost_model: dict = field(default_factory=dict)
     bounds: tuple = ()
     machine: Any = field(default=None, repr=False)
+    cost_terms: tuple = ()  # (allocated (K,), baseline (K,)) per-parameter costs of a model cost; () for a callable
 
     def specification(self, rounding="R10", verify: bool = True, samples: int | None = None, seed: int = 0):
         """The drawing-ready Specification (pkmsens.specification): physical names, feature, datum and
@@ -512,7 +514,7 @@ class _Cost:
             return {"model": "callable", "formula": "a function of the tolerances"}
         form = {"exponential": "a + b exp(-c t)", "power": "a + b / t^k"}.get(self.model, "a + b / t")
         out = {"model": self.model, "formula": form}
-        for key in ("a", "k", "c") if self.model != "reciprocal" else ("a",):
+        for key in {"power": ("a", "k"), "exponential": ("a", "c")}.get(self.model, ("a",)):
             vals = np.unique(getattr(self, key))
             out[key] = float(vals[0]) if len(vals) == 1 else "per parameter"
         out["b"] = (
@@ -1237,6 +1239,7 @@ def _allocate_distribution(
         joint_probability=None,
         check=check,
         requirement=req,
+        cost_terms=_cost_terms(prob, t_s, np.asarray(a.baseline.tolerances.values, float)),
     )
 
 
@@ -1380,6 +1383,7 @@ def _allocate_joint(
         check=check,
         requirement=req,
         joint_probability=pj,
+        cost_terms=_cost_terms(prob, scale * t, np.asarray(a.baseline.tolerances.values, float)),
     )
 
 
@@ -1629,7 +1633,15 @@ def _allocate(
         cost_model=prob.cost.describe(),
         bounds=(prob.A @ prob.lo, prob.A @ prob.hi),
         machine=machine,
+        cost_terms=_cost_terms(prob, t, t_base),
     )
+
+
+def _cost_terms(prob, t, t_base) -> tuple:
+    c = prob.cost
+    if c.callable is not None:
+        return ()
+    return (np.asarray(c.a + c._terms(np.asarray(t, float)), float), np.asarray(c.a + c._terms(t_base), float))
 
 
 def _check(machine, prob, tol, active, eps_p, eps_o, n, seed, note="", joint=False) -> AllocationCheck:

@@ -173,3 +173,28 @@ def test_allocate_spec_out_and_tolerance_spec_round_trip(capsys, tmp_path):
     loose.write_text(buf.getvalue())
     assert cli.main(["tolerance", "--spec", str(loose), "--position-mm", "0.05", "--grid", "3"]) == 1
     assert "DOES NOT MEET" in capsys.readouterr().out
+
+
+def test_design_report_orientation_cost_model_and_what_if(tmp_path):
+    cost = tmp_path / "cost.json"
+    cost.write_text(json.dumps({"model": "power", "k": 2}))
+    out = tmp_path / "design"
+    args = ["design-report", "--position-mm", "0.05", "--orientation-deg", "0.05", "--groups", "physical"]
+    assert cli.main(args + ["--cost", str(cost), "--grid", "3", "--out", str(out), "--quick"]) == 0
+    md = (out / "index.md").read_text()
+    assert "cost: power, a + b / t^k" in md and "reciprocal" not in md
+    assert "What if the parts are uniform within tolerance" in md and "Specification for the drawing" in md
+    data = json.loads((out / "design.json").read_text())
+    assert data["cost_model"]["model"] == "power" and len(data["check"]["p_orientation"]) >= 1
+    assert any(k.startswith("orientation: ") for k in data["maps"])
+    assert "dLp1" in (out / "specification.csv").read_text()
+    # the what-if line against an independent linear-model Monte Carlo of uniform parts
+    m = pkmsens.Orthoglide()
+    t = np.array([data["tolerances"][s] for s in pkmsens.RAW_PARAMETERS])
+    pose = np.array(data["active_poses"][0])
+    J = np.asarray(m._core.raw_jacobian(pose[None]))[0]
+    e = np.random.default_rng(3).uniform(-1, 1, (100_000, 60)) * t
+    p = np.mean(np.linalg.norm(e @ J[:3].T, axis=1) <= 0.05)
+    wi = data["uniform_what_if"]
+    assert abs(wi["p_position"] - p) < 5 * math.sqrt(p * (1 - p) / 1e5) * 1.5 + 2e-3
+    assert wi["worst_case_position"] == pytest.approx(m.worst_case(pose, pkmsens.Tolerances(values=t)).position)
