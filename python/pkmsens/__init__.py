@@ -9,7 +9,7 @@ Lengths are millimetres and angles radians throughout.
 
 import logging as _logging
 
-from . import _core, priors
+from . import _core, priors, specification
 from ._calibration import NUISANCE_PARAMETERS, CalibrationDesign, CalibrationFit, CalibrationWarning, Identifiability
 from ._labels import MU_LABELS, NU_LABELS
 from ._machine import DvmResult, LinearDelta, Machine, Orthoglide, machine
@@ -18,6 +18,7 @@ from ._synthesis import Allocation, AllocationCheck, Baseline, Contributions
 from ._tolerance import MonteCarloResult, Tolerances, WorstCase
 from ._workspace import WorstPose
 from .measurements import Measurements
+from .specification import Specification, SpecificationCheck
 
 __version__ = _core.__version__
 
@@ -45,6 +46,8 @@ __all__ = [
     "AllocationCheck",
     "Baseline",
     "Contributions",
+    "Specification",
+    "SpecificationCheck",
     "WorstPose",
     "LINKAGE_PARAMETERS",
     "RAW_PARAMETERS",
