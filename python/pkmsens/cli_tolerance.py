@@ -61,7 +61,7 @@ def register(sub) -> None:
         "--distribution",
         choices=("normal", "uniform", "truncnormal"),
         default="normal",
-        help="distribution of each error within its tolerance (default normal)",
+        help="with --spec: distribution of each error within its tolerance (default normal)",
     )
     s.add_argument("--grid", type=int, default=11, help="with --spec: grid points per axis (default 11)")
     _json_option(s)
