@@ -67,6 +67,7 @@ __all__ = [
     "NUISANCE_PARAMETERS",
     "CalibrationWarning",
     "priors",
+    "specification",
 ]
 
 
