@@ -56,7 +56,7 @@ def _chi6_sf(r2: np.ndarray) -> np.ndarray:
 
 
 _LADDER = ((5, 8), (7, 10), (10, 12), (14, 14))  # (sphere, angle) orders, increasing
-TOLERANCE = 3e-7  # the adaptive rule stops when two successive orders agree within this
+TOLERANCE = 1e-6  # the adaptive rule stops when two successive orders agree within this
 
 
 def both_fail_adaptive(S: np.ndarray, tol: float = TOLERANCE) -> np.ndarray:

@@ -171,11 +171,11 @@ def check_specification(
 ) -> SpecificationCheck:
     """Evaluate the full per-parameter specification `spec` (Tolerances, or a mapping {raw label:
     tolerance} in mm and rad, every raw label present) against `requirement` at every pose of the
-    grid (or `poses`) in closed form, then by exact-model Monte Carlo (numpy draws) at the `binding`
+    grid (or `poses`) in closed form, then by exact-model Monte Carlo (the core's sampler) at the `binding`
     worst poses with `samples` per pose (default samples_to_resolve(P): a miss of 0.001 in probability
     is 3 standard errors; 89100 for P = 0.99)."""
     from ._joint import joint_probability
-    from ._synthesis import _ball_probability, _error_map, _std_factor, describe_distribution, exact_samples
+    from ._synthesis import _ball_probability, _error_map, _std_factor, describe_distribution
 
     tol = as_tolerances(spec)
     req = _requirement(requirement)
@@ -216,7 +216,7 @@ def check_specification(
     mx = np.zeros(K)
     sample_dist = dist if P is not None else "uniform"  # worst case: uniform samples fill the box
     for j, q in enumerate(B):
-        X = exact_samples(machine, q, t, sample_dist, tol.k_sigma, 0.0, n, seed + j, tol.parameters)
+        X = _samples(machine, q, t, sample_dist, tol.k_sigma, n, seed + j, tol.parameters)
         m = max(len(X), 1)
         dpn, dtn = np.linalg.norm(X[:, :3], axis=1), np.linalg.norm(X[:, 3:], axis=1)
         mx[j] = max(dpn.max() / eps_p if eps_p else 0.0, dtn.max() / eps_o if eps_o else 0.0)
@@ -267,6 +267,20 @@ def check_specification(
         requirement=req,
         note=note,
     )
+
+
+def _samples(machine, pose, t, distribution, k_sigma, n, seed, parameters):
+    """(n_ok, 6) exact-model errors (dp, dtheta) at pose: the core's threaded sampler (raw parameters;
+    the linear model for paper parameters); failed exact solves are left out."""
+    from ._mc_result import quiet_failed_samples
+    from ._tolerance import _context
+
+    tol = Tolerances(values=t, distribution=distribution, k_sigma=k_sigma, parameters=parameters)
+    model = "exact" if parameters == "raw" else "linear"
+    with _context(quiet_failed_samples, True):
+        r = machine.monte_carlo(pose, tol, n=n, seed=seed, threads=0, model=model, keep_samples=True, bins=16)
+    X = r.samples
+    return X[np.all(np.isfinite(X), axis=1)]
 
 
 def as_tolerances(spec) -> Tolerances:
