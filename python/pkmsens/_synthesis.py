@@ -1348,6 +1348,33 @@ def _allocate_joint(
     )
     tol = Tolerances(values=scale * t, distribution=a.tolerances.distribution, k_sigma=ks, parameters=parameters)
     cost_value = prob.cost.value(scale * t)
+    # The baseline of the joint requirement: the uniform scaling f of the reference tolerances at
+    # which the smallest joint probability over the same poses is P (secant steps on log f).
+    t_ref = np.asarray(a.baseline.tolerances.values, float) / a.baseline.factor
+
+    def g(f):
+        jm = _joint_worst(JW, (f * t_ref / ks) ** 2, float(position), float(orientation))[0]
+        return math.log(max(1.0 - jm, 1e-300)) - math.log(1.0 - P), jm
+
+    f0, f1 = a.baseline.factor, 0.98 * a.baseline.factor
+    g0, _ = g(f0)
+    g1, j1 = g(f1)
+    for _ in range(8):
+        if abs(g1) < 1e-4 or g1 == g0:
+            break
+        f2 = math.exp(math.log(f1) - g1 * (math.log(f1) - math.log(f0)) / (g1 - g0))
+        f0, g0 = f1, g1
+        f1 = f2
+        g1, j1 = g(f1)
+    while j1 < P:  # on the safe side
+        f1 *= 1.0 - 1e-5
+        g1, j1 = g(f1)
+    t_b = f1 * t_ref
+    baseline = Baseline(
+        f1,
+        Tolerances(values=t_b, distribution=a.tolerances.distribution, k_sigma=ks, parameters=parameters),
+        prob.cost.value(t_b),
+    )
     active = a.active_poses
     pj = None
     probs = a.probability
@@ -1376,14 +1403,15 @@ def _allocate_joint(
     return dataclasses_replace(
         a,
         tolerances=tol,
-        groups={g: scale * x for g, x in a.groups.items()},
+        groups={name: scale * x for name, x in a.groups.items()},
         cost=cost_value,
-        cost_ratio=cost_value / a.baseline.cost if a.baseline.cost else np.nan,
+        baseline=baseline,
+        cost_ratio=cost_value / baseline.cost if baseline.cost else np.nan,
         probability=probs,
         check=check,
         requirement=req,
         joint_probability=pj,
-        cost_terms=_cost_terms(prob, scale * t, np.asarray(a.baseline.tolerances.values, float)),
+        cost_terms=_cost_terms(prob, scale * t, t_b),
     )
 
 

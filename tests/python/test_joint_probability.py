@@ -111,3 +111,13 @@ def test_joint_allocation_meets_the_joint_requirement():
     assert s.requirement["joint"] is False
     assert m.probability(poses, s.tolerances, ep, eo, joint=True).min() < 0.985
     assert s.joint_probability is not None and s.joint_probability.min() < 0.985
+
+
+def test_joint_baseline_is_the_uniform_scaling_for_the_joint_requirement():
+    m = pkmsens.Orthoglide()
+    ep, eo = 0.05, math.radians(0.05)
+    poses = np.array([m.Q1, m.Q2, [0.0, 0.0, 0.0]])
+    a = m.allocate_tolerances(position=ep, orientation=eo, probability=0.99, poses=poses, joint=True, check_samples=500)
+    pj = m.probability(poses, a.baseline.tolerances, ep, eo, joint=True)
+    assert 0.99 - 1e-9 <= pj.min() < 0.99 + 1e-4
+    assert a.cost_ratio == pytest.approx(a.cost / a.baseline.cost) and a.cost_ratio < 1.0
