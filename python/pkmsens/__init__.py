@@ -9,7 +9,7 @@ Lengths are millimetres and angles radians throughout.
 
 import logging as _logging
 
-from . import _core, priors
+from . import _core, priors, specification
 from ._calibration import NUISANCE_PARAMETERS, CalibrationDesign, CalibrationFit, CalibrationWarning, Identifiability
 from ._cpp import get_cmake_dir, get_include, get_prefix
 from ._labels import MU_LABELS, NU_LABELS
@@ -20,6 +20,7 @@ from ._tolerance import MonteCarloResult, Tolerances, UnitsWarning, WorstCase
 from ._workspace import WorstPose
 from .measurements import Measurements
 from .sobol import SobolIndices, sobol_indices
+from .specification import Specification, SpecificationCheck
 
 __version__ = _core.__version__
 
@@ -53,6 +54,8 @@ __all__ = [
     "AllocationCheck",
     "Baseline",
     "Contributions",
+    "Specification",
+    "SpecificationCheck",
     "WorstPose",
     "SobolIndices",
     "sobol_indices",
@@ -81,6 +84,7 @@ __all__ = [
     "get_prefix",
     "get_include",
     "get_cmake_dir",
+    "specification",
 ]
 
 

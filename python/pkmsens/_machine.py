@@ -731,13 +731,24 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         position: npt.ArrayLike | Threshold = ...,
         orientation: npt.ArrayLike | Threshold = ...,
     ) -> tuple[Any, Any]: ...
+    @overload
+    def probability(
+        self,
+        p: Poses,
+        tol: Tolerances,
+        position: float | None = ...,
+        orientation: float | None = ...,
+        *,
+        joint: bool,
+    ) -> Any: ...
     def probability(
         self,
         p: Poses,
         tol: Tolerances,
         position: npt.ArrayLike | Threshold = MACHINE_DEFAULT,
         orientation: npt.ArrayLike | Threshold = MACHINE_DEFAULT,
-    ) -> tuple[Any, Any]:
+        joint: bool = False,
+    ) -> Any:
         """Closed-form probabilities that the error norms stay within thresholds, for normal errors on
         the linear model (generalized chi-square CDFs).
 
@@ -753,6 +764,9 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
             ``default_thresholds`` (the Orthoglide's paper: 0.3 mm; none for other machines).
         orientation : float, array_like, None or "machine", optional
             Threshold on |dtheta|, rad; as position (the Orthoglide: 0.25 deg = 0.004363 rad).
+        joint : bool, optional
+            True: instead the one probability P(|dp| <= position and |dtheta| <= orientation)
+            (both thresholds scalars; a float, or (N,) for a batch; docs/math.md#joint-probability).
 
         Returns
         -------
@@ -773,6 +787,9 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin):
         >>> round(pp, 4)
         0.9877
         """
+        if joint:
+            position, orientation = self._thresholds(position, orientation)
+            return self.joint_probability(p, tol, position, orientation)
         tol = _check_tol(tol)
         P, single = v.poses(p)
         position, orientation = self._thresholds(position, orientation)

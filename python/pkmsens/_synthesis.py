@@ -44,7 +44,7 @@ from ._typing import Array1, Pose, PoseBatch, Poses, SeedLike
 REFERENCE_LENGTH = 0.05  # mm, the paper's length tolerance
 REFERENCE_ANGLE = math.radians(0.03)  # rad, the paper's angle tolerance
 COST_MODELS = ("reciprocal", "power", "exponential")
-GROUPINGS = ("type", "parameter")
+GROUPINGS = ("type", "parameter", "physical")
 _FEASIBILITY_RTOL = 1e-6  # a pose violates when its error exceeds eps by more than this (relative)
 _ACTIVE_RTOL = 1e-3  # a cut is active when its error is within this of eps (relative)
 
@@ -129,19 +129,24 @@ class _Measure:
     kind "worst_case": the exact worst case over the tolerance box; "quantile": the q-quantile of the
     error norm (normal errors); "probability": 1 - P(|error| <= threshold)."""
 
-    def __init__(self, machine, parameters: str, measure: str, kind: str, level=None):
+    def __init__(self, machine, parameters: str, measure: str, kind: str, level=None, prob=None):
         self.machine, self.parameters = machine, parameters
         self.rows = slice(0, 3) if measure == "position" else slice(3, 6)
         self.measure, self.kind, self.level = measure, kind, level
+        self.T = None if prob is None else prob.T
+        self.sel = None if prob is None else prob.sel
 
     def jac(self, P: np.ndarray) -> np.ndarray:
-        return _error_map(self.machine, P, self.parameters)[:, self.rows]
+        J = _error_map(self.machine, P, self.parameters)[:, self.rows]
+        return J if self.T is None else J @ self.T
 
     def score_j(self, Jm: np.ndarray, t: np.ndarray, k_sigma: float, P: np.ndarray | None = None) -> np.ndarray:
         if self.kind == "worst_case":
             d = _core.worst_case(self.machine._core, P, t, "uniform", 3.0, self.parameters)
             return np.asarray(d[self.measure])
         var = (t / k_sigma) ** 2
+        if self.sel is not None:
+            var = var[self.sel]
         if self.kind == "quantile":
             return _ball_quantile(Jm, var, self.level)
         return 1.0 - _ball_probability(Jm, var, self.level)
@@ -333,7 +338,8 @@ class AllocationCheck(Result):
     poses (K, 3); n samples per pose; p_position, se_position, p_orientation, se_orientation (K,):
     estimated P(|error| <= eps) and standard errors (NaN without that requirement); max_position (mm),
     max_orientation (rad) (K,): the largest sampled errors; holds: the requirement holds within three
-    standard errors at every active pose (probabilistic), or no sample exceeds 1.01 eps (worst case;
+    standard errors at every active pose (probabilistic; for a joint requirement p_joint, se_joint (K,):
+    P(both met), the one tested), or no sample exceeds 1.01 eps (worst case;
     normal samples are replaced by uniform ones on the tolerance box); n_failed: failed exact solves;
     note: what was checked, in words (at the active poses, or at the worst pose of each requirement
     when no pose binds, and whether check_samples can resolve the probability)."""
@@ -358,6 +364,8 @@ class AllocationCheck(Result):
     n_failed: int
     holds: bool
     note: str = ""
+    p_joint: np.ndarray = field(default_factory=lambda: np.empty(0))
+    se_joint: np.ndarray = field(default_factory=lambda: np.empty(0))
 
     def to_dataframe(self) -> Any:
         """One row per checked pose: x, y, z (mm), the estimated probabilities and their standard
@@ -392,7 +400,12 @@ class Allocation(Result):
     probabilistic requirement, else None; worst_case: the WorstCase at the active poses for a
     worst-case requirement, else None; iterations: cutting-plane iterations; check: AllocationCheck;
     requirement: the requirement as given; max_excess: the largest relative excess over eps found at
-    any evaluated pose before the final scaling (<= 0 means feasible); evaluated_poses: how many."""
+    any evaluated pose before the final scaling (<= 0 means feasible); evaluated_poses: how many;
+    joint_probability: P(|dp| <= eps_p and |dtheta| <= eps_o) at the active poses ((K,), closed form)
+    when both requirements are probabilistic, else None. requirement["joint"] says whether the
+    requirement was joint (both met together with the probability) or separate (each met with it).
+    cost_model: the cost model actually used ({"model", "formula", coefficients}; docs/math.md#cost-model);
+    cost_terms: (allocated, baseline) per-parameter costs (K,) of a model cost, () for a callable."""
 
     _UNITS = {"cost": "cost units", "active_poses": "mm", "groups": "mm or rad (by group)"}
     _REPR = ("cost", "cost_ratio", "groups", "iterations", "active_poses", "requirement", "check", "tolerances")
@@ -411,6 +424,24 @@ class Allocation(Result):
     max_excess: float = 0.0
     evaluated_poses: int = 0
     group_members: dict = field(default_factory=dict)
+    joint_probability: np.ndarray | None = None
+    cost_model: dict = field(default_factory=dict)
+    bounds: tuple = ()
+    machine: Any = field(default=None, repr=False)
+    cost_terms: tuple = ()  # (allocated (K,), baseline (K,)) per-parameter costs of a model cost; () for a callable
+
+    def specification(self, rounding="R10", verify: bool = True, samples: int | None = None, seed: int = 0):
+        """The drawing-ready Specification (pkmsens.specification): physical names, feature, datum and
+        unit per raw error; each tolerance rounded DOWN to a standard value (rounding "R10": Renard
+        preferred numbers; "IT": ISO 286 grades at the nominal size, +- IT/2, lengths only, angles R10;
+        a number: a step in mm; "none"); tolerances at their upper bound marked "free (>= bound)";
+        with verify, the rounded set re-checked (check_specification: closed form on a 7^3 grid, exact
+        Monte Carlo at the binding poses with n >= 9 P (1 - P) / 0.001^2)."""
+        from .specification import make_specification
+
+        if self.machine is None:
+            raise ValueError("this Allocation does not know its machine (made by hand?): use make_specification")
+        return make_specification(self.machine, self, rounding=rounding, verify=verify, samples=samples, seed=seed)
 
     def to_dataframe(self) -> Any:
         """One row per group: its allocated tolerance (mm or rad); the cost and the baseline's in
@@ -453,16 +484,36 @@ class _Problem:
     start: np.ndarray  # (G,) first iterate, NaN: the uniform baseline
     check_samples: int = 20000
     seed: int = 0
+    T: np.ndarray | None = None  # (K, K'): raw errors = T u (correlated or calibrated errors); None: identity
+    sel: np.ndarray | None = None  # (K',): the raw parameter whose tolerance each u_j carries
+    transform_note: str = ""
+
+
+def _var(prob, t: np.ndarray) -> np.ndarray:
+    """The variances of the independent variables u of the error maps (K' with a transform)."""
+    var = (t / prob.k_sigma) ** 2
+    return var if prob.sel is None else var[prob.sel]
 
 
 def _kind_of(label: str) -> bool:
     return label.startswith("dth") or label.startswith("dg")
 
 
-def _parse_groups(groups, labels: tuple):
+def _parse_groups(groups, labels: tuple, machine_name: str = ""):
     types = list(dict.fromkeys(s[:-1] for s in labels))
     if isinstance(groups, str):
         v.choice(groups, "groups", GROUPINGS)
+        if groups == "physical":  # one tolerance per physical part type (the bars by side: _features)
+            if len(labels) != 60:
+                raise ValueError("groups='physical' needs raw parameters (parameters='raw')")
+            from ._features import physical_types
+
+            ptypes = list(physical_types(machine_name, labels))
+            names = list(dict.fromkeys(ptypes))
+            A = np.zeros((len(labels), len(names)))
+            for k, typ in enumerate(ptypes):
+                A[k, names.index(typ)] = 1.0
+            return names, A
         names = types if groups == "type" else list(labels)
         A = np.zeros((len(labels), len(names)))
         for k, s in enumerate(labels):
@@ -547,21 +598,62 @@ class _Cost:
                 out[sel] = x
             return out
 
+        # Unit-free defaults (docs/math.md#cost-model): every parameter costs 1 at its reference
+        # t_ref whatever the units: reciprocal b = t_ref, power b = t_ref^k (the term (t_ref / t)^k),
+        # exponential b = e and c = 1 / t_ref (the term exp(1 - t / t_ref)). NaN in b: the default.
+        self.ref = np.asarray(ref_k, float)
         self.a = per_param("a", 0.0)
-        self.b = per_param("b", ref_k)
+        self.b = per_param("b", np.nan)
         self.k = per_param("k", 1.0 if self.model != "exponential" else 0.0)
         self.c = per_param("c", 1.0 / ref_k)
         if self.model == "power" and np.any(self.k <= 0):
             raise ValueError("cost['k'] must be > 0 for the reciprocal-power cost a + b / t^k")
         if self.model == "reciprocal":
             self.k = np.ones(K)
+        self.default_b = np.isnan(self.b)
+        if self.model == "exponential":
+            self.b = np.where(self.default_b, math.e, self.b)
+        elif self.model == "reciprocal":
+            self.b = np.where(self.default_b, self.ref, self.b)  # the former default: bit-identical
+            self.default_b[:] = False
+
+    def describe(self) -> dict:
+        """The cost model actually used, for reports: model, its formula and coefficients."""
+        if self.callable is not None:
+            return {"model": "callable", "formula": "a function of the tolerances"}
+        form = {"exponential": "a + b exp(-c t)", "power": "a + b / t^k"}.get(self.model, "a + b / t")
+        out = {"model": self.model, "formula": form}
+        for key in {"power": ("a", "k"), "exponential": ("a", "c")}.get(self.model, ("a",)):
+            vals = np.unique(getattr(self, key))
+            out[key] = float(vals[0]) if len(vals) == 1 else "per parameter"
+        out["b"] = (
+            "t_ref^k (unit-free default)"
+            if self.model == "power" and self.default_b.all()
+            else "e (unit-free default)"
+            if self.model == "exponential" and self.default_b.all()
+            else "t_ref (unit-free default)"
+            if self.model == "reciprocal"
+            else "given"
+        )
+        return out
 
     def _terms(self, t: np.ndarray) -> np.ndarray:
         """The per-parameter variable parts b f(t) of a model cost (without a)."""
         with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
             if self.model == "exponential":
                 return self.b * np.exp(-self.c * t)
+            if self.model == "power":
+                return np.where(self.default_b, (self.ref / t) ** self.k, self.b / t**self.k)
             return self.b / t**self.k
+
+    def _dterms(self, t: np.ndarray) -> np.ndarray:
+        """d terms / d t."""
+        with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
+            if self.model == "exponential":
+                return -(self.b * np.exp(-self.c * t)) * self.c
+            if self.model == "power":
+                return -self.k * self._terms(t) / t
+            return -self.k * self.b / t ** (self.k + 1)
 
     def check(self, labels: tuple, t_lo: np.ndarray, t_hi: np.ndarray) -> None:
         """Refuses a model cost that is degenerate within the bounds [t_lo, t_hi] (K,): not finite
@@ -574,17 +666,14 @@ class _Cost:
         with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
             for where, t in (("lower", t_lo), ("upper", t_hi)):
                 total = self.a + self._terms(t)
-                dt = (
-                    -self.b * self.c * np.exp(-self.c * t)
-                    if self.model == "exponential"
-                    else -self.k * self.b / t ** (self.k + 1)
-                )
+                dt = self._dterms(t)
                 bad = ~np.isfinite(total) | ~np.isfinite(dt * t)
                 if np.any(bad) or not np.isfinite(np.sum(total)):
                     j = int(np.argmax(bad)) if np.any(bad) else int(np.argmax(total))
                     raise ValueError(
                         f"cost: the {self.model} cost {form} is not finite (or its gradient is not) for "
-                        f"{labels[j]} at its {where} bound t = {t[j]:g} (a = {self.a[j]:g}, b = {self.b[j]:g}, "
+                        f"{labels[j]} at its {where} bound t = {t[j]:g} (a = {self.a[j]:g}, "
+                        + ("b = t_ref^k, " if self.model == "power" and self.default_b[j] else f"b = {self.b[j]:g}, ")
                         + (f"c = {self.c[j]:g}" if self.model == "exponential" else f"k = {self.k[j]:g}")
                         + "): it overflows; use smaller values (or other bounds) so that the cost stays "
                         "finite for every tolerance within the bounds"
@@ -604,9 +693,9 @@ class _Cost:
             if isinstance(c, bool) or not isinstance(c, numbers.Real) or not np.isfinite(c):
                 raise ValueError(f"the cost function must return a finite real number, got {c!r}")
             return float(c)
-        if self.model == "exponential":
-            return float(np.sum(self.a + self.b * np.exp(-self.c * t)))
-        return float(np.sum(self.a + self.b / t**self.k))
+        if self.model == "reciprocal":
+            return float(np.sum(self.a + self.b / t**self.k))
+        return float(np.sum(self.a + self._terms(t)))
 
     def grad_u(self, x: np.ndarray) -> np.ndarray:
         """d cost / d u_g with x = exp(u), t = A x."""
@@ -620,11 +709,108 @@ class _Cost:
                 xm[i] *= math.exp(-h)
                 g[i] = (self.value(self.A @ xp) - self.value(self.A @ xm)) / (2 * h)
             return g
-        if self.model == "exponential":
-            dt = -self.b * self.c * np.exp(-self.c * t)
-        else:
-            dt = -self.k * self.b / t ** (self.k + 1)
+        dt = self._dterms(t)
         return (dt * t) @ self.A
+
+
+def _member_indices(members, labels, where: str) -> list:
+    types = list(dict.fromkeys(s_[:-1] for s_ in labels))
+    if isinstance(members, str):
+        members = [members]
+    idx = []
+    for item in members:
+        if item in labels:
+            idx.append(labels.index(item))
+        elif item in types:
+            idx.extend(k for k, s_ in enumerate(labels) if s_[:-1] == item)
+        else:
+            raise ValueError(
+                f"{where}: unknown parameter {item!r}; allowed: a raw label or a type ({', '.join(types)})"
+            )
+    return sorted(set(idx))
+
+
+def _calibration_transform(machine, calibrated, labels):
+    """(K, K) T with e_res = T e: the raw errors left after a calibration (docs/math.md#calibrated-errors).
+    The calibration estimates its base parameters B; the others N stay at nominal. The measurements
+    give H_B e_B + H_N e_N with H_N = H_B M (the null space), so e_B is estimated as e_B + M e_N and
+    the residual is e_res = (-M e_N on B, e_N on N), which the measurements cannot see."""
+    from ._calibration import CalibrationDesign, _check_measurements
+    from .measurements import Measurements
+
+    if len(labels) != 60:
+        raise ValueError("calibrated= needs raw parameters (parameters='raw')")
+    if isinstance(calibrated, str):
+        v.choice(calibrated, "calibrated", ("position", "pose", "height"))
+        design = machine.design_calibration(kind=calibrated)
+        what = f"a {calibrated} calibration (design_calibration(kind={calibrated!r}))"
+    elif isinstance(calibrated, (CalibrationDesign, Measurements)):
+        design = calibrated
+        what = "the given calibration measurements"
+    else:
+        raise TypeError("calibrated must be 'position', 'pose', 'height', a CalibrationDesign or Measurements")
+    ident = machine.identifiability(design)
+    H = np.asarray(machine._jacobian_for(_check_measurements(design)), float)[:, :60]
+    B = [labels.index(b) for b in ident.base_parameters if b in labels]
+    N = [k for k in range(60) if k not in B]
+    T = np.zeros((60, 60))
+    if N:
+        M = np.linalg.lstsq(H[:, B], H[:, N], rcond=None)[0]
+        T[np.ix_(N, N)] = np.eye(len(N))
+        T[np.ix_(B, N)] = -M
+    return T, B, f"compensated by {what}: {len(B)} base parameters estimated, their errors removed"
+
+
+def _transform(machine, labels, A, names, correlation, calibrated):
+    """(T (K, K'), sel (K',), note) for correlated and/or calibrated errors, or (None, None, "")."""
+    if correlation is None and calibrated is None:
+        return None, None, ""
+    K = len(labels)
+    scale = np.ones(K)
+    extra, notes = [], []
+    taken = np.zeros(K, bool)
+    if correlation is not None:
+        if not isinstance(correlation, dict) or not correlation:
+            raise TypeError("correlation must be a dict {name: (members, rho)} or {name: {'members': ..., 'rho': ...}}")
+        for name, spec in correlation.items():
+            where = f"correlation[{name!r}]"
+            if isinstance(spec, dict):
+                unknown = set(spec) - {"members", "rho"}
+                if unknown:
+                    raise ValueError(f"{where}: unknown keys {sorted(unknown)}; allowed: members, rho")
+                members, rho = spec.get("members"), spec.get("rho", 1.0)
+            elif isinstance(spec, (list, tuple)) and len(spec) == 2 and isinstance(spec[1], numbers.Real):
+                members, rho = spec
+            else:
+                raise TypeError(f"{where} must be (members, rho) or {{'members': [...], 'rho': r}}")
+            rho = v.real(rho, f"{where} rho")
+            if not 0.0 <= rho <= 1.0:
+                raise ValueError(f"{where}: rho must be in [0, 1] (1: one draw for all members), got {rho}")
+            idx = _member_indices(members, labels, where)
+            if len(idx) < 2:
+                raise ValueError(f"{where}: a correlated set needs at least two parameters")
+            if np.any(taken[idx]):
+                raise ValueError(f"{where}: {labels[idx[int(np.argmax(taken[idx]))]]} is in two correlated sets")
+            g = {int(np.argmax(A[k])) for k in idx}
+            if len(g) > 1:
+                raise ValueError(
+                    f"{where}: the members must share one tolerance group (one sigma), but they are in "
+                    f"{sorted(names[j] for j in g)}; group them together"
+                )
+            taken[idx] = True
+            scale[idx] = math.sqrt(1.0 - rho)
+            col = np.zeros(K)
+            col[idx] = math.sqrt(rho)
+            extra.append((col, idx[0]))
+            notes.append(f"{name}: {len(idx)} errors with correlation {rho:g}")
+    T = np.column_stack([np.diag(scale)] + [c for c, _ in extra])
+    sel = np.concatenate([np.arange(K), np.array([i for _, i in extra], int)]).astype(int)
+    if calibrated is not None:
+        Tcal, _, note = _calibration_transform(machine, calibrated, labels)
+        T = Tcal @ T
+        notes.append(note)
+    keep = np.linalg.norm(T, axis=0) > 0
+    return T[:, keep], sel[keep], "; ".join(notes)
 
 
 def _parse_bounds(bounds, names, is_angle, ref):
@@ -671,6 +857,8 @@ def _parse(
     start=None,
     check_samples=20000,
     seed=0,
+    correlation=None,
+    calibrated=None,
 ) -> _Problem:
     eps_p = v.positive(position, "position", allow_none=True)
     eps_o = v.positive(orientation, "orientation", allow_none=True)
@@ -702,7 +890,7 @@ def _parse(
     if grid > 61:
         raise ValueError(f"grid must be <= 61 points per axis, got {grid}")
     labels = _labels(parameters)
-    names, A = _parse_groups(groups, labels)
+    names, A = _parse_groups(groups, labels, getattr(machine, "name", ""))
     angle_k = np.array([_kind_of(s) for s in labels])
     is_angle = np.array([bool(angle_k[A[:, g] > 0].all()) for g in range(A.shape[1])])
     for g in range(A.shape[1]):
@@ -744,6 +932,12 @@ def _parse(
         x0 = v.vector(start, "start", len(names))
         if np.any(x0 <= 0):
             raise ValueError(f"start must hold tolerances > 0 (mm, rad), one per group ({len(names)})")
+    T, sel, tnote = _transform(machine, labels, A, names, correlation, calibrated)
+    if T is not None and probability is None:
+        raise ValueError(
+            "correlated or calibrated errors need a probabilistic requirement (probability in (0, 1)): "
+            "the worst case over the tolerance box is for independent errors"
+        )
     return _Problem(
         parameters,
         labels,
@@ -763,6 +957,9 @@ def _parse(
         x0,
         check_samples,
         seed,
+        T,
+        sel,
+        tnote,
     )
 
 
@@ -802,11 +999,15 @@ class _Cuts:
             safe = np.maximum(s, 1e-300)
             dt = np.einsum("cik,ci->ck", J, y / safe[:, None]) * S  # d score / d t_k
             return s, (dt * t) @ prob.A  # d score / d u_g
-        var = (t / prob.k_sigma) ** 2
+        var = _var(prob, t)
         if not gradient:
             return _ball_quantile(J, var, prob.probability)
         r, dv = _ball_quantile(J, var, prob.probability, gradient=True)
-        return r, (dv * 2.0 * var) @ prob.A
+        if prob.sel is not None:  # d var'_j / d var_sel(j) = 1
+            raw = np.zeros((len(r), len(t)))
+            np.add.at(raw.T, prob.sel, dv.T)
+            dv = raw
+        return r, (dv * 2.0 * (t / prob.k_sigma) ** 2) @ prob.A
 
 
 def _solve_master(prob: _Problem, cuts: _Cuts, u0: np.ndarray):
@@ -855,7 +1056,7 @@ def _solve_master(prob: _Problem, cuts: _Cuts, u0: np.ndarray):
 
 def _measures(machine, prob: _Problem) -> list:
     kind = "worst_case" if prob.probability is None else "quantile"
-    return [_Measure(machine, prob.parameters, m, kind, prob.probability) for m, _ in prob.reqs]
+    return [_Measure(machine, prob.parameters, m, kind, prob.probability, prob) for m, _ in prob.reqs]
 
 
 def _scan(machine, prob, meas, W, JW, t, exact=False):
@@ -868,7 +1069,7 @@ def _scan(machine, prob, meas, W, JW, t, exact=False):
         if prob.probability is None:
             out.append(meas[i].score_j(Jm, t, prob.k_sigma, W))
             continue
-        var = (t / prob.k_sigma) ** 2
+        var = _var(prob, t)
         if exact:
             out.append(_ball_quantile(Jm, var, prob.probability))
             continue
@@ -916,9 +1117,409 @@ def _one_blas_thread():
                 limiter.restore_original_limits()
 
 
-def allocate(machine, *args, **kwargs) -> Allocation:
+def allocate(machine, *args, joint: bool = False, shift: float = 0.0, verify_samples=None, **kwargs) -> Allocation:
+    names = ("position", "orientation", "probability", "poses", "groups", "cost", "bounds", "distribution", "k_sigma")
+    bound = dict(zip(names, args))
+    distribution = bound.get("distribution", kwargs.get("distribution", "normal"))
+    probability = bound.get("probability", kwargs.get("probability", 0.99))
+    shift = v.nonnegative(shift, "shift")
+    if shift >= 1.0:
+        raise ValueError(
+            f"shift (the process mean offset, a fraction of each tolerance) must be in [0, 1), got {shift}"
+        )
     with _one_blas_thread():
+        if probability is not None and (distribution != "normal" or shift > 0):
+            return _allocate_distribution(machine, *args, joint=joint, shift=shift, verify=verify_samples, **kwargs)
+        if shift > 0:
+            raise ValueError("shift needs a probabilistic requirement (probability in (0, 1))")
+        if joint:
+            return _allocate_joint(machine, *args, **kwargs)
         return _allocate(machine, *args, **kwargs)
+
+
+def _std_factor(distribution: str, k_sigma: float) -> float:
+    """The standard deviation of one error divided by its tolerance t (docs/math.md#distributions)."""
+    if distribution == "uniform":
+        return 1.0 / math.sqrt(3.0)
+    if distribution == "truncnormal":
+        k = float(k_sigma)
+        phi = math.exp(-0.5 * k * k) / math.sqrt(2.0 * math.pi)
+        mass = math.erf(k / math.sqrt(2.0))
+        return math.sqrt(max(1.0 - 2.0 * k * phi / mass, 0.0)) / k
+    return 1.0 / float(k_sigma)
+
+
+def describe_distribution(distribution: str, k_sigma: float, shift: float = 0.0) -> str:
+    """The distribution of the errors in words, to be stated beside every number."""
+    if distribution == "uniform":
+        text = "uniform on [-t, t]"
+    elif distribution == "truncnormal":
+        text = f"normal, sigma = t / {k_sigma:g}, truncated to [-t, t]"
+    else:
+        text = f"normal, sigma = t / {k_sigma:g}"
+    if shift:
+        text += f", mean shifted by {shift:g} t (worst signs)"
+    return text
+
+
+def _draw(rng, distribution: str, k_sigma: float, t: np.ndarray, n: int) -> np.ndarray:
+    """n independent error vectors (n, K) of the distribution with tolerances t (numpy, no core)."""
+    if distribution == "uniform":
+        return rng.uniform(-1.0, 1.0, (n, len(t))) * t
+    if distribution == "truncnormal":
+        from scipy.stats import truncnorm
+
+        k = float(k_sigma)
+        return truncnorm.rvs(-k, k, size=(n, len(t)), random_state=rng) * (t / k)
+    return rng.standard_normal((n, len(t))) * (t / float(k_sigma))
+
+
+def exact_samples(machine, pose, t, distribution, k_sigma, shift, n, seed, parameters="raw", transform=None):
+    """(n_ok, 6) exact-model pose errors (dp mm, dtheta rad) at `pose` for errors drawn with numpy
+    (independent of the core's sampler): e = shift t s + draw, s the signs of the worst-case vertex
+    of |dp| at the pose (the process shift that hurts most), in chunks of 200000."""
+    rng = np.random.default_rng(seed)
+    t = np.asarray(t, float)
+    pose = np.asarray(pose, float)
+    mean = np.zeros(len(t))
+    if shift:
+        d = _core.worst_case(machine._core, pose[None], t, "uniform", 3.0, parameters)
+        mean = shift * t * np.where(np.asarray(d["position_errors"])[0] < 0, -1.0, 1.0)
+    out = []
+    for c in range(0, n, 200000):
+        m_ = min(200000, n - c)
+        if transform is None:
+            E = mean + _draw(rng, distribution, k_sigma, t, m_)
+        else:  # e = T u, u_j independent with the tolerance of the raw parameter sel(j)
+            T, sel = transform
+            E = mean + _draw(rng, distribution, k_sigma, t[sel], m_) @ T.T
+        if parameters == "raw":
+            dp, th = machine._core.pose_error(np.repeat(pose[None], m_, axis=0), E)
+            out.append(np.column_stack([dp, th]))
+        else:
+            G = _error_map(machine, pose[None], parameters)[0]
+            out.append(E @ G.T)
+    X = np.vstack(out)
+    return X[np.all(np.isfinite(X), axis=1)]
+
+
+def _allocate_distribution(
+    machine,
+    position=None,
+    orientation=None,
+    probability=0.99,
+    poses=None,
+    groups="type",
+    cost="reciprocal",
+    bounds=None,
+    distribution="normal",
+    k_sigma=3.0,
+    parameters="raw",
+    *,
+    joint=False,
+    shift=0.0,
+    verify=None,
+    **kwargs,
+) -> Allocation:
+    """A probabilistic requirement for errors that are not centred normal (uniform, truncated normal,
+    a process shift): the normal allocation with the same second moment per error (sigma_eff^2 = std^2
+    + (shift t)^2, the surrogate: the pose error is a sum of 60 independent terms) fixes the shape,
+    then one uniform scale s makes the exact-model Monte Carlo probability at the binding poses equal
+    the requirement (the P-quantile of max(|dp| / eps_p, |dtheta| / eps_o) over the samples, or of each
+    norm for separate requirements: the errors are homogeneous of degree 1 in t to first order), and
+    fresh exact-model samples verify the scaled tolerances (docs/math.md#distributions)."""
+    import dataclasses
+
+    P = float(probability)
+    if kwargs.get("correlation") is not None or kwargs.get("calibrated") is not None:
+        raise ValueError("correlation= and calibrated= are for normal errors without a shift (for now)")
+    v.choice(distribution, "distribution", ("normal", "uniform", "truncnormal"))
+    k_sigma = v.positive(k_sigma, "k_sigma")
+    c = _std_factor(distribution, k_sigma)
+    k_eff = 1.0 / math.sqrt(c * c + shift * shift)
+    n_ver = 10**6 if verify is None else v.integer(verify, "verify_samples", minimum=1000)
+    seed = kwargs.get("seed", 0)
+    a = (_allocate_joint if joint else _allocate)(
+        machine, position, orientation, P, poses, groups, cost, bounds, "normal", k_eff, parameters, **kwargs
+    )
+    t = np.asarray(a.tolerances.values, float)
+    # where to calibrate: the binding poses and the worst grid pose of each requirement
+    cand = list(a.active_poses) + list(a.check.poses)
+    poses_c = []
+    for q in cand:
+        if not any(np.allclose(q, r, atol=1e-6) for r in poses_c):
+            poses_c.append(np.asarray(q, float))
+    eps = [e for e in (position, orientation) if e is not None]
+    cols = [(slice(0, 3), position), (slice(3, 6), orientation)]
+    n_cal = max(40000, 2 * n_ver)
+
+    def calibration_samples(q, j):
+        """The core's threaded sampler (Philox) when there is no shift; numpy draws otherwise (the
+        verification below always uses numpy draws: independent of these)."""
+        if shift or parameters != "raw":
+            return exact_samples(machine, q, t, distribution, k_sigma, shift, n_cal, seed + 1000 + j, parameters)
+        tol_c = Tolerances(values=t, distribution=distribution, k_sigma=k_sigma, parameters=parameters)
+        with _context(quiet_failed_samples, True):
+            r = machine.monte_carlo(
+                q, tol_c, n=n_cal, seed=seed + 1000 + j, threads=0, model="exact", keep_samples=True
+            )
+        X = r.samples
+        return X[np.all(np.isfinite(X), axis=1)]
+
+    def ratios(X):
+        parts = [np.linalg.norm(X[:, sl], axis=1) / e for sl, e in cols if e is not None]
+        return parts, np.max(np.column_stack(parts), axis=1)
+
+    scale = np.inf
+    for j, q in enumerate(poses_c):
+        parts, both = ratios(calibration_samples(q, j))
+        if joint and len(eps) == 2:
+            scale = min(scale, 1.0 / float(np.quantile(both, P)))
+        else:
+            for r in parts:
+                scale = min(scale, 1.0 / float(np.quantile(r, P)))
+    t_s = scale * t
+    # verification: fresh samples at every calibration pose
+    K = len(poses_c)
+    pp, sp, po, so, pj, sj, mp, mo = (np.full(K, np.nan) for _ in range(8))
+    n_ok = 0
+    for j, q in enumerate(poses_c):
+        X = exact_samples(machine, q, t_s, distribution, k_sigma, shift, n_ver, seed + 5000 + j, parameters)
+        n_ok = len(X)
+        dpn, dtn = np.linalg.norm(X[:, :3], axis=1), np.linalg.norm(X[:, 3:], axis=1)
+        mp[j], mo[j] = dpn.max(), dtn.max()
+        if position is not None:
+            pp[j] = np.mean(dpn <= position)
+            sp[j] = math.sqrt(pp[j] * (1 - pp[j]) / n_ok)
+        if orientation is not None:
+            po[j] = np.mean(dtn <= orientation)
+            so[j] = math.sqrt(po[j] * (1 - po[j]) / n_ok)
+        if joint and position is not None and orientation is not None:
+            pj[j] = np.mean((dpn <= position) & (dtn <= orientation))
+            sj[j] = math.sqrt(pj[j] * (1 - pj[j]) / n_ok)
+    se0 = math.sqrt(P * (1 - P) / max(n_ok, 1))
+    tested = [(pj, sj)] if joint else [(p_, s_) for p_, s_, e in ((pp, sp, position), (po, so, orientation)) if e]
+    holds = all(bool(np.all(p_ >= P - 3 * np.maximum(s_, se0))) for p_, s_ in tested)
+    desc = describe_distribution(distribution, k_sigma, shift)
+    check = AllocationCheck(
+        np.array(poses_c),
+        "exact" if parameters == "raw" else "linear",
+        int(n_ver),
+        pp,
+        sp,
+        po,
+        so,
+        mp,
+        mo,
+        int(n_ver - n_ok),
+        holds,
+        f"errors {desc}; exact-model Monte Carlo (numpy draws, {n_ver} fresh samples per pose) at the "
+        f"{K} binding pose(s), after scaling the normal surrogate (sigma = t / {k_eff:.4g}) by {scale:.6g}",
+        pj if joint else np.empty(0),
+        sj if joint else np.empty(0),
+    )
+    prob = _parse(
+        machine,
+        position,
+        orientation,
+        P,
+        poses,
+        groups,
+        cost,
+        bounds,
+        "normal",
+        k_sigma,
+        parameters,
+        kwargs.get("grid", 11),
+    )
+    cost_value = prob.cost.value(t_s)
+    tol = Tolerances(values=t_s, distribution=distribution, k_sigma=k_sigma, parameters=parameters)
+    req = dict(a.requirement)
+    req.update(probability=P, joint=bool(joint), distribution=distribution, k_sigma=k_sigma, shift=shift)
+    return dataclasses.replace(
+        a,
+        tolerances=tol,
+        groups={g: scale * x for g, x in a.groups.items()},
+        cost=cost_value,
+        cost_ratio=cost_value / a.baseline.cost if a.baseline.cost else np.nan,
+        probability=None,
+        joint_probability=None,
+        check=check,
+        requirement=req,
+        cost_terms=_cost_terms(prob, t_s, np.asarray(a.baseline.tolerances.values, float)),
+    )
+
+
+def _joint_worst(JW: np.ndarray, var: np.ndarray, eps_p: float, eps_o: float):
+    """(smallest joint probability, its index) over the poses of JW (N, 6, K) for normal errors of
+    variances var: the exact joint (docs/math.md#joint-probability) at the poses in increasing order of
+    its lower bound P_p + P_o - 1, until that bound exceeds the smallest joint found (no pose left
+    can be lower: exact pruning)."""
+    from ._joint import joint_probability
+
+    pp = _ball_probability(JW[:, :3], var, eps_p)
+    po = _ball_probability(JW[:, 3:], var, eps_o)
+    order = np.argsort(pp + po - 1.0)
+    lb = (pp + po - 1.0)[order]
+    best, where = np.inf, -1
+    for c in range(0, len(order), 16):
+        if lb[c] >= best:
+            break
+        idx = order[c : c + 16]
+        pj = joint_probability(JW[idx, :3], JW[idx, 3:], var, eps_p, eps_o, marginals=(pp[idx], po[idx]))
+        k = int(np.argmin(pj))
+        if pj[k] < best:
+            best, where = float(pj[k]), int(idx[k])
+    return best, where
+
+
+def _allocate_joint(
+    machine,
+    position=None,
+    orientation=None,
+    probability=0.99,
+    poses=None,
+    groups="type",
+    cost="reciprocal",
+    bounds=None,
+    distribution="normal",
+    k_sigma=3.0,
+    parameters="raw",
+    **kwargs,
+) -> Allocation:
+    """The joint requirement P(|dp| <= eps_p and |dtheta| <= eps_o) >= P at every pose: the separate
+    allocation at the level q at which the smallest joint probability over the evaluated poses (the
+    grid and the active poses) equals P (q from the Bonferroni bound 1 - (1 - P) / 2, which meets the
+    joint requirement by the union bound, by secant steps on log(1 - q)), then a final uniform scaling
+    (by bisection, the joint probability decreases as the tolerances grow) so that every evaluated
+    pose meets it."""
+    import dataclasses
+
+    if kwargs.get("correlation") is not None or kwargs.get("calibrated") is not None:
+        raise ValueError("joint=True with correlation= or calibrated= is not supported yet")
+    if position is None or orientation is None or probability is None:
+        raise ValueError(
+            "joint=True needs a probabilistic requirement on both measures: position= (mm), orientation= (rad) "
+            "and probability in (0, 1)"
+        )
+    args = (position, orientation)
+    rest = dict(
+        poses=poses,
+        groups=groups,
+        cost=cost,
+        bounds=bounds,
+        distribution=distribution,
+        k_sigma=k_sigma,
+        parameters=parameters,
+    )
+    P = float(probability)
+    if not (0.0 < P < 1.0):
+        raise ValueError(f"probability must be in (0, 1) (exclusive) for joint=True; got {probability}")
+    grid = kwargs.get("grid", 11)
+    q = 1.0 - 0.5 * (1.0 - P)
+    hist = []
+    a = None
+    for _ in range(5):
+        a = _allocate(machine, *args, probability=q, **rest, **kwargs)
+        Wp = machine.workspace_grid(grid) if poses is None else v.poses(poses)[0]
+        Wp = np.vstack([np.asarray(Wp, float), a.active_poses]) if len(a.active_poses) else np.asarray(Wp, float)
+        JW = _error_map(machine, np.ascontiguousarray(Wp), a.tolerances.parameters)
+        var = np.asarray(a.tolerances.sigma, float) ** 2
+        jmin, _ = _joint_worst(JW, var, float(position), float(orientation))
+        hist.append((q, jmin))
+        if abs(jmin - P) <= 2e-4 * (1.0 - P):
+            break
+        y, f = math.log(1.0 - q), math.log(max(1.0 - jmin, 1e-300)) - math.log(1.0 - P)
+        if len(hist) == 1:
+            y_new = y - f  # 1 - jmin proportional to 1 - q
+        else:
+            (q0, j0) = hist[-2]
+            y0, f0 = math.log(1.0 - q0), math.log(max(1.0 - j0, 1e-300)) - math.log(1.0 - P)
+            y_new = y - f * (y - y0) / (f - f0) if f != f0 else y - f
+        q = min(max(1.0 - math.exp(y_new), P), 1.0 - 1e-9)
+    # Final scaling: every evaluated pose meets the joint requirement.
+    t = np.asarray(a.tolerances.values, float)
+    ks = a.tolerances.k_sigma
+    scale = 1.0
+    if jmin < P:
+        lo_s, hi_s = 0.5, 1.0
+        for _ in range(40):
+            mid = 0.5 * (lo_s + hi_s)
+            if _joint_worst(JW, (mid * t / ks) ** 2, float(position), float(orientation))[0] >= P:
+                lo_s = mid
+            else:
+                hi_s = mid
+        scale = lo_s
+    prob = _parse(
+        machine, position, orientation, q, poses, groups, cost, bounds, distribution, k_sigma, parameters, grid
+    )
+    tol = Tolerances(values=scale * t, distribution=a.tolerances.distribution, k_sigma=ks, parameters=parameters)
+    cost_value = prob.cost.value(scale * t)
+    # The baseline of the joint requirement: the uniform scaling f of the reference tolerances at
+    # which the smallest joint probability over the same poses is P (secant steps on log f).
+    t_ref = np.asarray(a.baseline.tolerances.values, float) / a.baseline.factor
+
+    def g(f):
+        jm = _joint_worst(JW, (f * t_ref / ks) ** 2, float(position), float(orientation))[0]
+        return math.log(max(1.0 - jm, 1e-300)) - math.log(1.0 - P), jm
+
+    f0, f1 = a.baseline.factor, 0.98 * a.baseline.factor
+    g0, _ = g(f0)
+    g1, j1 = g(f1)
+    for _ in range(8):
+        if abs(g1) < 1e-4 or g1 == g0:
+            break
+        f2 = math.exp(math.log(f1) - g1 * (math.log(f1) - math.log(f0)) / (g1 - g0))
+        f0, g0 = f1, g1
+        f1 = f2
+        g1, j1 = g(f1)
+    while j1 < P:  # on the safe side
+        f1 *= 1.0 - 1e-5
+        g1, j1 = g(f1)
+    t_b = f1 * t_ref
+    baseline = Baseline(
+        f1,
+        Tolerances(values=t_b, distribution=a.tolerances.distribution, k_sigma=ks, parameters=parameters),
+        prob.cost.value(t_b),
+    )
+    active = a.active_poses
+    pj = None
+    probs = a.probability
+    if len(active):
+        from ._joint import joint_probability
+
+        Ja = _error_map(machine, np.ascontiguousarray(active), parameters)
+        pj = joint_probability(Ja[:, :3], Ja[:, 3:], (scale * t / ks) ** 2, float(position), float(orientation))
+        pp, po = machine.probability(active, tol, position=position, orientation=orientation)
+        probs = (np.atleast_1d(np.asarray(pp, float)), np.atleast_1d(np.asarray(po, float)))
+    check = _check(
+        machine,
+        dataclasses.replace(prob, probability=P),
+        tol,
+        a.check.poses,
+        float(position),
+        float(orientation),
+        kwargs.get("check_samples", 20000),
+        kwargs.get("seed", 0),
+        a.check.note + "; joint requirement: P(both met) tested",
+        joint=True,
+    )
+    dataclasses_replace = dataclasses.replace
+    req = dict(a.requirement)
+    req.update(probability=P, joint=True, separate_level=q)
+    return dataclasses_replace(
+        a,
+        tolerances=tol,
+        groups={name: scale * x for name, x in a.groups.items()},
+        cost=cost_value,
+        baseline=baseline,
+        cost_ratio=cost_value / baseline.cost if baseline.cost else np.nan,
+        probability=probs,
+        check=check,
+        requirement=req,
+        joint_probability=pj,
+        cost_terms=_cost_terms(prob, scale * t, t_b),
+    )
 
 
 def _allocate(
@@ -938,6 +1539,8 @@ def _allocate(
     check_samples=20000,
     seed=0,
     start=None,
+    correlation=None,
+    calibrated=None,
 ) -> Allocation:
     require("scipy.optimize", "synthesis", "m.allocate_tolerances")  # before any work
     prob = _parse(
@@ -956,10 +1559,14 @@ def _allocate(
         start,
         check_samples,
         seed,
+        correlation,
+        calibrated,
     )
     workspace = prob.poses is None
     W = machine.workspace_grid(prob.grid) if workspace else prob.poses
     JW = _error_map(machine, np.ascontiguousarray(W), prob.parameters)
+    if prob.T is not None:
+        JW = JW @ prob.T
     meas = _measures(machine, prob)
     rows = [3 * (name == "orientation") for name, _ in prob.reqs]
 
@@ -1034,6 +1641,8 @@ def _allocate(
 
     def add_cut(i, pose, t):
         Jm = _error_map(machine, pose[None], prob.parameters)[0, rows[i] : rows[i] + 3]
+        if prob.T is not None:
+            Jm = Jm @ prob.T
         sign = meas[i].worst_signs(pose[None], t)[0] if prob.probability is None else None
         return cuts.add(i, pose, Jm, sign)
 
@@ -1094,7 +1703,14 @@ def _allocate(
     eps_o = dict(prob.reqs).get("orientation")
     probs, wc = None, None
     if len(active):
-        if prob.probability is not None:
+        if prob.probability is not None and prob.T is not None:
+            Ja = _error_map(machine, np.ascontiguousarray(active), prob.parameters) @ prob.T
+            var_a = _var(prob, t)
+            probs = tuple(
+                _ball_probability(Ja[:, r : r + 3], var_a, e) if e is not None else np.full(len(active), np.nan)
+                for r, e in ((0, eps_p), (3, eps_o))
+            )
+        elif prob.probability is not None:
             pp, po = machine.probability(active, tol, position=eps_p, orientation=eps_o)
             probs = (np.asarray(pp, float), np.asarray(po, float))
         else:
@@ -1116,6 +1732,14 @@ def _allocate(
         )
     check = _check(machine, prob, tol, check_poses, eps_p, eps_o, prob.check_samples, prob.seed, note)
     cost_value = prob.cost.value(t)
+    pj = None
+    if len(active) and prob.probability is not None and eps_p is not None and eps_o is not None:
+        from ._joint import joint_probability
+
+        Ja = _error_map(machine, np.ascontiguousarray(active), prob.parameters)
+        if prob.T is not None:
+            Ja = Ja @ prob.T
+        pj = joint_probability(Ja[:, :3], Ja[:, 3:], _var(prob, t), eps_p, eps_o)
     members = {n: tuple(prob.labels[k] for k in np.nonzero(prob.A[:, g])[0]) for g, n in enumerate(prob.names)}
     return Allocation(
         tolerances=tol,
@@ -1128,35 +1752,102 @@ def _allocate(
         worst_case=wc,
         iterations=iterations,
         check=check,
-        requirement={"position": eps_p, "orientation": eps_o, "probability": prob.probability},
+        requirement={
+            "position": eps_p,
+            "orientation": eps_o,
+            "probability": prob.probability,
+            "joint": False,
+            "distribution": prob.distribution,
+            "k_sigma": prob.k_sigma,
+            "shift": 0.0,
+            "errors": prob.transform_note or "independent",
+        },
         max_excess=float(max_excess),
         evaluated_poses=int(evaluated),
         group_members=members,
+        joint_probability=pj,
+        cost_model=prob.cost.describe(),
+        bounds=(prob.A @ prob.lo, prob.A @ prob.hi),
+        machine=machine,
+        cost_terms=_cost_terms(prob, t, t_base),
     )
 
 
-def _check(machine, prob, tol, active, eps_p, eps_o, n, seed, note="") -> AllocationCheck:
+def _cost_terms(prob, t, t_base) -> tuple:
+    c = prob.cost
+    if c.callable is not None:
+        return ()
+    return (np.asarray(c.a + c._terms(np.asarray(t, float)), float), np.asarray(c.a + c._terms(t_base), float))
+
+
+def _check(machine, prob, tol, active, eps_p, eps_o, n, seed, note="", joint=False) -> AllocationCheck:
     model = "exact" if prob.parameters == "raw" else "linear"
     K = len(active)
+    joint = bool(joint and prob.probability is not None and eps_p is not None and eps_o is not None)
+    pj, sj = np.full(K, np.nan), np.full(K, np.nan)
     cols = {k: np.full(K, np.nan) for k in ("pp", "sp", "po", "so", "mp", "mo")}
     failed = 0
     sample_tol = tol
     if prob.probability is None:
         sample_tol = _computed_tolerances(values=tol.values, distribution="uniform", parameters=prob.parameters)
     for j, pose in enumerate(active):
+        if prob.T is not None:  # correlated or compensated errors: raw errors = T u (numpy draws)
+            X = exact_samples(
+                machine,
+                pose,
+                tol.values,
+                tol.distribution,
+                tol.k_sigma,
+                0.0,
+                n,
+                seed + j,
+                prob.parameters,
+                transform=(prob.T, prob.sel),
+            )
+            m_ok = max(len(X), 1)
+            failed += n - len(X)
+            dpn, dtn = np.linalg.norm(X[:, :3], axis=1), np.linalg.norm(X[:, 3:], axis=1)
+            for key, sk, nn, e in (("pp", "sp", dpn, eps_p), ("po", "so", dtn, eps_o)):
+                if e is not None:
+                    cols[key][j] = np.mean(nn <= e)
+                    cols[sk][j] = math.sqrt(cols[key][j] * (1 - cols[key][j]) / m_ok)
+            cols["mp"][j], cols["mo"][j] = dpn.max(), dtn.max()
+            if joint:
+                pj[j] = np.mean((dpn <= eps_p) & (dtn <= eps_o))
+                sj[j] = math.sqrt(pj[j] * (1 - pj[j]) / m_ok)
+            continue
         # Failed samples are counted in n_failed: monte_carlo does not warn about them here (a
         # context variable of this thread, not a process-wide warnings filter: M1 of issue 26).
+        keep = joint
         with _context(quiet_failed_samples, True):
             r = machine.monte_carlo(
-                pose, sample_tol, n=n, seed=seed, threads=0, model=model, position=eps_p, orientation=eps_o, bins=16
+                pose,
+                sample_tol,
+                n=n,
+                seed=seed,
+                threads=0,
+                model=model,
+                position=eps_p,
+                orientation=eps_o,
+                bins=16,
+                keep_samples=keep,
             )
+        if keep:
+            smp = r.samples
+            ok_rows = ~np.isnan(smp[:, 0])
+            dpn = np.linalg.norm(smp[ok_rows, :3], axis=1)
+            both = (dpn <= eps_p) & (np.linalg.norm(smp[ok_rows, 3:], axis=1) <= eps_o)
+            n_ok = max(int(ok_rows.sum()), 1)
+            pj[j] = float(both.mean()) if ok_rows.any() else np.nan
+            sj[j] = math.sqrt(pj[j] * (1.0 - pj[j]) / n_ok)
         failed += r.n_failed
         cols["pp"][j], cols["sp"][j] = r.p_position, r.se_position
         cols["po"][j], cols["so"][j] = r.p_orientation, r.se_orientation
         cols["mp"][j], cols["mo"][j] = r.max
     if prob.probability is not None:
         ok = True
-        for p, se, eps in ((cols["pp"], cols["sp"], eps_p), (cols["po"], cols["so"], eps_o)):
+        tested = ((pj, sj, 1.0),) if joint else ((cols["pp"], cols["sp"], eps_p), (cols["po"], cols["so"], eps_o))
+        for p, se, eps in tested:
             if eps is not None:
                 # The standard error under the requirement, sqrt(P (1 - P) / n), when larger than the
                 # estimate's (a small P whose estimate is 0 has se 0: no false alarm then).
@@ -1189,6 +1880,8 @@ def _check(machine, prob, tol, active, eps_p, eps_o, n, seed, note="") -> Alloca
         int(failed),
         bool(ok),
         note,
+        pj if joint else np.empty(0),
+        sj if joint else np.empty(0),
     )
 
 
@@ -1213,6 +1906,11 @@ class SynthesisMixin:
         check_samples: int = 20000,
         seed: SeedLike = 0,
         start: Mapping[str, float] | npt.ArrayLike | None = None,
+        joint: bool = False,
+        shift: float = 0.0,
+        verify_samples: int | None = None,
+        correlation: Mapping[str, tuple[Sequence[str], float]] | None = None,
+        calibrated: Any = None,
     ) -> Allocation:
         """The cheapest tolerances that meet an accuracy requirement at every pose of a set
         (docs/synthesis.md).
@@ -1242,11 +1940,16 @@ class SynthesisMixin:
             the reference); a callable f(t) -> float of the tolerances (K,) (mm, rad); or a dict
             {"model": "reciprocal" | "power" | "exponential", "a", "b", "k", "c", "reference"} for
             a + b / t^k or a + b exp(-c t), each a number or {"length" | "angle" | group | label |
-            type: number}, and "reference": {"length": mm, "angle": rad}.
+            type: number}, and "reference": {"length": mm, "angle": rad}; the defaults are unit-free
+            (power b = t_ref^k, exponential b = e and c = 1 / t_ref: docs/math.md#cost-model).
         bounds : mapping or None, optional
             None (t_ref / 100 to 100 t_ref) or {"length" | "angle" | group: (lower, upper)}.
         distribution : {"normal", "uniform", "truncnormal"}, optional
-            The distribution of the allocated Tolerances ("normal" for a probabilistic requirement).
+            The distribution of the allocated Tolerances. "uniform" or "truncnormal" (or shift > 0)
+            with a probability: the normal allocation of the same second moments, scaled so that the
+            exact-model Monte Carlo probability at the binding poses equals the requirement, verified
+            with verify_samples fresh samples per binding pose (docs/math.md#distributions); every
+            result states the distribution (requirement["distribution"], ["k_sigma"], ["shift"]).
         k_sigma : float, optional
             sigma = t / k_sigma.
         parameters : {"raw", "paper"}, optional
@@ -1259,6 +1962,21 @@ class SynthesisMixin:
             The seed of the check (as ``Machine.monte_carlo``).
         start : mapping, array_like or None, optional
             The first iterate: {group: tolerance} or one value per group; default the uniform baseline.
+        joint : bool, optional
+            With position, orientation and probability: the joint requirement P(|dp| <= position and
+            |dtheta| <= orientation) >= probability at every pose, instead of each met separately
+            (docs/math.md#joint-probability).
+        shift : float, optional
+            A process shift: each error's mean offset by shift * t_k, with the worst signs.
+        verify_samples : int or None, optional
+            Fresh exact-model samples per binding pose for non-normal errors (default 10^6).
+        correlation : mapping or None, optional
+            {name: (members, rho)}: the members (labels or types, one tolerance group) are drawn with a
+            shared correlation rho in [0, 1] (1: one draw, e.g. bars machined together).
+        calibrated : str, CalibrationDesign, Measurements or None, optional
+            "position" | "pose" | "height" (a calibration of that kind is planned) or a design: the
+            requirement is met after compensation, on the errors the calibration cannot see
+            (docs/math.md#calibrated-errors); tolerances that then act on nothing go to their upper bound.
 
         Returns
         -------
@@ -1281,6 +1999,8 @@ class SynthesisMixin:
         >>> a.cost < a.baseline.cost, bool(a.worst_case.position.max() <= 0.3 + 1e-9)
         (True, True)
         """
+        if not isinstance(joint, bool):
+            raise TypeError(f"joint must be True or False, got {joint!r}")
         return allocate(
             self,
             position,
@@ -1297,7 +2017,50 @@ class SynthesisMixin:
             check_samples=check_samples,
             seed=seed,
             start=start,
+            joint=joint,
+            shift=shift,
+            verify_samples=verify_samples,
+            correlation=correlation,
+            calibrated=calibrated,
         )
+
+    def joint_probability(self, p: Poses, tol: Tolerances, position: float, orientation: float) -> Any:
+        """Closed-form P(|dp| <= position and |dtheta| <= orientation) (mm, rad) for normal errors
+        on the linear model, at pose p (3,) (a float) or a batch (N, 3) ((N,)): the 6-D Gaussian of
+        (dp, dtheta), by the ray decomposition of docs/math.md#joint-probability (absolute error
+        below 1e-6 against a high-order reference on the Orthoglide; the marginals are exact)."""
+        from ._joint import joint_probability
+
+        tol = _check_tol(tol)
+        if tol.distribution != "normal":
+            raise ValueError(
+                f"the closed-form joint probability needs distribution='normal', got {tol.distribution!r}; "
+                "use check_specification (Monte Carlo) for other distributions"
+            )
+        eps_p = v.positive(position, "position")
+        eps_o = v.positive(orientation, "orientation")
+        P, single = v.poses(p)
+        self._warn_outside(P)
+        G = _error_map(self, P, tol.parameters)
+        sigma = np.asarray(tol.sigma, float)
+        if not np.any(sigma > 0):
+            out = np.ones(len(P))
+        else:
+            out = joint_probability(G[:, :3], G[:, 3:], sigma**2, eps_p, eps_o)
+        return float(out[0]) if single else out
+
+    def check_specification(
+        self, spec, requirement: dict, poses=None, grid: int = 11, samples: int | None = None, seed: int = 0
+    ):
+        """Re-check a full per-parameter specification (Tolerances, a Specification, or {raw label:
+        tolerance} in mm and rad) against requirement {"position": mm, "orientation": rad,
+        "probability": P or None, "joint": bool}: closed form at every pose of the grid (or poses),
+        exact-model Monte Carlo at the three binding poses with samples per pose (default
+        n = ceil(9 P (1 - P) / 0.001^2), 89100 for P = 0.99: a miss of 0.001 is 3 standard errors).
+        Returns a pkmsens.specification.SpecificationCheck."""
+        from .specification import check_specification
+
+        return check_specification(self, spec, requirement, poses=poses, grid=grid, samples=samples, seed=seed)
 
     def contributions(self, p: Poses, tol: Tolerances) -> Contributions:
         """Per parameter: its share of the variance of dp and of dtheta, t_k^2 |J_:k|^2 / sum, and its

@@ -229,7 +229,9 @@ def test_cost_models_and_bounds(og):
             "infeasible: even with every tolerance at its lower bound",
         ),
         (dict(position=0.05, bounds={"wheels": (0.04, 0.1)}), "bounds: unknown key 'wheels'"),
-        (dict(position=0.05, distribution="uniform"), "needs distribution='normal'"),
+        (dict(position=0.05, distribution="cauchy"), "distribution must be one of"),
+        (dict(position=0.05, shift=1.5), r"shift .* must be in \[0, 1\)"),
+        (dict(position=0.05, probability=None, shift=0.2), "shift needs a probabilistic requirement"),
         (dict(position=0.05, cost="cheap"), "cost must be one of"),
         (dict(position=0.05, cost={"model": "log"}), "cost\\['model'\\] must be one of"),
         (dict(position=0.05, start={"nope": 1.0}), "start: unknown groups"),
@@ -558,3 +560,217 @@ def test_concurrent_allocations_restore_the_blas_threads():
         assert set(blas_threads()) == {1}  # b still runs
         b.__exit__(None, None, None)
         assert blas_threads() == before
+
+
+# ---- unit-free cost defaults (docs/math.md#cost-model) -------------------------------------------------
+def _unit_free_cost(model, k, f_length, f_angle):
+    """The unit-free recipe written in other units (lengths times f_length, angles times f_angle):
+    power sum (t_ref / t)^k, exponential sum e exp(-t / t_ref), both in those units."""
+    f = np.where(IS_ANGLE, f_angle, f_length)
+
+    def cost(t):
+        tu, ru = t * f, REF * f
+        if model == "power":
+            return float(np.sum((ru / tu) ** k))
+        return float(np.sum(math.e * np.exp(-tu / ru)))
+
+    return cost
+
+
+@pytest.mark.parametrize("model, k", [("power", 2.0), ("exponential", None)])
+def test_cost_defaults_are_unit_free(og, model, k):
+    poses = np.array([og.Q1, og.Q2, [0.0, 0.0, 0.0]])
+    spec = {"model": model} if k is None else {"model": model, "k": k}
+    a = og.allocate_tolerances(position=0.05, probability=0.99, poses=poses, check_samples=200, cost=spec)
+    for f_length, f_angle in ((1000.0, 1000.0), (1000.0, 180.0 / math.pi)):  # um and mrad; um and deg
+        b = og.allocate_tolerances(
+            position=0.05,
+            probability=0.99,
+            poses=poses,
+            check_samples=200,
+            cost=_unit_free_cost(model, k, f_length, f_angle),
+        )
+        f = _unit_free_cost(model, k, f_length, f_angle)
+        assert abs(f(a.tolerances.values) - f(b.tolerances.values)) <= 1e-4 * f(b.tolerances.values)
+        assert abs(a.cost - f(b.tolerances.values)) <= 1e-4 * a.cost  # the library's cost is that function
+        if model == "power":  # a curved cost: the optimum itself is the same
+            np.testing.assert_allclose(a.tolerances.values, b.tolerances.values, rtol=2e-3)
+    # at the reference every parameter costs 1 (the reciprocal's 60), whatever the model
+    assert abs(og.allocate_tolerances(position=0.05, poses=poses, check_samples=200, cost=spec).baseline.cost) > 0
+    ref_cost = _unit_free_cost(model, k, 1.0, 1.0)(REF)
+    assert abs(ref_cost - 60.0) < 1e-9
+    assert a.cost_model["model"] == model and "unit-free" in a.cost_model["b"]
+    # the former default b = t_ref (a length for power k = 2) is not unit-free: written in um and deg it
+    # weights lengths and angles differently, and the allocation moves (the test can fail)
+    fa = np.where(IS_ANGLE, 180.0 / math.pi, 1000.0)
+    if model == "power":
+        old = og.allocate_tolerances(
+            position=0.05,
+            probability=0.99,
+            poses=poses,
+            check_samples=200,
+            cost=lambda t: float(np.sum((REF * fa) / (t * fa) ** 2)),
+        )
+        assert np.max(np.abs(np.log(old.tolerances.values / a.tolerances.values))) > 0.1
+
+
+# ---- distributions in synthesis (docs/math.md#distributions) ---------------------------------------------
+def test_truncnormal_std_factor_against_scipy():
+    from scipy.stats import truncnorm
+
+    from pkmsens._synthesis import _std_factor
+
+    for k in (0.5, 1.0, 2.0, 3.0):
+        assert abs(_std_factor("truncnormal", k) - truncnorm.std(-k, k) / k) < 1e-12
+    assert _std_factor("uniform", 3.0) == 1 / math.sqrt(3)
+
+
+def _linear_mc(og, pose, t, draw, n, rng, mean=0.0):
+    J = np.asarray(og._core.raw_jacobian(np.asarray([pose], float)))[0]
+    E = mean + draw(rng, (n, 60)) * t
+    X = E @ J.T
+    return np.linalg.norm(X[:, :3], axis=1), np.linalg.norm(X[:, 3:], axis=1)
+
+
+@pytest.mark.parametrize("distribution, shift", [("uniform", 0.0), ("normal", 0.2)])
+def test_allocation_under_other_distributions_meets_the_requirement(og, distribution, shift):
+    eo = math.radians(0.05)
+    a = og.allocate_tolerances(
+        position=0.05,
+        orientation=eo,
+        probability=0.99,
+        poses=[og.Q2],
+        distribution=distribution,
+        shift=shift,
+        check_samples=500,
+        verify_samples=20000,
+    )
+    assert a.requirement["distribution"] == distribution and a.requirement["shift"] == shift
+    assert a.tolerances.distribution == distribution and distribution.split()[0] in a.check.note
+    t = np.asarray(a.tolerances.values)
+    rng = np.random.default_rng(11)
+    mean = 0.0
+    if shift:  # the worst signs of |dp| at the pose, as documented
+        signs = np.sign(og.worst_case(og.Q2, pkmsens.Tolerances(values=t)).position_errors)
+        mean = shift * t * np.where(signs < 0, -1.0, 1.0)
+    draw = (lambda r, s: r.uniform(-1, 1, s)) if distribution == "uniform" else (lambda r, s: r.standard_normal(s) / 3)
+    n = 200_000
+    dp, dt = _linear_mc(og, og.Q2, t, draw, n, rng, mean)  # independent: linear model, numpy draws
+    se = math.sqrt(0.99 * 0.01 / n)
+    worst = min(np.mean(dp <= 0.05), np.mean(dt <= eo))
+    assert abs(worst - 0.99) < 5 * se + 5e-4  # binds (the verification's 20000 samples allow 5e-4)
+    assert np.mean(dp <= 0.05) >= 0.99 - 5 * se - 5e-4 and np.mean(dt <= eo) >= 0.99 - 5 * se - 5e-4
+    # the normal shortcut would be wrong here: it is tighter or looser than the honest allocation
+    g = og.allocate_tolerances(position=0.05, orientation=eo, probability=0.99, poses=[og.Q2], check_samples=500)
+    assert np.max(np.abs(np.log(g.tolerances.values / t))) > 0.05
+
+
+# ---- correlated and calibrated errors (docs/math.md#calibrated-errors) -------------------------------------
+def _groups_with(name, members):
+    types = list(dict.fromkeys(s[:-1] for s in RAW))
+    return {name: members, **{ty: [ty] for ty in types if ty not in members}}
+
+
+def test_fully_correlated_bars_are_one_draw(og):
+    poses = np.array([og.Q1, og.Q2, [0.0, 0.0, 0.0]])
+    groups = _groups_with("bars", ["dL1", "dL2"])
+    a = og.allocate_tolerances(
+        position=0.05,
+        probability=0.99,
+        poses=poses,
+        groups=groups,
+        check_samples=20000,
+        correlation={"bars": (["dL1", "dL2"], 1.0)},
+    )
+    assert "correlation 1" in a.requirement["errors"]
+    t = np.asarray(a.tolerances.values)
+    sig = t / 3
+    # independent: the six bars are one normal variable (column sum), the rest independent
+    bars = [k for k, s in enumerate(RAW) if s[:-1] in ("dL1", "dL2")]
+    worst = 1.0
+    for pose in poses:
+        J = np.asarray(og._core.raw_jacobian(np.array([pose])))[0, :3]
+        others = [k for k in range(60) if k not in bars]
+        C = (J[:, others] * sig[others] ** 2) @ J[:, others].T
+        col = J[:, bars].sum(axis=1) * sig[bars[0]]
+        C = C + np.outer(col, col)
+        lam = np.linalg.eigvalsh(C)
+        worst = min(worst, float(pkmsens._core.gchisq_cdf_batch(lam[None].copy(), np.array([0.05**2]))[0]))
+    assert abs(worst - 0.99) < 1e-6
+    # numpy Monte Carlo with one draw for the bars agrees
+    rng = np.random.default_rng(5)
+    e = rng.standard_normal((200_000, 60)) * sig
+    e[:, bars] = rng.standard_normal((200_000, 1)) * sig[bars[0]]
+    J = np.asarray(og._core.raw_jacobian(np.array([og.Q2])))[0, :3]
+    p = np.mean(np.linalg.norm(e @ J.T, axis=1) <= 0.05)
+    assert p >= 0.99 - 4 * math.sqrt(0.99 * 0.01 / len(e))
+    assert a.check.holds
+    # rho = 0: the independent allocation
+    b = og.allocate_tolerances(
+        position=0.05,
+        probability=0.99,
+        poses=poses,
+        groups=groups,
+        check_samples=300,
+        correlation={"bars": (["dL1", "dL2"], 0.0)},
+    )
+    c = og.allocate_tolerances(position=0.05, probability=0.99, poses=poses, groups=groups, check_samples=300)
+    np.testing.assert_allclose(b.tolerances.values, c.tolerances.values, rtol=1e-6)
+
+
+def test_planned_position_calibration_makes_the_specification_cheaper(og):
+    eo = math.radians(0.05)
+    poses = np.array([og.Q1, og.Q2, [0.0, 0.0, 0.0], [og.Q1[0], og.Q2[1], og.Q1[2]]])
+    bounds = {"length": (0.0005, 0.2), "angle": (math.radians(0.0003), math.radians(0.12))}
+    plain = og.allocate_tolerances(
+        position=0.05, orientation=eo, probability=0.99, poses=poses, bounds=bounds, check_samples=300
+    )
+    from pkmsens._calibration import _check_measurements
+
+    design = og.design_calibration(kind="position", k=20, candidates=og.calibration_grid(5))
+    cal = og.allocate_tolerances(
+        position=0.05,
+        orientation=eo,
+        probability=0.99,
+        poses=poses,
+        bounds=bounds,
+        check_samples=20000,
+        calibrated=design,
+    )
+    assert cal.cost <= 0.7 * plain.cost
+    assert "calibration measurements" in cal.requirement["errors"]
+    # independent: simulate the calibration (least squares of the base parameters on the design's
+    # identification Jacobian), then the compensated pose error by numpy Monte Carlo
+    base = [RAW.index(b) for b in og.identifiability(design).base_parameters]
+    H = np.asarray(og._jacobian_for(_check_measurements(design)))[:, :60]
+    t = np.asarray(cal.tolerances.values)
+    rng = np.random.default_rng(6)
+    e = rng.standard_normal((20_000, 60)) * (t / 3)
+    fit = np.linalg.lstsq(H[:, base], (e @ H.T).T, rcond=None)[0].T  # (n, |B|)
+    res = e.copy()
+    res[:, base] -= fit
+    for pose in cal.active_poses[:2]:
+        J = np.asarray(og._core.raw_jacobian(np.array([pose])))[0]
+        X = res @ J.T
+        assert np.max(np.linalg.norm(X[:, :3], axis=1)) < 1e-6  # the position error is compensated
+        p = np.mean(np.linalg.norm(X[:, 3:], axis=1) <= eo)
+        assert abs(p - 0.99) < 4 * math.sqrt(0.99 * 0.01 / len(e)) + 2e-3
+        # without the calibration these tolerances would miss the requirement by far
+        assert np.mean(np.linalg.norm(e @ J[:3].T, axis=1) <= 0.05) < 0.9
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(correlation={"x": (["dL1", "dax"], 1.0)}), "must share one tolerance group"),
+        (dict(correlation={"x": (["dL1"], 2.0)}), r"rho must be in \[0, 1\]"),
+        (dict(correlation={"x": (["nope"], 1.0)}), "unknown parameter 'nope'"),
+        (dict(correlation={"x": (["dL11", "dL12"], 1.0)}, probability=None), "need a probabilistic requirement"),
+        (dict(calibrated="laser"), "calibrated must be one of"),
+    ],
+)
+def test_correlation_and_calibration_bad_input(og, kwargs, match):
+    args = dict(position=0.05, poses=[og.Q2], check_samples=100)
+    args.update(kwargs)
+    with pytest.raises((ValueError, TypeError), match=match):
+        og.allocate_tolerances(**args)
