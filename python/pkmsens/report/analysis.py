@@ -1240,6 +1240,9 @@ def designer(m, S: Settings, requirement_mm=0.1, requirement_deg=0.05, probabili
         alloc[case] = m.allocate_tolerances(
             probability=probability, poses=corners, check_samples=2000 if S.quick else 20000, seed=S.seed, **kw
         )
+    # The drawing-ready specification of the uncalibrated allocation: rounded down to R10 preferred
+    # numbers and re-checked (closed form over a grid, exact-model Monte Carlo at the binding poses).
+    spec = alloc["uncalibrated"].specification(rounding="R10", samples=2000 if S.quick else 20000, seed=S.seed)
     return {
         "shares_position": sp,
         "shares_orientation": so,
@@ -1258,6 +1261,7 @@ def designer(m, S: Settings, requirement_mm=0.1, requirement_deg=0.05, probabili
         "requirement_mm": requirement_mm,
         "requirement_deg": requirement_deg,
         "allocation": alloc,
+        "specification": spec,
     }
 
 

@@ -71,6 +71,24 @@ def _tol_text(al, kinds):
     return ", ".join(out)
 
 
+def _spec_text(spec) -> str:
+    """The rounded specification in one cell: how it was rounded, whether the rounded set still meets
+    the requirement, and a few of its physical entries."""
+    chk = spec.check
+    verdict = (
+        "not re-checked"
+        if chk is None
+        else f"re-checked: {'holds' if chk.holds else 'misses'} (closed form over a grid, exact-model Monte Carlo "
+        f"with {chk.n} samples at the binding poses)"
+    )
+    shown = [r for r in spec.rows if r["status"] == "specified"][:4]
+    entries = "; ".join(f"{r['name']}: {r['display']:g} {r['display_unit']}" for r in shown)
+    return (
+        f"rounded down to {spec.rounding} preferred numbers (Allocation.specification), {verdict}; e.g. {entries} "
+        "(the full table with feature and datum: Allocation.specification().to_csv())"
+    )
+
+
 def build(ctx: Context) -> None:
     m, d = ctx.m, ctx.data
     sec = ctx.sec(ID)
@@ -140,6 +158,10 @@ def build(ctx: Context) -> None:
             "from the synthesis (m.allocate_tolerances, docs/math.md#synthesis, one tolerance per type, "
             f"reciprocal cost {al_u.cost_ratio:.2f} of the uniform baseline; checked on the exact model: "
             f"{'holds' if al_u.check.holds else 'fails'}): " + _tol_text(al_u, pos_kinds + ("dthBy", "dthCy")),
+        ],
+        [
+            "for the drawing",
+            _spec_text(Ds["specification"]),
         ],
     ]
     rows_c = [
