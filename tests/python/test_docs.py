@@ -192,6 +192,7 @@ def cpp_library(tmp_path_factory):
     sources = [ROOT / s for s in cmake_sources()]
     lib = ROOT / "build" / "cpp" / "libpkmsens.a"
     inputs = sources + sorted((ROOT / "include").rglob("*.hpp")) + sorted((ROOT / "generated").rglob("*.hpp"))
+    inputs += sorted((ROOT / "src").rglob("*.hpp"))  # the private headers
     newest = max(p.stat().st_mtime for p in inputs)
     if lib.is_file() and lib.stat().st_mtime >= newest:
         flags = ["-fsanitize=address,undefined"] if sanitized_build(lib.parent) else []
@@ -201,7 +202,7 @@ def cpp_library(tmp_path_factory):
     def compile_one(src: pathlib.Path) -> pathlib.Path:
         obj = out / (src.stem + ".o")
         r = subprocess.run(
-            [CXX, "-std=c++17", "-O1", "-DNDEBUG", *INCLUDES, "-c", str(src), "-o", str(obj)],
+            [CXX, "-std=c++17", "-O1", "-DNDEBUG", *INCLUDES, "-I", str(ROOT / "src"), "-c", str(src), "-o", str(obj)],
             capture_output=True,
             text=True,
             timeout=600,
