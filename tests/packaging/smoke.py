@@ -57,8 +57,13 @@ check(meta["License-Expression"] == "BSD-3-Clause", f"License-Expression: {meta[
 check(meta.get("License") is None, "no legacy License field")
 check(meta.get_all("License-File") == ["LICENSE"], f"License-File: {meta.get_all('License-File')}")
 reqs = meta.get_all("Requires-Dist") or []
-core = [r for r in reqs if "extra ==" not in r]
+core = [r for r in reqs if "extra ==" not in r and "python_version" not in r]
 check(len(core) == 1 and core[0].startswith("numpy"), f"the only unconditional dependency is numpy: {core}")
+by_version = [r for r in reqs if "extra ==" not in r and "python_version" in r]
+check(
+    all(r.startswith("tomli") and '< "3.11"' in r for r in by_version),
+    f"the only dependency by Python version is tomli before 3.11 (tomllib): {by_version}",
+)
 extras = set(meta.get_all("Provides-Extra") or [])
 check({"report", "dask", "pandas"} <= extras, f"extras report, dask, pandas: {sorted(extras)}")
 
