@@ -20,6 +20,11 @@ def get_prefix() -> str:
     """The install prefix of the C++ library inside the package: give it as CMAKE_PREFIX_PATH
     (``cmake -DCMAKE_PREFIX_PATH=$(python -c "import pkmsens; print(pkmsens.get_prefix())")``).
 
+    Returns
+    -------
+    str
+        The prefix (a folder inside the installed package).
+
     Raises
     ------
     FileNotFoundError
@@ -31,12 +36,24 @@ def get_prefix() -> str:
 
 def get_include() -> str:
     """The folder holding the public headers (``#include <pkmsens/pkmsens.hpp>``); Eigen is a
-    separate dependency (``pkg-config --cflags eigen3``, or cmeel-eigen)."""
+    separate dependency (``pkg-config --cflags eigen3``, or cmeel-eigen).
+
+    Returns
+    -------
+    str
+        The include folder.
+    """
     return str(Path(get_prefix()) / "include")
 
 
 def get_cmake_dir() -> str:
-    """The folder of the CMake package (``pkmsens_DIR`` for ``find_package(pkmsens)``)."""
+    """The folder of the CMake package (``pkmsens_DIR`` for ``find_package(pkmsens)``).
+
+    Returns
+    -------
+    str
+        The folder holding pkmsensConfig.cmake.
+    """
     found = sorted(Path(get_prefix()).glob("lib*/cmake/pkmsens/pkmsensConfig.cmake"))
     if not found:
         raise _missing("CMake package")

@@ -436,7 +436,25 @@ class Allocation(Result):
         preferred numbers; "IT": ISO 286 grades at the nominal size, +- IT/2, lengths only, angles R10;
         a number: a step in mm; "none"); tolerances at their upper bound marked "free (>= bound)";
         with verify, the rounded set re-checked (check_specification: closed form on a 7^3 grid, exact
-        Monte Carlo at the binding poses with n >= 9 P (1 - P) / 0.001^2)."""
+        Monte Carlo at the binding poses with n >= 9 P (1 - P) / 0.001^2).
+
+        Parameters
+        ----------
+        rounding : {"R10", "IT", "none"} or float, optional
+            How each tolerance is rounded down (a float: a step in mm for lengths, angles R10).
+        verify : bool, optional
+            Re-check the rounded set against the allocation's requirement.
+        samples : int or None, optional
+            Exact-model Monte Carlo samples per binding pose of the re-check (None: the count above).
+        seed : int, optional
+            The seed of the re-check.
+
+        Returns
+        -------
+        Specification
+            rows (one per raw error, with its physical name, feature, datum, unit, status), the
+            rounded Tolerances, the re-check.
+        """
         from .specification import make_specification
 
         if self.machine is None:
@@ -2028,7 +2046,29 @@ class SynthesisMixin:
         """Closed-form P(|dp| <= position and |dtheta| <= orientation) (mm, rad) for normal errors
         on the linear model, at pose p (3,) (a float) or a batch (N, 3) ((N,)): the 6-D Gaussian of
         (dp, dtheta), by the ray decomposition of docs/math.md#joint-probability (absolute error
-        below 1e-6 against a high-order reference on the Orthoglide; the marginals are exact)."""
+        below 1e-6 against a high-order reference on the Orthoglide; the marginals are exact).
+
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+        tol : Tolerances
+            Normal tolerances (sigma = t / k_sigma).
+        position : float
+            The allowed |dp|, mm (> 0).
+        orientation : float
+            The allowed |dtheta|, rad (> 0).
+
+        Returns
+        -------
+        float or ndarray
+            The joint probability (a float for one pose, (N,) for a batch).
+
+        Raises
+        ------
+        ValueError
+            Another distribution, a threshold that is not > 0, an unreachable pose.
+        """
         from ._joint import joint_probability
 
         tol = _check_tol(tol)
@@ -2057,7 +2097,27 @@ class SynthesisMixin:
         "probability": P or None, "joint": bool}: closed form at every pose of the grid (or poses),
         exact-model Monte Carlo at the three binding poses with samples per pose (default
         n = ceil(9 P (1 - P) / 0.001^2), 89100 for P = 0.99: a miss of 0.001 is 3 standard errors).
-        Returns a pkmsens.specification.SpecificationCheck."""
+
+        Parameters
+        ----------
+        spec : Tolerances, Specification or mapping
+            The specification: every raw error's tolerance (mm, rad).
+        requirement : dict
+            {"position": mm, "orientation": rad, "probability": P or None, "joint": bool}.
+        poses : array_like or None, optional
+            (N, 3) mm; None: a grid of the workspace.
+        grid : int, optional
+            Points per axis of that grid.
+        samples : int or None, optional
+            Exact-model Monte Carlo samples per binding pose (None: the count above).
+        seed : int, optional
+            The Monte Carlo seed.
+
+        Returns
+        -------
+        SpecificationCheck
+            holds, the probabilities and worst cases at every pose, the binding poses, n, ...
+        """
         from .specification import check_specification
 
         return check_specification(self, spec, requirement, poses=poses, grid=grid, samples=samples, seed=seed)

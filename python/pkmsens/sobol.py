@@ -51,6 +51,13 @@ class SobolIndices:
         return float(max(np.max(np.diff(self.first_ci, axis=-1)), np.max(np.diff(self.total_ci, axis=-1))) / 2)
 
     def to_dict(self) -> dict:
+        """The indices as plain JSON-serialisable data.
+
+        Returns
+        -------
+        dict
+            labels, sample sizes, and per output the first-order and total indices with their intervals.
+        """
         out = {"labels": list(self.labels), "n_exact": self.n_exact, "n_linear": self.n_linear}
         for j, o in enumerate(self.outputs):
             out[o] = {
@@ -125,7 +132,34 @@ def sobol_indices(
     tolerances: a Tolerances on the 60 raw parameters (normal or uniform). n: the paired sample of the exact
     model (n * (k + 2) Newton solves, k inputs); n_linear: the paired sample of the linear control variate.
     groups: None (each of the 60 raw parameters), "type" (the 20 kinds, three legs together) or
-    {name: [raw labels]} (disjoint). bootstrap: replicates of the confidence intervals (0: none)."""
+    {name: [raw labels]} (disjoint). bootstrap: replicates of the confidence intervals (0: none).
+
+    Parameters
+    ----------
+    machine : Machine
+        The machine.
+    pose : array_like
+        One pose (3,), mm.
+    tolerances : Tolerances
+        On the 60 raw parameters, normal or uniform.
+    n : int, optional
+        The paired sample of the exact model (>= 100).
+    n_linear : int, optional
+        The paired sample of the linear control variate (>= 1000).
+    groups : None, "type" or mapping, optional
+        The inputs whose indices are estimated.
+    bootstrap : int, optional
+        Bootstrap replicates of the confidence intervals (0: none).
+    confidence : float, optional
+        The level of the intervals.
+    seed : int, optional
+        The seed of the samples.
+
+    Returns
+    -------
+    SobolIndices
+        first, total (per output |dp|, |dtheta|), their intervals, labels, sample sizes.
+    """
     import pkmsens
 
     if not isinstance(tolerances, pkmsens.Tolerances):

@@ -318,7 +318,13 @@ class Specification(_ArrayEq):
     machine: str
 
     def to_csv(self) -> str:
-        """CSV text with a header; angles in deg, lengths in mm (the unit column says which)."""
+        """CSV text with a header; angles in deg, lengths in mm (the unit column says which).
+
+        Returns
+        -------
+        str
+            The CSV text (label, physical, name, feature, datum, tolerance, unit, allocated, status).
+        """
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(["label", "physical", "name", "feature", "datum", "tolerance", "unit", "allocated", "status"])
@@ -339,6 +345,13 @@ class Specification(_ArrayEq):
         return buf.getvalue()
 
     def to_json(self) -> str:
+        """The specification as strict JSON, with its units, rounding, distribution, requirement and re-check.
+
+        Returns
+        -------
+        str
+            The JSON text.
+        """
         doc = {
             "machine": self.machine,
             "units": {"length": "mm", "angle": "deg", "library": "mm and rad"},
@@ -357,7 +370,20 @@ class Specification(_ArrayEq):
         return json.dumps(doc, indent=2, allow_nan=False)
 
     def write(self, out, *, force: bool = False):
-        """specification.csv and specification.json into the folder `out` (pkmsens._files.write_files)."""
+        """specification.csv and specification.json into the folder `out` (pkmsens._files.write_files).
+
+        Parameters
+        ----------
+        out : str or os.PathLike
+            The folder (created; the package's output policy applies).
+        force : bool, optional
+            Move files that pkmsens did not write aside instead of refusing.
+
+        Returns
+        -------
+        WriteResult
+            The folder, the files written, what was moved aside.
+        """
         from ._files import write_files
 
         return write_files(
