@@ -45,7 +45,8 @@ linearization ipow""".split()
 # of the machine's class (m.L, m.Q2). tests/python/test_derive_security.py checks that this list
 # covers pkmsens.Machine (add a new method's name here).
 PYTHON_MACHINE_NAMES = frozenset(
-    """self cls name dims errors allocate_tolerances calibration_grid contains contributions
+    """self cls name dims errors allocate_tolerances calibration_grid check_specification contains contributions
+default_thresholds joint_probability
 design_calibration design_measurements dimensions dvm forward_kinematics identifiability identify inverse_kinematics
 leg_frames linkage_sensitivity monte_carlo mu nu nu_small_angle point points pose_error probability
 quantile raw_jacobian velocity_transmission_factors with_errors workspace workspace_grid

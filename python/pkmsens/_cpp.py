@@ -18,7 +18,7 @@ def _missing(what: str) -> FileNotFoundError:
 
 def get_prefix() -> str:
     """The install prefix of the C++ library inside the package: give it as CMAKE_PREFIX_PATH
-    (``cmake -DCMAKE_PREFIX_PATH=$(python -c "import pkmsens; print(pkmsens.get_prefix())")``).
+    (the folder this function returns).
 
     Returns
     -------

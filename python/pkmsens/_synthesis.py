@@ -430,7 +430,9 @@ class Allocation(Result):
     machine: Any = field(default=None, repr=False)
     cost_terms: tuple = ()  # (allocated (K,), baseline (K,)) per-parameter costs of a model cost; () for a callable
 
-    def specification(self, rounding="R10", verify: bool = True, samples: int | None = None, seed: int = 0):
+    def specification(
+        self, rounding: str | float = "R10", verify: bool = True, samples: int | None = None, seed: int = 0
+    ) -> Any:
         """The drawing-ready Specification (pkmsens.specification): physical names, feature, datum and
         unit per raw error; each tolerance rounded DOWN to a standard value (rounding "R10": Renard
         preferred numbers; "IT": ISO 286 grades at the nominal size, +- IT/2, lengths only, angles R10;
@@ -2090,8 +2092,14 @@ class SynthesisMixin:
         return float(out[0]) if single else out
 
     def check_specification(
-        self, spec, requirement: dict, poses=None, grid: int = 11, samples: int | None = None, seed: int = 0
-    ):
+        self,
+        spec: Any,
+        requirement: dict,
+        poses: npt.ArrayLike | None = None,
+        grid: int = 11,
+        samples: int | None = None,
+        seed: int = 0,
+    ) -> Any:
         """Re-check a full per-parameter specification (Tolerances, a Specification, or {raw label:
         tolerance} in mm and rad) against requirement {"position": mm, "orientation": rad,
         "probability": P or None, "joint": bool}: closed form at every pose of the grid (or poses),

@@ -15,7 +15,9 @@ expectation is unbiased for the exact model's; the confidence intervals are a bo
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -115,13 +117,13 @@ def _norms(X):
 
 
 def sobol_indices(
-    machine,
-    pose,
-    tolerances,
+    machine: Any,
+    pose: Any,
+    tolerances: Any,
     n: int = 2000,
     *,
     n_linear: int = 200_000,
-    groups=None,
+    groups: str | Mapping[str, Sequence[str]] | None = None,
     bootstrap: int = 200,
     confidence: float = 0.95,
     seed: int = 0,

@@ -11,7 +11,9 @@ import io
 import json
 import math
 import numbers
+import os
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -369,7 +371,7 @@ class Specification(_ArrayEq):
         }
         return json.dumps(doc, indent=2, allow_nan=False)
 
-    def write(self, out, *, force: bool = False):
+    def write(self, out: str | os.PathLike, *, force: bool = False) -> Any:
         """specification.csv and specification.json into the folder `out` (pkmsens._files.write_files).
 
         Parameters

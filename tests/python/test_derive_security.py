@@ -616,7 +616,14 @@ template void pkmsens::detail::sse2::exact_lanes_run<2>(int, const pkmsens::deta
     eigen = [f"-I{d}" for d in ("/usr/include/eigen3", "/usr/local/include/eigen3") if pathlib.Path(d).is_dir()]
     proc = subprocess.run(
         ["nice", "g++", "-std=c++17", "-fsyntax-only", "-Wall", "-Wextra", "-Werror", f"-I{tmp_path / 'include'}"]
-        + [f"-I{ROOT / 'include'}", f"-I{ROOT / 'src'}", f"-I{ROOT / 'src' / 'simd'}", *eigen, str(src)],
+        + [
+            f"-I{ROOT / 'include'}",
+            f"-I{ROOT / 'generated'}",
+            f"-I{ROOT / 'src'}",
+            f"-I{ROOT / 'src' / 'simd'}",
+            *eigen,
+            str(src),
+        ],
         capture_output=True,
         text=True,
         timeout=300,

@@ -38,6 +38,7 @@ import shlex
 import shutil
 import subprocess
 import sys
+import tempfile
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -169,7 +170,25 @@ def test_python_block_runs(block, tmp_path):
 # ---- C++ examples ------------------------------------------------------------------------------
 CPP_BLOCKS = [b for b in blocks_of("cpp") if re.search(r"\bint\s+main\s*\(", b.code)]
 CXX = os.environ.get("CXX", "g++")
-INCLUDES = ["-I", str(ROOT / "include"), "-I", str(ROOT / "generated"), "-I", "/usr/include/eigen3"]
+
+
+def _version_include() -> str:
+    """A folder with pkmsens/version.hpp (CMake writes it into the build folder; rendered here from
+    cmake/version.hpp.in with the version of CMakeLists.txt, as CMake does)."""
+    version = re.search(r"project\(pkmsens VERSION ([0-9]+)\.([0-9]+)\.([0-9]+)", (ROOT / "CMakeLists.txt").read_text())
+    major, minor, patch = version.groups()
+    text = (ROOT / "cmake" / "version.hpp.in").read_text()
+    for key, val in (("MAJOR", major), ("MINOR", minor), ("PATCH", patch)):
+        text = text.replace(f"@PROJECT_VERSION_{key}@", val)
+    text = text.replace("@PROJECT_VERSION@", f"{major}.{minor}.{patch}")
+    folder = pathlib.Path(tempfile.mkdtemp(prefix="pkmsens-version-"))
+    (folder / "pkmsens").mkdir()
+    (folder / "pkmsens" / "version.hpp").write_text(text)
+    return str(folder)
+
+
+INCLUDES = ["-I", str(ROOT / "include"), "-I", str(ROOT / "generated"), "-I", _version_include()]
+INCLUDES += ["-I", "/usr/include/eigen3"]
 
 
 def cmake_sources() -> list[str]:

@@ -980,6 +980,7 @@ def test_fuzz_sample_derives_compiles_and_evaluates_as_sympy(tmp_path):
             "-Werror",
             f"-I{tmp_path / 'include'}",
             f"-I{ROOT / 'include'}",
+            f"-I{ROOT / 'generated'}",
             *eigen,
             str(src),
             "-o",
