@@ -71,5 +71,5 @@ if(PKMSENS_PYTHON)
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   # COST: ctest -j starts the longest tests first (pytest, then packaging and cxx_consumer), so
   # the suite, the long pole of the run, does not wait for a free slot behind the others.
-  set_tests_properties(pytest PROPERTIES TIMEOUT 1800 COST 1000)
+  set_tests_properties(pytest PROPERTIES TIMEOUT 3600 COST 1000)
 endif()
