@@ -259,9 +259,9 @@ def load_cost(path: str | None, option: str = "--cost"):
         raise SystemExit(f"error: {exc}") from None
     try:
         if p.suffix.lower() == ".toml":
-            import tomllib
+            from ._optional import tomllib
 
-            data = tomllib.loads(text)
+            data = tomllib().loads(text)  # tomli on Python 3.10
         else:
             data = json.loads(text)
     except (ValueError, RecursionError) as exc:
