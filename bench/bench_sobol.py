@@ -16,9 +16,12 @@ Prints the figures; asserts nothing.
 from __future__ import annotations
 
 import os
+import sys
 
-for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_v, "1")
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import timing  # noqa: E402
+
+timing.pin_blas()  # before numpy is imported
 
 import argparse  # noqa: E402
 import time  # noqa: E402
@@ -32,14 +35,9 @@ TARGET = 0.01
 
 
 def timed(fns: dict, repeats: int) -> dict:
-    """CPU time of each function, repetitions interleaved: {name: (min, median)} in seconds."""
-    times = {k: [] for k in fns}
-    for _ in range(repeats):
-        for k, fn in fns.items():
-            t0 = time.process_time()
-            fn()
-            times[k].append(time.process_time() - t0)
-    return {k: (min(v), float(np.median(v))) for k, v in times.items()}
+    """CPU time of each function, repetitions interleaved (bench/timing.py): {name: (min, median)} s."""
+    res = timing.interleaved({k: (fn, 1) for k, fn in fns.items()}, rounds=repeats, warmup=False)
+    return {k: (r["cpu_min"], r["cpu_med"]) for k, r in res.items()}
 
 
 def main() -> None:
