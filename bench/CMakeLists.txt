@@ -10,3 +10,7 @@ add_executable(bench_stiffness bench_stiffness.cpp)
 target_link_libraries(bench_stiffness PRIVATE pkmsens::pkmsens)
 add_executable(bench_joint bench_joint.cpp)
 target_link_libraries(bench_joint PRIVATE pkmsens::pkmsens)
+# Development check of random stream 2's raw values for PractRand / TestU01 (docs/math.md#random-stream-2).
+add_executable(stream2_words stream2_words.cpp)
+target_link_libraries(stream2_words PRIVATE pkmsens::pkmsens)
+target_include_directories(stream2_words PRIVATE ${PROJECT_SOURCE_DIR}/src)

@@ -101,11 +101,14 @@ def main(argv=None):
 
     cases = {
         "pk_linear60": (mc(n60, threads=1, gaussian_shortcut=False), n60),
+        "pk2_linear60": (mc(n60, threads=1, gaussian_shortcut=False, stream=2), n60),
         "np_linear60_same": (lambda: nb.linear_mc_same(J6, sigma, n60, T_P, T_O, ranges), n60),
         "np_linear60_naive": (lambda: nb.linear_mc_naive(J6, sigma, n60, T_P, T_O), n60),
         "pk_gauss6": (mc(n6, threads=1), n6),
+        "pk2_gauss6": (mc(n6, threads=1, stream=2), n6),
         "np_gauss6_same": (lambda: nb.gauss6_same(J6, sigma, n6 // 4, T_P, T_O, ranges), n6 // 4),
         "pk_exact": (mc(nex, threads=1, model="exact"), nex),
+        "pk2_exact": (mc(nex, threads=1, model="exact", stream=2), nex),
         "np_exact_same": (lambda: nb.exact_mc_vectorised(p, sigma, n_np_ex, T_P, T_O), n_np_ex),
         "scipy_exact_naive": (lambda: nb.exact_mc(p, sigma, n_scipy, T_P, T_O), n_scipy),
     }
@@ -119,6 +122,9 @@ def main(argv=None):
             ("linear, 60 draws/sample", "pk_linear60", "np_linear60_same", "np_linear60_naive"),
             ("6-D Gaussian shortcut", "pk_gauss6", "np_gauss6_same", "np_gauss6_naive"),
             ("exact model (Newton per sample)", "pk_exact", "np_exact_same", "scipy_exact_naive"),
+            ("stream 2: linear, 60 draws/sample", "pk2_linear60", "np_linear60_same", "np_linear60_naive"),
+            ("stream 2: 6-D Gaussian shortcut", "pk2_gauss6", "np_gauss6_same", "np_gauss6_naive"),
+            ("stream 2: exact model", "pk2_exact", "np_exact_same", "scipy_exact_naive"),
         ],
         res,
     )

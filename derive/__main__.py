@@ -43,6 +43,12 @@ def _drawing_target() -> Path:
     return INTERFACE.with_name("drawing_table.hpp")
 
 
+def _ziggurat_target() -> Path:
+    """generated/pkmsens/ziggurat_table.hpp, beside the interface header: the ziggurat of random
+    stream 2 (derive/ziggurat.py), written and checked with the default output folder only."""
+    return INTERFACE.with_name("ziggurat_table.hpp")
+
+
 def _registry_machines(files, out: Path):
     """The machines the registry lists: the given files, plus, when writing to the default
     folder, every other file of machines/ (so deriving one machine keeps the others built)."""
@@ -209,7 +215,9 @@ def generate(files, out: Path, verbose=True, time_limit: float = DERIVE_TIME_LIM
             raise machine.MachineFileError(f"{what} used by more than one machine file: {sorted(dup)}")
     # Every target is checked before anything is derived or written.
     targets = [out / f"{m.name}.hpp" for m in machines] + [out / "machines.hpp"]
-    for target in targets + ([INTERFACE, _elastic_target(), _drawing_target()] if _is_default(out) else []):
+    for target in targets + (
+        [INTERFACE, _elastic_target(), _drawing_target(), _ziggurat_target()] if _is_default(out) else []
+    ):
         _check_target(target)
     written = []
     for m, f in zip(machines, files):
@@ -254,6 +262,8 @@ def generate(files, out: Path, verbose=True, time_limit: float = DERIVE_TIME_LIM
         _write(_elastic_target(), emit.elastic_header(sorted(listed, key=lambda m: m.name)))
         # The drawing names of the machines' raw errors, one header for all of them.
         _write(_drawing_target(), emit.drawing_header(sorted(listed, key=lambda m: m.name)))
+        # The ziggurat of random stream 2 (machine-independent).
+        _write(_ziggurat_target(), emit.ziggurat_header())
     for old in stale:
         if _own_header(old):
             old.unlink()
@@ -312,6 +322,7 @@ def check(files, committed: Path) -> int:
             (INTERFACE, emit.interface_header()),
             (_elastic_target(), emit.elastic_header(listed)),
             (_drawing_target(), emit.drawing_header(listed)),
+            (_ziggurat_target(), emit.ziggurat_header()),
         ):
             stale |= _differs(path, new, problems)
     for problem in problems:

@@ -24,7 +24,7 @@ import sympy as sp
 from sympy.printing.codeprinter import PrintMethodNotImplementedError
 from sympy.printing.cxx import CXX17CodePrinter
 
-from . import drawing, elastic, model, specs, values
+from . import drawing, elastic, model, specs, values, ziggurat
 from . import expr as expr_rules
 from .machine import Machine
 
@@ -434,3 +434,8 @@ def elastic_header(machines: list[Machine]) -> str:
             machines, banner("Default elastic data of the machines (derive/elastic.py)."), cxx_string, cxx_double
         )
     )
+
+
+def ziggurat_header() -> str:
+    """generated/pkmsens/ziggurat_table.hpp: the ziggurat of random stream 2 (derive/ziggurat.py)."""
+    return format_cxx(ziggurat.header(banner("The ziggurat of random stream 2 (derive/ziggurat.py).")))

@@ -82,15 +82,20 @@ MonteCarloResult monte_carlo(const Machine& machine, const Vec3& p, const Tolera
     if (position_range <= 0) position_range = std::max(margin * rp, kMinRange);
     if (orientation_range <= 0) orientation_range = std::max(margin * ro, kMinRange);
   }
+  ErrorSpec spec = tolerances.errors();
+  if (options.stream != 0) {
+    check_stream(options.stream, "MonteCarloOptions.stream");
+    spec.stream = options.stream;
+  }
   std::unique_ptr<SampleModel> sampler;
   if (model == ErrorModel::linear) {
     if (normal && options.gaussian_shortcut)
-      sampler = std::make_unique<GaussianModel>(X, tolerances.errors());
+      sampler = std::make_unique<GaussianModel>(X, spec);
     else
-      sampler = std::make_unique<LinearModel>(X, tolerances.errors());
+      sampler = std::make_unique<LinearModel>(X, spec);
   } else {
     // Newton from the linear prediction X e, on SIMD lanes (docs/math.md#exact-model).
-    sampler = std::make_unique<detail::ExactModel>(machine, p, rho, X, tolerances.errors());
+    sampler = std::make_unique<detail::ExactModel>(machine, p, rho, X, spec);
   }
   return run_monte_carlo(*sampler, options);
 }

@@ -226,6 +226,7 @@ void detail::validate_monte_carlo_options(const MonteCarloOptions& o) {
                           "] (0 = all hardware threads), got " + std::to_string(o.threads));
   if (o.bins < 1 || o.bins > 1000000)
     throw InvalidArgument("MonteCarloOptions.bins must be in [1, 1000000], got " + std::to_string(o.bins));
+  if (o.stream != 0) check_stream(o.stream, "MonteCarloOptions.stream");
   auto thr = [](double t, const char* name) {
     if (!std::isnan(t) && !(std::isfinite(t) && t >= 0))
       throw InvalidArgument(std::string("MonteCarloOptions.") + name +

@@ -8,17 +8,28 @@
 //                        normal 2p + 1 = r sin. Uniforms: parameter k uses word k % 4 of call k / 4.
 //   (i, k, 1, attempt)  truncnormal redraws of parameter k (normal proposals), 2 per call.
 //   (i, k, 2, attempt)  truncnormal draws of parameter k (uniform proposals), 2 per call.
+//
+// Random stream 2 (ErrorSpec::stream = 2; docs/math.md#random-stream-2): Philox4x32-10 with key
+// (seed low word, seed high word); counter words (i_lo, i_hi, c2, c3), two 64-bit values per call
+// (V0 = word 0 | word 1 << 32, V1 = word 2 | word 3 << 32):
+//   (i, j, 0)                   main draws of sample i, call j: normals / uniforms 2j (V0), 2j + 1 (V1);
+//   (i, r, p << 24 | attempt)   sub-stream p of value r: 1 the ziggurat's slow path, 2 truncnormal
+//                               redraws (normal proposals), 3 truncnormal draws (uniform proposals).
+// A normal from V: layer V mod 1024, sign bit 10, u = (V >> 12 + 1/2) 2^-52 (the ziggurat of
+// generated/pkmsens/ziggurat_table.hpp); a uniform: uneg11(V).
 #include <pkmsens/random.hpp>
 
 #include "detail/philox.hpp"
 #include "detail/random.hpp"
 #include "detail/simd.hpp"
 #include <pkmsens/errors.hpp>
+#include <pkmsens/ziggurat_table.hpp>
 
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #if defined(__SSE2__)
 #include <emmintrin.h>
@@ -58,6 +69,15 @@ void ErrorSpec::validate() const {
     throw InvalidArgument("ErrorSpec.distribution must be normal, uniform or truncnormal");
   if (!std::isfinite(k_sigma) || !(k_sigma > 0))
     throw InvalidArgument("ErrorSpec.k_sigma must be finite and > 0, got " + std::to_string(k_sigma));
+  check_stream(stream, "ErrorSpec.stream");
+}
+
+void check_stream(int stream, const char* what) {
+  if (stream != 1 && stream != 2)
+    throw InvalidArgument(std::string(what) +
+                          " must be 1 (Philox4x64-10 and Box-Muller, the default that reproduces earlier results) or 2 "
+                          "(Philox4x32-10 and the ziggurat, faster), got " +
+                          std::to_string(stream));
 }
 
 VecX ErrorSpec::sigma() const { return tolerance / k_sigma; }
@@ -304,6 +324,199 @@ double trunc_draw_uniform(std::uint64_t seed, std::uint64_t i, int k, double a) 
 
 const double kSqrtHalfPi = 1.25331413731550025121;
 
+// ---- random stream 2 ----
+
+// The sub-stream (seed, i, r, purpose) of stream 2: 64-bit values two per Philox4x32-10 call.
+class SubStream2 {
+ public:
+  SubStream2(std::uint64_t seed, std::uint64_t i, std::uint32_t r, std::uint32_t purpose)
+      : seed_(seed), i_(i), r_(r), purpose_(purpose) {}
+  std::uint64_t next() {
+    if (idx_ == 2) {
+      if (attempt_ >= (1U << 24)) throw std::runtime_error("random stream 2: a sub-stream ran out of draws");
+      const auto w = philox4x32<10>(
+          {static_cast<std::uint32_t>(i_), static_cast<std::uint32_t>(i_ >> 32), r_, (purpose_ << 24) | attempt_},
+          {static_cast<std::uint32_t>(seed_), static_cast<std::uint32_t>(seed_ >> 32)});
+      ++attempt_;
+      buf_[0] = w[0] | (static_cast<std::uint64_t>(w[1]) << 32);
+      buf_[1] = w[2] | (static_cast<std::uint64_t>(w[3]) << 32);
+      idx_ = 0;
+    }
+    return buf_[idx_++];
+  }
+
+ private:
+  std::uint64_t seed_, i_;
+  std::uint32_t r_, purpose_, attempt_ = 0;
+  std::uint64_t buf_[2] = {0, 0};
+  int idx_ = 2;
+};
+
+inline double with_sign(double x, std::uint64_t V) { return (V >> 10) & 1 ? -x : x; }
+
+// Marsaglia's tail beyond s: x = -ln(u1) / s, y = -ln(u2) until 2 y > x^2; s + x.
+double tail2(double s, SubStream2& sub) {
+  for (;;) {
+    const double x = -log_kernel(u01(sub.next())) / s;
+    const double y = -log_kernel(u01(sub.next()));
+    if (y + y > x * x) return s + x;
+  }
+}
+
+// The ziggurat on V, then on further values of sub until one is accepted.
+double zig2(std::uint64_t V, SubStream2& sub) {
+  for (;;) {
+    const int layer = static_cast<int>(V & (kZigguratLayers - 1));
+    const double u = (static_cast<double>(V >> 12) + 0.5) * 0x1p-52;
+    const double x = u * kZigguratX[layer];
+    if (x < kZigguratX[layer + 1]) return with_sign(x, V);
+    if (layer == 0) return with_sign(tail2(kZigguratR, sub), V);
+    // The wedge: a uniform height in the layer against the curve.
+    const double y = kZigguratF[layer] + u01(sub.next()) * (kZigguratF[layer + 1] - kZigguratF[layer]);
+    if (y < std::exp(-0.5 * x * x)) return with_sign(x, V);
+    V = sub.next();
+  }
+}
+
+// Per-thread scratch of stream 2 (the slow list of a tile, a spare row).
+struct Scratch2 {
+  std::vector<std::uint32_t> slow;
+  std::vector<double> spare;
+  std::vector<std::uint64_t> words;
+};
+Scratch2& scratch2() {
+  thread_local Scratch2 s;
+  return s;
+}
+
+constexpr Eigen::Index kTile2 = 1024;  // samples per kernel call (the slow list stays small)
+
+// Stream 2's normals, parameter-major like normals_rows: value (r, sample j) at base[r * ld + j] =
+// scale[r] z (scale may be null: 1). Calls fix(j, r, z) for every normal before it is scaled and
+// stored when fix is given (the truncnormal's redraws), else the rows are written directly.
+template <class Fix>
+void normals_rows2(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index count, double* base, std::size_t ld,
+                   const double* scale, Fix&& fix, bool fixing) {
+  std::uint64_t keys[20];
+  round_keys32(seed, keys);
+  Scratch2& sc = scratch2();
+  if (sc.slow.size() < 2 * kTile2) sc.slow.resize(2 * kTile2);
+  if (sc.spare.size() < static_cast<std::size_t>(kTile2)) sc.spare.resize(kTile2);
+  const int calls = (k + 1) / 2;
+  for (Eigen::Index t0 = 0; t0 < count; t0 += kTile2) {
+    const std::size_t n = static_cast<std::size_t>(std::min(kTile2, count - t0));
+    for (int j = 0; j < calls; ++j) {
+      const int r0 = 2 * j, r1 = 2 * j + 1;
+      double* row0 = base + static_cast<std::size_t>(r0) * ld + t0;
+      double* row1 = r1 < k ? base + static_cast<std::size_t>(r1) * ld + t0 : sc.spare.data();
+      // Unscaled when the values are fixed afterwards (the fix sees z itself).
+      const double c0 = fixing || scale == nullptr ? 1.0 : scale[r0];
+      const double c1 = fixing || scale == nullptr || r1 >= k ? 1.0 : scale[r1];
+      std::size_t ns = 0;
+      zig_rows_simd(first + static_cast<std::uint64_t>(t0), n, static_cast<std::uint64_t>(j), keys, row0, row1, c0, c1,
+                    sc.slow.data(), &ns);
+      for (std::size_t e = 0; e < ns; ++e) {
+        const std::size_t q = sc.slow[e] >> 1;
+        const int h = static_cast<int>(sc.slow[e] & 1);
+        const int r = h ? r1 : r0;
+        if (r >= k) continue;
+        const std::uint64_t i = first + static_cast<std::uint64_t>(t0) + q;
+        const auto w = philox4x32<10>(
+            {static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(i >> 32), static_cast<std::uint32_t>(j), 0},
+            {static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32)});
+        const std::uint64_t V =
+            h ? w[2] | (static_cast<std::uint64_t>(w[3]) << 32) : w[0] | (static_cast<std::uint64_t>(w[1]) << 32);
+        SubStream2 sub(seed, i, static_cast<std::uint32_t>(r), kZigSlow);
+        const double z = zig2(V, sub);
+        (h ? row1 : row0)[q] = (h ? c1 : c0) * z;
+      }
+      if (fixing)
+        for (int r = r0; r <= r1 && r < k; ++r) {
+          double* row = r == r0 ? row0 : row1;
+          const double c = scale == nullptr ? 1.0 : scale[r];
+          for (std::size_t q = 0; q < n; ++q) row[q] = c * fix(first + static_cast<std::uint64_t>(t0) + q, r, row[q]);
+        }
+    }
+  }
+}
+
+void normals_rows2(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index count, double* base, std::size_t ld,
+                   const double* scale) {
+  normals_rows2(k, seed, first, count, base, ld, scale, [](std::uint64_t, int, double z) { return z; }, false);
+}
+
+// Stream 2's uniforms on [-1, 1] times scale[r], parameter-major: parameter r = value r % 2 of call r / 2.
+void uniforms_rows2(int m, std::uint64_t seed, std::uint64_t first, Eigen::Index count, double* base, std::size_t ld,
+                    const double* scale) {
+  std::uint64_t keys[20];
+  round_keys32(seed, keys);
+  Scratch2& sc = scratch2();
+  if (sc.words.size() < 2 * static_cast<std::size_t>(kTile2)) sc.words.resize(2 * kTile2);
+  for (Eigen::Index t0 = 0; t0 < count; t0 += kTile2) {
+    const std::size_t n = static_cast<std::size_t>(std::min(kTile2, count - t0));
+    for (int j = 0; j < (m + 1) / 2; ++j) {
+      philox32_pairs_simd(first + static_cast<std::uint64_t>(t0), n, static_cast<std::uint64_t>(j), 0, keys,
+                          sc.words.data());
+      for (int h = 0; h < 2 && 2 * j + h < m; ++h) {
+        const int r = 2 * j + h;
+        const std::uint64_t* V = sc.words.data() + h * n;
+        double* row = base + static_cast<std::size_t>(r) * ld + t0;
+        for (std::size_t q = 0; q < n; ++q) row[q] = scale[r] * uneg11(V[q]);
+      }
+    }
+  }
+}
+
+// Stream 2's truncated standard normal on [-a, a], a < sqrt(pi/2): uniform proposals x = a v
+// accepted with probability exp(-x^2 / 2), from the sub-stream (i, r, 3).
+double trunc_uniform2(std::uint64_t seed, std::uint64_t i, int r, double a) {
+  SubStream2 sub(seed, i, static_cast<std::uint32_t>(r), kTruncUniform2);
+  for (int attempt = 0; attempt < 200000; ++attempt) {
+    const double x = a * uneg11(sub.next());
+    if (u01(sub.next()) <= std::exp(-0.5 * x * x)) return x;
+  }
+  throw std::runtime_error("truncnormal rejection sampling did not terminate");
+}
+
+// Stream 2's truncated standard normal on [-a, a], a >= sqrt(pi/2), for a main normal z outside:
+// normal proposals from the sub-stream (i, r, 2) (the first that falls inside).
+double trunc_redraw2(std::uint64_t seed, std::uint64_t i, int r, double a) {
+  SubStream2 sub(seed, i, static_cast<std::uint32_t>(r), kTruncNormal2);
+  for (int attempt = 0; attempt < 100000; ++attempt) {
+    const double z = zig2(sub.next(), sub);
+    if (std::abs(z) <= a) return z;
+  }
+  throw std::runtime_error("truncnormal rejection sampling did not terminate");
+}
+
+// Stream 2's draws of a spec (m parameters) for samples [first, first + count), parameter-major.
+void draw_rows2(Distribution dist, double a, const VecX& scale, std::uint64_t seed, std::uint64_t first,
+                Eigen::Index count, double* base, std::size_t ld) {
+  const int m = static_cast<int>(scale.size());
+  const double* sc = scale.data();
+  switch (dist) {
+    case Distribution::normal:
+      normals_rows2(m, seed, first, count, base, ld, sc);
+      break;
+    case Distribution::uniform:
+      uniforms_rows2(m, seed, first, count, base, ld, sc);
+      break;
+    case Distribution::truncnormal:
+      if (a >= 1.25331413731550025121) {
+        normals_rows2(
+            m, seed, first, count, base, ld, sc,
+            [&](std::uint64_t i, int r, double z) { return std::abs(z) <= a ? z : trunc_redraw2(seed, i, r, a); },
+            true);
+      } else {
+        for (int r = 0; r < m; ++r)
+          for (Eigen::Index j = 0; j < count; ++j)
+            base[static_cast<std::size_t>(r) * ld + j] =
+                sc[r] * trunc_uniform2(seed, first + static_cast<std::uint64_t>(j), r, a);
+      }
+      break;
+  }
+}
+
 }  // namespace
 
 void philox_block(std::uint64_t seed, std::uint64_t c0, std::uint64_t c1, std::uint64_t c2, std::uint64_t c3,
@@ -317,8 +530,21 @@ void box_muller(const std::uint64_t* a, const std::uint64_t* b, double* z0, doub
 }
 
 void draw_normals_rows(int k, std::uint64_t seed, std::uint64_t first, std::ptrdiff_t count, double* base,
-                       std::size_t ld) {
-  normals_rows(k, seed, first, count, base, ld, nullptr);
+                       std::size_t ld, int stream) {
+  if (stream == 2)
+    normals_rows2(k, seed, first, count, base, ld, nullptr);
+  else
+    normals_rows(k, seed, first, count, base, ld, nullptr);
+}
+
+double zig_normal(std::uint64_t V, std::uint64_t seed, std::uint64_t i, std::uint32_t r, std::uint32_t purpose) {
+  SubStream2 sub(seed, i, r, purpose);
+  return zig2(V, sub);
+}
+
+double zig_tail(double s, std::uint64_t seed, std::uint64_t i, std::uint32_t r, std::uint32_t purpose) {
+  SubStream2 sub(seed, i, r, purpose);
+  return tail2(s, sub);
 }
 
 double log_kernel(double x) {
@@ -333,7 +559,7 @@ void sincos_kernel(double x, double* s, double* c) {
   *c = vc[0];
 }
 
-ErrorDrawer::ErrorDrawer(const ErrorSpec& spec) : dist_(spec.distribution), a_(spec.k_sigma) {
+ErrorDrawer::ErrorDrawer(const ErrorSpec& spec) : dist_(spec.distribution), a_(spec.k_sigma), stream_(spec.stream) {
   spec.validate();
   scale_ = dist_ == Distribution::uniform ? spec.tolerance : spec.sigma();
 }
@@ -351,6 +577,19 @@ void ErrorDrawer::draw_strided(std::uint64_t seed, std::uint64_t first, Eigen::I
   const int m = size();
   if (count == 0) return;
   const double* sc = scale_.data();
+  if (stream_ == 2) {
+    if (sj == 1 && sr >= count) {  // parameter-major rows
+      draw_rows2(dist_, a_, scale_, seed, first, count, base, static_cast<std::size_t>(sr));
+    } else {  // through parameter-major scratch (the same numbers)
+      thread_local std::vector<double> rows;
+      const std::size_t ld = static_cast<std::size_t>(count);
+      if (rows.size() < ld * static_cast<std::size_t>(m)) rows.resize(ld * static_cast<std::size_t>(m));
+      draw_rows2(dist_, a_, scale_, seed, first, count, rows.data(), ld);
+      for (int r = 0; r < m; ++r)
+        for (Eigen::Index j = 0; j < count; ++j) base[j * sj + r * sr] = rows[static_cast<std::size_t>(r) * ld + j];
+    }
+    return;
+  }
   switch (dist_) {
     case Distribution::normal:
       if (sj == 1 && sr >= count) {  // parameter-major rows
@@ -405,14 +644,22 @@ void draw_errors_block(const ErrorSpec& spec, std::uint64_t seed, std::uint64_t 
   drawer.draw(seed, first, E);
 }
 
-void draw_normals_block(int k, std::uint64_t seed, std::uint64_t first, Eigen::Ref<MatX> Z) {
+void draw_normals_block(int k, std::uint64_t seed, std::uint64_t first, Eigen::Ref<MatX> Z, int stream) {
   if (k < 1) throw InvalidArgument("draw_normals_block: k must be >= 1, got " + std::to_string(k));
+  check_stream(stream, "draw_normals_block: stream");
   if (Z.rows() != k)
     throw InvalidArgument("draw_normals_block: Z must have k = " + std::to_string(k) + " rows, got " +
                           std::to_string(Z.rows()));
   if (Z.cols() == 0) return;
   double* base = Z.data();
   const Eigen::Index ld = Z.outerStride();
+  if (stream == 2) {
+    ErrorSpec spec;
+    spec.tolerance = VecX::Constant(k, 3.0);  // sigma = 1
+    spec.stream = 2;
+    detail::ErrorDrawer(spec).draw_strided(seed, first, Z.cols(), base, ld, 1);
+    return;
+  }
   detail::normals_tiled(k, seed, first, Z.cols(), [&](Eigen::Index j, int r, double z) { base[j * ld + r] = z; });
 }
 

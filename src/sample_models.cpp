@@ -88,7 +88,7 @@ bool LinearModel::evaluate_norms(std::uint64_t seed, std::uint64_t first, int co
   return product_norms(J6_.data(), static_cast<int>(J6_.cols()), E, ld, count, out, ok, a, o);
 }
 
-GaussianModel::GaussianModel(const Mat6X& J6, const ErrorSpec& spec) {
+GaussianModel::GaussianModel(const Mat6X& J6, const ErrorSpec& spec) : stream_(spec.stream) {
   check_jacobian(J6, spec, "GaussianModel");
   if (spec.distribution != Distribution::normal)
     throw InvalidArgument("GaussianModel: the spec distribution must be normal (got " + to_string(spec.distribution) +
@@ -106,12 +106,14 @@ GaussianModel::GaussianModel(const Mat6X& J6, const ErrorSpec& spec) {
   factorize(C1, k);
 }
 
-GaussianModel GaussianModel::from_covariance(const Mat6& covariance) {
+GaussianModel GaussianModel::from_covariance(const Mat6& covariance, int stream) {
+  check_stream(stream, "GaussianModel::from_covariance: stream");
   if (!covariance.allFinite()) throw InvalidArgument("GaussianModel::from_covariance: covariance must be finite");
   const double scale = covariance.cwiseAbs().maxCoeff();
   if ((covariance - covariance.transpose()).cwiseAbs().maxCoeff() > 1e-12 * scale)
     throw InvalidArgument("GaussianModel::from_covariance: covariance must be symmetric");
   GaussianModel g;
+  g.stream_ = stream;
   g.C_ = 0.5 * (covariance + covariance.transpose());
   const int k = scale > 0 ? std::ilogb(scale) / 2 : 0;  // C = 4^k C1, C1 of order 1
   const Mat6 C1 = std::ldexp(1.0, -2 * k) * g.C_;
@@ -138,7 +140,7 @@ void GaussianModel::factorize(const Mat6& C1, int k) {
 const double* GaussianModel::draw(std::uint64_t seed, std::uint64_t first, int count, std::size_t* ld) const {
   *ld = static_cast<std::size_t>(count) + 12;
   double* Z = scratch(6 * *ld);
-  detail::draw_normals_rows(6, seed, first, count, Z, *ld);
+  detail::draw_normals_rows(6, seed, first, count, Z, *ld, stream_);
   return Z;
 }
 

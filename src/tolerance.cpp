@@ -31,7 +31,8 @@ bool parameter_is_angle(ParameterSet set, int k) {
   return set == ParameterSet::raw ? raw_parameter_is_angle(k) : position_parameter_is_angle(k);
 }
 
-Tolerances::Tolerances(ParameterSet parameters, const VecX& values, Distribution distribution, double k_sigma)
+Tolerances::Tolerances(ParameterSet parameters, const VecX& values, Distribution distribution, double k_sigma,
+                       int stream)
     : parameters_(parameters) {
   const int m = parameter_count(parameters);
   if (values.size() != m)
@@ -48,17 +49,19 @@ Tolerances::Tolerances(ParameterSet parameters, const VecX& values, Distribution
   errors_.tolerance = values;
   errors_.distribution = distribution;
   errors_.k_sigma = k_sigma;
+  check_stream(stream);
+  errors_.stream = stream;
   errors_.validate();
 }
 
 Tolerances Tolerances::by_kind(double length, double angle, Distribution distribution, double k_sigma,
-                               ParameterSet parameters) {
+                               ParameterSet parameters, int stream) {
   detail::check_nonnegative(length, "length", "the tolerance of every length, mm");
   detail::check_nonnegative(angle, "angle", "the tolerance of every angle, rad");
   const int m = parameter_count(parameters);
   VecX values(m);
   for (int k = 0; k < m; ++k) values(k) = parameter_is_angle(parameters, k) ? angle : length;
-  return Tolerances(parameters, values, distribution, k_sigma);
+  return Tolerances(parameters, values, distribution, k_sigma, stream);
 }
 
 void check_tolerance_limit(const Tolerances& tolerances, bool by_kind) {

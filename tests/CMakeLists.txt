@@ -12,6 +12,7 @@ add_executable(pkmsens_tests
   cpp/test_monte_carlo.cpp
   cpp/test_philox.cpp
   cpp/test_simd_draw.cpp
+  cpp/test_stream2.cpp
   cpp/test_exact_start.cpp
   cpp/test_exact_lanes.cpp
   cpp/test_exact_sum.cpp

@@ -53,6 +53,8 @@ struct MonteCarloOptions {
   /// shortcut (docs/math.md#gaussian-shortcut) unless gaussian_shortcut is false.
   ErrorModel model = ErrorModel::linear;
   bool gaussian_shortcut = true;
+  /// The random stream (ErrorSpec::stream): 0 = the tolerances' (Tolerances::stream), else 1 or 2.
+  int stream = 0;
   /// Thresholds of P(|dp| <= position) (mm) and P(|dtheta| <= orientation) (rad).
   /// NaN: no probability asked (p = se = NaN, count_le = 0); else finite and >= 0.
   double position = std::numeric_limits<double>::quiet_NaN();

@@ -3,9 +3,15 @@
 /// Random draws of raw errors for the Monte Carlo (docs/math.md#monte-carlo): the distributions,
 /// the per-parameter error specification and the counter-based draws.
 ///
-/// Reproducibility. Every random number of sample i comes from the counter-based generator
-/// Philox4x64-10 with key (seed, stream tag) and counter (i, draw number, purpose, attempt), so
-/// sample i is the same whichever thread draws it and wherever it sits in a block.
+/// Reproducibility. Every random number of sample i comes from a counter-based generator whose
+/// counter holds i, so sample i is the same whichever thread draws it and wherever it sits in a
+/// block. Two streams (ErrorSpec::stream):
+///   1 (the default, kept bit for bit so that every seed reproduces its old results): Philox4x64-10
+///     with key (seed, stream tag), counter (i, draw number, purpose, attempt), normals by
+///     Box-Muller (docs/math.md#monte-carlo);
+///   2 (faster): Philox4x32-10 with key seed, counter (i, draw number, purpose | attempt), every
+///     64 bits of its output one normal by a 1024-layer ziggurat, or one uniform
+///     (docs/math.md#random-stream-2).
 ///
 /// All bad inputs throw pkmsens::InvalidArgument (see errors.hpp).
 #include <cstdint>
@@ -33,6 +39,7 @@ struct ErrorSpec {
   VecX tolerance;  ///< t_k >= 0, finite; size m >= 1
   Distribution distribution = Distribution::normal;
   double k_sigma = 3.0;   ///< > 0, finite
+  int stream = 1;         ///< the random stream: 1 or 2 (see above)
   void validate() const;  ///< throws InvalidArgument
   Eigen::Index size() const { return tolerance.size(); }
   /// sigma_k = t_k / k_sigma (the standard deviation of the untruncated normal).
@@ -43,12 +50,17 @@ struct ErrorSpec {
 /// to column j of draw_errors_block(spec, seed, sample_index - j, E).
 void draw_errors(const ErrorSpec& spec, std::uint64_t seed, std::uint64_t sample_index, double* out);
 /// Raw errors of samples [first, first + E.cols()) into E (m x count, one column per sample).
-/// The hot path: Philox4x64 + a vectorised Box-Muller (own log/sin/cos kernels, < 1 ulp-ish).
+/// The hot path: vectorised Philox and normals (stream 1: Box-Muller with its own log/sin/cos
+/// kernels; stream 2: the ziggurat).
 void draw_errors_block(const ErrorSpec& spec, std::uint64_t seed, std::uint64_t first, Eigen::Ref<MatX> E);
 /// k standard normals per sample (k = Z.rows() >= 1) for samples [first, first + Z.cols()).
 /// Row r of sample i is the same number as draw_errors() gives for parameter r of a normal spec
 /// with sigma = 1 (so the streams are shared: z_r(i) depends only on (seed, i, r)).
-void draw_normals_block(int k, std::uint64_t seed, std::uint64_t first, Eigen::Ref<MatX> Z);
+/// stream: 1 or 2 (as ErrorSpec::stream).
+void draw_normals_block(int k, std::uint64_t seed, std::uint64_t first, Eigen::Ref<MatX> Z, int stream = 1);
+
+/// Throws InvalidArgument unless stream is 1 or 2 (`what` names the argument).
+void check_stream(int stream, const char* what = "stream");
 
 namespace detail {
 /// Precomputed drawer for one spec (validated at construction); the models keep one.
@@ -65,6 +77,7 @@ class ErrorDrawer {
  private:
   Distribution dist_;
   double a_;    ///< k_sigma (truncation point in standard units)
+  int stream_;  ///< 1 or 2
   VecX scale_;  ///< sigma_k (normal, truncnormal) or t_k (uniform)
 };
 }  // namespace detail

@@ -65,14 +65,15 @@ class GaussianModel : public SampleModel {
   /// spec.distribution must be normal; J6: 6 x m finite, m == spec.size().
   GaussianModel(const Mat6X& J6, const ErrorSpec& spec);
   /// From a covariance directly: symmetric (to 1e-12 relative), finite, positive semi-definite
-  /// (eigenvalues >= -1e-12 * largest).
-  static GaussianModel from_covariance(const Mat6& covariance);
+  /// (eigenvalues >= -1e-12 * largest); stream: the random stream, 1 or 2 (ErrorSpec::stream).
+  static GaussianModel from_covariance(const Mat6& covariance, int stream = 1);
   void evaluate(std::uint64_t seed, std::uint64_t first, int count, Eigen::Ref<Mat6X> out,
                 unsigned char* ok) const override;
   bool evaluate_norms(std::uint64_t seed, std::uint64_t first, int count, double* out, unsigned char* ok, double* a,
                       double* o) const override;
   const Mat6& covariance() const { return C_; }
   const Mat6& factor() const { return L_; }
+  int stream() const { return stream_; }
 
  private:
   GaussianModel() = default;
@@ -80,6 +81,7 @@ class GaussianModel : public SampleModel {
   /// L_ = 2^k V sqrt(max(D, 0)) from C1 = V D V^T, where the covariance is 4^k C1.
   void factorize(const Mat6& C1, int k);
   Mat6 C_, L_;
+  int stream_ = 1;
 };
 
 /// Draws the raw errors, then calls fn(e, out6) per sample; fn returns false for a failed

@@ -29,17 +29,19 @@ bool parameter_is_angle(ParameterSet set, int k);
 class Tolerances {
  public:
   /// Throws InvalidArgument unless values has parameter_count(parameters) finite entries >= 0,
-  /// k_sigma is finite and > 0 and every t_k / k_sigma is finite.
+  /// k_sigma is finite and > 0, every t_k / k_sigma is finite and stream is 1 or 2 (the random
+  /// stream of the Monte Carlo draws, ErrorSpec::stream).
   Tolerances(ParameterSet parameters, const VecX& values, Distribution distribution = Distribution::normal,
-             double k_sigma = 3.0);
+             double k_sigma = 3.0, int stream = 1);
   /// The same tolerance for every length (mm) and every angle (rad), each finite and >= 0.
   static Tolerances by_kind(double length, double angle, Distribution distribution = Distribution::normal,
-                            double k_sigma = 3.0, ParameterSet parameters = ParameterSet::raw);
+                            double k_sigma = 3.0, ParameterSet parameters = ParameterSet::raw, int stream = 1);
 
   ParameterSet parameters() const { return parameters_; }
   const VecX& values() const { return errors_.tolerance; }
   Distribution distribution() const { return errors_.distribution; }
   double k_sigma() const { return errors_.k_sigma; }
+  int stream() const { return errors_.stream; }
   VecX sigma() const { return errors_.sigma(); }
   /// The same values as the Monte Carlo engine's error specification.
   const ErrorSpec& errors() const { return errors_; }

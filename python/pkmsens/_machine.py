@@ -17,7 +17,7 @@ from ._calibration import CalibrationMixin
 from ._result import Result
 from ._stiffness import StiffnessMixin
 from ._synthesis import SynthesisMixin
-from ._tolerance import MonteCarloResult, Tolerances, WorstCase, _check_tol, _warn_large_angles
+from ._tolerance import MonteCarloResult, Tolerances, WorstCase, _check_tol, _warn_large_angles, check_stream
 from ._typing import Array, Array1, Array2, Array3, Point, Pose, PoseBatch, Poses, SeedLike
 from ._workspace import WorkspaceMixin
 
@@ -848,6 +848,7 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin, StiffnessMixin):
         gaussian_shortcut: bool = ...,
         histogram_range: tuple[float, float] | None = ...,
         first_sample: int = ...,
+        stream: int | None = ...,
     ) -> MonteCarloResult: ...
     @overload
     def monte_carlo(
@@ -866,6 +867,7 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin, StiffnessMixin):
         gaussian_shortcut: bool = ...,
         histogram_range: tuple[float, float] | None = ...,
         first_sample: int = ...,
+        stream: int | None = ...,
     ) -> list[MonteCarloResult]: ...
     @overload
     def monte_carlo(
@@ -884,6 +886,7 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin, StiffnessMixin):
         gaussian_shortcut: bool = ...,
         histogram_range: tuple[float, float] | None = ...,
         first_sample: int = ...,
+        stream: int | None = ...,
     ) -> MonteCarloResult | list[MonteCarloResult]: ...
     def monte_carlo(
         self,
@@ -901,6 +904,7 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin, StiffnessMixin):
         gaussian_shortcut: bool = True,
         histogram_range: tuple[float, float] | None = None,
         first_sample: int = 0,
+        stream: int | None = None,
     ) -> MonteCarloResult | list[MonteCarloResult]:
         """Monte Carlo of the pose error at p for errors drawn from tol (streamed in C++).
 
@@ -945,6 +949,9 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin, StiffnessMixin):
             (position mm, orientation rad): the histogram ranges [0, .]; default automatic.
         first_sample : int, optional
             Evaluate samples [first_sample, first_sample + n) of the seed's stream.
+        stream : {1, 2} or None, optional
+            The random stream (docs/math.md#random-stream-2); None: ``tol.stream`` (1 unless set).
+            Stream 1 reproduces earlier results bit for bit; stream 2 is faster, with other numbers.
 
         Returns
         -------
@@ -980,6 +987,7 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin, StiffnessMixin):
         n = v.integer(n, "n")
         seed = v.seed(seed, check_range=False)  # int, Generator (one draw), SeedSequence or None (fresh, recorded)
         first_sample = v.integer(first_sample, "first_sample")
+        stream = tol.stream if stream is None else check_stream(stream)
         threads = v.integer(threads, "threads")
         bins = v.integer(bins, "bins")
         v.string(model, "model")
@@ -1006,7 +1014,7 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin, StiffnessMixin):
 
         args = (*tol._args(), model, n, seed, threads, tp, to, bins, bool(keep_samples), callback)
         gaussian_shortcut = bool(gaussian_shortcut)
-        tail = (gaussian_shortcut, ranges, first_sample)
+        tail = (gaussian_shortcut, ranges, first_sample, stream)
         try:
             if single:
                 states = [_core.monte_carlo(self._core, P[0], *args, *tail).state]
@@ -1019,7 +1027,9 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin, StiffnessMixin):
                 bar.close()
         results = []
         for k, state in enumerate(states):
-            res = MonteCarloResult._from_state(state, model, P[k].copy(), tol, seed, bins, gaussian_shortcut, self)
+            res = MonteCarloResult._from_state(
+                state, model, P[k].copy(), tol, seed, bins, gaussian_shortcut, self, stream=stream
+            )
             if res.n_ok == 0 or res.n_failed:
                 where = "" if single else f"p[{k}]: "
                 if res.n_ok == 0:

@@ -213,7 +213,7 @@ def _differences(a: MonteCarloResult, r: MonteCarloResult) -> list:
             name = f", {label[j]}" if j < len(label) else ""
             where = f" (first at index {j}{name}: {float(tr['values'][j]):.10g} != {float(ta['values'][j]):.10g})"
         problems.append(f"tolerances: values differ{where}")
-    for name in ("seed", "bins", "ranges"):
+    for name in ("seed", "stream", "bins", "ranges"):
         if getattr(r, name) != getattr(a, name):
             problems.append(f"{name} {getattr(r, name)!r} != {getattr(a, name)!r}")
     if not all(_same_float(u, w) for u, w in zip(r.thresholds, a.thresholds)):
@@ -262,6 +262,7 @@ class MonteCarloResult:
     machine: str | None = None  # the machine's name ("orthoglide", ...)
     dimensions: dict | None = None  # its dimensions {name: mm}
     machine_errors: np.ndarray | None = field(default=None, repr=False)  # its built-in raw errors (60,), if any
+    stream: int = 1  # the random stream of the draws (Tolerances.stream); 1 for results made before there were two
 
     # ---- construction ----
     @classmethod
@@ -275,6 +276,7 @@ class MonteCarloResult:
         bins: int,
         gaussian_shortcut: bool,
         machine=None,
+        stream: int = 1,
     ) -> MonteCarloResult:
         """From a core MonteCarloResult's state (one call into the core for all of it); pose is
         kept as given (the caller passes a copy); machine: the Machine that ran it (its name,
@@ -310,6 +312,7 @@ class MonteCarloResult:
             machine=name,
             dimensions=dims,
             machine_errors=errors,
+            stream=stream,
         )
 
     #: The units of the fields (to_dict()["units"]).
@@ -586,6 +589,7 @@ class MonteCarloResult:
             machine=a.machine,
             dimensions=None if a.dimensions is None else dict(a.dimensions),
             machine_errors=None if a.machine_errors is None else a.machine_errors.copy(),
+            stream=a.stream,
         )
 
     # ---- statistics (computed from the order-free data) ----

@@ -51,6 +51,11 @@ class Tolerances:
     values : array_like, mapping or pandas.Series, optional
         One tolerance per parameter, (60,) or (33,) in label order; a mapping or Series is read by
         label.
+    stream : {1, 2}, optional
+        The random stream of the Monte Carlo draws (docs/math.md#random-stream-2): 1, the default,
+        reproduces every earlier result of a seed bit for bit (Philox4x64-10 and Box-Muller); 2 draws
+        the same distributions faster (Philox4x32-10 and a ziggurat), with other numbers for the
+        same seed. ``monte_carlo(..., stream=)`` overrides it per call.
 
     Raises
     ------
@@ -73,7 +78,7 @@ class Tolerances:
     ((60,), 'uniform')
     """
 
-    __slots__ = ("_distribution", "_parameters", "_k_sigma", "_values", "_length", "_angle")
+    __slots__ = ("_distribution", "_parameters", "_k_sigma", "_values", "_length", "_angle", "_stream")
 
     def __init__(
         self,
@@ -84,25 +89,30 @@ class Tolerances:
         k_sigma: float = 3.0,
         parameters: str = "raw",
         values: npt.ArrayLike | None = None,
+        stream: int = 1,
     ) -> None:
         # Types and shapes here; the values (the names of distribution and parameters, the
         # tolerances, k_sigma) are checked by the C++ core's Tolerances, whose values are kept.
         v.string(distribution, "distribution")
         v.string(parameters, "parameters")
         k_sigma = v.real(k_sigma, "k_sigma")
+        stream = check_stream(stream)
         if values is not None:
             count = _core.parameter_count(parameters)
             # A mapping or a pandas Series is read by label, an array by position.
             values = _labels.by_label(
                 values, tuple(_core.RAW_PARAMETERS if parameters == "raw" else _core.POSITION_PARAMETERS)
             )
-            core = _core.Tolerances(parameters, v.vector(values, "values", count, finite=False), distribution, k_sigma)
+            core = _core.Tolerances(
+                parameters, v.vector(values, "values", count, finite=False), distribution, k_sigma, stream
+            )
             self._length = self._angle = None
         else:
             length, angle = v.real(length, "length"), v.real(angle, "angle")
-            core = _core.Tolerances.by_kind(length, angle, distribution, k_sigma, parameters)
+            core = _core.Tolerances.by_kind(length, angle, distribution, k_sigma, parameters, stream)
             self._length, self._angle = length, angle
         self._distribution, self._parameters, self._k_sigma = distribution, parameters, k_sigma
+        self._stream = stream
         vals = np.array(core.values, dtype=np.float64)  # a copy: never freeze the caller's array
         _warn_large_angles(vals, "values" if values is not None else "angle", parameters)
         vals.setflags(write=False)
@@ -139,11 +149,18 @@ class Tolerances:
         """The tolerance of every angle (rad) when given per kind, else None."""
         return self._angle
 
+    @property
+    def stream(self) -> int:
+        """The random stream of the Monte Carlo draws: 1 (the default, reproduces earlier results) or 2."""
+        return self._stream
+
     def __getstate__(self):
         return {k: getattr(self, k) for k in self.__slots__}
 
     def __setstate__(self, state):
-        # Also reads the state of a Tolerances pickled before its attributes were read-only.
+        # Also reads the state of a Tolerances pickled before its attributes were read-only, or
+        # before it had a stream (stream 1).
+        object.__setattr__(self, "_stream", 1)
         for k, val in state.items():
             object.__setattr__(self, k if k.startswith("_") else "_" + k, val)
         self._values = np.array(self._values, dtype=np.float64)  # unpickled values stay read-only
@@ -220,6 +237,7 @@ class Tolerances:
             and self.length == other.length
             and self.angle == other.angle
             and np.array_equal(self.values, other.values)
+            and self.stream == other.stream
         )
 
     def __hash__(self):
@@ -232,8 +250,20 @@ class Tolerances:
             what = f"values=<{len(self.values)} values>"
         return (
             f"Tolerances({what}, distribution={self.distribution!r}, k_sigma={self.k_sigma:g}, "
-            f"parameters={self.parameters!r})"
+            f"parameters={self.parameters!r}" + (f", stream={self.stream}" if self.stream != 1 else "") + ")"
         )
+
+
+def check_stream(stream) -> int:
+    """The random stream as an int: 1 or 2, else TypeError (not an int) or ValueError."""
+    if isinstance(stream, bool) or not isinstance(stream, (int, np.integer)):
+        raise TypeError(f"stream must be the int 1 or 2, got {type(stream).__name__}")
+    if int(stream) not in (1, 2):
+        raise ValueError(
+            f"stream must be 1 (Philox4x64-10 and Box-Muller, the default that reproduces earlier results) "
+            f"or 2 (Philox4x32-10 and the ziggurat, faster), got {int(stream)}"
+        )
+    return int(stream)
 
 
 class UnitsWarning(UserWarning):

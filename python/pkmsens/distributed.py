@@ -576,7 +576,7 @@ def monte_carlo(
     progress : bool, optional
         A tqdm.auto bar of the finished tasks (a widget in Jupyter) when interactive.
     **kwargs : Any
-        seed, model, position, orientation, bins, histogram_range, gaussian_shortcut of
+        seed, model, position, orientation, bins, histogram_range, gaussian_shortcut, stream of
         ``Machine.monte_carlo`` (threads is 1 per task). seed=None draws one seed here, used by
         every task and recorded in the results.
 

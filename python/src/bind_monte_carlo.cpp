@@ -73,8 +73,9 @@ MonteCarloOptions options_from_python(const std::string& model, const py::int_& 
                                       const py::int_& threads, std::optional<double> position,
                                       std::optional<double> orientation, const py::int_& bins, bool keep_samples,
                                       bool gaussian_shortcut, std::optional<std::array<double, 2>> histogram_range,
-                                      const py::int_& first_sample) {
+                                      const py::int_& first_sample, const py::int_& stream) {
   MonteCarloOptions opt;
+  opt.stream = int_arg(stream, "MonteCarloOptions.stream", "1 or 2 (0: the tolerances' stream)");
   opt.model = parse_error_model(model);
   opt.gaussian_shortcut = gaussian_shortcut;
   opt.n = uint64_arg(n, "MonteCarloOptions.n", "in [1, 2^53]");
@@ -177,10 +178,10 @@ void bind_monte_carlo(py::module_& m) {
          const py::int_& threads, std::optional<double> position, std::optional<double> orientation,
          const py::int_& bins, bool keep_samples,
          std::optional<std::function<void(std::uint64_t, std::uint64_t)>> progress, bool gaussian_shortcut,
-         std::optional<std::array<double, 2>> histogram_range, const py::int_& first_sample) {
+         std::optional<std::array<double, 2>> histogram_range, const py::int_& first_sample, const py::int_& stream) {
         const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
         MonteCarloOptions opt = options_from_python(model, n, seed, threads, position, orientation, bins, keep_samples,
-                                                    gaussian_shortcut, histogram_range, first_sample);
+                                                    gaussian_shortcut, histogram_range, first_sample, stream);
         bool interrupted = false;
         // Runs on the calling thread while the workers compute: checks Ctrl-C, reports progress.
         opt.progress = python_progress(progress, interrupted);
@@ -195,7 +196,8 @@ void bind_monte_carlo(py::module_& m) {
       py::arg("machine"), py::arg("p"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"),
       py::arg("parameters"), py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"), py::arg("position"),
       py::arg("orientation"), py::arg("bins"), py::arg("keep_samples"), py::arg("progress"),
-      py::arg("gaussian_shortcut"), py::arg("histogram_range") = py::none(), py::arg("first_sample") = 0);
+      py::arg("gaussian_shortcut"), py::arg("histogram_range") = py::none(), py::arg("first_sample") = 0,
+      py::arg("stream") = 0);
 
   m.def(
       "monte_carlo_batch",
@@ -204,10 +206,10 @@ void bind_monte_carlo(py::module_& m) {
          const std::string& model, const py::int_& n, const py::int_& seed, const py::int_& threads,
          std::optional<double> position, std::optional<double> orientation, const py::int_& bins, bool keep_samples,
          std::optional<std::function<void(std::uint64_t, std::uint64_t)>> progress, bool gaussian_shortcut,
-         std::optional<std::array<double, 2>> histogram_range, const py::int_& first_sample) {
+         std::optional<std::array<double, 2>> histogram_range, const py::int_& first_sample, const py::int_& stream) {
         const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
         MonteCarloOptions opt = options_from_python(model, n, seed, threads, position, orientation, bins, keep_samples,
-                                                    gaussian_shortcut, histogram_range, first_sample);
+                                                    gaussian_shortcut, histogram_range, first_sample, stream);
         std::vector<Vec3> poses(static_cast<std::size_t>(P.rows()));
         for (Eigen::Index k = 0; k < P.rows(); ++k) poses[static_cast<std::size_t>(k)] = P.row(k).transpose();
         bool interrupted = false;
@@ -231,5 +233,6 @@ void bind_monte_carlo(py::module_& m) {
       py::arg("machine"), py::arg("P"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"),
       py::arg("parameters"), py::arg("model"), py::arg("n"), py::arg("seed"), py::arg("threads"), py::arg("position"),
       py::arg("orientation"), py::arg("bins"), py::arg("keep_samples"), py::arg("progress"),
-      py::arg("gaussian_shortcut"), py::arg("histogram_range") = py::none(), py::arg("first_sample") = 0);
+      py::arg("gaussian_shortcut"), py::arg("histogram_range") = py::none(), py::arg("first_sample") = 0,
+      py::arg("stream") = 0);
 }

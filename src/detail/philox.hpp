@@ -1,9 +1,11 @@
 #pragma once
 // Philox4x64-10, the counter-based generator of Salmon, Moraes, Dror and Shaw ("Parallel
 // random numbers: as easy as 1, 2, 3", SC 2011), implemented here so that pkmsens needs no
-// Random123 installation. Bit-identical to Random123's r123::Philox4x64 (checked against its
+// Random123 installation, and Philox4x32-10 (random stream 2, docs/math.md#random-stream-2).
+// Bit-identical to Random123's r123::Philox4x64 and r123::Philox4x32 (checked against its
 // published known-answer vectors, and against the system Random123 when it is installed, in
-// tests/cpp/test_philox.cpp). Header-only, no state: out = philox4x64(counter, key).
+// tests/cpp/test_philox.cpp). Header-only, no state: out = philox4x64(counter, key),
+// philox4x32(counter, key).
 // See docs/math.md#monte-carlo for how the Monte Carlo engine lays out its counters.
 #include <array>
 #include <cstdint>
@@ -63,6 +65,39 @@ inline Philox4x64Counter philox4x64(const Philox4x64Counter& counter, const Phil
     philox4x64_round(c, k);
   }
   return {c[0], c[1], c[2], c[3]};
+}
+
+// ---- Philox4x32-10 (random stream 2) ----
+using Philox4x32Counter = std::array<std::uint32_t, 4>;
+using Philox4x32Key = std::array<std::uint32_t, 2>;
+
+// Multipliers and Weyl key increments of Philox4x32 (Random123's PHILOX_M4x32_*, PHILOX_W32_*).
+constexpr std::uint32_t kPhilox32M0 = 0xD2511F53U;
+constexpr std::uint32_t kPhilox32M1 = 0xCD9E8D57U;
+constexpr std::uint32_t kPhilox32W0 = 0x9E3779B9U;  // golden ratio
+constexpr std::uint32_t kPhilox32W1 = 0xBB67AE85U;  // sqrt(3) - 1
+
+// Philox4x32 with R rounds: the round of Philox4x64 on 32-bit words (32 x 32 -> 64-bit products).
+template <int R = 10>
+inline Philox4x32Counter philox4x32(const Philox4x32Counter& counter, const Philox4x32Key& key) {
+  static_assert(R >= 0 && R <= 16, "Philox4x32 is defined for 0 to 16 rounds");
+  std::uint32_t c0 = counter[0], c1 = counter[1], c2 = counter[2], c3 = counter[3];
+  std::uint32_t k0 = key[0], k1 = key[1];
+  for (int r = 0; r < R; ++r) {
+    if (r > 0) {
+      k0 += kPhilox32W0;
+      k1 += kPhilox32W1;
+    }
+    const std::uint64_t p0 = static_cast<std::uint64_t>(kPhilox32M0) * c0;
+    const std::uint64_t p1 = static_cast<std::uint64_t>(kPhilox32M1) * c2;
+    const std::uint32_t hi0 = static_cast<std::uint32_t>(p0 >> 32), lo0 = static_cast<std::uint32_t>(p0);
+    const std::uint32_t hi1 = static_cast<std::uint32_t>(p1 >> 32), lo1 = static_cast<std::uint32_t>(p1);
+    c0 = hi1 ^ c1 ^ k0;
+    c1 = lo1;
+    c2 = hi0 ^ c3 ^ k1;
+    c3 = lo0;
+  }
+  return {c0, c1, c2, c3};
 }
 
 }  // namespace detail

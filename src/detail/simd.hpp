@@ -57,5 +57,19 @@ void bins_simd(const double* x, std::size_t n, double inv_w, double range, std::
 void philox_batch(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_t c2, std::uint64_t c3,
                   std::uint64_t k0, std::uint64_t k1, std::size_t n, std::uint64_t* out);
 
+// Random stream 2 (docs/math.md#random-stream-2), with the current target: normals 2 call and
+// 2 call + 1 of samples first .. first + n - 1 into row0[q] = c0 z0, row1[q] = c1 z1 by the
+// ziggurat's rectangle test, the indices 2 q + h of the normals it rejects into slow (ascending,
+// *nslow <= 2 n of them) for the scalar path; keys: the 10 rounds' key words (round_keys32).
+void zig_rows_simd(std::uint64_t first, std::size_t n, std::uint64_t call, const std::uint64_t* keys, double* row0,
+                   double* row1, double c0, double c1, std::uint32_t* slow, std::size_t* nslow);
+// The two 64-bit values (word 0 | word 1 << 32, word 2 | word 3 << 32) of Philox4x32-10 of the
+// counters (i_lo, i_hi, call, c3), i = first + q, q < n: out[h * n + q].
+void philox32_pairs_simd(std::uint64_t first, std::size_t n, std::uint64_t call, std::uint64_t c3,
+                         const std::uint64_t* keys, std::uint64_t* out);
+// The round keys of Philox4x32-10 for the 64-bit seed: keys[2 r], keys[2 r + 1] = the key words of
+// round r (seed's low and high halves plus r times the Weyl increments, mod 2^32).
+void round_keys32(std::uint64_t seed, std::uint64_t keys[20]);
+
 }  // namespace detail
 }  // namespace pkmsens

@@ -37,11 +37,12 @@ namespace detail {
 
 // Constant-initialised (no code runs before the target is chosen).
 const KernelTable kKernelsAvx2 = {
-    &avx2::Kern<4>::box_muller_n,   &avx2::Kern<4>::linear6_n,
-    &avx2::Kern<4>::linear6_rows_n, &avx2::Kern<4>::norms6_n,
-    &avx2::Kern<4>::extremes_n,     &avx2::Kern<4>::exact_sums_n,
-    &avx2::Kern<4>::bins_n,         nullptr,
-    &avx2::exact_lanes_run<4>,
+    &avx2::Kern<4>::box_muller_n,     &avx2::Kern<4>::linear6_n,
+    &avx2::Kern<4>::linear6_rows_n,   &avx2::Kern<4>::norms6_n,
+    &avx2::Kern<4>::extremes_n,       &avx2::Kern<4>::exact_sums_n,
+    &avx2::Kern<4>::bins_n,           nullptr,
+    &avx2::exact_lanes_run<4>,        &avx2::Kern<4>::zig_rows_n,
+    &avx2::Kern<4>::philox32_pairs_n,
 };
 
 }  // namespace detail

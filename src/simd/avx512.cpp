@@ -39,9 +39,10 @@ namespace detail {
 
 // Constant-initialised (no code runs before the target is chosen).
 const KernelTable kKernelsAvx512 = {
-    &avx512::Kern<8>::box_muller_n, &avx512::Kern<8>::linear6_n,  &avx512::Kern<8>::linear6_rows_n,
-    &avx512::Kern<8>::norms6_n,     &avx512::Kern<8>::extremes_n, &avx512::Kern<8>::exact_sums_n,
-    &avx512::Kern<8>::bins_n,       &avx512::Kern<8>::philox_n,   &avx512::exact_lanes_run<8>,
+    &avx512::Kern<8>::box_muller_n, &avx512::Kern<8>::linear6_n,        &avx512::Kern<8>::linear6_rows_n,
+    &avx512::Kern<8>::norms6_n,     &avx512::Kern<8>::extremes_n,       &avx512::Kern<8>::exact_sums_n,
+    &avx512::Kern<8>::bins_n,       &avx512::Kern<8>::philox_n,         &avx512::exact_lanes_run<8>,
+    &avx512::Kern<8>::zig_rows_n,   &avx512::Kern<8>::philox32_pairs_n,
 };
 
 }  // namespace detail

@@ -152,6 +152,28 @@ void philox_batch(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_
   }
 }
 
+void zig_rows_simd(std::uint64_t first, std::size_t n, std::uint64_t call, const std::uint64_t* keys, double* row0,
+                   double* row1, double c0, double c1, std::uint32_t* slow, std::size_t* nslow) {
+  table().zig_rows(first, n, call, keys, row0, row1, c0, c1, slow, nslow);
+}
+
+void philox32_pairs_simd(std::uint64_t first, std::size_t n, std::uint64_t call, std::uint64_t c3,
+                         const std::uint64_t* keys, std::uint64_t* out) {
+  table().philox32_pairs(first, n, call, c3, keys, out);
+}
+
+void round_keys32(std::uint64_t seed, std::uint64_t keys[20]) {
+  std::uint32_t k0 = static_cast<std::uint32_t>(seed), k1 = static_cast<std::uint32_t>(seed >> 32);
+  for (int r = 0; r < 10; ++r) {
+    if (r > 0) {
+      k0 += kPhilox32W0;
+      k1 += kPhilox32W1;
+    }
+    keys[2 * r] = k0;
+    keys[2 * r + 1] = k1;
+  }
+}
+
 int lane_machine_index(const void* machine_code) {
   int i = 0;
 #define PKMSENS_LANE_INDEX(name, Class)                                       \

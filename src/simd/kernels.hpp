@@ -9,6 +9,8 @@
 // every target the machine supports and compares bit for bit.
 //
 // The kernels are the fdlibm polynomials (log: e_log.c, sin/cos: k_sin.c, k_cos.c), < 1 ulp.
+// Random stream 2 (zig_rows_n, philox32_pairs_n) is integer arithmetic, exact integer-to-double
+// conversions, one table lookup and one multiplication per normal: the same bits on every target.
 #pragma once
 #include <cstddef>
 #include <cstdint>
@@ -16,6 +18,8 @@
 #if defined(__x86_64__) || defined(__i386__)
 #include <immintrin.h>
 #endif
+
+#include <pkmsens/ziggurat_table.hpp>
 
 namespace pkmsens {
 namespace detail {
@@ -527,6 +531,127 @@ struct Kern {
       for (std::size_t q = 0; p + q < n; ++q) {
         z0[p + q] = x[q];
         z1[p + q] = y[q];
+      }
+    }
+  }
+
+  // ---- random stream 2: Philox4x32-10 and the ziggurat (docs/math.md#random-stream-2) ----
+  // Philox4x32-10 on W counters per vector, each 32-bit word in a 64-bit lane. Only the low 32
+  // bits of a multiplied word matter (pmuludq reads them alone), so the high halves are never
+  // cleared inside the rounds: x1 and x3 are whole products (lo word + garbage above), x0 and x2
+  // inherit that garbage through the xors; the words are the low halves at the end. keys: the
+  // 10 rounds' (k0, k1), bumped by the Weyl increments mod 2^32.
+  template <int G>
+  static __attribute__((always_inline)) inline void philox32_groups(vu* x0, vu* x1, vu* x2, vu* x3,
+                                                                    const std::uint64_t* keys) {
+    for (int r = 0; r < 10; ++r) {
+      const vu k0 = U(keys[2 * r]), k1 = U(keys[2 * r + 1]);
+      for (int g = 0; g < G; ++g) {
+        const vu p0 = mul32(U(0xD2511F53ULL), x0[g]);
+        const vu p1 = mul32(U(0xCD9E8D57ULL), x2[g]);
+        x0[g] = (p1 >> 32) ^ x1[g] ^ k0;
+        x2[g] = (p0 >> 32) ^ x3[g] ^ k1;
+        x1[g] = p1;
+        x3[g] = p0;
+      }
+    }
+  }
+
+  // The counters (i, call, c3) of samples i = first + q .. + W - 1 (i's low word in x0 may keep
+  // its high bits: only its low half is multiplied).
+  static __attribute__((always_inline)) inline void counters32(std::uint64_t first, std::size_t q, std::uint64_t call,
+                                                               std::uint64_t c3, vu& x0, vu& x1, vu& x2, vu& x3) {
+    vu i;
+    for (int l = 0; l < W; ++l) i[l] = first + q + static_cast<std::uint64_t>(l);
+    x0 = i;
+    x1 = i >> 32;
+    x2 = U(call);
+    x3 = U(c3);
+  }
+
+  static __attribute__((always_inline)) inline vd gather(const double* table, vu index) {
+#if defined(__x86_64__) || defined(__i386__)
+    if constexpr (W == 4) {
+      return (vd)_mm256_i64gather_pd(table, (__m256i)index, 8);
+    } else if constexpr (W == 8) {
+      return (vd)_mm512_i64gather_pd((__m512i)index, table, 8);
+    }
+#endif
+    vd r;
+    for (int l = 0; l < W; ++l) r[l] = table[index[l]];
+    return r;
+  }
+
+  // The ziggurat's rectangle test on the 64-bit values V = lo | hi << 32 (lo's garbage above 32
+  // bits is masked; hi's is shifted out): layer V mod 1024, sign bit 10, u = (V >> 12 + 1/2) 2^-52;
+  // z = +-u x_layer, accepted (ok lane) when u x_layer < x_(layer + 1).
+  static __attribute__((always_inline)) inline vd zig_fast(vu lo, vu hi, vi& ok) {
+    const vu V = (lo & U(0xffffffffULL)) | (hi << 32);
+    const vu layer = V & U(static_cast<std::uint64_t>(kZigguratLayers - 1));
+    const vu sign = (V << 53) & U(0x8000000000000000ULL);
+    const vd u = (u52_to_d(V >> 12) + D(0.5)) * D(0x1p-52);
+    const vd x = u * gather(kZigguratX, layer);
+    ok = x < gather(kZigguratX + 1, layer);
+    return as_d(as_u(x) | sign);
+  }
+
+  // Normals 2 call and 2 call + 1 of samples first .. first + n - 1: row0[q] = c0 z0, row1[q] = c1 z1
+  // (z from words (0, 1) and (2, 3) of Philox4x32-10((i_lo, i_hi, call, 0), keys)). A normal the
+  // rectangle test rejects is written anyway and its index 2 q + h goes to slow (ascending, *nslow
+  // of them, at most 2 n) for the caller's scalar path.
+  static void zig_rows_n(std::uint64_t first, std::size_t n, std::uint64_t call, const std::uint64_t* keys,
+                         double* row0, double* row1, double c0, double c1, std::uint32_t* slow, std::size_t* nslow) {
+    const vd k0 = D(c0), k1 = D(c1);
+    std::size_t ns = 0;
+    std::size_t q = 0;
+    constexpr int G = 3;  // groups in flight (3 keeps the rounds in the 16 AVX2 registers; measured)
+    auto finish = [&](std::size_t at, const vu& x0, const vu& x1, const vu& x2, const vu& x3, std::size_t valid) {
+      vi ok0, ok1;
+      const vd z0 = k0 * zig_fast(x0, x1, ok0);
+      const vd z1 = k1 * zig_fast(x2, x3, ok1);
+      if (valid == W) {
+        std::memcpy(row0 + at, &z0, sizeof z0);
+        std::memcpy(row1 + at, &z1, sizeof z1);
+      } else {
+        for (std::size_t l = 0; l < valid; ++l) {
+          row0[at + l] = z0[l];
+          row1[at + l] = z1[l];
+        }
+      }
+      if (any(~(ok0 & ok1)))
+        for (std::size_t l = 0; l < valid; ++l) {
+          if (ok0[l] == 0) slow[ns++] = static_cast<std::uint32_t>(2 * (at + l));
+          if (ok1[l] == 0) slow[ns++] = static_cast<std::uint32_t>(2 * (at + l) + 1);
+        }
+    };
+    for (; q + G * W <= n; q += G * W) {
+      vu x0[G], x1[G], x2[G], x3[G];
+      for (int g = 0; g < G; ++g) counters32(first, q + g * W, call, 0, x0[g], x1[g], x2[g], x3[g]);
+      philox32_groups<G>(x0, x1, x2, x3, keys);
+      for (int g = 0; g < G; ++g) finish(q + g * W, x0[g], x1[g], x2[g], x3[g], W);
+    }
+    for (; q < n; q += W) {
+      vu x0[1], x1[1], x2[1], x3[1];
+      counters32(first, q, call, 0, x0[0], x1[0], x2[0], x3[0]);
+      philox32_groups<1>(x0, x1, x2, x3, keys);
+      finish(q, x0[0], x1[0], x2[0], x3[0], n - q < W ? n - q : W);
+    }
+    *nslow = ns;
+  }
+
+  // The two 64-bit values (words 0 | 1 << 32, 2 | 3 << 32) of Philox4x32-10((i_lo, i_hi, call, c3),
+  // keys) for samples i = first + q, q < n: out[h * n + q].
+  static void philox32_pairs_n(std::uint64_t first, std::size_t n, std::uint64_t call, std::uint64_t c3,
+                               const std::uint64_t* keys, std::uint64_t* out) {
+    const vu m32 = U(0xffffffffULL);
+    for (std::size_t q = 0; q < n; q += W) {
+      vu x0[1], x1[1], x2[1], x3[1];
+      counters32(first, q, call, c3, x0[0], x1[0], x2[0], x3[0]);
+      philox32_groups<1>(x0, x1, x2, x3, keys);
+      const vu v0 = (x0[0] & m32) | (x1[0] << 32), v1 = (x2[0] & m32) | (x3[0] << 32);
+      for (std::size_t l = 0; l < W && q + l < n; ++l) {
+        out[q + l] = v0[l];
+        out[n + q + l] = v1[l];
       }
     }
   }

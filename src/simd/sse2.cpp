@@ -30,11 +30,12 @@ namespace detail {
 
 // Constant-initialised (no code runs before the target is chosen).
 const KernelTable kKernelsSse2 = {
-    &sse2::Kern<2>::box_muller_n,   &sse2::Kern<2>::linear6_n,
-    &sse2::Kern<2>::linear6_rows_n, &sse2::Kern<2>::norms6_n,
-    &sse2::Kern<2>::extremes_n,     &sse2::Kern<2>::exact_sums_n,
-    &sse2::Kern<2>::bins_n,         nullptr,
-    &sse2::exact_lanes_run<2>,
+    &sse2::Kern<2>::box_muller_n,     &sse2::Kern<2>::linear6_n,
+    &sse2::Kern<2>::linear6_rows_n,   &sse2::Kern<2>::norms6_n,
+    &sse2::Kern<2>::extremes_n,       &sse2::Kern<2>::exact_sums_n,
+    &sse2::Kern<2>::bins_n,           nullptr,
+    &sse2::exact_lanes_run<2>,        &sse2::Kern<2>::zig_rows_n,
+    &sse2::Kern<2>::philox32_pairs_n,
 };
 
 }  // namespace detail
