@@ -119,10 +119,12 @@ void ExactModel::solve(std::uint64_t seed, std::uint64_t first, int count, doubl
     pr.norm_a = a;
     pr.norm_o = o;
     pr.norm3 = [](const double* x) { return norm3(x); };
+    pr.nominal_chord = spec_.stream == 2;
     exact_lanes_simd(lane_index_, pr);
   }
   NewtonOptions newton;
-  newton.check_conditioning = false;  // the caller's error map has checked the pose's conditioning
+  newton.check_conditioning = false;         // the caller's error map has checked the pose's conditioning
+  newton.nominal_chord = spec_.stream == 2;  // the lanes' Newton
   std::uint64_t n_lanes = 0, n_scalar = 0;
   for (std::size_t j = 0; j < n; ++j) {
     if (s.status[j]) {

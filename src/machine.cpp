@@ -425,7 +425,15 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
   // the tolerance is never set below that floor (it matters only for very large machines).
   const double tolerance = newton_tolerance(p, options.tolerance);
   double res = INFINITY, previous = INFINITY;
-  bool refresh = true;  // evaluate and factorise the Jacobian at this iterate
+  bool refresh = !options.nominal_chord;  // evaluate and factorise the Jacobian at this iterate
+  bool factor_pending = false;            // factorise J (the nominal pose's) before the first step
+  if (options.nominal_chord) {
+    Mat3 rot0[9];
+    for (Mat3& r : rot0) r = Mat3::Identity();
+    code_->residual(p, Mat3::Identity(), rho, Vec60::Zero(), rot0, dims_.data(), nullptr, &J);
+    if (!J.allFinite()) throw SingularPose("pose error at p = " + fmt(p) + ": the closure Jacobian is not finite");
+    factor_pending = true;
+  }
   double lengths = 0, angles = 0;
   for (int i = 0; i < 3; ++i) {
     const auto leg = errors.segment<kRawPerLeg>(kRawPerLeg * i).cwiseAbs();
@@ -447,11 +455,11 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
     }
     res = g.cwiseAbs().maxCoeff();
     if (res <= tolerance && it > 0) return PoseError{P - p, rotation_to_vector(Rp), it, res};
-    if (!refresh && !(res < 1e-3 * previous)) {
+    if (!refresh && !factor_pending && !(res < (options.nominal_chord ? 1e-1 : 1e-3) * previous)) {
       code_->residual(P, Rp, rho, errors, rot, dims_.data(), nullptr, &J);
       refresh = true;
     }
-    if (refresh) {
+    if (refresh || factor_pending) {
       lu.compute(J);
       // Condition estimate at the start (where the pose is judged); on later refreshes a cheap
       // screen on the LU pivots decides whether the estimate is needed.
@@ -463,7 +471,7 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
             << "(condition number " << 1.0 / lu.rcond() << ", limit " << kMaxCondition << ")";
         throw SingularPose(msg.str());
       }
-      refresh = false;
+      refresh = factor_pending = false;
     }
     // The Jacobian has been checked at the starting pose; zero errors stop here.
     if (res <= tolerance) return PoseError{P - p, rotation_to_vector(Rp), it, res};
@@ -475,6 +483,7 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
     }
     P += step.head<3>();
     Rp = rotation_from_vector(step.tail<3>()) * Rp;
+    const double before = previous;
     previous = res;
     // The errors move the platform by at most about |J| |e|: a jump far beyond that (1000 times
     // a generous bound on |J| |e|) means Newton is heading for another assembly of the machine.
@@ -484,6 +493,14 @@ PoseError Machine::pose_error(const Vec3& p, const Vec3& rho, const Vec60& error
           << ": Newton left the neighbourhood of the nominal pose (|dp| = " << (P - p).norm()
           << " mm); the errors are too large, or the pose is close to a singularity";
       throw NotConverged(msg.str());
+    }
+    if (options.nominal_chord && it > 0) {
+      // The chord method contracts the error by about C per step: the new iterate is off by about
+      // C |step|, below the pose's resolution here, so a further step could not change it.
+      const double C = res / before;
+      if (C < 1e-2 && C * step.head<3>().cwiseAbs().maxCoeff() <= 0x1p-52 * P.cwiseAbs().maxCoeff() &&
+          C * step.tail<3>().cwiseAbs().maxCoeff() <= 0x1p-52)
+        return PoseError{P - p, rotation_to_vector(Rp), it + 1, C * res};
     }
   }
   std::ostringstream s;

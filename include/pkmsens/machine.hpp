@@ -27,7 +27,7 @@ struct PoseError {
   Vec3 dp;          ///< P - P_target (mm)
   Vec3 theta;       ///< rotation vector of the platform (rad, base frame)
   int iterations;   ///< Newton iterations used
-  double residual;  ///< final max |g_ij| (mm)
+  double residual;  ///< final max |g_ij| (mm); its prediction when NewtonOptions::nominal_chord stopped on it
 };
 
 /// The options of the exact model's Newton solve (Machine::pose_error).
@@ -42,6 +42,12 @@ struct NewtonOptions {
   /// Monte Carlo starts from the linear prediction [J_raw; J_theta_raw] e (about 2 steps instead
   /// of 3.5). Zero: the nominal pose.
   Eigen::Matrix<double, 6, 1> start = Eigen::Matrix<double, 6, 1>::Zero();
+  /// Random stream 2's Newton (docs/math.md#exact-model): the chord method from the Jacobian of the
+  /// nominal pose (p without errors) instead of the start's, refreshed only when the residual
+  /// falls by less than 10x per step, and a stop as soon as the predicted error of the last step,
+  /// (contraction res_k / res_(k-1)) x |step|, is below the double's resolution of the pose (2^-52
+  /// of its largest coordinate, of 1 for the rotation); PoseError::residual is then that prediction.
+  bool nominal_chord = false;
 };
 
 /// A Delta-linear machine at given dimensions: its kinematics, the linkage method, the differential

@@ -41,6 +41,11 @@ struct ExactLaneProblem {
   double* norm_a = nullptr;
   double* norm_o = nullptr;
   double (*norm3)(const double*) = nullptr;
+  // Random stream 2's Newton (docs/math.md#exact-model): the chord method with the Jacobian of the
+  // nominal pose (factored once per block, not per sample), and a lane stops as soon as the
+  // predicted error of its last step, (contraction) x |step|, is below the double's resolution of
+  // the pose, without a residual to confirm it. False: stream 1's Newton, unchanged bit for bit.
+  bool nominal_chord = false;
 };
 
 // The generated machines in the order of PKMSENS_FOR_EACH_MACHINE (gen/machines.hpp); -1 when

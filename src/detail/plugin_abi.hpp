@@ -24,7 +24,7 @@ namespace pkmsens {
 namespace detail {
 
 // Raised whenever the layout of PluginTable or of a type it points at changes.
-inline constexpr int kPluginAbi = 1;
+inline constexpr int kPluginAbi = 2;  // 2: ExactLaneProblem::nominal_chord (random stream 2)
 
 template <int N>
 using DualVec3 = Eigen::Matrix<Dual<N>, 3, 1>;

@@ -233,6 +233,21 @@ struct ExactLanes {
     L dims[kMaxLaneDims];  // on the stack: aligned for the vector type
     for (int i = 0; i < pr.num_dims && i < kMaxLaneDims; ++i) dims[i] = L(pr.dims[i]);
     static constexpr int kAngle[9] = {4, 8, 14, 24, 28, 34, 44, 48, 54};  // dthA, dthB, dthC of each leg
+    // Stream 2: the Jacobian of the nominal pose (no errors, platform at p), factored once.
+    Factors nominal;
+    if (pr.nominal_chord) {
+      V60 e0;
+      for (int k = 0; k < 60; ++k) e0(k) = L(D(0.0));
+      M3 rot0[9];
+      for (int r = 0; r < 9; ++r) rotation(&e0(kAngle[r]), rot0[r]);
+      M3 I;
+      const L zero3[3] = {L(D(0.0)), L(D(0.0)), L(D(0.0))};
+      rotation(zero3, I);
+      V6 g0;
+      M6 J0;
+      residual(p, I, rho, e0, rot0, dims, &g0, &J0);
+      factor(J0, nominal);
+    }
     for (std::size_t j0 = 0; j0 < pr.count; j0 += W) {
       const int nl = pr.count - j0 < static_cast<std::size_t>(W) ? static_cast<int>(pr.count - j0) : W;
       V60 e;
@@ -285,15 +300,38 @@ struct ExactLanes {
       M6 J;
       Factors f;
       vd previous = D(0.0);
+      // Writes the outputs of the lanes in mask (the pose P, Rp as it stands).
+      auto emit = [&](vi mask) {
+        vd theta[3];
+        rotation_vector(Rp, theta);
+        for (int l = 0; l < W; ++l) {
+          if (!mask[l]) continue;
+          double* o = pr.out + 6 * (j0 + l);
+          for (int i = 0; i < 3; ++i) o[i] = P(i).a[l] - pr.p[i];
+          for (int i = 0; i < 3; ++i) o[3 + i] = theta[i][l];
+        }
+        if (pr.norm_a != nullptr) {  // the norms in the lanes, as the engine's kernels give them
+          const vd x[6] = {P(0).v() - p(0).v(), P(1).v() - p(1).v(), P(2).v() - p(2).v(), theta[0], theta[1], theta[2]};
+          double na[W], no[W];
+          Kern<W>::norms_of(x, na, no, pr.norm3);
+          for (int l = 0; l < W; ++l) {
+            if (!mask[l]) continue;
+            pr.norm_a[j0 + l] = na[l];
+            pr.norm_o[j0 + l] = no[l];
+          }
+        }
+      };
+      const Factors* fp = pr.nominal_chord ? &nominal : &f;  // the factors in use (never copied)
       for (int it = 0; it <= max_it; ++it) {
         vd res;
         vi finite;
         const vi open = live & ~done & ~fail;
         bool refreshed = false;
-        if (it == 0) {
+        if (it == 0 && !pr.nominal_chord) {
           residual(P, Rp, rho, e, rot, dims, &g, &J);
           measure(g, &J, res, finite);
           factor(J, f);
+          fp = &f;
           refreshed = true;
         } else {
           residual_g(P, Rp, rho, e, rot, dims, &g, nullptr);
@@ -301,46 +339,31 @@ struct ExactLanes {
         }
         fail |= open & ~finite;
         // Converged: after the first step, or at the start once the pivots pass the screen.
-        const vi conv = open & finite & (res <= D(pr.tolerance)) & (it > 0 ? ~vi{} : f.piv_ok);
-        if (any(conv)) {
-          vd theta[3];
-          rotation_vector(Rp, theta);
-          for (int l = 0; l < W; ++l) {
-            if (!conv[l]) continue;
-            double* o = pr.out + 6 * (j0 + l);
-            for (int i = 0; i < 3; ++i) o[i] = P(i).a[l] - pr.p[i];
-            for (int i = 0; i < 3; ++i) o[3 + i] = theta[i][l];
-          }
-          if (pr.norm_a != nullptr) {  // the norms in the lanes, as the engine's kernels give them
-            const vd x[6] = {
-                P(0).v() - p(0).v(), P(1).v() - p(1).v(), P(2).v() - p(2).v(), theta[0], theta[1], theta[2]};
-            double na[W], no[W];
-            Kern<W>::norms_of(x, na, no, pr.norm3);
-            for (int l = 0; l < W; ++l) {
-              if (!conv[l]) continue;
-              pr.norm_a[j0 + l] = na[l];
-              pr.norm_o[j0 + l] = no[l];
-            }
-          }
-        }
+        const vi conv = open & finite & (res <= D(pr.tolerance)) & (it > 0 ? ~vi{} : fp->piv_ok);
+        if (any(conv)) emit(conv);
         done |= conv;
         vi go = live & ~done & ~fail;
-        if (!refreshed && any(go & ~(res < D(1e-3) * previous))) {
+        // Refreshed when a lane's residual stops falling fast: by 1e-3 per step from the start's own
+        // Jacobian (stream 1), by 1e-1 from the nominal one (stream 2, whose contraction is the
+        // errors' relative size, about 1e-4 to 1e-3 for the paper's tolerances).
+        if (!refreshed && it > 0 && any(go & ~(res < D(pr.nominal_chord ? 1e-1 : 1e-3) * previous))) {
           residual(P, Rp, rho, e, rot, dims, &g, &J);
           vd res2;
           measure(g, &J, res2, finite);
           fail |= go & ~finite;
           factor(J, f);
+          fp = &f;
           refreshed = true;
         }
         // Pivots below the screen: the scalar path estimates the condition number; so does
         // the fallback.
-        if (refreshed) fail |= go & ~f.piv_ok;
+        if (refreshed) fail |= go & ~fp->piv_ok;
         go = live & ~done & ~fail;
         if (!any(go) || it == max_it) break;
+        const vd before = previous;
         previous = res;
         vd x[6];
-        solve(f, g, x);
+        solve(*fp, g, x);
         vd step[6];
         for (int r = 0; r < 6; ++r) step[r] = -x[r];
         vd ssum = step[0] + step[1] + step[2] + step[3] + step[4] + step[5];
@@ -361,6 +384,26 @@ struct ExactLanes {
         const vd d0 = P(0).v() - p(0).v(), d1 = P(1).v() - p(1).v(), d2 = P(2).v() - p(2).v();
         const vd jump = Kern<W>::vsqrt(d0 * d0 + d1 * d1 + d2 * d2);
         fail |= go & ~(jump <= jump_limit);
+        if (pr.nominal_chord && it > 0) {
+          // The chord method contracts the error by about C = res / before per step, so the new
+          // iterate is off by about C |step|: when that is below the double's resolution of the
+          // pose (2^-52 of its largest coordinate, of 1 for the rotation) the next step could not
+          // change it, and the lane stops here (one residual fewer).
+          go = go & ~fail;
+          const vd C = res / before;
+          vd sp = vabs(step[0]), sr = vabs(step[3]), pm = vabs(P(0).v());
+          for (int r = 1; r < 3; ++r) {
+            sp = sel(vabs(step[r]) > sp, vabs(step[r]), sp);
+            sr = sel(vabs(step[3 + r]) > sr, vabs(step[3 + r]), sr);
+            pm = sel(vabs(P(r).v()) > pm, vabs(P(r).v()), pm);
+          }
+          const vd resolution = D(0x1p-52);
+          const vi final = go & (C < D(1e-2)) & (C * sp <= resolution * pm) & (C * sr <= resolution);
+          if (any(final)) {
+            emit(final);
+            done |= final;
+          }
+        }
       }
       for (int l = 0; l < nl; ++l) pr.status[j0 + l] = done[l] ? 1 : 0;
     }

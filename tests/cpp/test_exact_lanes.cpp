@@ -57,8 +57,23 @@ void compare(const Machine& m, const Vec3& p, const Tolerances& tol, int count, 
     const Vec6 scale = b.out.col(j).cwiseAbs().cwiseMax(1.0);
     worst = std::max(worst, ((a.out.col(j) - b.out.col(j)).cwiseAbs().cwiseQuotient(scale)).maxCoeff());
   }
-  INFO("machine " << m.name() << ", failed " << failed << " of " << count << ", worst difference " << worst);
+  INFO("machine " << m.name() << ", stream " << tol.stream() << ", failed " << failed << " of " << count
+                  << ", worst difference " << worst);
   CHECK(worst <= bound);
+  // Every lane solution meets the scalar Newton's residual test by itself (no step taken from it):
+  // stream 2's lanes stop on the predicted error of their last step, without a residual there; a
+  // pose exact to its resolution still has a residual of rounding noise near 1e-12 mm (Triaglide).
+  for (int j = 0; j < count; ++j) {
+    if (!a.ok[static_cast<std::size_t>(j)]) continue;
+    Vec60 e;
+    draw_errors(tol.errors(), 11, 1000 + static_cast<std::uint64_t>(j), e.data());
+    NewtonOptions check;
+    check.check_conditioning = false;
+    check.max_iterations = 0;
+    check.tolerance = 4e-12;
+    check.start = a.out.col(j);
+    REQUIRE(m.pose_error(p, rho, e, check).iterations == 0);
+  }
   CHECK(scalar.lane_samples() == 0);
   CHECK(lanes.lane_samples() + lanes.scalar_samples() == static_cast<std::uint64_t>(count));
   CHECK(static_cast<double>(lanes.lane_samples()) >= min_lane_fraction * count);
@@ -70,20 +85,28 @@ TEST_CASE("exact model lanes: the scalar path's results and failures, every mach
   for (const MachineCode* code : Machine::available()) {
     const Machine m(*code);
     const Vec3 c = m.forward_kinematics(m.inverse_kinematics(Vec3::Zero()));
-    // Paper-like tolerances: every sample on the lanes; 203 = several vectors and a partial one.
-    compare(m, c, Tolerances::by_kind(0.05, 0.03 * M_PI / 180), 203, 1.0, 1e-12);
-    // Rotation errors beyond the lanes' series (|v|^2 >= 1e-3 for about half the angles):
-    // those rotations come from the scalar function, the samples stay on the lanes. Both
-    // solutions meet the residual tolerance max(1e-12, 8 eps (L + |p|)) mm, which for rotations of
-    // 0.1 rad leaves them a few 1e-12 apart.
-    compare(m, c, Tolerances::by_kind(0.05, 0.1), 77, 0.5, 3e-12);
+    for (int stream : {1, 2}) {
+      // Paper-like tolerances: every sample on the lanes; 203 = several vectors and a partial one.
+      // Stream 1's lanes stop on the residual test as the scalar path does (1e-12 apart); stream 2's
+      // on the predicted error of the last step, from the nominal Jacobian's chord: a few 1e-12.
+      const auto paper =
+          Tolerances::by_kind(0.05, 0.03 * M_PI / 180, Distribution::normal, 3.0, ParameterSet::raw, stream);
+      compare(m, c, paper, 203, 1.0, stream == 1 ? 1e-12 : 1e-11);
+      // Rotation errors beyond the lanes' series (|v|^2 >= 1e-3 for about half the angles):
+      // those rotations come from the scalar function, the samples stay on the lanes. Both
+      // solutions meet the residual tolerance max(1e-12, 8 eps (L + |p|)) mm, which for rotations of
+      // 0.1 rad leaves them a few 1e-12 apart.
+      const auto large = Tolerances::by_kind(0.05, 0.1, Distribution::normal, 3.0, ParameterSet::raw, stream);
+      compare(m, c, large, 77, 0.5, stream == 1 ? 3e-12 : 3e-11);
+    }
   }
 }
 
 TEST_CASE("exact model lanes: samples the lanes give back fail exactly as on the scalar path", "[exact][simd]") {
   const Machine m = Machine::create("orthoglide");
   // Errors of tens of mm: Newton leaves the neighbourhood or does not converge for some samples.
-  const Tolerances tol = Tolerances::by_kind(60.0, 0.5);
+  const int stream = GENERATE(1, 2);
+  const Tolerances tol = Tolerances::by_kind(60.0, 0.5, Distribution::normal, 3.0, ParameterSet::raw, stream);
   const Vec3 p(0, 0, 0);
   const Vec3 rho = m.checked_joints(p);
   const Mat6X X = m.raw_jacobian(p);
@@ -102,7 +125,8 @@ TEST_CASE("exact model lanes: samples the lanes give back fail exactly as on the
 TEST_CASE("exact model lanes: every SIMD target gives the same bits", "[exact][simd]") {
   RestoreTarget restore;
   const Machine m = Machine::create("orthoglide");
-  const Tolerances tol = Tolerances::by_kind(0.2, 0.003);
+  const int stream = GENERATE(1, 2);
+  const Tolerances tol = Tolerances::by_kind(0.2, 0.003, Distribution::normal, 3.0, ParameterSet::raw, stream);
   const Vec3 p(20, -10, 5);
   const Vec3 rho = m.checked_joints(p);
   const detail::ExactModel model(m, p, rho, m.raw_jacobian(p), tol.errors());
