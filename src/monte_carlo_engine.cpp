@@ -374,8 +374,17 @@ NormStats finish(NormAcc& acc, double threshold, double range, int bins, std::si
       s.se = std::sqrt(s.p * (1 - s.p) / n);
     }
   }
+  // The edges' fractions b / bins are the same for every run of a batch: computed once per
+  // thread and bins (the same correctly rounded quotients, so the same edges).
+  thread_local std::vector<double> fractions;
+  thread_local int fractions_bins = -1;
+  if (fractions_bins != bins) {
+    fractions.resize(static_cast<std::size_t>(bins) + 1);
+    for (int b = 0; b <= bins; ++b) fractions[static_cast<std::size_t>(b)] = static_cast<double>(b) / bins;
+    fractions_bins = bins;
+  }
   s.hist_edges.resize(bins + 1);
-  for (int b = 0; b <= bins; ++b) s.hist_edges[b] = range * (static_cast<double>(b) / bins);
+  for (int b = 0; b <= bins; ++b) s.hist_edges[b] = range * fractions[static_cast<std::size_t>(b)];
   s.hist_edges[bins] = range;
   s.hist_density = Eigen::VectorXd::Zero(bins);
   const double width = range / bins;
@@ -385,7 +394,8 @@ NormStats finish(NormAcc& acc, double threshold, double range, int bins, std::si
   // cb = fine_index / fine_per_bin by a multiply: exact for fine_index < 2^20 and
   // fine_per_bin <= 2^14 (F <= 16384 + bins <= 1016384), as (i e) < 2^40 with e <= fine_per_bin.
   const std::uint64_t magic = (std::uint64_t(1) << 40) / fine_per_bin + 1;
-  std::vector<std::uint64_t> coarse(static_cast<std::size_t>(bins) + 1, 0);  // coarse[cb + 1]: through cb
+  thread_local std::vector<std::uint64_t> coarse;  // coarse[cb + 1]: through cb (kept between runs)
+  coarse.assign(static_cast<std::size_t>(bins) + 1, 0);
   std::uint64_t* end = coarse.data() + 1;
   const std::size_t nnz = s.fine_index.size();
   const std::uint32_t* fi = s.fine_index.data();

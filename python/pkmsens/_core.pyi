@@ -76,6 +76,7 @@ class Tolerances:
         distribution: str,
         k_sigma: typing.SupportsFloat | typing.SupportsIndex,
         parameters: str,
+        stream: typing.SupportsInt | typing.SupportsIndex = 1,
     ) -> Tolerances: ...
     def __init__(
         self,
@@ -83,6 +84,7 @@ class Tolerances:
         values: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"],
         distribution: str,
         k_sigma: typing.SupportsFloat | typing.SupportsIndex,
+        stream: typing.SupportsInt | typing.SupportsIndex = 1,
     ) -> None: ...
     @property
     def distribution(self) -> str: ...
@@ -90,6 +92,8 @@ class Tolerances:
     def k_sigma(self) -> float: ...
     @property
     def parameters(self) -> str: ...
+    @property
+    def stream(self) -> int: ...
     @property
     def values(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]: ...
 
@@ -362,6 +366,7 @@ def monte_carlo(
     ]
     | None = None,
     first_sample: int = 0,
+    stream: int = 0,
 ) -> MonteCarloResult: ...
 def monte_carlo_batch(
     machine: Machine,
@@ -385,6 +390,7 @@ def monte_carlo_batch(
     ]
     | None = None,
     first_sample: int = 0,
+    stream: int = 0,
 ) -> list:
     """
     The Monte Carlo at every row of P (N x 3) in one call: [k] is the state of P[k] (MonteCarloResult.state).

@@ -1015,37 +1015,40 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin, StiffnessMixin):
         args = (*tol._args(), model, n, seed, threads, tp, to, bins, bool(keep_samples), callback)
         gaussian_shortcut = bool(gaussian_shortcut)
         tail = (gaussian_shortcut, ranges, first_sample, stream)
-        try:
-            if single:
-                states = [_core.monte_carlo(self._core, P[0], *args, *tail).state]
-            else:
-                # One call for the batch: the set-up is shared and short runs go a pose per thread
-                # (each result the same as its pose's own run); errors name the pose, "p[k]: ".
-                states = _core.monte_carlo_batch(self._core, P, *args, *tail)
-        finally:
-            if bar is not None:
-                bar.close()
-        results = []
-        for k, state in enumerate(states):
-            res = MonteCarloResult._from_state(
-                state, model, P[k].copy(), tol, seed, bins, gaussian_shortcut, self, stream=stream
-            )
-            if res.n_ok == 0 or res.n_failed:
-                where = "" if single else f"p[{k}]: "
-                if res.n_ok == 0:
-                    why = "Newton did not converge" if model == "exact" else "non-finite output"
-                    raise ValueError(
-                        f"{where}every one of the {res.n} samples failed ({why}): "
-                        f"the tolerances are too large for the {model} model at this pose"
-                    )
-                if not _mc_result.quiet_failed_samples.get():  # (allocate_tolerances' check counts them)
-                    warnings.warn(
-                        f"{where}{res.n_failed} of the {res.n} exact-model samples failed (Newton did not "
-                        "converge) and are excluded from the statistics (see n_failed, failed_indices)",
-                        UserWarning,
-                        stacklevel=2,
-                    )
-            results.append(res)
+        # A batch builds one result a pose: the cyclic collector waits until they are all built.
+        with _mc_result.collector_paused(not single):
+            try:
+                if single:
+                    states = [_core.monte_carlo(self._core, P[0], *args, *tail).state]
+                else:
+                    # One call for the batch: the set-up is shared and short runs go a pose per thread
+                    # (each result the same as its pose's own run); errors name the pose, "p[k]: ".
+                    states = _core.monte_carlo_batch(self._core, P, *args, *tail)
+            finally:
+                if bar is not None:
+                    bar.close()
+            results = []
+            provenance = _mc_result._provenance(self)  # once for the batch
+            for k, state in enumerate(states):
+                res = MonteCarloResult._from_state(
+                    state, model, P[k].copy(), tol, seed, bins, gaussian_shortcut, provenance, stream=stream
+                )
+                if res.n_ok == 0 or res.n_failed:
+                    where = "" if single else f"p[{k}]: "
+                    if res.n_ok == 0:
+                        why = "Newton did not converge" if model == "exact" else "non-finite output"
+                        raise ValueError(
+                            f"{where}every one of the {res.n} samples failed ({why}): "
+                            f"the tolerances are too large for the {model} model at this pose"
+                        )
+                    if not _mc_result.quiet_failed_samples.get():  # (allocate_tolerances' check counts them)
+                        warnings.warn(
+                            f"{where}{res.n_failed} of the {res.n} exact-model samples failed (Newton did not "
+                            "converge) and are excluded from the statistics (see n_failed, failed_indices)",
+                            UserWarning,
+                            stacklevel=2,
+                        )
+                results.append(res)
         return results[0] if single else results
 
 

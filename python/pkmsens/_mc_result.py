@@ -12,9 +12,12 @@ mean = round(S1 / n), std = sqrt(round((S2 - S1**2 / n) / (n - 1))).
 
 from __future__ import annotations
 
+import contextlib
 import contextvars
 import dataclasses
+import gc
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any, overload
 
@@ -156,6 +159,32 @@ def _normalize_ranges(ranges) -> tuple:
     return tuple(out)
 
 
+@contextlib.contextmanager
+def collector_paused(pause: bool = True) -> Iterator[None]:
+    """Python's cyclic garbage collector paused while a batch builds its results (restored after,
+    also on an error): the results hold no reference cycles, and each collection would traverse
+    every result built so far, a cost that grows with the square of the batch (20 us a pose at
+    10^4 poses)."""
+    if not pause or not gc.isenabled():
+        yield
+        return
+    gc.disable()
+    try:
+        yield
+    finally:
+        gc.enable()
+
+
+def _provenance(machine) -> tuple:
+    """(name, dimensions {name: mm}, built-in raw errors or None) of the machine that ran a result
+    (all None without a machine)."""
+    if machine is None:
+        return None, None, None
+    dims = {str(k): float(x) for k, x in dict(machine.dimensions).items()}
+    e = machine._errors_state() if hasattr(machine, "_errors_state") else None
+    return str(machine.name), dims, None if e is None else np.array(e, dtype=np.float64)
+
+
 def _tolerance_state(t) -> dict:
     return {
         "values": np.array(t.values),
@@ -280,12 +309,9 @@ class MonteCarloResult:
     ) -> MonteCarloResult:
         """From a core MonteCarloResult's state (one call into the core for all of it); pose is
         kept as given (the caller passes a copy); machine: the Machine that ran it (its name,
-        dimensions and raw errors are recorded, so that merge can refuse runs of others)."""
-        name, dims, errors = None, None, None
-        if machine is not None:
-            name, dims = str(machine.name), {str(k): float(x) for k, x in dict(machine.dimensions).items()}
-            e = machine._errors_state() if hasattr(machine, "_errors_state") else None
-            errors = None if e is None else np.array(e, dtype=np.float64)
+        dimensions and raw errors are recorded, so that merge can refuse runs of others), or its
+        ``_provenance(machine)`` computed once for a batch (each result gets its own copies)."""
+        name, dims, errors = _provenance(machine) if not isinstance(machine, tuple) else machine
         (first, n, n_ok, n_failed, failed, threads, cancelled, working_bytes, samples, thresholds, ranges, pos,
          ori) = state  # fmt: skip
         return cls(
@@ -310,8 +336,8 @@ class MonteCarloResult:
             working_bytes=working_bytes,
             kept_samples=samples,
             machine=name,
-            dimensions=dims,
-            machine_errors=errors,
+            dimensions=None if dims is None else dict(dims),
+            machine_errors=None if errors is None else errors.copy(),
             stream=stream,
         )
 
