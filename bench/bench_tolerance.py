@@ -167,6 +167,11 @@ def main(argv=None):
             "n1000": (repeat(mc(1000, threads=1), 200), 200),
             "batch_poses_x1000": (lambda: m.monte_carlo(poses, tol, n=1000, seed=0, threads=1), len(poses) * 1000),
             "one_pose_big": (mc(len(poses) * 1000, threads=1), len(poses) * 1000),
+            "batch_poses_x1000_s2": (
+                lambda: m.monte_carlo(poses, tol, n=1000, seed=0, threads=1, stream=2),
+                len(poses) * 1000,
+            ),
+            "one_pose_big_s2": (mc(len(poses) * 1000, threads=1, stream=2), len(poses) * 1000),
         },
         rounds=max(rounds, 5),
     )
@@ -181,7 +186,9 @@ def main(argv=None):
         f"  {len(poses)} poses x 1000 samples: {fixed['batch_poses_x1000']['cpu_min'] * 1e9:.1f} ns/sample "
         f"vs one pose x "
         f"{len(poses) * 1000}: {fixed['one_pose_big']['cpu_min'] * 1e9:.1f} ns/sample "
-        f"(x{fixed['batch_poses_x1000']['cpu_min'] / fixed['one_pose_big']['cpu_min']:.2f})"
+        f"(x{fixed['batch_poses_x1000']['cpu_min'] / fixed['one_pose_big']['cpu_min']:.2f}); stream 2: "
+        f"{fixed['batch_poses_x1000_s2']['cpu_min'] * 1e9:.1f} vs {fixed['one_pose_big_s2']['cpu_min'] * 1e9:.1f} "
+        f"(x{fixed['batch_poses_x1000_s2']['cpu_min'] / fixed['one_pose_big_s2']['cpu_min']:.2f})"
     )
 
     # Per SIMD dispatch target (a fresh process each, PKMSENS_SIMD forces the target).
@@ -190,8 +197,10 @@ def main(argv=None):
         "import json, os, sys; sys.path.insert(0, %r); import timing; import pkmsens; m = pkmsens.Orthoglide(); "
         "t = pkmsens.Tolerances(); mc = lambda **k: (lambda: m.monte_carlo(m.Q2, t, seed=0, threads=1, **k)); "
         "r = timing.interleaved({'gauss6': (mc(n=%d), %d), 'linear60': (mc(n=%d, gaussian_shortcut=False), %d), "
-        "'exact': (mc(n=%d, model='exact'), %d)}, rounds=3); print(json.dumps(r))"
-        % (str(Path(__file__).resolve().parent), n6 // 2, n6 // 2, n60 // 2, n60 // 2, nex // 2, nex // 2)
+        "'exact': (mc(n=%d, model='exact'), %d), 'gauss6_s2': (mc(n=%d, stream=2), %d), "
+        "'linear60_s2': (mc(n=%d, gaussian_shortcut=False, stream=2), %d), "
+        "'exact_s2': (mc(n=%d, model='exact', stream=2), %d)}, rounds=3); print(json.dumps(r))"
+        % ((str(Path(__file__).resolve().parent),) + (n6 // 2, n6 // 2, n60 // 2, n60 // 2, nex // 2, nex // 2) * 2)
     )
     simd = {}
     import os
@@ -215,23 +224,28 @@ def main(argv=None):
     lanes_child = (
         "import json, sys; sys.path.insert(0, %r); import timing; import pkmsens; m = pkmsens.Orthoglide(); "
         "t = pkmsens.Tolerances(); r = timing.interleaved({'exact': (lambda: m.monte_carlo(m.Q2, t, n=%d, seed=0, "
-        "threads=1, model='exact'), %d)}, rounds=3); print(json.dumps(r))"
-        % (str(Path(__file__).resolve().parent), nex // 2, nex // 2)
+        "threads=1, model='exact'), %d), 'exact_s2': (lambda: m.monte_carlo(m.Q2, t, n=%d, seed=0, threads=1, "
+        "model='exact', stream=2), %d)}, rounds=3); print(json.dumps(r))"
+        % (str(Path(__file__).resolve().parent), nex // 2, nex // 2, nex // 2, nex // 2)
     )
-    lanes = {"lanes": [], "scalar": []}
+    lanes = {"lanes": [], "scalar": [], "lanes_s2": [], "scalar_s2": []}
     for _ in range(3):
         for name, flag in (("lanes", "1"), ("scalar", "0")):
             env = dict(os.environ, PKMSENS_EXACT_LANES=flag)
             out = subprocess.run([sys.executable, "-c", lanes_child], capture_output=True, text=True, env=env)
             if out.returncode == 0:
-                lanes[name].append(json.loads(out.stdout)["exact"]["cpu_min"])
-    if lanes["lanes"] and lanes["scalar"]:
-        lo, so = sorted(lanes["lanes"]), sorted(lanes["scalar"])
-        print(
-            f"\nExact model, lanes against pkmsens' own scalar path (CPU us/sample; min / median of 3 children): "
-            f"lanes {lo[0] * 1e6:.4f} / {lo[len(lo) // 2] * 1e6:.4f}, scalar {so[0] * 1e6:.4f} / "
-            f"{so[len(so) // 2] * 1e6:.4f}: x{so[0] / lo[0]:.2f} (median x{so[len(so) // 2] / lo[len(lo) // 2]:.2f})"
-        )
+                got = json.loads(out.stdout)
+                lanes[name].append(got["exact"]["cpu_min"])
+                lanes[name + "_s2"].append(got["exact_s2"]["cpu_min"])
+    for suffix, what in (("", "stream 1"), ("_s2", "stream 2")):
+        if lanes["lanes" + suffix] and lanes["scalar" + suffix]:
+            lo, so = sorted(lanes["lanes" + suffix]), sorted(lanes["scalar" + suffix])
+            lm, sm = lo[len(lo) // 2], so[len(so) // 2]
+            print(
+                f"\nExact model ({what}), lanes against pkmsens' own scalar path (CPU us/sample; min / median of 3 "
+                f"children): lanes {lo[0] * 1e6:.4f} / {lm * 1e6:.4f}, scalar {so[0] * 1e6:.4f} / "
+                f"{sm * 1e6:.4f}: x{so[0] / lo[0]:.2f} (median x{sm / lm:.2f})"
+            )
 
     # Peak memory of a fresh process (VmHWM) against n.
     mem = {}

@@ -582,6 +582,28 @@ struct Kern {
     return r;
   }
 
+  // (x_layer, x_(layer + 1)) per lane: two neighbours of the table, so on SSE2 and AVX2 one
+  // unaligned 16-byte load per lane and two unpacks (cheaper there than two gathers); AVX-512
+  // gathers.
+  static __attribute__((always_inline)) inline void layer_pair(vu layer, vd& xi, vd& xn) {
+#if defined(__x86_64__) || defined(__i386__)
+    if constexpr (W == 2) {
+      const __m128d a = _mm_loadu_pd(kZigguratX + layer[0]), b = _mm_loadu_pd(kZigguratX + layer[1]);
+      xi = (vd)_mm_unpacklo_pd(a, b);
+      xn = (vd)_mm_unpackhi_pd(a, b);
+      return;
+    } else if constexpr (W == 4) {
+      const __m256d a = _mm256_set_m128d(_mm_loadu_pd(kZigguratX + layer[2]), _mm_loadu_pd(kZigguratX + layer[0]));
+      const __m256d b = _mm256_set_m128d(_mm_loadu_pd(kZigguratX + layer[3]), _mm_loadu_pd(kZigguratX + layer[1]));
+      xi = (vd)_mm256_unpacklo_pd(a, b);
+      xn = (vd)_mm256_unpackhi_pd(a, b);
+      return;
+    }
+#endif
+    xi = gather(kZigguratX, layer);
+    xn = gather(kZigguratX + 1, layer);
+  }
+
   // The ziggurat's rectangle test on the 64-bit values V = lo | hi << 32 (lo's garbage above 32
   // bits is masked; hi's is shifted out): layer V mod 1024, sign bit 10, u = (V >> 12 + 1/2) 2^-52;
   // z = +-u x_layer, accepted (ok lane) when u x_layer < x_(layer + 1).
@@ -590,8 +612,10 @@ struct Kern {
     const vu layer = V & U(static_cast<std::uint64_t>(kZigguratLayers - 1));
     const vu sign = (V << 53) & U(0x8000000000000000ULL);
     const vd u = (u52_to_d(V >> 12) + D(0.5)) * D(0x1p-52);
-    const vd x = u * gather(kZigguratX, layer);
-    ok = x < gather(kZigguratX + 1, layer);
+    vd xi, xn;
+    layer_pair(layer, xi, xn);
+    const vd x = u * xi;
+    ok = x < xn;
     return as_d(as_u(x) | sign);
   }
 
