@@ -381,6 +381,7 @@ double zig2(std::uint64_t V, SubStream2& sub) {
 // Per-thread scratch of stream 2 (the slow list of a tile, a spare row).
 struct Scratch2 {
   std::vector<std::uint32_t> slow;
+  std::vector<std::uint64_t> slow_v;
   std::vector<double> spare;
   std::vector<std::uint64_t> words;
 };
@@ -401,6 +402,7 @@ void normals_rows2(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index 
   round_keys32(seed, keys);
   Scratch2& sc = scratch2();
   if (sc.slow.size() < 2 * kTile2) sc.slow.resize(2 * kTile2);
+  if (sc.slow_v.size() < 2 * kTile2) sc.slow_v.resize(2 * kTile2);
   if (sc.spare.size() < static_cast<std::size_t>(kTile2)) sc.spare.resize(kTile2);
   const int calls = (k + 1) / 2;
   for (Eigen::Index t0 = 0; t0 < count; t0 += kTile2) {
@@ -414,20 +416,15 @@ void normals_rows2(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index 
       const double c1 = fixing || scale == nullptr || r1 >= k ? 1.0 : scale[r1];
       std::size_t ns = 0;
       zig_rows_simd(first + static_cast<std::uint64_t>(t0), n, static_cast<std::uint64_t>(j), keys, row0, row1, c0, c1,
-                    sc.slow.data(), &ns);
+                    sc.slow.data(), sc.slow_v.data(), &ns);
       for (std::size_t e = 0; e < ns; ++e) {
         const std::size_t q = sc.slow[e] >> 1;
         const int h = static_cast<int>(sc.slow[e] & 1);
         const int r = h ? r1 : r0;
         if (r >= k) continue;
         const std::uint64_t i = first + static_cast<std::uint64_t>(t0) + q;
-        const auto w = philox4x32<10>(
-            {static_cast<std::uint32_t>(i), static_cast<std::uint32_t>(i >> 32), static_cast<std::uint32_t>(j), 0},
-            {static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32)});
-        const std::uint64_t V =
-            h ? w[2] | (static_cast<std::uint64_t>(w[3]) << 32) : w[0] | (static_cast<std::uint64_t>(w[1]) << 32);
         SubStream2 sub(seed, i, static_cast<std::uint32_t>(r), kZigSlow);
-        const double z = zig2(V, sub);
+        const double z = zig2(sc.slow_v[e], sub);
         (h ? row1 : row0)[q] = (h ? c1 : c0) * z;
       }
       if (fixing)

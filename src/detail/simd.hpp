@@ -59,10 +59,11 @@ void philox_batch(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_
 
 // Random stream 2 (docs/math.md#random-stream-2), with the current target: normals 2 call and
 // 2 call + 1 of samples first .. first + n - 1 into row0[q] = c0 z0, row1[q] = c1 z1 by the
-// ziggurat's rectangle test, the indices 2 q + h of the normals it rejects into slow (ascending,
-// *nslow <= 2 n of them) for the scalar path; keys: the 10 rounds' key words (round_keys32).
+// ziggurat's rectangle test, the indices 2 q + h of the normals it rejects into slow and their
+// 64-bit values into slow_v (ascending, *nslow <= 2 n of them) for the scalar path; keys: the 10
+// rounds' key words (round_keys32).
 void zig_rows_simd(std::uint64_t first, std::size_t n, std::uint64_t call, const std::uint64_t* keys, double* row0,
-                   double* row1, double c0, double c1, std::uint32_t* slow, std::size_t* nslow);
+                   double* row1, double c0, double c1, std::uint32_t* slow, std::uint64_t* slow_v, std::size_t* nslow);
 // The two 64-bit values (word 0 | word 1 << 32, word 2 | word 3 << 32) of Philox4x32-10 of the
 // counters (i_lo, i_hi, call, c3), i = first + q, q < n: out[h * n + q].
 void philox32_pairs_simd(std::uint64_t first, std::size_t n, std::uint64_t call, std::uint64_t c3,

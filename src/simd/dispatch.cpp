@@ -153,8 +153,8 @@ void philox_batch(const std::uint64_t* c0, const std::uint64_t* c1, std::uint64_
 }
 
 void zig_rows_simd(std::uint64_t first, std::size_t n, std::uint64_t call, const std::uint64_t* keys, double* row0,
-                   double* row1, double c0, double c1, std::uint32_t* slow, std::size_t* nslow) {
-  table().zig_rows(first, n, call, keys, row0, row1, c0, c1, slow, nslow);
+                   double* row1, double c0, double c1, std::uint32_t* slow, std::uint64_t* slow_v, std::size_t* nslow) {
+  table().zig_rows(first, n, call, keys, row0, row1, c0, c1, slow, slow_v, nslow);
 }
 
 void philox32_pairs_simd(std::uint64_t first, std::size_t n, std::uint64_t call, std::uint64_t c3,

@@ -543,8 +543,8 @@ struct Kern {
   // 10 rounds' (k0, k1), bumped by the Weyl increments mod 2^32.
   template <int G>
   static __attribute__((always_inline)) inline void philox32_groups(vu* x0, vu* x1, vu* x2, vu* x3,
-                                                                    const std::uint64_t* keys) {
-    for (int r = 0; r < 10; ++r) {
+                                                                    const std::uint64_t* keys, int first_round = 0) {
+    for (int r = first_round; r < 10; ++r) {
       const vu k0 = U(keys[2 * r]), k1 = U(keys[2 * r + 1]);
       for (int g = 0; g < G; ++g) {
         const vu p0 = mul32(U(0xD2511F53ULL), x0[g]);
@@ -604,11 +604,11 @@ struct Kern {
     xn = gather(kZigguratX + 1, layer);
   }
 
-  // The ziggurat's rectangle test on the 64-bit values V = lo | hi << 32 (lo's garbage above 32
-  // bits is masked; hi's is shifted out): layer V mod 1024, sign bit 10, u = (V >> 12 + 1/2) 2^-52;
+  // The ziggurat's rectangle test on the 64-bit values V = lo | hi << 32 (value64: lo's garbage
+  // above 32 bits is masked; hi's is shifted out): layer V mod 1024, sign bit 10, u = (V >> 12 + 1/2) 2^-52;
   // z = +-u x_layer, accepted (ok lane) when u x_layer < x_(layer + 1).
-  static __attribute__((always_inline)) inline vd zig_fast(vu lo, vu hi, vi& ok) {
-    const vu V = (lo & U(0xffffffffULL)) | (hi << 32);
+  static __attribute__((always_inline)) inline vu value64(vu lo, vu hi) { return (lo & U(0xffffffffULL)) | (hi << 32); }
+  static __attribute__((always_inline)) inline vd zig_fast(vu V, vi& ok) {
     const vu layer = V & U(static_cast<std::uint64_t>(kZigguratLayers - 1));
     const vu sign = (V << 53) & U(0x8000000000000000ULL);
     const vd u = (u52_to_d(V >> 12) + D(0.5)) * D(0x1p-52);
@@ -619,20 +619,44 @@ struct Kern {
     return as_d(as_u(x) | sign);
   }
 
+  // The first two rounds of Philox4x32-10 for counters (i_lo lanes, i_hi, call, 0) whose i_hi and
+  // call are the same in every lane: half of their products are then the same in every lane and
+  // are computed once (the same words as philox32_groups from round 0).
+  template <int G>
+  static __attribute__((always_inline)) inline void philox32_two_rounds(vu* x0, vu* x1, vu* x2, vu* x3,
+                                                                        std::uint64_t i_hi, std::uint64_t call,
+                                                                        const std::uint64_t* keys) {
+    const std::uint64_t p1 = 0xCD9E8D57ULL * (call & 0xffffffffULL);  // round 0, from the counter's word 2
+    const std::uint64_t s0 = ((p1 >> 32) ^ i_hi ^ keys[0]) & 0xffffffffULL, l1 = p1 & 0xffffffffULL;
+    const std::uint64_t q0 = 0xD2511F53ULL * s0;  // round 1, from round 0's word 0
+    const vu k1_0 = U(keys[1]), c_x0 = U(l1 ^ keys[2]), c_x2 = U((q0 >> 32) ^ keys[3]), l0 = U(q0 & 0xffffffffULL);
+    for (int g = 0; g < G; ++g) {
+      const vu p0 = mul32(U(0xD2511F53ULL), x0[g]);  // round 0, word 0 = i_lo
+      const vu y2 = (p0 >> 32) ^ k1_0;               // round 0's word 2 (its word 3 = p0)
+      const vu p1v = mul32(U(0xCD9E8D57ULL), y2);    // round 1
+      x0[g] = (p1v >> 32) ^ c_x0;
+      x1[g] = p1v;
+      x2[g] = p0 ^ c_x2;
+      x3[g] = l0;
+    }
+  }
+
   // Normals 2 call and 2 call + 1 of samples first .. first + n - 1: row0[q] = c0 z0, row1[q] = c1 z1
   // (z from words (0, 1) and (2, 3) of Philox4x32-10((i_lo, i_hi, call, 0), keys)). A normal the
-  // rectangle test rejects is written anyway and its index 2 q + h goes to slow (ascending, *nslow
-  // of them, at most 2 n) for the caller's scalar path.
+  // rectangle test rejects is written anyway; its index 2 q + h goes to slow and its 64-bit value to
+  // slow_v (ascending, *nslow of them, at most 2 n) for the caller's scalar path.
   static void zig_rows_n(std::uint64_t first, std::size_t n, std::uint64_t call, const std::uint64_t* keys,
-                         double* row0, double* row1, double c0, double c1, std::uint32_t* slow, std::size_t* nslow) {
+                         double* row0, double* row1, double c0, double c1, std::uint32_t* slow, std::uint64_t* slow_v,
+                         std::size_t* nslow) {
     const vd k0 = D(c0), k1 = D(c1);
     std::size_t ns = 0;
     std::size_t q = 0;
     constexpr int G = 3;  // groups in flight (3 keeps the rounds in the 16 AVX2 registers; measured)
     auto finish = [&](std::size_t at, const vu& x0, const vu& x1, const vu& x2, const vu& x3, std::size_t valid) {
       vi ok0, ok1;
-      const vd z0 = k0 * zig_fast(x0, x1, ok0);
-      const vd z1 = k1 * zig_fast(x2, x3, ok1);
+      const vu V0 = value64(x0, x1), V1 = value64(x2, x3);
+      const vd z0 = k0 * zig_fast(V0, ok0);
+      const vd z1 = k1 * zig_fast(V1, ok1);
       if (valid == W) {
         std::memcpy(row0 + at, &z0, sizeof z0);
         std::memcpy(row1 + at, &z1, sizeof z1);
@@ -644,14 +668,26 @@ struct Kern {
       }
       if (any(~(ok0 & ok1)))
         for (std::size_t l = 0; l < valid; ++l) {
-          if (ok0[l] == 0) slow[ns++] = static_cast<std::uint32_t>(2 * (at + l));
-          if (ok1[l] == 0) slow[ns++] = static_cast<std::uint32_t>(2 * (at + l) + 1);
+          if (ok0[l] == 0) {
+            slow_v[ns] = V0[l];
+            slow[ns++] = static_cast<std::uint32_t>(2 * (at + l));
+          }
+          if (ok1[l] == 0) {
+            slow_v[ns] = V1[l];
+            slow[ns++] = static_cast<std::uint32_t>(2 * (at + l) + 1);
+          }
         }
     };
     for (; q + G * W <= n; q += G * W) {
       vu x0[G], x1[G], x2[G], x3[G];
       for (int g = 0; g < G; ++g) counters32(first, q + g * W, call, 0, x0[g], x1[g], x2[g], x3[g]);
-      philox32_groups<G>(x0, x1, x2, x3, keys);
+      const std::uint64_t lo_i = first + q, hi_i = first + q + G * W - 1;
+      if ((lo_i >> 32) == (hi_i >> 32) && call <= 0xffffffffULL) {
+        philox32_two_rounds<G>(x0, x1, x2, x3, lo_i >> 32, call, keys);
+        philox32_groups<G>(x0, x1, x2, x3, keys, 2);
+      } else {
+        philox32_groups<G>(x0, x1, x2, x3, keys);
+      }
       for (int g = 0; g < G; ++g) finish(q + g * W, x0[g], x1[g], x2[g], x3[g], W);
     }
     for (; q < n; q += W) {

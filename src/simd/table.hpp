@@ -29,7 +29,7 @@ struct KernelTable {
   void (*exact_lanes)(int index, const ExactLaneProblem& problem);
   // Random stream 2 (docs/math.md#random-stream-2).
   void (*zig_rows)(std::uint64_t first, std::size_t n, std::uint64_t call, const std::uint64_t* keys, double* row0,
-                   double* row1, double c0, double c1, std::uint32_t* slow, std::size_t* nslow);
+                   double* row1, double c0, double c1, std::uint32_t* slow, std::uint64_t* slow_v, std::size_t* nslow);
   void (*philox32_pairs)(std::uint64_t first, std::size_t n, std::uint64_t call, std::uint64_t c3,
                          const std::uint64_t* keys, std::uint64_t* out);
 };

@@ -125,7 +125,8 @@ TEST_CASE("Stream 2: the SIMD kernels equal the scalar definition on every targe
   const std::uint64_t seed = 0x0123456789abcdefULL;
   std::uint64_t keys[20];
   detail::round_keys32(seed, keys);
-  for (std::uint64_t first : {std::uint64_t(0), std::uint64_t(0xfffffff9ULL), std::uint64_t(1) << 40})
+  for (std::uint64_t first :
+       {std::uint64_t(0), std::uint64_t(0xfffffff9ULL), std::uint64_t(0xfffffff0ULL), std::uint64_t(1) << 40})
     for (std::size_t n : {1u, 5u, 12u, 13u, 1023u, 3001u})
       for (std::uint32_t call : {0u, 3u}) {
         std::vector<std::vector<double>> seen;
@@ -133,8 +134,10 @@ TEST_CASE("Stream 2: the SIMD kernels equal the scalar definition on every targe
           detail::set_simd_target(t);
           std::vector<double> row0(n), row1(n);
           std::vector<std::uint32_t> slow(2 * n);
+          std::vector<std::uint64_t> slow_v(2 * n);
           std::size_t ns = 0;
-          detail::zig_rows_simd(first, n, call, keys, row0.data(), row1.data(), 0.25, 3.0, slow.data(), &ns);
+          detail::zig_rows_simd(first, n, call, keys, row0.data(), row1.data(), 0.25, 3.0, slow.data(), slow_v.data(),
+                                &ns);
           std::set<std::uint32_t> expected_slow;
           for (std::size_t q = 0; q < n; ++q)
             for (int h = 0; h < 2; ++h) {
@@ -146,6 +149,8 @@ TEST_CASE("Stream 2: the SIMD kernels equal the scalar definition on every targe
           REQUIRE(std::set<std::uint32_t>(slow.begin(), slow.begin() + static_cast<std::ptrdiff_t>(ns)) ==
                   expected_slow);
           REQUIRE(std::is_sorted(slow.begin(), slow.begin() + static_cast<std::ptrdiff_t>(ns)));
+          for (std::size_t e = 0; e < ns; ++e)  // the rejected candidates' own values
+            REQUIRE(slow_v[e] == main_value(seed, first + (slow[e] >> 1), call, static_cast<int>(slow[e] & 1)));
           std::vector<std::uint64_t> pairs(2 * n);
           detail::philox32_pairs_simd(first, n, call, 7u << 24, keys, pairs.data());
           for (std::size_t q = 0; q < n; ++q) {
