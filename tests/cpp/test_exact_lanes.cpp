@@ -10,6 +10,7 @@
 #include "detail/exact_model.hpp"
 #include "detail/linear_algebra.hpp"
 #include "detail/simd.hpp"
+#include "simd_targets.hpp"
 #include <pkmsens/machine.hpp>
 #include <pkmsens/monte_carlo.hpp>
 #include <pkmsens/tolerance.hpp>
@@ -17,13 +18,10 @@
 
 using namespace pkmsens;
 using detail::SimdTarget;
+using pkmsens_test::RestoreTarget;
+using pkmsens_test::supported_targets;
 
 namespace {
-
-struct RestoreTarget {
-  SimdTarget saved = detail::simd_target();
-  ~RestoreTarget() { detail::set_simd_target(saved); }
-};
 
 struct Block {
   Mat6X out;

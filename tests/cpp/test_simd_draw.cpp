@@ -13,26 +13,17 @@
 #include "detail/philox.hpp"
 #include "detail/random.hpp"
 #include "detail/simd.hpp"
+#include "simd_targets.hpp"
 #include <pkmsens/errors.hpp>
 #include <pkmsens/random.hpp>
 #include <pkmsens/sample_models.hpp>
 
 using namespace pkmsens;
 using detail::SimdTarget;
+using pkmsens_test::RestoreTarget;
+using pkmsens_test::supported_targets;
 
 namespace {
-
-std::vector<SimdTarget> supported() {
-  std::vector<SimdTarget> out;
-  for (SimdTarget t : {SimdTarget::sse2, SimdTarget::avx2, SimdTarget::avx512})
-    if (detail::simd_supported(t)) out.push_back(t);
-  return out;
-}
-
-struct RestoreTarget {
-  SimdTarget saved = detail::simd_target();
-  ~RestoreTarget() { detail::set_simd_target(saved); }
-};
 
 bool same_bits(const double* a, const double* b, std::size_t n) { return std::memcmp(a, b, n * sizeof(double)) == 0; }
 
@@ -43,7 +34,7 @@ TEST_CASE("SIMD targets: the baseline is always there and an unsupported target 
   CHECK(detail::simd_supported(detail::simd_best()));
   for (SimdTarget t : {SimdTarget::avx2, SimdTarget::avx512})
     if (!detail::simd_supported(t)) CHECK_THROWS_AS(detail::set_simd_target(t), InvalidArgument);
-  INFO("targets on this machine: " << supported().size());
+  INFO("targets on this machine: " << supported_targets().size());
 }
 
 TEST_CASE("SIMD targets: Philox batches equal the scalar Philox4x64-10", "[simd]") {
@@ -55,7 +46,7 @@ TEST_CASE("SIMD targets: Philox batches equal the scalar Philox4x64-10", "[simd]
       c0[q] = gen();
       c1[q] = q % 3 ? gen() : q;
     }
-    for (SimdTarget t : supported()) {
+    for (SimdTarget t : supported_targets()) {
       detail::set_simd_target(t);
       detail::philox_batch(c0.data(), c1.data(), 5, 6, 77, detail::kStreamTag, n, out.data());
       for (std::size_t q = 0; q < n; ++q) {
@@ -87,7 +78,7 @@ TEST_CASE("SIMD targets: Box-Muller is bit-identical on every target", "[simd]")
         (static_cast<double>(a[p] >> 32) + (static_cast<double>(a[p] & 0xffffffffULL) + 0.5) * 0x1p-32) * 0x1p-32;
     REQUIRE(std::hypot(r0[p], r1[p]) == Approx(std::sqrt(-2 * std::log(u))).epsilon(1e-14));
   }
-  for (SimdTarget t : supported()) {
+  for (SimdTarget t : supported_targets()) {
     detail::set_simd_target(t);
     detail::box_muller(a.data(), b.data(), z0.data(), z1.data(), n);
     INFO(detail::to_string(t));
@@ -109,7 +100,7 @@ TEST_CASE("SIMD targets: error blocks of every distribution are bit-identical on
       draw_errors_block(spec, 12, 1000, ref);
       Eigen::MatrixXd Z6(6, 333), Z6ref(6, 333);
       draw_normals_block(6, 4, 17, Z6ref);
-      for (SimdTarget t : supported()) {
+      for (SimdTarget t : supported_targets()) {
         detail::set_simd_target(t);
         draw_errors_block(spec, 12, 1000, E);
         draw_normals_block(6, 4, 17, Z6);
@@ -146,7 +137,7 @@ TEST_CASE("SIMD targets: the linear model's outputs depend on neither the target
       for (int k = 0; k < m; ++k) acc = acc + J(r, k) * E(k, j);
       REQUIRE(ref(r, j) == acc);
     }
-  for (SimdTarget t : supported()) {
+  for (SimdTarget t : supported_targets()) {
     detail::set_simd_target(t);
     for (int split : {1, 7, 17, 100}) {  // the same samples in two blocks of other sizes
       Mat6X a(6, split), b(6, n - split);
@@ -163,7 +154,7 @@ TEST_CASE("Draws written parameter-major are the sample-major draws, bit for bit
   // draw_strided with (sj = 1, sr = ld) takes the row paths (normals_rows, uniforms_rows); the
   // sample-major layout takes the tiled and per-call paths: the same stream either way.
   RestoreTarget restore;
-  for (SimdTarget t : supported()) {
+  for (SimdTarget t : supported_targets()) {
     detail::set_simd_target(t);
     for (Distribution dist : {Distribution::normal, Distribution::uniform, Distribution::truncnormal}) {
       for (int m : {1, 6, 7, 60}) {
@@ -218,7 +209,7 @@ TEST_CASE("SIMD targets: the norms and extremes of the engine equal the scalar n
   for (double& e : E) e = z(gen);
   for (double& j : J) j = z(gen);
   E[0 * ld + 3] = 1e200;  // a huge output (scaled norm) in sample 3
-  for (SimdTarget t : supported()) {
+  for (SimdTarget t : supported_targets()) {
     detail::set_simd_target(t);
     INFO("target " << detail::to_string(t));
     std::vector<double> a(n), o(n);
@@ -276,7 +267,7 @@ TEST_CASE("SIMD targets: the fine-histogram bins equal the scalar binning", "[si
     const std::size_t i = static_cast<std::size_t>(std::min(x[j] * inv_w, static_cast<double>(F)));
     ref[j] = static_cast<std::uint32_t>(x[j] > range ? F : std::min<std::size_t>(i, F - 1));
   }
-  for (SimdTarget t : supported()) {
+  for (SimdTarget t : supported_targets()) {
     detail::set_simd_target(t);
     INFO("target " << detail::to_string(t));
     detail::bins_simd(x.data(), x.size(), inv_w, range, F, out.data());

@@ -21,6 +21,7 @@
 
 #include "detail/random.hpp"
 #include "detail/simd.hpp"
+#include "simd_targets.hpp"
 #include <pkmsens/errors.hpp>
 #include <pkmsens/monte_carlo.hpp>
 #include <pkmsens/random.hpp>
@@ -30,20 +31,10 @@
 
 using namespace pkmsens;
 using detail::SimdTarget;
+using pkmsens_test::RestoreTarget;
+using pkmsens_test::supported_targets;
 
 namespace {
-
-std::vector<SimdTarget> supported() {
-  std::vector<SimdTarget> out;
-  for (SimdTarget t : {SimdTarget::sse2, SimdTarget::avx2, SimdTarget::avx512})
-    if (detail::simd_supported(t)) out.push_back(t);
-  return out;
-}
-
-struct RestoreTarget {
-  SimdTarget saved = detail::simd_target();
-  ~RestoreTarget() { detail::set_simd_target(saved); }
-};
 
 // The scalar definition of a main value: V_h of Philox4x32-10((i_lo, i_hi, call, 0), seed).
 std::uint64_t main_value(std::uint64_t seed, std::uint64_t i, std::uint32_t call, int h) {
@@ -130,7 +121,7 @@ TEST_CASE("Stream 2: the SIMD kernels equal the scalar definition on every targe
     for (std::size_t n : {1u, 5u, 12u, 13u, 1023u, 3001u})
       for (std::uint32_t call : {0u, 3u}) {
         std::vector<std::vector<double>> seen;
-        for (SimdTarget t : supported()) {
+        for (SimdTarget t : supported_targets()) {
           detail::set_simd_target(t);
           std::vector<double> row0(n), row1(n);
           std::vector<std::uint32_t> slow(2 * n);
@@ -181,7 +172,7 @@ TEST_CASE("Stream 2: error blocks are the same on every target, in any block, in
         const Eigen::Index count = 1500;
         const std::uint64_t first = 0xfffffe00ULL;  // across the counter's high word
         std::vector<MatX> per_target;
-        for (SimdTarget t : supported()) {
+        for (SimdTarget t : supported_targets()) {
           detail::set_simd_target(t);
           MatX E(m, count);
           draw_errors_block(spec, 42, first, E);
