@@ -10,7 +10,8 @@ loaded machine does not make a run look slower than the work it did), with inter
 * numpy as a notebook user would write it (all samples at once, np.linalg.norm, np.histogram),
   or for the exact model scipy.optimize per sample;
 
-and prints both ratios (same algorithm / pkmsens, naive / pkmsens). Paths: linear with 60
+and prints both ratios (same algorithm / pkmsens, naive / pkmsens), for random stream 1 (the
+default) and stream 2 (docs/math.md#random-stream-2; numpy's baselines are the same). Paths: linear with 60
 normal draws per sample, the 6-D Gaussian shortcut (numpy: 6 normals through the Cholesky
 factor), the exact model (numpy: Newton vectorised over all samples, batched residuals and
 np.linalg.solve on (n, 6, 6)). Then 1 against 2 threads (wall and CPU time), the fixed cost of
