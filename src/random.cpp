@@ -29,6 +29,7 @@
 #include <cstring>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #if defined(__SSE2__)
@@ -392,12 +393,18 @@ Scratch2& scratch2() {
 
 constexpr Eigen::Index kTile2 = 1024;  // samples per kernel call (the slow list stays small)
 
+// No fix of stream 2's normals (normals_rows2 writes the rows directly).
+struct NoFix {
+  double operator()(std::uint64_t, int, double z) const { return z; }
+};
+
 // Stream 2's normals, parameter-major like normals_rows: value (r, sample j) at base[r * ld + j] =
-// scale[r] z (scale may be null: 1). Calls fix(j, r, z) for every normal before it is scaled and
-// stored when fix is given (the truncnormal's redraws), else the rows are written directly.
-template <class Fix>
+// scale[r] z (scale may be null: 1). With a Fix other than NoFix, z is first replaced by
+// fix(i, r, z) (the truncnormal's redraws), then scaled.
+template <class Fix = NoFix>
 void normals_rows2(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index count, double* base, std::size_t ld,
-                   const double* scale, Fix&& fix, bool fixing) {
+                   const double* scale, Fix&& fix = Fix{}) {
+  constexpr bool fixing = !std::is_same_v<std::decay_t<Fix>, NoFix>;
   std::uint64_t keys[20];
   round_keys32(seed, keys);
   Scratch2& sc = scratch2();
@@ -427,7 +434,7 @@ void normals_rows2(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index 
         const double z = zig2(sc.slow_v[e], sub);
         (h ? row1 : row0)[q] = (h ? c1 : c0) * z;
       }
-      if (fixing)
+      if constexpr (fixing)
         for (int r = r0; r <= r1 && r < k; ++r) {
           double* row = r == r0 ? row0 : row1;
           const double c = scale == nullptr ? 1.0 : scale[r];
@@ -435,11 +442,6 @@ void normals_rows2(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index 
         }
     }
   }
-}
-
-void normals_rows2(int k, std::uint64_t seed, std::uint64_t first, Eigen::Index count, double* base, std::size_t ld,
-                   const double* scale) {
-  normals_rows2(k, seed, first, count, base, ld, scale, [](std::uint64_t, int, double z) { return z; }, false);
 }
 
 // Stream 2's uniforms on [-1, 1] times scale[r], parameter-major: parameter r = value r % 2 of call r / 2.
@@ -499,11 +501,10 @@ void draw_rows2(Distribution dist, double a, const VecX& scale, std::uint64_t se
       uniforms_rows2(m, seed, first, count, base, ld, sc);
       break;
     case Distribution::truncnormal:
-      if (a >= 1.25331413731550025121) {
-        normals_rows2(
-            m, seed, first, count, base, ld, sc,
-            [&](std::uint64_t i, int r, double z) { return std::abs(z) <= a ? z : trunc_redraw2(seed, i, r, a); },
-            true);
+      if (a >= kSqrtHalfPi) {
+        normals_rows2(m, seed, first, count, base, ld, sc, [&](std::uint64_t i, int r, double z) {
+          return std::abs(z) <= a ? z : trunc_redraw2(seed, i, r, a);
+        });
       } else {
         for (int r = 0; r < m; ++r)
           for (Eigen::Index j = 0; j < count; ++j)
@@ -532,11 +533,6 @@ void draw_normals_rows(int k, std::uint64_t seed, std::uint64_t first, std::ptrd
     normals_rows2(k, seed, first, count, base, ld, nullptr);
   else
     normals_rows(k, seed, first, count, base, ld, nullptr);
-}
-
-double zig_normal(std::uint64_t V, std::uint64_t seed, std::uint64_t i, std::uint32_t r, std::uint32_t purpose) {
-  SubStream2 sub(seed, i, r, purpose);
-  return zig2(V, sub);
 }
 
 double zig_tail(double s, std::uint64_t seed, std::uint64_t i, std::uint32_t r, std::uint32_t purpose) {

@@ -304,14 +304,14 @@ class MonteCarloResult:
         seed: int,
         bins: int,
         gaussian_shortcut: bool,
-        machine=None,
+        provenance: tuple = (None, None, None),
         stream: int = 1,
     ) -> MonteCarloResult:
         """From a core MonteCarloResult's state (one call into the core for all of it); pose is
-        kept as given (the caller passes a copy); machine: the Machine that ran it (its name,
-        dimensions and raw errors are recorded, so that merge can refuse runs of others), or its
-        ``_provenance(machine)`` computed once for a batch (each result gets its own copies)."""
-        name, dims, errors = _provenance(machine) if not isinstance(machine, tuple) else machine
+        kept as given (the caller passes a copy); provenance: ``_provenance(machine)`` of the Machine
+        that ran it (its name, dimensions and raw errors are recorded, so that merge can refuse runs
+        of others), computed once for a batch (each result gets its own copies)."""
+        name, dims, errors = provenance
         (first, n, n_ok, n_failed, failed, threads, cancelled, working_bytes, samples, thresholds, ranges, pos,
          ori) = state  # fmt: skip
         return cls(

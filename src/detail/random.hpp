@@ -19,12 +19,10 @@ void philox_block(std::uint64_t seed, std::uint64_t c0, std::uint64_t c1, std::u
 // first + j at base[r * ld + j], ld >= count.
 void draw_normals_rows(int k, std::uint64_t seed, std::uint64_t first, std::ptrdiff_t count, double* base,
                        std::size_t ld, int stream = 1);
-// Random stream 2's scalar ziggurat (docs/math.md#random-stream-2): the normal of the 64-bit value V,
-// with the slow path's further values from the sub-stream (seed, sample i, index r, purpose):
-// Philox4x32-10((i_lo, i_hi, r, purpose << 24 | attempt), seed), attempt = 0, 1, ...
-double zig_normal(std::uint64_t V, std::uint64_t seed, std::uint64_t i, std::uint32_t r, std::uint32_t purpose);
-// Marsaglia's exact tail sampler beyond s > 0 (the ziggurat's base layer uses s = kZigguratR) from
-// that sub-stream: a draw of Z conditioned on Z > s.
+// Random stream 2's tail sampler (docs/math.md#random-stream-2), Marsaglia's exact one beyond s > 0
+// (the ziggurat's base layer uses s = kZigguratR): a draw of Z conditioned on Z > s, from the
+// sub-stream (seed, sample i, index r, purpose): Philox4x32-10((i_lo, i_hi, r, purpose << 24 |
+// attempt), seed), attempt = 0, 1, ...
 double zig_tail(double s, std::uint64_t seed, std::uint64_t i, std::uint32_t r, std::uint32_t purpose);
 // Purposes of stream 2's sub-streams (counter word 3 = purpose << 24 | attempt; 0 = the main draws).
 constexpr std::uint32_t kZigSlow = 1, kTruncNormal2 = 2, kTruncUniform2 = 3, kTestPurpose2 = 255;

@@ -569,13 +569,10 @@ struct Kern {
     x3 = U(c3);
   }
 
+  // table[index] per lane (a gather on AVX-512; layer_pair does SSE2 and AVX2 with loads).
   static __attribute__((always_inline)) inline vd gather(const double* table, vu index) {
 #if defined(__x86_64__) || defined(__i386__)
-    if constexpr (W == 4) {
-      return (vd)_mm256_i64gather_pd(table, (__m256i)index, 8);
-    } else if constexpr (W == 8) {
-      return (vd)_mm512_i64gather_pd((__m512i)index, table, 8);
-    }
+    if constexpr (W == 8) return (vd)_mm512_i64gather_pd((__m512i)index, table, 8);
 #endif
     vd r;
     for (int l = 0; l < W; ++l) r[l] = table[index[l]];
