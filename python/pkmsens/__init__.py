@@ -10,16 +10,18 @@ Lengths are millimetres and angles radians throughout.
 import logging as _logging
 
 from . import _core, priors, specification
-from ._calibration import NUISANCE_PARAMETERS, CalibrationDesign, CalibrationFit, CalibrationWarning, Identifiability
+from ._calibration import CalibrationFit, Identifiability
 from ._compare import Comparison, compare
 from ._cpp import get_cmake_dir, get_include, get_prefix
 from ._labels import MU_LABELS, NU_LABELS
+from ._least_squares import NUISANCE_PARAMETERS, CalibrationDesign, CalibrationWarning
 from ._machine import DvmResult, InclinedDelta, LinearDelta, Machine, Orthoglide, Triaglide, UraneSX, machine
+from ._mc_result import MonteCarloResult
 from ._plugin import load_machine, plugin_cache_dir
 from ._real_machine import RealMachine
 from ._stiffness import Deflection, ErrorBudget, StiffnessIndices
 from ._synthesis import Allocation, AllocationCheck, AllocationWarning, Baseline, Contributions
-from ._tolerance import MonteCarloResult, Tolerances, UnitsWarning, WorstCase
+from ._tolerance import Tolerances, UnitsWarning, WorstCase
 from ._workspace import WorstPose
 from .measurements import Measurements
 from .sobol import SobolIndices, sobol_indices

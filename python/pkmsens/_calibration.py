@@ -19,30 +19,28 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from . import _core
+from . import _core, firmware, priors
 from . import _labels as _labels_mod
 from . import _validate as v
+from ._least_squares import (
+    NUISANCE_GROUPS,
+    CalibrationDesign,
+    CalibrationWarning,
+    _check_measurements,
+    _labels,
+    _Linear,
+    _residuals,
+    _scale,
+    solve,
+)
 from ._real_machine import RealMachine
 from ._result import Result
+from ._tolerance import Tolerances
 from .measurements import ROWS, Measurements
 
 if TYPE_CHECKING:
-    from ._tolerance import Tolerances
     from .firmware import FirmwareConfig
 
-NUISANCE_PARAMETERS = (
-    "frame_tx",
-    "frame_ty",
-    "frame_tz",
-    "frame_rx",
-    "frame_ry",
-    "frame_rz",
-    "bed_z0",
-    "bed_tilt_x",
-    "bed_tilt_y",
-)
-NUISANCE_GROUPS = {"frame": range(0, 6), "bed": range(6, 9)}
-_NUISANCE_IS_ANGLE = np.array([False, False, False, True, True, True, False, True, True])
 # Which raw parameters a pivoted QR prefers as base parameters when columns tie (a firmware's
 # own parameters first: endstops, arm lengths, tower positions).
 _PREFERENCE = (
@@ -69,30 +67,9 @@ _PREFERENCE = (
 )
 
 
-class CalibrationWarning(UserWarning):
-    """A calibration whose result should not be trusted as it stands: a chi-square per degree of
-    freedom far above 1, a fit that did not converge, or estimates many prior sigmas out. The
-    message names the likely cause (units, tower order, step distance, wrong dimensions)."""
-
-
 # Thresholds of the checks after a fit (docs/math.md#identification).
 CHECK_PRIOR_SIGMAS = 6.0  # |estimate| / prior sigma beyond which an estimate is implausible
 CHECK_CHI2 = 4.0  # chi-square per degree of freedom beyond 1 + max(CHECK_CHI2 - 1, 8 sqrt(2 / dof))
-
-
-def _labels() -> tuple:
-    return tuple(_core.RAW_PARAMETERS) + NUISANCE_PARAMETERS
-
-
-def _raw_is_angle() -> np.ndarray:
-    return np.array([s.startswith("dth") for s in _core.RAW_PARAMETERS])
-
-
-def _scale(machine) -> np.ndarray:
-    """Scale of each of the 69 parameters (mm for lengths, 1/L rad for angles)."""
-    L = float(machine.dimensions["L"])
-    ang = np.concatenate([_raw_is_angle(), _NUISANCE_IS_ANGLE])
-    return np.where(ang, 1.0 / L, 1.0)
 
 
 def _priority(col: int) -> int:
@@ -144,22 +121,6 @@ def _nuisance_indices(nuisance, data: Measurements) -> np.ndarray:
             raise ValueError("nuisance 'bed' (bed plane) needs height measurements")
         out.extend(60 + i for i in NUISANCE_GROUPS[g])
     return np.array(sorted(set(out)), dtype=int)
-
-
-def _check_measurements(data) -> Measurements:
-    if isinstance(data, CalibrationDesign):
-        return data.measurements
-    if not isinstance(data, Measurements):
-        raise TypeError(
-            f"measurements must be a pkmsens.Measurements (or a CalibrationDesign), got {type(data).__name__}"
-        )
-    if len(data) == 0:
-        raise ValueError("measurements is empty")
-    return data
-
-
-def _residuals(real_core, data: Measurements, nuisance: np.ndarray, jacobian: bool):
-    return _core.calibration_residuals(real_core, *data._arrays(), nuisance, jacobian)
 
 
 def _observability(s: np.ndarray, m: int) -> dict:
@@ -385,48 +346,6 @@ def _identifiability(K: np.ndarray, cols: np.ndarray, scale: np.ndarray, rtol: f
     )
 
 
-@dataclass(frozen=True, eq=False, repr=False)
-class CalibrationDesign(Result):
-    """Chosen measurement points (docs/math.md#measurement-design).
-
-    indices (into the candidates), points (poses, mm), rho (commanded joint coordinates, mm),
-    kind, criterion ("D" or "E"), observability (O1-O5 of the chosen points), value (the
-    criterion: log det of the information matrix on the base parameters, or its smallest
-    eigenvalue), base_parameters, measurements (unit-sigma placeholders at the chosen points, for
-    identifiability), passes (exchange passes run), swaps (exchanges made)."""
-
-    _UNITS = {"points": "mm", "rho": "mm"}
-
-    indices: np.ndarray
-    points: np.ndarray
-    rho: np.ndarray
-    kind: str
-    criterion: str
-    observability: dict
-    value: float
-    base_parameters: tuple
-    measurements: Measurements
-    passes: int
-    swaps: int
-
-    def to_dataframe(self) -> Any:
-        """One row per chosen point (index: its candidate index): x, y, z and rho_1..3 (mm).
-
-        Returns
-        -------
-        pandas.DataFrame
-
-        Raises
-        ------
-        ImportError
-            pandas is not installed (``pip install "pkmsens[pandas]"``).
-        """
-        pd = _labels_mod.pandas()
-        P, R = np.asarray(self.points).reshape(-1, 3), np.asarray(self.rho).reshape(-1, 3)
-        cols = {"x": P[:, 0], "y": P[:, 1], "z": P[:, 2], "rho_1": R[:, 0], "rho_2": R[:, 1], "rho_3": R[:, 2]}
-        return pd.DataFrame(cols, index=pd.Index(np.asarray(self.indices).reshape(-1), name="candidate"))
-
-
 @dataclass(eq=False, repr=False)
 class CalibrationFit(Result):
     """Result of ``Machine.identify`` (docs/math.md#identification).
@@ -538,8 +457,6 @@ class CalibrationFit(Result):
         ValueError
             Another machine than a linear Delta, or an unknown method.
         """
-        from . import firmware
-
         return firmware.recommend(self, method=method, current=current, **options)
 
     def summary(self, current: FirmwareConfig | None = None) -> str:
@@ -571,8 +488,6 @@ class CalibrationFit(Result):
 
 
 def _prior_sigma(prior) -> np.ndarray:
-    from ._tolerance import Tolerances
-
     if not isinstance(prior, Tolerances):
         raise TypeError(f"prior must be None or a pkmsens.Tolerances, got {type(prior).__name__}")
     if prior.parameters != "raw":
@@ -631,7 +546,7 @@ def _likely_causes(machine, fit) -> list:
         s0 = math.sqrt(L * L - R0 * R0)
         h = data.of_kind("height") if "height" in data.kinds else None
         if h is not None and len(h) >= 3:
-            nominal = machine.with_errors(np.zeros(60))
+            nominal = with_errors(machine, np.zeros(60))
             z = h.value[:, 0]
 
             def misfit(rho):
@@ -736,673 +651,320 @@ def check_fit(machine, fit, warn: bool = True) -> tuple:
     return (text,)
 
 
-class _Linear:
-    """The raw errors as a function of the estimated parameters q: e = E q (a selection)."""
-
-    def __init__(self, indices):
-        self.indices = np.asarray(indices, dtype=int)
-        self.E = np.zeros((60, len(self.indices)))
-        self.E[self.indices, np.arange(len(self.indices))] = 1.0
-
-    def errors(self, q):
-        return self.E @ q
-
-    def jacobian(self, q):
-        return self.E
+def with_errors(machine, errors: npt.ArrayLike) -> RealMachine:
+    return RealMachine(machine, errors)
 
 
-def solve(
+def _jacobian_for(machine, data: Measurements, errors=None, with_residuals: bool = False):
+    e = np.zeros(60) if errors is None else v.vector(errors, "errors", 60)
+    real = _core.RealMachine(machine._core, e)
+    r, K = _residuals(real, data, np.zeros(9), True)
+    return (r, K) if with_residuals else K
+
+
+def identifiability(
     machine,
-    data: Measurements,
-    model,
-    nuisance_cols: np.ndarray,
-    q0: np.ndarray,
-    prior_sigma: np.ndarray | None,
-    q_scale: np.ndarray,
+    measurements: Measurements | CalibrationDesign,
+    parameters: Sequence[str] | None = None,
+    nuisance: str | Sequence[str] | None = None,
+    errors: npt.ArrayLike | None = None,
+    rtol: float = 1e-8,
+) -> Identifiability:
+    data = _check_measurements(measurements)
+    rtol = v.positive(rtol, "rtol")
+    cols = np.concatenate([_parameter_indices(parameters), _nuisance_indices(nuisance, data)]).astype(int)
+    K = _jacobian_for(machine, data, errors)
+    return _identifiability(K, cols, _scale(machine), rtol)
+
+
+def calibration_grid(machine, n: int = 11, z: npt.ArrayLike | None = None) -> np.ndarray:
+    n = v.integer(n, "n", minimum=2)
+    if n > 201:
+        raise ValueError(f"n must be <= 201 (at most 201^3 candidate poses), got {n}")
+    ws = machine.workspace_info
+    lo, hi = np.array(ws["lo"], float), np.array(ws["hi"], float)
+    if ws["type"] == "box":
+        axes = [np.linspace(lo[k], hi[k], n) for k in range(3)]
+        return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    r = ws["radius"]
+    g = np.linspace(-r, r, n)
+    X, Y = np.meshgrid(g, g, indexing="ij")
+    keep = X**2 + Y**2 <= r**2 * (1 + 1e-12)
+    zs = np.linspace(lo[2], hi[2], n) if z is None else np.atleast_1d(np.asarray(z, dtype=float))
+    pts = [np.column_stack([X[keep], Y[keep], np.full(keep.sum(), zz)]) for zz in zs]
+    return np.vstack(pts)
+
+
+def design_calibration(
+    machine,
+    candidates: npt.ArrayLike | None = None,
+    kind: str = "position",
+    k: int = 30,
+    criterion: str = "D",
+    parameters: Sequence[str] | None = None,
+    nuisance: str | Sequence[str] | None = None,
+    joints: bool = False,
+    sigma: float = 1.0,
+    sigma_angle: float | None = None,
+    max_passes: int = 10,
+) -> CalibrationDesign:
+    v.choice(kind, "kind", ("position", "pose", "height"))
+    v.choice(criterion, "criterion", ("D", "E"))
+    k = v.integer(k, "k", minimum=1)
+    max_passes = v.integer(max_passes, "max_passes", minimum=0)
+    sigma = v.positive(sigma, "sigma")
+    sigma_angle = v.positive(sigma_angle, "sigma_angle", allow_none=True)
+    if sigma_angle is None:
+        sigma_angle = sigma / float(machine.dimensions["L"])
+    pts = calibration_grid(machine) if candidates is None else v.poses(candidates, "candidates")[0]
+    if joints:
+        rho = pts
+        points = machine.forward_kinematics(rho) if len(rho) else rho
+    else:
+        points = pts
+        rho = machine._core.inverse_kinematics(pts)
+    n = len(rho)
+    if k > n:
+        raise ValueError(f"k = {k} is more than the {n} candidates")
+    data = _placeholder(kind, rho, sigma, sigma_angle)
+    cols = np.concatenate([_parameter_indices(parameters), _nuisance_indices(nuisance, data)]).astype(int)
+    K = _jacobian_for(machine, data)
+    ident = _identifiability(K, cols, _scale(machine), 1e-8)
+    base = np.array([_labels().index(b) for b in ident.base_parameters])
+    q = ROWS[kind]
+    if k * q < len(base):
+        raise ValueError(
+            f"k = {k} {kind} measurements give {k * q} rows, fewer than the {len(base)} base "
+            f"parameters these candidates can identify; choose k >= {-(-len(base) // q)}"
+        )
+    A = (K[:, base] * _scale(machine)[base]).reshape(n, q, len(base))
+    chosen, value, passes, swaps = _design(A, k, criterion, max_passes)
+    chosen = np.array(chosen)
+    sel = data[chosen]
+    Ks = K.reshape(n, q, -1)[chosen].reshape(k * q, -1)[:, cols] * _scale(machine)[cols]
+    s = np.linalg.svd(_r_factor(Ks), compute_uv=False)
+    r = ident.rank
+    return CalibrationDesign(
+        indices=chosen,
+        points=points[chosen].copy(),
+        rho=rho[chosen].copy(),
+        kind=kind,
+        criterion=criterion,
+        observability=_observability(s[:r], k * q),
+        value=value,
+        base_parameters=ident.base_parameters,
+        measurements=sel,
+        passes=passes,
+        swaps=swaps,
+    )
+
+
+def design_measurements(
+    machine,
+    candidates: Measurements,
+    k: int,
+    criterion: str = "D",
+    given: Measurements | None = None,
+    parameters: Sequence[str] | None = None,
+    nuisance: str | Sequence[str] | None = None,
+    max_passes: int = 10,
+) -> CalibrationDesign:
+    cand = _check_measurements(candidates)
+    v.choice(criterion, "criterion", ("D", "E"))
+    k = v.integer(k, "k", minimum=1)
+    max_passes = v.integer(max_passes, "max_passes", minimum=0)
+    if len(set(cand.kinds)) != 1:
+        raise ValueError("candidates must be of one kind")
+    kind = cand.kinds[0]
+    q = ROWS[kind]
+    n = len(cand)
+    if k > n:
+        raise ValueError(f"k = {k} is more than the {n} candidates")
+    given_data = None if given is None else _check_measurements(given)
+    both = cand if given_data is None else given_data + cand
+    cols = np.concatenate([_parameter_indices(parameters), _nuisance_indices(nuisance, both)]).astype(int)
+    K_all = _jacobian_for(machine, both)
+    ident = _identifiability(K_all, cols, _scale(machine), 1e-8)
+    base = np.array([_labels().index(b) for b in ident.base_parameters])
+    scale = _scale(machine)[base]
+    g_rows = 0 if given_data is None else given_data.rows
+    A = (K_all[g_rows:, base] * scale).reshape(n, q, len(base))
+    M0 = None
+    if given_data is not None:
+        Kg = K_all[:g_rows, base] * scale
+        M0 = Kg.T @ Kg
+    elif k * q < len(base):
+        raise ValueError(
+            f"k = {k} {kind} measurements give {k * q} rows, fewer than the {len(base)} base parameters "
+            f"these candidates can identify; choose k >= {-(-len(base) // q)}"
+        )
+    chosen, value, passes, swaps = _design(A, k, criterion, max_passes, M0=M0)
+    chosen = np.array(chosen)
+    sel = cand[chosen]
+    total = sel if given_data is None else given_data + sel
+    Ks = _jacobian_for(machine, total)[:, cols] * _scale(machine)[cols]
+    sv = np.linalg.svd(_r_factor(Ks), compute_uv=False)
+    r = int(np.sum(sv > 1e-8 * sv[0])) if sv.size and sv[0] > 0 else 0
+    points = machine.forward_kinematics(sel.rho)
+    return CalibrationDesign(
+        indices=chosen,
+        points=np.asarray(points).reshape(-1, 3),
+        rho=sel.rho.copy(),
+        kind=kind,
+        criterion=criterion,
+        observability=_observability(sv[:r], total.rows),
+        value=value,
+        base_parameters=ident.base_parameters,
+        measurements=sel,
+        passes=passes,
+        swaps=swaps,
+    )
+
+
+def identify(
+    machine,
+    measurements: Measurements | CalibrationDesign,
+    prior: Tolerances | str | None = None,
+    parameters: Sequence[str] | None = None,
+    nuisance: str | Sequence[str] | None = None,
     max_iterations: int = 50,
-    tolerance: float = 1e-10,
-    base_errors: np.ndarray | None = None,
-    first=None,
-):
-    """Levenberg-Marquardt (starting as pure Gauss-Newton) on the exact model, with the exact
-    Jacobian at the current estimate: minimises |r(q, n)|^2 + |q / prior_sigma|^2 over q (the
-    model's parameters, errors e = model.errors(q)) and the nuisance parameters n.
-
-    first: (r, K) already computed at the start (zero errors and nuisance), if known.
-    Stops when the step (scaled) or the decrease of the cost it brings is negligible.
-    Returns (q, nuisance (9,), r, J (weighted, with prior rows), history, converged)."""
-    nq = len(q0)
-    nn = len(nuisance_cols)
-    x = np.concatenate([q0, np.zeros(nn)])
-    xs = np.concatenate([q_scale, machine._calib_scale[nuisance_cols]])
-    base = np.zeros(60) if base_errors is None else base_errors
-
-    def evaluate(x, jac=True, known=None):
-        if known is not None:
-            return known
-        e = base + model.errors(x[:nq])
-        nu = np.zeros(9)
-        nu[nuisance_cols - 60] = x[nq:]
-        real = _core.RealMachine(machine._core, e)
-        r, K = _residuals(real, data, nu, jac)
-        if prior_sigma is not None:
-            r = np.concatenate([r, x[:nq] / prior_sigma])
-        if not jac:
-            return r, None
-        J = np.hstack([K[:, :60] @ model.jacobian(x[:nq]), K[:, nuisance_cols]])
-        if prior_sigma is not None:
-            J = np.vstack([J, np.hstack([np.diag(1.0 / prior_sigma), np.zeros((nq, nn))])])
-        return r, J
-
-    r, J = evaluate(x, known=first if (first is not None and base_errors is None and not np.any(q0)) else None)
-    cost = float(r @ r)
-    history = [(cost, 0.0)]
-    lam = 0.0
-    converged = False
-    it = 0
-    for it in range(1, max_iterations + 1):  # noqa: B007  (it is the iteration count returned)
-        Js = J * xs
-        g = Js.T @ r
-        H = Js.T @ Js
-        d = np.diag(H).copy()
-        d[d <= 0] = 1.0
-        while True:
-            try:
-                step_s = -np.linalg.solve(H + lam * np.diag(d), g)
-            except np.linalg.LinAlgError:
-                lam = max(lam * 10, 1e-9)
-                continue
-            x_new = x + step_s * xs
-            try:
-                r_new, _ = evaluate(x_new, jac=False)
-                cost_new = float(r_new @ r_new)
-            except ValueError:
-                cost_new = np.inf
-            if cost_new <= cost * (1 + 1e-14) or lam > 1e12:
-                break
-            lam = max(lam * 10, 1e-6)
-        if not np.isfinite(cost_new):
-            break
-        step_norm = float(np.linalg.norm(step_s))
-        x = x_new
-        decrease = cost - cost_new
-        small = (
-            step_norm <= tolerance * (1 + np.linalg.norm(x / xs))
-            or 0 <= decrease <= 1e-8 * cost_new  # negligible against the chi-square
-            or abs(decrease) <= 1e-15 * max(cost, 1e-300)
-        )
-        cost = cost_new
-        r, J = evaluate(x)
-        history.append((cost, step_norm))
-        lam = lam / 10 if lam > 1e-6 else 0.0
-        if small:
-            converged = True
-            break
-    nu = np.zeros(9)
-    nu[nuisance_cols - 60] = x[nq:]
-    return x[:nq], nu, r, J, history, converged, it
-
-
-class CalibrationMixin:
-    """Calibration methods of every machine (see the module docstring)."""
-
-    @property
-    def _calib_scale(self) -> np.ndarray:
-        return _scale(self)
-
-    def with_errors(self, errors: npt.ArrayLike) -> RealMachine:
-        """The real machine with these raw errors: where it goes at commanded joint coordinates
-        (``forward_kinematics``, ``pose``), the commands that compensate its position error
-        (``inverse_kinematics``), simulated measurements (``measure``).
-
-        Parameters
-        ----------
-        errors : array_like
-            The 60 raw errors in ``RAW_PARAMETERS`` order, mm and rad.
-
-        Returns
-        -------
-        RealMachine
-
-        Raises
-        ------
-        ValueError
-            Not 60 finite numbers.
-
-        Warns
-        -----
-        UnitsWarning
-            An angle error above 0.1 rad (degrees given as radians?), at the caller's line.
-
-        Examples
-        --------
-        >>> import numpy as np, pkmsens
-        >>> m = pkmsens.Orthoglide()
-        >>> real = m.with_errors(np.full(60, 1e-3))
-        >>> float(np.abs(real.forward_kinematics(m.inverse_kinematics(m.O)) - m.O).max()) > 0
-        True
-        """
-        return RealMachine(self, errors)
-
-    def _jacobian_for(self, data: Measurements, errors=None, with_residuals: bool = False):
-        e = np.zeros(60) if errors is None else v.vector(errors, "errors", 60)
-        real = _core.RealMachine(self._core, e)
-        r, K = _residuals(real, data, np.zeros(9), True)
-        return (r, K) if with_residuals else K
-
-    def identifiability(
-        self,
-        measurements: Measurements | CalibrationDesign,
-        parameters: Sequence[str] | None = None,
-        nuisance: str | Sequence[str] | None = None,
-        errors: npt.ArrayLike | None = None,
-        rtol: float = 1e-8,
-    ) -> Identifiability:
-        """What a set of measurements can tell apart (docs/math.md#identifiability): rank, singular
-        values, condition number, observability indices O1-O5, base parameters, the unidentifiable
-        combinations (also in plain words) and the covariance of the base parameters.
-
-        Parameters
-        ----------
-        measurements : Measurements or CalibrationDesign
-            The measurements (their values are not used, their points and sigmas are).
-        parameters : sequence of str or None, optional
-            Raw labels to consider (default all 60).
-        nuisance : {None, "frame", "bed"} or sequence of them, optional
-            Nuisance parameters estimated jointly and reported apart: the instrument frame (position
-            and pose measurements) and/or the bed plane (heights).
-        errors : array_like or None, optional
-            The raw errors (60,) at which the Jacobian is taken (default 0).
-        rtol : float, optional
-            Relative singular-value threshold of the rank.
-
-        Returns
-        -------
-        Identifiability
-
-        Raises
-        ------
-        TypeError
-            measurements of another type.
-        ValueError
-            Unknown labels or nuisance names.
-
-        Examples
-        --------
-        >>> import pkmsens
-        >>> m = pkmsens.Orthoglide()
-        >>> d = m.design_calibration(m.calibration_grid(4), k=12)
-        >>> m.identifiability(d).rank
-        27
-        """
-        data = _check_measurements(measurements)
-        rtol = v.positive(rtol, "rtol")
-        cols = np.concatenate([_parameter_indices(parameters), _nuisance_indices(nuisance, data)]).astype(int)
-        K = self._jacobian_for(data, errors)
-        return _identifiability(K, cols, _scale(self), rtol)
-
-    # ---- candidates and design --------------------------------------------------------------
-    def calibration_grid(self, n: int = 11, z: npt.ArrayLike | None = None) -> np.ndarray:
-        """Candidate poses for a calibration on the workspace: n per axis for a box; for a cylinder, a
-        square grid of n x n clipped to the disc, at n heights (or at the heights z).
-
-        Parameters
-        ----------
-        n : int, optional
-            Points per axis (>= 2).
-        z : array_like or None, optional
-            The heights of a cylinder's layers, mm (default n heights over its z range).
-
-        Returns
-        -------
-        ndarray
-            (M, 3) poses, mm.
-
-        Examples
-        --------
-        >>> import pkmsens
-        >>> pkmsens.LinearDelta().calibration_grid(3).shape
-        (15, 3)
-        """
-        n = v.integer(n, "n", minimum=2)
-        if n > 201:
-            raise ValueError(f"n must be <= 201 (at most 201^3 candidate poses), got {n}")
-        ws = self.workspace_info
-        lo, hi = np.array(ws["lo"], float), np.array(ws["hi"], float)
-        if ws["type"] == "box":
-            axes = [np.linspace(lo[k], hi[k], n) for k in range(3)]
-            return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-        r = ws["radius"]
-        g = np.linspace(-r, r, n)
-        X, Y = np.meshgrid(g, g, indexing="ij")
-        keep = X**2 + Y**2 <= r**2 * (1 + 1e-12)
-        zs = np.linspace(lo[2], hi[2], n) if z is None else np.atleast_1d(np.asarray(z, dtype=float))
-        pts = [np.column_stack([X[keep], Y[keep], np.full(keep.sum(), zz)]) for zz in zs]
-        return np.vstack(pts)
-
-    def design_calibration(
-        self,
-        candidates: npt.ArrayLike | None = None,
-        kind: str = "position",
-        k: int = 30,
-        criterion: str = "D",
-        parameters: Sequence[str] | None = None,
-        nuisance: str | Sequence[str] | None = None,
-        joints: bool = False,
-        sigma: float = 1.0,
-        sigma_angle: float | None = None,
-        max_passes: int = 10,
-    ) -> CalibrationDesign:
-        """Pick k measurement points from candidates maximising the D criterion (log det of the
-        information matrix on the base parameters) or the E criterion (its smallest eigenvalue):
-        greedy forward selection, then exchange passes (Fedorov) until no swap improves
-        (docs/math.md#measurement-design).
-
-        Parameters
-        ----------
-        candidates : array_like or None, optional
-            Poses (N, 3) mm, or commanded joint coordinates when joints=True; default
-            ``calibration_grid()``.
-        kind : {"position", "pose", "height"}, optional
-            What is measured at each point.
-        k : int, optional
-            The number of points.
-        criterion : {"D", "E"}, optional
-            The design criterion.
-        parameters : sequence of str or None, optional
-            Raw labels to identify (default all 60).
-        nuisance : {None, "frame", "bed"} or sequence of them, optional
-            Nuisance parameters estimated jointly and reported apart: the instrument frame (position
-            and pose measurements) and/or the bed plane (heights).
-        joints : bool, optional
-            candidates are joint coordinates rho (mm).
-        sigma : float, optional
-            The measurements' standard deviation (mm) used in the information matrix.
-        sigma_angle : float or None, optional
-            Of the angles (rad); default sigma / L.
-        max_passes : int, optional
-            Exchange passes at most.
-
-        Returns
-        -------
-        CalibrationDesign
-            indices, points (mm), rho (mm), observability, value, base_parameters, measurements
-            (unit-sigma placeholders for ``identifiability``), passes, swaps.
-
-        Raises
-        ------
-        ValueError
-            An unknown kind or criterion, k larger than the candidates, or fewer rows than the base
-            parameters.
-
-        Examples
-        --------
-        >>> import pkmsens
-        >>> m = pkmsens.Orthoglide()
-        >>> d = m.design_calibration(m.calibration_grid(4), k=12)
-        >>> d.rho.shape, d.criterion
-        ((12, 3), 'D')
-        """
-        v.choice(kind, "kind", ("position", "pose", "height"))
-        v.choice(criterion, "criterion", ("D", "E"))
-        k = v.integer(k, "k", minimum=1)
-        max_passes = v.integer(max_passes, "max_passes", minimum=0)
-        sigma = v.positive(sigma, "sigma")
-        sigma_angle = v.positive(sigma_angle, "sigma_angle", allow_none=True)
-        if sigma_angle is None:
-            sigma_angle = sigma / float(self.dimensions["L"])
-        pts = self.calibration_grid() if candidates is None else v.poses(candidates, "candidates")[0]
-        if joints:
-            rho = pts
-            points = self.forward_kinematics(rho) if len(rho) else rho
-        else:
-            points = pts
-            rho = self._core.inverse_kinematics(pts)
-        n = len(rho)
-        if k > n:
-            raise ValueError(f"k = {k} is more than the {n} candidates")
-        data = _placeholder(kind, rho, sigma, sigma_angle)
-        cols = np.concatenate([_parameter_indices(parameters), _nuisance_indices(nuisance, data)]).astype(int)
-        K = self._jacobian_for(data)
-        ident = _identifiability(K, cols, _scale(self), 1e-8)
-        base = np.array([_labels().index(b) for b in ident.base_parameters])
-        q = ROWS[kind]
-        if k * q < len(base):
-            raise ValueError(
-                f"k = {k} {kind} measurements give {k * q} rows, fewer than the {len(base)} base "
-                f"parameters these candidates can identify; choose k >= {-(-len(base) // q)}"
+    rtol: float = 1e-8,
+    check: bool = True,
+    base_errors: npt.ArrayLike | None = None,
+) -> CalibrationFit:
+    if isinstance(prior, str):
+        if prior != "auto":
+            raise ValueError(f"prior must be None, a pkmsens.Tolerances or 'auto', got {prior!r}")
+        base = priors.default_prior(machine)
+        fits = {}
+        for c in AUTO_SCALES:
+            fits[c] = identify(
+                machine,
+                measurements,
+                priors.scaled(base, c),
+                parameters,
+                nuisance,
+                max_iterations,
+                rtol,
+                check=False,
+                base_errors=base_errors,
             )
-        A = (K[:, base] * _scale(self)[base]).reshape(n, q, len(base))
-        chosen, value, passes, swaps = _design(A, k, criterion, max_passes)
-        chosen = np.array(chosen)
-        sel = data[chosen]
-        Ks = K.reshape(n, q, -1)[chosen].reshape(k * q, -1)[:, cols] * _scale(self)[cols]
-        s = np.linalg.svd(_r_factor(Ks), compute_uv=False)
-        r = ident.rank
-        return CalibrationDesign(
-            indices=chosen,
-            points=points[chosen].copy(),
-            rho=rho[chosen].copy(),
-            kind=kind,
-            criterion=criterion,
-            observability=_observability(s[:r], k * q),
-            value=value,
-            base_parameters=ident.base_parameters,
-            measurements=sel,
-            passes=passes,
-            swaps=swaps,
-        )
-
-    def design_measurements(
-        self,
-        candidates: Measurements,
-        k: int,
-        criterion: str = "D",
-        given: Measurements | None = None,
-        parameters: Sequence[str] | None = None,
-        nuisance: str | Sequence[str] | None = None,
-        max_passes: int = 10,
-    ) -> CalibrationDesign:
-        """Pick k of the candidate measurements (any kinds: probe heights on the bed, distances between
-        points of a printable object...; their values are not used) maximising the D or E criterion on
-        top of the measurements already taken: greedy forward selection, then exchange passes.
-
-        Parameters
-        ----------
-        candidates : Measurements
-            The candidates, of one kind.
-        k : int
-            How many to pick.
-        criterion : {"D", "E"}, optional
-            The design criterion.
-        given : Measurements or None, optional
-            Measurements already taken.
-        parameters : sequence of str or None, optional
-            Raw labels to identify (default all 60).
-        nuisance : {None, "frame", "bed"} or sequence of them, optional
-            Nuisance parameters estimated jointly and reported apart: the instrument frame (position
-            and pose measurements) and/or the bed plane (heights).
-        max_passes : int, optional
-            Exchange passes at most.
-
-        Returns
-        -------
-        CalibrationDesign
-            ``points``: where the chosen measurements' (first) commanded points put the nominal
-            platform (mm).
-
-        Raises
-        ------
-        ValueError
-            Candidates of several kinds, k too large, or fewer rows than the base parameters (the
-            message gives the k needed).
-
-        Examples
-        --------
-        >>> import pkmsens
-        >>> ld = pkmsens.LinearDelta()
-        >>> real = ld.with_errors([0.0] * 60)
-        >>> cand = real.measure("height", ld.inverse_kinematics(ld.calibration_grid(7, z=[0.0])))
-        >>> len(ld.design_measurements(cand, 25).measurements)
-        25
-        """
-        cand = _check_measurements(candidates)
-        v.choice(criterion, "criterion", ("D", "E"))
-        k = v.integer(k, "k", minimum=1)
-        max_passes = v.integer(max_passes, "max_passes", minimum=0)
-        if len(set(cand.kinds)) != 1:
-            raise ValueError("candidates must be of one kind")
-        kind = cand.kinds[0]
-        q = ROWS[kind]
-        n = len(cand)
-        if k > n:
-            raise ValueError(f"k = {k} is more than the {n} candidates")
-        given_data = None if given is None else _check_measurements(given)
-        both = cand if given_data is None else given_data + cand
-        cols = np.concatenate([_parameter_indices(parameters), _nuisance_indices(nuisance, both)]).astype(int)
-        K_all = self._jacobian_for(both)
-        ident = _identifiability(K_all, cols, _scale(self), 1e-8)
-        base = np.array([_labels().index(b) for b in ident.base_parameters])
-        scale = _scale(self)[base]
-        g_rows = 0 if given_data is None else given_data.rows
-        A = (K_all[g_rows:, base] * scale).reshape(n, q, len(base))
-        M0 = None
-        if given_data is not None:
-            Kg = K_all[:g_rows, base] * scale
-            M0 = Kg.T @ Kg
-        elif k * q < len(base):
-            raise ValueError(
-                f"k = {k} {kind} measurements give {k * q} rows, fewer than the {len(base)} base parameters "
-                f"these candidates can identify; choose k >= {-(-len(base) // q)}"
-            )
-        chosen, value, passes, swaps = _design(A, k, criterion, max_passes, M0=M0)
-        chosen = np.array(chosen)
-        sel = cand[chosen]
-        total = sel if given_data is None else given_data + sel
-        Ks = self._jacobian_for(total)[:, cols] * _scale(self)[cols]
-        sv = np.linalg.svd(_r_factor(Ks), compute_uv=False)
-        r = int(np.sum(sv > 1e-8 * sv[0])) if sv.size and sv[0] > 0 else 0
-        points = self.forward_kinematics(sel.rho)
-        return CalibrationDesign(
-            indices=chosen,
-            points=np.asarray(points).reshape(-1, 3),
-            rho=sel.rho.copy(),
-            kind=kind,
-            criterion=criterion,
-            observability=_observability(sv[:r], total.rows),
-            value=value,
-            base_parameters=ident.base_parameters,
-            measurements=sel,
-            passes=passes,
-            swaps=swaps,
-        )
-
-    # ---- identification -----------------------------------------------------------------------
-    def identify(
-        self,
-        measurements: Measurements | CalibrationDesign,
-        prior: Tolerances | str | None = None,
-        parameters: Sequence[str] | None = None,
-        nuisance: str | Sequence[str] | None = None,
-        max_iterations: int = 50,
-        rtol: float = 1e-8,
-        check: bool = True,
-        base_errors: npt.ArrayLike | None = None,
-    ) -> CalibrationFit:
-        """Estimate the raw errors of the real machine from its measurements (docs/math.md#identification).
-
-        Without a prior: Gauss-Newton / Levenberg-Marquardt on the base parameters (the others fixed
-        at 0). With a prior (a Tolerances on the raw errors, read as e ~ N(0, S)): the MAP problem
-        min |r / sigma|^2 + e^T S^-1 e over all (or the given) parameters, and ``fit.evidence`` the
-        Laplace approximation of the log marginal likelihood. The exact model and its exact Jacobian
-        are used throughout, so the iterations converge quadratically.
-
-        Parameters
-        ----------
-        measurements : Measurements or CalibrationDesign
-            The measurements (a design's placeholders are noise-free).
-        prior : Tolerances, "auto" or None, optional
-            None: no prior; "auto": the machine's default prior (``pkmsens.priors.default_prior``)
-            scaled by the factor of AUTO_SCALES with the largest evidence (``fit.prior_scale``,
-            ``fit.evidence_scan``).
-        parameters : sequence of str or None, optional
-            Raw labels to estimate (default all).
-        nuisance : {None, "frame", "bed"} or sequence of them, optional
-            Nuisance parameters estimated jointly and reported apart: the instrument frame (position
-            and pose measurements) and/or the bed plane (heights).
-        max_iterations : int, optional
-            Iterations at most.
-        rtol : float, optional
-            Relative convergence tolerance (and the rank threshold).
-        check : bool, optional
-            Warn (CalibrationWarning, naming the likely cause) when the fit did not converge, its
-            chi-square per degree of freedom is far above 1 or estimates are many prior sigmas out.
-        base_errors : array_like or None, optional
-            Raw errors (60,) the estimate starts from and the prior is centred on (e.g. a delta
-            printer's current firmware configuration, ``FirmwareModel.errors``); ``fit.errors`` are
-            then base_errors + the estimated change.
-
-        Returns
-        -------
-        CalibrationFit
-            errors (60,) mm and rad, their std, the calibrated ``machine``, residuals, chi2...
-
-        Raises
-        ------
-        TypeError
-            measurements or prior of another type.
-        ValueError
-            Unknown labels, an unknown prior name, or no measurement.
-
-        Warns
-        -----
-        CalibrationWarning
-            With check=True, a fit that did not converge or does not explain the data.
-
-        Examples
-        --------
-        >>> import numpy as np, pkmsens
-        >>> m = pkmsens.Orthoglide()
-        >>> real = m.with_errors(np.linspace(-1e-3, 1e-3, 60))
-        >>> meas = real.measure("position", m.design_calibration(m.calibration_grid(4), k=12).rho, noise=0.005, seed=1)
-        >>> fit = m.identify(meas)
-        >>> fit.converged, len(fit.estimated)
-        (True, 27)
-        """
-        if isinstance(prior, str):
-            if prior != "auto":
-                raise ValueError(f"prior must be None, a pkmsens.Tolerances or 'auto', got {prior!r}")
-            from . import priors
-
-            base = priors.default_prior(self)
-            fits = {}
-            for c in AUTO_SCALES:
-                fits[c] = self.identify(
-                    measurements,
-                    priors.scaled(base, c),
-                    parameters,
-                    nuisance,
-                    max_iterations,
-                    rtol,
-                    check=False,
-                    base_errors=base_errors,
-                )
-            scan = {c: f.evidence for c, f in fits.items()}
-            best = max(scan, key=lambda c: scan[c])
-            out = fits[best]
-            out.prior_scale = best
-            out.evidence_scan = scan
-            if check:
-                out.warnings = check_fit(self, out)
-            return out
-        data = _check_measurements(measurements)
-        max_iterations = v.integer(max_iterations, "max_iterations", minimum=1)
-        rtol = v.positive(rtol, "rtol")
-        params = _parameter_indices(parameters)
-        ncols = _nuisance_indices(nuisance, data)
-        scale = _scale(self)
-        e0 = None if base_errors is None else v.vector(base_errors, "base_errors", 60)
-        if e0 is None:
-            r0, K0 = self._jacobian_for(data, with_residuals=True)
-        else:
-            r0, K0 = self._jacobian_for(data, errors=e0, with_residuals=True)
-        cols = np.concatenate([params, ncols]).astype(int)
-        ident0 = _identifiability(K0, cols, scale, rtol)
-        labels = _labels()
-        if prior is None:
-            est = np.array([labels.index(b) for b in ident0.base_parameters])
-            if data.rows <= ident0.rank:
-                raise ValueError(
-                    f"measurements: {data.rows} residual rows for {ident0.rank} base parameters; "
-                    f"identification without a prior needs more rows than base parameters "
-                    f"(add measurements or give a prior)"
-                )
-            prior_sigma = None
-            q_idx = est[est < 60]
-            ncols = est[est >= 60]
-        else:
-            sig = _prior_sigma(prior)
-            q_idx = params[sig[params] > 0]  # zero tolerance: the parameter is fixed at 0
-            prior_sigma = sig[q_idx]
-            if len(ncols):
-                Kn = K0[:, ncols] * scale[ncols]
-                if np.linalg.matrix_rank(Kn, tol=1e-8 * np.linalg.norm(Kn, 2)) < len(ncols):
-                    raise ValueError(
-                        "nuisance: these measurements cannot determine the nuisance parameters "
-                        f"{[labels[c] for c in ncols]} (rank deficient)"
-                    )
-        model = _Linear(q_idx)
-        # The first evaluation is at zero errors: the residuals and Jacobian just computed.
-        first = None
-        if prior_sigma is None:
-            first = (r0, np.hstack([K0[:, q_idx], K0[:, ncols]]))
-        else:
-            first = (
-                np.concatenate([r0, np.zeros(len(q_idx))]),
-                np.vstack(
-                    [
-                        np.hstack([K0[:, q_idx], K0[:, ncols]]),
-                        np.hstack([np.diag(1.0 / prior_sigma), np.zeros((len(q_idx), len(ncols)))]),
-                    ]
-                ),
-            )
-        q, nu, r, J, history, converged, it = solve(
-            self,
-            data,
-            model,
-            ncols,
-            np.zeros(len(q_idx)),
-            prior_sigma,
-            scale[q_idx],
-            max_iterations,
-            base_errors=e0,
-            first=first,
-        )
-        e = model.errors(q) if e0 is None else e0 + model.errors(q)
-        try:
-            Rj = _r_factor(J)
-            Rinv = np.linalg.inv(Rj)
-            cov = Rinv @ Rinv.T
-        except np.linalg.LinAlgError:
-            cov = np.full((J.shape[1], J.shape[1]), np.inf)
-        std = np.zeros(60)
-        std[q_idx] = np.sqrt(np.diag(cov)[: len(q_idx)])
-        nstd = np.sqrt(np.diag(cov)[len(q_idx) :])
-        rows = data.rows
-        res = r[:rows]
-        dof = rows - (len(q_idx) + len(ncols)) if prior is None else rows
-        real = RealMachine(self, e)
-        ident = ident0  # the structure (rank, null space) is that of the nominal machine
-        evidence = None
-        if prior_sigma is not None:
-            evidence = laplace_evidence(r, J, prior_sigma, _row_sigmas(data))
-        out = CalibrationFit(
-            errors=e,
-            std=std,
-            nuisance={labels[c]: float(nu[c - 60]) for c in ncols},
-            nuisance_std={labels[c]: float(s) for c, s in zip(ncols, nstd)},
-            covariance=cov,
-            estimated=tuple(labels[c] for c in np.concatenate([q_idx, ncols]).astype(int)),
-            residuals=res,
-            rms=float(np.sqrt(np.mean(res**2))),
-            chi2=float(res @ res),
-            dof=int(dof),
-            iterations=it,
-            history=history,
-            base_parameters=ident0.base_parameters if prior is None else (),
-            prior=prior,
-            identifiability=ident,
-            machine=real,
-            measurements=data,
-            converged=converged,
-            _q=q,
-            _model=model,
-            evidence=evidence,
-            base_errors=e0,
-        )
+        scan = {c: f.evidence for c, f in fits.items()}
+        best = max(scan, key=lambda c: scan[c])
+        out = fits[best]
+        out.prior_scale = best
+        out.evidence_scan = scan
         if check:
-            out.warnings = check_fit(self, out)
+            out.warnings = check_fit(machine, out)
         return out
+    data = _check_measurements(measurements)
+    max_iterations = v.integer(max_iterations, "max_iterations", minimum=1)
+    rtol = v.positive(rtol, "rtol")
+    params = _parameter_indices(parameters)
+    ncols = _nuisance_indices(nuisance, data)
+    scale = _scale(machine)
+    e0 = None if base_errors is None else v.vector(base_errors, "base_errors", 60)
+    if e0 is None:
+        r0, K0 = _jacobian_for(machine, data, with_residuals=True)
+    else:
+        r0, K0 = _jacobian_for(machine, data, errors=e0, with_residuals=True)
+    cols = np.concatenate([params, ncols]).astype(int)
+    ident0 = _identifiability(K0, cols, scale, rtol)
+    labels = _labels()
+    if prior is None:
+        est = np.array([labels.index(b) for b in ident0.base_parameters])
+        if data.rows <= ident0.rank:
+            raise ValueError(
+                f"measurements: {data.rows} residual rows for {ident0.rank} base parameters; "
+                f"identification without a prior needs more rows than base parameters "
+                f"(add measurements or give a prior)"
+            )
+        prior_sigma = None
+        q_idx = est[est < 60]
+        ncols = est[est >= 60]
+    else:
+        sig = _prior_sigma(prior)
+        q_idx = params[sig[params] > 0]  # zero tolerance: the parameter is fixed at 0
+        prior_sigma = sig[q_idx]
+        if len(ncols):
+            Kn = K0[:, ncols] * scale[ncols]
+            if np.linalg.matrix_rank(Kn, tol=1e-8 * np.linalg.norm(Kn, 2)) < len(ncols):
+                raise ValueError(
+                    "nuisance: these measurements cannot determine the nuisance parameters "
+                    f"{[labels[c] for c in ncols]} (rank deficient)"
+                )
+    model = _Linear(q_idx)
+    # The first evaluation is at zero errors: the residuals and Jacobian just computed.
+    first = None
+    if prior_sigma is None:
+        first = (r0, np.hstack([K0[:, q_idx], K0[:, ncols]]))
+    else:
+        first = (
+            np.concatenate([r0, np.zeros(len(q_idx))]),
+            np.vstack(
+                [
+                    np.hstack([K0[:, q_idx], K0[:, ncols]]),
+                    np.hstack([np.diag(1.0 / prior_sigma), np.zeros((len(q_idx), len(ncols)))]),
+                ]
+            ),
+        )
+    q, nu, r, J, history, converged, it = solve(
+        machine,
+        data,
+        model,
+        ncols,
+        np.zeros(len(q_idx)),
+        prior_sigma,
+        scale[q_idx],
+        max_iterations,
+        base_errors=e0,
+        first=first,
+    )
+    e = model.errors(q) if e0 is None else e0 + model.errors(q)
+    try:
+        Rj = _r_factor(J)
+        Rinv = np.linalg.inv(Rj)
+        cov = Rinv @ Rinv.T
+    except np.linalg.LinAlgError:
+        cov = np.full((J.shape[1], J.shape[1]), np.inf)
+    std = np.zeros(60)
+    std[q_idx] = np.sqrt(np.diag(cov)[: len(q_idx)])
+    nstd = np.sqrt(np.diag(cov)[len(q_idx) :])
+    rows = data.rows
+    res = r[:rows]
+    dof = rows - (len(q_idx) + len(ncols)) if prior is None else rows
+    real = RealMachine(machine, e)
+    ident = ident0  # the structure (rank, null space) is that of the nominal machine
+    evidence = None
+    if prior_sigma is not None:
+        evidence = laplace_evidence(r, J, prior_sigma, _row_sigmas(data))
+    out = CalibrationFit(
+        errors=e,
+        std=std,
+        nuisance={labels[c]: float(nu[c - 60]) for c in ncols},
+        nuisance_std={labels[c]: float(s) for c, s in zip(ncols, nstd)},
+        covariance=cov,
+        estimated=tuple(labels[c] for c in np.concatenate([q_idx, ncols]).astype(int)),
+        residuals=res,
+        rms=float(np.sqrt(np.mean(res**2))),
+        chi2=float(res @ res),
+        dof=int(dof),
+        iterations=it,
+        history=history,
+        base_parameters=ident0.base_parameters if prior is None else (),
+        prior=prior,
+        identifiability=ident,
+        machine=real,
+        measurements=data,
+        converged=converged,
+        _q=q,
+        _model=model,
+        evidence=evidence,
+        base_errors=e0,
+    )
+    if check:
+        out.warnings = check_fit(machine, out)
+    return out
 
 
 def _placeholder(kind: str, rho: np.ndarray, sigma: float, sigma_angle: float) -> Measurements:
@@ -1488,8 +1050,6 @@ def _design(A: np.ndarray, k: int, criterion: str, max_passes: int, M0=None):
 
 def _candidate_measurements(machine) -> list:
     """(description, Measurements) a delta-printer owner could add, for the summary."""
-    from .calibration_study import calibration_object, probe_points
-
     out = []
     a, b = calibration_object()
     out.append(
@@ -1624,7 +1184,7 @@ def plain_summary(fit, current=None) -> str:
 
         def lean_std(meas):
             # Linearised posterior std of the six lean parameters (deg, RMS) with the prior.
-            K = m._jacobian_for(meas, errors=e)[:, :60]
+            K = _jacobian_for(m, meas, errors=e)[:, :60]
             keep = sig > 0
             H = K[:, keep].T @ K[:, keep] + np.diag(1.0 / sig[keep] ** 2)
             C = np.linalg.inv(H)
@@ -1639,7 +1199,7 @@ def plain_summary(fit, current=None) -> str:
             extra = Measurements(
                 extra.kind, extra.rho, extra.rho_b, extra.value, np.full(len(extra), s_k), extra.sigma_angle
             )
-            K = m._jacobian_for(data + extra)[:, :60] * scale
+            K = _jacobian_for(m, data + extra)[:, :60] * scale
             sv = np.linalg.svd(_r_factor(K), compute_uv=False)
             r = int(np.sum(sv > 1e-8 * sv[0])) if sv.size and sv[0] > 0 else 0
             if r > ident.rank:
@@ -1659,3 +1219,29 @@ def plain_summary(fit, current=None) -> str:
                 + (" — the leans set how straight a tall print comes out" if best < 0.8 * base_lean else "")
             )
     return "\n".join(lines)
+
+
+def probe_points(rings: int, radius: float = 100.0) -> np.ndarray:
+    """Hexagonal probe pattern on the bed (z = 0): 1 + 6 + 12 + ... points in `rings` rings
+    (rings = 1: the 7 points of a firmware's DELTA_CALIBRATE; rings = 3: 37 points)."""
+    pts = [(0.0, 0.0)]
+    for ring in range(1, rings + 1):
+        corners = [ring * np.array([np.cos(a), np.sin(a)]) for a in np.deg2rad(np.arange(90, 450, 60))]
+        for c in range(6):
+            a, b = corners[c], corners[(c + 1) % 6]
+            for s in range(ring):
+                pts.append(tuple(a + (b - a) * s / ring))
+    xy = np.array(pts) * radius / rings
+    return np.column_stack([xy, np.zeros(len(xy))])
+
+
+def calibration_object(radius: float = 50.0, z: float = 5.0):
+    """The 12 distances of a printed calibration object (like Klipper's DELTA_ANALYZE): from the
+    centre to 6 outer points at 60 degree steps and between neighbouring outer points.
+    Returns the pairs of nominal points (a (12, 3), b (12, 3)) in mm."""
+    ang = np.deg2rad(np.arange(90, 450, 60))
+    outer = np.column_stack([radius * np.cos(ang), radius * np.sin(ang), np.full(6, z)])
+    centre = np.array([0.0, 0.0, z])
+    a = np.vstack([np.tile(centre, (6, 1)), outer])
+    b = np.vstack([outer, np.roll(outer, -1, axis=0)])
+    return a, b

@@ -31,7 +31,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from . import _core
+from . import _core, _registry
+from ._optional import tomllib
 
 _RAW = tuple(_core.RAW_PARAMETERS)
 
@@ -41,10 +42,7 @@ def _runtime_table(machine_name: str) -> tuple[tuple[dict, ...], tuple[int, ...]
     """The drawing names of a machine loaded at run time, from its file's [drawing] table."""
     from derive import drawing as dd
 
-    from . import _machine
-    from ._optional import tomllib
-
-    entry = _machine._RUNTIME_FILES.get(machine_name)
+    entry = _registry.RUNTIME_FILES.get(machine_name)
     if entry is None:
         raise ValueError(
             f"no drawing names for machine {machine_name!r}: not a built-in machine nor one loaded with "

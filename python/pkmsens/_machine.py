@@ -5,21 +5,38 @@ from __future__ import annotations
 import dataclasses
 import functools
 import warnings
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal, overload
 
 import numpy as np
 import numpy.typing as npt
 
-from . import _core, _labels, _mc_result, _progress
+from . import (
+    _calibration,
+    _core,
+    _error_map,
+    _labels,
+    _mc_result,
+    _progress,
+    _registry,
+    _stiffness,
+    _synthesis,
+    _workspace,
+    _worst_pose,
+    specification,
+)
 from . import _validate as v
-from ._calibration import CalibrationMixin
+from ._calibration import CalibrationDesign, CalibrationFit, Identifiability
+from ._mc_result import MonteCarloResult
+from ._real_machine import RealMachine
 from ._result import Result
-from ._stiffness import StiffnessMixin
-from ._synthesis import SynthesisMixin
-from ._tolerance import MonteCarloResult, Tolerances, WorstCase, _check_tol, _warn_large_angles, check_stream
-from ._typing import Array, Array1, Array2, Array3, Point, Pose, PoseBatch, Poses, SeedLike
-from ._workspace import WorkspaceMixin
+from ._stiffness import MACHINING_WRENCH, Deflection, ErrorBudget, StiffnessIndices
+from ._synthesis import Allocation, Contributions
+from ._tolerance import Tolerances, WorstCase, _check_tol, _warn_large_angles, check_stream
+from ._typing import Array, Array1, Array2, Array3, BoolArray1, Point, Pose, PoseBatch, PoseGrid, Poses, SeedLike
+from ._workspace import WorstPose
+from .measurements import Measurements
 
 
 def _unbatch(out):
@@ -140,11 +157,10 @@ Threshold = float | None | Literal["machine"]
 
 # Machines loaded at runtime (pkmsens.load_machine, _plugin.py): name -> (file bytes, file name),
 # and the function that rebuilds one from them when unpickled (set by _plugin.py).
-_RUNTIME_FILES: dict[str, tuple[bytes, str]] = {}
 _RUNTIME_REBUILD = None
 
 
-class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin, StiffnessMixin):
+class Machine:
     """A 3-DOF Delta-linear machine with given dimensions (mm).
 
     The base class of ``Orthoglide``, ``LinearDelta`` and the machines ``pkmsens.machine(name)``
@@ -296,6 +312,10 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin, StiffnessMixin):
                     ),
                 )
 
+    def _plain_dict(self) -> dict:
+        """The JSON form (pkmsens._result.plain): the machine's name and dimensions."""
+        return {"machine": self.name, "dimensions": self.dimensions}
+
     def __repr__(self):
         dims = ", ".join(f"{k}={val:g}" for k, val in self._dims.items())
         return f"{type(self).__name__}({dims})"
@@ -306,7 +326,7 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin, StiffnessMixin):
         return None if errors is None else np.array(errors, dtype=float)
 
     def __reduce__(self):
-        loaded = _RUNTIME_FILES.get(self.name)
+        loaded = _registry.RUNTIME_FILES.get(self.name)
         if loaded is not None:  # a machine file loaded at runtime travels as its content
             data, filename = loaded
             return (_RUNTIME_REBUILD, (data, filename, dict(self._dims), self._errors_state()))
@@ -1050,6 +1070,994 @@ class Machine(SynthesisMixin, WorkspaceMixin, CalibrationMixin, StiffnessMixin):
                         )
                 results.append(res)
         return results[0] if single else results
+
+    # ---- workspace (_workspace.py) -------------------------------------------
+
+    def workspace_grid(self, n: int = 11) -> PoseGrid:
+        """Poses on a grid of the declared workspace, boundary included.
+
+        Box: n points per axis (n^3 poses). Cylinder: n levels in z, each with n rings of radii
+        R j / (n - 1) carrying max(1, 6 j) equally spaced points (about uniform density, the rim
+        included): n (1 + 3 n (n - 1)) poses.
+
+        Parameters
+        ----------
+        n : int, optional
+            Points per axis (>= 2).
+
+        Returns
+        -------
+        PoseGrid
+            (M, 3) poses, mm.
+
+        Raises
+        ------
+        ValueError
+            n < 2.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> pkmsens.Orthoglide().workspace_grid(3).shape
+        (27, 3)
+        """
+        return _workspace.workspace_grid(self, n)
+
+    @overload
+    def contains(self, p: Pose) -> bool: ...
+    @overload
+    def contains(self, p: PoseBatch) -> BoolArray1: ...
+    @overload
+    def contains(self, p: Poses) -> bool | BoolArray1: ...
+
+    def contains(self, p: Poses) -> bool | BoolArray1:
+        """Whether poses lie in the declared workspace (boundary included).
+
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+
+        Returns
+        -------
+        bool or ndarray
+            A bool for one pose, a bool array (N,) for a batch.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> m.contains(m.O), m.contains([[0, 0, 0], [500, 0, 0]]).tolist()
+        (True, [True, False])
+        """
+        return _workspace.contains(self, p)
+
+    def worst_pose(
+        self,
+        tol: Tolerances,
+        measure: str = "position",
+        kind: str = "worst_case",
+        threshold: float | None = None,
+        n: int = 11,
+    ) -> WorstPose:
+        """The pose of the workspace where the error is worst, for tolerances tol: a grid of n points
+        per axis (``workspace_grid(n)``) and a bounded local search (L-BFGS-B) from its worst poses.
+        Needs scipy (``pip install "pkmsens[synthesis]"``).
+
+        Parameters
+        ----------
+        tol : Tolerances
+            The tolerances.
+        measure : {"position", "orientation"}, optional
+            |dp| (mm) or |dtheta| (rad).
+        kind : {"worst_case", "probability"}, optional
+            The largest exact worst case over the tolerance box, or the smallest closed-form
+            P(|error| <= threshold) (normal errors).
+        threshold : float or None, optional
+            The threshold of kind="probability", mm or rad.
+        n : int, optional
+            Grid points per axis.
+
+        Returns
+        -------
+        WorstPose
+            pose (mm), value, and the grid's worst pose and value.
+
+        Raises
+        ------
+        ValueError
+            An unknown measure or kind, or kind="probability" without a threshold.
+        ImportError
+            scipy is not installed.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> w = m.worst_pose(pkmsens.Tolerances(), n=3)
+        >>> w.value >= m.worst_case(m.O, pkmsens.Tolerances()).position
+        True
+        """
+        return _worst_pose.worst_pose(self, tol, measure, kind, threshold, n)
+
+    # ---- synthesis (_synthesis.py) -------------------------------------------
+
+    def allocate_tolerances(
+        self,
+        position: float | None = None,
+        orientation: float | None = None,
+        probability: float | None = 0.99,
+        poses: npt.ArrayLike | None = None,
+        groups: str | Mapping[str, Sequence[str]] = "type",
+        cost: str | Callable[[np.ndarray], float] | Mapping[str, Any] = "reciprocal",
+        bounds: Mapping[str, tuple[float, float]] | None = None,
+        distribution: str = "normal",
+        k_sigma: float = 3.0,
+        parameters: str = "raw",
+        *,
+        grid: int = 11,
+        check_samples: int = 20000,
+        seed: SeedLike = 0,
+        start: Mapping[str, float] | npt.ArrayLike | None = None,
+        joint: bool = False,
+        shift: float = 0.0,
+        verify_samples: int | None = None,
+        correlation: Mapping[str, tuple[Sequence[str], float]] | None = None,
+        calibrated: Any = None,
+        wrench: npt.ArrayLike | None = None,
+    ) -> Allocation:
+        """The cheapest tolerances that meet an accuracy requirement at every pose of a set
+        (docs/synthesis.md).
+
+        A cutting-plane method: the requirement is enforced at the poses where it binds, found by a
+        grid of the workspace and a local search between its points; the result is checked by Monte
+        Carlo on the exact model (``Allocation.check``). Needs scipy (``pip install "pkmsens[synthesis]"``).
+
+        Parameters
+        ----------
+        position : float or None, optional
+            The allowed |dp|, mm (give position and/or orientation).
+        orientation : float or None, optional
+            The allowed |dtheta|, rad.
+        probability : float or None, optional
+            The required P(|dp| <= position) (and P(|dtheta| <= orientation)) in (0, 1), for normal
+            errors with sigma = t / k_sigma on the linear model (closed form); None: a worst-case
+            requirement (the exact max over the tolerance box).
+        poses : array_like or None, optional
+            (N, 3) mm; None: the whole declared workspace (a grid of ``grid`` points per axis plus a
+            local search for the worst pose).
+        groups : str or mapping, optional
+            "type" (one tolerance per parameter type for all legs: 20 variables), "parameter" (one per
+            parameter) or {name: [labels or types]} covering every parameter.
+        cost : str, callable or mapping, optional
+            "reciprocal" (sum of t_ref / t, t_ref = 0.05 mm for lengths and 0.03 deg for angles: 60 at
+            the reference); a callable f(t) -> float of the tolerances (K,) (mm, rad); or a dict
+            {"model": "reciprocal" | "power" | "exponential", "a", "b", "k", "c", "reference"} for
+            a + b / t^k or a + b exp(-c t), each a number or {"length" | "angle" | group | label |
+            type: number}, and "reference": {"length": mm, "angle": rad}; the defaults are unit-free
+            (power b = t_ref^k, exponential b = e and c = 1 / t_ref: docs/math.md#cost-model).
+        bounds : mapping or None, optional
+            None (t_ref / 100 to 100 t_ref) or {"length" | "angle" | group: (lower, upper)}.
+        distribution : {"normal", "uniform", "truncnormal"}, optional
+            The distribution of the allocated Tolerances. "uniform" or "truncnormal" (or shift > 0)
+            with a probability: the normal allocation of the same second moments, scaled so that the
+            exact-model Monte Carlo probability at the binding poses equals the requirement, verified
+            with verify_samples fresh samples per binding pose (docs/math.md#distributions); every
+            result states the distribution (requirement["distribution"], ["k_sigma"], ["shift"]).
+        k_sigma : float, optional
+            sigma = t / k_sigma.
+        parameters : {"raw", "paper"}, optional
+            The 60 raw errors or the 33 parameters of J.
+        grid : int, optional
+            Grid points per axis of the workspace (poses=None), 2 to 61.
+        check_samples : int, optional
+            Monte Carlo samples per active pose for ``Allocation.check``.
+        seed : int, numpy.random.Generator, numpy.random.SeedSequence or None, optional
+            The seed of the check (as ``Machine.monte_carlo``).
+        start : mapping, array_like or None, optional
+            The first iterate: {group: tolerance} or one value per group; default the uniform baseline.
+        joint : bool, optional
+            With position, orientation and probability: the joint requirement P(|dp| <= position and
+            |dtheta| <= orientation) >= probability at every pose, instead of each met separately
+            (docs/math.md#joint-probability).
+        shift : float, optional
+            A process shift: each error's mean offset by shift * t_k, with the worst signs.
+        verify_samples : int or None, optional
+            Fresh exact-model samples per binding pose for non-normal errors (default 10^6).
+        correlation : mapping or None, optional
+            {name: (members, rho)}: the members (labels or types, one tolerance group) are drawn with a
+            shared correlation rho in [0, 1] (1: one draw, e.g. bars machined together).
+        calibrated : str, CalibrationDesign, Measurements or None, optional
+            "position" | "pose" | "height" (a calibration of that kind is planned) or a design: the
+            requirement is met after compensation, on the errors the calibration cannot see
+            (docs/math.md#calibrated-errors); tolerances that then act on nothing go to their upper bound.
+        wrench : array_like (6,) or None, optional
+            A working load (force N, moment N mm) at the tool point, base frame. Its elastic deflection
+            (linear, ``Machine.deflection`` with the machine's elastic data) is deterministic, so the
+            geometric errors may only use what it leaves: at each pose p the thresholds become
+            position - |dp_el(p)| and orientation - |dtheta_el(p)| (conservative by the triangle
+            inequality, docs/synthesis.md#deflection). ``requirement["wrench"]`` and
+            ``requirement["elastic"]`` (the largest deflection evaluated, where, and its share of each
+            threshold) record it; ``check`` samples against the reduced thresholds. None: no load.
+
+        Returns
+        -------
+        Allocation
+            tolerances, cost, baseline, active_poses, probability or worst_case, iterations, check, ...
+
+        Raises
+        ------
+        ValueError
+            A requirement that is missing, malformed or infeasible (the message says which); a wrench
+            whose deflection alone reaches the requirement at a pose (nothing is left to the
+            tolerances), of another shape than (6,), or a machine without elastic data.
+        ImportError
+            scipy is not installed.
+
+        Examples
+        --------
+        >>> import numpy as np, pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> # worst case |dp| <= 0.3 mm at Q2 (probability=0.99 is the default requirement)
+        >>> a = m.allocate_tolerances(position=0.3, probability=None, poses=np.array([m.Q2]), check_samples=500)
+        >>> a.cost < a.baseline.cost, bool(a.worst_case.position.max() <= 0.3 + 1e-9)
+        (True, True)
+        """
+        return _synthesis.allocate_tolerances(
+            self,
+            position,
+            orientation,
+            probability,
+            poses,
+            groups,
+            cost,
+            bounds,
+            distribution,
+            k_sigma,
+            parameters,
+            grid=grid,
+            check_samples=check_samples,
+            seed=seed,
+            start=start,
+            joint=joint,
+            shift=shift,
+            verify_samples=verify_samples,
+            correlation=correlation,
+            calibrated=calibrated,
+            wrench=wrench,
+        )
+
+    def joint_probability(self, p: Poses, tol: Tolerances, position: float, orientation: float) -> Any:
+        """Closed-form P(|dp| <= position and |dtheta| <= orientation) (mm, rad) for normal errors
+        on the linear model, at pose p (3,) (a float) or a batch (N, 3) ((N,)): the 6-D Gaussian of
+        (dp, dtheta), by the ray decomposition of docs/math.md#joint-probability (absolute error
+        below 1e-6 against a high-order reference on the Orthoglide; the marginals are exact).
+
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+        tol : Tolerances
+            Normal tolerances (sigma = t / k_sigma).
+        position : float
+            The allowed |dp|, mm (> 0).
+        orientation : float
+            The allowed |dtheta|, rad (> 0).
+
+        Returns
+        -------
+        float or ndarray
+            The joint probability (a float for one pose, (N,) for a batch).
+
+        Raises
+        ------
+        ValueError
+            Another distribution, a threshold that is not > 0, an unreachable pose.
+        """
+        return _synthesis.joint_probability(self, p, tol, position, orientation)
+
+    def check_specification(
+        self,
+        spec: Any,
+        requirement: dict,
+        poses: npt.ArrayLike | None = None,
+        grid: int = 11,
+        samples: int | None = None,
+        seed: int = 0,
+    ) -> Any:
+        """Re-check a full per-parameter specification (Tolerances, a Specification, or {raw label:
+        tolerance} in mm and rad) against requirement {"position": mm, "orientation": rad,
+        "probability": P or None, "joint": bool}: closed form at every pose of the grid (or poses),
+        exact-model Monte Carlo at the three binding poses with samples per pose (default
+        n = ceil(9 P (1 - P) / 0.001^2), 89100 for P = 0.99: a miss of 0.001 is 3 standard errors).
+
+        Parameters
+        ----------
+        spec : Tolerances, Specification or mapping
+            The specification: every raw error's tolerance (mm, rad).
+        requirement : dict
+            {"position": mm, "orientation": rad, "probability": P or None, "joint": bool}.
+        poses : array_like or None, optional
+            (N, 3) mm; None: a grid of the workspace.
+        grid : int, optional
+            Points per axis of that grid.
+        samples : int or None, optional
+            Exact-model Monte Carlo samples per binding pose (None: the count above).
+        seed : int, optional
+            The Monte Carlo seed.
+
+        Returns
+        -------
+        SpecificationCheck
+            holds, the probabilities and worst cases at every pose, the binding poses, n, ...
+        """
+        return specification.check_specification(self, spec, requirement, poses, grid, samples, seed)
+
+    def contributions(self, p: Poses, tol: Tolerances) -> Contributions:
+        """Per parameter: its share of the variance of dp and of dtheta, t_k^2 |J_:k|^2 / sum, and its
+        worst-case contribution t_k |J_:k| (mm, rad).
+
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+        tol : Tolerances
+            The tolerances t_k.
+
+        Returns
+        -------
+        Contributions
+            Shares and contributions by parameter label (a batch adds a leading N axis).
+
+        Raises
+        ------
+        pkmsens.UnreachablePoseError
+            A pose out of reach.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> c = m.contributions(m.Q2, pkmsens.Tolerances())
+        >>> c.ranking(top=1)[0][0]
+        'dthAy1'
+        """
+        return _synthesis.contributions(self, p, tol)
+
+    @overload
+    def quantile(self, p: Pose, tol: Tolerances, q: float) -> tuple[float, float]: ...
+    @overload
+    def quantile(self, p: PoseBatch, tol: Tolerances, q: float) -> tuple[Array1, Array1]: ...
+    @overload
+    def quantile(self, p: Poses, tol: Tolerances, q: npt.ArrayLike) -> tuple[Any, Any]: ...
+
+    def quantile(self, p: Poses, tol: Tolerances, q: npt.ArrayLike) -> tuple[Any, Any]:
+        """Closed-form q-quantiles of |dp| (mm) and |dtheta| (rad) for normal errors on the linear
+        model (the inverse of the generalized chi-square CDF of ``probability``).
+
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+        tol : Tolerances
+            Tolerances with ``distribution="normal"``.
+        q : float or array_like
+            Probabilities in (0, 1).
+
+        Returns
+        -------
+        tuple
+            (position, orientation): two floats, or arrays of shape q.shape (one pose) or
+            (N,) + q.shape (a batch).
+
+        Raises
+        ------
+        ValueError
+            Another distribution, or q outside (0, 1).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> qp, qo = m.quantile(m.Q2, pkmsens.Tolerances(), 0.5)
+        >>> round(qp, 4)
+        0.1211
+        """
+        return _error_map.quantile(self, p, tol, q)
+
+    # ---- calibration (_calibration.py) ---------------------------------------
+
+    def with_errors(self, errors: npt.ArrayLike) -> RealMachine:
+        """The real machine with these raw errors: where it goes at commanded joint coordinates
+        (``forward_kinematics``, ``pose``), the commands that compensate its position error
+        (``inverse_kinematics``), simulated measurements (``measure``).
+
+        Parameters
+        ----------
+        errors : array_like
+            The 60 raw errors in ``RAW_PARAMETERS`` order, mm and rad.
+
+        Returns
+        -------
+        RealMachine
+
+        Raises
+        ------
+        ValueError
+            Not 60 finite numbers.
+
+        Warns
+        -----
+        UnitsWarning
+            An angle error above 0.1 rad (degrees given as radians?), at the caller's line.
+
+        Examples
+        --------
+        >>> import numpy as np, pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> real = m.with_errors(np.full(60, 1e-3))
+        >>> float(np.abs(real.forward_kinematics(m.inverse_kinematics(m.O)) - m.O).max()) > 0
+        True
+        """
+        return _calibration.with_errors(self, errors)
+
+    def identifiability(
+        self,
+        measurements: Measurements | CalibrationDesign,
+        parameters: Sequence[str] | None = None,
+        nuisance: str | Sequence[str] | None = None,
+        errors: npt.ArrayLike | None = None,
+        rtol: float = 1e-8,
+    ) -> Identifiability:
+        """What a set of measurements can tell apart (docs/math.md#identifiability): rank, singular
+        values, condition number, observability indices O1-O5, base parameters, the unidentifiable
+        combinations (also in plain words) and the covariance of the base parameters.
+
+        Parameters
+        ----------
+        measurements : Measurements or CalibrationDesign
+            The measurements (their values are not used, their points and sigmas are).
+        parameters : sequence of str or None, optional
+            Raw labels to consider (default all 60).
+        nuisance : {None, "frame", "bed"} or sequence of them, optional
+            Nuisance parameters estimated jointly and reported apart: the instrument frame (position
+            and pose measurements) and/or the bed plane (heights).
+        errors : array_like or None, optional
+            The raw errors (60,) at which the Jacobian is taken (default 0).
+        rtol : float, optional
+            Relative singular-value threshold of the rank.
+
+        Returns
+        -------
+        Identifiability
+
+        Raises
+        ------
+        TypeError
+            measurements of another type.
+        ValueError
+            Unknown labels or nuisance names.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> d = m.design_calibration(m.calibration_grid(4), k=12)
+        >>> m.identifiability(d).rank
+        27
+        """
+        return _calibration.identifiability(self, measurements, parameters, nuisance, errors, rtol)
+
+    def calibration_grid(self, n: int = 11, z: npt.ArrayLike | None = None) -> np.ndarray:
+        """Candidate poses for a calibration on the workspace: n per axis for a box; for a cylinder, a
+        square grid of n x n clipped to the disc, at n heights (or at the heights z).
+
+        Parameters
+        ----------
+        n : int, optional
+            Points per axis (>= 2).
+        z : array_like or None, optional
+            The heights of a cylinder's layers, mm (default n heights over its z range).
+
+        Returns
+        -------
+        ndarray
+            (M, 3) poses, mm.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> pkmsens.LinearDelta().calibration_grid(3).shape
+        (15, 3)
+        """
+        return _calibration.calibration_grid(self, n, z)
+
+    def design_calibration(
+        self,
+        candidates: npt.ArrayLike | None = None,
+        kind: str = "position",
+        k: int = 30,
+        criterion: str = "D",
+        parameters: Sequence[str] | None = None,
+        nuisance: str | Sequence[str] | None = None,
+        joints: bool = False,
+        sigma: float = 1.0,
+        sigma_angle: float | None = None,
+        max_passes: int = 10,
+    ) -> CalibrationDesign:
+        """Pick k measurement points from candidates maximising the D criterion (log det of the
+        information matrix on the base parameters) or the E criterion (its smallest eigenvalue):
+        greedy forward selection, then exchange passes (Fedorov) until no swap improves
+        (docs/math.md#measurement-design).
+
+        Parameters
+        ----------
+        candidates : array_like or None, optional
+            Poses (N, 3) mm, or commanded joint coordinates when joints=True; default
+            ``calibration_grid()``.
+        kind : {"position", "pose", "height"}, optional
+            What is measured at each point.
+        k : int, optional
+            The number of points.
+        criterion : {"D", "E"}, optional
+            The design criterion.
+        parameters : sequence of str or None, optional
+            Raw labels to identify (default all 60).
+        nuisance : {None, "frame", "bed"} or sequence of them, optional
+            Nuisance parameters estimated jointly and reported apart: the instrument frame (position
+            and pose measurements) and/or the bed plane (heights).
+        joints : bool, optional
+            candidates are joint coordinates rho (mm).
+        sigma : float, optional
+            The measurements' standard deviation (mm) used in the information matrix.
+        sigma_angle : float or None, optional
+            Of the angles (rad); default sigma / L.
+        max_passes : int, optional
+            Exchange passes at most.
+
+        Returns
+        -------
+        CalibrationDesign
+            indices, points (mm), rho (mm), observability, value, base_parameters, measurements
+            (unit-sigma placeholders for ``identifiability``), passes, swaps.
+
+        Raises
+        ------
+        ValueError
+            An unknown kind or criterion, k larger than the candidates, or fewer rows than the base
+            parameters.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> d = m.design_calibration(m.calibration_grid(4), k=12)
+        >>> d.rho.shape, d.criterion
+        ((12, 3), 'D')
+        """
+        return _calibration.design_calibration(
+            self, candidates, kind, k, criterion, parameters, nuisance, joints, sigma, sigma_angle, max_passes
+        )
+
+    def design_measurements(
+        self,
+        candidates: Measurements,
+        k: int,
+        criterion: str = "D",
+        given: Measurements | None = None,
+        parameters: Sequence[str] | None = None,
+        nuisance: str | Sequence[str] | None = None,
+        max_passes: int = 10,
+    ) -> CalibrationDesign:
+        """Pick k of the candidate measurements (any kinds: probe heights on the bed, distances between
+        points of a printable object...; their values are not used) maximising the D or E criterion on
+        top of the measurements already taken: greedy forward selection, then exchange passes.
+
+        Parameters
+        ----------
+        candidates : Measurements
+            The candidates, of one kind.
+        k : int
+            How many to pick.
+        criterion : {"D", "E"}, optional
+            The design criterion.
+        given : Measurements or None, optional
+            Measurements already taken.
+        parameters : sequence of str or None, optional
+            Raw labels to identify (default all 60).
+        nuisance : {None, "frame", "bed"} or sequence of them, optional
+            Nuisance parameters estimated jointly and reported apart: the instrument frame (position
+            and pose measurements) and/or the bed plane (heights).
+        max_passes : int, optional
+            Exchange passes at most.
+
+        Returns
+        -------
+        CalibrationDesign
+            ``points``: where the chosen measurements' (first) commanded points put the nominal
+            platform (mm).
+
+        Raises
+        ------
+        ValueError
+            Candidates of several kinds, k too large, or fewer rows than the base parameters (the
+            message gives the k needed).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> ld = pkmsens.LinearDelta()
+        >>> real = ld.with_errors([0.0] * 60)
+        >>> cand = real.measure("height", ld.inverse_kinematics(ld.calibration_grid(7, z=[0.0])))
+        >>> len(ld.design_measurements(cand, 25).measurements)
+        25
+        """
+        return _calibration.design_measurements(self, candidates, k, criterion, given, parameters, nuisance, max_passes)
+
+    def identify(
+        self,
+        measurements: Measurements | CalibrationDesign,
+        prior: Tolerances | str | None = None,
+        parameters: Sequence[str] | None = None,
+        nuisance: str | Sequence[str] | None = None,
+        max_iterations: int = 50,
+        rtol: float = 1e-8,
+        check: bool = True,
+        base_errors: npt.ArrayLike | None = None,
+    ) -> CalibrationFit:
+        """Estimate the raw errors of the real machine from its measurements (docs/math.md#identification).
+
+        Without a prior: Gauss-Newton / Levenberg-Marquardt on the base parameters (the others fixed
+        at 0). With a prior (a Tolerances on the raw errors, read as e ~ N(0, S)): the MAP problem
+        min |r / sigma|^2 + e^T S^-1 e over all (or the given) parameters, and ``fit.evidence`` the
+        Laplace approximation of the log marginal likelihood. The exact model and its exact Jacobian
+        are used throughout, so the iterations converge quadratically.
+
+        Parameters
+        ----------
+        measurements : Measurements or CalibrationDesign
+            The measurements (a design's placeholders are noise-free).
+        prior : Tolerances, "auto" or None, optional
+            None: no prior; "auto": the machine's default prior (``pkmsens.priors.default_prior``)
+            scaled by the factor of AUTO_SCALES with the largest evidence (``fit.prior_scale``,
+            ``fit.evidence_scan``).
+        parameters : sequence of str or None, optional
+            Raw labels to estimate (default all).
+        nuisance : {None, "frame", "bed"} or sequence of them, optional
+            Nuisance parameters estimated jointly and reported apart: the instrument frame (position
+            and pose measurements) and/or the bed plane (heights).
+        max_iterations : int, optional
+            Iterations at most.
+        rtol : float, optional
+            Relative convergence tolerance (and the rank threshold).
+        check : bool, optional
+            Warn (CalibrationWarning, naming the likely cause) when the fit did not converge, its
+            chi-square per degree of freedom is far above 1 or estimates are many prior sigmas out.
+        base_errors : array_like or None, optional
+            Raw errors (60,) the estimate starts from and the prior is centred on (e.g. a delta
+            printer's current firmware configuration, ``FirmwareModel.errors``); ``fit.errors`` are
+            then base_errors + the estimated change.
+
+        Returns
+        -------
+        CalibrationFit
+            errors (60,) mm and rad, their std, the calibrated ``machine``, residuals, chi2...
+
+        Raises
+        ------
+        TypeError
+            measurements or prior of another type.
+        ValueError
+            Unknown labels, an unknown prior name, or no measurement.
+
+        Warns
+        -----
+        CalibrationWarning
+            With check=True, a fit that did not converge or does not explain the data.
+
+        Examples
+        --------
+        >>> import numpy as np, pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> real = m.with_errors(np.linspace(-1e-3, 1e-3, 60))
+        >>> meas = real.measure("position", m.design_calibration(m.calibration_grid(4), k=12).rho, noise=0.005, seed=1)
+        >>> fit = m.identify(meas)
+        >>> fit.converged, len(fit.estimated)
+        (True, 27)
+        """
+        return _calibration.identify(
+            self, measurements, prior, parameters, nuisance, max_iterations, rtol, check, base_errors
+        )
+
+    # ---- stiffness (_stiffness.py) -------------------------------------------
+
+    @property
+    def elastic(self) -> dict | None:
+        """The machine's default elastic data (a copy, the layout of the machine file's [elastic]
+        table; units N, mm, rad), or None when its machine file has none."""
+        return _stiffness.elastic(self)
+
+    @property
+    def elastic_source(self) -> str | None:
+        """Where the default elastic data come from (the [elastic] table's source), or None."""
+        return _stiffness.elastic_source(self)
+
+    def stiffness(self, p: Poses, elastic: dict | None = None) -> Array:
+        """The 6x6 Cartesian stiffness at the tool point by the virtual-joint method
+        (docs/math.md#stiffness).
+
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+        elastic : dict, optional
+            Tables replacing those of the machine's elastic data (the layout of ``m.elastic``).
+
+        Returns
+        -------
+        ndarray
+            (6, 6) or (N, 6, 6): rows and columns (dp mm, dtheta rad) against (force N, moment N mm).
+
+        Raises
+        ------
+        ValueError
+            The machine has no elastic data, a bad value in them, an unreachable pose.
+        pkmsens.SingularPoseError
+            A pose where the legs leave a motion of the platform unresisted.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> round(float(m.stiffness(m.O)[0, 0]))
+        7527
+        """
+        return _stiffness.stiffness(self, p, elastic)
+
+    def leg_stiffness(self, p: Poses, elastic: dict | None = None) -> Array:
+        """Each leg's 6x6 stiffness at the tool point; the three sum to ``stiffness(p)``.
+
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+        elastic : dict, optional
+            As ``stiffness``.
+
+        Returns
+        -------
+        ndarray
+            (3, 6, 6) or (N, 3, 6, 6), units as ``stiffness``.
+
+        Raises
+        ------
+        ValueError
+            As ``stiffness``.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> m.leg_stiffness(m.O).shape
+        (3, 6, 6)
+        """
+        return _stiffness.leg_stiffness(self, p, elastic)
+
+    def stiffness_indices(self, p: Poses, elastic: dict | None = None) -> StiffnessIndices:
+        """Translational (N/mm) and rotational (N mm/rad) stiffness eigenvalues and directions.
+
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+        elastic : dict, optional
+            As ``stiffness``.
+
+        Returns
+        -------
+        StiffnessIndices
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> [round(float(k)) for k in m.stiffness_indices(m.Q2).translational]
+        [1193, 1193, 23005]
+        """
+        return _stiffness.stiffness_indices(self, p, elastic)
+
+    def deflection(
+        self,
+        p: Poses,
+        wrench: npt.ArrayLike,
+        nonlinear: bool = False,
+        elastic: dict | None = None,
+    ) -> Deflection:
+        """The tool point's displacement under a wrench (docs/math.md#stiffness).
+
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+        wrench : array_like
+            (force N, moment N mm) at the tool point, base frame: (6,), or (N, 6) for a batch.
+        nonlinear : bool, optional
+            Follow the load path with the geometry and the bars' axial forces updated
+            (docs/math.md#stiffness-nonlinear); False: dx = K^-1 w.
+        elastic : dict, optional
+            As ``stiffness``.
+
+        Returns
+        -------
+        Deflection
+
+        Raises
+        ------
+        ValueError
+            As ``stiffness``; a wrench of another shape.
+        pkmsens.NotConvergedError
+            The non-linear path does not settle (a load near buckling or the workspace edge).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> round(float(m.deflection(m.O, [0, 0, -100, 0, 0, 0]).dp[2]) * 1000, 2)
+        -13.29
+        """
+        return _stiffness.deflection(self, p, wrench, nonlinear, elastic)
+
+    def error_budget(
+        self,
+        p: Poses,
+        tolerances: Tolerances,
+        wrench: npt.ArrayLike = MACHINING_WRENCH,
+        quantile: float | None = None,
+        nonlinear: bool = False,
+        elastic: dict | None = None,
+    ) -> ErrorBudget:
+        """Geometric plus elastic position error, with the share of each (docs/math.md#error-budget).
+
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+        tolerances : Tolerances
+            The geometric tolerances.
+        wrench : array_like, optional
+            The working load (force N, moment N mm) at the tool point; default 100 N along x.
+        quantile : float, optional
+            None: the geometric part is the exact worst case over the tolerance box; a
+            probability q in (0, 1): its closed-form q-quantile (normal errors).
+        nonlinear, elastic : optional
+            As ``deflection``.
+
+        Returns
+        -------
+        ErrorBudget
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> b = m.error_budget(m.O, pkmsens.Tolerances(), [0, 0, -100, 0, 0, 0])
+        >>> round(b.elastic * 1000, 2), round(b.elastic_share, 4)
+        (13.29, 0.0369)
+        """
+        return _stiffness.error_budget(self, p, tolerances, wrench, quantile, nonlinear, elastic)
+
+    def stiffness_sensitivity_correlation(
+        self, poses: Poses | None = None, n: int = 7, elastic: dict | None = None
+    ) -> dict:
+        """How the smallest translational stiffness relates to the sensitivity indices mu over
+        the workspace (docs/math.md#stiffness-sensitivity).
+
+        Parameters
+        ----------
+        poses : array_like, optional
+            (N, 3) poses, mm; default ``workspace_grid(n)``.
+        n : int, optional
+            Grid points per axis when poses is None.
+        elastic : dict, optional
+            As ``stiffness``.
+
+        Returns
+        -------
+        dict
+            ``k_min`` (N,) the smallest translational stiffness (N/mm), ``mu`` (N, 11),
+            ``pearson`` and ``spearman`` (11,): the correlations of k_min with each mu_k (NaN
+            where mu_k is constant), ``pearson_norm`` and ``spearman_norm``: with |mu|, and
+            ``argmin`` / ``argmax_mu``: the least stiff pose and the pose of largest |mu|;
+            ``kr_min`` (N,) the smallest rotational stiffness (N mm/rad) and
+            ``pearson_rotational_nu``, ``spearman_rotational_nu``: its correlations with |nu|.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> c = pkmsens.Orthoglide().stiffness_sensitivity_correlation(n=5)
+        >>> bool(c["spearman_norm"] < -0.5)
+        True
+        """
+        return _stiffness.stiffness_sensitivity_correlation(self, poses, n, elastic)
+
+    def stiffness_map(
+        self,
+        tolerances: Tolerances | None = None,
+        wrench: npt.ArrayLike = MACHINING_WRENCH,
+        poses: Poses | None = None,
+        n: int = 7,
+        elastic: dict | None = None,
+    ) -> dict:
+        """Maps over the workspace (docs/math.md#stiffness-sensitivity): the smallest translational
+        and rotational stiffness and their directions, the deflection under a machining load
+        beside the geometric worst case of the tolerances, and the sensitivity indices.
+
+        Parameters
+        ----------
+        tolerances : Tolerances, optional
+            The geometric tolerances (default: the paper's, ``Tolerances()``).
+        wrench : array_like, optional
+            The machining load (force N, moment N mm) at the tool point; default 100 N along x.
+        poses : array_like, optional
+            (N, 3) poses, mm; default ``workspace_grid(n)``.
+        n : int, optional
+            Grid points per axis when poses is None.
+        elastic : dict, optional
+            As ``stiffness``.
+
+        Returns
+        -------
+        dict
+            ``poses`` (N, 3); ``k_min`` (N,) N/mm and ``k_min_direction`` (N, 3); ``kr_min`` (N,)
+            N mm/rad and ``kr_min_direction`` (N, 3); ``deflection`` (N,) |dp| under the wrench
+            (mm); ``geometric`` (N,) the worst-case |dp| of the tolerances (mm); ``elastic_share``
+            (N,); ``mu`` (N, 11), ``nu`` (N, 6).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> mp = pkmsens.Orthoglide().stiffness_map(n=3)
+        >>> mp["k_min"].shape, bool(mp["k_min"].min() > 1000)
+        ((27,), True)
+        """
+        return _stiffness.stiffness_map(self, tolerances, wrench, poses, n, elastic)
+
+    def stiffness_dimension_sensitivity(
+        self, p: Poses, elastic: dict | None = None, relative_step: float = 1e-5
+    ) -> dict:
+        """How the smallest translational stiffness k_min changes with each dimension
+        (docs/math.md#stiffness-sensitivity): dk_min / d(dimension), by central differences on
+        machines built with that dimension moved by +-h (h = relative_step times its value, the
+        other dimensions held, derived ones included).
+
+        Parameters
+        ----------
+        p : array_like
+            One pose (3,) or a batch (N, 3), mm.
+        elastic : dict, optional
+            As ``stiffness``.
+        relative_step : float, optional
+            The relative step h / value, in (0, 0.01].
+
+        Returns
+        -------
+        dict
+            {dimension name: dk_min/d(dimension)} in N/mm per mm, floats for one pose, (N,) arrays
+            for a batch.
+
+        Raises
+        ------
+        ValueError
+            relative_step out of range; as ``stiffness`` (a step that makes a pose unreachable).
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> s = pkmsens.Orthoglide().stiffness_dimension_sensitivity([0.0, 0.0, 0.0])
+        >>> sorted(s)
+        ['L', 'a', 'd', 'r']
+        """
+        return _stiffness.stiffness_dimension_sensitivity(self, p, elastic, relative_step)
 
 
 class Orthoglide(Machine):

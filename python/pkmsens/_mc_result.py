@@ -24,6 +24,10 @@ from typing import Any, overload
 import numpy as np
 import numpy.typing as npt
 
+from ._labels import pandas, same
+from ._result import plain
+from ._tolerance import Tolerances
+
 MAX_FAILED_INDICES = 1000
 
 # True in a context (a thread, a task) whose caller counts failed exact-model samples itself
@@ -374,8 +378,6 @@ class MonteCarloResult:
         >>> pkmsens.MonteCarloResult.from_dict(json.loads(json.dumps(r.to_dict(), allow_nan=False))) == r
         True
         """
-        from ._result import plain
-
         out = {}
         for f in dataclasses.fields(self):
             val = getattr(self, f.name)
@@ -409,8 +411,6 @@ class MonteCarloResult:
         -------
         MonteCarloResult
         """
-        from ._tolerance import Tolerances
-
         kw = {k: val for k, val in d.items() if k != "units"}
         t = kw["tolerances"]
         if isinstance(t, dict):
@@ -444,8 +444,6 @@ class MonteCarloResult:
         thresholds, histogram): not how the run was computed (threads, working_bytes)."""
         if not isinstance(other, MonteCarloResult):
             return NotImplemented
-        from ._labels import same
-
         for f in dataclasses.fields(self):
             if f.name in self._NOT_COMPARED:
                 continue
@@ -795,8 +793,6 @@ class MonteCarloResult:
         ImportError
             pandas is not installed (``pip install "pkmsens[pandas]"``).
         """
-        from ._labels import pandas
-
         pd = pandas()
         (mp, mo), (sp, so), (xp, xo) = self.mean, self.std, self.max
         row = {

@@ -15,7 +15,7 @@ import tempfile
 import threading
 from pathlib import Path
 
-from . import _core
+from . import _core, _registry
 from . import _machine as mach
 
 __all__ = ["load_machine", "plugin_cache_dir"]
@@ -148,13 +148,13 @@ def _build(plugin, data: bytes, filename: str, cache: Path, jobs: int | None, bu
 
 
 def _register(built, data: bytes, filename: str) -> tuple[str, object]:
-    previous = mach._RUNTIME_FILES.get(built.name)  # (bytes, file name) of a machine loaded before
+    previous = _registry.RUNTIME_FILES.get(built.name)  # (bytes, file name) of a machine loaded before
     if previous is not None and previous[0] != data:
         raise ValueError(
             f"a machine named {built.name!r} is already loaded from another file; rename one of them ([machine] name)"
         )
     name = _core.load_plugin(str(built.path))
-    mach._RUNTIME_FILES[name] = (data, filename)
+    _registry.RUNTIME_FILES[name] = (data, filename)
     return name, built
 
 

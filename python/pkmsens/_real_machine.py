@@ -10,6 +10,7 @@ import numpy.typing as npt
 
 from . import _core
 from . import _validate as v
+from ._tolerance import _warn_large_angles, called_by_user
 from ._typing import SeedLike
 from .measurements import KINDS, Measurements
 
@@ -52,13 +53,9 @@ class RealMachine:
     """
 
     def __init__(self, nominal: Machine, errors: npt.ArrayLike):
-        from ._machine import Machine
-
-        if not isinstance(nominal, Machine):
+        if not isinstance(getattr(nominal, "_core", None), _core.Machine):  # a pkmsens.Machine
             raise TypeError(f"nominal must be a pkmsens machine, got {type(nominal).__name__}")
         e = np.array(v.vector(errors, "errors", 60), copy=True)
-        from ._tolerance import _warn_large_angles, called_by_user
-
         if called_by_user(through=("with_errors",)):  # not for errors pkmsens estimated itself
             _warn_large_angles(e, "errors")  # a UnitsWarning at the caller's line for angles > 0.1 rad
         self._core = _core.RealMachine(nominal._core, e)
@@ -91,6 +88,10 @@ class RealMachine:
 
     def __hash__(self):
         return hash((self.nominal, self.errors.tobytes()))
+
+    def _plain_dict(self) -> dict:
+        """The JSON form (pkmsens._result.plain): the machine's name, nominal dimensions and errors."""
+        return {"machine": self.name, "dimensions": self.nominal.dimensions, "errors": self.errors}
 
     def __repr__(self):
         return f"{self.nominal!r}.with_errors(<60 errors, max |e| = {np.abs(self.errors).max():.3g}>)"

@@ -41,21 +41,9 @@ def plain(x: Any) -> Any:
     to_dict = getattr(x, "to_dict", None)
     if callable(to_dict):
         return plain(to_dict())
-    from ._machine import Machine
-    from ._real_machine import RealMachine
-    from ._tolerance import Tolerances
-
-    if isinstance(x, Tolerances):
-        return {
-            "values": plain(x.values),
-            "distribution": x.distribution,
-            "k_sigma": x.k_sigma,
-            "parameters": x.parameters,
-        }
-    if isinstance(x, RealMachine):
-        return {"machine": x.name, "dimensions": plain(x.nominal.dimensions), "errors": plain(x.errors)}
-    if isinstance(x, Machine):
-        return {"machine": x.name, "dimensions": plain(x.dimensions)}
+    as_plain = getattr(type(x), "_plain_dict", None)  # Tolerances, Machine, RealMachine
+    if callable(as_plain):
+        return plain(as_plain(x))
     return repr(x)
 
 

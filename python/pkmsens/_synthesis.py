@@ -28,19 +28,32 @@ import threading
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, overload
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from . import _core
+from . import _calibration, _core, _joint, _stiffness, _workspace, specification
 from . import _labels as _labels_mod
 from . import _validate as v
+from ._error_map import (
+    _ball_probability,
+    _ball_quantile,
+    _error_map,
+    _labels,
+    _std_factor,
+    _unit,
+    describe_distribution,
+)
+from ._features import physical_types
+from ._least_squares import CalibrationDesign, _check_measurements
 from ._mc_result import quiet_failed_samples
 from ._optional import require
 from ._result import Result
 from ._tolerance import Tolerances, WorstCase, _check_tol, _computed_tolerances, _context
-from ._typing import Array1, Pose, PoseBatch, Poses, SeedLike
+from ._typing import Poses, SeedLike
+from ._worst_pose import _DeflectionExceeds, _Measure, _search_worst
+from .measurements import Measurements
 
 REFERENCE_LENGTH = 0.05  # mm, the paper's length tolerance
 REFERENCE_ANGLE = math.radians(0.03)  # rad, the paper's angle tolerance
@@ -51,81 +64,9 @@ _ACTIVE_RTOL = 1e-3  # a cut is active when its error is within this of eps (rel
 
 
 # ---- the linear error maps and the closed forms ---------------------------------------------------
-def _labels(parameters: str) -> tuple:
-    return tuple(_core.RAW_PARAMETERS if parameters == "raw" else _core.POSITION_PARAMETERS)
-
-
-def _error_map(machine, P: np.ndarray, parameters: str) -> np.ndarray:
-    """(N, 6, K): rows dp then dtheta per unit error of each parameter (K = 60 raw or 33 paper)."""
-    if parameters == "raw":
-        return np.asarray(machine._core.raw_jacobian(P))
-    d = machine._core.dvm(P)
-    J, Jt = np.asarray(d["J"]), np.asarray(d["J_theta"])
-    pos = list(_core.POSITION_PARAMETERS)
-    cols = [pos.index(s) for s in _core.ORIENTATION_PARAMETERS]
-    out = np.zeros((len(P), 6, 33))
-    out[:, :3] = J
-    out[:, 3:, cols] = Jt
-    return out
-
-
-def _eig(Jm: np.ndarray, var: np.ndarray):
-    """Eigenvalues (N, 3), clamped >= 0, and eigenvectors of the covariances Jm diag(var) Jm^T."""
-    cov = np.einsum("nik,k,njk->nij", Jm, var, Jm)
-    lam, U = np.linalg.eigh(cov)
-    scale = np.maximum(lam[:, -1:], 1e-300)
-    return np.where(lam > 1e-12 * scale, lam, 0.0), U
-
-
-def _ball_probability(Jm: np.ndarray, var: np.ndarray, radius: np.ndarray) -> np.ndarray:
-    """P(|X| <= radius) for X ~ N(0, Jm diag(var) Jm^T), per pose (radius broadcast to (N,))."""
-    lam, _ = _eig(Jm, var)
-    radius = np.broadcast_to(np.asarray(radius, float), (len(Jm),))
-    out = np.ones(len(Jm))
-    live = lam[:, -1] > 0
-    if np.any(live):
-        out[live] = _core.gchisq_cdf_batch(np.ascontiguousarray(lam[live]), np.ascontiguousarray(radius[live] ** 2))
-    return out
-
-
-def _ball_quantile(Jm: np.ndarray, var: np.ndarray, q: float, gradient: bool = False):
-    """The q-quantile r of |X| (N,), and with gradient=True also dr / d var (N, K)."""
-    lam, U = _eig(Jm, var)
-    n = len(Jm)
-    r = np.zeros(n)
-    live = lam[:, -1] > 0
-    if np.any(live):
-        x = _core.gchisq_quantile_batch(np.ascontiguousarray(lam[live]), np.full(int(live.sum()), float(q)))
-        r[live] = np.sqrt(x)
-    if not gradient:
-        return r
-    grad = np.zeros((n, Jm.shape[2]))
-    if np.any(live):
-        lw = np.ascontiguousarray(lam[live])
-        _, dlam, dx = _core.gchisq_cdf_gradient_batch(lw, np.ascontiguousarray(r[live] ** 2))
-        proj = np.einsum("nji,njk->nik", U[live], Jm[live]) ** 2  # (d lambda_i / d var_k)
-        dF = np.einsum("ni,nik->nk", dlam, proj)  # d cdf / d var_k
-        grad[live] = -dF / dx[:, None] / (2.0 * r[live][:, None])  # implicit function theorem
-    return r, grad
-
-
-_UNIT_RANGE = (2.0**-300, 2.0**300)  # values whose squares (times any Jacobian entry) stay normal
-
-
-def _unit(x: np.ndarray, axis=None):
-    """A power of two u such that max |x| / u lies in [1, 2), where max |x| (over axis, keepdims)
-    is outside _UNIT_RANGE; 1 where it is inside (or 0): x / u is then exact and unchanged."""
-    m = np.max(np.abs(x), axis=axis, keepdims=axis is not None)
-    lo, hi = _UNIT_RANGE
-    scaled = (m > 0) & np.isfinite(m) & ((m < lo) | (m > hi))
-    e = np.frexp(np.where(scaled, m, 1.0))[1] - 1
-    u = np.where(scaled, np.ldexp(1.0, e), 1.0)
-    return float(u) if axis is None else u
 
 
 # ---- the elastic share of a requirement (a wrench: docs/synthesis.md#deflection) ------------------------
-class _DeflectionExceeds(ValueError):
-    """The elastic deflection alone reaches the requirement at a pose (nothing is left to the tolerances)."""
 
 
 class _Elastic:
@@ -154,7 +95,7 @@ class _Elastic:
     def norms(self, P: np.ndarray) -> dict:
         """{measure: (N,)} |dp_el| (mm) and |dtheta_el| (rad) at the poses P (N, 3)."""
         P = np.ascontiguousarray(np.atleast_2d(P), dtype=float)
-        d = self.machine.deflection(P, self.wrench)
+        d = _stiffness.deflection(self.machine, P, self.wrench)
         out = {
             "position": np.linalg.norm(np.atleast_2d(d.dp), axis=1),
             "orientation": np.linalg.norm(np.atleast_2d(d.dtheta), axis=1),
@@ -227,117 +168,6 @@ def _elastic_map(machine, prob, P: np.ndarray) -> np.ndarray:
 
 
 # ---- one error measure over poses -----------------------------------------------------------------
-class _Measure:
-    """A scalar error measure at poses, "larger is worse", with cached error maps.
-
-    kind "worst_case": the exact worst case over the tolerance box; "quantile": the q-quantile of the
-    error norm (normal errors); "probability": 1 - P(|error| <= threshold)."""
-
-    def __init__(self, machine, parameters: str, measure: str, kind: str, level=None, prob=None):
-        self.machine, self.parameters = machine, parameters
-        self.rows = slice(0, 3) if measure == "position" else slice(3, 6)
-        self.measure, self.kind, self.level = measure, kind, level
-        self.T = None if prob is None else prob.T
-        self.sel = None if prob is None else prob.sel
-        self.elastic = None if prob is None else getattr(prob, "elastic", None)
-
-    def jac(self, P: np.ndarray) -> np.ndarray:
-        J = _error_map(self.machine, P, self.parameters)[:, self.rows]
-        if self.elastic is not None:
-            J = J * self.elastic.factors(P)[:, self.rows, None]
-        return J if self.T is None else J @ self.T
-
-    def score_j(self, Jm: np.ndarray, t: np.ndarray, k_sigma: float, P: np.ndarray | None = None) -> np.ndarray:
-        if self.kind == "worst_case":
-            d = _core.worst_case(self.machine._core, P, t, "uniform", 3.0, self.parameters)
-            if self.elastic is not None:
-                return np.asarray(d[self.measure]) * self.elastic.factors(P)[:, self.rows.start]
-            return np.asarray(d[self.measure])
-        var = (t / k_sigma) ** 2
-        if self.sel is not None:
-            var = var[self.sel]
-        if self.kind == "quantile":
-            return _ball_quantile(Jm, var, self.level)
-        return 1.0 - _ball_probability(Jm, var, self.level)
-
-    def score(self, P: np.ndarray, t: np.ndarray, k_sigma: float) -> np.ndarray:
-        P = np.ascontiguousarray(P, dtype=float)
-        return self.score_j(None if self.kind == "worst_case" else self.jac(P), t, k_sigma, P)
-
-    def worst_signs(self, P: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """(N, K) the sign vectors of the box vertices that maximise the error at P."""
-        d = _core.worst_case(self.machine._core, np.ascontiguousarray(P), t, "uniform", 3.0, self.parameters)
-        e = np.asarray(d[f"{self.measure}_errors"])
-        return np.where(e < 0, -1.0, 1.0)
-
-
-def _local_maximise(machine, meas: _Measure, t: np.ndarray, k_sigma: float, start: np.ndarray):
-    """Bounded local search (L-BFGS-B, central differences in one batch) for the largest score."""
-    minimize = require("scipy.optimize", "synthesis", "m.allocate_tolerances").minimize
-
-    ws = machine.workspace_info
-    lo, hi = np.array(ws["lo"], float), np.array(ws["hi"], float)
-    size = float(np.max(hi - lo))
-    h = 1e-5 * size
-    if ws["type"] == "box":
-
-        def to_pose(z):
-            return np.atleast_2d(z)
-
-        z0, zb = start.copy(), list(zip(lo, hi))
-        scale = np.ones(3)
-    else:
-        c = 0.5 * (lo[:2] + hi[:2])
-        R = float(ws["radius"])
-
-        def to_pose(z):
-            z = np.atleast_2d(z)
-            return np.column_stack([c[0] + z[:, 0] * np.cos(z[:, 1]), c[1] + z[:, 0] * np.sin(z[:, 1]), z[:, 2]])
-
-        d = start[:2] - c
-        z0 = np.array([np.hypot(*d), math.atan2(d[1], d[0]), start[2]])
-        zb = [(0.0, R), (None, None), (lo[2], hi[2])]
-        scale = np.array([1.0, 1.0 / max(R, 1e-9), 1.0])
-
-    def f(z):
-        Z = np.vstack([z] + [z + s * h * scale[i] * np.eye(3)[i] for i in range(3) for s in (1, -1)])
-        for i, (a, b) in enumerate(zb):  # keep the stencil inside the bounds
-            if a is not None:
-                Z[:, i] = np.clip(Z[:, i], a, b)
-        try:
-            s = meas.score(to_pose(Z), t, k_sigma)
-        except _DeflectionExceeds:
-            raise
-        except ValueError:
-            return np.inf, np.zeros(3)
-        g = np.array([(s[1 + 2 * i] - s[2 + 2 * i]) / max(Z[1 + 2 * i, i] - Z[2 + 2 * i, i], 1e-300) for i in range(3)])
-        return -s[0], -g
-
-    res = minimize(f, z0, jac=True, method="L-BFGS-B", bounds=zb, options={"maxiter": 60, "ftol": 1e-12, "gtol": 1e-12})
-    pose = to_pose(res.x)[0]
-    return pose, float(meas.score(pose[None], t, k_sigma)[0])
-
-
-def _search_worst(
-    machine,
-    meas: _Measure,
-    t: np.ndarray,
-    k_sigma: float,
-    grid: np.ndarray,
-    starts: int = 3,
-    scores: np.ndarray | None = None,
-):
-    """(index of the worst grid pose, worst pose found, its score): grid scan, then local searches
-    from the `starts` worst grid poses."""
-    if scores is None:
-        scores = meas.score(grid, t, k_sigma)
-    order = np.argsort(-scores)
-    best_pose, best = grid[order[0]].copy(), float(scores[order[0]])
-    for k in order[:starts]:
-        pose, s = _local_maximise(machine, meas, t, k_sigma, grid[k])
-        if s > best and machine._inside(pose[None])[0]:
-            best_pose, best = pose, s
-    return int(order[0]), best_pose, best
 
 
 # ---- results ---------------------------------------------------------------------------------------
@@ -625,11 +455,11 @@ class Allocation(Result):
             rows (one per raw error, with its physical name, feature, datum, unit, status), the
             rounded Tolerances, the re-check.
         """
-        from .specification import make_specification
-
         if self.machine is None:
             raise ValueError("this Allocation does not know its machine (made by hand?): use make_specification")
-        return make_specification(self.machine, self, rounding=rounding, verify=verify, samples=samples, seed=seed)
+        return specification.make_specification(
+            self.machine, self, rounding=rounding, verify=verify, samples=samples, seed=seed
+        )
 
     def to_dataframe(self) -> Any:
         """One row per group: its allocated tolerance (mm or rad); the cost and the baseline's in
@@ -695,8 +525,6 @@ def _parse_groups(groups, labels: tuple, machine_name: str = ""):
         if groups == "physical":  # one tolerance per physical part type (the bars by side: _features)
             if len(labels) != 60:
                 raise ValueError("groups='physical' needs raw parameters (parameters='raw')")
-            from ._features import physical_types
-
             ptypes = list(physical_types(machine_name, labels))
             names = list(dict.fromkeys(ptypes))
             A = np.zeros((len(labels), len(names)))
@@ -924,22 +752,19 @@ def _calibration_transform(machine, calibrated, labels):
     The calibration estimates its base parameters B; the others N stay at nominal. The measurements
     give H_B e_B + H_N e_N with H_N = H_B M (the null space), so e_B is estimated as e_B + M e_N and
     the residual is e_res = (-M e_N on B, e_N on N), which the measurements cannot see."""
-    from ._calibration import CalibrationDesign, _check_measurements
-    from .measurements import Measurements
-
     if len(labels) != 60:
         raise ValueError("calibrated= needs raw parameters (parameters='raw')")
     if isinstance(calibrated, str):
         v.choice(calibrated, "calibrated", ("position", "pose", "height"))
-        design = machine.design_calibration(kind=calibrated)
+        design = _calibration.design_calibration(machine, kind=calibrated)
         what = f"a {calibrated} calibration (design_calibration(kind={calibrated!r}))"
     elif isinstance(calibrated, (CalibrationDesign, Measurements)):
         design = calibrated
         what = "the given calibration measurements"
     else:
         raise TypeError("calibrated must be 'position', 'pose', 'height', a CalibrationDesign or Measurements")
-    ident = machine.identifiability(design)
-    H = np.asarray(machine._jacobian_for(_check_measurements(design)), float)[:, :60]
+    ident = _calibration.identifiability(machine, design)
+    H = np.asarray(_calibration._jacobian_for(machine, _check_measurements(design)), float)[:, :60]
     B = [labels.index(b) for b in ident.base_parameters if b in labels]
     N = [k for k in range(60) if k not in B]
     T = np.zeros((60, 60))
@@ -1108,7 +933,7 @@ def _parse(
                 "poses is empty (no poses): give at least one pose, (3,) or (N, 3) in mm, "
                 "or poses=None for the whole declared workspace"
             )
-        machine._warn_outside(P, "poses")
+        _workspace._warn_outside(machine, P, "poses")
         machine._core.inverse_kinematics(P)  # every pose reachable (ValueError names the pose)
     reqs = [(m, e) for m, e in (("position", eps_p), ("orientation", eps_o)) if e is not None]
     x0 = np.full(len(names), np.nan)
@@ -1333,31 +1158,6 @@ def allocate(machine, *args, joint: bool = False, shift: float = 0.0, verify_sam
         return _allocate(machine, *args, **kwargs)
 
 
-def _std_factor(distribution: str, k_sigma: float) -> float:
-    """The standard deviation of one error divided by its tolerance t (docs/math.md#distributions)."""
-    if distribution == "uniform":
-        return 1.0 / math.sqrt(3.0)
-    if distribution == "truncnormal":
-        k = float(k_sigma)
-        phi = math.exp(-0.5 * k * k) / math.sqrt(2.0 * math.pi)
-        mass = math.erf(k / math.sqrt(2.0))
-        return math.sqrt(max(1.0 - 2.0 * k * phi / mass, 0.0)) / k
-    return 1.0 / float(k_sigma)
-
-
-def describe_distribution(distribution: str, k_sigma: float, shift: float = 0.0) -> str:
-    """The distribution of the errors in words, to be stated beside every number."""
-    if distribution == "uniform":
-        text = "uniform on [-t, t]"
-    elif distribution == "truncnormal":
-        text = f"normal, sigma = t / {k_sigma:g}, truncated to [-t, t]"
-    else:
-        text = f"normal, sigma = t / {k_sigma:g}"
-    if shift:
-        text += f", mean shifted by {shift:g} t (worst signs)"
-    return text
-
-
 def _draw(rng, distribution: str, k_sigma: float, t: np.ndarray, n: int) -> np.ndarray:
     """n independent error vectors (n, K) of the distribution with tolerances t (numpy, no core)."""
     if distribution == "uniform":
@@ -1566,8 +1366,6 @@ def _joint_worst(JW: np.ndarray, var: np.ndarray, eps_p: float, eps_o: float):
     variances var: the exact joint (docs/math.md#joint-probability) at the poses in increasing order of
     its lower bound P_p + P_o - 1, until that bound exceeds the smallest joint found (no pose left
     can be lower: exact pruning)."""
-    from ._joint import joint_probability
-
     pp = _ball_probability(JW[:, :3], var, eps_p)
     po = _ball_probability(JW[:, 3:], var, eps_o)
     order = np.argsort(pp + po - 1.0)
@@ -1577,7 +1375,7 @@ def _joint_worst(JW: np.ndarray, var: np.ndarray, eps_p: float, eps_o: float):
         if lb[c] >= best:
             break
         idx = order[c : c + 16]
-        pj = joint_probability(JW[idx, :3], JW[idx, 3:], var, eps_p, eps_o, marginals=(pp[idx], po[idx]))
+        pj = _joint.joint_probability(JW[idx, :3], JW[idx, 3:], var, eps_p, eps_o, marginals=(pp[idx], po[idx]))
         k = int(np.argmin(pj))
         if pj[k] < best:
             best, where = float(pj[k]), int(idx[k])
@@ -1634,7 +1432,7 @@ def _allocate_joint(
     a = None
     for _ in range(5):
         a = _allocate(machine, *args, probability=q, **rest, **kwargs)
-        Wp = machine.workspace_grid(grid) if poses is None else v.poses(poses)[0]
+        Wp = _workspace.workspace_grid(machine, grid) if poses is None else v.poses(poses)[0]
         Wp = np.vstack([np.asarray(Wp, float), a.active_poses]) if len(a.active_poses) else np.asarray(Wp, float)
         JW = _error_map(machine, np.ascontiguousarray(Wp), a.tolerances.parameters)
         if el is not None:  # the thresholds eps - |d_el(p)| as a scaling of the error map
@@ -1713,10 +1511,8 @@ def _allocate_joint(
     pj = None
     probs = a.probability
     if len(active):
-        from ._joint import joint_probability
-
         Ja = _elastic_map(machine, prob, np.ascontiguousarray(active))
-        pj = joint_probability(Ja[:, :3], Ja[:, 3:], (scale * t / ks) ** 2, float(position), float(orientation))
+        pj = _joint.joint_probability(Ja[:, :3], Ja[:, 3:], (scale * t / ks) ** 2, float(position), float(orientation))
         if prob.elastic is not None:  # P(|J e| <= eps - |d_el|): the scaled map
             var_a = (scale * t / ks) ** 2
             probs = (_ball_probability(Ja[:, :3], var_a, position), _ball_probability(Ja[:, 3:], var_a, orientation))
@@ -1796,7 +1592,7 @@ def _allocate(
         wrench,
     )
     workspace = prob.poses is None
-    W = machine.workspace_grid(prob.grid) if workspace else prob.poses
+    W = _workspace.workspace_grid(machine, prob.grid) if workspace else prob.poses
     JW = _elastic_map(machine, prob, np.ascontiguousarray(W))
     if prob.T is not None:
         JW = JW @ prob.T
@@ -1978,12 +1774,10 @@ def _allocate(
     cost_value = prob.cost.value(t)
     pj = None
     if len(active) and prob.probability is not None and eps_p is not None and eps_o is not None:
-        from ._joint import joint_probability
-
         Ja = _elastic_map(machine, prob, np.ascontiguousarray(active))
         if prob.T is not None:
             Ja = Ja @ prob.T
-        pj = joint_probability(Ja[:, :3], Ja[:, 3:], _var(prob, t), eps_p, eps_o)
+        pj = _joint.joint_probability(Ja[:, :3], Ja[:, 3:], _var(prob, t), eps_p, eps_o)
     members = {n: tuple(prob.labels[k] for k in np.nonzero(prob.A[:, g])[0]) for g, n in enumerate(prob.names)}
     requirement = {
         "position": eps_p,
@@ -2143,359 +1937,101 @@ def _check(machine, prob, tol, active, eps_p, eps_o, n, seed, note="", joint=Fal
 
 
 # ---- the public methods ------------------------------------------------------------------------------
-class SynthesisMixin:
-    """allocate_tolerances, contributions and quantile for a Machine (lengths mm, angles rad)."""
+def allocate_tolerances(
+    machine,
+    position: float | None = None,
+    orientation: float | None = None,
+    probability: float | None = 0.99,
+    poses: npt.ArrayLike | None = None,
+    groups: str | Mapping[str, Sequence[str]] = "type",
+    cost: str | Callable[[np.ndarray], float] | Mapping[str, Any] = "reciprocal",
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    distribution: str = "normal",
+    k_sigma: float = 3.0,
+    parameters: str = "raw",
+    *,
+    grid: int = 11,
+    check_samples: int = 20000,
+    seed: SeedLike = 0,
+    start: Mapping[str, float] | npt.ArrayLike | None = None,
+    joint: bool = False,
+    shift: float = 0.0,
+    verify_samples: int | None = None,
+    correlation: Mapping[str, tuple[Sequence[str], float]] | None = None,
+    calibrated: Any = None,
+    wrench: npt.ArrayLike | None = None,
+) -> Allocation:
+    if not isinstance(joint, bool):
+        raise TypeError(f"joint must be True or False, got {joint!r}")
+    a = allocate(
+        machine,
+        position,
+        orientation,
+        probability,
+        poses,
+        groups,
+        cost,
+        bounds,
+        distribution,
+        k_sigma,
+        parameters,
+        grid=grid,
+        check_samples=check_samples,
+        seed=seed,
+        start=start,
+        joint=joint,
+        shift=shift,
+        verify_samples=verify_samples,
+        correlation=correlation,
+        calibrated=calibrated,
+        wrench=wrench,
+    )
+    _warn_if_missed(a)
+    return a
 
-    def allocate_tolerances(
-        self,
-        position: float | None = None,
-        orientation: float | None = None,
-        probability: float | None = 0.99,
-        poses: npt.ArrayLike | None = None,
-        groups: str | Mapping[str, Sequence[str]] = "type",
-        cost: str | Callable[[np.ndarray], float] | Mapping[str, Any] = "reciprocal",
-        bounds: Mapping[str, tuple[float, float]] | None = None,
-        distribution: str = "normal",
-        k_sigma: float = 3.0,
-        parameters: str = "raw",
-        *,
-        grid: int = 11,
-        check_samples: int = 20000,
-        seed: SeedLike = 0,
-        start: Mapping[str, float] | npt.ArrayLike | None = None,
-        joint: bool = False,
-        shift: float = 0.0,
-        verify_samples: int | None = None,
-        correlation: Mapping[str, tuple[Sequence[str], float]] | None = None,
-        calibrated: Any = None,
-        wrench: npt.ArrayLike | None = None,
-    ) -> Allocation:
-        """The cheapest tolerances that meet an accuracy requirement at every pose of a set
-        (docs/synthesis.md).
 
-        A cutting-plane method: the requirement is enforced at the poses where it binds, found by a
-        grid of the workspace and a local search between its points; the result is checked by Monte
-        Carlo on the exact model (``Allocation.check``). Needs scipy (``pip install "pkmsens[synthesis]"``).
-
-        Parameters
-        ----------
-        position : float or None, optional
-            The allowed |dp|, mm (give position and/or orientation).
-        orientation : float or None, optional
-            The allowed |dtheta|, rad.
-        probability : float or None, optional
-            The required P(|dp| <= position) (and P(|dtheta| <= orientation)) in (0, 1), for normal
-            errors with sigma = t / k_sigma on the linear model (closed form); None: a worst-case
-            requirement (the exact max over the tolerance box).
-        poses : array_like or None, optional
-            (N, 3) mm; None: the whole declared workspace (a grid of ``grid`` points per axis plus a
-            local search for the worst pose).
-        groups : str or mapping, optional
-            "type" (one tolerance per parameter type for all legs: 20 variables), "parameter" (one per
-            parameter) or {name: [labels or types]} covering every parameter.
-        cost : str, callable or mapping, optional
-            "reciprocal" (sum of t_ref / t, t_ref = 0.05 mm for lengths and 0.03 deg for angles: 60 at
-            the reference); a callable f(t) -> float of the tolerances (K,) (mm, rad); or a dict
-            {"model": "reciprocal" | "power" | "exponential", "a", "b", "k", "c", "reference"} for
-            a + b / t^k or a + b exp(-c t), each a number or {"length" | "angle" | group | label |
-            type: number}, and "reference": {"length": mm, "angle": rad}; the defaults are unit-free
-            (power b = t_ref^k, exponential b = e and c = 1 / t_ref: docs/math.md#cost-model).
-        bounds : mapping or None, optional
-            None (t_ref / 100 to 100 t_ref) or {"length" | "angle" | group: (lower, upper)}.
-        distribution : {"normal", "uniform", "truncnormal"}, optional
-            The distribution of the allocated Tolerances. "uniform" or "truncnormal" (or shift > 0)
-            with a probability: the normal allocation of the same second moments, scaled so that the
-            exact-model Monte Carlo probability at the binding poses equals the requirement, verified
-            with verify_samples fresh samples per binding pose (docs/math.md#distributions); every
-            result states the distribution (requirement["distribution"], ["k_sigma"], ["shift"]).
-        k_sigma : float, optional
-            sigma = t / k_sigma.
-        parameters : {"raw", "paper"}, optional
-            The 60 raw errors or the 33 parameters of J.
-        grid : int, optional
-            Grid points per axis of the workspace (poses=None), 2 to 61.
-        check_samples : int, optional
-            Monte Carlo samples per active pose for ``Allocation.check``.
-        seed : int, numpy.random.Generator, numpy.random.SeedSequence or None, optional
-            The seed of the check (as ``Machine.monte_carlo``).
-        start : mapping, array_like or None, optional
-            The first iterate: {group: tolerance} or one value per group; default the uniform baseline.
-        joint : bool, optional
-            With position, orientation and probability: the joint requirement P(|dp| <= position and
-            |dtheta| <= orientation) >= probability at every pose, instead of each met separately
-            (docs/math.md#joint-probability).
-        shift : float, optional
-            A process shift: each error's mean offset by shift * t_k, with the worst signs.
-        verify_samples : int or None, optional
-            Fresh exact-model samples per binding pose for non-normal errors (default 10^6).
-        correlation : mapping or None, optional
-            {name: (members, rho)}: the members (labels or types, one tolerance group) are drawn with a
-            shared correlation rho in [0, 1] (1: one draw, e.g. bars machined together).
-        calibrated : str, CalibrationDesign, Measurements or None, optional
-            "position" | "pose" | "height" (a calibration of that kind is planned) or a design: the
-            requirement is met after compensation, on the errors the calibration cannot see
-            (docs/math.md#calibrated-errors); tolerances that then act on nothing go to their upper bound.
-        wrench : array_like (6,) or None, optional
-            A working load (force N, moment N mm) at the tool point, base frame. Its elastic deflection
-            (linear, ``Machine.deflection`` with the machine's elastic data) is deterministic, so the
-            geometric errors may only use what it leaves: at each pose p the thresholds become
-            position - |dp_el(p)| and orientation - |dtheta_el(p)| (conservative by the triangle
-            inequality, docs/synthesis.md#deflection). ``requirement["wrench"]`` and
-            ``requirement["elastic"]`` (the largest deflection evaluated, where, and its share of each
-            threshold) record it; ``check`` samples against the reduced thresholds. None: no load.
-
-        Returns
-        -------
-        Allocation
-            tolerances, cost, baseline, active_poses, probability or worst_case, iterations, check, ...
-
-        Raises
-        ------
-        ValueError
-            A requirement that is missing, malformed or infeasible (the message says which); a wrench
-            whose deflection alone reaches the requirement at a pose (nothing is left to the
-            tolerances), of another shape than (6,), or a machine without elastic data.
-        ImportError
-            scipy is not installed.
-
-        Examples
-        --------
-        >>> import numpy as np, pkmsens
-        >>> m = pkmsens.Orthoglide()
-        >>> # worst case |dp| <= 0.3 mm at Q2 (probability=0.99 is the default requirement)
-        >>> a = m.allocate_tolerances(position=0.3, probability=None, poses=np.array([m.Q2]), check_samples=500)
-        >>> a.cost < a.baseline.cost, bool(a.worst_case.position.max() <= 0.3 + 1e-9)
-        (True, True)
-        """
-        if not isinstance(joint, bool):
-            raise TypeError(f"joint must be True or False, got {joint!r}")
-        a = allocate(
-            self,
-            position,
-            orientation,
-            probability,
-            poses,
-            groups,
-            cost,
-            bounds,
-            distribution,
-            k_sigma,
-            parameters,
-            grid=grid,
-            check_samples=check_samples,
-            seed=seed,
-            start=start,
-            joint=joint,
-            shift=shift,
-            verify_samples=verify_samples,
-            correlation=correlation,
-            calibrated=calibrated,
-            wrench=wrench,
+def joint_probability(machine, p: Poses, tol: Tolerances, position: float, orientation: float) -> Any:
+    tol = _check_tol(tol)
+    if tol.distribution != "normal":
+        raise ValueError(
+            f"the closed-form joint probability needs distribution='normal', got {tol.distribution!r}; "
+            "use check_specification (Monte Carlo) for other distributions"
         )
-        _warn_if_missed(a)
-        return a
+    eps_p = v.positive(position, "position")
+    eps_o = v.positive(orientation, "orientation")
+    P, single = v.poses(p)
+    _workspace._warn_outside(machine, P)
+    G = _error_map(machine, P, tol.parameters)
+    sigma = np.asarray(tol.sigma, float)
+    if not np.any(sigma > 0):
+        out = np.ones(len(P))
+    else:
+        out = _joint.joint_probability(G[:, :3], G[:, 3:], sigma**2, eps_p, eps_o)
+    return float(out[0]) if single else out
 
-    def joint_probability(self, p: Poses, tol: Tolerances, position: float, orientation: float) -> Any:
-        """Closed-form P(|dp| <= position and |dtheta| <= orientation) (mm, rad) for normal errors
-        on the linear model, at pose p (3,) (a float) or a batch (N, 3) ((N,)): the 6-D Gaussian of
-        (dp, dtheta), by the ray decomposition of docs/math.md#joint-probability (absolute error
-        below 1e-6 against a high-order reference on the Orthoglide; the marginals are exact).
 
-        Parameters
-        ----------
-        p : array_like
-            One pose (3,) or a batch (N, 3), mm.
-        tol : Tolerances
-            Normal tolerances (sigma = t / k_sigma).
-        position : float
-            The allowed |dp|, mm (> 0).
-        orientation : float
-            The allowed |dtheta|, rad (> 0).
-
-        Returns
-        -------
-        float or ndarray
-            The joint probability (a float for one pose, (N,) for a batch).
-
-        Raises
-        ------
-        ValueError
-            Another distribution, a threshold that is not > 0, an unreachable pose.
-        """
-        from ._joint import joint_probability
-
-        tol = _check_tol(tol)
-        if tol.distribution != "normal":
-            raise ValueError(
-                f"the closed-form joint probability needs distribution='normal', got {tol.distribution!r}; "
-                "use check_specification (Monte Carlo) for other distributions"
-            )
-        eps_p = v.positive(position, "position")
-        eps_o = v.positive(orientation, "orientation")
-        P, single = v.poses(p)
-        self._warn_outside(P)
-        G = _error_map(self, P, tol.parameters)
-        sigma = np.asarray(tol.sigma, float)
-        if not np.any(sigma > 0):
-            out = np.ones(len(P))
-        else:
-            out = joint_probability(G[:, :3], G[:, 3:], sigma**2, eps_p, eps_o)
-        return float(out[0]) if single else out
-
-    def check_specification(
-        self,
-        spec: Any,
-        requirement: dict,
-        poses: npt.ArrayLike | None = None,
-        grid: int = 11,
-        samples: int | None = None,
-        seed: int = 0,
-    ) -> Any:
-        """Re-check a full per-parameter specification (Tolerances, a Specification, or {raw label:
-        tolerance} in mm and rad) against requirement {"position": mm, "orientation": rad,
-        "probability": P or None, "joint": bool}: closed form at every pose of the grid (or poses),
-        exact-model Monte Carlo at the three binding poses with samples per pose (default
-        n = ceil(9 P (1 - P) / 0.001^2), 89100 for P = 0.99: a miss of 0.001 is 3 standard errors).
-
-        Parameters
-        ----------
-        spec : Tolerances, Specification or mapping
-            The specification: every raw error's tolerance (mm, rad).
-        requirement : dict
-            {"position": mm, "orientation": rad, "probability": P or None, "joint": bool}.
-        poses : array_like or None, optional
-            (N, 3) mm; None: a grid of the workspace.
-        grid : int, optional
-            Points per axis of that grid.
-        samples : int or None, optional
-            Exact-model Monte Carlo samples per binding pose (None: the count above).
-        seed : int, optional
-            The Monte Carlo seed.
-
-        Returns
-        -------
-        SpecificationCheck
-            holds, the probabilities and worst cases at every pose, the binding poses, n, ...
-        """
-        from .specification import check_specification
-
-        return check_specification(self, spec, requirement, poses=poses, grid=grid, samples=samples, seed=seed)
-
-    def contributions(self, p: Poses, tol: Tolerances) -> Contributions:
-        """Per parameter: its share of the variance of dp and of dtheta, t_k^2 |J_:k|^2 / sum, and its
-        worst-case contribution t_k |J_:k| (mm, rad).
-
-        Parameters
-        ----------
-        p : array_like
-            One pose (3,) or a batch (N, 3), mm.
-        tol : Tolerances
-            The tolerances t_k.
-
-        Returns
-        -------
-        Contributions
-            Shares and contributions by parameter label (a batch adds a leading N axis).
-
-        Raises
-        ------
-        pkmsens.UnreachablePoseError
-            A pose out of reach.
-
-        Examples
-        --------
-        >>> import pkmsens
-        >>> m = pkmsens.Orthoglide()
-        >>> c = m.contributions(m.Q2, pkmsens.Tolerances())
-        >>> c.ranking(top=1)[0][0]
-        'dthAy1'
-        """
-        tol = _check_tol(tol)
-        P, single = v.poses(p)
-        self._warn_outside(P)
-        G = _error_map(self, P, tol.parameters)
-        t = np.asarray(tol.values, float)
-        col = np.linalg.norm(G[:, :3], axis=1) * t, np.linalg.norm(G[:, 3:], axis=1) * t  # (N, K)
-        shares = []
-        for c in col:
-            # The shares are homogeneous of degree 0: each pose's contributions in a scaled unit
-            # where their squares neither underflow nor overflow (1 in the usual range).
-            s2 = (c / _unit(c, axis=1)) ** 2
-            tot = s2.sum(axis=1, keepdims=True)
-            shares.append(np.divide(s2, tot, out=np.zeros_like(s2), where=tot > 0))
-        orders = [np.argsort(-s, axis=1, kind="stable") for s in shares]
-        pick = (lambda a: a[0]) if single else (lambda a: a)
-        return Contributions(
-            labels=_labels(tol.parameters),
-            variance_position=pick(shares[0]),
-            variance_orientation=pick(shares[1]),
-            worst_case_position=pick(col[0]),
-            worst_case_orientation=pick(col[1]),
-            order_position=pick(orders[0]),
-            order_orientation=pick(orders[1]),
-        )
-
-    @overload
-    def quantile(self, p: Pose, tol: Tolerances, q: float) -> tuple[float, float]: ...
-    @overload
-    def quantile(self, p: PoseBatch, tol: Tolerances, q: float) -> tuple[Array1, Array1]: ...
-    @overload
-    def quantile(self, p: Poses, tol: Tolerances, q: npt.ArrayLike) -> tuple[Any, Any]: ...
-    def quantile(self, p: Poses, tol: Tolerances, q: npt.ArrayLike) -> tuple[Any, Any]:
-        """Closed-form q-quantiles of |dp| (mm) and |dtheta| (rad) for normal errors on the linear
-        model (the inverse of the generalized chi-square CDF of ``probability``).
-
-        Parameters
-        ----------
-        p : array_like
-            One pose (3,) or a batch (N, 3), mm.
-        tol : Tolerances
-            Tolerances with ``distribution="normal"``.
-        q : float or array_like
-            Probabilities in (0, 1).
-
-        Returns
-        -------
-        tuple
-            (position, orientation): two floats, or arrays of shape q.shape (one pose) or
-            (N,) + q.shape (a batch).
-
-        Raises
-        ------
-        ValueError
-            Another distribution, or q outside (0, 1).
-
-        Examples
-        --------
-        >>> import pkmsens
-        >>> m = pkmsens.Orthoglide()
-        >>> qp, qo = m.quantile(m.Q2, pkmsens.Tolerances(), 0.5)
-        >>> round(qp, 4)
-        0.1211
-        """
-        tol = _check_tol(tol)
-        if tol.distribution != "normal":
-            raise ValueError(
-                f"the closed-form quantile needs distribution='normal', got {tol.distribution!r}; "
-                "use monte_carlo(...).quantile for other distributions"
-            )
-        P, single = v.poses(p)
-        qa = v._numeric_array(q, "q").reshape(np.shape(q))
-        if not np.all((qa > 0) & (qa < 1)):
-            raise ValueError(f"q must be in (0, 1) (exclusive), got {q!r}")
-        self._warn_outside(P)
-        G = _error_map(self, P, tol.parameters)
-        # The quantiles are homogeneous of degree 1 in the tolerances: extreme ones are computed
-        # in a scaled unit (a power of two, exact), where their variances neither underflow nor
-        # overflow, and scaled back (1 otherwise: the same numbers as without scaling).
-        sigma = np.asarray(tol.sigma, float)
-        unit = _unit(sigma)
-        var = (sigma / unit) ** 2
-        out = []
-        for rows in (slice(0, 3), slice(3, 6)):
-            res = unit * np.stack([_ball_quantile(G[:, rows], var, float(qq)) for qq in qa.ravel()], axis=-1)
-            res = res.reshape((len(P),) + qa.shape)
-            out.append(res[0] if single else res)
-        if single and qa.ndim == 0:
-            return float(out[0]), float(out[1])
-        return out[0], out[1]
+def contributions(machine, p: Poses, tol: Tolerances) -> Contributions:
+    tol = _check_tol(tol)
+    P, single = v.poses(p)
+    _workspace._warn_outside(machine, P)
+    G = _error_map(machine, P, tol.parameters)
+    t = np.asarray(tol.values, float)
+    col = np.linalg.norm(G[:, :3], axis=1) * t, np.linalg.norm(G[:, 3:], axis=1) * t  # (N, K)
+    shares = []
+    for c in col:
+        # The shares are homogeneous of degree 0: each pose's contributions in a scaled unit
+        # where their squares neither underflow nor overflow (1 in the usual range).
+        s2 = (c / _unit(c, axis=1)) ** 2
+        tot = s2.sum(axis=1, keepdims=True)
+        shares.append(np.divide(s2, tot, out=np.zeros_like(s2), where=tot > 0))
+    orders = [np.argsort(-s, axis=1, kind="stable") for s in shares]
+    pick = (lambda a: a[0]) if single else (lambda a: a)
+    return Contributions(
+        labels=_labels(tol.parameters),
+        variance_position=pick(shares[0]),
+        variance_orientation=pick(shares[1]),
+        worst_case_position=pick(col[0]),
+        worst_case_orientation=pick(col[1]),
+        order_position=pick(orders[0]),
+        order_orientation=pick(orders[1]),
+    )

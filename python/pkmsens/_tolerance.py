@@ -16,7 +16,6 @@ import numpy.typing as npt
 
 from . import _core, _labels
 from . import _validate as v
-from ._mc_result import MonteCarloResult  # noqa: F401  (re-exported)
 from ._result import Result
 
 DISTRIBUTIONS = ("normal", "uniform", "truncnormal")
@@ -242,6 +241,15 @@ class Tolerances:
 
     def __hash__(self):
         return hash((self.distribution, self.parameters, self.k_sigma, self.values.tobytes()))
+
+    def _plain_dict(self) -> dict:
+        """The JSON form (pkmsens._result.plain): values, distribution, k_sigma, parameters."""
+        return {
+            "values": self.values,
+            "distribution": self.distribution,
+            "k_sigma": self.k_sigma,
+            "parameters": self.parameters,
+        }
 
     def __repr__(self):
         if self.length is not None:

@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import _core, firmware
+from . import _calibration, _core, firmware
 from . import _validate as v
+from ._calibration import calibration_object, probe_points  # noqa: F401  (public here too)
 from ._machine import LinearDelta, Orthoglide
 from ._tolerance import Tolerances
 from .measurements import Measurements
@@ -72,32 +73,6 @@ def printer_tolerances(
     from .priors import delta_printer
 
     return delta_printer(machine, lean_deg=lean_deg, other_mm=other_mm, other_deg=other_deg, k_sigma=k_sigma)
-
-
-def probe_points(rings: int, radius: float = 100.0) -> np.ndarray:
-    """Hexagonal probe pattern on the bed (z = 0): 1 + 6 + 12 + ... points in `rings` rings
-    (rings = 1: the 7 points of a firmware's DELTA_CALIBRATE; rings = 3: 37 points)."""
-    pts = [(0.0, 0.0)]
-    for ring in range(1, rings + 1):
-        corners = [ring * np.array([np.cos(a), np.sin(a)]) for a in np.deg2rad(np.arange(90, 450, 60))]
-        for c in range(6):
-            a, b = corners[c], corners[(c + 1) % 6]
-            for s in range(ring):
-                pts.append(tuple(a + (b - a) * s / ring))
-    xy = np.array(pts) * radius / rings
-    return np.column_stack([xy, np.zeros(len(xy))])
-
-
-def calibration_object(radius: float = 50.0, z: float = 5.0):
-    """The 12 distances of a printed calibration object (like Klipper's DELTA_ANALYZE): from the
-    centre to 6 outer points at 60 degree steps and between neighbouring outer points.
-    Returns the pairs of nominal points (a (12, 3), b (12, 3)) in mm."""
-    ang = np.deg2rad(np.arange(90, 450, 60))
-    outer = np.column_stack([radius * np.cos(ang), radius * np.sin(ang), np.full(6, z)])
-    centre = np.array([0.0, 0.0, z])
-    a = np.vstack([np.tile(centre, (6, 1)), outer])
-    b = np.vstack([outer, np.roll(outer, -1, axis=0)])
-    return a, b
 
 
 def printer_measurements(
@@ -209,7 +184,7 @@ def shape_error_floor(m, measurements: Measurements, prior: Tolerances, points) 
     no estimator does better on average (to first order); ``identify`` with the same prior is that
     estimator (tests/python/test_firmware.py)."""
     pts = np.asarray(points, dtype=float).reshape(-1, 3)
-    K = np.asarray(m._jacobian_for(measurements))[:, :60]
+    K = np.asarray(_calibration._jacobian_for(m, measurements))[:, :60]
     sigma = np.asarray(prior.sigma, dtype=float)
     if np.any(sigma <= 0):
         raise ValueError("shape_error_floor: every prior sigma must be > 0")

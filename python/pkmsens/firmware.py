@@ -44,14 +44,19 @@ import numpy.typing as npt
 
 from . import _core
 from . import _validate as v
-from ._calibration import CalibrationWarning  # noqa: F401  (re-exported: pkmsens.firmware.CalibrationWarning)
+from ._least_squares import (
+    CalibrationWarning,  # noqa: F401  (re-exported: pkmsens.firmware.CalibrationWarning)
+    _check_measurements,
+    _scale,
+    solve,
+)
 from ._optional import require as _require
+from ._real_machine import RealMachine
+from .measurements import KINDS, ROWS, Measurements
 
 if TYPE_CHECKING:
     from ._calibration import CalibrationFit
     from ._machine import Machine
-    from ._real_machine import RealMachine
-    from .measurements import Measurements
 
 PARAMETERS = (
     "delta_radius",
@@ -673,15 +678,11 @@ def predictions(calibrated: RealMachine, measurements: Measurements):
     -------
     Measurements
     """
-    from ._calibration import _check_measurements
-
     data = _check_measurements(measurements)
     kind, rho, rho_b, value, sigma, sigma_angle = data._arrays()
     r, _ = _core.calibration_residuals(
         calibrated._core, kind, rho, rho_b, value, sigma, sigma_angle, np.zeros(9), False
     )
-    from .measurements import KINDS, ROWS, Measurements
-
     new = np.array(value, copy=True)
     row = 0
     for k in range(len(kind)):
@@ -713,9 +714,6 @@ def data_rms(model: Machine | RealMachine, measurements: Measurements) -> float:
     float
         In units of sigma.
     """
-    from ._calibration import _check_measurements
-    from ._real_machine import RealMachine
-
     data = _check_measurements(measurements)
     real = model if isinstance(model, RealMachine) else model.with_errors(np.zeros(60))
     r, _ = _core.calibration_residuals(real._core, *data._arrays(), np.zeros(9), False)
@@ -784,9 +782,6 @@ def project(
         Another machine than the linear Delta, an unknown method, or a method that needs
         measurements without them.
     """
-    from ._calibration import _check_measurements, _scale, solve
-    from ._real_machine import RealMachine
-
     if not isinstance(calibrated, RealMachine):
         raise TypeError(
             f"calibrated must be a RealMachine (m.with_errors(e) or fit.machine), got {type(calibrated).__name__}"
@@ -875,9 +870,6 @@ def klipper_weights(measurements: Measurements):
     -------
     Measurements
     """
-    from ._calibration import _check_measurements
-    from .measurements import KINDS, Measurements
-
     data = _check_measurements(measurements)
     kind = data.kind
     h = kind == KINDS.index("height")
@@ -933,8 +925,6 @@ def fit(
     ValueError
         Another machine, an unknown n or weights.
     """
-    from ._calibration import _check_measurements, solve
-
     _check_delta(machine)
     data = _check_measurements(measurements)
     if n not in (6, 9):
@@ -1055,8 +1045,6 @@ def bed_error_maps(
         {"points": (N, 3), "x", "y" (n,), "mask" (n, n), "before", "firmware", "module": (N, 3)
         errors (mm), "shape": {name: shape_error dict}}.
     """
-    from ._real_machine import RealMachine
-
     cal = calibration.machine
     ref = cal if reference is None else reference
     if not isinstance(ref, RealMachine):

@@ -23,6 +23,9 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _validate as v
+from ._files import read_text, write_file_atomic
+from ._labels import pandas
+from ._result import plain
 
 KINDS = ("position", "pose", "height", "distance")
 ROWS = {"position": 3, "pose": 6, "height": 1, "distance": 1}
@@ -402,8 +405,6 @@ class Measurements:
         -------
         dict
         """
-        from ._result import plain
-
         return {
             "kind": list(self.kinds),
             "rho": plain(self.rho),
@@ -433,8 +434,6 @@ class Measurements:
         ImportError
             pandas is not installed (``pip install "pkmsens[pandas]"``).
         """
-        from ._labels import pandas
-
         pd = pandas()
         cols: dict[str, Any] = {"kind": list(self.kinds)}
         for name, a in (("rho", self.rho), ("rho_b", self.rho_b), ("value", self.value)):
@@ -467,7 +466,6 @@ class Measurements:
         >>> pkmsens.Measurements.load_csv("heights.csv") == meas
         True
         """
-        from ._files import write_file_atomic
 
         def cell(x):
             return "" if not np.isfinite(x) else repr(float(x))
@@ -525,8 +523,6 @@ class Measurements:
         ValueError
             A bad file (the message names the line and what is wrong).
         """
-        from ._files import read_text
-
         if not isinstance(path, (str, os.PathLike)) or isinstance(path, bytes):
             raise TypeError(f"path must be a file name, got {type(path).__name__}")
         text = read_text(path, limit=CSV_LIMIT, what="measurements file")

@@ -43,6 +43,7 @@ import numpy as np
 
 from . import _core
 from . import _validate as v
+from ._optional import tomllib as _tomllib
 from ._tolerance import Tolerances
 
 if TYPE_CHECKING:
@@ -278,8 +279,6 @@ def load(path: str | os.PathLike[str]) -> Tolerances:
         raise ValueError(f"prior file {path!r}: {size} bytes, more than the {_MAX_FILE_BYTES} allowed")
     ext = os.path.splitext(path)[1].lower()
     if ext == ".toml":
-        from ._optional import tomllib as _tomllib
-
         tomllib = _tomllib()
         try:
             with open(path, "rb") as f:

@@ -17,11 +17,15 @@ from typing import Any
 
 import numpy as np
 
-from . import _core
+from . import _core, _workspace
 from . import _validate as v
-from ._features import features
+from ._error_map import _ball_probability, _error_map, _std_factor, describe_distribution
+from ._features import features, physical_label
+from ._files import read_text, write_files
+from ._joint import joint_probability
 from ._labels import ArrayEq as _ArrayEq
-from ._tolerance import Tolerances, _check_tol
+from ._mc_result import quiet_failed_samples
+from ._tolerance import Tolerances, _check_tol, _context
 
 # Renard R10 preferred numbers (ISO 3), one decade.
 R10 = (1.00, 1.25, 1.60, 2.00, 2.50, 3.15, 4.00, 5.00, 6.30, 8.00)
@@ -176,9 +180,6 @@ def check_specification(
     grid (or `poses`) in closed form, then by exact-model Monte Carlo (the core's sampler) at the `binding`
     worst poses with `samples` per pose (default samples_to_resolve(P): a miss of 0.001 in probability
     is 3 standard errors; 89100 for P = 0.99)."""
-    from ._joint import joint_probability
-    from ._synthesis import _ball_probability, _error_map, _std_factor, describe_distribution
-
     tol = as_tolerances(spec)
     req = _requirement(requirement)
     eps_p, eps_o, P = req["position"], req["orientation"], req["probability"]
@@ -188,7 +189,7 @@ def check_specification(
         W = np.asarray(machine.workspace_grid(v.integer(grid, "grid", minimum=2)), float)
     else:
         W, _ = v.poses(poses, "poses")
-        machine._warn_outside(W, "poses")
+        _workspace._warn_outside(machine, W, "poses")
     JW = _error_map(machine, np.ascontiguousarray(W), tol.parameters)
     t = np.asarray(tol.values, float)
     dist = tol.distribution
@@ -274,9 +275,6 @@ def check_specification(
 def _samples(machine, pose, t, distribution, k_sigma, n, seed, parameters):
     """(n_ok, 6) exact-model errors (dp, dtheta) at pose: the core's threaded sampler (raw parameters;
     the linear model for paper parameters); failed exact solves are left out."""
-    from ._mc_result import quiet_failed_samples
-    from ._tolerance import _context
-
     tol = Tolerances(values=t, distribution=distribution, k_sigma=k_sigma, parameters=parameters)
     model = "exact" if parameters == "raw" else "linear"
     with _context(quiet_failed_samples, True):
@@ -386,8 +384,6 @@ class Specification(_ArrayEq):
         WriteResult
             The folder, the files written, what was moved aside.
         """
-        from ._files import write_files
-
         return write_files(
             out,
             {"specification.csv": self.to_csv(), "specification.json": self.to_json()},
@@ -402,8 +398,6 @@ def _fmt(x: float) -> str:
 
 def make_specification(machine, a, rounding="R10", verify: bool = True, samples: int | None = None, seed: int = 0):
     """The Specification of the allocation `a` of `machine` (see Allocation.specification)."""
-    from ._synthesis import describe_distribution
-
     labels = list(a.tolerances.labels)
     if a.tolerances.parameters != "raw":
         raise ValueError("a drawing-ready specification needs raw parameters (parameters='raw')")
@@ -479,9 +473,6 @@ def make_specification(machine, a, rounding="R10", verify: bool = True, samples:
 def read_specification(path, machine=None) -> Tolerances:
     """A specification CSV (the columns `label` (raw or physical label), `tolerance` and `unit`; other
     columns ignored; pkmsens._files.read_text: bounded, UTF-8) as Tolerances (mm, rad)."""
-    from ._features import physical_label
-    from ._files import read_text
-
     text = read_text(path, limit=_MAX_SPEC_BYTES, what="specification file")
     try:
         rows = list(csv.reader(io.StringIO(text, newline=""), strict=True))

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import pkmsens
-from pkmsens import Measurements
+from pkmsens import Measurements, _calibration
 
 MACHINES = ["orthoglide", "linear_delta"]
 
@@ -281,7 +281,7 @@ def test_noisy_recovery_within_three_sigma(name, kind):
     # Jacobian at the true errors (computed here with numpy); their estimation errors, whitened
     # by their covariance (propagated from the fit's), are standard normals.
     s = np.where([lab.startswith("dth") for lab in pkmsens.RAW_PARAMETERS], 1 / m.L, 1.0)
-    K = m._jacobian_for(meas)[:, :60] * s
+    K = _calibration._jacobian_for(m, meas)[:, :60] * s
     _, S, Vt = np.linalg.svd(K, full_matrices=False)
     r = int(np.sum(S > 1e-8 * S[0]))
     assert r == fit.identifiability.rank

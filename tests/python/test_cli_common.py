@@ -1,4 +1,4 @@
-"""The shared parser layer of the command line (pkmsens.cli_common): negative numbers on every
+"""The shared parser layer of the command line (pkmsens.cli.common): negative numbers on every
 command, --machine and --dims on every command that takes a machine, '-' for standard input, the
 units warning in degrees, bash completion and the top-level help (in-process through cli.main)."""
 
@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 
 import pkmsens
-from pkmsens import cli, cli_common
+from pkmsens import cli
+from pkmsens.cli import common as cli_common
 
 
 def subparsers() -> dict[str, argparse.ArgumentParser]:

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 import pkmsens
-from pkmsens import cli, cli_common
+from pkmsens import cli
+from pkmsens.cli import common as cli_common
 
 # ---- a validator of the subset of JSON Schema (draft 2020-12) the schemas use --------------------
 KEYWORDS = {

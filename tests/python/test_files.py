@@ -172,7 +172,7 @@ def _fake_reports(monkeypatch):
     the same files (the folder handling is the real one)."""
     import types
 
-    from pkmsens import cli_tolerance
+    from pkmsens.cli import tolerance as cli_tolerance
     from pkmsens.report import calibration, design
 
     def write(m, a, root, map_n):
@@ -207,7 +207,7 @@ def test_report_commands_never_write_through_links(home, tmp_path, monkeypatch, 
                 return cli.main(argv + (["--force"] if force else []))
             except SystemExit as exc:
                 return exc.code
-        # calibration-study's parser (cli_calibrate.py) has no --force yet: its main() reads it
+        # calibration-study's parser (cli/calibrate.py) has no --force yet: its main() reads it
         return calibration.main(argparse.Namespace(out=str(folder), quick=True, seed=0, force=force))
 
     code = run(force=False)
@@ -225,7 +225,7 @@ def test_report_commands_never_write_through_links(home, tmp_path, monkeypatch, 
 
 def test_current_folder_is_refused_by_every_writer(home, monkeypatch, capsys):
     _no_build(monkeypatch)
-    from pkmsens import cli_tolerance
+    from pkmsens.cli import tolerance as cli_tolerance
 
     monkeypatch.setattr(cli_tolerance, "_allocate", lambda *a, **k: pytest.fail("computed before checking --out"))
     pathlib.Path("mine.txt").write_text("mine")

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import pkmsens
+from pkmsens import _calibration, firmware, priors
 from pkmsens import calibration_study as cs
-from pkmsens import firmware, priors
 from pkmsens._calibration import CalibrationWarning
 
 STEP = 40.0 / (200 * 16)  # rotation_distance / (full_steps_per_rotation * microsteps), mm
@@ -465,7 +465,7 @@ def test_full_compensation_reaches_the_floor_of_any_calibration(delta):
     meas = cs.klipper_measurements(m, m.with_errors(np.zeros(60)), 0, 0.01)
     floor = cs.shape_error_floor(m, meas, tol, pts)
     # the same expectation by sampling (independent of the trace formula)
-    K = m._jacobian_for(meas)[:, :60]
+    K = _calibration._jacobian_for(m, meas)[:, :60]
     sig = tol.sigma
     rng = np.random.default_rng(3)
     E = rng.normal(size=(4000, 60)) * sig

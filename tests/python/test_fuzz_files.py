@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import pkmsens
-from pkmsens import cli_tolerance
+from pkmsens.cli import tolerance as cli_tolerance
 from pkmsens.specification import read_specification
 
 SPEC_CASES = 150

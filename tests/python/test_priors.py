@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import pkmsens
+from pkmsens import _calibration, priors
 from pkmsens import calibration_study as cs
-from pkmsens import priors
 from pkmsens._calibration import laplace_evidence
 
 
@@ -68,7 +68,7 @@ def test_fit_evidence_matches_the_linearised_closed_form():
     real = m.with_errors(np.random.default_rng(1).normal(size=60) * tol.sigma)
     meas = cs.klipper_measurements(m, real, seed=3, noise=0.01)
     fit = m.identify(meas, prior=tol)
-    r0, K = m._jacobian_for(meas, with_residuals=True)
+    r0, K = _calibration._jacobian_for(m, meas, with_residuals=True)
     K = K[:, :60]
     S = np.diag(tol.sigma**2)
     C = K @ S @ K.T + np.eye(len(r0))

@@ -12,6 +12,7 @@ import pytest
 from scipy.optimize import minimize_scalar, nnls
 
 import pkmsens
+from pkmsens import _calibration
 
 RAW = pkmsens.RAW_PARAMETERS
 IS_ANGLE = np.array([s.startswith("dth") for s in RAW])
@@ -742,7 +743,7 @@ def test_planned_position_calibration_makes_the_specification_cheaper(og):
     # independent: simulate the calibration (least squares of the base parameters on the design's
     # identification Jacobian), then the compensated pose error by numpy Monte Carlo
     base = [RAW.index(b) for b in og.identifiability(design).base_parameters]
-    H = np.asarray(og._jacobian_for(_check_measurements(design)))[:, :60]
+    H = np.asarray(_calibration._jacobian_for(og, _check_measurements(design)))[:, :60]
     t = np.asarray(cal.tolerances.values)
     rng = np.random.default_rng(6)
     e = rng.standard_normal((20_000, 60)) * (t / 3)

@@ -12,8 +12,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .._files import OutputError, OutputFolder  # noqa: E402
+from .._error_map import _std_factor, describe_distribution  # noqa: E402
+from .._synthesis import exact_samples  # noqa: E402
+from .._tolerance import Tolerances  # noqa: E402
 from .output import _describe, jsonable  # noqa: E402
 from .page import Figure, Section, Table, render_html, render_markdown  # noqa: E402
+from .tables import allocation_table  # noqa: E402
 
 DPI = 110
 
@@ -39,10 +43,11 @@ def _slices(m, n):
     return out
 
 
-def build(m, a, out, map_n: int = 41, force: bool = False) -> dict:
+def build(m, a, out, map_n: int = 41, force: bool = False, dpi: int = DPI) -> dict:
     """Writes the report of the allocation `a` of machine `m` into the folder `out` under the
     output policy (pkmsens._files.OutputFolder: built beside `out`, moved into place; an existing
     `out` that pkmsens did not write is refused, or with `force` moved aside); returns the data."""
+    _dpi["value"] = int(dpi)  # the figures' resolution (the command's --quick: 50)
     folder = out if isinstance(out, OutputFolder) else OutputFolder(out, command="design-report", force=force)
     root = folder.open()
     try:
@@ -57,8 +62,6 @@ def build(m, a, out, map_n: int = 41, force: bool = False) -> dict:
 def _uniform_what_if(m, a, pose, n: int = 100_000) -> dict:
     """P and the largest sampled errors at `pose` if the parts are spread uniformly over their tolerances
     (exact model, numpy draws), and the exact worst case over the tolerance box (linear model)."""
-    from .._synthesis import exact_samples
-
     req = a.requirement
     t = np.asarray(a.tolerances.values, float)
     X = exact_samples(m, pose, t, "uniform", 3.0, 0.0, n, 7, a.tolerances.parameters)
@@ -76,8 +79,6 @@ def _uniform_what_if(m, a, pose, n: int = 100_000) -> dict:
 
 def _write(m, a, out: pathlib.Path, map_n: int) -> dict:
     """The files of the report, into the (new, empty) folder `out`."""
-    from .._synthesis import describe_distribution
-
     req = a.requirement
     eps_p, eps_o, prob = req["position"], req["orientation"], req["probability"]
     joint = bool(req.get("joint"))
@@ -115,8 +116,6 @@ def _write(m, a, out: pathlib.Path, map_n: int) -> dict:
     sections.append(s)
 
     # allocated tolerances
-    from ..cli_tolerance import allocation_table
-
     rows = allocation_table(a)
     s = Section("tolerances", "Allocated tolerances")
     s.p(
@@ -418,9 +417,6 @@ def _write(m, a, out: pathlib.Path, map_n: int) -> dict:
 
 def _surrogate(a):
     """Normal tolerances with the same variances as the allocation's errors (for the maps)."""
-    from .._synthesis import _std_factor
-    from .._tolerance import Tolerances
-
     r = a.requirement
     c = _std_factor(a.tolerances.distribution, a.tolerances.k_sigma)
     shift = r.get("shift") or 0.0
@@ -430,28 +426,3 @@ def _surrogate(a):
     )
 
 
-def main(args) -> int:
-    import sys
-
-    from ..cli_tolerance import _allocate, make_machine
-
-    try:  # the folder first: a refused --out fails before the allocation
-        folder = OutputFolder(args.out, command="design-report", force=bool(getattr(args, "force", False)))
-    except OutputError as exc:
-        raise SystemExit(f"error: {exc}") from None
-    m = make_machine(args)
-    if args.quick:
-        args.grid = min(args.grid, 5)
-    a = _allocate(args, m, quick=args.quick)
-    _dpi["value"] = 50 if args.quick else DPI  # --quick: coarse figures too
-    try:
-        build(m, a, folder, map_n=15 if args.quick else 41)
-    except OutputError as exc:
-        raise SystemExit(f"error: {exc}") from None
-    except OSError as exc:
-        raise SystemExit(f"error: cannot write the design report: {_describe(exc)}") from None
-    if folder.moved_aside is not None:
-        print(f"the previous {folder.dest} was moved to {folder.moved_aside}", file=sys.stdout)
-    out = folder.dest
-    print(f"design report written to {out / 'index.html'} (cost ratio {a.cost_ratio:.3f} against uniform scaling)")
-    return 0

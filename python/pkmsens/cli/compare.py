@@ -7,8 +7,8 @@ import math
 import re
 import sys
 
-from . import cli_common
-from . import cli_tolerance as T
+from . import common as cli_common
+from . import tolerance as T
 
 MACHINE_FILE = re.compile(r"^[^\x00-\x1f]{1,4096}\.toml$")  # a path ending in .toml, no control characters
 MACHINE_SPEC = re.compile(r"^([a-z][a-z0-9_]{0,63})(?::(.*))?$")  # NAME or NAME:L=400,d=80
@@ -111,8 +111,8 @@ def _number_or_none(text: str, option: str, none_words=("none",)):
 
 def parse_machine(text: str):
     """A MACHINE argument by whitelist: a built-in name, NAME:dim=value,..., or a path FILE.toml."""
-    from . import _core
-    from . import _machine as mach
+    from .. import _core
+    from .. import _machine as mach
 
     infos = {i["name"]: i for i in _core.machines()}
     m = MACHINE_SPEC.match(text)
@@ -152,7 +152,7 @@ def _print_table(t: dict) -> None:
 def cmd_compare(args) -> int:
     import pkmsens
 
-    from ._files import OutputError, OutputFolder
+    from .._files import OutputError, OutputFolder
 
     texts = list(args.machines) + list(args.machine_files)
     if not texts:
@@ -233,7 +233,7 @@ def cmd_compare(args) -> int:
         import matplotlib
 
         matplotlib.use("Agg")  # the command writes figure files
-        from .report import compare as page
+        from ..report import compare as page
 
         try:
             root = folder.open()
@@ -248,8 +248,7 @@ def cmd_compare(args) -> int:
         except OSError as exc:
             raise SystemExit(f"error: cannot write the comparison: {exc.strerror or exc}") from None
     if args.json:
-        from .cli import print_json
-        from .cli_common import UNITS
+        from .common import UNITS, print_json
 
         d = c.to_dict()
         d["units"] = {**UNITS, **d.get("units", {})}  # the document's units, then each quantity's

@@ -14,7 +14,10 @@ import warnings
 
 import numpy as np
 
-from . import cli_common
+from .._files import OutputError, OutputFolder
+from ..report.output import _describe
+from ..report.tables import allocation_table
+from . import common as cli_common
 
 
 def _parser(sub, name: str, **kwargs) -> argparse.ArgumentParser:
@@ -227,7 +230,7 @@ def load_cost(path: str | None, option: str = "--cost"):
     COST_FILE_LIMIT bytes, read without blocking (pkmsens._files.read_text)."""
     if path is None:
         return "reciprocal"
-    from ._files import read_text
+    from .._files import read_text
 
     p = pathlib.Path(path)
     try:
@@ -238,7 +241,7 @@ def load_cost(path: str | None, option: str = "--cost"):
         raise SystemExit(f"error: {exc}") from None
     try:
         if p.suffix.lower() == ".toml":
-            from ._optional import tomllib
+            from .._optional import tomllib
 
             data = tomllib().loads(text)  # tomli on Python 3.10
         else:
@@ -269,13 +272,13 @@ def _number(value, option: str, unit: str, hi: float, zero_ok: bool = False):
 
 
 def _json_option(parser) -> None:
-    from .cli import add_json_option
+    from .common import add_json_option
 
     add_json_option(parser)
 
 
 def _print_json(data) -> None:
-    from .cli import print_json
+    from .common import print_json
 
     print_json(data)
 
@@ -320,7 +323,7 @@ def _recording():
     the main thread of a command; the hint itself is context-local)."""
     import contextlib
 
-    from ._tolerance import _context, units_hint
+    from .._tolerance import _context, units_hint
 
     stack = contextlib.ExitStack()
     caught = stack.enter_context(warnings.catch_warnings(record=True))
@@ -330,7 +333,7 @@ def _recording():
 
 
 def _angle_limit() -> float:
-    from ._tolerance import ANGLE_WARNING
+    from .._tolerance import ANGLE_WARNING
 
     return ANGLE_WARNING
 
@@ -339,7 +342,7 @@ def cmd_spec_check(args) -> int:
     """pkmsens tolerance --spec FILE.csv: the re-check of a full specification."""
     import pkmsens
 
-    from .specification import read_specification
+    from ..specification import read_specification
 
     _number(args.position_mm, "--position-mm", "mm", MAX_POSITION_MM)
     _number(args.orientation_deg, "--orientation-deg", "deg", MAX_ANGLE_DEG)
@@ -427,7 +430,7 @@ def cmd_spec_check(args) -> int:
 def cmd_tolerance(args) -> int:
     import pkmsens
 
-    from .cli import parse_pose
+    from .common import parse_pose
 
     if args.spec is not None:
         return cmd_spec_check(args)
@@ -569,17 +572,6 @@ def _allocate(args, m, quick=False):
     return a
 
 
-def allocation_table(a) -> list[tuple[str, str, float, float]]:
-    """(group, unit, allocated, baseline) rows, in mm or deg."""
-    rows = []
-    base = dict(zip(a.baseline.tolerances.labels, a.baseline.tolerances.values))
-    for name, x in a.groups.items():
-        angle = a.group_members[name][0].startswith("dth") or a.group_members[name][0].startswith("dg")
-        b = base[a.group_members[name][0]]
-        rows.append((name, "deg" if angle else "mm", math.degrees(x) if angle else x, math.degrees(b) if angle else b))
-    return rows
-
-
 def _rounding(text: str):
     if text in ("R10", "IT", "none"):
         return text
@@ -593,12 +585,12 @@ def _rounding(text: str):
 
 
 def cmd_allocate(args) -> int:
-    from ._files import OutputError
+    from .._files import OutputError
 
     m = make_machine(args)
     rounding = _rounding(args.rounding)
     if args.spec_out is not None:
-        from ._files import check_output_folder
+        from .._files import check_output_folder
 
         try:
             check_output_folder(args.spec_out, option="--spec-out")
@@ -703,7 +695,7 @@ def cmd_allocate(args) -> int:
 
 
 def _distribution_words(a) -> str:
-    from ._synthesis import describe_distribution
+    from .._synthesis import describe_distribution
 
     r = a.requirement
     return describe_distribution(
@@ -715,6 +707,28 @@ def cmd_design_report(args) -> int:
     import matplotlib
 
     matplotlib.use("Agg")  # the command writes PNG files (importing the report changes no backend)
-    from .report import design
+    from ..report import design
 
-    return design.main(args)
+    return _design_report(args, design)
+
+
+def _design_report(args, design) -> int:
+    try:  # the folder first: a refused --out fails before the allocation
+        folder = OutputFolder(args.out, command="design-report", force=bool(getattr(args, "force", False)))
+    except OutputError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    m = make_machine(args)
+    if args.quick:
+        args.grid = min(args.grid, 5)
+    a = _allocate(args, m, quick=args.quick)
+    try:
+        design.build(m, a, folder, map_n=15 if args.quick else 41, dpi=50 if args.quick else design.DPI)
+    except OutputError as exc:
+        raise SystemExit(f"error: {exc}") from None
+    except OSError as exc:
+        raise SystemExit(f"error: cannot write the design report: {_describe(exc)}") from None
+    if folder.moved_aside is not None:
+        print(f"the previous {folder.dest} was moved to {folder.moved_aside}", file=sys.stdout)
+    out = folder.dest
+    print(f"design report written to {out / 'index.html'} (cost ratio {a.cost_ratio:.3f} against uniform scaling)")
+    return 0

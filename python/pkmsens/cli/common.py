@@ -1,4 +1,5 @@
-"""The shared parser layer of the ``pkmsens`` command line (cli.py and the cli_*.py modules).
+"""The shared parser layer of the ``pkmsens`` command line: the bottom of the pkmsens.cli package
+(every command module imports it; it imports none of them).
 
 Every command's parser is a :class:`Parser`, so that the conventions hold everywhere:
 
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import math
 import os
 import re
@@ -30,6 +32,8 @@ import shutil
 import sys
 import tempfile
 import warnings
+
+import numpy as np
 
 DEFAULT_MACHINE = "orthoglide"
 
@@ -157,13 +161,13 @@ def parse_wrench(text, option: str = "--wrench"):
 
 
 def machine_names() -> list[str]:
-    from . import _core
+    from .. import _core
 
     return [info["name"] for info in _core.machines()]
 
 
 def dimension_names(name: str) -> list[str]:
-    from . import _core
+    from .. import _core
 
     return [d["name"] for info in _core.machines() if info["name"] == name for d in info["dimensions"]]
 
@@ -182,7 +186,7 @@ def machine_dims(args) -> dict:
 
 def build_machine(args):
     """The machine of --machine (or --machine-file) with its --dims."""
-    from . import _machine as mach
+    from .. import _machine as mach
 
     dims = machine_dims(args)
     try:
@@ -295,7 +299,7 @@ def units_in_degrees(args):
     ``warning:`` line about the degree option that caused it (never of radians or np.deg2rad);
     one that no degree option explains (a file in rad) is printed as ``warning: TEXT``, each once.
     Other warnings are shown (or raised, under ``-W error``) as usual."""
-    from ._tolerance import ANGLE_WARNING, UnitsWarning
+    from .._tolerance import ANGLE_WARNING, UnitsWarning
 
     limit_deg = math.degrees(ANGLE_WARNING)
     big = [(o, v) for o, v in degree_options(args) if abs(v) > limit_deg]
@@ -338,7 +342,7 @@ def with_units(data: dict, **extra) -> dict:
 
 def schema_path(command: str) -> str:
     """The JSON Schema (draft 2020-12) of ``pkmsens COMMAND --json``."""
-    return os.path.join(os.path.dirname(os.path.abspath(__file__)), "schemas", f"{command}.json")
+    return os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "schemas", f"{command}.json")
 
 
 # ---- shell completion ---------------------------------------------------------------------------
@@ -421,3 +425,42 @@ def bash_completion(parser, prog: str = "pkmsens") -> str:
         lines.append("            ;;")
     lines += ["    esac", "    return 0", "}", f"complete -o filenames -F {func} {prog}", ""]
     return "\n".join(lines)
+
+
+def parse_pose(text: str, machine) -> np.ndarray:
+    """A named point of the machine (Q2) or x,y,z in mm."""
+    if text in machine.points:
+        return machine.points[text]
+    try:
+        values = [float(s) for s in text.split(",")]
+    except ValueError:
+        values = []
+    if len(values) != 3:
+        names = ", ".join(machine.points)
+        raise SystemExit(f"error: --pose must be a named point ({names}) or x,y,z in mm, got {text!r}")
+    return np.array(values)
+
+
+def add_json_option(parser: argparse.ArgumentParser) -> None:
+    """The --json flag of a command that prints tables (read back with ``args.json``)."""
+    parser.add_argument("--json", action="store_true", help="print the data as one JSON document instead of tables")
+
+
+def _jsonable(obj):
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())  # NaN inside an array becomes null too
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return obj.item()
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None  # JSON has no NaN or inf
+    return obj
+
+
+def print_json(data) -> None:
+    """Prints data (dicts, lists, numbers, strings, numpy arrays) as JSON on stdout; NaN and
+    inf become null."""
+    print(json.dumps(_jsonable(data), indent=2, allow_nan=False))

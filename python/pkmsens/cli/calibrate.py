@@ -10,8 +10,8 @@ import numpy as np
 
 
 def _machine(name: str):
-    from . import _core
-    from ._machine import machine
+    from .. import _core
+    from .._machine import machine
 
     names = [m["name"] for m in _core.machines()]
     if name not in names:
@@ -42,14 +42,14 @@ class Problem:
 
 def _parse_dims(machine_name: str, items) -> dict:
     """--dims NAME=VALUE[,NAME=VALUE...] of machine_name, by whitelist (cli_common.parse_dims)."""
-    from . import cli_common
-    from ._machine import machine
+    from .._machine import machine
+    from . import common as cli_common
 
     return cli_common.parse_dims(items, list(machine(machine_name).dimensions), machine_name)
 
 
 def _build_machine(name: str, dims: dict):
-    from ._machine import machine
+    from .._machine import machine
 
     _machine(name)
     try:
@@ -59,7 +59,7 @@ def _build_machine(name: str, dims: dict):
 
 
 def _with_sigmas(data, sigma_height, sigma_distance):
-    from .measurements import KINDS, Measurements
+    from ..measurements import KINDS, Measurements
 
     sig = np.array(data.sigma, copy=True)
     for kind, value, flag in (
@@ -86,7 +86,7 @@ def _with_sigmas(data, sigma_height, sigma_distance):
 
 
 def _current_config(m, args):
-    from . import firmware
+    from .. import firmware
 
     if m.name != "linear_delta":
         if getattr(args, "position_endstop", None) is not None:
@@ -113,7 +113,7 @@ def _klipper_problem(args, path: str, flag: str) -> Problem:
     may give only what Klipper does not store (r_e, the effector joint radius; d, the rod spacing)."""
     import warnings
 
-    from . import firmware, klipper
+    from .. import firmware, klipper
 
     if getattr(args, "machine", None) not in (None, "linear_delta"):
         raise SystemExit(f"error: {flag} reads a delta printer (linear_delta), not --machine {args.machine}")
@@ -121,7 +121,7 @@ def _klipper_problem(args, path: str, flag: str) -> Problem:
         raise SystemExit("error: give --klipper printer.cfg or --measurements FILE.csv, not both")
     if getattr(args, "position_endstop", None) is not None:
         raise SystemExit(f"error: {flag} reads position_endstop from the printer.cfg; drop --position-endstop")
-    from .cli_common import dims_items, parse_dims
+    from .common import dims_items, parse_dims
 
     items = dims_items(getattr(args, "dims", None))
     for item in items:
@@ -157,7 +157,7 @@ def load_problem(args, need_measurements: bool = True) -> Problem:
     """The machine (--machine with --dims) and the measurements (--measurements FILE.csv, with
     --sigma-height / --sigma-distance) of the command line, or all of it from a Klipper
     printer.cfg (--klipper FILE, or plan-calibration --given printer.cfg)."""
-    from .measurements import Measurements
+    from ..measurements import Measurements
 
     if getattr(args, "klipper", None):
         problem = _klipper_problem(args, args.klipper, "--klipper")
@@ -190,13 +190,13 @@ def load_problem(args, need_measurements: bool = True) -> Problem:
 
 
 def _names():
-    from . import _core
+    from .. import _core
 
     return [m["name"] for m in _core.machines()]
 
 
 def _prior(args, m):
-    from . import Tolerances, priors
+    from .. import Tolerances, priors
 
     old = args.prior_length_mm is not None or args.prior_angle_deg is not None
     if old and args.prior is not None:
@@ -225,7 +225,7 @@ def _prior(args, m):
 def _unidentified(m, fit) -> list:
     """(label, std) of estimates the data do not determine: std above MAX_STD_MM (lengths) or
     MAX_STD_DEG (angles); only without a prior (a prior bounds every std)."""
-    from . import RAW_PARAMETERS
+    from .. import RAW_PARAMETERS
 
     if fit.prior is not None:
         return []
@@ -239,7 +239,7 @@ def _base_errors(problem):
     it is the machine's nominal geometry (then identify runs exactly as without it)."""
     if problem.current is None or problem.machine.name != "linear_delta":
         return None
-    from . import firmware
+    from .. import firmware
 
     e = firmware.FirmwareModel(problem.machine).errors(problem.current.values(problem.machine))
     return e if np.any(e) else None
@@ -252,8 +252,8 @@ def _fmt(label, x):
 def cmd_calibrate(args) -> int:
     import warnings
 
-    from . import RAW_PARAMETERS
-    from ._calibration import CalibrationWarning
+    from .. import RAW_PARAMETERS
+    from .._calibration import CalibrationWarning
 
     if args.out is not None and os.path.exists(args.out) and not os.path.isdir(args.out):
         raise SystemExit(f"error: --out {args.out!r} exists and is not a folder; give a folder name (it is created)")
@@ -296,8 +296,7 @@ def cmd_calibrate(args) -> int:
         else (f"auto (scale {fit.prior_scale:g} of the default)" if isinstance(prior, str) else repr(fit.prior))
     )
     if args.json:
-        from .cli import print_json
-        from .cli_common import UNITS
+        from .common import UNITS, print_json
 
         out = {
             "machine": m.name,
@@ -377,9 +376,9 @@ def _check_outputs(args) -> None:
     """The output folders of calibrate (--out, --write-klipper) under the package's output policy
     (pkmsens._files: an allowed folder, no link, only files pkmsens wrote replaced), checked
     before any work."""
-    from ._files import OutputError, check_files
-    from .klipper import MODULE_NAME
-    from .report.calibration import check_fit_output
+    from .._files import OutputError, check_files
+    from ..klipper import MODULE_NAME
+    from ..report.calibration import check_fit_output
 
     try:
         if args.out:
@@ -396,7 +395,7 @@ def _check_outputs(args) -> None:
 def _write_klipper_module(args, problem, fit, fw) -> None:
     """--write-klipper DIR: the Klipper extras module of the calibrated model's correction, for
     the firmware values printed (fw.config: paste them first; the module checks them at start-up)."""
-    from . import klipper
+    from .. import klipper
 
     printer = getattr(args, "_klipper_printer", None)
     if printer is None:
@@ -422,7 +421,7 @@ def _write_klipper_module(args, problem, fit, fw) -> None:
 def write_outputs(args, problem, fit, fw, fit_warnings) -> None:
     """The files ``calibrate`` writes after a fit (--out DIR: calibration.json and errors.csv,
     atomically). The place for more writers (the lead's --write-klipper DIR)."""
-    from . import RAW_PARAMETERS
+    from .. import RAW_PARAMETERS
 
     m, ident = problem.machine, fit.identifiability
     if getattr(args, "write_klipper", None):
@@ -446,8 +445,8 @@ def write_outputs(args, problem, fit, fw, fit_warnings) -> None:
         if fw is not None:
             out["klipper"] = fw.klipper
             out["firmware"] = {"klipper": fw.config.klipper(), "marlin": fw.marlin(), "reprap": fw.reprap()}
-        from ._files import OutputError
-        from .report.calibration import write_fit
+        from .._files import OutputError
+        from ..report.calibration import write_fit
 
         try:
             res = write_fit(args.out, out, fit.errors, RAW_PARAMETERS, force=args.force)
@@ -465,7 +464,7 @@ def _plan_candidates(m, args):
     plane (z = --bed-z) within --print-radius, or the distances of a printable object (pairs of
     points of a grid on the disc at --object-z, at least a quarter of the radius apart); otherwise the
     workspace grid."""
-    from .measurements import Measurements
+    from ..measurements import Measurements
 
     n = args.grid if args.grid is not None else 11
     lo, hi = GRID_RANGE
@@ -508,7 +507,7 @@ def cmd_plan(args) -> int:
     try:
         if cand is not None or problem.measurements is not None:
             if cand is None:
-                from ._calibration import _placeholder
+                from .._calibration import _placeholder
 
                 rho = m.inverse_kinematics(pts)
                 cand = _placeholder(args.kind, rho, 1.0, 1.0 / float(m.dimensions["L"]))
@@ -521,8 +520,7 @@ def cmd_plan(args) -> int:
     if design.kind == "distance":
         second = m.forward_kinematics(design.measurements.rho_b)
     if args.json:
-        from .cli import print_json
-        from .cli_common import UNITS
+        from .common import UNITS, print_json
 
         print_json(
             {
@@ -566,20 +564,19 @@ def cmd_plan(args) -> int:
 
 
 def cmd_study(args) -> int:
-    from .report import calibration
+    from ..report import calibration
 
     return calibration.main(args)
 
 
 def _json_option(parser) -> None:
-    from .cli import add_json_option
+    from .common import add_json_option
 
     add_json_option(parser)
 
 
 def register(subparsers) -> None:
-    from .cli import add_json_option
-    from .cli_common import add_machine_options
+    from .common import add_json_option, add_machine_options
 
     s = subparsers.add_parser(
         "calibrate",

@@ -1,5 +1,5 @@
 """Command line interface: ``pkmsens COMMAND --help`` (every command is listed by ``pkmsens --help``;
-the conventions shared by every command are in pkmsens.cli_common)."""
+the conventions shared by every command are in pkmsens.cli.common)."""
 
 # Conventions of every command: a command that prints a table also takes --json
 # (add_json_option, print_json: the same data as one JSON document on stdout); progress bars
@@ -13,15 +13,18 @@ from __future__ import annotations
 
 import argparse
 import errno
-import json
 import os
 import sys
 
 import numpy as np
 
-from . import _core, _plugin, cli_calibrate, cli_common, cli_compare, cli_tolerance
-from . import _machine as mach
-from .cli_common import Parser, add_machine_options, with_units
+from .. import _core, _plugin
+from .. import _machine as mach
+from . import calibrate as cli_calibrate
+from . import common as cli_common
+from . import compare as cli_compare
+from . import tolerance as cli_tolerance
+from .common import Parser, add_json_option, add_machine_options, machine_names, parse_pose, print_json, with_units  # noqa: F401  (pkmsens.cli.print_json, ...)
 
 DESCRIPTION = """\
 pkmsens: sensitivity, tolerance and calibration analysis of Delta-linear parallel
@@ -33,49 +36,6 @@ A file option given as - reads standard input. Run 'pkmsens COMMAND --help' for
 the options of a command, 'pkmsens completion bash' for shell completion."""
 
 
-def machine_names() -> list[str]:
-    return cli_common.machine_names()
-
-
-def parse_pose(text: str, machine) -> np.ndarray:
-    """A named point of the machine (Q2) or x,y,z in mm."""
-    if text in machine.points:
-        return machine.points[text]
-    try:
-        values = [float(s) for s in text.split(",")]
-    except ValueError:
-        values = []
-    if len(values) != 3:
-        names = ", ".join(machine.points)
-        raise SystemExit(f"error: --pose must be a named point ({names}) or x,y,z in mm, got {text!r}")
-    return np.array(values)
-
-
-def add_json_option(parser: argparse.ArgumentParser) -> None:
-    """The --json flag of a command that prints tables (read back with ``args.json``)."""
-    parser.add_argument("--json", action="store_true", help="print the data as one JSON document instead of tables")
-
-
-def _jsonable(obj):
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())  # NaN inside an array becomes null too
-    if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return obj.item()
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, float) and not np.isfinite(obj):
-        return None  # JSON has no NaN or inf
-    return obj
-
-
-def print_json(data) -> None:
-    """Prints data (dicts, lists, numbers, strings, numpy arrays) as JSON on stdout; NaN and
-    inf become null."""
-    print(json.dumps(_jsonable(data), indent=2, allow_nan=False))
-
-
 def _table(title, row_labels, col_labels, data, fmt="{:10.4f}") -> str:
     width = max(10, max(len(c) for c in col_labels) + 1)
     lines = [title, " " * 8 + "".join(c.rjust(width) for c in col_labels)]
@@ -85,7 +45,7 @@ def _table(title, row_labels, col_labels, data, fmt="{:10.4f}") -> str:
 
 
 def cmd_sensitivity(args) -> int:
-    from . import LINKAGE_PARAMETERS, ORIENTATION_PARAMETERS, POSITION_PARAMETERS
+    from .. import LINKAGE_PARAMETERS, ORIENTATION_PARAMETERS, POSITION_PARAMETERS
 
     m = cli_common.build_machine(args)
     p = parse_pose(args.pose, m)
@@ -187,8 +147,8 @@ def cmd_reproduce(args) -> int:
     import matplotlib
 
     matplotlib.use("Agg")  # the command writes PNG files; a program may choose the backend
-    from . import _progress
-    from .report import reproduce
+    from .. import _progress
+    from ..report import reproduce
 
     # Bars only on a terminal and without TQDM_DISABLE, like everywhere else.
     args.no_progress = not _progress.enabled(not args.no_progress)
@@ -196,7 +156,7 @@ def cmd_reproduce(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
+    from .. import __version__
 
     ap = Parser(prog="pkmsens", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--version", action="version", version=f"pkmsens {__version__}")
