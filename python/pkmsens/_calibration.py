@@ -647,7 +647,7 @@ def check_fit(machine, fit, warn: bool = True) -> tuple:
     causes = _likely_causes(machine, fit)
     text = "; ".join(problems) + ". Likely causes, most likely first: " + " | ".join(causes)
     if warn:
-        warnings.warn(text, CalibrationWarning, stacklevel=3)
+        warnings.warn(text, CalibrationWarning, stacklevel=v.caller_stacklevel())
     return (text,)
 
 

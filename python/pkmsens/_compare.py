@@ -30,15 +30,18 @@ from typing import Any
 
 import numpy as np
 
-from . import _core
+from . import _core, _machine
 from . import _labels as _labels_mod
 from . import _validate as v
+from ._machine import machine
 from ._mc_result import quiet_failed_samples
+from ._plugin import load_machine
 from ._result import Result
 from ._synthesis import REFERENCE_ANGLE as _REF_ANGLE
 from ._synthesis import REFERENCE_LENGTH as _REF_LENGTH
 from ._synthesis import Contributions
 from ._tolerance import Tolerances, _check_tol, _context
+from ._worst_pose import _DeflectionExceeds
 
 FOOTINGS = ("workspace", "vtf")
 DEFAULT_WORKSPACE_SCALE = 200.0  # mm: the side of the Orthoglide's cube C_u
@@ -63,8 +66,6 @@ _NU_ANGLE = np.array([s.startswith("dth") or s.startswith("dg") for s in _labels
 # ---- machines: resolve, resize, scale ---------------------------------------------------------------
 def _resolve(entry, k: int):
     """A Machine from a Machine, a built-in machine name or the path of a machine file."""
-    from . import _machine
-
     if isinstance(entry, _machine.Machine):
         if getattr(entry, "_errors", None) is not None:
             raise TypeError(f"machines[{k}]: compare takes nominal machines, not machines with errors")
@@ -80,18 +81,9 @@ def _resolve(entry, k: int):
                 f"machines[{k}]: unknown machine {text!r}; give a Machine, a built-in name "
                 f"({', '.join(names)}) or the path of a machine file (.toml)"
             )
-        import pkmsens
-
-        load = getattr(pkmsens, "load_machine", None)
-        if load is None:
-            raise ValueError(
-                f"machines[{k}]: {text!r} is a machine file, but this pkmsens cannot load machine files at "
-                "runtime (no pkmsens.load_machine); add the file to machines/, regenerate and rebuild "
-                "(docs/machine-files.md), then give its name"
-            )
         if not os.path.isfile(text):
             raise ValueError(f"machines[{k}]: no machine file {text!r}")
-        m = load(text)
+        m = load_machine(text)
         if not isinstance(m, _machine.Machine):
             raise TypeError(f"machines[{k}]: pkmsens.load_machine({text!r}) did not return a Machine")
         return m
@@ -153,8 +145,6 @@ def _scaled(m, s: float, ws: dict):
     try:
         ms = type(m)(**dims)  # the machine's own class (Orthoglide, LinearDelta, a generated one)
     except TypeError as first:
-        from ._machine import machine
-
         try:
             ms = machine(m.name, **dims)
         except (TypeError, ValueError):
@@ -861,8 +851,6 @@ def _evaluate(
     out["allocation"] = None
     out["synthesis_note"] = ""
     if synthesis:
-        from ._synthesis import _DeflectionExceeds
-
         load = wrench if wrench is not None and m.elastic is not None else None
         try:
             a = m.allocate_tolerances(

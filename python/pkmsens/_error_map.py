@@ -1,5 +1,5 @@
 """The linear error model per pose: the error maps (raw or paper parameters), their covariances'
-eigen-decomposition, the ball probability and quantile of |dp| and |dtheta| (docs/math.md#closed-form),
+eigen-decomposition, the ball probability and quantile of |dp| and |dtheta| (docs/math.md#closed-form-probability),
 the standard deviation of each distribution, and Machine.quantile. Feature modules build on it;
 it imports no feature module."""
 

@@ -41,6 +41,8 @@ import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from ._core import __version__
+
 MANIFEST = ".pkmsens-manifest.json"
 LEGACY_MARKER = ".pkmsens-report"  # reports of pkmsens 0.x before the manifest
 
@@ -253,8 +255,6 @@ def _aside_name(name: str, exists) -> str:
 
 
 def _manifest_doc(command: str, files: Mapping[str, str], info: Mapping | None) -> bytes:
-    from . import __version__
-
     doc = {
         "written_by": "pkmsens",
         "pkmsens": __version__,

@@ -10,6 +10,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from . import _core
+from ._optional import require
 
 # Labels of the sensitivity indices: mu_k over the 11 position parameters of one leg (the
 # POSITION_PARAMETERS of leg 1 without the leg number), nu_r over its 6 orientation parameters.
@@ -63,8 +64,6 @@ def by_label(values, labels: tuple, name: str = "values"):
 
 def pandas():
     """The pandas module, or ImportError saying how to get it."""
-    from ._optional import require
-
     return require("pandas", "pandas", "to_dataframe()")
 
 

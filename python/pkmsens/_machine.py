@@ -1353,6 +1353,13 @@ class Machine:
         ------
         ValueError
             Another distribution, a threshold that is not > 0, an unreachable pose.
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> round(m.joint_probability(m.Q2, pkmsens.Tolerances(), 0.3, 0.004363), 4)
+        0.9877
         """
         return _synthesis.joint_probability(self, p, tol, position, orientation)
 
@@ -1390,6 +1397,15 @@ class Machine:
         -------
         SpecificationCheck
             holds, the probabilities and worst cases at every pose, the binding poses, n, ...
+
+        Examples
+        --------
+        >>> import pkmsens
+        >>> m = pkmsens.Orthoglide()
+        >>> req = {"position": 0.3, "orientation": 0.004363, "probability": 0.9}
+        >>> c = m.check_specification(pkmsens.Tolerances(), req, grid=3, samples=2000)
+        >>> c.holds, len(c.binding_poses)
+        (True, 3)
         """
         return specification.check_specification(self, spec, requirement, poses, grid, samples, seed)
 

@@ -16,6 +16,7 @@ import contextlib
 import contextvars
 import dataclasses
 import gc
+import html
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -771,8 +772,6 @@ class MonteCarloResult:
         return "MonteCarloResult(" + ", ".join(f"{k}={s}" for k, s in self._shown()) + ")"
 
     def _repr_html_(self) -> str:
-        import html
-
         rows = "".join(
             f"<tr><th style='text-align:left'>{html.escape(k)}</th><td>{html.escape(s)}</td></tr>"
             for k, s in self._shown()

@@ -10,7 +10,7 @@ import numpy.typing as npt
 
 from . import _core
 from . import _validate as v
-from ._tolerance import _warn_large_angles, called_by_user
+from ._tolerance import _warn_large_angles
 from ._typing import SeedLike
 from .measurements import KINDS, Measurements
 
@@ -56,7 +56,7 @@ class RealMachine:
         if not isinstance(getattr(nominal, "_core", None), _core.Machine):  # a pkmsens.Machine
             raise TypeError(f"nominal must be a pkmsens machine, got {type(nominal).__name__}")
         e = np.array(v.vector(errors, "errors", 60), copy=True)
-        if called_by_user(through=("with_errors",)):  # not for errors pkmsens estimated itself
+        if v.called_by_user(through=("with_errors",)):  # not for errors pkmsens estimated itself
             _warn_large_angles(e, "errors")  # a UnitsWarning at the caller's line for angles > 0.1 rad
         self._core = _core.RealMachine(nominal._core, e)
         e.setflags(write=False)

@@ -14,6 +14,7 @@ import numpy.typing as npt
 
 from . import _core, _error_map, _registry, _workspace
 from . import _validate as v
+from ._optional import tomllib
 from ._result import Result
 from ._tolerance import Tolerances, _check_tol
 from ._typing import Array, Poses
@@ -113,8 +114,6 @@ def elastic_from_file(data: bytes) -> dict | None:
     loaded at run time (``pkmsens.load_machine``), whose data are not in the compiled defaults."""
     from derive import elastic as de
 
-    from ._optional import tomllib
-
     table = tomllib().loads(data.decode("utf-8")).get("elastic")
     e = de.parse(table)
     if e is None:
@@ -142,8 +141,6 @@ def elastic_from_file(data: bytes) -> dict | None:
 
 
 def _optional_toml(data: bytes) -> dict:
-    from ._optional import tomllib
-
     return dict(tomllib().loads(data.decode("utf-8")))
 
 
@@ -159,11 +156,15 @@ def _indices(K: np.ndarray) -> StiffnessIndices:
     return StiffnessIndices(kt, vt, kr, vr)
 
 
-def elastic(machine) -> dict | None:
+def _default_elastic(machine) -> dict | None:
     d = _core.elastic_defaults(machine._machine_name)
     if d is None:  # a machine loaded at run time: its file's table
         return _runtime_elastic(machine._machine_name)
     return copy.deepcopy(d["model"])
+
+
+def elastic(machine) -> dict | None:
+    return _default_elastic(machine)
 
 
 def elastic_source(machine) -> str | None:
@@ -179,10 +180,10 @@ def elastic_source(machine) -> str | None:
 
 def _elastic(machine, elastic: dict | None) -> dict | None:
     if elastic is None:
-        return None if _core.elastic_defaults(machine._machine_name) is not None else elastic(machine)
+        return None if _core.elastic_defaults(machine._machine_name) is not None else _default_elastic(machine)
     if not isinstance(elastic, dict):
         raise TypeError(f"elastic must be a dict (the layout of m.elastic) or None, got {type(elastic).__name__}")
-    merged = elastic(machine) or {}
+    merged = _default_elastic(machine) or {}
     merged.update(copy.deepcopy(elastic))
     return merged
 

@@ -22,6 +22,7 @@ pose meets the requirement (both requirements are homogeneous of degree 1 in t).
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import numbers
 import threading
@@ -325,7 +326,7 @@ def _warn_if_missed(a) -> None:
         f"the allocated tolerances miss the requirement ({want}) in the exact-model check "
         f"({c.n} samples per pose): {detail}. Likely cause: {cause}",
         AllocationWarning,
-        stacklevel=3,
+        stacklevel=v.caller_stacklevel(),
     )
 
 
@@ -1224,8 +1225,6 @@ def _allocate_distribution(
     the requirement (the P-quantile of max(|dp| / eps_p, |dtheta| / eps_o) over the samples, or of each
     norm for separate requirements: the errors are homogeneous of degree 1 in t to first order), and
     fresh exact-model samples verify the scaled tolerances (docs/math.md#distributions)."""
-    import dataclasses
-
     P = float(probability)
     if kwargs.get("correlation") is not None or kwargs.get("calibrated") is not None:
         raise ValueError("correlation= and calibrated= are for normal errors without a shift (for now)")
@@ -1402,8 +1401,6 @@ def _allocate_joint(
     joint requirement by the union bound, by secant steps on log(1 - q)), then a final uniform scaling
     (by bisection, the joint probability decreases as the tolerances grow) so that every evaluated
     pose meets it."""
-    import dataclasses
-
     if kwargs.get("correlation") is not None or kwargs.get("calibrated") is not None:
         raise ValueError("joint=True with correlation= or calibrated= is not supported yet")
     if position is None or orientation is None or probability is None:

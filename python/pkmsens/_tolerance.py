@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
-import os
-import sys
 import warnings
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -17,6 +15,7 @@ import numpy.typing as npt
 from . import _core, _labels
 from . import _validate as v
 from ._result import Result
+from ._validate import called_by_user, caller_stacklevel  # noqa: F401  (pkmsens._tolerance.called_by_user)
 
 DISTRIBUTIONS = ("normal", "uniform", "truncnormal")
 PARAMETER_SETS = ("raw", "paper")
@@ -288,34 +287,6 @@ class UnitsWarning(UserWarning):
     >>> w[0].category is pkmsens.UnitsWarning
     True
     """
-
-
-_PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__)) + os.sep
-
-
-def caller_stacklevel() -> int:
-    """The ``stacklevel`` that makes a warning issued by the calling function point at the first
-    frame outside the pkmsens package (the user's line), however deep inside pkmsens it is."""
-    frame = sys._getframe(1)  # the function that will call warnings.warn
-    level = 1
-    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(_PACKAGE_DIR):
-        frame = frame.f_back
-        level += 1
-    return level
-
-
-def called_by_user(through: tuple = ()) -> bool:
-    """Whether the function calling this was called from outside pkmsens (the user's code), or
-    through one pkmsens function named in ``through`` (e.g. "with_errors") called by the user:
-    a warning about the user's input, not about values pkmsens computed itself."""
-    frame = sys._getframe(2)  # the caller of the function that asks
-
-    def outside(f) -> bool:
-        return f is None or not os.path.abspath(f.f_code.co_filename).startswith(_PACKAGE_DIR)
-
-    if outside(frame):
-        return True
-    return frame.f_code.co_name in through and outside(frame.f_back)
 
 
 ANGLE_WARNING = 0.1  # rad (5.7 deg): larger angle tolerances or errors are probably degrees by mistake

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
+import sys
 
 import numpy as np
 
@@ -174,3 +176,32 @@ def seed(value, name: str = "seed", check_range: bool = True) -> int:
     if check_range and not 0 <= value < 2**64:  # (check_range=False: the core checks it, in its words)
         raise ValueError(f"{name} must be in [0, 2**64), got {value}")
     return value
+
+
+_PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__)) + os.sep
+
+
+def caller_stacklevel() -> int:
+    """The ``stacklevel`` that makes a warning issued by the calling function point at the first
+    frame outside the pkmsens package (the user's line), however deep inside pkmsens it is."""
+    frame = sys._getframe(1)  # the function that will call warnings.warn
+    level = 1
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(_PACKAGE_DIR):
+        frame = frame.f_back
+        level += 1
+    return level
+
+
+def called_by_user(through: tuple = ()) -> bool:
+    """Whether the function calling this was called from outside pkmsens (the user's code), or
+    through one pkmsens function named in ``through`` (e.g. "with_errors") called by the user:
+    a warning about the user's input, not about values pkmsens computed itself."""
+    frame = sys._getframe(2)  # the caller of the function that asks
+
+    def outside(f) -> bool:
+        return f is None or not os.path.abspath(f.f_code.co_filename).startswith(_PACKAGE_DIR)
+
+    # through a chain of such functions (Machine.with_errors forwards to _calibration.with_errors)
+    while not outside(frame) and frame.f_code.co_name in through:
+        frame = frame.f_back
+    return outside(frame)

@@ -113,5 +113,5 @@ def _warn_outside(machine, P: np.ndarray, name: str = "p") -> None:
             f"workspace of {machine.name} (first: {name}[{k}] = {tuple(np.round(P[k], 6))} mm); "
             "the results are computed anyway",
             UserWarning,
-            stacklevel=3,
+            stacklevel=v.caller_stacklevel(),
         )

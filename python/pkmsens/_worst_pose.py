@@ -1,6 +1,6 @@
 """The worst pose of the workspace: the error measures maximised over poses (the worst case, the
 quantile or the miss probability, with cached error maps), a bounded local search from the worst grid
-points, and Machine.worst_pose (docs/math.md#worst-pose)."""
+points, and Machine.worst_pose (docs/math.md#synthesis)."""
 
 from __future__ import annotations
 

@@ -19,6 +19,7 @@ from ._calibration import calibration_object, probe_points  # noqa: F401  (publi
 from ._machine import LinearDelta, Orthoglide
 from ._tolerance import Tolerances
 from .measurements import Measurements
+from .priors import delta_printer
 
 RAW = tuple(_core.RAW_PARAMETERS)
 
@@ -70,8 +71,6 @@ def printer_tolerances(
     the radius and tower position (day, daz), 0.5 mm on the endstops (drho), 0.3 mm on the arms
     (dL1, dL2), lean_deg on the tower directions (dthAy, dthAz); other_mm / other_deg on the rest.
     Normal with sigma = t / k_sigma."""
-    from .priors import delta_printer
-
     return delta_printer(machine, lean_deg=lean_deg, other_mm=other_mm, other_deg=other_deg, k_sigma=k_sigma)
 
 

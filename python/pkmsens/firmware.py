@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 import os
+import tempfile
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -48,7 +49,9 @@ from ._least_squares import (
     CalibrationWarning,  # noqa: F401  (re-exported: pkmsens.firmware.CalibrationWarning)
     _check_measurements,
     _scale,
-    solve,
+)
+from ._least_squares import (
+    solve as _solve,
 )
 from ._optional import require as _require
 from ._real_machine import RealMachine
@@ -849,7 +852,7 @@ def project(
         model = FirmwareModel(machine, free)
         scale = np.where(np.isin(np.arange(10), (1, 2, 3)), 1.0 / machine.dimensions["L"], 1.0)
         q0 = np.zeros(10)
-    q, _, r, _, _, conv, it = solve(machine, data, model, ncols, q0, None, scale)
+    q, _, r, _, _, conv, it = _solve(machine, data, model, ncols, q0, None, scale)
     return _finish(
         machine, model, q, free, calibrated, heights, n, it, float(np.sqrt(np.mean(r**2))), cur, method, conv
     )
@@ -941,7 +944,7 @@ def fit(
     if data.rows < len(free):
         raise ValueError(f"measurements: {data.rows} rows for {len(free)} firmware parameters")
     q0 = np.zeros(len(free)) if x0 is None else x0[list(free)]
-    q, _, r, _, _, conv, it = solve(machine, data, model, np.array([], dtype=int), q0, None, scale)
+    q, _, r, _, _, conv, it = _solve(machine, data, model, np.array([], dtype=int), q0, None, scale)
     return _finish(
         machine,
         model,
@@ -1127,9 +1130,6 @@ def plot_bed_error_maps(maps: dict, path: str | os.PathLike[str] | None = None, 
         ax.set_ylabel("y (mm)")
     fig.colorbar(im, ax=axes, label=("z error" if component == "z" else "3-D error") + f" (mm) at z = {maps['z']:g} mm")
     if path is not None:
-        import os
-        import tempfile
-
         folder = os.path.dirname(os.path.abspath(os.fspath(path)))
         fd, tmp = tempfile.mkstemp(dir=folder, suffix=".png")
         os.close(fd)

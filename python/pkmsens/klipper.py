@@ -47,12 +47,14 @@ import numpy.typing as npt
 
 from . import _core
 from . import _validate as _v
+from ._files import check_files, write_files
+from ._machine import LinearDelta
+from ._real_machine import RealMachine
 from ._typing import SeedLike
 from .measurements import Measurements
 
 if TYPE_CHECKING:
     from ._machine import Machine
-    from ._real_machine import RealMachine
     from .firmware import FirmwareConfig, FirmwareFit
 
 __all__ = ["KlipperDelta", "KlipperPrinter", "KlipperModule", "load", "write_module", "parse_config"]
@@ -912,8 +914,6 @@ def load(
         A malformed or unsupported item (naming the file, line, section and option), or a file
         the input policy refuses.
     """
-    from ._machine import LinearDelta
-
     if not isinstance(path, (str, os.PathLike)):
         raise TypeError(f"path must be a file name, got {type(path).__name__}")
     for nm, val in (("sigma_height", sigma_height), ("sigma_distance", sigma_distance)):
@@ -1143,8 +1143,6 @@ def _as_values(obj, printer) -> KlipperDelta | None:
 
 def _firmware_machine(calibrated, firmware, printer):
     """(firmware RealMachine, KlipperDelta values or None, the volume's KlipperDelta or None)."""
-    from ._real_machine import RealMachine
-
     if isinstance(firmware, KlipperPrinter):
         return firmware.firmware_machine, firmware.firmware, firmware.firmware
     values = _as_values(firmware, printer)
@@ -1322,8 +1320,6 @@ def write_module(
         Bad arguments, a folder the output policy refuses, existing files without force, or a
         correction that cannot meet the tolerance.
     """
-    from ._real_machine import RealMachine
-
     if not isinstance(calibrated, RealMachine):
         raise TypeError(f"calibrated must be a RealMachine (fit.machine), got {type(calibrated).__name__}")
     if calibrated.name != "linear_delta":
@@ -1369,8 +1365,6 @@ def write_module(
             raise ValueError(f"bed must be (z0 mm, tilt_x rad, tilt_y rad), got {bed!r}") from None
         if len(bed) != 3 or not all(map(math.isfinite, bed)):
             raise ValueError(f"bed must be (z0 mm, tilt_x rad, tilt_y rad), got {bed!r}")
-    from ._files import check_files, write_files
-
     out_dir = os.fspath(out_dir)
     names = [MODULE_NAME + ".json", MODULE_NAME + ".py", MODULE_NAME + ".cfg"]
     check_files(out_dir, names, force=force, option="out_dir")  # before the computation

@@ -13,6 +13,7 @@ measured values and a standard deviation sigma:
 from __future__ import annotations
 
 import csv
+import html
 import io
 import math
 import os
@@ -22,10 +23,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from . import _files, _result
 from . import _validate as v
-from ._files import read_text, write_file_atomic
 from ._labels import pandas
-from ._result import plain
 
 KINDS = ("position", "pose", "height", "distance")
 ROWS = {"position": 3, "pose": 6, "height": 1, "distance": 1}
@@ -379,8 +379,6 @@ class Measurements:
         return f"Measurements({what})"
 
     def _repr_html_(self) -> str:
-        import html
-
         rows = "".join(
             f"<tr><th style='text-align:left'>{html.escape(k)}</th><td>{n}</td></tr>" for k, n in self.counts().items()
         )
@@ -407,11 +405,11 @@ class Measurements:
         """
         return {
             "kind": list(self.kinds),
-            "rho": plain(self.rho),
-            "rho_b": plain(self.rho_b),
-            "value": plain(self.value),
-            "sigma": plain(self.sigma),
-            "sigma_angle": plain(self.sigma_angle),
+            "rho": _result.plain(self.rho),
+            "rho_b": _result.plain(self.rho_b),
+            "value": _result.plain(self.value),
+            "sigma": _result.plain(self.sigma),
+            "sigma_angle": _result.plain(self.sigma_angle),
             "units": {
                 "rho": "mm",
                 "rho_b": "mm",
@@ -495,7 +493,7 @@ class Measurements:
                     cell(self.sigma_angle[i]) if kind == "pose" else "",
                 ]
             )
-        write_file_atomic(path, buf.getvalue().encode("utf-8"))
+        _files.write_file_atomic(path, buf.getvalue().encode("utf-8"))
 
     @classmethod
     def load_csv(cls, path: str | os.PathLike[str]) -> Measurements:
@@ -525,7 +523,7 @@ class Measurements:
         """
         if not isinstance(path, (str, os.PathLike)) or isinstance(path, bytes):
             raise TypeError(f"path must be a file name, got {type(path).__name__}")
-        text = read_text(path, limit=CSV_LIMIT, what="measurements file")
+        text = _files.read_text(path, limit=CSV_LIMIT, what="measurements file")
         all_lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
         numbered = [(no, line) for no, line in enumerate(all_lines, start=1) if _is_data(line)]
         if not numbered:

@@ -21,6 +21,9 @@ from typing import Any
 
 import numpy as np
 
+from . import _core
+from ._tolerance import Tolerances
+
 OUTPUTS = ("position", "orientation")
 
 
@@ -162,9 +165,7 @@ def sobol_indices(
     SobolIndices
         first, total (per output |dp|, |dtheta|), their intervals, labels, sample sizes.
     """
-    import pkmsens
-
-    if not isinstance(tolerances, pkmsens.Tolerances):
+    if not isinstance(tolerances, Tolerances):
         raise TypeError(f"tolerances must be a pkmsens.Tolerances, got {type(tolerances).__name__}")
     if tolerances.parameters != "raw":
         raise ValueError("sobol_indices needs tolerances on the 60 raw parameters (parameters='raw')")
@@ -178,7 +179,7 @@ def sobol_indices(
     p = np.asarray(pose, float)
     if p.shape != (3,) or not np.all(np.isfinite(p)):
         raise ValueError(f"pose must be 3 finite coordinates (mm), got {pose!r}")
-    names, cols = _groups(groups, pkmsens.RAW_PARAMETERS)
+    names, cols = _groups(groups, tuple(_core.RAW_PARAMETERS))
     k = len(cols)
     J6 = np.asarray(machine.raw_jacobian(p), float)  # (6, 60)
     rng = np.random.default_rng(seed)

@@ -294,10 +294,7 @@ def test_machine_files_and_names(monkeypatch, tmp_path):
         calls.append(p)
         return pkmsens.LinearDelta(L=280.0)
 
-    monkeypatch.delattr(pkmsens, "load_machine", raising=False)
-    with pytest.raises(ValueError, match="load_machine"):
-        pkmsens.compare([str(path)], synthesis=False, grid=2)
-    monkeypatch.setattr(pkmsens, "load_machine", fake_load, raising=False)
+    monkeypatch.setattr(_compare, "load_machine", fake_load)  # compare loads machine files with it
     c = pkmsens.compare([path, "orthoglide"], synthesis=False, grid=2)
     assert calls == [str(path)] and c.labels == ("linear_delta", "orthoglide")
     assert c.machines[0].L == pytest.approx(280.0 * c.scale[0])
@@ -447,7 +444,7 @@ def test_cli_machine_files(monkeypatch, tmp_path, capsys):
     f = tmp_path / "m.toml"
     f.write_text("name = 'x'\n")
     loaded = []
-    monkeypatch.setattr(pkmsens, "load_machine", lambda p: loaded.append(p) or pkmsens.LinearDelta(L=280.0))
+    monkeypatch.setattr(_compare, "load_machine", lambda p: loaded.append(p) or pkmsens.LinearDelta(L=280.0))
     assert run_cli("orthoglide", "--machine-file", str(f), *FAST, "--json") == 0
     assert loaded == [str(f)] and json.loads(capsys.readouterr().out)["labels"] == ["orthoglide", "linear_delta"]
     assert run_cli(str(f), *FAST, "--json") == 0  # a positional FILE.toml is the same
@@ -460,11 +457,8 @@ def test_cli_machine_files(monkeypatch, tmp_path, capsys):
     def needs_sympy(p):
         raise ImportError("No module named 'sympy'")
 
-    monkeypatch.setattr(pkmsens, "load_machine", needs_sympy)
+    monkeypatch.setattr(_compare, "load_machine", needs_sympy)
     with pytest.raises(SystemExit, match="error: machine files need derive and sympy"):
-        run_cli(str(f), *FAST)
-    monkeypatch.delattr(pkmsens, "load_machine")
-    with pytest.raises(SystemExit, match="load_machine"):
         run_cli(str(f), *FAST)
 
 

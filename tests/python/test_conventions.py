@@ -184,8 +184,10 @@ def test_library_logs_instead_of_printing():
     pkg = os.path.dirname(pkmsens.__file__)
     offenders = []
     for dirpath, _, files in os.walk(pkg):
+        if os.path.relpath(dirpath, pkg).split(os.sep)[0] == "cli":  # the command line's package: its output
+            continue
         for f in files:
-            if not f.endswith(".py") or f in ("cli.py", "__main__.py") or f.startswith("cli_"):
+            if not f.endswith(".py") or f == "__main__.py":
                 continue
             path = os.path.join(dirpath, f)
             with open(path) as fh:

@@ -17,7 +17,9 @@ references match the code.
   (argument names and defaults) are the real ones; docs/api/cpp.md describes every header of
   include/pkmsens;
 - docs/math.md has every stable anchor, and every `docs/math.md#<anchor>` cited anywhere in the
-  repository (code comments, docstrings, pages) exists.
+  repository (code comments, docstrings, pages) exists;
+- every section of docs/math.md ends with its `Implemented in ... · Tested in ...` line, and every
+  file that line names exists (one test under tests/ at least).
 
 The site itself is built by scripts/test.sh (`mkdocs build --strict`: broken links and anchors,
 a notebook cell that fails). Takes about 30-40 s (the reproduce run about 13 s; 20 s more if the
@@ -490,6 +492,69 @@ def test_every_cited_math_anchor_exists():
         "these citations name anchors docs/math.md does not have (add the section, "
         "or cite an existing one):\n" + "\n".join(bad)
     )
+
+
+def math_sections() -> list[tuple[str, int, list[str]]]:
+    """The `## ` and `### ` sections of docs/math.md: (heading, its line, the paragraphs of its text
+    up to the next such heading, each with its lines joined by single spaces). A heading or a blank
+    line inside a fenced code block is text of the block."""
+    sections: list[tuple[str, int, list[list[str]]]] = []
+    fence = False
+    for k, line in enumerate(MATH.read_text(encoding="utf-8").splitlines()):
+        if line.startswith(("```", "~~~")):
+            fence = not fence
+        elif not fence and re.match(r"^#{2,3} ", line):
+            sections.append((line.strip(), k + 1, [[]]))
+            continue
+        if not sections:
+            continue  # the page's introduction
+        paragraphs = sections[-1][2]
+        if fence or line.strip():
+            paragraphs[-1].append(line.strip())
+        elif paragraphs[-1]:
+            paragraphs.append([])
+    return [(h, n, [re.sub(r"\s+", " ", " ".join(p)) for p in ps if p]) for h, n, ps in sections]
+
+
+IMPLEMENTED, TESTED = "Implemented in ", " · Tested in "
+
+
+def named_paths(text: str) -> list[str]:
+    """The backticked tokens of text that look like paths: a "/" and a file extension, or a final "/"."""
+    return [t for t in re.findall(r"`([^`\s]+)`", text) if re.search(r"/[^/]*\.[A-Za-z0-9]+$|/$", t)]
+
+
+def test_math_sections_name_their_code_and_tests():
+    """Every section of docs/math.md ends with the paragraph "Implemented in `path`, ... (`function`)
+    · Tested in `tests/...`, ... (what the test compares against)". Every path it names is a file
+    (or, ending with "/", a folder) of the repository; the code part names one at least, the test
+    part one test under tests/ at least."""
+    sections = math_sections()
+    found = {m.group(1) for h, _, _ in sections if (m := re.search(r"\{#([a-z0-9-]+)\}\s*$", h))}
+    assert set(STABLE_ANCHORS) <= found, f"the sections of docs/math.md were not found: {set(STABLE_ANCHORS) - found}"
+    files = {p.relative_to(ROOT).as_posix() for p in tracked_files()}
+
+    def exists(path: str) -> bool:
+        return any(f.startswith(path) for f in files) if path.endswith("/") else path in files
+
+    problems = []
+    for heading, line, paragraphs in sections:
+        where = f"docs/math.md:{line} ({heading})"
+        marked = [k for k, p in enumerate(paragraphs) if p.startswith(IMPLEMENTED) and TESTED in p]
+        if not marked:
+            problems.append(f"{where}: no paragraph 'Implemented in `...` · Tested in `tests/...`'")
+            continue
+        if marked[-1] != len(paragraphs) - 1:
+            problems.append(f"{where}: the 'Implemented in ... · Tested in ...' line is not the section's end")
+        code, tests = paragraphs[marked[-1]].split(TESTED, 1)
+        missing = [p for p in named_paths(code) + named_paths(tests) if not exists(p)]
+        if missing:
+            problems.append(f"{where}: names files the repository does not have: {missing}")
+        if not named_paths(code):
+            problems.append(f"{where}: 'Implemented in' names no file")
+        if not any(p.startswith("tests/") for p in named_paths(tests)):
+            problems.append(f"{where}: 'Tested in' names no test under tests/")
+    assert not problems, "docs/math.md: sections whose code and tests are not named:\n" + "\n".join(problems)
 
 
 def test_no_spec_citations_in_the_pages():
