@@ -63,4 +63,30 @@ std::pair<double, double> probability(const Machine& machine, const Vec3& p, con
           gaussian_ball_probability(co.unit, orientation / co.scale)};
 }
 
+void check_probabilities_arguments(const Tolerances& tolerances, const Eigen::Ref<const VecX>& positions,
+                                   const Eigen::Ref<const VecX>& orientations) {
+  check_probability_arguments(tolerances, 0.0, 0.0);
+  for (Eigen::Index j = 0; j < positions.size(); ++j)
+    detail::check_nonnegative(positions[j], "position", "a threshold in mm");
+  for (Eigen::Index j = 0; j < orientations.size(); ++j)
+    detail::check_nonnegative(orientations[j], "orientation", "a threshold in rad");
+}
+
+Probabilities probabilities(const Machine& machine, const Vec3& p, const Tolerances& tolerances,
+                            const Eigen::Ref<const VecX>& positions, const Eigen::Ref<const VecX>& orientations) {
+  check_probabilities_arguments(tolerances, positions, orientations);
+  const Mat6X X = error_map(machine, p, tolerances.parameters());
+  const VecX sigma = tolerances.sigma();
+  Probabilities out;
+  if (positions.size() > 0) {
+    const detail::ScaledCovariance cp = detail::covariance(X.topRows<3>(), sigma);
+    out.position = gaussian_ball_probabilities(cp.unit, positions / cp.scale);
+  }
+  if (orientations.size() > 0) {
+    const detail::ScaledCovariance co = detail::covariance(X.bottomRows<3>(), sigma);
+    out.orientation = gaussian_ball_probabilities(co.unit, orientations / co.scale);
+  }
+  return out;
+}
+
 }  // namespace pkmsens

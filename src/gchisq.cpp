@@ -305,18 +305,39 @@ GchisqTails gchisq_tails(const Eigen::Ref<const VecX>& weights, double x) {
 
 double gchisq_cdf(const Eigen::Ref<const VecX>& weights, double x) { return detail::gchisq_tails(weights, x).cdf; }
 
-double gaussian_ball_probability(const Eigen::Ref<const MatX>& cov, double t) {
-  const Eigen::Index n = cov.rows();
-  if (n != cov.cols() || n < 1 || n > 6) {
+namespace {
+
+void check_radius(double t) {
+  if (std::isnan(t) || t < 0.0) {
+    throw InvalidArgument("gaussian_ball_probability: t = " + std::to_string(t) + "; the radius t must be >= 0");
+  }
+}
+
+// The eigenvalues of cov / 4^e (clamped >= 0) and e, for P(|X| <= t) = gchisq_cdf(lam, (t / 2^e)^2);
+// zero when cov == 0 (X == 0).
+struct UnitEigen {
+  VecX lam;
+  int e = 0;
+  bool zero = false;
+};
+
+void check_cov(const Eigen::Ref<const MatX>& cov) {
+  if (cov.rows() != cov.cols() || cov.rows() < 1 || cov.rows() > 6) {
     throw InvalidArgument("gaussian_ball_probability: cov is " + std::to_string(cov.rows()) + "x" +
                           std::to_string(cov.cols()) + "; it must be square, 1x1 to 6x6");
   }
   if (!cov.allFinite()) throw InvalidArgument("gaussian_ball_probability: cov must be finite (no NaN/inf)");
-  if (std::isnan(t) || t < 0.0) {
-    throw InvalidArgument("gaussian_ball_probability: t = " + std::to_string(t) + "; the radius t must be >= 0");
-  }
+}
+
+// After check_cov and the radii's checks (the order of the messages).
+UnitEigen unit_eigen(const Eigen::Ref<const MatX>& cov) {
+  const Eigen::Index n = cov.rows();
+  UnitEigen out;
   const double scale = cov.cwiseAbs().maxCoeff();
-  if (scale == 0.0) return 1.0;  // X == 0
+  if (scale == 0.0) {  // X == 0
+    out.zero = true;
+    return out;
+  }
   const double asym = (cov - cov.transpose()).cwiseAbs().maxCoeff();
   if (asym > 1e-8 * scale) {
     throw InvalidArgument(
@@ -327,7 +348,6 @@ double gaussian_ball_probability(const Eigen::Ref<const MatX>& cov, double t) {
   const int e = std::ilogb(scale) / 2;
   const MatX unit = std::ldexp(1.0, -2 * e) * cov;
   const MatX sym = 0.5 * (unit + unit.transpose());
-  const double tu = std::ldexp(t, -e);
   const Eigen::SelfAdjointEigenSolver<MatX> es(sym, Eigen::EigenvaluesOnly);
   if (es.info() != Eigen::Success) {
     throw InvalidArgument("gaussian_ball_probability: the eigen-decomposition of cov failed");
@@ -343,7 +363,36 @@ double gaussian_ball_probability(const Eigen::Ref<const MatX>& cov, double t) {
     }
     lam[k] = std::max(lam[k], 0.0);
   }
-  return gchisq_cdf(lam, tu * tu);
+  out.lam = std::move(lam);
+  out.e = e;
+  return out;
+}
+
+}  // namespace
+
+double gaussian_ball_probability(const Eigen::Ref<const MatX>& cov, double t) {
+  check_cov(cov);
+  check_radius(t);
+  const UnitEigen u = unit_eigen(cov);
+  if (u.zero) return 1.0;
+  const double tu = std::ldexp(t, -u.e);
+  return gchisq_cdf(u.lam, tu * tu);
+}
+
+VecX gaussian_ball_probabilities(const Eigen::Ref<const MatX>& cov, const Eigen::Ref<const VecX>& t) {
+  check_cov(cov);
+  for (Eigen::Index j = 0; j < t.size(); ++j) check_radius(t[j]);
+  const UnitEigen u = unit_eigen(cov);
+  VecX out(t.size());
+  for (Eigen::Index j = 0; j < t.size(); ++j) {
+    if (u.zero) {
+      out[j] = 1.0;
+      continue;
+    }
+    const double tu = std::ldexp(t[j], -u.e);
+    out[j] = gchisq_cdf(u.lam, tu * tu);
+  }
+  return out;
 }
 
 }  // namespace pkmsens

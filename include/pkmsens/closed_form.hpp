@@ -21,4 +21,20 @@ std::pair<double, double> probability(const Machine& machine, const Vec3& p, con
 /// not finite and >= 0.
 void check_probability_arguments(const Tolerances& tolerances, double position, double orientation);
 
+/// probability() at many thresholds (mm and rad): position[j] = P(|dp| <= positions[j]) and
+/// orientation[j] = P(|dtheta| <= orientations[j]).
+struct Probabilities {
+  VecX position;
+  VecX orientation;
+};
+/// The error map and each covariance's eigen-decomposition once per pose, then one generalized
+/// chi-square CDF per threshold; each entry is bit-identical to probability()'s. An empty vector
+/// asks for no probability of its kind. Throws InvalidArgument as probability() does (any
+/// threshold that is negative or not finite).
+Probabilities probabilities(const Machine& machine, const Vec3& p, const Tolerances& tolerances,
+                            const Eigen::Ref<const VecX>& positions, const Eigen::Ref<const VecX>& orientations);
+/// The argument checks of probabilities() without the computation.
+void check_probabilities_arguments(const Tolerances& tolerances, const Eigen::Ref<const VecX>& positions,
+                                   const Eigen::Ref<const VecX>& orientations);
+
 }  // namespace pkmsens

@@ -38,4 +38,9 @@ double gchisq_cdf(const Eigen::Ref<const VecX>& weights, double x);
 /// Returns gchisq_cdf(eigenvalues(cov), t^2). Throws pkmsens::InvalidArgument on bad input.
 double gaussian_ball_probability(const Eigen::Ref<const MatX>& cov, double t);
 
+/// P(|X|_2 <= t_j) for X ~ N(0, cov) at every radius t_j: the checks and the eigen-decomposition
+/// of cov once, then one gchisq_cdf per radius; each entry is bit-identical to
+/// gaussian_ball_probability(cov, t_j). An empty t gives an empty result (cov still checked).
+VecX gaussian_ball_probabilities(const Eigen::Ref<const MatX>& cov, const Eigen::Ref<const VecX>& t);
+
 }  // namespace pkmsens

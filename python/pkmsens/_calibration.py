@@ -1162,7 +1162,7 @@ def plain_summary(fit, current=None) -> str:
         for k in order:
             if sd[k] == 0 and e[k] == 0:
                 continue
-            f = math.degrees(1) if _core.RAW_PARAMETERS[k].startswith("dth") else 1.0
+            f = math.degrees(1) if _labels_mod.is_angle(_core.RAW_PARAMETERS[k]) else 1.0
             extra = f" ({abs(e[k]) / sig[k]:.1f} prior sigmas)" if sig is not None and sig[k] > 0 else ""
             lines.append(f"  {_core.RAW_PARAMETERS[k]} {e[k] * f:+.4f} ± {sd[k] * f:.4f}{extra}")
     ident = fit.identifiability

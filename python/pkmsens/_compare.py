@@ -58,9 +58,9 @@ _VTF_RANGE = (2.0**-8, 2.0**4)  # region factors tried: 1/256 to 16 times the de
 # The raw error types (RAW_PARAMETERS without the leg number), in label order.
 TYPES: tuple = tuple(dict.fromkeys(s[:-1] for s in _core.RAW_PARAMETERS))
 _TYPE_INDEX = np.array([TYPES.index(s[:-1]) for s in _core.RAW_PARAMETERS])
-_IS_ANGLE_TYPE = np.array([s.startswith("dth") for s in TYPES])
-_MU_ANGLE = np.array([s.startswith("dth") or s.startswith("dg") for s in _labels_mod.MU_LABELS])
-_NU_ANGLE = np.array([s.startswith("dth") or s.startswith("dg") for s in _labels_mod.NU_LABELS])
+_IS_ANGLE_TYPE = np.array([_labels_mod.is_angle(s) for s in TYPES])
+_MU_ANGLE = np.array([_labels_mod.is_angle(s) for s in _labels_mod.MU_LABELS])
+_NU_ANGLE = np.array([_labels_mod.is_angle(s) for s in _labels_mod.NU_LABELS])
 
 
 # ---- machines: resolve, resize, scale ---------------------------------------------------------------

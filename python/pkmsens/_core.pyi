@@ -46,8 +46,10 @@ __all__: list[str] = [
     "monte_carlo",
     "monte_carlo_batch",
     "parameter_count",
+    "parameter_is_angle",
     "plugin_kit_hash",
     "plugins_supported",
+    "probabilities",
     "probability",
     "stiffness",
     "worst_case",
@@ -397,6 +399,11 @@ def monte_carlo_batch(
     """
 
 def parameter_count(parameters: str) -> int: ...
+def parameter_is_angle(parameters: str) -> list[bool]:
+    """
+    Per parameter of the set ('raw': RAW_PARAMETERS, 'paper': POSITION_PARAMETERS): whether it is an angle (rad) rather than a length (mm).
+    """
+
 def plugin_kit_hash() -> str:
     """
     SHA-256 of the plugin kit this core was built with.
@@ -407,6 +414,16 @@ def plugins_supported() -> bool:
     Whether this build can load machine plugins.
     """
 
+def probabilities(
+    machine: Machine,
+    p: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
+    values: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"],
+    distribution: str,
+    k_sigma: typing.SupportsFloat | typing.SupportsIndex,
+    parameters: str,
+    positions: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"],
+    orientations: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"],
+) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]: ...
 def probability(
     arg0: Machine,
     arg1: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],

@@ -31,7 +31,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from . import _core, _registry
+from . import _core, _labels, _registry
 from ._optional import tomllib
 
 _RAW = tuple(_core.RAW_PARAMETERS)
@@ -71,7 +71,7 @@ def _runtime_table(machine_name: str) -> tuple[tuple[dict, ...], tuple[int, ...]
                 "name": f"leg {leg}, {name}",
                 "feature": feature,
                 "datum": datum,
-                "unit": "rad" if lab.startswith("dth") else "mm",
+                "unit": "rad" if _labels.is_angle(lab) else "mm",
             }
         )
     return tuple(out), tuple(d.turned_legs)

@@ -20,6 +20,32 @@ POSITION_ROWS: tuple = ("p_x", "p_y", "p_z")
 ORIENTATION_ROWS: tuple = ("theta_x", "theta_y", "theta_z")
 
 
+def _angle_table() -> dict:
+    """{label or type: is an angle} for the raw and the paper parameters, from the core's
+    parameter_is_angle (a type is a label without its leg number: dthAx, dgx, ...)."""
+    out: dict = {}
+    for parameters, labels in (("raw", _core.RAW_PARAMETERS), ("paper", _core.POSITION_PARAMETERS)):
+        for label, angle in zip(labels, _core.parameter_is_angle(parameters)):
+            for key in (label, label[:-1]):
+                if out.setdefault(key, bool(angle)) != bool(angle):
+                    raise AssertionError(f"the core calls {key} both an angle and a length")
+    return out
+
+
+_ANGLE = _angle_table()
+
+
+def is_angle(label: str) -> bool:
+    """Whether the parameter (a label such as 'dthAx1' or 'dgx2', or a type such as 'dthAx') is an
+    angle (rad) rather than a length (mm). Raises KeyError for an unknown label."""
+    return _ANGLE[label]
+
+
+def angle_mask(parameters: str = "raw") -> np.ndarray:
+    """(K,) bool: which parameters of the set ('raw' or 'paper') are angles."""
+    return np.array(_core.parameter_is_angle(parameters), dtype=bool)
+
+
 def _is_series(obj) -> bool:
     return type(obj).__module__.split(".")[0] == "pandas" and type(obj).__name__ == "Series"
 

@@ -45,7 +45,7 @@ def _labels() -> tuple:
 
 
 def _raw_is_angle() -> np.ndarray:
-    return np.array([s.startswith("dth") for s in _core.RAW_PARAMETERS])
+    return _labels_mod.angle_mask("raw")
 
 
 def _scale(machine) -> np.ndarray:

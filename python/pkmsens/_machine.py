@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-import functools
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -37,39 +35,6 @@ from ._tolerance import Tolerances, WorstCase, _check_tol, _warn_large_angles, c
 from ._typing import Array, Array1, Array2, Array3, BoolArray1, Point, Pose, PoseBatch, PoseGrid, Poses, SeedLike
 from ._workspace import WorstPose
 from .measurements import Measurements
-
-
-def _unbatch(out):
-    """The result for the single pose of a batch of one: index 0 of every batched array (arrays,
-    tuples of them or a dataclass of them); 0-d results become Python floats."""
-
-    def first(a):
-        x = a[0]
-        return float(x) if np.ndim(x) == 0 else x
-
-    if isinstance(out, tuple):
-        return tuple(first(a) for a in out)
-    if dataclasses.is_dataclass(out):
-        return dataclasses.replace(out, **{f.name: first(getattr(out, f.name)) for f in dataclasses.fields(out)})
-    return first(out)
-
-
-def _batched(name: str = "p"):
-    """The one decorator of the pose-batched methods: the pose argument (one pose (3,) or a
-    batch (N, 3)) reaches the method as a C-contiguous float64 (N, 3) array, the method returns
-    the core's batched result (leading N axis), and for one pose the N axis is removed."""
-
-    def decorate(method):
-        @functools.wraps(method)
-        def wrapper(self, p, *args, **kwargs):
-            P, single = v.poses(p, name)
-            out = method(self, P, *args, **kwargs)
-            return _unbatch(out) if single else out
-
-        return wrapper
-
-    return decorate
-
 
 # Column labels of the DVM matrices (rows: p_x, p_y, p_z for position maps, theta_x, theta_y,
 # theta_z for orientation maps); J_pp acts on (dL, de, dthA) of each leg.
@@ -355,7 +320,7 @@ class Machine:
     def forward_kinematics(self, rho: PoseBatch) -> Array2: ...
     @overload
     def forward_kinematics(self, rho: Poses) -> Array: ...
-    @_batched("rho")
+    @v.batched("rho")
     def forward_kinematics(self, rho: Poses) -> Array:
         """Platform position for joint coordinates rho (the machine's working branch).
 
@@ -390,7 +355,7 @@ class Machine:
     def inverse_kinematics(self, p: PoseBatch) -> Array2: ...
     @overload
     def inverse_kinematics(self, p: Poses) -> Array: ...
-    @_batched()
+    @v.batched()
     def inverse_kinematics(self, p: Poses) -> Array:
         """Joint coordinates rho of pose p.
 
@@ -426,7 +391,7 @@ class Machine:
     def velocity_transmission_factors(self, p: PoseBatch) -> Array2: ...
     @overload
     def velocity_transmission_factors(self, p: Poses) -> Array: ...
-    @_batched()
+    @v.batched()
     def velocity_transmission_factors(self, p: Poses) -> Array:
         """Singular values of dP/drho, descending (mm/mm): how joint speeds map to platform speeds.
 
@@ -461,7 +426,7 @@ class Machine:
     def linkage_sensitivity(self, p: PoseBatch) -> Array3: ...
     @overload
     def linkage_sensitivity(self, p: Poses) -> Array: ...
-    @_batched()
+    @v.batched()
     def linkage_sensitivity(self, p: Poses) -> Array:
         """The sensitivity matrix C = -A^-1 B of the linkage method.
 
@@ -490,7 +455,7 @@ class Machine:
         """
         return self._core.linkage_sensitivity(p)
 
-    @_batched()
+    @v.batched()
     def dvm(self, p: Poses) -> DvmResult:
         """The differential vector method at a pose (docs/math.md#closed-forms).
 
@@ -525,7 +490,7 @@ class Machine:
     def raw_jacobian(self, p: PoseBatch) -> Array3: ...
     @overload
     def raw_jacobian(self, p: Poses) -> Array: ...
-    @_batched()
+    @v.batched()
     def raw_jacobian(self, p: Poses) -> Array:
         """The first-order map of the 60 raw errors to the pose error, from the generated linearisation.
 
@@ -560,7 +525,7 @@ class Machine:
     def mu(self, p: PoseBatch) -> Array2: ...
     @overload
     def mu(self, p: Poses) -> Array: ...
-    @_batched()
+    @v.batched()
     def mu(self, p: Poses) -> Array:
         """Position sensitivity indices mu_k of the 11 position parameters of one leg.
 
@@ -594,7 +559,7 @@ class Machine:
     def nu(self, p: PoseBatch) -> Array2: ...
     @overload
     def nu(self, p: Poses) -> Array: ...
-    @_batched()
+    @v.batched()
     def nu(self, p: Poses) -> Array:
         """Orientation sensitivity indices nu_r of the 6 orientation parameters of one leg (the paper's Q_r).
 
@@ -628,7 +593,7 @@ class Machine:
     def nu_small_angle(self, p: PoseBatch) -> Array2: ...
     @overload
     def nu_small_angle(self, p: Poses) -> Array: ...
-    @_batched()
+    @v.batched()
     def nu_small_angle(self, p: Poses) -> Array:
         """The small-angle form of nu: sqrt(nu_x^2 + nu_y^2 + nu_z^2).
 
@@ -662,7 +627,7 @@ class Machine:
     def pose_error(self, p: PoseBatch, errors: npt.ArrayLike) -> tuple[Array2, Array2]: ...
     @overload
     def pose_error(self, p: Poses, errors: npt.ArrayLike) -> tuple[Array, Array]: ...
-    @_batched()
+    @v.batched()
     def pose_error(self, p: Poses, errors: npt.ArrayLike) -> tuple[Array, Array]:
         """The exact pose error for given raw errors, by Newton on the exact closure.
 
@@ -708,7 +673,7 @@ class Machine:
         return dp, theta
 
     # ---- tolerance analysis -----------------------------------------------------------------
-    @_batched()
+    @v.batched()
     def worst_case(self, p: Poses, tol: Tolerances) -> WorstCase:
         """The exact worst-case pose error over the tolerance box (docs/math.md#worst-case).
 
@@ -831,21 +796,13 @@ class Machine:
         # The core checks the distribution and that every threshold is finite and >= 0.
         tp = v.thresholds(position, "position")
         to = v.thresholds(orientation, "orientation")
+        found = (None, None)
+        if tp is not None or to is not None:  # one crossing: each asked probability computed once
+            flat = [np.empty(0) if th is None else np.ascontiguousarray(th, dtype=float).ravel() for th in (tp, to)]
+            found = _core.probabilities(self._core, P, *tol._args(), *flat)
         out = []
-        for col, th in ((0, tp), (1, to)):
-            if th is None:
-                res = np.full(len(P), np.nan)
-            else:
-                res = np.stack(
-                    [
-                        _core.probability(
-                            self._core, P, *tol._args(), float(x) if col == 0 else 0.0, float(x) if col == 1 else 0.0
-                        )[:, col]
-                        for x in th.ravel()
-                    ],
-                    axis=-1,
-                )
-                res = res.reshape((len(P),) + th.shape)
+        for th, res in zip((tp, to), found):
+            res = np.full(len(P), np.nan) if th is None else res.reshape((len(P),) + th.shape)
             out.append(res[0] if single else res)
         if single:
             return tuple(float(r) if np.ndim(r) == 0 else r for r in out)

@@ -5,9 +5,8 @@ stiffness to the sensitivity indices. A mixin of pkmsens.Machine."""
 from __future__ import annotations
 
 import copy
-import functools
 from dataclasses import dataclass
-from typing import Any, Callable, TypeVar
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -21,32 +20,6 @@ from ._typing import Array, Poses
 
 #: A typical machining load for the maps and the report: 100 N across the tool (N, N mm).
 MACHINING_WRENCH = (100.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-
-
-def _unbatch(out):
-    if isinstance(out, dict):
-        return {k: _unbatch(x) for k, x in out.items()}
-    x = out[0]
-    return float(x) if np.ndim(x) == 0 else x
-
-
-_F = TypeVar("_F", bound=Callable[..., Any])
-
-
-def _batched(method: _F) -> _F:
-    """The pose argument as a C-contiguous (N, 3) array; the N axis removed for one pose."""
-
-    @functools.wraps(method)
-    def wrapper(self, p, *args, **kwargs):
-        P, single = v.poses(p, "p")
-        out = method(self, P, *args, **kwargs)
-        if not single:
-            return out
-        if isinstance(out, Result):
-            return type(out)(**{k: _unbatch(x) for k, x in out.__dict__.items()})
-        return _unbatch(out)
-
-    return wrapper  # type: ignore[return-value]
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -188,17 +161,17 @@ def _elastic(machine, elastic: dict | None) -> dict | None:
     return merged
 
 
-@_batched
+@v.batched()
 def stiffness(machine, p: Poses, elastic: dict | None = None) -> Array:
     return _core.stiffness(machine._core, p, _elastic(machine, elastic))
 
 
-@_batched
+@v.batched()
 def leg_stiffness(machine, p: Poses, elastic: dict | None = None) -> Array:
     return _core.leg_stiffness(machine._core, p, _elastic(machine, elastic))
 
 
-@_batched
+@v.batched()
 def stiffness_indices(machine, p: Poses, elastic: dict | None = None) -> StiffnessIndices:
     return _indices(_core.stiffness(machine._core, p, _elastic(machine, elastic)))
 

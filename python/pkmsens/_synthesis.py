@@ -516,7 +516,7 @@ def _var(prob, t: np.ndarray) -> np.ndarray:
 
 
 def _kind_of(label: str) -> bool:
-    return label.startswith("dth") or label.startswith("dg")
+    return _labels_mod.is_angle(label)
 
 
 def _parse_groups(groups, labels: tuple, machine_name: str = ""):

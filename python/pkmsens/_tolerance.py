@@ -24,8 +24,7 @@ MAX_TOLERANCE = _core.MAX_TOLERANCE  # mm or rad: far beyond any machine, and ke
 
 
 def _is_angle(parameters: str) -> np.ndarray:
-    labels = _core.RAW_PARAMETERS if parameters == "raw" else _core.POSITION_PARAMETERS
-    return np.array([s.startswith("dth") or s.startswith("dg") for s in labels])
+    return _labels.angle_mask(parameters)
 
 
 class Tolerances:

@@ -10,6 +10,8 @@ the vocabulary "<name> must be <what is allowed>, got <value>" (docs/api/python.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 import numbers
 import os
@@ -205,3 +207,37 @@ def called_by_user(through: tuple = ()) -> bool:
     while not outside(frame) and frame.f_code.co_name in through:
         frame = frame.f_back
     return outside(frame)
+
+
+def unbatch(out):
+    """The result for the single pose of a batch of one: index 0 of every batched array (arrays,
+    tuples or dicts of them, or a dataclass of them); 0-d results become Python floats."""
+
+    def first(a):
+        x = a[0]
+        return float(x) if np.ndim(x) == 0 else x
+
+    if isinstance(out, tuple):
+        return tuple(first(a) for a in out)
+    if isinstance(out, dict):
+        return {k: unbatch(a) for k, a in out.items()}
+    if dataclasses.is_dataclass(out):
+        return dataclasses.replace(out, **{f.name: first(getattr(out, f.name)) for f in dataclasses.fields(out)})
+    return first(out)
+
+
+def batched(name: str = "p"):
+    """The one decorator of the pose-batched methods: the pose argument (one pose (3,) or a
+    batch (N, 3)) reaches the method as a C-contiguous float64 (N, 3) array, the method returns
+    the core's batched result (leading N axis), and for one pose the N axis is removed."""
+
+    def decorate(method):
+        @functools.wraps(method)
+        def wrapper(self, p, *args, **kwargs):
+            P, single = poses(p, name)
+            out = method(self, P, *args, **kwargs)
+            return unbatch(out) if single else out
+
+        return wrapper
+
+    return decorate

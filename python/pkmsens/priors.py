@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import _core
+from . import _core, _labels
 from . import _validate as v
 from ._optional import tomllib as _tomllib
 from ._tolerance import Tolerances
@@ -123,7 +123,7 @@ def delta_printer(
             vals[i] = rod_mm
         elif stem in ("dthAy", "dthAz"):
             vals[i] = np.deg2rad(lean_deg)
-        elif stem.startswith("dth"):
+        elif _labels.is_angle(stem):
             vals[i] = np.deg2rad(other_deg)
         else:
             vals[i] = other_mm
@@ -227,7 +227,7 @@ def from_sigmas(entries: dict) -> Tolerances:
     if not isinstance(entries, dict) or not entries:
         raise ValueError("prior file: no standard deviations given")
     sig = np.full(60, np.nan)
-    is_angle = np.array([s.startswith("dth") for s in RAW])
+    is_angle = _labels.angle_mask("raw")
     for key in ("length", "angle"):
         if key in entries:
             x = _number(entries[key], key)

@@ -24,6 +24,7 @@ from ._features import features, physical_label
 from ._files import read_text, write_files
 from ._joint import joint_probability
 from ._labels import ArrayEq as _ArrayEq
+from ._labels import is_angle
 from ._mc_result import quiet_failed_samples
 from ._tolerance import Tolerances, _check_tol, _context
 
@@ -415,7 +416,7 @@ def make_specification(machine, a, rounding="R10", verify: bool = True, samples:
     new = np.empty_like(t)
     feats = features(machine.name, labels)
     for k, (lab, f) in enumerate(zip(labels, feats)):
-        angle = lab.startswith("dth")
+        angle = is_angle(lab)
         x = t[k]
         free = hi[k] < np.inf and x >= hi[k] * (1 - 1e-6)
         if rounding == "none":
@@ -505,9 +506,9 @@ def read_specification(path, machine=None) -> Tolerances:
         if unit not in UNITS:
             raise ValueError(f"specification file {path}, line {n}: unit {unit!r}; allowed: {', '.join(UNITS)}")
         kind, factor = UNITS[unit]
-        if (kind == "angle") != lab.startswith("dth"):
+        if (kind == "angle") != is_angle(lab):
             raise ValueError(
-                f"specification file {path}, line {n}: {lab} is {'an angle' if lab.startswith('dth') else 'a length'}, "
+                f"specification file {path}, line {n}: {lab} is {'an angle' if is_angle(lab) else 'a length'}, "
                 f"but the unit is {unit}"
             )
         try:

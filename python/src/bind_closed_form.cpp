@@ -28,4 +28,28 @@ void bind_closed_form(py::module_& m) {
     });
     return out;
   });
+  // Many thresholds in one crossing: (N, Kp) and (N, Ko) arrays, each threshold's probability
+  // computed once (an empty thresholds vector: a (N, 0) array, nothing computed).
+  m.def(
+      "probabilities",
+      [](const Machine& machine, const Array& p, const VecX& values, const std::string& distribution, double k_sigma,
+         const std::string& parameters, const VecX& positions, const VecX& orientations) {
+        const Tolerances tol = make_tolerances(values, distribution, k_sigma, parameters);
+        check_probabilities_arguments(tol, positions, orientations);  // once, not per pose
+        py::ssize_t n;
+        poses_data(p, &n);
+        const py::ssize_t kp = positions.size(), ko = orientations.size();
+        py::array_t<double> out_p = batch_array(n, {kp});
+        py::array_t<double> out_o = batch_array(n, {ko});
+        double* op = out_p.mutable_data();
+        double* oo = out_o.mutable_data();
+        for_each_pose(p, [&](py::ssize_t i, const Vec3& x) {
+          const Probabilities pr = probabilities(machine, x, tol, positions, orientations);
+          for (py::ssize_t j = 0; j < kp; ++j) op[i * kp + j] = pr.position[j];
+          for (py::ssize_t j = 0; j < ko; ++j) oo[i * ko + j] = pr.orientation[j];
+        });
+        return py::make_tuple(out_p, out_o);
+      },
+      py::arg("machine"), py::arg("p"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"),
+      py::arg("parameters"), py::arg("positions"), py::arg("orientations"));
 }

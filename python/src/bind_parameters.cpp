@@ -24,6 +24,17 @@ void bind_parameters(py::module_& m) {
   m.def(
       "parameter_count", [](const std::string& parameters) { return parameter_count(parse_parameter_set(parameters)); },
       py::arg("parameters"));
+  m.def(
+      "parameter_is_angle",
+      [](const std::string& parameters) {
+        const ParameterSet set = parse_parameter_set(parameters);
+        std::vector<bool> out(static_cast<std::size_t>(parameter_count(set)));
+        for (int k = 0; k < parameter_count(set); ++k) out[static_cast<std::size_t>(k)] = parameter_is_angle(set, k);
+        return out;
+      },
+      py::arg("parameters"),
+      "Per parameter of the set ('raw': RAW_PARAMETERS, 'paper': POSITION_PARAMETERS): whether it is an angle "
+      "(rad) rather than a length (mm).");
 
   py::class_<Tolerances>(m, "Tolerances")
       .def(py::init([](const std::string& parameters, const VecX& values, const std::string& distribution,

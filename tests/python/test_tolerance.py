@@ -452,3 +452,35 @@ def test_units_warning_settings_are_per_thread(m):
             pkmsens.Tolerances(angle=0.5)
     with pytest.warns(UserWarning, match=r"angles are in radians \(np\.deg2rad converts degrees\)"):
         pkmsens.Tolerances(angle=0.5)
+
+
+@pytest.mark.parametrize("parameters", ["raw", "paper"])
+def test_probability_at_many_thresholds_is_one_crossing_of_the_same_numbers(m, parameters):
+    """m.probability with arrays of thresholds makes one core call (probabilities); every entry
+    is bit-identical to the one-threshold core function called once per threshold, and to the
+    generalized chi-square CDF of the covariance's eigenvalues (numpy) to 1e-10."""
+    tol = pkmsens.Tolerances(length=0.05, angle=5e-4, parameters=parameters)
+    P = np.array([m.Q1, m.Q2, [10.0, -20.0, 5.0]])
+    tp = np.array([[0.05, 0.1, 0.2], [0.3, 0.5, 1.0]])
+    to = np.array([1e-4, 5e-4, 2e-3, 1e-2])
+    pp, po = m.probability(P, tol, tp, to)
+    assert pp.shape == (3, 2, 3) and po.shape == (3, 4)
+    Pc = np.ascontiguousarray(P, dtype=float)
+    for (i, j), x in np.ndenumerate(tp):
+        assert np.array_equal(pp[:, i, j], pkmsens._core.probability(m._core, Pc, *tol._args(), float(x), 0.0)[:, 0])
+    for j, x in enumerate(to):
+        assert np.array_equal(po[:, j], pkmsens._core.probability(m._core, Pc, *tol._args(), 0.0, float(x))[:, 1])
+    G = m.raw_jacobian(P) if parameters == "raw" else None
+    if G is not None:
+        for k in range(len(P)):
+            lam = np.clip(np.linalg.eigvalsh(G[k, :3] @ np.diag(tol.sigma**2) @ G[k, :3].T), 0, None)
+            x = tp.ravel()
+            ref = pkmsens._core.gchisq_cdf_batch(np.ascontiguousarray(np.tile(lam, (len(x), 1))), x**2)
+            np.testing.assert_allclose(pp[k].ravel(), ref, rtol=1e-10, atol=1e-12)
+    # One kind only: the other is NaN and not computed (a uniform distribution is still refused).
+    only_p, none_o = m.probability(P, tol, tp, None)
+    assert np.array_equal(only_p, pp) and np.all(np.isnan(none_o))
+    with pytest.raises(ValueError, match="orientation"):
+        m.probability(P, tol, tp, np.array([1e-3, -1e-3]))
+    with pytest.raises(ValueError, match="normal"):
+        m.probability(P, pkmsens.Tolerances(distribution="uniform", parameters=parameters), tp, None)

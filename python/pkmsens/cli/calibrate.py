@@ -8,6 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._labels import is_angle
+
 
 def _machine(name: str):
     from .. import _core
@@ -229,7 +231,7 @@ def _unidentified(m, fit) -> list:
 
     if fit.prior is not None:
         return []
-    lim = [np.deg2rad(MAX_STD_DEG) if lab.startswith("dth") else MAX_STD_MM for lab in RAW_PARAMETERS]
+    lim = [np.deg2rad(MAX_STD_DEG) if is_angle(lab) else MAX_STD_MM for lab in RAW_PARAMETERS]
     out = [(RAW_PARAMETERS[i], float(fit.std[i])) for i in range(60) if not fit.std[i] <= lim[i]]
     return [(lab, sd) for lab, sd in out if sd > 0 or not np.isfinite(sd)]
 
@@ -246,7 +248,7 @@ def _base_errors(problem):
 
 
 def _fmt(label, x):
-    return f"{np.rad2deg(x):.4g} deg" if label.startswith("dth") else f"{x:.4g} mm"
+    return f"{np.rad2deg(x):.4g} deg" if is_angle(label) else f"{x:.4g} mm"
 
 
 def cmd_calibrate(args) -> int:
@@ -343,7 +345,7 @@ def cmd_calibrate(args) -> int:
         print("identified errors (mm; angles in deg):")
         print(f"  {'parameter':10s} {'estimate':>12s} {'std':>12s}")
         for label, est, sd in fit.error_table():
-            f = np.rad2deg(1) if label.startswith("dth") else 1.0
+            f = np.rad2deg(1) if is_angle(label) else 1.0
             print(f"  {label:10s} {est * f:12.5f} {sd * f:12.5f}")
         if fit.nuisance:
             print("\nnuisance parameters (mm; angles in deg):")

@@ -15,6 +15,7 @@ import numpy as np
 
 import pkmsens
 
+from .._labels import is_angle
 from . import paper
 
 DEG = np.pi / 180.0
@@ -819,7 +820,7 @@ def p_inside_ball_many(cov, ts, n: int = 48):
 def _tol_vector(labels, legs, scale_len, scale_ang):
     return np.array(
         [
-            (scale_ang if (lab.startswith("dth") or lab.startswith("dg")) else scale_len)
+            (scale_ang if (is_angle(lab)) else scale_len)
             if int(lab[-1]) in legs
             else 0.0
             for lab in labels
@@ -1119,7 +1120,7 @@ def shared_draw_fit(a_values, k_values):
                 dv = dvms[pose]
                 for q, t, off in (("position", tp, 0), ("orientation", to, 3)):
                     J, kinds = shared_jacobian(m, m.points[pose], ps, q, dvm=dv)
-                    tv = np.array([ta if (k.startswith("dth") or k.startswith("dg")) else tl for k in kinds])
+                    tv = np.array([ta if (is_angle(k)) else tl for k in kinds])
                     key = (js, jp, off)
                     if key in cache and np.allclose(cache[key][0], J, rtol=0, atol=1e-14):
                         P[js, :, ia, off + jp] = cache[key][1]  # orientation: J_theta does not depend on a
@@ -1166,7 +1167,7 @@ def sampled_vertex_max(a_values, n=3000, seed=0):
     tl, ta = paper.TOL_LENGTH_MM, paper.TOL_ANGLE_DEG * DEG
 
     def tvec(labels):
-        return np.array([ta if (lab.startswith("dth") or lab.startswith("dg")) else tl for lab in labels])
+        return np.array([ta if (is_angle(lab)) else tl for lab in labels])
 
     tp, to = tvec(pkmsens.POSITION_PARAMETERS), tvec(pkmsens.ORIENTATION_PARAMETERS)
     col = [pkmsens.POSITION_PARAMETERS.index(lab) for lab in pkmsens.ORIENTATION_PARAMETERS]

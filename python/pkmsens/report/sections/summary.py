@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..._labels import is_angle
 from .. import analysis as A
 from .. import checks
 from ..context import Context
@@ -65,7 +66,7 @@ def _tol_text(al, kinds):
     out = []
     for k in kinds:
         v = al.groups[k]
-        ang = k.startswith("dth")
+        ang = is_angle(al.group_members[k][0])
         free = v >= (100 * (0.03 * DEG if ang else 0.05)) * (1 - 1e-9)
         out.append(f"{k} {'free (at the bound)' if free else (f'{v / DEG:.4f} deg' if ang else f'{v:.4f} mm')}")
     return ", ".join(out)
