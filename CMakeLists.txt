@@ -45,6 +45,7 @@ include(GNUInstallDirs)
 configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/include/pkmsens/version.hpp @ONLY)
 
 set(PKMSENS_SOURCES
+  src/calibration.cpp
   src/closed_form.cpp
   src/drawing.cpp
   src/exact_model.cpp

@@ -19,7 +19,10 @@ add_executable(pkmsens_tests
   cpp/test_synthesis.cpp
   cpp/test_zonotope.cpp
   cpp/test_bounds.cpp
+  cpp/test_calibration.cpp
   cpp/test_closed_form.cpp
+  cpp/test_identification.cpp
+  cpp/test_real_machine.cpp
   cpp/test_stiffness.cpp
   cpp/test_drawing.cpp)
 if(Catch2_VERSION VERSION_GREATER_EQUAL 3)

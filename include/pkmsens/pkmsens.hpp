@@ -1,6 +1,7 @@
 #pragma once
 /// \file
 /// Umbrella header of the pkmsens C++ library: every installed public header.
+#include <pkmsens/calibration.hpp>
 #include <pkmsens/checks.hpp>
 #include <pkmsens/closed_form.hpp>
 #include <pkmsens/drawing.hpp>

@@ -41,42 +41,10 @@ from .measurements import ROWS, Measurements
 if TYPE_CHECKING:
     from .firmware import FirmwareConfig
 
-# Which raw parameters a pivoted QR prefers as base parameters when columns tie (a firmware's
-# own parameters first: endstops, arm lengths, tower positions).
-_PREFERENCE = (
-    "drho",
-    "dL1",
-    "dL2",
-    "day",
-    "daz",
-    "dax",
-    "dthAy",
-    "dthAz",
-    "dthAx",
-    "dCx",
-    "dCy",
-    "dCz",
-    "db",
-    "dc",
-    "dthBx",
-    "dthBy",
-    "dthBz",
-    "dthCx",
-    "dthCy",
-    "dthCz",
-)
-
 
 # Thresholds of the checks after a fit (docs/math.md#identification).
 CHECK_PRIOR_SIGMAS = 6.0  # |estimate| / prior sigma beyond which an estimate is implausible
 CHECK_CHI2 = 4.0  # chi-square per degree of freedom beyond 1 + max(CHECK_CHI2 - 1, 8 sqrt(2 / dof))
-
-
-def _priority(col: int) -> int:
-    if col >= 60:
-        return col - 60  # nuisance parameters first: the instrument is estimated apart from e
-    label = _core.RAW_PARAMETERS[col][:-1]
-    return 100 + _PREFERENCE.index(label) * 3 + col // 20
 
 
 def _parameter_indices(parameters) -> np.ndarray:
@@ -123,80 +91,11 @@ def _nuisance_indices(nuisance, data: Measurements) -> np.ndarray:
     return np.array(sorted(set(out)), dtype=int)
 
 
-def _observability(s: np.ndarray, m: int) -> dict:
-    """O1-O5 of the nonzero singular values s (descending) of a Jacobian with m rows."""
-    s = np.asarray(s, dtype=float)
-    if s.size == 0 or s[-1] <= 0:
-        return {"O1": 0.0, "O2": 0.0, "O3": 0.0, "O4": 0.0, "O5": 0.0}
-    r = s.size
-    return (
-        {
-            "O1": float(np.exp(np.mean(np.log(s))) / np.sqrt(m)),
-            "O2": float(s[-1] / s[0]),
-            "O3": float(s[-1]),
-            "O4": float(s[-1] ** 2 / s[0]),
-            "O5": float(1.0 / np.sqrt(np.sum(1.0 / s**2))),
-        }
-        if r
-        else {}
-    )
-
-
 def _r_factor(K: np.ndarray) -> np.ndarray:
     """An upper-triangular R with R^T R = K^T K (cheap for tall K)."""
     if K.shape[0] > K.shape[1]:
         return np.linalg.qr(K, mode="r")
     return K
-
-
-def _pivoted_columns(R: np.ndarray, rank: int, cols: np.ndarray) -> list[int]:
-    """rank column positions of R chosen by a QR with column pivoting (largest remaining norm;
-    near ties go to the preferred parameter)."""
-    A = R.astype(float).copy()
-    chosen: list[int] = []
-    remaining = list(range(A.shape[1]))
-    for _ in range(rank):
-        norms = np.linalg.norm(A[:, remaining], axis=0)
-        best = norms.max()
-        near = [remaining[i] for i in np.flatnonzero(norms >= best * (1 - 1e-6))]
-        j = min(near, key=lambda c: _priority(int(cols[c])))
-        q = A[:, j] / np.linalg.norm(A[:, j])
-        chosen.append(j)
-        remaining.remove(j)
-        A[:, remaining] -= np.outer(q, q @ A[:, remaining])
-    return chosen
-
-
-def _rref(M: np.ndarray, tol: float = 1e-9) -> np.ndarray:
-    """Reduced row echelon form of the rows of M (a sparse basis of the same row space)."""
-    A = M.astype(float).copy()
-    rows, cols = A.shape
-    r = 0
-    for c in range(cols):
-        if r == rows:
-            break
-        p = r + int(np.argmax(np.abs(A[r:, c])))
-        if abs(A[p, c]) <= tol:
-            continue
-        A[[r, p]] = A[[p, r]]
-        A[r] /= A[r, c]
-        for i in range(rows):
-            if i != r:
-                A[i] -= A[i, c] * A[r]
-        r += 1
-    A = A[:r]
-    A[np.abs(A) < tol] = 0.0
-    return A
-
-
-def _combination_text(coefs: dict) -> str:
-    parts = []
-    for k, (label, c) in enumerate(coefs.items()):
-        sign = "-" if c < 0 else "+"
-        mag = abs(c)
-        term = label if abs(mag - 1) < 1e-6 else f"{mag:.4g} {label}"
-        parts.append((("- " if sign == "-" else "") if k == 0 else f" {sign} ") + term)
-    return "".join(parts)
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -261,88 +160,22 @@ class Identifiability(Result):
 
 
 def _identifiability(K: np.ndarray, cols: np.ndarray, scale: np.ndarray, rtol: float) -> Identifiability:
+    """Identifiability from the identification Jacobian K (rows x 69): the core's identifiability
+    (pkmsens/calibration.hpp), with labels."""
     labels = _labels()
-    Ks = K[:, cols] * scale[cols]
-    R = _r_factor(Ks)
-    _, s, Vt = np.linalg.svd(R)
-    rank = int(np.sum(s > rtol * s[0])) if s.size and s[0] > 0 else 0
-    base_pos = sorted(_pivoted_columns(R, rank, cols), key=lambda c: cols[c])
-    base = cols[base_pos]
-    null_s = Vt[rank:].T  # scaled coordinates
-    unident, sentences = [], []
-    if null_s.shape[1]:
-        E = _rref(null_s.T)  # rows: sparse null vectors (scaled)
-        for row in E:
-            nz = np.flatnonzero(row)
-            unident.append({labels[cols[j]]: float(row[j] * scale[cols[j]] / scale[cols[nz[0]]]) for j in nz})
-        # Groups of parameters coupled through the null space (union-find over the rref rows).
-        parent = list(range(len(cols)))
-
-        def find(a):
-            while parent[a] != a:
-                parent[a] = parent[parent[a]]
-                a = parent[a]
-            return a
-
-        for row in E:
-            nz = np.flatnonzero(row)
-            for j in nz[1:]:
-                parent[find(j)] = find(nz[0])
-        groups: dict[int, list[int]] = {}
-        for row in E:
-            for j in np.flatnonzero(row):
-                groups.setdefault(find(j), []).append(j)
-        for members in groups.values():
-            g = sorted(set(members), key=lambda c: _priority(int(cols[c])))
-            N = null_s[g]  # the null space restricted to the group (other groups vanish there)
-            k = np.linalg.matrix_rank(N, tol=1e-8)
-            names = ", ".join(labels[cols[j]] for j in g)
-            if k >= len(g):
-                sentences.append(
-                    f"{names}: not seen by these measurements at all"
-                    if len(g) > 1
-                    else f"{names}: not seen by these measurements"
-                )
-                continue
-            # Identifiable combinations within the group: the orthogonal complement of its null
-            # vectors (scaled coordinates), written on the errors in mm and rad.
-            U, _, _ = np.linalg.svd(N, full_matrices=True)
-            F = _rref(U[:, k:].T)
-            combos = []
-            for f in F:
-                coef = {
-                    labels[cols[g[j]]]: float(f[j] / scale[cols[g[j]]] * scale[cols[g[np.flatnonzero(f)[0]]]])
-                    for j in np.flatnonzero(f)
-                }
-                combos.append(_combination_text(coef))
-            if len(combos) == 1:
-                sentences.append(f"{names} cannot be separated: the measurements see only {combos[0]} (acts as one)")
-            else:
-                sentences.append(
-                    f"{names} cannot be separated: the measurements see only the {len(combos)} "
-                    f"combinations " + "; ".join(combos)
-                )
-    # Covariance of the base parameters (K is weighted by 1/sigma): (K_B^T K_B)^-1.
-    KB = K[:, base]
-    RB = _r_factor(KB)
-    try:
-        Rinv = np.linalg.inv(RB)
-        cov = Rinv @ Rinv.T
-    except np.linalg.LinAlgError:
-        cov = np.full((len(base), len(base)), np.inf)
-    sr = s[:rank]
+    d = _core.identifiability(np.ascontiguousarray(K, dtype=float), [int(c) for c in cols], scale, float(rtol))
     return Identifiability(
-        rank=rank,
-        singular_values=s,
-        condition_number=float(sr[0] / sr[-1]) if rank else np.inf,
-        observability=_observability(sr, K.shape[0]),
-        parameters=tuple(labels[c] for c in cols),
-        base_parameters=tuple(labels[c] for c in base),
-        unidentifiable=unident,
-        combinations=sentences,
-        covariance=cov,
-        rows=K.shape[0],
-        _null_space=(null_s * scale[cols][:, None]),
+        rank=int(d["rank"]),
+        singular_values=d["singular_values"],
+        condition_number=float(d["condition_number"]),
+        observability=d["observability"],
+        parameters=tuple(labels[c] for c in d["parameters"]),
+        base_parameters=tuple(labels[c] for c in d["base_parameters"]),
+        unidentifiable=[{labels[c]: float(x) for c, x in row} for row in d["unidentifiable"]],
+        combinations=list(d["combinations"]),
+        covariance=d["covariance"],
+        rows=int(d["rows"]),
+        _null_space=d["null_space"],
     )
 
 
@@ -750,7 +583,7 @@ def design_calibration(
         rho=rho[chosen].copy(),
         kind=kind,
         criterion=criterion,
-        observability=_observability(s[:r], k * q),
+        observability=_core.observability(s[:r], k * q),
         value=value,
         base_parameters=ident.base_parameters,
         measurements=sel,
@@ -812,7 +645,7 @@ def design_measurements(
         rho=sel.rho.copy(),
         kind=kind,
         criterion=criterion,
-        observability=_observability(sv[:r], total.rows),
+        observability=_core.observability(sv[:r], total.rows),
         value=value,
         base_parameters=ident.base_parameters,
         measurements=sel,

@@ -11,6 +11,7 @@ import numpy
 import numpy.typing
 
 __all__: list[str] = [
+    "CALIBRATION_PARAMETERS",
     "LINKAGE_PARAMETERS",
     "M18",
     "M33",
@@ -28,6 +29,7 @@ __all__: list[str] = [
     "Tolerances",
     "UnreachablePoseError",
     "calibration_residuals",
+    "calibration_scale",
     "deflection",
     "drawing_names",
     "elastic_defaults",
@@ -35,6 +37,7 @@ __all__: list[str] = [
     "gchisq_cdf_batch",
     "gchisq_cdf_gradient_batch",
     "gchisq_quantile_batch",
+    "identifiability",
     "joint_both_fail_rule",
     "joint_probability_batch",
     "joint_rule_count",
@@ -45,6 +48,7 @@ __all__: list[str] = [
     "machines",
     "monte_carlo",
     "monte_carlo_batch",
+    "observability",
     "parameter_count",
     "parameter_is_angle",
     "plugin_kit_hash",
@@ -245,6 +249,11 @@ def calibration_residuals(
     nuisance: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"],
     jacobian: bool,
 ) -> tuple: ...
+def calibration_scale(machine: Machine) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
+    """
+    The scale of each of the 69 calibration parameters: 1 for a length (mm), 1 / L for an angle (rad).
+    """
+
 def deflection(
     machine: Machine,
     p: typing.Annotated[numpy.typing.ArrayLike, numpy.float64],
@@ -298,6 +307,16 @@ def gchisq_quantile_batch(
 ) -> numpy.typing.NDArray[numpy.float64]:
     """
     x with P(sum_k w_k Z_k^2 <= x) = q, per row of weights (N, m).
+    """
+
+def identifiability(
+    K: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, n]"],
+    columns: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex],
+    scale: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"],
+    rtol: typing.SupportsFloat | typing.SupportsIndex = 1e-08,
+) -> dict:
+    """
+    What the measurements behind the identification Jacobian K (rows x 69) can tell apart (pkmsens/calibration.hpp): rank, singular values, base parameters, the null space, the combinations in words, the base parameters' covariance.
     """
 
 def joint_both_fail_rule(
@@ -398,6 +417,14 @@ def monte_carlo_batch(
     The Monte Carlo at every row of P (N x 3) in one call: [k] is the state of P[k] (MonteCarloResult.state).
     """
 
+def observability(
+    singular_values: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[m, 1]"],
+    rows: typing.SupportsInt | typing.SupportsIndex,
+) -> dict:
+    """
+    The observability indices O1-O5 of the nonzero singular values (descending) of a Jacobian with `rows` rows.
+    """
+
 def parameter_count(parameters: str) -> int: ...
 def parameter_is_angle(parameters: str) -> list[bool]:
     """
@@ -450,6 +477,77 @@ def worst_case(
     arg5: str,
 ) -> dict: ...
 
+CALIBRATION_PARAMETERS: list = [
+    "dax1",
+    "day1",
+    "daz1",
+    "drho1",
+    "dthAx1",
+    "dthAy1",
+    "dthAz1",
+    "db1",
+    "dthBx1",
+    "dthBy1",
+    "dthBz1",
+    "dL11",
+    "dL21",
+    "dc1",
+    "dthCx1",
+    "dthCy1",
+    "dthCz1",
+    "dCx1",
+    "dCy1",
+    "dCz1",
+    "dax2",
+    "day2",
+    "daz2",
+    "drho2",
+    "dthAx2",
+    "dthAy2",
+    "dthAz2",
+    "db2",
+    "dthBx2",
+    "dthBy2",
+    "dthBz2",
+    "dL12",
+    "dL22",
+    "dc2",
+    "dthCx2",
+    "dthCy2",
+    "dthCz2",
+    "dCx2",
+    "dCy2",
+    "dCz2",
+    "dax3",
+    "day3",
+    "daz3",
+    "drho3",
+    "dthAx3",
+    "dthAy3",
+    "dthAz3",
+    "db3",
+    "dthBx3",
+    "dthBy3",
+    "dthBz3",
+    "dL13",
+    "dL23",
+    "dc3",
+    "dthCx3",
+    "dthCy3",
+    "dthCz3",
+    "dCx3",
+    "dCy3",
+    "dCz3",
+    "frame_tx",
+    "frame_ty",
+    "frame_tz",
+    "frame_rx",
+    "frame_ry",
+    "frame_rz",
+    "bed_z0",
+    "bed_tilt_x",
+    "bed_tilt_y",
+]
 LINKAGE_PARAMETERS: list = [
     "a1",
     "h1",

@@ -15,23 +15,9 @@ from . import _labels as _labels_mod
 from ._result import Result
 from .measurements import Measurements
 
-NUISANCE_PARAMETERS = (
-    "frame_tx",
-    "frame_ty",
-    "frame_tz",
-    "frame_rx",
-    "frame_ry",
-    "frame_rz",
-    "bed_z0",
-    "bed_tilt_x",
-    "bed_tilt_y",
-)
-
-
+# The 9 nuisance parameters, after the 60 raw errors (the core's CALIBRATION_PARAMETERS).
+NUISANCE_PARAMETERS: tuple = tuple(_core.CALIBRATION_PARAMETERS[60:])
 NUISANCE_GROUPS = {"frame": range(0, 6), "bed": range(6, 9)}
-
-
-_NUISANCE_IS_ANGLE = np.array([False, False, False, True, True, True, False, True, True])
 
 
 class CalibrationWarning(UserWarning):
@@ -41,18 +27,12 @@ class CalibrationWarning(UserWarning):
 
 
 def _labels() -> tuple:
-    return tuple(_core.RAW_PARAMETERS) + NUISANCE_PARAMETERS
-
-
-def _raw_is_angle() -> np.ndarray:
-    return _labels_mod.angle_mask("raw")
+    return tuple(_core.CALIBRATION_PARAMETERS)
 
 
 def _scale(machine) -> np.ndarray:
-    """Scale of each of the 69 parameters (mm for lengths, 1/L rad for angles)."""
-    L = float(machine.dimensions["L"])
-    ang = np.concatenate([_raw_is_angle(), _NUISANCE_IS_ANGLE])
-    return np.where(ang, 1.0 / L, 1.0)
+    """Scale of each of the 69 parameters (mm for lengths, 1/L rad for angles): the core's."""
+    return np.asarray(_core.calibration_scale(machine._core))
 
 
 @dataclass(frozen=True, eq=False, repr=False)

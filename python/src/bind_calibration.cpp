@@ -7,6 +7,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <pkmsens/calibration.hpp>
 #include <pkmsens/errors.hpp>
 #include <pkmsens/identification.hpp>
 #include <pkmsens/real_machine.hpp>
@@ -46,10 +47,55 @@ MeasurementSet make_set(const py::array_t<int, py::array::c_style | py::array::f
   return s;
 }
 
+py::dict observability_dict(const Observability& o) {
+  py::dict d;
+  d["O1"] = o.O1;
+  d["O2"] = o.O2;
+  d["O3"] = o.O3;
+  d["O4"] = o.O4;
+  d["O5"] = o.O5;
+  return d;
+}
+
 }  // namespace
 
 void bind_calibration(py::module_& m) {
   m.attr("NUM_NUISANCE") = kNumNuisance;
+  m.attr("CALIBRATION_PARAMETERS") = py::cast(calibration_parameters());
+  m.def(
+      "calibration_scale", [](const Machine& machine) { return calibration_scale(machine); }, py::arg("machine"),
+      "The scale of each of the 69 calibration parameters: 1 for a length (mm), 1 / L for an angle (rad).");
+  m.def(
+      "observability",
+      [](const VecX& singular_values, int rows) { return observability_dict(observability(singular_values, rows)); },
+      py::arg("singular_values"), py::arg("rows"),
+      "The observability indices O1-O5 of the nonzero singular values (descending) of a Jacobian with `rows` rows.");
+  m.def(
+      "identifiability",
+      [](const RowMatrix& K, const std::vector<int>& columns, const VecX& scale, double rtol) {
+        Identifiability r;
+        {
+          py::gil_scoped_release release;
+          r = identifiability(K, columns, scale, rtol);
+        }
+        py::dict d;
+        d["rank"] = r.rank;
+        d["singular_values"] = r.singular_values;
+        d["condition_number"] = r.condition_number;
+        d["observability"] = observability_dict(r.observability);
+        d["parameters"] = r.parameters;
+        d["base_parameters"] = r.base_parameters;
+        d["unidentifiable"] = r.unidentifiable;
+        d["combinations"] = r.combinations;
+        d["covariance"] = r.covariance;
+        d["rows"] = r.rows;
+        d["null_space"] = r.null_space;
+        return d;
+      },
+      py::arg("K"), py::arg("columns"), py::arg("scale"), py::arg("rtol") = 1e-8,
+      "What the measurements behind the identification Jacobian K (rows x 69) can tell apart "
+      "(pkmsens/calibration.hpp): rank, singular values, base parameters, the null space, the "
+      "combinations in words, the base parameters' covariance.");
 
   py::class_<RealMachine>(m, "RealMachine")
       .def(py::init([](const Machine& nominal, const Eigen::VectorXd& errors) {
