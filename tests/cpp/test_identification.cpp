@@ -4,6 +4,7 @@
 // against central finite differences over the 60 raw errors and the 9 nuisance parameters, and
 // the refusals of bad measurements.
 #include "catch.hpp"
+#include "random_errors.hpp"
 
 #include <cmath>
 #include <random>
@@ -12,16 +13,9 @@
 #include <pkmsens/pkmsens.hpp>
 
 using namespace pkmsens;
+using pkmsens_test::random_errors;
 
 namespace {
-
-Vec60 random_errors(unsigned seed, double length, double angle) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> normal;
-  Vec60 e;
-  for (int k = 0; k < kNumRaw; ++k) e[k] = normal(rng) * (raw_parameter_is_angle(k) ? angle : length);
-  return e;
-}
 
 // Two of each kind, measured on `truth` (frame and bed at zero), at commands near the workspace centre.
 MeasurementSet measure(const RealMachine& truth, const Machine& m) {

@@ -3,6 +3,7 @@
 // central finite differences of its pose for the exact Jacobians; the SO(3) Jacobians against
 // finite differences of the rotation vector.
 #include "catch.hpp"
+#include "random_errors.hpp"
 
 #include <cmath>
 #include <random>
@@ -11,18 +12,7 @@
 #include <pkmsens/pkmsens.hpp>
 
 using namespace pkmsens;
-
-namespace {
-
-Vec60 random_errors(unsigned seed, double length, double angle) {
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> normal;
-  Vec60 e;
-  for (int k = 0; k < kNumRaw; ++k) e[k] = normal(rng) * (raw_parameter_is_angle(k) ? angle : length);
-  return e;
-}
-
-}  // namespace
+using pkmsens_test::random_errors;
 
 TEST_CASE("real machine: zero errors is the nominal machine", "[real_machine]") {
   for (const std::string name : {"orthoglide", "linear_delta"}) {

@@ -372,14 +372,21 @@ def in_workspace(m, margin=0.0):
 # ---------------------------------------------------------------------------------------------
 
 
-def check_call_count(request, module_globals: dict, start: int, minimum: int) -> None:
-    """The calls the file made since ``start`` (CALLS["total"] when its first test ran) are at
-    least ``minimum``; skipped when only some of the file's tests were selected."""
-    mine = [item for item in request.session.items if getattr(item, "module", None) is request.module]
-    expected = {name for name, obj in module_globals.items() if name.startswith("test_") and callable(obj)}
+@pytest.fixture(autouse=True, scope="module")
+def fuzz_calls_at_start(request):
+    """CALLS["total"] when a fuzz file's first test runs (import this autouse fixture into the file)."""
+    request.module.__dict__.setdefault("_FUZZ_START", CALLS["total"])
+
+
+def check_call_count(request, minimum: int) -> None:
+    """The calls the file made since its first test (fuzz_calls_at_start) are at least ``minimum``;
+    skipped when only some of the file's tests were selected."""
+    module = request.module
+    mine = [item for item in request.session.items if getattr(item, "module", None) is module]
+    expected = {name for name, obj in vars(module).items() if name.startswith("test_") and callable(obj)}
     if {getattr(item, "originalname", item.name) for item in mine} != expected:
         pytest.skip("the call count needs the whole file (a subset of its tests was selected)")
-    made = CALLS["total"] - start
+    made = CALLS["total"] - module._FUZZ_START
     assert made >= minimum, f"only {made} API calls were made"
     print(f"\n{made} API calls; outcomes per function so far:")
     for fn in sorted({k[0] for k in OUTCOMES}):

@@ -15,7 +15,6 @@ import math
 import numpy as np
 import pytest
 from fuzz_api import (
-    CALLS,
     DVM_SHAPES,
     FUZZ,
     HUGE,
@@ -30,6 +29,7 @@ from fuzz_api import (
     check_call_count,
     check_pose_shape,
     expected_single,
+    fuzz_calls_at_start,  # noqa: F401  (an autouse fixture: the call count's start)
     in_workspace,
     machine_choice,
     near_workspace,
@@ -431,13 +431,6 @@ def test_empty_batches(m):
 # the call count (runs last in file order)
 # ---------------------------------------------------------------------------------------------
 
-_START = {}
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _calls_at_start():
-    _START.setdefault("calls", CALLS["total"])
-
 
 def test_zz_call_count(request):
-    check_call_count(request, globals(), _START["calls"], MIN_CALLS)
+    check_call_count(request, MIN_CALLS)

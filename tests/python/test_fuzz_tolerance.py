@@ -17,7 +17,6 @@ import textwrap
 import numpy as np
 import pytest
 from fuzz_api import (
-    CALLS,
     FUZZ,
     HUGE,
     OG,
@@ -28,6 +27,7 @@ from fuzz_api import (
     api,
     bounded_array,
     check_call_count,
+    fuzz_calls_at_start,  # noqa: F401  (an autouse fixture: the call count's start)
     hostile_real,
     in_workspace,
     machine_choice,
@@ -459,13 +459,6 @@ def test_fixed_defect_linear_mc_overflow(dist):
 # the call count (runs last in file order)
 # ---------------------------------------------------------------------------------------------
 
-_START = {}
-
-
-@pytest.fixture(autouse=True, scope="module")
-def _calls_at_start():
-    _START.setdefault("calls", CALLS["total"])
-
 
 def test_zz_call_count(request):
-    check_call_count(request, globals(), _START["calls"], MIN_CALLS)
+    check_call_count(request, MIN_CALLS)
