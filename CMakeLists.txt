@@ -67,7 +67,6 @@ set(PKMSENS_SOURCES
   src/simd/avx512.cpp
   src/simd/dispatch.cpp
   src/simd/sse2.cpp
-  src/synthesis.cpp
   src/threads.cpp
   src/tolerance.cpp
   src/version.cpp
@@ -264,7 +263,7 @@ if(PKMSENS_BUILD_PYTHON)
   find_package(pybind11 CONFIG REQUIRED)
   pybind11_add_module(_core python/src/module.cpp python/src/bind_closed_form.cpp python/src/bind_machine.cpp python/src/bind_plugin.cpp
     python/src/bind_monte_carlo.cpp python/src/bind_parameters.cpp python/src/bind_worst_case.cpp
-    python/src/bind_synthesis.cpp python/src/bind_calibration.cpp python/src/bind_stiffness.cpp
+    python/src/bind_gchisq.cpp python/src/bind_calibration.cpp python/src/bind_stiffness.cpp
     python/src/bind_joint_probability.cpp python/src/bind_drawing.cpp)
   target_link_libraries(_core PRIVATE pkmsens)
   target_compile_definitions(_core PRIVATE PKMSENS_VERSION="${PROJECT_VERSION}")

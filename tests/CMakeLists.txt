@@ -16,7 +16,6 @@ add_executable(pkmsens_tests
   cpp/test_exact_start.cpp
   cpp/test_exact_lanes.cpp
   cpp/test_exact_sum.cpp
-  cpp/test_synthesis.cpp
   cpp/test_zonotope.cpp
   cpp/test_bounds.cpp
   cpp/test_calibration.cpp

@@ -20,7 +20,6 @@
 #include <pkmsens/rotation.hpp>
 #include <pkmsens/sample_models.hpp>
 #include <pkmsens/stiffness.hpp>
-#include <pkmsens/synthesis.hpp>
 #include <pkmsens/tolerance.hpp>
 #include <pkmsens/types.hpp>
 #include <pkmsens/version.hpp>

@@ -111,7 +111,7 @@ void bind_plugin(pybind11::module_& m);       // machines loaded at runtime (bin
 void bind_worst_case(pybind11::module_& m);   // worst case (bind_worst_case.cpp)
 void bind_closed_form(pybind11::module_& m);  // closed-form probabilities (bind_closed_form.cpp)
 void bind_monte_carlo(pybind11::module_& m);  // Monte Carlo (bind_monte_carlo.cpp)
-void bind_synthesis(pybind11::module_& m);    // synthesis: gchisq quantile, CDF derivatives (bind_synthesis.cpp)
+void bind_gchisq(pybind11::module_& m);       // gchisq: batched CDF, quantile, CDF derivatives (bind_gchisq.cpp)
 void bind_calibration(
     pybind11::module_& m);  // calibration: real machine, residuals, identification Jacobian (bind_calibration.cpp)
 void bind_stiffness(

@@ -108,7 +108,7 @@ PYBIND11_MODULE(_core, m) {
   bind_worst_case(m);
   bind_closed_form(m);
   bind_monte_carlo(m);
-  bind_synthesis(m);
+  bind_gchisq(m);
   bind_calibration(m);
   bind_stiffness(m);
   bind_joint_probability(m);

@@ -1,11 +1,10 @@
-// Tolerance-synthesis bindings: batched generalized chi-square CDF, quantile and CDF
-// derivatives (pkmsens/_synthesis.py builds the weights, the eigenvalues of the covariances).
+// Generalized chi-square bindings (pkmsens/gchisq.hpp): the batched CDF, quantile and CDF derivatives
+// (pkmsens/_error_map.py and pkmsens/_synthesis.py build the weights, the eigenvalues of the covariances).
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 
 #include <pkmsens/errors.hpp>
 #include <pkmsens/gchisq.hpp>
-#include <pkmsens/synthesis.hpp>
 
 #include "bindings.hpp"
 
@@ -24,7 +23,7 @@ const double* weights_data(const Array& w, py::ssize_t* n, py::ssize_t* m) {
 
 }  // namespace
 
-void bind_synthesis(py::module_& mod) {
+void bind_gchisq(py::module_& mod) {
   mod.def(
       "gchisq_cdf_batch",
       [](const Array& weights, const Array& x) {
