@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal, overload
+from typing import Any, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -15,11 +14,10 @@ from . import (
     _core,
     _error_map,
     _labels,
-    _mc_result,
-    _progress,
     _registry,
     _stiffness,
     _synthesis,
+    _tolerance_analysis,
     _workspace,
     _worst_pose,
     specification,
@@ -31,7 +29,8 @@ from ._real_machine import RealMachine
 from ._result import Result
 from ._stiffness import MACHINING_WRENCH, Deflection, ErrorBudget, StiffnessIndices
 from ._synthesis import Allocation, Contributions
-from ._tolerance import Tolerances, WorstCase, _check_tol, _warn_large_angles, check_stream
+from ._tolerance import Tolerances, WorstCase, _warn_large_angles
+from ._tolerance_analysis import MACHINE_DEFAULT, Threshold
 from ._typing import Array, Array1, Array2, Array3, BoolArray1, Point, Pose, PoseBatch, PoseGrid, Poses, SeedLike
 from ._workspace import WorstPose
 from .measurements import Measurements
@@ -111,13 +110,6 @@ class DvmResult(Result):
         return pd.DataFrame(
             a.reshape(-1, a.shape[-1]), index=index, columns=pd.Index(_DVM_COLUMNS[matrix], name="parameter")
         )
-
-
-#: The default of the ``position`` / ``orientation`` thresholds of ``probability`` and
-#: ``monte_carlo``: the machine's own (``Machine.default_thresholds``).
-MACHINE_DEFAULT = "machine"
-
-Threshold = float | None | Literal["machine"]
 
 
 # Machines loaded at runtime (pkmsens.load_machine, _plugin.py): name -> (file bytes, file name),
@@ -704,16 +696,7 @@ class Machine:
         >>> round(m.worst_case(m.Q2, pkmsens.Tolerances()).position, 4)
         1.6437
         """
-        tol = _check_tol(tol)
-        return WorstCase(**_core.worst_case(self._core, p, *tol._args()))
-
-    def _thresholds(self, position, orientation) -> tuple:
-        """position, orientation with "machine" replaced by ``default_thresholds``."""
-        dp, do = self.default_thresholds
-        return (
-            dp if isinstance(position, str) and position == MACHINE_DEFAULT else position,
-            do if isinstance(orientation, str) and orientation == MACHINE_DEFAULT else orientation,
-        )
+        return _tolerance_analysis.worst_case(self, p, tol)
 
     @overload
     def probability(
@@ -787,26 +770,7 @@ class Machine:
         >>> round(pp, 4)
         0.9877
         """
-        if joint:
-            position, orientation = self._thresholds(position, orientation)
-            return self.joint_probability(p, tol, position, orientation)
-        tol = _check_tol(tol)
-        P, single = v.poses(p)
-        position, orientation = self._thresholds(position, orientation)
-        # The core checks the distribution and that every threshold is finite and >= 0.
-        tp = v.thresholds(position, "position")
-        to = v.thresholds(orientation, "orientation")
-        found = (None, None)
-        if tp is not None or to is not None:  # one crossing: each asked probability computed once
-            flat = [np.empty(0) if th is None else np.ascontiguousarray(th, dtype=float).ravel() for th in (tp, to)]
-            found = _core.probabilities(self._core, P, *tol._args(), *flat)
-        out = []
-        for th, res in zip((tp, to), found):
-            res = np.full(len(P), np.nan) if th is None else res.reshape((len(P),) + th.shape)
-            out.append(res[0] if single else res)
-        if single:
-            return tuple(float(r) if np.ndim(r) == 0 else r for r in out)
-        return out[0], out[1]
+        return _tolerance_analysis.probability(self, p, tol, position, orientation, joint)
 
     @overload
     def monte_carlo(
@@ -958,75 +922,24 @@ class Machine:
         >>> r.n, round(r.p_position, 2)
         (10000, 0.99)
         """
-        tol = _check_tol(tol)
-        P, single = v.poses(p)
-        # Types here; the values are checked by the core (MonteCarloOptions, docs/api/python.md#error-messages).
-        n = v.integer(n, "n")
-        seed = v.seed(seed, check_range=False)  # int, Generator (one draw), SeedSequence or None (fresh, recorded)
-        first_sample = v.integer(first_sample, "first_sample")
-        stream = tol.stream if stream is None else check_stream(stream)
-        threads = v.integer(threads, "threads")
-        bins = v.integer(bins, "bins")
-        v.string(model, "model")
-        position, orientation = self._thresholds(position, orientation)
-        tp = v.real(position, "position", allow_none=True)
-        to = v.real(orientation, "orientation", allow_none=True)
-        ranges = None
-        if histogram_range is not None:
-            if not isinstance(histogram_range, (tuple, list)) or len(histogram_range) != 2:
-                raise TypeError("histogram_range must be a pair (position mm, orientation rad) or None")
-            ranges = (
-                v.real(histogram_range[0], "histogram_range[0]"),
-                v.real(histogram_range[1], "histogram_range[1]"),
-            )
-        if not single:
-            self._core.inverse_kinematics(P)  # every pose reachable before any long run starts
-        # One bar for the whole batch (n samples per pose), on a terminal only (see _progress).
-        bar = _progress.bar(progress, n * len(P), f"Monte Carlo ({model})")
-        callback = None
-        if bar is not None:
-
-            def callback(done, total, bar=bar):
-                bar.update(done - bar.n)
-
-        args = (*tol._args(), model, n, seed, threads, tp, to, bins, bool(keep_samples), callback)
-        gaussian_shortcut = bool(gaussian_shortcut)
-        tail = (gaussian_shortcut, ranges, first_sample, stream)
-        # A batch builds one result a pose: the cyclic collector waits until they are all built.
-        with _mc_result.collector_paused(not single):
-            try:
-                if single:
-                    states = [_core.monte_carlo(self._core, P[0], *args, *tail).state]
-                else:
-                    # One call for the batch: the set-up is shared and short runs go a pose per thread
-                    # (each result the same as its pose's own run); errors name the pose, "p[k]: ".
-                    states = _core.monte_carlo_batch(self._core, P, *args, *tail)
-            finally:
-                if bar is not None:
-                    bar.close()
-            results = []
-            provenance = _mc_result._provenance(self)  # once for the batch
-            for k, state in enumerate(states):
-                res = MonteCarloResult._from_state(
-                    state, model, P[k].copy(), tol, seed, bins, gaussian_shortcut, provenance, stream=stream
-                )
-                if res.n_ok == 0 or res.n_failed:
-                    where = "" if single else f"p[{k}]: "
-                    if res.n_ok == 0:
-                        why = "Newton did not converge" if model == "exact" else "non-finite output"
-                        raise ValueError(
-                            f"{where}every one of the {res.n} samples failed ({why}): "
-                            f"the tolerances are too large for the {model} model at this pose"
-                        )
-                    if not _mc_result.quiet_failed_samples.get():  # (allocate_tolerances' check counts them)
-                        warnings.warn(
-                            f"{where}{res.n_failed} of the {res.n} exact-model samples failed (Newton did not "
-                            "converge) and are excluded from the statistics (see n_failed, failed_indices)",
-                            UserWarning,
-                            stacklevel=2,
-                        )
-                results.append(res)
-        return results[0] if single else results
+        return _tolerance_analysis.monte_carlo(
+            self,
+            p,
+            tol,
+            n,
+            seed,
+            threads,
+            model,
+            position,
+            orientation,
+            bins,
+            keep_samples,
+            progress,
+            gaussian_shortcut,
+            histogram_range,
+            first_sample,
+            stream,
+        )
 
     # ---- workspace (_workspace.py) -------------------------------------------
 
@@ -1318,7 +1231,7 @@ class Machine:
         >>> round(m.joint_probability(m.Q2, pkmsens.Tolerances(), 0.3, 0.004363), 4)
         0.9877
         """
-        return _synthesis.joint_probability(self, p, tol, position, orientation)
+        return _tolerance_analysis.joint_probability(self, p, tol, position, orientation)
 
     def check_specification(
         self,

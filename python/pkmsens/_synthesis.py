@@ -1987,26 +1987,6 @@ def allocate_tolerances(
     return a
 
 
-def joint_probability(machine, p: Poses, tol: Tolerances, position: float, orientation: float) -> Any:
-    tol = _check_tol(tol)
-    if tol.distribution != "normal":
-        raise ValueError(
-            f"the closed-form joint probability needs distribution='normal', got {tol.distribution!r}; "
-            "use check_specification (Monte Carlo) for other distributions"
-        )
-    eps_p = v.positive(position, "position")
-    eps_o = v.positive(orientation, "orientation")
-    P, single = v.poses(p)
-    _workspace._warn_outside(machine, P)
-    G = _error_map(machine, P, tol.parameters)
-    sigma = np.asarray(tol.sigma, float)
-    if not np.any(sigma > 0):
-        out = np.ones(len(P))
-    else:
-        out = _joint.joint_probability(G[:, :3], G[:, 3:], sigma**2, eps_p, eps_o)
-    return float(out[0]) if single else out
-
-
 def contributions(machine, p: Poses, tol: Tolerances) -> Contributions:
     tol = _check_tol(tol)
     P, single = v.poses(p)
