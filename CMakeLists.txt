@@ -262,7 +262,7 @@ if(PKMSENS_BUILD_PYTHON)
   endif()
   find_package(pybind11 CONFIG REQUIRED)
   pybind11_add_module(_core python/src/module.cpp python/src/bind_closed_form.cpp python/src/bind_machine.cpp python/src/bind_plugin.cpp
-    python/src/bind_monte_carlo.cpp python/src/bind_parameters.cpp python/src/bind_worst_case.cpp
+    python/src/bind_monte_carlo.cpp python/src/bind_parameters.cpp python/src/bind_tolerance.cpp python/src/bind_worst_case.cpp
     python/src/bind_gchisq.cpp python/src/bind_calibration.cpp python/src/bind_stiffness.cpp
     python/src/bind_joint_probability.cpp python/src/bind_drawing.cpp)
   target_link_libraries(_core PRIVATE pkmsens)

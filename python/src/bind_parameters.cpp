@@ -1,5 +1,5 @@
-// Parameter labels, the maps from the raw errors to the paper's parameters, and the validated
-// tolerances (pkmsens.Tolerances keeps the values this C++ class has checked).
+// Parameter labels, the maps from the raw errors to the paper's parameters, and which parameters
+// are angles (pkmsens/parameters.hpp).
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -35,31 +35,4 @@ void bind_parameters(py::module_& m) {
       py::arg("parameters"),
       "Per parameter of the set ('raw': RAW_PARAMETERS, 'paper': POSITION_PARAMETERS): whether it is an angle "
       "(rad) rather than a length (mm).");
-
-  py::class_<Tolerances>(m, "Tolerances")
-      .def(py::init([](const std::string& parameters, const VecX& values, const std::string& distribution,
-                       double k_sigma, int stream) {
-             const ParameterSet set = parse_parameter_set(parameters);
-             Tolerances tolerances(set, values, parse_distribution(distribution), k_sigma, stream);
-             check_tolerance_limit(tolerances, false);  // the package's limit, kMaxTolerance
-             return tolerances;
-           }),
-           py::arg("parameters"), py::arg("values"), py::arg("distribution"), py::arg("k_sigma"), py::arg("stream") = 1)
-      .def_static(
-          "by_kind",
-          [](double length, double angle, const std::string& distribution, double k_sigma,
-             const std::string& parameters, int stream) {
-            const ParameterSet set = parse_parameter_set(parameters);
-            Tolerances tolerances =
-                Tolerances::by_kind(length, angle, parse_distribution(distribution), k_sigma, set, stream);
-            check_tolerance_limit(tolerances, true);
-            return tolerances;
-          },
-          py::arg("length"), py::arg("angle"), py::arg("distribution"), py::arg("k_sigma"), py::arg("parameters"),
-          py::arg("stream") = 1)
-      .def_property_readonly("values", [](const Tolerances& t) { return VecX(t.values()); })
-      .def_property_readonly("parameters", [](const Tolerances& t) { return to_string(t.parameters()); })
-      .def_property_readonly("distribution", [](const Tolerances& t) { return to_string(t.distribution()); })
-      .def_property_readonly("k_sigma", &Tolerances::k_sigma)
-      .def_property_readonly("stream", &Tolerances::stream);
 }

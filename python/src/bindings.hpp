@@ -106,6 +106,7 @@ pkmsens::Tolerances make_tolerances(const pkmsens::VecX& values, const std::stri
 
 // One function per concept, called by module.cpp.
 void bind_parameters(pybind11::module_& m);   // parameter labels and maps (bind_parameters.cpp)
+void bind_tolerance(pybind11::module_& m);    // Tolerances (bind_tolerance.cpp)
 void bind_machine(pybind11::module_& m);      // machines, kinematics, sensitivity (bind_machine.cpp)
 void bind_plugin(pybind11::module_& m);       // machines loaded at runtime (bind_plugin.cpp)
 void bind_worst_case(pybind11::module_& m);   // worst case (bind_worst_case.cpp)

@@ -103,6 +103,7 @@ PYBIND11_MODULE(_core, m) {
   m.attr("__version__") = PKMSENS_VERSION;
   bind_errors(m);
   bind_parameters(m);
+  bind_tolerance(m);
   bind_machine(m);
   bind_plugin(m);
   bind_worst_case(m);
