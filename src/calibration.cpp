@@ -43,11 +43,29 @@ int priority(int col) {
   return 100 + static_cast<int>(it - std::begin(kPreference)) * 3 + col / 20;
 }
 
-// An upper-triangular R with R^T R = A^T A for a tall A (Householder QR); A itself otherwise.
-MatX r_factor(const MatX& A) {
-  if (A.rows() <= A.cols()) return A;
+MatX householder_r(const MatX& A) {
   const Eigen::HouseholderQR<MatX> qr(A);
   return qr.matrixQR().topRows(A.cols()).triangularView<Eigen::Upper>();
+}
+
+// An upper-triangular R with R^T R = A^T A for a tall A (Householder QR); A itself otherwise. A
+// very tall A (many candidates) is reduced a block of rows at a time, R <- qr([R; block]): the
+// same R^T R, with the blocks in cache.
+MatX r_factor(const MatX& A) {
+  const Eigen::Index m = A.rows(), n = A.cols();
+  if (m <= n) return A;
+  const Eigen::Index block = std::max<Eigen::Index>(8 * n, 512);
+  if (m <= 2 * block) return householder_r(A);
+  MatX R = householder_r(A.topRows(block));
+  MatX stacked(n + block, n);
+  for (Eigen::Index row = block; row < m; row += block) {
+    const Eigen::Index k = std::min(block, m - row);
+    stacked.resize(n + k, n);
+    stacked.topRows(n) = R;
+    stacked.bottomRows(k) = A.middleRows(row, k);
+    R = householder_r(stacked);
+  }
+  return R;
 }
 
 // Reduced row echelon form of the rows of M (a sparse basis of the same row space).
@@ -298,10 +316,15 @@ Identifiability identifiability(const Eigen::Ref<const RowMatrix>& K, const std:
       }
     }
   }
-  // Covariance of the base parameters (K is weighted by 1/sigma): (K_B^T K_B)^-1.
-  MatX KB(m, static_cast<Eigen::Index>(out.base_parameters.size()));
-  for (std::size_t j = 0; j < out.base_parameters.size(); ++j)
-    KB.col(static_cast<Eigen::Index>(j)) = K.col(out.base_parameters[j]);
+  // Covariance of the base parameters (K is weighted by 1/sigma): (K_B^T K_B)^-1. For a tall K,
+  // K_s = Q R, so K_B = Q R_B diag(1 / scale_B) with R_B the base columns of R: its triangular
+  // factor comes from those few rows (no second pass over the rows of K).
+  const Eigen::Index nb = static_cast<Eigen::Index>(base_pos.size());
+  MatX KB(m > n ? n : m, nb);
+  for (Eigen::Index j = 0; j < nb; ++j) {
+    const Eigen::Index pos = base_pos[std::size_t(j)];
+    KB.col(j) = m > n ? MatX(R.col(pos) / sc[pos]) : MatX(K.col(columns[std::size_t(pos)]));
+  }
   out.covariance = base_covariance(KB);
   const VecX sr = s.head(rank);
   out.condition_number = rank ? sr[0] / sr[rank - 1] : std::numeric_limits<double>::infinity();
