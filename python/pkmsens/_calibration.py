@@ -1,8 +1,8 @@
 """Calibration of a real machine from its measurements: identifiability and observability,
 measurement design, identification (docs/math.md#calibration).
 
-The machine methods live in ``CalibrationMixin`` (a base of ``pkmsens.Machine``):
-``with_errors``, ``identifiability``, ``design_calibration`` and ``identify``.
+Functions of a machine, to which ``pkmsens.Machine``'s methods forward: ``with_errors``,
+``identifiability`` (the core's, pkmsens/calibration.hpp), ``design_calibration`` and ``identify``.
 
 Parameters are scaled for every rank decision and index: lengths in mm, angles in units of
 1 mm at the machine's bar length L (an angle of 1/L rad), so that length and angle columns of the

@@ -125,10 +125,11 @@ class Machine:
     batch adds a leading N axis to every result and runs in C++ with the GIL released. Lengths are
     mm, angles rad. The dimensions (``m.L``) and named points (``m.Q2``) are attributes.
 
-    Besides its own methods, a machine has those of its mixins: tolerance synthesis
-    (``allocate_tolerances``, ``contributions``), the workspace (``workspace_grid``, ``contains``,
-    ``worst_pose``) and calibration (``with_errors``, ``identify``, ``identifiability``,
-    ``design_calibration``, ``design_measurements``, ``calibration_grid``).
+    Its analysis methods forward to the feature modules (docs/architecture.md#import-layers):
+    tolerance analysis (``worst_case``, ``probability``, ``monte_carlo``), tolerance synthesis
+    (``allocate_tolerances``, ``contributions``, ``quantile``), the workspace (``workspace_grid``,
+    ``contains``, ``worst_pose``), calibration (``with_errors``, ``identify``, ``identifiability``,
+    ``design_calibration``, ``design_measurements``, ``calibration_grid``) and stiffness.
 
     Parameters
     ----------

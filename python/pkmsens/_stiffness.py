@@ -1,6 +1,6 @@
 """Stiffness of the machines (docs/math.md#stiffness): the Cartesian stiffness by the virtual-joint
 method, deflections under loads, the error budget (geometric plus elastic) and the relation of
-stiffness to the sensitivity indices. A mixin of pkmsens.Machine."""
+stiffness to the sensitivity indices; pkmsens.Machine's stiffness methods forward here."""
 
 from __future__ import annotations
 

@@ -1,6 +1,7 @@
 """Tolerance synthesis: the cheapest tolerances that meet an accuracy requirement everywhere in a set
-of poses, plus the contributions of each parameter and the closed-form quantiles
-(docs/math.md#synthesis, docs/math.md#cost-model, docs/math.md#contributions). Mixed into Machine.
+of poses, plus the contributions of each parameter
+(docs/math.md#synthesis, docs/math.md#cost-model, docs/math.md#contributions); pkmsens.Machine's
+synthesis methods forward here.
 
 Method. The variables are one tolerance x_g per group of parameters (t = A x, A the 0/1
 membership matrix), optimised on u = log x (the cost b / t is convex in u and the requirements are

@@ -1,5 +1,5 @@
-"""Workspace tools: grids of the declared workspace, membership, and the search for the worst pose
-(docs/math.md#synthesis). Mixed into Machine."""
+"""Workspace tools: grids of the declared workspace and membership (docs/math.md#synthesis);
+the worst-pose search is in _worst_pose. pkmsens.Machine's workspace methods forward here."""
 
 from __future__ import annotations
 
