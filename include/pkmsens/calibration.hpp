@@ -28,12 +28,13 @@ bool calibration_parameter_is_angle(int k);
 /// The scale of each calibration parameter: 1 for a length, 1 / L for an angle (L the bar length).
 VecX calibration_scale(const Machine& machine);
 
-/// The observability indices O1-O5 of the nonzero singular values s (descending) of a Jacobian
-/// with `rows` rows: O1 = (prod s)^(1/r) / sqrt(rows), O2 = s_r / s_1, O3 = s_r, O4 = s_r^2 / s_1,
-/// O5 = 1 / sqrt(sum 1 / s^2); all 0 when s is empty or s_r <= 0.
+/// The observability indices O1-O5 of a Jacobian (docs/math.md#observability).
 struct Observability {
   double O1 = 0, O2 = 0, O3 = 0, O4 = 0, O5 = 0;
 };
+/// O1-O5 of the nonzero singular values s (descending) of a Jacobian with `rows` rows:
+/// O1 = (prod s)^(1/r) / sqrt(rows), O2 = s_r / s_1, O3 = s_r, O4 = s_r^2 / s_1,
+/// O5 = 1 / sqrt(sum 1 / s^2); all 0 when s is empty or s_r <= 0.
 Observability observability(const Eigen::Ref<const VecX>& singular_values, int rows);
 
 /// What a set of measurements can tell apart.

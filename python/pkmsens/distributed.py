@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from . import _labels, _progress
+from . import _labels, _progress, _tolerance_analysis
 from . import _validate as v
 from ._machine import MACHINE_DEFAULT, Machine, Threshold, machine
 from ._result import Result
@@ -431,7 +431,7 @@ def probability_map(
     """
     tol = _check_tol(tol)
     P, single = _poses(p)
-    position, orientation = m._thresholds(position, orientation)  # "machine": m.default_thresholds
+    position, orientation = _tolerance_analysis._thresholds(m, position, orientation)  # "machine": m.default_thresholds
     m.probability(P[:1], tol, position=position, orientation=orientation)  # arguments checked here first
     m.inverse_kinematics(P)
     with _client(client, address) as c:
@@ -842,7 +842,9 @@ def design_sweep(
     if unknown:
         raise ValueError(f"unknown dimension {', '.join(map(repr, unknown))} of {name}; allowed: {', '.join(known)}")
     m0 = machine(name, **fixed, **{k: float(a[0]) for k, a in zip(names, axes)})  # values checked here
-    position, orientation = m0._thresholds(position, orientation)  # "machine": its default_thresholds
+    position, orientation = _tolerance_analysis._thresholds(
+        m0, position, orientation
+    )  # "machine": its default_thresholds
     P, _ = _poses(p)
     designs = np.array(list(itertools.product(*axes)), dtype=float)
     if kind == "probability" and tol.distribution != "normal":
