@@ -243,9 +243,11 @@ Identifiability identifiability(const Eigen::Ref<const RowMatrix>& K, const std:
 
   const MatX null_s = svd.matrixV().rightCols(n - rank);  // scaled coordinates
   if (null_s.cols() > 0) {
-    const MatX E = rref(null_s.transpose());  // rows: sparse null vectors (scaled)
+    const MatX E = rref(null_s.transpose());         // rows: sparse null vectors (scaled)
+    std::vector<std::vector<Eigen::Index>> support;  // the nonzero positions of each row
+    for (Eigen::Index i = 0; i < E.rows(); ++i) support.push_back(nonzeros(E.row(i).transpose()));
     for (Eigen::Index i = 0; i < E.rows(); ++i) {
-      const std::vector<Eigen::Index> nz = nonzeros(E.row(i).transpose());
+      const std::vector<Eigen::Index>& nz = support[std::size_t(i)];
       std::vector<std::pair<int, double>> row;
       for (const Eigen::Index j : nz) row.emplace_back(columns[std::size_t(j)], E(i, j) * sc[j] / sc[nz[0]]);
       out.unidentifiable.push_back(std::move(row));
@@ -260,14 +262,12 @@ Identifiability identifiability(const Eigen::Ref<const RowMatrix>& K, const std:
       }
       return a;
     };
-    for (Eigen::Index i = 0; i < E.rows(); ++i) {
-      const std::vector<Eigen::Index> nz = nonzeros(E.row(i).transpose());
+    for (const std::vector<Eigen::Index>& nz : support)
       for (std::size_t k = 1; k < nz.size(); ++k) parent[std::size_t(find(nz[k]))] = find(nz[0]);
-    }
     std::vector<Eigen::Index> order;  // the roots in order of first appearance
     std::map<Eigen::Index, std::vector<Eigen::Index>> groups;
-    for (Eigen::Index i = 0; i < E.rows(); ++i)
-      for (const Eigen::Index j : nonzeros(E.row(i).transpose())) {
+    for (const std::vector<Eigen::Index>& nz : support)
+      for (const Eigen::Index j : nz) {
         const Eigen::Index root = find(j);
         if (groups.find(root) == groups.end()) order.push_back(root);
         groups[root].push_back(j);

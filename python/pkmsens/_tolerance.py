@@ -15,7 +15,7 @@ import numpy.typing as npt
 from . import _core, _labels
 from . import _validate as v
 from ._result import Result
-from ._validate import called_by_user, caller_stacklevel  # noqa: F401  (pkmsens._tolerance.called_by_user)
+from ._validate import caller_stacklevel
 
 DISTRIBUTIONS = ("normal", "uniform", "truncnormal")
 PARAMETER_SETS = ("raw", "paper")
